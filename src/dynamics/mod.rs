@@ -1,0 +1,37 @@
+//! Force models. Each physical model lives in its own module behind [`ForceModel`].
+//!
+//! All accelerations are in the EME2000 frame in km/s^2. The per-evaluation
+//! quantities that several models share (Earth attitude, Sun and Moon positions)
+//! are computed once by the propagator and handed over in an [`Environment`].
+
+use hifitime::Epoch;
+use nalgebra::{Matrix3, Vector3};
+
+use crate::{Result, SpacecraftState};
+
+/// Quantities shared by all force models at one evaluation epoch.
+#[derive(Debug, Clone, Copy)]
+pub struct Environment {
+    /// Evaluation epoch.
+    pub epoch: Epoch,
+    /// Rotation from EME2000 to Earth-fixed (ITRF-like, FK5 chain with EOP):
+    /// `r_ecef = eme2000_to_ecef * r_eme2000`.
+    pub eme2000_to_ecef: Matrix3<f64>,
+    /// Angular velocity of the Earth-fixed frame with respect to EME2000,
+    /// expressed in EME2000, rad/s. Used for the co-rotating atmosphere.
+    pub earth_omega_eme2000_rad_s: Vector3<f64>,
+    /// Geocentric Sun position in EME2000, km.
+    pub sun_eme2000_km: Vector3<f64>,
+    /// Geocentric Moon position in EME2000, km.
+    pub moon_eme2000_km: Vector3<f64>,
+}
+
+/// A conservative or non-conservative acceleration acting on the spacecraft.
+pub trait ForceModel: Send + Sync + std::fmt::Debug {
+    /// Short name for logs and reports.
+    fn name(&self) -> &str;
+
+    /// Acceleration in EME2000, km/s^2.
+    fn acceleration_kms2(&self, env: &Environment, state: &SpacecraftState)
+        -> Result<Vector3<f64>>;
+}

@@ -1,0 +1,1 @@
+//! Orbital elements: Keplerian (osculating) and mean.

@@ -1,0 +1,85 @@
+//! Error type of the library. Every reader names the file, the field and the value.
+
+use std::path::PathBuf;
+
+/// Result alias for the library.
+pub type Result<T> = std::result::Result<T, ApsisError>;
+
+/// Everything that can go wrong, by domain.
+#[derive(Debug, thiserror::Error)]
+pub enum ApsisError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A data or problem file is malformed.
+    #[error("{path}:{line}: {message}")]
+    Parse {
+        path: PathBuf,
+        /// 1-based line number, 0 when unknown.
+        line: usize,
+        message: String,
+    },
+    /// A value in an input is out of its physical or allowed range.
+    #[error("{context}: field `{field}` = {value}: {reason}")]
+    InvalidInput {
+        context: String,
+        field: String,
+        value: String,
+        reason: String,
+    },
+    /// An epoch is outside the coverage of a data file.
+    #[error("epoch {epoch} is outside the coverage of {what} ({start} to {end})")]
+    OutOfCoverage {
+        what: String,
+        epoch: String,
+        start: String,
+        end: String,
+    },
+    /// The numerical integration failed (step size underflow, non-finite state...).
+    #[error("integration failed at t = {t_s} s: {reason}")]
+    Integration { t_s: f64, reason: String },
+    /// A physical model refused the state (for example an altitude below its validity).
+    #[error("{model}: {reason}")]
+    Model { model: String, reason: String },
+    /// A numerical method did not reach its goal.
+    #[error("{0}")]
+    Numerical(String),
+}
+
+impl ApsisError {
+    /// Shorthand for an invalid-input error.
+    pub fn invalid(
+        context: impl Into<String>,
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> Self {
+        Self::InvalidInput {
+            context: context.into(),
+            field: field.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Shorthand for a parse error.
+    pub fn parse(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> Self {
+        Self::Parse {
+            path: path.into(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    /// Shorthand for an I/O error on a path.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

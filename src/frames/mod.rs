@@ -1,0 +1,1 @@
+//! Reference frames: EME2000 (EarthMJ2000Eq) inertial, Earth-fixed, local frames.

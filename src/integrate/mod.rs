@@ -1,0 +1,1 @@
+//! Adaptive explicit Runge-Kutta integrators with dense output and event location.

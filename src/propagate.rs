@@ -1,0 +1,1 @@
+//! The propagator: force models + integrator + events.

@@ -1,0 +1,1 @@
+//! Propulsion: blow-down tank, chemical thrusters, finite burns.
