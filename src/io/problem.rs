@@ -1,0 +1,536 @@
+//! Problem files: TOML documents that describe a spacecraft, its force model, its
+//! initial state and what to do with it.
+//!
+//! Every table denies unknown keys, so a typo is an error that names the key, and
+//! every number is checked for range after parsing ([`Problem::validate`]). The
+//! serde structs below *are* the file schema: each field's doc line gives its unit
+//! and default.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::{ApsisError, Result};
+
+/// A whole problem file. Which tables are required depends on the subcommand.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Problem {
+    /// Free-form identification of the scenario.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free-form description, echoed in reports.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Spacecraft physical properties.
+    pub spacecraft: SpacecraftConfig,
+    /// Initial state.
+    pub initial_state: InitialStateConfig,
+    /// Force model.
+    pub force_model: ForceModelConfig,
+    /// Integrator settings (defaults: DOP853, rtol 1e-10).
+    #[serde(default)]
+    pub integrator: IntegratorConfig,
+    /// Propagation span and output (for `apsis propagate`).
+    #[serde(default)]
+    pub propagate: Option<PropagateConfig>,
+    /// Propulsion system (for burns).
+    #[serde(default)]
+    pub propulsion: Option<toml::Value>,
+    /// Single burn design (for `apsis target`).
+    #[serde(default)]
+    pub target: Option<toml::Value>,
+    /// Campaign (for `apsis evaluate`, `apsis optimize`).
+    #[serde(default)]
+    pub campaign: Option<toml::Value>,
+    /// End-of-life deorbit model (for `apsis eol`).
+    #[serde(default)]
+    pub eol: Option<toml::Value>,
+    /// Optimizer settings (for `apsis optimize`).
+    #[serde(default)]
+    pub optimizer: Option<toml::Value>,
+    /// Monte Carlo settings (for `apsis montecarlo`).
+    #[serde(default)]
+    pub montecarlo: Option<toml::Value>,
+    /// Where the file came from (not part of the schema).
+    #[serde(skip)]
+    pub source_path: PathBuf,
+}
+
+/// Spacecraft properties (paper Table 1).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpacecraftConfig {
+    /// Total (wet) mass at the initial epoch, kg.
+    pub total_mass_kg: f64,
+    /// Drag coefficient Cd (dimensionless).
+    pub cd: f64,
+    /// Drag reference area, m^2.
+    pub drag_area_m2: f64,
+    /// Radiation pressure coefficient Cr (dimensionless, 1 = absorbing, 2 = reflecting).
+    pub cr: f64,
+    /// SRP reference area, m^2.
+    pub srp_area_m2: f64,
+}
+
+/// Initial state: Cartesian, Keplerian, or apsis altitudes.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialStateConfig {
+    /// Epoch, GMAT Gregorian (`07 Aug 2022 04:36:09.000`) or ISO 8601; UTC unless a
+    /// scale suffix (` TAI`, ` TT`, ` TDB`) is given.
+    pub epoch: String,
+    /// Frame of the state; only `EME2000` (GMAT `EarthMJ2000Eq`) is accepted.
+    #[serde(default = "default_frame")]
+    pub frame: String,
+    /// Cartesian position, km.
+    #[serde(default)]
+    pub position_km: Option<[f64; 3]>,
+    /// Cartesian velocity, km/s.
+    #[serde(default)]
+    pub velocity_kms: Option<[f64; 3]>,
+    /// Osculating Keplerian elements (alternative to the Cartesian state).
+    #[serde(default)]
+    pub keplerian: Option<KeplerianConfig>,
+    /// Perigee and apogee altitudes (alternative to the Cartesian state).
+    #[serde(default)]
+    pub apsides: Option<ApsidesConfig>,
+}
+
+fn default_frame() -> String {
+    "EME2000".into()
+}
+
+/// Osculating classical elements; angles in degrees.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeplerianConfig {
+    /// Semi-major axis, km.
+    pub sma_km: f64,
+    /// Eccentricity.
+    pub ecc: f64,
+    /// Inclination, deg.
+    pub inc_deg: f64,
+    /// Right ascension of the ascending node, deg.
+    pub raan_deg: f64,
+    /// Argument of perigee, deg.
+    pub argp_deg: f64,
+    /// True anomaly, deg.
+    pub ta_deg: f64,
+}
+
+/// An orbit given by its perigee and apogee altitudes above the equatorial radius.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ApsidesConfig {
+    /// Perigee altitude above the equatorial radius (6378.1363 km), km.
+    pub perigee_alt_km: f64,
+    /// Apogee altitude above the equatorial radius, km.
+    pub apogee_alt_km: f64,
+    /// Inclination, deg.
+    pub inc_deg: f64,
+    /// RAAN, deg (default 0).
+    #[serde(default)]
+    pub raan_deg: f64,
+    /// Argument of perigee, deg (default 0).
+    #[serde(default)]
+    pub argp_deg: f64,
+    /// True anomaly, deg (default 0: at perigee).
+    #[serde(default)]
+    pub ta_deg: f64,
+    /// Whether the altitudes are mean (Brouwer-Lyddane) rather than osculating (default true).
+    #[serde(default = "yes")]
+    pub mean: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Force model selection.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceModelConfig {
+    /// Earth gravity field.
+    pub gravity: GravityConfig,
+    /// Third bodies: any of `"Sun"`, `"Moon"` (default none).
+    #[serde(default)]
+    pub third_bodies: Vec<String>,
+    /// Solar radiation pressure (default off).
+    #[serde(default)]
+    pub srp: Option<SrpConfig>,
+    /// Atmospheric drag (default off).
+    #[serde(default)]
+    pub drag: Option<DragConfig>,
+    /// IERS EOP file (C04 or finals); default the bundled `data/eop/` file.
+    /// `"none"` sets UT1-UTC and polar motion to zero.
+    #[serde(default)]
+    pub eop_file: Option<String>,
+}
+
+/// Gravity field choice.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GravityConfig {
+    /// Coefficient file (`.gfc` or `.cof`); default the bundled EGM96 70x70.
+    /// Relative paths resolve against the problem file's folder, then the working directory.
+    #[serde(default)]
+    pub file: Option<String>,
+    /// Degree (0 = point mass).
+    pub degree: usize,
+    /// Order (<= degree).
+    pub order: usize,
+}
+
+/// Cannonball SRP.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SrpConfig {
+    /// Solar flux at 1 AU, W/m^2 (default 1370.052, the paper's Table 1).
+    #[serde(default = "default_flux")]
+    pub flux_w_m2: f64,
+    /// Conical Earth shadow with penumbra (default true).
+    #[serde(default = "yes")]
+    pub shadow: bool,
+}
+
+fn default_flux() -> f64 {
+    1370.052
+}
+
+/// Atmosphere model choice.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum AtmosphereChoice {
+    /// Jacchia-Roberts (Roberts 1971), as GMAT.
+    JacchiaRoberts,
+    /// Piecewise exponential (Vallado Table 8-4).
+    Exponential,
+}
+
+/// Solar flux and geomagnetic source.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpaceWeatherChoice {
+    /// Constant F10.7, F10.7A and Kp.
+    Constant,
+    /// CSSI space-weather file.
+    Cssi,
+}
+
+/// Cannonball drag.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DragConfig {
+    /// Atmosphere model.
+    pub model: AtmosphereChoice,
+    /// Flux source (default constant).
+    #[serde(default = "default_weather")]
+    pub space_weather: SpaceWeatherChoice,
+    /// Constant daily F10.7, sfu (default 150, GMAT).
+    #[serde(default = "default_f107")]
+    pub f107: f64,
+    /// Constant 81-day average F10.7, sfu (default 150, GMAT).
+    #[serde(default = "default_f107")]
+    pub f107a: f64,
+    /// Constant Kp (default 3, GMAT).
+    #[serde(default = "default_kp")]
+    pub kp: f64,
+    /// CSSI file; default the bundled `data/space_weather/` extract.
+    #[serde(default)]
+    pub space_weather_file: Option<String>,
+    /// Fall back to the constants (with a warning) when the epoch is outside the
+    /// CSSI file's coverage (default false: an error).
+    #[serde(default)]
+    pub allow_constant_fallback: bool,
+}
+
+fn default_weather() -> SpaceWeatherChoice {
+    SpaceWeatherChoice::Constant
+}
+fn default_f107() -> f64 {
+    150.0
+}
+fn default_kp() -> f64 {
+    3.0
+}
+
+/// Integrator settings.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorConfig {
+    /// Relative tolerance (default 1e-11).
+    #[serde(default = "default_rtol")]
+    pub rel_tol: f64,
+    /// Absolute tolerance on position (km) and velocity (km/s) components (default 1e-9).
+    #[serde(default = "default_atol")]
+    pub abs_tol: f64,
+    /// Largest step, s (default 300).
+    #[serde(default = "default_max_step")]
+    pub max_step_s: f64,
+}
+
+impl Default for IntegratorConfig {
+    fn default() -> Self {
+        Self {
+            rel_tol: default_rtol(),
+            abs_tol: default_atol(),
+            max_step_s: default_max_step(),
+        }
+    }
+}
+
+fn default_rtol() -> f64 {
+    1e-11
+}
+fn default_atol() -> f64 {
+    1e-9
+}
+fn default_max_step() -> f64 {
+    300.0
+}
+
+/// What `apsis propagate` does.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PropagateConfig {
+    /// End epoch (GMAT or ISO form); give this or `duration_s`.
+    #[serde(default)]
+    pub end_epoch: Option<String>,
+    /// Duration, s.
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Ephemeris output step, s (default 60).
+    #[serde(default = "default_output_step")]
+    pub output_step_s: f64,
+}
+
+fn default_output_step() -> f64 {
+    60.0
+}
+
+impl Problem {
+    /// Read and validate a problem file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
+        Self::from_str_with_path(&text, path)
+    }
+
+    /// Parse and validate problem text; `path` is used in messages and to resolve
+    /// relative data paths.
+    pub fn from_str_with_path(text: &str, path: &Path) -> Result<Self> {
+        let mut problem: Problem = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
+        problem.source_path = path.to_path_buf();
+        problem.validate()?;
+        Ok(problem)
+    }
+
+    /// Range checks that serde cannot express.
+    pub fn validate(&self) -> Result<()> {
+        let ctx = self.source_path.display().to_string();
+        let sc = &self.spacecraft;
+        positive(&ctx, "spacecraft.total_mass_kg", sc.total_mass_kg)?;
+        non_negative(&ctx, "spacecraft.cd", sc.cd)?;
+        non_negative(&ctx, "spacecraft.drag_area_m2", sc.drag_area_m2)?;
+        non_negative(&ctx, "spacecraft.cr", sc.cr)?;
+        non_negative(&ctx, "spacecraft.srp_area_m2", sc.srp_area_m2)?;
+        let st = &self.initial_state;
+        if st.frame != "EME2000" && st.frame != "EarthMJ2000Eq" {
+            return Err(ApsisError::invalid(
+                &ctx,
+                "initial_state.frame",
+                &st.frame,
+                "only EME2000 (EarthMJ2000Eq) is supported",
+            ));
+        }
+        crate::time::parse_epoch(&st.epoch).map_err(|e| {
+            ApsisError::invalid(&ctx, "initial_state.epoch", &st.epoch, e.to_string())
+        })?;
+        let forms = st.position_km.is_some() as u8
+            + st.keplerian.is_some() as u8
+            + st.apsides.is_some() as u8;
+        if forms != 1 {
+            return Err(ApsisError::invalid(
+                &ctx,
+                "initial_state",
+                format!("{forms} state forms"),
+                "give exactly one of position_km + velocity_kms, [initial_state.keplerian] or [initial_state.apsides]",
+            ));
+        }
+        if st.position_km.is_some() != st.velocity_kms.is_some() {
+            return Err(ApsisError::invalid(
+                &ctx,
+                "initial_state.velocity_kms",
+                "missing",
+                "position_km and velocity_kms go together",
+            ));
+        }
+        for (name, v) in [
+            ("initial_state.position_km", st.position_km),
+            ("initial_state.velocity_kms", st.velocity_kms),
+        ] {
+            if let Some(v) = v {
+                for (i, x) in v.iter().enumerate() {
+                    finite(&ctx, &format!("{name}[{i}]"), *x)?;
+                }
+            }
+        }
+        if let Some(k) = &st.keplerian {
+            positive(&ctx, "initial_state.keplerian.sma_km", k.sma_km)?;
+            if !(0.0..1.0).contains(&k.ecc) {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "initial_state.keplerian.ecc",
+                    k.ecc,
+                    "must be in [0, 1) for a closed orbit",
+                ));
+            }
+            for (n, x) in [
+                ("inc_deg", k.inc_deg),
+                ("raan_deg", k.raan_deg),
+                ("argp_deg", k.argp_deg),
+                ("ta_deg", k.ta_deg),
+            ] {
+                finite(&ctx, &format!("initial_state.keplerian.{n}"), x)?;
+            }
+        }
+        if let Some(a) = &st.apsides {
+            finite(&ctx, "initial_state.apsides.perigee_alt_km", a.perigee_alt_km)?;
+            finite(&ctx, "initial_state.apsides.apogee_alt_km", a.apogee_alt_km)?;
+            if a.apogee_alt_km < a.perigee_alt_km {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "initial_state.apsides.apogee_alt_km",
+                    a.apogee_alt_km,
+                    format!("below the perigee altitude {}", a.perigee_alt_km),
+                ));
+            }
+        }
+        let g = &self.force_model.gravity;
+        if g.order > g.degree || g.degree > 360 {
+            return Err(ApsisError::invalid(
+                &ctx,
+                "force_model.gravity.order",
+                format!("{}x{}", g.degree, g.order),
+                "need order <= degree <= 360",
+            ));
+        }
+        for b in &self.force_model.third_bodies {
+            if b != "Sun" && b != "Moon" {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "force_model.third_bodies",
+                    b,
+                    "known bodies are \"Sun\" and \"Moon\"",
+                ));
+            }
+        }
+        if let Some(s) = &self.force_model.srp {
+            positive(&ctx, "force_model.srp.flux_w_m2", s.flux_w_m2)?;
+        }
+        if let Some(d) = &self.force_model.drag {
+            positive(&ctx, "force_model.drag.f107", d.f107)?;
+            positive(&ctx, "force_model.drag.f107a", d.f107a)?;
+            if !(0.0..=9.0).contains(&d.kp) {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "force_model.drag.kp",
+                    d.kp,
+                    "Kp is in [0, 9]",
+                ));
+            }
+        }
+        let i = &self.integrator;
+        positive(&ctx, "integrator.rel_tol", i.rel_tol)?;
+        positive(&ctx, "integrator.abs_tol", i.abs_tol)?;
+        positive(&ctx, "integrator.max_step_s", i.max_step_s)?;
+        if let Some(p) = &self.propagate {
+            match (&p.end_epoch, p.duration_s) {
+                (Some(_), Some(_)) | (None, None) => {
+                    return Err(ApsisError::invalid(
+                        &ctx,
+                        "propagate",
+                        "end_epoch/duration_s",
+                        "give exactly one of end_epoch and duration_s",
+                    ))
+                }
+                (Some(e), None) => {
+                    crate::time::parse_epoch(e).map_err(|err| {
+                        ApsisError::invalid(&ctx, "propagate.end_epoch", e, err.to_string())
+                    })?;
+                }
+                (None, Some(d)) => finite(&ctx, "propagate.duration_s", d)?,
+            }
+            positive(&ctx, "propagate.output_step_s", p.output_step_s)?;
+        }
+        Ok(())
+    }
+
+    /// Resolve a data path given in the problem file: absolute paths as they are,
+    /// relative ones against the problem file's folder first, then the working
+    /// directory, then the crate's own folder (so bundled `data/` is always found).
+    pub fn resolve_path(&self, p: &str) -> PathBuf {
+        resolve_data_path(&self.source_path, p)
+    }
+}
+
+/// See [`Problem::resolve_path`].
+pub fn resolve_data_path(problem_file: &Path, p: &str) -> PathBuf {
+    let path = PathBuf::from(p);
+    if path.is_absolute() {
+        return path;
+    }
+    let candidates = [
+        problem_file.parent().map(|d| d.join(&path)),
+        Some(path.clone()),
+        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join(&path)),
+    ];
+    candidates
+        .into_iter()
+        .flatten()
+        .find(|c| c.exists())
+        .unwrap_or(path)
+}
+
+/// The bundled data folder.
+pub fn bundled_data(relative: &str) -> PathBuf {
+    resolve_data_path(Path::new("."), &format!("data/{relative}"))
+}
+
+/// Turn a TOML error into one that names the file, line and key.
+pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+        .unwrap_or(0);
+    ApsisError::parse(path, line, e.message().to_string())
+}
+
+/// Require a finite number.
+pub fn finite(ctx: &str, field: &str, x: f64) -> Result<()> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid(ctx, field, x, "must be a finite number"))
+    }
+}
+
+/// Require a finite, strictly positive number.
+pub fn positive(ctx: &str, field: &str, x: f64) -> Result<()> {
+    finite(ctx, field, x)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid(ctx, field, x, "must be positive"))
+    }
+}
+
+/// Require a finite, non-negative number.
+pub fn non_negative(ctx: &str, field: &str, x: f64) -> Result<()> {
+    finite(ctx, field, x)?;
+    if x >= 0.0 {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid(ctx, field, x, "must not be negative"))
+    }
+}
