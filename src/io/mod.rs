@@ -1,1 +1,3 @@
 //! Input and output: problem files, ephemerides, reports.
+
+pub mod thrust_history;

@@ -468,9 +468,11 @@ impl PropulsionSystem {
             self.tank.temperature_ratio(),
             fuel_used_kg,
         )?;
-        if !(thrust_per_jet_n.is_finite() && thrust_per_jet_n >= 0.0)
-            || !(isp_s.is_finite() && isp_s > 0.0)
-        {
+        let usable = thrust_per_jet_n.is_finite()
+            && thrust_per_jet_n >= 0.0
+            && isp_s.is_finite()
+            && isp_s > 0.0;
+        if !usable {
             return Err(ApsisError::Model {
                 model: "chemical thruster".into(),
                 reason: format!(
