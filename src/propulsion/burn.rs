@@ -275,6 +275,8 @@ pub struct ThrustContribution {
     pub acceleration_kms2: Vector3<f64>,
     /// Time derivative of the total mass, kg/s (negative while firing).
     pub mass_rate_kg_s: f64,
+    /// Unit thrust direction in EME2000.
+    pub direction_eme2000: Vector3<f64>,
     /// Thrust, mass flow, Isp and tank pressure at this state.
     pub performance: Performance,
 }
@@ -305,8 +307,17 @@ pub fn thrust_contribution(
     Ok(ThrustContribution {
         acceleration_kms2,
         mass_rate_kg_s: -performance.mass_flow_kg_s,
+        direction_eme2000: u,
         performance,
     })
+}
+
+impl ThrustContribution {
+    /// Applied thrust vector in EME2000, N (what a GMAT thrust history file with
+    /// `ModelThrustAndMassRate` records).
+    pub fn thrust_eme2000_n(&self) -> Vector3<f64> {
+        self.direction_eme2000 * self.performance.thrust_n
+    }
 }
 
 /// Rocket equation: fuel, kg, for an impulsive `delta_v_m_s` from a spacecraft of
@@ -629,6 +640,8 @@ mod tests {
         let expected = v.normalize() * (10.0 * 0.928 * 26.4 / 4356.0 * 1e-3);
         assert!((c.acceleration_kms2 - expected).norm() < 1e-18);
         assert!((c.mass_rate_kg_s + 264.0 / (9.81 * 221.11)).abs() < 1e-15);
+        // F = m a: the thrust vector is the acceleration times the mass (km to m).
+        assert!((c.thrust_eme2000_n() - c.acceleration_kms2 * 4356.0 * 1e3).norm() < 1e-10);
         let retro = thrust_contribution(
             &system,
             &BurnType::ApoapsisLower.direction(),
