@@ -27,10 +27,10 @@
 //!
 //! GMAT does *not* apply it: it reads DE405 and uses the ICRF-axis vector as EarthMJ2000Eq
 //! directly (its DE405 Sun at 2022-08-07T04:36:09 UTC agrees with the DE440 GCRF Sun to
-//! 0.9 km but differs from the DE440 EME2000 Sun by 9.0 km; see the tests). The rotation
-//! changes a third-body tidal acceleration by 1.1e-7 of itself, which over the 1.25-day
-//! Appendix A arc is far below a millimetre, so following the frame definition costs nothing
-//! in agreement with GMAT.
+//! 0.9 km but differs from the DE440 EME2000 Sun by 8.9 km; see
+//! `tests::gmat_sun_is_on_icrf_axes`). The rotation changes a third-body tidal acceleration by
+//! at most 1.1e-7 of itself (about 3e-17 km/s^2 for the Sun at LEO, 0.2 mm over the 1.25-day
+//! Appendix A arc), so following the frame definition costs nothing in agreement with GMAT.
 //!
 //! # Cost and the interpolator
 //!
@@ -189,19 +189,26 @@ impl SunMoonEphemeris {
     }
 
     /// Sun and Moon in EME2000 at `epoch`, km.
+    ///
+    /// About 0.3 us, of which 0.23 us is hifitime's conversion of the epoch to TDB; a caller
+    /// that already keeps TDB can use [`Self::at_tdb`].
     pub fn at(&self, epoch: Epoch) -> Result<SunMoon> {
+        self.at_tdb(epoch.to_tdb_duration())
+    }
+
+    /// Sun and Moon in EME2000 at `tdb_since_j2000` (TDB time since J2000.0), km.
+    pub fn at_tdb(&self, tdb_since_j2000: Duration) -> Result<SunMoon> {
         // The offset into the table is formed exactly in hifitime's integer nanoseconds, so
         // the interpolant sees no rounding of a large f64 time (1.2e-7 s near 7e8 s, 4 mm of
         // heliocentric Earth motion).
-        let offset_s = (epoch.to_tdb_duration() - self.first_start_tdb).to_seconds();
+        let offset_s = (tdb_since_j2000 - self.first_start_tdb).to_seconds();
         match self.interpolate(offset_s) {
             Some(bodies) => Ok(bodies),
             None => {
-                let tt_days = tt_days_since_j2000(epoch);
+                let epoch = Epoch::from_tdb_duration(tdb_since_j2000);
                 Ok(SunMoon {
-                    sun_eme2000_km: self.bias
-                        * sun_icrs_km(tdb_days_since_j2000(epoch), epoch)?,
-                    moon_eme2000_km: self.bias * moon_icrs_km(tt_days),
+                    sun_eme2000_km: self.bias * sun_icrs_km(tdb_days_since_j2000(epoch), epoch)?,
+                    moon_eme2000_km: self.bias * moon_icrs_km(tt_days_since_j2000(epoch)),
                 })
             }
         }
@@ -242,31 +249,28 @@ impl SunMoonEphemeris {
 /// `c_k = (2/N) sum_j f(x_j) cos(k theta_j)` (with `c_0` halved) give the interpolating
 /// polynomial `sum_k c_k T_k(x)` (Press et al., Numerical Recipes, 5.8).
 fn fit_segment(seg_start_s: f64, bias: &Matrix3<f64>) -> Result<Segment> {
-    let n = CHEB_COEFFS;
-    let mut values = [[[0.0; CHEB_COEFFS]; 3]; 2];
-    for j in 0..n {
-        let theta = std::f64::consts::PI * (j as f64 + 0.5) / n as f64;
-        let node_offset_s = 0.5 * (theta.cos() + 1.0) * SEGMENT_S;
+    let n = CHEB_COEFFS as f64;
+    let theta = |j: usize| std::f64::consts::PI * (j as f64 + 0.5) / n;
+    // Body positions at the nodes: [body][node].
+    let mut nodes = [[Vector3::zeros(); CHEB_COEFFS]; 2];
+    let [sun_nodes, moon_nodes] = &mut nodes;
+    for (j, (sun, moon)) in sun_nodes.iter_mut().zip(moon_nodes.iter_mut()).enumerate() {
+        let node_offset_s = 0.5 * (theta(j).cos() + 1.0) * SEGMENT_S;
         let epoch =
             Epoch::from_tdb_duration(Unit::Second * seg_start_s + Unit::Second * node_offset_s);
-        let sun = bias * sun_icrs_km(tdb_days_since_j2000(epoch), epoch)?;
-        let moon = bias * moon_icrs_km(tt_days_since_j2000(epoch));
-        for c in 0..3 {
-            values[0][c][j] = sun[c];
-            values[1][c][j] = moon[c];
-        }
+        *sun = bias * sun_icrs_km(tdb_days_since_j2000(epoch), epoch)?;
+        *moon = bias * moon_icrs_km(tt_days_since_j2000(epoch));
     }
     let mut coeffs = [[[0.0; CHEB_COEFFS]; 3]; 2];
-    for (body_coeffs, body_values) in coeffs.iter_mut().zip(values.iter()) {
-        for (ck, fj) in body_coeffs.iter_mut().zip(body_values.iter()) {
+    for (body_coeffs, body_nodes) in coeffs.iter_mut().zip(nodes.iter()) {
+        for (axis, ck) in body_coeffs.iter_mut().enumerate() {
             for (k, c) in ck.iter_mut().enumerate() {
-                let sum: f64 = (0..n)
-                    .map(|j| {
-                        let theta = std::f64::consts::PI * (j as f64 + 0.5) / n as f64;
-                        fj[j] * (k as f64 * theta).cos()
-                    })
+                let sum: f64 = body_nodes
+                    .iter()
+                    .enumerate()
+                    .map(|(j, p)| p[axis] * (k as f64 * theta(j)).cos())
                     .sum();
-                *c = 2.0 * sum / n as f64;
+                *c = 2.0 * sum / n;
             }
             ck[0] *= 0.5;
         }
@@ -302,7 +306,8 @@ mod tests {
 
     // From /work/shared/reference/appendix_a_initial_epoch.txt, Orekit 13.1.9 block,
     // "Sun geometric position (DE440, no light time/aberration), EME2000, km" and the Moon line.
-    const SUN_DE440_EME2000_KM: [f64; 3] = [-106_112_265.764233, 99_493_484.190992, 43_130_233.852417];
+    const SUN_DE440_EME2000_KM: [f64; 3] =
+        [-106_112_265.764233, 99_493_484.190992, 43_130_233.852417];
     const MOON_DE440_EME2000_KM: [f64; 3] = [-145_704.173674, -306_576.993636, -144_225.830159];
     // Same file, Orekit block, EME2000 -> GCRF frame bias B (r_gcrf = B r_eme2000).
     const B_OREKIT: [[f64; 3]; 3] = [
@@ -312,8 +317,16 @@ mod tests {
     ];
     // From /work/shared/reference/jacchia_roberts/jr_sun_positions.csv: GMAT R2026a
     // `Sun.GetState(a1)`, geometric DE405, Earth-centred EarthMJ2000Eq, km.
-    const SUN_GMAT_2022_KM: [f64; 3] = [-106_112_262.67799866, 99_493_490.03832746, 43_130_227.88953412];
-    const SUN_GMAT_2023_KM: [f64; 3] = [148_023_458.11369994, -13_515_743.139182923, -5_860_205.461166605];
+    const SUN_GMAT_2022_KM: [f64; 3] = [
+        -106_112_262.67799866,
+        99_493_490.03832746,
+        43_130_227.88953412,
+    ];
+    const SUN_GMAT_2023_KM: [f64; 3] = [
+        148_023_458.11369994,
+        -13_515_743.139182923,
+        -5_860_205.461166605,
+    ];
 
     /// The brief's requirement on the Sun direction.
     const SUN_DIRECTION_TOL_DEG: f64 = 0.01;
@@ -358,7 +371,10 @@ mod tests {
     fn val_sun_against_gmat_de405() {
         let epochs = [
             (t0(), SUN_GMAT_2022_KM),
-            (Epoch::from_gregorian_utc_hms(2023, 3, 15, 12, 0, 0), SUN_GMAT_2023_KM),
+            (
+                Epoch::from_gregorian_utc_hms(2023, 3, 15, 12, 0, 0),
+                SUN_GMAT_2023_KM,
+            ),
         ];
         for (epoch, gmat) in epochs {
             let sun = sun_eme2000_km(epoch).unwrap();
@@ -378,6 +394,21 @@ mod tests {
             // Without the bias the only difference is VSOP2000 against DE405.
             assert!(icrs_err_km < 11.2 + 1.0);
         }
+    }
+
+    #[test]
+    fn gmat_sun_is_on_icrf_axes() {
+        // Reference data only: GMAT's DE405 "EarthMJ2000Eq" Sun is DE440's GCRF Sun to within
+        // the DE405/DE440 difference (below 1 km), not DE440's EME2000 Sun (9 km away, the
+        // frame bias). This is why GMAT omits the bias and why our tolerances allow for it.
+        let b = Matrix3::from_fn(|i, j| B_OREKIT[i][j]);
+        let de440_eme = Vector3::from(SUN_DE440_EME2000_KM);
+        let gmat = Vector3::from(SUN_GMAT_2022_KM);
+        let to_gcrf_km = (b * de440_eme - gmat).norm();
+        let to_eme_km = (de440_eme - gmat).norm();
+        println!("GMAT Sun vs DE440 GCRF {to_gcrf_km:.3} km, vs DE440 EME2000 {to_eme_km:.3} km");
+        assert!(to_gcrf_km < 1.0);
+        assert!(to_eme_km > 8.0);
     }
 
     #[test]
@@ -406,7 +437,10 @@ mod tests {
         // 2022-08-07T04:36:09 UTC is 16569 s + 37 s (TAI-UTC) + 32.184 s (TT-TAI) past
         // 2022-08-07T00:00 TT, and 2022-08-07T00:00 is 8253.5 days after J2000.0.
         let expected_days = 8_253.5 + (16_569.0 + 37.0 + 32.184) / 86_400.0;
-        assert!((days - expected_days).abs() < 2e-3 / 86_400.0, "days = {days}");
+        assert!(
+            (days - expected_days).abs() < 2e-3 / 86_400.0,
+            "days = {days}"
+        );
     }
 
     /// Maximum difference between the Chebyshev table and the direct theory over 3 days.
@@ -449,7 +483,10 @@ mod tests {
     #[test]
     fn out_of_range_is_an_error_not_a_panic() {
         let e = Epoch::from_gregorian_utc_hms(2150, 1, 1, 0, 0, 0);
-        assert!(matches!(sun_eme2000_km(e), Err(ApsisError::OutOfCoverage { .. })));
+        assert!(matches!(
+            sun_eme2000_km(e),
+            Err(ApsisError::OutOfCoverage { .. })
+        ));
         assert!(SunMoonEphemeris::new(e, e).is_err());
     }
 
@@ -473,7 +510,17 @@ mod tests {
             acc += table.at(e).unwrap().moon_eme2000_km.x;
         }
         let table_us = t.elapsed().as_secs_f64() * 1e6 / n as f64;
-        println!("direct {direct_us:.2} us, table {table_us:.3} us per epoch ({acc:.1})");
+        // Of which the UTC -> TDB conversion of the epoch is:
+        let t = std::time::Instant::now();
+        for i in 0..n {
+            let e = start + Unit::Second * (i as f64 * 50.0);
+            acc += e.to_tdb_duration().to_seconds() * 1e-9;
+        }
+        let tdb_us = t.elapsed().as_secs_f64() * 1e6 / n as f64;
+        println!(
+            "direct {direct_us:.2} us, table {table_us:.3} us per epoch \
+             (epoch to TDB alone {tdb_us:.3} us) ({acc:.1})"
+        );
         assert!(table_us < direct_us);
     }
 }

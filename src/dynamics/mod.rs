@@ -4,6 +4,9 @@
 //! quantities that several models share (Earth attitude, Sun and Moon positions)
 //! are computed once by the propagator and handed over in an [`Environment`].
 
+pub mod srp;
+pub mod third_body;
+
 use hifitime::Epoch;
 use nalgebra::{Matrix3, Vector3};
 
