@@ -1,9 +1,9 @@
 //! Physical constants, with their source. Units are in the names.
 
 /// Earth gravitational parameter of EGM96 and GMAT's Earth, km^3/s^2.
-pub const MU_EARTH_KM3S2: f64 = 398_600.4415;
+pub const MU_EARTH_KM3S2: f64 = 398_600.441_5;
 /// Earth equatorial radius of EGM96 and GMAT, km.
-pub const R_EARTH_KM: f64 = 6_378.1363;
+pub const R_EARTH_KM: f64 = 6_378.136_3;
 /// Earth flattening used by GMAT (`Earth.Flattening`).
 pub const EARTH_FLATTENING: f64 = 0.003_352_7;
 /// Nominal Earth rotation rate, rad/s (IERS; GMAT's `Earth.AngularVelocity` default).
