@@ -1,1 +1,5 @@
 //! Reference frames: EME2000 (EarthMJ2000Eq) inertial, Earth-fixed, local frames.
+
+pub mod eop;
+pub mod fk5;
+pub mod local;
