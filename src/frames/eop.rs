@@ -483,4 +483,12 @@ mod tests {
         assert!((v.x_pole_arcsec - 0.291591).abs() < PRINTED_DIGIT_TOL);
         assert!((v.y_pole_arcsec - 0.391623).abs() < PRINTED_DIGIT_TOL);
     }
+
+    proptest::proptest! {
+        #[test]
+        fn readers_never_panic(s in "\\PC{0,300}") {
+            let _ = EopTable::from_c04_str(&s, "fuzz");
+            let _ = EopTable::from_finals_str(&s, "fuzz");
+        }
+    }
 }

@@ -493,4 +493,22 @@ mod tests {
         }
         assert!(epoch_from_utc_modjulian_gmat(f64::NAN).is_err());
     }
+
+    proptest::proptest! {
+        #[test]
+        fn parser_never_panics(s in "\\PC{0,40}") {
+            let _ = parse_epoch(&s);
+        }
+
+        #[test]
+        fn iso_round_trips_at_the_millisecond(
+            y in 1972i32..2100, mo in 1u8..=12, d in 1u8..=28,
+            h in 0u8..24, mi in 0u8..60, sec in 0u8..60, ms in 0u32..1000,
+        ) {
+            let text = format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{sec:02}.{ms:03}");
+            let e = parse_epoch(&text).unwrap();
+            proptest::prop_assert_eq!(format_iso_utc(e), text);
+            proptest::prop_assert_eq!(parse_epoch(&format_gmat_utc(e)).unwrap(), e);
+        }
+    }
 }
