@@ -1,1 +1,458 @@
-//! The propagator: force models + integrator + events.
+//! The propagator: force models + the DOP853 integrator + finite burns + events.
+//!
+//! The equations of motion in EME2000 are
+//!
+//! ```text
+//! dr/dt = v
+//! dv/dt = sum_k a_k(t, r, v, m) + (F(t)/m) u(t)
+//! dm/dt = -mdot(t)
+//! ```
+//!
+//! with two bookkeeping integrals carried along during burns so that every burn
+//! report is exact to the integrator's accuracy rather than reconstructed:
+//! the finite-burn delta-V `dV = int |F/m| dt` (km/s) and the time integral of the
+//! thrust per jet `int F_jet dt` (N s), from which the mean thrust per jet follows.
+//! The integrated vector is therefore `(r, v, m, dV, int F_jet dt)`, nine components.
+//!
+//! Burns are discontinuities of the right-hand side, so the integrator is stopped
+//! exactly at every ignition and cut-off and restarted there.
+
+use std::sync::Arc;
+
+use hifitime::{Duration, Epoch, TimeScale};
+use nalgebra::{SVector, Vector3};
+
+use crate::bodies::SunMoonEphemeris;
+use crate::dynamics::{Environment, ForceModel};
+use crate::frames::fk5::EarthAttitudeProvider;
+use crate::integrate::dop853::{Dop853, IntegratorStats};
+use crate::integrate::events::{Crossing, Event};
+use crate::integrate::options::IntegratorOptions;
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// Dimension of the integrated vector: r (3), v (3), m, dV, int F_jet dt.
+pub const N_PROP: usize = 9;
+/// The integrated vector.
+pub type PropVector = SVector<f64, N_PROP>;
+
+/// What a thrust source gives at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThrustSample {
+    /// Thrust acceleration in EME2000, km/s^2.
+    pub acceleration_kms2: Vector3<f64>,
+    /// Mass flow out of the tank, kg/s (positive while burning).
+    pub mass_flow_kg_s: f64,
+    /// Raw thrust of one jet before scale factor and duty cycle, N (0 when unknown).
+    pub thrust_per_jet_n: f64,
+}
+
+/// Anything that pushes the spacecraft during a burn: a propulsion system firing
+/// along a local direction, or a replayed thrust-history file.
+pub trait ThrustSource: Send + Sync + std::fmt::Debug {
+    /// Thrust at `epoch` for the state `(r, v, m)` in EME2000.
+    fn thrust(&self, epoch: Epoch, state: &SpacecraftState) -> Result<ThrustSample>;
+}
+
+/// A finite burn along a local direction, powered by a propulsion system.
+#[derive(Debug, Clone)]
+pub struct PropulsiveBurn {
+    /// The propulsion system (tank + thrusters).
+    pub system: Arc<crate::propulsion::thruster::PropulsionSystem>,
+    /// Thrust direction (local frame).
+    pub direction: crate::propulsion::burn::ThrustDirection,
+    /// Dry mass: fuel = mass - dry mass, kg.
+    pub dry_mass_kg: f64,
+}
+
+impl ThrustSource for PropulsiveBurn {
+    fn thrust(&self, _epoch: Epoch, s: &SpacecraftState) -> Result<ThrustSample> {
+        let c = crate::propulsion::burn::thrust_contribution(
+            &self.system,
+            &self.direction,
+            &s.position_km,
+            &s.velocity_kms,
+            s.mass_kg,
+            self.dry_mass_kg,
+        )?;
+        Ok(ThrustSample {
+            acceleration_kms2: c.acceleration_kms2,
+            mass_flow_kg_s: -c.mass_rate_kg_s,
+            thrust_per_jet_n: c.performance.thrust_per_jet_n,
+        })
+    }
+}
+
+/// A burn on the schedule: an interval of time and what thrusts during it.
+#[derive(Debug, Clone)]
+pub struct ScheduledBurn {
+    /// Ignition.
+    pub start: Epoch,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Thrust model.
+    pub source: Arc<dyn ThrustSource>,
+}
+
+impl ScheduledBurn {
+    /// Cut-off epoch.
+    pub fn end(&self) -> Epoch {
+        self.start + Duration::from_seconds(self.duration_s)
+    }
+}
+
+/// The environment and the list of force models.
+#[derive(Debug, Clone)]
+pub struct Dynamics {
+    /// Force models (gravity, drag, SRP, third bodies).
+    pub forces: Vec<Arc<dyn ForceModel>>,
+    /// Earth orientation provider.
+    pub earth: Arc<dyn EarthAttitudeProvider>,
+    /// Sun and Moon ephemeris (Chebyshev cache over the scenario span).
+    pub ephemeris: Arc<SunMoonEphemeris>,
+}
+
+impl Dynamics {
+    /// The shared quantities at `epoch`.
+    pub fn environment(&self, epoch: Epoch) -> Result<Environment> {
+        let att = self.earth.attitude(epoch)?;
+        let sm = self.ephemeris.at(epoch)?;
+        Ok(Environment {
+            epoch,
+            eme2000_to_ecef: att.eme2000_to_ecef,
+            earth_omega_eme2000_rad_s: att.earth_omega_eme2000_rad_s,
+            sun_eme2000_km: sm.sun_eme2000_km,
+            moon_eme2000_km: sm.moon_eme2000_km,
+        })
+    }
+
+    /// Sum of the natural (non-thrust) accelerations, km/s^2.
+    pub fn acceleration_kms2(&self, env: &Environment, state: &SpacecraftState) -> Result<Vector3<f64>> {
+        let mut a = Vector3::zeros();
+        for f in &self.forces {
+            a += f.acceleration_kms2(env, state)?;
+        }
+        Ok(a)
+    }
+
+    /// Names of the force models, for reports.
+    pub fn names(&self) -> Vec<String> {
+        self.forces.iter().map(|f| f.name().to_string()).collect()
+    }
+}
+
+/// Integrator settings of a propagation.
+#[derive(Debug, Clone, Copy)]
+pub struct PropagatorSettings {
+    /// Relative tolerance.
+    pub rel_tol: f64,
+    /// Absolute tolerance on position (km) and velocity (km/s).
+    pub abs_tol: f64,
+    /// Largest step, s.
+    pub max_step_s: f64,
+}
+
+impl Default for PropagatorSettings {
+    fn default() -> Self {
+        Self {
+            rel_tol: 1e-11,
+            abs_tol: 1e-9,
+            max_step_s: 300.0,
+        }
+    }
+}
+
+impl PropagatorSettings {
+    fn options(&self) -> IntegratorOptions<N_PROP> {
+        let mut o = IntegratorOptions::<N_PROP>::with_tolerances(self.rel_tol, self.abs_tol);
+        // Mass in kg and the bookkeeping integrals do not drive the dynamics: a
+        // looser absolute tolerance keeps them from shortening the steps.
+        o.atol[6] = 1e-6;
+        o.atol[7] = 1e-9;
+        o.atol[8] = 1e-3;
+        o.max_step_s = self.max_step_s;
+        o
+    }
+}
+
+/// What one executed burn did, measured by the integration itself.
+#[derive(Debug, Clone)]
+pub struct BurnExecution {
+    /// State at ignition.
+    pub start: SpacecraftState,
+    /// State at cut-off.
+    pub end: SpacecraftState,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Fuel used, kg.
+    pub fuel_used_kg: f64,
+    /// Finite-burn delta-V, `int |F/m| dt`, m/s.
+    pub delta_v_ms: f64,
+    /// Time average of the raw thrust of one jet, N.
+    pub mean_thrust_per_jet_n: f64,
+    /// Thrust samples for a thrust-history file: (seconds from ignition, thrust vector
+    /// in EME2000 N, mass flow kg/s).
+    pub thrust_samples: Vec<(f64, Vector3<f64>, f64)>,
+}
+
+/// Result of a propagation.
+#[derive(Debug, Clone)]
+pub struct Propagation {
+    /// State at the final epoch.
+    pub final_state: SpacecraftState,
+    /// Output samples (empty unless requested).
+    pub samples: Vec<SpacecraftState>,
+    /// One report per executed burn.
+    pub burns: Vec<BurnExecution>,
+    /// Integrator work.
+    pub stats: IntegratorStats,
+}
+
+/// The propagator.
+#[derive(Debug, Clone)]
+pub struct Propagator {
+    /// Forces and environment.
+    pub dynamics: Arc<Dynamics>,
+    /// Integrator settings.
+    pub settings: PropagatorSettings,
+    /// Spacing of thrust-history samples, s.
+    pub thrust_sample_step_s: f64,
+}
+
+fn to_prop(s: &SpacecraftState) -> PropVector {
+    let (r, v) = (s.position_km, s.velocity_kms);
+    PropVector::from_column_slice(&[r.x, r.y, r.z, v.x, v.y, v.z, s.mass_kg, 0.0, 0.0])
+}
+
+fn to_state(epoch: Epoch, x: &PropVector) -> SpacecraftState {
+    SpacecraftState {
+        epoch,
+        position_km: Vector3::new(x[0], x[1], x[2]),
+        velocity_kms: Vector3::new(x[3], x[4], x[5]),
+        mass_kg: x[6],
+    }
+}
+
+/// A segment of constant right-hand side: coast, or one burn.
+struct Segment<'a> {
+    end_s: f64,
+    burn: Option<&'a ScheduledBurn>,
+}
+
+impl Propagator {
+    /// A propagator with default settings.
+    pub fn new(dynamics: Arc<Dynamics>, settings: PropagatorSettings) -> Self {
+        Self {
+            dynamics,
+            settings,
+            thrust_sample_step_s: 1.0,
+        }
+    }
+
+    /// The right-hand side at `t_s` seconds after `t0`.
+    fn rhs(
+        &self,
+        t0: Epoch,
+        burn: Option<&ScheduledBurn>,
+        t_s: f64,
+        x: &PropVector,
+    ) -> Result<PropVector> {
+        let epoch = t0 + Duration::from_seconds(t_s);
+        let state = to_state(epoch, x);
+        if !(x[6] > 0.0) || !x.iter().all(|c| c.is_finite()) {
+            return Err(ApsisError::Integration {
+                t_s,
+                reason: "non-finite state or non-positive mass".into(),
+            });
+        }
+        let env = self.dynamics.environment(epoch)?;
+        let mut a = self.dynamics.acceleration_kms2(&env, &state)?;
+        let mut dx = PropVector::zeros();
+        if let Some(b) = burn {
+            let th = b.source.thrust(epoch, &state)?;
+            a += th.acceleration_kms2;
+            dx[6] = -th.mass_flow_kg_s;
+            dx[7] = th.acceleration_kms2.norm();
+            dx[8] = th.thrust_per_jet_n;
+        }
+        dx[0] = x[3];
+        dx[1] = x[4];
+        dx[2] = x[5];
+        dx[3] = a.x;
+        dx[4] = a.y;
+        dx[5] = a.z;
+        Ok(dx)
+    }
+
+    /// Propagate `initial` to `end`, executing `burns` (in time order, not
+    /// overlapping, inside the span), and sampling the trajectory every
+    /// `output_step_s` seconds when given (the final state is always the last
+    /// sample).
+    pub fn propagate(
+        &self,
+        initial: &SpacecraftState,
+        end: Epoch,
+        burns: &[ScheduledBurn],
+        output_step_s: Option<f64>,
+    ) -> Result<Propagation> {
+        // Elapsed time counts in TAI so that sums and differences are exact
+        // (hifitime differences of UTC epochs ignore leap seconds).
+        let t0 = initial.epoch.to_time_scale(TimeScale::TAI);
+        let span_s = (end.to_tai_duration() - t0.to_tai_duration()).to_seconds();
+        if !span_s.is_finite() || span_s < 0.0 {
+            return Err(ApsisError::invalid(
+                "propagation",
+                "end epoch",
+                end,
+                format!("must not precede the initial epoch {t0}"),
+            ));
+        }
+        let segments = self.segments(t0, span_s, burns)?;
+        let opts = self.settings.options();
+        let mut x = to_prop(initial);
+        let mut t = 0.0;
+        let mut samples = Vec::new();
+        let mut next_sample = 0.0;
+        let step = output_step_s.filter(|s| *s > 0.0);
+        if step.is_some() {
+            samples.push(*initial);
+            next_sample = step.unwrap_or(0.0);
+        }
+        let mut burns_out = Vec::new();
+        let mut stats = IntegratorStats::default();
+        for seg in &segments {
+            if seg.end_s <= t {
+                continue;
+            }
+            let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
+            let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
+            let start_state = to_state(t0 + Duration::from_seconds(t), &x);
+            let mut thrust_samples = Vec::new();
+            let mut next_thrust = t;
+            if seg.burn.is_some() {
+                x[7] = 0.0;
+                x[8] = 0.0;
+                integ.restart(&mut rhs, t, x)?;
+            }
+            while integ.t_s() < seg.end_s {
+                let report = integ.step(&mut rhs, seg.end_s)?;
+                let need_sample = step.is_some() && next_sample <= report.t_end_s;
+                let need_thrust = seg.burn.is_some() && next_thrust <= report.t_end_s;
+                if need_sample || need_thrust {
+                    let dense = *integ.dense_output(&mut rhs)?;
+                    if let Some(h) = step {
+                        while next_sample <= report.t_end_s && next_sample < span_s {
+                            let xs = dense.eval(next_sample);
+                            samples.push(to_state(t0 + Duration::from_seconds(next_sample), &xs));
+                            next_sample += h;
+                        }
+                    }
+                    if let Some(b) = seg.burn {
+                        while next_thrust <= report.t_end_s && next_thrust <= seg.end_s {
+                            let xs = dense.eval(next_thrust);
+                            let ep = t0 + Duration::from_seconds(next_thrust);
+                            let th = b.source.thrust(ep, &to_state(ep, &xs))?;
+                            let f_n = th.acceleration_kms2 * (xs[6] * 1e3);
+                            thrust_samples.push((next_thrust - t, f_n, th.mass_flow_kg_s));
+                            next_thrust += self.thrust_sample_step_s;
+                        }
+                    }
+                }
+            }
+            let s = integ.stats();
+            stats.rhs_evaluations += s.rhs_evaluations;
+            stats.accepted_steps += s.accepted_steps;
+            stats.rejected_steps += s.rejected_steps;
+            let t_end = integ.t_s();
+            x = *integ.state();
+            if let Some(b) = seg.burn {
+                let end_state = to_state(t0 + Duration::from_seconds(t_end), &x);
+                // The last thrust sample sits exactly at cut-off so a replay covers the burn.
+                let last = thrust_samples.last().map(|s| s.0).unwrap_or(-1.0);
+                if (b.duration_s - last).abs() > 1e-9 {
+                    let th = b.source.thrust(end_state.epoch, &end_state)?;
+                    thrust_samples.push((
+                        b.duration_s,
+                        th.acceleration_kms2 * (x[6] * 1e3),
+                        th.mass_flow_kg_s,
+                    ));
+                }
+                burns_out.push(BurnExecution {
+                    start: start_state,
+                    end: end_state,
+                    duration_s: b.duration_s,
+                    fuel_used_kg: start_state.mass_kg - end_state.mass_kg,
+                    delta_v_ms: x[7] * 1e3,
+                    mean_thrust_per_jet_n: if b.duration_s > 0.0 { x[8] / b.duration_s } else { 0.0 },
+                    thrust_samples,
+                });
+            }
+            t = t_end;
+        }
+        let final_state = to_state(end.to_time_scale(initial.epoch.time_scale), &x);
+        if step.is_some() {
+            samples.push(final_state);
+        }
+        Ok(Propagation {
+            final_state,
+            samples,
+            burns: burns_out,
+            stats,
+        })
+    }
+
+    fn segments<'a>(&self, t0: Epoch, span_s: f64, burns: &'a [ScheduledBurn]) -> Result<Vec<Segment<'a>>> {
+        let mut segs = Vec::new();
+        let mut last_end = 0.0;
+        for (i, b) in burns.iter().enumerate() {
+            if !(b.duration_s.is_finite() && b.duration_s >= 0.0) {
+                return Err(ApsisError::invalid(
+                    "burn schedule",
+                    format!("burn {} duration_s", i + 1),
+                    b.duration_s,
+                    "must be finite and not negative",
+                ));
+            }
+            let start_s = (b.start.to_tai_duration() - t0.to_tai_duration()).to_seconds();
+            let end_s = start_s + b.duration_s;
+            if start_s < last_end - 1e-9 || end_s > span_s + 1e-9 {
+                return Err(ApsisError::invalid(
+                    "burn schedule",
+                    format!("burn {} start", i + 1),
+                    b.start,
+                    "burns must be in time order, not overlap, and lie inside the propagation span",
+                ));
+            }
+            if b.duration_s == 0.0 {
+                continue;
+            }
+            segs.push(Segment { end_s: start_s, burn: None });
+            segs.push(Segment { end_s, burn: Some(b) });
+            last_end = end_s;
+        }
+        segs.push(Segment { end_s: span_s, burn: None });
+        Ok(segs)
+    }
+
+    /// The first occurrence after `initial` (within `search_s` seconds, coasting) of
+    /// the apsis of the osculating orbit: `Crossing::Falling` of `r.v` for apoapsis,
+    /// `Crossing::Rising` for periapsis. Returns the state there.
+    pub fn next_apsis(
+        &self,
+        initial: &SpacecraftState,
+        apoapsis: bool,
+        search_s: f64,
+    ) -> Result<Option<SpacecraftState>> {
+        let t0 = initial.epoch.to_time_scale(TimeScale::TAI);
+        let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, None, ts, xs);
+        let mut integ = Dop853::new(&mut rhs, 0.0, to_prop(initial), self.settings.options())?;
+        let dir = if apoapsis { Crossing::Falling } else { Crossing::Rising };
+        let mut events = [Event::new("apsis", dir, true, |_t, x: &PropVector| {
+            x[0] * x[3] + x[1] * x[4] + x[2] * x[5]
+        })];
+        let sol = integ.integrate_with_events(&mut rhs, search_s, &mut events)?;
+        Ok(sol
+            .events
+            .first()
+            .map(|e| to_state(t0 + Duration::from_seconds(e.t_s), &e.state)))
+    }
+}

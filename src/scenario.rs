@@ -1,0 +1,318 @@
+//! From a validated problem file to a ready-to-run propagator and initial state.
+//!
+//! This is where the problem file's choices turn into physical models: the
+//! gravity field is read once, the Sun/Moon ephemeris and the precession-nutation
+//! table are built over the scenario span, and everything is shared behind `Arc`s
+//! so Monte Carlo trials and finite differences can clone a propagator cheaply and
+//! change only the spacecraft coefficients.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use hifitime::{Duration, Epoch};
+use nalgebra::Vector3;
+
+use crate::bodies::SunMoonEphemeris;
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::dynamics::drag::exponential::ExponentialAtmosphere;
+use crate::dynamics::drag::jacchia_roberts::JacchiaRoberts;
+use crate::dynamics::drag::{AtmosphereModel, CannonballDrag};
+use crate::dynamics::gravity::{CentralTerm, SphericalHarmonicGravity};
+use crate::dynamics::spaceweather::{CssiSpaceWeather, FluxSource};
+use crate::dynamics::srp::{ShadowModel, SolarRadiationPressure, SrpSettings};
+use crate::dynamics::third_body::ThirdBody;
+use crate::dynamics::ForceModel;
+use crate::elements::kepler::KeplerianElements;
+use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
+use crate::frames::eop::EopTable;
+use crate::frames::fk5::EarthOrientation;
+use crate::io::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
+use crate::propagate::{Dynamics, Propagator, PropagatorSettings};
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// The bundled EGM96 field (degree and order 70).
+pub const BUNDLED_GRAVITY: &str = "gravity/EGM96_70.gfc";
+/// The bundled IERS EOP extract.
+pub const BUNDLED_EOP: &str = "eop/eopc04_20.2019-12-01_to_end.txt";
+/// The bundled CSSI space-weather extract.
+pub const BUNDLED_SPACE_WEATHER: &str = "space_weather/SW-2019-2026.txt";
+
+/// Spacecraft coefficients that Monte Carlo trials perturb.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpacecraftCoefficients {
+    /// Drag coefficient.
+    pub cd: f64,
+    /// Radiation pressure coefficient.
+    pub cr: f64,
+}
+
+/// The parts of a force model that do not change between trials.
+#[derive(Debug, Clone)]
+pub struct ModelLibrary {
+    gravity: Arc<SphericalHarmonicGravity>,
+    earth: Arc<crate::frames::fk5::InterpolatedEarthOrientation>,
+    ephemeris: Arc<SunMoonEphemeris>,
+    flux: Option<FluxSource>,
+    atmosphere: Option<AtmosphereChoice>,
+    third_bodies: Vec<String>,
+    srp: Option<(f64, bool)>,
+    drag_area_m2: f64,
+    srp_area_m2: f64,
+    /// Data files used, for reports.
+    pub data_files: Vec<PathBuf>,
+}
+
+impl ModelLibrary {
+    /// Load the models a problem asks for, valid over `[start, end]` (padded by a day).
+    pub fn load(problem: &Problem, start: Epoch, end: Epoch) -> Result<Self> {
+        let fm = &problem.force_model;
+        let mut data_files = Vec::new();
+        let gpath = match &fm.gravity.file {
+            Some(f) => problem.resolve_path(f),
+            None => crate::io::problem::bundled_data(BUNDLED_GRAVITY),
+        };
+        data_files.push(gpath.clone());
+        let gravity = SphericalHarmonicGravity::from_file(
+            &gpath,
+            fm.gravity.degree,
+            fm.gravity.order,
+            CentralTerm::Included,
+        )?;
+        let eop = match fm.eop_file.as_deref() {
+            Some("none") => None,
+            Some(f) => {
+                let p = problem.resolve_path(f);
+                data_files.push(p.clone());
+                Some(read_eop(&p)?)
+            }
+            None => {
+                let p = crate::io::problem::bundled_data(BUNDLED_EOP);
+                data_files.push(p.clone());
+                Some(read_eop(&p)?)
+            }
+        };
+        let pad = Duration::from_days(1.0);
+        let (s, e) = (start - pad, end + pad);
+        let earth = EarthOrientation::new(eop).interpolated(s, e, Duration::from_hours(1.0))?;
+        let ephemeris = SunMoonEphemeris::new(s, e)?;
+        let (flux, atmosphere) = match &fm.drag {
+            None => (None, None),
+            Some(d) => {
+                let flux = match d.space_weather {
+                    SpaceWeatherChoice::Constant => FluxSource::constant(d.f107, d.f107a, d.kp)?,
+                    SpaceWeatherChoice::Cssi => {
+                        let p = match &d.space_weather_file {
+                            Some(f) => problem.resolve_path(f),
+                            None => crate::io::problem::bundled_data(BUNDLED_SPACE_WEATHER),
+                        };
+                        data_files.push(p.clone());
+                        let sw = CssiSpaceWeather::from_file(&p)?;
+                        // Check coverage now rather than fail mid-run.
+                        let covered = sw.jacchia_roberts_indices(start).is_ok()
+                            && sw.jacchia_roberts_indices(end).is_ok();
+                        if covered {
+                            FluxSource::Cssi(Arc::new(sw))
+                        } else if d.allow_constant_fallback {
+                            eprintln!(
+                                "warning: {} does not cover {} to {}; using constant F10.7 {} / F10.7A {} / Kp {}",
+                                p.display(),
+                                crate::time::format_iso_utc(start),
+                                crate::time::format_iso_utc(end),
+                                d.f107,
+                                d.f107a,
+                                d.kp
+                            );
+                            FluxSource::constant(d.f107, d.f107a, d.kp)?
+                        } else {
+                            return Err(ApsisError::OutOfCoverage {
+                                what: format!("space-weather file {}", p.display()),
+                                epoch: crate::time::format_iso_utc(start),
+                                start: "its first day".into(),
+                                end: "its last day (set force_model.drag.allow_constant_fallback = true to use the constants)".into(),
+                            });
+                        }
+                    }
+                };
+                (Some(flux), Some(d.model))
+            }
+        };
+        Ok(Self {
+            gravity: Arc::new(gravity),
+            earth: Arc::new(earth),
+            ephemeris: Arc::new(ephemeris),
+            flux,
+            atmosphere,
+            third_bodies: fm.third_bodies.clone(),
+            srp: fm.srp.as_ref().map(|s| (s.flux_w_m2, s.shadow)),
+            drag_area_m2: problem.spacecraft.drag_area_m2,
+            srp_area_m2: problem.spacecraft.srp_area_m2,
+            data_files,
+        })
+    }
+
+    /// The dynamics with the given spacecraft coefficients.
+    pub fn dynamics(&self, coeffs: SpacecraftCoefficients) -> Result<Dynamics> {
+        let mut forces: Vec<Arc<dyn ForceModel>> = vec![self.gravity.clone()];
+        for b in &self.third_bodies {
+            forces.push(Arc::new(match b.as_str() {
+                "Sun" => ThirdBody::sun(),
+                _ => ThirdBody::moon(),
+            }));
+        }
+        if let Some((flux, shadow)) = self.srp {
+            let settings = SrpSettings {
+                cr: coeffs.cr,
+                area_m2: self.srp_area_m2,
+                flux_w_m2: flux,
+                shadow: if shadow { ShadowModel::Conical } else { ShadowModel::None },
+            };
+            forces.push(Arc::new(SolarRadiationPressure::new(settings)?));
+        }
+        if let (Some(flux), Some(choice)) = (&self.flux, self.atmosphere) {
+            let atmosphere: Box<dyn AtmosphereModel> = match choice {
+                AtmosphereChoice::JacchiaRoberts => Box::new(JacchiaRoberts::new(flux.clone())),
+                AtmosphereChoice::Exponential => Box::new(ExponentialAtmosphere),
+            };
+            forces.push(Arc::new(CannonballDrag::new(coeffs.cd, self.drag_area_m2, atmosphere)?));
+        }
+        Ok(Dynamics {
+            forces,
+            earth: self.earth.clone(),
+            ephemeris: self.ephemeris.clone(),
+        })
+    }
+}
+
+fn read_eop(p: &std::path::Path) -> Result<EopTable> {
+    let name = p.to_string_lossy().to_lowercase();
+    if name.contains("finals") {
+        EopTable::from_finals_file(p)
+    } else {
+        EopTable::from_c04_file(p)
+    }
+}
+
+/// A problem made ready to run.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The problem file.
+    pub problem: Problem,
+    /// Initial state (EME2000, epoch in UTC).
+    pub initial: SpacecraftState,
+    /// Shared models.
+    pub library: ModelLibrary,
+    /// Nominal spacecraft coefficients.
+    pub coefficients: SpacecraftCoefficients,
+    /// Integrator settings.
+    pub settings: PropagatorSettings,
+}
+
+impl Scenario {
+    /// Build from a problem, with models valid from the initial epoch to `end`.
+    pub fn new(problem: Problem, end: Epoch) -> Result<Self> {
+        let initial = initial_state(&problem)?;
+        let start = initial.epoch.min(end);
+        let library = ModelLibrary::load(&problem, start, initial.epoch.max(end))?;
+        let coefficients = SpacecraftCoefficients {
+            cd: problem.spacecraft.cd,
+            cr: problem.spacecraft.cr,
+        };
+        let i = &problem.integrator;
+        let settings = PropagatorSettings {
+            rel_tol: i.rel_tol,
+            abs_tol: i.abs_tol,
+            max_step_s: i.max_step_s,
+        };
+        Ok(Self {
+            problem,
+            initial,
+            library,
+            coefficients,
+            settings,
+        })
+    }
+
+    /// The propagator with the nominal coefficients.
+    pub fn propagator(&self) -> Result<Propagator> {
+        self.propagator_with(self.coefficients)
+    }
+
+    /// The propagator with other spacecraft coefficients.
+    pub fn propagator_with(&self, c: SpacecraftCoefficients) -> Result<Propagator> {
+        Ok(Propagator::new(Arc::new(self.library.dynamics(c)?), self.settings))
+    }
+}
+
+/// The initial state of a problem in EME2000, checked to be a bound orbit above the surface.
+pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
+    let ctx = problem.source_path.display().to_string();
+    let st = &problem.initial_state;
+    let epoch = crate::time::parse_epoch(&st.epoch)?;
+    let (r, v) = if let (Some(p), Some(v)) = (st.position_km, st.velocity_kms) {
+        (Vector3::from(p), Vector3::from(v))
+    } else if let Some(k) = &st.keplerian {
+        KeplerianElements {
+            sma_km: k.sma_km,
+            ecc: k.ecc,
+            inc_rad: k.inc_deg.to_radians(),
+            raan_rad: k.raan_deg.to_radians(),
+            argp_rad: k.argp_deg.to_radians(),
+            ta_rad: k.ta_deg.to_radians(),
+        }
+        .to_cartesian(MU_EARTH_KM3S2)?
+    } else if let Some(a) = &st.apsides {
+        let rp = R_EARTH_KM + a.perigee_alt_km;
+        let ra = R_EARTH_KM + a.apogee_alt_km;
+        let sma_km = 0.5 * (rp + ra);
+        let ecc = (ra - rp) / (ra + rp);
+        let ta = a.ta_deg.to_radians();
+        if a.mean {
+            let m = crate::elements::kepler::mean_from_true_anomaly(ta, ecc);
+            let mean = MeanElements::new(
+                sma_km,
+                ecc,
+                a.inc_deg.to_radians(),
+                a.raan_deg.to_radians(),
+                a.argp_deg.to_radians(),
+                m,
+            );
+            mean_to_osculating(&BrouwerModel::earth(), &mean)?.to_cartesian(MU_EARTH_KM3S2)?
+        } else {
+            KeplerianElements {
+                sma_km,
+                ecc,
+                inc_rad: a.inc_deg.to_radians(),
+                raan_rad: a.raan_deg.to_radians(),
+                argp_rad: a.argp_deg.to_radians(),
+                ta_rad: ta,
+            }
+            .to_cartesian(MU_EARTH_KM3S2)?
+        }
+    } else {
+        return Err(ApsisError::invalid(&ctx, "initial_state", "none", "no state given"));
+    };
+    let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2)?;
+    if !(osc.ecc < 1.0) {
+        return Err(ApsisError::invalid(
+            &ctx,
+            "initial_state",
+            format!("e = {:.6}", osc.ecc),
+            "not a bound orbit",
+        ));
+    }
+    let rp = osc.sma_km * (1.0 - osc.ecc);
+    if rp < R_EARTH_KM {
+        return Err(ApsisError::invalid(
+            &ctx,
+            "initial_state",
+            format!("perigee altitude {:.3} km", rp - R_EARTH_KM),
+            "the orbit passes below the Earth's surface",
+        ));
+    }
+    Ok(SpacecraftState {
+        epoch,
+        position_km: r,
+        velocity_kms: v,
+        mass_kg: problem.spacecraft.total_mass_kg,
+    })
+}
