@@ -1,1 +1,4 @@
 //! Orbital elements: Keplerian (osculating) and mean.
+
+pub mod kepler;
+pub mod mean;
