@@ -1,0 +1,264 @@
+//! Validation of the Brouwer-Lyddane mean elements along a J2-only propagation of
+//! the paper's Appendix A state, against numerical averaging and by round trip.
+
+use apsis::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use apsis::elements::kepler::{wrap_pi, KeplerianElements};
+use apsis::elements::mean::{
+    average_osculating_elements, mean_elements, mean_to_osculating, osculating_to_mean,
+    BrouwerModel, MeanElements, J2_EARTH_GMAT,
+};
+use apsis::integrate::dop853::Dop853;
+use apsis::integrate::options::IntegratorOptions;
+use apsis::Result;
+use nalgebra::{SVector, Vector3, Vector6};
+
+type State = SVector<f64, 6>;
+
+/// Appendix A of the paper (EME2000, km, km/s).
+fn appendix_a() -> State {
+    Vector6::new(-1368.95, -6097.89, 2910.01, 7.46047, -1.35143, 0.685633)
+}
+
+/// Point mass + J2 in an inertial frame whose z axis is the Earth's pole
+/// (textbook zonal acceleration, Vallado eq. 8-30), written here for the test.
+fn point_mass_j2(_t: f64, x: &State) -> Result<State> {
+    let r = Vector3::new(x[0], x[1], x[2]);
+    let rn = r.norm();
+    let mu_r3 = MU_EARTH_KM3S2 / rn.powi(3);
+    let k = 1.5 * J2_EARTH_GMAT * (R_EARTH_KM / rn).powi(2);
+    let z2 = (x[2] / rn).powi(2);
+    let a = Vector3::new(
+        -mu_r3 * x[0] * (1.0 - k * (5.0 * z2 - 1.0)),
+        -mu_r3 * x[1] * (1.0 - k * (5.0 * z2 - 1.0)),
+        -mu_r3 * x[2] * (1.0 - k * (5.0 * z2 - 3.0)),
+    );
+    Ok(Vector6::new(x[3], x[4], x[5], a.x, a.y, a.z))
+}
+
+fn split(x: &State) -> (Vector3<f64>, Vector3<f64>) {
+    (
+        Vector3::new(x[0], x[1], x[2]),
+        Vector3::new(x[3], x[4], x[5]),
+    )
+}
+
+/// Samples `(t, state)` every `dt_s` over `span_s` of the J2 problem.
+fn j2_samples(span_s: f64, dt_s: f64) -> Vec<(f64, State)> {
+    let mut rhs = point_mass_j2;
+    let mut integ = Dop853::new(&mut rhs, 0.0, appendix_a(), IntegratorOptions::default()).unwrap();
+    let mut out = vec![(0.0, appendix_a())];
+    let n = (span_s / dt_s).round() as usize;
+    for i in 1..=n {
+        let t = i as f64 * dt_s;
+        out.push((t, integ.integrate_to(&mut rhs, t).unwrap()));
+    }
+    out
+}
+
+/// Brouwer's theory is of first order in J2: what it leaves in the mean SMA is
+/// of order J2^2 a ~ 8 m, plus the J2-squared short-period terms; the brief
+/// expects "far less than the osculating swing, < ~50 m".
+const MEAN_SMA_SWING_TOL_KM: f64 = 0.05;
+
+#[test]
+fn val_mean_sma_is_steady_under_j2() {
+    let samples = j2_samples(86_400.0, 60.0);
+    let (mut osc_min, mut osc_max) = (f64::MAX, f64::MIN);
+    let (mut mean_min, mut mean_max) = (f64::MAX, f64::MIN);
+    let (mut ecc_min, mut ecc_max) = (f64::MAX, f64::MIN);
+    let mut max_iter = 0;
+    for (_, x) in &samples {
+        let (r, v) = split(x);
+        let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap();
+        let mean = mean_elements(&r, &v).unwrap();
+        osc_min = osc_min.min(osc.sma_km);
+        osc_max = osc_max.max(osc.sma_km);
+        mean_min = mean_min.min(mean.sma_km);
+        mean_max = mean_max.max(mean.sma_km);
+        ecc_min = ecc_min.min(mean.ecc);
+        ecc_max = ecc_max.max(mean.ecc);
+        max_iter = max_iter.max(mean.iterations);
+    }
+    let osc_swing = osc_max - osc_min;
+    let mean_swing = mean_max - mean_min;
+    println!(
+        "J2 over one day: osculating SMA swing {osc_swing:.3} km, Brouwer mean SMA swing {:.2} m \
+         (mean {mean_min:.4}..{mean_max:.4} km), mean ecc {ecc_min:.6}..{ecc_max:.6}, \
+         at most {max_iter} iterations",
+        mean_swing * 1e3
+    );
+    // Brouwer's short-period SMA term for a near-circular orbit is
+    // 3 a gamma2 sin^2(i) cos(2u), gamma2 = J2/2 (Re/a)^2: peak to peak
+    // 6 a gamma2 sin^2 i = 3.58 km here; the e = 0.0024 terms add ~3e of that.
+    let a = mean_min;
+    let i = 25.58f64.to_radians();
+    let expected = 6.0 * a * 0.5 * J2_EARTH_GMAT * (R_EARTH_KM / a).powi(2) * i.sin().powi(2);
+    const OSC_SWING_TOL_KM: f64 = 0.1;
+    assert!(
+        (osc_swing - expected).abs() < OSC_SWING_TOL_KM,
+        "osculating swing {osc_swing} km vs {expected}"
+    );
+    assert!(
+        mean_swing < MEAN_SMA_SWING_TOL_KM,
+        "mean swing {mean_swing} km"
+    );
+}
+
+/// Time-averaged osculating SMA over one orbit and Brouwer's mean SMA differ by
+/// the second-order (J2^2) terms, of order J2^2 a ~ 10 m.
+const AVERAGE_VS_BROUWER_TOL_KM: f64 = 0.02;
+
+#[test]
+fn val_brouwer_mean_sma_matches_numerical_average() {
+    // One anomalistic period sampled every 10 s (the trapezoid rule on a periodic
+    // integrand converges geometrically, so this is far finer than needed).
+    let x0 = appendix_a();
+    let (r0, v0) = split(&x0);
+    let osc0 = KeplerianElements::from_cartesian(&r0, &v0, MU_EARTH_KM3S2).unwrap();
+    let period = osc0.period_s(MU_EARTH_KM3S2).unwrap();
+    let dt = period / 570.0;
+    let samples = j2_samples(period, dt);
+    let elems: Vec<(f64, KeplerianElements)> = samples
+        .iter()
+        .map(|(t, x)| {
+            let (r, v) = split(x);
+            (
+                *t,
+                KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap(),
+            )
+        })
+        .collect();
+    let avg = average_osculating_elements(&elems).unwrap();
+    let mean0 = mean_elements(&r0, &v0).unwrap();
+    let (r1, v1) = split(&samples.last().unwrap().1);
+    let mean1 = mean_elements(&r1, &v1).unwrap();
+    let brouwer = 0.5 * (mean0.sma_km + mean1.sma_km);
+    let d = avg.sma_km - brouwer;
+    println!(
+        "one-orbit average SMA {:.4} km, Brouwer mean {:.4} km (diff {:.2} m); \
+         average ecc {:.6} vs Brouwer {:.6}; inc {:.6} vs {:.6} deg",
+        avg.sma_km,
+        brouwer,
+        d * 1e3,
+        avg.ecc,
+        mean0.ecc,
+        avg.inc_rad.to_degrees(),
+        mean0.inc_rad.to_degrees()
+    );
+    assert!(d.abs() < AVERAGE_VS_BROUWER_TOL_KM);
+    // Mean inclination has no secular J2 drift: average and theory agree to
+    // the second-order terms, ~J2^2 ~ 1e-6 rad.
+    assert!((avg.inc_rad - 0.5 * (mean0.inc_rad + mean1.inc_rad)).abs() < 1e-5);
+}
+
+/// The inversion converges to 1e-14 in the equinoctial variables; the round
+/// trip then holds to ~1e-10 km in SMA and ~1e-12 rad in angles, limited by the
+/// conversion through the true anomaly.
+const ROUND_TRIP_SMA_TOL_KM: f64 = 1e-8;
+const ROUND_TRIP_TOL: f64 = 1e-10;
+
+#[test]
+fn val_mean_osculating_round_trip() {
+    let model = BrouwerModel::earth();
+    let cases = [
+        // (a km, e, i deg, raan deg, argp deg, M deg): Fermi-like, near-circular,
+        // near-equatorial, sun-synchronous, eccentric (GTO-like), polar.
+        (6910.2, 0.0024, 25.6f64, 30.0f64, 20.0f64, 10.0f64),
+        (7000.0, 1e-7, 51.6, 300.0, 90.0, 200.0),
+        (7000.0, 0.01, 1e-6, 10.0, 45.0, 100.0),
+        (7078.0, 0.001, 98.2, 120.0, 270.0, 359.0),
+        (24365.0, 0.7, 28.5, 60.0, 90.0, 25.0),
+        (7500.0, 0.05, 90.0, 0.0, 0.0, 0.0),
+    ];
+    for (a, e, i, o, w, m) in cases {
+        let mean = MeanElements::new(
+            a,
+            e,
+            i.to_radians(),
+            o.to_radians(),
+            w.to_radians(),
+            m.to_radians(),
+        );
+        let osc = mean_to_osculating(&model, &mean).unwrap();
+        let back = osculating_to_mean(&model, &osc).unwrap();
+        let lon = |x: &MeanElements| x.raan_rad + x.argp_rad + x.mean_anomaly_rad;
+        assert!(
+            (back.sma_km - a).abs() < ROUND_TRIP_SMA_TOL_KM,
+            "{a} {e} {i}: sma {}",
+            back.sma_km
+        );
+        assert!(
+            (back.ecc - e).abs() < ROUND_TRIP_TOL,
+            "ecc {} vs {e}",
+            back.ecc
+        );
+        assert!((back.inc_rad - mean.inc_rad).abs() < ROUND_TRIP_TOL);
+        assert!(wrap_pi(lon(&back) - lon(&mean)).abs() < ROUND_TRIP_TOL);
+        if i > 1e-3 {
+            assert!(wrap_pi(back.raan_rad - mean.raan_rad).abs() < ROUND_TRIP_TOL);
+        }
+        if e > 1e-3 {
+            assert!(wrap_pi(back.argp_rad - mean.argp_rad).abs() < 1e-8);
+        }
+        println!(
+            "a {a} e {e} i {i}: osc - mean SMA {:+.3} km, {} iterations",
+            osc.sma_km - a,
+            back.iterations
+        );
+    }
+}
+
+#[test]
+fn mean_altitudes_of_appendix_a() {
+    let (r, v) = split(&appendix_a());
+    let mean = mean_elements(&r, &v).unwrap();
+    println!(
+        "Appendix A mean: a {:.4} km, e {:.7}, i {:.5} deg; perigee x apogee {:.2} x {:.2} km",
+        mean.sma_km,
+        mean.ecc,
+        mean.inc_rad.to_degrees(),
+        mean.perigee_altitude_km(),
+        mean.apogee_altitude_km()
+    );
+    // Definitions: a (1 -+ e) - Re.
+    assert_eq!(
+        mean.perigee_altitude_km(),
+        mean.sma_km * (1.0 - mean.ecc) - R_EARTH_KM
+    );
+    assert_eq!(
+        mean.apogee_altitude_km(),
+        mean.sma_km * (1.0 + mean.ecc) - R_EARTH_KM
+    );
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let model = BrouwerModel::earth();
+    // Periapsis inside 3000 km, hyperbolic, retrograde equatorial, NaN.
+    let low = KeplerianElements {
+        sma_km: 2000.0,
+        ecc: 0.0,
+        inc_rad: 0.5,
+        raan_rad: 0.0,
+        argp_rad: 0.0,
+        ta_rad: 0.0,
+    };
+    assert!(osculating_to_mean(&model, &low).is_err());
+    let retro = KeplerianElements {
+        sma_km: 7000.0,
+        inc_rad: 179f64.to_radians(),
+        ..low
+    };
+    assert!(osculating_to_mean(&model, &retro).is_err());
+    assert!(mean_elements(
+        &Vector3::new(7000.0, 0.0, 0.0),
+        &Vector3::new(0.0, 20.0, 0.0)
+    )
+    .is_err());
+    assert!(mean_elements(
+        &Vector3::new(f64::NAN, 0.0, 0.0),
+        &Vector3::new(0.0, 7.5, 0.0)
+    )
+    .is_err());
+    assert!(average_osculating_elements(&[(0.0, low), (0.0, low), (1.0, low)]).is_err());
+}
