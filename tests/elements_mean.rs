@@ -262,3 +262,113 @@ fn bad_inputs_are_errors() {
     .is_err());
     assert!(average_osculating_elements(&[(0.0, low), (0.0, low), (1.0, low)]).is_err());
 }
+
+/// GMAT's `CartesianToBrouwerMeanShort` iterates the same map in equinoctial
+/// elements until its Cartesian residual is below 1e-8 relative or stops
+/// improving; ours stops at 1e-14 in the elements. Measured agreement: 1e-8 km in
+/// SMA, 1e-11 in ECC, 2e-10 deg in INC and RAAN, 5e-8 deg in AOP and MA
+/// separately (their split is conditioned by 1/e, e = 0.0016). The tolerances
+/// keep a factor of about 10.
+const GMAT_BROUWER_SMA_TOL_KM: f64 = 1e-7;
+const GMAT_BROUWER_ECC_TOL: f64 = 1e-10;
+const GMAT_BROUWER_ANGLE_TOL_DEG: f64 = 2e-9;
+
+// GMAT's report prints 17 significant digits; they are kept as printed.
+#[allow(clippy::excessive_precision)]
+#[test]
+fn val_gmat_brouwer_mean_short() {
+    // Reported by GMAT R2026a (gmatpy 0.2.1) with tests/fixtures/gmat_brouwer_mean.script:
+    // Cartesian EME2000 state, then BrouwerShortSMA, ECC, INC, RAAN, AOP, MA (deg).
+    // S0 = Appendix A initial state; Sb, Se = GMAT's final states of variants b
+    // and e (appendix_a_final_states.csv); Sq = an eccentric, highly inclined orbit.
+    let cases: [([f64; 6], [f64; 6]); 4] = [
+        (
+            [-1368.95, -6097.89, 2910.01, 7.46047, -1.35143, 0.685633],
+            [
+                6911.8261361842315,
+                0.001623901833341698,
+                25.581586023806118,
+                180.61347491947998,
+                60.970303263923569,
+                16.967648015266491,
+            ],
+        ),
+        (
+            [
+                -4365.619085327,
+                -4703.451847248,
+                2517.960050958,
+                5.877440408074,
+                -4.510827601011,
+                1.754285233032,
+            ],
+            [
+                6911.9151874608215,
+                0.0016895543227388109,
+                25.59838866252802,
+                172.09107182540902,
+                71.425773461792801,
+                346.38459305725326,
+            ],
+        ),
+        (
+            [
+                -4364.449756467,
+                -4704.320836603,
+                2518.329184042,
+                5.878492714402,
+                -4.509718312892,
+                1.753630383447,
+            ],
+            [
+                6911.8986510046698,
+                0.0016890826074673112,
+                25.59839287901514,
+                172.08997706420394,
+                71.457232188374633,
+                346.36665666189458,
+            ],
+        ),
+        (
+            [7000.0, 0.0, 0.0, 0.0, 1.0, 7.4],
+            [
+                6848.460316866408,
+                0.021223697355821251,
+                82.298736412156217,
+                1.4036032296056079e-14,
+                180.00000000000003,
+                179.99999999999997,
+            ],
+        ),
+    ];
+    for (state, gmat) in cases {
+        let r = Vector3::new(state[0], state[1], state[2]);
+        let v = Vector3::new(state[3], state[4], state[5]);
+        let m = mean_elements(&r, &v).unwrap();
+        let ang = |ours_rad: f64, gmat_deg: f64| {
+            wrap_pi(ours_rad - gmat_deg.to_radians()).abs().to_degrees()
+        };
+        println!(
+            "GMAT vs apsis Brouwer short: dSMA {:.2e} km, dECC {:.2e}, dINC {:.2e}, dRAAN {:.2e}, dAOP {:.2e}, dMA {:.2e} deg",
+            m.sma_km - gmat[0],
+            m.ecc - gmat[1],
+            ang(m.inc_rad, gmat[2]),
+            ang(m.raan_rad, gmat[3]),
+            ang(m.argp_rad, gmat[4]),
+            ang(m.mean_anomaly_rad, gmat[5])
+        );
+        assert!((m.sma_km - gmat[0]).abs() < GMAT_BROUWER_SMA_TOL_KM);
+        assert!((m.ecc - gmat[1]).abs() < GMAT_BROUWER_ECC_TOL);
+        assert!(ang(m.inc_rad, gmat[2]) < GMAT_BROUWER_ANGLE_TOL_DEG);
+        assert!(ang(m.raan_rad, gmat[3]) < GMAT_BROUWER_ANGLE_TOL_DEG);
+        // With e ~ 1e-3 the split of argp and M is conditioned by 1/e: compare
+        // each to 2 tol / e, and their sum to 2 tol.
+        let tol_split = 2.0 * GMAT_BROUWER_ANGLE_TOL_DEG / m.ecc;
+        assert!(ang(m.argp_rad, gmat[4]) < tol_split);
+        assert!(ang(m.mean_anomaly_rad, gmat[5]) < tol_split);
+        assert!(
+            ang(m.argp_rad + m.mean_anomaly_rad, gmat[4] + gmat[5])
+                < 2.0 * GMAT_BROUWER_ANGLE_TOL_DEG
+        );
+    }
+}

@@ -235,7 +235,7 @@ fn check_domain(sma_km: f64, ecc: f64, inc_rad: f64, what: &str) -> Result<()> {
             CTX,
             "ecc",
             ecc,
-            &format!("{what}: orbit must be elliptic"),
+            format!("{what}: orbit must be elliptic"),
         ));
     }
     if sma_km * (1.0 - ecc) < MIN_PERIAPSIS_RADIUS_KM {
@@ -243,7 +243,7 @@ fn check_domain(sma_km: f64, ecc: f64, inc_rad: f64, what: &str) -> Result<()> {
             CTX,
             "periapsis radius km",
             sma_km * (1.0 - ecc),
-            &format!("{what}: below {MIN_PERIAPSIS_RADIUS_KM} km"),
+            format!("{what}: below {MIN_PERIAPSIS_RADIUS_KM} km"),
         ));
     }
     if inc_rad > MAX_INCLINATION_RAD {
@@ -251,7 +251,7 @@ fn check_domain(sma_km: f64, ecc: f64, inc_rad: f64, what: &str) -> Result<()> {
             CTX,
             "inc_rad",
             inc_rad,
-            &format!("{what}: inclination above 175 deg not supported"),
+            format!("{what}: inclination above 175 deg not supported"),
         ));
     }
     Ok(())
@@ -507,7 +507,7 @@ pub fn average_osculating_elements(
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(ApsisError::invalid(
                 CTX,
-                &format!("samples[{}].t_s", idx + 1),
+                format!("samples[{}].t_s", idx + 1),
                 t1,
                 "times must increase strictly",
             ));

@@ -347,9 +347,9 @@ impl<const N: usize> Dop853<N> {
         if self.dense.is_none() {
             let h = self.h_prev_s;
             // The three extra stages of Hairer p. 194 (tableau rows 13..=15).
-            for i in 13..16 {
+            for (i, &c) in C.iter().enumerate().skip(13) {
                 let y = self.stage_state(&self.x_prev, i, h);
-                self.k[i] = self.eval(rhs, self.t_prev_s + C[i] * h, &y)?;
+                self.k[i] = self.eval(rhs, self.t_prev_s + c * h, &y)?;
             }
             let ydiff = self.x - self.x_prev;
             let bspl = self.k[0] * h - ydiff;
@@ -490,9 +490,9 @@ impl<const N: usize> Dop853<N> {
         F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>>,
     {
         self.k[0] = self.f;
-        for i in 1..12 {
+        for (i, &c) in C.iter().enumerate().take(12).skip(1) {
             let y = self.stage_state(&self.x, i, h);
-            self.k[i] = self.eval(rhs, self.t_s + C[i] * h, &y)?;
+            self.k[i] = self.eval(rhs, self.t_s + c * h, &y)?;
         }
         let mut incr = SVector::<f64, N>::zeros();
         for &(j, b) in B {

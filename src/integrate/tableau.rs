@@ -11,6 +11,10 @@
 //! Each row of `A` lists its non-zero entries as `(column, value)` so that the
 //! stage sums loop over the 4 to 9 non-zero terms only.
 
+// The coefficients keep all the digits Hairer publishes, so that they can be
+// compared with the source; the compiler rounds them to the nearest double.
+#![allow(clippy::excessive_precision)]
+
 /// Number of stages that make one step (including the one at `t + h`, index 11).
 pub const STAGES: usize = 12;
 /// Stages including `f(t+h, x_new)` and the three extra dense-output stages.
