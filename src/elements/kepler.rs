@@ -491,8 +491,7 @@ mod tests {
     #[test]
     fn val_gmat_osculating_sma_ecc() {
         // /work/shared/reference/appendix_a_final_states.csv, GMAT R2026a rows:
-        // (x, y, z, vx, vy, vz, osc_sma_km, osc_ecc). Row `a,point mass` also gives
-        // the initial state's elements (two-body keeps them constant).
+        // (x, y, z, vx, vy, vz, osc_sma_km, osc_ecc), each converted from its own state.
         let rows = [
             // a, point mass, final state
             [
@@ -547,8 +546,15 @@ mod tests {
         }
         let (r, v) = appendix_a();
         let el = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap();
-        assert!((el.sma_km - 6910.212163512).abs() < GMAT_SMA_TOL_KM);
-        assert!((el.ecc - 0.002395069408).abs() < GMAT_ECC_TOL);
+        // The initial state itself, GMAT R2026a report `S0.Earth.SMA`, `S0.Earth.ECC`
+        // of tests/fixtures/gmat_brouwer_mean.script (the final-state row above
+        // differs from it by GMAT's integration error, 5e-9 km).
+        // Printed to 17 digits: the two double-precision conversions agree to
+        // rounding (1e-12 relative would already be 7e-9 km; we see ~1e-11 km).
+        const GMAT_FULL_SMA_TOL_KM: f64 = 1e-10;
+        const GMAT_FULL_ECC_TOL: f64 = 1e-14;
+        assert!((el.sma_km - 6910.2121635173444).abs() < GMAT_FULL_SMA_TOL_KM);
+        assert!((el.ecc - 0.0023950694077525089).abs() < GMAT_FULL_ECC_TOL);
         // The paper: "around a 515.7 x 548.8 km orbit" (perigee x apogee altitude).
         // It does not say which altitude definition it rounds; the osculating
         // a(1 -+ e) - Re gives 515.53 x 548.63 km, within 0.2 km.
