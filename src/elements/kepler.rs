@@ -489,6 +489,7 @@ mod tests {
     const GMAT_ECC_TOL: f64 = 2e-12;
 
     #[test]
+    #[allow(clippy::excessive_precision)] // GMAT values kept as printed (17 digits)
     fn val_gmat_osculating_sma_ecc() {
         // /work/shared/reference/appendix_a_final_states.csv, GMAT R2026a rows:
         // (x, y, z, vx, vy, vz, osc_sma_km, osc_ecc), each converted from its own state.
