@@ -114,9 +114,10 @@ fn val_loose_tolerance_still_under_a_centimetre() {
             dr * 1e3
         );
     }
-    // rtol = atol = 1e-11 is the loosest setting under 1 cm here.
-    let (_, _, dr11) = report[2];
-    assert!(dr11 < CM_KM, "rtol 1e-11 error {dr11} km");
+    // Measured: rtol = atol = 1e-10 (6362 evaluations) is the loosest decade
+    // under 1 cm (8.6 mm); 1e-9 gives 22 cm.
+    let (_, _, dr10) = report[1];
+    assert!(dr10 < CM_KM, "rtol 1e-10 error {dr10} km");
 }
 
 #[test]
