@@ -38,6 +38,7 @@ pub mod integrate;
 pub mod io;
 pub mod propagate;
 pub mod propulsion;
+pub mod scp;
 pub mod state;
 pub mod time;
 

@@ -1,0 +1,203 @@
+//! First-order model of an [`ScpProblem`] at a point: finite-difference Jacobians.
+//!
+//! Central differences `f'(p) = (f(p + h e_i) - f(p - h e_i)) / (2h) + O(h^2)` need `2n`
+//! evaluations, all independent, so they run in parallel with rayon. Where `p_i +- h` would
+//! leave the box bounds the second-order one-sided formula is used instead,
+//! `f'(p) = (-3 f(p) + 4 f(p + h) - f(p + 2h)) / (2h) + O(h^2)` (or its mirror image), which
+//! also costs two evaluations (Fornberg 1988 coefficients). The perturbed points are built
+//! and reduced in a fixed order, so a parallel run gives the same bits as a serial one.
+
+use super::{Evaluation, Jacobian, ScpProblem};
+use crate::{ApsisError, Result};
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+/// Values and first derivatives at a point, in unscaled units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linearization {
+    /// Values at the point.
+    pub value: Evaluation,
+    /// Objective gradient `df/dp`.
+    pub grad_objective: Vec<f64>,
+    /// Equality Jacobian `dh/dp` (`n_equalities x n_vars`).
+    pub jac_equalities: DMatrix<f64>,
+    /// Inequality Jacobian `dg/dp` (`n_inequalities x n_vars`).
+    pub jac_inequalities: DMatrix<f64>,
+    /// Evaluations spent on the derivatives.
+    pub n_evaluations: usize,
+}
+
+/// Which difference formula a variable uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stencil {
+    /// `p - h`, `p + h`.
+    Central,
+    /// `p + h`, `p + 2h` (lower bound too close).
+    Forward,
+    /// `p - h`, `p - 2h` (upper bound too close).
+    Backward,
+}
+
+/// Linearises `problem` at `p`, where `value = problem.evaluate(p)`: the problem's own
+/// Jacobian if it supplies one, else finite differences (in parallel if `parallel`).
+pub fn linearize(
+    problem: &dyn ScpProblem,
+    p: &[f64],
+    value: Evaluation,
+    parallel: bool,
+) -> Result<Linearization> {
+    if let Some(jacobian) = problem.jacobian(p, &value) {
+        let jac = jacobian?;
+        check_jacobian(problem, &jac)?;
+        return Ok(Linearization {
+            value,
+            grad_objective: jac.objective,
+            jac_equalities: jac.equalities,
+            jac_inequalities: jac.inequalities,
+            n_evaluations: 0,
+        });
+    }
+    finite_differences(problem, p, value, parallel)
+}
+
+/// Central (or one-sided second-order) finite differences of `problem` at `p`.
+pub fn finite_differences(
+    problem: &dyn ScpProblem,
+    p: &[f64],
+    value: Evaluation,
+    parallel: bool,
+) -> Result<Linearization> {
+    let n = problem.n_vars();
+    let steps = problem.fd_steps();
+    let (lb, ub) = problem.bounds();
+    let stencils: Vec<Stencil> = (0..n)
+        .map(|i| stencil(p[i], steps[i], lb[i], ub[i]))
+        .collect();
+
+    // Job 2i and 2i+1 are the two perturbed points of variable i.
+    let job = |k: usize| -> Result<Evaluation> {
+        let i = k / 2;
+        let offset = match (stencils[i], k % 2) {
+            (Stencil::Central, 0) => -steps[i],
+            (Stencil::Central, _) => steps[i],
+            (Stencil::Forward, 0) => steps[i],
+            (Stencil::Forward, _) => 2.0 * steps[i],
+            (Stencil::Backward, 0) => -steps[i],
+            (Stencil::Backward, _) => -2.0 * steps[i],
+        };
+        let mut q = p.to_vec();
+        q[i] += offset;
+        let e = problem.evaluate(&q).map_err(|err| {
+            ApsisError::Numerical(format!(
+                "scp: finite difference of `{}` at {} failed: {err}",
+                problem.variable_names().get(i).map_or("?", |s| s.as_str()),
+                q[i]
+            ))
+        })?;
+        e.check(problem)?;
+        Ok(e)
+    };
+    let evaluations: Vec<Result<Evaluation>> = if parallel {
+        (0..2 * n).into_par_iter().map(job).collect()
+    } else {
+        (0..2 * n).map(job).collect()
+    };
+    let evaluations = evaluations.into_iter().collect::<Result<Vec<_>>>()?;
+
+    let m_e = problem.n_equalities();
+    let m_i = problem.n_inequalities();
+    let mut grad = vec![0.0; n];
+    let mut jac_e = DMatrix::zeros(m_e, n);
+    let mut jac_i = DMatrix::zeros(m_i, n);
+    for i in 0..n {
+        let (a, b) = (&evaluations[2 * i], &evaluations[2 * i + 1]);
+        let d = |f0: f64, fa: f64, fb: f64| derivative(stencils[i], steps[i], f0, fa, fb);
+        grad[i] = d(value.objective, a.objective, b.objective);
+        for r in 0..m_e {
+            jac_e[(r, i)] = d(value.equalities[r], a.equalities[r], b.equalities[r]);
+        }
+        for r in 0..m_i {
+            jac_i[(r, i)] = d(value.inequalities[r], a.inequalities[r], b.inequalities[r]);
+        }
+    }
+    Ok(Linearization {
+        value,
+        grad_objective: grad,
+        jac_equalities: jac_e,
+        jac_inequalities: jac_i,
+        n_evaluations: 2 * n,
+    })
+}
+
+/// Picks a stencil that keeps the perturbed points inside `[lb, ub]` where possible.
+fn stencil(p: f64, h: f64, lb: f64, ub: f64) -> Stencil {
+    let low_ok = p - h >= lb;
+    let high_ok = p + h <= ub;
+    match (low_ok, high_ok) {
+        (false, true) if p + 2.0 * h <= ub => Stencil::Forward,
+        (true, false) if p - 2.0 * h >= lb => Stencil::Backward,
+        // Interior, or a box narrower than the stencil: central differences regardless.
+        _ => Stencil::Central,
+    }
+}
+
+/// The derivative from the values at the centre `f0` and the two stencil points `fa`, `fb`
+/// (ordered as the jobs above).
+fn derivative(stencil: Stencil, h: f64, f0: f64, fa: f64, fb: f64) -> f64 {
+    match stencil {
+        Stencil::Central => (fb - fa) / (2.0 * h),
+        Stencil::Forward => (-3.0 * f0 + 4.0 * fa - fb) / (2.0 * h),
+        Stencil::Backward => (3.0 * f0 - 4.0 * fa + fb) / (2.0 * h),
+    }
+}
+
+fn check_jacobian(problem: &dyn ScpProblem, jac: &Jacobian) -> Result<()> {
+    let n = problem.n_vars();
+    let dims_ok = jac.objective.len() == n
+        && jac.equalities.shape() == (problem.n_equalities(), n)
+        && jac.inequalities.shape() == (problem.n_inequalities(), n);
+    if !dims_ok {
+        return Err(ApsisError::Numerical(
+            "scp: supplied Jacobian has the wrong dimensions".into(),
+        ));
+    }
+    let finite = jac.objective.iter().all(|v| v.is_finite())
+        && jac.equalities.iter().all(|v| v.is_finite())
+        && jac.inequalities.iter().all(|v| v.is_finite());
+    if !finite {
+        return Err(ApsisError::Numerical(
+            "scp: supplied Jacobian has a non-finite entry".into(),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one-sided formulas are exact for quadratics (their error term is h^2 f'''/3).
+    #[test]
+    fn one_sided_stencils_are_exact_on_quadratics() {
+        let f = |x: f64| 3.0 * x * x - 2.0 * x + 1.0;
+        let (x, h) = (0.7_f64, 1e-3_f64);
+        let exact = 6.0 * x - 2.0;
+        let fwd = derivative(Stencil::Forward, h, f(x), f(x + h), f(x + 2.0 * h));
+        let bwd = derivative(Stencil::Backward, h, f(x), f(x - h), f(x - 2.0 * h));
+        // Rounding: 4 |f| eps / (2h) with |f| ~ 1, eps = 2.2e-16, h = 1e-3 gives ~5e-13.
+        const TOL: f64 = 1e-11;
+        assert!((fwd - exact).abs() < TOL, "{fwd} vs {exact}");
+        assert!((bwd - exact).abs() < TOL, "{bwd} vs {exact}");
+    }
+
+    #[test]
+    fn stencil_respects_bounds() {
+        assert_eq!(stencil(0.0, 0.1, 0.0, 1.0), Stencil::Forward);
+        assert_eq!(stencil(1.0, 0.1, 0.0, 1.0), Stencil::Backward);
+        assert_eq!(stencil(0.5, 0.1, 0.0, 1.0), Stencil::Central);
+        assert_eq!(
+            stencil(0.5, 0.1, f64::NEG_INFINITY, f64::INFINITY),
+            Stencil::Central
+        );
+    }
+}

@@ -1,0 +1,239 @@
+//! Settings of the SCvx engine; also the `[optimizer]` schema of a problem file.
+
+use crate::{ApsisError, Result};
+use serde::{Deserialize, Serialize};
+
+/// Settings of [`crate::scp::solve`]. Every length is in scaled units (one unit is one
+/// [`crate::scp::ScpProblem::scales`] step); residual tolerances are in the problem's own
+/// (O(1)) units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScpSettings {
+    /// Maximum number of SCvx iterations (convex subproblems). Default 100.
+    pub max_iterations: usize,
+    /// Initial trust-region radius (infinity norm of the scaled step). Default 1.
+    pub trust_radius_initial: f64,
+    /// Smallest trust radius; shrinking below it ends the run. Default 1e-7.
+    pub trust_radius_min: f64,
+    /// Largest trust radius. Default 4.
+    pub trust_radius_max: f64,
+    /// Below this `rho` the step is rejected and the radius shrunk. Default 0.
+    pub rho_reject: f64,
+    /// Below this `rho` the step is accepted and the radius shrunk. Default 0.1.
+    pub rho_shrink: f64,
+    /// At or above this `rho` the step is accepted and the radius grown. Default 0.7.
+    pub rho_grow: f64,
+    /// Factor dividing the radius on shrinking. Default 2.
+    pub shrink_factor: f64,
+    /// Factor multiplying the radius on growing. Default 2.
+    pub growth_factor: f64,
+    /// Initial weight `lambda` of the violations in the merit function and subproblem.
+    /// It must exceed the Lagrange multipliers for the exact penalty to work. Default 100.
+    pub penalty_weight: f64,
+    /// Factor applied to `lambda` when a stationary point still violates a constraint.
+    /// Default 10.
+    pub penalty_growth: f64,
+    /// Largest `lambda`; a violation left at a stationary point with this weight is
+    /// reported as infeasible. Default 1e6.
+    pub penalty_max: f64,
+    /// Stop when the predicted merit decrease `J - L` is below this times `max(1, |J|)`.
+    /// Default 1e-9.
+    pub tol_predicted_decrease: f64,
+    /// Stop when the scaled step (inside the trust region) is below this. Default 1e-8.
+    pub tol_step: f64,
+    /// Largest violation `max(|h_i|, g_j)` accepted as feasible. Default 1e-6.
+    pub tol_feasibility: f64,
+    /// Weight `w` of a proximal term `w/2 ||x||^2` added to the subproblem objective
+    /// (Malyuta et al. 2022, §4.2); 0 disables it. Default 0.
+    pub proximal_weight: f64,
+    /// Evaluate the finite differences in parallel with rayon. Default true.
+    pub parallel: bool,
+    /// Clarabel iteration limit per subproblem. Default 200.
+    pub solver_max_iterations: u32,
+    /// Clarabel wall-clock limit per subproblem, seconds. Default 5.
+    pub solver_time_limit_s: f64,
+    /// Largest residual of the subproblem constraints accepted from an `AlmostSolved`
+    /// status. Default 1e-6.
+    pub almost_solved_max_residual: f64,
+    /// Largest violation of a linear constraint tolerated at the start point. Default 1e-9.
+    pub tol_linear_start: f64,
+}
+
+impl Default for ScpSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 100,
+            trust_radius_initial: 1.0,
+            trust_radius_min: 1e-7,
+            trust_radius_max: 4.0,
+            rho_reject: 0.0,
+            rho_shrink: 0.1,
+            rho_grow: 0.7,
+            shrink_factor: 2.0,
+            growth_factor: 2.0,
+            penalty_weight: 100.0,
+            penalty_growth: 10.0,
+            penalty_max: 1e6,
+            tol_predicted_decrease: 1e-9,
+            tol_step: 1e-8,
+            tol_feasibility: 1e-6,
+            proximal_weight: 0.0,
+            parallel: true,
+            solver_max_iterations: 200,
+            solver_time_limit_s: 5.0,
+            almost_solved_max_residual: 1e-6,
+            tol_linear_start: 1e-9,
+        }
+    }
+}
+
+impl ScpSettings {
+    /// Checks every field; the error names the field and its value.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &str, value: f64, reason: &str| {
+            Err(ApsisError::invalid("scp settings", field, value, reason))
+        };
+        let positive = [
+            ("trust_radius_initial", self.trust_radius_initial),
+            ("trust_radius_min", self.trust_radius_min),
+            ("trust_radius_max", self.trust_radius_max),
+            ("penalty_weight", self.penalty_weight),
+            ("penalty_max", self.penalty_max),
+            ("tol_predicted_decrease", self.tol_predicted_decrease),
+            ("tol_step", self.tol_step),
+            ("tol_feasibility", self.tol_feasibility),
+            ("solver_time_limit_s", self.solver_time_limit_s),
+            (
+                "almost_solved_max_residual",
+                self.almost_solved_max_residual,
+            ),
+            ("tol_linear_start", self.tol_linear_start),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return bad(field, value, "must be finite and > 0");
+            }
+        }
+        for (field, value) in [
+            ("shrink_factor", self.shrink_factor),
+            ("growth_factor", self.growth_factor),
+        ] {
+            if !(value.is_finite() && value > 1.0) {
+                return bad(field, value, "must be finite and > 1");
+            }
+        }
+        if !(self.penalty_growth.is_finite() && self.penalty_growth >= 1.0) {
+            return bad(
+                "penalty_growth",
+                self.penalty_growth,
+                "must be finite and >= 1",
+            );
+        }
+        if !(self.proximal_weight.is_finite() && self.proximal_weight >= 0.0) {
+            return bad(
+                "proximal_weight",
+                self.proximal_weight,
+                "must be finite and >= 0",
+            );
+        }
+        if self.trust_radius_min > self.trust_radius_initial {
+            return bad(
+                "trust_radius_min",
+                self.trust_radius_min,
+                "must not exceed trust_radius_initial",
+            );
+        }
+        if self.trust_radius_initial > self.trust_radius_max {
+            return bad(
+                "trust_radius_initial",
+                self.trust_radius_initial,
+                "must not exceed trust_radius_max",
+            );
+        }
+        if self.penalty_weight > self.penalty_max {
+            return bad(
+                "penalty_weight",
+                self.penalty_weight,
+                "must not exceed penalty_max",
+            );
+        }
+        // The acceptance thresholds must be ordered: 0 <= rho_reject < rho_shrink < rho_grow < 1.
+        if !(self.rho_reject >= 0.0 && self.rho_reject < self.rho_shrink) {
+            return bad(
+                "rho_reject",
+                self.rho_reject,
+                "must satisfy 0 <= rho_reject < rho_shrink",
+            );
+        }
+        if !(self.rho_shrink < self.rho_grow) {
+            return bad(
+                "rho_shrink",
+                self.rho_shrink,
+                "must satisfy rho_shrink < rho_grow",
+            );
+        }
+        if !(self.rho_grow < 1.0) {
+            return bad("rho_grow", self.rho_grow, "must be < 1");
+        }
+        if self.max_iterations == 0 {
+            return Err(ApsisError::invalid(
+                "scp settings",
+                "max_iterations",
+                0,
+                "must be >= 1",
+            ));
+        }
+        if self.solver_max_iterations == 0 {
+            return Err(ApsisError::invalid(
+                "scp settings",
+                "solver_max_iterations",
+                0,
+                "must be >= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        ScpSettings::default().validate().unwrap();
+    }
+
+    #[test]
+    fn unknown_field_is_an_error() {
+        let err = toml::from_str::<ScpSettings>("max_iteration = 3\n").unwrap_err();
+        assert!(err.to_string().contains("max_iteration"));
+    }
+
+    #[test]
+    fn partial_file_takes_defaults() {
+        let s: ScpSettings = toml::from_str("max_iterations = 7\nparallel = false\n").unwrap();
+        assert_eq!(s.max_iterations, 7);
+        assert!(!s.parallel);
+        assert_eq!(s.rho_grow, ScpSettings::default().rho_grow);
+    }
+
+    #[test]
+    fn disordered_thresholds_are_rejected() {
+        let s = ScpSettings {
+            rho_shrink: 0.8,
+            ..ScpSettings::default()
+        };
+        let msg = s.validate().unwrap_err().to_string();
+        assert!(msg.contains("rho_shrink") && msg.contains("0.8"), "{msg}");
+    }
+
+    #[test]
+    fn nan_is_rejected() {
+        let s = ScpSettings {
+            tol_step: f64::NAN,
+            ..ScpSettings::default()
+        };
+        assert!(s.validate().unwrap_err().to_string().contains("tol_step"));
+    }
+}

@@ -1,0 +1,548 @@
+//! The SCvx loop (Mao, Szmuk & Acikmese 2018, Algorithm 1), its log and its outcome.
+
+use super::linearize::{linearize, Linearization};
+use super::subproblem::{SolverLimits, StatusClass, Subproblem, SubproblemData};
+use super::{
+    constraint_name, Evaluation, LinearConstraint, ScpProblem, ScpSettings, TrustDecision,
+};
+use crate::{ApsisError, Result};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status")]
+pub enum ScpStatus {
+    /// Stationary point of the exact penalty with every violation within `tol_feasibility`.
+    Converged,
+    /// `max_iterations` subproblems solved without meeting the stopping rule.
+    MaxIterations,
+    /// Stationary point of the exact penalty at the largest penalty weight that still violates
+    /// a constraint: `constraint` is the most violated one, `violation` its residual
+    /// (`|h|` or `g > 0`, in the problem's units).
+    Infeasible { constraint: String, violation: f64 },
+    /// The trust radius fell below `trust_radius_min` (steps kept failing) before the
+    /// stopping rule was met.
+    TrustRegionCollapsed,
+    /// Clarabel returned an infeasibility certificate (`solver_status`), impossible for a
+    /// correctly built subproblem: a modelling error, or the solver could not be set up.
+    SolverFailure {
+        solver_status: String,
+        message: String,
+    },
+    /// The derivatives at an accepted point could not be evaluated.
+    EvaluationFailure { message: String },
+}
+
+/// One SCvx iteration (one convex subproblem), for the log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationRecord {
+    /// 1-based iteration number.
+    pub iteration: usize,
+    /// Objective at the iterate after this iteration's decision.
+    pub objective: f64,
+    /// Largest violation at that iterate.
+    pub max_violation: f64,
+    /// Merit `J` at that iterate (with `penalty_weight`).
+    pub merit: f64,
+    /// Penalty weight `lambda` in use after this iteration.
+    pub penalty_weight: f64,
+    /// Trust radius of this subproblem (scaled).
+    pub trust_radius: f64,
+    /// Whether the candidate became the iterate.
+    pub accepted: bool,
+    /// Trust-region decision, if a step was judged.
+    pub decision: Option<TrustDecision>,
+    /// Ratio of actual to predicted merit decrease, if the candidate was evaluated.
+    pub rho: Option<f64>,
+    /// Predicted merit decrease `J - L`, if the subproblem was solved.
+    pub predicted_decrease: Option<f64>,
+    /// Actual merit decrease `J_old - J_new`, if the candidate was evaluated.
+    pub actual_decrease: Option<f64>,
+    /// Infinity norm of the scaled step, if the subproblem was solved.
+    pub step_norm_scaled: Option<f64>,
+    /// Objective and largest violation at the candidate, if it was evaluated.
+    pub candidate_objective: Option<f64>,
+    pub candidate_max_violation: Option<f64>,
+    /// Clarabel status, by name.
+    pub solver_status: String,
+    /// Clarabel interior-point iterations.
+    pub solver_iterations: u32,
+    /// Wall-clock time of the Clarabel solve, seconds.
+    pub solve_time_s: f64,
+    /// Problem evaluations spent in this iteration (candidate and derivatives).
+    pub n_evaluations: usize,
+    /// What else happened (failed evaluation, penalty raised, convergence...).
+    pub event: Option<String>,
+    /// Whatever the caller's hook returned for this iteration.
+    pub verification: Option<String>,
+}
+
+/// What the caller's hook sees after each iteration.
+#[derive(Debug, Clone, Copy)]
+pub struct IterateView<'a> {
+    /// The record of the iteration just finished (without `verification`).
+    pub record: &'a IterationRecord,
+    /// The current iterate (after the decision).
+    pub p: &'a [f64],
+    /// The values at the current iterate.
+    pub evaluation: &'a Evaluation,
+}
+
+/// Result of a run: the status, the final iterate (the accepted point of lowest merit at the
+/// final penalty weight) and the log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScpOutcome {
+    pub status: ScpStatus,
+    /// Final iterate (unscaled).
+    pub p: Vec<f64>,
+    /// Names of the variables, in the order of `p`.
+    pub variable_names: Vec<String>,
+    /// Values at `p`.
+    pub evaluation: Evaluation,
+    /// Largest violation at `p`.
+    pub max_violation: f64,
+    /// Final penalty weight.
+    pub penalty_weight: f64,
+    /// One record per iteration.
+    pub iterations: Vec<IterationRecord>,
+    /// Total problem evaluations, including the start point.
+    pub n_evaluations: usize,
+    /// Total Clarabel solve time, seconds.
+    pub solve_time_s: f64,
+    /// Wall-clock time of the whole run, seconds.
+    pub wall_time_s: f64,
+}
+
+/// Minimises `problem` from `p0` (see the [module documentation](super)).
+///
+/// Bad input (settings, dimensions, bounds, a start point that violates a linear constraint
+/// or cannot be evaluated) is an error; how the iteration ended is the outcome's status.
+pub fn solve(problem: &dyn ScpProblem, p0: &[f64], settings: &ScpSettings) -> Result<ScpOutcome> {
+    solve_with_hook(problem, p0, settings, &mut |_| None)
+}
+
+/// As [`solve`], calling `hook` after each iteration; what it returns is stored in the
+/// record's `verification` field (e.g. a high-fidelity re-simulation of the iterate).
+pub fn solve_with_hook(
+    problem: &dyn ScpProblem,
+    p0: &[f64],
+    settings: &ScpSettings,
+    hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+) -> Result<ScpOutcome> {
+    let wall = Instant::now();
+    settings.validate()?;
+    let checked = check_problem(problem, p0, settings)?;
+    let p = checked.start;
+    let value = problem
+        .evaluate(&p)
+        .and_then(|e| e.check(problem).map(|_| e))
+        .map_err(|e| ApsisError::Numerical(format!("scp: start point cannot be evaluated: {e}")))?;
+    let mut run = Run {
+        problem,
+        settings,
+        subproblem: Subproblem::new(
+            problem.n_vars(),
+            problem.n_equalities(),
+            problem.n_inequalities(),
+            &checked.scales,
+            (&checked.lower, &checked.upper),
+            &checked.linear,
+            SolverLimits {
+                max_iterations: settings.solver_max_iterations,
+                time_limit_s: settings.solver_time_limit_s,
+                proximal_weight: settings.proximal_weight,
+            },
+        )?,
+        scales: checked.scales,
+        lower: checked.lower,
+        upper: checked.upper,
+        log: Vec::new(),
+        n_evaluations: 1,
+        solve_time_s: 0.0,
+    };
+    let status = match linearize(problem, &p, value.clone(), settings.parallel) {
+        Ok(lin) => {
+            run.n_evaluations += lin.n_evaluations;
+            run.iterate(p, lin, hook)
+        }
+        Err(e) => Finish {
+            status: ScpStatus::EvaluationFailure {
+                message: e.to_string(),
+            },
+            p,
+            value,
+            penalty_weight: settings.penalty_weight,
+        },
+    };
+    Ok(ScpOutcome {
+        status: status.status,
+        max_violation: status.value.max_violation(),
+        p: status.p,
+        variable_names: problem.variable_names(),
+        evaluation: status.value,
+        penalty_weight: status.penalty_weight,
+        iterations: run.log,
+        n_evaluations: run.n_evaluations,
+        solve_time_s: run.solve_time_s,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+    })
+}
+
+/// Validated, clipped problem data.
+struct Checked {
+    start: Vec<f64>,
+    scales: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    linear: Vec<LinearConstraint>,
+}
+
+fn check_problem(problem: &dyn ScpProblem, p0: &[f64], settings: &ScpSettings) -> Result<Checked> {
+    const CONTEXT: &str = "scp problem";
+    let n = problem.n_vars();
+    let names = problem.variable_names();
+    let name = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("p[{i}]"));
+    if n == 0 {
+        return Err(ApsisError::invalid(CONTEXT, "n_vars", 0, "must be >= 1"));
+    }
+    if p0.len() != n {
+        return Err(ApsisError::invalid(
+            CONTEXT,
+            "start point length",
+            p0.len(),
+            format!("the problem has {n} variables"),
+        ));
+    }
+    let scales = problem.scales();
+    let steps = problem.fd_steps();
+    let (lower, upper) = problem.bounds();
+    for (field, v) in [
+        ("scales", &scales),
+        ("fd_steps", &steps),
+        ("lower bounds", &lower),
+        ("upper bounds", &upper),
+    ] {
+        if v.len() != n {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("{field} length"),
+                v.len(),
+                format!("the problem has {n} variables"),
+            ));
+        }
+    }
+    for i in 0..n {
+        if !(scales[i].is_finite() && scales[i] > 0.0) {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("scale of {}", name(i)),
+                scales[i],
+                "must be finite and > 0",
+            ));
+        }
+        if !(steps[i].is_finite() && steps[i] > 0.0) {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("finite-difference step of {}", name(i)),
+                steps[i],
+                "must be finite and > 0",
+            ));
+        }
+        if lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i] {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("bounds of {}", name(i)),
+                format!("[{}, {}]", lower[i], upper[i]),
+                "need lower <= upper",
+            ));
+        }
+        if !p0[i].is_finite() {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("start value of {}", name(i)),
+                p0[i],
+                "must be finite",
+            ));
+        }
+    }
+    // The start is projected onto the box; the step then keeps it there exactly.
+    let start: Vec<f64> = (0..n).map(|i| p0[i].clamp(lower[i], upper[i])).collect();
+    let linear = problem.linear_constraints();
+    for c in &linear {
+        let field = format!("linear constraint `{}`", c.name);
+        let ok = c.coefficients.iter().all(|&(i, a)| i < n && a.is_finite())
+            && c.upper.is_finite()
+            && c.coefficients.iter().any(|&(_, a)| a != 0.0);
+        if !ok {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                field,
+                format!("{:?} <= {}", c.coefficients, c.upper),
+                "needs indices < n_vars, finite coefficients (not all zero) and a finite bound",
+            ));
+        }
+        // Every subproblem keeps x = 0 feasible only if the start meets the linear constraints.
+        let excess = c.value(&start) - c.upper;
+        if excess > settings.tol_linear_start * c.upper.abs().max(1.0) {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                field,
+                format!("a^T p = {} > {}", c.value(&start), c.upper),
+                "the start point must satisfy the exact linear constraints",
+            ));
+        }
+    }
+    Ok(Checked {
+        start,
+        scales,
+        lower,
+        upper,
+        linear,
+    })
+}
+
+/// State shared by the iterations of one run.
+struct Run<'a> {
+    problem: &'a dyn ScpProblem,
+    settings: &'a ScpSettings,
+    subproblem: Subproblem,
+    scales: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    log: Vec<IterationRecord>,
+    n_evaluations: usize,
+    solve_time_s: f64,
+}
+
+/// Where the loop stopped.
+struct Finish {
+    status: ScpStatus,
+    p: Vec<f64>,
+    value: Evaluation,
+    penalty_weight: f64,
+}
+
+impl Run<'_> {
+    /// The SCvx iterations from the linearised start `(p, lin)`.
+    fn iterate(
+        &mut self,
+        mut p: Vec<f64>,
+        mut lin: Linearization,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) -> Finish {
+        let s = self.settings;
+        let mut radius = s.trust_radius_initial;
+        let mut lambda = s.penalty_weight;
+        let mut hessian = self.problem.objective_hessian(&p);
+        let mut status = ScpStatus::MaxIterations;
+        for k in 1..=s.max_iterations {
+            let j_old = lin.value.merit(lambda);
+            let data = SubproblemData {
+                lin: &lin,
+                p: &p,
+                radius,
+                penalty_weight: lambda,
+                hessian: hessian.as_ref(),
+            };
+            let mut rec = IterationRecord {
+                iteration: k,
+                objective: lin.value.objective,
+                max_violation: lin.value.max_violation(),
+                merit: j_old,
+                penalty_weight: lambda,
+                trust_radius: radius,
+                accepted: false,
+                decision: None,
+                rho: None,
+                predicted_decrease: None,
+                actual_decrease: None,
+                step_norm_scaled: None,
+                candidate_objective: None,
+                candidate_max_violation: None,
+                solver_status: String::new(),
+                solver_iterations: 0,
+                solve_time_s: 0.0,
+                n_evaluations: 0,
+                event: None,
+                verification: None,
+            };
+            let sol = match self.subproblem.solve(&data, s.almost_solved_max_residual) {
+                Ok(sol) => sol,
+                Err(e) => {
+                    rec.solver_status = "SetupFailed".into();
+                    status = ScpStatus::SolverFailure {
+                        solver_status: rec.solver_status.clone(),
+                        message: e.to_string(),
+                    };
+                    self.record(rec, &p, &lin.value, hook);
+                    break;
+                }
+            };
+            self.solve_time_s += sol.solve_time_s;
+            rec.solver_status = format!("{:?}", sol.status);
+            rec.solver_iterations = sol.iterations;
+            rec.solve_time_s = sol.solve_time_s;
+
+            let step = match sol.class {
+                StatusClass::ModellingError => {
+                    status = ScpStatus::SolverFailure {
+                        solver_status: rec.solver_status.clone(),
+                        message: "the subproblem with slacks cannot be infeasible or unbounded: \
+                                  check the problem's bounds, linear constraints and Hessian"
+                            .into(),
+                    };
+                    self.record(rec, &p, &lin.value, hook);
+                    break;
+                }
+                StatusClass::Retry => None,
+                StatusClass::Solved | StatusClass::AlmostSolved => Some(sol.step_scaled),
+            };
+            let Some(x) = step else {
+                // The solver gave up (or its reduced-accuracy answer failed the residual
+                // check): same linearisation, smaller trust region.
+                rec.decision = Some(TrustDecision::RejectShrink);
+                rec.event = Some(format!(
+                    "subproblem not solved (residual {:.3e})",
+                    sol.residual
+                ));
+                radius = TrustDecision::RejectShrink.next_radius(radius, s);
+                self.record(rec, &p, &lin.value, hook);
+                if radius < s.trust_radius_min {
+                    status = ScpStatus::TrustRegionCollapsed;
+                    break;
+                }
+                continue;
+            };
+
+            let predicted = j_old - self.subproblem.model_merit(&data, &x);
+            let step_norm = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            rec.predicted_decrease = Some(predicted);
+            rec.step_norm_scaled = Some(step_norm);
+            // Stationary: the model sees no decrease, or the best step is tiny and strictly
+            // inside the trust region (so not merely cut short by it).
+            let stationary = predicted <= s.tol_predicted_decrease * j_old.abs().max(1.0)
+                || (step_norm <= s.tol_step && step_norm < 0.5 * radius);
+            if stationary {
+                let violation = lin.value.max_violation();
+                if violation <= s.tol_feasibility {
+                    status = ScpStatus::Converged;
+                    rec.event = Some("converged".into());
+                    self.record(rec, &p, &lin.value, hook);
+                    break;
+                }
+                if lambda < s.penalty_max {
+                    // An exact penalty needs lambda above the multipliers; raise it and go on.
+                    lambda = (lambda * s.penalty_growth).min(s.penalty_max);
+                    rec.penalty_weight = lambda;
+                    rec.merit = lin.value.merit(lambda);
+                    rec.event = Some(format!(
+                        "stationary with violation {violation:.3e}: penalty weight raised to {lambda:.3e}"
+                    ));
+                    self.record(rec, &p, &lin.value, hook);
+                    continue;
+                }
+                let (which, violation) = lin.value.worst_violation().expect("violation > 0");
+                status = ScpStatus::Infeasible {
+                    constraint: constraint_name(self.problem, which),
+                    violation,
+                };
+                rec.event = Some("stationary and infeasible at the largest penalty weight".into());
+                self.record(rec, &p, &lin.value, hook);
+                break;
+            }
+
+            let candidate: Vec<f64> = (0..p.len())
+                .map(|i| (p[i] + self.scales[i] * x[i]).clamp(self.lower[i], self.upper[i]))
+                .collect();
+            rec.n_evaluations += 1;
+            self.n_evaluations += 1;
+            let decision = match self
+                .problem
+                .evaluate(&candidate)
+                .and_then(|e| e.check(self.problem).map(|_| e))
+            {
+                Err(e) => {
+                    rec.event = Some(format!("candidate evaluation failed: {e}"));
+                    TrustDecision::RejectShrink
+                }
+                Ok(value) => {
+                    let j_new = value.merit(lambda);
+                    let rho = (j_old - j_new) / predicted;
+                    rec.rho = Some(rho);
+                    rec.actual_decrease = Some(j_old - j_new);
+                    rec.candidate_objective = Some(value.objective);
+                    rec.candidate_max_violation = Some(value.max_violation());
+                    let decision = TrustDecision::from_rho(rho, s);
+                    if decision.accepted() {
+                        match linearize(self.problem, &candidate, value.clone(), s.parallel) {
+                            Ok(new_lin) => {
+                                rec.n_evaluations += new_lin.n_evaluations;
+                                self.n_evaluations += new_lin.n_evaluations;
+                                p = candidate;
+                                lin = new_lin;
+                                hessian = self.problem.objective_hessian(&p);
+                            }
+                            Err(e) => {
+                                // The candidate is a valid, better point; keep it.
+                                rec.accepted = true;
+                                rec.decision = Some(decision);
+                                status = ScpStatus::EvaluationFailure {
+                                    message: e.to_string(),
+                                };
+                                self.fill_iterate(&mut rec, &value, lambda);
+                                self.record(rec, &candidate, &value, hook);
+                                return Finish {
+                                    status,
+                                    p: candidate,
+                                    value,
+                                    penalty_weight: lambda,
+                                };
+                            }
+                        }
+                    }
+                    decision
+                }
+            };
+            rec.accepted = decision.accepted();
+            rec.decision = Some(decision);
+            radius = decision.next_radius(radius, s);
+            let current = lin.value.clone();
+            self.fill_iterate(&mut rec, &current, lambda);
+            self.record(rec, &p, &current, hook);
+            if radius < s.trust_radius_min {
+                status = ScpStatus::TrustRegionCollapsed;
+                break;
+            }
+        }
+        Finish {
+            status,
+            p,
+            value: lin.value,
+            penalty_weight: lambda,
+        }
+    }
+
+    /// Fills the record's description of the current iterate.
+    fn fill_iterate(&self, rec: &mut IterationRecord, value: &Evaluation, lambda: f64) {
+        rec.objective = value.objective;
+        rec.max_violation = value.max_violation();
+        rec.merit = value.merit(lambda);
+    }
+
+    /// Calls the hook and appends the record to the log.
+    fn record(
+        &mut self,
+        mut rec: IterationRecord,
+        p: &[f64],
+        value: &Evaluation,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) {
+        rec.verification = hook(&IterateView {
+            record: &rec,
+            p,
+            evaluation: value,
+        });
+        self.log.push(rec);
+    }
+}

@@ -1,0 +1,513 @@
+//! The convex subproblem of SCvx, solved with Clarabel 0.11.
+//!
+//! Clarabel solves `minimise 1/2 z^T P z + q^T z  subject to  A z + s = b, s in K`. The
+//! decision vector is `z = (x, nu+, nu-, t)`: the scaled step `x = S^-1 dp` (`n`), the
+//! positive and negative virtual controls on the equalities (`m_e` each) and the buffers on
+//! the inequalities (`m_i`). The rows of `A z + s = b` are, in order,
+//!
+//! ```text
+//! zero cone (m_e):      H S x - nu+ + nu-            = -h       (linearised equalities)
+//! nonnegative (m_i):    G S x - t                   <= -g       (linearised inequalities)
+//! nonnegative (2n):     x_j <= min((ub_j - p_j)/s_j, r),  -x_j <= -max((lb_j - p_j)/s_j, -r)
+//! nonnegative (m_l):    (a_l o s)^T x / |a_l o s|_inf <= (b_l - a_l^T p) / |a_l o s|_inf
+//! nonnegative (2m_e+m_i): -nu+ <= 0, -nu- <= 0, -t <= 0
+//! ```
+//!
+//! Box bounds and trust region share a row pair per variable, so every entry of `b` is
+//! finite (an absent bound is replaced by the trust radius) and O(1) in scaled units.
+//! `P` is the upper triangle of `S Hess_f S + w I` on the `x` block, stored dense with
+//! explicit zeros; the `H` and `G` blocks are dense too, so the sparsity pattern never
+//! changes and the solver, built once with presolve off and zero dropping off, is re-solved
+//! with `update_P/q/A/b` (Clarabel `src/solver/implementations/default/data_updating.rs`).
+
+use super::{LinearConstraint, Linearization};
+use crate::{ApsisError, Result};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
+    SolverStatus, SupportedConeT, ZeroConeT,
+};
+use nalgebra::DMatrix;
+use std::time::Instant;
+
+/// The data that changes from one subproblem to the next.
+#[derive(Debug, Clone, Copy)]
+pub struct SubproblemData<'a> {
+    /// Linearisation at the current iterate.
+    pub lin: &'a Linearization,
+    /// Current iterate (unscaled).
+    pub p: &'a [f64],
+    /// Trust radius (scaled, infinity norm).
+    pub radius: f64,
+    /// Penalty weight `lambda` on the slacks.
+    pub penalty_weight: f64,
+    /// Objective Hessian (unscaled), if the problem supplies one.
+    pub hessian: Option<&'a DMatrix<f64>>,
+}
+
+/// How the SCvx loop must treat a Clarabel status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StatusClass {
+    /// Full-accuracy solution: use the step.
+    Solved,
+    /// Reduced-accuracy solution: use the step only if its residual is small.
+    AlmostSolved,
+    /// Certificate of infeasibility or unboundedness: impossible with the slacks and the
+    /// trust region, so the subproblem is mis-modelled.
+    ModellingError,
+    /// The solver gave up: reject the step, shrink the trust region and retry.
+    Retry,
+}
+
+impl StatusClass {
+    /// Classifies every Clarabel status by name.
+    pub fn of(status: SolverStatus) -> Self {
+        match status {
+            SolverStatus::Solved => Self::Solved,
+            SolverStatus::AlmostSolved => Self::AlmostSolved,
+            SolverStatus::PrimalInfeasible
+            | SolverStatus::DualInfeasible
+            | SolverStatus::AlmostPrimalInfeasible
+            | SolverStatus::AlmostDualInfeasible => Self::ModellingError,
+            SolverStatus::MaxIterations
+            | SolverStatus::MaxTime
+            | SolverStatus::NumericalError
+            | SolverStatus::InsufficientProgress
+            | SolverStatus::CallbackTerminated
+            | SolverStatus::Unsolved => Self::Retry,
+        }
+    }
+}
+
+/// Result of one subproblem solve.
+#[derive(Debug, Clone)]
+pub struct SubproblemSolution {
+    /// Clarabel's status.
+    pub status: SolverStatus,
+    /// What the loop does with it (after the residual check of `AlmostSolved`).
+    pub class: StatusClass,
+    /// Scaled step `x` (zeros unless the class is `Solved`).
+    pub step_scaled: Vec<f64>,
+    /// Largest violation of the subproblem's own constraints by the returned `z`.
+    pub residual: f64,
+    /// Wall-clock time of `solve()`, seconds.
+    pub solve_time_s: f64,
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+/// The subproblem: fixed structure, the Clarabel solver built on first use.
+pub struct Subproblem {
+    n: usize,
+    m_e: usize,
+    m_i: usize,
+    scales: Vec<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// Dense rows `(a_l o s) / norm_l` and right-hand sides `(b_l, a_l, norm_l)`.
+    linear_rows: Vec<Vec<f64>>,
+    linear: Vec<(Vec<f64>, f64, f64)>,
+    proximal_weight: f64,
+    cones: Vec<SupportedConeT<f64>>,
+    settings: DefaultSettings<f64>,
+    solver: Option<DefaultSolver<f64>>,
+}
+
+/// Settings of the Clarabel solves.
+#[derive(Debug, Clone, Copy)]
+pub struct SolverLimits {
+    /// Interior-point iteration limit.
+    pub max_iterations: u32,
+    /// Wall-clock limit, seconds.
+    pub time_limit_s: f64,
+    /// Weight of the proximal term `w/2 |x|^2`.
+    pub proximal_weight: f64,
+}
+
+impl Subproblem {
+    /// Fixes the structure for `n` variables, `m_e` equalities, `m_i` inequalities, the
+    /// exact bounds and linear constraints (already validated by the caller).
+    pub fn new(
+        n: usize,
+        m_e: usize,
+        m_i: usize,
+        scales: &[f64],
+        (lower, upper): (&[f64], &[f64]),
+        linear: &[LinearConstraint],
+        limits: SolverLimits,
+    ) -> Result<Self> {
+        let mut linear_rows = Vec::with_capacity(linear.len());
+        let mut linear_rhs = Vec::with_capacity(linear.len());
+        for c in linear {
+            let mut a = vec![0.0; n];
+            for &(i, ai) in &c.coefficients {
+                a[i] += ai;
+            }
+            let norm = a
+                .iter()
+                .zip(scales)
+                .map(|(ai, s)| (ai * s).abs())
+                .fold(0.0, f64::max);
+            // A zero row is rejected by the caller's validation; guard anyway.
+            let norm = if norm > 0.0 { norm } else { 1.0 };
+            linear_rows.push(a.iter().zip(scales).map(|(ai, s)| ai * s / norm).collect());
+            linear_rhs.push((a, c.upper, norm));
+        }
+        let n_nonneg = m_i + 2 * n + linear.len() + 2 * m_e + m_i;
+        let mut cones = Vec::with_capacity(2);
+        if m_e > 0 {
+            cones.push(ZeroConeT(m_e));
+        }
+        cones.push(NonnegativeConeT(n_nonneg));
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(limits.max_iterations)
+            .time_limit(limits.time_limit_s)
+            .build()
+            .map_err(|e| ApsisError::Numerical(format!("scp: Clarabel settings: {e}")))?;
+        Ok(Self {
+            n,
+            m_e,
+            m_i,
+            scales: scales.to_vec(),
+            lower: lower.to_vec(),
+            upper: upper.to_vec(),
+            linear_rows,
+            linear: linear_rhs,
+            proximal_weight: limits.proximal_weight,
+            cones,
+            settings,
+            solver: None,
+        })
+    }
+
+    /// Number of columns of `A`: step, two virtual controls per equality, one buffer per
+    /// inequality.
+    fn n_columns(&self) -> usize {
+        self.n + 2 * self.m_e + self.m_i
+    }
+
+    /// Number of rows of `A` (see the module table).
+    fn n_rows(&self) -> usize {
+        self.m_e + self.m_i + 2 * self.n + self.linear.len() + 2 * self.m_e + self.m_i
+    }
+
+    /// Assembles `A` column by column. The pattern depends only on the dimensions, so every
+    /// call gives the same `colptr` and `rowval`.
+    fn assemble_a(&self, lin: &Linearization) -> CscMatrix<f64> {
+        let (n, m_e, m_i) = (self.n, self.m_e, self.m_i);
+        let row_box = m_e + m_i;
+        let row_linear = row_box + 2 * n;
+        let row_slack = row_linear + self.linear.len();
+        let mut a = CscBuilder::default();
+        for j in 0..n {
+            a.start_column();
+            let s = self.scales[j];
+            for r in 0..m_e {
+                a.push(r, lin.jac_equalities[(r, j)] * s);
+            }
+            for r in 0..m_i {
+                a.push(m_e + r, lin.jac_inequalities[(r, j)] * s);
+            }
+            a.push(row_box + 2 * j, 1.0);
+            a.push(row_box + 2 * j + 1, -1.0);
+            for (l, row) in self.linear_rows.iter().enumerate() {
+                a.push(row_linear + l, row[j]);
+            }
+        }
+        for i in 0..m_e {
+            // nu+_i enters h + H S x = nu+ - nu- with a minus sign on the left.
+            a.start_column();
+            a.push(i, -1.0);
+            a.push(row_slack + i, -1.0);
+        }
+        for i in 0..m_e {
+            // nu-_i
+            a.start_column();
+            a.push(i, 1.0);
+            a.push(row_slack + m_e + i, -1.0);
+        }
+        for r in 0..m_i {
+            // t_r
+            a.start_column();
+            a.push(m_e + r, -1.0);
+            a.push(row_slack + 2 * m_e + r, -1.0);
+        }
+        a.finish(self.n_rows(), self.n_columns())
+    }
+
+    /// Upper triangle of `S Hess S + w I` on the `x` block, dense with explicit zeros.
+    fn assemble_p(&self, hessian: Option<&DMatrix<f64>>) -> CscMatrix<f64> {
+        let mut p = CscBuilder::default();
+        for j in 0..self.n_columns() {
+            p.start_column();
+            if j >= self.n {
+                continue;
+            }
+            for i in 0..=j {
+                let h = hessian.map_or(0.0, |h| 0.5 * (h[(i, j)] + h[(j, i)]));
+                let diag = if i == j { self.proximal_weight } else { 0.0 };
+                p.push(i, self.scales[i] * h * self.scales[j] + diag);
+            }
+        }
+        p.finish(self.n_columns(), self.n_columns())
+    }
+
+    /// Linear cost: the scaled gradient on `x`, the penalty weight on every slack.
+    fn assemble_q(&self, lin: &Linearization, penalty_weight: f64) -> Vec<f64> {
+        let mut q = Vec::with_capacity(self.n_columns());
+        q.extend((0..self.n).map(|j| lin.grad_objective[j] * self.scales[j]));
+        q.resize(self.n_columns(), penalty_weight);
+        q
+    }
+
+    /// Right-hand side (see the module table).
+    fn assemble_b(&self, data: &SubproblemData) -> Vec<f64> {
+        let lin = data.lin;
+        let mut b = Vec::with_capacity(self.n_rows());
+        b.extend(lin.value.equalities.iter().map(|h| -h));
+        b.extend(lin.value.inequalities.iter().map(|g| -g));
+        for j in 0..self.n {
+            let s = self.scales[j];
+            // min/max with the trust radius also replaces an infinite bound by a finite one.
+            let up = ((self.upper[j] - data.p[j]) / s).min(data.radius);
+            let lo = ((self.lower[j] - data.p[j]) / s).max(-data.radius);
+            b.push(up);
+            b.push(-lo);
+        }
+        for (a, upper, norm) in &self.linear {
+            let ap: f64 = a.iter().zip(data.p).map(|(ai, pi)| ai * pi).sum();
+            b.push((upper - ap) / norm);
+        }
+        b.resize(self.n_rows(), 0.0);
+        b
+    }
+
+    /// Solves the subproblem for `data`.
+    pub fn solve(
+        &mut self,
+        data: &SubproblemData,
+        almost_solved_max_residual: f64,
+    ) -> Result<SubproblemSolution> {
+        let a = self.assemble_a(data.lin);
+        let p = self.assemble_p(data.hessian);
+        let q = self.assemble_q(data.lin, data.penalty_weight);
+        let b = self.assemble_b(data);
+        self.load(&p, &q, &a, &b)?;
+        let solver = self.solver.as_mut().expect("loaded above");
+        let start = Instant::now();
+        solver.solve();
+        let solve_time_s = start.elapsed().as_secs_f64();
+        let solution = &solver.solution;
+        let status = solution.status;
+        let mut class = StatusClass::of(status);
+        let usable = matches!(class, StatusClass::Solved | StatusClass::AlmostSolved);
+        let residual = if usable {
+            residual(&a, &b, &solution.x, self.m_e)
+        } else {
+            f64::INFINITY
+        };
+        // A reduced-accuracy answer is used only if it nearly satisfies the constraints;
+        // a full answer with a non-finite or large residual is treated the same way.
+        if usable && !(residual <= almost_solved_max_residual) {
+            class = StatusClass::Retry;
+        }
+        let step_scaled = if matches!(class, StatusClass::Solved | StatusClass::AlmostSolved) {
+            solution.x[..self.n].to_vec()
+        } else {
+            vec![0.0; self.n]
+        };
+        Ok(SubproblemSolution {
+            status,
+            class,
+            step_scaled,
+            residual,
+            solve_time_s,
+            iterations: solution.iterations,
+        })
+    }
+
+    /// Builds the solver on first use, afterwards overwrites its data in place.
+    fn load(&mut self, p: &CscMatrix<f64>, q: &[f64], a: &CscMatrix<f64>, b: &[f64]) -> Result<()> {
+        let fail = |e: &dyn std::fmt::Display| ApsisError::Numerical(format!("scp: Clarabel: {e}"));
+        if let Some(solver) = self.solver.as_mut() {
+            solver.update_P(&p.nzval).map_err(|e| fail(&e))?;
+            solver.update_q(&q.to_vec()).map_err(|e| fail(&e))?;
+            solver.update_A(&a.nzval).map_err(|e| fail(&e))?;
+            solver.update_b(&b.to_vec()).map_err(|e| fail(&e))?;
+        } else {
+            let solver = DefaultSolver::new(p, q, a, b, &self.cones, self.settings.clone())
+                .map_err(|e| fail(&e))?;
+            self.solver = Some(solver);
+        }
+        Ok(())
+    }
+
+    /// Value of the convex model `L(x)` of the merit function at the scaled step `x`:
+    /// `f + grad^T S x + 1/2 x^T P x + lambda (sum |h + H S x| + sum max(0, g + G S x))`.
+    pub fn model_merit(&self, data: &SubproblemData, x: &[f64]) -> f64 {
+        let lin = data.lin;
+        let dp: Vec<f64> = x.iter().zip(&self.scales).map(|(xi, s)| xi * s).collect();
+        let linear: f64 = lin.grad_objective.iter().zip(&dp).map(|(g, d)| g * d).sum();
+        let p = self.assemble_p(data.hessian);
+        let mut quad = 0.0;
+        for j in 0..self.n {
+            for k in p.colptr[j]..p.colptr[j + 1] {
+                let i = p.rowval[k];
+                // The upper triangle counts off-diagonal terms once for (i, j) and (j, i).
+                let w = if i == j { 0.5 } else { 1.0 };
+                quad += w * p.nzval[k] * x[i] * x[j];
+            }
+        }
+        let eq: f64 = (0..self.m_e)
+            .map(|r| (lin.value.equalities[r] + lin.jac_equalities.row(r).dot(&row(&dp))).abs())
+            .sum();
+        let ineq: f64 = (0..self.m_i)
+            .map(|r| {
+                (lin.value.inequalities[r] + lin.jac_inequalities.row(r).dot(&row(&dp))).max(0.0)
+            })
+            .sum();
+        lin.value.objective + linear + quad + data.penalty_weight * (eq + ineq)
+    }
+}
+
+/// `dp` as a row vector, to dot with a Jacobian row.
+fn row(dp: &[f64]) -> nalgebra::RowDVector<f64> {
+    nalgebra::RowDVector::from_row_slice(dp)
+}
+
+/// Largest violation of `A z + s = b`, `s` in (zero cone of `m_e` rows) x (nonnegative cone).
+fn residual(a: &CscMatrix<f64>, b: &[f64], z: &[f64], m_e: usize) -> f64 {
+    let mut az = vec![0.0; a.m];
+    for j in 0..a.n {
+        for k in a.colptr[j]..a.colptr[j + 1] {
+            az[a.rowval[k]] += a.nzval[k] * z[j];
+        }
+    }
+    az.iter()
+        .zip(b)
+        .enumerate()
+        .map(|(r, (lhs, rhs))| {
+            let excess = lhs - rhs;
+            if r < m_e {
+                excess.abs()
+            } else {
+                excess.max(0.0)
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Column-by-column CSC assembly.
+#[derive(Default)]
+struct CscBuilder {
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    nzval: Vec<f64>,
+}
+
+impl CscBuilder {
+    fn start_column(&mut self) {
+        self.colptr.push(self.nzval.len());
+    }
+    fn push(&mut self, row: usize, value: f64) {
+        self.rowval.push(row);
+        self.nzval.push(value);
+    }
+    fn finish(mut self, m: usize, n: usize) -> CscMatrix<f64> {
+        self.colptr.push(self.nzval.len());
+        debug_assert_eq!(self.colptr.len(), n + 1);
+        CscMatrix::new(m, n, self.colptr, self.rowval, self.nzval)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scp::Evaluation;
+
+    /// Every Clarabel status is classified as the design notes prescribe.
+    #[test]
+    fn every_status_is_classified() {
+        use SolverStatus::*;
+        let expected = [
+            (Unsolved, StatusClass::Retry),
+            (Solved, StatusClass::Solved),
+            (PrimalInfeasible, StatusClass::ModellingError),
+            (DualInfeasible, StatusClass::ModellingError),
+            (AlmostSolved, StatusClass::AlmostSolved),
+            (AlmostPrimalInfeasible, StatusClass::ModellingError),
+            (AlmostDualInfeasible, StatusClass::ModellingError),
+            (MaxIterations, StatusClass::Retry),
+            (MaxTime, StatusClass::Retry),
+            (NumericalError, StatusClass::Retry),
+            (InsufficientProgress, StatusClass::Retry),
+            (CallbackTerminated, StatusClass::Retry),
+        ];
+        for (status, class) in expected {
+            assert_eq!(StatusClass::of(status), class, "{status:?}");
+        }
+    }
+
+    fn one_var_lin(h: f64, dh: f64, df: f64) -> Linearization {
+        Linearization {
+            value: Evaluation {
+                objective: 0.0,
+                equalities: vec![h],
+                inequalities: vec![],
+            },
+            grad_objective: vec![df],
+            jac_equalities: DMatrix::from_element(1, 1, dh),
+            jac_inequalities: DMatrix::zeros(0, 1),
+            n_evaluations: 0,
+        }
+    }
+
+    /// The LP `min x + lambda |h + x|` over `|x| <= r` has the closed-form solution
+    /// `x = -h` when `lambda > 1` and `|h| <= r`; re-solving after `update_*` with new
+    /// data must give the new closed-form answer (the structure is reused).
+    #[test]
+    fn reuse_after_update_matches_closed_form() {
+        let limits = SolverLimits {
+            max_iterations: 100,
+            time_limit_s: 5.0,
+            proximal_weight: 0.0,
+        };
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 1, 0, &[1.0], (&[-inf], &[inf]), &[], limits).unwrap();
+        // Clarabel's default tolerances (tol_feas 1e-8, gap 1e-8) bound the error of x.
+        const TOL: f64 = 1e-6;
+        for (h, r) in [(0.3, 1.0), (-0.2, 0.5), (0.05, 0.1)] {
+            let lin = one_var_lin(h, 1.0, 1.0);
+            let data = SubproblemData {
+                lin: &lin,
+                p: &[0.0],
+                radius: r,
+                penalty_weight: 10.0,
+                hessian: None,
+            };
+            let sol = sp.solve(&data, 1e-6).unwrap();
+            assert_eq!(sol.status, SolverStatus::Solved);
+            assert!(
+                (sol.step_scaled[0] + h).abs() < TOL,
+                "h {h}: {:?}",
+                sol.step_scaled
+            );
+        }
+        // A radius smaller than |h|: the step stops on the trust region, x = -r sign(h).
+        let lin = one_var_lin(0.3, 1.0, 1.0);
+        let data = SubproblemData {
+            lin: &lin,
+            p: &[0.0],
+            radius: 0.1,
+            penalty_weight: 10.0,
+            hessian: None,
+        };
+        let sol = sp.solve(&data, 1e-6).unwrap();
+        assert!((sol.step_scaled[0] + 0.1).abs() < TOL);
+        // Model at the solution: 0 + (-0.1) + 10 * |0.3 - 0.1| = 1.9.
+        assert!((sp.model_merit(&data, &sol.step_scaled) - 1.9).abs() < 1e-5);
+    }
+}
