@@ -26,7 +26,9 @@
 //!             ||x||_inf <= r                                 (trust region)
 //! ```
 //!
-//! is solved with Clarabel ([`subproblem`]). The slacks make it feasible whenever `p_k`
+//! is solved with Clarabel ([`subproblem`]). `P` is a damped BFGS model of the Lagrangian's
+//! curvature by default ([`curvature`]; Fletcher's Sl1QP step), the problem's objective
+//! Hessian, or zero (the plain linear SCvx subproblem). The slacks make it feasible whenever `p_k`
 //! satisfies the exact constraints, so an infeasible subproblem is a modelling error.
 //! The step is judged on the exact penalty (merit) function
 //! `J(p) = f(p) + lambda (sum |h_i(p)| + sum max(0, g_j(p)))` against its convex model `L`:
@@ -67,12 +69,14 @@
 //! assert!((outcome.p[0] - 1.0).abs() < 1e-3 && (outcome.p[1] - 1.0).abs() < 1e-3);
 //! ```
 
+pub mod curvature;
 pub mod linearize;
 pub mod settings;
 pub mod solve;
 pub mod subproblem;
 pub mod trust;
 
+pub use curvature::Curvature;
 pub use linearize::Linearization;
 pub use settings::ScpSettings;
 pub use solve::{solve, solve_with_hook, IterateView, IterationRecord, ScpOutcome, ScpStatus};
@@ -252,7 +256,7 @@ pub trait ScpProblem: Sync {
     }
 
     /// Optional Hessian of the objective in unscaled units (`n x n`, positive semidefinite),
-    /// placed in the subproblem's quadratic term. `None` (the default) gives a linear model.
+    /// used as the subproblem's quadratic term with [`Curvature::ObjectiveHessian`].
     fn objective_hessian(&self, _p: &[f64]) -> Option<DMatrix<f64>> {
         None
     }

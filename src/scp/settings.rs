@@ -1,5 +1,6 @@
 //! Settings of the SCvx engine; also the `[optimizer]` schema of a problem file.
 
+use super::Curvature;
 use crate::{ApsisError, Result};
 use serde::{Deserialize, Serialize};
 
@@ -43,6 +44,13 @@ pub struct ScpSettings {
     pub tol_step: f64,
     /// Largest violation `max(|h_i|, g_j)` accepted as feasible. Default 1e-6.
     pub tol_feasibility: f64,
+    /// Curvature term of the subproblem model: `damped_bfgs` (Lagrangian Hessian model,
+    /// superlinear convergence), `objective_hessian` (the problem's) or `linear` (plain SCvx,
+    /// linear convergence where the optimum is not a vertex). Default `damped_bfgs`.
+    pub curvature: Curvature,
+    /// Try one second-order correction of a rejected step (one more evaluation) before
+    /// shrinking the trust region. Default true.
+    pub second_order_correction: bool,
     /// Weight `w` of a proximal term `w/2 ||x||^2` added to the subproblem objective
     /// (Malyuta et al. 2022, §4.2); 0 disables it. Default 0.
     pub proximal_weight: f64,
@@ -77,6 +85,8 @@ impl Default for ScpSettings {
             tol_predicted_decrease: 1e-9,
             tol_step: 1e-8,
             tol_feasibility: 1e-6,
+            curvature: Curvature::DampedBfgs,
+            second_order_correction: true,
             proximal_weight: 0.0,
             parallel: true,
             solver_max_iterations: 200,
@@ -165,14 +175,14 @@ impl ScpSettings {
                 "must satisfy 0 <= rho_reject < rho_shrink",
             );
         }
-        if !(self.rho_shrink < self.rho_grow) {
+        if self.rho_grow.is_nan() || self.rho_shrink >= self.rho_grow {
             return bad(
                 "rho_shrink",
                 self.rho_shrink,
                 "must satisfy rho_shrink < rho_grow",
             );
         }
-        if !(self.rho_grow < 1.0) {
+        if self.rho_grow >= 1.0 {
             return bad("rho_grow", self.rho_grow, "must be < 1");
         }
         if self.max_iterations == 0 {

@@ -1,11 +1,13 @@
 //! The SCvx loop (Mao, Szmuk & Acikmese 2018, Algorithm 1), its log and its outcome.
 
+use super::curvature::{lagrangian_gradient_scaled, Curvature, DampedBfgs};
 use super::linearize::{linearize, Linearization};
 use super::subproblem::{SolverLimits, StatusClass, Subproblem, SubproblemData};
 use super::{
     constraint_name, Evaluation, LinearConstraint, ScpProblem, ScpSettings, TrustDecision,
 };
 use crate::{ApsisError, Result};
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -55,6 +57,8 @@ pub struct IterationRecord {
     pub decision: Option<TrustDecision>,
     /// Ratio of actual to predicted merit decrease, if the candidate was evaluated.
     pub rho: Option<f64>,
+    /// The same ratio for the second-order-corrected candidate, if one was tried.
+    pub rho_corrected: Option<f64>,
     /// Predicted merit decrease `J - L`, if the subproblem was solved.
     pub predicted_decrease: Option<f64>,
     /// Actual merit decrease `J_old - J_new`, if the candidate was evaluated.
@@ -334,7 +338,8 @@ impl Run<'_> {
         let s = self.settings;
         let mut radius = s.trust_radius_initial;
         let mut lambda = s.penalty_weight;
-        let mut hessian = self.problem.objective_hessian(&p);
+        let mut model = CurvatureModel::new(s.curvature);
+        model.refresh(self.problem, &p, &self.scales);
         let mut status = ScpStatus::MaxIterations;
         for k in 1..=s.max_iterations {
             let j_old = lin.value.merit(lambda);
@@ -343,7 +348,7 @@ impl Run<'_> {
                 p: &p,
                 radius,
                 penalty_weight: lambda,
-                hessian: hessian.as_ref(),
+                curvature: model.matrix(),
             };
             let mut rec = IterationRecord {
                 iteration: k,
@@ -355,6 +360,7 @@ impl Run<'_> {
                 accepted: false,
                 decision: None,
                 rho: None,
+                rho_corrected: None,
                 predicted_decrease: None,
                 actual_decrease: None,
                 step_norm_scaled: None,
@@ -396,7 +402,7 @@ impl Run<'_> {
                     break;
                 }
                 StatusClass::Retry => None,
-                StatusClass::Solved | StatusClass::AlmostSolved => Some(sol.step_scaled),
+                StatusClass::Solved | StatusClass::AlmostSolved => Some(sol.step_scaled.clone()),
             };
             let Some(x) = step else {
                 // The solver gave up (or its reduced-accuracy answer failed the residual
@@ -452,58 +458,73 @@ impl Run<'_> {
                 break;
             }
 
-            let candidate: Vec<f64> = (0..p.len())
-                .map(|i| (p[i] + self.scales[i] * x[i]).clamp(self.lower[i], self.upper[i]))
-                .collect();
+            let mut z = (sol.z_equalities.clone(), sol.z_inequalities.clone());
+            let mut trial = self.try_step(&p, &x);
             rec.n_evaluations += 1;
-            self.n_evaluations += 1;
-            let decision = match self
-                .problem
-                .evaluate(&candidate)
-                .and_then(|e| e.check(self.problem).map(|_| e))
-            {
-                Err(e) => {
-                    rec.event = Some(format!("candidate evaluation failed: {e}"));
-                    TrustDecision::RejectShrink
-                }
-                Ok(value) => {
-                    let j_new = value.merit(lambda);
-                    let rho = (j_old - j_new) / predicted;
-                    rec.rho = Some(rho);
-                    rec.actual_decrease = Some(j_old - j_new);
-                    rec.candidate_objective = Some(value.objective);
-                    rec.candidate_max_violation = Some(value.max_violation());
-                    let decision = TrustDecision::from_rho(rho, s);
-                    if decision.accepted() {
-                        match linearize(self.problem, &candidate, value.clone(), s.parallel) {
-                            Ok(new_lin) => {
-                                rec.n_evaluations += new_lin.n_evaluations;
-                                self.n_evaluations += new_lin.n_evaluations;
-                                p = candidate;
-                                lin = new_lin;
-                                hessian = self.problem.objective_hessian(&p);
-                            }
-                            Err(e) => {
-                                // The candidate is a valid, better point; keep it.
-                                rec.accepted = true;
-                                rec.decision = Some(decision);
-                                status = ScpStatus::EvaluationFailure {
-                                    message: e.to_string(),
-                                };
-                                self.fill_iterate(&mut rec, &value, lambda);
-                                self.record(rec, &candidate, &value, hook);
-                                return Finish {
-                                    status,
-                                    p: candidate,
-                                    value,
-                                    penalty_weight: lambda,
-                                };
-                            }
+            rec.rho = trial.rho(j_old, predicted, lambda);
+            let mut decision = trial.decision(j_old, predicted, lambda, s);
+            // Second-order correction (Fletcher's Sl1QP; Nocedal & Wright Algorithm 18.4): a
+            // step spoiled by the curvature of the constraints (the Maratos effect, strong
+            // when lambda is large) is corrected once with the residuals at the candidate.
+            if s.second_order_correction && !decision.accepted() {
+                if let Some(value) = &trial.value {
+                    if let Some((x_c, z_c)) = self.correction(&data, &x, value) {
+                        let corrected = self.try_step(&p, &x_c);
+                        rec.n_evaluations += 1;
+                        rec.rho_corrected = corrected.rho(j_old, predicted, lambda);
+                        let d = corrected.decision(j_old, predicted, lambda, s);
+                        rec.event = Some(format!(
+                            "second-order correction {}",
+                            if d.accepted() { "accepted" } else { "rejected" }
+                        ));
+                        if d.accepted() {
+                            (trial, decision, z) = (corrected, d, z_c);
                         }
                     }
-                    decision
                 }
-            };
+            }
+            if let Err(e) = &trial.failure {
+                rec.event = Some(format!("candidate evaluation failed: {e}"));
+            }
+            if let Some(value) = &trial.value {
+                rec.actual_decrease = Some(j_old - value.merit(lambda));
+                rec.candidate_objective = Some(value.objective);
+                rec.candidate_max_violation = Some(value.max_violation());
+            }
+            if decision.accepted() {
+                let (candidate, value) = (trial.candidate, trial.value.expect("accepted"));
+                match linearize(self.problem, &candidate, value.clone(), s.parallel) {
+                    Ok(new_lin) => {
+                        rec.n_evaluations += new_lin.n_evaluations;
+                        self.n_evaluations += new_lin.n_evaluations;
+                        model.learn(
+                            (&p, &lin),
+                            (&candidate, &new_lin),
+                            (&z.0, &z.1),
+                            &self.scales,
+                        );
+                        p = candidate;
+                        lin = new_lin;
+                        model.refresh(self.problem, &p, &self.scales);
+                    }
+                    Err(e) => {
+                        // The candidate is a valid, better point; keep it.
+                        rec.accepted = true;
+                        rec.decision = Some(decision);
+                        status = ScpStatus::EvaluationFailure {
+                            message: e.to_string(),
+                        };
+                        self.fill_iterate(&mut rec, &value, lambda);
+                        self.record(rec, &candidate, &value, hook);
+                        return Finish {
+                            status,
+                            p: candidate,
+                            value,
+                            penalty_weight: lambda,
+                        };
+                    }
+                }
+            }
             rec.accepted = decision.accepted();
             rec.decision = Some(decision);
             radius = decision.next_radius(radius, s);
@@ -521,6 +542,63 @@ impl Run<'_> {
             value: lin.value,
             penalty_weight: lambda,
         }
+    }
+
+    /// Evaluates the point `p + S x` (clipped to the box).
+    fn try_step(&mut self, p: &[f64], x: &[f64]) -> Trial {
+        let candidate: Vec<f64> = (0..p.len())
+            .map(|i| (p[i] + self.scales[i] * x[i]).clamp(self.lower[i], self.upper[i]))
+            .collect();
+        self.n_evaluations += 1;
+        let result = self
+            .problem
+            .evaluate(&candidate)
+            .and_then(|e| e.check(self.problem).map(|_| e));
+        match result {
+            Ok(value) => Trial {
+                candidate,
+                value: Some(value),
+                failure: Ok(()),
+            },
+            Err(e) => Trial {
+                candidate,
+                value: None,
+                failure: Err(e.to_string()),
+            },
+        }
+    }
+
+    /// The second-order correction: the subproblem re-solved with the constant terms
+    /// `h(p + dp) - H dp` and `g(p + dp) - G dp`, so that its linearised constraints are
+    /// exact at the first candidate. Returns the corrected step and its multipliers.
+    fn correction(
+        &mut self,
+        data: &SubproblemData,
+        x: &[f64],
+        at_candidate: &Evaluation,
+    ) -> Option<(Vec<f64>, Multipliers)> {
+        let lin = data.lin;
+        let dp = DVector::from_fn(x.len(), |j, _| x[j] * self.scales[j]);
+        let he = &lin.jac_equalities * &dp;
+        let gi = &lin.jac_inequalities * &dp;
+        let mut shifted = lin.clone();
+        for (r, h) in shifted.value.equalities.iter_mut().enumerate() {
+            *h = at_candidate.equalities[r] - he[r];
+        }
+        for (r, g) in shifted.value.inequalities.iter_mut().enumerate() {
+            *g = at_candidate.inequalities[r] - gi[r];
+        }
+        let data = SubproblemData {
+            lin: &shifted,
+            ..*data
+        };
+        let sol = self
+            .subproblem
+            .solve(&data, self.settings.almost_solved_max_residual)
+            .ok()?;
+        self.solve_time_s += sol.solve_time_s;
+        matches!(sol.class, StatusClass::Solved | StatusClass::AlmostSolved)
+            .then_some((sol.step_scaled, (sol.z_equalities, sol.z_inequalities)))
     }
 
     /// Fills the record's description of the current iterate.
@@ -544,5 +622,87 @@ impl Run<'_> {
             evaluation: value,
         });
         self.log.push(rec);
+    }
+}
+
+/// Multipliers `(z_e, z_i)` of a subproblem's linearised equalities and inequalities.
+type Multipliers = (Vec<f64>, Vec<f64>);
+
+/// An evaluated candidate.
+struct Trial {
+    candidate: Vec<f64>,
+    value: Option<Evaluation>,
+    failure: std::result::Result<(), String>,
+}
+
+impl Trial {
+    /// `rho = (J_old - J_new) / (J_old - L)`, if the candidate could be evaluated.
+    fn rho(&self, j_old: f64, predicted: f64, lambda: f64) -> Option<f64> {
+        self.value
+            .as_ref()
+            .map(|v| (j_old - v.merit(lambda)) / predicted)
+    }
+
+    /// The trust-region decision; a failed evaluation is a rejection.
+    fn decision(&self, j_old: f64, predicted: f64, lambda: f64, s: &ScpSettings) -> TrustDecision {
+        self.rho(j_old, predicted, lambda)
+            .map_or(TrustDecision::RejectShrink, |rho| {
+                TrustDecision::from_rho(rho, s)
+            })
+    }
+}
+
+/// The curvature term `B` of the subproblem model, in scaled variables.
+struct CurvatureModel {
+    kind: Curvature,
+    bfgs: DampedBfgs,
+    objective: Option<DMatrix<f64>>,
+}
+
+impl CurvatureModel {
+    fn new(kind: Curvature) -> Self {
+        Self {
+            kind,
+            bfgs: DampedBfgs::default(),
+            objective: None,
+        }
+    }
+
+    fn matrix(&self) -> Option<&DMatrix<f64>> {
+        match self.kind {
+            Curvature::Linear => None,
+            Curvature::ObjectiveHessian => self.objective.as_ref(),
+            Curvature::DampedBfgs => self.bfgs.matrix(),
+        }
+    }
+
+    /// At a new iterate: the problem's objective Hessian, scaled `S Hess S`, if in use.
+    fn refresh(&mut self, problem: &dyn ScpProblem, p: &[f64], scales: &[f64]) {
+        if self.kind != Curvature::ObjectiveHessian {
+            return;
+        }
+        let n = scales.len();
+        self.objective = problem.objective_hessian(p).and_then(|h| {
+            let ok = h.shape() == (n, n) && h.iter().all(|v| v.is_finite());
+            ok.then(|| DMatrix::from_fn(n, n, |i, j| scales[i] * h[(i, j)] * scales[j]))
+        });
+    }
+
+    /// After an accepted step from `old` to `new`, with the subproblem's multipliers `z`.
+    fn learn(
+        &mut self,
+        (p_old, lin_old): (&[f64], &Linearization),
+        (p_new, lin_new): (&[f64], &Linearization),
+        (z_e, z_i): (&[f64], &[f64]),
+        scales: &[f64],
+    ) {
+        if self.kind != Curvature::DampedBfgs {
+            return;
+        }
+        // The step actually taken (after clipping to the box), in scaled units.
+        let step = DVector::from_fn(scales.len(), |j, _| (p_new[j] - p_old[j]) / scales[j]);
+        let y = lagrangian_gradient_scaled(lin_new, z_e, z_i, scales)
+            - lagrangian_gradient_scaled(lin_old, z_e, z_i, scales);
+        self.bfgs.update(&step, &y);
     }
 }

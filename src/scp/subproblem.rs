@@ -15,7 +15,7 @@
 //!
 //! Box bounds and trust region share a row pair per variable, so every entry of `b` is
 //! finite (an absent bound is replaced by the trust radius) and O(1) in scaled units.
-//! `P` is the upper triangle of `S Hess_f S + w I` on the `x` block, stored dense with
+//! `P` is the upper triangle of `B + w I` on the `x` block (`B` from [`super::curvature`]), stored dense with
 //! explicit zeros; the `H` and `G` blocks are dense too, so the sparsity pattern never
 //! changes and the solver, built once with presolve off and zero dropping off, is re-solved
 //! with `update_P/q/A/b` (Clarabel `src/solver/implementations/default/data_updating.rs`).
@@ -41,8 +41,8 @@ pub struct SubproblemData<'a> {
     pub radius: f64,
     /// Penalty weight `lambda` on the slacks.
     pub penalty_weight: f64,
-    /// Objective Hessian (unscaled), if the problem supplies one.
-    pub hessian: Option<&'a DMatrix<f64>>,
+    /// Curvature `B` of the model in scaled variables (positive semidefinite), if any.
+    pub curvature: Option<&'a DMatrix<f64>>,
 }
 
 /// How the SCvx loop must treat a Clarabel status.
@@ -86,8 +86,12 @@ pub struct SubproblemSolution {
     pub status: SolverStatus,
     /// What the loop does with it (after the residual check of `AlmostSolved`).
     pub class: StatusClass,
-    /// Scaled step `x` (zeros unless the class is `Solved`).
+    /// Scaled step `x` (zeros unless the class is `Solved` or `AlmostSolved`).
     pub step_scaled: Vec<f64>,
+    /// Multipliers of the linearised equalities and inequalities (Clarabel's `z`, with the
+    /// convention `P x + q + A^T z = 0`), zeros unless the step is usable.
+    pub z_equalities: Vec<f64>,
+    pub z_inequalities: Vec<f64>,
     /// Largest violation of the subproblem's own constraints by the returned `z`.
     pub residual: f64,
     /// Wall-clock time of `solve()`, seconds.
@@ -238,8 +242,8 @@ impl Subproblem {
         a.finish(self.n_rows(), self.n_columns())
     }
 
-    /// Upper triangle of `S Hess S + w I` on the `x` block, dense with explicit zeros.
-    fn assemble_p(&self, hessian: Option<&DMatrix<f64>>) -> CscMatrix<f64> {
+    /// Upper triangle of `B + w I` on the `x` block, dense with explicit zeros.
+    fn assemble_p(&self, curvature: Option<&DMatrix<f64>>) -> CscMatrix<f64> {
         let mut p = CscBuilder::default();
         for j in 0..self.n_columns() {
             p.start_column();
@@ -247,9 +251,9 @@ impl Subproblem {
                 continue;
             }
             for i in 0..=j {
-                let h = hessian.map_or(0.0, |h| 0.5 * (h[(i, j)] + h[(j, i)]));
+                let b = curvature.map_or(0.0, |b| 0.5 * (b[(i, j)] + b[(j, i)]));
                 let diag = if i == j { self.proximal_weight } else { 0.0 };
-                p.push(i, self.scales[i] * h * self.scales[j] + diag);
+                p.push(i, b + diag);
             }
         }
         p.finish(self.n_columns(), self.n_columns())
@@ -292,7 +296,7 @@ impl Subproblem {
         almost_solved_max_residual: f64,
     ) -> Result<SubproblemSolution> {
         let a = self.assemble_a(data.lin);
-        let p = self.assemble_p(data.hessian);
+        let p = self.assemble_p(data.curvature);
         let q = self.assemble_q(data.lin, data.penalty_weight);
         let b = self.assemble_b(data);
         self.load(&p, &q, &a, &b)?;
@@ -311,18 +315,26 @@ impl Subproblem {
         };
         // A reduced-accuracy answer is used only if it nearly satisfies the constraints;
         // a full answer with a non-finite or large residual is treated the same way.
-        if usable && !(residual <= almost_solved_max_residual) {
+        if usable && (residual.is_nan() || residual > almost_solved_max_residual) {
             class = StatusClass::Retry;
         }
-        let step_scaled = if matches!(class, StatusClass::Solved | StatusClass::AlmostSolved) {
-            solution.x[..self.n].to_vec()
-        } else {
-            vec![0.0; self.n]
-        };
+        let (step_scaled, z_equalities, z_inequalities) =
+            if matches!(class, StatusClass::Solved | StatusClass::AlmostSolved) {
+                let (m_e, m_i) = (self.m_e, self.m_i);
+                (
+                    solution.x[..self.n].to_vec(),
+                    solution.z[..m_e].to_vec(),
+                    solution.z[m_e..m_e + m_i].to_vec(),
+                )
+            } else {
+                (vec![0.0; self.n], vec![0.0; self.m_e], vec![0.0; self.m_i])
+            };
         Ok(SubproblemSolution {
             status,
             class,
             step_scaled,
+            z_equalities,
+            z_inequalities,
             residual,
             solve_time_s,
             iterations: solution.iterations,
@@ -351,7 +363,7 @@ impl Subproblem {
         let lin = data.lin;
         let dp: Vec<f64> = x.iter().zip(&self.scales).map(|(xi, s)| xi * s).collect();
         let linear: f64 = lin.grad_objective.iter().zip(&dp).map(|(g, d)| g * d).sum();
-        let p = self.assemble_p(data.hessian);
+        let p = self.assemble_p(data.curvature);
         let mut quad = 0.0;
         for j in 0..self.n {
             for k in p.colptr[j]..p.colptr[j + 1] {
@@ -381,9 +393,9 @@ fn row(dp: &[f64]) -> nalgebra::RowDVector<f64> {
 /// Largest violation of `A z + s = b`, `s` in (zero cone of `m_e` rows) x (nonnegative cone).
 fn residual(a: &CscMatrix<f64>, b: &[f64], z: &[f64], m_e: usize) -> f64 {
     let mut az = vec![0.0; a.m];
-    for j in 0..a.n {
+    for (j, zj) in z.iter().enumerate().take(a.n) {
         for k in a.colptr[j]..a.colptr[j + 1] {
-            az[a.rowval[k]] += a.nzval[k] * z[j];
+            az[a.rowval[k]] += a.nzval[k] * zj;
         }
     }
     az.iter()
@@ -486,7 +498,7 @@ mod tests {
                 p: &[0.0],
                 radius: r,
                 penalty_weight: 10.0,
-                hessian: None,
+                curvature: None,
             };
             let sol = sp.solve(&data, 1e-6).unwrap();
             assert_eq!(sol.status, SolverStatus::Solved);
@@ -503,7 +515,7 @@ mod tests {
             p: &[0.0],
             radius: 0.1,
             penalty_weight: 10.0,
-            hessian: None,
+            curvature: None,
         };
         let sol = sp.solve(&data, 1e-6).unwrap();
         assert!((sol.step_scaled[0] + 0.1).abs() < TOL);
