@@ -33,7 +33,9 @@
 //! The step is judged on the exact penalty (merit) function
 //! `J(p) = f(p) + lambda (sum |h_i(p)| + sum max(0, g_j(p)))` against its convex model `L`:
 //! `rho = (J(p_k) - J(p_k + dp)) / (J(p_k) - L(x))`, and the trust radius follows the rule in
-//! [`trust`]. The iteration stops when the predicted decrease `J - L` (or the step) vanishes:
+//! [`trust`]; a rejected step first gets one second-order correction (the subproblem
+//! re-solved with the residuals at the candidate, one more evaluation) against the Maratos
+//! effect of a large penalty weight. The iteration stops when the predicted decrease `J - L` (or the step) vanishes:
 //! the point is then a stationary point of the exact penalty; it is a KKT point of the
 //! original problem if the violations are within tolerance. Otherwise the penalty weight is
 //! raised (up to a limit) and, if the violation persists, the outcome names the constraint
