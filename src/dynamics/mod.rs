@@ -9,6 +9,8 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::{Result, SpacecraftState};
 
+pub mod gravity;
+
 /// Quantities shared by all force models at one evaluation epoch.
 #[derive(Debug, Clone, Copy)]
 pub struct Environment {

@@ -1,0 +1,495 @@
+//! Earth gravity: a fully normalized spherical-harmonic field evaluated in the Earth-fixed frame.
+//!
+//! # The potential
+//!
+//! ```text
+//! U(r) = GM/R * sum_{n=0}^{N} sum_{m=0}^{min(n,M)} ( Cbar_nm Vbar_nm(r) + Sbar_nm Wbar_nm(r) )
+//! Vbar_nm + i Wbar_nm = Nbar_nm (R/r)^(n+1) P_nm(sin phi) e^{i m lambda}
+//! ```
+//!
+//! with `Nbar_nm = sqrt((2 - delta_m0)(2n + 1)(n - m)!/(n + m)!)`, the factor that turns the
+//! unnormalized Legendre functions `P_nm` into the fully normalized ones. The acceleration
+//! `a = grad U` is computed without spherical coordinates, with Cunningham's recursions
+//! (Cunningham 1970; Montenbruck & Gill, *Satellite Orbits*, 2000, eqs. 3.29-3.33) written for
+//! the normalized `Vbar_nm, Wbar_nm`, so the evaluation has no singularity at the poles and no
+//! factorial overflows. With `x~ = x R/r^2`, `y~`, `z~` likewise and `rho = R^2/r^2`:
+//!
+//! ```text
+//! Vbar_00 = R/r, Wbar_00 = 0
+//! sectoral: Vbar_mm = s_m (x~ Vbar_{m-1,m-1} - y~ Wbar_{m-1,m-1})
+//!           Wbar_mm = s_m (x~ Wbar_{m-1,m-1} + y~ Vbar_{m-1,m-1})
+//!           s_1 = sqrt(3), s_m = sqrt((2m + 1)/(2m)) for m >= 2
+//! columns:  Vbar_nm = a_nm z~ Vbar_{n-1,m} - b_nm rho Vbar_{n-2,m}   (same for Wbar)
+//!           a_nm = sqrt((2n + 1)(2n - 1)/((n - m)(n + m)))
+//!           b_nm = sqrt((2n + 1)(n + m - 1)(n - m - 1)/((2n - 3)(n + m)(n - m)))
+//! ```
+//!
+//! The column coefficients are the forward-column recursion of the fully normalized Legendre
+//! functions (Holmes & Featherstone 2002, *J. Geodesy* 76, eqs. 11-12), stable to degrees well
+//! beyond the 360 supported here; near the poles the sectoral terms decay like `cos^m phi` and
+//! simply underflow to zero, which is harmless because they multiply a vanishing `cos^m phi` in
+//! the field too.
+//!
+//! The acceleration of term (n, m) uses the degree n + 1 functions (Montenbruck & Gill eq. 3.33,
+//! normalized by the ratio of `Nbar` factors):
+//!
+//! ```text
+//! m = 0: ax = -GM/R^2 Cbar_n0 f+ Vbar_{n+1,1},  ay = -GM/R^2 Cbar_n0 f+ Wbar_{n+1,1}
+//! m > 0: ax = GM/R^2 [ 1/2 f+ (-Cbar Vbar_{n+1,m+1} - Sbar Wbar_{n+1,m+1})
+//!                    + 1/2 f- ( Cbar Vbar_{n+1,m-1} + Sbar Wbar_{n+1,m-1}) ]
+//!        ay = GM/R^2 [ 1/2 f+ (-Cbar Wbar_{n+1,m+1} + Sbar Vbar_{n+1,m+1})
+//!                    + 1/2 f- (-Cbar Wbar_{n+1,m-1} + Sbar Vbar_{n+1,m-1}) ]
+//! all m: az = GM/R^2 fz (-Cbar Vbar_{n+1,m} - Sbar Wbar_{n+1,m})
+//! f+ = Nbar_nm / Nbar_{n+1,m+1}             = sqrt((2 - delta_m0)/2 (2n+1)(n+m+1)(n+m+2)/(2n+3))
+//! f- = (n-m+2)(n-m+1) Nbar_nm/Nbar_{n+1,m-1} = sqrt((2/(2 - delta_m1)) (2n+1)(n-m+1)(n-m+2)/(2n+3))
+//! fz = (n-m+1) Nbar_nm / Nbar_{n+1,m}       = sqrt((2n+1)(n+m+1)(n-m+1)/(2n+3))
+//! ```
+//!
+//! Every factor that depends only on (n, m) is folded into the coefficients once, at
+//! construction, so an evaluation is three short columns of recursion and a multiply-add per
+//! coefficient, with no allocation: the three columns live on the stack.
+//!
+//! # Frames
+//!
+//! The coefficients are Earth-fixed. [`ForceModel::acceleration_kms2`] rotates the EME2000
+//! position with `Environment::eme2000_to_ecef`, evaluates the gradient there and rotates the
+//! acceleration back with the transpose. No rotating-frame terms are needed: the gradient of a
+//! potential is a vector, and it is the inertial acceleration once expressed in EME2000.
+
+mod reader;
+
+pub use reader::{GravityCoefficients, MAX_DEGREE};
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use crate::dynamics::{Environment, ForceModel};
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// Whether the field includes its central term `-GM r / r^3` (degree 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum CentralTerm {
+    /// Degree 0 is part of the field: the model is the whole Earth gravity.
+    #[default]
+    Included,
+    /// Degree 0 is left out, so that a separate point-mass model can carry it.
+    Excluded,
+}
+
+/// Length of one row of `Vbar, Wbar`: orders 0 to `MAX_DEGREE + 1`.
+const ROW_LEN: usize = MAX_DEGREE + 2;
+
+/// Positions closer to the centre than this fraction of the reference radius are refused: the
+/// series diverges inside the Earth and such a state means the trajectory has already failed.
+const MIN_RADIUS_FRACTION: f64 = 0.5;
+
+/// Triangular tables stored degree by degree ("row-major"): row n holds orders
+/// `0..=min(n, width - 1)`, so that one degree is a contiguous run over m.
+#[derive(Debug, Clone)]
+struct RowLayout {
+    start: Vec<usize>,
+}
+
+impl RowLayout {
+    /// Rows 0..=max_n, orders up to `max_m` (clipped to n).
+    fn new(max_n: usize, max_m: usize) -> Self {
+        let mut start = Vec::with_capacity(max_n + 2);
+        let mut k = 0;
+        for n in 0..=max_n {
+            start.push(k);
+            k += n.min(max_m) + 1;
+        }
+        start.push(k);
+        Self { start }
+    }
+    fn len(&self) -> usize {
+        *self.start.last().unwrap_or(&0)
+    }
+    /// Index range of row n.
+    fn row(&self, n: usize) -> std::ops::Range<usize> {
+        self.start[n]..self.start[n + 1]
+    }
+}
+
+/// A fully normalized spherical-harmonic gravity field of degree N and order M (N, M <= 360),
+/// ready to evaluate. `Send + Sync`; evaluation does not allocate.
+///
+/// The work runs degree by degree: row n + 1 of `Vbar, Wbar` is computed from rows n and n - 1
+/// (independent over m, so the loops vectorise and no long dependency chain forms), then the
+/// degree-n terms are added into per-order accumulators. Only three rows are alive at a time,
+/// on the stack.
+#[derive(Debug, Clone)]
+pub struct SphericalHarmonicGravity {
+    name: String,
+    mu_km3_s2: f64,
+    radius_km: f64,
+    degree: usize,
+    order: usize,
+    central: CentralTerm,
+    /// Sectoral factors `s_m`, m = 0..=order + 1 (`s_0` unused).
+    sectoral: Vec<f64>,
+    /// Layout of the recursion coefficients: rows 0..=degree + 1, orders 0..=order + 1.
+    step_layout: RowLayout,
+    /// `a_nm`, multiplies `z~ Vbar_{n-1,m}` (zero on the diagonal, filled by the sectoral step).
+    step_a: Vec<f64>,
+    /// `b_nm`, multiplies `rho Vbar_{n-2,m}`.
+    step_b: Vec<f64>,
+    /// Layout of the terms: rows 0..=degree, orders 0..=order.
+    term_layout: RowLayout,
+    /// `Cbar f+` (m = 0) or `Cbar f+ / 2` (m > 0), paired with (n + 1, m + 1); `Sbar` likewise.
+    c_plus: Vec<f64>,
+    s_plus: Vec<f64>,
+    /// `Cbar f- / 2`, paired with (n + 1, m - 1) (zero for m = 0); `Sbar` likewise.
+    c_minus: Vec<f64>,
+    s_minus: Vec<f64>,
+    /// `Cbar fz`, paired with (n + 1, m); `Sbar` likewise.
+    c_z: Vec<f64>,
+    s_z: Vec<f64>,
+    /// Plain `Cbar`, `Sbar` for the potential.
+    c: Vec<f64>,
+    s: Vec<f64>,
+}
+
+impl SphericalHarmonicGravity {
+    /// Prepare a field from its coefficients (all of their degree and order).
+    pub fn new(coefficients: &GravityCoefficients, central: CentralTerm) -> Self {
+        let degree = coefficients.degree();
+        let order = coefficients.order();
+        debug_assert!(degree <= MAX_DEGREE && order <= degree);
+        let name = format!("{} {}x{}", coefficients.model_name(), degree, order);
+
+        let sectoral = (0..=order + 1)
+            .map(|m| match m {
+                0 => 0.0,
+                1 => 3f64.sqrt(),
+                _ => ((2 * m + 1) as f64 / (2 * m) as f64).sqrt(),
+            })
+            .collect();
+
+        let step_layout = RowLayout::new(degree + 1, order + 1);
+        let mut step_a = vec![0.0; step_layout.len()];
+        let mut step_b = vec![0.0; step_layout.len()];
+        for n in 1..=degree + 1 {
+            let row = step_layout.row(n);
+            for m in 0..row.len() {
+                if m == n {
+                    continue; // Sectoral, its own recursion.
+                }
+                let (nf, mf) = (n as f64, m as f64);
+                step_a[row.start + m] =
+                    ((2.0 * nf + 1.0) * (2.0 * nf - 1.0) / ((nf - mf) * (nf + mf))).sqrt();
+                if n >= m + 2 {
+                    step_b[row.start + m] = ((2.0 * nf + 1.0) * (nf + mf - 1.0) * (nf - mf - 1.0)
+                        / ((2.0 * nf - 3.0) * (nf + mf) * (nf - mf)))
+                        .sqrt();
+                }
+            }
+        }
+
+        let term_layout = RowLayout::new(degree, order);
+        let len = term_layout.len();
+        let mut field = Self {
+            name,
+            mu_km3_s2: coefficients.mu_km3_s2(),
+            radius_km: coefficients.radius_km(),
+            degree,
+            order,
+            central,
+            sectoral,
+            step_layout,
+            step_a,
+            step_b,
+            term_layout,
+            c_plus: vec![0.0; len],
+            s_plus: vec![0.0; len],
+            c_minus: vec![0.0; len],
+            s_minus: vec![0.0; len],
+            c_z: vec![0.0; len],
+            s_z: vec![0.0; len],
+            c: vec![0.0; len],
+            s: vec![0.0; len],
+        };
+        for n in 0..=degree {
+            let row = field.term_layout.row(n);
+            for m in 0..row.len() {
+                let k = row.start + m;
+                field.set_term(k, n, m, coefficients.c(n, m), coefficients.s(n, m));
+            }
+        }
+        field
+    }
+
+    /// Fold the (n, m) acceleration factors into the coefficients.
+    fn set_term(&mut self, k: usize, n: usize, m: usize, c: f64, s: f64) {
+        let (nf, mf) = (n as f64, m as f64);
+        let ratio = (2.0 * nf + 1.0) / (2.0 * nf + 3.0);
+        let f_z = (ratio * (nf + mf + 1.0) * (nf - mf + 1.0)).sqrt();
+        self.c[k] = c;
+        self.s[k] = s;
+        self.c_z[k] = c * f_z;
+        self.s_z[k] = s * f_z;
+        if m == 0 {
+            let f_plus = (0.5 * ratio * (nf + 1.0) * (nf + 2.0)).sqrt();
+            self.c_plus[k] = c * f_plus;
+        } else {
+            let f_plus = (ratio * (nf + mf + 1.0) * (nf + mf + 2.0)).sqrt();
+            let delta = if m == 1 { 2.0 } else { 1.0 };
+            let f_minus = (delta * ratio * (nf - mf + 1.0) * (nf - mf + 2.0)).sqrt();
+            self.c_plus[k] = 0.5 * c * f_plus;
+            self.s_plus[k] = 0.5 * s * f_plus;
+            self.c_minus[k] = 0.5 * c * f_minus;
+            self.s_minus[k] = 0.5 * s * f_minus;
+        }
+    }
+
+    /// Read a `.gfc` or `.cof` file and prepare its field to `degree` and `order`.
+    pub fn from_file(
+        path: impl AsRef<Path>,
+        degree: usize,
+        order: usize,
+        central: CentralTerm,
+    ) -> Result<Self> {
+        let coefficients = GravityCoefficients::read(path, degree, order)?;
+        Ok(Self::new(&coefficients, central))
+    }
+
+    /// Gravitational parameter of the field, km^3/s^2.
+    pub fn mu_km3_s2(&self) -> f64 {
+        self.mu_km3_s2
+    }
+    /// Reference radius, km.
+    pub fn radius_km(&self) -> f64 {
+        self.radius_km
+    }
+    /// Degree N.
+    pub fn degree(&self) -> usize {
+        self.degree
+    }
+    /// Order M.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+    /// Whether degree 0 is included.
+    pub fn central_term(&self) -> CentralTerm {
+        self.central
+    }
+
+    /// Gravity potential `U` (positive, `GM/r` for a point mass) at an Earth-fixed position,
+    /// km^2/s^2. The acceleration is its gradient.
+    pub fn potential_km2s2(&self, r_ecef_km: &Vector3<f64>) -> Result<f64> {
+        let p = self.scaled_position(r_ecef_km)?;
+        let mut rows = Rows::new(p.r_ratio);
+        let mut sum = 0.0;
+        for n in 0..=self.degree {
+            if n > 0 {
+                rows.advance(self, n - 1, &p);
+            }
+            if n == 0 && self.central == CentralTerm::Excluded {
+                continue;
+            }
+            let t = self.term_layout.row(n);
+            let (c, s) = (&self.c[t.clone()], &self.s[t.clone()]);
+            let (v, w) = (
+                &rows.v[rows.newest][..t.len()],
+                &rows.w[rows.newest][..t.len()],
+            );
+            for m in 0..t.len() {
+                sum += c[m] * v[m] + s[m] * w[m];
+            }
+        }
+        Ok(self.mu_km3_s2 / self.radius_km * sum)
+    }
+
+    /// Acceleration `grad U` at an Earth-fixed position, in the same Earth-fixed frame, km/s^2.
+    pub fn acceleration_ecef_kms2(&self, r_ecef_km: &Vector3<f64>) -> Result<Vector3<f64>> {
+        let p = self.scaled_position(r_ecef_km)?;
+        let mut rows = Rows::new(p.r_ratio);
+        // One accumulator per order: no loop-carried dependency inside a degree.
+        let width = self.order + 1;
+        let mut acc_x = [0.0; ROW_LEN];
+        let mut acc_y = [0.0; ROW_LEN];
+        let mut acc_z = [0.0; ROW_LEN];
+        for n in 0..=self.degree {
+            rows.advance(self, n, &p);
+            if n == 0 && self.central == CentralTerm::Excluded {
+                continue;
+            }
+            let (v, w) = (&rows.v[rows.newest], &rows.w[rows.newest]);
+            let t = self.term_layout.row(n);
+            // m = 0: no (n + 1, m - 1) partner and S_n0 = 0.
+            let k0 = t.start;
+            acc_x[0] -= self.c_plus[k0] * v[1];
+            acc_y[0] -= self.c_plus[k0] * w[1];
+            acc_z[0] -= self.c_z[k0] * v[0];
+            // m = 1..=min(n, M), all slices of the same length so the loop vectorises.
+            let len = t.len() - 1;
+            let k = k0 + 1..t.end;
+            let (cp, sp) = (&self.c_plus[k.clone()], &self.s_plus[k.clone()]);
+            let (cm, sm) = (&self.c_minus[k.clone()], &self.s_minus[k.clone()]);
+            let (cz, sz) = (&self.c_z[k.clone()], &self.s_z[k]);
+            let (v_lo, w_lo) = (&v[..len], &w[..len]);
+            let (v_mid, w_mid) = (&v[1..len + 1], &w[1..len + 1]);
+            let (v_hi, w_hi) = (&v[2..len + 2], &w[2..len + 2]);
+            let (ax, ay, az) = (
+                &mut acc_x[1..len + 1],
+                &mut acc_y[1..len + 1],
+                &mut acc_z[1..len + 1],
+            );
+            for i in 0..len {
+                ax[i] += (cm[i] * v_lo[i] + sm[i] * w_lo[i]) - (cp[i] * v_hi[i] + sp[i] * w_hi[i]);
+                ay[i] += (sp[i] * v_hi[i] - cp[i] * w_hi[i]) + (sm[i] * v_lo[i] - cm[i] * w_lo[i]);
+                az[i] -= cz[i] * v_mid[i] + sz[i] * w_mid[i];
+            }
+        }
+        let sum = |acc: &[f64]| acc[..width].iter().sum::<f64>();
+        let scale = self.mu_km3_s2 / (self.radius_km * self.radius_km);
+        Ok(Vector3::new(sum(&acc_x), sum(&acc_y), sum(&acc_z)) * scale)
+    }
+
+    /// Position checks, then `(x~, y~, z~, rho, R/r)`.
+    fn scaled_position(&self, r_ecef_km: &Vector3<f64>) -> Result<Scaled> {
+        let r2 = r_ecef_km.norm_squared();
+        let r = r2.sqrt();
+        if !r.is_finite() || r < MIN_RADIUS_FRACTION * self.radius_km {
+            return Err(ApsisError::Model {
+                model: self.name.clone(),
+                reason: format!(
+                    "position {:?} km (|r| = {r} km) is not finite or is below {} of the \
+                     reference radius {} km",
+                    r_ecef_km.as_slice(),
+                    MIN_RADIUS_FRACTION,
+                    self.radius_km
+                ),
+            });
+        }
+        let k = self.radius_km / r2;
+        Ok(Scaled {
+            x: r_ecef_km.x * k,
+            y: r_ecef_km.y * k,
+            z: r_ecef_km.z * k,
+            rho: self.radius_km * k,
+            r_ratio: self.radius_km / r,
+        })
+    }
+}
+
+/// Position scaled for the recursions.
+#[derive(Debug, Clone, Copy)]
+struct Scaled {
+    x: f64,
+    y: f64,
+    z: f64,
+    rho: f64,
+    r_ratio: f64,
+}
+
+/// Three consecutive rows (degrees n - 1, n, n + 1, used as a ring) of `Vbar` and `Wbar`.
+/// Every entry read has been written first; the zero fill only keeps the code safe.
+struct Rows {
+    v: [[f64; ROW_LEN]; 3],
+    w: [[f64; ROW_LEN]; 3],
+    /// Slot of the highest degree computed so far.
+    newest: usize,
+}
+
+impl Rows {
+    /// Row 0: `Vbar_00 = R/r`, `Wbar_00 = 0`.
+    fn new(r_ratio: f64) -> Self {
+        let mut rows = Self {
+            v: [[0.0; ROW_LEN]; 3],
+            w: [[0.0; ROW_LEN]; 3],
+            newest: 0,
+        };
+        rows.v[0][0] = r_ratio;
+        rows
+    }
+
+    /// Compute row n + 1 from rows n (the newest) and n - 1.
+    fn advance(&mut self, field: &SphericalHarmonicGravity, n: usize, p: &Scaled) {
+        let (cur, next) = (self.newest, (self.newest + 1) % 3);
+        let prev = (self.newest + 2) % 3;
+        let steps = field.step_layout.row(n + 1);
+        let top = steps.len() - 1; // highest order in row n + 1
+        let (a, b) = (&field.step_a[steps.clone()], &field.step_b[steps]);
+        let [v0, v1, v2] = &mut self.v;
+        let [w0, w1, w2] = &mut self.w;
+        let (v_prev, v_cur, v_next) = ring(v0, v1, v2, prev, cur, next);
+        let (w_prev, w_cur, w_next) = ring(w0, w1, w2, prev, cur, next);
+        // Orders m <= n - 1: the full column recursion, independent over m.
+        let general = if n == 0 { 0 } else { n.min(top + 1) };
+        for m in 0..general {
+            v_next[m] = a[m] * p.z * v_cur[m] - b[m] * p.rho * v_prev[m];
+            w_next[m] = a[m] * p.z * w_cur[m] - b[m] * p.rho * w_prev[m];
+        }
+        // m = n: first step below the diagonal, b_{n+1,n} = 0.
+        if n <= top {
+            v_next[n] = a[n] * p.z * v_cur[n];
+            w_next[n] = a[n] * p.z * w_cur[n];
+        }
+        // m = n + 1: the sectoral step from (n, n).
+        if n < top {
+            let s = field.sectoral[n + 1];
+            v_next[n + 1] = s * (p.x * v_cur[n] - p.y * w_cur[n]);
+            w_next[n + 1] = s * (p.x * w_cur[n] + p.y * v_cur[n]);
+        }
+        self.newest = next;
+    }
+}
+
+/// The three slots of a ring as (prev, cur, next) references.
+fn ring<'a>(
+    s0: &'a mut [f64; ROW_LEN],
+    s1: &'a mut [f64; ROW_LEN],
+    s2: &'a mut [f64; ROW_LEN],
+    prev: usize,
+    cur: usize,
+    next: usize,
+) -> (
+    &'a [f64; ROW_LEN],
+    &'a [f64; ROW_LEN],
+    &'a mut [f64; ROW_LEN],
+) {
+    match (prev, cur, next) {
+        (0, 1, 2) => (s0, s1, s2),
+        (1, 2, 0) => (s1, s2, s0),
+        (2, 0, 1) => (s2, s0, s1),
+        _ => unreachable!("ring slots are consecutive"),
+    }
+}
+
+impl ForceModel for SphericalHarmonicGravity {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Rotate to Earth-fixed, take the gradient there, rotate back to EME2000.
+    fn acceleration_kms2(
+        &self,
+        env: &Environment,
+        state: &SpacecraftState,
+    ) -> Result<Vector3<f64>> {
+        let r_ecef_km = env.eme2000_to_ecef * state.position_km;
+        let a_ecef = self.acceleration_ecef_kms2(&r_ecef_km)?;
+        Ok(env.eme2000_to_ecef.transpose() * a_ecef)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_layout_is_triangular_then_clipped() {
+        let layout = RowLayout::new(5, 2);
+        let lens: Vec<usize> = (0..=5).map(|n| layout.row(n).len()).collect();
+        assert_eq!(lens, [1, 2, 3, 3, 3, 3]);
+        assert_eq!(layout.len(), 15);
+    }
+
+    #[test]
+    fn is_send_and_sync() {
+        fn check<T: Send + Sync>() {}
+        check::<SphericalHarmonicGravity>();
+    }
+}
