@@ -12,6 +12,8 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::{Result, SpacecraftState};
 
+pub mod gravity;
+
 /// Quantities shared by all force models at one evaluation epoch.
 #[derive(Debug, Clone, Copy)]
 pub struct Environment {
