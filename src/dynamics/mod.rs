@@ -35,3 +35,6 @@ pub trait ForceModel: Send + Sync + std::fmt::Debug {
     fn acceleration_kms2(&self, env: &Environment, state: &SpacecraftState)
         -> Result<Vector3<f64>>;
 }
+
+pub mod drag;
+pub mod spaceweather;
