@@ -162,10 +162,9 @@ pub const MIN_HEIGHT_KM: f64 = 100.0;
 const MID_HEIGHT_KM: f64 = 125.0;
 /// Above this the model returns 0, km.
 pub const MAX_HEIGHT_KM: f64 = 2500.0;
-/// Offset between the Julian Date and GMAT's ModJulian day count, days.
-const GMAT_MJD_OFFSET_FROM_JD: f64 = 2_430_000.0;
-/// JD = MJD + 2400000.5.
-const MJD_OFFSET_FROM_JD: f64 = 2_400_000.5;
+/// MJD minus GMAT's ModJulian, days: (JD - 2400000.5) - (JD - 2430000). Applied to the
+/// MJD directly (never through a JD, whose f64 resolution is only 40 microseconds).
+const MJD_MINUS_GMAT_MJD_DAYS: f64 = 29_999.5;
 
 /// Evaluates a polynomial with coefficients of increasing power (Horner).
 fn horner(coefficients: &[f64], x: f64) -> f64 {
@@ -196,13 +195,12 @@ const SECONDS_PER_DAY: f64 = 86_400.0;
 
 /// True UTC as GMAT's ModJulian (JD - 2430000), days.
 pub fn utc_mjd_gmat_days(epoch: Epoch) -> f64 {
-    epoch.to_mjd_utc_days() + MJD_OFFSET_FROM_JD - GMAT_MJD_OFFSET_FROM_JD
+    epoch.to_mjd_utc_days() - MJD_MINUS_GMAT_MJD_DAYS
 }
 
 /// GMAT's A.1 ModJulian (JD_A1 - 2430000), days: A.1 = TAI + 0.0343817 s.
 pub fn a1_mjd_gmat_days(epoch: Epoch) -> f64 {
-    epoch.to_mjd_tai_days() + A1_MINUS_TAI_S / SECONDS_PER_DAY + MJD_OFFSET_FROM_JD
-        - GMAT_MJD_OFFSET_FROM_JD
+    epoch.to_mjd_tai_days() - MJD_MINUS_GMAT_MJD_DAYS + A1_MINUS_TAI_S / SECONDS_PER_DAY
 }
 
 /// GMAT's `A1Mjd::GetA1UtcDiffAnalytic`: A.1 - UTC in seconds from a straight-line fit
@@ -604,7 +602,7 @@ impl AtmosphereModel for JacchiaRoberts {
         let flux = match &self.flux {
             FluxSource::Constant(indices) => *indices,
             FluxSource::Cssi(file) => file.jacchia_roberts_indices_at_mjd_utc(
-                jr_utc_mjd_gmat + GMAT_MJD_OFFSET_FROM_JD - MJD_OFFSET_FROM_JD,
+                jr_utc_mjd_gmat + MJD_MINUS_GMAT_MJD_DAYS,
                 input.epoch,
             )?,
         };
@@ -647,9 +645,9 @@ mod tests {
         }
     }
 
-    /// f64 resolution of a ModJulian near 30000 days is 4e-12 day; hifitime's MJD
-    /// conversion adds a few ulps.
-    const DAY_COUNT_TOLERANCE_DAYS: f64 = 1.0e-10;
+    /// f64 resolution of an MJD near 60000 days is 7e-12 day (0.6 microsecond); allow a
+    /// few ulps through hifitime's conversion and the offsets.
+    const DAY_COUNT_TOLERANCE_DAYS: f64 = 3.0e-11;
 
     #[test]
     fn gmat_day_counts_match_reference() {
@@ -658,12 +656,9 @@ mod tests {
         // 29798.691770833334886.
         let epoch = Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9);
         assert!(
-            (utc_mjd_gmat_days(epoch) - 29_798.691_770_833_334_886).abs()
-                < DAY_COUNT_TOLERANCE_DAYS
+            (utc_mjd_gmat_days(epoch) - 29_798.691_770_833_335).abs() < DAY_COUNT_TOLERANCE_DAYS
         );
-        assert!(
-            (a1_mjd_gmat_days(epoch) - 29_798.692_199_472_010_543).abs() < DAY_COUNT_TOLERANCE_DAYS
-        );
+        assert!((a1_mjd_gmat_days(epoch) - 29_798.692_199_472_01).abs() < DAY_COUNT_TOLERANCE_DAYS);
     }
 
     #[test]
@@ -678,6 +673,9 @@ mod tests {
         let epoch = Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9);
         let lag_s = (utc_mjd_gmat_days(epoch) - jr_utc_mjd_gmat_days(epoch)) * SECONDS_PER_DAY;
         let expected_s = 48.0 + A1_UTC_FIT_TAI_MINUS_A1_S - 37.0 - A1_MINUS_TAI_S;
-        assert!((lag_s - expected_s).abs() < 1e-5, "{lag_s}");
+        assert!(
+            (lag_s - expected_s).abs() < 3.0e-11 * SECONDS_PER_DAY,
+            "{lag_s}"
+        );
     }
 }
