@@ -31,7 +31,7 @@
 //! 7. Corrections `10^(geomagnetic + semiannual + seasonal-latitudinal)` (Jacchia 1970/71):
 //!    geomagnetic `0.012 Kp + 1.2e-5 exp(Kp)` below 200 km only; semiannual and
 //!    seasonal-latitudinal driven by the UTC day count `d = (MJD_GMAT - 6204.5)/365.2422`,
-//!    where `MJD_GMAT = JD_UTC - 2430000` (GMAT's ModJulian).
+//!    where `MJD_GMAT = JD_UTC - 2430000` (GMAT's ModJulian, with GMAT's UTC: see below).
 //!
 //! ## Inputs exactly as GMAT forms them (see `/work/shared/reference/jacchia_roberts/README.md`)
 //! - geodetic height and latitude on GMAT's Earth ellipsoid (6378.1363 km, f = 0.0033527) of
@@ -43,14 +43,27 @@
 //!   and the Sun (the GMAT code says "TOD", but GMAT passes MJ2000Eq);
 //! - branches: height <= 100 km is refused (GMAT throws "not available for altitudes below
 //!   100 km"), (100, 125] km uses `rho_125`, (125, 2500] km uses `rho_high`, above 2500 km
-//!   the density is 0.
+//!   the density is 0;
+//! - time: GMAT converts its A.1 epoch to "UTC" with `A1Mjd::ToUtcMjd`, whose analytic
+//!   leap-second fit lags true UTC by 11 s in 2022-2023 and 12 s from late 2023; that day
+//!   count drives the corrections and the space-weather lookup. apsis reproduces it
+//!   ([`jr_utc_mjd_gmat_days`]); the effect is below 1e-6 in density.
 //!
-//! Deviations, none of which changes a finite GMAT result: the hour angle uses
-//! `atan2(cross, dot)` instead of `sign(cross) acos(dot)`, so the configurations where GMAT
-//! throws a "denominator is too close to 0.0" error (spacecraft exactly in the Sun's
-//! meridian plane or over the pole) get a continuous value; the helium factor uses
-//! `signum(delta) = 0` at `delta = 0` where GMAT would compute 0/0; the complex root pair
-//! of the deflated quadratic is taken in closed form (GMAT iterates Newton on it).
+//! Deviations from GMAT's arithmetic (validated in `tests/jacchia_roberts_gmat.rs`):
+//! - `(T_inf - T)/(T_inf - Tx)` is kept as the exponential factor of Roberts eq. 6 instead
+//!   of being re-formed by subtraction; GMAT's subtraction loses digits where the profile is
+//!   nearly isothermal (~5e-7 relative in density at 1200 km with F10.7 = 70; near 2500 km
+//!   the subtraction form makes the density rise by 4e-5 over a 0.5 km climb at 2495 km);
+//! - the hour angle uses `atan2(cross, dot)` instead of `sign(cross) acos(dot)`, so the
+//!   configurations where GMAT throws "denominator is too close to 0.0" (spacecraft exactly
+//!   in the Sun's meridian plane or over the pole) get a continuous value;
+//! - the helium factor uses `signum(delta) = 0` at `delta = 0`, where GMAT computes 0/0;
+//! - the complex root pair of the deflated quadratic is taken in closed form (GMAT iterates
+//!   Newton on it).
+//!
+//! Note that GMAT's model is discontinuous at 200 km (the `T_inf` coefficients and the
+//! geomagnetic correction switch; density steps of a few percent) and at 500 km (hydrogen
+//! is added; up to ~6 %); apsis keeps those branches exactly as GMAT has them.
 //!
 //! Densities inside the formulas are g/cm^3 (GTDS heritage); the public output is kg/m^3
 //! (1 g/cm^3 = 1000 kg/m^3, GMAT's `1.0e3 *` in `Density`).
@@ -214,7 +227,7 @@ fn gmat_a1_minus_utc_analytic_s(mjd_gmat_days: f64) -> f64 {
 ///
 /// `JacchiaRobertsAtmosphere::Density` converts its A.1 epoch with `A1Mjd::ToUtcMjd`,
 /// which does not read the leap-second file: it uses the analytic fit
-/// [`gmat_a1_minus_utc_analytic_s`]. That fit gives A.1 - UTC = 48.034 s in 2022-2023
+/// `GetA1UtcDiffAnalytic`. That fit gives A.1 - UTC = 48.034 s in 2022-2023
 /// (true: 37.034 s) and 49.034 s from GMAT ModJulian 30258.2 (2023-11-09), so GMAT's JR
 /// runs its semiannual and seasonal-latitudinal terms, and its space-weather lookup, 11 s
 /// (12 s from late 2023) behind true UTC. The effect on density is below 1e-6 relative;
