@@ -228,7 +228,7 @@ fn gmat_a1_minus_utc_analytic_s(mjd_gmat_days: f64) -> f64 {
 /// `JacchiaRobertsAtmosphere::Density` converts its A.1 epoch with `A1Mjd::ToUtcMjd`,
 /// which does not read the leap-second file: it uses the analytic fit
 /// `GetA1UtcDiffAnalytic`. That fit gives A.1 - UTC = 48.034 s in 2022-2023
-/// (true: 37.034 s) and 49.034 s from GMAT ModJulian 30258.2 (2023-11-09), so GMAT's JR
+/// (true: 37.034 s) and 49.034 s from GMAT ModJulian 30258.5 (2023-11-10 0h), so GMAT's JR
 /// runs its semiannual and seasonal-latitudinal terms, and its space-weather lookup, 11 s
 /// (12 s from late 2023) behind true UTC. The effect on density is below 1e-6 relative;
 /// it is reproduced here so that apsis matches GMAT to rounding. `ToUtcMjd` re-evaluates
