@@ -2,4 +2,5 @@
 
 pub mod eop;
 pub mod fk5;
+pub mod geodetic;
 pub mod local;
