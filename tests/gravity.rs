@@ -6,6 +6,9 @@
 //!   potential, an independent Legendre-function evaluation of the potential).
 //! - `reader_*`: file-format failures.
 
+// Reference numbers are copied digit for digit from the tools' outputs.
+#![allow(clippy::excessive_precision)]
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -182,8 +185,8 @@ fn law_point_mass_and_j2_closed_form() {
     let coefficients = GravityCoefficients::read_gfc(egm96_70_path(), 2, 0).unwrap();
     let (mu, radius) = (coefficients.mu_km3_s2(), coefficients.radius_km());
     // The file's units are converted: 0.3986004415E+15 m^3/s^2 and 0.6378136300E+07 m.
-    assert_eq!(mu, 398_600.4415);
-    assert_eq!(radius, 6_378.1363);
+    assert_eq!(mu, 398600.4415);
+    assert_eq!(radius, 6378.1363);
     let j2 = -5f64.sqrt() * coefficients.c(2, 0);
     let point_mass =
         SphericalHarmonicGravity::from_file(egm96_70_path(), 0, 0, CentralTerm::Included).unwrap();
@@ -232,8 +235,8 @@ fn legendre_normalized(n: usize, m: usize, sin_lat: f64) -> f64 {
     p * (delta * (2 * n + 1) as f64 / ratio).sqrt()
 }
 
-/// The independent potential sum agrees to rounding: |U| ~ 60 km^2/s^2, 231 terms.
-const POTENTIAL_TOLERANCE_KM2S2: f64 = 1e-12;
+/// The independent potential sum agrees to rounding: |U| ~ 60 km^2/s^2 (ulp 7e-15), 231 terms.
+const POTENTIAL_TOLERANCE_KM2S2: f64 = 1e-13;
 
 #[test]
 fn law_potential_matches_spherical_legendre_sum() {
@@ -299,7 +302,7 @@ fn law_acceleration_is_the_gradient_of_the_potential_70x70() {
 /// EGM96's J2, so that every degree and order carries a realistic coefficient.
 fn kaula_field_360(central: CentralTerm) -> SphericalHarmonicGravity {
     let mut coefficients =
-        GravityCoefficients::new("Kaula360", 398_600.4415, 6_378.1363, MAX_DEGREE, MAX_DEGREE)
+        GravityCoefficients::new("Kaula360", 398600.4415, 6378.1363, MAX_DEGREE, MAX_DEGREE)
             .unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(360);
     for n in 2..=MAX_DEGREE {
@@ -319,8 +322,9 @@ fn kaula_field_360(central: CentralTerm) -> SphericalHarmonicGravity {
 }
 
 /// On the reference sphere every degree contributes with weight 1, the hardest case for the
-/// recursions; the potential's rounding is then eps |U_nc| sqrt(65341) / h ~ 1e-12 km/s^2.
-const FD_TOLERANCE_360_KMS2: f64 = 1e-11;
+/// recursions. Truncation of the central difference grows like n^3 but stays below 1e-16 km/s^2
+/// at this step for Kaula magnitudes; rounding is eps |U_nc| / h ~ 1e-14 km/s^2, as for 70x70.
+const FD_TOLERANCE_360_KMS2: f64 = 1e-13;
 
 #[test]
 fn law_degree_360_is_finite_and_consistent_near_the_poles() {
@@ -626,20 +630,24 @@ fn reader_gmat_cof_failures() {
 }
 
 /// Not a pass/fail test: prints the cost of one 70x70 evaluation (`cargo test --test gravity
-/// timing -- --nocapture`). The full benchmark is `cargo bench --bench gravity`.
+/// timing -- --nocapture`), the best of several batches because the machine is shared. The
+/// full benchmark is `cargo bench --bench gravity`.
 #[test]
 fn timing_70x70_evaluation() {
     let field = egm96(70, 70, CentralTerm::Included);
     let env = environment(matrix(&M_OREKIT));
     let mut state = initial_state();
-    let calls = 20_000;
-    let start = std::time::Instant::now();
+    let (batches, calls) = (20, 2_000);
+    let mut best = std::time::Duration::MAX;
     let mut sum = Vector3::zeros();
-    for i in 0..calls {
-        state.position_km.x = R0_EME2000_KM[0] + 1e-3 * i as f64;
-        sum += field.acceleration_kms2(&env, &state).unwrap();
+    for _ in 0..batches {
+        let start = std::time::Instant::now();
+        for i in 0..calls {
+            state.position_km.x = R0_EME2000_KM[0] + 1e-3 * i as f64;
+            sum += field.acceleration_kms2(&env, &state).unwrap();
+        }
+        best = best.min(start.elapsed() / calls);
     }
-    let per_call = start.elapsed() / calls;
-    println!("EGM96 70x70 in EME2000: {per_call:?} per evaluation ({calls} calls, sum {sum:.3e})");
+    println!("EGM96 70x70 in EME2000: {best:?} per evaluation (best of {batches} x {calls})");
     assert!(sum.iter().all(|x| x.is_finite()));
 }

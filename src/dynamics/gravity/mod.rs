@@ -45,9 +45,21 @@
 //! fz = (n-m+1) Nbar_nm / Nbar_{n+1,m}       = sqrt((2n+1)(n+m+1)(n-m+1)/(2n+3))
 //! ```
 //!
-//! Every factor that depends only on (n, m) is folded into the coefficients once, at
-//! construction, so an evaluation is three short columns of recursion and a multiply-add per
-//! coefficient, with no allocation: the three columns live on the stack.
+//! Every factor that depends only on (n, m) is folded in once, at construction. Collecting the
+//! three formulas by the function they multiply, each `(Vbar, Wbar)_{n+1,j}` enters the sums
+//! with six fixed weights, `ax += gx_v Vbar + gx_w Wbar` and likewise for y and z:
+//!
+//! ```text
+//! gx_v = Km_{n,j+1} - Kp_{n,j-1}     gx_w = Lm_{n,j+1} - Lp_{n,j-1}
+//! gy_v = Lm_{n,j+1} + Lp_{n,j-1}     gy_w = -Km_{n,j+1} - Kp_{n,j-1}
+//! gz_v = -Cbar_nj fz_nj              gz_w = -Sbar_nj fz_nj
+//! Kp = Cbar f+ (m = 0) or Cbar f+/2, Lp = Sbar f+/2, Km = Cbar f-/2, Lm = Sbar f-/2
+//! ```
+//!
+//! (terms outside `0 <= m <= min(n, M)` are zero). An evaluation is then, degree by degree, one
+//! vectorisable pass of recursion over the orders of degree n + 1 and one pass of six
+//! multiply-adds per function, with no allocation: three rows and the accumulators live on the
+//! stack.
 //!
 //! # Frames
 //!
@@ -85,7 +97,7 @@ const ROW_LEN: usize = MAX_DEGREE + 2;
 const MIN_RADIUS_FRACTION: f64 = 0.5;
 
 /// Triangular tables stored degree by degree ("row-major"): row n holds orders
-/// `0..=min(n, width - 1)`, so that one degree is a contiguous run over m.
+/// `0..=min(n, max_m)`, so that one degree is a contiguous run over m.
 #[derive(Debug, Clone)]
 struct RowLayout {
     start: Vec<usize>,
@@ -137,15 +149,10 @@ pub struct SphericalHarmonicGravity {
     step_b: Vec<f64>,
     /// Layout of the terms: rows 0..=degree, orders 0..=order.
     term_layout: RowLayout,
-    /// `Cbar f+` (m = 0) or `Cbar f+ / 2` (m > 0), paired with (n + 1, m + 1); `Sbar` likewise.
-    c_plus: Vec<f64>,
-    s_plus: Vec<f64>,
-    /// `Cbar f- / 2`, paired with (n + 1, m - 1) (zero for m = 0); `Sbar` likewise.
-    c_minus: Vec<f64>,
-    s_minus: Vec<f64>,
-    /// `Cbar fz`, paired with (n + 1, m); `Sbar` likewise.
-    c_z: Vec<f64>,
-    s_z: Vec<f64>,
+    /// Weights of `(Vbar, Wbar)_{n+1,j}` in the x, y and z sums, laid out like `step_a` (row
+    /// n + 1 holds the weights of degree n's terms), one table per weight in the order
+    /// `[gx_v, gx_w, gy_v, gy_w, gz_v, gz_w]` so that the loops over orders vectorise.
+    weights: [Vec<f64>; 6],
     /// Plain `Cbar`, `Sbar` for the potential.
     c: Vec<f64>,
     s: Vec<f64>,
@@ -188,8 +195,21 @@ impl SphericalHarmonicGravity {
         }
 
         let term_layout = RowLayout::new(degree, order);
-        let len = term_layout.len();
-        let mut field = Self {
+        let mut c = vec![0.0; term_layout.len()];
+        let mut s = vec![0.0; term_layout.len()];
+        let mut interleaved = vec![[0.0; 6]; step_layout.len()];
+        for n in 0..=degree {
+            let terms = term_layout.row(n);
+            let out = &mut interleaved[step_layout.row(n + 1)];
+            for m in 0..terms.len() {
+                let (c_nm, s_nm) = (coefficients.c(n, m), coefficients.s(n, m));
+                c[terms.start + m] = c_nm;
+                s[terms.start + m] = s_nm;
+                add_term_weights(out, n, m, c_nm, s_nm);
+            }
+        }
+        let weights = std::array::from_fn(|i| interleaved.iter().map(|g| g[i]).collect());
+        Self {
             name,
             mu_km3_s2: coefficients.mu_km3_s2(),
             radius_km: coefficients.radius_km(),
@@ -201,45 +221,9 @@ impl SphericalHarmonicGravity {
             step_a,
             step_b,
             term_layout,
-            c_plus: vec![0.0; len],
-            s_plus: vec![0.0; len],
-            c_minus: vec![0.0; len],
-            s_minus: vec![0.0; len],
-            c_z: vec![0.0; len],
-            s_z: vec![0.0; len],
-            c: vec![0.0; len],
-            s: vec![0.0; len],
-        };
-        for n in 0..=degree {
-            let row = field.term_layout.row(n);
-            for m in 0..row.len() {
-                let k = row.start + m;
-                field.set_term(k, n, m, coefficients.c(n, m), coefficients.s(n, m));
-            }
-        }
-        field
-    }
-
-    /// Fold the (n, m) acceleration factors into the coefficients.
-    fn set_term(&mut self, k: usize, n: usize, m: usize, c: f64, s: f64) {
-        let (nf, mf) = (n as f64, m as f64);
-        let ratio = (2.0 * nf + 1.0) / (2.0 * nf + 3.0);
-        let f_z = (ratio * (nf + mf + 1.0) * (nf - mf + 1.0)).sqrt();
-        self.c[k] = c;
-        self.s[k] = s;
-        self.c_z[k] = c * f_z;
-        self.s_z[k] = s * f_z;
-        if m == 0 {
-            let f_plus = (0.5 * ratio * (nf + 1.0) * (nf + 2.0)).sqrt();
-            self.c_plus[k] = c * f_plus;
-        } else {
-            let f_plus = (ratio * (nf + mf + 1.0) * (nf + mf + 2.0)).sqrt();
-            let delta = if m == 1 { 2.0 } else { 1.0 };
-            let f_minus = (delta * ratio * (nf - mf + 1.0) * (nf - mf + 2.0)).sqrt();
-            self.c_plus[k] = 0.5 * c * f_plus;
-            self.s_plus[k] = 0.5 * s * f_plus;
-            self.c_minus[k] = 0.5 * c * f_minus;
-            self.s_minus[k] = 0.5 * s * f_minus;
+            weights,
+            c,
+            s,
         }
     }
 
@@ -306,7 +290,6 @@ impl SphericalHarmonicGravity {
         let p = self.scaled_position(r_ecef_km)?;
         let mut rows = Rows::new(p.r_ratio);
         // One accumulator per order: no loop-carried dependency inside a degree.
-        let width = self.order + 1;
         let mut acc_x = [0.0; ROW_LEN];
         let mut acc_y = [0.0; ROW_LEN];
         let mut acc_z = [0.0; ROW_LEN];
@@ -315,33 +298,18 @@ impl SphericalHarmonicGravity {
             if n == 0 && self.central == CentralTerm::Excluded {
                 continue;
             }
-            let (v, w) = (&rows.v[rows.newest], &rows.w[rows.newest]);
-            let t = self.term_layout.row(n);
-            // m = 0: no (n + 1, m - 1) partner and S_n0 = 0.
-            let k0 = t.start;
-            acc_x[0] -= self.c_plus[k0] * v[1];
-            acc_y[0] -= self.c_plus[k0] * w[1];
-            acc_z[0] -= self.c_z[k0] * v[0];
-            // m = 1..=min(n, M), all slices of the same length so the loop vectorises.
-            let len = t.len() - 1;
-            let k = k0 + 1..t.end;
-            let (cp, sp) = (&self.c_plus[k.clone()], &self.s_plus[k.clone()]);
-            let (cm, sm) = (&self.c_minus[k.clone()], &self.s_minus[k.clone()]);
-            let (cz, sz) = (&self.c_z[k.clone()], &self.s_z[k]);
-            let (v_lo, w_lo) = (&v[..len], &w[..len]);
-            let (v_mid, w_mid) = (&v[1..len + 1], &w[1..len + 1]);
-            let (v_hi, w_hi) = (&v[2..len + 2], &w[2..len + 2]);
-            let (ax, ay, az) = (
-                &mut acc_x[1..len + 1],
-                &mut acc_y[1..len + 1],
-                &mut acc_z[1..len + 1],
-            );
-            for i in 0..len {
-                ax[i] += (cm[i] * v_lo[i] + sm[i] * w_lo[i]) - (cp[i] * v_hi[i] + sp[i] * w_hi[i]);
-                ay[i] += (sp[i] * v_hi[i] - cp[i] * w_hi[i]) + (sm[i] * v_lo[i] - cm[i] * w_lo[i]);
-                az[i] -= cz[i] * v_mid[i] + sz[i] * w_mid[i];
+            let k = self.step_layout.row(n + 1);
+            let len = k.len();
+            let [gxv, gxw, gyv, gyw, gzv, gzw] = self.weights.each_ref().map(|g| &g[k.clone()]);
+            let (v, w) = (&rows.v[rows.newest][..len], &rows.w[rows.newest][..len]);
+            let (ax, ay, az) = (&mut acc_x[..len], &mut acc_y[..len], &mut acc_z[..len]);
+            for j in 0..len {
+                ax[j] += gxv[j] * v[j] + gxw[j] * w[j];
+                ay[j] += gyv[j] * v[j] + gyw[j] * w[j];
+                az[j] += gzv[j] * v[j] + gzw[j] * w[j];
             }
         }
+        let width = self.order + 2;
         let sum = |acc: &[f64]| acc[..width].iter().sum::<f64>();
         let scale = self.mu_km3_s2 / (self.radius_km * self.radius_km);
         Ok(Vector3::new(sum(&acc_x), sum(&acc_y), sum(&acc_z)) * scale)
@@ -371,6 +339,39 @@ impl SphericalHarmonicGravity {
             rho: self.radius_km * k,
             r_ratio: self.radius_km / r,
         })
+    }
+}
+
+/// Add the weights of term (n, m) to the functions of degree n + 1 it multiplies: orders
+/// m + 1 (`f+`), m - 1 (`f-`) and m (`fz`); `out` is row n + 1 of the weights.
+fn add_term_weights(out: &mut [[f64; 6]], n: usize, m: usize, c: f64, s: f64) {
+    let (nf, mf) = (n as f64, m as f64);
+    let ratio = (2.0 * nf + 1.0) / (2.0 * nf + 3.0);
+    let f_z = (ratio * (nf + mf + 1.0) * (nf - mf + 1.0)).sqrt();
+    out[m][4] -= c * f_z;
+    out[m][5] -= s * f_z;
+    // Partner (n + 1, m + 1): Kp, Lp.
+    let (kp, lp) = if m == 0 {
+        ((0.5 * ratio * (nf + 1.0) * (nf + 2.0)).sqrt() * c, 0.0)
+    } else {
+        let f_plus = (ratio * (nf + mf + 1.0) * (nf + mf + 2.0)).sqrt();
+        (0.5 * c * f_plus, 0.5 * s * f_plus)
+    };
+    let hi = &mut out[m + 1];
+    hi[0] -= kp;
+    hi[1] -= lp;
+    hi[2] += lp;
+    hi[3] -= kp;
+    // Partner (n + 1, m - 1): Km, Lm.
+    if m > 0 {
+        let delta = if m == 1 { 2.0 } else { 1.0 };
+        let f_minus = (delta * ratio * (nf - mf + 1.0) * (nf - mf + 2.0)).sqrt();
+        let (km, lm) = (0.5 * c * f_minus, 0.5 * s * f_minus);
+        let lo = &mut out[m - 1];
+        lo[0] += km;
+        lo[1] += lm;
+        lo[2] += lm;
+        lo[3] -= km;
     }
 }
 
@@ -418,9 +419,24 @@ impl Rows {
         let (w_prev, w_cur, w_next) = ring(w0, w1, w2, prev, cur, next);
         // Orders m <= n - 1: the full column recursion, independent over m.
         let general = if n == 0 { 0 } else { n.min(top + 1) };
-        for m in 0..general {
-            v_next[m] = a[m] * p.z * v_cur[m] - b[m] * p.rho * v_prev[m];
-            w_next[m] = a[m] * p.z * w_cur[m] - b[m] * p.rho * w_prev[m];
+        {
+            // Equal-length slices: no bounds checks, so the loop vectorises.
+            let (a, b) = (&a[..general], &b[..general]);
+            let (vc, vp, vn) = (
+                &v_cur[..general],
+                &v_prev[..general],
+                &mut v_next[..general],
+            );
+            let (wc, wp, wn) = (
+                &w_cur[..general],
+                &w_prev[..general],
+                &mut w_next[..general],
+            );
+            for m in 0..general {
+                let (az, brho) = (a[m] * p.z, b[m] * p.rho);
+                vn[m] = az * vc[m] - brho * vp[m];
+                wn[m] = az * wc[m] - brho * wp[m];
+            }
         }
         // m = n: first step below the diagonal, b_{n+1,n} = 0.
         if n <= top {
