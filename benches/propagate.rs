@@ -1,1 +1,54 @@
-fn main() {}
+//! Criterion benchmark: the full Table 1 force model (EGM96 70x70, Sun, Moon, SRP with
+//! conical shadow, Jacchia-Roberts at constant flux) propagating the paper's Appendix A
+//! state for 1.25 days, at the default tolerances of the bundled problem.
+//!
+//! Peers on this machine class (reference README): satkit 0.39 s, Orekit 1.7 s,
+//! GMAT 2.3 s. The accuracy of this setting against a tight-tolerance run of apsis is
+//! printed once before timing.
+
+use std::path::Path;
+
+use apsis::io::problem::Problem;
+use apsis::scenario::Scenario;
+use apsis::time::parse_epoch;
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn scenario(rel_tol: f64, abs_tol: f64) -> Scenario {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut problem = Problem::from_file(&root.join("problems/fermi-2022-appendix-a.toml"))
+        .expect("bundled problem parses");
+    problem.integrator.rel_tol = rel_tol;
+    problem.integrator.abs_tol = abs_tol;
+    let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
+    Scenario::new(problem, end).expect("scenario builds")
+}
+
+fn bench_propagate(c: &mut Criterion) {
+    let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
+    let default = scenario(1e-11, 1e-9);
+    let tight = scenario(1e-13, 1e-13);
+    let p_default = default.propagator().unwrap();
+    let p_tight = tight.propagator().unwrap();
+    let a = p_default.propagate(&default.initial, end, &[], None).unwrap();
+    let b = p_tight.propagate(&tight.initial, end, &[], None).unwrap();
+    let err_m = (a.final_state.position_km - b.final_state.position_km).norm() * 1e3;
+    eprintln!(
+        "full model, 1.25 days: {} force evaluations; {:.4} m from the rtol 1e-13 run ({} evaluations)",
+        a.stats.rhs_evaluations, err_m, b.stats.rhs_evaluations
+    );
+    let mut group = c.benchmark_group("propagate");
+    group.sample_size(20);
+    group.bench_function("appendix_a_full_model_1.25d", |bch| {
+        bch.iter(|| p_default.propagate(&default.initial, end, &[], None).unwrap())
+    });
+    group.bench_function("appendix_a_full_model_1.25d_with_setup", |bch| {
+        bch.iter(|| {
+            let s = scenario(1e-11, 1e-9);
+            s.propagator().unwrap().propagate(&s.initial, end, &[], None).unwrap()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_propagate);
+criterion_main!(benches);

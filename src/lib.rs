@@ -29,6 +29,8 @@
 //! - [`io`]: problem files, ephemeris and report formats.
 
 pub mod bodies;
+pub mod cli;
+pub mod commands;
 pub mod constants;
 pub mod dynamics;
 pub mod elements;

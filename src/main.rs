@@ -1,5 +1,16 @@
-//! The `apsis` command-line tool.
+//! The `apsis` command-line tool: parse, run, map the outcome to an exit code.
+
+use clap::Parser;
 
 fn main() {
-    println!("apsis {}", env!("CARGO_PKG_VERSION"));
+    let cli = apsis::cli::Cli::parse();
+    let code = match apsis::cli::run(cli) {
+        Ok(apsis::cli::Outcome::Success) => 0,
+        Ok(apsis::cli::Outcome::GoalNotMet) => 1,
+        Err(e) => {
+            eprintln!("error: {e}");
+            apsis::cli::exit_code_for(&e)
+        }
+    };
+    std::process::exit(code);
 }

@@ -65,3 +65,64 @@ pub enum Command {
         file: PathBuf,
     },
 }
+
+/// What a finished command tells the shell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Everything requested was met.
+    Success,
+    /// The run completed but a goal or constraint was not met.
+    GoalNotMet,
+}
+
+/// Exit code for an error: 2 for bad input, 3 for numerical failures.
+pub fn exit_code_for(e: &crate::ApsisError) -> i32 {
+    use crate::ApsisError as E;
+    match e {
+        E::Io { .. } | E::Parse { .. } | E::InvalidInput { .. } | E::OutOfCoverage { .. } => 2,
+        E::Integration { .. } | E::Model { .. } | E::Numerical(_) => 3,
+    }
+}
+
+/// The output folder of a run: `--output`, else `results/<problem name>/`.
+pub fn output_dir(common: &Common, problem: &crate::io::problem::Problem) -> PathBuf {
+    common.output.clone().unwrap_or_else(|| {
+        let name = problem.name.clone().unwrap_or_else(|| {
+            problem
+                .source_path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into())
+        });
+        PathBuf::from("results").join(name)
+    })
+}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> crate::Result<Outcome> {
+    use crate::io::problem::Problem;
+    let common = &cli.common;
+    match &cli.command {
+        Command::Propagate { file } => {
+            let problem = Problem::from_file(file)?;
+            let out = output_dir(common, &problem);
+            let report = crate::commands::propagate::run_propagate(&problem, &out)?;
+            match common.format {
+                Format::Json => println!("{}", report.to_json()),
+                Format::Markdown => println!("{}", report.to_markdown()),
+                Format::Csv => print!(
+                    "{}",
+                    std::fs::read_to_string(out.join("ephemeris.csv"))
+                        .map_err(|e| crate::ApsisError::io(out.join("ephemeris.csv"), e))?
+                ),
+                Format::Text => {
+                    if !common.quiet {
+                        println!("{}", report.to_markdown());
+                        println!("Wrote {}", out.display());
+                    }
+                }
+            }
+            Ok(Outcome::Success)
+        }
+    }
+}

@@ -1,0 +1,241 @@
+//! `apsis propagate`: propagate the initial state with the full force model.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::constants::MU_EARTH_KM3S2;
+use crate::elements::kepler::KeplerianElements;
+use crate::elements::mean::mean_elements;
+use crate::io::atomic::write_atomic_str;
+use crate::io::oem::{render_oem, OemMeta};
+use crate::io::problem::Problem;
+use crate::scenario::Scenario;
+use crate::time::{format_iso_utc, parse_epoch};
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// Semi-major axis and eccentricity, with perigee and apogee altitudes.
+#[derive(Debug, Clone, Serialize)]
+pub struct ElementSummary {
+    /// Semi-major axis, km.
+    pub sma_km: f64,
+    /// Eccentricity.
+    pub ecc: f64,
+    /// Inclination, deg.
+    pub inc_deg: f64,
+    /// Perigee altitude above the equatorial radius, km.
+    pub perigee_alt_km: f64,
+    /// Apogee altitude above the equatorial radius, km.
+    pub apogee_alt_km: f64,
+}
+
+/// A state with its osculating and Brouwer-Lyddane mean elements.
+#[derive(Debug, Clone, Serialize)]
+pub struct StateReport {
+    /// Epoch, UTC ISO 8601.
+    pub epoch_utc: String,
+    /// Position in EME2000, km.
+    pub position_km: [f64; 3],
+    /// Velocity in EME2000, km/s.
+    pub velocity_kms: [f64; 3],
+    /// Frame of the state.
+    pub frame: &'static str,
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Osculating elements.
+    pub osculating: ElementSummary,
+    /// Brouwer-Lyddane mean elements (J2 short-period terms removed).
+    pub mean: ElementSummary,
+}
+
+impl StateReport {
+    /// Elements of a state.
+    pub fn of(s: &SpacecraftState) -> Result<Self> {
+        let k = KeplerianElements::from_cartesian(&s.position_km, &s.velocity_kms, MU_EARTH_KM3S2)?;
+        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
+        Ok(Self {
+            epoch_utc: format_iso_utc(s.epoch),
+            position_km: s.position_km.into(),
+            velocity_kms: s.velocity_kms.into(),
+            frame: "EME2000",
+            mass_kg: s.mass_kg,
+            osculating: ElementSummary {
+                sma_km: k.sma_km,
+                ecc: k.ecc,
+                inc_deg: k.inc_rad.to_degrees(),
+                perigee_alt_km: k.perigee_altitude_km(),
+                apogee_alt_km: k.apogee_altitude_km(),
+            },
+            mean: ElementSummary {
+                sma_km: m.sma_km,
+                ecc: m.ecc,
+                inc_deg: m.inc_rad.to_degrees(),
+                perigee_alt_km: m.perigee_altitude_km(),
+                apogee_alt_km: m.apogee_altitude_km(),
+            },
+        })
+    }
+}
+
+/// What `apsis propagate` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct PropagateReport {
+    /// Problem name.
+    pub problem: String,
+    /// Initial state.
+    pub initial: StateReport,
+    /// Final state.
+    pub final_: StateReport,
+    /// Force models used.
+    pub force_models: Vec<String>,
+    /// Right-hand-side evaluations.
+    pub force_evaluations: u64,
+    /// Integrator steps (accepted).
+    pub steps: u64,
+    /// Wall-clock time of the propagation, s.
+    pub run_time_s: f64,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+    /// Data files read.
+    pub data_files: Vec<PathBuf>,
+}
+
+impl Serialize for FinalKey<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let r = self.0;
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("problem", &r.problem)?;
+        m.serialize_entry("initial", &r.initial)?;
+        m.serialize_entry("final", &r.final_)?;
+        m.serialize_entry("force_models", &r.force_models)?;
+        m.serialize_entry("force_evaluations", &r.force_evaluations)?;
+        m.serialize_entry("steps", &r.steps)?;
+        m.serialize_entry("run_time_s", &r.run_time_s)?;
+        m.serialize_entry("files", &r.files)?;
+        m.serialize_entry("data_files", &r.data_files)?;
+        m.end()
+    }
+}
+
+/// JSON view of a [`PropagateReport`] with the key `final` (a Rust keyword).
+pub struct FinalKey<'a>(pub &'a PropagateReport);
+
+impl PropagateReport {
+    /// The JSON document printed by `--format json`.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(&FinalKey(self)).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// A Markdown summary.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("# Propagation: {}\n\n", self.problem);
+        s.push_str("| | initial | final |\n|---|---|---|\n");
+        let (i, f) = (&self.initial, &self.final_);
+        let row = |name: &str, a: String, b: String| format!("| {name} | {a} | {b} |\n");
+        s.push_str(&row("epoch (UTC)", i.epoch_utc.clone(), f.epoch_utc.clone()));
+        for k in 0..3 {
+            s.push_str(&row(
+                &format!("r{} (km, EME2000)", ["x", "y", "z"][k]),
+                format!("{:.6}", i.position_km[k]),
+                format!("{:.6}", f.position_km[k]),
+            ));
+        }
+        for k in 0..3 {
+            s.push_str(&row(
+                &format!("v{} (km/s)", ["x", "y", "z"][k]),
+                format!("{:.9}", i.velocity_kms[k]),
+                format!("{:.9}", f.velocity_kms[k]),
+            ));
+        }
+        s.push_str(&row("osculating SMA (km)", format!("{:.6}", i.osculating.sma_km), format!("{:.6}", f.osculating.sma_km)));
+        s.push_str(&row("osculating ECC", format!("{:.7}", i.osculating.ecc), format!("{:.7}", f.osculating.ecc)));
+        s.push_str(&row("mean SMA (km)", format!("{:.6}", i.mean.sma_km), format!("{:.6}", f.mean.sma_km)));
+        s.push_str(&row("mean ECC", format!("{:.7}", i.mean.ecc), format!("{:.7}", f.mean.ecc)));
+        s.push_str(&row(
+            "mean perigee x apogee (km)",
+            format!("{:.3} x {:.3}", i.mean.perigee_alt_km, i.mean.apogee_alt_km),
+            format!("{:.3} x {:.3}", f.mean.perigee_alt_km, f.mean.apogee_alt_km),
+        ));
+        s.push_str(&format!(
+            "\nForce models: {}. {} force evaluations, {} steps, {:.3} s.\n",
+            self.force_models.join(", "),
+            self.force_evaluations,
+            self.steps,
+            self.run_time_s
+        ));
+        s
+    }
+}
+
+/// Run `apsis propagate` on a problem, writing an OEM and a CSV ephemeris to `out_dir`.
+pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateReport> {
+    let ctx = problem.source_path.display().to_string();
+    let cfg = problem.propagate.as_ref().ok_or_else(|| {
+        ApsisError::invalid(&ctx, "propagate", "missing", "`apsis propagate` needs a [propagate] table with end_epoch or duration_s")
+    })?;
+    let t0 = crate::time::parse_epoch(&problem.initial_state.epoch)?;
+    let end = match (&cfg.end_epoch, cfg.duration_s) {
+        (Some(e), _) => parse_epoch(e)?,
+        (None, Some(d)) => t0 + hifitime::Duration::from_seconds(d),
+        (None, None) => unreachable_config(&ctx)?,
+    };
+    if end < t0 {
+        return Err(ApsisError::invalid(&ctx, "propagate.end_epoch", format_iso_utc(end), "precedes the initial epoch"));
+    }
+    let scenario = Scenario::new(problem.clone(), end)?;
+    let prop = scenario.propagator()?;
+    let clock = std::time::Instant::now();
+    let out = prop.propagate(&scenario.initial, end, &[], Some(cfg.output_step_s))?;
+    let run_time_s = clock.elapsed().as_secs_f64();
+    let oem_path = out_dir.join("ephemeris.oem");
+    let csv_path = out_dir.join("ephemeris.csv");
+    let json_path = out_dir.join("summary.json");
+    let md_path = out_dir.join("summary.md");
+    write_atomic_str(&oem_path, &render_oem(&OemMeta::default(), &out.samples)?)?;
+    write_atomic_str(&csv_path, &ephemeris_csv(&out.samples)?)?;
+    let report = PropagateReport {
+        problem: problem.name.clone().unwrap_or_else(|| "problem".into()),
+        initial: StateReport::of(&scenario.initial)?,
+        final_: StateReport::of(&out.final_state)?,
+        force_models: prop.dynamics.names(),
+        force_evaluations: out.stats.rhs_evaluations,
+        steps: out.stats.accepted_steps,
+        run_time_s,
+        files: vec![oem_path, csv_path, json_path.clone(), md_path.clone()],
+        data_files: scenario.library.data_files.clone(),
+    };
+    write_atomic_str(&json_path, &report.to_json())?;
+    write_atomic_str(&md_path, &report.to_markdown())?;
+    Ok(report)
+}
+
+fn unreachable_config<T>(ctx: &str) -> Result<T> {
+    Err(ApsisError::invalid(ctx, "propagate", "end", "give end_epoch or duration_s"))
+}
+
+/// The ephemeris as CSV: UTC epoch, EME2000 state, osculating and mean SMA/ECC.
+pub fn ephemeris_csv(samples: &[SpacecraftState]) -> Result<String> {
+    let mut s = String::from("epoch_utc,x_km,y_km,z_km,vx_kms,vy_kms,vz_kms,mass_kg,osc_sma_km,osc_ecc,mean_sma_km,mean_ecc,mean_perigee_alt_km,mean_apogee_alt_km\n");
+    for st in samples {
+        let r = StateReport::of(st)?;
+        s.push_str(&format!(
+            "{},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.6},{:.6},{:.8},{:.6},{:.8},{:.4},{:.4}\n",
+            r.epoch_utc,
+            r.position_km[0],
+            r.position_km[1],
+            r.position_km[2],
+            r.velocity_kms[0],
+            r.velocity_kms[1],
+            r.velocity_kms[2],
+            r.mass_kg,
+            r.osculating.sma_km,
+            r.osculating.ecc,
+            r.mean.sma_km,
+            r.mean.ecc,
+            r.mean.perigee_alt_km,
+            r.mean.apogee_alt_km
+        ));
+    }
+    Ok(s)
+}
