@@ -29,7 +29,9 @@ fn bench_propagate(c: &mut Criterion) {
     let tight = scenario(1e-13, 1e-13);
     let p_default = default.propagator().unwrap();
     let p_tight = tight.propagator().unwrap();
-    let a = p_default.propagate(&default.initial, end, &[], None).unwrap();
+    let a = p_default
+        .propagate(&default.initial, end, &[], None)
+        .unwrap();
     let b = p_tight.propagate(&tight.initial, end, &[], None).unwrap();
     let err_m = (a.final_state.position_km - b.final_state.position_km).norm() * 1e3;
     eprintln!(
@@ -39,12 +41,19 @@ fn bench_propagate(c: &mut Criterion) {
     let mut group = c.benchmark_group("propagate");
     group.sample_size(20);
     group.bench_function("appendix_a_full_model_1.25d", |bch| {
-        bch.iter(|| p_default.propagate(&default.initial, end, &[], None).unwrap())
+        bch.iter(|| {
+            p_default
+                .propagate(&default.initial, end, &[], None)
+                .unwrap()
+        })
     });
     group.bench_function("appendix_a_full_model_1.25d_with_setup", |bch| {
         bch.iter(|| {
             let s = scenario(1e-11, 1e-9);
-            s.propagator().unwrap().propagate(&s.initial, end, &[], None).unwrap()
+            s.propagator()
+                .unwrap()
+                .propagate(&s.initial, end, &[], None)
+                .unwrap()
         })
     });
     group.finish();

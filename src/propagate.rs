@@ -126,7 +126,11 @@ impl Dynamics {
     }
 
     /// Sum of the natural (non-thrust) accelerations, km/s^2.
-    pub fn acceleration_kms2(&self, env: &Environment, state: &SpacecraftState) -> Result<Vector3<f64>> {
+    pub fn acceleration_kms2(
+        &self,
+        env: &Environment,
+        state: &SpacecraftState,
+    ) -> Result<Vector3<f64>> {
         let mut a = Vector3::zeros();
         for f in &self.forces {
             a += f.acceleration_kms2(env, state)?;
@@ -382,7 +386,11 @@ impl Propagator {
                     duration_s: b.duration_s,
                     fuel_used_kg: start_state.mass_kg - end_state.mass_kg,
                     delta_v_ms: x[7] * 1e3,
-                    mean_thrust_per_jet_n: if b.duration_s > 0.0 { x[8] / b.duration_s } else { 0.0 },
+                    mean_thrust_per_jet_n: if b.duration_s > 0.0 {
+                        x[8] / b.duration_s
+                    } else {
+                        0.0
+                    },
                     thrust_samples,
                 });
             }
@@ -400,7 +408,12 @@ impl Propagator {
         })
     }
 
-    fn segments<'a>(&self, t0: Epoch, span_s: f64, burns: &'a [ScheduledBurn]) -> Result<Vec<Segment<'a>>> {
+    fn segments<'a>(
+        &self,
+        t0: Epoch,
+        span_s: f64,
+        burns: &'a [ScheduledBurn],
+    ) -> Result<Vec<Segment<'a>>> {
         let mut segs = Vec::new();
         let mut last_end = 0.0;
         for (i, b) in burns.iter().enumerate() {
@@ -425,11 +438,20 @@ impl Propagator {
             if b.duration_s == 0.0 {
                 continue;
             }
-            segs.push(Segment { end_s: start_s, burn: None });
-            segs.push(Segment { end_s, burn: Some(b) });
+            segs.push(Segment {
+                end_s: start_s,
+                burn: None,
+            });
+            segs.push(Segment {
+                end_s,
+                burn: Some(b),
+            });
             last_end = end_s;
         }
-        segs.push(Segment { end_s: span_s, burn: None });
+        segs.push(Segment {
+            end_s: span_s,
+            burn: None,
+        });
         Ok(segs)
     }
 
@@ -445,7 +467,11 @@ impl Propagator {
         let t0 = initial.epoch.to_time_scale(TimeScale::TAI);
         let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, None, ts, xs);
         let mut integ = Dop853::new(&mut rhs, 0.0, to_prop(initial), self.settings.options())?;
-        let dir = if apoapsis { Crossing::Falling } else { Crossing::Rising };
+        let dir = if apoapsis {
+            Crossing::Falling
+        } else {
+            Crossing::Rising
+        };
         let mut events = [Event::new("apsis", dir, true, |_t, x: &PropVector| {
             x[0] * x[3] + x[1] * x[4] + x[2] * x[5]
         })];

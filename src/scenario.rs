@@ -164,7 +164,11 @@ impl ModelLibrary {
                 cr: coeffs.cr,
                 area_m2: self.srp_area_m2,
                 flux_w_m2: flux,
-                shadow: if shadow { ShadowModel::Conical } else { ShadowModel::None },
+                shadow: if shadow {
+                    ShadowModel::Conical
+                } else {
+                    ShadowModel::None
+                },
             };
             forces.push(Arc::new(SolarRadiationPressure::new(settings)?));
         }
@@ -173,7 +177,11 @@ impl ModelLibrary {
                 AtmosphereChoice::JacchiaRoberts => Box::new(JacchiaRoberts::new(flux.clone())),
                 AtmosphereChoice::Exponential => Box::new(ExponentialAtmosphere),
             };
-            forces.push(Arc::new(CannonballDrag::new(coeffs.cd, self.drag_area_m2, atmosphere)?));
+            forces.push(Arc::new(CannonballDrag::new(
+                coeffs.cd,
+                self.drag_area_m2,
+                atmosphere,
+            )?));
         }
         Ok(Dynamics {
             forces,
@@ -239,7 +247,10 @@ impl Scenario {
 
     /// The propagator with other spacecraft coefficients.
     pub fn propagator_with(&self, c: SpacecraftCoefficients) -> Result<Propagator> {
-        Ok(Propagator::new(Arc::new(self.library.dynamics(c)?), self.settings))
+        Ok(Propagator::new(
+            Arc::new(self.library.dynamics(c)?),
+            self.settings,
+        ))
     }
 }
 
@@ -289,7 +300,12 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
             .to_cartesian(MU_EARTH_KM3S2)?
         }
     } else {
-        return Err(ApsisError::invalid(&ctx, "initial_state", "none", "no state given"));
+        return Err(ApsisError::invalid(
+            &ctx,
+            "initial_state",
+            "none",
+            "no state given",
+        ));
     };
     let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2)?;
     if !(osc.ecc < 1.0) {

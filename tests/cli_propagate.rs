@@ -30,9 +30,20 @@ duration_s = 600.0
 fn propagate_bundled_problem_writes_oem_csv_and_json() {
     let dir = tempfile::tempdir().unwrap();
     let p = problem("fermi-2022-appendix-a.toml");
-    let out = apsis(dir.path(), &["propagate", p.to_str().unwrap(), "--format", "json", "--output", "out"]);
+    let out = apsis(
+        dir.path(),
+        &[
+            "propagate",
+            p.to_str().unwrap(),
+            "--format",
+            "json",
+            "--output",
+            "out",
+        ],
+    );
     assert!(out.status.success(), "stderr: {}", stderr(&out));
-    let doc: serde_json::Value = serde_json::from_str(&stdout(&out)).expect("stdout is one JSON document");
+    let doc: serde_json::Value =
+        serde_json::from_str(&stdout(&out)).expect("stdout is one JSON document");
     let fin = &doc["final"];
     assert_eq!(fin["epoch_utc"], "2022-08-08T10:36:09.000");
     assert_eq!(fin["frame"], "EME2000");
@@ -60,8 +71,16 @@ fn propagate_bundled_problem_writes_oem_csv_and_json() {
 fn rejected(text: &str, expect: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let p = write_problem(dir.path(), "bad.toml", text);
-    let out = apsis(dir.path(), &["propagate", p.to_str().unwrap(), "--output", "out"]);
-    assert_eq!(out.status.code(), Some(2), "bad input must exit 2; stderr: {}", stderr(&out));
+    let out = apsis(
+        dir.path(),
+        &["propagate", p.to_str().unwrap(), "--output", "out"],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "bad input must exit 2; stderr: {}",
+        stderr(&out)
+    );
     let err = stderr(&out);
     assert!(err.contains("bad.toml"), "error names the file: {err}");
     for e in expect {
@@ -72,35 +91,53 @@ fn rejected(text: &str, expect: &[&str]) {
 
 #[test]
 fn unknown_key_is_named() {
-    rejected(&GOOD.replace("cd = 2.1", "cd = 2.1\ncdd = 2.0"), &["unknown field `cdd`", "bad.toml:6:"]);
+    rejected(
+        &GOOD.replace("cd = 2.1", "cd = 2.1\ncdd = 2.0"),
+        &["unknown field `cdd`", "bad.toml:6:"],
+    );
 }
 
 #[test]
 fn negative_mass_is_refused() {
-    rejected(&GOOD.replace("total_mass_kg = 4356.0", "total_mass_kg = -5.0"), &["spacecraft.total_mass_kg", "-5", "positive"]);
+    rejected(
+        &GOOD.replace("total_mass_kg = 4356.0", "total_mass_kg = -5.0"),
+        &["spacecraft.total_mass_kg", "-5", "positive"],
+    );
 }
 
 #[test]
 fn orbit_below_the_surface_is_refused() {
     rejected(
-        &GOOD.replace("[-1368.95, -6097.89, 2910.01]", "[-1000.0, -5000.0, 2000.0]"),
+        &GOOD.replace(
+            "[-1368.95, -6097.89, 2910.01]",
+            "[-1000.0, -5000.0, 2000.0]",
+        ),
         &["initial_state", "below the Earth's surface"],
     );
 }
 
 #[test]
 fn missing_epoch_is_named() {
-    rejected(&GOOD.replace("epoch = \"07 Aug 2022 04:36:09.000\"\n", ""), &["missing field `epoch`"]);
+    rejected(
+        &GOOD.replace("epoch = \"07 Aug 2022 04:36:09.000\"\n", ""),
+        &["missing field `epoch`"],
+    );
 }
 
 #[test]
 fn malformed_epoch_is_named() {
-    rejected(&GOOD.replace("07 Aug 2022", "32 Aug 2022"), &["initial_state.epoch", "32 Aug 2022"]);
+    rejected(
+        &GOOD.replace("07 Aug 2022", "32 Aug 2022"),
+        &["initial_state.epoch", "32 Aug 2022"],
+    );
 }
 
 #[test]
 fn nan_is_refused() {
-    rejected(&GOOD.replace("cr = 0.75", "cr = nan"), &["spacecraft.cr", "finite"]);
+    rejected(
+        &GOOD.replace("cr = 0.75", "cr = nan"),
+        &["spacecraft.cr", "finite"],
+    );
 }
 
 #[test]

@@ -59,7 +59,9 @@ fn final_position_km(force_model: &str) -> Vector3<f64> {
     let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
     let sc = Scenario::new(problem(force_model), end).expect("scenario builds");
     let prop = sc.propagator().expect("propagator builds");
-    let out = prop.propagate(&sc.initial, end, &[], None).expect("propagation runs");
+    let out = prop
+        .propagate(&sc.initial, end, &[], None)
+        .expect("propagation runs");
     out.final_state.position_km
 }
 

@@ -59,7 +59,9 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Propagate the initial state with the full force model and write an ephemeris.
-    #[command(after_help = "Example:\n  apsis propagate problems/fermi-2022-appendix-a.toml --format json")]
+    #[command(
+        after_help = "Example:\n  apsis propagate problems/fermi-2022-appendix-a.toml --format json"
+    )]
     Propagate {
         /// Problem file (TOML).
         file: PathBuf,

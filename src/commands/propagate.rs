@@ -124,7 +124,8 @@ pub struct FinalKey<'a>(pub &'a PropagateReport);
 impl PropagateReport {
     /// The JSON document printed by `--format json`.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(&FinalKey(self)).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+        serde_json::to_string_pretty(&FinalKey(self))
+            .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     }
 
     /// A Markdown summary.
@@ -133,7 +134,11 @@ impl PropagateReport {
         s.push_str("| | initial | final |\n|---|---|---|\n");
         let (i, f) = (&self.initial, &self.final_);
         let row = |name: &str, a: String, b: String| format!("| {name} | {a} | {b} |\n");
-        s.push_str(&row("epoch (UTC)", i.epoch_utc.clone(), f.epoch_utc.clone()));
+        s.push_str(&row(
+            "epoch (UTC)",
+            i.epoch_utc.clone(),
+            f.epoch_utc.clone(),
+        ));
         for k in 0..3 {
             s.push_str(&row(
                 &format!("r{} (km, EME2000)", ["x", "y", "z"][k]),
@@ -148,10 +153,26 @@ impl PropagateReport {
                 format!("{:.9}", f.velocity_kms[k]),
             ));
         }
-        s.push_str(&row("osculating SMA (km)", format!("{:.6}", i.osculating.sma_km), format!("{:.6}", f.osculating.sma_km)));
-        s.push_str(&row("osculating ECC", format!("{:.7}", i.osculating.ecc), format!("{:.7}", f.osculating.ecc)));
-        s.push_str(&row("mean SMA (km)", format!("{:.6}", i.mean.sma_km), format!("{:.6}", f.mean.sma_km)));
-        s.push_str(&row("mean ECC", format!("{:.7}", i.mean.ecc), format!("{:.7}", f.mean.ecc)));
+        s.push_str(&row(
+            "osculating SMA (km)",
+            format!("{:.6}", i.osculating.sma_km),
+            format!("{:.6}", f.osculating.sma_km),
+        ));
+        s.push_str(&row(
+            "osculating ECC",
+            format!("{:.7}", i.osculating.ecc),
+            format!("{:.7}", f.osculating.ecc),
+        ));
+        s.push_str(&row(
+            "mean SMA (km)",
+            format!("{:.6}", i.mean.sma_km),
+            format!("{:.6}", f.mean.sma_km),
+        ));
+        s.push_str(&row(
+            "mean ECC",
+            format!("{:.7}", i.mean.ecc),
+            format!("{:.7}", f.mean.ecc),
+        ));
         s.push_str(&row(
             "mean perigee x apogee (km)",
             format!("{:.3} x {:.3}", i.mean.perigee_alt_km, i.mean.apogee_alt_km),
@@ -172,7 +193,12 @@ impl PropagateReport {
 pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateReport> {
     let ctx = problem.source_path.display().to_string();
     let cfg = problem.propagate.as_ref().ok_or_else(|| {
-        ApsisError::invalid(&ctx, "propagate", "missing", "`apsis propagate` needs a [propagate] table with end_epoch or duration_s")
+        ApsisError::invalid(
+            &ctx,
+            "propagate",
+            "missing",
+            "`apsis propagate` needs a [propagate] table with end_epoch or duration_s",
+        )
     })?;
     let t0 = crate::time::parse_epoch(&problem.initial_state.epoch)?;
     let end = match (&cfg.end_epoch, cfg.duration_s) {
@@ -181,7 +207,12 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
         (None, None) => unreachable_config(&ctx)?,
     };
     if end < t0 {
-        return Err(ApsisError::invalid(&ctx, "propagate.end_epoch", format_iso_utc(end), "precedes the initial epoch"));
+        return Err(ApsisError::invalid(
+            &ctx,
+            "propagate.end_epoch",
+            format_iso_utc(end),
+            "precedes the initial epoch",
+        ));
     }
     let scenario = Scenario::new(problem.clone(), end)?;
     let prop = scenario.propagator()?;
@@ -211,7 +242,12 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
 }
 
 fn unreachable_config<T>(ctx: &str) -> Result<T> {
-    Err(ApsisError::invalid(ctx, "propagate", "end", "give end_epoch or duration_s"))
+    Err(ApsisError::invalid(
+        ctx,
+        "propagate",
+        "end",
+        "give end_epoch or duration_s",
+    ))
 }
 
 /// The ephemeris as CSV: UTC epoch, EME2000 state, osculating and mean SMA/ECC.

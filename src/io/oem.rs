@@ -34,10 +34,16 @@ impl Default for OemMeta {
 pub fn render_oem(meta: &OemMeta, states: &[SpacecraftState]) -> Result<String> {
     let (first, last) = match (states.first(), states.last()) {
         (Some(f), Some(l)) => (f, l),
-        _ => return Err(ApsisError::Numerical("empty ephemeris: nothing to write".into())),
+        _ => {
+            return Err(ApsisError::Numerical(
+                "empty ephemeris: nothing to write".into(),
+            ))
+        }
     };
     let mut s = String::new();
-    let now = Epoch::now().map(format_iso_utc).unwrap_or_else(|_| "2026-01-01T00:00:00.000".into());
+    let now = Epoch::now()
+        .map(format_iso_utc)
+        .unwrap_or_else(|_| "2026-01-01T00:00:00.000".into());
     let _ = writeln!(s, "CCSDS_OEM_VERS = 2.0");
     let _ = writeln!(s, "CREATION_DATE = {now}");
     let _ = writeln!(s, "ORIGINATOR = apsis");
@@ -119,10 +125,18 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
             if let Some((k, v)) = line.split_once('=') {
                 let (k, v) = (k.trim(), v.trim());
                 if k == "REF_FRAME" && v != "EME2000" {
-                    return Err(ApsisError::parse(path, n, format!("REF_FRAME = {v}: only EME2000 is supported")));
+                    return Err(ApsisError::parse(
+                        path,
+                        n,
+                        format!("REF_FRAME = {v}: only EME2000 is supported"),
+                    ));
                 }
                 if k == "TIME_SYSTEM" && v != "UTC" {
-                    return Err(ApsisError::parse(path, n, format!("TIME_SYSTEM = {v}: only UTC is supported")));
+                    return Err(ApsisError::parse(
+                        path,
+                        n,
+                        format!("TIME_SYSTEM = {v}: only UTC is supported"),
+                    ));
                 }
             }
             continue;
@@ -135,7 +149,10 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
             return Err(ApsisError::parse(
                 path,
                 n,
-                format!("ephemeris line has {} fields, expected 7 (epoch x y z vx vy vz)", fields.len()),
+                format!(
+                    "ephemeris line has {} fields, expected 7 (epoch x y z vx vy vz)",
+                    fields.len()
+                ),
             ));
         }
         let epoch = parse_epoch(fields[0])
@@ -146,7 +163,13 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
                 .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| ApsisError::parse(path, n, format!("field {} `{f}` is not a finite number", k + 2)))?;
+                .ok_or_else(|| {
+                    ApsisError::parse(
+                        path,
+                        n,
+                        format!("field {} `{f}` is not a finite number", k + 2),
+                    )
+                })?;
         }
         out.push(OemRecord {
             epoch,
@@ -155,7 +178,11 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
         });
     }
     if !seen_version {
-        return Err(ApsisError::parse(path, 1, "missing CCSDS_OEM_VERS: not an OEM"));
+        return Err(ApsisError::parse(
+            path,
+            1,
+            "missing CCSDS_OEM_VERS: not an OEM",
+        ));
     }
     Ok(out)
 }

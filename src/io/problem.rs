@@ -395,7 +395,11 @@ impl Problem {
             }
         }
         if let Some(a) = &st.apsides {
-            finite(&ctx, "initial_state.apsides.perigee_alt_km", a.perigee_alt_km)?;
+            finite(
+                &ctx,
+                "initial_state.apsides.perigee_alt_km",
+                a.perigee_alt_km,
+            )?;
             finite(&ctx, "initial_state.apsides.apogee_alt_km", a.apogee_alt_km)?;
             if a.apogee_alt_km < a.perigee_alt_km {
                 return Err(ApsisError::invalid(
@@ -511,7 +515,12 @@ pub fn finite(ctx: &str, field: &str, x: f64) -> Result<()> {
     if x.is_finite() {
         Ok(())
     } else {
-        Err(ApsisError::invalid(ctx, field, x, "must be a finite number"))
+        Err(ApsisError::invalid(
+            ctx,
+            field,
+            x,
+            "must be a finite number",
+        ))
     }
 }
 
