@@ -66,6 +66,36 @@ pub enum Command {
         /// Problem file (TOML).
         file: PathBuf,
     },
+    /// Write a commented template problem file to start from.
+    #[command(
+        after_help = "Examples:\n  apsis init my-fermi.toml\n  apsis init my-campaign.toml --template table2"
+    )]
+    Init {
+        /// Where to write the template (refuses to overwrite unless --force).
+        file: PathBuf,
+        /// Which bundled problem to start from.
+        #[arg(long, value_enum, default_value_t = Template::AppendixA)]
+        template: Template,
+        /// Overwrite an existing file.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+/// Bundled problem files offered by `apsis init`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Template {
+    /// Appendix A state, 1.25-day propagation with the full Table 1 force model.
+    AppendixA,
+}
+
+impl Template {
+    /// The template text (a bundled, commented problem file).
+    pub fn text(self) -> &'static str {
+        match self {
+            Template::AppendixA => include_str!("../../problems/fermi-2022-appendix-a.toml"),
+        }
+    }
 }
 
 /// What a finished command tells the shell.
@@ -123,6 +153,29 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                         println!("Wrote {}", out.display());
                     }
                 }
+            }
+            Ok(Outcome::Success)
+        }
+        Command::Init {
+            file,
+            template,
+            force,
+        } => {
+            if file.exists() && !force {
+                return Err(crate::ApsisError::invalid(
+                    file.display().to_string(),
+                    "file",
+                    "exists",
+                    "refusing to overwrite (use --force)",
+                ));
+            }
+            crate::io::atomic::write_atomic_str(file, template.text())?;
+            if !common.quiet {
+                println!(
+                    "Wrote {} (template {:?}); edit it, then run a subcommand on it.",
+                    file.display(),
+                    template
+                );
             }
             Ok(Outcome::Success)
         }
