@@ -36,6 +36,7 @@ pub mod error;
 pub mod frames;
 pub mod integrate;
 pub mod io;
+pub mod mc;
 pub mod propagate;
 pub mod propulsion;
 pub mod scenario;
