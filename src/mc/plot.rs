@@ -6,11 +6,10 @@
 use std::ops::Range;
 use std::path::Path;
 
-use nalgebra::Vector3;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::stats::summarize;
+use super::stats::{summarize, RicOffset};
 use crate::io::atomic::write_atomic_str;
 use crate::{ApsisError, Result};
 
@@ -166,11 +165,7 @@ pub fn sma_ecc_scatter_svg(path: &Path, title: &str, sma_km: &[f64], ecc: &[f64]
 
 /// RIC dispersion figure: position R-I, R-C, I-C (km) on the top row and velocity
 /// R-I, R-C, I-C (km/s) on the bottom row, from `(dr_ric_km, dv_ric_kms)` offsets.
-pub fn ric_scatter_svg(
-    path: &Path,
-    title: &str,
-    offsets: &[(Vector3<f64>, Vector3<f64>)],
-) -> Result<()> {
+pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Result<()> {
     if offsets.is_empty() {
         return Err(ApsisError::invalid(
             title,
@@ -227,6 +222,7 @@ pub fn ric_scatter_svg(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     #[test]
     fn plots_are_written_as_svg() {

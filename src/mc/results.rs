@@ -34,7 +34,7 @@ use std::str::FromStr;
 use nalgebra::Vector3;
 
 use super::plan::TrialPlan;
-use super::stats::ric_offset;
+use super::stats::{ric_offset, RicOffset};
 use crate::io::atomic::write_atomic_str;
 use crate::{ApsisError, Result};
 
@@ -265,7 +265,7 @@ impl TrialInputs {
 
 impl ResultsTable {
     /// RIC offsets `(dr_km, dv_kms)` of every row from the nominal final state.
-    pub fn ric_offsets(&self) -> Result<Vec<(Vector3<f64>, Vector3<f64>)>> {
+    pub fn ric_offsets(&self) -> Result<Vec<RicOffset>> {
         let n = self.header.nominal_final.ok_or_else(|| {
             ApsisError::invalid("results", "nominal_final", "none", "no nominal final state")
         })?;

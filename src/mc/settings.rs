@@ -346,6 +346,15 @@ pub struct SampleSizeSettings {
     pub pilot_sigma_km: Option<f64>,
 }
 
+impl SampleSizeSettings {
+    /// Trials needed by the rule when a pilot sigma is given (`None` otherwise).
+    pub fn required_trials(&self) -> Result<Option<u64>> {
+        self.pilot_sigma_km
+            .map(|sigma| super::stats::required_trials(self.z, sigma, self.precision_km))
+            .transpose()
+    }
+}
+
 fn default_z() -> f64 {
     2.807
 }
@@ -555,6 +564,15 @@ mod tests {
         s.initial_state.covariance_km_kms[2][3] = f64::NAN;
         let e = s.validate().unwrap_err().to_string();
         assert!(e.contains("covariance_km_kms[2][3]"), "{e}");
+    }
+
+    #[test]
+    fn sample_size_from_settings() {
+        // Section 3.2: pilot sigma 0.1207 km, z 2.807, E 10 m -> 1147.9 -> 1148.
+        let mut n = SampleSizeSettings::default();
+        assert_eq!(n.required_trials().unwrap(), None);
+        n.pilot_sigma_km = Some(0.1207);
+        assert_eq!(n.required_trials().unwrap(), Some(1148));
     }
 
     #[test]

@@ -33,6 +33,9 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::{ApsisError, Result};
 
+/// Offsets `(dr_ric_km, dv_ric_kms)` of one final state from the nominal, RIC axes.
+pub type RicOffset = (Vector3<f64>, Vector3<f64>);
+
 /// Mean, sample standard deviation (n - 1) and percentiles of a scalar outcome.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Summary {
@@ -191,7 +194,7 @@ pub fn ric_offset(
     nominal_velocity_kms: &Vector3<f64>,
     position_km: &Vector3<f64>,
     velocity_kms: &Vector3<f64>,
-) -> Result<(Vector3<f64>, Vector3<f64>)> {
+) -> Result<RicOffset> {
     let m = eme2000_to_ric(nominal_position_km, nominal_velocity_kms)?;
     Ok((
         m * (position_km - nominal_position_km),
@@ -221,7 +224,7 @@ pub struct RicDispersion {
 }
 
 /// Dispersion of a set of RIC offsets `(dr_ric_km, dv_ric_kms)`.
-pub fn ric_dispersion(offsets: &[(Vector3<f64>, Vector3<f64>)]) -> Result<RicDispersion> {
+pub fn ric_dispersion(offsets: &[RicOffset]) -> Result<RicDispersion> {
     if offsets.len() < 2 {
         return Err(ApsisError::invalid(
             "RIC dispersion",
@@ -230,7 +233,7 @@ pub fn ric_dispersion(offsets: &[(Vector3<f64>, Vector3<f64>)]) -> Result<RicDis
             "needs at least two trials",
         ));
     }
-    let comp = |f: &dyn Fn(&(Vector3<f64>, Vector3<f64>)) -> f64| -> Result<Summary> {
+    let comp = |f: &dyn Fn(&RicOffset) -> f64| -> Result<Summary> {
         let v: Vec<f64> = offsets.iter().map(f).collect();
         summarize("RIC dispersion", &v)
     };
