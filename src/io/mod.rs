@@ -1,3 +1,6 @@
 //! Input and output: problem files, ephemerides, reports.
 
 pub mod thrust_history;
+pub mod atomic;
+pub mod ccsds;
+pub mod opm;
