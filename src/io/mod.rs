@@ -4,3 +4,4 @@ pub mod thrust_history;
 pub mod atomic;
 pub mod ccsds;
 pub mod opm;
+pub mod ocm;
