@@ -456,8 +456,9 @@ mod tests {
     const FUEL_TOLERANCE_KG: f64 = 5e-8;
     /// Closed form of GMAT's convention: effective Isp = TSF * K1 = 0.928 * 221.11 s.
     const GMAT_EFFECTIVE_ISP_S: f64 = 0.928 * 221.11;
-    /// Relative tolerance of the effective Isp: limited by f64 arithmetic only.
-    const ISP_RELATIVE_TOLERANCE: f64 = 1e-12;
+    /// Relative tolerance of the effective Isp: the burn simulator sums 198 RK4 steps
+    /// of the mass flow, whose rounding reaches about 1e-12 of the fuel.
+    const ISP_RELATIVE_TOLERANCE: f64 = 1e-10;
 
     fn gmat_reference_burns() -> (Vec<OcmManeuver>, BurnSummary) {
         let system =
