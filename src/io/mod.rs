@@ -5,3 +5,4 @@ pub mod atomic;
 pub mod ccsds;
 pub mod opm;
 pub mod ocm;
+pub mod gmat_script;
