@@ -6,3 +6,4 @@ pub mod ccsds;
 pub mod opm;
 pub mod ocm;
 pub mod gmat_script;
+pub mod report;

@@ -1,0 +1,690 @@
+//! Run reports: one document model rendered as Markdown and as a single-file HTML
+//! page (inline CSS, SVG plots embedded inline: no external assets), with the
+//! sections a reviewer needs to trust a result: the inputs echoed verbatim, the
+//! assumptions, and the data files used with their size, SHA-256 and first line.
+//!
+//! SHA-256 is implemented here from FIPS 180-4 (section 6.2; the same algorithm as
+//! FIPS 180-2) so the crate needs no hashing dependency; the tests check the
+//! standard's examples.
+
+use std::fmt::Write as _;
+use std::io::Read as _;
+use std::path::Path;
+
+use crate::{ApsisError, Result};
+
+// ---------------------------------------------------------------------------
+// SHA-256 (FIPS 180-4)
+// ---------------------------------------------------------------------------
+
+/// Round constants: the first 32 bits of the fractional parts of the cube roots
+/// of the first 64 primes (FIPS 180-4 section 4.2.2).
+const K: [u32; 64] = [
+    0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5,
+    0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174,
+    0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
+    0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967,
+    0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85,
+    0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
+    0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
+    0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2,
+];
+
+/// Initial hash: the first 32 bits of the fractional parts of the square roots of
+/// the first 8 primes (section 5.3.3).
+const H0: [u32; 8] = [
+    0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19,
+];
+
+/// Incremental SHA-256.
+#[derive(Debug, Clone)]
+pub struct Sha256 {
+    state: [u32; 8],
+    block: [u8; 64],
+    filled: usize,
+    length_bytes: u64,
+}
+
+impl Default for Sha256 {
+    fn default() -> Self {
+        Self {
+            state: H0,
+            block: [0; 64],
+            filled: 0,
+            length_bytes: 0,
+        }
+    }
+}
+
+impl Sha256 {
+    /// Feed bytes.
+    pub fn update(&mut self, mut data: &[u8]) {
+        self.length_bytes = self.length_bytes.wrapping_add(data.len() as u64);
+        while !data.is_empty() {
+            let take = (64 - self.filled).min(data.len());
+            self.block[self.filled..self.filled + take].copy_from_slice(&data[..take]);
+            self.filled += take;
+            data = &data[take..];
+            if self.filled == 64 {
+                compress(&mut self.state, &self.block);
+                self.filled = 0;
+            }
+        }
+    }
+
+    /// Pad (a 1 bit, zeros, the 64-bit big-endian bit length) and return the digest.
+    pub fn finalize(mut self) -> [u8; 32] {
+        let bit_length = self.length_bytes.wrapping_mul(8);
+        self.update(&[0x80]);
+        while self.filled != 56 {
+            self.update(&[0]);
+        }
+        self.update(&bit_length.to_be_bytes());
+        let mut out = [0u8; 32];
+        for (chunk, word) in out.chunks_exact_mut(4).zip(self.state) {
+            chunk.copy_from_slice(&word.to_be_bytes());
+        }
+        out
+    }
+}
+
+/// The SHA-256 compression function on one 512-bit block (section 6.2.2).
+fn compress(state: &mut [u32; 8], block: &[u8; 64]) {
+    let mut w = [0u32; 64];
+    for (t, chunk) in block.chunks_exact(4).enumerate() {
+        w[t] = u32::from_be_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]);
+    }
+    for t in 16..64 {
+        let s0 = w[t - 15].rotate_right(7) ^ w[t - 15].rotate_right(18) ^ (w[t - 15] >> 3);
+        let s1 = w[t - 2].rotate_right(17) ^ w[t - 2].rotate_right(19) ^ (w[t - 2] >> 10);
+        w[t] = w[t - 16]
+            .wrapping_add(s0)
+            .wrapping_add(w[t - 7])
+            .wrapping_add(s1);
+    }
+    let [mut a, mut b, mut c, mut d, mut e, mut f, mut g, mut h] = *state;
+    for t in 0..64 {
+        let big_s1 = e.rotate_right(6) ^ e.rotate_right(11) ^ e.rotate_right(25);
+        let ch = (e & f) ^ (!e & g);
+        let t1 = h
+            .wrapping_add(big_s1)
+            .wrapping_add(ch)
+            .wrapping_add(K[t])
+            .wrapping_add(w[t]);
+        let big_s0 = a.rotate_right(2) ^ a.rotate_right(13) ^ a.rotate_right(22);
+        let maj = (a & b) ^ (a & c) ^ (b & c);
+        let t2 = big_s0.wrapping_add(maj);
+        (h, g, f, e, d, c, b, a) = (g, f, e, d.wrapping_add(t1), c, b, a, t1.wrapping_add(t2));
+    }
+    for (s, v) in state.iter_mut().zip([a, b, c, d, e, f, g, h]) {
+        *s = s.wrapping_add(v);
+    }
+}
+
+/// SHA-256 of `data`, lower-case hexadecimal.
+pub fn sha256_hex(data: &[u8]) -> String {
+    let mut hasher = Sha256::default();
+    hasher.update(data);
+    hex(&hasher.finalize())
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes
+        .iter()
+        .fold(String::with_capacity(2 * bytes.len()), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        })
+}
+
+// ---------------------------------------------------------------------------
+// Data files
+// ---------------------------------------------------------------------------
+
+/// A data file a run used, as listed in the report.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DataFile {
+    /// Path as given.
+    pub path: String,
+    /// Size, bytes.
+    pub size_bytes: u64,
+    /// SHA-256 of the contents, hexadecimal.
+    pub sha256: String,
+    /// First line (the header of most data formats), trimmed, at most 120 characters.
+    pub first_line: String,
+}
+
+/// Size, SHA-256 and first line of a file (streamed: large files are fine).
+pub fn describe_data_file(path: &Path) -> Result<DataFile> {
+    let mut file = std::fs::File::open(path).map_err(|e| ApsisError::io(path, e))?;
+    let mut hasher = Sha256::default();
+    let mut buffer = vec![0u8; 1 << 16];
+    let mut head = Vec::new();
+    let mut size_bytes = 0u64;
+    loop {
+        let n = file
+            .read(&mut buffer)
+            .map_err(|e| ApsisError::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        if head.len() < 4096 {
+            head.extend_from_slice(&buffer[..n.min(4096 - head.len())]);
+        }
+        hasher.update(&buffer[..n]);
+        size_bytes += n as u64;
+    }
+    let first_line: String = String::from_utf8_lossy(&head)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .trim()
+        .chars()
+        .take(120)
+        .collect();
+    Ok(DataFile {
+        path: path.display().to_string(),
+        size_bytes,
+        sha256: hex(&hasher.finalize()),
+        first_line,
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Document model
+// ---------------------------------------------------------------------------
+
+/// One piece of a report.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Block {
+    /// Heading of level 1 to 6.
+    Heading { level: u8, text: String },
+    /// A paragraph of plain text.
+    Paragraph(String),
+    /// A bulleted list.
+    List(Vec<String>),
+    /// A table: header and rows of equal width.
+    Table {
+        header: Vec<String>,
+        rows: Vec<Vec<String>>,
+    },
+    /// Preformatted text (`language` is a hint: `toml`, `text`...).
+    Code { language: String, text: String },
+    /// A figure: Markdown links to `file_name` (written next to the report), HTML
+    /// embeds `svg` inline.
+    Image {
+        alt: String,
+        file_name: String,
+        svg: String,
+    },
+}
+
+/// A report: a title and blocks, rendered to Markdown or HTML.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    /// Title (the level-1 heading and the HTML `<title>`).
+    pub title: String,
+    /// Content in order.
+    pub blocks: Vec<Block>,
+}
+
+impl Report {
+    /// An empty report.
+    pub fn new(title: &str) -> Self {
+        Self {
+            title: title.into(),
+            blocks: Vec::new(),
+        }
+    }
+
+    /// Add a heading (level clamped to 2..=6: level 1 is the title).
+    pub fn heading(&mut self, level: u8, text: &str) -> &mut Self {
+        self.blocks.push(Block::Heading {
+            level: level.clamp(2, 6),
+            text: text.into(),
+        });
+        self
+    }
+
+    /// Add a paragraph.
+    pub fn paragraph(&mut self, text: &str) -> &mut Self {
+        self.blocks.push(Block::Paragraph(text.into()));
+        self
+    }
+
+    /// Add a bulleted list.
+    pub fn list<S: AsRef<str>>(&mut self, items: &[S]) -> &mut Self {
+        self.blocks.push(Block::List(
+            items.iter().map(|s| s.as_ref().to_string()).collect(),
+        ));
+        self
+    }
+
+    /// Add a table; every row must have the header's width.
+    pub fn table<S: AsRef<str>>(
+        &mut self,
+        header: &[S],
+        rows: &[Vec<String>],
+    ) -> Result<&mut Self> {
+        let header: Vec<String> = header.iter().map(|s| s.as_ref().to_string()).collect();
+        if header.is_empty() {
+            return Err(ApsisError::invalid(
+                "report table",
+                "header",
+                "[]",
+                "needs at least one column",
+            ));
+        }
+        if let Some((i, row)) = rows
+            .iter()
+            .enumerate()
+            .find(|(_, r)| r.len() != header.len())
+        {
+            return Err(ApsisError::invalid(
+                "report table",
+                format!("rows[{i}]"),
+                format!("{} cells", row.len()),
+                format!("every row needs {} cells, like the header", header.len()),
+            ));
+        }
+        self.blocks.push(Block::Table {
+            header,
+            rows: rows.to_vec(),
+        });
+        Ok(self)
+    }
+
+    /// Add a code block.
+    pub fn code(&mut self, language: &str, text: &str) -> &mut Self {
+        self.blocks.push(Block::Code {
+            language: language.into(),
+            text: text.into(),
+        });
+        self
+    }
+
+    /// Add a figure (an SVG document, e.g. from [`crate::io::plot`]).
+    pub fn image(&mut self, alt: &str, file_name: &str, svg: &str) -> &mut Self {
+        self.blocks.push(Block::Image {
+            alt: alt.into(),
+            file_name: file_name.into(),
+            svg: svg.into(),
+        });
+        self
+    }
+
+    /// The "Inputs echoed" section: the problem file, verbatim.
+    pub fn inputs_echoed(&mut self, source_name: &str, text: &str) -> &mut Self {
+        self.heading(2, "Inputs echoed");
+        self.paragraph(&format!("`{source_name}`, verbatim:"));
+        let language = if source_name.ends_with(".toml") {
+            "toml"
+        } else {
+            "text"
+        };
+        self.code(language, text)
+    }
+
+    /// The "Assumptions" section.
+    pub fn assumptions<S: AsRef<str>>(&mut self, items: &[S]) -> &mut Self {
+        self.heading(2, "Assumptions");
+        self.list(items)
+    }
+
+    /// The "Data files used" section: path, size, SHA-256, first line.
+    pub fn data_files(&mut self, files: &[DataFile]) -> &mut Self {
+        self.heading(2, "Data files used");
+        let rows: Vec<Vec<String>> = files
+            .iter()
+            .map(|f| {
+                vec![
+                    f.path.clone(),
+                    f.size_bytes.to_string(),
+                    f.sha256.clone(),
+                    f.first_line.clone(),
+                ]
+            })
+            .collect();
+        // Four cells in the header and in every row by construction.
+        let header = ["path", "size (bytes)", "SHA-256", "first line"];
+        self.blocks.push(Block::Table {
+            header: header.iter().map(|h| h.to_string()).collect(),
+            rows,
+        });
+        self
+    }
+
+    /// Markdown (CommonMark with GitHub tables).
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("# {}\n", md_inline(&self.title));
+        for block in &self.blocks {
+            s.push('\n');
+            match block {
+                Block::Heading { level, text } => {
+                    let _ = writeln!(s, "{} {}", "#".repeat(usize::from(*level)), md_inline(text));
+                }
+                Block::Paragraph(text) => {
+                    let _ = writeln!(s, "{}", md_inline(text));
+                }
+                Block::List(items) => {
+                    for item in items {
+                        let _ = writeln!(s, "- {}", md_inline(item));
+                    }
+                }
+                Block::Table { header, rows } => {
+                    let cells =
+                        |r: &[String]| r.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ");
+                    let _ = writeln!(s, "| {} |", cells(header));
+                    let _ = writeln!(s, "|{}|", vec!["---"; header.len()].join("|"));
+                    for row in rows {
+                        let _ = writeln!(s, "| {} |", cells(row));
+                    }
+                }
+                Block::Code { language, text } => {
+                    // A fence longer than any backtick run inside the text.
+                    let longest = longest_run(text, '`');
+                    let fence = "`".repeat(longest.max(2) + 1);
+                    let _ = writeln!(
+                        s,
+                        "{fence}{language}\n{}\n{fence}",
+                        text.trim_end_matches('\n')
+                    );
+                }
+                Block::Image { alt, file_name, .. } => {
+                    let _ = writeln!(
+                        s,
+                        "![{}]({})",
+                        md_inline(alt),
+                        file_name.replace(' ', "%20")
+                    );
+                }
+            }
+        }
+        s
+    }
+
+    /// A single self-contained HTML page.
+    pub fn to_html(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">"
+        );
+        let _ = writeln!(
+            s,
+            "<title>{}</title>\n<style>{CSS}</style>\n</head>\n<body>",
+            html_escape(&self.title)
+        );
+        let _ = writeln!(s, "<h1>{}</h1>", html_escape(&self.title));
+        for block in &self.blocks {
+            match block {
+                Block::Heading { level, text } => {
+                    let _ = writeln!(s, "<h{level}>{}</h{level}>", html_escape(text));
+                }
+                Block::Paragraph(text) => {
+                    let _ = writeln!(s, "<p>{}</p>", html_escape(text));
+                }
+                Block::List(items) => {
+                    let _ = writeln!(s, "<ul>");
+                    for item in items {
+                        let _ = writeln!(s, "<li>{}</li>", html_escape(item));
+                    }
+                    let _ = writeln!(s, "</ul>");
+                }
+                Block::Table { header, rows } => {
+                    let _ = write!(s, "<table>\n<thead><tr>");
+                    for h in header {
+                        let _ = write!(s, "<th>{}</th>", html_escape(h));
+                    }
+                    let _ = writeln!(s, "</tr></thead>\n<tbody>");
+                    for row in rows {
+                        let _ = write!(s, "<tr>");
+                        for c in row {
+                            let _ = write!(s, "<td>{}</td>", html_escape(c));
+                        }
+                        let _ = writeln!(s, "</tr>");
+                    }
+                    let _ = writeln!(s, "</tbody>\n</table>");
+                }
+                Block::Code { language, text } => {
+                    let _ = writeln!(
+                        s,
+                        "<pre><code class=\"language-{}\">{}</code></pre>",
+                        html_escape(language),
+                        html_escape(text.trim_end_matches('\n'))
+                    );
+                }
+                Block::Image { alt, svg, .. } => {
+                    let _ = writeln!(
+                        s,
+                        "<figure>\n{}\n<figcaption>{}</figcaption>\n</figure>",
+                        inline_svg(svg),
+                        html_escape(alt)
+                    );
+                }
+            }
+        }
+        let _ = writeln!(s, "</body>\n</html>");
+        s
+    }
+
+    /// Write `<stem>.md`, `<stem>.html` and every figure's SVG file into `dir`,
+    /// each atomically (see [`crate::io::atomic`]).
+    pub fn write(&self, dir: &Path, stem: &str) -> Result<()> {
+        for block in &self.blocks {
+            if let Block::Image { file_name, svg, .. } = block {
+                let name = Path::new(file_name);
+                if name.components().count() != 1 {
+                    return Err(ApsisError::invalid(
+                        "report",
+                        "image.file_name",
+                        file_name,
+                        "must be a plain file name (written next to the report)",
+                    ));
+                }
+                super::atomic::write_atomic_str(&dir.join(name), svg)?;
+            }
+        }
+        super::atomic::write_atomic_str(&dir.join(format!("{stem}.md")), &self.to_markdown())?;
+        super::atomic::write_atomic_str(&dir.join(format!("{stem}.html")), &self.to_html())
+    }
+}
+
+/// A small stylesheet: readable width, tables with rules, code on grey.
+const CSS: &str = "body{font-family:system-ui,sans-serif;max-width:60rem;margin:2rem auto;padding:0 1rem;\
+line-height:1.45;color:#1a1a1a}table{border-collapse:collapse;margin:1rem 0}th,td{border:1px solid #bbb;\
+padding:.25rem .6rem;text-align:left;font-variant-numeric:tabular-nums}th{background:#eef}pre{background:#f4f4f4;\
+padding:.75rem;overflow-x:auto}figure{margin:1rem 0}figure svg{max-width:100%;height:auto}figcaption{color:#555;\
+font-size:.9rem}";
+
+fn html_escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// The `<svg>` element of an SVG document, without any XML declaration or
+/// doctype (which are not allowed inside HTML).
+fn inline_svg(svg: &str) -> &str {
+    svg.find("<svg")
+        .map_or(svg, |start| svg[start..].trim_end())
+}
+
+/// Markdown inline text: characters that would start markup are escaped.
+fn md_inline(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.replace(['\n', '\r'], " ").chars() {
+        if matches!(c, '\\' | '*' | '_' | '[' | ']' | '<' | '>' | '#' | '|') {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// A table cell: inline text with pipes escaped.
+fn md_cell(text: &str) -> String {
+    md_inline(text)
+}
+
+fn longest_run(text: &str, c: char) -> usize {
+    let (mut longest, mut run) = (0, 0);
+    for ch in text.chars() {
+        run = if ch == c { run + 1 } else { 0 };
+        longest = longest.max(run);
+    }
+    longest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sha256_matches_the_fips_180_2_examples() {
+        // FIPS 180-2 Appendix B.1 ("abc") and B.2 (448-bit message); the empty
+        // string digest is the standard's padding of a zero-length message.
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        assert_eq!(
+            sha256_hex(b""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+        );
+        assert_eq!(
+            sha256_hex(b"abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1"
+        );
+    }
+
+    #[test]
+    fn sha256_of_a_million_a_fed_in_odd_pieces() {
+        // FIPS 180-2 Appendix B.3: one million repetitions of "a", fed in pieces of
+        // 997 bytes so block boundaries fall everywhere.
+        let data = vec![b'a'; 1_000_000];
+        let mut h = Sha256::default();
+        for chunk in data.chunks(997) {
+            h.update(chunk);
+        }
+        assert_eq!(
+            hex(&h.finalize()),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0"
+        );
+    }
+
+    #[test]
+    fn data_file_description_streams_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sw.txt");
+        std::fs::write(&path, "DATATYPE CSSISpaceWeather\nrow\n").unwrap();
+        let d = describe_data_file(&path).unwrap();
+        // 25 + 1 + 3 + 1 bytes.
+        assert_eq!(d.size_bytes, 30);
+        assert_eq!(d.first_line, "DATATYPE CSSISpaceWeather");
+        assert_eq!(d.sha256, sha256_hex(b"DATATYPE CSSISpaceWeather\nrow\n"));
+        assert!(describe_data_file(&dir.path().join("missing")).is_err());
+    }
+
+    fn sample() -> Report {
+        let mut r = Report::new("Campaign <A & B>");
+        r.heading(2, "Summary")
+            .paragraph("Fuel used 24.025569 kg; the *band* is 450-575 km.")
+            .list(&["first", "second | piped"]);
+        r.table(
+            &["burn", "fuel (kg)"],
+            &[
+                vec!["1".into(), "1.149".into()],
+                vec!["2".into(), "2.242".into()],
+            ],
+        )
+        .unwrap();
+        r.code("text", "a ``` b\n");
+        r.image(
+            "Perigee & apogee",
+            "altitudes.svg",
+            "<?xml version=\"1.0\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg>\n",
+        );
+        r.inputs_echoed("problem.toml", "name = \"x\" # <tag>\n");
+        r.assumptions(&["No tides."]);
+        r.data_files(&[DataFile {
+            path: "data/egm96.gfc".into(),
+            size_bytes: 12,
+            sha256: "00".into(),
+            first_line: "product_type gravity_field".into(),
+        }]);
+        r
+    }
+
+    #[test]
+    fn markdown_has_every_block() {
+        let md = sample().to_markdown();
+        assert!(md.starts_with("# Campaign \\<A & B\\>\n"));
+        assert!(md.contains("\n## Summary\n"));
+        assert!(md.contains("the \\*band\\* is"));
+        assert!(md.contains("- second \\| piped\n"));
+        assert!(md.contains("| burn | fuel (kg) |\n|---|---|\n| 1 | 1.149 |\n| 2 | 2.242 |\n"));
+        // The code contains three backticks, so the fence has four.
+        assert!(md.contains("````text\na ``` b\n````"));
+        assert!(md.contains("![Perigee & apogee](altitudes.svg)"));
+        assert!(md.contains("## Inputs echoed"));
+        assert!(md.contains("```toml\nname = \"x\" # <tag>\n```"));
+        assert!(md.contains("## Assumptions\n\n- No tides.\n"));
+        assert!(md.contains("| data/egm96.gfc | 12 | 00 | product\\_type gravity\\_field |"));
+    }
+
+    #[test]
+    fn html_is_self_contained_and_escaped() {
+        let html = sample().to_html();
+        assert!(html.starts_with("<!DOCTYPE html>"));
+        assert!(html.contains("<title>Campaign &lt;A &amp; B&gt;</title>"));
+        assert!(html.contains("<style>"));
+        // The SVG is inline, without its XML declaration; nothing is linked.
+        assert!(
+            html.contains("<figure>\n<svg xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg>\n")
+        );
+        assert!(!html.contains("<?xml"));
+        assert!(!html.contains(" src=") && !html.contains("<link"));
+        assert!(html.contains("<td>1.149</td>"));
+        assert!(html.contains("name = &quot;x&quot; # &lt;tag&gt;"));
+        // Every element opened is closed.
+        for tag in [
+            "html", "head", "body", "table", "ul", "pre", "figure", "p", "h2",
+        ] {
+            assert_eq!(
+                html.matches(&format!("<{tag}>")).count()
+                    + html.matches(&format!("<{tag} ")).count(),
+                html.matches(&format!("</{tag}>")).count(),
+                "{tag}"
+            );
+        }
+    }
+
+    #[test]
+    fn ragged_tables_are_refused() {
+        let mut r = Report::new("t");
+        assert!(r.table(&["a", "b"], &[vec!["1".into()]]).is_err());
+        assert!(r.table::<&str>(&[], &[]).is_err());
+    }
+
+    #[test]
+    fn report_files_are_written() {
+        let dir = tempfile::tempdir().unwrap();
+        sample().write(dir.path(), "report").unwrap();
+        for name in ["report.md", "report.html", "altitudes.svg"] {
+            assert!(dir.path().join(name).is_file(), "{name}");
+        }
+        let mut bad = Report::new("t");
+        bad.image("x", "../escape.svg", "<svg/>");
+        assert!(bad.write(dir.path(), "r").is_err());
+    }
+}
