@@ -7,3 +7,4 @@ pub mod opm;
 pub mod ocm;
 pub mod gmat_script;
 pub mod report;
+pub mod plot;
