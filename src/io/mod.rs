@@ -1,10 +1,10 @@
 //! Input and output: problem files, ephemerides, reports.
 
-pub mod thrust_history;
 pub mod atomic;
 pub mod ccsds;
-pub mod opm;
-pub mod ocm;
 pub mod gmat_script;
-pub mod report;
+pub mod ocm;
+pub mod opm;
 pub mod plot;
+pub mod report;
+pub mod thrust_history;

@@ -1150,6 +1150,21 @@ mod tests {
     }
 
     #[test]
+    fn round_trip_through_a_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("plan").join("fermi.opm");
+        let opm = parse(APPENDIX_A).unwrap();
+        opm.write(&path).unwrap();
+        let back = Opm::read(&path).unwrap();
+        assert_eq!(back.covariance, opm.covariance);
+        assert_eq!(back.position_km, opm.position_km);
+        match Opm::read(&dir.path().join("missing.opm")) {
+            Err(ApsisError::Io { path, .. }) => assert!(path.ends_with("missing.opm")),
+            other => panic!("expected an I/O error, got {other:?}"),
+        }
+    }
+
+    #[test]
     fn vnb_burns_become_tnw_maneuvers() {
         // VNB (V, N, B) = TNW (T, W, -N): +V is +T, +N (orbit normal) is +W.
         let start = Epoch::from_gregorian_utc(2022, 8, 7, 5, 11, 9, 0);

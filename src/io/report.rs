@@ -670,6 +670,18 @@ mod tests {
     }
 
     #[test]
+    fn html_with_a_real_plot_stays_balanced() {
+        let svg =
+            crate::io::plot::convergence_svg("SCP", &[3.0, 2.0, 1.5], &[1e-1, 1e-4, 1e-9]).unwrap();
+        let mut r = Report::new("Optimizer");
+        r.image("Convergence", "convergence.svg", &svg);
+        let html = r.to_html();
+        assert!(html.contains("<figure>\n<svg"));
+        assert_eq!(html.matches("<svg").count(), html.matches("</svg>").count());
+        assert!(html.trim_end().ends_with("</html>"));
+    }
+
+    #[test]
     fn ragged_tables_are_refused() {
         let mut r = Report::new("t");
         assert!(r.table(&["a", "b"], &[vec!["1".into()]]).is_err());
