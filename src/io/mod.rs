@@ -1,6 +1,12 @@
 //! Input and output: problem files, ephemerides, reports.
 
 pub mod atomic;
+pub mod ccsds;
+pub mod gmat_script;
+pub mod ocm;
 pub mod oem;
+pub mod opm;
+pub mod plot;
 pub mod problem;
+pub mod report;
 pub mod thrust_history;
