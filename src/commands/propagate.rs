@@ -238,7 +238,116 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
     };
     write_atomic_str(&json_path, &report.to_json())?;
     write_atomic_str(&md_path, &report.to_markdown())?;
+    write_review_report(problem, &report, &out.samples, out_dir)?;
+    let mut report = report;
+    report.files.push(out_dir.join("report.html"));
     Ok(report)
+}
+
+/// The self-contained review report (Markdown + single-file HTML with the plot inline).
+fn write_review_report(
+    problem: &Problem,
+    report: &PropagateReport,
+    samples: &[SpacecraftState],
+    out_dir: &Path,
+) -> Result<()> {
+    use crate::io::report::{describe_data_file, Report};
+    let t0 = samples
+        .first()
+        .map(|s| s.epoch)
+        .unwrap_or(hifitime::Epoch::from_tai_seconds(0.0));
+    let mut days = Vec::with_capacity(samples.len());
+    let mut perigee = Vec::with_capacity(samples.len());
+    let mut apogee = Vec::with_capacity(samples.len());
+    for s in samples {
+        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
+        days.push((s.epoch.to_tai_duration() - t0.to_tai_duration()).to_seconds() / 86_400.0);
+        perigee.push(m.perigee_altitude_km());
+        apogee.push(m.apogee_altitude_km());
+    }
+    let svg = crate::io::plot::altitude_history_svg(
+        &format!("{}: mean perigee and apogee altitude", report.problem),
+        &days,
+        &perigee,
+        &apogee,
+        None,
+        &[],
+    )?;
+    let mut r = Report::new(&format!("apsis propagate: {}", report.problem));
+    r.paragraph(&format!(
+        "Propagation from {} to {} UTC in EME2000 with {}.",
+        report.initial.epoch_utc,
+        report.final_.epoch_utc,
+        report.force_models.join(", ")
+    ));
+    let rows: Vec<Vec<String>> = [
+        (
+            "osculating SMA (km)",
+            report.initial.osculating.sma_km,
+            report.final_.osculating.sma_km,
+            6,
+        ),
+        (
+            "osculating ECC",
+            report.initial.osculating.ecc,
+            report.final_.osculating.ecc,
+            7,
+        ),
+        (
+            "mean SMA (km)",
+            report.initial.mean.sma_km,
+            report.final_.mean.sma_km,
+            6,
+        ),
+        (
+            "mean ECC",
+            report.initial.mean.ecc,
+            report.final_.mean.ecc,
+            7,
+        ),
+        (
+            "mean perigee altitude (km)",
+            report.initial.mean.perigee_alt_km,
+            report.final_.mean.perigee_alt_km,
+            3,
+        ),
+        (
+            "mean apogee altitude (km)",
+            report.initial.mean.apogee_alt_km,
+            report.final_.mean.apogee_alt_km,
+            3,
+        ),
+    ]
+    .iter()
+    .map(|(n, a, b, d)| vec![n.to_string(), format!("{a:.*}", d), format!("{b:.*}", d)])
+    .collect();
+    r.table(&["quantity", "initial", "final"], &rows)?;
+    let state_rows: Vec<Vec<String>> = (0..3)
+        .map(|k| {
+            vec![
+                ["x", "y", "z"][k].to_string(),
+                format!("{:.6}", report.final_.position_km[k]),
+                format!("{:.9}", report.final_.velocity_kms[k]),
+            ]
+        })
+        .collect();
+    r.heading(2, "Final state (EME2000)");
+    r.table(&["axis", "position (km)", "velocity (km/s)"], &state_rows)?;
+    r.image("Mean perigee and apogee altitude", "altitude.svg", &svg);
+    r.assumptions(&[
+        "Altitudes are above the equatorial radius 6378.1363 km; mean elements are Brouwer-Lyddane (J2 short-period terms removed, GMAT BrouwerMeanShort).",
+        "Earth orientation: FK5 / IAU-1976/1980 with IERS C04 EOP (GMAT EarthFixed); Sun and Moon: analytic VSOP2000/ELP (moon98) in EME2000.",
+        "Integrator: DOP853 with the tolerances of the problem file.",
+    ]);
+    let files: Vec<_> = report
+        .data_files
+        .iter()
+        .filter_map(|p| describe_data_file(p).ok())
+        .collect();
+    r.data_files(&files);
+    let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
+    r.inputs_echoed(&problem.source_path.display().to_string(), &text);
+    r.write(out_dir, "report")
 }
 
 fn unreachable_config<T>(ctx: &str) -> Result<T> {
