@@ -262,7 +262,7 @@ impl Propagator {
     ) -> Result<PropVector> {
         let epoch = t0 + Duration::from_seconds(t_s);
         let state = to_state(epoch, x);
-        if !(x[6] > 0.0) || !x.iter().all(|c| c.is_finite()) {
+        if !x.iter().all(|c| c.is_finite()) || x[6] <= 0.0 {
             return Err(ApsisError::Integration {
                 t_s,
                 reason: "non-finite state or non-positive mass".into(),

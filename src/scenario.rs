@@ -308,7 +308,7 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
         ));
     };
     let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2)?;
-    if !(osc.ecc < 1.0) {
+    if osc.ecc.is_nan() || osc.ecc >= 1.0 {
         return Err(ApsisError::invalid(
             &ctx,
             "initial_state",
