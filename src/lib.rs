@@ -41,6 +41,7 @@ pub mod propulsion;
 pub mod scenario;
 pub mod scp;
 pub mod state;
+pub mod target;
 pub mod time;
 
 pub use error::{ApsisError, Result};

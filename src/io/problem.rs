@@ -34,12 +34,12 @@ pub struct Problem {
     /// Propagation span and output (for `apsis propagate`).
     #[serde(default)]
     pub propagate: Option<PropagateConfig>,
-    /// Propulsion system (for burns).
+    /// Propulsion system (for burns): tank, thruster model, jets, scale factors.
     #[serde(default)]
-    pub propulsion: Option<toml::Value>,
+    pub propulsion: Option<crate::propulsion::thruster::PropulsionConfig>,
     /// Single burn design (for `apsis target`).
     #[serde(default)]
-    pub target: Option<toml::Value>,
+    pub target: Option<crate::target::config::TargetConfig>,
     /// Campaign (for `apsis evaluate`, `apsis optimize`).
     #[serde(default)]
     pub campaign: Option<toml::Value>,
@@ -71,6 +71,10 @@ pub struct SpacecraftConfig {
     pub cr: f64,
     /// SRP reference area, m^2.
     pub srp_area_m2: f64,
+    /// Dry mass, kg. Default: `total_mass_kg` minus the tank's `fuel_mass_kg`; when
+    /// given with a `[propulsion]` table the two must agree to 1 g.
+    #[serde(default)]
+    pub dry_mass_kg: Option<f64>,
 }
 
 /// Initial state: Cartesian, Keplerian, or apsis altitudes.
@@ -395,7 +399,11 @@ impl Problem {
             }
         }
         if let Some(a) = &st.apsides {
-            finite(&ctx, "initial_state.apsides.perigee_alt_km", a.perigee_alt_km)?;
+            finite(
+                &ctx,
+                "initial_state.apsides.perigee_alt_km",
+                a.perigee_alt_km,
+            )?;
             finite(&ctx, "initial_state.apsides.apogee_alt_km", a.apogee_alt_km)?;
             if a.apogee_alt_km < a.perigee_alt_km {
                 return Err(ApsisError::invalid(
@@ -440,6 +448,10 @@ impl Problem {
                 ));
             }
         }
+        self.validate_propulsion(&ctx)?;
+        if let Some(t) = &self.target {
+            t.plan(&ctx)?;
+        }
         let i = &self.integrator;
         positive(&ctx, "integrator.rel_tol", i.rel_tol)?;
         positive(&ctx, "integrator.abs_tol", i.abs_tol)?;
@@ -464,6 +476,77 @@ impl Problem {
             positive(&ctx, "propagate.output_step_s", p.output_step_s)?;
         }
         Ok(())
+    }
+
+    fn validate_propulsion(&self, ctx: &str) -> Result<()> {
+        let sc = &self.spacecraft;
+        if let Some(d) = sc.dry_mass_kg {
+            positive(ctx, "spacecraft.dry_mass_kg", d)?;
+            if d >= sc.total_mass_kg {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "spacecraft.dry_mass_kg",
+                    d,
+                    format!("must be below total_mass_kg = {}", sc.total_mass_kg),
+                ));
+            }
+        }
+        let Some(p) = &self.propulsion else {
+            return Ok(());
+        };
+        p.validate().map_err(|e| match e {
+            ApsisError::InvalidInput {
+                field,
+                value,
+                reason,
+                ..
+            } => ApsisError::invalid(ctx, format!("propulsion.{field}"), value, reason),
+            other => ApsisError::invalid(ctx, "propulsion", "settings", other.to_string()),
+        })?;
+        let fuel = p.tank.fuel_mass_kg;
+        if fuel >= sc.total_mass_kg {
+            return Err(ApsisError::invalid(
+                ctx,
+                "propulsion.tank.fuel_mass_kg",
+                fuel,
+                format!(
+                    "must be below spacecraft.total_mass_kg = {}",
+                    sc.total_mass_kg
+                ),
+            ));
+        }
+        if let Some(d) = sc.dry_mass_kg {
+            // The propagator takes the fuel as total minus dry mass; the tank's
+            // pressure law needs that to be the tank's fuel.
+            if (sc.total_mass_kg - d - fuel).abs() > 1e-3 {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "spacecraft.dry_mass_kg",
+                    d,
+                    format!(
+                        "total_mass_kg - dry_mass_kg = {} kg differs from propulsion.tank.fuel_mass_kg = {fuel} kg",
+                        sc.total_mass_kg - d
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Dry mass, kg: `spacecraft.dry_mass_kg`, or the total mass minus the tank's
+    /// fuel. Errors without either.
+    pub fn dry_mass_kg(&self) -> Result<f64> {
+        let ctx = self.source_path.display().to_string();
+        match (self.spacecraft.dry_mass_kg, &self.propulsion) {
+            (Some(d), _) => Ok(d),
+            (None, Some(p)) => Ok(self.spacecraft.total_mass_kg - p.tank.fuel_mass_kg),
+            (None, None) => Err(ApsisError::invalid(
+                ctx,
+                "spacecraft.dry_mass_kg",
+                "missing",
+                "give spacecraft.dry_mass_kg or a [propulsion] table with the tank's fuel",
+            )),
+        }
     }
 
     /// Resolve a data path given in the problem file: absolute paths as they are,
@@ -511,7 +594,12 @@ pub fn finite(ctx: &str, field: &str, x: f64) -> Result<()> {
     if x.is_finite() {
         Ok(())
     } else {
-        Err(ApsisError::invalid(ctx, field, x, "must be a finite number"))
+        Err(ApsisError::invalid(
+            ctx,
+            field,
+            x,
+            "must be a finite number",
+        ))
     }
 }
 

@@ -1,0 +1,446 @@
+//! The single-burn targeter (paper, Section 2.4): design one finite burn along a
+//! fixed local direction so that the orbit reaches given elements.
+//!
+//! ## The problem
+//! Controls `x` are the burn duration `d` (s) and, optionally, a shift `s` (s) of the
+//! ignition epoch. Goals `g_i(x)` (semi-major axis, eccentricity, perigee or apogee
+//! altitude; osculating or Brouwer-Lyddane mean) are evaluated at the goal epoch
+//! (burn end or a fixed epoch) on the full-model propagation. With tolerances `tol_i`
+//! the corrector minimises the weighted sum of squares
+//!
+//! ```text
+//! J(x) = sum_i ((g_i(x) - g_i*) / tol_i)^2,      0 <= d <= d_max,  |s| <= s_max
+//! ```
+//!
+//! by Gauss-Newton with a finite-difference Jacobian (or Broyden's rank-one update),
+//! scaled controls, step limits, bounds and a backtracking line search
+//! ([`corrector`]). When there are as many goals as controls this is the usual
+//! Newton-Raphson differential corrector (GMAT's `DifferentialCorrector`); with one
+//! control and two goals (the paper's burn: `a = 6917 km`, `e = 0`) it is a
+//! weighted least-squares problem whose answer depends on the ratio of the
+//! tolerances. The paper says "the target semi-major axis and eccentricity
+//! tolerances are scaled to reliably allow the single burn to target both
+//! parameters": the tolerances are the weights, and a goal is met when its miss is
+//! within its tolerance. The *binding* goal is the one with the largest scaled miss
+//! `|g_i - g_i*| / tol_i`.
+//!
+//! An eccentricity goal of exactly zero is imposed through the components of the
+//! eccentricity vector (osculating: EME2000 `e` vector; mean: `e cos(w + W)`,
+//! `e sin(w + W)`), whose squares sum to `e^2`: the same cost, but smooth where
+//! `e` itself has a kink.
+//!
+//! ## Seed
+//! The impulsive solution seeds the finite burn ([`seed`]): the same weighted
+//! problem solved for an impulsive velocity change at the burn epoch with the same
+//! propagator, then the rocket-equation duration of that delta-V
+//! ([`crate::propulsion::burn_for_delta_v`]), placed to start at, or to be centred
+//! on, the burn epoch.
+//!
+//! ## Outcomes
+//! [`design_burn`] returns `Err` only for bad input or a failed propagation. A goal
+//! that cannot be met is a [`TargetStatus`] with the best point reached: a bound
+//! (no burn, or an empty tank) holding the solution, a compromise between goals a
+//! single control cannot meet together, or an iteration limit.
+
+pub mod config;
+pub mod corrector;
+pub mod evaluate;
+pub mod products;
+pub mod replay;
+pub mod run;
+pub mod seed;
+
+use std::sync::Arc;
+
+use hifitime::Epoch;
+use serde::{Deserialize, Serialize};
+
+use crate::propagate::{BurnExecution, Propagator, PropulsiveBurn, ScheduledBurn};
+use crate::propulsion::burn::ThrustDirection;
+use crate::propulsion::thruster::PropulsionSystem;
+use crate::{ApsisError, Result, SpacecraftState};
+
+pub use corrector::{CorrectorMethod, CorrectorSettings};
+pub use run::{run_target, TargetReport};
+
+/// Which elements a goal refers to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ElementKind {
+    /// Osculating two-body elements of the EME2000 state (mu = 398600.4415).
+    Osculating,
+    /// Brouwer-Lyddane mean elements ([`crate::elements::mean`], GMAT `BrouwerMeanShort`).
+    Mean,
+}
+
+impl ElementKind {
+    /// `"osculating"` or `"mean"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Osculating => "osculating",
+            Self::Mean => "mean",
+        }
+    }
+}
+
+/// One goal on the orbit at the goal epoch. Altitudes are above `R_EARTH_KM`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Goal {
+    /// Semi-major axis, km.
+    SmaKm(f64),
+    /// Eccentricity.
+    Ecc(f64),
+    /// Perigee altitude `a (1 - e) - R_E`, km.
+    PerigeeAltKm(f64),
+    /// Apogee altitude `a (1 + e) - R_E`, km.
+    ApogeeAltKm(f64),
+}
+
+impl Goal {
+    /// The target value in the goal's unit.
+    pub fn target(&self) -> f64 {
+        match *self {
+            Self::SmaKm(v) | Self::Ecc(v) | Self::PerigeeAltKm(v) | Self::ApogeeAltKm(v) => v,
+        }
+    }
+
+    /// A short name with unit, for messages: `"SMA (km)"`.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::SmaKm(_) => "SMA (km)",
+            Self::Ecc(_) => "eccentricity",
+            Self::PerigeeAltKm(_) => "perigee altitude (km)",
+            Self::ApogeeAltKm(_) => "apogee altitude (km)",
+        }
+    }
+
+    /// The same goal with another target value.
+    pub fn with_target(&self, v: f64) -> Self {
+        match self {
+            Self::SmaKm(_) => Self::SmaKm(v),
+            Self::Ecc(_) => Self::Ecc(v),
+            Self::PerigeeAltKm(_) => Self::PerigeeAltKm(v),
+            Self::ApogeeAltKm(_) => Self::ApogeeAltKm(v),
+        }
+    }
+}
+
+impl std::fmt::Display for Goal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} = {}", self.label(), self.target())
+    }
+}
+
+/// A goal and its tolerance (the goal's unit); the tolerance is also the goal's
+/// weight in the least-squares cost (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalSpec {
+    /// The goal.
+    pub goal: Goal,
+    /// Tolerance, > 0, in the goal's unit.
+    pub tolerance: f64,
+}
+
+/// Where the goals are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GoalEpoch {
+    /// At burn cut-off.
+    BurnEnd,
+    /// At a fixed epoch after the burn.
+    At(Epoch),
+}
+
+/// How the burn sits relative to the given burn epoch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Placement {
+    /// Ignition at the epoch.
+    StartAt(Epoch),
+    /// The burn's mid-point at the epoch.
+    CentredOn(Epoch),
+}
+
+impl Placement {
+    /// The given epoch.
+    pub fn epoch(&self) -> Epoch {
+        match *self {
+            Self::StartAt(e) | Self::CentredOn(e) => e,
+        }
+    }
+
+    /// Ignition epoch of a burn of `duration_s`.
+    pub fn start_for(&self, duration_s: f64) -> Epoch {
+        match *self {
+            Self::StartAt(e) => e,
+            Self::CentredOn(e) => e - hifitime::Duration::from_seconds(0.5 * duration_s),
+        }
+    }
+}
+
+/// What to design.
+#[derive(Debug, Clone)]
+pub struct TargetRequest {
+    /// Any state at or before ignition (EME2000).
+    pub initial: SpacecraftState,
+    /// Burn placement.
+    pub placement: Placement,
+    /// Thrust direction (VNB +V for the paper's raises).
+    pub direction: ThrustDirection,
+    /// Goals with tolerances.
+    pub goals: Vec<GoalSpec>,
+    /// Osculating or mean elements.
+    pub elements: ElementKind,
+    /// Where the goals are evaluated.
+    pub goal_epoch: GoalEpoch,
+    /// Second control: the ignition epoch.
+    pub vary_start: bool,
+    /// Corrector settings.
+    pub settings: CorrectorSettings,
+}
+
+/// How a design ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "kebab-case")]
+pub enum TargetStatus {
+    /// The corrector converged and every goal is within its tolerance.
+    Converged,
+    /// The iteration limit or a stalled line search stopped the corrector.
+    NotConverged {
+        /// Why.
+        reason: String,
+    },
+    /// The corrector converged, but `goal` misses its tolerance at the best point:
+    /// a bound holds the solution (no burn, an empty tank, the goal epoch) or the
+    /// controls cannot meet all goals together.
+    Unreachable {
+        /// The binding goal.
+        goal: Goal,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// One goal at the final point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GoalOutcome {
+    /// The goal.
+    pub goal: Goal,
+    /// Achieved value, goal's unit.
+    pub achieved: f64,
+    /// `achieved - target`, goal's unit.
+    pub miss: f64,
+    /// Tolerance, goal's unit.
+    pub tolerance: f64,
+    /// `|miss| / tolerance`.
+    pub scaled_miss: f64,
+    /// `|miss| <= tolerance`.
+    pub met: bool,
+}
+
+/// The impulsive solution that seeded the finite burn.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ImpulsiveSeed {
+    /// Impulsive delta-V, m/s.
+    pub delta_v_ms: f64,
+    /// Rocket-equation duration of the finite burn with the same delta-V, s.
+    pub duration_s: f64,
+    /// Fuel of that finite burn, kg.
+    pub fuel_kg: f64,
+    /// Whether the impulsive corrector converged.
+    pub converged: bool,
+}
+
+/// One corrector iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetIteration {
+    /// Controls: duration s, then the start shift s when varied.
+    pub controls: Vec<f64>,
+    /// Scaled residuals `(g - g*) / tol` (an eccentricity goal of 0 has one per
+    /// component of the eccentricity vector).
+    pub residuals: Vec<f64>,
+    /// Cost, the sum of squared scaled residuals.
+    pub cost: f64,
+    /// The step taken, in control units.
+    pub step: Vec<f64>,
+}
+
+/// A designed burn.
+#[derive(Debug, Clone)]
+pub struct TargetResult {
+    /// Outcome.
+    pub status: TargetStatus,
+    /// Ignition epoch.
+    pub start: Epoch,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// The executed burn, measured by the propagation.
+    pub execution: BurnExecution,
+    /// Tank pressure at ignition, kPa.
+    pub tank_pressure_start_kpa: f64,
+    /// Tank pressure at cut-off, kPa.
+    pub tank_pressure_end_kpa: f64,
+    /// Each goal at the final point.
+    pub achieved: Vec<GoalOutcome>,
+    /// Index of the goal with the largest scaled miss (None without goals).
+    pub binding_goal: Option<usize>,
+    /// State at the goal epoch.
+    pub final_state: SpacecraftState,
+    /// The impulsive seed.
+    pub impulsive_seed: ImpulsiveSeed,
+    /// Corrector history.
+    pub iterations: Vec<TargetIteration>,
+}
+
+impl TargetResult {
+    /// Whether every goal was met.
+    pub fn converged(&self) -> bool {
+        self.status == TargetStatus::Converged
+    }
+
+    /// One sentence for the operator: the status, the goal concerned and the best
+    /// point reached.
+    pub fn message(&self) -> String {
+        let point = format!(
+            "best point: burn of {:.3} s from {} ({:.3} m/s, {:.3} kg), {}",
+            self.duration_s,
+            crate::time::format_iso_utc(self.start),
+            self.execution.delta_v_ms,
+            self.execution.fuel_used_kg,
+            self.achieved
+                .iter()
+                .map(|g| format!(
+                    "{} achieved {:.6} (miss {:+.6}, tolerance {})",
+                    g.goal.label(),
+                    g.achieved,
+                    g.miss,
+                    g.tolerance
+                ))
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+        match &self.status {
+            TargetStatus::Converged => format!("converged; {point}"),
+            TargetStatus::NotConverged { reason } => {
+                let goal = self
+                    .binding_goal
+                    .map(|i| format!(" on {}", self.achieved[i].goal))
+                    .unwrap_or_default();
+                format!("not converged{goal}: {reason}; {point}")
+            }
+            TargetStatus::Unreachable { goal, reason } => {
+                format!("goal {goal} unreachable: {reason}; {point}")
+            }
+        }
+    }
+}
+
+/// The [`ScheduledBurn`] of a designed burn: `system` firing along `direction`
+/// from `start` for `duration_s`.
+pub fn scheduled_burn(
+    system: Arc<PropulsionSystem>,
+    dry_mass_kg: f64,
+    direction: ThrustDirection,
+    start: Epoch,
+    duration_s: f64,
+) -> ScheduledBurn {
+    ScheduledBurn {
+        start,
+        duration_s,
+        source: Arc::new(PropulsiveBurn {
+            system,
+            direction,
+            dry_mass_kg,
+        }),
+    }
+}
+
+/// Design one burn: the impulsive seed, then the finite-burn corrector (module docs).
+pub fn design_burn(
+    propagator: &Propagator,
+    system: Arc<PropulsionSystem>,
+    dry_mass_kg: f64,
+    request: &TargetRequest,
+) -> Result<TargetResult> {
+    validate_request(request, dry_mass_kg)?;
+    let problem = evaluate::BurnProblem::new(propagator, system, dry_mass_kg, request)?;
+    let seed = seed::impulsive_seed(&problem)?;
+    problem.solve_finite(&seed, None)
+}
+
+fn validate_request(request: &TargetRequest, dry_mass_kg: f64) -> Result<()> {
+    const CTX: &str = "target request";
+    request.settings.validate()?;
+    if request.goals.is_empty() {
+        return Err(ApsisError::invalid(
+            CTX,
+            "goals",
+            0,
+            "give at least one goal",
+        ));
+    }
+    for (i, g) in request.goals.iter().enumerate() {
+        let t = g.goal.target();
+        if !t.is_finite() {
+            return Err(ApsisError::invalid(
+                CTX,
+                format!("goals[{i}]"),
+                g.goal,
+                "target must be finite",
+            ));
+        }
+        if !(g.tolerance.is_finite() && g.tolerance > 0.0) {
+            return Err(ApsisError::invalid(
+                CTX,
+                format!("goals[{i}].tolerance"),
+                g.tolerance,
+                "must be finite and > 0",
+            ));
+        }
+        let bad = match g.goal {
+            Goal::SmaKm(a) => a <= crate::constants::R_EARTH_KM,
+            Goal::Ecc(e) => !(0.0..1.0).contains(&e),
+            Goal::PerigeeAltKm(h) | Goal::ApogeeAltKm(h) => h < 0.0,
+        };
+        if bad {
+            return Err(ApsisError::invalid(
+                CTX,
+                format!("goals[{i}]"),
+                g.goal,
+                "SMA must exceed the Earth radius, eccentricity lie in [0, 1), altitudes be >= 0",
+            ));
+        }
+    }
+    if !(dry_mass_kg.is_finite() && dry_mass_kg > 0.0 && dry_mass_kg < request.initial.mass_kg) {
+        return Err(ApsisError::invalid(
+            CTX,
+            "dry_mass_kg",
+            dry_mass_kg,
+            format!(
+                "must be > 0 and below the initial mass {} kg",
+                request.initial.mass_kg
+            ),
+        ));
+    }
+    let burn_epoch = request.placement.epoch();
+    if burn_epoch < request.initial.epoch {
+        return Err(ApsisError::invalid(
+            CTX,
+            "burn epoch",
+            crate::time::format_iso_utc(burn_epoch),
+            format!(
+                "precedes the initial state epoch {}",
+                crate::time::format_iso_utc(request.initial.epoch)
+            ),
+        ));
+    }
+    if let GoalEpoch::At(e) = request.goal_epoch {
+        if e <= burn_epoch {
+            return Err(ApsisError::invalid(
+                CTX,
+                "goal epoch",
+                crate::time::format_iso_utc(e),
+                "must follow the burn epoch",
+            ));
+        }
+    }
+    Ok(())
+}
