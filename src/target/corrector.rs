@@ -309,7 +309,14 @@ where
         }
         let (step, held) = gauss_newton_step(&jac, &r, weights, controls, &x)?;
         active = held;
-        if step.iter().all(|s| *s == 0.0) || cost == 0.0 {
+        let below_tolerance = |scale: f64| {
+            step.iter()
+                .zip(controls)
+                .all(|(s, c)| (s * scale).abs() < c.tolerance)
+        };
+        if below_tolerance(1.0) || cost == 0.0 {
+            // The Gauss-Newton step is already below the tolerance: at the optimum
+            // (taking it would only probe the cost's rounding noise).
             termination = Termination::Converged;
             break;
         }
@@ -333,7 +340,13 @@ where
             alpha *= 0.5;
         }
         let Some((x_new, r_new, c_new)) = accepted else {
-            termination = Termination::Stalled;
+            // No decrease: converged if the steps tried went below the tolerance
+            // (the cost's noise floor), stalled otherwise.
+            termination = if below_tolerance(2.0 * alpha) {
+                Termination::Converged
+            } else {
+                Termination::Stalled
+            };
             break;
         };
         let dx: Vec<f64> = x_new.iter().zip(&x).map(|(a, b)| a - b).collect();

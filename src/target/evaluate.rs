@@ -466,11 +466,10 @@ impl<'a> BurnProblem<'a> {
         }
         let (upper, tank_limited) = self.duration_upper_s();
         let reason = match out.active.first().copied().flatten() {
-            Some(ActiveBound::Lower) => format!(
-                "even no burn is too much: a burn along this direction moves the goal further \
-                 from its target (for example a target below the current perigee with a \
-                 posigrade burn), so the duration stops at its lower bound 0 s"
-            ),
+            Some(ActiveBound::Lower) => "even no burn is too much: a burn along this direction \
+                 moves the goal further from its target (for example a target below the current \
+                 perigee with a posigrade burn), so the duration stops at its lower bound 0 s"
+                .to_string(),
             Some(ActiveBound::Upper) if tank_limited => format!(
                 "the goal needs more fuel than the tank holds: the longest burn, {upper:.3} s, \
                  uses the {:.3} kg of usable fuel (reserve {} kg)",
@@ -514,7 +513,7 @@ pub fn time_to_burn(system: &PropulsionSystem, reserve_kg: f64, fuel_kg: f64) ->
             2.0
         };
         let flow = system.performance(m)?.mass_flow_kg_s;
-        if !(flow > 0.0) {
+        if flow.is_nan() || flow <= 0.0 {
             return Err(ApsisError::Model {
                 model: "propulsion".into(),
                 reason: format!(

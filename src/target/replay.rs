@@ -62,7 +62,7 @@ impl ThrustHistoryReplay {
                 })
             })
             .collect::<Result<Vec<_>>>()?;
-        burns.sort_by(|a, b| a.start.cmp(&b.start));
+        burns.sort_by_key(|b| b.start);
         Ok(burns)
     }
 }

@@ -146,6 +146,12 @@ pub struct TargetReport {
     pub burn: BurnReport,
     /// The achieved orbit.
     pub achieved: AchievedReport,
+    /// Position at the goal epoch, EME2000, km.
+    pub final_position_km: [f64; 3],
+    /// Velocity at the goal epoch, EME2000, km/s.
+    pub final_velocity_kms: [f64; 3],
+    /// Mass at the goal epoch, kg.
+    pub final_mass_kg: f64,
     /// Whether the corrector converged with every goal met.
     pub converged: bool,
     /// The status in detail.
@@ -280,6 +286,9 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
             osculating: ElementSet::of(&osc),
             mean: ElementSet::of(&mean),
         },
+        final_position_km: final_state.position_km.into(),
+        final_velocity_kms: final_state.velocity_kms.into(),
+        final_mass_kg: final_state.mass_kg,
         converged: result.converged(),
         status: result.status.clone(),
         message: result.message(),
