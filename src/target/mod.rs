@@ -29,6 +29,11 @@
 //! `e sin(w + W)`), whose squares sum to `e^2`: the same cost, but smooth where
 //! `e` itself has a kink.
 //!
+//! For the paper's burn the goals are Brouwer mean elements: only then is the
+//! single burn the circularisation the paper describes, and only then does the
+//! compromise put the SMA several km above target as the paper's Monte Carlo mean
+//! (6920.53 km) does; the evidence is in `problems/fermi-2022-appendix-a-burn.toml`.
+//!
 //! ## Seed
 //! The impulsive solution seeds the finite burn ([`seed`]): the same weighted
 //! problem solved for an impulsive velocity change at the burn epoch with the same
