@@ -66,6 +66,15 @@ pub enum Command {
         /// Problem file (TOML).
         file: PathBuf,
     },
+    /// Design one finite burn with the differential corrector (paper section 2.4) and
+    /// write the thrust history file, predicted ephemeris and burn summary.
+    #[command(
+        after_help = "Example:\n  apsis target problems/fermi-2022-appendix-a-burn.toml --format json"
+    )]
+    Target {
+        /// Problem file (TOML) with [propulsion] and [target] tables.
+        file: PathBuf,
+    },
     /// Write a commented template problem file to start from.
     #[command(
         after_help = "Examples:\n  apsis init my-fermi.toml\n  apsis init my-campaign.toml --template table2"
@@ -156,6 +165,18 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             }
             Ok(Outcome::Success)
         }
+        Command::Target { file } => {
+            let problem = Problem::from_file(file)?;
+            let out = output_dir(common, &problem);
+            let report = crate::target::run_target(&problem, &out)?;
+            let md = crate::target::products::render_markdown(&report);
+            emit(common, &report, &md, &out)?;
+            Ok(if report.converged {
+                Outcome::Success
+            } else {
+                Outcome::GoalNotMet
+            })
+        }
         Command::Init {
             file,
             template,
@@ -180,4 +201,28 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             Ok(Outcome::Success)
         }
     }
+}
+
+/// Print a report in the chosen format (CSV falls back to the Markdown tables).
+fn emit<T: serde::Serialize>(
+    common: &Common,
+    report: &T,
+    markdown: &str,
+    out: &std::path::Path,
+) -> crate::Result<()> {
+    match common.format {
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(report)
+                .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+        ),
+        Format::Markdown | Format::Csv => println!("{markdown}"),
+        Format::Text => {
+            if !common.quiet {
+                println!("{markdown}");
+                println!("Wrote {}", out.display());
+            }
+        }
+    }
+    Ok(())
 }
