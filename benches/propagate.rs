@@ -56,6 +56,16 @@ fn bench_propagate(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    // The peers' speed table (shared/peers/speed) times variant b: EGM96 70x70 only.
+    let mut b = scenario(1e-11, 1e-9);
+    b.problem.force_model.third_bodies.clear();
+    b.problem.force_model.srp = None;
+    b.problem.force_model.drag = None;
+    let b = Scenario::new(b.problem, end).unwrap();
+    let p_b = b.propagator().unwrap();
+    group.bench_function("appendix_a_egm96_70x70_only_1.25d", |bch| {
+        bch.iter(|| p_b.propagate(&b.initial, end, &[], None).unwrap())
+    });
     group.finish();
 }
 
