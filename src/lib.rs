@@ -29,9 +29,11 @@
 //! - [`io`]: problem files, ephemeris and report formats.
 
 pub mod bodies;
+pub mod campaign;
 pub mod constants;
 pub mod dynamics;
 pub mod elements;
+pub mod eol;
 pub mod error;
 pub mod frames;
 pub mod integrate;

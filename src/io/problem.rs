@@ -40,12 +40,12 @@ pub struct Problem {
     /// Single burn design (for `apsis target`).
     #[serde(default)]
     pub target: Option<crate::target::config::TargetConfig>,
-    /// Campaign (for `apsis evaluate`, `apsis optimize`).
+    /// Campaign (for `apsis evaluate`, `apsis optimize`): [`crate::campaign::config::CampaignConfig`].
     #[serde(default)]
-    pub campaign: Option<toml::Value>,
-    /// End-of-life deorbit model (for `apsis eol`).
+    pub campaign: Option<crate::campaign::config::CampaignConfig>,
+    /// End-of-life deorbit model (for `apsis eol`, and `evaluate`): [`crate::eol::EolConfig`].
     #[serde(default)]
-    pub eol: Option<toml::Value>,
+    pub eol: Option<crate::eol::EolConfig>,
     /// Optimizer settings (for `apsis optimize`).
     #[serde(default)]
     pub optimizer: Option<toml::Value>,
@@ -451,6 +451,12 @@ impl Problem {
         self.validate_propulsion(&ctx)?;
         if let Some(t) = &self.target {
             t.plan(&ctx)?;
+        }
+        if let Some(c) = &self.campaign {
+            c.validate(&ctx)?;
+        }
+        if let Some(e) = &self.eol {
+            e.validate(&ctx)?;
         }
         let i = &self.integrator;
         positive(&ctx, "integrator.rel_tol", i.rel_tol)?;

@@ -1,0 +1,794 @@
+//! Orbit-raise campaigns: an ordered list of burns, each designed in turn by the
+//! single-burn targeter as the blow-down tank empties, proven by one continuous
+//! full-model propagation, checked against the science band and the end-of-life
+//! reserve (paper, Sections 2.3-2.6 and Table 2).
+//!
+//! ## Execution
+//! For burn `k` with type `T_k` (paper Section 2.3):
+//!
+//! 1. The earliest ignition is the latest of its `not_before`, the previous cut-off
+//!    plus the checkout interval, and the campaign start.
+//! 2. The burn is centred on the first apsis after that which its type requires:
+//!    PR/PL on apogee, AR/AL on perigee. The apsis is the **mean** one (where the
+//!    Brouwer-Lyddane mean anomaly is pi or 0), not the osculating `r . v = 0`
+//!    point, which J2's short-period terms displace on a near-circular orbit
+//!    ([`apsis`] explains and chooses).
+//! 3. A fixed-duration burn is flown as given; a goal burn is designed by
+//!    [`crate::target::design_burn`] on the single altitude its type controls
+//!    (PR/PL: mean perigee altitude at cut-off, AR/AL: mean apogee altitude), with
+//!    the duration as the only control and the burn kept centred on the apsis. The
+//!    other altitude is reported, and compared with the value the file expects.
+//! 4. The spacecraft mass (so the tank's fuel, pressure and thrust) carries over.
+//!
+//! After the last burn and a final coast, the designed burns are replayed in one
+//! continuous propagation from the initial state; that run gives the mean
+//! perigee/apogee history (sampled every `history_step_s`) and the band check, and
+//! its final state is compared with the burn-by-burn one.
+
+pub mod apsis;
+pub mod config;
+pub mod report;
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use hifitime::{Duration, Epoch};
+
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::elements::mean::{mean_elements, MeanElements};
+use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
+use crate::io::problem::Problem;
+use crate::io::thrust_history::{
+    Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
+};
+use crate::propagate::{BurnExecution, Propagator, ScheduledBurn};
+use crate::propulsion::thruster::{
+    PropulsionConfig, PropulsionSystem, ScaleConvention, ThrusterConfig,
+};
+use crate::scenario::Scenario;
+use crate::target::{
+    design_burn, scheduled_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
+};
+use crate::{ApsisError, Result, SpacecraftState};
+
+use self::apsis::{coast, next_apsis};
+use self::config::{burn_apsis, burn_type_code, controlled_apsis, Apsis, BurnSpec, CampaignConfig};
+use self::report::{
+    BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint, OrbitSummary,
+};
+
+pub use self::config::{ApsisDefinition, BandConfig};
+
+/// The `[propulsion]` table of a problem, typed.
+pub fn propulsion_config(problem: &Problem) -> Result<PropulsionConfig> {
+    let ctx = problem.source_path.display().to_string();
+    let config = problem.propulsion.clone().ok_or_else(|| {
+        ApsisError::invalid(
+            &ctx,
+            "propulsion",
+            "missing",
+            "a campaign needs a [propulsion] table",
+        )
+    })?;
+    config.validate()?;
+    Ok(config)
+}
+
+/// The mean orbit of a state, for reports.
+pub fn orbit_summary(state: &SpacecraftState, m: &MeanElements) -> OrbitSummary {
+    OrbitSummary {
+        epoch_utc: crate::time::format_iso_utc(state.epoch),
+        perigee_alt_km: m.perigee_altitude_km(),
+        apogee_alt_km: m.apogee_altitude_km(),
+        sma_km: m.sma_km,
+        ecc: m.ecc,
+        inc_deg: m.inc_rad.to_degrees(),
+        mass_kg: state.mass_kg,
+    }
+}
+
+/// Impulsive estimate of a tangential burn at one apsis that moves the other.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImpulsiveEstimate {
+    /// Delta-V, m/s.
+    pub delta_v_ms: f64,
+    /// Fuel by the rocket equation with the current exhaust velocity, kg.
+    pub fuel_kg: f64,
+    /// Duration at the current mass flow, s.
+    pub duration_s: f64,
+}
+
+/// Vis-viva estimate of the burn that sets the mean `changed` apsis to altitude
+/// `goal_alt_km` by firing at the opposite apsis: `dV = |v(a') - v(a)|` at that
+/// apsis radius `r_b`, `v(a) = sqrt(mu (2/r_b - 1/a))`, `a' = (r_b + R + h*)/2`.
+pub fn impulsive_estimate(
+    system: &PropulsionSystem,
+    dry_mass_kg: f64,
+    mean: &MeanElements,
+    changed: Apsis,
+    goal_alt_km: f64,
+    mass_kg: f64,
+) -> Result<ImpulsiveEstimate> {
+    let r_burn = match changed {
+        Apsis::Perigee => mean.sma_km * (1.0 + mean.ecc),
+        Apsis::Apogee => mean.sma_km * (1.0 - mean.ecc),
+    };
+    let a_new = 0.5 * (r_burn + R_EARTH_KM + goal_alt_km);
+    let v = |a: f64| (MU_EARTH_KM3S2 * (2.0 / r_burn - 1.0 / a)).max(0.0).sqrt();
+    let dv_ms = (v(a_new) - v(mean.sma_km)).abs() * 1e3;
+    let perf = system.performance((mass_kg - dry_mass_kg).max(0.0))?;
+    let c_ms = perf.thrust_n / perf.mass_flow_kg_s;
+    let fuel_kg = mass_kg * (1.0 - (-dv_ms / c_ms).exp());
+    Ok(ImpulsiveEstimate {
+        delta_v_ms: dv_ms,
+        fuel_kg,
+        duration_s: fuel_kg / perf.mass_flow_kg_s,
+    })
+}
+
+/// A controlled altitude further than this from its goal after the burn is a
+/// violation, km (the 0.5 km).
+pub const GOAL_CHECK_KM: f64 = 0.5;
+
+/// How close (km) a goal may come to the altitude of the apsis the burn is fired
+/// at before the goal is given to the targeter as a semi-major axis.
+pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
+
+/// The goal handed to the targeter for a burn that controls `controlled` to
+/// `goal_km`, fired at the opposite apsis of the pre-burn mean orbit `pre`.
+///
+/// Away from circular, the controlled altitude itself is the goal. But the
+/// perigee altitude is `min(r_burn, r_far) - R`: once a periapsis raise at apogee
+/// lifts the far side above the burn point (circularisation, the paper's burns 3
+/// and 5), the burn point becomes the perigee and the goal is flat in the duration,
+/// so a corrector can stop anywhere past it. Near that kink (goal within
+/// [`CIRCULARISATION_BAND_KM`] of the burn apsis' altitude, or beyond it) the goal
+/// is given as the equivalent mean semi-major axis `a* = R + (h* + h_burn) / 2`,
+/// monotonic in the duration; an ideal tangential burn leaves `h_burn` unchanged,
+/// so `a*` puts the far side at `h*`. The tolerance on `a` is half the altitude
+/// tolerance because `a` moves half as fast.
+pub fn targeter_goal(
+    controlled: Apsis,
+    goal_km: f64,
+    pre: &MeanElements,
+    tolerance_km: f64,
+) -> (Goal, f64) {
+    let h_burn = match controlled {
+        Apsis::Perigee => pre.apogee_altitude_km(),
+        Apsis::Apogee => pre.perigee_altitude_km(),
+    };
+    let kink = match controlled {
+        // The perigee cannot exceed the burn point (apogee) altitude.
+        Apsis::Perigee => goal_km > h_burn - CIRCULARISATION_BAND_KM,
+        // The apogee cannot drop below the burn point (perigee) altitude.
+        Apsis::Apogee => goal_km < h_burn + CIRCULARISATION_BAND_KM,
+    };
+    if kink {
+        (
+            Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + h_burn)),
+            0.5 * tolerance_km,
+        )
+    } else {
+        match controlled {
+            Apsis::Perigee => (Goal::PerigeeAltKm(goal_km), tolerance_km),
+            Apsis::Apogee => (Goal::ApogeeAltKm(goal_km), tolerance_km),
+        }
+    }
+}
+
+/// Everything a run needs.
+struct Setup {
+    scenario: Scenario,
+    propagator: Propagator,
+    system: Arc<PropulsionSystem>,
+    propulsion: PropulsionConfig,
+    dry_mass_kg: f64,
+    config: CampaignConfig,
+    eol: EolConfig,
+    end_bound: Epoch,
+}
+
+fn setup(problem: &Problem) -> Result<Setup> {
+    let ctx = problem.source_path.display().to_string();
+    let config = problem.campaign.clone().ok_or_else(|| {
+        ApsisError::invalid(
+            &ctx,
+            "campaign",
+            "missing",
+            "`evaluate` needs a [campaign] table",
+        )
+    })?;
+    config.validate(&ctx)?;
+    let eol = problem.eol.clone().unwrap_or_default();
+    eol.validate(&ctx)?;
+    let propulsion = propulsion_config(problem)?;
+    let system = Arc::new(PropulsionSystem::new(&propulsion)?);
+    let dry_mass_kg = problem.dry_mass_kg()?;
+    if !(dry_mass_kg > 0.0) {
+        return Err(ApsisError::invalid(
+            &ctx,
+            "spacecraft.total_mass_kg",
+            problem.spacecraft.total_mass_kg,
+            format!(
+                "must exceed the tank's fuel {} kg",
+                propulsion.tank.fuel_mass_kg
+            ),
+        ));
+    }
+    let initial = crate::scenario::initial_state(problem)?;
+    // The models must cover the whole run, whose length depends on the design:
+    // bound it by every burn waiting its checkout plus two orbits.
+    let mut t = initial.epoch;
+    for b in &config.burns {
+        if let Some(nb) = &b.not_before {
+            t = t.max(crate::time::parse_epoch(nb)?);
+        }
+        t += Duration::from_seconds(
+            config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
+        );
+    }
+    let end_bound = t
+        + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
+        + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+    let scenario = Scenario::new(problem.clone(), end_bound)?;
+    let mut propagator = scenario.propagator()?;
+    propagator.thrust_sample_step_s = config.thrust_sample_step_s;
+    Ok(Setup {
+        scenario,
+        propagator,
+        system,
+        propulsion,
+        dry_mass_kg,
+        config,
+        eol,
+        end_bound,
+    })
+}
+
+/// One designed burn.
+struct Flown {
+    report: BurnReport,
+    schedule: ScheduledBurn,
+    execution: BurnExecution,
+    end_state: SpacecraftState,
+}
+
+fn burn_label(i: usize, spec: &BurnSpec) -> String {
+    spec.name
+        .clone()
+        .unwrap_or_else(|| format!("burn {}", i + 1))
+}
+
+fn fly_burn(
+    s: &Setup,
+    i: usize,
+    spec: &BurnSpec,
+    state: &SpacecraftState,
+    earliest: Epoch,
+    t0: Epoch,
+) -> Result<Flown> {
+    let prop = &s.propagator;
+    let s_early = coast(prop, state, earliest)?;
+    let mean0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
+    let controlled = controlled_apsis(spec.burn_type);
+    let est_duration_s = match (spec.duration_s, spec.controlled_goal_km()) {
+        (Some(d), _) => d,
+        (None, Some(g)) => {
+            impulsive_estimate(
+                &s.system,
+                s.dry_mass_kg,
+                &mean0,
+                controlled,
+                g,
+                s_early.mass_kg,
+            )?
+            .duration_s
+        }
+        (None, None) => unreachable!("validated: a burn has a duration or a goal"),
+    };
+    // Leave room for the designed burn to grow beyond the estimate and still start
+    // after the earliest epoch.
+    let after = earliest + Duration::from_seconds(0.75 * est_duration_s + 30.0);
+    let apsis = burn_apsis(spec.burn_type);
+    let fix = next_apsis(prop, &s_early, apsis, after, s.config.apsis)?;
+    let direction = spec.burn_type.direction();
+    let mut targeted = "duration".to_string();
+    let (execution, end_state, start, duration_s, status, iterations, impulsive, p_start, p_end) =
+        match spec.duration_s {
+            Some(d) => {
+                let start = fix.epoch - Duration::from_seconds(0.5 * d);
+                let sb = scheduled_burn(s.system.clone(), s.dry_mass_kg, direction, start, d);
+                let out = prop.propagate(&s_early, sb.end(), &[sb], None)?;
+                let ex = out
+                    .burns
+                    .into_iter()
+                    .next()
+                    .ok_or_else(|| ApsisError::Model {
+                        model: "campaign".into(),
+                        reason: format!("burn {} was not executed", i + 1),
+                    })?;
+                let p0 = s
+                    .system
+                    .performance(ex.start.mass_kg - s.dry_mass_kg)?
+                    .pressure_kpa;
+                let p1 = s
+                    .system
+                    .performance(ex.end.mass_kg - s.dry_mass_kg)?
+                    .pressure_kpa;
+                (
+                    ex,
+                    out.final_state,
+                    start,
+                    d,
+                    "fixed-duration".to_string(),
+                    0,
+                    None,
+                    p0,
+                    p1,
+                )
+            }
+            None => {
+                let goal_km = spec.controlled_goal_km().unwrap_or_default();
+                let (goal, tolerance) = targeter_goal(
+                    controlled,
+                    goal_km,
+                    &fix.mean,
+                    s.config.altitude_tolerance_km,
+                );
+                targeted = format!("{} {:.3}", goal.label(), goal.target());
+                let request = TargetRequest {
+                    initial: s_early,
+                    placement: Placement::CentredOn(fix.epoch),
+                    direction,
+                    goals: vec![GoalSpec { goal, tolerance }],
+                    elements: ElementKind::Mean,
+                    goal_epoch: GoalEpoch::BurnEnd,
+                    vary_start: false,
+                    settings: s.config.targeter.clone().unwrap_or_default(),
+                };
+                let r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
+                let status = if r.converged() {
+                    "converged".to_string()
+                } else {
+                    r.message()
+                };
+                (
+                    r.execution.clone(),
+                    r.final_state,
+                    r.start,
+                    r.duration_s,
+                    status,
+                    r.iterations.len(),
+                    Some(r.impulsive_seed.delta_v_ms),
+                    r.tank_pressure_start_kpa,
+                    r.tank_pressure_end_kpa,
+                )
+            }
+        };
+    let pre = fix.mean;
+    let post = mean_elements(&end_state.position_km, &end_state.velocity_kms)?;
+    let schedule = scheduled_burn(
+        s.system.clone(),
+        s.dry_mass_kg,
+        direction,
+        start,
+        duration_s,
+    );
+    let days = |e: Epoch| (e - t0).to_seconds() / 86400.0;
+    let report = BurnReport {
+        index: i + 1,
+        name: burn_label(i, spec),
+        burn_type: burn_type_code(spec.burn_type).to_string(),
+        start_utc: crate::time::format_iso_utc(start),
+        centre_utc: crate::time::format_iso_utc(fix.epoch),
+        centre_elapsed_days: days(fix.epoch),
+        end_utc: crate::time::format_iso_utc(schedule.end()),
+        duration_s,
+        fuel_kg: execution.fuel_used_kg,
+        delta_v_ms: execution.delta_v_ms,
+        mean_thrust_per_jet_n: execution.mean_thrust_per_jet_n,
+        post_perigee_alt_km: post.perigee_altitude_km(),
+        post_apogee_alt_km: post.apogee_altitude_km(),
+        pre_perigee_alt_km: pre.perigee_altitude_km(),
+        pre_apogee_alt_km: pre.apogee_altitude_km(),
+        controlled: if spec.duration_s.is_some() {
+            "duration".into()
+        } else {
+            controlled.name().into()
+        },
+        goal_alt_km: spec.controlled_goal_km(),
+        targeted,
+        expected_other_alt_km: spec.uncontrolled_goal_km(),
+        tank_pressure_start_kpa: p_start,
+        tank_pressure_end_kpa: p_end,
+        fuel_remaining_kg: end_state.mass_kg - s.dry_mass_kg,
+        mass_after_kg: end_state.mass_kg,
+        impulsive_delta_v_ms: impulsive,
+        status,
+        iterations,
+        apsis: fix.summary(s.config.apsis, apsis),
+        reference: spec.reference,
+        thrust_history_file: None,
+    };
+    Ok(Flown {
+        report,
+        schedule,
+        execution,
+        end_state,
+    })
+}
+
+/// Evaluate a campaign without writing anything.
+pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>)> {
+    let clock = Instant::now();
+    let s = setup(problem)?;
+    let initial = s.scenario.initial;
+    let t0 = initial.epoch;
+    let mut state = initial;
+    let mut prev_end: Option<Epoch> = None;
+    let mut flown: Vec<Flown> = Vec::new();
+    let mut warnings = Vec::new();
+    let mut violations = Vec::new();
+    for (i, spec) in s.config.burns.iter().enumerate() {
+        let mut earliest = state.epoch;
+        if let Some(nb) = &spec.not_before {
+            earliest = earliest.max(crate::time::parse_epoch(nb)?);
+        }
+        if let Some(e) = prev_end {
+            earliest = earliest.max(e + Duration::from_seconds(s.config.checkout_interval_s));
+        }
+        let f = fly_burn(&s, i, spec, &state, earliest, t0)?;
+        let name = f.report.name.clone();
+        if f.schedule.start < earliest {
+            violations.push(ConstraintViolation {
+                burn: Some(i + 1),
+                burn_name: name.clone(),
+                constraint: "checkout interval / not before".into(),
+                message: format!(
+                    "ignition {} precedes the earliest allowed {}",
+                    f.report.start_utc,
+                    crate::time::format_iso_utc(earliest)
+                ),
+            });
+        }
+        if f.report.status != "converged" && f.report.status != "fixed-duration" {
+            violations.push(ConstraintViolation {
+                burn: Some(i + 1),
+                burn_name: name.clone(),
+                constraint: "goal".into(),
+                message: f.report.status.clone(),
+            });
+        }
+        if let Some(goal) = f.report.goal_alt_km {
+            let got = match controlled_apsis(spec.burn_type) {
+                Apsis::Perigee => f.report.post_perigee_alt_km,
+                Apsis::Apogee => f.report.post_apogee_alt_km,
+            };
+            if (got - goal).abs() > GOAL_CHECK_KM {
+                violations.push(ConstraintViolation {
+                    burn: Some(i + 1),
+                    burn_name: name.clone(),
+                    constraint: "goal".into(),
+                    message: format!(
+                        "post-burn {} altitude {got:.3} km misses the {goal:.3} km goal by more than {GOAL_CHECK_KM} km",
+                        controlled_apsis(spec.burn_type).name()
+                    ),
+                });
+            }
+        }
+        if let Some(expected) = f.report.expected_other_alt_km {
+            let got = match controlled_apsis(spec.burn_type) {
+                Apsis::Perigee => f.report.post_apogee_alt_km,
+                Apsis::Apogee => f.report.post_perigee_alt_km,
+            };
+            if (got - expected).abs() > 1.0 {
+                warnings.push(format!(
+                    "{name}: the uncontrolled {} altitude is {got:.2} km, {:.2} km from the {expected:.1} km the file expects",
+                    controlled_apsis(spec.burn_type).opposite().name(),
+                    got - expected
+                ));
+            }
+        }
+        prev_end = Some(f.schedule.end());
+        state = f.end_state;
+        flown.push(f);
+    }
+    let last_end = prev_end.unwrap_or(t0);
+    let final_epoch = last_end
+        + Duration::from_seconds(
+            s.config
+                .final_coast_s
+                .unwrap_or(s.config.checkout_interval_s),
+        );
+    let final_state = coast(&s.propagator, &state, final_epoch)?;
+
+    // Proof: one continuous propagation of the whole campaign.
+    let schedules: Vec<ScheduledBurn> = flown.iter().map(|f| f.schedule.clone()).collect();
+    let replay = s.propagator.propagate(
+        &initial,
+        final_epoch,
+        &schedules,
+        Some(s.config.history_step_s),
+    )?;
+    let replay_difference_m =
+        (replay.final_state.position_km - final_state.position_km).norm() * 1e3;
+    let ends: Vec<Epoch> = flown.iter().map(|f| f.schedule.end()).collect();
+    let mut history = Vec::with_capacity(replay.samples.len());
+    for smp in &replay.samples {
+        let m = mean_elements(&smp.position_km, &smp.velocity_kms)?;
+        history.push(HistoryPoint {
+            elapsed_days: (smp.epoch - t0).to_seconds() / 86400.0,
+            perigee_alt_km: m.perigee_altitude_km(),
+            apogee_alt_km: m.apogee_altitude_km(),
+            burns_done: ends.iter().filter(|e| **e <= smp.epoch).count(),
+        });
+    }
+
+    let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
+    let m_final = mean_elements(&final_state.position_km, &final_state.velocity_kms)?;
+    let band_violations = band_check(&s.config.band, &m_init, &flown, &history, t0);
+    let fuel_remaining_kg = final_state.mass_kg - s.dry_mass_kg;
+    let tank_pressure_final_kpa = s
+        .system
+        .performance(fuel_remaining_kg.max(0.0))?
+        .pressure_kpa;
+
+    let eol = if s.config.include_eol {
+        let ctx = EolContext {
+            propagator: eol_propagator(&s.scenario, &s.eol, s.end_bound)?,
+            system: s.system.clone(),
+            dry_mass_kg: s.dry_mass_kg,
+        };
+        let e = deorbit(&ctx, &final_state, &s.eol)?;
+        if !e.reserve_met {
+            violations.push(reserve_violation(&e, &flown, s.dry_mass_kg));
+        }
+        Some(e)
+    } else {
+        None
+    };
+
+    let mut segments = Vec::new();
+    for f in flown.iter_mut() {
+        let name = format!("Burn{}", f.report.index);
+        let samples: Vec<ThrustSample> = f
+            .execution
+            .thrust_samples
+            .iter()
+            .map(|(t, v, mdot)| ThrustSample {
+                epoch: f.schedule.start + Duration::from_seconds(*t),
+                vector: *v,
+                mass_flow_kg_s: *mdot,
+            })
+            .collect();
+        if samples.len() >= 2 {
+            let seg = ThrustSegment::from_samples(
+                &name,
+                ThrustDataModel::ThrustAndMassRate,
+                Interpolation::Linear,
+                &samples,
+            )?;
+            f.report.thrust_history_file = Some(format!("{}.thf", name.to_lowercase()));
+            segments.push(ThrustHistory {
+                segments: vec![seg],
+            });
+        }
+    }
+    let burns: Vec<BurnReport> = flown.into_iter().map(|f| f.report).collect();
+    let report = CampaignReport {
+        name: problem.name.clone(),
+        problem_file: problem.source_path.display().to_string(),
+        force_models: s.propagator.dynamics.names(),
+        propulsion: propulsion_summary(&s.propulsion),
+        assumptions: assumptions(&s),
+        initial_orbit: orbit_summary(&initial, &m_init),
+        total_fuel_kg: burns.iter().map(|b| b.fuel_kg).sum(),
+        total_delta_v_ms: burns.iter().map(|b| b.delta_v_ms).sum(),
+        total_burn_duration_s: burns.iter().map(|b| b.duration_s).sum(),
+        burns,
+        fuel_remaining_kg,
+        tank_pressure_final_kpa,
+        final_orbit: orbit_summary(&final_state, &m_final),
+        replay_difference_m,
+        band: s.config.band,
+        band_violations,
+        constraint_violations: violations,
+        warnings,
+        eol,
+        history,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+    };
+    Ok((report, segments))
+}
+
+/// The reserve is broken: name the first burn after which the fuel left no longer
+/// covers the deorbit, the residual and the reserve.
+fn reserve_violation(
+    e: &crate::eol::EolReport,
+    flown: &[Flown],
+    dry_mass_kg: f64,
+) -> ConstraintViolation {
+    let need = e.deorbit_fuel_kg + e.unusable_residual_kg + e.required_reserve_kg;
+    let culprit = flown
+        .iter()
+        .find(|f| f.end_state.mass_kg - dry_mass_kg < need)
+        .or(flown.last());
+    ConstraintViolation {
+        burn: culprit.map(|f| f.report.index),
+        burn_name: culprit.map_or("campaign".into(), |f| f.report.name.clone()),
+        constraint: "end-of-life reserve".into(),
+        message: format!(
+            "margin {:.2} kg after a {:.2} kg deorbit (residual {:.2} kg) is below the required {:.2} kg; the fuel left first falls below the {:.2} kg needed after this burn",
+            e.margin_kg, e.deorbit_fuel_kg, e.unusable_residual_kg, e.required_reserve_kg, need
+        ),
+    }
+}
+
+fn band_check(
+    band: &BandConfig,
+    m_init: &MeanElements,
+    flown: &[Flown],
+    history: &[HistoryPoint],
+    t0: Epoch,
+) -> Vec<BandViolation> {
+    let mut out = Vec::new();
+    let label = |k: usize| -> (Option<usize>, String) {
+        if k == 0 {
+            (None, "initial orbit".to_string())
+        } else {
+            (Some(k), flown[k - 1].report.name.clone())
+        }
+    };
+    let check = |k: usize,
+                 phase: &str,
+                 epoch: String,
+                 perigee: f64,
+                 apogee: f64,
+                 out: &mut Vec<BandViolation>| {
+        let (burn, burn_name) = label(k);
+        for (bad, constraint, alt, limit) in [
+            (
+                perigee < band.min_alt_km,
+                "band minimum",
+                perigee,
+                band.min_alt_km,
+            ),
+            (
+                apogee > band.max_alt_km,
+                "band maximum",
+                apogee,
+                band.max_alt_km,
+            ),
+        ] {
+            if !bad {
+                continue;
+            }
+            // One entry per burn, phase and constraint, holding the worst altitude.
+            if let Some(v) = out.iter_mut().find(|v: &&mut BandViolation| {
+                v.burn == burn && v.phase == phase && v.constraint == constraint
+            }) {
+                v.altitude_km = if constraint == "band minimum" {
+                    v.altitude_km.min(alt)
+                } else {
+                    v.altitude_km.max(alt)
+                };
+                continue;
+            }
+            out.push(BandViolation {
+                burn,
+                burn_name: burn_name.clone(),
+                constraint: constraint.into(),
+                phase: phase.into(),
+                epoch_utc: epoch.clone(),
+                altitude_km: alt,
+                limit_km: limit,
+            });
+        }
+    };
+    check(
+        0,
+        "post-burn orbit",
+        crate::time::format_iso_utc(t0),
+        m_init.perigee_altitude_km(),
+        m_init.apogee_altitude_km(),
+        &mut out,
+    );
+    for (k, f) in flown.iter().enumerate() {
+        check(
+            k + 1,
+            "post-burn orbit",
+            f.report.end_utc.clone(),
+            f.report.post_perigee_alt_km,
+            f.report.post_apogee_alt_km,
+            &mut out,
+        );
+    }
+    for h in history {
+        let epoch =
+            crate::time::format_iso_utc(t0 + Duration::from_seconds(h.elapsed_days * 86400.0));
+        check(
+            h.burns_done,
+            "coast",
+            epoch,
+            h.perigee_alt_km,
+            h.apogee_alt_km,
+            &mut out,
+        );
+    }
+    out
+}
+
+fn propulsion_summary(p: &PropulsionConfig) -> String {
+    let thruster = match &p.thruster {
+        ThrusterConfig::GmatPolynomial { thrust_coefficients, isp_coefficients } => format!(
+            "GMAT polynomial thrust C = {thrust_coefficients:?} N, Isp K = {isp_coefficients:?} s"
+        ),
+        ThrusterConfig::Tabulated { fuel_used_kg, thrust_per_jet_n, isp_s, .. } => format!(
+            "tabulated thrust per jet {:.2} N at 0 kg used to {:.2} N at {:.1} kg used ({} points), Isp {}",
+            thrust_per_jet_n.first().copied().unwrap_or(0.0),
+            thrust_per_jet_n.last().copied().unwrap_or(0.0),
+            fuel_used_kg.last().copied().unwrap_or(0.0),
+            fuel_used_kg.len(),
+            isp_s.map_or("tabulated".to_string(), |i| format!("{i} s"))
+        ),
+    };
+    format!(
+        "{} jets, thrust scale factor {} ({}), duty cycle {}, g0 {} m/s^2; {thruster}; tank {} kg, {} kPa, {} m^3, {} kg/m^3, {:?}",
+        p.jets_firing,
+        p.thrust_scale_factor,
+        match p.convention {
+            ScaleConvention::Gmat => "GMAT: thrust only",
+            ScaleConvention::ScaleBoth => "thrust and mass flow",
+        },
+        p.duty_cycle,
+        p.g0_m_s2,
+        p.tank.fuel_mass_kg,
+        p.tank.pressure_kpa,
+        p.tank.volume_m3,
+        p.tank.fuel_density_kg_m3,
+        p.tank.pressure_model
+    )
+}
+
+fn assumptions(s: &Setup) -> Vec<String> {
+    vec![
+        format!(
+            "Burns centred on the {} apsis their type requires (PR/PL apogee, AR/AL perigee); checkout interval {:.0} s.",
+            match s.config.apsis {
+                ApsisDefinition::Mean => "Brouwer-Lyddane mean",
+                ApsisDefinition::Osculating => "osculating (r.v = 0)",
+            },
+            s.config.checkout_interval_s
+        ),
+        format!(
+            "Goal burns: the targeter varies the duration only, on the controlled mean altitude at cut-off, tolerance {} km.",
+            s.config.altitude_tolerance_km
+        ),
+        format!("Altitudes are Brouwer-Lyddane mean, above the equatorial radius {R_EARTH_KM} km."),
+        format!("Dry mass {:.2} kg = total mass - tank fuel.", s.dry_mass_kg),
+        format!(
+            "Band {:.0}-{:.0} km checked on every post-burn orbit and on the history every {} s.",
+            s.config.band.min_alt_km, s.config.band.max_alt_km, s.config.history_step_s
+        ),
+    ]
+}
+
+/// `apsis evaluate FILE`: run the campaign (and its end of life) and write
+/// `campaign.json`, `campaign.md`, `burns.csv`, `history.csv`, `altitude.svg` and
+/// one GMAT thrust-history file per burn into `out_dir`.
+pub fn run_evaluate(problem: &Problem, out_dir: &Path) -> Result<CampaignReport> {
+    let (report, histories) = evaluate(problem)?;
+    report::write_products(&report, out_dir)?;
+    for (h, b) in histories.iter().zip(
+        report
+            .burns
+            .iter()
+            .filter(|b| b.thrust_history_file.is_some()),
+    ) {
+        if let Some(f) = &b.thrust_history_file {
+            h.write(&out_dir.join(f))?;
+        }
+    }
+    Ok(report)
+}

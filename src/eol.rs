@@ -1,0 +1,602 @@
+//! End of life: the controlled-reentry fuel budget (paper, Sections 2.3 and 2.5).
+//!
+//! The paper requires at least 9 kg of usable fuel after all orbit-raise burns,
+//! "approximately 10% of the fuel used for the largest deorbit burn", and says the
+//! end-of-mission plan is "a standard deorbit sequence, modified only by the
+//! altered final altitude". This module models that sequence as Compton GRO's
+//! (2000) controlled reentry did: retrograde burns (VNB `-V`), each centred on the
+//! mean apogee, lowering the mean perigee in steps to a final reentry perigee, a
+//! few orbits apart so that each burn can be checked before the next.
+//!
+//! ## The sequence chosen for Fermi (the defaults)
+//! Perigee steps 350, 250, 150 km, then a final burn to a 50 km reentry perigee
+//! (GRO's 510 -> 350 -> 250 -> 150 km steps continued to reentry), three orbits
+//! apart. From Fermi's 2022 orbit (506 x 526 km) the first, largest burn
+//! (526 x 350 km, about 46 m/s) takes close to 90 kg, of which 9 kg is the paper's
+//! "10 percent of the largest deorbit burn"; this is the reading of the paper this
+//! default represents. From a raised orbit the first step is larger.
+//!
+//! Each burn is designed by the single-burn targeter ([`crate::target`]) on the
+//! mean perigee altitude at cut-off, with the thrust and mass flow of the
+//! blow-down tank as it empties (the low-pressure end of the thrust curve). The
+//! margin is
+//!
+//! ```text
+//! margin = fuel after the campaign - sum(deorbit burn fuel) - unusable residual
+//! ```
+//!
+//! and the reserve is met when `margin >= required_reserve_kg`. A burn the tank
+//! cannot complete is reported as infeasible, with its fuel (and that of the steps
+//! after it) estimated by the rocket equation, so that the margin is negative by
+//! the shortfall.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+use hifitime::{Duration, Epoch};
+use serde::{Deserialize, Serialize};
+
+use crate::campaign::apsis::{coast, mean_anomaly_rate_rad_s, next_apsis};
+use crate::campaign::config::{Apsis, ApsisDefinition};
+use crate::campaign::report::OrbitSummary;
+use crate::campaign::{impulsive_estimate, orbit_summary, propulsion_config};
+use crate::elements::mean::{mean_elements, BrouwerModel};
+use crate::io::atomic::write_atomic_str;
+use crate::io::problem::{finite, positive, Problem};
+use crate::propagate::Propagator;
+use crate::propulsion::burn::ThrustDirection;
+use crate::propulsion::thruster::PropulsionSystem;
+use crate::scenario::Scenario;
+use crate::target::{
+    design_burn, CorrectorSettings, ElementKind, Goal, GoalEpoch, GoalSpec, Placement,
+    TargetRequest,
+};
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// The `[eol]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EolConfig {
+    /// Mean perigee altitude after each retrograde burn, km, strictly decreasing;
+    /// the last is the reentry perigee. Default `[350, 250, 150, 50]`.
+    #[serde(default = "default_steps")]
+    pub perigee_steps_km: Vec<f64>,
+    /// Coast between burns, orbits (default 3).
+    #[serde(default = "default_orbits")]
+    pub orbits_between_burns: f64,
+    /// Usable fuel the campaign must leave after the deorbit, kg (default 9, the
+    /// paper's Section 2.3 requirement).
+    #[serde(default = "default_reserve")]
+    pub required_reserve_kg: f64,
+    /// Fuel that cannot be expelled (trapped in lines and tank), kg (default 0).
+    #[serde(default)]
+    pub unusable_residual_kg: f64,
+    /// Tolerance on each perigee goal, km (default 0.1).
+    #[serde(default = "default_tol")]
+    pub altitude_tolerance_km: f64,
+    /// Gravity degree and order for the deorbit propagation (default: the problem's
+    /// force model unchanged).
+    #[serde(default)]
+    pub gravity_degree: Option<usize>,
+    /// Fuel at the start of a stand-alone `apsis eol` run, kg (default the tank's
+    /// initial fuel). A campaign uses what it leaves.
+    #[serde(default)]
+    pub fuel_kg: Option<f64>,
+    /// How the apogee is found (default `mean`).
+    #[serde(default)]
+    pub apsis: ApsisDefinition,
+    /// Targeter settings (default: the targeter's defaults).
+    #[serde(default)]
+    pub targeter: Option<CorrectorSettings>,
+}
+
+fn default_steps() -> Vec<f64> {
+    vec![350.0, 250.0, 150.0, 50.0]
+}
+fn default_orbits() -> f64 {
+    3.0
+}
+fn default_reserve() -> f64 {
+    9.0
+}
+fn default_tol() -> f64 {
+    0.1
+}
+
+impl Default for EolConfig {
+    fn default() -> Self {
+        Self {
+            perigee_steps_km: default_steps(),
+            orbits_between_burns: default_orbits(),
+            required_reserve_kg: default_reserve(),
+            unusable_residual_kg: 0.0,
+            altitude_tolerance_km: default_tol(),
+            gravity_degree: None,
+            fuel_kg: None,
+            apsis: ApsisDefinition::Mean,
+            targeter: None,
+        }
+    }
+}
+
+impl EolConfig {
+    /// Range checks; `ctx` names the file.
+    pub fn validate(&self, ctx: &str) -> Result<()> {
+        if self.perigee_steps_km.is_empty() {
+            return Err(ApsisError::invalid(
+                ctx,
+                "eol.perigee_steps_km",
+                "[]",
+                "give at least one step",
+            ));
+        }
+        for (i, &h) in self.perigee_steps_km.iter().enumerate() {
+            let f = format!("eol.perigee_steps_km[{i}]");
+            finite(ctx, &f, h)?;
+            if h < 0.0 || (i > 0 && h >= self.perigee_steps_km[i - 1]) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    f,
+                    h,
+                    "steps must be >= 0 and strictly decreasing",
+                ));
+            }
+        }
+        finite(ctx, "eol.orbits_between_burns", self.orbits_between_burns)?;
+        if self.orbits_between_burns < 0.0 {
+            return Err(ApsisError::invalid(
+                ctx,
+                "eol.orbits_between_burns",
+                self.orbits_between_burns,
+                "must not be negative",
+            ));
+        }
+        for (f, v) in [
+            ("eol.required_reserve_kg", self.required_reserve_kg),
+            ("eol.unusable_residual_kg", self.unusable_residual_kg),
+        ] {
+            finite(ctx, f, v)?;
+            if v < 0.0 {
+                return Err(ApsisError::invalid(ctx, f, v, "must not be negative"));
+            }
+        }
+        positive(ctx, "eol.altitude_tolerance_km", self.altitude_tolerance_km)?;
+        if let Some(f) = self.fuel_kg {
+            finite(ctx, "eol.fuel_kg", f)?;
+            if f < 0.0 {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "eol.fuel_kg",
+                    f,
+                    "must not be negative",
+                ));
+            }
+        }
+        if let Some(d) = self.gravity_degree {
+            if d > 360 {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "eol.gravity_degree",
+                    d,
+                    "must be <= 360",
+                ));
+            }
+        }
+        if let Some(s) = &self.targeter {
+            s.validate()?;
+        }
+        Ok(())
+    }
+
+    /// Upper bound of the time the sequence takes from its first apogee, s.
+    pub fn span_bound_s(&self) -> f64 {
+        // 6000 s bounds a LEO period; each step waits for its apogee, then coasts.
+        (self.perigee_steps_km.len() as f64) * (self.orbits_between_burns + 2.0) * 6000.0
+    }
+}
+
+/// One deorbit burn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DeorbitBurn {
+    /// 1-based step.
+    pub step: usize,
+    /// Goal mean perigee altitude, km.
+    pub goal_perigee_alt_km: f64,
+    /// Ignition, UTC (empty when not designed).
+    pub start_utc: String,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Fuel, kg.
+    pub fuel_kg: f64,
+    /// Finite-burn delta-V, m/s.
+    pub delta_v_ms: f64,
+    /// Mean raw thrust per jet, N.
+    pub mean_thrust_per_jet_n: f64,
+    /// Tank pressure at ignition and cut-off, kPa.
+    pub tank_pressure_start_kpa: f64,
+    /// Tank pressure at cut-off, kPa.
+    pub tank_pressure_end_kpa: f64,
+    /// Mean perigee altitude before, km.
+    pub pre_perigee_alt_km: f64,
+    /// Mean perigee altitude after, km.
+    pub post_perigee_alt_km: f64,
+    /// Mean apogee altitude after, km.
+    pub post_apogee_alt_km: f64,
+    /// Fuel left after, kg.
+    pub fuel_remaining_kg: f64,
+    /// `"converged"`, the targeter's message, or `"infeasible: ..."`.
+    pub status: String,
+    /// True when the fuel is a rocket-equation estimate (the burn could not be flown).
+    pub estimated: bool,
+}
+
+/// The end-of-life budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EolReport {
+    /// Orbit the sequence starts from.
+    pub start_orbit: OrbitSummary,
+    /// Fuel in the tank at the start, kg.
+    pub fuel_available_kg: f64,
+    /// Tank pressure at the start, kPa.
+    pub tank_pressure_start_kpa: f64,
+    /// The burns.
+    pub deorbit_burns: Vec<DeorbitBurn>,
+    /// Their total fuel, kg.
+    pub deorbit_fuel_kg: f64,
+    /// The largest, kg.
+    pub largest_deorbit_burn_kg: f64,
+    /// Unusable residual, kg.
+    pub unusable_residual_kg: f64,
+    /// Fuel left after the deorbit, less the residual, kg.
+    pub margin_kg: f64,
+    /// Required reserve, kg.
+    pub required_reserve_kg: f64,
+    /// `margin_kg >= required_reserve_kg` and every burn flown.
+    pub reserve_met: bool,
+    /// The reserve as a fraction of the largest deorbit burn (paper: about 0.1).
+    pub reserve_fraction_of_largest: f64,
+    /// Force models of the deorbit propagation.
+    pub force_models: Vec<String>,
+    /// Assumptions, one a line.
+    pub assumptions: Vec<String>,
+}
+
+/// What a deorbit needs: the propagator, the propulsion system and the dry mass.
+#[derive(Debug, Clone)]
+pub struct EolContext {
+    /// Propagator for the deorbit (full or reduced model).
+    pub propagator: Propagator,
+    /// Propulsion system (the campaign's tank, as it has emptied).
+    pub system: Arc<PropulsionSystem>,
+    /// Dry mass, kg.
+    pub dry_mass_kg: f64,
+}
+
+/// A propagator for the deorbit: the scenario's own, or one with the reduced
+/// gravity field of `config.gravity_degree`, valid to `end`.
+pub fn eol_propagator(scenario: &Scenario, config: &EolConfig, end: Epoch) -> Result<Propagator> {
+    match config.gravity_degree {
+        None => scenario.propagator(),
+        Some(d) => {
+            let mut p = scenario.problem.clone();
+            p.force_model.gravity.degree = d;
+            p.force_model.gravity.order = d;
+            Scenario::new(p, end)?.propagator()
+        }
+    }
+}
+
+/// Run the deorbit sequence from `state` (mass = dry + fuel left).
+pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) -> Result<EolReport> {
+    let fuel0 = state.mass_kg - ctx.dry_mass_kg;
+    let p0 = ctx.system.performance(fuel0.max(0.0))?.pressure_kpa;
+    let m0 = mean_elements(&state.position_km, &state.velocity_kms)?;
+    let model = BrouwerModel::earth();
+    let settings = config.targeter.clone().unwrap_or_default();
+    let mut s = *state;
+    let mut burns = Vec::new();
+    let mut infeasible: Option<String> = None;
+    for (k, &goal) in config.perigee_steps_km.iter().enumerate() {
+        let fuel = s.mass_kg - ctx.dry_mass_kg;
+        let mean = mean_elements(&s.position_km, &s.velocity_kms)?;
+        let est = impulsive_estimate(
+            &ctx.system,
+            ctx.dry_mass_kg,
+            &mean,
+            Apsis::Perigee,
+            goal,
+            s.mass_kg,
+        )?;
+        if infeasible.is_some() || est.fuel_kg > fuel {
+            let why = infeasible.clone().unwrap_or_else(|| {
+                format!("needs about {:.2} kg, {:.2} kg left", est.fuel_kg, fuel)
+            });
+            infeasible = Some(why.clone());
+            burns.push(estimated_burn(
+                k,
+                goal,
+                &mean,
+                est.delta_v_ms,
+                est.fuel_kg,
+                &why,
+            ));
+            continue;
+        }
+        let wait_s = if k == 0 {
+            0.0
+        } else {
+            config.orbits_between_burns * std::f64::consts::TAU
+                / mean_anomaly_rate_rad_s(&model, &mean)
+        };
+        let earliest = s.epoch + Duration::from_seconds(wait_s);
+        let s_early = coast(&ctx.propagator, &s, earliest)?;
+        let after = earliest + Duration::from_seconds(0.75 * est.duration_s + 30.0);
+        let fix = next_apsis(
+            &ctx.propagator,
+            &s_early,
+            Apsis::Apogee,
+            after,
+            config.apsis,
+        )?;
+        let request = TargetRequest {
+            initial: s_early,
+            placement: Placement::CentredOn(fix.epoch),
+            direction: ThrustDirection::retrograde(),
+            goals: vec![GoalSpec {
+                goal: Goal::PerigeeAltKm(goal),
+                tolerance: config.altitude_tolerance_km,
+            }],
+            elements: ElementKind::Mean,
+            goal_epoch: GoalEpoch::BurnEnd,
+            vary_start: false,
+            settings: settings.clone(),
+        };
+        let res = match design_burn(
+            &ctx.propagator,
+            ctx.system.clone(),
+            ctx.dry_mass_kg,
+            &request,
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                let why = format!("step {} could not be designed: {e}", k + 1);
+                infeasible = Some(why.clone());
+                burns.push(estimated_burn(
+                    k,
+                    goal,
+                    &mean,
+                    est.delta_v_ms,
+                    est.fuel_kg,
+                    &why,
+                ));
+                continue;
+            }
+        };
+        let post = mean_elements(&res.final_state.position_km, &res.final_state.velocity_kms)?;
+        let ex = &res.execution;
+        let status = if res.converged() {
+            "converged".to_string()
+        } else {
+            res.message()
+        };
+        burns.push(DeorbitBurn {
+            step: k + 1,
+            goal_perigee_alt_km: goal,
+            start_utc: crate::time::format_iso_utc(res.start),
+            duration_s: res.duration_s,
+            fuel_kg: ex.fuel_used_kg,
+            delta_v_ms: ex.delta_v_ms,
+            mean_thrust_per_jet_n: ex.mean_thrust_per_jet_n,
+            tank_pressure_start_kpa: res.tank_pressure_start_kpa,
+            tank_pressure_end_kpa: res.tank_pressure_end_kpa,
+            pre_perigee_alt_km: mean.perigee_altitude_km(),
+            post_perigee_alt_km: post.perigee_altitude_km(),
+            post_apogee_alt_km: post.apogee_altitude_km(),
+            fuel_remaining_kg: res.final_state.mass_kg - ctx.dry_mass_kg,
+            status,
+            estimated: false,
+        });
+        if !res.converged() {
+            infeasible = Some(format!(
+                "step {} did not reach its goal: {}",
+                k + 1,
+                res.message()
+            ));
+        }
+        s = res.final_state;
+    }
+    let deorbit_fuel_kg: f64 = burns.iter().map(|b| b.fuel_kg).sum();
+    let largest = burns.iter().map(|b| b.fuel_kg).fold(0.0, f64::max);
+    let margin_kg = fuel0 - deorbit_fuel_kg - config.unusable_residual_kg;
+    let reserve_met = infeasible.is_none() && margin_kg >= config.required_reserve_kg;
+    let mut assumptions = vec![
+        format!(
+            "Deorbit: retrograde (VNB -V) burns centred on the {} apogee lowering the mean perigee to {:?} km, {} orbits apart; the last is the reentry perigee.",
+            match config.apsis { ApsisDefinition::Mean => "Brouwer-mean", ApsisDefinition::Osculating => "osculating" },
+            config.perigee_steps_km,
+            config.orbits_between_burns
+        ),
+        "Each burn designed by the single-burn targeter on the mean perigee altitude at cut-off, with the blow-down tank's thrust and mass flow as it empties.".to_string(),
+        format!("Unusable residual {:.2} kg; required reserve {:.2} kg (paper Section 2.3).", config.unusable_residual_kg, config.required_reserve_kg),
+        match config.gravity_degree {
+            Some(d) => format!("Deorbit propagated with a reduced {d}x{d} gravity field and the problem's other forces."),
+            None => "Deorbit propagated with the problem's full force model.".to_string(),
+        },
+    ];
+    if let Some(why) = &infeasible {
+        assumptions.push(format!(
+            "Infeasible: {why}; the remaining steps' fuel is a rocket-equation estimate."
+        ));
+    }
+    Ok(EolReport {
+        start_orbit: orbit_summary(state, &m0),
+        fuel_available_kg: fuel0,
+        tank_pressure_start_kpa: p0,
+        deorbit_burns: burns,
+        deorbit_fuel_kg,
+        largest_deorbit_burn_kg: largest,
+        unusable_residual_kg: config.unusable_residual_kg,
+        margin_kg,
+        required_reserve_kg: config.required_reserve_kg,
+        reserve_met,
+        reserve_fraction_of_largest: if largest > 0.0 {
+            config.required_reserve_kg / largest
+        } else {
+            0.0
+        },
+        force_models: ctx.propagator.dynamics.names(),
+        assumptions,
+    })
+}
+
+fn estimated_burn(
+    k: usize,
+    goal: f64,
+    mean: &crate::elements::mean::MeanElements,
+    dv: f64,
+    fuel: f64,
+    why: &str,
+) -> DeorbitBurn {
+    DeorbitBurn {
+        step: k + 1,
+        goal_perigee_alt_km: goal,
+        start_utc: String::new(),
+        duration_s: 0.0,
+        fuel_kg: fuel,
+        delta_v_ms: dv,
+        mean_thrust_per_jet_n: 0.0,
+        tank_pressure_start_kpa: 0.0,
+        tank_pressure_end_kpa: 0.0,
+        pre_perigee_alt_km: mean.perigee_altitude_km(),
+        post_perigee_alt_km: goal,
+        post_apogee_alt_km: mean.apogee_altitude_km(),
+        fuel_remaining_kg: 0.0,
+        status: format!("infeasible: {why}"),
+        estimated: true,
+    }
+}
+
+/// `apsis eol FILE`: the deorbit budget from the problem's initial orbit with
+/// `eol.fuel_kg` (default the full tank). Writes `eol.json` and `eol.md` into
+/// `out_dir`.
+pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
+    let ctx_name = problem.source_path.display().to_string();
+    let config = problem.eol.clone().unwrap_or_default();
+    config.validate(&ctx_name)?;
+    let pc = propulsion_config(problem)?;
+    let system = Arc::new(PropulsionSystem::new(&pc)?);
+    let dry_mass_kg = problem.dry_mass_kg()?;
+    let fuel = config.fuel_kg.unwrap_or(pc.tank.fuel_mass_kg);
+    if fuel > pc.tank.fuel_mass_kg {
+        return Err(ApsisError::invalid(
+            &ctx_name,
+            "eol.fuel_kg",
+            fuel,
+            format!(
+                "exceeds the tank's initial fuel {} kg",
+                pc.tank.fuel_mass_kg
+            ),
+        ));
+    }
+    let initial = crate::scenario::initial_state(problem)?;
+    let end = initial.epoch + Duration::from_seconds(config.span_bound_s() + 86400.0);
+    let scenario = Scenario::new(problem.clone(), end)?;
+    let propagator = eol_propagator(&scenario, &config, end)?;
+    let start = SpacecraftState {
+        mass_kg: dry_mass_kg + fuel,
+        ..scenario.initial
+    };
+    let ctx = EolContext {
+        propagator,
+        system,
+        dry_mass_kg,
+    };
+    let report = deorbit(&ctx, &start, &config)?;
+    write_products(&report, out_dir)?;
+    Ok(report)
+}
+
+/// Write `eol.json` and `eol.md`.
+pub fn write_products(r: &EolReport, out_dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let json = serde_json::to_string_pretty(r).map_err(|e| ApsisError::Model {
+        model: "eol report".into(),
+        reason: e.to_string(),
+    })?;
+    write_atomic_str(&out_dir.join("eol.json"), &json)?;
+    write_atomic_str(&out_dir.join("eol.md"), &markdown(r))
+}
+
+/// The Markdown section.
+pub fn markdown(r: &EolReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "## End of life (controlled reentry)\n");
+    let _ = writeln!(
+        s,
+        "From {:.1} x {:.1} km at {} with {:.2} kg of fuel at {:.0} kPa.\n",
+        r.start_orbit.perigee_alt_km,
+        r.start_orbit.apogee_alt_km,
+        r.start_orbit.epoch_utc,
+        r.fuel_available_kg,
+        r.tank_pressure_start_kpa
+    );
+    let _ = writeln!(s, "| Step | Goal perigee (km) | Start (UTC) | Duration (s) | Fuel (kg) | dV (m/s) | Mean thrust/jet (N) | Tank (kPa) | Post perigee x apogee (km) | Status |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    for b in &r.deorbit_burns {
+        let _ = writeln!(
+            s,
+            "| {} | {:.0} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.0} -> {:.0} | {:.1} x {:.1} | {} |",
+            b.step,
+            b.goal_perigee_alt_km,
+            b.start_utc,
+            b.duration_s,
+            b.fuel_kg,
+            b.delta_v_ms,
+            b.mean_thrust_per_jet_n,
+            b.tank_pressure_start_kpa,
+            b.tank_pressure_end_kpa,
+            b.post_perigee_alt_km,
+            b.post_apogee_alt_km,
+            b.status
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nDeorbit fuel {:.2} kg (largest burn {:.2} kg; the {:.1} kg reserve is {:.1} % of it), residual {:.2} kg: margin {:.2} kg against {:.1} kg required: {}.\n",
+        r.deorbit_fuel_kg,
+        r.largest_deorbit_burn_kg,
+        r.required_reserve_kg,
+        100.0 * r.reserve_fraction_of_largest,
+        r.unusable_residual_kg,
+        r.margin_kg,
+        r.required_reserve_kg,
+        if r.reserve_met { "MET" } else { "NOT MET" }
+    );
+    for a in &r.assumptions {
+        let _ = writeln!(s, "- {a}");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_documented_sequence() {
+        let c: EolConfig = toml::from_str("").unwrap();
+        assert_eq!(c, EolConfig::default());
+        assert_eq!(c.perigee_steps_km, vec![350.0, 250.0, 150.0, 50.0]);
+        assert_eq!(c.required_reserve_kg, 9.0);
+        c.validate("t").unwrap();
+    }
+
+    #[test]
+    fn bad_sequences_name_the_field() {
+        let c: EolConfig = toml::from_str("perigee_steps_km = [350.0, 400.0]").unwrap();
+        let e = c.validate("t").unwrap_err().to_string();
+        assert!(e.contains("eol.perigee_steps_km[1]"), "{e}");
+        assert!(toml::from_str::<EolConfig>("perigee_step_km = [1.0]").is_err());
+    }
+}

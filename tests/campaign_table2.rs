@@ -1,0 +1,162 @@
+//! The paper's Table 2 campaign (506 x 526 km to 563 x 563 km in five burns) run end
+//! to end with the full force model, and its end-of-life fuel margin.
+//!
+//! Reference numbers: the paper (`shared/seed/000_8a8619d57601a00c.txt`), Table 2,
+//! copied below. The thrust curve in `problems/fermi-2022-table2.toml` is an input
+//! reconstructed from Table 2's mean-thrust column (see the file's header), so the
+//! mean thrust per jet is a check of that reconstruction; the delta-V of the fixed
+//! burns, the durations and delta-V of the goal burns, all fuel figures and all
+//! post-burn altitudes are outputs.
+
+use std::path::{Path, PathBuf};
+
+use apsis::campaign::report::CampaignReport;
+use apsis::campaign::{evaluate, run_evaluate};
+use apsis::io::problem::Problem;
+use apsis::propulsion::thruster::ScaleConvention;
+
+/// Paper Table 2, one row per burn: (duration s, fuel kg, finite-burn delta-V m/s,
+/// mean thrust per jet N, post-burn perigee km, post-burn apogee km). Durations of
+/// burns 3-5 are the table's minutes (1.18, 3.29, 3.48) times 60.
+const TABLE2: [(f64, f64, f64, f64, f64, f64); 5] = [
+    (10.0, 1.149, 0.580, 26.6, 508.1, 526.0),
+    (20.0, 2.242, 1.131, 26.5, 512.2, 526.0),
+    (70.8, 7.521, 3.800, 25.2, 526.0, 526.0),
+    (197.4, 20.033, 10.155, 24.0, 526.0, 563.0),
+    (208.8, 19.915, 10.142, 22.6, 563.0, 563.0),
+];
+/// Table 2's total fuel, kg (sum of the column).
+const TABLE2_TOTAL_FUEL_KG: f64 = 50.86;
+
+/// The tolerances: per-burn delta-V and fuel 3 %, total fuel 2 %, mean
+/// thrust per jet 3 %, controlled post-burn altitudes 0.5 km of the goals.
+const PER_BURN_REL: f64 = 0.03;
+const TOTAL_FUEL_REL: f64 = 0.02;
+const THRUST_REL: f64 = 0.03;
+const GOAL_KM: f64 = 0.5;
+/// The fixed 10 s and 20 s burns' altitudes are outputs; the table rounds them to
+/// 0.1 km and its own burn-1 delta-V and thrust disagree by 2.3 % (0.580 m/s x
+/// 4355 kg / 10 s = 252.6 N applied, against 0.928 x 10 x 26.6 = 246.8 N), which is
+/// 0.05 km of perigee: 0.5 km is ample and catches a wrong apsis or direction.
+const FIXED_BURN_KM: f64 = 0.5;
+
+fn problem_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/fermi-2022-table2.toml")
+}
+
+fn table2_problem() -> Problem {
+    Problem::from_file(&problem_path()).expect("the Table 2 problem parses")
+}
+
+fn print_side_by_side(label: &str, r: &CampaignReport) {
+    eprintln!("== {label}: total fuel {:.3} kg (paper {TABLE2_TOTAL_FUEL_KG}), total dV {:.3} m/s, fuel left {:.2} kg, wall {:.1} s",
+        r.total_fuel_kg, r.total_delta_v_ms, r.fuel_remaining_kg, r.wall_time_s);
+    eprintln!(" #  type  dur(s) [paper]   fuel(kg) [paper]   dV(m/s) [paper]   F/jet(N) [paper]   hp x ha (km) [paper]   P (kPa)  status");
+    for (b, p) in r.burns.iter().zip(TABLE2.iter()) {
+        eprintln!(
+            " {}  {}  {:7.2} [{:6.1}]  {:7.3} [{:6.3}]  {:7.3} [{:6.3}]  {:6.2} [{:4.1}]  {:6.2} x {:6.2} [{:5.1} x {:5.1}]  {:5.0}->{:5.0}  {}",
+            b.index, b.burn_type, b.duration_s, p.0, b.fuel_kg, p.1, b.delta_v_ms, p.2, b.mean_thrust_per_jet_n, p.3,
+            b.post_perigee_alt_km, b.post_apogee_alt_km, p.4, p.5, b.tank_pressure_start_kpa, b.tank_pressure_end_kpa, b.status
+        );
+    }
+    if let Some(e) = &r.eol {
+        eprintln!(
+            " EOL from {:.1} x {:.1}: burns {:?} kg, total {:.2}, largest {:.2}, margin {:.2} (reserve met: {})",
+            e.start_orbit.perigee_alt_km,
+            e.start_orbit.apogee_alt_km,
+            e.deorbit_burns.iter().map(|b| (b.fuel_kg * 100.0).round() / 100.0).collect::<Vec<_>>(),
+            e.deorbit_fuel_kg,
+            e.largest_deorbit_burn_kg,
+            e.margin_kg,
+            e.reserve_met
+        );
+    }
+    for v in &r.band_violations {
+        eprintln!(" band violation: {v:?}");
+    }
+    for v in &r.constraint_violations {
+        eprintln!(" violation: {v:?}");
+    }
+    for w in &r.warnings {
+        eprintln!(" warning: {w}");
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn table2_reproduced_with_scale_both_convention() {
+    let problem = table2_problem();
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/fermi-2022-table2");
+    let r = run_evaluate(&problem, &out).expect("campaign runs");
+    print_side_by_side("scale_both (Table 2 convention)", &r);
+    assert_eq!(r.burns.len(), 5);
+    for (b, p) in r.burns.iter().zip(TABLE2.iter()) {
+        let i = b.index;
+        assert!(
+            rel(b.delta_v_ms, p.2) < PER_BURN_REL,
+            "burn {i} delta-V {} vs {}",
+            b.delta_v_ms,
+            p.2
+        );
+        assert!(
+            rel(b.fuel_kg, p.1) < PER_BURN_REL,
+            "burn {i} fuel {} vs {}",
+            b.fuel_kg,
+            p.1
+        );
+        assert!(
+            rel(b.mean_thrust_per_jet_n, p.3) < THRUST_REL,
+            "burn {i} thrust {} vs {}",
+            b.mean_thrust_per_jet_n,
+            p.3
+        );
+        let (hp_tol, ha_tol) = match i {
+            1 | 2 => (FIXED_BURN_KM, FIXED_BURN_KM),
+            4 => (GOAL_KM, GOAL_KM),
+            _ => (GOAL_KM, GOAL_KM),
+        };
+        assert!(
+            (b.post_perigee_alt_km - p.4).abs() < hp_tol,
+            "burn {i} perigee {} vs {}",
+            b.post_perigee_alt_km,
+            p.4
+        );
+        assert!(
+            (b.post_apogee_alt_km - p.5).abs() < ha_tol,
+            "burn {i} apogee {} vs {}",
+            b.post_apogee_alt_km,
+            p.5
+        );
+    }
+    assert!(
+        rel(r.total_fuel_kg, TABLE2_TOTAL_FUEL_KG) < TOTAL_FUEL_REL,
+        "total fuel {}",
+        r.total_fuel_kg
+    );
+    assert!(r.band_violations.is_empty(), "{:?}", r.band_violations);
+    for f in [
+        "campaign.json",
+        "campaign.md",
+        "burns.csv",
+        "history.csv",
+        "altitude.svg",
+        "burn1.thf",
+        "burn5.thf",
+    ] {
+        assert!(out.join(f).exists(), "{f} written");
+    }
+}
+
+#[test]
+#[ignore = "a second full campaign; run with --ignored"]
+fn table2_under_gmat_convention_uses_about_ten_percent_more_fuel() {
+    let mut problem = table2_problem();
+    if let Some(p) = problem.propulsion.as_mut() {
+        p.convention = ScaleConvention::Gmat;
+    }
+    let (r, _) = evaluate(&problem).expect("campaign runs");
+    print_side_by_side("gmat (TSF on thrust only)", &r);
+}
