@@ -75,6 +75,21 @@ pub enum Command {
         /// Problem file (TOML) with [propulsion] and [target] tables.
         file: PathBuf,
     },
+    /// Run a whole multi-burn campaign in high fidelity (each burn designed by the
+    /// targeter as the tank empties), check the altitude band and the end-of-life reserve.
+    #[command(
+        after_help = "Example:\n  apsis evaluate problems/fermi-2022-table2.toml --format json"
+    )]
+    Evaluate {
+        /// Campaign problem file (TOML).
+        file: PathBuf,
+    },
+    /// End-of-life controlled-reentry budget from the problem's orbit and fuel.
+    #[command(after_help = "Example:\n  apsis eol problems/fermi-2022-table2.toml --format json")]
+    Eol {
+        /// Problem file (TOML) with [propulsion] and optionally [eol].
+        file: PathBuf,
+    },
     /// Write a commented template problem file to start from.
     #[command(
         after_help = "Examples:\n  apsis init my-fermi.toml\n  apsis init my-campaign.toml --template table2"
@@ -172,6 +187,30 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let md = crate::target::products::render_markdown(&report);
             emit(common, &report, &md, &out)?;
             Ok(if report.converged {
+                Outcome::Success
+            } else {
+                Outcome::GoalNotMet
+            })
+        }
+        Command::Evaluate { file } => {
+            let problem = Problem::from_file(file)?;
+            let out = output_dir(common, &problem);
+            let report = crate::campaign::run_evaluate(&problem, &out)?;
+            let md = crate::campaign::report::markdown(&report);
+            emit(common, &report, &md, &out)?;
+            Ok(if report.feasible() {
+                Outcome::Success
+            } else {
+                Outcome::GoalNotMet
+            })
+        }
+        Command::Eol { file } => {
+            let problem = Problem::from_file(file)?;
+            let out = output_dir(common, &problem);
+            let report = crate::eol::run_eol(&problem, &out)?;
+            let md = crate::eol::markdown(&report);
+            emit(common, &report, &md, &out)?;
+            Ok(if report.reserve_met {
                 Outcome::Success
             } else {
                 Outcome::GoalNotMet
