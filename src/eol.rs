@@ -293,7 +293,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
     let p0 = ctx.system.performance(fuel0.max(0.0))?.pressure_kpa;
     let m0 = mean_elements(&state.position_km, &state.velocity_kms)?;
     let model = BrouwerModel::earth();
-    let settings = config.targeter.clone().unwrap_or_default();
+    let settings = config.targeter.unwrap_or_default();
     let mut s = *state;
     let mut burns = Vec::new();
     let mut infeasible: Option<String> = None;
@@ -350,7 +350,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             elements: ElementKind::Mean,
             goal_epoch: GoalEpoch::BurnEnd,
             vary_start: false,
-            settings: settings.clone(),
+            settings,
         };
         let res = match design_burn(
             &ctx.propagator,
@@ -375,7 +375,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
         };
         let post = mean_elements(&res.final_state.position_km, &res.final_state.velocity_kms)?;
         let ex = &res.execution;
-        let status = if res.converged() {
+        let status = if crate::campaign::goals_met(&res) {
             "converged".to_string()
         } else {
             res.message()
@@ -397,7 +397,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             status,
             estimated: false,
         });
-        if !res.converged() {
+        if !crate::campaign::goals_met(&res) {
             infeasible = Some(format!(
                 "step {} did not reach its goal: {}",
                 k + 1,

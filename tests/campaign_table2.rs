@@ -150,13 +150,91 @@ fn table2_reproduced_with_scale_both_convention() {
     }
 }
 
+/// Whether the scale factor also cuts the mass flow (paper) or not (GMAT): the
+/// delta-V, set by the orbit, must not change, and the fuel must grow by the ratio
+/// of exhaust velocities, `c_both / c_gmat = (g0 Isp) / (TSF g0 Isp) = 1 / 0.928`
+/// (rocket equation, same delta-V). The thrust curve is tabulated in fuel used, so
+/// a burn that starts after more fuel is gone sees a slightly lower thrust: 1 % on
+/// the fuel ratio covers that; 0.5 % on delta-V covers the targeter's tolerance and
+/// the finite-arc difference of the slightly longer GMAT-convention burns.
 #[test]
-#[ignore = "a second full campaign; run with --ignored"]
-fn table2_under_gmat_convention_uses_about_ten_percent_more_fuel() {
+fn scale_factor_conventions_side_by_side() {
+    const FUEL_RATIO_REL: f64 = 0.01;
+    const DV_REL: f64 = 0.005;
+    let both = evaluate(&table2_problem()).expect("campaign runs").0;
     let mut problem = table2_problem();
-    if let Some(p) = problem.propulsion.as_mut() {
-        p.convention = ScaleConvention::Gmat;
+    problem.propulsion.as_mut().expect("propulsion").convention = ScaleConvention::Gmat;
+    let gmat = evaluate(&problem).expect("campaign runs").0;
+    print_side_by_side("scale_both (Table 2 convention)", &both);
+    print_side_by_side("gmat (TSF on thrust only)", &gmat);
+    for (b, g) in both.burns.iter().zip(&gmat.burns) {
+        assert!(
+            rel(g.delta_v_ms, b.delta_v_ms) < DV_REL,
+            "burn {} dV {} vs {}",
+            b.index,
+            g.delta_v_ms,
+            b.delta_v_ms
+        );
+        let ratio = g.fuel_kg / b.fuel_kg;
+        assert!(
+            rel(ratio, 1.0 / 0.928) < FUEL_RATIO_REL,
+            "burn {} fuel ratio {ratio}",
+            b.index
+        );
     }
-    let (r, _) = evaluate(&problem).expect("campaign runs");
-    print_side_by_side("gmat (TSF on thrust only)", &r);
+    // Only the paper's convention reproduces Table 2's total fuel within 2 %.
+    assert!(rel(both.total_fuel_kg, TABLE2_TOTAL_FUEL_KG) < TOTAL_FUEL_REL);
+    assert!(rel(gmat.total_fuel_kg, TABLE2_TOTAL_FUEL_KG) > TOTAL_FUEL_REL);
+    let (eb, eg) = (both.eol.as_ref().unwrap(), gmat.eol.as_ref().unwrap());
+    let md = format!(
+        "# Table 2 under the two thrust-scale-factor conventions\n\n\
+         | | scale_both (TSF in thrust and mass flow; what Table 2 implies) | gmat (TSF in thrust only) | paper |\n|---|---|---|---|\n\
+         {}| total fuel (kg) | {:.3} | {:.3} | 50.86 |\n| fuel left (kg) | {:.2} | {:.2} | |\n\
+         | deorbit fuel from the final orbit (kg) | {:.2} | {:.2} | |\n| largest deorbit burn (kg) | {:.2} | {:.2} | ~90 |\n\
+         | EOL margin (kg, need 9) | {:.2} ({}) | {:.2} ({}) | >= 9 |\n",
+        both.burns.iter().zip(&gmat.burns).zip(TABLE2.iter()).map(|((b, g), p)| format!(
+            "| burn {} fuel (kg) / dV (m/s) | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} |\n",
+            b.index, b.fuel_kg, b.delta_v_ms, g.fuel_kg, g.delta_v_ms, p.1, p.2)).collect::<String>(),
+        both.total_fuel_kg, gmat.total_fuel_kg, both.fuel_remaining_kg, gmat.fuel_remaining_kg,
+        eb.deorbit_fuel_kg, eg.deorbit_fuel_kg, eb.largest_deorbit_burn_kg, eg.largest_deorbit_burn_kg,
+        eb.margin_kg, if eb.reserve_met { "met" } else { "NOT met" }, eg.margin_kg, if eg.reserve_met { "met" } else { "NOT met" },
+    );
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/fermi-2022-table2");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("conventions.md"), md).unwrap();
+}
+
+/// With a day of checkout between burns (instead of consecutive apsides) the mean
+/// orbit drifts between burns (J3 turns the eccentricity vector, drag and the daily
+/// terms move the mean apsides by a few tenths of a km), so each burn starts from a
+/// different orbit than Table 2's previous row. Shown, not held to 3 %: the total
+/// must still be within the issue's 2 %, since the same altitudes are reached.
+#[test]
+fn daily_checkout_variant() {
+    let mut problem = table2_problem();
+    problem
+        .campaign
+        .as_mut()
+        .expect("campaign")
+        .checkout_interval_s = 86400.0;
+    let r = evaluate(&problem).expect("campaign runs").0;
+    print_side_by_side("scale_both, 1 day checkout", &r);
+    assert!(
+        rel(r.total_fuel_kg, TABLE2_TOTAL_FUEL_KG) < TOTAL_FUEL_REL,
+        "total {}",
+        r.total_fuel_kg
+    );
+    for b in &r.burns[2..] {
+        let goal = b.goal_alt_km.unwrap();
+        let got = if b.controlled == "perigee" {
+            b.post_perigee_alt_km
+        } else {
+            b.post_apogee_alt_km
+        };
+        assert!(
+            (got - goal).abs() < GOAL_KM,
+            "burn {} {got} vs {goal}",
+            b.index
+        );
+    }
 }

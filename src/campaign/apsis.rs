@@ -1,14 +1,18 @@
 //! Where to burn: the next perigee or apogee of a near-circular LEO orbit under J2.
 //!
 //! ## Why not the osculating apsis
-//! The osculating apsides are the zeros of `r . v`. Under J2 the osculating
-//! eccentricity vector carries short-period terms of order
-//! `(3/2) J2 (Re/a)^2 ~ 1.4e-3` (Brouwer 1959, section 8; Vallado 4th ed. section
-//! 9.6), which for Fermi's 506 x 526 km orbit (`e ~ 1.4e-3`) is as large as the
-//! eccentricity itself. The zeros of `r . v` then wander by tens of degrees from the
-//! geometric apsis of the orbit-averaged ellipse, and there can even be four of them
-//! per revolution. A burn centred on such a point puts part of its delta-V where it
-//! changes the wrong apsis.
+//! The osculating apsides are the zeros of `r . v`. Under J2 the radius carries a
+//! short-period oscillation at twice the argument of latitude, of amplitude about
+//! `(J2/4) (Re/a)^2 a sin^2 i`, 0.3 km at Fermi's 25.6 deg (Brouwer 1959, section
+//! 8), on top of the `a e` of the orbit-averaged ellipse. The radial velocity it
+//! adds shifts the zeros of `r . v` away from the geometric apsis of the mean
+//! ellipse by roughly `2 x 0.3 km / (a e)` rad at worst. Measured with J2 alone
+//! (`tests/campaign_eol.rs`): on the 506 x 526 km orbit (`a e` = 10 km) the
+//! osculating perigee sits 27-41 s (2 deg) from the mean one; on a 526 x 527 km
+//! orbit (`a e` = 3.5 km, what is left after a circularising burn) about 260 s
+//! (16 deg); with `a e` below about 0.6 km `r . v` can vanish four times per
+//! revolution and "the" osculating apsis stops existing. The goals are mean
+//! altitudes, so the burn belongs at the apsis of the mean ellipse.
 //!
 //! ## The definition used: the mean apsis
 //! The short-period terms average out of the Brouwer-Lyddane mean elements

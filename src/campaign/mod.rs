@@ -127,6 +127,13 @@ pub fn impulsive_estimate(
     })
 }
 
+/// A design is accepted when the targeter converged, or when it stopped without
+/// declaring convergence but every goal is within its tolerance (its line search
+/// can fail to improve a point that already meets the goal).
+pub fn goals_met(r: &crate::target::TargetResult) -> bool {
+    r.converged() || (!r.achieved.is_empty() && r.achieved.iter().all(|g| g.met))
+}
+
 /// A controlled altitude further than this from its goal after the burn is a
 /// violation, km (the 0.5 km).
 pub const GOAL_CHECK_KM: f64 = 0.5;
@@ -205,7 +212,7 @@ fn setup(problem: &Problem) -> Result<Setup> {
     let propulsion = propulsion_config(problem)?;
     let system = Arc::new(PropulsionSystem::new(&propulsion)?);
     let dry_mass_kg = problem.dry_mass_kg()?;
-    if !(dry_mass_kg > 0.0) {
+    if dry_mass_kg.is_nan() || dry_mass_kg <= 0.0 {
         return Err(ApsisError::invalid(
             &ctx,
             "spacecraft.total_mass_kg",
@@ -345,10 +352,10 @@ fn fly_burn(
                     elements: ElementKind::Mean,
                     goal_epoch: GoalEpoch::BurnEnd,
                     vary_start: false,
-                    settings: s.config.targeter.clone().unwrap_or_default(),
+                    settings: s.config.targeter.unwrap_or_default(),
                 };
                 let r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
-                let status = if r.converged() {
+                let status = if goals_met(&r) {
                     "converged".to_string()
                 } else {
                     r.message()
