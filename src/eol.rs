@@ -62,7 +62,7 @@ pub struct EolConfig {
     /// the last is the reentry perigee. Default `[350, 250, 150, 50]`.
     #[serde(default = "default_steps")]
     pub perigee_steps_km: Vec<f64>,
-    /// Coast between burns, orbits (default 3).
+    /// Coast between burns, orbits, >= 0 (default 3).
     #[serde(default = "default_orbits")]
     pub orbits_between_burns: f64,
     /// Usable fuel the campaign must leave after the deorbit, kg (default 9, the
@@ -72,18 +72,18 @@ pub struct EolConfig {
     /// Fuel that cannot be expelled (trapped in lines and tank), kg (default 0).
     #[serde(default)]
     pub unusable_residual_kg: f64,
-    /// Tolerance on each perigee goal, km (default 0.1).
+    /// Tolerance on each perigee goal, km, > 0 (default 0.1).
     #[serde(default = "default_tol")]
     pub altitude_tolerance_km: f64,
     /// Gravity degree and order for the deorbit propagation (default: the problem's
-    /// force model unchanged).
+    /// force model unchanged); <= 360 and <= the gravity file's.
     #[serde(default)]
     pub gravity_degree: Option<usize>,
     /// Fuel at the start of a stand-alone `apsis eol` run, kg (default the tank's
     /// initial fuel). A campaign uses what it leaves.
     #[serde(default)]
     pub fuel_kg: Option<f64>,
-    /// How the apogee is found (default `mean`).
+    /// How the apogee is found, `mean` or `osculating` (default `mean`).
     #[serde(default)]
     pub apsis: ApsisDefinition,
     /// Targeter settings (default: the targeter's defaults).
@@ -184,7 +184,9 @@ impl EolConfig {
             }
         }
         if let Some(s) = &self.targeter {
-            s.validate()?;
+            s.validate().map_err(|e| {
+                crate::campaign::config::rename_targeter_error(ctx, "eol.targeter", e)
+            })?;
         }
         Ok(())
     }

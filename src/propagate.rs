@@ -85,7 +85,7 @@ impl ThrustSource for PropulsiveBurn {
 /// A burn on the schedule: an interval of time and what thrusts during it.
 #[derive(Debug, Clone)]
 pub struct ScheduledBurn {
-    /// Ignition.
+    /// Ignition epoch.
     pub start: Epoch,
     /// Duration, s.
     pub duration_s: f64,
@@ -147,11 +147,11 @@ impl Dynamics {
 /// Integrator settings of a propagation.
 #[derive(Debug, Clone, Copy)]
 pub struct PropagatorSettings {
-    /// Relative tolerance.
+    /// Relative tolerance (dimensionless; default 1e-11).
     pub rel_tol: f64,
-    /// Absolute tolerance on position (km) and velocity (km/s).
+    /// Absolute tolerance on position (km) and velocity (km/s) (default 1e-9).
     pub abs_tol: f64,
-    /// Largest step, s.
+    /// Largest step, s (default 300).
     pub max_step_s: f64,
 }
 
@@ -243,7 +243,8 @@ struct Segment<'a> {
 }
 
 impl Propagator {
-    /// A propagator with default settings.
+    /// A propagator over `dynamics` with the given integrator settings, sampling
+    /// thrust histories every 1 s.
     pub fn new(dynamics: Arc<Dynamics>, settings: PropagatorSettings) -> Self {
         Self {
             dynamics,

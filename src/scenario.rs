@@ -40,9 +40,9 @@ pub const BUNDLED_SPACE_WEATHER: &str = "space_weather/SW-2019-2026.txt";
 /// Spacecraft coefficients that Monte Carlo trials perturb.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpacecraftCoefficients {
-    /// Drag coefficient.
+    /// Drag coefficient Cd (dimensionless).
     pub cd: f64,
-    /// Radiation pressure coefficient.
+    /// Radiation pressure coefficient Cr (dimensionless).
     pub cr: f64,
 }
 
@@ -91,8 +91,24 @@ impl ModelLibrary {
                 Some(read_eop(&p)?)
             }
         };
+        let ctx = problem.source_path.display().to_string();
         let pad = Duration::from_days(1.0);
-        let (s, e) = (start - pad, end + pad);
+        let (mut s, mut e) = (start - pad, end + pad);
+        if let Some(table) = &eop {
+            let (first, last) = table.coverage_utc_mjd();
+            let (first, last) = (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last));
+            check_coverage(
+                &ctx,
+                problem,
+                (start, end),
+                (first, last),
+                &format!("EOP table {}", table.source().display()),
+                "give another force_model.eop_file, or \"none\" to run without EOP",
+            )?;
+            // The day of margin either side of the run stays inside the table.
+            s = s.max(first);
+            e = e.min(last);
+        }
         let earth = EarthOrientation::new(eop).interpolated(s, e, Duration::from_hours(1.0))?;
         let ephemeris = SunMoonEphemeris::new(s, e)?;
         let (flux, atmosphere) = match &fm.drag {
@@ -124,12 +140,24 @@ impl ModelLibrary {
                             );
                             FluxSource::constant(d.f107, d.f107a, d.kp)?
                         } else {
-                            return Err(ApsisError::OutOfCoverage {
-                                what: format!("space-weather file {}", p.display()),
-                                epoch: crate::time::format_iso_utc(start),
-                                start: "its first day".into(),
-                                end: "its last day (set force_model.drag.allow_constant_fallback = true to use the constants)".into(),
-                            });
+                            let (first, last) = sw.jacchia_roberts_coverage_mjd_utc();
+                            check_coverage(
+                                &ctx,
+                                problem,
+                                (start, end),
+                                (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last)),
+                                &format!("space-weather file {}", p.display()),
+                                "set force_model.drag.allow_constant_fallback = true to use \
+                                 the constant f107, f107a and kp",
+                            )?;
+                            // Covered by the day records but not by a lookup: report it
+                            // as the lookup does.
+                            sw.jacchia_roberts_indices(start)?;
+                            sw.jacchia_roberts_indices(end)?;
+                            return Err(ApsisError::Numerical(format!(
+                                "space-weather file {}: coverage check failed",
+                                p.display()
+                            )));
                         }
                     }
                 };
@@ -191,6 +219,39 @@ impl ModelLibrary {
     }
 }
 
+/// Refuse a run `[start, end]` outside a data file's coverage `[first, last]`,
+/// naming the problem file, the epoch field and both spans.
+fn check_coverage(
+    ctx: &str,
+    problem: &Problem,
+    (start, end): (Epoch, Epoch),
+    (first, last): (Epoch, Epoch),
+    what: &str,
+    hint: &str,
+) -> Result<()> {
+    if start >= first && end <= last {
+        return Ok(());
+    }
+    let iso = crate::time::format_iso_utc;
+    let (field, value) = if start < first || start > last {
+        ("initial_state.epoch", problem.initial_state.epoch.clone())
+    } else {
+        ("end of the run", iso(end))
+    };
+    Err(ApsisError::invalid(
+        ctx,
+        field,
+        value,
+        format!(
+            "the run {} to {} UTC is outside the coverage of {what} ({} to {} UTC); {hint}",
+            iso(start),
+            iso(end),
+            iso(first),
+            iso(last)
+        ),
+    ))
+}
+
 fn read_eop(p: &std::path::Path) -> Result<EopTable> {
     let name = p.to_string_lossy().to_lowercase();
     if name.contains("finals") {
@@ -209,9 +270,9 @@ pub struct Scenario {
     pub initial: SpacecraftState,
     /// Shared models.
     pub library: ModelLibrary,
-    /// Nominal spacecraft coefficients.
+    /// Nominal spacecraft coefficients (from `[spacecraft]`).
     pub coefficients: SpacecraftCoefficients,
-    /// Integrator settings.
+    /// Integrator settings (from `[integrator]`).
     pub settings: PropagatorSettings,
 }
 

@@ -104,18 +104,19 @@ pub struct BurnSpec {
     pub name: Option<String>,
     /// Burn type, `"AR"`, `"AL"`, `"PR"` or `"PL"`: sets the direction (raises `+V`,
     /// lowerings `-V`), the apsis the burn is centred on (PR/PL on apogee, AR/AL on
-    /// perigee) and the altitude it controls (PR/PL perigee, AR/AL apogee).
+    /// perigee) and the altitude it controls (PR/PL perigee, AR/AL apogee). Required.
     #[serde(rename = "type")]
     pub burn_type: BurnType,
-    /// Fixed burn duration, s. Give this, or the goal altitude the type controls.
+    /// Fixed burn duration, s, > 0. Give this, or the goal altitude the type
+    /// controls. Default: none.
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// Post-burn mean perigee altitude, km: the goal of a PR/PL burn, the expected
-    /// value (reported, not controlled) of an AR/AL burn.
+    /// value (reported, not controlled) of an AR/AL burn. >= 0. Default: none.
     #[serde(default)]
     pub perigee_alt_km: Option<f64>,
     /// Post-burn mean apogee altitude, km: the goal of an AR/AL burn, the expected
-    /// value (reported) of a PR/PL burn.
+    /// value (reported) of a PR/PL burn. >= the perigee goal. Default: none.
     #[serde(default)]
     pub apogee_alt_km: Option<f64>,
     /// Earliest ignition, UTC (GMAT or ISO form; default none).
@@ -204,29 +205,29 @@ fn default_band_max() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CampaignConfig {
-    /// The burns, in execution order (at least one).
+    /// The burns, in execution order (at least one). Required.
     pub burns: Vec<BurnSpec>,
-    /// Least time from one burn's cut-off to the next burn's ignition, s (default
-    /// 86400: a day of checkout).
+    /// Least time from one burn's cut-off to the next burn's ignition, s, >= 0
+    /// (default 86400: a day of checkout).
     #[serde(default = "default_checkout")]
     pub checkout_interval_s: f64,
-    /// Coast after the last burn before the final orbit is taken, s (default: the
-    /// checkout interval).
+    /// Coast after the last burn before the final orbit is taken, s, >= 0 (default:
+    /// the checkout interval).
     #[serde(default)]
     pub final_coast_s: Option<f64>,
     /// Science altitude band the mean perigee and apogee must stay in.
     #[serde(default)]
     pub band: BandConfig,
-    /// How the burn apsis is found (default `mean`).
+    /// How the burn apsis is found, `mean` or `osculating` (default `mean`).
     #[serde(default)]
     pub apsis: ApsisDefinition,
-    /// Tolerance on the controlled altitude goal, km (default 0.01).
+    /// Tolerance on the controlled altitude goal, km, > 0 (default 0.01).
     #[serde(default = "default_alt_tol")]
     pub altitude_tolerance_km: f64,
-    /// Spacing of the perigee/apogee history, s (default 300).
+    /// Spacing of the perigee/apogee history, s, > 0 (default 300).
     #[serde(default = "default_history_step")]
     pub history_step_s: f64,
-    /// Spacing of the thrust-history samples, s (default 1).
+    /// Spacing of the thrust-history samples, s, > 0 (default 1).
     #[serde(default = "default_thrust_step")]
     pub thrust_sample_step_s: f64,
     /// Run the end-of-life model from the final orbit (default true; the `[eol]`
@@ -311,12 +312,27 @@ impl CampaignConfig {
             self.thrust_sample_step_s,
         )?;
         if let Some(s) = &self.targeter {
-            s.validate()?;
+            s.validate()
+                .map_err(|e| rename_targeter_error(ctx, "campaign.targeter", e))?;
         }
         for (i, b) in self.burns.iter().enumerate() {
             validate_burn(ctx, i, b)?;
         }
         Ok(())
+    }
+}
+
+/// Name the problem file and the full key path (`table.field`) in an error of
+/// [`CorrectorSettings::validate`], which knows only its own field names.
+pub fn rename_targeter_error(ctx: &str, table: &str, e: ApsisError) -> ApsisError {
+    match e {
+        ApsisError::InvalidInput {
+            field,
+            value,
+            reason,
+            ..
+        } => ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason),
+        other => ApsisError::invalid(ctx, table, "settings", other.to_string()),
     }
 }
 
@@ -358,7 +374,7 @@ fn validate_burn(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
                     field(&format!("{which}_alt_km")),
                     "missing",
                     format!(
-                        "a {} burn controls the {which} altitude: give {which}_alt_km or duration_s",
+                        "a burn of type {} controls the {which} altitude: give {which}_alt_km or duration_s",
                         burn_type_code(b.burn_type)
                     ),
                 ));

@@ -72,7 +72,7 @@ pub enum Command {
         after_help = "Example:\n  apsis target problems/fermi-2022-appendix-a-burn.toml --format json"
     )]
     Target {
-        /// Problem file (TOML) with [propulsion] and [target] tables.
+        /// Problem file (TOML) with `[propulsion]` and `[target]` tables.
         file: PathBuf,
     },
     /// Run a whole multi-burn campaign in high fidelity (each burn designed by the
@@ -87,7 +87,7 @@ pub enum Command {
     /// End-of-life controlled-reentry budget from the problem's orbit and fuel.
     #[command(after_help = "Example:\n  apsis eol problems/fermi-2022-table2.toml --format json")]
     Eol {
-        /// Problem file (TOML) with [propulsion] and optionally [eol].
+        /// Problem file (TOML) with `[propulsion]` and optionally `[eol]`.
         file: PathBuf,
     },
     /// Write a commented template problem file to start from.

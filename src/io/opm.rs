@@ -574,9 +574,20 @@ impl Parser {
             let dots = keyword.matches("DOT").count();
             let unit = ["km**2", "km**2/s", "km**2/s**2"][dots];
             let v = self.number(n, keyword, value, units, unit)?;
-            // Variances (the diagonal) cannot be negative.
-            if matches!(i, 0 | 2 | 5 | 9 | 14 | 20) && v < 0.0 {
-                return Err(self.error(n, keyword, format!("variance {v} < 0")));
+            // Variances (the diagonal) of a positive-definite covariance are > 0.
+            if matches!(i, 0 | 2 | 5 | 9 | 14 | 20) {
+                if v < 0.0 {
+                    return Err(self.error(n, keyword, format!("variance {v} < 0")));
+                }
+                if !(v > 0.0) {
+                    return Err(self.error(
+                        n,
+                        keyword,
+                        format!(
+                            "variance {v} must be > 0 (the covariance is not positive definite)"
+                        ),
+                    ));
+                }
             }
             if self.covariance_line == 0 {
                 self.covariance_line = n;
@@ -856,6 +867,20 @@ impl Parser {
                 c[(col, row)] = v;
                 index += 1;
             }
+        }
+        // With every variance > 0 (checked per keyword), the matrix is positive
+        // definite when every leading principal minor is > 0 (Sylvester's
+        // criterion), which is when the Cholesky factorisation succeeds.
+        if let Err(e) = crate::mc::covariance::cholesky_lower(&c) {
+            let detail = match e {
+                ApsisError::InvalidInput { value, .. } => value,
+                other => other.to_string(),
+            };
+            return Err(self.error(
+                self.covariance_line,
+                "COVARIANCE",
+                format!("not positive definite ({detail} is not positive)"),
+            ));
         }
         Ok(Some(c))
     }

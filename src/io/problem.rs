@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+use hifitime::Epoch;
 use serde::{Deserialize, Serialize};
 
 use crate::{ApsisError, Result};
@@ -16,40 +17,48 @@ use crate::{ApsisError, Result};
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Problem {
-    /// Free-form identification of the scenario.
+    /// Free-form identification of the scenario; also the default output folder
+    /// `results/<name>/`. Default: none (the file stem is used).
     #[serde(default)]
     pub name: Option<String>,
-    /// Free-form description, echoed in reports.
+    /// Free-form description, echoed in reports. Default: none.
     #[serde(default)]
     pub description: Option<String>,
-    /// Spacecraft physical properties.
+    /// Spacecraft physical properties. Required.
     pub spacecraft: SpacecraftConfig,
-    /// Initial state.
+    /// Initial state. Required.
     pub initial_state: InitialStateConfig,
-    /// Force model.
+    /// Force model. Required.
     pub force_model: ForceModelConfig,
-    /// Integrator settings (defaults: DOP853, rtol 1e-10).
+    /// Integrator settings (default: DOP853 with `rel_tol` 1e-11, `abs_tol` 1e-9,
+    /// `max_step_s` 300).
     #[serde(default)]
     pub integrator: IntegratorConfig,
-    /// Propagation span and output (for `apsis propagate`).
+    /// Propagation span and output (for `apsis propagate`). Default: none.
     #[serde(default)]
     pub propagate: Option<PropagateConfig>,
     /// Propulsion system (for burns): tank, thruster model, jets, scale factors.
+    /// Default: none. See [`crate::propulsion::thruster::PropulsionConfig`].
     #[serde(default)]
     pub propulsion: Option<crate::propulsion::thruster::PropulsionConfig>,
-    /// Single burn design (for `apsis target`).
+    /// Single burn design (for `apsis target`). Default: none. See
+    /// [`crate::target::config::TargetConfig`].
     #[serde(default)]
     pub target: Option<crate::target::config::TargetConfig>,
-    /// Campaign (for `apsis evaluate`, `apsis optimize`): [`crate::campaign::config::CampaignConfig`].
+    /// Campaign (for `apsis evaluate`, `apsis optimize`). Default: none. See
+    /// [`crate::campaign::config::CampaignConfig`].
     #[serde(default)]
     pub campaign: Option<crate::campaign::config::CampaignConfig>,
-    /// End-of-life deorbit model (for `apsis eol`, and `evaluate`): [`crate::eol::EolConfig`].
+    /// End-of-life deorbit model (for `apsis eol`, and `evaluate`). Default: none
+    /// (the model's defaults). See [`crate::eol::EolConfig`].
     #[serde(default)]
     pub eol: Option<crate::eol::EolConfig>,
-    /// Optimizer settings (for `apsis optimize`).
+    /// Optimizer settings (for `apsis optimize`). Default: none. Kept untyped and
+    /// not checked here: its schema belongs to the optimizer.
     #[serde(default)]
     pub optimizer: Option<toml::Value>,
-    /// Monte Carlo settings (for `apsis montecarlo`).
+    /// Monte Carlo settings (for `apsis montecarlo`). Default: none. Kept untyped,
+    /// but checked against [`crate::mc::settings::McSettings`] by [`Problem::validate`].
     #[serde(default)]
     pub montecarlo: Option<toml::Value>,
     /// Where the file came from (not part of the schema).
@@ -61,15 +70,16 @@ pub struct Problem {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpacecraftConfig {
-    /// Total (wet) mass at the initial epoch, kg.
+    /// Total (wet) mass at the initial epoch, kg, > 0. Required.
     pub total_mass_kg: f64,
-    /// Drag coefficient Cd (dimensionless).
+    /// Drag coefficient Cd (dimensionless, >= 0). Required.
     pub cd: f64,
-    /// Drag reference area, m^2.
+    /// Drag reference area, m^2, >= 0. Required.
     pub drag_area_m2: f64,
-    /// Radiation pressure coefficient Cr (dimensionless, 1 = absorbing, 2 = reflecting).
+    /// Radiation pressure coefficient Cr (dimensionless, >= 0; 1 = absorbing,
+    /// 2 = reflecting). Required.
     pub cr: f64,
-    /// SRP reference area, m^2.
+    /// SRP reference area, m^2, >= 0. Required.
     pub srp_area_m2: f64,
     /// Dry mass, kg. Default: `total_mass_kg` minus the tank's `fuel_mass_kg`; when
     /// given with a `[propulsion]` table the two must agree to 1 g.
@@ -82,21 +92,23 @@ pub struct SpacecraftConfig {
 #[serde(deny_unknown_fields)]
 pub struct InitialStateConfig {
     /// Epoch, GMAT Gregorian (`07 Aug 2022 04:36:09.000`) or ISO 8601; UTC unless a
-    /// scale suffix (` TAI`, ` TT`, ` TDB`) is given.
+    /// scale suffix (` TAI`, ` TT`, ` TDB`) is given. Required.
     pub epoch: String,
-    /// Frame of the state; only `EME2000` (GMAT `EarthMJ2000Eq`) is accepted.
+    /// Frame of the state; only `EME2000` (or its GMAT name `EarthMJ2000Eq`) is
+    /// accepted. Default `EME2000`.
     #[serde(default = "default_frame")]
     pub frame: String,
-    /// Cartesian position, km.
+    /// Cartesian position, km, EME2000. Default: none (give this with
+    /// `velocity_kms`, or one of the element tables).
     #[serde(default)]
     pub position_km: Option<[f64; 3]>,
-    /// Cartesian velocity, km/s.
+    /// Cartesian velocity, km/s, EME2000. Default: none.
     #[serde(default)]
     pub velocity_kms: Option<[f64; 3]>,
-    /// Osculating Keplerian elements (alternative to the Cartesian state).
+    /// Osculating Keplerian elements (alternative to the Cartesian state). Default: none.
     #[serde(default)]
     pub keplerian: Option<KeplerianConfig>,
-    /// Perigee and apogee altitudes (alternative to the Cartesian state).
+    /// Perigee and apogee altitudes (alternative to the Cartesian state). Default: none.
     #[serde(default)]
     pub apsides: Option<ApsidesConfig>,
 }
@@ -109,17 +121,17 @@ fn default_frame() -> String {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct KeplerianConfig {
-    /// Semi-major axis, km.
+    /// Semi-major axis, km, > 0. Required.
     pub sma_km: f64,
-    /// Eccentricity.
+    /// Eccentricity (dimensionless), in [0, 1). Required.
     pub ecc: f64,
-    /// Inclination, deg.
+    /// Inclination, deg. Required.
     pub inc_deg: f64,
-    /// Right ascension of the ascending node, deg.
+    /// Right ascension of the ascending node, deg. Required.
     pub raan_deg: f64,
-    /// Argument of perigee, deg.
+    /// Argument of perigee, deg. Required.
     pub argp_deg: f64,
-    /// True anomaly, deg.
+    /// True anomaly, deg. Required.
     pub ta_deg: f64,
 }
 
@@ -127,11 +139,12 @@ pub struct KeplerianConfig {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ApsidesConfig {
-    /// Perigee altitude above the equatorial radius (6378.1363 km), km.
+    /// Perigee altitude above the equatorial radius (6378.1363 km), km. Required.
     pub perigee_alt_km: f64,
-    /// Apogee altitude above the equatorial radius, km.
+    /// Apogee altitude above the equatorial radius, km, >= the perigee altitude.
+    /// Required.
     pub apogee_alt_km: f64,
-    /// Inclination, deg.
+    /// Inclination, deg. Required.
     pub inc_deg: f64,
     /// RAAN, deg (default 0).
     #[serde(default)]
@@ -155,7 +168,7 @@ fn yes() -> bool {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForceModelConfig {
-    /// Earth gravity field.
+    /// Earth gravity field. Required.
     pub gravity: GravityConfig,
     /// Third bodies: any of `"Sun"`, `"Moon"` (default none).
     #[serde(default)]
@@ -180,9 +193,9 @@ pub struct GravityConfig {
     /// Relative paths resolve against the problem file's folder, then the working directory.
     #[serde(default)]
     pub file: Option<String>,
-    /// Degree (0 = point mass).
+    /// Degree (0 = point mass), <= 360 and <= the file's. Required.
     pub degree: usize,
-    /// Order (<= degree).
+    /// Order, <= degree. Required.
     pub order: usize,
 }
 
@@ -226,9 +239,9 @@ pub enum SpaceWeatherChoice {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DragConfig {
-    /// Atmosphere model.
+    /// Atmosphere model, `jacchia-roberts` or `exponential`. Required.
     pub model: AtmosphereChoice,
-    /// Flux source (default constant).
+    /// Flux source, `constant` or `cssi` (default `constant`).
     #[serde(default = "default_weather")]
     pub space_weather: SpaceWeatherChoice,
     /// Constant daily F10.7, sfu (default 150, GMAT).
@@ -237,10 +250,11 @@ pub struct DragConfig {
     /// Constant 81-day average F10.7, sfu (default 150, GMAT).
     #[serde(default = "default_f107")]
     pub f107a: f64,
-    /// Constant Kp (default 3, GMAT).
+    /// Constant planetary index Kp, in [0, 9] (dimensionless; default 3, GMAT).
     #[serde(default = "default_kp")]
     pub kp: f64,
-    /// CSSI file; default the bundled `data/space_weather/` extract.
+    /// CSSI file (used when `space_weather = "cssi"`); default the bundled
+    /// `data/space_weather/` extract.
     #[serde(default)]
     pub space_weather_file: Option<String>,
     /// Fall back to the constants (with a warning) when the epoch is outside the
@@ -263,13 +277,13 @@ fn default_kp() -> f64 {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorConfig {
-    /// Relative tolerance (default 1e-11).
+    /// Relative tolerance (dimensionless), in (0, 1) (default 1e-11).
     #[serde(default = "default_rtol")]
     pub rel_tol: f64,
     /// Absolute tolerance on position (km) and velocity (km/s) components (default 1e-9).
     #[serde(default = "default_atol")]
     pub abs_tol: f64,
-    /// Largest step, s (default 300).
+    /// Largest step, s, > 0 (default 300).
     #[serde(default = "default_max_step")]
     pub max_step_s: f64,
 }
@@ -298,13 +312,15 @@ fn default_max_step() -> f64 {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PropagateConfig {
-    /// End epoch (GMAT or ISO form); give this or `duration_s`.
+    /// End epoch (GMAT or ISO form, UTC unless suffixed), after the initial epoch;
+    /// give this or `duration_s`. Default: none.
     #[serde(default)]
     pub end_epoch: Option<String>,
-    /// Duration, s.
+    /// Duration, s, > 0; give this or `end_epoch`. Default: none.
     #[serde(default)]
     pub duration_s: Option<f64>,
-    /// Ephemeris output step, s (default 60).
+    /// Ephemeris output step, s, > 0, at most [`MAX_EPHEMERIS_SAMPLES`] samples over
+    /// the span (default 60).
     #[serde(default = "default_output_step")]
     pub output_step_s: f64,
 }
@@ -376,6 +392,17 @@ impl Problem {
             if let Some(v) = v {
                 for (i, x) in v.iter().enumerate() {
                     finite(&ctx, &format!("{name}[{i}]"), *x)?;
+                }
+                // Finite components can still overflow the norm (1e308 km): every
+                // element conversion needs |r| and |v|.
+                let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if !(norm.is_finite() && norm > 0.0) {
+                    return Err(ApsisError::invalid(
+                        &ctx,
+                        name,
+                        format!("[{:e}, {:e}, {:e}]", v[0], v[1], v[2]),
+                        "its length must be finite and non-zero",
+                    ));
                 }
             }
         }
@@ -460,26 +487,84 @@ impl Problem {
         }
         let i = &self.integrator;
         positive(&ctx, "integrator.rel_tol", i.rel_tol)?;
+        if i.rel_tol >= 1.0 {
+            return Err(ApsisError::invalid(
+                &ctx,
+                "integrator.rel_tol",
+                i.rel_tol,
+                "must be below 1 (a relative tolerance of 100 % or more accepts any step)",
+            ));
+        }
         positive(&ctx, "integrator.abs_tol", i.abs_tol)?;
         positive(&ctx, "integrator.max_step_s", i.max_step_s)?;
+        let t0 = crate::time::parse_epoch(&st.epoch)?;
         if let Some(p) = &self.propagate {
-            match (&p.end_epoch, p.duration_s) {
-                (Some(_), Some(_)) | (None, None) => {
-                    return Err(ApsisError::invalid(
-                        &ctx,
-                        "propagate",
-                        "end_epoch/duration_s",
-                        "give exactly one of end_epoch and duration_s",
-                    ))
-                }
-                (Some(e), None) => {
-                    crate::time::parse_epoch(e).map_err(|err| {
-                        ApsisError::invalid(&ctx, "propagate.end_epoch", e, err.to_string())
-                    })?;
-                }
-                (None, Some(d)) => finite(&ctx, "propagate.duration_s", d)?,
+            self.validate_propagate(&ctx, p, t0)?;
+        }
+        if let Some(t) = &self.target {
+            // The targeter propagates forward from the initial state to the burn.
+            let burn = crate::time::parse_epoch(&t.burn_epoch)?;
+            if burn < t0 {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "target.burn_epoch",
+                    &t.burn_epoch,
+                    format!("precedes initial_state.epoch {}", st.epoch),
+                ));
             }
-            positive(&ctx, "propagate.output_step_s", p.output_step_s)?;
+        }
+        if let Some(m) = &self.montecarlo {
+            validate_montecarlo(&ctx, m)?;
+        }
+        Ok(())
+    }
+
+    fn validate_propagate(&self, ctx: &str, p: &PropagateConfig, t0: Epoch) -> Result<()> {
+        let span_s = match (&p.end_epoch, p.duration_s) {
+            (Some(_), Some(_)) | (None, None) => {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "propagate",
+                    "end_epoch/duration_s",
+                    "give exactly one of end_epoch and duration_s",
+                ))
+            }
+            (Some(e), None) => {
+                let end = crate::time::parse_epoch(e).map_err(|err| {
+                    ApsisError::invalid(ctx, "propagate.end_epoch", e, err.to_string())
+                })?;
+                if end <= t0 {
+                    return Err(ApsisError::invalid(
+                        ctx,
+                        "propagate.end_epoch",
+                        e,
+                        format!(
+                            "must follow initial_state.epoch {}",
+                            self.initial_state.epoch
+                        ),
+                    ));
+                }
+                (end - t0).to_seconds()
+            }
+            (None, Some(d)) => {
+                positive(ctx, "propagate.duration_s", d)?;
+                d
+            }
+        };
+        positive(ctx, "propagate.output_step_s", p.output_step_s)?;
+        // The ephemeris is held in memory: a microsecond step over a day would ask
+        // for gigabytes instead of failing cleanly.
+        let samples = span_s / p.output_step_s;
+        if samples > MAX_EPHEMERIS_SAMPLES {
+            return Err(ApsisError::invalid(
+                ctx,
+                "propagate.output_step_s",
+                p.output_step_s,
+                format!(
+                    "gives {samples:.3e} ephemeris samples over {span_s} s; at most \
+                     {MAX_EPHEMERIS_SAMPLES:e} are allowed"
+                ),
+            ));
         }
         Ok(())
     }
@@ -502,11 +587,20 @@ impl Problem {
         };
         p.validate().map_err(|e| match e {
             ApsisError::InvalidInput {
+                context,
                 field,
                 value,
                 reason,
-                ..
-            } => ApsisError::invalid(ctx, format!("propulsion.{field}"), value, reason),
+            } => {
+                // The tank and thruster validators name their own fields; put them
+                // back under the sub-table they come from.
+                let table = match context.as_str() {
+                    "propulsion tank" => "propulsion.tank",
+                    "propulsion thruster" => "propulsion.thruster",
+                    _ => "propulsion",
+                };
+                ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason)
+            }
             other => ApsisError::invalid(ctx, "propulsion", "settings", other.to_string()),
         })?;
         let fuel = p.tank.fuel_mass_kg;
@@ -563,6 +657,54 @@ impl Problem {
     }
 }
 
+/// Largest number of ephemeris samples `apsis propagate` will hold in memory
+/// (10 million: 19 years at the default 60 s step).
+pub const MAX_EPHEMERIS_SAMPLES: f64 = 1e7;
+
+/// Check the `[montecarlo]` table (kept untyped in [`Problem`]) against
+/// [`crate::mc::settings::McSettings`]: unknown keys, ranges, and, when the initial
+/// state error is enabled, a symmetric positive-definite covariance.
+fn validate_montecarlo(ctx: &str, value: &toml::Value) -> Result<()> {
+    // A `[montecarlo.flow]` sub-table (how trials run) belongs to the Monte Carlo
+    // runner, which checks it itself; the error models are the rest.
+    let mut models = value.clone();
+    if let Some(t) = models.as_table_mut() {
+        t.remove("flow");
+    }
+    let settings = crate::mc::settings::McSettings::from_toml_value(&models)
+        .map_err(|e| rename_montecarlo_error(ctx, e))?;
+    let s = &settings.initial_state;
+    if s.enabled {
+        crate::mc::covariance::InitialStateSampler::new(&s.covariance_km_kms, s.sigma_scale)
+            .map_err(|e| rename_montecarlo_error(ctx, e))?;
+    }
+    Ok(())
+}
+
+/// Name the problem file and the full `montecarlo.` key path in a settings error.
+fn rename_montecarlo_error(ctx: &str, e: ApsisError) -> ApsisError {
+    match e {
+        ApsisError::InvalidInput {
+            context,
+            field,
+            value,
+            reason,
+        } => {
+            let table = if context.contains("initial_state") {
+                "montecarlo.initial_state"
+            } else {
+                "montecarlo"
+            };
+            if field == "(table)" {
+                // A serde error (unknown key, wrong type): the reason names the key.
+                return ApsisError::invalid(ctx, table, "(table)", reason);
+            }
+            ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason)
+        }
+        other => ApsisError::invalid(ctx, "montecarlo", "settings", other.to_string()),
+    }
+}
+
 /// See [`Problem::resolve_path`].
 pub fn resolve_data_path(problem_file: &Path, p: &str) -> PathBuf {
     let path = PathBuf::from(p);
@@ -581,7 +723,8 @@ pub fn resolve_data_path(problem_file: &Path, p: &str) -> PathBuf {
         .unwrap_or(path)
 }
 
-/// The bundled data folder.
+/// A file inside the bundled `data/` folder (`relative` to it), found as
+/// [`resolve_data_path`] finds any data path.
 pub fn bundled_data(relative: &str) -> PathBuf {
     resolve_data_path(Path::new("."), &format!("data/{relative}"))
 }

@@ -78,7 +78,7 @@ pub struct McSettings {
     /// Study seed; with the trial index it fixes every random draw (default 20220807).
     #[serde(default = "default_seed")]
     pub seed: u64,
-    /// Number of trials (default 1200, Appendix A item 1).
+    /// Number of trials, >= 1 (default 1200, Appendix A item 1).
     #[serde(default = "default_trials")]
     pub trials: u64,
     /// Initial position/velocity error (Table 3 row 1, Appendix A).
@@ -194,12 +194,13 @@ pub struct CoefficientErrorSettings {
     /// Draw this error at all (default true); when false the nominal value is used.
     #[serde(default = "default_true")]
     pub enabled: bool,
-    /// Nominal value (Cd 2.1, Cr 0.75).
+    /// Nominal value, dimensionless (Cd 2.1, Cr 0.75). Required in a user-given table.
     pub nominal: f64,
     /// Mean of the bias (default 0).
     #[serde(default)]
     pub mean_bias: f64,
-    /// 1-sigma of the bias (Cd 0.21, Cr 0.1).
+    /// 1-sigma of the bias, dimensionless, >= 0 (Cd 0.21, Cr 0.1). Required in a
+    /// user-given table.
     pub sigma: f64,
     /// Smallest physical value; draws below are redrawn (default 0).
     #[serde(default)]

@@ -51,9 +51,10 @@ pub enum PressureModel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TankConfig {
-    /// Initial fuel mass, kg (GMAT `FuelMass`). Required. Fermi: 353.5.
+    /// Initial fuel mass, kg, >= 0, below the spacecraft's total mass and fitting
+    /// the tank (GMAT `FuelMass`). Required. Fermi: 353.5.
     pub fuel_mass_kg: f64,
-    /// Initial tank pressure, kPa (GMAT `Pressure`). Required. Fermi: 2005.
+    /// Initial tank pressure, kPa, >= 0 (GMAT `Pressure`). Required. Fermi: 2005.
     pub pressure_kpa: f64,
     /// Tank temperature, degrees Celsius (GMAT `Temperature`); constant during
     /// burns. Default 20.
@@ -63,12 +64,12 @@ pub struct TankConfig {
     /// `RefTemperature`); must not be within 0.01 of 0. Default 20.
     #[serde(default = "default_temperature_c")]
     pub ref_temperature_c: f64,
-    /// Internal tank volume, m^3 (GMAT `Volume`). Required. Fermi: 0.75.
+    /// Internal tank volume, m^3, > 0 (GMAT `Volume`). Required. Fermi: 0.75.
     pub volume_m3: f64,
-    /// Fuel density, kg/m^3 (GMAT `FuelDensity`). Required: GMAT's default is
+    /// Fuel density, kg/m^3, > 0 (GMAT `FuelDensity`). Required: GMAT's default is
     /// 1260, hydrazine near 20 C is about 1004.
     pub fuel_density_kg_m3: f64,
-    /// Pressure model. Default `blow_down`.
+    /// Pressure model, `blow_down` or `pressure_regulated`. Default `blow_down`.
     #[serde(default)]
     pub pressure_model: PressureModel,
 }

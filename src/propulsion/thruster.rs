@@ -56,23 +56,26 @@ pub enum ThrusterConfig {
     /// GMAT `ChemicalThruster` polynomials in tank pressure and temperature ratio.
     GmatPolynomial {
         /// C1..C16 in GMAT's order, units making each term N (C1 in N, C2 in N/kPa,
-        /// ...); 1 to 16 entries, missing trailing entries are 0. Fermi: `[26.4]`.
+        /// ...); 1 to 16 finite entries, missing trailing entries are 0. Required.
+        /// Fermi: `[26.4]`.
         thrust_coefficients: Vec<f64>,
         /// K1..K16 in GMAT's order, units making each term s; 1 to 16 entries,
-        /// missing trailing entries are 0. Fermi: `[221.11]`.
+        /// missing trailing entries are 0. Required. Fermi: `[221.11]`.
         isp_coefficients: Vec<f64>,
     },
     /// Thrust per jet tabulated against fuel used (piecewise linear).
     Tabulated {
         /// Fuel used since the tank's initial fuel mass, kg; strictly increasing,
         /// at least 2 points, the first <= 0 so the start of the burn is covered.
+        /// Required.
         fuel_used_kg: Vec<f64>,
-        /// Thrust of one jet at each `fuel_used_kg`, N (> 0).
+        /// Thrust of one jet at each `fuel_used_kg`, N (> 0). Required.
         thrust_per_jet_n: Vec<f64>,
-        /// Constant specific impulse, s. Give this or `isp_table_s`.
+        /// Constant specific impulse, s, > 0. Give this or `isp_table_s`. Default: none.
         #[serde(default)]
         isp_s: Option<f64>,
-        /// Specific impulse at each `fuel_used_kg`, s. Give this or `isp_s`.
+        /// Specific impulse at each `fuel_used_kg`, s, > 0. Give this or `isp_s`.
+        /// Default: none.
         #[serde(default)]
         isp_table_s: Option<Vec<f64>>,
     },
@@ -103,24 +106,25 @@ pub enum ScaleConvention {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PropulsionConfig {
-    /// The propellant tank.
+    /// The propellant tank. Required.
     pub tank: TankConfig,
-    /// The model of one jet (all firing jets are identical).
+    /// The model of one jet (all firing jets are identical). Required.
     pub thruster: ThrusterConfig,
     /// Number of jets firing together, >= 1. Required. Fermi: 10 (of 12).
     pub jets_firing: u32,
-    /// Thrust scale factor, > 0 (GMAT `ThrustScaleFactor`). Default 1. Fermi: 0.928.
+    /// Thrust scale factor (dimensionless), > 0 (GMAT `ThrustScaleFactor`). Default 1.
+    /// Fermi: 0.928.
     #[serde(default = "one")]
     pub thrust_scale_factor: f64,
-    /// Duty cycle, in (0, 1] (GMAT `DutyCycle`). Default 1.
+    /// Duty cycle (dimensionless), in (0, 1] (GMAT `DutyCycle`). Default 1.
     #[serde(default = "one")]
     pub duty_cycle: f64,
     /// Standard gravity for the Isp to exhaust-velocity conversion, m/s^2 (GMAT
-    /// `GravitationalAccel`). Default 9.81.
+    /// `GravitationalAccel`), > 0. Default 9.81.
     #[serde(default = "default_g0")]
     pub g0_m_s2: f64,
-    /// How `thrust_scale_factor` and `duty_cycle` enter thrust and mass flow.
-    /// Default `gmat`.
+    /// How `thrust_scale_factor` and `duty_cycle` enter thrust and mass flow:
+    /// `gmat` or `scale_both`. Default `gmat`.
     #[serde(default)]
     pub convention: ScaleConvention,
 }

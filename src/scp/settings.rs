@@ -4,7 +4,7 @@ use super::Curvature;
 use crate::{ApsisError, Result};
 use serde::{Deserialize, Serialize};
 
-/// Settings of [`crate::scp::solve`]. Every length is in scaled units (one unit is one
+/// Settings of [`crate::scp::solve()`]. Every length is in scaled units (one unit is one
 /// [`crate::scp::ScpProblem::scales`] step); residual tolerances are in the problem's own
 /// (O(1)) units.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

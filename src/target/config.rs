@@ -36,19 +36,20 @@ pub enum PlacementChoice {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoalConfig {
-    /// Semi-major axis, km.
+    /// Semi-major axis, km. Default: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sma_km: Option<f64>,
-    /// Eccentricity.
+    /// Eccentricity (dimensionless). Default: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ecc: Option<f64>,
-    /// Perigee altitude above 6378.1363 km, km.
+    /// Perigee altitude above 6378.1363 km, km. Default: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub perigee_alt_km: Option<f64>,
-    /// Apogee altitude above 6378.1363 km, km.
+    /// Apogee altitude above 6378.1363 km, km. Default: none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub apogee_alt_km: Option<f64>,
-    /// Tolerance in the goal's unit (> 0); also its least-squares weight 1/tol.
+    /// Tolerance in the goal's unit (km, or dimensionless for `ecc`), > 0; also its
+    /// least-squares weight 1/tol. Required.
     pub tolerance: f64,
 }
 
@@ -103,7 +104,8 @@ pub struct TargetConfig {
     /// `direction`; default `PR` (posigrade).
     #[serde(default)]
     pub burn_type: Option<BurnType>,
-    /// Thrust direction `{ frame = "vnb" | "ric" | "inertial", vector = [x, y, z] }`.
+    /// Thrust direction `{ frame = "vnb" | "ric" | "inertial", vector = [x, y, z] }`
+    /// (any finite, non-zero length; normalised on reading). Default: none.
     #[serde(default)]
     pub direction: Option<ThrustDirection>,
     /// Goals. Required, at least one.
@@ -111,7 +113,8 @@ pub struct TargetConfig {
     /// `osculating` (default) or `mean` (Brouwer-Lyddane).
     #[serde(default = "default_elements")]
     pub elements: ElementKind,
-    /// `"burn-end"` (default) or an epoch after the burn epoch.
+    /// `"burn-end"` (default) or an epoch after the burn epoch (GMAT or ISO form,
+    /// UTC unless suffixed).
     #[serde(default = "default_goal_epoch")]
     pub goal_epoch: String,
     /// Also vary the ignition epoch (default false).
@@ -121,14 +124,15 @@ pub struct TargetConfig {
     #[serde(default)]
     pub corrector: CorrectorSettings,
     /// Weight ratios of the compromise table: each multiplies the first goal's
-    /// weight (1/tolerance). Default `[0.1, 0.3, 1, 3, 10]`; empty to skip.
+    /// weight (1/tolerance), each > 0 (dimensionless). Default `[0.1, 0.3, 1, 3, 10]`;
+    /// empty to skip.
     #[serde(default = "default_ratios")]
     pub sensitivity_weight_ratios: Vec<f64>,
     /// Compute the single-goal solutions when there are more goals than controls
     /// (default true).
     #[serde(default = "yes")]
     pub single_goal_solutions: bool,
-    /// Step of the predicted ephemeris, s (default 60).
+    /// Step of the predicted ephemeris, s, > 0 (default 60).
     #[serde(default = "default_ephemeris_step")]
     pub ephemeris_step_s: f64,
 }
