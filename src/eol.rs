@@ -184,9 +184,7 @@ impl EolConfig {
             }
         }
         if let Some(s) = &self.targeter {
-            s.validate().map_err(|e| {
-                crate::campaign::config::rename_targeter_error(ctx, "eol.targeter", e)
-            })?;
+            s.validate_at(ctx, "eol.targeter")?;
         }
         Ok(())
     }

@@ -770,6 +770,12 @@ fn negative_and_zero_quantities() {
             &["bad.toml", "target.goals[0].tolerance", "positive"],
         ),
         case(
+            "negative corrector finite-difference step",
+            "target",
+            format!("{t}[target.corrector]\nfd_step_s = -0.1\n"),
+            &["bad.toml", "target.corrector.fd_step_s", "-0.1"],
+        ),
+        case(
             "negative campaign burn duration",
             "evaluate",
             edit(&c, "duration_s = 10.0", "duration_s = -10.0"),
@@ -908,6 +914,22 @@ fn inconsistent_masses_and_orbits() {
             "propagate",
             edit(&p, "position_km =", "frame = \"ITRF\"\nposition_km ="),
             &["bad.toml", "initial_state.frame", "ITRF"],
+        ),
+        case(
+            "third body listed twice",
+            "propagate",
+            edit(&p, "[propagate]", "third_bodies = [\"Sun\", \"Moon\", \"Sun\"]\n[propagate]"),
+            &["bad.toml", "force_model.third_bodies", "listed twice"],
+        ),
+        case(
+            "NaN inclination of an apsides state",
+            "propagate",
+            edit(
+                &p,
+                CARTESIAN,
+                "[initial_state.apsides]\nperigee_alt_km = 500.0\napogee_alt_km = 520.0\ninc_deg = nan\n",
+            ),
+            &["bad.toml", "initial_state.apsides.inc_deg", "NaN"],
         ),
         case(
             "unknown third body",
@@ -1384,4 +1406,33 @@ fn opm_covariance_must_be_positive_definite() {
     let zero = edit(&good, "CZ_DOT_Z_DOT = 9.21040e-13", "CZ_DOT_Z_DOT = 0.0");
     let e = error_of(&zero);
     assert!(e.contains("CZ_DOT_Z_DOT") && e.contains("> 0"), "{e}");
+}
+
+/// Regression: the Earth-orientation table used to be required a day beyond the
+/// run on both sides (an interpolation margin), so a run inside the last day of the
+/// EOP file was refused although every epoch it needs is covered. The margin is now
+/// clipped to the table.
+#[test]
+fn regress_run_in_the_last_day_of_the_eop_table_is_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    // The bundled C04 extract ends at 2026-10-09T00:00 UTC; this run ends 50 min
+    // before that.
+    let text = edit(
+        &propagate_base(),
+        "07 Aug 2022 04:36:09.000",
+        "08 Oct 2026 23:00:00.000",
+    );
+    let p = write_problem(dir.path(), "late.toml", &text);
+    let out = apsis(
+        dir.path(),
+        &[
+            "propagate",
+            p.to_str().unwrap(),
+            "--output",
+            "out",
+            "--quiet",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(dir.path().join("out/ephemeris.oem").exists());
 }

@@ -312,27 +312,12 @@ impl CampaignConfig {
             self.thrust_sample_step_s,
         )?;
         if let Some(s) = &self.targeter {
-            s.validate()
-                .map_err(|e| rename_targeter_error(ctx, "campaign.targeter", e))?;
+            s.validate_at(ctx, "campaign.targeter")?;
         }
         for (i, b) in self.burns.iter().enumerate() {
             validate_burn(ctx, i, b)?;
         }
         Ok(())
-    }
-}
-
-/// Name the problem file and the full key path (`table.field`) in an error of
-/// [`CorrectorSettings::validate`], which knows only its own field names.
-pub fn rename_targeter_error(ctx: &str, table: &str, e: ApsisError) -> ApsisError {
-    match e {
-        ApsisError::InvalidInput {
-            field,
-            value,
-            reason,
-            ..
-        } => ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason),
-        other => ApsisError::invalid(ctx, table, "settings", other.to_string()),
     }
 }
 

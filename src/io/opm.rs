@@ -579,7 +579,7 @@ impl Parser {
                 if v < 0.0 {
                     return Err(self.error(n, keyword, format!("variance {v} < 0")));
                 }
-                if !(v > 0.0) {
+                if v == 0.0 || v.is_nan() {
                     return Err(self.error(
                         n,
                         keyword,

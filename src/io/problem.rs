@@ -91,8 +91,9 @@ pub struct SpacecraftConfig {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialStateConfig {
-    /// Epoch, GMAT Gregorian (`07 Aug 2022 04:36:09.000`) or ISO 8601; UTC unless a
-    /// scale suffix (` TAI`, ` TT`, ` TDB`) is given. Required.
+    /// Epoch: GMAT Gregorian `07 Aug 2022 04:36:09.000` (always UTC) or ISO 8601
+    /// `2022-08-07T04:36:09.000` (UTC unless a scale suffix ` TAI`, ` TT` or ` TDB`
+    /// is given). Required.
     pub epoch: String,
     /// Frame of the state; only `EME2000` (or its GMAT name `EarthMJ2000Eq`) is
     /// accepted. Default `EME2000`.
@@ -432,6 +433,14 @@ impl Problem {
                 a.perigee_alt_km,
             )?;
             finite(&ctx, "initial_state.apsides.apogee_alt_km", a.apogee_alt_km)?;
+            for (n, x) in [
+                ("inc_deg", a.inc_deg),
+                ("raan_deg", a.raan_deg),
+                ("argp_deg", a.argp_deg),
+                ("ta_deg", a.ta_deg),
+            ] {
+                finite(&ctx, &format!("initial_state.apsides.{n}"), x)?;
+            }
             if a.apogee_alt_km < a.perigee_alt_km {
                 return Err(ApsisError::invalid(
                     &ctx,
@@ -450,7 +459,16 @@ impl Problem {
                 "need order <= degree <= 360",
             ));
         }
-        for b in &self.force_model.third_bodies {
+        for (i, b) in self.force_model.third_bodies.iter().enumerate() {
+            // A body listed twice would have its attraction added twice.
+            if self.force_model.third_bodies[..i].contains(b) {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "force_model.third_bodies",
+                    b,
+                    "listed twice",
+                ));
+            }
             if b != "Sun" && b != "Moon" {
                 return Err(ApsisError::invalid(
                     &ctx,

@@ -219,9 +219,7 @@ impl TargetConfig {
             }
             GoalEpoch::At(e)
         };
-        self.corrector
-            .validate()
-            .map_err(|e| ApsisError::invalid(ctx, "target.corrector", "settings", e.to_string()))?;
+        self.corrector.validate_at(ctx, "target.corrector")?;
         for (i, r) in self.sensitivity_weight_ratios.iter().enumerate() {
             positive(ctx, &format!("target.sensitivity_weight_ratios[{i}]"), *r)?;
         }

@@ -152,6 +152,21 @@ impl Default for CorrectorSettings {
 }
 
 impl CorrectorSettings {
+    /// [`Self::validate`] for a table of a problem file: the error names the file
+    /// `ctx` and the full key path `table.field` (for example
+    /// `campaign.targeter.max_iterations`).
+    pub fn validate_at(&self, ctx: &str, table: &str) -> Result<()> {
+        self.validate().map_err(|e| match e {
+            ApsisError::InvalidInput {
+                field,
+                value,
+                reason,
+                ..
+            } => ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason),
+            other => ApsisError::invalid(ctx, table, "settings", other.to_string()),
+        })
+    }
+
     /// Range checks; the error names the field and its value.
     pub fn validate(&self) -> Result<()> {
         if self.max_iterations == 0 {
