@@ -1,0 +1,191 @@
+//! Every subcommand run through the built binary on the bundled problems, from a clean
+//! temporary folder, checking the files each writes (issue 7, must-show 1). The numbers
+//! themselves are validated elsewhere (val_* tests); here the product surface is checked:
+//! exit codes, JSON keys, files present and parseable.
+
+mod common;
+
+use std::path::Path;
+
+use common::{apsis, problem, stderr, stdout};
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    serde_json::from_str(&stdout(out))
+        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", stdout(out)))
+}
+
+fn run_ok(dir: &Path, args: &[&str]) -> serde_json::Value {
+    let out = apsis(dir, args);
+    assert!(out.status.success(), "{args:?} failed: {}", stderr(&out));
+    json(&out)
+}
+
+#[test]
+fn target_writes_thrust_history_ephemeris_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("fermi-2022-appendix-a-burn.toml");
+    let doc = run_ok(
+        dir.path(),
+        &[
+            "target",
+            p.to_str().unwrap(),
+            "--format",
+            "json",
+            "-o",
+            "out",
+        ],
+    );
+    for key in [
+        "start_utc",
+        "duration_s",
+        "fuel_kg",
+        "delta_v_ms",
+        "mean_thrust_per_jet_n",
+        "tank_pressure_start_kpa",
+        "tank_pressure_end_kpa",
+    ] {
+        assert!(
+            doc["burn"][key].is_number() || doc["burn"][key].is_string(),
+            "burn.{key} missing: {doc}"
+        );
+    }
+    assert!(doc["achieved"]["sma_km"].is_number());
+    assert!(doc["converged"].is_boolean());
+    let thf = Path::new(doc["thrust_history_file"].as_str().unwrap());
+    let thf = if thf.is_absolute() {
+        thf.to_path_buf()
+    } else {
+        dir.path().join(thf)
+    };
+    let history =
+        apsis::io::thrust_history::ThrustHistory::read(&thf).expect("thrust history parses");
+    assert!(!history.segments.is_empty());
+    let files: Vec<_> = std::fs::read_dir(dir.path().join("out"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert!(
+        files.iter().any(|f| f.ends_with(".oem")),
+        "an OEM is written: {files:?}"
+    );
+    assert!(
+        files.iter().any(|f| f.ends_with(".json")),
+        "a JSON summary is written: {files:?}"
+    );
+    assert!(
+        files.iter().any(|f| f.ends_with(".md")),
+        "a Markdown summary is written: {files:?}"
+    );
+}
+
+#[test]
+fn evaluate_writes_table2_products() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("fermi-2022-table2.toml");
+    let doc = run_ok(
+        dir.path(),
+        &[
+            "evaluate",
+            p.to_str().unwrap(),
+            "--format",
+            "json",
+            "-o",
+            "out",
+        ],
+    );
+    let burns = doc["burns"].as_array().expect("burns array");
+    assert_eq!(burns.len(), 5);
+    for b in burns {
+        for key in [
+            "type",
+            "start_utc",
+            "duration_s",
+            "fuel_kg",
+            "delta_v_ms",
+            "mean_thrust_per_jet_n",
+            "post_perigee_alt_km",
+            "post_apogee_alt_km",
+        ] {
+            assert!(!b[key].is_null(), "burn key {key} missing");
+        }
+    }
+    for key in ["total_fuel_kg", "total_delta_v_ms", "fuel_remaining_kg"] {
+        assert!(doc[key].is_number(), "{key} missing");
+    }
+    for key in [
+        "deorbit_fuel_kg",
+        "largest_deorbit_burn_kg",
+        "margin_kg",
+        "required_reserve_kg",
+        "reserve_met",
+    ] {
+        assert!(!doc["eol"][key].is_null(), "eol.{key} missing");
+    }
+    assert!(doc["band_violations"].is_array());
+    let out = dir.path().join("out");
+    for n in 1..=5 {
+        let thf = out.join(format!("burn{n}.thf"));
+        apsis::io::thrust_history::ThrustHistory::read(&thf)
+            .unwrap_or_else(|e| panic!("{}: {e}", thf.display()));
+    }
+    let svg = std::fs::read_to_string(out.join("altitude.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"));
+}
+
+#[test]
+fn eol_prints_the_eol_object() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("fermi-2022-table2.toml");
+    let out = apsis(
+        dir.path(),
+        &["eol", p.to_str().unwrap(), "--format", "json", "-o", "out"],
+    );
+    assert!(
+        out.status.code() == Some(0) || out.status.code() == Some(1),
+        "{}",
+        stderr(&out)
+    );
+    let doc = json(&out);
+    assert!(doc["deorbit_burns"]
+        .as_array()
+        .map(|a| !a.is_empty())
+        .unwrap_or(false));
+    assert!(doc["margin_kg"].is_number());
+    assert_eq!(doc["required_reserve_kg"].as_f64(), Some(9.0));
+    // Exit code 1 exactly when the reserve is not met.
+    assert_eq!(
+        out.status.code() == Some(0),
+        doc["reserve_met"].as_bool().unwrap()
+    );
+}
+
+#[test]
+fn init_writes_a_template_that_propagates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = apsis(dir.path(), &["init", "mine.toml"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let again = apsis(dir.path(), &["init", "mine.toml"]);
+    assert_eq!(again.status.code(), Some(2), "init refuses to overwrite");
+    let text = std::fs::read_to_string(dir.path().join("mine.toml")).unwrap();
+    assert!(text.contains("[force_model]"));
+    apsis::io::problem::Problem::from_file(&dir.path().join("mine.toml"))
+        .expect("the template is a valid problem");
+}
+
+#[test]
+fn help_lists_every_subcommand_with_examples() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = apsis(dir.path(), &["--help"]);
+    assert!(out.status.success());
+    let help = stdout(&out);
+    for cmd in ["propagate", "target", "evaluate", "eol", "init"] {
+        assert!(help.contains(cmd), "--help lists {cmd}");
+        let sub = apsis(dir.path(), &[cmd, "--help"]);
+        assert!(sub.status.success());
+        assert!(
+            stdout(&sub).contains("Example"),
+            "{cmd} --help has an example"
+        );
+    }
+    assert!(help.contains("Exit codes"));
+}
