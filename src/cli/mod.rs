@@ -111,6 +111,10 @@ pub enum Command {
 pub enum Template {
     /// Appendix A state, 1.25-day propagation with the full Table 1 force model.
     AppendixA,
+    /// The paper's single burn (Appendix A), for `apsis target`.
+    Burn,
+    /// The paper's Table 2 five-burn campaign, for `apsis evaluate` and `apsis eol`.
+    Table2,
 }
 
 impl Template {
@@ -118,6 +122,8 @@ impl Template {
     pub fn text(self) -> &'static str {
         match self {
             Template::AppendixA => include_str!("../../problems/fermi-2022-appendix-a.toml"),
+            Template::Burn => include_str!("../../problems/fermi-2022-appendix-a-burn.toml"),
+            Template::Table2 => include_str!("../../problems/fermi-2022-table2.toml"),
         }
     }
 }
