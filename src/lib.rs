@@ -38,6 +38,7 @@ pub mod error;
 pub mod frames;
 pub mod integrate;
 pub mod io;
+pub mod optimize;
 pub mod propagate;
 pub mod propulsion;
 pub mod scenario;

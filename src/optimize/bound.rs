@@ -1,0 +1,294 @@
+//! An independent lower bound on the campaign fuel.
+//!
+//! ## Impulsive minimum
+//! Between two coplanar coaxial orbits, the least total delta-V of any impulsive transfer
+//! whose radius ratio is below 11.94 is that of the two-impulse Hohmann-type transfer with
+//! both impulses at apsides (Hohmann 1925; for coaxial ellipses, Marec 1979, *Optimal Space
+//! Trajectories*, ch. 6, and Lawden's primer-vector conditions): no number of burns and no
+//! placement can beat it, which is what makes it a bound. With mean apsis radii
+//! `(r_p0, r_a0)` at the start and `(r_p1, r_a1)` at the target, and
+//! `v(r; r') = sqrt(mu (2/r - 2/(r + r')))` the speed at apsis `r` of the `r x r'` orbit,
+//! the candidates are the four apsidal sequences: from the start perigee or apogee to a
+//! transfer orbit whose far apsis is the target perigee or apogee, then a second impulse
+//! there. [`impulsive_minimum`] evaluates all four and takes the least. For 506 x 526 km to
+//! 563 x 563 km it gives 25.791 m/s (the design notes' 25.79 m/s); Table 2's own path
+//! (circularise at 526 km, then Hohmann to 563 km) needs 25.791 m/s as well, to 0.1 mm/s.
+//!
+//! ## Fuel
+//! The rocket equation `m_f = m_0 (1 - exp(-dV / c))` with the largest effective exhaust
+//! velocity `c = thrust / mass flow` the propulsion system reaches over the fuel range of
+//! the campaign (the blow-down Isp and the problem's scale-factor convention): a larger `c`
+//! can only lower the fuel, so the bound stays a bound when the Isp varies.
+//!
+//! ## Finite-burn loss
+//! A tangential burn of duration `d` centred on an apsis spans the arc `2 phi` with
+//! `phi = n d / 2`. Gauss's equations for a near-circular orbit give its changes
+//! `da = 2 a dV / v` (independent of where it fires) and `|de| = (2 dV / v) sin(phi)/phi`:
+//! the arc loses the fraction `1 - sin(phi)/phi ~ phi^2 / 6` of the eccentricity change,
+//! and that part of the raise goes into the burn's own apsis instead of the opposite one.
+//! In a campaign that only raises (every Table 2 burn), the leaked raise is needed anyway
+//! and later burns are shortened by as much, so the first-order cosine loss costs no fuel.
+//! What remains is of second order in `e`: the speed at the burn point is `v_c (1 +- e)`, so
+//! an arc around perigee (apogee) loses (gains) the fraction `e (1 - sin(phi)/phi)` of the
+//! energy it would have given at the apsis. [`finite_burn_loss_m_s`] sums that signed term;
+//! it is added to the bound only when positive, so the bound never exceeds the true minimum
+//! through it. The naive cosine loss `sum dV (phi / sin(phi) - 1)` is also reported, as the
+//! upper estimate if none of the leaked raise were used.
+//!
+//! Drag, the J2 and tesseral terms and the mean-element bookkeeping make the real minimum
+//! higher still; a good finite-burn plan lands within a few tenths of a percent of this bound.
+
+use serde::{Deserialize, Serialize};
+
+use super::plan::{burn_apsis, Apsis};
+use super::problem::{BurnRecord, MeanApsides};
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::propulsion::burn::fuel_for_delta_v_kg;
+use crate::propulsion::thruster::PropulsionSystem;
+use crate::Result;
+
+/// Speed at apsis radius `r_km` of the orbit whose other apsis is `r_other_km`, km/s.
+fn apsis_speed_kms(r_km: f64, r_other_km: f64) -> f64 {
+    (MU_EARTH_KM3S2 * (2.0 / r_km - 2.0 / (r_km + r_other_km))).sqrt()
+}
+
+/// One candidate two-impulse apsidal transfer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ApsidalTransfer {
+    /// Where the first impulse fires (`"start perigee"`, ...).
+    pub first_at: String,
+    /// Where the second impulse fires.
+    pub second_at: String,
+    /// First impulse, m/s.
+    pub first_m_s: f64,
+    /// Second impulse, m/s.
+    pub second_m_s: f64,
+    /// Total, m/s.
+    pub total_m_s: f64,
+}
+
+/// The four two-impulse apsidal transfers from `start` to `target` (mean apsis altitudes),
+/// least total first.
+pub fn apsidal_transfers(start: &MeanApsides, target: &MeanApsides) -> Vec<ApsidalTransfer> {
+    let r = |h: f64| R_EARTH_KM + h;
+    let (rp0, ra0) = (r(start.perigee_alt_km), r(start.apogee_alt_km));
+    let (rp1, ra1) = (r(target.perigee_alt_km), r(target.apogee_alt_km));
+    let mut out = Vec::new();
+    for (r_first, r_first_other, first_name) in [(rp0, ra0, "start perigee"), (ra0, rp0, "start apogee")] {
+        for (r_second, r_second_other, second_name) in
+            [(rp1, ra1, "target perigee"), (ra1, rp1, "target apogee")]
+        {
+            // Transfer orbit r_first x r_second; the first impulse changes the speed at
+            // r_first from the start orbit's to the transfer orbit's, the second from the
+            // transfer orbit's at r_second to the target orbit's.
+            let first = (apsis_speed_kms(r_first, r_second) - apsis_speed_kms(r_first, r_first_other)).abs();
+            let second =
+                (apsis_speed_kms(r_second, r_second_other) - apsis_speed_kms(r_second, r_first)).abs();
+            out.push(ApsidalTransfer {
+                first_at: first_name.into(),
+                second_at: second_name.into(),
+                first_m_s: 1e3 * first,
+                second_m_s: 1e3 * second,
+                total_m_s: 1e3 * (first + second),
+            });
+        }
+    }
+    out.sort_by(|a, b| a.total_m_s.total_cmp(&b.total_m_s));
+    out
+}
+
+/// The impulsive minimum delta-V from `start` to `target`, m/s (module docs).
+pub fn impulsive_minimum_m_s(start: &MeanApsides, target: &MeanApsides) -> f64 {
+    apsidal_transfers(start, target)[0].total_m_s
+}
+
+/// Delta-V of a path through apsidal intermediate orbits: each step keeps one apsis and
+/// moves the other (as the template's goals do), m/s.
+pub fn apsidal_path_m_s(start: &MeanApsides, steps: &[MeanApsides]) -> f64 {
+    let r = |h: f64| R_EARTH_KM + h;
+    let mut now = *start;
+    let mut total = 0.0;
+    for next in steps {
+        // The apsis that stays is where the burn fires.
+        let (here, from_other, to_other) =
+            if (next.apogee_alt_km - now.apogee_alt_km).abs() <= (next.perigee_alt_km - now.perigee_alt_km).abs() {
+                (now.apogee_alt_km, now.perigee_alt_km, next.perigee_alt_km)
+            } else {
+                (now.perigee_alt_km, now.apogee_alt_km, next.apogee_alt_km)
+            };
+        total += (apsis_speed_kms(r(here), r(to_other)) - apsis_speed_kms(r(here), r(from_other))).abs();
+        now = *next;
+    }
+    1e3 * total
+}
+
+/// Finite-burn loss terms of flown burns, m/s: `(second order, naive cosine)` (module docs).
+pub fn finite_burn_loss_m_s(burns: &[BurnRecord]) -> (f64, f64) {
+    let mut second = 0.0;
+    let mut naive = 0.0;
+    for b in burns {
+        if b.duration_s <= 0.0 {
+            continue;
+        }
+        let a_km = R_EARTH_KM + 0.5 * (b.perigee_alt_km + b.apogee_alt_km);
+        let e = 0.5 * (b.apogee_alt_km - b.perigee_alt_km) / a_km;
+        let n = (MU_EARTH_KM3S2 / a_km.powi(3)).sqrt();
+        let phi = 0.5 * n * b.duration_s;
+        let sinc = phi.sin() / phi;
+        let sign = match burn_apsis(b.burn_type) {
+            Apsis::Perigee => 1.0,
+            Apsis::Apogee => -1.0,
+        };
+        second += sign * b.delta_v_ms * e * (1.0 - sinc);
+        naive += b.delta_v_ms * (1.0 / sinc - 1.0);
+    }
+    (second, naive)
+}
+
+/// The lower bound and its parts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LowerBound {
+    /// Start orbit (mean), km.
+    pub start: MeanApsides,
+    /// Target orbit (mean), km.
+    pub target: MeanApsides,
+    /// The four apsidal two-impulse transfers, least first.
+    pub transfers: Vec<ApsidalTransfer>,
+    /// Their minimum, m/s.
+    pub impulsive_delta_v_m_s: f64,
+    /// Delta-V of the template's own apsidal path, when it has goals, m/s.
+    pub template_path_delta_v_m_s: Option<f64>,
+    /// Second-order finite-burn loss of the burns given (signed), m/s.
+    pub finite_burn_loss_second_order_m_s: f64,
+    /// Naive cosine loss if no leaked raise were used (upper estimate, not in the bound), m/s.
+    pub cosine_loss_upper_estimate_m_s: f64,
+    /// Delta-V of the bound: impulsive minimum plus the positive part of the second-order loss.
+    pub bound_delta_v_m_s: f64,
+    /// Largest exhaust velocity over the campaign's fuel range, m/s.
+    pub exhaust_velocity_m_s: f64,
+    /// Initial mass, kg.
+    pub initial_mass_kg: f64,
+    /// The bound, kg.
+    pub fuel_kg: f64,
+    /// How the bound was made, in words.
+    pub explanation: String,
+}
+
+/// Samples of the exhaust velocity over the fuel range.
+const EXHAUST_SAMPLES: usize = 64;
+
+/// Largest `thrust / mass flow` of `system` with the fuel left between `fuel_low_kg` and
+/// `fuel_high_kg`, m/s (sampled; exact for a constant Isp under either convention).
+pub fn max_exhaust_velocity_m_s(system: &PropulsionSystem, fuel_low_kg: f64, fuel_high_kg: f64) -> Result<f64> {
+    let mut best: f64 = 0.0;
+    for i in 0..=EXHAUST_SAMPLES {
+        let f = fuel_low_kg + (fuel_high_kg - fuel_low_kg) * i as f64 / EXHAUST_SAMPLES as f64;
+        best = best.max(system.performance(f)?.exhaust_velocity_m_s());
+    }
+    Ok(best)
+}
+
+/// The bound for a campaign from `start` to `target` with `initial_mass_kg` and `fuel_kg`
+/// in the tank; `burns` (if any) give the durations for the finite-burn term and
+/// `template_steps` the template's intermediate orbits.
+pub fn lower_bound(
+    system: &PropulsionSystem,
+    initial_mass_kg: f64,
+    initial_fuel_kg: f64,
+    start: &MeanApsides,
+    target: &MeanApsides,
+    burns: &[BurnRecord],
+    template_steps: Option<&[MeanApsides]>,
+) -> Result<LowerBound> {
+    let transfers = apsidal_transfers(start, target);
+    let impulsive = transfers[0].total_m_s;
+    let (second, naive) = finite_burn_loss_m_s(burns);
+    let bound_dv = impulsive + second.max(0.0);
+    // The fuel range of the campaign: from full to what the impulsive transfer leaves at
+    // the least exhaust velocity, with margin.
+    let used_hi = (0.2 * initial_fuel_kg).max(fuel_for_delta_v_kg(initial_mass_kg, 2.0 * bound_dv, 1000.0)?);
+    let c = max_exhaust_velocity_m_s(system, (initial_fuel_kg - used_hi).max(0.0), initial_fuel_kg)?;
+    let fuel_kg = fuel_for_delta_v_kg(initial_mass_kg, bound_dv, c)?;
+    let template_path = template_steps.map(|s| apsidal_path_m_s(start, s));
+    let explanation = format!(
+        "Two-impulse apsidal minimum from {:.3} x {:.3} km to {:.3} x {:.3} km (mean): {:.4} m/s \
+         (first impulse at the {}, second at the {}; the Hohmann-type transfer is the impulsive \
+         minimum between coaxial orbits). Second-order finite-burn loss {:+.5} m/s (added only if \
+         positive; the first-order cosine loss of a raise-only campaign is recovered by later \
+         burns). Rocket equation with the largest exhaust velocity {:.2} m/s from {:.1} kg: {:.4} kg.",
+        start.perigee_alt_km,
+        start.apogee_alt_km,
+        target.perigee_alt_km,
+        target.apogee_alt_km,
+        impulsive,
+        transfers[0].first_at,
+        transfers[0].second_at,
+        second,
+        c,
+        initial_mass_kg,
+        fuel_kg
+    );
+    Ok(LowerBound {
+        start: *start,
+        target: *target,
+        transfers,
+        impulsive_delta_v_m_s: impulsive,
+        template_path_delta_v_m_s: template_path,
+        finite_burn_loss_second_order_m_s: second,
+        cosine_loss_upper_estimate_m_s: naive,
+        bound_delta_v_m_s: bound_dv,
+        exhaust_velocity_m_s: c,
+        initial_mass_kg,
+        fuel_kg,
+        explanation,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn orbit(p: f64, a: f64) -> MeanApsides {
+        MeanApsides {
+            perigee_alt_km: p,
+            apogee_alt_km: a,
+        }
+    }
+
+    /// The design notes (/work/shared/design/scp.md, "Checks worth having"): the impulsive
+    /// apsidal minimum from 506 x 526 km to 563 x 563 km is about 25.79 m/s.
+    #[test]
+    fn table_2_impulsive_minimum_is_25_79() {
+        /// The notes quote two decimals.
+        const NOTES_TOL_M_S: f64 = 0.005;
+        let dv = impulsive_minimum_m_s(&orbit(506.0, 526.0), &orbit(563.0, 563.0));
+        assert!((dv - 25.79).abs() < NOTES_TOL_M_S, "{dv}");
+    }
+
+    /// Between circular orbits the bound is the classical Hohmann transfer,
+    /// `dV = sqrt(mu/r1) (sqrt(2 r2/(r1+r2)) - 1) + sqrt(mu/r2) (1 - sqrt(2 r1/(r1+r2)))`
+    /// (Vallado 2013, eq. 6-2 and 6-3).
+    #[test]
+    fn circular_to_circular_is_hohmann() {
+        const ROUNDING_M_S: f64 = 1e-9;
+        let (h1, h2) = (500.0, 600.0);
+        let (r1, r2) = (R_EARTH_KM + h1, R_EARTH_KM + h2);
+        let hohmann = 1e3
+            * ((MU_EARTH_KM3S2 / r1).sqrt() * ((2.0 * r2 / (r1 + r2)).sqrt() - 1.0)
+                + (MU_EARTH_KM3S2 / r2).sqrt() * (1.0 - (2.0 * r1 / (r1 + r2)).sqrt()));
+        let dv = impulsive_minimum_m_s(&orbit(h1, h1), &orbit(h2, h2));
+        assert!((dv - hohmann).abs() < ROUNDING_M_S, "{dv} vs {hohmann}");
+    }
+
+    /// Table 2's own path (circularise at 526, apogee to 563, perigee to 563) costs the same
+    /// as the two-impulse minimum to a fraction of a mm/s, and never less.
+    #[test]
+    fn template_path_is_no_better_than_the_minimum() {
+        let start = orbit(506.0, 526.0);
+        let target = orbit(563.0, 563.0);
+        let path = apsidal_path_m_s(&start, &[orbit(526.0, 526.0), orbit(526.0, 563.0), target]);
+        let min = impulsive_minimum_m_s(&start, &target);
+        assert!(path >= min - 1e-12, "{path} < {min}");
+        assert!(path - min < 1e-3, "{path} vs {min}");
+    }
+}

@@ -1,0 +1,5 @@
+//! Fuel-optimal campaign optimizer (work in progress).
+
+pub mod plan;
+pub mod problem;
+pub mod seed;

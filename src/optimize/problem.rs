@@ -1,0 +1,716 @@
+//! The campaign as a nonlinear program for the SCvx engine ([`crate::scp`]).
+//!
+//! ## Evaluation
+//! A point `p` (burn offsets and durations, [`super::plan`]) is evaluated by simulating the
+//! whole campaign with the full-fidelity propagator, burns at fixed epochs and durations (no
+//! targeting inside the loop), as a chain of segments:
+//!
+//! ```text
+//! x_0 = initial state,   x_k = propagate(x_{k-1} -> cut-off_k, burn k)   (k = 1..N)
+//! ```
+//!
+//! and then computing, in O(1) units (altitudes in 10 km, fuel in 10 kg):
+//!
+//! | quantity | residual |
+//! |---|---|
+//! | objective: fuel used `m_0 - m_N` | `f = fuel / 10 kg` |
+//! | final mean perigee and apogee altitude | `h = (alt - target) / 10 km` |
+//! | each post-burn mean perigee >= band minimum | `g = (min - h_p,k) / 10 km` |
+//! | each post-burn mean apogee <= band maximum | `g = (h_a,k - max) / 10 km` |
+//! | reserve: usable fuel left - deorbit fuel >= reserve | `g = (reserve - margin) / 10 kg` |
+//!
+//! The burn spacing `ignition_{k+1} >= cut-off_k + checkout` and the campaign window are
+//! affine in `p` and go to the engine as exact linear constraints (rows in hours).
+//!
+//! Altitudes are Brouwer-Lyddane mean `a (1 -+ e) - R_e` above the equatorial radius
+//! `R_e = 6378.1363 km` (not geodetic), from the state at each burn's cut-off. The final
+//! orbit is, by default, the mean orbit at the last cut-off (as the single-burn targeter and
+//! the campaign evaluation measure a burn's goal); [`FinalOrbitMode::OrbitAverage`] averages
+//! the Brouwer mean apsides over the first orbit after it instead (that also removes the
+//! short-period terms of the tesseral harmonics that Brouwer's J2 theory leaves).
+//!
+//! ## Segment cache
+//! Segment `k` depends only on `x_{k-1}` and burn `k`'s two variables, so its result is
+//! cached under the exact bits of `p_1..p_k`. A finite difference in burn `k`'s variables
+//! then re-propagates only from the end of burn `k - 1`. Because every evaluation is the same
+//! chain of segment propagations (a cache hit returns the bits a recomputation would give),
+//! evaluations stay deterministic whatever is in the cache and in whatever order rayon runs
+//! them.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::sync::{Arc, Mutex};
+
+use hifitime::{Duration, Epoch};
+use serde::{Deserialize, Serialize};
+
+use super::plan::{seconds_between, BurnSlot, Plan, DURATION_UNIT_S};
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::elements::mean::mean_elements;
+use crate::propagate::{PropulsiveBurn, Propagator, ScheduledBurn};
+use crate::propulsion::burn::fuel_for_delta_v_kg;
+use crate::propulsion::thruster::PropulsionSystem;
+use crate::scp::{Evaluation, LinearConstraint, ScpProblem};
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// Altitude unit of the residuals, km.
+pub const ALT_UNIT_KM: f64 = 10.0;
+/// Fuel unit of the objective and the reserve residual, kg.
+pub const FUEL_UNIT_KG: f64 = 10.0;
+/// Time unit of the linear constraint rows, s.
+const TIME_UNIT_S: f64 = 3600.0;
+/// Entries kept in the segment cache before it is cleared.
+const CACHE_CAPACITY: usize = 4096;
+/// Samples of the orbit-averaged final orbit.
+const AVERAGE_SAMPLES: usize = 36;
+
+/// The target orbit: mean perigee and apogee altitudes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TargetOrbit {
+    /// Mean perigee altitude, km.
+    pub perigee_alt_km: f64,
+    /// Mean apogee altitude, km.
+    pub apogee_alt_km: f64,
+    /// Accepted miss on each, km.
+    pub tolerance_km: f64,
+}
+
+/// The science altitude band (paper, Section 2.3: 450-575 km).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Band {
+    /// Lowest mean perigee altitude after any burn, km.
+    pub min_alt_km: f64,
+    /// Highest mean apogee altitude after any burn, km.
+    pub max_alt_km: f64,
+}
+
+/// Where the final orbit is measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FinalOrbitMode {
+    /// Brouwer mean apsides at the last burn's cut-off.
+    #[default]
+    BurnEnd,
+    /// Brouwer mean apsides averaged over the first orbit after the last cut-off.
+    OrbitAverage,
+}
+
+/// Mean apsis altitudes of an orbit, km.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeanApsides {
+    /// Mean perigee altitude, km.
+    pub perigee_alt_km: f64,
+    /// Mean apogee altitude, km.
+    pub apogee_alt_km: f64,
+}
+
+impl MeanApsides {
+    /// Brouwer-Lyddane mean apsides of a state.
+    pub fn of(state: &SpacecraftState) -> Result<Self> {
+        Ok(MeanOrbit::of(state)?.apsides())
+    }
+}
+
+/// The in-plane mean orbit: semi-major axis and the eccentricity vector in equinoctial
+/// form `(e cos(w + W), e sin(w + W))`, smooth through `e = 0` where the apsis altitudes
+/// `a (1 -+ |e|)` have a kink.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeanOrbit {
+    /// Mean semi-major axis, km.
+    pub sma_km: f64,
+    /// `e cos(argp + raan)`.
+    pub ex: f64,
+    /// `e sin(argp + raan)`.
+    pub ey: f64,
+}
+
+impl MeanOrbit {
+    /// Brouwer-Lyddane mean orbit of a state.
+    pub fn of(state: &SpacecraftState) -> Result<Self> {
+        let m = mean_elements(&state.position_km, &state.velocity_kms)?;
+        let lon = m.argp_rad + m.raan_rad;
+        Ok(Self {
+            sma_km: m.sma_km,
+            ex: m.ecc * lon.cos(),
+            ey: m.ecc * lon.sin(),
+        })
+    }
+
+    /// Eccentricity.
+    pub fn ecc(&self) -> f64 {
+        self.ex.hypot(self.ey)
+    }
+
+    /// Mean apsis altitudes above the equatorial radius.
+    pub fn apsides(&self) -> MeanApsides {
+        let ae = self.sma_km * self.ecc();
+        MeanApsides {
+            perigee_alt_km: self.sma_km - ae - R_EARTH_KM,
+            apogee_alt_km: self.sma_km + ae - R_EARTH_KM,
+        }
+    }
+}
+
+impl TargetOrbit {
+    /// Target semi-major axis, km.
+    pub fn sma_km(&self) -> f64 {
+        R_EARTH_KM + 0.5 * (self.perigee_alt_km + self.apogee_alt_km)
+    }
+
+    /// Target `a e = (h_a - h_p) / 2`, km.
+    pub fn ae_km(&self) -> f64 {
+        0.5 * (self.apogee_alt_km - self.perigee_alt_km)
+    }
+
+    /// A circular target (within the tolerance) is reached by nulling the eccentricity
+    /// vector; an elliptical one by matching `a e` (its apsis line is left free).
+    pub fn is_circular(&self) -> bool {
+        self.ae_km() <= self.tolerance_km
+    }
+
+    /// Terminal residuals in units of 10 km: `a - a_T`, then `a e_x, a e_y` (circular
+    /// target) or `a e - (a e)_T` (elliptical).
+    pub fn residuals(&self, orbit: &MeanOrbit) -> Vec<f64> {
+        let a = orbit.sma_km;
+        let mut r = vec![(a - self.sma_km()) / ALT_UNIT_KM];
+        if self.is_circular() {
+            r.push(a * orbit.ex / ALT_UNIT_KM);
+            r.push(a * orbit.ey / ALT_UNIT_KM);
+        } else {
+            r.push((a * orbit.ecc() - self.ae_km()) / ALT_UNIT_KM);
+        }
+        r
+    }
+
+    /// Names of [`Self::residuals`].
+    pub fn residual_names(&self) -> Vec<String> {
+        let mut n = vec![format!(
+            "final mean semi-major axis = {:.3} km ({} x {} km; residual in 10 km)",
+            self.sma_km(),
+            self.perigee_alt_km,
+            self.apogee_alt_km
+        )];
+        if self.is_circular() {
+            n.push("final mean a e cos(w + W) = 0 km (circular target; residual in 10 km)".into());
+            n.push("final mean a e sin(w + W) = 0 km (circular target; residual in 10 km)".into());
+        } else {
+            n.push(format!("final mean a e = {:.3} km (residual in 10 km)", self.ae_km()));
+        }
+        n
+    }
+}
+
+/// The end-of-life deorbit fuel from the orbit left by the campaign.
+pub trait DeorbitModel: Send + Sync + fmt::Debug {
+    /// Short description for reports.
+    fn name(&self) -> String;
+    /// Fuel the deorbit needs from `orbit` with total mass `mass_kg`, kg.
+    fn deorbit_fuel_kg(&self, orbit: &MeanApsides, mass_kg: f64) -> Result<f64>;
+}
+
+/// Cheap deorbit surrogate for the optimization loop: one impulsive retrograde burn at
+/// apogee that lowers the perigee to `reentry_perigee_alt_km` (vis-viva), its fuel from the
+/// rocket equation `m (1 - exp(-dV / c))` with the exhaust velocity `c = thrust / mass flow`
+/// of the propulsion system at the fuel left (the blow-down Isp and the scale-factor
+/// convention of the problem).
+#[derive(Debug, Clone)]
+pub struct ImpulsiveDeorbit {
+    /// The propulsion system.
+    pub system: Arc<PropulsionSystem>,
+    /// Dry mass, kg.
+    pub dry_mass_kg: f64,
+    /// Perigee altitude of the reentry orbit, km.
+    pub reentry_perigee_alt_km: f64,
+}
+
+impl ImpulsiveDeorbit {
+    /// Impulsive delta-V of the perigee lowering, m/s.
+    pub fn delta_v_m_s(&self, orbit: &MeanApsides) -> f64 {
+        let ra = R_EARTH_KM + orbit.apogee_alt_km;
+        let rp = R_EARTH_KM + orbit.perigee_alt_km;
+        let rp_reentry = R_EARTH_KM + self.reentry_perigee_alt_km;
+        let v_at_apogee = |rp_km: f64| (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp_km))).sqrt();
+        1e3 * (v_at_apogee(rp) - v_at_apogee(rp_reentry)).max(0.0)
+    }
+}
+
+impl DeorbitModel for ImpulsiveDeorbit {
+    fn name(&self) -> String {
+        format!(
+            "impulsive surrogate: apogee burn to a {} km perigee, rocket equation",
+            self.reentry_perigee_alt_km
+        )
+    }
+
+    fn deorbit_fuel_kg(&self, orbit: &MeanApsides, mass_kg: f64) -> Result<f64> {
+        let dv = self.delta_v_m_s(orbit);
+        if dv == 0.0 {
+            return Ok(0.0);
+        }
+        let c = self.system.performance(mass_kg - self.dry_mass_kg)?.exhaust_velocity_m_s();
+        fuel_for_delta_v_kg(mass_kg, dv, c)
+    }
+}
+
+/// The end-of-life reserve requirement.
+#[derive(Debug, Clone)]
+pub struct ReserveSpec {
+    /// Usable fuel that must remain after the deorbit, kg (paper: 9).
+    pub reserve_kg: f64,
+    /// Fuel that can never be used (residuals), kg.
+    pub unusable_fuel_kg: f64,
+    /// The deorbit fuel model used in the loop.
+    pub deorbit: Arc<dyn DeorbitModel>,
+}
+
+/// Everything fixed about a campaign except the plan's variables.
+#[derive(Debug, Clone)]
+pub struct CampaignModel {
+    /// Full-fidelity propagator (thrust sampling off for speed).
+    pub propagator: Propagator,
+    /// The propulsion system.
+    pub system: Arc<PropulsionSystem>,
+    /// Dry mass, kg.
+    pub dry_mass_kg: f64,
+    /// Initial state.
+    pub initial: SpacecraftState,
+    /// Target orbit.
+    pub target: TargetOrbit,
+    /// Altitude band.
+    pub band: Band,
+    /// Reserve.
+    pub reserve: ReserveSpec,
+    /// Where the final orbit is measured.
+    pub final_orbit: FinalOrbitMode,
+    /// Least time from a cut-off to the next ignition, s.
+    pub checkout_s: f64,
+    /// Earliest first ignition.
+    pub window_start: Epoch,
+    /// Latest last cut-off.
+    pub window_end: Epoch,
+}
+
+/// One simulated burn.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BurnRecord {
+    /// Label.
+    pub name: String,
+    /// Burn type.
+    pub burn_type: crate::propulsion::burn::BurnType,
+    /// Ignition.
+    #[serde(with = "super::plan::epoch_iso")]
+    pub ignition: Epoch,
+    /// Cut-off.
+    #[serde(with = "super::plan::epoch_iso")]
+    pub cutoff: Epoch,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Mass at ignition, kg.
+    pub mass_start_kg: f64,
+    /// Mass at cut-off, kg.
+    pub mass_end_kg: f64,
+    /// Fuel used, kg.
+    pub fuel_used_kg: f64,
+    /// Finite-burn delta-V `int |F/m| dt`, m/s.
+    pub delta_v_ms: f64,
+    /// Time-mean thrust of one jet, N.
+    pub mean_thrust_per_jet_n: f64,
+    /// Post-burn mean perigee altitude, km.
+    pub perigee_alt_km: f64,
+    /// Post-burn mean apogee altitude, km.
+    pub apogee_alt_km: f64,
+    /// State at cut-off (EME2000).
+    #[serde(skip)]
+    pub end_state: Option<SpacecraftState>,
+}
+
+/// A simulated campaign.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CampaignRun {
+    /// One record per burn.
+    pub burns: Vec<BurnRecord>,
+    /// Final mean orbit (see [`FinalOrbitMode`]).
+    pub final_orbit: MeanApsides,
+    /// The same as `a` and eccentricity vector.
+    pub final_mean: MeanOrbit,
+    /// How the final orbit was measured.
+    pub final_orbit_mode: FinalOrbitMode,
+    /// Total fuel used, kg.
+    pub total_fuel_kg: f64,
+    /// Sum of the finite-burn delta-Vs, m/s.
+    pub total_delta_v_ms: f64,
+    /// Mass after the last burn, kg.
+    pub final_mass_kg: f64,
+    /// Usable fuel after the campaign, kg.
+    pub usable_fuel_after_kg: f64,
+    /// Deorbit fuel from the final orbit (loop model), kg.
+    pub deorbit_fuel_kg: f64,
+    /// Usable fuel after the deorbit, kg (must be >= the reserve).
+    pub fuel_after_deorbit_kg: f64,
+    /// First ignition to last cut-off, s.
+    pub campaign_length_s: f64,
+}
+
+impl CampaignModel {
+    /// The thrust source of a burn type.
+    fn source(&self, slot: &BurnSlot) -> Arc<PropulsiveBurn> {
+        Arc::new(PropulsiveBurn {
+            system: self.system.clone(),
+            direction: slot.burn_type.direction(),
+            dry_mass_kg: self.dry_mass_kg,
+        })
+    }
+
+    /// The scheduled burns of a plan (for a continuous propagation or output files).
+    pub fn scheduled_burns(&self, plan: &Plan) -> Vec<ScheduledBurn> {
+        (0..plan.len())
+            .filter(|&k| plan.durations_s[k] > 0.0)
+            .map(|k| ScheduledBurn {
+                start: plan.ignition(k),
+                duration_s: plan.durations_s[k],
+                source: self.source(&plan.slots[k]),
+            })
+            .collect()
+    }
+
+    /// Segment `k`: from `from` (the state after burn `k - 1`) through burn `k`.
+    fn segment(&self, plan: &Plan, k: usize, from: &SpacecraftState) -> Result<BurnRecord> {
+        let slot = &plan.slots[k];
+        let duration_s = plan.durations_s[k];
+        // A candidate that violates the spacing by solver round-off would otherwise start
+        // the burn before the previous one ended.
+        let ignition = plan.ignition(k).max(from.epoch);
+        let cutoff = ignition + Duration::from_seconds(duration_s);
+        let (end, fuel, dv, thrust) = if duration_s > 0.0 {
+            let burn = ScheduledBurn {
+                start: ignition,
+                duration_s,
+                source: self.source(slot),
+            };
+            let run = self.propagator.propagate(from, cutoff, &[burn], None)?;
+            let b = run.burns.first().ok_or_else(|| {
+                ApsisError::Numerical(format!("{}: the propagator did not execute it", slot.name))
+            })?;
+            (run.final_state, b.fuel_used_kg, b.delta_v_ms, b.mean_thrust_per_jet_n)
+        } else {
+            let end = self.propagator.propagate(from, cutoff, &[], None)?.final_state;
+            (end, 0.0, 0.0, 0.0)
+        };
+        let mean = MeanApsides::of(&end)?;
+        Ok(BurnRecord {
+            name: slot.name.clone(),
+            burn_type: slot.burn_type,
+            ignition,
+            cutoff,
+            duration_s,
+            mass_start_kg: from.mass_kg,
+            mass_end_kg: end.mass_kg,
+            fuel_used_kg: fuel,
+            delta_v_ms: dv,
+            mean_thrust_per_jet_n: thrust,
+            perigee_alt_km: mean.perigee_alt_km,
+            apogee_alt_km: mean.apogee_alt_km,
+            end_state: Some(end),
+        })
+    }
+
+    /// Final mean orbit after the last cut-off state `end`.
+    pub fn final_orbit_after(&self, end: &SpacecraftState) -> Result<MeanOrbit> {
+        match self.final_orbit {
+            FinalOrbitMode::BurnEnd => MeanOrbit::of(end),
+            FinalOrbitMode::OrbitAverage => {
+                let m = mean_elements(&end.position_km, &end.velocity_kms)?;
+                let period_s = std::f64::consts::TAU / super::plan::anomalistic_mean_motion_rad_s(m.sma_km, m.ecc, m.inc_rad);
+                let step_s = period_s / AVERAGE_SAMPLES as f64;
+                let run = self.propagator.propagate(
+                    end,
+                    end.epoch + Duration::from_seconds(period_s),
+                    &[],
+                    Some(step_s),
+                )?;
+                // Equally spaced samples over one period, the last (a repeat of the
+                // first phase) left out: the rectangle rule, exact for the periodic part.
+                let samples = &run.samples[..run.samples.len().min(AVERAGE_SAMPLES)];
+                let mut acc = (0.0, 0.0, 0.0);
+                for s in samples {
+                    let m = MeanOrbit::of(s)?;
+                    acc.0 += m.sma_km;
+                    acc.1 += m.ex;
+                    acc.2 += m.ey;
+                }
+                let n = samples.len() as f64;
+                Ok(MeanOrbit {
+                    sma_km: acc.0 / n,
+                    ex: acc.1 / n,
+                    ey: acc.2 / n,
+                })
+            }
+        }
+    }
+
+    /// Assembles a run from its burn records.
+    fn finish(&self, plan: &Plan, burns: Vec<BurnRecord>) -> Result<CampaignRun> {
+        let end = burns
+            .last()
+            .and_then(|b| b.end_state)
+            .unwrap_or(self.initial);
+        let final_mean = self.final_orbit_after(&end)?;
+        let final_orbit = final_mean.apsides();
+        let total_fuel_kg = self.initial.mass_kg - end.mass_kg;
+        let fuel_left = end.mass_kg - self.dry_mass_kg;
+        let usable = fuel_left - self.reserve.unusable_fuel_kg;
+        let deorbit = self.reserve.deorbit.deorbit_fuel_kg(&final_orbit, end.mass_kg)?;
+        let campaign_length_s = if plan.is_empty() {
+            0.0
+        } else {
+            seconds_between(burns[0].ignition, burns[burns.len() - 1].cutoff)
+        };
+        Ok(CampaignRun {
+            total_delta_v_ms: burns.iter().map(|b| b.delta_v_ms).sum(),
+            burns,
+            final_orbit,
+            final_mean,
+            final_orbit_mode: self.final_orbit,
+            total_fuel_kg,
+            final_mass_kg: end.mass_kg,
+            usable_fuel_after_kg: usable,
+            deorbit_fuel_kg: deorbit,
+            fuel_after_deorbit_kg: usable - deorbit,
+            campaign_length_s,
+        })
+    }
+
+    /// Simulates a plan without the cache.
+    pub fn simulate(&self, plan: &Plan) -> Result<CampaignRun> {
+        let mut burns: Vec<BurnRecord> = Vec::with_capacity(plan.len());
+        for k in 0..plan.len() {
+            let from = burns.last().and_then(|b| b.end_state).unwrap_or(self.initial);
+            burns.push(self.segment(plan, k, &from)?);
+        }
+        self.finish(plan, burns)
+    }
+
+    /// The residuals of a run (module table).
+    pub fn evaluation(&self, run: &CampaignRun) -> Evaluation {
+        let t = &self.target;
+        let mut inequalities = Vec::with_capacity(2 * run.burns.len() + 1);
+        for b in &run.burns {
+            inequalities.push((self.band.min_alt_km - b.perigee_alt_km) / ALT_UNIT_KM);
+            inequalities.push((b.apogee_alt_km - self.band.max_alt_km) / ALT_UNIT_KM);
+        }
+        inequalities.push((self.reserve.reserve_kg - run.fuel_after_deorbit_kg) / FUEL_UNIT_KG);
+        Evaluation {
+            objective: run.total_fuel_kg / FUEL_UNIT_KG,
+            equalities: t.residuals(&run.final_mean),
+            inequalities,
+        }
+    }
+
+    /// Names of the equalities and inequalities, in the order of [`Self::evaluation`].
+    pub fn constraint_names(&self, slots: &[BurnSlot]) -> (Vec<String>, Vec<String>) {
+        let eq = self.target.residual_names();
+        let mut ineq = Vec::new();
+        for s in slots {
+            ineq.push(format!(
+                "{}: post-burn mean perigee altitude >= band minimum {} km (residual in 10 km)",
+                s.name, self.band.min_alt_km
+            ));
+            ineq.push(format!(
+                "{}: post-burn mean apogee altitude <= band maximum {} km (residual in 10 km)",
+                s.name, self.band.max_alt_km
+            ));
+        }
+        ineq.push(format!(
+            "end-of-life reserve: usable fuel after the deorbit >= {} kg (residual in 10 kg)",
+            self.reserve.reserve_kg
+        ));
+        (eq, ineq)
+    }
+
+    /// The exact linear constraints of the plan's variables: spacing and window (rows in
+    /// hours; see the module docs).
+    pub fn linear_constraints(&self, slots: &[BurnSlot]) -> Vec<LinearConstraint> {
+        // d(epoch)/d(phi) = T; a duration unit moves ignition by -30 s and cut-off by +30 s.
+        let half = 0.5 * DURATION_UNIT_S / TIME_UNIT_S;
+        let mut out = Vec::new();
+        for k in 0..slots.len().saturating_sub(1) {
+            let (a, b) = (&slots[k], &slots[k + 1]);
+            // cut-off_k + checkout <= ignition_{k+1}
+            out.push(LinearConstraint {
+                name: format!("spacing: {} ignites >= {} s after {} cuts off", b.name, self.checkout_s, a.name),
+                coefficients: vec![
+                    (2 * k, a.period_s / TIME_UNIT_S),
+                    (2 * k + 1, half),
+                    (2 * k + 2, -b.period_s / TIME_UNIT_S),
+                    (2 * k + 3, half),
+                ],
+                upper: (seconds_between(a.reference_apsis, b.reference_apsis) - self.checkout_s)
+                    / TIME_UNIT_S,
+            });
+        }
+        if let (Some(first), Some(last)) = (slots.first(), slots.last()) {
+            let n = slots.len() - 1;
+            out.push(LinearConstraint {
+                name: format!(
+                    "window: {} ignites at or after {}",
+                    first.name,
+                    crate::time::format_iso_utc(self.window_start)
+                ),
+                coefficients: vec![(0, -first.period_s / TIME_UNIT_S), (1, half)],
+                upper: seconds_between(self.window_start, first.reference_apsis) / TIME_UNIT_S,
+            });
+            out.push(LinearConstraint {
+                name: format!(
+                    "window: {} cuts off at or before {}",
+                    last.name,
+                    crate::time::format_iso_utc(self.window_end)
+                ),
+                coefficients: vec![(2 * n, last.period_s / TIME_UNIT_S), (2 * n + 1, half)],
+                upper: seconds_between(last.reference_apsis, self.window_end) / TIME_UNIT_S,
+            });
+        }
+        out
+    }
+}
+
+/// Finite-difference step of an offset, orbits (about 1.1 s of epoch): large enough that
+/// the integrator's adaptive-step noise (~1e-9 relative) stays far below the change it
+/// measures, small enough that the truncation error of central differences (exact for the
+/// quadratic dependence near an apsis) is negligible.
+pub const FD_STEP_OFFSET_ORBITS: f64 = 2e-4;
+/// Finite-difference step of a duration, minutes (0.2 s of burn, ~1 m of apsis altitude).
+pub const FD_STEP_DURATION_MIN: f64 = 0.2 / DURATION_UNIT_S;
+
+/// A cached segment result.
+type Cache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;
+
+/// The campaign as an [`ScpProblem`]: the variables of a [`Plan`] with fixed slots.
+#[derive(Debug)]
+pub struct CampaignProblem {
+    /// The model.
+    pub model: CampaignModel,
+    /// The plan whose slots are fixed (its variables are the start point).
+    pub plan: Plan,
+    /// Largest trust radius of the engine: sets the offset scale so that one trust step
+    /// is at most `max_offset_step_orbits`.
+    pub trust_radius_max: f64,
+    /// Largest offset step, orbits (default 1/8).
+    pub max_offset_step_orbits: f64,
+    cache: Cache,
+    /// Segment propagations done (cache misses).
+    pub segments_propagated: std::sync::atomic::AtomicUsize,
+    /// Segment results reused.
+    pub segments_reused: std::sync::atomic::AtomicUsize,
+}
+
+impl CampaignProblem {
+    /// A problem over `plan`'s variables.
+    pub fn new(model: CampaignModel, plan: Plan, trust_radius_max: f64, max_offset_step_orbits: f64) -> Self {
+        Self {
+            model,
+            plan,
+            trust_radius_max,
+            max_offset_step_orbits,
+            cache: Mutex::new(HashMap::new()),
+            segments_propagated: Default::default(),
+            segments_reused: Default::default(),
+        }
+    }
+
+    /// Simulates `p`, reusing cached segments.
+    pub fn run(&self, p: &[f64]) -> Result<CampaignRun> {
+        use std::sync::atomic::Ordering::Relaxed;
+        let plan = self.plan.with_vector(p);
+        let key_bits: Vec<u64> = p.iter().map(|v| v.to_bits()).collect();
+        let mut burns: Vec<BurnRecord> = Vec::with_capacity(plan.len());
+        for k in 0..plan.len() {
+            let key = &key_bits[..2 * k + 2];
+            let hit = self.cache.lock().ok().and_then(|c| c.get(key).cloned());
+            let record = match hit {
+                Some(r) => {
+                    self.segments_reused.fetch_add(1, Relaxed);
+                    (*r).clone()
+                }
+                None => {
+                    let from = burns.last().and_then(|b| b.end_state).unwrap_or(self.model.initial);
+                    let r = self.model.segment(&plan, k, &from)?;
+                    self.segments_propagated.fetch_add(1, Relaxed);
+                    if let Ok(mut c) = self.cache.lock() {
+                        if c.len() >= CACHE_CAPACITY {
+                            c.clear();
+                        }
+                        c.insert(key.to_vec(), Arc::new(r.clone()));
+                    }
+                    r
+                }
+            };
+            burns.push(record);
+        }
+        self.model.finish(&plan, burns)
+    }
+}
+
+impl ScpProblem for CampaignProblem {
+    fn n_vars(&self) -> usize {
+        2 * self.plan.len()
+    }
+    fn n_equalities(&self) -> usize {
+        if self.model.target.is_circular() {
+            3
+        } else {
+            2
+        }
+    }
+    fn n_inequalities(&self) -> usize {
+        2 * self.plan.len() + 1
+    }
+    fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
+        let run = self.run(p)?;
+        Ok(self.model.evaluation(&run))
+    }
+    fn scales(&self) -> Vec<f64> {
+        let offset_scale = self.max_offset_step_orbits / self.trust_radius_max;
+        (0..self.plan.len()).flat_map(|_| [offset_scale, 1.0]).collect()
+    }
+    fn fd_steps(&self) -> Vec<f64> {
+        (0..self.plan.len())
+            .flat_map(|_| [FD_STEP_OFFSET_ORBITS, FD_STEP_DURATION_MIN])
+            .collect()
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let lower = self
+            .plan
+            .slots
+            .iter()
+            .flat_map(|s| [-0.5, s.min_duration_s / DURATION_UNIT_S])
+            .collect();
+        let upper = self
+            .plan
+            .slots
+            .iter()
+            .flat_map(|s| [0.5, s.max_duration_s / DURATION_UNIT_S])
+            .collect();
+        (lower, upper)
+    }
+    fn linear_constraints(&self) -> Vec<LinearConstraint> {
+        self.model.linear_constraints(&self.plan.slots)
+    }
+    fn variable_names(&self) -> Vec<String> {
+        self.plan
+            .slots
+            .iter()
+            .flat_map(|s| {
+                [
+                    format!("{} offset from the {} (orbits)", s.name, super::plan::burn_apsis(s.burn_type).name()),
+                    format!("{} duration (min)", s.name),
+                ]
+            })
+            .collect()
+    }
+    fn equality_names(&self) -> Vec<String> {
+        self.model.constraint_names(&self.plan.slots).0
+    }
+    fn inequality_names(&self) -> Vec<String> {
+        self.model.constraint_names(&self.plan.slots).1
+    }
+}

@@ -1,0 +1,333 @@
+//! Templates and the impulsive seed.
+//!
+//! ## Template
+//! The number, order and types of the burns come from the problem's `[campaign]` burns
+//! (a template like the paper's Table 2): a burn with a fixed `duration_s` is a
+//! *calibration* burn, bounded by that duration; a burn with a goal altitude is free.
+//! If the problem gives no burns, [`generated_template`] picks one and says which.
+//!
+//! ## Seed (Hohmann-like apsidal steps)
+//! Each burn is placed on the first mean apsis of its type (apogee for PR/PL, perigee for
+//! AR/AL) whose centred burn ignites after the previous cut-off plus the checkout time. Its
+//! impulsive delta-V comes from vis-viva on the mean apsis radii at that apsis,
+//!
+//! ```text
+//! v(r; r_other) = sqrt(mu (2/r - 2/(r + r_other)))     (speed at apsis r of the r x r_other orbit)
+//! dV = | v(r; r_goal) - v(r; r_other) |
+//! ```
+//!
+//! and its duration from [`crate::propulsion::burn_for_delta_v`] (the blow-down thrust
+//! integrated until `int F/m dt = dV`). Each burn is then flown with the full propagator, so
+//! the next burn starts from the real orbit.
+
+use std::sync::Arc;
+
+use hifitime::Duration;
+use serde::{Deserialize, Serialize};
+
+use super::plan::{burn_apsis, burn_type_code, controlled_apsis, next_mean_apsis, Apsis, BurnSlot, Plan};
+use super::plan::seconds_between;
+use super::problem::{CampaignModel, MeanApsides};
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::propulsion::burn::{burn_for_delta_v, BurnType};
+use crate::propulsion::thruster::PropulsionSystem;
+use crate::{ApsisError, Result};
+
+/// One burn of a template.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TemplateBurn {
+    /// Label.
+    pub name: String,
+    /// Burn type.
+    pub burn_type: BurnType,
+    /// A calibration burn's largest duration (its template duration), s.
+    pub calibration_duration_s: Option<f64>,
+    /// Goal on the altitude the burn controls (mean, km).
+    pub goal_alt_km: Option<f64>,
+}
+
+/// The burns of a campaign, and where they came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Template {
+    /// The burns, in order.
+    pub burns: Vec<TemplateBurn>,
+    /// Where the template came from (`problem file` or a description of the generated one).
+    pub source: String,
+}
+
+/// Calibration burns of a generated template, s (as the paper's Table 2).
+pub const GENERATED_CALIBRATION_S: [f64; 2] = [10.0, 20.0];
+
+/// Largest apsis difference treated as "already there", km.
+const ALREADY_THERE_KM: f64 = 0.05;
+
+/// A template for a campaign given only its start and target orbits: two calibration PR
+/// burns (10 s, 20 s, as in Table 2) if the perigee rises, then apsidal steps: if the target
+/// perigee is above the start apogee, a PR burn circularising at the start apogee, an AR
+/// burn to the target apogee and a PR burn to the target perigee (Table 2's structure);
+/// otherwise an AR/AL burn to the target apogee and a PR/PL burn to the target perigee.
+pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template {
+    let mut burns = Vec::new();
+    let mut push = |burn_type, calibration_duration_s, goal_alt_km| {
+        let name = format!("burn {}", burns.len() + 1);
+        burns.push(TemplateBurn {
+            name,
+            burn_type,
+            calibration_duration_s,
+            goal_alt_km,
+        });
+    };
+    let raise_perigee = target.perigee_alt_km > start.perigee_alt_km + ALREADY_THERE_KM;
+    if raise_perigee {
+        for d in GENERATED_CALIBRATION_S {
+            push(BurnType::PeriapsisRaise, Some(d), None);
+        }
+    }
+    let mut description = String::from("generated: ");
+    if raise_perigee {
+        description.push_str("2 calibration PR burns (10 s, 20 s), ");
+    }
+    if target.perigee_alt_km > start.apogee_alt_km + ALREADY_THERE_KM {
+        push(BurnType::PeriapsisRaise, None, Some(start.apogee_alt_km));
+        description.push_str(&format!("PR to circularise at {:.1} km, ", start.apogee_alt_km));
+    }
+    let da = target.apogee_alt_km - start.apogee_alt_km;
+    if da.abs() > ALREADY_THERE_KM {
+        let t = if da > 0.0 {
+            BurnType::ApoapsisRaise
+        } else {
+            BurnType::ApoapsisLower
+        };
+        push(t, None, Some(target.apogee_alt_km));
+        description.push_str(&format!("{} to apogee {:.1} km, ", burn_type_code(t), target.apogee_alt_km));
+    }
+    let t = if target.perigee_alt_km >= start.perigee_alt_km {
+        BurnType::PeriapsisRaise
+    } else {
+        BurnType::PeriapsisLower
+    };
+    push(t, None, Some(target.perigee_alt_km));
+    description.push_str(&format!("{} to perigee {:.1} km", burn_type_code(t), target.perigee_alt_km));
+    Template {
+        burns,
+        source: description,
+    }
+}
+
+/// Bounds on the durations of the seeded plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DurationLimits {
+    /// A calibration burn lies in `[fraction x template duration, template duration]`.
+    pub calibration_min_fraction: f64,
+    /// Largest duration of any other burn, s.
+    pub max_burn_s: f64,
+}
+
+/// Speed at apsis radius `r_km` of the orbit whose other apsis is `r_other_km`, km/s.
+pub fn apsis_speed_kms(r_km: f64, r_other_km: f64) -> f64 {
+    (MU_EARTH_KM3S2 * (2.0 / r_km - 2.0 / (r_km + r_other_km))).sqrt()
+}
+
+/// Impulsive delta-V of a burn at its apsis that takes the controlled apsis of `orbit` to
+/// `goal_alt_km`, m/s (vis-viva, module docs).
+pub fn apsidal_delta_v_m_s(burn_type: BurnType, orbit: &MeanApsides, goal_alt_km: f64) -> f64 {
+    let (here, other) = match burn_apsis(burn_type) {
+        Apsis::Apogee => (orbit.apogee_alt_km, orbit.perigee_alt_km),
+        Apsis::Perigee => (orbit.perigee_alt_km, orbit.apogee_alt_km),
+    };
+    let r = R_EARTH_KM + here;
+    1e3 * (apsis_speed_kms(r, R_EARTH_KM + goal_alt_km) - apsis_speed_kms(r, R_EARTH_KM + other)).abs()
+}
+
+/// Duration of the finite burn that gives `delta_v_m_s` from `mass_kg`, s (0 for no dV).
+fn duration_for(system: &PropulsionSystem, mass_kg: f64, dry_mass_kg: f64, delta_v_m_s: f64) -> Result<f64> {
+    if delta_v_m_s <= 0.0 {
+        return Ok(0.0);
+    }
+    Ok(burn_for_delta_v(system, mass_kg, dry_mass_kg, delta_v_m_s)?.duration_s)
+}
+
+/// Whether a burn of this type moves its controlled apsis up.
+fn raises(burn_type: BurnType) -> bool {
+    matches!(burn_type, BurnType::PeriapsisRaise | BurnType::ApoapsisRaise)
+}
+
+/// The impulsive apsidal seed (module docs): slots and variables.
+pub fn impulsive_seed(model: &CampaignModel, template: &Template, limits: DurationLimits) -> Result<Plan> {
+    let prop = &model.propagator;
+    let mut state = model.initial;
+    let mut earliest = model.window_start.max(model.initial.epoch);
+    let mut slots = Vec::new();
+    let mut durations = Vec::new();
+    for burn in &template.burns {
+        let apsis = burn_apsis(burn.burn_type);
+        let duration_of = |orbit: &MeanApsides, mass_kg: f64| -> Result<f64> {
+            if let Some(d) = burn.calibration_duration_s {
+                return Ok(d);
+            }
+            let goal = burn.goal_alt_km.ok_or_else(|| {
+                ApsisError::invalid(
+                    "optimizer template",
+                    format!("{} goal", burn.name),
+                    "missing",
+                    format!(
+                        "a {} burn needs a {} altitude goal or a fixed duration",
+                        burn_type_code(burn.burn_type),
+                        controlled_apsis(burn.burn_type).name()
+                    ),
+                )
+            })?;
+            let current = match controlled_apsis(burn.burn_type) {
+                Apsis::Perigee => orbit.perigee_alt_km,
+                Apsis::Apogee => orbit.apogee_alt_km,
+            };
+            // A goal already passed in the burn's direction needs no burn.
+            let wanted = if raises(burn.burn_type) { goal > current } else { goal < current };
+            if !wanted {
+                return Ok(0.0);
+            }
+            let dv = apsidal_delta_v_m_s(burn.burn_type, orbit, goal);
+            Ok(duration_for(&model.system, mass_kg, model.dry_mass_kg, dv)?.min(limits.max_burn_s))
+        };
+        // Coast to the earliest ignition, then look for an apsis far enough ahead.
+        let mut before = super::plan::coast(prop, &state, earliest)?;
+        let guess_s = duration_of(&MeanApsides::of(&before)?, before.mass_kg)?;
+        let mut search_from = super::plan::coast(prop, &before, earliest + Duration::from_seconds(0.5 * guess_s))?;
+        let (at_apsis, period_s, duration_s) = loop {
+            let (at, period_s) = next_mean_apsis(prop, &search_from, apsis)?;
+            let d = duration_of(&MeanApsides::of(&at)?, at.mass_kg)?;
+            if seconds_between(earliest, at.epoch) >= 0.5 * d {
+                break (at, period_s, d);
+            }
+            search_from = super::plan::coast(prop, &at, at.epoch + Duration::from_seconds(0.25 * period_s))?;
+        };
+        let revolution = (seconds_between(model.initial.epoch, at_apsis.epoch) / period_s).floor().max(0.0) as u32;
+        let (min_d, max_d) = match burn.calibration_duration_s {
+            Some(d) => (limits.calibration_min_fraction * d, d),
+            None => (0.0, limits.max_burn_s),
+        };
+        let slot = BurnSlot {
+            name: burn.name.clone(),
+            burn_type: burn.burn_type,
+            calibration: burn.calibration_duration_s.is_some(),
+            revolution,
+            reference_apsis: at_apsis.epoch,
+            period_s,
+            min_duration_s: min_d,
+            max_duration_s: max_d,
+            goal_alt_km: burn.goal_alt_km,
+        };
+        let duration_s = duration_s.clamp(min_d, max_d);
+        // Fly the burn with the full model from a state before its ignition.
+        let one = Plan {
+            slots: vec![slot.clone()],
+            offsets_orbits: vec![0.0],
+            durations_s: vec![duration_s],
+        };
+        if before.epoch > one.ignition(0) {
+            before = state;
+        }
+        let burns = model.scheduled_burns(&one);
+        state = prop.propagate(&before, one.cutoff(0), &burns, None)?.final_state;
+        earliest = one.cutoff(0) + Duration::from_seconds(model.checkout_s);
+        slots.push(slot);
+        durations.push(duration_s);
+    }
+    Ok(Plan {
+        offsets_orbits: vec![0.0; slots.len()],
+        slots,
+        durations_s: durations,
+    })
+}
+
+/// A deliberately poor start: every offset moved by `offset_orbits` and every duration
+/// multiplied by `duration_factor` (clamped to the bounds).
+pub fn perturbed(plan: &Plan, offset_orbits: f64, duration_factor: f64) -> Plan {
+    let mut out = plan.clone();
+    for k in 0..plan.len() {
+        let s = &plan.slots[k];
+        out.offsets_orbits[k] = (plan.offsets_orbits[k] + offset_orbits).clamp(-0.5, 0.5);
+        out.durations_s[k] = (plan.durations_s[k] * duration_factor).clamp(s.min_duration_s, s.max_duration_s);
+    }
+    out
+}
+
+/// Moves later burns forward (larger offsets) where the plan violates the spacing or the
+/// window start, so that the engine starts from a point that meets its exact linear
+/// constraints. Errors if a burn would have to leave its revolution.
+pub fn repair_spacing(model: &CampaignModel, plan: &Plan) -> Result<Plan> {
+    let mut out = plan.clone();
+    let mut earliest = model.window_start.max(model.initial.epoch);
+    for k in 0..out.len() {
+        let s = &out.slots[k];
+        let late_s = seconds_between(out.ignition(k), earliest);
+        if late_s > 0.0 {
+            // A little beyond the bound, so that rounding keeps it feasible.
+            let phi = out.offsets_orbits[k] + (late_s + 1e-3) / s.period_s;
+            if phi > 0.5 {
+                return Err(ApsisError::invalid(
+                    "optimizer start",
+                    format!("{} offset", s.name),
+                    phi,
+                    "the burn cannot meet the checkout spacing within its revolution (offset > 0.5 orbit)",
+                ));
+            }
+            out.offsets_orbits[k] = phi;
+        }
+        earliest = out.cutoff(k) + Duration::from_seconds(model.checkout_s);
+    }
+    Ok(out)
+}
+
+/// The template's goals with the final target replaced (for trade studies): every goal
+/// equal to the old target perigee (apogee) becomes the new one.
+pub fn retarget(template: &Template, old: &MeanApsides, new: &MeanApsides) -> Template {
+    let mut out = template.clone();
+    for b in &mut out.burns {
+        if let Some(g) = b.goal_alt_km.as_mut() {
+            let is = |x: f64| (*g - x).abs() < 1e-9;
+            match controlled_apsis(b.burn_type) {
+                Apsis::Perigee if is(old.perigee_alt_km) => *g = new.perigee_alt_km,
+                Apsis::Apogee if is(old.apogee_alt_km) => *g = new.apogee_alt_km,
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+/// The propulsion system of a seed, shared.
+pub type SharedSystem = Arc<PropulsionSystem>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Table 2 (paper): 506 x 526 km to 563 x 563 km. The generated template is Table 2's
+    /// structure: 2 calibration PR, PR to 526, AR to 563, PR to 563.
+    #[test]
+    fn generated_template_is_table_2_structure() {
+        let t = generated_template(
+            &MeanApsides { perigee_alt_km: 506.0, apogee_alt_km: 526.0 },
+            &MeanApsides { perigee_alt_km: 563.0, apogee_alt_km: 563.0 },
+        );
+        let types: Vec<_> = t.burns.iter().map(|b| burn_type_code(b.burn_type)).collect();
+        assert_eq!(types, ["PR", "PR", "PR", "AR", "PR"]);
+        assert_eq!(t.burns[2].goal_alt_km, Some(526.0));
+        assert_eq!(t.burns[3].goal_alt_km, Some(563.0));
+        assert!(t.source.starts_with("generated"));
+    }
+
+    /// Vis-viva against the hand computation of Table 2's burn 5 (PR at the 563 km apogee
+    /// of a 526 x 563 km orbit, raising the perigee to 563 km): sqrt(mu/r) - v_a.
+    #[test]
+    fn apsidal_delta_v_is_vis_viva() {
+        let orbit = MeanApsides { perigee_alt_km: 526.0, apogee_alt_km: 563.0 };
+        let dv = apsidal_delta_v_m_s(BurnType::PeriapsisRaise, &orbit, 563.0);
+        let (rp, ra) = (R_EARTH_KM + 526.0, R_EARTH_KM + 563.0);
+        let hand = 1e3 * ((MU_EARTH_KM3S2 / ra).sqrt() - (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp))).sqrt());
+        assert!((dv - hand).abs() < 1e-9, "{dv} vs {hand}");
+        // Table 2 lists 10.142 m/s finite for this burn; the impulse is within 0.02 m/s.
+        assert!((dv - 10.142).abs() < 0.02, "{dv}");
+    }
+}
