@@ -38,12 +38,14 @@ pub mod error;
 pub mod frames;
 pub mod integrate;
 pub mod io;
+pub mod mc;
 pub mod optimize;
 pub mod propagate;
 pub mod propulsion;
 pub mod scenario;
 pub mod scp;
 pub mod state;
+pub mod target;
 pub mod time;
 
 pub use error::{ApsisError, Result};
