@@ -48,7 +48,7 @@ pub struct Problem {
     pub eol: Option<crate::eol::EolConfig>,
     /// Optimizer settings (for `apsis optimize`).
     #[serde(default)]
-    pub optimizer: Option<toml::Value>,
+    pub optimizer: Option<crate::optimize::config::OptimizerConfig>,
     /// Monte Carlo settings (for `apsis montecarlo`).
     #[serde(default)]
     pub montecarlo: Option<toml::Value>,
@@ -457,6 +457,9 @@ impl Problem {
         }
         if let Some(e) = &self.eol {
             e.validate(&ctx)?;
+        }
+        if let Some(o) = &self.optimizer {
+            o.validate(&ctx)?;
         }
         let i = &self.integrator;
         positive(&ctx, "integrator.rel_tol", i.rel_tol)?;

@@ -45,7 +45,7 @@ use super::problem::{BurnRecord, MeanApsides};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
-use crate::Result;
+use crate::{Result, SpacecraftState};
 
 /// Speed at apsis radius `r_km` of the orbit whose other apsis is `r_other_km`, km/s.
 fn apsis_speed_kms(r_km: f64, r_other_km: f64) -> f64 {
@@ -170,6 +170,12 @@ pub struct LowerBound {
     pub initial_mass_kg: f64,
     /// The bound, kg.
     pub fuel_kg: f64,
+    /// The two-impulse transfers flown in the full model (least first).
+    pub full_model_transfers: Vec<FullModelTransfer>,
+    /// Their least total, m/s.
+    pub full_model_impulsive_delta_v_m_s: f64,
+    /// Its fuel by the rocket equation: the physical bound in the problem's own dynamics, kg.
+    pub full_model_fuel_kg: f64,
     /// How the bound was made, in words.
     pub explanation: String,
 }
@@ -199,6 +205,7 @@ pub fn lower_bound(
     target: &MeanApsides,
     burns: &[BurnRecord],
     template_steps: Option<&[MeanApsides]>,
+    full_model_transfers: Vec<FullModelTransfer>,
 ) -> Result<LowerBound> {
     let transfers = apsidal_transfers(start, target);
     let impulsive = transfers[0].total_m_s;
@@ -210,12 +217,18 @@ pub fn lower_bound(
     let c = max_exhaust_velocity_m_s(system, (initial_fuel_kg - used_hi).max(0.0), initial_fuel_kg)?;
     let fuel_kg = fuel_for_delta_v_kg(initial_mass_kg, bound_dv, c)?;
     let template_path = template_steps.map(|s| apsidal_path_m_s(start, s));
+    let full_dv = full_model_transfers.first().map_or(impulsive, |t| t.total_m_s);
+    let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
     let explanation = format!(
         "Two-impulse apsidal minimum from {:.3} x {:.3} km to {:.3} x {:.3} km (mean): {:.4} m/s \
          (first impulse at the {}, second at the {}; the Hohmann-type transfer is the impulsive \
          minimum between coaxial orbits). Second-order finite-burn loss {:+.5} m/s (added only if \
          positive; the first-order cosine loss of a raise-only campaign is recovered by later \
-         burns). Rocket equation with the largest exhaust velocity {:.2} m/s from {:.1} kg: {:.4} kg.",
+         burns). Rocket equation with the largest exhaust velocity {:.2} m/s from {:.1} kg: {:.4} kg. \
+         The same two-impulse transfer flown in the problem's full force model between mean \
+         apsides needs {:.4} m/s ({:.4} kg): Brouwer mean elements carry J2 terms the vis-viva \
+         bound ignores, so a finite-burn plan can come in under the two-body figure by about \
+         that difference, but not under the full-model one.",
         start.perigee_alt_km,
         start.apogee_alt_km,
         target.perigee_alt_km,
@@ -226,7 +239,9 @@ pub fn lower_bound(
         second,
         c,
         initial_mass_kg,
-        fuel_kg
+        fuel_kg,
+        full_dv,
+        full_fuel
     );
     Ok(LowerBound {
         start: *start,
@@ -240,6 +255,9 @@ pub fn lower_bound(
         exhaust_velocity_m_s: c,
         initial_mass_kg,
         fuel_kg,
+        full_model_transfers,
+        full_model_impulsive_delta_v_m_s: full_dv,
+        full_model_fuel_kg: full_fuel,
         explanation,
     })
 }
@@ -291,4 +309,130 @@ mod tests {
         assert!(path >= min - 1e-12, "{path} < {min}");
         assert!(path - min < 1e-3, "{path} vs {min}");
     }
+}
+
+/// A two-impulse transfer flown with the full force model (see [`full_model_impulsive`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FullModelTransfer {
+    /// Where the first impulse fires (`"start perigee"` or `"start apogee"`).
+    pub first_at: String,
+    /// First impulse, m/s.
+    pub first_m_s: f64,
+    /// Second impulse (half an orbit later, at the transfer orbit's opposite mean apsis), m/s.
+    pub second_m_s: f64,
+    /// Total, m/s.
+    pub total_m_s: f64,
+    /// Final mean apsides reached, km.
+    pub final_orbit: MeanApsides,
+    /// Gauss-Newton iterations.
+    pub iterations: usize,
+}
+
+/// Gauss-Newton iterations of the full-model impulsive transfer.
+const IMPULSIVE_MAX_ITERATIONS: usize = 12;
+/// Finite-difference step of an impulse, m/s.
+const IMPULSIVE_FD_M_S: f64 = 1e-3;
+/// Convergence of the impulses, m/s.
+const IMPULSIVE_TOL_M_S: f64 = 1e-6;
+
+/// Applies a tangential impulse of `dv_m_s` (posigrade if positive) to `s`, with the mass
+/// of the rocket equation at exhaust velocity `c_m_s`.
+fn kick(s: &SpacecraftState, dv_m_s: f64, c_m_s: f64) -> SpacecraftState {
+    let u = s.velocity_kms.normalize();
+    SpacecraftState {
+        velocity_kms: s.velocity_kms + u * (1e-3 * dv_m_s),
+        mass_kg: s.mass_kg * (-dv_m_s.abs() / c_m_s).exp(),
+        ..*s
+    }
+}
+
+/// The two-impulse apsidal transfer of the module docs flown in the problem's own dynamics:
+/// tangential impulses at the first mean apsis of the start orbit and at the following
+/// opposite mean apsis, sized by Gauss-Newton on the terminal residuals of `target` (mean
+/// semi-major axis and eccentricity vector, as the optimizer's). It carries the J2
+/// bookkeeping of Brouwer mean elements and the drag of half an orbit, which the vis-viva
+/// bound does not: the mean semi-major axis a tangential impulse buys differs from its
+/// two-body value by terms of order `J2 (Re/a)^2`, and on this campaign that is a few
+/// hundredths of a m/s. A finite burn cannot beat the impulse it spreads out, so this is the
+/// physical bound of a plan in the same model; both are reported.
+pub fn full_model_impulsive(
+    model: &super::problem::CampaignModel,
+    target: &super::problem::TargetOrbit,
+) -> Result<Vec<FullModelTransfer>> {
+    use super::plan::next_mean_apsis;
+    use super::problem::MeanOrbit;
+    let prop = &model.propagator;
+    let c = model.system.performance(model.initial.mass_kg - model.dry_mass_kg)?.exhaust_velocity_m_s();
+    let start = MeanApsides::of(&model.initial)?;
+    let mut out = Vec::new();
+    for first in [Apsis::Perigee, Apsis::Apogee] {
+        let (s1, _) = next_mean_apsis(prop, &model.initial, first)?;
+        // Vis-viva seed: to a transfer orbit whose far apsis is the target's mean radius.
+        let r = |h: f64| R_EARTH_KM + h;
+        let (r_here, r_other) = match first {
+            Apsis::Perigee => (r(start.perigee_alt_km), r(start.apogee_alt_km)),
+            Apsis::Apogee => (r(start.apogee_alt_km), r(start.perigee_alt_km)),
+        };
+        let r_far = r(0.5 * (target.perigee_alt_km + target.apogee_alt_km));
+        let mut x = [
+            1e3 * (apsis_speed_kms(r_here, r_far) - apsis_speed_kms(r_here, r_other)),
+            1e3 * (apsis_speed_kms(r_far, r_far) - apsis_speed_kms(r_far, r_here)),
+        ];
+        let residuals = |x: &[f64; 2]| -> Result<(Vec<f64>, MeanApsides)> {
+            let a = kick(&s1, x[0], c);
+            // The burn point is an apsis of the transfer orbit too (its perigee if the
+            // impulse lifted the far side above it); the second impulse fires at the other
+            // one, half an orbit on.
+            let m = crate::elements::mean::mean_elements(&a.position_km, &a.velocity_kms)?;
+            let at_perigee = m.mean_anomaly_rad.cos() > 0.0;
+            let second = if at_perigee { Apsis::Apogee } else { Apsis::Perigee };
+            let (s2, _) = next_mean_apsis(prop, &a, second)?;
+            let b = kick(&s2, x[1], c);
+            let m = MeanOrbit::of(&b)?;
+            Ok((target.residuals(&m), m.apsides()))
+        };
+        let mut iterations = 0;
+        let (mut res, mut fin) = residuals(&x)?;
+        for it in 1..=IMPULSIVE_MAX_ITERATIONS {
+            iterations = it;
+            // Jacobian by forward differences, then the 2 x 2 normal equations.
+            let mut jac = [[0.0; 2]; 3];
+            for j in 0..2 {
+                let mut xp = x;
+                xp[j] += IMPULSIVE_FD_M_S;
+                let (rp, _) = residuals(&xp)?;
+                for i in 0..res.len() {
+                    jac[i][j] = (rp[i] - res[i]) / IMPULSIVE_FD_M_S;
+                }
+            }
+            let (mut n00, mut n01, mut n11, mut g0, mut g1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..res.len() {
+                n00 += jac[i][0] * jac[i][0];
+                n01 += jac[i][0] * jac[i][1];
+                n11 += jac[i][1] * jac[i][1];
+                g0 += jac[i][0] * res[i];
+                g1 += jac[i][1] * res[i];
+            }
+            let det = n00 * n11 - n01 * n01;
+            if !(det.abs() > 0.0) {
+                break;
+            }
+            let dx = [-(n11 * g0 - n01 * g1) / det, -(n00 * g1 - n01 * g0) / det];
+            x = [x[0] + dx[0], x[1] + dx[1]];
+            (res, fin) = residuals(&x)?;
+            if dx[0].abs().max(dx[1].abs()) < IMPULSIVE_TOL_M_S {
+                break;
+            }
+        }
+        out.push(FullModelTransfer {
+            first_at: format!("start {}", first.name()),
+            first_m_s: x[0],
+            second_m_s: x[1],
+            total_m_s: x[0].abs() + x[1].abs(),
+            final_orbit: fin,
+            iterations,
+        });
+    }
+    out.sort_by(|a, b| a.total_m_s.total_cmp(&b.total_m_s));
+    Ok(out)
 }

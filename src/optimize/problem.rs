@@ -208,47 +208,67 @@ pub trait DeorbitModel: Send + Sync + fmt::Debug {
     fn deorbit_fuel_kg(&self, orbit: &MeanApsides, mass_kg: f64) -> Result<f64>;
 }
 
-/// Cheap deorbit surrogate for the optimization loop: one impulsive retrograde burn at
-/// apogee that lowers the perigee to `reentry_perigee_alt_km` (vis-viva), its fuel from the
-/// rocket equation `m (1 - exp(-dV / c))` with the exhaust velocity `c = thrust / mass flow`
-/// of the propulsion system at the fuel left (the blow-down Isp and the scale-factor
-/// convention of the problem).
+/// Cheap deorbit surrogate for the optimization loop: the EOL sequence's retrograde burns
+/// at apogee, each lowering the perigee to the next of `perigee_steps_km`, as impulses
+/// (vis-viva), their fuel from the rocket equation `m (1 - exp(-dV / c))` with the exhaust
+/// velocity `c = thrust / mass flow` of the propulsion system at the fuel left (the
+/// blow-down Isp and the problem's scale-factor convention), plus `bias_kg`: the difference
+/// from the full EOL model (finite burns designed by the targeter) at the last point where
+/// both were computed. The bias changes slowly with the final orbit (it is mostly the
+/// finite-burn loss of the long deorbit burns), so the corrected surrogate matches the full
+/// model and its slope closely near that point; the optimizer re-calibrates it and
+/// re-verifies with the full model at the end.
 #[derive(Debug, Clone)]
 pub struct ImpulsiveDeorbit {
     /// The propulsion system.
     pub system: Arc<PropulsionSystem>,
     /// Dry mass, kg.
     pub dry_mass_kg: f64,
-    /// Perigee altitude of the reentry orbit, km.
-    pub reentry_perigee_alt_km: f64,
+    /// Mean perigee altitude after each burn, km (the last is the reentry perigee).
+    pub perigee_steps_km: Vec<f64>,
+    /// Correction to the full EOL model, kg.
+    pub bias_kg: f64,
 }
 
 impl ImpulsiveDeorbit {
-    /// Impulsive delta-V of the perigee lowering, m/s.
-    pub fn delta_v_m_s(&self, orbit: &MeanApsides) -> f64 {
+    /// Impulses of the perigee steps, m/s (a step above the current perigee is skipped).
+    pub fn delta_vs_m_s(&self, orbit: &MeanApsides) -> Vec<f64> {
         let ra = R_EARTH_KM + orbit.apogee_alt_km;
-        let rp = R_EARTH_KM + orbit.perigee_alt_km;
-        let rp_reentry = R_EARTH_KM + self.reentry_perigee_alt_km;
         let v_at_apogee = |rp_km: f64| (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp_km))).sqrt();
-        1e3 * (v_at_apogee(rp) - v_at_apogee(rp_reentry)).max(0.0)
+        let mut rp = R_EARTH_KM + orbit.perigee_alt_km;
+        let mut out = Vec::new();
+        for &h in &self.perigee_steps_km {
+            let rp_next = R_EARTH_KM + h;
+            if rp_next >= rp {
+                continue;
+            }
+            out.push(1e3 * (v_at_apogee(rp) - v_at_apogee(rp_next)));
+            rp = rp_next;
+        }
+        out
+    }
+
+    /// Deorbit fuel without the bias, kg.
+    pub fn raw_fuel_kg(&self, orbit: &MeanApsides, mass_kg: f64) -> Result<f64> {
+        let mut m = mass_kg;
+        for dv in self.delta_vs_m_s(orbit) {
+            let c = self.system.performance((m - self.dry_mass_kg).max(0.0))?.exhaust_velocity_m_s();
+            m -= fuel_for_delta_v_kg(m, dv, c)?;
+        }
+        Ok(mass_kg - m)
     }
 }
 
 impl DeorbitModel for ImpulsiveDeorbit {
     fn name(&self) -> String {
         format!(
-            "impulsive surrogate: apogee burn to a {} km perigee, rocket equation",
-            self.reentry_perigee_alt_km
+            "impulsive surrogate: apogee burns to perigees {:?} km, rocket equation, bias {:+.3} kg to the full EOL model",
+            self.perigee_steps_km, self.bias_kg
         )
     }
 
     fn deorbit_fuel_kg(&self, orbit: &MeanApsides, mass_kg: f64) -> Result<f64> {
-        let dv = self.delta_v_m_s(orbit);
-        if dv == 0.0 {
-            return Ok(0.0);
-        }
-        let c = self.system.performance(mass_kg - self.dry_mass_kg)?.exhaust_velocity_m_s();
-        fuel_for_delta_v_kg(mass_kg, dv, c)
+        Ok(self.raw_fuel_kg(orbit, mass_kg)? + self.bias_kg)
     }
 }
 

@@ -1,0 +1,315 @@
+//! The `[optimizer]` table of a problem file.
+//!
+//! ```toml
+//! [optimizer]
+//! target_perigee_alt_km = 563.0     # default: the template's last burn goals
+//! target_apogee_alt_km = 563.0
+//! calibration_min_fraction = 0.5    # calibration burns in [0.5 d, d] of their template d
+//! max_burn_s = 900.0
+//! [optimizer.scp]                   # any ScpSettings field, over the optimizer's defaults
+//! max_iterations = 60
+//! ```
+//!
+//! Everything else (start orbit, burn types and count, calibration durations, checkout
+//! interval, band, EOL sequence and reserve) comes from the problem's `[initial_state]`,
+//! `[campaign]` and `[eol]` tables, so an optimized problem states the same campaign as the
+//! hand design it improves on.
+
+use serde::{Deserialize, Serialize};
+
+use super::problem::FinalOrbitMode;
+use crate::campaign::config::BandConfig;
+use crate::io::problem::{finite, positive};
+use crate::scp::ScpSettings;
+use crate::{ApsisError, Result};
+
+/// The `[optimizer]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizerConfig {
+    /// Target mean perigee altitude, km (default: the last burn's `perigee_alt_km`, or the
+    /// goal of the last PR/PL burn).
+    #[serde(default)]
+    pub target_perigee_alt_km: Option<f64>,
+    /// Target mean apogee altitude, km (default: the last burn's `apogee_alt_km`, or the
+    /// goal of the last AR/AL burn).
+    #[serde(default)]
+    pub target_apogee_alt_km: Option<f64>,
+    /// Accepted miss of each final mean apsis altitude, km (default:
+    /// `campaign.altitude_tolerance_km`, else 0.01).
+    #[serde(default)]
+    pub target_tolerance_km: Option<f64>,
+    /// Altitude band (default: `campaign.band`, else 450-575 km).
+    #[serde(default)]
+    pub band: Option<BandConfig>,
+    /// Usable fuel required after the deorbit, kg (default: `eol.required_reserve_kg`, 9).
+    #[serde(default)]
+    pub reserve_kg: Option<f64>,
+    /// Least time from a cut-off to the next ignition, s, when the problem has no
+    /// `[campaign]` table (otherwise `campaign.checkout_interval_s`). Default 86400.
+    #[serde(default)]
+    pub checkout_interval_s: Option<f64>,
+    /// Campaign window: the last cut-off at most this many days after the initial epoch
+    /// (default: one day plus, per burn, its checkout and two orbits).
+    #[serde(default)]
+    pub window_days: Option<f64>,
+    /// A calibration burn (fixed `duration_s` in the template) lies in
+    /// `[fraction x duration_s, duration_s]` (default 0.5).
+    #[serde(default = "default_calibration_fraction")]
+    pub calibration_min_fraction: f64,
+    /// Longest burn, s (default 900).
+    #[serde(default = "default_max_burn")]
+    pub max_burn_s: f64,
+    /// Largest step of a burn-epoch offset in one iteration, orbits (default 1/8).
+    #[serde(default = "default_offset_step")]
+    pub max_offset_step_orbits: f64,
+    /// Where the final orbit is measured (default `burn-end`, as the campaign evaluation).
+    #[serde(default)]
+    pub final_orbit: FinalOrbitMode,
+    /// Polish each burn with the single-burn targeter after convergence (default true).
+    #[serde(default = "yes")]
+    pub polish: bool,
+    /// Re-simulate every iterate in one continuous propagation and log it (default true).
+    #[serde(default = "yes")]
+    pub verify_iterates: bool,
+    /// Most re-calibrations of the deorbit surrogate against the full EOL model
+    /// (default 3).
+    #[serde(default = "default_surrogate_updates")]
+    pub max_surrogate_updates: usize,
+    /// Also optimize to the hand design's achieved final orbit, for a like-for-like fuel
+    /// comparison (default true).
+    #[serde(default = "yes")]
+    pub compare_at_equal_orbit: bool,
+    /// Trade study settings.
+    #[serde(default)]
+    pub trade: TradeConfig,
+    /// SCvx settings over the optimizer's defaults ([`default_scp_settings`]).
+    #[serde(default)]
+    pub scp: Option<toml::Table>,
+}
+
+/// The `[optimizer.trade]` table: target altitudes of the reserve trade study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TradeConfig {
+    /// Lowest circular target altitude, km (default 540).
+    #[serde(default = "default_trade_min")]
+    pub min_alt_km: f64,
+    /// Highest, km (default 575).
+    #[serde(default = "default_trade_max")]
+    pub max_alt_km: f64,
+    /// Step, km (default 5).
+    #[serde(default = "default_trade_step")]
+    pub step_km: f64,
+}
+
+impl Default for TradeConfig {
+    fn default() -> Self {
+        Self {
+            min_alt_km: default_trade_min(),
+            max_alt_km: default_trade_max(),
+            step_km: default_trade_step(),
+        }
+    }
+}
+
+fn default_calibration_fraction() -> f64 {
+    0.5
+}
+fn default_max_burn() -> f64 {
+    900.0
+}
+fn default_offset_step() -> f64 {
+    0.125
+}
+fn default_surrogate_updates() -> usize {
+    3
+}
+fn default_trade_min() -> f64 {
+    540.0
+}
+fn default_trade_max() -> f64 {
+    575.0
+}
+fn default_trade_step() -> f64 {
+    5.0
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for OptimizerConfig {
+    fn default() -> Self {
+        Self {
+            target_perigee_alt_km: None,
+            target_apogee_alt_km: None,
+            target_tolerance_km: None,
+            band: None,
+            reserve_kg: None,
+            checkout_interval_s: None,
+            window_days: None,
+            calibration_min_fraction: default_calibration_fraction(),
+            max_burn_s: default_max_burn(),
+            max_offset_step_orbits: default_offset_step(),
+            final_orbit: FinalOrbitMode::default(),
+            polish: true,
+            verify_iterates: true,
+            max_surrogate_updates: default_surrogate_updates(),
+            compare_at_equal_orbit: true,
+            trade: TradeConfig::default(),
+            scp: None,
+        }
+    }
+}
+
+/// The optimizer's SCvx defaults, tuned to the campaign problem's scaling (offsets in
+/// eighths of an orbit, durations in minutes, residuals in 10 km / 10 kg):
+///
+/// - trust radius at most 1 (one eighth of an orbit, one minute), starting at 0.5;
+/// - penalty weight 10: the multipliers are about 1.2 (a kilometre of mean semi-major axis
+///   costs about 1.2 kg), so 10 is exact for the l1 penalty with margin, and a smaller
+///   weight keeps the constraint curvature from dominating the merit;
+/// - stop when the predicted decrease is below 2e-5 of the merit (about 1 g of fuel): the
+///   fuel along the feasible set is flat to that level, where the finite-burn and drag
+///   effects that separate plans are grams;
+/// - feasibility 4e-4 (4 m of altitude, 4 g of reserve), so that the final apsides are met
+///   to the target tolerance of 10 m with the eccentricity vector split in two components.
+pub fn default_scp_settings() -> ScpSettings {
+    ScpSettings {
+        max_iterations: 60,
+        trust_radius_initial: 0.5,
+        trust_radius_max: 1.0,
+        trust_radius_min: 1e-6,
+        penalty_weight: 10.0,
+        tol_predicted_decrease: 2e-5,
+        tol_step: 1e-5,
+        tol_feasibility: 4e-4,
+        ..ScpSettings::default()
+    }
+}
+
+impl OptimizerConfig {
+    /// The SCvx settings: [`default_scp_settings`] with the `[optimizer.scp]` entries
+    /// over them.
+    pub fn scp_settings(&self, ctx: &str) -> Result<ScpSettings> {
+        let base = default_scp_settings();
+        let Some(over) = &self.scp else {
+            return Ok(base);
+        };
+        let mut table = toml::Table::try_from(&base).map_err(|e| {
+            ApsisError::invalid(ctx, "optimizer.scp", "defaults", e.to_string())
+        })?;
+        for (k, v) in over {
+            table.insert(k.clone(), v.clone());
+        }
+        let s: ScpSettings = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ApsisError::invalid(ctx, "optimizer.scp", "table", e.message().to_string()))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Range checks; `ctx` names the file.
+    pub fn validate(&self, ctx: &str) -> Result<()> {
+        for (f, v) in [
+            ("optimizer.target_perigee_alt_km", self.target_perigee_alt_km),
+            ("optimizer.target_apogee_alt_km", self.target_apogee_alt_km),
+            ("optimizer.reserve_kg", self.reserve_kg),
+        ] {
+            if let Some(v) = v {
+                finite(ctx, f, v)?;
+            }
+        }
+        if let (Some(p), Some(a)) = (self.target_perigee_alt_km, self.target_apogee_alt_km) {
+            if a < p {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.target_apogee_alt_km",
+                    a,
+                    format!("below the target perigee {p} km"),
+                ));
+            }
+        }
+        if let Some(t) = self.target_tolerance_km {
+            positive(ctx, "optimizer.target_tolerance_km", t)?;
+        }
+        if let Some(c) = self.checkout_interval_s {
+            finite(ctx, "optimizer.checkout_interval_s", c)?;
+            if c < 0.0 {
+                return Err(ApsisError::invalid(ctx, "optimizer.checkout_interval_s", c, "must not be negative"));
+            }
+        }
+        if let Some(w) = self.window_days {
+            positive(ctx, "optimizer.window_days", w)?;
+        }
+        if let Some(b) = &self.band {
+            if !(b.min_alt_km.is_finite() && b.max_alt_km.is_finite() && b.max_alt_km > b.min_alt_km) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.band",
+                    format!("{} to {} km", b.min_alt_km, b.max_alt_km),
+                    "needs finite limits with max_alt_km > min_alt_km",
+                ));
+            }
+        }
+        if !(self.calibration_min_fraction.is_finite() && (0.0..=1.0).contains(&self.calibration_min_fraction)) {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.calibration_min_fraction",
+                self.calibration_min_fraction,
+                "must be in [0, 1]",
+            ));
+        }
+        positive(ctx, "optimizer.max_burn_s", self.max_burn_s)?;
+        positive(ctx, "optimizer.max_offset_step_orbits", self.max_offset_step_orbits)?;
+        if self.max_offset_step_orbits > 0.25 {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.max_offset_step_orbits",
+                self.max_offset_step_orbits,
+                "must be <= 0.25 orbit (larger steps can jump to the neighbouring apsis' minimum)",
+            ));
+        }
+        let t = &self.trade;
+        finite(ctx, "optimizer.trade.min_alt_km", t.min_alt_km)?;
+        finite(ctx, "optimizer.trade.max_alt_km", t.max_alt_km)?;
+        positive(ctx, "optimizer.trade.step_km", t.step_km)?;
+        if t.max_alt_km < t.min_alt_km {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.trade.max_alt_km",
+                t.max_alt_km,
+                format!("below min_alt_km {}", t.min_alt_km),
+            ));
+        }
+        self.scp_settings(ctx)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scp_overrides_merge_over_the_optimizer_defaults() {
+        let c: OptimizerConfig = toml::from_str("[scp]\nmax_iterations = 7\n").unwrap();
+        let s = c.scp_settings("t.toml").unwrap();
+        assert_eq!(s.max_iterations, 7);
+        // Untouched fields keep the optimizer's defaults, not the engine's.
+        assert_eq!(s.penalty_weight, default_scp_settings().penalty_weight);
+        assert_eq!(s.trust_radius_max, 1.0);
+    }
+
+    #[test]
+    fn bad_entries_name_the_field() {
+        let c: OptimizerConfig = toml::from_str("calibration_min_fraction = 1.5\n").unwrap();
+        let e = c.validate("t.toml").unwrap_err().to_string();
+        assert!(e.contains("optimizer.calibration_min_fraction") && e.contains("1.5"), "{e}");
+        let typo = toml::from_str::<OptimizerConfig>("max_burn = 3.0\n").unwrap_err().to_string();
+        assert!(typo.contains("max_burn"), "{typo}");
+        let c: OptimizerConfig = toml::from_str("[scp]\npenalty_weight = -1.0\n").unwrap();
+        let e = c.validate("t.toml").unwrap_err().to_string();
+        assert!(e.contains("penalty_weight"), "{e}");
+    }
+}

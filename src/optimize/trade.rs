@@ -1,0 +1,184 @@
+//! Trade study: fuel and end-of-life margin against the circular target altitude, and the
+//! highest circular altitude that keeps the reserve (paper, Section 2.3: 9 kg after
+//! reentry).
+//!
+//! For each altitude `h` of `[optimizer.trade]` the campaign is optimized to an `h x h` km
+//! mean orbit with the reserve constraint *relaxed* (so that the fuel and margin are known
+//! beyond the point where it binds), and the full EOL model gives the margin. The margin
+//! falls with `h` (about 1.1 kg of campaign fuel and 0.5 kg of deorbit fuel per km); the
+//! highest altitude with `margin = reserve` is found by the secant method on the optimized
+//! margin (each step one more optimization), bracketed by the sweep, and then verified by
+//! an optimization with the reserve constraint active.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::problem::TargetOrbit;
+use super::{optimize, setup, Setup};
+use crate::io::atomic::write_atomic_str;
+use crate::io::problem::Problem;
+use crate::{ApsisError, Result};
+
+/// One row of the trade.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TradeRow {
+    /// Circular target altitude (mean), km.
+    pub target_alt_km: f64,
+    /// Optimizer status.
+    pub status: String,
+    /// Campaign fuel, kg.
+    pub fuel_kg: f64,
+    /// Finite-burn delta-V, m/s.
+    pub delta_v_ms: f64,
+    /// Deorbit fuel (full EOL model), kg.
+    pub deorbit_fuel_kg: f64,
+    /// Usable fuel after the deorbit (full model), kg.
+    pub margin_kg: f64,
+    /// Whether the reserve is kept.
+    pub reserve_met: bool,
+}
+
+/// The trade report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TradeReport {
+    /// Required reserve, kg.
+    pub reserve_kg: f64,
+    /// The sweep.
+    pub rows: Vec<TradeRow>,
+    /// Highest circular altitude keeping the reserve, km (None if none of the sweep does,
+    /// or all do: then the bracket is outside it).
+    pub max_altitude_km: Option<f64>,
+    /// The optimization at that altitude with the reserve constraint active.
+    pub at_max: Option<TradeRow>,
+    /// How the answer was found.
+    pub statement: String,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+}
+
+/// Optimizes to a circular `alt_km` orbit; `reserve_active` keeps the reserve constraint.
+pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<TradeRow> {
+    let mut s = base.with_target(TargetOrbit {
+        perigee_alt_km: alt_km,
+        apogee_alt_km: alt_km,
+        tolerance_km: base.model.target.tolerance_km,
+    });
+    s.config.polish = false;
+    s.config.verify_iterates = false;
+    s.config.compare_at_equal_orbit = false;
+    if !reserve_active {
+        // Far below any margin, but an O(1e3) residual, not an overflow risk for Clarabel.
+        s.model.reserve.reserve_kg = -1.0e4;
+        s.config.max_surrogate_updates = 0;
+    }
+    let seed = s.seed()?;
+    let o = optimize(&s, &seed)?;
+    let reserve = base.model.reserve.reserve_kg;
+    Ok(TradeRow {
+        target_alt_km: alt_km,
+        status: super::status_name(&o.status).into(),
+        fuel_kg: o.run.total_fuel_kg,
+        delta_v_ms: o.run.total_delta_v_ms,
+        deorbit_fuel_kg: o.eol.deorbit_fuel_kg,
+        margin_kg: o.eol.margin_kg,
+        reserve_met: o.eol.margin_kg >= reserve,
+    })
+}
+
+/// Secant steps of the root search.
+const MAX_SECANT_STEPS: usize = 4;
+/// Stop when the margin is within this of the reserve, kg.
+const MARGIN_TOL_KG: f64 = 0.02;
+
+/// The sweep and the highest altitude (module docs).
+pub fn trade(base: &Setup) -> Result<TradeReport> {
+    let clock = Instant::now();
+    let t = &base.config.trade;
+    let reserve = base.model.reserve.reserve_kg;
+    let n = ((t.max_alt_km - t.min_alt_km) / t.step_km).round() as usize;
+    let mut rows = Vec::new();
+    for i in 0..=n {
+        let h = (t.min_alt_km + i as f64 * t.step_km).min(t.max_alt_km);
+        rows.push(trade_point(base, h, false)?);
+    }
+    // Bracket: the last altitude that keeps the reserve and the first that does not.
+    let bracket = rows.windows(2).find(|w| w[0].reserve_met && !w[1].reserve_met).map(|w| (w[0].clone(), w[1].clone()));
+    let (max_altitude_km, at_max, statement) = match bracket {
+        None if rows.iter().all(|r| r.reserve_met) => (None, None, format!("every altitude up to {} km keeps the {reserve} kg reserve", t.max_alt_km)),
+        None => (None, None, format!("no altitude from {} km keeps the {reserve} kg reserve", t.min_alt_km)),
+        Some((mut lo, mut hi)) => {
+            let mut h = lo.target_alt_km;
+            for _ in 0..MAX_SECANT_STEPS {
+                // Secant on margin(h) - reserve, kept inside the bracket.
+                let slope = (hi.margin_kg - lo.margin_kg) / (hi.target_alt_km - lo.target_alt_km);
+                h = (lo.target_alt_km + (reserve - lo.margin_kg) / slope).clamp(lo.target_alt_km, hi.target_alt_km);
+                let r = trade_point(base, h, false)?;
+                let done = (r.margin_kg - reserve).abs() < MARGIN_TOL_KG;
+                if r.reserve_met {
+                    lo = r;
+                } else {
+                    hi = r;
+                }
+                if done {
+                    break;
+                }
+            }
+            // The answer is the highest altitude known to keep the reserve.
+            h = lo.target_alt_km.max(h.min(lo.target_alt_km));
+            let check = trade_point(base, h, true)?;
+            let st = format!(
+                "highest circular altitude keeping {reserve} kg after reentry: {h:.2} km (margin {:.3} kg with the reserve constraint active, status {})",
+                check.margin_kg, check.status
+            );
+            (Some(h), Some(check), st)
+        }
+    };
+    Ok(TradeReport {
+        reserve_kg: reserve,
+        rows,
+        max_altitude_km,
+        at_max,
+        statement,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+    })
+}
+
+/// The trade as a Markdown table.
+pub fn markdown(r: &TradeReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::from("# Reserve trade: fuel and margin against circular target altitude\n\n");
+    let _ = writeln!(s, "{}.\n", r.statement);
+    let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Reserve {} kg |\n|---|---|---|---|---|---|---|", r.reserve_kg);
+    for row in r.rows.iter().chain(r.at_max.iter()) {
+        let _ = writeln!(
+            s,
+            "| {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+            row.target_alt_km,
+            row.status,
+            row.fuel_kg,
+            row.delta_v_ms,
+            row.deorbit_fuel_kg,
+            row.margin_kg,
+            if row.reserve_met { "met" } else { "NOT met" }
+        );
+    }
+    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active. Wall time {:.1} s.", r.wall_time_s);
+    s
+}
+
+/// `apsis optimize --trade FILE` (for the lead to wire): the trade study of the problem,
+/// written as `trade.json` and `trade.md` into `out_dir`.
+pub fn run_trade(problem: &Problem, out_dir: &Path) -> Result<TradeReport> {
+    let s = setup(problem)?;
+    let r = trade(&s)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let json = serde_json::to_string_pretty(&r).map_err(|e| ApsisError::Model {
+        model: "trade report".into(),
+        reason: e.to_string(),
+    })?;
+    write_atomic_str(&out_dir.join("trade.json"), &json)?;
+    write_atomic_str(&out_dir.join("trade.md"), &markdown(&r))?;
+    Ok(r)
+}
