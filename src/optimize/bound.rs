@@ -35,8 +35,19 @@
 //! through it. The naive cosine loss `sum dV (phi / sin(phi) - 1)` is also reported, as the
 //! upper estimate if none of the leaked raise were used.
 //!
-//! Drag, the J2 and tesseral terms and the mean-element bookkeeping make the real minimum
-//! higher still; a good finite-burn plan lands within a few tenths of a percent of this bound.
+//! ## Mean elements
+//! The target is a Brouwer-Lyddane *mean* orbit. At fixed position, an impulse changes the
+//! osculating semi-major axis by `da` and Brouwer's first-order short-period term
+//! `a_osc - a_mean = (J2 Re^2 / a) [(1 - 3/2 sin^2 i)((a/r)^3 - (1-e^2)^(-3/2))
+//! + 3/2 sin^2 i (a/r)^3 cos 2u]` by `3 J2 (Re/a)^2 [(1 - 3/2 sin^2 i) + sin^2 i cos 2u] da`
+//! (near circular, `r ~ a`), so the mean semi-major axis a tangential impulse buys differs
+//! from the two-body value by a fraction of at most `3 J2 (Re/a)^2` (2.7e-3 at Fermi's
+//! altitude), with a sign that depends on the argument of latitude `u` where it fires. A
+//! plan free to choose its epochs can exploit that: the optimizer does, and comes in about
+//! 0.2 % under the vis-viva figure. The bound therefore reduces the vis-viva minimum by that
+//! fraction. For comparison the same two-impulse transfer is also flown in the problem's
+//! full force model between mean apsides ([`full_model_impulsive`]); it is not a bound
+//! (its impulses sit at the apsides, not where the mean-element terms favour them).
 
 use serde::{Deserialize, Serialize};
 
@@ -174,8 +185,15 @@ pub struct LowerBound {
     pub full_model_transfers: Vec<FullModelTransfer>,
     /// Their least total, m/s.
     pub full_model_impulsive_delta_v_m_s: f64,
-    /// Its fuel by the rocket equation: the physical bound in the problem's own dynamics, kg.
+    /// Its fuel by the rocket equation, kg.
     pub full_model_fuel_kg: f64,
+    /// Largest fractional change of the mean semi-major axis a tangential impulse buys
+    /// through Brouwer's first-order short-period terms, `3 J2 (Re/a)^2` (module docs).
+    pub j2_fraction: f64,
+    /// The vis-viva minimum reduced by that fraction, m/s.
+    pub j2_corrected_delta_v_m_s: f64,
+    /// Its fuel, kg: the lower bound on a plan whose target is in Brouwer mean elements.
+    pub j2_corrected_fuel_kg: f64,
     /// How the bound was made, in words.
     pub explanation: String,
 }
@@ -219,6 +237,10 @@ pub fn lower_bound(
     let template_path = template_steps.map(|s| apsidal_path_m_s(start, s));
     let full_dv = full_model_transfers.first().map_or(impulsive, |t| t.total_m_s);
     let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
+    let a_low_km = R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km).min(target.perigee_alt_km + target.apogee_alt_km);
+    let j2_fraction = 3.0 * crate::elements::mean::J2_EARTH_GMAT * (R_EARTH_KM / a_low_km).powi(2);
+    let j2_dv = bound_dv * (1.0 - j2_fraction);
+    let j2_fuel = fuel_for_delta_v_kg(initial_mass_kg, j2_dv, c)?;
     let explanation = format!(
         "Two-impulse apsidal minimum from {:.3} x {:.3} km to {:.3} x {:.3} km (mean): {:.4} m/s \
          (first impulse at the {}, second at the {}; the Hohmann-type transfer is the impulsive \
@@ -226,9 +248,11 @@ pub fn lower_bound(
          positive; the first-order cosine loss of a raise-only campaign is recovered by later \
          burns). Rocket equation with the largest exhaust velocity {:.2} m/s from {:.1} kg: {:.4} kg. \
          The same two-impulse transfer flown in the problem's full force model between mean \
-         apsides needs {:.4} m/s ({:.4} kg): Brouwer mean elements carry J2 terms the vis-viva \
-         bound ignores, so a finite-burn plan can come in under the two-body figure by about \
-         that difference, but not under the full-model one.",
+         apsides needs {:.4} m/s ({:.4} kg). The target is in Brouwer mean elements, whose \
+         first-order J2 short-period terms change the mean semi-major axis an impulse buys by \
+         up to 3 J2 (Re/a)^2 = {:.3e} of it depending on where it fires, so a plan that places \
+         its burns well can beat both figures by that much; the bound is the vis-viva minimum \
+         reduced by it: {:.4} m/s, {:.4} kg.",
         start.perigee_alt_km,
         start.apogee_alt_km,
         target.perigee_alt_km,
@@ -241,7 +265,10 @@ pub fn lower_bound(
         initial_mass_kg,
         fuel_kg,
         full_dv,
-        full_fuel
+        full_fuel,
+        j2_fraction,
+        j2_dv,
+        j2_fuel
     );
     Ok(LowerBound {
         start: *start,
@@ -258,6 +285,9 @@ pub fn lower_bound(
         full_model_transfers,
         full_model_impulsive_delta_v_m_s: full_dv,
         full_model_fuel_kg: full_fuel,
+        j2_fraction,
+        j2_corrected_delta_v_m_s: j2_dv,
+        j2_corrected_fuel_kg: j2_fuel,
         explanation,
     })
 }

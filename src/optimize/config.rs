@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use super::problem::FinalOrbitMode;
 use crate::campaign::config::BandConfig;
 use crate::io::problem::{finite, positive};
-use crate::scp::ScpSettings;
+use crate::scp::{Curvature, ScpSettings};
 use crate::{ApsisError, Result};
 
 /// The `[optimizer]` table.
@@ -60,6 +60,17 @@ pub struct OptimizerConfig {
     /// Longest burn, s (default 900).
     #[serde(default = "default_max_burn")]
     pub max_burn_s: f64,
+    /// Largest offset of a burn centre from its apsis, orbits (default 1/4): the burn stays
+    /// on the apsis' half of the orbit, so that it keeps its type (a PR burn nearer perigee
+    /// than apogee would be an apogee raise).
+    #[serde(default = "default_max_offset")]
+    pub max_offset_orbits: f64,
+    /// Starts of the optimization: the impulsive seed with every burn offset moved by each
+    /// of these, orbits (default `[0, -1/8, 1/8]`). Fuel against burn epochs has a local
+    /// minimum near every apsis and, within one, valleys that the plan can settle in; the
+    /// best converged run is kept and every start is reported.
+    #[serde(default = "default_starts")]
+    pub multi_start_offsets_orbits: Vec<f64>,
     /// Largest step of a burn-epoch offset in one iteration, orbits (default 1/8).
     #[serde(default = "default_offset_step")]
     pub max_offset_step_orbits: f64,
@@ -119,6 +130,12 @@ fn default_calibration_fraction() -> f64 {
 fn default_max_burn() -> f64 {
     900.0
 }
+fn default_starts() -> Vec<f64> {
+    vec![0.0, -0.125, 0.125]
+}
+fn default_max_offset() -> f64 {
+    0.25
+}
 fn default_offset_step() -> f64 {
     0.125
 }
@@ -150,6 +167,8 @@ impl Default for OptimizerConfig {
             window_days: None,
             calibration_min_fraction: default_calibration_fraction(),
             max_burn_s: default_max_burn(),
+            max_offset_orbits: default_max_offset(),
+            multi_start_offsets_orbits: default_starts(),
             max_offset_step_orbits: default_offset_step(),
             final_orbit: FinalOrbitMode::default(),
             polish: true,
@@ -165,10 +184,16 @@ impl Default for OptimizerConfig {
 /// The optimizer's SCvx defaults, tuned to the campaign problem's scaling (offsets in
 /// eighths of an orbit, durations in minutes, residuals in 10 km / 10 kg):
 ///
+/// - the plain linear SCvx subproblem: on this problem the damped-BFGS model of the
+///   Lagrangian's curvature, learnt from noisy finite differences along a flat valley,
+///   over-estimated the curvature and stopped at spurious stationary points from poor
+///   starts (0.19 kg above the optimum), where the linear model kept stepping;
 /// - trust radius at most 1 (one eighth of an orbit, one minute), starting at 0.5;
 /// - penalty weight 10: the multipliers are about 1.2 (a kilometre of mean semi-major axis
 ///   costs about 1.2 kg), so 10 is exact for the l1 penalty with margin, and a smaller
-///   weight keeps the constraint curvature from dominating the merit;
+///   weight keeps the constraint curvature from dominating the merit; at most 1e3 (a
+///   hundred times the multipliers) before a persisting violation is declared infeasible,
+///   beyond which the subproblem's scaling degrades (Clarabel then misreads it as unbounded);
 /// - stop when the predicted decrease is below 2e-5 of the merit (about 1 g of fuel): the
 ///   fuel along the feasible set is flat to that level, where the finite-burn and drag
 ///   effects that separate plans are grams;
@@ -177,10 +202,12 @@ impl Default for OptimizerConfig {
 pub fn default_scp_settings() -> ScpSettings {
     ScpSettings {
         max_iterations: 60,
+        curvature: Curvature::Linear,
         trust_radius_initial: 0.5,
         trust_radius_max: 1.0,
         trust_radius_min: 1e-6,
         penalty_weight: 10.0,
+        penalty_max: 1e3,
         tol_predicted_decrease: 2e-5,
         tol_step: 1e-5,
         tol_feasibility: 4e-4,
@@ -262,6 +289,15 @@ impl OptimizerConfig {
         }
         positive(ctx, "optimizer.max_burn_s", self.max_burn_s)?;
         positive(ctx, "optimizer.max_offset_step_orbits", self.max_offset_step_orbits)?;
+        positive(ctx, "optimizer.max_offset_orbits", self.max_offset_orbits)?;
+        if self.max_offset_orbits > 0.5 {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.max_offset_orbits",
+                self.max_offset_orbits,
+                "must be <= 0.5 orbit (the revolution is fixed)",
+            ));
+        }
         if self.max_offset_step_orbits > 0.25 {
             return Err(ApsisError::invalid(
                 ctx,
@@ -269,6 +305,19 @@ impl OptimizerConfig {
                 self.max_offset_step_orbits,
                 "must be <= 0.25 orbit (larger steps can jump to the neighbouring apsis' minimum)",
             ));
+        }
+        if self.multi_start_offsets_orbits.is_empty() {
+            return Err(ApsisError::invalid(ctx, "optimizer.multi_start_offsets_orbits", "[]", "give at least one start (0 is the seed itself)"));
+        }
+        for (i, &o) in self.multi_start_offsets_orbits.iter().enumerate() {
+            if !(o.is_finite() && o.abs() <= self.max_offset_orbits) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    format!("optimizer.multi_start_offsets_orbits[{i}]"),
+                    o,
+                    format!("must be finite and within max_offset_orbits = {}", self.max_offset_orbits),
+                ));
+            }
         }
         let t = &self.trade;
         finite(ctx, "optimizer.trade.min_alt_km", t.min_alt_km)?;

@@ -476,7 +476,7 @@ fn verify_iterate(problem: &CampaignProblem, p: &[f64], chained: &CampaignRun) -
 pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let clock = Instant::now();
     let mut model = setup.model.clone();
-    let start = seed::repair_spacing(&model, start)?;
+    let start = seed::repair_spacing(&model, start, setup.config.max_offset_orbits)?;
     // Calibrate the surrogate at the start point.
     let steps = setup.eol.perigee_steps_km.clone();
     let surrogate = |bias_kg: f64| ImpulsiveDeorbit {
@@ -500,7 +500,8 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let mut pass = 0;
     let (outcome, problem, eol) = loop {
         model.reserve.deorbit = Arc::new(surrogate(bias));
-        let problem = CampaignProblem::new(model.clone(), start.clone(), setup.scp.trust_radius_max, setup.config.max_offset_step_orbits);
+        let mut problem = CampaignProblem::new(model.clone(), start.clone(), setup.scp.trust_radius_max, setup.config.max_offset_step_orbits);
+        problem.max_offset_orbits = setup.config.max_offset_orbits;
         let records: Mutex<Vec<Option<IterateVerification>>> = Mutex::new(Vec::new());
         let mut memo: Option<(Vec<u64>, IterateVerification)> = None;
         let verify = setup.config.verify_iterates;
@@ -913,8 +914,8 @@ pub struct OptimizeReport {
     pub baseline: Option<Baseline>,
     /// Optimized against hand design.
     pub comparison: Option<Comparison>,
-    /// The lower bound, kg: the lesser of the vis-viva two-body bound and the same
-    /// two-impulse transfer flown in the full model ([`bound`]).
+    /// The lower bound, kg: the vis-viva two-impulse minimum through the rocket equation,
+    /// reduced by the largest first-order J2 mean-element gain ([`bound`]).
     pub lower_bound_fuel_kg: f64,
     /// Its derivation.
     pub lower_bound: LowerBound,
@@ -928,6 +929,8 @@ pub struct OptimizeReport {
     pub reserve_model: String,
     /// Surrogate calibration passes.
     pub surrogate_passes: usize,
+    /// The starts of the multi-start run.
+    pub starts: Vec<StartSummary>,
     /// Timing.
     pub timing: Timing,
 }
@@ -977,14 +980,68 @@ fn report_length_s(r: &CampaignReport) -> Result<f64> {
     }
 }
 
+/// One start of a multi-start run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartSummary {
+    /// Offset added to every burn of the seed, orbits.
+    pub offset_orbits: f64,
+    /// How it ended.
+    pub status: String,
+    /// Fuel, kg.
+    pub fuel_kg: f64,
+    /// Largest violation at its end.
+    pub max_violation: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// Whether it is the one kept.
+    pub kept: bool,
+}
+
+/// Runs [`optimize`] from the seed moved by each of `config.multi_start_offsets_orbits`
+/// and keeps the converged run of least fuel (else the least violated one).
+pub fn optimize_multistart(setup: &Setup, seed: &Plan) -> Result<(Optimized, Vec<StartSummary>)> {
+    let mut best: Option<(usize, Optimized)> = None;
+    let mut starts = Vec::new();
+    let key = |o: &Optimized| {
+        let converged = matches!(o.status, ScpStatus::Converged);
+        (!converged, if converged { o.run.total_fuel_kg } else { o.outcome.max_violation })
+    };
+    for (i, &shift) in setup.config.multi_start_offsets_orbits.iter().enumerate() {
+        let start = seed::perturbed(seed, shift, 1.0);
+        let o = optimize(setup, &start)?;
+        starts.push(StartSummary {
+            offset_orbits: shift,
+            status: status_name(&o.status).into(),
+            fuel_kg: o.run.total_fuel_kg,
+            max_violation: o.outcome.max_violation,
+            iterations: o.outcome.iterations.len(),
+            kept: false,
+        });
+        let better = best.as_ref().is_none_or(|(_, b)| key(&o) < key(b));
+        if better {
+            best = Some((i, o));
+        }
+    }
+    let (i, mut o) = best.ok_or_else(|| ApsisError::invalid("optimizer", "multi_start_offsets_orbits", "[]", "no start"))?;
+    starts[i].kept = true;
+    o.statement = format!(
+        "{} (best of {} starts: {})",
+        o.statement,
+        starts.len(),
+        starts.iter().map(|s| format!("{:+.3} orbit -> {} {:.4} kg", s.offset_orbits, s.status, s.fuel_kg)).collect::<Vec<_>>().join(", ")
+    );
+    Ok((o, starts))
+}
+
 /// `apsis optimize FILE`: optimize the campaign of `problem` and write the products into
 /// `out_dir` (see [`output::write_products`]).
 pub fn run_optimize(problem: &Problem, out_dir: &Path) -> Result<OptimizeReport> {
     let clock = Instant::now();
     let setup = setup(problem)?;
     let seed = setup.seed()?;
-    let opt = optimize(&setup, &seed)?;
-    let report = report(&setup, &opt, clock)?;
+    let (opt, starts) = optimize_multistart(&setup, &seed)?;
+    let mut report = report(&setup, &opt, clock)?;
+    report.starts = starts;
     output::write_products(&setup, &opt, &report, out_dir)?;
     Ok(report)
 }
@@ -1072,8 +1129,8 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         iterations: opt.iterations.clone(),
         baseline,
         comparison,
-        excess_over_bound: opt.run.total_fuel_kg / lower.fuel_kg.min(lower.full_model_fuel_kg) - 1.0,
-        lower_bound_fuel_kg: lower.fuel_kg.min(lower.full_model_fuel_kg),
+        excess_over_bound: opt.run.total_fuel_kg / lower.j2_corrected_fuel_kg - 1.0,
+        lower_bound_fuel_kg: lower.j2_corrected_fuel_kg,
         lower_bound: lower,
         polish: opt.polish.clone(),
         polish_kept: opt.polish_kept,
@@ -1088,6 +1145,7 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
             .name()
         ),
         surrogate_passes: opt.passes,
+        starts: Vec::new(),
         timing: Timing {
             wall_time_s: clock.elapsed().as_secs_f64(),
             optimize_time_s: opt.wall_time_s,

@@ -380,7 +380,7 @@ pub fn markdown(r: &OptimizeReport) -> String {
     }
     let _ = writeln!(
         s,
-        "\nTwo-body (vis-viva) bound {:.4} kg; full-model impulsive bound {:.4} kg ({:.4} m/s). Lower bound {:.4} kg; optimized {:.4} kg is {:+.3} % above it. Naive cosine loss (not in the bound) {:.4} m/s.{}\n",
+        "\nTwo-body (vis-viva) minimum {:.4} kg; apsidal impulses in the full model {:.4} kg ({:.4} m/s). Lower bound (vis-viva less the J2 mean-element fraction) {:.4} kg; optimized {:.4} kg is {:+.3} % above it. Naive cosine loss (not in the bound) {:.4} m/s.{}\n",
         lb.fuel_kg,
         lb.full_model_fuel_kg,
         lb.full_model_impulsive_delta_v_m_s,

@@ -174,6 +174,12 @@ impl Plan {
         self.centre(k) - Duration::from_seconds(0.5 * self.durations_s[k])
     }
 
+    /// Duration of burn `k` as its epochs hold it (rounded to whole nanoseconds), s: what
+    /// the propagator must be given so that ignition plus duration is the cut-off exactly.
+    pub fn duration_exact_s(&self, k: usize) -> f64 {
+        (self.cutoff(k) - self.ignition(k)).to_seconds()
+    }
+
     /// Cut-off epoch of burn `k`: ignition plus duration (so that the propagator, which
     /// adds the duration to the ignition, ends the burn exactly there).
     pub fn cutoff(&self, k: usize) -> Epoch {

@@ -387,7 +387,7 @@ impl CampaignModel {
             .filter(|&k| plan.durations_s[k] > 0.0)
             .map(|k| ScheduledBurn {
                 start: plan.ignition(k),
-                duration_s: plan.durations_s[k],
+                duration_s: plan.duration_exact_s(k),
                 source: self.source(&plan.slots[k]),
             })
             .collect()
@@ -396,11 +396,14 @@ impl CampaignModel {
     /// Segment `k`: from `from` (the state after burn `k - 1`) through burn `k`.
     fn segment(&self, plan: &Plan, k: usize, from: &SpacecraftState) -> Result<BurnRecord> {
         let slot = &plan.slots[k];
-        let duration_s = plan.durations_s[k];
-        // A candidate that violates the spacing by solver round-off would otherwise start
-        // the burn before the previous one ended.
+        // A candidate that violates the spacing by solver round-off (or a finite-difference
+        // point next to an active spacing) would otherwise start the burn before the
+        // previous one ended.
         let ignition = plan.ignition(k).max(from.epoch);
-        let cutoff = ignition + Duration::from_seconds(duration_s);
+        let cutoff = ignition + Duration::from_seconds(plan.durations_s[k]);
+        // The duration as the epochs hold it (whole nanoseconds), so that the propagator's
+        // ignition + duration lands exactly on the cut-off.
+        let duration_s = (cutoff - ignition).to_seconds();
         let (end, fuel, dv, thrust) = if duration_s > 0.0 {
             let burn = ScheduledBurn {
                 start: ignition,
@@ -616,6 +619,8 @@ pub struct CampaignProblem {
     pub trust_radius_max: f64,
     /// Largest offset step, orbits (default 1/8).
     pub max_offset_step_orbits: f64,
+    /// Bound on the offsets, orbits (default 1/4).
+    pub max_offset_orbits: f64,
     cache: Cache,
     /// Segment propagations done (cache misses).
     pub segments_propagated: std::sync::atomic::AtomicUsize,
@@ -631,6 +636,7 @@ impl CampaignProblem {
             plan,
             trust_radius_max,
             max_offset_step_orbits,
+            max_offset_orbits: 0.25,
             cache: Mutex::new(HashMap::new()),
             segments_propagated: Default::default(),
             segments_reused: Default::default(),
@@ -702,13 +708,13 @@ impl ScpProblem for CampaignProblem {
             .plan
             .slots
             .iter()
-            .flat_map(|s| [-0.5, s.min_duration_s / DURATION_UNIT_S])
+            .flat_map(|s| [-self.max_offset_orbits, s.min_duration_s / DURATION_UNIT_S])
             .collect();
         let upper = self
             .plan
             .slots
             .iter()
-            .flat_map(|s| [0.5, s.max_duration_s / DURATION_UNIT_S])
+            .flat_map(|s| [self.max_offset_orbits, s.max_duration_s / DURATION_UNIT_S])
             .collect();
         (lower, upper)
     }

@@ -255,8 +255,11 @@ pub fn perturbed(plan: &Plan, offset_orbits: f64, duration_factor: f64) -> Plan 
 /// Moves later burns forward (larger offsets) where the plan violates the spacing or the
 /// window start, so that the engine starts from a point that meets its exact linear
 /// constraints. Errors if a burn would have to leave its revolution.
-pub fn repair_spacing(model: &CampaignModel, plan: &Plan) -> Result<Plan> {
+pub fn repair_spacing(model: &CampaignModel, plan: &Plan, max_offset_orbits: f64) -> Result<Plan> {
     let mut out = plan.clone();
+    for phi in &mut out.offsets_orbits {
+        *phi = phi.clamp(-max_offset_orbits, max_offset_orbits);
+    }
     let mut earliest = model.window_start.max(model.initial.epoch);
     for k in 0..out.len() {
         let s = &out.slots[k];
@@ -264,12 +267,12 @@ pub fn repair_spacing(model: &CampaignModel, plan: &Plan) -> Result<Plan> {
         if late_s > 0.0 {
             // A little beyond the bound, so that rounding keeps it feasible.
             let phi = out.offsets_orbits[k] + (late_s + 1e-3) / s.period_s;
-            if phi > 0.5 {
+            if phi > max_offset_orbits {
                 return Err(ApsisError::invalid(
                     "optimizer start",
                     format!("{} offset", s.name),
                     phi,
-                    "the burn cannot meet the checkout spacing within its revolution (offset > 0.5 orbit)",
+                    format!("the burn cannot meet the checkout spacing within {max_offset_orbits} orbit of its apsis"),
                 ));
             }
             out.offsets_orbits[k] = phi;
