@@ -90,6 +90,18 @@ pub enum Command {
         /// Problem file (TOML) with [propulsion] and optionally [eol].
         file: PathBuf,
     },
+    /// Optimize the whole campaign for minimum fuel (sequential convex programming with
+    /// Clarabel), under the target orbit, the altitude band and the end-of-life reserve;
+    /// every iterate is checked by the propagator.
+    #[command(after_help = "Examples:\n  apsis optimize problems/fermi-2022-optimized.toml --format json\n  apsis optimize problems/fermi-2022-optimized.toml --trade")]
+    Optimize {
+        /// Campaign problem file (TOML) with an [optimizer] table.
+        file: PathBuf,
+        /// Run the trade study instead: fuel and margin against the target altitude, and
+        /// the highest circular altitude that keeps the reserve.
+        #[arg(long)]
+        trade: bool,
+    },
     /// Write a commented template problem file to start from.
     #[command(
         after_help = "Examples:\n  apsis init my-fermi.toml\n  apsis init my-campaign.toml --template table2"
@@ -217,6 +229,25 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let md = crate::eol::markdown(&report);
             emit(common, &report, &md, &out)?;
             Ok(if report.reserve_met {
+                Outcome::Success
+            } else {
+                Outcome::GoalNotMet
+            })
+        }
+        Command::Optimize { file, trade } => {
+            let problem = Problem::from_file(file)?;
+            let out = output_dir(common, &problem);
+            if *trade {
+                let out = out.join("trade");
+                let report = crate::optimize::trade::run_trade(&problem, &out)?;
+                let md = crate::optimize::trade::markdown(&report);
+                emit(common, &report, &md, &out)?;
+                return Ok(Outcome::Success);
+            }
+            let report = crate::optimize::run_optimize(&problem, &out)?;
+            let md = crate::optimize::output::markdown(&report);
+            emit(common, &report, &md, &out)?;
+            Ok(if report.status == "converged" && report.evaluation.feasible() {
                 Outcome::Success
             } else {
                 Outcome::GoalNotMet
