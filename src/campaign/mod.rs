@@ -27,6 +27,8 @@
 
 pub mod apsis;
 pub mod config;
+pub mod gmat_export;
+pub mod gmat_fit;
 pub mod report;
 
 use std::path::Path;

@@ -189,6 +189,10 @@ pub struct GmatScenario {
     pub end_epoch: Epoch,
     /// Path GMAT writes its report to.
     pub report_file: String,
+    /// Report columns after the standard ones (e.g. `Sat.BrouwerShortSMA`).
+    pub extra_report_columns: Vec<String>,
+    /// Comment lines written after the title (without the leading `%`).
+    pub comments: Vec<String>,
 }
 
 impl GmatScenario {
@@ -233,6 +237,8 @@ impl GmatScenario {
             }],
             end_epoch: Epoch::from_gregorian_utc(2022, 8, 8, 11, 21, 30, 809_000_000),
             report_file: report_file.into(),
+            extra_report_columns: Vec::new(),
+            comments: Vec::new(),
         }
     }
 
@@ -248,6 +254,9 @@ impl GmatScenario {
             format_gmat_utc(self.spacecraft.epoch),
             format_gmat_utc(self.end_epoch)
         );
+        for c in &self.comments {
+            let _ = writeln!(s, "% {c}");
+        }
         let signs = self.signs_used();
         self.render_spacecraft(&mut s, &signs);
         self.render_tank(&mut s);
@@ -316,6 +325,30 @@ impl GmatScenario {
         }
         self.validate_force_model()?;
         self.validate_burns()?;
+        for (i, c) in self.extra_report_columns.iter().enumerate() {
+            if c.is_empty()
+                || !c
+                    .chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || ch == '.' || ch == '_')
+            {
+                return Err(ApsisError::invalid(
+                    CONTEXT,
+                    format!("extra_report_columns[{i}]"),
+                    format!("{c:?}"),
+                    "must be a GMAT parameter name (letters, digits, `.`, `_`)",
+                ));
+            }
+        }
+        for (i, c) in self.comments.iter().enumerate() {
+            if c.contains(['\n', '\r']) {
+                return Err(ApsisError::invalid(
+                    CONTEXT,
+                    format!("comments[{i}]"),
+                    format!("{c:?}"),
+                    "must be one line",
+                ));
+            }
+        }
         quoted("report_file", &self.report_file)
     }
 
@@ -581,10 +614,20 @@ impl GmatScenario {
         let _ = writeln!(s, "Prop.StopIfAccuracyIsViolated = true;");
     }
 
+    /// The report columns: [`REPORT_COLUMNS`] then the extra ones.
+    pub fn report_columns(&self) -> Vec<String> {
+        REPORT_COLUMNS
+            .iter()
+            .map(|c| c.to_string())
+            .chain(self.extra_report_columns.iter().cloned())
+            .collect()
+    }
+
     fn render_report_file(&self, s: &mut String) {
         // GMAT repeats the header before every Report row, so the columns are
         // named here once instead.
-        let _ = writeln!(s, "% RF columns: {}", REPORT_COLUMNS.join(", "));
+        let columns = self.report_columns();
+        let _ = writeln!(s, "% RF columns: {}", columns.join(", "));
         let _ = writeln!(s, "Create ReportFile RF;");
         let _ = writeln!(s, "RF.Filename = '{}';", self.report_file);
         let _ = writeln!(s, "RF.Precision = 17;");
@@ -594,11 +637,11 @@ impl GmatScenario {
         let _ = writeln!(s, "RF.LeftJustify = On;");
         let _ = writeln!(s, "RF.ZeroFill = Off;");
         let _ = writeln!(s, "RF.WriteReport = true;");
-        let _ = writeln!(s, "RF.Add = {{{}}};", REPORT_COLUMNS.join(", "));
+        let _ = writeln!(s, "RF.Add = {{{}}};", columns.join(", "));
     }
 
     fn render_mission(&self, s: &mut String) {
-        let report = format!("Report RF {};", REPORT_COLUMNS.join(" "));
+        let report = format!("Report RF {};", self.report_columns().join(" "));
         let _ = writeln!(s, "BeginMissionSequence;");
         // Rows come only from the Report commands, not from every step.
         let _ = writeln!(s, "Toggle RF Off;");
@@ -635,7 +678,7 @@ impl GmatScenario {
 }
 
 /// The report columns: UTC epoch, EME2000 state, SMA, ECC, masses, pressure.
-const REPORT_COLUMNS: [&str; 14] = [
+pub const REPORT_COLUMNS: [&str; 14] = [
     "Sat.UTCGregorian",
     "Sat.UTCModJulian",
     "Sat.EarthMJ2000Eq.X",
