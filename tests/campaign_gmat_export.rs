@@ -148,7 +148,7 @@ fn table2_script_is_well_formed_and_flies_apsis_plan() {
     assert_eq!(burn, 5, "five burns, all posigrade (PR/AR)");
     let end = apsis::time::parse_epoch(&report.final_orbit.epoch_utc).unwrap();
     assert!(((end - t0).to_seconds() - elapsed_s).abs() < 1e-3);
-    // Five report rows per the script's legs: start, 5 x (start, end), end.
+    // One report row per leg end: start, 5 x (ignition, cut-off), end.
     assert_eq!(text.matches("\nReport RF ").count(), 12);
     assert_eq!(c.expected.len(), 12);
     for (row, label) in c
