@@ -19,16 +19,19 @@ use apsis::optimize::{self, output, seed};
 use apsis::scp::ScpStatus;
 
 fn problem_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(name)
 }
 
 fn table2_optimized() -> Problem {
-    Problem::from_file(&problem_path("fermi-2022-optimized.toml")).expect("the optimized Table 2 problem parses")
+    Problem::from_file(&problem_path("fermi-2022-optimized.toml"))
+        .expect("the optimized Table 2 problem parses")
 }
 
 /// Vis-viva speed at apsis `r` of the `r x r_other` orbit, km/s.
 fn v_apsis(r: f64, r_other: f64) -> f64 {
-    const MU: f64 = 398_600.4415;
+    const MU: f64 = 398_600.441_5;
     (MU * (2.0 / r - 2.0 / (r + r_other))).sqrt()
 }
 
@@ -48,65 +51,138 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     let base = r.baseline.as_ref().expect("Table 2 is a hand design");
     // Raw: the optimized plan reaches the exact target for less fuel than the hand design
     // needs to end short of it.
-    assert!(fuel <= base.total_fuel_kg, "optimized {fuel} kg > hand {} kg", base.total_fuel_kg);
-    let equal = base.optimized_fuel_at_equal_orbit_kg.expect("like-for-like run");
+    assert!(
+        fuel <= base.total_fuel_kg,
+        "optimized {fuel} kg > hand {} kg",
+        base.total_fuel_kg
+    );
+    let equal = base
+        .optimized_fuel_at_equal_orbit_kg
+        .expect("like-for-like run");
     assert_eq!(base.equal_orbit_status.as_deref(), Some("converged"));
-    assert!(equal <= base.total_fuel_kg, "optimized {equal} kg > hand {} kg at the same final orbit", base.total_fuel_kg);
+    assert!(
+        equal <= base.total_fuel_kg,
+        "optimized {equal} kg > hand {} kg at the same final orbit",
+        base.total_fuel_kg
+    );
     // Reaching the exact target costs the hand design's shortfall in semi-major axis at
     // about 1.1 kg/km (vis-viva, 0.55 m/s per km through the rocket equation); the
     // optimized plan must not cost more than the hand design plus that.
     let shortfall_km = 563.0 - 0.5 * (base.final_perigee_alt_km + base.final_apogee_alt_km);
     /// d(fuel)/d(a) near 563 km: m dv/da / c = 4356 * 0.55e-3 km^-1 * (m/s) / 2169 m/s.
     const KG_PER_KM: f64 = 1.1;
-    assert!(fuel <= base.total_fuel_kg + KG_PER_KM * shortfall_km, "{fuel} vs hand {} + {shortfall_km} km", base.total_fuel_kg);
+    assert!(
+        fuel <= base.total_fuel_kg + KG_PER_KM * shortfall_km,
+        "{fuel} vs hand {} + {shortfall_km} km",
+        base.total_fuel_kg
+    );
 
     // 1b. The bound. Vis-viva minimum from 506 x 526 to 563 x 563 km, written out here:
     // first impulse at the start perigee to a 506 x 563 transfer orbit, second at 563 km.
     let re = 6378.1363;
     let (rp, ra, r2) = (re + 506.0, re + 526.0, re + 563.0);
-    let dv_two_body = 1e3 * ((v_apsis(rp, r2) - v_apsis(rp, ra)) + (v_apsis(r2, r2) - v_apsis(r2, rp)));
-    assert!((r.lower_bound.impulsive_delta_v_m_s - dv_two_body).abs() < 1e-3, "{} vs {dv_two_body}", r.lower_bound.impulsive_delta_v_m_s);
+    let dv_two_body =
+        1e3 * ((v_apsis(rp, r2) - v_apsis(rp, ra)) + (v_apsis(r2, r2) - v_apsis(r2, rp)));
+    assert!(
+        (r.lower_bound.impulsive_delta_v_m_s - dv_two_body).abs() < 1e-3,
+        "{} vs {dv_two_body}",
+        r.lower_bound.impulsive_delta_v_m_s
+    );
     // The bound: the vis-viva minimum less the largest first-order J2 mean-element gain,
     // 3 J2 (Re/a)^2 with J2 = 1.0826e-3 and a = 6894 km (the start orbit's), through the
     // rocket equation. The plan must not beat it, and must lie within 0.5 % of it (the
     // issue's must-show) and of the plain two-body figure.
     let eta = 3.0 * 1.082_626_925_638_815e-3 * (re / (re + 516.0)).powi(2);
-    assert!((r.lower_bound.j2_fraction - eta).abs() < 1e-9, "{} vs {eta}", r.lower_bound.j2_fraction);
+    assert!(
+        (r.lower_bound.j2_fraction - eta).abs() < 1e-9,
+        "{} vs {eta}",
+        r.lower_bound.j2_fraction
+    );
     const BOUND_FRACTION: f64 = 0.005;
-    assert!(fuel >= r.lower_bound_fuel_kg, "{fuel} < bound {}", r.lower_bound_fuel_kg);
-    assert!(fuel <= (1.0 + BOUND_FRACTION) * r.lower_bound_fuel_kg, "{fuel} vs bound {}", r.lower_bound_fuel_kg);
-    assert!((fuel / r.lower_bound.fuel_kg - 1.0).abs() < BOUND_FRACTION, "two-body figure {}", r.lower_bound.fuel_kg);
+    assert!(
+        fuel >= r.lower_bound_fuel_kg,
+        "{fuel} < bound {}",
+        r.lower_bound_fuel_kg
+    );
+    assert!(
+        fuel <= (1.0 + BOUND_FRACTION) * r.lower_bound_fuel_kg,
+        "{fuel} vs bound {}",
+        r.lower_bound_fuel_kg
+    );
+    assert!(
+        (fuel / r.lower_bound.fuel_kg - 1.0).abs() < BOUND_FRACTION,
+        "two-body figure {}",
+        r.lower_bound.fuel_kg
+    );
     // The paper's Table 2 total finite-burn delta-V, 25.81 m/s, is the same physics: the
     // optimized plan is within 0.1 m/s of it (the paper's plan used a different tank model).
     const PAPER_TOTAL_DV_M_S: f64 = 0.580 + 1.131 + 3.800 + 10.155 + 10.142;
-    assert!((r.evaluation.total_delta_v_ms - PAPER_TOTAL_DV_M_S).abs() < 0.1, "{}", r.evaluation.total_delta_v_ms);
+    assert!(
+        (r.evaluation.total_delta_v_ms - PAPER_TOTAL_DV_M_S).abs() < 0.1,
+        "{}",
+        r.evaluation.total_delta_v_ms
+    );
 
     // 2. Every iterate was re-simulated in one continuous propagation and logged.
     assert!(!r.iterations.is_empty());
     for it in &r.iterations {
-        let v = it.verification.as_ref().unwrap_or_else(|| panic!("iteration {} not verified", it.iteration));
+        let v = it
+            .verification
+            .as_ref()
+            .unwrap_or_else(|| panic!("iteration {} not verified", it.iteration));
         // Chained segments and one continuous run integrate the same equations with the
         // integrator restarted at the same events: they agree to the integrator's noise.
-        assert!(v.chain_difference_m < 1.0, "iteration {}: {} m", it.iteration, v.chain_difference_m);
-        assert!(v.chain_fuel_difference_kg.abs() < 1e-6, "iteration {}", it.iteration);
+        assert!(
+            v.chain_difference_m < 1.0,
+            "iteration {}: {} m",
+            it.iteration,
+            v.chain_difference_m
+        );
+        assert!(
+            v.chain_fuel_difference_kg.abs() < 1e-6,
+            "iteration {}",
+            it.iteration
+        );
     }
     // The log on disk is the same log.
     let logged: Vec<optimize::IterationLog> =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("iterations.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("iterations.json")).unwrap())
+            .unwrap();
     assert_eq!(logged.len(), r.iterations.len());
-    for f in ["optimize.json", "optimize.md", "iterations.md", "plan.json", "campaign.json", "altitude.svg", "convergence.svg", "burn5.thf"] {
+    for f in [
+        "optimize.json",
+        "optimize.md",
+        "iterations.md",
+        "plan.json",
+        "campaign.json",
+        "altitude.svg",
+        "convergence.svg",
+        "burn5.thf",
+    ] {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
 
     // 3. The final plan re-simulated from its own output files meets every constraint,
     // from plan.json and by replaying the thrust-history files.
     let check = output::verify_products(&problem, dir.path()).unwrap();
-    assert!(check.from_plan.violations.is_empty(), "{:?}", check.from_plan.violations);
-    assert!(check.from_thrust_files.violations.is_empty(), "{:?}", check.from_thrust_files.violations);
+    assert!(
+        check.from_plan.violations.is_empty(),
+        "{:?}",
+        check.from_plan.violations
+    );
+    assert!(
+        check.from_thrust_files.violations.is_empty(),
+        "{:?}",
+        check.from_thrust_files.violations
+    );
     assert!(check.eol_margin_kg >= check.reserve_kg);
     // The thrust files sample the thrust every second and interpolate linearly: the
     // replay's fuel agrees with the model's to well under a gram per burn.
-    assert!((check.from_thrust_files.fuel_kg - fuel).abs() < 5e-3, "{} vs {fuel}", check.from_thrust_files.fuel_kg);
+    assert!(
+        (check.from_thrust_files.fuel_kg - fuel).abs() < 5e-3,
+        "{} vs {fuel}",
+        check.from_thrust_files.fuel_kg
+    );
     println!(
         "optimized {fuel:.4} kg ({} iterations, {:.1} s), hand {:.4} kg (equal orbit {equal:.4} kg), bound {:.4} kg (two-body {:.4} kg)",
         r.iterations.len(),
@@ -129,16 +205,36 @@ fn poor_seeds_converge_to_the_same_optimum() {
     let setup = optimize::setup(&problem).unwrap();
     let good = setup.seed().unwrap();
     let nominal = optimize::optimize(&setup, &good).unwrap();
-    assert_eq!(nominal.status, ScpStatus::Converged, "{}", nominal.statement);
+    assert_eq!(
+        nominal.status,
+        ScpStatus::Converged,
+        "{}",
+        nominal.statement
+    );
     /// The tolerance.
     const SAME_OPTIMUM_KG: f64 = 0.1;
     for factor in [1.3, 0.7] {
         let poor = seed::perturbed(&good, 0.25, factor);
         let o = optimize::optimize(&setup, &poor).unwrap();
-        assert_eq!(o.status, ScpStatus::Converged, "factor {factor}: {}", o.statement);
+        assert_eq!(
+            o.status,
+            ScpStatus::Converged,
+            "factor {factor}: {}",
+            o.statement
+        );
         let d = o.run.total_fuel_kg - nominal.run.total_fuel_kg;
-        assert!(d.abs() < SAME_OPTIMUM_KG, "factor {factor}: {} vs {} kg", o.run.total_fuel_kg, nominal.run.total_fuel_kg);
-        println!("poor seed x{factor}: {:.4} kg in {} iterations (nominal {:.4} kg)", o.run.total_fuel_kg, o.iterations.len(), nominal.run.total_fuel_kg);
+        assert!(
+            d.abs() < SAME_OPTIMUM_KG,
+            "factor {factor}: {} vs {} kg",
+            o.run.total_fuel_kg,
+            nominal.run.total_fuel_kg
+        );
+        println!(
+            "poor seed x{factor}: {:.4} kg in {} iterations (nominal {:.4} kg)",
+            o.run.total_fuel_kg,
+            o.iterations.len(),
+            nominal.run.total_fuel_kg
+        );
     }
 }
 
@@ -158,20 +254,38 @@ fn with_optimizer(edit: impl FnOnce(&mut apsis::optimize::config::OptimizerConfi
 /// must rise to 563 km, the band stops the post-burn apogee at 560 km).
 #[test]
 fn band_excluding_the_target_is_reported_infeasible() {
-    let problem = with_optimizer(|c| c.band = Some(apsis::campaign::config::BandConfig { min_alt_km: 450.0, max_alt_km: 560.0 }));
+    let problem = with_optimizer(|c| {
+        c.band = Some(apsis::campaign::config::BandConfig {
+            min_alt_km: 450.0,
+            max_alt_km: 560.0,
+        })
+    });
     let setup = optimize::setup(&problem).unwrap();
     let o = optimize::optimize(&setup, &setup.seed().unwrap()).unwrap();
-    assert!(matches!(o.status, ScpStatus::Infeasible { .. }), "{:?}: {}", o.status, o.statement);
+    assert!(
+        matches!(o.status, ScpStatus::Infeasible { .. }),
+        "{:?}: {}",
+        o.status,
+        o.statement
+    );
     assert!(o.statement.starts_with("infeasible"), "{}", o.statement);
     // Whichever of the conflicting pair the l1 penalty leaves violated, the statement
     // names the band or the target, and the misses add up to the 3 km conflict.
-    assert!(o.statement.contains("band maximum") || o.statement.contains("final mean"), "{}", o.statement);
+    assert!(
+        o.statement.contains("band maximum") || o.statement.contains("final mean"),
+        "{}",
+        o.statement
+    );
     let eval = &o.outcome.evaluation;
     let total_km: f64 = eval.equalities.iter().map(|h| h.abs()).sum::<f64>() * 10.0
         + eval.inequalities.iter().map(|g| g.max(0.0)).sum::<f64>() * 10.0;
-    /// The conflict is 3 km of apogee; the l1 compromise splits it between the final
-    /// semi-major axis (half the apogee), the eccentricity and the band residual.
-    assert!(total_km > 1.0 && total_km < 6.0, "{total_km} km: {}", o.statement);
+    // The conflict is 3 km of apogee; the l1 compromise splits it between the final
+    // semi-major axis (half the apogee), the eccentricity and the band residual.
+    assert!(
+        total_km > 1.0 && total_km < 6.0,
+        "{total_km} km: {}",
+        o.statement
+    );
     println!("{}", o.statement);
 }
 
@@ -186,7 +300,12 @@ fn target_beyond_the_reserve_is_reported_infeasible() {
     });
     let setup = optimize::setup(&problem).unwrap();
     let o = optimize::optimize(&setup, &setup.seed().unwrap()).unwrap();
-    assert!(matches!(o.status, ScpStatus::Infeasible { .. }), "{:?}: {}", o.status, o.statement);
+    assert!(
+        matches!(o.status, ScpStatus::Infeasible { .. }),
+        "{:?}: {}",
+        o.status,
+        o.statement
+    );
     assert!(o.statement.contains("reserve"), "{}", o.statement);
     println!("{}", o.statement);
 }
@@ -198,18 +317,28 @@ fn target_beyond_the_reserve_is_reported_infeasible() {
 #[test]
 #[ignore]
 fn write_results_and_trade_study() {
-    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results").join("fermi-2022-optimized");
+    let out = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("results")
+        .join("fermi-2022-optimized");
     let problem = table2_optimized();
     let r = optimize::run_optimize(&problem, &out).unwrap();
     assert_eq!(r.status, "converged", "{}", r.statement);
     let t = optimize::trade::run_trade(&problem, &out).unwrap();
     for w in t.rows.windows(2) {
-        assert!(w[1].margin_kg < w[0].margin_kg, "margin not falling: {:?}", t.rows);
+        assert!(
+            w[1].margin_kg < w[0].margin_kg,
+            "margin not falling: {:?}",
+            t.rows
+        );
     }
     if let Some(check) = &t.at_max {
         // The secant search stops within 0.02 kg of the reserve; the active-reserve run
         // then sits on it.
-        assert!((check.margin_kg - t.reserve_kg).abs() < 0.1, "{}", t.statement);
+        assert!(
+            (check.margin_kg - t.reserve_kg).abs() < 0.1,
+            "{}",
+            t.statement
+        );
     }
     println!("{}\n{}", r.statement, t.statement);
 }

@@ -37,10 +37,14 @@
 //!
 //! ## Mean elements
 //! The target is a Brouwer-Lyddane *mean* orbit. At fixed position, an impulse changes the
-//! osculating semi-major axis by `da` and Brouwer's first-order short-period term
-//! `a_osc - a_mean = (J2 Re^2 / a) [(1 - 3/2 sin^2 i)((a/r)^3 - (1-e^2)^(-3/2))
-//! + 3/2 sin^2 i (a/r)^3 cos 2u]` by `3 J2 (Re/a)^2 [(1 - 3/2 sin^2 i) + sin^2 i cos 2u] da`
-//! (near circular, `r ~ a`), so the mean semi-major axis a tangential impulse buys differs
+//! osculating semi-major axis by `da`, and with it Brouwer's first-order short-period term
+//!
+//! ```text
+//! a_osc - a_mean = (J2 Re^2 / a) [ (1 - 3/2 sin^2 i) ((a/r)^3 - (1 - e^2)^(-3/2))
+//!                                  + 3/2 sin^2 i (a/r)^3 cos 2u ]
+//! ```
+//!
+//! by `3 J2 (Re/a)^2 [(1 - 3/2 sin^2 i) + sin^2 i cos 2u] da` (near circular, `r ~ a`), so the mean semi-major axis a tangential impulse buys differs
 //! from the two-body value by a fraction of at most `3 J2 (Re/a)^2` (2.7e-3 at Fermi's
 //! altitude), with a sign that depends on the argument of latitude `u` where it fires. A
 //! plan free to choose its epochs can exploit that: the optimizer does, and comes in about
@@ -85,16 +89,21 @@ pub fn apsidal_transfers(start: &MeanApsides, target: &MeanApsides) -> Vec<Apsid
     let (rp0, ra0) = (r(start.perigee_alt_km), r(start.apogee_alt_km));
     let (rp1, ra1) = (r(target.perigee_alt_km), r(target.apogee_alt_km));
     let mut out = Vec::new();
-    for (r_first, r_first_other, first_name) in [(rp0, ra0, "start perigee"), (ra0, rp0, "start apogee")] {
+    for (r_first, r_first_other, first_name) in
+        [(rp0, ra0, "start perigee"), (ra0, rp0, "start apogee")]
+    {
         for (r_second, r_second_other, second_name) in
             [(rp1, ra1, "target perigee"), (ra1, rp1, "target apogee")]
         {
             // Transfer orbit r_first x r_second; the first impulse changes the speed at
             // r_first from the start orbit's to the transfer orbit's, the second from the
             // transfer orbit's at r_second to the target orbit's.
-            let first = (apsis_speed_kms(r_first, r_second) - apsis_speed_kms(r_first, r_first_other)).abs();
-            let second =
-                (apsis_speed_kms(r_second, r_second_other) - apsis_speed_kms(r_second, r_first)).abs();
+            let first = (apsis_speed_kms(r_first, r_second)
+                - apsis_speed_kms(r_first, r_first_other))
+            .abs();
+            let second = (apsis_speed_kms(r_second, r_second_other)
+                - apsis_speed_kms(r_second, r_first))
+            .abs();
             out.push(ApsidalTransfer {
                 first_at: first_name.into(),
                 second_at: second_name.into(),
@@ -121,13 +130,15 @@ pub fn apsidal_path_m_s(start: &MeanApsides, steps: &[MeanApsides]) -> f64 {
     let mut total = 0.0;
     for next in steps {
         // The apsis that stays is where the burn fires.
-        let (here, from_other, to_other) =
-            if (next.apogee_alt_km - now.apogee_alt_km).abs() <= (next.perigee_alt_km - now.perigee_alt_km).abs() {
-                (now.apogee_alt_km, now.perigee_alt_km, next.perigee_alt_km)
-            } else {
-                (now.perigee_alt_km, now.apogee_alt_km, next.apogee_alt_km)
-            };
-        total += (apsis_speed_kms(r(here), r(to_other)) - apsis_speed_kms(r(here), r(from_other))).abs();
+        let (here, from_other, to_other) = if (next.apogee_alt_km - now.apogee_alt_km).abs()
+            <= (next.perigee_alt_km - now.perigee_alt_km).abs()
+        {
+            (now.apogee_alt_km, now.perigee_alt_km, next.perigee_alt_km)
+        } else {
+            (now.perigee_alt_km, now.apogee_alt_km, next.apogee_alt_km)
+        };
+        total +=
+            (apsis_speed_kms(r(here), r(to_other)) - apsis_speed_kms(r(here), r(from_other))).abs();
         now = *next;
     }
     1e3 * total
@@ -203,7 +214,11 @@ const EXHAUST_SAMPLES: usize = 64;
 
 /// Largest `thrust / mass flow` of `system` with the fuel left between `fuel_low_kg` and
 /// `fuel_high_kg`, m/s (sampled; exact for a constant Isp under either convention).
-pub fn max_exhaust_velocity_m_s(system: &PropulsionSystem, fuel_low_kg: f64, fuel_high_kg: f64) -> Result<f64> {
+pub fn max_exhaust_velocity_m_s(
+    system: &PropulsionSystem,
+    fuel_low_kg: f64,
+    fuel_high_kg: f64,
+) -> Result<f64> {
     let mut best: f64 = 0.0;
     for i in 0..=EXHAUST_SAMPLES {
         let f = fuel_low_kg + (fuel_high_kg - fuel_low_kg) * i as f64 / EXHAUST_SAMPLES as f64;
@@ -212,32 +227,45 @@ pub fn max_exhaust_velocity_m_s(system: &PropulsionSystem, fuel_low_kg: f64, fue
     Ok(best)
 }
 
-/// The bound for a campaign from `start` to `target` with `initial_mass_kg` and `fuel_kg`
-/// in the tank; `burns` (if any) give the durations for the finite-burn term and
+/// The bound for a campaign of `model` from `start` to `target`; `burns` (if any) give the durations for the finite-burn term and
 /// `template_steps` the template's intermediate orbits.
 pub fn lower_bound(
-    system: &PropulsionSystem,
-    initial_mass_kg: f64,
-    initial_fuel_kg: f64,
+    model: &super::problem::CampaignModel,
     start: &MeanApsides,
     target: &MeanApsides,
     burns: &[BurnRecord],
     template_steps: Option<&[MeanApsides]>,
     full_model_transfers: Vec<FullModelTransfer>,
 ) -> Result<LowerBound> {
+    let system = &model.system;
+    let initial_mass_kg = model.initial.mass_kg;
+    let initial_fuel_kg = model.initial.mass_kg - model.dry_mass_kg;
     let transfers = apsidal_transfers(start, target);
     let impulsive = transfers[0].total_m_s;
     let (second, naive) = finite_burn_loss_m_s(burns);
     let bound_dv = impulsive + second.max(0.0);
     // The fuel range of the campaign: from full to what the impulsive transfer leaves at
     // the least exhaust velocity, with margin.
-    let used_hi = (0.2 * initial_fuel_kg).max(fuel_for_delta_v_kg(initial_mass_kg, 2.0 * bound_dv, 1000.0)?);
-    let c = max_exhaust_velocity_m_s(system, (initial_fuel_kg - used_hi).max(0.0), initial_fuel_kg)?;
+    let used_hi = (0.2 * initial_fuel_kg).max(fuel_for_delta_v_kg(
+        initial_mass_kg,
+        2.0 * bound_dv,
+        1000.0,
+    )?);
+    let c = max_exhaust_velocity_m_s(
+        system,
+        (initial_fuel_kg - used_hi).max(0.0),
+        initial_fuel_kg,
+    )?;
     let fuel_kg = fuel_for_delta_v_kg(initial_mass_kg, bound_dv, c)?;
     let template_path = template_steps.map(|s| apsidal_path_m_s(start, s));
-    let full_dv = full_model_transfers.first().map_or(impulsive, |t| t.total_m_s);
+    let full_dv = full_model_transfers
+        .first()
+        .map_or(impulsive, |t| t.total_m_s);
     let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
-    let a_low_km = R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km).min(target.perigee_alt_km + target.apogee_alt_km);
+    let a_low_km = R_EARTH_KM
+        + 0.5
+            * (start.perigee_alt_km + start.apogee_alt_km)
+                .min(target.perigee_alt_km + target.apogee_alt_km);
     let j2_fraction = 3.0 * crate::elements::mean::J2_EARTH_GMAT * (R_EARTH_KM / a_low_km).powi(2);
     let j2_dv = bound_dv * (1.0 - j2_fraction);
     let j2_fuel = fuel_for_delta_v_kg(initial_mass_kg, j2_dv, c)?;
@@ -392,7 +420,10 @@ pub fn full_model_impulsive(
     use super::plan::next_mean_apsis;
     use super::problem::MeanOrbit;
     let prop = &model.propagator;
-    let c = model.system.performance(model.initial.mass_kg - model.dry_mass_kg)?.exhaust_velocity_m_s();
+    let c = model
+        .system
+        .performance(model.initial.mass_kg - model.dry_mass_kg)?
+        .exhaust_velocity_m_s();
     let start = MeanApsides::of(&model.initial)?;
     let mut out = Vec::new();
     for first in [Apsis::Perigee, Apsis::Apogee] {
@@ -415,7 +446,11 @@ pub fn full_model_impulsive(
             // one, half an orbit on.
             let m = crate::elements::mean::mean_elements(&a.position_km, &a.velocity_kms)?;
             let at_perigee = m.mean_anomaly_rad.cos() > 0.0;
-            let second = if at_perigee { Apsis::Apogee } else { Apsis::Perigee };
+            let second = if at_perigee {
+                Apsis::Apogee
+            } else {
+                Apsis::Perigee
+            };
             let (s2, _) = next_mean_apsis(prop, &a, second)?;
             let b = kick(&s2, x[1], c);
             let m = MeanOrbit::of(&b)?;
@@ -444,7 +479,7 @@ pub fn full_model_impulsive(
                 g1 += jac[i][1] * res[i];
             }
             let det = n00 * n11 - n01 * n01;
-            if !(det.abs() > 0.0) {
+            if det == 0.0 || !det.is_finite() {
                 break;
             }
             let dx = [-(n11 * g0 - n01 * g1) / det, -(n00 * g1 - n01 * g0) / det];

@@ -223,15 +223,17 @@ impl OptimizerConfig {
         let Some(over) = &self.scp else {
             return Ok(base);
         };
-        let mut table = toml::Table::try_from(&base).map_err(|e| {
-            ApsisError::invalid(ctx, "optimizer.scp", "defaults", e.to_string())
-        })?;
+        let mut table = toml::Table::try_from(&base)
+            .map_err(|e| ApsisError::invalid(ctx, "optimizer.scp", "defaults", e.to_string()))?;
         for (k, v) in over {
             table.insert(k.clone(), v.clone());
         }
-        let s: ScpSettings = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| ApsisError::invalid(ctx, "optimizer.scp", "table", e.message().to_string()))?;
+        let s: ScpSettings =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    ApsisError::invalid(ctx, "optimizer.scp", "table", e.message().to_string())
+                })?;
         s.validate()?;
         Ok(s)
     }
@@ -239,7 +241,10 @@ impl OptimizerConfig {
     /// Range checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
         for (f, v) in [
-            ("optimizer.target_perigee_alt_km", self.target_perigee_alt_km),
+            (
+                "optimizer.target_perigee_alt_km",
+                self.target_perigee_alt_km,
+            ),
             ("optimizer.target_apogee_alt_km", self.target_apogee_alt_km),
             ("optimizer.reserve_kg", self.reserve_kg),
         ] {
@@ -263,14 +268,22 @@ impl OptimizerConfig {
         if let Some(c) = self.checkout_interval_s {
             finite(ctx, "optimizer.checkout_interval_s", c)?;
             if c < 0.0 {
-                return Err(ApsisError::invalid(ctx, "optimizer.checkout_interval_s", c, "must not be negative"));
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.checkout_interval_s",
+                    c,
+                    "must not be negative",
+                ));
             }
         }
         if let Some(w) = self.window_days {
             positive(ctx, "optimizer.window_days", w)?;
         }
         if let Some(b) = &self.band {
-            if !(b.min_alt_km.is_finite() && b.max_alt_km.is_finite() && b.max_alt_km > b.min_alt_km) {
+            if !(b.min_alt_km.is_finite()
+                && b.max_alt_km.is_finite()
+                && b.max_alt_km > b.min_alt_km)
+            {
                 return Err(ApsisError::invalid(
                     ctx,
                     "optimizer.band",
@@ -279,7 +292,9 @@ impl OptimizerConfig {
                 ));
             }
         }
-        if !(self.calibration_min_fraction.is_finite() && (0.0..=1.0).contains(&self.calibration_min_fraction)) {
+        if !(self.calibration_min_fraction.is_finite()
+            && (0.0..=1.0).contains(&self.calibration_min_fraction))
+        {
             return Err(ApsisError::invalid(
                 ctx,
                 "optimizer.calibration_min_fraction",
@@ -288,7 +303,11 @@ impl OptimizerConfig {
             ));
         }
         positive(ctx, "optimizer.max_burn_s", self.max_burn_s)?;
-        positive(ctx, "optimizer.max_offset_step_orbits", self.max_offset_step_orbits)?;
+        positive(
+            ctx,
+            "optimizer.max_offset_step_orbits",
+            self.max_offset_step_orbits,
+        )?;
         positive(ctx, "optimizer.max_offset_orbits", self.max_offset_orbits)?;
         if self.max_offset_orbits > 0.5 {
             return Err(ApsisError::invalid(
@@ -307,7 +326,12 @@ impl OptimizerConfig {
             ));
         }
         if self.multi_start_offsets_orbits.is_empty() {
-            return Err(ApsisError::invalid(ctx, "optimizer.multi_start_offsets_orbits", "[]", "give at least one start (0 is the seed itself)"));
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.multi_start_offsets_orbits",
+                "[]",
+                "give at least one start (0 is the seed itself)",
+            ));
         }
         for (i, &o) in self.multi_start_offsets_orbits.iter().enumerate() {
             if !(o.is_finite() && o.abs() <= self.max_offset_orbits) {
@@ -315,7 +339,10 @@ impl OptimizerConfig {
                     ctx,
                     format!("optimizer.multi_start_offsets_orbits[{i}]"),
                     o,
-                    format!("must be finite and within max_offset_orbits = {}", self.max_offset_orbits),
+                    format!(
+                        "must be finite and within max_offset_orbits = {}",
+                        self.max_offset_orbits
+                    ),
                 ));
             }
         }
@@ -354,8 +381,13 @@ mod tests {
     fn bad_entries_name_the_field() {
         let c: OptimizerConfig = toml::from_str("calibration_min_fraction = 1.5\n").unwrap();
         let e = c.validate("t.toml").unwrap_err().to_string();
-        assert!(e.contains("optimizer.calibration_min_fraction") && e.contains("1.5"), "{e}");
-        let typo = toml::from_str::<OptimizerConfig>("max_burn = 3.0\n").unwrap_err().to_string();
+        assert!(
+            e.contains("optimizer.calibration_min_fraction") && e.contains("1.5"),
+            "{e}"
+        );
+        let typo = toml::from_str::<OptimizerConfig>("max_burn = 3.0\n")
+            .unwrap_err()
+            .to_string();
         assert!(typo.contains("max_burn"), "{typo}");
         let c: OptimizerConfig = toml::from_str("[scp]\npenalty_weight = -1.0\n").unwrap();
         let e = c.validate("t.toml").unwrap_err().to_string();

@@ -56,8 +56,8 @@ use self::bound::LowerBound;
 use self::config::OptimizerConfig;
 use self::plan::{controlled_apsis, seconds_between, Apsis, Plan};
 use self::problem::{
-    Band, CampaignModel, CampaignProblem, CampaignRun, DeorbitModel, ImpulsiveDeorbit,
-    MeanApsides, ReserveSpec, TargetOrbit, ALT_UNIT_KM, FUEL_UNIT_KG,
+    Band, CampaignModel, CampaignProblem, CampaignRun, DeorbitModel, ImpulsiveDeorbit, MeanApsides,
+    ReserveSpec, TargetOrbit, ALT_UNIT_KM, FUEL_UNIT_KG,
 };
 use self::seed::{DurationLimits, Template, TemplateBurn};
 use crate::campaign::config::CampaignConfig;
@@ -103,7 +103,12 @@ fn apsides_of(state: &SpacecraftState) -> Result<MeanApsides> {
 }
 
 /// The template of a problem: its `[campaign]` burns, or a generated one.
-fn template_of(campaign: Option<&CampaignConfig>, start: &MeanApsides, target: Option<&MeanApsides>, ctx: &str) -> Result<Template> {
+fn template_of(
+    campaign: Option<&CampaignConfig>,
+    start: &MeanApsides,
+    target: Option<&MeanApsides>,
+    ctx: &str,
+) -> Result<Template> {
     match campaign {
         Some(c) => Ok(Template {
             burns: c
@@ -134,7 +139,12 @@ fn template_of(campaign: Option<&CampaignConfig>, start: &MeanApsides, target: O
 }
 
 /// The target: the `[optimizer]` values, else the template's last burn's goals.
-fn target_of(config: &OptimizerConfig, campaign: Option<&CampaignConfig>, tolerance_km: f64, ctx: &str) -> Result<TargetOrbit> {
+fn target_of(
+    config: &OptimizerConfig,
+    campaign: Option<&CampaignConfig>,
+    tolerance_km: f64,
+    ctx: &str,
+) -> Result<TargetOrbit> {
     let last = campaign.and_then(|c| c.burns.last());
     let from_template = |apsis: Apsis| -> Option<f64> {
         let c = campaign?;
@@ -147,21 +157,42 @@ fn target_of(config: &OptimizerConfig, campaign: Option<&CampaignConfig>, tolera
             c.burns
                 .iter()
                 .rev()
-                .find(|b| controlled_apsis(b.burn_type) == apsis && b.controlled_goal_km().is_some())
+                .find(|b| {
+                    controlled_apsis(b.burn_type) == apsis && b.controlled_goal_km().is_some()
+                })
                 .and_then(|b| b.controlled_goal_km())
         })
     };
-    let perigee = config.target_perigee_alt_km.or_else(|| from_template(Apsis::Perigee));
-    let apogee = config.target_apogee_alt_km.or_else(|| from_template(Apsis::Apogee));
+    let perigee = config
+        .target_perigee_alt_km
+        .or_else(|| from_template(Apsis::Perigee));
+    let apogee = config
+        .target_apogee_alt_km
+        .or_else(|| from_template(Apsis::Apogee));
     match (perigee, apogee) {
         (Some(p), Some(a)) if a >= p => Ok(TargetOrbit {
             perigee_alt_km: p,
             apogee_alt_km: a,
             tolerance_km,
         }),
-        (Some(p), Some(a)) => Err(ApsisError::invalid(ctx, "optimizer.target_apogee_alt_km", a, format!("below the target perigee {p} km"))),
-        (None, _) => Err(ApsisError::invalid(ctx, "optimizer.target_perigee_alt_km", "missing", "give it, or goals in the [campaign] burns")),
-        (_, None) => Err(ApsisError::invalid(ctx, "optimizer.target_apogee_alt_km", "missing", "give it, or goals in the [campaign] burns")),
+        (Some(p), Some(a)) => Err(ApsisError::invalid(
+            ctx,
+            "optimizer.target_apogee_alt_km",
+            a,
+            format!("below the target perigee {p} km"),
+        )),
+        (None, _) => Err(ApsisError::invalid(
+            ctx,
+            "optimizer.target_perigee_alt_km",
+            "missing",
+            "give it, or goals in the [campaign] burns",
+        )),
+        (_, None) => Err(ApsisError::invalid(
+            ctx,
+            "optimizer.target_apogee_alt_km",
+            "missing",
+            "give it, or goals in the [campaign] burns",
+        )),
     }
 }
 
@@ -186,10 +217,14 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let template = template_of(
         campaign.as_ref(),
         &start,
-        target.as_ref().ok().map(|t| MeanApsides {
-            perigee_alt_km: t.perigee_alt_km,
-            apogee_alt_km: t.apogee_alt_km,
-        }).as_ref(),
+        target
+            .as_ref()
+            .ok()
+            .map(|t| MeanApsides {
+                perigee_alt_km: t.perigee_alt_km,
+                apogee_alt_km: t.apogee_alt_km,
+            })
+            .as_ref(),
         &ctx,
     )?;
     let target = target?;
@@ -202,9 +237,9 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         .band
         .or(campaign.as_ref().map(|c| c.band))
         .unwrap_or_default();
-    let window_days = config.window_days.unwrap_or_else(|| {
-        1.0 + template.burns.len() as f64 * (checkout_s + 12000.0) / 86400.0
-    });
+    let window_days = config
+        .window_days
+        .unwrap_or_else(|| 1.0 + template.burns.len() as f64 * (checkout_s + 12000.0) / 86400.0);
     let window_end = initial.epoch + Duration::from_days(window_days);
     let end = window_end + Duration::from_seconds(eol.span_bound_s() + 86400.0);
     let scenario = Scenario::new(problem.clone(), end)?;
@@ -212,7 +247,8 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     // The loop needs no thrust history: only the two end samples are taken.
     propagator.thrust_sample_step_s = f64::MAX;
     let mut output_propagator = scenario.propagator()?;
-    output_propagator.thrust_sample_step_s = campaign.as_ref().map_or(1.0, |c| c.thrust_sample_step_s);
+    output_propagator.thrust_sample_step_s =
+        campaign.as_ref().map_or(1.0, |c| c.thrust_sample_step_s);
     let eol_context = EolContext {
         propagator: crate::eol::eol_propagator(&scenario, &eol, end)?,
         system: system.clone(),
@@ -407,7 +443,11 @@ pub fn physical_violation(name: &str, residual: f64) -> (f64, &'static str) {
 }
 
 /// Names and physical sizes of every violated constraint of an evaluation, worst first.
-pub fn violated_constraints(problem: &CampaignProblem, eval: &scp::Evaluation, tol: f64) -> Vec<(String, f64, &'static str)> {
+pub fn violated_constraints(
+    problem: &CampaignProblem,
+    eval: &scp::Evaluation,
+    tol: f64,
+) -> Vec<(String, f64, &'static str)> {
     use scp::ScpProblem;
     let mut out = Vec::new();
     for (n, h) in problem.equality_names().iter().zip(&eval.equalities) {
@@ -438,12 +478,21 @@ fn status_name(s: &ScpStatus) -> &'static str {
 }
 
 /// The continuous re-simulation of `p` (module docs, "Sequence").
-fn verify_iterate(problem: &CampaignProblem, p: &[f64], chained: &CampaignRun) -> Result<IterateVerification> {
+fn verify_iterate(
+    problem: &CampaignProblem,
+    p: &[f64],
+    chained: &CampaignRun,
+) -> Result<IterateVerification> {
     let model = &problem.model;
     let plan = problem.plan.with_vector(p);
     let burns = model.scheduled_burns(&plan);
-    let end = chained.burns.last().map_or(model.initial.epoch, |b| b.cutoff);
-    let run = model.propagator.propagate(&model.initial, end, &burns, None)?;
+    let end = chained
+        .burns
+        .last()
+        .map_or(model.initial.epoch, |b| b.cutoff);
+    let run = model
+        .propagator
+        .propagate(&model.initial, end, &burns, None)?;
     let fin = model.final_orbit_after(&run.final_state)?;
     let chained_end = chained
         .burns
@@ -459,7 +508,11 @@ fn verify_iterate(problem: &CampaignProblem, p: &[f64], chained: &CampaignRun) -
     cont.total_fuel_kg = fuel;
     let usable = run.final_state.mass_kg - model.dry_mass_kg - model.reserve.unusable_fuel_kg;
     cont.usable_fuel_after_kg = usable;
-    cont.fuel_after_deorbit_kg = usable - model.reserve.deorbit.deorbit_fuel_kg(&cont.final_orbit, run.final_state.mass_kg)?;
+    cont.fuel_after_deorbit_kg = usable
+        - model
+            .reserve
+            .deorbit
+            .deorbit_fuel_kg(&cont.final_orbit, run.final_state.mass_kg)?;
     let eval = model.evaluation(&cont);
     Ok(IterateVerification {
         fuel_kg: fuel,
@@ -486,7 +539,11 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         bias_kg,
     };
     let calibrate = |model: &CampaignModel, run: &CampaignRun| -> Result<(f64, EolReport)> {
-        let end = run.burns.last().and_then(|b| b.end_state).unwrap_or(model.initial);
+        let end = run
+            .burns
+            .last()
+            .and_then(|b| b.end_state)
+            .unwrap_or(model.initial);
         let full = setup.full_eol(&end)?;
         let raw = surrogate(0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
         Ok((full.deorbit_fuel_kg - raw, full))
@@ -500,7 +557,12 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let mut pass = 0;
     let (outcome, problem, eol) = loop {
         model.reserve.deorbit = Arc::new(surrogate(bias));
-        let mut problem = CampaignProblem::new(model.clone(), start.clone(), setup.scp.trust_radius_max, setup.config.max_offset_step_orbits);
+        let mut problem = CampaignProblem::new(
+            model.clone(),
+            start.clone(),
+            setup.scp.trust_radius_max,
+            setup.config.max_offset_step_orbits,
+        );
         problem.max_offset_orbits = setup.config.max_offset_orbits;
         let records: Mutex<Vec<Option<IterateVerification>>> = Mutex::new(Vec::new());
         let mut memo: Option<(Vec<u64>, IterateVerification)> = None;
@@ -547,14 +609,23 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             });
         }
         n_evaluations += outcome.n_evaluations;
-        segments.0 += problem.segments_propagated.load(std::sync::atomic::Ordering::Relaxed);
-        segments.1 += problem.segments_reused.load(std::sync::atomic::Ordering::Relaxed);
+        segments.0 += problem
+            .segments_propagated
+            .load(std::sync::atomic::Ordering::Relaxed);
+        segments.1 += problem
+            .segments_reused
+            .load(std::sync::atomic::Ordering::Relaxed);
         p = outcome.p.clone();
         let run = problem.run(&p)?;
         let (new_bias, full) = calibrate(&model, &run)?;
-        let margin_ok = full.margin_kg >= model.reserve.reserve_kg - setup.scp.tol_feasibility * FUEL_UNIT_KG;
+        let margin_ok =
+            full.margin_kg >= model.reserve.reserve_kg - setup.scp.tol_feasibility * FUEL_UNIT_KG;
         pass += 1;
-        if margin_ok || pass > setup.config.max_surrogate_updates || (new_bias - bias).abs() < 1e-3 {
+        // Done when the full model agrees that the reserve is met and the loop did not end
+        // on the reserve (an infeasible end may be the surrogate's calibration error at a
+        // binding reserve), or when re-calibrating would change nothing.
+        let settled = margin_ok && !matches!(outcome.status, ScpStatus::Infeasible { .. });
+        if settled || pass > setup.config.max_surrogate_updates || (new_bias - bias).abs() < 1e-3 {
             break (outcome, problem, full);
         }
         bias = new_bias;
@@ -577,7 +648,11 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         let ok = eval.max_violation() <= setup.scp.tol_feasibility
             || eval.max_violation() <= outcome.max_violation;
         if ok && prun.total_fuel_kg <= run.total_fuel_kg + 0.01 {
-            let end = prun.burns.last().and_then(|b| b.end_state).unwrap_or(model.initial);
+            let end = prun
+                .burns
+                .last()
+                .and_then(|b| b.end_state)
+                .unwrap_or(model.initial);
             eol = setup.full_eol(&end)?;
             plan = pp;
             run = prun;
@@ -606,7 +681,13 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
 
 /// The sentence that says how a run ended and, if a constraint cannot be met, which and by
 /// how much.
-fn statement(problem: &CampaignProblem, outcome: &ScpOutcome, run: &CampaignRun, eol: &EolReport, setup: &Setup) -> String {
+fn statement(
+    problem: &CampaignProblem,
+    outcome: &ScpOutcome,
+    run: &CampaignRun,
+    eol: &EolReport,
+    setup: &Setup,
+) -> String {
     let tol = setup.scp.tol_feasibility;
     let violated = violated_constraints(problem, &outcome.evaluation, tol);
     let list = |v: &[(String, f64, &str)]| {
@@ -652,7 +733,11 @@ fn statement(problem: &CampaignProblem, outcome: &ScpOutcome, run: &CampaignRun,
 
 /// Inequalities active (within `tol` of their bound, not violated) at an evaluation, with
 /// their slack in physical units.
-pub fn binding_constraints(problem: &CampaignProblem, eval: &scp::Evaluation, tol: f64) -> Vec<String> {
+pub fn binding_constraints(
+    problem: &CampaignProblem,
+    eval: &scp::Evaluation,
+    tol: f64,
+) -> Vec<String> {
     use scp::ScpProblem;
     problem
         .inequality_names()
@@ -669,7 +754,10 @@ pub fn binding_constraints(problem: &CampaignProblem, eval: &scp::Evaluation, to
 fn model_reserve_sentence(setup: &Setup, eol: &EolReport) -> String {
     let need = setup.model.reserve.reserve_kg;
     if eol.margin_kg >= need - 1e-6 {
-        format!("full EOL model: {:.3} kg usable after a {:.3} kg deorbit (reserve {need} kg met)", eol.margin_kg, eol.deorbit_fuel_kg)
+        format!(
+            "full EOL model: {:.3} kg usable after a {:.3} kg deorbit (reserve {need} kg met)",
+            eol.margin_kg, eol.deorbit_fuel_kg
+        )
     } else {
         format!(
             "full EOL model: {:.3} kg usable after a {:.3} kg deorbit: the {need} kg reserve is short by {:.3} kg",
@@ -697,8 +785,15 @@ pub struct PolishRecord {
 
 /// Polishes each goal burn with the single-burn targeter, in order, each from the state
 /// the polished burns before it leave (module docs, step 4).
-fn polish_plan(setup: &Setup, model: &CampaignModel, plan: &Plan, run: &CampaignRun) -> Result<(Vec<PolishRecord>, Option<Plan>)> {
-    use crate::target::{design_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest};
+fn polish_plan(
+    setup: &Setup,
+    model: &CampaignModel,
+    plan: &Plan,
+    run: &CampaignRun,
+) -> Result<(Vec<PolishRecord>, Option<Plan>)> {
+    use crate::target::{
+        design_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
+    };
     let mut out = plan.clone();
     let mut records = Vec::new();
     let mut state = model.initial;
@@ -709,7 +804,7 @@ fn polish_plan(setup: &Setup, model: &CampaignModel, plan: &Plan, run: &Campaign
     let settings = setup
         .campaign
         .as_ref()
-        .and_then(|c| c.targeter.clone())
+        .and_then(|c| c.targeter)
         .unwrap_or_default();
     for k in 0..plan.len() {
         let slot = &plan.slots[k];
@@ -717,7 +812,11 @@ fn polish_plan(setup: &Setup, model: &CampaignModel, plan: &Plan, run: &Campaign
         if slot.calibration || before_s <= 0.0 {
             records.push(PolishRecord {
                 name: slot.name.clone(),
-                goal: if slot.calibration { "calibration burn: duration kept".into() } else { "no burn".into() },
+                goal: if slot.calibration {
+                    "calibration burn: duration kept".into()
+                } else {
+                    "no burn".into()
+                },
                 duration_before_s: before_s,
                 duration_after_s: before_s,
                 status: "skipped".into(),
@@ -739,7 +838,8 @@ fn polish_plan(setup: &Setup, model: &CampaignModel, plan: &Plan, run: &Campaign
         // taken from the optimized run rather than from the on-apsis formula, because an
         // optimized burn may sit off its apsis.
         let pre_state = self::plan::coast(&model.propagator, &state, centre)?;
-        let pre = crate::elements::mean::mean_elements(&pre_state.position_km, &pre_state.velocity_kms)?;
+        let pre =
+            crate::elements::mean::mean_elements(&pre_state.position_km, &pre_state.velocity_kms)?;
         let b = &run.burns[k];
         let sma_after = crate::constants::R_EARTH_KM + 0.5 * (b.perigee_alt_km + b.apogee_alt_km);
         let h_burn = match apsis {
@@ -771,10 +871,19 @@ fn polish_plan(setup: &Setup, model: &CampaignModel, plan: &Plan, run: &Campaign
             elements: ElementKind::Mean,
             goal_epoch: GoalEpoch::BurnEnd,
             vary_start: false,
-            settings: settings.clone(),
+            settings,
         };
-        let r = design_burn(&model.propagator, model.system.clone(), model.dry_mass_kg, &request)?;
-        let status = if r.converged() { "converged".to_string() } else { r.message() };
+        let r = design_burn(
+            &model.propagator,
+            model.system.clone(),
+            model.dry_mass_kg,
+            &request,
+        )?;
+        let status = if r.converged() {
+            "converged".to_string()
+        } else {
+            r.message()
+        };
         let after_s = r.duration_s.clamp(slot.min_duration_s, slot.max_duration_s);
         records.push(PolishRecord {
             name: slot.name.clone(),
@@ -791,7 +900,12 @@ fn polish_plan(setup: &Setup, model: &CampaignModel, plan: &Plan, run: &Campaign
 
 impl CampaignModel {
     /// The state after burn `k` of `plan`, flown from `from` (the state after burn `k - 1`).
-    pub fn simulate_from(&self, plan: &Plan, k: usize, from: &SpacecraftState) -> Result<SpacecraftState> {
+    pub fn simulate_from(
+        &self,
+        plan: &Plan,
+        k: usize,
+        from: &SpacecraftState,
+    ) -> Result<SpacecraftState> {
         let one = Plan {
             slots: vec![plan.slots[k].clone()],
             offsets_orbits: vec![plan.offsets_orbits[k]],
@@ -799,7 +913,10 @@ impl CampaignModel {
         };
         let burns = self.scheduled_burns(&one);
         let end = one.cutoff(0);
-        Ok(self.propagator.propagate(from, end, &burns, None)?.final_state)
+        Ok(self
+            .propagator
+            .propagate(from, end, &burns, None)?
+            .final_state)
     }
 }
 
@@ -1004,7 +1121,14 @@ pub fn optimize_multistart(setup: &Setup, seed: &Plan) -> Result<(Optimized, Vec
     let mut starts = Vec::new();
     let key = |o: &Optimized| {
         let converged = matches!(o.status, ScpStatus::Converged);
-        (!converged, if converged { o.run.total_fuel_kg } else { o.outcome.max_violation })
+        (
+            !converged,
+            if converged {
+                o.run.total_fuel_kg
+            } else {
+                o.outcome.max_violation
+            },
+        )
     };
     for (i, &shift) in setup.config.multi_start_offsets_orbits.iter().enumerate() {
         let start = seed::perturbed(seed, shift, 1.0);
@@ -1022,13 +1146,22 @@ pub fn optimize_multistart(setup: &Setup, seed: &Plan) -> Result<(Optimized, Vec
             best = Some((i, o));
         }
     }
-    let (i, mut o) = best.ok_or_else(|| ApsisError::invalid("optimizer", "multi_start_offsets_orbits", "[]", "no start"))?;
+    let (i, mut o) = best.ok_or_else(|| {
+        ApsisError::invalid("optimizer", "multi_start_offsets_orbits", "[]", "no start")
+    })?;
     starts[i].kept = true;
     o.statement = format!(
         "{} (best of {} starts: {})",
         o.statement,
         starts.len(),
-        starts.iter().map(|s| format!("{:+.3} orbit -> {} {:.4} kg", s.offset_orbits, s.status, s.fuel_kg)).collect::<Vec<_>>().join(", ")
+        starts
+            .iter()
+            .map(|s| format!(
+                "{:+.3} orbit -> {} {:.4} kg",
+                s.offset_orbits, s.status, s.fuel_kg
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     Ok((o, starts))
 }
@@ -1062,7 +1195,11 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         .map(|c| {
             c.burns
                 .iter()
-                .filter(|b| b.perigee_alt_km.is_some() && b.apogee_alt_km.is_some() && b.duration_s.is_none())
+                .filter(|b| {
+                    b.perigee_alt_km.is_some()
+                        && b.apogee_alt_km.is_some()
+                        && b.duration_s.is_none()
+                })
                 .map(|b| MeanApsides {
                     perigee_alt_km: b.perigee_alt_km.unwrap_or_default(),
                     apogee_alt_km: b.apogee_alt_km.unwrap_or_default(),
@@ -1070,11 +1207,8 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                 .collect()
         })
         .unwrap_or_default();
-    let fuel0 = model.initial.mass_kg - model.dry_mass_kg;
     let lower = bound::lower_bound(
-        &model.system,
-        model.initial.mass_kg,
-        fuel0,
+        model,
         &start,
         &target,
         &opt.run.burns,
@@ -1112,7 +1246,9 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
             };
             let c = Comparison {
                 fuel_difference_kg: opt.run.total_fuel_kg - h.total_fuel_kg,
-                fuel_difference_equal_orbit_kg: b.optimized_fuel_at_equal_orbit_kg.map(|f| f - h.total_fuel_kg),
+                fuel_difference_equal_orbit_kg: b
+                    .optimized_fuel_at_equal_orbit_kg
+                    .map(|f| f - h.total_fuel_kg),
                 delta_v_difference_ms: opt.run.total_delta_v_ms - h.total_delta_v_ms,
                 margin_difference_kg: b.margin_kg.map(|m| opt.eol.margin_kg - m),
                 campaign_length_difference_s: opt.run.campaign_length_s - length,
@@ -1157,4 +1293,3 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         evaluation,
     })
 }
-

@@ -29,12 +29,16 @@ use super::problem::{MeanApsides, MeanOrbit};
 use super::{IterationLog, OptimizeReport, Optimized, Setup};
 use crate::campaign::apsis::ApsisSummary;
 use crate::campaign::config::ApsisDefinition;
-use crate::campaign::report::{BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint};
+use crate::campaign::report::{
+    BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint,
+};
 use crate::elements::mean::mean_elements;
 use crate::eol::EolReport;
 use crate::io::atomic::write_atomic_str;
 use crate::io::problem::Problem;
-use crate::io::thrust_history::{Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment};
+use crate::io::thrust_history::{
+    Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
+};
 use crate::propagate::{ScheduledBurn, ThrustSample as SourceSample, ThrustSource};
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -57,7 +61,11 @@ fn final_epoch(setup: &Setup, last_cutoff: Epoch) -> Epoch {
 /// The campaign evaluate document of a plan: one continuous propagation with thrust
 /// sampling and the perigee/apogee history, the burns in Table 2 columns, band and other
 /// constraint checks, and the end of life `eol` (full model) of that plan.
-pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(CampaignReport, Vec<ThrustHistory>)> {
+pub fn evaluate_plan(
+    setup: &Setup,
+    plan: &Plan,
+    eol: &EolReport,
+) -> Result<(CampaignReport, Vec<ThrustHistory>)> {
     let clock = std::time::Instant::now();
     let model = &setup.model;
     let prop = &setup.output_propagator;
@@ -82,8 +90,15 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
         let post = mean_elements(&after.position_km, &after.velocity_kms)?;
         let d = plan.durations_s[k];
         let ex = if d > 0.0 { executions.next() } else { None };
-        let (fuel, dv, thrust) = ex.map_or((0.0, 0.0, 0.0), |e| (e.fuel_used_kg, e.delta_v_ms, e.mean_thrust_per_jet_n));
-        let pressure = |m: f64| model.system.performance((m - model.dry_mass_kg).max(0.0)).map(|p| p.pressure_kpa);
+        let (fuel, dv, thrust) = ex.map_or((0.0, 0.0, 0.0), |e| {
+            (e.fuel_used_kg, e.delta_v_ms, e.mean_thrust_per_jet_n)
+        });
+        let pressure = |m: f64| {
+            model
+                .system
+                .performance((m - model.dry_mass_kg).max(0.0))
+                .map(|p| p.pressure_kpa)
+        };
         let spec = setup.campaign.as_ref().and_then(|c| c.burns.get(k));
         let thf = if let Some(e) = ex {
             let samples: Vec<ThrustSample> = e
@@ -102,7 +117,9 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
                     Interpolation::Linear,
                     &samples,
                 )?;
-                histories.push(ThrustHistory { segments: vec![seg] });
+                histories.push(ThrustHistory {
+                    segments: vec![seg],
+                });
                 Some(format!("burn{}.thf", k + 1))
             } else {
                 None
@@ -127,7 +144,11 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
             post_apogee_alt_km: post.apogee_altitude_km(),
             pre_perigee_alt_km: pre.perigee_altitude_km(),
             pre_apogee_alt_km: pre.apogee_altitude_km(),
-            controlled: if slot.calibration { "duration".into() } else { controlled_apsis(slot.burn_type).name().into() },
+            controlled: if slot.calibration {
+                "duration".into()
+            } else {
+                controlled_apsis(slot.burn_type).name().into()
+            },
             goal_alt_km: None,
             targeted: format!(
                 "optimized: centre {:+.4} orbit ({:+.1} s) from the seed's mean {}, revolution {}",
@@ -158,7 +179,8 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
         state = after;
     }
     let final_state = super::plan::coast(prop, &state, end)?;
-    let replay_difference_m = 1e3 * (replay.final_state.position_km - final_state.position_km).norm();
+    let replay_difference_m =
+        1e3 * (replay.final_state.position_km - final_state.position_km).norm();
     let cutoffs: Vec<Epoch> = (0..plan.len()).map(|k| plan.cutoff(k)).collect();
     let mut history = Vec::with_capacity(replay.samples.len());
     for s in &replay.samples {
@@ -202,7 +224,10 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
                 burn: Some(k + 1),
                 burn_name: plan.slots[k].name.clone(),
                 constraint: "checkout interval".into(),
-                message: format!("ignites {gap:.3} s after the previous cut-off, less than {} s", model.checkout_s),
+                message: format!(
+                    "ignites {gap:.3} s after the previous cut-off, less than {} s",
+                    model.checkout_s
+                ),
             });
         }
     }
@@ -221,7 +246,9 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
     let total_fuel_kg = burns.iter().map(|b| b.fuel_kg).sum();
     let total_delta_v_ms = burns.iter().map(|b| b.delta_v_ms).sum();
     let total_burn_duration_s = burns.iter().map(|b| b.duration_s).sum();
-    let summary = |s: &SpacecraftState, m: &crate::elements::mean::MeanElements| crate::campaign::orbit_summary(s, m);
+    let summary = |s: &SpacecraftState, m: &crate::elements::mean::MeanElements| {
+        crate::campaign::orbit_summary(s, m)
+    };
     let report = CampaignReport {
         name: setup.problem.name.clone(),
         problem_file: setup.problem.source_path.display().to_string(),
@@ -254,35 +281,53 @@ pub fn evaluate_plan(setup: &Setup, plan: &Plan, eol: &EolReport) -> Result<(Cam
 }
 
 /// Post-burn and coast orbits against the band.
-fn band_check(band: &crate::campaign::config::BandConfig, burns: &[BurnReport], t0: Epoch, m_init: &crate::elements::mean::MeanElements) -> Vec<BandViolation> {
+fn band_check(
+    band: &crate::campaign::config::BandConfig,
+    burns: &[BurnReport],
+    t0: Epoch,
+    m_init: &crate::elements::mean::MeanElements,
+) -> Vec<BandViolation> {
     let mut out = Vec::new();
-    let mut check = |burn: Option<usize>, name: String, epoch: String, perigee: f64, apogee: f64| {
-        if perigee < band.min_alt_km {
-            out.push(BandViolation {
-                burn,
-                burn_name: name.clone(),
-                constraint: "band minimum".into(),
-                phase: "post-burn orbit".into(),
-                epoch_utc: epoch.clone(),
-                altitude_km: perigee,
-                limit_km: band.min_alt_km,
-            });
-        }
-        if apogee > band.max_alt_km {
-            out.push(BandViolation {
-                burn,
-                burn_name: name,
-                constraint: "band maximum".into(),
-                phase: "post-burn orbit".into(),
-                epoch_utc: epoch,
-                altitude_km: apogee,
-                limit_km: band.max_alt_km,
-            });
-        }
-    };
-    check(None, "initial orbit".into(), crate::time::format_iso_utc(t0), m_init.perigee_altitude_km(), m_init.apogee_altitude_km());
+    let mut check =
+        |burn: Option<usize>, name: String, epoch: String, perigee: f64, apogee: f64| {
+            if perigee < band.min_alt_km {
+                out.push(BandViolation {
+                    burn,
+                    burn_name: name.clone(),
+                    constraint: "band minimum".into(),
+                    phase: "post-burn orbit".into(),
+                    epoch_utc: epoch.clone(),
+                    altitude_km: perigee,
+                    limit_km: band.min_alt_km,
+                });
+            }
+            if apogee > band.max_alt_km {
+                out.push(BandViolation {
+                    burn,
+                    burn_name: name,
+                    constraint: "band maximum".into(),
+                    phase: "post-burn orbit".into(),
+                    epoch_utc: epoch,
+                    altitude_km: apogee,
+                    limit_km: band.max_alt_km,
+                });
+            }
+        };
+    check(
+        None,
+        "initial orbit".into(),
+        crate::time::format_iso_utc(t0),
+        m_init.perigee_altitude_km(),
+        m_init.apogee_altitude_km(),
+    );
     for b in burns {
-        check(Some(b.index), b.name.clone(), b.end_utc.clone(), b.post_perigee_alt_km, b.post_apogee_alt_km);
+        check(
+            Some(b.index),
+            b.name.clone(),
+            b.end_utc.clone(),
+            b.post_perigee_alt_km,
+            b.post_apogee_alt_km,
+        );
     }
     out
 }
@@ -300,9 +345,16 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | solve (ms) | evals | verified fuel (kg) | verified violation | chain diff (m) | event |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in log {
-        let (vf, vv, vd) = r.verification.as_ref().map_or(("--".to_string(), "--".to_string(), "--".to_string()), |v| {
-            (format!("{:.4}", v.fuel_kg), format!("{:.2e}", v.max_violation), format!("{:.2e}", v.chain_difference_m))
-        });
+        let (vf, vv, vd) = r.verification.as_ref().map_or(
+            ("--".to_string(), "--".to_string(), "--".to_string()),
+            |v| {
+                (
+                    format!("{:.4}", v.fuel_kg),
+                    format!("{:.2e}", v.max_violation),
+                    format!("{:.2e}", v.chain_difference_m),
+                )
+            },
+        );
         let _ = writeln!(
             s,
             "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {:.2} | {} | {vf} | {vv} | {vd} | {} |",
@@ -325,9 +377,17 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
 /// The Markdown report of an optimization.
 pub fn markdown(r: &OptimizeReport) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "# Optimized campaign {}\n", r.evaluation.name.as_deref().unwrap_or(""));
+    let _ = writeln!(
+        s,
+        "# Optimized campaign {}\n",
+        r.evaluation.name.as_deref().unwrap_or("")
+    );
     let _ = writeln!(s, "Status: **{}**. {}\n", r.status, r.statement);
-    let _ = writeln!(s, "Template: {}. Target: {:.3} x {:.3} km mean (tolerance {} km).\n", r.template, r.target.perigee_alt_km, r.target.apogee_alt_km, r.target.tolerance_km);
+    let _ = writeln!(
+        s,
+        "Template: {}. Target: {:.3} x {:.3} km mean (tolerance {} km).\n",
+        r.template, r.target.perigee_alt_km, r.target.apogee_alt_km, r.target.tolerance_km
+    );
     let _ = writeln!(s, "## Plan (paper Table 2 columns, plus epochs)\n");
     let _ = writeln!(s, "| Burn | Type | Post perigee (km) | Post apogee (km) | Duration (s) | Fuel (kg) | Finite dV (m/s) | Mean thrust/jet (N) | Ignition (UTC) | Centre (UTC) | Rev | Offset (orbit) |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
@@ -335,7 +395,18 @@ pub fn markdown(r: &OptimizeReport) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.2} | {} | {} | {} | {:+.4} |",
-            p.name, p.burn_type, p.post_perigee_alt_km, p.post_apogee_alt_km, p.duration_s, p.fuel_kg, p.delta_v_ms, p.mean_thrust_per_jet_n, p.ignition_utc, p.centre_utc, p.revolution, p.offset_orbits
+            p.name,
+            p.burn_type,
+            p.post_perigee_alt_km,
+            p.post_apogee_alt_km,
+            p.duration_s,
+            p.fuel_kg,
+            p.delta_v_ms,
+            p.mean_thrust_per_jet_n,
+            p.ignition_utc,
+            p.centre_utc,
+            p.revolution,
+            p.offset_orbits
         );
     }
     let e = &r.evaluation;
@@ -345,24 +416,65 @@ pub fn markdown(r: &OptimizeReport) -> String {
         e.total_fuel_kg, e.total_delta_v_ms, e.total_burn_duration_s, e.final_orbit.perigee_alt_km, e.final_orbit.apogee_alt_km
     );
     if let Some(eol) = &e.eol {
-        let _ = writeln!(s, "End of life (full model): deorbit {:.3} kg, margin {:.3} kg against {} kg required.\n", eol.deorbit_fuel_kg, eol.margin_kg, eol.required_reserve_kg);
+        let _ = writeln!(
+            s,
+            "End of life (full model): deorbit {:.3} kg, margin {:.3} kg against {} kg required.\n",
+            eol.deorbit_fuel_kg, eol.margin_kg, eol.required_reserve_kg
+        );
     }
-    let _ = writeln!(s, "Reserve in the loop: {} ({} pass(es)).\n", r.reserve_model, r.surrogate_passes);
+    let _ = writeln!(
+        s,
+        "Reserve in the loop: {} ({} pass(es)).\n",
+        r.reserve_model, r.surrogate_passes
+    );
     if let (Some(b), Some(c)) = (&r.baseline, &r.comparison) {
-        let _ = writeln!(s, "## Against the hand design (`apsis evaluate` of the same problem)\n");
-        let _ = writeln!(s, "| | Hand design | Optimized | Difference |\n|---|---|---|---|");
-        let _ = writeln!(s, "| Fuel (kg) | {:.4} | {:.4} | {:+.4} |", b.total_fuel_kg, e.total_fuel_kg, c.fuel_difference_kg);
-        let _ = writeln!(s, "| Finite-burn delta-V (m/s) | {:.4} | {:.4} | {:+.4} |", b.total_delta_v_ms, e.total_delta_v_ms, c.delta_v_difference_ms);
+        let _ = writeln!(
+            s,
+            "## Against the hand design (`apsis evaluate` of the same problem)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| | Hand design | Optimized | Difference |\n|---|---|---|---|"
+        );
+        let _ = writeln!(
+            s,
+            "| Fuel (kg) | {:.4} | {:.4} | {:+.4} |",
+            b.total_fuel_kg, e.total_fuel_kg, c.fuel_difference_kg
+        );
+        let _ = writeln!(
+            s,
+            "| Finite-burn delta-V (m/s) | {:.4} | {:.4} | {:+.4} |",
+            b.total_delta_v_ms, e.total_delta_v_ms, c.delta_v_difference_ms
+        );
         let _ = writeln!(
             s,
             "| EOL margin (kg) | {} | {} | {} |",
             b.margin_kg.map_or("--".into(), |m| format!("{m:.3}")),
-            e.eol.as_ref().map_or("--".into(), |m| format!("{:.3}", m.margin_kg)),
-            c.margin_difference_kg.map_or("--".into(), |m| format!("{m:+.3}"))
+            e.eol
+                .as_ref()
+                .map_or("--".into(), |m| format!("{:.3}", m.margin_kg)),
+            c.margin_difference_kg
+                .map_or("--".into(), |m| format!("{m:+.3}"))
         );
-        let _ = writeln!(s, "| Campaign length (h) | {:.3} | {:.3} | {:+.3} |", b.campaign_length_s / 3600.0, (b.campaign_length_s + c.campaign_length_difference_s) / 3600.0, c.campaign_length_difference_s / 3600.0);
-        let _ = writeln!(s, "| Final mean orbit (km) | {:.3} x {:.3} | {:.3} x {:.3} | |", b.final_perigee_alt_km, b.final_apogee_alt_km, e.final_orbit.perigee_alt_km, e.final_orbit.apogee_alt_km);
-        if let (Some(f), Some(d)) = (b.optimized_fuel_at_equal_orbit_kg, c.fuel_difference_equal_orbit_kg) {
+        let _ = writeln!(
+            s,
+            "| Campaign length (h) | {:.3} | {:.3} | {:+.3} |",
+            b.campaign_length_s / 3600.0,
+            (b.campaign_length_s + c.campaign_length_difference_s) / 3600.0,
+            c.campaign_length_difference_s / 3600.0
+        );
+        let _ = writeln!(
+            s,
+            "| Final mean orbit (km) | {:.3} x {:.3} | {:.3} x {:.3} | |",
+            b.final_perigee_alt_km,
+            b.final_apogee_alt_km,
+            e.final_orbit.perigee_alt_km,
+            e.final_orbit.apogee_alt_km
+        );
+        if let (Some(f), Some(d)) = (
+            b.optimized_fuel_at_equal_orbit_kg,
+            c.fuel_difference_equal_orbit_kg,
+        ) {
             let _ = writeln!(
                 s,
                 "\nThe hand design ends at {:.3} x {:.3} km rather than the target; optimized to that same final orbit the plan needs {f:.4} kg ({d:+.4} kg against the hand design; status {}).\n",
@@ -374,9 +486,16 @@ pub fn markdown(r: &OptimizeReport) -> String {
     }
     let lb = &r.lower_bound;
     let _ = writeln!(s, "## Lower bound\n\n{}\n", lb.explanation);
-    let _ = writeln!(s, "| Transfer | First (m/s) | Second (m/s) | Total (m/s) |\n|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| Transfer | First (m/s) | Second (m/s) | Total (m/s) |\n|---|---|---|---|"
+    );
     for t in &lb.transfers {
-        let _ = writeln!(s, "| {} then {} | {:.4} | {:.4} | {:.4} |", t.first_at, t.second_at, t.first_m_s, t.second_m_s, t.total_m_s);
+        let _ = writeln!(
+            s,
+            "| {} then {} | {:.4} | {:.4} | {:.4} |",
+            t.first_at, t.second_at, t.first_m_s, t.second_m_s, t.total_m_s
+        );
     }
     let _ = writeln!(
         s,
@@ -391,10 +510,21 @@ pub fn markdown(r: &OptimizeReport) -> String {
         lb.template_path_delta_v_m_s.map_or(String::new(), |d| format!(" The template's own apsidal path needs {d:.4} m/s."))
     );
     if !r.polish.is_empty() {
-        let _ = writeln!(s, "## Targeter polish ({})\n", if r.polish_kept { "kept" } else { "not kept" });
-        let _ = writeln!(s, "| Burn | Goal | Before (s) | After (s) | Status |\n|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "## Targeter polish ({})\n",
+            if r.polish_kept { "kept" } else { "not kept" }
+        );
+        let _ = writeln!(
+            s,
+            "| Burn | Goal | Before (s) | After (s) | Status |\n|---|---|---|---|---|"
+        );
         for p in &r.polish {
-            let _ = writeln!(s, "| {} | {} | {:.3} | {:.3} | {} |", p.name, p.goal, p.duration_before_s, p.duration_after_s, p.status);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.3} | {:.3} | {} |",
+                p.name, p.goal, p.duration_before_s, p.duration_after_s, p.status
+            );
         }
     }
     let t = &r.timing;
@@ -404,29 +534,56 @@ pub fn markdown(r: &OptimizeReport) -> String {
         t.evaluations, t.segments_propagated, t.segments_reused, t.optimize_time_s, t.solver_time_s, t.wall_time_s
     );
     let _ = writeln!(s, "## Iterations\n\n{}", iterations_markdown(&r.iterations));
-    let _ = writeln!(s, "\n![convergence](convergence.svg)\n\n![perigee and apogee](altitude.svg)");
+    let _ = writeln!(
+        s,
+        "\n![convergence](convergence.svg)\n\n![perigee and apogee](altitude.svg)"
+    );
     s
 }
 
 /// Writes every product (module table) into `out_dir`.
-pub fn write_products(setup: &Setup, opt: &Optimized, report: &OptimizeReport, out_dir: &Path) -> Result<()> {
+pub fn write_products(
+    setup: &Setup,
+    opt: &Optimized,
+    report: &OptimizeReport,
+    out_dir: &Path,
+) -> Result<()> {
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let (_, histories) = evaluate_plan(setup, &opt.plan, &opt.eol)?;
     crate::campaign::report::write_products(&report.evaluation, out_dir)?;
-    for (h, b) in histories.iter().zip(report.evaluation.burns.iter().filter(|b| b.thrust_history_file.is_some())) {
+    for (h, b) in histories.iter().zip(
+        report
+            .evaluation
+            .burns
+            .iter()
+            .filter(|b| b.thrust_history_file.is_some()),
+    ) {
         if let Some(f) = &b.thrust_history_file {
             h.write(&out_dir.join(f))?;
         }
     }
-    write_atomic_str(&out_dir.join("optimize.json"), &to_json("optimize report", report)?)?;
+    write_atomic_str(
+        &out_dir.join("optimize.json"),
+        &to_json("optimize report", report)?,
+    )?;
     write_atomic_str(&out_dir.join("optimize.md"), &markdown(report))?;
-    write_atomic_str(&out_dir.join("iterations.json"), &to_json("iteration log", &report.iterations)?)?;
-    write_atomic_str(&out_dir.join("iterations.md"), &iterations_markdown(&report.iterations))?;
+    write_atomic_str(
+        &out_dir.join("iterations.json"),
+        &to_json("iteration log", &report.iterations)?,
+    )?;
+    write_atomic_str(
+        &out_dir.join("iterations.md"),
+        &iterations_markdown(&report.iterations),
+    )?;
     write_atomic_str(&out_dir.join("plan.json"), &to_json("plan", &opt.plan)?)?;
     let fuel: Vec<f64> = report.iterations.iter().map(|r| r.fuel_kg).collect();
     let viol: Vec<f64> = report.iterations.iter().map(|r| r.max_violation).collect();
     if !fuel.is_empty() {
-        let svg = crate::io::plot::convergence_svg("SCvx convergence: fuel (kg) and largest violation", &fuel, &viol)?;
+        let svg = crate::io::plot::convergence_svg(
+            "SCvx convergence: fuel (kg) and largest violation",
+            &fuel,
+            &viol,
+        )?;
         write_atomic_str(&out_dir.join("convergence.svg"), &svg)?;
     }
     Ok(())
@@ -441,7 +598,10 @@ struct Replay {
 
 impl ThrustSource for Replay {
     fn thrust(&self, epoch: Epoch, state: &SpacecraftState) -> Result<SourceSample> {
-        let (f_n, mdot) = self.segment.value_at(epoch)?.unwrap_or((Vector3::zeros(), 0.0));
+        let (f_n, mdot) = self
+            .segment
+            .value_at(epoch)?
+            .unwrap_or((Vector3::zeros(), 0.0));
         Ok(SourceSample {
             // N / kg = m/s^2; 1e-3 to km/s^2.
             acceleration_kms2: f_n * (1e-3 / state.mass_kg),
@@ -477,30 +637,59 @@ pub struct ProductCheck {
     pub reserve_kg: f64,
 }
 
-fn check_run(setup: &Setup, fuel_kg: f64, final_state: &SpacecraftState, post: Vec<MeanApsides>, plan: &Plan) -> Result<ProductRun> {
+fn check_run(
+    setup: &Setup,
+    fuel_kg: f64,
+    final_state: &SpacecraftState,
+    post: Vec<MeanApsides>,
+    plan: &Plan,
+) -> Result<ProductRun> {
     let model = &setup.model;
     let fin = model.final_orbit_after(final_state)?.apsides();
     let mut violations = Vec::new();
     let t = &model.target;
     // The loop's feasibility tolerance (4 m) on top of the target tolerance.
     let slack = setup.scp.tol_feasibility * super::problem::ALT_UNIT_KM;
-    for (name, got, want) in [("final mean perigee altitude", fin.perigee_alt_km, t.perigee_alt_km), ("final mean apogee altitude", fin.apogee_alt_km, t.apogee_alt_km)] {
+    for (name, got, want) in [
+        (
+            "final mean perigee altitude",
+            fin.perigee_alt_km,
+            t.perigee_alt_km,
+        ),
+        (
+            "final mean apogee altitude",
+            fin.apogee_alt_km,
+            t.apogee_alt_km,
+        ),
+    ] {
         if (got - want).abs() > t.tolerance_km + slack {
             violations.push((name.to_string(), (got - want).abs(), "km".to_string()));
         }
     }
     for (k, a) in post.iter().enumerate() {
         if a.perigee_alt_km < model.band.min_alt_km - slack {
-            violations.push((format!("{} band minimum", plan.slots[k].name), model.band.min_alt_km - a.perigee_alt_km, "km".into()));
+            violations.push((
+                format!("{} band minimum", plan.slots[k].name),
+                model.band.min_alt_km - a.perigee_alt_km,
+                "km".into(),
+            ));
         }
         if a.apogee_alt_km > model.band.max_alt_km + slack {
-            violations.push((format!("{} band maximum", plan.slots[k].name), a.apogee_alt_km - model.band.max_alt_km, "km".into()));
+            violations.push((
+                format!("{} band maximum", plan.slots[k].name),
+                a.apogee_alt_km - model.band.max_alt_km,
+                "km".into(),
+            ));
         }
     }
     for k in 1..plan.len() {
         let gap = seconds_between(plan.cutoff(k - 1), plan.ignition(k));
         if gap < model.checkout_s - 1e-3 {
-            violations.push((format!("{} spacing", plan.slots[k].name), model.checkout_s - gap, "s".into()));
+            violations.push((
+                format!("{} spacing", plan.slots[k].name),
+                model.checkout_s - gap,
+                "s".into(),
+            ));
         }
     }
     if let Some(last) = (0..plan.len()).last() {
@@ -523,15 +712,31 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
     let model = &setup.model;
     let path = out_dir.join("plan.json");
     let text = std::fs::read_to_string(&path).map_err(|e| ApsisError::io(&path, e))?;
-    let plan: Plan = serde_json::from_str(&text).map_err(|e| ApsisError::parse(&path, e.line(), e.to_string()))?;
+    let plan: Plan = serde_json::from_str(&text)
+        .map_err(|e| ApsisError::parse(&path, e.line(), e.to_string()))?;
     // From the plan.
     let run = model.simulate(&plan)?;
-    let end = run.burns.last().and_then(|b| b.end_state).unwrap_or(model.initial);
-    let post: Vec<MeanApsides> = run.burns.iter().map(|b| MeanApsides { perigee_alt_km: b.perigee_alt_km, apogee_alt_km: b.apogee_alt_km }).collect();
+    let end = run
+        .burns
+        .last()
+        .and_then(|b| b.end_state)
+        .unwrap_or(model.initial);
+    let post: Vec<MeanApsides> = run
+        .burns
+        .iter()
+        .map(|b| MeanApsides {
+            perigee_alt_km: b.perigee_alt_km,
+            apogee_alt_km: b.apogee_alt_km,
+        })
+        .collect();
     let mut from_plan = check_run(&setup, run.total_fuel_kg, &end, post, &plan)?;
     let eol = setup.full_eol(&end)?;
     if eol.margin_kg < model.reserve.reserve_kg - 1e-6 {
-        from_plan.violations.push(("end-of-life reserve".into(), model.reserve.reserve_kg - eol.margin_kg, "kg".into()));
+        from_plan.violations.push((
+            "end-of-life reserve".into(),
+            model.reserve.reserve_kg - eol.margin_kg,
+            "kg".into(),
+        ));
     }
     // From the thrust-history files, burn by burn.
     let mut state = model.initial;
@@ -544,7 +749,11 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
         }
         let f = out_dir.join(format!("burn{}.thf", k + 1));
         let history = ThrustHistory::read(&f)?;
-        let segment = history.segments.into_iter().next().ok_or_else(|| ApsisError::parse(&f, 0, "no thrust segment"))?;
+        let segment = history
+            .segments
+            .into_iter()
+            .next()
+            .ok_or_else(|| ApsisError::parse(&f, 0, "no thrust segment"))?;
         let start = segment.start_epoch;
         let duration_s = (segment.end_epoch() - start).to_seconds();
         let burn = ScheduledBurn {
@@ -553,10 +762,19 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
             source: Arc::new(Replay { segment }),
         };
         let cutoff = start + Duration::from_seconds(duration_s);
-        state = model.propagator.propagate(&state, cutoff, &[burn], None)?.final_state;
+        state = model
+            .propagator
+            .propagate(&state, cutoff, &[burn], None)?
+            .final_state;
         post.push(MeanApsides::of(&state)?);
     }
-    let from_files = check_run(&setup, model.initial.mass_kg - state.mass_kg, &state, post, &plan)?;
+    let from_files = check_run(
+        &setup,
+        model.initial.mass_kg - state.mass_kg,
+        &state,
+        post,
+        &plan,
+    )?;
     Ok(ProductCheck {
         from_plan,
         from_thrust_files: from_files,

@@ -33,8 +33,8 @@
 use hifitime::{Duration, Epoch, TimeScale};
 use serde::{Deserialize, Serialize};
 
-use crate::elements::mean::{mean_elements, J2_EARTH_GMAT};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::elements::mean::{mean_elements, J2_EARTH_GMAT};
 use crate::propagate::Propagator;
 use crate::propulsion::burn::BurnType;
 use crate::{ApsisError, Result, SpacecraftState};
@@ -210,7 +210,12 @@ pub fn anomalistic_mean_motion_rad_s(sma_km: f64, ecc: f64, inc_rad: f64) -> f64
     let n = (MU_EARTH_KM3S2 / sma_km.powi(3)).sqrt();
     let p = sma_km * (1.0 - ecc * ecc);
     let s2 = inc_rad.sin().powi(2);
-    n * (1.0 + 1.5 * J2_EARTH_GMAT * (R_EARTH_KM / p).powi(2) * (1.0 - ecc * ecc).sqrt() * (1.0 - 1.5 * s2))
+    n * (1.0
+        + 1.5
+            * J2_EARTH_GMAT
+            * (R_EARTH_KM / p).powi(2)
+            * (1.0 - ecc * ecc).sqrt()
+            * (1.0 - 1.5 * s2))
 }
 
 /// Convergence of the mean-apsis search, s.
@@ -264,7 +269,11 @@ pub fn next_mean_apsis(
 }
 
 /// Coast from `state` forward to `epoch` (no burns).
-pub fn coast(propagator: &Propagator, state: &SpacecraftState, epoch: Epoch) -> Result<SpacecraftState> {
+pub fn coast(
+    propagator: &Propagator,
+    state: &SpacecraftState,
+    epoch: Epoch,
+) -> Result<SpacecraftState> {
     Ok(propagator.propagate(state, epoch, &[], None)?.final_state)
 }
 
@@ -319,10 +328,13 @@ mod tests {
         let (a, e, i) = (6900.0_f64, 0.001_f64, 25.6_f64.to_radians());
         let n = (MU_EARTH_KM3S2 / a.powi(3)).sqrt();
         let p = a * (1.0 - e * e);
-        let vallado = n
-            + 3.0 * n * J2_EARTH_GMAT * R_EARTH_KM.powi(2) * (1.0 - e * e).sqrt()
-                * (2.0 - 3.0 * i.sin().powi(2))
-                / (4.0 * p * p);
+        let vallado = n + 3.0
+            * n
+            * J2_EARTH_GMAT
+            * R_EARTH_KM.powi(2)
+            * (1.0 - e * e).sqrt()
+            * (2.0 - 3.0 * i.sin().powi(2))
+            / (4.0 * p * p);
         let ours = anomalistic_mean_motion_rad_s(a, e, i);
         // Same formula rearranged: agreement to rounding.
         assert!((ours - vallado).abs() < 1e-15, "{ours} vs {vallado}");

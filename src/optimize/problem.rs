@@ -14,13 +14,20 @@
 //! | quantity | residual |
 //! |---|---|
 //! | objective: fuel used `m_0 - m_N` | `f = fuel / 10 kg` |
-//! | final mean perigee and apogee altitude | `h = (alt - target) / 10 km` |
+//! | final mean semi-major axis | `h = (a - a_T) / 10 km` |
+//! | final eccentricity, circular target | `h = a (e cos(w+W), e sin(w+W)) / 10 km` |
+//! | final eccentricity, elliptical target | `h = (a e - (a e)_T) / 10 km` |
 //! | each post-burn mean perigee >= band minimum | `g = (min - h_p,k) / 10 km` |
 //! | each post-burn mean apogee <= band maximum | `g = (h_a,k - max) / 10 km` |
 //! | reserve: usable fuel left - deorbit fuel >= reserve | `g = (reserve - margin) / 10 kg` |
 //!
 //! The burn spacing `ignition_{k+1} >= cut-off_k + checkout` and the campaign window are
 //! affine in `p` and go to the engine as exact linear constraints (rows in hours).
+//!
+//! The target perigee and apogee altitudes enter as `a = R_e + (h_p + h_a)/2` and
+//! `a e = (h_a - h_p)/2`: the apsis altitudes `a (1 -+ |e|)` have a kink at `e = 0`, right
+//! where a circular target puts the solution, which would wreck the linearisation; the
+//! equinoctial eccentricity vector is smooth there.
 //!
 //! Altitudes are Brouwer-Lyddane mean `a (1 -+ e) - R_e` above the equatorial radius
 //! `R_e = 6378.1363 km` (not geodetic), from the state at each burn's cut-off. The final
@@ -47,7 +54,7 @@ use serde::{Deserialize, Serialize};
 use super::plan::{seconds_between, BurnSlot, Plan, DURATION_UNIT_S};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::elements::mean::mean_elements;
-use crate::propagate::{PropulsiveBurn, Propagator, ScheduledBurn};
+use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn};
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scp::{Evaluation, LinearConstraint, ScpProblem};
@@ -194,7 +201,10 @@ impl TargetOrbit {
             n.push("final mean a e cos(w + W) = 0 km (circular target; residual in 10 km)".into());
             n.push("final mean a e sin(w + W) = 0 km (circular target; residual in 10 km)".into());
         } else {
-            n.push(format!("final mean a e = {:.3} km (residual in 10 km)", self.ae_km()));
+            n.push(format!(
+                "final mean a e = {:.3} km (residual in 10 km)",
+                self.ae_km()
+            ));
         }
         n
     }
@@ -252,7 +262,10 @@ impl ImpulsiveDeorbit {
     pub fn raw_fuel_kg(&self, orbit: &MeanApsides, mass_kg: f64) -> Result<f64> {
         let mut m = mass_kg;
         for dv in self.delta_vs_m_s(orbit) {
-            let c = self.system.performance((m - self.dry_mass_kg).max(0.0))?.exhaust_velocity_m_s();
+            let c = self
+                .system
+                .performance((m - self.dry_mass_kg).max(0.0))?
+                .exhaust_velocity_m_s();
             m -= fuel_for_delta_v_kg(m, dv, c)?;
         }
         Ok(mass_kg - m)
@@ -414,9 +427,17 @@ impl CampaignModel {
             let b = run.burns.first().ok_or_else(|| {
                 ApsisError::Numerical(format!("{}: the propagator did not execute it", slot.name))
             })?;
-            (run.final_state, b.fuel_used_kg, b.delta_v_ms, b.mean_thrust_per_jet_n)
+            (
+                run.final_state,
+                b.fuel_used_kg,
+                b.delta_v_ms,
+                b.mean_thrust_per_jet_n,
+            )
         } else {
-            let end = self.propagator.propagate(from, cutoff, &[], None)?.final_state;
+            let end = self
+                .propagator
+                .propagate(from, cutoff, &[], None)?
+                .final_state;
             (end, 0.0, 0.0, 0.0)
         };
         let mean = MeanApsides::of(&end)?;
@@ -443,7 +464,8 @@ impl CampaignModel {
             FinalOrbitMode::BurnEnd => MeanOrbit::of(end),
             FinalOrbitMode::OrbitAverage => {
                 let m = mean_elements(&end.position_km, &end.velocity_kms)?;
-                let period_s = std::f64::consts::TAU / super::plan::anomalistic_mean_motion_rad_s(m.sma_km, m.ecc, m.inc_rad);
+                let period_s = std::f64::consts::TAU
+                    / super::plan::anomalistic_mean_motion_rad_s(m.sma_km, m.ecc, m.inc_rad);
                 let step_s = period_s / AVERAGE_SAMPLES as f64;
                 let run = self.propagator.propagate(
                     end,
@@ -482,7 +504,10 @@ impl CampaignModel {
         let total_fuel_kg = self.initial.mass_kg - end.mass_kg;
         let fuel_left = end.mass_kg - self.dry_mass_kg;
         let usable = fuel_left - self.reserve.unusable_fuel_kg;
-        let deorbit = self.reserve.deorbit.deorbit_fuel_kg(&final_orbit, end.mass_kg)?;
+        let deorbit = self
+            .reserve
+            .deorbit
+            .deorbit_fuel_kg(&final_orbit, end.mass_kg)?;
         let campaign_length_s = if plan.is_empty() {
             0.0
         } else {
@@ -507,7 +532,10 @@ impl CampaignModel {
     pub fn simulate(&self, plan: &Plan) -> Result<CampaignRun> {
         let mut burns: Vec<BurnRecord> = Vec::with_capacity(plan.len());
         for k in 0..plan.len() {
-            let from = burns.last().and_then(|b| b.end_state).unwrap_or(self.initial);
+            let from = burns
+                .last()
+                .and_then(|b| b.end_state)
+                .unwrap_or(self.initial);
             burns.push(self.segment(plan, k, &from)?);
         }
         self.finish(plan, burns)
@@ -560,7 +588,10 @@ impl CampaignModel {
             let (a, b) = (&slots[k], &slots[k + 1]);
             // cut-off_k + checkout <= ignition_{k+1}
             out.push(LinearConstraint {
-                name: format!("spacing: {} ignites >= {} s after {} cuts off", b.name, self.checkout_s, a.name),
+                name: format!(
+                    "spacing: {} ignites >= {} s after {} cuts off",
+                    b.name, self.checkout_s, a.name
+                ),
                 coefficients: vec![
                     (2 * k, a.period_s / TIME_UNIT_S),
                     (2 * k + 1, half),
@@ -630,7 +661,12 @@ pub struct CampaignProblem {
 
 impl CampaignProblem {
     /// A problem over `plan`'s variables.
-    pub fn new(model: CampaignModel, plan: Plan, trust_radius_max: f64, max_offset_step_orbits: f64) -> Self {
+    pub fn new(
+        model: CampaignModel,
+        plan: Plan,
+        trust_radius_max: f64,
+        max_offset_step_orbits: f64,
+    ) -> Self {
         Self {
             model,
             plan,
@@ -658,7 +694,10 @@ impl CampaignProblem {
                     (*r).clone()
                 }
                 None => {
-                    let from = burns.last().and_then(|b| b.end_state).unwrap_or(self.model.initial);
+                    let from = burns
+                        .last()
+                        .and_then(|b| b.end_state)
+                        .unwrap_or(self.model.initial);
                     let r = self.model.segment(&plan, k, &from)?;
                     self.segments_propagated.fetch_add(1, Relaxed);
                     if let Ok(mut c) = self.cache.lock() {
@@ -696,7 +735,9 @@ impl ScpProblem for CampaignProblem {
     }
     fn scales(&self) -> Vec<f64> {
         let offset_scale = self.max_offset_step_orbits / self.trust_radius_max;
-        (0..self.plan.len()).flat_map(|_| [offset_scale, 1.0]).collect()
+        (0..self.plan.len())
+            .flat_map(|_| [offset_scale, 1.0])
+            .collect()
     }
     fn fd_steps(&self) -> Vec<f64> {
         (0..self.plan.len())
@@ -727,7 +768,11 @@ impl ScpProblem for CampaignProblem {
             .iter()
             .flat_map(|s| {
                 [
-                    format!("{} offset from the {} (orbits)", s.name, super::plan::burn_apsis(s.burn_type).name()),
+                    format!(
+                        "{} offset from the {} (orbits)",
+                        s.name,
+                        super::plan::burn_apsis(s.burn_type).name()
+                    ),
                     format!("{} duration (min)", s.name),
                 ]
             })

@@ -20,13 +20,13 @@
 //! integrated until `int F/m dt = dV`). Each burn is then flown with the full propagator, so
 //! the next burn starts from the real orbit.
 
-use std::sync::Arc;
-
 use hifitime::Duration;
 use serde::{Deserialize, Serialize};
 
-use super::plan::{burn_apsis, burn_type_code, controlled_apsis, next_mean_apsis, Apsis, BurnSlot, Plan};
 use super::plan::seconds_between;
+use super::plan::{
+    burn_apsis, burn_type_code, controlled_apsis, next_mean_apsis, Apsis, BurnSlot, Plan,
+};
 use super::problem::{CampaignModel, MeanApsides};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::propulsion::burn::{burn_for_delta_v, BurnType};
@@ -89,7 +89,10 @@ pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template
     }
     if target.perigee_alt_km > start.apogee_alt_km + ALREADY_THERE_KM {
         push(BurnType::PeriapsisRaise, None, Some(start.apogee_alt_km));
-        description.push_str(&format!("PR to circularise at {:.1} km, ", start.apogee_alt_km));
+        description.push_str(&format!(
+            "PR to circularise at {:.1} km, ",
+            start.apogee_alt_km
+        ));
     }
     let da = target.apogee_alt_km - start.apogee_alt_km;
     if da.abs() > ALREADY_THERE_KM {
@@ -99,7 +102,11 @@ pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template
             BurnType::ApoapsisLower
         };
         push(t, None, Some(target.apogee_alt_km));
-        description.push_str(&format!("{} to apogee {:.1} km, ", burn_type_code(t), target.apogee_alt_km));
+        description.push_str(&format!(
+            "{} to apogee {:.1} km, ",
+            burn_type_code(t),
+            target.apogee_alt_km
+        ));
     }
     let t = if target.perigee_alt_km >= start.perigee_alt_km {
         BurnType::PeriapsisRaise
@@ -107,7 +114,11 @@ pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template
         BurnType::PeriapsisLower
     };
     push(t, None, Some(target.perigee_alt_km));
-    description.push_str(&format!("{} to perigee {:.1} km", burn_type_code(t), target.perigee_alt_km));
+    description.push_str(&format!(
+        "{} to perigee {:.1} km",
+        burn_type_code(t),
+        target.perigee_alt_km
+    ));
     Template {
         burns,
         source: description,
@@ -136,11 +147,17 @@ pub fn apsidal_delta_v_m_s(burn_type: BurnType, orbit: &MeanApsides, goal_alt_km
         Apsis::Perigee => (orbit.perigee_alt_km, orbit.apogee_alt_km),
     };
     let r = R_EARTH_KM + here;
-    1e3 * (apsis_speed_kms(r, R_EARTH_KM + goal_alt_km) - apsis_speed_kms(r, R_EARTH_KM + other)).abs()
+    1e3 * (apsis_speed_kms(r, R_EARTH_KM + goal_alt_km) - apsis_speed_kms(r, R_EARTH_KM + other))
+        .abs()
 }
 
 /// Duration of the finite burn that gives `delta_v_m_s` from `mass_kg`, s (0 for no dV).
-fn duration_for(system: &PropulsionSystem, mass_kg: f64, dry_mass_kg: f64, delta_v_m_s: f64) -> Result<f64> {
+fn duration_for(
+    system: &PropulsionSystem,
+    mass_kg: f64,
+    dry_mass_kg: f64,
+    delta_v_m_s: f64,
+) -> Result<f64> {
     if delta_v_m_s <= 0.0 {
         return Ok(0.0);
     }
@@ -149,11 +166,18 @@ fn duration_for(system: &PropulsionSystem, mass_kg: f64, dry_mass_kg: f64, delta
 
 /// Whether a burn of this type moves its controlled apsis up.
 fn raises(burn_type: BurnType) -> bool {
-    matches!(burn_type, BurnType::PeriapsisRaise | BurnType::ApoapsisRaise)
+    matches!(
+        burn_type,
+        BurnType::PeriapsisRaise | BurnType::ApoapsisRaise
+    )
 }
 
 /// The impulsive apsidal seed (module docs): slots and variables.
-pub fn impulsive_seed(model: &CampaignModel, template: &Template, limits: DurationLimits) -> Result<Plan> {
+pub fn impulsive_seed(
+    model: &CampaignModel,
+    template: &Template,
+    limits: DurationLimits,
+) -> Result<Plan> {
     let prop = &model.propagator;
     let mut state = model.initial;
     let mut earliest = model.window_start.max(model.initial.epoch);
@@ -182,7 +206,11 @@ pub fn impulsive_seed(model: &CampaignModel, template: &Template, limits: Durati
                 Apsis::Apogee => orbit.apogee_alt_km,
             };
             // A goal already passed in the burn's direction needs no burn.
-            let wanted = if raises(burn.burn_type) { goal > current } else { goal < current };
+            let wanted = if raises(burn.burn_type) {
+                goal > current
+            } else {
+                goal < current
+            };
             if !wanted {
                 return Ok(0.0);
             }
@@ -192,16 +220,26 @@ pub fn impulsive_seed(model: &CampaignModel, template: &Template, limits: Durati
         // Coast to the earliest ignition, then look for an apsis far enough ahead.
         let mut before = super::plan::coast(prop, &state, earliest)?;
         let guess_s = duration_of(&MeanApsides::of(&before)?, before.mass_kg)?;
-        let mut search_from = super::plan::coast(prop, &before, earliest + Duration::from_seconds(0.5 * guess_s))?;
+        let mut search_from = super::plan::coast(
+            prop,
+            &before,
+            earliest + Duration::from_seconds(0.5 * guess_s),
+        )?;
         let (at_apsis, period_s, duration_s) = loop {
             let (at, period_s) = next_mean_apsis(prop, &search_from, apsis)?;
             let d = duration_of(&MeanApsides::of(&at)?, at.mass_kg)?;
             if seconds_between(earliest, at.epoch) >= 0.5 * d {
                 break (at, period_s, d);
             }
-            search_from = super::plan::coast(prop, &at, at.epoch + Duration::from_seconds(0.25 * period_s))?;
+            search_from = super::plan::coast(
+                prop,
+                &at,
+                at.epoch + Duration::from_seconds(0.25 * period_s),
+            )?;
         };
-        let revolution = (seconds_between(model.initial.epoch, at_apsis.epoch) / period_s).floor().max(0.0) as u32;
+        let revolution = (seconds_between(model.initial.epoch, at_apsis.epoch) / period_s)
+            .floor()
+            .max(0.0) as u32;
         let (min_d, max_d) = match burn.calibration_duration_s {
             Some(d) => (limits.calibration_min_fraction * d, d),
             None => (0.0, limits.max_burn_s),
@@ -228,7 +266,9 @@ pub fn impulsive_seed(model: &CampaignModel, template: &Template, limits: Durati
             before = state;
         }
         let burns = model.scheduled_burns(&one);
-        state = prop.propagate(&before, one.cutoff(0), &burns, None)?.final_state;
+        state = prop
+            .propagate(&before, one.cutoff(0), &burns, None)?
+            .final_state;
         earliest = one.cutoff(0) + Duration::from_seconds(model.checkout_s);
         slots.push(slot);
         durations.push(duration_s);
@@ -247,7 +287,8 @@ pub fn perturbed(plan: &Plan, offset_orbits: f64, duration_factor: f64) -> Plan 
     for k in 0..plan.len() {
         let s = &plan.slots[k];
         out.offsets_orbits[k] = (plan.offsets_orbits[k] + offset_orbits).clamp(-0.5, 0.5);
-        out.durations_s[k] = (plan.durations_s[k] * duration_factor).clamp(s.min_duration_s, s.max_duration_s);
+        out.durations_s[k] =
+            (plan.durations_s[k] * duration_factor).clamp(s.min_duration_s, s.max_duration_s);
     }
     out
 }
@@ -299,9 +340,6 @@ pub fn retarget(template: &Template, old: &MeanApsides, new: &MeanApsides) -> Te
     out
 }
 
-/// The propulsion system of a seed, shared.
-pub type SharedSystem = Arc<PropulsionSystem>;
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -311,10 +349,20 @@ mod tests {
     #[test]
     fn generated_template_is_table_2_structure() {
         let t = generated_template(
-            &MeanApsides { perigee_alt_km: 506.0, apogee_alt_km: 526.0 },
-            &MeanApsides { perigee_alt_km: 563.0, apogee_alt_km: 563.0 },
+            &MeanApsides {
+                perigee_alt_km: 506.0,
+                apogee_alt_km: 526.0,
+            },
+            &MeanApsides {
+                perigee_alt_km: 563.0,
+                apogee_alt_km: 563.0,
+            },
         );
-        let types: Vec<_> = t.burns.iter().map(|b| burn_type_code(b.burn_type)).collect();
+        let types: Vec<_> = t
+            .burns
+            .iter()
+            .map(|b| burn_type_code(b.burn_type))
+            .collect();
         assert_eq!(types, ["PR", "PR", "PR", "AR", "PR"]);
         assert_eq!(t.burns[2].goal_alt_km, Some(526.0));
         assert_eq!(t.burns[3].goal_alt_km, Some(563.0));
@@ -325,10 +373,15 @@ mod tests {
     /// of a 526 x 563 km orbit, raising the perigee to 563 km): sqrt(mu/r) - v_a.
     #[test]
     fn apsidal_delta_v_is_vis_viva() {
-        let orbit = MeanApsides { perigee_alt_km: 526.0, apogee_alt_km: 563.0 };
+        let orbit = MeanApsides {
+            perigee_alt_km: 526.0,
+            apogee_alt_km: 563.0,
+        };
         let dv = apsidal_delta_v_m_s(BurnType::PeriapsisRaise, &orbit, 563.0);
         let (rp, ra) = (R_EARTH_KM + 526.0, R_EARTH_KM + 563.0);
-        let hand = 1e3 * ((MU_EARTH_KM3S2 / ra).sqrt() - (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp))).sqrt());
+        let hand = 1e3
+            * ((MU_EARTH_KM3S2 / ra).sqrt()
+                - (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp))).sqrt());
         assert!((dv - hand).abs() < 1e-9, "{dv} vs {hand}");
         // Table 2 lists 10.142 m/s finite for this burn; the impulse is within 0.02 m/s.
         assert!((dv - 10.142).abs() < 0.02, "{dv}");

@@ -6,9 +6,9 @@
 //! mean orbit with the reserve constraint *relaxed* (so that the fuel and margin are known
 //! beyond the point where it binds), and the full EOL model gives the margin. The margin
 //! falls with `h` (about 1.1 kg of campaign fuel and 0.5 kg of deorbit fuel per km); the
-//! highest altitude with `margin = reserve` is found by the secant method on the optimized
-//! margin (each step one more optimization), bracketed by the sweep, and then verified by
-//! an optimization with the reserve constraint active.
+//! highest altitude with `margin = reserve` is found by regula falsi (Illinois variant) on
+//! the optimized margin (each step one more optimization), bracketed by the sweep, and then
+//! verified by an optimization with the reserve constraint active.
 
 use std::path::Path;
 use std::time::Instant;
@@ -88,7 +88,7 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
 }
 
 /// Secant steps of the root search.
-const MAX_SECANT_STEPS: usize = 4;
+const MAX_SECANT_STEPS: usize = 6;
 /// Stop when the margin is within this of the reserve, kg.
 const MARGIN_TOL_KG: f64 = 0.02;
 
@@ -104,29 +104,61 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
         rows.push(trade_point(base, h, false)?);
     }
     // Bracket: the last altitude that keeps the reserve and the first that does not.
-    let bracket = rows.windows(2).find(|w| w[0].reserve_met && !w[1].reserve_met).map(|w| (w[0].clone(), w[1].clone()));
+    let bracket = rows
+        .windows(2)
+        .find(|w| w[0].reserve_met && !w[1].reserve_met)
+        .map(|w| (w[0].clone(), w[1].clone()));
     let (max_altitude_km, at_max, statement) = match bracket {
-        None if rows.iter().all(|r| r.reserve_met) => (None, None, format!("every altitude up to {} km keeps the {reserve} kg reserve", t.max_alt_km)),
-        None => (None, None, format!("no altitude from {} km keeps the {reserve} kg reserve", t.min_alt_km)),
+        None if rows.iter().all(|r| r.reserve_met) => (
+            None,
+            None,
+            format!(
+                "every altitude up to {} km keeps the {reserve} kg reserve",
+                t.max_alt_km
+            ),
+        ),
+        None => (
+            None,
+            None,
+            format!(
+                "no altitude from {} km keeps the {reserve} kg reserve",
+                t.min_alt_km
+            ),
+        ),
         Some((mut lo, mut hi)) => {
-            let mut h = lo.target_alt_km;
+            // Regula falsi with the Illinois modification (Dowell & Jarratt 1971): when the
+            // same end is kept twice its function value is halved, so the bracket shrinks
+            // from both sides instead of stagnating at one.
+            let f = |r: &TradeRow| r.margin_kg - reserve;
+            let (mut f_lo, mut f_hi) = (f(&lo), f(&hi));
+            let mut last_side = 0i8;
             for _ in 0..MAX_SECANT_STEPS {
-                // Secant on margin(h) - reserve, kept inside the bracket.
-                let slope = (hi.margin_kg - lo.margin_kg) / (hi.target_alt_km - lo.target_alt_km);
-                h = (lo.target_alt_km + (reserve - lo.margin_kg) / slope).clamp(lo.target_alt_km, hi.target_alt_km);
+                let h =
+                    lo.target_alt_km - f_lo * (hi.target_alt_km - lo.target_alt_km) / (f_hi - f_lo);
                 let r = trade_point(base, h, false)?;
-                let done = (r.margin_kg - reserve).abs() < MARGIN_TOL_KG;
-                if r.reserve_met {
+                let fr = f(&r);
+                let done = fr.abs() < MARGIN_TOL_KG;
+                if fr >= 0.0 {
                     lo = r;
+                    f_lo = fr;
+                    if last_side == 1 {
+                        f_hi *= 0.5;
+                    }
+                    last_side = 1;
                 } else {
                     hi = r;
+                    f_hi = fr;
+                    if last_side == -1 {
+                        f_lo *= 0.5;
+                    }
+                    last_side = -1;
                 }
                 if done {
                     break;
                 }
             }
             // The answer is the highest altitude known to keep the reserve.
-            h = lo.target_alt_km.max(h.min(lo.target_alt_km));
+            let h = lo.target_alt_km;
             let check = trade_point(base, h, true)?;
             let st = format!(
                 "highest circular altitude keeping {reserve} kg after reentry: {h:.2} km (margin {:.3} kg with the reserve constraint active, status {})",
@@ -148,7 +180,8 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
 /// The trade as a Markdown table.
 pub fn markdown(r: &TradeReport) -> String {
     use std::fmt::Write as _;
-    let mut s = String::from("# Reserve trade: fuel and margin against circular target altitude\n\n");
+    let mut s =
+        String::from("# Reserve trade: fuel and margin against circular target altitude\n\n");
     let _ = writeln!(s, "{}.\n", r.statement);
     let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Reserve {} kg |\n|---|---|---|---|---|---|---|", r.reserve_kg);
     for row in r.rows.iter().chain(r.at_max.iter()) {
