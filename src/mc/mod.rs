@@ -49,12 +49,15 @@
 
 pub mod covariance;
 pub mod driver;
+pub mod flow;
 pub mod maneuver;
 pub mod plan;
 pub mod plot;
+pub mod report;
 pub mod results;
 pub mod rng;
 pub mod settings;
+pub mod single_burn;
 pub mod stats;
 pub mod stochastic;
 

@@ -1,0 +1,381 @@
+//! `apsis montecarlo FILE` and `apsis montecarlo-merge`: the single-burn study of the
+//! paper's section 3 from a problem file, and its products.
+//!
+//! The `[montecarlo]` table holds the error models ([`McSettings`], Table 3) and a
+//! `[montecarlo.flow]` sub-table with how trials run ([`FlowSettings`]). A run
+//! 1. designs the nominal burn with the targeter and linearises it
+//!    ([`SingleBurnStudy::new`]);
+//! 2. runs the trials of the shard in parallel ([`SingleBurnStudy::run`]), each the
+//!    Figure 3 flow of [`super::single_burn`];
+//! 3. for a whole study, runs one study per error source with only that source on
+//!    (the shares; common random numbers, so each source's draws are those of the
+//!    full study);
+//! 4. writes the per-trial CSV, the summary JSON and Markdown and the SVG plots
+//!    under `out_dir`.
+//!
+//! A shard run writes `trials-shard-K-of-N.csv` (and its own summary);
+//! [`run_montecarlo_merge`] combines shard files into `trials.csv` and the summary of
+//! the whole study. The merged CSV is byte-identical to an unsharded run's.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use super::plan::McModel;
+use super::report::{
+    self, McReport, NominalReport, ReportPaths, SourceShare, TableStats, TimingReport, PAPER,
+};
+use super::results::{merge_shard_files, ResultsTable, Shard};
+use super::settings::{McSettings, SampleSizeSettings};
+use super::single_burn::{FlowSettings, SingleBurnStudy};
+use crate::io::problem::Problem;
+use crate::{ApsisError, Result};
+
+/// Command-line overrides of the `[montecarlo]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct McOverrides {
+    /// `--trials N`.
+    pub trials: Option<u64>,
+    /// `--seed S`.
+    pub seed: Option<u64>,
+    /// `--shard K/N` (default: the whole study).
+    pub shard: Option<Shard>,
+    /// Hide the progress bar.
+    pub quiet: bool,
+}
+
+/// The `[montecarlo]` table split into the error models and the flow settings.
+pub fn montecarlo_settings(problem: &Problem) -> Result<(McSettings, FlowSettings)> {
+    let ctx = problem.source_path.display().to_string();
+    let table = problem.montecarlo.as_ref().ok_or_else(|| {
+        ApsisError::invalid(
+            &ctx,
+            "montecarlo",
+            "missing",
+            "`apsis montecarlo` needs a [montecarlo] table",
+        )
+    })?;
+    let mut table = table.clone();
+    let flow = match table.as_table_mut().and_then(|t| t.remove("flow")) {
+        Some(v) => {
+            let f: FlowSettings = v.try_into().map_err(|e: toml::de::Error| {
+                ApsisError::invalid(&ctx, "montecarlo.flow", "(table)", e.to_string())
+            })?;
+            f.validate().map_err(|e| {
+                ApsisError::invalid(&ctx, "montecarlo.flow", "settings", e.to_string())
+            })?;
+            f
+        }
+        None => FlowSettings::default(),
+    };
+    let settings = McSettings::from_toml_value(&table)
+        .map_err(|e| ApsisError::invalid(&ctx, "montecarlo", "settings", e.to_string()))?;
+    Ok((settings, flow))
+}
+
+/// Run the single-burn Monte Carlo of `problem` and write its products under
+/// `out_dir` (module docs).
+pub fn run_montecarlo(
+    problem: &Problem,
+    out_dir: &Path,
+    overrides: &McOverrides,
+) -> Result<McReport> {
+    let (mut settings, flow) = montecarlo_settings(problem)?;
+    if let Some(n) = overrides.trials {
+        settings.trials = n;
+    }
+    if let Some(s) = overrides.seed {
+        settings.seed = s;
+    }
+    let shard = overrides.shard.unwrap_or(Shard::WHOLE);
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let t_setup = Instant::now();
+    let study = SingleBurnStudy::new(problem, flow.clone())?;
+    let setup_wall_s = t_setup.elapsed().as_secs_f64();
+    let model = McModel::new(settings.clone())?;
+    let t_trials = Instant::now();
+    let table = study.run(&model, shard, overrides.quiet)?;
+    let trials_wall_s = t_trials.elapsed().as_secs_f64();
+    let paths = ReportPaths::new(out_dir, shard);
+    table.write(&paths.csv())?;
+    let threads = rayon::current_num_threads();
+    let n_rows = table.rows.len().max(1) as f64;
+    let timing = TimingReport {
+        trials_wall_s,
+        setup_wall_s,
+        threads,
+        per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
+        per_trial_wall_s: trials_wall_s / n_rows,
+    };
+    let shares = if shard == Shard::WHOLE && flow.source_shares {
+        Some(source_shares(
+            &study,
+            &settings,
+            &flow,
+            out_dir,
+            overrides.quiet,
+        )?)
+    } else {
+        None
+    };
+    let nominal = nominal_report(&study)?;
+    let mut notes = stochastic_notes(&settings);
+    notes.extend(nominal_notes(&study));
+    finish(
+        &table,
+        &paths,
+        problem.name.clone(),
+        &settings.sample_size,
+        flow.pilot_trials,
+        Some(nominal),
+        Some(timing),
+        shares,
+        &notes,
+    )
+}
+
+/// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study.
+/// The sample-size rule uses the paper's defaults (z = 2.807, E = 10 m, pilot sigma
+/// 0.1207 km, 200 pilot trials): a results file does not carry the problem's
+/// settings.
+pub fn run_montecarlo_merge(inputs: &[PathBuf], out_dir: &Path) -> Result<McReport> {
+    if inputs.is_empty() {
+        return Err(ApsisError::invalid(
+            "montecarlo-merge",
+            "inputs",
+            "[]",
+            "give at least one shard file",
+        ));
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let paths = ReportPaths::new(out_dir, Shard::WHOLE);
+    let table = merge_shard_files(inputs, &paths.csv())?;
+    let rule = SampleSizeSettings {
+        pilot_sigma_km: Some(PAPER.pilot_radius_sigma_km),
+        ..SampleSizeSettings::default()
+    };
+    finish(&table, &paths, None, &rule, 200, None, None, None, &[])
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    table: &ResultsTable,
+    paths: &ReportPaths,
+    problem: Option<String>,
+    rule: &SampleSizeSettings,
+    pilot_trials: u64,
+    nominal: Option<NominalReport>,
+    timing: Option<TimingReport>,
+    shares: Option<Vec<SourceShare>>,
+    notes: &[String],
+) -> Result<McReport> {
+    let stats = report::table_stats(table)?;
+    let sample_size = report::sample_size(table, &stats, rule, pilot_trials)?;
+    let plots = report::write_plots(table, paths)?;
+    let h = &table.header;
+    let ric = &stats.ric;
+    let r = McReport {
+        problem,
+        trials: table.rows.len() as u64,
+        trials_total: h.trials_total,
+        shard: h.shard.to_string(),
+        seed: h.seed,
+        config_hash: format!("{:016x}", h.config_hash),
+        sma_km: stats.sma_km,
+        ecc: stats.ecc,
+        mean_elements: stats.mean_elements,
+        radius_km: stats.radius_km,
+        ric_position_km_1sigma: ric.sigma_position_km.into(),
+        ric_velocity_kms_1sigma: ric.sigma_velocity_kms.into(),
+        ric_position_km_mean: ric.mean_position_km.into(),
+        ric_velocity_kms_mean: ric.mean_velocity_kms.into(),
+        position_km_1sigma_magnitude: ric.rss_sigma_position_km,
+        velocity_kms_1sigma_magnitude: ric.rss_sigma_velocity_kms,
+        position_km_magnitude_std: ric.magnitude_sigma_position_km,
+        velocity_kms_magnitude_std: ric.magnitude_sigma_velocity_kms,
+        burn: stats.burn,
+        sample_size,
+        nominal,
+        timing,
+        shares,
+        paper: PAPER,
+        per_trial_csv: paths.csv().display().to_string(),
+        summary_json: paths.json.display().to_string(),
+        summary_markdown: paths.markdown.display().to_string(),
+        plots: plots.iter().map(|p| p.display().to_string()).collect(),
+    };
+    report::write_summaries(&r, notes)?;
+    Ok(r)
+}
+
+fn nominal_report(study: &SingleBurnStudy) -> Result<NominalReport> {
+    let n = study.nominal();
+    let o = &n.outcome;
+    Ok(NominalReport {
+        design: n.design_status.clone(),
+        duration_s: n.duration_s,
+        delta_v_ms: o.planned_dv_kms.unwrap_or(0.0) * 1e3,
+        fuel_kg: o.fuel_used_kg.unwrap_or(0.0),
+        elements: n.elements.name().to_string(),
+        osc_sma_km: o.osc_sma_km,
+        osc_ecc: o.osc_ecc,
+        mean_sma_km: o.mean_sma_km.unwrap_or(f64::NAN),
+        mean_ecc: o.mean_ecc.unwrap_or(f64::NAN),
+        final_state_eme2000_km_kms: n.final_state6(),
+        dresidual_dduration: n.jacobian.iter().map(|j| j[0]).collect(),
+        retarget: format!("{:?}", study.flow().retarget).to_lowercase(),
+        planner_coefficients: format!("{:?}", study.flow().planner_coefficients).to_lowercase(),
+    })
+}
+
+/// The error sources, in the order of the shares table.
+pub const SOURCES: [&str; 6] = [
+    "initial_state",
+    "cd",
+    "cr",
+    "maneuver_magnitude",
+    "maneuver_direction",
+    "stochastic_acceleration",
+];
+
+/// `settings` with every source off but `source`.
+pub fn only_source(settings: &McSettings, source: &str) -> McSettings {
+    let mut s = settings.clone();
+    s.initial_state.enabled &= source == "initial_state";
+    s.cd.enabled &= source == "cd";
+    s.cr.enabled &= source == "cr";
+    s.maneuver_magnitude.enabled &= source == "maneuver_magnitude";
+    s.maneuver_direction.enabled &= source == "maneuver_direction";
+    s.stochastic_acceleration.enabled &= source == "stochastic_acceleration";
+    s
+}
+
+/// One study per source (and a velocity-only stochastic diagnostic), with shares of
+/// the summed variances.
+fn source_shares(
+    study: &SingleBurnStudy,
+    settings: &McSettings,
+    flow: &FlowSettings,
+    out_dir: &Path,
+    quiet: bool,
+) -> Result<Vec<SourceShare>> {
+    let trials = flow
+        .share_trials
+        .unwrap_or(settings.trials)
+        .min(settings.trials)
+        .max(2);
+    let dir = out_dir.join("shares");
+    std::fs::create_dir_all(&dir).map_err(|e| ApsisError::io(&dir, e))?;
+    let mut runs: Vec<(String, McSettings, bool)> = SOURCES
+        .iter()
+        .map(|s| (s.to_string(), only_source(settings, s), true))
+        .collect();
+    if settings.stochastic_acceleration.enabled && settings.stochastic_acceleration.position_kicks {
+        let mut s = only_source(settings, "stochastic_acceleration");
+        s.stochastic_acceleration.position_kicks = false;
+        runs.push((
+            "stochastic_acceleration (velocity kicks only)".into(),
+            s,
+            false,
+        ));
+    }
+    let mut rows = Vec::new();
+    let mut vars = Vec::new();
+    for (name, mut s, in_sum) in runs {
+        s.trials = trials;
+        let model = McModel::new(s)?;
+        let table = study.run(&model, Shard::WHOLE, quiet)?;
+        let file = dir.join(format!(
+            "{}.csv",
+            name.split(' ').next().unwrap_or("source")
+        ));
+        let file = if in_sum {
+            file
+        } else {
+            dir.join("stochastic_acceleration_velocity_only.csv")
+        };
+        table.write(&file)?;
+        let st: TableStats = report::table_stats(&table)?;
+        let v = [
+            st.sma_km.std.powi(2),
+            st.ecc.std.powi(2),
+            st.mean_elements.sma_km.std.powi(2),
+            st.ric.rss_sigma_position_km.powi(2),
+            st.ric.rss_sigma_velocity_kms.powi(2),
+        ];
+        if in_sum {
+            vars.push(v);
+        }
+        rows.push((
+            in_sum,
+            v,
+            SourceShare {
+                source: name,
+                trials,
+                sma_km_std: st.sma_km.std,
+                ecc_std: st.ecc.std,
+                mean_sma_km_std: st.mean_elements.sma_km.std,
+                mean_ecc_std: st.mean_elements.ecc.std,
+                position_km_1sigma: st.ric.rss_sigma_position_km,
+                velocity_kms_1sigma: st.ric.rss_sigma_velocity_kms,
+                share_sma: None,
+                share_ecc: None,
+                share_mean_sma: None,
+                share_position: None,
+                share_velocity: None,
+                per_trial_csv: file.display().to_string(),
+            },
+        ));
+    }
+    let total: Vec<f64> = (0..5).map(|k| vars.iter().map(|v| v[k]).sum()).collect();
+    let frac = |v: f64, t: f64| if t > 0.0 { Some(v / t) } else { None };
+    Ok(rows
+        .into_iter()
+        .map(|(in_sum, v, mut share)| {
+            if in_sum {
+                share.share_sma = frac(v[0], total[0]);
+                share.share_ecc = frac(v[1], total[1]);
+                share.share_mean_sma = frac(v[2], total[2]);
+                share.share_position = frac(v[3], total[3]);
+                share.share_velocity = frac(v[4], total[4]);
+            }
+            share
+        })
+        .collect())
+}
+
+/// What the stochastic model means in kick sizes (module docs of
+/// [`super::stochastic`]).
+fn stochastic_notes(settings: &McSettings) -> Vec<String> {
+    let st = &settings.stochastic_acceleration;
+    if !st.enabled {
+        return vec!["Stochastic accelerations are off.".into()];
+    }
+    let q = super::stochastic::spectral_density_km2_s3(st);
+    let dt = st.interval_h * 3600.0;
+    vec![format!(
+        "Stochastic accelerations: {} km/s^2 RSS read in GMAT's SNC convention, q = sigma^2/3 = {:.3e} \
+         km^2/s^3 per axis; every {} h a kick of per-axis sigma {:.3e} km/s in velocity{} \
+         (equation 4).",
+        st.intensity_rss_kms2,
+        q,
+        st.interval_h,
+        (q * dt).sqrt(),
+        if st.position_kicks {
+            format!(" and {:.3} km in position", (q * dt.powi(3) / 3.0).sqrt())
+        } else {
+            ", no position part".into()
+        }
+    )]
+}
+
+fn nominal_notes(study: &SingleBurnStudy) -> Vec<String> {
+    let n = study.nominal();
+    let o = &n.outcome;
+    vec![format!(
+        "The nominal trial reaches osculating a = {:.3} km and mean a = {:.3} km at the target \
+         epoch: the osculating-minus-mean difference there is {:.3} km (J2 short-period terms).",
+        o.osc_sma_km,
+        o.mean_sma_km.unwrap_or(f64::NAN),
+        o.osc_sma_km - o.mean_sma_km.unwrap_or(f64::NAN)
+    )]
+}

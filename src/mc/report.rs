@@ -1,0 +1,722 @@
+//! The Monte Carlo report: statistics of a results table beside the paper's figures
+//! (section 3.3, Appendix B), as JSON ([`McReport`]) and Markdown, and the SVG plots.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::plot;
+use super::results::ResultsTable;
+use super::settings::SampleSizeSettings;
+use super::stats::{required_trials, ric_dispersion, summarize, Summary};
+use crate::io::atomic::write_atomic_str;
+use crate::{ApsisError, Result};
+
+/// The paper's results (section 3.2-3.3), for the side-by-side tables.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PaperFigures {
+    /// Trials (Appendix A item 1).
+    pub trials: u64,
+    /// Target semi-major axis, km (section 3.3).
+    pub target_sma_km: f64,
+    /// Target eccentricity.
+    pub target_ecc: f64,
+    /// Mean semi-major axis of the dispersion, km.
+    pub sma_mean_km: f64,
+    /// Its standard deviation, km.
+    pub sma_std_km: f64,
+    /// Mean eccentricity.
+    pub ecc_mean: f64,
+    /// Its standard deviation.
+    pub ecc_std: f64,
+    /// RIC 1-sigma "in position magnitude", km.
+    pub position_1sigma_km: f64,
+    /// RIC 1-sigma "in velocity magnitude", km/s.
+    pub velocity_1sigma_kms: f64,
+    /// Orbit-radius sigma of the 200-trial pilot, km (section 3.2).
+    pub pilot_radius_sigma_km: f64,
+}
+
+/// Section 3.2-3.3 and Appendix A.
+pub const PAPER: PaperFigures = PaperFigures {
+    trials: 1200,
+    target_sma_km: 6917.0,
+    target_ecc: 0.0,
+    sma_mean_km: 6920.53,
+    sma_std_km: 1.379,
+    ecc_mean: 0.0013,
+    ecc_std: 0.000122,
+    position_1sigma_km: 0.528,
+    velocity_1sigma_kms: 0.000470,
+    pilot_radius_sigma_km: 0.1207,
+};
+
+/// Mean, standard deviation and percentiles of one outcome.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Stat {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation (n - 1).
+    pub std: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// 5th percentile.
+    pub p05: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl From<Summary> for Stat {
+    fn from(s: Summary) -> Self {
+        Self {
+            mean: s.mean,
+            std: s.std_dev,
+            min: s.min,
+            p05: s.p05,
+            p50: s.p50,
+            p95: s.p95,
+            max: s.max,
+        }
+    }
+}
+
+/// Mean (Brouwer-Lyddane) elements.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MeanElementStats {
+    /// Mean semi-major axis, km.
+    pub sma_km: Stat,
+    /// Mean eccentricity.
+    pub ecc: Stat,
+}
+
+/// The burn over the trials.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BurnStats {
+    /// Planned (retargeted) finite-burn delta-V, m/s.
+    pub planned_dv_ms: Stat,
+    /// Executed finite-burn delta-V, m/s.
+    pub executed_dv_ms: Stat,
+    /// Retargeted duration, s.
+    pub duration_s: Stat,
+    /// Fuel used, kg.
+    pub fuel_kg: Stat,
+}
+
+/// The sample-size rule `n = ceil((z sigma / E)^2)` of section 3.2.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct SampleSizeReport {
+    /// Normal quantile.
+    pub z: f64,
+    /// Wanted precision of the mean, km.
+    pub precision_km: f64,
+    /// The paper's pilot sigma (orbit radius), km, if given.
+    pub paper_pilot_sigma_km: Option<f64>,
+    /// Trials the rule gives with the paper's pilot sigma.
+    pub paper_required_trials: Option<u64>,
+    /// Trials of this study's pilot (the first ones).
+    pub pilot_trials: u64,
+    /// Orbit-radius sigma at the target epoch over this study's pilot, km.
+    pub pilot_radius_sigma_km: f64,
+    /// Trials the rule gives with it.
+    pub pilot_required_trials: u64,
+    /// Orbit-radius sigma over the whole study, km.
+    pub radius_sigma_km: f64,
+    /// Trials the rule gives with it.
+    pub required_trials: u64,
+    /// Semi-major-axis sigma over the whole study, km, and the rule with it.
+    pub sma_sigma_km: f64,
+    /// Trials the rule gives for the osculating SMA.
+    pub sma_required_trials: u64,
+}
+
+/// Timing of a run.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TimingReport {
+    /// Wall-clock time of the trials (nominal design and linearisation excluded), s.
+    pub trials_wall_s: f64,
+    /// Wall-clock time of the nominal design and linearisation, s.
+    pub setup_wall_s: f64,
+    /// Rayon threads.
+    pub threads: usize,
+    /// CPU time per trial, `wall * threads / trials`, s.
+    pub per_trial_cpu_s: f64,
+    /// Wall-clock time per trial, s.
+    pub per_trial_wall_s: f64,
+}
+
+/// One error source alone.
+#[derive(Debug, Clone, Serialize)]
+pub struct SourceShare {
+    /// Source name (the `[montecarlo]` sub-table).
+    pub source: String,
+    /// Trials of the one-source study.
+    pub trials: u64,
+    /// Osculating SMA sigma, km.
+    pub sma_km_std: f64,
+    /// Osculating eccentricity sigma.
+    pub ecc_std: f64,
+    /// Mean SMA sigma, km.
+    pub mean_sma_km_std: f64,
+    /// Mean eccentricity sigma.
+    pub mean_ecc_std: f64,
+    /// RSS of the RIC position sigmas, km.
+    pub position_km_1sigma: f64,
+    /// RSS of the RIC velocity sigmas, km/s.
+    pub velocity_kms_1sigma: f64,
+    /// Fraction of the summed one-source variances (osculating SMA); `None` for a
+    /// diagnostic run outside the sum.
+    pub share_sma: Option<f64>,
+    /// Same for the osculating eccentricity.
+    pub share_ecc: Option<f64>,
+    /// Same for the mean SMA.
+    pub share_mean_sma: Option<f64>,
+    /// Same for the RIC position (trace of the covariance).
+    pub share_position: Option<f64>,
+    /// Same for the RIC velocity.
+    pub share_velocity: Option<f64>,
+    /// Per-trial CSV of the one-source study.
+    pub per_trial_csv: String,
+}
+
+/// The nominal design.
+#[derive(Debug, Clone, Serialize)]
+pub struct NominalReport {
+    /// Targeter's status message.
+    pub design: String,
+    /// Designed duration, s.
+    pub duration_s: f64,
+    /// Planned delta-V, m/s.
+    pub delta_v_ms: f64,
+    /// Fuel, kg.
+    pub fuel_kg: f64,
+    /// Element kind of the goals.
+    pub elements: String,
+    /// Osculating SMA at the target epoch, km.
+    pub osc_sma_km: f64,
+    /// Osculating eccentricity.
+    pub osc_ecc: f64,
+    /// Mean SMA, km.
+    pub mean_sma_km: f64,
+    /// Mean eccentricity.
+    pub mean_ecc: f64,
+    /// Final state, EME2000 km and km/s.
+    pub final_state_eme2000_km_kms: [f64; 6],
+    /// Sensitivity of the residuals to the duration (per s): SMA km, e_x, e_y, e_z.
+    pub dresidual_dduration: Vec<f64>,
+    /// Retargeting method.
+    pub retarget: String,
+    /// Coefficients the planner used.
+    pub planner_coefficients: String,
+}
+
+/// What `apsis montecarlo` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct McReport {
+    /// Problem name.
+    pub problem: Option<String>,
+    /// Trials in this report.
+    pub trials: u64,
+    /// Trials in the whole study.
+    pub trials_total: u64,
+    /// Shard `K/N`.
+    pub shard: String,
+    /// Study seed.
+    pub seed: u64,
+    /// Configuration hash of the results file.
+    pub config_hash: String,
+    /// Osculating semi-major axis at the target epoch, km.
+    pub sma_km: Stat,
+    /// Osculating eccentricity.
+    pub ecc: Stat,
+    /// Brouwer-Lyddane mean elements.
+    pub mean_elements: MeanElementStats,
+    /// Orbit radius at the target epoch, km.
+    pub radius_km: Stat,
+    /// 1-sigma of the RIC position offsets from the nominal trial (R, I, C), km.
+    pub ric_position_km_1sigma: [f64; 3],
+    /// 1-sigma of the RIC velocity offsets (R, I, C), km/s.
+    pub ric_velocity_kms_1sigma: [f64; 3],
+    /// Mean RIC position offset, km.
+    pub ric_position_km_mean: [f64; 3],
+    /// Mean RIC velocity offset, km/s.
+    pub ric_velocity_kms_mean: [f64; 3],
+    /// RSS of the RIC position sigmas, km.
+    pub position_km_1sigma_magnitude: f64,
+    /// RSS of the RIC velocity sigmas, km/s.
+    pub velocity_kms_1sigma_magnitude: f64,
+    /// Standard deviation of |dr|, km (the other reading of "1-sigma magnitude").
+    pub position_km_magnitude_std: f64,
+    /// Standard deviation of |dv|, km/s.
+    pub velocity_kms_magnitude_std: f64,
+    /// The burn over the trials.
+    pub burn: Option<BurnStats>,
+    /// Sample-size rule.
+    pub sample_size: SampleSizeReport,
+    /// The nominal design (absent for a merge).
+    pub nominal: Option<NominalReport>,
+    /// Timing (absent for a merge).
+    pub timing: Option<TimingReport>,
+    /// One-source-at-a-time studies (absent for shards and merges, or when off).
+    pub shares: Option<Vec<SourceShare>>,
+    /// The paper's figures.
+    pub paper: PaperFigures,
+    /// Per-trial results.
+    pub per_trial_csv: String,
+    /// This report as JSON.
+    pub summary_json: String,
+    /// This report as Markdown.
+    pub summary_markdown: String,
+    /// SVG plots.
+    pub plots: Vec<String>,
+}
+
+/// Statistics of a table, everything but the run-specific parts.
+#[derive(Debug, Clone)]
+pub struct TableStats {
+    /// Osculating SMA.
+    pub sma_km: Stat,
+    /// Osculating eccentricity.
+    pub ecc: Stat,
+    /// Mean elements.
+    pub mean_elements: MeanElementStats,
+    /// Radius.
+    pub radius_km: Stat,
+    /// RIC dispersion.
+    pub ric: super::stats::RicDispersion,
+    /// The burn.
+    pub burn: Option<BurnStats>,
+}
+
+fn column(
+    table: &ResultsTable,
+    what: &str,
+    f: impl Fn(&super::results::TrialOutcome) -> Option<f64>,
+) -> Result<Vec<f64>> {
+    table
+        .rows
+        .iter()
+        .map(|r| {
+            f(&r.outcome).ok_or_else(|| {
+                ApsisError::invalid(
+                    "monte carlo report",
+                    what,
+                    format!("trial {}", r.trial),
+                    "missing in the results",
+                )
+            })
+        })
+        .collect()
+}
+
+/// Statistics of every outcome of `table`.
+pub fn table_stats(table: &ResultsTable) -> Result<TableStats> {
+    let sum = |what: &str, v: &[f64]| summarize(what, v).map(Stat::from);
+    let sma = column(table, "osc_sma_km", |o| Some(o.osc_sma_km))?;
+    let ecc = column(table, "osc_ecc", |o| Some(o.osc_ecc))?;
+    let msma = column(table, "mean_sma_km", |o| o.mean_sma_km)?;
+    let mecc = column(table, "mean_ecc", |o| o.mean_ecc)?;
+    let radius = column(table, "radius", |o| Some(o.final_position_km.norm()))?;
+    let ric = ric_dispersion(&table.ric_offsets()?)?;
+    let burn = match (
+        column(table, "planned_dv_kms", |o| {
+            o.planned_dv_kms.map(|v| v * 1e3)
+        }),
+        column(table, "executed_dv_kms", |o| {
+            o.executed_dv_kms.map(|v| v * 1e3)
+        }),
+        column(table, "burn_duration_s", |o| o.burn_duration_s),
+        column(table, "fuel_used_kg", |o| o.fuel_used_kg),
+    ) {
+        (Ok(p), Ok(e), Ok(d), Ok(f)) => Some(BurnStats {
+            planned_dv_ms: sum("planned_dv_ms", &p)?,
+            executed_dv_ms: sum("executed_dv_ms", &e)?,
+            duration_s: sum("burn_duration_s", &d)?,
+            fuel_kg: sum("fuel_used_kg", &f)?,
+        }),
+        _ => None,
+    };
+    Ok(TableStats {
+        sma_km: sum("osc_sma_km", &sma)?,
+        ecc: sum("osc_ecc", &ecc)?,
+        mean_elements: MeanElementStats {
+            sma_km: sum("mean_sma_km", &msma)?,
+            ecc: sum("mean_ecc", &mecc)?,
+        },
+        radius_km: sum("radius", &radius)?,
+        ric,
+        burn,
+    })
+}
+
+/// The sample-size rule with this study's numbers.
+pub fn sample_size(
+    table: &ResultsTable,
+    stats: &TableStats,
+    rule: &SampleSizeSettings,
+    pilot_trials: u64,
+) -> Result<SampleSizeReport> {
+    let pilot: Vec<f64> = table
+        .rows
+        .iter()
+        .filter(|r| r.trial < pilot_trials)
+        .map(|r| r.outcome.final_position_km.norm())
+        .collect();
+    let pilot_sigma = if pilot.len() >= 2 {
+        summarize("pilot radius", &pilot)?.std_dev
+    } else {
+        stats.radius_km.std
+    };
+    Ok(SampleSizeReport {
+        z: rule.z,
+        precision_km: rule.precision_km,
+        paper_pilot_sigma_km: rule.pilot_sigma_km,
+        paper_required_trials: rule.required_trials()?,
+        pilot_trials: pilot.len() as u64,
+        pilot_radius_sigma_km: pilot_sigma,
+        pilot_required_trials: required_trials(rule.z, pilot_sigma, rule.precision_km)?,
+        radius_sigma_km: stats.radius_km.std,
+        required_trials: required_trials(rule.z, stats.radius_km.std, rule.precision_km)?,
+        sma_sigma_km: stats.sma_km.std,
+        sma_required_trials: required_trials(rule.z, stats.sma_km.std, rule.precision_km)?,
+    })
+}
+
+/// Output paths of a report under `out_dir`.
+#[derive(Debug, Clone)]
+pub struct ReportPaths {
+    /// Summary JSON.
+    pub json: PathBuf,
+    /// Summary Markdown.
+    pub markdown: PathBuf,
+    /// Plot folder (the same as `out_dir`).
+    pub dir: PathBuf,
+    /// File-name suffix for shard runs (`""` for a whole study).
+    pub suffix: String,
+}
+
+impl ReportPaths {
+    /// The paths for a run of shard `shard` (suffix `-shard-K-of-N` unless whole).
+    pub fn new(out_dir: &Path, shard: super::results::Shard) -> Self {
+        let suffix = if shard.count == 1 {
+            String::new()
+        } else {
+            format!("-shard-{}-of-{}", shard.index, shard.count)
+        };
+        Self {
+            json: out_dir.join(format!("summary{suffix}.json")),
+            markdown: out_dir.join(format!("summary{suffix}.md")),
+            dir: out_dir.to_path_buf(),
+            suffix,
+        }
+    }
+
+    /// The per-trial CSV.
+    pub fn csv(&self) -> PathBuf {
+        self.dir.join(format!("trials{}.csv", self.suffix))
+    }
+}
+
+/// Write the SVG plots of `table`; returns their paths.
+pub fn write_plots(table: &ResultsTable, paths: &ReportPaths) -> Result<Vec<PathBuf>> {
+    let sfx = &paths.suffix;
+    let p = |name: &str| paths.dir.join(format!("{name}{sfx}.svg"));
+    let sma = column(table, "osc_sma_km", |o| Some(o.osc_sma_km))?;
+    let ecc = column(table, "osc_ecc", |o| Some(o.osc_ecc))?;
+    let msma = column(table, "mean_sma_km", |o| o.mean_sma_km)?;
+    let mecc = column(table, "mean_ecc", |o| o.mean_ecc)?;
+    let n = table.rows.len();
+    let bins = ((n as f64).sqrt().round() as usize).clamp(5, 50);
+    let out = vec![
+        (
+            p("hist_osc_sma"),
+            "Osculating SMA at the target epoch",
+            "SMA (km)",
+            sma.clone(),
+        ),
+        (
+            p("hist_osc_ecc"),
+            "Osculating eccentricity at the target epoch",
+            "eccentricity",
+            ecc.clone(),
+        ),
+        (
+            p("hist_mean_sma"),
+            "Brouwer-Lyddane mean SMA at the target epoch",
+            "mean SMA (km)",
+            msma.clone(),
+        ),
+        (
+            p("hist_mean_ecc"),
+            "Brouwer-Lyddane mean eccentricity",
+            "mean eccentricity",
+            mecc.clone(),
+        ),
+    ];
+    let mut written = Vec::new();
+    for (path, title, label, values) in out {
+        plot::histogram_svg(&path, title, label, &values, bins)?;
+        written.push(path);
+    }
+    let s = p("scatter_osc_sma_ecc");
+    plot::sma_ecc_scatter_svg(
+        &s,
+        "Osculating SMA against eccentricity (paper Fig. 4)",
+        &sma,
+        &ecc,
+    )?;
+    written.push(s);
+    let s = p("scatter_mean_sma_ecc");
+    plot::sma_ecc_scatter_svg(&s, "Mean SMA against eccentricity", &msma, &mecc)?;
+    written.push(s);
+    let s = p("scatter_ric");
+    plot::ric_scatter_svg(
+        &s,
+        "RIC offsets from the nominal trial at the target epoch (paper Fig. 5)",
+        &table.ric_offsets()?,
+    )?;
+    written.push(s);
+    Ok(written)
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1} %", 100.0 * x)
+}
+
+/// The Markdown summary.
+pub fn markdown(r: &McReport, notes: &[String]) -> String {
+    let mut s = String::new();
+    let p = &r.paper;
+    let _ = writeln!(
+        s,
+        "# Monte Carlo: {}\n",
+        r.problem.as_deref().unwrap_or("single burn")
+    );
+    let _ = writeln!(
+        s,
+        "{} trials (shard {}, study of {}), seed {}, config hash {}.\n",
+        r.trials, r.shard, r.trials_total, r.seed, r.config_hash
+    );
+    if let Some(n) = &r.nominal {
+        let _ = writeln!(
+            s,
+            "Nominal burn: {:.3} s, {:.4} m/s, {:.3} kg; at the target epoch osculating \
+             a = {:.3} km, e = {:.6}; mean a = {:.3} km, e = {:.6} (goals on {} elements). \
+             Retargeting: {}, planner coefficients: {}.\n",
+            n.duration_s,
+            n.delta_v_ms,
+            n.fuel_kg,
+            n.osc_sma_km,
+            n.osc_ecc,
+            n.mean_sma_km,
+            n.mean_ecc,
+            n.elements,
+            n.retarget,
+            n.planner_coefficients
+        );
+    }
+    let _ = writeln!(s, "## Beside the paper (section 3.3, Appendix B)\n");
+    let _ = writeln!(
+        s,
+        "| quantity | paper | apsis osculating | apsis mean (Brouwer-Lyddane) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| SMA mean (km) | {:.2} | {:.3} | {:.3} |",
+        p.sma_mean_km, r.sma_km.mean, r.mean_elements.sma_km.mean
+    );
+    let _ = writeln!(
+        s,
+        "| SMA bias from 6917 km (km) | {:.2} | {:.3} | {:.3} |",
+        p.sma_mean_km - p.target_sma_km,
+        r.sma_km.mean - p.target_sma_km,
+        r.mean_elements.sma_km.mean - p.target_sma_km
+    );
+    let _ = writeln!(
+        s,
+        "| SMA sigma (km) | {:.3} | {:.3} | {:.3} |",
+        p.sma_std_km, r.sma_km.std, r.mean_elements.sma_km.std
+    );
+    let _ = writeln!(
+        s,
+        "| ecc mean | {:.4} | {:.6} | {:.6} |",
+        p.ecc_mean, r.ecc.mean, r.mean_elements.ecc.mean
+    );
+    let _ = writeln!(
+        s,
+        "| ecc sigma | {:.6} | {:.6} | {:.6} |",
+        p.ecc_std, r.ecc.std, r.mean_elements.ecc.std
+    );
+    let _ = writeln!(
+        s,
+        "| RIC position 1-sigma (km), RSS of components | {:.3} | {:.3} | |",
+        p.position_1sigma_km, r.position_km_1sigma_magnitude
+    );
+    let _ = writeln!(
+        s,
+        "| RIC position, sigma of the magnitude (km) | {:.3} | {:.3} | |",
+        p.position_1sigma_km, r.position_km_magnitude_std
+    );
+    let _ = writeln!(
+        s,
+        "| RIC velocity 1-sigma (km/s), RSS | {:.6} | {:.6} | |",
+        p.velocity_1sigma_kms, r.velocity_kms_1sigma_magnitude
+    );
+    let _ = writeln!(
+        s,
+        "| RIC velocity, sigma of the magnitude (km/s) | {:.6} | {:.6} | |",
+        p.velocity_1sigma_kms, r.velocity_kms_magnitude_std
+    );
+    let _ = writeln!(
+        s,
+        "| orbit radius sigma (km) | {:.4} (200-trial pilot) | {:.4} | |\n",
+        p.pilot_radius_sigma_km, r.radius_km.std
+    );
+    let _ = writeln!(s, "## Percentiles\n");
+    let _ = writeln!(s, "| outcome | mean | std | min | p05 | p50 | p95 | max |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let row = |s: &mut String, name: &str, st: &Stat, prec: usize| {
+        let _ = writeln!(
+            s,
+            "| {name} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} |",
+            st.mean,
+            st.std,
+            st.min,
+            st.p05,
+            st.p50,
+            st.p95,
+            st.max,
+            p = prec
+        );
+    };
+    row(&mut s, "osculating SMA (km)", &r.sma_km, 3);
+    row(&mut s, "osculating ecc", &r.ecc, 6);
+    row(&mut s, "mean SMA (km)", &r.mean_elements.sma_km, 3);
+    row(&mut s, "mean ecc", &r.mean_elements.ecc, 6);
+    row(&mut s, "radius (km)", &r.radius_km, 3);
+    if let Some(b) = &r.burn {
+        row(&mut s, "planned delta-V (m/s)", &b.planned_dv_ms, 4);
+        row(&mut s, "executed delta-V (m/s)", &b.executed_dv_ms, 4);
+        row(&mut s, "duration (s)", &b.duration_s, 3);
+        row(&mut s, "fuel (kg)", &b.fuel_kg, 4);
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "## RIC offsets from the nominal trial at the target epoch\n"
+    );
+    let _ = writeln!(s, "| | radial | in-track | cross-track |");
+    let _ = writeln!(s, "|---|---|---|---|");
+    let v3 =
+        |a: &[f64; 3], prec: usize| format!("{:.p$} | {:.p$} | {:.p$}", a[0], a[1], a[2], p = prec);
+    let _ = writeln!(
+        s,
+        "| position 1-sigma (km) | {} |",
+        v3(&r.ric_position_km_1sigma, 4)
+    );
+    let _ = writeln!(
+        s,
+        "| position mean (km) | {} |",
+        v3(&r.ric_position_km_mean, 4)
+    );
+    let _ = writeln!(
+        s,
+        "| velocity 1-sigma (km/s) | {} |",
+        v3(&r.ric_velocity_kms_1sigma, 7)
+    );
+    let _ = writeln!(
+        s,
+        "| velocity mean (km/s) | {} |\n",
+        v3(&r.ric_velocity_kms_mean, 7)
+    );
+    let n = &r.sample_size;
+    let _ = writeln!(s, "## Sample size, n = (z sigma / E)^2\n");
+    let _ = writeln!(
+        s,
+        "z = {}, E = {} km. Paper: pilot sigma {:?} km gives {:?} trials (it ran 1200). \
+         This study: pilot of {} trials, radius sigma {:.4} km gives {} trials; the whole \
+         study's radius sigma {:.4} km gives {}; its osculating SMA sigma {:.4} km gives {}.\n",
+        n.z,
+        n.precision_km,
+        n.paper_pilot_sigma_km,
+        n.paper_required_trials,
+        n.pilot_trials,
+        n.pilot_radius_sigma_km,
+        n.pilot_required_trials,
+        n.radius_sigma_km,
+        n.required_trials,
+        n.sma_sigma_km,
+        n.sma_required_trials
+    );
+    if let Some(shares) = &r.shares {
+        let _ = writeln!(s, "## One source at a time\n");
+        let _ = writeln!(
+            s,
+            "Each row is a study with only that source on (common random numbers: the \
+             source's draws are those of the full study). Shares are fractions of the summed \
+             one-source variances; rows without a share are diagnostics outside the sum.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| source | trials | osc SMA sigma (km) | share | osc ecc sigma | share | mean SMA sigma (km) | share | RIC pos (km) | share | RIC vel (km/s) | share |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let sh = |x: Option<f64>| x.map(pct).unwrap_or_else(|| "-".into());
+        for x in shares {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.4} | {} | {:.7} | {} | {:.4} | {} | {:.4} | {} | {:.7} | {} |",
+                x.source,
+                x.trials,
+                x.sma_km_std,
+                sh(x.share_sma),
+                x.ecc_std,
+                sh(x.share_ecc),
+                x.mean_sma_km_std,
+                sh(x.share_mean_sma),
+                x.position_km_1sigma,
+                sh(x.share_position),
+                x.velocity_kms_1sigma,
+                sh(x.share_velocity)
+            );
+        }
+        let _ = writeln!(s);
+    }
+    if let Some(t) = &r.timing {
+        let _ = writeln!(s, "## Timing\n");
+        let _ = writeln!(
+            s,
+            "Setup (nominal design, sensitivities, nominal trial) {:.2} s; trials {:.2} s on \
+             {} threads: {:.4} s per trial of CPU time, {:.4} s of wall time.\n",
+            t.setup_wall_s, t.trials_wall_s, t.threads, t.per_trial_cpu_s, t.per_trial_wall_s
+        );
+    }
+    if !notes.is_empty() {
+        let _ = writeln!(s, "## Notes\n");
+        for n in notes {
+            let _ = writeln!(s, "- {n}");
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s, "## Files\n");
+    let _ = writeln!(s, "- per-trial results: `{}`", r.per_trial_csv);
+    for p in &r.plots {
+        let _ = writeln!(s, "- plot: `{p}`");
+    }
+    s
+}
+
+/// Write the JSON and Markdown summaries.
+pub fn write_summaries(r: &McReport, notes: &[String]) -> Result<()> {
+    let json = serde_json::to_string_pretty(r).map_err(|e| ApsisError::Model {
+        model: "monte carlo report".into(),
+        reason: e.to_string(),
+    })?;
+    write_atomic_str(Path::new(&r.summary_json), &(json + "\n"))?;
+    write_atomic_str(Path::new(&r.summary_markdown), &markdown(r, notes))
+}

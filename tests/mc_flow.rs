@@ -1,0 +1,266 @@
+//! The single-burn Monte Carlo trial flow (paper section 3, Figure 3) on the full
+//! Table 1 force model: reproducibility across thread counts and shards, the linear
+//! law of a magnitude error, and the cheap retarget against the propagated one.
+//!
+//! The 1200-trial study itself is `full_study_1200_trials` (ignored: about a minute
+//! and a half on two cores); its products are committed under
+//! `results/fermi-2022-appendix-a-mc/`.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use apsis::constants::MU_EARTH_KM3S2;
+use apsis::elements::kepler::KeplerianElements;
+use apsis::io::problem::Problem;
+use apsis::mc::flow::{
+    montecarlo_settings, only_source, run_montecarlo, run_montecarlo_merge, McOverrides,
+};
+use apsis::mc::results::ResultsTable;
+use apsis::mc::single_burn::{FlowSettings, RetargetMethod, SingleBurnStudy};
+use apsis::mc::{McModel, McSettings, Shard};
+use apsis::propulsion::thruster::PropulsionSystem;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn problem() -> Problem {
+    Problem::from_file(&root().join("problems/fermi-2022-appendix-a-mc.toml"))
+        .expect("the bundled Monte Carlo problem parses")
+}
+
+/// The study (nominal design and sensitivities) is built once for all tests.
+fn study() -> &'static (SingleBurnStudy, McSettings) {
+    static STUDY: OnceLock<(SingleBurnStudy, McSettings)> = OnceLock::new();
+    STUDY.get_or_init(|| {
+        let p = problem();
+        let (settings, flow) = montecarlo_settings(&p).unwrap();
+        (SingleBurnStudy::new(&p, flow).unwrap(), settings)
+    })
+}
+
+fn run_in_pool(threads: usize, model: &McModel) -> ResultsTable {
+    let (s, _) = study();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| s.run(model, Shard::WHOLE, true)).unwrap()
+}
+
+/// Must-show 2: the same seed gives byte-identical per-trial CSV with 1 and 2 threads,
+/// every error source on, full force model.
+#[test]
+fn same_seed_one_and_two_threads_identical_csv() {
+    let (_, settings) = study();
+    let model = McModel::new(McSettings {
+        trials: 8,
+        ..settings.clone()
+    })
+    .unwrap();
+    let one = run_in_pool(1, &model).to_csv_string().unwrap();
+    let two = run_in_pool(2, &model).to_csv_string().unwrap();
+    assert_eq!(
+        one.lines().count(),
+        6 + 1 + 8,
+        "6 header lines, the column line, 8 rows"
+    );
+    assert_eq!(one, two);
+}
+
+/// Must-show 2: two shards written by `run_montecarlo` and merged by
+/// `run_montecarlo_merge` equal one unsharded run, byte for byte; the summary JSON
+/// has the keys.
+#[test]
+fn two_shards_merged_equal_one_unsharded_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = problem();
+    // Shares off: this test is about the trial files.
+    if let Some(t) = p.montecarlo.as_mut().and_then(|v| v.as_table_mut()) {
+        if let Some(f) = t.get_mut("flow").and_then(|f| f.as_table_mut()) {
+            f.insert("source_shares".into(), toml::Value::Boolean(false));
+        }
+    }
+    let run = |shard: Option<Shard>, sub: &str| {
+        let out = dir.path().join(sub);
+        let o = McOverrides {
+            trials: Some(6),
+            seed: Some(7),
+            shard,
+            quiet: true,
+        };
+        (run_montecarlo(&p, &out, &o).unwrap(), out)
+    };
+    let (whole, whole_dir) = run(None, "whole");
+    let (_, d1) = run(Some(Shard::new(1, 2).unwrap()), "s1");
+    let (_, d2) = run(Some(Shard::new(2, 2).unwrap()), "s2");
+    let shards = vec![
+        d2.join("trials-shard-2-of-2.csv"),
+        d1.join("trials-shard-1-of-2.csv"),
+    ];
+    let merged = run_montecarlo_merge(&shards, &dir.path().join("merged")).unwrap();
+    let a = std::fs::read(whole_dir.join("trials.csv")).unwrap();
+    let b = std::fs::read(&merged.per_trial_csv).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(merged.trials, 6);
+    assert_eq!(merged.sma_km.mean.to_bits(), whole.sma_km.mean.to_bits());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&whole.summary_json).unwrap()).unwrap();
+    for key in [
+        "trials",
+        "seed",
+        "sma_km",
+        "ecc",
+        "mean_elements",
+        "ric_position_km_1sigma",
+        "ric_velocity_kms_1sigma",
+        "position_km_1sigma_magnitude",
+        "velocity_kms_1sigma_magnitude",
+        "per_trial_csv",
+    ] {
+        assert!(json.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(json["trials"], 6);
+    assert_eq!(json["seed"], 7);
+    assert!(json["mean_elements"]["sma_km"]["std"].is_number());
+    assert!(Path::new(&whole.plots[0]).exists());
+}
+
+/// Relative tolerance on the slope of the mean SMA against the executed delta-V.
+/// The law `da = 2 a^2 v dv / mu` is vis-viva to first order; what it leaves out is
+/// (i) the second-order term, `dv / v` times a few, about 1e-4 here; (ii) the J2
+/// short-period part of the osculating-to-mean map: its eccentricity term
+/// `(J2 R^2 / a) (3 cos^2 i - 1) / 2 * 3 e cos M` moves with the burn's change of
+/// `e cos M` (`2 dv / v`), by `6.4 km * 0.72 * 6 / v = 3.6 km per km/s`, 2e-3 of the
+/// law; (iii) the spread of the extra impulse over the 46 s burn arc (3 deg of orbit,
+/// where `v` changes by under 1e-3). 1 % is several times their sum.
+const LINEAR_LAW_REL_TOL: f64 = 0.01;
+
+/// A study with only the maneuver magnitude error on: the mean (Brouwer-Lyddane)
+/// SMA at the target epoch moves with the executed delta-V as the linear law of
+/// vis-viva predicts, `dSMA = 2 a^2 v / mu dv`, with `a` and `v` of the nominal orbit
+/// at burn cut-off.
+#[test]
+fn magnitude_error_alone_follows_the_linear_sma_law() {
+    let (s, settings) = study();
+    let mut only = only_source(settings, "maneuver_magnitude");
+    only.trials = 12;
+    let table = run_in_pool(2, &McModel::new(only).unwrap());
+    let n = s.nominal();
+    let nom_dv = n.outcome.executed_dv_kms.unwrap();
+    let nom_sma = n.outcome.mean_sma_km.unwrap();
+
+    // a and v at the nominal burn's cut-off, from a propagation of the nominal burn.
+    let p = problem();
+    let system =
+        std::sync::Arc::new(PropulsionSystem::new(p.propulsion.as_ref().unwrap()).unwrap());
+    let burn = apsis::target::scheduled_burn(
+        system,
+        p.dry_mass_kg().unwrap(),
+        n.direction,
+        n.burn_epoch,
+        n.duration_s,
+    );
+    let prop = s.scenario().propagator().unwrap();
+    let end_epoch = burn.end();
+    let cut = prop
+        .propagate(&n.burn_state, end_epoch, &[burn], None)
+        .unwrap()
+        .final_state;
+    let osc =
+        KeplerianElements::from_cartesian(&cut.position_km, &cut.velocity_kms, MU_EARTH_KM3S2)
+            .unwrap();
+    let v = cut.velocity_kms.norm();
+    let law = 2.0 * osc.sma_km.powi(2) * v / MU_EARTH_KM3S2; // km per km/s
+
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for row in &table.rows {
+        let o = &row.outcome;
+        // No state error: the planner's burn is the nominal one.
+        assert!((o.burn_duration_s.unwrap() - n.duration_s).abs() < 1e-9);
+        let dv = o.executed_dv_kms.unwrap() - nom_dv;
+        let da = o.mean_sma_km.unwrap() - nom_sma;
+        sxy += dv * da;
+        sxx += dv * dv;
+    }
+    let slope = sxy / sxx;
+    eprintln!(
+        "mean-SMA slope {slope:.4} km/(km/s), law {law:.4}, ratio - 1 = {:.2e}",
+        slope / law - 1.0
+    );
+    assert!(
+        sxx.sqrt() > 1e-4,
+        "the draws must move the delta-V: {}",
+        sxx.sqrt()
+    );
+    assert!(
+        (slope / law - 1.0).abs() < LINEAR_LAW_REL_TOL,
+        "slope {slope} km/(km/s) against the law {law}"
+    );
+}
+
+/// Tolerance on the duration of the linear retarget against two propagated
+/// Gauss-Newton steps, s: the targeter's own step tolerance (CorrectorSettings
+/// default `step_tolerance_s` = 1e-3 s, 0.1 m of SMA).
+const RETARGET_TOL_S: f64 = 1e-3;
+
+/// The cheap retarget (one Gauss-Newton step on residuals predicted from the nominal
+/// sensitivities) gives the duration that two Gauss-Newton steps on propagated
+/// residuals give, for trials with state, Cd and Cr errors.
+#[test]
+fn linear_retarget_matches_newton() {
+    let (linear, settings) = study();
+    let p = problem();
+    let (_, flow) = montecarlo_settings(&p).unwrap();
+    let newton = SingleBurnStudy::new(
+        &p,
+        FlowSettings {
+            retarget: RetargetMethod::Newton,
+            newton_steps: 2,
+            ..flow
+        },
+    )
+    .unwrap();
+    let mut s = settings.clone();
+    s.trials = 6;
+    s.maneuver_magnitude.enabled = false;
+    s.maneuver_direction.enabled = false;
+    s.stochastic_acceleration.enabled = false;
+    // Three times the Table 3 sigmas, so the retarget has something to do.
+    s.initial_state.sigma_scale = 3.0;
+    s.cd.sigma *= 3.0;
+    s.cr.sigma *= 3.0;
+    let model = McModel::new(s.clone()).unwrap();
+    let a = linear.run(&model, Shard::WHOLE, true).unwrap();
+    let b = newton.run(&model, Shard::WHOLE, true).unwrap();
+    let mut moved = 0.0_f64;
+    for (x, y) in a.rows.iter().zip(&b.rows) {
+        let dx = x.outcome.burn_duration_s.unwrap();
+        let dy = y.outcome.burn_duration_s.unwrap();
+        moved = moved.max((dy - linear.nominal().design_duration_s).abs());
+        eprintln!("trial {}: linear {dx:.6} s, newton {dy:.6} s", x.trial);
+        assert!(
+            (dx - dy).abs() < RETARGET_TOL_S,
+            "trial {}: {dx} vs {dy}",
+            x.trial
+        );
+    }
+    eprintln!("largest retarget {moved:.4} s");
+    // The errors did move the burn by more than the tolerance.
+    assert!(moved > 10.0 * RETARGET_TOL_S, "largest retarget {moved} s");
+}
+
+/// The paper's 1200-trial study with its stated error models, the one-source studies
+/// for the shares, and the products under `results/fermi-2022-appendix-a-mc/`.
+#[test]
+#[ignore = "about 1.5 min for the study and 4 min for the shares on two cores"]
+fn full_study_1200_trials() {
+    let out = root().join("results/fermi-2022-appendix-a-mc");
+    let r = run_montecarlo(&problem(), &out, &McOverrides::default()).unwrap();
+    assert_eq!(r.trials, 1200);
+    let t = r.timing.unwrap();
+    eprintln!(
+        "1200 trials: {:.1} s on {} threads ({:.4} s CPU per trial)",
+        t.trials_wall_s, t.threads, t.per_trial_cpu_s
+    );
+}
