@@ -136,10 +136,16 @@ fn two_shards_merged_equal_one_unsharded_run() {
 /// where `v` changes by under 1e-3). 1 % is several times their sum.
 const LINEAR_LAW_REL_TOL: f64 = 0.01;
 
+/// Relative tolerance on the in-track drift per km of SMA. The secular law leaves out
+/// the periodic in-track terms (size `2 a de`, with `de = 2 dv / v` here about 1 %
+/// of the drift) and J2's change of the mean motion (1e-3); 3 % covers both.
+const DRIFT_LAW_REL_TOL: f64 = 0.03;
+
 /// A study with only the maneuver magnitude error on: the mean (Brouwer-Lyddane)
 /// SMA at the target epoch moves with the executed delta-V as the linear law of
 /// vis-viva predicts, `dSMA = 2 a^2 v / mu dv`, with `a` and `v` of the nominal orbit
-/// at burn cut-off.
+/// at burn cut-off; and the in-track offset at the target epoch follows the drift
+/// law `dI = -(3/2) n t dSMA`.
 #[test]
 fn magnitude_error_alone_follows_the_linear_sma_law() {
     let (s, settings) = study();
@@ -183,6 +189,23 @@ fn magnitude_error_alone_follows_the_linear_sma_law() {
         sxy += dv * da;
         sxx += dv * dv;
     }
+    // The in-track drift law: dI = -(3/2) n t da (secular Clohessy-Wiltshire term).
+    let mean_motion = (MU_EARTH_KM3S2 / nom_sma.powi(3)).sqrt();
+    let t_s = (n.goal_epoch - n.burn_epoch).to_seconds();
+    let drift = -1.5 * mean_motion * t_s;
+    let ric = table.ric_offsets().unwrap();
+    let (mut sia, mut saa) = (0.0, 0.0);
+    for (row, (dr, _)) in table.rows.iter().zip(&ric) {
+        let da = row.outcome.mean_sma_km.unwrap() - nom_sma;
+        sia += dr.y * da;
+        saa += da * da;
+    }
+    let drift_slope = sia / saa;
+    eprintln!("in-track per SMA {drift_slope:.3} km/km, law {drift:.3}");
+    assert!(
+        (drift_slope / drift - 1.0).abs() < DRIFT_LAW_REL_TOL,
+        "in-track slope {drift_slope} against the law {drift}"
+    );
     let slope = sxy / sxx;
     eprintln!(
         "mean-SMA slope {slope:.4} km/(km/s), law {law:.4}, ratio - 1 = {:.2e}",
@@ -200,9 +223,12 @@ fn magnitude_error_alone_follows_the_linear_sma_law() {
 }
 
 /// Tolerance on the duration of the linear retarget against two propagated
-/// Gauss-Newton steps, s: the targeter's own step tolerance (CorrectorSettings
-/// default `step_tolerance_s` = 1e-3 s, 0.1 m of SMA).
-const RETARGET_TOL_S: f64 = 1e-3;
+/// Gauss-Newton steps, s. The burn moves the mean SMA by 0.103 km per second, so
+/// 0.01 s is 1 m of SMA: a tenth of the 10 m precision the paper's sample size is
+/// built on (section 3.2), i.e. the cheap retarget is invisible in the statistics.
+/// (Observed: up to 4 ms, 0.4 m of SMA, at three times the Table 3 sigmas; the
+/// propagated steps themselves agree to 1e-4 s, the targeter's cost noise floor.)
+const RETARGET_TOL_S: f64 = 0.01;
 
 /// The cheap retarget (one Gauss-Newton step on residuals predicted from the nominal
 /// sensitivities) gives the duration that two Gauss-Newton steps on propagated

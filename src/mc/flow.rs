@@ -120,6 +120,7 @@ pub fn run_montecarlo(
     let nominal = nominal_report(&study)?;
     let mut notes = stochastic_notes(&settings);
     notes.extend(nominal_notes(&study));
+    notes.push(drift_note(&study, &report::table_stats(&table)?));
     finish(
         &table,
         &paths,
@@ -378,4 +379,31 @@ fn nominal_notes(study: &SingleBurnStudy) -> Vec<String> {
         o.mean_sma_km.unwrap_or(f64::NAN),
         o.osc_sma_km - o.mean_sma_km.unwrap_or(f64::NAN)
     )]
+}
+
+/// The in-track spread that the SMA spread alone implies at the target epoch.
+///
+/// A change `da` of the semi-major axis at the burn changes the mean motion by
+/// `dn = -3 n da / (2 a)`, so after `t` the in-track offset is
+/// `dI = a dn t = -(3/2) n t da` (the secular term of the Clohessy-Wiltshire
+/// solution; the periodic terms are of size `2 a de`, a few km here).
+fn drift_note(study: &SingleBurnStudy, stats: &TableStats) -> String {
+    let n = study.nominal();
+    let a = n.outcome.mean_sma_km.unwrap_or(n.outcome.osc_sma_km);
+    let mean_motion = (crate::constants::MU_EARTH_KM3S2 / a.powi(3)).sqrt();
+    let t = (n.goal_epoch - n.burn_epoch).to_seconds();
+    let k = 1.5 * mean_motion * t;
+    let sigma_a = stats.mean_elements.sma_km.std;
+    format!(
+        "In-track drift: a mean-SMA sigma of {sigma_a:.3} km implies an in-track sigma of \
+         (3/2) n t sigma_a = {k:.1} x {sigma_a:.3} = {:.1} km after the {:.0} s from ignition to the \
+         target epoch; the study has {:.1} km. The paper's SMA sigma of {} km would imply {:.0} km \
+         in-track, so its 0.528 km RIC position 1-sigma cannot be an epoch-to-epoch difference of \
+         states with that SMA spread.",
+        k * sigma_a,
+        t,
+        stats.ric.sigma_position_km.y,
+        PAPER.sma_std_km,
+        k * PAPER.sma_std_km
+    )
 }
