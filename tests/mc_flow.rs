@@ -289,4 +289,26 @@ fn full_study_1200_trials() {
         "1200 trials: {:.1} s on {} threads ({:.4} s CPU per trial)",
         t.trials_wall_s, t.threads, t.per_trial_cpu_s
     );
+    // The paper's prose reading of the stochastic model ("instantaneous changes in
+    // velocity"): equation 4 without its position rows, the rest unchanged.
+    let mut p = problem();
+    let mc = p
+        .montecarlo
+        .as_mut()
+        .and_then(|v| v.as_table_mut())
+        .unwrap();
+    mc.get_mut("stochastic_acceleration")
+        .and_then(|t| t.as_table_mut())
+        .unwrap()
+        .insert("position_kicks".into(), toml::Value::Boolean(false));
+    mc.get_mut("flow")
+        .and_then(|t| t.as_table_mut())
+        .unwrap()
+        .insert("source_shares".into(), toml::Value::Boolean(false));
+    p.name = Some("fermi-2022-appendix-a-mc, velocity kicks only".into());
+    let v = run_montecarlo(&p, &out.join("velocity-kicks"), &McOverrides::default()).unwrap();
+    eprintln!(
+        "velocity kicks only: SMA sigma {:.3} km, ecc sigma {:.6}",
+        v.sma_km.std, v.ecc.std
+    );
 }

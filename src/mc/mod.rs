@@ -47,6 +47,7 @@
 //! # }
 //! ```
 
+pub mod campaign_mc;
 pub mod covariance;
 pub mod driver;
 pub mod flow;

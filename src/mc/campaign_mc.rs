@@ -1,0 +1,1330 @@
+//! Campaign Monte Carlo (the paper's future work, section 3.1): the whole Table 2
+//! orbit raise under execution errors and an uncertain thrust scale factor, each
+//! later burn retargeted from the dispersed state with a thrust estimate calibrated
+//! on the first, small burns; the end-of-life margin of every trial.
+//!
+//! # Error model (stated; every number is a setting)
+//! Equations 1-2 split the magnitude error into a proportional "thrust performance"
+//! part (2.5 % of the planned delta-V) and a flat part from the attitude-control
+//! thrusters (1.33e-4 km/s). Over a campaign the two behave differently:
+//! - the **thrust scale factor** is a property of the hardware, common to every
+//!   burn: the true factor is `k = 1 + sigma_k N(0, 1)` times the file's
+//!   `thrust_scale_factor`, drawn once per trial (default `sigma_k = 2.5 %`, the
+//!   proportional part of equation 2 read as a bias). It enters thrust and mass flow
+//!   as the problem's `convention` says (Table 2's `scale_both`: same Isp);
+//! - the **flat part** is random from burn to burn (default 1.33e-4 km/s 1-sigma,
+//!   no proportional random part), and the **direction error** is Table 3's 1 deg
+//!   cone with uniform azimuth, drawn per burn.
+//!
+//! # Calibration
+//! The planner starts from `k_hat = 1`. After each calibration burn (default burns 1
+//! and 2, the 10 s and 20 s checkout burns) it measures the achieved finite-burn
+//! delta-V `y = dv_exec + N(0, sigma_y)` (orbit determination before and after the
+//! burn; default `sigma_y = 5 mm/s`), inverts its burn model for the factor that
+//! gives it, `dv(k_i) = y` (the delta-V is nearly, not exactly, proportional to `k`:
+//! the blow-down thrust curve depends on the fuel used), and combines these
+//! measurements with the prior as a scalar Kalman filter in information form, each
+//! weighted by `H_i^2 / R_i` with `H_i = d dv / dk` and
+//! `R_i = sigma_y^2 + sigma_exec^2`:
+//!
+//! ```text
+//! 1/P = 1/sigma_k^2 + sum H_i^2 / R_i,      k_hat = P (1/sigma_k^2 + sum k_i H_i^2 / R_i)
+//! ```
+//!
+//! With Table 3's flat error (0.133 m/s against burns of 0.58 and 1.13 m/s) the
+//! posterior sigma is barely below the prior: small burns calibrate the thrust only
+//! if the attitude-control contribution is small or itself known. The report gives
+//! the posterior sigma and the realised estimate errors.
+//!
+//! # Trial
+//! Burn by burn, as [`crate::campaign`] flies the plan: the earliest ignition, the
+//! mean apsis the type requires, the fixed duration or the targeter's design (with
+//! the planner's thrust estimate) of the controlled mean altitude at cut-off, centred
+//! on that apsis; the burn is then executed with the true thrust and that burn's
+//! errors, and the next burn is planned from the resulting (dispersed) state. The
+//! planner knows the state and the mass after each burn (GPS orbit determination
+//! and tank telemetry; the 3 m OD error of Appendix A is negligible here). After
+//! the final coast the end-of-life deorbit ([`crate::eol::deorbit`]) is designed
+//! with the true thrust from the trial's final orbit and fuel, giving the margin
+//! over the unusable residual; the reserve holds when the margin is at least the
+//! required 9 kg.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use hifitime::{Duration, Epoch};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+use rand_distr::StandardNormal;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::flow::McOverrides;
+use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
+use super::report::Stat;
+use super::settings::{ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings};
+use super::stats::summarize;
+use crate::campaign::apsis::{coast, next_apsis};
+use crate::campaign::config::{burn_apsis, controlled_apsis, CampaignConfig};
+use crate::campaign::{impulsive_estimate, targeter_goal};
+use crate::elements::mean::mean_elements;
+use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
+use crate::io::atomic::write_atomic_str;
+use crate::io::problem::Problem;
+use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
+use crate::propulsion::burn::{simulate_burn, ThrustDirection};
+use crate::propulsion::thruster::{PropulsionConfig, PropulsionSystem};
+use crate::scenario::Scenario;
+use crate::target::{design_burn, ElementKind, GoalEpoch, GoalSpec, Placement, TargetRequest};
+use crate::{ApsisError, Result, SpacecraftState};
+
+const CONTEXT: &str = "[montecarlo] (campaign)";
+
+/// Below this mean eccentricity a failed mean apsis search falls back to the earliest
+/// epoch (the apsides then differ by `2 a e < 1.4 km` in radius).
+const NEAR_CIRCULAR_ECC: f64 = 1e-4;
+
+/// The thrust scale factor's uncertainty.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrustScaleErrorSettings {
+    /// Draw it (default true).
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// 1-sigma of the true factor over the file's, as a fraction (default 0.025).
+    #[serde(default = "default_tsf_sigma")]
+    pub sigma_fraction: f64,
+}
+
+impl Default for ThrustScaleErrorSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            sigma_fraction: default_tsf_sigma(),
+        }
+    }
+}
+
+/// How the first burns calibrate the thrust estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSettings {
+    /// Calibrate at all (default true); false keeps `k_hat = 1` for every burn.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Burns (1-based) whose achieved delta-V is measured (default `[1, 2]`).
+    #[serde(default = "default_calibration_burns")]
+    pub burns: Vec<usize>,
+    /// 1-sigma of the measured achieved delta-V, m/s (default 0.005).
+    #[serde(default = "default_dv_noise")]
+    pub delta_v_noise_ms: f64,
+}
+
+impl Default for CalibrationSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            burns: default_calibration_burns(),
+            delta_v_noise_ms: default_dv_noise(),
+        }
+    }
+}
+
+/// The `[montecarlo]` table of a campaign problem.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignMcSettings {
+    /// Study seed (default 20220807).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Trials (default 100: each trial designs five burns and a four-burn deorbit,
+    /// about two seconds of CPU).
+    #[serde(default = "default_trials")]
+    pub trials: u64,
+    /// Thrust scale factor uncertainty (systematic, per trial).
+    #[serde(default)]
+    pub thrust_scale: ThrustScaleErrorSettings,
+    /// Per-burn random magnitude error (default: flat 1.33e-4 km/s, no proportional
+    /// part: the proportional part is the thrust scale factor).
+    #[serde(default = "default_magnitude")]
+    pub maneuver_magnitude: MagnitudeErrorSettings,
+    /// Per-burn direction error (default Table 3: 1 deg, normal elevation).
+    #[serde(default)]
+    pub maneuver_direction: DirectionErrorSettings,
+    /// Calibration of the thrust estimate.
+    #[serde(default)]
+    pub calibration: CalibrationSettings,
+    /// Design the end-of-life deorbit of every trial (default true).
+    #[serde(default = "yes")]
+    pub eol: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_seed() -> u64 {
+    20_220_807
+}
+fn default_trials() -> u64 {
+    100
+}
+fn default_tsf_sigma() -> f64 {
+    0.025
+}
+fn default_calibration_burns() -> Vec<usize> {
+    vec![1, 2]
+}
+fn default_dv_noise() -> f64 {
+    0.005
+}
+fn default_magnitude() -> MagnitudeErrorSettings {
+    MagnitudeErrorSettings {
+        enabled: true,
+        sigma_flat_kms: 1.33e-4,
+        sigma_fraction_of_planned: 0.0,
+    }
+}
+
+impl Default for CampaignMcSettings {
+    fn default() -> Self {
+        Self {
+            seed: default_seed(),
+            trials: default_trials(),
+            thrust_scale: ThrustScaleErrorSettings::default(),
+            maneuver_magnitude: default_magnitude(),
+            maneuver_direction: DirectionErrorSettings {
+                enabled: true,
+                sigma_elevation_deg: 1.0,
+                cone_model: ConeAngleModel::Normal,
+            },
+            calibration: CalibrationSettings::default(),
+            eol: true,
+        }
+    }
+}
+
+impl CampaignMcSettings {
+    /// Check every number against the campaign of `burns` burns.
+    pub fn validate(&self, burns: usize) -> Result<()> {
+        let bad =
+            |field: &str, v: String, why: &str| Err(ApsisError::invalid(CONTEXT, field, v, why));
+        if self.trials < 2 {
+            return bad("trials", self.trials.to_string(), "must be >= 2");
+        }
+        let t = &self.thrust_scale;
+        if !(t.sigma_fraction.is_finite() && (0.0..0.5).contains(&t.sigma_fraction)) {
+            return bad(
+                "thrust_scale.sigma_fraction",
+                t.sigma_fraction.to_string(),
+                "must be in [0, 0.5)",
+            );
+        }
+        let m = &self.maneuver_magnitude;
+        for (f, v) in [
+            ("maneuver_magnitude.sigma_flat_kms", m.sigma_flat_kms),
+            (
+                "maneuver_magnitude.sigma_fraction_of_planned",
+                m.sigma_fraction_of_planned,
+            ),
+            (
+                "calibration.delta_v_noise_ms",
+                self.calibration.delta_v_noise_ms,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(f, v.to_string(), "must be finite and >= 0");
+            }
+        }
+        let d = self.maneuver_direction.sigma_elevation_deg;
+        if !(d.is_finite() && (0.0..=30.0).contains(&d)) {
+            return bad(
+                "maneuver_direction.sigma_elevation_deg",
+                d.to_string(),
+                "must be in [0, 30] deg",
+            );
+        }
+        for (i, &b) in self.calibration.burns.iter().enumerate() {
+            if b == 0 || b > burns {
+                return bad(
+                    &format!("calibration.burns[{i}]"),
+                    b.to_string(),
+                    &format!("must be a burn number 1..={burns}"),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Key tags of this module's random streams (distinct from the single-burn sources
+/// 1-6 of [`super::rng::RandomSource`]).
+const TAG_THRUST_SCALE: u64 = 101;
+const TAG_MAGNITUDE: u64 = 200;
+const TAG_DIRECTION: u64 = 300;
+const TAG_CALIBRATION: u64 = 400;
+
+/// SplitMix64 finaliser (as [`super::rng`]; a private copy, the module keeps its own).
+fn splitmix64(state: u64) -> u64 {
+    let mut z = state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// One ChaCha20 stream per (seed, tag, trial), built as [`super::rng::trial_rng`].
+fn stream(seed: u64, trial: u64, tag: u64) -> ChaCha20Rng {
+    const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+    let words = [
+        splitmix64(seed.wrapping_add(GAMMA)),
+        splitmix64(seed.wrapping_add(GAMMA.wrapping_mul(2))),
+        splitmix64(seed.wrapping_add(GAMMA.wrapping_mul(3))),
+        tag,
+    ];
+    let mut key = [0u8; 32];
+    for (chunk, w) in key.chunks_exact_mut(8).zip(words) {
+        chunk.copy_from_slice(&w.to_le_bytes());
+    }
+    let mut rng = ChaCha20Rng::from_seed(key);
+    rng.set_stream(trial);
+    rng
+}
+
+/// Every random input of one campaign trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignDraws {
+    /// True thrust scale over the file's.
+    pub thrust_scale: f64,
+    /// Per burn: magnitude and direction errors.
+    pub burns: Vec<ManeuverErrorDraw>,
+    /// Per burn: standard normal of the delta-V measurement.
+    pub measurement_z: Vec<f64>,
+}
+
+impl CampaignMcSettings {
+    /// The draws of trial `trial` for `n_burns` burns.
+    pub fn draws(&self, trial: u64, n_burns: usize) -> CampaignDraws {
+        let thrust_scale = if self.thrust_scale.enabled {
+            let z: f64 = stream(self.seed, trial, TAG_THRUST_SCALE).sample(StandardNormal);
+            1.0 + self.thrust_scale.sigma_fraction * z
+        } else {
+            1.0
+        };
+        let burns = (0..n_burns as u64)
+            .map(|j| {
+                let magnitude_z = if self.maneuver_magnitude.enabled {
+                    stream(self.seed, trial, TAG_MAGNITUDE + j).sample(StandardNormal)
+                } else {
+                    0.0
+                };
+                if !self.maneuver_direction.enabled {
+                    return ManeuverErrorDraw {
+                        magnitude_z,
+                        ..Default::default()
+                    };
+                }
+                let mut r = stream(self.seed, trial, TAG_DIRECTION + j);
+                let n1: f64 = r.sample(StandardNormal);
+                let n2: f64 = r.sample(StandardNormal);
+                let azimuth_rad = std::f64::consts::TAU * r.random::<f64>();
+                ManeuverErrorDraw {
+                    magnitude_z,
+                    elevation_rad: elevation_from_normals(&self.maneuver_direction, n1, n2),
+                    azimuth_rad,
+                }
+            })
+            .collect();
+        let measurement_z = (0..n_burns as u64)
+            .map(|j| stream(self.seed, trial, TAG_CALIBRATION + j).sample(StandardNormal))
+            .collect();
+        CampaignDraws {
+            thrust_scale,
+            burns,
+            measurement_z,
+        }
+    }
+}
+
+/// A thrust source with a per-burn magnitude error: the acceleration times
+/// `magnitude_scale`, the mass flow unchanged.
+#[derive(Debug, Clone)]
+struct ScaledThrust {
+    burn: PropulsiveBurn,
+    magnitude_scale: f64,
+}
+
+impl ThrustSource for ScaledThrust {
+    fn thrust(&self, epoch: Epoch, state: &SpacecraftState) -> Result<ThrustSample> {
+        let mut t = self.burn.thrust(epoch, state)?;
+        t.acceleration_kms2 *= self.magnitude_scale;
+        Ok(t)
+    }
+}
+
+/// One burn of one trial.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrialBurn {
+    /// Commanded duration, s.
+    pub duration_s: f64,
+    /// Delta-V the planner expected, m/s.
+    pub planned_dv_ms: f64,
+    /// Executed finite-burn delta-V, m/s.
+    pub executed_dv_ms: f64,
+    /// Fuel used, kg.
+    pub fuel_kg: f64,
+    /// Mean perigee altitude at cut-off, km.
+    pub post_perigee_alt_km: f64,
+    /// Mean apogee altitude at cut-off, km.
+    pub post_apogee_alt_km: f64,
+    /// Planner's thrust estimate used for this burn (over the file's factor).
+    pub thrust_estimate: f64,
+}
+
+/// What one campaign trial gives.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CampaignTrial {
+    /// Trial index.
+    pub trial: u64,
+    /// True thrust scale over the file's.
+    pub thrust_scale: f64,
+    /// Final thrust estimate.
+    pub thrust_estimate: f64,
+    /// Its posterior 1-sigma.
+    pub thrust_estimate_sigma: f64,
+    /// The burns.
+    pub burns: Vec<TrialBurn>,
+    /// Final mean perigee altitude, km.
+    pub final_perigee_alt_km: f64,
+    /// Final mean apogee altitude, km.
+    pub final_apogee_alt_km: f64,
+    /// Final mean SMA, km.
+    pub final_sma_km: f64,
+    /// Final mean eccentricity.
+    pub final_ecc: f64,
+    /// Total campaign fuel, kg.
+    pub campaign_fuel_kg: f64,
+    /// Fuel left after the campaign, kg.
+    pub fuel_remaining_kg: f64,
+    /// Deorbit fuel, kg (NaN-free: 0 when the deorbit was not run).
+    pub deorbit_fuel_kg: f64,
+    /// End-of-life margin over the unusable residual, kg.
+    pub margin_kg: f64,
+    /// Whether the deorbit was feasible and the margin meets the reserve.
+    pub reserve_met: bool,
+    /// Burns placed at their earliest epoch because the orbit was too nearly
+    /// circular for the mean apsis search.
+    pub apsis_fallbacks: u32,
+}
+
+/// A campaign Monte Carlo, ready to run.
+#[derive(Debug, Clone)]
+pub struct CampaignStudy {
+    scenario: Scenario,
+    propagator: Propagator,
+    eol_propagator: Propagator,
+    propulsion: PropulsionConfig,
+    nominal_system: Arc<PropulsionSystem>,
+    dry_mass_kg: f64,
+    config: CampaignConfig,
+    eol: EolConfig,
+    settings: CampaignMcSettings,
+}
+
+impl CampaignStudy {
+    /// Build from a problem with `[campaign]`, `[propulsion]` and `[montecarlo]`.
+    pub fn new(problem: &Problem, settings: CampaignMcSettings) -> Result<Self> {
+        let ctx = problem.source_path.display().to_string();
+        let config = problem.campaign.clone().ok_or_else(|| {
+            ApsisError::invalid(
+                &ctx,
+                "campaign",
+                "missing",
+                "the campaign Monte Carlo needs a [campaign] table",
+            )
+        })?;
+        config.validate(&ctx)?;
+        settings.validate(config.burns.len())?;
+        let eol = problem.eol.clone().unwrap_or_default();
+        eol.validate(&ctx)?;
+        let propulsion = crate::campaign::propulsion_config(problem)?;
+        let nominal_system = Arc::new(PropulsionSystem::new(&propulsion)?);
+        let dry_mass_kg = problem.dry_mass_kg()?;
+        let initial = crate::scenario::initial_state(problem)?;
+        // Models must cover the longest trial: as the campaign's own bound, each burn
+        // waiting its checkout plus two orbits, then the deorbit.
+        let mut t = initial.epoch;
+        for b in &config.burns {
+            if let Some(nb) = &b.not_before {
+                t = t.max(crate::time::parse_epoch(nb)?);
+            }
+            t += Duration::from_seconds(
+                config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
+            );
+        }
+        let end = t
+            + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
+            + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+        let scenario = Scenario::new(problem.clone(), end)?;
+        let mut propagator = scenario.propagator()?;
+        // No thrust-history samples are needed: one per burn.
+        propagator.thrust_sample_step_s = 1e9;
+        let mut eol_propagator = eol_propagator(&scenario, &eol, end)?;
+        eol_propagator.thrust_sample_step_s = 1e9;
+        Ok(Self {
+            scenario,
+            propagator,
+            eol_propagator,
+            propulsion,
+            nominal_system,
+            dry_mass_kg,
+            config,
+            eol,
+            settings,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &CampaignMcSettings {
+        &self.settings
+    }
+
+    fn system_with_scale(&self, k: f64) -> Result<Arc<PropulsionSystem>> {
+        if k == 1.0 {
+            return Ok(self.nominal_system.clone());
+        }
+        let mut c = self.propulsion.clone();
+        c.thrust_scale_factor *= k;
+        Ok(Arc::new(PropulsionSystem::new(&c)?))
+    }
+
+    /// The thrust factor `k` whose burn of `duration_s` from `mass_kg` gives the
+    /// finite-burn delta-V `y_ms` (Newton's method from `k0` on the burn summary,
+    /// which carries the blow-down thrust curve: the delta-V is not exactly
+    /// proportional to `k`, since a stronger burn also runs further down the curve),
+    /// and `d dv / dk` there, m/s.
+    fn invert_delta_v(
+        &self,
+        y_ms: f64,
+        mass_kg: f64,
+        duration_s: f64,
+        k0: f64,
+    ) -> Result<(f64, f64)> {
+        const DK: f64 = 1e-4;
+        let dv = |k: f64| -> Result<f64> {
+            let system = self.system_with_scale(k)?;
+            Ok(simulate_burn(&system, mass_kg, self.dry_mass_kg, duration_s)?.delta_v_m_s)
+        };
+        let mut k = k0;
+        let mut slope = 0.0;
+        for _ in 0..8 {
+            let f = dv(k)? - y_ms;
+            slope = (dv(k + DK)? - dv(k - DK)?) / (2.0 * DK);
+            if !(slope > 0.0) {
+                break;
+            }
+            let step = f / slope;
+            // The delta-V is nearly linear in k: one or two steps reach 1e-12.
+            k = (k - step).clamp(0.5, 1.5);
+            if step.abs() < 1e-12 {
+                break;
+            }
+        }
+        Ok((k, slope))
+    }
+
+    /// The nominal trial: every error off.
+    pub fn nominal(&self) -> Result<CampaignTrial> {
+        let draws = CampaignDraws {
+            thrust_scale: 1.0,
+            burns: vec![ManeuverErrorDraw::default(); self.config.burns.len()],
+            measurement_z: vec![0.0; self.config.burns.len()],
+        };
+        self.trial_with(u64::MAX, &draws)
+    }
+
+    /// Trial `trial`.
+    pub fn trial(&self, trial: u64) -> Result<CampaignTrial> {
+        let draws = self.settings.draws(trial, self.config.burns.len());
+        self.trial_with(trial, &draws)
+    }
+
+    fn trial_with(&self, trial: u64, draws: &CampaignDraws) -> Result<CampaignTrial> {
+        let s = &self.settings;
+        let prop = &self.propagator;
+        let truth = self.system_with_scale(draws.thrust_scale)?;
+        let sigma_k = if s.thrust_scale.enabled {
+            s.thrust_scale.sigma_fraction
+        } else {
+            0.0
+        };
+        // Information form of the scalar Kalman filter (module docs).
+        let (mut info, mut weighted) = if sigma_k > 0.0 {
+            (1.0 / (sigma_k * sigma_k), 1.0 / (sigma_k * sigma_k))
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
+        let mut k_hat = 1.0;
+        let mut state = self.scenario.initial;
+        let mut prev_end: Option<Epoch> = None;
+        let mut burns = Vec::with_capacity(self.config.burns.len());
+        let mut apsis_fallbacks = 0u32;
+        for (j, spec) in self.config.burns.iter().enumerate() {
+            let mut earliest = state.epoch;
+            if let Some(nb) = &spec.not_before {
+                earliest = earliest.max(crate::time::parse_epoch(nb)?);
+            }
+            if let Some(e) = prev_end {
+                earliest =
+                    earliest.max(e + Duration::from_seconds(self.config.checkout_interval_s));
+            }
+            let s_early = coast(prop, &state, earliest)?;
+            let planner = self.system_with_scale(k_hat)?;
+            let controlled = controlled_apsis(spec.burn_type);
+            let est_s = match (spec.duration_s, spec.controlled_goal_km()) {
+                (Some(d), _) => d,
+                (None, Some(g)) => {
+                    let m0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
+                    impulsive_estimate(
+                        &planner,
+                        self.dry_mass_kg,
+                        &m0,
+                        controlled,
+                        g,
+                        s_early.mass_kg,
+                    )?
+                    .duration_s
+                }
+                (None, None) => {
+                    return Err(ApsisError::invalid(
+                        CONTEXT,
+                        format!("campaign.burns[{j}]"),
+                        "no duration, no goal",
+                        "a burn needs a duration or a goal",
+                    ))
+                }
+            };
+            let after = earliest + Duration::from_seconds(0.75 * est_s + 30.0);
+            let fix = match next_apsis(
+                prop,
+                &s_early,
+                burn_apsis(spec.burn_type),
+                after,
+                self.config.apsis,
+            ) {
+                Ok(f) => f,
+                Err(e) => {
+                    // A dispersed trial can leave the orbit so nearly circular (mean e of
+                    // 1e-5) that the mean anomaly, and so the mean apsis, is not defined
+                    // well enough for the search to converge; there the burn point does
+                    // not matter (apsides within 2 a e = 1.4 km at most), and, as the campaign's
+                    // own search does below e = 1e-5, the earliest epoch is used.
+                    let base = coast(prop, &s_early, after)?;
+                    let mean = mean_elements(&base.position_km, &base.velocity_kms)?;
+                    if mean.ecc > NEAR_CIRCULAR_ECC {
+                        return Err(e);
+                    }
+                    apsis_fallbacks += 1;
+                    crate::campaign::apsis::ApsisFix {
+                        epoch: after,
+                        state: base,
+                        mean,
+                        defined: false,
+                        iterations: 0,
+                    }
+                }
+            };
+            let direction = spec.burn_type.direction();
+            let (start, duration_s) = match spec.duration_s {
+                Some(d) => (fix.epoch - Duration::from_seconds(0.5 * d), d),
+                None => {
+                    let goal_km = spec.controlled_goal_km().unwrap_or_default();
+                    let (goal, tolerance) = targeter_goal(
+                        controlled,
+                        goal_km,
+                        &fix.mean,
+                        self.config.altitude_tolerance_km,
+                    );
+                    let request = TargetRequest {
+                        initial: s_early,
+                        placement: Placement::CentredOn(fix.epoch),
+                        direction,
+                        goals: vec![GoalSpec { goal, tolerance }],
+                        elements: ElementKind::Mean,
+                        goal_epoch: GoalEpoch::BurnEnd,
+                        vary_start: false,
+                        settings: self.config.targeter.unwrap_or_default(),
+                    };
+                    let r = design_burn(prop, planner.clone(), self.dry_mass_kg, &request)?;
+                    (r.start, r.duration_s)
+                }
+            };
+            if duration_s <= 0.0 {
+                burns.push(TrialBurn {
+                    duration_s: 0.0,
+                    planned_dv_ms: 0.0,
+                    executed_dv_ms: 0.0,
+                    fuel_kg: 0.0,
+                    post_perigee_alt_km: fix.mean.perigee_altitude_km(),
+                    post_apogee_alt_km: fix.mean.apogee_altitude_km(),
+                    thrust_estimate: k_hat,
+                });
+                state = fix.state;
+                prev_end = Some(fix.epoch);
+                continue;
+            }
+            // Mass at ignition: the coast does not change it.
+            let m0 = s_early.mass_kg;
+            let planned_ms = simulate_burn(&planner, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
+            let truth_ms = simulate_burn(&truth, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
+            let d = &draws.burns[j];
+            // The random part is the error model's deviation from the planned delta-V,
+            // added to what the true thrust gives.
+            let eps_ms = (d.executed_magnitude_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
+                - planned_ms * 1e-3)
+                * 1e3;
+            let scale = ((truth_ms + eps_ms) / truth_ms).max(0.0);
+            let tilted = ThrustDirection::new(
+                direction.frame(),
+                tilt(&direction.unit(), d.elevation_rad, d.azimuth_rad),
+            )?;
+            let burn = ScheduledBurn {
+                start,
+                duration_s,
+                source: Arc::new(ScaledThrust {
+                    burn: PropulsiveBurn {
+                        system: truth.clone(),
+                        direction: tilted,
+                        dry_mass_kg: self.dry_mass_kg,
+                    },
+                    magnitude_scale: scale,
+                }),
+            };
+            let end = burn.end();
+            let p = prop.propagate(&s_early, end, &[burn], None)?;
+            let ex = p.burns.first().ok_or_else(|| ApsisError::Model {
+                model: "campaign Monte Carlo".into(),
+                reason: format!("trial {trial}: burn {} was not executed", j + 1),
+            })?;
+            state = p.final_state;
+            prev_end = Some(end);
+            let post = mean_elements(&state.position_km, &state.velocity_kms)?;
+            burns.push(TrialBurn {
+                duration_s,
+                planned_dv_ms: planned_ms,
+                executed_dv_ms: ex.delta_v_ms,
+                fuel_kg: ex.fuel_used_kg,
+                post_perigee_alt_km: post.perigee_altitude_km(),
+                post_apogee_alt_km: post.apogee_altitude_km(),
+                thrust_estimate: k_hat,
+            });
+            if s.calibration.enabled && sigma_k > 0.0 && s.calibration.burns.contains(&(j + 1)) {
+                let y = ex.delta_v_ms + s.calibration.delta_v_noise_ms * draws.measurement_z[j];
+                let sigma_exec_ms =
+                    super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
+                        * 1e3;
+                let r = s.calibration.delta_v_noise_ms.powi(2) + sigma_exec_ms.powi(2);
+                if r > 0.0 {
+                    let (k_meas, slope) = self.invert_delta_v(y, m0, duration_s, k_hat)?;
+                    // The measurement of k has variance R / (d dv / dk)^2.
+                    let w = slope * slope / r;
+                    info += w;
+                    weighted += w * k_meas;
+                    k_hat = weighted / info;
+                }
+            }
+        }
+        let final_epoch = prev_end.unwrap_or(state.epoch)
+            + Duration::from_seconds(
+                self.config
+                    .final_coast_s
+                    .unwrap_or(self.config.checkout_interval_s),
+            );
+        let fin = coast(prop, &state, final_epoch)?;
+        let m = mean_elements(&fin.position_km, &fin.velocity_kms)?;
+        let fuel_remaining_kg = fin.mass_kg - self.dry_mass_kg;
+        let (deorbit_fuel_kg, margin_kg, reserve_met) = if s.eol {
+            let ctx = EolContext {
+                propagator: self.eol_propagator.clone(),
+                system: truth.clone(),
+                dry_mass_kg: self.dry_mass_kg,
+            };
+            let e = deorbit(&ctx, &fin, &self.eol)?;
+            (e.deorbit_fuel_kg, e.margin_kg, e.reserve_met)
+        } else {
+            (
+                0.0,
+                fuel_remaining_kg - self.eol.unusable_residual_kg,
+                false,
+            )
+        };
+        Ok(CampaignTrial {
+            trial,
+            thrust_scale: draws.thrust_scale,
+            thrust_estimate: k_hat,
+            thrust_estimate_sigma: if info.is_finite() {
+                info.sqrt().recip()
+            } else {
+                0.0
+            },
+            campaign_fuel_kg: burns.iter().map(|b| b.fuel_kg).sum(),
+            burns,
+            final_perigee_alt_km: m.perigee_altitude_km(),
+            final_apogee_alt_km: m.apogee_altitude_km(),
+            final_sma_km: m.sma_km,
+            final_ecc: m.ecc,
+            fuel_remaining_kg,
+            deorbit_fuel_kg,
+            margin_kg,
+            reserve_met,
+            apsis_fallbacks,
+        })
+    }
+
+    /// Run trials `0..n` in parallel, in trial order (progress bar unless `quiet`).
+    pub fn run(&self, n: u64, quiet: bool) -> Result<Vec<CampaignTrial>> {
+        let bar = if quiet {
+            ProgressBar::hidden()
+        } else {
+            let b = ProgressBar::with_draw_target(Some(n), ProgressDrawTarget::stderr());
+            if let Ok(st) = ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} campaign trials [{elapsed_precise} < {eta}]",
+            ) {
+                b.set_style(st);
+            }
+            b
+        };
+        let out: Vec<Result<CampaignTrial>> = (0..n)
+            .into_par_iter()
+            .map(|t| {
+                let r = self.trial(t).map_err(|e| ApsisError::Model {
+                    model: format!("campaign Monte Carlo trial {t}"),
+                    reason: e.to_string(),
+                });
+                bar.inc(1);
+                r
+            })
+            .collect();
+        bar.finish_and_clear();
+        out.into_iter().collect()
+    }
+}
+
+/// The probability estimate of a yes/no outcome with its 95 % Wilson interval.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Probability {
+    /// Successes.
+    pub successes: u64,
+    /// Trials.
+    pub trials: u64,
+    /// `successes / trials`.
+    pub estimate: f64,
+    /// Lower end of the 95 % Wilson score interval.
+    pub wilson95_low: f64,
+    /// Upper end.
+    pub wilson95_high: f64,
+}
+
+/// Wilson (1927) score interval, `z = 1.96`:
+/// `(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)`.
+pub fn wilson_interval(successes: u64, trials: u64) -> Probability {
+    let n = trials.max(1) as f64;
+    let p = successes as f64 / n;
+    let z: f64 = 1.96;
+    let denom = 1.0 + z * z / n;
+    let centre = p + z * z / (2.0 * n);
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    Probability {
+        successes,
+        trials,
+        estimate: p,
+        wilson95_low: ((centre - half) / denom).max(0.0),
+        wilson95_high: ((centre + half) / denom).min(1.0),
+    }
+}
+
+/// Per-burn statistics.
+#[derive(Debug, Clone, Serialize)]
+pub struct BurnDispersion {
+    /// Burn number, 1-based.
+    pub burn: usize,
+    /// Duration, s.
+    pub duration_s: Stat,
+    /// Executed delta-V, m/s.
+    pub executed_dv_ms: Stat,
+    /// Fuel, kg.
+    pub fuel_kg: Stat,
+    /// Post-burn mean perigee altitude, km.
+    pub post_perigee_alt_km: Stat,
+    /// Post-burn mean apogee altitude, km.
+    pub post_apogee_alt_km: Stat,
+    /// Thrust estimate used.
+    pub thrust_estimate: Stat,
+}
+
+/// What `run_campaign_montecarlo` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignMcReport {
+    /// Problem name.
+    pub problem: Option<String>,
+    /// Trials.
+    pub trials: u64,
+    /// Seed.
+    pub seed: u64,
+    /// The settings.
+    pub settings: CampaignMcSettings,
+    /// The nominal (error-free) trial.
+    pub nominal: CampaignTrial,
+    /// True thrust scale over the file's.
+    pub thrust_scale: Stat,
+    /// Final thrust estimate error `k_hat - k`.
+    pub thrust_estimate_error: Stat,
+    /// Posterior 1-sigma of the thrust estimate after calibration.
+    pub thrust_estimate_sigma: f64,
+    /// Per burn.
+    pub burns: Vec<BurnDispersion>,
+    /// Final mean perigee altitude, km.
+    pub final_perigee_alt_km: Stat,
+    /// Final mean apogee altitude, km.
+    pub final_apogee_alt_km: Stat,
+    /// Final mean SMA, km.
+    pub final_sma_km: Stat,
+    /// Final mean eccentricity.
+    pub final_ecc: Stat,
+    /// Campaign fuel, kg.
+    pub campaign_fuel_kg: Stat,
+    /// Fuel left after the campaign, kg.
+    pub fuel_remaining_kg: Stat,
+    /// Deorbit fuel, kg.
+    pub deorbit_fuel_kg: Stat,
+    /// End-of-life margin, kg.
+    pub margin_kg: Stat,
+    /// Required reserve, kg.
+    pub required_reserve_kg: f64,
+    /// Probability that the reserve holds.
+    pub reserve_probability: Probability,
+    /// Burns placed at their earliest epoch (near-circular orbit), over all trials.
+    pub apsis_fallbacks: u64,
+    /// Timing: wall s, threads, CPU s per trial.
+    pub wall_s: f64,
+    /// Rayon threads.
+    pub threads: usize,
+    /// CPU time per trial, s.
+    pub per_trial_cpu_s: f64,
+    /// Per-trial CSV.
+    pub per_trial_csv: String,
+    /// Summary JSON.
+    pub summary_json: String,
+    /// Summary Markdown.
+    pub summary_markdown: String,
+    /// Plots.
+    pub plots: Vec<String>,
+}
+
+fn stat(what: &str, v: &[f64]) -> Result<Stat> {
+    summarize(what, v).map(Stat::from)
+}
+
+/// Run the campaign Monte Carlo of `problem` (its `[campaign]` and a `[montecarlo]`
+/// table of [`CampaignMcSettings`]) and write the products under `out_dir`:
+/// `campaign_trials.csv`, `campaign_summary.json`, `campaign_summary.md` and SVG
+/// histograms. Shards are not supported (`overrides.shard` must be unset).
+pub fn run_campaign_montecarlo(
+    problem: &Problem,
+    out_dir: &Path,
+    overrides: &McOverrides,
+) -> Result<CampaignMcReport> {
+    let ctx = problem.source_path.display().to_string();
+    if overrides.shard.is_some() {
+        return Err(ApsisError::invalid(
+            &ctx,
+            "--shard",
+            "K/N",
+            "the campaign Monte Carlo runs unsharded",
+        ));
+    }
+    let mut settings: CampaignMcSettings = match &problem.montecarlo {
+        Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
+            ApsisError::invalid(&ctx, "montecarlo", "(table)", e.to_string())
+        })?,
+        None => CampaignMcSettings::default(),
+    };
+    if let Some(n) = overrides.trials {
+        settings.trials = n;
+    }
+    if let Some(s) = overrides.seed {
+        settings.seed = s;
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let study = CampaignStudy::new(problem, settings.clone())?;
+    let nominal = study.nominal()?;
+    let clock = Instant::now();
+    let trials = study.run(settings.trials, overrides.quiet)?;
+    let wall_s = clock.elapsed().as_secs_f64();
+    let threads = rayon::current_num_threads();
+
+    let csv_path = out_dir.join("campaign_trials.csv");
+    write_atomic_str(&csv_path, &trials_csv(&trials))?;
+    let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
+    let n_burns = study.config.burns.len();
+    let burns = (0..n_burns)
+        .map(|j| {
+            let b = |f: &dyn Fn(&TrialBurn) -> f64| {
+                trials.iter().map(|t| f(&t.burns[j])).collect::<Vec<f64>>()
+            };
+            Ok(BurnDispersion {
+                burn: j + 1,
+                duration_s: stat("duration", &b(&|x| x.duration_s))?,
+                executed_dv_ms: stat("dv", &b(&|x| x.executed_dv_ms))?,
+                fuel_kg: stat("fuel", &b(&|x| x.fuel_kg))?,
+                post_perigee_alt_km: stat("perigee", &b(&|x| x.post_perigee_alt_km))?,
+                post_apogee_alt_km: stat("apogee", &b(&|x| x.post_apogee_alt_km))?,
+                thrust_estimate: stat("k_hat", &b(&|x| x.thrust_estimate))?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let held = trials.iter().filter(|t| t.reserve_met).count() as u64;
+    let plot = |name: &str| out_dir.join(format!("campaign_{name}.svg"));
+    let bins = ((trials.len() as f64).sqrt().round() as usize).clamp(5, 40);
+    let margin = col(&|t| t.margin_kg);
+    let perigee = col(&|t| t.final_perigee_alt_km);
+    let apogee = col(&|t| t.final_apogee_alt_km);
+    let mut plots = Vec::new();
+    for (name, title, label, values) in [
+        (
+            "hist_margin",
+            "End-of-life margin over the residual",
+            "margin (kg)",
+            &margin,
+        ),
+        (
+            "hist_final_perigee",
+            "Final mean perigee altitude",
+            "perigee altitude (km)",
+            &perigee,
+        ),
+        (
+            "hist_final_apogee",
+            "Final mean apogee altitude",
+            "apogee altitude (km)",
+            &apogee,
+        ),
+    ] {
+        let p = plot(name);
+        super::plot::histogram_svg(&p, title, label, values, bins)?;
+        plots.push(p.display().to_string());
+    }
+    let p = plot("scatter_final_sma_ecc");
+    super::plot::sma_ecc_scatter_svg(
+        &p,
+        "Final mean SMA against eccentricity",
+        &col(&|t| t.final_sma_km),
+        &col(&|t| t.final_ecc),
+    )?;
+    plots.push(p.display().to_string());
+    let report = CampaignMcReport {
+        problem: problem.name.clone(),
+        trials: trials.len() as u64,
+        seed: settings.seed,
+        settings: settings.clone(),
+        thrust_scale: stat("k", &col(&|t| t.thrust_scale))?,
+        thrust_estimate_error: stat("k_hat - k", &col(&|t| t.thrust_estimate - t.thrust_scale))?,
+        thrust_estimate_sigma: trials.first().map_or(0.0, |t| t.thrust_estimate_sigma),
+        burns,
+        final_perigee_alt_km: stat("perigee", &perigee)?,
+        final_apogee_alt_km: stat("apogee", &apogee)?,
+        final_sma_km: stat("sma", &col(&|t| t.final_sma_km))?,
+        final_ecc: stat("ecc", &col(&|t| t.final_ecc))?,
+        campaign_fuel_kg: stat("fuel", &col(&|t| t.campaign_fuel_kg))?,
+        fuel_remaining_kg: stat("fuel left", &col(&|t| t.fuel_remaining_kg))?,
+        deorbit_fuel_kg: stat("deorbit fuel", &col(&|t| t.deorbit_fuel_kg))?,
+        margin_kg: stat("margin", &margin)?,
+        required_reserve_kg: study.eol.required_reserve_kg,
+        reserve_probability: wilson_interval(held, trials.len() as u64),
+        apsis_fallbacks: trials.iter().map(|t| u64::from(t.apsis_fallbacks)).sum(),
+        nominal,
+        wall_s,
+        threads,
+        per_trial_cpu_s: wall_s * threads as f64 / trials.len().max(1) as f64,
+        per_trial_csv: csv_path.display().to_string(),
+        summary_json: out_dir.join("campaign_summary.json").display().to_string(),
+        summary_markdown: out_dir.join("campaign_summary.md").display().to_string(),
+        plots,
+    };
+    let json = serde_json::to_string_pretty(&report).map_err(|e| ApsisError::Model {
+        model: "campaign Monte Carlo report".into(),
+        reason: e.to_string(),
+    })?;
+    write_atomic_str(Path::new(&report.summary_json), &(json + "\n"))?;
+    write_atomic_str(Path::new(&report.summary_markdown), &markdown(&report))?;
+    Ok(report)
+}
+
+fn trials_csv(trials: &[CampaignTrial]) -> String {
+    let mut s = String::from("trial,thrust_scale,thrust_estimate,thrust_estimate_sigma");
+    let n = trials.first().map_or(0, |t| t.burns.len());
+    for j in 1..=n {
+        let _ = write!(
+            s,
+            ",b{j}_duration_s,b{j}_planned_dv_ms,b{j}_executed_dv_ms,b{j}_fuel_kg,b{j}_post_perigee_alt_km,b{j}_post_apogee_alt_km,b{j}_thrust_estimate"
+        );
+    }
+    s.push_str(",final_perigee_alt_km,final_apogee_alt_km,final_sma_km,final_ecc,campaign_fuel_kg,fuel_remaining_kg,deorbit_fuel_kg,margin_kg,reserve_met,apsis_fallbacks\n");
+    for t in trials {
+        let _ = write!(
+            s,
+            "{},{},{},{}",
+            t.trial, t.thrust_scale, t.thrust_estimate, t.thrust_estimate_sigma
+        );
+        for b in &t.burns {
+            let _ = write!(
+                s,
+                ",{},{},{},{},{},{},{}",
+                b.duration_s,
+                b.planned_dv_ms,
+                b.executed_dv_ms,
+                b.fuel_kg,
+                b.post_perigee_alt_km,
+                b.post_apogee_alt_km,
+                b.thrust_estimate
+            );
+        }
+        let _ = writeln!(
+            s,
+            ",{},{},{},{},{},{},{},{},{},{}",
+            t.final_perigee_alt_km,
+            t.final_apogee_alt_km,
+            t.final_sma_km,
+            t.final_ecc,
+            t.campaign_fuel_kg,
+            t.fuel_remaining_kg,
+            t.deorbit_fuel_kg,
+            t.margin_kg,
+            t.reserve_met,
+            t.apsis_fallbacks
+        );
+    }
+    s
+}
+
+fn markdown(r: &CampaignMcReport) -> String {
+    let mut s = String::new();
+    let st = &r.settings;
+    let _ = writeln!(
+        s,
+        "# Campaign Monte Carlo: {}\n",
+        r.problem.as_deref().unwrap_or("campaign")
+    );
+    let _ =
+        writeln!(
+        s,
+        "{} trials (a modest default: each trial designs every burn and the deorbit), seed {}. \
+         Errors: true thrust scale factor 1-sigma {:.1} % (systematic, per trial){}; per-burn \
+         flat magnitude error 1-sigma {:.3} m/s plus {:.1} % of planned; direction cone 1-sigma \
+         {} deg. Calibration: {} on burns {:?}, achieved delta-V measured with 1-sigma {} m/s.\n",
+        r.trials,
+        r.seed,
+        100.0 * st.thrust_scale.sigma_fraction,
+        if st.thrust_scale.enabled { "" } else { " (off)" },
+        st.maneuver_magnitude.sigma_flat_kms * 1e3,
+        100.0 * st.maneuver_magnitude.sigma_fraction_of_planned,
+        st.maneuver_direction.sigma_elevation_deg,
+        if st.calibration.enabled { "on" } else { "off" },
+        st.calibration.burns,
+        st.calibration.delta_v_noise_ms
+    );
+    let p = &r.reserve_probability;
+    let _ = writeln!(
+        s,
+        "**Probability that the {} kg reserve holds: {:.3}** ({} of {} trials; 95 % Wilson \
+         interval {:.3} to {:.3}).\n",
+        r.required_reserve_kg, p.estimate, p.successes, p.trials, p.wilson95_low, p.wilson95_high
+    );
+    if r.apsis_fallbacks > 0 {
+        let _ = writeln!(
+            s,
+            "{} burn(s) over all trials followed a nearly circular orbit (mean e below {}) on \
+             which the mean apsis search did not converge; they were centred on their earliest \
+             epoch.\n",
+            r.apsis_fallbacks, NEAR_CIRCULAR_ECC
+        );
+    }
+    let _ = writeln!(
+        s,
+        "Thrust estimate: posterior 1-sigma {:.4} (prior {:.4}); realised error k_hat - k: mean \
+         {:+.4}, std {:.4}.\n",
+        r.thrust_estimate_sigma,
+        st.thrust_scale.sigma_fraction,
+        r.thrust_estimate_error.mean,
+        r.thrust_estimate_error.std
+    );
+    let _ = writeln!(
+        s,
+        "| outcome | nominal | mean | std | p05 | p50 | p95 | min | max |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let n = &r.nominal;
+    let row = |s: &mut String, name: &str, nom: f64, x: &Stat, p: usize| {
+        let _ =
+            writeln!(
+            s,
+            "| {name} | {nom:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} |",
+            x.mean, x.std, x.p05, x.p50, x.p95, x.min, x.max, p = p
+        );
+    };
+    row(
+        &mut s,
+        "final mean perigee altitude (km)",
+        n.final_perigee_alt_km,
+        &r.final_perigee_alt_km,
+        3,
+    );
+    row(
+        &mut s,
+        "final mean apogee altitude (km)",
+        n.final_apogee_alt_km,
+        &r.final_apogee_alt_km,
+        3,
+    );
+    row(
+        &mut s,
+        "final mean SMA (km)",
+        n.final_sma_km,
+        &r.final_sma_km,
+        3,
+    );
+    row(
+        &mut s,
+        "final mean eccentricity",
+        n.final_ecc,
+        &r.final_ecc,
+        6,
+    );
+    row(
+        &mut s,
+        "campaign fuel (kg)",
+        n.campaign_fuel_kg,
+        &r.campaign_fuel_kg,
+        3,
+    );
+    row(
+        &mut s,
+        "fuel left (kg)",
+        n.fuel_remaining_kg,
+        &r.fuel_remaining_kg,
+        3,
+    );
+    row(
+        &mut s,
+        "deorbit fuel (kg)",
+        n.deorbit_fuel_kg,
+        &r.deorbit_fuel_kg,
+        3,
+    );
+    row(
+        &mut s,
+        "end-of-life margin (kg)",
+        n.margin_kg,
+        &r.margin_kg,
+        3,
+    );
+    let _ = writeln!(s, "\n## Burns\n");
+    let _ = writeln!(
+        s,
+        "| burn | duration (s) mean / std | executed dV (m/s) mean / std | fuel (kg) mean / std | post perigee (km) mean / std | post apogee (km) mean / std | k_hat used mean / std |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for b in &r.burns {
+        let _ = writeln!(
+            s,
+            "| {} | {:.2} / {:.2} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {:.4} / {:.4} |",
+            b.burn,
+            b.duration_s.mean,
+            b.duration_s.std,
+            b.executed_dv_ms.mean,
+            b.executed_dv_ms.std,
+            b.fuel_kg.mean,
+            b.fuel_kg.std,
+            b.post_perigee_alt_km.mean,
+            b.post_perigee_alt_km.std,
+            b.post_apogee_alt_km.mean,
+            b.post_apogee_alt_km.std,
+            b.thrust_estimate.mean,
+            b.thrust_estimate.std
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nTiming: {:.1} s on {} threads, {:.2} s of CPU per trial.\n",
+        r.wall_s, r.threads, r.per_trial_cpu_s
+    );
+    let _ = writeln!(s, "## Files\n\n- per-trial results: `{}`", r.per_trial_csv);
+    for p in &r.plots {
+        let _ = writeln!(s, "- plot: `{p}`");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Newcombe's table prints four decimals.
+    const TABLE_TOL: f64 = 1e-4;
+
+    #[test]
+    fn wilson_interval_matches_newcombe_1998() {
+        // Newcombe, "Two-sided confidence intervals for the single proportion",
+        // Statistics in Medicine 17 (1998), Table II, method 3 (score interval
+        // without continuity correction): 81/263, 15/148, 0/20, 1/29.
+        for (x, n, lo, hi) in [
+            (81, 263, 0.2553, 0.3662),
+            (15, 148, 0.0624, 0.1605),
+            (0, 20, 0.0000, 0.1611),
+            (1, 29, 0.0061, 0.1718),
+        ] {
+            let w = wilson_interval(x, n);
+            assert!(
+                (w.wilson95_low - lo).abs() < TABLE_TOL,
+                "{x}/{n}: {}",
+                w.wilson95_low
+            );
+            assert!(
+                (w.wilson95_high - hi).abs() < TABLE_TOL,
+                "{x}/{n}: {}",
+                w.wilson95_high
+            );
+        }
+    }
+
+    #[test]
+    fn settings_reject_bad_values_by_name() {
+        let mut s = CampaignMcSettings::default();
+        s.calibration.burns = vec![1, 7];
+        let e = s.validate(5).unwrap_err().to_string();
+        assert!(e.contains("calibration.burns[1]") && e.contains('7'), "{e}");
+        let mut s = CampaignMcSettings::default();
+        s.thrust_scale.sigma_fraction = -0.1;
+        let e = s.validate(5).unwrap_err().to_string();
+        assert!(e.contains("thrust_scale.sigma_fraction"), "{e}");
+        let v: toml::Value = toml::from_str("trials = 10\n[calibration]\nburnz = [1]\n").unwrap();
+        let e = v.try_into::<CampaignMcSettings>().unwrap_err().to_string();
+        assert!(e.contains("burnz"), "{e}");
+    }
+
+    #[test]
+    fn draws_depend_on_seed_and_trial_only() {
+        let s = CampaignMcSettings::default();
+        let a = s.draws(3, 5);
+        assert_eq!(a, s.draws(3, 5));
+        assert_ne!(a, s.draws(4, 5));
+        // Switching the direction error off leaves the thrust factor and magnitudes.
+        let mut t = s.clone();
+        t.maneuver_direction.enabled = false;
+        let b = t.draws(3, 5);
+        assert_eq!(a.thrust_scale, b.thrust_scale);
+        assert_eq!(a.burns[2].magnitude_z, b.burns[2].magnitude_z);
+        assert_eq!(b.burns[2].elevation_rad, 0.0);
+    }
+}
