@@ -93,7 +93,9 @@ pub enum Command {
     /// Optimize the whole campaign for minimum fuel (sequential convex programming with
     /// Clarabel), under the target orbit, the altitude band and the end-of-life reserve;
     /// every iterate is checked by the propagator.
-    #[command(after_help = "Examples:\n  apsis optimize problems/fermi-2022-optimized.toml --format json\n  apsis optimize problems/fermi-2022-optimized.toml --trade")]
+    #[command(
+        after_help = "Examples:\n  apsis optimize problems/fermi-2022-optimized.toml --format json\n  apsis optimize problems/fermi-2022-optimized.toml --trade"
+    )]
     Optimize {
         /// Campaign problem file (TOML) with an [optimizer] table.
         file: PathBuf,
@@ -101,6 +103,38 @@ pub enum Command {
         /// the highest circular altitude that keeps the reserve.
         #[arg(long)]
         trade: bool,
+    },
+    /// Monte Carlo of the single burn (paper section 3): perturb the state and Cd/Cr at
+    /// the data cut-off, retarget, apply execution errors, propagate with stochastic
+    /// accelerations. `--campaign` runs the whole campaign under execution errors instead.
+    #[command(
+        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50"
+    )]
+    Montecarlo {
+        /// Problem file (TOML) with a [montecarlo] table.
+        file: PathBuf,
+        /// Number of trials (overrides the file).
+        #[arg(long)]
+        trials: Option<u64>,
+        /// Random seed (overrides the file).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Run only shard K of N (disjoint trial ranges), e.g. `--shard 2/8`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Campaign Monte Carlo (execution errors and thrust-scale uncertainty on every
+        /// burn, later burns retargeted from the dispersed state).
+        #[arg(long)]
+        campaign: bool,
+    },
+    /// Merge the per-trial CSV files of `montecarlo --shard` runs into one study.
+    #[command(
+        name = "montecarlo-merge",
+        after_help = "Example:\n  apsis montecarlo-merge shard1/trials-shard-1-of-2.csv shard2/trials-shard-2-of-2.csv -o merged"
+    )]
+    MontecarloMerge {
+        /// Shard CSV files.
+        files: Vec<PathBuf>,
     },
     /// Write a commented template problem file to start from.
     #[command(
@@ -247,11 +281,61 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let report = crate::optimize::run_optimize(&problem, &out)?;
             let md = crate::optimize::output::markdown(&report);
             emit(common, &report, &md, &out)?;
-            Ok(if report.status == "converged" && report.evaluation.feasible() {
-                Outcome::Success
-            } else {
-                Outcome::GoalNotMet
-            })
+            Ok(
+                if report.status == "converged" && report.evaluation.feasible() {
+                    Outcome::Success
+                } else {
+                    Outcome::GoalNotMet
+                },
+            )
+        }
+        Command::Montecarlo {
+            file,
+            trials,
+            seed,
+            shard,
+            campaign,
+        } => {
+            let problem = Problem::from_file(file)?;
+            let out = output_dir(common, &problem);
+            let shard = match shard {
+                Some(text) => Some(text.parse::<crate::mc::Shard>().map_err(|e| {
+                    crate::ApsisError::invalid("command line", "--shard", text, e.to_string())
+                })?),
+                None => None,
+            };
+            let overrides = crate::mc::flow::McOverrides {
+                trials: *trials,
+                seed: *seed,
+                shard,
+                quiet: common.quiet || common.format == Format::Json,
+            };
+            if *campaign {
+                let out = if common.output.is_some() {
+                    out
+                } else {
+                    out.join("campaign-mc")
+                };
+                let report =
+                    crate::mc::campaign_mc::run_campaign_montecarlo(&problem, &out, &overrides)?;
+                let md = std::fs::read_to_string(&report.summary_markdown).unwrap_or_default();
+                emit(common, &report, &md, &out)?;
+                return Ok(Outcome::Success);
+            }
+            let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
+            let md = crate::mc::report::markdown(&report, &[]);
+            emit(common, &report, &md, &out)?;
+            Ok(Outcome::Success)
+        }
+        Command::MontecarloMerge { files } => {
+            let out = common
+                .output
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("results/montecarlo-merged"));
+            let report = crate::mc::flow::run_montecarlo_merge(files, &out)?;
+            let md = crate::mc::report::markdown(&report, &[]);
+            emit(common, &report, &md, &out)?;
+            Ok(Outcome::Success)
         }
         Command::Init {
             file,
