@@ -41,6 +41,7 @@ pub mod frames;
 pub mod integrate;
 pub mod io;
 pub mod mc;
+pub mod optimize;
 pub mod propagate;
 pub mod propulsion;
 pub mod scenario;

@@ -234,6 +234,22 @@ fn bases_are_accepted() {
 }
 
 #[test]
+fn bundled_problems_pass_validation() {
+    // Every check added for hostile input must still accept the shipped problems.
+    let dir = root().join("problems");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            apsis::io::problem::Problem::from_file(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 5, "only {n} bundled problems found");
+}
+
+#[test]
 fn wrong_types_and_syntax() {
     let b = propagate_base();
     refuse_all(&[
@@ -1160,6 +1176,30 @@ fn montecarlo_table_is_checked_at_parse_time() {
             "propagate",
             format!("{p}[montecarlo.initial_state]\ncovariance_km_kms = [[1.0, 0, 0, 0, 0, 0]]\n"),
             &["bad.toml", "montecarlo", "invalid length 1"],
+        ),
+        case(
+            "single-burn flow with 3 Newton steps",
+            "propagate",
+            format!("{p}[montecarlo.flow]\nretarget = \"newton\"\nnewton_steps = 3\n"),
+            &["bad.toml", "montecarlo.flow", "newton_steps", "must be 1 or 2"],
+        ),
+        case(
+            "campaign study thrust-scale sigma of 70 %",
+            "propagate",
+            format!("{}{CAMPAIGN}[propagate]\nduration_s = 60.0\n[montecarlo.thrust_scale]\nsigma_fraction = 0.7\n", without_propagate() + PROPULSION),
+            &["bad.toml", "montecarlo.thrust_scale.sigma_fraction", "0.7"],
+        ),
+        case(
+            "campaign study calibrating a burn that does not exist",
+            "propagate",
+            format!("{}{CAMPAIGN}[propagate]\nduration_s = 60.0\n[montecarlo.calibration]\nburns = [1, 5]\n", without_propagate() + PROPULSION),
+            &["bad.toml", "montecarlo.calibration.burns[1]", "5"],
+        ),
+        case(
+            "campaign study with a typo",
+            "propagate",
+            format!("{}{CAMPAIGN}[propagate]\nduration_s = 60.0\n[montecarlo]\neol = true\ntrails = 10\n", without_propagate() + PROPULSION),
+            &["bad.toml", "montecarlo", "unknown field `trails`"],
         ),
         case(
             "pointing error of 45 deg",

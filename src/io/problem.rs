@@ -53,10 +53,10 @@ pub struct Problem {
     /// (the model's defaults). See [`crate::eol::EolConfig`].
     #[serde(default)]
     pub eol: Option<crate::eol::EolConfig>,
-    /// Optimizer settings (for `apsis optimize`). Default: none. Kept untyped and
-    /// not checked here: its schema belongs to the optimizer.
+    /// Optimizer settings (for `apsis optimize`). Default: none. See
+    /// [`crate::optimize::config::OptimizerConfig`].
     #[serde(default)]
-    pub optimizer: Option<toml::Value>,
+    pub optimizer: Option<crate::optimize::config::OptimizerConfig>,
     /// Monte Carlo settings (for `apsis montecarlo`). Default: none. Kept untyped,
     /// but checked against [`crate::mc::settings::McSettings`] by [`Problem::validate`].
     #[serde(default)]
@@ -503,6 +503,9 @@ impl Problem {
         if let Some(e) = &self.eol {
             e.validate(&ctx)?;
         }
+        if let Some(o) = &self.optimizer {
+            o.validate(&ctx)?;
+        }
         let i = &self.integrator;
         positive(&ctx, "integrator.rel_tol", i.rel_tol)?;
         if i.rel_tol >= 1.0 {
@@ -532,7 +535,8 @@ impl Problem {
             }
         }
         if let Some(m) = &self.montecarlo {
-            validate_montecarlo(&ctx, m)?;
+            let burns = self.campaign.as_ref().map(|c| c.burns.len());
+            validate_montecarlo(&ctx, m, burns)?;
         }
         Ok(())
     }
@@ -679,15 +683,44 @@ impl Problem {
 /// (10 million: 19 years at the default 60 s step).
 pub const MAX_EPHEMERIS_SAMPLES: f64 = 1e7;
 
-/// Check the `[montecarlo]` table (kept untyped in [`Problem`]) against
-/// [`crate::mc::settings::McSettings`]: unknown keys, ranges, and, when the initial
-/// state error is enabled, a symmetric positive-definite covariance.
-fn validate_montecarlo(ctx: &str, value: &toml::Value) -> Result<()> {
-    // A `[montecarlo.flow]` sub-table (how trials run) belongs to the Monte Carlo
-    // runner, which checks it itself; the error models are the rest.
+/// Keys only the campaign study's `[montecarlo]` table has
+/// ([`crate::mc::campaign_mc::CampaignMcSettings`], `apsis montecarlo --campaign`).
+const CAMPAIGN_MC_KEYS: [&str; 3] = ["thrust_scale", "calibration", "eol"];
+
+/// Check the `[montecarlo]` table (kept untyped in [`Problem`] because two studies
+/// read it): unknown keys and ranges, and, for the single-burn study, a symmetric
+/// positive-definite covariance. A table with a campaign-only key is checked as
+/// the campaign study's ([`crate::mc::campaign_mc::CampaignMcSettings`]), any other
+/// as the single-burn study's ([`crate::mc::settings::McSettings`] plus its
+/// `[montecarlo.flow]`); a table with only the keys both share may be either.
+fn validate_montecarlo(
+    ctx: &str,
+    value: &toml::Value,
+    campaign_burns: Option<usize>,
+) -> Result<()> {
+    let is_campaign = value
+        .as_table()
+        .is_some_and(|t| CAMPAIGN_MC_KEYS.iter().any(|k| t.contains_key(*k)));
+    if is_campaign {
+        return validate_campaign_montecarlo(ctx, value, campaign_burns);
+    }
+    let single = validate_single_burn_montecarlo(ctx, value);
+    if single.is_err() && validate_campaign_montecarlo(ctx, value, campaign_burns).is_ok() {
+        return Ok(());
+    }
+    single
+}
+
+fn validate_single_burn_montecarlo(ctx: &str, value: &toml::Value) -> Result<()> {
     let mut models = value.clone();
-    if let Some(t) = models.as_table_mut() {
-        t.remove("flow");
+    let flow = models.as_table_mut().and_then(|t| t.remove("flow"));
+    if let Some(flow) = flow {
+        let f: crate::mc::single_burn::FlowSettings =
+            flow.try_into().map_err(|e: toml::de::Error| {
+                ApsisError::invalid(ctx, "montecarlo.flow", "(table)", e.to_string())
+            })?;
+        f.validate()
+            .map_err(|e| ApsisError::invalid(ctx, "montecarlo.flow", "settings", e.to_string()))?;
     }
     let settings = crate::mc::settings::McSettings::from_toml_value(&models)
         .map_err(|e| rename_montecarlo_error(ctx, e))?;
@@ -696,6 +729,23 @@ fn validate_montecarlo(ctx: &str, value: &toml::Value) -> Result<()> {
         crate::mc::covariance::InitialStateSampler::new(&s.covariance_km_kms, s.sigma_scale)
             .map_err(|e| rename_montecarlo_error(ctx, e))?;
     }
+    Ok(())
+}
+
+fn validate_campaign_montecarlo(
+    ctx: &str,
+    value: &toml::Value,
+    campaign_burns: Option<usize>,
+) -> Result<()> {
+    let settings: crate::mc::campaign_mc::CampaignMcSettings =
+        value.clone().try_into().map_err(|e: toml::de::Error| {
+            ApsisError::invalid(ctx, "montecarlo", "(table)", e.to_string())
+        })?;
+    // The calibration burns are numbered within the campaign; without one, only
+    // the other ranges can be checked (the campaign study refuses such a file).
+    settings
+        .validate(campaign_burns.unwrap_or(usize::MAX))
+        .map_err(|e| rename_montecarlo_error(ctx, e))?;
     Ok(())
 }
 
