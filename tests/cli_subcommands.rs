@@ -178,7 +178,16 @@ fn help_lists_every_subcommand_with_examples() {
     let out = apsis(dir.path(), &["--help"]);
     assert!(out.status.success());
     let help = stdout(&out);
-    for cmd in ["propagate", "target", "evaluate", "eol", "init"] {
+    for cmd in [
+        "propagate",
+        "target",
+        "evaluate",
+        "eol",
+        "optimize",
+        "montecarlo",
+        "montecarlo-merge",
+        "init",
+    ] {
         assert!(help.contains(cmd), "--help lists {cmd}");
         let sub = apsis(dir.path(), &[cmd, "--help"]);
         assert!(sub.status.success());
@@ -188,4 +197,140 @@ fn help_lists_every_subcommand_with_examples() {
         );
     }
     assert!(help.contains("Exit codes"));
+}
+
+#[test]
+fn optimize_writes_plan_log_and_products() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("fermi-2022-optimized.toml");
+    let out = apsis(
+        dir.path(),
+        &[
+            "optimize",
+            p.to_str().unwrap(),
+            "--format",
+            "json",
+            "-o",
+            "out",
+            "-q",
+        ],
+    );
+    assert!(
+        out.status.code() == Some(0) || out.status.code() == Some(1),
+        "{}",
+        stderr(&out)
+    );
+    let doc = json(&out);
+    assert!(doc["status"].is_string());
+    let it = doc["iterations"].as_array().expect("iteration log");
+    assert!(!it.is_empty());
+    for key in [
+        "fuel_kg",
+        "max_violation",
+        "trust_radius",
+        "accepted",
+        "solver_status",
+        "solve_time_s",
+    ] {
+        assert!(!it[0][key].is_null(), "iterations[0].{key} missing");
+    }
+    assert!(doc["baseline"]["total_fuel_kg"].is_number());
+    assert!(doc["lower_bound_fuel_kg"].is_number());
+    assert_eq!(doc["burns"].as_array().map(|b| b.len()), Some(5));
+    let outdir = dir.path().join("out");
+    for f in ["convergence.svg", "altitude.svg", "plan.json"] {
+        assert!(outdir.join(f).exists(), "{f} written");
+    }
+}
+
+#[test]
+fn montecarlo_shards_merge_to_the_whole_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem("fermi-2022-appendix-a-mc.toml");
+    let p = p.to_str().unwrap();
+    let whole = run_ok(
+        dir.path(),
+        &[
+            "montecarlo",
+            p,
+            "--trials",
+            "4",
+            "--format",
+            "json",
+            "-o",
+            "whole",
+        ],
+    );
+    assert_eq!(whole["trials"].as_u64(), Some(4));
+    for key in ["sma_km", "ecc"] {
+        assert!(whole[key]["mean"].is_number() && whole[key]["std"].is_number());
+    }
+    assert!(whole["mean_elements"]["sma_km"]["mean"].is_number());
+    assert_eq!(
+        whole["ric_position_km_1sigma"].as_array().map(|a| a.len()),
+        Some(3)
+    );
+    assert!(whole["position_km_1sigma_magnitude"].is_number());
+    run_ok(
+        dir.path(),
+        &[
+            "montecarlo",
+            p,
+            "--trials",
+            "4",
+            "--shard",
+            "1/2",
+            "--format",
+            "json",
+            "-o",
+            "s1",
+        ],
+    );
+    run_ok(
+        dir.path(),
+        &[
+            "montecarlo",
+            p,
+            "--trials",
+            "4",
+            "--shard",
+            "2/2",
+            "--format",
+            "json",
+            "-o",
+            "s2",
+        ],
+    );
+    let csv = |d: &str| -> std::path::PathBuf {
+        let entries = std::fs::read_dir(dir.path().join(d)).unwrap();
+        entries
+            .map(|e| e.unwrap().path())
+            .find(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with("trials")
+                    && p.extension().map(|x| x == "csv").unwrap_or(false)
+            })
+            .expect("per-trial CSV written")
+    };
+    let (c1, c2) = (csv("s1"), csv("s2"));
+    let merged = run_ok(
+        dir.path(),
+        &[
+            "montecarlo-merge",
+            c1.to_str().unwrap(),
+            c2.to_str().unwrap(),
+            "--format",
+            "json",
+            "-o",
+            "merged",
+        ],
+    );
+    assert_eq!(merged["trials"], whole["trials"]);
+    assert_eq!(
+        merged["sma_km"], whole["sma_km"],
+        "merged shards give the unsharded statistics"
+    );
+    assert_eq!(merged["ecc"], whole["ecc"]);
 }
