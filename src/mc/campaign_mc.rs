@@ -413,8 +413,8 @@ pub struct CampaignTrial {
     pub margin_kg: f64,
     /// Whether the deorbit was feasible and the margin meets the reserve.
     pub reserve_met: bool,
-    /// Burns placed at their earliest epoch because the orbit was too nearly
-    /// circular for the mean apsis search.
+    /// Burns placed at their earliest epoch, or deorbits placed on the osculating
+    /// apsis, because the orbit was too nearly circular for the mean apsis search.
     pub apsis_fallbacks: u32,
 }
 
@@ -521,7 +521,8 @@ impl CampaignStudy {
         for _ in 0..8 {
             let f = dv(k)? - y_ms;
             slope = (dv(k + DK)? - dv(k - DK)?) / (2.0 * DK);
-            if !(slope > 0.0) {
+            // A flat or NaN slope: keep the last point.
+            if slope.is_nan() || slope <= 0.0 {
                 break;
             }
             let step = f / slope;
@@ -750,7 +751,25 @@ impl CampaignStudy {
                 system: truth.clone(),
                 dry_mass_kg: self.dry_mass_kg,
             };
-            let e = deorbit(&ctx, &fin, &self.eol)?;
+            let e = match deorbit(&ctx, &fin, &self.eol) {
+                Ok(e) => e,
+                Err(err) => {
+                    // The first deorbit burn starts from the final, nearly circular
+                    // orbit, where the mean apsis search can fail (see above); the
+                    // osculating apsis (r . v = 0) always exists, and on a circular orbit
+                    // where the burn sits does not change its fuel.
+                    let m = mean_elements(&fin.position_km, &fin.velocity_kms)?;
+                    if m.ecc > NEAR_CIRCULAR_ECC
+                        || self.eol.apsis != crate::campaign::ApsisDefinition::Mean
+                    {
+                        return Err(err);
+                    }
+                    apsis_fallbacks += 1;
+                    let mut cfg = self.eol.clone();
+                    cfg.apsis = crate::campaign::ApsisDefinition::Osculating;
+                    deorbit(&ctx, &fin, &cfg)?
+                }
+            };
             (e.deorbit_fuel_kg, e.margin_kg, e.reserve_met)
         } else {
             (
@@ -1145,8 +1164,8 @@ fn markdown(r: &CampaignMcReport) -> String {
         let _ = writeln!(
             s,
             "{} burn(s) over all trials followed a nearly circular orbit (mean e below {}) on \
-             which the mean apsis search did not converge; they were centred on their earliest \
-             epoch.\n",
+             which the mean apsis search did not converge; campaign burns were centred on their \
+             earliest epoch, deorbits on the osculating apsis.\n",
             r.apsis_fallbacks, NEAR_CIRCULAR_ECC
         );
     }

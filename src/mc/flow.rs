@@ -120,7 +120,11 @@ pub fn run_montecarlo(
     let nominal = nominal_report(&study)?;
     let mut notes = stochastic_notes(&settings);
     notes.extend(nominal_notes(&study));
-    notes.push(drift_note(&study, &report::table_stats(&table)?));
+    notes.push(drift_note(
+        &study,
+        &report::table_stats(&table)?,
+        settings.stochastic_acceleration.interval_h * 3600.0,
+    ));
     finish(
         &table,
         &paths,
@@ -387,23 +391,28 @@ fn nominal_notes(study: &SingleBurnStudy) -> Vec<String> {
 /// `dn = -3 n da / (2 a)`, so after `t` the in-track offset is
 /// `dI = a dn t = -(3/2) n t da` (the secular term of the Clohessy-Wiltshire
 /// solution; the periodic terms are of size `2 a de`, a few km here).
-fn drift_note(study: &SingleBurnStudy, stats: &TableStats) -> String {
+fn drift_note(study: &SingleBurnStudy, stats: &TableStats, kick_interval_s: f64) -> String {
     let n = study.nominal();
     let a = n.outcome.mean_sma_km.unwrap_or(n.outcome.osc_sma_km);
     let mean_motion = (crate::constants::MU_EARTH_KM3S2 / a.powi(3)).sqrt();
     let t = (n.goal_epoch - n.burn_epoch).to_seconds();
     let k = 1.5 * mean_motion * t;
     let sigma_a = stats.mean_elements.sma_km.std;
+    // An SMA change made at the last kick (every `kick_interval_s` after ignition)
+    // drifts for the remaining time only, the least any source of the study drifts.
+    let last_kick_s = t - (t / kick_interval_s).floor() * kick_interval_s;
+    let k_min = 1.5 * mean_motion * last_kick_s;
     format!(
-        "In-track drift: a mean-SMA sigma of {sigma_a:.3} km implies an in-track sigma of \
-         (3/2) n t sigma_a = {k:.1} x {sigma_a:.3} = {:.1} km after the {:.0} s from ignition to the \
-         target epoch; the study has {:.1} km. The paper's SMA sigma of {} km would imply {:.0} km \
-         in-track, so its 0.528 km RIC position 1-sigma cannot be an epoch-to-epoch difference of \
-         states with that SMA spread.",
-        k * sigma_a,
-        t,
+        "In-track drift: an SMA change da made at ignition moves the spacecraft in-track by \
+         (3/2) n t da = {k:.1} km per km of SMA at the target epoch ({t:.0} s later); made at the \
+         last 12-hourly kick, {k_min:.1} km per km. This study: mean-SMA sigma {sigma_a:.3} km, \
+         in-track sigma {:.1} km. The paper's SMA sigma of {} km implies {:.0} to {:.0} km in-track, \
+         so its 0.528 km RIC position 1-sigma cannot be an epoch-to-epoch difference of states \
+         with that SMA spread; it matches in size the components that do not drift (radial \
+         position, in-track velocity).",
         stats.ric.sigma_position_km.y,
         PAPER.sma_std_km,
+        k_min * PAPER.sma_std_km,
         k * PAPER.sma_std_km
     )
 }

@@ -1,0 +1,43 @@
+//! Criterion benchmark: a Monte Carlo batch of the paper's single-burn study (section
+//! 3) on the full Table 1 force model: every Table 3 error source on, the cheap
+//! linear retarget, the 35-minute coast to the burn, the burn and the 1.25-day arc
+//! with two stochastic kicks. The nominal design and its sensitivities are built once
+//! outside the timing, as a study does.
+//!
+//! The 1200-trial study should take under 2 minutes on 2 cores: 0.2 s of CPU per
+//! trial at most. On this machine the committed study took 0.133 s per trial
+//! (results/fermi-2022-appendix-a-mc/summary.md).
+
+use std::path::Path;
+
+use apsis::io::problem::Problem;
+use apsis::mc::flow::montecarlo_settings;
+use apsis::mc::single_burn::SingleBurnStudy;
+use apsis::mc::{McModel, McSettings, Shard};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn bench_montecarlo(c: &mut Criterion) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let problem = Problem::from_file(&root.join("problems/fermi-2022-appendix-a-mc.toml"))
+        .expect("bundled Monte Carlo problem parses");
+    let (settings, flow) = montecarlo_settings(&problem).expect("settings");
+    let study = SingleBurnStudy::new(&problem, flow).expect("study builds");
+    let model = McModel::new(McSettings {
+        trials: 4,
+        ..settings.clone()
+    })
+    .expect("model");
+    let one = study.zero_plan();
+    let mut group = c.benchmark_group("montecarlo");
+    group.sample_size(10);
+    group.bench_function("single_burn_trial_full_model", |b| {
+        b.iter(|| study.trial(&settings, &one).expect("trial"))
+    });
+    group.bench_function("single_burn_batch_4_trials_full_model", |b| {
+        b.iter(|| study.run(&model, Shard::WHOLE, true).expect("batch"))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_montecarlo);
+criterion_main!(benches);
