@@ -123,7 +123,9 @@ fn calibration_recovers_the_true_thrust_factor() {
 #[test]
 #[ignore = "about a minute per 100 trials on two cores"]
 fn campaign_study_100_trials() {
-    let out = root().join("results/fermi-2022-table2-mc");
+    // Relative to the crate root (cargo runs tests there), so the reports name
+    // repository paths.
+    let out = PathBuf::from("results/fermi-2022-table2-mc");
     let r = run_campaign_montecarlo(&problem(), &out, &McOverrides::default()).unwrap();
     eprintln!(
         "reserve holds in {:.3} ({}/{}), margin {:.3} +- {:.3} kg, {:.2} s CPU per trial",
