@@ -281,7 +281,9 @@ fn linear_retarget_matches_newton() {
 #[test]
 #[ignore = "about 1.5 min for the study and 4 min for the shares on two cores"]
 fn full_study_1200_trials() {
-    let out = root().join("results/fermi-2022-appendix-a-mc");
+    // Relative to the crate root (cargo runs tests there), so the reports name
+    // repository paths.
+    let out = PathBuf::from("results/fermi-2022-appendix-a-mc");
     let r = run_montecarlo(&problem(), &out, &McOverrides::default()).unwrap();
     assert_eq!(r.trials, 1200);
     let t = r.timing.unwrap();
