@@ -5,8 +5,9 @@
 //! outside the timing, as a study does.
 //!
 //! The 1200-trial study should take under 2 minutes on 2 cores: 0.2 s of CPU per
-//! trial at most. On this machine the committed study took 0.133 s per trial
-//! (results/fermi-2022-appendix-a-mc/summary.md).
+//! trial at most. Measured here (release, load about 2): 68 ms for the error-free
+//! trial, 165 ms for the batch of four on two threads (82 ms of CPU per trial); the
+//! committed study in the test profile took 0.13-0.18 s per trial.
 
 use std::path::Path;
 
