@@ -130,6 +130,11 @@ fn evaluate_writes_table2_products() {
     }
     let svg = std::fs::read_to_string(out.join("altitude.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"));
+    // The review report: one HTML file with the plot inline and no external assets.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("<table") && !html.contains("src="));
+    assert!(html.contains("Inputs echoed") && html.contains("Data files used"));
+    assert!(out.join("report.md").exists());
 }
 
 #[test]

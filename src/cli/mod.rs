@@ -237,6 +237,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let out = output_dir(common, &problem);
             let report = crate::target::run_target(&problem, &out)?;
             let md = crate::target::products::render_markdown(&report);
+            write_run_report(&problem, "target", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(if report.converged {
                 Outcome::Success
@@ -249,6 +250,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let out = output_dir(common, &problem);
             let report = crate::campaign::run_evaluate(&problem, &out)?;
             let md = crate::campaign::report::markdown(&report);
+            write_run_report(&problem, "evaluate", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(if report.feasible() {
                 Outcome::Success
@@ -261,6 +263,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let out = output_dir(common, &problem);
             let report = crate::eol::run_eol(&problem, &out)?;
             let md = crate::eol::markdown(&report);
+            write_run_report(&problem, "eol", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(if report.reserve_met {
                 Outcome::Success
@@ -275,11 +278,13 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 let out = out.join("trade");
                 let report = crate::optimize::trade::run_trade(&problem, &out)?;
                 let md = crate::optimize::trade::markdown(&report);
+                write_run_report(&problem, "optimize --trade", &md, &out)?;
                 emit(common, &report, &md, &out)?;
                 return Ok(Outcome::Success);
             }
             let report = crate::optimize::run_optimize(&problem, &out)?;
             let md = crate::optimize::output::markdown(&report);
+            write_run_report(&problem, "optimize", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(
                 if report.status == "converged" && report.evaluation.feasible() {
@@ -319,11 +324,13 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 let report =
                     crate::mc::campaign_mc::run_campaign_montecarlo(&problem, &out, &overrides)?;
                 let md = std::fs::read_to_string(&report.summary_markdown).unwrap_or_default();
+                write_run_report(&problem, "montecarlo --campaign", &md, &out)?;
                 emit(common, &report, &md, &out)?;
                 return Ok(Outcome::Success);
             }
             let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
             let md = crate::mc::report::markdown(&report, &[]);
+            write_run_report(&problem, "montecarlo", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(Outcome::Success)
         }
@@ -361,6 +368,61 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             Ok(Outcome::Success)
         }
     }
+}
+
+/// The self-contained review report of a run (`report.md` and `report.html` in `out`):
+/// the command's Markdown summary, every SVG plot the run wrote (embedded in the HTML),
+/// the data files used with their SHA-256, and the problem file echoed.
+pub fn write_run_report(
+    problem: &crate::io::problem::Problem,
+    command: &str,
+    markdown: &str,
+    out: &std::path::Path,
+) -> crate::Result<()> {
+    use crate::io::report::{describe_data_file, Report};
+    let name = problem.name.clone().unwrap_or_else(|| "problem".into());
+    let mut r = Report::new(&format!("apsis {command}: {name}"));
+    r.paragraph(&format!(
+        "apsis {} run on `{}`; files in `{}`.",
+        env!("CARGO_PKG_VERSION"),
+        problem.source_path.display(),
+        out.display()
+    ));
+    r.markdown_section(markdown);
+    let mut svgs: Vec<std::path::PathBuf> = std::fs::read_dir(out)
+        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+        .unwrap_or_default();
+    svgs.retain(|p| p.extension().map(|x| x == "svg").unwrap_or(false));
+    svgs.sort();
+    if !svgs.is_empty() {
+        r.heading(2, "Plots");
+    }
+    for p in &svgs {
+        if let Ok(svg) = std::fs::read_to_string(p) {
+            let file = p
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            r.image(&file, &file, &svg);
+        }
+    }
+    let mut data = vec![
+        crate::io::problem::bundled_data(crate::scenario::BUNDLED_GRAVITY),
+        crate::io::problem::bundled_data(crate::scenario::BUNDLED_EOP),
+    ];
+    if problem.force_model.drag.is_some() {
+        data.push(crate::io::problem::bundled_data(
+            crate::scenario::BUNDLED_SPACE_WEATHER,
+        ));
+    }
+    let files: Vec<_> = data
+        .iter()
+        .filter_map(|p| describe_data_file(p).ok())
+        .collect();
+    r.data_files(&files);
+    let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
+    r.inputs_echoed(&problem.source_path.display().to_string(), &text);
+    r.write(out, "report")
 }
 
 /// Print a report in the chosen format (CSV falls back to the Markdown tables).

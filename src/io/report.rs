@@ -313,6 +313,96 @@ impl Report {
         self
     }
 
+    /// Append the blocks of a Markdown document of the subset apsis writes (ATX
+    /// headings, pipe tables, `-` lists, fenced code, paragraphs). Image links are
+    /// dropped: plots are embedded with [`Self::image`]. A level-1 heading becomes level 2.
+    pub fn markdown_section(&mut self, markdown: &str) -> &mut Self {
+        let lines: Vec<&str> = markdown.lines().collect();
+        let mut i = 0;
+        let mut para: Vec<String> = Vec::new();
+        let flush = |r: &mut Self, para: &mut Vec<String>| {
+            if !para.is_empty() {
+                r.paragraph(&para.join(" "));
+                para.clear();
+            }
+        };
+        while i < lines.len() {
+            let line = lines[i].trim_end();
+            let t = line.trim_start();
+            if t.is_empty() {
+                flush(self, &mut para);
+                i += 1;
+            } else if let Some(rest) = t.strip_prefix("```") {
+                flush(self, &mut para);
+                let language = rest.trim().to_string();
+                let mut body = Vec::new();
+                i += 1;
+                while i < lines.len() && !lines[i].trim_start().starts_with("```") {
+                    body.push(lines[i]);
+                    i += 1;
+                }
+                i += 1;
+                self.code(&language, &body.join("\n"));
+            } else if t.starts_with('#') {
+                flush(self, &mut para);
+                let level = t.chars().take_while(|c| *c == '#').count();
+                self.heading((level as u8).max(2), t[level..].trim());
+                i += 1;
+            } else if t.starts_with('|') {
+                flush(self, &mut para);
+                let cells = |l: &str| -> Vec<String> {
+                    l.trim()
+                        .trim_matches('|')
+                        .split('|')
+                        .map(|c| c.trim().to_string())
+                        .collect()
+                };
+                let header = cells(t);
+                let mut rows = Vec::new();
+                i += 1;
+                while i < lines.len() && lines[i].trim_start().starts_with('|') {
+                    let row = cells(lines[i]);
+                    let is_rule = row
+                        .iter()
+                        .all(|c| !c.is_empty() && c.chars().all(|ch| ch == '-' || ch == ':'));
+                    if !is_rule {
+                        let mut row = row;
+                        row.resize(header.len(), String::new());
+                        rows.push(row);
+                    }
+                    i += 1;
+                }
+                if self.table(&header, &rows).is_err() {
+                    self.code("", &header.join(" | "));
+                }
+            } else if t.starts_with("- ") || t.starts_with("* ") {
+                flush(self, &mut para);
+                let mut items = Vec::new();
+                while i < lines.len() {
+                    let l = lines[i].trim_start();
+                    if let Some(item) = l.strip_prefix("- ").or_else(|| l.strip_prefix("* ")) {
+                        items.push(item.to_string());
+                    } else if !l.is_empty() && lines[i].starts_with("  ") && !items.is_empty() {
+                        let last = items.len() - 1;
+                        items[last] = format!("{} {}", items[last], l);
+                    } else {
+                        break;
+                    }
+                    i += 1;
+                }
+                self.list(&items);
+            } else if t.starts_with("![") {
+                flush(self, &mut para);
+                i += 1;
+            } else {
+                para.push(t.to_string());
+                i += 1;
+            }
+        }
+        flush(self, &mut para);
+        self
+    }
+
     /// The "Inputs echoed" section: the problem file, verbatim.
     pub fn inputs_echoed(&mut self, source_name: &str, text: &str) -> &mut Self {
         self.heading(2, "Inputs echoed");
