@@ -1045,56 +1045,9 @@ mod tests {
     /// rows exactly as printed (km, km/s).
     const PAPER_POSITION_KM: [f64; 3] = [-1368.95, -6097.89, 2910.01];
     const PAPER_VELOCITY_KMS: [f64; 3] = [7.46047, -1.35143, 0.685633];
-    const PAPER_COVARIANCE: [[f64; 6]; 6] = [
-        [
-            1.08099e-05,
-            8.52541e-08,
-            2.34973e-08,
-            8.24577e-13,
-            7.65902e-12,
-            1.75767e-10,
-        ],
-        [
-            8.52541e-08,
-            9.96553e-07,
-            1.16061e-07,
-            6.07633e-13,
-            1.52655e-14,
-            7.96717e-15,
-        ],
-        [
-            2.34973e-08,
-            1.16061e-07,
-            1.42827e-06,
-            2.84978e-13,
-            1.25831e-14,
-            3.57621e-16,
-        ],
-        [
-            8.24577e-13,
-            6.07633e-13,
-            2.84978e-13,
-            2.15295e-10,
-            3.12933e-13,
-            1.17640e-13,
-        ],
-        [
-            7.65901e-12,
-            1.52655e-14,
-            1.25831e-14,
-            3.12933e-13,
-            6.63691e-11,
-            8.06399e-13,
-        ],
-        [
-            1.75767e-10,
-            7.96717e-15,
-            3.57621e-16,
-            1.17640e-13,
-            8.06399e-13,
-            9.21040e-13,
-        ],
-    ];
+    /// The paper's printed matrix, kept once in the Monte Carlo settings (its
+    /// defaults are Appendix A's covariance, copied there from the paper).
+    const PAPER_COVARIANCE: [[f64; 6]; 6] = crate::mc::settings::APPENDIX_A_COVARIANCE_KM_KMS;
     /// The paper prints the matrix with one asymmetric pair (row 1 col 5
     /// 7.65902e-12, row 5 col 1 7.65901e-12): the OPM keeps the lower triangle,
     /// so the upper triangle read back may differ from the print by this much.
