@@ -135,6 +135,15 @@ fn evaluate_writes_table2_products() {
     assert!(html.contains("<svg") && html.contains("<table") && !html.contains("src="));
     assert!(html.contains("Inputs echoed") && html.contains("Data files used"));
     assert!(out.join("report.md").exists());
+    // The planned burns as CCSDS OPM maneuver blocks, read back by apsis's own OPM reader.
+    let opm = apsis::io::opm::Opm::read(&out.join("maneuvers.opm")).expect("maneuvers.opm parses");
+    assert_eq!(opm.maneuvers.len(), 5);
+    let fuel: f64 = burns.iter().map(|b| b["fuel_kg"].as_f64().unwrap()).sum();
+    let opm_fuel: f64 = opm.maneuvers.iter().map(|m| -m.delta_mass_kg).sum();
+    assert!(
+        (fuel - opm_fuel).abs() < 1e-3,
+        "OPM delta masses add up to the campaign fuel"
+    );
 }
 
 #[test]

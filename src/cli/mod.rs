@@ -250,6 +250,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let out = output_dir(common, &problem);
             let report = crate::campaign::run_evaluate(&problem, &out)?;
             let md = crate::campaign::report::markdown(&report);
+            write_campaign_opm(&problem, &report, &out)?;
             write_run_report(&problem, "evaluate", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(if report.feasible() {
@@ -284,6 +285,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             }
             let report = crate::optimize::run_optimize(&problem, &out)?;
             let md = crate::optimize::output::markdown(&report);
+            write_campaign_opm(&problem, &report.evaluation, &out)?;
             write_run_report(&problem, "optimize", &md, &out)?;
             emit(common, &report, &md, &out)?;
             Ok(
@@ -423,6 +425,40 @@ pub fn write_run_report(
     let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
     r.inputs_echoed(&problem.source_path.display().to_string(), &text);
     r.write(out, "report")
+}
+
+/// The planned burns of a campaign as a CCSDS OPM (initial state plus one maneuver
+/// block per burn), `maneuvers.opm` in `out`.
+pub fn write_campaign_opm(
+    problem: &crate::io::problem::Problem,
+    report: &crate::campaign::report::CampaignReport,
+    out: &std::path::Path,
+) -> crate::Result<std::path::PathBuf> {
+    use crate::io::opm::{Opm, OpmManeuver};
+    use crate::propulsion::burn::{BurnType, FiniteBurn};
+    let initial = crate::scenario::initial_state(problem)?;
+    let mut opm = Opm::from_state("FERMI", "2008-029A", &initial);
+    for b in &report.burns {
+        let kind: BurnType = serde_json::from_value(serde_json::Value::String(b.burn_type.clone()))
+            .map_err(|e| {
+                crate::ApsisError::invalid(
+                    "campaign report",
+                    "burn type",
+                    &b.burn_type,
+                    e.to_string(),
+                )
+            })?;
+        let start = crate::time::parse_epoch(&b.start_utc)?;
+        let burn = FiniteBurn::new(start, b.duration_s, kind.direction())?;
+        opm.maneuvers.push(OpmManeuver::from_finite_burn(
+            &burn,
+            b.delta_v_ms,
+            b.fuel_kg,
+        )?);
+    }
+    let path = out.join("maneuvers.opm");
+    opm.write(&path)?;
+    Ok(path)
 }
 
 /// Print a report in the chosen format (CSV falls back to the Markdown tables).
