@@ -168,23 +168,8 @@ pub fn eme2000_to_ric(
     position_km: &Vector3<f64>,
     velocity_kms: &Vector3<f64>,
 ) -> Result<Matrix3<f64>> {
-    let h = position_km.cross(velocity_kms);
-    if position_km.norm() == 0.0 || h.norm() <= 1e-12 * position_km.norm() * velocity_kms.norm() {
-        return Err(ApsisError::invalid(
-            "RIC frame",
-            "state",
-            format!("r = {position_km:?}, v = {velocity_kms:?}"),
-            "radius is zero or velocity is parallel to it",
-        ));
-    }
-    let r_hat = position_km.normalize();
-    let c_hat = h.normalize();
-    let i_hat = c_hat.cross(&r_hat);
-    Ok(Matrix3::from_rows(&[
-        r_hat.transpose(),
-        i_hat.transpose(),
-        c_hat.transpose(),
-    ]))
+    // Rows R, I, C: the transpose of the column axes of `frames::local`.
+    Ok(crate::frames::local::ric_axes(position_km, velocity_kms)?.transpose())
 }
 
 /// Offsets of a final state from the nominal one in the nominal's RIC axes:

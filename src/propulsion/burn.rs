@@ -178,29 +178,16 @@ fn local_axes_eme2000(
     position_km: &Vector3<f64>,
     velocity_kms: &Vector3<f64>,
 ) -> Result<Matrix3<f64>> {
-    let h = position_km.cross(velocity_kms);
-    let (r_norm, v_norm, h_norm) = (position_km.norm(), velocity_kms.norm(), h.norm());
-    // A degenerate (rectilinear or zero) state has no orbit normal.
-    if !(h_norm > 0.0 && r_norm.is_finite() && v_norm.is_finite()) {
-        return Err(ApsisError::Model {
-            model: "burn local frame".into(),
-            reason: format!(
-                "position {position_km:?} km and velocity {velocity_kms:?} km/s \
-                 do not define an orbit plane"
-            ),
-        });
-    }
-    let n = h / h_norm;
+    // The axes come from `frames::local`, which also refuses a state without an
+    // orbit plane (zero, non-finite or rectilinear), for every frame alike.
+    use crate::frames::local as axes;
     Ok(match frame {
-        LocalFrame::Vnb => {
-            let v = velocity_kms / v_norm;
-            Matrix3::from_columns(&[v, n, v.cross(&n)])
+        LocalFrame::Vnb => axes::vnb_axes(position_km, velocity_kms)?,
+        LocalFrame::Ric => axes::ric_axes(position_km, velocity_kms)?,
+        LocalFrame::Inertial => {
+            axes::vnb_axes(position_km, velocity_kms)?;
+            Matrix3::identity()
         }
-        LocalFrame::Ric => {
-            let r = position_km / r_norm;
-            Matrix3::from_columns(&[r, n.cross(&r), n])
-        }
-        LocalFrame::Inertial => Matrix3::identity(),
     })
 }
 
