@@ -123,13 +123,16 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         r.evaluation.total_delta_v_ms
     );
 
-    // 2. Every iterate was re-simulated in one continuous propagation and logged.
+    // 2. Every accepted iterate was verified before acceptance (issue 10, item 4): one
+    // continuous re-simulation and a re-design of every burn by the single-burn corrector.
     assert!(!r.iterations.is_empty());
-    for it in &r.iterations {
+    assert_eq!(r.verified, Some(true), "{}", r.statement);
+    for it in r.iterations.iter().filter(|it| it.accepted) {
         let v = it
             .verification
             .as_ref()
-            .unwrap_or_else(|| panic!("iteration {} not verified", it.iteration));
+            .unwrap_or_else(|| panic!("accepted iteration {} not verified", it.iteration));
+        assert!(v.passed, "iteration {}: {:?}", it.iteration, v.failure);
         // Chained segments and one continuous run integrate the same equations with the
         // integrator restarted at the same events: they agree to the integrator's noise.
         assert!(
@@ -143,6 +146,23 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
             "iteration {}",
             it.iteration
         );
+        // Every burn that fires was re-designed, and the corrector agrees with the
+        // iterate's duration within the derived tolerance (verify.rs module docs).
+        assert_eq!(v.burns.len(), r.plan.len());
+        for b in &v.burns {
+            assert!(b.difference_s.abs() <= b.tolerance_s, "{b:?}");
+        }
+    }
+    // A verification that fails rejects the step: no rejected iteration carries a passed
+    // verification that was then thrown away.
+    for it in r.iterations.iter().filter(|it| !it.accepted) {
+        if let Some(v) = &it.verification {
+            assert!(
+                !v.passed,
+                "iteration {} passed yet was rejected",
+                it.iteration
+            );
+        }
     }
     // The log on disk is the same log.
     let logged: Vec<optimize::IterationLog> =

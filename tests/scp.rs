@@ -544,3 +544,71 @@ fn log(outcome: &ScpOutcome) -> String {
         .collect::<Vec<_>>()
         .join("\n")
 }
+
+/// The hyperbola with an independent "verification" that refuses every point with
+/// `p0 < P0_MIN` (standing in for a high-fidelity re-simulation that disagrees there). The
+/// constrained optimum of `p0 + p1` on `p0 p1 = 1` with `p0 >= P0_MIN > 1` is
+/// `(P0_MIN, 1 / P0_MIN)` (the objective grows with p0 beyond 1 along the curve).
+struct VerifiedHyperbola;
+
+const P0_MIN: f64 = 1.5;
+
+impl ScpProblem for VerifiedHyperbola {
+    fn n_vars(&self) -> usize {
+        2
+    }
+    fn n_equalities(&self) -> usize {
+        1
+    }
+    fn n_inequalities(&self) -> usize {
+        0
+    }
+    fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
+        Hyperbola { hole: None }.evaluate(p)
+    }
+    fn scales(&self) -> Vec<f64> {
+        vec![1.0, 1.0]
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.1, 0.1], vec![10.0, 10.0])
+    }
+    fn verify(&self, p: &[f64], _value: &Evaluation) -> Option<Result<scp::Verdict>> {
+        let passed = p[0] >= P0_MIN;
+        Some(Ok(scp::Verdict {
+            passed,
+            failure: (!passed).then(|| format!("p0 = {} < {P0_MIN}", p[0])),
+            record: format!("p0 = {}", p[0]),
+        }))
+    }
+}
+
+/// A candidate that fails verification is never accepted: it is rejected and the trust
+/// region shrinks (issue 10, item 4). Every accepted point, and the one returned, passed.
+#[test]
+fn failed_verification_rejects_the_step() {
+    let outcome = scp::solve(&VerifiedHyperbola, &[3.0, 0.5], &ScpSettings::default()).unwrap();
+    assert_eq!(outcome.verified, Some(true));
+    assert!(outcome.start_verification.as_ref().unwrap().passed);
+    let mut rejected_by_verification = 0;
+    for r in &outcome.iterations {
+        if let Some(v) = &r.candidate_verification {
+            assert_eq!(r.accepted, v.passed, "{r:?}");
+            if !v.passed {
+                rejected_by_verification += 1;
+                assert_eq!(r.decision, Some(scp::TrustDecision::RejectShrink));
+            }
+        }
+    }
+    // The unverified optimum (1, 1) lies beyond the verified region, so the run must have
+    // met the verification at least once.
+    assert!(rejected_by_verification > 0, "{}", log(&outcome));
+    assert!(outcome.p[0] >= P0_MIN, "{:?}", outcome.p);
+    // It ends near the verified region's best point (P0_MIN, 1/P0_MIN), approached from
+    // above as the trust region shrinks.
+    assert!(
+        outcome.p[0] - P0_MIN < 0.1,
+        "{:?} {}",
+        outcome.p,
+        log(&outcome)
+    );
+}

@@ -288,13 +288,13 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             write_campaign_opm(&problem, &report.evaluation, &out)?;
             write_run_report(&problem, "optimize", &md, &out)?;
             emit(common, &report, &md, &out)?;
-            Ok(
-                if report.status == "converged" && report.evaluation.feasible() {
-                    Outcome::Success
-                } else {
-                    Outcome::GoalNotMet
-                },
-            )
+            // The report's own exit code: its status already accounts for every
+            // constraint violation of the re-simulated plan.
+            Ok(if report.exit_code == 0 {
+                Outcome::Success
+            } else {
+                Outcome::GoalNotMet
+            })
         }
         Command::Montecarlo {
             file,

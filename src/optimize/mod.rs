@@ -44,9 +44,12 @@ pub mod plan;
 pub mod problem;
 pub mod seed;
 pub mod trade;
+pub mod verify;
+
+pub use verify::IterateVerification;
 
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Instant;
 
 use hifitime::Duration;
@@ -344,23 +347,6 @@ impl Setup {
     }
 }
 
-/// One continuous re-simulation of an iterate (the engine's hook).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct IterateVerification {
-    /// Fuel of the continuous run, kg.
-    pub fuel_kg: f64,
-    /// Final mean perigee altitude, km.
-    pub final_perigee_alt_km: f64,
-    /// Final mean apogee altitude, km.
-    pub final_apogee_alt_km: f64,
-    /// Largest violation recomputed from the continuous run (problem units).
-    pub max_violation: f64,
-    /// Distance between the continuous and the segment-chained final positions, m.
-    pub chain_difference_m: f64,
-    /// Their fuel difference, kg.
-    pub chain_fuel_difference_kg: f64,
-}
-
 /// One line of the iteration log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IterationLog {
@@ -394,7 +380,8 @@ pub struct IterationLog {
     pub n_evaluations: usize,
     /// What else happened.
     pub event: Option<String>,
-    /// The continuous re-simulation of the iterate.
+    /// The verification of this iteration's candidate ([`verify`]), if it passed the
+    /// ratio test and was verified (a failed one was rejected).
     pub verification: Option<IterateVerification>,
 }
 
@@ -477,53 +464,6 @@ fn status_name(s: &ScpStatus) -> &'static str {
     }
 }
 
-/// The continuous re-simulation of `p` (module docs, "Sequence").
-fn verify_iterate(
-    problem: &CampaignProblem,
-    p: &[f64],
-    chained: &CampaignRun,
-) -> Result<IterateVerification> {
-    let model = &problem.model;
-    let plan = problem.plan.with_vector(p);
-    let burns = model.scheduled_burns(&plan);
-    let end = chained
-        .burns
-        .last()
-        .map_or(model.initial.epoch, |b| b.cutoff);
-    let run = model
-        .propagator
-        .propagate(&model.initial, end, &burns, None)?;
-    let fin = model.final_orbit_after(&run.final_state)?;
-    let chained_end = chained
-        .burns
-        .last()
-        .and_then(|b| b.end_state)
-        .unwrap_or(model.initial);
-    let fuel = model.initial.mass_kg - run.final_state.mass_kg;
-    // The constraints again, on the continuous run's final orbit and mass (the post-burn
-    // orbits are the chain's: the continuous run is sampled only at its end).
-    let mut cont = chained.clone();
-    cont.final_mean = fin;
-    cont.final_orbit = fin.apsides();
-    cont.total_fuel_kg = fuel;
-    let usable = run.final_state.mass_kg - model.dry_mass_kg - model.reserve.unusable_fuel_kg;
-    cont.usable_fuel_after_kg = usable;
-    cont.fuel_after_deorbit_kg = usable
-        - model
-            .reserve
-            .deorbit
-            .deorbit_fuel_kg(&cont.final_orbit, run.final_state.mass_kg)?;
-    let eval = model.evaluation(&cont);
-    Ok(IterateVerification {
-        fuel_kg: fuel,
-        final_perigee_alt_km: cont.final_orbit.perigee_alt_km,
-        final_apogee_alt_km: cont.final_orbit.apogee_alt_km,
-        max_violation: eval.max_violation(),
-        chain_difference_m: 1e3 * (run.final_state.position_km - chained_end.position_km).norm(),
-        chain_fuel_difference_kg: fuel - chained.total_fuel_kg,
-    })
-}
-
 /// Runs the SCvx loop (with the surrogate calibration passes), the polish and the full
 /// EOL check from `start` (see the module docs).
 pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
@@ -564,31 +504,14 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             setup.config.max_offset_step_orbits,
         );
         problem.max_offset_orbits = setup.config.max_offset_orbits;
-        let records: Mutex<Vec<Option<IterateVerification>>> = Mutex::new(Vec::new());
-        let mut memo: Option<(Vec<u64>, IterateVerification)> = None;
-        let verify = setup.config.verify_iterates;
-        let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut |view| {
-            if !verify {
-                return None;
-            }
-            let bits: Vec<u64> = view.p.iter().map(|v| v.to_bits()).collect();
-            let v = match &memo {
-                Some((b, v)) if *b == bits => Some(v.clone()),
-                _ => problem
-                    .run(view.p)
-                    .and_then(|chained| verify_iterate(&problem, view.p, &chained))
-                    .ok(),
-            };
-            if let Some(v) = &v {
-                memo = Some((bits, v.clone()));
-            }
-            if let Ok(mut r) = records.lock() {
-                r.push(v.clone());
-            }
-            v.and_then(|v| serde_json::to_string(&v).ok())
-        })?;
-        let records = records.into_inner().unwrap_or_default();
-        for (i, r) in outcome.iterations.iter().enumerate() {
+        if setup.config.verify_iterates {
+            problem.verification = Some(verify::VerifySettings {
+                tol_feasibility: setup.scp.tol_feasibility,
+                corrector: corrector_settings(setup),
+            });
+        }
+        let outcome = scp::solve(&problem, &p, &setup.scp)?;
+        for r in &outcome.iterations {
             log.push(IterationLog {
                 pass,
                 iteration: r.iteration,
@@ -605,7 +528,10 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
                 penalty_weight: r.penalty_weight,
                 n_evaluations: r.n_evaluations,
                 event: r.event.clone(),
-                verification: records.get(i).cloned().flatten(),
+                verification: r
+                    .candidate_verification
+                    .as_ref()
+                    .and_then(|v| serde_json::from_str(&v.record).ok()),
             });
         }
         n_evaluations += outcome.n_evaluations;
@@ -768,6 +694,16 @@ fn model_reserve_sentence(setup: &Setup, eol: &EolReport) -> String {
     }
 }
 
+/// The single-burn corrector settings of the problem (`[campaign.targeter]`, else the
+/// defaults): the polish and the verification of iterates use the same.
+fn corrector_settings(setup: &Setup) -> crate::target::CorrectorSettings {
+    setup
+        .campaign
+        .as_ref()
+        .and_then(|c| c.targeter)
+        .unwrap_or_default()
+}
+
 /// One polished burn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PolishRecord {
@@ -801,11 +737,7 @@ fn polish_plan(
     // Every burn aims at the post-burn mean apsis altitude the optimized plan gives it; the
     // last one at the target's value of the apsis it controls.
     let last = plan.len().saturating_sub(1);
-    let settings = setup
-        .campaign
-        .as_ref()
-        .and_then(|c| c.targeter)
-        .unwrap_or_default();
+    let settings = corrector_settings(setup);
     for k in 0..plan.len() {
         let slot = &plan.slots[k];
         let before_s = out.durations_s[k];
@@ -1027,8 +959,17 @@ pub struct OptimizeReport {
     pub plan: Vec<PlanRow>,
     /// The iteration log.
     pub iterations: Vec<IterationLog>,
-    /// The hand design, when the template is one.
+    /// The hand design, when the template is one and its evaluation ran.
     pub baseline: Option<Baseline>,
+    /// Why the hand design could not be evaluated, if it could not (the optimized result
+    /// stands on its own).
+    pub baseline_error: Option<String>,
+    /// Whether the returned plan passed the verification of [`verify`] (`None`: not run).
+    pub verified: Option<bool>,
+    /// The process exit code this report maps to: 0 when the status is `converged` (the
+    /// loop converged, the plan is verified and the re-simulated plan breaks no constraint
+    /// of `constraint_violations` or the band), else 1.
+    pub exit_code: i32,
     /// Optimized against hand design.
     pub comparison: Option<Comparison>,
     /// The lower bound, kg: the vis-viva two-impulse minimum through the rocket equation,
@@ -1179,10 +1120,65 @@ pub fn run_optimize(problem: &Problem, out_dir: &Path) -> Result<OptimizeReport>
     Ok(report)
 }
 
+/// The status and statement of a finished run, from the loop's status AND the
+/// re-simulated final plan (`evaluation`), so that the statement, the exit code and the
+/// report's `constraint_violations` never disagree: a loop that converged on a plan whose
+/// re-simulation breaks a constraint (or that failed verification) is not `converged`.
+pub fn final_status(opt: &Optimized, evaluation: &CampaignReport) -> (String, String) {
+    let loop_status = status_name(&opt.status).to_string();
+    let mut broken: Vec<String> = evaluation
+        .constraint_violations
+        .iter()
+        .map(|v| format!("{}: {}: {}", v.burn_name, v.constraint, v.message))
+        .collect();
+    broken.extend(evaluation.band_violations.iter().map(|v| {
+        format!(
+            "{} ({}): {} {} km: {:.3} km from {}",
+            v.burn_name, v.phase, v.constraint, v.limit_km, v.altitude_km, v.epoch_utc
+        )
+    }));
+    let unverified = opt.outcome.verified == Some(false);
+    if broken.is_empty() && !unverified {
+        return (loop_status, opt.statement.clone());
+    }
+    let status = if matches!(opt.status, ScpStatus::Converged) {
+        if broken.is_empty() {
+            "unverified".to_string()
+        } else {
+            "infeasible".to_string()
+        }
+    } else {
+        loop_status
+    };
+    let mut statement = opt.statement.clone();
+    if !broken.is_empty() {
+        statement = format!(
+            "{statement}. The re-simulated final plan breaks: {}",
+            broken.join("; ")
+        );
+    }
+    if unverified {
+        statement = format!(
+            "{statement}. The returned plan failed verification: {}",
+            opt.outcome
+                .start_verification
+                .as_ref()
+                .and_then(|v| v.failure.clone())
+                .unwrap_or_default()
+        );
+    }
+    (status, statement)
+}
+
 /// Builds the report of an optimization (evaluate document, baseline, bound).
 pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<OptimizeReport> {
     let (evaluation, _) = output::evaluate_plan(setup, &opt.plan, &opt.eol)?;
-    let hand = hand_design(setup)?;
+    // A hand design that cannot be evaluated is reported beside the optimum, never in
+    // place of it.
+    let (hand, baseline_error) = match hand_design(setup) {
+        Ok(h) => (h, None),
+        Err(e) => (None, Some(e.to_string())),
+    };
     let model = &setup.model;
     let start = apsides_of(&model.initial)?;
     let target = MeanApsides {
@@ -1229,8 +1225,10 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                 s.config.polish = false;
                 s.config.verify_iterates = false;
                 s.config.compare_at_equal_orbit = false;
-                let o = optimize(&s, &opt.scp_plan)?;
-                Some((o.run.total_fuel_kg, status_name(&o.status).to_string()))
+                match optimize(&s, &opt.scp_plan) {
+                    Ok(o) => Some((o.run.total_fuel_kg, status_name(&o.status).to_string())),
+                    Err(e) => Some((f64::NAN, format!("failed: {e}"))),
+                }
             } else {
                 None
             };
@@ -1241,7 +1239,10 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                 campaign_length_s: length,
                 final_perigee_alt_km: h.final_orbit.perigee_alt_km,
                 final_apogee_alt_km: h.final_orbit.apogee_alt_km,
-                optimized_fuel_at_equal_orbit_kg: equal.as_ref().map(|e| e.0),
+                optimized_fuel_at_equal_orbit_kg: equal
+                    .as_ref()
+                    .map(|e| e.0)
+                    .filter(|f| f.is_finite()),
                 equal_orbit_status: equal.map(|e| e.1),
             };
             let c = Comparison {
@@ -1256,9 +1257,13 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
             (Some(b), Some(c))
         }
     };
+    let (status, statement) = final_status(opt, &evaluation);
     Ok(OptimizeReport {
-        status: status_name(&opt.status).into(),
-        statement: opt.statement.clone(),
+        exit_code: if status == "converged" { 0 } else { 1 },
+        status,
+        statement,
+        baseline_error,
+        verified: opt.outcome.verified,
         template: setup.template.source.clone(),
         target: model.target,
         plan: plan_rows(&opt.plan, &opt.run),

@@ -339,25 +339,57 @@ fn to_json<T: Serialize>(what: &str, v: &T) -> Result<String> {
     })
 }
 
-/// The iteration log as a Markdown table.
+/// The iteration log as a Markdown table: one column per burn with the single-burn
+/// corrector's duration difference at the verified candidate ([`super::verify`]), and the
+/// candidate's final-orbit miss from the continuous re-simulation.
 pub fn iterations_markdown(log: &[IterationLog]) -> String {
+    let n_burns = log
+        .iter()
+        .filter_map(|r| r.verification.as_ref().map(|v| v.burns.len()))
+        .max()
+        .unwrap_or(0);
+    let names: Vec<String> = log
+        .iter()
+        .find_map(|r| {
+            r.verification
+                .as_ref()
+                .filter(|v| v.burns.len() == n_burns)
+                .map(|v| v.burns.iter().map(|b| b.name.clone()).collect())
+        })
+        .unwrap_or_default();
     let mut s = String::from(
-        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | solve (ms) | evals | verified fuel (kg) | verified violation | chain diff (m) | event |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | solve (ms) | evals | verified fuel (kg) | verified violation | chain diff (m) |",
     );
+    for n in &names {
+        let _ = write!(s, " {n} targeter dd (s) |");
+    }
+    s.push_str(" final miss (km) | verified | event |\n|");
+    for _ in 0..(16 + names.len()) {
+        s.push_str("---|");
+    }
+    s.push('\n');
     for r in log {
-        let (vf, vv, vd) = r.verification.as_ref().map_or(
-            ("--".to_string(), "--".to_string(), "--".to_string()),
+        let (vf, vv, vd, miss, ok) = r.verification.as_ref().map_or(
+            (
+                "--".to_string(),
+                "--".to_string(),
+                "--".to_string(),
+                "--".to_string(),
+                "--",
+            ),
             |v| {
                 (
                     format!("{:.4}", v.fuel_kg),
                     format!("{:.2e}", v.max_violation),
                     format!("{:.2e}", v.chain_difference_m),
+                    format!("{:.4}", v.final_miss_km),
+                    if v.passed { "yes" } else { "FAILED" },
                 )
             },
         );
-        let _ = writeln!(
+        let _ = write!(
             s,
-            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {:.2} | {} | {vf} | {vv} | {vd} | {} |",
+            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {:.2} | {} | {vf} | {vv} | {vd} |",
             r.pass,
             r.iteration,
             r.fuel_kg,
@@ -368,8 +400,16 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
             r.solver_status,
             1e3 * r.solve_time_s,
             r.n_evaluations,
-            r.event.as_deref().unwrap_or("")
         );
+        for i in 0..names.len() {
+            let cell = r
+                .verification
+                .as_ref()
+                .and_then(|v| v.burns.get(i))
+                .map_or("--".to_string(), |b| format!("{:+.4}", b.difference_s));
+            let _ = write!(s, " {cell} |");
+        }
+        let _ = writeln!(s, " {miss} | {ok} | {} |", r.event.as_deref().unwrap_or(""));
     }
     s
 }
@@ -383,6 +423,12 @@ pub fn markdown(r: &OptimizeReport) -> String {
         r.evaluation.name.as_deref().unwrap_or("")
     );
     let _ = writeln!(s, "Status: **{}**. {}\n", r.status, r.statement);
+    if let Some(e) = &r.baseline_error {
+        let _ = writeln!(
+            s,
+            "The hand design (baseline) could not be evaluated: {e}. The optimized result above stands on its own.\n"
+        );
+    }
     let _ = writeln!(
         s,
         "Template: {}. Target: {:.3} x {:.3} km mean (tolerance {} km).\n",

@@ -386,7 +386,7 @@ pub struct CampaignRun {
 
 impl CampaignModel {
     /// The thrust source of a burn type.
-    fn source(&self, slot: &BurnSlot) -> Arc<PropulsiveBurn> {
+    pub(crate) fn source(&self, slot: &BurnSlot) -> Arc<PropulsiveBurn> {
         Arc::new(PropulsiveBurn {
             system: self.system.clone(),
             direction: slot.burn_type.direction(),
@@ -652,6 +652,9 @@ pub struct CampaignProblem {
     pub max_offset_step_orbits: f64,
     /// Bound on the offsets, orbits (default 1/4).
     pub max_offset_orbits: f64,
+    /// How candidates are verified before the engine accepts them ([`super::verify`]);
+    /// `None`: not verified.
+    pub verification: Option<super::verify::VerifySettings>,
     cache: Cache,
     /// Segment propagations done (cache misses).
     pub segments_propagated: std::sync::atomic::AtomicUsize,
@@ -673,6 +676,7 @@ impl CampaignProblem {
             trust_radius_max,
             max_offset_step_orbits,
             max_offset_orbits: 0.25,
+            verification: None,
             cache: Mutex::new(HashMap::new()),
             segments_propagated: Default::default(),
             segments_reused: Default::default(),
@@ -732,6 +736,10 @@ impl ScpProblem for CampaignProblem {
     fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
         let run = self.run(p)?;
         Ok(self.model.evaluation(&run))
+    }
+    fn verify(&self, p: &[f64], _value: &Evaluation) -> Option<Result<crate::scp::Verdict>> {
+        let settings = self.verification.as_ref()?;
+        Some(super::verify::verify_candidate(self, settings, p).map(|v| v.verdict()))
     }
     fn scales(&self) -> Vec<f64> {
         let offset_scale = self.max_offset_step_orbits / self.trust_radius_max;

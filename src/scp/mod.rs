@@ -35,7 +35,10 @@
 //! `rho = (J(p_k) - J(p_k + dp)) / (J(p_k) - L(x))`, and the trust radius follows the rule in
 //! [`trust`]; a rejected step first gets one second-order correction (the subproblem
 //! re-solved with the residuals at the candidate, one more evaluation) against the Maratos
-//! effect of a large penalty weight. The iteration stops when the predicted decrease `J - L` (or the step) vanishes:
+//! effect of a large penalty weight. A candidate that passes the ratio test is then
+//! verified by the problem ([`ScpProblem::verify`], e.g. an independent re-simulation); a
+//! failed verification rejects it and shrinks the trust region like a failed ratio test, so
+//! every accepted iterate, and the point returned, is a verified one. The iteration stops when the predicted decrease `J - L` (or the step) vanishes:
 //! the point is then a stationary point of the exact penalty; it is a KKT point of the
 //! original problem if the violations are within tolerance. Otherwise the penalty weight is
 //! raised (up to a limit) and, if the violation persists, the outcome names the constraint
@@ -257,11 +260,32 @@ pub trait ScpProblem: Sync {
         None
     }
 
+    /// Optional independent verification of a candidate the trust-region test would accept
+    /// (`value` is its evaluation): e.g. a continuous re-simulation and a re-design of each
+    /// burn by another method. `None` (the default) means no verification; a verdict that
+    /// fails (or an `Err`) rejects the step and shrinks the trust region, exactly like a
+    /// failed ratio test. The engine also verifies the start point, and reports in
+    /// [`ScpOutcome::verified`] whether the point it returns passed.
+    fn verify(&self, _p: &[f64], _value: &Evaluation) -> Option<Result<Verdict>> {
+        None
+    }
+
     /// Optional Hessian of the objective in unscaled units (`n x n`, positive semidefinite),
     /// used as the subproblem's quadratic term with [`Curvature::ObjectiveHessian`].
     fn objective_hessian(&self, _p: &[f64]) -> Option<DMatrix<f64>> {
         None
     }
+}
+
+/// Outcome of [`ScpProblem::verify`] at one point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Verdict {
+    /// Whether the point passed every check.
+    pub passed: bool,
+    /// Why it failed (the first failed check, with its figure and tolerance), if it did.
+    pub failure: Option<String>,
+    /// The problem's own record of the checks (serialised), kept in the iteration log.
+    pub record: String,
 }
 
 /// Name of a nonlinear constraint.

@@ -4,7 +4,7 @@ use super::curvature::{lagrangian_gradient_scaled, Curvature, DampedBfgs};
 use super::linearize::{linearize, Linearization};
 use super::subproblem::{SolverLimits, StatusClass, Subproblem, SubproblemData};
 use super::{
-    constraint_name, Evaluation, LinearConstraint, ScpProblem, ScpSettings, TrustDecision,
+    constraint_name, Evaluation, LinearConstraint, ScpProblem, ScpSettings, TrustDecision, Verdict,
 };
 use crate::{ApsisError, Result};
 use nalgebra::{DMatrix, DVector};
@@ -78,6 +78,9 @@ pub struct IterationRecord {
     pub n_evaluations: usize,
     /// What else happened (failed evaluation, penalty raised, convergence...).
     pub event: Option<String>,
+    /// The problem's verification of the candidate ([`ScpProblem::verify`]), if one was
+    /// run (only for candidates that passed the ratio test).
+    pub candidate_verification: Option<Verdict>,
     /// Whatever the caller's hook returned for this iteration.
     pub verification: Option<String>,
 }
@@ -116,6 +119,12 @@ pub struct ScpOutcome {
     pub solve_time_s: f64,
     /// Wall-clock time of the whole run, seconds.
     pub wall_time_s: f64,
+    /// Whether `p` passed the problem's verification (`None`: the problem has none). Every
+    /// accepted iterate passed it, so this is `Some(false)` only if the start point failed
+    /// and no step was ever accepted.
+    pub verified: Option<bool>,
+    /// The verification of the start point, if the problem has one.
+    pub start_verification: Option<Verdict>,
 }
 
 /// Minimises `problem` from `p0` (see the [module documentation](super)).
@@ -138,10 +147,12 @@ pub fn solve_with_hook(
     settings.validate()?;
     let checked = check_problem(problem, p0, settings)?;
     let p = checked.start;
+    let p_start = p.clone();
     let value = problem
         .evaluate(&p)
         .and_then(|e| e.check(problem).map(|_| e))
         .map_err(|e| ApsisError::Numerical(format!("scp: start point cannot be evaluated: {e}")))?;
+    let start_verification = problem.verify(&p, &value).map(verdict_of);
     let mut run = Run {
         problem,
         settings,
@@ -179,7 +190,16 @@ pub fn solve_with_hook(
             penalty_weight: settings.penalty_weight,
         },
     };
+    // The returned point is the start unless a (verified) step was accepted.
+    let moved = status.p != p_start;
+    let verified = if moved {
+        start_verification.as_ref().map(|_| true)
+    } else {
+        start_verification.as_ref().map(|v| v.passed)
+    };
     Ok(ScpOutcome {
+        verified,
+        start_verification,
         status: status.status,
         max_violation: status.value.max_violation(),
         p: status.p,
@@ -371,6 +391,7 @@ impl Run<'_> {
                 solve_time_s: 0.0,
                 n_evaluations: 0,
                 event: None,
+                candidate_verification: None,
                 verification: None,
             };
             let sol = match self.subproblem.solve(&data, s.almost_solved_max_residual) {
@@ -490,6 +511,24 @@ impl Run<'_> {
                 rec.actual_decrease = Some(j_old - value.merit(lambda));
                 rec.candidate_objective = Some(value.objective);
                 rec.candidate_max_violation = Some(value.max_violation());
+            }
+            // The ratio test passed: the problem's independent verification has the last word.
+            if decision.accepted() {
+                if let Some(v) = trial
+                    .value
+                    .as_ref()
+                    .and_then(|value| self.problem.verify(&trial.candidate, value))
+                {
+                    let v = verdict_of(v);
+                    if !v.passed {
+                        decision = TrustDecision::RejectShrink;
+                        rec.event = Some(format!(
+                            "candidate failed verification: {}",
+                            v.failure.as_deref().unwrap_or("no reason given")
+                        ));
+                    }
+                    rec.candidate_verification = Some(v);
+                }
             }
             if decision.accepted() {
                 let (candidate, value) = (trial.candidate, trial.value.expect("accepted"));
@@ -623,6 +662,15 @@ impl Run<'_> {
         });
         self.log.push(rec);
     }
+}
+
+/// A verification that could not be run is a failed one.
+fn verdict_of(v: Result<Verdict>) -> Verdict {
+    v.unwrap_or_else(|e| Verdict {
+        passed: false,
+        failure: Some(format!("verification could not be run: {e}")),
+        record: String::new(),
+    })
 }
 
 /// Multipliers `(z_e, z_i)` of a subproblem's linearised equalities and inequalities.
