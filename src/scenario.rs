@@ -178,6 +178,11 @@ impl ModelLibrary {
         })
     }
 
+    /// The gravity field (for the optimizer's energy bound, which needs its potential).
+    pub fn gravity(&self) -> &Arc<SphericalHarmonicGravity> {
+        &self.gravity
+    }
+
     /// The dynamics with the given spacecraft coefficients.
     pub fn dynamics(&self, coeffs: SpacecraftCoefficients) -> Result<Dynamics> {
         let mut forces: Vec<Arc<dyn ForceModel>> = vec![self.gravity.clone()];

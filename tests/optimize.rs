@@ -88,17 +88,16 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         "{} vs {dv_two_body}",
         r.lower_bound.impulsive_delta_v_m_s
     );
-    // The bound: the vis-viva minimum less the largest first-order J2 mean-element gain,
-    // 3 J2 (Re/a)^2 with J2 = 1.0826e-3 and a = 6894 km (the start orbit's), through the
-    // rocket equation. The plan must not beat it, and must lie within 0.5 % of it (the
-    // issue's must-show) and of the plain two-body figure.
-    let eta = 3.0 * 1.082_626_925_638_815e-3 * (re / (re + 516.0)).powi(2);
-    assert!(
-        (r.lower_bound.j2_fraction - eta).abs() < 1e-9,
-        "{} vs {eta}",
-        r.lower_bound.j2_fraction
-    );
+    // The bound (issue 10, item 3): the Jacobi bound in the full model. The plan's
+    // finite-burn delta-V and fuel must not beat it, and lie within 0.5 % of it.
     const BOUND_FRACTION: f64 = 0.005;
+    let lb = &r.lower_bound;
+    assert!(
+        r.evaluation.total_delta_v_ms >= lb.bound_delta_v_total_m_s,
+        "{} m/s < bound {} m/s",
+        r.evaluation.total_delta_v_ms,
+        lb.bound_delta_v_total_m_s
+    );
     assert!(
         fuel >= r.lower_bound_fuel_kg,
         "{fuel} < bound {}",
@@ -109,11 +108,9 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         "{fuel} vs bound {}",
         r.lower_bound_fuel_kg
     );
-    assert!(
-        (fuel / r.lower_bound.fuel_kg - 1.0).abs() < BOUND_FRACTION,
-        "two-body figure {}",
-        r.lower_bound.fuel_kg
-    );
+    // The energy bound ignores the eccentricity change, so it lies below the two-body
+    // two-impulse figure.
+    assert!(lb.bound_delta_v_total_m_s < dv_two_body, "{lb:?}");
     // The paper's Table 2 total finite-burn delta-V, 25.81 m/s, is the same physics: the
     // optimized plan is within 0.1 m/s of it (the paper's plan used a different tank model).
     const PAPER_TOTAL_DV_M_S: f64 = 0.580 + 1.131 + 3.800 + 10.155 + 10.142;

@@ -437,7 +437,8 @@ pub fn write_campaign_opm(
     use crate::io::opm::{Opm, OpmManeuver};
     use crate::propulsion::burn::{BurnType, FiniteBurn};
     let initial = crate::scenario::initial_state(problem)?;
-    let mut opm = Opm::from_state("FERMI", "2008-029A", &initial);
+    let (object_name, object_id) = problem.spacecraft.object(problem.name.as_deref());
+    let mut opm = Opm::from_state(&object_name, &object_id, &initial);
     for b in &report.burns {
         let kind: BurnType = serde_json::from_value(serde_json::Value::String(b.burn_type.clone()))
             .map_err(|e| {

@@ -85,6 +85,26 @@ pub struct SpacecraftConfig {
     /// given with a `[propulsion]` table the two must agree to 1 g.
     #[serde(default)]
     pub dry_mass_kg: Option<f64>,
+    /// CCSDS `OBJECT_NAME` of the spacecraft in written OPMs. Default: the problem's
+    /// `name`, else `SPACECRAFT`.
+    #[serde(default)]
+    pub object_name: Option<String>,
+    /// CCSDS `OBJECT_ID` (international designator, e.g. `2008-029A`). Default `UNKNOWN`.
+    #[serde(default)]
+    pub object_id: Option<String>,
+}
+
+impl SpacecraftConfig {
+    /// The OPM `(OBJECT_NAME, OBJECT_ID)` of the spacecraft (see the fields).
+    pub fn object(&self, problem_name: Option<&str>) -> (String, String) {
+        (
+            self.object_name
+                .clone()
+                .or_else(|| problem_name.map(str::to_string))
+                .unwrap_or_else(|| "SPACECRAFT".into()),
+            self.object_id.clone().unwrap_or_else(|| "UNKNOWN".into()),
+        )
+    }
 }
 
 /// Initial state: Cartesian, Keplerian, or apsis altitudes.

@@ -35,29 +35,66 @@
 //! through it. The naive cosine loss `sum dV (phi / sin(phi) - 1)` is also reported, as the
 //! upper estimate if none of the leaked raise were used.
 //!
-//! ## Mean elements
-//! The target is a Brouwer-Lyddane *mean* orbit. At fixed position, an impulse changes the
-//! osculating semi-major axis by `da`, and with it Brouwer's first-order short-period term
+//! ## Why the two-body minimum is not a bound here
+//! The target is a *mean* orbit and the dynamics are not two-body. The Hohmann figure is
+//! the minimum between Keplerian orbits; in the 70 x 70 field the mean semi-major axis an
+//! impulse buys depends on where it fires, and a mean-element measure read at the last
+//! cut-off (`burn-end`) swings by hundreds of metres around the orbit, so a plan can land
+//! below the vis-viva figure without beating physics. It is reported
+//! ([`LowerBound::impulsive_delta_v_m_s`]) as the textbook reference, not as the bound.
+//! Neither is [`full_model_impulsive`] (two impulses at the mean apsides in the full model):
+//! it is one feasible impulsive plan, an upper estimate of the impulsive optimum.
+//!
+//! ## Jacobi bound (the bound)
+//! In the frame rotating with the Earth at `w`, the gravity field (zonal and tesseral, any
+//! degree) is static, and the Jacobi constant
 //!
 //! ```text
-//! a_osc - a_mean = (J2 Re^2 / a) [ (1 - 3/2 sin^2 i) ((a/r)^3 - (1 - e^2)^(-3/2))
-//!                                  + 3/2 sin^2 i (a/r)^3 cos 2u ]
+//! C = |v|^2 / 2 - U(r) - w . (r x v)            (inertial r, v; U the full field potential)
 //! ```
 //!
-//! by `3 J2 (Re/a)^2 [(1 - 3/2 sin^2 i) + sin^2 i cos 2u] da` (near circular, `r ~ a`), so the mean semi-major axis a tangential impulse buys differs
-//! from the two-body value by a fraction of at most `3 J2 (Re/a)^2` (2.7e-3 at Fermi's
-//! altitude), with a sign that depends on the argument of latitude `u` where it fires. A
-//! plan free to choose its epochs can exploit that: the optimizer does, and comes in about
-//! 0.2 % under the vis-viva figure. The bound therefore reduces the vis-viva minimum by that
-//! fraction. For comparison the same two-impulse transfer is also flown in the problem's
-//! full force model between mean apsides ([`full_model_impulsive`]); it is not a bound
-//! (its impulses sit at the apsides, not where the mean-element terms favour them).
+//! is conserved by gravity alone. Differentiating, with `a` the non-gravitational
+//! acceleration, `dC/dt = (v - w x r) . a = v_rel . a` (the `U` and `w . (r x grad U)` terms
+//! cancel because `dU/dt = grad U . v_rel`). Hence:
+//!
+//! - **thrust** `F/m` raises C at most at `|v_rel| |F/m|`, so over a campaign
+//!   `C gain <= V dV`, where `dV = int |F/m| dt` is the total finite-burn delta-V and `V`
+//!   the largest `|v_rel|` during a burn;
+//! - **drag** against an atmosphere that co-rotates (the drag model's) is `-k |v_rel| v_rel`:
+//!   `dC/dt = -k |v_rel|^3 <= 0`, it only lowers C;
+//! - **Sun and Moon**: their perturbing acceleration is the gradient of a potential `R`
+//!   (slowly varying in time), so `int v_rel . grad R dt = [R] - int dR/dt dt - int (w x r) .
+//!   grad R dt`, bounded by `2 R_max + 5 n_b R_max T + w r a_max T` with
+//!   `R_max = mu_b r^2 / (d - r)^3` (closest approach `d`, lunar perigee 356,000 km,
+//!   perihelion), `a_max = 2 mu_b r / (d - r)^3`, `n_b` the body's mean motion and `T` the
+//!   campaign window;
+//! - **solar pressure** (non-conservative, with shadow): at most `V a_srp T` with `a_srp`
+//!   at the perihelion flux on the dry mass.
+//!
+//! So every plan that ends with Jacobi constant `C_f` needs
+//! `dV >= (C_f - C_0 - budget) / V`. The final orbit is a *mean* orbit: every state whose
+//! Brouwer mean elements at the last cut-off are the target's (semi-major axis within its
+//! tolerance, the target eccentricity, the start's inclination, any node, perigee and
+//! anomaly) is a possible end, so `C_f >= min C` over that set, which
+//! [`jacobi_over_mean_orbit`] samples on a grid (72 anomalies x 36 nodes: the node stands
+//! for the Earth's rotation under the orbit, the anomaly for the phase). That minimum holds
+//! the measure's freedom honestly: a cut-off timed against the mean-element swing lowers
+//! the needed C by exactly what the set allows, and no more. `V` is the largest `|v_rel|`
+//! of the initial state and of the grids of the start and target mean orbits. For a
+//! lowering, drag can supply the loss of C and the bound is 0. The fuel follows from the
+//! rocket equation (above). The derivation assumes what [`JacobiBound::assumptions`] lists.
+//! On Fermi's 506 x 526 to 563 x 563 km raise the energy bound is below the two-impulse
+//! figure (it does not carry the eccentricity change) and, unlike it, no plan can beat it.
 
 use serde::{Deserialize, Serialize};
 
+use super::plan::seconds_between;
 use super::plan::{burn_apsis, Apsis};
 use super::problem::{BurnRecord, MeanApsides};
-use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::constants::{
+    AU_KM, C_LIGHT_MS, EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, MU_MOON_KM3S2, MU_SUN_KM3S2,
+    R_EARTH_KM,
+};
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::{Result, SpacecraftState};
@@ -184,13 +221,14 @@ pub struct LowerBound {
     pub finite_burn_loss_second_order_m_s: f64,
     /// Naive cosine loss if no leaked raise were used (upper estimate, not in the bound), m/s.
     pub cosine_loss_upper_estimate_m_s: f64,
-    /// Delta-V of the bound: impulsive minimum plus the positive part of the second-order loss.
+    /// Two-body figure: impulsive minimum plus the positive part of the second-order loss
+    /// (not a bound in the full model, module docs), m/s.
     pub bound_delta_v_m_s: f64,
     /// Largest exhaust velocity over the campaign's fuel range, m/s.
     pub exhaust_velocity_m_s: f64,
     /// Initial mass, kg.
     pub initial_mass_kg: f64,
-    /// The bound, kg.
+    /// The two-body figure's fuel, kg (not a bound in the full model).
     pub fuel_kg: f64,
     /// The two-impulse transfers flown in the full model (least first).
     pub full_model_transfers: Vec<FullModelTransfer>,
@@ -198,13 +236,12 @@ pub struct LowerBound {
     pub full_model_impulsive_delta_v_m_s: f64,
     /// Its fuel by the rocket equation, kg.
     pub full_model_fuel_kg: f64,
-    /// Largest fractional change of the mean semi-major axis a tangential impulse buys
-    /// through Brouwer's first-order short-period terms, `3 J2 (Re/a)^2` (module docs).
-    pub j2_fraction: f64,
-    /// The vis-viva minimum reduced by that fraction, m/s.
-    pub j2_corrected_delta_v_m_s: f64,
-    /// Its fuel, kg: the lower bound on a plan whose target is in Brouwer mean elements.
-    pub j2_corrected_fuel_kg: f64,
+    /// The Jacobi bound (module docs): the bound.
+    pub jacobi: JacobiBound,
+    /// The bound's delta-V, m/s (`jacobi.delta_v_m_s`).
+    pub bound_delta_v_total_m_s: f64,
+    /// The bound's fuel, kg (`jacobi.fuel_kg`).
+    pub bound_fuel_kg: f64,
     /// How the bound was made, in words.
     pub explanation: String,
 }
@@ -236,6 +273,8 @@ pub fn lower_bound(
     burns: &[BurnRecord],
     template_steps: Option<&[MeanApsides]>,
     full_model_transfers: Vec<FullModelTransfer>,
+    field: &JacobiField,
+    srp: Option<(f64, f64)>,
 ) -> Result<LowerBound> {
     let system = &model.system;
     let initial_mass_kg = model.initial.mass_kg;
@@ -262,41 +301,29 @@ pub fn lower_bound(
         .first()
         .map_or(impulsive, |t| t.total_m_s);
     let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
-    let a_low_km = R_EARTH_KM
-        + 0.5
-            * (start.perigee_alt_km + start.apogee_alt_km)
-                .min(target.perigee_alt_km + target.apogee_alt_km);
-    let j2_fraction = 3.0 * crate::elements::mean::J2_EARTH_GMAT * (R_EARTH_KM / a_low_km).powi(2);
-    let j2_dv = bound_dv * (1.0 - j2_fraction);
-    let j2_fuel = fuel_for_delta_v_kg(initial_mass_kg, j2_dv, c)?;
+    let jacobi = jacobi_bound(model, field, srp, c)?;
     let explanation = format!(
-        "Two-impulse apsidal minimum from {:.3} x {:.3} km to {:.3} x {:.3} km (mean): {:.4} m/s \
-         (first impulse at the {}, second at the {}; the Hohmann-type transfer is the impulsive \
-         minimum between coaxial orbits). Second-order finite-burn loss {:+.5} m/s (added only if \
-         positive; the first-order cosine loss of a raise-only campaign is recovered by later \
-         burns). Rocket equation with the largest exhaust velocity {:.2} m/s from {:.1} kg: {:.4} kg. \
-         The same two-impulse transfer flown in the problem's full force model between mean \
-         apsides needs {:.4} m/s ({:.4} kg). The target is in Brouwer mean elements, whose \
-         first-order J2 short-period terms change the mean semi-major axis an impulse buys by \
-         up to 3 J2 (Re/a)^2 = {:.3e} of it depending on where it fires, so a plan that places \
-         its burns well can beat both figures by that much; the bound is the vis-viva minimum \
-         reduced by it: {:.4} m/s, {:.4} kg.",
+        "Jacobi bound (rotating-frame energy, module docs of optimize::bound): C rises from {:.6}          km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states          the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at          most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed          relative to the rotating Earth, {:.5} km/s: total finite-burn delta-V >= {:.4} m/s,          fuel >= {:.4} kg (rocket equation at the largest exhaust velocity {:.2} m/s from {:.1}          kg). For reference, not bounds: the two-body two-impulse minimum from {:.3} x {:.3} km          to {:.3} x {:.3} km is {:.4} m/s ({:.4} kg; first impulse at the {}, second at the {}),          and the same transfer flown in the full model between mean apsides {:.4} m/s ({:.4} kg).",
+        jacobi.start_jacobi_km2s2,
+        jacobi.target_jacobi_min_km2s2,
+        jacobi.target_jacobi_max_km2s2 - jacobi.target_jacobi_min_km2s2,
+        jacobi.perturbation_budget_km2s2,
+        jacobi.window_s,
+        jacobi.max_relative_speed_kms,
+        jacobi.delta_v_m_s,
+        jacobi.fuel_kg,
+        c,
+        initial_mass_kg,
         start.perigee_alt_km,
         start.apogee_alt_km,
         target.perigee_alt_km,
         target.apogee_alt_km,
         impulsive,
+        fuel_kg,
         transfers[0].first_at,
         transfers[0].second_at,
-        second,
-        c,
-        initial_mass_kg,
-        fuel_kg,
         full_dv,
         full_fuel,
-        j2_fraction,
-        j2_dv,
-        j2_fuel
     );
     Ok(LowerBound {
         start: *start,
@@ -313,9 +340,9 @@ pub fn lower_bound(
         full_model_transfers,
         full_model_impulsive_delta_v_m_s: full_dv,
         full_model_fuel_kg: full_fuel,
-        j2_fraction,
-        j2_corrected_delta_v_m_s: j2_dv,
-        j2_corrected_fuel_kg: j2_fuel,
+        bound_delta_v_total_m_s: jacobi.delta_v_m_s,
+        bound_fuel_kg: jacobi.fuel_kg,
+        jacobi,
         explanation,
     })
 }
@@ -411,8 +438,8 @@ fn kick(s: &SpacecraftState, dv_m_s: f64, c_m_s: f64) -> SpacecraftState {
 /// bookkeeping of Brouwer mean elements and the drag of half an orbit, which the vis-viva
 /// bound does not: the mean semi-major axis a tangential impulse buys differs from its
 /// two-body value by terms of order `J2 (Re/a)^2`, and on this campaign that is a few
-/// hundredths of a m/s. A finite burn cannot beat the impulse it spreads out, so this is the
-/// physical bound of a plan in the same model; both are reported.
+/// hundredths of a m/s. It is one feasible impulsive plan (impulses at the mean apsides),
+/// not the impulsive optimum, and so not a bound (module docs); it is reported for reference.
 pub fn full_model_impulsive(
     model: &super::problem::CampaignModel,
     target: &super::problem::TargetOrbit,
@@ -500,4 +527,182 @@ pub fn full_model_impulsive(
     }
     out.sort_by(|a, b| a.total_m_s.total_cmp(&b.total_m_s));
     Ok(out)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The Jacobi (rotating-frame energy) bound: a sound lower bound in the full force model.
+// ---------------------------------------------------------------------------------------------
+
+/// The Earth's gravity field and orientation: what the Jacobi constant needs.
+#[derive(Debug, Clone)]
+pub struct JacobiField {
+    /// The full gravity field of the problem (e.g. EGM96 70 x 70), Earth-fixed.
+    pub gravity: std::sync::Arc<crate::dynamics::gravity::SphericalHarmonicGravity>,
+    /// The Earth-fixed frame's orientation and angular velocity.
+    pub earth: std::sync::Arc<dyn crate::frames::fk5::EarthAttitudeProvider>,
+}
+
+impl JacobiField {
+    /// Jacobi constant `C = |v|^2 / 2 - U(r) - w . (r x v)` of an EME2000 state and the
+    /// speed relative to the rotating Earth `|v - w x r|`: `(C km^2/s^2, v_rel km/s)`.
+    pub fn jacobi(&self, state: &SpacecraftState) -> Result<(f64, f64)> {
+        use crate::dynamics::gravity::CentralTerm;
+        let att = self.earth.attitude(state.epoch)?;
+        let w = att.earth_omega_eme2000_rad_s;
+        let (r, v) = (state.position_km, state.velocity_kms);
+        let mut u = self.gravity.potential_km2s2(&(att.eme2000_to_ecef * r))?;
+        if self.gravity.central_term() == CentralTerm::Excluded {
+            u += MU_EARTH_KM3S2 / r.norm();
+        }
+        let c = 0.5 * v.norm_squared() - u - w.dot(&r.cross(&v));
+        Ok((c, (v - w.cross(&r)).norm()))
+    }
+}
+
+/// Grid of the set of states that share a mean orbit (module docs, "Jacobi bound").
+const GRID_ANOMALIES: usize = 72;
+/// Nodes of that grid (the longitude of the node against the Earth-fixed field).
+const GRID_NODES: usize = 36;
+/// Smallest eccentricity the mean-to-osculating map is given (it is singular at 0; the
+/// Jacobi constant depends on e only through the J2 coupling, below 1e-9 relative here).
+const GRID_MIN_ECC: f64 = 1e-4;
+/// Fraction of the sampled spread of C taken off its sampled minimum: `1 - cos(2 pi / 36)`
+/// (module docs, "Jacobi bound").
+pub const GRID_MARGIN: f64 = 0.030;
+/// Closest approach of the Moon to the Earth's centre, km (lunar perigee, lower envelope).
+const MOON_MIN_DISTANCE_KM: f64 = 356_000.0;
+/// Closest approach of the Sun, km (perihelion, 0.983 AU, lower envelope).
+const SUN_MIN_DISTANCE_KM: f64 = 0.983 * AU_KM;
+/// Mean motion of the Moon about the Earth, rad/s (27.32 days).
+const MOON_RATE_RAD_S: f64 = std::f64::consts::TAU / (27.32 * 86400.0);
+/// Mean motion of the Earth about the Sun, rad/s.
+const SUN_RATE_RAD_S: f64 = std::f64::consts::TAU / (365.25 * 86400.0);
+/// Solar flux at 0.983 AU, W/m^2 (1361 W/m^2 at 1 AU over 0.983^2), an upper envelope.
+const SOLAR_FLUX_MAX_W_M2: f64 = 1361.0 / (0.983 * 0.983);
+
+/// The Jacobi constant over the states whose Brouwer mean orbit is `(a, e, i)` at `epoch`:
+/// `(min C, max C, max v_rel)` over the grid of mean anomalies and nodes.
+pub fn jacobi_over_mean_orbit(
+    field: &JacobiField,
+    epoch: hifitime::Epoch,
+    sma_km: f64,
+    ecc: f64,
+    inc_rad: f64,
+) -> Result<(f64, f64, f64)> {
+    use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
+    let tau = std::f64::consts::TAU;
+    let mut out = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
+    for j in 0..GRID_NODES {
+        let raan = tau * j as f64 / GRID_NODES as f64;
+        for k in 0..GRID_ANOMALIES {
+            let m = tau * k as f64 / GRID_ANOMALIES as f64;
+            let mean = MeanElements::new(sma_km, ecc.max(GRID_MIN_ECC), inc_rad, raan, 0.0, m);
+            let (r, v) =
+                mean_to_osculating(&BrouwerModel::earth(), &mean)?.to_cartesian(MU_EARTH_KM3S2)?;
+            let s = SpacecraftState {
+                epoch,
+                position_km: r,
+                velocity_kms: v,
+                mass_kg: 1.0,
+            };
+            let (c, v_rel) = field.jacobi(&s)?;
+            out = (out.0.min(c), out.1.max(c), out.2.max(v_rel));
+        }
+    }
+    Ok(out)
+}
+
+/// The Jacobi bound and its parts (module docs, "Jacobi bound").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JacobiBound {
+    /// Jacobi constant of the initial state, km^2/s^2.
+    pub start_jacobi_km2s2: f64,
+    /// Least Jacobi constant of a state on the target mean orbit (less its tolerance on
+    /// the semi-major axis), less the grid margin, km^2/s^2.
+    pub target_jacobi_min_km2s2: f64,
+    /// Largest one, km^2/s^2 (the spread is what the mean-orbit measure leaves free).
+    pub target_jacobi_max_km2s2: f64,
+    /// Largest gain of C the Sun, Moon and solar pressure can give over the campaign
+    /// window, km^2/s^2.
+    pub perturbation_budget_km2s2: f64,
+    /// Largest speed relative to the rotating Earth on the start and target orbits, km/s.
+    pub max_relative_speed_kms: f64,
+    /// The campaign window the budget covers, s.
+    pub window_s: f64,
+    /// The bound on the total finite-burn delta-V `int |F/m| dt`, m/s.
+    pub delta_v_m_s: f64,
+    /// The bound on the fuel, kg (rocket equation at the largest exhaust velocity).
+    pub fuel_kg: f64,
+    /// What it assumes.
+    pub assumptions: Vec<String>,
+}
+
+/// The Jacobi bound of a campaign of `model` (module docs, "Jacobi bound"), with
+/// `exhaust_velocity_m_s` the largest exhaust velocity over the campaign's fuel range.
+pub fn jacobi_bound(
+    model: &super::problem::CampaignModel,
+    field: &JacobiField,
+    srp: Option<(f64, f64)>,
+    exhaust_velocity_m_s: f64,
+) -> Result<JacobiBound> {
+    let initial = &model.initial;
+    let (c0, v0) = field.jacobi(initial)?;
+    let m0 = crate::elements::mean::mean_elements(&initial.position_km, &initial.velocity_kms)?;
+    let t = &model.target;
+    // The target set: the mean semi-major axis anywhere within the tolerance, the target
+    // eccentricity, the start's mean inclination (tangential burns keep the plane).
+    let a_t = t.sma_km() - t.tolerance_km;
+    let e_t = t.ae_km() / t.sma_km();
+    let (ct_min, ct_max, vt) =
+        jacobi_over_mean_orbit(field, model.window_start, a_t, e_t, m0.inc_rad)?;
+    let (_, _, vs) =
+        jacobi_over_mean_orbit(field, model.window_start, m0.sma_km, m0.ecc, m0.inc_rad)?;
+    let v_max = v0.max(vt).max(vs);
+    // The perturbation budget over the window (module docs): for each body, twice the
+    // largest perturbing potential, its time variation, and the rotating-frame term; plus
+    // solar pressure as a non-conservative force.
+    let window_s = seconds_between(model.window_start, model.window_end).max(0.0);
+    let r_max = R_EARTH_KM + model.band.max_alt_km.max(t.apogee_alt_km) + 50.0;
+    let mut budget = 0.0;
+    for (mu, d, rate) in [
+        (MU_MOON_KM3S2, MOON_MIN_DISTANCE_KM, MOON_RATE_RAD_S),
+        (MU_SUN_KM3S2, SUN_MIN_DISTANCE_KM, SUN_RATE_RAD_S),
+    ] {
+        let potential = mu * r_max * r_max / (d - r_max).powi(3);
+        let accel = 2.0 * mu * r_max / (d - r_max).powi(3);
+        budget += 2.0 * potential
+            + 5.0 * rate * potential * window_s
+            + EARTH_ROTATION_RAD_S * r_max * accel * window_s;
+    }
+    if let Some((cr, area_m2)) = srp {
+        // a = Cr A Phi / (c m) with the dry mass as the least mass; N/kg to km/s^2: 1e-3.
+        let a_srp = 1e-3 * cr * area_m2 * SOLAR_FLUX_MAX_W_M2 / (C_LIGHT_MS * model.dry_mass_kg);
+        budget += v_max * a_srp * window_s;
+    }
+    // The grid's least value lies above the set's infimum by at most the spread times
+    // 1 - cos(pi m / N) for a harmonic m of the grid's N points; GRID_MARGIN covers the
+    // twice-per-revolution and m <= 2 tesseral terms that dominate the spread.
+    let ct_min = ct_min - GRID_MARGIN * (ct_max - ct_min);
+    let needed = ct_min - c0 - budget;
+    let delta_v_m_s = 1e3 * (needed / v_max).max(0.0);
+    let fuel_kg = fuel_for_delta_v_kg(initial.mass_kg, delta_v_m_s, exhaust_velocity_m_s)?;
+    Ok(JacobiBound {
+        start_jacobi_km2s2: c0,
+        target_jacobi_min_km2s2: ct_min,
+        target_jacobi_max_km2s2: ct_max,
+        perturbation_budget_km2s2: budget,
+        max_relative_speed_kms: v_max,
+        window_s,
+        delta_v_m_s,
+        fuel_kg,
+        assumptions: vec![
+            "the atmosphere co-rotates with the Earth (as the drag model has it), so drag only lowers C".into(),
+            "the Earth-fixed frame rotates uniformly: precession, nutation and polar motion change C by less than 1e-9 of it over a campaign".into(),
+            "during a burn the speed relative to the rotating Earth does not exceed the largest it has on the start or the target orbit (true when every orbit of the campaign lies between them, as in a raise or a lowering)".into(),
+            format!(
+                "the final orbit's Brouwer mean elements at the last cut-off are the target's (the `burn-end` measure); the target set is sampled on {GRID_ANOMALIES} x {GRID_NODES} mean anomalies x nodes"
+            ),
+            "a lowering gets no bound beyond 0: drag can supply the loss of C".into(),
+        ],
+    })
 }

@@ -71,6 +71,15 @@ pub struct OptimizerConfig {
     /// best converged run is kept and every start is reported.
     #[serde(default = "default_starts")]
     pub multi_start_offsets_orbits: Vec<f64>,
+    /// Starting durations of the burns, s, one per burn in template order (default: the
+    /// impulsive seed's). Each is clamped to its burn's duration limits.
+    #[serde(default)]
+    pub seed_durations_s: Option<Vec<f64>>,
+    /// Starting offsets of the burn centres from their reference apsides, orbits, one per
+    /// burn (default: 0, on the apsis). Within +-0.5 orbit; clamped to
+    /// `max_offset_orbits`.
+    #[serde(default)]
+    pub seed_offsets_orbits: Option<Vec<f64>>,
     /// Largest step of a burn-epoch offset in one iteration, orbits (default 1/8).
     #[serde(default = "default_offset_step")]
     pub max_offset_step_orbits: f64,
@@ -169,6 +178,8 @@ impl Default for OptimizerConfig {
             max_burn_s: default_max_burn(),
             max_offset_orbits: default_max_offset(),
             multi_start_offsets_orbits: default_starts(),
+            seed_durations_s: None,
+            seed_offsets_orbits: None,
             max_offset_step_orbits: default_offset_step(),
             final_orbit: FinalOrbitMode::default(),
             polish: true,
@@ -351,6 +362,26 @@ impl OptimizerConfig {
                         "must be finite and within max_offset_orbits = {}",
                         self.max_offset_orbits
                     ),
+                ));
+            }
+        }
+        for (i, &d) in self.seed_durations_s.iter().flatten().enumerate() {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    format!("optimizer.seed_durations_s[{i}]"),
+                    d,
+                    "must be finite and >= 0 s",
+                ));
+            }
+        }
+        for (i, &o) in self.seed_offsets_orbits.iter().flatten().enumerate() {
+            if !(o.is_finite() && o.abs() <= 0.5) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    format!("optimizer.seed_offsets_orbits[{i}]"),
+                    o,
+                    "must be finite and within +-0.5 orbit of the burn's apsis",
                 ));
             }
         }

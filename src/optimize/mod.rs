@@ -240,9 +240,16 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         .band
         .or(campaign.as_ref().map(|c| c.band))
         .unwrap_or_default();
-    let window_days = config
-        .window_days
-        .unwrap_or_else(|| 1.0 + template.burns.len() as f64 * (checkout_s + 12000.0) / 86400.0);
+    // Default window: a day, plus per burn its checkout and two orbits of the start orbit
+    // (the seed waits at most one orbit for its apsis, and the burn itself is short).
+    let start_period_s = std::f64::consts::TAU
+        * ((crate::constants::R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km))
+            .powi(3)
+            / crate::constants::MU_EARTH_KM3S2)
+            .sqrt();
+    let window_days = config.window_days.unwrap_or_else(|| {
+        1.0 + template.burns.len() as f64 * (checkout_s + 2.0 * start_period_s) / 86400.0
+    });
     let window_end = initial.epoch + Duration::from_days(window_days);
     let end = window_end + Duration::from_seconds(eol.span_bound_s() + 86400.0);
     let scenario = Scenario::new(problem.clone(), end)?;
@@ -302,9 +309,61 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
 }
 
 impl Setup {
-    /// The impulsive seed of the template.
+    /// The gravity field and Earth orientation of the Jacobi bound ([`bound`]).
+    pub fn jacobi_field(&self) -> bound::JacobiField {
+        bound::JacobiField {
+            gravity: self.scenario.library.gravity().clone(),
+            earth: self.model.propagator.dynamics.earth.clone(),
+        }
+    }
+
+    /// `(Cr, area m^2)` when the force model has solar radiation pressure.
+    pub fn srp(&self) -> Option<(f64, f64)> {
+        let sc = &self.problem.spacecraft;
+        self.problem
+            .force_model
+            .srp
+            .as_ref()
+            .map(|_| (sc.cr, sc.srp_area_m2))
+    }
+
+    /// The seed: the impulsive seed of the template, with the durations and offsets of
+    /// `seed_durations_s` / `seed_offsets_orbits` over it where the problem gives them.
     pub fn seed(&self) -> Result<Plan> {
-        seed::impulsive_seed(&self.model, &self.template, self.limits)
+        let mut plan = seed::impulsive_seed(&self.model, &self.template, self.limits)?;
+        let ctx = self.problem.source_path.display().to_string();
+        let n = plan.len();
+        for (field, values) in [
+            ("optimizer.seed_durations_s", &self.config.seed_durations_s),
+            (
+                "optimizer.seed_offsets_orbits",
+                &self.config.seed_offsets_orbits,
+            ),
+        ] {
+            if let Some(v) = values {
+                if v.len() != n {
+                    return Err(ApsisError::invalid(
+                        &ctx,
+                        field,
+                        format!("{} values", v.len()),
+                        format!("give one per burn: the campaign has {n}"),
+                    ));
+                }
+            }
+        }
+        if let Some(d) = &self.config.seed_durations_s {
+            for (k, &d) in d.iter().enumerate() {
+                let s = &plan.slots[k];
+                plan.durations_s[k] = d.clamp(s.min_duration_s, s.max_duration_s);
+            }
+        }
+        if let Some(o) = &self.config.seed_offsets_orbits {
+            let m = self.config.max_offset_orbits;
+            for (k, &o) in o.iter().enumerate() {
+                plan.offsets_orbits[k] = o.clamp(-m, m);
+            }
+        }
+        Ok(plan)
     }
 
     /// The same setup with another target (trade studies, like-for-like comparisons).
@@ -972,8 +1031,8 @@ pub struct OptimizeReport {
     pub exit_code: i32,
     /// Optimized against hand design.
     pub comparison: Option<Comparison>,
-    /// The lower bound, kg: the vis-viva two-impulse minimum through the rocket equation,
-    /// reduced by the largest first-order J2 mean-element gain ([`bound`]).
+    /// The lower bound, kg: the Jacobi (rotating-frame energy) bound in the full force
+    /// model through the rocket equation ([`bound`]).
     pub lower_bound_fuel_kg: f64,
     /// Its derivation.
     pub lower_bound: LowerBound,
@@ -1210,6 +1269,8 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         &opt.run.burns,
         (!steps.is_empty()).then_some(steps.as_slice()),
         bound::full_model_impulsive(model, &model.target)?,
+        &setup.jacobi_field(),
+        setup.srp(),
     )?;
     let (baseline, comparison) = match &hand {
         None => (None, None),
@@ -1270,8 +1331,8 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         iterations: opt.iterations.clone(),
         baseline,
         comparison,
-        excess_over_bound: opt.run.total_fuel_kg / lower.j2_corrected_fuel_kg - 1.0,
-        lower_bound_fuel_kg: lower.j2_corrected_fuel_kg,
+        excess_over_bound: opt.run.total_fuel_kg / lower.bound_fuel_kg - 1.0,
+        lower_bound_fuel_kg: lower.bound_fuel_kg,
         lower_bound: lower,
         polish: opt.polish.clone(),
         polish_kept: opt.polish_kept,

@@ -545,11 +545,13 @@ pub fn markdown(r: &OptimizeReport) -> String {
     }
     let _ = writeln!(
         s,
-        "\nTwo-body (vis-viva) minimum {:.4} kg; apsidal impulses in the full model {:.4} kg ({:.4} m/s). Lower bound (vis-viva less the J2 mean-element fraction) {:.4} kg; optimized {:.4} kg is {:+.3} % above it. Naive cosine loss (not in the bound) {:.4} m/s.{}\n",
+        "\nTwo-body (vis-viva) minimum {:.4} kg, not a bound in this model; apsidal impulses in the full model {:.4} kg ({:.4} m/s). Lower bound (Jacobi, full model) {:.4} m/s, {:.4} kg; optimized {:.4} m/s, {:.4} kg is {:+.3} % above it in fuel. Naive cosine loss (not in the bound) {:.4} m/s.{}\n",
         lb.fuel_kg,
         lb.full_model_fuel_kg,
         lb.full_model_impulsive_delta_v_m_s,
+        lb.bound_delta_v_total_m_s,
         r.lower_bound_fuel_kg,
+        e.total_delta_v_ms,
         e.total_fuel_kg,
         100.0 * r.excess_over_bound,
         lb.cosine_loss_upper_estimate_m_s,

@@ -632,8 +632,33 @@ impl CampaignModel {
 /// measures, small enough that the truncation error of central differences (exact for the
 /// quadratic dependence near an apsis) is negligible.
 pub const FD_STEP_OFFSET_ORBITS: f64 = 2e-4;
-/// Finite-difference step of a duration, minutes (0.2 s of burn, ~1 m of apsis altitude).
-pub const FD_STEP_DURATION_MIN: f64 = 0.2 / DURATION_UNIT_S;
+/// Change of the opposite apsis altitude a finite-difference step of a duration makes, km
+/// (40 m: far above the integrator's noise of ~1e-9 relative, i.e. millimetres, and small
+/// against the curvature of the residuals in the duration, which is that of the rocket
+/// equation over minutes of burn).
+pub const FD_STEP_APSIS_KM: f64 = 0.04;
+
+/// Finite-difference step of a duration, minutes: the burn time that moves the opposite
+/// apsis by [`FD_STEP_APSIS_KM`]. A tangential delta-V `dv` moves it by about
+/// `4 a dv / v` (Gauss, near circular), and `dv = (F / m) dt`, so
+/// `dt = FD_STEP_APSIS_KM v / (4 a F/m)`; with the initial thrust and mass of the problem
+/// (0.19 s on Fermi, 10 jets of 26.6 N x 0.928 on 4356 kg).
+pub fn fd_step_duration_min(model: &CampaignModel) -> Result<f64> {
+    let x = &model.initial;
+    let perf = model.system.performance(x.mass_kg - model.dry_mass_kg)?;
+    // N/kg to km/s^2: 1e-3.
+    let accel_kms2 = 1e-3 * perf.thrust_n / x.mass_kg;
+    let r = x.position_km.norm();
+    let v = x.velocity_kms.norm();
+    let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
+    if !(accel_kms2 > 0.0 && a > 0.0) {
+        return Err(ApsisError::Numerical(format!(
+            "finite-difference step: no thrust ({} N) or no bound orbit (a = {a} km)",
+            perf.thrust_n
+        )));
+    }
+    Ok(FD_STEP_APSIS_KM * v / (4.0 * a * accel_kms2) / DURATION_UNIT_S)
+}
 
 /// A cached segment result.
 type Cache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;
@@ -652,6 +677,8 @@ pub struct CampaignProblem {
     pub max_offset_step_orbits: f64,
     /// Bound on the offsets, orbits (default 1/4).
     pub max_offset_orbits: f64,
+    /// Finite-difference step of the durations, minutes ([`fd_step_duration_min`]).
+    pub fd_step_duration_min: f64,
     /// How candidates are verified before the engine accepts them ([`super::verify`]);
     /// `None`: not verified.
     pub verification: Option<super::verify::VerifySettings>,
@@ -670,12 +697,16 @@ impl CampaignProblem {
         trust_radius_max: f64,
         max_offset_step_orbits: f64,
     ) -> Self {
+        // The problem's own thrust-to-mass; 0.2 s of burn if it cannot be computed (the
+        // evaluation will then report why).
+        let fd_step = fd_step_duration_min(&model).unwrap_or(0.2 / DURATION_UNIT_S);
         Self {
             model,
             plan,
             trust_radius_max,
             max_offset_step_orbits,
             max_offset_orbits: 0.25,
+            fd_step_duration_min: fd_step,
             verification: None,
             cache: Mutex::new(HashMap::new()),
             segments_propagated: Default::default(),
@@ -749,7 +780,7 @@ impl ScpProblem for CampaignProblem {
     }
     fn fd_steps(&self) -> Vec<f64> {
         (0..self.plan.len())
-            .flat_map(|_| [FD_STEP_OFFSET_ORBITS, FD_STEP_DURATION_MIN])
+            .flat_map(|_| [FD_STEP_OFFSET_ORBITS, self.fd_step_duration_min])
             .collect()
     }
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {

@@ -1,0 +1,110 @@
+//! The optimizer's lower bound (`apsis::optimize::bound`, the Jacobi bound) against
+//! independent full-model measurements on the bundled Fermi problem (issue 10, item 3):
+//!
+//! - the Jacobi constant is conserved by the full-model coast up to what drag removes and
+//!   the Sun, Moon and solar pressure can add (the integrator's acceleration and the gravity
+//!   module's potential are separate computations; a coast of one orbit moves the
+//!   potential term by ~0.1 km^2/s^2, so a 1e-5 agreement is a strong check);
+//! - at 36 positions around the start orbit a small tangential impulse raises C by at most
+//!   `V dv` (the bound's rate), and the post-impulse state's C is at or above the bound's
+//!   minimum over the states sharing its Brouwer mean orbit (the bound's target set).
+
+use std::path::Path;
+
+use apsis::io::problem::Problem;
+use apsis::optimize::{self, bound};
+use apsis::SpacecraftState;
+use hifitime::Duration;
+
+fn setup() -> optimize::Setup {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/fermi-2022-optimized.toml");
+    optimize::setup(&Problem::from_file(&path).unwrap()).unwrap()
+}
+
+#[test]
+fn jacobi_constant_is_conserved_on_a_full_model_coast() {
+    let s = setup();
+    let field = s.jacobi_field();
+    let prop = &s.model.propagator;
+    let x0 = s.model.initial;
+    let period_s = 5700.0;
+    let run = prop
+        .propagate(
+            &x0,
+            x0.epoch + Duration::from_seconds(period_s),
+            &[],
+            Some(60.0),
+        )
+        .unwrap();
+    let (c0, _) = field.jacobi(&x0).unwrap();
+    let jb = bound::jacobi_bound(&s.model, &field, s.srp(), 2169.0).unwrap();
+    let mut kinetic_swing: f64 = 0.0;
+    for x in &run.samples {
+        let (c, _) = field.jacobi(x).unwrap();
+        // Drag only lowers C; the third bodies and solar pressure can add at most the
+        // bound's budget (computed for the whole window, longer than this orbit).
+        assert!(c <= c0 + jb.perturbation_budget_km2s2, "{c} vs {c0}");
+        // Conservation to 1e-5 km^2/s^2 over an orbit: drag at 516 km takes ~6e-6 per orbit
+        // (20 m/day of semi-major axis at dC/da = mu / 2a^2), the Moon's tide ~1e-5.
+        assert!((c - c0).abs() < 2e-5, "C drifted by {:e}", c - c0);
+        kinetic_swing = kinetic_swing.max(
+            (0.5 * x.velocity_kms.norm_squared() - 0.5 * x0.velocity_kms.norm_squared()).abs(),
+        );
+    }
+    // The check is not empty: the kinetic energy alone swings by far more.
+    assert!(kinetic_swing > 1e-2, "{kinetic_swing}");
+}
+
+/// A tangential impulse of `dv_kms` (km/s).
+fn kick(x: &SpacecraftState, dv_kms: f64) -> SpacecraftState {
+    SpacecraftState {
+        velocity_kms: x.velocity_kms + x.velocity_kms.normalize() * dv_kms,
+        ..*x
+    }
+}
+
+#[test]
+fn impulses_at_36_positions_respect_the_bound() {
+    let s = setup();
+    let field = s.jacobi_field();
+    let prop = &s.model.propagator;
+    let x0 = s.model.initial;
+    let jb = bound::jacobi_bound(&s.model, &field, s.srp(), 2169.0).unwrap();
+    let period_s = 5690.0;
+    let dv_kms = 1e-3; // 1 m/s
+    let mut x = x0;
+    let mut worst_rate = 0.0_f64;
+    let mut least_margin = f64::INFINITY;
+    for k in 0..36 {
+        let t = x0.epoch + Duration::from_seconds(period_s * k as f64 / 36.0);
+        x = prop.propagate(&x, t, &[], None).unwrap().final_state;
+        let after = kick(&x, dv_kms);
+        let (c_before, _) = field.jacobi(&x).unwrap();
+        let (c_after, _) = field.jacobi(&after).unwrap();
+        // The bound's rate: dC <= V dv (plus dv^2 / 2 for an impulse, 5e-7 here).
+        let rate = (c_after - c_before) / dv_kms;
+        worst_rate = worst_rate.max(rate);
+        assert!(
+            c_after - c_before <= jb.max_relative_speed_kms * dv_kms + 0.5 * dv_kms * dv_kms,
+            "position {k}: dC/dv = {rate} > V = {}",
+            jb.max_relative_speed_kms
+        );
+        // The bound's target set: the post-impulse state is one of the states with its own
+        // Brouwer mean (a, e, i); its C must not lie below the set's sampled minimum less
+        // the grid margin.
+        let m =
+            apsis::elements::mean::mean_elements(&after.position_km, &after.velocity_kms).unwrap();
+        let (lo, hi, _) =
+            bound::jacobi_over_mean_orbit(&field, after.epoch, m.sma_km, m.ecc, m.inc_rad).unwrap();
+        let floor = lo - bound::GRID_MARGIN * (hi - lo);
+        least_margin = least_margin.min(c_after - floor);
+        assert!(
+            c_after >= floor,
+            "position {k}: C {c_after} below the set minimum {floor}"
+        );
+    }
+    println!(
+        "worst dC/dv {worst_rate:.6} km/s against V {:.6}; least margin over the set minimum {least_margin:.3e} km^2/s^2",
+        jb.max_relative_speed_kms
+    );
+}

@@ -1,0 +1,187 @@
+//! The issue 10 "must show" table: `apsis optimize` on at least eight problems nobody tuned
+//! it for (`tests/fixtures/optimize/*.toml`, each header says what it varies), with status,
+//! exit code, total finite-burn delta-V, the two-body two-impulse minimum, the Jacobi
+//! lower bound, fuel, final mean orbit against the target, end-of-life margin and run time.
+//!
+//! The full table takes minutes in release (eight optimizations in the 70 x 70 field), so
+//! it is `#[ignore]`d; run it with
+//!
+//! ```text
+//! cargo test --release --test optimize_table -- --ignored --nocapture
+//! ```
+//!
+//! Its checks: no exit 3 (a valid problem never ends in a numerical failure), no plan below
+//! its bound, the unaffordable target ends in exit 1 naming the reserve, and the poor seed
+//! lands within 0.01 kg of the bundled problem's optimum. The near-circular cases need burns
+//! at any eccentricity and the new mean-orbit measure (issue 10, items 1-2).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use apsis::io::problem::Problem;
+use apsis::optimize::{self, OptimizeReport};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(name)
+}
+
+/// The table's problems: (label, path).
+const CASES: [(&str, &str); 9] = [
+    ("bundled", "problems/fermi-2022-optimized.toml"),
+    (
+        "raise, other size and epoch",
+        "tests/fixtures/optimize/raise-other-epoch.toml",
+    ),
+    (
+        "other mass and fuel",
+        "tests/fixtures/optimize/mass-fuel.toml",
+    ),
+    (
+        "lowering from circular",
+        "tests/fixtures/optimize/lower-from-circular.toml",
+    ),
+    (
+        "start e < 1e-4",
+        "tests/fixtures/optimize/near-circular-start.toml",
+    ),
+    ("binding band", "tests/fixtures/optimize/binding-band.toml"),
+    (
+        "unaffordable target",
+        "tests/fixtures/optimize/unaffordable.toml",
+    ),
+    ("poor seed", "tests/fixtures/optimize/poor-seed.toml"),
+    (
+        "short of fuel",
+        "tests/fixtures/optimize/short-of-fuel.toml",
+    ),
+];
+
+/// One row: the report, or the error and its exit code.
+struct Row {
+    label: &'static str,
+    outcome: std::result::Result<OptimizeReport, (i32, String)>,
+    seconds: f64,
+}
+
+fn run(label: &'static str, path: &str) -> Row {
+    let dir = tempfile::tempdir().unwrap();
+    let clock = Instant::now();
+    let outcome = Problem::from_file(&fixture(path))
+        .and_then(|p| optimize::run_optimize(&p, dir.path()))
+        .map_err(|e| (apsis::cli::exit_code_for(&e), e.to_string()));
+    Row {
+        label,
+        outcome,
+        seconds: clock.elapsed().as_secs_f64(),
+    }
+}
+
+fn markdown(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "| problem | status | exit | dV (m/s) | two-body min (m/s) | bound (m/s) | fuel (kg) | bound (kg) | final mean orbit (km) | target (km) | EOL margin (kg) | time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        match &r.outcome {
+            Ok(o) => {
+                let e = &o.evaluation;
+                s.push_str(&format!(
+                    "| {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.3} x {:.3} | {:.3} x {:.3} | {} | {:.1} |\n",
+                    r.label,
+                    o.status,
+                    o.exit_code,
+                    e.total_delta_v_ms,
+                    o.lower_bound.impulsive_delta_v_m_s,
+                    o.lower_bound.bound_delta_v_total_m_s,
+                    e.total_fuel_kg,
+                    o.lower_bound_fuel_kg,
+                    e.final_orbit.perigee_alt_km,
+                    e.final_orbit.apogee_alt_km,
+                    o.target.perigee_alt_km,
+                    o.target.apogee_alt_km,
+                    e.eol.as_ref().map_or("--".into(), |x| format!("{:.3}", x.margin_kg)),
+                    r.seconds
+                ));
+            }
+            Err((code, msg)) => s.push_str(&format!(
+                "| {} | error: {} | {code} | -- | -- | -- | -- | -- | -- | -- | -- | {:.1} |\n",
+                r.label,
+                msg.replace('|', "/"),
+                r.seconds
+            )),
+        }
+    }
+    s
+}
+
+#[test]
+#[ignore = "eight full-model optimizations (minutes); run with --ignored --nocapture"]
+fn must_show_table() {
+    let rows: Vec<Row> = CASES.iter().map(|(l, p)| run(l, p)).collect();
+    println!("{}", markdown(&rows));
+    let mut failures = Vec::new();
+    for r in &rows {
+        match &r.outcome {
+            Err((3, msg)) => failures.push(format!("{}: exit 3: {msg}", r.label)),
+            Err(_) => {}
+            Ok(o) => {
+                if o.evaluation.total_delta_v_ms < o.lower_bound.bound_delta_v_total_m_s {
+                    failures.push(format!("{}: below its bound", r.label));
+                }
+            }
+        }
+    }
+    let fuel = |label: &str| {
+        rows.iter()
+            .find(|r| r.label == label)
+            .and_then(|r| r.outcome.as_ref().ok())
+            .map(|o| o.evaluation.total_fuel_kg)
+    };
+    if let (Some(a), Some(b)) = (fuel("bundled"), fuel("poor seed")) {
+        if (a - b).abs() > 0.01 {
+            failures.push(format!("poor seed {b:.4} kg vs bundled {a:.4} kg"));
+        }
+    }
+    if let Some(r) = rows.iter().find(|r| r.label == "unaffordable target") {
+        match &r.outcome {
+            Ok(o) if o.exit_code == 1 && o.statement.contains("reserve") => {}
+            Ok(o) => failures.push(format!(
+                "unaffordable: exit {}: {}",
+                o.exit_code, o.statement
+            )),
+            Err((c, m)) => failures.push(format!("unaffordable: exit {c}: {m}")),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// A problem whose reserve cannot be met (Fermi 33.5 kg short of fuel) ends in exit 1 with
+/// a statement naming the reserve and the miss, and the baseline (hand design) reported
+/// beside it, never exit 3 (issue 10, item 6). About a minute in release.
+#[test]
+fn short_of_fuel_is_exit_1_naming_the_reserve() {
+    let r = run(
+        "short of fuel",
+        "tests/fixtures/optimize/short-of-fuel.toml",
+    );
+    let o = r.outcome.unwrap_or_else(|(c, m)| panic!("exit {c}: {m}"));
+    assert_eq!(o.exit_code, 1, "{}", o.statement);
+    assert_ne!(o.status, "converged");
+    assert!(o.statement.contains("reserve"), "{}", o.statement);
+    assert!(o.statement.contains("missed by"), "{}", o.statement);
+    // The statement, the exit code and the report's violations agree.
+    assert!(!o.evaluation.feasible());
+    assert!(o.baseline.is_some() || o.baseline_error.is_some());
+    assert!(o.evaluation.total_delta_v_ms >= o.lower_bound.bound_delta_v_total_m_s);
+}
+
+/// Every fixture parses and validates (fast): a typo in a fixture fails here, not after
+/// minutes of optimization.
+#[test]
+fn fixtures_are_valid_problems() {
+    for (label, path) in CASES {
+        let p = Problem::from_file(&fixture(path)).unwrap_or_else(|e| panic!("{label}: {e}"));
+        let cfg = p.optimizer.clone().unwrap_or_default();
+        cfg.validate(path)
+            .unwrap_or_else(|e| panic!("{label}: {e}"));
+    }
+}
