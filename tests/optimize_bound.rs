@@ -108,3 +108,50 @@ fn impulses_at_36_positions_respect_the_bound() {
         jb.max_relative_speed_kms
     );
 }
+
+/// Diagnostic (prints only): where the spread of C over the target set comes from, with the
+/// elements in J2000 axes (the node then tilts the orbit against the true equator) and in
+/// the bound's pole-aligned axes.
+#[test]
+#[ignore = "diagnostic print; run with --ignored --nocapture"]
+fn spread_of_the_target_set() {
+    use apsis::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
+    let s = setup();
+    let field = s.jacobi_field();
+    let epoch = s.model.initial.epoch;
+    let (lo, hi, _) =
+        bound::jacobi_over_mean_orbit(&field, epoch, 6941.1363, 1e-4, 25.58_f64.to_radians())
+            .unwrap();
+    println!(
+        "pole-aligned axes, 72 x 36 grid: spread of C {:.3e} km^2/s^2",
+        hi - lo
+    );
+    for ecc in [1e-4, 1e-3, 3e-3] {
+        for (label, vary_node) in [("anomaly", false), ("node", true)] {
+            let mut lo = f64::INFINITY;
+            let mut hi = f64::NEG_INFINITY;
+            for k in 0..72 {
+                let x = std::f64::consts::TAU * k as f64 / 72.0;
+                let (raan, m) = if vary_node { (x, 0.0) } else { (0.0, x) };
+                let mean = MeanElements::new(6941.1363, ecc, 25.58_f64.to_radians(), raan, 0.0, m);
+                let (r, v) = mean_to_osculating(&BrouwerModel::earth(), &mean)
+                    .unwrap()
+                    .to_cartesian(apsis::constants::MU_EARTH_KM3S2)
+                    .unwrap();
+                let st = SpacecraftState {
+                    epoch,
+                    position_km: r,
+                    velocity_kms: v,
+                    mass_kg: 1.0,
+                };
+                let (c, _) = field.jacobi(&st).unwrap();
+                lo = lo.min(c);
+                hi = hi.max(c);
+            }
+            println!(
+                "e = {ecc:e}, varying the {label}: spread of C {:.3e} km^2/s^2",
+                hi - lo
+            );
+        }
+    }
+}

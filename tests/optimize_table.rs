@@ -123,11 +123,13 @@ fn must_show_table() {
         match &r.outcome {
             Err((3, msg)) => failures.push(format!("{}: exit 3: {msg}", r.label)),
             Err(_) => {}
-            Ok(o) => {
+            // The bound is on plans that reach the target; a refused one may stop short.
+            Ok(o) if o.exit_code == 0 => {
                 if o.evaluation.total_delta_v_ms < o.lower_bound.bound_delta_v_total_m_s {
                     failures.push(format!("{}: below its bound", r.label));
                 }
             }
+            Ok(_) => {}
         }
     }
     let fuel = |label: &str| {
@@ -171,7 +173,6 @@ fn short_of_fuel_is_exit_1_naming_the_reserve() {
     // The statement, the exit code and the report's violations agree.
     assert!(!o.evaluation.feasible());
     assert!(o.baseline.is_some() || o.baseline_error.is_some());
-    assert!(o.evaluation.total_delta_v_ms >= o.lower_bound.bound_delta_v_total_m_s);
 }
 
 /// Every fixture parses and validates (fast): a typo in a fixture fails here, not after

@@ -77,14 +77,28 @@
 //! tolerance, the target eccentricity, the start's inclination, any node, perigee and
 //! anomaly) is a possible end, so `C_f >= min C` over that set, which
 //! [`jacobi_over_mean_orbit`] samples on a grid (72 anomalies x 36 nodes: the node stands
-//! for the Earth's rotation under the orbit, the anomaly for the phase). That minimum holds
+//! for the Earth's rotation under the orbit, the anomaly for the phase), less
+//! [`GRID_MARGIN`] of the sampled spread for what falls between grid points. The elements
+//! are taken in axes aligned with the Earth-fixed frame, so that the inclination is the one
+//! to the true equator that the field conserves: in J2000 axes a node grid would tilt the
+//! orbit against the true equator by the pole's motion since 2000 and spread C six times
+//! wider (7e-3 instead of 1.2e-3 km^2/s^2 at 563 km, `tests/optimize_bound.rs`). That minimum holds
 //! the measure's freedom honestly: a cut-off timed against the mean-element swing lowers
 //! the needed C by exactly what the set allows, and no more. `V` is the largest `|v_rel|`
 //! of the initial state and of the grids of the start and target mean orbits. For a
 //! lowering, drag can supply the loss of C and the bound is 0. The fuel follows from the
 //! rocket equation (above). The derivation assumes what [`JacobiBound::assumptions`] lists.
-//! On Fermi's 506 x 526 to 563 x 563 km raise the energy bound is below the two-impulse
-//! figure (it does not carry the eccentricity change) and, unlike it, no plan can beat it.
+//! On Fermi's 506 x 526 to 563 x 563 km raise the bound is 25.545 m/s (50.998 kg), against
+//! the two-body 25.791 m/s: below it because an energy argument does not see the
+//! eccentricity change, and because the burn-end measure admits final states whose C
+//! spreads by 1.2e-3 km^2/s^2 (the ~290 m swing of the Brouwer mean semi-major axis in the
+//! 70 x 70 field). A sharper measure (issue 10, item 1) narrows that set and raises the
+//! bound; only [`jacobi_over_mean_orbit`]'s construction of the set depends on the measure.
+//!
+//! Checked against the full model in `tests/optimize_bound.rs`: C is conserved on a coast
+//! to 2e-5 km^2/s^2 while its terms swing by 1e-2, and 1 m/s tangential impulses at 36
+//! positions raise it at most at the bound's rate (7.1703 against V = 7.1741 km/s) and
+//! land no lower than the set minimum (least margin 4e-5 km^2/s^2).
 
 use serde::{Deserialize, Serialize};
 
@@ -303,7 +317,7 @@ pub fn lower_bound(
     let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
     let jacobi = jacobi_bound(model, field, srp, c)?;
     let explanation = format!(
-        "Jacobi bound (rotating-frame energy, module docs of optimize::bound): C rises from {:.6}          km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states          the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at          most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed          relative to the rotating Earth, {:.5} km/s: total finite-burn delta-V >= {:.4} m/s,          fuel >= {:.4} kg (rocket equation at the largest exhaust velocity {:.2} m/s from {:.1}          kg). For reference, not bounds: the two-body two-impulse minimum from {:.3} x {:.3} km          to {:.3} x {:.3} km is {:.4} m/s ({:.4} kg; first impulse at the {}, second at the {}),          and the same transfer flown in the full model between mean apsides {:.4} m/s ({:.4} kg).",
+        "Jacobi bound (rotating-frame energy, module docs of optimize::bound): C rises from {:.6} km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed relative to the rotating Earth, {:.5} km/s: total finite-burn delta-V >= {:.4} m/s, fuel >= {:.4} kg (rocket equation at the largest exhaust velocity {:.2} m/s from {:.1} kg). For reference, not bounds: the two-body two-impulse minimum from {:.3} x {:.3} km to {:.3} x {:.3} km is {:.4} m/s ({:.4} kg; first impulse at the {}, second at the {}), and the same transfer flown in the full model between mean apsides {:.4} m/s ({:.4} kg).",
         jacobi.start_jacobi_km2s2,
         jacobi.target_jacobi_min_km2s2,
         jacobi.target_jacobi_max_km2s2 - jacobi.target_jacobi_min_km2s2,
@@ -557,6 +571,18 @@ impl JacobiField {
         let c = 0.5 * v.norm_squared() - u - w.dot(&r.cross(&v));
         Ok((c, (v - w.cross(&r)).norm()))
     }
+
+    /// Brouwer mean elements of an EME2000 state in axes aligned with the Earth-fixed frame
+    /// at its epoch (the inertial velocity, without `w x r`): the inclination is then the
+    /// one to the true equator, which the field conserves, not the one to the J2000 equator
+    /// (they differ by up to the ~0.1-0.3 deg the pole has moved since 2000).
+    pub fn mean_in_pole_axes(
+        &self,
+        state: &SpacecraftState,
+    ) -> Result<crate::elements::mean::MeanElements> {
+        let m = self.earth.attitude(state.epoch)?.eme2000_to_ecef;
+        crate::elements::mean::mean_elements(&(m * state.position_km), &(m * state.velocity_kms))
+    }
 }
 
 /// Grid of the set of states that share a mean orbit (module docs, "Jacobi bound").
@@ -580,8 +606,11 @@ const SUN_RATE_RAD_S: f64 = std::f64::consts::TAU / (365.25 * 86400.0);
 /// Solar flux at 0.983 AU, W/m^2 (1361 W/m^2 at 1 AU over 0.983^2), an upper envelope.
 const SOLAR_FLUX_MAX_W_M2: f64 = 1361.0 / (0.983 * 0.983);
 
-/// The Jacobi constant over the states whose Brouwer mean orbit is `(a, e, i)` at `epoch`:
-/// `(min C, max C, max v_rel)` over the grid of mean anomalies and nodes.
+/// The Jacobi constant over the states whose Brouwer mean orbit is `(a, e, i)` at `epoch`,
+/// with the elements taken in axes aligned with the Earth-fixed frame
+/// ([`JacobiField::mean_in_pole_axes`]): `(min C, max C, max v_rel)` over the grid of mean
+/// anomalies and nodes (the node about the true pole stands for the Earth's rotation under
+/// the orbit).
 pub fn jacobi_over_mean_orbit(
     field: &JacobiField,
     epoch: hifitime::Epoch,
@@ -591,6 +620,7 @@ pub fn jacobi_over_mean_orbit(
 ) -> Result<(f64, f64, f64)> {
     use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
     let tau = std::f64::consts::TAU;
+    let to_eme2000 = field.earth.attitude(epoch)?.eme2000_to_ecef.transpose();
     let mut out = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
     for j in 0..GRID_NODES {
         let raan = tau * j as f64 / GRID_NODES as f64;
@@ -601,8 +631,8 @@ pub fn jacobi_over_mean_orbit(
                 mean_to_osculating(&BrouwerModel::earth(), &mean)?.to_cartesian(MU_EARTH_KM3S2)?;
             let s = SpacecraftState {
                 epoch,
-                position_km: r,
-                velocity_kms: v,
+                position_km: to_eme2000 * r,
+                velocity_kms: to_eme2000 * v,
                 mass_kg: 1.0,
             };
             let (c, v_rel) = field.jacobi(&s)?;
@@ -647,7 +677,7 @@ pub fn jacobi_bound(
 ) -> Result<JacobiBound> {
     let initial = &model.initial;
     let (c0, v0) = field.jacobi(initial)?;
-    let m0 = crate::elements::mean::mean_elements(&initial.position_km, &initial.velocity_kms)?;
+    let m0 = field.mean_in_pole_axes(initial)?;
     let t = &model.target;
     // The target set: the mean semi-major axis anywhere within the tolerance, the target
     // eccentricity, the start's mean inclination (tangential burns keep the plane).
