@@ -161,11 +161,16 @@ fn must_show_table() {
 /// beside it, never exit 3 (issue 10, item 6). About a minute in release.
 #[test]
 fn short_of_fuel_is_exit_1_naming_the_reserve() {
-    let r = run(
-        "short of fuel",
-        "tests/fixtures/optimize/short-of-fuel.toml",
-    );
-    let o = r.outcome.unwrap_or_else(|(c, m)| panic!("exit {c}: {m}"));
+    // One start and no like-for-like re-run, to keep the test to one optimization.
+    let mut problem =
+        Problem::from_file(&fixture("tests/fixtures/optimize/short-of-fuel.toml")).unwrap();
+    let mut cfg = problem.optimizer.clone().unwrap_or_default();
+    cfg.multi_start_offsets_orbits = vec![0.0];
+    cfg.compare_at_equal_orbit = false;
+    problem.optimizer = Some(cfg);
+    let dir = tempfile::tempdir().unwrap();
+    let o = optimize::run_optimize(&problem, dir.path())
+        .unwrap_or_else(|e| panic!("exit {}: {e}", apsis::cli::exit_code_for(&e)));
     assert_eq!(o.exit_code, 1, "{}", o.statement);
     assert_ne!(o.status, "converged");
     assert!(o.statement.contains("reserve"), "{}", o.statement);
