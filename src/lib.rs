@@ -42,6 +42,7 @@ pub mod integrate;
 pub mod io;
 pub mod mc;
 pub mod optimize;
+pub mod orbit_measure;
 pub mod propagate;
 pub mod propulsion;
 pub mod scenario;
