@@ -138,6 +138,25 @@ impl Dynamics {
         Ok(a)
     }
 
+    /// Number of switching functions of all force models (see
+    /// [`ForceModel::switching_functions`]).
+    pub fn switching_function_count(&self) -> usize {
+        self.forces
+            .iter()
+            .map(|f| f.switching_function_count())
+            .sum()
+    }
+
+    /// The switching functions of all force models at `state`, in model order.
+    pub fn switching_functions(&self, state: &SpacecraftState, out: &mut Vec<f64>) -> Result<()> {
+        out.clear();
+        let env = self.environment(state.epoch)?;
+        for f in &self.forces {
+            f.switching_functions(&env, state, out);
+        }
+        Ok(())
+    }
+
     /// Names of the force models, for reports.
     pub fn names(&self) -> Vec<String> {
         self.forces.iter().map(|f| f.name().to_string()).collect()
@@ -145,22 +164,34 @@ impl Dynamics {
 }
 
 /// Integrator settings of a propagation.
+///
+/// The defaults come from an error budget, not from one case (issue 11; the sweep is
+/// `tests/prop_convergence.rs`, the budget table `docs/problem-file.md#integrator`): with
+/// the full Table 1 model, 3-day arcs at 420, 650 and 700 km (e = 0.01) land within 3 mm of
+/// a rel 1e-14 / 30 s run. The step limit, not the tolerance, sets that accuracy: with the
+/// 70x70 field DOP853's error estimate misjudges steps much longer than a minute (at
+/// 90-300 s the 3-day error is 0.1-33 m whatever the tolerance), while at 60 s every
+/// tolerance from 1e-10 to 1e-13 gives millimetres.
 #[derive(Debug, Clone, Copy)]
 pub struct PropagatorSettings {
-    /// Relative tolerance (dimensionless; default 1e-11).
+    /// Relative tolerance (dimensionless; default 1e-10).
     pub rel_tol: f64,
-    /// Absolute tolerance on position (km) and velocity (km/s) (default 1e-9).
+    /// Absolute tolerance on position (km) and velocity (km/s) (default 1e-10).
     pub abs_tol: f64,
-    /// Largest step, s (default 300).
+    /// Largest step, s (default 60).
     pub max_step_s: f64,
+    /// Whether steps end on the force models' switching functions (shadow entry and
+    /// exit; default `true`). `false` only to measure what the switches buy.
+    pub stop_at_switches: bool,
 }
 
 impl Default for PropagatorSettings {
     fn default() -> Self {
         Self {
-            rel_tol: 1e-11,
-            abs_tol: 1e-9,
-            max_step_s: 300.0,
+            rel_tol: 1e-10,
+            abs_tol: 1e-10,
+            max_step_s: 60.0,
+            stop_at_switches: true,
         }
     }
 }
@@ -234,6 +265,159 @@ fn to_state(epoch: Epoch, x: &PropVector) -> SpacecraftState {
         velocity_kms: Vector3::new(x[3], x[4], x[5]),
         mass_kg: x[6],
     }
+}
+
+/// The force models' switching functions along one segment: steps end exactly on their
+/// zeros (shadow entry and exit), as Orekit's force-model event detectors make them.
+///
+/// After each accepted step the functions are compared at its two ends; on a sign change
+/// the zero is found on the step's dense output (Brent, no force evaluations), the step is
+/// undone and redone to end on it. A step of at most `max_step_s` sees one zero of each
+/// function (the penumbra lasts about 10 s in LEO, but the umbra about 35 min).
+struct Switches<'p> {
+    propagator: &'p Propagator,
+    t0: Epoch,
+    /// Values at the current time of the integrator.
+    g: Vec<f64>,
+    scratch: Vec<f64>,
+    /// A zero found inside the last step.
+    pending: Option<PendingSwitch>,
+}
+
+/// Accuracy of a located switch time, s: the state moves 8 mm in that time and the
+/// shadow function by far less than the integrator's tolerance.
+const SWITCH_TOLERANCE_S: f64 = 1e-6;
+
+/// How far before a located switch a step ends, and after it the next step's derivative is
+/// taken, s: ten times the location accuracy. The next step starts from the state at
+/// `t* - SWITCH_SIDE_S` with the right-hand side at `t* + SWITCH_SIDE_S`; over 2e-5 s the
+/// explicit time dependence of the force models (Earth rotation, Sun and Moon motion)
+/// changes the acceleration by less than 1e-13 of itself, and the shadow function is
+/// continuous across its edges.
+const SWITCH_SIDE_S: f64 = 10.0 * SWITCH_TOLERANCE_S;
+
+impl<'p> Switches<'p> {
+    fn new(propagator: &'p Propagator, t0: Epoch, t_s: f64, x: &PropVector) -> Result<Self> {
+        let mut me = Self {
+            propagator,
+            t0,
+            g: Vec::with_capacity(propagator.dynamics.switching_function_count()),
+            scratch: Vec::new(),
+            pending: None,
+        };
+        let mut g = Vec::new();
+        me.values(t_s, x, &mut g)?;
+        me.g = g;
+        Ok(me)
+    }
+
+    fn values(&self, t_s: f64, x: &PropVector, out: &mut Vec<f64>) -> Result<()> {
+        let state = to_state(self.t0 + Duration::from_seconds(t_s), x);
+        self.propagator.dynamics.switching_functions(&state, out)?;
+        if let Some(bad) = out.iter().find(|g| !g.is_finite()) {
+            return Err(ApsisError::Integration {
+                t_s,
+                reason: format!("force-model switching function is {bad}"),
+            });
+        }
+        Ok(())
+    }
+
+    /// One accepted step towards `t_limit_s` that ends just before the first switch inside
+    /// it; the step after a switch starts from the derivative just past it.
+    ///
+    /// The zero `t*` of a switching function is known to about [`SWITCH_TOLERANCE_S`] (its
+    /// sign right at `t*` is rounding noise), so the step is made to end at
+    /// `t* - SWITCH_SIDE_S`, surely before the switch, and the next one starts with the
+    /// right-hand side evaluated at `t* + SWITCH_SIDE_S`, surely after it. No stage of
+    /// any step then sees the other side of a jump (an index step of the atmosphere) or
+    /// of a kink (a shadow edge).
+    fn step<F>(
+        &mut self,
+        integ: &mut Dop853<N_PROP>,
+        rhs: &mut F,
+        t_limit_s: f64,
+    ) -> Result<crate::integrate::dop853::StepReport>
+    where
+        F: FnMut(f64, &PropVector) -> Result<PropVector>,
+    {
+        if self.g.is_empty() || !self.propagator.settings.stop_at_switches {
+            return integ.step(rhs, t_limit_s);
+        }
+        loop {
+            let limit = self
+                .pending
+                .map_or(t_limit_s, |p| p.t_land_s.min(t_limit_s));
+            let report = integ.step(rhs, limit)?;
+            let mut g_new = std::mem::take(&mut self.scratch);
+            self.values(report.t_end_s, integ.state(), &mut g_new)?;
+            // Landed just before the pending switch: cross it.
+            let landed = match self.pending {
+                Some(p) if report.t_end_s == p.t_land_s => {
+                    self.pending = None;
+                    g_new[p.index] = p.sign_after * f64::MIN_POSITIVE;
+                    integ.reevaluate_derivative(rhs, p.t_after_s)?;
+                    Some(p.index)
+                }
+                _ => None,
+            };
+            let mut earliest: Option<PendingSwitch> = None;
+            for i in 0..g_new.len() {
+                let (g0, g1) = (self.g[i], g_new[i]);
+                if Some(i) == landed || g0 == 0.0 || (g0 < 0.0) == (g1 < 0.0) {
+                    continue;
+                }
+                let dense = *integ.dense_output(rhs)?;
+                let mut buf = Vec::new();
+                let t_root = crate::integrate::events::locate_root(
+                    |t| {
+                        self.values(t, &dense.eval(t), &mut buf)?;
+                        Ok(buf[i])
+                    },
+                    report.t_start_s,
+                    g0,
+                    report.t_end_s,
+                    g1,
+                    SWITCH_TOLERANCE_S,
+                )?;
+                if earliest.is_none_or(|e| t_root - SWITCH_SIDE_S < e.t_land_s) {
+                    earliest = Some(PendingSwitch {
+                        t_land_s: t_root - SWITCH_SIDE_S,
+                        t_after_s: t_root + SWITCH_SIDE_S,
+                        index: i,
+                        sign_after: g1.signum(),
+                    });
+                }
+            }
+            let Some(p) = earliest else {
+                self.scratch = std::mem::replace(&mut self.g, g_new);
+                return Ok(report);
+            };
+            integ.undo_step()?;
+            self.scratch = g_new;
+            if p.t_land_s <= report.t_start_s {
+                // The switch is at the start of the step (the previous one ended within
+                // rounding of it): cross it there and redo the step.
+                self.g[p.index] = p.sign_after * f64::MIN_POSITIVE;
+                integ.reevaluate_derivative(rhs, p.t_after_s)?;
+            } else {
+                self.pending = Some(p);
+            }
+        }
+    }
+}
+
+/// A switch found inside a step, to be landed on.
+#[derive(Debug, Clone, Copy)]
+struct PendingSwitch {
+    /// Where the redone step ends, just before the switch, s.
+    t_land_s: f64,
+    /// Where the derivative that starts the next step is taken, just after it, s.
+    t_after_s: f64,
+    /// Which switching function.
+    index: usize,
+    /// Its sign after the switch.
+    sign_after: f64,
 }
 
 /// A segment of constant right-hand side: coast, or one burn.
@@ -338,8 +522,9 @@ impl Propagator {
                 x[8] = 0.0;
                 integ.restart(&mut rhs, t, x)?;
             }
+            let mut switches = Switches::new(self, t0, t, &x)?;
             while integ.t_s() < seg.end_s {
-                let report = integ.step(&mut rhs, seg.end_s)?;
+                let report = switches.step(&mut integ, &mut rhs, seg.end_s)?;
                 let need_sample = step.is_some() && next_sample <= report.t_end_s;
                 let need_thrust = seg.burn.is_some() && next_thrust <= report.t_end_s;
                 if need_sample || need_thrust {

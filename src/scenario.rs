@@ -291,6 +291,7 @@ impl Scenario {
             rel_tol: i.rel_tol,
             abs_tol: i.abs_tol,
             max_step_s: i.max_step_s,
+            ..PropagatorSettings::default()
         };
         Ok(Self {
             problem,

@@ -39,6 +39,26 @@ pub trait ForceModel: Send + Sync + std::fmt::Debug {
     /// Acceleration in EME2000, km/s^2.
     fn acceleration_kms2(&self, env: &Environment, state: &SpacecraftState)
         -> Result<Vector3<f64>>;
+
+    /// Number of switching functions this model pushes in [`Self::switching_functions`]
+    /// (the same at every state). Default 0.
+    fn switching_function_count(&self) -> usize {
+        0
+    }
+
+    /// Switching functions: continuous scalars whose zeros are the places where this
+    /// model's acceleration stops being smooth in time (the edges of the Earth's
+    /// shadow, a step in an input). The propagator ends an integration step exactly on
+    /// each zero, as Orekit's force models hand their discontinuities to the integrator
+    /// as event detectors, so no step straddles a kink and the high-order error
+    /// estimate stays valid. Appends exactly [`Self::switching_function_count`] values.
+    fn switching_functions(
+        &self,
+        _env: &Environment,
+        _state: &SpacecraftState,
+        _out: &mut Vec<f64>,
+    ) {
+    }
 }
 
 pub mod drag;

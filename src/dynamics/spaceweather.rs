@@ -279,6 +279,26 @@ impl CssiSpaceWeather {
         })
     }
 
+    /// Switching functions of [`Self::jacchia_roberts_indices_at_mjd_utc`] at UTC MJD
+    /// `t_mjd_utc`: `sin(pi (t - offset))`, zero when the detected day (and with it
+    /// F10.7 and F10.7A) changes, and `sin(8 pi (t - 6.7 h))`, zero when Kp enters its
+    /// next 3-hour bin. The propagator ends its steps on their zeros
+    /// (`ForceModel::switching_functions`), so no step straddles a jump of the density.
+    pub fn jacchia_roberts_switches(t_mjd_utc: f64) -> [f64; 2] {
+        let offset = if t_mjd_utc < F107_STATION_MOVE_MJD_UTC {
+            F107_OFFSET_BEFORE_MOVE_DAY
+        } else {
+            F107_OFFSET_AFTER_MOVE_DAY
+        };
+        // Reduced modulo 2 first so the sine's argument stays small (and exact at the
+        // zeros); sin(pi x) is continuous across the even integers where the reduction wraps.
+        let wave = |x: f64| (std::f64::consts::PI * x.rem_euclid(2.0)).sin();
+        [
+            wave(t_mjd_utc - offset),
+            wave(8.0 * (t_mjd_utc - KP_LAG_DAY)),
+        ]
+    }
+
     /// UTC MJD interval `[start, end)` over which [`Self::jacchia_roberts_indices`] has
     /// all the records it needs.
     pub fn jacchia_roberts_coverage_mjd_utc(&self) -> (f64, f64) {
@@ -617,6 +637,23 @@ impl FluxSource {
         Ok(Self::Constant(indices))
     }
 
+    /// Number of switching functions of this source: 2 for a CSSI file (the daily flux
+    /// and the 3-hourly Kp steps), 0 for constants.
+    pub fn switching_function_count(&self) -> usize {
+        match self {
+            Self::Constant(_) => 0,
+            Self::Cssi(_) => 2,
+        }
+    }
+
+    /// Appends this source's switching functions at UTC MJD `t_mjd_utc`
+    /// ([`CssiSpaceWeather::jacchia_roberts_switches`]).
+    pub fn switching_functions(&self, t_mjd_utc: f64, out: &mut Vec<f64>) {
+        if let Self::Cssi(_) = self {
+            out.extend(CssiSpaceWeather::jacchia_roberts_switches(t_mjd_utc));
+        }
+    }
+
     /// The Jacchia-Roberts inputs at `epoch`.
     pub fn jacchia_roberts_indices(&self, epoch: Epoch) -> Result<FluxIndices> {
         match self {
@@ -637,6 +674,20 @@ mod tests {
         assert_eq!(mjd_from_civil(2000, 1, 1), 51_544);
         // 2022-08-07 = MJD 59798 (jr_sun_positions.csv: UTC ModJulian 29798.69 = MJD - 29999.5).
         assert_eq!(mjd_from_civil(2022, 8, 7), 59_798);
+    }
+
+    #[test]
+    fn jacchia_roberts_switches_change_sign_where_the_indices_step() {
+        // After the 1991 station move the detected day turns at 8 h UTC; Kp bins of
+        // t - 6.7 h turn at 6.7 h + k 3 h. The functions change sign there, nowhere else.
+        let day = 60_000.0;
+        let at = |h: f64| CssiSpaceWeather::jacchia_roberts_switches(day + h / 24.0);
+        let eps_h = 1e-6;
+        assert!(at(8.0 - eps_h)[0] * at(8.0 + eps_h)[0] < 0.0);
+        assert!(at(6.7 - eps_h)[1] * at(6.7 + eps_h)[1] < 0.0);
+        assert!(at(9.7 - eps_h)[1] * at(9.7 + eps_h)[1] < 0.0);
+        assert!(at(7.0)[1] * at(9.6)[1] > 0.0);
+        assert!(at(8.5)[0] * at(31.9)[0] > 0.0);
     }
 
     #[test]

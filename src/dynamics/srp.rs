@@ -213,6 +213,24 @@ impl ForceModel for SolarRadiationPressure {
     ) -> Result<Vector3<f64>> {
         self.acceleration_at_kms2(&state.position_km, &env.sun_eme2000_km, state.mass_kg)
     }
+
+    fn switching_function_count(&self) -> usize {
+        match self.settings.shadow {
+            ShadowModel::None => 0,
+            ShadowModel::Conical => 2,
+        }
+    }
+
+    fn switching_functions(&self, env: &Environment, state: &SpacecraftState, out: &mut Vec<f64>) {
+        if self.settings.shadow == ShadowModel::Conical {
+            out.extend(conical_shadow_switches_rad(
+                &state.position_km,
+                &env.sun_eme2000_km,
+                R_SUN_KM,
+                R_EARTH_KM,
+            ));
+        }
+    }
 }
 
 /// Angle between two vectors, rad, accurate at every angle (atan2 of |u x v| and u . v).
@@ -242,15 +260,11 @@ pub fn conical_shadow_fraction(
     if sun_radius_km >= sun_dist_km {
         return 1.0;
     }
-    let body_dist_km = r_km.norm();
-    if body_radius_km >= body_dist_km {
+    if body_radius_km >= r_km.norm() {
         return 0.0;
     }
-    let a = (sun_radius_km / sun_dist_km).asin();
-    let b = (body_radius_km / body_dist_km).asin();
-    // Apparent separation between the centres of the Earth (direction -r) and the Sun.
-    let c = angle_between_rad(&(-r_km), &to_sun_km);
-
+    let ShadowGeometry { a, b, c } =
+        ShadowGeometry::new(r_km, sun_km, sun_radius_km, body_radius_km);
     if c >= a + b {
         1.0
     } else if c <= b - a {
@@ -261,6 +275,55 @@ pub fn conical_shadow_fraction(
         // Annular eclipse: the whole occulting disc lies inside the solar disc.
         1.0 - (b * b) / (a * a)
     }
+}
+
+/// Apparent radii and separation of the Sun and the occulting body seen from the spacecraft
+/// (Montenbruck & Gill sec. 3.4.2), rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ShadowGeometry {
+    /// Apparent radius of the Sun, `asin(R_sun / |r_sun - r|)`.
+    a: f64,
+    /// Apparent radius of the occulting body, `asin(R_body / |r|)`.
+    b: f64,
+    /// Angle between the centres of the two discs.
+    c: f64,
+}
+
+impl ShadowGeometry {
+    /// Outside both bodies; the ratios are clamped so a state inside one still gives finite
+    /// angles (the callers treat those cases first).
+    fn new(
+        r_km: &Vector3<f64>,
+        sun_km: &Vector3<f64>,
+        sun_radius_km: f64,
+        body_radius_km: f64,
+    ) -> Self {
+        let to_sun_km = sun_km - r_km;
+        let a = (sun_radius_km / to_sun_km.norm()).min(1.0).asin();
+        let b = (body_radius_km / r_km.norm()).min(1.0).asin();
+        // Apparent separation between the centres of the Earth (direction -r) and the Sun.
+        let c = angle_between_rad(&(-r_km), &to_sun_km);
+        Self { a, b, c }
+    }
+}
+
+/// The two switching functions of the conical shadow, rad: `c - (a + b)` (zero at the
+/// penumbra boundary, first and last contact) and `c - (b - a)` (zero at the umbra boundary,
+/// second and third contact). `nu` is 1 where the first is positive, 0 where the second is
+/// negative, and smooth in between; it is not smooth across either zero (the overlap area
+/// grows as the 3/2 power of the depth), so the propagator ends its steps there.
+///
+/// GMAT's sunlit-hemisphere shortcut (`r . r_sun > 0` is full sun) agrees with the cone test
+/// whenever `a + b < 90 deg`, i.e. everywhere above the surface, so it adds no switch.
+pub fn conical_shadow_switches_rad(
+    r_km: &Vector3<f64>,
+    sun_km: &Vector3<f64>,
+    sun_radius_km: f64,
+    body_radius_km: f64,
+) -> [f64; 2] {
+    let ShadowGeometry { a, b, c } =
+        ShadowGeometry::new(r_km, sun_km, sun_radius_km, body_radius_km);
+    [c - (a + b), c - (b - a)]
 }
 
 /// Area common to two discs of radii `a` and `b` whose centres are `c` apart, for

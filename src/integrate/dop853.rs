@@ -465,6 +465,41 @@ impl<const N: usize> Dop853<N> {
         })
     }
 
+    /// Forget the last accepted step: back to its start, state and derivative, with
+    /// that step's length as the next proposal. The propagator uses it when a
+    /// force-model switch (a shadow boundary) lies inside the step, to redo the step
+    /// so that it ends exactly on the switch. The work already done stays counted.
+    pub fn undo_step(&mut self) -> Result<()> {
+        if !self.has_step {
+            return Err(ApsisError::Numerical(
+                "undo_step called without an accepted step to undo".into(),
+            ));
+        }
+        self.t_s = self.t_prev_s;
+        self.x = self.x_prev;
+        self.f = self.k[0];
+        self.h_next_s = self.h_prev_s;
+        self.last_rejected = false;
+        self.has_step = false;
+        self.dense = None;
+        Ok(())
+    }
+
+    /// Re-evaluate the derivative at the current state as the right-hand side gives it at
+    /// `t_eval_s`, keeping the step-size history. The propagator calls it on a jump of the
+    /// right-hand side located at the current time (to within `t_eval_s - t`), so the next
+    /// step starts from the far side of the jump. Invalidates nothing of the last step.
+    pub fn reevaluate_derivative<F>(&mut self, rhs: &mut F, t_eval_s: f64) -> Result<()>
+    where
+        F: FnMut(f64, &SVector<f64, N>) -> Result<SVector<f64, N>>,
+    {
+        let x = self.x;
+        let f = self.eval(rhs, t_eval_s, &x)?;
+        check_finite(t_eval_s, &f, "derivative")?;
+        self.f = f;
+        Ok(())
+    }
+
     /// Go back to the start of the last step and integrate exactly to `t_s`
     /// (inside that step), so the state at an event has the integrator's accuracy.
     fn rewind_to<F>(&mut self, rhs: &mut F, t_s: f64) -> Result<()>

@@ -30,8 +30,8 @@ pub struct Problem {
     pub initial_state: InitialStateConfig,
     /// Force model. Required.
     pub force_model: ForceModelConfig,
-    /// Integrator settings (default: DOP853 with `rel_tol` 1e-11, `abs_tol` 1e-9,
-    /// `max_step_s` 300).
+    /// Integrator settings (default: DOP853 with `rel_tol` 1e-10, `abs_tol` 1e-10,
+    /// `max_step_s` 60).
     #[serde(default)]
     pub integrator: IntegratorConfig,
     /// Propagation span and output (for `apsis propagate`). Default: none.
@@ -278,13 +278,13 @@ fn default_kp() -> f64 {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct IntegratorConfig {
-    /// Relative tolerance (dimensionless), in (0, 1) (default 1e-11).
+    /// Relative tolerance (dimensionless), in (0, 1) (default 1e-10).
     #[serde(default = "default_rtol")]
     pub rel_tol: f64,
-    /// Absolute tolerance on position (km) and velocity (km/s) components (default 1e-9).
+    /// Absolute tolerance on position (km) and velocity (km/s) components (default 1e-10).
     #[serde(default = "default_atol")]
     pub abs_tol: f64,
-    /// Largest step, s, > 0 (default 300).
+    /// Largest step, s, > 0 (default 60).
     #[serde(default = "default_max_step")]
     pub max_step_s: f64,
 }
@@ -299,14 +299,15 @@ impl Default for IntegratorConfig {
     }
 }
 
+// One set of defaults: the propagator's (chosen by the error budget documented there).
 fn default_rtol() -> f64 {
-    1e-11
+    crate::propagate::PropagatorSettings::default().rel_tol
 }
 fn default_atol() -> f64 {
-    1e-9
+    crate::propagate::PropagatorSettings::default().abs_tol
 }
 fn default_max_step() -> f64 {
-    300.0
+    crate::propagate::PropagatorSettings::default().max_step_s
 }
 
 /// What `apsis propagate` does.

@@ -40,3 +40,13 @@ pub fn write_problem(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).expect("write test problem");
     p
 }
+
+/// Fermi's `[spacecraft]` table (paper Table 1 and Appendix A), for problems written in tests.
+pub const FERMI_SPACECRAFT_TOML: &str = r#"
+[spacecraft]
+total_mass_kg = 4356.0
+cd = 2.1
+drag_area_m2 = 14.18
+cr = 0.75
+srp_area_m2 = 14.18
+"#;

@@ -608,6 +608,16 @@ impl AtmosphereModel for JacchiaRoberts {
         MODEL
     }
 
+    fn switching_function_count(&self) -> usize {
+        self.flux.switching_function_count()
+    }
+
+    fn switching_functions(&self, epoch: Epoch, out: &mut Vec<f64>) {
+        // The same time scale as the lookup in `density_kg_m3`.
+        let t_mjd_utc = jr_utc_mjd_gmat_days(epoch) + MJD_MINUS_GMAT_MJD_DAYS;
+        self.flux.switching_functions(t_mjd_utc, out);
+    }
+
     fn density_kg_m3(&self, input: &AtmosphereInput) -> Result<f64> {
         // GMAT's JR time (A.1 minus the analytic A.1 - UTC), used for the corrections
         // and, as in GMAT's `SolarFluxReader::GetInputs`, for the space-weather lookup.

@@ -59,6 +59,14 @@ pub trait AtmosphereModel: Send + Sync + std::fmt::Debug {
     /// Mass density at the point, kg/m^3. Errors when the point or epoch is outside the
     /// model's validity (for example below 100 km for Jacchia-Roberts).
     fn density_kg_m3(&self, input: &AtmosphereInput) -> Result<f64>;
+
+    /// Number of switching functions (steps of the model's inputs in time). Default 0.
+    fn switching_function_count(&self) -> usize {
+        0
+    }
+
+    /// Appends the switching functions at `epoch` (see `ForceModel::switching_functions`).
+    fn switching_functions(&self, _epoch: Epoch, _out: &mut Vec<f64>) {}
 }
 
 /// Converts `rho [kg/m^3] * A [m^2] / m [kg] * v^2 [km^2/s^2]` (= km^2/(m s^2)) to km/s^2.
@@ -135,6 +143,14 @@ impl CannonballDrag {
 impl ForceModel for CannonballDrag {
     fn name(&self) -> &str {
         "cannonball drag"
+    }
+
+    fn switching_function_count(&self) -> usize {
+        self.atmosphere.switching_function_count()
+    }
+
+    fn switching_functions(&self, env: &Environment, _state: &SpacecraftState, out: &mut Vec<f64>) {
+        self.atmosphere.switching_functions(env.epoch, out);
     }
 
     fn acceleration_kms2(
