@@ -291,26 +291,21 @@ fn full_study_1200_trials() {
         "1200 trials: {:.1} s on {} threads ({:.4} s CPU per trial)",
         t.trials_wall_s, t.threads, t.per_trial_cpu_s
     );
-    // The paper's prose reading of the stochastic model ("instantaneous changes in
-    // velocity"): equation 4 without its position rows, the rest unchanged.
+    // The literal reading of equation 4: the full 6x6 factor, position rows too; the
+    // rest unchanged (same seed, so the same normals).
     let mut p = problem();
-    let mc = p
-        .montecarlo
+    p.montecarlo
         .as_mut()
         .and_then(|v| v.as_table_mut())
-        .unwrap();
-    mc.get_mut("stochastic_acceleration")
+        .and_then(|mc| mc.get_mut("stochastic_acceleration"))
         .and_then(|t| t.as_table_mut())
         .unwrap()
-        .insert("position_kicks".into(), toml::Value::Boolean(false));
-    mc.get_mut("flow")
-        .and_then(|t| t.as_table_mut())
-        .unwrap()
-        .insert("source_shares".into(), toml::Value::Boolean(false));
-    p.name = Some("fermi-2022-appendix-a-mc, velocity kicks only".into());
-    let v = run_montecarlo(&p, &out.join("velocity-kicks"), &McOverrides::default()).unwrap();
+        .insert("kicks".into(), toml::Value::String("equation-4".into()));
+    p.name =
+        Some("fermi-2022-appendix-a-mc, equation 4 literal (position and velocity kicks)".into());
+    let v = run_montecarlo(&p, &out.join("equation-4"), &McOverrides::default()).unwrap();
     eprintln!(
-        "velocity kicks only: SMA sigma {:.3} km, ecc sigma {:.6}",
+        "equation 4 literal: SMA sigma {:.3} km, ecc sigma {:.6}",
         v.sma_km.std, v.ecc.std
     );
 }

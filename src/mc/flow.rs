@@ -25,7 +25,7 @@ use super::report::{
     self, McReport, NominalReport, ReportPaths, SourceShare, TableStats, TimingReport, PAPER,
 };
 use super::results::{merge_shard_files, ResultsTable, Shard};
-use super::settings::{McSettings, SampleSizeSettings};
+use super::settings::{KickForm, McSettings, SampleSizeSettings};
 use super::single_burn::{FlowSettings, SingleBurnStudy};
 use crate::io::problem::Problem;
 use crate::{ApsisError, Result};
@@ -274,9 +274,11 @@ fn source_shares(
         .iter()
         .map(|s| (s.to_string(), only_source(settings, s), true))
         .collect();
-    if settings.stochastic_acceleration.enabled && settings.stochastic_acceleration.position_kicks {
+    if settings.stochastic_acceleration.enabled
+        && settings.stochastic_acceleration.kicks == KickForm::Equation4
+    {
         let mut s = only_source(settings, "stochastic_acceleration");
-        s.stochastic_acceleration.position_kicks = false;
+        s.stochastic_acceleration.kicks = KickForm::Velocity;
         runs.push((
             "stochastic_acceleration (velocity kicks only)".into(),
             s,
@@ -365,10 +367,15 @@ fn stochastic_notes(settings: &McSettings) -> Vec<String> {
         q,
         st.interval_h,
         (q * dt).sqrt(),
-        if st.position_kicks {
-            format!(" and {:.3} km in position", (q * dt.powi(3) / 3.0).sqrt())
+        if st.kicks.moves_position() {
+            format!(
+                " and {:.3} km in position (kicks = \"equation-4\", the full 6x6 factor)",
+                (q * dt.powi(3) / 3.0).sqrt()
+            )
         } else {
-            ", no position part".into()
+            " and none in position (kicks = \"velocity\", the paper's prose: \"instantaneous \
+             changes in velocity\")"
+                .into()
         }
     )]
 }

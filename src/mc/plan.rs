@@ -174,7 +174,7 @@ fn draw_kicks(s: &McSettings, seed: u64, trial: u64, arc: Duration) -> Vec<Stoch
             StochasticKick {
                 offset,
                 interval,
-                delta_position_km: if st.position_kicks {
+                delta_position_km: if st.kicks.moves_position() {
                     dr
                 } else {
                     Vector3::zeros()

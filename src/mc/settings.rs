@@ -306,10 +306,45 @@ pub struct StochasticAccelerationSettings {
     /// arc (default false: the paper applies kicks every 12 h only).
     #[serde(default)]
     pub final_partial_kick: bool,
-    /// Apply the position part of each kick (default true, the full 6x6 factor of
-    /// equation 4). False applies only the velocity change.
-    #[serde(default = "default_true")]
-    pub position_kicks: bool,
+    /// Which part of each random-walk kick is applied (default
+    /// [`KickForm::Velocity`], the paper's prose).
+    #[serde(default)]
+    pub kicks: KickForm,
+}
+
+/// How a kick of equation 4 is applied to the state.
+///
+/// The paper's prose calls the process "an array of instantaneous changes in
+/// velocity applied every dt = 12 hours"; its equation 4 is the full 6x6 Cholesky
+/// factor of the random-walk covariance, with position rows. The two readings draw
+/// the same normals (common random numbers), so they differ only in the position
+/// part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+pub enum KickForm {
+    /// Velocity changes only, `dv = sqrt(q) (S_vr n_r + S_vv n_v)`, per-axis sigma
+    /// `sqrt(q dt)` (the prose reading; the default).
+    #[default]
+    #[serde(rename = "velocity")]
+    Velocity,
+    /// Position and velocity changes from the full 6x6 factor of equation 4 (the
+    /// literal reading; per-axis position sigma `sqrt(q dt^3 / 3)`).
+    #[serde(rename = "equation-4")]
+    Equation4,
+}
+
+impl KickForm {
+    /// Whether the kick moves the position too.
+    pub fn moves_position(self) -> bool {
+        self == KickForm::Equation4
+    }
+
+    /// The key's value in a problem file.
+    pub fn name(self) -> &'static str {
+        match self {
+            KickForm::Velocity => "velocity",
+            KickForm::Equation4 => "equation-4",
+        }
+    }
 }
 
 fn default_intensity() -> f64 {
@@ -326,7 +361,7 @@ impl Default for StochasticAccelerationSettings {
             intensity_rss_kms2: default_intensity(),
             interval_h: default_interval(),
             final_partial_kick: false,
-            position_kicks: true,
+            kicks: KickForm::Velocity,
         }
     }
 }

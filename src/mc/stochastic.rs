@@ -40,7 +40,8 @@
 //! and `sqrt(q dt^3 / 3) = 2.99 km`. These are large next to the other error
 //! sources (the maneuver magnitude sigma is 2.93e-4 km/s), so the scaling is kept a
 //! setting (`intensity_rss_kms2`) and the position part can be switched off
-//! (`position_kicks = false`, velocity changes only, as the paper's prose puts it).
+//! (`kicks = "velocity"`, the default: velocity changes only, as the paper's prose puts
+//! it; `kicks = "equation-4"` applies the full factor).
 
 use hifitime::Duration;
 use nalgebra::{Matrix6, Vector3, Vector6};
