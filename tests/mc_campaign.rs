@@ -1,6 +1,6 @@
 //! The campaign Monte Carlo (the paper's future work): reproducibility, the
 //! calibration filter against the true thrust factor, and the executed checkout burn
-//! against the rocket equation. The 100-trial study is `campaign_study_100_trials`
+//! against the rocket equation. The 1000-trial study is `campaign_study_1000_trials`
 //! (ignored; results under `results/fermi-2022-table2-mc/`).
 
 use std::path::PathBuf;
@@ -117,12 +117,12 @@ fn calibration_recovers_the_true_thrust_factor() {
     }
 }
 
-/// The campaign Monte Carlo on Table 2 with its default 100 trials, and two variants
-/// (no calibration; a small attitude-control error), under
+/// The campaign Monte Carlo on Table 2 with its default 1000 trials, and two
+/// variants of 100 trials (no calibration; a small attitude-control error), under
 /// `results/fermi-2022-table2-mc/`.
 #[test]
-#[ignore = "about a minute per 100 trials on two cores"]
-fn campaign_study_100_trials() {
+#[ignore = "about 20 s of wall time per 100 trials on two free cores"]
+fn campaign_study_1000_trials() {
     // Relative to the crate root (cargo runs tests there), so the reports name
     // repository paths.
     let out = PathBuf::from("results/fermi-2022-table2-mc");
@@ -153,7 +153,11 @@ fn campaign_study_100_trials() {
             .and_then(|t| t.as_table_mut())
             .unwrap()
             .insert(key.into(), v["x"].clone());
-        let r = run_campaign_montecarlo(&p, &out.join(name), &McOverrides::default()).unwrap();
+        let variant = McOverrides {
+            trials: Some(100),
+            ..McOverrides::default()
+        };
+        let r = run_campaign_montecarlo(&p, &out.join(name), &variant).unwrap();
         eprintln!(
             "{name}: reserve {:.3}, final apogee sigma {:.3} km, k_hat error sigma {:.4}",
             r.reserve_probability.estimate, r.final_apogee_alt_km.std, r.thrust_estimate_error.std

@@ -55,7 +55,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use hifitime::{Duration, Epoch};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use rand_distr::StandardNormal;
@@ -803,17 +802,7 @@ impl CampaignStudy {
 
     /// Run trials `0..n` in parallel, in trial order (progress bar unless `quiet`).
     pub fn run(&self, n: u64, quiet: bool) -> Result<Vec<CampaignTrial>> {
-        let bar = if quiet {
-            ProgressBar::hidden()
-        } else {
-            let b = ProgressBar::with_draw_target(Some(n), ProgressDrawTarget::stderr());
-            if let Ok(st) = ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} campaign trials [{elapsed_precise} < {eta}]",
-            ) {
-                b.set_style(st);
-            }
-            b
-        };
+        let bar = super::driver::progress_bar(n, "campaign trials", quiet);
         let out: Vec<Result<CampaignTrial>> = (0..n)
             .into_par_iter()
             .map(|t| {
@@ -843,6 +832,10 @@ pub struct Probability {
     pub wilson95_low: f64,
     /// Upper end.
     pub wilson95_high: f64,
+    /// Lower end of the 95 % Clopper-Pearson (exact) interval.
+    pub clopper_pearson95_low: f64,
+    /// Upper end.
+    pub clopper_pearson95_high: f64,
 }
 
 /// Wilson (1927) score interval, `z = 1.96`:
@@ -854,13 +847,83 @@ pub fn wilson_interval(successes: u64, trials: u64) -> Probability {
     let denom = 1.0 + z * z / n;
     let centre = p + z * z / (2.0 * n);
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    let (cp_low, cp_high) = clopper_pearson_interval(successes, trials, 0.05);
     Probability {
         successes,
         trials,
         estimate: p,
         wilson95_low: ((centre - half) / denom).max(0.0),
         wilson95_high: ((centre + half) / denom).min(1.0),
+        clopper_pearson95_low: cp_low,
+        clopper_pearson95_high: cp_high,
     }
+}
+
+/// `P(X >= x)` for `X ~ Binomial(n, p)`, summed in log space (exact to rounding
+/// for any `n` a study runs).
+fn binomial_upper_tail(x: u64, n: u64, p: f64) -> f64 {
+    if x == 0 {
+        return 1.0;
+    }
+    if p <= 0.0 {
+        return 0.0;
+    }
+    if p >= 1.0 {
+        return 1.0;
+    }
+    let (lp, lq) = (p.ln(), (-p).ln_1p());
+    // ln C(n, k) by the recurrence C(n, k) = C(n, k - 1) (n - k + 1) / k.
+    let mut ln_c = 0.0;
+    let mut sum = 0.0;
+    for k in 0..=n {
+        if k > 0 {
+            ln_c += ((n - k + 1) as f64).ln() - (k as f64).ln();
+        }
+        if k >= x {
+            sum += (ln_c + k as f64 * lp + (n - k) as f64 * lq).exp();
+        }
+    }
+    sum.min(1.0)
+}
+
+/// The Clopper-Pearson (1934) exact `1 - alpha` interval for `x` successes in `n`
+/// trials: the lower end `p_L` solves `P(X >= x | p_L) = alpha / 2` (0 when
+/// `x = 0`), the upper end `p_U` solves `P(X <= x | p_U) = alpha / 2` (1 when
+/// `x = n`); both found by bisection on the binomial tail. Closed forms at the
+/// ends: `x = n` gives `p_L = (alpha / 2)^(1/n)`, `x = 0` gives
+/// `p_U = 1 - (alpha / 2)^(1/n)`.
+pub fn clopper_pearson_interval(x: u64, n: u64, alpha: f64) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let x = x.min(n);
+    let half = alpha / 2.0;
+    // Solve f(p) = target for f increasing in p.
+    let bisect = |f: &dyn Fn(f64) -> f64, target: f64| {
+        let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let low = if x == 0 {
+        0.0
+    } else {
+        bisect(&|p| binomial_upper_tail(x, n, p), half)
+    };
+    // P(X <= x | p) = 1 - P(X >= x + 1 | p) decreases in p: solve
+    // P(X >= x + 1 | p) = 1 - alpha / 2.
+    let high = if x == n {
+        1.0
+    } else {
+        bisect(&|p| binomial_upper_tail(x + 1, n, p), 1.0 - half)
+    };
+    (low, high)
 }
 
 /// Per-burn statistics.
@@ -976,8 +1039,13 @@ pub fn run_campaign_montecarlo(
         settings.seed = s;
     }
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let phase = super::driver::phase_spinner(
+        "Flying the nominal campaign and its deorbit (no errors)",
+        overrides.quiet,
+    );
     let study = CampaignStudy::new(problem, settings.clone())?;
     let nominal = study.nominal()?;
+    super::driver::finish_phase(&phase, "Nominal campaign flown");
     let clock = Instant::now();
     let trials = study.run(settings.trials, overrides.quiet)?;
     let wall_s = clock.elapsed().as_secs_f64();
@@ -1010,28 +1078,36 @@ pub fn run_campaign_montecarlo(
     let perigee = col(&|t| t.final_perigee_alt_km);
     let apogee = col(&|t| t.final_apogee_alt_km);
     let mut plots = Vec::new();
-    for (name, title, label, values) in [
+    let reserve_label = format!("required reserve {} kg", study.eol.required_reserve_kg);
+    let reserve = super::plot::Marker {
+        value: study.eol.required_reserve_kg,
+        label: &reserve_label,
+    };
+    for (name, title, label, values, marker) in [
         (
             "hist_margin",
             "End-of-life margin over the residual",
             "margin (kg)",
             &margin,
+            Some(reserve),
         ),
         (
             "hist_final_perigee",
             "Final mean perigee altitude",
             "perigee altitude (km)",
             &perigee,
+            None,
         ),
         (
             "hist_final_apogee",
             "Final mean apogee altitude",
             "apogee altitude (km)",
             &apogee,
+            None,
         ),
     ] {
         let p = plot(name);
-        super::plot::histogram_svg(&p, title, label, values, bins)?;
+        super::plot::histogram_svg(&p, title, label, values, bins, marker)?;
         plots.push(p.display().to_string());
     }
     let p = plot("scatter_final_sma_ecc");
@@ -1135,17 +1211,20 @@ fn markdown(r: &CampaignMcReport) -> String {
         "# Campaign Monte Carlo: {}\n",
         r.problem.as_deref().unwrap_or("campaign")
     );
-    let _ =
-        writeln!(
+    let _ = writeln!(
         s,
-        "{} trials (a modest default: each trial designs every burn and the deorbit), seed {}. \
+        "{} trials (each trial designs every burn and the deorbit), seed {}. \
          Errors: true thrust scale factor 1-sigma {:.1} % (systematic, per trial){}; per-burn \
          flat magnitude error 1-sigma {:.3} m/s plus {:.1} % of planned; direction cone 1-sigma \
          {} deg. Calibration: {} on burns {:?}, achieved delta-V measured with 1-sigma {} m/s.\n",
         r.trials,
         r.seed,
         100.0 * st.thrust_scale.sigma_fraction,
-        if st.thrust_scale.enabled { "" } else { " (off)" },
+        if st.thrust_scale.enabled {
+            ""
+        } else {
+            " (off)"
+        },
         st.maneuver_magnitude.sigma_flat_kms * 1e3,
         100.0 * st.maneuver_magnitude.sigma_fraction_of_planned,
         st.maneuver_direction.sigma_elevation_deg,
@@ -1156,9 +1235,20 @@ fn markdown(r: &CampaignMcReport) -> String {
     let p = &r.reserve_probability;
     let _ = writeln!(
         s,
-        "**Probability that the {} kg reserve holds: {:.3}** ({} of {} trials; 95 % Wilson \
-         interval {:.3} to {:.3}).\n",
-        r.required_reserve_kg, p.estimate, p.successes, p.trials, p.wilson95_low, p.wilson95_high
+        "**Probability that the {} kg reserve holds: {:.4}** ({} of {} trials; 95 % Wilson \
+         interval {:.4} to {:.4}; 95 % Clopper-Pearson (exact) interval {:.4} to {:.4}). \
+         End-of-life margin: mean {:.3} kg, 1st percentile {:.3} kg, smallest {:.3} kg.\n",
+        r.required_reserve_kg,
+        p.estimate,
+        p.successes,
+        p.trials,
+        p.wilson95_low,
+        p.wilson95_high,
+        p.clopper_pearson95_low,
+        p.clopper_pearson95_high,
+        r.margin_kg.mean,
+        r.margin_kg.p01,
+        r.margin_kg.min
     );
     if r.apsis_fallbacks > 0 {
         let _ = writeln!(
@@ -1180,16 +1270,16 @@ fn markdown(r: &CampaignMcReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| outcome | nominal | mean | std | p05 | p50 | p95 | min | max |"
+        "| outcome | nominal | mean | std | p01 | p05 | p50 | p95 | min | max |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     let n = &r.nominal;
     let row = |s: &mut String, name: &str, nom: f64, x: &Stat, p: usize| {
         let _ =
             writeln!(
             s,
-            "| {name} | {nom:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} |",
-            x.mean, x.std, x.p05, x.p50, x.p95, x.min, x.max, p = p
+            "| {name} | {nom:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} | {:.p$} |",
+            x.mean, x.std, x.p01, x.p05, x.p50, x.p95, x.min, x.max, p = p
         );
     };
     row(
@@ -1315,6 +1405,41 @@ mod tests {
                 w.wilson95_high
             );
         }
+    }
+
+    #[test]
+    fn clopper_pearson_matches_closed_forms_and_tables() {
+        // The ends in closed form: 1000/1000 and 0/1000, 100/100.
+        for n in [100_u64, 1000] {
+            let (lo, hi) = clopper_pearson_interval(n, n, 0.05);
+            assert!((lo - 0.025_f64.powf(1.0 / n as f64)).abs() < 1e-12, "{lo}");
+            assert_eq!(hi, 1.0);
+            let (lo, hi) = clopper_pearson_interval(0, n, 0.05);
+            assert_eq!(lo, 0.0);
+            assert!((hi - (1.0 - 0.025_f64.powf(1.0 / n as f64))).abs() < 1e-12);
+        }
+        // 5/10: the textbook 0.1871 to 0.8129 (symmetric about 1/2).
+        let (lo, hi) = clopper_pearson_interval(5, 10, 0.05);
+        assert!(
+            (lo - 0.1871).abs() < 1e-4 && (hi - 0.8129).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        assert!((lo + hi - 1.0).abs() < 1e-12);
+        // 1/29 (Newcombe 1998, Table II, method 5, exact): 0.0009 to 0.1776.
+        let (lo, hi) = clopper_pearson_interval(1, 29, 0.05);
+        assert!(
+            (lo - 0.0009).abs() < 1e-4 && (hi - 0.1776).abs() < 1e-4,
+            "{lo} {hi}"
+        );
+        // 1/n by hand: P(X >= 1 | p) = 1 - (1 - p)^n = 0.025.
+        let (lo, _) = clopper_pearson_interval(1, 29, 0.05);
+        assert!((1.0 - (1.0 - lo).powi(29) - 0.025).abs() < 1e-12);
+        // The report carries both intervals.
+        let w = wilson_interval(1000, 1000);
+        assert_eq!(
+            w.clopper_pearson95_low,
+            clopper_pearson_interval(1000, 1000, 0.05).0
+        );
     }
 
     #[test]

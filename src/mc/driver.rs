@@ -24,6 +24,9 @@ pub struct RunOptions {
     pub post_burn_arc: Duration,
     /// Hide the progress bar.
     pub quiet: bool,
+    /// What the progress bar calls the batch (for example "trials" or the source
+    /// of a one-source study).
+    pub label: &'static str,
     /// Hash of everything else that defines the study (problem file, force model,
     /// targeter), folded into the results' `config_hash`; 0 if none.
     pub extra_config_hash: u64,
@@ -43,7 +46,11 @@ pub fn run_trials<F>(
 where
     F: Fn(&TrialPlan) -> Result<TrialOutcome> + Sync,
 {
-    let progress = progress_bar(trials.end.saturating_sub(trials.start), options.quiet);
+    let progress = progress_bar(
+        trials.end.saturating_sub(trials.start),
+        options.label,
+        options.quiet,
+    );
     let out = trials
         .into_par_iter()
         .map(|trial| {
@@ -98,18 +105,44 @@ pub fn study_hash(model: &McModel, options: &RunOptions) -> u64 {
     fnv1a_64(&bytes)
 }
 
-fn progress_bar(len: u64, quiet: bool) -> ProgressBar {
+/// A progress bar on stderr for `len` items called `label` (hidden when `quiet`).
+pub fn progress_bar(len: u64, label: &str, quiet: bool) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
     // The template is a constant; if indicatif ever refused it, keep its default style.
     if let Ok(style) =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} trials [{elapsed_precise} < {eta}]")
+        ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed_precise} < {eta}]")
     {
         bar.set_style(style);
     }
+    bar.set_message(label.to_string());
     bar
+}
+
+/// A spinner on stderr for a phase without a count (hidden when `quiet`); finish
+/// it with [`finish_phase`] to leave one line saying how long the phase took.
+pub fn phase_spinner(message: &str, quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template("{spinner} {msg} [{elapsed_precise}]") {
+        bar.set_style(style);
+    }
+    bar.set_message(message.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
+}
+
+/// End a phase spinner with a line "`message` (N.N s)".
+pub fn finish_phase(bar: &ProgressBar, message: &str) {
+    if !bar.is_hidden() {
+        let s = bar.elapsed().as_secs_f64();
+        bar.finish_and_clear();
+        eprintln!("{message} ({s:.1} s)");
+    }
 }
 
 #[cfg(test)]
@@ -163,6 +196,7 @@ mod tests {
         RunOptions {
             post_burn_arc: Duration::from_seconds(108_621.809),
             quiet: true,
+            label: "trials",
             extra_config_hash: 42,
             nominal_final: Some([-1373.53, -6118.28, 2919.74, 7.43993, -1.34464, 0.68228]),
         }

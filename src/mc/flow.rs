@@ -21,11 +21,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::plan::McModel;
+use super::plan::TrialPlan;
 use super::report::{
-    self, McReport, NominalReport, ReportPaths, SourceShare, TableStats, TimingReport, PAPER,
+    self, McReport, NominalReport, RegressionShareReport, ReportPaths, SourceShare, TableStats,
+    TimingReport, PAPER,
 };
 use super::results::{merge_shard_files, ResultsTable, Shard};
 use super::settings::{KickForm, McSettings, SampleSizeSettings};
+use super::shares::{regression_shares, regression_shares_vector, SourceRegressors};
 use super::single_burn::{FlowSettings, SingleBurnStudy};
 use crate::io::problem::Problem;
 use crate::{ApsisError, Result};
@@ -89,7 +92,12 @@ pub fn run_montecarlo(
     let shard = overrides.shard.unwrap_or(Shard::WHOLE);
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let t_setup = Instant::now();
+    let phase = super::driver::phase_spinner(
+        "Designing the nominal burn and its 18 sensitivity propagations",
+        overrides.quiet,
+    );
     let study = SingleBurnStudy::new(problem, flow.clone())?;
+    super::driver::finish_phase(&phase, "Nominal burn designed and linearised");
     let setup_wall_s = t_setup.elapsed().as_secs_f64();
     let model = McModel::new(settings.clone())?;
     let t_trials = Instant::now();
@@ -105,6 +113,11 @@ pub fn run_montecarlo(
         threads,
         per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
         per_trial_wall_s: trials_wall_s / n_rows,
+    };
+    let regression = if shard == Shard::WHOLE {
+        Some(regression_share_report(&model, &study, &table)?)
+    } else {
+        None
     };
     let shares = if shard == Shard::WHOLE && flow.source_shares {
         Some(source_shares(
@@ -133,9 +146,27 @@ pub fn run_montecarlo(
         flow.pilot_trials,
         Some(nominal),
         Some(timing),
+        regression,
         shares,
+        &plot_targets(&study),
         &notes,
     )
+}
+
+/// The burn's SMA and eccentricity goals, for the histograms.
+fn plot_targets(study: &SingleBurnStudy) -> report::PlotTargets {
+    use crate::target::Goal;
+    let n = study.nominal();
+    let kind = n.elements.name().to_string();
+    let mut t = report::PlotTargets::default();
+    for g in &n.goals {
+        match g.goal {
+            Goal::SmaKm(v) => t.sma_km = Some((v, kind.clone())),
+            Goal::Ecc(v) => t.ecc = Some((v, kind.clone())),
+            _ => {}
+        }
+    }
+    t
 }
 
 /// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study.
@@ -158,7 +189,19 @@ pub fn run_montecarlo_merge(inputs: &[PathBuf], out_dir: &Path) -> Result<McRepo
         pilot_sigma_km: Some(PAPER.pilot_radius_sigma_km),
         ..SampleSizeSettings::default()
     };
-    finish(&table, &paths, None, &rule, 200, None, None, None, &[])
+    finish(
+        &table,
+        &paths,
+        None,
+        &rule,
+        200,
+        None,
+        None,
+        None,
+        None,
+        &report::PlotTargets::default(),
+        &[],
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -170,12 +213,14 @@ fn finish(
     pilot_trials: u64,
     nominal: Option<NominalReport>,
     timing: Option<TimingReport>,
+    regression_shares: Option<RegressionShareReport>,
     shares: Option<Vec<SourceShare>>,
+    targets: &report::PlotTargets,
     notes: &[String],
 ) -> Result<McReport> {
     let stats = report::table_stats(table)?;
     let sample_size = report::sample_size(table, &stats, rule, pilot_trials)?;
-    let plots = report::write_plots(table, paths)?;
+    let plots = report::write_plots(table, paths, targets)?;
     let h = &table.header;
     let ric = &stats.ric;
     let r = McReport {
@@ -201,6 +246,7 @@ fn finish(
         sample_size,
         nominal,
         timing,
+        regression_shares,
         shares,
         paper: PAPER,
         per_trial_csv: paths.csv().display().to_string(),
@@ -270,27 +316,23 @@ fn source_shares(
         .max(2);
     let dir = out_dir.join("shares");
     std::fs::create_dir_all(&dir).map_err(|e| ApsisError::io(&dir, e))?;
-    let mut runs: Vec<(String, McSettings, bool)> = SOURCES
+    let mut runs: Vec<(&'static str, McSettings, bool)> = SOURCES
         .iter()
-        .map(|s| (s.to_string(), only_source(settings, s), true))
+        .map(|s| (*s, only_source(settings, s), true))
         .collect();
     if settings.stochastic_acceleration.enabled
         && settings.stochastic_acceleration.kicks == KickForm::Equation4
     {
         let mut s = only_source(settings, "stochastic_acceleration");
         s.stochastic_acceleration.kicks = KickForm::Velocity;
-        runs.push((
-            "stochastic_acceleration (velocity kicks only)".into(),
-            s,
-            false,
-        ));
+        runs.push(("stochastic_acceleration (velocity kicks only)", s, false));
     }
     let mut rows = Vec::new();
     let mut vars = Vec::new();
     for (name, mut s, in_sum) in runs {
         s.trials = trials;
         let model = McModel::new(s)?;
-        let table = study.run(&model, Shard::WHOLE, quiet)?;
+        let table = study.run_labelled(&model, Shard::WHOLE, quiet, name)?;
         let file = dir.join(format!(
             "{}.csv",
             name.split(' ').next().unwrap_or("source")
@@ -316,7 +358,7 @@ fn source_shares(
             in_sum,
             v,
             SourceShare {
-                source: name,
+                source: name.to_string(),
                 trials,
                 sma_km_std: st.sma_km.std,
                 ecc_std: st.ecc.std,
@@ -329,7 +371,7 @@ fn source_shares(
                 share_mean_sma: None,
                 share_position: None,
                 share_velocity: None,
-                per_trial_csv: file.display().to_string(),
+                per_trial_csv: Some(file.display().to_string()),
             },
         ));
     }
@@ -348,6 +390,130 @@ fn source_shares(
             share
         })
         .collect())
+}
+
+/// The drawn inputs of `plans`, grouped by source in the order of [`SOURCES`]: the
+/// regressors of [`super::shares`]. The direction error enters through its
+/// components across the planned direction, `theta cos(phi)` and `theta sin(phi)`,
+/// and through `theta^2` (the along-direction loss `1 - cos(theta)`).
+pub fn source_regressors(plans: &[TrialPlan], settings: &McSettings) -> Vec<SourceRegressors> {
+    let col = |f: &dyn Fn(&TrialPlan) -> f64| plans.iter().map(f).collect::<Vec<f64>>();
+    let group = |name: &str, columns: Vec<Vec<f64>>| SourceRegressors {
+        source: name.into(),
+        columns,
+    };
+    let mut initial = Vec::new();
+    for c in 0..3 {
+        initial.push(col(&|p| p.initial_delta_position_km[c]));
+    }
+    for c in 0..3 {
+        initial.push(col(&|p| p.initial_delta_velocity_kms[c]));
+    }
+    let kicks = plans.iter().map(|p| p.kicks.len()).max().unwrap_or(0);
+    let mut stochastic = Vec::new();
+    for j in 0..kicks {
+        for c in 0..3 {
+            stochastic.push(col(&|p| {
+                p.kicks.get(j).map_or(0.0, |k| k.delta_velocity_kms[c])
+            }));
+            if settings.stochastic_acceleration.kicks.moves_position() {
+                stochastic.push(col(&|p| {
+                    p.kicks.get(j).map_or(0.0, |k| k.delta_position_km[c])
+                }));
+            }
+        }
+    }
+    let th = |p: &TrialPlan| p.maneuver.elevation_rad;
+    let az = |p: &TrialPlan| p.maneuver.azimuth_rad;
+    vec![
+        group("initial_state", initial),
+        group("cd", vec![col(&|p| p.cd)]),
+        group("cr", vec![col(&|p| p.cr)]),
+        group("maneuver_magnitude", vec![col(&|p| p.maneuver.magnitude_z)]),
+        group(
+            "maneuver_direction",
+            vec![
+                col(&|p| th(p) * az(p).cos()),
+                col(&|p| th(p) * az(p).sin()),
+                col(&|p| th(p) * th(p)),
+            ],
+        ),
+        group("stochastic_acceleration", stochastic),
+    ]
+}
+
+/// Variance shares of the whole study by regression on its drawn inputs.
+fn regression_share_report(
+    model: &McModel,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+) -> Result<RegressionShareReport> {
+    let arc = study.post_burn_arc();
+    let plans = table
+        .rows
+        .iter()
+        .map(|r| model.plan(r.trial, arc))
+        .collect::<Result<Vec<_>>>()?;
+    let sources = source_regressors(&plans, model.settings());
+    let col = |f: &dyn Fn(&super::results::TrialOutcome) -> f64| {
+        table
+            .rows
+            .iter()
+            .map(|r| f(&r.outcome))
+            .collect::<Vec<f64>>()
+    };
+    let ric = table.ric_offsets()?;
+    let part = |velocity: bool| -> Vec<Vec<f64>> {
+        (0..3)
+            .map(|c| {
+                ric.iter()
+                    .map(|(r, v)| if velocity { v[c] } else { r[c] })
+                    .collect()
+            })
+            .collect()
+    };
+    let sma = regression_shares(&col(&|o| o.osc_sma_km), &sources)?;
+    let ecc = regression_shares(&col(&|o| o.osc_ecc), &sources)?;
+    let msma = regression_shares(&col(&|o| o.mean_sma_km.unwrap_or(o.osc_sma_km)), &sources)?;
+    let mecc = regression_shares(&col(&|o| o.mean_ecc.unwrap_or(o.osc_ecc)), &sources)?;
+    let pos = regression_shares_vector(&part(false), &sources)?;
+    let vel = regression_shares_vector(&part(true), &sources)?;
+    let (s_sma, s_ecc, s_msma, s_pos, s_vel) = (
+        sma.shares(),
+        ecc.shares(),
+        msma.shares(),
+        pos.shares(),
+        vel.shares(),
+    );
+    let rows = sources
+        .iter()
+        .enumerate()
+        .map(|(k, src)| SourceShare {
+            source: src.source.clone(),
+            trials: table.rows.len() as u64,
+            sma_km_std: sma.variances[k].sqrt(),
+            ecc_std: ecc.variances[k].sqrt(),
+            mean_sma_km_std: msma.variances[k].sqrt(),
+            mean_ecc_std: mecc.variances[k].sqrt(),
+            position_km_1sigma: pos.variances[k].sqrt(),
+            velocity_kms_1sigma: vel.variances[k].sqrt(),
+            share_sma: Some(s_sma[k]),
+            share_ecc: Some(s_ecc[k]),
+            share_mean_sma: Some(s_msma[k]),
+            share_position: Some(s_pos[k]),
+            share_velocity: Some(s_vel[k]),
+            per_trial_csv: None,
+        })
+        .collect();
+    Ok(RegressionShareReport {
+        trials: table.rows.len() as u64,
+        r_squared_sma: sma.r_squared,
+        r_squared_ecc: ecc.r_squared,
+        r_squared_mean_sma: msma.r_squared,
+        r_squared_position: pos.r_squared,
+        r_squared_velocity: vel.r_squared,
+        sources: rows,
+    })
 }
 
 /// What the stochastic model means in kick sizes (module docs of

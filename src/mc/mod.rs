@@ -29,6 +29,7 @@
 //! let options = driver::RunOptions {
 //!     post_burn_arc: Duration::from_seconds(108_621.809),
 //!     quiet: true,
+//!     label: "trials",
 //!     extra_config_hash: 0,
 //!     nominal_final: None,
 //! };
@@ -58,6 +59,7 @@ pub mod report;
 pub mod results;
 pub mod rng;
 pub mod settings;
+pub mod shares;
 pub mod single_burn;
 pub mod stats;
 pub mod stochastic;

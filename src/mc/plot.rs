@@ -38,17 +38,40 @@ fn padded_range(values: impl Iterator<Item = f64> + Clone) -> Range<f64> {
     (lo - pad)..(hi + pad)
 }
 
+/// "m +- s" with the decimals that show three significant digits of `s`.
+fn mean_and_sigma(mean: f64, sigma: f64) -> String {
+    let decimals = if sigma > 0.0 {
+        (2.0 - sigma.log10().floor()).clamp(0.0, 12.0) as usize
+    } else {
+        3
+    };
+    format!("{mean:.decimals$} +- {sigma:.decimals$} (1-sigma)")
+}
+
 fn check_finite(what: &str, values: &[f64]) -> Result<()> {
     summarize(what, values).map(|_| ())
 }
 
-/// Histogram of `values` with `bins` equal bins; a dashed line marks the mean.
+/// A reference value marked on a histogram: a goal, a required level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Marker<'a> {
+    /// Where, in the plotted unit.
+    pub value: f64,
+    /// What it is, for the legend (for example "target 6917 km").
+    pub label: &'a str,
+}
+
+/// Histogram of `values` with `bins` equal bins. A dashed red line marks the mean and
+/// a solid black line the `marker` (a target, a required level), both named in the
+/// legend; a marker outside the data's range is named in the legend as off scale
+/// rather than squeezing the bars.
 pub fn histogram_svg(
     path: &Path,
     title: &str,
     x_label: &str,
     values: &[f64],
     bins: usize,
+    marker: Option<Marker<'_>>,
 ) -> Result<()> {
     check_finite(title, values)?;
     if bins == 0 {
@@ -89,6 +112,7 @@ pub fn histogram_svg(
                 )
             }))
             .map_err(|e| plot_err(path, e))?;
+        let std = super::stats::std_dev(values).unwrap_or(0.0);
         chart
             .draw_series(DashedLineSeries::new(
                 [(mean, 0.0), (mean, y_max)],
@@ -96,6 +120,45 @@ pub fn histogram_svg(
                 4,
                 RED.stroke_width(2),
             ))
+            .map_err(|e| plot_err(path, e))?
+            .label(format!(
+                "mean {}, {} trials",
+                mean_and_sigma(mean, std),
+                values.len()
+            ))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+        if let Some(m) = marker {
+            let on_scale = x_range.contains(&m.value);
+            let at = if on_scale { m.value } else { x_range.start };
+            let label = if on_scale {
+                m.label.to_string()
+            } else {
+                let side = if m.value < x_range.start {
+                    "left"
+                } else {
+                    "right"
+                };
+                format!("{} (off scale, {side})", m.label)
+            };
+            let style = if on_scale {
+                BLACK.stroke_width(2)
+            } else {
+                BLACK.mix(0.0).stroke_width(0)
+            };
+            chart
+                .draw_series(LineSeries::new([(at, 0.0), (at, y_max)], style))
+                .map_err(|e| plot_err(path, e))?
+                .label(label)
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
             .map_err(|e| plot_err(path, e))?;
         root.present().map_err(|e| plot_err(path, e))?;
     }
@@ -232,7 +295,21 @@ mod tests {
             .map(|i| 1.3e-3 + 1e-4 * (i as f64 * 0.11).cos())
             .collect();
         let h = dir.path().join("h.svg");
-        histogram_svg(&h, "SMA", "SMA (km)", &v, 20).unwrap();
+        let target = Marker {
+            value: 6920.5,
+            label: "target 6920.5 km",
+        };
+        histogram_svg(&h, "SMA", "SMA (km)", &v, 20, Some(target)).unwrap();
+        let text = std::fs::read_to_string(&h).unwrap();
+        assert!(text.contains("target 6920.5 km") && text.contains("mean 6920."));
+        let far = Marker {
+            value: 7000.0,
+            label: "target 7000 km",
+        };
+        let h2 = dir.path().join("h2.svg");
+        histogram_svg(&h2, "SMA", "SMA (km)", &v, 20, Some(far)).unwrap();
+        let text = std::fs::read_to_string(&h2).unwrap();
+        assert!(text.contains("target 7000 km (off scale, right)"));
         let s = dir.path().join("s.svg");
         sma_ecc_scatter_svg(&s, "SMA vs ECC", &v, &e).unwrap();
         let r = dir.path().join("r.svg");
@@ -255,6 +332,6 @@ mod tests {
         // 20 bars plus the white background rectangle(s).
         let text = std::fs::read_to_string(&h).unwrap();
         assert!(text.matches("<rect").count() >= 20);
-        assert!(histogram_svg(&h, "bad", "x", &[1.0, f64::NAN], 5).is_err());
+        assert!(histogram_svg(&h, "bad", "x", &[1.0, f64::NAN], 5, None).is_err());
     }
 }

@@ -61,6 +61,8 @@ pub struct Stat {
     pub std: f64,
     /// Smallest value.
     pub min: f64,
+    /// 1st percentile.
+    pub p01: f64,
     /// 5th percentile.
     pub p05: f64,
     /// Median.
@@ -77,6 +79,7 @@ impl From<Summary> for Stat {
             mean: s.mean,
             std: s.std_dev,
             min: s.min,
+            p01: s.p01,
             p05: s.p05,
             p50: s.p50,
             p95: s.p95,
@@ -179,8 +182,28 @@ pub struct SourceShare {
     pub share_position: Option<f64>,
     /// Same for the RIC velocity.
     pub share_velocity: Option<f64>,
-    /// Per-trial CSV of the one-source study.
-    pub per_trial_csv: String,
+    /// Per-trial CSV of the one-source study (none for a regression row).
+    pub per_trial_csv: Option<String>,
+}
+
+/// The variance shares from the full study by regression on its drawn inputs
+/// ([`super::shares`]): no extra trials.
+#[derive(Debug, Clone, Serialize)]
+pub struct RegressionShareReport {
+    /// Trials of the fit (the whole study).
+    pub trials: u64,
+    /// `R^2` of the linear, additive fit: osculating SMA.
+    pub r_squared_sma: f64,
+    /// Osculating eccentricity.
+    pub r_squared_ecc: f64,
+    /// Mean SMA.
+    pub r_squared_mean_sma: f64,
+    /// RIC position (trace).
+    pub r_squared_position: f64,
+    /// RIC velocity (trace).
+    pub r_squared_velocity: f64,
+    /// Per source: the 1-sigma of its fitted contribution and its share.
+    pub sources: Vec<SourceShare>,
 }
 
 /// The nominal design.
@@ -261,7 +284,11 @@ pub struct McReport {
     pub nominal: Option<NominalReport>,
     /// Timing (absent for a merge).
     pub timing: Option<TimingReport>,
-    /// One-source-at-a-time studies (absent for shards and merges, or when off).
+    /// Variance shares by regression on the whole study's inputs (absent for
+    /// shards and merges).
+    pub regression_shares: Option<RegressionShareReport>,
+    /// One-source-at-a-time studies (opt-in, `[montecarlo.flow] source_shares`;
+    /// absent for shards and merges).
     pub shares: Option<Vec<SourceShare>>,
     /// The paper's figures.
     pub paper: PaperFigures,
@@ -422,7 +449,11 @@ impl ReportPaths {
 }
 
 /// Write the SVG plots of `table`; returns their paths.
-pub fn write_plots(table: &ResultsTable, paths: &ReportPaths) -> Result<Vec<PathBuf>> {
+pub fn write_plots(
+    table: &ResultsTable,
+    paths: &ReportPaths,
+    targets: &PlotTargets,
+) -> Result<Vec<PathBuf>> {
     let sfx = &paths.suffix;
     let p = |name: &str| paths.dir.join(format!("{name}{sfx}.svg"));
     let sma = column(table, "osc_sma_km", |o| Some(o.osc_sma_km))?;
@@ -431,35 +462,53 @@ pub fn write_plots(table: &ResultsTable, paths: &ReportPaths) -> Result<Vec<Path
     let mecc = column(table, "mean_ecc", |o| o.mean_ecc)?;
     let n = table.rows.len();
     let bins = ((n as f64).sqrt().round() as usize).clamp(5, 50);
+    let sma_label = targets
+        .sma_km
+        .as_ref()
+        .map(|(v, kind)| (*v, format!("target a = {v} km ({kind} elements)")));
+    let ecc_label = targets
+        .ecc
+        .as_ref()
+        .map(|(v, kind)| (*v, format!("target e = {v} ({kind} elements)")));
+    fn marker(t: &Option<(f64, String)>) -> Option<plot::Marker<'_>> {
+        t.as_ref().map(|(value, label)| plot::Marker {
+            value: *value,
+            label: label.as_str(),
+        })
+    }
     let out = vec![
         (
             p("hist_osc_sma"),
             "Osculating SMA at the target epoch",
             "SMA (km)",
             sma.clone(),
+            marker(&sma_label),
         ),
         (
             p("hist_osc_ecc"),
             "Osculating eccentricity at the target epoch",
             "eccentricity",
             ecc.clone(),
+            marker(&ecc_label),
         ),
         (
             p("hist_mean_sma"),
             "Brouwer-Lyddane mean SMA at the target epoch",
             "mean SMA (km)",
             msma.clone(),
+            marker(&sma_label),
         ),
         (
             p("hist_mean_ecc"),
             "Brouwer-Lyddane mean eccentricity",
             "mean eccentricity",
             mecc.clone(),
+            marker(&ecc_label),
         ),
     ];
     let mut written = Vec::new();
-    for (path, title, label, values) in out {
-        plot::histogram_svg(&path, title, label, &values, bins)?;
+    for (path, title, label, values, m) in out {
+        plot::histogram_svg(&path, title, label, &values, bins, m)?;
         written.push(path);
     }
     let s = p("scatter_osc_sma_ecc");
@@ -476,7 +525,8 @@ pub fn write_plots(table: &ResultsTable, paths: &ReportPaths) -> Result<Vec<Path
     let s = p("scatter_ric");
     plot::ric_scatter_svg(
         &s,
-        "RIC offsets from the nominal trial at the target epoch (paper Fig. 5)",
+        "Curvilinear RIC offsets from the nominal trial at the target epoch (paper Fig. 5): \
+         radial = radius difference, in-track and cross-track = arcs",
         &table.ric_offsets()?,
     )?;
     written.push(s);
@@ -485,6 +535,16 @@ pub fn write_plots(table: &ResultsTable, paths: &ReportPaths) -> Result<Vec<Path
 
 fn pct(x: f64) -> String {
     format!("{:.1} %", 100.0 * x)
+}
+
+/// Goal values marked on the histograms: `(value, element kind)` of the SMA (km)
+/// and eccentricity goals, if the study has them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlotTargets {
+    /// SMA goal, km.
+    pub sma_km: Option<(f64, String)>,
+    /// Eccentricity goal.
+    pub ecc: Option<(f64, String)>,
 }
 
 /// The Markdown summary.
@@ -653,6 +713,27 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
         n.sma_sigma_km,
         n.sma_required_trials
     );
+    if let Some(g) = &r.regression_shares {
+        let _ = writeln!(
+            s,
+            "## Variance shares (regression on the {} trials)\n",
+            g.trials
+        );
+        let _ = writeln!(
+            s,
+            "Each outcome is fitted by least squares on the drawn inputs of every trial, grouped \
+             by source; a source's sigma is that of its fitted part, its share that part's \
+             variance over the summed parts (first-order, linear; no extra trials). R^2 is the \
+             fraction of the variance the fit explains: SMA {:.4}, ecc {:.4}, mean SMA {:.4}, \
+             RIC position {:.4}, RIC velocity {:.4}.\n",
+            g.r_squared_sma,
+            g.r_squared_ecc,
+            g.r_squared_mean_sma,
+            g.r_squared_position,
+            g.r_squared_velocity
+        );
+        share_table(&mut s, &g.sources);
+    }
     if let Some(shares) = &r.shares {
         let _ = writeln!(s, "## One source at a time\n");
         let _ = writeln!(
@@ -661,31 +742,7 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
              source's draws are those of the full study). Shares are fractions of the summed \
              one-source variances; rows without a share are diagnostics outside the sum.\n"
         );
-        let _ = writeln!(
-            s,
-            "| source | trials | osc SMA sigma (km) | share | osc ecc sigma | share | mean SMA sigma (km) | share | RIC pos (km) | share | RIC vel (km/s) | share |"
-        );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
-        let sh = |x: Option<f64>| x.map(pct).unwrap_or_else(|| "-".into());
-        for x in shares {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {:.4} | {} | {:.7} | {} | {:.4} | {} | {:.4} | {} | {:.7} | {} |",
-                x.source,
-                x.trials,
-                x.sma_km_std,
-                sh(x.share_sma),
-                x.ecc_std,
-                sh(x.share_ecc),
-                x.mean_sma_km_std,
-                sh(x.share_mean_sma),
-                x.position_km_1sigma,
-                sh(x.share_position),
-                x.velocity_kms_1sigma,
-                sh(x.share_velocity)
-            );
-        }
-        let _ = writeln!(s);
+        share_table(&mut s, shares);
     }
     if let Some(t) = &r.timing {
         let _ = writeln!(s, "## Timing\n");
@@ -709,6 +766,34 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
         let _ = writeln!(s, "- plot: `{p}`");
     }
     s
+}
+
+fn share_table(s: &mut String, rows: &[SourceShare]) {
+    let _ = writeln!(
+        s,
+        "| source | trials | osc SMA sigma (km) | share | osc ecc sigma | share | mean SMA sigma (km) | share | RIC pos (km) | share | RIC vel (km/s) | share |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let sh = |x: Option<f64>| x.map(pct).unwrap_or_else(|| "-".into());
+    for x in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4} | {} | {:.7} | {} | {:.4} | {} | {:.4} | {} | {:.7} | {} |",
+            x.source,
+            x.trials,
+            x.sma_km_std,
+            sh(x.share_sma),
+            x.ecc_std,
+            sh(x.share_ecc),
+            x.mean_sma_km_std,
+            sh(x.share_mean_sma),
+            x.position_km_1sigma,
+            sh(x.share_position),
+            x.velocity_kms_1sigma,
+            sh(x.share_velocity)
+        );
+    }
+    let _ = writeln!(s);
 }
 
 /// Write the JSON and Markdown summaries.

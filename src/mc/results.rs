@@ -678,10 +678,11 @@ mod tests {
         assert_eq!(back, t);
         assert_eq!(back.to_csv_string().unwrap(), text);
         // Row 0 has the nominal final state: its RIC offsets are zero; row 2 is 2 km
-        // along EME2000 Z from it.
+        // along EME2000 Z from it (curvilinear offsets: 2 km to second order,
+        // 2^2 / (2 r) = 3e-4 km).
         let ric = back.ric_offsets().unwrap();
-        assert_eq!(ric[0].0, Vector3::zeros());
-        assert!((ric[2].0.norm() - 2.0).abs() < 1e-12);
+        assert!(ric[0].0.norm() < 1e-9 && ric[0].1.norm() < 1e-12);
+        assert!((ric[2].0.norm() - 2.0).abs() < 1e-3);
     }
 
     #[test]

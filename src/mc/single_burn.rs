@@ -116,9 +116,11 @@ pub struct FlowSettings {
     /// Coefficients the planner uses (default `trial`).
     #[serde(default)]
     pub planner_coefficients: PlannerCoefficients,
-    /// Run one study per error source with only that source on, for the shares
-    /// (default true; skipped for shard runs).
-    #[serde(default = "default_true")]
+    /// Also run one study per error source with only that source on (default
+    /// false: the report's shares come from a regression on the whole study,
+    /// [`super::shares`]; the one-source studies cost `6 x share_trials` more trials
+    /// and serve as a check; skipped for shard runs).
+    #[serde(default)]
     pub source_shares: bool,
     /// Trials of each one-source study (default: the study's trial count).
     #[serde(default)]
@@ -150,9 +152,6 @@ pub struct SensitivitySteps {
     pub coefficient: f64,
 }
 
-fn default_true() -> bool {
-    true
-}
 fn default_newton_steps() -> u32 {
     1
 }
@@ -189,7 +188,7 @@ impl Default for FlowSettings {
             retarget: RetargetMethod::Linear,
             newton_steps: default_newton_steps(),
             planner_coefficients: PlannerCoefficients::Trial,
-            source_shares: true,
+            source_shares: false,
             share_trials: None,
             pilot_trials: default_pilot_trials(),
             sensitivity_steps: SensitivitySteps::default(),
@@ -702,9 +701,21 @@ impl SingleBurnStudy {
 
     /// Run shard `shard` of the study `model` (progress bar unless `quiet`).
     pub fn run(&self, model: &McModel, shard: Shard, quiet: bool) -> Result<ResultsTable> {
+        self.run_labelled(model, shard, quiet, "trials")
+    }
+
+    /// [`Self::run`] with the progress bar's name for the batch.
+    pub fn run_labelled(
+        &self,
+        model: &McModel,
+        shard: Shard,
+        quiet: bool,
+        label: &'static str,
+    ) -> Result<ResultsTable> {
         let options = driver::RunOptions {
             post_burn_arc: self.post_burn_arc(),
             quiet,
+            label,
             extra_config_hash: self.config_hash(),
             nominal_final: Some(self.nominal.final_state6()),
         };

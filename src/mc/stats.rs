@@ -8,13 +8,28 @@
 //! radius, from a 200-trial pilot), `E = 10 m`: `(2.807 * 0.1207 / 0.010)^2 = 1147.9`,
 //! so 1148 trials; the paper rounded up to 1200.
 //!
-//! # RIC frame
-//! Radial `R = r / |r|`, cross-track `C = (r x v) / |r x v|`, in-track `I = C x R`
-//! (section 3.2). Offsets of a trial's final state from the nominal final state are
-//! `dr = r_trial - r_nom`, `dv = v_trial - v_nom` (EME2000), projected on the
-//! nominal's RIC axes. The velocity offset is the inertial velocity difference
-//! expressed in RIC axes, without the `omega x dr` term of a rotating-frame
-//! velocity.
+//! # Curvilinear RIC offsets
+//! The nominal's axes are radial `R = r / |r|`, cross-track `C = (r x v) / |r x v|`,
+//! in-track `I = C x R` (section 3.2). A straight-line difference `r_trial - r_nom`
+//! projected on them is a poor measure of a dispersion that is mostly along the
+//! orbit: a trial `s` km ahead on the same circular orbit of radius `a` sits
+//! `a (1 - cos(s / a)) = s^2 / (2 a)` km *below* the nominal's tangent, so an in-track
+//! spread of 2,500 km bends into a banana with a spurious radial spread of hundreds
+//! of km, and the velocity, rotated by `s / a`, shows a spurious radial component.
+//! The offsets here are curvilinear (cylindrical about the nominal orbit normal):
+//!
+//! ```text
+//! dR = |r| - |r_nom|                                   (radius difference)
+//! dI = |r_nom| atan2(r . I, r . R)                     (arc along the nominal orbit)
+//! dC = |r_nom| asin(r . C / |r|)                       (arc out of the nominal plane)
+//! ```
+//!
+//! and the velocity offset compares the trial's velocity in the axes carried to the
+//! trial's own position, `R' = r / |r|`, `C'` = the nominal `C` made normal to `R'`,
+//! `I' = C' x R'`, with the nominal velocity in the nominal axes:
+//! `dv = (v . R', v . I', v . C') - (v_nom . R, v_nom . I, v_nom . C)`. A trial on the
+//! nominal orbit, only ahead or behind, then has zero offsets but `dI`; for small
+//! offsets the definitions agree with the rectilinear ones to first order.
 //!
 //! # "1-sigma position magnitude"
 //! The paper's "0.528 km 1-sigma in position magnitude" can mean two things, both
@@ -47,6 +62,8 @@ pub struct Summary {
     pub std_dev: f64,
     /// Smallest value.
     pub min: f64,
+    /// 1st percentile (a tail a requirement is judged on).
+    pub p01: f64,
     /// 5th percentile.
     pub p05: f64,
     /// Median.
@@ -116,6 +133,7 @@ pub fn summarize(what: &str, values: &[f64]) -> Result<Summary> {
         mean: mean(values).unwrap_or(f64::NAN),
         std_dev: std_dev(values).unwrap_or(f64::NAN),
         min: sorted[0],
+        p01: pct(1.0),
         p05: pct(5.0),
         p50: pct(50.0),
         p95: pct(95.0),
@@ -172,8 +190,8 @@ pub fn eme2000_to_ric(
     Ok(crate::frames::local::ric_axes(position_km, velocity_kms)?.transpose())
 }
 
-/// Offsets of a final state from the nominal one in the nominal's RIC axes:
-/// `(dr_ric_km, dv_ric_kms)`.
+/// Curvilinear offsets `(dr_ric_km, dv_ric_kms)` of a final state from the nominal
+/// one (module docs). Fails for a degenerate nominal state.
 pub fn ric_offset(
     nominal_position_km: &Vector3<f64>,
     nominal_velocity_kms: &Vector3<f64>,
@@ -181,10 +199,24 @@ pub fn ric_offset(
     velocity_kms: &Vector3<f64>,
 ) -> Result<RicOffset> {
     let m = eme2000_to_ric(nominal_position_km, nominal_velocity_kms)?;
-    Ok((
-        m * (position_km - nominal_position_km),
-        m * (velocity_kms - nominal_velocity_kms),
-    ))
+    let (radius_nom, radius) = (nominal_position_km.norm(), position_km.norm());
+    let local = m * position_km;
+    let dr = Vector3::new(
+        radius - radius_nom,
+        radius_nom * local.y.atan2(local.x),
+        radius_nom * (local.z / radius).clamp(-1.0, 1.0).asin(),
+    );
+    // The nominal's axes carried to the trial's position.
+    let r_hat = position_km / radius;
+    let c_nom: Vector3<f64> = m.row(2).transpose();
+    let c_hat = (c_nom - r_hat * r_hat.dot(&c_nom)).normalize();
+    let i_hat = c_hat.cross(&r_hat);
+    let dv = Vector3::new(
+        velocity_kms.dot(&r_hat),
+        velocity_kms.dot(&i_hat),
+        velocity_kms.dot(&c_hat),
+    ) - m * nominal_velocity_kms;
+    Ok((dr, dv))
 }
 
 /// Dispersion of RIC offsets over the trials.
@@ -289,16 +321,50 @@ mod tests {
         let v = Vector3::new(0.0, 7.5, 0.0);
         let m = eme2000_to_ric(&r, &v).unwrap();
         assert_eq!(m, Matrix3::identity());
-        let (dr, dv) = ric_offset(
-            &r,
-            &v,
-            &(r + Vector3::new(0.0, 1.0, 2.0)),
-            &(v + Vector3::new(0.1, 0.0, 0.0)),
-        )
-        .unwrap();
-        assert_eq!(dr, Vector3::new(0.0, 1.0, 2.0));
-        assert_eq!(dv, Vector3::new(0.1, 0.0, 0.0));
         assert!(eme2000_to_ric(&r, &(r * 1e-3)).is_err());
+    }
+
+    /// A state on a circular orbit of radius `a` at argument of latitude `u`, plane
+    /// tilted by `tilt` about the X axis.
+    fn circular(a: f64, u: f64, tilt: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let speed = (crate::constants::MU_EARTH_KM3S2 / a).sqrt();
+        let rot = nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), tilt);
+        (
+            rot * Vector3::new(a * u.cos(), a * u.sin(), 0.0),
+            rot * Vector3::new(-speed * u.sin(), speed * u.cos(), 0.0),
+        )
+    }
+
+    #[test]
+    fn curvilinear_offsets_of_closed_form_cases() {
+        let a = 6941.0;
+        let (rn, vn) = circular(a, 0.4, 0.45);
+        // 1. Same orbit, 2,500 km ahead: the arc, nothing radial, no velocity offset
+        //    (rectilinear: radial a (cos(s/a) - 1) = -445 km, radial velocity
+        //    -v sin(s/a) = -2.7 km/s).
+        let s_km = 2500.0;
+        let (r, v) = circular(a, 0.4 + s_km / a, 0.45);
+        let (dr, dv) = ric_offset(&rn, &vn, &r, &v).unwrap();
+        assert!((dr - Vector3::new(0.0, s_km, 0.0)).norm() < 1e-9, "{dr}");
+        assert!(dv.norm() < 1e-12, "{dv}");
+        // 2. 1 km higher at the same place, 1 m/s faster along-track.
+        let up = rn.normalize();
+        let along = vn.normalize();
+        let (dr, dv) = ric_offset(&rn, &vn, &(rn + up), &(vn + along * 1e-3)).unwrap();
+        assert!((dr - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-9, "{dr}");
+        assert!((dv - Vector3::new(0.0, 1e-3, 0.0)).norm() < 1e-12, "{dv}");
+        // 3. Same radius and argument of latitude on a plane tilted by 1e-4 rad about
+        //    the X axis, the nominal's in-track direction at u = 90 deg: a
+        //    cross-track arc a * 1e-4.
+        let (rn, vn) = circular(a, std::f64::consts::FRAC_PI_2, 0.45);
+        let (r, v) = circular(a, std::f64::consts::FRAC_PI_2, 0.45 + 1e-4);
+        let (dr, dv) = ric_offset(&rn, &vn, &r, &v).unwrap();
+        assert!(
+            (dr - Vector3::new(0.0, 0.0, a * 1e-4)).norm() < 1e-6,
+            "{dr}"
+        );
+        // The velocities are parallel to the X axis there: no offset.
+        assert!(dv.norm() < 1e-12, "{dv}");
     }
 
     #[test]
