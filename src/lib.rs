@@ -33,6 +33,7 @@ pub mod campaign;
 pub mod cli;
 pub mod commands;
 pub mod constants;
+pub mod data;
 pub mod dynamics;
 pub mod elements;
 pub mod eol;

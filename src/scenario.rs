@@ -14,17 +14,18 @@ use nalgebra::Vector3;
 
 use crate::bodies::SunMoonEphemeris;
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::data::usage::{DataUsage, SourceUsage};
 use crate::dynamics::drag::exponential::ExponentialAtmosphere;
 use crate::dynamics::drag::jacchia_roberts::JacchiaRoberts;
 use crate::dynamics::drag::{AtmosphereModel, CannonballDrag};
 use crate::dynamics::gravity::{CentralTerm, SphericalHarmonicGravity};
-use crate::dynamics::spaceweather::{CssiSpaceWeather, FluxSource};
+use crate::dynamics::spaceweather::{CssiSection, CssiSpaceWeather, FluxSource};
 use crate::dynamics::srp::{ShadowModel, SolarRadiationPressure, SrpSettings};
 use crate::dynamics::third_body::ThirdBody;
 use crate::dynamics::ForceModel;
 use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
-use crate::frames::eop::EopTable;
+use crate::frames::eop::{EopProvenance, EopTable};
 use crate::frames::fk5::EarthOrientation;
 use crate::io::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
 use crate::propagate::{Dynamics, Propagator, PropagatorSettings};
@@ -32,10 +33,11 @@ use crate::{ApsisError, Result, SpacecraftState};
 
 /// The bundled EGM96 field (degree and order 70).
 pub const BUNDLED_GRAVITY: &str = "gravity/EGM96_70.gfc";
-/// The bundled IERS EOP extract.
-pub const BUNDLED_EOP: &str = "eop/eopc04_20.2019-12-01_to_end.txt";
-/// The bundled CSSI space-weather extract.
-pub const BUNDLED_SPACE_WEATHER: &str = "space_weather/SW-2019-2026.txt";
+/// The bundled IERS EOP extract (C04; the default continues it by
+/// [`crate::data::store::BUNDLED_EOP_FINALS`]).
+pub const BUNDLED_EOP: &str = crate::data::store::BUNDLED_EOP_C04;
+/// The bundled CSSI space-weather extract (`SW-All.csv`).
+pub const BUNDLED_SPACE_WEATHER: &str = crate::data::store::BUNDLED_SPACE_WEATHER;
 
 /// Spacecraft coefficients that Monte Carlo trials perturb.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,23 +80,47 @@ impl ModelLibrary {
             fm.gravity.order,
             CentralTerm::Included,
         )?;
-        let eop = match fm.eop_file.as_deref() {
+        let ctx = problem.source_path.display().to_string();
+        let iso = crate::time::format_iso_utc;
+        let mut usage = DataUsage {
+            run_start_utc: iso(start),
+            run_end_utc: iso(end),
+            ..DataUsage::default()
+        };
+        let (start_mjd, end_mjd) = (crate::time::utc_mjd(start), crate::time::utc_mjd(end));
+        let mut eop = match fm.eop_file.as_deref() {
             Some("none") => None,
             Some(f) => {
                 let p = problem.resolve_path(f);
                 data_files.push(p.clone());
-                Some(read_eop(&p)?)
+                Some(EopTable::from_file(&p)?)
             }
             None => {
-                let p = crate::io::problem::bundled_data(BUNDLED_EOP);
-                data_files.push(p.clone());
-                Some(read_eop(&p)?)
+                let (table, files) = crate::data::store::default_eop()?;
+                data_files.extend(files);
+                Some(table)
             }
         };
-        let ctx = problem.source_path.display().to_string();
         let pad = Duration::from_days(1.0);
         let (mut s, mut e) = (start - pad, end + pad);
-        if let Some(table) = &eop {
+        if let Some(table) = eop.take() {
+            let (_, table_last) = table.coverage_utc_mjd();
+            let table = if fm.allow_eop_extrapolation && end_mjd + 1.0 > table_last {
+                let extended = table.extrapolated(end_mjd + 1.0)?;
+                let warning = format!(
+                    "the run ends {} UTC, after the end of the EOP table {} ({}): EOP \
+                     extrapolated by a secular + annual + semi-annual + Chandler fit to its \
+                     last three years (force_model.allow_eop_extrapolation = true)",
+                    iso(end),
+                    table.source().display(),
+                    crate::data::store::iso_date(table_last)
+                );
+                eprintln!("warning: {warning}");
+                usage.warnings.push(warning);
+                extended
+            } else {
+                table
+            };
             let (first, last) = table.coverage_utc_mjd();
             let (first, last) = (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last));
             check_coverage(
@@ -103,41 +129,103 @@ impl ModelLibrary {
                 (start, end),
                 (first, last),
                 &format!("EOP table {}", table.source().display()),
-                "give another force_model.eop_file, or \"none\" to run without EOP",
+                "run `apsis data update`, give another force_model.eop_file, set \
+                 force_model.allow_eop_extrapolation = true, or \"none\" to run without EOP",
             )?;
             // The day of margin either side of the run stays inside the table.
             s = s.max(first);
             e = e.min(last);
+            let used = table.provenance_between(start_mjd, end_mjd);
+            usage.predicted_eop = used.contains(&EopProvenance::Predicted);
+            usage.extrapolated_eop = used.contains(&EopProvenance::Extrapolated);
+            usage.eop = Some(SourceUsage {
+                source: table.source().display().to_string(),
+                spans: labelled(crate::data::store::eop_spans(&table), |k| k.label()),
+                used: used.iter().map(|k| k.label().to_string()).collect(),
+                note: None,
+            });
+            eop = Some(table);
+        } else {
+            usage.eop = Some(SourceUsage {
+                source: "none".into(),
+                spans: Vec::new(),
+                used: vec!["UT1-UTC and polar motion set to zero".into()],
+                note: None,
+            });
         }
         let earth = EarthOrientation::new(eop).interpolated(s, e, Duration::from_hours(1.0))?;
         let ephemeris = SunMoonEphemeris::new(s, e)?;
         let (flux, atmosphere) = match &fm.drag {
             None => (None, None),
             Some(d) => {
+                let constant_usage = |note: Option<String>| SourceUsage {
+                    source: format!(
+                        "constant F10.7 {} / F10.7A {} / Kp {}",
+                        d.f107, d.f107a, d.kp
+                    ),
+                    spans: Vec::new(),
+                    used: vec!["constant".into()],
+                    note,
+                };
                 let flux = match d.space_weather {
-                    SpaceWeatherChoice::Constant => FluxSource::constant(d.f107, d.f107a, d.kp)?,
+                    SpaceWeatherChoice::Constant => {
+                        usage.space_weather = Some(constant_usage(None));
+                        FluxSource::constant(d.f107, d.f107a, d.kp)?
+                    }
                     SpaceWeatherChoice::Cssi => {
                         let p = match &d.space_weather_file {
                             Some(f) => problem.resolve_path(f),
-                            None => crate::io::problem::bundled_data(BUNDLED_SPACE_WEATHER),
+                            None => crate::data::store::DataKind::SpaceWeather.default_path(),
                         };
                         data_files.push(p.clone());
-                        let sw = CssiSpaceWeather::from_file(&p)?;
+                        let mut sw = CssiSpaceWeather::from_file(&p)?;
+                        if let Some(kp) = d.monthly_kp {
+                            sw = sw.with_monthly_kp(kp)?;
+                        }
                         // Check coverage now rather than fail mid-run.
                         let covered = sw.jacchia_roberts_indices(start).is_ok()
                             && sw.jacchia_roberts_indices(end).is_ok();
                         if covered {
+                            let used = sw.provenance_between(start_mjd, end_mjd);
+                            usage.daily_predicted_space_weather =
+                                used.contains(&CssiSection::DailyPredicted);
+                            usage.monthly_predicted_space_weather =
+                                used.contains(&CssiSection::MonthlyPredicted);
+                            let note = sw
+                                .monthly_kp()
+                                .filter(|_| usage.monthly_predicted_space_weather)
+                                .map(|kp| {
+                                    let how = if d.monthly_kp.is_some() {
+                                        "force_model.drag.monthly_kp"
+                                    } else {
+                                        "mean of the last 365 daily rows"
+                                    };
+                                    format!("Kp {kp:.2} on monthly-predicted days, {how}")
+                                });
+                            usage.space_weather = Some(SourceUsage {
+                                source: p.display().to_string(),
+                                spans: labelled(
+                                    crate::data::store::space_weather_spans(&sw),
+                                    |k| k.label(),
+                                ),
+                                used: used.iter().map(|k| k.label().to_string()).collect(),
+                                note,
+                            });
                             FluxSource::Cssi(Arc::new(sw))
                         } else if d.allow_constant_fallback {
-                            eprintln!(
-                                "warning: {} does not cover {} to {}; using constant F10.7 {} / F10.7A {} / Kp {}",
+                            let warning = format!(
+                                "{} does not cover {} to {}; using constant F10.7 {} / F10.7A {} / Kp {} \
+                                 (force_model.drag.allow_constant_fallback = true)",
                                 p.display(),
-                                crate::time::format_iso_utc(start),
-                                crate::time::format_iso_utc(end),
+                                iso(start),
+                                iso(end),
                                 d.f107,
                                 d.f107a,
                                 d.kp
                             );
+                            eprintln!("warning: {warning}");
+                            usage.warnings.push(warning.clone());
+                            usage.space_weather = Some(constant_usage(Some("fallback".into())));
                             FluxSource::constant(d.f107, d.f107a, d.kp)?
                         } else {
                             let (first, last) = sw.jacchia_roberts_coverage_mjd_utc();
@@ -147,7 +235,8 @@ impl ModelLibrary {
                                 (start, end),
                                 (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last)),
                                 &format!("space-weather file {}", p.display()),
-                                "set force_model.drag.allow_constant_fallback = true to use \
+                                "run `apsis data update`, or set \
+                                 force_model.drag.allow_constant_fallback = true to use \
                                  the constant f107, f107a and kp",
                             )?;
                             // Covered by the day records but not by a lookup: report it
@@ -164,6 +253,7 @@ impl ModelLibrary {
                 (Some(flux), Some(d.model))
             }
         };
+        crate::data::usage::note(&usage);
         Ok(Self {
             gravity: Arc::new(gravity),
             earth: Arc::new(earth),
@@ -252,13 +342,14 @@ fn check_coverage(
     ))
 }
 
-fn read_eop(p: &std::path::Path) -> Result<EopTable> {
-    let name = p.to_string_lossy().to_lowercase();
-    if name.contains("finals") {
-        EopTable::from_finals_file(p)
-    } else {
-        EopTable::from_c04_file(p)
-    }
+fn labelled<K: Copy>(
+    spans: Vec<(K, crate::data::store::DaySpan)>,
+    label: impl Fn(K) -> &'static str,
+) -> Vec<(String, crate::data::store::DaySpan)> {
+    spans
+        .into_iter()
+        .map(|(k, span)| (label(k).to_string(), span))
+        .collect()
 }
 
 /// A problem made ready to run.

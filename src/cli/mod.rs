@@ -150,6 +150,34 @@ pub enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Earth orientation and space-weather files: what is used, and updating them.
+    #[command(
+        after_help = "Examples:\n  apsis data status\n  APSIS_DATA_DIR=~/.local/share/apsis apsis data update\n  apsis data update --dir mydata --from ~/Downloads"
+    )]
+    Data {
+        #[command(subcommand)]
+        action: DataAction,
+    },
+}
+
+/// `apsis data` actions.
+#[derive(Debug, Subcommand)]
+pub enum DataAction {
+    /// The files a run uses by default, their observed, predicted and monthly spans, and age.
+    Status,
+    /// Fetch finals2000A.all and SW-All.csv, verify them, and replace the copies in the
+    /// data folder atomically (the previous copy is kept as `<name>.old`).
+    Update {
+        /// Folder to update (default `$APSIS_DATA_DIR`; runs read it when that variable names it).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+        /// Take the files from this folder (brought by hand) instead of downloading them.
+        #[arg(long, conflicts_with = "mirror")]
+        from: Option<PathBuf>,
+        /// Download `<URL>/finals2000A.all` and `<URL>/SW-All.csv` instead of the public sources.
+        #[arg(long)]
+        mirror: Option<String>,
+    },
 }
 
 /// Bundled problem files offered by `apsis init`.
@@ -216,8 +244,21 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let out = output_dir(common, &problem);
             let report = crate::commands::propagate::run_propagate(&problem, &out)?;
             match common.format {
-                Format::Json => println!("{}", report.to_json()),
-                Format::Markdown => println!("{}", report.to_markdown()),
+                Format::Json => {
+                    let value = serde_json::from_str(&report.to_json())
+                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?;
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&crate::data::usage::with_json(value))
+                            .map_err(|e| crate::ApsisError::Numerical(format!(
+                                "JSON output: {e}"
+                            )))?
+                    )
+                }
+                Format::Markdown => println!(
+                    "{}",
+                    crate::data::usage::with_markdown(&report.to_markdown())
+                ),
                 Format::Csv => print!(
                     "{}",
                     std::fs::read_to_string(out.join("ephemeris.csv"))
@@ -225,7 +266,10 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 ),
                 Format::Text => {
                     if !common.quiet {
-                        println!("{}", report.to_markdown());
+                        println!(
+                            "{}",
+                            crate::data::usage::with_markdown(&report.to_markdown())
+                        );
                         println!("Wrote {}", out.display());
                     }
                 }
@@ -346,6 +390,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             emit(common, &report, &md, &out)?;
             Ok(Outcome::Success)
         }
+        Command::Data { action } => run_data(common, action),
         Command::Init {
             file,
             template,
@@ -370,6 +415,77 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             Ok(Outcome::Success)
         }
     }
+}
+
+/// `apsis data status` and `apsis data update`.
+fn run_data(common: &Common, action: &DataAction) -> crate::Result<Outcome> {
+    use crate::data::{store, update};
+    let today = crate::time::utc_mjd(
+        hifitime::Epoch::now()
+            .map_err(|e| crate::ApsisError::Numerical(format!("system clock: {e}")))?,
+    );
+    match action {
+        DataAction::Status => {
+            let files = store::status(today);
+            match common.format {
+                Format::Json => println!(
+                    "{}",
+                    serde_json::to_string_pretty(&files)
+                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+                ),
+                _ => print!("{}", store::status_text(&files)),
+            }
+        }
+        DataAction::Update { dir, from, mirror } => {
+            let dir = dir.clone().or_else(store::user_data_dir).ok_or_else(|| {
+                crate::ApsisError::invalid(
+                    "command line",
+                    "--dir",
+                    "missing",
+                    format!(
+                        "give --dir DIR or set {} (the folder runs read updated files from)",
+                        store::ENV_DATA_DIR
+                    ),
+                )
+            })?;
+            let source = match (from, mirror) {
+                (Some(f), _) => update::UpdateSource::Folder(f.clone()),
+                (None, Some(m)) => update::UpdateSource::Mirror(m.clone()),
+                (None, None) => update::UpdateSource::Public,
+            };
+            let done = update::update(&dir, &source, today)?;
+            match common.format {
+                Format::Json => println!(
+                    "{}",
+                    serde_json::to_string_pretty(&done)
+                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+                ),
+                _ if common.quiet => {}
+                _ => {
+                    for f in &done {
+                        println!(
+                            "updated {} from {} (covers to {}{})",
+                            f.path,
+                            f.from,
+                            f.last_day,
+                            f.previous
+                                .as_ref()
+                                .map(|p| format!("; previous copy kept as {p}"))
+                                .unwrap_or_default()
+                        );
+                    }
+                    if store::user_data_dir().as_deref() != Some(dir.as_path()) {
+                        println!(
+                            "Runs read these files when {}={} is set.",
+                            store::ENV_DATA_DIR,
+                            dir.display()
+                        );
+                    }
+                }
+            }
+        }
+    }
+    Ok(Outcome::Success)
 }
 
 /// The self-contained review report of a run (`report.md` and `report.html` in `out`):
@@ -408,15 +524,16 @@ pub fn write_run_report(
             r.image(&file, &file, &svg);
         }
     }
+    use crate::data::store::DataKind;
     let mut data = vec![
         crate::io::problem::bundled_data(crate::scenario::BUNDLED_GRAVITY),
         crate::io::problem::bundled_data(crate::scenario::BUNDLED_EOP),
+        DataKind::EopFinals.default_path(),
     ];
     if problem.force_model.drag.is_some() {
-        data.push(crate::io::problem::bundled_data(
-            crate::scenario::BUNDLED_SPACE_WEATHER,
-        ));
+        data.push(DataKind::SpaceWeather.default_path());
     }
+    r.markdown_section(&crate::data::usage::section_markdown());
     let files: Vec<_> = data
         .iter()
         .filter_map(|p| describe_data_file(p).ok())
@@ -471,13 +588,16 @@ fn emit<T: serde::Serialize>(
     match common.format {
         Format::Json => println!(
             "{}",
-            serde_json::to_string_pretty(report)
+            serde_json::to_value(report)
+                .and_then(|v| serde_json::to_string_pretty(&crate::data::usage::with_json(v)))
                 .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
         ),
-        Format::Markdown | Format::Csv => println!("{markdown}"),
+        Format::Markdown | Format::Csv => {
+            println!("{}", crate::data::usage::with_markdown(markdown))
+        }
         Format::Text => {
             if !common.quiet {
-                println!("{markdown}");
+                println!("{}", crate::data::usage::with_markdown(markdown));
                 println!("Wrote {}", out.display());
             }
         }

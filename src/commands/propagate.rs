@@ -344,6 +344,7 @@ fn write_review_report(
         .iter()
         .filter_map(|p| describe_data_file(p).ok())
         .collect();
+    r.markdown_section(&crate::data::usage::section_markdown());
     r.data_files(&files);
     let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
     r.inputs_echoed(&problem.source_path.display().to_string(), &text);

@@ -48,6 +48,60 @@ pub struct EopRecord {
     pub dpsi_arcsec: Option<f64>,
     /// IAU-1980 nutation correction in obliquity dEps, arcsec, if the source gives it.
     pub deps_arcsec: Option<f64>,
+    /// IAU-2000 celestial pole offset dX, arcsec, if the source gives it.
+    pub dx_arcsec: Option<f64>,
+    /// IAU-2000 celestial pole offset dY, arcsec, if the source gives it.
+    pub dy_arcsec: Option<f64>,
+    /// Whether the row is a measurement or a prediction.
+    pub provenance: EopProvenance,
+}
+
+/// Where a row of EOP comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EopProvenance {
+    /// Measured: a C04 row, or a finals row whose pole and UT1 flags are both `I`.
+    Observed,
+    /// Predicted by IERS Rapid Service (finals flag `P` on the pole or UT1-UTC).
+    Predicted,
+    /// Extended past the end of the file by [`EopTable::extrapolated`] (the opt-in
+    /// fallback; never a default).
+    Extrapolated,
+}
+
+impl EopProvenance {
+    /// The name used in reports.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Observed => "observed",
+            Self::Predicted => "predicted",
+            Self::Extrapolated => "extrapolated",
+        }
+    }
+}
+
+/// What the nutation columns 98-125 of a `finals` file hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FinalsNutation {
+    /// `finals.all` / `finals.data`: IAU-1980 dPsi, dEps (mas).
+    Iau1980DpsiDeps,
+    /// `finals2000A.all` / `finals2000A.data`: IAU-2000A dX, dY (mas).
+    Iau2000DxDy,
+}
+
+impl FinalsNutation {
+    /// From a file name: `finals2000A*` holds dX/dY, any other `finals*` dPsi/dEps.
+    pub fn from_file_name(path: &Path) -> Self {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        if name.contains("2000a") {
+            Self::Iau2000DxDy
+        } else {
+            Self::Iau1980DpsiDeps
+        }
+    }
 }
 
 /// Interpolated Earth orientation parameters at one epoch.
@@ -74,6 +128,15 @@ pub struct EopTable {
     records: Vec<EopRecord>,
 }
 
+/// Days at the end of a table fitted by [`EopTable::extrapolated`] (three years).
+pub const EXTRAPOLATION_FIT_DAYS: usize = 1096;
+/// Time constant of the exponential weight of [`EopTable::extrapolated`], days.
+pub const EXTRAPOLATION_WEIGHT_TIME_CONSTANT_DAY: f64 = 365.25;
+/// Fewest days [`EopTable::extrapolated`] fits: two Chandler periods.
+pub const EXTRAPOLATION_MIN_FIT_DAYS: usize = 866;
+/// Harmonic periods of the fit, days: annual, semi-annual, Chandler wobble.
+pub const EXTRAPOLATION_PERIODS_DAY: [f64; 3] = [365.25, 182.625, 433.0];
+
 /// Which C04 column layout a file uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum C04Layout {
@@ -91,11 +154,24 @@ impl EopTable {
         Self::from_c04_str(&text, path)
     }
 
-    /// Reads an IAU-1980 `finals.all` file.
+    /// Reads a `finals` file: `finals2000A.all` (dX/dY) or the IAU-1980 `finals.all`
+    /// (dPsi/dEps), told apart by the file name ([`FinalsNutation::from_file_name`]).
     pub fn from_finals_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let text = std::fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
-        Self::from_finals_str(&text, path)
+        Self::from_finals_str_with(&text, path, FinalsNutation::from_file_name(path))
+    }
+
+    /// Reads any supported EOP file: a `finals` file when the name contains `finals`,
+    /// else IERS C04.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let name = path.to_string_lossy().to_ascii_lowercase();
+        if name.contains("finals") {
+            Self::from_finals_file(path)
+        } else {
+            Self::from_c04_file(path)
+        }
     }
 
     /// Parses IERS C04 text; `source` names it in errors.
@@ -152,6 +228,9 @@ impl EopTable {
                     lod_s: num(12, "LOD")?,
                     dpsi_arcsec: None,
                     deps_arcsec: None,
+                    dx_arcsec: Some(num(8, "dX")?),
+                    dy_arcsec: Some(num(9, "dY")?),
+                    provenance: EopProvenance::Observed,
                 },
                 C04Layout::Old => EopRecord {
                     mjd_utc: num(3, "MJD")?,
@@ -161,6 +240,9 @@ impl EopTable {
                     lod_s: num(7, "LOD")?,
                     dpsi_arcsec: Some(num(8, "dPsi")?),
                     deps_arcsec: Some(num(9, "dEps")?),
+                    dx_arcsec: None,
+                    dy_arcsec: None,
+                    provenance: EopProvenance::Observed,
                 },
             };
             push_checked(&mut records, record, &source, line_no)?;
@@ -169,10 +251,23 @@ impl EopTable {
     }
 
     /// Parses IAU-1980 `finals.all` text; `source` names it in errors.
-    ///
-    /// Columns (1-based, IERS `readme.finals`): MJD 8-15, pole flag 17, x 19-27, y 38-46,
-    /// UT1-UTC 59-68, LOD 80-86 (ms), dPsi 98-106 (mas), dEps 117-125 (mas).
     pub fn from_finals_str(text: &str, source: impl Into<PathBuf>) -> Result<Self> {
+        Self::from_finals_str_with(text, source, FinalsNutation::Iau1980DpsiDeps)
+    }
+
+    /// Parses `finals` text whose nutation columns hold `nutation`.
+    ///
+    /// Columns (1-based, IERS `readme.finals` and `readme.finals2000A`, identical but for
+    /// the nutation pair): MJD 8-15, pole flag 17, x 19-27, y 38-46, UT1 flag 58,
+    /// UT1-UTC 59-68, LOD 80-86 (ms), dPsi or dX 98-106 (mas), dEps or dY 117-125 (mas).
+    /// The Bulletin A values (columns 1-134) are read: they carry the predictions; the
+    /// Bulletin B columns (135-185) stop with the observations. A row is
+    /// [`EopProvenance::Predicted`] when its pole or UT1 flag is `P`.
+    pub fn from_finals_str_with(
+        text: &str,
+        source: impl Into<PathBuf>,
+        nutation: FinalsNutation,
+    ) -> Result<Self> {
         let source = source.into();
         let mut records = Vec::new();
         for (i, line) in text.lines().enumerate() {
@@ -206,14 +301,40 @@ impl EopTable {
                     parse_number(s, name, &source, line_no).map(Some)
                 }
             };
+            let ut1_flag = col(58, 58);
+            if ut1_flag != "I" && ut1_flag != "P" {
+                return Err(ApsisError::parse(
+                    &source,
+                    line_no,
+                    format!("finals UT1 flag `{ut1_flag}` in column 58 is not I or P"),
+                ));
+            }
+            let (first, second) = match nutation {
+                FinalsNutation::Iau1980DpsiDeps => ("dPsi", "dEps"),
+                FinalsNutation::Iau2000DxDy => ("dX", "dY"),
+            };
+            let nut_a = opt(98, 106, first)?.map(|v| v * 1e-3);
+            let nut_b = opt(117, 125, second)?.map(|v| v * 1e-3);
+            let (dpsi, deps, dx, dy) = match nutation {
+                FinalsNutation::Iau1980DpsiDeps => (nut_a, nut_b, None, None),
+                FinalsNutation::Iau2000DxDy => (None, None, nut_a, nut_b),
+            };
+            let provenance = if flag == "P" || ut1_flag == "P" {
+                EopProvenance::Predicted
+            } else {
+                EopProvenance::Observed
+            };
             let record = EopRecord {
                 mjd_utc: num(8, 15, "MJD")?,
                 x_pole_arcsec: num(19, 27, "PM-x")?,
                 y_pole_arcsec: num(38, 46, "PM-y")?,
                 ut1_minus_utc_s: num(59, 68, "UT1-UTC")?,
                 lod_s: opt(80, 86, "LOD")?.unwrap_or(0.0) * 1e-3,
-                dpsi_arcsec: opt(98, 106, "dPsi")?.map(|v| v * 1e-3),
-                deps_arcsec: opt(117, 125, "dEps")?.map(|v| v * 1e-3),
+                dpsi_arcsec: dpsi,
+                deps_arcsec: deps,
+                dx_arcsec: dx,
+                dy_arcsec: dy,
+                provenance,
             };
             push_checked(&mut records, record, &source, line_no)?;
         }
@@ -239,6 +360,156 @@ impl EopTable {
     /// The daily rows.
     pub fn records(&self) -> &[EopRecord] {
         &self.records
+    }
+
+    /// This table continued by the rows of `later` that follow its last day (the
+    /// bundled default: IERS C04 for the measured past, then `finals2000A` for the
+    /// days after C04 ends, observed by Rapid Service and then predicted). `later` must
+    /// reach the day after this table's end (a gap would be interpolated across).
+    pub fn continued_by(&self, later: &EopTable) -> Result<Self> {
+        let (_, last) = self.coverage_utc_mjd();
+        let (later_first, _) = later.coverage_utc_mjd();
+        let source = PathBuf::from(format!(
+            "{} + {} (after UTC MJD {last})",
+            self.source.display(),
+            later.source.display()
+        ));
+        if later_first > last + 1.0 {
+            return Err(ApsisError::parse(
+                &later.source,
+                0,
+                format!(
+                    "EOP table starts at UTC MJD {later_first}, after the day following the \
+                     end of {} (MJD {last}): the two tables leave a gap",
+                    self.source.display()
+                ),
+            ));
+        }
+        let mut records = self.records.clone();
+        records.extend(later.records.iter().filter(|r| r.mjd_utc > last));
+        Ok(Self { source, records })
+    }
+
+    /// This table extended to `until_mjd_utc` by a least-squares fit to its last
+    /// [`EXTRAPOLATION_FIT_DAYS`] days, the opt-in fallback past the end of the data
+    /// (after Orekit's `PredictedEOPHistory` with `SingleParameterFitter`: secular
+    /// polynomial plus harmonic terms). Each of x, y, UT1 - UTC (leap-second jumps
+    /// removed) and LOD is fitted, with weights e^((t - t_last) / 365.25 d), by a line in time plus annual, semi-annual and
+    /// Chandler (433 d) cosine/sine terms, then shifted so the extension starts at the
+    /// last row's value. No leap second is assumed after the table ends. The new rows
+    /// are [`EopProvenance::Extrapolated`], without nutation offsets.
+    pub fn extrapolated(&self, until_mjd_utc: f64) -> Result<Self> {
+        let (_, last) = self.coverage_utc_mjd();
+        if !until_mjd_utc.is_finite() || until_mjd_utc <= last {
+            return Ok(self.clone());
+        }
+        let n = self.records.len();
+        if n < EXTRAPOLATION_MIN_FIT_DAYS {
+            return Err(ApsisError::invalid(
+                self.source.display().to_string(),
+                "EOP extrapolation",
+                n,
+                format!(
+                    "the table has {n} days; a fit needs at least {EXTRAPOLATION_MIN_FIT_DAYS} \
+                     (two Chandler periods)"
+                ),
+            ));
+        }
+        let window = &self.records[n - n.min(EXTRAPOLATION_FIT_DAYS)..];
+        let basis = |t: f64| -> Vec<f64> {
+            let mut b = vec![1.0, t / 365.25];
+            for p in EXTRAPOLATION_PERIODS_DAY {
+                let w = std::f64::consts::TAU * t / p;
+                b.push(w.cos());
+                b.push(w.sin());
+            }
+            b
+        };
+        // UT1 - UTC without the leap-second jumps, ending at the last row's value.
+        let mut ut1 = vec![0.0; window.len()];
+        let mut jumps_s = 0.0;
+        for i in (0..window.len()).rev() {
+            if i + 1 < window.len() {
+                jumps_s += (window[i + 1].ut1_minus_utc_s - window[i].ut1_minus_utc_s).round();
+            }
+            ut1[i] = window[i].ut1_minus_utc_s + jumps_s;
+        }
+        // Weight e^((t - t_last) / tau): recent days count most, as Orekit's fitter.
+        let tau = EXTRAPOLATION_WEIGHT_TIME_CONSTANT_DAY;
+        let weights: Vec<f64> = window
+            .iter()
+            .map(|r| ((r.mjd_utc - last) / tau).exp().sqrt())
+            .collect();
+        let rows: Vec<Vec<f64>> = window.iter().map(|r| basis(r.mjd_utc - last)).collect();
+        let a =
+            nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j] * weights[i]);
+        let svd = a.svd(true, true);
+        let fit = |values: &[f64]| -> Result<Vec<f64>> {
+            let b = nalgebra::DVector::from_iterator(
+                values.len(),
+                values.iter().zip(&weights).map(|(v, w)| v * w),
+            );
+            let c = svd
+                .solve(&b, 1e-12)
+                .map_err(|e| ApsisError::Numerical(format!("EOP extrapolation fit: {e}")))?;
+            let model0: f64 = basis(0.0).iter().zip(c.iter()).map(|(x, y)| x * y).sum();
+            let shift = values[values.len() - 1] - model0;
+            let mut c: Vec<f64> = c.iter().copied().collect();
+            c[0] += shift;
+            Ok(c)
+        };
+        let col = |f: fn(&EopRecord) -> f64| -> Vec<f64> { window.iter().map(f).collect() };
+        let cx = fit(&col(|r| r.x_pole_arcsec))?;
+        let cy = fit(&col(|r| r.y_pole_arcsec))?;
+        let cu = fit(&ut1)?;
+        let cl = fit(&col(|r| r.lod_s))?;
+        let eval = |c: &[f64], t: f64| -> f64 { basis(t).iter().zip(c).map(|(x, y)| x * y).sum() };
+        let mut records = self.records.clone();
+        let mut day = last + 1.0;
+        while day < until_mjd_utc + 1.0 {
+            let t = day - last;
+            records.push(EopRecord {
+                mjd_utc: day,
+                x_pole_arcsec: eval(&cx, t),
+                y_pole_arcsec: eval(&cy, t),
+                ut1_minus_utc_s: eval(&cu, t),
+                lod_s: eval(&cl, t),
+                dpsi_arcsec: None,
+                deps_arcsec: None,
+                dx_arcsec: None,
+                dy_arcsec: None,
+                provenance: EopProvenance::Extrapolated,
+            });
+            day += 1.0;
+        }
+        Ok(Self {
+            source: PathBuf::from(format!(
+                "{} extrapolated after UTC MJD {last}",
+                self.source.display()
+            )),
+            records,
+        })
+    }
+
+    /// First and last UTC MJD of the rows with the given provenance, if any.
+    pub fn span_utc_mjd(&self, provenance: EopProvenance) -> Option<(f64, f64)> {
+        let mut it = self.records.iter().filter(|r| r.provenance == provenance);
+        let first = it.next()?.mjd_utc;
+        let last = it.last().map_or(first, |r| r.mjd_utc);
+        Some((first, last))
+    }
+
+    /// The provenances of the rows a lookup in `[start, end]` (UTC MJD) interpolates.
+    pub fn provenance_between(&self, start_mjd_utc: f64, end_mjd_utc: f64) -> Vec<EopProvenance> {
+        let mut kinds: Vec<EopProvenance> = self
+            .records
+            .iter()
+            .filter(|r| r.mjd_utc >= start_mjd_utc.floor() && r.mjd_utc <= end_mjd_utc.ceil())
+            .map(|r| r.provenance)
+            .collect();
+        kinds.sort();
+        kinds.dedup();
+        kinds
     }
 
     /// First and last UTC MJD of the table.
@@ -482,6 +753,99 @@ mod tests {
         assert!((v.ut1_minus_utc_s - -0.0339408).abs() < PRINTED_DIGIT_TOL);
         assert!((v.x_pole_arcsec - 0.291591).abs() < PRINTED_DIGIT_TOL);
         assert!((v.y_pole_arcsec - 0.391623).abs() < PRINTED_DIGIT_TOL);
+    }
+
+    /// The fallback against what happened: fit the bundled C04 up to a cut day and
+    /// compare the 90-day extension with the measured C04 rows after it, at two cuts a
+    /// year apart. Bounds: UT1-UTC within 90 ms (three times IERS Bulletin A's own
+    /// 90-day error, about 30 ms, for a fit without atmospheric forecasts) and better
+    /// than holding the last value; the pole within 0.1" (3 m on the ground, whose
+    /// effect on a LEO orbit's gravity and drag is far below the other model errors;
+    /// Bulletin A itself reaches about 0.01").
+    #[test]
+    fn extrapolation_follows_the_measured_data() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/data/eop/eopc04_20.2019-12-01_to_end.txt"
+        );
+        let full = EopTable::from_c04_file(path).unwrap();
+        for cut in [60_409.0, 60_774.0] {
+            // 2024-04-09, 2025-04-09
+            let head = EopTable {
+                source: "head".into(),
+                records: full
+                    .records
+                    .iter()
+                    .filter(|r| r.mjd_utc <= cut)
+                    .copied()
+                    .collect(),
+            };
+            let ext = head.extrapolated(cut + 90.0).unwrap();
+            assert_eq!(ext.coverage_utc_mjd().1, cut + 90.0);
+            assert_eq!(
+                ext.span_utc_mjd(EopProvenance::Extrapolated),
+                Some((cut + 1.0, cut + 90.0))
+            );
+            let last = full.at_utc_mjd(cut).unwrap();
+            assert_eq!(
+                ext.at_utc_mjd(cut).unwrap().x_pole_arcsec,
+                last.x_pole_arcsec
+            );
+            let (mut pole, mut ut1, mut hold) = (0.0f64, 0.0f64, 0.0f64);
+            for day in 1..=90 {
+                let m = cut + day as f64;
+                let (e, t) = (ext.at_utc_mjd(m).unwrap(), full.at_utc_mjd(m).unwrap());
+                pole = pole.max(
+                    (e.x_pole_arcsec - t.x_pole_arcsec).hypot(e.y_pole_arcsec - t.y_pole_arcsec),
+                );
+                ut1 = ut1.max((e.ut1_minus_utc_s - t.ut1_minus_utc_s).abs());
+                hold = hold.max((last.ut1_minus_utc_s - t.ut1_minus_utc_s).abs());
+            }
+            assert!(pole < 0.1, "cut {cut}: pole error {pole} arcsec");
+            assert!(
+                ut1 < 0.090 && ut1 < hold,
+                "cut {cut}: UT1-UTC error {ut1} s (hold {hold} s)"
+            );
+        }
+        // Too short a table is refused, not fitted.
+        let short = EopTable {
+            source: "s".into(),
+            records: full.records[..100].to_vec(),
+        };
+        assert!(short.extrapolated(59_000.0).is_err());
+    }
+
+    #[test]
+    fn finals2000a_flags_and_nutation_columns() {
+        // data/eop/finals2000A.2019-12-01_to_end.all (astropy-iers-data
+        // 0.2026.11.16.0.37.44): the last observed row and the first predicted one.
+        let text = "\
+2611 5 61349.00 I  0.132899 0.000040  0.318583 0.000041  I-0.0595532 0.0000121                 P     0.262    0.127     0.178    0.159                                                     
+2611 6 61350.00 P  0.131810 0.000600  0.319089 0.000400  P-0.0609226 0.0000246                 P     0.271    0.127     0.199    0.159                                                     
+";
+        let t =
+            EopTable::from_finals_str_with(text, "finals2000A.all", FinalsNutation::Iau2000DxDy)
+                .unwrap();
+        let r = t.records();
+        assert_eq!(r[0].provenance, EopProvenance::Observed);
+        assert_eq!(r[1].provenance, EopProvenance::Predicted);
+        assert_eq!(r[0].dpsi_arcsec, None);
+        assert!((r[0].dx_arcsec.unwrap() - 0.000262).abs() < PRINTED_DIGIT_TOL);
+        assert!((r[1].dy_arcsec.unwrap() - 0.000199).abs() < PRINTED_DIGIT_TOL);
+        assert!((r[1].ut1_minus_utc_s - -0.0609226).abs() < PRINTED_DIGIT_TOL);
+        assert_eq!(r[1].lod_s, 0.0);
+        assert_eq!(
+            FinalsNutation::from_file_name(Path::new("/x/finals2000A.all")),
+            FinalsNutation::Iau2000DxDy
+        );
+        assert_eq!(
+            FinalsNutation::from_file_name(Path::new("finals.all")),
+            FinalsNutation::Iau1980DpsiDeps
+        );
+        assert_eq!(
+            t.span_utc_mjd(EopProvenance::Predicted),
+            Some((61_350.0, 61_350.0))
+        );
     }
 
     proptest::proptest! {

@@ -184,6 +184,11 @@ pub struct ForceModelConfig {
     /// `"none"` sets UT1-UTC and polar motion to zero.
     #[serde(default)]
     pub eop_file: Option<String>,
+    /// Past the end of the EOP table, extend it by a fit to its last three years
+    /// (`EopTable::extrapolated`; named in every report) instead of refusing the run
+    /// (default false).
+    #[serde(default)]
+    pub allow_eop_extrapolation: bool,
 }
 
 /// Gravity field choice.
@@ -262,6 +267,10 @@ pub struct DragConfig {
     /// CSSI file's coverage (default false: an error).
     #[serde(default)]
     pub allow_constant_fallback: bool,
+    /// Kp on monthly-predicted days of a CSV space-weather file, in [0, 9] (default: the
+    /// mean 3-hourly Kp of the file's last 365 daily rows).
+    #[serde(default)]
+    pub monthly_kp: Option<f64>,
 }
 
 fn default_weather() -> SpaceWeatherChoice {
