@@ -43,6 +43,7 @@ use crate::campaign::report::OrbitSummary;
 use crate::campaign::{impulsive_estimate, orbit_summary, propulsion_config};
 use crate::elements::mean::{mean_elements, BrouwerModel};
 use crate::io::atomic::write_atomic_str;
+use crate::io::check::Limits;
 use crate::io::problem::{finite, positive, Problem};
 use crate::propagate::Propagator;
 use crate::propulsion::burn::ThrustDirection;
@@ -123,6 +124,11 @@ impl Default for EolConfig {
 impl EolConfig {
     /// Range checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
+        // A deorbit lowers a LEO perigee: steps above 2000 km are not one (a step
+        // list written in metres would ask for a perigee raise to 350000 km).
+        const PERIGEE_STEP_KM: Limits =
+            Limits::closed(0.0, 2000.0, "km").slip(crate::io::check::METRES_FOR_KM);
+        const ORBITS_BETWEEN_BURNS: Limits = Limits::closed(0.0, 1000.0, "orbits");
         if self.perigee_steps_km.is_empty() {
             return Err(ApsisError::invalid(
                 ctx,
@@ -133,8 +139,8 @@ impl EolConfig {
         }
         for (i, &h) in self.perigee_steps_km.iter().enumerate() {
             let f = format!("eol.perigee_steps_km[{i}]");
-            finite(ctx, &f, h)?;
-            if h < 0.0 || (i > 0 && h >= self.perigee_steps_km[i - 1]) {
+            PERIGEE_STEP_KM.check(ctx, &f, h)?;
+            if i > 0 && h >= self.perigee_steps_km[i - 1] {
                 return Err(ApsisError::invalid(
                     ctx,
                     f,
@@ -143,15 +149,7 @@ impl EolConfig {
                 ));
             }
         }
-        finite(ctx, "eol.orbits_between_burns", self.orbits_between_burns)?;
-        if self.orbits_between_burns < 0.0 {
-            return Err(ApsisError::invalid(
-                ctx,
-                "eol.orbits_between_burns",
-                self.orbits_between_burns,
-                "must not be negative",
-            ));
-        }
+        ORBITS_BETWEEN_BURNS.check(ctx, "eol.orbits_between_burns", self.orbits_between_burns)?;
         for (f, v) in [
             ("eol.required_reserve_kg", self.required_reserve_kg),
             ("eol.unusable_residual_kg", self.unusable_residual_kg),

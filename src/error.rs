@@ -45,6 +45,13 @@ pub enum ApsisError {
     /// A physical model refused the state (for example an altitude below its validity).
     #[error("{model}: {reason}")]
     Model { model: String, reason: String },
+    /// The orbit decayed to the reentry altitude during the run: an outcome of the
+    /// input (exit 1, like a goal not met), not a model failure.
+    #[error(
+        "reentry: the orbit decayed to {altitude_km:.1} km geodetic altitude at {epoch_utc} UTC \
+         (the run stops there; the atmosphere models end at 100 km)"
+    )]
+    Reentry { epoch_utc: String, altitude_km: f64 },
     /// A numerical method did not reach its goal.
     #[error("{0}")]
     Numerical(String),
@@ -58,11 +65,13 @@ impl ApsisError {
         value: impl std::fmt::Display,
         reason: impl Into<String>,
     ) -> Self {
+        // Numbers at a readable precision: 1e308 is not spelt out in 309 digits.
+        let readable = crate::io::check::readable;
         Self::InvalidInput {
             context: context.into(),
             field: field.into(),
-            value: value.to_string(),
-            reason: reason.into(),
+            value: readable(&value.to_string()),
+            reason: readable(&reason.into()),
         }
     }
 

@@ -72,18 +72,34 @@ impl ModelLibrary {
             None => crate::io::problem::bundled_data(BUNDLED_GRAVITY),
         };
         data_files.push(gpath.clone());
+        let ctx = problem.source_path.display().to_string();
+        // A data-file error caused by a key of the problem names the problem file and
+        // the key too, not only the data file.
         let gravity = SphericalHarmonicGravity::from_file(
             &gpath,
             fm.gravity.degree,
             fm.gravity.order,
             CentralTerm::Included,
-        )?;
+        )
+        .map_err(|e| match (&e, &fm.gravity.file) {
+            (ApsisError::Io { .. }, Some(f)) => {
+                ApsisError::invalid(&ctx, "force_model.gravity.file", f, e.to_string())
+            }
+            _ => ApsisError::invalid(
+                &ctx,
+                "force_model.gravity.degree",
+                format!("{} (order {})", fm.gravity.degree, fm.gravity.order),
+                e.to_string(),
+            ),
+        })?;
         let eop = match fm.eop_file.as_deref() {
             Some("none") => None,
             Some(f) => {
                 let p = problem.resolve_path(f);
                 data_files.push(p.clone());
-                Some(read_eop(&p)?)
+                Some(read_eop(&p).map_err(|e| {
+                    ApsisError::invalid(&ctx, "force_model.eop_file", f, e.to_string())
+                })?)
             }
             None => {
                 let p = crate::io::problem::bundled_data(BUNDLED_EOP);
@@ -91,7 +107,6 @@ impl ModelLibrary {
                 Some(read_eop(&p)?)
             }
         };
-        let ctx = problem.source_path.display().to_string();
         let pad = Duration::from_days(1.0);
         let (mut s, mut e) = (start - pad, end + pad);
         if let Some(table) = &eop {
@@ -234,9 +249,12 @@ fn check_coverage(
     }
     let iso = crate::time::format_iso_utc;
     let (field, value) = if start < first || start > last {
-        ("initial_state.epoch", problem.initial_state.epoch.clone())
+        (
+            "initial_state.epoch".to_string(),
+            problem.initial_state.epoch.clone(),
+        )
     } else {
-        ("end of the run", iso(end))
+        (span_keys(problem), iso(end))
     };
     Err(ApsisError::invalid(
         ctx,
@@ -250,6 +268,33 @@ fn check_coverage(
             iso(last)
         ),
     ))
+}
+
+/// The keys of a problem that set how long its runs last, for a run end outside a
+/// data file: the end is derived, so the message names what the user wrote.
+fn span_keys(problem: &Problem) -> String {
+    let mut keys = Vec::new();
+    if let Some(p) = &problem.propagate {
+        keys.push(if p.end_epoch.is_some() {
+            "propagate.end_epoch"
+        } else {
+            "propagate.duration_s"
+        });
+    }
+    if problem.target.is_some() {
+        keys.push("target.goal_epoch");
+    }
+    if let Some(c) = &problem.campaign {
+        keys.push("campaign.checkout_interval_s");
+        if c.final_coast_s.is_some() {
+            keys.push("campaign.final_coast_s");
+        }
+    }
+    if keys.is_empty() {
+        "initial_state.epoch".into()
+    } else {
+        format!("the run's end (set by {})", keys.join(", "))
+    }
 }
 
 fn read_eop(p: &std::path::Path) -> Result<EopTable> {

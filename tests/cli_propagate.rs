@@ -101,7 +101,7 @@ fn unknown_key_is_named() {
 fn negative_mass_is_refused() {
     rejected(
         &GOOD.replace("total_mass_kg = 4356.0", "total_mass_kg = -5.0"),
-        &["spacecraft.total_mass_kg", "-5", "positive"],
+        &["spacecraft.total_mass_kg", "-5", "allowed range"],
     );
 }
 
@@ -112,7 +112,10 @@ fn orbit_below_the_surface_is_refused() {
             "[-1368.95, -6097.89, 2910.01]",
             "[-1000.0, -5000.0, 2000.0]",
         ),
-        &["initial_state", "below the Earth's surface"],
+        &[
+            "initial_state.position_km",
+            "allowed range [6378.1363, 400000] km",
+        ],
     );
 }
 

@@ -263,10 +263,7 @@ fn wrong_types_and_syntax() {
             "position of length 2",
             "propagate",
             edit(&b, "[-1368.95, -6097.89, 2910.01]", "[-1368.95, -6097.89]"),
-            &[
-                "bad.toml:11:",
-                "invalid length 2, expected an array of length 3",
-            ],
+            &["bad.toml:11:", "must be an array of exactly 3 numbers"],
         ),
         case(
             "negative integer degree",
@@ -565,11 +562,7 @@ fn nan_and_infinite_numbers() {
             "position whose length overflows",
             "propagate",
             edit(&p, "[-1368.95, -6097.89, 2910.01]", "[1e308, 1e308, 0.0]"),
-            &[
-                "bad.toml",
-                "initial_state.position_km",
-                "length must be finite",
-            ],
+            &["bad.toml", "initial_state.position_km", "finite number in"],
         ),
         case(
             "integrator.max_step_s = nan",
@@ -658,7 +651,12 @@ fn negative_and_zero_quantities() {
             "negative total mass",
             "propagate",
             edit(&p, "total_mass_kg = 4356.0", "total_mass_kg = -5.0"),
-            &["bad.toml", "spacecraft.total_mass_kg", "-5", "positive"],
+            &[
+                "bad.toml",
+                "spacecraft.total_mass_kg",
+                "-5",
+                "allowed range (0, 4000000] kg",
+            ],
         ),
         case(
             "negative drag area",
@@ -668,14 +666,19 @@ fn negative_and_zero_quantities() {
                 "bad.toml",
                 "spacecraft.drag_area_m2",
                 "-1",
-                "must not be negative",
+                "allowed range [0, 5000] m^2",
             ],
         ),
         case(
             "negative duration",
             "propagate",
             edit(&p, "duration_s = 600.0", "duration_s = -600.0"),
-            &["bad.toml", "propagate.duration_s", "-600", "positive"],
+            &[
+                "bad.toml",
+                "propagate.duration_s",
+                "-600",
+                "allowed range (0,",
+            ],
         ),
         case(
             "negative relative tolerance",
@@ -685,7 +688,11 @@ fn negative_and_zero_quantities() {
                 "[propagate]",
                 "[integrator]\nrel_tol = -1e-10\n[propagate]",
             ),
-            &["bad.toml", "integrator.rel_tol", "positive"],
+            &[
+                "bad.toml",
+                "integrator.rel_tol",
+                "allowed range [1e-14, 0.001]",
+            ],
         ),
         case(
             "zero absolute tolerance",
@@ -695,7 +702,7 @@ fn negative_and_zero_quantities() {
                 "[propagate]",
                 "[integrator]\nabs_tol = 0.0\n[propagate]",
             ),
-            &["bad.toml", "integrator.abs_tol", "positive"],
+            &["bad.toml", "integrator.abs_tol", "allowed range [1e-15, 1]"],
         ),
         case(
             "relative tolerance of 10",
@@ -705,7 +712,11 @@ fn negative_and_zero_quantities() {
                 "[propagate]",
                 "[integrator]\nrel_tol = 10.0\n[propagate]",
             ),
-            &["bad.toml", "integrator.rel_tol", "must be below 1"],
+            &[
+                "bad.toml",
+                "integrator.rel_tol",
+                "allowed range [1e-14, 0.001]",
+            ],
         ),
         case(
             "output step that would need 8.6e10 samples",
@@ -783,7 +794,11 @@ fn negative_and_zero_quantities() {
             "goal tolerance of zero",
             "target",
             edit(&t, "tolerance = 5.0", "tolerance = 0.0"),
-            &["bad.toml", "target.goals[0].tolerance", "positive"],
+            &[
+                "bad.toml",
+                "target.goals[0].tolerance",
+                "allowed range (0, 1000] km",
+            ],
         ),
         case(
             "negative corrector finite-difference step",
@@ -896,8 +911,26 @@ fn inconsistent_masses_and_orbits() {
         case(
             "hyperbolic Cartesian state",
             "propagate",
-            edit(&p, "7.46047", "12.0"),
+            edit(&p, "[7.46047, -1.35143, 0.685633]", "[10.5, -3.5, 0.685633]"),
             &["bad.toml", "initial_state", "not a bound orbit"],
+        ),
+        case(
+            "speed above escape at any altitude",
+            "propagate",
+            edit(&p, "7.46047", "12.0"),
+            &["bad.toml", "initial_state.velocity_kms", "allowed range (0, 12] km/s"],
+        ),
+        case(
+            "velocity in m/s",
+            "propagate",
+            edit(&p, "[7.46047, -1.35143, 0.685633]", "[7460.47, -1351.43, 685.633]"),
+            &["bad.toml", "initial_state.velocity_kms", "in km/s, not m/s?"],
+        ),
+        case(
+            "position in metres",
+            "propagate",
+            edit(&p, "[-1368.95, -6097.89, 2910.01]", "[-1368950.0, -6097890.0, 2910010.0]"),
+            &["bad.toml", "initial_state.position_km", "in km, not m?"],
         ),
         case(
             "perigee below the surface",
@@ -1285,7 +1318,7 @@ fn bad_data_files() {
                 "gravity degree 500",
                 "propagate",
                 edit(&p, "degree = 8, order = 8", "degree = 500, order = 500"),
-                &["bad.toml", "force_model.gravity", "500x500", "<= 360"],
+                &["bad.toml", "force_model.gravity.degree", "500", "[0, 360]"],
             ),
             case(
                 "gravity degree above the file's",
@@ -1297,7 +1330,12 @@ fn bad_data_files() {
                 "gravity order above degree",
                 "propagate",
                 edit(&p, "degree = 8, order = 8", "degree = 8, order = 9"),
-                &["bad.toml", "force_model.gravity.order", "8x9"],
+                &[
+                    "bad.toml",
+                    "force_model.gravity.order",
+                    "9",
+                    "must not exceed",
+                ],
             ),
             case(
                 "missing gravity file",

@@ -24,7 +24,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::problem::{finite, positive};
+use crate::io::check::Limits;
+use crate::io::problem::limits;
 use crate::propulsion::burn::BurnType;
 use crate::target::CorrectorSettings;
 use crate::{ApsisError, Result};
@@ -266,32 +267,14 @@ impl CampaignConfig {
                 "give at least one burn",
             ));
         }
-        finite(
+        COAST_S.check(
             ctx,
             "campaign.checkout_interval_s",
             self.checkout_interval_s,
         )?;
-        if self.checkout_interval_s < 0.0 {
-            return Err(ApsisError::invalid(
-                ctx,
-                "campaign.checkout_interval_s",
-                self.checkout_interval_s,
-                "must not be negative",
-            ));
-        }
-        if let Some(c) = self.final_coast_s {
-            finite(ctx, "campaign.final_coast_s", c)?;
-            if c < 0.0 {
-                return Err(ApsisError::invalid(
-                    ctx,
-                    "campaign.final_coast_s",
-                    c,
-                    "must not be negative",
-                ));
-            }
-        }
-        finite(ctx, "campaign.band.min_alt_km", self.band.min_alt_km)?;
-        finite(ctx, "campaign.band.max_alt_km", self.band.max_alt_km)?;
+        COAST_S.check_opt(ctx, "campaign.final_coast_s", self.final_coast_s)?;
+        limits::ALTITUDE_KM.check(ctx, "campaign.band.min_alt_km", self.band.min_alt_km)?;
+        limits::ALTITUDE_KM.check(ctx, "campaign.band.max_alt_km", self.band.max_alt_km)?;
         if self.band.max_alt_km <= self.band.min_alt_km {
             return Err(ApsisError::invalid(
                 ctx,
@@ -300,13 +283,13 @@ impl CampaignConfig {
                 format!("must exceed min_alt_km {}", self.band.min_alt_km),
             ));
         }
-        positive(
+        TOLERANCE_KM.check(
             ctx,
             "campaign.altitude_tolerance_km",
             self.altitude_tolerance_km,
         )?;
-        positive(ctx, "campaign.history_step_s", self.history_step_s)?;
-        positive(
+        SAMPLE_STEP_S.check(ctx, "campaign.history_step_s", self.history_step_s)?;
+        SAMPLE_STEP_S.check(
             ctx,
             "campaign.thrust_sample_step_s",
             self.thrust_sample_step_s,
@@ -321,22 +304,33 @@ impl CampaignConfig {
     }
 }
 
+/// Published reference figures: any finite number (they are only printed).
+const REFERENCE: Limits = Limits::closed(-1e9, 1e9, "");
+/// Coasts between burns and after the last one: up to a year.
+const COAST_S: Limits = Limits::closed(0.0, 366.0 * 86400.0, "s");
+/// Sampling steps of the histories.
+const SAMPLE_STEP_S: Limits = Limits::above(0.0, 86400.0, "s");
+/// Tolerance on an altitude goal.
+const TOLERANCE_KM: Limits = Limits::above(0.0, 100.0, "km");
+/// One burn's duration (Fermi's longest Table 2 burn is 209 s; the tank check of
+/// `Problem::validate` bounds the sum by the fuel).
+pub const BURN_DURATION_S: Limits = Limits::above(0.0, 86400.0, "s");
+
 fn validate_burn(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
     let field = |f: &str| format!("campaign.burns[{i}].{f}");
-    for (name, v) in [
-        ("perigee_alt_km", b.perigee_alt_km),
-        ("apogee_alt_km", b.apogee_alt_km),
-    ] {
-        if let Some(v) = v {
-            finite(ctx, &field(name), v)?;
-            if v < 0.0 {
-                return Err(ApsisError::invalid(
-                    ctx,
-                    field(name),
-                    v,
-                    "altitudes must be >= 0",
-                ));
-            }
+    limits::ALTITUDE_KM.check_opt(ctx, &field("perigee_alt_km"), b.perigee_alt_km)?;
+    limits::ALTITUDE_KM.check_opt(ctx, &field("apogee_alt_km"), b.apogee_alt_km)?;
+    if let Some(r) = &b.reference {
+        // Echoed in reports beside the computed values: a NaN here would print.
+        for (name, v) in [
+            ("duration_s", r.duration_s),
+            ("fuel_kg", r.fuel_kg),
+            ("delta_v_ms", r.delta_v_ms),
+            ("mean_thrust_per_jet_n", r.mean_thrust_per_jet_n),
+            ("post_perigee_alt_km", r.post_perigee_alt_km),
+            ("post_apogee_alt_km", r.post_apogee_alt_km),
+        ] {
+            REFERENCE.check_opt(ctx, &field(&format!("reference.{name}")), v)?;
         }
     }
     if let (Some(p), Some(a)) = (b.perigee_alt_km, b.apogee_alt_km) {
@@ -350,7 +344,7 @@ fn validate_burn(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
         }
     }
     match b.duration_s {
-        Some(d) => positive(ctx, &field("duration_s"), d)?,
+        Some(d) => BURN_DURATION_S.check(ctx, &field("duration_s"), d)?,
         None => {
             if b.controlled_goal_km().is_none() {
                 let which = controlled_apsis(b.burn_type).name();

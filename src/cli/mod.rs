@@ -188,6 +188,7 @@ pub fn exit_code_for(e: &crate::ApsisError) -> i32 {
     use crate::ApsisError as E;
     match e {
         E::Io { .. } | E::Parse { .. } | E::InvalidInput { .. } | E::OutOfCoverage { .. } => 2,
+        E::Reentry { .. } => 1,
         E::Integration { .. } | E::Model { .. } | E::Numerical(_) => 3,
     }
 }

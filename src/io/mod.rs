@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod ccsds;
+pub mod check;
 pub mod gmat_script;
 pub mod ocm;
 pub mod oem;

@@ -101,10 +101,10 @@ pub struct InitialStateConfig {
     pub frame: String,
     /// Cartesian position, km, EME2000. Default: none (give this with
     /// `velocity_kms`, or one of the element tables).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "position3")]
     pub position_km: Option<[f64; 3]>,
     /// Cartesian velocity, km/s, EME2000. Default: none.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "velocity3")]
     pub velocity_kms: Option<[f64; 3]>,
     /// Osculating Keplerian elements (alternative to the Cartesian state). Default: none.
     #[serde(default)]
@@ -350,11 +350,11 @@ impl Problem {
     pub fn validate(&self) -> Result<()> {
         let ctx = self.source_path.display().to_string();
         let sc = &self.spacecraft;
-        positive(&ctx, "spacecraft.total_mass_kg", sc.total_mass_kg)?;
-        non_negative(&ctx, "spacecraft.cd", sc.cd)?;
-        non_negative(&ctx, "spacecraft.drag_area_m2", sc.drag_area_m2)?;
-        non_negative(&ctx, "spacecraft.cr", sc.cr)?;
-        non_negative(&ctx, "spacecraft.srp_area_m2", sc.srp_area_m2)?;
+        limits::MASS_KG.check(&ctx, "spacecraft.total_mass_kg", sc.total_mass_kg)?;
+        limits::CD.check(&ctx, "spacecraft.cd", sc.cd)?;
+        limits::AREA_M2.check(&ctx, "spacecraft.drag_area_m2", sc.drag_area_m2)?;
+        limits::CR.check(&ctx, "spacecraft.cr", sc.cr)?;
+        limits::AREA_M2.check(&ctx, "spacecraft.srp_area_m2", sc.srp_area_m2)?;
         let st = &self.initial_state;
         if st.frame != "EME2000" && st.frame != "EarthMJ2000Eq" {
             return Err(ApsisError::invalid(
@@ -386,61 +386,49 @@ impl Problem {
                 "position_km and velocity_kms go together",
             ));
         }
-        for (name, v) in [
-            ("initial_state.position_km", st.position_km),
-            ("initial_state.velocity_kms", st.velocity_kms),
+        for (name, v, length) in [
+            (
+                "initial_state.position_km",
+                st.position_km,
+                limits::RADIUS_KM,
+            ),
+            (
+                "initial_state.velocity_kms",
+                st.velocity_kms,
+                limits::SPEED_KMS,
+            ),
         ] {
             if let Some(v) = v {
                 for (i, x) in v.iter().enumerate() {
                     finite(&ctx, &format!("{name}[{i}]"), *x)?;
                 }
-                // Finite components can still overflow the norm (1e308 km): every
-                // element conversion needs |r| and |v|.
+                // The vector's length carries the unit: a position in metres is a
+                // thousand Earth radii.
                 let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if !(norm.is_finite() && norm > 0.0) {
-                    return Err(ApsisError::invalid(
-                        &ctx,
-                        name,
-                        format!("[{:e}, {:e}, {:e}]", v[0], v[1], v[2]),
-                        "its length must be finite and non-zero",
-                    ));
-                }
+                length.check(&ctx, &format!("{name} (its length)"), norm)?;
             }
         }
         if let Some(k) = &st.keplerian {
-            positive(&ctx, "initial_state.keplerian.sma_km", k.sma_km)?;
-            if !(0.0..1.0).contains(&k.ecc) {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "initial_state.keplerian.ecc",
-                    k.ecc,
-                    "must be in [0, 1) for a closed orbit",
-                ));
-            }
-            for (n, x) in [
-                ("inc_deg", k.inc_deg),
-                ("raan_deg", k.raan_deg),
-                ("argp_deg", k.argp_deg),
-                ("ta_deg", k.ta_deg),
-            ] {
-                finite(&ctx, &format!("initial_state.keplerian.{n}"), x)?;
-            }
+            let key = |n: &str| format!("initial_state.keplerian.{n}");
+            limits::RADIUS_KM.check(&ctx, &key("sma_km"), k.sma_km)?;
+            limits::ECC.check(&ctx, &key("ecc"), k.ecc)?;
+            check_angles(
+                &ctx,
+                "initial_state.keplerian",
+                k.inc_deg,
+                [k.raan_deg, k.argp_deg, k.ta_deg],
+            )?;
         }
         if let Some(a) = &st.apsides {
-            finite(
+            let key = |n: &str| format!("initial_state.apsides.{n}");
+            limits::ALTITUDE_KM.check(&ctx, &key("perigee_alt_km"), a.perigee_alt_km)?;
+            limits::ALTITUDE_KM.check(&ctx, &key("apogee_alt_km"), a.apogee_alt_km)?;
+            check_angles(
                 &ctx,
-                "initial_state.apsides.perigee_alt_km",
-                a.perigee_alt_km,
+                "initial_state.apsides",
+                a.inc_deg,
+                [a.raan_deg, a.argp_deg, a.ta_deg],
             )?;
-            finite(&ctx, "initial_state.apsides.apogee_alt_km", a.apogee_alt_km)?;
-            for (n, x) in [
-                ("inc_deg", a.inc_deg),
-                ("raan_deg", a.raan_deg),
-                ("argp_deg", a.argp_deg),
-                ("ta_deg", a.ta_deg),
-            ] {
-                finite(&ctx, &format!("initial_state.apsides.{n}"), x)?;
-            }
             if a.apogee_alt_km < a.perigee_alt_km {
                 return Err(ApsisError::invalid(
                     &ctx,
@@ -451,12 +439,13 @@ impl Problem {
             }
         }
         let g = &self.force_model.gravity;
-        if g.order > g.degree || g.degree > 360 {
+        limits::GRAVITY_DEGREE.check(&ctx, "force_model.gravity.degree", g.degree as f64)?;
+        if g.order > g.degree {
             return Err(ApsisError::invalid(
                 &ctx,
                 "force_model.gravity.order",
-                format!("{}x{}", g.degree, g.order),
-                "need order <= degree <= 360",
+                g.order,
+                format!("must not exceed force_model.gravity.degree = {}", g.degree),
             ));
         }
         for (i, b) in self.force_model.third_bodies.iter().enumerate() {
@@ -479,19 +468,12 @@ impl Problem {
             }
         }
         if let Some(s) = &self.force_model.srp {
-            positive(&ctx, "force_model.srp.flux_w_m2", s.flux_w_m2)?;
+            limits::SOLAR_FLUX_W_M2.check(&ctx, "force_model.srp.flux_w_m2", s.flux_w_m2)?;
         }
         if let Some(d) = &self.force_model.drag {
-            positive(&ctx, "force_model.drag.f107", d.f107)?;
-            positive(&ctx, "force_model.drag.f107a", d.f107a)?;
-            if !(0.0..=9.0).contains(&d.kp) {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "force_model.drag.kp",
-                    d.kp,
-                    "Kp is in [0, 9]",
-                ));
-            }
+            limits::F107_SFU.check(&ctx, "force_model.drag.f107", d.f107)?;
+            limits::F107_SFU.check(&ctx, "force_model.drag.f107a", d.f107a)?;
+            limits::KP.check(&ctx, "force_model.drag.kp", d.kp)?;
         }
         self.validate_propulsion(&ctx)?;
         if let Some(t) = &self.target {
@@ -507,17 +489,9 @@ impl Problem {
             o.validate(&ctx)?;
         }
         let i = &self.integrator;
-        positive(&ctx, "integrator.rel_tol", i.rel_tol)?;
-        if i.rel_tol >= 1.0 {
-            return Err(ApsisError::invalid(
-                &ctx,
-                "integrator.rel_tol",
-                i.rel_tol,
-                "must be below 1 (a relative tolerance of 100 % or more accepts any step)",
-            ));
-        }
-        positive(&ctx, "integrator.abs_tol", i.abs_tol)?;
-        positive(&ctx, "integrator.max_step_s", i.max_step_s)?;
+        limits::REL_TOL.check(&ctx, "integrator.rel_tol", i.rel_tol)?;
+        limits::ABS_TOL.check(&ctx, "integrator.abs_tol", i.abs_tol)?;
+        limits::MAX_STEP_S.check(&ctx, "integrator.max_step_s", i.max_step_s)?;
         let t0 = crate::time::parse_epoch(&st.epoch)?;
         if let Some(p) = &self.propagate {
             self.validate_propagate(&ctx, p, t0)?;
@@ -569,11 +543,11 @@ impl Problem {
                 (end - t0).to_seconds()
             }
             (None, Some(d)) => {
-                positive(ctx, "propagate.duration_s", d)?;
+                limits::SPAN_S.check(ctx, "propagate.duration_s", d)?;
                 d
             }
         };
-        positive(ctx, "propagate.output_step_s", p.output_step_s)?;
+        limits::SPAN_S.check(ctx, "propagate.output_step_s", p.output_step_s)?;
         // The ephemeris is held in memory: a microsecond step over a day would ask
         // for gigabytes instead of failing cleanly.
         let samples = span_s / p.output_step_s;
@@ -594,7 +568,7 @@ impl Problem {
     fn validate_propulsion(&self, ctx: &str) -> Result<()> {
         let sc = &self.spacecraft;
         if let Some(d) = sc.dry_mass_kg {
-            positive(ctx, "spacecraft.dry_mass_kg", d)?;
+            limits::MASS_KG.check(ctx, "spacecraft.dry_mass_kg", d)?;
             if d >= sc.total_mass_kg {
                 return Err(ApsisError::invalid(
                     ctx,
@@ -652,7 +626,141 @@ impl Problem {
                 ));
             }
         }
+        self.check_burns_fit_tank(ctx, p)?;
         Ok(())
+    }
+
+    /// Refuse fixed-duration campaign burns that fire longer, together, than the tank
+    /// can supply from full: the error names the burn's `duration_s` (not the negative
+    /// fuel the propagation would meet) and how long the fuel lasts.
+    fn check_burns_fit_tank(
+        &self,
+        ctx: &str,
+        p: &crate::propulsion::thruster::PropulsionConfig,
+    ) -> Result<()> {
+        use crate::propulsion::burn::simulate_burn;
+        let Some(c) = &self.campaign else {
+            return Ok(());
+        };
+        let system = crate::propulsion::thruster::PropulsionSystem::new(p)?;
+        let total_kg = self.spacecraft.total_mass_kg;
+        let dry_kg = total_kg - p.tank.fuel_mass_kg;
+        let fires = |s: f64| simulate_burn(&system, total_kg, dry_kg, s).is_ok();
+        let mut fired_s = 0.0;
+        for (i, b) in c.burns.iter().enumerate() {
+            let Some(d) = b.duration_s else { continue };
+            fired_s += d;
+            if fires(fired_s) {
+                continue;
+            }
+            // Bisect for the firing time the fuel supplies, to 0.1 %.
+            let (mut lo, mut hi) = (0.0, fired_s);
+            while hi - lo > 1e-3 * hi {
+                let mid = 0.5 * (lo + hi);
+                if fires(mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("campaign.burns[{i}].duration_s"),
+                d,
+                format!(
+                    "the fixed-duration burns up to this one fire {fired_s} s, but \
+                     propulsion.tank.fuel_mass_kg = {} kg lasts about {lo:.1} s of firing",
+                    p.tank.fuel_mass_kg
+                ),
+            ));
+        }
+        self.check_goals_fit_tank(ctx, &system, c)
+    }
+
+    /// Refuse a campaign whose altitude goals need, by the impulsive (vis-viva)
+    /// estimate from the goals before them, more than twice the tank's fuel: such a
+    /// goal (an apogee of 563000 km for 563 km) cannot be met, and the targeter would
+    /// otherwise fail on derived quantities the user never wrote. The factor 2 leaves
+    /// room for what the estimate ignores (fixed-duration burns, finite-burn losses).
+    fn check_goals_fit_tank(
+        &self,
+        ctx: &str,
+        system: &crate::propulsion::thruster::PropulsionSystem,
+        c: &crate::campaign::config::CampaignConfig,
+    ) -> Result<()> {
+        use crate::campaign::config::{controlled_apsis, Apsis};
+        use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+        let Some((mut rp_km, mut ra_km)) = self.initial_apsides_km() else {
+            return Ok(());
+        };
+        let fuel_kg = system.initial_fuel_kg();
+        let c_m_s = system.performance(fuel_kg)?.exhaust_velocity_m_s();
+        let mut mass_kg = self.spacecraft.total_mass_kg;
+        for (i, b) in c.burns.iter().enumerate() {
+            let Some(goal_km) = b.controlled_goal_km() else {
+                continue;
+            };
+            let controlled = controlled_apsis(b.burn_type);
+            let (r_burn, r_old) = match controlled {
+                Apsis::Perigee => (ra_km, rp_km),
+                Apsis::Apogee => (rp_km, ra_km),
+            };
+            let r_new = R_EARTH_KM + goal_km;
+            // Vis-viva speed at the burn point before and after.
+            let speed = |r_far: f64| {
+                let a = 0.5 * (r_burn + r_far);
+                (MU_EARTH_KM3S2 * (2.0 / r_burn - 1.0 / a)).max(0.0).sqrt()
+            };
+            let dv_m_s = (speed(r_new) - speed(r_old)).abs() * 1e3;
+            mass_kg *= (-dv_m_s / c_m_s).exp();
+            let used_kg = self.spacecraft.total_mass_kg - mass_kg;
+            if used_kg > 2.0 * fuel_kg {
+                let key = match controlled {
+                    Apsis::Perigee => "perigee_alt_km",
+                    Apsis::Apogee => "apogee_alt_km",
+                };
+                return Err(ApsisError::invalid(
+                    ctx,
+                    format!("campaign.burns[{i}].{key}"),
+                    goal_km,
+                    format!(
+                        "unreachable: the goals up to this one need about {used_kg:.0} kg of \
+                         fuel (impulsive estimate, {dv_m_s:.0} m/s for this burn), and \
+                         propulsion.tank.fuel_mass_kg = {fuel_kg} kg"
+                    ),
+                ));
+            }
+            match controlled {
+                Apsis::Perigee => rp_km = r_new,
+                Apsis::Apogee => ra_km = r_new,
+            }
+            if rp_km > ra_km {
+                std::mem::swap(&mut rp_km, &mut ra_km);
+            }
+        }
+        Ok(())
+    }
+
+    /// Perigee and apogee radii of the initial state, km (osculating two-body, or the
+    /// given mean apsides), when they can be formed.
+    fn initial_apsides_km(&self) -> Option<(f64, f64)> {
+        use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+        let st = &self.initial_state;
+        let (sma_km, ecc) = if let Some(a) = &st.apsides {
+            return Some((R_EARTH_KM + a.perigee_alt_km, R_EARTH_KM + a.apogee_alt_km));
+        } else if let Some(k) = &st.keplerian {
+            (k.sma_km, k.ecc)
+        } else {
+            let (r, v) = (st.position_km?, st.velocity_kms?);
+            let k = crate::elements::kepler::KeplerianElements::from_cartesian(
+                &nalgebra::Vector3::from(r),
+                &nalgebra::Vector3::from(v),
+                MU_EARTH_KM3S2,
+            )
+            .ok()?;
+            (k.sma_km, k.ecc)
+        };
+        (ecc < 1.0 && sma_km > 0.0).then(|| (sma_km * (1.0 - ecc), sma_km * (1.0 + ecc)))
     }
 
     /// Dry mass, kg: `spacecraft.dry_mass_kg`, or the total mass minus the tank's
@@ -677,6 +785,112 @@ impl Problem {
     pub fn resolve_path(&self, p: &str) -> PathBuf {
         resolve_data_path(&self.source_path, p)
     }
+}
+
+/// The documented range of every numeric key of the core tables (the `allowed`
+/// column of `docs/problem-file.md`). A value outside is refused at load with the
+/// key, the value and the range; one outside the `usual` sub-range gets a warning.
+pub mod limits {
+    use crate::io::check::{Limits, Slip, METRES_FOR_KM, M_S_FOR_KM_S};
+
+    /// kg written in grams.
+    const GRAMS_FOR_KG: Slip = Slip {
+        factor: 1e-3,
+        hint: "in kg, not g?",
+    };
+
+    /// Spacecraft masses: a 1 kg CubeSat to ten ISSs.
+    pub const MASS_KG: Limits = Limits::above(0.0, 4e6, "kg").slip(GRAMS_FOR_KG);
+    /// Drag coefficient: free-molecular flow gives 2 to 2.5 for compact bodies, up to
+    /// about 4 for plates and long bodies.
+    pub const CD: Limits = Limits::closed(0.0, 10.0, "").usual(1.5, 4.0);
+    /// Cannonball radiation pressure coefficient: `1 + reflectivity` is 1 (absorbing)
+    /// to 2 (mirror), but estimated values spill outside (Fermi's Table 1 value is
+    /// 0.75, as an effective coefficient on the 14.18 m^2 area).
+    pub const CR: Limits = Limits::closed(0.0, 3.0, "").usual(0.5, 2.5);
+    /// Reference areas: the ISS with its arrays is about 2500 m^2.
+    pub const AREA_M2: Limits = Limits::closed(0.0, 5000.0, "m^2").usual(0.0, 1000.0);
+    /// Distance from the Earth's centre (the length of `position_km`, `sma_km`): the
+    /// equatorial radius to about the Moon's distance.
+    pub const RADIUS_KM: Limits = Limits::closed(crate::constants::R_EARTH_KM, 4.0e5, "km")
+        .usual(crate::constants::R_EARTH_KM + 100.0, 5.0e4)
+        .slip(METRES_FOR_KM);
+    /// Speed (the length of `velocity_kms`): below escape speed at the surface (11.2
+    /// km/s) for a bound orbit.
+    pub const SPEED_KMS: Limits = Limits::above(0.0, 12.0, "km/s").slip(M_S_FOR_KM_S);
+    /// Altitudes of apsides above the equatorial radius: 100 km (below it the orbit
+    /// re-enters within hours) to about the Moon's distance.
+    pub const ALTITUDE_KM: Limits = Limits::closed(100.0, 4.0e5, "km")
+        .usual(150.0, 4.0e4)
+        .slip(METRES_FOR_KM);
+    /// Eccentricity of a closed orbit that clears the Earth within [`RADIUS_KM`]
+    /// (1 - 6378 / 400000 = 0.984).
+    pub const ECC: Limits = Limits::closed(0.0, 0.99, "");
+    /// Inclination.
+    pub const INCLINATION_DEG: Limits = Limits::closed(0.0, 180.0, "deg");
+    /// Node, argument of perigee, anomaly: one turn either way.
+    pub const ANGLE_DEG: Limits = Limits::closed(-360.0, 360.0, "deg");
+    /// Spherical-harmonic degree (the bundled EGM96 has 70, EGM2008 files 360).
+    pub const GRAVITY_DEGREE: Limits = Limits::closed(0.0, 360.0, "");
+    /// Solar flux at 1 AU (total solar irradiance is 1361 +/- 1 W/m^2 over a cycle;
+    /// GMAT's default 1367, the paper's 1370.052).
+    pub const SOLAR_FLUX_W_M2: Limits =
+        Limits::closed(1000.0, 1500.0, "W/m^2").usual(1300.0, 1400.0);
+    /// F10.7 daily and 81-day mean: the observed record (1947 on) runs from about 60
+    /// to about 460 sfu. Jacchia-Roberts is finite over the whole range (test
+    /// `density_is_finite_over_the_documented_flux_range`).
+    pub const F107_SFU: Limits = Limits::above(0.0, 500.0, "sfu").usual(60.0, 300.0);
+    /// Planetary geomagnetic index.
+    pub const KP: Limits = Limits::closed(0.0, 9.0, "");
+    /// Integrator relative tolerance: below 1e-14 DOP853 cannot deliver it in double
+    /// precision (the step underflows), above 1e-3 the orbit is not resolved.
+    pub const REL_TOL: Limits = Limits::closed(1e-14, 1e-3, "").usual(1e-13, 1e-8);
+    /// Integrator absolute tolerance (km, km/s components).
+    pub const ABS_TOL: Limits = Limits::closed(1e-15, 1.0, "").usual(1e-13, 1e-6);
+    /// Largest integrator step.
+    pub const MAX_STEP_S: Limits = Limits::above(0.0, 86400.0, "s");
+    /// Spans and output steps: up to 30 years.
+    pub const SPAN_S: Limits = Limits::above(0.0, 30.0 * 365.25 * 86400.0, "s");
+}
+
+/// Inclination in [0, 180] deg, the other angles within a turn either way: an angle
+/// of 1e308 deg is finite but has no digits left after reduction.
+fn check_angles(ctx: &str, table: &str, inc_deg: f64, [raan, argp, ta]: [f64; 3]) -> Result<()> {
+    limits::INCLINATION_DEG.check(ctx, &format!("{table}.inc_deg"), inc_deg)?;
+    for (n, x) in [("raan_deg", raan), ("argp_deg", argp), ("ta_deg", ta)] {
+        limits::ANGLE_DEG.check(ctx, &format!("{table}.{n}"), x)?;
+    }
+    Ok(())
+}
+
+/// Exactly three numbers for `key`: serde's fixed-size arrays would silently drop a
+/// fourth.
+fn exact3<'de, D: serde::Deserializer<'de>>(
+    d: D,
+    key: &str,
+) -> std::result::Result<Option<[f64; 3]>, D::Error> {
+    let v: Option<Vec<f64>> = Option::deserialize(d)?;
+    v.map(|v| {
+        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+            serde::de::Error::custom(format!(
+                "`{key}` must be an array of exactly 3 numbers [x, y, z], found {}",
+                v.len()
+            ))
+        })
+    })
+    .transpose()
+}
+
+fn position3<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<[f64; 3]>, D::Error> {
+    exact3(d, "initial_state.position_km")
+}
+
+fn velocity3<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<[f64; 3]>, D::Error> {
+    exact3(d, "initial_state.velocity_kms")
 }
 
 /// Largest number of ephemeris samples `apsis propagate` will hold in memory
@@ -803,7 +1017,16 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
         .span()
         .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
         .unwrap_or(0);
-    ApsisError::parse(path, line, e.message().to_string())
+    // A type error ("invalid type: floating point `NaN`, expected usize") does not
+    // say which key: quote the line, which does.
+    let quoted = match text.lines().nth(line.wrapping_sub(1)).map(str::trim) {
+        Some(l) if !l.is_empty() && !e.message().contains(l) => {
+            let l: String = l.chars().take(120).collect();
+            format!(" (at `{l}`)")
+        }
+        _ => String::new(),
+    };
+    ApsisError::parse(path, line, format!("{}{quoted}", e.message()))
 }
 
 /// Require a finite number.

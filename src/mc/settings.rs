@@ -416,8 +416,8 @@ impl McSettings {
                 )?;
             }
         }
-        self.cd.validate("cd")?;
-        self.cr.validate("cr")?;
+        self.cd.validate("cd", crate::io::problem::limits::CD)?;
+        self.cr.validate("cr", crate::io::problem::limits::CR)?;
         let m = &self.maneuver_magnitude;
         finite_nonneg("maneuver_magnitude.sigma_flat_kms", m.sigma_flat_kms)?;
         finite_nonneg(
@@ -472,8 +472,21 @@ impl McSettings {
 }
 
 impl CoefficientErrorSettings {
-    fn validate(&self, name: &str) -> Result<()> {
+    /// `physical`: the coefficient's range in `[spacecraft]`; the nominal value, the
+    /// biased mean and the spread must stay inside it.
+    fn validate(&self, name: &str, physical: crate::io::check::Limits) -> Result<()> {
         let f = |field: &str| format!("{name}.{field}");
+        physical.check(CONTEXT, &f("nominal"), self.nominal)?;
+        physical.check(
+            CONTEXT,
+            &f("nominal + mean_bias"),
+            self.nominal + self.mean_bias,
+        )?;
+        crate::io::check::Limits::closed(0.0, physical.max - physical.min, "").check(
+            CONTEXT,
+            &f("sigma"),
+            self.sigma,
+        )?;
         check(
             self.nominal.is_finite(),
             &f("nominal"),

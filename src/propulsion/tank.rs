@@ -23,6 +23,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::io::check::{Limits, Slip};
 use crate::{ApsisError, Result};
 
 /// Context used in error messages about the tank.
@@ -95,8 +96,22 @@ impl TankConfig {
 
     /// Check every field; the error names the field and its value.
     pub fn validate(&self) -> Result<()> {
-        finite_at_least("fuel_mass_kg", self.fuel_mass_kg, 0.0)?;
-        finite_at_least("pressure_kpa", self.pressure_kpa, 0.0)?;
+        // Physical bounds (docs/problem-file.md): below them a value is a typo or a
+        // unit slip, never a tank.
+        const FUEL_KG: Limits = Limits::closed(0.0, 1e6, "kg");
+        const PRESSURE_KPA: Limits = Limits::closed(0.0, 1e5, "kPa").slip(Slip {
+            factor: 1e-3,
+            hint: "in kPa, not Pa?",
+        });
+        const TEMPERATURE_C: Limits = Limits::closed(-150.0, 200.0, "C");
+        const VOLUME_M3: Limits = Limits::above(0.0, 1000.0, "m^3");
+        const DENSITY_KG_M3: Limits = Limits::above(0.0, 3000.0, "kg/m^3").usual(500.0, 2000.0);
+        FUEL_KG.check(CONTEXT, "fuel_mass_kg", self.fuel_mass_kg)?;
+        PRESSURE_KPA.check(CONTEXT, "pressure_kpa", self.pressure_kpa)?;
+        TEMPERATURE_C.check(CONTEXT, "temperature_c", self.temperature_c)?;
+        TEMPERATURE_C.check(CONTEXT, "ref_temperature_c", self.ref_temperature_c)?;
+        VOLUME_M3.check(CONTEXT, "volume_m3", self.volume_m3)?;
+        DENSITY_KG_M3.check(CONTEXT, "fuel_density_kg_m3", self.fuel_density_kg_m3)?;
         if !self.temperature_c.is_finite() || self.temperature_c <= ABSOLUTE_ZERO_C {
             return Err(ApsisError::invalid(
                 CONTEXT,
@@ -158,19 +173,6 @@ impl TankConfig {
             ));
         }
         Ok(())
-    }
-}
-
-fn finite_at_least(field: &str, value: f64, min: f64) -> Result<()> {
-    if value.is_finite() && value >= min {
-        Ok(())
-    } else {
-        Err(ApsisError::invalid(
-            CONTEXT,
-            field,
-            value,
-            format!("must be finite and >= {min}"),
-        ))
     }
 }
 

@@ -41,6 +41,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tank::{Tank, TankConfig};
 use crate::constants::G0_GMAT_MS2;
+use crate::io::check::Limits;
 use crate::{ApsisError, Result};
 
 /// Number of coefficients in each GMAT polynomial (C1..C16, K1..K16).
@@ -200,14 +201,7 @@ impl ThrusterModel {
                 check_table_values("thrust_per_jet_n", thrust_per_jet_n, fuel_used_kg.len())?;
                 let isp = match (isp_s, isp_table_s) {
                     (Some(isp), None) => {
-                        if !(isp.is_finite() && *isp > 0.0) {
-                            return Err(ApsisError::invalid(
-                                CONTEXT,
-                                "isp_s",
-                                isp,
-                                "must be finite and > 0",
-                            ));
-                        }
+                        ISP_S.check(CONTEXT, "isp_s", *isp)?;
                         IspCurve::Constant(*isp)
                     }
                     (None, Some(table)) => {
@@ -341,22 +335,38 @@ fn check_table_values(field: &str, ys: &[f64], expected_len: usize) -> Result<()
             format!("must have one entry per fuel_used_kg point ({expected_len})"),
         ));
     }
+    // Thrust of one jet: a 1 mN thruster to a 10 MN first-stage engine.
+    const THRUST_N: Limits = Limits::above(0.0, 1e7, "N");
+    let range = if field == "isp_table_s" {
+        ISP_S
+    } else {
+        THRUST_N
+    };
     for (i, &y) in ys.iter().enumerate() {
-        if !(y.is_finite() && y > 0.0) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("{field}[{i}]"),
-                y,
-                "must be finite and > 0",
-            ));
-        }
+        range.check(CONTEXT, &format!("{field}[{i}]"), y)?;
     }
     Ok(())
 }
 
+/// Specific impulse: cold gas (about 60 s) to gridded ion engines (about 10000 s).
+const ISP_S: Limits = Limits::above(0.0, 20000.0, "s");
+
 /// Interval index and weight of `x` in the strictly increasing `xs`.
+///
+/// Fuel used is `initial fuel - fuel left`, and the fuel left comes from a mass
+/// difference (`total - dry`): at the table's ends it is off by rounding, e.g.
+/// -1.7e-16 kg at the start of a burn from a nearly empty tank. Such an `x` within
+/// a few ulps of the table span is taken at the end it rounds away from.
 fn locate(xs: &[f64], x: f64) -> Result<(usize, f64)> {
     let last = xs.len() - 1;
+    let rounding = 64.0 * f64::EPSILON * xs[0].abs().max(xs[last].abs()).max(1.0);
+    let x = if (xs[0] - rounding..xs[0]).contains(&x) {
+        xs[0]
+    } else if (xs[last]..=xs[last] + rounding).contains(&x) {
+        xs[last]
+    } else {
+        x
+    };
     if !(x >= xs[0] && x <= xs[last]) {
         return Err(ApsisError::Model {
             model: "tabulated thruster".into(),
@@ -424,8 +434,18 @@ impl PropulsionSystem {
                 "at least one jet must fire",
             ));
         }
-        positive_finite("thrust_scale_factor", config.thrust_scale_factor)?;
-        positive_finite("g0_m_s2", config.g0_m_s2)?;
+        // Standard gravity is a convention (9.80665 or GMAT's 9.81), not a free
+        // parameter: anything far from it is a unit slip.
+        const G0_M_S2: Limits = Limits::closed(9.7, 9.9, "m/s^2");
+        const THRUST_SCALE: Limits = Limits::above(0.0, 2.0, "").usual(0.5, 1.1);
+        const JETS: Limits = Limits::closed(1.0, 1000.0, "");
+        JETS.check(SYSTEM_CONTEXT, "jets_firing", f64::from(config.jets_firing))?;
+        THRUST_SCALE.check(
+            SYSTEM_CONTEXT,
+            "thrust_scale_factor",
+            config.thrust_scale_factor,
+        )?;
+        G0_M_S2.check(SYSTEM_CONTEXT, "g0_m_s2", config.g0_m_s2)?;
         if !(config.duty_cycle.is_finite() && config.duty_cycle > 0.0 && config.duty_cycle <= 1.0) {
             return Err(ApsisError::invalid(
                 SYSTEM_CONTEXT,
@@ -497,19 +517,6 @@ impl PropulsionSystem {
             isp_s,
             pressure_kpa,
         })
-    }
-}
-
-fn positive_finite(field: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ApsisError::invalid(
-            SYSTEM_CONTEXT,
-            field,
-            value,
-            "must be finite and > 0",
-        ))
     }
 }
 

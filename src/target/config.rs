@@ -17,7 +17,8 @@ use serde::{Deserialize, Serialize};
 
 use super::corrector::CorrectorSettings;
 use super::{ElementKind, Goal, GoalEpoch, GoalSpec, Placement};
-use crate::io::problem::{finite, positive};
+use crate::io::check::Limits;
+use crate::io::problem::limits;
 use crate::propulsion::burn::{BurnType, ThrustDirection};
 use crate::{ApsisError, Result};
 
@@ -73,8 +74,17 @@ impl GoalConfig {
                 "give exactly one of sma_km, ecc, perigee_alt_km, apogee_alt_km",
             ));
         };
-        finite(ctx, &format!("{field}.{}", key(&goal)), goal.target())?;
-        positive(ctx, &format!("{field}.tolerance"), self.tolerance)?;
+        let range = match goal {
+            Goal::SmaKm(_) => limits::RADIUS_KM,
+            Goal::Ecc(_) => limits::ECC,
+            Goal::PerigeeAltKm(_) | Goal::ApogeeAltKm(_) => limits::ALTITUDE_KM,
+        };
+        range.check(ctx, &format!("{field}.{}", key(&goal)), goal.target())?;
+        let tolerance = match goal {
+            Goal::Ecc(_) => Limits::above(0.0, 1.0, ""),
+            _ => Limits::above(0.0, 1000.0, "km"),
+        };
+        tolerance.check(ctx, &format!("{field}.tolerance"), self.tolerance)?;
         Ok(GoalSpec {
             goal,
             tolerance: self.tolerance,
@@ -221,9 +231,13 @@ impl TargetConfig {
         };
         self.corrector.validate_at(ctx, "target.corrector")?;
         for (i, r) in self.sensitivity_weight_ratios.iter().enumerate() {
-            positive(ctx, &format!("target.sensitivity_weight_ratios[{i}]"), *r)?;
+            Limits::above(0.0, 1e6, "").check(
+                ctx,
+                &format!("target.sensitivity_weight_ratios[{i}]"),
+                *r,
+            )?;
         }
-        positive(ctx, "target.ephemeris_step_s", self.ephemeris_step_s)?;
+        limits::SPAN_S.check(ctx, "target.ephemeris_step_s", self.ephemeris_step_s)?;
         Ok(TargetPlan {
             placement,
             direction,

@@ -27,6 +27,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::TargetIteration;
+use crate::io::check::Limits;
 use crate::{ApsisError, Result};
 
 const CONTEXT: &str = "target.corrector";
@@ -177,38 +178,36 @@ impl CorrectorSettings {
                 "must be >= 1",
             ));
         }
-        for (field, v) in [
-            ("step_tolerance_s", self.step_tolerance_s),
-            ("fd_step_s", self.fd_step_s),
-            ("max_duration_step_s", self.max_duration_step_s),
-            ("max_start_step_s", self.max_start_step_s),
-            ("duration_scale_s", self.duration_scale_s),
-            ("start_scale_s", self.start_scale_s),
-            ("max_start_shift_s", self.max_start_shift_s),
-            ("impulsive_fd_step_ms", self.impulsive_fd_step_ms),
-            ("impulsive_max_step_ms", self.impulsive_max_step_ms),
+        // Times up to a day (a burn's scale), impulses up to 1 km/s.
+        const SECONDS: Limits = Limits::above(0.0, 86400.0, "s");
+        const METRES_PER_SECOND: Limits = Limits::above(0.0, 1000.0, "m/s");
+        for (field, v, range) in [
+            ("step_tolerance_s", self.step_tolerance_s, SECONDS),
+            ("fd_step_s", self.fd_step_s, SECONDS),
+            ("max_duration_step_s", self.max_duration_step_s, SECONDS),
+            ("max_start_step_s", self.max_start_step_s, SECONDS),
+            ("duration_scale_s", self.duration_scale_s, SECONDS),
+            ("start_scale_s", self.start_scale_s, SECONDS),
+            ("max_start_shift_s", self.max_start_shift_s, SECONDS),
+            (
+                "impulsive_fd_step_ms",
+                self.impulsive_fd_step_ms,
+                METRES_PER_SECOND,
+            ),
+            (
+                "impulsive_max_step_ms",
+                self.impulsive_max_step_ms,
+                METRES_PER_SECOND,
+            ),
             (
                 "impulsive_step_tolerance_ms",
                 self.impulsive_step_tolerance_ms,
+                METRES_PER_SECOND,
             ),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ApsisError::invalid(
-                    CONTEXT,
-                    field,
-                    v,
-                    "must be finite and > 0",
-                ));
-            }
+            range.check(CONTEXT, field, v)?;
         }
-        if !(self.fuel_reserve_kg.is_finite() && self.fuel_reserve_kg >= 0.0) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                "fuel_reserve_kg",
-                self.fuel_reserve_kg,
-                "must be finite and >= 0",
-            ));
-        }
+        Limits::closed(0.0, 1e6, "kg").check(CONTEXT, "fuel_reserve_kg", self.fuel_reserve_kg)?;
         Ok(())
     }
 }

@@ -48,7 +48,9 @@ pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
         let u = req
             .direction
             .to_eme2000(&at_burn.position_km, &at_burn.velocity_kms)?;
-        let fuel = fuel_for_delta_v_kg(at_burn.mass_kg, dv_ms, c_ms)?;
+        // The corrector's finite differences probe just outside [0, dv_tank]; a
+        // small negative impulse is a retrograde kick and costs fuel like its size.
+        let fuel = fuel_for_delta_v_kg(at_burn.mass_kg, dv_ms.abs(), c_ms)?;
         let kicked = SpacecraftState {
             velocity_kms: at_burn.velocity_kms + u * (dv_ms * 1e-3),
             mass_kg: at_burn.mass_kg - fuel,

@@ -691,4 +691,70 @@ mod tests {
             "{lag_s}"
         );
     }
+
+    /// Density over the documented F10.7 (0, 500] sfu and Kp [0, 9] ranges of the problem
+    /// file: always finite and positive, and (a physical law of the model: a hotter
+    /// thermosphere is denser aloft) increasing with F10.7 over the observed 60-500 sfu
+    /// at 500 and 1000 km. Lower down the profiles of different exospheric temperatures
+    /// converge and, for the hottest, cross (at 300 km the density at F10.7 = 500 is 2 %
+    /// below that at 460); for a cold exosphere (F10.7 near 0) hydrogen, which thins as
+    /// the exosphere warms, dominates at 1000 km.
+    #[test]
+    fn density_is_finite_over_the_documented_flux_range() {
+        let f107 = crate::io::problem::limits::F107_SFU;
+        let kp = crate::io::problem::limits::KP;
+        let model = JacchiaRoberts::new(FluxSource::Constant(FluxIndices::GMAT_DEFAULTS));
+        let mjd = utc_mjd_gmat_days(Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9));
+        let fluxes = [1e-6, 1.0, 60.0, 150.0, 300.0, 460.0, f107.max];
+        for height_km in [
+            100.001, 110.0, 125.0, 150.0, 199.9, 200.0, 300.0, 500.0, 1000.0, 2499.0,
+        ] {
+            for lat_deg in [-89.9_f64, -30.0, 0.0, 45.0, 89.9] {
+                for hour_angle_deg in [0.0_f64, 90.0, 180.0, 270.0] {
+                    let h = hour_angle_deg.to_radians();
+                    let lat = lat_deg.to_radians();
+                    let point = JacchiaRobertsPoint {
+                        height_km,
+                        latitude_rad: lat,
+                        position_eme2000_km: Vector3::new(h.cos(), h.sin(), lat.tan()) * 7000.0,
+                        sun_eme2000_km: Vector3::new(1.0, 0.0, 0.4) * 1.5e8,
+                        utc_mjd_gmat_days: mjd,
+                    };
+                    for k in [kp.min, 3.0, kp.max] {
+                        let mut previous = 0.0;
+                        for &f in &fluxes {
+                            for fa in [f, 0.5 * f, (2.0 * f).min(f107.max)] {
+                                let flux = FluxIndices {
+                                    f107_sfu: f,
+                                    f107a_sfu: fa,
+                                    kp: k,
+                                };
+                                let rho = model.density_at(&point, &flux).unwrap();
+                                assert!(
+                                    rho.is_finite() && rho > 0.0,
+                                    "{height_km} km, F10.7 {f}/{fa}, Kp {k}: {rho}"
+                                );
+                            }
+                            let flux = FluxIndices {
+                                f107_sfu: f,
+                                f107a_sfu: f,
+                                kp: k,
+                            };
+                            let rho = model.density_at(&point, &flux).unwrap();
+                            if f < 60.0 {
+                                continue;
+                            }
+                            if height_km == 500.0 || height_km == 1000.0 {
+                                assert!(
+                                    rho > previous,
+                                    "{height_km} km, F10.7 {f}: {rho} <= {previous}"
+                                );
+                            }
+                            previous = rho;
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -128,9 +128,23 @@ impl CannonballDrag {
             geodetic: ecef_to_geodetic(&r_ecef_km, &GMAT_EARTH),
             sun_eme2000_km: env.sun_eme2000_km,
         };
+        // An orbit that decays to 100 km re-enters: that is what happened to the
+        // spacecraft, not a failure of the atmosphere model (Jacchia-Roberts, like
+        // GMAT's, has no densities below it).
+        let height_km = input.geodetic.height_km;
+        if height_km <= REENTRY_ALTITUDE_KM {
+            return Err(ApsisError::Reentry {
+                epoch_utc: crate::time::format_iso_utc(env.epoch),
+                altitude_km: height_km,
+            });
+        }
         self.atmosphere.density_kg_m3(&input)
     }
 }
+
+/// Geodetic altitude at which a decaying orbit is taken to have re-entered, km (the
+/// floor of Jacchia-Roberts, [`jacchia_roberts::MIN_HEIGHT_KM`]).
+pub const REENTRY_ALTITUDE_KM: f64 = jacchia_roberts::MIN_HEIGHT_KM;
 
 impl ForceModel for CannonballDrag {
     fn name(&self) -> &str {
