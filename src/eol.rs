@@ -44,7 +44,7 @@ use crate::campaign::{impulsive_estimate, orbit_summary, propulsion_config};
 use crate::elements::mean::{mean_elements, BrouwerModel};
 use crate::io::atomic::write_atomic_str;
 use crate::io::check::Limits;
-use crate::io::problem::{finite, positive, Problem};
+use crate::io::problem::Problem;
 use crate::propagate::Propagator;
 use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
@@ -150,27 +150,15 @@ impl EolConfig {
             }
         }
         ORBITS_BETWEEN_BURNS.check(ctx, "eol.orbits_between_burns", self.orbits_between_burns)?;
-        for (f, v) in [
-            ("eol.required_reserve_kg", self.required_reserve_kg),
-            ("eol.unusable_residual_kg", self.unusable_residual_kg),
-        ] {
-            finite(ctx, f, v)?;
-            if v < 0.0 {
-                return Err(ApsisError::invalid(ctx, f, v, "must not be negative"));
-            }
-        }
-        positive(ctx, "eol.altitude_tolerance_km", self.altitude_tolerance_km)?;
-        if let Some(f) = self.fuel_kg {
-            finite(ctx, "eol.fuel_kg", f)?;
-            if f < 0.0 {
-                return Err(ApsisError::invalid(
-                    ctx,
-                    "eol.fuel_kg",
-                    f,
-                    "must not be negative",
-                ));
-            }
-        }
+        const FUEL_KG: Limits = Limits::closed(0.0, 1e6, "kg");
+        FUEL_KG.check(ctx, "eol.required_reserve_kg", self.required_reserve_kg)?;
+        FUEL_KG.check(ctx, "eol.unusable_residual_kg", self.unusable_residual_kg)?;
+        Limits::above(0.0, 100.0, "km").check(
+            ctx,
+            "eol.altitude_tolerance_km",
+            self.altitude_tolerance_km,
+        )?;
+        FUEL_KG.check_opt(ctx, "eol.fuel_kg", self.fuel_kg)?;
         if let Some(d) = self.gravity_degree {
             if d > 360 {
                 return Err(ApsisError::invalid(

@@ -597,7 +597,13 @@ impl Problem {
                 };
                 ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason)
             }
-            other => ApsisError::invalid(ctx, "propulsion", "settings", other.to_string()),
+            // The thruster gives no usable thrust at the initial tank state.
+            other => ApsisError::invalid(
+                ctx,
+                "propulsion.thruster",
+                "at the initial tank state",
+                other.to_string(),
+            ),
         })?;
         let fuel = p.tank.fuel_mass_kg;
         if fuel >= sc.total_mass_kg {

@@ -405,7 +405,12 @@ impl McSettings {
     /// sampler is built.
     pub fn validate(&self) -> Result<()> {
         check(self.trials >= 1, "trials", self.trials, "must be >= 1")?;
-        finite_nonneg("initial_state.sigma_scale", self.initial_state.sigma_scale)?;
+        use crate::io::check::Limits;
+        Limits::closed(0.0, 100.0, "").check(
+            CONTEXT,
+            "initial_state.sigma_scale",
+            self.initial_state.sigma_scale,
+        )?;
         for (i, row) in self.initial_state.covariance_km_kms.iter().enumerate() {
             for (j, v) in row.iter().enumerate() {
                 check(
@@ -419,8 +424,14 @@ impl McSettings {
         self.cd.validate("cd", crate::io::problem::limits::CD)?;
         self.cr.validate("cr", crate::io::problem::limits::CR)?;
         let m = &self.maneuver_magnitude;
-        finite_nonneg("maneuver_magnitude.sigma_flat_kms", m.sigma_flat_kms)?;
-        finite_nonneg(
+        // Execution errors: up to 1 km/s flat and 100 % of the planned burn.
+        Limits::closed(0.0, 1.0, "km/s").check(
+            CONTEXT,
+            "maneuver_magnitude.sigma_flat_kms",
+            m.sigma_flat_kms,
+        )?;
+        Limits::closed(0.0, 1.0, "").check(
+            CONTEXT,
             "maneuver_magnitude.sigma_fraction_of_planned",
             m.sigma_fraction_of_planned,
         )?;
@@ -432,32 +443,25 @@ impl McSettings {
             "must be in [0, 30] deg (a small-angle pointing error)",
         )?;
         let s = &self.stochastic_acceleration;
-        finite_nonneg(
+        // Unmodelled accelerations up to 1e-6 km/s^2 (a thousand times drag at 500 km).
+        Limits::closed(0.0, 1e-6, "km/s^2").check(
+            CONTEXT,
             "stochastic_acceleration.intensity_rss_kms2",
             s.intensity_rss_kms2,
         )?;
-        check(
-            s.interval_h.is_finite() && s.interval_h > 0.0,
+        Limits::above(0.0, 8760.0, "h").check(
+            CONTEXT,
             "stochastic_acceleration.interval_h",
             s.interval_h,
-            "must be finite and > 0",
         )?;
         let n = &self.sample_size;
-        check(
-            n.z.is_finite() && n.z > 0.0,
-            "sample_size.z",
-            n.z,
-            "must be finite and > 0",
+        Limits::above(0.0, 10.0, "").check(CONTEXT, "sample_size.z", n.z)?;
+        Limits::above(0.0, 1e5, "km").check(CONTEXT, "sample_size.precision_km", n.precision_km)?;
+        Limits::closed(0.0, 1e5, "km").check_opt(
+            CONTEXT,
+            "sample_size.pilot_sigma_km",
+            n.pilot_sigma_km,
         )?;
-        check(
-            n.precision_km.is_finite() && n.precision_km > 0.0,
-            "sample_size.precision_km",
-            n.precision_km,
-            "must be finite and > 0",
-        )?;
-        if let Some(sigma) = n.pilot_sigma_km {
-            finite_nonneg("sample_size.pilot_sigma_km", sigma)?;
-        }
         Ok(())
     }
 

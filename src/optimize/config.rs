@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use super::problem::FinalOrbitMode;
 use crate::campaign::config::BandConfig;
-use crate::io::problem::{finite, positive};
+use crate::io::check::Limits;
+use crate::io::problem::{finite, limits, positive};
 use crate::scp::{Curvature, ScpSettings};
 use crate::{ApsisError, Result};
 
@@ -248,18 +249,18 @@ impl OptimizerConfig {
 
     /// Range checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
-        for (f, v) in [
-            (
-                "optimizer.target_perigee_alt_km",
-                self.target_perigee_alt_km,
-            ),
-            ("optimizer.target_apogee_alt_km", self.target_apogee_alt_km),
-            ("optimizer.reserve_kg", self.reserve_kg),
-        ] {
-            if let Some(v) = v {
-                finite(ctx, f, v)?;
-            }
-        }
+        let alt = limits::ALTITUDE_KM;
+        alt.check_opt(
+            ctx,
+            "optimizer.target_perigee_alt_km",
+            self.target_perigee_alt_km,
+        )?;
+        alt.check_opt(
+            ctx,
+            "optimizer.target_apogee_alt_km",
+            self.target_apogee_alt_km,
+        )?;
+        Limits::closed(0.0, 1e6, "kg").check_opt(ctx, "optimizer.reserve_kg", self.reserve_kg)?;
         if let (Some(p), Some(a)) = (self.target_perigee_alt_km, self.target_apogee_alt_km) {
             if a < p {
                 return Err(ApsisError::invalid(
@@ -288,6 +289,8 @@ impl OptimizerConfig {
             positive(ctx, "optimizer.window_days", w)?;
         }
         if let Some(b) = &self.band {
+            alt.check(ctx, "optimizer.band.min_alt_km", b.min_alt_km)?;
+            alt.check(ctx, "optimizer.band.max_alt_km", b.max_alt_km)?;
             if !(b.min_alt_km.is_finite()
                 && b.max_alt_km.is_finite()
                 && b.max_alt_km > b.min_alt_km)
@@ -355,9 +358,9 @@ impl OptimizerConfig {
             }
         }
         let t = &self.trade;
-        finite(ctx, "optimizer.trade.min_alt_km", t.min_alt_km)?;
-        finite(ctx, "optimizer.trade.max_alt_km", t.max_alt_km)?;
-        positive(ctx, "optimizer.trade.step_km", t.step_km)?;
+        alt.check(ctx, "optimizer.trade.min_alt_km", t.min_alt_km)?;
+        alt.check(ctx, "optimizer.trade.max_alt_km", t.max_alt_km)?;
+        Limits::above(0.0, 1e4, "km").check(ctx, "optimizer.trade.step_km", t.step_km)?;
         if t.max_alt_km < t.min_alt_km {
             return Err(ApsisError::invalid(
                 ctx,

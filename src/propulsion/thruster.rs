@@ -281,16 +281,12 @@ fn coefficients(field: &str, values: &[f64]) -> Result<[f64; COEFFICIENT_COUNT]>
             "needs 1 to 16 coefficients (GMAT's C1..C16 / K1..K16)",
         ));
     }
+    // Wide: the terms' units differ (N, N/kPa, exponents), but no real thruster
+    // has a coefficient of a billion.
+    const COEFFICIENT: Limits = Limits::closed(-1e9, 1e9, "");
     let mut out = [0.0; COEFFICIENT_COUNT];
     for (i, &v) in values.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("{field}[{i}]"),
-                v,
-                "must be finite",
-            ));
-        }
+        COEFFICIENT.check(CONTEXT, &format!("{field}[{i}]"), v)?;
         out[i] = v;
     }
     Ok(out)
@@ -348,18 +344,23 @@ fn check_table_values(field: &str, ys: &[f64], expected_len: usize) -> Result<()
     Ok(())
 }
 
+/// Rounding of a difference of spacecraft masses, kg: a few ulps of the largest mass
+/// a problem file allows (4e6 kg, ulp 4.7e-10 kg). A microgram of fuel.
+const MASS_ROUNDING_KG: f64 = 1e-9;
+
 /// Specific impulse: cold gas (about 60 s) to gridded ion engines (about 10000 s).
 const ISP_S: Limits = Limits::above(0.0, 20000.0, "s");
 
 /// Interval index and weight of `x` in the strictly increasing `xs`.
 ///
 /// Fuel used is `initial fuel - fuel left`, and the fuel left comes from a mass
-/// difference (`total - dry`): at the table's ends it is off by rounding, e.g.
-/// -1.7e-16 kg at the start of a burn from a nearly empty tank. Such an `x` within
-/// a few ulps of the table span is taken at the end it rounds away from.
+/// difference (`total - dry`): at the table's ends it is off by the rounding of the
+/// spacecraft's mass, e.g. -1.7e-13 kg at the start of a burn from a nearly empty
+/// tank of a 4356 kg spacecraft. An `x` within [`MASS_ROUNDING_KG`] outside the
+/// table is taken at the end it rounds away from.
 fn locate(xs: &[f64], x: f64) -> Result<(usize, f64)> {
     let last = xs.len() - 1;
-    let rounding = 64.0 * f64::EPSILON * xs[0].abs().max(xs[last].abs()).max(1.0);
+    let rounding = MASS_ROUNDING_KG;
     let x = if (xs[0] - rounding..xs[0]).contains(&x) {
         xs[0]
     } else if (xs[last]..=xs[last] + rounding).contains(&x) {
@@ -616,6 +617,33 @@ mod tests {
         // Exactly on a breakpoint and at the last point.
         assert!((system.performance(253.5).unwrap().thrust_per_jet_n - 24.0).abs() < TIGHT);
         assert!((system.performance(0.0).unwrap().thrust_per_jet_n - 20.0).abs() < TIGHT);
+    }
+
+    #[test]
+    fn tabulated_curve_takes_a_rounding_error_at_its_ends() {
+        // A nearly empty tank (issue 14): the fuel left is a mass difference,
+        // total - dry = 4356 - (4356 - 0.3535), which is 1.7e-13 kg above the tank's
+        // 0.3535 kg, so the fuel used is -1.7e-13 kg: the start of the table.
+        let mut config = PropulsionConfig {
+            thruster: ThrusterConfig::Tabulated {
+                fuel_used_kg: vec![0.0, 0.3535],
+                thrust_per_jet_n: vec![26.6, 26.0],
+                isp_s: Some(221.11),
+                isp_table_s: None,
+            },
+            ..PropulsionConfig::fermi_gmat_reference(1004.0)
+        };
+        config.tank.fuel_mass_kg = 0.3535;
+        let system = PropulsionSystem::new(&config).unwrap();
+        let fuel_left_kg = 4356.0 - (4356.0 - 0.3535);
+        assert!(
+            fuel_left_kg > 0.3535,
+            "the case needs the rounding: {fuel_left_kg}"
+        );
+        let perf = system.performance(fuel_left_kg).unwrap();
+        assert_eq!(perf.thrust_per_jet_n, 26.6);
+        // A real excursion outside the table is still an error.
+        assert!(system.performance(0.3535 + 1e-6).is_err());
     }
 
     #[test]
