@@ -41,6 +41,7 @@ use serde::{Deserialize, Serialize};
 
 use super::tank::{Tank, TankConfig};
 use crate::constants::G0_GMAT_MS2;
+use crate::io::check::Limits;
 use crate::{ApsisError, Result};
 
 /// Number of coefficients in each GMAT polynomial (C1..C16, K1..K16).
@@ -200,14 +201,7 @@ impl ThrusterModel {
                 check_table_values("thrust_per_jet_n", thrust_per_jet_n, fuel_used_kg.len())?;
                 let isp = match (isp_s, isp_table_s) {
                     (Some(isp), None) => {
-                        if !(isp.is_finite() && *isp > 0.0) {
-                            return Err(ApsisError::invalid(
-                                CONTEXT,
-                                "isp_s",
-                                isp,
-                                "must be finite and > 0",
-                            ));
-                        }
+                        ISP_S.check(CONTEXT, "isp_s", *isp)?;
                         IspCurve::Constant(*isp)
                     }
                     (None, Some(table)) => {
@@ -287,16 +281,12 @@ fn coefficients(field: &str, values: &[f64]) -> Result<[f64; COEFFICIENT_COUNT]>
             "needs 1 to 16 coefficients (GMAT's C1..C16 / K1..K16)",
         ));
     }
+    // Wide: the terms' units differ (N, N/kPa, exponents), but no real thruster
+    // has a coefficient of a billion.
+    const COEFFICIENT: Limits = Limits::closed(-1e9, 1e9, "");
     let mut out = [0.0; COEFFICIENT_COUNT];
     for (i, &v) in values.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("{field}[{i}]"),
-                v,
-                "must be finite",
-            ));
-        }
+        COEFFICIENT.check(CONTEXT, &format!("{field}[{i}]"), v)?;
         out[i] = v;
     }
     Ok(out)
@@ -341,22 +331,43 @@ fn check_table_values(field: &str, ys: &[f64], expected_len: usize) -> Result<()
             format!("must have one entry per fuel_used_kg point ({expected_len})"),
         ));
     }
+    // Thrust of one jet: a 1 mN thruster to a 10 MN first-stage engine.
+    const THRUST_N: Limits = Limits::above(0.0, 1e7, "N");
+    let range = if field == "isp_table_s" {
+        ISP_S
+    } else {
+        THRUST_N
+    };
     for (i, &y) in ys.iter().enumerate() {
-        if !(y.is_finite() && y > 0.0) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("{field}[{i}]"),
-                y,
-                "must be finite and > 0",
-            ));
-        }
+        range.check(CONTEXT, &format!("{field}[{i}]"), y)?;
     }
     Ok(())
 }
 
+/// Rounding of a difference of spacecraft masses, kg: a few ulps of the largest mass
+/// a problem file allows (4e6 kg, ulp 4.7e-10 kg). A microgram of fuel.
+const MASS_ROUNDING_KG: f64 = 1e-9;
+
+/// Specific impulse: cold gas (about 60 s) to gridded ion engines (about 10000 s).
+const ISP_S: Limits = Limits::above(0.0, 20000.0, "s");
+
 /// Interval index and weight of `x` in the strictly increasing `xs`.
+///
+/// Fuel used is `initial fuel - fuel left`, and the fuel left comes from a mass
+/// difference (`total - dry`): at the table's ends it is off by the rounding of the
+/// spacecraft's mass, e.g. -1.7e-13 kg at the start of a burn from a nearly empty
+/// tank of a 4356 kg spacecraft. An `x` within [`MASS_ROUNDING_KG`] outside the
+/// table is taken at the end it rounds away from.
 fn locate(xs: &[f64], x: f64) -> Result<(usize, f64)> {
     let last = xs.len() - 1;
+    let rounding = MASS_ROUNDING_KG;
+    let x = if (xs[0] - rounding..xs[0]).contains(&x) {
+        xs[0]
+    } else if (xs[last]..=xs[last] + rounding).contains(&x) {
+        xs[last]
+    } else {
+        x
+    };
     if !(x >= xs[0] && x <= xs[last]) {
         return Err(ApsisError::Model {
             model: "tabulated thruster".into(),
@@ -424,8 +435,18 @@ impl PropulsionSystem {
                 "at least one jet must fire",
             ));
         }
-        positive_finite("thrust_scale_factor", config.thrust_scale_factor)?;
-        positive_finite("g0_m_s2", config.g0_m_s2)?;
+        // Standard gravity is a convention (9.80665 or GMAT's 9.81), not a free
+        // parameter: anything far from it is a unit slip.
+        const G0_M_S2: Limits = Limits::closed(9.7, 9.9, "m/s^2");
+        const THRUST_SCALE: Limits = Limits::above(0.0, 2.0, "").usual(0.5, 1.1);
+        const JETS: Limits = Limits::closed(1.0, 1000.0, "");
+        JETS.check(SYSTEM_CONTEXT, "jets_firing", f64::from(config.jets_firing))?;
+        THRUST_SCALE.check(
+            SYSTEM_CONTEXT,
+            "thrust_scale_factor",
+            config.thrust_scale_factor,
+        )?;
+        G0_M_S2.check(SYSTEM_CONTEXT, "g0_m_s2", config.g0_m_s2)?;
         if !(config.duty_cycle.is_finite() && config.duty_cycle > 0.0 && config.duty_cycle <= 1.0) {
             return Err(ApsisError::invalid(
                 SYSTEM_CONTEXT,
@@ -497,19 +518,6 @@ impl PropulsionSystem {
             isp_s,
             pressure_kpa,
         })
-    }
-}
-
-fn positive_finite(field: &str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ApsisError::invalid(
-            SYSTEM_CONTEXT,
-            field,
-            value,
-            "must be finite and > 0",
-        ))
     }
 }
 
@@ -609,6 +617,33 @@ mod tests {
         // Exactly on a breakpoint and at the last point.
         assert!((system.performance(253.5).unwrap().thrust_per_jet_n - 24.0).abs() < TIGHT);
         assert!((system.performance(0.0).unwrap().thrust_per_jet_n - 20.0).abs() < TIGHT);
+    }
+
+    #[test]
+    fn tabulated_curve_takes_a_rounding_error_at_its_ends() {
+        // A nearly empty tank (issue 14): the fuel left is a mass difference,
+        // total - dry = 4356 - (4356 - 0.3535), which is 1.7e-13 kg above the tank's
+        // 0.3535 kg, so the fuel used is -1.7e-13 kg: the start of the table.
+        let mut config = PropulsionConfig {
+            thruster: ThrusterConfig::Tabulated {
+                fuel_used_kg: vec![0.0, 0.3535],
+                thrust_per_jet_n: vec![26.6, 26.0],
+                isp_s: Some(221.11),
+                isp_table_s: None,
+            },
+            ..PropulsionConfig::fermi_gmat_reference(1004.0)
+        };
+        config.tank.fuel_mass_kg = 0.3535;
+        let system = PropulsionSystem::new(&config).unwrap();
+        let fuel_left_kg = 4356.0 - (4356.0 - 0.3535);
+        assert!(
+            fuel_left_kg > 0.3535,
+            "the case needs the rounding: {fuel_left_kg}"
+        );
+        let perf = system.performance(fuel_left_kg).unwrap();
+        assert_eq!(perf.thrust_per_jet_n, 26.6);
+        // A real excursion outside the table is still an error.
+        assert!(system.performance(0.3535 + 1e-6).is_err());
     }
 
     #[test]
