@@ -443,8 +443,9 @@ impl McSettings {
             "must be in [0, 30] deg (a small-angle pointing error)",
         )?;
         let s = &self.stochastic_acceleration;
-        // Unmodelled accelerations up to 1e-6 km/s^2 (a thousand times drag at 500 km).
-        Limits::closed(0.0, 1e-6, "km/s^2").check(
+        // Up to 1e-3 km/s^2 (1 m/s^2, far above any unmodelled force on a spacecraft
+        // in orbit; the paper's value is 1e-6).
+        Limits::closed(0.0, 1e-3, "km/s^2").check(
             CONTEXT,
             "stochastic_acceleration.intensity_rss_kms2",
             s.intensity_rss_kms2,
