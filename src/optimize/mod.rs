@@ -43,10 +43,14 @@ pub mod output;
 pub mod plan;
 pub mod problem;
 pub mod seed;
+pub mod status;
 pub mod trade;
 pub mod verify;
 
+pub use status::{binding_constraints, final_status, physical_violation, violated_constraints};
 pub use verify::IterateVerification;
+
+use self::status::{statement, status_name};
 
 use std::path::Path;
 use std::sync::Arc;
@@ -60,7 +64,7 @@ use self::config::OptimizerConfig;
 use self::plan::{controlled_apsis, seconds_between, Apsis, Plan};
 use self::problem::{
     Band, CampaignModel, CampaignProblem, CampaignRun, DeorbitModel, ImpulsiveDeorbit, MeanApsides,
-    ReserveSpec, TargetOrbit, ALT_UNIT_KM, FUEL_UNIT_KG,
+    ReserveSpec, TargetOrbit, FUEL_UNIT_KG,
 };
 use self::seed::{DurationLimits, Template, TemplateBurn};
 use crate::campaign::config::CampaignConfig;
@@ -479,50 +483,6 @@ pub struct Optimized {
     pub statement: String,
 }
 
-/// The physical size of a residual named "... (residual in 10 km)" or "10 kg".
-pub fn physical_violation(name: &str, residual: f64) -> (f64, &'static str) {
-    if name.contains("10 kg") {
-        (residual * FUEL_UNIT_KG, "kg")
-    } else {
-        (residual * ALT_UNIT_KM, "km")
-    }
-}
-
-/// Names and physical sizes of every violated constraint of an evaluation, worst first.
-pub fn violated_constraints(
-    problem: &CampaignProblem,
-    eval: &scp::Evaluation,
-    tol: f64,
-) -> Vec<(String, f64, &'static str)> {
-    use scp::ScpProblem;
-    let mut out = Vec::new();
-    for (n, h) in problem.equality_names().iter().zip(&eval.equalities) {
-        if h.abs() > tol {
-            let (v, u) = physical_violation(n, h.abs());
-            out.push((n.clone(), v, u));
-        }
-    }
-    for (n, g) in problem.inequality_names().iter().zip(&eval.inequalities) {
-        if *g > tol {
-            let (v, u) = physical_violation(n, *g);
-            out.push((n.clone(), v, u));
-        }
-    }
-    out.sort_by(|a, b| b.1.total_cmp(&a.1));
-    out
-}
-
-fn status_name(s: &ScpStatus) -> &'static str {
-    match s {
-        ScpStatus::Converged => "converged",
-        ScpStatus::MaxIterations => "max-iterations",
-        ScpStatus::Infeasible { .. } => "infeasible",
-        ScpStatus::TrustRegionCollapsed => "trust-region-collapsed",
-        ScpStatus::SolverFailure { .. } => "solver-failure",
-        ScpStatus::EvaluationFailure { .. } => "evaluation-failure",
-    }
-}
-
 /// Runs the SCvx loop (with the surrogate calibration passes), the polish and the full
 /// EOL check from `start` (see the module docs).
 pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
@@ -662,95 +622,6 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         statement,
         outcome,
     })
-}
-
-/// The sentence that says how a run ended and, if a constraint cannot be met, which and by
-/// how much.
-fn statement(
-    problem: &CampaignProblem,
-    outcome: &ScpOutcome,
-    run: &CampaignRun,
-    eol: &EolReport,
-    setup: &Setup,
-) -> String {
-    let tol = setup.scp.tol_feasibility;
-    let violated = violated_constraints(problem, &outcome.evaluation, tol);
-    let list = |v: &[(String, f64, &str)]| {
-        v.iter()
-            .map(|(n, x, u)| format!("`{n}` is missed by {x:.3} {u}"))
-            .collect::<Vec<_>>()
-            .join("; ")
-    };
-    let reserve = model_reserve_sentence(setup, eol);
-    let binding = binding_constraints(problem, &outcome.evaluation, tol);
-    let binding = if binding.is_empty() {
-        String::new()
-    } else {
-        format!(" Binding at that point: {}.", binding.join("; "))
-    };
-    match &outcome.status {
-        ScpStatus::Converged => format!(
-            "converged in {} iterations: fuel {:.4} kg, final mean orbit {:.3} x {:.3} km, every constraint met; {reserve}",
-            outcome.iterations.len(),
-            run.total_fuel_kg,
-            run.final_orbit.perigee_alt_km,
-            run.final_orbit.apogee_alt_km
-        ),
-        ScpStatus::Infeasible { constraint, violation } => {
-            let (v, u) = physical_violation(constraint, *violation);
-            format!(
-                "infeasible: `{constraint}` cannot be met: it is missed by {v:.3} {u} at the best compromise \
-                 (penalty weight {:.0e}); all violations: {}.{binding} {reserve}",
-                outcome.penalty_weight,
-                list(&violated)
-            )
-        }
-        other => {
-            let base = format!("{} after {} iterations", status_name(other), outcome.iterations.len());
-            if violated.is_empty() {
-                format!("{base}: the last iterate meets every constraint (fuel {:.4} kg); {reserve}", run.total_fuel_kg)
-            } else {
-                format!("{base}: {}.{binding} {reserve}", list(&violated))
-            }
-        }
-    }
-}
-
-/// Inequalities active (within `tol` of their bound, not violated) at an evaluation, with
-/// their slack in physical units.
-pub fn binding_constraints(
-    problem: &CampaignProblem,
-    eval: &scp::Evaluation,
-    tol: f64,
-) -> Vec<String> {
-    use scp::ScpProblem;
-    problem
-        .inequality_names()
-        .iter()
-        .zip(&eval.inequalities)
-        .filter(|(_, g)| g.abs() <= 10.0 * tol)
-        .map(|(n, g)| {
-            let (v, u) = physical_violation(n, *g);
-            format!("`{n}` ({v:+.3} {u})")
-        })
-        .collect()
-}
-
-fn model_reserve_sentence(setup: &Setup, eol: &EolReport) -> String {
-    let need = setup.model.reserve.reserve_kg;
-    if eol.margin_kg >= need - 1e-6 {
-        format!(
-            "full EOL model: {:.3} kg usable after a {:.3} kg deorbit (reserve {need} kg met)",
-            eol.margin_kg, eol.deorbit_fuel_kg
-        )
-    } else {
-        format!(
-            "full EOL model: {:.3} kg usable after a {:.3} kg deorbit: the {need} kg reserve is short by {:.3} kg",
-            eol.margin_kg,
-            eol.deorbit_fuel_kg,
-            need - eol.margin_kg
-        )
-    }
 }
 
 /// The single-burn corrector settings of the problem (`[campaign.targeter]`, else the
@@ -1177,56 +1048,6 @@ pub fn run_optimize(problem: &Problem, out_dir: &Path) -> Result<OptimizeReport>
     report.starts = starts;
     output::write_products(&setup, &opt, &report, out_dir)?;
     Ok(report)
-}
-
-/// The status and statement of a finished run, from the loop's status AND the
-/// re-simulated final plan (`evaluation`), so that the statement, the exit code and the
-/// report's `constraint_violations` never disagree: a loop that converged on a plan whose
-/// re-simulation breaks a constraint (or that failed verification) is not `converged`.
-pub fn final_status(opt: &Optimized, evaluation: &CampaignReport) -> (String, String) {
-    let loop_status = status_name(&opt.status).to_string();
-    let mut broken: Vec<String> = evaluation
-        .constraint_violations
-        .iter()
-        .map(|v| format!("{}: {}: {}", v.burn_name, v.constraint, v.message))
-        .collect();
-    broken.extend(evaluation.band_violations.iter().map(|v| {
-        format!(
-            "{} ({}): {} {} km: {:.3} km from {}",
-            v.burn_name, v.phase, v.constraint, v.limit_km, v.altitude_km, v.epoch_utc
-        )
-    }));
-    let unverified = opt.outcome.verified == Some(false);
-    if broken.is_empty() && !unverified {
-        return (loop_status, opt.statement.clone());
-    }
-    let status = if matches!(opt.status, ScpStatus::Converged) {
-        if broken.is_empty() {
-            "unverified".to_string()
-        } else {
-            "infeasible".to_string()
-        }
-    } else {
-        loop_status
-    };
-    let mut statement = opt.statement.clone();
-    if !broken.is_empty() {
-        statement = format!(
-            "{statement}. The re-simulated final plan breaks: {}",
-            broken.join("; ")
-        );
-    }
-    if unverified {
-        statement = format!(
-            "{statement}. The returned plan failed verification: {}",
-            opt.outcome
-                .start_verification
-                .as_ref()
-                .and_then(|v| v.failure.clone())
-                .unwrap_or_default()
-        );
-    }
-    (status, statement)
 }
 
 /// Builds the report of an optimization (evaluate document, baseline, bound).
