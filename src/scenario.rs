@@ -62,6 +62,9 @@ pub struct ModelLibrary {
     srp_area_m2: f64,
     /// Data files used, for reports.
     pub data_files: Vec<PathBuf>,
+    /// What the run's EOP and space weather rest on (also noted for the reports in
+    /// [`crate::data::usage`]).
+    pub data_usage: DataUsage,
 }
 
 impl ModelLibrary {
@@ -265,7 +268,18 @@ impl ModelLibrary {
             drag_area_m2: problem.spacecraft.drag_area_m2,
             srp_area_m2: problem.spacecraft.srp_area_m2,
             data_files,
+            data_usage: usage,
         })
+    }
+
+    /// The same models with the space-weather inputs scaled (the Monte Carlo F10.7 / Ap
+    /// uncertainty hook); unchanged when the force model has no drag.
+    pub fn with_flux_scale(&self, scale: crate::dynamics::spaceweather::FluxScale) -> Result<Self> {
+        let mut out = self.clone();
+        if let Some(flux) = &self.flux {
+            out.flux = Some(flux.scaled(scale)?);
+        }
+        Ok(out)
     }
 
     /// The dynamics with the given spacecraft coefficients.

@@ -1026,7 +1026,7 @@ fn bad_epochs() {
                 "bad.toml",
                 "initial_state.epoch",
                 "outside the coverage of EOP table",
-                "2026-10-09",
+                "2027-11-12",
             ],
         ),
         case(
@@ -1340,11 +1340,13 @@ fn bad_data_files() {
     );
 }
 
-/// 1 July 2026: inside the bundled EOP extract (to 2026-10-09) but after the last
-/// record of the bundled CSSI file (2026-04-29 predicted).
+/// 1 July 2026: inside the bundled EOP (to 2027-11-12) but after the last record of
+/// the bundled CSSI text file `SW-2019-2026.txt` (2026-04-29 predicted), named here
+/// because the default `SW-All.csv` runs to 2041.
 fn after_cssi_coverage(fallback: bool) -> String {
     let drag = format!(
         "drag = {{ model = \"jacchia-roberts\", space_weather = \"cssi\", \
+         space_weather_file = \"data/space_weather/SW-2019-2026.txt\", \
          allow_constant_fallback = {fallback} }}"
     );
     edit(
@@ -1410,7 +1412,8 @@ fn space_weather_outside_coverage_with_fallback_warns_and_uses_the_constants() {
     // kp (defaults 150, 150, 3): the same run with `space_weather = "constant"` must
     // give the same trajectory, bit for bit (same model, same arithmetic).
     let constant = after_cssi_coverage(true).replace(
-        "space_weather = \"cssi\", allow_constant_fallback = true",
+        "space_weather = \"cssi\", space_weather_file = \"data/space_weather/SW-2019-2026.txt\", \
+         allow_constant_fallback = true",
         "space_weather = \"constant\"",
     );
     assert_ne!(constant, after_cssi_coverage(true));

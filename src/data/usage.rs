@@ -127,7 +127,7 @@ impl DataUsage {
         let mut s = String::from("## Data spans and predictions\n\n");
         let _ = writeln!(
             s,
-            "Run span {} to {} UTC. {}.\n",
+            "Run span {} to {} UTC; {}.\n",
             self.run_start_utc,
             self.run_end_utc,
             self.flags_line()
@@ -144,7 +144,7 @@ impl DataUsage {
                 }
                 let _ = writeln!(
                     s,
-                    "| {name} | `{}` | {} | {} |",
+                    "| {name} | {} | {} | {} |",
                     u.source,
                     spans.join("; "),
                     used

@@ -931,6 +931,52 @@ pub fn ap_from_kp(kp: f64) -> f64 {
     AP[i] + (x - i as f64) * (AP[i + 1] - AP[i])
 }
 
+/// Kp of a 3-hourly ap: the inverse of [`ap_from_kp`].
+pub fn kp_from_ap(ap: f64) -> f64 {
+    let mut lo = 0.0;
+    let mut hi = 9.0;
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if ap_from_kp(mid) < ap {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Multiplicative factors on the space-weather inputs: the hook for the Monte Carlo
+/// F10.7 / Ap uncertainty (issue 12 item 5). F10.7 and F10.7A are multiplied by
+/// `f107`; the geomagnetic level is scaled in ap (linear in energy input, unlike the
+/// quasi-logarithmic Kp) and converted back to Kp with [`kp_from_ap`], capped at 400.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FluxScale {
+    /// Factor on F10.7 and F10.7A (1 = nominal), > 0.
+    pub f107: f64,
+    /// Factor on ap (1 = nominal), >= 0.
+    pub ap: f64,
+}
+
+impl FluxScale {
+    /// No change.
+    pub const NOMINAL: FluxScale = FluxScale { f107: 1.0, ap: 1.0 };
+
+    /// The scaled indices.
+    pub fn apply(&self, i: FluxIndices) -> FluxIndices {
+        let kp = if self.ap == 1.0 {
+            i.kp
+        } else {
+            kp_from_ap((ap_from_kp(i.kp) * self.ap).min(400.0))
+        };
+        FluxIndices {
+            f107_sfu: i.f107_sfu * self.f107,
+            f107a_sfu: i.f107a_sfu * self.f107,
+            kp,
+        }
+    }
+}
+
 /// Where the atmosphere takes F10.7, F10.7A and Kp from.
 #[derive(Debug, Clone)]
 pub enum FluxSource {
@@ -938,6 +984,8 @@ pub enum FluxSource {
     Constant(FluxIndices),
     /// A CSSI space-weather file, read with GMAT's JR rule (module docs).
     Cssi(Arc<CssiSpaceWeather>),
+    /// Another source with its values scaled (Monte Carlo uncertainty).
+    Scaled(Arc<FluxSource>, FluxScale),
 }
 
 impl FluxSource {
@@ -959,10 +1007,44 @@ impl FluxSource {
 
     /// The Jacchia-Roberts inputs at `epoch`.
     pub fn jacchia_roberts_indices(&self, epoch: Epoch) -> Result<FluxIndices> {
+        self.jacchia_roberts_indices_at_mjd_utc(epoch.to_mjd_utc_days(), epoch)
+    }
+
+    /// The Jacchia-Roberts inputs at a UTC MJD (see
+    /// [`CssiSpaceWeather::jacchia_roberts_indices_at_mjd_utc`]).
+    pub fn jacchia_roberts_indices_at_mjd_utc(
+        &self,
+        t_mjd_utc: f64,
+        epoch: Epoch,
+    ) -> Result<FluxIndices> {
         match self {
             Self::Constant(indices) => Ok(*indices),
-            Self::Cssi(file) => file.jacchia_roberts_indices(epoch),
+            Self::Cssi(file) => file.jacchia_roberts_indices_at_mjd_utc(t_mjd_utc, epoch),
+            Self::Scaled(inner, scale) => {
+                Ok(scale.apply(inner.jacchia_roberts_indices_at_mjd_utc(t_mjd_utc, epoch)?))
+            }
         }
+    }
+
+    /// This source with its F10.7 and ap scaled (factors checked: finite, F10.7 > 0, ap >= 0).
+    pub fn scaled(&self, scale: FluxScale) -> Result<Self> {
+        if !(scale.f107.is_finite() && scale.f107 > 0.0) {
+            return Err(ApsisError::invalid(
+                "flux scale",
+                "f107",
+                scale.f107,
+                "must be finite and > 0",
+            ));
+        }
+        if !(scale.ap.is_finite() && scale.ap >= 0.0) {
+            return Err(ApsisError::invalid(
+                "flux scale",
+                "ap",
+                scale.ap,
+                "must be finite and >= 0",
+            ));
+        }
+        Ok(Self::Scaled(Arc::new(self.clone()), scale))
     }
 }
 
@@ -982,6 +1064,30 @@ mod tests {
             assert_eq!(mjd_from_civil(y, m, d), mjd);
         }
         assert_eq!(civil_from_mjd(59_798), (2022, 8, 7));
+    }
+
+    #[test]
+    fn flux_scale_hook() {
+        let base = FluxSource::constant(120.0, 110.0, 3.0).unwrap();
+        let t = Epoch::from_mjd_utc(60_000.0);
+        let nominal = base.scaled(FluxScale::NOMINAL).unwrap();
+        assert_eq!(
+            nominal.jacchia_roberts_indices(t).unwrap(),
+            base.jacchia_roberts_indices(t).unwrap()
+        );
+        let s = base.scaled(FluxScale { f107: 1.2, ap: 2.0 }).unwrap();
+        let i = s.jacchia_roberts_indices(t).unwrap();
+        assert!((i.f107_sfu - 144.0).abs() < 1e-12 && (i.f107a_sfu - 132.0).abs() < 1e-12);
+        // Kp 3o is ap 15; twice that, ap 30, lies between 4o (27) and 4+ (32).
+        assert!((ap_from_kp(i.kp) - 30.0).abs() < 1e-9, "{}", i.kp);
+        assert!(i.kp > 4.0 && i.kp < 13.0 / 3.0, "{}", i.kp);
+        assert!(base.scaled(FluxScale { f107: 0.0, ap: 1.0 }).is_err());
+        assert!(base
+            .scaled(FluxScale {
+                f107: 1.0,
+                ap: f64::NAN
+            })
+            .is_err());
     }
 
     #[test]
