@@ -51,6 +51,15 @@ pub enum ApsisError {
 }
 
 impl ApsisError {
+    /// What is wrong, without the context, field and value of an invalid-input error:
+    /// for wrapping an error under a more precise field name without repeating it.
+    pub fn reason(&self) -> String {
+        match self {
+            Self::InvalidInput { reason, .. } => reason.clone(),
+            other => other.to_string(),
+        }
+    }
+
     /// Shorthand for an invalid-input error.
     pub fn invalid(
         context: impl Into<String>,

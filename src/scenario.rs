@@ -62,6 +62,111 @@ pub struct ModelLibrary {
     pub data_files: Vec<PathBuf>,
 }
 
+/// The data files a problem's models read: the gravity field, the EOP table (unless
+/// `eop_file = "none"`) and, with CSSI space weather, the space-weather file.
+pub fn data_files_in_use(problem: &Problem) -> Vec<PathBuf> {
+    let fm = &problem.force_model;
+    let bundled = crate::io::problem::bundled_data;
+    let mut files = vec![match &fm.gravity.file {
+        Some(f) => problem.resolve_path(f),
+        None => bundled(BUNDLED_GRAVITY),
+    }];
+    match fm.eop_file.as_deref() {
+        Some("none") => {}
+        Some(f) => files.push(problem.resolve_path(f)),
+        None => files.push(bundled(BUNDLED_EOP)),
+    }
+    if let Some(d) = &fm.drag {
+        if d.space_weather == SpaceWeatherChoice::Cssi {
+            files.push(match &d.space_weather_file {
+                Some(f) => problem.resolve_path(f),
+                None => bundled(BUNDLED_SPACE_WEATHER),
+            });
+        }
+    }
+    files
+}
+
+/// The models of a run in words, for the header of every report: gravity field,
+/// atmosphere and its space-weather source, Earth orientation, solar radiation
+/// pressure and third bodies, each with the file it reads.
+pub fn models_in_use(problem: &Problem) -> Vec<String> {
+    let fm = &problem.force_model;
+    let files = data_files_in_use(problem);
+    let file_name = |p: &PathBuf| {
+        p.file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut lines = vec![format!(
+        "Gravity: {} degree {} order {} (`{}`)",
+        if fm.gravity.file.is_none() {
+            "EGM96"
+        } else {
+            "spherical harmonics"
+        },
+        fm.gravity.degree,
+        fm.gravity.order,
+        file_name(&files[0])
+    )];
+    lines.push(match &fm.drag {
+        None => "Drag: off".into(),
+        Some(d) => {
+            let atmosphere = match d.model {
+                AtmosphereChoice::JacchiaRoberts => "Jacchia-Roberts atmosphere",
+                AtmosphereChoice::Exponential => "piecewise exponential atmosphere (Vallado)",
+            };
+            let weather = match d.space_weather {
+                SpaceWeatherChoice::Constant => format!(
+                    "constant space weather F10.7 {} sfu, F10.7A {} sfu, Kp {}",
+                    d.f107, d.f107a, d.kp
+                ),
+                SpaceWeatherChoice::Cssi => format!(
+                    "CSSI space weather from `{}`{}",
+                    files.last().map(file_name).unwrap_or_default(),
+                    if d.allow_constant_fallback {
+                        format!(
+                            " (outside its coverage: constant F10.7 {}, F10.7A {}, Kp {})",
+                            d.f107, d.f107a, d.kp
+                        )
+                    } else {
+                        String::new()
+                    }
+                ),
+            };
+            format!("Drag: cannonball, {atmosphere}, {weather}")
+        }
+    });
+    lines.push(match fm.eop_file.as_deref() {
+        Some("none") => {
+            "Earth orientation: IAU-1976/1980 (FK5) without EOP (UT1-UTC and polar motion zero)"
+                .into()
+        }
+        _ => format!(
+            "Earth orientation: IAU-1976/1980 (FK5, as GMAT) with IERS EOP from `{}`",
+            file_name(&files[1])
+        ),
+    });
+    lines.push(match &fm.srp {
+        None => "Solar radiation pressure: off".into(),
+        Some(srp) => format!(
+            "Solar radiation pressure: cannonball, {} W/m^2 at 1 AU, {}",
+            srp.flux_w_m2,
+            if srp.shadow {
+                "conical Earth shadow"
+            } else {
+                "no shadow"
+            }
+        ),
+    });
+    lines.push(if fm.third_bodies.is_empty() {
+        "Third bodies: none".into()
+    } else {
+        format!("Third bodies: {}", fm.third_bodies.join(", "))
+    });
+    lines
+}
+
 impl ModelLibrary {
     /// Load the models a problem asks for, valid over `[start, end]` (padded by a day).
     pub fn load(problem: &Problem, start: Epoch, end: Epoch) -> Result<Self> {

@@ -131,10 +131,10 @@ fn evaluate_writes_table2_products() {
     let svg = std::fs::read_to_string(out.join("altitude.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"));
     // The review report: one HTML file with the plot inline and no external assets.
-    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let html = std::fs::read_to_string(out.join("evaluate-report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("<table") && !html.contains("src="));
     assert!(html.contains("Inputs echoed") && html.contains("Data files used"));
-    assert!(out.join("report.md").exists());
+    assert!(out.join("evaluate-report.md").exists());
     // The planned burns as CCSDS OPM maneuver blocks, read back by apsis's own OPM reader.
     let opm = apsis::io::opm::Opm::read(&out.join("maneuvers.opm")).expect("maneuvers.opm parses");
     assert_eq!(opm.maneuvers.len(), 5);
@@ -244,7 +244,6 @@ fn optimize_writes_plan_log_and_products() {
         "trust_radius",
         "accepted",
         "solver_status",
-        "solve_time_s",
     ] {
         assert!(!it[0][key].is_null(), "iterations[0].{key} missing");
     }

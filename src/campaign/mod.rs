@@ -523,8 +523,31 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
     let replay_difference_m =
         (replay.final_state.position_km - final_state.position_km).norm() * 1e3;
     let ends: Vec<Epoch> = flown.iter().map(|f| f.schedule.end()).collect();
-    let mut history = Vec::with_capacity(replay.samples.len());
-    for smp in &replay.samples {
+    // The history shows the orbit at least a day past the last cut-off, even when the
+    // final orbit is taken earlier (checkout 0, no final coast): that coast is
+    // propagated for the history only.
+    let history_end = last_end + Duration::from_days(1.0);
+    let tail = if history_end > final_epoch {
+        s.propagator
+            .propagate(
+                &replay.final_state,
+                history_end,
+                &[],
+                Some(s.config.history_step_s),
+            )?
+            .samples
+    } else {
+        Vec::new()
+    };
+    // Each burn's cut-off state is a sample too, so the steps in the mean apsides sit
+    // at the burns rather than being drawn across a history step.
+    let mut samples: Vec<SpacecraftState> = replay.samples.clone();
+    samples.extend(tail.into_iter().skip(1));
+    samples.extend(flown.iter().map(|f| f.end_state));
+    samples.sort_by(|a, b| a.epoch.cmp(&b.epoch));
+    samples.dedup_by(|a, b| a.epoch == b.epoch);
+    let mut history = Vec::with_capacity(samples.len());
+    for smp in &samples {
         let m = mean_elements(&smp.position_km, &smp.velocity_kms)?;
         history.push(HistoryPoint {
             elapsed_days: (smp.epoch - t0).to_seconds() / 86400.0,

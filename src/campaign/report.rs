@@ -190,6 +190,9 @@ pub struct CampaignReport {
     /// Mean perigee/apogee history.
     pub history: Vec<HistoryPoint>,
     /// Wall-clock time of the evaluation, s.
+    // Timings are in the run log (`run.log`), not in the results: a re-run on the
+    // same inputs leaves the results byte for byte unchanged.
+    #[serde(skip_serializing, default)]
     pub wall_time_s: f64,
 }
 
@@ -370,96 +373,24 @@ pub fn history_csv(r: &CampaignReport) -> String {
 /// SVG plot of mean perigee and apogee altitude against time, with the band and
 /// the burns marked.
 pub fn altitude_svg(r: &CampaignReport) -> Result<String> {
-    use plotters::prelude::*;
-    let mut svg = String::new();
-    let plot_err = |e: String| ApsisError::Model {
-        model: "altitude plot".into(),
-        reason: e,
-    };
-    {
-        let root = SVGBackend::with_string(&mut svg, (960, 540)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| plot_err(e.to_string()))?;
-        let t_max = r.history.last().map_or(1.0, |h| h.elapsed_days).max(1e-3);
-        let mut lo = r.band.min_alt_km;
-        let mut hi = r.band.max_alt_km;
-        for h in &r.history {
-            lo = lo.min(h.perigee_alt_km);
-            hi = hi.max(h.apogee_alt_km);
-        }
-        let (lo, hi) = (lo - 10.0, hi + 10.0);
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "Mean perigee and apogee altitude: {}",
-                    r.name.as_deref().unwrap_or("campaign")
-                ),
-                ("sans-serif", 20),
-            )
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_max, lo..hi)
-            .map_err(|e| plot_err(e.to_string()))?;
-        chart
-            .configure_mesh()
-            .x_desc("days since initial epoch")
-            .y_desc("mean altitude (km)")
-            .draw()
-            .map_err(|e| plot_err(e.to_string()))?;
-        for (limit, label) in [
-            (r.band.min_alt_km, "band minimum"),
-            (r.band.max_alt_km, "band maximum"),
-        ] {
-            chart
-                .draw_series(LineSeries::new(
-                    vec![(0.0, limit), (t_max, limit)],
-                    RED.stroke_width(2),
-                ))
-                .map_err(|e| plot_err(e.to_string()))?
-                .label(format!("{label} {limit:.0} km"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
-        }
-        chart
-            .draw_series(LineSeries::new(
-                r.history.iter().map(|h| (h.elapsed_days, h.apogee_alt_km)),
-                BLUE.stroke_width(2),
-            ))
-            .map_err(|e| plot_err(e.to_string()))?
-            .label("mean apogee")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-        chart
-            .draw_series(LineSeries::new(
-                r.history.iter().map(|h| (h.elapsed_days, h.perigee_alt_km)),
-                GREEN.stroke_width(2),
-            ))
-            .map_err(|e| plot_err(e.to_string()))?
-            .label("mean perigee")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
-        // Burn markers at the post-burn apogee.
-        let marks: Vec<(f64, f64)> = r
-            .burns
-            .iter()
-            .map(|b| (b.centre_elapsed_days, b.post_apogee_alt_km))
-            .collect();
-        chart
-            .draw_series(
-                marks
-                    .iter()
-                    .map(|p| TriangleMarker::new(*p, 7, BLACK.filled())),
-            )
-            .map_err(|e| plot_err(e.to_string()))?
-            .label("burn")
-            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, BLACK.filled()));
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| plot_err(e.to_string()))?;
-        root.present().map_err(|e| plot_err(e.to_string()))?;
-    }
-    Ok(svg)
+    let days: Vec<f64> = r.history.iter().map(|h| h.elapsed_days).collect();
+    let perigee: Vec<f64> = r.history.iter().map(|h| h.perigee_alt_km).collect();
+    let apogee: Vec<f64> = r.history.iter().map(|h| h.apogee_alt_km).collect();
+    let burns: Vec<f64> = r.burns.iter().map(|b| b.centre_elapsed_days).collect();
+    crate::io::plot::altitude_history_svg(
+        &format!(
+            "Mean perigee and apogee altitude: {}",
+            r.name.as_deref().unwrap_or("campaign")
+        ),
+        &days,
+        &perigee,
+        &apogee,
+        Some(crate::io::plot::AltitudeBand {
+            low_km: r.band.min_alt_km,
+            high_km: r.band.max_alt_km,
+        }),
+        &burns,
+    )
 }
 
 /// Write `campaign.json`, `campaign.md`, `burns.csv`, `history.csv` and

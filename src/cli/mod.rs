@@ -120,8 +120,8 @@ pub enum Command {
         #[arg(long)]
         seed: Option<u64>,
         /// Run only shard K of N (disjoint trial ranges), e.g. `--shard 2/8`.
-        #[arg(long)]
-        shard: Option<String>,
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<crate::mc::Shard>,
         /// Campaign Monte Carlo (execution errors and thrust-scale uncertainty on every
         /// burn, later burns retargeted from the dispersed state).
         #[arg(long)]
@@ -138,13 +138,13 @@ pub enum Command {
     },
     /// Write a commented template problem file to start from.
     #[command(
-        after_help = "Examples:\n  apsis init my-fermi.toml\n  apsis init my-campaign.toml --template table2"
+        after_help = "Examples:\n  apsis init my-orbit.toml\n  apsis init my-campaign.toml --template evaluate\n  apsis init my-raise.toml --template optimize"
     )]
     Init {
         /// Where to write the template (refuses to overwrite unless --force).
         file: PathBuf,
-        /// Which bundled problem to start from.
-        #[arg(long, value_enum, default_value_t = Template::AppendixA)]
+        /// Which command the problem is for.
+        #[arg(long, value_enum, default_value_t = Template::Propagate)]
         template: Template,
         /// Overwrite an existing file.
         #[arg(long)]
@@ -152,25 +152,74 @@ pub enum Command {
     },
 }
 
-/// Bundled problem files offered by `apsis init`.
+/// Problem templates offered by `apsis init`, one per command. Each has a short header
+/// saying what to edit and how to run it, and takes its `name` from the file name, so a
+/// run on it writes to `results/<file stem>/` and never over a shipped result.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Template {
-    /// Appendix A state, 1.25-day propagation with the full Table 1 force model.
-    AppendixA,
-    /// The paper's single burn (Appendix A), for `apsis target`.
-    Burn,
-    /// The paper's Table 2 five-burn campaign, for `apsis evaluate` and `apsis eol`.
-    Table2,
+    /// A state propagated with the full force model, for `apsis propagate`.
+    #[value(alias = "appendix-a")]
+    Propagate,
+    /// One finite burn to a goal orbit, for `apsis target`.
+    #[value(alias = "burn")]
+    Target,
+    /// A five-burn orbit-raise campaign with its end-of-life reserve, for `apsis evaluate` and `apsis eol`.
+    #[value(alias = "table2")]
+    Evaluate,
+    /// The same campaign with optimizer settings, for `apsis optimize` (and `--trade`).
+    Optimize,
+    /// Monte Carlo of one burn under navigation and execution errors, for `apsis montecarlo`.
+    Montecarlo,
 }
 
 impl Template {
-    /// The template text (a bundled, commented problem file).
-    pub fn text(self) -> &'static str {
+    /// The template text with `@NAME@` and `@FILE@` still to fill in.
+    fn raw(self) -> &'static str {
         match self {
-            Template::AppendixA => include_str!("../../problems/fermi-2022-appendix-a.toml"),
-            Template::Burn => include_str!("../../problems/fermi-2022-appendix-a-burn.toml"),
-            Template::Table2 => include_str!("../../problems/fermi-2022-table2.toml"),
+            Template::Propagate => include_str!("../../templates/propagate.toml"),
+            Template::Target => include_str!("../../templates/target.toml"),
+            Template::Evaluate => include_str!("../../templates/evaluate.toml"),
+            Template::Optimize => include_str!("../../templates/optimize.toml"),
+            Template::Montecarlo => include_str!("../../templates/montecarlo.toml"),
         }
+    }
+
+    /// The command the template is made for.
+    pub fn command(self) -> &'static str {
+        match self {
+            Template::Propagate => "propagate",
+            Template::Target => "target",
+            Template::Evaluate => "evaluate",
+            Template::Optimize => "optimize",
+            Template::Montecarlo => "montecarlo",
+        }
+    }
+
+    /// The template for `file`: named after the file's stem, which contains only
+    /// characters a TOML string and a folder name can hold.
+    pub fn text_for(self, file: &std::path::Path) -> String {
+        let stem = file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let name: String = stem
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect();
+        let name = if name.is_empty() {
+            "my-problem".into()
+        } else {
+            name
+        };
+        self.raw()
+            .replace("@NAME@", &name)
+            .replace("@FILE@", &file.display().to_string())
     }
 }
 
@@ -206,39 +255,60 @@ pub fn output_dir(common: &Common, problem: &crate::io::problem::Problem) -> Pat
     })
 }
 
+/// Parse `--shard K/N` while the command line is read, so a bad value is refused
+/// before any work (clap reports it with exit code 2).
+fn parse_shard(text: &str) -> std::result::Result<crate::mc::Shard, String> {
+    text.parse::<crate::mc::Shard>().map_err(|e| e.reason())
+}
+
+/// When a run started: its wall time goes to the run log.
+#[derive(Debug, Clone, Copy)]
+struct RunClock {
+    clock: std::time::Instant,
+}
+
+impl RunClock {
+    fn start() -> Self {
+        Self {
+            clock: std::time::Instant::now(),
+        }
+    }
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> crate::Result<Outcome> {
     use crate::io::problem::Problem;
     let common = &cli.common;
+    let clock = RunClock::start();
     match &cli.command {
         Command::Propagate { file } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
+            let spinner = Spinner::start(common, "propagating");
             let report = crate::commands::propagate::run_propagate(&problem, &out)?;
+            spinner.finish();
+            let csv_path = out.join("ephemeris.csv");
+            let csv = std::fs::read_to_string(&csv_path)
+                .map_err(|e| crate::ApsisError::io(&csv_path, e))?;
             match common.format {
-                Format::Json => println!("{}", report.to_json()),
-                Format::Markdown => println!("{}", report.to_markdown()),
-                Format::Csv => print!(
-                    "{}",
-                    std::fs::read_to_string(out.join("ephemeris.csv"))
-                        .map_err(|e| crate::ApsisError::io(out.join("ephemeris.csv"), e))?
-                ),
-                Format::Text => {
-                    if !common.quiet {
-                        println!("{}", report.to_markdown());
-                        println!("Wrote {}", out.display());
-                    }
-                }
+                Format::Json => print_out(&format!("{}\n", report.to_json())),
+                _ => emit(common, &report, &report.to_markdown(), &csv, &out)?,
             }
+            log_run(&out, "propagate", &problem, clock);
             Ok(Outcome::Success)
         }
         Command::Target { file } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
+            let before = PlotSnapshot::of(&out);
+            let spinner = Spinner::start(common, "designing the burn");
             let report = crate::target::run_target(&problem, &out)?;
+            spinner.finish();
             let md = crate::target::products::render_markdown(&report);
-            write_run_report(&problem, "target", &md, &out)?;
-            emit(common, &report, &md, &out)?;
+            write_run_report(&problem, "target", &md, &out, &before)?;
+            let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+            emit(common, &report, &md, &csv, &out)?;
+            log_run(&out, "target", &problem, clock);
             Ok(if report.converged {
                 Outcome::Success
             } else {
@@ -248,11 +318,16 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         Command::Evaluate { file } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
+            let before = PlotSnapshot::of(&out);
+            let spinner = Spinner::start(common, "running the campaign");
             let report = crate::campaign::run_evaluate(&problem, &out)?;
+            spinner.finish();
             let md = crate::campaign::report::markdown(&report);
             write_campaign_opm(&problem, &report, &out)?;
-            write_run_report(&problem, "evaluate", &md, &out)?;
-            emit(common, &report, &md, &out)?;
+            write_run_report(&problem, "evaluate", &md, &out, &before)?;
+            let csv = crate::campaign::report::burns_csv(&report);
+            emit(common, &report, &md, &csv, &out)?;
+            log_run(&out, "evaluate", &problem, clock);
             Ok(if report.feasible() {
                 Outcome::Success
             } else {
@@ -262,10 +337,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         Command::Eol { file } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
+            let before = PlotSnapshot::of(&out);
+            let spinner = Spinner::start(common, "designing the reentry burns");
             let report = crate::eol::run_eol(&problem, &out)?;
+            spinner.finish();
             let md = crate::eol::markdown(&report);
-            write_run_report(&problem, "eol", &md, &out)?;
-            emit(common, &report, &md, &out)?;
+            write_run_report(&problem, "eol", &md, &out, &before)?;
+            let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+            emit(common, &report, &md, &csv, &out)?;
+            log_run(&out, "eol", &problem, clock);
             Ok(if report.reserve_met {
                 Outcome::Success
             } else {
@@ -275,19 +355,31 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         Command::Optimize { file, trade } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
+            let before = PlotSnapshot::of(&out);
+            let progress = OptimizeProgress::new(common);
             if *trade {
-                let out = out.join("trade");
-                let report = crate::optimize::trade::run_trade(&problem, &out)?;
+                let report = crate::optimize::trade::run_trade_observed(
+                    &problem,
+                    &out,
+                    progress.observer(),
+                )?;
+                progress.finish();
                 let md = crate::optimize::trade::markdown(&report);
-                write_run_report(&problem, "optimize --trade", &md, &out)?;
-                emit(common, &report, &md, &out)?;
+                write_run_report(&problem, "optimize --trade", &md, &out, &before)?;
+                let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+                emit(common, &report, &md, &csv, &out)?;
+                log_run(&out, "optimize --trade", &problem, clock);
                 return Ok(Outcome::Success);
             }
-            let report = crate::optimize::run_optimize(&problem, &out)?;
+            let report =
+                crate::optimize::run_optimize_observed(&problem, &out, progress.observer())?;
+            progress.finish();
             let md = crate::optimize::output::markdown(&report);
             write_campaign_opm(&problem, &report.evaluation, &out)?;
-            write_run_report(&problem, "optimize", &md, &out)?;
-            emit(common, &report, &md, &out)?;
+            write_run_report(&problem, "optimize", &md, &out, &before)?;
+            let csv = crate::campaign::report::burns_csv(&report.evaluation);
+            emit(common, &report, &md, &csv, &out)?;
+            log_run(&out, "optimize", &problem, clock);
             Ok(
                 if report.status == "converged" && report.evaluation.feasible() {
                     Outcome::Success
@@ -305,17 +397,11 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
-            let shard = match shard {
-                Some(text) => Some(text.parse::<crate::mc::Shard>().map_err(|e| {
-                    crate::ApsisError::invalid("command line", "--shard", text, e.to_string())
-                })?),
-                None => None,
-            };
             let overrides = crate::mc::flow::McOverrides {
                 trials: *trials,
                 seed: *seed,
-                shard,
-                quiet: common.quiet || common.format == Format::Json,
+                shard: *shard,
+                quiet: common.quiet || common.format != Format::Text,
             };
             if *campaign {
                 let out = if common.output.is_some() {
@@ -323,17 +409,29 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 } else {
                     out.join("campaign-mc")
                 };
+                let before = PlotSnapshot::of(&out);
                 let report =
                     crate::mc::campaign_mc::run_campaign_montecarlo(&problem, &out, &overrides)?;
                 let md = std::fs::read_to_string(&report.summary_markdown).unwrap_or_default();
-                write_run_report(&problem, "montecarlo --campaign", &md, &out)?;
-                emit(common, &report, &md, &out)?;
+                write_run_report(&problem, "montecarlo --campaign", &md, &out, &before)?;
+                let csv = read_csv(&out.join("campaign_trials.csv"))?;
+                emit(common, &report, &md, &csv, &out)?;
+                log_run(&out, "montecarlo --campaign", &problem, clock);
                 return Ok(Outcome::Success);
             }
+            let before = PlotSnapshot::of(&out);
             let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
             let md = crate::mc::report::markdown(&report, &[]);
-            write_run_report(&problem, "montecarlo", &md, &out)?;
-            emit(common, &report, &md, &out)?;
+            write_run_report(&problem, "montecarlo", &md, &out, &before)?;
+            let trials_csv = match shard {
+                Some(s) if *s != crate::mc::Shard::WHOLE => {
+                    format!("trials-shard-{}-of-{}.csv", s.index, s.count)
+                }
+                _ => "trials.csv".to_string(),
+            };
+            let csv = read_csv(&out.join(trials_csv))?;
+            emit(common, &report, &md, &csv, &out)?;
+            log_run(&out, "montecarlo", &problem, clock);
             Ok(Outcome::Success)
         }
         Command::MontecarloMerge { files } => {
@@ -343,7 +441,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 .unwrap_or_else(|| PathBuf::from("results/montecarlo-merged"));
             let report = crate::mc::flow::run_montecarlo_merge(files, &out)?;
             let md = crate::mc::report::markdown(&report, &[]);
-            emit(common, &report, &md, &out)?;
+            let csv = read_csv(&out.join("trials.csv"))?;
+            emit(common, &report, &md, &csv, &out)?;
             Ok(Outcome::Success)
         }
         Command::Init {
@@ -351,20 +450,38 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             template,
             force,
         } => {
-            if file.exists() && !force {
+            // `init` writes one file and prints one line: an output folder or another
+            // format would be silently ignored, so they are refused.
+            if let Some(dir) = &common.output {
                 return Err(crate::ApsisError::invalid(
-                    file.display().to_string(),
-                    "file",
-                    "exists",
-                    "refusing to overwrite (use --force)",
+                    "command line",
+                    "--output",
+                    dir.display(),
+                    "`apsis init` writes only the file it is given; give the path there, e.g. `apsis init my-runs/my-problem.toml`",
                 ));
             }
-            crate::io::atomic::write_atomic_str(file, template.text())?;
+            if common.format != Format::Text {
+                return Err(crate::ApsisError::invalid(
+                    "command line",
+                    "--format",
+                    format!("{:?}", common.format).to_lowercase(),
+                    "`apsis init` writes a TOML problem file and has no other format",
+                ));
+            }
+            if file.exists() && !force {
+                return Err(crate::ApsisError::invalid(
+                    "apsis init",
+                    "FILE",
+                    file.display(),
+                    "already exists, and apsis init does not overwrite a file: choose another name, or add --force",
+                ));
+            }
+            crate::io::atomic::write_atomic_str(file, &template.text_for(file))?;
             if !common.quiet {
                 println!(
-                    "Wrote {} (template {:?}); edit it, then run a subcommand on it.",
-                    file.display(),
-                    template
+                    "Wrote {file} (template `{t}`). Edit it, then run: apsis {t} {file}",
+                    file = file.display(),
+                    t = template.command()
                 );
             }
             Ok(Outcome::Success)
@@ -372,34 +489,178 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
     }
 }
 
-/// The self-contained review report of a run (`report.md` and `report.html` in `out`):
-/// the command's Markdown summary, every SVG plot the run wrote (embedded in the HTML),
-/// the data files used with their SHA-256, and the problem file echoed.
-pub fn write_run_report(
+/// A CSV product of a run, for `--format csv`.
+fn read_csv(path: &std::path::Path) -> crate::Result<String> {
+    std::fs::read_to_string(path).map_err(|e| crate::ApsisError::io(path, e))
+}
+
+/// Append one line to `run.log` in the output folder: when, which apsis, which command
+/// on which file, and the wall time. Timings and dates live here rather than in the
+/// results, so that re-running a command on the same inputs leaves the results byte
+/// for byte as they were (`run.log` is not tracked). A log that cannot be written is
+/// not worth failing a finished run for.
+fn log_run(
+    out: &std::path::Path,
+    command: &str,
+    problem: &crate::io::problem::Problem,
+    clock: RunClock,
+) {
+    use std::io::Write as _;
+    let now = hifitime::Epoch::now()
+        .map(crate::time::format_iso_utc)
+        .unwrap_or_else(|_| "unknown date".into());
+    let line = format!(
+        "{now} UTC  apsis {} {command} {}: {:.2} s wall\n",
+        env!("CARGO_PKG_VERSION"),
+        problem.source_path.display(),
+        clock.clock.elapsed().as_secs_f64()
+    );
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out.join("run.log"))
+    {
+        let _ = f.write_all(line.as_bytes());
+    }
+}
+
+/// A progress bar (`len` steps) or spinner (`None`) on stderr drawn with `template`;
+/// hidden under `--quiet`, with a machine-readable `--format`, and when stderr is not a
+/// terminal (indicatif draws nothing then).
+fn stderr_bar(common: &Common, len: Option<u64>, template: &str) -> indicatif::ProgressBar {
+    if common.quiet || common.format != Format::Text {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar =
+        indicatif::ProgressBar::with_draw_target(len, indicatif::ProgressDrawTarget::stderr());
+    // The templates are constants; if indicatif refused one, its default style stays.
+    if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.enable_steady_tick(std::time::Duration::from_millis(150));
+    bar
+}
+
+/// A spinner with the elapsed time while a long phase runs (see [`stderr_bar`]).
+struct Spinner(indicatif::ProgressBar);
+
+impl Spinner {
+    fn start(common: &Common, what: &str) -> Self {
+        let bar = stderr_bar(common, None, "{spinner} {msg} ({elapsed})");
+        bar.set_message(what.to_string());
+        Self(bar)
+    }
+
+    fn finish(self) {
+        self.0.finish_and_clear();
+    }
+}
+
+/// The optimizer's progress on stderr: a bar over the starts (or trade points) with
+/// the current iteration as its message, and with `--verbose` one line per iteration.
+struct OptimizeProgress {
+    bar: indicatif::ProgressBar,
+    verbose: bool,
+}
+
+impl OptimizeProgress {
+    fn new(common: &Common) -> Self {
+        Self {
+            bar: stderr_bar(
+                common,
+                Some(0),
+                "{prefix} [{bar:25}] {pos}/{len} {msg} ({elapsed})",
+            ),
+            verbose: common.verbose && !common.quiet,
+        }
+    }
+
+    /// The observer the optimizer calls.
+    fn observer(&self) -> crate::optimize::progress::Observer {
+        use crate::optimize::progress::Event;
+        let bar = self.bar.clone();
+        let verbose = self.verbose;
+        crate::optimize::progress::Observer::new(move |event: &Event| match event {
+            Event::Starts { count } => {
+                bar.set_prefix("optimizing, start");
+                bar.set_length(*count as u64);
+            }
+            Event::Start {
+                index,
+                offset_orbits,
+            } => {
+                bar.set_position(*index as u64);
+                bar.set_message(format!("(burns moved {offset_orbits:+.3} orbit)"));
+            }
+            Event::TradePoints { count } => {
+                bar.set_prefix("trade, altitude");
+                bar.set_length(*count as u64);
+            }
+            Event::TradePoint {
+                index,
+                target_alt_km,
+            } => {
+                if *index as u64 >= bar.length().unwrap_or(0) {
+                    bar.set_length(*index as u64 + 1);
+                }
+                bar.set_position(*index as u64);
+                bar.set_message(format!("{target_alt_km:.2} km"));
+            }
+            Event::Iteration { pass, record } => {
+                let line = crate::optimize::progress::iteration_line(*pass, record);
+                if verbose {
+                    bar.suspend(|| eprintln!("{line}"));
+                }
+                bar.set_message(line);
+            }
+            Event::Phase(what) => {
+                bar.set_message(what.to_string());
+                if verbose {
+                    bar.suspend(|| eprintln!("{what}"));
+                }
+            }
+        })
+    }
+
+    fn finish(self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// The file stem of a command's review report: `evaluate-report`, `optimize-trade-report`.
+pub fn report_stem(command: &str) -> String {
+    format!("{}-report", command.replace(" --", "-").replace(' ', "-"))
+}
+
+/// The self-contained review report of a run (`<command>-report.md` and
+/// `<command>-report.html` in `out`, so that commands sharing a folder keep their own):
+/// the models in use, the command's Markdown summary, the SVG plots this run wrote
+/// (embedded in the HTML), the data files used with their SHA-256, and the problem
+/// file echoed.
+fn write_run_report(
     problem: &crate::io::problem::Problem,
     command: &str,
     markdown: &str,
     out: &std::path::Path,
+    before: &PlotSnapshot,
 ) -> crate::Result<()> {
     use crate::io::report::{describe_data_file, Report};
     let name = problem.name.clone().unwrap_or_else(|| "problem".into());
     let mut r = Report::new(&format!("apsis {command}: {name}"));
     r.paragraph(&format!(
-        "apsis {} run on `{}`; files in `{}`.",
+        "apsis {} {command} on `{}`; files in `{}`.",
         env!("CARGO_PKG_VERSION"),
         problem.source_path.display(),
         out.display()
     ));
+    r.heading(2, "Models");
+    r.list(&crate::scenario::models_in_use(problem));
     r.markdown_section(markdown);
-    let mut svgs: Vec<std::path::PathBuf> = std::fs::read_dir(out)
-        .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
-        .unwrap_or_default();
-    svgs.retain(|p| p.extension().map(|x| x == "svg").unwrap_or(false));
-    svgs.sort();
-    if !svgs.is_empty() {
+    let plots = before.written_since(out);
+    if !plots.is_empty() {
         r.heading(2, "Plots");
     }
-    for p in &svgs {
+    for p in &plots {
         if let Ok(svg) = std::fs::read_to_string(p) {
             let file = p
                 .file_name()
@@ -408,23 +669,56 @@ pub fn write_run_report(
             r.image(&file, &file, &svg);
         }
     }
-    let mut data = vec![
-        crate::io::problem::bundled_data(crate::scenario::BUNDLED_GRAVITY),
-        crate::io::problem::bundled_data(crate::scenario::BUNDLED_EOP),
-    ];
-    if problem.force_model.drag.is_some() {
-        data.push(crate::io::problem::bundled_data(
-            crate::scenario::BUNDLED_SPACE_WEATHER,
-        ));
-    }
-    let files: Vec<_> = data
+    let files: Vec<_> = crate::scenario::data_files_in_use(problem)
         .iter()
         .filter_map(|p| describe_data_file(p).ok())
         .collect();
     r.data_files(&files);
     let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
     r.inputs_echoed(&problem.source_path.display().to_string(), &text);
-    r.write(out, "report")
+    r.write(out, &report_stem(command))
+}
+
+/// The SVG plots in a folder before a run, so that the run's report embeds the plots
+/// this run wrote and not those of another command sharing the folder. Atomic writes
+/// replace a file by a new one, so a plot the run rewrote has a new inode (Unix) or a
+/// new modification time.
+struct PlotSnapshot(std::collections::BTreeMap<PathBuf, (Option<std::time::SystemTime>, u64)>);
+
+impl PlotSnapshot {
+    fn of(out: &std::path::Path) -> Self {
+        Self(svg_stamps(out))
+    }
+
+    /// The SVG files in `out` new or rewritten since the snapshot, in name order.
+    fn written_since(&self, out: &std::path::Path) -> Vec<PathBuf> {
+        svg_stamps(out)
+            .into_iter()
+            .filter(|(p, stamp)| self.0.get(p) != Some(stamp))
+            .map(|(p, _)| p)
+            .collect()
+    }
+}
+
+/// Modification time and inode (0 off Unix) of every SVG file in `out`.
+fn svg_stamps(
+    out: &std::path::Path,
+) -> std::collections::BTreeMap<PathBuf, (Option<std::time::SystemTime>, u64)> {
+    let Ok(dir) = std::fs::read_dir(out) else {
+        return Default::default();
+    };
+    dir.filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().map(|x| x == "svg").unwrap_or(false))
+        .filter_map(|p| {
+            let m = std::fs::metadata(&p).ok()?;
+            #[cfg(unix)]
+            let ino = std::os::unix::fs::MetadataExt::ino(&m);
+            #[cfg(not(unix))]
+            let ino = 0;
+            Some((p, (m.modified().ok(), ino)))
+        })
+        .collect()
 }
 
 /// The planned burns of a campaign as a CCSDS OPM (initial state plus one maneuver
@@ -461,26 +755,40 @@ pub fn write_campaign_opm(
     Ok(path)
 }
 
-/// Print a report in the chosen format (CSV falls back to the Markdown tables).
+/// Print a report in the chosen format: JSON, the Markdown summary, the command's
+/// main table as CSV, or (text) the summary laid out for a terminal.
 fn emit<T: serde::Serialize>(
     common: &Common,
     report: &T,
     markdown: &str,
+    csv: &str,
     out: &std::path::Path,
 ) -> crate::Result<()> {
     match common.format {
-        Format::Json => println!(
-            "{}",
+        Format::Json => print_out(&format!(
+            "{}\n",
             serde_json::to_string_pretty(report)
                 .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
-        ),
-        Format::Markdown | Format::Csv => println!("{markdown}"),
+        )),
+        Format::Markdown => print_out(&format!("{markdown}\n")),
+        Format::Csv => print_out(csv),
         Format::Text => {
             if !common.quiet {
-                println!("{markdown}");
-                println!("Wrote {}", out.display());
+                print_out(&format!(
+                    "{}\nWrote {}\n",
+                    crate::io::report::text_from_markdown(markdown),
+                    out.display()
+                ));
             }
         }
     }
     Ok(())
+}
+
+/// Write to stdout. A closed pipe (`apsis ... | head`) only means the reader has seen
+/// enough: the results are already written, so it is not an error.
+fn print_out(text: &str) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
 }

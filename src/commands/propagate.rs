@@ -92,8 +92,11 @@ pub struct PropagateReport {
     pub force_evaluations: u64,
     /// Integrator steps (accepted).
     pub steps: u64,
-    /// Wall-clock time of the propagation, s.
+    /// Wall-clock time of the propagation, s (in the run log, not in the results:
+    /// they stay byte for byte the same when re-run).
     pub run_time_s: f64,
+    /// The models in words ([`crate::scenario::models_in_use`]).
+    pub models: Vec<String>,
     /// Files written.
     pub files: Vec<PathBuf>,
     /// Data files read.
@@ -111,7 +114,6 @@ impl Serialize for FinalKey<'_> {
         m.serialize_entry("force_models", &r.force_models)?;
         m.serialize_entry("force_evaluations", &r.force_evaluations)?;
         m.serialize_entry("steps", &r.steps)?;
-        m.serialize_entry("run_time_s", &r.run_time_s)?;
         m.serialize_entry("files", &r.files)?;
         m.serialize_entry("data_files", &r.data_files)?;
         m.end()
@@ -164,6 +166,11 @@ impl PropagateReport {
             format!("{:.7}", f.osculating.ecc),
         ));
         s.push_str(&row(
+            "osculating INC (deg)",
+            format!("{:.6}", i.osculating.inc_deg),
+            format!("{:.6}", f.osculating.inc_deg),
+        ));
+        s.push_str(&row(
             "mean SMA (km)",
             format!("{:.6}", i.mean.sma_km),
             format!("{:.6}", f.mean.sma_km),
@@ -178,12 +185,13 @@ impl PropagateReport {
             format!("{:.3} x {:.3}", i.mean.perigee_alt_km, i.mean.apogee_alt_km),
             format!("{:.3} x {:.3}", f.mean.perigee_alt_km, f.mean.apogee_alt_km),
         ));
+        s.push_str("\nModels:\n\n");
+        for m in &self.models {
+            s.push_str(&format!("- {m}\n"));
+        }
         s.push_str(&format!(
-            "\nForce models: {}. {} force evaluations, {} steps, {:.3} s.\n",
-            self.force_models.join(", "),
-            self.force_evaluations,
-            self.steps,
-            self.run_time_s
+            "\n{} force evaluations, {} integrator steps.\n",
+            self.force_evaluations, self.steps
         ));
         s
     }
@@ -233,6 +241,7 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
         force_evaluations: out.stats.rhs_evaluations,
         steps: out.stats.accepted_steps,
         run_time_s,
+        models: crate::scenario::models_in_use(problem),
         files: vec![oem_path, csv_path, json_path.clone(), md_path.clone()],
         data_files: scenario.library.data_files.clone(),
     };
@@ -240,7 +249,9 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
     write_atomic_str(&md_path, &report.to_markdown())?;
     write_review_report(problem, &report, &out.samples, out_dir)?;
     let mut report = report;
-    report.files.push(out_dir.join("report.html"));
+    report
+        .files
+        .push(out_dir.join(format!("{}.html", crate::cli::report_stem("propagate"))));
     Ok(report)
 }
 
@@ -275,11 +286,11 @@ fn write_review_report(
     )?;
     let mut r = Report::new(&format!("apsis propagate: {}", report.problem));
     r.paragraph(&format!(
-        "Propagation from {} to {} UTC in EME2000 with {}.",
-        report.initial.epoch_utc,
-        report.final_.epoch_utc,
-        report.force_models.join(", ")
+        "Propagation from {} to {} UTC in EME2000.",
+        report.initial.epoch_utc, report.final_.epoch_utc,
     ));
+    r.heading(2, "Models");
+    r.list(&report.models);
     let rows: Vec<Vec<String>> = [
         (
             "osculating SMA (km)",
@@ -304,6 +315,12 @@ fn write_review_report(
             report.initial.mean.ecc,
             report.final_.mean.ecc,
             7,
+        ),
+        (
+            "mean inclination (deg)",
+            report.initial.mean.inc_deg,
+            report.final_.mean.inc_deg,
+            6,
         ),
         (
             "mean perigee altitude (km)",
@@ -347,7 +364,7 @@ fn write_review_report(
     r.data_files(&files);
     let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
     r.inputs_echoed(&problem.source_path.display().to_string(), &text);
-    r.write(out_dir, "report")
+    r.write(out_dir, &crate::cli::report_stem("propagate"))
 }
 
 fn unreachable_config<T>(ctx: &str) -> Result<T> {

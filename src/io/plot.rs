@@ -3,8 +3,9 @@
 //! renders it).
 //!
 //! - [`altitude_history_svg`]: perigee and apogee altitude (km) against time (days)
-//!   with the science altitude band shaded and dashed (the paper's 450-575 km,
-//!   Section 2.3) and a dashed vertical marker at each burn.
+//!   with the science altitude band shaded, its minimum and maximum dashed in two
+//!   colours (the paper's 450-575 km, Section 2.3) and a dashed vertical marker at
+//!   each burn. Every plot keeps its legend in a column to the right of the data.
 //! - [`convergence_svg`]: an optimizer's objective (linear) and maximum constraint
 //!   violation (logarithmic) per iteration.
 //! - [`xy_plot_svg`]: generic lines and scatter points.
@@ -116,7 +117,68 @@ fn render_svg(draw: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<()>) 
 const PERIGEE_COLOR: RGBColor = RGBColor(31, 119, 180);
 const APOGEE_COLOR: RGBColor = RGBColor(214, 39, 40);
 const BAND_COLOR: RGBColor = RGBColor(44, 160, 44);
+const BAND_MIN_COLOR: RGBColor = RGBColor(255, 127, 14);
+const BAND_MAX_COLOR: RGBColor = RGBColor(148, 103, 189);
 const BURN_COLOR: RGBColor = RGBColor(110, 110, 110);
+
+/// Width of the legend column on the right of a plot, px: the legend sits beside
+/// the data, never over it.
+const LEGEND_PX: u32 = 200;
+
+/// How a legend entry is drawn.
+#[derive(Debug, Clone, Copy)]
+enum Mark {
+    Line(RGBColor),
+    Dashed(RGBColor),
+    Fill(RGBColor),
+    Dot(RGBColor),
+}
+
+/// The plot and legend areas of a figure.
+fn split_legend<'b>(
+    root: &DrawingArea<SVGBackend<'b>, Shift>,
+) -> (
+    DrawingArea<SVGBackend<'b>, Shift>,
+    DrawingArea<SVGBackend<'b>, Shift>,
+) {
+    root.split_horizontally(SIZE_PX.0 - LEGEND_PX)
+}
+
+/// Draw the legend entries top-down in their own column.
+fn draw_legend(area: &DrawingArea<SVGBackend, Shift>, entries: &[(String, Mark)]) -> Result<()> {
+    let style = ("sans-serif", 14).into_font().color(&BLACK);
+    for (i, (label, mark)) in entries.iter().enumerate() {
+        let y = 70 + 26 * i as i32;
+        let (x0, x1) = (6, 34);
+        match *mark {
+            Mark::Line(c) => area
+                .draw(&PathElement::new(vec![(x0, y), (x1, y)], c.stroke_width(2)))
+                .map_err(plot_error)?,
+            Mark::Dashed(c) => {
+                for k in 0..3 {
+                    let a = x0 + 10 * k;
+                    area.draw(&PathElement::new(
+                        vec![(a, y), (a + 6, y)],
+                        c.stroke_width(2),
+                    ))
+                    .map_err(plot_error)?;
+                }
+            }
+            Mark::Fill(c) => area
+                .draw(&Rectangle::new(
+                    [(x0, y - 6), (x1, y + 6)],
+                    c.mix(0.3).filled(),
+                ))
+                .map_err(plot_error)?,
+            Mark::Dot(c) => area
+                .draw(&Circle::new(((x0 + x1) / 2, y), 4, c.filled()))
+                .map_err(plot_error)?,
+        }
+        area.draw(&Text::new(label.as_str(), (x1 + 8, y - 8), style.clone()))
+            .map_err(plot_error)?;
+    }
+    Ok(())
+}
 
 /// Perigee and apogee altitude against time, with the band and the burns.
 /// `time_days` is elapsed time (days), `burn_days` the burn epochs on the same
@@ -153,7 +215,9 @@ pub fn altitude_history_svg(
         ),
     )?;
     render_svg(|root| {
-        let mut chart = ChartBuilder::on(root)
+        let (plot_area, legend_area) = split_legend(root);
+        let mut legend = Vec::new();
+        let mut chart = ChartBuilder::on(&plot_area)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(45)
@@ -175,24 +239,37 @@ pub fn altitude_history_svg(
                     [(t0, b.low_km), (t1, b.high_km)],
                     BAND_COLOR.mix(0.10).filled(),
                 )))
-                .map_err(plot_error)?
-                .label(format!("band {}-{} km", b.low_km, b.high_km))
-                .legend(|(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 20, y + 5)], BAND_COLOR.mix(0.3).filled())
-                });
-            for edge in [b.low_km, b.high_km] {
+                .map_err(plot_error)?;
+            legend.push(("science band".to_string(), Mark::Fill(BAND_COLOR)));
+            for (edge, name, color) in [
+                (b.high_km, "band maximum", BAND_MAX_COLOR),
+                (b.low_km, "band minimum", BAND_MIN_COLOR),
+            ] {
                 chart
                     .draw_series(DashedLineSeries::new(
                         [(t0, edge), (t1, edge)],
                         8,
                         5,
-                        BAND_COLOR.stroke_width(2),
+                        color.stroke_width(2),
                     ))
                     .map_err(plot_error)?;
+                legend.push((format!("{name} {edge} km"), Mark::Dashed(color)));
             }
         }
-        for (i, t) in burn_days.iter().enumerate() {
-            let series = chart
+        for (label, values, color) in [
+            ("mean apogee", apogee_km, APOGEE_COLOR),
+            ("mean perigee", perigee_km, PERIGEE_COLOR),
+        ] {
+            chart
+                .draw_series(LineSeries::new(
+                    time_days.iter().copied().zip(values.iter().copied()),
+                    color.stroke_width(2),
+                ))
+                .map_err(plot_error)?;
+            legend.push((label.to_string(), Mark::Line(color)));
+        }
+        for t in burn_days {
+            chart
                 .draw_series(DashedLineSeries::new(
                     [(*t, h0), (*t, h1)],
                     4,
@@ -200,39 +277,16 @@ pub fn altitude_history_svg(
                     BURN_COLOR.stroke_width(1),
                 ))
                 .map_err(plot_error)?;
-            if i == 0 {
-                series
-                    .label("burn")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BURN_COLOR));
-            }
         }
-        for (label, values, color) in [
-            ("apogee", apogee_km, APOGEE_COLOR),
-            ("perigee", perigee_km, PERIGEE_COLOR),
-        ] {
-            chart
-                .draw_series(LineSeries::new(
-                    time_days.iter().copied().zip(values.iter().copied()),
-                    color.stroke_width(2),
-                ))
-                .map_err(plot_error)?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+        if !burn_days.is_empty() {
+            legend.push(("burn".to_string(), Mark::Dashed(BURN_COLOR)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_error)
+        draw_legend(&legend_area, &legend)
     })
 }
 
 /// Objective (top, linear) and maximum constraint violation (bottom, log) per
-/// iteration (0-based). Violations <= 0 are drawn at [`VIOLATION_FLOOR`].
+/// iteration (numbered from 1, as in the iteration log). Violations <= 0 are drawn at [`VIOLATION_FLOOR`].
 pub fn convergence_svg(title: &str, objective: &[f64], max_violation: &[f64]) -> Result<String> {
     check("objective", objective, objective.len())?;
     check("max_violation", max_violation, objective.len())?;
@@ -249,7 +303,8 @@ pub fn convergence_svg(title: &str, objective: &[f64], max_violation: &[f64]) ->
             "needs at least one iteration",
         ));
     }
-    let (i0, i1) = padded_range([0.0, (n - 1) as f64].into_iter())?;
+    // Iterations are numbered from 1, as in the iteration log.
+    let (i0, i1) = padded_range([1.0, n as f64].into_iter())?;
     let (f0, f1) = padded_range(objective.iter().copied())?;
     let (v_min, v_max) = violation
         .iter()
@@ -275,7 +330,7 @@ pub fn convergence_svg(title: &str, objective: &[f64], max_violation: &[f64]) ->
             .axis_desc_style(("sans-serif", 15))
             .draw()
             .map_err(plot_error)?;
-        let points = || (0..n).map(|i| i as f64);
+        let points = || (1..=n).map(|i| i as f64);
         top.draw_series(LineSeries::new(
             points().zip(objective.iter().copied()),
             PERIGEE_COLOR.stroke_width(2),
@@ -349,7 +404,8 @@ pub fn xy_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[Series])
     let (x0, x1) = padded_range(series.iter().flat_map(|s| s.x.iter().copied()))?;
     let (y0, y1) = padded_range(series.iter().flat_map(|s| s.y.iter().copied()))?;
     render_svg(|root| {
-        let mut chart = ChartBuilder::on(root)
+        let (plot_area, legend_area) = split_legend(root);
+        let mut chart = ChartBuilder::on(&plot_area)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(45)
@@ -365,27 +421,26 @@ pub fn xy_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[Series])
             .axis_desc_style(("sans-serif", 15))
             .draw()
             .map_err(plot_error)?;
+        let mut legend = Vec::new();
         for (i, s) in series.iter().enumerate() {
             let color = PALETTE[i % PALETTE.len()];
             let points = s.x.iter().copied().zip(s.y.iter().copied());
-            let annotation = match s.style {
-                SeriesStyle::Line => chart
-                    .draw_series(LineSeries::new(points, color.stroke_width(2)))
-                    .map_err(plot_error)?,
-                SeriesStyle::Scatter => chart
-                    .draw_series(points.map(|p| Circle::new(p, 3, color.filled())))
-                    .map_err(plot_error)?,
-            };
-            annotation.label(s.label.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-            });
+            match s.style {
+                SeriesStyle::Line => {
+                    chart
+                        .draw_series(LineSeries::new(points, color.stroke_width(2)))
+                        .map_err(plot_error)?;
+                    legend.push((s.label.clone(), Mark::Line(color)));
+                }
+                SeriesStyle::Scatter => {
+                    chart
+                        .draw_series(points.map(|p| Circle::new(p, 3, color.filled())))
+                        .map_err(plot_error)?;
+                    legend.push((s.label.clone(), Mark::Dot(color)));
+                }
+            }
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_error)
+        draw_legend(&legend_area, &legend)
     })
 }
 

@@ -364,9 +364,8 @@ impl Problem {
                 "only EME2000 (EarthMJ2000Eq) is supported",
             ));
         }
-        crate::time::parse_epoch(&st.epoch).map_err(|e| {
-            ApsisError::invalid(&ctx, "initial_state.epoch", &st.epoch, e.to_string())
-        })?;
+        crate::time::parse_epoch(&st.epoch)
+            .map_err(|e| ApsisError::invalid(&ctx, "initial_state.epoch", &st.epoch, e.reason()))?;
         let forms = st.position_km.is_some() as u8
             + st.keplerian.is_some() as u8
             + st.apsides.is_some() as u8;
@@ -553,7 +552,7 @@ impl Problem {
             }
             (Some(e), None) => {
                 let end = crate::time::parse_epoch(e).map_err(|err| {
-                    ApsisError::invalid(ctx, "propagate.end_epoch", e, err.to_string())
+                    ApsisError::invalid(ctx, "propagate.end_epoch", e, err.reason())
                 })?;
                 if end <= t0 {
                     return Err(ApsisError::invalid(

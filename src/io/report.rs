@@ -493,6 +493,79 @@ impl Report {
         s
     }
 
+    /// Plain text for a terminal: the title and headings underlined, paragraphs and
+    /// list items wrapped at 100 columns, tables in aligned columns (numbers
+    /// right-aligned), code indented, figures by file name.
+    pub fn to_text(&self) -> String {
+        const WIDTH: usize = 100;
+        let mut s = String::new();
+        let underline = |s: &mut String, text: &str, c: char| {
+            let text = plain(text);
+            let _ = writeln!(s, "{text}\n{}", c.to_string().repeat(text.chars().count()));
+        };
+        if !self.title.is_empty() {
+            underline(&mut s, &self.title, '=');
+        }
+        for (i, block) in self.blocks.iter().enumerate() {
+            if i > 0 || !self.title.is_empty() {
+                s.push('\n');
+            }
+            match block {
+                Block::Heading { level, text } => {
+                    underline(&mut s, text, if *level <= 2 { '=' } else { '-' })
+                }
+                Block::Paragraph(text) => s.push_str(&wrap(&plain(text), WIDTH, "", "")),
+                Block::List(items) => {
+                    for item in items {
+                        s.push_str(&wrap(&plain(item), WIDTH, "  - ", "    "));
+                    }
+                }
+                Block::Table { header, rows } => {
+                    let table: Vec<Vec<String>> = std::iter::once(header)
+                        .chain(rows)
+                        .map(|r| r.iter().map(|c| plain(c)).collect())
+                        .collect();
+                    let widths: Vec<usize> = (0..header.len())
+                        .map(|j| {
+                            table
+                                .iter()
+                                .map(|r| r.get(j).map_or(0, |c| c.chars().count()))
+                                .max()
+                                .unwrap_or(0)
+                        })
+                        .collect();
+                    for (k, row) in table.iter().enumerate() {
+                        let cells: Vec<String> = row
+                            .iter()
+                            .zip(&widths)
+                            .map(|(c, w)| {
+                                if k > 0 && is_numeric(c) {
+                                    format!("{c:>w$}")
+                                } else {
+                                    format!("{c:<w$}")
+                                }
+                            })
+                            .collect();
+                        let _ = writeln!(s, "{}", cells.join("  ").trim_end());
+                        if k == 0 {
+                            let rule: Vec<String> = widths.iter().map(|w| "-".repeat(*w)).collect();
+                            let _ = writeln!(s, "{}", rule.join("  "));
+                        }
+                    }
+                }
+                Block::Code { text, .. } => {
+                    for line in text.trim_end_matches('\n').lines() {
+                        let _ = writeln!(s, "    {line}");
+                    }
+                }
+                Block::Image { alt, file_name, .. } => {
+                    let _ = writeln!(s, "[plot: {} ({file_name})]", plain(alt));
+                }
+            }
+        }
+        s
+    }
+
     /// A single self-contained HTML page.
     pub fn to_html(&self) -> String {
         let mut s = String::new();
@@ -577,6 +650,101 @@ impl Report {
         }
         super::atomic::write_atomic_str(&dir.join(format!("{stem}.md")), &self.to_markdown())?;
         super::atomic::write_atomic_str(&dir.join(format!("{stem}.html")), &self.to_html())
+    }
+}
+
+/// The Markdown summary of a command laid out for a terminal (`--format text`):
+/// headings underlined, tables in aligned columns, paragraphs wrapped, inline markup
+/// removed.
+pub fn text_from_markdown(markdown: &str) -> String {
+    let mut r = Report::default();
+    r.markdown_section(markdown);
+    r.to_text()
+}
+
+/// The first table of a Markdown summary as CSV (RFC 4180 quoting), for `--format csv`
+/// of a command whose main product is that table.
+pub fn first_table_csv(markdown: &str) -> Option<String> {
+    let mut r = Report::default();
+    r.markdown_section(markdown);
+    r.blocks.iter().find_map(|b| match b {
+        Block::Table { header, rows } => {
+            let mut s = String::new();
+            for row in std::iter::once(header).chain(rows) {
+                let cells: Vec<String> = row.iter().map(|c| csv_cell(&plain(c))).collect();
+                let _ = writeln!(s, "{}", cells.join(","));
+            }
+            Some(s)
+        }
+        _ => None,
+    })
+}
+
+/// One CSV field: quoted when it holds a comma, a quote or a line break.
+fn csv_cell(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// Inline Markdown as plain text: emphasis and code marks and escapes removed.
+fn plain(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' => {
+                if let Some(next) = chars.next() {
+                    out.push(next);
+                }
+            }
+            '*' | '`' => {}
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+/// `text` wrapped at `width` columns, continuation lines indented by `indent`.
+fn wrap(text: &str, width: usize, first: &str, indent: &str) -> String {
+    let mut out = String::new();
+    let mut line = first.to_string();
+    let mut empty = true;
+    for word in text.split_whitespace() {
+        if !empty && line.chars().count() + 1 + word.chars().count() > width {
+            out.push_str(line.trim_end());
+            out.push('\n');
+            line = indent.to_string();
+            empty = true;
+        }
+        if !empty {
+            line.push(' ');
+        }
+        line.push_str(word);
+        empty = false;
+    }
+    out.push_str(line.trim_end());
+    out.push('\n');
+    out
+}
+
+/// Whether a table cell reads as a number (right-aligned in text tables).
+fn is_numeric(cell: &str) -> bool {
+    let t = cell.trim_start_matches(['+', '-']);
+    t.starts_with(|c: char| c.is_ascii_digit())
+        && t.chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '-' | '+' | ' ' | 'x'))
+}
+
+/// The "Status:" line of a Markdown summary: the status in bold, then the sentence
+/// that explains it, without repeating the status when the sentence starts with it
+/// ("Status: **converged** in 20 iterations: ...").
+pub fn status_line(status: &str, sentence: &str) -> String {
+    match sentence.strip_prefix(status) {
+        Some(rest) => format!("Status: **{status}**{rest}"),
+        None => format!("Status: **{status}**. {sentence}"),
     }
 }
 

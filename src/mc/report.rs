@@ -638,13 +638,16 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
     let _ = writeln!(s, "## Sample size, n = (z sigma / E)^2\n");
     let _ = writeln!(
         s,
-        "z = {}, E = {} km. Paper: pilot sigma {:?} km gives {:?} trials (it ran 1200). \
+        "z = {}, E = {} km. Paper: {} (it ran 1200). \
          This study: pilot of {} trials, radius sigma {:.4} km gives {} trials; the whole \
          study's radius sigma {:.4} km gives {}; its osculating SMA sigma {:.4} km gives {}.\n",
         n.z,
         n.precision_km,
-        n.paper_pilot_sigma_km,
-        n.paper_required_trials,
+        match (n.paper_pilot_sigma_km, n.paper_required_trials) {
+            (Some(sigma_km), Some(trials)) =>
+                format!("pilot sigma {sigma_km} km gives {trials} trials"),
+            _ => "no pilot sigma given".to_string(),
+        },
         n.pilot_trials,
         n.pilot_radius_sigma_km,
         n.pilot_required_trials,

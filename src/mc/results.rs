@@ -133,7 +133,7 @@ impl Shard {
                 "--shard",
                 "K/N",
                 format!("{index}/{count}"),
-                "needs 1 <= K <= N",
+                "shard K of N needs 1 <= K <= N",
             ));
         }
         Ok(Self { index, count })

@@ -42,6 +42,7 @@ pub mod config;
 pub mod output;
 pub mod plan;
 pub mod problem;
+pub mod progress;
 pub mod seed;
 pub mod trade;
 
@@ -95,6 +96,8 @@ pub struct Setup {
     pub output_propagator: Propagator,
     /// The `[campaign]` table, if the problem has one.
     pub campaign: Option<CampaignConfig>,
+    /// Who is told of the progress (nobody by default).
+    pub observer: progress::Observer,
 }
 
 /// Mean apsides of a state's orbit.
@@ -295,6 +298,7 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         eol_context,
         output_propagator,
         campaign,
+        observer: progress::Observer::default(),
     })
 }
 
@@ -379,6 +383,7 @@ pub struct IterationLog {
     /// Clarabel status.
     pub solver_status: String,
     /// Clarabel solve time, s.
+    #[serde(skip_serializing, default)]
     pub solve_time_s: f64,
     /// Actual/predicted merit decrease ratio.
     pub rho: Option<f64>,
@@ -433,9 +438,10 @@ pub struct Optimized {
     pub statement: String,
 }
 
-/// The physical size of a residual named "... (residual in 10 km)" or "10 kg".
+/// The physical size of a residual: the reserve constraint is scaled by
+/// [`FUEL_UNIT_KG`], every other one (altitudes, `a e`) by [`ALT_UNIT_KM`].
 pub fn physical_violation(name: &str, residual: f64) -> (f64, &'static str) {
-    if name.contains("10 kg") {
+    if name.starts_with("end-of-life reserve") {
         (residual * FUEL_UNIT_KG, "kg")
     } else {
         (residual * ALT_UNIT_KM, "km")
@@ -568,6 +574,10 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         let mut memo: Option<(Vec<u64>, IterateVerification)> = None;
         let verify = setup.config.verify_iterates;
         let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut |view| {
+            setup.observer.emit(&progress::Event::Iteration {
+                pass,
+                record: view.record.clone(),
+            });
             if !verify {
                 return None;
             }
@@ -715,8 +725,7 @@ fn statement(
             let (v, u) = physical_violation(constraint, *violation);
             format!(
                 "infeasible: `{constraint}` cannot be met: it is missed by {v:.3} {u} at the best compromise \
-                 (penalty weight {:.0e}); all violations: {}.{binding} {reserve}",
-                outcome.penalty_weight,
+                 the optimizer found; all violations: {}.{binding} {reserve}",
                 list(&violated)
             )
         }
@@ -960,10 +969,15 @@ pub struct Comparison {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Timing {
     /// Whole `run_optimize`, s.
+    // Timings are in the run log (`run.log`), not in the results: a re-run on the
+    // same inputs leaves the results byte for byte unchanged.
+    #[serde(skip_serializing, default)]
     pub wall_time_s: f64,
     /// The optimization (seed excluded), s.
+    #[serde(skip_serializing, default)]
     pub optimize_time_s: f64,
     /// Clarabel time, s.
+    #[serde(skip_serializing, default)]
     pub solver_time_s: f64,
     /// Campaign evaluations.
     pub evaluations: usize,
@@ -1130,7 +1144,15 @@ pub fn optimize_multistart(setup: &Setup, seed: &Plan) -> Result<(Optimized, Vec
             },
         )
     };
-    for (i, &shift) in setup.config.multi_start_offsets_orbits.iter().enumerate() {
+    let offsets = &setup.config.multi_start_offsets_orbits;
+    setup.observer.emit(&progress::Event::Starts {
+        count: offsets.len(),
+    });
+    for (i, &shift) in offsets.iter().enumerate() {
+        setup.observer.emit(&progress::Event::Start {
+            index: i,
+            offset_orbits: shift,
+        });
         let start = seed::perturbed(seed, shift, 1.0);
         let o = optimize(setup, &start)?;
         starts.push(StartSummary {
@@ -1169,12 +1191,28 @@ pub fn optimize_multistart(setup: &Setup, seed: &Plan) -> Result<(Optimized, Vec
 /// `apsis optimize FILE`: optimize the campaign of `problem` and write the products into
 /// `out_dir` (see [`output::write_products`]).
 pub fn run_optimize(problem: &Problem, out_dir: &Path) -> Result<OptimizeReport> {
+    run_optimize_observed(problem, out_dir, progress::Observer::default())
+}
+
+/// [`run_optimize`], telling `observer` of the starts, iterations and phases.
+pub fn run_optimize_observed(
+    problem: &Problem,
+    out_dir: &Path,
+    observer: progress::Observer,
+) -> Result<OptimizeReport> {
     let clock = Instant::now();
-    let setup = setup(problem)?;
+    let mut setup = setup(problem)?;
+    setup.observer = observer;
     let seed = setup.seed()?;
     let (opt, starts) = optimize_multistart(&setup, &seed)?;
+    setup.observer.emit(&progress::Event::Phase(
+        "checking the plan with the full model and the hand design".into(),
+    ));
     let mut report = report(&setup, &opt, clock)?;
     report.starts = starts;
+    setup
+        .observer
+        .emit(&progress::Event::Phase("writing the products".into()));
     output::write_products(&setup, &opt, &report, out_dir)?;
     Ok(report)
 }
@@ -1271,7 +1309,7 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         polish: opt.polish.clone(),
         polish_kept: opt.polish_kept,
         reserve_model: format!(
-            "in the loop: {}; verified with the full EOL model (targeted finite burns)",
+            "{}; verified with the full EOL model (targeted finite burns)",
             ImpulsiveDeorbit {
                 system: model.system.clone(),
                 dry_mass_kg: model.dry_mass_kg,

@@ -342,7 +342,7 @@ fn to_json<T: Serialize>(what: &str, v: &T) -> Result<String> {
 /// The iteration log as a Markdown table.
 pub fn iterations_markdown(log: &[IterationLog]) -> String {
     let mut s = String::from(
-        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | solve (ms) | evals | verified fuel (kg) | verified violation | chain diff (m) | event |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | evals | verified fuel (kg) | verified violation | chain diff (m) | event |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in log {
         let (vf, vv, vd) = r.verification.as_ref().map_or(
@@ -357,7 +357,7 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         );
         let _ = writeln!(
             s,
-            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {:.2} | {} | {vf} | {vv} | {vd} | {} |",
+            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {} | {vf} | {vv} | {vd} | {} |",
             r.pass,
             r.iteration,
             r.fuel_kg,
@@ -366,7 +366,6 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
             if r.accepted { "yes" } else { "no" },
             r.rho.map_or("--".into(), |x| format!("{x:.3}")),
             r.solver_status,
-            1e3 * r.solve_time_s,
             r.n_evaluations,
             r.event.as_deref().unwrap_or("")
         );
@@ -382,7 +381,11 @@ pub fn markdown(r: &OptimizeReport) -> String {
         "# Optimized campaign {}\n",
         r.evaluation.name.as_deref().unwrap_or("")
     );
-    let _ = writeln!(s, "Status: **{}**. {}\n", r.status, r.statement);
+    let _ = writeln!(
+        s,
+        "{}\n",
+        crate::io::report::status_line(&r.status, &r.statement)
+    );
     let _ = writeln!(
         s,
         "Template: {}. Target: {:.3} x {:.3} km mean (tolerance {} km).\n",
@@ -424,8 +427,14 @@ pub fn markdown(r: &OptimizeReport) -> String {
     }
     let _ = writeln!(
         s,
-        "Reserve in the loop: {} ({} pass(es)).\n",
-        r.reserve_model, r.surrogate_passes
+        "Reserve in the loop: {} ({} {}).\n",
+        r.reserve_model,
+        r.surrogate_passes,
+        if r.surrogate_passes == 1 {
+            "pass"
+        } else {
+            "passes"
+        }
     );
     if let (Some(b), Some(c)) = (&r.baseline, &r.comparison) {
         let _ = writeln!(
@@ -530,8 +539,8 @@ pub fn markdown(r: &OptimizeReport) -> String {
     let t = &r.timing;
     let _ = writeln!(
         s,
-        "\n## Work\n\n{} evaluations, {} segments propagated, {} reused from the cache; optimization {:.2} s, Clarabel {:.3} s, whole run {:.2} s.\n",
-        t.evaluations, t.segments_propagated, t.segments_reused, t.optimize_time_s, t.solver_time_s, t.wall_time_s
+        "\n## Work\n\n{} evaluations, {} segments propagated, {} reused from the cache (wall times in `run.log`).\n",
+        t.evaluations, t.segments_propagated, t.segments_reused
     );
     let _ = writeln!(s, "## Iterations\n\n{}", iterations_markdown(&r.iterations));
     let _ = writeln!(

@@ -192,19 +192,16 @@ impl TargetOrbit {
     /// Names of [`Self::residuals`].
     pub fn residual_names(&self) -> Vec<String> {
         let mut n = vec![format!(
-            "final mean semi-major axis = {:.3} km ({} x {} km; residual in 10 km)",
+            "final mean semi-major axis = {:.3} km ({} x {} km)",
             self.sma_km(),
             self.perigee_alt_km,
             self.apogee_alt_km
         )];
         if self.is_circular() {
-            n.push("final mean a e cos(w + W) = 0 km (circular target; residual in 10 km)".into());
-            n.push("final mean a e sin(w + W) = 0 km (circular target; residual in 10 km)".into());
+            n.push("final mean a e cos(w + W) = 0 km (circular target)".into());
+            n.push("final mean a e sin(w + W) = 0 km (circular target)".into());
         } else {
-            n.push(format!(
-                "final mean a e = {:.3} km (residual in 10 km)",
-                self.ae_km()
-            ));
+            n.push(format!("final mean a e = {:.3} km", self.ae_km()));
         }
         n
     }
@@ -563,16 +560,16 @@ impl CampaignModel {
         let mut ineq = Vec::new();
         for s in slots {
             ineq.push(format!(
-                "{}: post-burn mean perigee altitude >= band minimum {} km (residual in 10 km)",
+                "{}: post-burn mean perigee altitude >= band minimum {} km",
                 s.name, self.band.min_alt_km
             ));
             ineq.push(format!(
-                "{}: post-burn mean apogee altitude <= band maximum {} km (residual in 10 km)",
+                "{}: post-burn mean apogee altitude <= band maximum {} km",
                 s.name, self.band.max_alt_km
             ));
         }
         ineq.push(format!(
-            "end-of-life reserve: usable fuel after the deorbit >= {} kg (residual in 10 kg)",
+            "end-of-life reserve: usable fuel after the deorbit >= {} kg",
             self.reserve.reserve_kg
         ));
         (eq, ineq)

@@ -55,6 +55,9 @@ pub struct TradeReport {
     /// How the answer was found.
     pub statement: String,
     /// Wall time, s.
+    // Timings are in the run log (`run.log`), not in the results: a re-run on the
+    // same inputs leaves the results byte for byte unchanged.
+    #[serde(skip_serializing, default)]
     pub wall_time_s: f64,
 }
 
@@ -98,6 +101,17 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
     let t = &base.config.trade;
     let reserve = base.model.reserve.reserve_kg;
     let n = ((t.max_alt_km - t.min_alt_km) / t.step_km).round() as usize;
+    base.observer
+        .emit(&super::progress::Event::TradePoints { count: n + 1 });
+    let points = std::cell::Cell::new(0usize);
+    let trade_point = |base: &Setup, h: f64, reserve_active: bool| {
+        base.observer.emit(&super::progress::Event::TradePoint {
+            index: points.get(),
+            target_alt_km: h,
+        });
+        points.set(points.get() + 1);
+        trade_point(base, h, reserve_active)
+    };
     let mut rows = Vec::new();
     for i in 0..=n {
         let h = (t.min_alt_km + i as f64 * t.step_km).min(t.max_alt_km);
@@ -177,6 +191,48 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
     })
 }
 
+/// Fuel, deorbit fuel and margin against the circular target altitude, with the
+/// required reserve as a line (`trade.svg`).
+pub fn trade_svg(r: &TradeReport) -> Result<String> {
+    use crate::io::plot::{xy_plot_svg, Series, SeriesStyle};
+    let rows: Vec<&TradeRow> = r.rows.iter().collect();
+    let x: Vec<f64> = rows.iter().map(|row| row.target_alt_km).collect();
+    let line = |label: &str, y: Vec<f64>| Series {
+        label: label.into(),
+        x: x.clone(),
+        y,
+        style: SeriesStyle::Line,
+    };
+    let mut series = vec![
+        line(
+            "orbit-raise fuel (kg)",
+            rows.iter().map(|row| row.fuel_kg).collect(),
+        ),
+        line(
+            "margin after reentry (kg)",
+            rows.iter().map(|row| row.margin_kg).collect(),
+        ),
+        line(
+            &format!("required reserve {} kg", r.reserve_kg),
+            vec![r.reserve_kg; x.len()],
+        ),
+    ];
+    if let (Some(h), Some(at)) = (r.max_altitude_km, &r.at_max) {
+        series.push(Series {
+            label: format!("highest altitude {h:.2} km"),
+            x: vec![h],
+            y: vec![at.margin_kg],
+            style: SeriesStyle::Scatter,
+        });
+    }
+    xy_plot_svg(
+        "Reserve trade: fuel and margin against circular target altitude",
+        "circular target altitude (km, mean)",
+        "fuel (kg)",
+        &series,
+    )
+}
+
 /// The trade as a Markdown table.
 pub fn markdown(r: &TradeReport) -> String {
     use std::fmt::Write as _;
@@ -197,14 +253,24 @@ pub fn markdown(r: &TradeReport) -> String {
             if row.reserve_met { "met" } else { "NOT met" }
         );
     }
-    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active. Wall time {:.1} s.", r.wall_time_s);
+    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active.\n\n![fuel and margin against target altitude](trade.svg)");
     s
 }
 
 /// `apsis optimize --trade FILE` (for the lead to wire): the trade study of the problem,
 /// written as `trade.json` and `trade.md` into `out_dir`.
 pub fn run_trade(problem: &Problem, out_dir: &Path) -> Result<TradeReport> {
-    let s = setup(problem)?;
+    run_trade_observed(problem, out_dir, super::progress::Observer::default())
+}
+
+/// [`run_trade`], telling `observer` of each trade point and optimizer iteration.
+pub fn run_trade_observed(
+    problem: &Problem,
+    out_dir: &Path,
+    observer: super::progress::Observer,
+) -> Result<TradeReport> {
+    let mut s = setup(problem)?;
+    s.observer = observer;
     let r = trade(&s)?;
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let json = serde_json::to_string_pretty(&r).map_err(|e| ApsisError::Model {
@@ -213,5 +279,6 @@ pub fn run_trade(problem: &Problem, out_dir: &Path) -> Result<TradeReport> {
     })?;
     write_atomic_str(&out_dir.join("trade.json"), &json)?;
     write_atomic_str(&out_dir.join("trade.md"), &markdown(&r))?;
+    write_atomic_str(&out_dir.join("trade.svg"), &trade_svg(&r)?)?;
     Ok(r)
 }

@@ -103,15 +103,15 @@ pub fn render_markdown(report: &TargetReport) -> String {
     let b = &report.burn;
     // Writing to a String cannot fail.
     let _ = writeln!(s, "# Burn summary\n");
+    let status = if report.converged {
+        "converged"
+    } else {
+        "not converged"
+    };
     let _ = writeln!(
         s,
-        "Status: **{}**. {}\n",
-        if report.converged {
-            "converged"
-        } else {
-            "not converged"
-        },
-        report.message
+        "{}\n",
+        crate::io::report::status_line(status, &report.message)
     );
     let _ = writeln!(s, "| Quantity | Value |\n|---|---|");
     for (k, v) in [

@@ -87,6 +87,18 @@ impl CalendarFields {
         if self.hour > 23 || self.minute > 59 || self.second > 60 {
             return Err("hour, minute or second out of range".into());
         }
+        if !(1..=12).contains(&self.month) {
+            return Err(format!("month {} does not exist (1 to 12)", self.month));
+        }
+        let days = days_in_month(self.year, self.month);
+        if self.day == 0 || self.day > days {
+            return Err(format!(
+                "not a valid calendar date: {} {} has days 1 to {days}, not {}",
+                MONTHS[usize::from(self.month - 1)],
+                self.year,
+                self.day
+            ));
+        }
         Epoch::maybe_from_gregorian(
             self.year,
             self.month,
@@ -97,7 +109,18 @@ impl CalendarFields {
             self.nanos,
             self.scale,
         )
-        .map_err(|e| format!("not a valid calendar date and time ({e})"))
+        .map_err(|_| "not a valid calendar date and time".to_string())
+    }
+}
+
+/// Days in a month of the proleptic Gregorian calendar.
+fn days_in_month(year: i32, month: u8) -> u8 {
+    let leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+    match month {
+        2 if leap => 29,
+        2 => 28,
+        4 | 6 | 9 | 11 => 30,
+        _ => 31,
     }
 }
 
