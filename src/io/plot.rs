@@ -540,10 +540,15 @@ mod tests {
             "perigee",
             "apogee",
             "burn",
-            "band 450-575 km",
+            "science band",
+            "band minimum 450 km",
+            "band maximum 575 km",
         ] {
             assert!(svg.contains(text), "{text} missing");
         }
+        // The band's minimum and maximum are drawn in two different colours.
+        let upper = svg.to_uppercase();
+        assert!(upper.contains("#FF7F0E") && upper.contains("#9467BD"));
         // Two polylines (perigee, apogee), the shaded band rectangle with opacity.
         assert!(svg.matches("<polyline").count() >= 2);
         assert!(svg.contains("opacity=\"0.1\""));
