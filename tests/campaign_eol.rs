@@ -61,8 +61,8 @@ fn eol_margin_from_unraised_orbit() {
                 "{b:?}"
             );
         }
-        let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/fermi-2022-table2");
-        std::fs::create_dir_all(&results).unwrap();
+        // Into the test's temporary folder: `cargo test` leaves results/ alone.
+        let results = tmp.path();
         let name = format!(
             "eol-unraised-{}.md",
             if convention == ScaleConvention::Gmat {

@@ -89,7 +89,9 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn table2_reproduced_with_scale_both_convention() {
     let problem = table2_problem();
-    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/fermi-2022-table2");
+    // Tests write to a temporary folder; `apsis evaluate` regenerates results/.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fermi-2022-table2");
     let r = run_evaluate(&problem, &out).expect("campaign runs");
     print_side_by_side("scale_both (Table 2 convention)", &r);
     assert_eq!(r.burns.len(), 5);
@@ -199,9 +201,9 @@ fn scale_factor_conventions_side_by_side() {
         eb.deorbit_fuel_kg, eg.deorbit_fuel_kg, eb.largest_deorbit_burn_kg, eg.largest_deorbit_burn_kg,
         eb.margin_kg, if eb.reserve_met { "met" } else { "NOT met" }, eg.margin_kg, if eg.reserve_met { "met" } else { "NOT met" },
     );
-    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/fermi-2022-table2");
-    std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(out.join("conventions.md"), md).unwrap();
+    // The comparison is printed (`--nocapture`); results/fermi-2022-table2/conventions.md
+    // keeps the committed copy, and tests leave results/ alone.
+    println!("{md}");
 }
 
 /// With a day of checkout between burns (instead of consecutive apsides) the mean
