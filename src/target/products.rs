@@ -35,13 +35,14 @@ pub struct ProductPaths {
 }
 
 impl ProductPaths {
-    /// `out_dir/<stem>.thf`, `<stem>.oem`, `<stem>_summary.json`, `<stem>_summary.md`.
-    pub fn new(out_dir: &Path, stem: &str) -> Self {
+    /// `out_dir/burn.thf`, `ephemeris.oem` (the name `propagate` uses), `target.json`,
+    /// `target.md`: the same names whatever the problem is called.
+    pub fn new(out_dir: &Path) -> Self {
         Self {
-            thrust_history: out_dir.join(format!("{stem}.thf")),
-            ephemeris: out_dir.join(format!("{stem}.oem")),
-            summary_json: out_dir.join(format!("{stem}_summary.json")),
-            summary_markdown: out_dir.join(format!("{stem}_summary.md")),
+            thrust_history: out_dir.join("burn.thf"),
+            ephemeris: out_dir.join("ephemeris.oem"),
+            summary_json: out_dir.join("target.json"),
+            summary_markdown: out_dir.join("target.md"),
         }
     }
 }

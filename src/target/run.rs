@@ -247,13 +247,7 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
         Vec::new()
     };
 
-    let stem = problem
-        .name
-        .as_deref()
-        .map(sanitize)
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "burn".into());
-    let paths = ProductPaths::new(out_dir, &stem);
+    let paths = ProductPaths::new(out_dir);
     if result.duration_s > 0.0 {
         products::write_thrust_history(&paths.thrust_history, &result.execution)?;
     }
@@ -312,18 +306,6 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
     };
     products::write_summaries(&paths, &report)?;
     Ok(report)
-}
-
-fn sanitize(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// Rows of the residual vector that belong to each goal.
