@@ -358,13 +358,13 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         })
         .unwrap_or_default();
     let mut s = String::from(
-        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | solve (ms) | evals | verified fuel (kg) | verified violation | chain diff (m) |",
+        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | evals | verified fuel (kg) | verified violation | chain diff (m) |",
     );
     for n in &names {
         let _ = write!(s, " {n} targeter dd (s) |");
     }
     s.push_str(" final miss (km) | verified | event |\n|");
-    for _ in 0..(16 + names.len()) {
+    for _ in 0..(15 + names.len()) {
         s.push_str("---|");
     }
     s.push('\n');
@@ -389,7 +389,7 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         );
         let _ = write!(
             s,
-            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {:.2} | {} | {vf} | {vv} | {vd} |",
+            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {} | {vf} | {vv} | {vd} |",
             r.pass,
             r.iteration,
             r.fuel_kg,
@@ -398,7 +398,6 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
             if r.accepted { "yes" } else { "no" },
             r.rho.map_or("--".into(), |x| format!("{x:.3}")),
             r.solver_status,
-            1e3 * r.solve_time_s,
             r.n_evaluations,
         );
         for i in 0..names.len() {
@@ -422,7 +421,11 @@ pub fn markdown(r: &OptimizeReport) -> String {
         "# Optimized campaign {}\n",
         r.evaluation.name.as_deref().unwrap_or("")
     );
-    let _ = writeln!(s, "Status: **{}**. {}\n", r.status, r.statement);
+    let _ = writeln!(
+        s,
+        "{}\n",
+        crate::io::report::status_line(&r.status, &r.statement)
+    );
     if let Some(e) = &r.baseline_error {
         let _ = writeln!(
             s,
@@ -470,8 +473,14 @@ pub fn markdown(r: &OptimizeReport) -> String {
     }
     let _ = writeln!(
         s,
-        "Reserve in the loop: {} ({} pass(es)).\n",
-        r.reserve_model, r.surrogate_passes
+        "Reserve in the loop: {} ({} {}).\n",
+        r.reserve_model,
+        r.surrogate_passes,
+        if r.surrogate_passes == 1 {
+            "pass"
+        } else {
+            "passes"
+        }
     );
     if let (Some(b), Some(c)) = (&r.baseline, &r.comparison) {
         let _ = writeln!(
@@ -578,8 +587,8 @@ pub fn markdown(r: &OptimizeReport) -> String {
     let t = &r.timing;
     let _ = writeln!(
         s,
-        "\n## Work\n\n{} evaluations, {} segments propagated, {} reused from the cache; optimization {:.2} s, Clarabel {:.3} s, whole run {:.2} s.\n",
-        t.evaluations, t.segments_propagated, t.segments_reused, t.optimize_time_s, t.solver_time_s, t.wall_time_s
+        "\n## Work\n\n{} evaluations, {} segments propagated, {} reused from the cache (wall times in `run.log`).\n",
+        t.evaluations, t.segments_propagated, t.segments_reused
     );
     let _ = writeln!(s, "## Iterations\n\n{}", iterations_markdown(&r.iterations));
     let _ = writeln!(

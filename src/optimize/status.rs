@@ -10,9 +10,10 @@ use crate::campaign::report::CampaignReport;
 use crate::eol::EolReport;
 use crate::scp::{self, ScpOutcome, ScpStatus};
 
-/// The physical size of a residual named "... (residual in 10 km)" or "10 kg".
+/// The physical size of a residual: the reserve constraint is scaled by
+/// [`FUEL_UNIT_KG`], every other one (altitudes, `a e`) by [`ALT_UNIT_KM`].
 pub fn physical_violation(name: &str, residual: f64) -> (f64, &'static str) {
-    if name.contains("10 kg") {
+    if name.starts_with("end-of-life reserve") {
         (residual * FUEL_UNIT_KG, "kg")
     } else {
         (residual * ALT_UNIT_KM, "km")
@@ -91,8 +92,7 @@ pub(crate) fn statement(
             let (v, u) = physical_violation(constraint, *violation);
             format!(
                 "infeasible: `{constraint}` cannot be met: it is missed by {v:.3} {u} at the best compromise \
-                 (penalty weight {:.0e}); all violations: {}.{binding} {reserve}",
-                outcome.penalty_weight,
+                 the optimizer found; all violations: {}.{binding} {reserve}",
                 list(&violated)
             )
         }
@@ -201,10 +201,10 @@ mod tests {
 
     #[test]
     fn residuals_are_given_back_in_their_physical_units() {
-        let (v, u) = physical_violation("reserve (residual in 10 kg)", 0.05);
+        let (v, u) = physical_violation("end-of-life reserve: usable fuel after the deorbit >= 9 kg", 0.05);
         assert_eq!(u, "kg");
         assert!((v - 0.05 * FUEL_UNIT_KG).abs() < 1e-12);
-        let (v, u) = physical_violation("final mean semi-major axis (residual in 10 km)", 0.2);
+        let (v, u) = physical_violation("final mean semi-major axis", 0.2);
         assert_eq!(u, "km");
         assert!((v - 0.2 * ALT_UNIT_KM).abs() < 1e-12);
     }
