@@ -117,8 +117,8 @@ fn calibration_recovers_the_true_thrust_factor() {
     }
 }
 
-/// The campaign Monte Carlo on Table 2 with its default 1000 trials, and two
-/// variants of 100 trials (no calibration; a small attitude-control error), under
+/// The campaign Monte Carlo on Table 2 with 1000 trials, and two variants of 100
+/// trials (no calibration; a small attitude-control error), under
 /// `results/fermi-2022-table2-mc/`.
 #[test]
 #[ignore = "about 20 s of wall time per 100 trials on two free cores"]
@@ -126,7 +126,11 @@ fn campaign_study_1000_trials() {
     // Relative to the crate root (cargo runs tests there), so the reports name
     // repository paths.
     let out = PathBuf::from("results/fermi-2022-table2-mc");
-    let r = run_campaign_montecarlo(&problem(), &out, &McOverrides::default()).unwrap();
+    let thousand = McOverrides {
+        trials: Some(1000),
+        ..McOverrides::default()
+    };
+    let r = run_campaign_montecarlo(&problem(), &out, &thousand).unwrap();
     eprintln!(
         "reserve holds in {:.3} ({}/{}), margin {:.3} +- {:.3} kg, {:.2} s CPU per trial",
         r.reserve_probability.estimate,
