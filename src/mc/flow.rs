@@ -115,7 +115,7 @@ pub fn run_montecarlo(
         per_trial_wall_s: trials_wall_s / n_rows,
     };
     let regression = if shard == Shard::WHOLE {
-        Some(regression_share_report(&model, &study, &table)?)
+        regression_share_report(&model, &study, &table)?
     } else {
         None
     };
@@ -442,12 +442,13 @@ pub fn source_regressors(plans: &[TrialPlan], settings: &McSettings) -> Vec<Sour
     ]
 }
 
-/// Variance shares of the whole study by regression on its drawn inputs.
+/// Variance shares of the whole study by regression on its drawn inputs; none for
+/// a study with fewer trials than regressors plus two (a fit needs them).
 fn regression_share_report(
     model: &McModel,
     study: &SingleBurnStudy,
     table: &ResultsTable,
-) -> Result<RegressionShareReport> {
+) -> Result<Option<RegressionShareReport>> {
     let arc = study.post_burn_arc();
     let plans = table
         .rows
@@ -455,6 +456,10 @@ fn regression_share_report(
         .map(|r| model.plan(r.trial, arc))
         .collect::<Result<Vec<_>>>()?;
     let sources = source_regressors(&plans, model.settings());
+    let regressors: usize = sources.iter().map(|s| s.columns.len()).sum();
+    if table.rows.len() < regressors + 2 {
+        return Ok(None);
+    }
     let col = |f: &dyn Fn(&super::results::TrialOutcome) -> f64| {
         table
             .rows
@@ -505,7 +510,7 @@ fn regression_share_report(
             per_trial_csv: None,
         })
         .collect();
-    Ok(RegressionShareReport {
+    Ok(Some(RegressionShareReport {
         trials: table.rows.len() as u64,
         r_squared_sma: sma.r_squared,
         r_squared_ecc: ecc.r_squared,
@@ -513,7 +518,7 @@ fn regression_share_report(
         r_squared_position: pos.r_squared,
         r_squared_velocity: vel.r_squared,
         sources: rows,
-    })
+    }))
 }
 
 /// What the stochastic model means in kick sizes (module docs of
