@@ -1031,14 +1031,17 @@ impl FluxSource {
         match self {
             Self::Constant(_) => 0,
             Self::Cssi(_) => 2,
+            Self::Scaled(inner, _) => inner.switching_function_count(),
         }
     }
 
     /// Appends this source's switching functions at UTC MJD `t_mjd_utc`
     /// ([`CssiSpaceWeather::jacchia_roberts_switches`]).
     pub fn switching_functions(&self, t_mjd_utc: f64, out: &mut Vec<f64>) {
-        if let Self::Cssi(_) = self {
-            out.extend(CssiSpaceWeather::jacchia_roberts_switches(t_mjd_utc));
+        match self {
+            Self::Constant(_) => {}
+            Self::Cssi(_) => out.extend(CssiSpaceWeather::jacchia_roberts_switches(t_mjd_utc)),
+            Self::Scaled(inner, _) => inner.switching_functions(t_mjd_utc, out),
         }
     }
 
