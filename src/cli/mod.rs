@@ -748,7 +748,7 @@ pub fn report_stem(command: &str) -> String {
 /// the models in use, the command's Markdown summary, the SVG plots this run wrote
 /// (embedded in the HTML), the data files used with their SHA-256, and the problem
 /// file echoed.
-pub fn write_run_report(
+fn write_run_report(
     problem: &crate::io::problem::Problem,
     command: &str,
     markdown: &str,
