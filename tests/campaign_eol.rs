@@ -144,6 +144,8 @@ fn breaches_name_burn_and_constraint() {
         perigee_alt_km: None,
         apogee_alt_km: Some(580.0),
         not_before: None,
+        ignition_epoch: None,
+        direction_vnb: None,
         reference: None,
     }];
     c.final_coast_s = Some(6000.0);

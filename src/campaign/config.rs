@@ -122,6 +122,16 @@ pub struct BurnSpec {
     /// Earliest ignition, UTC (GMAT or ISO form; default none).
     #[serde(default)]
     pub not_before: Option<String>,
+    /// Ignition epoch of a burn taken from an operations plan (GMAT or ISO form, UTC unless
+    /// suffixed): the burn starts exactly then and lasts `duration_s` (required with it);
+    /// no apsis is sought and no goal is targeted. Default none (the burn is centred on the
+    /// apsis its type requires).
+    #[serde(default)]
+    pub ignition_epoch: Option<String>,
+    /// Thrust direction of a burn at `ignition_epoch`, in VNB (velocity, normal, binormal;
+    /// any non-zero length). Default: the type's, `+V` for raises and `-V` for lowerings.
+    #[serde(default)]
+    pub direction_vnb: Option<[f64; 3]>,
     /// Published values to compare against, for reports only (default none).
     #[serde(default)]
     pub reference: Option<BurnReference>,
@@ -322,6 +332,8 @@ impl CampaignConfig {
 }
 
 fn validate_burn(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
+    // First, so a plan burn missing its duration is told so (not asked for a goal).
+    validate_fixed_epoch(ctx, i, b)?;
     let field = |f: &str| format!("campaign.burns[{i}].{f}");
     for (name, v) in [
         ("perigee_alt_km", b.perigee_alt_km),
@@ -371,6 +383,68 @@ fn validate_burn(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
             .map_err(|err| ApsisError::invalid(ctx, field("not_before"), e, err.to_string()))?;
     }
     Ok(())
+}
+
+/// A burn from an operations plan: ignition epoch, duration, direction.
+fn validate_fixed_epoch(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
+    let field = |f: &str| format!("campaign.burns[{i}].{f}");
+    let Some(e) = &b.ignition_epoch else {
+        if let Some(v) = b.direction_vnb {
+            return Err(ApsisError::invalid(
+                ctx,
+                field("direction_vnb"),
+                format!("{v:?}"),
+                "only a burn at an ignition_epoch takes a direction; an apsis burn thrusts along its type's",
+            ));
+        }
+        return Ok(());
+    };
+    crate::time::parse_epoch(e)
+        .map_err(|err| ApsisError::invalid(ctx, field("ignition_epoch"), e, err.to_string()))?;
+    if b.duration_s.is_none() {
+        return Err(ApsisError::invalid(
+            ctx,
+            field("duration_s"),
+            "missing",
+            "a burn at an ignition_epoch needs its duration_s",
+        ));
+    }
+    if b.not_before.is_some() {
+        return Err(ApsisError::invalid(
+            ctx,
+            field("not_before"),
+            b.not_before.as_deref().unwrap_or_default(),
+            "a burn at an ignition_epoch already has its time; drop not_before",
+        ));
+    }
+    if let Some(v) = b.direction_vnb {
+        crate::propulsion::burn::ThrustDirection::new(
+            crate::propulsion::burn::LocalFrame::Vnb,
+            nalgebra::Vector3::from(v),
+        )
+        .map_err(|_| {
+            ApsisError::invalid(
+                ctx,
+                field("direction_vnb"),
+                format!("{v:?}"),
+                "must be finite and non-zero",
+            )
+        })?;
+    }
+    Ok(())
+}
+
+impl BurnSpec {
+    /// The thrust direction: `direction_vnb` when given, else the type's.
+    pub fn thrust_direction(&self) -> Result<crate::propulsion::burn::ThrustDirection> {
+        match self.direction_vnb {
+            Some(v) => crate::propulsion::burn::ThrustDirection::new(
+                crate::propulsion::burn::LocalFrame::Vnb,
+                nalgebra::Vector3::from(v),
+            ),
+            None => Ok(self.burn_type.direction()),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -434,5 +508,21 @@ mod tests {
         assert!(kind.contains("XR"), "{kind}");
         let neg = parse("[[burns]]\ntype = \"PR\"\nduration_s = -1.0\n").unwrap_err();
         assert!(neg.contains("campaign.burns[0].duration_s"), "{neg}");
+        let no_d = parse("[[burns]]\ntype = \"AR\"\nignition_epoch = \"2022-08-07T05:11:09\"\n")
+            .unwrap_err();
+        assert!(no_d.contains("campaign.burns[0].duration_s"), "{no_d}");
+        let bad_e =
+            parse("[[burns]]\ntype = \"AR\"\nduration_s = 1.0\nignition_epoch = \"soon\"\n")
+                .unwrap_err();
+        assert!(
+            bad_e.contains("campaign.burns[0].ignition_epoch"),
+            "{bad_e}"
+        );
+        let zero = parse("[[burns]]\ntype = \"AR\"\nduration_s = 1.0\nignition_epoch = \"2022-08-07T05:11:09\"\ndirection_vnb = [0.0, 0.0, 0.0]\n").unwrap_err();
+        assert!(zero.contains("campaign.burns[0].direction_vnb"), "{zero}");
+        let stray =
+            parse("[[burns]]\ntype = \"AR\"\nduration_s = 1.0\ndirection_vnb = [1.0, 0.0, 0.0]\n")
+                .unwrap_err();
+        assert!(stray.contains("campaign.burns[0].direction_vnb"), "{stray}");
     }
 }

@@ -45,6 +45,7 @@ use crate::io::thrust_history::{
     Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
 };
 use crate::propagate::{BurnExecution, Propagator, ScheduledBurn};
+use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::{
     PropulsionConfig, PropulsionSystem, ScaleConvention, ThrusterConfig,
 };
@@ -278,6 +279,9 @@ fn fly_burn(
     t0: Epoch,
 ) -> Result<Flown> {
     let prop = &s.propagator;
+    if let Some(ignition) = &spec.ignition_epoch {
+        return fly_fixed_epoch_burn(s, i, spec, state, ignition, t0);
+    }
     let s_early = coast(prop, state, earliest)?;
     let mean0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
     let controlled = controlled_apsis(spec.burn_type);
@@ -307,27 +311,10 @@ fn fly_burn(
         match spec.duration_s {
             Some(d) => {
                 let start = fix.epoch - Duration::from_seconds(0.5 * d);
-                let sb = scheduled_burn(s.system.clone(), s.dry_mass_kg, direction, start, d);
-                let out = prop.propagate(&s_early, sb.end(), &[sb], None)?;
-                let ex = out
-                    .burns
-                    .into_iter()
-                    .next()
-                    .ok_or_else(|| ApsisError::Model {
-                        model: "campaign".into(),
-                        reason: format!("burn {} was not executed", i + 1),
-                    })?;
-                let p0 = s
-                    .system
-                    .performance(ex.start.mass_kg - s.dry_mass_kg)?
-                    .pressure_kpa;
-                let p1 = s
-                    .system
-                    .performance(ex.end.mass_kg - s.dry_mass_kg)?
-                    .pressure_kpa;
+                let (ex, end, p0, p1) = fly_fixed(s, i, &s_early, direction, start, d)?;
                 (
                     ex,
-                    out.final_state,
+                    end,
                     start,
                     d,
                     "fixed-duration".to_string(),
@@ -375,7 +362,151 @@ fn fly_burn(
                 )
             }
         };
-    let pre = fix.mean;
+    let flight = Flight {
+        execution,
+        end_state,
+        start,
+        duration_s,
+        status,
+        iterations,
+        impulsive,
+        pressures_kpa: (p_start, p_end),
+        centre: fix.epoch,
+        pre: fix.mean,
+        apsis: Some(fix.summary(s.config.apsis, apsis)),
+        targeted,
+        direction,
+    };
+    burn_flown(s, i, spec, flight, t0)
+}
+
+/// What flying one burn gave, before it is written up.
+struct Flight {
+    execution: crate::propagate::BurnExecution,
+    end_state: SpacecraftState,
+    start: Epoch,
+    duration_s: f64,
+    status: String,
+    iterations: usize,
+    impulsive: Option<f64>,
+    pressures_kpa: (f64, f64),
+    centre: Epoch,
+    pre: MeanElements,
+    apsis: Option<self::apsis::ApsisSummary>,
+    targeted: String,
+    direction: ThrustDirection,
+}
+
+/// A burn of fixed duration from `state` at `start`: the execution, the state at cut-off
+/// and the tank pressures at ignition and cut-off.
+fn fly_fixed(
+    s: &Setup,
+    i: usize,
+    state: &SpacecraftState,
+    direction: ThrustDirection,
+    start: Epoch,
+    duration_s: f64,
+) -> Result<(crate::propagate::BurnExecution, SpacecraftState, f64, f64)> {
+    let sb = scheduled_burn(
+        s.system.clone(),
+        s.dry_mass_kg,
+        direction,
+        start,
+        duration_s,
+    );
+    let out = s.propagator.propagate(state, sb.end(), &[sb], None)?;
+    let ex = out
+        .burns
+        .into_iter()
+        .next()
+        .ok_or_else(|| ApsisError::Model {
+            model: "campaign".into(),
+            reason: format!("burn {} was not executed", i + 1),
+        })?;
+    let p0 = s
+        .system
+        .performance(ex.start.mass_kg - s.dry_mass_kg)?
+        .pressure_kpa;
+    let p1 = s
+        .system
+        .performance(ex.end.mass_kg - s.dry_mass_kg)?
+        .pressure_kpa;
+    Ok((ex, out.final_state, p0, p1))
+}
+
+/// A burn from an operations plan: ignition at a given epoch, a given duration and
+/// direction; no apsis search, no targeting.
+fn fly_fixed_epoch_burn(
+    s: &Setup,
+    i: usize,
+    spec: &BurnSpec,
+    state: &SpacecraftState,
+    ignition: &str,
+    t0: Epoch,
+) -> Result<Flown> {
+    let field = format!("campaign.burns[{i}].ignition_epoch");
+    let start = crate::time::parse_epoch(ignition)
+        .map_err(|e| ApsisError::invalid("campaign", &field, ignition, e.to_string()))?;
+    if start < state.epoch {
+        return Err(ApsisError::invalid(
+            "campaign",
+            &field,
+            ignition,
+            format!(
+                "precedes the end of the previous burn or the initial epoch, {}",
+                crate::time::format_iso_utc_us(state.epoch)
+            ),
+        ));
+    }
+    let duration_s = spec.duration_s.ok_or_else(|| {
+        ApsisError::invalid(
+            "campaign",
+            format!("campaign.burns[{i}].duration_s"),
+            "missing",
+            "required with ignition_epoch",
+        )
+    })?;
+    let direction = spec.thrust_direction()?;
+    let at_ignition = coast(&s.propagator, state, start)?;
+    let pre = mean_elements(&at_ignition.position_km, &at_ignition.velocity_kms)?;
+    let (execution, end_state, p0, p1) =
+        fly_fixed(s, i, &at_ignition, direction, start, duration_s)?;
+    let flight = Flight {
+        execution,
+        end_state,
+        start,
+        duration_s,
+        status: "fixed-epoch".into(),
+        iterations: 0,
+        impulsive: None,
+        pressures_kpa: (p0, p1),
+        centre: start + Duration::from_seconds(0.5 * duration_s),
+        pre,
+        apsis: None,
+        targeted: format!("ignition {}", crate::time::format_iso_utc_us(start)),
+        direction,
+    };
+    burn_flown(s, i, spec, flight, t0)
+}
+
+/// The report of a flown burn.
+fn burn_flown(s: &Setup, i: usize, spec: &BurnSpec, f: Flight, t0: Epoch) -> Result<Flown> {
+    let Flight {
+        execution,
+        end_state,
+        start,
+        duration_s,
+        status,
+        iterations,
+        impulsive,
+        pressures_kpa: (p_start, p_end),
+        centre,
+        pre,
+        apsis,
+        targeted,
+        direction,
+    } = f;
+    let controlled = controlled_apsis(spec.burn_type);
     let post = mean_elements(&end_state.position_km, &end_state.velocity_kms)?;
     let schedule = scheduled_burn(
         s.system.clone(),
@@ -390,8 +521,8 @@ fn fly_burn(
         name: burn_label(i, spec),
         burn_type: burn_type_code(spec.burn_type).to_string(),
         start_utc: crate::time::format_iso_utc(start),
-        centre_utc: crate::time::format_iso_utc(fix.epoch),
-        centre_elapsed_days: days(fix.epoch),
+        centre_utc: crate::time::format_iso_utc(centre),
+        centre_elapsed_days: days(centre),
         end_utc: crate::time::format_iso_utc(schedule.end()),
         duration_s,
         fuel_kg: execution.fuel_used_kg,
@@ -416,9 +547,10 @@ fn fly_burn(
         impulsive_delta_v_ms: impulsive,
         status,
         iterations,
-        apsis: fix.summary(s.config.apsis, apsis),
+        apsis,
         reference: spec.reference,
         thrust_history_file: None,
+        post_burn: Some(self::report::PostBurnOrbit::new(&end_state, &post)?),
     };
     Ok(Flown {
         report,

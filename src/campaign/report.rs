@@ -90,12 +90,113 @@ pub struct BurnReport {
     pub status: String,
     /// Targeter iterations (0 for fixed burns).
     pub iterations: usize,
-    /// How the apsis was found.
-    pub apsis: ApsisSummary,
+    /// How the apsis was found (None for a burn at a fixed ignition epoch).
+    pub apsis: Option<ApsisSummary>,
     /// Published values for comparison, when the problem file gives them.
     pub reference: Option<BurnReference>,
     /// Thrust history file written for this burn (relative to the output folder).
     pub thrust_history_file: Option<String>,
+    /// The orbit at cut-off in full: state, osculating and mean elements.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub post_burn: Option<PostBurnOrbit>,
+}
+
+/// Six orbital elements, km and degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ElementsReport {
+    /// Semi-major axis, km.
+    pub sma_km: f64,
+    /// Eccentricity.
+    pub ecc: f64,
+    /// Inclination, deg (EME2000).
+    pub inc_deg: f64,
+    /// Right ascension of the ascending node, deg.
+    pub raan_deg: f64,
+    /// Argument of perigee, deg.
+    pub argp_deg: f64,
+    /// True anomaly (osculating) or mean anomaly (mean elements), deg.
+    pub anomaly_deg: f64,
+}
+
+/// The orbit at a burn's cut-off (issue 11 item 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PostBurnOrbit {
+    /// Cut-off epoch, UTC, to the microsecond.
+    pub epoch_utc: String,
+    /// Position, EME2000, km.
+    pub position_km: [f64; 3],
+    /// Velocity, EME2000, km/s.
+    pub velocity_kms: [f64; 3],
+    /// Total mass, kg.
+    pub mass_kg: f64,
+    /// Osculating Keplerian elements (mu = 398600.4415 km^3/s^2), anomaly = true anomaly.
+    pub osculating: ElementsReport,
+    /// Brouwer-Lyddane mean elements (GMAT `BrouwerMeanShort`), anomaly = mean anomaly.
+    pub mean: ElementsReport,
+}
+
+impl PostBurnOrbit {
+    /// From the state at cut-off and its mean elements.
+    pub fn new(
+        state: &crate::SpacecraftState,
+        mean: &crate::elements::mean::MeanElements,
+    ) -> crate::Result<Self> {
+        let osc = crate::elements::kepler::KeplerianElements::from_cartesian(
+            &state.position_km,
+            &state.velocity_kms,
+            crate::constants::MU_EARTH_KM3S2,
+        )?;
+        let (r, v) = (state.position_km, state.velocity_kms);
+        Ok(Self {
+            epoch_utc: crate::time::format_iso_utc_us(state.epoch),
+            position_km: [r.x, r.y, r.z],
+            velocity_kms: [v.x, v.y, v.z],
+            mass_kg: state.mass_kg,
+            osculating: ElementsReport {
+                sma_km: osc.sma_km,
+                ecc: osc.ecc,
+                inc_deg: osc.inc_rad.to_degrees(),
+                raan_deg: osc.raan_rad.to_degrees(),
+                argp_deg: osc.argp_rad.to_degrees(),
+                anomaly_deg: osc.ta_rad.to_degrees(),
+            },
+            mean: ElementsReport {
+                sma_km: mean.sma_km,
+                ecc: mean.ecc,
+                inc_deg: mean.inc_rad.to_degrees(),
+                raan_deg: mean.raan_rad.to_degrees(),
+                argp_deg: mean.argp_rad.to_degrees(),
+                anomaly_deg: mean.mean_anomaly_rad.to_degrees(),
+            },
+        })
+    }
+
+    /// CSV header of [`Self::csv_fields`].
+    pub const CSV_HEADER: &'static str = "end_epoch_utc_us,end_x_km,end_y_km,end_z_km,end_vx_kms,end_vy_kms,end_vz_kms,end_mass_kg,osc_sma_km,osc_ecc,osc_inc_deg,osc_raan_deg,osc_argp_deg,osc_ta_deg,mean_sma_km,mean_ecc,mean_inc_deg,mean_raan_deg,mean_argp_deg,mean_ma_deg";
+
+    /// The fields as CSV (full double precision for the state).
+    pub fn csv_fields(&self) -> String {
+        let e = |x: &ElementsReport| {
+            format!(
+                "{:.6},{:.9},{:.6},{:.6},{:.6},{:.6}",
+                x.sma_km, x.ecc, x.inc_deg, x.raan_deg, x.argp_deg, x.anomaly_deg
+            )
+        };
+        let (r, v) = (self.position_km, self.velocity_kms);
+        format!(
+            "{},{:.9},{:.9},{:.9},{:.12},{:.12},{:.12},{:.6},{},{}",
+            self.epoch_utc,
+            r[0],
+            r[1],
+            r[2],
+            v[0],
+            v[1],
+            v[2],
+            self.mass_kg,
+            e(&self.osculating),
+            e(&self.mean)
+        )
+    }
 }
 
 /// A sample of the mean perigee/apogee history.
@@ -323,13 +424,16 @@ pub fn markdown(r: &CampaignReport) -> String {
 /// The per-burn CSV.
 pub fn burns_csv(r: &CampaignReport) -> String {
     let mut s = String::from(
-        "index,type,start_utc,centre_utc,end_utc,duration_s,fuel_kg,delta_v_ms,mean_thrust_per_jet_n,post_perigee_alt_km,post_apogee_alt_km,tank_pressure_start_kpa,tank_pressure_end_kpa,fuel_remaining_kg,status,ref_duration_s,ref_fuel_kg,ref_delta_v_ms,ref_mean_thrust_per_jet_n\n",
+        "index,type,start_utc,centre_utc,end_utc,duration_s,fuel_kg,delta_v_ms,mean_thrust_per_jet_n,post_perigee_alt_km,post_apogee_alt_km,tank_pressure_start_kpa,tank_pressure_end_kpa,fuel_remaining_kg,status,ref_duration_s,ref_fuel_kg,ref_delta_v_ms,ref_mean_thrust_per_jet_n,",
     );
+    s.push_str(PostBurnOrbit::CSV_HEADER);
+    s.push('\n');
+    let empty_post = ",".repeat(PostBurnOrbit::CSV_HEADER.matches(',').count());
     for b in &r.burns {
         let rf = b.reference;
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{:.3},{:.5},{:.5},{:.4},{:.4},{:.4},{:.2},{:.2},{:.4},{},{},{},{},{}",
+            "{},{},{},{},{},{:.3},{:.5},{:.5},{:.4},{:.4},{:.4},{:.2},{:.2},{:.4},{},{},{},{},{},{}",
             b.index,
             b.burn_type,
             b.start_utc,
@@ -349,6 +453,9 @@ pub fn burns_csv(r: &CampaignReport) -> String {
             opt(rf.and_then(|x| x.fuel_kg), 3),
             opt(rf.and_then(|x| x.delta_v_ms), 3),
             opt(rf.and_then(|x| x.mean_thrust_per_jet_n), 1),
+            b.post_burn
+                .as_ref()
+                .map_or(empty_post.clone(), PostBurnOrbit::csv_fields),
         );
     }
     s

@@ -165,14 +165,15 @@ pub fn evaluate_plan(
             impulsive_delta_v_ms: None,
             status: "optimized".into(),
             iterations: 0,
-            apsis: ApsisSummary {
+            apsis: Some(ApsisSummary {
                 definition: ApsisDefinition::Mean,
                 apsis: to_campaign_apsis(apsis),
                 defined: true,
                 mean_ecc: pre.ecc,
                 mean_argp_deg: pre.argp_rad.to_degrees(),
                 iterations: 0,
-            },
+            }),
+            post_burn: Some(crate::campaign::report::PostBurnOrbit::new(&after, &post)?),
             reference: spec.and_then(|s| s.reference),
             thrust_history_file: thf,
         });

@@ -251,6 +251,16 @@ pub fn format_iso_utc(e: Epoch) -> String {
     )
 }
 
+/// ISO 8601 in UTC with microsecond precision: `2022-08-07T05:14:26.400000`.
+pub fn format_iso_utc_us(e: Epoch) -> String {
+    let rounded = e.to_time_scale(TimeScale::UTC).round(Unit::Microsecond * 1);
+    let (y, mo, d, h, mi, s, ns) = rounded.to_gregorian_utc();
+    format!(
+        "{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{:06}",
+        ns / 1_000
+    )
+}
+
 /// GMAT UTCGregorian with millisecond precision: `08 Aug 2022 10:36:09.000`.
 pub fn format_gmat_utc(e: Epoch) -> String {
     let (y, mo, d, h, mi, s, ns) = utc_fields_ms(e);
