@@ -144,9 +144,10 @@ fn the_html_report_renders_in_chromium_with_its_plot_and_tables() {
         .iter()
         .map(|t| t.as_u64().unwrap())
         .collect();
-    // The five burns, and the data files used (gravity, EOP, space weather).
+    // The five burns, and the data files used (gravity, EOP C04 and its finals2000A
+    // continuation, space weather).
     assert!(tables.contains(&5), "burn table: {tables:?}");
-    assert!(tables.contains(&3), "data files table: {tables:?}");
+    assert!(tables.contains(&4), "data files table: {tables:?}");
     let headings: Vec<&str> = doc["headings"]
         .as_array()
         .unwrap()

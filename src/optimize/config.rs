@@ -324,7 +324,12 @@ impl OptimizerConfig {
                 "must be in [0, 1]",
             ));
         }
-        positive(ctx, "optimizer.max_burn_s", self.max_burn_s)?;
+        // A day of firing is far beyond any tank a LEO spacecraft carries.
+        crate::io::check::Limits::above(0.0, 86_400.0, "s").check(
+            ctx,
+            "optimizer.max_burn_s",
+            self.max_burn_s,
+        )?;
         positive(
             ctx,
             "optimizer.max_offset_step_orbits",

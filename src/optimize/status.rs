@@ -201,7 +201,10 @@ mod tests {
 
     #[test]
     fn residuals_are_given_back_in_their_physical_units() {
-        let (v, u) = physical_violation("end-of-life reserve: usable fuel after the deorbit >= 9 kg", 0.05);
+        let (v, u) = physical_violation(
+            "end-of-life reserve: usable fuel after the deorbit >= 9 kg",
+            0.05,
+        );
         assert_eq!(u, "kg");
         assert!((v - 0.05 * FUEL_UNIT_KG).abs() < 1e-12);
         let (v, u) = physical_violation("final mean semi-major axis", 0.2);

@@ -310,6 +310,15 @@ fn check_table_abscissae(xs: &[f64]) -> Result<()> {
                 "must be finite and strictly increasing",
             ));
         }
+        // The same bound as a spacecraft's total mass (`spacecraft.total_mass_kg`).
+        if x.abs() > 4e6 {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("fuel_used_kg[{i}]"),
+                crate::io::check::readable_f64(x),
+                "must be within [-4e6, 4e6] kg (the range of a spacecraft's mass)",
+            ));
+        }
     }
     if xs[0] > 0.0 {
         return Err(ApsisError::invalid(
