@@ -37,14 +37,14 @@ use std::sync::Arc;
 use hifitime::{Duration, Epoch};
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::apsis::{coast, mean_anomaly_rate_rad_s, next_apsis};
+use crate::campaign::apsis::{coast, next_apsis};
 use crate::campaign::config::{Apsis, ApsisDefinition};
 use crate::campaign::report::OrbitSummary;
 use crate::campaign::{impulsive_estimate, orbit_summary, propulsion_config};
-use crate::elements::mean::{mean_elements, BrouwerModel};
 use crate::io::atomic::write_atomic_str;
 use crate::io::check::Limits;
 use crate::io::problem::Problem;
+use crate::orbit_measure::anomalistic_mean_motion_rad_s;
 use crate::propagate::Propagator;
 use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
@@ -277,22 +277,36 @@ pub fn eol_propagator(scenario: &Scenario, config: &EolConfig, end: Epoch) -> Re
 pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) -> Result<EolReport> {
     let fuel0 = state.mass_kg - ctx.dry_mass_kg;
     let p0 = ctx.system.performance(fuel0.max(0.0))?.pressure_kpa;
-    let m0 = mean_elements(&state.position_km, &state.velocity_kms)?;
-    let model = BrouwerModel::earth();
+    let m0 = crate::orbit_measure::measured_mean_elements(&ctx.propagator, state)?;
     let settings = config.targeter.unwrap_or_default();
     let mut s = *state;
     let mut burns = Vec::new();
     let mut infeasible: Option<String> = None;
+    // Once a step cannot be flown, the rest are estimated in a chain: each from the orbit
+    // and mass the previous estimate left (never again from the last flown orbit).
+    let mut estimated: Option<(crate::elements::mean::MeanElements, f64)> = None;
     for (k, &goal) in config.perigee_steps_km.iter().enumerate() {
-        let fuel = s.mass_kg - ctx.dry_mass_kg;
-        let mean = mean_elements(&s.position_km, &s.velocity_kms)?;
+        let (mean, mass_kg) = match estimated {
+            Some(v) => v,
+            // The first step starts from the measured orbit; later ones from the point
+            // value at the previous cut-off (a low perigee can decay inside a window).
+            None if k == 0 => (
+                crate::orbit_measure::measured_mean_elements(&ctx.propagator, &s)?,
+                s.mass_kg,
+            ),
+            None => (
+                crate::elements::mean::mean_elements(&s.position_km, &s.velocity_kms)?,
+                s.mass_kg,
+            ),
+        };
+        let fuel = mass_kg - ctx.dry_mass_kg;
         let est = impulsive_estimate(
             &ctx.system,
             ctx.dry_mass_kg,
             &mean,
             Apsis::Perigee,
             goal,
-            s.mass_kg,
+            mass_kg.max(ctx.dry_mass_kg + 1e-3),
         )?;
         if infeasible.is_some() || est.fuel_kg > fuel {
             let why = infeasible.clone().unwrap_or_else(|| {
@@ -307,13 +321,14 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
                 est.fuel_kg,
                 &why,
             ));
+            estimated = Some((lowered_perigee(&mean, goal), mass_kg - est.fuel_kg));
             continue;
         }
         let wait_s = if k == 0 {
             0.0
         } else {
             config.orbits_between_burns * std::f64::consts::TAU
-                / mean_anomaly_rate_rad_s(&model, &mean)
+                / anomalistic_mean_motion_rad_s(mean.sma_km, mean.ecc, mean.inc_rad)
         };
         let earliest = s.epoch + Duration::from_seconds(wait_s);
         let s_early = coast(&ctx.propagator, &s, earliest)?;
@@ -356,10 +371,15 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
                     est.fuel_kg,
                     &why,
                 ));
+                estimated = Some((lowered_perigee(&mean, goal), mass_kg - est.fuel_kg));
                 continue;
             }
         };
-        let post = mean_elements(&res.final_state.position_km, &res.final_state.velocity_kms)?;
+        // Point values: the deorbit goals are perigee heights where a window could decay.
+        let post = crate::elements::mean::mean_elements(
+            &res.final_state.position_km,
+            &res.final_state.velocity_kms,
+        )?;
         let ex = &res.execution;
         let status = if crate::campaign::goals_met(&res) {
             "converged".to_string()
@@ -434,6 +454,21 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
         force_models: ctx.propagator.dynamics.names(),
         assumptions,
     })
+}
+
+/// The mean orbit `m` with its perigee lowered to `perigee_alt_km` (apogee kept): where an
+/// estimated step leaves the orbit.
+fn lowered_perigee(
+    m: &crate::elements::mean::MeanElements,
+    perigee_alt_km: f64,
+) -> crate::elements::mean::MeanElements {
+    let ra = m.sma_km * (1.0 + m.ecc);
+    let rp = (m.re_km + perigee_alt_km).min(ra);
+    crate::elements::mean::MeanElements {
+        sma_km: 0.5 * (ra + rp),
+        ecc: (ra - rp) / (ra + rp),
+        ..*m
+    }
 }
 
 fn estimated_burn(

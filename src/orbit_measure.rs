@@ -46,6 +46,31 @@
 //! ## Cost
 //! One coast of [`WINDOW_ORBITS`] orbits per measurement. Callers that propagate the
 //! coast anyway can pass its samples to [`measure_samples`].
+//!
+//! ## Where the apsides are, at any eccentricity
+//! A burn that moves one apsis is centred on the other ([`Apsis`]). The apsis of the
+//! measured orbit is where the Brouwer mean longitude `lambda = W + w + M` (smooth and
+//! well defined at `e = 0`, unlike `w` and `M` apart) reaches the measured longitude of
+//! perigee `varpi = atan2(e_y, e_x)` (perigee) or `varpi + pi` (apogee):
+//!
+//! ```text
+//! g(t) = wrap(lambda(t) - varpi(t) - M*) = 0,   M* = 0 (perigee) or pi (apogee),
+//! varpi(t) = varpi_bar + (dw/dt + dW/dt)_J2 (t - t_c)
+//! ```
+//!
+//! with `varpi_bar` the measured value at the window centre `t_c` and the secular J2
+//! apsidal and nodal rates (Brouwer 1959) carrying it to `t`. Newton's method on `g`
+//! with the anomalistic mean motion as slope converges in two or three corrections
+//! whatever the eccentricity, because neither `lambda` nor the measured `varpi` is
+//! ill-conditioned at small `e`. The point Brouwer `M` used before was: at `e ~ 1e-5`
+//! the tesseral short-period terms (about `5e-5` in `e`) turn `w` and `M` around
+//! within a revolution and the search did not converge.
+//!
+//! Below [`UNDEFINED_ECC`] the measured eccentricity vector is at the level of what
+//! the window leaves of the short-period terms, and the "apsis" is a deterministic but
+//! physically arbitrary point of the orbit: the burn is then placed by argument of
+//! latitude relative to that direction, the fix says `defined = false`, and reports
+//! say that a PR/AR label on such an orbit names the burn's direction and goal only.
 
 use std::f64::consts::TAU;
 
@@ -53,7 +78,8 @@ use hifitime::{Duration, Epoch, TimeScale};
 use serde::{Deserialize, Serialize};
 
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
-use crate::elements::mean::{mean_elements, J2_EARTH_GMAT};
+use crate::elements::kepler::{wrap_pi, wrap_two_pi};
+use crate::elements::mean::{mean_elements, MeanElements, J2_EARTH_GMAT};
 use crate::propagate::Propagator;
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -82,6 +108,13 @@ pub struct MeanApsides {
     pub perigee_alt_km: f64,
     /// Mean apogee altitude, km.
     pub apogee_alt_km: f64,
+}
+
+impl MeanApsides {
+    /// Brouwer-Lyddane mean apsides of one state (a point value, [`MeanOrbit::point`]).
+    pub fn point(state: &SpacecraftState) -> Result<Self> {
+        Ok(MeanOrbit::point(state)?.apsides())
+    }
 }
 
 impl MeanOrbit {
@@ -117,6 +150,52 @@ impl MeanOrbit {
     }
 }
 
+/// Convergence of an apsis epoch, s: a burn centred 1 ms off its apsis loses nothing
+/// measurable (the cosine loss is below 1e-12 of the delta-V).
+pub const APSIS_EPOCH_TOL_S: f64 = 1e-3;
+/// Below this measured eccentricity the apsis line is not defined (module docs): the
+/// apsides differ in altitude by `2 a e < 14 m`, what the window leaves of the
+/// short-period terms.
+pub const UNDEFINED_ECC: f64 = 1e-6;
+/// Most Newton corrections of an apsis search (two or three are needed).
+const APSIS_MAX_CORRECTIONS: usize = 12;
+
+/// The two apsides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Apsis {
+    /// Perigee (mean anomaly 0).
+    Perigee,
+    /// Apogee (mean anomaly pi).
+    Apogee,
+}
+
+impl Apsis {
+    /// The other apsis.
+    pub fn opposite(self) -> Self {
+        match self {
+            Self::Perigee => Self::Apogee,
+            Self::Apogee => Self::Perigee,
+        }
+    }
+
+    /// Lower-case name for reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Perigee => "perigee",
+            Self::Apogee => "apogee",
+        }
+    }
+
+    /// Mean anomaly at the apsis, rad.
+    pub fn mean_anomaly_rad(self) -> f64 {
+        match self {
+            Self::Perigee => 0.0,
+            Self::Apogee => std::f64::consts::PI,
+        }
+    }
+}
+
 /// A measured orbit: the mean orbit and the window it was averaged over.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
@@ -144,6 +223,14 @@ pub fn anomalistic_mean_motion_rad_s(sma_km: f64, ecc: f64, inc_rad: f64) -> f64
             * (1.0 - 1.5 * s2))
 }
 
+/// Coast `state` forward to `epoch` with no burns (no step when `epoch` is not after it).
+pub fn coast(prop: &Propagator, state: &SpacecraftState, epoch: Epoch) -> Result<SpacecraftState> {
+    if epoch <= state.epoch {
+        return Ok(*state);
+    }
+    Ok(prop.propagate(state, epoch, &[], None)?.final_state)
+}
+
 /// Anomalistic period of the Brouwer mean elements of `state`, s.
 pub fn anomalistic_period_s(state: &SpacecraftState) -> Result<f64> {
     let m = mean_elements(&state.position_km, &state.velocity_kms)?;
@@ -157,6 +244,14 @@ pub fn window_s(state: &SpacecraftState) -> Result<f64> {
 
 /// Measures the orbit of `state` by coasting it over the window (module docs).
 pub fn measure(prop: &Propagator, state: &SpacecraftState) -> Result<Measurement> {
+    Ok(measure_with_samples(prop, state)?.0)
+}
+
+/// [`measure`], also returning the window's samples (the first is `state`).
+fn measure_with_samples(
+    prop: &Propagator,
+    state: &SpacecraftState,
+) -> Result<(Measurement, Vec<SpacecraftState>)> {
     let w_s = window_s(state)?;
     let step_s = w_s / (WINDOW_ORBITS * SAMPLES_PER_ORBIT as f64);
     let run = prop.propagate(
@@ -166,12 +261,119 @@ pub fn measure(prop: &Propagator, state: &SpacecraftState) -> Result<Measurement
         Some(step_s),
     )?;
     let orbit = measure_samples(&run.samples, w_s)?;
-    Ok(Measurement {
-        orbit,
-        epoch: state.epoch,
-        window_s: w_s,
-        end_state: run.final_state,
-    })
+    Ok((
+        Measurement {
+            orbit,
+            epoch: state.epoch,
+            window_s: w_s,
+            end_state: run.final_state,
+        },
+        run.samples,
+    ))
+}
+
+/// Brouwer mean elements of `state` whose semi-major axis, eccentricity and argument of
+/// perigee are those of the measured orbit (the node, inclination and mean longitude
+/// stay the point values): what reports and the impulsive estimates read.
+pub fn measured_mean_elements(prop: &Propagator, state: &SpacecraftState) -> Result<MeanElements> {
+    let mut m = mean_elements(&state.position_km, &state.velocity_kms)?;
+    let o = measure(prop, state)?.orbit;
+    let lambda = m.raan_rad + m.argp_rad + m.mean_anomaly_rad;
+    m.sma_km = o.sma_km;
+    m.ecc = o.ecc();
+    m.argp_rad = wrap_two_pi(o.lon_perigee_rad() - m.raan_rad);
+    m.mean_anomaly_rad = wrap_two_pi(lambda - m.raan_rad - m.argp_rad);
+    Ok(m)
+}
+
+/// Secular J2 rate of the longitude of perigee `dw/dt + dW/dt`, rad/s (Brouwer 1959):
+/// `(3/4) n J2 (Re/p)^2 (4 - 5 sin^2 i - 2 cos i)`.
+pub fn perigee_longitude_rate_rad_s(sma_km: f64, ecc: f64, inc_rad: f64) -> f64 {
+    let n = (MU_EARTH_KM3S2 / sma_km.powi(3)).sqrt();
+    let p = sma_km * (1.0 - ecc * ecc);
+    let k = 0.75 * n * J2_EARTH_GMAT * (R_EARTH_KM / p).powi(2);
+    k * (4.0 - 5.0 * inc_rad.sin().powi(2) - 2.0 * inc_rad.cos())
+}
+
+/// An apsis of the measured orbit (module docs, "Where the apsides are").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ApsisFix {
+    /// Epoch of the apsis.
+    pub epoch: Epoch,
+    /// State there (coasting, full force model).
+    pub state: SpacecraftState,
+    /// Brouwer mean elements of that state (a point value).
+    pub mean: MeanElements,
+    /// The orbit measured from where the search started.
+    pub measured: MeanOrbit,
+    /// Whether the apsis line is defined (measured `e >= UNDEFINED_ECC`).
+    pub defined: bool,
+    /// Anomalistic period there, s.
+    pub period_s: f64,
+    /// Newton corrections taken.
+    pub iterations: usize,
+}
+
+/// The first apsis of the measured orbit at or after `base` (module docs). Costs one
+/// measurement window and a few short coasts from its samples.
+pub fn next_measured_apsis(
+    prop: &Propagator,
+    base: &SpacecraftState,
+    apsis: Apsis,
+) -> Result<ApsisFix> {
+    let (meas, samples) = measure_with_samples(prop, base)?;
+    let orbit = meas.orbit;
+    let m0 = mean_elements(&base.position_km, &base.velocity_kms)?;
+    let varpi_rate = perigee_longitude_rate_rad_s(orbit.sma_km, orbit.ecc(), m0.inc_rad);
+    let t_c_s = 0.5 * meas.window_s;
+    let target_rad =
+        |t_s: f64| orbit.lon_perigee_rad() + varpi_rate * (t_s - t_c_s) + apsis.mean_anomaly_rad();
+    let lambda = |m: &MeanElements| m.raan_rad + m.argp_rad + m.mean_anomaly_rad;
+    let rate =
+        |m: &MeanElements| anomalistic_mean_motion_rad_s(m.sma_km, m.ecc.min(0.5), m.inc_rad);
+    let t0 = base.epoch.to_time_scale(TimeScale::TAI);
+    let elapsed = |s: &SpacecraftState| (s.epoch.to_time_scale(TimeScale::TAI) - t0).to_seconds();
+    // First estimate: forward from `base` to where `g` next vanishes.
+    let mut dt_s = wrap_two_pi(target_rad(0.0) - lambda(&m0)) / rate(&m0);
+    for iteration in 1..=APSIS_MAX_CORRECTIONS {
+        // Coast from the last window sample at or before the estimate (the window
+        // covers two orbits, the apsis is within one of them).
+        let start = samples
+            .iter()
+            .rev()
+            .find(|s| elapsed(s) <= dt_s)
+            .unwrap_or(base);
+        let epoch = base.epoch + Duration::from_seconds(dt_s);
+        let s = if epoch <= start.epoch {
+            *start
+        } else {
+            prop.propagate(start, epoch, &[], None)?.final_state
+        };
+        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
+        let step_s = wrap_pi(target_rad(dt_s) - lambda(&m)) / rate(&m);
+        if step_s.abs() < APSIS_EPOCH_TOL_S {
+            return Ok(ApsisFix {
+                epoch,
+                state: s,
+                mean: m,
+                measured: orbit,
+                defined: orbit.ecc() >= UNDEFINED_ECC,
+                period_s: TAU / rate(&m),
+                iterations: iteration,
+            });
+        }
+        dt_s += step_s;
+        // An apsis just before `base` is not allowed: take the next one.
+        if dt_s < 0.0 {
+            dt_s += TAU / rate(&m);
+        }
+    }
+    Err(ApsisError::Numerical(format!(
+        "{} search from {}: no convergence in {APSIS_MAX_CORRECTIONS} corrections (measured e = {:.2e})",
+        apsis.name(),
+        crate::time::format_iso_utc(base.epoch),
+        orbit.ecc()
+    )))
 }
 
 /// The mean orbit of the first `window_s` seconds of a sampled coast (samples in time

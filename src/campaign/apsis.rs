@@ -14,63 +14,27 @@
 //! revolution and "the" osculating apsis stops existing. The goals are mean
 //! altitudes, so the burn belongs at the apsis of the mean ellipse.
 //!
-//! ## The definition used: the mean apsis
-//! The short-period terms average out of the Brouwer-Lyddane mean elements
-//! ([`crate::elements::mean`]), whose argument of perigee and mean anomaly describe
-//! the ellipse the orbit follows over a revolution (including the slow J3 drift of
-//! the eccentricity vector, which is physical). The mean perigee is where the mean
-//! anomaly `M` is 0 and the mean apogee where it is `pi`; that is where an impulsive
-//! tangential burn changes the opposite mean apsis most, and it is the epoch a
-//! finite burn is centred on.
-//!
-//! ## Search
-//! From the state at the earliest allowed epoch, the time to go is
-//! `dt = wrap_[0, 2 pi)(M* - M) / Mdot` with Brouwer's secular mean-anomaly rate
-//!
-//! ```text
-//! Mdot = n (1 + (3/2) J2 (Re/p)^2 sqrt(1 - e^2) (1 - (3/2) sin^2 i)),   n = sqrt(mu / a^3)
-//! ```
-//!
-//! and the estimate is refined by propagating there with the full force model,
-//! recomputing `M`, and correcting by `wrap_(-pi, pi](M* - M) / Mdot` until the step
-//! is below [`EPOCH_TOL_S`]. When the mean eccentricity is below
-//! [`UNDEFINED_ECC`] the apsis is undefined (a circular orbit) and the earliest
-//! allowed epoch is used.
+//! ## The definition used: the apsis of the measured orbit
+//! The goals are mean altitudes of the measured orbit ([`crate::orbit_measure`]), so the
+//! burn belongs at the apsis of that orbit: where the Brouwer mean longitude reaches the
+//! measured longitude of perigee (or that plus `pi`). The search itself lives in
+//! [`crate::orbit_measure::next_measured_apsis`] (one implementation for the campaign, the
+//! end of life, the optimizer's seed and the Monte Carlo); it converges at any
+//! eccentricity, and below [`UNDEFINED_ECC`] it says the apsis line is not defined.
+//! This module adds the osculating definition (zeros of `r . v`) and report summaries.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
-use hifitime::{Duration, Epoch};
+use hifitime::Epoch;
 use serde::{Deserialize, Serialize};
 
-use super::config::{Apsis, ApsisDefinition};
-use crate::elements::kepler::{wrap_pi, wrap_two_pi};
-use crate::elements::mean::{mean_elements, BrouwerModel, MeanElements};
+use super::config::ApsisDefinition;
+use crate::elements::mean::mean_elements;
+pub use crate::orbit_measure::coast;
+use crate::orbit_measure::{anomalistic_mean_motion_rad_s, next_measured_apsis, MeanOrbit};
+pub use crate::orbit_measure::{Apsis, ApsisFix, UNDEFINED_ECC};
 use crate::propagate::Propagator;
 use crate::{ApsisError, Result, SpacecraftState};
-
-/// Convergence of the apsis epoch, s: a burn centred 0.01 s off its apsis loses
-/// nothing measurable (the cosine loss is below 1e-12 of the delta-V).
-pub const EPOCH_TOL_S: f64 = 0.01;
-/// Below this mean eccentricity the apsis is undefined: the apsides differ in
-/// altitude by `2 a e < 0.14 km` and where the burn is centred no longer matters.
-pub const UNDEFINED_ECC: f64 = 1e-5;
-/// Most refinement steps; two or three are needed.
-const MAX_ITERATIONS: usize = 20;
-
-/// The apsis a burn is centred on.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ApsisFix {
-    /// Epoch of the apsis.
-    pub epoch: Epoch,
-    /// State there (coasting, full force model).
-    pub state: SpacecraftState,
-    /// Mean elements there.
-    pub mean: MeanElements,
-    /// Whether the apsis was defined (false: circular orbit, earliest epoch used).
-    pub defined: bool,
-    /// Refinement steps taken.
-    pub iterations: usize,
-}
 
 /// Serialisable summary of how the apsis was found.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -79,49 +43,29 @@ pub struct ApsisSummary {
     pub definition: ApsisDefinition,
     /// Apsis sought.
     pub apsis: Apsis,
-    /// Whether the apsis was defined.
+    /// Whether the apsis line was defined (measured e >= 1e-6); when false the burn
+    /// sits at a deterministic but physically arbitrary point of a circular orbit.
     pub defined: bool,
-    /// Mean eccentricity there.
+    /// Measured mean eccentricity.
     pub mean_ecc: f64,
-    /// Mean argument of perigee there, deg.
+    /// Measured mean argument of perigee, deg.
     pub mean_argp_deg: f64,
-    /// Refinement steps.
+    /// Newton corrections.
     pub iterations: usize,
 }
 
-impl ApsisFix {
-    /// Summary for reports.
-    pub fn summary(&self, definition: ApsisDefinition, apsis: Apsis) -> ApsisSummary {
-        ApsisSummary {
-            definition,
-            apsis,
-            defined: self.defined,
-            mean_ecc: self.mean.ecc,
-            mean_argp_deg: self.mean.argp_rad.to_degrees(),
-            iterations: self.iterations,
-        }
+/// Summary for reports.
+pub fn summary(fix: &ApsisFix, definition: ApsisDefinition, apsis: Apsis) -> ApsisSummary {
+    ApsisSummary {
+        definition,
+        apsis,
+        defined: fix.defined,
+        mean_ecc: fix.measured.ecc(),
+        mean_argp_deg: (fix.measured.lon_perigee_rad() - fix.mean.raan_rad)
+            .rem_euclid(TAU)
+            .to_degrees(),
+        iterations: fix.iterations,
     }
-}
-
-/// Brouwer's secular rate of the mean anomaly, rad/s (module docs).
-pub fn mean_anomaly_rate_rad_s(model: &BrouwerModel, m: &MeanElements) -> f64 {
-    let n = (model.mu_km3s2 / m.sma_km.powi(3)).sqrt();
-    let p = m.sma_km * (1.0 - m.ecc * m.ecc);
-    let s2 = m.inc_rad.sin().powi(2);
-    n * (1.0
-        + 1.5
-            * model.j2
-            * (model.re_km / p).powi(2)
-            * (1.0 - m.ecc * m.ecc).sqrt()
-            * (1.0 - 1.5 * s2))
-}
-
-/// Coast `state` to `epoch` (not before it).
-pub fn coast(prop: &Propagator, state: &SpacecraftState, epoch: Epoch) -> Result<SpacecraftState> {
-    if epoch <= state.epoch {
-        return Ok(*state);
-    }
-    Ok(prop.propagate(state, epoch, &[], None)?.final_state)
 }
 
 /// The first apsis at or after `after` (`state` is at or before `after`).
@@ -134,58 +78,9 @@ pub fn next_apsis(
 ) -> Result<ApsisFix> {
     let base = coast(prop, state, after)?;
     match definition {
-        ApsisDefinition::Mean => next_mean_apsis(prop, &base, apsis),
+        ApsisDefinition::Mean => next_measured_apsis(prop, &base, apsis),
         ApsisDefinition::Osculating => next_osculating_apsis(prop, &base, apsis),
     }
-}
-
-fn next_mean_apsis(prop: &Propagator, base: &SpacecraftState, apsis: Apsis) -> Result<ApsisFix> {
-    let model = BrouwerModel::earth();
-    let m0 = mean_elements(&base.position_km, &base.velocity_kms)?;
-    if m0.ecc < UNDEFINED_ECC {
-        return Ok(ApsisFix {
-            epoch: base.epoch,
-            state: *base,
-            mean: m0,
-            defined: false,
-            iterations: 0,
-        });
-    }
-    let target = match apsis {
-        Apsis::Perigee => 0.0,
-        Apsis::Apogee => PI,
-    };
-    let rate = mean_anomaly_rate_rad_s(&model, &m0);
-    let period_s = TAU / rate;
-    let mut dt_s = wrap_two_pi(target - m0.mean_anomaly_rad) / rate;
-    for iteration in 1..=MAX_ITERATIONS {
-        let epoch = base.epoch + Duration::from_seconds(dt_s);
-        let s = coast(prop, base, epoch)?;
-        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
-        let step_s = wrap_pi(target - m.mean_anomaly_rad) / mean_anomaly_rate_rad_s(&model, &m);
-        if step_s.abs() < EPOCH_TOL_S {
-            return Ok(ApsisFix {
-                epoch,
-                state: s,
-                mean: m,
-                defined: m.ecc >= UNDEFINED_ECC,
-                iterations: iteration,
-            });
-        }
-        dt_s += step_s;
-        // The apsis just before `after` is not allowed: take the next one.
-        if dt_s < 0.0 {
-            dt_s += period_s;
-        }
-    }
-    Err(ApsisError::Model {
-        model: "mean apsis search".into(),
-        reason: format!(
-            "no convergence in {MAX_ITERATIONS} steps from {} (mean e = {:.3e})",
-            crate::time::format_iso_utc(base.epoch),
-            m0.ecc
-        ),
-    })
 }
 
 fn next_osculating_apsis(
@@ -194,7 +89,7 @@ fn next_osculating_apsis(
     apsis: Apsis,
 ) -> Result<ApsisFix> {
     let m0 = mean_elements(&base.position_km, &base.velocity_kms)?;
-    let period_s = TAU / mean_anomaly_rate_rad_s(&BrouwerModel::earth(), &m0);
+    let period_s = TAU / anomalistic_mean_motion_rad_s(m0.sma_km, m0.ecc, m0.inc_rad);
     let found = prop.next_apsis(base, apsis == Apsis::Apogee, 2.0 * period_s)?;
     let s = found.ok_or_else(|| ApsisError::Model {
         model: "osculating apsis search".into(),
@@ -208,7 +103,9 @@ fn next_osculating_apsis(
         epoch: s.epoch,
         state: s,
         mean: mean_elements(&s.position_km, &s.velocity_kms)?,
+        measured: MeanOrbit::point(&s)?,
         defined: true,
+        period_s,
         iterations: 1,
     })
 }

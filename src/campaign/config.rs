@@ -35,32 +35,7 @@ use crate::{ApsisError, Result};
 /// A posigrade or retrograde burn changes the orbit's energy most efficiently
 /// opposite the apsis it moves: a periapsis change is made at apoapsis and an
 /// apoapsis change at periapsis (paper, Section 2.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Apsis {
-    /// Periapsis (perigee).
-    Perigee,
-    /// Apoapsis (apogee).
-    Apogee,
-}
-
-impl Apsis {
-    /// The other apsis.
-    pub fn opposite(self) -> Self {
-        match self {
-            Self::Perigee => Self::Apogee,
-            Self::Apogee => Self::Perigee,
-        }
-    }
-
-    /// Lower-case name for reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Perigee => "perigee",
-            Self::Apogee => "apogee",
-        }
-    }
-}
+pub use crate::orbit_measure::Apsis;
 
 /// The altitude a burn type controls (the other is left to follow).
 pub fn controlled_apsis(burn_type: BurnType) -> Apsis {

@@ -338,7 +338,7 @@ fn fly_burn(
                     placement: Placement::CentredOn(fix.epoch),
                     direction,
                     goals: vec![GoalSpec { goal, tolerance }],
-                    elements: ElementKind::Mean,
+                    elements: ElementKind::Measured,
                     goal_epoch: GoalEpoch::BurnEnd,
                     vary_start: false,
                     settings: s.config.targeter.unwrap_or_default(),
@@ -373,7 +373,7 @@ fn fly_burn(
         pressures_kpa: (p_start, p_end),
         centre: fix.epoch,
         pre: fix.mean,
-        apsis: Some(fix.summary(s.config.apsis, apsis)),
+        apsis: Some(self::apsis::summary(&fix, s.config.apsis, apsis)),
         targeted,
         direction,
     };
@@ -507,7 +507,7 @@ fn burn_flown(s: &Setup, i: usize, spec: &BurnSpec, f: Flight, t0: Epoch) -> Res
         direction,
     } = f;
     let controlled = controlled_apsis(spec.burn_type);
-    let post = mean_elements(&end_state.position_km, &end_state.velocity_kms)?;
+    let post = crate::orbit_measure::measured_mean_elements(&s.propagator, &end_state)?;
     let schedule = scheduled_burn(
         s.system.clone(),
         s.dry_mass_kg,
@@ -690,7 +690,7 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
     }
 
     let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
-    let m_final = mean_elements(&final_state.position_km, &final_state.velocity_kms)?;
+    let m_final = crate::orbit_measure::measured_mean_elements(&s.propagator, &final_state)?;
     let band_violations = band_check(&s.config.band, &m_init, &flown, &history, t0);
     let fuel_remaining_kg = final_state.mass_kg - s.dry_mass_kg;
     let tank_pressure_final_kpa = s

@@ -630,7 +630,9 @@ impl CampaignStudy {
                         epoch: after,
                         state: base,
                         mean,
+                        measured: crate::orbit_measure::MeanOrbit::point(&base)?,
                         defined: false,
+                        period_s: crate::orbit_measure::anomalistic_period_s(&base)?,
                         iterations: 0,
                     }
                 }
@@ -651,7 +653,7 @@ impl CampaignStudy {
                         placement: Placement::CentredOn(fix.epoch),
                         direction,
                         goals: vec![GoalSpec { goal, tolerance }],
-                        elements: ElementKind::Mean,
+                        elements: ElementKind::Measured,
                         goal_epoch: GoalEpoch::BurnEnd,
                         vary_start: false,
                         settings: self.config.targeter.unwrap_or_default(),

@@ -458,17 +458,19 @@ pub fn full_model_impulsive(
     model: &super::problem::CampaignModel,
     target: &super::problem::TargetOrbit,
 ) -> Result<Vec<FullModelTransfer>> {
-    use super::plan::next_mean_apsis;
     use super::problem::MeanOrbit;
+    use crate::orbit_measure::next_measured_apsis;
     let prop = &model.propagator;
     let c = model
         .system
         .performance(model.initial.mass_kg - model.dry_mass_kg)?
         .exhaust_velocity_m_s();
-    let start = MeanApsides::of(&model.initial)?;
+    let start = crate::orbit_measure::measure(prop, &model.initial)?
+        .orbit
+        .apsides();
     let mut out = Vec::new();
     for first in [Apsis::Perigee, Apsis::Apogee] {
-        let (s1, _) = next_mean_apsis(prop, &model.initial, first)?;
+        let s1 = next_measured_apsis(prop, &model.initial, first)?.state;
         // Vis-viva seed: to a transfer orbit whose far apsis is the target's mean radius.
         let r = |h: f64| R_EARTH_KM + h;
         let (r_here, r_other) = match first {
@@ -492,9 +494,9 @@ pub fn full_model_impulsive(
             } else {
                 Apsis::Perigee
             };
-            let (s2, _) = next_mean_apsis(prop, &a, second)?;
+            let s2 = next_measured_apsis(prop, &a, second)?.state;
             let b = kick(&s2, x[1], c);
-            let m = MeanOrbit::of(&b)?;
+            let m = MeanOrbit::point(&b)?;
             Ok((target.residuals(&m), m.apsides()))
         };
         let mut iterations = 0;

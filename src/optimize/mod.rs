@@ -109,7 +109,7 @@ pub struct Setup {
 
 /// Mean apsides of a state's orbit.
 fn apsides_of(state: &SpacecraftState) -> Result<MeanApsides> {
-    MeanApsides::of(state)
+    MeanApsides::point(state)
 }
 
 /// The template of a problem: its `[campaign]` burns, or a generated one.
@@ -292,8 +292,11 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
             unusable_fuel_kg: eol.unusable_residual_kg,
             deorbit,
         },
-        final_orbit: config.final_orbit,
         checkout_s,
+        final_coast_s: campaign
+            .as_ref()
+            .and_then(|c| c.final_coast_s)
+            .unwrap_or(checkout_s),
         window_start: initial.epoch,
         window_end,
     };
@@ -741,7 +744,7 @@ fn polish_plan(
             placement: Placement::CentredOn(centre),
             direction: slot.burn_type.direction(),
             goals: vec![GoalSpec { goal, tolerance }],
-            elements: ElementKind::Mean,
+            elements: ElementKind::Measured,
             goal_epoch: GoalEpoch::BurnEnd,
             vary_start: false,
             settings,
@@ -1100,7 +1103,10 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         Err(e) => (None, Some(e.to_string())),
     };
     let model = &setup.model;
-    let start = apsides_of(&model.initial)?;
+    // The start orbit as every other orbit is read: measured over the two orbits after it.
+    let start = crate::orbit_measure::measure(&model.propagator, &model.initial)?
+        .orbit
+        .apsides();
     let target = MeanApsides {
         perigee_alt_km: model.target.perigee_alt_km,
         apogee_alt_km: model.target.apogee_alt_km,

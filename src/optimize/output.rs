@@ -24,8 +24,8 @@ use hifitime::{Duration, Epoch};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::plan::{burn_apsis, burn_type_code, controlled_apsis, seconds_between, Apsis, Plan};
-use super::problem::{MeanApsides, MeanOrbit};
+use super::plan::{burn_apsis, burn_type_code, controlled_apsis, seconds_between, Plan};
+use super::problem::MeanApsides;
 use super::{IterationLog, OptimizeReport, Optimized, Setup};
 use crate::campaign::apsis::ApsisSummary;
 use crate::campaign::config::ApsisDefinition;
@@ -42,20 +42,9 @@ use crate::io::thrust_history::{
 use crate::propagate::{ScheduledBurn, ThrustSample as SourceSample, ThrustSource};
 use crate::{ApsisError, Result, SpacecraftState};
 
-fn to_campaign_apsis(a: Apsis) -> crate::campaign::config::Apsis {
-    match a {
-        Apsis::Perigee => crate::campaign::config::Apsis::Perigee,
-        Apsis::Apogee => crate::campaign::config::Apsis::Apogee,
-    }
-}
-
 /// End of the final coast after the last cut-off (the campaign's rule).
 fn final_epoch(setup: &Setup, last_cutoff: Epoch) -> Epoch {
-    let coast = setup
-        .campaign
-        .as_ref()
-        .map_or(0.0, |c| c.final_coast_s.unwrap_or(c.checkout_interval_s));
-    last_cutoff + Duration::from_seconds(coast)
+    last_cutoff + Duration::from_seconds(setup.model.final_coast_s)
 }
 
 /// The campaign evaluate document of a plan: one continuous propagation with thrust
@@ -87,7 +76,7 @@ pub fn evaluate_plan(
         let at_centre = super::plan::coast(prop, &state, centre.max(state.epoch))?;
         let pre = mean_elements(&at_centre.position_km, &at_centre.velocity_kms)?;
         let after = model.simulate_from(plan, k, &state)?;
-        let post = mean_elements(&after.position_km, &after.velocity_kms)?;
+        let post = crate::orbit_measure::measured_mean_elements(prop, &after)?;
         let d = plan.durations_s[k];
         let ex = if d > 0.0 { executions.next() } else { None };
         let (fuel, dv, thrust) = ex.map_or((0.0, 0.0, 0.0), |e| {
@@ -167,7 +156,7 @@ pub fn evaluate_plan(
             iterations: 0,
             apsis: Some(ApsisSummary {
                 definition: ApsisDefinition::Mean,
-                apsis: to_campaign_apsis(apsis),
+                apsis,
                 defined: true,
                 mean_ecc: pre.ecc,
                 mean_argp_deg: pre.argp_rad.to_degrees(),
@@ -194,7 +183,7 @@ pub fn evaluate_plan(
         });
     }
     let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
-    let m_final = mean_elements(&final_state.position_km, &final_state.velocity_kms)?;
+    let m_final = crate::orbit_measure::measured_mean_elements(prop, &final_state)?;
     let band = setup
         .config
         .band
@@ -202,7 +191,10 @@ pub fn evaluate_plan(
         .unwrap_or_default();
     let band_violations = band_check(&band, &burns, t0, &m_init);
     let mut violations = Vec::new();
-    let fin = MeanOrbit::of(&final_state)?.apsides();
+    let fin = MeanApsides {
+        perigee_alt_km: m_final.perigee_altitude_km(),
+        apogee_alt_km: m_final.apogee_altitude_km(),
+    };
     let t = &model.target;
     for (name, got, want) in [
         ("final mean perigee", fin.perigee_alt_km, t.perigee_alt_km),
@@ -237,10 +229,18 @@ pub fn evaluate_plan(
             burn: None,
             burn_name: "campaign".into(),
             constraint: "end-of-life reserve".into(),
-            message: format!(
-                "margin {:.3} kg after a {:.3} kg deorbit is below the required {:.3} kg",
-                eol.margin_kg, eol.deorbit_fuel_kg, eol.required_reserve_kg
-            ),
+            message: if eol.margin_kg >= eol.required_reserve_kg {
+                format!(
+                    "the deorbit sequence could not be flown as designed ({}); its estimated margin is {:.3} kg",
+                    eol.assumptions.last().cloned().unwrap_or_default(),
+                    eol.margin_kg
+                )
+            } else {
+                format!(
+                    "margin {:.3} kg after a {:.3} kg deorbit is below the required {:.3} kg",
+                    eol.margin_kg, eol.deorbit_fuel_kg, eol.required_reserve_kg
+                )
+            },
         });
     }
     let fuel_remaining_kg = final_state.mass_kg - model.dry_mass_kg;
@@ -802,7 +802,7 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
     for k in 0..plan.len() {
         if plan.durations_s[k] <= 0.0 {
             state = super::plan::coast(&model.propagator, &state, plan.cutoff(k))?;
-            post.push(MeanApsides::of(&state)?);
+            post.push(MeanApsides::point(&state)?);
             continue;
         }
         let f = out_dir.join(format!("burn{}.thf", k + 1));
@@ -824,7 +824,7 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
             .propagator
             .propagate(&state, cutoff, &[burn], None)?
             .final_state;
-        post.push(MeanApsides::of(&state)?);
+        post.push(MeanApsides::point(&state)?);
     }
     let from_files = check_run(
         &setup,

@@ -33,39 +33,9 @@
 use hifitime::{Duration, Epoch, TimeScale};
 use serde::{Deserialize, Serialize};
 
-use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
-use crate::elements::mean::{mean_elements, J2_EARTH_GMAT};
-use crate::propagate::Propagator;
 use crate::propulsion::burn::BurnType;
-use crate::{ApsisError, Result, SpacecraftState};
 
-/// The two apsides.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Apsis {
-    /// Perigee (mean anomaly 0).
-    Perigee,
-    /// Apogee (mean anomaly pi).
-    Apogee,
-}
-
-impl Apsis {
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Perigee => "perigee",
-            Self::Apogee => "apogee",
-        }
-    }
-
-    /// Mean anomaly at the apsis, rad.
-    pub fn mean_anomaly_rad(self) -> f64 {
-        match self {
-            Self::Perigee => 0.0,
-            Self::Apogee => std::f64::consts::PI,
-        }
-    }
-}
+pub use crate::orbit_measure::Apsis;
 
 /// The apsis a burn type is centred on: PR/PL at apogee, AR/AL at perigee (paper,
 /// Section 2.3: a posigrade or retrograde burn moves the opposite apsis).
@@ -204,78 +174,7 @@ pub mod epoch_iso {
     }
 }
 
-/// Secular rate of the mean anomaly under J2 (Brouwer 1959, eq. for `l`), rad/s:
-/// `n (1 + 3/2 J2 (Re/p)^2 sqrt(1 - e^2) (1 - 3/2 sin^2 i))`.
-pub fn anomalistic_mean_motion_rad_s(sma_km: f64, ecc: f64, inc_rad: f64) -> f64 {
-    let n = (MU_EARTH_KM3S2 / sma_km.powi(3)).sqrt();
-    let p = sma_km * (1.0 - ecc * ecc);
-    let s2 = inc_rad.sin().powi(2);
-    n * (1.0
-        + 1.5
-            * J2_EARTH_GMAT
-            * (R_EARTH_KM / p).powi(2)
-            * (1.0 - ecc * ecc).sqrt()
-            * (1.0 - 1.5 * s2))
-}
-
-/// Convergence of the mean-apsis search, s.
-const APSIS_TOL_S: f64 = 1e-3;
-/// Most Newton corrections of the mean-apsis search.
-const APSIS_MAX_ITERATIONS: usize = 8;
-
-/// The first mean apsis (mean anomaly `0` or `pi`) after `state`, found by coasting with
-/// the full propagator and correcting with the secular mean motion (Newton's method on the
-/// mean anomaly, which is linear in time to first order). Returns the state there and the
-/// anomalistic period, s.
-///
-/// The propagator runs forward only (the Earth-fixed field and drag make a coast not
-/// time-reversible), so each correction restarts from the latest state known to lie before
-/// the apsis.
-pub fn next_mean_apsis(
-    propagator: &Propagator,
-    state: &SpacecraftState,
-    apsis: Apsis,
-) -> Result<(SpacecraftState, f64)> {
-    let two_pi = std::f64::consts::TAU;
-    let pi = std::f64::consts::PI;
-    let m = mean_elements(&state.position_km, &state.velocity_kms)?;
-    let n = anomalistic_mean_motion_rad_s(m.sma_km, m.ecc, m.inc_rad);
-    // Time from `state` to the apsis, first from the mean anomaly there.
-    let mut dt_s = (apsis.mean_anomaly_rad() - m.mean_anomaly_rad).rem_euclid(two_pi) / n;
-    let mut base = *state;
-    for _ in 0..APSIS_MAX_ITERATIONS {
-        let target = state.epoch + Duration::from_seconds(dt_s);
-        if target < base.epoch {
-            base = *state;
-        }
-        let s = coast(propagator, &base, target)?;
-        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
-        let n = anomalistic_mean_motion_rad_s(m.sma_km, m.ecc, m.inc_rad);
-        let dm = (apsis.mean_anomaly_rad() - m.mean_anomaly_rad + pi).rem_euclid(two_pi) - pi;
-        let correction_s = dm / n;
-        if correction_s.abs() < APSIS_TOL_S {
-            return Ok((s, two_pi / n));
-        }
-        if correction_s > 0.0 {
-            base = s;
-        }
-        dt_s += correction_s;
-    }
-    Err(ApsisError::Numerical(format!(
-        "mean {} search from {} did not converge in {APSIS_MAX_ITERATIONS} corrections",
-        apsis.name(),
-        crate::time::format_iso_utc(state.epoch)
-    )))
-}
-
-/// Coast from `state` forward to `epoch` (no burns).
-pub fn coast(
-    propagator: &Propagator,
-    state: &SpacecraftState,
-    epoch: Epoch,
-) -> Result<SpacecraftState> {
-    Ok(propagator.propagate(state, epoch, &[], None)?.final_state)
-}
+pub use crate::orbit_measure::{anomalistic_mean_motion_rad_s, coast};
 
 /// Seconds from `from` to `to`, counted in TAI (exact across leap seconds).
 pub fn seconds_between(from: Epoch, to: Epoch) -> f64 {

@@ -29,12 +29,15 @@
 //! where a circular target puts the solution, which would wreck the linearisation; the
 //! equinoctial eccentricity vector is smooth there.
 //!
-//! Altitudes are Brouwer-Lyddane mean `a (1 -+ e) - R_e` above the equatorial radius
-//! `R_e = 6378.1363 km` (not geodetic), from the state at each burn's cut-off. The final
-//! orbit is, by default, the mean orbit at the last cut-off (as the single-burn targeter and
-//! the campaign evaluation measure a burn's goal); [`FinalOrbitMode::OrbitAverage`] averages
-//! the Brouwer mean apsides over the first orbit after it instead (that also removes the
-//! short-period terms of the tesseral harmonics that Brouwer's J2 theory leaves).
+//! Every orbit is the *measured* orbit of [`crate::orbit_measure`]: the Hann-weighted
+//! average of the Brouwer-Lyddane mean elements over the two orbits of coast that follow
+//! the state (`a (1 -+ e) - R_e` above the equatorial radius `R_e = 6378.1363 km`). A
+//! burn's post-burn orbit is measured on the coast after its cut-off (the same
+//! propagation that carries the state to the next burn, when the next ignition is at
+//! least one window later; otherwise a separate window), and the final orbit on the two
+//! orbits after the last cut-off. A point value at the cut-off would swing by hundreds of
+//! metres with where it is read (the tesseral terms Brouwer's J2 theory keeps), and the
+//! optimizer would time the last cut-off against the swing.
 //!
 //! ## Segment cache
 //! Segment `k` depends only on `x_{k-1}` and burn `k`'s two variables, so its result is
@@ -53,7 +56,6 @@ use serde::{Deserialize, Serialize};
 
 use super::plan::{seconds_between, BurnSlot, Plan, DURATION_UNIT_S};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
-use crate::elements::mean::mean_elements;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn};
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
@@ -68,8 +70,6 @@ pub const FUEL_UNIT_KG: f64 = 10.0;
 const TIME_UNIT_S: f64 = 3600.0;
 /// Entries kept in the segment cache before it is cleared.
 const CACHE_CAPACITY: usize = 4096;
-/// Samples of the orbit-averaged final orbit.
-const AVERAGE_SAMPLES: usize = 36;
 
 /// The target orbit: mean perigee and apogee altitudes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -91,72 +91,7 @@ pub struct Band {
     pub max_alt_km: f64,
 }
 
-/// Where the final orbit is measured.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum FinalOrbitMode {
-    /// Brouwer mean apsides at the last burn's cut-off.
-    #[default]
-    BurnEnd,
-    /// Brouwer mean apsides averaged over the first orbit after the last cut-off.
-    OrbitAverage,
-}
-
-/// Mean apsis altitudes of an orbit, km.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MeanApsides {
-    /// Mean perigee altitude, km.
-    pub perigee_alt_km: f64,
-    /// Mean apogee altitude, km.
-    pub apogee_alt_km: f64,
-}
-
-impl MeanApsides {
-    /// Brouwer-Lyddane mean apsides of a state.
-    pub fn of(state: &SpacecraftState) -> Result<Self> {
-        Ok(MeanOrbit::of(state)?.apsides())
-    }
-}
-
-/// The in-plane mean orbit: semi-major axis and the eccentricity vector in equinoctial
-/// form `(e cos(w + W), e sin(w + W))`, smooth through `e = 0` where the apsis altitudes
-/// `a (1 -+ |e|)` have a kink.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MeanOrbit {
-    /// Mean semi-major axis, km.
-    pub sma_km: f64,
-    /// `e cos(argp + raan)`.
-    pub ex: f64,
-    /// `e sin(argp + raan)`.
-    pub ey: f64,
-}
-
-impl MeanOrbit {
-    /// Brouwer-Lyddane mean orbit of a state.
-    pub fn of(state: &SpacecraftState) -> Result<Self> {
-        let m = mean_elements(&state.position_km, &state.velocity_kms)?;
-        let lon = m.argp_rad + m.raan_rad;
-        Ok(Self {
-            sma_km: m.sma_km,
-            ex: m.ecc * lon.cos(),
-            ey: m.ecc * lon.sin(),
-        })
-    }
-
-    /// Eccentricity.
-    pub fn ecc(&self) -> f64 {
-        self.ex.hypot(self.ey)
-    }
-
-    /// Mean apsis altitudes above the equatorial radius.
-    pub fn apsides(&self) -> MeanApsides {
-        let ae = self.sma_km * self.ecc();
-        MeanApsides {
-            perigee_alt_km: self.sma_km - ae - R_EARTH_KM,
-            apogee_alt_km: self.sma_km + ae - R_EARTH_KM,
-        }
-    }
-}
+pub use crate::orbit_measure::{MeanApsides, MeanOrbit};
 
 impl TargetOrbit {
     /// Target semi-major axis, km.
@@ -310,10 +245,11 @@ pub struct CampaignModel {
     pub band: Band,
     /// Reserve.
     pub reserve: ReserveSpec,
-    /// Where the final orbit is measured.
-    pub final_orbit: FinalOrbitMode,
     /// Least time from a cut-off to the next ignition, s.
     pub checkout_s: f64,
+    /// Coast after the last cut-off before the final orbit is measured, s (the
+    /// campaign's `final_coast_s`, default the checkout interval, as `apsis evaluate`).
+    pub final_coast_s: f64,
     /// Earliest first ignition.
     pub window_start: Epoch,
     /// Latest last cut-off.
@@ -345,13 +281,17 @@ pub struct BurnRecord {
     pub delta_v_ms: f64,
     /// Time-mean thrust of one jet, N.
     pub mean_thrust_per_jet_n: f64,
-    /// Post-burn mean perigee altitude, km.
+    /// Post-burn measured mean perigee altitude, km.
     pub perigee_alt_km: f64,
-    /// Post-burn mean apogee altitude, km.
+    /// Post-burn measured mean apogee altitude, km.
     pub apogee_alt_km: f64,
     /// State at cut-off (EME2000).
     #[serde(skip)]
     pub end_state: Option<SpacecraftState>,
+    /// The measured orbit left by the previous burn (segment `k` measures it on the
+    /// coast it starts with); `None` for the first burn.
+    #[serde(skip)]
+    pub previous_orbit: Option<MeanOrbit>,
 }
 
 /// A simulated campaign.
@@ -359,12 +299,10 @@ pub struct BurnRecord {
 pub struct CampaignRun {
     /// One record per burn.
     pub burns: Vec<BurnRecord>,
-    /// Final mean orbit (see [`FinalOrbitMode`]).
+    /// Final measured mean orbit (the two orbits after the last cut-off).
     pub final_orbit: MeanApsides,
     /// The same as `a` and eccentricity vector.
     pub final_mean: MeanOrbit,
-    /// How the final orbit was measured.
-    pub final_orbit_mode: FinalOrbitMode,
     /// Total fuel used, kg.
     pub total_fuel_kg: f64,
     /// Sum of the finite-burn delta-Vs, m/s.
@@ -414,6 +352,20 @@ impl CampaignModel {
         // The duration as the epochs hold it (whole nanoseconds), so that the propagator's
         // ignition + duration lands exactly on the cut-off.
         let duration_s = (cutoff - ignition).to_seconds();
+        // The orbit the previous burn left, measured on the coast that follows it; when
+        // the next ignition is a window or more away that coast is the one flown.
+        let (previous_orbit, from) = if k > 0 {
+            let m = crate::orbit_measure::measure(&self.propagator, from)?;
+            let cont = if m.end_state.epoch <= ignition {
+                m.end_state
+            } else {
+                *from
+            };
+            (Some(m.orbit), cont)
+        } else {
+            (None, *from)
+        };
+        let from = &from;
         let (end, fuel, dv, thrust) = if duration_s > 0.0 {
             let burn = ScheduledBurn {
                 start: ignition,
@@ -437,7 +389,8 @@ impl CampaignModel {
                 .final_state;
             (end, 0.0, 0.0, 0.0)
         };
-        let mean = MeanApsides::of(&end)?;
+        // Filled from the next segment's (or the final) measurement in `finish`.
+        let mean = MeanApsides::point(&end)?;
         Ok(BurnRecord {
             name: slot.name.clone(),
             burn_type: slot.burn_type,
@@ -452,52 +405,41 @@ impl CampaignModel {
             perigee_alt_km: mean.perigee_alt_km,
             apogee_alt_km: mean.apogee_alt_km,
             end_state: Some(end),
+            previous_orbit,
         })
     }
 
-    /// Final mean orbit after the last cut-off state `end`.
+    /// Final measured orbit after the last cut-off state `end`: the two orbits that follow
+    /// the final coast (`final_coast_s`), as `apsis evaluate` takes it.
     pub fn final_orbit_after(&self, end: &SpacecraftState) -> Result<MeanOrbit> {
-        match self.final_orbit {
-            FinalOrbitMode::BurnEnd => MeanOrbit::of(end),
-            FinalOrbitMode::OrbitAverage => {
-                let m = mean_elements(&end.position_km, &end.velocity_kms)?;
-                let period_s = std::f64::consts::TAU
-                    / super::plan::anomalistic_mean_motion_rad_s(m.sma_km, m.ecc, m.inc_rad);
-                let step_s = period_s / AVERAGE_SAMPLES as f64;
-                let run = self.propagator.propagate(
-                    end,
-                    end.epoch + Duration::from_seconds(period_s),
-                    &[],
-                    Some(step_s),
-                )?;
-                // Equally spaced samples over one period, the last (a repeat of the
-                // first phase) left out: the rectangle rule, exact for the periodic part.
-                let samples = &run.samples[..run.samples.len().min(AVERAGE_SAMPLES)];
-                let mut acc = (0.0, 0.0, 0.0);
-                for s in samples {
-                    let m = MeanOrbit::of(s)?;
-                    acc.0 += m.sma_km;
-                    acc.1 += m.ex;
-                    acc.2 += m.ey;
-                }
-                let n = samples.len() as f64;
-                Ok(MeanOrbit {
-                    sma_km: acc.0 / n,
-                    ex: acc.1 / n,
-                    ey: acc.2 / n,
-                })
-            }
-        }
+        let at = crate::orbit_measure::coast(
+            &self.propagator,
+            end,
+            end.epoch + Duration::from_seconds(self.final_coast_s),
+        )?;
+        Ok(crate::orbit_measure::measure(&self.propagator, &at)?.orbit)
     }
 
     /// Assembles a run from its burn records.
-    fn finish(&self, plan: &Plan, burns: Vec<BurnRecord>) -> Result<CampaignRun> {
+    fn finish(&self, plan: &Plan, mut burns: Vec<BurnRecord>) -> Result<CampaignRun> {
         let end = burns
             .last()
             .and_then(|b| b.end_state)
             .unwrap_or(self.initial);
         let final_mean = self.final_orbit_after(&end)?;
         let final_orbit = final_mean.apsides();
+        // Each burn's post-burn orbit as the next segment (or the final window) measured it.
+        let measured: Vec<MeanOrbit> = burns
+            .iter()
+            .skip(1)
+            .map(|b| b.previous_orbit.unwrap_or(final_mean))
+            .chain(std::iter::once(final_mean))
+            .collect();
+        for (b, m) in burns.iter_mut().zip(measured) {
+            let a = m.apsides();
+            b.perigee_alt_km = a.perigee_alt_km;
+            b.apogee_alt_km = a.apogee_alt_km;
+        }
         let total_fuel_kg = self.initial.mass_kg - end.mass_kg;
         let fuel_left = end.mass_kg - self.dry_mass_kg;
         let usable = fuel_left - self.reserve.unusable_fuel_kg;
@@ -515,7 +457,6 @@ impl CampaignModel {
             burns,
             final_orbit,
             final_mean,
-            final_orbit_mode: self.final_orbit,
             total_fuel_kg,
             final_mass_kg: end.mass_kg,
             usable_fuel_after_kg: usable,

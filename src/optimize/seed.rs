@@ -24,9 +24,7 @@ use hifitime::Duration;
 use serde::{Deserialize, Serialize};
 
 use super::plan::seconds_between;
-use super::plan::{
-    burn_apsis, burn_type_code, controlled_apsis, next_mean_apsis, Apsis, BurnSlot, Plan,
-};
+use super::plan::{burn_apsis, burn_type_code, controlled_apsis, Apsis, BurnSlot, Plan};
 use super::problem::{CampaignModel, MeanApsides};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::propulsion::burn::{burn_for_delta_v, BurnType};
@@ -219,15 +217,16 @@ pub fn impulsive_seed(
         };
         // Coast to the earliest ignition, then look for an apsis far enough ahead.
         let mut before = super::plan::coast(prop, &state, earliest)?;
-        let guess_s = duration_of(&MeanApsides::of(&before)?, before.mass_kg)?;
+        let guess_s = duration_of(&MeanApsides::point(&before)?, before.mass_kg)?;
         let mut search_from = super::plan::coast(
             prop,
             &before,
             earliest + Duration::from_seconds(0.5 * guess_s),
         )?;
         let (at_apsis, period_s, duration_s) = loop {
-            let (at, period_s) = next_mean_apsis(prop, &search_from, apsis)?;
-            let d = duration_of(&MeanApsides::of(&at)?, at.mass_kg)?;
+            let fix = crate::orbit_measure::next_measured_apsis(prop, &search_from, apsis)?;
+            let (at, period_s) = (fix.state, fix.period_s);
+            let d = duration_of(&MeanApsides::point(&at)?, at.mass_kg)?;
             if seconds_between(earliest, at.epoch) >= 0.5 * d {
                 break (at, period_s, d);
             }

@@ -237,7 +237,7 @@ fn redesign(
     } else {
         run.burns[k - 1].end_state.unwrap_or(model.initial)
     };
-    let start = super::problem::MeanApsides::of(&model.initial)?;
+    let start = super::problem::MeanApsides::point(&model.initial)?;
     let (goal, change) = own_goal(run, &start, k);
     let tol_km = settings.tol_feasibility * ALT_UNIT_KM;
     let rate_km_s = change / duration_s;
@@ -254,7 +254,7 @@ fn redesign(
             goal,
             tolerance: 0.1 * tol_km,
         }],
-        elements: ElementKind::Mean,
+        elements: ElementKind::Measured,
         goal_epoch: GoalEpoch::BurnEnd,
         vary_start: false,
         settings: settings.corrector,

@@ -40,7 +40,24 @@ pub struct GoalElements {
 }
 
 impl GoalElements {
-    /// The elements of `state` of the given kind.
+    /// The elements of `state` of the given kind; the measured orbit coasts `state`
+    /// over the measurement window with `prop`.
+    pub fn measure(prop: &Propagator, state: &SpacecraftState, kind: ElementKind) -> Result<Self> {
+        match kind {
+            ElementKind::Measured => {
+                let m = crate::orbit_measure::measure(prop, state)?.orbit;
+                Ok(Self {
+                    sma_km: m.sma_km,
+                    ecc: m.ecc(),
+                    ecc_vector: Vector3::new(m.ex, m.ey, 0.0),
+                })
+            }
+            _ => Self::of(state, kind),
+        }
+    }
+
+    /// The elements of `state` of the given kind (point values: the measured orbit
+    /// needs a propagator, [`Self::measure`]).
     pub fn of(state: &SpacecraftState, kind: ElementKind) -> Result<Self> {
         let (r, v) = (&state.position_km, &state.velocity_kms);
         match kind {
@@ -55,6 +72,9 @@ impl GoalElements {
                     ecc_vector: e_vec,
                 })
             }
+            ElementKind::Measured => Err(ApsisError::Numerical(
+                "the measured orbit needs a propagation (GoalElements::measure)".into(),
+            )),
             ElementKind::Mean => {
                 let m = mean_elements(r, v)?;
                 let lp = m.argp_rad + m.raan_rad;
@@ -310,7 +330,11 @@ impl<'a> BurnProblem<'a> {
                 }
             }
         };
-        let elements = GoalElements::of(&propagation.final_state, self.request.elements)?;
+        let elements = GoalElements::measure(
+            self.propagator,
+            &propagation.final_state,
+            self.request.elements,
+        )?;
         Ok(Evaluation {
             start,
             duration_s,

@@ -76,6 +76,10 @@ pub enum ElementKind {
     Osculating,
     /// Brouwer-Lyddane mean elements ([`crate::elements::mean`], GMAT `BrouwerMeanShort`).
     Mean,
+    /// The measured orbit ([`crate::orbit_measure`]): Brouwer mean elements averaged
+    /// over the two orbits of coast after the goal epoch. What campaigns, the optimizer
+    /// and the end of life aim at: it does not swing with where the burn ends.
+    Measured,
 }
 
 impl ElementKind {
@@ -84,6 +88,7 @@ impl ElementKind {
         match self {
             Self::Osculating => "osculating",
             Self::Mean => "mean",
+            Self::Measured => "measured",
         }
     }
 }

@@ -256,9 +256,11 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
     let final_state = &result.final_state;
     let osc = GoalElements::of(final_state, ElementKind::Osculating)?;
     let mean = GoalElements::of(final_state, ElementKind::Mean)?;
+    let measured = GoalElements::measure(bp.propagator, final_state, ElementKind::Measured)?;
     let chosen = match request.elements {
         ElementKind::Osculating => &osc,
         ElementKind::Mean => &mean,
+        ElementKind::Measured => &measured,
     };
     let exec = &result.execution;
     let report = TargetReport {

@@ -65,7 +65,7 @@ pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
                     .final_state
             }
         };
-        GoalElements::of(&end, req.elements)
+        GoalElements::measure(problem.propagator, &end, req.elements)
     };
     let s = &req.settings;
     let guess = gauss_guess_ms(&at_burn, &req.goals[0].goal).clamp(0.0, dv_tank);
