@@ -505,6 +505,20 @@ pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
     let ctx_name = problem.source_path.display().to_string();
     let config = problem.eol.clone().unwrap_or_default();
     config.validate(&ctx_name)?;
+    // One end-of-life margin per problem: a problem with a campaign has its margin after
+    // that campaign (exactly `apsis evaluate`'s); `eol.fuel_kg` asks for the budget from
+    // the initial orbit instead.
+    if problem.campaign.is_some() && config.fuel_kg.is_none() {
+        let (campaign, _) = crate::campaign::evaluate(problem)?;
+        if let Some(mut report) = campaign.eol {
+            report.assumptions.insert(
+                0,
+                "Starts from the orbit and fuel the problem's campaign leaves (as `apsis evaluate`); set `eol.fuel_kg` for the budget from the initial orbit instead.".into(),
+            );
+            write_products(&report, out_dir)?;
+            return Ok(report);
+        }
+    }
     let pc = propulsion_config(problem)?;
     let system = Arc::new(PropulsionSystem::new(&pc)?);
     let dry_mass_kg = problem.dry_mass_kg()?;
@@ -533,7 +547,11 @@ pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
         system,
         dry_mass_kg,
     };
-    let report = deorbit(&ctx, &start, &config)?;
+    let mut report = deorbit(&ctx, &start, &config)?;
+    report.assumptions.insert(
+        0,
+        format!("Starts from the problem's initial orbit with {fuel:.3} kg of fuel (`eol.fuel_kg`, default the full tank)."),
+    );
     write_products(&report, out_dir)?;
     Ok(report)
 }

@@ -71,6 +71,10 @@ pub enum ApsisDefinition {
     Osculating,
 }
 
+fn default_goal_elements() -> crate::target::ElementKind {
+    crate::target::ElementKind::Measured
+}
+
 /// One burn of the campaign; a `[[campaign.burns]]` entry.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -207,6 +211,12 @@ pub struct CampaignConfig {
     /// How the burn apsis is found, `mean` or `osculating` (default `mean`).
     #[serde(default)]
     pub apsis: ApsisDefinition,
+    /// How goals and post-burn orbits are read: `measured` (default, the orbit measure of
+    /// `crate::orbit_measure`, as the optimizer reads them) or `mean` (Brouwer-Lyddane mean
+    /// elements at cut-off, GMAT's `BrouwerMeanShort`: the paper's own convention, for
+    /// reproducing its Table 2).
+    #[serde(default = "default_goal_elements")]
+    pub goal_elements: crate::target::ElementKind,
     /// Tolerance on the controlled altitude goal, km, > 0 (default 0.01).
     #[serde(default = "default_alt_tol")]
     pub altitude_tolerance_km: f64,
@@ -258,6 +268,14 @@ impl CampaignConfig {
             self.checkout_interval_s,
         )?;
         COAST_S.check_opt(ctx, "campaign.final_coast_s", self.final_coast_s)?;
+        if self.goal_elements == crate::target::ElementKind::Osculating {
+            return Err(ApsisError::invalid(
+                ctx,
+                "campaign.goal_elements",
+                "osculating",
+                "campaign goals are mean altitudes: \"measured\" (default) or \"mean\"",
+            ));
+        }
         limits::ALTITUDE_KM.check(ctx, "campaign.band.min_alt_km", self.band.min_alt_km)?;
         limits::ALTITUDE_KM.check(ctx, "campaign.band.max_alt_km", self.band.max_alt_km)?;
         if self.band.max_alt_km <= self.band.min_alt_km {

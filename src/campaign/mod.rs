@@ -338,7 +338,7 @@ fn fly_burn(
                     placement: Placement::CentredOn(fix.epoch),
                     direction,
                     goals: vec![GoalSpec { goal, tolerance }],
-                    elements: ElementKind::Measured,
+                    elements: s.config.goal_elements,
                     goal_epoch: GoalEpoch::BurnEnd,
                     vary_start: false,
                     settings: s.config.targeter.unwrap_or_default(),
@@ -507,7 +507,7 @@ fn burn_flown(s: &Setup, i: usize, spec: &BurnSpec, f: Flight, t0: Epoch) -> Res
         direction,
     } = f;
     let controlled = controlled_apsis(spec.burn_type);
-    let post = crate::orbit_measure::measured_mean_elements(&s.propagator, &end_state)?;
+    let post = read_orbit(s, &end_state)?;
     let schedule = scheduled_burn(
         s.system.clone(),
         s.dry_mass_kg,
@@ -690,7 +690,7 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
     }
 
     let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
-    let m_final = crate::orbit_measure::measured_mean_elements(&s.propagator, &final_state)?;
+    let m_final = read_orbit(&s, &final_state)?;
     let band_violations = band_check(&s.config.band, &m_init, &flown, &history, t0);
     let fuel_remaining_kg = final_state.mass_kg - s.dry_mass_kg;
     let tank_pressure_final_kpa = s
@@ -915,21 +915,33 @@ fn propulsion_summary(p: &PropulsionConfig) -> String {
     )
 }
 
+/// A post-burn or final orbit as the campaign reads it (`campaign.goal_elements`).
+fn read_orbit(s: &Setup, state: &SpacecraftState) -> Result<MeanElements> {
+    match s.config.goal_elements {
+        ElementKind::Mean => mean_elements(&state.position_km, &state.velocity_kms),
+        _ => crate::orbit_measure::measured_mean_elements(&s.propagator, state),
+    }
+}
+
 fn assumptions(s: &Setup) -> Vec<String> {
     vec![
         format!(
-            "Burns centred on the {} apsis their type requires (PR/PL apogee, AR/AL perigee); checkout interval {:.0} s.",
+            "Burns centred on the {} apsis their type requires (PR/PL apogee, AR/AL perigee); checkout interval {:.0} s. On an orbit whose measured eccentricity is below 1e-6 the apsis line is not defined: such a burn is centred where the mean longitude meets the measured eccentricity vector's direction (an arbitrary but reproducible phase), and its PR/AR label names only its direction and goal.",
             match s.config.apsis {
-                ApsisDefinition::Mean => "Brouwer-Lyddane mean",
+                ApsisDefinition::Mean => "measured-orbit (Brouwer mean elements averaged over two orbits)",
                 ApsisDefinition::Osculating => "osculating (r.v = 0)",
             },
             s.config.checkout_interval_s
         ),
         format!(
-            "Goal burns: the targeter varies the duration only, on the controlled mean altitude at cut-off, tolerance {} km.",
+            "Goal burns: the targeter varies the duration only, on the controlled altitude {}, tolerance {} km.",
+            match s.config.goal_elements {
+                ElementKind::Mean => "of the Brouwer-Lyddane mean elements at cut-off (`goal_elements = \"mean\"`, the paper's convention)",
+                _ => "of the orbit measured over the two orbits after cut-off (`goal_elements = \"measured\"`)",
+            },
             s.config.altitude_tolerance_km
         ),
-        format!("Altitudes are Brouwer-Lyddane mean, above the equatorial radius {R_EARTH_KM} km."),
+        format!("Altitudes are those of the measured orbit (Brouwer-Lyddane mean elements, Hann-averaged over the two orbits after the epoch; the history plot shows point values), above the equatorial radius {R_EARTH_KM} km."),
         format!("Dry mass {:.2} kg = total mass - tank fuel.", s.dry_mass_kg),
         format!(
             "Band {:.0}-{:.0} km checked on every post-burn orbit and on the history every {} s.",

@@ -77,7 +77,7 @@ use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, 
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::{PropulsionConfig, PropulsionSystem};
 use crate::scenario::Scenario;
-use crate::target::{design_burn, ElementKind, GoalEpoch, GoalSpec, Placement, TargetRequest};
+use crate::target::{design_burn, GoalEpoch, GoalSpec, Placement, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
 
 const CONTEXT: &str = "[montecarlo] (campaign)";
@@ -653,7 +653,7 @@ impl CampaignStudy {
                         placement: Placement::CentredOn(fix.epoch),
                         direction,
                         goals: vec![GoalSpec { goal, tolerance }],
-                        elements: ElementKind::Measured,
+                        elements: self.config.goal_elements,
                         goal_epoch: GoalEpoch::BurnEnd,
                         vary_start: false,
                         settings: self.config.targeter.unwrap_or_default(),

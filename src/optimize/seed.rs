@@ -82,6 +82,23 @@ pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template
         }
     }
     let mut description = String::from("generated: ");
+    // A lowering: first at apogee lowering the perigee, then at the new perigee lowering
+    // the apogee. From a circular orbit this is the only order whose labels hold: a
+    // retrograde burn makes the point where it fires the apogee of the new orbit.
+    let lower_apogee = target.apogee_alt_km < start.apogee_alt_km - ALREADY_THERE_KM;
+    let lower_perigee = target.perigee_alt_km < start.perigee_alt_km - ALREADY_THERE_KM;
+    if lower_apogee && lower_perigee {
+        push(BurnType::PeriapsisLower, None, Some(target.perigee_alt_km));
+        push(BurnType::ApoapsisLower, None, Some(target.apogee_alt_km));
+        description.push_str(&format!(
+            "PL to perigee {:.1} km, AL to apogee {:.1} km",
+            target.perigee_alt_km, target.apogee_alt_km
+        ));
+        return Template {
+            burns,
+            source: description,
+        };
+    }
     if raise_perigee {
         description.push_str("2 calibration PR burns (10 s, 20 s), ");
     }
