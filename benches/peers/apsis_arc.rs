@@ -4,8 +4,10 @@
 //! wall time of the propagation call (set-up excluded, as for satkit), the force
 //! evaluations and the final EME2000 position.
 //!
-//! `cargo run --release --example peer_arc -- REPS [REL,ABS,MAX_STEP_S ...]`; no setting
-//! means the defaults. Output: CSV on stdout.
+//! `cargo run --release --example peer_arc -- REPS [full] [REL,ABS,MAX_STEP_S ...]`; no
+//! setting means the defaults. `full` propagates `problems/fermi-2022-appendix-a.toml`
+//! instead (the whole Table 1 model of `cargo bench --bench propagate`, same state and
+//! span). Output: CSV on stdout.
 
 use std::path::Path;
 use std::time::Instant;
@@ -35,9 +37,10 @@ gravity = { degree = 70, order = 70 }
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let reps: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(7);
+    let full = args.get(1).is_some_and(|a| a == "full");
     let mut settings: Vec<PropagatorSettings> = args
         .iter()
-        .skip(1)
+        .skip(if full { 2 } else { 1 })
         .map(|a| {
             let f: Vec<f64> = a
                 .split(',')
@@ -55,7 +58,12 @@ fn main() {
         settings.push(PropagatorSettings::default());
     }
     let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
-    let problem = Problem::from_str_with_path(PROBLEM, Path::new("peer_arc.toml")).unwrap();
+    let problem = if full {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        Problem::from_file(&root.join("problems/fermi-2022-appendix-a.toml")).unwrap()
+    } else {
+        Problem::from_str_with_path(PROBLEM, Path::new("peer_arc.toml")).unwrap()
+    };
     let mut sc = Scenario::new(problem, end).expect("scenario builds");
     println!("rel,abs,max_step_s,median_s,n_eval,x_km,y_km,z_km");
     for s in settings {

@@ -57,9 +57,15 @@
 //! ```
 //!
 //! (terms outside `0 <= m <= min(n, M)` are zero). An evaluation is then, degree by degree, one
-//! vectorisable pass of recursion over the orders of degree n + 1 and one pass of six
-//! multiply-adds per function, with no allocation: three rows and the accumulators live on the
-//! stack.
+//! vectorisable pass over the orders that computes `(Vbar, Wbar)_{n+1,m}` by the column
+//! recursion and at once adds its six weighted products to per-order accumulators, with no
+//! allocation: two rows and the accumulators live on the stack. The eight coefficients of a
+//! pass (`a`, `b` and the six weights) are stored one after the other per degree, so that an
+//! evaluation streams one contiguous table. The new row overwrites row n - 1 in place (each
+//! order of the recursion reads only its own order of row n - 1). On x86-64 processors with
+//! AVX2 and FMA the same pass is compiled a second time for them and chosen at construction
+//! (4 doubles per instruction and fused multiply-adds instead of 2 and separate ones; the
+//! sums then round differently, by about 1e-16 of the acceleration).
 //!
 //! # Frames
 //!
@@ -91,6 +97,12 @@ pub enum CentralTerm {
 
 /// Length of one row of `Vbar, Wbar`: orders 0 to `MAX_DEGREE + 1`.
 const ROW_LEN: usize = MAX_DEGREE + 2;
+/// Row length for fields of order up to 70 (EGM96 70x70, the paper's model): a smaller stack
+/// frame to clear per evaluation than [`ROW_LEN`].
+const ROW_LEN_SMALL: usize = 72;
+/// Coefficients per order in one degree's pass: `a`, `b`, `gx_v`, `gx_w`, `gy_v`, `gy_w`,
+/// `gz_v`, `gz_w`.
+const PASS_WIDTH: usize = 8;
 
 /// Positions closer to the centre than this fraction of the reference radius are refused: the
 /// series diverges inside the Earth and such a state means the trajectory has already failed.
@@ -128,9 +140,9 @@ impl RowLayout {
 /// ready to evaluate. `Send + Sync`; evaluation does not allocate.
 ///
 /// The work runs degree by degree: row n + 1 of `Vbar, Wbar` is computed from rows n and n - 1
-/// (independent over m, so the loops vectorise and no long dependency chain forms), then the
-/// degree-n terms are added into per-order accumulators. Only three rows are alive at a time,
-/// on the stack.
+/// (independent over m, so the loop vectorises and no long dependency chain forms), and in the
+/// same loop the degree-n terms are added into per-order accumulators. Only two rows are alive
+/// at a time, on the stack: row n + 1 overwrites row n - 1.
 #[derive(Debug, Clone)]
 pub struct SphericalHarmonicGravity {
     name: String,
@@ -141,18 +153,18 @@ pub struct SphericalHarmonicGravity {
     central: CentralTerm,
     /// Sectoral factors `s_m`, m = 0..=order + 1 (`s_0` unused).
     sectoral: Vec<f64>,
-    /// Layout of the recursion coefficients: rows 0..=degree + 1, orders 0..=order + 1.
-    step_layout: RowLayout,
-    /// `a_nm`, multiplies `z~ Vbar_{n-1,m}` (zero on the diagonal, filled by the sectoral step).
-    step_a: Vec<f64>,
-    /// `b_nm`, multiplies `rho Vbar_{n-2,m}`.
-    step_b: Vec<f64>,
+    /// The passes, degree n = 0..=degree: `pass[pass_start[n]..]` holds, for the L =
+    /// `pass_len[n]` orders 0..L of row n + 1, first `a_{n+1,m}` (L values), then `b_{n+1,m}`,
+    /// then the six weights of degree n's terms in the order `[gx_v, gx_w, gy_v, gy_w, gz_v,
+    /// gz_w]` (L values each). `a` is zero on the diagonal (the sectoral step fills it), `b`
+    /// zero where `n + 1 < m + 2`.
+    pass: Vec<f64>,
+    pass_start: Vec<usize>,
+    pass_len: Vec<usize>,
+    /// Whether the AVX2 + FMA compilation of the pass runs (detected at construction).
+    use_fma: bool,
     /// Layout of the terms: rows 0..=degree, orders 0..=order.
     term_layout: RowLayout,
-    /// Weights of `(Vbar, Wbar)_{n+1,j}` in the x, y and z sums, laid out like `step_a` (row
-    /// n + 1 holds the weights of degree n's terms), one table per weight in the order
-    /// `[gx_v, gx_w, gy_v, gy_w, gz_v, gz_w]` so that the loops over orders vectorise.
-    weights: [Vec<f64>; 6],
     /// Plain `Cbar`, `Sbar` for the potential.
     c: Vec<f64>,
     s: Vec<f64>,
@@ -208,7 +220,19 @@ impl SphericalHarmonicGravity {
                 add_term_weights(out, n, m, c_nm, s_nm);
             }
         }
-        let weights = std::array::from_fn(|i| interleaved.iter().map(|g| g[i]).collect());
+        let mut pass = Vec::with_capacity(PASS_WIDTH * step_layout.len());
+        let mut pass_start = Vec::with_capacity(degree + 1);
+        let mut pass_len = Vec::with_capacity(degree + 1);
+        for n in 0..=degree {
+            let row = step_layout.row(n + 1);
+            pass_start.push(pass.len());
+            pass_len.push(row.len());
+            pass.extend_from_slice(&step_a[row.clone()]);
+            pass.extend_from_slice(&step_b[row.clone()]);
+            for i in 0..6 {
+                pass.extend(interleaved[row.clone()].iter().map(|g| g[i]));
+            }
+        }
         Self {
             name,
             mu_km3_s2: coefficients.mu_km3_s2(),
@@ -217,11 +241,11 @@ impl SphericalHarmonicGravity {
             order,
             central,
             sectoral,
-            step_layout,
-            step_a,
-            step_b,
+            pass,
+            pass_start,
+            pass_len,
+            use_fma: fma_available(),
             term_layout,
-            weights,
             c,
             s,
         }
@@ -263,21 +287,19 @@ impl SphericalHarmonicGravity {
     /// km^2/s^2. The acceleration is its gradient.
     pub fn potential_km2s2(&self, r_ecef_km: &Vector3<f64>) -> Result<f64> {
         let p = self.scaled_position(r_ecef_km)?;
-        let mut rows = Rows::new(p.r_ratio);
+        let mut rows = Rows::<ROW_LEN>::new(p.r_ratio);
+        let mut unused = [[0.0; ROW_LEN]; 3];
         let mut sum = 0.0;
         for n in 0..=self.degree {
             if n > 0 {
-                rows.advance(self, n - 1, &p);
+                rows.advance::<false, false>(self, n - 1, &p, &mut unused);
             }
             if n == 0 && self.central == CentralTerm::Excluded {
                 continue;
             }
             let t = self.term_layout.row(n);
             let (c, s) = (&self.c[t.clone()], &self.s[t.clone()]);
-            let (v, w) = (
-                &rows.v[rows.newest][..t.len()],
-                &rows.w[rows.newest][..t.len()],
-            );
+            let (v, w) = (&rows.v[rows.cur][..t.len()], &rows.w[rows.cur][..t.len()]);
             for m in 0..t.len() {
                 sum += c[m] * v[m] + s[m] * w[m];
             }
@@ -288,31 +310,52 @@ impl SphericalHarmonicGravity {
     /// Acceleration `grad U` at an Earth-fixed position, in the same Earth-fixed frame, km/s^2.
     pub fn acceleration_ecef_kms2(&self, r_ecef_km: &Vector3<f64>) -> Result<Vector3<f64>> {
         let p = self.scaled_position(r_ecef_km)?;
-        let mut rows = Rows::new(p.r_ratio);
+        let scale = self.mu_km3_s2 / (self.radius_km * self.radius_km);
+        #[cfg(target_arch = "x86_64")]
+        if self.use_fma {
+            // SAFETY: `use_fma` is true only when the running processor has AVX2 and FMA.
+            return Ok(unsafe { self.gradient_sum_fma(&p) } * scale);
+        }
+        Ok(self.gradient_sum::<false>(&p) * scale)
+    }
+
+    /// [`Self::gradient_sum`] compiled for AVX2 and FMA.
+    ///
+    /// # Safety
+    /// The processor must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn gradient_sum_fma(&self, p: &Scaled) -> Vector3<f64> {
+        self.gradient_sum::<true>(p)
+    }
+
+    /// The three sums of the gradient (before the factor `GM/R^2`); `FMA` selects fused
+    /// multiply-adds, which only an FMA compilation may use (elsewhere they are a slow
+    /// library call).
+    #[inline(always)]
+    fn gradient_sum<const FMA: bool>(&self, p: &Scaled) -> Vector3<f64> {
+        if self.order + 2 <= ROW_LEN_SMALL {
+            self.gradient_sum_rows::<FMA, ROW_LEN_SMALL>(p)
+        } else {
+            self.gradient_sum_rows::<FMA, ROW_LEN>(p)
+        }
+    }
+
+    #[inline(always)]
+    fn gradient_sum_rows<const FMA: bool, const W: usize>(&self, p: &Scaled) -> Vector3<f64> {
+        let mut rows = Rows::<W>::new(p.r_ratio);
         // One accumulator per order: no loop-carried dependency inside a degree.
-        let mut acc_x = [0.0; ROW_LEN];
-        let mut acc_y = [0.0; ROW_LEN];
-        let mut acc_z = [0.0; ROW_LEN];
+        let mut acc = [[0.0; W]; 3];
         for n in 0..=self.degree {
-            rows.advance(self, n, &p);
             if n == 0 && self.central == CentralTerm::Excluded {
-                continue;
-            }
-            let k = self.step_layout.row(n + 1);
-            let len = k.len();
-            let [gxv, gxw, gyv, gyw, gzv, gzw] = self.weights.each_ref().map(|g| &g[k.clone()]);
-            let (v, w) = (&rows.v[rows.newest][..len], &rows.w[rows.newest][..len]);
-            let (ax, ay, az) = (&mut acc_x[..len], &mut acc_y[..len], &mut acc_z[..len]);
-            for j in 0..len {
-                ax[j] += gxv[j] * v[j] + gxw[j] * w[j];
-                ay[j] += gyv[j] * v[j] + gyw[j] * w[j];
-                az[j] += gzv[j] * v[j] + gzw[j] * w[j];
+                rows.advance::<FMA, false>(self, n, p, &mut acc);
+            } else {
+                rows.advance::<FMA, true>(self, n, p, &mut acc);
             }
         }
         let width = self.order + 2;
-        let sum = |acc: &[f64]| acc[..width].iter().sum::<f64>();
-        let scale = self.mu_km3_s2 / (self.radius_km * self.radius_km);
-        Ok(Vector3::new(sum(&acc_x), sum(&acc_y), sum(&acc_z)) * scale)
+        let sum = |a: &[f64]| a[..width].iter().sum::<f64>();
+        Vector3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2]))
     }
 
     /// Position checks, then `(x~, y~, z~, rho, R/r)`.
@@ -385,92 +428,126 @@ struct Scaled {
     r_ratio: f64,
 }
 
-/// Three consecutive rows (degrees n - 1, n, n + 1, used as a ring) of `Vbar` and `Wbar`.
-/// Every entry read has been written first; the zero fill only keeps the code safe.
-struct Rows {
-    v: [[f64; ROW_LEN]; 3],
-    w: [[f64; ROW_LEN]; 3],
-    /// Slot of the highest degree computed so far.
-    newest: usize,
+/// `a b + c`, fused when `FMA` (only in a compilation for a processor with FMA).
+#[inline(always)]
+fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
 }
 
-impl Rows {
+/// Whether this processor runs the AVX2 + FMA compilation of the pass.
+fn fma_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Two consecutive rows (degrees n - 1 and n) of `Vbar` and `Wbar`, `W` orders wide (at
+/// least `order + 2`). Every entry read has been written first; the zero fill only keeps the
+/// code safe.
+struct Rows<const W: usize> {
+    v: [[f64; W]; 2],
+    w: [[f64; W]; 2],
+    /// Slot of the highest degree computed so far; the other slot holds the degree below.
+    cur: usize,
+}
+
+impl<const W: usize> Rows<W> {
     /// Row 0: `Vbar_00 = R/r`, `Wbar_00 = 0`.
     fn new(r_ratio: f64) -> Self {
         let mut rows = Self {
-            v: [[0.0; ROW_LEN]; 3],
-            w: [[0.0; ROW_LEN]; 3],
-            newest: 0,
+            v: [[0.0; W]; 2],
+            w: [[0.0; W]; 2],
+            cur: 0,
         };
         rows.v[0][0] = r_ratio;
         rows
     }
 
-    /// Compute row n + 1 from rows n (the newest) and n - 1.
-    fn advance(&mut self, field: &SphericalHarmonicGravity, n: usize, p: &Scaled) {
-        let (cur, next) = (self.newest, (self.newest + 1) % 3);
-        let prev = (self.newest + 2) % 3;
-        let steps = field.step_layout.row(n + 1);
-        let top = steps.len() - 1; // highest order in row n + 1
-        let (a, b) = (&field.step_a[steps.clone()], &field.step_b[steps]);
-        let [v0, v1, v2] = &mut self.v;
-        let [w0, w1, w2] = &mut self.w;
-        let (v_prev, v_cur, v_next) = ring(v0, v1, v2, prev, cur, next);
-        let (w_prev, w_cur, w_next) = ring(w0, w1, w2, prev, cur, next);
+    /// Compute row n + 1 from rows n (the newest) and n - 1, in the slot of row n - 1, and
+    /// when `ACC` add degree n's terms (the new row times the pass weights) to `acc`.
+    #[inline(always)]
+    fn advance<const FMA: bool, const ACC: bool>(
+        &mut self,
+        field: &SphericalHarmonicGravity,
+        n: usize,
+        p: &Scaled,
+        acc: &mut [[f64; W]; 3],
+    ) {
+        let len = field.pass_len[n];
+        let top = len - 1; // highest order in row n + 1
+        let start = field.pass_start[n];
+        let pass = &field.pass[start..start + PASS_WIDTH * len];
+        // Split by hand: `array::from_fn` here is not inlined and costs 8 % of an evaluation.
+        let (a, rest) = pass.split_at(len);
+        let (b, rest) = rest.split_at(len);
+        let (g0, rest) = rest.split_at(len);
+        let (g1, rest) = rest.split_at(len);
+        let (g2, rest) = rest.split_at(len);
+        let (g3, rest) = rest.split_at(len);
+        let (g4, g5) = rest.split_at(len);
+        let [v0, v1] = &mut self.v;
+        let [w0, w1] = &mut self.w;
+        // `vn`, `wn` hold row n - 1 and receive row n + 1.
+        let (vc, vn, wc, wn) = if self.cur == 0 {
+            (&*v0, v1, &*w0, w1)
+        } else {
+            (&*v1, v0, &*w1, w0)
+        };
         // Orders m <= n - 1: the full column recursion, independent over m.
-        let general = if n == 0 { 0 } else { n.min(top + 1) };
+        let general = if n == 0 { 0 } else { n.min(len) };
         {
             // Equal-length slices: no bounds checks, so the loop vectorises.
             let (a, b) = (&a[..general], &b[..general]);
-            let (vc, vp, vn) = (
-                &v_cur[..general],
-                &v_prev[..general],
-                &mut v_next[..general],
-            );
-            let (wc, wp, wn) = (
-                &w_cur[..general],
-                &w_prev[..general],
-                &mut w_next[..general],
-            );
+            let (vc, wc) = (&vc[..general], &wc[..general]);
+            let (vn, wn) = (&mut vn[..general], &mut wn[..general]);
+            let (g0, g1, g2) = (&g0[..general], &g1[..general], &g2[..general]);
+            let (g3, g4, g5) = (&g3[..general], &g4[..general], &g5[..general]);
+            let [ax, ay, az] = acc;
+            let (ax, ay, az) = (&mut ax[..general], &mut ay[..general], &mut az[..general]);
             for m in 0..general {
-                let (az, brho) = (a[m] * p.z, b[m] * p.rho);
-                vn[m] = az * vc[m] - brho * vp[m];
-                wn[m] = az * wc[m] - brho * wp[m];
+                let (a_z, b_rho) = (a[m] * p.z, b[m] * p.rho);
+                let v = madd::<FMA>(a_z, vc[m], -(b_rho * vn[m]));
+                let w = madd::<FMA>(a_z, wc[m], -(b_rho * wn[m]));
+                vn[m] = v;
+                wn[m] = w;
+                if ACC {
+                    ax[m] = madd::<FMA>(g0[m], v, madd::<FMA>(g1[m], w, ax[m]));
+                    ay[m] = madd::<FMA>(g2[m], v, madd::<FMA>(g3[m], w, ay[m]));
+                    az[m] = madd::<FMA>(g4[m], v, madd::<FMA>(g5[m], w, az[m]));
+                }
             }
         }
         // m = n: first step below the diagonal, b_{n+1,n} = 0.
         if n <= top {
-            v_next[n] = a[n] * p.z * v_cur[n];
-            w_next[n] = a[n] * p.z * w_cur[n];
+            vn[n] = a[n] * p.z * vc[n];
+            wn[n] = a[n] * p.z * wc[n];
         }
         // m = n + 1: the sectoral step from (n, n).
         if n < top {
             let s = field.sectoral[n + 1];
-            v_next[n + 1] = s * (p.x * v_cur[n] - p.y * w_cur[n]);
-            w_next[n + 1] = s * (p.x * w_cur[n] + p.y * v_cur[n]);
+            vn[n + 1] = s * (p.x * vc[n] - p.y * wc[n]);
+            wn[n + 1] = s * (p.x * wc[n] + p.y * vc[n]);
         }
-        self.newest = next;
-    }
-}
-
-/// The three slots of a ring as (prev, cur, next) references.
-fn ring<'a>(
-    s0: &'a mut [f64; ROW_LEN],
-    s1: &'a mut [f64; ROW_LEN],
-    s2: &'a mut [f64; ROW_LEN],
-    prev: usize,
-    cur: usize,
-    next: usize,
-) -> (
-    &'a [f64; ROW_LEN],
-    &'a [f64; ROW_LEN],
-    &'a mut [f64; ROW_LEN],
-) {
-    match (prev, cur, next) {
-        (0, 1, 2) => (s0, s1, s2),
-        (1, 2, 0) => (s1, s2, s0),
-        (2, 0, 1) => (s2, s0, s1),
-        _ => unreachable!("ring slots are consecutive"),
+        if ACC {
+            // The one or two orders the fused loop did not reach.
+            let [ax, ay, az] = acc;
+            for j in general..len {
+                let (v, w) = (vn[j], wn[j]);
+                ax[j] = madd::<FMA>(g0[j], v, madd::<FMA>(g1[j], w, ax[j]));
+                ay[j] = madd::<FMA>(g2[j], v, madd::<FMA>(g3[j], w, ay[j]));
+                az[j] = madd::<FMA>(g4[j], v, madd::<FMA>(g5[j], w, az[j]));
+            }
+        }
+        self.cur = 1 - self.cur;
     }
 }
 
