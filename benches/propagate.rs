@@ -1,10 +1,12 @@
 //! Criterion benchmark: the full Table 1 force model (EGM96 70x70, Sun, Moon, SRP with
 //! conical shadow, Jacchia-Roberts at constant flux) propagating the paper's Appendix A
-//! state for 1.25 days, at the default tolerances of the bundled problem.
+//! state for 1.25 days, at the integrator defaults (rel 1e-10, abs 1e-10, max step 60 s; the
+//! bundled problem has no `[integrator]` table).
 //!
 //! Peers on this machine class (reference README): satkit 0.39 s, Orekit 1.7 s,
-//! GMAT 2.3 s. The accuracy of this setting against a tight-tolerance run of apsis is
-//! printed once before timing.
+//! GMAT 2.3 s. The accuracy of this setting against a tight run of apsis (rel 1e-13, abs
+//! 1e-13, max step 30 s, the reference of `tests/prop_convergence.rs` but one decade looser)
+//! is printed once before timing.
 
 use std::path::Path;
 
@@ -13,20 +15,24 @@ use apsis::scenario::Scenario;
 use apsis::time::parse_epoch;
 use criterion::{criterion_group, criterion_main, Criterion};
 
-fn scenario(rel_tol: f64, abs_tol: f64) -> Scenario {
+/// The bundled problem, at the integrator defaults or at the given (rel, abs, max step s).
+fn scenario(tolerances: Option<(f64, f64, f64)>) -> Scenario {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut problem = Problem::from_file(&root.join("problems/fermi-2022-appendix-a.toml"))
         .expect("bundled problem parses");
-    problem.integrator.rel_tol = rel_tol;
-    problem.integrator.abs_tol = abs_tol;
+    if let Some((rel_tol, abs_tol, max_step_s)) = tolerances {
+        problem.integrator.rel_tol = rel_tol;
+        problem.integrator.abs_tol = abs_tol;
+        problem.integrator.max_step_s = max_step_s;
+    }
     let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
     Scenario::new(problem, end).expect("scenario builds")
 }
 
 fn bench_propagate(c: &mut Criterion) {
     let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
-    let default = scenario(1e-11, 1e-9);
-    let tight = scenario(1e-13, 1e-13);
+    let default = scenario(None);
+    let tight = scenario(Some((1e-13, 1e-13, 30.0)));
     let p_default = default.propagator().unwrap();
     let p_tight = tight.propagator().unwrap();
     let a = p_default
@@ -35,7 +41,7 @@ fn bench_propagate(c: &mut Criterion) {
     let b = p_tight.propagate(&tight.initial, end, &[], None).unwrap();
     let err_m = (a.final_state.position_km - b.final_state.position_km).norm() * 1e3;
     eprintln!(
-        "full model, 1.25 days: {} force evaluations; {:.4} m from the rtol 1e-13 run ({} evaluations)",
+        "full model, 1.25 days: {} force evaluations; {:.4} m from the rel 1e-13 / 30 s run ({} evaluations)",
         a.stats.rhs_evaluations, err_m, b.stats.rhs_evaluations
     );
     let mut group = c.benchmark_group("propagate");
@@ -49,7 +55,7 @@ fn bench_propagate(c: &mut Criterion) {
     });
     group.bench_function("appendix_a_full_model_1.25d_with_setup", |bch| {
         bch.iter(|| {
-            let s = scenario(1e-11, 1e-9);
+            let s = scenario(None);
             s.propagator()
                 .unwrap()
                 .propagate(&s.initial, end, &[], None)
@@ -57,7 +63,7 @@ fn bench_propagate(c: &mut Criterion) {
         })
     });
     // The peers' speed table (shared/peers/speed) times variant b: EGM96 70x70 only.
-    let mut b = scenario(1e-11, 1e-9);
+    let mut b = scenario(None);
     b.problem.force_model.third_bodies.clear();
     b.problem.force_model.srp = None;
     b.problem.force_model.drag = None;
