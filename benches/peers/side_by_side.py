@@ -12,6 +12,9 @@ Run (satkit in a venv, e.g. /work/venvs/satkit: pip install satkit satkit-data a
     SATKIT_OFFLINE=1 SATKIT_DATA=<dir> /work/venvs/satkit/bin/python benches/peers/side_by_side.py [REPS]
 SATKIT_DATA: satkit-data's data/ folder plus astropy_iers_data's finals2000A.all (the
 script builds such a folder in a temporary directory when SATKIT_DATA is unset).
+APSIS_PEER_ARC: paths of already built `peer_arc` executables, separated by ':' (for example
+a build before and after a change); each is run in turn, beside satkit, instead of
+`cargo run`, and its rows are labelled with its file name.
 Timing is a measurement, not a test: nothing here asserts a time.
 """
 import os
@@ -80,8 +83,10 @@ def run_satkit():
     return sk.utils.version(), rows
 
 
-def run_apsis():
-    cmd = ["cargo", "run", "--release", "--quiet", "--example", "peer_arc", "--", str(REPS)]
+def run_apsis(exe=None):
+    cmd = [exe] if exe else ["cargo", "run", "--release", "--quiet", "--example", "peer_arc",
+                             "--"]
+    cmd = cmd + [str(REPS)]
     out = subprocess.run(cmd + APSIS_SETTINGS, cwd=ROOT, check=True, capture_output=True,
                          text=True).stdout
     rows = []
@@ -94,23 +99,26 @@ def run_apsis():
 
 def main():
     ver, sk_rows = run_satkit()
-    ap_rows = run_apsis()
+    exes = [e for e in os.environ.get("APSIS_PEER_ARC", "").split(":") if e]
+    builds = [(f"apsis ({Path(e).name})", run_apsis(e)) for e in exes] or [("apsis", run_apsis())]
     print(f"EGM96 70x70, 1.25 d, error vs GMAT R2026a; median of {REPS} warm runs\n")
     print("| tool | setting | time s | force evaluations | error m |")
     print("|---|---|---|---|---|")
-    for name, rows in (("apsis", ap_rows), (f"satkit {ver}", sk_rows)):
+    for name, rows in builds + [(f"satkit {ver}", sk_rows)]:
         for s, t, n, e in rows:
             print(f"| {name} | {s} | {t:.4f} | {n} | {e:.3f} |")
-    print("\n| satkit setting | satkit s, m | fastest apsis at <= that error | apsis s, m | ratio |")
-    print("|---|---|---|---|---|")
-    for s, t, _, e in sk_rows:
-        ok = [r for r in ap_rows if r[3] <= e]
-        if not ok:
-            print(f"| {s} | {t:.4f}, {e:.3f} | none | - | - |")
-            continue
-        best = min(ok, key=lambda r: r[1])
-        print(f"| {s} | {t:.4f}, {e:.3f} | {best[0]} | {best[1]:.4f}, {best[3]:.3f} | "
-              f"{t / best[1]:.2f}x |")
+    for name, ap_rows in builds:
+        print(f"\n| satkit setting | satkit s, m | fastest {name} at <= that error | apsis s, m "
+              "| ratio |")
+        print("|---|---|---|---|---|")
+        for s, t, _, e in sk_rows:
+            ok = [r for r in ap_rows if r[3] <= e]
+            if not ok:
+                print(f"| {s} | {t:.4f}, {e:.3f} | none | - | - |")
+                continue
+            best = min(ok, key=lambda r: r[1])
+            print(f"| {s} | {t:.4f}, {e:.3f} | {best[0]} | {best[1]:.4f}, {best[3]:.3f} | "
+                  f"{t / best[1]:.2f}x |")
 
 
 if __name__ == "__main__":
