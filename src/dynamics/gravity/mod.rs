@@ -580,6 +580,33 @@ mod tests {
         assert_eq!(layout.len(), 15);
     }
 
+    /// The portable compilation of the pass (the one a processor without AVX2 and FMA runs)
+    /// gives the acceleration of the AVX2 + FMA one, which `tests/gravity.rs` checks against
+    /// Orekit, satkit, closed forms and the potential, to rounding: the two differ only in
+    /// fused against separate multiply-adds, about 1e-16 of each term.
+    #[test]
+    fn portable_pass_matches_the_fma_pass() {
+        const REL_TOL: f64 = 1e-13;
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/gravity/EGM96_70.gfc");
+        for (degree, central) in [(70, CentralTerm::Included), (20, CentralTerm::Excluded)] {
+            let fast = SphericalHarmonicGravity::from_file(path, degree, degree, central).unwrap();
+            let mut portable = fast.clone();
+            portable.use_fma = false;
+            for r in [
+                Vector3::new(-1368.95, -6097.89, 2910.01),
+                Vector3::new(0.1, 0.2, 7000.0),
+                Vector3::new(6900.0, -10.0, -1200.0),
+            ] {
+                let a = fast.acceleration_ecef_kms2(&r).unwrap();
+                let b = portable.acceleration_ecef_kms2(&r).unwrap();
+                assert!(
+                    (a - b).norm() <= REL_TOL * a.norm(),
+                    "degree {degree}: {a:?} against {b:?}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn is_send_and_sync() {
         fn check<T: Send + Sync>() {}
