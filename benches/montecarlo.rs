@@ -4,15 +4,17 @@
 //! with two stochastic kicks. The nominal design and its sensitivities are built once
 //! outside the timing, as a study does.
 //!
-//! The 1200-trial study should take under 2 minutes on 2 cores: 0.2 s of CPU per
-//! trial at most. Measured here (release, load about 2): 68 ms for the error-free
-//! trial, 165 ms for the batch of four on two threads (82 ms of CPU per trial); the
-//! committed study in the test profile took 0.13-0.18 s per trial.
+//! `montecarlo_whole_flow_24_trials` times the whole `apsis montecarlo` flow as the
+//! command runs it (`run_montecarlo`): nominal design and its 18 sensitivity
+//! propagations, the nominal trial, 24 trials (the fewest the regression shares
+//! accept), regression shares, summaries and plots, into a temporary folder. The
+//! 1200-trial command itself is timed with `/usr/bin/time -v` (README, timing
+//! table); this bench splits that figure into its fixed part and its per-trial part.
 
 use std::path::Path;
 
 use apsis::io::problem::Problem;
-use apsis::mc::flow::montecarlo_settings;
+use apsis::mc::flow::{montecarlo_settings, run_montecarlo, McOverrides};
 use apsis::mc::single_burn::SingleBurnStudy;
 use apsis::mc::{McModel, McSettings, Shard};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -36,6 +38,17 @@ fn bench_montecarlo(c: &mut Criterion) {
     });
     group.bench_function("single_burn_batch_4_trials_full_model", |b| {
         b.iter(|| study.run(&model, Shard::WHOLE, true).expect("batch"))
+    });
+    let dir = tempfile::tempdir().expect("temporary folder");
+    group.bench_function("montecarlo_whole_flow_24_trials", |b| {
+        b.iter(|| {
+            let overrides = McOverrides {
+                trials: Some(24),
+                quiet: true,
+                ..McOverrides::default()
+            };
+            run_montecarlo(&problem, dir.path(), &overrides).expect("whole flow")
+        })
     });
     group.finish();
 }

@@ -117,8 +117,10 @@ fn calibration_recovers_the_true_thrust_factor() {
     }
 }
 
-/// The campaign Monte Carlo on Table 2 with 1000 trials, and two variants of 100
-/// trials (no calibration; a small attitude-control error), under
+/// The campaign Monte Carlo on Table 2 with 1000 trials, written where the README's
+/// command `apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --trials
+/// 1000` writes it (`results/fermi-2022-table2-mc/campaign-mc/`), and two variants of
+/// 100 trials (no calibration; a small attitude-control error) under
 /// `results/fermi-2022-table2-mc/`.
 #[test]
 #[ignore = "about 20 s of wall time per 100 trials on two free cores"]
@@ -130,7 +132,7 @@ fn campaign_study_1000_trials() {
         trials: Some(1000),
         ..McOverrides::default()
     };
-    let r = run_campaign_montecarlo(&problem(), &out, &thousand).unwrap();
+    let r = run_campaign_montecarlo(&problem(), &out.join("campaign-mc"), &thousand).unwrap();
     eprintln!(
         "reserve holds in {:.3} ({}/{}), margin {:.3} +- {:.3} kg, {:.2} s CPU per trial",
         r.reserve_probability.estimate,

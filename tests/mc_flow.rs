@@ -276,6 +276,53 @@ fn linear_retarget_matches_newton() {
     assert!(moved > 10.0 * RETARGET_TOL_S, "largest retarget {moved} s");
 }
 
+/// Bounds on a trial's final mean SMA and eccentricity between the trials'
+/// integrator of the bundled file (`[montecarlo.flow.integrator]`) and the
+/// `[integrator]` defaults. The Monte Carlo standard error of a sigma estimated from
+/// `n` trials is `sigma / sqrt(2 (n - 1))`: with 1200 trials, 0.612 km / 49 = 12.5 m
+/// for the SMA and 4.7e-5 / 49 = 9.5e-7 for the mean eccentricity. A per-trial
+/// difference under a tenth of those cannot move the statistics by a visible
+/// amount.
+const TRIAL_INTEGRATOR_SMA_KM: f64 = 1.25e-3;
+const TRIAL_INTEGRATOR_ECC: f64 = 9.5e-8;
+
+/// The trials' looser integrator gives each trial the final mean SMA and
+/// eccentricity that the error-budget defaults give, to a tenth of the Monte Carlo
+/// standard error of their sigmas; every error source on.
+#[test]
+fn trial_integrator_agrees_with_the_default() {
+    let (fast, settings) = study();
+    assert!(
+        fast.flow().integrator.is_some(),
+        "the bundled file sets the trials' integrator"
+    );
+    let p = problem();
+    let (_, flow) = montecarlo_settings(&p).unwrap();
+    let reference = SingleBurnStudy::new(
+        &p,
+        FlowSettings {
+            integrator: None,
+            ..flow
+        },
+    )
+    .unwrap();
+    let model = McModel::new(McSettings {
+        trials: 4,
+        ..settings.clone()
+    })
+    .unwrap();
+    let a = fast.run(&model, Shard::WHOLE, true).unwrap();
+    let b = reference.run(&model, Shard::WHOLE, true).unwrap();
+    for (x, y) in a.rows.iter().zip(&b.rows) {
+        let (x, y) = (&x.outcome, &y.outcome);
+        let da = x.mean_sma_km.unwrap() - y.mean_sma_km.unwrap();
+        let de = x.mean_ecc.unwrap() - y.mean_ecc.unwrap();
+        eprintln!("mean SMA {:.3e} km, mean e {de:.2e}", da);
+        assert!(da.abs() < TRIAL_INTEGRATOR_SMA_KM, "SMA {da} km");
+        assert!(de.abs() < TRIAL_INTEGRATOR_ECC, "e {de}");
+    }
+}
+
 /// The paper's 1200-trial study with its stated error models, the one-source studies
 /// for the shares, and the products under `results/fermi-2022-appendix-a-mc/`.
 #[test]

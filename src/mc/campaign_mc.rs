@@ -64,18 +64,21 @@ use serde::{Deserialize, Serialize};
 use super::flow::McOverrides;
 use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
 use super::report::Stat;
-use super::settings::{ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings};
+use super::settings::{
+    ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings, SpaceWeatherErrorSettings,
+};
 use super::stats::summarize;
 use crate::campaign::apsis::{coast, next_apsis};
 use crate::campaign::config::{burn_apsis, controlled_apsis, CampaignConfig};
 use crate::campaign::{impulsive_estimate, targeter_goal};
+use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::mean::mean_elements;
 use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
 use crate::io::atomic::write_atomic_str;
 use crate::io::problem::Problem;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
-use crate::propulsion::thruster::{PropulsionConfig, PropulsionSystem};
+use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
 use crate::target::{design_burn, ElementKind, GoalEpoch, GoalSpec, Placement, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
@@ -159,6 +162,12 @@ pub struct CampaignMcSettings {
     /// Design the end-of-life deorbit of every trial (default true).
     #[serde(default = "yes")]
     pub eol: bool,
+    /// F10.7 / ap scale uncertainty over the campaign (off by default; the
+    /// single-burn table's model, [`SpaceWeatherErrorSettings`]). The trial's truth
+    /// flies with the scaled indices; the planner designs each burn with the nominal
+    /// forecast, and the end-of-life deorbit, years later, keeps the nominal level.
+    #[serde(default, skip_serializing_if = "SpaceWeatherErrorSettings::is_off")]
+    pub space_weather: SpaceWeatherErrorSettings,
 }
 
 fn yes() -> bool {
@@ -201,6 +210,7 @@ impl Default for CampaignMcSettings {
             },
             calibration: CalibrationSettings::default(),
             eol: true,
+            space_weather: SpaceWeatherErrorSettings::default(),
         }
     }
 }
@@ -245,6 +255,9 @@ impl CampaignMcSettings {
                 "must be in [0, 30] deg",
             );
         }
+        self.space_weather.validate().map_err(|e| {
+            ApsisError::invalid(CONTEXT, "space_weather", "settings", e.to_string())
+        })?;
         for (i, &b) in self.calibration.burns.iter().enumerate() {
             if b == 0 || b > burns {
                 return bad(
@@ -264,6 +277,7 @@ const TAG_THRUST_SCALE: u64 = 101;
 const TAG_MAGNITUDE: u64 = 200;
 const TAG_DIRECTION: u64 = 300;
 const TAG_CALIBRATION: u64 = 400;
+const TAG_SPACE_WEATHER: u64 = 500;
 
 /// SplitMix64 finaliser (as [`super::rng`]; a private copy, the module keeps its own).
 fn splitmix64(state: u64) -> u64 {
@@ -300,6 +314,8 @@ pub struct CampaignDraws {
     pub burns: Vec<ManeuverErrorDraw>,
     /// Per burn: standard normal of the delta-V measurement.
     pub measurement_z: Vec<f64>,
+    /// Factors on F10.7 and ap for the whole trial.
+    pub flux_scale: FluxScale,
 }
 
 impl CampaignMcSettings {
@@ -338,10 +354,14 @@ impl CampaignMcSettings {
         let measurement_z = (0..n_burns as u64)
             .map(|j| stream(self.seed, trial, TAG_CALIBRATION + j).sample(StandardNormal))
             .collect();
+        let flux_scale = self
+            .space_weather
+            .draw(&mut stream(self.seed, trial, TAG_SPACE_WEATHER));
         CampaignDraws {
             thrust_scale,
             burns,
             measurement_z,
+            flux_scale,
         }
     }
 }
@@ -423,7 +443,6 @@ pub struct CampaignStudy {
     scenario: Scenario,
     propagator: Propagator,
     eol_propagator: Propagator,
-    propulsion: PropulsionConfig,
     nominal_system: Arc<PropulsionSystem>,
     dry_mass_kg: f64,
     config: CampaignConfig,
@@ -475,7 +494,6 @@ impl CampaignStudy {
             scenario,
             propagator,
             eol_propagator,
-            propulsion,
             nominal_system,
             dry_mass_kg,
             config,
@@ -493,9 +511,9 @@ impl CampaignStudy {
         if k == 1.0 {
             return Ok(self.nominal_system.clone());
         }
-        let mut c = self.propulsion.clone();
-        c.thrust_scale_factor *= k;
-        Ok(Arc::new(PropulsionSystem::new(&c)?))
+        // Scaled from the validated system: a per-trial factor is not a value the
+        // user wrote, so it gets no "unusual value" warning.
+        Ok(Arc::new(self.nominal_system.with_thrust_scale(k)?))
     }
 
     /// The thrust factor `k` whose burn of `duration_s` from `mass_kg` gives the
@@ -540,6 +558,7 @@ impl CampaignStudy {
             thrust_scale: 1.0,
             burns: vec![ManeuverErrorDraw::default(); self.config.burns.len()],
             measurement_z: vec![0.0; self.config.burns.len()],
+            flux_scale: FluxScale::NOMINAL,
         };
         self.trial_with(u64::MAX, &draws)
     }
@@ -552,7 +571,22 @@ impl CampaignStudy {
 
     fn trial_with(&self, trial: u64, draws: &CampaignDraws) -> Result<CampaignTrial> {
         let s = &self.settings;
-        let prop = &self.propagator;
+        // The truth flies with the trial's space weather; the planner's designs use
+        // the nominal forecast (`design`).
+        let design = &self.propagator;
+        let scaled;
+        let prop = if draws.flux_scale == FluxScale::NOMINAL {
+            design
+        } else {
+            let library = self.scenario.library.with_flux_scale(draws.flux_scale)?;
+            let mut p = Propagator::new(
+                Arc::new(library.dynamics(self.scenario.coefficients)?),
+                self.propagator.settings,
+            );
+            p.thrust_sample_step_s = self.propagator.thrust_sample_step_s;
+            scaled = p;
+            &scaled
+        };
         let truth = self.system_with_scale(draws.thrust_scale)?;
         let sigma_k = if s.thrust_scale.enabled {
             s.thrust_scale.sigma_fraction
@@ -656,7 +690,7 @@ impl CampaignStudy {
                         vary_start: false,
                         settings: self.config.targeter.unwrap_or_default(),
                     };
-                    let r = design_burn(prop, planner.clone(), self.dry_mass_kg, &request)?;
+                    let r = design_burn(design, planner.clone(), self.dry_mass_kg, &request)?;
                     (r.start, r.duration_s)
                 }
             };
@@ -988,11 +1022,15 @@ pub struct CampaignMcReport {
     pub reserve_probability: Probability,
     /// Burns placed at their earliest epoch (near-circular orbit), over all trials.
     pub apsis_fallbacks: u64,
-    /// Timing: wall s, threads, CPU s per trial.
+    /// Timing: wall s of the trials. This and the next two fields are not
+    /// serialised: results carry no timings; the run appends them to `run.log`.
+    #[serde(skip)]
     pub wall_s: f64,
     /// Rayon threads.
+    #[serde(skip)]
     pub threads: usize,
     /// CPU time per trial, s.
+    #[serde(skip)]
     pub per_trial_cpu_s: f64,
     /// Per-trial CSV.
     pub per_trial_csv: String,
@@ -1050,6 +1088,15 @@ pub fn run_campaign_montecarlo(
     let trials = study.run(settings.trials, overrides.quiet)?;
     let wall_s = clock.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
+    super::report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo --campaign phases: {} trials {wall_s:.1} s wall on {threads} threads \
+             ({:.2} s CPU per trial)",
+            trials.len(),
+            wall_s * threads as f64 / trials.len().max(1) as f64
+        ),
+    );
 
     let csv_path = out_dir.join("campaign_trials.csv");
     write_atomic_str(&csv_path, &trials_csv(&trials))?;
@@ -1363,11 +1410,7 @@ fn markdown(r: &CampaignMcReport) -> String {
             b.thrust_estimate.std
         );
     }
-    let _ = writeln!(
-        s,
-        "\nTiming: {:.1} s on {} threads, {:.2} s of CPU per trial.\n",
-        r.wall_s, r.threads, r.per_trial_cpu_s
-    );
+    s.push('\n');
     let _ = writeln!(s, "## Files\n\n- per-trial results: `{}`", r.per_trial_csv);
     for p in &r.plots {
         let _ = writeln!(s, "- plot: `{p}`");

@@ -114,6 +114,8 @@ pub fn run_montecarlo(
         per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
         per_trial_wall_s: trials_wall_s / n_rows,
     };
+    report::append_run_log(out_dir, &timing.log_line(table.rows.len()));
+    let t_rest = Instant::now();
     let regression = if shard == Shard::WHOLE {
         regression_share_report(&model, &study, &table)?
     } else {
@@ -138,7 +140,7 @@ pub fn run_montecarlo(
         &report::table_stats(&table)?,
         settings.stochastic_acceleration.interval_h * 3600.0,
     ));
-    finish(
+    let r = finish(
         &table,
         &paths,
         problem.name.clone(),
@@ -150,7 +152,20 @@ pub fn run_montecarlo(
         shares,
         &plot_targets(&study),
         &notes,
-    )
+    )?;
+    report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo phases: shares{}, summaries and plots {:.2} s wall",
+            if flow.source_shares {
+                " (regression and one-source studies)"
+            } else {
+                " (regression)"
+            },
+            t_rest.elapsed().as_secs_f64()
+        ),
+    );
+    Ok(r)
 }
 
 /// The burn's SMA and eccentricity goals, for the histograms.
@@ -278,14 +293,16 @@ fn nominal_report(study: &SingleBurnStudy) -> Result<NominalReport> {
     })
 }
 
-/// The error sources, in the order of the shares table.
-pub const SOURCES: [&str; 6] = [
+/// The error sources, in the order of the shares table (`space_weather` only
+/// when its factors are drawn).
+pub const SOURCES: [&str; 7] = [
     "initial_state",
     "cd",
     "cr",
     "maneuver_magnitude",
     "maneuver_direction",
     "stochastic_acceleration",
+    "space_weather",
 ];
 
 /// `settings` with every source off but `source`.
@@ -297,6 +314,7 @@ pub fn only_source(settings: &McSettings, source: &str) -> McSettings {
     s.maneuver_magnitude.enabled &= source == "maneuver_magnitude";
     s.maneuver_direction.enabled &= source == "maneuver_direction";
     s.stochastic_acceleration.enabled &= source == "stochastic_acceleration";
+    s.space_weather.enabled &= source == "space_weather";
     s
 }
 
@@ -318,6 +336,7 @@ fn source_shares(
     std::fs::create_dir_all(&dir).map_err(|e| ApsisError::io(&dir, e))?;
     let mut runs: Vec<(&'static str, McSettings, bool)> = SOURCES
         .iter()
+        .filter(|s| **s != "space_weather" || settings.space_weather.is_on())
         .map(|s| (*s, only_source(settings, s), true))
         .collect();
     if settings.stochastic_acceleration.enabled
@@ -425,7 +444,7 @@ pub fn source_regressors(plans: &[TrialPlan], settings: &McSettings) -> Vec<Sour
     }
     let th = |p: &TrialPlan| p.maneuver.elevation_rad;
     let az = |p: &TrialPlan| p.maneuver.azimuth_rad;
-    vec![
+    let mut groups = vec![
         group("initial_state", initial),
         group("cd", vec![col(&|p| p.cd)]),
         group("cr", vec![col(&|p| p.cr)]),
@@ -439,7 +458,19 @@ pub fn source_regressors(plans: &[TrialPlan], settings: &McSettings) -> Vec<Sour
             ],
         ),
         group("stochastic_acceleration", stochastic),
-    ]
+    ];
+    // The factors are lognormal: their logarithms are the normal inputs, and drag
+    // is close to linear in them over the spread of a forecast error.
+    if settings.space_weather.is_on() {
+        groups.push(group(
+            "space_weather",
+            vec![
+                col(&|p| p.flux_scale.f107.ln()),
+                col(&|p| p.flux_scale.ap.ln()),
+            ],
+        ));
+    }
+    groups
 }
 
 /// Variance shares of the whole study by regression on its drawn inputs; none for

@@ -18,8 +18,9 @@ use rand_distr::StandardNormal;
 use super::covariance::InitialStateSampler;
 use super::maneuver::{elevation_from_normals, ManeuverErrorDraw};
 use super::rng::{trial_rng, RandomSource};
-use super::settings::{CoefficientErrorSettings, McSettings};
+use super::settings::{CoefficientErrorSettings, McSettings, SpaceWeatherErrorSettings};
 use super::stochastic::{kick_schedule, sample_kick, spectral_density_km2_s3, StochasticKick};
+use crate::dynamics::spaceweather::FluxScale;
 use crate::{ApsisError, Result};
 
 /// Redraws allowed for a truncated coefficient. With the mean inside the interval
@@ -46,6 +47,8 @@ pub struct TrialPlan {
     pub maneuver: ManeuverErrorDraw,
     /// Stochastic kicks along the post-burn arc, in time order.
     pub kicks: Vec<StochasticKick>,
+    /// Factors on F10.7 and ap for the whole trial (nominal when the source is off).
+    pub flux_scale: FluxScale,
 }
 
 /// The error models of a study, checked and ready to draw plans.
@@ -100,6 +103,7 @@ impl McModel {
             cr,
             maneuver: draw_maneuver_error(s, seed, trial),
             kicks: draw_kicks(s, seed, trial, post_burn_arc),
+            flux_scale: draw_flux_scale(&s.space_weather, seed, trial),
         })
     }
 }
@@ -156,6 +160,15 @@ pub fn draw_maneuver_error(s: &McSettings, seed: u64, trial: u64) -> ManeuverErr
         elevation_rad: elevation_from_normals(&s.maneuver_direction, n1, n2),
         azimuth_rad,
     }
+}
+
+/// Draw the space-weather factors of a trial: lognormal with median 1
+/// ([`SpaceWeatherErrorSettings`]), from the trial's own stream.
+pub fn draw_flux_scale(s: &SpaceWeatherErrorSettings, seed: u64, trial: u64) -> FluxScale {
+    if s.is_off() {
+        return FluxScale::NOMINAL;
+    }
+    s.draw(&mut trial_rng(seed, trial, RandomSource::SpaceWeather))
 }
 
 fn draw_kicks(s: &McSettings, seed: u64, trial: u64, arc: Duration) -> Vec<StochasticKick> {
@@ -245,6 +258,56 @@ mod tests {
             assert_eq!(a.maneuver, b.maneuver);
             assert_eq!(a.kicks, b.kicks);
         }
+    }
+
+    #[test]
+    fn flux_scale_is_lognormal_with_the_given_sigma() {
+        let mut s = McSettings::default();
+        assert_eq!(
+            McModel::new(s.clone())
+                .unwrap()
+                .plan(3, arc())
+                .unwrap()
+                .flux_scale,
+            FluxScale::NOMINAL
+        );
+        s.space_weather.f107_scale_sigma = 0.2;
+        s.space_weather.ap_scale_sigma = 0.3;
+        let model = McModel::new(s).unwrap();
+        let n = N as f64;
+        let plans: Vec<_> = (0..N).map(|i| model.plan(i, arc()).unwrap()).collect();
+        for (logs, sd0) in [
+            (
+                plans
+                    .iter()
+                    .map(|p| p.flux_scale.f107.ln())
+                    .collect::<Vec<_>>(),
+                0.2,
+            ),
+            (
+                plans
+                    .iter()
+                    .map(|p| p.flux_scale.ap.ln())
+                    .collect::<Vec<_>>(),
+                0.3,
+            ),
+        ] {
+            let mean = logs.iter().sum::<f64>() / n;
+            let sd = (logs.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+            assert!(mean.abs() < K_SIGMA * sd0 / n.sqrt(), "mean of ln {mean}");
+            assert!(
+                (sd - sd0).abs() < K_SIGMA * sd0 / (2.0 * n).sqrt(),
+                "sd of ln {sd}"
+            );
+        }
+        // The other sources' draws do not move when the factors are switched on.
+        let plain = McModel::new(McSettings::default()).unwrap();
+        let a = plain.plan(11, arc()).unwrap();
+        let b = model.plan(11, arc()).unwrap();
+        assert_eq!(
+            (a.cd, a.cr, &a.maneuver, &a.kicks),
+            (b.cd, b.cr, &b.maneuver, &b.kicks)
+        );
     }
 
     #[test]

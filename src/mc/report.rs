@@ -137,7 +137,7 @@ pub struct SampleSizeReport {
     pub sma_required_trials: u64,
 }
 
-/// Timing of a run.
+/// Timing of a run (for `run.log`, never for the summaries).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct TimingReport {
     /// Wall-clock time of the trials (nominal design and linearisation excluded), s.
@@ -150,6 +150,34 @@ pub struct TimingReport {
     pub per_trial_cpu_s: f64,
     /// Wall-clock time per trial, s.
     pub per_trial_wall_s: f64,
+}
+
+impl TimingReport {
+    /// One `run.log` line.
+    pub fn log_line(&self, trials: usize) -> String {
+        format!(
+            "montecarlo phases: setup (nominal design, sensitivities, nominal trial) {:.2} s \
+             wall; {trials} trials {:.2} s wall on {} threads ({:.4} s CPU per trial)",
+            self.setup_wall_s, self.trials_wall_s, self.threads, self.per_trial_cpu_s
+        )
+    }
+}
+
+/// Append `line` (with a UTC time stamp) to `out_dir/run.log`, the one file of a run
+/// that carries timings. Best effort: a log that cannot be written does not fail
+/// the run.
+pub fn append_run_log(out_dir: &Path, line: &str) {
+    use std::io::Write as _;
+    let now = hifitime::Epoch::now()
+        .map(crate::time::format_iso_utc)
+        .unwrap_or_else(|_| "unknown date".into());
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(out_dir.join("run.log"))
+    {
+        let _ = writeln!(f, "{now} UTC  {line}");
+    }
 }
 
 /// One error source alone.
@@ -282,7 +310,9 @@ pub struct McReport {
     pub sample_size: SampleSizeReport,
     /// The nominal design (absent for a merge).
     pub nominal: Option<NominalReport>,
-    /// Timing (absent for a merge).
+    /// Timing (absent for a merge). Not serialised: results carry no timings (a
+    /// re-run leaves them byte for byte unchanged); the run appends it to `run.log`.
+    #[serde(skip)]
     pub timing: Option<TimingReport>,
     /// Variance shares by regression on the whole study's inputs (absent for
     /// shards and merges).
@@ -746,15 +776,6 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
              one-source variances; rows without a share are diagnostics outside the sum.\n"
         );
         share_table(&mut s, shares);
-    }
-    if let Some(t) = &r.timing {
-        let _ = writeln!(s, "## Timing\n");
-        let _ = writeln!(
-            s,
-            "Setup (nominal design, sensitivities, nominal trial) {:.2} s; trials {:.2} s on \
-             {} threads: {:.4} s per trial of CPU time, {:.4} s of wall time.\n",
-            t.setup_wall_s, t.trials_wall_s, t.threads, t.per_trial_cpu_s, t.per_trial_wall_s
-        );
     }
     if !notes.is_empty() {
         let _ = writeln!(s, "## Notes\n");

@@ -34,6 +34,8 @@ pub enum RandomSource {
     ManeuverDirection = 5,
     /// Stochastic acceleration kicks.
     StochasticAcceleration = 6,
+    /// F10.7 and ap scale factors.
+    SpaceWeather = 7,
 }
 
 /// SplitMix64 (Steele, Lea and Flood 2014): golden-ratio increment and the

@@ -102,6 +102,88 @@ pub struct McSettings {
     /// Sample-size rule of section 3.2.
     #[serde(default)]
     pub sample_size: SampleSizeSettings,
+    /// F10.7 / Ap scale uncertainty (issue 12; off by default). Left out of the
+    /// serialised settings while off, so the `config_hash` of a study without it is
+    /// the one it had before the option existed.
+    #[serde(default, skip_serializing_if = "SpaceWeatherErrorSettings::is_off")]
+    pub space_weather: SpaceWeatherErrorSettings,
+}
+
+/// An uncertain level of the space-weather inputs: each trial multiplies F10.7 and
+/// F10.7A by one factor and ap by another, both fixed for the whole trial
+/// ([`crate::dynamics::spaceweather::FluxScale`]).
+///
+/// The factors are lognormal with median 1: `k = exp(sigma n)`, `n ~ N(0, 1)`. A
+/// scale factor must stay positive, and forecast errors of F10.7 are relative
+/// (a forecast "20 % high" and "20 % low" are equally likely in ratio, not in
+/// difference), which a normal in `ln k` says directly. A normal clipped at 0 would
+/// need a clip rule that either piles probability at the bound or biases the mean,
+/// and at `sigma = 0.3` the clip would already act (3.3 sigma). For small sigma the
+/// lognormal is the normal `1 + sigma n` to first order; its mean is
+/// `exp(sigma^2 / 2)` (1.02 at 0.2), its median exactly 1.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpaceWeatherErrorSettings {
+    /// Draw the factors at all (default true, but both sigmas default to 0, so
+    /// the source is off unless a sigma is given).
+    #[serde(default = "default_true")]
+    pub enabled: bool,
+    /// Standard deviation of `ln` of the F10.7 (and F10.7A) factor (default 0).
+    #[serde(default)]
+    pub f107_scale_sigma: f64,
+    /// Standard deviation of `ln` of the ap factor (default 0).
+    #[serde(default)]
+    pub ap_scale_sigma: f64,
+}
+
+impl Default for SpaceWeatherErrorSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            f107_scale_sigma: 0.0,
+            ap_scale_sigma: 0.0,
+        }
+    }
+}
+
+impl SpaceWeatherErrorSettings {
+    /// Whether the factors are drawn: enabled with a non-zero sigma.
+    pub fn is_on(&self) -> bool {
+        self.enabled && (self.f107_scale_sigma > 0.0 || self.ap_scale_sigma > 0.0)
+    }
+
+    /// Not drawn (every trial runs with the nominal indices).
+    pub fn is_off(&self) -> bool {
+        !self.is_on()
+    }
+
+    /// A trial's factors from its own stream `rng`: F10.7's normal first, then
+    /// ap's, both always drawn, so changing one sigma leaves the other factor
+    /// unchanged; nominal when the source is off.
+    pub fn draw<R: rand::Rng>(&self, rng: &mut R) -> crate::dynamics::spaceweather::FluxScale {
+        use rand_distr::StandardNormal;
+        if self.is_off() {
+            return crate::dynamics::spaceweather::FluxScale::NOMINAL;
+        }
+        let n_f107: f64 = rng.sample(StandardNormal);
+        let n_ap: f64 = rng.sample(StandardNormal);
+        crate::dynamics::spaceweather::FluxScale {
+            f107: (self.f107_scale_sigma * n_f107).exp(),
+            ap: (self.ap_scale_sigma * n_ap).exp(),
+        }
+    }
+
+    /// Check the sigmas; errors name the field and value.
+    pub fn validate(&self) -> Result<()> {
+        // ln-sigma above 1 is a factor of e per sigma: no forecast is that poor.
+        for (field, v) in [
+            ("space_weather.f107_scale_sigma", self.f107_scale_sigma),
+            ("space_weather.ap_scale_sigma", self.ap_scale_sigma),
+        ] {
+            crate::io::check::Limits::closed(0.0, 1.0, "").check(CONTEXT, field, v)?;
+        }
+        Ok(())
+    }
 }
 
 fn default_seed() -> u64 {
@@ -150,6 +232,7 @@ impl Default for McSettings {
             maneuver_direction: DirectionErrorSettings::default(),
             stochastic_acceleration: StochasticAccelerationSettings::default(),
             sample_size: SampleSizeSettings::default(),
+            space_weather: SpaceWeatherErrorSettings::default(),
         }
     }
 }
@@ -498,6 +581,7 @@ impl McSettings {
             "sample_size.pilot_sigma_km",
             n.pilot_sigma_km,
         )?;
+        self.space_weather.validate()?;
         Ok(())
     }
 

@@ -64,10 +64,13 @@ use super::results::{ResultsTable, Shard, TrialOutcome};
 use super::settings::McSettings;
 use super::{driver, maneuver::ManeuverErrorDraw};
 use crate::constants::MU_EARTH_KM3S2;
+use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
 use crate::io::problem::Problem;
-use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
+use crate::propagate::{
+    Propagator, PropagatorSettings, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource,
+};
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::{Scenario, SpacecraftCoefficients};
@@ -132,6 +135,52 @@ pub struct FlowSettings {
     /// Central-difference steps of the nominal sensitivities.
     #[serde(default)]
     pub sensitivity_steps: SensitivitySteps,
+    /// Integrator of the trials (and of the nominal trial they are compared with);
+    /// absent: the problem's `[integrator]`. The design and its sensitivities always
+    /// use the problem's `[integrator]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<TrialIntegrator>,
+}
+
+/// The `[montecarlo.flow.integrator]` table: the trials' integrator, each key
+/// defaulting to the problem's `[integrator]` value.
+///
+/// A trial needs its final SMA and eccentricity to a small fraction of their
+/// spread, not the millimetre-per-day budget of the `[integrator]` defaults; what
+/// a looser setting costs is measured per trial against the default in
+/// `results/fermi-2022-appendix-a-mc/DISCUSSION.md` and checked by
+/// `tests/mc_flow.rs` (`trial_integrator_agrees_with_the_default`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TrialIntegrator {
+    /// Relative tolerance (dimensionless).
+    #[serde(default)]
+    pub rel_tol: Option<f64>,
+    /// Absolute tolerance on position (km) and velocity (km/s).
+    #[serde(default)]
+    pub abs_tol: Option<f64>,
+    /// Largest step, s.
+    #[serde(default)]
+    pub max_step_s: Option<f64>,
+}
+
+impl TrialIntegrator {
+    /// `base` with this table's keys applied.
+    pub fn apply(&self, base: PropagatorSettings) -> PropagatorSettings {
+        PropagatorSettings {
+            rel_tol: self.rel_tol.unwrap_or(base.rel_tol),
+            abs_tol: self.abs_tol.unwrap_or(base.abs_tol),
+            max_step_s: self.max_step_s.unwrap_or(base.max_step_s),
+            ..base
+        }
+    }
+
+    fn validate(&self, ctx: &str) -> Result<()> {
+        use crate::io::problem::limits;
+        limits::REL_TOL.check_opt(ctx, "integrator.rel_tol", self.rel_tol)?;
+        limits::ABS_TOL.check_opt(ctx, "integrator.abs_tol", self.abs_tol)?;
+        limits::MAX_STEP_S.check_opt(ctx, "integrator.max_step_s", self.max_step_s)
+    }
 }
 
 /// Central-difference steps of the nominal sensitivities.
@@ -192,6 +241,7 @@ impl Default for FlowSettings {
             share_trials: None,
             pilot_trials: default_pilot_trials(),
             sensitivity_steps: SensitivitySteps::default(),
+            integrator: None,
         }
     }
 }
@@ -210,6 +260,9 @@ impl FlowSettings {
         }
         if self.share_trials == Some(0) {
             return Err(ApsisError::invalid(CTX, "share_trials", 0, "must be >= 2"));
+        }
+        if let Some(i) = &self.integrator {
+            i.validate(CTX)?;
         }
         let h = &self.sensitivity_steps;
         for (field, v) in [
@@ -440,6 +493,7 @@ impl SingleBurnStudy {
             cr: self.nominal.coefficients.cr,
             maneuver: ManeuverErrorDraw::default(),
             kicks: Vec::new(),
+            flux_scale: FluxScale::NOMINAL,
         }
     }
 
@@ -608,15 +662,24 @@ impl SingleBurnStudy {
             cd: plan.cd,
             cr: plan.cr,
         };
-        let truth = self.scenario.propagator_with(truth_c)?;
+        let truth = self.truth_propagator(truth_c, plan.flux_scale)?;
         let at_burn = truth.propagate(&dco, n.burn_epoch, &[], None)?.final_state;
 
         let duration_s = match self.flow.planner_coefficients {
-            PlannerCoefficients::Trial => self.retarget(
-                &truth,
-                &at_burn,
-                [plan.cd - n.coefficients.cd, plan.cr - n.coefficients.cr],
-            )?,
+            PlannerCoefficients::Trial => {
+                // The planner knows the trial's Cd and Cr but predicts the nominal
+                // space weather: the F10.7 / ap factors are an error of the forecast.
+                let planner = if plan.flux_scale == FluxScale::NOMINAL {
+                    truth.clone()
+                } else {
+                    self.truth_propagator(truth_c, FluxScale::NOMINAL)?
+                };
+                self.retarget(
+                    &planner,
+                    &at_burn,
+                    [plan.cd - n.coefficients.cd, plan.cr - n.coefficients.cr],
+                )?
+            }
             PlannerCoefficients::Nominal => {
                 let believed = self
                     .nominal_propagator
@@ -662,6 +725,21 @@ impl SingleBurnStudy {
             fuel_used_kg: Some(execution.as_ref().map_or(0.0, |e| e.fuel_used_kg)),
         };
         Ok((outcome, duration_s))
+    }
+
+    /// The propagator of a trial's truth: coefficients `c`, space-weather factors
+    /// `scale`, and the trials' integrator ([`FlowSettings::integrator`]).
+    fn truth_propagator(&self, c: SpacecraftCoefficients, scale: FluxScale) -> Result<Propagator> {
+        let mut p = if scale == FluxScale::NOMINAL {
+            self.scenario.propagator_with(c)?
+        } else {
+            let library = self.scenario.library.with_flux_scale(scale)?;
+            Propagator::new(Arc::new(library.dynamics(c)?), self.scenario.settings)
+        };
+        if let Some(i) = &self.flow.integrator {
+            p.settings = i.apply(p.settings);
+        }
+        Ok(p)
     }
 
     /// The burn as executed (magnitude and direction errors) and the planned delta-V.

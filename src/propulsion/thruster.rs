@@ -477,6 +477,27 @@ impl PropulsionSystem {
         Ok(system)
     }
 
+    /// This system with its thrust scale factor multiplied by `k` (a Monte Carlo
+    /// trial's hardware draw or a planner's estimate). The factor was range-checked
+    /// when the system was built from the user's file; the product is only refused
+    /// outside the hard limits, never warned about, so per-trial copies print
+    /// nothing.
+    pub fn with_thrust_scale(&self, k: f64) -> Result<Self> {
+        let tsf = self.thrust_scale_factor * k;
+        if !(k.is_finite() && k > 0.0 && tsf <= 2.0) {
+            return Err(ApsisError::invalid(
+                SYSTEM_CONTEXT,
+                "thrust_scale_factor (scaled)",
+                tsf,
+                format!("a factor {k} on {} leaves (0, 2]", self.thrust_scale_factor),
+            ));
+        }
+        let mut out = self.clone();
+        out.thrust_scale_factor = tsf;
+        out.performance(out.tank.initial_fuel_kg())?;
+        Ok(out)
+    }
+
     /// The tank.
     pub fn tank(&self) -> &Tank {
         &self.tank
