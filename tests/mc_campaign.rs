@@ -117,6 +117,39 @@ fn calibration_recovers_the_true_thrust_factor() {
     }
 }
 
+/// With only the F10.7 factor drawn (everything else off, no deorbit), a trial
+/// whose factor is higher ends the campaign lower: its coasts decay faster under
+/// the same plan (the planner designs with the nominal forecast). The final mean
+/// SMA falls monotonically with the factor across trials and the nominal campaign.
+#[test]
+fn campaign_space_weather_factor_lowers_the_final_orbit() {
+    let mut s = settings();
+    s.eol = false;
+    s.thrust_scale.enabled = false;
+    s.maneuver_magnitude.enabled = false;
+    s.maneuver_direction.enabled = false;
+    s.calibration.enabled = false;
+    s.space_weather.f107_scale_sigma = 0.3;
+    let study = CampaignStudy::new(&problem(), s.clone()).unwrap();
+    let n_burns = nominal().burns.len();
+    let mut points: Vec<(f64, f64)> = (0..2)
+        .map(|t| {
+            let k = s.draws(t, n_burns).flux_scale.f107;
+            (k, study.trial(t).unwrap().final_sma_km)
+        })
+        .collect();
+    points.push((1.0, nominal().final_sma_km));
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    eprintln!("(F10.7 factor, final mean SMA km): {points:?}");
+    assert!(
+        points.iter().any(|p| (p.0 - 1.0).abs() > 0.05),
+        "the draws must move the flux: {points:?}"
+    );
+    for w in points.windows(2) {
+        assert!(w[1].1 < w[0].1, "higher F10.7 must end lower: {points:?}");
+    }
+}
+
 /// The campaign Monte Carlo on Table 2 with 1000 trials, written where the README's
 /// command `apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --trials
 /// 1000` writes it (`results/fermi-2022-table2-mc/campaign-mc/`), and two variants of
