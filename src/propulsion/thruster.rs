@@ -608,6 +608,24 @@ mod tests {
     }
 
     #[test]
+    fn thrust_scale_on_a_built_system_equals_building_with_the_scaled_factor() {
+        let config = PropulsionConfig::fermi_gmat_reference(1260.0);
+        let system = PropulsionSystem::new(&config).unwrap();
+        // 1.25 x 0.928 = 1.16 is outside the usual 0.5-1.1 (a warning when read from a
+        // file), inside the hard limit of 2.
+        let scaled = system.with_thrust_scale(1.25).unwrap();
+        let direct = PropulsionSystem::new(&PropulsionConfig {
+            thrust_scale_factor: 0.928 * 1.25,
+            ..config
+        })
+        .unwrap();
+        assert_eq!(scaled, direct);
+        for k in [0.0, -1.0, f64::NAN, 3.0] {
+            assert!(system.with_thrust_scale(k).is_err(), "factor {k}");
+        }
+    }
+
+    #[test]
     fn conventions_scale_thrust_and_flow_as_documented() {
         let config = PropulsionConfig::fermi_gmat_reference(1260.0);
         let gmat = PropulsionSystem::new(&config).unwrap();
