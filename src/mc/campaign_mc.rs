@@ -67,6 +67,7 @@ use super::report::Stat;
 use super::settings::{
     ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings, SpaceWeatherErrorSettings,
 };
+use super::shares::{regression_shares, SourceRegressors};
 use super::stats::summarize;
 use crate::campaign::apsis::{coast, next_apsis};
 use crate::campaign::config::{burn_apsis, controlled_apsis, CampaignConfig};
@@ -1022,6 +1023,9 @@ pub struct CampaignMcReport {
     pub reserve_probability: Probability,
     /// Burns placed at their earliest epoch (near-circular orbit), over all trials.
     pub apsis_fallbacks: u64,
+    /// Variance shares of the margin, the final SMA and the campaign fuel by
+    /// regression on the drawn inputs (none with fewer trials than regressors + 2).
+    pub regression_shares: Option<CampaignShares>,
     /// Timing: wall s of the trials. This and the next two fields are not
     /// serialised: results carry no timings; the run appends them to `run.log`.
     #[serde(skip)]
@@ -1185,6 +1189,7 @@ pub fn run_campaign_montecarlo(
         required_reserve_kg: study.eol.required_reserve_kg,
         reserve_probability: wilson_interval(held, trials.len() as u64),
         apsis_fallbacks: trials.iter().map(|t| u64::from(t.apsis_fallbacks)).sum(),
+        regression_shares: campaign_shares(&settings, &trials, study.config.burns.len())?,
         nominal,
         wall_s,
         threads,
@@ -1201,6 +1206,153 @@ pub fn run_campaign_montecarlo(
     write_atomic_str(Path::new(&report.summary_json), &(json + "\n"))?;
     write_atomic_str(Path::new(&report.summary_markdown), &markdown(&report))?;
     Ok(report)
+}
+
+/// One error source's share of three campaign outcomes.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignShare {
+    /// Source name (the `[montecarlo]` sub-table).
+    pub source: String,
+    /// Share of the end-of-life margin variance.
+    pub share_margin: f64,
+    /// Share of the final mean SMA variance.
+    pub share_final_sma: f64,
+    /// Share of the campaign fuel variance.
+    pub share_campaign_fuel: f64,
+}
+
+/// Variance shares by regression on the drawn inputs ([`super::shares`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignShares {
+    /// Fraction of the margin variance the linear, additive fit explains.
+    pub r_squared_margin: f64,
+    /// The same for the final mean SMA.
+    pub r_squared_final_sma: f64,
+    /// The same for the campaign fuel.
+    pub r_squared_campaign_fuel: f64,
+    /// Per source.
+    pub sources: Vec<CampaignShare>,
+}
+
+/// The drawn inputs of `trials` grouped by source: the thrust factor; per burn the
+/// magnitude normal and the direction error's components across the planned
+/// direction and its square (as the single-burn study,
+/// [`super::flow::source_regressors`]); the calibration burns' measurement normals;
+/// the logarithms of the space-weather factors when they are drawn.
+pub fn campaign_regressors(
+    settings: &CampaignMcSettings,
+    trials: &[CampaignTrial],
+    n_burns: usize,
+) -> Vec<SourceRegressors> {
+    let draws: Vec<CampaignDraws> = trials
+        .iter()
+        .map(|t| settings.draws(t.trial, n_burns))
+        .collect();
+    let col = |f: &dyn Fn(&CampaignDraws) -> f64| draws.iter().map(f).collect::<Vec<f64>>();
+    let group = |name: &str, columns: Vec<Vec<f64>>| SourceRegressors {
+        source: name.into(),
+        columns,
+    };
+    let magnitude = (0..n_burns)
+        .map(|j| col(&|d| d.burns[j].magnitude_z))
+        .collect();
+    let mut direction = Vec::new();
+    for j in 0..n_burns {
+        let (th, az) = (
+            |d: &CampaignDraws| d.burns[j].elevation_rad,
+            |d: &CampaignDraws| d.burns[j].azimuth_rad,
+        );
+        direction.push(col(&|d| th(d) * az(d).cos()));
+        direction.push(col(&|d| th(d) * az(d).sin()));
+        direction.push(col(&|d| th(d) * th(d)));
+    }
+    let calibration = if settings.calibration.enabled {
+        settings
+            .calibration
+            .burns
+            .iter()
+            .map(|&b| col(&|d| d.measurement_z[b - 1]))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut groups = vec![
+        group("thrust_scale", vec![col(&|d| d.thrust_scale)]),
+        group("maneuver_magnitude", magnitude),
+        group("maneuver_direction", direction),
+        group("calibration", calibration),
+    ];
+    if settings.space_weather.is_on() {
+        groups.push(group(
+            "space_weather",
+            vec![
+                col(&|d| d.flux_scale.f107.ln()),
+                col(&|d| d.flux_scale.ap.ln()),
+            ],
+        ));
+    }
+    groups
+}
+
+fn campaign_shares(
+    settings: &CampaignMcSettings,
+    trials: &[CampaignTrial],
+    n_burns: usize,
+) -> Result<Option<CampaignShares>> {
+    let sources = campaign_regressors(settings, trials, n_burns);
+    let regressors: usize = sources.iter().map(|s| s.columns.len()).sum();
+    if trials.len() < regressors + 2 {
+        return Ok(None);
+    }
+    let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
+    let margin = regression_shares(&col(&|t| t.margin_kg), &sources)?;
+    let sma = regression_shares(&col(&|t| t.final_sma_km), &sources)?;
+    let fuel = regression_shares(&col(&|t| t.campaign_fuel_kg), &sources)?;
+    let (m, a, f) = (margin.shares(), sma.shares(), fuel.shares());
+    Ok(Some(CampaignShares {
+        r_squared_margin: margin.r_squared,
+        r_squared_final_sma: sma.r_squared,
+        r_squared_campaign_fuel: fuel.r_squared,
+        sources: sources
+            .iter()
+            .enumerate()
+            .map(|(k, s)| CampaignShare {
+                source: s.source.clone(),
+                share_margin: m[k],
+                share_final_sma: a[k],
+                share_campaign_fuel: f[k],
+            })
+            .collect(),
+    }))
+}
+
+fn share_table(s: &mut String, sh: &CampaignShares) {
+    let _ = writeln!(
+        s,
+        "\n## Variance shares (regression on the drawn inputs)\n\n\
+         Each source's first-order share of the outcome's variance, from a linear fit on \
+         the trials' own draws (`src/mc/shares.rs`); R^2 says how much of the variance that \
+         linear, additive picture explains.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| source | margin | final mean SMA | campaign fuel |\n|---|---|---|---|"
+    );
+    for r in &sh.sources {
+        let _ = writeln!(
+            s,
+            "| {} | {:.2} % | {:.2} % | {:.2} % |",
+            r.source,
+            100.0 * r.share_margin,
+            100.0 * r.share_final_sma,
+            100.0 * r.share_campaign_fuel
+        );
+    }
+    let _ = writeln!(
+        s,
+        "| R^2 | {:.4} | {:.4} | {:.4} |",
+        sh.r_squared_margin, sh.r_squared_final_sma, sh.r_squared_campaign_fuel
+    );
 }
 
 fn trials_csv(trials: &[CampaignTrial]) -> String {
@@ -1385,6 +1537,9 @@ fn markdown(r: &CampaignMcReport) -> String {
         &r.margin_kg,
         3,
     );
+    if let Some(sh) = &r.regression_shares {
+        share_table(&mut s, sh);
+    }
     let _ = writeln!(s, "\n## Burns\n");
     let _ = writeln!(
         s,
