@@ -64,18 +64,22 @@ use serde::{Deserialize, Serialize};
 use super::flow::McOverrides;
 use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
 use super::report::Stat;
-use super::settings::{ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings};
+use super::settings::{
+    ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings, SpaceWeatherErrorSettings,
+};
+use super::shares::{regression_shares, SourceRegressors};
 use super::stats::summarize;
 use crate::campaign::apsis::{coast, next_apsis};
 use crate::campaign::config::{burn_apsis, controlled_apsis, CampaignConfig};
 use crate::campaign::{impulsive_estimate, targeter_goal};
+use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::mean::mean_elements;
 use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
 use crate::io::atomic::write_atomic_str;
 use crate::io::problem::Problem;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
-use crate::propulsion::thruster::{PropulsionConfig, PropulsionSystem};
+use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
 use crate::target::{design_burn, GoalEpoch, GoalSpec, Placement, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
@@ -159,6 +163,12 @@ pub struct CampaignMcSettings {
     /// Design the end-of-life deorbit of every trial (default true).
     #[serde(default = "yes")]
     pub eol: bool,
+    /// F10.7 / ap scale uncertainty over the campaign (off by default; the
+    /// single-burn table's model, [`SpaceWeatherErrorSettings`]). The trial's truth
+    /// flies with the scaled indices; the planner designs each burn with the nominal
+    /// forecast, and the end-of-life deorbit, years later, keeps the nominal level.
+    #[serde(default, skip_serializing_if = "SpaceWeatherErrorSettings::is_off")]
+    pub space_weather: SpaceWeatherErrorSettings,
 }
 
 fn yes() -> bool {
@@ -201,6 +211,7 @@ impl Default for CampaignMcSettings {
             },
             calibration: CalibrationSettings::default(),
             eol: true,
+            space_weather: SpaceWeatherErrorSettings::default(),
         }
     }
 }
@@ -245,6 +256,9 @@ impl CampaignMcSettings {
                 "must be in [0, 30] deg",
             );
         }
+        self.space_weather.validate().map_err(|e| {
+            ApsisError::invalid(CONTEXT, "space_weather", "settings", e.to_string())
+        })?;
         for (i, &b) in self.calibration.burns.iter().enumerate() {
             if b == 0 || b > burns {
                 return bad(
@@ -264,6 +278,7 @@ const TAG_THRUST_SCALE: u64 = 101;
 const TAG_MAGNITUDE: u64 = 200;
 const TAG_DIRECTION: u64 = 300;
 const TAG_CALIBRATION: u64 = 400;
+const TAG_SPACE_WEATHER: u64 = 500;
 
 /// SplitMix64 finaliser (as [`super::rng`]; a private copy, the module keeps its own).
 fn splitmix64(state: u64) -> u64 {
@@ -300,6 +315,8 @@ pub struct CampaignDraws {
     pub burns: Vec<ManeuverErrorDraw>,
     /// Per burn: standard normal of the delta-V measurement.
     pub measurement_z: Vec<f64>,
+    /// Factors on F10.7 and ap for the whole trial.
+    pub flux_scale: FluxScale,
 }
 
 impl CampaignMcSettings {
@@ -338,10 +355,14 @@ impl CampaignMcSettings {
         let measurement_z = (0..n_burns as u64)
             .map(|j| stream(self.seed, trial, TAG_CALIBRATION + j).sample(StandardNormal))
             .collect();
+        let flux_scale = self
+            .space_weather
+            .draw(&mut stream(self.seed, trial, TAG_SPACE_WEATHER));
         CampaignDraws {
             thrust_scale,
             burns,
             measurement_z,
+            flux_scale,
         }
     }
 }
@@ -423,7 +444,6 @@ pub struct CampaignStudy {
     scenario: Scenario,
     propagator: Propagator,
     eol_propagator: Propagator,
-    propulsion: PropulsionConfig,
     nominal_system: Arc<PropulsionSystem>,
     dry_mass_kg: f64,
     config: CampaignConfig,
@@ -475,7 +495,6 @@ impl CampaignStudy {
             scenario,
             propagator,
             eol_propagator,
-            propulsion,
             nominal_system,
             dry_mass_kg,
             config,
@@ -493,9 +512,9 @@ impl CampaignStudy {
         if k == 1.0 {
             return Ok(self.nominal_system.clone());
         }
-        let mut c = self.propulsion.clone();
-        c.thrust_scale_factor *= k;
-        Ok(Arc::new(PropulsionSystem::new(&c)?))
+        // Scaled from the validated system: a per-trial factor is not a value the
+        // user wrote, so it gets no "unusual value" warning.
+        Ok(Arc::new(self.nominal_system.with_thrust_scale(k)?))
     }
 
     /// The thrust factor `k` whose burn of `duration_s` from `mass_kg` gives the
@@ -540,6 +559,7 @@ impl CampaignStudy {
             thrust_scale: 1.0,
             burns: vec![ManeuverErrorDraw::default(); self.config.burns.len()],
             measurement_z: vec![0.0; self.config.burns.len()],
+            flux_scale: FluxScale::NOMINAL,
         };
         self.trial_with(u64::MAX, &draws)
     }
@@ -552,7 +572,22 @@ impl CampaignStudy {
 
     fn trial_with(&self, trial: u64, draws: &CampaignDraws) -> Result<CampaignTrial> {
         let s = &self.settings;
-        let prop = &self.propagator;
+        // The truth flies with the trial's space weather; the planner's designs use
+        // the nominal forecast (`design`).
+        let design = &self.propagator;
+        let scaled;
+        let prop = if draws.flux_scale == FluxScale::NOMINAL {
+            design
+        } else {
+            let library = self.scenario.library.with_flux_scale(draws.flux_scale)?;
+            let mut p = Propagator::new(
+                Arc::new(library.dynamics(self.scenario.coefficients)?),
+                self.propagator.settings,
+            );
+            p.thrust_sample_step_s = self.propagator.thrust_sample_step_s;
+            scaled = p;
+            &scaled
+        };
         let truth = self.system_with_scale(draws.thrust_scale)?;
         let sigma_k = if s.thrust_scale.enabled {
             s.thrust_scale.sigma_fraction
@@ -658,7 +693,7 @@ impl CampaignStudy {
                         vary_start: false,
                         settings: self.config.targeter.unwrap_or_default(),
                     };
-                    let r = design_burn(prop, planner.clone(), self.dry_mass_kg, &request)?;
+                    let r = design_burn(design, planner.clone(), self.dry_mass_kg, &request)?;
                     (r.start, r.duration_s)
                 }
             };
@@ -990,11 +1025,18 @@ pub struct CampaignMcReport {
     pub reserve_probability: Probability,
     /// Burns placed at their earliest epoch (near-circular orbit), over all trials.
     pub apsis_fallbacks: u64,
-    /// Timing: wall s, threads, CPU s per trial.
+    /// Variance shares of the margin, the final SMA and the campaign fuel by
+    /// regression on the drawn inputs (none with fewer trials than regressors + 2).
+    pub regression_shares: Option<CampaignShares>,
+    /// Timing: wall s of the trials. This and the next two fields are not
+    /// serialised: results carry no timings; the run appends them to `run.log`.
+    #[serde(skip)]
     pub wall_s: f64,
     /// Rayon threads.
+    #[serde(skip)]
     pub threads: usize,
     /// CPU time per trial, s.
+    #[serde(skip)]
     pub per_trial_cpu_s: f64,
     /// Per-trial CSV.
     pub per_trial_csv: String,
@@ -1052,6 +1094,15 @@ pub fn run_campaign_montecarlo(
     let trials = study.run(settings.trials, overrides.quiet)?;
     let wall_s = clock.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
+    super::report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo --campaign phases: {} trials {wall_s:.1} s wall on {threads} threads \
+             ({:.2} s CPU per trial)",
+            trials.len(),
+            wall_s * threads as f64 / trials.len().max(1) as f64
+        ),
+    );
 
     let csv_path = out_dir.join("campaign_trials.csv");
     write_atomic_str(&csv_path, &trials_csv(&trials))?;
@@ -1140,6 +1191,7 @@ pub fn run_campaign_montecarlo(
         required_reserve_kg: study.eol.required_reserve_kg,
         reserve_probability: wilson_interval(held, trials.len() as u64),
         apsis_fallbacks: trials.iter().map(|t| u64::from(t.apsis_fallbacks)).sum(),
+        regression_shares: campaign_shares(&settings, &trials, study.config.burns.len())?,
         nominal,
         wall_s,
         threads,
@@ -1156,6 +1208,153 @@ pub fn run_campaign_montecarlo(
     write_atomic_str(Path::new(&report.summary_json), &(json + "\n"))?;
     write_atomic_str(Path::new(&report.summary_markdown), &markdown(&report))?;
     Ok(report)
+}
+
+/// One error source's share of three campaign outcomes.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignShare {
+    /// Source name (the `[montecarlo]` sub-table).
+    pub source: String,
+    /// Share of the end-of-life margin variance.
+    pub share_margin: f64,
+    /// Share of the final mean SMA variance.
+    pub share_final_sma: f64,
+    /// Share of the campaign fuel variance.
+    pub share_campaign_fuel: f64,
+}
+
+/// Variance shares by regression on the drawn inputs ([`super::shares`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignShares {
+    /// Fraction of the margin variance the linear, additive fit explains.
+    pub r_squared_margin: f64,
+    /// The same for the final mean SMA.
+    pub r_squared_final_sma: f64,
+    /// The same for the campaign fuel.
+    pub r_squared_campaign_fuel: f64,
+    /// Per source.
+    pub sources: Vec<CampaignShare>,
+}
+
+/// The drawn inputs of `trials` grouped by source: the thrust factor; per burn the
+/// magnitude normal and the direction error's components across the planned
+/// direction and its square (as the single-burn study,
+/// [`super::flow::source_regressors`]); the calibration burns' measurement normals;
+/// the logarithms of the space-weather factors when they are drawn.
+pub fn campaign_regressors(
+    settings: &CampaignMcSettings,
+    trials: &[CampaignTrial],
+    n_burns: usize,
+) -> Vec<SourceRegressors> {
+    let draws: Vec<CampaignDraws> = trials
+        .iter()
+        .map(|t| settings.draws(t.trial, n_burns))
+        .collect();
+    let col = |f: &dyn Fn(&CampaignDraws) -> f64| draws.iter().map(f).collect::<Vec<f64>>();
+    let group = |name: &str, columns: Vec<Vec<f64>>| SourceRegressors {
+        source: name.into(),
+        columns,
+    };
+    let magnitude = (0..n_burns)
+        .map(|j| col(&|d| d.burns[j].magnitude_z))
+        .collect();
+    let mut direction = Vec::new();
+    for j in 0..n_burns {
+        let (th, az) = (
+            |d: &CampaignDraws| d.burns[j].elevation_rad,
+            |d: &CampaignDraws| d.burns[j].azimuth_rad,
+        );
+        direction.push(col(&|d| th(d) * az(d).cos()));
+        direction.push(col(&|d| th(d) * az(d).sin()));
+        direction.push(col(&|d| th(d) * th(d)));
+    }
+    let calibration = if settings.calibration.enabled {
+        settings
+            .calibration
+            .burns
+            .iter()
+            .map(|&b| col(&|d| d.measurement_z[b - 1]))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut groups = vec![
+        group("thrust_scale", vec![col(&|d| d.thrust_scale)]),
+        group("maneuver_magnitude", magnitude),
+        group("maneuver_direction", direction),
+        group("calibration", calibration),
+    ];
+    if settings.space_weather.is_on() {
+        groups.push(group(
+            "space_weather",
+            vec![
+                col(&|d| d.flux_scale.f107.ln()),
+                col(&|d| d.flux_scale.ap.ln()),
+            ],
+        ));
+    }
+    groups
+}
+
+fn campaign_shares(
+    settings: &CampaignMcSettings,
+    trials: &[CampaignTrial],
+    n_burns: usize,
+) -> Result<Option<CampaignShares>> {
+    let sources = campaign_regressors(settings, trials, n_burns);
+    let regressors: usize = sources.iter().map(|s| s.columns.len()).sum();
+    if trials.len() < regressors + 2 {
+        return Ok(None);
+    }
+    let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
+    let margin = regression_shares(&col(&|t| t.margin_kg), &sources)?;
+    let sma = regression_shares(&col(&|t| t.final_sma_km), &sources)?;
+    let fuel = regression_shares(&col(&|t| t.campaign_fuel_kg), &sources)?;
+    let (m, a, f) = (margin.shares(), sma.shares(), fuel.shares());
+    Ok(Some(CampaignShares {
+        r_squared_margin: margin.r_squared,
+        r_squared_final_sma: sma.r_squared,
+        r_squared_campaign_fuel: fuel.r_squared,
+        sources: sources
+            .iter()
+            .enumerate()
+            .map(|(k, s)| CampaignShare {
+                source: s.source.clone(),
+                share_margin: m[k],
+                share_final_sma: a[k],
+                share_campaign_fuel: f[k],
+            })
+            .collect(),
+    }))
+}
+
+fn share_table(s: &mut String, sh: &CampaignShares) {
+    let _ = writeln!(
+        s,
+        "\n## Variance shares (regression on the drawn inputs)\n\n\
+         Each source's first-order share of the outcome's variance, from a linear fit on \
+         the trials' own draws (`src/mc/shares.rs`); R^2 says how much of the variance that \
+         linear, additive picture explains.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| source | margin | final mean SMA | campaign fuel |\n|---|---|---|---|"
+    );
+    for r in &sh.sources {
+        let _ = writeln!(
+            s,
+            "| {} | {:.2} % | {:.2} % | {:.2} % |",
+            r.source,
+            100.0 * r.share_margin,
+            100.0 * r.share_final_sma,
+            100.0 * r.share_campaign_fuel
+        );
+    }
+    let _ = writeln!(
+        s,
+        "| R^2 | {:.4} | {:.4} | {:.4} |",
+        sh.r_squared_margin, sh.r_squared_final_sma, sh.r_squared_campaign_fuel
+    );
 }
 
 fn trials_csv(trials: &[CampaignTrial]) -> String {
@@ -1340,6 +1539,9 @@ fn markdown(r: &CampaignMcReport) -> String {
         &r.margin_kg,
         3,
     );
+    if let Some(sh) = &r.regression_shares {
+        share_table(&mut s, sh);
+    }
     let _ = writeln!(s, "\n## Burns\n");
     let _ = writeln!(
         s,
@@ -1365,11 +1567,7 @@ fn markdown(r: &CampaignMcReport) -> String {
             b.thrust_estimate.std
         );
     }
-    let _ = writeln!(
-        s,
-        "\nTiming: {:.1} s on {} threads, {:.2} s of CPU per trial.\n",
-        r.wall_s, r.threads, r.per_trial_cpu_s
-    );
+    s.push('\n');
     let _ = writeln!(s, "## Files\n\n- per-trial results: `{}`", r.per_trial_csv);
     for p in &r.plots {
         let _ = writeln!(s, "- plot: `{p}`");

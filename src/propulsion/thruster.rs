@@ -477,6 +477,27 @@ impl PropulsionSystem {
         Ok(system)
     }
 
+    /// This system with its thrust scale factor multiplied by `k` (a Monte Carlo
+    /// trial's hardware draw or a planner's estimate). The factor was range-checked
+    /// when the system was built from the user's file; the product is only refused
+    /// outside the hard limits, never warned about, so per-trial copies print
+    /// nothing.
+    pub fn with_thrust_scale(&self, k: f64) -> Result<Self> {
+        let tsf = self.thrust_scale_factor * k;
+        if !(k.is_finite() && k > 0.0 && tsf <= 2.0) {
+            return Err(ApsisError::invalid(
+                SYSTEM_CONTEXT,
+                "thrust_scale_factor (scaled)",
+                tsf,
+                format!("a factor {k} on {} leaves (0, 2]", self.thrust_scale_factor),
+            ));
+        }
+        let mut out = self.clone();
+        out.thrust_scale_factor = tsf;
+        out.performance(out.tank.initial_fuel_kg())?;
+        Ok(out)
+    }
+
     /// The tank.
     pub fn tank(&self) -> &Tank {
         &self.tank
@@ -584,6 +605,24 @@ mod tests {
             10.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0,
         ]);
         assert_eq!(gmat_polynomial(&c, 0.0, 1.0), 10.0);
+    }
+
+    #[test]
+    fn thrust_scale_on_a_built_system_equals_building_with_the_scaled_factor() {
+        let config = PropulsionConfig::fermi_gmat_reference(1260.0);
+        let system = PropulsionSystem::new(&config).unwrap();
+        // 1.25 x 0.928 = 1.16 is outside the usual 0.5-1.1 (a warning when read from a
+        // file), inside the hard limit of 2.
+        let scaled = system.with_thrust_scale(1.25).unwrap();
+        let direct = PropulsionSystem::new(&PropulsionConfig {
+            thrust_scale_factor: 0.928 * 1.25,
+            ..config
+        })
+        .unwrap();
+        assert_eq!(scaled, direct);
+        for k in [0.0, -1.0, f64::NAN, 3.0] {
+            assert!(system.with_thrust_scale(k).is_err(), "factor {k}");
+        }
     }
 
     #[test]
