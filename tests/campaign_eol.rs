@@ -27,6 +27,16 @@ fn table2_problem() -> Problem {
     .expect("the Table 2 problem parses")
 }
 
+/// The Table 2 problem asking `apsis eol` for the budget from the unraised initial orbit
+/// with the full tank (`eol.fuel_kg`; without it a problem with a campaign gets its
+/// margin after the campaign, as `apsis evaluate` reports it).
+fn unraised_problem() -> Problem {
+    let mut p = table2_problem();
+    let tank_kg = p.propulsion.as_ref().unwrap().tank.fuel_mass_kg;
+    p.eol.get_or_insert_with(Default::default).fuel_kg = Some(tank_kg);
+    p
+}
+
 /// Margin from the unraised 506 x 526 km orbit with the full tank, under both
 /// conventions. The paper's reserve is "approximately 10 %" of the largest deorbit
 /// burn: from the 2022 orbit the largest (first, 526 -> 350 km) burn should take
@@ -38,7 +48,7 @@ fn eol_margin_from_unraised_orbit() {
     let tmp = tempfile::tempdir().unwrap();
     let mut out = Vec::new();
     for convention in [ScaleConvention::ScaleBoth, ScaleConvention::Gmat] {
-        let mut p = table2_problem();
+        let mut p = unraised_problem();
         p.propulsion.as_mut().unwrap().convention = convention;
         let e = run_eol(&p, tmp.path()).expect("eol runs");
         eprintln!(
@@ -96,7 +106,7 @@ fn eol_margin_from_unraised_orbit() {
 fn deorbit_burns_obey_vis_viva_and_rocket_equation() {
     const LOSS_MAX: f64 = 0.05;
     const ROCKET_REL: f64 = 0.02;
-    let p = table2_problem();
+    let p = unraised_problem();
     let tmp = tempfile::tempdir().unwrap();
     let e = run_eol(&p, tmp.path()).expect("eol runs");
     let system = PropulsionSystem::new(p.propulsion.as_ref().unwrap()).unwrap();
