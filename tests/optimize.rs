@@ -77,10 +77,16 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         base.total_fuel_kg
     );
 
-    // 1b. The bound. Vis-viva minimum from 506 x 526 to 563 x 563 km, written out here:
-    // first impulse at the start perigee to a 506 x 563 transfer orbit, second at 563 km.
+    // 1b. The bound. Vis-viva minimum from the measured start orbit (about 506 x 526 km;
+    // the orbit measure of the initial state) to 563 x 563 km, written out here: first
+    // impulse at the start perigee to a perigee x 563 transfer orbit, second at 563 km.
     let re = 6378.1363;
-    let (rp, ra, r2) = (re + 506.0, re + 526.0, re + 563.0);
+    let s0 = r.lower_bound.start;
+    assert!(
+        (s0.perigee_alt_km - 506.0).abs() < 0.5 && (s0.apogee_alt_km - 526.0).abs() < 0.5,
+        "measured start {s0:?} is not the problem's 506 x 526 km orbit"
+    );
+    let (rp, ra, r2) = (re + s0.perigee_alt_km, re + s0.apogee_alt_km, re + 563.0);
     let dv_two_body =
         1e3 * ((v_apsis(rp, r2) - v_apsis(rp, ra)) + (v_apsis(r2, r2) - v_apsis(r2, rp)));
     assert!(
@@ -115,6 +121,16 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     // The energy bound ignores the eccentricity change, so it lies below the two-body
     // two-impulse figure.
     assert!(lb.bound_delta_v_total_m_s < dv_two_body, "{lb:?}");
+    // With both orbits measured (no cut-off can time itself against the short-period
+    // swing), the plan does not beat the two-body two-impulse figure between them: under
+    // J2 raising the mean semi-major axis costs slightly more than vis-viva (issue 10's
+    // independent check, about +0.1 %). The burn-end point measure gave 25.733 m/s here,
+    // 0.2 % below it.
+    assert!(
+        r.evaluation.total_delta_v_ms >= dv_two_body,
+        "{} m/s beats the two-body {dv_two_body} m/s between the measured orbits",
+        r.evaluation.total_delta_v_ms
+    );
     // The paper's Table 2 total finite-burn delta-V, 25.81 m/s, is the same physics: the
     // optimized plan is within 0.1 m/s of it (the paper's plan used a different tank model).
     const PAPER_TOTAL_DV_M_S: f64 = 0.580 + 1.131 + 3.800 + 10.155 + 10.142;

@@ -184,6 +184,8 @@ pub fn seconds_between(from: Epoch, to: Epoch) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+    use crate::elements::mean::J2_EARTH_GMAT;
 
     #[test]
     fn burn_types_sit_opposite_the_apsis_they_move() {
