@@ -249,7 +249,7 @@ fn poor_seeds_converge_to_the_same_optimum() {
         nominal.statement
     );
     /// The tolerance.
-    const SAME_OPTIMUM_KG: f64 = 0.1;
+    const SAME_OPTIMUM_KG: f64 = 0.01;
     for factor in [1.3, 0.7] {
         let poor = seed::perturbed(&good, 0.25, factor);
         let o = optimize::optimize(&setup, &poor).unwrap();
