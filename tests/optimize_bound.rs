@@ -155,3 +155,28 @@ fn spread_of_the_target_set() {
         }
     }
 }
+
+/// The target set covers point mean inclinations within `bound::INC_SWING_RAD` of the
+/// start's (module docs of `optimize::bound`): over 1.5 days of full-model coast, from the
+/// start orbit and from the 563 km target, the point Brouwer inclination (in Earth-fixed
+/// axes) stays that close to its first value.
+#[test]
+fn point_mean_inclination_stays_within_the_target_sets_range() {
+    let s = setup();
+    let field = s.jacobi_field();
+    let prop = &s.model.propagator;
+    let on_target = optimize::screen::target_state(&s.model, s.model.initial.mass_kg).unwrap();
+    for (label, x0) in [("start", s.model.initial), ("563 km", on_target)] {
+        let run = prop
+            .propagate(&x0, x0.epoch + Duration::from_days(1.5), &[], Some(120.0))
+            .unwrap();
+        let i0 = field.mean_in_pole_axes(&x0).unwrap().inc_rad;
+        let worst = run
+            .samples
+            .iter()
+            .map(|x| (field.mean_in_pole_axes(x).unwrap().inc_rad - i0).abs())
+            .fold(0.0_f64, f64::max);
+        eprintln!("{label}: point mean inclination within {worst:.2e} rad of its start over 1.5 days");
+        assert!(worst < bound::INC_SWING_RAD, "{label}: {worst:.3e} rad");
+    }
+}

@@ -72,28 +72,33 @@
 //!   at the perihelion flux on the dry mass.
 //!
 //! So every plan that ends with Jacobi constant `C_f` needs
-//! `dV >= (C_f - C_0 - budget) / V`. The final orbit is a *mean* orbit: every state whose
-//! Brouwer mean elements at the last cut-off are the target's (semi-major axis within its
-//! tolerance, the target eccentricity, the start's inclination, any node, perigee and
-//! anomaly) is a possible end, so `C_f >= min C` over that set, which
-//! [`jacobi_over_mean_orbit`] samples on a grid (72 anomalies x 36 nodes: the node stands
-//! for the Earth's rotation under the orbit, the anomaly for the phase), less
-//! [`GRID_MARGIN`] of the sampled spread for what falls between grid points. The elements
-//! are taken in axes aligned with the Earth-fixed frame, so that the inclination is the one
-//! to the true equator that the field conserves: in J2000 axes a node grid would tilt the
-//! orbit against the true equator by the pole's motion since 2000 and spread C six times
-//! wider (7e-3 instead of 1.2e-3 km^2/s^2 at 563 km, `tests/optimize_bound.rs`). That minimum holds
-//! the measure's freedom honestly: a cut-off timed against the mean-element swing lowers
-//! the needed C by exactly what the set allows, and no more. `V` is the largest `|v_rel|`
-//! of the initial state and of the grids of the start and target mean orbits. For a
-//! lowering, drag can supply the loss of C and the bound is 0. The fuel follows from the
-//! rocket equation (above). The derivation assumes what [`JacobiBound::assumptions`] lists.
-//! On Fermi's 506 x 526 to 563 x 563 km raise the bound is 25.545 m/s (50.998 kg), against
-//! the two-body 25.791 m/s: below it because an energy argument does not see the
-//! eccentricity change, and because the burn-end measure admits final states whose C
-//! spreads by 1.2e-3 km^2/s^2 (the ~290 m swing of the Brouwer mean semi-major axis in the
-//! 70 x 70 field). A sharper measure (issue 10, item 1) narrows that set and raises the
-//! bound; only [`jacobi_over_mean_orbit`]'s construction of the set depends on the measure.
+//! `dV >= (C_f - C_0 - budget) / V`. The final orbit is the *measured* orbit
+//! ([`crate::orbit_measure`]): a weighted average of the point Brouwer mean elements over
+//! the two orbits after the final coast. A weighted average never exceeds the largest
+//! value averaged, so some instant `t*` of that window has a point mean semi-major axis at
+//! or above the measured one, hence above the target's less its tolerance. After the last
+//! cut-off drag only lowers C and the Sun, Moon and solar pressure are in the budget (whose
+//! window runs to the end of the measuring window), so `C_f >= C(t*) - budget`, and
+//! `C(t*)` is at least the least C over the states whose point mean elements are that
+//! semi-major axis, the target eccentricity, an inclination within [`INC_SWING_RAD`] of the
+//! start's (the point value's swing, which tangential burns do not change), any node,
+//! perigee and anomaly. [`jacobi_over_mean_orbit`] samples that set on a grid (72
+//! anomalies x 36 nodes: the node stands for the Earth's rotation under the orbit, the
+//! anomaly for the phase) at both ends of the inclination range, less [`GRID_MARGIN`] of
+//! the sampled spread for what falls between grid points. The elements are taken in axes
+//! aligned with the Earth-fixed frame, so that the inclination is the one to the true
+//! equator that the field conserves: in J2000 axes a node grid would tilt the orbit
+//! against the true equator by the pole's motion since 2000 and spread C six times wider
+//! (7e-3 instead of 1.2e-3 km^2/s^2 at 563 km, `tests/optimize_bound.rs`). The eccentricity
+//! enters C only through `w . h ~ w sqrt(mu a (1 - e^2)) cos i`, below 2e-6 km^2/s^2 for
+//! `e < 1e-3`, and is taken at the target's. `V` is the largest `|v_rel|` of the initial
+//! state and of the grids of the start and target mean orbits. For a lowering, drag can
+//! supply the loss of C and the bound is 0. The fuel follows from the rocket equation
+//! (above). The derivation assumes what [`JacobiBound::assumptions`] lists. On Fermi's
+//! 506 x 526 to 563 x 563 km raise the bound lies about 0.25 m/s below the two-body
+//! 25.79 m/s: an energy argument does not see the eccentricity change, and the target set
+//! spreads C by 1.2e-3 km^2/s^2 (the ~290 m swing of the point Brouwer mean semi-major axis
+//! in the 70 x 70 field, which any instant of the window may show).
 //!
 //! Checked against the full model in `tests/optimize_bound.rs`: C is conserved on a coast
 //! to 2e-5 km^2/s^2 while its terms swing by 1e-2, and 1 m/s tangential impulses at 36
@@ -594,6 +599,11 @@ const GRID_NODES: usize = 36;
 /// Smallest eccentricity the mean-to-osculating map is given (it is singular at 0; the
 /// Jacobi constant depends on e only through the J2 coupling, below 1e-9 relative here).
 const GRID_MIN_ECC: f64 = 1e-4;
+/// Half-width of the point Brouwer mean inclination range the target set covers, rad: the
+/// point value swings by 7.9e-5 rad peak to peak over a day of full-model coast at 563 km
+/// (tesseral and luni-solar terms the J2 theory leaves in), checked in
+/// `tests/optimize_bound.rs`.
+pub const INC_SWING_RAD: f64 = 1e-4;
 /// Fraction of the sampled spread of C taken off its sampled minimum: `1 - cos(2 pi / 36)`
 /// (module docs, "Jacobi bound").
 pub const GRID_MARGIN: f64 = 0.030;
@@ -683,17 +693,30 @@ pub fn jacobi_bound(
     let t = &model.target;
     // The target set: the mean semi-major axis anywhere within the tolerance, the target
     // eccentricity, the start's mean inclination (tangential burns keep the plane).
+    // The final orbit is *measured* (orbit_measure: a weighted average of the point mean
+    // elements over the two orbits after the final coast), so some instant of that window
+    // has a point mean semi-major axis at or above the measured one, and its inclination
+    // within the point-mean swing of the start's (module docs): the set is taken at the
+    // lowest such semi-major axis and at both ends of the inclination range.
     let a_t = t.sma_km() - t.tolerance_km;
     let e_t = t.ae_km() / t.sma_km();
-    let (ct_min, ct_max, vt) =
-        jacobi_over_mean_orbit(field, model.window_start, a_t, e_t, m0.inc_rad)?;
+    let (mut ct_min, mut ct_max, mut vt) = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
+    for inc in [m0.inc_rad - INC_SWING_RAD, m0.inc_rad + INC_SWING_RAD] {
+        let (lo, hi, v) = jacobi_over_mean_orbit(field, model.window_start, a_t, e_t, inc)?;
+        (ct_min, ct_max, vt) = (ct_min.min(lo), ct_max.max(hi), vt.max(v));
+    }
     let (_, _, vs) =
         jacobi_over_mean_orbit(field, model.window_start, m0.sma_km, m0.ecc, m0.inc_rad)?;
     let v_max = v0.max(vt).max(vs);
     // The perturbation budget over the window (module docs): for each body, twice the
     // largest perturbing potential, its time variation, and the rotating-frame term; plus
     // solar pressure as a non-conservative force.
-    let window_s = seconds_between(model.window_start, model.window_end).max(0.0);
+    // From the first ignition to the end of the final orbit's measuring window: the
+    // campaign window, the final coast and the two orbits the measure averages over.
+    let target_period_s = std::f64::consts::TAU * (t.sma_km().powi(3) / MU_EARTH_KM3S2).sqrt();
+    let window_s = seconds_between(model.window_start, model.window_end).max(0.0)
+        + model.final_coast_s
+        + 2.5 * target_period_s;
     let r_max = R_EARTH_KM + model.band.max_alt_km.max(t.apogee_alt_km) + 50.0;
     let mut budget = 0.0;
     for (mu, d, rate) in [
@@ -732,7 +755,7 @@ pub fn jacobi_bound(
             "the Earth-fixed frame rotates uniformly: precession, nutation and polar motion change C by less than 1e-9 of it over a campaign".into(),
             "during a burn the speed relative to the rotating Earth does not exceed the largest it has on the start or the target orbit (true when every orbit of the campaign lies between them, as in a raise or a lowering)".into(),
             format!(
-                "the final orbit's Brouwer mean elements at the last cut-off are the target's (the `burn-end` measure); the target set is sampled on {GRID_ANOMALIES} x {GRID_NODES} mean anomalies x nodes"
+                "the final orbit is the measured one (orbit_measure): some instant of its measuring window has a point Brouwer mean semi-major axis at or above the target's less its tolerance, and a point mean inclination within {INC_SWING_RAD:.0e} rad of the start's (the swing over a day at 563 km is 7.9e-5 rad peak to peak, tests/optimize_bound.rs); the target set is sampled on {GRID_ANOMALIES} x {GRID_NODES} mean anomalies x nodes at both ends of that inclination range"
             ),
             "a lowering gets no bound beyond 0: drag can supply the loss of C".into(),
         ],

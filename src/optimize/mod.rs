@@ -43,6 +43,7 @@ pub mod output;
 pub mod plan;
 pub mod problem;
 pub mod progress;
+pub mod screen;
 pub mod seed;
 pub mod status;
 pub mod trade;
@@ -516,7 +517,13 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         Ok((full.deorbit_fuel_kg - raw, full))
     };
     let first = model.simulate(&start)?;
-    let (mut bias, _) = calibrate(&model, &first)?;
+    let (mut bias, seed_eol) = calibrate(&model, &first)?;
+    // Necessary conditions first: a problem no plan can meet is refused before the loop.
+    let max_durations_s: Vec<f64> = start.slots.iter().map(|s| s.max_duration_s).collect();
+    let screen = screen::screen(setup, &max_durations_s)?;
+    if let Some((constraint, sentence)) = &screen.refusal {
+        return refused(setup, &start, first, seed_eol, bias, constraint, sentence, clock);
+    }
     let mut p = start.to_vector();
     let mut log = Vec::new();
     let mut n_evaluations = 0;
@@ -584,7 +591,16 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         // on the reserve (an infeasible end may be the surrogate's calibration error at a
         // binding reserve), or when re-calibrating would change nothing.
         let settled = margin_ok && !matches!(outcome.status, ScpStatus::Infeasible { .. });
-        if settled || pass > setup.config.max_surrogate_updates || (new_bias - bias).abs() < 1e-3 {
+        // A reserve the loop could not meet, missed by more than twice what re-calibrating
+        // moves the surrogate, cannot be met after re-calibrating either.
+        let shortfall_kg = model.reserve.reserve_kg - full.margin_kg;
+        let hopeless = matches!(outcome.status, ScpStatus::Infeasible { .. })
+            && shortfall_kg > 2.0 * (new_bias - bias).abs();
+        if settled
+            || hopeless
+            || pass > setup.config.max_surrogate_updates
+            || (new_bias - bias).abs() < 1e-3
+        {
             break (outcome, problem, full);
         }
         bias = new_bias;
@@ -635,6 +651,68 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         wall_time_s: clock.elapsed().as_secs_f64(),
         statement,
         outcome,
+    })
+}
+
+/// The outcome of a problem the feasibility screen ([`screen`]) refused: the seed plan, as
+/// simulated, with status `infeasible` on `constraint` and the screen's `sentence`.
+#[allow(clippy::too_many_arguments)]
+fn refused(
+    setup: &Setup,
+    start: &Plan,
+    run: CampaignRun,
+    eol: EolReport,
+    bias_kg: f64,
+    constraint: &str,
+    sentence: &str,
+    clock: Instant,
+) -> Result<Optimized> {
+    use scp::ScpProblem;
+    let problem = CampaignProblem::new(
+        setup.model.clone(),
+        start.clone(),
+        setup.scp.trust_radius_max,
+        setup.config.max_offset_step_orbits,
+    );
+    let p = start.to_vector();
+    let evaluation = problem.evaluate(&p)?;
+    let violation = evaluation.max_violation();
+    let status = ScpStatus::Infeasible {
+        constraint: constraint.to_string(),
+        violation,
+    };
+    let outcome = ScpOutcome {
+        status: status.clone(),
+        variable_names: problem.variable_names(),
+        p,
+        max_violation: violation,
+        evaluation,
+        penalty_weight: 0.0,
+        iterations: Vec::new(),
+        n_evaluations: 1,
+        solve_time_s: 0.0,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        verified: None,
+        start_verification: None,
+    };
+    Ok(Optimized {
+        status,
+        scp_plan: start.clone(),
+        plan: start.clone(),
+        run,
+        iterations: Vec::new(),
+        outcome,
+        eol,
+        surrogate_bias_kg: bias_kg,
+        passes: 0,
+        polish: Vec::new(),
+        polish_kept: false,
+        n_evaluations: 1,
+        segments: (0, 0),
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        statement: format!(
+            "infeasible: {sentence}; the plan reported is the unoptimized seed"
+        ),
     })
 }
 
@@ -1048,6 +1126,9 @@ pub fn optimize_multistart(setup: &Setup, seed: &Plan) -> Result<(Optimized, Vec
         ApsisError::invalid("optimizer", "multi_start_offsets_orbits", "[]", "no start")
     })?;
     starts[i].kept = true;
+    if starts.len() < 2 {
+        return Ok((o, starts));
+    }
     o.statement = format!(
         "{} (best of {} starts: {})",
         o.statement,
@@ -1143,7 +1224,9 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         None => (None, None),
         Some(h) => {
             let length = report_length_s(h)?;
-            let equal = if setup.config.compare_at_equal_orbit {
+            let equal = if setup.config.compare_at_equal_orbit
+                && matches!(opt.status, ScpStatus::Converged)
+            {
                 let t = TargetOrbit {
                     perigee_alt_km: h.final_orbit.perigee_alt_km,
                     apogee_alt_km: h.final_orbit.apogee_alt_km,
