@@ -176,7 +176,9 @@ fn point_mean_inclination_stays_within_the_target_sets_range() {
             .iter()
             .map(|x| (field.mean_in_pole_axes(x).unwrap().inc_rad - i0).abs())
             .fold(0.0_f64, f64::max);
-        eprintln!("{label}: point mean inclination within {worst:.2e} rad of its start over 1.5 days");
+        eprintln!(
+            "{label}: point mean inclination within {worst:.2e} rad of its start over 1.5 days"
+        );
         assert!(worst < bound::INC_SWING_RAD, "{label}: {worst:.3e} rad");
     }
 }

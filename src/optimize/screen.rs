@@ -99,6 +99,19 @@ pub fn target_state(model: &CampaignModel, mass_kg: f64) -> Result<SpacecraftSta
     })
 }
 
+/// The most delta-V burns of `burn_time_s` in all can give (module docs, condition 1):
+/// `c_max ln(m0 / max(m_empty, m0 - mdot_max T))`, m/s.
+pub fn delta_v_capacity_m_s(
+    c_max_m_s: f64,
+    flow_max_kg_s: f64,
+    m0_kg: f64,
+    m_empty_kg: f64,
+    burn_time_s: f64,
+) -> f64 {
+    let m_end = (m0_kg - flow_max_kg_s * burn_time_s).max(m_empty_kg);
+    c_max_m_s * (m0_kg / m_end).ln()
+}
+
 /// Runs the screen of the module docs for `setup`, whose burns last at most
 /// `max_durations_s`.
 pub fn screen(setup: &Setup, max_durations_s: &[f64]) -> Result<Screen> {
@@ -117,8 +130,7 @@ pub fn screen(setup: &Setup, max_durations_s: &[f64]) -> Result<Screen> {
         super::bound::jacobi_bound(model, &setup.jacobi_field(), setup.srp(), c_max)?;
     let burn_time_limit_s: f64 = max_durations_s.iter().sum();
     let m_empty = model.dry_mass_kg + model.reserve.unusable_fuel_kg;
-    let m_end = (m0 - flow_max * burn_time_limit_s).max(m_empty);
-    let capacity = c_max * (m0 / m_end).ln();
+    let capacity = delta_v_capacity_m_s(c_max, flow_max, m0, m_empty, burn_time_limit_s);
     let needed = jacobi.delta_v_m_s;
     let reserve_kg = model.reserve.reserve_kg;
     let mut screen = Screen {
@@ -166,4 +178,27 @@ pub fn screen(setup: &Setup, max_durations_s: &[f64]) -> Result<Screen> {
         ));
     }
     Ok(screen)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::delta_v_capacity_m_s;
+
+    #[test]
+    fn capacity_is_the_rocket_equation_of_the_longest_burns() {
+        // Constant 2169 m/s and 0.1 kg/s for 1000 s from 4356 kg: the rocket equation.
+        let dv = delta_v_capacity_m_s(2169.0, 0.1, 4356.0, 4002.5, 1000.0);
+        assert!(
+            (dv - 2169.0 * (4356.0_f64 / 4256.0).ln()).abs() < 1e-9,
+            "{dv}"
+        );
+        // Burns longer than the tank lasts stop at the empty mass.
+        let dv = delta_v_capacity_m_s(2169.0, 0.1, 4356.0, 4002.5, 1e6);
+        assert!(
+            (dv - 2169.0 * (4356.0_f64 / 4002.5).ln()).abs() < 1e-9,
+            "{dv}"
+        );
+        // No burn time, no delta-V.
+        assert_eq!(delta_v_capacity_m_s(2169.0, 0.1, 4356.0, 4002.5, 0.0), 0.0);
+    }
 }

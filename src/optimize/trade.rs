@@ -81,7 +81,7 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
     let reserve = base.model.reserve.reserve_kg;
     Ok(TradeRow {
         target_alt_km: alt_km,
-        status: super::status_name(&o.status).into(),
+        status: super::status::status_name(&o.status).into(),
         fuel_kg: o.run.total_fuel_kg,
         delta_v_ms: o.run.total_delta_v_ms,
         deorbit_fuel_kg: o.eol.deorbit_fuel_kg,

@@ -1,0 +1,345 @@
+//! One optimization from one start ([`optimize`]): the feasibility screen, the SCvx passes
+//! with the deorbit surrogate re-calibrated against the full end-of-life model between
+//! them, and the targeter polish (module docs of [`super`], steps 2-4).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::plan::Plan;
+use super::polish::{corrector_settings, polish_plan, PolishRecord};
+use super::problem::{CampaignModel, CampaignProblem, CampaignRun, ImpulsiveDeorbit, FUEL_UNIT_KG};
+use super::status::statement;
+use super::{progress, screen, seed, verify, IterateVerification, Setup};
+use crate::eol::EolReport;
+use crate::scp::{self, ScpOutcome, ScpStatus};
+use crate::Result;
+
+/// One line of the iteration log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationLog {
+    /// Pass of the surrogate calibration (0 first).
+    pub pass: usize,
+    /// Iteration within the pass, 1-based.
+    pub iteration: usize,
+    /// Fuel at the iterate after the decision, kg.
+    pub fuel_kg: f64,
+    /// Largest violation at the iterate (problem units: 10 km, 10 kg).
+    pub max_violation: f64,
+    /// Trust radius of the subproblem (scaled).
+    pub trust_radius: f64,
+    /// Whether the candidate was accepted.
+    pub accepted: bool,
+    /// Clarabel status.
+    pub solver_status: String,
+    /// Clarabel solve time, s.
+    #[serde(skip_serializing, default)]
+    pub solve_time_s: f64,
+    /// Actual/predicted merit decrease ratio.
+    pub rho: Option<f64>,
+    /// The same after the second-order correction.
+    pub rho_corrected: Option<f64>,
+    /// Predicted merit decrease.
+    pub predicted_decrease: Option<f64>,
+    /// Candidate's fuel, kg.
+    pub candidate_fuel_kg: Option<f64>,
+    /// Penalty weight.
+    pub penalty_weight: f64,
+    /// Evaluations spent.
+    pub n_evaluations: usize,
+    /// What else happened.
+    pub event: Option<String>,
+    /// The verification of this iteration's candidate ([`verify`]), if it passed the
+    /// ratio test and was verified (a failed one was rejected).
+    pub verification: Option<IterateVerification>,
+}
+
+/// Result of one optimization (before products).
+#[derive(Debug, Clone)]
+pub struct Optimized {
+    /// Final status of the last pass.
+    pub status: ScpStatus,
+    /// The plan the SCvx loop ended at.
+    pub scp_plan: Plan,
+    /// The final plan (polished if that was kept).
+    pub plan: Plan,
+    /// Simulation of the final plan (loop model, with the calibrated surrogate).
+    pub run: CampaignRun,
+    /// The log, all passes.
+    pub iterations: Vec<IterationLog>,
+    /// The engine's outcome of the last pass.
+    pub outcome: ScpOutcome,
+    /// The full EOL model at the final plan.
+    pub eol: EolReport,
+    /// Surrogate bias used in the last pass, kg.
+    pub surrogate_bias_kg: f64,
+    /// Passes run.
+    pub passes: usize,
+    /// Polish records (empty if off).
+    pub polish: Vec<PolishRecord>,
+    /// Whether the polished plan was kept.
+    pub polish_kept: bool,
+    /// Evaluations, all passes.
+    pub n_evaluations: usize,
+    /// Segment propagations and reuses.
+    pub segments: (usize, usize),
+    /// Wall time of the optimization, s.
+    pub wall_time_s: f64,
+    /// A sentence saying how it ended.
+    pub statement: String,
+}
+
+/// Runs the SCvx loop (with the surrogate calibration passes), the polish and the full
+/// EOL check from `start` (see the module docs).
+pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
+    let clock = Instant::now();
+    let mut model = setup.model.clone();
+    let start = seed::repair_spacing(&model, start, setup.config.max_offset_orbits)?;
+    // Calibrate the surrogate at the start point.
+    let steps = setup.eol.perigee_steps_km.clone();
+    let surrogate = |bias_kg: f64| ImpulsiveDeorbit {
+        system: model.system.clone(),
+        dry_mass_kg: model.dry_mass_kg,
+        perigee_steps_km: steps.clone(),
+        bias_kg,
+    };
+    let calibrate = |model: &CampaignModel, run: &CampaignRun| -> Result<(f64, EolReport)> {
+        let end = run
+            .burns
+            .last()
+            .and_then(|b| b.end_state)
+            .unwrap_or(model.initial);
+        let full = setup.full_eol(&end)?;
+        let raw = surrogate(0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
+        Ok((full.deorbit_fuel_kg - raw, full))
+    };
+    let first = model.simulate(&start)?;
+    let (mut bias, seed_eol) = calibrate(&model, &first)?;
+    // Necessary conditions first: a problem no plan can meet is refused before the loop.
+    let max_durations_s: Vec<f64> = start.slots.iter().map(|s| s.max_duration_s).collect();
+    let screen = screen::screen(setup, &max_durations_s)?;
+    if let Some((constraint, sentence)) = &screen.refusal {
+        return refused(
+            setup, &start, first, seed_eol, bias, constraint, sentence, clock,
+        );
+    }
+    let mut p = start.to_vector();
+    let mut log = Vec::new();
+    let mut n_evaluations = 0;
+    let mut segments = (0, 0);
+    let mut pass = 0;
+    let (outcome, problem, eol) = loop {
+        model.reserve.deorbit = Arc::new(surrogate(bias));
+        let mut problem = CampaignProblem::new(
+            model.clone(),
+            start.clone(),
+            setup.scp.trust_radius_max,
+            setup.config.max_offset_step_orbits,
+        );
+        problem.max_offset_orbits = setup.config.max_offset_orbits;
+        if setup.config.verify_iterates {
+            problem.verification = Some(verify::VerifySettings {
+                tol_feasibility: setup.scp.tol_feasibility,
+                corrector: corrector_settings(setup),
+            });
+        }
+        let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut |view| {
+            setup.observer.emit(&progress::Event::Iteration {
+                pass,
+                record: view.record.clone(),
+            });
+            None
+        })?;
+        for r in &outcome.iterations {
+            log.push(IterationLog {
+                pass,
+                iteration: r.iteration,
+                fuel_kg: r.objective * FUEL_UNIT_KG,
+                max_violation: r.max_violation,
+                trust_radius: r.trust_radius,
+                accepted: r.accepted,
+                solver_status: r.solver_status.clone(),
+                solve_time_s: r.solve_time_s,
+                rho: r.rho,
+                rho_corrected: r.rho_corrected,
+                predicted_decrease: r.predicted_decrease,
+                candidate_fuel_kg: r.candidate_objective.map(|f| f * FUEL_UNIT_KG),
+                penalty_weight: r.penalty_weight,
+                n_evaluations: r.n_evaluations,
+                event: r.event.clone(),
+                verification: r
+                    .candidate_verification
+                    .as_ref()
+                    .and_then(|v| serde_json::from_str(&v.record).ok()),
+            });
+        }
+        n_evaluations += outcome.n_evaluations;
+        segments.0 += problem
+            .segments_propagated
+            .load(std::sync::atomic::Ordering::Relaxed);
+        segments.1 += problem
+            .segments_reused
+            .load(std::sync::atomic::Ordering::Relaxed);
+        p = outcome.p.clone();
+        let run = problem.run(&p)?;
+        let (new_bias, full) = calibrate(&model, &run)?;
+        let margin_ok =
+            full.margin_kg >= model.reserve.reserve_kg - setup.scp.tol_feasibility * FUEL_UNIT_KG;
+        pass += 1;
+        // Done when the full model agrees that the reserve is met and the loop did not end
+        // on the reserve (an infeasible end may be the surrogate's calibration error at a
+        // binding reserve), or when re-calibrating would change nothing.
+        let settled = margin_ok && !matches!(outcome.status, ScpStatus::Infeasible { .. });
+        // A reserve the loop could not meet, missed by more than twice what re-calibrating
+        // moves the surrogate, cannot be met after re-calibrating either.
+        let hopeless = recalibration_cannot_help(
+            matches!(outcome.status, ScpStatus::Infeasible { .. }),
+            model.reserve.reserve_kg - full.margin_kg,
+            new_bias - bias,
+        );
+        if settled
+            || hopeless
+            || pass > setup.config.max_surrogate_updates
+            || (new_bias - bias).abs() < 1e-3
+        {
+            break (outcome, problem, full);
+        }
+        bias = new_bias;
+    };
+    let scp_plan = problem.plan.with_vector(&outcome.p);
+    let scp_run = problem.run(&outcome.p)?;
+    // Polish with the targeter and keep it if it still meets every constraint.
+    let (polish, polished) = if setup.config.polish {
+        polish_plan(setup, &model, &scp_plan, &scp_run)?
+    } else {
+        (Vec::new(), None)
+    };
+    let mut plan = scp_plan.clone();
+    let mut run = scp_run;
+    let mut polish_kept = false;
+    let mut eol = eol;
+    if let Some(pp) = polished {
+        let prun = model.simulate(&pp)?;
+        let eval = model.evaluation(&prun);
+        let ok = eval.max_violation() <= setup.scp.tol_feasibility
+            || eval.max_violation() <= outcome.max_violation;
+        if ok && prun.total_fuel_kg <= run.total_fuel_kg + 0.01 {
+            let end = prun
+                .burns
+                .last()
+                .and_then(|b| b.end_state)
+                .unwrap_or(model.initial);
+            eol = setup.full_eol(&end)?;
+            plan = pp;
+            run = prun;
+            polish_kept = true;
+        }
+    }
+    let statement = statement(&problem, &outcome, &run, &eol, setup);
+    Ok(Optimized {
+        status: outcome.status.clone(),
+        scp_plan,
+        plan,
+        run,
+        iterations: log,
+        surrogate_bias_kg: bias,
+        passes: pass,
+        eol,
+        polish,
+        polish_kept,
+        n_evaluations,
+        segments,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        statement,
+        outcome,
+    })
+}
+
+/// Whether another surrogate pass is pointless: the loop ended infeasible with the full
+/// model's reserve short by `shortfall_kg`, and re-calibrating moves the surrogate (hence
+/// the reserve constraint) by `bias_change_kg`, which cannot recover a shortfall more than
+/// twice its size.
+fn recalibration_cannot_help(
+    loop_infeasible: bool,
+    shortfall_kg: f64,
+    bias_change_kg: f64,
+) -> bool {
+    loop_infeasible && shortfall_kg > 2.0 * bias_change_kg.abs()
+}
+
+/// The outcome of a problem the feasibility screen ([`screen`]) refused: the seed plan, as
+/// simulated, with status `infeasible` on `constraint` and the screen's `sentence`.
+#[allow(clippy::too_many_arguments)]
+fn refused(
+    setup: &Setup,
+    start: &Plan,
+    run: CampaignRun,
+    eol: EolReport,
+    bias_kg: f64,
+    constraint: &str,
+    sentence: &str,
+    clock: Instant,
+) -> Result<Optimized> {
+    use scp::ScpProblem;
+    let problem = CampaignProblem::new(
+        setup.model.clone(),
+        start.clone(),
+        setup.scp.trust_radius_max,
+        setup.config.max_offset_step_orbits,
+    );
+    let p = start.to_vector();
+    let evaluation = problem.evaluate(&p)?;
+    let violation = evaluation.max_violation();
+    let status = ScpStatus::Infeasible {
+        constraint: constraint.to_string(),
+        violation,
+    };
+    let outcome = ScpOutcome {
+        status: status.clone(),
+        variable_names: problem.variable_names(),
+        p,
+        max_violation: violation,
+        evaluation,
+        penalty_weight: 0.0,
+        iterations: Vec::new(),
+        n_evaluations: 1,
+        solve_time_s: 0.0,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        verified: None,
+        start_verification: None,
+    };
+    Ok(Optimized {
+        status,
+        scp_plan: start.clone(),
+        plan: start.clone(),
+        run,
+        iterations: Vec::new(),
+        outcome,
+        eol,
+        surrogate_bias_kg: bias_kg,
+        passes: 0,
+        polish: Vec::new(),
+        polish_kept: false,
+        n_evaluations: 1,
+        segments: (0, 0),
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        statement: format!("infeasible: {sentence}; the plan reported is the unoptimized seed"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::recalibration_cannot_help;
+
+    #[test]
+    fn a_pass_is_skipped_only_when_the_shift_cannot_close_the_shortfall() {
+        // 27 kg short, the surrogate moves by 0.3 kg: no pass can help.
+        assert!(recalibration_cannot_help(true, 27.0, -0.3));
+        // 0.2 kg short after a 0.3 kg shift: the next pass may well meet it.
+        assert!(!recalibration_cannot_help(true, 0.2, 0.3));
+        // A reserve met, or a loop that did not end infeasible, goes on by the other rules.
+        assert!(!recalibration_cannot_help(true, -1.0, 0.0));
+        assert!(!recalibration_cannot_help(false, 27.0, 0.0));
+    }
+}

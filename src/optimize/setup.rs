@@ -1,0 +1,409 @@
+//! The [`Setup`] of a run: the problem file turned into the campaign model, the template,
+//! the target, the SCvx settings and the end-of-life model (module docs of [`super`]).
+
+use std::sync::Arc;
+
+use hifitime::Duration;
+
+use super::config::OptimizerConfig;
+use super::plan::{controlled_apsis, Apsis, Plan};
+use super::problem::{
+    Band, CampaignModel, ImpulsiveDeorbit, MeanApsides, ReserveSpec, TargetOrbit,
+};
+use super::seed::{DurationLimits, Template, TemplateBurn};
+use super::*;
+use crate::campaign::config::CampaignConfig;
+use crate::eol::{EolConfig, EolContext, EolReport};
+use crate::io::problem::Problem;
+use crate::propagate::Propagator;
+use crate::propulsion::thruster::PropulsionSystem;
+use crate::scenario::Scenario;
+use crate::scp::ScpSettings;
+use crate::{ApsisError, Result, SpacecraftState};
+
+/// Everything a run needs, built from a problem file.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The problem.
+    pub problem: Problem,
+    /// Its `[optimizer]` table (or the defaults).
+    pub config: OptimizerConfig,
+    /// SCvx settings.
+    pub scp: ScpSettings,
+    /// The scenario (models valid over the window and the end of life).
+    pub scenario: Scenario,
+    /// The campaign model of the loop (propagator without thrust sampling).
+    pub model: CampaignModel,
+    /// The template.
+    pub template: Template,
+    /// Duration limits.
+    pub limits: DurationLimits,
+    /// The `[eol]` table (or its defaults).
+    pub eol: EolConfig,
+    /// The full EOL model.
+    pub eol_context: EolContext,
+    /// Propagator with 1 s thrust sampling, for products.
+    pub output_propagator: Propagator,
+    /// The `[campaign]` table, if the problem has one.
+    pub campaign: Option<CampaignConfig>,
+    /// Who is told of the progress (nobody by default).
+    pub observer: progress::Observer,
+}
+
+/// Mean apsides of a state's orbit.
+fn apsides_of(state: &SpacecraftState) -> Result<MeanApsides> {
+    MeanApsides::point(state)
+}
+
+/// The template of a problem: its `[campaign]` burns, or a generated one.
+fn template_of(
+    campaign: Option<&CampaignConfig>,
+    start: &MeanApsides,
+    target: Option<&MeanApsides>,
+    ctx: &str,
+) -> Result<Template> {
+    match campaign {
+        Some(c) => Ok(Template {
+            burns: c
+                .burns
+                .iter()
+                .enumerate()
+                .map(|(i, b)| TemplateBurn {
+                    name: b.name.clone().unwrap_or_else(|| format!("burn {}", i + 1)),
+                    burn_type: b.burn_type,
+                    calibration_duration_s: b.duration_s,
+                    goal_alt_km: b.controlled_goal_km(),
+                })
+                .collect(),
+            source: format!("problem file [campaign]: {} burns", c.burns.len()),
+        }),
+        None => {
+            let target = target.ok_or_else(|| {
+                ApsisError::invalid(
+                    ctx,
+                    "optimizer.target_perigee_alt_km",
+                    "missing",
+                    "without [campaign] burns, give the target orbit in [optimizer]",
+                )
+            })?;
+            Ok(seed::generated_template(start, target))
+        }
+    }
+}
+
+/// The target: the `[optimizer]` values, else the template's last burn's goals.
+fn target_of(
+    config: &OptimizerConfig,
+    campaign: Option<&CampaignConfig>,
+    tolerance_km: f64,
+    ctx: &str,
+) -> Result<TargetOrbit> {
+    let last = campaign.and_then(|c| c.burns.last());
+    let from_template = |apsis: Apsis| -> Option<f64> {
+        let c = campaign?;
+        // The last burn's own values, else the last goal on that apsis.
+        let own = match apsis {
+            Apsis::Perigee => last?.perigee_alt_km,
+            Apsis::Apogee => last?.apogee_alt_km,
+        };
+        own.or_else(|| {
+            c.burns
+                .iter()
+                .rev()
+                .find(|b| {
+                    controlled_apsis(b.burn_type) == apsis && b.controlled_goal_km().is_some()
+                })
+                .and_then(|b| b.controlled_goal_km())
+        })
+    };
+    let perigee = config
+        .target_perigee_alt_km
+        .or_else(|| from_template(Apsis::Perigee));
+    let apogee = config
+        .target_apogee_alt_km
+        .or_else(|| from_template(Apsis::Apogee));
+    match (perigee, apogee) {
+        (Some(p), Some(a)) if a >= p => Ok(TargetOrbit {
+            perigee_alt_km: p,
+            apogee_alt_km: a,
+            tolerance_km,
+        }),
+        (Some(p), Some(a)) => Err(ApsisError::invalid(
+            ctx,
+            "optimizer.target_apogee_alt_km",
+            a,
+            format!("below the target perigee {p} km"),
+        )),
+        (None, _) => Err(ApsisError::invalid(
+            ctx,
+            "optimizer.target_perigee_alt_km",
+            "missing",
+            "give it, or goals in the [campaign] burns",
+        )),
+        (_, None) => Err(ApsisError::invalid(
+            ctx,
+            "optimizer.target_apogee_alt_km",
+            "missing",
+            "give it, or goals in the [campaign] burns",
+        )),
+    }
+}
+
+/// Builds the [`Setup`] of a problem (see the module docs).
+pub fn setup(problem: &Problem) -> Result<Setup> {
+    let ctx = problem.source_path.display().to_string();
+    let config = problem.optimizer.clone().unwrap_or_default();
+    config.validate(&ctx)?;
+    let scp = config.scp_settings(&ctx)?;
+    let campaign = problem.campaign.clone();
+    let eol = problem.eol.clone().unwrap_or_default();
+    let propulsion = crate::campaign::propulsion_config(problem)?;
+    let system = Arc::new(PropulsionSystem::new(&propulsion)?);
+    let dry_mass_kg = problem.dry_mass_kg()?;
+    let initial = crate::scenario::initial_state(problem)?;
+    let start = apsides_of(&initial)?;
+    let tolerance_km = config
+        .target_tolerance_km
+        .or(campaign.as_ref().map(|c| c.altitude_tolerance_km))
+        .unwrap_or(0.01);
+    let target = target_of(&config, campaign.as_ref(), tolerance_km, &ctx);
+    let template = template_of(
+        campaign.as_ref(),
+        &start,
+        target
+            .as_ref()
+            .ok()
+            .map(|t| MeanApsides {
+                perigee_alt_km: t.perigee_alt_km,
+                apogee_alt_km: t.apogee_alt_km,
+            })
+            .as_ref(),
+        &ctx,
+    )?;
+    let target = target?;
+    let checkout_s = campaign
+        .as_ref()
+        .map(|c| c.checkout_interval_s)
+        .or(config.checkout_interval_s)
+        .unwrap_or(86400.0);
+    let band = config
+        .band
+        .or(campaign.as_ref().map(|c| c.band))
+        .unwrap_or_default();
+    // Default window: a day, plus per burn its checkout and two orbits of the start orbit
+    // (the seed waits at most one orbit for its apsis, and the burn itself is short).
+    let start_period_s = std::f64::consts::TAU
+        * ((crate::constants::R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km))
+            .powi(3)
+            / crate::constants::MU_EARTH_KM3S2)
+            .sqrt();
+    let window_days = config.window_days.unwrap_or_else(|| {
+        1.0 + template.burns.len() as f64 * (checkout_s + 2.0 * start_period_s) / 86400.0
+    });
+    let window_end = initial.epoch + Duration::from_days(window_days);
+    let end = window_end + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+    let scenario = Scenario::new(problem.clone(), end)?;
+    let mut propagator = scenario.propagator()?;
+    // The loop needs no thrust history: only the two end samples are taken.
+    propagator.thrust_sample_step_s = f64::MAX;
+    let mut output_propagator = scenario.propagator()?;
+    output_propagator.thrust_sample_step_s =
+        campaign.as_ref().map_or(1.0, |c| c.thrust_sample_step_s);
+    let eol_context = EolContext {
+        propagator: crate::eol::eol_propagator(&scenario, &eol, end)?,
+        system: system.clone(),
+        dry_mass_kg,
+    };
+    let deorbit = Arc::new(ImpulsiveDeorbit {
+        system: system.clone(),
+        dry_mass_kg,
+        perigee_steps_km: eol.perigee_steps_km.clone(),
+        bias_kg: 0.0,
+    });
+    let model = CampaignModel {
+        propagator,
+        system,
+        dry_mass_kg,
+        initial,
+        target,
+        band: Band {
+            min_alt_km: band.min_alt_km,
+            max_alt_km: band.max_alt_km,
+        },
+        reserve: ReserveSpec {
+            reserve_kg: config.reserve_kg.unwrap_or(eol.required_reserve_kg),
+            unusable_fuel_kg: eol.unusable_residual_kg,
+            deorbit,
+        },
+        checkout_s,
+        final_coast_s: campaign
+            .as_ref()
+            .and_then(|c| c.final_coast_s)
+            .unwrap_or(checkout_s),
+        window_start: initial.epoch,
+        window_end,
+    };
+    Ok(Setup {
+        limits: DurationLimits {
+            calibration_min_fraction: config.calibration_min_fraction,
+            max_burn_s: config.max_burn_s,
+        },
+        problem: problem.clone(),
+        config,
+        scp,
+        scenario,
+        model,
+        template,
+        eol,
+        eol_context,
+        output_propagator,
+        campaign,
+        observer: progress::Observer::default(),
+    })
+}
+
+impl Setup {
+    /// The gravity field and Earth orientation of the Jacobi bound ([`bound`]).
+    pub fn jacobi_field(&self) -> bound::JacobiField {
+        bound::JacobiField {
+            gravity: self.scenario.library.gravity().clone(),
+            earth: self.model.propagator.dynamics.earth.clone(),
+        }
+    }
+
+    /// `(Cr, area m^2)` when the force model has solar radiation pressure.
+    pub fn srp(&self) -> Option<(f64, f64)> {
+        let sc = &self.problem.spacecraft;
+        self.problem
+            .force_model
+            .srp
+            .as_ref()
+            .map(|_| (sc.cr, sc.srp_area_m2))
+    }
+
+    /// The seed: the impulsive seed of the template, with the durations and offsets of
+    /// `seed_durations_s` / `seed_offsets_orbits` over it where the problem gives them.
+    pub fn seed(&self) -> Result<Plan> {
+        let mut plan = seed::impulsive_seed(&self.model, &self.template, self.limits)?;
+        let ctx = self.problem.source_path.display().to_string();
+        let n = plan.len();
+        for (field, values) in [
+            ("optimizer.seed_durations_s", &self.config.seed_durations_s),
+            (
+                "optimizer.seed_offsets_orbits",
+                &self.config.seed_offsets_orbits,
+            ),
+        ] {
+            if let Some(v) = values {
+                if v.len() != n {
+                    return Err(ApsisError::invalid(
+                        &ctx,
+                        field,
+                        format!("{} values", v.len()),
+                        format!("give one per burn: the campaign has {n}"),
+                    ));
+                }
+            }
+        }
+        if let Some(d) = &self.config.seed_durations_s {
+            for (k, &d) in d.iter().enumerate() {
+                let s = &plan.slots[k];
+                plan.durations_s[k] = d.clamp(s.min_duration_s, s.max_duration_s);
+            }
+        }
+        if let Some(o) = &self.config.seed_offsets_orbits {
+            let m = self.config.max_offset_orbits;
+            for (k, &o) in o.iter().enumerate() {
+                plan.offsets_orbits[k] = o.clamp(-m, m);
+            }
+        }
+        Ok(plan)
+    }
+
+    /// The same setup with another target (trade studies, like-for-like comparisons).
+    pub fn with_target(&self, target: TargetOrbit) -> Self {
+        let mut s = self.clone();
+        let old = MeanApsides {
+            perigee_alt_km: self.model.target.perigee_alt_km,
+            apogee_alt_km: self.model.target.apogee_alt_km,
+        };
+        let new = MeanApsides {
+            perigee_alt_km: target.perigee_alt_km,
+            apogee_alt_km: target.apogee_alt_km,
+        };
+        s.template = seed::retarget(&self.template, &old, &new);
+        s.model.target = target;
+        s
+    }
+
+    /// The full EOL model ([`crate::eol::deorbit`]) from the state after the campaign (its
+    /// apogee search converges at any eccentricity, [`crate::orbit_measure`]).
+    pub fn full_eol(&self, final_state: &SpacecraftState) -> Result<EolReport> {
+        crate::eol::deorbit(&self.eol_context, final_state, &self.eol)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table2_campaign() -> CampaignConfig {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("problems/fermi-2022-table2.toml");
+        Problem::from_file(&path)
+            .expect("the bundled Table 2 problem parses")
+            .campaign
+            .expect("it has a campaign")
+    }
+
+    fn orbit(p: f64, a: f64) -> MeanApsides {
+        MeanApsides {
+            perigee_alt_km: p,
+            apogee_alt_km: a,
+        }
+    }
+
+    #[test]
+    fn the_target_comes_from_the_template_unless_the_optimizer_table_gives_it() {
+        let c = table2_campaign();
+        let t = target_of(&OptimizerConfig::default(), Some(&c), 0.01, "ctx").unwrap();
+        assert_eq!((t.perigee_alt_km, t.apogee_alt_km), (563.0, 563.0));
+        let cfg = OptimizerConfig {
+            target_apogee_alt_km: Some(600.0),
+            ..OptimizerConfig::default()
+        };
+        let t = target_of(&cfg, Some(&c), 0.01, "ctx").unwrap();
+        assert_eq!((t.perigee_alt_km, t.apogee_alt_km), (563.0, 600.0));
+    }
+
+    #[test]
+    fn a_target_apogee_below_its_perigee_or_no_target_is_refused_by_field() {
+        let c = table2_campaign();
+        let cfg = OptimizerConfig {
+            target_apogee_alt_km: Some(500.0),
+            ..OptimizerConfig::default()
+        };
+        let e = target_of(&cfg, Some(&c), 0.01, "f.toml").unwrap_err();
+        assert!(
+            e.to_string().contains("optimizer.target_apogee_alt_km"),
+            "{e}"
+        );
+        let e = target_of(&OptimizerConfig::default(), None, 0.01, "f.toml").unwrap_err();
+        assert!(
+            e.to_string().contains("optimizer.target_perigee_alt_km"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn without_campaign_burns_the_template_is_generated_from_the_target() {
+        let start = orbit(506.0, 526.0);
+        assert!(template_of(None, &start, None, "f.toml").is_err());
+        let t = template_of(None, &start, Some(&orbit(563.0, 563.0)), "f.toml").unwrap();
+        assert!(!t.burns.is_empty());
+        assert!(t.source.starts_with("generated"), "{}", t.source);
+        let hand = template_of(Some(&table2_campaign()), &start, None, "f.toml").unwrap();
+        assert_eq!(hand.burns.len(), 5);
+        assert_eq!(hand.burns[0].calibration_duration_s, Some(10.0));
+    }
+}
