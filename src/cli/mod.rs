@@ -717,8 +717,12 @@ impl OptimizeProgress {
                 bar.set_position(*index as u64);
                 bar.set_message(format!("{target_alt_km:.2} km"));
             }
-            Event::Iteration { pass, record } => {
-                let line = crate::optimize::progress::iteration_line(*pass, record);
+            Event::Iteration {
+                pass,
+                record,
+                fuel_unit_kg,
+            } => {
+                let line = crate::optimize::progress::iteration_line(*pass, record, *fuel_unit_kg);
                 if verbose {
                     bar.suspend(|| eprintln!("{line}"));
                 }

@@ -502,7 +502,7 @@ pub fn full_model_impulsive(
             let s2 = next_measured_apsis(prop, &a, second)?.state;
             let b = kick(&s2, x[1], c);
             let m = MeanOrbit::point(&b)?;
-            Ok((target.residuals(&m), m.apsides()))
+            Ok((target.residuals(&m, 1.0), m.apsides()))
         };
         let mut iterations = 0;
         let (mut res, mut fin) = residuals(&x)?;

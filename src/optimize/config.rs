@@ -191,23 +191,26 @@ impl Default for OptimizerConfig {
 }
 
 /// The optimizer's SCvx defaults, tuned to the campaign problem's scaling (offsets in
-/// eighths of an orbit, durations in minutes, residuals in 10 km / 10 kg):
+/// eighths of an orbit, durations in minutes, residuals in the units of
+/// [`super::problem::Scaling`], 10 km / 11 kg on the bundled problem):
 ///
 /// - the plain linear SCvx subproblem: on this problem the damped-BFGS model of the
 ///   Lagrangian's curvature, learnt from noisy finite differences along a flat valley,
 ///   over-estimated the curvature and stopped at spurious stationary points from poor
 ///   starts (0.19 kg above the optimum), where the linear model kept stepping;
 /// - trust radius at most 1 (one eighth of an orbit, one minute), starting at 0.5;
-/// - penalty weight 10: the multipliers are about 1.2 (a kilometre of mean semi-major axis
-///   costs about 1.2 kg), so 10 is exact for the l1 penalty with margin, and a smaller
+/// - penalty weight 10: the fuel unit is what a unit of semi-major axis costs, so the
+///   multipliers are of order 1 on any problem (about 1.1 on the bundled one), and 10 is
+///   exact for the l1 penalty with margin, and a smaller
 ///   weight keeps the constraint curvature from dominating the merit; at most 1e3 (a
 ///   hundred times the multipliers) before a persisting violation is declared infeasible,
 ///   beyond which the subproblem's scaling degrades (Clarabel then misreads it as unbounded);
 /// - stop when the predicted decrease is below 2e-5 of the merit (about 1 g of fuel): the
 ///   fuel along the feasible set is flat to that level, where the finite-burn and drag
 ///   effects that separate plans are grams;
-/// - feasibility 4e-4 (4 m of altitude, 4 g of reserve), so that the final apsides are met
-///   to the target tolerance of 10 m with the eccentricity vector split in two components.
+/// - feasibility 4e-4: with the derived altitude unit, 0.4 of the target tolerance (4 m of
+///   altitude for 10 m, 4.4 g of reserve on the bundled problem), so that the final apsides
+///   are met to the target tolerance with the eccentricity vector split in two components.
 pub fn default_scp_settings() -> ScpSettings {
     ScpSettings {
         max_iterations: 60,

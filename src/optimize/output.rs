@@ -706,8 +706,9 @@ fn check_run(
     let fin = model.final_orbit_after(final_state)?.apsides();
     let mut violations = Vec::new();
     let t = &model.target;
-    // The loop's feasibility tolerance (4 m) on top of the target tolerance.
-    let slack = setup.scp.tol_feasibility * super::problem::ALT_UNIT_KM;
+    // The loop's feasibility tolerance (0.4 of the target tolerance, [`Scaling`]) on top of
+    // the target tolerance.
+    let slack = setup.scp.tol_feasibility * model.scaling.alt_unit_km;
     for (name, got, want) in [
         (
             "final mean perigee altitude",

@@ -9,17 +9,18 @@
 //! x_0 = initial state,   x_k = propagate(x_{k-1} -> cut-off_k, burn k)   (k = 1..N)
 //! ```
 //!
-//! and then computing, in O(1) units (altitudes in 10 km, fuel in 10 kg):
+//! and then computing, in O(1) units ([`Scaling`]: altitudes in `L`, 10 km for the default
+//! 10 m tolerance; fuel in `F`, the fuel that raises the semi-major axis by `L`):
 //!
 //! | quantity | residual |
 //! |---|---|
-//! | objective: fuel used `m_0 - m_N` | `f = fuel / 10 kg` |
-//! | final mean semi-major axis | `h = (a - a_T) / 10 km` |
-//! | final eccentricity, circular target | `h = a (e cos(w+W), e sin(w+W)) / 10 km` |
-//! | final eccentricity, elliptical target | `h = (a e - (a e)_T) / 10 km` |
-//! | each post-burn mean perigee >= band minimum | `g = (min - h_p,k) / 10 km` |
-//! | each post-burn mean apogee <= band maximum | `g = (h_a,k - max) / 10 km` |
-//! | reserve: usable fuel left - deorbit fuel >= reserve | `g = (reserve - margin) / 10 kg` |
+//! | objective: fuel used `m_0 - m_N` | `f = fuel / F` |
+//! | final mean semi-major axis | `h = (a - a_T) / L` |
+//! | final eccentricity, circular target | `h = a (e cos(w+W), e sin(w+W)) / L` |
+//! | final eccentricity, elliptical target | `h = (a e - (a e)_T) / L` |
+//! | each post-burn mean perigee >= band minimum | `g = (min - h_p,k) / L` |
+//! | each post-burn mean apogee <= band maximum | `g = (h_a,k - max) / L` |
+//! | reserve: usable fuel left - deorbit fuel >= reserve | `g = (reserve - margin) / F` |
 //!
 //! The burn spacing `ignition_{k+1} >= cut-off_k + checkout` and the campaign window are
 //! affine in `p` and go to the engine as exact linear constraints (rows in hours).
@@ -62,10 +63,63 @@ use crate::propulsion::thruster::PropulsionSystem;
 use crate::scp::{Evaluation, LinearConstraint, ScpProblem};
 use crate::{ApsisError, Result, SpacecraftState};
 
-/// Altitude unit of the residuals, km.
-pub const ALT_UNIT_KM: f64 = 10.0;
-/// Fuel unit of the objective and the reserve residual, kg.
-pub const FUEL_UNIT_KG: f64 = 10.0;
+/// Fraction of the target tolerance that the SCvx feasibility tolerance stands for: the
+/// final apsides are then met to the tolerance with the eccentricity vector split in two
+/// components and the loop's own noise to spare.
+pub const FEASIBILITY_FRACTION_OF_TOLERANCE: f64 = 0.4;
+
+/// The units the residuals and the objective are scaled by, derived from the problem
+/// (issue 10, item 7), so that the SCvx settings mean the same on any orbit, spacecraft
+/// and tolerance:
+///
+/// - **altitude unit**: the feasibility tolerance `tol` of the loop (a scaled residual) is
+///   [`FEASIBILITY_FRACTION_OF_TOLERANCE`] of the target tolerance,
+///   `alt_unit = 0.4 tolerance / tol` (10 km for 10 m and the default 4e-4);
+/// - **fuel unit**: the fuel of the tangential delta-V that raises the semi-major axis by
+///   one altitude unit on the start orbit, `dv = v da / (2 a)` (Gauss's equation for a
+///   near-circular orbit) through the rocket equation `m0 dv / c`. A kilometre of mean
+///   semi-major axis then costs about one fuel unit per altitude unit, the multipliers of
+///   the altitude rows are of order 1, and the default penalty weight (10) is exact with
+///   margin whatever the spacecraft's mass (11.0 kg for Fermi's 4356 kg at 506 x 526 km).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Scaling {
+    /// Altitude unit of the residuals (semi-major axis, `a e`, band), km.
+    pub alt_unit_km: f64,
+    /// Fuel unit of the objective and the reserve residual, kg.
+    pub fuel_unit_kg: f64,
+}
+
+impl Scaling {
+    /// The scaling of the module docs for a target `tolerance_km`, a loop feasibility
+    /// tolerance `tol_feasibility`, the `initial` state and exhaust velocity `c_m_s`.
+    pub fn derive(
+        tolerance_km: f64,
+        tol_feasibility: f64,
+        initial: &SpacecraftState,
+        c_m_s: f64,
+    ) -> Result<Self> {
+        let alt_unit_km = FEASIBILITY_FRACTION_OF_TOLERANCE * tolerance_km / tol_feasibility;
+        let r = initial.position_km.norm();
+        let v = initial.velocity_kms.norm();
+        let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
+        let dv_m_s = 1e3 * v * alt_unit_km / (2.0 * a);
+        let fuel_unit_kg = initial.mass_kg * dv_m_s / c_m_s;
+        if !(alt_unit_km.is_finite()
+            && alt_unit_km > 0.0
+            && fuel_unit_kg.is_finite()
+            && fuel_unit_kg > 0.0)
+        {
+            return Err(ApsisError::Numerical(format!(
+                "optimizer scaling: altitude unit {alt_unit_km} km, fuel unit {fuel_unit_kg} kg \
+                 (tolerance {tolerance_km} km, feasibility {tol_feasibility}, a = {a} km, c = {c_m_s} m/s)"
+            )));
+        }
+        Ok(Self {
+            alt_unit_km,
+            fuel_unit_kg,
+        })
+    }
+}
 /// Time unit of the linear constraint rows, s.
 const TIME_UNIT_S: f64 = 3600.0;
 /// Entries kept in the segment cache before it is cleared.
@@ -110,16 +164,16 @@ impl TargetOrbit {
         self.ae_km() <= self.tolerance_km
     }
 
-    /// Terminal residuals in units of 10 km: `a - a_T`, then `a e_x, a e_y` (circular
+    /// Terminal residuals in units of `unit_km`: `a - a_T`, then `a e_x, a e_y` (circular
     /// target) or `a e - (a e)_T` (elliptical).
-    pub fn residuals(&self, orbit: &MeanOrbit) -> Vec<f64> {
+    pub fn residuals(&self, orbit: &MeanOrbit, unit_km: f64) -> Vec<f64> {
         let a = orbit.sma_km;
-        let mut r = vec![(a - self.sma_km()) / ALT_UNIT_KM];
+        let mut r = vec![(a - self.sma_km()) / unit_km];
         if self.is_circular() {
-            r.push(a * orbit.ex / ALT_UNIT_KM);
-            r.push(a * orbit.ey / ALT_UNIT_KM);
+            r.push(a * orbit.ex / unit_km);
+            r.push(a * orbit.ey / unit_km);
         } else {
-            r.push((a * orbit.ecc() - self.ae_km()) / ALT_UNIT_KM);
+            r.push((a * orbit.ecc() - self.ae_km()) / unit_km);
         }
         r
     }
@@ -254,6 +308,8 @@ pub struct CampaignModel {
     pub window_start: Epoch,
     /// Latest last cut-off.
     pub window_end: Epoch,
+    /// Units of the residuals and the objective.
+    pub scaling: Scaling,
 }
 
 /// One simulated burn.
@@ -483,14 +539,18 @@ impl CampaignModel {
     pub fn evaluation(&self, run: &CampaignRun) -> Evaluation {
         let t = &self.target;
         let mut inequalities = Vec::with_capacity(2 * run.burns.len() + 1);
+        let Scaling {
+            alt_unit_km,
+            fuel_unit_kg,
+        } = self.scaling;
         for b in &run.burns {
-            inequalities.push((self.band.min_alt_km - b.perigee_alt_km) / ALT_UNIT_KM);
-            inequalities.push((b.apogee_alt_km - self.band.max_alt_km) / ALT_UNIT_KM);
+            inequalities.push((self.band.min_alt_km - b.perigee_alt_km) / alt_unit_km);
+            inequalities.push((b.apogee_alt_km - self.band.max_alt_km) / alt_unit_km);
         }
-        inequalities.push((self.reserve.reserve_kg - run.fuel_after_deorbit_kg) / FUEL_UNIT_KG);
+        inequalities.push((self.reserve.reserve_kg - run.fuel_after_deorbit_kg) / fuel_unit_kg);
         Evaluation {
-            objective: run.total_fuel_kg / FUEL_UNIT_KG,
-            equalities: t.residuals(&run.final_mean),
+            objective: run.total_fuel_kg / fuel_unit_kg,
+            equalities: t.residuals(&run.final_mean, alt_unit_km),
             inequalities,
         }
     }

@@ -4,17 +4,16 @@
 
 use std::sync::Arc;
 
-use super::problem::FUEL_UNIT_KG;
 use crate::scp::IterationRecord;
 
 /// The `--verbose` line of an SCvx iteration of surrogate-calibration pass `pass`
-/// (0-based), fuel in kg.
-pub fn iteration_line(pass: usize, r: &IterationRecord) -> String {
+/// (0-based), whose objective is in units of `fuel_unit_kg`.
+pub fn iteration_line(pass: usize, r: &IterationRecord, fuel_unit_kg: f64) -> String {
     format!(
         "pass {} iteration {:>3}: fuel {:.4} kg, worst violation {:.2e}, trust radius {:.3e}, step {}",
         pass + 1,
         r.iteration,
-        r.objective * FUEL_UNIT_KG,
+        r.objective * fuel_unit_kg,
         r.max_violation,
         r.trust_radius,
         if r.accepted { "accepted" } else { "rejected" }
@@ -37,6 +36,8 @@ pub enum Event {
     Iteration {
         pass: usize,
         record: IterationRecord,
+        /// The fuel unit of the record's objective, kg.
+        fuel_unit_kg: f64,
     },
     /// A named phase begins (verification, products).
     Phase(String),

@@ -265,6 +265,11 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                     tolerance_km: model.target.tolerance_km,
                 };
                 let mut s = setup.with_target(t);
+                // A warm start: the target moves by metres, so the re-optimization begins
+                // with the trust region the converged run ended with.
+                if let Some(last) = opt.outcome.iterations.last() {
+                    s.scp.trust_radius_initial = last.trust_radius.min(s.scp.trust_radius_initial);
+                }
                 s.config.polish = false;
                 s.config.verify_iterates = false;
                 s.config.compare_at_equal_orbit = false;

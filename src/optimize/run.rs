@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::plan::Plan;
 use super::polish::{corrector_settings, polish_plan, PolishRecord};
-use super::problem::{CampaignModel, CampaignProblem, CampaignRun, ImpulsiveDeorbit, FUEL_UNIT_KG};
+use super::problem::{CampaignModel, CampaignProblem, CampaignRun, ImpulsiveDeorbit};
 use super::status::statement;
 use super::{progress, screen, seed, verify, IterateVerification, Setup};
 use crate::eol::EolReport;
@@ -25,7 +25,8 @@ pub struct IterationLog {
     pub iteration: usize,
     /// Fuel at the iterate after the decision, kg.
     pub fuel_kg: f64,
-    /// Largest violation at the iterate (problem units: 10 km, 10 kg).
+    /// Largest violation at the iterate (scaled: the altitude and fuel units of
+    /// [`super::problem::Scaling`]).
     pub max_violation: f64,
     /// Trust radius of the subproblem (scaled).
     pub trust_radius: f64,
@@ -95,6 +96,7 @@ pub struct Optimized {
 pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let clock = Instant::now();
     let mut model = setup.model.clone();
+    let fuel_unit = model.scaling.fuel_unit_kg;
     let start = seed::repair_spacing(&model, start, setup.config.max_offset_orbits)?;
     // Calibrate the surrogate at the start point.
     let steps = setup.eol.perigee_steps_km.clone();
@@ -148,6 +150,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             setup.observer.emit(&progress::Event::Iteration {
                 pass,
                 record: view.record.clone(),
+                fuel_unit_kg: fuel_unit,
             });
             None
         })?;
@@ -155,7 +158,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             log.push(IterationLog {
                 pass,
                 iteration: r.iteration,
-                fuel_kg: r.objective * FUEL_UNIT_KG,
+                fuel_kg: r.objective * fuel_unit,
                 max_violation: r.max_violation,
                 trust_radius: r.trust_radius,
                 accepted: r.accepted,
@@ -164,7 +167,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
                 rho: r.rho,
                 rho_corrected: r.rho_corrected,
                 predicted_decrease: r.predicted_decrease,
-                candidate_fuel_kg: r.candidate_objective.map(|f| f * FUEL_UNIT_KG),
+                candidate_fuel_kg: r.candidate_objective.map(|f| f * fuel_unit),
                 penalty_weight: r.penalty_weight,
                 n_evaluations: r.n_evaluations,
                 event: r.event.clone(),
@@ -185,7 +188,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         let run = problem.run(&p)?;
         let (new_bias, full) = calibrate(&model, &run)?;
         let margin_ok =
-            full.margin_kg >= model.reserve.reserve_kg - setup.scp.tol_feasibility * FUEL_UNIT_KG;
+            full.margin_kg >= model.reserve.reserve_kg - setup.scp.tol_feasibility * fuel_unit;
         pass += 1;
         // Done when the full model agrees that the reserve is met and the loop did not end
         // on the reserve (an infeasible end may be the surrogate's calibration error at a

@@ -8,7 +8,7 @@ use hifitime::Duration;
 use super::config::OptimizerConfig;
 use super::plan::{controlled_apsis, Apsis, Plan};
 use super::problem::{
-    Band, CampaignModel, ImpulsiveDeorbit, MeanApsides, ReserveSpec, TargetOrbit,
+    Band, CampaignModel, ImpulsiveDeorbit, MeanApsides, ReserveSpec, Scaling, TargetOrbit,
 };
 use super::seed::{DurationLimits, Template, TemplateBurn};
 use super::*;
@@ -220,6 +220,14 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         perigee_steps_km: eol.perigee_steps_km.clone(),
         bias_kg: 0.0,
     });
+    let scaling = Scaling::derive(
+        target.tolerance_km,
+        scp.tol_feasibility,
+        &initial,
+        system
+            .performance(initial.mass_kg - dry_mass_kg)?
+            .exhaust_velocity_m_s(),
+    )?;
     let model = CampaignModel {
         propagator,
         system,
@@ -242,6 +250,7 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
             .unwrap_or(checkout_s),
         window_start: initial.epoch,
         window_end,
+        scaling,
     };
     Ok(Setup {
         limits: DurationLimits {

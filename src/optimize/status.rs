@@ -4,19 +4,19 @@
 //! status with the re-simulated final plan so that the statement, the exit code and the
 //! report's `constraint_violations` never disagree.
 
-use super::problem::{CampaignProblem, CampaignRun, ALT_UNIT_KM, FUEL_UNIT_KG};
+use super::problem::{CampaignProblem, CampaignRun, Scaling};
 use super::{Optimized, Setup};
 use crate::campaign::report::CampaignReport;
 use crate::eol::EolReport;
 use crate::scp::{self, ScpOutcome, ScpStatus};
 
-/// The physical size of a residual: the reserve constraint is scaled by
-/// [`FUEL_UNIT_KG`], every other one (altitudes, `a e`) by [`ALT_UNIT_KM`].
-pub fn physical_violation(name: &str, residual: f64) -> (f64, &'static str) {
+/// The physical size of a residual: the reserve constraint is scaled by the fuel unit of
+/// `scaling`, every other one (altitudes, `a e`) by its altitude unit.
+pub fn physical_violation(scaling: &Scaling, name: &str, residual: f64) -> (f64, &'static str) {
     if name.starts_with("end-of-life reserve") {
-        (residual * FUEL_UNIT_KG, "kg")
+        (residual * scaling.fuel_unit_kg, "kg")
     } else {
-        (residual * ALT_UNIT_KM, "km")
+        (residual * scaling.alt_unit_km, "km")
     }
 }
 
@@ -30,13 +30,13 @@ pub fn violated_constraints(
     let mut out = Vec::new();
     for (n, h) in problem.equality_names().iter().zip(&eval.equalities) {
         if h.abs() > tol {
-            let (v, u) = physical_violation(n, h.abs());
+            let (v, u) = physical_violation(&problem.model.scaling, n, h.abs());
             out.push((n.clone(), v, u));
         }
     }
     for (n, g) in problem.inequality_names().iter().zip(&eval.inequalities) {
         if *g > tol {
-            let (v, u) = physical_violation(n, *g);
+            let (v, u) = physical_violation(&problem.model.scaling, n, *g);
             out.push((n.clone(), v, u));
         }
     }
@@ -89,7 +89,7 @@ pub(crate) fn statement(
             run.final_orbit.apogee_alt_km
         ),
         ScpStatus::Infeasible { constraint, violation } => {
-            let (v, u) = physical_violation(constraint, *violation);
+            let (v, u) = physical_violation(&problem.model.scaling, constraint, *violation);
             format!(
                 "infeasible: `{constraint}` cannot be met: it is missed by {v:.3} {u} at the best compromise \
                  the optimizer found; all violations: {}.{binding} {reserve}",
@@ -121,7 +121,7 @@ pub fn binding_constraints(
         .zip(&eval.inequalities)
         .filter(|(_, g)| g.abs() <= 10.0 * tol)
         .map(|(n, g)| {
-            let (v, u) = physical_violation(n, *g);
+            let (v, u) = physical_violation(&problem.model.scaling, n, *g);
             format!("`{n}` ({v:+.3} {u})")
         })
         .collect()
@@ -201,15 +201,20 @@ mod tests {
 
     #[test]
     fn residuals_are_given_back_in_their_physical_units() {
+        let scaling = Scaling {
+            alt_unit_km: 10.0,
+            fuel_unit_kg: 11.0,
+        };
         let (v, u) = physical_violation(
+            &scaling,
             "end-of-life reserve: usable fuel after the deorbit >= 9 kg",
             0.05,
         );
         assert_eq!(u, "kg");
-        assert!((v - 0.05 * FUEL_UNIT_KG).abs() < 1e-12);
-        let (v, u) = physical_violation("final mean semi-major axis", 0.2);
+        assert!((v - 0.55).abs() < 1e-12);
+        let (v, u) = physical_violation(&scaling, "final mean semi-major axis", 0.2);
         assert_eq!(u, "km");
-        assert!((v - 0.2 * ALT_UNIT_KM).abs() < 1e-12);
+        assert!((v - 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -8,8 +8,9 @@
 //! 1. **Continuous re-simulation.** The whole campaign is flown again in one propagation from
 //!    the initial state with every burn scheduled, and the objective and every constraint
 //!    residual are recomputed from it. Each must agree with the chained evaluation to the
-//!    engine's feasibility tolerance `tol_feasibility` (problem units: 4 m of altitude, 4 g
-//!    of fuel with the shipped settings): a disagreement below it cannot change whether the
+//!    engine's feasibility tolerance `tol_feasibility` (scaled units,
+//!    [`super::problem::Scaling`]: 0.4 of the target tolerance in altitude, 4.4 g of fuel
+//!    on the bundled problem): a disagreement below it cannot change whether the
 //!    point counts as feasible, one above it means the chain is not the campaign it stands
 //!    for.
 //! 2. **Burn-by-burn re-design.** Each burn is designed again by the single-burn
@@ -21,7 +22,7 @@
 //!    [`crate::campaign::CIRCULARISATION_BAND_KM`]). The corrector's duration must match
 //!    the iterate's (the corrector starts from its own impulsive seed, not from the
 //!    iterate's duration): the tolerance is the duration that moves the goal by the feasibility
-//!    tolerance, `tol_s = tol_feasibility x 10 km / rate`, with `rate` the burn's own
+//!    tolerance, `tol_s = tol_feasibility x alt_unit / rate`, with `rate` the burn's own
 //!    change of the goal quantity per second. The corrector is given a goal tolerance ten
 //!    times tighter, so its own convergence does not use up the check's tolerance.
 //!
@@ -36,7 +37,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::plan::{controlled_apsis, Apsis};
-use super::problem::{CampaignProblem, CampaignRun, ALT_UNIT_KM};
+use super::problem::{CampaignProblem, CampaignRun};
 use crate::constants::R_EARTH_KM;
 use crate::scp::{Evaluation, Verdict};
 use crate::target::{
@@ -47,7 +48,7 @@ use crate::{Result, SpacecraftState};
 /// What the verification of a campaign candidate needs besides the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VerifySettings {
-    /// The engine's feasibility tolerance, problem units (residuals in 10 km / 10 kg).
+    /// The engine's feasibility tolerance, scaled units ([`super::problem::Scaling`]).
     pub tol_feasibility: f64,
     /// Corrector settings of the re-design (the campaign's `[campaign.targeter]`).
     pub corrector: CorrectorSettings,
@@ -239,7 +240,7 @@ fn redesign(
     };
     let start = super::problem::MeanApsides::point(&model.initial)?;
     let (goal, change) = own_goal(run, &start, k);
-    let tol_km = settings.tol_feasibility * ALT_UNIT_KM;
+    let tol_km = settings.tol_feasibility * model.scaling.alt_unit_km;
     let rate_km_s = change / duration_s;
     let tolerance_s = if rate_km_s > 0.0 {
         tol_km / rate_km_s
@@ -323,7 +324,7 @@ pub fn verify_candidate(
     if diff > settings.tol_feasibility {
         failure = Some(format!(
             "the continuous re-simulation differs from the chained evaluation by {diff:.3e} \
-             (problem units: 10 km, 10 kg), more than the feasibility tolerance {:.1e}",
+             (scaled units), more than the feasibility tolerance {:.1e}",
             settings.tol_feasibility
         ));
     } else if let Some(b) = burns.iter().find(|b| !b.passed) {
