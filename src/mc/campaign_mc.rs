@@ -55,7 +55,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use hifitime::{Duration, Epoch};
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha20Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
@@ -85,10 +85,6 @@ use crate::target::{design_burn, GoalEpoch, GoalSpec, Placement, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
 
 const CONTEXT: &str = "[montecarlo] (campaign)";
-
-/// Below this mean eccentricity a failed mean apsis search falls back to the earliest
-/// epoch (the apsides then differ by `2 a e < 1.4 km` in radius).
-const NEAR_CIRCULAR_ECC: f64 = 1e-4;
 
 /// The thrust scale factor's uncertainty.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -273,37 +269,17 @@ impl CampaignMcSettings {
 }
 
 /// Key tags of this module's random streams (distinct from the single-burn sources
-/// 1-6 of [`super::rng::RandomSource`]).
+/// 1-7 of [`super::rng::RandomSource`]).
 const TAG_THRUST_SCALE: u64 = 101;
 const TAG_MAGNITUDE: u64 = 200;
 const TAG_DIRECTION: u64 = 300;
 const TAG_CALIBRATION: u64 = 400;
 const TAG_SPACE_WEATHER: u64 = 500;
 
-/// SplitMix64 finaliser (as [`super::rng`]; a private copy, the module keeps its own).
-fn splitmix64(state: u64) -> u64 {
-    let mut z = state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
-/// One ChaCha20 stream per (seed, tag, trial), built as [`super::rng::trial_rng`].
+/// The stream of (seed, `tag`, trial): [`super::rng::tagged_rng`], the single-burn
+/// study's construction.
 fn stream(seed: u64, trial: u64, tag: u64) -> ChaCha20Rng {
-    const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
-    let words = [
-        splitmix64(seed.wrapping_add(GAMMA)),
-        splitmix64(seed.wrapping_add(GAMMA.wrapping_mul(2))),
-        splitmix64(seed.wrapping_add(GAMMA.wrapping_mul(3))),
-        tag,
-    ];
-    let mut key = [0u8; 32];
-    for (chunk, w) in key.chunks_exact_mut(8).zip(words) {
-        chunk.copy_from_slice(&w.to_le_bytes());
-    }
-    let mut rng = ChaCha20Rng::from_seed(key);
-    rng.set_stream(trial);
-    rng
+    super::rng::tagged_rng(seed, trial, tag)
 }
 
 /// Every random input of one campaign trial.
@@ -433,9 +409,6 @@ pub struct CampaignTrial {
     pub margin_kg: f64,
     /// Whether the deorbit was feasible and the margin meets the reserve.
     pub reserve_met: bool,
-    /// Burns placed at their earliest epoch, or deorbits placed on the osculating
-    /// apsis, because the orbit was too nearly circular for the mean apsis search.
-    pub apsis_fallbacks: u32,
 }
 
 /// A campaign Monte Carlo, ready to run.
@@ -604,7 +577,6 @@ impl CampaignStudy {
         let mut state = self.scenario.initial;
         let mut prev_end: Option<Epoch> = None;
         let mut burns = Vec::with_capacity(self.config.burns.len());
-        let mut apsis_fallbacks = 0u32;
         for (j, spec) in self.config.burns.iter().enumerate() {
             let mut earliest = state.epoch;
             if let Some(nb) = &spec.not_before {
@@ -641,37 +613,13 @@ impl CampaignStudy {
                 }
             };
             let after = earliest + Duration::from_seconds(0.75 * est_s + 30.0);
-            let fix = match next_apsis(
+            let fix = next_apsis(
                 prop,
                 &s_early,
                 burn_apsis(spec.burn_type),
                 after,
                 self.config.apsis,
-            ) {
-                Ok(f) => f,
-                Err(e) => {
-                    // A dispersed trial can leave the orbit so nearly circular (mean e of
-                    // 1e-5) that the mean anomaly, and so the mean apsis, is not defined
-                    // well enough for the search to converge; there the burn point does
-                    // not matter (apsides within 2 a e = 1.4 km at most), and, as the campaign's
-                    // own search does below e = 1e-5, the earliest epoch is used.
-                    let base = coast(prop, &s_early, after)?;
-                    let mean = mean_elements(&base.position_km, &base.velocity_kms)?;
-                    if mean.ecc > NEAR_CIRCULAR_ECC {
-                        return Err(e);
-                    }
-                    apsis_fallbacks += 1;
-                    crate::campaign::apsis::ApsisFix {
-                        epoch: after,
-                        state: base,
-                        mean,
-                        measured: crate::orbit_measure::MeanOrbit::point(&base)?,
-                        defined: false,
-                        period_s: crate::orbit_measure::anomalistic_period_s(&base)?,
-                        iterations: 0,
-                    }
-                }
-            };
+            )?;
             let direction = spec.burn_type.direction();
             let (start, duration_s) = match spec.duration_s {
                 Some(d) => (fix.epoch - Duration::from_seconds(0.5 * d), d),
@@ -787,25 +735,7 @@ impl CampaignStudy {
                 system: truth.clone(),
                 dry_mass_kg: self.dry_mass_kg,
             };
-            let e = match deorbit(&ctx, &fin, &self.eol) {
-                Ok(e) => e,
-                Err(err) => {
-                    // The first deorbit burn starts from the final, nearly circular
-                    // orbit, where the mean apsis search can fail (see above); the
-                    // osculating apsis (r . v = 0) always exists, and on a circular orbit
-                    // where the burn sits does not change its fuel.
-                    let m = mean_elements(&fin.position_km, &fin.velocity_kms)?;
-                    if m.ecc > NEAR_CIRCULAR_ECC
-                        || self.eol.apsis != crate::campaign::ApsisDefinition::Mean
-                    {
-                        return Err(err);
-                    }
-                    apsis_fallbacks += 1;
-                    let mut cfg = self.eol.clone();
-                    cfg.apsis = crate::campaign::ApsisDefinition::Osculating;
-                    deorbit(&ctx, &fin, &cfg)?
-                }
-            };
+            let e = deorbit(&ctx, &fin, &self.eol)?;
             (e.deorbit_fuel_kg, e.margin_kg, e.reserve_met)
         } else {
             (
@@ -833,7 +763,6 @@ impl CampaignStudy {
             deorbit_fuel_kg,
             margin_kg,
             reserve_met,
-            apsis_fallbacks,
         })
     }
 
@@ -1023,8 +952,6 @@ pub struct CampaignMcReport {
     pub required_reserve_kg: f64,
     /// Probability that the reserve holds.
     pub reserve_probability: Probability,
-    /// Burns placed at their earliest epoch (near-circular orbit), over all trials.
-    pub apsis_fallbacks: u64,
     /// Variance shares of the margin, the final SMA and the campaign fuel by
     /// regression on the drawn inputs (none with fewer trials than regressors + 2).
     pub regression_shares: Option<CampaignShares>,
@@ -1190,7 +1117,6 @@ pub fn run_campaign_montecarlo(
         margin_kg: stat("margin", &margin)?,
         required_reserve_kg: study.eol.required_reserve_kg,
         reserve_probability: wilson_interval(held, trials.len() as u64),
-        apsis_fallbacks: trials.iter().map(|t| u64::from(t.apsis_fallbacks)).sum(),
         regression_shares: campaign_shares(&settings, &trials, study.config.burns.len())?,
         nominal,
         wall_s,
@@ -1366,7 +1292,7 @@ fn trials_csv(trials: &[CampaignTrial]) -> String {
             ",b{j}_duration_s,b{j}_planned_dv_ms,b{j}_executed_dv_ms,b{j}_fuel_kg,b{j}_post_perigee_alt_km,b{j}_post_apogee_alt_km,b{j}_thrust_estimate"
         );
     }
-    s.push_str(",final_perigee_alt_km,final_apogee_alt_km,final_sma_km,final_ecc,campaign_fuel_kg,fuel_remaining_kg,deorbit_fuel_kg,margin_kg,reserve_met,apsis_fallbacks\n");
+    s.push_str(",final_perigee_alt_km,final_apogee_alt_km,final_sma_km,final_ecc,campaign_fuel_kg,fuel_remaining_kg,deorbit_fuel_kg,margin_kg,reserve_met\n");
     for t in trials {
         let _ = write!(
             s,
@@ -1388,7 +1314,7 @@ fn trials_csv(trials: &[CampaignTrial]) -> String {
         }
         let _ = writeln!(
             s,
-            ",{},{},{},{},{},{},{},{},{},{}",
+            ",{},{},{},{},{},{},{},{},{}",
             t.final_perigee_alt_km,
             t.final_apogee_alt_km,
             t.final_sma_km,
@@ -1397,8 +1323,7 @@ fn trials_csv(trials: &[CampaignTrial]) -> String {
             t.fuel_remaining_kg,
             t.deorbit_fuel_kg,
             t.margin_kg,
-            t.reserve_met,
-            t.apsis_fallbacks
+            t.reserve_met
         );
     }
     s
@@ -1451,15 +1376,6 @@ fn markdown(r: &CampaignMcReport) -> String {
         r.margin_kg.p01,
         r.margin_kg.min
     );
-    if r.apsis_fallbacks > 0 {
-        let _ = writeln!(
-            s,
-            "{} burn(s) over all trials followed a nearly circular orbit (mean e below {}) on \
-             which the mean apsis search did not converge; campaign burns were centred on their \
-             earliest epoch, deorbits on the osculating apsis.\n",
-            r.apsis_fallbacks, NEAR_CIRCULAR_ECC
-        );
-    }
     let _ = writeln!(
         s,
         "Thrust estimate: posterior 1-sigma {:.4} (prior {:.4}); realised error k_hat - k: mean \

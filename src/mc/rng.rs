@@ -47,14 +47,22 @@ fn splitmix64(state: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The generator for one error source of one trial.
+/// The generator for one error source of one trial of the single-burn study.
 pub fn trial_rng(study_seed: u64, trial_index: u64, source: RandomSource) -> ChaCha20Rng {
+    tagged_rng(study_seed, trial_index, source as u64)
+}
+
+/// The generator keyed by (study seed, `tag`) on stream `trial_index`: the one
+/// construction behind every Monte Carlo stream. The single-burn study's tags are
+/// the [`RandomSource`] discriminants (1-7); the campaign study's are 101 and up
+/// (`campaign_mc`, one tag per source and burn), so the two never share a key.
+pub fn tagged_rng(study_seed: u64, trial_index: u64, tag: u64) -> ChaCha20Rng {
     const GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
     let words = [
         splitmix64(study_seed.wrapping_add(GAMMA)),
         splitmix64(study_seed.wrapping_add(GAMMA.wrapping_mul(2))),
         splitmix64(study_seed.wrapping_add(GAMMA.wrapping_mul(3))),
-        source as u64,
+        tag,
     ];
     let mut key = [0u8; 32];
     for (chunk, w) in key.chunks_exact_mut(8).zip(words) {
