@@ -145,7 +145,7 @@ impl Limits {
                     }
                     _ => String::new(),
                 };
-                eprintln!(
+                warn_once(format!(
                     "warning: {ctx}: `{key}` = {} is unusual (usually {} to {}{}){hint}; check it",
                     readable_f64(x),
                     readable_f64(lo),
@@ -155,7 +155,7 @@ impl Limits {
                     } else {
                         format!(" {}", self.unit)
                     }
-                );
+                ));
             }
         }
         Ok(())
@@ -237,6 +237,23 @@ pub fn readable(text: &str) -> String {
     }
     out.push_str(rest);
     out
+}
+
+/// Print `message` on stderr unless this process printed it before: a table read
+/// twice (the problem file's load-time check, then the command's own reading of it)
+/// warns once.
+fn warn_once(message: String) {
+    use std::collections::HashSet;
+    use std::sync::{Mutex, OnceLock};
+    static PRINTED: OnceLock<Mutex<HashSet<String>>> = OnceLock::new();
+    let printed = PRINTED.get_or_init(|| Mutex::new(HashSet::new()));
+    // A poisoned lock (a panic elsewhere while it was held) still holds a usable set.
+    let mut set = printed
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if set.insert(message.clone()) {
+        eprintln!("{message}");
+    }
 }
 
 #[cfg(test)]

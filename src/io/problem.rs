@@ -961,24 +961,7 @@ fn validate_montecarlo(
 }
 
 fn validate_single_burn_montecarlo(ctx: &str, value: &toml::Value) -> Result<()> {
-    let mut models = value.clone();
-    let flow = models.as_table_mut().and_then(|t| t.remove("flow"));
-    if let Some(flow) = flow {
-        let f: crate::mc::single_burn::FlowSettings =
-            flow.try_into().map_err(|e: toml::de::Error| {
-                ApsisError::invalid(ctx, "montecarlo.flow", "(table)", e.to_string())
-            })?;
-        f.validate()
-            .map_err(|e| ApsisError::invalid(ctx, "montecarlo.flow", "settings", e.to_string()))?;
-    }
-    let settings = crate::mc::settings::McSettings::from_toml_value(&models)
-        .map_err(|e| rename_montecarlo_error(ctx, e))?;
-    let s = &settings.initial_state;
-    if s.enabled {
-        crate::mc::covariance::InitialStateSampler::new(&s.covariance_km_kms, s.sigma_scale)
-            .map_err(|e| rename_montecarlo_error(ctx, e))?;
-    }
-    Ok(())
+    crate::mc::flow::parse_montecarlo_table(ctx, value).map(|_| ())
 }
 
 fn validate_campaign_montecarlo(
@@ -994,32 +977,8 @@ fn validate_campaign_montecarlo(
     // the other ranges can be checked (the campaign study refuses such a file).
     settings
         .validate(campaign_burns.unwrap_or(usize::MAX))
-        .map_err(|e| rename_montecarlo_error(ctx, e))?;
+        .map_err(|e| crate::mc::flow::rename_settings_error(ctx, e))?;
     Ok(())
-}
-
-/// Name the problem file and the full `montecarlo.` key path in a settings error.
-fn rename_montecarlo_error(ctx: &str, e: ApsisError) -> ApsisError {
-    match e {
-        ApsisError::InvalidInput {
-            context,
-            field,
-            value,
-            reason,
-        } => {
-            let table = if context.contains("initial_state") {
-                "montecarlo.initial_state"
-            } else {
-                "montecarlo"
-            };
-            if field == "(table)" {
-                // A serde error (unknown key, wrong type): the reason names the key.
-                return ApsisError::invalid(ctx, table, "(table)", reason);
-            }
-            ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason)
-        }
-        other => ApsisError::invalid(ctx, "montecarlo", "settings", other.to_string()),
-    }
 }
 
 /// See [`Problem::resolve_path`].

@@ -57,22 +57,62 @@ pub fn montecarlo_settings(problem: &Problem) -> Result<(McSettings, FlowSetting
             "`apsis montecarlo` needs a [montecarlo] table",
         )
     })?;
-    let mut table = table.clone();
-    let flow = match table.as_table_mut().and_then(|t| t.remove("flow")) {
+    parse_montecarlo_table(&ctx, table)
+}
+
+/// The one reading of a single-burn `[montecarlo]` table (file `ctx`): the
+/// `[montecarlo.flow]` sub-table as [`FlowSettings`], the rest as [`McSettings`],
+/// every range checked and the covariance factored. The problem file's load-time
+/// check and the command both call it; errors name the file and the full key.
+pub fn parse_montecarlo_table(
+    ctx: &str,
+    table: &toml::Value,
+) -> Result<(McSettings, FlowSettings)> {
+    let mut models = table.clone();
+    let flow = match models.as_table_mut().and_then(|t| t.remove("flow")) {
         Some(v) => {
             let f: FlowSettings = v.try_into().map_err(|e: toml::de::Error| {
-                ApsisError::invalid(&ctx, "montecarlo.flow", "(table)", e.to_string())
+                ApsisError::invalid(ctx, "montecarlo.flow", "(table)", e.to_string())
             })?;
             f.validate().map_err(|e| {
-                ApsisError::invalid(&ctx, "montecarlo.flow", "settings", e.to_string())
+                ApsisError::invalid(ctx, "montecarlo.flow", "settings", e.to_string())
             })?;
             f
         }
         None => FlowSettings::default(),
     };
-    let settings = McSettings::from_toml_value(&table)
-        .map_err(|e| ApsisError::invalid(&ctx, "montecarlo", "settings", e.to_string()))?;
+    let settings =
+        McSettings::from_toml_value(&models).map_err(|e| rename_settings_error(ctx, e))?;
+    let s = &settings.initial_state;
+    if s.enabled {
+        super::covariance::InitialStateSampler::new(&s.covariance_km_kms, s.sigma_scale)
+            .map_err(|e| rename_settings_error(ctx, e))?;
+    }
     Ok((settings, flow))
+}
+
+/// Name the problem file and the full `montecarlo.` key path in a settings error.
+pub fn rename_settings_error(ctx: &str, e: ApsisError) -> ApsisError {
+    match e {
+        ApsisError::InvalidInput {
+            context,
+            field,
+            value,
+            reason,
+        } => {
+            let table = if context.contains("initial_state") {
+                "montecarlo.initial_state"
+            } else {
+                "montecarlo"
+            };
+            if field == "(table)" {
+                // A serde error (unknown key, wrong type): the reason names the key.
+                return ApsisError::invalid(ctx, table, "(table)", reason);
+            }
+            ApsisError::invalid(ctx, format!("{table}.{field}"), value, reason)
+        }
+        other => ApsisError::invalid(ctx, "montecarlo", "settings", other.to_string()),
+    }
 }
 
 /// Run the single-burn Monte Carlo of `problem` and write its products under
@@ -115,6 +155,16 @@ pub fn run_montecarlo(
         per_trial_wall_s: trials_wall_s / n_rows,
     };
     report::append_run_log(out_dir, &timing.log_line(table.rows.len()));
+    report::append_run_log(out_dir, &study.setup_profile().log_line());
+    let (propagations, evaluations) = study.trial_counts();
+    report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo trials: {propagations} propagations, {evaluations} force evaluations \
+             ({:.0} per trial)",
+            evaluations as f64 / n_rows
+        ),
+    );
     let t_rest = Instant::now();
     let regression = if shard == Shard::WHOLE {
         regression_share_report(&model, &study, &table)?
