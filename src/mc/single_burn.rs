@@ -52,7 +52,9 @@
 //! truncation error `h^2 r''' / 6`; with steps comparable to the dispersions the
 //! prediction error is second order in the dispersion in any case.
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use std::time::Instant;
 
 use hifitime::{Duration, Epoch};
 use nalgebra::{Vector3, Vector6};
@@ -69,7 +71,8 @@ use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
 use crate::io::problem::Problem;
 use crate::propagate::{
-    Propagator, PropagatorSettings, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource,
+    Propagation, Propagator, PropagatorSettings, PropulsiveBurn, ScheduledBurn, ThrustSample,
+    ThrustSource,
 };
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
@@ -344,6 +347,62 @@ impl ThrustSource for ExecutedThrust {
     }
 }
 
+/// Propagations and force-model evaluations counted over a phase of a study (for
+/// `run.log`; shared by the threads of the phase).
+#[derive(Debug, Default)]
+pub struct PropagationTally {
+    propagations: AtomicU64,
+    evaluations: AtomicU64,
+}
+
+impl PropagationTally {
+    fn add(&self, p: &Propagation) {
+        self.propagations.fetch_add(1, Ordering::Relaxed);
+        self.evaluations
+            .fetch_add(p.stats.rhs_evaluations, Ordering::Relaxed);
+    }
+
+    /// Propagations and right-hand-side evaluations so far.
+    pub fn counts(&self) -> (u64, u64) {
+        (
+            self.propagations.load(Ordering::Relaxed),
+            self.evaluations.load(Ordering::Relaxed),
+        )
+    }
+}
+
+/// What the setup of a study took, by step (wall times on this run's threads).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SetupProfile {
+    /// The targeter's design of the nominal burn, s.
+    pub design_wall_s: f64,
+    /// Its corrector iterations.
+    pub design_iterations: usize,
+    /// The central-difference sensitivities, s.
+    pub sensitivities_wall_s: f64,
+    /// Their propagations and force-model evaluations.
+    pub sensitivity_counts: (u64, u64),
+    /// The nominal trial, s.
+    pub nominal_trial_wall_s: f64,
+}
+
+impl SetupProfile {
+    /// One `run.log` line.
+    pub fn log_line(&self) -> String {
+        format!(
+            "montecarlo setup: nominal design {:.2} s wall ({} corrector iterations); \
+             sensitivities {:.2} s wall ({} propagations, {} force evaluations); nominal trial \
+             {:.2} s wall",
+            self.design_wall_s,
+            self.design_iterations,
+            self.sensitivities_wall_s,
+            self.sensitivity_counts.0,
+            self.sensitivity_counts.1,
+            self.nominal_trial_wall_s
+        )
+    }
+}
+
 /// A single-burn Monte Carlo study: models, nominal design and its sensitivities.
 #[derive(Debug, Clone)]
 pub struct SingleBurnStudy {
@@ -354,6 +413,9 @@ pub struct SingleBurnStudy {
     flow: FlowSettings,
     nominal: NominalBurn,
     duration_upper_s: f64,
+    setup: SetupProfile,
+    /// Propagations of the trials run so far (every study run of this value).
+    tally: Arc<PropagationTally>,
 }
 
 impl SingleBurnStudy {
@@ -420,7 +482,9 @@ impl SingleBurnStudy {
             vary_start: false,
             settings: cfg.corrector,
         };
+        let t_design = Instant::now();
         let design = design_burn(&nominal_propagator, system.clone(), dry_mass_kg, &request)?;
+        let design_wall_s = t_design.elapsed().as_secs_f64();
         let burn_state = nominal_propagator
             .propagate(&scenario.initial, burn_epoch, &[], None)?
             .final_state;
@@ -452,19 +516,41 @@ impl SingleBurnStudy {
             system,
             dry_mass_kg,
             flow,
+            setup: SetupProfile {
+                design_wall_s,
+                design_iterations: design.iterations.len(),
+                ..SetupProfile::default()
+            },
+            tally: Arc::default(),
         };
+        let t_sens = Instant::now();
         study.linearise()?;
+        study.setup.sensitivities_wall_s = t_sens.elapsed().as_secs_f64();
+        study.setup.sensitivity_counts = study.tally.counts();
         // The nominal trial: every error off, through the same code as the trials.
+        let t_nominal = Instant::now();
         let zero = study.zero_plan();
         let (outcome, duration_s) = study.trial_with_duration(&McSettings::default(), &zero)?;
         study.nominal.outcome = outcome;
         study.nominal.duration_s = duration_s;
+        study.setup.nominal_trial_wall_s = t_nominal.elapsed().as_secs_f64();
+        study.tally = Arc::default();
         Ok(study)
     }
 
     /// The nominal design and linearisation.
     pub fn nominal(&self) -> &NominalBurn {
         &self.nominal
+    }
+
+    /// What the setup took.
+    pub fn setup_profile(&self) -> SetupProfile {
+        self.setup
+    }
+
+    /// Propagations and force-model evaluations of the trials run so far.
+    pub fn trial_counts(&self) -> (u64, u64) {
+        self.tally.counts()
     }
 
     /// The flow settings.
@@ -507,6 +593,7 @@ impl SingleBurnStudy {
     ) -> Result<(Vec<f64>, SpacecraftState)> {
         let burns = self.planned_burn(duration_s);
         let p = propagator.propagate(at_burn, self.nominal.goal_epoch, &burns, None)?;
+        self.tally.add(&p);
         let el = GoalElements::of(&p.final_state, self.nominal.elements)?;
         Ok((residuals(&self.nominal.goals, &el).0, p.final_state))
     }
@@ -663,7 +750,9 @@ impl SingleBurnStudy {
             cr: plan.cr,
         };
         let truth = self.truth_propagator(truth_c, plan.flux_scale)?;
-        let at_burn = truth.propagate(&dco, n.burn_epoch, &[], None)?.final_state;
+        let coast = truth.propagate(&dco, n.burn_epoch, &[], None)?;
+        self.tally.add(&coast);
+        let at_burn = coast.final_state;
 
         let duration_s = match self.flow.planner_coefficients {
             PlannerCoefficients::Trial => {
@@ -683,8 +772,9 @@ impl SingleBurnStudy {
             PlannerCoefficients::Nominal => {
                 let believed = self
                     .nominal_propagator
-                    .propagate(&dco, n.burn_epoch, &[], None)?
-                    .final_state;
+                    .propagate(&dco, n.burn_epoch, &[], None)?;
+                self.tally.add(&believed);
+                let believed = believed.final_state;
                 self.retarget(&self.nominal_propagator, &believed, [0.0, 0.0])?
             }
         };
@@ -700,6 +790,7 @@ impl SingleBurnStudy {
                 break;
             }
             let p = truth.propagate(&state, epoch, &pending, None)?;
+            self.tally.add(&p);
             execution = execution.or_else(|| p.burns.first().cloned());
             pending.clear();
             state = p.final_state;
@@ -707,6 +798,7 @@ impl SingleBurnStudy {
             state.velocity_kms += kick.delta_velocity_kms;
         }
         let p = truth.propagate(&state, n.goal_epoch, &pending, None)?;
+        self.tally.add(&p);
         execution = execution.or_else(|| p.burns.first().cloned());
         let fin = p.final_state;
         let osc =
