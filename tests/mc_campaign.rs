@@ -1,7 +1,7 @@
 //! The campaign Monte Carlo (the paper's future work): reproducibility, the
 //! calibration filter against the true thrust factor, and the executed checkout burn
 //! against the rocket equation. The 1000-trial study is `campaign_study_1000_trials`
-//! (ignored; results under `results/fermi-2022-table2-mc/`).
+//! (ignored; into a temporary folder: the README's command writes the results).
 
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -150,22 +150,23 @@ fn campaign_space_weather_factor_lowers_the_final_orbit() {
     }
 }
 
-/// The campaign Monte Carlo on Table 2 with 1000 trials, written where the README's
-/// command `apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --trials
-/// 1000` writes it (`results/fermi-2022-table2-mc/campaign-mc/`), and two variants of
-/// 100 trials (no calibration; a small attitude-control error) under
-/// `results/fermi-2022-table2-mc/`.
+/// The campaign Monte Carlo on Table 2 with 1000 trials and two variants of 100
+/// trials (no calibration; a small attitude-control error), into a temporary folder
+/// (the README's command `apsis montecarlo problems/fermi-2022-table2-mc.toml
+/// --campaign --trials 1000` writes `results/fermi-2022-table2-mc/campaign-mc/`).
+/// Without calibration the planner's thrust estimate stays at 1, so its error
+/// `k_hat - k` has the prior's spread (within the 1-sigma sampling error of a
+/// 100-trial sigma, 7 %, times three); with it, the estimate error is smaller.
 #[test]
 #[ignore = "about 20 s of wall time per 100 trials on two free cores"]
 fn campaign_study_1000_trials() {
-    // Relative to the crate root (cargo runs tests there), so the reports name
-    // repository paths.
-    let out = PathBuf::from("results/fermi-2022-table2-mc");
+    let dir = tempfile::tempdir().unwrap();
     let thousand = McOverrides {
         trials: Some(1000),
         ..McOverrides::default()
     };
-    let r = run_campaign_montecarlo(&problem(), &out.join("campaign-mc"), &thousand).unwrap();
+    let r =
+        run_campaign_montecarlo(&problem(), &dir.path().join("campaign-mc"), &thousand).unwrap();
     eprintln!(
         "reserve holds in {:.3} ({}/{}), margin {:.3} +- {:.3} kg, {:.2} s CPU per trial",
         r.reserve_probability.estimate,
@@ -175,6 +176,9 @@ fn campaign_study_1000_trials() {
         r.margin_kg.std,
         r.per_trial_cpu_s
     );
+    let prior = settings().thrust_scale.sigma_fraction;
+    let e = r.thrust_estimate_error.std;
+    assert!(e < prior, "estimate error sigma {e} against prior {prior}");
     for (name, edit) in [
         ("no-calibration", "calibration.enabled = false"),
         (
@@ -196,10 +200,14 @@ fn campaign_study_1000_trials() {
             trials: Some(100),
             ..McOverrides::default()
         };
-        let r = run_campaign_montecarlo(&p, &out.join(name), &variant).unwrap();
+        let r = run_campaign_montecarlo(&p, &dir.path().join(name), &variant).unwrap();
         eprintln!(
             "{name}: reserve {:.3}, final apogee sigma {:.3} km, k_hat error sigma {:.4}",
             r.reserve_probability.estimate, r.final_apogee_alt_km.std, r.thrust_estimate_error.std
         );
+        if name == "no-calibration" {
+            let e = r.thrust_estimate_error.std;
+            assert!((e / prior - 1.0).abs() < 0.21, "{e} against prior {prior}");
+        }
     }
 }

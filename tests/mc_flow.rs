@@ -2,9 +2,9 @@
 //! Table 1 force model: reproducibility across thread counts and shards, the linear
 //! law of a magnitude error, and the cheap retarget against the propagated one.
 //!
-//! The 1200-trial study itself is `full_study_1200_trials` (ignored: about a minute
-//! and a half on two cores); its products are committed under
-//! `results/fermi-2022-appendix-a-mc/`.
+//! The 1200-trial study itself is `full_study_1200_trials` (ignored: about two minutes
+//! on two cores; into a temporary folder). The committed products under
+//! `results/fermi-2022-appendix-a-mc/` come from the README's command.
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -323,21 +323,39 @@ fn trial_integrator_agrees_with_the_default() {
     }
 }
 
-/// The paper's 1200-trial study with its stated error models, the one-source studies
-/// for the shares, and the products under `results/fermi-2022-appendix-a-mc/`.
+/// Share of the osculating SMA variance that the regression gives `source`.
+fn sma_share(r: &apsis::mc::report::McReport, source: &str) -> f64 {
+    r.regression_shares
+        .as_ref()
+        .expect("a whole study has regression shares")
+        .sources
+        .iter()
+        .find(|s| s.source == source)
+        .and_then(|s| s.share_sma)
+        .unwrap_or(0.0)
+}
+
+/// The paper's 1200-trial study with its stated error models, in both readings of
+/// the stochastic term, into a temporary folder (the README's command writes
+/// `results/fermi-2022-appendix-a-mc/`). The paper's finding holds in the prose
+/// reading: "The major contributor of total dispersion in this study was determined
+/// to be maneuver execution magnitude and direction error." In the literal 6x6
+/// reading each 12-hourly kick also moves the position by `sqrt(q dt^3 / 3)` = 3.0
+/// km per axis, and by vis-viva a radial offset `dr` at fixed velocity changes the
+/// SMA by `2 (a / r)^2 dr`, about 6 km per kick, against the 0.6 km that execution
+/// errors give: there the stochastic term must dominate.
 #[test]
-#[ignore = "about 1.5 min for the study and 4 min for the shares on two cores"]
+#[ignore = "about 2 x 1 min of CPU on two cores"]
 fn full_study_1200_trials() {
-    // Relative to the crate root (cargo runs tests there), so the reports name
-    // repository paths.
-    let out = PathBuf::from("results/fermi-2022-appendix-a-mc");
-    let r = run_montecarlo(&problem(), &out, &McOverrides::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_montecarlo(&problem(), dir.path(), &McOverrides::default()).unwrap();
     assert_eq!(r.trials, 1200);
-    let t = r.timing.unwrap();
+    let execution = sma_share(&r, "maneuver_magnitude") + sma_share(&r, "maneuver_direction");
     eprintln!(
-        "1200 trials: {:.1} s on {} threads ({:.4} s CPU per trial)",
-        t.trials_wall_s, t.threads, t.per_trial_cpu_s
+        "prose reading: SMA sigma {:.3} km, execution share {execution:.3}",
+        r.sma_km.std
     );
+    assert!(execution > 0.5, "execution share {execution}");
     // The literal reading of equation 4: the full 6x6 factor, position rows too; the
     // rest unchanged (same seed, so the same normals).
     let mut p = problem();
@@ -348,11 +366,11 @@ fn full_study_1200_trials() {
         .and_then(|t| t.as_table_mut())
         .unwrap()
         .insert("kicks".into(), toml::Value::String("equation-4".into()));
-    p.name =
-        Some("fermi-2022-appendix-a-mc, equation 4 literal (position and velocity kicks)".into());
-    let v = run_montecarlo(&p, &out.join("equation-4"), &McOverrides::default()).unwrap();
+    let v = run_montecarlo(&p, &dir.path().join("equation-4"), &McOverrides::default()).unwrap();
+    let stochastic = sma_share(&v, "stochastic_acceleration");
     eprintln!(
-        "equation 4 literal: SMA sigma {:.3} km, ecc sigma {:.6}",
+        "equation 4 literal: SMA sigma {:.3} km, ecc sigma {:.6}, stochastic share {stochastic:.3}",
         v.sma_km.std, v.ecc.std
     );
+    assert!(stochastic > 0.9, "stochastic share {stochastic}");
 }
