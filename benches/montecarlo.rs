@@ -8,8 +8,11 @@
 //! command runs it (`run_montecarlo`): nominal design and its 18 sensitivity
 //! propagations, the nominal trial, 24 trials (the fewest the regression shares
 //! accept), regression shares, summaries and plots, into a temporary folder. The
-//! 1200-trial command itself is timed with `/usr/bin/time -v` (README, timing
-//! table); this bench splits that figure into its fixed part and its per-trial part.
+//! 1200-trial command itself is timed from outside, start-up included, with
+//! `farm-bench -n 3 -- apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --quiet`
+//! (README, timing table; `run.log` splits each run by phase with its propagation
+//! and force-evaluation counts); this bench splits that figure into its fixed part
+//! and its per-trial part.
 
 use std::path::Path;
 
