@@ -7,11 +7,13 @@
 //!    ([`SingleBurnStudy::new`]);
 //! 2. runs the trials of the shard in parallel ([`SingleBurnStudy::run`]), each the
 //!    Figure 3 flow of [`super::single_burn`];
-//! 3. for a whole study, runs one study per error source with only that source on
-//!    (the shares; common random numbers, so each source's draws are those of the
-//!    full study);
+//! 3. for a whole study, fits the variance shares by regression on the trials' own
+//!    drawn inputs ([`super::shares`]), and, only with `source_shares = true`, also
+//!    runs one study per error source with only that source on (common random
+//!    numbers, so each source's draws are those of the full study);
 //! 4. writes the per-trial CSV, the summary JSON and Markdown and the SVG plots
-//!    under `out_dir`.
+//!    under `out_dir`, and the phases' wall times with their propagation and
+//!    force-evaluation counts to `out_dir/run.log` (the one file with timings).
 //!
 //! A shard run writes `trials-shard-K-of-N.csv` (and its own summary);
 //! [`run_montecarlo_merge`] combines shard files into `trials.csv` and the summary of
