@@ -37,12 +37,10 @@ use std::sync::Arc;
 use hifitime::{Duration, Epoch};
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::apsis::{coast, next_apsis};
-use crate::campaign::config::{Apsis, ApsisDefinition};
-use crate::campaign::report::OrbitSummary;
-use crate::campaign::{impulsive_estimate, orbit_summary, propulsion_config};
+use crate::apsides::{coast, impulsive_estimate, next_apsis, orbit_summary, OrbitSummary};
 use crate::io::atomic::write_atomic_str;
-use crate::io::check::Limits;
+use crate::io::config::campaign::{Apsis, ApsisDefinition};
+use crate::io::problem::propulsion_config;
 use crate::io::problem::Problem;
 use crate::orbit_measure::anomalistic_mean_motion_rad_s;
 use crate::propagate::Propagator;
@@ -50,137 +48,12 @@ use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
 use crate::target::{
-    design_burn, CorrectorSettings, ElementKind, Goal, GoalEpoch, GoalSpec, Placement,
-    TargetRequest,
+    design_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
 };
 use crate::{ApsisError, Result, SpacecraftState};
 
-/// The `[eol]` table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EolConfig {
-    /// Mean perigee altitude after each retrograde burn, km, strictly decreasing;
-    /// the last is the reentry perigee. Default `[350, 250, 150, 50]`.
-    #[serde(default = "default_steps")]
-    pub perigee_steps_km: Vec<f64>,
-    /// Coast between burns, orbits, >= 0 (default 3).
-    #[serde(default = "default_orbits")]
-    pub orbits_between_burns: f64,
-    /// Usable fuel the campaign must leave after the deorbit, kg (default 9, the
-    /// paper's Section 2.3 requirement).
-    #[serde(default = "default_reserve")]
-    pub required_reserve_kg: f64,
-    /// Fuel that cannot be expelled (trapped in lines and tank), kg (default 0).
-    #[serde(default)]
-    pub unusable_residual_kg: f64,
-    /// Tolerance on each perigee goal, km, > 0 (default 0.1).
-    #[serde(default = "default_tol")]
-    pub altitude_tolerance_km: f64,
-    /// Gravity degree and order for the deorbit propagation (default: the problem's
-    /// force model unchanged); <= 360 and <= the gravity file's.
-    #[serde(default)]
-    pub gravity_degree: Option<usize>,
-    /// Fuel at the start of a stand-alone `apsis eol` run, kg (default the tank's
-    /// initial fuel). A campaign uses what it leaves.
-    #[serde(default)]
-    pub fuel_kg: Option<f64>,
-    /// How the apogee is found, `mean` or `osculating` (default `mean`).
-    #[serde(default)]
-    pub apsis: ApsisDefinition,
-    /// Targeter settings (default: the targeter's defaults).
-    #[serde(default)]
-    pub targeter: Option<CorrectorSettings>,
-}
-
-fn default_steps() -> Vec<f64> {
-    vec![350.0, 250.0, 150.0, 50.0]
-}
-fn default_orbits() -> f64 {
-    3.0
-}
-fn default_reserve() -> f64 {
-    9.0
-}
-fn default_tol() -> f64 {
-    0.1
-}
-
-impl Default for EolConfig {
-    fn default() -> Self {
-        Self {
-            perigee_steps_km: default_steps(),
-            orbits_between_burns: default_orbits(),
-            required_reserve_kg: default_reserve(),
-            unusable_residual_kg: 0.0,
-            altitude_tolerance_km: default_tol(),
-            gravity_degree: None,
-            fuel_kg: None,
-            apsis: ApsisDefinition::Mean,
-            targeter: None,
-        }
-    }
-}
-
-impl EolConfig {
-    /// Range checks; `ctx` names the file.
-    pub fn validate(&self, ctx: &str) -> Result<()> {
-        // A deorbit lowers a LEO perigee: steps above 2000 km are not one (a step
-        // list written in metres would ask for a perigee raise to 350000 km).
-        const PERIGEE_STEP_KM: Limits =
-            Limits::closed(0.0, 2000.0, "km").slip(crate::io::check::METRES_FOR_KM);
-        const ORBITS_BETWEEN_BURNS: Limits = Limits::closed(0.0, 1000.0, "orbits");
-        if self.perigee_steps_km.is_empty() {
-            return Err(ApsisError::invalid(
-                ctx,
-                "eol.perigee_steps_km",
-                "[]",
-                "give at least one step",
-            ));
-        }
-        for (i, &h) in self.perigee_steps_km.iter().enumerate() {
-            let f = format!("eol.perigee_steps_km[{i}]");
-            PERIGEE_STEP_KM.check(ctx, &f, h)?;
-            if i > 0 && h >= self.perigee_steps_km[i - 1] {
-                return Err(ApsisError::invalid(
-                    ctx,
-                    f,
-                    h,
-                    "steps must be >= 0 and strictly decreasing",
-                ));
-            }
-        }
-        ORBITS_BETWEEN_BURNS.check(ctx, "eol.orbits_between_burns", self.orbits_between_burns)?;
-        const FUEL_KG: Limits = Limits::closed(0.0, 1e6, "kg");
-        FUEL_KG.check(ctx, "eol.required_reserve_kg", self.required_reserve_kg)?;
-        FUEL_KG.check(ctx, "eol.unusable_residual_kg", self.unusable_residual_kg)?;
-        Limits::above(0.0, 100.0, "km").check(
-            ctx,
-            "eol.altitude_tolerance_km",
-            self.altitude_tolerance_km,
-        )?;
-        FUEL_KG.check_opt(ctx, "eol.fuel_kg", self.fuel_kg)?;
-        if let Some(d) = self.gravity_degree {
-            if d > 360 {
-                return Err(ApsisError::invalid(
-                    ctx,
-                    "eol.gravity_degree",
-                    d,
-                    "must be <= 360",
-                ));
-            }
-        }
-        if let Some(s) = &self.targeter {
-            s.validate_at(ctx, "eol.targeter")?;
-        }
-        Ok(())
-    }
-
-    /// Upper bound of the time the sequence takes from its first apogee, s.
-    pub fn span_bound_s(&self) -> f64 {
-        // 6000 s bounds a LEO period; each step waits for its apogee, then coasts.
-        (self.perigee_steps_km.len() as f64) * (self.orbits_between_burns + 2.0) * 6000.0
-    }
-}
+/// The `[eol]` table lives with the problem-file schema (see [`crate::layers`]).
+pub use crate::io::config::eol::EolConfig;
 
 /// One deorbit burn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -381,7 +254,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             &res.final_state.velocity_kms,
         )?;
         let ex = &res.execution;
-        let status = if crate::campaign::goals_met(&res) {
+        let status = if crate::target::goals_met(&res) {
             "converged".to_string()
         } else {
             res.message()
@@ -403,7 +276,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             status,
             estimated: false,
         });
-        if !crate::campaign::goals_met(&res) {
+        if !crate::target::goals_met(&res) {
             infeasible = Some(format!(
                 "step {} did not reach its goal: {}",
                 k + 1,
@@ -498,27 +371,38 @@ fn estimated_burn(
     }
 }
 
-/// `apsis eol FILE`: the deorbit budget from the problem's initial orbit with
-/// `eol.fuel_kg` (default the full tank). Writes `eol.json` and `eol.md` into
-/// `out_dir`.
+/// The deorbit budget from the problem's initial orbit with `eol.fuel_kg` (default
+/// the full tank). Writes `eol.json` and `eol.md` into `out_dir`.
+///
+/// One end-of-life margin per problem: a problem with a `[campaign]` has its margin
+/// after that campaign, which needs the campaign (a floor above this one,
+/// [`crate::layers`]). `apsis eol` runs it ([`crate::commands::eol::run_eol`]); here,
+/// such a problem without `eol.fuel_kg` is refused rather than given a second margin.
 pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
     let ctx_name = problem.source_path.display().to_string();
     let config = problem.eol.clone().unwrap_or_default();
     config.validate(&ctx_name)?;
-    // One end-of-life margin per problem: a problem with a campaign has its margin after
-    // that campaign (exactly `apsis evaluate`'s); `eol.fuel_kg` asks for the budget from
-    // the initial orbit instead.
     if problem.campaign.is_some() && config.fuel_kg.is_none() {
-        let (campaign, _) = crate::campaign::evaluate(problem)?;
-        if let Some(mut report) = campaign.eol {
-            report.assumptions.insert(
-                0,
-                "Starts from the orbit and fuel the problem's campaign leaves (as `apsis evaluate`); set `eol.fuel_kg` for the budget from the initial orbit instead.".into(),
-            );
-            write_products(&report, out_dir)?;
-            return Ok(report);
-        }
+        return Err(ApsisError::invalid(
+            &ctx_name,
+            "eol.fuel_kg",
+            "(none)",
+            "the problem has a [campaign], so its end of life starts from the orbit and \
+             fuel that campaign leaves (`apsis eol`, `commands::eol::run_eol`); set \
+             eol.fuel_kg for the budget from the initial orbit",
+        ));
     }
+    run_eol_from_initial_orbit(problem, &config, out_dir)
+}
+
+/// [`run_eol`] once the start is known to be the initial orbit: `config` is the
+/// problem's validated `[eol]` table.
+pub fn run_eol_from_initial_orbit(
+    problem: &Problem,
+    config: &EolConfig,
+    out_dir: &Path,
+) -> Result<EolReport> {
+    let ctx_name = problem.source_path.display().to_string();
     let pc = propulsion_config(problem)?;
     let system = Arc::new(PropulsionSystem::new(&pc)?);
     let dry_mass_kg = problem.dry_mass_kg()?;

@@ -28,6 +28,7 @@
 //! - [`propulsion`]: tank, thrusters, finite burns.
 //! - [`io`]: problem files, ephemeris and report formats.
 
+pub mod apsides;
 pub mod bodies;
 pub mod campaign;
 pub mod cli;
@@ -41,6 +42,7 @@ pub mod error;
 pub mod frames;
 pub mod integrate;
 pub mod io;
+pub mod layers;
 pub mod mc;
 pub mod optimize;
 pub mod orbit_measure;

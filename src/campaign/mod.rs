@@ -37,7 +37,7 @@ use std::time::Instant;
 
 use hifitime::{Duration, Epoch};
 
-use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::constants::R_EARTH_KM;
 use crate::elements::mean::{mean_elements, MeanElements};
 use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
 use crate::io::problem::Problem;
@@ -57,85 +57,15 @@ use crate::{ApsisError, Result, SpacecraftState};
 
 use self::apsis::{coast, next_apsis};
 use self::config::{burn_apsis, burn_type_code, controlled_apsis, Apsis, BurnSpec, CampaignConfig};
-use self::report::{
-    BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint, OrbitSummary,
-};
+use self::report::{BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint};
 
 pub use self::config::{ApsisDefinition, BandConfig};
 
-/// The `[propulsion]` table of a problem, typed.
-pub fn propulsion_config(problem: &Problem) -> Result<PropulsionConfig> {
-    let ctx = problem.source_path.display().to_string();
-    let config = problem.propulsion.clone().ok_or_else(|| {
-        ApsisError::invalid(
-            &ctx,
-            "propulsion",
-            "missing",
-            "a campaign needs a [propulsion] table",
-        )
-    })?;
-    config.validate()?;
-    Ok(config)
-}
-
-/// The mean orbit of a state, for reports.
-pub fn orbit_summary(state: &SpacecraftState, m: &MeanElements) -> OrbitSummary {
-    OrbitSummary {
-        epoch_utc: crate::time::format_iso_utc(state.epoch),
-        perigee_alt_km: m.perigee_altitude_km(),
-        apogee_alt_km: m.apogee_altitude_km(),
-        sma_km: m.sma_km,
-        ecc: m.ecc,
-        inc_deg: m.inc_rad.to_degrees(),
-        mass_kg: state.mass_kg,
-    }
-}
-
-/// Impulsive estimate of a tangential burn at one apsis that moves the other.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImpulsiveEstimate {
-    /// Delta-V, m/s.
-    pub delta_v_ms: f64,
-    /// Fuel by the rocket equation with the current exhaust velocity, kg.
-    pub fuel_kg: f64,
-    /// Duration at the current mass flow, s.
-    pub duration_s: f64,
-}
-
-/// Vis-viva estimate of the burn that sets the mean `changed` apsis to altitude
-/// `goal_alt_km` by firing at the opposite apsis: `dV = |v(a') - v(a)|` at that
-/// apsis radius `r_b`, `v(a) = sqrt(mu (2/r_b - 1/a))`, `a' = (r_b + R + h*)/2`.
-pub fn impulsive_estimate(
-    system: &PropulsionSystem,
-    dry_mass_kg: f64,
-    mean: &MeanElements,
-    changed: Apsis,
-    goal_alt_km: f64,
-    mass_kg: f64,
-) -> Result<ImpulsiveEstimate> {
-    let r_burn = match changed {
-        Apsis::Perigee => mean.sma_km * (1.0 + mean.ecc),
-        Apsis::Apogee => mean.sma_km * (1.0 - mean.ecc),
-    };
-    let a_new = 0.5 * (r_burn + R_EARTH_KM + goal_alt_km);
-    let v = |a: f64| (MU_EARTH_KM3S2 * (2.0 / r_burn - 1.0 / a)).max(0.0).sqrt();
-    let dv_ms = (v(a_new) - v(mean.sma_km)).abs() * 1e3;
-    let perf = system.performance((mass_kg - dry_mass_kg).max(0.0))?;
-    let c_ms = perf.thrust_n / perf.mass_flow_kg_s;
-    let fuel_kg = mass_kg * (1.0 - (-dv_ms / c_ms).exp());
-    Ok(ImpulsiveEstimate {
-        delta_v_ms: dv_ms,
-        fuel_kg,
-        duration_s: fuel_kg / perf.mass_flow_kg_s,
-    })
-}
-
-/// A design is accepted when the targeter converged, or when it stopped without
-/// declaring convergence but every goal is within its tolerance (its line search
-/// can fail to improve a point that already meets the goal).
-pub fn goals_met(r: &crate::target::TargetResult) -> bool {
-    r.converged() || (!r.achieved.is_empty() && r.achieved.iter().all(|g| g.met))
-}
+/// These helpers are shared with the end of life and the Monte Carlo, so they live
+/// on lower floors ([`crate::layers`]); re-exported at their old paths.
+pub use crate::apsides::{impulsive_estimate, orbit_summary, ImpulsiveEstimate};
+pub use crate::io::problem::propulsion_config;
+pub use crate::target::goals_met;
 
 /// A controlled altitude further than this from its goal after the burn is a
 /// violation, km (the 0.5 km).

@@ -13,24 +13,7 @@ use crate::eol::EolReport;
 use crate::io::atomic::write_atomic_str;
 use crate::{ApsisError, Result};
 
-/// Mean (Brouwer-Lyddane) perigee and apogee altitudes of an orbit at an epoch.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct OrbitSummary {
-    /// Epoch, UTC ISO 8601.
-    pub epoch_utc: String,
-    /// Mean perigee altitude above 6378.1363 km, km.
-    pub perigee_alt_km: f64,
-    /// Mean apogee altitude, km.
-    pub apogee_alt_km: f64,
-    /// Mean semi-major axis, km.
-    pub sma_km: f64,
-    /// Mean eccentricity.
-    pub ecc: f64,
-    /// Mean inclination, deg.
-    pub inc_deg: f64,
-    /// Total mass, kg.
-    pub mass_kg: f64,
-}
+pub use crate::apsides::OrbitSummary;
 
 /// One burn, with the columns of the paper's Table 2 and more.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -378,7 +378,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let out = output_dir(common, &problem);
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the reentry burns");
-            let report = crate::eol::run_eol(&problem, &out)?;
+            let report = crate::commands::eol::run_eol(&problem, &out)?;
             spinner.finish();
             let md = crate::eol::markdown(&report);
             write_run_report(&problem, "eol", &md, &out, &before)?;
@@ -738,10 +738,7 @@ impl OptimizeProgress {
     }
 }
 
-/// The file stem of a command's review report: `evaluate-report`, `optimize-trade-report`.
-pub fn report_stem(command: &str) -> String {
-    format!("{}-report", command.replace(" --", "-").replace(' ', "-"))
-}
+pub use crate::commands::report_stem;
 
 /// The self-contained review report of a run (`<command>-report.md` and
 /// `<command>-report.html` in `out`, so that commands sharing a folder keep their own):

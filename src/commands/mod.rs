@@ -2,4 +2,10 @@
 //! library, writes its files atomically and returns a serialisable report. The CLI
 //! (`crate::cli`) only parses arguments and prints.
 
+pub mod eol;
 pub mod propagate;
+
+/// The file stem of a command's review report: `evaluate-report`, `optimize-trade-report`.
+pub fn report_stem(command: &str) -> String {
+    format!("{}-report", command.replace(" --", "-").replace(' ', "-"))
+}

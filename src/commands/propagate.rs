@@ -251,7 +251,7 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
     let mut report = report;
     report
         .files
-        .push(out_dir.join(format!("{}.html", crate::cli::report_stem("propagate"))));
+        .push(out_dir.join(format!("{}.html", super::report_stem("propagate"))));
     Ok(report)
 }
 
@@ -365,7 +365,7 @@ fn write_review_report(
     r.data_files(&files);
     let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
     r.inputs_echoed(&problem.source_path.display().to_string(), &text);
-    r.write(out_dir, &crate::cli::report_stem("propagate"))
+    r.write(out_dir, &super::report_stem("propagate"))
 }
 
 fn unreachable_config<T>(ctx: &str) -> Result<T> {

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use crate::dynamics::spaceweather::{CssiSection, CssiSpaceWeather};
 use crate::frames::eop::{EopProvenance, EopTable};
-use crate::io::problem::bundled_data;
+use crate::io::paths::bundled_data;
 use crate::Result;
 
 /// Environment variable naming the folder of updated data files.

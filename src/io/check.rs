@@ -239,6 +239,40 @@ pub fn readable(text: &str) -> String {
     out
 }
 
+/// Require a finite number.
+pub fn finite(ctx: &str, field: &str, x: f64) -> Result<()> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid(
+            ctx,
+            field,
+            x,
+            "must be a finite number",
+        ))
+    }
+}
+
+/// Require a finite, strictly positive number.
+pub fn positive(ctx: &str, field: &str, x: f64) -> Result<()> {
+    finite(ctx, field, x)?;
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid(ctx, field, x, "must be positive"))
+    }
+}
+
+/// Require a finite, non-negative number.
+pub fn non_negative(ctx: &str, field: &str, x: f64) -> Result<()> {
+    finite(ctx, field, x)?;
+    if x >= 0.0 {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid(ctx, field, x, "must not be negative"))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

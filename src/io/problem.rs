@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 use hifitime::Epoch;
 use serde::{Deserialize, Serialize};
 
+pub use crate::io::check::{finite, non_negative, positive};
+pub use crate::io::limits;
+pub use crate::io::paths::{bundled_data, resolve_data_path};
 use crate::{ApsisError, Result};
 
 /// A whole problem file. Which tables are required depends on the subcommand.
@@ -42,23 +45,23 @@ pub struct Problem {
     #[serde(default)]
     pub propulsion: Option<crate::propulsion::thruster::PropulsionConfig>,
     /// Single burn design (for `apsis target`). Default: none. See
-    /// [`crate::target::config::TargetConfig`].
+    /// [`crate::io::config::target::TargetConfig`].
     #[serde(default)]
-    pub target: Option<crate::target::config::TargetConfig>,
+    pub target: Option<crate::io::config::target::TargetConfig>,
     /// Campaign (for `apsis evaluate`, `apsis optimize`). Default: none. See
-    /// [`crate::campaign::config::CampaignConfig`].
+    /// [`crate::io::config::campaign::CampaignConfig`].
     #[serde(default)]
-    pub campaign: Option<crate::campaign::config::CampaignConfig>,
+    pub campaign: Option<crate::io::config::campaign::CampaignConfig>,
     /// End-of-life deorbit model (for `apsis eol`, and `evaluate`). Default: none
-    /// (the model's defaults). See [`crate::eol::EolConfig`].
+    /// (the model's defaults). See [`crate::io::config::eol::EolConfig`].
     #[serde(default)]
-    pub eol: Option<crate::eol::EolConfig>,
+    pub eol: Option<crate::io::config::eol::EolConfig>,
     /// Optimizer settings (for `apsis optimize`). Default: none. See
     /// [`crate::optimize::config::OptimizerConfig`].
     #[serde(default)]
     pub optimizer: Option<crate::optimize::config::OptimizerConfig>,
     /// Monte Carlo settings (for `apsis montecarlo`). Default: none. Kept untyped,
-    /// but checked against [`crate::mc::settings::McSettings`] by [`Problem::validate`].
+    /// but checked against [`crate::io::config::montecarlo::McSettings`] by [`Problem::validate`].
     #[serde(default)]
     pub montecarlo: Option<toml::Value>,
     /// Where the file came from (not part of the schema).
@@ -721,10 +724,10 @@ impl Problem {
         &self,
         ctx: &str,
         system: &crate::propulsion::thruster::PropulsionSystem,
-        c: &crate::campaign::config::CampaignConfig,
+        c: &crate::io::config::campaign::CampaignConfig,
     ) -> Result<()> {
-        use crate::campaign::config::{controlled_apsis, Apsis};
         use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+        use crate::io::config::campaign::{controlled_apsis, Apsis};
         let Some((mut rp_km, mut ra_km)) = self.initial_apsides_km() else {
             return Ok(());
         };
@@ -822,72 +825,6 @@ impl Problem {
     }
 }
 
-/// The documented range of every numeric key of the core tables (the `allowed`
-/// column of `docs/problem-file.md`). A value outside is refused at load with the
-/// key, the value and the range; one outside the `usual` sub-range gets a warning.
-pub mod limits {
-    use crate::io::check::{Limits, Slip, METRES_FOR_KM, M_S_FOR_KM_S};
-
-    /// kg written in grams.
-    const GRAMS_FOR_KG: Slip = Slip {
-        factor: 1e-3,
-        hint: "in kg, not g?",
-    };
-
-    /// Spacecraft masses: a 1 kg CubeSat to ten ISSs.
-    pub const MASS_KG: Limits = Limits::above(0.0, 4e6, "kg").slip(GRAMS_FOR_KG);
-    /// Drag coefficient: free-molecular flow gives 2 to 2.5 for compact bodies, up to
-    /// about 4 for plates and long bodies.
-    pub const CD: Limits = Limits::closed(0.0, 10.0, "").usual(1.5, 4.0);
-    /// Cannonball radiation pressure coefficient: `1 + reflectivity` is 1 (absorbing)
-    /// to 2 (mirror), but estimated values spill outside (Fermi's Table 1 value is
-    /// 0.75, as an effective coefficient on the 14.18 m^2 area).
-    pub const CR: Limits = Limits::closed(0.0, 3.0, "").usual(0.5, 2.5);
-    /// Reference areas: the ISS with its arrays is about 2500 m^2.
-    pub const AREA_M2: Limits = Limits::closed(0.0, 5000.0, "m^2").usual(0.0, 1000.0);
-    /// Distance from the Earth's centre (the length of `position_km`, `sma_km`): the
-    /// equatorial radius to about the Moon's distance.
-    pub const RADIUS_KM: Limits = Limits::closed(crate::constants::R_EARTH_KM, 4.0e5, "km")
-        .usual(crate::constants::R_EARTH_KM + 100.0, 5.0e4)
-        .slip(METRES_FOR_KM);
-    /// Speed (the length of `velocity_kms`): below escape speed at the surface (11.2
-    /// km/s) for a bound orbit.
-    pub const SPEED_KMS: Limits = Limits::above(0.0, 12.0, "km/s").slip(M_S_FOR_KM_S);
-    /// Altitudes of apsides above the equatorial radius: 100 km (below it the orbit
-    /// re-enters within hours) to about the Moon's distance.
-    pub const ALTITUDE_KM: Limits = Limits::closed(100.0, 4.0e5, "km")
-        .usual(150.0, 4.0e4)
-        .slip(METRES_FOR_KM);
-    /// Eccentricity of a closed orbit that clears the Earth within [`RADIUS_KM`]
-    /// (1 - 6378 / 400000 = 0.984).
-    pub const ECC: Limits = Limits::closed(0.0, 0.99, "");
-    /// Inclination.
-    pub const INCLINATION_DEG: Limits = Limits::closed(0.0, 180.0, "deg");
-    /// Node, argument of perigee, anomaly: one turn either way.
-    pub const ANGLE_DEG: Limits = Limits::closed(-360.0, 360.0, "deg");
-    /// Spherical-harmonic degree (the bundled EGM96 has 70, EGM2008 files 360).
-    pub const GRAVITY_DEGREE: Limits = Limits::closed(0.0, 360.0, "");
-    /// Solar flux at 1 AU (total solar irradiance is 1361 +/- 1 W/m^2 over a cycle;
-    /// GMAT's default 1367, the paper's 1370.052).
-    pub const SOLAR_FLUX_W_M2: Limits =
-        Limits::closed(1000.0, 1500.0, "W/m^2").usual(1300.0, 1400.0);
-    /// F10.7 daily and 81-day mean: the observed record (1947 on) runs from about 60
-    /// to about 460 sfu. Jacchia-Roberts is finite over the whole range (test
-    /// `density_is_finite_over_the_documented_flux_range`).
-    pub const F107_SFU: Limits = Limits::above(0.0, 500.0, "sfu").usual(60.0, 300.0);
-    /// Planetary geomagnetic index.
-    pub const KP: Limits = Limits::closed(0.0, 9.0, "");
-    /// Integrator relative tolerance: below 1e-14 DOP853 cannot deliver it in double
-    /// precision (the step underflows), above 1e-3 the orbit is not resolved.
-    pub const REL_TOL: Limits = Limits::closed(1e-14, 1e-3, "").usual(1e-13, 1e-8);
-    /// Integrator absolute tolerance (km, km/s components).
-    pub const ABS_TOL: Limits = Limits::closed(1e-15, 1.0, "").usual(1e-13, 1e-6);
-    /// Largest integrator step.
-    pub const MAX_STEP_S: Limits = Limits::above(0.0, 86400.0, "s");
-    /// Spans and output steps: up to 30 years.
-    pub const SPAN_S: Limits = Limits::above(0.0, 30.0 * 365.25 * 86400.0, "s");
-}
-
 /// Inclination in [0, 180] deg, the other angles within a turn either way: an angle
 /// of 1e308 deg is finite but has no digits left after reduction.
 fn check_angles(ctx: &str, table: &str, inc_deg: f64, [raan, argp, ta]: [f64; 3]) -> Result<()> {
@@ -933,14 +870,14 @@ fn velocity3<'de, D: serde::Deserializer<'de>>(
 pub const MAX_EPHEMERIS_SAMPLES: f64 = 1e7;
 
 /// Keys only the campaign study's `[montecarlo]` table has
-/// ([`crate::mc::campaign_mc::CampaignMcSettings`], `apsis montecarlo --campaign`).
+/// ([`crate::io::config::montecarlo_campaign::CampaignMcSettings`], `apsis montecarlo --campaign`).
 const CAMPAIGN_MC_KEYS: [&str; 3] = ["thrust_scale", "calibration", "eol"];
 
 /// Check the `[montecarlo]` table (kept untyped in [`Problem`] because two studies
 /// read it): unknown keys and ranges, and, for the single-burn study, a symmetric
 /// positive-definite covariance. A table with a campaign-only key is checked as
-/// the campaign study's ([`crate::mc::campaign_mc::CampaignMcSettings`]), any other
-/// as the single-burn study's ([`crate::mc::settings::McSettings`] plus its
+/// the campaign study's ([`crate::io::config::montecarlo_campaign::CampaignMcSettings`]), any other
+/// as the single-burn study's ([`crate::io::config::montecarlo::McSettings`] plus its
 /// `[montecarlo.flow]`); a table with only the keys both share may be either.
 fn validate_montecarlo(
     ctx: &str,
@@ -964,14 +901,14 @@ fn validate_single_burn_montecarlo(ctx: &str, value: &toml::Value) -> Result<()>
     let mut models = value.clone();
     let flow = models.as_table_mut().and_then(|t| t.remove("flow"));
     if let Some(flow) = flow {
-        let f: crate::mc::single_burn::FlowSettings =
+        let f: crate::io::config::montecarlo_flow::FlowSettings =
             flow.try_into().map_err(|e: toml::de::Error| {
                 ApsisError::invalid(ctx, "montecarlo.flow", "(table)", e.to_string())
             })?;
         f.validate()
             .map_err(|e| ApsisError::invalid(ctx, "montecarlo.flow", "settings", e.to_string()))?;
     }
-    let settings = crate::mc::settings::McSettings::from_toml_value(&models)
+    let settings = crate::io::config::montecarlo::McSettings::from_toml_value(&models)
         .map_err(|e| rename_montecarlo_error(ctx, e))?;
     let s = &settings.initial_state;
     if s.enabled {
@@ -986,7 +923,7 @@ fn validate_campaign_montecarlo(
     value: &toml::Value,
     campaign_burns: Option<usize>,
 ) -> Result<()> {
-    let settings: crate::mc::campaign_mc::CampaignMcSettings =
+    let settings: crate::io::config::montecarlo_campaign::CampaignMcSettings =
         value.clone().try_into().map_err(|e: toml::de::Error| {
             ApsisError::invalid(ctx, "montecarlo", "(table)", e.to_string())
         })?;
@@ -1022,28 +959,21 @@ fn rename_montecarlo_error(ctx: &str, e: ApsisError) -> ApsisError {
     }
 }
 
-/// See [`Problem::resolve_path`].
-pub fn resolve_data_path(problem_file: &Path, p: &str) -> PathBuf {
-    let path = PathBuf::from(p);
-    if path.is_absolute() {
-        return path;
-    }
-    let candidates = [
-        problem_file.parent().map(|d| d.join(&path)),
-        Some(path.clone()),
-        Some(Path::new(env!("CARGO_MANIFEST_DIR")).join(&path)),
-    ];
-    candidates
-        .into_iter()
-        .flatten()
-        .find(|c| c.exists())
-        .unwrap_or(path)
-}
-
-/// A file inside the bundled `data/` folder (`relative` to it), found as
-/// [`resolve_data_path`] finds any data path.
-pub fn bundled_data(relative: &str) -> PathBuf {
-    resolve_data_path(Path::new("."), &format!("data/{relative}"))
+/// The `[propulsion]` table of a problem, typed.
+pub fn propulsion_config(
+    problem: &Problem,
+) -> Result<crate::propulsion::thruster::PropulsionConfig> {
+    let ctx = problem.source_path.display().to_string();
+    let config = problem.propulsion.clone().ok_or_else(|| {
+        ApsisError::invalid(
+            &ctx,
+            "propulsion",
+            "missing",
+            "a campaign needs a [propulsion] table",
+        )
+    })?;
+    config.validate()?;
+    Ok(config)
 }
 
 /// Turn a TOML error into one that names the file, line and key.
@@ -1062,38 +992,4 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
         _ => String::new(),
     };
     ApsisError::parse(path, line, format!("{}{quoted}", e.message()))
-}
-
-/// Require a finite number.
-pub fn finite(ctx: &str, field: &str, x: f64) -> Result<()> {
-    if x.is_finite() {
-        Ok(())
-    } else {
-        Err(ApsisError::invalid(
-            ctx,
-            field,
-            x,
-            "must be a finite number",
-        ))
-    }
-}
-
-/// Require a finite, strictly positive number.
-pub fn positive(ctx: &str, field: &str, x: f64) -> Result<()> {
-    finite(ctx, field, x)?;
-    if x > 0.0 {
-        Ok(())
-    } else {
-        Err(ApsisError::invalid(ctx, field, x, "must be positive"))
-    }
-}
-
-/// Require a finite, non-negative number.
-pub fn non_negative(ctx: &str, field: &str, x: f64) -> Result<()> {
-    finite(ctx, field, x)?;
-    if x >= 0.0 {
-        Ok(())
-    } else {
-        Err(ApsisError::invalid(ctx, field, x, "must not be negative"))
-    }
 }

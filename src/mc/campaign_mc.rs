@@ -59,14 +59,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
 use super::flow::McOverrides;
 use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
 use super::report::Stat;
-use super::settings::{
-    ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings, SpaceWeatherErrorSettings,
-};
 use super::shares::{regression_shares, SourceRegressors};
 use super::stats::summarize;
 use crate::campaign::apsis::{coast, next_apsis};
@@ -84,193 +81,17 @@ use crate::scenario::Scenario;
 use crate::target::{design_burn, GoalEpoch, GoalSpec, Placement, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
 
-const CONTEXT: &str = "[montecarlo] (campaign)";
+use crate::io::config::montecarlo_campaign::CONTEXT;
 
 /// Below this mean eccentricity a failed mean apsis search falls back to the earliest
 /// epoch (the apsides then differ by `2 a e < 1.4 km` in radius).
 const NEAR_CIRCULAR_ECC: f64 = 1e-4;
 
-/// The thrust scale factor's uncertainty.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ThrustScaleErrorSettings {
-    /// Draw it (default true).
-    #[serde(default = "yes")]
-    pub enabled: bool,
-    /// 1-sigma of the true factor over the file's, as a fraction (default 0.025).
-    #[serde(default = "default_tsf_sigma")]
-    pub sigma_fraction: f64,
-}
-
-impl Default for ThrustScaleErrorSettings {
-    fn default() -> Self {
-        Self {
-            enabled: true,
-            sigma_fraction: default_tsf_sigma(),
-        }
-    }
-}
-
-/// How the first burns calibrate the thrust estimate.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CalibrationSettings {
-    /// Calibrate at all (default true); false keeps `k_hat = 1` for every burn.
-    #[serde(default = "yes")]
-    pub enabled: bool,
-    /// Burns (1-based) whose achieved delta-V is measured (default `[1, 2]`).
-    #[serde(default = "default_calibration_burns")]
-    pub burns: Vec<usize>,
-    /// 1-sigma of the measured achieved delta-V, m/s (default 0.005).
-    #[serde(default = "default_dv_noise")]
-    pub delta_v_noise_ms: f64,
-}
-
-impl Default for CalibrationSettings {
-    fn default() -> Self {
-        Self {
-            enabled: true,
-            burns: default_calibration_burns(),
-            delta_v_noise_ms: default_dv_noise(),
-        }
-    }
-}
-
-/// The `[montecarlo]` table of a campaign problem.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CampaignMcSettings {
-    /// Study seed (default 20220807).
-    #[serde(default = "default_seed")]
-    pub seed: u64,
-    /// Trials (default 100: each trial designs five burns and a four-burn deorbit,
-    /// about two seconds of CPU).
-    #[serde(default = "default_trials")]
-    pub trials: u64,
-    /// Thrust scale factor uncertainty (systematic, per trial).
-    #[serde(default)]
-    pub thrust_scale: ThrustScaleErrorSettings,
-    /// Per-burn random magnitude error (default: flat 1.33e-4 km/s, no proportional
-    /// part: the proportional part is the thrust scale factor).
-    #[serde(default = "default_magnitude")]
-    pub maneuver_magnitude: MagnitudeErrorSettings,
-    /// Per-burn direction error (default Table 3: 1 deg, normal elevation).
-    #[serde(default)]
-    pub maneuver_direction: DirectionErrorSettings,
-    /// Calibration of the thrust estimate.
-    #[serde(default)]
-    pub calibration: CalibrationSettings,
-    /// Design the end-of-life deorbit of every trial (default true).
-    #[serde(default = "yes")]
-    pub eol: bool,
-    /// F10.7 / ap scale uncertainty over the campaign (off by default; the
-    /// single-burn table's model, [`SpaceWeatherErrorSettings`]). The trial's truth
-    /// flies with the scaled indices; the planner designs each burn with the nominal
-    /// forecast, and the end-of-life deorbit, years later, keeps the nominal level.
-    #[serde(default, skip_serializing_if = "SpaceWeatherErrorSettings::is_off")]
-    pub space_weather: SpaceWeatherErrorSettings,
-}
-
-fn yes() -> bool {
-    true
-}
-fn default_seed() -> u64 {
-    20_220_807
-}
-fn default_trials() -> u64 {
-    100
-}
-fn default_tsf_sigma() -> f64 {
-    0.025
-}
-fn default_calibration_burns() -> Vec<usize> {
-    vec![1, 2]
-}
-fn default_dv_noise() -> f64 {
-    0.005
-}
-fn default_magnitude() -> MagnitudeErrorSettings {
-    MagnitudeErrorSettings {
-        enabled: true,
-        sigma_flat_kms: 1.33e-4,
-        sigma_fraction_of_planned: 0.0,
-    }
-}
-
-impl Default for CampaignMcSettings {
-    fn default() -> Self {
-        Self {
-            seed: default_seed(),
-            trials: default_trials(),
-            thrust_scale: ThrustScaleErrorSettings::default(),
-            maneuver_magnitude: default_magnitude(),
-            maneuver_direction: DirectionErrorSettings {
-                enabled: true,
-                sigma_elevation_deg: 1.0,
-                cone_model: ConeAngleModel::Normal,
-            },
-            calibration: CalibrationSettings::default(),
-            eol: true,
-            space_weather: SpaceWeatherErrorSettings::default(),
-        }
-    }
-}
-
-impl CampaignMcSettings {
-    /// Check every number against the campaign of `burns` burns.
-    pub fn validate(&self, burns: usize) -> Result<()> {
-        let bad =
-            |field: &str, v: String, why: &str| Err(ApsisError::invalid(CONTEXT, field, v, why));
-        if self.trials < 2 {
-            return bad("trials", self.trials.to_string(), "must be >= 2");
-        }
-        let t = &self.thrust_scale;
-        if !(t.sigma_fraction.is_finite() && (0.0..0.5).contains(&t.sigma_fraction)) {
-            return bad(
-                "thrust_scale.sigma_fraction",
-                t.sigma_fraction.to_string(),
-                "must be in [0, 0.5)",
-            );
-        }
-        let m = &self.maneuver_magnitude;
-        for (f, v) in [
-            ("maneuver_magnitude.sigma_flat_kms", m.sigma_flat_kms),
-            (
-                "maneuver_magnitude.sigma_fraction_of_planned",
-                m.sigma_fraction_of_planned,
-            ),
-            (
-                "calibration.delta_v_noise_ms",
-                self.calibration.delta_v_noise_ms,
-            ),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(f, v.to_string(), "must be finite and >= 0");
-            }
-        }
-        let d = self.maneuver_direction.sigma_elevation_deg;
-        if !(d.is_finite() && (0.0..=30.0).contains(&d)) {
-            return bad(
-                "maneuver_direction.sigma_elevation_deg",
-                d.to_string(),
-                "must be in [0, 30] deg",
-            );
-        }
-        self.space_weather.validate().map_err(|e| {
-            ApsisError::invalid(CONTEXT, "space_weather", "settings", e.to_string())
-        })?;
-        for (i, &b) in self.calibration.burns.iter().enumerate() {
-            if b == 0 || b > burns {
-                return bad(
-                    &format!("calibration.burns[{i}]"),
-                    b.to_string(),
-                    &format!("must be a burn number 1..={burns}"),
-                );
-            }
-        }
-        Ok(())
-    }
-}
+/// The campaign study's `[montecarlo]` table lives with the problem-file schema
+/// (see [`crate::layers`]).
+pub use crate::io::config::montecarlo_campaign::{
+    CalibrationSettings, CampaignMcSettings, ThrustScaleErrorSettings,
+};
 
 /// Key tags of this module's random streams (distinct from the single-burn sources
 /// 1-6 of [`super::rng::RandomSource`]).

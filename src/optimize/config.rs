@@ -17,9 +17,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::campaign::config::BandConfig;
-use crate::io::check::Limits;
-use crate::io::problem::{finite, limits, positive};
+use crate::io::check::{finite, positive, Limits};
+use crate::io::config::campaign::BandConfig;
+use crate::io::limits;
 use crate::scp::{Curvature, ScpSettings};
 use crate::{ApsisError, Result};
 

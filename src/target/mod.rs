@@ -65,128 +65,12 @@ use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::{ApsisError, Result, SpacecraftState};
 
+/// The goal vocabulary is part of the problem-file schema (config floor, see
+/// [`crate::layers`]); re-exported here, where the targeter uses it.
+pub use crate::io::config::target::{ElementKind, Goal, GoalEpoch, GoalSpec, Placement};
 pub use corrector::{CorrectorMethod, CorrectorSettings};
 pub use run::{run_target, TargetReport};
 
-/// Which elements a goal refers to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ElementKind {
-    /// Osculating two-body elements of the EME2000 state (mu = 398600.4415).
-    Osculating,
-    /// Brouwer-Lyddane mean elements ([`crate::elements::mean`], GMAT `BrouwerMeanShort`).
-    Mean,
-    /// The measured orbit ([`crate::orbit_measure`]): Brouwer mean elements averaged
-    /// over the two orbits of coast after the goal epoch. What campaigns, the optimizer
-    /// and the end of life aim at: it does not swing with where the burn ends.
-    Measured,
-}
-
-impl ElementKind {
-    /// `"osculating"` or `"mean"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Osculating => "osculating",
-            Self::Mean => "mean",
-            Self::Measured => "measured",
-        }
-    }
-}
-
-/// One goal on the orbit at the goal epoch. Altitudes are above `R_EARTH_KM`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Goal {
-    /// Semi-major axis, km.
-    SmaKm(f64),
-    /// Eccentricity.
-    Ecc(f64),
-    /// Perigee altitude `a (1 - e) - R_E`, km.
-    PerigeeAltKm(f64),
-    /// Apogee altitude `a (1 + e) - R_E`, km.
-    ApogeeAltKm(f64),
-}
-
-impl Goal {
-    /// The target value in the goal's unit.
-    pub fn target(&self) -> f64 {
-        match *self {
-            Self::SmaKm(v) | Self::Ecc(v) | Self::PerigeeAltKm(v) | Self::ApogeeAltKm(v) => v,
-        }
-    }
-
-    /// A short name with unit, for messages: `"SMA (km)"`.
-    pub fn label(&self) -> &'static str {
-        match self {
-            Self::SmaKm(_) => "SMA (km)",
-            Self::Ecc(_) => "eccentricity",
-            Self::PerigeeAltKm(_) => "perigee altitude (km)",
-            Self::ApogeeAltKm(_) => "apogee altitude (km)",
-        }
-    }
-
-    /// The same goal with another target value.
-    pub fn with_target(&self, v: f64) -> Self {
-        match self {
-            Self::SmaKm(_) => Self::SmaKm(v),
-            Self::Ecc(_) => Self::Ecc(v),
-            Self::PerigeeAltKm(_) => Self::PerigeeAltKm(v),
-            Self::ApogeeAltKm(_) => Self::ApogeeAltKm(v),
-        }
-    }
-}
-
-impl std::fmt::Display for Goal {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} = {}", self.label(), self.target())
-    }
-}
-
-/// A goal and its tolerance (the goal's unit); the tolerance is also the goal's
-/// weight in the least-squares cost (module docs).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GoalSpec {
-    /// The goal.
-    pub goal: Goal,
-    /// Tolerance, > 0, in the goal's unit.
-    pub tolerance: f64,
-}
-
-/// Where the goals are evaluated.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum GoalEpoch {
-    /// At burn cut-off.
-    BurnEnd,
-    /// At a fixed epoch after the burn.
-    At(Epoch),
-}
-
-/// How the burn sits relative to the given burn epoch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Placement {
-    /// Ignition at the epoch.
-    StartAt(Epoch),
-    /// The burn's mid-point at the epoch.
-    CentredOn(Epoch),
-}
-
-impl Placement {
-    /// The given epoch.
-    pub fn epoch(&self) -> Epoch {
-        match *self {
-            Self::StartAt(e) | Self::CentredOn(e) => e,
-        }
-    }
-
-    /// Ignition epoch of a burn of `duration_s`.
-    pub fn start_for(&self, duration_s: f64) -> Epoch {
-        match *self {
-            Self::StartAt(e) => e,
-            Self::CentredOn(e) => e - hifitime::Duration::from_seconds(0.5 * duration_s),
-        }
-    }
-}
-
-/// What to design.
 #[derive(Debug, Clone)]
 pub struct TargetRequest {
     /// Any state at or before ignition (EME2000).
@@ -341,6 +225,13 @@ impl TargetResult {
             }
         }
     }
+}
+
+/// A design is accepted when the targeter converged, or when it stopped without
+/// declaring convergence but every goal is within its tolerance (its line search
+/// can fail to improve a point that already meets the goal).
+pub fn goals_met(r: &TargetResult) -> bool {
+    r.converged() || (!r.achieved.is_empty() && r.achieved.iter().all(|g| g.met))
 }
 
 /// The [`ScheduledBurn`] of a designed burn: `system` firing along `direction`

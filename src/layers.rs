@@ -1,0 +1,419 @@
+//! The floors of the crate: which module may use which.
+//!
+//! A module may use (`crate::...` or `super::...` paths) the modules on its own floor
+//! and on the floors below it, never one above. Between modules (rows of [`FLOORS`])
+//! the uses must also form no circle, except on the foundation floor, whose few
+//! modules are one unit (`error` formats numbers with `io::check::readable`, which
+//! returns `ApsisError`). The unit test of this module reads every file under `src/`
+//! and fails naming `file:line` of each use that breaks either rule, so a new import
+//! that goes up a floor, or a new module missing from the table, fails `cargo test`.
+//!
+//! | floor | modules |
+//! |---|---|
+//! | 0 foundation | `constants`, `error`, `state`, `time`, `scp` (a generic engine), `layers`, `io::check` (range checks, `finite`/`positive`), `io::limits` (documented ranges), `io::atomic`, `io::paths` |
+//! | 1 physics and file formats | `frames`, `bodies`, `elements`, `integrate`, `dynamics`, `data`, `propulsion`, `propagate`, `orbit_measure`, `mc::covariance` (6x6 Cholesky, also used by the OPM reader), `io` (OEM, OPM, OCM, CCSDS, thrust history, GMAT script, report, plot) |
+//! | 2 config (problem-file schema) | `io::config` (`[campaign]`, `[target]` with the goal vocabulary, `[eol]`, `[montecarlo]`), `optimize::config` (`[optimizer]`, left under `optimize/` while that module is being split), `io::problem` (`Problem`, the core tables) |
+//! | 3 models | `scenario` (problem to models), `apsides` (where to burn, orbit summaries, impulsive estimates) |
+//! | 4 burn design | `target` |
+//! | 5 end of life | `eol` |
+//! | 6 campaign | `campaign` |
+//! | 7 studies | `mc`, `optimize` |
+//! | 8 commands | `commands` (the runners, `report_stem`) |
+//! | 9 command line | `cli` |
+//!
+//! What the check reads: paths in code, not in comments (so doc links may point
+//! anywhere), and not in a file's trailing `#[cfg(test)] mod` (a unit test may build
+//! its inputs with a higher floor). The crate-root re-exports (`ApsisError`, `Result`,
+//! `SpacecraftState`) are foundation.
+
+/// Every module of the crate with its floor (see the module docs). A path is placed
+/// by the longest row that is a prefix of it, so `io::check` is foundation while the
+/// rest of `io` is physics.
+pub const FLOORS: &[(&str, u8)] = &[
+    ("constants", 0),
+    ("error", 0),
+    ("state", 0),
+    ("time", 0),
+    ("scp", 0),
+    ("layers", 0),
+    ("io::check", 0),
+    ("io::limits", 0),
+    ("io::atomic", 0),
+    ("io::paths", 0),
+    ("frames", 1),
+    ("bodies", 1),
+    ("elements", 1),
+    ("integrate", 1),
+    ("dynamics", 1),
+    ("data", 1),
+    ("propulsion", 1),
+    ("propagate", 1),
+    ("orbit_measure", 1),
+    ("mc::covariance", 1),
+    ("io", 1),
+    ("io::config", 2),
+    ("optimize::config", 2),
+    ("io::problem", 2),
+    ("scenario", 3),
+    ("apsides", 3),
+    ("target", 4),
+    ("eol", 5),
+    ("campaign", 6),
+    ("mc", 7),
+    ("optimize", 7),
+    ("commands", 8),
+    ("cli", 9),
+];
+
+/// The row of [`FLOORS`] that places `path` (module segments), if any.
+pub fn row_of(path: &[&str]) -> Option<(&'static str, u8)> {
+    FLOORS
+        .iter()
+        .filter(|(row, _)| {
+            let row: Vec<&str> = row.split("::").collect();
+            row.len() <= path.len() && row[..] == path[..row.len()]
+        })
+        .max_by_key(|(row, _)| row.split("::").count())
+        .copied()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::{BTreeMap, BTreeSet};
+    use std::path::{Path, PathBuf};
+
+    /// One use of a module path: where, and the path's segments.
+    struct Use {
+        file: String,
+        line: usize,
+        path: Vec<String>,
+    }
+
+    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                rust_files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+
+    /// Module segments of a file under `src/` (`io/config/eol.rs` is `io::config::eol`,
+    /// `target/mod.rs` is `target`); `None` for the crate roots.
+    fn module_of(rel: &Path) -> Option<Vec<String>> {
+        let mut segs: Vec<String> = rel
+            .with_extension("")
+            .components()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+            .collect();
+        if segs.last().is_some_and(|s| s == "mod") {
+            segs.pop();
+        }
+        match segs.as_slice() {
+            [one] if one == "lib" || one == "main" => None,
+            _ => Some(segs),
+        }
+    }
+
+    /// The code of a file without comments and without its trailing test module.
+    fn code_lines(text: &str) -> Vec<String> {
+        let lines: Vec<&str> = text.lines().collect();
+        let mut end = lines.len();
+        for (i, l) in lines.iter().enumerate() {
+            let next = lines[i + 1..].iter().find(|l| !l.trim().is_empty());
+            if l.trim() == "#[cfg(test)]"
+                && next.is_some_and(|n| n.trim_start().starts_with("mod "))
+            {
+                end = i;
+                break;
+            }
+        }
+        lines[..end]
+            .iter()
+            .map(|l| match l.find("//") {
+                Some(k) => l[..k].to_string(),
+                None => l.to_string(),
+            })
+            .collect()
+    }
+
+    fn ident_end(s: &[u8], mut i: usize) -> usize {
+        while i < s.len() && (s[i].is_ascii_alphanumeric() || s[i] == b'_') {
+            i += 1;
+        }
+        i
+    }
+
+    /// Module paths named in one line: `crate::a::b`, `super::x`, and the items of a
+    /// one-line `crate::{a::b, c}` group. `module` is the file's own module.
+    fn paths_in(line: &str, module: &[String]) -> Vec<Vec<String>> {
+        let s = line.as_bytes();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < s.len() {
+            let word_start = i == 0
+                || !(s[i - 1].is_ascii_alphanumeric() || s[i - 1] == b'_' || s[i - 1] == b':');
+            let (base, rest) = if word_start && line[i..].starts_with("crate::") {
+                (Vec::new(), i + "crate::".len())
+            } else if word_start && line[i..].starts_with("super::") {
+                // `super` is the parent of the file's module (of `a/b.rs` and of
+                // `a/b/mod.rs` alike, `a`).
+                let mut base: Vec<String> = module.to_vec();
+                base.pop();
+                let mut j = i + "super::".len();
+                while line[j..].starts_with("super::") {
+                    base.pop();
+                    j += "super::".len();
+                }
+                (base, j)
+            } else {
+                i += 1;
+                continue;
+            };
+            let groups: Vec<String> = if s.get(rest) == Some(&b'{') {
+                let close = line[rest..].find('}').map_or(line.len(), |k| rest + k);
+                line[rest + 1..close]
+                    .split(',')
+                    .map(|x| x.trim().to_string())
+                    .collect()
+            } else {
+                let mut j = rest;
+                loop {
+                    let e = ident_end(s, j);
+                    if e == j || !line[e..].starts_with("::") {
+                        j = e;
+                        break;
+                    }
+                    j = e + 2;
+                }
+                vec![line[rest..j].to_string()]
+            };
+            for g in groups {
+                let segs: Vec<String> = g
+                    .split("::")
+                    .map(|x| x.trim().to_string())
+                    .take_while(|x| {
+                        !x.is_empty() && x.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_')
+                    })
+                    .collect();
+                // Types and functions start a path's item part: keep module segments.
+                let modules: Vec<String> = segs
+                    .into_iter()
+                    .take_while(|x| x.starts_with(|c: char| c.is_ascii_lowercase()))
+                    .collect();
+                let mut p = base.clone();
+                p.extend(modules);
+                out.push(p);
+            }
+            i = rest;
+        }
+        out
+    }
+
+    fn uses_under(src: &Path) -> Vec<(Vec<String>, Use)> {
+        let mut files = Vec::new();
+        rust_files(src, &mut files);
+        files.sort();
+        let mut out = Vec::new();
+        for f in files {
+            let rel = f.strip_prefix(src).unwrap();
+            let Some(module) = module_of(rel) else {
+                continue;
+            };
+            let text = std::fs::read_to_string(&f).unwrap();
+            for (k, line) in code_lines(&text).iter().enumerate() {
+                for path in paths_in(line, &module) {
+                    out.push((
+                        module.clone(),
+                        Use {
+                            file: format!("src/{}", rel.display()),
+                            line: k + 1,
+                            path,
+                        },
+                    ));
+                }
+            }
+        }
+        out
+    }
+
+    fn place(path: &[String]) -> Option<(&'static str, u8)> {
+        let p: Vec<&str> = path.iter().map(String::as_str).collect();
+        row_of(&p)
+    }
+
+    /// The breaks of the two rules among `uses`, each naming `file:line`.
+    fn violations(uses: &[(Vec<String>, Use)]) -> Vec<String> {
+        let mut errors = Vec::new();
+        let mut edges: BTreeMap<&str, BTreeMap<&str, String>> = BTreeMap::new();
+        for (module, u) in uses {
+            let Some((from, from_floor)) = place(module) else {
+                errors.push(format!(
+                    "{}: module {} has no row in layers::FLOORS",
+                    u.file,
+                    module.join("::")
+                ));
+                continue;
+            };
+            if u.path.is_empty() {
+                continue; // a crate-root item (ApsisError, Result, SpacecraftState)
+            }
+            let Some((to, to_floor)) = place(&u.path) else {
+                errors.push(format!(
+                    "{}:{}: crate::{} has no row in layers::FLOORS",
+                    u.file,
+                    u.line,
+                    u.path.join("::")
+                ));
+                continue;
+            };
+            if to_floor > from_floor {
+                errors.push(format!(
+                    "{}:{}: {from} (floor {from_floor}) uses {} (floor {to_floor})",
+                    u.file,
+                    u.line,
+                    u.path.join("::")
+                ));
+            }
+            if from != to && from_floor > 0 {
+                edges
+                    .entry(from)
+                    .or_default()
+                    .entry(to)
+                    .or_insert_with(|| format!("{}:{}", u.file, u.line));
+            }
+        }
+        // Circles: depth-first search over the rows, reporting each back edge's cycle.
+        fn visit<'a>(
+            n: &'a str,
+            edges: &BTreeMap<&'a str, BTreeMap<&'a str, String>>,
+            stack: &mut Vec<&'a str>,
+            done: &mut BTreeSet<&'a str>,
+            errors: &mut Vec<String>,
+        ) {
+            if done.contains(n) {
+                return;
+            }
+            if let Some(k) = stack.iter().position(|x| *x == n) {
+                let mut cycle: Vec<&str> = stack[k..].to_vec();
+                cycle.push(n);
+                let at: Vec<String> = cycle
+                    .windows(2)
+                    .map(|w| format!("{} -> {} ({})", w[0], w[1], edges[w[0]][w[1]]))
+                    .collect();
+                errors.push(format!("import circle: {}", at.join(", ")));
+                return;
+            }
+            stack.push(n);
+            if let Some(out) = edges.get(n) {
+                for m in out.keys() {
+                    visit(m, edges, stack, done, errors);
+                }
+            }
+            stack.pop();
+            done.insert(n);
+        }
+        let mut done = BTreeSet::new();
+        for n in edges.keys() {
+            visit(n, &edges, &mut Vec::new(), &mut done, &mut errors);
+        }
+        errors
+    }
+
+    /// Every use goes to the same floor or down, every module has a row, and the
+    /// rows above the foundation use each other in no circle.
+    #[test]
+    fn no_module_uses_a_higher_floor_and_no_circle() {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+        let uses = uses_under(&src);
+        assert!(
+            uses.len() > 500,
+            "the scan found only {} uses: is it reading src/?",
+            uses.len()
+        );
+        let errors = violations(&uses);
+        assert!(
+            errors.is_empty(),
+            "layering broken ({}):\n{}",
+            errors.len(),
+            errors.join("\n")
+        );
+    }
+
+    /// The check can fail: paths are read as the compiler resolves them, and a use of a
+    /// higher floor, a circle and a module without a row are each reported.
+    #[test]
+    fn the_check_finds_an_upward_use_and_a_circle() {
+        let line = "use crate::campaign::evaluate; let x = super::apsis::next_apsis; use crate::{eol::deorbit, io::check::Limits};";
+        let module: Vec<String> = ["eol"].iter().map(|s| s.to_string()).collect();
+        let got = paths_in(line, &module);
+        let got: Vec<String> = got.iter().map(|p| p.join("::")).collect();
+        assert_eq!(
+            got,
+            [
+                "campaign::evaluate",
+                "apsis::next_apsis",
+                "eol::deorbit",
+                "io::check"
+            ]
+        );
+        let nested: Vec<String> = ["io", "config", "eol"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let got = paths_in("use super::campaign::ApsisDefinition;", &nested);
+        assert_eq!(got[0].join("::"), "io::config::campaign");
+        let corrector: Vec<String> = vec!["target".into(), "corrector".into()];
+        let got = paths_in(
+            "use super::super::eol::X; use super::TargetIteration;",
+            &corrector,
+        );
+        assert_eq!(got[0].join("::"), "eol");
+        assert_eq!(got[1].join("::"), "target");
+        let place_str = |p: &str| row_of(&p.split("::").collect::<Vec<_>>());
+        assert_eq!(place_str("campaign").unwrap().1, 6);
+        assert!(place_str("eol").unwrap().1 < place_str("campaign").unwrap().1);
+        assert_eq!(place_str("io::check::Limits").unwrap().1, 0);
+        assert_eq!(place_str("io::oem").unwrap().1, 1);
+        assert_eq!(place_str("optimize::config").unwrap().1, 2);
+        assert!(place_str("nowhere").is_none());
+        let code = code_lines("use crate::a; // crate::b\n/// [`crate::c`]\n#[cfg(test)]\nmod tests {\n use crate::d;\n}\n");
+        let all: Vec<String> = code
+            .iter()
+            .flat_map(|l| paths_in(l, &module))
+            .map(|p| p.join("::"))
+            .collect();
+        assert_eq!(all, ["a"]);
+        // The old circle: eol used campaign, which uses eol; and a module with no row.
+        let u = |m: &str, p: &str, line: usize| {
+            (
+                m.split("::").map(str::to_string).collect::<Vec<_>>(),
+                Use {
+                    file: format!("src/{}.rs", m.replace("::", "/")),
+                    line,
+                    path: p.split("::").map(str::to_string).collect(),
+                },
+            )
+        };
+        let found = violations(&[
+            u("eol", "campaign", 43),
+            u("campaign", "eol", 42),
+            u("campaign", "target", 53),
+            u("nowhere", "time", 1),
+        ]);
+        assert_eq!(found.len(), 3, "{found:?}");
+        assert_eq!(
+            found[0],
+            "src/eol.rs:43: eol (floor 5) uses campaign (floor 6)"
+        );
+        assert!(found[1].contains("no row"), "{found:?}");
+        assert_eq!(
+            found[2],
+            "import circle: campaign -> eol (src/campaign.rs:42), eol -> campaign (src/eol.rs:43)"
+        );
+        assert!(violations(&[u("campaign", "eol", 42), u("eol", "target", 1)]).is_empty());
+    }
+}
