@@ -200,7 +200,7 @@ fn unsupported_campaigns_are_refused() {
 }
 
 /// Regenerate `results/fermi-2022-table2/gmat/` (campaign.script, apsis_expected.csv):
-/// `cargo test --test campaign_gmat_export -- --ignored write_table2_gmat_script`.
+/// `cargo test --release --test suite -- --ignored campaign_gmat_export::write_table2_gmat_script`.
 #[test]
 #[ignore]
 fn write_table2_gmat_script() {

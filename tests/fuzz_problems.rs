@@ -21,7 +21,7 @@
 //! outcome printed:
 //!
 //! ```text
-//! FUZZ_MUTANTS=300 cargo test --release --test fuzz_problems -- --ignored --nocapture
+//! FUZZ_MUTANTS=300 cargo test --release --test suite -- --ignored fuzz_problems:: --nocapture
 //! ```
 
 mod common;
@@ -448,7 +448,7 @@ fn mutants_of_the_bundled_problems() {
 
 /// The larger run: `FUZZ_MUTANTS` per problem (default 300).
 #[test]
-#[ignore = "minutes: FUZZ_MUTANTS=300 cargo test --release --test fuzz_problems -- --ignored --nocapture"]
+#[ignore = "minutes: FUZZ_MUTANTS=300 cargo test --release --test suite -- --ignored fuzz_problems:: --nocapture"]
 fn many_mutants_of_the_bundled_problems() {
     let per_problem = std::env::var("FUZZ_MUTANTS")
         .ok()

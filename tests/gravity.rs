@@ -629,8 +629,8 @@ fn reader_gmat_cof_failures() {
     assert_eq!(line, 3);
 }
 
-/// Not a pass/fail test: prints the cost of one 70x70 evaluation (`cargo test --test gravity
-/// timing -- --nocapture`), the best of several batches because the machine is shared. The
+/// Not a pass/fail test: prints the cost of one 70x70 evaluation (`cargo test --release
+/// --test suite gravity::timing -- --nocapture`), the best of several batches because the machine is shared. The
 /// full benchmark is `cargo bench --bench gravity`.
 #[test]
 fn timing_70x70_evaluation() {
