@@ -8,7 +8,7 @@
 //! secularly, so a mean semi-major axis that does not depend on where it is read must be
 //! flat to within a few m over a day.
 //!
-//! Run with `cargo test --release --test orbit_measure -- --nocapture` to see the figures.
+//! Run with `cargo test --release --test suite orbit_measure:: -- --nocapture` to see the figures.
 
 use std::path::Path;
 

@@ -18,7 +18,7 @@
 //!
 //! The fast tests check the defaults (within 1 m of the tight run over 3 days) and the
 //! monotone convergence to 1 cm on all three arcs. The whole table of the issue's
-//! "must show" is `cargo test --release --test prop_convergence -- --ignored --nocapture`.
+//! "must show" is `cargo test --release --test suite -- --ignored prop_convergence:: --nocapture`.
 
 mod common;
 
@@ -219,7 +219,7 @@ fn full_model_converges_monotonically_with_shadow() {
 
 /// The table of the issue: per arc, tolerance against final-position error, with the
 /// shadow on and off, with and without the switching events. Run with
-/// `cargo test --release --test prop_convergence -- --ignored --nocapture`.
+/// `cargo test --release --test suite -- --ignored prop_convergence:: --nocapture`.
 #[test]
 #[ignore = "tolerance sweep, about a minute: run with --ignored --nocapture"]
 fn tolerance_sweep_table() {
