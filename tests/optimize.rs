@@ -348,7 +348,7 @@ fn target_beyond_the_reserve_is_reported_infeasible() {
 }
 
 /// The headline run and the trade study, written to `results/fermi-2022-optimized/`
-/// (`cargo test --test optimize -- --ignored`; about two minutes). The trade checks that
+/// (`cargo test --release --test suite -- --ignored optimize::write_results_and_trade_study`; minutes). The trade checks that
 /// the margin falls monotonically with the target altitude and that the highest altitude
 /// found keeps the reserve to within the root search tolerance.
 #[test]

@@ -7,7 +7,7 @@
 //! it is `#[ignore]`d; run it with
 //!
 //! ```text
-//! cargo test --release --test optimize_table -- --ignored --nocapture
+//! cargo test --release --test suite -- --ignored optimize_table:: --nocapture
 //! ```
 //!
 //! Its checks: no exit 3 (a valid problem never ends in a numerical failure), no plan below

@@ -8,7 +8,8 @@
 //! falls with `h` (about 1.1 kg of campaign fuel and 0.5 kg of deorbit fuel per km); the
 //! highest altitude with `margin = reserve` is found by regula falsi (Illinois variant) on
 //! the optimized margin (each step one more optimization), bracketed by the sweep, and then
-//! verified by an optimization with the reserve constraint active.
+//! verified by an optimization with the reserve constraint active (asking for the reserve
+//! plus the loop's feasibility tolerance, so that the answer keeps the whole reserve).
 
 use std::path::Path;
 use std::time::Instant;
@@ -71,7 +72,12 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
     s.config.polish = false;
     s.config.verify_iterates = false;
     s.config.compare_at_equal_orbit = false;
-    if !reserve_active {
+    if reserve_active {
+        // The loop meets a constraint to its feasibility tolerance (4.4 g of fuel on the
+        // bundled problem): asking for that much more makes the answer keep the full reserve
+        // rather than the reserve less the tolerance.
+        s.model.reserve.reserve_kg += s.scp.tol_feasibility * s.model.scaling.fuel_unit_kg;
+    } else {
         // Far below any margin, but an O(1e3) residual, not an overflow risk for Clarabel.
         s.model.reserve.reserve_kg = -1.0e4;
         s.config.max_surrogate_updates = 0;
