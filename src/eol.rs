@@ -277,11 +277,34 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             estimated: false,
         });
         if !crate::target::goals_met(&res) {
-            infeasible = Some(format!(
-                "step {} did not reach its goal: {}",
-                k + 1,
-                res.message()
-            ));
+            let why = format!("step {} did not reach its goal: {}", k + 1, res.message());
+            infeasible = Some(why.clone());
+            // What the flown part left undone (typically the tank ran dry mid-burn) is
+            // still needed: estimated from the orbit and mass it reached, so that the
+            // margin counts it instead of stopping at an empty tank.
+            let left_kg = res.final_state.mass_kg;
+            let rest = impulsive_estimate(
+                &ctx.system,
+                ctx.dry_mass_kg,
+                &post,
+                Apsis::Perigee,
+                goal,
+                left_kg.max(ctx.dry_mass_kg + 1e-3),
+            )?;
+            if rest.delta_v_ms > 0.0 {
+                burns.push(estimated_burn(
+                    k,
+                    goal,
+                    &post,
+                    rest.delta_v_ms,
+                    rest.fuel_kg,
+                    &format!(
+                        "the rest of step {}, which the flown burn did not reach (rocket-equation estimate)",
+                        k + 1
+                    ),
+                ));
+                estimated = Some((lowered_perigee(&post, goal), left_kg - rest.fuel_kg));
+            }
         }
         s = res.final_state;
     }
