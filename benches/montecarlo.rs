@@ -9,7 +9,7 @@
 //! propagations, the nominal trial, 24 trials (the fewest the regression shares
 //! accept), regression shares, summaries and plots, into a temporary folder. The
 //! 1200-trial command itself is timed from outside, start-up included, with
-//! `farm-bench -n 3 -- apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --quiet`
+//! `/usr/bin/time -v apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --quiet`, three runs
 //! (README, timing table; `run.log` splits each run by phase with its propagation
 //! and force-evaluation counts); this bench splits that figure into its fixed part
 //! and its per-trial part.
