@@ -199,13 +199,19 @@ fn unsupported_campaigns_are_refused() {
     assert!(err.to_string().contains("DutyCycle"), "{err}");
 }
 
-/// Regenerate `results/fermi-2022-table2/gmat/` (campaign.script, apsis_expected.csv):
-/// `cargo test --release --test suite -- --ignored campaign_gmat_export::write_table2_gmat_script`.
+/// Writes the Table 2 GMAT script (campaign.script, apsis_expected.csv) into the folder
+/// `APSIS_GMAT_OUT` names, else a temporary one, and prints where: copy it over
+/// `results/fermi-2022-table2/gmat/` to refresh that folder (tests never write into
+/// `results/` themselves):
+/// `cargo test --release --test suite -- --ignored campaign_gmat_export::write_table2_gmat_script --nocapture`.
 #[test]
 #[ignore]
 fn write_table2_gmat_script() {
     let (problem, report, histories) = evaluated();
-    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/fermi-2022-table2/gmat");
+    let tmp = tempfile::tempdir().unwrap();
+    let out = std::env::var_os("APSIS_GMAT_OUT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| tmp.keep());
     let script = gmat_export(&problem, &report, &histories, &out, &options()).unwrap();
     eprintln!("wrote {}", script.display());
 }

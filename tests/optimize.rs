@@ -347,20 +347,21 @@ fn target_beyond_the_reserve_is_reported_infeasible() {
     println!("{}", o.statement);
 }
 
-/// The headline run and the trade study, written to `results/fermi-2022-optimized/`
-/// (`cargo test --release --test suite -- --ignored optimize::write_results_and_trade_study`; minutes). The trade checks that
+/// The headline run and the trade study, into a temporary folder (the README's
+/// `apsis optimize problems/fermi-2022-optimized.toml [--trade]` writes
+/// `results/fermi-2022-optimized/`;
+/// `cargo test --release --test suite -- --ignored optimize::write_results_and_trade_study`; minutes). The trade checks that
 /// the margin falls monotonically with the target altitude and that the highest altitude
 /// found keeps the reserve to within the root search tolerance.
 #[test]
 #[ignore]
 fn write_results_and_trade_study() {
-    let out = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("results")
-        .join("fermi-2022-optimized");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
     let problem = table2_optimized();
-    let r = optimize::run_optimize(&problem, &out).unwrap();
+    let r = optimize::run_optimize(&problem, out).unwrap();
     assert_eq!(r.status, "converged", "{}", r.statement);
-    let t = optimize::trade::run_trade(&problem, &out).unwrap();
+    let t = optimize::trade::run_trade(&problem, out).unwrap();
     for w in t.rows.windows(2) {
         assert!(
             w[1].margin_kg < w[0].margin_kg,
