@@ -167,7 +167,8 @@ pub fn screen(setup: &Setup, max_durations_s: &[f64]) -> Result<Screen> {
                 "`end-of-life reserve` cannot be met by any plan: the least fuel that reaches {:.3} x {:.3} km \
                  is {:.3} kg (Jacobi bound on {needed:.3} m/s), and the deorbit from there takes {:.3} kg \
                  (the full end-of-life model from the target orbit), which leaves at most {:.3} kg: the \
-                 {reserve_kg} kg reserve is missed by at least {:.3} kg. The problem was not optimized",
+                 {reserve_kg} kg reserve is missed by {:.3} kg, more than the {slack_kg:.1} kg the screen allows \
+                 for where and when a campaign ends. The problem was not optimized",
                 model.target.perigee_alt_km,
                 model.target.apogee_alt_km,
                 jacobi.fuel_kg,
