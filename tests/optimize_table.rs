@@ -158,7 +158,7 @@ fn must_show_table() {
 
 /// A problem whose reserve cannot be met (Fermi 33.5 kg short of fuel) ends in exit 1 with
 /// a statement naming the reserve and the miss, and the baseline (hand design) reported
-/// beside it, never exit 3 (issue 10, item 6). About a minute in release.
+/// beside it, never exit 3 (issue 10, item 6). The feasibility screen refuses it in seconds.
 #[test]
 fn short_of_fuel_is_exit_1_naming_the_reserve() {
     // One start and no like-for-like re-run, to keep the test to one optimization.
