@@ -26,7 +26,7 @@ fn fixture(name: &str) -> PathBuf {
 }
 
 /// The table's problems: (label, path).
-const CASES: [(&str, &str); 9] = [
+const CASES: [(&str, &str); 11] = [
     ("bundled", "problems/fermi-2022-optimized.toml"),
     (
         "raise, other size and epoch",
@@ -53,6 +53,14 @@ const CASES: [(&str, &str); 9] = [
     (
         "short of fuel",
         "tests/fixtures/optimize/short-of-fuel.toml",
+    ),
+    (
+        "raise from e = 0.003, third epoch",
+        "tests/fixtures/optimize/raise-e-0.003.toml",
+    ),
+    (
+        "lowering from e = 0.003, fourth epoch",
+        "tests/fixtures/optimize/lower-e-0.003.toml",
     ),
 ];
 
