@@ -292,7 +292,9 @@ fn refused(
         setup.config.max_offset_step_orbits,
     );
     let p = start.to_vector();
-    let evaluation = problem.evaluate(&p)?;
+    // The seed was simulated already (`run`, with the same model): its residuals, not a
+    // second simulation.
+    let evaluation = setup.model.evaluation(&run);
     let violation = evaluation.max_violation();
     let status = ScpStatus::Infeasible {
         constraint: constraint.to_string(),

@@ -155,6 +155,13 @@ pub fn screen(setup: &Setup, max_durations_s: &[f64]) -> Result<Screen> {
         ));
         return Ok(screen);
     }
+    // No margin the model can give is below minus the spacecraft's mass (the deorbit
+    // fuel, flown or estimated by the rocket equation, is less than the mass): a reserve
+    // below that (the trade sweep's relaxed reserve) cannot bind, and the end of life
+    // from the target orbit is not flown for it.
+    if reserve_kg < -m0 {
+        return Ok(screen);
+    }
     let after_raise = (m0 - jacobi.fuel_kg).max(m_empty);
     let eol = setup.full_eol(&target_state(model, after_raise)?)?;
     screen.deorbit_fuel_kg = eol.deorbit_fuel_kg;
