@@ -14,6 +14,7 @@ fn bench_gravity(c: &mut Criterion) {
     // Orekit's EME2000 -> ITRF at that epoch (reference/appendix_a_initial_epoch.txt).
     let env = Environment {
         epoch,
+        inputs_epoch: epoch,
         eme2000_to_ecef: Matrix3::new(
             0.910407214184322,
             0.413708539552610,

@@ -53,6 +53,18 @@ fn bench_propagate(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    let mut coast = scenario(None);
+    coast.settings.coast_step_s = Some(10.0);
+    let p_coast = coast.propagator().unwrap();
+    let c = p_coast.propagate(&coast.initial, end, &[], None).unwrap();
+    eprintln!(
+        "Störmer-Cowell coasts at 10 s: {} force evaluations; {:.4} m from the rel 1e-13 / 30 s run",
+        c.stats.rhs_evaluations,
+        (c.final_state.position_km - b.final_state.position_km).norm() * 1e3
+    );
+    group.bench_function("appendix_a_full_model_1.25d_stormer_cowell_10s", |bch| {
+        bch.iter(|| p_coast.propagate(&coast.initial, end, &[], None).unwrap())
+    });
     group.bench_function("appendix_a_full_model_1.25d_with_setup", |bch| {
         bch.iter(|| {
             let s = scenario(None);

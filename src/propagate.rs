@@ -114,10 +114,21 @@ pub struct Dynamics {
 impl Dynamics {
     /// The shared quantities at `epoch`.
     pub fn environment(&self, epoch: Epoch) -> Result<Environment> {
+        self.environment_with_inputs_at(epoch, epoch)
+    }
+
+    /// The shared quantities at `epoch`, with the stepwise inputs read at `inputs_epoch`
+    /// ([`Environment::inputs_epoch`]).
+    pub fn environment_with_inputs_at(
+        &self,
+        epoch: Epoch,
+        inputs_epoch: Epoch,
+    ) -> Result<Environment> {
         let att = self.earth.attitude(epoch)?;
         let sm = self.ephemeris.at(epoch)?;
         Ok(Environment {
             epoch,
+            inputs_epoch,
             eme2000_to_ecef: att.eme2000_to_ecef,
             earth_omega_eme2000_rad_s: att.earth_omega_eme2000_rad_s,
             sun_eme2000_km: sm.sun_eme2000_km,
@@ -157,11 +168,26 @@ impl Dynamics {
         Ok(())
     }
 
+    /// For each switching function (in the order of [`Self::switching_functions`]), whether
+    /// the acceleration jumps there ([`ForceModel::switches_are_jumps`]).
+    pub fn switch_jumps(&self) -> Vec<bool> {
+        self.forces
+            .iter()
+            .flat_map(|f| std::iter::repeat_n(f.switches_are_jumps(), f.switching_function_count()))
+            .collect()
+    }
+
     /// Names of the force models, for reports.
     pub fn names(&self) -> Vec<String> {
         self.forces.iter().map(|f| f.name().to_string()).collect()
     }
 }
+
+/// Step of the Störmer-Cowell coasts by default, s: on four 3-day full-model arcs at
+/// 400-700 km (CSSI weather, shadow) the error against a rel 1e-14 / 30 s DOP853 run is
+/// 4-17 mm, for a third of the force evaluations of DOP853 at its 60 s limit
+/// (`tests/prop_convergence.rs`, `docs/problem-file.md#integrator`).
+pub const DEFAULT_COAST_STEP_S: f64 = 15.0;
 
 /// Integrator settings of a propagation.
 ///
@@ -183,6 +209,9 @@ pub struct PropagatorSettings {
     /// Whether steps end on the force models' switching functions (shadow entry and
     /// exit; default `true`). `false` only to measure what the switches buy.
     pub stop_at_switches: bool,
+    /// Coasts of at least a few steps are integrated by the fixed-step Störmer-Cowell
+    /// method with this step, s (`None`: DOP853 throughout).
+    pub coast_step_s: Option<f64>,
 }
 
 impl Default for PropagatorSettings {
@@ -192,6 +221,7 @@ impl Default for PropagatorSettings {
             abs_tol: 1e-10,
             max_step_s: 60.0,
             stop_at_switches: true,
+            coast_step_s: Some(DEFAULT_COAST_STEP_S),
         }
     }
 }
@@ -420,6 +450,12 @@ struct PendingSwitch {
     sign_after: f64,
 }
 
+/// Backward differences in the Störmer predictor of a coast (order 10 in the position).
+/// Measured on three 3-day arcs at 420-700 km with the 70x70 field: 6 and 10 differences
+/// give the same error as 8 at a 15 s step, 12 is worse (its larger weights amplify the
+/// field's short-wavelength terms).
+const COAST_DIFFERENCES: usize = 8;
+
 /// A segment of constant right-hand side: coast, or one burn.
 struct Segment<'a> {
     end_s: f64,
@@ -445,6 +481,19 @@ impl Propagator {
         t_s: f64,
         x: &PropVector,
     ) -> Result<PropVector> {
+        self.rhs_with_inputs_at(t0, burn, t_s, x, t_s)
+    }
+
+    /// [`Self::rhs`] with the stepwise inputs read at `inputs_t_s`
+    /// ([`Environment::inputs_epoch`]).
+    fn rhs_with_inputs_at(
+        &self,
+        t0: Epoch,
+        burn: Option<&ScheduledBurn>,
+        t_s: f64,
+        x: &PropVector,
+        inputs_t_s: f64,
+    ) -> Result<PropVector> {
         let epoch = t0 + Duration::from_seconds(t_s);
         let state = to_state(epoch, x);
         if !x.iter().all(|c| c.is_finite()) || x[6] <= 0.0 {
@@ -453,7 +502,12 @@ impl Propagator {
                 reason: "non-finite state or non-positive mass".into(),
             });
         }
-        let env = self.dynamics.environment(epoch)?;
+        let env = if inputs_t_s == t_s {
+            self.dynamics.environment(epoch)?
+        } else {
+            self.dynamics
+                .environment_with_inputs_at(epoch, t0 + Duration::from_seconds(inputs_t_s))?
+        };
         let mut a = self.dynamics.acceleration_kms2(&env, &state)?;
         let mut dx = PropVector::zeros();
         if let Some(b) = burn {
@@ -513,6 +567,24 @@ impl Propagator {
                 continue;
             }
             let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
+            if let (None, Some(h)) = (seg.burn, self.settings.coast_step_s) {
+                if let Some(x_end) = self.coast_multistep(
+                    t0,
+                    h,
+                    t,
+                    seg.end_s,
+                    x,
+                    step,
+                    &mut next_sample,
+                    span_s,
+                    &mut samples,
+                    &mut stats,
+                )? {
+                    x = x_end;
+                    t = seg.end_s;
+                    continue;
+                }
+            }
             let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
             let start_state = to_state(t0 + Duration::from_seconds(t), &x);
             let mut thrust_samples = Vec::new();
@@ -592,6 +664,203 @@ impl Propagator {
             burns: burns_out,
             stats,
         })
+    }
+
+    /// A coast on a fixed Störmer-Cowell grid from `t_start_s` to `t_end_s`
+    /// ([`crate::integrate::stormer`]). The grid starts with `k` steps of DOP853 at a tight
+    /// tolerance (ending on every switch, as any DOP853 step does) and then costs one force
+    /// evaluation a step. Kinks of the acceleration (shadow edges) are integrated through.
+    /// At a jump (a space-weather step at `t*`) the grid carries on: the history is
+    /// re-evaluated with the inputs just past `t*` and the two steps that reach back
+    /// before `t*` are corrected ([`JumpCorrection`]). A fresh start there instead would
+    /// kick the orbit: an exact start differs from the method's own solution by its error
+    /// on the 70x70 field's short wavelengths (measured: 0.3 m in 3 days at 420 km with
+    /// restarts every 3 hours, against 1 cm without). Returns the state at `t_end_s`, or
+    /// `None` when the coast is too short for a grid.
+    #[allow(clippy::too_many_arguments)]
+    fn coast_multistep(
+        &self,
+        t0: Epoch,
+        h_s: f64,
+        t_start_s: f64,
+        t_end_s: f64,
+        x0: PropVector,
+        output_step_s: Option<f64>,
+        next_sample: &mut f64,
+        span_s: f64,
+        samples: &mut Vec<SpacecraftState>,
+        stats: &mut IntegratorStats,
+    ) -> Result<Option<PropVector>> {
+        use crate::integrate::stormer::{
+            hermite, GridPoint, JumpCorrection, StepCorrection, StormerCowell, StormerWeights,
+        };
+        let k = COAST_DIFFERENCES;
+        if ((t_end_s - t_start_s) / h_s).ceil() < (3 * k) as f64 {
+            return Ok(None);
+        }
+        let with = |r: &Vector3<f64>, v: &Vector3<f64>| {
+            let mut xs = x0;
+            xs.fixed_rows_mut::<3>(0).copy_from(r);
+            xs.fixed_rows_mut::<3>(3).copy_from(v);
+            xs
+        };
+        let accel_inputs_at = |t_s: f64, r: &Vector3<f64>, v: &Vector3<f64>, inputs_t_s: f64| {
+            let f = self.rhs_with_inputs_at(t0, None, t_s, &with(r, v), inputs_t_s)?;
+            Ok::<_, ApsisError>(Vector3::new(f[3], f[4], f[5]))
+        };
+        let mut accel =
+            |t_s: f64, r: &Vector3<f64>, v: &Vector3<f64>| accel_inputs_at(t_s, r, v, t_s);
+        let jumps = self.dynamics.switch_jumps();
+        let watch = self.settings.stop_at_switches && jumps.iter().any(|j| *j);
+        // The jump switches at time `t_s` on the path extrapolated from `p`: the inputs that
+        // step are read by time, so the state only has to be near the orbit.
+        let jump_values = |p: &GridPoint, t_s: f64, out: &mut Vec<f64>| -> Result<()> {
+            let dt = t_s - p.t_s;
+            let r = p.r + p.v * dt + p.a * (0.5 * dt * dt);
+            let v = p.v + p.a * dt;
+            let st = to_state(t0 + Duration::from_seconds(t_s), &with(&r, &v));
+            self.dynamics.switching_functions(&st, out)?;
+            for (g, j) in out.iter_mut().zip(&jumps) {
+                if !*j {
+                    *g = 1.0;
+                }
+            }
+            Ok(())
+        };
+        // The first zero of a jump switch in `(p.t, p.t + h]`, if any.
+        let find_jump = |p: &GridPoint, g0: &[f64], g1: &[f64]| -> Result<Option<f64>> {
+            let mut first: Option<f64> = None;
+            for i in 0..g0.len() {
+                if g0[i] == 0.0 || (g0[i] < 0.0) == (g1[i] < 0.0) {
+                    continue;
+                }
+                let mut buf = Vec::new();
+                let t_root = crate::integrate::events::locate_root(
+                    |ts| {
+                        jump_values(p, ts, &mut buf)?;
+                        Ok(buf[i])
+                    },
+                    p.t_s,
+                    g0[i],
+                    p.t_s + h_s,
+                    g1[i],
+                    SWITCH_TOLERANCE_S,
+                )?;
+                first = Some(first.map_or(t_root, |f: f64| f.min(t_root)));
+            }
+            Ok(first)
+        };
+        let point = |t_s: f64, x: &PropVector, f: &PropVector| GridPoint {
+            t_s,
+            r: Vector3::new(x[0], x[1], x[2]),
+            v: Vector3::new(x[3], x[4], x[5]),
+            a: Vector3::new(f[3], f[4], f[5]),
+        };
+        let mut emit = |p0: &GridPoint, p1: &GridPoint| {
+            if let Some(hs) = output_step_s {
+                while *next_sample <= p1.t_s.min(t_end_s) && *next_sample < span_s {
+                    let (r, v) = hermite(p0, p1, *next_sample);
+                    samples.push(to_state(
+                        t0 + Duration::from_seconds(*next_sample),
+                        &with(&r, &v),
+                    ));
+                    *next_sample += hs;
+                }
+            }
+        };
+
+        // The start: k steps of DOP853, tight, ending on every switch.
+        let mut opts = self.settings.options();
+        opts.rtol = 1e-13;
+        opts.atol.fixed_rows_mut::<6>(0).fill(1e-13);
+        opts.max_step_s = h_s;
+        let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, None, ts, xs);
+        let mut integ = Dop853::new(&mut rhs, t_start_s, x0, opts)?;
+        let mut switches = Switches::new(self, t0, t_start_s, &x0)?;
+        let mut window: Vec<GridPoint> = vec![point(t_start_s, &x0, integ.derivative())];
+        let mut next = StepCorrection::default();
+        let (mut g_prev, mut g_new) = (Vec::new(), Vec::new());
+        if watch {
+            jump_values(&window[0], t_start_s, &mut g_prev)?;
+        }
+        for j in 1..=k {
+            let tj = t_start_s + j as f64 * h_s;
+            while integ.t_s() < tj {
+                switches.step(&mut integ, &mut rhs, tj)?;
+            }
+            let pj = point(tj, integ.state(), integ.derivative());
+            if watch {
+                jump_values(&pj, tj, &mut g_new)?;
+                let before = window[j - 1];
+                if let Some(t_jump) = find_jump(&before, &g_prev, &g_new)? {
+                    // Every point before the jump under the new inputs.
+                    let t_after = t_jump + SWITCH_SIDE_S;
+                    let a_old = before.a;
+                    for p in window.iter_mut() {
+                        p.a = accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
+                    }
+                    stats.rhs_evaluations += window.len() as u64;
+                    // In the last interval of the start, the first multistep step's
+                    // second difference reaches back before the jump.
+                    if j == k {
+                        next =
+                            JumpCorrection::new(window[j - 1].a - a_old, t_jump - before.t_s, h_s)
+                                .second;
+                    }
+                }
+                std::mem::swap(&mut g_prev, &mut g_new);
+            }
+            window.push(pj);
+        }
+        let s = integ.stats();
+        stats.rhs_evaluations += s.rhs_evaluations;
+        stats.accepted_steps += s.accepted_steps;
+        stats.rejected_steps += s.rejected_steps;
+        for w in window.windows(2) {
+            emit(&w[0], &w[1]);
+        }
+
+        let mut sc = StormerCowell::new(StormerWeights::new(k), h_s, &window, false);
+        // The last k + 1 grid points, newest last.
+        let mut j = k;
+        let mut pending = None::<StepCorrection>;
+        loop {
+            let last = window[k];
+            let t_next = t_start_s + (j + 1) as f64 * h_s;
+            let mut correction = std::mem::take(&mut next);
+            if let Some(c) = pending.take() {
+                correction = c;
+            }
+            if watch {
+                jump_values(&last, t_next, &mut g_new)?;
+                if let Some(t_jump) = find_jump(&last, &g_prev, &g_new)? {
+                    let t_after = t_jump + SWITCH_SIDE_S;
+                    let mut history = Vec::with_capacity(k + 1);
+                    for p in window.iter_mut().rev() {
+                        p.a = accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
+                        history.push(p.a);
+                    }
+                    stats.rhs_evaluations += (k + 1) as u64;
+                    sc.replace_history(&history);
+                    let jc = JumpCorrection::new(window[k].a - last.a, t_jump - last.t_s, h_s);
+                    correction.d_km += jc.first.d_km;
+                    correction.v_kms += jc.first.v_kms;
+                    pending = Some(jc.second);
+                }
+                std::mem::swap(&mut g_prev, &mut g_new);
+            }
+            let p = sc.step_corrected(&mut accel, t_next, &correction)?;
+            stats.rhs_evaluations += 1;
+            stats.accepted_steps += 1;
+            emit(&window[k], &p);
+            window.rotate_left(1);
+            window[k] = p;
+            j += 1;
+            if p.t_s >= t_end_s {
+                let (r, v) = hermite(&window[k - 1], &window[k], t_end_s);
+                return Ok(Some(with(&r, &v)));
+            }
+        }
     }
 
     fn segments<'a>(

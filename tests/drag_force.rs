@@ -16,6 +16,7 @@ const OMEGA_EARTH_RAD_S: f64 = 7.292_115_855_30e-5;
 fn environment() -> Environment {
     Environment {
         epoch: Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9),
+        inputs_epoch: Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9),
         // EME2000 and Earth-fixed aligned at this instant: heights are then |r| - a on
         // the equator.
         eme2000_to_ecef: Matrix3::identity(),

@@ -83,6 +83,7 @@ fn matrix(rows: &[[f64; 3]; 3]) -> Matrix3<f64> {
 fn environment(eme2000_to_ecef: Matrix3<f64>) -> Environment {
     Environment {
         epoch: Epoch::from_gregorian_utc(2022, 8, 7, 4, 36, 9, 0),
+        inputs_epoch: Epoch::from_gregorian_utc(2022, 8, 7, 4, 36, 9, 0),
         eme2000_to_ecef,
         earth_omega_eme2000_rad_s: Vector3::zeros(),
         sun_eme2000_km: Vector3::zeros(),

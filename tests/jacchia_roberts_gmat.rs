@@ -229,6 +229,7 @@ fn val_jr_density_full_chain() {
             let density_at_height = |height_km: f64| {
                 let input = AtmosphereInput {
                     epoch,
+                    inputs_epoch: epoch,
                     position_eme2000_km: p.position_eme2000_km,
                     geodetic: Geodetic {
                         height_km,

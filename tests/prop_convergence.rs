@@ -9,6 +9,7 @@
 //! | `iss_420` | 420 km circular, 51.6 deg | 2023-03-15T00:00 |
 //! | `sso_650` | 650 km circular, 97.99 deg sun-synchronous, 10:30 node | 2024-06-21T12:00 |
 //! | `ecc_700` | a = R + 700 km, e = 0.01, 28 deg | 2025-01-10T06:00 |
+//! | `leo_400` | 400 km, e = 0.001, 45 deg | 2024-10-10T00:00 |
 //!
 //! The physical law checked is that the numerical solution converges to the exact one as
 //! the tolerance tightens: the tightest run (rel 1e-14, max step 30 s) stands for the
@@ -45,7 +46,7 @@ struct Arc {
 
 const R_EARTH_KM: f64 = 6378.1363;
 
-const ARCS: [Arc; 3] = [
+const ARCS: [Arc; 4] = [
     Arc {
         name: "iss_420",
         epoch: "2023-03-15T00:00:00",
@@ -78,6 +79,16 @@ const ARCS: [Arc; 3] = [
         raan_deg: 160.0,
         argp_deg: 40.0,
         ta_deg: 200.0,
+    },
+    Arc {
+        name: "leo_400",
+        epoch: "2024-10-10T00:00:00",
+        sma_km: R_EARTH_KM + 400.0,
+        ecc: 0.001,
+        inc_deg: 45.0,
+        raan_deg: 100.0,
+        argp_deg: 10.0,
+        ta_deg: 30.0,
     },
 ];
 
@@ -132,11 +143,21 @@ fn run(arc: &Arc, shadow: bool, settings: PropagatorSettings) -> (Vector3<f64>, 
     (out.final_state.position_km, out.stats.rhs_evaluations)
 }
 
+/// DOP853 throughout (coasts too) at the given tolerances and step limit.
 fn settings(rel_tol: f64, abs_tol: f64, max_step_s: f64) -> PropagatorSettings {
     PropagatorSettings {
         rel_tol,
         abs_tol,
         max_step_s,
+        coast_step_s: None,
+        ..PropagatorSettings::default()
+    }
+}
+
+/// DOP853 at its default tolerances and step limit, coasts included.
+fn dop853_defaults() -> PropagatorSettings {
+    PropagatorSettings {
+        coast_step_s: None,
         ..PropagatorSettings::default()
     }
 }
@@ -147,7 +168,7 @@ fn tight() -> PropagatorSettings {
 
 /// The defaults keep a 3-day full-model arc within 1 m of the tight run (issue 11 item 2).
 #[test]
-fn defaults_within_one_metre_over_three_days_on_three_arcs() {
+fn defaults_within_one_metre_over_three_days_on_four_arcs() {
     const BOUND_M: f64 = 1.0;
     for arc in &ARCS {
         let (r_ref, _) = run(arc, true, tight());
@@ -158,6 +179,32 @@ fn defaults_within_one_metre_over_three_days_on_three_arcs() {
             arc.name
         );
         assert!(err_m < BOUND_M, "{}: defaults {err_m} m off", arc.name);
+    }
+}
+
+/// The default Störmer-Cowell coasts (15 s) cost at most 40 % of the force evaluations of
+/// DOP853 at its own defaults (measured 31 %), and stay within a tenth of the 1 m budget
+/// of the previous test (measured 4-17 mm). The bound is set by the budget, not by the
+/// measurement.
+#[test]
+fn stormer_cowell_coasts_cost_a_third_of_dop853_within_a_tenth_of_the_budget() {
+    const BOUND_M: f64 = 0.1;
+    const WORK_RATIO: f64 = 0.4;
+    for arc in &ARCS {
+        let (r_ref, _) = run(arc, true, tight());
+        let (_, n_dop) = run(arc, true, dop853_defaults());
+        let (r, n) = run(arc, true, PropagatorSettings::default());
+        let err_m = (r - r_ref).norm() * 1e3;
+        eprintln!(
+            "{}: Störmer-Cowell coasts {err_m:.4} m from the tight run, {n} evaluations ({n_dop} for DOP853)",
+            arc.name
+        );
+        assert!(err_m < BOUND_M, "{}: {err_m} m off", arc.name);
+        assert!(
+            (n as f64) < WORK_RATIO * n_dop as f64,
+            "{}: {n} evaluations against {n_dop}",
+            arc.name
+        );
     }
 }
 
@@ -243,19 +290,33 @@ fn tolerance_sweep_table() {
     ];
     let d = PropagatorSettings::default();
     println!(
-        "default: rel {:e} abs {:e} max_step {} s",
-        d.rel_tol, d.abs_tol, d.max_step_s
+        "default: Störmer-Cowell coasts at {:?} s; DOP853 (burns, and coasts with coast_method = \"dop853\") rel {:e} abs {:e} max_step {} s",
+        d.coast_step_s, d.rel_tol, d.abs_tol, d.max_step_s
     );
     for arc in &ARCS {
         println!("\n### {} ({}, 3 days)\n", arc.name, arc.epoch);
-        println!("| rel_tol | abs_tol | max_step_s | shadow, events: err m (evals) | shadow, no events: err m | no shadow: err m |");
-        println!("|---|---|---|---|---|---|");
+        println!("| integrator | rel_tol | abs_tol | step s | shadow, events: err m (evals) | shadow, no events: err m | no shadow: err m |");
+        println!("|---|---|---|---|---|---|---|");
         let (ref_on, _) = run(arc, true, tight());
         let (ref_off, _) = run(arc, false, tight());
-        let mut all = rows.clone();
-        all.push((d.rel_tol, d.abs_tol, d.max_step_s));
-        for (k, &(rel, abs, h)) in all.iter().enumerate() {
-            let s = settings(rel, abs, h);
+        let mut all: Vec<(&str, PropagatorSettings)> = rows
+            .iter()
+            .map(|&(rel, abs, h)| ("DOP853", settings(rel, abs, h)))
+            .collect();
+        all.push(("DOP853 (its defaults)", dop853_defaults()));
+        for h in [10.0, 15.0, 20.0, 30.0] {
+            let s = PropagatorSettings {
+                coast_step_s: Some(h),
+                ..PropagatorSettings::default()
+            };
+            let name = if s.coast_step_s == d.coast_step_s {
+                "Störmer-Cowell (default)"
+            } else {
+                "Störmer-Cowell"
+            };
+            all.push((name, s));
+        }
+        for (name, s) in all {
             let (on, n) = run(arc, true, s);
             let no_events = PropagatorSettings {
                 stop_at_switches: false,
@@ -263,9 +324,11 @@ fn tolerance_sweep_table() {
             };
             let (on_ne, _) = run(arc, true, no_events);
             let (off, _) = run(arc, false, s);
-            let tag = if k == rows.len() { " (default)" } else { "" };
+            let step = s.coast_step_s.unwrap_or(s.max_step_s);
             println!(
-                "| {rel:e}{tag} | {abs:e} | {h} | {:.4} ({n}) | {:.4} | {:.4} |",
+                "| {name} | {:e} | {:e} | {step} | {:.4} ({n}) | {:.4} | {:.4} |",
+                s.rel_tol,
+                s.abs_tol,
                 (on - ref_on).norm() * 1e3,
                 (on_ne - ref_on).norm() * 1e3,
                 (off - ref_off).norm() * 1e3,

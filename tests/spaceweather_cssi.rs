@@ -162,6 +162,7 @@ fn jacchia_roberts_through_cssi_uses_the_file_values() {
     let epoch = Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9);
     let input = AtmosphereInput {
         epoch,
+        inputs_epoch: epoch,
         position_eme2000_km: Vector3::new(4000.0, -4000.0, 3000.0),
         geodetic: Geodetic {
             latitude_rad: 0.5,

@@ -19,6 +19,11 @@ pub mod gravity;
 pub struct Environment {
     /// Evaluation epoch.
     pub epoch: Epoch,
+    /// Epoch at which inputs that step in time (the space-weather indices) are read:
+    /// `epoch`, except when a multistep coast re-evaluates its history just past a step of
+    /// those inputs (the accelerations its past points would have had with the new
+    /// indices; `Propagator::coast_multistep`).
+    pub inputs_epoch: Epoch,
     /// Rotation from EME2000 to Earth-fixed (ITRF-like, FK5 chain with EOP):
     /// `r_ecef = eme2000_to_ecef * r_eme2000`.
     pub eme2000_to_ecef: Matrix3<f64>,
@@ -58,6 +63,14 @@ pub trait ForceModel: Send + Sync + std::fmt::Debug {
         _state: &SpacecraftState,
         _out: &mut Vec<f64>,
     ) {
+    }
+
+    /// Whether the acceleration itself jumps at this model's switches (an input that
+    /// steps) rather than only its rate (a kink, as at the edges of a penumbra, across
+    /// which the acceleration is continuous). A fixed-step multistep coast must restart at
+    /// a jump; a kink costs it far less than its error. Default `true`, the safe answer.
+    fn switches_are_jumps(&self) -> bool {
+        true
     }
 }
 

@@ -221,6 +221,12 @@ impl ForceModel for SolarRadiationPressure {
         }
     }
 
+    /// The conical shadow's fraction of the solar disc is continuous across the penumbra's
+    /// outer and inner edges: only its rate jumps there.
+    fn switches_are_jumps(&self) -> bool {
+        false
+    }
+
     fn switching_functions(&self, env: &Environment, state: &SpacecraftState, out: &mut Vec<f64>) {
         if self.settings.shadow == ShadowModel::Conical {
             out.extend(conical_shadow_switches_rad(
@@ -548,6 +554,7 @@ mod tests {
     fn force_model_reads_environment_and_mass() {
         let env = Environment {
             epoch: Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9),
+            inputs_epoch: Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9),
             eme2000_to_ecef: Matrix3::identity(),
             earth_omega_eme2000_rad_s: Vector3::zeros(),
             sun_eme2000_km: Vector3::from(SUN_KM),

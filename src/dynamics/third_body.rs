@@ -327,6 +327,7 @@ mod tests {
     fn force_model_uses_the_right_body_and_rejects_bad_mu() {
         let env = Environment {
             epoch: Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9),
+            inputs_epoch: Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9),
             eme2000_to_ecef: Matrix3::identity(),
             earth_omega_eme2000_rad_s: Vector3::zeros(),
             sun_eme2000_km: Vector3::from(SUN_KM),

@@ -62,5 +62,9 @@ pub const REL_TOL: Limits = Limits::closed(1e-14, 1e-3, "").usual(1e-13, 1e-8);
 pub const ABS_TOL: Limits = Limits::closed(1e-15, 1.0, "").usual(1e-13, 1e-6);
 /// Largest integrator step.
 pub const MAX_STEP_S: Limits = Limits::above(0.0, 86400.0, "s");
+/// Step of the Störmer-Cowell coasts: the 3-day full-model error at 400-700 km is under
+/// 2 cm at 10-15 s and up to 0.13 m at 20 s (the 70x70 field's short wavelengths; the
+/// table in `docs/problem-file.md#integrator`); above 30 s it grows past metres.
+pub const COAST_STEP_S: Limits = Limits::closed(1.0, 30.0, "s").usual(1.0, 20.0);
 /// Spans and output steps: up to 30 years.
 pub const SPAN_S: Limits = Limits::above(0.0, 30.0 * 365.25 * 86400.0, "s");

@@ -319,6 +319,24 @@ pub struct IntegratorConfig {
     /// Largest step, s, > 0 (default 60).
     #[serde(default = "default_max_step")]
     pub max_step_s: f64,
+    /// How coasts are integrated (default Störmer-Cowell; burns always use DOP853).
+    #[serde(default)]
+    pub coast_method: CoastMethod,
+    /// Step of the Störmer-Cowell coasts, s (default 15).
+    #[serde(default = "default_coast_step")]
+    pub coast_step_s: f64,
+}
+
+/// The integrator of coasts (`integrator.coast_method`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CoastMethod {
+    /// Fixed-step Störmer-Cowell predictor-corrector (`src/integrate/stormer.rs`), one
+    /// force evaluation a step.
+    #[default]
+    StormerCowell,
+    /// DOP853 with the `rel_tol`, `abs_tol` and `max_step_s` of the table, as burns.
+    Dop853,
 }
 
 impl Default for IntegratorConfig {
@@ -327,6 +345,8 @@ impl Default for IntegratorConfig {
             rel_tol: default_rtol(),
             abs_tol: default_atol(),
             max_step_s: default_max_step(),
+            coast_method: CoastMethod::default(),
+            coast_step_s: default_coast_step(),
         }
     }
 }
@@ -337,6 +357,9 @@ fn default_rtol() -> f64 {
 }
 fn default_atol() -> f64 {
     crate::propagate::PropagatorSettings::default().abs_tol
+}
+fn default_coast_step() -> f64 {
+    crate::propagate::DEFAULT_COAST_STEP_S
 }
 fn default_max_step() -> f64 {
     crate::propagate::PropagatorSettings::default().max_step_s
@@ -524,6 +547,7 @@ impl Problem {
         limits::REL_TOL.check(&ctx, "integrator.rel_tol", i.rel_tol)?;
         limits::ABS_TOL.check(&ctx, "integrator.abs_tol", i.abs_tol)?;
         limits::MAX_STEP_S.check(&ctx, "integrator.max_step_s", i.max_step_s)?;
+        limits::COAST_STEP_S.check(&ctx, "integrator.coast_step_s", i.coast_step_s)?;
         let t0 = crate::time::parse_epoch(&st.epoch)?;
         if let Some(p) = &self.propagate {
             self.validate_propagate(&ctx, p, t0)?;

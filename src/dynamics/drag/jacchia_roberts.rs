@@ -622,9 +622,14 @@ impl AtmosphereModel for JacchiaRoberts {
         // GMAT's JR time (A.1 minus the analytic A.1 - UTC), used for the corrections
         // and, as in GMAT's `SolarFluxReader::GetInputs`, for the space-weather lookup.
         let jr_utc_mjd_gmat = jr_utc_mjd_gmat_days(input.epoch);
+        let jr_inputs_mjd_gmat = if input.inputs_epoch == input.epoch {
+            jr_utc_mjd_gmat
+        } else {
+            jr_utc_mjd_gmat_days(input.inputs_epoch)
+        };
         let flux = self.flux.jacchia_roberts_indices_at_mjd_utc(
-            jr_utc_mjd_gmat + MJD_MINUS_GMAT_MJD_DAYS,
-            input.epoch,
+            jr_inputs_mjd_gmat + MJD_MINUS_GMAT_MJD_DAYS,
+            input.inputs_epoch,
         )?;
         let point = JacchiaRobertsPoint {
             height_km: input.geodetic.height_km,

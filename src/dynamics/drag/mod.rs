@@ -43,6 +43,9 @@ pub use jacchia_roberts::JacchiaRoberts;
 pub struct AtmosphereInput {
     /// Evaluation epoch.
     pub epoch: Epoch,
+    /// Epoch at which the stepwise inputs (space-weather indices) are read
+    /// ([`crate::dynamics::Environment::inputs_epoch`]).
+    pub inputs_epoch: Epoch,
     /// Spacecraft position in EME2000, km.
     pub position_eme2000_km: Vector3<f64>,
     /// Geodetic coordinates of the spacecraft on GMAT's Earth ellipsoid.
@@ -132,6 +135,7 @@ impl CannonballDrag {
         let r_ecef_km = env.eme2000_to_ecef * state.position_km;
         let input = AtmosphereInput {
             epoch: env.epoch,
+            inputs_epoch: env.inputs_epoch,
             position_eme2000_km: state.position_km,
             geodetic: ecef_to_geodetic(&r_ecef_km, &GMAT_EARTH),
             sun_eme2000_km: env.sun_eme2000_km,
@@ -164,7 +168,7 @@ impl ForceModel for CannonballDrag {
     }
 
     fn switching_functions(&self, env: &Environment, _state: &SpacecraftState, out: &mut Vec<f64>) {
-        self.atmosphere.switching_functions(env.epoch, out);
+        self.atmosphere.switching_functions(env.inputs_epoch, out);
     }
 
     fn acceleration_kms2(
