@@ -1,10 +1,11 @@
 //! Criterion benchmark: the full Table 1 force model (EGM96 70x70, Sun, Moon, SRP with
 //! conical shadow, Jacchia-Roberts at constant flux) propagating the paper's Appendix A
-//! state for 1.25 days, at the integrator defaults (rel 1e-10, abs 1e-10, max step 60 s; the
-//! bundled problem has no `[integrator]` table).
+//! state for 1.25 days, at the integrator defaults (Störmer-Cowell coasts at 15 s; the
+//! bundled problem has no `[integrator]` table), and with DOP853 on the coasts too at its
+//! own defaults (rel 1e-10, abs 1e-10, max step 60 s) for comparison.
 //!
 //! Peers on this machine class (reference README): satkit 0.39 s, Orekit 1.7 s,
-//! GMAT 2.3 s. The accuracy of this setting against a tight run of apsis (rel 1e-13, abs
+//! GMAT 2.3 s. The accuracy of both settings against a tight DOP853 run (rel 1e-13, abs
 //! 1e-13, max step 30 s, the reference of `tests/prop_convergence.rs` but one decade looser)
 //! is printed once before timing.
 
@@ -32,18 +33,26 @@ fn scenario(tolerances: Option<(f64, f64, f64)>) -> Scenario {
 fn bench_propagate(c: &mut Criterion) {
     let end = parse_epoch("2022-08-08T10:36:09.000").unwrap();
     let default = scenario(None);
-    let tight = scenario(Some((1e-13, 1e-13, 30.0)));
+    let mut tight = scenario(Some((1e-13, 1e-13, 30.0)));
+    tight.settings.coast_step_s = None;
+    let mut dop853 = scenario(None);
+    dop853.settings.coast_step_s = None;
     let p_default = default.propagator().unwrap();
     let p_tight = tight.propagator().unwrap();
-    let a = p_default
-        .propagate(&default.initial, end, &[], None)
-        .unwrap();
+    let p_dop853 = dop853.propagator().unwrap();
     let b = p_tight.propagate(&tight.initial, end, &[], None).unwrap();
-    let err_m = (a.final_state.position_km - b.final_state.position_km).norm() * 1e3;
-    eprintln!(
-        "full model, 1.25 days: {} force evaluations; {:.4} m from the rel 1e-13 / 30 s run ({} evaluations)",
-        a.stats.rhs_evaluations, err_m, b.stats.rhs_evaluations
-    );
+    for (name, sc, p) in [
+        ("defaults (Störmer-Cowell coasts)", &default, &p_default),
+        ("DOP853 throughout", &dop853, &p_dop853),
+    ] {
+        let a = p.propagate(&sc.initial, end, &[], None).unwrap();
+        eprintln!(
+            "full model, 1.25 days, {name}: {} force evaluations; {:.4} m from the DOP853 rel 1e-13 / 30 s run ({} evaluations)",
+            a.stats.rhs_evaluations,
+            (a.final_state.position_km - b.final_state.position_km).norm() * 1e3,
+            b.stats.rhs_evaluations
+        );
+    }
     let mut group = c.benchmark_group("propagate");
     group.sample_size(20);
     group.bench_function("appendix_a_full_model_1.25d", |bch| {
@@ -53,17 +62,8 @@ fn bench_propagate(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    let mut coast = scenario(None);
-    coast.settings.coast_step_s = Some(10.0);
-    let p_coast = coast.propagator().unwrap();
-    let c = p_coast.propagate(&coast.initial, end, &[], None).unwrap();
-    eprintln!(
-        "Störmer-Cowell coasts at 10 s: {} force evaluations; {:.4} m from the rel 1e-13 / 30 s run",
-        c.stats.rhs_evaluations,
-        (c.final_state.position_km - b.final_state.position_km).norm() * 1e3
-    );
-    group.bench_function("appendix_a_full_model_1.25d_stormer_cowell_10s", |bch| {
-        bch.iter(|| p_coast.propagate(&coast.initial, end, &[], None).unwrap())
+    group.bench_function("appendix_a_full_model_1.25d_dop853", |bch| {
+        bch.iter(|| p_dop853.propagate(&dop853.initial, end, &[], None).unwrap())
     });
     group.bench_function("appendix_a_full_model_1.25d_with_setup", |bch| {
         bch.iter(|| {

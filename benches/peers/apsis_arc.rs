@@ -4,8 +4,9 @@
 //! wall time of the propagation call (set-up excluded, as for satkit), the force
 //! evaluations and the final EME2000 position.
 //!
-//! `cargo run --release --example peer_arc -- REPS [full] [REL,ABS,MAX_STEP_S ...]`; no
-//! setting means the defaults. `full` propagates `problems/fermi-2022-appendix-a.toml`
+//! `cargo run --release --example peer_arc -- REPS [full] [REL,ABS,MAX_STEP_S[,COAST_STEP_S] ...]`;
+//! no setting means the defaults. `COAST_STEP_S` is the Störmer-Cowell coast step (the
+//! default's when left out; 0 integrates the coast with DOP853 at the three other values). `full` propagates `problems/fermi-2022-appendix-a.toml`
 //! instead (the whole Table 1 model of `cargo bench --bench propagate`, same state and
 //! span). Output: CSV on stdout.
 
@@ -44,13 +45,19 @@ fn main() {
         .map(|a| {
             let f: Vec<f64> = a
                 .split(',')
-                .map(|x| x.parse().expect("REL,ABS,MAX_STEP_S"))
+                .map(|x| x.parse().expect("REL,ABS,MAX_STEP_S[,COAST_STEP_S]"))
                 .collect();
+            let default = PropagatorSettings::default();
             PropagatorSettings {
                 rel_tol: f[0],
                 abs_tol: f[1],
                 max_step_s: f[2],
-                ..PropagatorSettings::default()
+                coast_step_s: match f.get(3) {
+                    Some(&h) if h > 0.0 => Some(h),
+                    Some(_) => None,
+                    None => default.coast_step_s,
+                },
+                ..default
             }
         })
         .collect();
@@ -65,7 +72,7 @@ fn main() {
         Problem::from_str_with_path(PROBLEM, Path::new("peer_arc.toml")).unwrap()
     };
     let mut sc = Scenario::new(problem, end).expect("scenario builds");
-    println!("rel,abs,max_step_s,median_s,n_eval,x_km,y_km,z_km");
+    println!("rel,abs,max_step_s,coast_step_s,median_s,n_eval,x_km,y_km,z_km");
     for s in settings {
         sc.settings = s;
         let prop = sc.propagator().unwrap();
@@ -82,10 +89,11 @@ fn main() {
         let out = last.unwrap();
         let r = out.final_state.position_km;
         println!(
-            "{:e},{:e},{},{:.4},{},{:.6},{:.6},{:.6}",
+            "{:e},{:e},{},{},{:.4},{},{:.6},{:.6},{:.6}",
             s.rel_tol,
             s.abs_tol,
             s.max_step_s,
+            s.coast_step_s.unwrap_or(0.0),
             times[times.len() / 2],
             out.stats.rhs_evaluations,
             r.x,

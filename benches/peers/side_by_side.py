@@ -34,8 +34,12 @@ V0_KMS = np.array([7.46047, -1.35143, 0.685633])
 DT_S = 108000.0
 REF_KM = np.array([-4365.619085327, -4703.451847248, 2517.960050958])  # GMAT variant b
 REPS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
-APSIS_SETTINGS = ["1e-10,1e-10,60", "1e-10,1e-10,90", "1e-11,1e-11,120", "1e-9,1e-9,60",
-                  "1e-11,1e-9,300", "1e-12,1e-12,300"]
+# REL,ABS,MAX_STEP_S[,COAST_STEP_S]: a fourth value 0 is DOP853 on the coast too; left out,
+# the default Störmer-Cowell coast step.
+APSIS_SETTINGS = ["1e-10,1e-10,60", "1e-10,1e-10,60,10", "1e-10,1e-10,60,20",
+                  "1e-10,1e-10,60,25", "1e-10,1e-10,60,30",
+                  "1e-10,1e-10,60,0", "1e-10,1e-10,90,0", "1e-11,1e-11,120,0", "1e-9,1e-9,60,0",
+                  "1e-11,1e-9,300,0", "1e-12,1e-12,300,0"]
 SATKIT_RELS = [1e-12, 1e-11, 1e-10, 1e-9, 1e-8]
 
 
@@ -91,9 +95,11 @@ def run_apsis(exe=None):
                          text=True).stdout
     rows = []
     for line in out.strip().splitlines()[1:]:
-        rel, abs_, h, med, n, x, y, z = line.split(",")
+        rel, abs_, h, coast, med, n, x, y, z = line.split(",")
         err = float(np.linalg.norm(np.array([float(x), float(y), float(z)]) - REF_KM) * 1e3)
-        rows.append((f"rel {rel} abs {abs_} max {h} s", float(med), int(n), err))
+        setting = (f"Störmer-Cowell {coast} s" if float(coast) > 0
+                   else f"DOP853 rel {rel} abs {abs_} max {h} s")
+        rows.append((setting, float(med), int(n), err))
     return rows
 
 
