@@ -1,7 +1,9 @@
 //! Criterion benchmark: the whole optimization of the paper's Table 2 campaign
 //! (`problems/fermi-2022-optimized.toml`, full Table 1 force model): setup (models, seed),
-//! the multi-start SCvx runs with every iterate verified, the targeter polish and the full
-//! end-of-life check. Target (issue 5): under a minute on 2 cores.
+//! the SCvx run from each start (one by default) with every iterate verified, the targeter
+//! polish and the full end-of-life check; not the equal-orbit re-run of the hand design or
+//! the report that `apsis optimize` adds. Target (issue 10): the whole command under 30 s
+//! on 2 cores.
 //!
 //! One SCvx iteration alone is benchmarked too (one linearisation of the campaign by
 //! parallel central differences through the segment cache, and one subproblem).
@@ -24,7 +26,7 @@ fn bench_optimize(c: &mut Criterion) {
     let mut g = c.benchmark_group("optimize");
     g.sample_size(10);
     g.bench_function(
-        "table2 whole optimization (setup, seed, 3 starts, polish, EOL)",
+        "table2 whole optimization (setup, seed, starts, polish, EOL)",
         |b| {
             b.iter(|| {
                 let setup = optimize::setup(&p).unwrap();

@@ -354,7 +354,7 @@ fn write_review_report(
     r.assumptions(&[
         "Altitudes are above the equatorial radius 6378.1363 km; mean elements are Brouwer-Lyddane (J2 short-period terms removed, GMAT BrouwerMeanShort).",
         "Earth orientation: FK5 / IAU-1976/1980 with IERS C04 EOP (GMAT EarthFixed); Sun and Moon: analytic VSOP2000/ELP (moon98) in EME2000.",
-        "Integrator: DOP853 with the tolerances of the problem file.",
+        format!("Integrator: {}.", problem.integrator.describe()).as_str(),
     ]);
     let files: Vec<_> = report
         .data_files

@@ -351,6 +351,23 @@ impl Default for IntegratorConfig {
     }
 }
 
+impl IntegratorConfig {
+    /// What integrates the coasts and the burns, with the settings, for reports.
+    pub fn describe(&self) -> String {
+        let dop853 = format!(
+            "DOP853 (rel {:e}, abs {:e}, max step {} s)",
+            self.rel_tol, self.abs_tol, self.max_step_s
+        );
+        match self.coast_method {
+            CoastMethod::StormerCowell => format!(
+                "Störmer-Cowell coasts at a {} s step; {dop853} for the burns and for coasts too short for the multistep start",
+                self.coast_step_s
+            ),
+            CoastMethod::Dop853 => format!("{dop853} for coasts and burns"),
+        }
+    }
+}
+
 // One set of defaults: the propagator's (chosen by the error budget documented there).
 fn default_rtol() -> f64 {
     crate::propagate::PropagatorSettings::default().rel_tol
