@@ -156,15 +156,18 @@ mod tests {
         while i < s.len() {
             let word_start = i == 0
                 || !(s[i - 1].is_ascii_alphanumeric() || s[i - 1] == b'_' || s[i - 1] == b':');
-            let (base, rest) = if word_start && line[i..].starts_with("crate::") {
+            // Byte-wise: a path starts with ASCII, and `line[i..]` would panic inside a
+            // multi-byte character of a string or comment.
+            let at = |k: usize, word: &str| s[k..].starts_with(word.as_bytes());
+            let (base, rest) = if word_start && at(i, "crate::") {
                 (Vec::new(), i + "crate::".len())
-            } else if word_start && line[i..].starts_with("super::") {
+            } else if word_start && at(i, "super::") {
                 // `super` is the parent of the file's module (of `a/b.rs` and of
                 // `a/b/mod.rs` alike, `a`).
                 let mut base: Vec<String> = module.to_vec();
                 base.pop();
                 let mut j = i + "super::".len();
-                while line[j..].starts_with("super::") {
+                while at(j, "super::") {
                     base.pop();
                     j += "super::".len();
                 }
