@@ -1,4 +1,5 @@
-//! The propagator: force models + the DOP853 integrator + finite burns + events.
+//! The propagator: force models + the integrators (fixed-step Störmer-Cowell on coasts,
+//! DOP853 on burns) + finite burns + events.
 //!
 //! The equations of motion in EME2000 are
 //!
@@ -15,7 +16,9 @@
 //! The integrated vector is therefore `(r, v, m, dV, int F_jet dt)`, nine components.
 //!
 //! Burns are discontinuities of the right-hand side, so the integrator is stopped
-//! exactly at every ignition and cut-off and restarted there.
+//! exactly at every ignition and cut-off and restarted there. Burns (and coasts too short
+//! for a multistep start) use DOP853; coasts use the Störmer-Cowell grid of
+//! [`Propagator::coast_multistep`] unless `coast_step_s` is `None`.
 
 use std::sync::Arc;
 
@@ -193,11 +196,12 @@ pub const DEFAULT_COAST_STEP_S: f64 = 15.0;
 ///
 /// The defaults come from an error budget, not from one case (issue 11; the sweep is
 /// `tests/prop_convergence.rs`, the budget table `docs/problem-file.md#integrator`): with
-/// the full Table 1 model, 3-day arcs at 420, 650 and 700 km (e = 0.01) land within 3 mm of
-/// a rel 1e-14 / 30 s run. The step limit, not the tolerance, sets that accuracy: with the
-/// 70x70 field DOP853's error estimate misjudges steps much longer than a minute (at
-/// 90-300 s the 3-day error is 0.1-33 m whatever the tolerance), while at 60 s every
-/// tolerance from 1e-10 to 1e-13 gives millimetres.
+/// the full Table 1 model, 3-day arcs at 400, 420, 650 and 700 km (e = 0.01) land within
+/// 2 cm of a DOP853 rel 1e-14 / 30 s run with Störmer-Cowell coasts at 15 s, and within
+/// 2.2 cm with DOP853 throughout at the tolerances below. For DOP853 the step limit, not the
+/// tolerance, sets that accuracy: with the 70x70 field its error estimate misjudges steps
+/// much longer than a minute (at 90-300 s the 3-day error is 0.1-50 m whatever the
+/// tolerance), while at 60 s every tolerance from 1e-10 to 1e-13 gives millimetres.
 #[derive(Debug, Clone, Copy)]
 pub struct PropagatorSettings {
     /// Relative tolerance (dimensionless; default 1e-10).
@@ -450,10 +454,12 @@ struct PendingSwitch {
     sign_after: f64,
 }
 
-/// Backward differences in the Störmer predictor of a coast (order 10 in the position).
-/// Measured on three 3-day arcs at 420-700 km with the 70x70 field: 6 and 10 differences
-/// give the same error as 8 at a 15 s step, 12 is worse (its larger weights amplify the
-/// field's short-wavelength terms).
+/// Backward differences in the Störmer predictor of a coast. Measured with the 70x70 field
+/// alone on three 3-day arcs at 420-700 km: at a 15 s step 6, 8 and 10 differences all land
+/// within 1 cm of the tight run; at 20 s, 8 is the best of the three on the 420 km arc
+/// (4.5 cm against 7.5 and 15.8 cm); 12 is worse at long steps (its larger weights amplify
+/// the field's short-wavelength terms). One evaluation a step (PEC): the second of PECE
+/// doubles the cost for no gain at these steps.
 const COAST_DIFFERENCES: usize = 8;
 
 /// A segment of constant right-hand side: coast, or one burn.
