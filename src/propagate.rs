@@ -626,10 +626,7 @@ impl Propagator {
                     }
                 }
             }
-            let s = integ.stats();
-            stats.rhs_evaluations += s.rhs_evaluations;
-            stats.accepted_steps += s.accepted_steps;
-            stats.rejected_steps += s.rejected_steps;
+            stats.add(&integ.stats());
             let t_end = integ.t_s();
             x = *integ.state();
             if let Some(b) = seg.burn {
@@ -756,6 +753,13 @@ impl Propagator {
             }
             Ok(first)
         };
+        // The accelerations of the grid points under the inputs read at `t_after`, in place.
+        let reread = |points: &mut [GridPoint], t_after: f64| -> Result<u64> {
+            for p in points.iter_mut() {
+                p.a = accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
+            }
+            Ok(points.len() as u64)
+        };
         let point = |t_s: f64, x: &PropVector, f: &PropVector| GridPoint {
             t_s,
             r: Vector3::new(x[0], x[1], x[2]),
@@ -784,7 +788,8 @@ impl Propagator {
         let mut integ = Dop853::new(&mut rhs, t_start_s, x0, opts)?;
         let mut switches = Switches::new(self, t0, t_start_s, &x0)?;
         let mut window: Vec<GridPoint> = vec![point(t_start_s, &x0, integ.derivative())];
-        let mut next = StepCorrection::default();
+        // The correction the next multistep step owes a jump behind it.
+        let mut pending = StepCorrection::default();
         let (mut g_prev, mut g_new) = (Vec::new(), Vec::new());
         if watch {
             jump_values(&window[0], t_start_s, &mut g_prev)?;
@@ -800,28 +805,23 @@ impl Propagator {
                 let before = window[j - 1];
                 if let Some(t_jump) = find_jump(&before, &g_prev, &g_new)? {
                     // Every point before the jump under the new inputs.
-                    let t_after = t_jump + SWITCH_SIDE_S;
-                    let a_old = before.a;
-                    for p in window.iter_mut() {
-                        p.a = accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
-                    }
-                    stats.rhs_evaluations += window.len() as u64;
+                    stats.rhs_evaluations += reread(&mut window, t_jump + SWITCH_SIDE_S)?;
                     // In the last interval of the start, the first multistep step's
                     // second difference reaches back before the jump.
                     if j == k {
-                        next =
-                            JumpCorrection::new(window[j - 1].a - a_old, t_jump - before.t_s, h_s)
-                                .second;
+                        pending = JumpCorrection::new(
+                            window[j - 1].a - before.a,
+                            t_jump - before.t_s,
+                            h_s,
+                        )
+                        .second;
                     }
                 }
                 std::mem::swap(&mut g_prev, &mut g_new);
             }
             window.push(pj);
         }
-        let s = integ.stats();
-        stats.rhs_evaluations += s.rhs_evaluations;
-        stats.accepted_steps += s.accepted_steps;
-        stats.rejected_steps += s.rejected_steps;
+        stats.add(&integ.stats());
         for w in window.windows(2) {
             emit(&w[0], &w[1]);
         }
@@ -829,29 +829,20 @@ impl Propagator {
         let mut sc = StormerCowell::new(StormerWeights::new(k), h_s, &window, false);
         // The last k + 1 grid points, newest last.
         let mut j = k;
-        let mut pending = None::<StepCorrection>;
         loop {
             let last = window[k];
             let t_next = t_start_s + (j + 1) as f64 * h_s;
-            let mut correction = std::mem::take(&mut next);
-            if let Some(c) = pending.take() {
-                correction = c;
-            }
+            let mut correction = std::mem::take(&mut pending);
             if watch {
                 jump_values(&last, t_next, &mut g_new)?;
                 if let Some(t_jump) = find_jump(&last, &g_prev, &g_new)? {
-                    let t_after = t_jump + SWITCH_SIDE_S;
-                    let mut history = Vec::with_capacity(k + 1);
-                    for p in window.iter_mut().rev() {
-                        p.a = accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
-                        history.push(p.a);
-                    }
-                    stats.rhs_evaluations += (k + 1) as u64;
+                    stats.rhs_evaluations += reread(&mut window, t_jump + SWITCH_SIDE_S)?;
+                    let history: Vec<Vector3<f64>> = window.iter().rev().map(|p| p.a).collect();
                     sc.replace_history(&history);
                     let jc = JumpCorrection::new(window[k].a - last.a, t_jump - last.t_s, h_s);
                     correction.d_km += jc.first.d_km;
                     correction.v_kms += jc.first.v_kms;
-                    pending = Some(jc.second);
+                    pending = jc.second;
                 }
                 std::mem::swap(&mut g_prev, &mut g_new);
             }

@@ -44,6 +44,15 @@ pub struct IntegratorStats {
     pub rejected_steps: u64,
 }
 
+impl IntegratorStats {
+    /// Add the work counted in `other` (another integrator of the same propagation).
+    pub fn add(&mut self, other: &IntegratorStats) {
+        self.rhs_evaluations += other.rhs_evaluations;
+        self.accepted_steps += other.accepted_steps;
+        self.rejected_steps += other.rejected_steps;
+    }
+}
+
 /// What one accepted step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepReport {
