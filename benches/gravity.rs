@@ -1,5 +1,5 @@
 //! One evaluation of the EGM96 field in EME2000 at the Appendix A initial state, the hot path
-//! of every propagation (`cargo bench --bench gravity`).
+//! of every propagation (`cargo bench --features bench --bench gravity`).
 
 use apsis::dynamics::gravity::{CentralTerm, SphericalHarmonicGravity};
 use apsis::dynamics::{Environment, ForceModel};

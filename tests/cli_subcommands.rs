@@ -213,48 +213,9 @@ fn help_lists_every_subcommand_with_examples() {
     assert!(help.contains("Exit codes"));
 }
 
-#[test]
-fn optimize_writes_plan_log_and_products() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = problem("fermi-2022-optimized.toml");
-    let out = apsis(
-        dir.path(),
-        &[
-            "optimize",
-            p.to_str().unwrap(),
-            "--format",
-            "json",
-            "-o",
-            "out",
-            "-q",
-        ],
-    );
-    assert!(
-        out.status.code() == Some(0) || out.status.code() == Some(1),
-        "{}",
-        stderr(&out)
-    );
-    let doc = json(&out);
-    assert!(doc["status"].is_string());
-    let it = doc["iterations"].as_array().expect("iteration log");
-    assert!(!it.is_empty());
-    for key in [
-        "fuel_kg",
-        "max_violation",
-        "trust_radius",
-        "accepted",
-        "solver_status",
-    ] {
-        assert!(!it[0][key].is_null(), "iterations[0].{key} missing");
-    }
-    assert!(doc["baseline"]["total_fuel_kg"].is_number());
-    assert!(doc["lower_bound_fuel_kg"].is_number());
-    assert_eq!(doc["burns"].as_array().map(|b| b.len()), Some(5));
-    let outdir = dir.path().join("out");
-    for f in ["convergence.svg", "altitude.svg", "plan.json"] {
-        assert!(outdir.join(f).exists(), "{f} written");
-    }
-}
+// `apsis optimize` on the bundled problem is run through this binary, and its exit code,
+// JSON keys and files checked, by `optimize::table2_optimum_beats_hand_design_...`, which
+// validates the same run's numbers: one full-model optimization instead of two.
 
 #[test]
 fn montecarlo_shards_merge_to_the_whole_study() {

@@ -632,7 +632,7 @@ fn reader_gmat_cof_failures() {
 
 /// Not a pass/fail test: prints the cost of one 70x70 evaluation (`cargo test --release
 /// --test suite gravity::timing -- --nocapture`), the best of several batches because the machine is shared. The
-/// full benchmark is `cargo bench --bench gravity`.
+/// full benchmark is `cargo bench --features bench --bench gravity`.
 #[test]
 fn timing_70x70_evaluation() {
     let field = egm96(70, 70, CentralTerm::Included);

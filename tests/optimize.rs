@@ -12,6 +12,8 @@
 //!   this file), and the paper's Table 2 total finite-burn delta-V, 25.81 m/s
 //!   (0.580 + 1.131 + 3.800 + 10.155 + 10.142, paper Table 2).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use apsis::io::problem::Problem;
@@ -35,12 +37,46 @@ fn v_apsis(r: f64, r_other: f64) -> f64 {
     (MU * (2.0 / r - 2.0 / (r + r_other))).sqrt()
 }
 
-/// Must-show 1 to 3 on the Table 2 problem (one run, to keep the test time down).
+/// Must-show 1 to 3 on the Table 2 problem, run as the README runs it: through the
+/// `apsis optimize` binary, whose exit code, JSON document and files are checked too
+/// (one full-model run serves both, to keep the test time down; issue 13 item 1).
 #[test]
 fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
-    let dir = tempfile::tempdir().unwrap();
+    let tmp = tempfile::tempdir().unwrap();
     let problem = table2_optimized();
-    let r = optimize::run_optimize(&problem, dir.path()).unwrap();
+    let path = problem_path("fermi-2022-optimized.toml");
+    let out = common::apsis(
+        tmp.path(),
+        &[
+            "optimize",
+            path.to_str().unwrap(),
+            "--format",
+            "json",
+            "-o",
+            "out",
+            "-q",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", common::stderr(&out));
+    let doc: serde_json::Value = serde_json::from_str(&common::stdout(&out))
+        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", common::stdout(&out)));
+    // The product surface: the iteration log's columns and the plan's five burns.
+    let it = doc["iterations"].as_array().expect("iteration log");
+    assert!(!it.is_empty());
+    for key in [
+        "fuel_kg",
+        "max_violation",
+        "trust_radius",
+        "accepted",
+        "solver_status",
+    ] {
+        assert!(!it[0][key].is_null(), "iterations[0].{key} missing");
+    }
+    assert_eq!(doc["burns"].as_array().map(|b| b.len()), Some(5));
+    let r: optimize::report::OptimizeReport =
+        serde_json::from_value(doc).expect("stdout is the optimize report");
+    let dir = tmp.path().join("out");
+    let dir = dir.as_path();
     assert_eq!(r.status, "converged", "{}", r.statement);
     let fuel = r.evaluation.total_fuel_kg;
 
@@ -183,7 +219,7 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     }
     // The log on disk is the same log.
     let logged: Vec<optimize::IterationLog> =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("iterations.json")).unwrap())
+        serde_json::from_str(&std::fs::read_to_string(dir.join("iterations.json")).unwrap())
             .unwrap();
     assert_eq!(logged.len(), r.iterations.len());
     for f in [
@@ -196,12 +232,12 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         "convergence.svg",
         "burn5.thf",
     ] {
-        assert!(dir.path().join(f).exists(), "{f} missing");
+        assert!(dir.join(f).exists(), "{f} missing");
     }
 
     // 3. The final plan re-simulated from its own output files meets every constraint,
     // from plan.json and by replaying the thrust-history files.
-    let check = output::verify_products(&problem, dir.path()).unwrap();
+    let check = output::verify_products(&problem, dir).unwrap();
     assert!(
         check.from_plan.violations.is_empty(),
         "{:?}",

@@ -7,7 +7,7 @@
 //! `cargo run --release --example peer_arc -- REPS [full] [REL,ABS,MAX_STEP_S[,COAST_STEP_S] ...]`;
 //! no setting means the defaults. `COAST_STEP_S` is the Störmer-Cowell coast step (the
 //! default's when left out; 0 integrates the coast with DOP853 at the three other values). `full` propagates `problems/fermi-2022-appendix-a.toml`
-//! instead (the whole Table 1 model of `cargo bench --bench propagate`, same state and
+//! instead (the whole Table 1 model of `cargo bench --features bench --bench propagate`, same state and
 //! span). Output: CSV on stdout.
 
 use std::path::Path;

@@ -8,9 +8,7 @@
 //! or the new one, never half of one). A file that fails any check is deleted and the
 //! current one is left untouched.
 
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use crate::data::store::{iso_date, DataKind};
 use crate::dynamics::spaceweather::CssiSpaceWeather;
@@ -140,33 +138,50 @@ fn fetch(kind: DataKind, source: &UpdateSource) -> Result<(String, Vec<u8>)> {
             format!("{}/{}", base.trim_end_matches('/'), kind.file_name())
         }
     };
-    let agent = ureq::AgentBuilder::new()
-        .timeout_connect(Duration::from_secs(20))
-        .timeout(Duration::from_secs(300))
-        .user_agent(concat!("apsis/", env!("CARGO_PKG_VERSION")))
-        .build();
-    let response = agent.get(&url).call().map_err(|e| match e {
-        ureq::Error::Status(code, _) => ApsisError::invalid(
-            &url,
+    download(kind, &url).map(|bytes| (url, bytes))
+}
+
+/// Fetch `url` with the system's `curl`: HTTPS needs a TLS stack, and linking one into
+/// apsis would add a minute to every fresh build for a command most runs never use
+/// (issue 13 item 1). curl writes the body to its standard output, then a newline and
+/// the HTTP status (`--write-out`), so the status is the text after the last newline.
+fn download(kind: DataKind, url: &str) -> Result<Vec<u8>> {
+    let refuse = |why: String| ApsisError::invalid(url, kind.file_name(), "download", why);
+    let by_hand = "bring the files by hand and run `apsis data update --from DIR`. Nothing was \
+                   changed";
+    let output = std::process::Command::new("curl")
+        .args(["--silent", "--show-error", "--location"])
+        .args(["--connect-timeout", "20", "--max-time", "300"])
+        .args(["--max-filesize", &MAX_DOWNLOAD_BYTES.to_string()])
+        .args(["--user-agent", concat!("apsis/", env!("CARGO_PKG_VERSION"))])
+        .args(["--output", "-", "--write-out", "\n%{http_code}", url])
+        .output()
+        .map_err(|e| {
+            refuse(format!(
+                "cannot run `curl`, which apsis downloads with ({e}): install it (Debian: \
+                 `apt-get install curl`), or {by_hand}"
+            ))
+        })?;
+    if !output.status.success() {
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        return Err(refuse(format!(
+            "cannot reach the server ({}); offline? {}{}",
+            stderr.trim(),
+            by_hand[..1].to_uppercase(),
+            &by_hand[1..]
+        )));
+    }
+    let mut body = output.stdout;
+    let split = body.iter().rposition(|&b| b == b'\n').unwrap_or(0);
+    let status = String::from_utf8_lossy(&body[split..]).trim().to_string();
+    body.truncate(split);
+    if status != "200" {
+        return Err(ApsisError::invalid(
+            url,
             kind.file_name(),
-            code,
+            status,
             "the server answered with this HTTP status; nothing was changed",
-        ),
-        ureq::Error::Transport(t) => ApsisError::invalid(
-            &url,
-            kind.file_name(),
-            "download",
-            format!(
-                "cannot reach the server ({t}); offline? Bring the files by hand and run \
-                 `apsis data update --from DIR`. Nothing was changed"
-            ),
-        ),
-    })?;
-    let mut bytes = Vec::new();
-    response
-        .into_reader()
-        .take(MAX_DOWNLOAD_BYTES)
-        .read_to_end(&mut bytes)
-        .map_err(|e| ApsisError::io(Path::new(&url), e))?;
-    Ok((url, bytes))
+        ));
+    }
+    Ok(body)
 }
