@@ -165,8 +165,9 @@ pub enum Command {
 pub enum DataAction {
     /// The files a run uses by default, their observed, predicted and monthly spans, and age.
     Status,
-    /// Fetch finals2000A.all and SW-All.csv, verify them, and replace the copies in the
-    /// data folder atomically (the previous copy is kept as `<name>.old`).
+    /// Fetch finals2000A.all and SW-All.csv (with the system's `curl`), verify them, and
+    /// replace the copies in the data folder atomically (the previous copy is kept as
+    /// `<name>.old`).
     Update {
         /// Folder to update (default `$APSIS_DATA_DIR`; runs read it when that variable names it).
         #[arg(long)]
