@@ -64,8 +64,9 @@
 //! `b`, four of each weight), so that an evaluation streams one contiguous table through one
 //! pointer and the loop works a block, one AVX2 register wide, at a time: against eight
 //! separate coefficient streams this took the 70x70 evaluation from 4.2 to 3.5-4.1 us
-//! (`cargo bench --features bench --bench gravity`; the same operations, the same bits). The new row overwrites row n - 1 in place (each
-//! order of the recursion reads only its own order of row n - 1). On x86-64 processors with
+//! (`cargo bench --features bench --bench gravity`; the same operations, the same bits).
+//! The new row overwrites row n - 1 in place (each order of the recursion reads only its
+//! own order of row n - 1). On x86-64 processors with
 //! AVX2 and FMA the same pass is compiled a second time for them and chosen at construction
 //! (4 doubles per instruction and fused multiply-adds instead of 2 and separate ones; the
 //! sums then round differently, by about 1e-16 of the acceleration).
@@ -455,6 +456,19 @@ fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// One order of the column recursion: `a z V_{n,m} - b rho V_{n-1,m}` (`a_z = a z`,
+/// `b_rho = b rho`), for `Vbar` and `Wbar` alike.
+#[inline(always)]
+fn column_step<const FMA: bool>(a_z: f64, b_rho: f64, current: f64, previous: f64) -> f64 {
+    madd::<FMA>(a_z, current, -(b_rho * previous))
+}
+
+/// One component's accumulator plus the two weighted products of an order's `(Vbar, Wbar)`.
+#[inline(always)]
+fn add_term<const FMA: bool>(g_v: f64, g_w: f64, v: f64, w: f64, acc: f64) -> f64 {
+    madd::<FMA>(g_v, v, madd::<FMA>(g_w, w, acc))
+}
+
 /// Whether this processor runs the AVX2 + FMA compilation of the pass.
 fn fma_available() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -514,26 +528,6 @@ impl<const W: usize> Rows<W> {
             (&*v1, v0, &*w1, w0)
         };
         let [ax, ay, az] = acc;
-        // One order of the column recursion and its terms, from its coefficients `t`.
-        let column = |t: [f64; PASS_WIDTH],
-                      vc: f64,
-                      wc: f64,
-                      vn: &mut f64,
-                      wn: &mut f64,
-                      ax: &mut f64,
-                      ay: &mut f64,
-                      az: &mut f64| {
-            let (a_z, b_rho) = (t[0] * p.z, t[1] * p.rho);
-            let v = madd::<FMA>(a_z, vc, -(b_rho * *vn));
-            let w = madd::<FMA>(a_z, wc, -(b_rho * *wn));
-            *vn = v;
-            *wn = w;
-            if ACC {
-                *ax = madd::<FMA>(t[2], v, madd::<FMA>(t[3], w, *ax));
-                *ay = madd::<FMA>(t[4], v, madd::<FMA>(t[5], w, *ay));
-                *az = madd::<FMA>(t[6], v, madd::<FMA>(t[7], w, *az));
-            }
-        };
         // Orders m <= n - 1: the full column recursion, independent over m; whole blocks
         // first (fixed-size arrays: no bounds checks, so the block vectorises), then the
         // orders left over.
@@ -552,8 +546,8 @@ impl<const W: usize> Rows<W> {
             let mut w = [0.0; LANES];
             for i in 0..LANES {
                 let (a_z, b_rho) = (a[i] * p.z, b[i] * p.rho);
-                v[i] = madd::<FMA>(a_z, vc[i], -(b_rho * vn[i]));
-                w[i] = madd::<FMA>(a_z, wc[i], -(b_rho * wn[i]));
+                v[i] = column_step::<FMA>(a_z, b_rho, vc[i], vn[i]);
+                w[i] = column_step::<FMA>(a_z, b_rho, wc[i], wn[i]);
             }
             *vn = v;
             *wn = w;
@@ -563,17 +557,16 @@ impl<const W: usize> Rows<W> {
                 let az: &mut [f64; LANES] = (&mut az[r]).try_into().unwrap();
                 let (g0, g1, g2, g3, g4, g5) = (tk(2), tk(3), tk(4), tk(5), tk(6), tk(7));
                 for i in 0..LANES {
-                    ax[i] = madd::<FMA>(g0[i], v[i], madd::<FMA>(g1[i], w[i], ax[i]));
-                    ay[i] = madd::<FMA>(g2[i], v[i], madd::<FMA>(g3[i], w[i], ay[i]));
-                    az[i] = madd::<FMA>(g4[i], v[i], madd::<FMA>(g5[i], w[i], az[i]));
+                    ax[i] = add_term::<FMA>(g0[i], g1[i], v[i], w[i], ax[i]);
+                    ay[i] = add_term::<FMA>(g2[i], g3[i], v[i], w[i], ay[i]);
+                    az[i] = add_term::<FMA>(g4[i], g5[i], v[i], w[i], az[i]);
                 }
             }
         }
         for m in blocks * LANES..general {
-            let t = std::array::from_fn(|k| coef(k, m));
-            column(
-                t, vc[m], wc[m], &mut vn[m], &mut wn[m], &mut ax[m], &mut ay[m], &mut az[m],
-            );
+            let (a_z, b_rho) = (coef(0, m) * p.z, coef(1, m) * p.rho);
+            vn[m] = column_step::<FMA>(a_z, b_rho, vc[m], vn[m]);
+            wn[m] = column_step::<FMA>(a_z, b_rho, wc[m], wn[m]);
         }
         // m = n: first step below the diagonal, b_{n+1,n} = 0.
         if n <= top {
@@ -587,12 +580,13 @@ impl<const W: usize> Rows<W> {
             wn[n + 1] = s * (p.x * wc[n] + p.y * vc[n]);
         }
         if ACC {
-            // The one or two orders the fused loop did not reach.
-            for j in general..len {
+            // The orders the blocks did not reach: the leftover general orders and the one
+            // or two just filled.
+            for j in blocks * LANES..len {
                 let (v, w) = (vn[j], wn[j]);
-                ax[j] = madd::<FMA>(coef(2, j), v, madd::<FMA>(coef(3, j), w, ax[j]));
-                ay[j] = madd::<FMA>(coef(4, j), v, madd::<FMA>(coef(5, j), w, ay[j]));
-                az[j] = madd::<FMA>(coef(6, j), v, madd::<FMA>(coef(7, j), w, az[j]));
+                ax[j] = add_term::<FMA>(coef(2, j), coef(3, j), v, w, ax[j]);
+                ay[j] = add_term::<FMA>(coef(4, j), coef(5, j), v, w, ay[j]);
+                az[j] = add_term::<FMA>(coef(6, j), coef(7, j), v, w, az[j]);
             }
         }
         self.cur = 1 - self.cur;
