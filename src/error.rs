@@ -84,6 +84,25 @@ impl ApsisError {
         }
     }
 
+    /// An invalid-input error of a sub-table, re-homed in its file: the field becomes
+    /// `<table>.<field>` and the context `context` (the file). Other errors pass unchanged.
+    pub fn in_table(self, context: &str, table: &str) -> Self {
+        match self {
+            Self::InvalidInput {
+                field,
+                value,
+                reason,
+                ..
+            } => Self::InvalidInput {
+                context: context.into(),
+                field: format!("{table}.{field}"),
+                value,
+                reason,
+            },
+            other => other,
+        }
+    }
+
     /// Shorthand for a parse error.
     pub fn parse(path: impl Into<PathBuf>, line: usize, message: impl Into<String>) -> Self {
         Self::Parse {

@@ -192,6 +192,18 @@ impl Dynamics {
 /// (`tests/prop_convergence.rs`, `docs/problem-file.md#integrator`).
 pub const DEFAULT_COAST_STEP_S: f64 = 15.0;
 
+/// The integrator of coasts (`integrator.coast_method`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CoastMethod {
+    /// Fixed-step Störmer-Cowell predictor-corrector (`src/integrate/stormer.rs`), one
+    /// force evaluation a step.
+    #[default]
+    StormerCowell,
+    /// DOP853 with the `rel_tol`, `abs_tol` and `max_step_s` of the table, as burns.
+    Dop853,
+}
+
 /// Integrator settings of a propagation.
 ///
 /// The defaults come from an error budget, not from one case (issue 11; the sweep is

@@ -327,17 +327,8 @@ pub struct IntegratorConfig {
     pub coast_step_s: f64,
 }
 
-/// The integrator of coasts (`integrator.coast_method`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum CoastMethod {
-    /// Fixed-step Störmer-Cowell predictor-corrector (`src/integrate/stormer.rs`), one
-    /// force evaluation a step.
-    #[default]
-    StormerCowell,
-    /// DOP853 with the `rel_tol`, `abs_tol` and `max_step_s` of the table, as burns.
-    Dop853,
-}
+/// The integrator of coasts (`integrator.coast_method`), defined with the propagator.
+pub use crate::propagate::CoastMethod;
 
 impl Default for IntegratorConfig {
     fn default() -> Self {

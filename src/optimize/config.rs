@@ -246,15 +246,7 @@ impl OptimizerConfig {
                 .map_err(|e: toml::de::Error| {
                     ApsisError::invalid(ctx, "optimizer.scp", "table", e.message().to_string())
                 })?;
-        s.validate().map_err(|e| match e {
-            ApsisError::InvalidInput {
-                field,
-                value,
-                reason,
-                ..
-            } => ApsisError::invalid(ctx, format!("optimizer.scp.{field}"), value, reason),
-            other => other,
-        })?;
+        s.validate().map_err(|e| e.in_table(ctx, "optimizer.scp"))?;
         Ok(s)
     }
 

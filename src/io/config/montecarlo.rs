@@ -659,9 +659,9 @@ pub fn parse_montecarlo_table(
                 v.try_into().map_err(|e: toml::de::Error| {
                     ApsisError::invalid(ctx, "montecarlo.flow", "(table)", e.to_string())
                 })?;
-            f.validate().map_err(|e| {
-                ApsisError::invalid(ctx, "montecarlo.flow", "settings", e.to_string())
-            })?;
+            // The flow's own errors name their key inside the table: name it in full.
+            f.validate()
+                .map_err(|e| e.in_table(ctx, "montecarlo.flow"))?;
             f
         }
         None => super::montecarlo_flow::FlowSettings::default(),

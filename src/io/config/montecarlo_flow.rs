@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::propagate::PropagatorSettings;
+use crate::propagate::{CoastMethod, PropagatorSettings, DEFAULT_COAST_STEP_S};
 use crate::{ApsisError, Result};
 
 /// How a trial retargets the burn.
@@ -72,7 +72,10 @@ pub struct FlowSettings {
 }
 
 /// The `[montecarlo.flow.integrator]` table: the trials' integrator, each key
-/// defaulting to the problem's `[integrator]` value.
+/// defaulting to the problem's `[integrator]` value. `rel_tol`, `abs_tol` and
+/// `max_step_s` set DOP853 (the burn, and coasts too short for a multistep grid);
+/// `coast_method` and `coast_step_s` set the coasts, as in `[integrator]`. A
+/// `coast_step_s` alone means Störmer-Cowell coasts at that step.
 ///
 /// A trial needs its final SMA and eccentricity to a small fraction of their
 /// spread, not the millimetre-per-day budget of the `[integrator]` defaults; what
@@ -91,15 +94,32 @@ pub struct TrialIntegrator {
     /// Largest step, s.
     #[serde(default)]
     pub max_step_s: Option<f64>,
+    /// How the trials' coasts are integrated.
+    // Left out of the serialised table when absent, so the config hash of a study that
+    // does not set it is the one it had before the key existed (its shards still merge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coast_method: Option<CoastMethod>,
+    /// Step of the trials' Störmer-Cowell coasts, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coast_step_s: Option<f64>,
 }
 
 impl TrialIntegrator {
     /// `base` with this table's keys applied.
     pub fn apply(&self, base: PropagatorSettings) -> PropagatorSettings {
+        let coast_step_s = match (self.coast_method, self.coast_step_s) {
+            (Some(CoastMethod::Dop853), _) => None,
+            (_, Some(step)) => Some(step),
+            (Some(CoastMethod::StormerCowell), None) => {
+                Some(base.coast_step_s.unwrap_or(DEFAULT_COAST_STEP_S))
+            }
+            (None, None) => base.coast_step_s,
+        };
         PropagatorSettings {
             rel_tol: self.rel_tol.unwrap_or(base.rel_tol),
             abs_tol: self.abs_tol.unwrap_or(base.abs_tol),
             max_step_s: self.max_step_s.unwrap_or(base.max_step_s),
+            coast_step_s,
             ..base
         }
     }
@@ -108,7 +128,18 @@ impl TrialIntegrator {
         use crate::io::limits;
         limits::REL_TOL.check_opt(ctx, "integrator.rel_tol", self.rel_tol)?;
         limits::ABS_TOL.check_opt(ctx, "integrator.abs_tol", self.abs_tol)?;
-        limits::MAX_STEP_S.check_opt(ctx, "integrator.max_step_s", self.max_step_s)
+        limits::MAX_STEP_S.check_opt(ctx, "integrator.max_step_s", self.max_step_s)?;
+        limits::COAST_STEP_S.check_opt(ctx, "integrator.coast_step_s", self.coast_step_s)?;
+        if let (Some(CoastMethod::Dop853), Some(step)) = (self.coast_method, self.coast_step_s) {
+            return Err(ApsisError::invalid(
+                ctx,
+                "integrator.coast_step_s",
+                step,
+                "is a Störmer-Cowell step, and `integrator.coast_method` = \"dop853\" \
+                 integrates the coasts with DOP853: drop one of the two",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -205,5 +236,75 @@ impl FlowSettings {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> TrialIntegrator {
+        toml::from_str(text).unwrap()
+    }
+
+    /// Each key overrides only its own setting; a coast step alone means Störmer-Cowell
+    /// coasts at that step, whatever the base integrates its coasts with.
+    #[test]
+    fn trial_keys_override_only_their_settings() {
+        let base = PropagatorSettings::default();
+        let dop853_base = PropagatorSettings {
+            coast_step_s: None,
+            ..base
+        };
+        let same = table("").apply(base);
+        assert_eq!(
+            (
+                same.rel_tol,
+                same.abs_tol,
+                same.max_step_s,
+                same.coast_step_s
+            ),
+            (
+                base.rel_tol,
+                base.abs_tol,
+                base.max_step_s,
+                base.coast_step_s
+            )
+        );
+        let s = table("rel_tol = 1e-9").apply(base);
+        assert_eq!((s.rel_tol, s.coast_step_s), (1e-9, base.coast_step_s));
+        assert_eq!(
+            table("coast_step_s = 20.0").apply(dop853_base).coast_step_s,
+            Some(20.0)
+        );
+        assert_eq!(
+            table("coast_method = \"dop853\"").apply(base).coast_step_s,
+            None
+        );
+        assert_eq!(
+            table("coast_method = \"stormer-cowell\"")
+                .apply(dop853_base)
+                .coast_step_s,
+            Some(DEFAULT_COAST_STEP_S)
+        );
+        assert_eq!(table("").apply(dop853_base).coast_step_s, None);
+    }
+
+    /// A step outside the coast-step limits and a step beside `coast_method = "dop853"` are
+    /// refused, naming the key and the value.
+    #[test]
+    fn contradictory_or_out_of_range_coast_keys_are_refused() {
+        let ctx = "[montecarlo.flow]";
+        for (text, names) in [
+            ("coast_step_s = 90.0", "90"),
+            ("coast_method = \"dop853\"\ncoast_step_s = 15.0", "dop853"),
+        ] {
+            let e = table(text).validate(ctx).unwrap_err().to_string();
+            assert!(
+                e.contains("integrator.coast_step_s") && e.contains(names),
+                "{e}"
+            );
+        }
+        assert!(table("coast_step_s = 20.0").validate(ctx).is_ok());
     }
 }
