@@ -204,6 +204,16 @@ pub enum CoastMethod {
     Dop853,
 }
 
+impl CoastMethod {
+    /// [`PropagatorSettings::coast_step_s`] for this method at a step of `step_s`.
+    pub fn coast_step_s(self, step_s: f64) -> Option<f64> {
+        match self {
+            Self::StormerCowell => Some(step_s),
+            Self::Dop853 => None,
+        }
+    }
+}
+
 /// Integrator settings of a propagation.
 ///
 /// The defaults come from an error budget, not from one case (issue 11; the sweep is

@@ -556,10 +556,7 @@ impl Scenario {
             rel_tol: i.rel_tol,
             abs_tol: i.abs_tol,
             max_step_s: i.max_step_s,
-            coast_step_s: match i.coast_method {
-                crate::io::problem::CoastMethod::StormerCowell => Some(i.coast_step_s),
-                crate::io::problem::CoastMethod::Dop853 => None,
-            },
+            coast_step_s: i.coast_method.coast_step_s(i.coast_step_s),
             ..PropagatorSettings::default()
         };
         Ok(Self {

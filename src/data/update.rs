@@ -147,8 +147,8 @@ fn fetch(kind: DataKind, source: &UpdateSource) -> Result<(String, Vec<u8>)> {
 /// the HTTP status (`--write-out`), so the status is the text after the last newline.
 fn download(kind: DataKind, url: &str) -> Result<Vec<u8>> {
     let refuse = |why: String| ApsisError::invalid(url, kind.file_name(), "download", why);
-    let by_hand = "bring the files by hand and run `apsis data update --from DIR`. Nothing was \
-                   changed";
+    const BY_HAND: &str = "the files by hand and run `apsis data update --from DIR`. Nothing \
+                           was changed";
     let output = std::process::Command::new("curl")
         .args(["--silent", "--show-error", "--location"])
         .args(["--connect-timeout", "20", "--max-time", "300"])
@@ -159,16 +159,14 @@ fn download(kind: DataKind, url: &str) -> Result<Vec<u8>> {
         .map_err(|e| {
             refuse(format!(
                 "cannot run `curl`, which apsis downloads with ({e}): install it (Debian: \
-                 `apt-get install curl`), or {by_hand}"
+                 `apt-get install curl`), or bring {BY_HAND}"
             ))
         })?;
     if !output.status.success() {
         let stderr = String::from_utf8_lossy(&output.stderr);
         return Err(refuse(format!(
-            "cannot reach the server ({}); offline? {}{}",
-            stderr.trim(),
-            by_hand[..1].to_uppercase(),
-            &by_hand[1..]
+            "cannot reach the server ({}); offline? Bring {BY_HAND}",
+            stderr.trim()
         )));
     }
     let mut body = output.stdout;

@@ -107,14 +107,19 @@ pub struct TrialIntegrator {
 impl TrialIntegrator {
     /// `base` with this table's keys applied.
     pub fn apply(&self, base: PropagatorSettings) -> PropagatorSettings {
-        let coast_step_s = match (self.coast_method, self.coast_step_s) {
-            (Some(CoastMethod::Dop853), _) => None,
-            (_, Some(step)) => Some(step),
-            (Some(CoastMethod::StormerCowell), None) => {
-                Some(base.coast_step_s.unwrap_or(DEFAULT_COAST_STEP_S))
-            }
-            (None, None) => base.coast_step_s,
-        };
+        // A step given here means a multistep grid, unless the method says otherwise.
+        let method = self.coast_method.unwrap_or(
+            if base.coast_step_s.is_some() || self.coast_step_s.is_some() {
+                CoastMethod::StormerCowell
+            } else {
+                CoastMethod::Dop853
+            },
+        );
+        let step_s = self
+            .coast_step_s
+            .or(base.coast_step_s)
+            .unwrap_or(DEFAULT_COAST_STEP_S);
+        let coast_step_s = method.coast_step_s(step_s);
         PropagatorSettings {
             rel_tol: self.rel_tol.unwrap_or(base.rel_tol),
             abs_tol: self.abs_tol.unwrap_or(base.abs_tol),
