@@ -154,6 +154,7 @@ fn breaches_name_burn_and_constraint() {
         perigee_alt_km: None,
         apogee_alt_km: Some(580.0),
         not_before: None,
+        wait_after_s: None,
         ignition_epoch: None,
         direction_vnb: None,
         reference: None,

@@ -7,7 +7,8 @@
 //! For burn `k` with type `T_k` (paper Section 2.3):
 //!
 //! 1. The earliest ignition is the latest of its `not_before`, the previous cut-off
-//!    plus the checkout interval, and the campaign start.
+//!    plus that burn's checkout period (`wait_after_s`, else the checkout interval),
+//!    and the campaign start.
 //! 2. The burn is centred on the first apsis after that which its type requires:
 //!    PR/PL on apogee, AR/AL on perigee. The apsis is the **mean** one (where the
 //!    Brouwer-Lyddane mean anomaly is pi or 0), not the osculating `r . v = 0`
@@ -160,12 +161,12 @@ fn setup(problem: &Problem) -> Result<Setup> {
     // The models must cover the whole run, whose length depends on the design:
     // bound it by every burn waiting its checkout plus two orbits.
     let mut t = initial.epoch;
-    for b in &config.burns {
+    for (i, b) in config.burns.iter().enumerate() {
         if let Some(nb) = &b.not_before {
             t = t.max(crate::time::parse_epoch(nb)?);
         }
         t += Duration::from_seconds(
-            config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
+            config.wait_after_s(i) + 12000.0 + b.duration_s.unwrap_or(3000.0),
         );
     }
     let end_bound = t
@@ -507,7 +508,8 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
             earliest = earliest.max(crate::time::parse_epoch(nb)?);
         }
         if let Some(e) = prev_end {
-            earliest = earliest.max(e + Duration::from_seconds(s.config.checkout_interval_s));
+            // The previous burn's checkout period (its wait_after_s, else the interval).
+            earliest = earliest.max(e + Duration::from_seconds(s.config.wait_after_s(i - 1)));
         }
         let f = fly_burn(&s, i, spec, &state, earliest, t0)?;
         let name = f.report.name.clone();
@@ -856,7 +858,7 @@ fn read_orbit(s: &Setup, state: &SpacecraftState) -> Result<MeanElements> {
 fn assumptions(s: &Setup) -> Vec<String> {
     vec![
         format!(
-            "Burns centred on the {} apsis their type requires (PR/PL apogee, AR/AL perigee); checkout interval {:.0} s. On an orbit whose measured eccentricity is below 1e-6 the apsis line is not defined: such a burn is centred where the mean longitude meets the measured eccentricity vector's direction (an arbitrary but reproducible phase), and its PR/AR label names only its direction and goal.",
+            "Burns centred on the {} apsis their type requires (PR/PL apogee, AR/AL perigee); checkout interval {:.0} s (a burn's own wait_after_s where it gives one). On an orbit whose measured eccentricity is below 1e-6 the apsis line is not defined: such a burn is centred where the mean longitude meets the measured eccentricity vector's direction (an arbitrary but reproducible phase), and its PR/AR label names only its direction and goal.",
             match s.config.apsis {
                 ApsisDefinition::Mean => "measured-orbit (Brouwer mean elements averaged over two orbits)",
                 ApsisDefinition::Osculating => "osculating (r.v = 0)",

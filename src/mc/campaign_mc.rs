@@ -268,12 +268,12 @@ impl CampaignStudy {
         // Models must cover the longest trial: as the campaign's own bound, each burn
         // waiting its checkout plus two orbits, then the deorbit.
         let mut t = initial.epoch;
-        for b in &config.burns {
+        for (i, b) in config.burns.iter().enumerate() {
             if let Some(nb) = &b.not_before {
                 t = t.max(crate::time::parse_epoch(nb)?);
             }
             t += Duration::from_seconds(
-                config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
+                config.wait_after_s(i) + 12000.0 + b.duration_s.unwrap_or(3000.0),
             );
         }
         let end = t
@@ -405,7 +405,7 @@ impl CampaignStudy {
             }
             if let Some(e) = prev_end {
                 earliest =
-                    earliest.max(e + Duration::from_seconds(self.config.checkout_interval_s));
+                    earliest.max(e + Duration::from_seconds(self.config.wait_after_s(j - 1)));
             }
             let s_early = coast(prop, &state, earliest)?;
             let planner = self.system_with_scale(k_hat)?;

@@ -105,6 +105,12 @@ pub struct OptimizerConfig {
     /// SCvx settings over the optimizer's defaults ([`default_scp_settings`]).
     #[serde(default)]
     pub scp: Option<toml::Table>,
+    /// Campaign window, revolution search and burn-count limits (`[optimizer.schedule]`).
+    #[serde(default)]
+    pub schedule: ScheduleConfig,
+    /// Operational windows: lighting and no-burn intervals (`[optimizer.windows]`).
+    #[serde(default)]
+    pub windows: WindowsConfig,
 }
 
 /// The `[optimizer.trade]` table: target altitudes of the reserve trade study.
@@ -186,6 +192,8 @@ impl Default for OptimizerConfig {
             compare_at_equal_orbit: true,
             trade: TradeConfig::default(),
             scp: None,
+            schedule: ScheduleConfig::default(),
+            windows: WindowsConfig::default(),
         }
     }
 }
@@ -398,6 +406,244 @@ impl OptimizerConfig {
             ));
         }
         self.scp_settings(ctx)?;
+        self.schedule.validate(ctx)?;
+        self.windows.validate(ctx)?;
+        Ok(())
+    }
+}
+
+/// The `[optimizer.schedule]` table: when the campaign may fly, how far the optimizer looks
+/// for a burn's revolution, and how many burns of which types it may use
+/// ([`crate::optimize::schedule`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleConfig {
+    /// No ignition before this epoch (UTC unless suffixed; default: the initial epoch).
+    #[serde(default)]
+    pub not_before: Option<String>,
+    /// The last cut-off at or before this epoch (default: `optimizer.window_days`).
+    #[serde(default)]
+    pub last_cutoff_by: Option<String>,
+    /// Later revolutions tried for each burn beyond the first one its least wait allows
+    /// (default 0: the least-wait revolution only). Each try is a whole SCvx run.
+    #[serde(default)]
+    pub revolution_search: u32,
+    /// Least number of burns, calibration burns included (default: the template's count).
+    #[serde(default)]
+    pub min_burns: Option<usize>,
+    /// Most burns, calibration burns included (default: the template's count).
+    #[serde(default)]
+    pub max_burns: Option<usize>,
+    /// Burn types the alternatives may use after the calibration burns (default: the
+    /// template's types).
+    #[serde(default)]
+    pub burn_types: Option<Vec<crate::propulsion::burn::BurnType>>,
+    /// Least wait after each goal burn but the last of an alternative template, s
+    /// (default: the longest `wait_after_s` of the template's goal burns but its last).
+    #[serde(default)]
+    pub intermediate_wait_s: Option<f64>,
+}
+
+/// Most burns an alternative may have: the enumeration grows as the types to this power.
+pub const MAX_BURNS_LIMIT: usize = 12;
+
+/// A parsed epoch, the error naming `key`.
+pub fn epoch_key(ctx: &str, key: &str, text: &str) -> Result<hifitime::Epoch> {
+    crate::time::parse_epoch(text)
+        .map_err(|e| ApsisError::invalid(ctx, key, text, format!("not an epoch: {e}")))
+}
+
+impl ScheduleConfig {
+    /// Range checks; `ctx` names the file.
+    pub fn validate(&self, ctx: &str) -> Result<()> {
+        let nb = self
+            .not_before
+            .as_deref()
+            .map(|t| epoch_key(ctx, "optimizer.schedule.not_before", t))
+            .transpose()?;
+        let by = self
+            .last_cutoff_by
+            .as_deref()
+            .map(|t| epoch_key(ctx, "optimizer.schedule.last_cutoff_by", t))
+            .transpose()?;
+        if let (Some(a), Some(b)) = (nb, by) {
+            if b <= a {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.schedule.last_cutoff_by",
+                    self.last_cutoff_by.as_deref().unwrap_or_default(),
+                    "must be after optimizer.schedule.not_before",
+                ));
+            }
+        }
+        if self.revolution_search > 5 {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.schedule.revolution_search",
+                self.revolution_search,
+                "must be 0 to 5 (each revolution tried is a whole optimization)",
+            ));
+        }
+        for (key, v) in [
+            ("optimizer.schedule.min_burns", self.min_burns),
+            ("optimizer.schedule.max_burns", self.max_burns),
+        ] {
+            if let Some(n) = v {
+                if !(1..=MAX_BURNS_LIMIT).contains(&n) {
+                    return Err(ApsisError::invalid(
+                        ctx,
+                        key,
+                        n,
+                        format!("must be 1 to {MAX_BURNS_LIMIT}"),
+                    ));
+                }
+            }
+        }
+        if let (Some(a), Some(b)) = (self.min_burns, self.max_burns) {
+            if b < a {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.schedule.max_burns",
+                    b,
+                    format!("below optimizer.schedule.min_burns = {a}"),
+                ));
+            }
+        }
+        if let Some(t) = &self.burn_types {
+            if t.is_empty() {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.schedule.burn_types",
+                    "[]",
+                    "give at least one of \"PR\", \"AR\", \"PL\", \"AL\"",
+                ));
+            }
+        }
+        if let Some(w) = self.intermediate_wait_s {
+            Limits::closed(0.0, 86_400.0 * 60.0, "s").check(
+                ctx,
+                "optimizer.schedule.intermediate_wait_s",
+                w,
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// When burns may fire: `any` time, only in full `sunlight` (outside the penumbra), or only
+/// in `eclipse` (inside the umbra), by the conical shadow model of
+/// [`crate::dynamics::srp::conical_shadow_fraction`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lighting {
+    /// No lighting rule.
+    #[default]
+    Any,
+    /// Shadow function 1 at every instant of the burn.
+    Sunlit,
+    /// Shadow function 0 at every instant of the burn.
+    Eclipse,
+}
+
+/// One `quiet_before` entry: no burn in the `hours` before `epoch`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuietBefore {
+    /// The listed epoch (UTC unless suffixed).
+    pub epoch: String,
+    /// Hours before it in which no burn may fire, h.
+    pub hours: f64,
+}
+
+/// The `[optimizer.windows]` table ([`crate::optimize::windows`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindowsConfig {
+    /// Lighting rule (default `any`).
+    #[serde(default)]
+    pub lighting: Lighting,
+    /// Margin kept from every shadow edge and interval edge by the optimizer's rows, s
+    /// (default 30; the check of the flown burns uses none).
+    #[serde(default = "default_window_margin")]
+    pub margin_s: f64,
+    /// UTC intervals `[start, end]` in which no burn may fire (default none).
+    #[serde(default)]
+    pub no_burn_utc: Vec<[String; 2]>,
+    /// No burn in the given hours before each listed epoch (default none).
+    #[serde(default)]
+    pub quiet_before: Vec<QuietBefore>,
+}
+
+fn default_window_margin() -> f64 {
+    30.0
+}
+
+impl Default for WindowsConfig {
+    fn default() -> Self {
+        Self {
+            lighting: Lighting::Any,
+            margin_s: default_window_margin(),
+            no_burn_utc: Vec::new(),
+            quiet_before: Vec::new(),
+        }
+    }
+}
+
+/// One interval in which no burn may fire.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Forbidden {
+    /// Start.
+    pub start: hifitime::Epoch,
+    /// End.
+    pub end: hifitime::Epoch,
+    /// Where it came from (`no_burn_utc[0]`, `quiet_before[1]`).
+    pub label: String,
+}
+
+impl WindowsConfig {
+    /// True when no rule is set.
+    pub fn is_empty(&self) -> bool {
+        self.lighting == Lighting::Any && self.no_burn_utc.is_empty() && self.quiet_before.is_empty()
+    }
+
+    /// The no-burn intervals of `no_burn_utc` and `quiet_before`, parsed and checked.
+    pub fn forbidden(&self, ctx: &str) -> Result<Vec<Forbidden>> {
+        let mut out = Vec::new();
+        for (i, [a, b]) in self.no_burn_utc.iter().enumerate() {
+            let key = format!("optimizer.windows.no_burn_utc[{i}]");
+            let start = epoch_key(ctx, &key, a)?;
+            let end = epoch_key(ctx, &key, b)?;
+            if end <= start {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    key,
+                    format!("[{a}, {b}]"),
+                    "the end must be after the start",
+                ));
+            }
+            out.push(Forbidden {
+                start,
+                end,
+                label: format!("no_burn_utc[{i}]"),
+            });
+        }
+        for (i, q) in self.quiet_before.iter().enumerate() {
+            let key = format!("optimizer.windows.quiet_before[{i}]");
+            let end = epoch_key(ctx, &format!("{key}.epoch"), &q.epoch)?;
+            Limits::above(0.0, 24.0 * 366.0, "h").check(ctx, &format!("{key}.hours"), q.hours)?;
+            out.push(Forbidden {
+                start: end - hifitime::Duration::from_seconds(3600.0 * q.hours),
+                end,
+                label: format!("quiet_before[{i}]"),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Range checks; `ctx` names the file.
+    pub fn validate(&self, ctx: &str) -> Result<()> {
+        Limits::closed(0.0, 3600.0, "s").check(ctx, "optimizer.windows.margin_s", self.margin_s)?;
+        self.forbidden(ctx)?;
         Ok(())
     }
 }

@@ -47,12 +47,14 @@ pub mod problem;
 pub mod progress;
 pub mod report;
 pub mod run;
+pub mod schedule;
 pub mod screen;
 pub mod seed;
 pub mod setup;
 pub mod status;
 pub mod trade;
 pub mod verify;
+pub mod windows;
 
 pub use multistart::{optimize_multistart, StartSummary};
 pub use polish::PolishRecord;
@@ -85,13 +87,43 @@ pub fn run_optimize_observed(
     let clock = Instant::now();
     let mut setup = setup(problem)?;
     setup.observer = observer;
-    let seed = setup.seed()?;
-    let (opt, starts) = optimize_multistart(&setup, &seed)?;
+    let (setup, opt, starts, alternatives) = if schedule::searches(&setup) {
+        let s = schedule::search(&setup)?;
+        (s.setup, s.opt, s.starts, s.alternatives)
+    } else {
+        let seed = setup.seed()?;
+        let (opt, starts) = optimize_multistart(&setup, &seed)?;
+        (setup, opt, starts, Vec::new())
+    };
     setup.observer.emit(&progress::Event::Phase(
         "checking the plan with the full model and the hand design".into(),
     ));
     let mut report = report(&setup, &opt, clock)?;
     report.starts = starts;
+    // The schedule rules, checked on the flown burns, when the problem sets any beyond the
+    // checkout interval.
+    let has_rules = !alternatives.is_empty()
+        || !setup.model.windows.is_empty()
+        || setup.config.schedule != config::ScheduleConfig::default()
+        || setup.template.burns.iter().any(|b| b.wait_after_s != Some(setup.model.checkout_s));
+    if has_rules {
+        let compliance = schedule::check(&setup, &opt.plan)?;
+        let compliant = compliance.iter().all(|c| c.compliant);
+        if !compliant && report.exit_code == 0 {
+            report.status = "infeasible".into();
+            report.exit_code = 1;
+            report.statement = format!(
+                "{}. The flown burns break an operational rule (schedule section)",
+                report.statement
+            );
+        }
+        report.schedule = Some(schedule::ScheduleSummary {
+            alternatives,
+            rules: schedule::rule_lines(&setup),
+            compliance,
+            compliant,
+        });
+    }
     setup
         .observer
         .emit(&progress::Event::Phase("writing the products".into()));

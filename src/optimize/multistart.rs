@@ -28,7 +28,7 @@ pub struct StartSummary {
 
 /// The order of starts, least first: converged before not, then least fuel (converged)
 /// or least violation (not converged). Ties keep the earlier start.
-fn rank(converged: bool, fuel_kg: f64, max_violation: f64) -> (bool, f64) {
+pub(super) fn rank(converged: bool, fuel_kg: f64, max_violation: f64) -> (bool, f64) {
     (!converged, if converged { fuel_kg } else { max_violation })
 }
 

@@ -212,14 +212,14 @@ pub fn evaluate_plan(
     }
     for k in 1..plan.len() {
         let gap = seconds_between(plan.cutoff(k - 1), plan.ignition(k));
-        if gap < model.checkout_s - 1e-3 {
+        let wait_s = plan.slots[k - 1].wait_after_s;
+        if gap < wait_s - 1e-3 {
             violations.push(ConstraintViolation {
                 burn: Some(k + 1),
                 burn_name: plan.slots[k].name.clone(),
                 constraint: "checkout interval".into(),
                 message: format!(
-                    "ignites {gap:.3} s after the previous cut-off, less than {} s",
-                    model.checkout_s
+                    "ignites {gap:.3} s after the previous cut-off, less than {wait_s} s"
                 ),
             });
         }
@@ -585,6 +585,9 @@ pub fn markdown(r: &OptimizeReport) -> String {
             );
         }
     }
+    if let Some(sched) = &r.schedule {
+        let _ = writeln!(s, "\n{}", super::schedule::summary_markdown(sched));
+    }
     let t = &r.timing;
     let _ = writeln!(
         s,
@@ -743,10 +746,11 @@ fn check_run(
     }
     for k in 1..plan.len() {
         let gap = seconds_between(plan.cutoff(k - 1), plan.ignition(k));
-        if gap < model.checkout_s - 1e-3 {
+        let wait_s = plan.slots[k - 1].wait_after_s;
+        if gap < wait_s - 1e-3 {
             violations.push((
                 format!("{} spacing", plan.slots[k].name),
-                model.checkout_s - gap,
+                wait_s - gap,
                 "s".into(),
             ));
         }

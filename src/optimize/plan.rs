@@ -87,6 +87,31 @@ pub struct BurnSlot {
     /// The template's goal on the altitude the burn controls (mean, km), if any: used by
     /// the seed and by the targeter polish.
     pub goal_alt_km: Option<f64>,
+    /// Least wait from this burn's cut-off to the next ignition (its checkout period), s.
+    #[serde(default)]
+    pub wait_after_s: f64,
+    /// The span the whole burn must lie in, from the operational windows
+    /// ([`super::windows`], margins applied); `None` without windows.
+    #[serde(default)]
+    pub window: Option<Span>,
+}
+
+/// A span of time `[start, end]` (UTC epochs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Span {
+    /// Start.
+    #[serde(with = "epoch_iso")]
+    pub start: Epoch,
+    /// End.
+    #[serde(with = "epoch_iso")]
+    pub end: Epoch,
+}
+
+impl Span {
+    /// Length, s.
+    pub fn length_s(&self) -> f64 {
+        seconds_between(self.start, self.end)
+    }
 }
 
 /// A plan: the slots and the continuous variables.
@@ -208,6 +233,8 @@ mod tests {
             min_duration_s: 0.0,
             max_duration_s: 600.0,
             goal_alt_km: None,
+            wait_after_s: 0.0,
+            window: None,
         };
         let plan = Plan {
             slots: vec![slot],

@@ -299,7 +299,8 @@ pub struct CampaignModel {
     pub band: Band,
     /// Reserve.
     pub reserve: ReserveSpec,
-    /// Least time from a cut-off to the next ignition, s.
+    /// Least time from a cut-off to the next ignition, s, for a burn that gives no
+    /// `wait_after_s` of its own (each slot carries its own, [`BurnSlot::wait_after_s`]).
     pub checkout_s: f64,
     /// Coast after the last cut-off before the final orbit is measured, s (the
     /// campaign's `final_coast_s`, default the checkout interval, as `apsis evaluate`).
@@ -310,6 +311,8 @@ pub struct CampaignModel {
     pub window_end: Epoch,
     /// Units of the residuals and the objective.
     pub scaling: Scaling,
+    /// Operational windows ([`super::windows`]).
+    pub windows: Arc<super::windows::Rules>,
 }
 
 /// One simulated burn.
@@ -584,11 +587,11 @@ impl CampaignModel {
         let mut out = Vec::new();
         for k in 0..slots.len().saturating_sub(1) {
             let (a, b) = (&slots[k], &slots[k + 1]);
-            // cut-off_k + checkout <= ignition_{k+1}
+            // cut-off_k + wait_k <= ignition_{k+1}
             out.push(LinearConstraint {
                 name: format!(
                     "spacing: {} ignites >= {} s after {} cuts off",
-                    b.name, self.checkout_s, a.name
+                    b.name, a.wait_after_s, a.name
                 ),
                 coefficients: vec![
                     (2 * k, a.period_s / TIME_UNIT_S),
@@ -596,8 +599,30 @@ impl CampaignModel {
                     (2 * k + 2, -b.period_s / TIME_UNIT_S),
                     (2 * k + 3, half),
                 ],
-                upper: (seconds_between(a.reference_apsis, b.reference_apsis) - self.checkout_s)
+                upper: (seconds_between(a.reference_apsis, b.reference_apsis) - a.wait_after_s)
                     / TIME_UNIT_S,
+            });
+        }
+        // Operational windows: ignition_k >= span start, cut-off_k <= span end.
+        for (k, s) in slots.iter().enumerate() {
+            let Some(w) = s.window else { continue };
+            out.push(LinearConstraint {
+                name: format!(
+                    "operational window: {} ignites at or after {}",
+                    s.name,
+                    crate::time::format_iso_utc(w.start)
+                ),
+                coefficients: vec![(2 * k, -s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
+                upper: seconds_between(w.start, s.reference_apsis) / TIME_UNIT_S,
+            });
+            out.push(LinearConstraint {
+                name: format!(
+                    "operational window: {} cuts off at or before {}",
+                    s.name,
+                    crate::time::format_iso_utc(w.end)
+                ),
+                coefficients: vec![(2 * k, s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
+                upper: seconds_between(s.reference_apsis, w.end) / TIME_UNIT_S,
             });
         }
         if let (Some(first), Some(last)) = (slots.first(), slots.last()) {

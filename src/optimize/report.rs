@@ -159,6 +159,10 @@ pub struct OptimizeReport {
     pub starts: Vec<StartSummary>,
     /// Timing.
     pub timing: Timing,
+    /// The schedule search and the operational-window check, when the problem sets
+    /// either ([`super::schedule`], [`super::windows`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<super::schedule::ScheduleSummary>,
 }
 
 /// The Table 2 rows of a simulated plan.
@@ -343,6 +347,7 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
             segments_propagated: opt.segments.0,
             segments_reused: opt.segments.1,
         },
+        schedule: None,
         evaluation,
     })
 }

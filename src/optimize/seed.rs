@@ -42,6 +42,13 @@ pub struct TemplateBurn {
     pub calibration_duration_s: Option<f64>,
     /// Goal on the altitude the burn controls (mean, km).
     pub goal_alt_km: Option<f64>,
+    /// Least wait after its cut-off, s (default: the model's checkout interval).
+    #[serde(default)]
+    pub wait_after_s: Option<f64>,
+    /// Revolutions passed over after the first one its least wait and the windows allow
+    /// (the discrete revolution choice of [`super::schedule`]).
+    #[serde(default)]
+    pub extra_revolutions: u32,
 }
 
 /// The burns of a campaign, and where they came from.
@@ -73,6 +80,8 @@ pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template
             burn_type,
             calibration_duration_s,
             goal_alt_km,
+            wait_after_s: None,
+            extra_revolutions: 0,
         });
     };
     let raise_perigee = target.perigee_alt_km > start.perigee_alt_km + ALREADY_THERE_KM;
@@ -198,6 +207,7 @@ pub fn impulsive_seed(
     let mut earliest = model.window_start.max(model.initial.epoch);
     let mut slots = Vec::new();
     let mut durations = Vec::new();
+    let mut offsets = Vec::new();
     for burn in &template.burns {
         let apsis = burn_apsis(burn.burn_type);
         let duration_of = |orbit: &MeanApsides, mass_kg: f64| -> Result<f64> {
@@ -232,7 +242,8 @@ pub fn impulsive_seed(
             let dv = apsidal_delta_v_m_s(burn.burn_type, orbit, goal);
             Ok(duration_for(&model.system, mass_kg, model.dry_mass_kg, dv)?.min(limits.max_burn_s))
         };
-        // Coast to the earliest ignition, then look for an apsis far enough ahead.
+        // Coast to the earliest ignition, then look for an apsis far enough ahead whose
+        // operational windows can hold the burn, passing over `extra_revolutions` of them.
         let mut before = super::plan::coast(prop, &state, earliest)?;
         let guess_s = duration_of(&MeanApsides::point(&before)?, before.mass_kg)?;
         let mut search_from = super::plan::coast(
@@ -240,13 +251,37 @@ pub fn impulsive_seed(
             &before,
             earliest + Duration::from_seconds(0.5 * guess_s),
         )?;
-        let (at_apsis, period_s, duration_s) = loop {
+        // A state at or before the half orbit ahead of the next apsis (window sampling).
+        let mut track_from = before;
+        let mut to_pass = burn.extra_revolutions;
+        let (at_apsis, period_s, duration_s, window, phi0) = loop {
             let fix = crate::orbit_measure::next_measured_apsis(prop, &search_from, apsis)?;
             let (at, period_s) = (fix.state, fix.period_s);
             let d = duration_of(&MeanApsides::point(&at)?, at.mass_kg)?;
             if seconds_between(earliest, at.epoch) >= 0.5 * d {
-                break (at, period_s, d);
+                let placed = if model.windows.is_empty() {
+                    Some((None, 0.0))
+                } else {
+                    let from = earliest.max(at.epoch - Duration::from_seconds(0.5 * period_s));
+                    let to = at.epoch + Duration::from_seconds(0.5 * period_s);
+                    let start = super::plan::coast(prop, &track_from, from)?;
+                    let samples = prop
+                        .propagate(&start, to, &[], Some(super::windows::SEED_SAMPLE_STEP_S))?
+                        .samples;
+                    let intervals = model.windows.allowed_intervals(&samples, from, to)?;
+                    model
+                        .windows
+                        .burn_span(&intervals, at.epoch, period_s, d)
+                        .map(|(span, phi)| (Some(span), phi))
+                };
+                if let Some((window, phi)) = placed {
+                    if to_pass == 0 {
+                        break (at, period_s, d, window, phi);
+                    }
+                    to_pass -= 1;
+                }
             }
+            track_from = at;
             search_from = super::plan::coast(
                 prop,
                 &at,
@@ -270,12 +305,14 @@ pub fn impulsive_seed(
             min_duration_s: min_d,
             max_duration_s: max_d,
             goal_alt_km: burn.goal_alt_km,
+            wait_after_s: burn.wait_after_s.unwrap_or(model.checkout_s),
+            window,
         };
         let duration_s = duration_s.clamp(min_d, max_d);
         // Fly the burn with the full model from a state before its ignition.
         let one = Plan {
             slots: vec![slot.clone()],
-            offsets_orbits: vec![0.0],
+            offsets_orbits: vec![phi0],
             durations_s: vec![duration_s],
         };
         if before.epoch > one.ignition(0) {
@@ -285,12 +322,13 @@ pub fn impulsive_seed(
         state = prop
             .propagate(&before, one.cutoff(0), &burns, None)?
             .final_state;
-        earliest = one.cutoff(0) + Duration::from_seconds(model.checkout_s);
+        earliest = one.cutoff(0) + Duration::from_seconds(slot.wait_after_s);
         slots.push(slot);
         durations.push(duration_s);
+        offsets.push(phi0);
     }
     Ok(Plan {
-        offsets_orbits: vec![0.0; slots.len()],
+        offsets_orbits: offsets,
         slots,
         durations_s: durations,
     })
@@ -319,6 +357,18 @@ pub fn repair_spacing(model: &CampaignModel, plan: &Plan, max_offset_orbits: f64
     }
     let mut earliest = model.window_start.max(model.initial.epoch);
     for k in 0..out.len() {
+        // Inside the burn's operational window first (a start moved off the seed can
+        // leave it), then no earlier than the spacing allows.
+        if let Some(w) = out.slots[k].window {
+            let early_s = seconds_between(out.ignition(k), w.start);
+            let late_s = seconds_between(w.end, out.cutoff(k));
+            let period_s = out.slots[k].period_s;
+            if early_s > 0.0 {
+                out.offsets_orbits[k] += (early_s + 1e-3) / period_s;
+            } else if late_s > 0.0 {
+                out.offsets_orbits[k] -= (late_s + 1e-3) / period_s;
+            }
+        }
         let s = &out.slots[k];
         let late_s = seconds_between(out.ignition(k), earliest);
         if late_s > 0.0 {
@@ -334,7 +384,7 @@ pub fn repair_spacing(model: &CampaignModel, plan: &Plan, max_offset_orbits: f64
             }
             out.offsets_orbits[k] = phi;
         }
-        earliest = out.cutoff(k) + Duration::from_seconds(model.checkout_s);
+        earliest = out.cutoff(k) + Duration::from_seconds(out.slots[k].wait_after_s);
     }
     Ok(out)
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use hifitime::Duration;
 
 use super::config::OptimizerConfig;
-use super::plan::{controlled_apsis, Apsis, Plan};
+use super::plan::{controlled_apsis, seconds_between, Apsis, Plan};
 use super::problem::{
     Band, CampaignModel, ImpulsiveDeorbit, MeanApsides, ReserveSpec, Scaling, TargetOrbit,
 };
@@ -73,6 +73,8 @@ fn template_of(
                     burn_type: b.burn_type,
                     calibration_duration_s: b.duration_s,
                     goal_alt_km: b.controlled_goal_km(),
+                    wait_after_s: Some(c.wait_after_s(i)),
+                    extra_revolutions: 0,
                 })
                 .collect(),
             source: format!("problem file [campaign]: {} burns", c.burns.len()),
@@ -190,17 +192,57 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         .band
         .or(campaign.as_ref().map(|c| c.band))
         .unwrap_or_default();
-    // Default window: a day, plus per burn its checkout and two orbits of the start orbit
-    // (the seed waits at most one orbit for its apsis, and the burn itself is short).
+    // Default window: a day, plus per burn its least wait and two orbits of the start orbit
+    // (the seed waits at most one orbit for its apsis, and the burn itself is short), plus
+    // the revolutions the schedule search may pass over and the burns an alternative may
+    // add (each with the longest wait).
     let start_period_s = std::f64::consts::TAU
         * ((crate::constants::R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km))
             .powi(3)
             / crate::constants::MU_EARTH_KM3S2)
             .sqrt();
-    let window_days = config.window_days.unwrap_or_else(|| {
-        1.0 + template.burns.len() as f64 * (checkout_s + 2.0 * start_period_s) / 86400.0
-    });
-    let window_end = initial.epoch + Duration::from_days(window_days);
+    let sched = &config.schedule;
+    let waits: Vec<f64> = template
+        .burns
+        .iter()
+        .map(|b| b.wait_after_s.unwrap_or(checkout_s))
+        .collect();
+    let longest_wait_s = waits
+        .iter()
+        .copied()
+        .chain(sched.intermediate_wait_s)
+        .fold(checkout_s, f64::max);
+    let most_burns = sched.max_burns.unwrap_or(0).max(template.burns.len());
+    let added = (most_burns - template.burns.len()) as f64;
+    let revolutions = (2 + sched.revolution_search) as f64;
+    let not_before = sched
+        .not_before
+        .as_deref()
+        .map(|t| super::config::epoch_key(&ctx, "optimizer.schedule.not_before", t))
+        .transpose()?
+        .unwrap_or(initial.epoch)
+        .max(initial.epoch);
+    let window_end = match sched.last_cutoff_by.as_deref() {
+        Some(t) => super::config::epoch_key(&ctx, "optimizer.schedule.last_cutoff_by", t)?,
+        None => {
+            let window_days = config.window_days.unwrap_or_else(|| {
+                1.0 + seconds_between(initial.epoch, not_before) / 86400.0
+                    + (waits.iter().sum::<f64>()
+                        + added * longest_wait_s
+                        + most_burns as f64 * revolutions * start_period_s)
+                        / 86400.0
+            });
+            initial.epoch + Duration::from_days(window_days)
+        }
+    };
+    if window_end <= not_before {
+        return Err(ApsisError::invalid(
+            &ctx,
+            "optimizer.schedule.last_cutoff_by",
+            crate::time::format_iso_utc(window_end),
+            "must be after the initial epoch and optimizer.schedule.not_before",
+        ));
+    }
     let end = window_end + Duration::from_seconds(eol.span_bound_s() + 86400.0);
     let scenario = Scenario::new(problem.clone(), end)?;
     let mut propagator = scenario.propagator()?;
@@ -248,9 +290,14 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
             .as_ref()
             .and_then(|c| c.final_coast_s)
             .unwrap_or(checkout_s),
-        window_start: initial.epoch,
+        window_start: not_before,
         window_end,
         scaling,
+        windows: Arc::new(super::windows::Rules::from_config(
+            &config.windows,
+            config.max_offset_orbits,
+            &ctx,
+        )?),
     };
     Ok(Setup {
         limits: DurationLimits {

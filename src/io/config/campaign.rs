@@ -102,6 +102,10 @@ pub struct BurnSpec {
     /// Earliest ignition, UTC (GMAT or ISO form; default none).
     #[serde(default)]
     pub not_before: Option<String>,
+    /// Least wait from this burn's cut-off to the next ignition (its checkout period), s.
+    /// Default: `campaign.checkout_interval_s`.
+    #[serde(default)]
+    pub wait_after_s: Option<f64>,
     /// Ignition epoch of a burn taken from an operations plan (GMAT or ISO form, UTC unless
     /// suffixed): the burn starts exactly then and lasts `duration_s` (required with it);
     /// no apsis is sought and no goal is targeted. Default none (the burn is centred on the
@@ -302,8 +306,21 @@ impl CampaignConfig {
         }
         for (i, b) in self.burns.iter().enumerate() {
             validate_burn(ctx, i, b)?;
+            COAST_S.check_opt(
+                ctx,
+                &format!("campaign.burns[{i}].wait_after_s"),
+                b.wait_after_s,
+            )?;
         }
         Ok(())
+    }
+
+    /// Least wait after burn `i`'s cut-off, s: its `wait_after_s`, else the checkout interval.
+    pub fn wait_after_s(&self, i: usize) -> f64 {
+        self.burns
+            .get(i)
+            .and_then(|b| b.wait_after_s)
+            .unwrap_or(self.checkout_interval_s)
     }
 }
 
