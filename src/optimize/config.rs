@@ -572,10 +572,24 @@ pub struct WindowsConfig {
     /// No burn in the given hours before each listed epoch (default none).
     #[serde(default)]
     pub quiet_before: Vec<QuietBefore>,
+    /// The seed takes the first revolution whose windows hold the burn within this offset
+    /// of its apsis, orbits (default 0.02, 7 deg: a cosine loss under 0.8 %).
+    #[serde(default = "default_near_apsis")]
+    pub near_apsis_orbits: f64,
+    /// Else, after this many revolutions that hold it at all, the one nearest its apsis
+    /// (default 16, about a day in LEO).
+    #[serde(default = "default_look_ahead")]
+    pub look_ahead_revolutions: usize,
 }
 
 fn default_window_margin() -> f64 {
     30.0
+}
+fn default_near_apsis() -> f64 {
+    0.02
+}
+fn default_look_ahead() -> usize {
+    16
 }
 
 impl Default for WindowsConfig {
@@ -585,6 +599,8 @@ impl Default for WindowsConfig {
             margin_s: default_window_margin(),
             no_burn_utc: Vec::new(),
             quiet_before: Vec::new(),
+            near_apsis_orbits: default_near_apsis(),
+            look_ahead_revolutions: default_look_ahead(),
         }
     }
 }
@@ -643,6 +659,19 @@ impl WindowsConfig {
     /// Range checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
         Limits::closed(0.0, 3600.0, "s").check(ctx, "optimizer.windows.margin_s", self.margin_s)?;
+        Limits::closed(0.0, 0.5, "orbits").check(
+            ctx,
+            "optimizer.windows.near_apsis_orbits",
+            self.near_apsis_orbits,
+        )?;
+        if !(1..=1000).contains(&self.look_ahead_revolutions) {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.windows.look_ahead_revolutions",
+                self.look_ahead_revolutions,
+                "must be 1 to 1000",
+            ));
+        }
         self.forbidden(ctx)?;
         Ok(())
     }

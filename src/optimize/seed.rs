@@ -196,6 +196,16 @@ fn raises(burn_type: BurnType) -> bool {
     )
 }
 
+/// Where the seed puts a burn: the apsis state, its period, the duration, the window span
+/// and the offset of the centre from the apsis.
+type Placement = (
+    crate::SpacecraftState,
+    f64,
+    f64,
+    Option<super::plan::Span>,
+    f64,
+);
+
 /// The impulsive apsidal seed (module docs): slots and variables.
 pub fn impulsive_seed(
     model: &CampaignModel,
@@ -254,9 +264,26 @@ pub fn impulsive_seed(
         // A state at or before the half orbit ahead of the next apsis (window sampling).
         let mut track_from = before;
         let mut to_pass = burn.extra_revolutions;
+        // With windows: the first revolution that holds the burn within
+        // `near_apsis_orbits` of its apsis, else, after `look_ahead_revolutions` that hold
+        // it at all, the one nearest its apsis (an offset costs the cosine of its angle;
+        // a revolution of waiting costs one orbit of drag).
+        let mut best_seen: Option<Placement> = None;
+        let mut looked = 0;
         let (at_apsis, period_s, duration_s, window, phi0) = loop {
             let fix = crate::orbit_measure::next_measured_apsis(prop, &search_from, apsis)?;
             let (at, period_s) = (fix.state, fix.period_s);
+            if at.epoch > model.window_end {
+                if let Some(b) = best_seen {
+                    break b;
+                }
+                return Err(ApsisError::invalid(
+                    "optimizer schedule",
+                    format!("{} revolution", burn.name),
+                    crate::time::format_iso_utc(at.epoch),
+                    "no revolution before the campaign window closes lets the burn fire after its least wait and inside [optimizer.windows]",
+                ));
+            }
             let d = duration_of(&MeanApsides::point(&at)?, at.mass_kg)?;
             if seconds_between(earliest, at.epoch) >= 0.5 * d {
                 let placed = if model.windows.is_empty() {
@@ -275,10 +302,23 @@ pub fn impulsive_seed(
                         .map(|(span, phi)| (Some(span), phi))
                 };
                 if let Some((window, phi)) = placed {
-                    if to_pass == 0 {
-                        break (at, period_s, d, window, phi);
+                    if to_pass > 0 {
+                        to_pass -= 1;
+                    } else {
+                        let here = (at, period_s, d, window, phi);
+                        if phi.abs() <= model.windows.near_apsis_orbits {
+                            break here;
+                        }
+                        if best_seen.as_ref().is_none_or(|b| phi.abs() < b.4.abs()) {
+                            best_seen = Some(here);
+                        }
+                        looked += 1;
+                        if looked >= model.windows.look_ahead_revolutions {
+                            if let Some(b) = best_seen {
+                                break b;
+                            }
+                        }
                     }
-                    to_pass -= 1;
                 }
             }
             track_from = at;

@@ -18,7 +18,11 @@
 //! samples the full-model trajectory over the half orbit either side of the apsis, finds
 //! the allowed intervals there ([`Rules::allowed_intervals`]: the lit or dark arcs, edges
 //! where the shadow's switching function crosses zero, minus the no-burn intervals) and
-//! keeps the one that holds the burn nearest its apsis ([`Rules::burn_span`]). The span,
+//! keeps the one that holds the burn nearest its apsis ([`Rules::burn_span`]); it takes
+//! the first revolution where that is within `near_apsis_orbits` of the apsis, else,
+//! after `look_ahead_revolutions` revolutions, the one where it is nearest (an offset
+//! `phi` costs about `1 - cos(2 pi phi)` of the burn's delta-V; a revolution of waiting,
+//! one orbit of drag). The span,
 //! shrunk by `margin_s` at both ends, becomes two exact linear rows
 //! `ignition >= start`, `cut-off <= end` ([`super::problem::CampaignModel::linear_constraints`]).
 //! An apsis with no such interval is passed over: the burn moves to the next revolution,
@@ -59,6 +63,10 @@ pub struct Rules {
     pub forbidden: Vec<Forbidden>,
     /// Largest offset of a burn centre from its apsis, orbits (the optimizer's bound).
     pub max_offset_orbits: f64,
+    /// The seed takes the first revolution that holds the burn this near its apsis, orbits.
+    pub near_apsis_orbits: f64,
+    /// Else, after this many revolutions that hold it at all, the nearest of them.
+    pub look_ahead_revolutions: usize,
 }
 
 /// The shadow function `nu` at a geocentric EME2000 position and epoch.
@@ -75,6 +83,8 @@ impl Rules {
             margin_s: cfg.margin_s,
             forbidden: cfg.forbidden(ctx)?,
             max_offset_orbits,
+            near_apsis_orbits: cfg.near_apsis_orbits,
+            look_ahead_revolutions: cfg.look_ahead_revolutions,
         })
     }
 
