@@ -265,3 +265,25 @@ fn checkout_days_search() {
     assert_eq!(r.status, "converged", "{}", r.statement);
     assert!(s.alternatives.iter().all(|a| a.status == "converged"), "{:?}", s.alternatives);
 }
+
+/// The sunlit rule bites on the bundled problem: the unconstrained optimum
+/// (`results/fermi-2022-optimized/plan.json`) fires a burn outside full sunlight, so the
+/// `problems/fermi-2022-sunlit.toml` plan, which the check finds lit throughout, had to
+/// move. (The check reads the plan's epochs only; the shadow function is evaluated on a
+/// fresh propagation.)
+#[test]
+fn the_unconstrained_optimum_breaks_the_sunlit_rule() {
+    let setup = optimized_with("[optimizer.windows]\nlighting = \"sunlit\"\n");
+    let text =
+        std::fs::read_to_string(common::root().join("results/fermi-2022-optimized/plan.json"))
+            .unwrap();
+    let plan: apsis::optimize::plan::Plan = serde_json::from_str(&text).unwrap();
+    let rows = apsis::optimize::schedule::check(&setup, &plan).unwrap();
+    // Burns 1, 2 and 5 fire in the umbra (shadow function 0 throughout).
+    let dark: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.lighting_ok == Some(false))
+        .map(|r| r.name.as_str())
+        .collect();
+    assert!(!dark.is_empty(), "{rows:?}");
+}

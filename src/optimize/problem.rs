@@ -603,48 +603,36 @@ impl CampaignModel {
                     / TIME_UNIT_S,
             });
         }
-        // Operational windows: ignition_k >= span start, cut-off_k <= span end.
+        // ignition_k >= t and cut-off_k <= t, the rows of the windows below.
+        let ignites_after = |k: usize, s: &BurnSlot, t: Epoch, what: &str| LinearConstraint {
+            name: format!(
+                "{what}: {} ignites at or after {}",
+                s.name,
+                crate::time::format_iso_utc(t)
+            ),
+            coefficients: vec![(2 * k, -s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
+            upper: seconds_between(t, s.reference_apsis) / TIME_UNIT_S,
+        };
+        let cuts_off_before = |k: usize, s: &BurnSlot, t: Epoch, what: &str| LinearConstraint {
+            name: format!(
+                "{what}: {} cuts off at or before {}",
+                s.name,
+                crate::time::format_iso_utc(t)
+            ),
+            coefficients: vec![(2 * k, s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
+            upper: seconds_between(s.reference_apsis, t) / TIME_UNIT_S,
+        };
+        // Operational windows: each burn inside its span.
         for (k, s) in slots.iter().enumerate() {
-            let Some(w) = s.window else { continue };
-            out.push(LinearConstraint {
-                name: format!(
-                    "operational window: {} ignites at or after {}",
-                    s.name,
-                    crate::time::format_iso_utc(w.start)
-                ),
-                coefficients: vec![(2 * k, -s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
-                upper: seconds_between(w.start, s.reference_apsis) / TIME_UNIT_S,
-            });
-            out.push(LinearConstraint {
-                name: format!(
-                    "operational window: {} cuts off at or before {}",
-                    s.name,
-                    crate::time::format_iso_utc(w.end)
-                ),
-                coefficients: vec![(2 * k, s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
-                upper: seconds_between(s.reference_apsis, w.end) / TIME_UNIT_S,
-            });
+            if let Some(w) = s.window {
+                out.push(ignites_after(k, s, w.start, "operational window"));
+                out.push(cuts_off_before(k, s, w.end, "operational window"));
+            }
         }
+        // The campaign window.
         if let (Some(first), Some(last)) = (slots.first(), slots.last()) {
-            let n = slots.len() - 1;
-            out.push(LinearConstraint {
-                name: format!(
-                    "window: {} ignites at or after {}",
-                    first.name,
-                    crate::time::format_iso_utc(self.window_start)
-                ),
-                coefficients: vec![(0, -first.period_s / TIME_UNIT_S), (1, half)],
-                upper: seconds_between(self.window_start, first.reference_apsis) / TIME_UNIT_S,
-            });
-            out.push(LinearConstraint {
-                name: format!(
-                    "window: {} cuts off at or before {}",
-                    last.name,
-                    crate::time::format_iso_utc(self.window_end)
-                ),
-                coefficients: vec![(2 * n, last.period_s / TIME_UNIT_S), (2 * n + 1, half)],
-                upper: seconds_between(last.reference_apsis, self.window_end) / TIME_UNIT_S,
-            });
+            out.push(ignites_after(0, first, self.window_start, "window"));
+            out.push(cuts_off_before(slots.len() - 1, last, self.window_end, "window"));
         }
         out
     }
