@@ -287,3 +287,22 @@ fn the_unconstrained_optimum_breaks_the_sunlit_rule() {
         .collect();
     assert!(!dark.is_empty(), "{rows:?}");
 }
+
+/// The revolution choice is discrete: passing over one revolution moves the burn's
+/// reference apsis by one anomalistic period (within the minute the apsis drifts by
+/// over an orbit of drag and J2; the period itself is about 5,700 s) and its revolution
+/// number by exactly one, and the burns after it follow by their least waits.
+#[test]
+fn one_more_revolution_moves_the_burn_by_one_period() {
+    let mut setup = optimized_with("");
+    let natural = setup.seed().unwrap();
+    setup.template.burns[2].extra_revolutions = 1;
+    let later = setup.seed().unwrap();
+    let (a, b) = (&natural.slots[2], &later.slots[2]);
+    assert_eq!(b.revolution, a.revolution + 1);
+    let moved_s = seconds_between(a.reference_apsis, b.reference_apsis);
+    assert!((moved_s - a.period_s).abs() < 60.0, "{moved_s} s vs period {}", a.period_s);
+    // Burns 1 and 2 are untouched; burn 4 still follows burn 3 by its least wait.
+    assert_eq!(natural.slots[..2], later.slots[..2]);
+    assert!(seconds_between(later.cutoff(2), later.ignition(3)) >= b.wait_after_s);
+}
