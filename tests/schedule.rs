@@ -30,7 +30,10 @@ const LONGEST_PERIOD_S: f64 = 5_760.0;
 /// before that plus one orbit plus half the burn (it takes the first apsis after the
 /// wait): `gap_s` against `wait_s`, for a burn of `duration_s`.
 fn assert_least_wait(label: &str, gap_s: f64, wait_s: f64, duration_s: f64) {
-    assert!(gap_s >= wait_s - 1e-6, "{label}: {gap_s} s after, least {wait_s} s");
+    assert!(
+        gap_s >= wait_s - 1e-6,
+        "{label}: {gap_s} s after, least {wait_s} s"
+    );
     assert!(
         gap_s < wait_s + LONGEST_PERIOD_S + 0.5 * duration_s,
         "{label}: {gap_s} s after, more than one orbit beyond the least {wait_s} s"
@@ -85,7 +88,11 @@ fn optimized_with(windows_toml: &str) -> apsis::optimize::Setup {
     let path = problem("fermi-2022-optimized.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let file = write_problem(dir.path(), "windows.toml", &format!("{text}\n{windows_toml}"));
+    let file = write_problem(
+        dir.path(),
+        "windows.toml",
+        &format!("{text}\n{windows_toml}"),
+    );
     let p = Problem::from_file(&file).unwrap();
     apsis::optimize::setup(&p).unwrap()
 }
@@ -138,7 +145,10 @@ fn lighting_edges_match_the_shadow_model() {
                     (edge - d, edge + d)
                 };
                 assert!(allowed(nu_at(inside)), "{lighting:?} edge {edge}: inside");
-                assert!(!allowed(nu_at(outside)), "{lighting:?} edge {edge}: outside");
+                assert!(
+                    !allowed(nu_at(outside)),
+                    "{lighting:?} edge {edge}: outside"
+                );
                 edges += 1;
             }
         }
@@ -226,10 +236,17 @@ fn bad_schedule_and_window_keys_are_refused_by_name() {
         let text = if edit.starts_with('[') {
             format!("{base}\n{edit}")
         } else {
-            base.replacen("[optimizer.schedule]\n", &format!("[optimizer.schedule]\n{edit}"), 1)
+            base.replacen(
+                "[optimizer.schedule]\n",
+                &format!("[optimizer.schedule]\n{edit}"),
+                1,
+            )
         };
         let p = write_problem(dir.path(), "bad.toml", &text);
-        let out = apsis(dir.path(), &["optimize", p.to_str().unwrap(), "--output", "out"]);
+        let out = apsis(
+            dir.path(),
+            &["optimize", p.to_str().unwrap(), "--output", "out"],
+        );
         let err = stderr(&out);
         if out.status.code() != Some(2)
             || !err.contains(key)
@@ -242,7 +259,10 @@ fn bad_schedule_and_window_keys_are_refused_by_name() {
     // A negative wait after a burn, in [[campaign.burns]].
     let text = base.replacen("wait_after_s = 86400.0", "wait_after_s = -5.0", 1);
     let p = write_problem(dir.path(), "bad.toml", &text);
-    let out = apsis(dir.path(), &["evaluate", p.to_str().unwrap(), "--output", "out"]);
+    let out = apsis(
+        dir.path(),
+        &["evaluate", p.to_str().unwrap(), "--output", "out"],
+    );
     let err = stderr(&out);
     if out.status.code() != Some(2) || !err.contains("campaign.burns[0].wait_after_s") {
         failures.push(format!("wait_after_s: exit {:?}: {err}", out.status.code()));
@@ -263,7 +283,11 @@ fn checkout_days_search() {
     assert!(s.alternatives.len() >= 2, "{:?}", s.alternatives);
     assert!(s.compliant, "{:?}", s.compliance);
     assert_eq!(r.status, "converged", "{}", r.statement);
-    assert!(s.alternatives.iter().all(|a| a.status == "converged"), "{:?}", s.alternatives);
+    assert!(
+        s.alternatives.iter().all(|a| a.status == "converged"),
+        "{:?}",
+        s.alternatives
+    );
 }
 
 /// The sunlit rule bites on the bundled problem: the unconstrained optimum
@@ -301,7 +325,11 @@ fn one_more_revolution_moves_the_burn_by_one_period() {
     let (a, b) = (&natural.slots[2], &later.slots[2]);
     assert_eq!(b.revolution, a.revolution + 1);
     let moved_s = seconds_between(a.reference_apsis, b.reference_apsis);
-    assert!((moved_s - a.period_s).abs() < 60.0, "{moved_s} s vs period {}", a.period_s);
+    assert!(
+        (moved_s - a.period_s).abs() < 60.0,
+        "{moved_s} s vs period {}",
+        a.period_s
+    );
     // Burns 1 and 2 are untouched; burn 4 still follows burn 3 by its least wait.
     assert_eq!(natural.slots[..2], later.slots[..2]);
     assert!(seconds_between(later.cutoff(2), later.ignition(3)) >= b.wait_after_s);

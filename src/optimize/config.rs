@@ -619,7 +619,9 @@ pub struct Forbidden {
 impl WindowsConfig {
     /// True when no rule is set.
     pub fn is_empty(&self) -> bool {
-        self.lighting == Lighting::Any && self.no_burn_utc.is_empty() && self.quiet_before.is_empty()
+        self.lighting == Lighting::Any
+            && self.no_burn_utc.is_empty()
+            && self.quiet_before.is_empty()
     }
 
     /// The no-burn intervals of `no_burn_utc` and `quiet_before`, parsed and checked.

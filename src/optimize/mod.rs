@@ -105,7 +105,11 @@ pub fn run_optimize_observed(
     let has_rules = !alternatives.is_empty()
         || !setup.model.windows.is_empty()
         || setup.config.schedule != config::ScheduleConfig::default()
-        || setup.template.burns.iter().any(|b| b.wait_after_s != Some(setup.model.checkout_s));
+        || setup
+            .template
+            .burns
+            .iter()
+            .any(|b| b.wait_after_s != Some(setup.model.checkout_s));
     if has_rules {
         let compliance = schedule::check(&setup, &opt.plan)?;
         let compliant = compliance.iter().all(|c| c.compliant);

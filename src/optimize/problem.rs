@@ -632,7 +632,12 @@ impl CampaignModel {
         // The campaign window.
         if let (Some(first), Some(last)) = (slots.first(), slots.last()) {
             out.push(ignites_after(0, first, self.window_start, "window"));
-            out.push(cuts_off_before(slots.len() - 1, last, self.window_end, "window"));
+            out.push(cuts_off_before(
+                slots.len() - 1,
+                last,
+                self.window_end,
+                "window",
+            ));
         }
         out
     }

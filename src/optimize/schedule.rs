@@ -110,16 +110,18 @@ pub fn rule_lines(setup: &Setup) -> Vec<String> {
         .iter()
         .map(|b| format!("{} {:.0} s", b.name, b.wait_after_s.unwrap_or(m.checkout_s)))
         .collect();
-    out.push(format!("least wait after each burn of the template: {}", waits.join(", ")));
+    out.push(format!(
+        "least wait after each burn of the template: {}",
+        waits.join(", ")
+    ));
     let w = &m.windows;
     match w.lighting {
         super::config::Lighting::Any => {}
         super::config::Lighting::Sunlit => out.push(
             "lighting: every instant of every burn in full sunlight (shadow function 1)".into(),
         ),
-        super::config::Lighting::Eclipse => out.push(
-            "lighting: every instant of every burn in the umbra (shadow function 0)".into(),
-        ),
+        super::config::Lighting::Eclipse => out
+            .push("lighting: every instant of every burn in the umbra (shadow function 0)".into()),
     }
     for f in &w.forbidden {
         out.push(format!(
@@ -139,7 +141,10 @@ pub fn rule_lines(setup: &Setup) -> Vec<String> {
 }
 
 /// The independent check of `plan` ([`super::windows::check_plan`]) under the rules of `setup`.
-pub fn check(setup: &Setup, plan: &super::plan::Plan) -> Result<Vec<super::windows::BurnCompliance>> {
+pub fn check(
+    setup: &Setup,
+    plan: &super::plan::Plan,
+) -> Result<Vec<super::windows::BurnCompliance>> {
     let m = &setup.model;
     let burns: Vec<(String, crate::propagate::ScheduledBurn, f64)> = (0..plan.len())
         .filter(|&k| plan.durations_s[k] > 0.0)
@@ -190,7 +195,10 @@ pub fn summary_markdown(s: &ScheduleSummary) -> String {
 /// Whether `[optimizer.schedule]` asks for more than the template.
 pub fn searches(setup: &Setup) -> bool {
     let s = &setup.config.schedule;
-    s.revolution_search > 0 || s.min_burns.is_some() || s.max_burns.is_some() || s.burn_types.is_some()
+    s.revolution_search > 0
+        || s.min_burns.is_some()
+        || s.max_burns.is_some()
+        || s.burn_types.is_some()
 }
 
 fn raises(t: BurnType) -> bool {
@@ -228,7 +236,11 @@ pub fn sequence_goals(
             goal = goal.max(p);
         }
         let moved = goal - now;
-        let right_way = if raises(t) { moved > NO_CHANGE_KM } else { moved < -NO_CHANGE_KM };
+        let right_way = if raises(t) {
+            moved > NO_CHANGE_KM
+        } else {
+            moved < -NO_CHANGE_KM
+        };
         if !right_way {
             return None;
         }
@@ -248,11 +260,7 @@ pub fn sequence_goals(
 
 /// The templates of step 1 of the module docs: the problem's template first, then every
 /// other valid sequence. `checkout_s` is the default wait; `ctx` names the file.
-pub fn alternatives(
-    setup: &Setup,
-    start: &MeanApsides,
-    ctx: &str,
-) -> Result<Vec<Template>> {
+pub fn alternatives(setup: &Setup, start: &MeanApsides, ctx: &str) -> Result<Vec<Template>> {
     let template = &setup.template;
     let sched = &setup.config.schedule;
     let mut out = vec![template.clone()];
@@ -287,9 +295,12 @@ pub fn alternatives(
         perigee_alt_km: setup.model.target.perigee_alt_km,
         apogee_alt_km: setup.model.target.apogee_alt_km,
     };
-    let intermediate_wait_s = sched
-        .intermediate_wait_s
-        .or_else(|| goal_burns.first().filter(|_| goal_burns.len() > 1).and_then(|b| b.wait_after_s));
+    let intermediate_wait_s = sched.intermediate_wait_s.or_else(|| {
+        goal_burns
+            .first()
+            .filter(|_| goal_burns.len() > 1)
+            .and_then(|b| b.wait_after_s)
+    });
     let key = |t: &Template| -> Vec<(String, Option<i64>)> {
         t.burns
             .iter()
@@ -305,7 +316,10 @@ pub fn alternatives(
     for n in lo.max(calibration.len() + 1)..=hi {
         let n_goal = n - calibration.len();
         // Every sequence of n_goal types: a number in base |types|.
-        let combos = unique.len().checked_pow(n_goal as u32).unwrap_or(usize::MAX);
+        let combos = unique
+            .len()
+            .checked_pow(n_goal as u32)
+            .unwrap_or(usize::MAX);
         if combos > 1 << 16 {
             return Err(ApsisError::invalid(
                 ctx,
@@ -333,7 +347,11 @@ pub fn alternatives(
                     burn_type: t,
                     calibration_duration_s: None,
                     goal_alt_km: Some(g),
-                    wait_after_s: if i == 0 && n_goal > 1 { intermediate_wait_s } else { None },
+                    wait_after_s: if i == 0 && n_goal > 1 {
+                        intermediate_wait_s
+                    } else {
+                        None
+                    },
                     extra_revolutions: 0,
                 });
             }
@@ -448,7 +466,10 @@ pub fn search(setup: &Setup) -> Result<Searched> {
         let (a, run) = try_one(setup, t, label)?;
         tried.push(a);
         if let Some(r) = run {
-            if best.as_ref().is_none_or(|(_, _, b)| rank(&r.1) < rank(&b.1)) {
+            if best
+                .as_ref()
+                .is_none_or(|(_, _, b)| rank(&r.1) < rank(&b.1))
+            {
                 best = Some((tried.len() - 1, t.clone(), r));
             }
         }
@@ -501,7 +522,9 @@ pub fn alternatives_markdown(rows: &[Alternative]) -> String {
             a.types,
             a.extra_revolutions,
             a.status,
-            a.note.as_deref().map_or(String::new(), |n| format!(": {n}")),
+            a.note
+                .as_deref()
+                .map_or(String::new(), |n| format!(": {n}")),
             num(a.fuel_kg, 4),
             num(a.margin_kg, 3),
             num(a.campaign_length_days, 3),

@@ -98,7 +98,8 @@ impl Rules {
     /// `c - (a + b)` for `sunlit`, minus the umbra boundary `c - (b - a)` for `eclipse`).
     fn lighting_switch(&self, s: &SpacecraftState) -> Result<f64> {
         let sun = crate::bodies::sun_eme2000_km(s.epoch)?;
-        let [penumbra, umbra] = conical_shadow_switches_rad(&s.position_km, &sun, R_SUN_KM, R_EARTH_KM);
+        let [penumbra, umbra] =
+            conical_shadow_switches_rad(&s.position_km, &sun, R_SUN_KM, R_EARTH_KM);
         // The sunlit hemisphere is lit whatever the cone says (GMAT's shortcut agrees).
         let day_side = s.position_km.dot(&sun) > 0.0;
         Ok(match self.lighting {
@@ -121,7 +122,10 @@ impl Rules {
     ) -> Result<Vec<Span>> {
         let mut lit: Vec<Span> = Vec::new();
         if self.lighting == Lighting::Any || samples.is_empty() {
-            lit.push(Span { start: from, end: to });
+            lit.push(Span {
+                start: from,
+                end: to,
+            });
         } else {
             let values: Vec<f64> = samples
                 .iter()
