@@ -408,12 +408,15 @@ fn rank(o: &Optimized) -> (bool, f64) {
     )
 }
 
+/// A setup with its optimization and starts.
+type Run = (Setup, Optimized, Vec<StartSummary>);
+
 /// One optimization of `template`, recorded as an alternative.
 fn try_one(
     setup: &Setup,
     template: &Template,
     label: String,
-) -> Result<(Alternative, Option<(Setup, Optimized, Vec<StartSummary>)>)> {
+) -> Result<(Alternative, Option<Run>)> {
     let mut s = setup.clone();
     s.template = template.clone();
     let record = |status: String, note: Option<String>| Alternative {
@@ -456,7 +459,7 @@ pub fn search(setup: &Setup) -> Result<Searched> {
     let start = MeanApsides::point(&setup.model.initial)?;
     let templates = alternatives(setup, &start, &ctx)?;
     let mut tried = Vec::new();
-    let mut best: Option<(usize, Template, (Setup, Optimized, Vec<StartSummary>))> = None;
+    let mut best: Option<(usize, Template, Run)> = None;
     for (i, t) in templates.iter().enumerate() {
         let label = if i == 0 {
             "template".to_string()

@@ -219,7 +219,7 @@ pub fn subtract(intervals: &[Span], forbidden: &[Forbidden]) -> Vec<Span> {
         }
         out = next;
     }
-    out.sort_by(|a, b| a.start.cmp(&b.start));
+    out.sort_by_key(|s| s.start);
     out
 }
 
