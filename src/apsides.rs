@@ -189,3 +189,137 @@ pub fn impulsive_estimate(
         duration_s: fuel_kg / perf.mass_flow_kg_s,
     })
 }
+
+/// How far (km) a goal may lie on the wrong side of the orbit a burn is planned to
+/// start from before [`check_burn_directions`] refuses the campaign. The planned
+/// chain (each goal met, each fixed-duration burn by vis-viva) ignores the drift
+/// between burns (drag, the J3 eccentricity cycle: a few tenths of a km over days),
+/// so a goal closer than this is left to the flight, which checks the burn against
+/// its real pre-burn orbit ([`wrong_way`] with the targeter's tolerance).
+pub const PLANNED_DIRECTION_MARGIN_KM: f64 = 1.0;
+
+/// Why a burn of `burn_type` cannot reach `goal_km` on its controlled altitude from
+/// an orbit of mean `perigee_km` x `apogee_km`, or None when it can: a raise (PR/AR,
+/// posigrade) only lifts the altitude it controls and a lowering (PL/AL, retrograde)
+/// only lowers it (vis-viva: a tangential impulse at one apsis moves the other the
+/// way of the impulse). `margin_km` is the slack allowed before the goal counts as
+/// the other way.
+pub fn wrong_way(
+    burn_type: crate::propulsion::burn::BurnType,
+    goal_km: f64,
+    perigee_km: f64,
+    apogee_km: f64,
+    margin_km: f64,
+    whence: &str,
+) -> Option<String> {
+    use crate::io::config::campaign::{burn_type_code, controlled_apsis};
+    use crate::propulsion::burn::BurnType as T;
+    let controlled = controlled_apsis(burn_type);
+    let now_km = match controlled {
+        Apsis::Perigee => perigee_km,
+        Apsis::Apogee => apogee_km,
+    };
+    let raise = matches!(burn_type, T::PeriapsisRaise | T::ApoapsisRaise);
+    let against_km = if raise { now_km - goal_km } else { goal_km - now_km };
+    (against_km > margin_km).then(|| {
+        let (verb, other) = if raise {
+            ("lower", if controlled == Apsis::Perigee { "PL" } else { "AL" })
+        } else {
+            ("raise", if controlled == Apsis::Perigee { "PR" } else { "AR" })
+        };
+        format!(
+            "a {} burn ({}) cannot {verb} the {} altitude: its goal {goal_km:.3} km lies {against_km:.3} km {} the {now_km:.3} km of the {perigee_km:.3} x {apogee_km:.3} km orbit (mean perigee x apogee; {whence}) it starts from; use type = \"{other}\", or remove the burn",
+            burn_type_code(burn_type),
+            if raise { "posigrade" } else { "retrograde" },
+            controlled.name(),
+            if raise { "below" } else { "above" },
+        )
+    })
+}
+
+/// Refuse a campaign with a goal burn whose goal lies the other way (issue 28 item
+/// 1), before any burn is flown: the same check in every command that flies the
+/// `[campaign]` burns (evaluate, eol, optimize, montecarlo). The orbit each burn
+/// starts from is the planned one: the initial mean orbit `start`, then each goal
+/// burn's controlled altitude at its goal (the burn point staying where it is), and
+/// each fixed-duration burn's vis-viva effect (`dV = c ln(m0/m1)` at the current
+/// mass flow, tangential at the burn apsis). An operations-plan burn
+/// (`ignition_epoch`) ends the check: its effect depends on where it fires.
+pub fn check_burn_directions(
+    ctx: &str,
+    burns: &[crate::io::config::campaign::BurnSpec],
+    start: &MeanElements,
+    system: &PropulsionSystem,
+    dry_mass_kg: f64,
+    mass_kg: f64,
+) -> Result<()> {
+    use crate::io::config::campaign::{burn_apsis, controlled_apsis};
+    let (mut perigee_km, mut apogee_km) = (start.perigee_altitude_km(), start.apogee_altitude_km());
+    let mut mass_kg = mass_kg;
+    for (i, b) in burns.iter().enumerate() {
+        if b.ignition_epoch.is_some() {
+            return Ok(());
+        }
+        let burn_point_km = match burn_apsis(b.burn_type) {
+            Apsis::Perigee => perigee_km,
+            Apsis::Apogee => apogee_km,
+        };
+        let far_km = match (b.duration_s, b.controlled_goal_km()) {
+            (_, Some(goal_km)) => {
+                let planned = if i == 0 {
+                    "the initial orbit".to_string()
+                } else {
+                    format!("the initial orbit after burns 1-{i} as planned")
+                };
+                if let Some(why) = wrong_way(
+                    b.burn_type,
+                    goal_km,
+                    perigee_km,
+                    apogee_km,
+                    PLANNED_DIRECTION_MARGIN_KM,
+                    &planned,
+                ) {
+                    let key = match controlled_apsis(b.burn_type) {
+                        Apsis::Perigee => "perigee_alt_km",
+                        Apsis::Apogee => "apogee_alt_km",
+                    };
+                    return Err(ApsisError::invalid(
+                        ctx,
+                        format!("campaign.burns[{i}].{key}"),
+                        goal_km,
+                        format!("{why}; nothing was flown"),
+                    ));
+                }
+                goal_km
+            }
+            (Some(duration_s), None) => {
+                let perf = system.performance((mass_kg - dry_mass_kg).max(0.0))?;
+                let fuel_kg = (perf.mass_flow_kg_s * duration_s).min(mass_kg - dry_mass_kg);
+                let dv_kms = 1e-3 * perf.exhaust_velocity_m_s() * (mass_kg / (mass_kg - fuel_kg)).ln();
+                mass_kg -= fuel_kg;
+                let r_b = R_EARTH_KM + burn_point_km;
+                let a = R_EARTH_KM + 0.5 * (perigee_km + apogee_km);
+                let v = (MU_EARTH_KM3S2 * (2.0 / r_b - 1.0 / a)).max(0.0).sqrt();
+                let signed = if matches!(
+                    b.burn_type,
+                    crate::propulsion::burn::BurnType::PeriapsisRaise
+                        | crate::propulsion::burn::BurnType::ApoapsisRaise
+                ) {
+                    dv_kms
+                } else {
+                    -dv_kms
+                };
+                let v1 = (v + signed).max(0.0);
+                let inv_a1 = 2.0 / r_b - v1 * v1 / MU_EARTH_KM3S2;
+                if inv_a1 <= 0.0 {
+                    return Ok(()); // escape: nothing left to plan against
+                }
+                2.0 / inv_a1 - r_b - R_EARTH_KM
+            }
+            (None, None) => return Ok(()),
+        };
+        perigee_km = burn_point_km.min(far_km);
+        apogee_km = burn_point_km.max(far_km);
+    }
+    Ok(())
+}

@@ -84,6 +84,13 @@ fn fixed_epoch_burn_replays_the_gmat_finite_burn() {
     assert_eq!(b.start_utc, "2022-08-07T05:11:09.000");
     assert_eq!(b.status, "fixed-epoch");
     assert!(b.apsis.is_none());
+    // An operations plan has no goal to miss (issue 28 item 2: it was reported as
+    // "VIOLATION burn 1: goal: fixed-epoch" and the run exited 1).
+    assert!(
+        report.constraint_violations.is_empty() && report.feasible(),
+        "a well-formed fixed-epoch plan is flagged: {:?}",
+        report.constraint_violations
+    );
     let post = b.post_burn.as_ref().expect("post-burn orbit reported");
     assert_eq!(post.epoch_utc, "2022-08-07T05:14:26.400000");
     let end = Vector3::from(post.position_km);

@@ -84,13 +84,18 @@ pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
 /// and 5), the burn point becomes the perigee and the goal is flat in the duration,
 /// so a corrector can stop anywhere past it. Near that kink (goal within
 /// [`CIRCULARISATION_BAND_KM`] of the burn apsis' altitude, or beyond it) the goal
-/// is given as the equivalent mean semi-major axis `a* = R + (h* + h_burn) / 2`,
-/// monotonic in the duration; an ideal tangential burn leaves `h_burn` unchanged,
-/// so `a*` puts the far side at `h*`. The tolerance on `a` is half the altitude
-/// tolerance because `a` moves half as fast.
+/// is given as a mean semi-major axis, monotonic in the duration. It is the goal
+/// orbit's, `a* = R + (h* + h_other*) / 2`, when the burn states the other altitude
+/// too (`perigee_alt_km` and `apogee_alt_km`: a circularisation to 526 x 526 km aims
+/// at the 526 km circle's `a`, issue 23 item 4); otherwise `a* = R + (h* + h_burn) / 2`,
+/// which puts the far side at `h*` when the burn leaves `h_burn` unchanged (an ideal
+/// tangential burn). One burn sets `a`, not the shape: whether both altitudes end
+/// within tolerance is checked afterwards and said in the burn's status. The
+/// tolerance on `a` is half the altitude tolerance because `a` moves half as fast.
 pub fn targeter_goal(
     controlled: Apsis,
     goal_km: f64,
+    other_goal_km: Option<f64>,
     pre: &MeanElements,
     tolerance_km: f64,
 ) -> (Goal, f64) {
@@ -106,7 +111,7 @@ pub fn targeter_goal(
     };
     if kink {
         (
-            Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + h_burn)),
+            Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + other_goal_km.unwrap_or(h_burn))),
             0.5 * tolerance_km,
         )
     } else {
@@ -119,6 +124,8 @@ pub fn targeter_goal(
 
 /// Everything a run needs.
 struct Setup {
+    /// The problem file, for messages.
+    ctx: String,
     scenario: Scenario,
     propagator: Propagator,
     system: Arc<PropulsionSystem>,
@@ -157,24 +164,22 @@ fn setup(problem: &Problem) -> Result<Setup> {
         ));
     }
     let initial = crate::scenario::initial_state(problem)?;
-    // The models must cover the whole run, whose length depends on the design:
-    // bound it by every burn waiting its checkout plus two orbits.
-    let mut t = initial.epoch;
-    for b in &config.burns {
-        if let Some(nb) = &b.not_before {
-            t = t.max(crate::time::parse_epoch(nb)?);
-        }
-        t += Duration::from_seconds(
-            config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
-        );
-    }
-    let end_bound = t
-        + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
-        + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+    let m0 = mean_elements(&initial.position_km, &initial.velocity_kms)?;
+    crate::apsides::check_burn_directions(
+        &ctx,
+        &config.burns,
+        &m0,
+        &system,
+        dry_mass_kg,
+        initial.mass_kg,
+    )?;
+    // The models must cover the whole run, whose length depends on the design.
+    let end_bound = config.end_bound(&ctx, initial.epoch, eol.span_bound_s() + 86400.0)?;
     let scenario = Scenario::new(problem.clone(), end_bound)?;
     let mut propagator = scenario.propagator()?;
     propagator.thrust_sample_step_s = config.thrust_sample_step_s;
     Ok(Setup {
+        ctx,
         scenario,
         propagator,
         system,
@@ -198,6 +203,32 @@ fn burn_label(i: usize, spec: &BurnSpec) -> String {
     spec.name
         .clone()
         .unwrap_or_else(|| format!("burn {}", i + 1))
+}
+
+/// A goal burn whose goal lies the other way of the orbit it starts from: refused
+/// (exit 2) before it is flown, naming the burn's key, its goal and that orbit.
+fn wrong_way_error(
+    s: &Setup,
+    i: usize,
+    spec: &BurnSpec,
+    goal_km: f64,
+    why: &str,
+    at: Epoch,
+) -> ApsisError {
+    let key = match controlled_apsis(spec.burn_type) {
+        Apsis::Perigee => "perigee_alt_km",
+        Apsis::Apogee => "apogee_alt_km",
+    };
+    ApsisError::invalid(
+        &s.ctx,
+        format!("campaign.burns[{i}].{key}"),
+        goal_km,
+        format!(
+            "{why}; refused before this burn ({} apsis {}) was flown; nothing was written",
+            burn_apsis(spec.burn_type).name(),
+            crate::time::format_iso_utc(at)
+        ),
+    )
 }
 
 fn fly_burn(
@@ -237,6 +268,7 @@ fn fly_burn(
     let fix = next_apsis(prop, &s_early, apsis, after, s.config.apsis)?;
     let direction = spec.burn_type.direction();
     let mut targeted = "duration".to_string();
+    let mut circularising = false;
     let (execution, end_state, start, duration_s, status, iterations, impulsive, p_start, p_end) =
         match spec.duration_s {
             Some(d) => {
@@ -256,13 +288,31 @@ fn fly_burn(
             }
             None => {
                 let goal_km = spec.controlled_goal_km().unwrap_or_default();
+                // The goal must lie the way the burn thrusts, on the orbit it really
+                // starts from (the planned chain was checked in `setup`).
+                if let Some(why) = crate::apsides::wrong_way(
+                    spec.burn_type,
+                    goal_km,
+                    fix.mean.perigee_altitude_km(),
+                    fix.mean.apogee_altitude_km(),
+                    GOAL_CHECK_KM,
+                    &format!(
+                        "at its {} apsis {}",
+                        burn_apsis(spec.burn_type).name(),
+                        crate::time::format_iso_utc(fix.epoch)
+                    ),
+                ) {
+                    return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
+                }
                 let (goal, tolerance) = targeter_goal(
                     controlled,
                     goal_km,
+                    spec.uncontrolled_goal_km(),
                     &fix.mean,
                     s.config.altitude_tolerance_km,
                 );
                 targeted = format!("{} {:.3}", goal.label(), goal.target());
+                circularising = matches!(goal, Goal::SmaKm(_));
                 let request = TargetRequest {
                     initial: s_early,
                     placement: Placement::CentredOn(fix.epoch),
@@ -274,6 +324,15 @@ fn fly_burn(
                     settings: s.config.targeter.unwrap_or_default(),
                 };
                 let r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
+                if r.duration_s <= 0.0 {
+                    // Even no burn overshoots the goal on the targeter's own measure:
+                    // the goal lies the other way. Nothing is flown backwards.
+                    let why = format!(
+                        "even no burn leaves the goal behind ({})",
+                        r.message()
+                    );
+                    return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
+                }
                 let status = if goals_met(&r) {
                     "converged".to_string()
                 } else {
@@ -306,6 +365,7 @@ fn fly_burn(
         apsis: Some(self::apsis::summary(&fix, s.config.apsis, apsis)),
         targeted,
         direction,
+        circularising,
     };
     burn_flown(s, i, spec, flight, t0)
 }
@@ -325,6 +385,9 @@ struct Flight {
     apsis: Option<self::apsis::ApsisSummary>,
     targeted: String,
     direction: ThrustDirection,
+    /// A goal burn aimed at a semi-major axis ([`targeter_goal`]): both stated
+    /// altitudes are its goals.
+    circularising: bool,
 }
 
 /// A burn of fixed duration from `state` at `start`: the execution, the state at cut-off
@@ -415,8 +478,64 @@ fn fly_fixed_epoch_burn(
         apsis: None,
         targeted: format!("ignition {}", crate::time::format_iso_utc_us(start)),
         direction,
+        circularising: false,
     };
     burn_flown(s, i, spec, flight, t0)
+}
+
+/// The start of a goal burn's status when the targeter met its own goal but the
+/// burn's stated goals are not all within tolerance (issue 23 item 4).
+pub const GOALS_MISSED: &str = "goals not met";
+
+/// Whether a goal burn met its stated goals on the post-burn orbit `post` within
+/// `tolerance_km`: None when it did (the status stays "converged"), else a status
+/// giving each miss. The controlled altitude is always a goal; a circularising burn
+/// (aimed at a semi-major axis) has the other stated altitude as a goal too, and one
+/// burn sets `a`, not the shape, so the status says which altitude ends where.
+fn stated_goals_status(
+    spec: &BurnSpec,
+    post: &MeanElements,
+    tolerance_km: f64,
+    circularising: bool,
+) -> Option<String> {
+    let controlled = controlled_apsis(spec.burn_type);
+    let altitude = |a: Apsis| match a {
+        Apsis::Perigee => post.perigee_altitude_km(),
+        Apsis::Apogee => post.apogee_altitude_km(),
+    };
+    let mut goals = vec![(controlled, spec.controlled_goal_km()?)];
+    if circularising {
+        if let Some(other) = spec.uncontrolled_goal_km() {
+            goals.push((controlled.opposite(), other));
+        }
+    }
+    goals.sort_by_key(|(a, _)| *a != Apsis::Perigee);
+    if goals
+        .iter()
+        .all(|(a, g)| (altitude(*a) - g).abs() <= tolerance_km)
+    {
+        return None;
+    }
+    let misses = goals
+        .iter()
+        .map(|(a, g)| {
+            format!(
+                "{} {:.3} km (goal {g:.3}, miss {:+.3})",
+                a.name(),
+                altitude(*a),
+                altitude(*a) - g
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    Some(if circularising && goals.len() == 2 {
+        format!(
+            "{GOALS_MISSED}: {misses}, tolerance {tolerance_km} km; one burn at the {} sets the semi-major axis of the goal orbit, not its shape",
+            burn_apsis(spec.burn_type).name()
+        )
+    } else {
+        format!("{GOALS_MISSED}: {misses}, tolerance {tolerance_km} km")
+    })
 }
 
 /// The report of a flown burn.
@@ -435,9 +554,16 @@ fn burn_flown(s: &Setup, i: usize, spec: &BurnSpec, f: Flight, t0: Epoch) -> Res
         apsis,
         targeted,
         direction,
+        circularising,
     } = f;
     let controlled = controlled_apsis(spec.burn_type);
     let post = read_orbit(s, &end_state)?;
+    let status = if status == "converged" {
+        stated_goals_status(spec, &post, s.config.altitude_tolerance_km, circularising)
+            .unwrap_or(status)
+    } else {
+        status
+    };
     let schedule = scheduled_burn(
         s.system.clone(),
         s.dry_mass_kg,
@@ -523,7 +649,16 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
                 ),
             });
         }
-        if f.report.status != "converged" && f.report.status != "fixed-duration" {
+        // A burn with nothing to meet (a fixed duration, or an operations plan's
+        // ignition epoch and duration) has no goal to miss.
+        if f.report.status.starts_with(GOALS_MISSED) {
+            // Said in the status with each miss; a violation only beyond
+            // GOAL_CHECK_KM (below, on each stated goal of the burn).
+            warnings.push(format!("{name}: {}", f.report.status));
+        } else if !matches!(
+            f.report.status.as_str(),
+            "converged" | "fixed-duration" | "fixed-epoch"
+        ) {
             violations.push(ConstraintViolation {
                 burn: Some(i + 1),
                 burn_name: name.clone(),

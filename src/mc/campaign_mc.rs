@@ -265,20 +265,17 @@ impl CampaignStudy {
         let nominal_system = Arc::new(PropulsionSystem::new(&propulsion)?);
         let dry_mass_kg = problem.dry_mass_kg()?;
         let initial = crate::scenario::initial_state(problem)?;
-        // Models must cover the longest trial: as the campaign's own bound, each burn
-        // waiting its checkout plus two orbits, then the deorbit.
-        let mut t = initial.epoch;
-        for b in &config.burns {
-            if let Some(nb) = &b.not_before {
-                t = t.max(crate::time::parse_epoch(nb)?);
-            }
-            t += Duration::from_seconds(
-                config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
-            );
-        }
-        let end = t
-            + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
-            + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+        // The template's goals must lie the way its burns thrust, as in `evaluate`.
+        crate::apsides::check_burn_directions(
+            &ctx,
+            &config.burns,
+            &crate::elements::mean::mean_elements(&initial.position_km, &initial.velocity_kms)?,
+            &nominal_system,
+            dry_mass_kg,
+            initial.mass_kg,
+        )?;
+        // Models must cover the longest trial: the campaign's own bound.
+        let end = config.end_bound(&ctx, initial.epoch, eol.span_bound_s() + 86400.0)?;
         let scenario = Scenario::new(problem.clone(), end)?;
         let mut propagator = scenario.propagator()?;
         // No thrust-history samples are needed: one per burn.
@@ -449,6 +446,7 @@ impl CampaignStudy {
                     let (goal, tolerance) = targeter_goal(
                         controlled,
                         goal_km,
+                        spec.uncontrolled_goal_km(),
                         &fix.mean,
                         self.config.altitude_tolerance_km,
                     );
@@ -830,12 +828,12 @@ pub fn run_campaign_montecarlo(
     if let Some(s) = overrides.seed {
         settings.seed = s;
     }
+    let study = CampaignStudy::new(problem, settings.clone())?;
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let phase = super::driver::phase_spinner(
         "Flying the nominal campaign and its deorbit (no errors)",
         overrides.quiet,
     );
-    let study = CampaignStudy::new(problem, settings.clone())?;
     let nominal = study.nominal()?;
     super::driver::finish_phase(&phase, "Nominal campaign flown");
     let clock = Instant::now();

@@ -162,6 +162,17 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let dry_mass_kg = problem.dry_mass_kg()?;
     let initial = crate::scenario::initial_state(problem)?;
     let start = apsides_of(&initial)?;
+    if let Some(c) = &campaign {
+        // The template's goals must lie the way its burns thrust, as in `evaluate`.
+        crate::apsides::check_burn_directions(
+            &ctx,
+            &c.burns,
+            &crate::elements::mean::mean_elements(&initial.position_km, &initial.velocity_kms)?,
+            &system,
+            dry_mass_kg,
+            initial.mass_kg,
+        )?;
+    }
     let tolerance_km = config
         .target_tolerance_km
         .or(campaign.as_ref().map(|c| c.altitude_tolerance_km))

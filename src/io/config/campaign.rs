@@ -252,6 +252,30 @@ fn yes() -> bool {
 }
 
 impl CampaignConfig {
+    /// A bound on when a run of these burns from `start` ends, for the models' span:
+    /// every burn waiting its checkout plus two orbits, from its `not_before` or its
+    /// `ignition_epoch` when later (so a plan past the data's end is refused when the
+    /// models load, before any coast: issue 28 item 3), then the final coast and
+    /// `tail_s` (the end of life's span).
+    pub fn end_bound(&self, ctx: &str, start: hifitime::Epoch, tail_s: f64) -> Result<hifitime::Epoch> {
+        use hifitime::Duration;
+        let mut t = start;
+        for (i, b) in self.burns.iter().enumerate() {
+            for (key, text) in [("not_before", &b.not_before), ("ignition_epoch", &b.ignition_epoch)] {
+                if let Some(text) = text {
+                    let e = crate::time::parse_epoch(text).map_err(|e| {
+                        ApsisError::invalid(ctx, format!("campaign.burns[{i}].{key}"), text, e.to_string())
+                    })?;
+                    t = t.max(e);
+                }
+            }
+            t += Duration::from_seconds(
+                self.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
+            );
+        }
+        Ok(t + Duration::from_seconds(self.final_coast_s.unwrap_or(self.checkout_interval_s) + tail_s))
+    }
+
     /// Range and consistency checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
         if self.burns.is_empty() {
