@@ -306,7 +306,20 @@ impl ModelLibrary {
                             None => crate::data::store::DataKind::SpaceWeather.default_path(),
                         };
                         data_files.push(p.clone());
-                        let mut sw = CssiSpaceWeather::from_file(&p)?;
+                        // A reader's error names the data file; say also which
+                        // problem file and key chose it (issue 28 item 6).
+                        let mut sw = CssiSpaceWeather::from_file(&p).map_err(|e| {
+                            ApsisError::invalid(
+                                problem.source_path.display().to_string(),
+                                if d.space_weather_file.is_some() {
+                                    "force_model.drag.space_weather_file"
+                                } else {
+                                    "force_model.drag.space_weather (the default file)"
+                                },
+                                p.display(),
+                                e.to_string(),
+                            )
+                        })?;
                         if let Some(kp) = d.monthly_kp {
                             sw = sw.with_monthly_kp(kp)?;
                         }
@@ -513,16 +526,26 @@ fn span_keys(problem: &Problem) -> String {
     if problem.target.is_some() {
         keys.push("target.goal_epoch");
     }
+    let mut owned = Vec::new();
     if let Some(c) = &problem.campaign {
+        // A burn's own epoch sets the span first (issue 28 item 6: the right key).
+        for (i, b) in c.burns.iter().enumerate() {
+            if b.ignition_epoch.is_some() {
+                owned.push(format!("campaign.burns[{i}].ignition_epoch"));
+            } else if b.not_before.is_some() {
+                owned.push(format!("campaign.burns[{i}].not_before"));
+            }
+        }
         keys.push("campaign.checkout_interval_s");
         if c.final_coast_s.is_some() {
             keys.push("campaign.final_coast_s");
         }
     }
-    if keys.is_empty() {
+    owned.extend(keys.into_iter().map(String::from));
+    if owned.is_empty() {
         "initial_state.epoch".into()
     } else {
-        format!("the run's end (set by {})", keys.join(", "))
+        format!("the run's end (set by {})", owned.join(", "))
     }
 }
 
@@ -635,11 +658,19 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
             "no state given",
         ));
     };
+    // The keys the state came from, for the messages below (issue 28 item 6).
+    let input = if st.position_km.is_some() {
+        "initial_state.velocity_kms (with position_km)"
+    } else if st.keplerian.is_some() {
+        "initial_state.keplerian (sma_km, ecc)"
+    } else {
+        "initial_state.apsides"
+    };
     let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2)?;
     if osc.ecc.is_nan() || osc.ecc >= 1.0 {
         return Err(ApsisError::invalid(
             &ctx,
-            "initial_state",
+            input,
             format!("e = {:.6}", osc.ecc),
             "not a bound orbit",
         ));
@@ -648,9 +679,16 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
     if rp < R_EARTH_KM {
         return Err(ApsisError::invalid(
             &ctx,
-            "initial_state",
-            format!("perigee altitude {:.3} km", rp - R_EARTH_KM),
-            "the orbit passes below the Earth's surface",
+            input,
+            match (st.position_km, st.velocity_kms) {
+                (Some(p), Some(v)) => format!("{v:?} km/s at {p:?} km"),
+                _ => "the elements given".to_string(),
+            },
+            format!(
+                "this state's orbit has its perigee {:.3} km below the Earth's surface (perigee altitude {:.3} km): check the velocity's signs and units",
+                R_EARTH_KM - rp,
+                rp - R_EARTH_KM
+            ),
         ));
     }
     Ok(SpacecraftState {

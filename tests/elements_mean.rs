@@ -44,9 +44,14 @@ fn split(x: &State) -> (Vector3<f64>, Vector3<f64>) {
 
 /// Samples `(t, state)` every `dt_s` over `span_s` of the J2 problem.
 fn j2_samples(span_s: f64, dt_s: f64) -> Vec<(f64, State)> {
+    j2_samples_from(appendix_a(), span_s, dt_s)
+}
+
+/// Samples `(t, state)` every `dt_s` over `span_s` of the J2 problem from `x0`.
+fn j2_samples_from(x0: State, span_s: f64, dt_s: f64) -> Vec<(f64, State)> {
     let mut rhs = point_mass_j2;
-    let mut integ = Dop853::new(&mut rhs, 0.0, appendix_a(), IntegratorOptions::default()).unwrap();
-    let mut out = vec![(0.0, appendix_a())];
+    let mut integ = Dop853::new(&mut rhs, 0.0, x0, IntegratorOptions::default()).unwrap();
+    let mut out = vec![(0.0, x0)];
     let n = (span_s / dt_s).round() as usize;
     for i in 1..=n {
         let t = i as f64 * dt_s;
@@ -244,12 +249,6 @@ fn bad_inputs_are_errors() {
         ta_rad: 0.0,
     };
     assert!(osculating_to_mean(&model, &low).is_err());
-    let retro = KeplerianElements {
-        sma_km: 7000.0,
-        inc_rad: 179f64.to_radians(),
-        ..low
-    };
-    assert!(osculating_to_mean(&model, &retro).is_err());
     assert!(mean_elements(
         &Vector3::new(7000.0, 0.0, 0.0),
         &Vector3::new(0.0, 20.0, 0.0)
@@ -370,5 +369,101 @@ fn val_gmat_brouwer_mean_short() {
             ang(m.argp_rad + m.mean_anomaly_rad, gmat[4] + gmat[5])
                 < 2.0 * GMAT_BROUWER_ANGLE_TOL_DEG
         );
+    }
+}
+
+/// A retrograde, near-equatorial orbit (issue 28 item 4: 175-180 deg were refused):
+/// a = 6950 km, e = 0.03 (so the short-period SMA term in `(a/r)^3` is large even
+/// where `sin^2 i` vanishes), at inclination `inc_deg`, as a Cartesian state.
+fn retrograde_state(inc_deg: f64) -> State {
+    let el = KeplerianElements {
+        sma_km: 6950.0,
+        ecc: 0.03,
+        inc_rad: inc_deg.to_radians(),
+        raan_rad: 40f64.to_radians(),
+        argp_rad: 75f64.to_radians(),
+        ta_rad: 20f64.to_radians(),
+    };
+    let (r, v) = el.to_cartesian(MU_EARTH_KM3S2).unwrap();
+    Vector6::new(r.x, r.y, r.z, v.x, v.y, v.z)
+}
+
+/// Brouwer's theory must hold up to 180 deg. Against the J2 dynamics, an independent
+/// reference: over a day the mean SMA stays within the same 50 m as at 25.6 deg
+/// ([`MEAN_SMA_SWING_TOL_KM`]: first-order theory) while the osculating SMA swings by
+/// km (Brouwer's `3 a gamma2 (1 - 3 cos^2 i) ((a/r)^3 - (1-e^2)^-3/2)` term: about
+/// 2 x 9.6 km x 2 x 3e = 3.5 km peak to peak at e = 0.03), and the one-orbit average
+/// of the osculating SMA and inclination agrees with the mean ones to the same
+/// second-order bounds as at 25.6 deg ([`AVERAGE_VS_BROUWER_TOL_KM`], 1e-5 rad).
+#[test]
+fn val_retrograde_equatorial_mean_elements_hold_to_180_deg() {
+    for inc_deg in [176.0, 178.0, 179.5, 180.0] {
+        let x0 = retrograde_state(inc_deg);
+        let (r0, v0) = split(&x0);
+        let osc0 = KeplerianElements::from_cartesian(&r0, &v0, MU_EARTH_KM3S2).unwrap();
+        let period = osc0.period_s(MU_EARTH_KM3S2).unwrap();
+        let day = j2_samples_from(x0, 86_400.0, 60.0);
+        let (mut osc_min, mut osc_max, mut mean_min, mut mean_max) =
+            (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for (_, x) in &day {
+            let (r, v) = split(x);
+            let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap();
+            let mean = mean_elements(&r, &v)
+                .unwrap_or_else(|e| panic!("{inc_deg} deg: mean elements refused: {e}"));
+            assert!(mean.inc_rad.to_degrees() > 170.0, "{inc_deg} deg: mean inc {}", mean.inc_rad.to_degrees());
+            osc_min = osc_min.min(osc.sma_km);
+            osc_max = osc_max.max(osc.sma_km);
+            mean_min = mean_min.min(mean.sma_km);
+            mean_max = mean_max.max(mean.sma_km);
+        }
+        let orbit = j2_samples_from(x0, period, period / 570.0);
+        let elems: Vec<(f64, KeplerianElements)> = orbit
+            .iter()
+            .map(|(t, x)| {
+                let (r, v) = split(x);
+                (*t, KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap())
+            })
+            .collect();
+        let avg = average_osculating_elements(&elems).unwrap();
+        let m0 = mean_elements(&r0, &v0).unwrap();
+        let (r1, v1) = split(&orbit.last().unwrap().1);
+        let m1 = mean_elements(&r1, &v1).unwrap();
+        let d_sma = avg.sma_km - 0.5 * (m0.sma_km + m1.sma_km);
+        let d_inc = avg.inc_rad - 0.5 * (m0.inc_rad + m1.inc_rad);
+        println!(
+            "{inc_deg} deg: osculating SMA swing {:.3} km, mean swing {:.2} m; one-orbit average - mean: SMA {:.2} m, inc {:.2e} rad",
+            osc_max - osc_min,
+            (mean_max - mean_min) * 1e3,
+            d_sma * 1e3,
+            d_inc
+        );
+        assert!(osc_max - osc_min > 2.0, "{inc_deg} deg: the test orbit must swing");
+        assert!(mean_max - mean_min < MEAN_SMA_SWING_TOL_KM, "{inc_deg} deg: mean swing {} km", mean_max - mean_min);
+        assert!(d_sma.abs() < AVERAGE_VS_BROUWER_TOL_KM, "{inc_deg} deg: average - mean SMA {d_sma} km");
+        assert!(d_inc.abs() < 1e-5, "{inc_deg} deg: average - mean inc {d_inc} rad");
+    }
+}
+
+/// The same orbit reflected through the y-z plane (`x -> -x`, a symmetry of every
+/// zonal field) has the same mean `a`, `e` and anomaly, and the supplementary mean
+/// inclination; and the mean-to-osculating map of the retrograde one comes back to
+/// the state it came from (round trip, same bounds as above).
+#[test]
+fn retrograde_mean_elements_mirror_the_prograde_ones() {
+    for inc_deg in [176.0, 178.5, 180.0] {
+        let x = retrograde_state(inc_deg);
+        let (r, v) = split(&x);
+        let m = mean_elements(&r, &v).unwrap();
+        let rm = Vector3::new(-r.x, r.y, r.z);
+        let vm = Vector3::new(-v.x, v.y, v.z);
+        let mm = mean_elements(&rm, &vm).unwrap();
+        assert!((m.sma_km - mm.sma_km).abs() < ROUND_TRIP_SMA_TOL_KM, "{inc_deg}: a {} vs {}", m.sma_km, mm.sma_km);
+        assert!((m.ecc - mm.ecc).abs() < ROUND_TRIP_TOL, "{inc_deg}: e");
+        assert!((m.inc_rad + mm.inc_rad - std::f64::consts::PI).abs() < ROUND_TRIP_TOL, "{inc_deg}: i {} + {}", m.inc_rad, mm.inc_rad);
+        assert!(wrap_pi(m.mean_anomaly_rad - mm.mean_anomaly_rad).abs() < 1e-8, "{inc_deg}: M");
+        let back = mean_to_osculating(&BrouwerModel::earth(), &m).unwrap();
+        let (rb, vb) = back.to_cartesian(MU_EARTH_KM3S2).unwrap();
+        assert!((rb - r).norm() < 1e-6, "{inc_deg}: round trip {} km", (rb - r).norm());
+        assert!((vb - v).norm() < 1e-9, "{inc_deg}: round trip {} km/s", (vb - v).norm());
     }
 }

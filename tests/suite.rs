@@ -39,6 +39,8 @@ mod data_update;
 mod drag_force;
 #[path = "elements_mean.rs"]
 mod elements_mean;
+#[path = "first_week.rs"]
+mod first_week;
 #[path = "fuzz_problems.rs"]
 mod fuzz_problems;
 #[path = "gravity.rs"]

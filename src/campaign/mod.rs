@@ -84,18 +84,15 @@ pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
 /// and 5), the burn point becomes the perigee and the goal is flat in the duration,
 /// so a corrector can stop anywhere past it. Near that kink (goal within
 /// [`CIRCULARISATION_BAND_KM`] of the burn apsis' altitude, or beyond it) the goal
-/// is given as a mean semi-major axis, monotonic in the duration. It is the goal
-/// orbit's, `a* = R + (h* + h_other*) / 2`, when the burn states the other altitude
-/// too (`perigee_alt_km` and `apogee_alt_km`: a circularisation to 526 x 526 km aims
-/// at the 526 km circle's `a`, issue 23 item 4); otherwise `a* = R + (h* + h_burn) / 2`,
-/// which puts the far side at `h*` when the burn leaves `h_burn` unchanged (an ideal
-/// tangential burn). One burn sets `a`, not the shape: whether both altitudes end
-/// within tolerance is checked afterwards and said in the burn's status. The
-/// tolerance on `a` is half the altitude tolerance because `a` moves half as fast.
+/// is given as the equivalent mean semi-major axis `a* = R + (h* + h_burn) / 2`,
+/// monotonic in the duration; an ideal tangential burn leaves `h_burn` unchanged,
+/// so `a*` puts the far side at `h*`. A finite burn moves `h_burn` (its arc spans
+/// 10-15 deg), so the campaign re-aims `a*` from the burn point's altitude after
+/// the burn ([`reaim_circularisation`]). The tolerance on `a` is half the altitude
+/// tolerance because `a` moves half as fast.
 pub fn targeter_goal(
     controlled: Apsis,
     goal_km: f64,
-    other_goal_km: Option<f64>,
     pre: &MeanElements,
     tolerance_km: f64,
 ) -> (Goal, f64) {
@@ -111,7 +108,7 @@ pub fn targeter_goal(
     };
     if kink {
         (
-            Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + other_goal_km.unwrap_or(h_burn))),
+            Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + h_burn)),
             0.5 * tolerance_km,
         )
     } else {
@@ -307,13 +304,12 @@ fn fly_burn(
                 let (goal, tolerance) = targeter_goal(
                     controlled,
                     goal_km,
-                    spec.uncontrolled_goal_km(),
                     &fix.mean,
                     s.config.altitude_tolerance_km,
                 );
                 targeted = format!("{} {:.3}", goal.label(), goal.target());
                 circularising = matches!(goal, Goal::SmaKm(_));
-                let request = TargetRequest {
+                let mut request = TargetRequest {
                     initial: s_early,
                     placement: Placement::CentredOn(fix.epoch),
                     direction,
@@ -323,7 +319,22 @@ fn fly_burn(
                     vary_start: false,
                     settings: s.config.targeter.unwrap_or_default(),
                 };
-                let r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
+                let mut r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
+                if circularising {
+                    r = reaim_circularisation(
+                        s,
+                        &mut request,
+                        r,
+                        goal_km,
+                        tolerance,
+                        fix.mean.arg_latitude_rad()?,
+                    )?;
+                    targeted = format!(
+                        "{} {:.3}",
+                        request.goals[0].goal.label(),
+                        request.goals[0].goal.target()
+                    );
+                }
                 if r.duration_s <= 0.0 {
                     // Even no burn overshoots the goal on the targeter's own measure:
                     // the goal lies the other way. Nothing is flown backwards.
@@ -368,6 +379,48 @@ fn fly_burn(
         circularising,
     };
     burn_flown(s, i, spec, flight, t0)
+}
+
+/// Most re-aims of a circularising burn; one or two suffice (the burn point's
+/// altitude moves by under 0.2 km, and far less between re-aims).
+const MAX_REAIMS: usize = 4;
+
+/// Aim a circularising burn at its goal (issue 23 item 4). The first design aimed at
+/// `a* = R + (h* + h_burn) / 2` with the pre-burn altitude of the burn point, but a
+/// finite burn moves that point (Table 2's burn 5 lifts it 0.17 km), so the far side
+/// ended that much off the goal while the status said `converged`. Re-aim from the
+/// burn point's altitude after the burn until the far side, read as the campaign
+/// reads orbits, is within tolerance of `h*`. The burn point then ends where one burn
+/// leaves it; `stated_goals_status` says when that misses the other stated altitude.
+fn reaim_circularisation(
+    s: &Setup,
+    request: &mut TargetRequest,
+    mut r: crate::target::TargetResult,
+    goal_km: f64,
+    tolerance: f64,
+    centre_arg_latitude_rad: f64,
+) -> Result<crate::target::TargetResult> {
+    for _ in 0..MAX_REAIMS {
+        if !goals_met(&r) || r.duration_s <= 0.0 {
+            break;
+        }
+        let post = read_orbit(s, &r.final_state)?;
+        let (p, a) = (post.perigee_altitude_km(), post.apogee_altitude_km());
+        // The burn point is the post-burn apsis on the burn's side of the orbit: the
+        // perigee when the burn centre's argument of latitude lies within 90 deg of
+        // the new argument of perigee. The far side is the other.
+        let at_perigee = (centre_arg_latitude_rad - post.argp_rad).cos() > 0.0;
+        let (far, burn_point) = if at_perigee { (a, p) } else { (p, a) };
+        if (far - goal_km).abs() <= s.config.altitude_tolerance_km {
+            break;
+        }
+        request.goals = vec![GoalSpec {
+            goal: Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + burn_point)),
+            tolerance,
+        }];
+        r = design_burn(&s.propagator, s.system.clone(), s.dry_mass_kg, request)?;
+    }
+    Ok(r)
 }
 
 /// What flying one burn gave, before it is written up.
@@ -530,7 +583,7 @@ fn stated_goals_status(
         .join(", ");
     Some(if circularising && goals.len() == 2 {
         format!(
-            "{GOALS_MISSED}: {misses}, tolerance {tolerance_km} km; one burn at the {} sets the semi-major axis of the goal orbit, not its shape",
+            "{GOALS_MISSED}: {misses}, tolerance {tolerance_km} km; one burn at the {} moves the far side; the burn point ends where the burn leaves it",
             burn_apsis(spec.burn_type).name()
         )
     } else {

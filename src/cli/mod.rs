@@ -285,6 +285,16 @@ pub fn output_dir(common: &Common, problem: &crate::io::problem::Problem) -> Pat
     })
 }
 
+/// [`output_dir`], checked writable before any work ([`crate::io::atomic::check_writable`]).
+fn writable_output_dir(
+    common: &Common,
+    problem: &crate::io::problem::Problem,
+) -> crate::Result<PathBuf> {
+    let out = output_dir(common, problem);
+    crate::io::atomic::check_writable(&out)?;
+    Ok(out)
+}
+
 /// Parse `--shard K/N` while the command line is read, so a bad value is refused
 /// before any work (clap reports it with exit code 2).
 fn parse_shard(text: &str) -> std::result::Result<crate::mc::Shard, String> {
@@ -313,7 +323,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
     match &cli.command {
         Command::Propagate { file } => {
             let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let spinner = Spinner::start(common, "propagating");
             let report = crate::commands::propagate::run_propagate(&problem, &out)?;
             spinner.finish();
@@ -339,7 +349,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         }
         Command::Target { file } => {
             let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the burn");
             let report = crate::target::run_target(&problem, &out)?;
@@ -357,7 +367,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         }
         Command::Evaluate { file } => {
             let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "running the campaign");
             let report = crate::campaign::run_evaluate(&problem, &out)?;
@@ -376,7 +386,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         }
         Command::Eol { file } => {
             let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the reentry burns");
             let report = crate::commands::eol::run_eol(&problem, &out)?;
@@ -394,7 +404,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         }
         Command::Optimize { file, trade } => {
             let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let before = PlotSnapshot::of(&out);
             let progress = OptimizeProgress::new(common);
             if *trade {
@@ -436,7 +446,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             campaign,
         } => {
             let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let overrides = crate::mc::flow::McOverrides {
                 trials: *trials,
                 seed: *seed,
@@ -547,6 +557,16 @@ fn run_data(common: &Common, action: &DataAction) -> crate::Result<Outcome> {
                         .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
                 ),
                 _ => print!("{}", store::status_text(&files)),
+            }
+            // A file a run would fail to read is bad input: say so in the exit code
+            // too (issue 28 item 7; it exited 0).
+            if let Some(f) = files.iter().find(|f| f.error.is_some()) {
+                return Err(crate::ApsisError::invalid(
+                    "apsis data status",
+                    &f.what,
+                    &f.path,
+                    f.error.clone().unwrap_or_default(),
+                ));
             }
         }
         DataAction::Update { dir, from, mirror } => {

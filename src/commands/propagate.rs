@@ -270,7 +270,8 @@ fn write_review_report(
     let mut days = Vec::with_capacity(samples.len());
     let mut perigee = Vec::with_capacity(samples.len());
     let mut apogee = Vec::with_capacity(samples.len());
-    for s in samples {
+    // Only the samples the plot draws need their mean elements.
+    for s in crate::io::plot::plot_indices(samples.len()).into_iter().map(|i| &samples[i]) {
         let m = mean_elements(&s.position_km, &s.velocity_kms)?;
         days.push((s.epoch.to_tai_duration() - t0.to_tai_duration()).to_seconds() / 86_400.0);
         perigee.push(m.perigee_altitude_km());

@@ -32,10 +32,23 @@
 //! `X_{k+1} = X_k + (Y - F(X_k))` from `X_0 = Y`. `F - identity` is of order J2, so
 //! each iteration gains about three digits.
 //!
+//! # Retrograde orbits: the mirror `i -> pi - i`
+//! Lyddane's `sin(i/2)` variables are singular at 180 degrees, where the node
+//! is undefined and `sin(i/2) -> 1`. The theory has only zonal terms, and the zonal
+//! field is symmetric under a reflection through any plane holding the pole; the
+//! reflection `x -> -x` maps an orbit `(a, e, i, W, w, M)` onto
+//! `(a, e, pi - i, pi - W, w, M)` (the angular momentum `(hx, hy, hz)` goes to
+//! `(hx, -hy, -hz)`, the node and the perigee are reflected and the sense of motion
+//! with them). So a retrograde orbit (`i > 90` deg) is converted as its prograde
+//! mirror, where the variables are regular down to the equator, and mirrored back:
+//! exact, not an approximation, and the same map both ways (GMAT flips such orbits
+//! the same way). `tests/elements_mean.rs` checks it at 176-180 degrees against the
+//! J2 dynamics: the mean SMA stays steady while the osculating one swings by km, and
+//! agrees with the numerically averaged osculating SMA.
+//!
 //! # Limits
-//! Elliptic orbits with periapsis radius above 3000 km (GMAT's bound) and mean
-//! inclination up to 175 degrees (the `sin(i/2)` variables are singular at 180
-//! degrees; GMAT flips such orbits, which apsis does not need).
+//! Elliptic orbits with periapsis radius above 3000 km (GMAT's bound), at any
+//! inclination in [0, 180] degrees.
 
 use std::f64::consts::PI;
 
@@ -50,8 +63,15 @@ pub const J2_EARTH_GMAT: f64 = 1.082_626_925_638_815e-3;
 
 /// Smallest periapsis radius for which the theory is applied, km (GMAT's limit).
 pub const MIN_PERIAPSIS_RADIUS_KM: f64 = 3000.0;
-/// Largest mean inclination handled, rad (175 degrees).
-pub const MAX_INCLINATION_RAD: f64 = 175.0 * PI / 180.0;
+/// Above this inclination, rad (90 degrees), an orbit is converted as its prograde
+/// mirror (module docs).
+const MIRROR_ABOVE_RAD: f64 = 0.5 * PI;
+
+/// The reflection `x -> -x` on elements: `i -> pi - i`, `W -> pi - W`, `w` and the
+/// anomaly kept (module docs). Its own inverse.
+fn mirror_angles(inc_rad: f64, raan_rad: f64) -> (f64, f64) {
+    (PI - inc_rad, wrap_two_pi(PI - raan_rad))
+}
 
 /// Convergence of the osculating-to-mean iteration: relative change of `a` and
 /// absolute change of the dimensionless equinoctial elements.
@@ -161,6 +181,19 @@ pub fn mean_elements_with(
 /// [`mean_to_osculating`].
 pub fn osculating_to_mean(model: &BrouwerModel, osc: &KeplerianElements) -> Result<MeanElements> {
     check_domain(osc.sma_km, osc.ecc, osc.inc_rad, "osculating elements")?;
+    if osc.inc_rad > MIRROR_ABOVE_RAD {
+        let (inc_rad, raan_rad) = mirror_angles(osc.inc_rad, osc.raan_rad);
+        let mut m = osculating_to_mean(
+            model,
+            &KeplerianElements {
+                inc_rad,
+                raan_rad,
+                ..*osc
+            },
+        )?;
+        (m.inc_rad, m.raan_rad) = mirror_angles(m.inc_rad, m.raan_rad);
+        return Ok(m);
+    }
     let target = Equinoctial::from_kepler(
         osc.sma_km,
         osc.ecc,
@@ -246,12 +279,12 @@ fn check_domain(sma_km: f64, ecc: f64, inc_rad: f64, what: &str) -> Result<()> {
             format!("{what}: below {MIN_PERIAPSIS_RADIUS_KM} km"),
         ));
     }
-    if inc_rad > MAX_INCLINATION_RAD {
+    if !(0.0..=PI).contains(&inc_rad) {
         return Err(ApsisError::invalid(
             CTX,
-            "inc_rad",
-            inc_rad,
-            format!("{what}: inclination above 175 deg not supported"),
+            "inclination deg",
+            inc_rad.to_degrees(),
+            format!("{what}: outside [0, 180] deg"),
         ));
     }
     Ok(())
@@ -260,6 +293,19 @@ fn check_domain(sma_km: f64, ecc: f64, inc_rad: f64, what: &str) -> Result<()> {
 /// The mean-to-osculating map. Distances are in units of `Re` inside.
 fn mean_to_osculating_ma(model: &BrouwerModel, mean: &MeanElements) -> Result<OscMa> {
     check_domain(mean.sma_km, mean.ecc, mean.inc_rad, "mean elements")?;
+    if mean.inc_rad > MIRROR_ABOVE_RAD {
+        let (inc_rad, raan_rad) = mirror_angles(mean.inc_rad, mean.raan_rad);
+        let mut o = mean_to_osculating_ma(
+            model,
+            &MeanElements {
+                inc_rad,
+                raan_rad,
+                ..*mean
+            },
+        )?;
+        (o.inc_rad, o.raan_rad) = mirror_angles(o.inc_rad, o.raan_rad);
+        return Ok(o);
+    }
     let a = mean.sma_km / model.re_km;
     let e = mean.ecc;
     let inc = mean.inc_rad;

@@ -17,6 +17,9 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
+    if let Some(dir) = path.parent() {
+        remove_stale_temporaries(dir, &file_name);
+    }
     let tmp = path.with_file_name(format!(".{file_name}.{}.tmp", std::process::id()));
     let result = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
@@ -29,6 +32,85 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
         return Err(ApsisError::io(path, e));
     }
     Ok(())
+}
+
+/// Remove the temporaries `.{file_name}.{pid}.tmp` that a killed run left in `dir`
+/// (SIGKILL skips every clean-up: issue 28 item 7). One is stale when its process is
+/// gone: on Linux `/proc/{pid}` is absent; elsewhere, when it is over an hour old
+/// (no write of a result takes that long). A temporary of a live run is left alone.
+fn remove_stale_temporaries(dir: &Path, file_name: &str) {
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let prefix = format!(".{file_name}.");
+    let proc_fs = Path::new("/proc/self").exists();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .strip_prefix(&prefix)
+            .and_then(|r| r.strip_suffix(".tmp"))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid == std::process::id() {
+            continue;
+        }
+        let stale = if proc_fs {
+            !Path::new(&format!("/proc/{pid}")).exists()
+        } else {
+            entry
+                .metadata()
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+                .is_some_and(|age| age.as_secs() > 3600)
+        };
+        if stale {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
+/// Check, before any work, that results can be written under `dir`: the folder, or
+/// the nearest ancestor that exists, takes a probe file (created and removed at
+/// once), so a read-only or misnamed output folder is found before the computation
+/// rather than after it (issue 28 item 7). Nothing is left behind.
+pub fn check_writable(dir: &Path) -> Result<()> {
+    let mut at = dir;
+    while !at.exists() {
+        match at.parent() {
+            Some(p) if !p.as_os_str().is_empty() => at = p,
+            _ => {
+                at = Path::new(".");
+                break;
+            }
+        }
+    }
+    if !at.is_dir() {
+        return Err(ApsisError::io(
+            dir,
+            std::io::Error::other(format!(
+                "cannot hold the output folder: {} is not a folder",
+                at.display()
+            )),
+        ));
+    }
+    let probe = at.join(format!(".apsis-write-probe.{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(ApsisError::io(
+            dir,
+            std::io::Error::new(
+                e.kind(),
+                format!("output folder not writable ({} refuses a file: {e}); give another with --output", at.display()),
+            ),
+        )),
+    }
 }
 
 /// Write a string atomically.
@@ -65,6 +147,34 @@ fn same_but_creation_date(old: &str, new: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A temporary a killed run left beside the results is removed by the next write
+    /// into that folder; a live run's is kept (issue 28 item 7).
+    #[test]
+    fn a_killed_runs_temporary_is_cleaned_up() {
+        let dir = tempfile::tempdir().unwrap();
+        // PIDs above the kernel's pid_max (at most 2^22) never run.
+        let stale = dir.path().join(".campaign.json.4999999.tmp");
+        std::fs::write(&stale, "half").unwrap();
+        // The parent of this test process is alive: its temporary stays.
+        let parent = std::os::unix::process::parent_id();
+        let live = dir.path().join(format!(".campaign.json.{parent}.tmp"));
+        std::fs::write(&live, "in progress").unwrap();
+        write_atomic_str(&dir.path().join("campaign.json"), "{}").unwrap();
+        assert!(!stale.exists(), "the stale temporary is still there");
+        assert!(live.exists(), "a live run's temporary was removed");
+        assert_eq!(std::fs::read_to_string(dir.path().join("campaign.json")).unwrap(), "{}");
+    }
+
+    #[test]
+    fn an_output_folder_under_a_file_is_refused_and_nothing_is_left() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(check_writable(&dir.path().join("new/deeper")).is_ok());
+        let file = dir.path().join("plain");
+        std::fs::write(&file, "x").unwrap();
+        assert!(check_writable(&file.join("out")).is_err());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
 
     #[test]
     fn a_message_that_changed_only_its_creation_date_is_kept() {

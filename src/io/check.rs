@@ -224,9 +224,10 @@ pub fn readable(text: &str) -> String {
         // Only a standalone number: not part of a word, an identifier like `x2`, an
         // epoch (`04:36:09.0000000001`) or a path.
         let after = &tail[token.len()..];
-        let glued = !(out.is_empty() || out.ends_with([' ', '(', '[', '=', ',']))
+        // A number quoted in backticks (a parser's "`1000...0.0`") counts as standalone.
+        let glued = !(out.is_empty() || out.ends_with([' ', '(', '[', '=', ',', '`']))
             || !(after.is_empty()
-                || after.starts_with([' ', ')', ']', ',', ';'])
+                || after.starts_with([' ', ')', ']', ',', ';', '`'])
                 || (after.starts_with(':')
                     && !after[1..].starts_with(|c: char| c.is_ascii_digit())));
         match token.parse::<f64>() {

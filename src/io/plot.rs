@@ -54,6 +54,28 @@ pub struct Series {
     pub style: SeriesStyle,
 }
 
+/// Most points a plot draws per series: a screen is about 2000 pixels wide, and a
+/// 1 ms ephemeris over an hour drew 3.6 million into a 54 MB SVG (issue 28 item 5).
+pub const MAX_PLOT_POINTS: usize = 4000;
+
+/// The indices of `n` samples a plot draws: every k-th, `k = ceil(n / MAX_PLOT_POINTS)`,
+/// and always the last, so the span is kept and the count is at most
+/// `MAX_PLOT_POINTS + 1`. The series plotted (mean altitudes, histories, convergence)
+/// are smooth on that scale.
+pub fn plot_indices(n: usize) -> Vec<usize> {
+    let k = n.div_ceil(MAX_PLOT_POINTS).max(1);
+    let mut idx: Vec<usize> = (0..n).step_by(k).collect();
+    if n > 0 && idx.last() != Some(&(n - 1)) {
+        idx.push(n - 1);
+    }
+    idx
+}
+
+/// `v` at [`plot_indices`]`(v.len())`.
+fn thin(v: &[f64]) -> Vec<f64> {
+    plot_indices(v.len()).into_iter().map(|i| v[i]).collect()
+}
+
 fn plot_error(e: impl std::fmt::Display) -> ApsisError {
     ApsisError::Model {
         model: "plot".into(),
@@ -195,6 +217,7 @@ pub fn altitude_history_svg(
     check("perigee_km", perigee_km, time_days.len())?;
     check("apogee_km", apogee_km, time_days.len())?;
     check("burn_days", burn_days, burn_days.len())?;
+    let (time_days, perigee_km, apogee_km) = (&thin(time_days)[..], &thin(perigee_km)[..], &thin(apogee_km)[..]);
     if let Some(b) = band {
         if !(b.low_km.is_finite() && b.high_km.is_finite() && b.low_km < b.high_km) {
             return Err(ApsisError::invalid(
@@ -401,6 +424,16 @@ pub fn xy_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[Series])
         check(&format!("{}.x", s.label), &s.x, s.x.len())?;
         check(&format!("{}.y", s.label), &s.y, s.x.len())?;
     }
+    let thinned: Vec<Series> = series
+        .iter()
+        .map(|s| Series {
+            label: s.label.clone(),
+            x: thin(&s.x),
+            y: thin(&s.y),
+            style: s.style,
+        })
+        .collect();
+    let series = &thinned[..];
     let (x0, x1) = padded_range(series.iter().flat_map(|s| s.x.iter().copied()))?;
     let (y0, y1) = padded_range(series.iter().flat_map(|s| s.y.iter().copied()))?;
     render_svg(|root| {

@@ -397,7 +397,8 @@ fn default_output_step() -> f64 {
 impl Problem {
     /// Read and validate a problem file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
+        let bytes = std::fs::read(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = utf8_text(path, bytes)?;
         Self::from_str_with_path(&text, path)
     }
 
@@ -413,6 +414,7 @@ impl Problem {
     /// Range checks that serde cannot express.
     pub fn validate(&self) -> Result<()> {
         let ctx = self.source_path.display().to_string();
+        self.check_sizes(&ctx)?;
         let sc = &self.spacecraft;
         limits::MASS_KG.check(&ctx, "spacecraft.total_mass_kg", sc.total_mass_kg)?;
         limits::CD.check(&ctx, "spacecraft.cd", sc.cd)?;
@@ -700,6 +702,32 @@ impl Problem {
         Ok(())
     }
 
+    /// Refuse, before anything else, sizes no user means (issue 28 item 5): a
+    /// description that every report would copy, a campaign that would run for hours.
+    fn check_sizes(&self, ctx: &str) -> Result<()> {
+        if let Some(d) = &self.description {
+            if d.chars().count() > MAX_DESCRIPTION_CHARS {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "description",
+                    format!("{} characters", d.chars().count()),
+                    format!("at most {MAX_DESCRIPTION_CHARS} characters: it is echoed in every report; put long notes in a comment or a file beside the problem"),
+                ));
+            }
+        }
+        if let Some(c) = &self.campaign {
+            if c.burns.len() > MAX_CAMPAIGN_BURNS {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "campaign.burns",
+                    format!("{} burns", c.burns.len()),
+                    format!("at most {MAX_CAMPAIGN_BURNS}: each is designed and flown in turn (a Table 2 burn takes about a second)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Refuse fixed-duration campaign burns that fire longer, together, than the tank
     /// can supply from full: the error names the burn's `duration_s` (not the negative
     /// fuel the propagation would meet) and how long the fuel lasts.
@@ -732,6 +760,21 @@ impl Problem {
                 } else {
                     hi = mid;
                 }
+            }
+            // A tank that lasts under a second is the thruster's mass flow, not the
+            // burn's duration (issue 28 item 6: `isp_s = 1e-308` was blamed on
+            // `campaign.burns[0].duration_s`).
+            let full = system.performance(p.tank.fuel_mass_kg)?;
+            if lo < 1.0 {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "propulsion.thruster (isp_s, isp_coefficients or isp_table_s)",
+                    format!("Isp {} s", full.isp_s),
+                    format!(
+                        "gives a mass flow of {} kg/s at {} N, so propulsion.tank.fuel_mass_kg = {} kg lasts {lo:.3} s of firing; hydrazine thrusters give 200-240 s",
+                        full.mass_flow_kg_s, full.thrust_n, p.tank.fuel_mass_kg
+                    ),
+                ));
             }
             return Err(ApsisError::invalid(
                 ctx,
@@ -897,9 +940,16 @@ fn velocity3<'de, D: serde::Deserializer<'de>>(
     exact3(d, "initial_state.velocity_kms")
 }
 
-/// Largest number of ephemeris samples `apsis propagate` will hold in memory
-/// (10 million: 19 years at the default 60 s step).
-pub const MAX_EPHEMERIS_SAMPLES: f64 = 1e7;
+/// Largest number of ephemeris samples `apsis propagate` will write (a million: 1.9
+/// years at the default 60 s step, 11.6 days at 1 s; about 300 MB of OEM and CSV).
+/// At 10 million a 1 ms step over an hour wrote 1.1 GB (issue 28 item 5).
+pub const MAX_EPHEMERIS_SAMPLES: f64 = 1e6;
+
+/// Longest `description`, characters (it is copied into every report).
+pub const MAX_DESCRIPTION_CHARS: usize = 10_000;
+
+/// Most `[[campaign.burns]]`.
+pub const MAX_CAMPAIGN_BURNS: usize = 1000;
 
 /// Keys only the campaign study's `[montecarlo]` table has
 /// ([`crate::io::config::montecarlo_campaign::CampaignMcSettings`], `apsis montecarlo --campaign`).
@@ -973,6 +1023,19 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
         .span()
         .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
         .unwrap_or(0);
+    // The key path of a value the schema refused (issue 28 item 6: "expected usize"
+    // named neither `force_model.gravity.degree` nor its range).
+    let key = e
+        .span()
+        .filter(|s| s.start < text.len() && e.message().starts_with("invalid"))
+        .and_then(|s| key_path_at(text, s.start));
+    let key_note = key
+        .as_deref()
+        .map(|k| {
+            let range = key_range(k).map(|r| format!(", allowed {r}")).unwrap_or_default();
+            format!("`{k}`{range}: ")
+        })
+        .unwrap_or_default();
     // A type error ("invalid type: floating point `NaN`, expected usize") does not
     // say which key: quote the line, which does.
     let quoted = match text.lines().nth(line.wrapping_sub(1)).map(str::trim) {
@@ -982,5 +1045,125 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
         }
         _ => String::new(),
     };
-    ApsisError::parse(path, line, format!("{}{quoted}", e.message()))
+    // Numbers at a readable precision: 1e308 is not spelt out in 309 digits.
+    ApsisError::parse(
+        path,
+        line,
+        crate::io::check::readable(&format!("{key_note}{}{quoted}", e.message())),
+    )
+}
+
+/// A text file's bytes as UTF-8, or an error giving the line and byte offset of the
+/// first invalid byte (issue 28 item 6: "stream did not contain valid UTF-8" said
+/// neither).
+pub fn utf8_text(path: &Path, bytes: Vec<u8>) -> Result<String> {
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = at - bytes[..at].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) + 1;
+        ApsisError::parse(
+            path,
+            line,
+            format!(
+                "not UTF-8: byte 0x{:02x} at byte offset {at} (line {line}, column {column}); save the file as UTF-8",
+                bytes[at]
+            ),
+        )
+    })
+}
+
+/// The documented range of a key whose value failed to deserialise, where the
+/// schema's type alone does not say it.
+fn key_range(key: &str) -> Option<String> {
+    let last = key.rsplit('.').next()?;
+    let last = last.split('[').next()?;
+    match last {
+        "degree" | "order" => Some(limits::GRAVITY_DEGREE.describe()),
+        "jets_firing" => Some("an integer >= 1".into()),
+        "trials" => Some("an integer >= 1".into()),
+        "duration_s" => Some("a finite number of seconds > 0".into()),
+        _ => None,
+    }
+}
+
+/// The dotted key path (`force_model.gravity.degree`, `campaign.burns[2].duration_s`,
+/// `initial_state.velocity_kms[2]`) of the value that starts at byte `pos` of a TOML
+/// document: the last table header before it (an array-of-tables header counted to
+/// its index), then the keys, inline tables and array positions of its own line. A
+/// small scan, not a parser: strings and comments are skipped; None when unsure.
+pub fn key_path_at(text: &str, pos: usize) -> Option<String> {
+    let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let mut header = String::new();
+    let mut counts: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for l in text[..line_start].lines() {
+        let t = l.trim();
+        if let Some(name) = t.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
+            let name = name.trim().to_string();
+            let n = counts.entry(name.clone()).or_insert(0);
+            header = format!("{name}[{n}]");
+            *n += 1;
+        } else if let Some(name) = t.strip_prefix('[').and_then(|r| r.split(']').next()) {
+            header = name.trim().to_string();
+        }
+    }
+    enum Part {
+        Key(String),
+        Array(String, usize),
+    }
+    let mut stack: Vec<Part> = Vec::new();
+    let mut word = String::new();
+    let mut key: Option<String> = None;
+    let mut chars = text[line_start..pos].chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' | '\'' => {
+                for d in chars.by_ref() {
+                    if d == c {
+                        break;
+                    }
+                }
+            }
+            '#' => return None,
+            '=' => {
+                key = Some(std::mem::take(&mut word));
+            }
+            '{' => stack.push(Part::Key(key.take()?)),
+            '[' => stack.push(Part::Array(key.take().unwrap_or_default(), 0)),
+            '}' | ']' => {
+                stack.pop();
+            }
+            ',' => {
+                if let Some(Part::Array(_, n)) = stack.last_mut() {
+                    *n += 1;
+                }
+                word.clear();
+            }
+            c if c.is_alphanumeric() || c == '_' || c == '-' || c == '.' => word.push(c),
+            _ => {
+                if !word.is_empty() && !c.is_whitespace() {
+                    word.clear();
+                }
+            }
+        }
+    }
+    let mut parts: Vec<String> = Vec::new();
+    if !header.is_empty() {
+        parts.push(header);
+    }
+    for p in &stack {
+        match p {
+            Part::Key(k) => parts.push(k.clone()),
+            Part::Array(k, n) if k.is_empty() => {
+                let last = parts.pop()?;
+                parts.push(format!("{last}[{n}]"));
+            }
+            Part::Array(k, n) => parts.push(format!("{k}[{n}]")),
+        }
+    }
+    if !matches!(stack.last(), Some(Part::Array(..))) {
+        parts.push(key?);
+    }
+    let path = parts.join(".");
+    (!path.is_empty()).then_some(path)
 }

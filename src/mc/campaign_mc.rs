@@ -446,7 +446,6 @@ impl CampaignStudy {
                     let (goal, tolerance) = targeter_goal(
                         controlled,
                         goal_km,
-                        spec.uncontrolled_goal_km(),
                         &fix.mean,
                         self.config.altitude_tolerance_km,
                     );
