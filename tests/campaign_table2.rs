@@ -82,6 +82,43 @@ fn print_side_by_side(label: &str, r: &CampaignReport) {
     }
 }
 
+/// Issue 23 item 4: a goal burn says `converged` only when its stated goals hold
+/// within the campaign's tolerance on the post-burn orbit the report gives: the
+/// controlled altitude always, and for a circularising burn (targeted on the goal
+/// orbit's SMA) the other stated altitude too. Otherwise its status gives each miss,
+/// and the misses are the report's own post-burn altitudes minus the goals. On main,
+/// burn 5 said `converged` at a 562.83 km perigee for its 563 km goal.
+pub fn stated_goals_are_honest(r: &CampaignReport, tolerance_km: f64) {
+    for b in r.burns.iter().filter(|b| b.goal_alt_km.is_some()) {
+        let mut goals = Vec::new();
+        let (controlled, other) = if b.controlled == "perigee" {
+            (b.post_perigee_alt_km, b.post_apogee_alt_km)
+        } else {
+            (b.post_apogee_alt_km, b.post_perigee_alt_km)
+        };
+        goals.push((controlled, b.goal_alt_km.unwrap()));
+        if b.targeted.starts_with("SMA") {
+            if let Some(g) = b.expected_other_alt_km {
+                goals.push((other, g));
+            }
+        }
+        let met = goals.iter().all(|(got, g)| (got - g).abs() <= tolerance_km);
+        assert_eq!(
+            b.status == "converged",
+            met,
+            "burn {}: status `{}` with goals {goals:?} (achieved, goal), tolerance {tolerance_km} km",
+            b.index,
+            b.status
+        );
+        if !met {
+            for (got, g) in &goals {
+                let miss = format!("miss {:+.3}", got - g);
+                assert!(b.status.contains(&miss), "burn {}: `{miss}` not in `{}`", b.index, b.status);
+            }
+        }
+    }
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
@@ -139,6 +176,7 @@ fn table2_reproduced_with_scale_both_convention() {
         r.total_fuel_kg
     );
     assert!(r.band_violations.is_empty(), "{:?}", r.band_violations);
+    stated_goals_are_honest(&r, problem.campaign.as_ref().unwrap().altitude_tolerance_km);
     for f in [
         "campaign.json",
         "campaign.md",

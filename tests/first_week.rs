@@ -101,3 +101,144 @@ duration_s = 10.0
         assert_eq!(files_in(&out), 0);
     }
 }
+
+/// The Appendix A propagation problem with `edit` applied to its text.
+fn appendix_a_with(edit: impl Fn(String) -> String) -> String {
+    let text = std::fs::read_to_string(common::problem("fermi-2022-appendix-a.toml")).unwrap();
+    let edited = edit(text.clone());
+    assert_ne!(edited, text, "the edit must change the problem");
+    edited
+}
+
+fn run_propagate(dir: &Path, name: &str, text: &[u8]) -> (Option<i32>, String, std::path::PathBuf) {
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join(format!("{name}.out"));
+    let o = apsis(dir, &["propagate", file.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    (o.status.code(), stderr(&o), out)
+}
+
+/// Item 5: sizes no user means are refused before any work, naming the key and the
+/// cap (a 50 MB description copied into every report, 1.16 million burns, a 1 ms
+/// step over an hour: 1.1 GB on main).
+#[test]
+fn absurd_sizes_are_refused_with_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let long = "x".repeat(20_000);
+    let text = appendix_a_with(|t| t.replacen("description = \"", &format!("description = \"{long}"), 1));
+    let (code, err, out) = run_propagate(dir.path(), "long.toml", text.as_bytes());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("`description`") && err.contains("10000"), "{err}");
+    assert_eq!(files_in(&out), 0);
+    let text = appendix_a_with(|t| t.replace("output_step_s = 60.0", "output_step_s = 0.001"));
+    let (code, err, _) = run_propagate(dir.path(), "step.toml", text.as_bytes());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("propagate.output_step_s") && err.contains("1e6"), "{err}");
+    let mut burns = table2_from(506.0, "many-burns");
+    for _ in 0..1001 {
+        burns.push_str("\n[[campaign.burns]]\ntype = \"PR\"\nduration_s = 0.1\n");
+    }
+    let file = write_problem(dir.path(), "many.toml", &burns);
+    let o = apsis(dir.path(), &["evaluate", file.to_str().unwrap(), "-o", "many-out"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("campaign.burns") && stderr(&o).contains("1000"), "{}", stderr(&o));
+}
+
+/// Item 5: a plot draws at most `MAX_PLOT_POINTS` (4000) points per series however
+/// fine the ephemeris: a 1 s step over 3 h (10801 samples) gives two mean-altitude
+/// lines of at most 4001 points each. On main every sample was drawn (a 54 MB SVG for
+/// a 1 ms step over an hour).
+#[test]
+fn plots_are_thinned() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = appendix_a_with(|t| {
+        t.replace("output_step_s = 60.0", "output_step_s = 1.0")
+            .replace("end_epoch = \"2022-08-08T10:36:09.000\"", "end_epoch = \"2022-08-07T07:36:09.000\"")
+            .replace("gravity = { degree = 70, order = 70 }", "gravity = { degree = 4, order = 4 }")
+    });
+    let (code, err, out) = run_propagate(dir.path(), "fine.toml", text.as_bytes());
+    assert_eq!(code, Some(0), "{err}");
+    let csv = std::fs::read_to_string(out.join("ephemeris.csv")).unwrap();
+    assert!(csv.lines().count() > 10_000, "the ephemeris keeps every sample");
+    let svg = std::fs::read_to_string(out.join("altitude.svg")).unwrap();
+    let points: usize = svg
+        .split("points=\"")
+        .skip(1)
+        .map(|p| p.split('"').next().unwrap_or("").split_whitespace().count())
+        .sum();
+    assert!(points <= 2 * 4001 + 100, "{points} points drawn");
+}
+
+/// Item 6: messages name the user's key, path and range.
+#[test]
+fn messages_name_the_key_the_user_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let degree = |v: &str| appendix_a_with(|t| t.replace("degree = 70, order = 70", &format!("degree = {v}, order = 70")));
+    // A type error: the key path and the range ("expected usize" said neither).
+    let (code, err, _) = run_propagate(dir.path(), "inf.toml", degree("inf").as_bytes());
+    assert_eq!(code, Some(2));
+    assert!(err.contains("force_model.gravity.degree") && err.contains("[0, 360]"), "{err}");
+    // 1e308 is not spelt out in 309 digits.
+    let (code, err, _) = run_propagate(dir.path(), "huge.toml", degree("1e308").as_bytes());
+    assert_eq!(code, Some(2));
+    assert!(err.contains("1e308") && !err.contains("0000000000"), "{err}");
+    // A burn's duration of the wrong type names the burn.
+    let t2 = std::fs::read_to_string(common::problem("fermi-2022-table2.toml")).unwrap();
+    let file = write_problem(dir.path(), "dur.toml", &t2.replace("duration_s = 20.0", "duration_s = \"20\""));
+    let o = apsis(dir.path(), &["evaluate", file.to_str().unwrap(), "-o", "dur-out"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("campaign.burns[1].duration_s"), "{}", stderr(&o));
+    // A state whose orbit dips below the ground names the input it came from.
+    let text = appendix_a_with(|t| t.replace("velocity_kms = [7.46047, -1.35143, 0.685633]", "velocity_kms = [1.46047, -1.35143, -0.685633]"));
+    let (code, err, _) = run_propagate(dir.path(), "low.toml", text.as_bytes());
+    assert_eq!(code, Some(2));
+    assert!(err.contains("initial_state.velocity_kms"), "{err}");
+    // A thruster whose Isp empties the tank in no time is blamed, not the burn.
+    let file = write_problem(dir.path(), "isp.toml", &t2.replace("isp_s = 221.11 ", "isp_s = 1e-308 "));
+    let o = apsis(dir.path(), &["evaluate", file.to_str().unwrap(), "-o", "isp-out"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("propulsion.thruster") && !stderr(&o).contains("burns[0].duration_s"), "{}", stderr(&o));
+    // Not UTF-8: the line and byte offset of the bad byte.
+    let mut bytes = b"name = \"caf".to_vec();
+    bytes.extend([0xe9, b'"', b'\n']);
+    let text = std::fs::read_to_string(common::problem("fermi-2022-appendix-a.toml")).unwrap();
+    bytes.extend(text.lines().skip(1).collect::<Vec<_>>().join("\n").as_bytes());
+    let (code, err, _) = run_propagate(dir.path(), "latin1.toml", &bytes);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("latin1.toml:1") && err.contains("byte offset 11"), "{err}");
+    // A space-weather file that fails names the problem file and its key.
+    std::fs::write(dir.path().join("sw.txt"), "garbage\n").unwrap();
+    let text = appendix_a_with(|t| t.replace(
+        "space_weather = \"constant\", f107 = 150.0, f107a = 150.0, kp = 3.0",
+        "space_weather = \"cssi\", space_weather_file = \"sw.txt\"",
+    ));
+    let (code, err, _) = run_propagate(dir.path(), "sw.toml", text.as_bytes());
+    assert_eq!(code, Some(2));
+    assert!(err.contains("sw.toml") && err.contains("force_model.drag.space_weather_file"), "{err}");
+}
+
+/// Item 7: an output folder that cannot be written is found before the computation
+/// (here before the models load: the run would be refused for its data span, and on
+/// main that was the message, the folder being found only after a whole run), and
+/// `data status` exits non-zero on a broken file (it exited 0).
+#[test]
+fn small_ones_output_folder_and_data_status() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("plain"), "a file, not a folder").unwrap();
+    let text = appendix_a_with(|t| t.replace("end_epoch = \"2022-08-08T10:36:09.000\"", "end_epoch = \"2029-08-08T10:36:09.000\""));
+    let file = write_problem(dir.path(), "late.toml", &text);
+    let o = apsis(dir.path(), &["propagate", file.to_str().unwrap(), "-o", "plain/out"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("plain/out") && !stderr(&o).contains("coverage"), "{}", stderr(&o));
+    let data = dir.path().join("data");
+    std::fs::create_dir(&data).unwrap();
+    std::fs::write(data.join("SW-All.csv"), "not a space-weather file\n").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_apsis"))
+        .args(["data", "status"])
+        .env("APSIS_DATA_DIR", &data)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("SW-All.csv"), "{}", stderr(&o));
+}

@@ -492,9 +492,32 @@ pub fn markdown(r: &OptimizeReport) -> String {
             s,
             "| | Hand design | Optimized | Difference |\n|---|---|---|---|"
         );
+        // Like for like first: the two plans at the same final orbit (issue 23 item
+        // 4), then each side's miss of the target, then each at its own orbit.
+        if let (Some(f), Some(d)) = (
+            b.optimized_fuel_at_equal_orbit_kg,
+            c.fuel_difference_equal_orbit_kg,
+        ) {
+            let _ = writeln!(
+                s,
+                "| Fuel at an equal final orbit, the hand design's (kg) | {:.4} | {f:.4} | {d:+.4} |",
+                b.total_fuel_kg
+            );
+        }
+        let t = &r.target;
         let _ = writeln!(
             s,
-            "| Fuel (kg) | {:.4} | {:.4} | {:+.4} |",
+            "| Miss of the target {:.3} x {:.3} km, perigee / apogee (km) | {:+.3} / {:+.3} | {:+.3} / {:+.3} | |",
+            t.perigee_alt_km,
+            t.apogee_alt_km,
+            b.final_perigee_alt_km - t.perigee_alt_km,
+            b.final_apogee_alt_km - t.apogee_alt_km,
+            e.final_orbit.perigee_alt_km - t.perigee_alt_km,
+            e.final_orbit.apogee_alt_km - t.apogee_alt_km
+        );
+        let _ = writeln!(
+            s,
+            "| Fuel, each at its own final orbit (kg) | {:.4} | {:.4} | {:+.4} |",
             b.total_fuel_kg, e.total_fuel_kg, c.fuel_difference_kg
         );
         let _ = writeln!(
