@@ -225,7 +225,7 @@ fn messages_name_the_key_the_user_wrote() {
 fn small_ones_output_folder_and_data_status() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("plain"), "a file, not a folder").unwrap();
-    let text = appendix_a_with(|t| t.replace("end_epoch = \"2022-08-08T10:36:09.000\"", "end_epoch = \"2029-08-08T10:36:09.000\""));
+    let text = appendix_a_with(|t| t.replace("end_epoch = \"2022-08-08T10:36:09.000\"", "end_epoch = \"2029-08-08T10:36:09.000\"").replace("output_step_s = 60.0", "output_step_s = 3600.0"));
     let file = write_problem(dir.path(), "late.toml", &text);
     let o = apsis(dir.path(), &["propagate", file.to_str().unwrap(), "-o", "plain/out"]);
     assert_eq!(o.status.code(), Some(2));
