@@ -81,17 +81,14 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     let fuel = r.evaluation.total_fuel_kg;
 
     // 1a. Against the hand design as `apsis evaluate` re-simulates it. The hand design
-    // ends short of the target (its burn 5 is targeted on the semi-major axis implied by
-    // the pre-burn apogee); like for like is the optimizer run to the hand design's own
-    // final orbit, which must need no more fuel.
+    // ends short of the target (its circularising burn 5 puts the far side at 563 km
+    // but leaves the burn point below it: its status says `goals not met`, issue 23
+    // item 4); like for like is the optimizer run to the hand design's own final
+    // orbit, which must need no more fuel. (The raw fuel of the two plans is not
+    // compared: they end at different orbits. Before the hand design aimed at its
+    // goals, it overshot the target's semi-major axis by 30 m and the raw comparison
+    // favoured the optimizer for that reason.)
     let base = r.baseline.as_ref().expect("Table 2 is a hand design");
-    // Raw: the optimized plan reaches the exact target for less fuel than the hand design
-    // needs to end short of it.
-    assert!(
-        fuel <= base.total_fuel_kg,
-        "optimized {fuel} kg > hand {} kg",
-        base.total_fuel_kg
-    );
     let equal = base
         .optimized_fuel_at_equal_orbit_kg
         .expect("like-for-like run");

@@ -765,13 +765,14 @@ impl Problem {
             // burn's duration (issue 28 item 6: `isp_s = 1e-308` was blamed on
             // `campaign.burns[0].duration_s`).
             let full = system.performance(p.tank.fuel_mass_kg)?;
-            if lo < 1.0 {
+            let lasts_s = p.tank.fuel_mass_kg / full.mass_flow_kg_s;
+            if lasts_s.is_nan() || lasts_s < 1.0 {
                 return Err(ApsisError::invalid(
                     ctx,
                     "propulsion.thruster (isp_s, isp_coefficients or isp_table_s)",
                     format!("Isp {} s", full.isp_s),
                     format!(
-                        "gives a mass flow of {} kg/s at {} N, so propulsion.tank.fuel_mass_kg = {} kg lasts {lo:.3} s of firing; hydrazine thrusters give 200-240 s",
+                        "gives a mass flow of {} kg/s at {} N, so propulsion.tank.fuel_mass_kg = {} kg lasts {lasts_s:.3} s of firing; hydrazine thrusters give 200-240 s",
                         full.mass_flow_kg_s, full.thrust_n, p.tank.fuel_mass_kg
                     ),
                 ));
