@@ -48,14 +48,10 @@ fn a_wrong_way_burn_is_refused_alike_by_every_command() {
     }
 }
 
-/// Item 3: a fixed-epoch burn after the end of the Earth-orientation data is refused
-/// (exit 2) before any coast, naming the data's end; on main the run coasted for over
-/// 550 s with no message.
-#[test]
-fn a_fixed_epoch_burn_past_the_data_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    for (i, ignition) in ["2028-01-01T00:00:00 UTC", "2042-06-01T00:00:00 UTC"].iter().enumerate() {
-        let text = format!(
+/// A one-burn operations plan from the Appendix A state (8x8 field, no drag): an AR
+/// burn of 10 s at `ignition`.
+fn late_plan(ignition: &str) -> String {
+    format!(
             r#"{spacecraft}
 dry_mass_kg = 4002.5
 
@@ -89,7 +85,17 @@ ignition_epoch = "{ignition}"
 duration_s = 10.0
 "#,
             spacecraft = common::FERMI_SPACECRAFT_TOML
-        );
+        )
+}
+
+/// Item 3: a fixed-epoch burn after the end of the Earth-orientation data is refused
+/// (exit 2) before any coast, naming the data's end; on main the run coasted for over
+/// 550 s with no message.
+#[test]
+fn a_fixed_epoch_burn_past_the_data_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, ignition) in ["2028-01-01T00:00:00 UTC", "2042-06-01T00:00:00 UTC"].iter().enumerate() {
+        let text = late_plan(ignition);
         let file = write_problem(dir.path(), &format!("late{i}.toml"), &text);
         let out = dir.path().join(format!("late{i}"));
         let o = apsis(dir.path(), &["evaluate", file.to_str().unwrap(), "-o", out.to_str().unwrap()]);
@@ -100,6 +106,23 @@ duration_s = 10.0
         assert!(err.contains("campaign.burns[0].ignition_epoch"), "{ignition}: the key is not named: {err}");
         assert_eq!(files_in(&out), 0);
     }
+}
+
+/// Item 2: two well-formed operations-plan burns (`ignition_epoch`, 1 h 49 min apart,
+/// inside the default one-day checkout) are no failure: exit 0 and no violation. On
+/// main: exit 1, "VIOLATION burn 1: goal: fixed-epoch" and a checkout violation the
+/// docs exempt such burns from.
+#[test]
+fn a_fixed_epoch_plan_is_not_a_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = late_plan("2022-08-07T05:11:09 UTC")
+        + "\n[[campaign.burns]]\ntype = \"AR\"\nignition_epoch = \"2022-08-07T07:00:00 UTC\"\nduration_s = 20.0\n";
+    let file = write_problem(dir.path(), "plan.toml", &text);
+    let o = apsis(dir.path(), &["evaluate", file.to_str().unwrap(), "-o", "plan-out"]);
+    let out = common::stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert!(!out.contains("VIOLATION"), "{out}");
+    assert_eq!(out.matches("fixed-epoch").count(), 2, "{out}");
 }
 
 /// The Appendix A propagation problem with `edit` applied to its text.

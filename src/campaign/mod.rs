@@ -690,7 +690,9 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
         }
         let f = fly_burn(&s, i, spec, &state, earliest, t0)?;
         let name = f.report.name.clone();
-        if f.schedule.start < earliest {
+        // An operations-plan burn keeps its own epoch: no checkout rule (docs), only
+        // "not before the previous cut-off", checked where it is flown.
+        if spec.ignition_epoch.is_none() && f.schedule.start < earliest {
             violations.push(ConstraintViolation {
                 burn: Some(i + 1),
                 burn_name: name.clone(),
