@@ -87,7 +87,9 @@ pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
 /// [`CIRCULARISATION_BAND_KM`] of the burn apsis' altitude, or beyond it) the goal
 /// is given as the equivalent mean semi-major axis `a* = R + (h* + h_burn) / 2`,
 /// monotonic in the duration; an ideal tangential burn leaves `h_burn` unchanged,
-/// so `a*` puts the far side at `h*`. The tolerance on `a` is half the altitude
+/// so `a*` puts the far side at `h*`. A finite burn moves `h_burn` (its arc spans
+/// 10-15 deg), so the campaign re-aims `a*` from the burn point's altitude after
+/// the burn ([`reaim_circularisation`]). The tolerance on `a` is half the altitude
 /// tolerance because `a` moves half as fast.
 pub fn targeter_goal(
     controlled: Apsis,
@@ -120,6 +122,8 @@ pub fn targeter_goal(
 
 /// Everything a run needs.
 struct Setup {
+    /// The problem file, for messages.
+    ctx: String,
     scenario: Scenario,
     propagator: Propagator,
     system: Arc<PropulsionSystem>,
@@ -158,24 +162,22 @@ fn setup(problem: &Problem) -> Result<Setup> {
         ));
     }
     let initial = crate::scenario::initial_state(problem)?;
-    // The models must cover the whole run, whose length depends on the design:
-    // bound it by every burn waiting its checkout plus two orbits.
-    let mut t = initial.epoch;
-    for (i, b) in config.burns.iter().enumerate() {
-        if let Some(nb) = &b.not_before {
-            t = t.max(crate::time::parse_epoch(nb)?);
-        }
-        t += Duration::from_seconds(
-            config.wait_after_s(i) + 12000.0 + b.duration_s.unwrap_or(3000.0),
-        );
-    }
-    let end_bound = t
-        + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
-        + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+    let m0 = mean_elements(&initial.position_km, &initial.velocity_kms)?;
+    crate::apsides::check_burn_directions(
+        &ctx,
+        &config.burns,
+        &m0,
+        &system,
+        dry_mass_kg,
+        initial.mass_kg,
+    )?;
+    // The models must cover the whole run, whose length depends on the design.
+    let end_bound = config.end_bound(&ctx, initial.epoch, eol.span_bound_s() + 86400.0)?;
     let scenario = Scenario::new(problem.clone(), end_bound)?;
     let mut propagator = scenario.propagator()?;
     propagator.thrust_sample_step_s = config.thrust_sample_step_s;
     Ok(Setup {
+        ctx,
         scenario,
         propagator,
         system,
@@ -199,6 +201,32 @@ fn burn_label(i: usize, spec: &BurnSpec) -> String {
     spec.name
         .clone()
         .unwrap_or_else(|| format!("burn {}", i + 1))
+}
+
+/// A goal burn whose goal lies the other way of the orbit it starts from: refused
+/// (exit 2) before it is flown, naming the burn's key, its goal and that orbit.
+fn wrong_way_error(
+    s: &Setup,
+    i: usize,
+    spec: &BurnSpec,
+    goal_km: f64,
+    why: &str,
+    at: Epoch,
+) -> ApsisError {
+    let key = match controlled_apsis(spec.burn_type) {
+        Apsis::Perigee => "perigee_alt_km",
+        Apsis::Apogee => "apogee_alt_km",
+    };
+    ApsisError::invalid(
+        &s.ctx,
+        format!("campaign.burns[{i}].{key}"),
+        goal_km,
+        format!(
+            "{why}; refused before this burn ({} apsis {}) was flown; nothing was written",
+            burn_apsis(spec.burn_type).name(),
+            crate::time::format_iso_utc(at)
+        ),
+    )
 }
 
 fn fly_burn(
@@ -238,6 +266,7 @@ fn fly_burn(
     let fix = next_apsis(prop, &s_early, apsis, after, s.config.apsis)?;
     let direction = spec.burn_type.direction();
     let mut targeted = "duration".to_string();
+    let mut circularising = false;
     let (execution, end_state, start, duration_s, status, iterations, impulsive, p_start, p_end) =
         match spec.duration_s {
             Some(d) => {
@@ -257,6 +286,22 @@ fn fly_burn(
             }
             None => {
                 let goal_km = spec.controlled_goal_km().unwrap_or_default();
+                // The goal must lie the way the burn thrusts, on the orbit it really
+                // starts from (the planned chain was checked in `setup`).
+                if let Some(why) = crate::apsides::wrong_way(
+                    spec.burn_type,
+                    goal_km,
+                    fix.mean.perigee_altitude_km(),
+                    fix.mean.apogee_altitude_km(),
+                    GOAL_CHECK_KM,
+                    &format!(
+                        "at its {} apsis {}",
+                        burn_apsis(spec.burn_type).name(),
+                        crate::time::format_iso_utc(fix.epoch)
+                    ),
+                ) {
+                    return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
+                }
                 let (goal, tolerance) = targeter_goal(
                     controlled,
                     goal_km,
@@ -264,7 +309,8 @@ fn fly_burn(
                     s.config.altitude_tolerance_km,
                 );
                 targeted = format!("{} {:.3}", goal.label(), goal.target());
-                let request = TargetRequest {
+                circularising = matches!(goal, Goal::SmaKm(_));
+                let mut request = TargetRequest {
                     initial: s_early,
                     placement: Placement::CentredOn(fix.epoch),
                     direction,
@@ -274,7 +320,31 @@ fn fly_burn(
                     vary_start: false,
                     settings: s.config.targeter.unwrap_or_default(),
                 };
-                let r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
+                let mut r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
+                if circularising {
+                    r = reaim_circularisation(
+                        s,
+                        &mut request,
+                        r,
+                        goal_km,
+                        tolerance,
+                        fix.mean.arg_latitude_rad()?,
+                    )?;
+                    targeted = format!(
+                        "{} {:.3}",
+                        request.goals[0].goal.label(),
+                        request.goals[0].goal.target()
+                    );
+                }
+                if r.duration_s <= 0.0 {
+                    // Even no burn overshoots the goal on the targeter's own measure:
+                    // the goal lies the other way. Nothing is flown backwards.
+                    let why = format!(
+                        "even no burn leaves the goal behind ({})",
+                        r.message()
+                    );
+                    return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
+                }
                 let status = if goals_met(&r) {
                     "converged".to_string()
                 } else {
@@ -307,8 +377,51 @@ fn fly_burn(
         apsis: Some(self::apsis::summary(&fix, s.config.apsis, apsis)),
         targeted,
         direction,
+        circularising,
     };
     burn_flown(s, i, spec, flight, t0)
+}
+
+/// Most re-aims of a circularising burn; one or two suffice (the burn point's
+/// altitude moves by under 0.2 km, and far less between re-aims).
+const MAX_REAIMS: usize = 4;
+
+/// Aim a circularising burn at its goal (issue 23 item 4). The first design aimed at
+/// `a* = R + (h* + h_burn) / 2` with the pre-burn altitude of the burn point, but a
+/// finite burn moves that point (Table 2's burn 5 lifts it 0.17 km), so the far side
+/// ended that much off the goal while the status said `converged`. Re-aim from the
+/// burn point's altitude after the burn until the far side, read as the campaign
+/// reads orbits, is within tolerance of `h*`. The burn point then ends where one burn
+/// leaves it; `stated_goals_status` says when that misses the other stated altitude.
+fn reaim_circularisation(
+    s: &Setup,
+    request: &mut TargetRequest,
+    mut r: crate::target::TargetResult,
+    goal_km: f64,
+    tolerance: f64,
+    centre_arg_latitude_rad: f64,
+) -> Result<crate::target::TargetResult> {
+    for _ in 0..MAX_REAIMS {
+        if !goals_met(&r) || r.duration_s <= 0.0 {
+            break;
+        }
+        let post = read_orbit(s, &r.final_state)?;
+        let (p, a) = (post.perigee_altitude_km(), post.apogee_altitude_km());
+        // The burn point is the post-burn apsis on the burn's side of the orbit: the
+        // perigee when the burn centre's argument of latitude lies within 90 deg of
+        // the new argument of perigee. The far side is the other.
+        let at_perigee = (centre_arg_latitude_rad - post.argp_rad).cos() > 0.0;
+        let (far, burn_point) = if at_perigee { (a, p) } else { (p, a) };
+        if (far - goal_km).abs() <= s.config.altitude_tolerance_km {
+            break;
+        }
+        request.goals = vec![GoalSpec {
+            goal: Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + burn_point)),
+            tolerance,
+        }];
+        r = design_burn(&s.propagator, s.system.clone(), s.dry_mass_kg, request)?;
+    }
+    Ok(r)
 }
 
 /// What flying one burn gave, before it is written up.
@@ -326,6 +439,9 @@ struct Flight {
     apsis: Option<self::apsis::ApsisSummary>,
     targeted: String,
     direction: ThrustDirection,
+    /// A goal burn aimed at a semi-major axis ([`targeter_goal`]): both stated
+    /// altitudes are its goals.
+    circularising: bool,
 }
 
 /// A burn of fixed duration from `state` at `start`: the execution, the state at cut-off
@@ -416,8 +532,64 @@ fn fly_fixed_epoch_burn(
         apsis: None,
         targeted: format!("ignition {}", crate::time::format_iso_utc_us(start)),
         direction,
+        circularising: false,
     };
     burn_flown(s, i, spec, flight, t0)
+}
+
+/// The start of a goal burn's status when the targeter met its own goal but the
+/// burn's stated goals are not all within tolerance (issue 23 item 4).
+pub const GOALS_MISSED: &str = "goals not met";
+
+/// Whether a goal burn met its stated goals on the post-burn orbit `post` within
+/// `tolerance_km`: None when it did (the status stays "converged"), else a status
+/// giving each miss. The controlled altitude is always a goal; a circularising burn
+/// (aimed at a semi-major axis) has the other stated altitude as a goal too, and one
+/// burn sets `a`, not the shape, so the status says which altitude ends where.
+fn stated_goals_status(
+    spec: &BurnSpec,
+    post: &MeanElements,
+    tolerance_km: f64,
+    circularising: bool,
+) -> Option<String> {
+    let controlled = controlled_apsis(spec.burn_type);
+    let altitude = |a: Apsis| match a {
+        Apsis::Perigee => post.perigee_altitude_km(),
+        Apsis::Apogee => post.apogee_altitude_km(),
+    };
+    let mut goals = vec![(controlled, spec.controlled_goal_km()?)];
+    if circularising {
+        if let Some(other) = spec.uncontrolled_goal_km() {
+            goals.push((controlled.opposite(), other));
+        }
+    }
+    goals.sort_by_key(|(a, _)| *a != Apsis::Perigee);
+    if goals
+        .iter()
+        .all(|(a, g)| (altitude(*a) - g).abs() <= tolerance_km)
+    {
+        return None;
+    }
+    let misses = goals
+        .iter()
+        .map(|(a, g)| {
+            format!(
+                "{} {:.3} km (goal {g:.3}, miss {:+.3})",
+                a.name(),
+                altitude(*a),
+                altitude(*a) - g
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    Some(if circularising && goals.len() == 2 {
+        format!(
+            "{GOALS_MISSED}: {misses}, tolerance {tolerance_km} km; one burn at the {} moves the far side; the burn point ends where the burn leaves it",
+            burn_apsis(spec.burn_type).name()
+        )
+    } else {
+        format!("{GOALS_MISSED}: {misses}, tolerance {tolerance_km} km")
+    })
 }
 
 /// The report of a flown burn.
@@ -436,9 +608,16 @@ fn burn_flown(s: &Setup, i: usize, spec: &BurnSpec, f: Flight, t0: Epoch) -> Res
         apsis,
         targeted,
         direction,
+        circularising,
     } = f;
     let controlled = controlled_apsis(spec.burn_type);
     let post = read_orbit(s, &end_state)?;
+    let status = if status == "converged" {
+        stated_goals_status(spec, &post, s.config.altitude_tolerance_km, circularising)
+            .unwrap_or(status)
+    } else {
+        status
+    };
     let schedule = scheduled_burn(
         s.system.clone(),
         s.dry_mass_kg,
@@ -513,7 +692,9 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
         }
         let f = fly_burn(&s, i, spec, &state, earliest, t0)?;
         let name = f.report.name.clone();
-        if f.schedule.start < earliest {
+        // An operations-plan burn keeps its own epoch: no checkout rule (docs), only
+        // "not before the previous cut-off", checked where it is flown.
+        if spec.ignition_epoch.is_none() && f.schedule.start < earliest {
             violations.push(ConstraintViolation {
                 burn: Some(i + 1),
                 burn_name: name.clone(),
@@ -525,7 +706,16 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
                 ),
             });
         }
-        if f.report.status != "converged" && f.report.status != "fixed-duration" {
+        // A burn with nothing to meet (a fixed duration, or an operations plan's
+        // ignition epoch and duration) has no goal to miss.
+        if f.report.status.starts_with(GOALS_MISSED) {
+            // Said in the status with each miss; a violation only beyond
+            // GOAL_CHECK_KM (below, on each stated goal of the burn).
+            warnings.push(format!("{name}: {}", f.report.status));
+        } else if !matches!(
+            f.report.status.as_str(),
+            "converged" | "fixed-duration" | "fixed-epoch"
+        ) {
             violations.push(ConstraintViolation {
                 burn: Some(i + 1),
                 burn_name: name.clone(),
