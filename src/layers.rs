@@ -49,6 +49,7 @@ pub const FLOORS: &[(&str, u8)] = &[
     ("propulsion", 1),
     ("propagate", 1),
     ("orbit_measure", 1),
+    ("variational", 1),
     ("mc::covariance", 1),
     ("io", 1),
     ("io::config", 2),

@@ -53,6 +53,7 @@ pub mod scp;
 pub mod state;
 pub mod target;
 pub mod time;
+pub mod variational;
 
 pub use error::{ApsisError, Result};
 pub use state::SpacecraftState;

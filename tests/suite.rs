@@ -61,6 +61,8 @@ mod mc_space_weather;
 mod optimize;
 #[path = "optimize_bound.rs"]
 mod optimize_bound;
+#[path = "optimize_linearity.rs"]
+mod optimize_linearity;
 #[path = "optimize_table.rs"]
 mod optimize_table;
 #[path = "orbit_measure.rs"]
