@@ -57,8 +57,11 @@ pub type State7 = SVector<f64, 7>;
 /// Transition matrix of [`State7`].
 pub type Stm7 = SMatrix<f64, 7, 7>;
 
-/// Largest integration step, s (module docs).
+/// Largest integration step of a coast, s (module docs).
 pub const MAX_STEP_S: f64 = 10.0;
+/// Largest integration step of a burn, s: the tabulated thrust curve has kinks in the
+/// fuel used, which a fixed step integrates to first order in the step.
+pub const MAX_BURN_STEP_S: f64 = 1.0;
 /// Fuel step of the blow-down slopes, kg (module docs).
 const FUEL_STEP_KG: f64 = 1e-3;
 
@@ -147,6 +150,19 @@ impl ThrustLaw {
         Ok((p.thrust_n, p.mass_flow_kg_s))
     }
 
+    /// `(dF/dm, dq/dm)` at `mass_kg`, where the law is `at`: central differences, or
+    /// one-sided at a full or an empty tank (module docs).
+    fn slopes(&self, mass_kg: f64, at: (f64, f64)) -> Result<(f64, f64)> {
+        let h = FUEL_STEP_KG;
+        let slope = |a: (f64, f64), b: (f64, f64), span: f64| ((b.0 - a.0) / span, (b.1 - a.1) / span);
+        match (self.law(mass_kg - h), self.law(mass_kg + h)) {
+            (Ok(lo), Ok(hi)) => Ok(slope(lo, hi, 2.0 * h)),
+            (Ok(lo), Err(_)) => Ok(slope(lo, at, h)),
+            (Err(_), Ok(hi)) => Ok(slope(at, hi, h)),
+            (Err(e), Err(_)) => Err(e),
+        }
+    }
+
     /// `f_burn - f_coast` at `y` (the thrust's share of the derivative): the jump of the
     /// derivative at ignition (with a minus sign) and cut-off.
     pub fn rate(&self, y: &State7) -> Result<State7> {
@@ -176,10 +192,7 @@ fn rhs(g: &ZonalGravity, thrust: Option<&ThrustLaw>, y: &State7) -> Result<(Stat
     if let Some(t) = thrust {
         let m = y[6];
         let (f_n, q) = t.law(m)?;
-        let (f_p, q_p) = t.law(m + FUEL_STEP_KG)?;
-        let (f_m, q_m) = t.law(m - FUEL_STEP_KG)?;
-        let df = (f_p - f_m) / (2.0 * FUEL_STEP_KG);
-        let dq = (q_p - q_m) / (2.0 * FUEL_STEP_KG);
+        let (df, dq) = t.slopes(m, (f_n, q))?;
         let vn = v.norm();
         let u = v / vn;
         // N/kg to km/s^2: 1e-3.
@@ -262,7 +275,12 @@ impl Segment {
         for stop in stops {
             let gap = stop - t;
             if gap > 0.0 {
-                let n = (gap / MAX_STEP_S).ceil().max(1.0) as usize;
+                let max_step = if self.thrust.is_some() {
+                    MAX_BURN_STEP_S
+                } else {
+                    MAX_STEP_S
+                };
+                let n = (gap / max_step).ceil().max(1.0) as usize;
                 let h = gap / n as f64;
                 for _ in 0..n {
                     (y, phi) = self.rk4(&y, &phi, h)?;
@@ -274,6 +292,18 @@ impl Segment {
                 state: y,
                 stm: phi,
             });
+        }
+        // The mass obeys the scalar autonomous m' = -q(m), whose transition is exactly
+        // q(m(t)) / q(m(t0)) (differentiate the flow along itself); that replaces the
+        // integrated entry, which the kinks of a tabulated curve spoil (first order in the
+        // step at a knot).
+        if let Some(th) = &self.thrust {
+            let q0 = th.law(y0[6])?.1;
+            if q0 > 0.0 {
+                for s in &mut out {
+                    s.stm[(6, 6)] = th.law(s.state[6])?.1 / q0;
+                }
+            }
         }
         Ok(out)
     }

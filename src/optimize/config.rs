@@ -91,6 +91,11 @@ pub struct OptimizerConfig {
     /// Re-simulate every iterate in one continuous propagation and log it (default true).
     #[serde(default = "yes")]
     pub verify_iterates: bool,
+    /// How the loop's Jacobians are computed: `"finite_differences"` (default, central
+    /// differences of the full-model campaign) or `"variational"` (the variational
+    /// equations beside the trajectory, J2-truncated gradient; `optimize::jacobian`).
+    #[serde(default)]
+    pub jacobian: JacobianMethod,
     /// Most re-calibrations of the deorbit surrogate against the full EOL model
     /// (default 3).
     #[serde(default = "default_surrogate_updates")]
@@ -182,12 +187,24 @@ impl Default for OptimizerConfig {
             max_offset_step_orbits: default_offset_step(),
             polish: true,
             verify_iterates: true,
+            jacobian: JacobianMethod::default(),
             max_surrogate_updates: default_surrogate_updates(),
             compare_at_equal_orbit: true,
             trade: TradeConfig::default(),
             scp: None,
         }
     }
+}
+
+/// How the optimizer's Jacobians are computed (`[optimizer] jacobian`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JacobianMethod {
+    /// Central differences of the full-model campaign (20 simulations for 5 burns).
+    #[default]
+    FiniteDifferences,
+    /// The variational equations beside the trajectory (`optimize::jacobian`).
+    Variational,
 }
 
 /// The optimizer's SCvx defaults, tuned to the campaign problem's scaling (offsets in

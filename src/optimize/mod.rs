@@ -39,6 +39,7 @@
 
 pub mod bound;
 pub mod config;
+pub mod jacobian;
 pub mod multistart;
 pub mod output;
 pub mod plan;

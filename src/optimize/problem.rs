@@ -658,6 +658,8 @@ pub fn fd_step_duration_min(model: &CampaignModel) -> Result<f64> {
     Ok(FD_STEP_APSIS_KM * v / (4.0 * a * accel_kms2) / DURATION_UNIT_S)
 }
 
+pub use super::config::JacobianMethod;
+
 /// A cached segment result.
 type Cache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;
 
@@ -680,6 +682,8 @@ pub struct CampaignProblem {
     /// How candidates are verified before the engine accepts them ([`super::verify`]);
     /// `None`: not verified.
     pub verification: Option<super::verify::VerifySettings>,
+    /// How the loop's Jacobians are computed ([`super::jacobian`]).
+    pub jacobian: JacobianMethod,
     cache: Cache,
     /// Segment propagations done (cache misses).
     pub segments_propagated: std::sync::atomic::AtomicUsize,
@@ -706,6 +710,7 @@ impl CampaignProblem {
             max_offset_orbits: 0.25,
             fd_step_duration_min: fd_step,
             verification: None,
+            jacobian: JacobianMethod::default(),
             cache: Mutex::new(HashMap::new()),
             segments_propagated: Default::default(),
             segments_reused: Default::default(),
@@ -765,6 +770,18 @@ impl ScpProblem for CampaignProblem {
     fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
         let run = self.run(p)?;
         Ok(self.model.evaluation(&run))
+    }
+    fn jacobian(&self, p: &[f64], _value: &Evaluation) -> Option<Result<crate::scp::Jacobian>> {
+        match self.jacobian {
+            JacobianMethod::FiniteDifferences => None,
+            JacobianMethod::Variational => Some(self.run(p).and_then(|run| {
+                super::jacobian::variational_jacobian(
+                    &self.model,
+                    &self.plan.with_vector(p),
+                    &run,
+                )
+            })),
+        }
     }
     fn verify(&self, p: &[f64], _value: &Evaluation) -> Option<Result<crate::scp::Verdict>> {
         let settings = self.verification.as_ref()?;

@@ -140,20 +140,22 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             setup.config.max_offset_step_orbits,
         );
         problem.max_offset_orbits = setup.config.max_offset_orbits;
+        problem.jacobian = setup.config.jacobian;
         if setup.config.verify_iterates {
             problem.verification = Some(verify::VerifySettings {
                 tol_feasibility: setup.scp.tol_feasibility,
                 corrector: corrector_settings(setup),
             });
         }
-        let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut |view| {
+        let mut hook = |view: &scp::IterateView| {
             setup.observer.emit(&progress::Event::Iteration {
                 pass,
                 record: view.record.clone(),
                 fuel_unit_kg: fuel_unit,
             });
             None
-        })?;
+        };
+        let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut hook)?;
         for r in &outcome.iterations {
             log.push(IterationLog {
                 pass,
