@@ -13,7 +13,7 @@
 //!   not what spoils the steps;
 //! - the miss is the curvature: over 1/16 orbit of burn 4's or burn 5's offset the
 //!   eccentricity-vector residuals miss their linear prediction by 0.05-0.13 (0.5-1.3 km),
-//!   and the quadratic term accounts for 70-95 % of it. The eccentricity vector a burn
+//!   and the quadratic term accounts for 69-95 % of every miss above 0.02. The eccentricity vector a burn
 //!   adds points along where the burn fires, `de = (2 dv / v) (cos L, sin L)`, so moving
 //!   a burn by `dL` rotates an 18 km (burn 5) contribution: second order
 //!   `18 km dL^2 / 2 = 1.4 km` at `dL = 2 pi / 16`. With the penalty weight 10 that is
@@ -55,11 +55,28 @@
 //! and the deorbit surrogate: the targets' and the band's derivatives are analytic, the
 //! surrogate's a central difference of its closed form.
 //!
-//! ## What the truncated gradient costs
-//! Against central differences of the full model at the bundled seed
-//! (`tests/optimize_linearity.rs`), and against those of a propagator flying the same
-//! point mass + J2 field (where only integration error is left): see the figures there
-//! and in the report of the branch.
+//! ## What the truncated gradient costs (measured, `tests/optimize_linearity.rs`)
+//! Rows compared entry by entry, each column scaled by its trust step, relative to the
+//! row's largest entry, at the bundled seed:
+//!
+//! - in a point mass + J2 field (the variational model is then the flown one): at most
+//!   3.0e-3 on the fuel and the target rows, the level of the differences' own error
+//!   (their `J(h)` and `J(4h)` differ by up to 3.5e-3);
+//! - in the full Table 1 field: at most 2.0e-2 (the semi-major axis row against burn 1's
+//!   duration: the variational value falls from 0.5216 for burn 5 to 0.5144 per minute for
+//!   burn 1, the differences stay at 0.522-0.525), 2.3e-3 and 9.5e-3 on the eccentricity
+//!   rows, 5.6e-3 on the fuel;
+//! - the fuel row is the physics exactly: with a tank whose state is the fuel used, the
+//!   fuel is a function of the total burn time, so its derivative is the same for every
+//!   duration (`q(m_N)`) and zero for every offset, which the differences reproduce only
+//!   to 0.6 % and 6e-3 per orbit;
+//! - the band rows of the early burns (inactive on the bundled problem) differ by up to
+//!   100 % of their small entries: not used to judge, not asserted.
+//!
+//! On the bundled problem the loop then converges (15 iterations, every plain step still
+//! rejected, see above) at 51.4589 kg against 51.4536 kg with differences: 5 g, within
+//! the optimizer's 10 g same-optimum tolerance, on a valley flat to grams; the CPU time
+//! of the whole command falls from 24.5 s to 9.9 s.
 
 use nalgebra::{DMatrix, SMatrix, Vector3};
 
