@@ -154,7 +154,8 @@ impl ThrustLaw {
     /// one-sided at a full or an empty tank (module docs).
     fn slopes(&self, mass_kg: f64, at: (f64, f64)) -> Result<(f64, f64)> {
         let h = FUEL_STEP_KG;
-        let slope = |a: (f64, f64), b: (f64, f64), span: f64| ((b.0 - a.0) / span, (b.1 - a.1) / span);
+        let slope =
+            |a: (f64, f64), b: (f64, f64), span: f64| ((b.0 - a.0) / span, (b.1 - a.1) / span);
         match (self.law(mass_kg - h), self.law(mass_kg + h)) {
             (Ok(lo), Ok(hi)) => Ok(slope(lo, hi, 2.0 * h)),
             (Ok(lo), Err(_)) => Ok(slope(lo, at, h)),
@@ -170,7 +171,9 @@ impl ThrustLaw {
         let (f_n, q) = self.law(y[6])?;
         // N/kg to km/s^2: 1e-3.
         let a = self.sign * 1e-3 * f_n / y[6] * v / v.norm();
-        Ok(State7::from_column_slice(&[0.0, 0.0, 0.0, a.x, a.y, a.z, -q]))
+        Ok(State7::from_column_slice(&[
+            0.0, 0.0, 0.0, a.x, a.y, a.z, -q,
+        ]))
     }
 }
 
@@ -403,6 +406,7 @@ mod tests {
         let end = *seg.propagate(&y0, t, &[]).unwrap().last().unwrap();
         // CW STM in (x radial, y along, z cross), states (rho, rho_dot) in the rotating frame.
         let (s, c) = ((n * t).sin(), (n * t).cos());
+        #[rustfmt::skip]
         let cw = SMatrix::<f64, 6, 6>::from_row_slice(&[
             4.0 - 3.0 * c, 0.0, 0.0, s / n, 2.0 * (1.0 - c) / n, 0.0,
             6.0 * (s - n * t), 1.0, 0.0, -2.0 * (1.0 - c) / n, (4.0 * s - 3.0 * n * t) / n, 0.0,

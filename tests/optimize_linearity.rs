@@ -175,11 +175,32 @@ fn compare_with_differences(mutate: impl FnOnce(&mut Problem)) -> (Vec<f64>, Vec
         row_relative_difference(&a, &b, &scales, 0.0)[0]
     };
     for (r, name) in cp.equality_names().iter().enumerate() {
-        println!("{name}: STM {:?}", stm.equalities.row(r).iter().map(|v| format!("{v:+.5e}")).collect::<Vec<_>>());
-        println!("{name}: FD  {:?}", fd.jac_equalities.row(r).iter().map(|v| format!("{v:+.5e}")).collect::<Vec<_>>());
+        println!(
+            "{name}: STM {:?}",
+            stm.equalities
+                .row(r)
+                .iter()
+                .map(|v| format!("{v:+.5e}"))
+                .collect::<Vec<_>>()
+        );
+        println!(
+            "{name}: FD  {:?}",
+            fd.jac_equalities
+                .row(r)
+                .iter()
+                .map(|v| format!("{v:+.5e}"))
+                .collect::<Vec<_>>()
+        );
     }
-    println!("objective STM {:?}\nobjective FD  {:?}", stm.objective, fd.grad_objective);
-    println!("row differences: equalities {:?}, inequalities {:?}, objective {obj:.2e}", eq.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>(), ineq.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>());
+    println!(
+        "objective STM {:?}\nobjective FD  {:?}",
+        stm.objective, fd.grad_objective
+    );
+    println!(
+        "row differences: equalities {:?}, inequalities {:?}, objective {obj:.2e}",
+        eq.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>(),
+        ineq.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>()
+    );
     (eq, ineq, obj)
 }
 
@@ -193,7 +214,9 @@ fn variational_jacobian_matches_differences_in_the_j2_field() {
         p.force_model.drag = None;
     });
     let worst = eq.iter().fold(obj, |m, v| m.max(*v));
-    println!("J2 field: worst row-relative difference of the objective and the targets {worst:.2e}");
+    println!(
+        "J2 field: worst row-relative difference of the objective and the targets {worst:.2e}"
+    );
     // Here the variational model is the flown model: what is left is the differences' own
     // error, which `plain_steps_fail_on_curvature_not_on_jacobian_error` measures at up
     // to 3.5e-3 (J(h) against J(4h)). Measured 3.0e-3; bound 1e-2.
@@ -205,7 +228,9 @@ fn variational_jacobian_matches_differences_in_the_j2_field() {
 fn variational_jacobian_against_differences_in_the_full_field() {
     let (eq, ineq, obj) = compare_with_differences(|_| {});
     let worst = eq.iter().fold(obj, |m, v| m.max(*v));
-    println!("full field: worst row-relative difference of the objective and the targets {worst:.2e}");
+    println!(
+        "full field: worst row-relative difference of the objective and the targets {worst:.2e}"
+    );
     // The cost of the J2-truncated gradient (module docs of `optimize::jacobian`):
     // measured 2.0e-2 (the semi-major axis row, burn 1's duration); bound 5e-2.
     assert!(worst < 5e-2, "{worst:e}");

@@ -155,7 +155,9 @@ fn measure_rows(gravity: ZonalGravity, x0: &SpacecraftState, coast_s: f64) -> Re
         .expect("propagate returns the end");
     let w_s = crate::orbit_measure::window_s(&spacecraft(&start.state, x0))?;
     let n = (WINDOW_ORBITS * SAMPLES_PER_ORBIT as f64).round() as usize;
-    let times: Vec<f64> = (0..=n).map(|i| coast_s + w_s * i as f64 / n as f64).collect();
+    let times: Vec<f64> = (0..=n)
+        .map(|i| coast_s + w_s * i as f64 / n as f64)
+        .collect();
     let samples = seg.propagate(&y0, coast_s + w_s, &times)?;
     let w_x = window_partials(&start.state, x0)?;
     let f_start = seg.derivative(&start.state)?;
@@ -189,7 +191,11 @@ fn measure_rows(gravity: ZonalGravity, x0: &SpacecraftState, coast_s: f64) -> Re
 fn apsides_partials(o: &MeanOrbit) -> SMatrix<f64, 2, 3> {
     let e = o.ecc();
     // At e = 0 the altitudes have a kink; central differences there give the mean slope 0.
-    let (ux, uy) = if e > 1e-12 { (o.ex / e, o.ey / e) } else { (0.0, 0.0) };
+    let (ux, uy) = if e > 1e-12 {
+        (o.ex / e, o.ey / e)
+    } else {
+        (0.0, 0.0)
+    };
     let a = o.sma_km;
     SMatrix::<f64, 2, 3>::new(1.0 - e, -a * ux, -a * uy, 1.0 + e, a * ux, a * uy)
 }
@@ -225,7 +231,10 @@ pub fn variational_jacobian(
         }
         let coast_s = seconds(from.epoch, b.ignition).max(0.0);
         let coast = Segment::coast(gravity);
-        let at_ign = *coast.propagate(&state7(&from), coast_s, &[])?.last().expect("end");
+        let at_ign = *coast
+            .propagate(&state7(&from), coast_s, &[])?
+            .last()
+            .expect("end");
         let slot = &plan.slots[k];
         let burn = Segment {
             gravity,
@@ -247,8 +256,8 @@ pub fn variational_jacobian(
         // f_burn(t_cut): Phi_burn j_ign = f_burn(t_cut) - Phi_burn f_coast(t_ign). The
         // mass column of Phi_burn, which the kinks of a tabulated thrust curve spoil
         // (the thrust slope jumps 80-fold at a knot), then does not enter.
-        let phi_burn_j = burn.derivative(&at_cut.state)?
-            - at_cut.stm * coast.derivative(&at_ign.state)?;
+        let phi_burn_j =
+            burn.derivative(&at_cut.state)? - at_cut.stm * coast.derivative(&at_ign.state)?;
         let phi = at_cut.stm * at_ign.stm;
         let mut d_new = DMatrix::<f64>::zeros(7, n);
         let phi_d = to_dmatrix(&phi) * &d;
