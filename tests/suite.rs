@@ -63,6 +63,8 @@ mod optimize;
 mod optimize_bound;
 #[path = "optimize_table.rs"]
 mod optimize_table;
+#[path = "optimize_verify.rs"]
+mod optimize_verify;
 #[path = "orbit_measure.rs"]
 mod orbit_measure;
 #[path = "prop_convergence.rs"]

@@ -62,7 +62,7 @@ pub use report::{
 pub use run::{optimize, IterationLog, Optimized};
 pub use setup::{setup, Setup};
 pub use status::{binding_constraints, final_status, physical_violation, violated_constraints};
-pub use verify::IterateVerification;
+pub use verify::{verify_plan, Verification};
 
 use std::path::Path;
 use std::time::Instant;

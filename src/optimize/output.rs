@@ -340,32 +340,15 @@ fn to_json<T: Serialize>(what: &str, v: &T) -> Result<String> {
     })
 }
 
-/// The iteration log as a Markdown table: one column per burn with the single-burn
-/// corrector's duration difference at the verified candidate ([`super::verify`]), and the
-/// candidate's final-orbit miss from the continuous re-simulation.
+/// The iteration log as a Markdown table, with the independent re-flight of every
+/// verified candidate ([`super::verify::verify_iterate`]): its fuel, the largest
+/// difference of a residual from the chain's, the largest state difference at a cut-off
+/// and the final-orbit miss.
 pub fn iterations_markdown(log: &[IterationLog]) -> String {
-    let n_burns = log
-        .iter()
-        .filter_map(|r| r.verification.as_ref().map(|v| v.burns.len()))
-        .max()
-        .unwrap_or(0);
-    let names: Vec<String> = log
-        .iter()
-        .find_map(|r| {
-            r.verification
-                .as_ref()
-                .filter(|v| v.burns.len() == n_burns)
-                .map(|v| v.burns.iter().map(|b| b.name.clone()).collect())
-        })
-        .unwrap_or_default();
     let mut s = String::from(
-        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | evals | verified fuel (kg) | verified violation | chain diff (m) |",
+        "| pass | it | fuel (kg) | max violation | trust radius | accepted | rho | solver | evals | re-flown fuel (kg) | residual diff | state diff (m) | final miss (km) | verified | event |\n|",
     );
-    for n in &names {
-        let _ = write!(s, " {n} targeter dd (s) |");
-    }
-    s.push_str(" final miss (km) | verified | event |\n|");
-    for _ in 0..(15 + names.len()) {
+    for _ in 0..15 {
         s.push_str("---|");
     }
     s.push('\n');
@@ -381,16 +364,16 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
             |v| {
                 (
                     format!("{:.4}", v.fuel_kg),
-                    format!("{:.2e}", v.max_violation),
-                    format!("{:.2e}", v.chain_difference_m),
+                    format!("{:.2e}", v.largest_residual_difference),
+                    format!("{:.2e}", v.max_state_difference_m),
                     format!("{:.4}", v.final_miss_km),
                     if v.passed { "yes" } else { "FAILED" },
                 )
             },
         );
-        let _ = write!(
+        let _ = writeln!(
             s,
-            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {} | {vf} | {vv} | {vd} |",
+            "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {} | {vf} | {vv} | {vd} | {miss} | {ok} | {} |",
             r.pass,
             r.iteration,
             r.fuel_kg,
@@ -400,16 +383,45 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
             r.rho.map_or("--".into(), |x| format!("{x:.3}")),
             r.solver_status,
             r.n_evaluations,
+            r.event.as_deref().unwrap_or("")
         );
-        for i in 0..names.len() {
-            let cell = r
-                .verification
-                .as_ref()
-                .and_then(|v| v.burns.get(i))
-                .map_or("--".to_string(), |b| format!("{:+.4}", b.difference_s));
-            let _ = write!(s, " {cell} |");
-        }
-        let _ = writeln!(s, " {miss} | {ok} | {} |", r.event.as_deref().unwrap_or(""));
+    }
+    s
+}
+
+/// The verification figures of named plans as a Markdown table ([`super::verify`]).
+pub fn verification_markdown(plans: &[(&str, &super::Verification)]) -> String {
+    let mut s = String::from(
+        "| Plan | Passed | Largest state difference (m) | Least measured perigee (km, UTC) | Greatest measured apogee (km, UTC) | Osculating range (km) | Final orbit (km) | Re-designed duration differences (s) |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let opt = |x: Option<f64>, t: &Option<String>| {
+        x.map_or("--".to_string(), |x| {
+            format!("{x:.3} at {}", t.as_deref().unwrap_or(""))
+        })
+    };
+    for (name, v) in plans {
+        let dd: Vec<String> = v
+            .burn_duration_differences_s
+            .iter()
+            .map(|d| format!("{d:+.4}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {:.4} | {} | {} | {:.3} to {:.3} | {:.4} x {:.4} | {} |",
+            if v.passed {
+                "yes".to_string()
+            } else {
+                format!("NO: {}", v.failure.as_deref().unwrap_or(""))
+            },
+            v.max_state_difference_m,
+            opt(v.min_alt_km, &v.min_alt_utc),
+            opt(v.max_alt_km, &v.max_alt_utc),
+            v.osculating_min_alt_km,
+            v.osculating_max_alt_km,
+            v.final_perigee_alt_km,
+            v.final_apogee_alt_km,
+            dd.join(", ")
+        );
     }
     s
 }
@@ -539,6 +551,24 @@ pub fn markdown(r: &OptimizeReport) -> String {
                 b.equal_orbit_status.as_deref().unwrap_or("")
             );
         }
+    }
+    let mut checked: Vec<(&str, &super::Verification)> = Vec::new();
+    if let Some(v) = &r.verification {
+        checked.push(("optimum", v));
+    }
+    if let Some(v) = r
+        .baseline
+        .as_ref()
+        .and_then(|b| b.equal_orbit_verification.as_ref())
+    {
+        checked.push(("equal-orbit plan", v));
+    }
+    if !checked.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Independent verification\n\nEach plan re-flown from the initial state by DOP853 at 1e-12 with 30 s steps (no segment cache), the band measured along the whole trajectory, every burn re-designed by the single-burn corrector to the stated target (module docs of `optimize::verify`).\n\n{}",
+            verification_markdown(&checked)
+        );
     }
     let lb = &r.lower_bound;
     let _ = writeln!(s, "## Lower bound\n\n{}\n", lb.explanation);

@@ -768,7 +768,7 @@ impl ScpProblem for CampaignProblem {
     }
     fn verify(&self, p: &[f64], _value: &Evaluation) -> Option<Result<crate::scp::Verdict>> {
         let settings = self.verification.as_ref()?;
-        Some(super::verify::verify_candidate(self, settings, p).map(|v| v.verdict()))
+        Some(super::verify::verify_iterate(self, settings, p).map(|v| v.verdict()))
     }
     fn scales(&self) -> Vec<f64> {
         let offset_scale = self.max_offset_step_orbits / self.trust_radius_max;

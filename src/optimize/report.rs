@@ -32,8 +32,12 @@ pub struct Baseline {
     pub final_apogee_alt_km: f64,
     /// Fuel of the optimizer run to the hand design's own final orbit (like for like), kg.
     pub optimized_fuel_at_equal_orbit_kg: Option<f64>,
-    /// Status of that run.
+    /// Status of that run (`unverified` when its plan failed the independent verification:
+    /// its fuel is then not given).
     pub equal_orbit_status: Option<String>,
+    /// The independent verification of that run's plan ([`super::verify::verify_plan`]).
+    #[serde(default)]
+    pub equal_orbit_verification: Option<Verification>,
 }
 
 /// Optimized plan against the hand design.
@@ -132,8 +136,11 @@ pub struct OptimizeReport {
     /// Why the hand design could not be evaluated, if it could not (the optimized result
     /// stands on its own).
     pub baseline_error: Option<String>,
-    /// Whether the returned plan passed the verification of [`verify`] (`None`: not run).
+    /// Whether the returned plan passed the independent verification
+    /// ([`super::verify::verify_plan`]; `None`: not run, for a problem the screen refused).
     pub verified: Option<bool>,
+    /// That verification's figures.
+    pub verification: Option<Verification>,
     /// The process exit code this report maps to: 0 when the status is `converged` (the
     /// loop converged, the plan is verified and the re-simulated plan breaks no constraint
     /// of `constraint_violations` or the band), else 1.
@@ -270,12 +277,20 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                 if let Some(last) = opt.outcome.iterations.last() {
                     s.scp.trust_radius_initial = last.trust_radius.min(s.scp.trust_radius_initial);
                 }
-                s.config.polish = false;
-                s.config.verify_iterates = false;
+                // The same run as the main one (polish, verified iterates, the full
+                // verification of the plan), so that the comparison is like for like.
                 s.config.compare_at_equal_orbit = false;
                 match optimize(&s, &opt.scp_plan) {
-                    Ok(o) => Some((o.run.total_fuel_kg, status_name(&o.status).to_string())),
-                    Err(e) => Some((f64::NAN, format!("failed: {e}"))),
+                    Ok(o) => {
+                        let verified = o.verification.as_ref().is_some_and(|v| v.passed);
+                        let status = match status_name(&o.status) {
+                            "converged" if !verified => "unverified".to_string(),
+                            other => other.to_string(),
+                        };
+                        let fuel = if verified { o.run.total_fuel_kg } else { f64::NAN };
+                        Some((fuel, status, o.verification))
+                    }
+                    Err(e) => Some((f64::NAN, format!("failed: {e}"), None)),
                 }
             } else {
                 None
@@ -291,7 +306,8 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                     .as_ref()
                     .map(|e| e.0)
                     .filter(|f| f.is_finite()),
-                equal_orbit_status: equal.map(|e| e.1),
+                equal_orbit_status: equal.as_ref().map(|e| e.1.clone()),
+                equal_orbit_verification: equal.and_then(|e| e.2),
             };
             let c = Comparison {
                 fuel_difference_kg: opt.run.total_fuel_kg - h.total_fuel_kg,
@@ -311,7 +327,8 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         status,
         statement,
         baseline_error,
-        verified: opt.outcome.verified,
+        verified: opt.verification.as_ref().map(|v| v.passed),
+        verification: opt.verification.clone(),
         template: setup.template.source.clone(),
         target: model.target,
         plan: plan_rows(&opt.plan, &opt.run),

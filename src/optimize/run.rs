@@ -11,7 +11,7 @@ use super::plan::Plan;
 use super::polish::{corrector_settings, polish_plan, PolishRecord};
 use super::problem::{CampaignModel, CampaignProblem, CampaignRun, ImpulsiveDeorbit};
 use super::status::statement;
-use super::{progress, screen, seed, verify, IterateVerification, Setup};
+use super::{progress, screen, seed, verify, Verification, Setup};
 use crate::eol::EolReport;
 use crate::scp::{self, ScpOutcome, ScpStatus};
 use crate::Result;
@@ -53,7 +53,7 @@ pub struct IterationLog {
     pub event: Option<String>,
     /// The verification of this iteration's candidate ([`verify`]), if it passed the
     /// ratio test and was verified (a failed one was rejected).
-    pub verification: Option<IterateVerification>,
+    pub verification: Option<Verification>,
 }
 
 /// Result of one optimization (before products).
@@ -81,6 +81,11 @@ pub struct Optimized {
     pub polish: Vec<PolishRecord>,
     /// Whether the polished plan was kept.
     pub polish_kept: bool,
+    /// Why a polished plan was not kept, when the verification refused it.
+    pub polish_note: Option<String>,
+    /// The full verification of the plan returned ([`verify::verify_plan`]; `None` for a
+    /// problem the screen refused).
+    pub verification: Option<Verification>,
     /// Evaluations, all passes.
     pub n_evaluations: usize,
     /// Segment propagations and reuses.
@@ -141,10 +146,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         );
         problem.max_offset_orbits = setup.config.max_offset_orbits;
         if setup.config.verify_iterates {
-            problem.verification = Some(verify::VerifySettings {
-                tol_feasibility: setup.scp.tol_feasibility,
-                corrector: corrector_settings(setup),
-            });
+            problem.verification = Some(verify_settings(setup));
         }
         let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut |view| {
             setup.observer.emit(&progress::Event::Iteration {
@@ -212,7 +214,12 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     };
     let scp_plan = problem.plan.with_vector(&outcome.p);
     let scp_run = problem.run(&outcome.p)?;
-    // Polish with the targeter and keep it if it still meets every constraint.
+    // Every plan this returns is verified in full ([`verify::verify_plan`]), with the model
+    // of the last pass (the calibrated surrogate).
+    let check = |plan: &Plan| verify::verify_plan(&model, &verify_settings(setup), plan);
+    let scp_check = check(&scp_plan)?;
+    // Polish with the targeter and keep it if it still meets every constraint and passes
+    // the verification (or if the plan before it does not either).
     let (polish, polished) = if setup.config.polish {
         polish_plan(setup, &model, &scp_plan, &scp_run)?
     } else {
@@ -221,6 +228,8 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let mut plan = scp_plan.clone();
     let mut run = scp_run;
     let mut polish_kept = false;
+    let mut polish_note = None;
+    let mut verification = scp_check;
     let mut eol = eol;
     if let Some(pp) = polished {
         let prun = model.simulate(&pp)?;
@@ -228,15 +237,25 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         let ok = eval.max_violation() <= setup.scp.tol_feasibility
             || eval.max_violation() <= outcome.max_violation;
         if ok && prun.total_fuel_kg <= run.total_fuel_kg + 0.01 {
-            let end = prun
-                .burns
-                .last()
-                .and_then(|b| b.end_state)
-                .unwrap_or(model.initial);
-            eol = setup.full_eol(&end)?;
-            plan = pp;
-            run = prun;
-            polish_kept = true;
+            let pcheck = check(&pp)?;
+            if pcheck.passed || !verification.passed {
+                let end = prun
+                    .burns
+                    .last()
+                    .and_then(|b| b.end_state)
+                    .unwrap_or(model.initial);
+                eol = setup.full_eol(&end)?;
+                plan = pp;
+                run = prun;
+                polish_kept = true;
+                verification = pcheck;
+            } else {
+                polish_note = Some(format!(
+                    "the polished plan failed the verification ({}); the verified plan \
+                     before polish is returned",
+                    pcheck.failure.as_deref().unwrap_or("")
+                ));
+            }
         }
     }
     let statement = statement(&problem, &outcome, &run, &eol, setup);
@@ -251,12 +270,46 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         eol,
         polish,
         polish_kept,
+        polish_note,
+        verification: Some(verification),
         n_evaluations,
         segments,
         wall_time_s: clock.elapsed().as_secs_f64(),
         statement,
         outcome,
     })
+}
+
+/// The verification settings of `setup`: the loop's feasibility tolerance and the
+/// problem's corrector.
+pub fn verify_settings(setup: &Setup) -> verify::VerifySettings {
+    verify::VerifySettings {
+        tol_feasibility: setup.scp.tol_feasibility,
+        corrector: corrector_settings(setup),
+    }
+}
+
+/// The loop's model of `setup` with the deorbit surrogate calibrated against the full EOL
+/// model at `plan` (what the loop's last pass would use there), and that full EOL report.
+pub fn calibrated_model(setup: &Setup, plan: &Plan) -> Result<(CampaignModel, EolReport)> {
+    let mut model = setup.model.clone();
+    let surrogate = |bias_kg: f64| ImpulsiveDeorbit {
+        system: model.system.clone(),
+        dry_mass_kg: model.dry_mass_kg,
+        perigee_steps_km: setup.eol.perigee_steps_km.clone(),
+        bias_kg,
+    };
+    let run = model.simulate(plan)?;
+    let end = run
+        .burns
+        .last()
+        .and_then(|b| b.end_state)
+        .unwrap_or(model.initial);
+    let full = setup.full_eol(&end)?;
+    let raw = surrogate(0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
+    let deorbit = Arc::new(surrogate(full.deorbit_fuel_kg - raw));
+    model.reserve.deorbit = deorbit;
+    Ok((model, full))
 }
 
 /// Whether another surrogate pass is pointless: the loop ended infeasible with the full
@@ -326,6 +379,8 @@ fn refused(
         passes: 0,
         polish: Vec::new(),
         polish_kept: false,
+        polish_note: None,
+        verification: None,
         n_evaluations: 1,
         segments: (0, 0),
         wall_time_s: clock.elapsed().as_secs_f64(),

@@ -162,9 +162,13 @@ pub fn final_status(opt: &Optimized, evaluation: &CampaignReport) -> (String, St
             v.burn_name, v.phase, v.constraint, v.limit_km, v.altitude_km, v.epoch_utc
         )
     }));
-    let unverified = opt.outcome.verified == Some(false);
+    let unverified = opt.verification.as_ref().is_some_and(|v| !v.passed);
+    let base = match &opt.polish_note {
+        Some(note) => format!("{}. Polish: {note}", opt.statement),
+        None => opt.statement.clone(),
+    };
     if broken.is_empty() && !unverified {
-        return (loop_status, opt.statement.clone());
+        return (loop_status, base);
     }
     let status = if matches!(opt.status, ScpStatus::Converged) {
         if broken.is_empty() {
@@ -175,7 +179,7 @@ pub fn final_status(opt: &Optimized, evaluation: &CampaignReport) -> (String, St
     } else {
         loop_status
     };
-    let mut statement = opt.statement.clone();
+    let mut statement = base;
     if !broken.is_empty() {
         statement = format!(
             "{statement}. The re-simulated final plan breaks: {}",
@@ -184,9 +188,8 @@ pub fn final_status(opt: &Optimized, evaluation: &CampaignReport) -> (String, St
     }
     if unverified {
         statement = format!(
-            "{statement}. The returned plan failed verification: {}",
-            opt.outcome
-                .start_verification
+            "{statement}. The returned plan failed the independent verification: {}",
+            opt.verification
                 .as_ref()
                 .and_then(|v| v.failure.clone())
                 .unwrap_or_default()

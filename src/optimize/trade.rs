@@ -39,6 +39,9 @@ pub struct TradeRow {
     pub margin_kg: f64,
     /// Whether the reserve is kept.
     pub reserve_met: bool,
+    /// The independent verification of the point's plan ([`super::verify::verify_plan`]).
+    #[serde(default)]
+    pub verification: Option<super::Verification>,
 }
 
 /// The trade report.
@@ -69,8 +72,9 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
         apogee_alt_km: alt_km,
         tolerance_km: base.model.target.tolerance_km,
     });
+    // No polish (the loop's plan meets the target to its tolerance); every iterate gated and
+    // the plan verified as the main run's ([`super::verify`]).
     s.config.polish = false;
-    s.config.verify_iterates = false;
     s.config.compare_at_equal_orbit = false;
     if reserve_active {
         // The loop meets a constraint to its feasibility tolerance (4.4 g of fuel on the
@@ -85,14 +89,20 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
     let seed = s.seed()?;
     let o = optimize(&s, &seed)?;
     let reserve = base.model.reserve.reserve_kg;
+    let verified = o.verification.as_ref().is_some_and(|v| v.passed);
+    let status = match super::status::status_name(&o.status) {
+        "converged" if !verified => "unverified",
+        other => other,
+    };
     Ok(TradeRow {
         target_alt_km: alt_km,
-        status: super::status::status_name(&o.status).into(),
+        status: status.into(),
         fuel_kg: o.run.total_fuel_kg,
         delta_v_ms: o.run.total_delta_v_ms,
         deorbit_fuel_kg: o.eol.deorbit_fuel_kg,
         margin_kg: o.eol.margin_kg,
         reserve_met: o.eol.margin_kg >= reserve,
+        verification: o.verification,
     })
 }
 
@@ -259,7 +269,27 @@ pub fn markdown(r: &TradeReport) -> String {
             if row.reserve_met { "met" } else { "NOT met" }
         );
     }
-    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active.\n\n![fuel and margin against target altitude](trade.svg)");
+    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active. A status `unverified` marks a plan that failed the independent verification.\n\n![fuel and margin against target altitude](trade.svg)");
+    let names: Vec<String> = r
+        .rows
+        .iter()
+        .chain(r.at_max.iter())
+        .map(|row| format!("{:.2} km", row.target_alt_km))
+        .collect();
+    let checked: Vec<(&str, &super::Verification)> = r
+        .rows
+        .iter()
+        .chain(r.at_max.iter())
+        .zip(&names)
+        .filter_map(|(row, n)| row.verification.as_ref().map(|v| (n.as_str(), v)))
+        .collect();
+    if !checked.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Independent verification of each point\n\n{}",
+            super::output::verification_markdown(&checked)
+        );
+    }
     s
 }
 

@@ -1,51 +1,105 @@
-//! Verification of every candidate iterate (issue 10, item 4).
+//! Independent verification of a campaign plan (issues 10 and 24).
 //!
-//! The SCvx loop evaluates a plan as a chain of segments (one propagation per burn, each
-//! from the state the previous one left, [`super::problem`]) with the burns at fixed epochs
-//! and durations. Before the engine accepts a candidate ([`crate::scp::ScpProblem::verify`])
-//! it is checked two independent ways:
+//! The SCvx loop evaluates a plan as a chain of segments ([`super::problem`]): the
+//! Störmer-Cowell coasts and DOP853 burns of the problem's `[integrator]`, a segment cache,
+//! and each post-burn orbit measured on the coast after the cut-off. A plan is trusted
+//! when something other than that chain flew it. This module re-flies it.
 //!
-//! 1. **Continuous re-simulation.** The whole campaign is flown again in one propagation from
-//!    the initial state with every burn scheduled, and the objective and every constraint
-//!    residual are recomputed from it. Each must agree with the chained evaluation to the
-//!    engine's feasibility tolerance `tol_feasibility` (scaled units,
-//!    [`super::problem::Scaling`]: 0.4 of the target tolerance in altitude, 4.4 g of fuel
-//!    on the bundled problem): a disagreement below it cannot change whether the
-//!    point counts as feasible, one above it means the chain is not the campaign it stands
-//!    for.
-//! 2. **Burn-by-burn re-design.** Each burn is designed again by the single-burn
-//!    differential corrector ([`crate::target`]) from that iterate's own pre-burn state (the
-//!    chain's state at the previous cut-off), centred where the iterate centres it, aimed at
-//!    the iterate's own burn goal: the post-burn mean value of the quantity the burn
-//!    controls (the perigee altitude for a PR burn, the apogee for an AR burn; the mean
-//!    semi-major axis near the circularisation kink, as the campaign targeter poses it,
-//!    [`crate::campaign::CIRCULARISATION_BAND_KM`]). The corrector's duration must match
-//!    the iterate's (the corrector starts from its own impulsive seed, not from the
-//!    iterate's duration): the tolerance is the duration that moves the goal by the feasibility
-//!    tolerance, `tol_s = tol_feasibility x alt_unit / rate`, with `rate` the burn's own
-//!    change of the goal quantity per second. The corrector is given a goal tolerance ten
-//!    times tighter, so its own convergence does not use up the check's tolerance.
+//! ## The re-flight
+//! From the problem's initial state, with every burn at the plan's epochs and durations
+//! (an ignition that overlaps the previous cut-off by solver round-off starts at that
+//! cut-off, as the plan's chain defines it), by a different integrator: DOP853 for coasts
+//! and burns alike at [`REL_TOL`] / [`ABS_TOL`] with steps of at most [`MAX_STEP_S`]
+//! (the loop: Störmer-Cowell coasts at 15 s, DOP853 burns at 1e-10 and 60 s; the step limit,
+//! not the tolerance, sets DOP853's accuracy in the 70x70 field,
+//! [`crate::propagate::PropagatorSettings`]), no segment cache, sampled every
+//! [`SAMPLE_STEP_S`]. The propagator starts a new integration at every ignition and
+//! cut-off whether it is given one span or several, so the re-flight is flown burn to
+//! burn from its own states. Every orbit it reports is measured again, on coasts of the
+//! same independent propagator ([`crate::orbit_measure::measure`]).
 //!
-//! The final-orbit miss (continuous run against the target, km) is recorded beside it, for
-//! the iteration table; it is a property of the iterate, not a verification failure (the
-//! penalty handles it).
+//! ## What is checked, and the tolerances (`tol` = the target tolerance, 10 m bundled)
+//! 1. **The loop's chain is the campaign it stands for.** At every cut-off the chain's state
+//!    and the re-flight's differ by `dr` (position) and `dv` (velocity). Their largest
+//!    effect on the semi-major axis, from the vis-viva differential
+//!    `da = 2 (a/r)^2 dr + 2 a^2 v dv / mu`, must stay below
+//!    `(1 - 0.4) tol`: the loop calls a point feasible at 0.4 `tol`
+//!    ([`super::problem::FEASIBILITY_FRACTION_OF_TOLERANCE`]), so a chain that far from the
+//!    re-flight still meets `tol` in the re-flight.
+//! 2. **The residuals.** The objective and every constraint row recomputed from the
+//!    re-flight (its fuel, its measured post-burn and final orbits, the reserve from its
+//!    final mass) agree with the chain's to the loop's feasibility tolerance
+//!    `tol_feasibility` (scaled units): a smaller disagreement cannot change whether the
+//!    point counts as feasible.
+//! 3. **The band, continuously** (plans only). Along the whole re-flight, from the initial
+//!    state to the epoch of the final orbit (after the final coast): the measured mean perigee and
+//!    apogee every [`MEASURE_GRID_ORBITS`] orbit (from the re-flight's own samples where
+//!    the two orbits that follow are burn-free, else on a burn-free coast of the
+//!    independent propagator from the re-flown state: the orbit the spacecraft is on at
+//!    that instant), at every cut-off and at the end; the least perigee and the greatest
+//!    apogee, with their epochs, must lie in the band within `tol` (the band's altitudes are
+//!    stated with the target's tolerance). The osculating extremes `a (1 -+ e) - R_e` over
+//!    every sample and cut-off are reported beside them (the band is a mean-orbit constraint, so they
+//!    do not gate).
+//! 4. **The stated goals** (plans only). The re-flight's measured final orbit meets the
+//!    target within `tol` on each apsis, and its reserve (the problem's deorbit model on the
+//!    re-flight's final orbit and mass) within `tol_feasibility` fuel units.
+//! 5. **Every burn re-designed by the single-burn corrector** ([`crate::target`], the tool a
+//!    flight dynamics team would design it with on the day) from the re-flight's state
+//!    before it, centred where the plan centres it, aimed at the problem's stated target
+//!    carried back through the rest of the plan as re-flown: for the quantity `q` the burn
+//!    controls (its apsis altitude; the mean semi-major axis near the circularisation kink
+//!    and for the last burn to a circular target, as the campaign targeter poses it,
+//!    [`crate::campaign::CIRCULARISATION_BAND_KM`]),
+//!    `goal = q_after,k + (q_target - q_final)` from the re-flight's measured orbits: the
+//!    value burn `k` must leave so that, with the later burns as planned, the final orbit
+//!    lands on the target. The corrector starts from its own impulsive seed, not from the
+//!    plan's duration, with a goal tolerance of `tol / 10`. Its duration must match the
+//!    plan's within `tol_s = tol / (dq/dt)`, the time the burn takes to move `q` by `tol`,
+//!    with the rate from Gauss's equations for a tangential thrust (never zero for a burn
+//!    that fires): `da/dt = 2 a^2 v (F/m) / mu` for the semi-major axis, twice that for the
+//!    opposite apsis. An iterate that misses the target by `m` fails it by `m / (dq/dt)`:
+//!    this check is for plans that claim the target.
 //!
-//! All checks of one candidate run in parallel (rayon): the continuous run and one corrector
-//! per burn are independent given the chain, whose segments come from the problem's cache.
+//! ## Iterates and plans
+//! [`verify_iterate`] (checks 1 and 2) gates every candidate the SCvx engine would accept
+//! ([`crate::scp::ScpProblem::verify`]): an iterate is not yet feasible, so its band rows,
+//! target miss and reserve are the penalty's business, and a re-design to the stated goal
+//! would fail by the miss. [`verify_plan`] (all five) checks every plan returned: the
+//! optimum (before and after polish), the equal-orbit plan and every trade point. Measured on
+//! the bundled problem (README, developer section): the iterate gate costs about one
+//! chained evaluation's propagation time three times over; the plan check about 20 s of CPU.
 
+use hifitime::{Duration, Epoch};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::plan::{controlled_apsis, Apsis};
-use super::problem::{CampaignProblem, CampaignRun};
-use crate::constants::R_EARTH_KM;
+use super::plan::{controlled_apsis, Apsis, Plan};
+use super::problem::{
+    CampaignModel, CampaignProblem, CampaignRun, FEASIBILITY_FRACTION_OF_TOLERANCE,
+};
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::orbit_measure::{self, MeanOrbit};
+use crate::propagate::{Propagator, PropagatorSettings, ScheduledBurn};
 use crate::scp::{Evaluation, Verdict};
 use crate::target::{
     CorrectorSettings, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
 };
-use crate::{Result, SpacecraftState};
+use crate::{ApsisError, Result, SpacecraftState};
 
-/// What the verification of a campaign candidate needs besides the model.
+/// Relative tolerance of the re-flight's DOP853.
+pub const REL_TOL: f64 = 1e-12;
+/// Absolute tolerance of the re-flight's DOP853 (km, km/s).
+pub const ABS_TOL: f64 = 1e-12;
+/// Longest step of the re-flight, s.
+pub const MAX_STEP_S: f64 = 30.0;
+/// Spacing of the re-flight's samples (the band check), s.
+pub const SAMPLE_STEP_S: f64 = 30.0;
+/// Spacing of the measured band check along the trajectory, orbits.
+pub const MEASURE_GRID_ORBITS: f64 = 0.125;
+
+/// What the verification needs besides the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VerifySettings {
     /// The engine's feasibility tolerance, scaled units ([`super::problem::Scaling`]).
@@ -54,20 +108,35 @@ pub struct VerifySettings {
     pub corrector: CorrectorSettings,
 }
 
-/// One burn re-designed by the single-burn corrector.
+/// The propagator of the re-flight: the loop's forces, DOP853 throughout (module docs).
+pub fn independent_propagator(loop_propagator: &Propagator) -> Propagator {
+    Propagator {
+        dynamics: loop_propagator.dynamics.clone(),
+        settings: PropagatorSettings {
+            rel_tol: REL_TOL,
+            abs_tol: ABS_TOL,
+            max_step_s: MAX_STEP_S,
+            stop_at_switches: true,
+            coast_step_s: None,
+        },
+        thrust_sample_step_s: loop_propagator.thrust_sample_step_s,
+    }
+}
+
+/// One burn re-designed by the single-burn corrector (module docs, check 5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BurnCheck {
     /// Burn label.
     pub name: String,
     /// The goal given to the corrector (e.g. `perigee altitude (km) 526.1234`).
     pub goal: String,
-    /// The iterate's duration, s.
+    /// The plan's duration, s.
     pub duration_s: f64,
     /// The corrector's duration, s.
-    pub targeter_duration_s: f64,
-    /// `targeter - iterate`, s.
+    pub redesigned_duration_s: f64,
+    /// `redesigned - plan`, s.
     pub difference_s: f64,
-    /// Largest accepted `|difference|`, s (module docs).
+    /// Largest accepted `|difference|`, s: the target tolerance over the burn's rate.
     pub tolerance_s: f64,
     /// Corrector status.
     pub status: String,
@@ -75,27 +144,53 @@ pub struct BurnCheck {
     pub passed: bool,
 }
 
-/// The verification of one candidate (module docs).
+/// The verification of one plan or iterate (module docs). Every figure is the
+/// re-flight's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct IterateVerification {
-    /// Fuel of the continuous run, kg.
-    pub fuel_kg: f64,
-    /// Final mean perigee altitude of the continuous run, km.
-    pub final_perigee_alt_km: f64,
-    /// Final mean apogee altitude of the continuous run, km.
-    pub final_apogee_alt_km: f64,
-    /// Largest miss of the final mean perigee or apogee altitude against the target, km.
-    pub final_miss_km: f64,
-    /// Largest violation recomputed from the continuous run (problem units).
-    pub max_violation: f64,
-    /// Largest difference between a continuous and a chained residual or objective
-    /// (problem units); must be within `tol_feasibility`.
+pub struct Verification {
+    /// `plan` (checks 1-5) or `iterate` (checks 1-2).
+    pub level: String,
+    /// Largest position difference between the loop's chain and the re-flight at a
+    /// cut-off, m.
+    pub max_state_difference_m: f64,
+    /// Largest velocity difference there, m/s.
+    pub max_velocity_difference_m_s: f64,
+    /// Largest semi-major-axis effect of the two, km (check 1).
+    pub implied_sma_difference_km: f64,
+    /// Its tolerance, km: `(1 - 0.4)` of the target tolerance.
+    pub state_tolerance_km: f64,
+    /// Largest difference between a re-flown and a chained residual or objective
+    /// (scaled units; check 2).
     pub largest_residual_difference: f64,
-    /// Distance between the continuous and the segment-chained final positions, m.
-    pub chain_difference_m: f64,
-    /// Their fuel difference, kg.
-    pub chain_fuel_difference_kg: f64,
-    /// One re-design per burn that fires (calibration burns included).
+    /// Least measured mean perigee altitude along the trajectory, km (`None` for iterates).
+    pub min_alt_km: Option<f64>,
+    /// Its epoch, UTC.
+    pub min_alt_utc: Option<String>,
+    /// Greatest measured mean apogee altitude along the trajectory, km.
+    pub max_alt_km: Option<f64>,
+    /// Its epoch, UTC.
+    pub max_alt_utc: Option<String>,
+    /// Least osculating perigee altitude `a (1 - e) - R_e` over the samples, km.
+    pub osculating_min_alt_km: f64,
+    /// Its epoch, UTC.
+    pub osculating_min_alt_utc: String,
+    /// Greatest osculating apogee altitude over the samples, km.
+    pub osculating_max_alt_km: f64,
+    /// Its epoch, UTC.
+    pub osculating_max_alt_utc: String,
+    /// Fuel of the re-flight, kg.
+    pub fuel_kg: f64,
+    /// Its measured final mean perigee altitude, km.
+    pub final_perigee_alt_km: f64,
+    /// Its measured final mean apogee altitude, km.
+    pub final_apogee_alt_km: f64,
+    /// Largest miss of a final apsis altitude against the target, km.
+    pub final_miss_km: f64,
+    /// Usable fuel after the deorbit (the problem's deorbit model) less the reserve, kg.
+    pub reserve_excess_kg: f64,
+    /// `redesigned - plan` duration of every burn that fires, s (plans only).
+    pub burn_duration_differences_s: Vec<f64>,
+    /// The re-designs (plans only).
     pub burns: Vec<BurnCheck>,
     /// Whether every check passed.
     pub passed: bool,
@@ -103,7 +198,7 @@ pub struct IterateVerification {
     pub failure: Option<String>,
 }
 
-impl IterateVerification {
+impl Verification {
     /// As the engine's [`Verdict`].
     pub fn verdict(&self) -> Verdict {
         Verdict {
@@ -114,56 +209,147 @@ impl IterateVerification {
     }
 }
 
-/// The continuous re-simulation of `p`: the chained run recomputed from one propagation.
-fn continuous(
-    problem: &CampaignProblem,
-    p: &[f64],
-    chained: &CampaignRun,
-) -> Result<(CampaignRun, f64)> {
-    let model = &problem.model;
-    let plan = problem.plan.with_vector(p);
-    // The burns exactly as the chain flew them (a segment's ignition is clamped to the
-    // previous cut-off when a candidate overlaps them by solver round-off).
-    let burns: Vec<_> = chained
-        .burns
-        .iter()
-        .zip(&plan.slots)
-        .filter(|(b, _)| b.duration_s > 0.0)
-        .map(|(b, slot)| crate::propagate::ScheduledBurn {
-            start: b.ignition,
-            duration_s: b.duration_s,
-            source: model.source(slot),
-        })
+/// One burn as re-flown.
+struct Flown {
+    /// State before the burn: the initial state or the previous cut-off.
+    before: SpacecraftState,
+    /// State at cut-off.
+    end: SpacecraftState,
+    /// Ignition and cut-off.
+    ignition: Epoch,
+    cutoff: Epoch,
+    duration_s: f64,
+    /// Finite-burn delta-V, m/s.
+    delta_v_ms: f64,
+    /// Its post-burn orbit, measured on the independent propagator.
+    after: MeanOrbit,
+}
+
+/// The whole re-flight.
+struct Reflight {
+    burns: Vec<Flown>,
+    /// Measured orbit of the initial state.
+    start: MeanOrbit,
+    /// Measured final orbit (after the final coast).
+    final_mean: MeanOrbit,
+    /// State at the last cut-off.
+    end: SpacecraftState,
+    /// Samples from the initial state to the start of the final window.
+    samples: Vec<SpacecraftState>,
+}
+
+fn measured(prop: &Propagator, s: &SpacecraftState) -> Result<MeanOrbit> {
+    Ok(orbit_measure::measure(prop, s)?.orbit)
+}
+
+/// Re-flies `plan` (module docs). `sampled`: keep the samples (the band check).
+fn reflight(model: &CampaignModel, plan: &Plan, sampled: bool) -> Result<Reflight> {
+    let prop = independent_propagator(&model.propagator);
+    let step = sampled.then_some(SAMPLE_STEP_S);
+    let mut state = model.initial;
+    let mut samples = Vec::new();
+    let mut flown = Vec::with_capacity(plan.len());
+    for k in 0..plan.len() {
+        let ignition = plan.ignition(k).max(state.epoch);
+        let cutoff = ignition + Duration::from_seconds(plan.durations_s[k]);
+        let duration_s = (cutoff - ignition).to_seconds();
+        let burns: Vec<ScheduledBurn> = if duration_s > 0.0 {
+            vec![ScheduledBurn {
+                start: ignition,
+                duration_s,
+                source: model.source(&plan.slots[k]),
+            }]
+        } else {
+            Vec::new()
+        };
+        let run = prop.propagate(&state, cutoff, &burns, step)?;
+        samples.extend(run.samples);
+        let delta_v_ms = run.burns.first().map_or(0.0, |b| b.delta_v_ms);
+        flown.push((state, run.final_state, ignition, cutoff, duration_s, delta_v_ms));
+        state = run.final_state;
+    }
+    let end = state;
+    // The final orbit: the final coast, then the window (sampled for the band).
+    let at = prop.propagate(
+        &end,
+        end.epoch + Duration::from_seconds(model.final_coast_s),
+        &[],
+        step,
+    )?;
+    samples.extend(at.samples);
+    // Every post-burn orbit, the start and the final orbit, measured in parallel.
+    let mut to_measure: Vec<SpacecraftState> = flown.iter().map(|f| f.1).collect();
+    to_measure.push(at.final_state);
+    to_measure.push(model.initial);
+    let orbits = to_measure
+        .par_iter()
+        .map(|s| measured(&prop, s))
+        .collect::<Result<Vec<_>>>()?;
+    let burns = flown
+        .into_iter()
+        .zip(&orbits)
+        .map(
+            |((before, end, ignition, cutoff, duration_s, delta_v_ms), after)| Flown {
+                before,
+                end,
+                ignition,
+                cutoff,
+                duration_s,
+                delta_v_ms,
+                after: *after,
+            },
+        )
         .collect();
-    let end = chained
-        .burns
-        .last()
-        .map_or(model.initial.epoch, |b| b.cutoff);
-    let run = model
-        .propagator
-        .propagate(&model.initial, end, &burns, None)?;
-    let chained_end = chained
-        .burns
-        .last()
-        .and_then(|b| b.end_state)
-        .unwrap_or(model.initial);
-    let chain_difference_m = 1e3 * (run.final_state.position_km - chained_end.position_km).norm();
-    // The constraints again, on the continuous run's final orbit and mass (the post-burn
-    // orbits are the chain's: the continuous run is sampled only at its end).
-    let fin = model.final_orbit_after(&run.final_state)?;
-    let mut cont = chained.clone();
-    cont.final_mean = fin;
-    cont.final_orbit = fin.apsides();
-    cont.total_fuel_kg = model.initial.mass_kg - run.final_state.mass_kg;
-    cont.final_mass_kg = run.final_state.mass_kg;
-    let usable = run.final_state.mass_kg - model.dry_mass_kg - model.reserve.unusable_fuel_kg;
-    cont.usable_fuel_after_kg = usable;
-    cont.deorbit_fuel_kg = model
+    Ok(Reflight {
+        burns,
+        start: orbits[orbits.len() - 1],
+        final_mean: orbits[orbits.len() - 2],
+        end,
+        samples,
+    })
+}
+
+/// Semi-major-axis effect of a state difference (vis-viva differential, module docs), km.
+fn sma_effect_km(s: &SpacecraftState, dr_km: f64, dv_kms: f64) -> f64 {
+    let r = s.position_km.norm();
+    let v = s.velocity_kms.norm();
+    let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
+    2.0 * (a / r).powi(2) * dr_km + 2.0 * a * a * v * dv_kms / MU_EARTH_KM3S2
+}
+
+/// Osculating perigee and apogee altitudes `a (1 -+ e) - R_e` of a state, km.
+fn osculating_apsides_km(s: &SpacecraftState) -> (f64, f64) {
+    let (r, v) = (s.position_km, s.velocity_kms);
+    let rn = r.norm();
+    let a = 1.0 / (2.0 / rn - v.norm_squared() / MU_EARTH_KM3S2);
+    let e: Vector3<f64> =
+        ((v.norm_squared() - MU_EARTH_KM3S2 / rn) * r - r.dot(&v) * v) / MU_EARTH_KM3S2;
+    let e = e.norm();
+    (a * (1.0 - e) - R_EARTH_KM, a * (1.0 + e) - R_EARTH_KM)
+}
+
+/// The re-flight as the loop's [`CampaignRun`], from the chain's records with every figure
+/// replaced by the re-flight's.
+fn as_run(model: &CampaignModel, chained: &CampaignRun, f: &Reflight) -> Result<CampaignRun> {
+    let mut run = chained.clone();
+    for (b, r) in run.burns.iter_mut().zip(&f.burns) {
+        let a = r.after.apsides();
+        b.perigee_alt_km = a.perigee_alt_km;
+        b.apogee_alt_km = a.apogee_alt_km;
+        b.end_state = Some(r.end);
+    }
+    run.final_mean = f.final_mean;
+    run.final_orbit = f.final_mean.apsides();
+    run.final_mass_kg = f.end.mass_kg;
+    run.total_fuel_kg = model.initial.mass_kg - f.end.mass_kg;
+    let usable = f.end.mass_kg - model.dry_mass_kg - model.reserve.unusable_fuel_kg;
+    run.usable_fuel_after_kg = usable;
+    run.deorbit_fuel_kg = model
         .reserve
         .deorbit
-        .deorbit_fuel_kg(&cont.final_orbit, run.final_state.mass_kg)?;
-    cont.fuel_after_deorbit_kg = usable - cont.deorbit_fuel_kg;
-    Ok((cont, chain_difference_m))
+        .deorbit_fuel_kg(&run.final_orbit, f.end.mass_kg)?;
+    run.fuel_after_deorbit_kg = usable - run.deorbit_fuel_kg;
+    Ok(run)
 }
 
 /// Largest absolute difference between two evaluations (objective and every residual).
@@ -178,77 +364,116 @@ fn largest_difference(a: &Evaluation, b: &Evaluation) -> f64 {
     })
 }
 
-/// The goal quantity of burn `k` and its value before (from the orbit the previous burn
-/// left) and after (the iterate's own post-burn mean orbit), km.
-fn own_goal(run: &CampaignRun, initial: &super::problem::MeanApsides, k: usize) -> (Goal, f64) {
-    let after = &run.burns[k];
-    let before = if k == 0 {
-        *initial
-    } else {
-        super::problem::MeanApsides {
-            perigee_alt_km: run.burns[k - 1].perigee_alt_km,
-            apogee_alt_km: run.burns[k - 1].apogee_alt_km,
+/// An altitude, km, and its epoch.
+type Extreme = (f64, Epoch);
+
+/// The band along the trajectory (module docs, check 3): the least measured perigee and
+/// the greatest measured apogee, with their epochs.
+fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extreme)> {
+    let prop = independent_propagator(&model.propagator);
+    let s = &f.samples;
+    let burning = |t: Epoch| f.burns.iter().any(|b| b.duration_s > 0.0 && t > b.ignition && t < b.cutoff);
+    let period_s = orbit_measure::anomalistic_period_s(&model.initial)?;
+    let every = ((MEASURE_GRID_ORBITS * period_s / SAMPLE_STEP_S).round() as usize).max(1);
+    let last_epoch = s.last().map_or(model.initial.epoch, |x| x.epoch);
+    let grid: Vec<usize> = (0..s.len())
+        .step_by(every)
+        .filter(|&i| !burning(s[i].epoch))
+        .collect();
+    let mut points: Vec<(MeanOrbit, Epoch)> = grid
+        .par_iter()
+        .map(|&i| {
+            let w = orbit_measure::window_s(&s[i])?;
+            let end = s[i].epoch + Duration::from_seconds(w);
+            let burn_free = !f
+                .burns
+                .iter()
+                .any(|b| b.duration_s > 0.0 && b.cutoff > s[i].epoch && b.ignition < end);
+            let orbit = if burn_free && end <= last_epoch {
+                orbit_measure::measure_samples(&s[i..], w)?
+            } else {
+                measured(&prop, &s[i])?
+            };
+            Ok((orbit, s[i].epoch))
+        })
+        .collect::<Result<_>>()?;
+    points.extend(f.burns.iter().map(|b| (b.after, b.cutoff)));
+    points.push((f.final_mean, f.end.epoch + Duration::from_seconds(model.final_coast_s)));
+    points.push((f.start, model.initial.epoch));
+    let first = (f64::INFINITY, model.initial.epoch);
+    let (mut lo, mut hi) = (first, (f64::NEG_INFINITY, model.initial.epoch));
+    for (o, t) in &points {
+        let a = o.apsides();
+        if a.perigee_alt_km < lo.0 {
+            lo = (a.perigee_alt_km, *t);
         }
-    };
-    let sma = |p: f64, a: f64| R_EARTH_KM + 0.5 * (p + a);
-    // The altitude of the apsis the burn fires at, before the burn: near it the controlled
-    // altitude stops moving with the duration (the kink), and the semi-major axis is used.
-    let (controlled_after, controlled_before, h_burn) = match controlled_apsis(after.burn_type) {
+        if a.apogee_alt_km > hi.0 {
+            hi = (a.apogee_alt_km, *t);
+        }
+    }
+    Ok((lo, hi))
+}
+
+/// Burn `k`'s goal: the stated target carried back through the re-flight (module docs,
+/// check 5), and the factor on `da/dt` of its rate (1 for the semi-major axis, 2 for an
+/// apsis altitude).
+fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (Goal, f64) {
+    let t = &model.target;
+    let b = &f.burns[k];
+    let before = if k == 0 { f.start } else { f.burns[k - 1].after }.apsides();
+    let after = b.after.apsides();
+    let fin = f.final_mean.apsides();
+    let apsis = controlled_apsis(plan.slots[k].burn_type);
+    let (q_after, h_burn, q_final, q_target) = match apsis {
         Apsis::Perigee => (
             after.perigee_alt_km,
-            before.perigee_alt_km,
             before.apogee_alt_km,
+            fin.perigee_alt_km,
+            t.perigee_alt_km,
         ),
         Apsis::Apogee => (
             after.apogee_alt_km,
-            before.apogee_alt_km,
             before.perigee_alt_km,
+            fin.apogee_alt_km,
+            t.apogee_alt_km,
         ),
     };
-    let near_kink = (controlled_after - h_burn).abs() < crate::campaign::CIRCULARISATION_BAND_KM;
-    if near_kink {
-        let a1 = sma(after.perigee_alt_km, after.apogee_alt_km);
-        let a0 = sma(before.perigee_alt_km, before.apogee_alt_km);
-        (Goal::SmaKm(a1), (a1 - a0).abs())
+    let last = k + 1 == f.burns.len();
+    let near_kink = (q_after - h_burn).abs() < crate::campaign::CIRCULARISATION_BAND_KM;
+    if near_kink || (last && t.is_circular()) {
+        let goal = b.after.sma_km + (t.sma_km() - f.final_mean.sma_km);
+        (Goal::SmaKm(goal), 1.0)
     } else {
-        let goal = match controlled_apsis(after.burn_type) {
-            Apsis::Perigee => Goal::PerigeeAltKm(controlled_after),
-            Apsis::Apogee => Goal::ApogeeAltKm(controlled_after),
+        let goal = q_after + (q_target - q_final);
+        let g = match apsis {
+            Apsis::Perigee => Goal::PerigeeAltKm(goal),
+            Apsis::Apogee => Goal::ApogeeAltKm(goal),
         };
-        (goal, (controlled_after - controlled_before).abs())
+        (g, 2.0)
     }
 }
 
-/// Re-designs burn `k` of the iterate `p` (module docs, check 2).
+/// Re-designs burn `k` (module docs, check 5).
 fn redesign(
-    problem: &CampaignProblem,
+    model: &CampaignModel,
     settings: &VerifySettings,
-    p: &[f64],
-    run: &CampaignRun,
+    plan: &Plan,
+    f: &Reflight,
     k: usize,
-) -> Result<Option<BurnCheck>> {
-    let model = &problem.model;
-    let plan = problem.plan.with_vector(p);
-    let duration_s = run.burns[k].duration_s;
-    if duration_s <= 0.0 {
-        return Ok(None);
-    }
-    let from: SpacecraftState = if k == 0 {
-        model.initial
-    } else {
-        run.burns[k - 1].end_state.unwrap_or(model.initial)
-    };
-    let start = super::problem::MeanApsides::point(&model.initial)?;
-    let (goal, change) = own_goal(run, &start, k);
-    let tol_km = settings.tol_feasibility * model.scaling.alt_unit_km;
-    let rate_km_s = change / duration_s;
-    let tolerance_s = if rate_km_s > 0.0 {
-        tol_km / rate_km_s
-    } else {
-        f64::INFINITY
-    };
+) -> Result<BurnCheck> {
+    let b = &f.burns[k];
+    let tol_km = model.target.tolerance_km;
+    let (goal, factor) = stated_goal(model, plan, f, k);
+    // Gauss: da/dt = 2 a^2 v (F/m) / mu at the mean thrust acceleration of the burn.
+    let s = &b.before;
+    let r = s.position_km.norm();
+    let v = s.velocity_kms.norm();
+    let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
+    let accel_kms2 = 1e-3 * b.delta_v_ms / b.duration_s;
+    let rate_km_s = factor * 2.0 * a * a * v * accel_kms2 / MU_EARTH_KM3S2;
+    let tolerance_s = tol_km / rate_km_s;
     let request = TargetRequest {
-        initial: from,
+        initial: b.before,
         placement: Placement::CentredOn(plan.centre(k)),
         direction: plan.slots[k].burn_type.direction(),
         goals: vec![GoalSpec {
@@ -260,7 +485,7 @@ fn redesign(
         vary_start: false,
         settings: settings.corrector,
     };
-    // The corrector's own design from its impulsive seed, knowing nothing of the iterate's
+    // The corrector's own design from its impulsive seed, knowing nothing of the plan's
     // duration.
     let r = crate::target::design_burn(
         &model.propagator,
@@ -268,13 +493,13 @@ fn redesign(
         model.dry_mass_kg,
         &request,
     )?;
-    let difference_s = r.duration_s - duration_s;
+    let difference_s = r.duration_s - b.duration_s;
     let converged = r.converged();
-    Ok(Some(BurnCheck {
+    Ok(BurnCheck {
         name: plan.slots[k].name.clone(),
         goal: format!("{} {:.4}", goal.label(), goal.target()),
-        duration_s,
-        targeter_duration_s: r.duration_s,
+        duration_s: b.duration_s,
+        redesigned_duration_s: r.duration_s,
         difference_s,
         tolerance_s,
         status: if converged {
@@ -283,74 +508,184 @@ fn redesign(
             r.message()
         },
         passed: converged && difference_s.abs() <= tolerance_s,
-    }))
+    })
 }
 
-/// Verifies the candidate `p` of `problem` (module docs).
-pub fn verify_candidate(
+/// Checks 1 and 2 (module docs) of the re-flight `f` against the loop's chain.
+fn against_chain(
+    model: &CampaignModel,
+    settings: &VerifySettings,
+    chained: &CampaignRun,
+    f: &Reflight,
+) -> Result<(Verification, CampaignRun)> {
+    let (mut dr_km, mut dv_kms, mut da_km) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for (c, r) in chained.burns.iter().zip(&f.burns) {
+        let c = c.end_state.ok_or_else(|| {
+            ApsisError::Numerical("verification: a chained burn has no end state".into())
+        })?;
+        let dr = (c.position_km - r.end.position_km).norm();
+        let dv = (c.velocity_kms - r.end.velocity_kms).norm();
+        dr_km = dr_km.max(dr);
+        dv_kms = dv_kms.max(dv);
+        da_km = da_km.max(sma_effect_km(&r.end, dr, dv));
+    }
+    let reflown = as_run(model, chained, f)?;
+    let diff = largest_difference(&model.evaluation(chained), &model.evaluation(&reflown));
+    let t = &model.target;
+    let fin = reflown.final_orbit;
+    let final_miss_km = (fin.perigee_alt_km - t.perigee_alt_km)
+        .abs()
+        .max((fin.apogee_alt_km - t.apogee_alt_km).abs());
+    let state_tolerance_km = (1.0 - FEASIBILITY_FRACTION_OF_TOLERANCE) * t.tolerance_km;
+    let (olo, ohi) = f
+        .samples
+        .iter()
+        .chain(f.burns.iter().map(|b| &b.end))
+        .chain(std::iter::once(&model.initial))
+        .fold(
+            ((f64::INFINITY, model.initial.epoch), (f64::NEG_INFINITY, model.initial.epoch)),
+            |(lo, hi), x| {
+                let (p, a) = osculating_apsides_km(x);
+                (
+                    if p < lo.0 { (p, x.epoch) } else { lo },
+                    if a > hi.0 { (a, x.epoch) } else { hi },
+                )
+            },
+        );
+    let mut failure = None;
+    if da_km > state_tolerance_km {
+        failure = Some(format!(
+            "the loop's chain and the independent re-flight differ by {:.3} m / {:.3e} m/s at a \
+             cut-off, {:.4} km of semi-major axis, more than the {:.4} km tolerance",
+            1e3 * dr_km,
+            1e3 * dv_kms,
+            da_km,
+            state_tolerance_km
+        ));
+    } else if diff > settings.tol_feasibility {
+        failure = Some(format!(
+            "the re-flight's residuals differ from the chain's by {diff:.3e} (scaled units), \
+             more than the feasibility tolerance {:.1e}",
+            settings.tol_feasibility
+        ));
+    }
+    let v = Verification {
+        level: "iterate".into(),
+        max_state_difference_m: 1e3 * dr_km,
+        max_velocity_difference_m_s: 1e3 * dv_kms,
+        implied_sma_difference_km: da_km,
+        state_tolerance_km,
+        largest_residual_difference: diff,
+        min_alt_km: None,
+        min_alt_utc: None,
+        max_alt_km: None,
+        max_alt_utc: None,
+        osculating_min_alt_km: olo.0,
+        osculating_min_alt_utc: crate::time::format_iso_utc(olo.1),
+        osculating_max_alt_km: ohi.0,
+        osculating_max_alt_utc: crate::time::format_iso_utc(ohi.1),
+        fuel_kg: reflown.total_fuel_kg,
+        final_perigee_alt_km: fin.perigee_alt_km,
+        final_apogee_alt_km: fin.apogee_alt_km,
+        final_miss_km,
+        reserve_excess_kg: reflown.fuel_after_deorbit_kg - model.reserve.reserve_kg,
+        burn_duration_differences_s: Vec::new(),
+        burns: Vec::new(),
+        passed: failure.is_none(),
+        failure,
+    };
+    Ok((v, reflown))
+}
+
+/// The gate on a candidate iterate `p` of `problem`: checks 1 and 2 (module docs).
+pub fn verify_iterate(
     problem: &CampaignProblem,
     settings: &VerifySettings,
     p: &[f64],
-) -> Result<IterateVerification> {
-    let model = &problem.model;
-    let chained = problem.run(p)?;
-    let n = chained.burns.len();
-    // Task 0 is the continuous run, tasks 1..=n the burn re-designs.
-    let (cont, burns): (Vec<_>, Vec<_>) = (0..=n)
-        .into_par_iter()
-        .map(|i| {
-            if i == 0 {
-                continuous(problem, p, &chained).map(|c| (Some(c), None))
-            } else {
-                redesign(problem, settings, p, &chained, i - 1).map(|b| (None, b))
-            }
-        })
-        .collect::<Result<Vec<_>>>()?
-        .into_iter()
-        .unzip();
-    let (cont, chain_difference_m) =
-        cont.into_iter().flatten().next().ok_or_else(|| {
-            crate::ApsisError::Numerical("verification: no continuous run".into())
-        })?;
-    let burns: Vec<BurnCheck> = burns.into_iter().flatten().collect();
-    let eval_chain = model.evaluation(&chained);
-    let eval_cont = model.evaluation(&cont);
-    let diff = largest_difference(&eval_chain, &eval_cont);
-    let t = &model.target;
-    let final_miss_km = (cont.final_orbit.perigee_alt_km - t.perigee_alt_km)
-        .abs()
-        .max((cont.final_orbit.apogee_alt_km - t.apogee_alt_km).abs());
-    let mut failure = None;
-    if diff > settings.tol_feasibility {
-        failure = Some(format!(
-            "the continuous re-simulation differs from the chained evaluation by {diff:.3e} \
-             (scaled units), more than the feasibility tolerance {:.1e}",
-            settings.tol_feasibility
-        ));
-    } else if let Some(b) = burns.iter().find(|b| !b.passed) {
-        failure = Some(format!(
-            "{}: the single-burn corrector aimed at {} needs {:.4} s, the iterate fires {:.4} s \
-             (difference {:+.4} s, tolerance {:.4} s; corrector {})",
-            b.name,
-            b.goal,
-            b.targeter_duration_s,
-            b.duration_s,
-            b.difference_s,
-            b.tolerance_s,
-            b.status
-        ));
+) -> Result<Verification> {
+    let plan = problem.plan.with_vector(p);
+    let (chained, f) = rayon::join(|| problem.run(p), || reflight(&problem.model, &plan, false));
+    Ok(against_chain(&problem.model, settings, &chained?, &f?)?.0)
+}
+
+/// The whole verification of a plan that claims the stated goals: checks 1 to 5 (module
+/// docs), the loop's chain simulated without the cache.
+pub fn verify_plan(
+    model: &CampaignModel,
+    settings: &VerifySettings,
+    plan: &Plan,
+) -> Result<Verification> {
+    let (chained, f) = rayon::join(|| model.simulate(plan), || reflight(model, plan, true));
+    let (chained, f) = (chained?, f?);
+    let (mut v, _) = against_chain(model, settings, &chained, &f)?;
+    v.level = "plan".into();
+    let firing: Vec<usize> = (0..plan.len())
+        .filter(|&k| f.burns[k].duration_s > 0.0)
+        .collect();
+    let (band, burns) = rayon::join(
+        || band_extremes(model, &f),
+        || {
+            firing
+                .par_iter()
+                .map(|&k| redesign(model, settings, plan, &f, k))
+                .collect::<Result<Vec<_>>>()
+        },
+    );
+    let (lo, hi) = band?;
+    let burns = burns?;
+    v.min_alt_km = Some(lo.0);
+    v.min_alt_utc = Some(crate::time::format_iso_utc(lo.1));
+    v.max_alt_km = Some(hi.0);
+    v.max_alt_utc = Some(crate::time::format_iso_utc(hi.1));
+    v.burn_duration_differences_s = burns.iter().map(|b| b.difference_s).collect();
+    let tol = model.target.tolerance_km;
+    let band_ = &model.band;
+    let reserve_tol_kg = settings.tol_feasibility * model.scaling.fuel_unit_kg;
+    if v.failure.is_none() {
+        v.failure = if lo.0 < band_.min_alt_km - tol {
+            Some(format!(
+                "the measured perigee along the re-flight falls to {:.3} km at {}, below the \
+                 band's {:.3} km",
+                lo.0,
+                crate::time::format_iso_utc(lo.1),
+                band_.min_alt_km
+            ))
+        } else if hi.0 > band_.max_alt_km + tol {
+            Some(format!(
+                "the measured apogee along the re-flight reaches {:.3} km at {}, above the \
+                 band's {:.3} km",
+                hi.0,
+                crate::time::format_iso_utc(hi.1),
+                band_.max_alt_km
+            ))
+        } else if v.final_miss_km > tol {
+            Some(format!(
+                "the re-flight ends at {:.4} x {:.4} km, {:.4} km from the target \
+                 (tolerance {tol} km)",
+                v.final_perigee_alt_km, v.final_apogee_alt_km, v.final_miss_km
+            ))
+        } else if v.reserve_excess_kg < -reserve_tol_kg {
+            Some(format!(
+                "the re-flight keeps {:.4} kg less than the reserve after the deorbit",
+                -v.reserve_excess_kg
+            ))
+        } else {
+            burns.iter().find(|b| !b.passed).map(|b| {
+                format!(
+                    "{}: the single-burn corrector aimed at {} needs {:.4} s, the plan fires \
+                     {:.4} s (difference {:+.4} s, tolerance {:.4} s; corrector {})",
+                    b.name,
+                    b.goal,
+                    b.redesigned_duration_s,
+                    b.duration_s,
+                    b.difference_s,
+                    b.tolerance_s,
+                    b.status
+                )
+            })
+        };
     }
-    Ok(IterateVerification {
-        fuel_kg: cont.total_fuel_kg,
-        final_perigee_alt_km: cont.final_orbit.perigee_alt_km,
-        final_apogee_alt_km: cont.final_orbit.apogee_alt_km,
-        final_miss_km,
-        max_violation: eval_cont.max_violation(),
-        largest_residual_difference: diff,
-        chain_difference_m,
-        chain_fuel_difference_kg: cont.total_fuel_kg - chained.total_fuel_kg,
-        passed: failure.is_none(),
-        failure,
-        burns,
-    })
+    v.burns = burns;
+    v.passed = v.failure.is_none();
+    Ok(v)
 }

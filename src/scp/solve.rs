@@ -119,9 +119,9 @@ pub struct ScpOutcome {
     pub solve_time_s: f64,
     /// Wall-clock time of the whole run, seconds.
     pub wall_time_s: f64,
-    /// Whether `p` passed the problem's verification (`None`: the problem has none). Every
-    /// accepted iterate passed it, so this is `Some(false)` only if the start point failed
-    /// and no step was ever accepted.
+    /// Whether `p` passed the problem's verification: the verdict of the check that ran on
+    /// `p` itself (the start's, or the last accepted candidate's; `None`: no check ran on
+    /// it, e.g. the problem has none).
     pub verified: Option<bool>,
     /// The verification of the start point, if the problem has one.
     pub start_verification: Option<Verdict>,
@@ -190,13 +190,9 @@ pub fn solve_with_hook(
             penalty_weight: settings.penalty_weight,
         },
     };
-    // The returned point is the start unless a (verified) step was accepted.
-    let moved = status.p != p_start;
-    let verified = if moved {
-        start_verification.as_ref().map(|_| true)
-    } else {
-        start_verification.as_ref().map(|v| v.passed)
-    };
+    // Whether the returned point passed a check that ran on it: the start's, or that of the
+    // last accepted candidate (the returned point unless the loop stayed at the start).
+    let verified = returned_verdict(&run.log, &status.p, &p_start, start_verification.as_ref());
     Ok(ScpOutcome {
         verified,
         start_verification,
@@ -211,6 +207,24 @@ pub fn solve_with_hook(
         solve_time_s: run.solve_time_s,
         wall_time_s: wall.elapsed().as_secs_f64(),
     })
+}
+
+/// The verdict on the point the run returns, `p`: the start's when `p` is the start, else
+/// that of the last accepted candidate, which is `p` (`None`: no check ran on it).
+fn returned_verdict(
+    log: &[IterationRecord],
+    p: &[f64],
+    p_start: &[f64],
+    start: Option<&Verdict>,
+) -> Option<bool> {
+    if p == p_start {
+        return start.map(|v| v.passed);
+    }
+    log.iter()
+        .rev()
+        .find(|r| r.accepted)
+        .and_then(|r| r.candidate_verification.as_ref())
+        .map(|v| v.passed)
 }
 
 /// Validated, clipped problem data.
