@@ -22,8 +22,8 @@
 //! | 9 command line | `cli` |
 //!
 //! What the check reads: paths in code, not in comments (so doc links may point
-//! anywhere), and not in a file's trailing `#[cfg(test)] mod` (a unit test may build
-//! its inputs with a higher floor). The crate-root re-exports (`ApsisError`, `Result`,
+//! anywhere), and not in a file's `#[cfg(test)] mod` blocks (a unit test may build
+//! its inputs with a higher floor); the rest of the file is read to its end. The crate-root re-exports (`ApsisError`, `Result`,
 //! `SpacecraftState`) are foundation.
 
 /// Every module of the crate with its floor (see the module docs). A path is placed
@@ -118,19 +118,49 @@ mod tests {
         }
     }
 
-    /// The code of a file without comments and without its trailing test module.
+    /// The code of a file without comments and without its `#[cfg(test)] mod` blocks,
+    /// wherever they are (a blank line in place of each skipped one, so line numbers
+    /// stay), read to the end of the file: code after a test module is checked too.
     fn code_lines(text: &str) -> Vec<String> {
         let lines: Vec<&str> = text.lines().collect();
-        let mut end = lines.len();
-        for (i, l) in lines.iter().enumerate() {
+        let mut kept: Vec<&str> = Vec::with_capacity(lines.len());
+        let mut i = 0;
+        while i < lines.len() {
+            let l = lines[i];
             let next = lines[i + 1..].iter().find(|l| !l.trim().is_empty());
             if l.trim() == "#[cfg(test)]"
                 && next.is_some_and(|n| n.trim_start().starts_with("mod "))
             {
-                end = i;
-                break;
+                // Skip to the line that closes the module's braces (braces in strings
+                // and comments of a test module would only end the skip early, so the
+                // check errs towards reading more).
+                let mut depth = 0i64;
+                let mut opened = false;
+                while i < lines.len() {
+                    let code = lines[i].split("//").next().unwrap_or("");
+                    for c in code.chars() {
+                        match c {
+                            '{' => {
+                                depth += 1;
+                                opened = true;
+                            }
+                            '}' => depth -= 1,
+                            _ => {}
+                        }
+                    }
+                    kept.push("");
+                    i += 1;
+                    if opened && depth <= 0 {
+                        break;
+                    }
+                }
+                continue;
             }
+            kept.push(l);
+            i += 1;
         }
+        let end = kept.len();
+        let lines = kept;
         lines[..end]
             .iter()
             .map(|l| match l.find("//") {
@@ -383,13 +413,15 @@ mod tests {
         assert_eq!(place_str("io::oem").unwrap().1, 1);
         assert_eq!(place_str("optimize::config").unwrap().1, 2);
         assert!(place_str("nowhere").is_none());
-        let code = code_lines("use crate::a; // crate::b\n/// [`crate::c`]\n#[cfg(test)]\nmod tests {\n use crate::d;\n}\n");
+        let code = code_lines("use crate::a; // crate::b\n/// [`crate::c`]\n#[cfg(test)]\nmod tests {\n use crate::d;\n}\nuse crate::e;\n");
         let all: Vec<String> = code
             .iter()
             .flat_map(|l| paths_in(l, &module))
             .map(|p| p.join("::"))
             .collect();
-        assert_eq!(all, ["a"]);
+        // The test module is skipped, and the code after it is read.
+        assert_eq!(all, ["a", "e"]);
+        assert_eq!(code.len(), 7);
         // The old circle: eol used campaign, which uses eol; and a module with no row.
         let u = |m: &str, p: &str, line: usize| {
             (

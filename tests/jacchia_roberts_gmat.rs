@@ -21,8 +21,9 @@ use apsis::frames::geodetic::{ecef_to_geodetic, geodetic_to_ecef, Geodetic, GMAT
 use hifitime::Epoch;
 use nalgebra::{Matrix3, Vector3};
 
-/// Required agreement with GMAT at every point (issue 2 acceptance criterion).
-const MAX_RELATIVE_ERROR: f64 = 5.0e-3;
+/// Required agreement with GMAT at every point: 8.4e-7 is achieved (both chains), so
+/// 5e-6 (issue 24: within 10x; the issue-2 acceptance criterion was 5e-3).
+const MAX_RELATIVE_ERROR: f64 = 5.0e-6;
 
 /// One row of the GMAT grid.
 #[derive(Debug, Clone)]

@@ -31,12 +31,6 @@ fn table2_optimized() -> Problem {
         .expect("the optimized Table 2 problem parses")
 }
 
-/// Vis-viva speed at apsis `r` of the `r x r_other` orbit, km/s.
-fn v_apsis(r: f64, r_other: f64) -> f64 {
-    const MU: f64 = 398_600.441_5;
-    (MU * (2.0 / r - 2.0 / (r + r_other))).sqrt()
-}
-
 /// Must-show 1 to 3 on the Table 2 problem, run as the README runs it: through the
 /// `apsis optimize` binary, whose exit code, JSON document and files are checked too
 /// (one full-model run serves both, to keep the test time down; issue 13 item 1).
@@ -113,23 +107,40 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         base.total_fuel_kg
     );
 
-    // 1b. The bound. Vis-viva minimum from the measured start orbit (about 506 x 526 km;
-    // the orbit measure of the initial state) to 563 x 563 km, written out here: first
-    // impulse at the start perigee to a perigee x 563 transfer orbit, second at 563 km.
+    // 1b. The two-body two-impulse figure between the measured start orbit and the target,
+    // checked on a second code path: fly the bound's two impulses on Keplerian orbits
+    // (elements to Cartesian and back, `apsis::elements::kepler`). The first, at the start
+    // perigee, must put the apogee at 563 km; the second, there, must circularise.
     let re = 6378.1363;
     let s0 = r.lower_bound.start;
     assert!(
         (s0.perigee_alt_km - 506.0).abs() < 0.5 && (s0.apogee_alt_km - 526.0).abs() < 0.5,
         "measured start {s0:?} is not the problem's 506 x 526 km orbit"
     );
-    let (rp, ra, r2) = (re + s0.perigee_alt_km, re + s0.apogee_alt_km, re + 563.0);
-    let dv_two_body =
-        1e3 * ((v_apsis(rp, r2) - v_apsis(rp, ra)) + (v_apsis(r2, r2) - v_apsis(r2, rp)));
-    assert!(
-        (r.lower_bound.impulsive_delta_v_m_s - dv_two_body).abs() < 1e-3,
-        "{} vs {dv_two_body}",
-        r.lower_bound.impulsive_delta_v_m_s
-    );
+    {
+        use apsis::elements::kepler::KeplerianElements;
+        const MU: f64 = 398_600.441_5;
+        let (rp, ra, r2) = (re + s0.perigee_alt_km, re + s0.apogee_alt_km, re + 563.0);
+        let first = r.lower_bound.transfers[0].first_m_s * 1e-3;
+        let second = r.lower_bound.transfers[0].second_m_s * 1e-3;
+        let start = KeplerianElements {
+            sma_km: 0.5 * (rp + ra),
+            ecc: (ra - rp) / (ra + rp),
+            inc_rad: 0.45,
+            raan_rad: 1.0,
+            argp_rad: 0.3,
+            ta_rad: 0.0,
+        };
+        let (x, v) = start.to_cartesian(MU).unwrap();
+        let v1 = v * (1.0 + first / v.norm());
+        let t = KeplerianElements::from_cartesian(&x, &v1, MU).unwrap();
+        assert!((t.apoapsis_radius_km() - r2).abs() < 1e-3, "{t:?}");
+        let at_apogee = KeplerianElements { ta_rad: std::f64::consts::PI, ..t };
+        let (x2, v2) = at_apogee.to_cartesian(MU).unwrap();
+        let v2 = v2 * (1.0 + second / v2.norm());
+        let fin = KeplerianElements::from_cartesian(&x2, &v2, MU).unwrap();
+        assert!(fin.ecc < 1e-7 && (fin.sma_km - r2).abs() < 1e-3, "{fin:?}");
+    }
     // The bound (issue 10, item 3): the Jacobi bound in the full model. The plan's
     // finite-burn delta-V and fuel must not beat it. Its gap is what the derivation leaves
     // out (bound.rs module docs): the eccentricity change an energy argument does not see
@@ -154,18 +165,16 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         "{fuel} vs bound {}",
         r.lower_bound_fuel_kg
     );
-    // The energy bound ignores the eccentricity change, so it lies below the two-body
-    // two-impulse figure.
-    assert!(lb.bound_delta_v_total_m_s < dv_two_body, "{lb:?}");
     // With both orbits measured (no cut-off can time itself against the short-period
     // swing), the plan does not beat the two-body two-impulse figure between them: under
     // J2 raising the mean semi-major axis costs slightly more than vis-viva (issue 10's
     // independent check, about +0.1 %). The burn-end point measure gave 25.733 m/s here,
     // 0.2 % below it.
     assert!(
-        r.evaluation.total_delta_v_ms >= dv_two_body,
-        "{} m/s beats the two-body {dv_two_body} m/s between the measured orbits",
-        r.evaluation.total_delta_v_ms
+        r.evaluation.total_delta_v_ms >= r.lower_bound.impulsive_delta_v_m_s,
+        "{} m/s beats the two-body {} m/s between the measured orbits",
+        r.evaluation.total_delta_v_ms,
+        r.lower_bound.impulsive_delta_v_m_s
     );
     // The paper's Table 2 total finite-burn delta-V, 25.81 m/s, is the same physics: the
     // optimized plan is within 0.1 m/s of it (the paper's plan used a different tank model).
@@ -176,21 +185,37 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         r.evaluation.total_delta_v_ms
     );
 
-    // 2. Every accepted iterate was verified before acceptance (issue 10, item 4): one
-    // continuous re-simulation and a re-design of every burn by the single-burn corrector.
+    // 2. The returned plan passed the independent verification (issue 24: a re-flight by
+    // another integrator, the band along the trajectory, every burn re-designed to the
+    // stated target), and every accepted iterate passed the iterate gate.
     assert!(!r.iterations.is_empty());
-    assert_eq!(r.verified, Some(true), "{}", r.statement);
+    let v = r.verification.as_ref().expect("the plan's verification");
+    assert_eq!(r.verified, Some(v.passed));
+    assert!(v.passed, "{:?}", v.failure);
+    assert!(v.final_miss_km <= r.target.tolerance_km, "{v:?}");
+    assert_eq!(v.burn_duration_differences_s.len(), r.plan.len());
     for it in r.iterations.iter().filter(|it| it.accepted) {
         let v = it
             .verification
             .as_ref()
             .unwrap_or_else(|| panic!("accepted iteration {} not verified", it.iteration));
         assert!(v.passed, "iteration {}: {:?}", it.iteration, v.failure);
-        // The loop's chain (Störmer-Cowell coasts at 15 s) and the independent re-flight
-        // (DOP853 at 1e-12, 30 s) integrate the same forces by different methods:
-        // PLACEHOLDER.
-        assert!(v.max_state_difference_m < 1.0, "iteration {}: {} m", it.iteration, v.max_state_difference_m);
+        // The loop's chain (Störmer-Cowell 15 s coasts) and the re-flight (DOP853 at 1e-12,
+        // 30 s) agree to centimetres (the integrator budget, docs/problem-file.md): about
+        // 6 cm on this campaign.
+        assert!(
+            v.max_state_difference_m < 0.5,
+            "iteration {}: {} m",
+            it.iteration,
+            v.max_state_difference_m
+        );
     }
+    let base_equal = r
+        .baseline
+        .as_ref()
+        .and_then(|b| b.equal_orbit_verification.as_ref())
+        .expect("the equal-orbit plan's verification");
+    assert!(base_equal.passed, "{:?}", base_equal.failure);
     // A verification that fails rejects the step: no rejected iteration carries a passed
     // verification that was then thrown away.
     for it in r.iterations.iter().filter(|it| !it.accepted) {

@@ -69,11 +69,15 @@ fn miss_m(ours: &Vector3<f64>, reference: [f64; 3]) -> f64 {
     (ours - Vector3::from(reference)).norm() * 1e3
 }
 
+/// Bound against Orekit and satkit, m: the spread of the references themselves (variant b).
+const PEER_TOL_M: f64 = 1.0;
+
 #[test]
 fn val_variant_a_point_mass_matches_gmat() {
     // GMAT's resolution is about 2e-6 km (reference README); the integrator error at
-    // rtol 1e-12 is 0.4 mm (integrate tests): 1 cm is the issue's bound.
-    const TOL_M: f64 = 0.01;
+    // rtol 1e-12 is 0.4 mm (integrate tests), and 0.4 mm is what is achieved: 4 mm, ten
+    // times that (issue 24; the issue-1 bound was 1 cm).
+    const TOL_M: f64 = 0.004;
     let r = final_position_km("gravity = { degree = 0, order = 0 }");
     let d = miss_m(&r, GMAT_A);
     eprintln!("variant a: {d:.4} m from GMAT");
@@ -82,46 +86,62 @@ fn val_variant_a_point_mass_matches_gmat() {
 
 #[test]
 fn val_variant_b_egm96_matches_all_peers() {
-    // The peers agree among themselves to 0.24 m; 1 m is the issue's bound.
-    const TOL_M: f64 = 1.0;
     let r = final_position_km("gravity = { degree = 70, order = 70 }");
-    for (name, reference) in [("GMAT", GMAT_B), ("Orekit", OREKIT_B), ("satkit", SATKIT_B)] {
+    // Against GMAT 0.9 mm is achieved: 9 mm. Orekit and satkit differ from GMAT itself by
+    // 0.32 m and 0.17 m (and from each other by 0.24 m, reference README: their frame and
+    // EOP conventions differ), so against them the bound is 1 m, the references' own spread
+    // (0.32 m achieved, 3x).
+    for (name, reference, tol_m) in [
+        ("GMAT", GMAT_B, 0.009),
+        ("Orekit", OREKIT_B, PEER_TOL_M),
+        ("satkit", SATKIT_B, PEER_TOL_M),
+    ] {
         let d = miss_m(&r, reference);
         eprintln!("variant b: {d:.4} m from {name}");
-        assert!(d < TOL_M, "variant b misses {name} by {d} m");
+        assert!(d < tol_m, "variant b misses {name} by {d} m");
     }
 }
 
 #[test]
 fn val_variant_c_sun_moon_matches_all_peers() {
-    const TOL_M: f64 = 1.0;
+    // GMAT: 0.5 mm achieved, 5 mm; the other peers as in variant b.
     let r = final_position_km(
         "gravity = { degree = 70, order = 70 }\nthird_bodies = [\"Sun\", \"Moon\"]",
     );
-    for (name, reference) in [("GMAT", GMAT_C), ("Orekit", OREKIT_C), ("satkit", SATKIT_C)] {
+    for (name, reference, tol_m) in [
+        ("GMAT", GMAT_C, 0.005),
+        ("Orekit", OREKIT_C, PEER_TOL_M),
+        ("satkit", SATKIT_C, PEER_TOL_M),
+    ] {
         let d = miss_m(&r, reference);
         eprintln!("variant c: {d:.4} m from {name}");
-        assert!(d < TOL_M, "variant c misses {name} by {d} m");
+        assert!(d < tol_m, "variant c misses {name} by {d} m");
     }
 }
 
 #[test]
 fn val_variant_d_srp_matches_all_peers() {
-    const TOL_M: f64 = 1.0;
+    // GMAT: 10.8 mm achieved (the shadow model's edges), 0.1 m; the other peers as in
+    // variant b.
     let r = final_position_km(
         "gravity = { degree = 70, order = 70 }\nthird_bodies = [\"Sun\", \"Moon\"]\nsrp = { flux_w_m2 = 1370.052 }",
     );
-    for (name, reference) in [("GMAT", GMAT_D), ("Orekit", OREKIT_D), ("satkit", SATKIT_D)] {
+    for (name, reference, tol_m) in [
+        ("GMAT", GMAT_D, 0.1),
+        ("Orekit", OREKIT_D, PEER_TOL_M),
+        ("satkit", SATKIT_D, PEER_TOL_M),
+    ] {
         let d = miss_m(&r, reference);
         eprintln!("variant d: {d:.4} m from {name}");
-        assert!(d < TOL_M, "variant d misses {name} by {d} m");
+        assert!(d < tol_m, "variant d misses {name} by {d} m");
     }
 }
 
 #[test]
 fn val_variant_e_jacchia_roberts_matches_gmat() {
-    // Drag moves the final position by about 1.4 km; 10 m is the issue's bound.
-    const TOL_M: f64 = 10.0;
+    // Drag moves the final position by about 1.4 km; 11.1 mm is achieved: 0.1 m (the
+    // issue-1 bound was 10 m).
+    const TOL_M: f64 = 0.1;
     let r = final_position_km(
         "gravity = { degree = 70, order = 70 }\nthird_bodies = [\"Sun\", \"Moon\"]\nsrp = { flux_w_m2 = 1370.052 }\ndrag = { model = \"jacchia-roberts\", space_weather = \"constant\", f107 = 150.0, f107a = 150.0, kp = 3.0 }",
     );

@@ -138,6 +138,9 @@ pub struct BurnCheck {
     pub difference_s: f64,
     /// Largest accepted `|difference|`, s: the target tolerance over the burn's rate.
     pub tolerance_s: f64,
+    /// The re-flight's measured change of the goal quantity across the burn, km (the
+    /// rate's second path: `tolerance_s` is close to `tol duration / change`).
+    pub measured_change_km: f64,
     /// Corrector status.
     pub status: String,
     /// Whether the check passed.
@@ -415,23 +418,26 @@ fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extrem
 }
 
 /// Burn `k`'s goal: the stated target carried back through the re-flight (module docs,
-/// check 5), and the factor on `da/dt` of its rate (1 for the semi-major axis, 2 for an
-/// apsis altitude).
-fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (Goal, f64) {
+/// check 5), the factor on `da/dt` of its rate (1 for the semi-major axis, 2 for an
+/// apsis altitude) and the re-flight's change of the goal quantity across the burn, km.
+fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (Goal, f64, f64) {
     let t = &model.target;
     let b = &f.burns[k];
     let before = if k == 0 { f.start } else { f.burns[k - 1].after }.apsides();
     let after = b.after.apsides();
     let fin = f.final_mean.apsides();
     let apsis = controlled_apsis(plan.slots[k].burn_type);
-    let (q_after, h_burn, q_final, q_target) = match apsis {
+    let before_orbit = if k == 0 { f.start } else { f.burns[k - 1].after };
+    let (q_before, q_after, h_burn, q_final, q_target) = match apsis {
         Apsis::Perigee => (
+            before.perigee_alt_km,
             after.perigee_alt_km,
             before.apogee_alt_km,
             fin.perigee_alt_km,
             t.perigee_alt_km,
         ),
         Apsis::Apogee => (
+            before.apogee_alt_km,
             after.apogee_alt_km,
             before.perigee_alt_km,
             fin.apogee_alt_km,
@@ -442,14 +448,14 @@ fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (G
     let near_kink = (q_after - h_burn).abs() < crate::campaign::CIRCULARISATION_BAND_KM;
     if near_kink || (last && t.is_circular()) {
         let goal = b.after.sma_km + (t.sma_km() - f.final_mean.sma_km);
-        (Goal::SmaKm(goal), 1.0)
+        (Goal::SmaKm(goal), 1.0, b.after.sma_km - before_orbit.sma_km)
     } else {
         let goal = q_after + (q_target - q_final);
         let g = match apsis {
             Apsis::Perigee => Goal::PerigeeAltKm(goal),
             Apsis::Apogee => Goal::ApogeeAltKm(goal),
         };
-        (g, 2.0)
+        (g, 2.0, q_after - q_before)
     }
 }
 
@@ -463,7 +469,7 @@ fn redesign(
 ) -> Result<BurnCheck> {
     let b = &f.burns[k];
     let tol_km = model.target.tolerance_km;
-    let (goal, factor) = stated_goal(model, plan, f, k);
+    let (goal, factor, measured_change_km) = stated_goal(model, plan, f, k);
     // Gauss: da/dt = 2 a^2 v (F/m) / mu at the mean thrust acceleration of the burn.
     let s = &b.before;
     let r = s.position_km.norm();
@@ -502,6 +508,7 @@ fn redesign(
         redesigned_duration_s: r.duration_s,
         difference_s,
         tolerance_s,
+        measured_change_km,
         status: if converged {
             "converged".into()
         } else {
@@ -616,8 +623,29 @@ pub fn verify_plan(
     plan: &Plan,
 ) -> Result<Verification> {
     let (chained, f) = rayon::join(|| model.simulate(plan), || reflight(model, plan, true));
-    let (chained, f) = (chained?, f?);
-    let (mut v, _) = against_chain(model, settings, &chained, &f)?;
+    verified_against(model, settings, plan, &chained?, f?)
+}
+
+/// [`verify_plan`] of `plan` against a run someone reported for it (`chained`, e.g. read
+/// back from a product file, or a run with a fault injected): check 1 then compares that
+/// run's states with the re-flight of `plan`.
+pub fn verify_plan_against(
+    model: &CampaignModel,
+    settings: &VerifySettings,
+    plan: &Plan,
+    chained: &CampaignRun,
+) -> Result<Verification> {
+    verified_against(model, settings, plan, chained, reflight(model, plan, true)?)
+}
+
+fn verified_against(
+    model: &CampaignModel,
+    settings: &VerifySettings,
+    plan: &Plan,
+    chained: &CampaignRun,
+    f: Reflight,
+) -> Result<Verification> {
+    let (mut v, _) = against_chain(model, settings, chained, &f)?;
     v.level = "plan".into();
     let firing: Vec<usize> = (0..plan.len())
         .filter(|&k| f.burns[k].duration_s > 0.0)
