@@ -18,8 +18,9 @@
 //! burns ([`problem`]). The SCvx engine ([`crate::scp`]) linearises by parallel central
 //! differences (re-propagating only from the perturbed burn on, through the segment cache),
 //! solves the trust-region subproblem with Clarabel and accepts or rejects on the exact
-//! penalty. Every iterate is re-simulated in one continuous propagation (the engine's hook),
-//! and logged.
+//! penalty. Every candidate the engine would accept is first re-flown by an independent
+//! integrator ([`verify::verify_iterate`], the engine's hook); one that disagrees with the
+//! chain is rejected and the trust region shrinks.
 //!
 //! ## Sequence of a run ([`optimize`])
 //! 1. Seed from impulsive apsidal steps ([`seed::impulsive_seed`]).
@@ -28,14 +29,20 @@
 //!    bias ([`problem::ImpulsiveDeorbit`]).
 //! 3. SCvx. If the full EOL model then shows the reserve violated, re-calibrate and resume
 //!    (at most `max_surrogate_updates` times).
-//! 4. Polish each goal burn with the single-burn targeter ([`crate::target::design_burn`])
-//!    on its post-burn mean apsis altitude (the target's for the last burn controlling each
-//!    apsis) and re-verify the whole campaign; the polished plan is kept if it meets every
-//!    constraint.
+//! 4. Verify the loop's plan in full ([`verify::verify_plan`]: re-flown by DOP853 at 1e-12
+//!    from the initial state, the band measured along the whole trajectory, the final orbit
+//!    and reserve against the stated goals, every burn re-designed by the single-burn
+//!    corrector to the stated target). Polish each goal burn with the single-burn targeter
+//!    ([`crate::target::design_burn`]) on its post-burn mean apsis altitude (the target's for
+//!    the last burn controlling each apsis) and verify the polished plan the same way; it is
+//!    kept if it meets every constraint and passes, else the verified plan before polish is
+//!    returned and the report says why. `verified` in the report is that verification's
+//!    verdict.
 //! 5. The final plan is re-simulated continuously with thrust sampling (the evaluate
 //!    document, thrust histories) and its end of life with the full model; the independent
 //!    lower bound ([`bound`]) and, when the template is a hand design, its own evaluation
-//!    (`apsis evaluate`) are reported beside it.
+//!    (`apsis evaluate`) are reported beside it, with the plan optimized (and verified) to
+//!    the hand design's own final orbit.
 
 pub mod bound;
 pub mod config;
