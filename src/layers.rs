@@ -118,6 +118,27 @@ mod tests {
         }
     }
 
+    /// The `{` and `}` of one line of code outside strings, character literals and a
+    /// trailing `//` comment.
+    fn code_braces(line: &str) -> (i64, i64) {
+        let c: Vec<char> = line.chars().collect();
+        let (mut opens, mut closes, mut in_str) = (0, 0, false);
+        let mut k = 0;
+        while k < c.len() {
+            match c[k] {
+                '\\' if in_str => k += 1,
+                '"' => in_str = !in_str,
+                '/' if !in_str && c.get(k + 1) == Some(&'/') => break,
+                '\'' if !in_str && c.get(k + 2) == Some(&'\'') => k += 2,
+                '{' if !in_str => opens += 1,
+                '}' if !in_str => closes += 1,
+                _ => {}
+            }
+            k += 1;
+        }
+        (opens, closes)
+    }
+
     /// The code of a file without comments and without its `#[cfg(test)] mod` blocks,
     /// wherever they are (a blank line in place of each skipped one, so line numbers
     /// stay), read to the end of the file: code after a test module is checked too.
@@ -131,23 +152,14 @@ mod tests {
             if l.trim() == "#[cfg(test)]"
                 && next.is_some_and(|n| n.trim_start().starts_with("mod "))
             {
-                // Skip to the line that closes the module's braces (braces in strings
-                // and comments of a test module would only end the skip early, so the
-                // check errs towards reading more).
+                // Skip to the line that closes the module's braces, counting only
+                // braces outside strings, character literals and line comments.
                 let mut depth = 0i64;
                 let mut opened = false;
                 while i < lines.len() {
-                    let code = lines[i].split("//").next().unwrap_or("");
-                    for c in code.chars() {
-                        match c {
-                            '{' => {
-                                depth += 1;
-                                opened = true;
-                            }
-                            '}' => depth -= 1,
-                            _ => {}
-                        }
-                    }
+                    let (opens, closes) = code_braces(lines[i]);
+                    depth += opens - closes;
+                    opened |= opens > 0;
                     kept.push("");
                     i += 1;
                     if opened && depth <= 0 {
