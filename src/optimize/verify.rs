@@ -67,8 +67,10 @@
 //! target miss and reserve are the penalty's business, and a re-design to the stated goal
 //! would fail by the miss. [`verify_plan`] (all five) checks every plan returned: the
 //! optimum (before and after polish), the equal-orbit plan and every trade point. Measured on
-//! the bundled problem (README, developer section): the iterate gate costs about one
-//! chained evaluation's propagation time three times over; the plan check about 20 s of CPU.
+//! the bundled problem: the plan check takes 6.5-11 s wall on the shared 2-core machine
+//! (`tests/optimize_verify.rs` prints it); the iterate gate (no band grid, no re-design) was
+//! not timed on its own: the whole bundled test ran in about 2 minutes with it on a loaded
+//! machine.
 
 use hifitime::{Duration, Epoch};
 use nalgebra::Vector3;
