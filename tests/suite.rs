@@ -67,6 +67,8 @@ mod optimize_bound;
 mod optimize_linearity;
 #[path = "optimize_table.rs"]
 mod optimize_table;
+#[path = "optimize_verify.rs"]
+mod optimize_verify;
 #[path = "orbit_measure.rs"]
 mod orbit_measure;
 #[path = "prop_convergence.rs"]
