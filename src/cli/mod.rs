@@ -108,7 +108,7 @@ pub enum Command {
     /// the data cut-off, retarget, apply execution errors, propagate with stochastic
     /// accelerations. `--campaign` runs the whole campaign under execution errors instead.
     #[command(
-        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50"
+        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50\n  apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --plan results/fermi-2022-optimized/plan.json\n  apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --compare --plan results/fermi-2022-optimized/plan.json"
     )]
     Montecarlo {
         /// Problem file (TOML) with a `[montecarlo]` table.
@@ -123,9 +123,20 @@ pub enum Command {
         #[arg(long, value_parser = parse_shard)]
         shard: Option<crate::mc::Shard>,
         /// Campaign Monte Carlo (execution errors and thrust-scale uncertainty on every
-        /// burn, later burns retargeted from the dispersed state).
+        /// burn, later burns retargeted from the dispersed state). Flies the problem's own
+        /// plan: its deterministic optimum when it has an `[optimizer]`, else its
+        /// `[campaign]`.
         #[arg(long)]
         campaign: bool,
+        /// With `--campaign`: fly this written plan (the `plan.json` of `apsis optimize`)
+        /// instead; repeat to fly several, side by side with the same draws.
+        #[arg(long, value_name = "PLAN.json")]
+        plan: Vec<PathBuf>,
+        /// With `--campaign`: fly the problem's own plans (hand design, and the
+        /// optimum with an `[optimizer]`) and every `--plan` with the same draws, in one
+        /// table (`comparison.md`).
+        #[arg(long)]
+        compare: bool,
     },
     /// Merge the per-trial CSV files of `montecarlo --shard` runs into one study.
     #[command(
@@ -434,7 +445,17 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             seed,
             shard,
             campaign,
+            plan,
+            compare,
         } => {
+            if !*campaign && (!plan.is_empty() || *compare) {
+                return Err(crate::ApsisError::invalid(
+                    "command line",
+                    if *compare { "--compare" } else { "--plan" },
+                    "given",
+                    "only with --campaign (the single-burn study flies its [target] burn)",
+                ));
+            }
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
             let overrides = crate::mc::flow::McOverrides {
@@ -450,12 +471,20 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                     out.join("campaign-mc")
                 };
                 let before = PlotSnapshot::of(&out);
-                let report =
-                    crate::mc::campaign_mc::run_campaign_montecarlo(&problem, &out, &overrides)?;
-                let md = std::fs::read_to_string(&report.summary_markdown).unwrap_or_default();
+                let outcome =
+                    crate::commands::campaign_mc::run(&problem, plan, *compare, &out, &overrides)?;
+                let (md, csv) = match &outcome {
+                    crate::commands::campaign_mc::CampaignMcOutcome::One(r) => (
+                        std::fs::read_to_string(&r.summary_markdown).unwrap_or_default(),
+                        read_csv(&out.join("campaign_trials.csv"))?,
+                    ),
+                    crate::commands::campaign_mc::CampaignMcOutcome::Compared(c) => (
+                        std::fs::read_to_string(&c.summary_markdown).unwrap_or_default(),
+                        crate::commands::campaign_mc::comparison_csv(c),
+                    ),
+                };
                 write_run_report(&problem, "montecarlo --campaign", &md, &out, &before)?;
-                let csv = read_csv(&out.join("campaign_trials.csv"))?;
-                emit(common, &report, &md, &csv, &out)?;
+                emit(common, &outcome, &md, &csv, &out)?;
                 log_run(&out, "montecarlo --campaign", &problem, clock);
                 return Ok(Outcome::Success);
             }

@@ -61,13 +61,14 @@ use rand_distr::StandardNormal;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::campaign_plan::{BurnLength, BurnTiming, FlightPlan, PlannedBurn};
 use super::flow::McOverrides;
 use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
 use super::report::Stat;
 use super::shares::{regression_shares, SourceRegressors};
 use super::stats::summarize;
 use crate::campaign::apsis::{coast, next_apsis};
-use crate::campaign::config::{burn_apsis, controlled_apsis, CampaignConfig};
+use crate::campaign::config::{burn_apsis, CampaignConfig};
 use crate::campaign::{impulsive_estimate, targeter_goal};
 use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::mean::mean_elements;
@@ -78,10 +79,12 @@ use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, 
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
+use crate::io::config::target::Goal;
+use crate::orbit_measure::Apsis;
+use crate::target::evaluate::GoalElements;
 use crate::target::{design_burn, GoalEpoch, GoalSpec, Placement, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
 
-use crate::io::config::montecarlo_campaign::CONTEXT;
 
 /// The campaign study's `[montecarlo]` table lives with the problem-file schema
 /// (see [`crate::layers`]).
@@ -232,7 +235,48 @@ pub struct CampaignTrial {
     pub reserve_met: bool,
 }
 
-/// A campaign Monte Carlo, ready to run.
+/// The problem's validated `[campaign]`: the execution settings every plan flies with
+/// (checkout, final coast, apsis and goal measure, tolerance, targeter).
+fn campaign_of(problem: &Problem) -> Result<CampaignConfig> {
+    let ctx = problem.source_path.display().to_string();
+    let config = problem.campaign.clone().ok_or_else(|| {
+        ApsisError::invalid(
+            &ctx,
+            "campaign",
+            "missing",
+            "the campaign Monte Carlo needs a [campaign] table",
+        )
+    })?;
+    config.validate(&ctx)?;
+    Ok(config)
+}
+
+/// A bound on the last cut-off of any trial of `plan`: as the campaign's own bound, each
+/// apsis-placed burn waiting its checkout plus two orbits; a burn at a fixed epoch ends
+/// by that epoch plus twice its duration and ten minutes (a re-targeted burn may grow).
+pub(crate) fn plan_span_end(plan: &FlightPlan, config: &CampaignConfig, t0: Epoch) -> Epoch {
+    let mut t = t0;
+    for b in &plan.burns {
+        let d = match b.length {
+            BurnLength::Fixed(d) | BurnLength::PlanGoal(d) => d,
+            BurnLength::Goal(_) => 3000.0,
+        };
+        match b.timing {
+            BurnTiming::NextApsis => {
+                if let Some(nb) = b.not_before {
+                    t = t.max(nb);
+                }
+                t += Duration::from_seconds(config.checkout_interval_s + 12000.0 + d);
+            }
+            BurnTiming::CentredAt(e) | BurnTiming::StartAt(e) => {
+                t = t.max(e) + Duration::from_seconds(2.0 * d + 600.0);
+            }
+        }
+    }
+    t
+}
+
+/// A campaign Monte Carlo of one [`FlightPlan`], ready to run.
 #[derive(Debug, Clone)]
 pub struct CampaignStudy {
     scenario: Scenario,
@@ -243,40 +287,59 @@ pub struct CampaignStudy {
     config: CampaignConfig,
     eol: EolConfig,
     settings: CampaignMcSettings,
+    plan: FlightPlan,
+    /// Per burn, the goal a [`BurnLength::PlanGoal`] burn is re-targeted to (resolved
+    /// from the nominal flight; `None` for the other burns).
+    plan_goals: Vec<Option<(Goal, f64)>>,
+    /// Calibration burns (1-based): the plan's, else the settings'.
+    calibration_burns: Vec<usize>,
+}
+
+/// One burn's timing in a trial: the placement, the mean elements before the burn
+/// (the targeter's goal form) and the ignition-side state.
+struct Placed {
+    placement: Placement,
+    pre: crate::elements::mean::MeanElements,
 }
 
 impl CampaignStudy {
-    /// Build from a problem with `[campaign]`, `[propulsion]` and `[montecarlo]`.
+    /// The study of the problem's own hand design: its `[campaign]`, `[propulsion]` and
+    /// `[montecarlo]` (as [`FlightPlan::from_campaign`] reads it).
     pub fn new(problem: &Problem, settings: CampaignMcSettings) -> Result<Self> {
         let ctx = problem.source_path.display().to_string();
-        let config = problem.campaign.clone().ok_or_else(|| {
-            ApsisError::invalid(
-                &ctx,
-                "campaign",
-                "missing",
-                "the campaign Monte Carlo needs a [campaign] table",
-            )
-        })?;
-        config.validate(&ctx)?;
-        settings.validate(config.burns.len())?;
+        let config = campaign_of(problem)?;
+        let plan = FlightPlan::from_campaign(&config, &settings.calibration.burns, &ctx)?;
+        Self::with_plan(problem, settings, plan)
+    }
+
+    /// The study of `plan` flown on `problem` (its initial state, spacecraft, force
+    /// model, propulsion, `[campaign]` execution settings and `[eol]`) under the error
+    /// model `settings`. The plan's re-targeted burns get their goals from its nominal
+    /// flight here (module docs of [`super::campaign_plan`]).
+    pub fn with_plan(
+        problem: &Problem,
+        settings: CampaignMcSettings,
+        plan: FlightPlan,
+    ) -> Result<Self> {
+        let ctx = problem.source_path.display().to_string();
+        let config = campaign_of(problem)?;
+        if plan.is_empty() {
+            return Err(ApsisError::invalid(&ctx, "plan", 0, "a plan needs a burn"));
+        }
+        let calibration_burns = plan
+            .calibration_burns
+            .clone()
+            .unwrap_or_else(|| settings.calibration.burns.clone());
+        let mut check = settings.clone();
+        check.calibration.burns = calibration_burns.clone();
+        check.validate(plan.len())?;
         let eol = problem.eol.clone().unwrap_or_default();
         eol.validate(&ctx)?;
         let propulsion = crate::campaign::propulsion_config(problem)?;
         let nominal_system = Arc::new(PropulsionSystem::new(&propulsion)?);
         let dry_mass_kg = problem.dry_mass_kg()?;
         let initial = crate::scenario::initial_state(problem)?;
-        // Models must cover the longest trial: as the campaign's own bound, each burn
-        // waiting its checkout plus two orbits, then the deorbit.
-        let mut t = initial.epoch;
-        for b in &config.burns {
-            if let Some(nb) = &b.not_before {
-                t = t.max(crate::time::parse_epoch(nb)?);
-            }
-            t += Duration::from_seconds(
-                config.checkout_interval_s + 12000.0 + b.duration_s.unwrap_or(3000.0),
-            );
-        }
-        let end = t
+        let end = plan_span_end(&plan, &config, initial.epoch)
             + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
             + Duration::from_seconds(eol.span_bound_s() + 86400.0);
         let scenario = Scenario::new(problem.clone(), end)?;
@@ -285,7 +348,8 @@ impl CampaignStudy {
         propagator.thrust_sample_step_s = 1e9;
         let mut eol_propagator = eol_propagator(&scenario, &eol, end)?;
         eol_propagator.thrust_sample_step_s = 1e9;
-        Ok(Self {
+        let n = plan.len();
+        let mut study = Self {
             scenario,
             propagator,
             eol_propagator,
@@ -294,12 +358,35 @@ impl CampaignStudy {
             config,
             eol,
             settings,
-        })
+            plan,
+            plan_goals: vec![None; n],
+            calibration_burns,
+        };
+        if study
+            .plan
+            .burns
+            .iter()
+            .any(|b| matches!(b.length, BurnLength::PlanGoal(_)))
+        {
+            let (_, goals) = study.fly(u64::MAX, &study.nominal_draws(), true)?;
+            study.plan_goals = goals;
+        }
+        Ok(study)
     }
 
     /// The settings.
     pub fn settings(&self) -> &CampaignMcSettings {
         &self.settings
+    }
+
+    /// The plan flown.
+    pub fn plan(&self) -> &FlightPlan {
+        &self.plan
+    }
+
+    /// The calibration burns (1-based) the trials measure.
+    pub fn calibration_burns(&self) -> &[usize] {
+        &self.calibration_burns
     }
 
     fn system_with_scale(&self, k: f64) -> Result<Arc<PropulsionSystem>> {
@@ -347,24 +434,85 @@ impl CampaignStudy {
         Ok((k, slope))
     }
 
+    fn nominal_draws(&self) -> CampaignDraws {
+        CampaignDraws {
+            thrust_scale: 1.0,
+            burns: vec![ManeuverErrorDraw::default(); self.plan.len()],
+            measurement_z: vec![0.0; self.plan.len()],
+            flux_scale: FluxScale::NOMINAL,
+        }
+    }
+
     /// The nominal trial: every error off.
     pub fn nominal(&self) -> Result<CampaignTrial> {
-        let draws = CampaignDraws {
-            thrust_scale: 1.0,
-            burns: vec![ManeuverErrorDraw::default(); self.config.burns.len()],
-            measurement_z: vec![0.0; self.config.burns.len()],
-            flux_scale: FluxScale::NOMINAL,
-        };
-        self.trial_with(u64::MAX, &draws)
+        Ok(self.fly(u64::MAX, &self.nominal_draws(), false)?.0)
     }
 
-    /// Trial `trial`.
+    /// Trial `trial`: the draws of (seed, trial) whatever the plan (common random
+    /// numbers: burn `j` of every plan gets the same errors).
     pub fn trial(&self, trial: u64) -> Result<CampaignTrial> {
-        let draws = self.settings.draws(trial, self.config.burns.len());
-        self.trial_with(trial, &draws)
+        let draws = self.settings.draws(trial, self.plan.len());
+        Ok(self.fly(trial, &draws, false)?.0)
     }
 
-    fn trial_with(&self, trial: u64, draws: &CampaignDraws) -> Result<CampaignTrial> {
+    /// Where burn `j` sits in this trial, from the state `s_early` at its earliest
+    /// ignition.
+    fn place(
+        &self,
+        prop: &Propagator,
+        burn: &PlannedBurn,
+        s_early: &SpacecraftState,
+        earliest: Epoch,
+        planner: &PropulsionSystem,
+    ) -> Result<Placed> {
+        match burn.timing {
+            BurnTiming::NextApsis => {
+                let est_s = match burn.length {
+                    BurnLength::Fixed(d) | BurnLength::PlanGoal(d) => d,
+                    BurnLength::Goal(g) => {
+                        let m0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
+                        impulsive_estimate(
+                            planner,
+                            self.dry_mass_kg,
+                            &m0,
+                            burn.controlled(),
+                            g,
+                            s_early.mass_kg,
+                        )?
+                        .duration_s
+                    }
+                };
+                let after = earliest + Duration::from_seconds(0.75 * est_s + 30.0);
+                let fix = next_apsis(
+                    prop,
+                    s_early,
+                    burn_apsis(burn.burn_type),
+                    after,
+                    self.config.apsis,
+                )?;
+                Ok(Placed {
+                    placement: Placement::CentredOn(fix.epoch),
+                    pre: fix.mean,
+                })
+            }
+            BurnTiming::CentredAt(e) | BurnTiming::StartAt(e) => Ok(Placed {
+                placement: match burn.timing {
+                    BurnTiming::StartAt(_) => Placement::StartAt(e),
+                    _ => Placement::CentredOn(e),
+                },
+                pre: mean_elements(&s_early.position_km, &s_early.velocity_kms)?,
+            }),
+        }
+    }
+
+    /// Fly the plan with `draws`. With `resolving`, every [`BurnLength::PlanGoal`] burn
+    /// fires its plan duration and the goal it reaches is returned for the trials.
+    fn fly(
+        &self,
+        trial: u64,
+        draws: &CampaignDraws,
+        resolving: bool,
+    ) -> Result<(CampaignTrial, Vec<Option<(Goal, f64)>>)> {
         let s = &self.settings;
         // The truth flies with the trial's space weather; the planner's designs use
         // the nominal forecast (`design`).
@@ -397,64 +545,43 @@ impl CampaignStudy {
         let mut k_hat = 1.0;
         let mut state = self.scenario.initial;
         let mut prev_end: Option<Epoch> = None;
-        let mut burns = Vec::with_capacity(self.config.burns.len());
-        for (j, spec) in self.config.burns.iter().enumerate() {
+        let mut burns = Vec::with_capacity(self.plan.len());
+        let mut resolved = vec![None; self.plan.len()];
+        for (j, spec) in self.plan.burns.iter().enumerate() {
             let mut earliest = state.epoch;
-            if let Some(nb) = &spec.not_before {
-                earliest = earliest.max(crate::time::parse_epoch(nb)?);
+            if let Some(nb) = spec.not_before {
+                earliest = earliest.max(nb);
             }
-            if let Some(e) = prev_end {
+            // The checkout rule places the hand design's burns; a plan's epochs are its own.
+            if let (Some(e), BurnTiming::NextApsis) = (prev_end, spec.timing) {
                 earliest =
                     earliest.max(e + Duration::from_seconds(self.config.checkout_interval_s));
             }
             let s_early = coast(prop, &state, earliest)?;
             let planner = self.system_with_scale(k_hat)?;
-            let controlled = controlled_apsis(spec.burn_type);
-            let est_s = match (spec.duration_s, spec.controlled_goal_km()) {
-                (Some(d), _) => d,
-                (None, Some(g)) => {
-                    let m0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
-                    impulsive_estimate(
-                        &planner,
-                        self.dry_mass_kg,
-                        &m0,
-                        controlled,
-                        g,
-                        s_early.mass_kg,
-                    )?
-                    .duration_s
-                }
-                (None, None) => {
-                    return Err(ApsisError::invalid(
-                        CONTEXT,
-                        format!("campaign.burns[{j}]"),
-                        "no duration, no goal",
-                        "a burn needs a duration or a goal",
-                    ))
+            let placed = self.place(prop, spec, &s_early, earliest, &planner)?;
+            let direction = spec.direction;
+            let target = match (spec.length, resolving) {
+                (BurnLength::Fixed(d), _) | (BurnLength::PlanGoal(d), true) => Err(d),
+                (BurnLength::Goal(g), _) => Ok(targeter_goal(
+                    spec.controlled(),
+                    g,
+                    &placed.pre,
+                    self.config.altitude_tolerance_km,
+                )),
+                (BurnLength::PlanGoal(_), false) => {
+                    Ok(self.plan_goals[j].ok_or_else(|| ApsisError::Model {
+                        model: "campaign Monte Carlo".into(),
+                        reason: format!("{}: the plan's goal was not resolved", spec.name),
+                    })?)
                 }
             };
-            let after = earliest + Duration::from_seconds(0.75 * est_s + 30.0);
-            let fix = next_apsis(
-                prop,
-                &s_early,
-                burn_apsis(spec.burn_type),
-                after,
-                self.config.apsis,
-            )?;
-            let direction = spec.burn_type.direction();
-            let (start, duration_s) = match spec.duration_s {
-                Some(d) => (fix.epoch - Duration::from_seconds(0.5 * d), d),
-                None => {
-                    let goal_km = spec.controlled_goal_km().unwrap_or_default();
-                    let (goal, tolerance) = targeter_goal(
-                        controlled,
-                        goal_km,
-                        &fix.mean,
-                        self.config.altitude_tolerance_km,
-                    );
+            let (start, duration_s) = match target {
+                Err(d) => (placed.placement.start_for(d), d),
+                Ok((goal, tolerance)) => {
                     let request = TargetRequest {
                         initial: s_early,
-                        placement: Placement::CentredOn(fix.epoch),
+                        placement: placed.placement,
                         direction,
                         goals: vec![GoalSpec { goal, tolerance }],
                         elements: self.config.goal_elements,
@@ -466,18 +593,32 @@ impl CampaignStudy {
                     (r.start, r.duration_s)
                 }
             };
+            if start < s_early.epoch {
+                return Err(ApsisError::Model {
+                    model: "campaign Monte Carlo".into(),
+                    reason: format!(
+                        "trial {trial}: {} would ignite at {}, before the previous cut-off or the \
+                         initial epoch ({})",
+                        spec.name,
+                        crate::time::format_iso_utc(start),
+                        crate::time::format_iso_utc(s_early.epoch)
+                    ),
+                });
+            }
             if duration_s <= 0.0 {
+                let at = coast(prop, &s_early, start)?;
+                let m = mean_elements(&at.position_km, &at.velocity_kms)?;
                 burns.push(TrialBurn {
                     duration_s: 0.0,
                     planned_dv_ms: 0.0,
                     executed_dv_ms: 0.0,
                     fuel_kg: 0.0,
-                    post_perigee_alt_km: fix.mean.perigee_altitude_km(),
-                    post_apogee_alt_km: fix.mean.apogee_altitude_km(),
+                    post_perigee_alt_km: m.perigee_altitude_km(),
+                    post_apogee_alt_km: m.apogee_altitude_km(),
                     thrust_estimate: k_hat,
                 });
-                state = fix.state;
-                prev_end = Some(fix.epoch);
+                state = at;
+                prev_end = Some(start);
                 continue;
             }
             // Mass at ignition: the coast does not change it.
@@ -511,11 +652,26 @@ impl CampaignStudy {
             let p = prop.propagate(&s_early, end, &[burn], None)?;
             let ex = p.burns.first().ok_or_else(|| ApsisError::Model {
                 model: "campaign Monte Carlo".into(),
-                reason: format!("trial {trial}: burn {} was not executed", j + 1),
+                reason: format!("trial {trial}: {} was not executed", spec.name),
             })?;
             state = p.final_state;
             prev_end = Some(end);
             let post = mean_elements(&state.position_km, &state.velocity_kms)?;
+            if resolving && matches!(spec.length, BurnLength::PlanGoal(_)) {
+                // The goal this burn reaches, in the targeter's own measure and form.
+                let el = GoalElements::measure(design, &state, self.config.goal_elements)?;
+                let h_km = el.value(&match spec.controlled() {
+                    Apsis::Perigee => Goal::PerigeeAltKm(0.0),
+                    Apsis::Apogee => Goal::ApogeeAltKm(0.0),
+                });
+                let (goal, tolerance) = targeter_goal(
+                    spec.controlled(),
+                    h_km,
+                    &placed.pre,
+                    self.config.altitude_tolerance_km,
+                );
+                resolved[j] = Some((goal.with_target(el.value(&goal)), tolerance));
+            }
             burns.push(TrialBurn {
                 duration_s,
                 planned_dv_ms: planned_ms,
@@ -525,7 +681,8 @@ impl CampaignStudy {
                 post_apogee_alt_km: post.apogee_altitude_km(),
                 thrust_estimate: k_hat,
             });
-            if s.calibration.enabled && sigma_k > 0.0 && s.calibration.burns.contains(&(j + 1)) {
+            if s.calibration.enabled && sigma_k > 0.0 && self.calibration_burns.contains(&(j + 1))
+            {
                 let y = ex.delta_v_ms + s.calibration.delta_v_noise_ms * draws.measurement_z[j];
                 let sigma_exec_ms =
                     super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
@@ -565,7 +722,7 @@ impl CampaignStudy {
                 false,
             )
         };
-        Ok(CampaignTrial {
+        let trial = CampaignTrial {
             trial,
             thrust_scale: draws.thrust_scale,
             thrust_estimate: k_hat,
@@ -584,7 +741,8 @@ impl CampaignStudy {
             deorbit_fuel_kg,
             margin_kg,
             reserve_met,
-        })
+        };
+        Ok((trial, resolved))
     }
 
     /// Run trials `0..n` in parallel, in trial order (progress bar unless `quiet`).
@@ -776,6 +934,13 @@ pub struct CampaignMcReport {
     /// Variance shares of the margin, the final SMA and the campaign fuel by
     /// regression on the drawn inputs (none with fewer trials than regressors + 2).
     pub regression_shares: Option<CampaignShares>,
+    /// The plan's figures (the comparison table's row): P(reserve), P(orbit), the
+    /// margin's quantiles.
+    pub plan: PlanSummary,
+    /// The plan flown, burn by burn (timing and duration rule; re-targeted goals resolved).
+    pub flight_plan: FlightPlan,
+    /// Calibration burns measured (1-based).
+    pub calibration_burns: Vec<usize>,
     /// Timing: wall s of the trials. This and the next two fields are not
     /// serialised: results carry no timings; the run appends them to `run.log`.
     #[serde(skip)]
@@ -800,15 +965,9 @@ fn stat(what: &str, v: &[f64]) -> Result<Stat> {
     summarize(what, v).map(Stat::from)
 }
 
-/// Run the campaign Monte Carlo of `problem` (its `[campaign]` and a `[montecarlo]`
-/// table of [`CampaignMcSettings`]) and write the products under `out_dir`:
-/// `campaign_trials.csv`, `campaign_summary.json`, `campaign_summary.md` and SVG
-/// histograms. Shards are not supported (`overrides.shard` must be unset).
-pub fn run_campaign_montecarlo(
-    problem: &Problem,
-    out_dir: &Path,
-    overrides: &McOverrides,
-) -> Result<CampaignMcReport> {
+/// The campaign `[montecarlo]` settings of `problem` (defaults without the table), with
+/// the command line's `--trials` and `--seed`.
+pub fn campaign_settings(problem: &Problem, overrides: &McOverrides) -> Result<CampaignMcSettings> {
     let ctx = problem.source_path.display().to_string();
     if overrides.shard.is_some() {
         return Err(ApsisError::invalid(
@@ -830,32 +989,255 @@ pub fn run_campaign_montecarlo(
     if let Some(s) = overrides.seed {
         settings.seed = s;
     }
+    Ok(settings)
+}
+
+/// Quantiles of one outcome over the trials.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Quantiles {
+    /// Smallest.
+    pub min: f64,
+    /// 1st percentile.
+    pub p01: f64,
+    /// 5th percentile.
+    pub p05: f64,
+    /// Median.
+    pub p50: f64,
+    /// 95th percentile.
+    pub p95: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Quantiles {
+    /// The quantiles of `v` ([`super::stats::percentile_sorted`]: linear interpolation
+    /// between order statistics).
+    pub fn of(what: &str, v: &[f64]) -> Result<Self> {
+        let s = summarize(what, v)?;
+        let mut sorted = v.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        Ok(Self {
+            min: s.min,
+            p01: s.p01,
+            p05: s.p05,
+            p50: s.p50,
+            p95: s.p95,
+            p99: super::stats::percentile_sorted(&sorted, 99.0).unwrap_or(s.max),
+            max: s.max,
+        })
+    }
+}
+
+/// The final orbit against the target, within a tolerance.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct OrbitProbability {
+    /// Target mean perigee altitude, km.
+    pub target_perigee_alt_km: f64,
+    /// Target mean apogee altitude, km.
+    pub target_apogee_alt_km: f64,
+    /// Where the target comes from: `"last burn's goals"` or `"nominal final orbit"`.
+    pub target_source: &'static str,
+    /// Tolerance on each of the two altitudes, km (`[montecarlo] orbit_tolerance_km`).
+    pub tolerance_km: f64,
+    /// P(|perigee - target| <= tol and |apogee - target| <= tol).
+    pub probability: Probability,
+}
+
+/// The target orbit: the last burn's two goals when it gives both (the optimizer's
+/// rule), else the nominal trial's final orbit.
+fn target_orbit(config: &CampaignConfig, nominal: &CampaignTrial) -> (f64, f64, &'static str) {
+    match config
+        .burns
+        .last()
+        .and_then(|b| b.perigee_alt_km.zip(b.apogee_alt_km))
+    {
+        Some((p, a)) => (p, a, "last burn's goals"),
+        None => (
+            nominal.final_perigee_alt_km,
+            nominal.final_apogee_alt_km,
+            "nominal final orbit",
+        ),
+    }
+}
+
+/// One plan's figures, as the comparison table prints them.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanSummary {
+    /// The plan's label.
+    pub label: String,
+    /// Where it comes from.
+    pub source: String,
+    /// Trials.
+    pub trials: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Nominal (error-free) campaign fuel, kg.
+    pub nominal_campaign_fuel_kg: f64,
+    /// Nominal end-of-life margin, kg.
+    pub nominal_margin_kg: f64,
+    /// Campaign fuel over the trials, kg.
+    pub campaign_fuel_kg: Stat,
+    /// End-of-life margin over the trials, kg.
+    pub margin_kg: Stat,
+    /// Its quantiles, kg.
+    pub margin_quantiles_kg: Quantiles,
+    /// Required reserve, kg.
+    pub required_reserve_kg: f64,
+    /// P(reserve holds) with its 95 % Wilson and Clopper-Pearson intervals.
+    pub reserve_probability: Probability,
+    /// P(final mean orbit within the tolerance of the target).
+    pub orbit: OrbitProbability,
+}
+
+/// What [`fly_plan`] gives: the plan, its nominal trial, every trial and the summary.
+#[derive(Debug, Clone)]
+pub struct FlownPlan {
+    /// The plan flown (goals resolved).
+    pub plan: FlightPlan,
+    /// Calibration burns the trials measured (1-based).
+    pub calibration_burns: Vec<usize>,
+    /// The error-free trial.
+    pub nominal: CampaignTrial,
+    /// Trials `0..n`, in order.
+    pub trials: Vec<CampaignTrial>,
+    /// The summary.
+    pub summary: PlanSummary,
+    /// Wall time of the trials, s.
+    pub wall_s: f64,
+}
+
+/// **The library entry point**: fly `plan` on `problem` through the campaign Monte Carlo's
+/// closed loop (module docs) under the error model `settings`, `trials` trials from
+/// `seed` (overriding the settings' two), and return the trial table and its summary.
+/// Trial `i` draws the same errors whatever the plan (common random numbers), so two
+/// plans flown with the same settings are compared trial by trial. Progress bar unless
+/// `quiet`; trials run in parallel (rayon), bit-identical whatever the thread count.
+pub fn fly_plan(
+    problem: &Problem,
+    plan: FlightPlan,
+    settings: &CampaignMcSettings,
+    trials: u64,
+    seed: u64,
+    quiet: bool,
+) -> Result<FlownPlan> {
+    let settings = CampaignMcSettings {
+        trials,
+        seed,
+        ..settings.clone()
+    };
+    let study = CampaignStudy::with_plan(problem, settings, plan)?;
+    let nominal = study.nominal()?;
+    let clock = Instant::now();
+    let table = study.run(trials, quiet)?;
+    let wall_s = clock.elapsed().as_secs_f64();
+    let summary = study.summary(&nominal, &table)?;
+    Ok(FlownPlan {
+        plan: study.plan.clone(),
+        calibration_burns: study.calibration_burns.clone(),
+        nominal,
+        trials: table,
+        summary,
+        wall_s,
+    })
+}
+
+impl CampaignStudy {
+    /// The summary of `trials` of this study.
+    pub fn summary(&self, nominal: &CampaignTrial, trials: &[CampaignTrial]) -> Result<PlanSummary> {
+        let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
+        let margin = col(&|t| t.margin_kg);
+        let held = trials.iter().filter(|t| t.reserve_met).count() as u64;
+        let (tp, ta, target_source) = target_orbit(&self.config, nominal);
+        let tol = self.settings.orbit_tolerance_km;
+        let within = trials
+            .iter()
+            .filter(|t| {
+                (t.final_perigee_alt_km - tp).abs() <= tol
+                    && (t.final_apogee_alt_km - ta).abs() <= tol
+            })
+            .count() as u64;
+        Ok(PlanSummary {
+            label: self.plan.label.clone(),
+            source: self.plan.source.clone(),
+            trials: trials.len() as u64,
+            seed: self.settings.seed,
+            nominal_campaign_fuel_kg: nominal.campaign_fuel_kg,
+            nominal_margin_kg: nominal.margin_kg,
+            campaign_fuel_kg: stat("fuel", &col(&|t| t.campaign_fuel_kg))?,
+            margin_kg: stat("margin", &margin)?,
+            margin_quantiles_kg: Quantiles::of("margin", &margin)?,
+            required_reserve_kg: self.eol.required_reserve_kg,
+            reserve_probability: wilson_interval(held, trials.len() as u64),
+            orbit: OrbitProbability {
+                target_perigee_alt_km: tp,
+                target_apogee_alt_km: ta,
+                target_source,
+                tolerance_km: tol,
+                probability: wilson_interval(within, trials.len() as u64),
+            },
+        })
+    }
+}
+
+/// Run the campaign Monte Carlo of `problem`'s own hand design (its `[campaign]` and a
+/// `[montecarlo]` table of [`CampaignMcSettings`]) and write the products under
+/// `out_dir` ([`run_plan_montecarlo`]).
+pub fn run_campaign_montecarlo(
+    problem: &Problem,
+    out_dir: &Path,
+    overrides: &McOverrides,
+) -> Result<CampaignMcReport> {
+    let settings = campaign_settings(problem, overrides)?;
+    let ctx = problem.source_path.display().to_string();
+    let config = campaign_of(problem)?;
+    let plan = FlightPlan::from_campaign(&config, &settings.calibration.burns, &ctx)?;
+    run_plan_montecarlo(problem, plan, &settings, out_dir, overrides.quiet)
+}
+
+/// Fly `plan` on `problem` ([`fly_plan`] with the settings' trials and seed) and write
+/// the products under `out_dir`: `campaign_trials.csv`, `campaign_summary.json`,
+/// `campaign_summary.md` and SVG histograms.
+pub fn run_plan_montecarlo(
+    problem: &Problem,
+    plan: FlightPlan,
+    settings: &CampaignMcSettings,
+    out_dir: &Path,
+    quiet: bool,
+) -> Result<CampaignMcReport> {
+    let settings = settings.clone();
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let phase = super::driver::phase_spinner(
-        "Flying the nominal campaign and its deorbit (no errors)",
-        overrides.quiet,
+        &format!(
+            "Flying the nominal campaign of the {} and its deorbit (no errors)",
+            plan.label
+        ),
+        quiet,
     );
-    let study = CampaignStudy::new(problem, settings.clone())?;
+    let study = CampaignStudy::with_plan(problem, settings.clone(), plan)?;
     let nominal = study.nominal()?;
     super::driver::finish_phase(&phase, "Nominal campaign flown");
     let clock = Instant::now();
-    let trials = study.run(settings.trials, overrides.quiet)?;
+    let trials = study.run(settings.trials, quiet)?;
     let wall_s = clock.elapsed().as_secs_f64();
     let threads = rayon::current_num_threads();
     super::report::append_run_log(
         out_dir,
         &format!(
-            "montecarlo --campaign phases: {} trials {wall_s:.1} s wall on {threads} threads \
+            "montecarlo --campaign phases ({}): {} trials {wall_s:.1} s wall on {threads} threads \
              ({:.2} s CPU per trial)",
+            study.plan.label,
             trials.len(),
             wall_s * threads as f64 / trials.len().max(1) as f64
         ),
     );
+    let summary = study.summary(&nominal, &trials)?;
 
     let csv_path = out_dir.join("campaign_trials.csv");
     write_atomic_str(&csv_path, &trials_csv(&trials))?;
     let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
-    let n_burns = study.config.burns.len();
+    let n_burns = study.plan.len();
     let burns = (0..n_burns)
         .map(|j| {
             let b = |f: &dyn Fn(&TrialBurn) -> f64| {
@@ -938,7 +1320,20 @@ pub fn run_campaign_montecarlo(
         margin_kg: stat("margin", &margin)?,
         required_reserve_kg: study.eol.required_reserve_kg,
         reserve_probability: wilson_interval(held, trials.len() as u64),
-        regression_shares: campaign_shares(&settings, &trials, study.config.burns.len())?,
+        regression_shares: campaign_shares(
+            &CampaignMcSettings {
+                calibration: CalibrationSettings {
+                    burns: study.calibration_burns.clone(),
+                    ..settings.calibration.clone()
+                },
+                ..settings.clone()
+            },
+            &trials,
+            study.plan.len(),
+        )?,
+        plan: summary,
+        flight_plan: study.plan.clone(),
+        calibration_burns: study.calibration_burns.clone(),
         nominal,
         wall_s,
         threads,
@@ -1160,10 +1555,15 @@ fn markdown(r: &CampaignMcReport) -> String {
     );
     let _ = writeln!(
         s,
+        "Plan flown: **{}**, {}. Calibration burns: {:?}.\n",
+        r.plan.label, r.plan.source, r.calibration_burns
+    );
+    let _ = writeln!(
+        s,
         "{} trials (each trial designs every burn and the deorbit), seed {}. \
          Errors: true thrust scale factor 1-sigma {:.1} % (systematic, per trial){}; per-burn \
          flat magnitude error 1-sigma {:.3} m/s plus {:.1} % of planned; direction cone 1-sigma \
-         {} deg. Calibration: {} on burns {:?}, achieved delta-V measured with 1-sigma {} m/s.\n",
+         {} deg. Calibration: {} on burns {:?} of the error model, achieved delta-V measured with 1-sigma {} m/s.\n",
         r.trials,
         r.seed,
         100.0 * st.thrust_scale.sigma_fraction,
@@ -1196,6 +1596,31 @@ fn markdown(r: &CampaignMcReport) -> String {
         r.margin_kg.mean,
         r.margin_kg.p01,
         r.margin_kg.min
+    );
+    let o = &r.plan.orbit;
+    let _ = writeln!(
+        s,
+        "**Probability that the final mean orbit is within {} km of {:.1} x {:.1} km ({}), \
+         perigee and apogee: {:.4}** ({} of {}; 95 % Wilson {:.4} to {:.4}; Clopper-Pearson \
+         {:.4} to {:.4}).\n",
+        o.tolerance_km,
+        o.target_perigee_alt_km,
+        o.target_apogee_alt_km,
+        o.target_source,
+        o.probability.estimate,
+        o.probability.successes,
+        o.probability.trials,
+        o.probability.wilson95_low,
+        o.probability.wilson95_high,
+        o.probability.clopper_pearson95_low,
+        o.probability.clopper_pearson95_high
+    );
+    let q = &r.plan.margin_quantiles_kg;
+    let _ = writeln!(
+        s,
+        "| margin quantile (kg) | min | 1 % | 5 % | 50 % | 95 % | 99 % | max |\n|---|---|---|---|---|---|---|---|\n\
+         | end-of-life margin | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
+        q.min, q.p01, q.p05, q.p50, q.p95, q.p99, q.max
     );
     let _ = writeln!(
         s,

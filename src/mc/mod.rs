@@ -49,6 +49,7 @@
 //! ```
 
 pub mod campaign_mc;
+pub mod campaign_plan;
 pub mod covariance;
 pub mod driver;
 pub mod flow;

@@ -39,6 +39,7 @@
 
 pub mod bound;
 pub mod config;
+pub mod flight_plan;
 pub mod multistart;
 pub mod output;
 pub mod plan;

@@ -91,6 +91,13 @@ pub struct CampaignMcSettings {
     /// forecast, and the end-of-life deorbit, years later, keeps the nominal level.
     #[serde(default, skip_serializing_if = "SpaceWeatherErrorSettings::is_off")]
     pub space_weather: SpaceWeatherErrorSettings,
+    /// Tolerance of the final-orbit probability, km (default 2): a trial reaches its
+    /// orbit when its final mean perigee and apogee altitudes are both within this of the
+    /// target (the last burn's goals). Two km is what a flight dynamics team can trim
+    /// with one small burn and well inside Fermi's 450-575 km band; the campaign's own
+    /// per-burn tolerance (0.01 km) is a targeter setting, not an orbit requirement.
+    #[serde(default = "default_orbit_tolerance")]
+    pub orbit_tolerance_km: f64,
 }
 
 fn yes() -> bool {
@@ -107,6 +114,9 @@ fn default_tsf_sigma() -> f64 {
 }
 fn default_calibration_burns() -> Vec<usize> {
     vec![1, 2]
+}
+fn default_orbit_tolerance() -> f64 {
+    2.0
 }
 fn default_dv_noise() -> f64 {
     0.005
@@ -134,6 +144,7 @@ impl Default for CampaignMcSettings {
             calibration: CalibrationSettings::default(),
             eol: true,
             space_weather: SpaceWeatherErrorSettings::default(),
+            orbit_tolerance_km: default_orbit_tolerance(),
         }
     }
 }
@@ -169,6 +180,14 @@ impl CampaignMcSettings {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(f, v.to_string(), "must be finite and >= 0");
             }
+        }
+        let t = self.orbit_tolerance_km;
+        if !(t.is_finite() && t > 0.0 && t <= 1000.0) {
+            return bad(
+                "orbit_tolerance_km",
+                t.to_string(),
+                "must be in (0, 1000] km",
+            );
         }
         let d = self.maneuver_direction.sigma_elevation_deg;
         if !(d.is_finite() && (0.0..=30.0).contains(&d)) {
