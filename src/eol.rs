@@ -48,7 +48,7 @@ use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
 use crate::target::{
-    design_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
+    design_burn_warm, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest, WarmStart,
 };
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -148,6 +148,19 @@ pub fn eol_propagator(scenario: &Scenario, config: &EolConfig, end: Epoch) -> Re
 
 /// Run the deorbit sequence from `state` (mass = dry + fuel left).
 pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) -> Result<EolReport> {
+    Ok(deorbit_warm(ctx, state, config, &[])?.0)
+}
+
+/// [`deorbit`], each step's burn designed from `warm[k]` when given
+/// ([`crate::target::design_burn_warm`]: a Monte Carlo trial starts from its nominal's
+/// deorbit), also returning where each designed step ended (`None` for an estimated step).
+pub fn deorbit_warm(
+    ctx: &EolContext,
+    state: &SpacecraftState,
+    config: &EolConfig,
+    warm: &[Option<WarmStart>],
+) -> Result<(EolReport, Vec<Option<WarmStart>>)> {
+    let mut ends = vec![None; config.perigee_steps_km.len()];
     let fuel0 = state.mass_kg - ctx.dry_mass_kg;
     let p0 = ctx.system.performance(fuel0.max(0.0))?.pressure_kpa;
     let m0 = crate::orbit_measure::measured_mean_elements(&ctx.propagator, state)?;
@@ -163,10 +176,8 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             Some(v) => v,
             // The first step starts from the measured orbit; later ones from the point
             // value at the previous cut-off (a low perigee can decay inside a window).
-            None if k == 0 => (
-                crate::orbit_measure::measured_mean_elements(&ctx.propagator, &s)?,
-                s.mass_kg,
-            ),
+            // `s` is still `state`: its measured orbit is `m0`.
+            None if k == 0 => (m0, s.mass_kg),
             None => (
                 crate::elements::mean::mean_elements(&s.position_km, &s.velocity_kms)?,
                 s.mass_kg,
@@ -204,7 +215,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
                 / anomalistic_mean_motion_rad_s(mean.sma_km, mean.ecc, mean.inc_rad)
         };
         let earliest = s.epoch + Duration::from_seconds(wait_s);
-        let s_early = coast(&ctx.propagator, &s, earliest)?;
+        let s_early = coast(&ctx.propagator, &s, earliest)?; 
         let after = earliest + Duration::from_seconds(0.75 * est.duration_s + 30.0);
         let fix = next_apsis(
             &ctx.propagator,
@@ -226,13 +237,17 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             vary_start: false,
             settings,
         };
-        let res = match design_burn(
+        let res = match design_burn_warm(
             &ctx.propagator,
             ctx.system.clone(),
             ctx.dry_mass_kg,
             &request,
+            warm.get(k).and_then(Option::as_ref),
         ) {
-            Ok(r) => r,
+            Ok((r, end)) => {
+                ends[k] = Some(end);
+                r
+            }
             Err(e) => {
                 let why = format!("step {} could not be designed: {e}", k + 1);
                 infeasible = Some(why.clone());
@@ -306,7 +321,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
                 estimated = Some((lowered_perigee(&post, goal), left_kg - rest.fuel_kg));
             }
         }
-        s = res.final_state;
+        s = res.final_state; 
     }
     let deorbit_fuel_kg: f64 = burns.iter().map(|b| b.fuel_kg).sum();
     let largest = burns.iter().map(|b| b.fuel_kg).fold(0.0, f64::max);
@@ -331,7 +346,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
             "Infeasible: {why}; the remaining steps' fuel is a rocket-equation estimate."
         ));
     }
-    Ok(EolReport {
+    let report = EolReport {
         start_orbit: orbit_summary(state, &m0),
         fuel_available_kg: fuel0,
         tank_pressure_start_kpa: p0,
@@ -349,7 +364,8 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
         },
         force_models: ctx.propagator.dynamics.names(),
         assumptions,
-    })
+    };
+    Ok((report, ends))
 }
 
 /// The mean orbit `m` with its perigee lowered to `perigee_alt_km` (apogee kept): where an

@@ -72,7 +72,7 @@ use crate::campaign::config::{burn_apsis, CampaignConfig};
 use crate::campaign::{impulsive_estimate, targeter_goal};
 use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::mean::mean_elements;
-use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
+use crate::eol::{deorbit_warm, eol_propagator, EolConfig, EolContext};
 use crate::io::atomic::write_atomic_str;
 use crate::io::problem::Problem;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
@@ -82,7 +82,7 @@ use crate::scenario::Scenario;
 use crate::io::config::target::Goal;
 use crate::orbit_measure::Apsis;
 use crate::target::evaluate::GoalElements;
-use crate::target::{design_burn, GoalEpoch, GoalSpec, Placement, TargetRequest};
+use crate::target::{design_burn_warm, GoalEpoch, GoalSpec, Placement, TargetRequest, WarmStart};
 use crate::{ApsisError, Result, SpacecraftState};
 
 
@@ -293,6 +293,28 @@ pub struct CampaignStudy {
     plan_goals: Vec<Option<(Goal, f64)>>,
     /// Calibration burns (1-based): the plan's, else the settings'.
     calibration_burns: Vec<usize>,
+    /// The nominal trial, flown cold when the study is built.
+    nominal: Option<CampaignTrial>,
+    /// Where the nominal's designs ended: every trial's designs start there.
+    warm: WarmStarts,
+}
+
+/// Where the nominal trial's burn designs ended ([`crate::target::WarmStart`]), per
+/// campaign burn (with the goal's kind: a warm start is used only for the same kind of
+/// goal) and per deorbit step.
+#[derive(Debug, Clone, Default)]
+struct WarmStarts {
+    burns: Vec<Option<(std::mem::Discriminant<Goal>, WarmStart)>>,
+    deorbit: Vec<Option<WarmStart>>,
+}
+
+/// One flight of the plan.
+struct Flight {
+    trial: CampaignTrial,
+    /// Resolved plan goals (resolving flights).
+    goals: Vec<Option<(Goal, f64)>>,
+    /// Where the designs ended.
+    warm: WarmStarts,
 }
 
 /// One burn's timing in a trial: the placement, the mean elements before the burn
@@ -348,6 +370,10 @@ impl CampaignStudy {
         propagator.thrust_sample_step_s = 1e9;
         let mut eol_propagator = eol_propagator(&scenario, &eol, end)?;
         eol_propagator.thrust_sample_step_s = 1e9;
+        if let Some(i) = &settings.integrator {
+            propagator.settings = i.apply(propagator.settings);
+            eol_propagator.settings = i.apply(eol_propagator.settings);
+        }
         let n = plan.len();
         let mut study = Self {
             scenario,
@@ -361,16 +387,22 @@ impl CampaignStudy {
             plan,
             plan_goals: vec![None; n],
             calibration_burns,
+            nominal: None,
+            warm: WarmStarts::default(),
         };
+        let draws = study.nominal_draws();
         if study
             .plan
             .burns
             .iter()
             .any(|b| matches!(b.length, BurnLength::PlanGoal(_)))
         {
-            let (_, goals) = study.fly(u64::MAX, &study.nominal_draws(), true)?;
-            study.plan_goals = goals;
+            study.plan_goals = study.fly(u64::MAX, &draws, true, None)?.goals;
         }
+        // The nominal, cold: the reference every trial's designs start from.
+        let nominal = study.fly(u64::MAX, &draws, false, None)?;
+        study.nominal = Some(nominal.trial);
+        study.warm = nominal.warm;
         Ok(study)
     }
 
@@ -443,16 +475,28 @@ impl CampaignStudy {
         }
     }
 
-    /// The nominal trial: every error off.
+    /// The nominal trial: every error off, every burn designed from its impulsive seed.
     pub fn nominal(&self) -> Result<CampaignTrial> {
-        Ok(self.fly(u64::MAX, &self.nominal_draws(), false)?.0)
+        match &self.nominal {
+            Some(t) => Ok(t.clone()),
+            None => Ok(self.fly(u64::MAX, &self.nominal_draws(), false, None)?.trial),
+        }
     }
 
     /// Trial `trial`: the draws of (seed, trial) whatever the plan (common random
-    /// numbers: burn `j` of every plan gets the same errors).
+    /// numbers: burn `j` of every plan gets the same errors). Each burn and deorbit
+    /// design starts from where the nominal's ended ([`crate::target::design_burn_warm`]).
     pub fn trial(&self, trial: u64) -> Result<CampaignTrial> {
         let draws = self.settings.draws(trial, self.plan.len());
-        Ok(self.fly(trial, &draws, false)?.0)
+        Ok(self.fly(trial, &draws, false, Some(&self.warm))?.trial)
+    }
+
+    /// Trial `trial` with every design started cold, from its impulsive seed (as the
+    /// nominal): the reference the warm-started [`Self::trial`] agrees with to the
+    /// targeter's step tolerance.
+    pub fn trial_cold(&self, trial: u64) -> Result<CampaignTrial> {
+        let draws = self.settings.draws(trial, self.plan.len());
+        Ok(self.fly(trial, &draws, false, None)?.trial)
     }
 
     /// Where burn `j` sits in this trial, from the state `s_early` at its earliest
@@ -512,7 +556,8 @@ impl CampaignStudy {
         trial: u64,
         draws: &CampaignDraws,
         resolving: bool,
-    ) -> Result<(CampaignTrial, Vec<Option<(Goal, f64)>>)> {
+        warm: Option<&WarmStarts>,
+    ) -> Result<Flight> {
         let s = &self.settings;
         // The truth flies with the trial's space weather; the planner's designs use
         // the nominal forecast (`design`).
@@ -547,6 +592,10 @@ impl CampaignStudy {
         let mut prev_end: Option<Epoch> = None;
         let mut burns = Vec::with_capacity(self.plan.len());
         let mut resolved = vec![None; self.plan.len()];
+        let mut ends = WarmStarts {
+            burns: vec![None; self.plan.len()],
+            deorbit: Vec::new(),
+        };
         for (j, spec) in self.plan.burns.iter().enumerate() {
             let mut earliest = state.epoch;
             if let Some(nb) = spec.not_before {
@@ -557,7 +606,7 @@ impl CampaignStudy {
                 earliest =
                     earliest.max(e + Duration::from_seconds(self.config.checkout_interval_s));
             }
-            let s_early = coast(prop, &state, earliest)?;
+            let s_early = coast(prop, &state, earliest)?; 
             let planner = self.system_with_scale(k_hat)?;
             let placed = self.place(prop, spec, &s_early, earliest, &planner)?;
             let direction = spec.direction;
@@ -589,7 +638,20 @@ impl CampaignStudy {
                         vary_start: false,
                         settings: self.config.targeter.unwrap_or_default(),
                     };
-                    let r = design_burn(design, planner.clone(), self.dry_mass_kg, &request)?;
+                    let kind = std::mem::discriminant(&goal);
+                    let from = warm
+                        .and_then(|w| w.burns.get(j))
+                        .and_then(Option::as_ref)
+                        .filter(|(k, _)| *k == kind)
+                        .map(|(_, w)| w);
+                    let (r, end) = design_burn_warm(
+                        design,
+                        planner.clone(),
+                        self.dry_mass_kg,
+                        &request,
+                        from,
+                    )?;
+                    ends.burns[j] = Some((kind, end));
                     (r.start, r.duration_s)
                 }
             };
@@ -704,7 +766,7 @@ impl CampaignStudy {
                     .final_coast_s
                     .unwrap_or(self.config.checkout_interval_s),
             );
-        let fin = coast(prop, &state, final_epoch)?;
+        let fin = coast(prop, &state, final_epoch)?; 
         let m = mean_elements(&fin.position_km, &fin.velocity_kms)?;
         let fuel_remaining_kg = fin.mass_kg - self.dry_mass_kg;
         let (deorbit_fuel_kg, margin_kg, reserve_met) = if s.eol {
@@ -713,7 +775,9 @@ impl CampaignStudy {
                 system: truth.clone(),
                 dry_mass_kg: self.dry_mass_kg,
             };
-            let e = deorbit(&ctx, &fin, &self.eol)?;
+            let from = warm.map_or(&[][..], |w| &w.deorbit[..]);
+            let (e, deorbit_ends) = deorbit_warm(&ctx, &fin, &self.eol, from)?;
+            ends.deorbit = deorbit_ends;
             (e.deorbit_fuel_kg, e.margin_kg, e.reserve_met)
         } else {
             (
@@ -742,7 +806,11 @@ impl CampaignStudy {
             margin_kg,
             reserve_met,
         };
-        Ok((trial, resolved))
+        Ok(Flight {
+            trial,
+            goals: resolved,
+            warm: ends,
+        })
     }
 
     /// Run trials `0..n` in parallel, in trial order (progress bar unless `quiet`).

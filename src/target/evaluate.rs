@@ -23,7 +23,7 @@ use crate::{ApsisError, Result, SpacecraftState};
 
 /// Fuel left in the tank at the duration bound at least, kg: keeps the blow-down
 /// model away from an empty tank.
-const MIN_FUEL_LEFT_KG: f64 = 1e-6;
+pub(crate) const MIN_FUEL_LEFT_KG: f64 = 1e-6;
 /// Simpson panels of the empty-tank duration quadrature.
 const TANK_QUADRATURE_PANELS: usize = 2000;
 
@@ -398,14 +398,34 @@ impl<'a> BurnProblem<'a> {
         method: corrector::CorrectorMethod,
         initial_jacobian: Option<Vec<Vec<f64>>>,
     ) -> Result<CorrectorOutcome> {
+        Ok(self
+            .correct_keeping_last(duration_s, shift_s, method, initial_jacobian)?
+            .0)
+    }
+
+    /// [`Self::correct`], also returning the corrector's last evaluation with its
+    /// controls: when those are the outcome's, [`Self::result_of`] needs no further
+    /// propagation.
+    pub fn correct_keeping_last(
+        &self,
+        duration_s: f64,
+        shift_s: f64,
+        method: corrector::CorrectorMethod,
+        initial_jacobian: Option<Vec<Vec<f64>>>,
+    ) -> Result<(CorrectorOutcome, Option<(Vec<f64>, Evaluation)>)> {
         let controls = self.controls(duration_s, shift_s);
         let goals = &self.request.goals;
+        let last = std::sync::Mutex::new(None);
         let f = |x: &[f64]| -> Result<Vec<f64>> {
             let shift = x.get(1).copied().unwrap_or(0.0);
             let ev = self.evaluate(x[0], shift, None)?;
-            Ok(residuals(goals, &ev.elements).0)
+            let r = residuals(goals, &ev.elements).0;
+            if let Ok(mut l) = last.lock() {
+                *l = Some((x.to_vec(), ev));
+            }
+            Ok(r)
         };
-        corrector::solve(
+        let out = corrector::solve(
             &f,
             &controls,
             &self.weights(),
@@ -413,7 +433,8 @@ impl<'a> BurnProblem<'a> {
             self.request.settings.max_iterations,
             self.request.settings.line_search_halvings,
             initial_jacobian,
-        )
+        )?;
+        Ok((out, last.into_inner().ok().flatten()))
     }
 
     /// The finite-burn solve from the impulsive seed.
@@ -437,6 +458,17 @@ impl<'a> BurnProblem<'a> {
     ) -> Result<(TargetResult, Evaluation)> {
         let shift = out.x.get(1).copied().unwrap_or(0.0);
         let ev = self.evaluate(out.x[0], shift, output_step_s)?;
+        let result = self.result_of(out, seed, &ev)?;
+        Ok((result, ev))
+    }
+
+    /// The result of `out` from `ev`, the evaluation at its controls.
+    pub fn result_of(
+        &self,
+        out: &CorrectorOutcome,
+        seed: ImpulsiveSeed,
+        ev: &Evaluation,
+    ) -> Result<TargetResult> {
         let achieved = outcomes(&self.request.goals, &ev.elements);
         let binding_goal = binding(&achieved);
         let status = self.status(out, &achieved, binding_goal);
@@ -456,7 +488,7 @@ impl<'a> BurnProblem<'a> {
             impulsive_seed: seed,
             iterations: out.iterations.clone(),
         };
-        Ok((result, ev))
+        Ok(result)
     }
 
     fn status(

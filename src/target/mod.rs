@@ -267,6 +267,110 @@ pub fn design_burn(
     problem.solve_finite(&seed, None)
 }
 
+/// Where a neighbouring design ended: its duration and its raw Jacobian `dr/dx` (one
+/// column, the duration). A Monte Carlo trial designs the same burn as its nominal from
+/// a slightly different state, so the nominal's answer is a better start than the
+/// impulsive seed, and its Jacobian spares the finite differences: Broyden's update
+/// (`CorrectorMethod::Broyden`) then needs one propagation an iteration instead of two.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WarmStart {
+    /// Duration the neighbour converged to, s.
+    pub duration_s: f64,
+    /// Its raw Jacobian, residuals x controls.
+    pub jacobian: Vec<Vec<f64>>,
+}
+
+/// [`design_burn`], started from `warm` when given (then Broyden from the warm
+/// Jacobian, and no impulsive seed: the result's `impulsive_seed` is the warm duration
+/// with zero delta-V and `converged = false`), also returning where this design ended
+/// as the warm start of its neighbours. The converged answer meets the same step
+/// tolerance either way (`settings.step_tolerance_s`), so a warm design agrees with the
+/// cold one to that tolerance.
+pub fn design_burn_warm(
+    propagator: &Propagator,
+    system: Arc<PropulsionSystem>,
+    dry_mass_kg: f64,
+    request: &TargetRequest,
+    warm: Option<&WarmStart>,
+) -> Result<(TargetResult, WarmStart)> {
+    validate_request(request, dry_mass_kg)?;
+    let usable = |w: &WarmStart| {
+        w.duration_s.is_finite()
+            && w.duration_s > 0.0
+            && w.jacobian.len() == request.goals.len()
+            && w.jacobian.iter().all(|row| row.len() == 1 && row[0].is_finite())
+            && !request.vary_start
+    };
+    let Some(w) = warm.filter(|w| usable(w)) else {
+        let problem = evaluate::BurnProblem::new(propagator, system, dry_mass_kg, request)?;
+        let seed = seed::impulsive_seed(&problem)?;
+        return solve_keeping(&problem, seed, request.settings.method, None);
+    };
+    // The durations a warm design may reach: the neighbour's, a quarter longer and 30 s.
+    // Bounding the duration there (as a fuel reserve: the tank bound of the problem)
+    // lets the problem coast once to the earliest ignition that bound allows, instead of
+    // re-propagating the tank-limited coast in every evaluation. A design that ends on
+    // the bound is redone cold.
+    let longest_s = 1.25 * w.duration_s + 30.0;
+    let fuel_kg = request.initial.mass_kg - dry_mass_kg;
+    let mut bounded = request.clone();
+    if let Ok(b) = crate::propulsion::burn::simulate_burn(
+        &system,
+        request.initial.mass_kg,
+        dry_mass_kg,
+        longest_s,
+    ) {
+        let reserve_kg = fuel_kg - b.fuel_used_kg;
+        if reserve_kg > bounded.settings.fuel_reserve_kg.max(evaluate::MIN_FUEL_LEFT_KG) {
+            bounded.settings.fuel_reserve_kg = reserve_kg;
+        }
+    }
+    let problem = evaluate::BurnProblem::new(propagator, system.clone(), dry_mass_kg, &bounded)?;
+    let seed = ImpulsiveSeed {
+        delta_v_ms: 0.0,
+        duration_s: w.duration_s,
+        fuel_kg: 0.0,
+        converged: false,
+    };
+    let (mut result, next) = solve_keeping(
+        &problem,
+        seed,
+        CorrectorMethod::Broyden,
+        Some(w.jacobian.clone()),
+    )?;
+    let (upper_s, _) = problem.duration_upper_s();
+    if result.duration_s >= upper_s - request.settings.step_tolerance_s {
+        return design_burn_warm(propagator, system, dry_mass_kg, request, None);
+    }
+    // Anything but convergence is judged by the cold design: the bound was this
+    // function's, not the request's, and Newton may converge where Broyden stalls.
+    if result.status != TargetStatus::Converged {
+        return design_burn_warm(propagator, system, dry_mass_kg, request, None);
+    }
+    result.impulsive_seed = seed;
+    Ok((result, next))
+}
+
+/// Correct from `seed` and turn the outcome into a result, reusing the corrector's last
+/// evaluation when it is at the outcome's controls.
+fn solve_keeping(
+    problem: &evaluate::BurnProblem<'_>,
+    seed: ImpulsiveSeed,
+    method: CorrectorMethod,
+    jacobian: Option<Vec<Vec<f64>>>,
+) -> Result<(TargetResult, WarmStart)> {
+    let (out, last) = problem.correct_keeping_last(seed.duration_s, 0.0, method, jacobian)?;
+    let result = match last {
+        Some((x, ev)) if x == out.x => problem.result_of(&out, seed, &ev)?,
+        _ => problem.result(&out, seed, None)?.0,
+    };
+    let next = WarmStart {
+        duration_s: out.x[0],
+        jacobian: out.jacobian.clone(),
+    };
+    Ok((result, next))
+}
+
 fn validate_request(request: &TargetRequest, dry_mass_kg: f64) -> Result<()> {
     const CTX: &str = "target request";
     request.settings.validate()?;

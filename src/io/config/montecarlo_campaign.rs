@@ -98,6 +98,11 @@ pub struct CampaignMcSettings {
     /// per-burn tolerance (0.01 km) is a targeter setting, not an orbit requirement.
     #[serde(default = "default_orbit_tolerance")]
     pub orbit_tolerance_km: f64,
+    /// The study's integrator (`[montecarlo.integrator]`, the single-burn study's
+    /// `[montecarlo.flow.integrator]` keys): every propagation of the study, the nominal
+    /// and the trials, the deorbit too. Default: the problem's `[integrator]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<super::montecarlo_flow::TrialIntegrator>,
 }
 
 fn yes() -> bool {
@@ -145,6 +150,7 @@ impl Default for CampaignMcSettings {
             eol: true,
             space_weather: SpaceWeatherErrorSettings::default(),
             orbit_tolerance_km: default_orbit_tolerance(),
+            integrator: None,
         }
     }
 }
@@ -188,6 +194,9 @@ impl CampaignMcSettings {
                 t.to_string(),
                 "must be in (0, 1000] km",
             );
+        }
+        if let Some(i) = &self.integrator {
+            i.validate(CONTEXT)?;
         }
         let d = self.maneuver_direction.sigma_elevation_deg;
         if !(d.is_finite() && (0.0..=30.0).contains(&d)) {

@@ -129,12 +129,20 @@ impl TrialIntegrator {
         }
     }
 
-    fn validate(&self, ctx: &str) -> Result<()> {
+    /// Range checks (keys named `integrator.*` in `ctx`).
+    pub fn validate(&self, ctx: &str) -> Result<()> {
         use crate::io::limits;
         limits::REL_TOL.check_opt(ctx, "integrator.rel_tol", self.rel_tol)?;
         limits::ABS_TOL.check_opt(ctx, "integrator.abs_tol", self.abs_tol)?;
         limits::MAX_STEP_S.check_opt(ctx, "integrator.max_step_s", self.max_step_s)?;
-        limits::COAST_STEP_S.check_opt(ctx, "integrator.coast_step_s", self.coast_step_s)?;
+        // The range of `[integrator] coast_step_s` without its "usual" warning above 20 s:
+        // a trials' integrator exists to trade the millimetres of the defaults for speed,
+        // and its agreement with the defaults is shown where a problem sets it.
+        let trial_coast_step_s = crate::io::check::Limits {
+            usual: None,
+            ..limits::COAST_STEP_S
+        };
+        trial_coast_step_s.check_opt(ctx, "integrator.coast_step_s", self.coast_step_s)?;
         if let (Some(CoastMethod::Dop853), Some(step)) = (self.coast_method, self.coast_step_s) {
             return Err(ApsisError::invalid(
                 ctx,
