@@ -13,12 +13,21 @@
 //! (README, timing table; `run.log` splits each run by phase with its propagation
 //! and force-evaluation counts); this bench splits that figure into its fixed part
 //! and its per-trial part.
+//!
+//! The campaign Monte Carlo (issue 22): `campaign_trial_table2_warm` is one trial of
+//! `problems/fermi-2022-table2-mc.toml` as the study flies it (every design and the
+//! four-burn deorbit warm-started from the nominal's, 30 s coasts), and
+//! `campaign_trial_table2_cold_15s` the same trial the old way (every design from its
+//! impulsive seed, the `[integrator]` default 15 s coasts). The whole 1000-trial command
+//! is timed from outside with `/usr/bin/time -v apsis montecarlo
+//! problems/fermi-2022-table2-mc.toml --campaign --trials 1000 --quiet`.
 
 use std::path::Path;
 
 use apsis::io::problem::Problem;
 use apsis::mc::flow::{montecarlo_settings, run_montecarlo, McOverrides};
 use apsis::mc::single_burn::SingleBurnStudy;
+use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
 use apsis::mc::{McModel, McSettings, Shard};
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -52,6 +61,29 @@ fn bench_montecarlo(c: &mut Criterion) {
             };
             run_montecarlo(&problem, dir.path(), &overrides).expect("whole flow")
         })
+    });
+    let table2 = Problem::from_file(&root.join("problems/fermi-2022-table2-mc.toml"))
+        .expect("bundled campaign Monte Carlo problem parses");
+    let campaign: CampaignMcSettings = table2
+        .montecarlo
+        .clone()
+        .expect("[montecarlo]")
+        .try_into()
+        .expect("campaign settings");
+    let fast = CampaignStudy::new(&table2, campaign.clone()).expect("study builds");
+    let slow = CampaignStudy::new(
+        &table2,
+        CampaignMcSettings {
+            integrator: None,
+            ..campaign
+        },
+    )
+    .expect("study builds");
+    group.bench_function("campaign_trial_table2_warm", |b| {
+        b.iter(|| fast.trial(3).expect("trial"))
+    });
+    group.bench_function("campaign_trial_table2_cold_15s", |b| {
+        b.iter(|| slow.trial_cold(3).expect("trial"))
     });
     group.finish();
 }

@@ -1,13 +1,22 @@
 //! The campaign Monte Carlo (the paper's future work): reproducibility, the
 //! calibration filter against the true thrust factor, and the executed checkout burn
-//! against the rocket equation. The 1000-trial study is `campaign_study_1000_trials`
+//! against the rocket equation. Any plan through it (issue 22): an optimizer plan's
+//! nominal flight against the plan file, common random numbers across plans, the
+//! warm-started 30 s trials against the cold 15 s ones, and written plans that do not
+//! match the problem refused by name. The 1000-trial study is `campaign_study_1000_trials`
 //! (ignored; into a temporary folder: the README's command writes the results).
 
-use std::path::PathBuf;
+mod common;
+
+use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use apsis::io::problem::Problem;
-use apsis::mc::campaign_mc::{run_campaign_montecarlo, CampaignMcSettings, CampaignStudy};
+use apsis::mc::campaign_mc::{
+    fly_plan, run_campaign_montecarlo, CampaignMcSettings, CampaignStudy, Quantiles,
+};
+use apsis::mc::campaign_plan::BurnLength;
+use apsis::optimize::flight_plan::{flight_plan, read_plan};
 use apsis::mc::flow::McOverrides;
 
 fn root() -> PathBuf {
@@ -209,5 +218,209 @@ fn campaign_study_1000_trials() {
             let e = r.thrust_estimate_error.std;
             assert!((e / prior - 1.0).abs() < 0.21, "{e} against prior {prior}");
         }
+    }
+}
+
+/// The optimized plan `apsis optimize problems/fermi-2022-optimized.toml` wrote.
+fn plan_file() -> PathBuf {
+    root().join("results/fermi-2022-optimized/plan.json")
+}
+
+/// A re-targeted burn's duration in the error-free trial against the plan file's. The
+/// nominal flight first fires the plan's durations to read the goals, then re-designs
+/// every non-calibration burn to them from its impulsive seed: the corrector stops when a
+/// step is below its 1e-3 s tolerance, so the design lands within about that of the
+/// plan (achieved: 2e-4 s). 1e-2 s is ten times the tolerance.
+const PLAN_DURATION_TOL_S: f64 = 1e-2;
+
+/// The error-free trial of an optimizer plan flies the plan: each burn centred on the
+/// plan's epoch, the calibration burns for their planned durations, the others
+/// re-targeted to the plan's own post-burn orbit, landing on the plan's durations.
+#[test]
+fn nominal_trial_of_an_optimizer_plan_flies_the_plan() {
+    let p = problem();
+    let plan = read_plan(&plan_file(), &p).unwrap();
+    let fp = flight_plan(&plan, "optimum", "test");
+    assert_eq!(fp.calibration_burns, Some(vec![1, 2]));
+    assert!(matches!(fp.burns[0].length, BurnLength::Fixed(_)));
+    assert!(matches!(fp.burns[2].length, BurnLength::PlanGoal(_)));
+    let s = CampaignMcSettings {
+        eol: false,
+        ..settings()
+    };
+    let study = CampaignStudy::with_plan(&p, s, fp).unwrap();
+    let nominal = study.nominal().unwrap();
+    for (k, b) in nominal.burns.iter().enumerate() {
+        assert!(
+            (b.duration_s - plan.durations_s[k]).abs() < PLAN_DURATION_TOL_S,
+            "burn {}: {} s flown against {} s planned",
+            k + 1,
+            b.duration_s,
+            plan.durations_s[k]
+        );
+    }
+}
+
+/// Common random numbers: trial i draws the same errors whatever the plan. The thrust
+/// scale of trial i is the same for the hand design and the optimized plan, and the
+/// first checkout burn (10 s in both plans, from the same initial mass) executes the
+/// same delta-V to the plans' duration difference (the optimizer's 9.9996 s: 4e-5
+/// relative, 2.6e-5 m/s; 1e-4 m/s bounds it); a plan flown twice gives identical trials.
+#[test]
+fn common_random_numbers_across_plans() {
+    let p = problem();
+    let s = CampaignMcSettings {
+        eol: false,
+        ..settings()
+    };
+    let plan = read_plan(&plan_file(), &p).unwrap();
+    let hand = CampaignStudy::new(&p, s.clone()).unwrap();
+    let a = hand.trial(5).unwrap();
+    let fly = || fly_plan(&p, flight_plan(&plan, "optimum", "test"), &s, 2, s.seed, true);
+    let (opt, again) = (fly().unwrap(), fly().unwrap());
+    assert_eq!(opt.trials, again.trials, "the same plan twice");
+    // Trial 5 of the optimized plan, from a 6-trial run's stream: the study's own call.
+    let study = CampaignStudy::with_plan(&p, s.clone(), flight_plan(&plan, "optimum", "test"))
+        .unwrap();
+    let b = study.trial(5).unwrap();
+    assert_eq!(a.thrust_scale.to_bits(), b.thrust_scale.to_bits());
+    assert_ne!(a.thrust_scale, 1.0);
+    assert!(
+        (a.burns[0].executed_dv_ms - b.burns[0].executed_dv_ms).abs() < 1e-4,
+        "{} against {}",
+        a.burns[0].executed_dv_ms,
+        b.burns[0].executed_dv_ms
+    );
+    // Trials 0 and 1 are the same whether a run has 2 trials or is asked for one.
+    assert_eq!(opt.trials[1], study.trial(1).unwrap());
+}
+
+/// Tolerances of the warm-started 30 s trials against cold-started designs on the
+/// `[integrator]` default 15 s coasts: achieved over trials 0-2, 7e-5 kg on the margin
+/// and 6e-5 km on the final mean perigee and apogee (the designs' 1e-3 s step
+/// tolerance; the 30 s coasts' metres are below it). Ten times those.
+const WARM_MARGIN_TOL_KG: f64 = 7e-4;
+const WARM_ORBIT_TOL_KM: f64 = 6e-4;
+
+/// The speed settings change no result beyond the stated tolerances: trials with every
+/// design warm-started from the nominal and 30 s coasts (the bundled problem) against
+/// the same trials designed cold on the default integrator, deorbit included.
+#[test]
+fn warm_trials_at_30_s_agree_with_the_default() {
+    let p = problem();
+    let fast = CampaignStudy::new(&p, settings()).unwrap();
+    let reference = CampaignStudy::new(
+        &p,
+        CampaignMcSettings {
+            integrator: None,
+            ..settings()
+        },
+    )
+    .unwrap();
+    for t in 0..2 {
+        let a = fast.trial(t).unwrap();
+        let b = reference.trial_cold(t).unwrap();
+        eprintln!(
+            "trial {t}: margin {:.6} / {:.6} kg, perigee {:.6} / {:.6} km",
+            a.margin_kg, b.margin_kg, a.final_perigee_alt_km, b.final_perigee_alt_km
+        );
+        assert!((a.margin_kg - b.margin_kg).abs() < WARM_MARGIN_TOL_KG);
+        assert!((a.final_perigee_alt_km - b.final_perigee_alt_km).abs() < WARM_ORBIT_TOL_KM);
+        assert!((a.final_apogee_alt_km - b.final_apogee_alt_km).abs() < WARM_ORBIT_TOL_KM);
+        assert_eq!(a.reserve_met, b.reserve_met);
+    }
+}
+
+/// Writes `plan.json` edited by `edit` into `dir`.
+fn edited_plan(dir: &Path, edit: impl Fn(&mut serde_json::Value)) -> PathBuf {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(plan_file()).unwrap()).unwrap();
+    edit(&mut v);
+    let p = dir.join("plan.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    p
+}
+
+/// A plan that does not match the problem is refused, naming the file and the field:
+/// burn count, burn type, an ignition before the initial epoch, a cut-off past the
+/// campaign's span, a duration out of range; the command exits 2 before any trial.
+#[test]
+fn mismatched_plans_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = problem();
+    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+        (
+            "slots",
+            Box::new(|v| {
+                for k in ["slots", "offsets_orbits", "durations_s"] {
+                    v[k].as_array_mut().unwrap().pop();
+                }
+            }),
+        ),
+        (
+            "slots[3].burn_type",
+            Box::new(|v| v["slots"][3]["burn_type"] = "PR".into()),
+        ),
+        (
+            "offsets_orbits[0]",
+            Box::new(|v| v["slots"][0]["reference_apsis"] = "2022-08-07T03:00:00.000".into()),
+        ),
+        (
+            "offsets_orbits[4]",
+            Box::new(|v| v["slots"][4]["reference_apsis"] = "2022-08-20T03:00:00.000".into()),
+        ),
+        ("durations_s[2]", Box::new(|v| v["durations_s"][2] = (-5.0).into())),
+        (
+            "durations_s",
+            Box::new(|v| {
+                v["durations_s"].as_array_mut().unwrap().pop();
+            }),
+        ),
+    ];
+    for (field, edit) in cases {
+        let path = edited_plan(dir.path(), edit);
+        let e = read_plan(&path, &p).unwrap_err().to_string();
+        assert!(
+            e.contains(&path.display().to_string()) && e.contains(&format!("`{field}`")),
+            "{field}: {e}"
+        );
+    }
+    // The command: exit 2, the file and field named, nothing written.
+    let path = edited_plan(dir.path(), |v| v["slots"][3]["burn_type"] = "PR".into());
+    let out = dir.path().join("out");
+    let o = common::apsis(
+        dir.path(),
+        &[
+            "montecarlo",
+            &problem().source_path.display().to_string(),
+            "--campaign",
+            "--plan",
+            &path.display().to_string(),
+            "-o",
+            &out.display().to_string(),
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    let err = common::stderr(&o);
+    assert!(err.contains("slots[3].burn_type") && err.contains("plan.json"), "{err}");
+    assert!(!out.join("campaign_trials.csv").exists());
+}
+
+/// The margin quantiles against closed forms: for 0, 1, ..., 100 the p-th percentile of
+/// the order statistics is p itself.
+#[test]
+fn quantiles_of_a_uniform_ladder() {
+    let v: Vec<f64> = (0..=100).rev().map(f64::from).collect();
+    let q = Quantiles::of("ladder", &v).unwrap();
+    for (got, want) in [
+        (q.min, 0.0),
+        (q.p01, 1.0),
+        (q.p05, 5.0),
+        (q.p50, 50.0),
+        (q.p95, 95.0),
+        (q.p99, 99.0),
+        (q.max, 100.0),
+    ] {
+        assert!((got - want).abs() < 1e-12, "{got} against {want}");
     }
 }

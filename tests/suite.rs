@@ -53,8 +53,6 @@ mod integrate_dop853;
 mod jacchia_roberts_gmat;
 #[path = "mc_campaign.rs"]
 mod mc_campaign;
-#[path = "mc_campaign_plans.rs"]
-mod mc_campaign_plans;
 #[path = "mc_flow.rs"]
 mod mc_flow;
 #[path = "mc_space_weather.rs"]

@@ -18,9 +18,13 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::io::atomic::write_atomic_str;
+use crate::io::plot::{xy_plot_svg, Series, SeriesStyle};
+use crate::mc::campaign_mc::CampaignTrial;
 use crate::io::problem::Problem;
 use crate::mc::campaign_mc::{
-    campaign_settings, run_plan_montecarlo, CampaignMcReport, CampaignMcSettings, PlanSummary,
+    campaign_of, campaign_settings, run_plan_montecarlo, run_plan_montecarlo_trials,
+    CampaignMcReport,
+    CampaignMcSettings, PlanSummary,
 };
 use crate::mc::campaign_plan::FlightPlan;
 use crate::mc::flow::McOverrides;
@@ -62,19 +66,11 @@ fn own_plans(
     optimum_only: bool,
 ) -> Result<Vec<FlightPlan>> {
     let ctx = problem.source_path.display().to_string();
-    let config = problem.campaign.as_ref().ok_or_else(|| {
-        ApsisError::invalid(
-            &ctx,
-            "campaign",
-            "missing",
-            "the campaign Monte Carlo needs a [campaign] table",
-        )
-    })?;
-    config.validate(&ctx)?;
+    let config = campaign_of(problem)?;
     let mut plans = Vec::new();
     if !(optimum_only && problem.optimizer.is_some()) {
         plans.push(FlightPlan::from_campaign(
-            config,
+            &config,
             &settings.calibration.burns,
             &ctx,
         )?);
@@ -145,6 +141,7 @@ pub fn run(
     }
     let mut rows = Vec::new();
     let mut folders = Vec::new();
+    let mut curves = Vec::new();
     for (k, plan) in plans.into_iter().enumerate() {
         let slug: String = plan
             .label
@@ -152,7 +149,9 @@ pub fn run(
             .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
             .collect();
         let dir = out.join(format!("{}-{}", k + 1, slug.trim_matches('-')));
-        let r = run_plan_montecarlo(problem, plan, &settings, &dir, overrides.quiet)?;
+        let (r, trials) =
+            run_plan_montecarlo_trials(problem, plan, &settings, &dir, overrides.quiet)?;
+        curves.push(margin_cdf(&r.plan.label, &trials));
         rows.push(r.plan);
         folders.push(dir.display().to_string());
     }
@@ -169,6 +168,22 @@ pub fn run(
     let json = serde_json::to_string_pretty(&cmp)
         .map_err(|e| ApsisError::Numerical(format!("comparison JSON: {e}")))?;
     write_atomic_str(&out.join("comparison.json"), &(json + "\n"))?;
+    if let Some(first) = cmp.plans.first() {
+        let reserve = first.required_reserve_kg;
+        curves.push(Series {
+            label: format!("required reserve {reserve} kg"),
+            x: vec![reserve, reserve],
+            y: vec![0.0, 1.0],
+            style: SeriesStyle::Line,
+        });
+        let svg = xy_plot_svg(
+            "End-of-life margin, empirical distribution per plan (same draws)",
+            "margin (kg)",
+            "fraction of trials with a smaller margin",
+            &curves,
+        )?;
+        write_atomic_str(&out.join("comparison_margin_cdf.svg"), &svg)?;
+    }
     write_atomic_str(&md_path, &comparison_markdown(&cmp))?;
     Ok(CampaignMcOutcome::Compared(cmp))
 }
@@ -194,30 +209,19 @@ pub fn comparison_markdown(c: &Comparison) -> String {
          |---|---|---|---|---|---|---|---|---|---|---|"
     );
     for p in &c.plans {
-        let r = &p.reserve_probability;
-        let o = &p.orbit.probability;
+        let v = cells(p);
         let _ = writeln!(
             s,
             "| {} | {:.3} | {:.3} | {:.4} ({}/{}) | {:.4}-{:.4} | {:.4}-{:.4} | {:.3} | {:.3} | {:.3} | {:.4} | {:.4}-{:.4} |",
             p.label,
-            p.nominal_campaign_fuel_kg,
-            p.campaign_fuel_kg.mean,
-            r.estimate,
-            r.successes,
-            r.trials,
-            r.wilson95_low,
-            r.wilson95_high,
-            r.clopper_pearson95_low,
-            r.clopper_pearson95_high,
-            p.margin_kg.mean,
-            p.margin_quantiles_kg.p01,
-            p.margin_quantiles_kg.min,
-            o.estimate,
-            o.wilson95_low,
-            o.wilson95_high
+            v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14]
         );
     }
-    let _ = writeln!(s, "\nPlans:\n");
+    let _ = writeln!(
+        s,
+        "\nPlot: `comparison_margin_cdf.svg` (each plan's margins, sorted, against the \
+         fraction of trials).\n\nPlans:\n"
+    );
     for (p, f) in c.plans.iter().zip(&c.folders) {
         let _ = writeln!(s, "- **{}**: {}; report in `{f}`", p.label, p.source);
     }
@@ -230,28 +234,48 @@ pub fn comparison_csv(c: &Comparison) -> String {
         "plan,nominal_fuel_kg,fuel_mean_kg,p_reserve,reserve_successes,trials,wilson95_low,wilson95_high,clopper_pearson95_low,clopper_pearson95_high,margin_mean_kg,margin_p01_kg,margin_min_kg,p_orbit,orbit_wilson95_low,orbit_wilson95_high\n",
     );
     for p in &c.plans {
-        let r = &p.reserve_probability;
-        let o = &p.orbit.probability;
-        let _ = writeln!(
-            s,
-            "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            p.label.replace('"', "'"),
-            p.nominal_campaign_fuel_kg,
-            p.campaign_fuel_kg.mean,
-            r.estimate,
-            r.successes,
-            r.trials,
-            r.wilson95_low,
-            r.wilson95_high,
-            r.clopper_pearson95_low,
-            r.clopper_pearson95_high,
-            p.margin_kg.mean,
-            p.margin_quantiles_kg.p01,
-            p.margin_quantiles_kg.min,
-            o.estimate,
-            o.wilson95_low,
-            o.wilson95_high
-        );
+        let v: Vec<String> = cells(p).iter().map(|x| x.to_string()).collect();
+        let _ = writeln!(s, "\"{}\",{}", p.label.replace('"', "'"), v.join(","));
     }
     s
+}
+
+/// The empirical distribution function of the trials' margins: the sorted margins
+/// against `i / n`.
+fn margin_cdf(label: &str, trials: &[CampaignTrial]) -> Series {
+    let mut x: Vec<f64> = trials.iter().map(|t| t.margin_kg).collect();
+    x.sort_by(f64::total_cmp);
+    let n = x.len().max(1) as f64;
+    let y = (0..x.len()).map(|i| (i + 1) as f64 / n).collect();
+    Series {
+        label: label.into(),
+        x,
+        y,
+        style: SeriesStyle::Line,
+    }
+}
+
+/// One plan's numbers, in the table's column order (the label aside): nominal fuel, fuel
+/// mean, P(reserve), its successes and trials, Wilson and Clopper-Pearson ends, margin
+/// mean, 1st percentile and minimum, P(orbit) and its Wilson ends.
+fn cells(p: &PlanSummary) -> [f64; 15] {
+    let r = &p.reserve_probability;
+    let o = &p.orbit.probability;
+    [
+        p.nominal_campaign_fuel_kg,
+        p.campaign_fuel_kg.mean,
+        r.estimate,
+        r.successes as f64,
+        r.trials as f64,
+        r.wilson95_low,
+        r.wilson95_high,
+        r.clopper_pearson95_low,
+        r.clopper_pearson95_high,
+        p.margin_kg.mean,
+        p.margin_quantiles_kg.p01,
+        p.margin_quantiles_kg.min,
+        o.estimate,
+        o.wilson95_low,
+        o.wilson95_high,
+    ]
 }

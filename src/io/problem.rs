@@ -903,7 +903,13 @@ pub const MAX_EPHEMERIS_SAMPLES: f64 = 1e7;
 
 /// Keys only the campaign study's `[montecarlo]` table has
 /// ([`crate::io::config::montecarlo_campaign::CampaignMcSettings`], `apsis montecarlo --campaign`).
-const CAMPAIGN_MC_KEYS: [&str; 3] = ["thrust_scale", "calibration", "eol"];
+const CAMPAIGN_MC_KEYS: [&str; 5] = [
+    "thrust_scale",
+    "calibration",
+    "eol",
+    "orbit_tolerance_km",
+    "integrator",
+];
 
 /// Check the `[montecarlo]` table (kept untyped in [`Problem`] because two studies
 /// read it): unknown keys and ranges, and, for the single-burn study, a symmetric

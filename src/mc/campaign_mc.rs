@@ -237,7 +237,7 @@ pub struct CampaignTrial {
 
 /// The problem's validated `[campaign]`: the execution settings every plan flies with
 /// (checkout, final coast, apsis and goal measure, tolerance, targeter).
-fn campaign_of(problem: &Problem) -> Result<CampaignConfig> {
+pub fn campaign_of(problem: &Problem) -> Result<CampaignConfig> {
     let ctx = problem.source_path.display().to_string();
     let config = problem.campaign.clone().ok_or_else(|| {
         ApsisError::invalid(
@@ -1274,6 +1274,17 @@ pub fn run_plan_montecarlo(
     out_dir: &Path,
     quiet: bool,
 ) -> Result<CampaignMcReport> {
+    Ok(run_plan_montecarlo_trials(problem, plan, settings, out_dir, quiet)?.0)
+}
+
+/// [`run_plan_montecarlo`], also returning the trials.
+pub fn run_plan_montecarlo_trials(
+    problem: &Problem,
+    plan: FlightPlan,
+    settings: &CampaignMcSettings,
+    out_dir: &Path,
+    quiet: bool,
+) -> Result<(CampaignMcReport, Vec<CampaignTrial>)> {
     let settings = settings.clone();
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let phase = super::driver::phase_spinner(
@@ -1417,7 +1428,7 @@ pub fn run_plan_montecarlo(
     })?;
     write_atomic_str(Path::new(&report.summary_json), &(json + "\n"))?;
     write_atomic_str(Path::new(&report.summary_markdown), &markdown(&report))?;
-    Ok(report)
+    Ok((report, trials))
 }
 
 /// One error source's share of three campaign outcomes.
