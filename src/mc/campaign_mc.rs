@@ -361,9 +361,20 @@ impl CampaignStudy {
         let nominal_system = Arc::new(PropulsionSystem::new(&propulsion)?);
         let dry_mass_kg = problem.dry_mass_kg()?;
         let initial = crate::scenario::initial_state(problem)?;
-        let end = plan_span_end(&plan, &config, initial.epoch)
+        // The template's goals must lie the way its burns thrust, as in `evaluate`.
+        crate::apsides::check_burn_directions(
+            &ctx,
+            &config.burns,
+            &crate::elements::mean::mean_elements(&initial.position_km, &initial.velocity_kms)?,
+            &nominal_system,
+            dry_mass_kg,
+            initial.mass_kg,
+        )?;
+        // Models must cover the longest trial: the campaign's own bound, or the plan's.
+        let end = (plan_span_end(&plan, &config, initial.epoch)
             + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
-            + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+            + Duration::from_seconds(eol.span_bound_s() + 86400.0))
+        .max(config.end_bound(&ctx, initial.epoch, eol.span_bound_s() + 86400.0)?);
         let scenario = Scenario::new(problem.clone(), end)?;
         let mut propagator = scenario.propagator()?;
         // No thrust-history samples are needed: one per burn.
@@ -1286,7 +1297,6 @@ pub fn run_plan_montecarlo_trials(
     quiet: bool,
 ) -> Result<(CampaignMcReport, Vec<CampaignTrial>)> {
     let settings = settings.clone();
-    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let phase = super::driver::phase_spinner(
         &format!(
             "Flying the nominal campaign of the {} and its deorbit (no errors)",
@@ -1294,7 +1304,9 @@ pub fn run_plan_montecarlo_trials(
         ),
         quiet,
     );
+    // Built (every input checked, the nominal flown) before anything is written.
     let study = CampaignStudy::with_plan(problem, settings.clone(), plan)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let nominal = study.nominal()?;
     super::driver::finish_phase(&phase, "Nominal campaign flown");
     let clock = Instant::now();
