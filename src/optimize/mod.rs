@@ -46,6 +46,7 @@
 
 pub mod bound;
 pub mod config;
+pub mod flight_plan;
 pub mod jacobian;
 pub mod multistart;
 pub mod output;
