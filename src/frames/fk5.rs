@@ -278,6 +278,18 @@ impl EarthAttitudeProvider for InterpolatedEarthOrientation {
     }
 }
 
+/// EME2000 to true-of-date (`N P`, IAU-1976/1980 as in [`EarthOrientation`]) and the
+/// IAU-1982 equation of the equinoxes `dPsi cos(eps)` without the 1994 kinematic terms, at
+/// `epoch`: what TEME, the frame of SGP4 states, needs ([`crate::frames::convert`]).
+pub fn eme2000_to_tod_and_eqe82(epoch: Epoch) -> (Matrix3<f64>, f64) {
+    let t = TimeArguments::of(epoch).tt_centuries;
+    let pn = precession_nutation(t);
+    let days = t * DAYS_PER_CENTURY;
+    let (dpsi_rad, _) = sofars::pnp::nut80(JD_J2000, days);
+    let eps_mean_rad = sofars::pnp::obl80(JD_J2000, days);
+    (pn.eme2000_to_tod, dpsi_rad * eps_mean_rad.cos())
+}
+
 /// `N P` and the equation of the equinoxes at `t` TT centuries since J2000.
 fn precession_nutation(tt_centuries: f64) -> PrecessionNutation {
     // sofars takes two-part Julian Dates; J2000 + days keeps full precision.

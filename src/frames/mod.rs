@@ -1,5 +1,6 @@
 //! Reference frames: EME2000 (EarthMJ2000Eq) inertial, Earth-fixed, local frames.
 
+pub mod convert;
 pub mod eop;
 pub mod fk5;
 pub mod geodetic;
