@@ -54,6 +54,7 @@ pub const FLOORS: &[(&str, u8)] = &[
     ("io::config", 2),
     ("optimize::config", 2),
     ("io::problem", 2),
+    ("io::od_input", 2),
     ("scenario", 3),
     ("apsides", 3),
     ("target", 4),

@@ -178,6 +178,11 @@ pub fn models_in_use(problem: &Problem) -> Vec<String> {
 }
 
 impl ModelLibrary {
+    /// The run's Earth orientation (FK5 with the run's EOP, interpolated).
+    pub fn earth(&self) -> &crate::frames::fk5::InterpolatedEarthOrientation {
+        &self.earth
+    }
+
     /// Load the models a problem asks for, valid over `[start, end]` (padded by a day).
     pub fn load(problem: &Problem, start: Epoch, end: Epoch) -> Result<Self> {
         let fm = &problem.force_model;
@@ -200,6 +205,14 @@ impl ModelLibrary {
             (ApsisError::Io { .. }, Some(f)) => {
                 ApsisError::invalid(&ctx, "force_model.gravity.file", f, e.to_string())
             }
+            // The default file missing is not the degree's fault: name the file and the
+            // key that chose it (left out: the default).
+            (ApsisError::Io { .. }, None) => ApsisError::invalid(
+                &ctx,
+                "force_model.gravity.file",
+                format!("(not given: the default {})", gpath.display()),
+                e.to_string(),
+            ),
             _ => ApsisError::invalid(
                 &ctx,
                 "force_model.gravity.degree",

@@ -65,6 +65,9 @@ pub enum Command {
     Propagate {
         /// Problem file (TOML).
         file: PathBuf,
+        /// Frame of `ephemeris.oem`: EME2000, GCRF or ITRF (also TEME); the CSV stays EME2000.
+        #[arg(long, default_value = "EME2000", value_parser = parse_frame)]
+        frame: crate::frames::convert::StateFrame,
     },
     /// Design one finite burn with the differential corrector (paper section 2.4) and
     /// write the thrust history file, predicted ephemeris and burn summary.
@@ -305,17 +308,23 @@ impl RunClock {
     }
 }
 
+/// `--frame NAME` (see [`crate::frames::convert::StateFrame::parse`]).
+fn parse_frame(name: &str) -> std::result::Result<crate::frames::convert::StateFrame, String> {
+    crate::frames::convert::StateFrame::parse(name)
+        .ok_or_else(|| format!("`{name}`: supported frames are {}", crate::frames::convert::FRAME_NAMES))
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> crate::Result<Outcome> {
     use crate::io::problem::Problem;
     let common = &cli.common;
     let clock = RunClock::start();
     match &cli.command {
-        Command::Propagate { file } => {
+        Command::Propagate { file, frame } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
             let spinner = Spinner::start(common, "propagating");
-            let report = crate::commands::propagate::run_propagate(&problem, &out)?;
+            let report = crate::commands::propagate::run_propagate_in(&problem, &out, *frame)?;
             spinner.finish();
             let csv_path = out.join("ephemeris.csv");
             let csv = std::fs::read_to_string(&csv_path)

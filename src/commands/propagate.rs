@@ -199,6 +199,16 @@ impl PropagateReport {
 
 /// Run `apsis propagate` on a problem, writing an OEM and a CSV ephemeris to `out_dir`.
 pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateReport> {
+    run_propagate_in(problem, out_dir, crate::frames::convert::StateFrame::Eme2000)
+}
+
+/// [`run_propagate`] with the OEM in `frame` (`apsis propagate --frame`; the CSV stays
+/// EME2000, the frame of its osculating and mean elements).
+pub fn run_propagate_in(
+    problem: &Problem,
+    out_dir: &Path,
+    frame: crate::frames::convert::StateFrame,
+) -> Result<PropagateReport> {
     let ctx = problem.source_path.display().to_string();
     let cfg = problem.propagate.as_ref().ok_or_else(|| {
         ApsisError::invalid(
@@ -231,7 +241,17 @@ pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateRepor
     let csv_path = out_dir.join("ephemeris.csv");
     let json_path = out_dir.join("summary.json");
     let md_path = out_dir.join("summary.md");
-    write_atomic_str(&oem_path, &render_oem(&OemMeta::default(), &out.samples)?)?;
+    let (oem_states, _) = crate::frames::convert::states_in_frame(
+        &out.samples,
+        &[],
+        frame,
+        Some(scenario.library.earth()),
+    )?;
+    let meta = OemMeta {
+        frame,
+        ..OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()))
+    };
+    write_atomic_str(&oem_path, &render_oem(&meta, &oem_states)?)?;
     write_atomic_str(&csv_path, &ephemeris_csv(&out.samples)?)?;
     let report = PropagateReport {
         problem: problem.name.clone().unwrap_or_else(|| "problem".into()),

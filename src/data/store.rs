@@ -23,7 +23,7 @@ use crate::io::paths::bundled_data;
 use crate::Result;
 
 /// Environment variable naming the folder of updated data files.
-pub const ENV_DATA_DIR: &str = "APSIS_DATA_DIR";
+pub use crate::io::paths::ENV_DATA_DIR;
 
 /// The bundled IERS 20 C04 extract (observed EOP).
 pub const BUNDLED_EOP_C04: &str = "eop/eopc04_20.2019-12-01_to_end.txt";

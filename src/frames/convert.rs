@@ -90,6 +90,52 @@ impl std::fmt::Display for StateFrame {
     }
 }
 
+/// The frame of a covariance: Cartesian axes of a [`StateFrame`], or the state's local
+/// RTN axes (CCSDS `RTN`, also `RSW`, `RIC`: radial, transverse, normal).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum CovarianceFrame {
+    /// Axes of a state frame.
+    Cartesian(StateFrame),
+    /// Radial, transverse (in-track), normal (cross-track).
+    Rtn,
+}
+
+impl CovarianceFrame {
+    /// From a problem-file or CCSDS name (case-insensitive).
+    pub fn parse(name: &str) -> Option<Self> {
+        match name.trim().to_ascii_uppercase().as_str() {
+            "RTN" | "RSW" | "RIC" => Some(Self::Rtn),
+            other => StateFrame::parse(other).map(Self::Cartesian),
+        }
+    }
+
+    /// The CCSDS `COV_REF_FRAME` value.
+    pub fn ccsds_name(self) -> &'static str {
+        match self {
+            Self::Cartesian(f) => f.ccsds_name(),
+            Self::Rtn => "RTN",
+        }
+    }
+}
+
+/// A covariance in `frame` about the EME2000 state `(r, v)` at `epoch`, in EME2000.
+pub fn covariance_to_eme2000(
+    frame: CovarianceFrame,
+    epoch: Epoch,
+    position_km: &Vector3<f64>,
+    velocity_kms: &Vector3<f64>,
+    covariance: &Matrix6<f64>,
+    earth: Option<&dyn EarthAttitudeProvider>,
+) -> Result<Matrix6<f64>> {
+    match frame {
+        CovarianceFrame::Rtn => rtn_to_inertial_covariance(position_km, velocity_kms, covariance),
+        CovarianceFrame::Cartesian(f) => {
+            let j = jacobian_to_eme2000(f, epoch, earth)?;
+            Ok(j * covariance * j.transpose())
+        }
+    }
+}
+
 /// The frame-bias matrix `B`: `r_eme2000 = B r_gcrf` (IERS 2010 eq. 5.21 via SOFA `iauBp00`).
 pub fn gcrf_to_eme2000() -> Matrix3<f64> {
     // The bias is constant; the date only selects precession, which is not used.

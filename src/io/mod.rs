@@ -7,6 +7,7 @@ pub mod config;
 pub mod gmat_script;
 pub mod limits;
 pub mod ocm;
+pub mod od_input;
 pub mod oem;
 pub mod opm;
 pub mod paths;

@@ -1,7 +1,12 @@
 //! CCSDS Orbit Ephemeris Message (OEM), KVN form (CCSDS 502.0-B-3), writer and reader.
 //!
-//! The writer emits one segment in EME2000 with UTC time tags, position in km and
-//! velocity in km/s, as the standard requires.
+//! The writer emits one segment with UTC time tags, position in km and velocity in
+//! km/s, as the standard requires, in the frame the states are in ([`OemMeta::frame`]:
+//! the caller converts, [`crate::frames::convert::states_in_frame`]), and optionally one
+//! covariance per state (`COVARIANCE_START` ... `COVARIANCE_STOP`, lower triangle,
+//! section 5.2.5 of CCSDS 502.0-B-3, `COV_REF_FRAME` the segment's frame). The reader
+//! takes a segment in any supported frame ([`parse_oem_segment`]) and skips covariance
+//! blocks.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -9,6 +14,7 @@ use std::path::Path;
 use hifitime::Epoch;
 use nalgebra::Vector3;
 
+use crate::frames::convert::{StateFrame, FRAME_NAMES};
 use crate::time::{format_iso_utc, parse_epoch};
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -19,19 +25,34 @@ pub struct OemMeta {
     pub object_name: String,
     /// `OBJECT_ID` (international designator).
     pub object_id: String,
+    /// `REF_FRAME` of the states given to the writer.
+    pub frame: StateFrame,
 }
 
-impl Default for OemMeta {
-    fn default() -> Self {
+impl OemMeta {
+    /// EME2000 metadata for an object (`(OBJECT_NAME, OBJECT_ID)`, as
+    /// `SpacecraftConfig::object` gives them).
+    pub fn eme2000((object_name, object_id): (String, String)) -> Self {
         Self {
-            object_name: "FERMI".into(),
-            object_id: "2008-029A".into(),
+            object_name,
+            object_id,
+            frame: StateFrame::Eme2000,
         }
     }
 }
 
-/// Render an OEM from ephemeris states (EME2000, UTC).
+/// Render an OEM from ephemeris states (in `meta.frame`, UTC).
 pub fn render_oem(meta: &OemMeta, states: &[SpacecraftState]) -> Result<String> {
+    render_oem_with_covariance(meta, states, &[])
+}
+
+/// Render an OEM with a covariance (in `meta.frame`, km and km/s) for each of the
+/// first `covariances.len()` states (module docs).
+pub fn render_oem_with_covariance(
+    meta: &OemMeta,
+    states: &[SpacecraftState],
+    covariances: &[nalgebra::Matrix6<f64>],
+) -> Result<String> {
     let (first, last) = match (states.first(), states.last()) {
         (Some(f), Some(l)) => (f, l),
         _ => {
@@ -52,7 +73,7 @@ pub fn render_oem(meta: &OemMeta, states: &[SpacecraftState]) -> Result<String> 
     let _ = writeln!(s, "OBJECT_NAME = {}", meta.object_name);
     let _ = writeln!(s, "OBJECT_ID = {}", meta.object_id);
     let _ = writeln!(s, "CENTER_NAME = EARTH");
-    let _ = writeln!(s, "REF_FRAME = EME2000");
+    let _ = writeln!(s, "REF_FRAME = {}", meta.frame.ccsds_name());
     let _ = writeln!(s, "TIME_SYSTEM = UTC");
     let _ = writeln!(s, "START_TIME = {}", format_iso_utc(first.epoch));
     let _ = writeln!(s, "STOP_TIME = {}", format_iso_utc(last.epoch));
@@ -78,6 +99,25 @@ pub fn render_oem(meta: &OemMeta, states: &[SpacecraftState]) -> Result<String> 
             v.z
         );
     }
+    if !covariances.is_empty() {
+        let _ = writeln!(s);
+        let _ = writeln!(s, "COVARIANCE_START");
+        for (st, c) in states.iter().zip(covariances) {
+            if !c.iter().all(|x| x.is_finite()) {
+                return Err(ApsisError::Numerical(format!(
+                    "non-finite covariance at {} refused in OEM output",
+                    format_iso_utc(st.epoch)
+                )));
+            }
+            let _ = writeln!(s, "EPOCH = {}", format_iso_utc(st.epoch));
+            let _ = writeln!(s, "COV_REF_FRAME = {}", meta.frame.ccsds_name());
+            for row in 0..6 {
+                let line: Vec<String> = (0..=row).map(|col| format!("{:.7e}", c[(row, col)])).collect();
+                let _ = writeln!(s, "{}", line.join(" "));
+            }
+        }
+        let _ = writeln!(s, "COVARIANCE_STOP");
+    }
     Ok(s)
 }
 
@@ -98,9 +138,25 @@ pub fn read_oem(path: &Path) -> Result<Vec<OemRecord>> {
     parse_oem(&text, path)
 }
 
-/// Parse OEM text (see [`read_oem`]).
+/// Parse OEM text in EME2000 (see [`read_oem`]; other frames: [`parse_oem_segment`]).
 pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
+    let (frame, records) = parse_oem_segment(text, path)?;
+    if frame != StateFrame::Eme2000 {
+        return Err(ApsisError::parse(
+            path,
+            1,
+            format!("REF_FRAME = {frame}: only EME2000 is supported here"),
+        ));
+    }
+    Ok(records)
+}
+
+/// Parse OEM text (one segment, UTC, in any supported frame): the frame and the
+/// ephemeris lines; covariance blocks are skipped.
+pub fn parse_oem_segment(text: &str, path: &Path) -> Result<(StateFrame, Vec<OemRecord>)> {
     let mut out = Vec::new();
+    let mut frame = None;
+    let mut in_covariance = false;
     let mut in_meta = false;
     let mut seen_version = false;
     for (i, raw) in text.lines().enumerate() {
@@ -113,7 +169,25 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
             seen_version = true;
             continue;
         }
+        if line == "COVARIANCE_START" {
+            in_covariance = true;
+            continue;
+        }
+        if line == "COVARIANCE_STOP" {
+            in_covariance = false;
+            continue;
+        }
+        if in_covariance {
+            continue;
+        }
         if line == "META_START" {
+            if frame.is_some() {
+                return Err(ApsisError::parse(
+                    path,
+                    n,
+                    "a second segment: only one-segment OEMs are read",
+                ));
+            }
             in_meta = true;
             continue;
         }
@@ -124,12 +198,14 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
         if in_meta {
             if let Some((k, v)) = line.split_once('=') {
                 let (k, v) = (k.trim(), v.trim());
-                if k == "REF_FRAME" && v != "EME2000" {
-                    return Err(ApsisError::parse(
-                        path,
-                        n,
-                        format!("REF_FRAME = {v}: only EME2000 is supported"),
-                    ));
+                if k == "REF_FRAME" {
+                    frame = Some(StateFrame::parse(v).ok_or_else(|| {
+                        ApsisError::parse(
+                            path,
+                            n,
+                            format!("REF_FRAME = {v}: supported frames are {FRAME_NAMES}"),
+                        )
+                    })?);
                 }
                 if k == "TIME_SYSTEM" && v != "UTC" {
                     return Err(ApsisError::parse(
@@ -184,5 +260,6 @@ pub fn parse_oem(text: &str, path: &Path) -> Result<Vec<OemRecord>> {
             "missing CCSDS_OEM_VERS: not an OEM",
         ));
     }
-    Ok(out)
+    let frame = frame.ok_or_else(|| ApsisError::parse(path, 1, "no REF_FRAME in the metadata"))?;
+    Ok((frame, out))
 }

@@ -7,11 +7,15 @@
 //! any number of maneuvers (`MAN_EPOCH_IGNITION`, `MAN_DURATION`,
 //! `MAN_DELTA_MASS`, `MAN_REF_FRAME`, `MAN_DV_1..3`).
 //!
-//! apsis works in EME2000 with UTC time tags, so the reader accepts
-//! `CENTER_NAME = EARTH`, `REF_FRAME = EME2000` and `TIME_SYSTEM = UTC` only, and
-//! refuses anything else with the file, the line and the keyword: a state in
-//! another frame or time scale read as if it were EME2000/UTC would be wrong by
-//! kilometres without any visible symptom. Units in brackets are optional, but if
+//! The reader accepts `CENTER_NAME = EARTH`, `TIME_SYSTEM = UTC`, and the state in
+//! any frame of [`crate::frames::convert::StateFrame`] (`REF_FRAME` EME2000, GCRF/ICRF,
+//! ITRF/EarthFixed, TEME) with a covariance in one of those or in RTN
+//! (`COV_REF_FRAME`, default the state's frame); the values stay in their frames here
+//! and [`crate::io::od_input`] converts them to EME2000. Anything else is refused with
+//! the file, the line and the keyword: a state in an unknown frame or time scale read
+//! as if it were EME2000/UTC would be wrong by kilometres without any visible symptom.
+//! XML OPMs (CCSDS 505.0-B, the NDM/XML schema) are read by [`Opm::parse`] too: their
+//! elements are the KVN keywords, in the same order ([`xml_to_kvn`]). Units in brackets are optional, but if
 //! present they must be the standard's (`[km]`, `[km/s]`, `[kg]`, `[m**2]`...).
 //!
 //! The writer emits OPM 3.0 and is used for planned burns: [`OpmManeuver::from_finite_burn`]
@@ -26,6 +30,7 @@ use nalgebra::{Matrix6, Vector3};
 use super::ccsds::{
     format_ccsds_utc, format_number, parse_ccsds_utc, parse_number, split_kvn, KvnLine,
 };
+use crate::frames::convert::{CovarianceFrame, StateFrame, FRAME_NAMES};
 use crate::propulsion::{FiniteBurn, LocalFrame};
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -212,17 +217,21 @@ pub struct Opm {
     pub comments: Vec<String>,
     /// `EPOCH` of the state (UTC).
     pub epoch: Epoch,
-    /// `X, Y, Z`, km, EME2000.
+    /// `REF_FRAME` of the state vector.
+    pub ref_frame: StateFrame,
+    /// `X, Y, Z`, km, in [`Self::ref_frame`].
     pub position_km: Vector3<f64>,
-    /// `X_DOT, Y_DOT, Z_DOT`, km/s, EME2000.
+    /// `X_DOT, Y_DOT, Z_DOT`, km/s, in [`Self::ref_frame`].
     pub velocity_kms: Vector3<f64>,
     /// Osculating elements, if given.
     pub keplerian: Option<OpmKeplerian>,
     /// Spacecraft parameters.
     pub spacecraft: OpmSpacecraft,
-    /// Position/velocity covariance, EME2000, km and km/s (symmetric: built from
-    /// the lower triangle in the file).
+    /// Position/velocity covariance, km and km/s, in [`Self::cov_ref_frame`]
+    /// (symmetric: built from the lower triangle in the file).
     pub covariance: Option<Matrix6<f64>>,
+    /// `COV_REF_FRAME` (default: [`Self::ref_frame`], as the standard says).
+    pub cov_ref_frame: CovarianceFrame,
     /// Maneuvers in file order.
     pub maneuvers: Vec<OpmManeuver>,
     /// `USER_DEFINED_*` parameters (keyword without the prefix, value).
@@ -241,6 +250,7 @@ impl Opm {
             object_id: object_id.into(),
             comments: Vec::new(),
             epoch: state.epoch,
+            ref_frame: StateFrame::Eme2000,
             position_km: state.position_km,
             velocity_kms: state.velocity_kms,
             keplerian: None,
@@ -249,6 +259,7 @@ impl Opm {
                 ..OpmSpacecraft::default()
             },
             covariance: None,
+            cov_ref_frame: CovarianceFrame::Cartesian(StateFrame::Eme2000),
             maneuvers: Vec::new(),
             user_defined: Vec::new(),
         }
@@ -278,8 +289,11 @@ impl Opm {
         Self::parse(&text, path)
     }
 
-    /// Parse OPM text; `path` names the source in errors.
+    /// Parse OPM text, KVN or XML; `path` names the source in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        if text.trim_start().starts_with('<') {
+            return Self::parse(&xml_to_kvn(text, path)?, path);
+        }
         let mut parser = Parser::new(path);
         let mut last = 0;
         for (index, raw) in text.lines().enumerate() {
@@ -335,7 +349,8 @@ struct Parser {
     object_name: Option<String>,
     object_id: Option<String>,
     center_ok: bool,
-    frame_ok: bool,
+    ref_frame: Option<StateFrame>,
+    cov_frame: Option<CovarianceFrame>,
     time_ok: bool,
     comments: Vec<String>,
     epoch: Option<Epoch>,
@@ -375,7 +390,8 @@ impl Parser {
             object_name: None,
             object_id: None,
             center_ok: false,
-            frame_ok: false,
+            ref_frame: None,
+            cov_frame: None,
             time_ok: false,
             comments: Vec::new(),
             epoch: None,
@@ -467,20 +483,16 @@ impl Parser {
                 self.center_ok = true;
             }
             "REF_FRAME" => {
-                if value != "EME2000" {
-                    return Err(self.error(
-                        n,
-                        keyword,
-                        format!("`{value}`: only EME2000 is supported"),
-                    ));
-                }
-                self.frame_ok = true;
+                let frame = StateFrame::parse(value).ok_or_else(|| {
+                    self.error(n, keyword, format!("`{value}`: supported frames are {FRAME_NAMES}"))
+                })?;
+                self.ref_frame = Some(frame);
             }
             "REF_FRAME_EPOCH" => {
                 return Err(self.error(
                     n,
                     keyword,
-                    "not used with EME2000 (its epoch is intrinsic)",
+                    "not used: the supported frames' epochs are intrinsic (TEME and ITRF are of the state's epoch)",
                 ));
             }
             "TIME_SYSTEM" => {
@@ -499,13 +511,14 @@ impl Parser {
                 self.epoch = Some(epoch);
             }
             "COV_REF_FRAME" => {
-                if value != "EME2000" {
-                    return Err(self.error(
+                let frame = CovarianceFrame::parse(value).ok_or_else(|| {
+                    self.error(
                         n,
                         keyword,
-                        format!("`{value}`: only EME2000 is supported"),
-                    ));
-                }
+                        format!("`{value}`: supported frames are {FRAME_NAMES}, or RTN (RSW, RIC)"),
+                    )
+                })?;
+                self.cov_frame = Some(frame);
             }
             "MASS" => {
                 self.spacecraft.mass_kg = Some(self.positive(n, keyword, value, units, "kg")?)
@@ -779,9 +792,9 @@ impl Parser {
             .object_id
             .clone()
             .ok_or_else(|| missing(&self, "OBJECT_ID"))?;
+        let ref_frame = self.ref_frame.ok_or_else(|| missing(&self, "REF_FRAME"))?;
         for (ok, keyword) in [
             (self.center_ok, "CENTER_NAME"),
-            (self.frame_ok, "REF_FRAME"),
             (self.time_ok, "TIME_SYSTEM"),
         ] {
             if !ok {
@@ -804,11 +817,15 @@ impl Parser {
             object_id,
             comments: self.comments,
             epoch,
+            ref_frame,
             position_km: Vector3::new(x[0], x[1], x[2]),
             velocity_kms: Vector3::new(x[3], x[4], x[5]),
             keplerian,
             spacecraft: self.spacecraft,
             covariance,
+            cov_ref_frame: self
+                .cov_frame
+                .unwrap_or(CovarianceFrame::Cartesian(ref_frame)),
             maneuvers: self.maneuvers,
             user_defined: self.user_defined,
         })
@@ -929,7 +946,7 @@ fn render(opm: &Opm) -> Result<String> {
     let _ = writeln!(s, "OBJECT_NAME = {}", opm.object_name);
     let _ = writeln!(s, "OBJECT_ID = {}", opm.object_id);
     let _ = writeln!(s, "CENTER_NAME = EARTH");
-    let _ = writeln!(s, "REF_FRAME = EME2000");
+    let _ = writeln!(s, "REF_FRAME = {}", opm.ref_frame.ccsds_name());
     let _ = writeln!(s, "TIME_SYSTEM = UTC");
     let _ = writeln!(s);
     let _ = writeln!(s, "EPOCH = {}", format_ccsds_utc(opm.epoch));
@@ -978,7 +995,7 @@ fn render(opm: &Opm) -> Result<String> {
     }
     if let Some(c) = &opm.covariance {
         let _ = writeln!(s);
-        let _ = writeln!(s, "COV_REF_FRAME = EME2000");
+        let _ = writeln!(s, "COV_REF_FRAME = {}", opm.cov_ref_frame.ccsds_name());
         let mut index = 0;
         for row in 0..6 {
             for col in 0..=row {
@@ -1256,9 +1273,9 @@ MAN_DV_3 = 0
                 "X: units [m], expected [km]",
             ),
             (
-                replace_line("REF_FRAME", "REF_FRAME = GCRF"),
+                replace_line("REF_FRAME", "REF_FRAME = MOD"),
                 7,
-                "REF_FRAME: `GCRF`: only EME2000 is supported",
+                "REF_FRAME: `MOD`: supported frames are EME2000",
             ),
             (
                 replace_line("TIME_SYSTEM", "TIME_SYSTEM = TAI"),
@@ -1370,4 +1387,64 @@ MAN_DV_3 = 0
         opm.position_km.x = f64::NAN;
         assert!(opm.render().is_err());
     }
+}
+
+/// An XML OPM (CCSDS 505.0-B-2/3) as KVN text: every leaf element `<KEY>value</KEY>`
+/// becomes `KEY = value` in document order, `<COMMENT>` a `COMMENT` line, and the root's
+/// `version` attribute the `CCSDS_OPM_VERS` line. Units are carried by `units`
+/// attributes in XML and are dropped (the KVN reader then takes the standard's units).
+/// Line numbers in later errors are those of the KVN lines, one per element.
+pub fn xml_to_kvn(text: &str, path: &Path) -> Result<String> {
+    let mut out = String::new();
+    let bad = |line: usize, what: &str| ApsisError::parse(path, line, format!("XML OPM: {what}"));
+    let line_of = |at: usize| text[..at].matches('\n').count() + 1;
+    let mut version = None;
+    let mut rest = text;
+    let mut offset = 0;
+    while let Some(open) = rest.find('<') {
+        let after = &rest[open + 1..];
+        let close = after
+            .find('>')
+            .ok_or_else(|| bad(line_of(offset + open), "unclosed `<`"))?;
+        let tag = &after[..close];
+        let consumed = open + 1 + close + 1;
+        let body = &rest[consumed..];
+        let (base_offset, tag_owned) = (offset, tag.to_string());
+        rest = body;
+        offset = base_offset + consumed;
+        if tag_owned.starts_with('?') || tag_owned.starts_with('!') || tag_owned.starts_with('/') {
+            continue;
+        }
+        let name = tag_owned
+            .split_whitespace()
+            .next()
+            .unwrap_or("")
+            .trim_end_matches('/');
+        if name.eq_ignore_ascii_case("opm") {
+            version = tag_owned
+                .split("version=")
+                .nth(1)
+                .and_then(|v| v.trim_start().get(1..))
+                .and_then(|v| v.split(['"', '\'']).next())
+                .map(str::to_string);
+            continue;
+        }
+        // A leaf: text up to `</name>` with no element inside.
+        let end_tag = format!("</{name}>");
+        match body.find(&end_tag) {
+            Some(end) if !body[..end].contains('<') => {
+                let value = body[..end].trim();
+                if name == "COMMENT" {
+                    out.push_str(&format!("COMMENT {value}\n"));
+                } else {
+                    out.push_str(&format!("{name} = {value}\n"));
+                }
+                rest = &body[end + end_tag.len()..];
+                offset += end + end_tag.len();
+            }
+            _ => {}
+        }
+    }
+    let version = version.ok_or_else(|| bad(1, "no <opm version=\"...\"> root element"))?;
+    Ok(format!("CCSDS_OPM_VERS = {version}\n{out}"))
 }

@@ -110,25 +110,49 @@ impl SpacecraftConfig {
     }
 }
 
-/// Initial state: Cartesian, Keplerian, or apsis altitudes.
+/// Initial state: Cartesian, Keplerian, apsis altitudes, a CCSDS OPM or a state
+/// interpolated from a CCSDS OEM ([`crate::io::od_input`]). After loading, the state is
+/// held here in EME2000 (`position_km`, `velocity_kms`, `frame = "EME2000"`) whatever
+/// its source, with its covariance in [`Self::resolved_covariance`].
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialStateConfig {
     /// Epoch: GMAT Gregorian `07 Aug 2022 04:36:09.000` (always UTC) or ISO 8601
     /// `2022-08-07T04:36:09.000` (UTC unless a scale suffix ` TAI`, ` TT` or ` TDB`
-    /// is given). Required.
+    /// is given). Required, except with `opm` (the OPM gives it).
+    #[serde(default)]
     pub epoch: String,
-    /// Frame of the state; only `EME2000` (or its GMAT name `EarthMJ2000Eq`) is
-    /// accepted. Default `EME2000`.
+    /// Frame of the inline state: `EME2000` (`EarthMJ2000Eq`), `GCRF` (`ICRF`),
+    /// `ITRF` (`EarthFixed`) or `TEME` ([`crate::frames::convert`]). Default `EME2000`.
     #[serde(default = "default_frame")]
     pub frame: String,
-    /// Cartesian position, km, EME2000. Default: none (give this with
-    /// `velocity_kms`, or one of the element tables).
+    /// Cartesian position, km, in `frame`. Default: none (give this with
+    /// `velocity_kms`, or one of the other forms).
     #[serde(default, deserialize_with = "position3")]
     pub position_km: Option<[f64; 3]>,
-    /// Cartesian velocity, km/s, EME2000. Default: none.
+    /// Cartesian velocity, km/s, in `frame`. Default: none.
     #[serde(default, deserialize_with = "velocity3")]
     pub velocity_kms: Option<[f64; 3]>,
+    /// CCSDS OPM file (KVN or XML): state, epoch, frame, covariance; its spacecraft
+    /// parameters must agree with `[spacecraft]`. Relative to the problem file.
+    /// Default: none.
+    #[serde(default)]
+    pub opm: Option<String>,
+    /// CCSDS OEM file: the state is interpolated at `epoch` (Lagrange, degree 7), in
+    /// the OEM's frame. Default: none.
+    #[serde(default)]
+    pub oem: Option<String>,
+    /// Covariance of the state (`frame`, `matrix_km_kms`); also the Monte Carlo's
+    /// initial-state covariance. Default: none (an OPM's own covariance is used).
+    #[serde(default)]
+    pub covariance: Option<crate::io::od_input::StateCovarianceConfig>,
+    /// The covariance in EME2000, km and km/s, from `covariance` or the OPM (not part
+    /// of the schema: set on loading).
+    #[serde(skip)]
+    pub resolved_covariance: Option<[[f64; 6]; 6]>,
+    /// Where the state came from, in words (not part of the schema).
+    #[serde(skip)]
+    pub source: Option<String>,
     /// Osculating Keplerian elements (alternative to the Cartesian state). Default: none.
     #[serde(default)]
     pub keplerian: Option<KeplerianConfig>,
@@ -406,8 +430,58 @@ impl Problem {
     pub fn from_str_with_path(text: &str, path: &Path) -> Result<Self> {
         let mut problem: Problem = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
         problem.source_path = path.to_path_buf();
+        problem.resolve_initial_state()?;
         problem.validate()?;
         Ok(problem)
+    }
+
+    /// Read the initial state from its source (OPM, OEM, a frame other than EME2000)
+    /// and hold it in the inline EME2000 form, with its covariance
+    /// ([`crate::io::od_input::resolve`]).
+    pub fn resolve_initial_state(&mut self) -> Result<()> {
+        let st = &self.initial_state;
+        let src = crate::io::od_input::StateSource {
+            problem_file: &self.source_path,
+            frame: &st.frame,
+            epoch: &st.epoch,
+            cartesian: st.position_km.zip(st.velocity_kms),
+            elements: st.keplerian.is_some() || st.apsides.is_some(),
+            opm: st.opm.as_deref(),
+            oem: st.oem.as_deref(),
+            covariance: st.covariance.as_ref(),
+            eop_file: self.force_model.eop_file.as_deref(),
+        };
+        if st.position_km.is_some() != st.velocity_kms.is_some() {
+            // Left to validate(), which names the missing half.
+            return Ok(());
+        }
+        let source = &self.source_path;
+        let resolved = crate::io::od_input::resolve(&src, &|p| resolve_data_path(source, p))?;
+        if let (Some(sc), Some(f)) = (&resolved.opm_spacecraft, &st.opm) {
+            let s = &self.spacecraft;
+            crate::io::od_input::check_opm_spacecraft(
+                &self.source_path.display().to_string(),
+                f,
+                sc,
+                [
+                    ("spacecraft.total_mass_kg", s.total_mass_kg),
+                    ("spacecraft.drag_area_m2", s.drag_area_m2),
+                    ("spacecraft.cd", s.cd),
+                    ("spacecraft.srp_area_m2", s.srp_area_m2),
+                    ("spacecraft.cr", s.cr),
+                ],
+            )?;
+        }
+        let st = &mut self.initial_state;
+        st.epoch = crate::io::od_input::format_epoch(resolved.epoch);
+        if let Some((r, v)) = resolved.cartesian {
+            st.position_km = Some(r);
+            st.velocity_kms = Some(v);
+            st.frame = "EME2000".into();
+        }
+        st.resolved_covariance = resolved.covariance;
+        st.source = Some(resolved.description);
+        Ok(())
     }
 
     /// Range checks that serde cannot express.
@@ -420,12 +494,15 @@ impl Problem {
         limits::CR.check(&ctx, "spacecraft.cr", sc.cr)?;
         limits::AREA_M2.check(&ctx, "spacecraft.srp_area_m2", sc.srp_area_m2)?;
         let st = &self.initial_state;
-        if st.frame != "EME2000" && st.frame != "EarthMJ2000Eq" {
+        if crate::frames::convert::StateFrame::parse(&st.frame)
+            != Some(crate::frames::convert::StateFrame::Eme2000)
+        {
+            // Problem::resolve_initial_state converts every other frame on loading.
             return Err(ApsisError::invalid(
                 &ctx,
                 "initial_state.frame",
                 &st.frame,
-                "only EME2000 (EarthMJ2000Eq) is supported",
+                "the state must be converted to EME2000 (Problem::resolve_initial_state) first",
             ));
         }
         crate::time::parse_epoch(&st.epoch)

@@ -156,7 +156,10 @@ pub struct DataFile {
 
 /// Size, SHA-256 and first line of a file (streamed: large files are fine).
 pub fn describe_data_file(path: &Path) -> Result<DataFile> {
-    let mut file = std::fs::File::open(path).map_err(|e| ApsisError::io(path, e))?;
+    // Embedded default files are described as they are read (`io::paths::read_bytes`).
+    let mut file = std::io::Cursor::new(
+        crate::io::paths::read_bytes(path).map_err(|e| ApsisError::io(path, e))?,
+    );
     let mut hasher = Sha256::default();
     let mut buffer = vec![0u8; 1 << 16];
     let mut head = Vec::new();

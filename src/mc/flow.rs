@@ -59,7 +59,41 @@ pub fn montecarlo_settings(problem: &Problem) -> Result<(McSettings, FlowSetting
             "`apsis montecarlo` needs a [montecarlo] table",
         )
     })?;
-    parse_montecarlo_table(&ctx, table)
+    let (mut settings, flow) = parse_montecarlo_table(&ctx, table)?;
+    let in_table = table
+        .get("initial_state")
+        .and_then(|t| t.get("covariance_km_kms"))
+        .is_some();
+    let from_state = problem.initial_state.resolved_covariance;
+    if settings.initial_state.enabled {
+        match (in_table, from_state) {
+            (true, None) => {}
+            (false, Some(c)) => settings.initial_state.covariance_km_kms = c,
+            (true, Some(_)) => {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "montecarlo.initial_state.covariance_km_kms",
+                    "(given)",
+                    "the initial state has its own covariance ([initial_state.covariance] or \
+                     the OPM's): give one or the other",
+                ))
+            }
+            // No covariance anywhere: the study would have to invent one.
+            (false, None) => {
+                return Err(ApsisError::invalid(
+                    &ctx,
+                    "montecarlo.initial_state.covariance_km_kms",
+                    "missing",
+                    "the Monte Carlo draws the initial state from a covariance and the problem \
+                     gives none: give an OPM with a covariance (initial_state.opm = \"FILE\"), an \
+                     [initial_state.covariance] table (frame, matrix_km_kms: EME2000, GCRF, \
+                     ITRF, TEME or RTN), or montecarlo.initial_state.covariance_km_kms (EME2000); \
+                     or set montecarlo.initial_state.enabled = false",
+                ))
+            }
+        }
+    }
+    Ok((settings, flow))
 }
 
 /// The one reading of the `[montecarlo]` table lives with the problem-file schema (see

@@ -85,9 +85,9 @@ pub fn write_thrust_history(path: &Path, execution: &BurnExecution) -> Result<()
     write_atomic_str(path, &thrust_history(execution)?.to_gmat_string()?)
 }
 
-/// Write the predicted ephemeris (EME2000, UTC).
-pub fn write_ephemeris(path: &Path, states: &[SpacecraftState]) -> Result<()> {
-    write_atomic_str(path, &render_oem(&OemMeta::default(), states)?)
+/// Write the predicted ephemeris (EME2000, UTC) of the object `meta` names.
+pub fn write_ephemeris(path: &Path, meta: &OemMeta, states: &[SpacecraftState]) -> Result<()> {
+    write_atomic_str(path, &render_oem(meta, states)?)
 }
 
 /// Write the JSON and Markdown summaries of a report.

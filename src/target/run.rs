@@ -251,7 +251,10 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
     if result.duration_s > 0.0 {
         products::write_thrust_history(&paths.thrust_history, &result.execution)?;
     }
-    products::write_ephemeris(&paths.ephemeris, &ev.propagation.samples)?;
+    let meta = crate::io::oem::OemMeta::eme2000(
+        problem.spacecraft.object(problem.name.as_deref()),
+    );
+    products::write_ephemeris(&paths.ephemeris, &meta, &ev.propagation.samples)?;
 
     let final_state = &result.final_state;
     let osc = GoalElements::of(final_state, ElementKind::Osculating)?;

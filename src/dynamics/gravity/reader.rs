@@ -19,7 +19,6 @@
 //! A truncated or malformed file is an [`ApsisError::Parse`] naming the file and the line.
 //! Units are converted here, once: GM to km^3/s^2 and the radius to km.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use crate::{ApsisError, Result};
@@ -123,14 +122,14 @@ impl GravityCoefficients {
     /// Read an ICGEM `.gfc` file and keep the coefficients up to `degree` and `order`.
     pub fn read_gfc(path: impl AsRef<Path>, degree: usize, order: usize) -> Result<Self> {
         let path = path.as_ref();
-        let text = fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         parse_gfc(path, &text, degree, order)
     }
 
     /// Read a GMAT `.cof` file and keep the coefficients up to `degree` and `order`.
     pub fn read_cof(path: impl AsRef<Path>, degree: usize, order: usize) -> Result<Self> {
         let path = path.as_ref();
-        let text = fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         parse_cof(path, &text, degree, order)
     }
 
