@@ -63,6 +63,8 @@ mod optimize;
 mod optimize_bound;
 #[path = "optimize_table.rs"]
 mod optimize_table;
+#[path = "od_input.rs"]
+mod od_input;
 #[path = "orbit_measure.rs"]
 mod orbit_measure;
 #[path = "prop_convergence.rs"]
