@@ -25,6 +25,8 @@ mod campaign_fixed_epoch;
 mod campaign_gmat_export;
 #[path = "campaign_table2.rs"]
 mod campaign_table2;
+#[path = "check_command.rs"]
+mod check_command;
 #[path = "cli_propagate.rs"]
 mod cli_propagate;
 #[path = "cli_subcommands.rs"]

@@ -69,6 +69,13 @@ pub enum Command {
         #[arg(long, default_value = "EME2000", value_parser = parse_frame)]
         frame: crate::frames::convert::StateFrame,
     },
+    /// Validate a problem file without running it: every error at once (file, line,
+    /// key, value, allowed range), and the commands the file can run.
+    #[command(after_help = "Example:\n  apsis check problems/fermi-2022-appendix-a-mc.toml")]
+    Check {
+        /// Problem file (TOML).
+        file: PathBuf,
+    },
     /// Design one finite burn with the differential corrector (paper section 2.4) and
     /// write the thrust history file, predicted ephemeris and burn summary.
     #[command(
@@ -320,6 +327,27 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
     let common = &cli.common;
     let clock = RunClock::start();
     match &cli.command {
+        Command::Check { file } => {
+            let report = crate::commands::check::check_file(file)?;
+            match common.format {
+                Format::Json => print_out(&format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&report)
+                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+                )),
+                _ => print_out(&report.to_text()),
+            }
+            if report.errors.is_empty() {
+                Ok(Outcome::Success)
+            } else {
+                Err(crate::ApsisError::invalid(
+                    file.display().to_string(),
+                    "(problem file)",
+                    format!("{} error(s)", report.errors.len()),
+                    "listed above",
+                ))
+            }
+        }
         Command::Propagate { file, frame } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);

@@ -2,6 +2,7 @@
 //! library, writes its files atomically and returns a serialisable report. The CLI
 //! (`crate::cli`) only parses arguments and prints.
 
+pub mod check;
 pub mod eol;
 pub mod propagate;
 
