@@ -308,3 +308,34 @@ fn installed_binary_runs_from_another_folder() {
     }
     assert!(work.path().join("out/ephemeris.oem").is_file());
 }
+
+/// Item 5: a Monte Carlo whose nominal burn does not converge is a failed study: exit 1,
+/// the failure first in every report, and no paper comparison for a problem that is not
+/// the paper's case. The case of the issue: the paper's burn goals from a 51.6 deg orbit
+/// (the targeter's least-squares compromise misses e = 0 by 1.3 tolerances).
+#[test]
+fn montecarlo_on_a_failed_nominal_is_a_failed_study() {
+    let text = std::fs::read_to_string(root().join("problems/fermi-2022-appendix-a-mc.toml"))
+        .unwrap()
+        .replace(
+            "position_km = [-1368.95, -6097.89, 2910.01]\nvelocity_kms = [7.46047, -1.35143, 0.685633]\n",
+            "apsides = { perigee_alt_km = 520.0, apogee_alt_km = 545.0, inc_deg = 51.6, mean = true }\n",
+        )
+        .replace("name = \"fermi-2022-appendix-a-mc\"", "name = \"inclined-mc\"");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("mc.toml"), text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_apsis"))
+        .current_dir(dir.path())
+        .args(["montecarlo", "mc.toml", "--trials", "2", "--output", "out", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    for report in ["summary.md", "montecarlo-report.md"] {
+        let md = std::fs::read_to_string(dir.path().join("out").join(report)).unwrap();
+        let first = md.lines().filter(|l| !l.trim().is_empty()).nth(1).unwrap();
+        assert!(first.contains("FAILED: the nominal burn did not converge"), "{report}: {first}");
+        assert!(!md.contains("Beside the paper"), "{report}");
+    }
+    let json = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();
+    assert!(json.contains("\"status\": \"FAILED"), "{json}");
+}

@@ -499,7 +499,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let before = PlotSnapshot::of(&out);
             let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
             let md = crate::mc::report::markdown(&report, &[]);
-            write_run_report(&problem, "montecarlo", &md, &out, &before)?;
+            let failed = report.nominal.as_ref().is_some_and(|n| !n.converged);
+            write_run_report_with_status(
+                &problem,
+                "montecarlo",
+                &md,
+                &out,
+                &before,
+                failed.then_some(report.status.as_str()),
+            )?;
             let trials_csv = match shard {
                 Some(s) if *s != crate::mc::Shard::WHOLE => {
                     format!("trials-shard-{}-of-{}.csv", s.index, s.count)
@@ -509,6 +517,11 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let csv = read_csv(&out.join(trials_csv))?;
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "montecarlo", &problem, clock);
+            // A failed nominal design is a failed study (exit 1).
+            if report.nominal.as_ref().is_some_and(|n| !n.converged) {
+                eprintln!("{}", report.status);
+                return Ok(Outcome::GoalNotMet);
+            }
             Ok(Outcome::Success)
         }
         Command::MontecarloMerge { files } => {
@@ -794,9 +807,24 @@ fn write_run_report(
     out: &std::path::Path,
     before: &PlotSnapshot,
 ) -> crate::Result<()> {
+    write_run_report_with_status(problem, command, markdown, out, before, None)
+}
+
+/// [`write_run_report`] with a failure stated first, under the title.
+fn write_run_report_with_status(
+    problem: &crate::io::problem::Problem,
+    command: &str,
+    markdown: &str,
+    out: &std::path::Path,
+    before: &PlotSnapshot,
+    failure: Option<&str>,
+) -> crate::Result<()> {
     use crate::io::report::{describe_data_file, Report};
     let name = problem.name.clone().unwrap_or_else(|| "problem".into());
     let mut r = Report::new(&format!("apsis {command}: {name}"));
+    if let Some(f) = failure {
+        r.paragraph(&format!("**{f}**"));
+    }
     r.paragraph(&format!(
         "apsis {} {command} on `{}`; files in `{}`.",
         env!("CARGO_PKG_VERSION"),

@@ -168,17 +168,21 @@ pub fn run_montecarlo(
         None
     };
     let nominal = nominal_report(&study)?;
+    let paper = is_paper_case(problem).then_some(PAPER);
     let mut notes = stochastic_notes(&settings);
     notes.extend(nominal_notes(&study));
-    notes.push(drift_note(
-        &study,
-        &report::table_stats(&table)?,
-        settings.stochastic_acceleration.interval_h * 3600.0,
-    ));
+    if paper.is_some() {
+        notes.push(drift_note(
+            &study,
+            &report::table_stats(&table)?,
+            settings.stochastic_acceleration.interval_h * 3600.0,
+        ));
+    }
     let r = finish(
         &table,
         &paths,
         problem.name.clone(),
+        paper,
         &settings.sample_size,
         flow.pilot_trials,
         Some(nominal),
@@ -201,6 +205,22 @@ pub fn run_montecarlo(
         ),
     );
     Ok(r)
+}
+
+/// Whether the problem is the paper's case: Appendix A's state at its epoch (to 1 m
+/// and 1 mm/s), so that the paper's figures are a comparison and not a decoration.
+fn is_paper_case(problem: &Problem) -> bool {
+    const R_KM: [f64; 3] = [-1368.95, -6097.89, 2910.01];
+    const V_KMS: [f64; 3] = [7.46047, -1.35143, 0.685633];
+    let st = &problem.initial_state;
+    let close = |a: Option<[f64; 3]>, b: [f64; 3], tol: f64| {
+        a.is_some_and(|a| a.iter().zip(b).all(|(x, y)| (x - y).abs() < tol))
+    };
+    let epoch_ok = crate::time::parse_epoch(&st.epoch)
+        .ok()
+        .zip(crate::time::parse_epoch("2022-08-07T04:36:09").ok())
+        .is_some_and(|(a, b)| (a - b).abs().to_seconds() < 1e-3);
+    epoch_ok && close(st.position_km, R_KM, 1e-3) && close(st.velocity_kms, V_KMS, 1e-6)
 }
 
 /// The burn's SMA and eccentricity goals, for the histograms.
@@ -243,6 +263,7 @@ pub fn run_montecarlo_merge(inputs: &[PathBuf], out_dir: &Path) -> Result<McRepo
         &table,
         &paths,
         None,
+        None,
         &rule,
         200,
         None,
@@ -259,6 +280,7 @@ fn finish(
     table: &ResultsTable,
     paths: &ReportPaths,
     problem: Option<String>,
+    paper: Option<report::PaperFigures>,
     rule: &SampleSizeSettings,
     pilot_trials: u64,
     nominal: Option<NominalReport>,
@@ -273,8 +295,17 @@ fn finish(
     let plots = report::write_plots(table, paths, targets)?;
     let h = &table.header;
     let ric = &stats.ric;
+    let status = match &nominal {
+        Some(n) if !n.converged => format!(
+            "FAILED: the nominal burn did not converge ({}); the trials disperse about a \
+             design that misses its goals, so this study is not a result",
+            n.design
+        ),
+        _ => "passed".to_string(),
+    };
     let r = McReport {
         problem,
+        status,
         trials: table.rows.len() as u64,
         trials_total: h.trials_total,
         shard: h.shard.to_string(),
@@ -298,7 +329,7 @@ fn finish(
         timing,
         regression_shares,
         shares,
-        paper: PAPER,
+        paper,
         per_trial_csv: paths.csv().display().to_string(),
         summary_json: paths.json.display().to_string(),
         summary_markdown: paths.markdown.display().to_string(),
@@ -313,6 +344,7 @@ fn nominal_report(study: &SingleBurnStudy) -> Result<NominalReport> {
     let o = &n.outcome;
     Ok(NominalReport {
         design: n.design_status.clone(),
+        converged: n.design_converged,
         duration_s: n.duration_s,
         delta_v_ms: o.planned_dv_kms.unwrap_or(0.0) * 1e3,
         fuel_kg: o.fuel_used_kg.unwrap_or(0.0),

@@ -239,6 +239,9 @@ pub struct RegressionShareReport {
 pub struct NominalReport {
     /// Targeter's status message.
     pub design: String,
+    /// Whether the nominal design met its goals; when not, the study has failed
+    /// (`apsis montecarlo` exits 1 and every report says so first).
+    pub converged: bool,
     /// Designed duration, s.
     pub duration_s: f64,
     /// Planned delta-V, m/s.
@@ -270,6 +273,8 @@ pub struct NominalReport {
 pub struct McReport {
     /// Problem name.
     pub problem: Option<String>,
+    /// `passed` or `FAILED: ...` (a nominal design that did not converge).
+    pub status: String,
     /// Trials in this report.
     pub trials: u64,
     /// Trials in the whole study.
@@ -320,8 +325,9 @@ pub struct McReport {
     /// One-source-at-a-time studies (opt-in, `[montecarlo.flow] source_shares`;
     /// absent for shards and merges).
     pub shares: Option<Vec<SourceShare>>,
-    /// The paper's figures.
-    pub paper: PaperFigures,
+    /// The paper's figures, for the paper's case only (Appendix A's state and epoch;
+    /// none for another problem and for merges).
+    pub paper: Option<PaperFigures>,
     /// Per-trial results.
     pub per_trial_csv: String,
     /// This report as JSON.
@@ -580,12 +586,14 @@ pub struct PlotTargets {
 /// The Markdown summary.
 pub fn markdown(r: &McReport, notes: &[String]) -> String {
     let mut s = String::new();
-    let p = &r.paper;
     let _ = writeln!(
         s,
         "# Monte Carlo: {}\n",
         r.problem.as_deref().unwrap_or("single burn")
     );
+    if r.status != "passed" {
+        let _ = writeln!(s, "**{}**\n", r.status);
+    }
     let _ = writeln!(
         s,
         "{} trials (shard {}, study of {}), seed {}, config hash {}.\n",
@@ -609,6 +617,14 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
             n.planner_coefficients
         );
     }
+    if let Some(p) = &r.paper {
+        beside_the_paper(&mut s, r, p);
+    }
+    rest_of_markdown(s, r, notes)
+}
+
+/// The side-by-side table with the paper's figures (the paper's case only).
+fn beside_the_paper(s: &mut String, r: &McReport, p: &PaperFigures) {
     let _ = writeln!(s, "## Beside the paper (section 3.3, Appendix B)\n");
     let _ = writeln!(
         s,
@@ -667,6 +683,9 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
         "| orbit radius sigma (km) | {:.4} (200-trial pilot) | {:.4} | |\n",
         p.pilot_radius_sigma_km, r.radius_km.std
     );
+}
+
+fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
     let _ = writeln!(s, "## Percentiles\n");
     let _ = writeln!(s, "| outcome | mean | std | min | p05 | p50 | p95 | max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");

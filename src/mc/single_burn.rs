@@ -111,6 +111,8 @@ pub struct NominalBurn {
     pub design_duration_s: f64,
     /// Status of that design, as text.
     pub design_status: String,
+    /// Whether that design met its goals (a study on a failed design is a failed study).
+    pub design_converged: bool,
     /// Weights `1 / tol` per residual row.
     pub weights: Vec<f64>,
     /// Raw residuals at the designed duration.
@@ -307,6 +309,7 @@ impl SingleBurnStudy {
                 elements: cfg.elements,
                 design_duration_s: design.duration_s,
                 design_status: design.message(),
+                design_converged: design.converged(),
                 weights: Vec::new(),
                 residuals: Vec::new(),
                 jacobian: Vec::new(),
