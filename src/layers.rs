@@ -12,7 +12,7 @@
 //! |---|---|
 //! | 0 foundation | `constants`, `error`, `state`, `time`, `scp` (a generic engine), `layers`, `io::check` (range checks, `finite`/`positive`), `io::limits` (documented ranges), `io::atomic`, `io::paths` |
 //! | 1 physics and file formats | `frames`, `bodies`, `elements`, `integrate`, `dynamics`, `data`, `propulsion`, `propagate`, `orbit_measure`, `mc::covariance` (6x6 Cholesky, also used by the OPM reader), `io` (OEM, OPM, OCM, CCSDS, thrust history, GMAT script, report, plot) |
-//! | 2 config (problem-file schema) | `io::config` (`[campaign]`, `[target]` with the goal vocabulary, `[eol]`, `[montecarlo]`), `optimize::config` (`[optimizer]`, left under `optimize/` while that module is being split), `io::problem` (`Problem`, the core tables) |
+//! | 2 config (problem-file schema) | `io::config` (`[campaign]`, `[target]` with the goal vocabulary, `[eol]`, `[montecarlo]`), `optimize::config` (`[optimizer]`, left under `optimize/` while that module is being split), `io::problem` (`Problem`, the core tables), `io::od_input` (the initial state from an OPM, OEM or any frame) |
 //! | 3 models | `scenario` (problem to models), `apsides` (where to burn, orbit summaries, impulsive estimates) |
 //! | 4 burn design | `target` |
 //! | 5 end of life | `eol` |
