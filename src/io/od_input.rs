@@ -167,6 +167,14 @@ pub fn resolve(
             description,
         )
     } else {
+        if src.epoch.is_empty() {
+            return Err(invalid(
+                &ctx,
+                "initial_state.epoch",
+                "missing",
+                "missing field `epoch`: give the epoch of the state (an OPM gives its own)",
+            ));
+        }
         let epoch = crate::time::parse_epoch(src.epoch)
             .map_err(|e| invalid(&ctx, "initial_state.epoch", src.epoch, e.reason()))?;
         let frame = state_frame(&ctx, src.frame)?;
@@ -249,8 +257,13 @@ pub fn resolve(
         None
     };
     let earth_ref = earth.as_ref().map(|e| e as &dyn crate::frames::fk5::EarthAttitudeProvider);
-    let j = jacobian_to_eme2000(frame, epoch, earth_ref)?;
-    let (r, v) = split(&(j * stack(&r, &v)));
+    // EME2000 stays as written (a product with the identity would spread one NaN over
+    // all six components and move the range checks' message off the key written).
+    let (r, v) = if frame == StateFrame::Eme2000 {
+        (r, v)
+    } else {
+        split(&(jacobian_to_eme2000(frame, epoch, earth_ref)? * stack(&r, &v)))
+    };
     let covariance = match covariance {
         Some((cf, c)) => Some(to_array(&covariance_to_eme2000(cf, epoch, &r, &v, &c, earth_ref)?)),
         None => None,
