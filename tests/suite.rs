@@ -25,6 +25,8 @@ mod campaign_fixed_epoch;
 mod campaign_gmat_export;
 #[path = "campaign_table2.rs"]
 mod campaign_table2;
+#[path = "check_command.rs"]
+mod check_command;
 #[path = "cli_propagate.rs"]
 mod cli_propagate;
 #[path = "cli_subcommands.rs"]
@@ -69,6 +71,8 @@ mod optimize_linearity;
 mod optimize_table;
 #[path = "optimize_verify.rs"]
 mod optimize_verify;
+#[path = "od_input.rs"]
+mod od_input;
 #[path = "orbit_measure.rs"]
 mod orbit_measure;
 #[path = "prop_convergence.rs"]

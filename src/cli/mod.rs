@@ -65,6 +65,16 @@ pub enum Command {
     Propagate {
         /// Problem file (TOML).
         file: PathBuf,
+        /// Frame of `ephemeris.oem`: EME2000, GCRF or ITRF (also TEME); the CSV stays EME2000.
+        #[arg(long, default_value = "EME2000", value_parser = parse_frame)]
+        frame: crate::frames::convert::StateFrame,
+    },
+    /// Validate a problem file without running it: every error at once (file, line,
+    /// key, value, allowed range), and the commands the file can run.
+    #[command(after_help = "Example:\n  apsis check problems/fermi-2022-appendix-a-mc.toml")]
+    Check {
+        /// Problem file (TOML).
+        file: PathBuf,
     },
     /// Design one finite burn with the differential corrector (paper section 2.4) and
     /// write the thrust history file, predicted ephemeris and burn summary.
@@ -326,17 +336,44 @@ impl RunClock {
     }
 }
 
+/// `--frame NAME` (see [`crate::frames::convert::StateFrame::parse`]).
+fn parse_frame(name: &str) -> std::result::Result<crate::frames::convert::StateFrame, String> {
+    crate::frames::convert::StateFrame::parse(name)
+        .ok_or_else(|| format!("`{name}`: supported frames are {}", crate::frames::convert::FRAME_NAMES))
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> crate::Result<Outcome> {
     use crate::io::problem::Problem;
     let common = &cli.common;
     let clock = RunClock::start();
     match &cli.command {
-        Command::Propagate { file } => {
+        Command::Check { file } => {
+            let report = crate::commands::check::check_file(file)?;
+            match common.format {
+                Format::Json => print_out(&format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&report)
+                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+                )),
+                _ => print_out(&report.to_text()),
+            }
+            if report.errors.is_empty() {
+                Ok(Outcome::Success)
+            } else {
+                Err(crate::ApsisError::invalid(
+                    file.display().to_string(),
+                    "(problem file)",
+                    format!("{} error(s)", report.errors.len()),
+                    "listed above",
+                ))
+            }
+        }
+        Command::Propagate { file, frame } => {
             let problem = Problem::from_file(file)?;
             let out = writable_output_dir(common, &problem)?;
             let spinner = Spinner::start(common, "propagating");
-            let report = crate::commands::propagate::run_propagate(&problem, &out)?;
+            let report = crate::commands::propagate::run_propagate_in(&problem, &out, *frame)?;
             spinner.finish();
             let csv_path = out.join("ephemeris.csv");
             let csv = std::fs::read_to_string(&csv_path)
@@ -501,7 +538,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let before = PlotSnapshot::of(&out);
             let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
             let md = crate::mc::report::markdown(&report, &[]);
-            write_run_report(&problem, "montecarlo", &md, &out, &before)?;
+            let failed = report.nominal.as_ref().is_some_and(|n| !n.converged);
+            write_run_report_with_status(
+                &problem,
+                "montecarlo",
+                &md,
+                &out,
+                &before,
+                failed.then_some(report.status.as_str()),
+            )?;
             let trials_csv = match shard {
                 Some(s) if *s != crate::mc::Shard::WHOLE => {
                     format!("trials-shard-{}-of-{}.csv", s.index, s.count)
@@ -511,6 +556,11 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let csv = read_csv(&out.join(trials_csv))?;
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "montecarlo", &problem, clock);
+            // A failed nominal design is a failed study (exit 1).
+            if report.nominal.as_ref().is_some_and(|n| !n.converged) {
+                eprintln!("{}", report.status);
+                return Ok(Outcome::GoalNotMet);
+            }
             Ok(Outcome::Success)
         }
         Command::MontecarloMerge { files } => {
@@ -806,9 +856,24 @@ fn write_run_report(
     out: &std::path::Path,
     before: &PlotSnapshot,
 ) -> crate::Result<()> {
+    write_run_report_with_status(problem, command, markdown, out, before, None)
+}
+
+/// [`write_run_report`] with a failure stated first, under the title.
+fn write_run_report_with_status(
+    problem: &crate::io::problem::Problem,
+    command: &str,
+    markdown: &str,
+    out: &std::path::Path,
+    before: &PlotSnapshot,
+    failure: Option<&str>,
+) -> crate::Result<()> {
     use crate::io::report::{describe_data_file, Report};
     let name = problem.name.clone().unwrap_or_else(|| "problem".into());
     let mut r = Report::new(&format!("apsis {command}: {name}"));
+    if let Some(f) = failure {
+        r.paragraph(&format!("**{f}**"));
+    }
     r.paragraph(&format!(
         "apsis {} {command} on `{}`; files in `{}`.",
         env!("CARGO_PKG_VERSION"),

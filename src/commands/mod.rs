@@ -3,6 +3,7 @@
 //! (`crate::cli`) only parses arguments and prints.
 
 pub mod campaign_mc;
+pub mod check;
 pub mod eol;
 pub mod propagate;
 
