@@ -71,6 +71,8 @@ mod prop_convergence;
 mod prop_problem_parser;
 #[path = "prop_propulsion.rs"]
 mod prop_propulsion;
+#[path = "robust.rs"]
+mod robust;
 #[path = "scp.rs"]
 mod scp;
 #[path = "spaceweather_cssi.rs"]

@@ -100,9 +100,15 @@ pub enum Command {
         /// Campaign problem file (TOML) with an `[optimizer]` table.
         file: PathBuf,
         /// Run the trade study instead: fuel and margin against the target altitude, and
-        /// the highest circular altitude that keeps the reserve.
-        #[arg(long)]
+        /// the highest circular altitude that keeps the reserve (with the probability of
+        /// `[optimizer] reserve_probability`, when the problem sets one).
+        #[arg(long, conflicts_with = "calibration_trade")]
         trade: bool,
+        /// Run the calibration trade instead (needs `[optimizer] reserve_probability`):
+        /// checkout-burn length against the thrust-scale posterior, the final-orbit spread,
+        /// P(reserve) and fuel (`calibration-trade.{json,md,svg}`).
+        #[arg(long)]
+        calibration_trade: bool,
     },
     /// Monte Carlo of the single burn (paper section 3): perturb the state and Cd/Cr at
     /// the data cut-off, retarget, apply execution errors, propagate with stochastic
@@ -392,11 +398,29 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Optimize { file, trade } => {
+        Command::Optimize {
+            file,
+            trade,
+            calibration_trade,
+        } => {
             let problem = Problem::from_file(file)?;
             let out = output_dir(common, &problem);
             let before = PlotSnapshot::of(&out);
             let progress = OptimizeProgress::new(common);
+            if *calibration_trade {
+                let report = crate::optimize::calibration::run_calibration_trade_observed(
+                    &problem,
+                    &out,
+                    progress.observer(),
+                )?;
+                progress.finish();
+                let md = crate::optimize::calibration::markdown(&report);
+                write_run_report(&problem, "optimize --calibration-trade", &md, &out, &before)?;
+                let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+                emit(common, &report, &md, &csv, &out)?;
+                log_run(&out, "optimize --calibration-trade", &problem, clock);
+                return Ok(Outcome::Success);
+            }
             if *trade {
                 let report = crate::optimize::trade::run_trade_observed(
                     &problem,

@@ -5,6 +5,8 @@
 //! target_perigee_alt_km = 563.0     # default: the template's last burn goals
 //! target_apogee_alt_km = 563.0
 //! calibration_min_fraction = 0.5    # calibration burns in [0.5 d, d] of their template d
+//! calibration_max_fraction = 1.0    # ... or up to this multiple of d (default 1)
+//! reserve_probability = 0.99        # chance-constrained reserve (needs [montecarlo])
 //! max_burn_s = 900.0
 //! [optimizer.scp]                   # any ScpSettings field, over the optimizer's defaults
 //! max_iterations = 60
@@ -57,6 +59,22 @@ pub struct OptimizerConfig {
     /// `[fraction x duration_s, duration_s]` (default 0.5).
     #[serde(default = "default_calibration_fraction")]
     pub calibration_min_fraction: f64,
+    /// A calibration burn may be lengthened up to `fraction x duration_s` (default 1: at
+    /// most its template duration). Above 1 the optimizer may fly longer checkout burns
+    /// where the information they give pays under `reserve_probability`
+    /// ([`super::robust`]).
+    #[serde(default = "default_calibration_max_fraction")]
+    pub calibration_max_fraction: f64,
+    /// Probability with which the end-of-life reserve must hold under the problem's
+    /// campaign error model (`[montecarlo]`, as `apsis montecarlo --campaign` flies it),
+    /// in (0.5, 0.99999]; default none: the reserve is deterministic. See
+    /// [`super::robust`].
+    #[serde(default)]
+    pub reserve_probability: Option<f64>,
+    /// Multiples of the checkout burns' template durations that
+    /// `apsis optimize --calibration-trade` sweeps (default 0.5, 1, 2, 4, 8).
+    #[serde(default = "default_calibration_trade_factors")]
+    pub calibration_trade_factors: Vec<f64>,
     /// Longest burn, s (default 900).
     #[serde(default = "default_max_burn")]
     pub max_burn_s: f64,
@@ -135,6 +153,12 @@ impl Default for TradeConfig {
 fn default_calibration_fraction() -> f64 {
     0.5
 }
+fn default_calibration_trade_factors() -> Vec<f64> {
+    vec![0.5, 1.0, 2.0, 4.0, 8.0]
+}
+fn default_calibration_max_fraction() -> f64 {
+    1.0
+}
 fn default_max_burn() -> f64 {
     900.0
 }
@@ -174,6 +198,9 @@ impl Default for OptimizerConfig {
             checkout_interval_s: None,
             window_days: None,
             calibration_min_fraction: default_calibration_fraction(),
+            calibration_max_fraction: default_calibration_max_fraction(),
+            reserve_probability: None,
+            calibration_trade_factors: default_calibration_trade_factors(),
             max_burn_s: default_max_burn(),
             max_offset_orbits: default_max_offset(),
             multi_start_offsets_orbits: default_starts(),
@@ -315,6 +342,45 @@ impl OptimizerConfig {
                 self.calibration_min_fraction,
                 "must be in [0, 1]",
             ));
+        }
+        if !(self.calibration_max_fraction.is_finite()
+            && (1.0..=1000.0).contains(&self.calibration_max_fraction))
+        {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.calibration_max_fraction",
+                self.calibration_max_fraction,
+                "must be in [1, 1000] (a multiple of the template's duration_s)",
+            ));
+        }
+        if self.calibration_trade_factors.is_empty() {
+            return Err(ApsisError::invalid(
+                ctx,
+                "optimizer.calibration_trade_factors",
+                "[]",
+                "give at least one multiple of the checkout durations",
+            ));
+        }
+        for (i, &f) in self.calibration_trade_factors.iter().enumerate() {
+            if !(f.is_finite() && f > 0.0 && f <= 1000.0) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    format!("optimizer.calibration_trade_factors[{i}]"),
+                    f,
+                    "must be in (0, 1000]",
+                ));
+            }
+        }
+        if let Some(p) = self.reserve_probability {
+            let (lo, hi) = super::robust::PROBABILITY_RANGE;
+            if !(p.is_finite() && p > lo && p <= hi) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "optimizer.reserve_probability",
+                    p,
+                    format!("must be in ({lo}, {hi}]"),
+                ));
+            }
         }
         // A day of firing is far beyond any tank a LEO spacecraft carries.
         crate::io::check::Limits::above(0.0, 86_400.0, "s").check(

@@ -38,12 +38,14 @@
 //!    (`apsis evaluate`) are reported beside it.
 
 pub mod bound;
+pub mod calibration;
 pub mod config;
 pub mod multistart;
 pub mod output;
 pub mod plan;
 pub mod polish;
 pub mod problem;
+pub mod robust;
 pub mod progress;
 pub mod report;
 pub mod run;

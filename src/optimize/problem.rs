@@ -280,6 +280,25 @@ pub struct ReserveSpec {
     pub unusable_fuel_kg: f64,
     /// The deorbit fuel model used in the loop.
     pub deorbit: Arc<dyn DeorbitModel>,
+    /// The reserve must hold with a probability (`[optimizer] reserve_probability`,
+    /// [`super::robust`]); `None`: deterministic.
+    pub chance: Option<Arc<super::robust::ChanceConstraint>>,
+}
+
+impl ReserveSpec {
+    /// The margin a run needs: the reserve, plus `z_p sd` of its linear-covariance
+    /// margin under a chance constraint (module docs of [`super::robust`]).
+    pub fn required_margin_kg(&self, run: &CampaignRun) -> Result<f64> {
+        Ok(self.reserve_kg + self.back_off_kg(run)?)
+    }
+
+    /// `z_p sd` of the run's margin (0 without a chance constraint), kg.
+    pub fn back_off_kg(&self, run: &CampaignRun) -> Result<f64> {
+        match &self.chance {
+            Some(c) => Ok(c.z * c.of_run(run, self)?.margin_sigma_kg),
+            None => Ok(0.0),
+        }
+    }
 }
 
 /// Everything fixed about a campaign except the plan's variables.
@@ -547,7 +566,12 @@ impl CampaignModel {
             inequalities.push((self.band.min_alt_km - b.perigee_alt_km) / alt_unit_km);
             inequalities.push((b.apogee_alt_km - self.band.max_alt_km) / alt_unit_km);
         }
-        inequalities.push((self.reserve.reserve_kg - run.fuel_after_deorbit_kg) / fuel_unit_kg);
+        // A run the linear model cannot take has no finite standard deviation: the
+        // residual is then non-finite and the engine rejects the point.
+        let back_off = self.reserve.back_off_kg(run).unwrap_or(f64::NAN);
+        inequalities.push(
+            (self.reserve.reserve_kg + back_off - run.fuel_after_deorbit_kg) / fuel_unit_kg,
+        );
         Evaluation {
             objective: run.total_fuel_kg / fuel_unit_kg,
             equalities: t.residuals(&run.final_mean, alt_unit_km),
@@ -569,10 +593,17 @@ impl CampaignModel {
                 s.name, self.band.max_alt_km
             ));
         }
-        ineq.push(format!(
-            "end-of-life reserve: usable fuel after the deorbit >= {} kg",
-            self.reserve.reserve_kg
-        ));
+        ineq.push(match &self.reserve.chance {
+            Some(c) => format!(
+                "end-of-life reserve: P(usable fuel after the deorbit >= {} kg) >= {} \
+                 (linear covariance: mean - {:.3} sd)",
+                self.reserve.reserve_kg, c.probability, c.z
+            ),
+            None => format!(
+                "end-of-life reserve: usable fuel after the deorbit >= {} kg",
+                self.reserve.reserve_kg
+            ),
+        });
         (eq, ineq)
     }
 
@@ -820,5 +851,31 @@ impl ScpProblem for CampaignProblem {
     }
     fn inequality_names(&self) -> Vec<String> {
         self.model.constraint_names(&self.plan.slots).1
+    }
+    fn cone_dimensions(&self) -> Vec<(usize, usize)> {
+        match &self.model.reserve.chance {
+            Some(c) => vec![(2 * self.plan.len(), c.n_sources(self.plan.len()))],
+            None => Vec::new(),
+        }
+    }
+    /// The reserve row's cone: `g = (reserve - mean + z ||c||) / F`, so the vector is
+    /// `z c / F` and its Jacobian `z (dc/dp) / F` ([`super::robust`]).
+    fn cone_terms(
+        &self,
+        p: &[f64],
+        _value: &Evaluation,
+    ) -> Option<Result<Vec<crate::scp::ConeTerm>>> {
+        let chance = self.model.reserve.chance.as_ref()?;
+        let f = chance.z / self.model.scaling.fuel_unit_kg;
+        Some((|| {
+            let run = self.run(p)?;
+            let lc = chance.of_run(&run, &self.model.reserve)?;
+            let jac = chance.jacobian(&run, &self.model.reserve)?;
+            Ok(vec![crate::scp::ConeTerm {
+                inequality: 2 * self.plan.len(),
+                vector: lc.contributions_kg.iter().map(|c| f * c).collect(),
+                jacobian: jac * f,
+            }])
+        })())
     }
 }

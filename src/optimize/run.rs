@@ -187,8 +187,10 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         p = outcome.p.clone();
         let run = problem.run(&p)?;
         let (new_bias, full) = calibrate(&model, &run)?;
-        let margin_ok =
-            full.margin_kg >= model.reserve.reserve_kg - setup.scp.tol_feasibility * fuel_unit;
+        // The margin the reserve needs: the reserve itself, plus z_p sd under a chance
+        // constraint (the loop's linear covariance of this run).
+        let required_kg = model.reserve.required_margin_kg(&run)?;
+        let margin_ok = full.margin_kg >= required_kg - setup.scp.tol_feasibility * fuel_unit;
         pass += 1;
         // Done when the full model agrees that the reserve is met and the loop did not end
         // on the reserve (an infeasible end may be the surrogate's calibration error at a
@@ -198,7 +200,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         // moves the surrogate, cannot be met after re-calibrating either.
         let hopeless = recalibration_cannot_help(
             matches!(outcome.status, ScpStatus::Infeasible { .. }),
-            model.reserve.reserve_kg - full.margin_kg,
+            required_kg - full.margin_kg,
             new_bias - bias,
         );
         if settled

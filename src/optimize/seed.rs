@@ -143,8 +143,11 @@ pub fn generated_template(start: &MeanApsides, target: &MeanApsides) -> Template
 /// Bounds on the durations of the seeded plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DurationLimits {
-    /// A calibration burn lies in `[fraction x template duration, template duration]`.
+    /// A calibration burn lies in `[min fraction x template duration, max fraction x
+    /// template duration]`.
     pub calibration_min_fraction: f64,
+    /// See `calibration_min_fraction` (1: at most the template duration).
+    pub calibration_max_fraction: f64,
     /// Largest duration of any other burn, s.
     pub max_burn_s: f64,
 }
@@ -257,7 +260,10 @@ pub fn impulsive_seed(
             .floor()
             .max(0.0) as u32;
         let (min_d, max_d) = match burn.calibration_duration_s {
-            Some(d) => (limits.calibration_min_fraction * d, d),
+            Some(d) => (
+                limits.calibration_min_fraction * d,
+                limits.calibration_max_fraction * d,
+            ),
             None => (0.0, limits.max_burn_s),
         };
         let slot = BurnSlot {

@@ -242,6 +242,7 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
             reserve_kg: config.reserve_kg.unwrap_or(eol.required_reserve_kg),
             unusable_fuel_kg: eol.unusable_residual_kg,
             deorbit,
+            chance: None,
         },
         checkout_s,
         final_coast_s: campaign
@@ -252,9 +253,16 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         window_end,
         scaling,
     };
+    let mut model = model;
+    if let Some(p) = config.reserve_probability {
+        model.reserve.chance = Some(Arc::new(chance_constraint(
+            problem, &ctx, p, &template, &model,
+        )?));
+    }
     Ok(Setup {
         limits: DurationLimits {
             calibration_min_fraction: config.calibration_min_fraction,
+            calibration_max_fraction: config.calibration_max_fraction,
             max_burn_s: config.max_burn_s,
         },
         problem: problem.clone(),
@@ -269,6 +277,59 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
         campaign,
         observer: progress::Observer::default(),
     })
+}
+
+/// The chance constraint of `reserve_probability = p`: the problem's `[montecarlo]`
+/// campaign error model, refused (naming the key) when the problem has none.
+fn chance_constraint(
+    problem: &Problem,
+    ctx: &str,
+    p: f64,
+    template: &Template,
+    model: &CampaignModel,
+) -> Result<super::robust::ChanceConstraint> {
+    use crate::io::config::montecarlo_campaign::CampaignMcSettings;
+    let refuse = |why: String| {
+        ApsisError::invalid(ctx, "optimizer.reserve_probability", p, why)
+    };
+    let table = problem.montecarlo.as_ref().ok_or_else(|| {
+        refuse(
+            "needs the campaign error model of a [montecarlo] table (thrust_scale, \
+             maneuver_magnitude, calibration: see problems/fermi-2022-table2-mc.toml)"
+                .into(),
+        )
+    })?;
+    let is_campaign = table
+        .as_table()
+        .is_some_and(|t| ["thrust_scale", "calibration"].iter().any(|k| t.contains_key(*k)));
+    if !is_campaign {
+        return Err(refuse(
+            "the [montecarlo] table is a single-burn study's; the chance constraint needs the \
+             campaign error model (thrust_scale, calibration)"
+                .into(),
+        ));
+    }
+    let settings: CampaignMcSettings = table.clone().try_into().map_err(|e: toml::de::Error| {
+        ApsisError::invalid(ctx, "montecarlo", "(table)", e.to_string())
+    })?;
+    settings
+        .validate(template.burns.len())
+        .map_err(|e| crate::io::config::montecarlo::rename_settings_error(ctx, e))?;
+    let beta = super::robust::mass_flow_exponent(
+        &model.system,
+        model.initial.mass_kg - model.dry_mass_kg,
+    )?;
+    let errors = super::robust::ErrorModel::from_settings(&settings, beta);
+    let fixed = template
+        .burns
+        .iter()
+        .map(|b| b.calibration_duration_s.is_some())
+        .collect();
+    // The start orbit as every other orbit is read: measured over two orbits.
+    let start = crate::orbit_measure::measure(&model.propagator, &model.initial)?
+        .orbit
+        .apsides();
+    Ok(super::robust::ChanceConstraint::new(p, errors, fixed, start))
 }
 
 impl Setup {

@@ -73,7 +73,7 @@ pub(crate) fn statement(
             .collect::<Vec<_>>()
             .join("; ")
     };
-    let reserve = model_reserve_sentence(setup, eol);
+    let reserve = model_reserve_sentence(setup, run, eol);
     let binding = binding_constraints(problem, &outcome.evaluation, tol);
     let binding = if binding.is_empty() {
         String::new()
@@ -128,8 +128,11 @@ pub fn binding_constraints(
 }
 
 /// The full EOL model's reserve in one clause.
-fn model_reserve_sentence(setup: &Setup, eol: &EolReport) -> String {
+fn model_reserve_sentence(setup: &Setup, run: &CampaignRun, eol: &EolReport) -> String {
     let need = setup.model.reserve.reserve_kg;
+    if let Some(chance) = &setup.model.reserve.chance {
+        return chance_sentence(setup, chance, run, eol);
+    }
     if eol.margin_kg >= need - 1e-6 {
         format!(
             "full EOL model: {:.3} kg usable after a {:.3} kg deorbit (reserve {need} kg met)",
@@ -142,6 +145,37 @@ fn model_reserve_sentence(setup: &Setup, eol: &EolReport) -> String {
             eol.deorbit_fuel_kg,
             need - eol.margin_kg
         )
+    }
+}
+
+/// The chance-constrained reserve of a run: the probability the linear model gives the
+/// full EOL model's margin, and the margin `reserve + z sd` the probability needs.
+fn chance_sentence(
+    setup: &Setup,
+    chance: &super::robust::ChanceConstraint,
+    run: &CampaignRun,
+    eol: &EolReport,
+) -> String {
+    let need = setup.model.reserve.reserve_kg;
+    match chance.of_run(run, &setup.model.reserve) {
+        Ok(lc) => {
+            let sd = lc.margin_sigma_kg;
+            let mut lc_full = lc.clone();
+            lc_full.margin_mean_kg = eol.margin_kg;
+            let reached = lc_full.probability(need);
+            let required = need + chance.z * sd;
+            let verdict = if eol.margin_kg >= required - 1e-6 {
+                "met".to_string()
+            } else {
+                format!("NOT met: the margin would need to be {required:.3} kg")
+            };
+            format!(
+                "full EOL model: {:.3} kg usable after a {:.3} kg deorbit; linear covariance: margin sd {sd:.3} kg, \
+                 P(reserve {need} kg) = {reached:.5} against the required {} (margin needed {required:.3} kg: {verdict})",
+                eol.margin_kg, eol.deorbit_fuel_kg, chance.probability
+            )
+        }
+        Err(e) => format!("the linear covariance of the margin failed: {e}"),
     }
 }
 

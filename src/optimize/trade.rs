@@ -37,8 +37,16 @@ pub struct TradeRow {
     pub deorbit_fuel_kg: f64,
     /// Usable fuel after the deorbit (full model), kg.
     pub margin_kg: f64,
-    /// Whether the reserve is kept.
+    /// Whether the reserve is kept (with the required probability under a chance
+    /// constraint: the margin at least `required_margin_kg`).
     pub reserve_met: bool,
+    /// The margin the reserve needs: the reserve, plus `z_p sd` under
+    /// `reserve_probability` ([`super::robust`]), kg.
+    #[serde(default)]
+    pub required_margin_kg: f64,
+    /// `P(margin >= reserve)` of the linear covariance model, under a chance constraint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reserve_probability: Option<f64>,
 }
 
 /// The trade report.
@@ -85,6 +93,15 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
     let seed = s.seed()?;
     let o = optimize(&s, &seed)?;
     let reserve = base.model.reserve.reserve_kg;
+    // Under a chance constraint the margin must cover z_p sd of this plan's margin too.
+    let (required, probability) = match &base.model.reserve.chance {
+        Some(c) => {
+            let mut lc = c.of_run(&o.run, &s.model.reserve)?;
+            lc.margin_mean_kg = o.eol.margin_kg;
+            (reserve + c.z * lc.margin_sigma_kg, Some(lc.probability(reserve)))
+        }
+        None => (reserve, None),
+    };
     Ok(TradeRow {
         target_alt_km: alt_km,
         status: super::status::status_name(&o.status).into(),
@@ -92,7 +109,9 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
         delta_v_ms: o.run.total_delta_v_ms,
         deorbit_fuel_kg: o.eol.deorbit_fuel_kg,
         margin_kg: o.eol.margin_kg,
-        reserve_met: o.eol.margin_kg >= reserve,
+        reserve_met: o.eol.margin_kg >= required,
+        required_margin_kg: required,
+        reserve_probability: probability,
     })
 }
 
@@ -149,7 +168,7 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
             // Regula falsi with the Illinois modification (Dowell & Jarratt 1971): when the
             // same end is kept twice its function value is halved, so the bracket shrinks
             // from both sides instead of stagnating at one.
-            let f = |r: &TradeRow| r.margin_kg - reserve;
+            let f = |r: &TradeRow| r.margin_kg - r.required_margin_kg;
             let (mut f_lo, mut f_hi) = (f(&lo), f(&hi));
             let mut last_side = 0i8;
             for _ in 0..MAX_SECANT_STEPS {
@@ -180,8 +199,17 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
             // The answer is the highest altitude known to keep the reserve.
             let h = lo.target_alt_km;
             let check = trade_point(base, h, true)?;
+            let kept = match &base.model.reserve.chance {
+                Some(c) => format!(
+                    "{reserve} kg after reentry with probability {} (linear covariance, margin needed {:.3} kg, P = {:.5})",
+                    c.probability,
+                    check.required_margin_kg,
+                    check.reserve_probability.unwrap_or(f64::NAN)
+                ),
+                None => format!("{reserve} kg after reentry"),
+            };
             let st = format!(
-                "highest circular altitude keeping {reserve} kg after reentry: {h:.2} km (margin {:.3} kg with the reserve constraint active, status {})",
+                "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg with the reserve constraint active, status {})",
                 check.margin_kg, check.status
             );
             (Some(h), Some(check), st)
@@ -245,11 +273,20 @@ pub fn markdown(r: &TradeReport) -> String {
     let mut s =
         String::from("# Reserve trade: fuel and margin against circular target altitude\n\n");
     let _ = writeln!(s, "{}.\n", r.statement);
-    let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Reserve {} kg |\n|---|---|---|---|---|---|---|", r.reserve_kg);
+    let chance = r.rows.iter().any(|row| row.reserve_probability.is_some());
+    if chance {
+        let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Margin needed (kg) | P(reserve), linear covariance | Reserve {} kg |\n|---|---|---|---|---|---|---|---|---|", r.reserve_kg);
+    } else {
+        let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Reserve {} kg |\n|---|---|---|---|---|---|---|", r.reserve_kg);
+    }
     for row in r.rows.iter().chain(r.at_max.iter()) {
+        let extra = match row.reserve_probability {
+            Some(p) => format!(" {:.3} | {p:.5} |", row.required_margin_kg),
+            None => String::new(),
+        };
         let _ = writeln!(
             s,
-            "| {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+            "| {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} |{extra} {} |",
             row.target_alt_km,
             row.status,
             row.fuel_kg,

@@ -7,7 +7,7 @@
 //! also costs two evaluations (Fornberg 1988 coefficients). The perturbed points are built
 //! and reduced in a fixed order, so a parallel run gives the same bits as a serial one.
 
-use super::{Evaluation, Jacobian, ScpProblem};
+use super::{ConeTerm, Evaluation, Jacobian, ScpProblem};
 use crate::{ApsisError, Result};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -25,6 +25,8 @@ pub struct Linearization {
     pub jac_inequalities: DMatrix<f64>,
     /// Evaluations spent on the derivatives.
     pub n_evaluations: usize,
+    /// Second-order-cone forms of inequalities ([`ScpProblem::cone_terms`]), if any.
+    pub cones: Vec<ConeTerm>,
 }
 
 /// Which difference formula a variable uses.
@@ -39,8 +41,49 @@ enum Stencil {
 }
 
 /// Linearises `problem` at `p`, where `value = problem.evaluate(p)`: the problem's own
-/// Jacobian if it supplies one, else finite differences (in parallel if `parallel`).
+/// Jacobian if it supplies one, else finite differences (in parallel if `parallel`), with
+/// the problem's cone terms.
 pub fn linearize(
+    problem: &dyn ScpProblem,
+    p: &[f64],
+    value: Evaluation,
+    parallel: bool,
+) -> Result<Linearization> {
+    let mut lin = linearize_functions(problem, p, value, parallel)?;
+    if let Some(cones) = problem.cone_terms(p, &lin.value) {
+        lin.cones = cones?;
+        check_cones(problem, &lin.cones)?;
+    }
+    Ok(lin)
+}
+
+/// The cone terms must match [`ScpProblem::cone_dimensions`] and be finite.
+fn check_cones(problem: &dyn ScpProblem, cones: &[ConeTerm]) -> Result<()> {
+    let dims = problem.cone_dimensions();
+    let shape: Vec<(usize, usize)> = cones.iter().map(|c| (c.inequality, c.vector.len())).collect();
+    if shape != dims {
+        return Err(ApsisError::Numerical(format!(
+            "scp: cone terms {shape:?} do not match the declared cones {dims:?}"
+        )));
+    }
+    for c in cones {
+        let finite = c.vector.iter().all(|v| v.is_finite()) && c.jacobian.iter().all(|v| v.is_finite());
+        if !finite
+            || c.jacobian.nrows() != c.vector.len()
+            || c.jacobian.ncols() != problem.n_vars()
+        {
+            return Err(ApsisError::Numerical(format!(
+                "scp: cone term of inequality {} is not finite or has a {}x{} Jacobian",
+                c.inequality,
+                c.jacobian.nrows(),
+                c.jacobian.ncols()
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn linearize_functions(
     problem: &dyn ScpProblem,
     p: &[f64],
     value: Evaluation,
@@ -55,6 +98,7 @@ pub fn linearize(
             jac_equalities: jac.equalities,
             jac_inequalities: jac.inequalities,
             n_evaluations: 0,
+            cones: Vec::new(),
         });
     }
     finite_differences(problem, p, value, parallel)
@@ -126,6 +170,7 @@ pub fn finite_differences(
         jac_equalities: jac_e,
         jac_inequalities: jac_i,
         n_evaluations: 2 * n,
+        cones: Vec::new(),
     })
 }
 

@@ -271,10 +271,72 @@ pub trait ScpProblem: Sync {
         None
     }
 
+    /// The inequalities that have a second-order-cone form ([`ConeTerm`]): pairs of
+    /// (inequality index, length of its vector). The structure is fixed for a run, so the
+    /// subproblem is built once with these cones (default: none, every subproblem an LP or
+    /// QP).
+    fn cone_dimensions(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
+
+    /// The cone terms at `p` (`value` is the evaluation there), one per entry of
+    /// [`Self::cone_dimensions`], in that order. `None` (the default) when the problem has
+    /// none.
+    fn cone_terms(&self, _p: &[f64], _value: &Evaluation) -> Option<Result<Vec<ConeTerm>>> {
+        None
+    }
+
     /// Optional Hessian of the objective in unscaled units (`n x n`, positive semidefinite),
     /// used as the subproblem's quadratic term with [`Curvature::ObjectiveHessian`].
     fn objective_hessian(&self, _p: &[f64]) -> Option<DMatrix<f64>> {
         None
+    }
+}
+
+/// The second-order-cone form of one inequality: `g_j(p) = m_j(p) + ||sigma(p)||`, where
+/// the problem supplies `sigma` at the iterate and its Jacobian. The subproblem then keeps
+/// the norm instead of its linearisation (a chance constraint `mean - z sd >= reserve`,
+/// with `sd = ||sigma||` a linear-covariance standard deviation, is the use that motivates
+/// it; Boyd & Vandenberghe 2004, section 4.4.2):
+///
+/// ```text
+/// m_j + M_j S x + ||sigma_0 + Sigma S x|| <= t_j,
+/// m_j = g_j - ||sigma_0||,   M_j = G_j - sigma_0^T Sigma / ||sigma_0||
+/// ```
+///
+/// so that the cone agrees with the linearised inequality to first order (same value and
+/// gradient at `x = 0`) and carries the norm's curvature beyond it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConeTerm {
+    /// Index of the inequality in [`Evaluation::inequalities`].
+    pub inequality: usize,
+    /// `sigma(p)`, in the inequality's units.
+    pub vector: Vec<f64>,
+    /// `d sigma / dp` (`len(vector) x n_vars`, unscaled units).
+    pub jacobian: DMatrix<f64>,
+}
+
+impl ConeTerm {
+    /// `||sigma||`.
+    pub fn norm(&self) -> f64 {
+        self.vector.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// `d ||sigma|| / dp = sigma^T Sigma / ||sigma||` (zero at `sigma = 0`, a subgradient).
+    pub fn norm_gradient(&self) -> Vec<f64> {
+        let n = self.norm();
+        (0..self.jacobian.ncols())
+            .map(|j| {
+                if n > 0.0 {
+                    (0..self.vector.len())
+                        .map(|i| self.vector[i] * self.jacobian[(i, j)])
+                        .sum::<f64>()
+                        / n
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     }
 }
 

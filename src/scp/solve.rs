@@ -168,7 +168,8 @@ pub fn solve_with_hook(
                 time_limit_s: settings.solver_time_limit_s,
                 proximal_weight: settings.proximal_weight,
             },
-        )?,
+        )?
+        .with_cones(&problem.cone_dimensions())?,
         scales: checked.scales,
         lower: checked.lower,
         upper: checked.upper,

@@ -11,7 +11,14 @@
 //! nonnegative (2n):     x_j <= min((ub_j - p_j)/s_j, r),  -x_j <= -max((lb_j - p_j)/s_j, -r)
 //! nonnegative (m_l):    (a_l o s)^T x / |a_l o s|_inf <= (b_l - a_l^T p) / |a_l o s|_inf
 //! nonnegative (2m_e+m_i): -nu+ <= 0, -nu- <= 0, -t <= 0
+//! second-order (1+q_c):  t_j - m_j - M_j S x >= ||sigma_0 + Sigma S x||   (per cone term)
 //! ```
+//!
+//! The last block is there only for the inequalities the problem gives a cone form
+//! ([`super::ConeTerm`]: `g_j = m_j + ||sigma||`, e.g. a chance constraint whose standard
+//! deviation is a norm). Their nonnegative rows stay, as the cone's tangent plane (implied
+//! by the cone, since a norm lies above its linearisation), so the structure is the same
+//! with or without cones.
 //!
 //! Box bounds and trust region share a row pair per variable, so every entry of `b` is
 //! finite (an absent bound is replaced by the trust radius) and O(1) in scaled units.
@@ -25,7 +32,7 @@ use crate::{ApsisError, Result};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
-    SolverStatus, SupportedConeT, ZeroConeT,
+    SecondOrderConeT, SolverStatus, SupportedConeT, ZeroConeT,
 };
 use nalgebra::DMatrix;
 use std::time::Instant;
@@ -112,6 +119,8 @@ pub struct Subproblem {
     linear_rows: Vec<Vec<f64>>,
     linear: Vec<(Vec<f64>, f64, f64)>,
     proximal_weight: f64,
+    /// Second-order cones: (inequality index, vector length), fixed for the run.
+    cone_dims: Vec<(usize, usize)>,
     cones: Vec<SupportedConeT<f64>>,
     settings: DefaultSettings<f64>,
     solver: Option<DefaultSolver<f64>>,
@@ -181,10 +190,57 @@ impl Subproblem {
             linear_rows,
             linear: linear_rhs,
             proximal_weight: limits.proximal_weight,
+            cone_dims: Vec::new(),
             cones,
             settings,
             solver: None,
         })
+    }
+
+    /// Adds a second-order cone for each `(inequality, q)` of `dims` (module table).
+    pub fn with_cones(mut self, dims: &[(usize, usize)]) -> Result<Self> {
+        for &(j, q) in dims {
+            if j >= self.m_i || q == 0 {
+                return Err(ApsisError::Numerical(format!(
+                    "scp: a cone on inequality {j} of {} with a vector of {q}",
+                    self.m_i
+                )));
+            }
+            self.cones.push(SecondOrderConeT(1 + q));
+        }
+        self.cone_dims = dims.to_vec();
+        self.solver = None;
+        Ok(self)
+    }
+
+    /// The cone terms of `lin`, checked against the structure.
+    fn cone_terms<'l>(&self, lin: &'l Linearization) -> Result<&'l [super::ConeTerm]> {
+        let shape: Vec<(usize, usize)> = lin
+            .cones
+            .iter()
+            .map(|c| (c.inequality, c.vector.len()))
+            .collect();
+        if shape != self.cone_dims {
+            return Err(ApsisError::Numerical(format!(
+                "scp: the linearisation has cones {shape:?}, the subproblem {:?}",
+                self.cone_dims
+            )));
+        }
+        Ok(&lin.cones)
+    }
+
+    /// Row of the first cone and, per cone, `M_j` (the mean part's gradient) and `m_j`.
+    fn cone_rows(&self, lin: &Linearization) -> Vec<(Vec<f64>, f64)> {
+        lin.cones
+            .iter()
+            .map(|c| {
+                let ng = c.norm_gradient();
+                let m: Vec<f64> = (0..self.n)
+                    .map(|j| lin.jac_inequalities[(c.inequality, j)] - ng[j])
+                    .collect();
+                (m, lin.value.inequalities[c.inequality] - c.norm())
+            })
+            .collect()
     }
 
     /// Number of columns of `A`: step, two virtual controls per equality, one buffer per
@@ -196,6 +252,12 @@ impl Subproblem {
     /// Number of rows of `A` (see the module table).
     fn n_rows(&self) -> usize {
         self.m_e + self.m_i + 2 * self.n + self.linear.len() + 2 * self.m_e + self.m_i
+            + self.cone_dims.iter().map(|(_, q)| 1 + q).sum::<usize>()
+    }
+
+    /// First row of the cone block.
+    fn row_cones(&self) -> usize {
+        self.m_e + self.m_i + 2 * self.n + self.linear.len() + 2 * self.m_e + self.m_i
     }
 
     /// Assembles `A` column by column. The pattern depends only on the dimensions, so every
@@ -205,6 +267,14 @@ impl Subproblem {
         let row_box = m_e + m_i;
         let row_linear = row_box + 2 * n;
         let row_slack = row_linear + self.linear.len();
+        let cone_rows = self.cone_rows(lin);
+        // First row of each cone.
+        let mut cone_start = Vec::with_capacity(lin.cones.len());
+        let mut r0 = self.row_cones();
+        for c in &lin.cones {
+            cone_start.push(r0);
+            r0 += 1 + c.vector.len();
+        }
         let mut a = CscBuilder::default();
         for j in 0..n {
             a.start_column();
@@ -219,6 +289,13 @@ impl Subproblem {
             a.push(row_box + 2 * j + 1, -1.0);
             for (l, row) in self.linear_rows.iter().enumerate() {
                 a.push(row_linear + l, row[j]);
+            }
+            // s_0 = t - m - M S x,  s_i = sigma_0,i + (Sigma S x)_i.
+            for (c, cone) in lin.cones.iter().enumerate() {
+                a.push(cone_start[c], cone_rows[c].0[j] * s);
+                for i in 0..cone.vector.len() {
+                    a.push(cone_start[c] + 1 + i, -cone.jacobian[(i, j)] * s);
+                }
             }
         }
         for i in 0..m_e {
@@ -238,6 +315,11 @@ impl Subproblem {
             a.start_column();
             a.push(m_e + r, -1.0);
             a.push(row_slack + 2 * m_e + r, -1.0);
+            for (c, cone) in lin.cones.iter().enumerate() {
+                if cone.inequality == r {
+                    a.push(cone_start[c], -1.0);
+                }
+            }
         }
         a.finish(self.n_rows(), self.n_columns())
     }
@@ -285,7 +367,12 @@ impl Subproblem {
             let ap: f64 = a.iter().zip(data.p).map(|(ai, pi)| ai * pi).sum();
             b.push((upper - ap) / norm);
         }
-        b.resize(self.n_rows(), 0.0);
+        b.resize(self.row_cones(), 0.0);
+        for (cone, (_, m)) in lin.cones.iter().zip(self.cone_rows(lin)) {
+            b.push(-m);
+            b.extend(cone.vector.iter().copied());
+        }
+        debug_assert_eq!(b.len(), self.n_rows());
         b
     }
 
@@ -295,11 +382,13 @@ impl Subproblem {
         data: &SubproblemData,
         almost_solved_max_residual: f64,
     ) -> Result<SubproblemSolution> {
+        self.cone_terms(data.lin)?;
         let a = self.assemble_a(data.lin);
         let p = self.assemble_p(data.curvature);
         let q = self.assemble_q(data.lin, data.penalty_weight);
         let b = self.assemble_b(data);
         self.load(&p, &q, &a, &b)?;
+        let row_cones = self.row_cones();
         let solver = self.solver.as_mut().expect("loaded above");
         let start = Instant::now();
         solver.solve();
@@ -309,7 +398,7 @@ impl Subproblem {
         let mut class = StatusClass::of(status);
         let usable = matches!(class, StatusClass::Solved | StatusClass::AlmostSolved);
         let residual = if usable {
-            residual(&a, &b, &solution.x, self.m_e)
+            residual(&a, &b, &solution.x, self.m_e, row_cones, &self.cone_dims)
         } else {
             f64::INFINITY
         };
@@ -376,9 +465,29 @@ impl Subproblem {
         let eq: f64 = (0..self.m_e)
             .map(|r| (lin.value.equalities[r] + lin.jac_equalities.row(r).dot(&row(&dp))).abs())
             .sum();
+        let cone_rows = self.cone_rows(lin);
         let ineq: f64 = (0..self.m_i)
             .map(|r| {
-                (lin.value.inequalities[r] + lin.jac_inequalities.row(r).dot(&row(&dp))).max(0.0)
+                let cone = lin.cones.iter().position(|c| c.inequality == r);
+                let v = match cone {
+                    // m + M dp + ||sigma_0 + Sigma dp||
+                    Some(c) => {
+                        let (mg, m) = &cone_rows[c];
+                        let sigma = &lin.cones[c];
+                        let md: f64 = mg.iter().zip(&dp).map(|(a, d)| a * d).sum();
+                        let norm = (0..sigma.vector.len())
+                            .map(|i| {
+                                let v = sigma.vector[i]
+                                    + (0..self.n).map(|j| sigma.jacobian[(i, j)] * dp[j]).sum::<f64>();
+                                v * v
+                            })
+                            .sum::<f64>()
+                            .sqrt();
+                        m + md + norm
+                    }
+                    None => lin.value.inequalities[r] + lin.jac_inequalities.row(r).dot(&row(&dp)),
+                };
+                v.max(0.0)
             })
             .sum();
         lin.value.objective + linear + quad + data.penalty_weight * (eq + ineq)
@@ -390,17 +499,27 @@ fn row(dp: &[f64]) -> nalgebra::RowDVector<f64> {
     nalgebra::RowDVector::from_row_slice(dp)
 }
 
-/// Largest violation of `A z + s = b`, `s` in (zero cone of `m_e` rows) x (nonnegative cone).
-fn residual(a: &CscMatrix<f64>, b: &[f64], z: &[f64], m_e: usize) -> f64 {
+/// Largest violation of `A z + s = b`, `s` in (zero cone of `m_e` rows) x (nonnegative
+/// cone) x (the second-order cones of `cone_dims` from row `row_cones`).
+fn residual(
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    z: &[f64],
+    m_e: usize,
+    row_cones: usize,
+    cone_dims: &[(usize, usize)],
+) -> f64 {
     let mut az = vec![0.0; a.m];
     for (j, zj) in z.iter().enumerate().take(a.n) {
         for k in a.colptr[j]..a.colptr[j + 1] {
             az[a.rowval[k]] += a.nzval[k] * zj;
         }
     }
-    az.iter()
+    let linear = az
+        .iter()
         .zip(b)
         .enumerate()
+        .take(row_cones)
         .map(|(r, (lhs, rhs))| {
             let excess = lhs - rhs;
             if r < m_e {
@@ -409,7 +528,17 @@ fn residual(a: &CscMatrix<f64>, b: &[f64], z: &[f64], m_e: usize) -> f64 {
                 excess.max(0.0)
             }
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    // s = b - A z must lie in each cone: s_0 >= ||s_1..q||.
+    let mut r0 = row_cones;
+    let mut cones = 0.0_f64;
+    for &(_, q) in cone_dims {
+        let s: Vec<f64> = (r0..r0 + 1 + q).map(|r| b[r] - az[r]).collect();
+        let tail = s[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
+        cones = cones.max(tail - s[0]);
+        r0 += 1 + q;
+    }
+    linear.max(cones)
 }
 
 /// Column-by-column CSC assembly.
@@ -474,6 +603,7 @@ mod tests {
             jac_equalities: DMatrix::from_element(1, 1, dh),
             jac_inequalities: DMatrix::zeros(0, 1),
             n_evaluations: 0,
+            cones: Vec::new(),
         }
     }
 
