@@ -2,7 +2,10 @@
 //! subproblems against a closed form, and the bad-input refusals of
 //! `[optimizer] reserve_probability`.
 
+mod common;
+
 use apsis::optimize::robust::{normal_cdf, normal_quantile};
+use common::{apsis, problem, stderr, write_problem};
 use apsis::scp::{self, ConeTerm, Evaluation, ScpProblem, ScpSettings, ScpStatus};
 use nalgebra::DMatrix;
 
@@ -114,4 +117,154 @@ fn one_subproblem_solves_an_exact_cone_model() {
     // A linearised constraint would need several steps from 40 (the sd's slope changes
     // along the way); the cone gets there in one accepted step.
     assert_eq!(accepted, 1, "{:?}", out.iterations.len());
+}
+
+
+/// The bundled robust problem with `[optimizer] reserve_probability` replaced by `value`
+/// (`None`: the key removed), and optionally without its `[montecarlo]` table.
+fn robust_variant(value: Option<&str>, keep_montecarlo: bool) -> String {
+    let text = std::fs::read_to_string(problem("fermi-2022-robust.toml")).unwrap();
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with("# The campaign Monte Carlo.") && !keep_montecarlo {
+            break;
+        }
+        if line.starts_with("reserve_probability") {
+            if let Some(v) = value {
+                out.push_str(&format!("reserve_probability = {v}\n"));
+            }
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}
+
+/// p outside (0.5, 0.99999], or a chance constraint without a campaign error model, is
+/// refused with exit 2 naming `optimizer.reserve_probability` (and the value), before any
+/// optimization; the output folder gets nothing.
+#[test]
+fn a_bad_reserve_probability_is_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (value, keep) in [("0.5", true), ("1.0", true), ("0.3", true), ("0.99", false)] {
+        let file = write_problem(dir.path(), "bad.toml", &robust_variant(Some(value), keep));
+        let out_dir = dir.path().join(format!("out-{value}-{keep}"));
+        let out = apsis(
+            dir.path(),
+            &["optimize", file.to_str().unwrap(), "--output", out_dir.to_str().unwrap(), "--quiet"],
+        );
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "p = {value}, montecarlo {keep}: {err}");
+        assert!(err.contains("optimizer.reserve_probability"), "{err}");
+        assert!(err.contains(value.trim_end_matches(".0")), "{err}");
+        if !keep {
+            assert!(err.contains("[montecarlo]"), "{err}");
+        }
+        assert!(!out_dir.join("optimize.json").exists());
+    }
+}
+
+/// The linear-covariance model of a problem's hand design, and its campaign Monte Carlo
+/// trials: for each trial, the margin's deviation from the nominal against the model's
+/// `c . w` with the trial's own draws `w`. Returns (residual RMS, deviation RMS, model sd).
+fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
+    use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
+    use apsis::optimize::problem::{DeorbitModel, ImpulsiveDeorbit, MeanApsides};
+    use apsis::optimize::robust::{lincov, mass_flow_exponent, BurnLine, ErrorModel};
+    use apsis::propulsion::thruster::PropulsionSystem;
+    use std::sync::Arc;
+    let p = apsis::io::problem::Problem::from_file(&problem(name)).unwrap();
+    let settings: CampaignMcSettings = p.montecarlo.clone().unwrap().try_into().unwrap();
+    let study = CampaignStudy::new(&p, settings.clone()).unwrap();
+    let campaign = p.campaign.clone().unwrap();
+    let system = Arc::new(PropulsionSystem::new(&apsis::campaign::propulsion_config(&p).unwrap()).unwrap());
+    let dry = p.dry_mass_kg().unwrap();
+    let initial = apsis::scenario::initial_state(&p).unwrap();
+    let beta = mass_flow_exponent(&system, initial.mass_kg - dry).unwrap();
+    let errors = ErrorModel::from_settings(&settings, beta);
+    let deorbit: Box<dyn DeorbitModel> = Box::new(ImpulsiveDeorbit {
+        system,
+        dry_mass_kg: dry,
+        perigee_steps_km: p.eol.clone().unwrap().perigee_steps_km,
+        bias_kg: 0.0,
+    });
+    let nominal = study.nominal().unwrap();
+    let mut before = MeanApsides::point(&initial).unwrap();
+    let lines: Vec<BurnLine> = nominal
+        .burns
+        .iter()
+        .zip(&campaign.burns)
+        .map(|(b, spec)| {
+            let line = BurnLine {
+                burn_type: spec.burn_type,
+                delta_v_m_s: b.executed_dv_ms,
+                fuel_kg: b.fuel_kg,
+                fixed_duration: spec.duration_s.is_some(),
+                before,
+            };
+            before = MeanApsides {
+                perigee_alt_km: b.post_perigee_alt_km,
+                apogee_alt_km: b.post_apogee_alt_km,
+            };
+            line
+        })
+        .collect();
+    let final_orbit = MeanApsides {
+        perigee_alt_km: nominal.final_perigee_alt_km,
+        apogee_alt_km: nominal.final_apogee_alt_km,
+    };
+    let model = lincov(
+        &errors,
+        &lines,
+        &final_orbit,
+        dry + nominal.fuel_remaining_kg,
+        nominal.margin_kg,
+        deorbit.as_ref(),
+    )
+    .unwrap();
+    let n = lines.len();
+    let runs = study.run(trials, true).unwrap();
+    let (mut res2, mut dev2) = (0.0, 0.0);
+    for t in &runs {
+        let d = settings.draws(t.trial, n);
+        let mut w = vec![(d.thrust_scale - 1.0) / errors.sigma_thrust_scale];
+        w.extend(d.burns.iter().map(|b| b.magnitude_z));
+        w.extend(errors.calibration_burns.iter().map(|&j| d.measurement_z[j]));
+        let predicted: f64 = model.contributions_kg.iter().zip(&w).map(|(c, w)| c * w).sum();
+        let actual = t.margin_kg - nominal.margin_kg;
+        res2 += (actual - predicted).powi(2);
+        dev2 += actual * actual;
+    }
+    let k = runs.len() as f64;
+    ((res2 / k).sqrt(), (dev2 / k).sqrt(), model.margin_sigma_kg)
+}
+
+/// The linear model against the Monte Carlo, trial by trial (a second code path: the
+/// closed loop flown by the full-fidelity trial, every burn re-designed by the targeter
+/// and the deorbit by the full EOL model): with each trial's own draws the model's
+/// prediction of the margin's deviation leaves a residual RMS below 25 % of the
+/// deviations' RMS, i.e. it explains more than 94 % of the variance. The Monte Carlo's own
+/// regression on the same draws explains 99.3 % (results/fermi-2022-table2-mc/DISCUSSION.md:
+/// an 8 % residual); the model's impulsive geometry and the 1 deg direction error it
+/// leaves out (first-order zero) take the rest. And the model's sd against the sample's
+/// RMS deviation, within three standard errors of a sample sd (1/sqrt(2 n)).
+#[test]
+fn lincov_predicts_the_campaign_trials_of_the_hand_design() {
+    const N: u64 = 16;
+    let (res, dev, sd) = lincov_against_trials("fermi-2022-table2-mc.toml", N);
+    assert!(res < 0.25 * dev, "residual {res:.4} kg against deviations {dev:.4} kg");
+    let se = 1.0 / (2.0 * N as f64).sqrt();
+    assert!((sd / dev - 1.0).abs() < 3.0 * se, "model sd {sd:.4} kg, sample {dev:.4} kg");
+}
+
+/// The same check on the problem nobody tuned the model on (another mass, thruster,
+/// scale-factor convention and epoch: problems/smallsat-2027-robust.toml).
+#[test]
+fn lincov_predicts_the_trials_of_an_untuned_problem() {
+    const N: u64 = 16;
+    let (res, dev, sd) = lincov_against_trials("smallsat-2027-robust.toml", N);
+    assert!(res < 0.25 * dev, "residual {res:.4} kg against deviations {dev:.4} kg");
+    let se = 1.0 / (2.0 * N as f64).sqrt();
+    assert!((sd / dev - 1.0).abs() < 3.0 * se, "model sd {sd:.4} kg, sample {dev:.4} kg");
 }

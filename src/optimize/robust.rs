@@ -444,9 +444,24 @@ pub fn lincov(
             axpy(&mut dfuel, -b.fuel_kg, &e);
             axpy(&mut dfuel, -(1.0 - beta) * b.fuel_kg, &dk);
         }
-        match x_apsis {
-            Apsis::Apogee => dr_p = dy_after,
-            Apsis::Perigee => dr_a = dy_after,
+        // The burn leaves its own apsis where it was and the other at r_Y'; when r_Y'
+        // passes r_X (a perigee raised above the old apogee), the two swap names.
+        let r_y_after = other_apsis_after_km(r_x0, r_y0, s * 1e-3 * v);
+        let swapped = match x_apsis {
+            Apsis::Apogee => r_y_after > r_x0,
+            Apsis::Perigee => r_y_after < r_x0,
+        };
+        match (x_apsis, swapped) {
+            (Apsis::Apogee, false) => dr_p = dy_after,
+            (Apsis::Perigee, false) => dr_a = dy_after,
+            (Apsis::Apogee, true) => {
+                dr_p = dx;
+                dr_a = dy_after;
+            }
+            (Apsis::Perigee, true) => {
+                dr_a = dx;
+                dr_p = dy_after;
+            }
         }
         if let Some(c) = cal.iter().position(|&c| c == j) {
             // The measurement of k: (eps + s_y nu) / v, weight v^2 / R (eq. 2).
