@@ -184,12 +184,21 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
     let beta = mass_flow_exponent(&system, initial.mass_kg - dry).unwrap();
     let errors = ErrorModel::from_settings(&settings, beta);
     let deorbit: Box<dyn DeorbitModel> = Box::new(ImpulsiveDeorbit {
-        system,
+        system: system.clone(),
         dry_mass_kg: dry,
         perigee_steps_km: p.eol.clone().unwrap().perigee_steps_km,
         bias_kg: 0.0,
     });
     let nominal = study.nominal().unwrap();
+    // dD/dk of the full EOL model, as the optimizer's set-up takes it (from the seed).
+    let d_k = {
+        let mut q = p.clone();
+        let mut cfg = q.optimizer.clone().unwrap_or_default();
+        cfg.reserve_probability = Some(0.99);
+        q.optimizer = Some(cfg);
+        let s = apsis::optimize::setup(&q).unwrap();
+        s.model.reserve.chance.as_ref().unwrap().deorbit_per_thrust_scale_kg
+    };
     let mut before = MeanApsides::point(&initial).unwrap();
     let lines: Vec<BurnLine> = nominal
         .burns
@@ -221,9 +230,13 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
         dry + nominal.fuel_remaining_kg,
         nominal.margin_kg,
         deorbit.as_ref(),
+        d_k,
     )
     .unwrap();
     let n = lines.len();
+    if std::env::var("APSIS_DEBUG_LINCOV").is_ok() {
+        eprintln!("{name}: c = {:?} sd {} lines {lines:?}", model.contributions_kg, model.margin_sigma_kg);
+    }
     let runs = study.run(trials, true).unwrap();
     let (mut res2, mut dev2) = (0.0, 0.0);
     for t in &runs {
@@ -233,6 +246,9 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
         w.extend(errors.calibration_burns.iter().map(|&j| d.measurement_z[j]));
         let predicted: f64 = model.contributions_kg.iter().zip(&w).map(|(c, w)| c * w).sum();
         let actual = t.margin_kg - nominal.margin_kg;
+        if std::env::var("APSIS_DEBUG_LINCOV").is_ok() {
+            eprintln!("{name} trial {}: actual {actual:+.4} predicted {predicted:+.4} w {w:?}", t.trial);
+        }
         res2 += (actual - predicted).powi(2);
         dev2 += actual * actual;
     }

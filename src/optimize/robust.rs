@@ -66,9 +66,10 @@
 //! linear in the standard normals `w = (dk / s_k, w_1..w_N, nu_c...)`, and `sd = ||c||`.
 //! The mean is the nominal margin (the plan flown without errors). Left out, and stated:
 //! the direction error (first-order zero: a 1 deg cone loses `1 - cos` of the delta-V, a
-//! few mm/s that the re-targeting absorbs); the deorbit's own dependence on the true
-//! thrust (the finite-burn loss of the long deorbit burns, -2.6 kg per unit of `k` in the
-//! Monte Carlo: 0.07 kg of sd); the shift of each burn's own apsis by its finite arc.
+//! few mm/s that the re-targeting absorbs); the shift of each burn's own apsis by its
+//! finite arc. Kept: the deorbit's own dependence on the true thrust, `D_k` (the
+//! finite-burn loss of the long deorbit burns), from two full EOL designs at `k = 1 +- 2 %`
+//! from the seed's final state, `dM -= D_k dk`.
 //! The model is validated against the campaign Monte Carlo of the same plan (issue 22; the
 //! results' DISCUSSION states the difference).
 //!
@@ -367,8 +368,10 @@ fn norm(x: &Row) -> f64 {
 }
 
 /// The linear-covariance margin of a campaign (module docs, eqs. 2-3): `burns` in order,
-/// `final_orbit` and `end_mass_kg` after the campaign, `margin_kg` its nominal margin and
-/// `deorbit` the loop's deorbit model.
+/// `final_orbit` and `end_mass_kg` after the campaign, `margin_kg` its nominal margin,
+/// `deorbit` the loop's deorbit model (its partials in the final apsides and mass) and
+/// `deorbit_per_thrust_scale_kg` the full EOL model's `dD/dk` (the deorbit is flown with
+/// the true thrust; [`deorbit_thrust_sensitivity_kg`]).
 pub fn lincov(
     errors: &ErrorModel,
     burns: &[BurnLine],
@@ -376,6 +379,7 @@ pub fn lincov(
     end_mass_kg: f64,
     margin_kg: f64,
     deorbit: &dyn DeorbitModel,
+    deorbit_per_thrust_scale_kg: f64,
 ) -> Result<LinCov> {
     let n = burns.len();
     let cal: Vec<usize> = errors
@@ -496,6 +500,8 @@ pub fn lincov(
     axpy(&mut c, -(1.0 - d_m), &dfuel);
     axpy(&mut c, -d_hp, &dr_p);
     axpy(&mut c, -d_ha, &dr_a);
+    // The deorbit flies with the true thrust: its finite-burn loss falls as k rises.
+    axpy(&mut c, -deorbit_per_thrust_scale_kg, &dk);
     if c.iter().any(|v| !v.is_finite()) {
         return Err(ApsisError::Numerical(
             "linear covariance of the margin: a non-finite sensitivity".into(),
@@ -526,6 +532,9 @@ pub struct ChanceConstraint {
     pub fixed_duration: Vec<bool>,
     /// The start orbit, measured as every other orbit.
     pub start_orbit: MeanApsides,
+    /// `dD/dk` of the full EOL model at the seed, kg per unit of thrust scale
+    /// ([`deorbit_thrust_sensitivity_kg`]).
+    pub deorbit_per_thrust_scale_kg: f64,
 }
 
 impl ChanceConstraint {
@@ -542,6 +551,7 @@ impl ChanceConstraint {
             errors,
             fixed_duration,
             start_orbit,
+            deorbit_per_thrust_scale_kg: 0.0,
         }
     }
 
@@ -592,6 +602,7 @@ impl ChanceConstraint {
             run.final_mass_kg,
             run.fuel_after_deorbit_kg,
             reserve.deorbit.as_ref(),
+            self.deorbit_per_thrust_scale_kg,
         )
     }
 
@@ -625,6 +636,7 @@ impl ChanceConstraint {
                     run.final_mass_kg,
                     run.fuel_after_deorbit_kg,
                     reserve.deorbit.as_ref(),
+                    self.deorbit_per_thrust_scale_kg,
                 )?
                 .contributions_kg)
             };
@@ -637,6 +649,27 @@ impl ChanceConstraint {
         }
         Ok(jac)
     }
+}
+
+/// `dD/dk` of the full end-of-life model ([`crate::eol::deorbit`], targeted finite burns)
+/// from `final_state`: the deorbit is designed and flown with the true thrust scale, and
+/// a stronger thrust shortens its long burns and their arc loss (a central difference of
+/// +-2 % in `k`; the campaign Monte Carlo of Table 2 regresses -21 kg per unit of `k`).
+pub fn deorbit_thrust_sensitivity_kg(
+    context: &crate::eol::EolContext,
+    final_state: &crate::SpacecraftState,
+    eol: &crate::eol::EolConfig,
+) -> Result<f64> {
+    const H: f64 = 0.02;
+    let at = |k: f64| -> Result<f64> {
+        let ctx = crate::eol::EolContext {
+            propagator: context.propagator.clone(),
+            system: std::sync::Arc::new(context.system.with_thrust_scale(k)?),
+            dry_mass_kg: context.dry_mass_kg,
+        };
+        Ok(crate::eol::deorbit(&ctx, final_state, eol)?.deorbit_fuel_kg)
+    };
+    Ok((at(1.0 + H)? - at(1.0 - H)?) / (2.0 * H))
 }
 
 /// `d ln(mass flow) / d ln(k)` of a propulsion system: 1 when the scale factor enters the
@@ -732,6 +765,7 @@ mod tests {
             4000.0,
             10.0,
             &Flat,
+            0.0,
         )
         .unwrap();
         let (_, _, f_v) = partials(R_EARTH_KM + 520.0, R_EARTH_KM + 500.0, 5e-3);

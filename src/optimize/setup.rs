@@ -255,9 +255,23 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     };
     let mut model = model;
     if let Some(p) = config.reserve_probability {
-        model.reserve.chance = Some(Arc::new(chance_constraint(
-            problem, &ctx, p, &template, &model,
-        )?));
+        let mut chance = chance_constraint(problem, &ctx, p, &template, &model)?;
+        // The deorbit's dependence on the true thrust, from the seed's final state.
+        let limits = DurationLimits {
+            calibration_min_fraction: config.calibration_min_fraction,
+            calibration_max_fraction: config.calibration_max_fraction,
+            max_burn_s: config.max_burn_s,
+        };
+        let seed_plan = seed::impulsive_seed(&model, &template, limits)?;
+        let seed_run = model.simulate(&seed_plan)?;
+        let end = seed_run
+            .burns
+            .last()
+            .and_then(|b| b.end_state)
+            .unwrap_or(model.initial);
+        chance.deorbit_per_thrust_scale_kg =
+            super::robust::deorbit_thrust_sensitivity_kg(&eol_context, &end, &eol)?;
+        model.reserve.chance = Some(Arc::new(chance));
     }
     Ok(Setup {
         limits: DurationLimits {
