@@ -40,6 +40,7 @@
 pub mod bound;
 pub mod calibration;
 pub mod config;
+pub mod flight_plan;
 pub mod multistart;
 pub mod output;
 pub mod plan;
