@@ -446,9 +446,11 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 log_run(&out, "optimize --trade", &problem, clock);
                 return Ok(Outcome::Success);
             }
-            let report =
+            let mut report =
                 crate::optimize::run_optimize_observed(&problem, &out, progress.observer())?;
             progress.finish();
+            // A chance-constrained reserve is verified by the campaign Monte Carlo.
+            crate::commands::robust::verify(&problem, &mut report, &out, common.quiet)?;
             let md = crate::optimize::output::markdown(&report);
             write_campaign_opm(&problem, &report.evaluation, &out)?;
             write_run_report(&problem, "optimize", &md, &out, &before)?;

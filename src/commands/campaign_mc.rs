@@ -83,11 +83,16 @@ fn own_plans(
         let setup = crate::optimize::setup(problem)?;
         let seed = setup.seed()?;
         let (opt, _) = crate::optimize::optimize_multistart(&setup, &seed)?;
+        // A problem with `reserve_probability` optimizes under the chance constraint.
+        let label = match setup.config.reserve_probability {
+            Some(p) => format!("robust optimum p = {p}"),
+            None => "deterministic optimum".to_string(),
+        };
         plans.push(flight_plan(
             &opt.plan,
-            "deterministic optimum",
+            &label,
             &format!(
-                "the deterministic optimum of {ctx}'s [optimizer], optimized in this run \
+                "the {label} of {ctx}'s [optimizer], optimized in this run \
                  (status {:?}, {:.4} kg planned)",
                 opt.status, opt.run.total_fuel_kg
             ),

@@ -5,6 +5,7 @@
 pub mod campaign_mc;
 pub mod eol;
 pub mod propagate;
+pub mod robust;
 
 /// The file stem of a command's review report: `evaluate-report`, `optimize-trade-report`.
 pub fn report_stem(command: &str) -> String {
