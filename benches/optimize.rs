@@ -5,6 +5,11 @@
 //! the report that `apsis optimize` adds. Target (issue 10): the whole command under 30 s
 //! on 2 cores.
 //!
+//! The robust optimization of `problems/fermi-2022-robust.toml` (the same campaign with the
+//! chance-constrained reserve, issue 22: the second-order cone in every subproblem and the
+//! linear covariance at every evaluation; target: at most twice the deterministic one) is
+//! benchmarked beside it, without its Monte Carlo verification.
+//!
 //! One SCvx iteration alone is benchmarked too (one linearisation of the campaign by
 //! parallel central differences through the segment cache, and one subproblem).
 
@@ -16,9 +21,12 @@ use apsis::scp::{self, ScpProblem};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn problem() -> Problem {
+    bundled("fermi-2022-optimized.toml")
+}
+
+fn bundled(name: &str) -> Problem {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    Problem::from_file(&root.join("problems/fermi-2022-optimized.toml"))
-        .expect("bundled problem parses")
+    Problem::from_file(&root.join("problems").join(name)).expect("bundled problem parses")
 }
 
 fn bench_optimize(c: &mut Criterion) {
@@ -33,6 +41,18 @@ fn bench_optimize(c: &mut Criterion) {
                 let seed = setup.seed().unwrap();
                 let (o, _) = optimize::optimize_multistart(&setup, &seed).unwrap();
                 assert!(matches!(o.status, scp::ScpStatus::Converged));
+                o.run.total_fuel_kg
+            })
+        },
+    );
+    let robust = bundled("fermi-2022-robust.toml");
+    g.bench_function(
+        "table2 robust optimization, reserve_probability 0.99 (setup, seed, starts, polish, EOL)",
+        |b| {
+            b.iter(|| {
+                let setup = optimize::setup(&robust).unwrap();
+                let seed = setup.seed().unwrap();
+                let (o, _) = optimize::optimize_multistart(&setup, &seed).unwrap();
                 o.run.total_fuel_kg
             })
         },

@@ -98,7 +98,8 @@ fn the_cone_meets_the_closed_form_of_a_scalar_gaussian() {
 
 /// The cone's model is exact for this problem (the margin's mean and sd are linear and a
 /// norm of a linear map in `x`), so from a start far off a single subproblem with a large
-/// trust region lands on the optimum: the subproblem is a true SOCP, not a linearisation.
+/// trust region lands on the optimum in its first accepted step: the subproblem is a true
+/// SOCP, not a linearisation.
 #[test]
 fn one_subproblem_solves_an_exact_cone_model() {
     let z = normal_quantile(0.99);
@@ -112,11 +113,17 @@ fn one_subproblem_solves_an_exact_cone_model() {
     };
     let out = scp::solve(&problem, &[40.0], &settings).unwrap();
     assert_eq!(out.status, ScpStatus::Converged);
-    let accepted = out.iterations.iter().filter(|r| r.accepted).count();
     assert!((out.p[0] - problem.closed_form()).abs() < 1e-6);
     // A linearised constraint would need several steps from 40 (the sd's slope changes
-    // along the way); the cone gets there in one accepted step.
-    assert_eq!(accepted, 1, "{:?}", out.iterations.len());
+    // along the way); the cone's first accepted step already lands on the optimum, to the
+    // solver's tolerance (Clarabel's 1e-8 gap, scaled by x ~ 12: 1e-6 with margin).
+    let first = out.iterations.iter().find(|r| r.accepted).expect("a step is accepted");
+    assert!(
+        (first.objective - problem.closed_form()).abs() < 1e-6,
+        "first accepted step at {} against {}",
+        first.objective,
+        problem.closed_form()
+    );
 }
 
 
