@@ -83,6 +83,8 @@ mod prop_problem_parser;
 mod prop_propulsion;
 #[path = "schedule.rs"]
 mod schedule;
+#[path = "robust.rs"]
+mod robust;
 #[path = "scp.rs"]
 mod scp;
 #[path = "spaceweather_cssi.rs"]

@@ -45,6 +45,7 @@
 //!    the hand design's own final orbit.
 
 pub mod bound;
+pub mod calibration;
 pub mod config;
 pub mod flight_plan;
 pub mod jacobian;
@@ -53,6 +54,7 @@ pub mod output;
 pub mod plan;
 pub mod polish;
 pub mod problem;
+pub mod robust;
 pub mod progress;
 pub mod report;
 pub mod run;
