@@ -55,6 +55,10 @@ pub enum ApsisError {
     /// A numerical method did not reach its goal.
     #[error("{0}")]
     Numerical(String),
+    /// A download failed: no network, the server down or refusing (exit 4). Not bad
+    /// input: the same command works once the network does.
+    #[error("cannot download {url}: {reason}")]
+    Network { url: String, reason: String },
 }
 
 impl ApsisError {

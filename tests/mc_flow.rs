@@ -98,7 +98,7 @@ fn two_shards_merged_equal_one_unsharded_run() {
         d2.join("trials-shard-2-of-2.csv"),
         d1.join("trials-shard-1-of-2.csv"),
     ];
-    let merged = run_montecarlo_merge(&shards, &dir.path().join("merged")).unwrap();
+    let merged = run_montecarlo_merge(&shards, &dir.path().join("merged"), None).unwrap();
     let a = std::fs::read(whole_dir.join("trials.csv")).unwrap();
     let b = std::fs::read(&merged.per_trial_csv).unwrap();
     assert_eq!(a, b);
@@ -124,6 +124,24 @@ fn two_shards_merged_equal_one_unsharded_run() {
     assert_eq!(json["seed"], 7);
     assert!(json["mean_elements"]["sma_km"]["std"].is_number());
     assert!(Path::new(&whole.plots[0]).exists());
+    // Given the study's problem, the merge is the unsharded run's summary (issue 28
+    // item 11): the problem's name, the nominal burn and the variance shares, from a
+    // second code path (a fresh nominal design, the regression on the merged table).
+    assert!(merged.problem.is_none() && merged.nominal.is_none());
+    let full = run_montecarlo_merge(&shards, &dir.path().join("merged-full"), Some(&p)).unwrap();
+    assert_eq!(full.problem, whole.problem);
+    assert!(full.problem.is_some());
+    let (a, b) = (full.nominal.as_ref().unwrap(), whole.nominal.as_ref().unwrap());
+    assert_eq!(a.duration_s.to_bits(), b.duration_s.to_bits());
+    assert_eq!(a.fuel_kg.to_bits(), b.fuel_kg.to_bits());
+    let shares = |r: &apsis::mc::report::McReport| {
+        r.regression_shares
+            .as_ref()
+            .map(|s| s.sources.iter().map(|x| (x.source.clone(), x.share_sma)).collect::<Vec<_>>())
+    };
+    assert_eq!(shares(&full), shares(&whole));
+    let md = std::fs::read_to_string(&full.summary_markdown).unwrap();
+    assert!(md.contains("Nominal burn"), "{md}");
 }
 
 /// Relative tolerance on the slope of the mean SMA against the executed delta-V.

@@ -7,10 +7,15 @@
 //!   converge, reserve breached, infeasible request); the report says which.
 //! - `2`: bad input: the command line, a problem file or a data file was rejected.
 //! - `3`: a numerical or internal failure (integration failed, solver failure).
+//! - `4`: a download failed (`apsis data update` offline or the server down): not bad
+//!   input, and nothing was changed.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+mod identity;
+mod summary;
 
 /// Output format of the document printed on stdout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -26,31 +31,56 @@ pub enum Format {
     Csv,
 }
 
-/// Options shared by all subcommands.
-#[derive(Debug, Clone, Args)]
+/// Options of the commands that run a problem and write results (not `init` and
+/// `data`, which have their own: an output folder or a format they cannot honour is
+/// not offered).
+#[derive(Debug, Clone, Args, Default)]
 pub struct Common {
     /// Output folder (default `results/<problem name>/`).
-    #[arg(long, short = 'o', global = true)]
+    #[arg(long, short = 'o')]
     pub output: Option<PathBuf>,
     /// Format of what is printed on stdout.
-    #[arg(long, value_enum, default_value_t = Format::Text, global = true)]
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
     /// Print nothing but errors (and the requested document).
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+    /// Print more detail (the optimizer's iteration log and its table).
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
+    /// Write into an output folder that holds the results of another problem file
+    /// (recorded in its `problem-identity.json`); without it such a run is refused.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Options of `apsis data`.
+#[derive(Debug, Clone, Args)]
+pub struct DataOptions {
+    /// Format of what is printed on stdout.
+    #[arg(long, value_enum, default_value_t = DataFormat::Text, global = true)]
+    pub format: DataFormat,
+    /// Print nothing but errors (and the JSON document).
     #[arg(long, short = 'q', global = true)]
     pub quiet: bool,
-    /// Print more detail (iteration logs, data files used).
-    #[arg(long, short = 'v', global = true)]
-    pub verbose: bool,
+}
+
+/// What `apsis data` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum DataFormat {
+    /// Human-readable lines (default).
+    #[default]
+    Text,
+    /// One JSON document.
+    Json,
 }
 
 /// apsis: design fuel-optimal orbit-raise campaigns and prove them with
 /// high-fidelity simulation.
 #[derive(Debug, Parser)]
 #[command(name = "apsis", version, about, long_about = None,
-    after_help = "Exit codes: 0 success; 1 goal or constraint not met; 2 bad input; 3 numerical failure.")]
+    after_help = "Exit codes: 0 success; 1 goal or constraint not met; 2 bad input; 3 numerical failure; 4 a download failed (network).")]
 pub struct Cli {
-    #[command(flatten)]
-    pub common: Common,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -65,6 +95,8 @@ pub enum Command {
     Propagate {
         /// Problem file (TOML).
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// Design one finite burn with the differential corrector (paper section 2.4) and
     /// write the thrust history file, predicted ephemeris and burn summary.
@@ -74,6 +106,8 @@ pub enum Command {
     Target {
         /// Problem file (TOML) with `[propulsion]` and `[target]` tables.
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// Run a whole multi-burn campaign in high fidelity (each burn designed by the
     /// targeter as the tank empties), check the altitude band and the end-of-life reserve.
@@ -83,12 +117,16 @@ pub enum Command {
     Evaluate {
         /// Campaign problem file (TOML).
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// End-of-life controlled-reentry budget from the problem's orbit and fuel.
     #[command(after_help = "Example:\n  apsis eol problems/fermi-2022-table2.toml --format json")]
     Eol {
         /// Problem file (TOML) with `[propulsion]` and optionally `[eol]`.
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// Optimize the whole campaign for minimum fuel (sequential convex programming with
     /// Clarabel), under the target orbit, the altitude band and the end-of-life reserve;
@@ -103,12 +141,14 @@ pub enum Command {
         /// the highest circular altitude that keeps the reserve.
         #[arg(long)]
         trade: bool,
+        #[command(flatten)]
+        common: Common,
     },
     /// Monte Carlo of the single burn (paper section 3): perturb the state and Cd/Cr at
     /// the data cut-off, retarget, apply execution errors, propagate with stochastic
     /// accelerations. `--campaign` runs the whole campaign under execution errors instead.
     #[command(
-        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50"
+        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o results/shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50"
     )]
     Montecarlo {
         /// Problem file (TOML) with a `[montecarlo]` table.
@@ -126,15 +166,23 @@ pub enum Command {
         /// burn, later burns retargeted from the dispersed state).
         #[arg(long)]
         campaign: bool,
+        #[command(flatten)]
+        common: Common,
     },
     /// Merge the per-trial CSV files of `montecarlo --shard` runs into one study.
     #[command(
         name = "montecarlo-merge",
-        after_help = "Example:\n  apsis montecarlo-merge shard1/trials-shard-1-of-2.csv shard2/trials-shard-2-of-2.csv -o merged"
+        after_help = "Example:\n  apsis montecarlo-merge results/shard1/trials-shard-1-of-2.csv results/shard2/trials-shard-2-of-2.csv -o results/merged"
     )]
     MontecarloMerge {
         /// Shard CSV files.
         files: Vec<PathBuf>,
+        /// The study's problem file, for its name, the nominal burn and the variance
+        /// shares (default: the one recorded in the shards' folders).
+        #[arg(long)]
+        problem: Option<PathBuf>,
+        #[command(flatten)]
+        common: Common,
     },
     /// Write a commented template problem file to start from.
     #[command(
@@ -149,6 +197,9 @@ pub enum Command {
         /// Overwrite an existing file.
         #[arg(long)]
         force: bool,
+        /// Print nothing but errors.
+        #[arg(long, short = 'q')]
+        quiet: bool,
     },
     /// Earth orientation and space-weather files: what is used, and updating them.
     #[command(
@@ -157,6 +208,8 @@ pub enum Command {
     Data {
         #[command(subcommand)]
         action: DataAction,
+        #[command(flatten)]
+        options: DataOptions,
     },
 }
 
@@ -261,13 +314,15 @@ pub enum Outcome {
     GoalNotMet,
 }
 
-/// Exit code for an error: 2 for bad input, 3 for numerical failures.
+/// Exit code for an error: 2 for bad input, 3 for numerical failures, 4 for a
+/// download that failed (offline, server down: the input was fine).
 pub fn exit_code_for(e: &crate::ApsisError) -> i32 {
     use crate::ApsisError as E;
     match e {
         E::Io { .. } | E::Parse { .. } | E::InvalidInput { .. } | E::OutOfCoverage { .. } => 2,
         E::Reentry { .. } => 1,
         E::Integration { .. } | E::Model { .. } | E::Numerical(_) => 3,
+        E::Network { .. } => 4,
     }
 }
 
@@ -305,15 +360,52 @@ impl RunClock {
     }
 }
 
+impl Command {
+    /// The run options of the command (`init` and `data` have none of their own
+    /// beyond `--quiet` and the data format, which are carried over).
+    pub fn common(&self) -> Common {
+        match self {
+            Command::Propagate { common, .. }
+            | Command::Target { common, .. }
+            | Command::Evaluate { common, .. }
+            | Command::Eol { common, .. }
+            | Command::Optimize { common, .. }
+            | Command::Montecarlo { common, .. }
+            | Command::MontecarloMerge { common, .. } => common.clone(),
+            Command::Init { quiet, .. } => Common {
+                quiet: *quiet,
+                ..Common::default()
+            },
+            Command::Data { options, .. } => Common {
+                quiet: options.quiet,
+                format: match options.format {
+                    DataFormat::Text => Format::Text,
+                    DataFormat::Json => Format::Json,
+                },
+                ..Common::default()
+            },
+        }
+    }
+}
+
+/// Load the problem file and claim its output folder (see [`identity`]).
+fn load(
+    common: &Common,
+    file: &std::path::Path,
+) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
+    let problem = crate::io::problem::Problem::from_file(file)?;
+    let out = output_dir(common, &problem);
+    identity::claim(&out, &problem.source_path, common.force)?;
+    Ok((problem, out))
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> crate::Result<Outcome> {
-    use crate::io::problem::Problem;
-    let common = &cli.common;
+    let common = &cli.command.common();
     let clock = RunClock::start();
     match &cli.command {
-        Command::Propagate { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+        Command::Propagate { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let spinner = Spinner::start(common, "propagating");
             let report = crate::commands::propagate::run_propagate(&problem, &out)?;
             spinner.finish();
@@ -337,15 +429,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             log_run(&out, "propagate", &problem, clock);
             Ok(Outcome::Success)
         }
-        Command::Target { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+        Command::Target { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the burn");
             let report = crate::target::run_target(&problem, &out)?;
             spinner.finish();
             let md = crate::target::products::render_markdown(&report);
-            write_run_report(&problem, "target", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "target", &summary::target(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "target", &problem, clock);
@@ -355,16 +447,16 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Evaluate { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+        Command::Evaluate { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "running the campaign");
             let report = crate::campaign::run_evaluate(&problem, &out)?;
             spinner.finish();
             let md = crate::campaign::report::markdown(&report);
             write_campaign_opm(&problem, &report, &out)?;
-            write_run_report(&problem, "evaluate", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "evaluate", &summary::evaluate(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::campaign::report::burns_csv(&report);
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "evaluate", &problem, clock);
@@ -374,15 +466,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Eol { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+        Command::Eol { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the reentry burns");
             let report = crate::commands::eol::run_eol(&problem, &out)?;
             spinner.finish();
             let md = crate::eol::markdown(&report);
-            write_run_report(&problem, "eol", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "eol", &summary::eol(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "eol", &problem, clock);
@@ -392,9 +484,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Optimize { file, trade } => {
-            let problem = Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+        Command::Optimize { file, trade, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let progress = OptimizeProgress::new(common);
             if *trade {
@@ -405,7 +496,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 )?;
                 progress.finish();
                 let md = crate::optimize::trade::markdown(&report);
-                write_run_report(&problem, "optimize --trade", &md, &out, &before)?;
+                let review = RunReport::of(&problem, "optimize --trade", &summary::trade(&report));
+                review.write(&md, &out, &before)?;
                 let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
                 emit(common, &report, &md, &csv, &out)?;
                 log_run(&out, "optimize --trade", &problem, clock);
@@ -416,9 +508,17 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             progress.finish();
             let md = crate::optimize::output::markdown(&report);
             write_campaign_opm(&problem, &report.evaluation, &out)?;
-            write_run_report(&problem, "optimize", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "optimize", &summary::optimize(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::campaign::report::burns_csv(&report.evaluation);
-            emit(common, &report, &md, &csv, &out)?;
+            // The iteration table is for `--verbose` (it is in the report and
+            // `iterations.md` in any case).
+            let printed = if common.verbose {
+                md
+            } else {
+                crate::optimize::output::without_iterations(&md)
+            };
+            emit(common, &report, &printed, &csv, &out)?;
             log_run(&out, "optimize", &problem, clock);
             // The report's own exit code: its status already accounts for every
             // constraint violation of the re-simulated plan.
@@ -434,8 +534,9 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             seed,
             shard,
             campaign,
+            ..
         } => {
-            let problem = Problem::from_file(file)?;
+            let problem = crate::io::problem::Problem::from_file(file)?;
             let out = output_dir(common, &problem);
             let overrides = crate::mc::flow::McOverrides {
                 trials: *trials,
@@ -449,20 +550,28 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 } else {
                     out.join("campaign-mc")
                 };
+                identity::claim(&out, &problem.source_path, common.force)?;
                 let before = PlotSnapshot::of(&out);
                 let report =
                     crate::mc::campaign_mc::run_campaign_montecarlo(&problem, &out, &overrides)?;
                 let md = std::fs::read_to_string(&report.summary_markdown).unwrap_or_default();
-                write_run_report(&problem, "montecarlo --campaign", &md, &out, &before)?;
+                let review = RunReport::of(
+                    &problem,
+                    "montecarlo --campaign",
+                    &summary::campaign_montecarlo(&report),
+                );
+                review.write(&md, &out, &before)?;
                 let csv = read_csv(&out.join("campaign_trials.csv"))?;
                 emit(common, &report, &md, &csv, &out)?;
                 log_run(&out, "montecarlo --campaign", &problem, clock);
                 return Ok(Outcome::Success);
             }
+            identity::claim(&out, &problem.source_path, common.force)?;
             let before = PlotSnapshot::of(&out);
             let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
             let md = crate::mc::report::markdown(&report, &[]);
-            write_run_report(&problem, "montecarlo", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "montecarlo", &summary::montecarlo(&report));
+            review.write(&md, &out, &before)?;
             let trials_csv = match shard {
                 Some(s) if *s != crate::mc::Shard::WHOLE => {
                     format!("trials-shard-{}-of-{}.csv", s.index, s.count)
@@ -474,41 +583,56 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             log_run(&out, "montecarlo", &problem, clock);
             Ok(Outcome::Success)
         }
-        Command::MontecarloMerge { files } => {
+        Command::MontecarloMerge { files, problem, .. } => {
             let out = common
                 .output
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("results/montecarlo-merged"));
-            let report = crate::mc::flow::run_montecarlo_merge(files, &out)?;
+            // The study's problem: given, or the one the shards' folders recorded.
+            let problem_file = match problem {
+                Some(p) => Some(p.clone()),
+                None => identity::recorded_problem(files),
+            };
+            let problem = problem_file
+                .as_deref()
+                .map(crate::io::problem::Problem::from_file)
+                .transpose()?;
+            if let Some(p) = &problem {
+                identity::claim(&out, &p.source_path, common.force)?;
+            }
+            let before = PlotSnapshot::of(&out);
+            let report = crate::mc::flow::run_montecarlo_merge(files, &out, problem.as_ref())?;
             let md = crate::mc::report::markdown(&report, &[]);
+            let review = match &problem {
+                Some(p) => RunReport::of(p, "montecarlo-merge", &summary::montecarlo(&report)),
+                None => RunReport {
+                    command: "montecarlo-merge",
+                    title: format!(
+                        "apsis montecarlo-merge: {}",
+                        report.problem.as_deref().unwrap_or("merged shards")
+                    ),
+                    intro: "The shards' problem file was not found (give it with `--problem`): \
+                            no nominal burn and no variance shares."
+                        .into(),
+                    summary: summary::montecarlo(&report),
+                    problem: None,
+                },
+            };
+            review.write(&md, &out, &before)?;
             let csv = read_csv(&out.join("trials.csv"))?;
             emit(common, &report, &md, &csv, &out)?;
+            if let Some(p) = &problem {
+                record_identity(&out, p);
+            }
             Ok(Outcome::Success)
         }
-        Command::Data { action } => run_data(common, action),
+        Command::Data { action, .. } => run_data(common, action),
         Command::Init {
             file,
             template,
             force,
+            ..
         } => {
-            // `init` writes one file and prints one line: an output folder or another
-            // format would be silently ignored, so they are refused.
-            if let Some(dir) = &common.output {
-                return Err(crate::ApsisError::invalid(
-                    "command line",
-                    "--output",
-                    dir.display(),
-                    "`apsis init` writes only the file it is given; give the path there, e.g. `apsis init my-runs/my-problem.toml`",
-                ));
-            }
-            if common.format != Format::Text {
-                return Err(crate::ApsisError::invalid(
-                    "command line",
-                    "--format",
-                    format!("{:?}", common.format).to_lowercase(),
-                    "`apsis init` writes a TOML problem file and has no other format",
-                ));
-            }
             if file.exists() && !force {
                 return Err(crate::ApsisError::invalid(
                     "apsis init",
@@ -634,6 +758,15 @@ fn log_run(
     {
         let _ = f.write_all(line.as_bytes());
     }
+    record_identity(out, problem);
+}
+
+/// Record, once a run's results are written, which problem file they are of
+/// ([`identity`]); like the log, a record that cannot be written does not fail the run.
+fn record_identity(out: &std::path::Path, problem: &crate::io::problem::Problem) {
+    if let Ok(id) = identity::Identity::of(&problem.source_path) {
+        let _ = id.record(out);
+    }
 }
 
 /// A progress bar (`len` steps) or spinner (`None`) on stderr drawn with `template`;
@@ -673,10 +806,14 @@ impl Spinner {
 struct OptimizeProgress {
     bar: indicatif::ProgressBar,
     verbose: bool,
+    /// stderr is not a terminal (a batch job, a log file): the bar draws nothing
+    /// there, so each start, trade point and phase is one plain line instead.
+    plain: bool,
 }
 
 impl OptimizeProgress {
     fn new(common: &Common) -> Self {
+        use std::io::IsTerminal as _;
         Self {
             bar: stderr_bar(
                 common,
@@ -684,6 +821,7 @@ impl OptimizeProgress {
                 "{prefix} [{bar:25}] {pos}/{len} {msg} ({elapsed})",
             ),
             verbose: common.verbose && !common.quiet,
+            plain: !common.quiet && !std::io::stderr().is_terminal(),
         }
     }
 
@@ -692,6 +830,13 @@ impl OptimizeProgress {
         use crate::optimize::progress::Event;
         let bar = self.bar.clone();
         let verbose = self.verbose;
+        let plain = self.plain;
+        let clock = std::time::Instant::now();
+        let line = move |text: String| {
+            if plain {
+                eprintln!("[{:>6.1} s] {text}", clock.elapsed().as_secs_f64());
+            }
+        };
         crate::optimize::progress::Observer::new(move |event: &Event| match event {
             Event::Starts { count } => {
                 bar.set_prefix("optimizing, start");
@@ -703,10 +848,16 @@ impl OptimizeProgress {
             } => {
                 bar.set_position(*index as u64);
                 bar.set_message(format!("(burns moved {offset_orbits:+.3} orbit)"));
+                line(format!(
+                    "optimizing: start {} of {} (burns moved {offset_orbits:+.3} orbit)",
+                    index + 1,
+                    bar.length().unwrap_or(0)
+                ));
             }
             Event::TradePoints { count } => {
                 bar.set_prefix("trade, altitude");
                 bar.set_length(*count as u64);
+                line(format!("trade: {count} target altitudes (more if the reserve is crossed)"));
             }
             Event::TradePoint {
                 index,
@@ -717,6 +868,11 @@ impl OptimizeProgress {
                 }
                 bar.set_position(*index as u64);
                 bar.set_message(format!("{target_alt_km:.2} km"));
+                line(format!(
+                    "trade: altitude {} of {}, {target_alt_km:.2} km",
+                    index + 1,
+                    bar.length().unwrap_or(0)
+                ));
             }
             Event::Iteration {
                 pass,
@@ -733,6 +889,8 @@ impl OptimizeProgress {
                 bar.set_message(what.to_string());
                 if verbose {
                     bar.suspend(|| eprintln!("{what}"));
+                } else {
+                    line(what.to_string());
                 }
             }
         })
@@ -747,50 +905,92 @@ pub use crate::commands::report_stem;
 
 /// The self-contained review report of a run (`<command>-report.md` and
 /// `<command>-report.html` in `out`, so that commands sharing a folder keep their own):
-/// the models in use, the command's Markdown summary, the SVG plots this run wrote
-/// (embedded in the HTML), the data files used with their SHA-256, and the problem
-/// file echoed.
-fn write_run_report(
-    problem: &crate::io::problem::Problem,
-    command: &str,
-    markdown: &str,
-    out: &std::path::Path,
-    before: &PlotSnapshot,
-) -> crate::Result<()> {
-    use crate::io::report::{describe_data_file, Report};
-    let name = problem.name.clone().unwrap_or_else(|| "problem".into());
-    let mut r = Report::new(&format!("apsis {command}: {name}"));
-    r.paragraph(&format!(
-        "apsis {} {command} on `{}`; files in `{}`.",
-        env!("CARGO_PKG_VERSION"),
-        problem.source_path.display(),
-        out.display()
-    ));
-    r.heading(2, "Models");
-    r.list(&crate::scenario::models_in_use(problem));
-    r.markdown_section(markdown);
-    let plots = before.written_since(out);
-    if !plots.is_empty() {
-        r.heading(2, "Plots");
-    }
-    for p in &plots {
-        if let Ok(svg) = std::fs::read_to_string(p) {
-            let file = p
-                .file_name()
-                .map(|f| f.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            r.image(&file, &file, &svg);
+/// the summary box, the models in use, the command's Markdown summary, the SVG plots
+/// this run wrote (embedded in the HTML), the data files used with their SHA-256, and
+/// the problem file echoed.
+struct RunReport<'a> {
+    command: &'static str,
+    title: String,
+    intro: String,
+    summary: summary::Summary,
+    problem: Option<&'a crate::io::problem::Problem>,
+}
+
+impl<'a> RunReport<'a> {
+    fn of(
+        problem: &'a crate::io::problem::Problem,
+        command: &'static str,
+        summary: &summary::Summary,
+    ) -> Self {
+        let name = problem.name.clone().unwrap_or_else(|| "problem".into());
+        Self {
+            command,
+            title: format!("apsis {command}: {name}"),
+            intro: format!(
+                "apsis {} {command} on {}.",
+                env!("CARGO_PKG_VERSION"),
+                code_span(&problem.source_path.display().to_string()),
+            ),
+            summary: summary.clone(),
+            problem: Some(problem),
         }
     }
-    r.markdown_section(&crate::data::usage::section_markdown());
-    let files: Vec<_> = crate::scenario::data_files_in_use(problem)
-        .iter()
-        .filter_map(|p| describe_data_file(p).ok())
-        .collect();
-    r.data_files(&files);
-    let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
-    r.inputs_echoed(&problem.source_path.display().to_string(), &text);
-    r.write(out, &report_stem(command))
+
+    fn write(
+        &self,
+        markdown: &str,
+        out: &std::path::Path,
+        before: &PlotSnapshot,
+    ) -> crate::Result<()> {
+        use crate::io::report::{describe_data_file, Report};
+        let mut r = Report::new(&self.title);
+        r.summary(&self.summary);
+        r.paragraph(&format!(
+            "{} Files in {}.",
+            self.intro,
+            code_span(&out.display().to_string())
+        ));
+        if let Some(problem) = self.problem {
+            r.heading(2, "Models");
+            r.list(&crate::scenario::models_in_use(problem));
+        }
+        r.markdown_section(markdown);
+        let plots = before.written_since(out);
+        if !plots.is_empty() {
+            r.heading(2, "Plots");
+        }
+        for p in &plots {
+            if let Ok(svg) = std::fs::read_to_string(p) {
+                let file = p
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                r.image(&file, &file, &svg);
+            }
+        }
+        if let Some(problem) = self.problem {
+            r.markdown_section(&crate::data::usage::section_markdown());
+            let files: Vec<_> = crate::scenario::data_files_in_use(problem)
+                .iter()
+                .filter_map(|p| describe_data_file(p).ok())
+                .collect();
+            r.data_files(&files);
+            let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
+            r.inputs_echoed(&problem.source_path.display().to_string(), &text);
+        }
+        r.write(out, &report_stem(self.command))
+    }
+}
+
+/// `text` as a Markdown code span (a fence longer than any backtick run inside).
+fn code_span(text: &str) -> String {
+    let longest = text
+        .split(|c| c != '`')
+        .map(str::len)
+        .max()
+        .unwrap_or(0);
+    let fence = "`".repeat(longest + 1);
+    format!("{fence}{text}{fence}")
 }
 
 /// The SVG plots in a folder before a run, so that the run's report embeds the plots

@@ -285,6 +285,27 @@ fn write_review_report(
         &[],
     )?;
     let mut r = Report::new(&format!("apsis propagate: {}", report.problem));
+    let (i, f) = (&report.initial.mean, &report.final_.mean);
+    let span_d = days.last().copied().unwrap_or(0.0);
+    r.summary(&[
+        ("Status", format!("**propagated** {span_d:.3} days, {} samples", samples.len())),
+        (
+            "Final mean orbit",
+            format!(
+                "{:.3} x {:.3} km at {} UTC",
+                f.perigee_alt_km, f.apogee_alt_km, report.final_.epoch_utc
+            ),
+        ),
+        (
+            "Mean SMA change",
+            format!(
+                "{:+.4} km ({:.6} to {:.6} km)",
+                f.sma_km - i.sma_km,
+                i.sma_km,
+                f.sma_km
+            ),
+        ),
+    ]);
     r.paragraph(&format!(
         "Propagation from {} to {} UTC in EME2000.",
         report.initial.epoch_utc, report.final_.epoch_utc,

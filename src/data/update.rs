@@ -146,7 +146,11 @@ fn fetch(kind: DataKind, source: &UpdateSource) -> Result<(String, Vec<u8>)> {
 /// (issue 13 item 1). curl writes the body to its standard output, then a newline and
 /// the HTTP status (`--write-out`), so the status is the text after the last newline.
 fn download(kind: DataKind, url: &str) -> Result<Vec<u8>> {
-    let refuse = |why: String| ApsisError::invalid(url, kind.file_name(), "download", why);
+    // Not reaching the server is not bad input: its own error (exit 4).
+    let refuse = |why: String| ApsisError::Network {
+        url: url.to_string(),
+        reason: format!("{} not updated: {why}", kind.file_name()),
+    };
     const BY_HAND: &str = "the files by hand and run `apsis data update --from DIR`. Nothing \
                            was changed";
     let output = std::process::Command::new("curl")
@@ -174,12 +178,9 @@ fn download(kind: DataKind, url: &str) -> Result<Vec<u8>> {
     let status = String::from_utf8_lossy(&body[split..]).trim().to_string();
     body.truncate(split);
     if status != "200" {
-        return Err(ApsisError::invalid(
-            url,
-            kind.file_name(),
-            status,
-            "the server answered with this HTTP status; nothing was changed",
-        ));
+        return Err(refuse(format!(
+            "the server answered with HTTP status {status}; bring {BY_HAND}"
+        )));
     }
     Ok(body)
 }

@@ -3,6 +3,15 @@
 //! sections a reviewer needs to trust a result: the inputs echoed verbatim, the
 //! assumptions, and the data files used with their size, SHA-256 and first line.
 //!
+//! Text in a block is inline Markdown (the CommonMark subset apsis writes: backslash
+//! escapes, code spans, `**strong**`, `*emphasis*`, `[text](link)`): the Markdown file
+//! carries it as it is, the HTML page renders it ([`inline_html`]), the terminal text
+//! drops the marks. Raw text (a file's first line, a path) goes in through
+//! [`escape_inline`]. A report opens with a summary box (status, fuel, margin, the
+//! answer to the command's question), and the page keeps every table inside its
+//! column: a wide one scrolls in its own box, numbers are right-aligned and dates,
+//! numbers and file names never wrap.
+//!
 //! SHA-256 is implemented here from FIPS 180-4 (section 6.2; the same algorithm as
 //! FIPS 180-2) so the crate needs no hashing dependency; the tests check the
 //! standard's examples.
@@ -217,6 +226,8 @@ pub enum Block {
         file_name: String,
         svg: String,
     },
+    /// The box at the top of a report: (label, value) pairs, value in inline Markdown.
+    Summary(Vec<(String, String)>),
 }
 
 /// A report: a title and blocks, rendered to Markdown or HTML.
@@ -303,6 +314,22 @@ impl Report {
         self
     }
 
+    /// Put the summary box at the top of the report (before every other block; a
+    /// second call replaces the first box). Values are inline Markdown.
+    pub fn summary<S: AsRef<str>>(&mut self, items: &[(S, String)]) -> &mut Self {
+        self.blocks.retain(|b| !matches!(b, Block::Summary(_)));
+        self.blocks.insert(
+            0,
+            Block::Summary(
+                items
+                    .iter()
+                    .map(|(k, v)| (k.as_ref().to_string(), v.clone()))
+                    .collect(),
+            ),
+        );
+        self
+    }
+
     /// Add a figure (an SVG document, e.g. from [`crate::io::plot`]).
     pub fn image(&mut self, alt: &str, file_name: &str, svg: &str) -> &mut Self {
         self.blocks.push(Block::Image {
@@ -350,13 +377,7 @@ impl Report {
                 i += 1;
             } else if t.starts_with('|') {
                 flush(self, &mut para);
-                let cells = |l: &str| -> Vec<String> {
-                    l.trim()
-                        .trim_matches('|')
-                        .split('|')
-                        .map(|c| c.trim().to_string())
-                        .collect()
-                };
+                let cells = |l: &str| -> Vec<String> { split_row(l) };
                 let header = cells(t);
                 let mut rows = Vec::new();
                 i += 1;
@@ -428,10 +449,10 @@ impl Report {
             .iter()
             .map(|f| {
                 vec![
-                    f.path.clone(),
+                    escape_inline(&f.path),
                     f.size_bytes.to_string(),
                     f.sha256.clone(),
-                    f.first_line.clone(),
+                    escape_inline(&f.first_line),
                 ]
             })
             .collect();
@@ -451,14 +472,19 @@ impl Report {
             s.push('\n');
             match block {
                 Block::Heading { level, text } => {
-                    let _ = writeln!(s, "{} {}", "#".repeat(usize::from(*level)), md_inline(text));
+                    let _ = writeln!(s, "{} {}", "#".repeat(usize::from(*level)), one_line(text));
                 }
                 Block::Paragraph(text) => {
-                    let _ = writeln!(s, "{}", md_inline(text));
+                    let _ = writeln!(s, "{}", one_line(text));
                 }
                 Block::List(items) => {
                     for item in items {
-                        let _ = writeln!(s, "- {}", md_inline(item));
+                        let _ = writeln!(s, "- {}", one_line(item));
+                    }
+                }
+                Block::Summary(items) => {
+                    for (label, value) in items {
+                        let _ = writeln!(s, "- **{}:** {}", md_inline(label), one_line(value));
                     }
                 }
                 Block::Table { header, rows } => {
@@ -484,7 +510,7 @@ impl Report {
                     let _ = writeln!(
                         s,
                         "![{}]({})",
-                        md_inline(alt),
+                        md_inline(&plain(alt)),
                         file_name.replace(' ', "%20")
                     );
                 }
@@ -515,6 +541,16 @@ impl Report {
                     underline(&mut s, text, if *level <= 2 { '=' } else { '-' })
                 }
                 Block::Paragraph(text) => s.push_str(&wrap(&plain(text), WIDTH, "", "")),
+                Block::Summary(items) => {
+                    for (label, value) in items {
+                        s.push_str(&wrap(
+                            &format!("{}: {}", plain(label), plain(value)),
+                            WIDTH,
+                            "",
+                            "    ",
+                        ));
+                    }
+                }
                 Block::List(items) => {
                     for item in items {
                         s.push_str(&wrap(&plain(item), WIDTH, "  - ", "    "));
@@ -539,7 +575,7 @@ impl Report {
                             .iter()
                             .zip(&widths)
                             .map(|(c, w)| {
-                                if k > 0 && is_numeric(c) {
+                                if k > 0 && is_numeric_cell(c) {
                                     format!("{c:>w$}")
                                 } else {
                                     format!("{c:<w$}")
@@ -582,33 +618,34 @@ impl Report {
         for block in &self.blocks {
             match block {
                 Block::Heading { level, text } => {
-                    let _ = writeln!(s, "<h{level}>{}</h{level}>", html_escape(text));
+                    let _ = writeln!(s, "<h{level}>{}</h{level}>", inline_html(text));
                 }
                 Block::Paragraph(text) => {
-                    let _ = writeln!(s, "<p>{}</p>", html_escape(text));
+                    let _ = writeln!(s, "<p>{}</p>", inline_html(text));
                 }
                 Block::List(items) => {
                     let _ = writeln!(s, "<ul>");
                     for item in items {
-                        let _ = writeln!(s, "<li>{}</li>", html_escape(item));
+                        let _ = writeln!(s, "<li>{}</li>", inline_html(item));
                     }
                     let _ = writeln!(s, "</ul>");
                 }
-                Block::Table { header, rows } => {
-                    let _ = write!(s, "<table>\n<thead><tr>");
-                    for h in header {
-                        let _ = write!(s, "<th>{}</th>", html_escape(h));
+                Block::Summary(items) => {
+                    let _ = writeln!(
+                        s,
+                        "<section class=\"summary\" aria-label=\"Summary\">\n<dl>"
+                    );
+                    for (label, value) in items {
+                        let _ = writeln!(
+                            s,
+                            "<dt>{}</dt><dd>{}</dd>",
+                            html_escape(label),
+                            inline_html(value)
+                        );
                     }
-                    let _ = writeln!(s, "</tr></thead>\n<tbody>");
-                    for row in rows {
-                        let _ = write!(s, "<tr>");
-                        for c in row {
-                            let _ = write!(s, "<td>{}</td>", html_escape(c));
-                        }
-                        let _ = writeln!(s, "</tr>");
-                    }
-                    let _ = writeln!(s, "</tbody>\n</table>");
+                    let _ = writeln!(s, "</dl>\n</section>");
                 }
+                Block::Table { header, rows } => table_html(&mut s, header, rows),
                 Block::Code { language, text } => {
                     let _ = writeln!(
                         s,
@@ -622,7 +659,7 @@ impl Report {
                         s,
                         "<figure>\n{}\n<figcaption>{}</figcaption>\n</figure>",
                         inline_svg(svg),
-                        html_escape(alt)
+                        inline_html(alt)
                     );
                 }
             }
@@ -730,14 +767,6 @@ fn wrap(text: &str, width: usize, first: &str, indent: &str) -> String {
     out
 }
 
-/// Whether a table cell reads as a number (right-aligned in text tables).
-fn is_numeric(cell: &str) -> bool {
-    let t = cell.trim_start_matches(['+', '-']);
-    t.starts_with(|c: char| c.is_ascii_digit())
-        && t.chars()
-            .all(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '-' | '+' | ' ' | 'x'))
-}
-
 /// The "Status:" line of a Markdown summary: the status in bold, then the sentence
 /// that explains it, without repeating the status when the sentence starts with it
 /// ("Status: **converged** in 20 iterations: ...").
@@ -748,24 +777,25 @@ pub fn status_line(status: &str, sentence: &str) -> String {
     }
 }
 
-/// A small stylesheet: readable width, tables with rules, code on grey.
-const CSS: &str = "body{font-family:system-ui,sans-serif;max-width:60rem;margin:2rem auto;padding:0 1rem;\
-line-height:1.45;color:#1a1a1a}table{border-collapse:collapse;margin:1rem 0}th,td{border:1px solid #bbb;\
-padding:.25rem .6rem;text-align:left;font-variant-numeric:tabular-nums}th{background:#eef}pre{background:#f4f4f4;\
-padding:.75rem;overflow-x:auto}figure{margin:1rem 0}figure svg{max-width:100%;height:auto}figcaption{color:#555;\
-font-size:.9rem}";
+/// A small stylesheet: a readable column; the summary box; tables that scroll inside
+/// their own box when wider than the column, numbers right-aligned in tabular figures;
+/// long words (paths, hashes) broken rather than pushing the column wider.
+const CSS: &str = "body{font-family:system-ui,sans-serif;max-width:64rem;margin:2rem auto;padding:0 1rem;\
+line-height:1.45;color:#1a1a1a}p,li,dd,figcaption,h1,h2,h3{overflow-wrap:anywhere}\
+.summary{border:2px solid #3a6ea5;border-radius:6px;background:#f2f6fb;padding:.6rem 1rem;margin:1rem 0 1.5rem}\
+.summary dl{display:grid;grid-template-columns:max-content minmax(0,1fr);gap:.25rem 1.2rem;margin:0}\
+.summary dt{font-weight:600}.summary dd{margin:0}\
+.table-box{max-width:100%;overflow-x:auto;margin:1rem 0}table{border-collapse:collapse}\
+th,td{border:1px solid #bbb;padding:.25rem .6rem;text-align:left;vertical-align:top;\
+font-variant-numeric:tabular-nums}th{background:#eef}th.num,td.num{text-align:right;white-space:nowrap}\
+td.nowrap{white-space:nowrap}code{background:#f0f0f0;padding:0 .15em;border-radius:3px}\
+pre{background:#f4f4f4;padding:.75rem;overflow-x:auto}pre code{background:none;padding:0}\
+figure{margin:1rem 0}figure svg{max-width:100%;height:auto}figcaption{color:#555;font-size:.9rem}";
 
 fn html_escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            _ => out.push(c),
-        }
+        push_html(&mut out, c);
     }
     out
 }
@@ -789,9 +819,300 @@ fn md_inline(text: &str) -> String {
     out
 }
 
-/// A table cell: inline text with pipes escaped.
+/// A table cell: the inline Markdown on one line, with any pipe not yet escaped
+/// escaped (a bare pipe would end the cell).
 fn md_cell(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut escaped = false;
+    for c in one_line(text).chars() {
+        if c == '|' && !escaped {
+            out.push('\\');
+        }
+        escaped = c == '\\' && !escaped;
+        out.push(c);
+    }
+    out
+}
+
+/// The cells of a pipe-table row, split at pipes that are not escaped (`\\|`).
+fn split_row(line: &str) -> Vec<String> {
+    let t = line.trim();
+    let t = t.strip_prefix('|').unwrap_or(t);
+    let t = if t.ends_with('|') && !t.ends_with("\\|") {
+        &t[..t.len() - 1]
+    } else {
+        t
+    };
+    let mut cells = vec![String::new()];
+    let mut escaped = false;
+    for c in t.chars() {
+        if c == '|' && !escaped {
+            cells.push(String::new());
+        } else if let Some(last) = cells.last_mut() {
+            last.push(c);
+        }
+        escaped = c == '\\' && !escaped;
+    }
+    cells.into_iter().map(|c| c.trim().to_string()).collect()
+}
+
+/// Inline Markdown on one line (a line break would end the paragraph or the row).
+fn one_line(text: &str) -> String {
+    text.replace(['\n', '\r'], " ")
+}
+
+/// Raw text as inline Markdown that reads back as the same text: every character
+/// that could start markup is escaped (for file names, first lines, titles).
+pub fn escape_inline(text: &str) -> String {
     md_inline(text)
+}
+
+/// Inline Markdown as HTML: backslash escapes, code spans (CommonMark 6.1: a run of
+/// n backticks closed by the next run of exactly n), `**strong**`, `*emphasis*` (a
+/// delimiter that opens before a non-space and closes after one) and `[text](link)`;
+/// anything else is text, HTML-escaped. A delimiter without its partner stays text.
+pub fn inline_html(markdown: &str) -> String {
+    let chars: Vec<char> = markdown.chars().collect();
+    let mut out = String::with_capacity(markdown.len() + 16);
+    inline_into(&chars, &mut out);
+    out
+}
+
+fn inline_into(c: &[char], out: &mut String) {
+    let mut i = 0;
+    while i < c.len() {
+        match c[i] {
+            '\\' if c.get(i + 1).is_some_and(|n| n.is_ascii_punctuation()) => {
+                push_html(out, c[i + 1]);
+                i += 2;
+            }
+            '`' => {
+                let n = run_length(c, i, '`');
+                match find_backtick_run(c, i + n, n) {
+                    Some(end) => {
+                        let code: String = c[i + n..end].iter().collect();
+                        // One space on each side is padding (CommonMark 6.1).
+                        let code = match code.strip_prefix(' ').and_then(|t| t.strip_suffix(' ')) {
+                            Some(t) if !t.trim().is_empty() => t.to_string(),
+                            _ => code,
+                        };
+                        let _ = write!(out, "<code>{}</code>", html_escape(&code));
+                        i = end + n;
+                    }
+                    None => {
+                        out.push_str(&"`".repeat(n));
+                        i += n;
+                    }
+                }
+            }
+            '*' => {
+                let n = run_length(c, i, '*').min(2);
+                let opens = c.get(i + n).is_some_and(|next| !next.is_whitespace());
+                match opens.then(|| find_closing_stars(c, i + n, n)).flatten() {
+                    Some(end) => {
+                        let tag = if n == 2 { "strong" } else { "em" };
+                        let _ = write!(out, "<{tag}>");
+                        inline_into(&c[i + n..end], out);
+                        let _ = write!(out, "</{tag}>");
+                        i = end + n;
+                    }
+                    None => {
+                        out.push_str(&"*".repeat(n));
+                        i += n;
+                    }
+                }
+            }
+            '[' => match link_at(c, i) {
+                Some((text_end, url_end)) => {
+                    let url: String = c[text_end + 2..url_end].iter().collect();
+                    let _ = write!(out, "<a href=\"{}\">", html_escape(&url));
+                    inline_into(&c[i + 1..text_end], out);
+                    out.push_str("</a>");
+                    i = url_end + 1;
+                }
+                None => {
+                    out.push('[');
+                    i += 1;
+                }
+            },
+            ch => {
+                push_html(out, ch);
+                i += 1;
+            }
+        }
+    }
+}
+
+fn run_length(c: &[char], start: usize, ch: char) -> usize {
+    c[start..].iter().take_while(|x| **x == ch).count()
+}
+
+/// Start of the next run of exactly `n` backticks at or after `from`.
+fn find_backtick_run(c: &[char], from: usize, n: usize) -> Option<usize> {
+    let mut j = from;
+    while j < c.len() {
+        if c[j] == '`' {
+            let m = run_length(c, j, '`');
+            if m == n {
+                return Some(j);
+            }
+            j += m;
+        } else {
+            j += 1;
+        }
+    }
+    None
+}
+
+/// Start of the `n` stars that close a span opened just before `from`: after a
+/// non-space, not inside a code span or an escape, and (for one star) not part of a
+/// double star.
+fn find_closing_stars(c: &[char], from: usize, n: usize) -> Option<usize> {
+    let mut j = from;
+    while j < c.len() {
+        match c[j] {
+            '\\' => j += 2,
+            '`' => {
+                let m = run_length(c, j, '`');
+                j = find_backtick_run(c, j + m, m).map_or(j + m, |end| end + m);
+            }
+            '*' => {
+                let m = run_length(c, j, '*');
+                let after_text = j > from && !c[j - 1].is_whitespace();
+                if after_text && (m == n || (n == 2 && m == 3)) {
+                    return Some(j + m - n);
+                }
+                if n == 1 && m == 2 {
+                    // A strong span inside an emphasis: skip to its end.
+                    j = find_closing_stars(c, j + 2, 2).map_or(j + 2, |end| end + 2);
+                } else {
+                    j += m;
+                }
+            }
+            _ => j += 1,
+        }
+    }
+    None
+}
+
+/// `[text](url)` at `start`: (index of `]`, index of `)`), the url without spaces.
+fn link_at(c: &[char], start: usize) -> Option<(usize, usize)> {
+    let mut depth = 0usize;
+    let mut j = start;
+    let text_end = loop {
+        match c.get(j)? {
+            '\\' => j += 1,
+            '[' => depth += 1,
+            ']' => {
+                depth -= 1;
+                if depth == 0 {
+                    break j;
+                }
+            }
+            _ => {}
+        }
+        j += 1;
+    };
+    if c.get(text_end + 1) != Some(&'(') {
+        return None;
+    }
+    let url_end = text_end + 2 + c[text_end + 2..].iter().position(|x| *x == ')')?;
+    let url = &c[text_end + 2..url_end];
+    (!url.is_empty() && !url.iter().any(|x| x.is_whitespace())).then_some((text_end, url_end))
+}
+
+fn push_html(out: &mut String, c: char) {
+    match c {
+        '&' => out.push_str("&amp;"),
+        '<' => out.push_str("&lt;"),
+        '>' => out.push_str("&gt;"),
+        '"' => out.push_str("&quot;"),
+        '\'' => out.push_str("&#39;"),
+        _ => out.push(c),
+    }
+}
+
+/// A table in its scrolling box: a column whose cells all read as numbers is
+/// right-aligned (header too); numbers, dates and single words never wrap.
+fn table_html(s: &mut String, header: &[String], rows: &[Vec<String>]) {
+    let plain_rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| r.iter().map(|c| plain(c)).collect())
+        .collect();
+    let numeric_column: Vec<bool> = (0..header.len())
+        .map(|j| {
+            let mut cells = plain_rows
+                .iter()
+                .filter_map(|r| r.get(j))
+                .filter(|c| !c.trim().is_empty())
+                .peekable();
+            cells.peek().is_some() && cells.all(|c| is_numeric_cell(c))
+        })
+        .collect();
+    let class = |numeric: bool, text: &str| -> &'static str {
+        match (numeric, keeps_on_one_line(text)) {
+            (true, _) => " class=\"num\"",
+            (false, true) => " class=\"nowrap\"",
+            (false, false) => "",
+        }
+    };
+    let _ = write!(s, "<div class=\"table-box\">\n<table>\n<thead><tr>");
+    for (j, h) in header.iter().enumerate() {
+        let _ = write!(
+            s,
+            "<th{}>{}</th>",
+            if numeric_column[j] { " class=\"num\"" } else { "" },
+            inline_html(h)
+        );
+    }
+    let _ = writeln!(s, "</tr></thead>\n<tbody>");
+    for (row, plain_row) in rows.iter().zip(&plain_rows) {
+        let _ = write!(s, "<tr>");
+        for (j, (c, p)) in row.iter().zip(plain_row).enumerate() {
+            let numeric = numeric_column[j] || is_numeric_cell(p);
+            let _ = write!(s, "<td{}>{}</td>", class(numeric, p), inline_html(c));
+        }
+        let _ = writeln!(s, "</tr>");
+    }
+    let _ = writeln!(s, "</tbody>\n</table>\n</div>");
+}
+
+/// Whether a table cell reads as a number, possibly with the paper's value in
+/// brackets, a range (`2005 -> 1999`), a product (`350.0 x 551.8`), a percentage or
+/// the `--` of a missing value.
+fn is_numeric_cell(cell: &str) -> bool {
+    let mut any_number = false;
+    for token in cell.split_whitespace() {
+        let t = token.trim_matches(|c| matches!(c, '[' | ']' | '(' | ')' | ','));
+        let t = t.strip_suffix('%').unwrap_or(t);
+        if matches!(t, "->" | "x" | "--" | "±" | "+/-" | "") {
+            continue;
+        }
+        let unsigned = t.trim_start_matches(['+', '-', '\u{2212}']);
+        if !unsigned.starts_with(|c: char| c.is_ascii_digit()) || unsigned.parse::<f64>().is_err()
+        {
+            return false;
+        }
+        any_number = true;
+    }
+    any_number || cell.trim() == "--"
+}
+
+/// Whether a cell stays on one line: an epoch, or one word (a name, a hash, a status).
+fn keeps_on_one_line(text: &str) -> bool {
+    contains_iso_date(text) || !text.trim().contains(char::is_whitespace)
+}
+
+/// Whether `text` holds an ISO 8601 date (`2022-08-07`).
+fn contains_iso_date(text: &str) -> bool {
+    let b = text.as_bytes();
+    b.windows(10).any(|w| {
+        w[..4].iter().all(u8::is_ascii_digit)
+            && w[4] == b'-'
+            && w[5..7].iter().all(u8::is_ascii_digit)
+            && w[7] == b'-'
+            && w[8..].iter().all(u8::is_ascii_digit)
+    })
 }
 
 fn longest_run(text: &str, c: char) -> usize {
@@ -888,8 +1209,9 @@ mod tests {
         let md = sample().to_markdown();
         assert!(md.starts_with("# Campaign \\<A & B\\>\n"));
         assert!(md.contains("\n## Summary\n"));
-        assert!(md.contains("the \\*band\\* is"));
-        assert!(md.contains("- second \\| piped\n"));
+        // Block text is inline Markdown and is carried as it is.
+        assert!(md.contains("the *band* is"));
+        assert!(md.contains("- second | piped\n"));
         assert!(md.contains("| burn | fuel (kg) |\n|---|---|\n| 1 | 1.149 |\n| 2 | 2.242 |\n"));
         // The code contains three backticks, so the fence has four.
         assert!(md.contains("````text\na ``` b\n````"));
@@ -912,11 +1234,14 @@ mod tests {
         );
         assert!(!html.contains("<?xml"));
         assert!(!html.contains(" src=") && !html.contains("<link"));
-        assert!(html.contains("<td>1.149</td>"));
+        assert!(html.contains("<td class=\"num\">1.149</td>"));
+        assert!(html.contains("the <em>band</em> is"));
+        assert!(html.contains("<div class=\"table-box\">\n<table>"));
         assert!(html.contains("name = &quot;x&quot; # &lt;tag&gt;"));
         // Every element opened is closed.
         for tag in [
-            "html", "head", "body", "table", "ul", "pre", "figure", "p", "h2",
+            "html", "head", "body", "table", "ul", "pre", "figure", "p", "h2", "div", "section",
+            "dl", "code", "em", "strong",
         ] {
             assert_eq!(
                 html.matches(&format!("<{tag}>")).count()
@@ -937,6 +1262,69 @@ mod tests {
         assert!(html.contains("<figure>\n<svg"));
         assert_eq!(html.matches("<svg").count(), html.matches("</svg>").count());
         assert!(html.trim_end().ends_with("</html>"));
+    }
+
+    #[test]
+    fn inline_markdown_becomes_html_and_unpaired_marks_stay_text() {
+        // CommonMark's examples for the subset (spec 0.31, sections 6.1-6.3, 6.5).
+        assert_eq!(
+            inline_html("Status: **converged** in `apsis.toml`"),
+            "Status: <strong>converged</strong> in <code>apsis.toml</code>"
+        );
+        assert_eq!(inline_html("a *b* c"), "a <em>b</em> c");
+        assert_eq!(inline_html("``a ` b``"), "<code>a ` b</code>");
+        assert_eq!(inline_html("` a `"), "<code>a</code>");
+        assert_eq!(
+            inline_html("\\*not\\* \\_x\\_ \\[1\\] 2005 -\\> 1999"),
+            "*not* _x_ [1] 2005 -&gt; 1999"
+        );
+        assert_eq!(inline_html("2 * 3 * 4"), "2 * 3 * 4");
+        assert_eq!(inline_html("**MET** and *a **b** c*"), "<strong>MET</strong> and <em>a <strong>b</strong> c</em>");
+        assert_eq!(
+            inline_html("see [docs](docs/problem-file.md#montecarlo)"),
+            "see <a href=\"docs/problem-file.md#montecarlo\">docs</a>"
+        );
+        assert_eq!(inline_html("[1] and `x"), "[1] and `x");
+        assert_eq!(inline_html("<b> & \"q\""), "&lt;b&gt; &amp; &quot;q&quot;");
+        // Raw text escaped for Markdown reads back as itself.
+        for raw in ["EGM96_70.gfc", "a*b*c", "x | y", "[350.0, 250.0]", "`tick`", "\\"] {
+            assert_eq!(inline_html(&escape_inline(raw)), html_escape(raw), "{raw}");
+        }
+    }
+
+    #[test]
+    fn numeric_cells_and_dates() {
+        for n in ["1.149", "-0.5", "+0.0055", "508.08 [508.1]", "2005 -> 1999", "350.0 x 551.8", "7.4 %", "1.2e-3", "--"] {
+            assert!(is_numeric_cell(n), "{n}");
+        }
+        for t in ["PR", "converged", "2022-08-07T05:20:37.897", "burn 1", "3 orbits", "x"] {
+            assert!(!is_numeric_cell(t), "{t}");
+        }
+        assert!(contains_iso_date("from 2022-08-07T05:20:37.897 on"));
+        assert!(!contains_iso_date("2022-8-7"));
+        let mut r = Report::new("t");
+        r.table(
+            &["burn", "start (UTC)", "fuel (kg)", "note"],
+            &[vec!["1".into(), "2022-08-07T05:20:37.897".into(), "1.1 [1.2]".into(), "a long note".into()]],
+        )
+        .unwrap();
+        let html = r.to_html();
+        assert!(html.contains("<th class=\"num\">burn</th><th>start (UTC)</th><th class=\"num\">fuel (kg)</th><th>note</th>"), "{html}");
+        assert!(html.contains("<td class=\"nowrap\">2022-08-07T05:20:37.897</td><td class=\"num\">1.1 [1.2]</td><td>a long note</td>"), "{html}");
+    }
+
+    #[test]
+    fn the_summary_box_comes_first() {
+        let mut r = sample();
+        r.summary(&[("Status", "**converged**".to_string()), ("Margin", "11.84 kg: MET".into())]);
+        r.summary(&[("Status", "**met**".to_string())]);
+        assert!(matches!(&r.blocks[0], Block::Summary(items) if items.len() == 1));
+        assert_eq!(r.blocks.iter().filter(|b| matches!(b, Block::Summary(_))).count(), 1);
+        let html = r.to_html();
+        let summary = html.find("<section class=\"summary\"").unwrap();
+        assert!(summary < html.find("<h2>").unwrap());
+        assert!(html.contains("<dt>Status</dt><dd><strong>met</strong></dd>"));
+        assert!(r.to_markdown().contains("\n- **Status:** **met**\n"));
     }
 
     #[test]

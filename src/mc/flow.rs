@@ -28,7 +28,7 @@ use super::report::{
     self, McReport, NominalReport, RegressionShareReport, ReportPaths, SourceShare, TableStats,
     TimingReport, PAPER,
 };
-use super::results::{merge_shard_files, ResultsTable, Shard};
+use super::results::{ResultsTable, Shard};
 use super::settings::{KickForm, McSettings, SampleSizeSettings};
 use super::shares::{regression_shares, regression_shares_vector, SourceRegressors};
 use super::single_burn::{FlowSettings, SingleBurnStudy};
@@ -186,10 +186,17 @@ fn plot_targets(study: &SingleBurnStudy) -> report::PlotTargets {
 }
 
 /// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study.
-/// The sample-size rule uses the paper's defaults (z = 2.807, E = 10 m, pilot sigma
-/// 0.1207 km, 200 pilot trials): a results file does not carry the problem's
-/// settings.
-pub fn run_montecarlo_merge(inputs: &[PathBuf], out_dir: &Path) -> Result<McReport> {
+/// With the study's `problem` the summary is that of an unsharded run: its name, the
+/// nominal burn (designed again: deterministic) and the variance shares by regression
+/// on the merged trials' drawn inputs; the problem is first checked to be the
+/// shards' own (every trial's drawn inputs redrawn from it and compared). Without it
+/// the sample-size rule uses the paper's defaults (z = 2.807, E = 10 m, pilot sigma
+/// 0.1207 km, 200 pilot trials): a results file does not carry the problem's settings.
+pub fn run_montecarlo_merge(
+    inputs: &[PathBuf],
+    out_dir: &Path,
+    problem: Option<&Problem>,
+) -> Result<McReport> {
     if inputs.is_empty() {
         return Err(ApsisError::invalid(
             "montecarlo-merge",
@@ -198,25 +205,74 @@ pub fn run_montecarlo_merge(inputs: &[PathBuf], out_dir: &Path) -> Result<McRepo
             "give at least one shard file",
         ));
     }
-    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    let tables = inputs
+        .iter()
+        .map(|p| Ok((p.clone(), ResultsTable::read(p)?)))
+        .collect::<Result<Vec<_>>>()?;
+    let table = super::results::merge_shards(tables)?;
     let paths = ReportPaths::new(out_dir, Shard::WHOLE);
-    let table = merge_shard_files(inputs, &paths.csv())?;
-    let rule = SampleSizeSettings {
-        pilot_sigma_km: Some(PAPER.pilot_radius_sigma_km),
-        ..SampleSizeSettings::default()
+    let Some(problem) = problem else {
+        std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+        table.write(&paths.csv())?;
+        let rule = SampleSizeSettings {
+            pilot_sigma_km: Some(PAPER.pilot_radius_sigma_km),
+            ..SampleSizeSettings::default()
+        };
+        return finish(
+            &table,
+            &paths,
+            None,
+            &rule,
+            200,
+            None,
+            None,
+            None,
+            None,
+            &report::PlotTargets::default(),
+            &[],
+        );
     };
+    let (mut settings, flow) = montecarlo_settings(problem)?;
+    settings.seed = table.header.seed;
+    settings.trials = table.header.trials_total;
+    let study = SingleBurnStudy::new(problem, flow.clone())?;
+    let model = McModel::new(settings.clone())?;
+    let arc = study.post_burn_arc();
+    for row in &table.rows {
+        let drawn = super::results::TrialInputs::from(&model.plan(row.trial, arc)?);
+        if drawn != row.inputs {
+            return Err(ApsisError::invalid(
+                problem.source_path.display().to_string(),
+                "montecarlo",
+                format!("trial {}", row.trial),
+                "the shards' drawn inputs differ from this problem file's (seed {}): they are                  not a study of it; give the study's own file with --problem",
+            )
+            .in_table(&problem.source_path.display().to_string(), "montecarlo"));
+        }
+    }
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    table.write(&paths.csv())?;
+    let regression = regression_share_report(&model, &study, &table)?;
+    let nominal = nominal_report(&study)?;
+    let mut notes = stochastic_notes(&settings);
+    notes.extend(nominal_notes(&study));
+    notes.push(drift_note(
+        &study,
+        &report::table_stats(&table)?,
+        settings.stochastic_acceleration.interval_h * 3600.0,
+    ));
     finish(
         &table,
         &paths,
+        problem.name.clone(),
+        &settings.sample_size,
+        flow.pilot_trials,
+        Some(nominal),
         None,
-        &rule,
-        200,
+        regression,
         None,
-        None,
-        None,
-        None,
-        &report::PlotTargets::default(),
-        &[],
+        &plot_targets(&study),
+        &notes,
     )
 }
 

@@ -391,13 +391,14 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         let _ = write!(
             s,
             "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {} | {vf} | {vv} | {vd} |",
-            r.pass,
+            // Passes numbered from 1, as on stderr ([`super::progress::iteration_line`]).
+            r.pass + 1,
             r.iteration,
             r.fuel_kg,
             r.max_violation,
             r.trust_radius,
             if r.accepted { "yes" } else { "no" },
-            r.rho.map_or("--".into(), |x| format!("{x:.3}")),
+            rho_cell(r),
             r.solver_status,
             r.n_evaluations,
         );
@@ -412,6 +413,41 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         let _ = writeln!(s, " {miss} | {ok} | {} |", r.event.as_deref().unwrap_or(""));
     }
     s
+}
+
+/// The ratio of the step that decided the iteration: when the plain step was
+/// rejected and its second-order correction tried, the correction's (the candidate
+/// accepted or rejected last), marked, with the plain step's beside it.
+fn rho_cell(r: &IterationLog) -> String {
+    match (r.rho, r.rho_corrected) {
+        (plain, Some(corrected)) => format!(
+            "{corrected:.3} (corrected; plain {})",
+            plain.map_or("--".into(), |x| format!("{x:.3}"))
+        ),
+        (Some(plain), None) => format!("{plain:.3}"),
+        (None, None) => "--".into(),
+    }
+}
+
+/// The optimization's Markdown report without its `## Iterations` section (what
+/// stdout prints without `--verbose`; the table stays in the report files).
+pub fn without_iterations(markdown: &str) -> String {
+    const HEADING: &str = "\n## Iterations\n";
+    let Some(start) = markdown.find(HEADING) else {
+        return markdown.to_string();
+    };
+    let body = start + HEADING.len();
+    // The section ends at the next heading or at the figures after the table.
+    let end = [markdown[body..].find("\n## "), markdown[body..].find("\n![")]
+        .into_iter()
+        .flatten()
+        .min()
+        .map_or(markdown.len(), |i| body + i + 1);
+    format!(
+        "{}The iteration log: `--verbose`, or `iterations.md`.\n\n{}",
+        &markdown[..start + 1],
+        &markdown[end..]
+    )
 }
 
 /// The Markdown report of an optimization.
