@@ -471,7 +471,39 @@ pub fn write_products(r: &EolReport, out_dir: &Path) -> Result<()> {
         reason: e.to_string(),
     })?;
     write_atomic_str(&out_dir.join("eol.json"), &json)?;
+    write_atomic_str(&out_dir.join("deorbit.svg"), &deorbit_svg(r)?)?;
     write_atomic_str(&out_dir.join("eol.md"), &markdown(r))
+}
+
+/// The deorbit plot (`deorbit.svg`): mean perigee and apogee from the start orbit
+/// and across each designed burn, against hours from the start orbit's epoch, with
+/// each burn's goal perigee.
+pub fn deorbit_svg(r: &EolReport) -> Result<String> {
+    let t0 = crate::time::parse_epoch(&r.start_orbit.epoch_utc)?;
+    let steps = r
+        .deorbit_burns
+        .iter()
+        .filter(|b| !b.start_utc.is_empty())
+        .map(|b| {
+            let start = crate::time::parse_epoch(&b.start_utc)?;
+            let ignition_h = (start.to_tai_duration() - t0.to_tai_duration()).to_seconds() / 3600.0;
+            Ok(crate::io::plot::DeorbitStep {
+                ignition_h,
+                cutoff_h: ignition_h + b.duration_s / 3600.0,
+                perigee_km: b.post_perigee_alt_km,
+                apogee_km: b.post_apogee_alt_km,
+                goal_perigee_km: b.goal_perigee_alt_km,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    crate::io::plot::deorbit_svg(
+        &format!(
+            "Deorbit: {:.2} kg, margin {:.2} kg against {} kg",
+            r.deorbit_fuel_kg, r.margin_kg, r.required_reserve_kg
+        ),
+        (r.start_orbit.perigee_alt_km, r.start_orbit.apogee_alt_km),
+        &steps,
+    )
 }
 
 /// The Markdown section.

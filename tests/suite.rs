@@ -27,6 +27,8 @@ mod campaign_gmat_export;
 mod campaign_table2;
 #[path = "cli_propagate.rs"]
 mod cli_propagate;
+#[path = "cli_reports.rs"]
+mod cli_reports;
 #[path = "cli_subcommands.rs"]
 mod cli_subcommands;
 #[path = "cli_ux.rs"]

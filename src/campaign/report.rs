@@ -466,8 +466,16 @@ pub fn altitude_svg(r: &CampaignReport) -> Result<String> {
     let days: Vec<f64> = r.history.iter().map(|h| h.elapsed_days).collect();
     let perigee: Vec<f64> = r.history.iter().map(|h| h.perigee_alt_km).collect();
     let apogee: Vec<f64> = r.history.iter().map(|h| h.apogee_alt_km).collect();
-    let burns: Vec<f64> = r.burns.iter().map(|b| b.centre_elapsed_days).collect();
-    crate::io::plot::altitude_history_svg(
+    let burns: Vec<crate::io::plot::BurnMark> = r
+        .burns
+        .iter()
+        .enumerate()
+        .map(|(i, b)| crate::io::plot::BurnMark {
+            day: b.centre_elapsed_days,
+            label: format!("{} {}", i + 1, b.burn_type),
+        })
+        .collect();
+    crate::io::plot::campaign_altitude_svg(
         &format!(
             "Mean perigee and apogee altitude: {}",
             r.name.as_deref().unwrap_or("campaign")
@@ -498,6 +506,14 @@ pub fn write_products(r: &CampaignReport, out_dir: &Path) -> Result<Vec<PathBuf>
         ("history.csv", history_csv(r)),
         ("altitude.svg", altitude_svg(r)?),
     ];
+    // The deorbit that sets the end-of-life margin, when there is one.
+    let deorbit = r
+        .eol
+        .as_ref()
+        .map(crate::eol::deorbit_svg)
+        .transpose()?
+        .map(|svg| ("deorbit.svg", svg));
+    let files = files.into_iter().chain(deorbit);
     let mut out = Vec::new();
     for (name, text) in files {
         let p = out_dir.join(name);

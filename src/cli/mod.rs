@@ -832,65 +832,69 @@ impl OptimizeProgress {
         let verbose = self.verbose;
         let plain = self.plain;
         let clock = std::time::Instant::now();
-        let line = move |text: String| {
+        // Off a terminal, iterations are summarised at most every PLAIN_EVERY_S.
+        let last_iteration_line = std::sync::Mutex::new(None::<std::time::Instant>);
+        crate::optimize::progress::Observer::new(move |event: &Event| {
             if plain {
-                eprintln!("[{:>6.1} s] {text}", clock.elapsed().as_secs_f64());
-            }
-        };
-        crate::optimize::progress::Observer::new(move |event: &Event| match event {
-            Event::Starts { count } => {
-                bar.set_prefix("optimizing, start");
-                bar.set_length(*count as u64);
-            }
-            Event::Start {
-                index,
-                offset_orbits,
-            } => {
-                bar.set_position(*index as u64);
-                bar.set_message(format!("(burns moved {offset_orbits:+.3} orbit)"));
-                line(format!(
-                    "optimizing: start {} of {} (burns moved {offset_orbits:+.3} orbit)",
-                    index + 1,
-                    bar.length().unwrap_or(0)
-                ));
-            }
-            Event::TradePoints { count } => {
-                bar.set_prefix("trade, altitude");
-                bar.set_length(*count as u64);
-                line(format!("trade: {count} target altitudes (more if the reserve is crossed)"));
-            }
-            Event::TradePoint {
-                index,
-                target_alt_km,
-            } => {
-                if *index as u64 >= bar.length().unwrap_or(0) {
-                    bar.set_length(*index as u64 + 1);
+                let throttled = matches!(event, Event::Iteration { .. }) && {
+                    let mut last = last_iteration_line
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner());
+                    let due = last.is_none_or(|t| t.elapsed().as_secs_f64() >= PLAIN_EVERY_S);
+                    if due {
+                        *last = Some(std::time::Instant::now());
+                    }
+                    !due
+                };
+                if let Some(text) = plain_progress_line(event, bar.length().unwrap_or(0)) {
+                    if !throttled && !(verbose && matches!(event, Event::Iteration { .. } | Event::Phase(_))) {
+                        eprintln!("[{:>6.1} s] {text}", clock.elapsed().as_secs_f64());
+                    }
                 }
-                bar.set_position(*index as u64);
-                bar.set_message(format!("{target_alt_km:.2} km"));
-                line(format!(
-                    "trade: altitude {} of {}, {target_alt_km:.2} km",
-                    index + 1,
-                    bar.length().unwrap_or(0)
-                ));
             }
-            Event::Iteration {
-                pass,
-                record,
-                fuel_unit_kg,
-            } => {
-                let line = crate::optimize::progress::iteration_line(*pass, record, *fuel_unit_kg);
-                if verbose {
-                    bar.suspend(|| eprintln!("{line}"));
+            match event {
+                Event::Starts { count } => {
+                    bar.set_prefix("optimizing, start");
+                    bar.set_length(*count as u64);
                 }
-                bar.set_message(line);
-            }
-            Event::Phase(what) => {
-                bar.set_message(what.to_string());
-                if verbose {
-                    bar.suspend(|| eprintln!("{what}"));
-                } else {
-                    line(what.to_string());
+                Event::Start {
+                    index,
+                    offset_orbits,
+                } => {
+                    bar.set_position(*index as u64);
+                    bar.set_message(format!("(burns moved {offset_orbits:+.3} orbit)"));
+                }
+                Event::TradePoints { count } => {
+                    bar.set_prefix("trade, altitude");
+                    bar.set_length(*count as u64);
+                }
+                Event::TradePoint {
+                    index,
+                    target_alt_km,
+                } => {
+                    if *index as u64 >= bar.length().unwrap_or(0) {
+                        bar.set_length(*index as u64 + 1);
+                    }
+                    bar.set_position(*index as u64);
+                    bar.set_message(format!("{target_alt_km:.2} km"));
+                }
+                Event::Iteration {
+                    pass,
+                    record,
+                    fuel_unit_kg,
+                } => {
+                    let line =
+                        crate::optimize::progress::iteration_line(*pass, record, *fuel_unit_kg);
+                    if verbose {
+                        bar.suspend(|| eprintln!("{line}"));
+                    }
+                    bar.set_message(line);
+                }
+                Event::Phase(what) => {
+                    bar.set_message(what.to_string());
+                    if verbose {
+                        bar.suspend(|| eprintln!("{what}"));
+                    }
                 }
             }
         })
@@ -898,6 +902,47 @@ impl OptimizeProgress {
 
     fn finish(self) {
         self.bar.finish_and_clear();
+    }
+}
+
+/// Off a terminal, the optimizer's iterations are summarised at most this often, s.
+const PLAIN_EVERY_S: f64 = 10.0;
+
+/// The plain stderr line of an optimizer event when stderr is not a terminal (a batch
+/// job's log): every start, trade point and phase, and the iteration line (which the
+/// caller throttles). `count` is the number of starts or trade points known so far.
+fn plain_progress_line(event: &crate::optimize::progress::Event, count: u64) -> Option<String> {
+    use crate::optimize::progress::Event;
+    match event {
+        Event::Starts { .. } => None,
+        Event::Start {
+            index,
+            offset_orbits,
+        } => Some(format!(
+            "optimizing: start {} of {count} (burns moved {offset_orbits:+.3} orbit)",
+            index + 1
+        )),
+        Event::TradePoints { count } => Some(format!(
+            "trade: {count} target altitudes (more if the reserve is crossed)"
+        )),
+        Event::TradePoint {
+            index,
+            target_alt_km,
+        } => Some(format!(
+            "trade: altitude {} of {}, {target_alt_km:.2} km",
+            index + 1,
+            count.max(*index as u64 + 1)
+        )),
+        Event::Iteration {
+            pass,
+            record,
+            fuel_unit_kg,
+        } => Some(crate::optimize::progress::iteration_line(
+            *pass,
+            record,
+            *fuel_unit_kg,
+        )),
+        Event::Phase(what) => Some(what.to_string()),
     }
 }
 
@@ -982,16 +1027,7 @@ impl<'a> RunReport<'a> {
     }
 }
 
-/// `text` as a Markdown code span (a fence longer than any backtick run inside).
-fn code_span(text: &str) -> String {
-    let longest = text
-        .split(|c| c != '`')
-        .map(str::len)
-        .max()
-        .unwrap_or(0);
-    let fence = "`".repeat(longest + 1);
-    format!("{fence}{text}{fence}")
-}
+use crate::io::report::code_span;
 
 /// The SVG plots in a folder before a run, so that the run's report embeds the plots
 /// this run wrote and not those of another command sharing the folder. Atomic writes
@@ -1112,4 +1148,50 @@ fn print_out(text: &str) {
     use std::io::Write as _;
     let mut out = std::io::stdout().lock();
     let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::progress::Event;
+
+    /// Issue 28 item 12: off a terminal (a batch job), the trade's progress is plain
+    /// lines: which altitude of how many, and the phases; `Starts` alone says nothing.
+    #[test]
+    fn plain_progress_lines_name_the_point_and_the_count() {
+        assert_eq!(
+            plain_progress_line(&Event::TradePoints { count: 8 }, 0).as_deref(),
+            Some("trade: 8 target altitudes (more if the reserve is crossed)")
+        );
+        let point = Event::TradePoint {
+            index: 2,
+            target_alt_km: 550.0,
+        };
+        assert_eq!(
+            plain_progress_line(&point, 8).as_deref(),
+            Some("trade: altitude 3 of 8, 550.00 km")
+        );
+        // A point past the announced count (the bisection near the reserve) counts itself.
+        let extra = Event::TradePoint {
+            index: 9,
+            target_alt_km: 564.2,
+        };
+        assert_eq!(
+            plain_progress_line(&extra, 8).as_deref(),
+            Some("trade: altitude 10 of 10, 564.20 km")
+        );
+        let start = Event::Start {
+            index: 0,
+            offset_orbits: 0.25,
+        };
+        assert_eq!(
+            plain_progress_line(&start, 3).as_deref(),
+            Some("optimizing: start 1 of 3 (burns moved +0.250 orbit)")
+        );
+        assert_eq!(plain_progress_line(&Event::Starts { count: 3 }, 0), None);
+        assert_eq!(
+            plain_progress_line(&Event::Phase("verifying".into()), 0).as_deref(),
+            Some("verifying")
+        );
+    }
 }

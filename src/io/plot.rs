@@ -6,6 +6,11 @@
 //!   with the science altitude band shaded, its minimum and maximum dashed in two
 //!   colours (the paper's 450-575 km, Section 2.3) and a dashed vertical marker at
 //!   each burn. Every plot keeps its legend in a column to the right of the data.
+//! - [`campaign_altitude_svg`]: the same over a whole campaign, with a second panel
+//!   zoomed on the burns' window (hours), each burn labelled, so burns an hour apart
+//!   are told apart on a run of days.
+//! - [`deorbit_svg`]: the end-of-life perigee and apogee after each deorbit burn,
+//!   with each burn's goal perigee.
 //! - [`convergence_svg`]: an optimizer's objective (linear) and maximum constraint
 //!   violation (logarithmic) per iteration.
 //! - [`xy_plot_svg`]: generic lines and scatter points.
@@ -285,6 +290,257 @@ pub fn altitude_history_svg(
     })
 }
 
+/// A burn marked on [`campaign_altitude_svg`]: its centre (days from the start of the
+/// plot's time axis) and a short label (`1 PR`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BurnMark {
+    /// Centre, days.
+    pub day: f64,
+    /// Label drawn beside the marker.
+    pub label: String,
+}
+
+/// Pixel size of [`campaign_altitude_svg`]: two panels of the usual height.
+const CAMPAIGN_SIZE_PX: (u32, u32) = (900, 900);
+
+/// Perigee and apogee altitude over a campaign: on top the whole run (days), below
+/// the window of the burns (hours from the start, padded by a quarter of the window
+/// and at least half an hour each side) with every burn dashed and labelled.
+pub fn campaign_altitude_svg(
+    title: &str,
+    time_days: &[f64],
+    perigee_km: &[f64],
+    apogee_km: &[f64],
+    band: Option<AltitudeBand>,
+    burns: &[BurnMark],
+) -> Result<String> {
+    let burn_days: Vec<f64> = burns.iter().map(|b| b.day).collect();
+    check("time_days", time_days, time_days.len())?;
+    check("perigee_km", perigee_km, time_days.len())?;
+    check("apogee_km", apogee_km, time_days.len())?;
+    check("burn days", &burn_days, burn_days.len())?;
+    let (first, last) = burn_days
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
+            (lo.min(*d), hi.max(*d))
+        });
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, CAMPAIGN_SIZE_PX).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_error)?;
+        let (top, bottom) = root.split_vertically(CAMPAIGN_SIZE_PX.1 / 2);
+        let whole = AltitudePanel {
+            title,
+            x_desc: "time (days)",
+            x_per_day: 1.0,
+            window_days: None,
+            labels: false,
+        };
+        whole.draw(&top, time_days, perigee_km, apogee_km, band, burns)?;
+        if first.is_finite() {
+            let pad = (0.25 * (last - first)).max(0.5 / 24.0);
+            let window = AltitudePanel {
+                title: "The burns (hours from the start)",
+                x_desc: "time (hours)",
+                x_per_day: 24.0,
+                window_days: Some((first - pad, last + pad)),
+                labels: true,
+            };
+            window.draw(&bottom, time_days, perigee_km, apogee_km, band, burns)?;
+        }
+        root.present().map_err(plot_error)?;
+    }
+    Ok(svg)
+}
+
+/// One panel of [`campaign_altitude_svg`].
+struct AltitudePanel<'t> {
+    title: &'t str,
+    x_desc: &'t str,
+    /// Axis units per day (1 for days, 24 for hours).
+    x_per_day: f64,
+    /// The panel's time window, days (`None`: the whole run).
+    window_days: Option<(f64, f64)>,
+    /// Whether each burn carries its label.
+    labels: bool,
+}
+
+impl AltitudePanel<'_> {
+    fn draw(
+        &self,
+        area: &DrawingArea<SVGBackend, Shift>,
+        time_days: &[f64],
+        perigee_km: &[f64],
+        apogee_km: &[f64],
+        band: Option<AltitudeBand>,
+        burns: &[BurnMark],
+    ) -> Result<()> {
+        let inside = |d: f64| self.window_days.is_none_or(|(a, b)| d >= a && d <= b);
+        let k = self.x_per_day;
+        let samples: Vec<(f64, f64, f64)> = time_days
+            .iter()
+            .zip(perigee_km.iter().zip(apogee_km))
+            .filter(|(t, _)| inside(**t))
+            .map(|(t, (p, a))| (t * k, *p, *a))
+            .collect();
+        let (t0, t1) = match self.window_days {
+            Some((a, b)) => (a * k, b * k),
+            None => padded_range(
+                time_days
+                    .iter()
+                    .chain(burns.iter().map(|b| &b.day))
+                    .map(|t| t * k),
+            )?,
+        };
+        let (h0, h1) = padded_range(samples.iter().flat_map(|s| [s.1, s.2]))?;
+        let (plot_area, legend_area) = area.split_horizontally(SIZE_PX.0 - LEGEND_PX);
+        let mut chart = ChartBuilder::on(&plot_area)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .build_cartesian_2d(t0..t1, h0..h1)
+            .map_err(plot_error)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_desc)
+            .y_desc("altitude (km)")
+            .light_line_style(WHITE.mix(0.0))
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 16))
+            .x_label_formatter(&|v| tick_label(*v, t1 - t0))
+            .y_label_formatter(&|v| tick_label(*v, h1 - h0))
+            .draw()
+            .map_err(plot_error)?;
+        let mut legend = Vec::new();
+        if let Some(b) = band {
+            for (edge, name, color) in [
+                (b.high_km, "band maximum", BAND_MAX_COLOR),
+                (b.low_km, "band minimum", BAND_MIN_COLOR),
+            ] {
+                if edge >= h0 && edge <= h1 {
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            [(t0, edge), (t1, edge)],
+                            8,
+                            5,
+                            color.stroke_width(2),
+                        ))
+                        .map_err(plot_error)?;
+                    legend.push((format!("{name} {edge} km"), Mark::Dashed(color)));
+                }
+            }
+        }
+        for (label, column, color) in [("mean apogee", 2, APOGEE_COLOR), ("mean perigee", 1, PERIGEE_COLOR)]
+        {
+            let points = samples
+                .iter()
+                .map(|s| (s.0, if column == 1 { s.1 } else { s.2 }));
+            chart
+                .draw_series(LineSeries::new(points, color.stroke_width(2)))
+                .map_err(plot_error)?;
+            legend.push((label.to_string(), Mark::Line(color)));
+        }
+        let font = ("sans-serif", 15).into_font().color(&BLACK);
+        for (i, b) in burns.iter().filter(|b| inside(b.day)).enumerate() {
+            let t = b.day * k;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(t, h0), (t, h1)],
+                    4,
+                    4,
+                    BURN_COLOR.stroke_width(1),
+                ))
+                .map_err(plot_error)?;
+            if self.labels {
+                // Labels alternate between two heights so neighbours do not collide.
+                let y = h1 - (h1 - h0) * if i % 2 == 0 { 0.04 } else { 0.10 };
+                chart
+                    .draw_series(std::iter::once(Text::new(b.label.clone(), (t, y), font.clone())))
+                    .map_err(plot_error)?;
+            }
+        }
+        if !burns.is_empty() {
+            legend.push(("burn (centre)".to_string(), Mark::Dashed(BURN_COLOR)));
+        }
+        draw_legend(&legend_area, &legend)
+    }
+}
+
+/// A tick label in the fewest decimals that hold the tick's value to a millionth of
+/// the axis `span` (ticks sit on round values: 0.2, 1, 1500), and zero written `0`,
+/// never `-0.0`.
+pub fn tick_label(v: f64, span: f64) -> String {
+    let tolerance = (span.abs() * 1e-6).max(f64::MIN_POSITIVE);
+    let decimals = (0..=12)
+        .find(|d| {
+            let scale = 10f64.powi(*d);
+            ((v * scale).round() / scale - v).abs() <= tolerance
+        })
+        .unwrap_or(12) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.parse::<f64>() == Ok(0.0) {
+        "0".into()
+    } else {
+        text
+    }
+}
+
+/// One deorbit burn on [`deorbit_svg`]: ignition and cut-off (hours from the start
+/// orbit's epoch), the mean perigee and apogee after it and its goal perigee, km.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeorbitStep {
+    /// Ignition, hours.
+    pub ignition_h: f64,
+    /// Cut-off, hours.
+    pub cutoff_h: f64,
+    /// Mean perigee altitude after, km.
+    pub perigee_km: f64,
+    /// Mean apogee altitude after, km.
+    pub apogee_km: f64,
+    /// Goal mean perigee altitude, km.
+    pub goal_perigee_km: f64,
+}
+
+/// The deorbit of the end of life: mean perigee and apogee altitude (km) as steps,
+/// held between burns and changed across each (from ignition to cut-off), against
+/// hours from the start orbit `start_km` = (perigee, apogee); each burn's goal
+/// perigee a dot at its cut-off.
+pub fn deorbit_svg(title: &str, start_km: (f64, f64), steps: &[DeorbitStep]) -> Result<String> {
+    let (mut x, mut perigee, mut apogee) = (vec![0.0], vec![start_km.0], vec![start_km.1]);
+    for s in steps {
+        x.extend([s.ignition_h, s.cutoff_h]);
+        perigee.extend([*perigee.last().unwrap_or(&start_km.0), s.perigee_km]);
+        apogee.extend([*apogee.last().unwrap_or(&start_km.1), s.apogee_km]);
+    }
+    let series = [
+        Series {
+            label: "mean apogee".into(),
+            x: x.clone(),
+            y: apogee,
+            style: SeriesStyle::Line,
+        },
+        Series {
+            label: "mean perigee".into(),
+            x,
+            y: perigee,
+            style: SeriesStyle::Line,
+        },
+        Series {
+            label: "goal perigee of each burn".into(),
+            x: steps.iter().map(|s| s.cutoff_h).collect(),
+            y: steps.iter().map(|s| s.goal_perigee_km).collect(),
+            style: SeriesStyle::Scatter,
+        },
+    ];
+    xy_plot_svg(
+        title,
+        "time from the end-of-life start orbit (hours)",
+        "altitude (km)",
+        &series,
+    )
+}
+
 /// Objective (top, linear) and maximum constraint violation (bottom, log) per
 /// iteration (numbered from 1, as in the iteration log). Violations <= 0 are drawn at [`VIOLATION_FLOOR`].
 pub fn convergence_svg(title: &str, objective: &[f64], max_violation: &[f64]) -> Result<String> {
@@ -419,6 +675,8 @@ pub fn xy_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[Series])
             .light_line_style(WHITE.mix(0.0))
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 15))
+            .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+            .y_label_formatter(&|v| tick_label(*v, y1 - y0))
             .draw()
             .map_err(plot_error)?;
         let mut legend = Vec::new();
@@ -585,6 +843,64 @@ mod tests {
         let svg = xy_plot_svg("check", "x", "y", &series).unwrap();
         assert_well_formed(&svg);
         assert!(svg.matches("<circle").count() >= 3);
+    }
+
+    /// Issue 28 item 9: a campaign's burns, an hour apart on a run of days, get a
+    /// panel of their own in hours with each burn labelled, and ticks never read
+    /// "-0.0".
+    #[test]
+    fn campaign_altitude_plot_has_a_burn_window_panel() {
+        let (t, p, a) = history();
+        let burns: Vec<BurnMark> = [0.03, 0.09, 0.15]
+            .iter()
+            .enumerate()
+            .map(|(i, d)| BurnMark {
+                day: *d,
+                label: format!("{} PR", i + 1),
+            })
+            .collect();
+        let band = AltitudeBand {
+            low_km: 450.0,
+            high_km: 575.0,
+        };
+        let svg = campaign_altitude_svg("Campaign", &t, &p, &a, Some(band), &burns).unwrap();
+        assert_well_formed(&svg);
+        for label in ["The burns (hours from the start)", "time (hours)", "time (days)", "1 PR", "2 PR", "3 PR"] {
+            assert!(svg.contains(label), "{label}");
+        }
+        // Tick labels: the decimals of the axis step, zero as "0".
+        assert_eq!(tick_label(-1e-12, 2.0), "0");
+        assert_eq!(tick_label(-1e-9, 2.0), "0");
+        assert_eq!(tick_label(1.25, 2.0), "1.25");
+        assert_eq!(tick_label(0.2 + 1e-15, 1.3), "0.2");
+        assert_eq!(tick_label(1500.0, 5000.0), "1500");
+        assert_eq!(tick_label(-0.0, 0.001), "0");
+        // Without burns, the second panel is left empty, not an error.
+        assert!(campaign_altitude_svg("Campaign", &t, &p, &a, None, &[]).is_ok());
+    }
+
+    #[test]
+    fn deorbit_plot_marks_each_goal() {
+        let steps: Vec<DeorbitStep> = [(1.0, 350.0, 551.8), (7.3, 250.0, 550.3), (13.4, 150.0, 548.4), (19.5, 50.0, 540.1)]
+            .iter()
+            .map(|&(t, p, a)| DeorbitStep {
+                ignition_h: t - 0.3,
+                cutoff_h: t,
+                perigee_km: p,
+                apogee_km: a,
+                goal_perigee_km: p,
+            })
+            .collect();
+        let svg = deorbit_svg("Deorbit", (562.2, 563.6), &steps).unwrap();
+        assert_well_formed(&svg);
+        assert!(svg.contains("goal perigee of each burn") && svg.contains("mean apogee"));
+        // One dot per goal (plotters writes a <circle> for each), plus the legend's.
+        assert_eq!(svg.matches("<circle").count(), 4 + 1);
+        let bad = DeorbitStep {
+            perigee_km: f64::NAN,
+            ..steps[0]
+        };
+        assert!(deorbit_svg("D", (562.2, 563.6), &[bad]).is_err());
     }
 
     #[test]

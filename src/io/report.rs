@@ -427,7 +427,7 @@ impl Report {
     /// The "Inputs echoed" section: the problem file, verbatim.
     pub fn inputs_echoed(&mut self, source_name: &str, text: &str) -> &mut Self {
         self.heading(2, "Inputs echoed");
-        self.paragraph(&format!("`{source_name}`, verbatim:"));
+        self.paragraph(&format!("{}, verbatim:", code_span(source_name)));
         let language = if source_name.ends_with(".toml") {
             "toml"
         } else {
@@ -448,11 +448,12 @@ impl Report {
         let rows: Vec<Vec<String>> = files
             .iter()
             .map(|f| {
+                // Path and first line are the file's own text: code, shown as it is.
                 vec![
-                    escape_inline(&f.path),
+                    code_span(&f.path),
                     f.size_bytes.to_string(),
                     f.sha256.clone(),
-                    escape_inline(&f.first_line),
+                    code_span(&f.first_line),
                 ]
             })
             .collect();
@@ -780,13 +781,13 @@ pub fn status_line(status: &str, sentence: &str) -> String {
 /// A small stylesheet: a readable column; the summary box; tables that scroll inside
 /// their own box when wider than the column, numbers right-aligned in tabular figures;
 /// long words (paths, hashes) broken rather than pushing the column wider.
-const CSS: &str = "body{font-family:system-ui,sans-serif;max-width:64rem;margin:2rem auto;padding:0 1rem;\
+const CSS: &str = "body{font-family:system-ui,sans-serif;max-width:70rem;margin:2rem auto;padding:0 1rem;\
 line-height:1.45;color:#1a1a1a}p,li,dd,figcaption,h1,h2,h3{overflow-wrap:anywhere}\
 .summary{border:2px solid #3a6ea5;border-radius:6px;background:#f2f6fb;padding:.6rem 1rem;margin:1rem 0 1.5rem}\
 .summary dl{display:grid;grid-template-columns:max-content minmax(0,1fr);gap:.25rem 1.2rem;margin:0}\
 .summary dt{font-weight:600}.summary dd{margin:0}\
 .table-box{max-width:100%;overflow-x:auto;margin:1rem 0}table{border-collapse:collapse}\
-th,td{border:1px solid #bbb;padding:.25rem .6rem;text-align:left;vertical-align:top;\
+th,td{border:1px solid #bbb;padding:.2rem .5rem;font-size:.92rem;text-align:left;vertical-align:top;\
 font-variant-numeric:tabular-nums}th{background:#eef}th.num,td.num{text-align:right;white-space:nowrap}\
 td.nowrap{white-space:nowrap}code{background:#f0f0f0;padding:0 .15em;border-radius:3px}\
 pre{background:#f4f4f4;padding:.75rem;overflow-x:auto}pre code{background:none;padding:0}\
@@ -859,6 +860,20 @@ fn split_row(line: &str) -> Vec<String> {
 /// Inline Markdown on one line (a line break would end the paragraph or the row).
 fn one_line(text: &str) -> String {
     text.replace(['\n', '\r'], " ")
+}
+
+/// `text` as an inline Markdown code span: fenced by one more backtick than its
+/// longest run, padded by a space when it starts or ends with one (CommonMark 6.1).
+pub fn code_span(text: &str) -> String {
+    if text.is_empty() {
+        return String::new();
+    }
+    let fence = "`".repeat(longest_run(text, '`') + 1);
+    if text.starts_with('`') || text.ends_with('`') {
+        format!("{fence} {text} {fence}")
+    } else {
+        format!("{fence}{text}{fence}")
+    }
 }
 
 /// Raw text as inline Markdown that reads back as the same text: every character
@@ -1219,7 +1234,7 @@ mod tests {
         assert!(md.contains("## Inputs echoed"));
         assert!(md.contains("```toml\nname = \"x\" # <tag>\n```"));
         assert!(md.contains("## Assumptions\n\n- No tides.\n"));
-        assert!(md.contains("| data/egm96.gfc | 12 | 00 | product\\_type gravity\\_field |"));
+        assert!(md.contains("| `data/egm96.gfc` | 12 | 00 | `product_type gravity_field` |"));
     }
 
     #[test]

@@ -2,6 +2,12 @@
 //! outcome, SMA against eccentricity (the paper's Figure 4), and RIC component
 //! scatter plots (Figure 5). Each function renders to a string and writes the file
 //! atomically, so a failed plot never leaves a partial file.
+//!
+//! Made to be read embedded in a report page at about two thirds of their size:
+//! counts on integer ticks, a histogram's legend in head room above the tallest bar
+//! and on the side away from it, fonts sized for the scaled-down RIC figure, RIC
+//! velocities in m/s, and tick labels with the decimals their axis needs (never
+//! `-0.0`, [`crate::io::plot::tick_label`]).
 
 use std::ops::Range;
 use std::path::Path;
@@ -11,6 +17,7 @@ use plotters::prelude::*;
 
 use super::stats::{summarize, RicOffset};
 use crate::io::atomic::write_atomic_str;
+use crate::io::plot::tick_label;
 use crate::{ApsisError, Result};
 
 /// Size of a single plot, pixels.
@@ -84,23 +91,44 @@ pub fn histogram_svg(
         let k = (((v - x_range.start) / width) as usize).min(bins - 1);
         counts[k] += 1;
     }
-    let y_max = f64::from(counts.iter().copied().max().unwrap_or(1)) * 1.1;
+    let peak = counts.iter().copied().max().unwrap_or(1).max(1);
+    // Head room for the legend: the bars use the lower 70 % of the height, the legend
+    // (two or three lines at the top) the rest, on the side away from the peak bar.
+    let y_max = f64::from(peak) / 0.7;
+    let peak_bin = counts.iter().position(|c| *c == peak).unwrap_or(0);
+    let legend_at = if 2 * peak_bin < bins {
+        SeriesLabelPosition::UpperRight
+    } else {
+        SeriesLabelPosition::UpperLeft
+    };
     let mean = values.iter().sum::<f64>() / values.len() as f64;
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 22))
+            .caption(title, ("sans-serif", 24))
             .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
+            .x_label_area_size(50)
+            .y_label_area_size(65)
             .build_cartesian_2d(x_range.clone(), 0.0..y_max)
             .map_err(|e| plot_err(path, e))?;
+        let span = x_range.end - x_range.start;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc("trials")
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 17))
+            .x_label_formatter(&|v| tick_label(*v, span))
+            // Counts are whole numbers: a tick between two is left unlabelled.
+            .y_label_formatter(&|v| {
+                if (v - v.round()).abs() < 1e-9 {
+                    format!("{:.0}", v.round())
+                } else {
+                    String::new()
+                }
+            })
             .draw()
             .map_err(|e| plot_err(path, e))?;
         chart
@@ -155,7 +183,8 @@ pub fn histogram_svg(
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(legend_at)
+            .label_font(("sans-serif", 16))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
@@ -174,17 +203,24 @@ fn scatter_on(
 ) -> Result<()> {
     let xr = padded_range(points.iter().map(|p| p.0));
     let yr = padded_range(points.iter().map(|p| p.1));
+    let (xs, ys) = (xr.end - xr.start, yr.end - yr.start);
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
+        .caption(title, ("sans-serif", 24))
+        .margin(12)
+        .x_label_area_size(52)
+        .y_label_area_size(90)
         .build_cartesian_2d(xr, yr)
         .map_err(|e| plot_err(path, e))?;
     chart
         .configure_mesh()
         .x_desc(labels.0)
         .y_desc(labels.1)
+        .label_style(("sans-serif", 18))
+        .axis_desc_style(("sans-serif", 20))
+        .x_labels(5)
+        .y_labels(6)
+        .x_label_formatter(&|v| tick_label(*v, xs))
+        .y_label_formatter(&|v| tick_label(*v, ys))
         .draw()
         .map_err(|e| plot_err(path, e))?;
     chart
@@ -227,7 +263,8 @@ pub fn sma_ecc_scatter_svg(path: &Path, title: &str, sma_km: &[f64], ecc: &[f64]
 }
 
 /// RIC dispersion figure: position R-I, R-C, I-C (km) on the top row and velocity
-/// R-I, R-C, I-C (km/s) on the bottom row, from `(dr_ric_km, dv_ric_kms)` offsets.
+/// R-I, R-C, I-C (m/s: the offsets are metres per second) on the bottom row, from
+/// `(dr_ric_km, dv_ric_kms)` offsets.
 pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Result<()> {
     if offsets.is_empty() {
         return Err(ApsisError::invalid(
@@ -252,7 +289,7 @@ pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Resul
         let root = SVGBackend::with_string(&mut svg, RIC_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let root = root
-            .titled(title, ("sans-serif", 24))
+            .titled(title, ("sans-serif", 30))
             .map_err(|e| plot_err(path, e))?;
         let panels = root.split_evenly((2, 3));
         for (k, panel) in panels.iter().enumerate() {
@@ -261,11 +298,15 @@ pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Resul
             let points: Vec<(f64, f64)> = offsets
                 .iter()
                 .map(|(r, v)| {
-                    let x = if velocity { v } else { r };
-                    (x[a], x[b])
+                    if velocity {
+                        // km/s to m/s.
+                        (1e3 * v[a], 1e3 * v[b])
+                    } else {
+                        (r[a], r[b])
+                    }
                 })
                 .collect();
-            let unit = if velocity { "km/s" } else { "km" };
+            let unit = if velocity { "m/s" } else { "km" };
             let kind = if velocity { "velocity" } else { "position" };
             let xl = format!("{la} ({unit})");
             let yl = format!("{lb} ({unit})");
@@ -333,5 +374,106 @@ mod tests {
         let text = std::fs::read_to_string(&h).unwrap();
         assert!(text.matches("<rect").count() >= 20);
         assert!(histogram_svg(&h, "bad", "x", &[1.0, f64::NAN], 5, None).is_err());
+    }
+
+    /// The numbers of `<text>` elements of an SVG (tick labels and the like).
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let body = &t[t.find('>')? + 1..];
+                Some(body[..body.find("</text>")?].trim().to_string())
+            })
+            .collect()
+    }
+
+    /// `(x, y, width, height)` of the `<rect>` elements whose attributes contain `needle`.
+    fn rects(svg: &str, needle: &str) -> Vec<(f64, f64, f64, f64)> {
+        let attr = |t: &str, name: &str| -> Option<f64> {
+            let i = t.find(&format!(" {name}=\""))? + name.len() + 3;
+            t[i..i + t[i..].find('"')?].parse().ok()
+        };
+        svg.split("<rect")
+            .skip(1)
+            .filter_map(|t| {
+                let t = &t[..t.find('>')?];
+                t.contains(needle).then_some((
+                    attr(t, "x")?,
+                    attr(t, "y")?,
+                    attr(t, "width")?,
+                    attr(t, "height")?,
+                ))
+            })
+            .collect()
+    }
+
+    /// Issue 28 item 9: the legend box never covers a bar, wherever the peak is, and
+    /// the count axis is labelled in whole numbers.
+    #[test]
+    fn histogram_legend_clears_the_bars_and_counts_are_integers() {
+        let dir = tempfile::tempdir().unwrap();
+        // Peak on the left, on the right, and in the middle (a normal-like sample).
+        let left: Vec<f64> = (0..300).map(|i| ((i % 17) as f64).powi(2)).collect();
+        let right: Vec<f64> = left.iter().map(|v| -v).collect();
+        let middle: Vec<f64> = (0..300)
+            .map(|i| ((i as f64 + 0.5) / 300.0 * 6.0 - 3.0).tanh())
+            .collect();
+        for (name, values) in [("left", left), ("right", right), ("middle", middle)] {
+            let p = dir.path().join(format!("{name}.svg"));
+            let m = Marker {
+                value: values[3],
+                label: "target",
+            };
+            histogram_svg(&p, name, "x (km)", &values, 20, Some(m)).unwrap();
+            let svg = std::fs::read_to_string(&p).unwrap();
+            // Bars are the half-transparent blue rectangles; the legend box the
+            // white one with a border (plotters' SVG attributes).
+            let bars = rects(&svg, "fill=\"#0000FF\" fill-opacity=\"0.5\"");
+            assert_eq!(bars.len(), 20, "{name}");
+            let legend: Vec<_> = rects(&svg, "fill-opacity=\"0.85\"");
+            assert_eq!(legend.len(), 1, "{name}: one legend box");
+            let (lx, ly, lw, lh) = legend[0];
+            for (bx, by, bw, bh) in &bars {
+                let overlaps = bx < &(lx + lw) && lx < bx + bw && by < &(ly + lh) && ly < by + bh;
+                assert!(!overlaps, "{name}: the legend {:?} covers a bar {:?}", legend[0], (bx, by, bw, bh));
+            }
+            // Every tick label of the count axis is a whole number ("100", not "100.0").
+            let labels = texts(&svg);
+            assert!(labels.iter().any(|t| t == "0"), "{name}: {labels:?}");
+            assert!(!labels.iter().any(|t| t.ends_with(".0")), "{name}: {labels:?}");
+        }
+    }
+
+    /// Issue 28 item 9: the RIC figure gives velocities in m/s, no tick reads "-0.0"
+    /// or "-0", and its fonts stay readable at the page's scale (the 1500 px figure is
+    /// shown about 1000 px wide, so 18 px ticks read as 12 px).
+    #[test]
+    fn ric_figure_in_m_s_without_negative_zero() {
+        let dir = tempfile::tempdir().unwrap();
+        // Offsets symmetric about zero, where "-0.0" ticks appeared.
+        let offs: Vec<_> = (0..60)
+            .map(|i| {
+                let x = (i as f64 - 29.5) / 10.0;
+                (
+                    Vector3::new(0.1 * x, 30.0 * x, -0.05 * x),
+                    Vector3::new(1e-4 * x, -2e-4 * x, 5e-5 * x),
+                )
+            })
+            .collect();
+        let r = dir.path().join("r.svg");
+        ric_scatter_svg(&r, "RIC", &offs).unwrap();
+        let svg = std::fs::read_to_string(&r).unwrap();
+        let labels = texts(&svg);
+        assert!(labels.iter().any(|t| t.contains("(m/s)")), "{labels:?}");
+        assert!(!labels.iter().any(|t| t.contains("km/s")), "{labels:?}");
+        assert!(!labels.iter().any(|t| t == "-0.0" || t == "-0" || t == "-0.00"), "{labels:?}");
+        assert!(labels.iter().any(|t| t == "0"), "zero is labelled: {labels:?}");
+        // The smallest font in the figure.
+        let smallest = svg
+            .split("font-size=\"")
+            .skip(1)
+            .filter_map(|t| t[..t.find('"')?].parse::<f64>().ok())
+            .fold(f64::INFINITY, f64::min);
+        assert!(smallest >= 18.0, "smallest font {smallest} px");
     }
 }

@@ -877,3 +877,84 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
         reserve_kg: model.reserve.reserve_kg,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(pass: usize, rho: Option<f64>, rho_corrected: Option<f64>, accepted: bool) -> IterationLog {
+        IterationLog {
+            pass,
+            iteration: 1,
+            fuel_kg: 51.45,
+            max_violation: 1e-4,
+            trust_radius: 0.5,
+            accepted,
+            solver_status: "Solved".into(),
+            solve_time_s: 0.0,
+            rho,
+            rho_corrected,
+            predicted_decrease: Some(1e-3),
+            candidate_fuel_kg: Some(51.45),
+            penalty_weight: 10.0,
+            n_evaluations: 2,
+            event: rho_corrected.map(|_| "second-order correction accepted".to_string()),
+            verification: None,
+        }
+    }
+
+    /// Issue 28 item 10: a step accepted through its second-order correction shows
+    /// the correction's rho (the one that decided), not the plain step's negative one;
+    /// passes are numbered from 1 as on stderr.
+    #[test]
+    fn the_table_shows_the_deciding_rho_and_passes_from_one() {
+        let log = [
+            record(0, Some(0.82), None, true),
+            record(0, Some(-0.31), Some(0.64), true),
+            record(1, None, None, false),
+        ];
+        let table = iterations_markdown(&log);
+        let rows: Vec<&str> = table.lines().skip(2).collect();
+        assert!(rows[0].starts_with("| 1 | 1 |") && rows[0].contains("| yes | 0.820 |"), "{}", rows[0]);
+        assert!(rows[1].contains("| yes | 0.640 (corrected; plain -0.310) |"), "{}", rows[1]);
+        assert!(rows[2].starts_with("| 2 | 1 |") && rows[2].contains("| no | -- |"), "{}", rows[2]);
+        // The stderr line of the same iteration says the same pass.
+        let rec = crate::scp::IterationRecord {
+            iteration: 1,
+            objective: 1.0,
+            max_violation: 0.0,
+            merit: 1.0,
+            penalty_weight: 10.0,
+            trust_radius: 0.5,
+            accepted: true,
+            decision: None,
+            rho: None,
+            rho_corrected: None,
+            predicted_decrease: None,
+            actual_decrease: None,
+            step_norm_scaled: None,
+            candidate_objective: None,
+            candidate_max_violation: None,
+            solver_status: "Solved".into(),
+            solver_iterations: 1,
+            solve_time_s: 0.0,
+            n_evaluations: 1,
+            event: None,
+            candidate_verification: None,
+            verification: None,
+        };
+        assert!(crate::optimize::progress::iteration_line(1, &rec, 1.0).starts_with("pass 2 "));
+    }
+
+    /// Without `--verbose` stdout gets the report without its iteration table; the
+    /// sections after it stay.
+    #[test]
+    fn the_iteration_table_is_cut_from_the_printed_report() {
+        let md = "# Optimized\n\n## Work\n\n3 evaluations.\n\n## Iterations\n\n| pass | it |\n|---|---|\n| 1 | 1 |\n\n![convergence](convergence.svg)\n";
+        let cut = without_iterations(md);
+        assert!(!cut.contains("| pass | it |") && !cut.contains("## Iterations"), "{cut}");
+        assert!(cut.contains("## Work\n\n3 evaluations.") && cut.contains("![convergence]"), "{cut}");
+        assert!(cut.contains("`--verbose`"), "{cut}");
+        assert_eq!(without_iterations("# No table\n"), "# No table\n");
+    }
+}
