@@ -170,10 +170,12 @@ fn evaluate_and_eol_keep_their_own_reports_and_rerun_byte_for_byte() {
     let eval_html = String::from_utf8_lossy(&first["evaluate-report.html"]).into_owned();
     let eol_html = String::from_utf8_lossy(&first["eol-report.html"]).into_owned();
     assert!(eval_html.contains("apsis evaluate") && eval_html.contains("<svg"));
-    assert!(
-        eol_html.contains("apsis eol") && !eol_html.contains("<svg"),
-        "eol has no plot of its own"
-    );
+    // Each report embeds the plots its own command wrote: eol its deorbit only,
+    // evaluate its altitude history and the deorbit that sets its margin.
+    assert!(eol_html.contains("apsis eol"));
+    assert_eq!(eol_html.matches("<svg").count(), 1, "eol embeds one plot");
+    assert!(eol_html.contains("Deorbit:") && !eol_html.contains("Mean perigee and apogee altitude"));
+    assert_eq!(eval_html.matches("<svg").count(), 2, "evaluate embeds two plots");
     // The models are named in every report.
     for html in [&eval_html, &eol_html] {
         assert!(html.contains("Jacchia-Roberts") && html.contains("CSSI space weather"));

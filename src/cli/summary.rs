@@ -128,18 +128,17 @@ pub fn eol(r: &EolReport) -> Summary {
 pub fn target(r: &crate::target::TargetReport) -> Summary {
     let b = &r.burn;
     vec![
-        (
-            "Status",
-            format!(
-                "**{}**: {}",
-                if r.converged {
-                    "converged"
-                } else {
-                    "not converged"
-                },
-                r.message
-            ),
-        ),
+        ("Status", {
+            let word = if r.converged {
+                "converged"
+            } else {
+                "not converged"
+            };
+            // The targeter's message often starts with the same word.
+            let rest = r.message.strip_prefix(word).unwrap_or(&r.message);
+            let rest = rest.trim_start_matches([';', ':', ' ']);
+            format!("**{word}**: {rest}")
+        }),
         (
             "Burn",
             format!(

@@ -812,7 +812,7 @@ fn inline_svg(svg: &str) -> &str {
 fn md_inline(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.replace(['\n', '\r'], " ").chars() {
-        if matches!(c, '\\' | '*' | '_' | '[' | ']' | '<' | '>' | '#' | '|') {
+        if matches!(c, '\\' | '*' | '_' | '`' | '[' | ']' | '<' | '>' | '#' | '|') {
             out.push('\\');
         }
         out.push(c);

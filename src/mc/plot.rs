@@ -107,10 +107,10 @@ pub fn histogram_svg(
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 24))
+            .caption(title, ("sans-serif", 28))
             .margin(15)
-            .x_label_area_size(50)
-            .y_label_area_size(65)
+            .x_label_area_size(55)
+            .y_label_area_size(75)
             .build_cartesian_2d(x_range.clone(), 0.0..y_max)
             .map_err(|e| plot_err(path, e))?;
         let span = x_range.end - x_range.start;
@@ -118,8 +118,8 @@ pub fn histogram_svg(
             .configure_mesh()
             .x_desc(x_label)
             .y_desc("trials")
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 17))
+            .label_style(("sans-serif", 20))
+            .axis_desc_style(("sans-serif", 22))
             .x_label_formatter(&|v| tick_label(*v, span))
             // Counts are whole numbers: a tick between two is left unlabelled.
             .y_label_formatter(&|v| {
@@ -184,7 +184,7 @@ pub fn histogram_svg(
         chart
             .configure_series_labels()
             .position(legend_at)
-            .label_font(("sans-serif", 16))
+            .label_font(("sans-serif", 20))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
@@ -204,21 +204,22 @@ fn scatter_on(
     let xr = padded_range(points.iter().map(|p| p.0));
     let yr = padded_range(points.iter().map(|p| p.1));
     let (xs, ys) = (xr.end - xr.start, yr.end - yr.start);
+    // Sizes for a figure shown at about two thirds of its width (module docs).
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 24))
-        .margin(12)
-        .x_label_area_size(52)
-        .y_label_area_size(90)
+        .caption(title, ("sans-serif", 32))
+        .margin(14)
+        .x_label_area_size(72)
+        .y_label_area_size(125)
         .build_cartesian_2d(xr, yr)
         .map_err(|e| plot_err(path, e))?;
     chart
         .configure_mesh()
         .x_desc(labels.0)
         .y_desc(labels.1)
-        .label_style(("sans-serif", 18))
-        .axis_desc_style(("sans-serif", 20))
-        .x_labels(5)
-        .y_labels(6)
+        .label_style(("sans-serif", 28))
+        .axis_desc_style(("sans-serif", 30))
+        .x_labels(4)
+        .y_labels(5)
         .x_label_formatter(&|v| tick_label(*v, xs))
         .y_label_formatter(&|v| tick_label(*v, ys))
         .draw()
@@ -227,7 +228,7 @@ fn scatter_on(
         .draw_series(
             points
                 .iter()
-                .map(|&(x, y)| Circle::new((x, y), 2, BLUE.mix(0.6).filled())),
+                .map(|&(x, y)| Circle::new((x, y), 3, BLUE.mix(0.6).filled())),
         )
         .map_err(|e| plot_err(path, e))?;
     Ok(())
@@ -289,7 +290,7 @@ pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Resul
         let root = SVGBackend::with_string(&mut svg, RIC_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let root = root
-            .titled(title, ("sans-serif", 30))
+            .titled(title, ("sans-serif", 40))
             .map_err(|e| plot_err(path, e))?;
         let panels = root.split_evenly((2, 3));
         for (k, panel) in panels.iter().enumerate() {
@@ -428,9 +429,9 @@ mod tests {
             let svg = std::fs::read_to_string(&p).unwrap();
             // Bars are the half-transparent blue rectangles; the legend box the
             // white one with a border (plotters' SVG attributes).
-            let bars = rects(&svg, "fill=\"#0000FF\" fill-opacity=\"0.5\"");
+            let bars = rects(&svg, "opacity=\"0.5\" fill=\"#0000FF\"");
             assert_eq!(bars.len(), 20, "{name}");
-            let legend: Vec<_> = rects(&svg, "fill-opacity=\"0.85\"");
+            let legend: Vec<_> = rects(&svg, "opacity=\"0.85\" fill=\"#FFFFFF\"");
             assert_eq!(legend.len(), 1, "{name}: one legend box");
             let (lx, ly, lw, lh) = legend[0];
             for (bx, by, bw, bh) in &bars {
@@ -445,8 +446,9 @@ mod tests {
     }
 
     /// Issue 28 item 9: the RIC figure gives velocities in m/s, no tick reads "-0.0"
-    /// or "-0", and its fonts stay readable at the page's scale (the 1500 px figure is
-    /// shown about 1000 px wide, so 18 px ticks read as 12 px).
+    /// or "-0", and its fonts stay readable at the page's scale: the 1500 px figure is
+    /// shown about 1000 px wide, so its smallest text, at least 18 px in the SVG, reads
+    /// as 12 px (plotters writes a font of size n as n / 1.55 px).
     #[test]
     fn ric_figure_in_m_s_without_negative_zero() {
         let dir = tempfile::tempdir().unwrap();
