@@ -5,7 +5,6 @@
 
 mod common;
 
-use std::net::TcpListener;
 use std::path::Path;
 
 use common::{apsis, problem, stderr, stdout};
@@ -111,13 +110,7 @@ fn montecarlo_merge_keeps_the_study_and_writes_its_report() {
 #[test]
 fn offline_data_update_is_a_network_failure() {
     let dir = tempfile::tempdir().unwrap();
-    // A port with nothing listening: bind, read the port, drop the listener.
-    let port = TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let mirror = format!("http://127.0.0.1:{port}");
+    let mirror = format!("http://127.0.0.1:{}", common::closed_port());
     let out = apsis(
         dir.path(),
         &["data", "update", "--dir", "mydata", "--mirror", &mirror],

@@ -246,20 +246,7 @@ pub fn altitude_history_svg(
                 )))
                 .map_err(plot_error)?;
             legend.push(("science band".to_string(), Mark::Fill(BAND_COLOR)));
-            for (edge, name, color) in [
-                (b.high_km, "band maximum", BAND_MAX_COLOR),
-                (b.low_km, "band minimum", BAND_MIN_COLOR),
-            ] {
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        [(t0, edge), (t1, edge)],
-                        8,
-                        5,
-                        color.stroke_width(2),
-                    ))
-                    .map_err(plot_error)?;
-                legend.push((format!("{name} {edge} km"), Mark::Dashed(color)));
-            }
+            draw_band_edges(&mut chart, b, (t0, t1), (h0, h1), &mut legend)?;
         }
         for (label, values, color) in [
             ("mean apogee", apogee_km, APOGEE_COLOR),
@@ -353,6 +340,34 @@ pub fn campaign_altitude_svg(
     Ok(svg)
 }
 
+/// The band's maximum and minimum as dashed lines across `t`, each in the legend;
+/// an edge outside the altitude range `h` is left out.
+fn draw_band_edges(
+    chart: &mut ChartContext<SVGBackend, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    b: AltitudeBand,
+    t: (f64, f64),
+    h: (f64, f64),
+    legend: &mut Vec<(String, Mark)>,
+) -> Result<()> {
+    for (edge, name, color) in [
+        (b.high_km, "band maximum", BAND_MAX_COLOR),
+        (b.low_km, "band minimum", BAND_MIN_COLOR),
+    ] {
+        if edge >= h.0 && edge <= h.1 {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(t.0, edge), (t.1, edge)],
+                    8,
+                    5,
+                    color.stroke_width(2),
+                ))
+                .map_err(plot_error)?;
+            legend.push((format!("{name} {edge} km"), Mark::Dashed(color)));
+        }
+    }
+    Ok(())
+}
+
 /// One panel of [`campaign_altitude_svg`].
 struct AltitudePanel<'t> {
     title: &'t str,
@@ -414,22 +429,7 @@ impl AltitudePanel<'_> {
             .map_err(plot_error)?;
         let mut legend = Vec::new();
         if let Some(b) = band {
-            for (edge, name, color) in [
-                (b.high_km, "band maximum", BAND_MAX_COLOR),
-                (b.low_km, "band minimum", BAND_MIN_COLOR),
-            ] {
-                if edge >= h0 && edge <= h1 {
-                    chart
-                        .draw_series(DashedLineSeries::new(
-                            [(t0, edge), (t1, edge)],
-                            8,
-                            5,
-                            color.stroke_width(2),
-                        ))
-                        .map_err(plot_error)?;
-                    legend.push((format!("{name} {edge} km"), Mark::Dashed(color)));
-                }
-            }
+            draw_band_edges(&mut chart, b, (t0, t1), (h0, h1), &mut legend)?;
         }
         for (label, column, color) in [("mean apogee", 2, APOGEE_COLOR), ("mean perigee", 1, PERIGEE_COLOR)]
         {

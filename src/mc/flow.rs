@@ -134,13 +134,7 @@ pub fn run_montecarlo(
         None
     };
     let nominal = nominal_report(&study)?;
-    let mut notes = stochastic_notes(&settings);
-    notes.extend(nominal_notes(&study));
-    notes.push(drift_note(
-        &study,
-        &report::table_stats(&table)?,
-        settings.stochastic_acceleration.interval_h * 3600.0,
-    ));
+    let notes = study_notes(&settings, &study, &table)?;
     let r = finish(
         &table,
         &paths,
@@ -167,6 +161,22 @@ pub fn run_montecarlo(
         ),
     );
     Ok(r)
+}
+
+/// The notes of a study's summary: the stochastic model, the nominal, the drift.
+fn study_notes(
+    settings: &McSettings,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+) -> Result<Vec<String>> {
+    let mut notes = stochastic_notes(settings);
+    notes.extend(nominal_notes(study));
+    notes.push(drift_note(
+        study,
+        &report::table_stats(table)?,
+        settings.stochastic_acceleration.interval_h * 3600.0,
+    ));
+    Ok(notes)
 }
 
 /// The burn's SMA and eccentricity goals, for the histograms.
@@ -245,22 +255,19 @@ pub fn run_montecarlo_merge(
                 problem.source_path.display().to_string(),
                 "montecarlo",
                 format!("trial {}", row.trial),
-                "the shards' drawn inputs differ from this problem file's (seed {}): they are                  not a study of it; give the study's own file with --problem",
-            )
-            .in_table(&problem.source_path.display().to_string(), "montecarlo"));
+                format!(
+                    "the shards' drawn inputs differ from those this problem file draws with seed \
+                     {}: they are not a study of it; give the study's own file with --problem",
+                    table.header.seed
+                ),
+            ));
         }
     }
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     table.write(&paths.csv())?;
     let regression = regression_share_report(&model, &study, &table)?;
     let nominal = nominal_report(&study)?;
-    let mut notes = stochastic_notes(&settings);
-    notes.extend(nominal_notes(&study));
-    notes.push(drift_note(
-        &study,
-        &report::table_stats(&table)?,
-        settings.stochastic_acceleration.interval_h * 3600.0,
-    ));
+    let notes = study_notes(&settings, &study, &table)?;
     finish(
         &table,
         &paths,

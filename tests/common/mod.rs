@@ -50,3 +50,12 @@ drag_area_m2 = 14.18
 cr = 0.75
 srp_area_m2 = 14.18
 "#;
+
+/// A local port with nothing listening (bound, read, released): a server that is not
+/// there, as offline.
+pub fn closed_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free local port")
+        .port()
+}
