@@ -290,7 +290,7 @@ pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Resul
         let root = SVGBackend::with_string(&mut svg, RIC_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
         let root = root
-            .titled(title, ("sans-serif", 40))
+            .titled(title, ("sans-serif", 30))
             .map_err(|e| plot_err(path, e))?;
         let panels = root.split_evenly((2, 3));
         for (k, panel) in panels.iter().enumerate() {
