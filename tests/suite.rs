@@ -41,6 +41,8 @@ mod data_update;
 mod drag_force;
 #[path = "elements_mean.rs"]
 mod elements_mean;
+#[path = "first_week.rs"]
+mod first_week;
 #[path = "fuzz_problems.rs"]
 mod fuzz_problems;
 #[path = "gravity.rs"]
@@ -63,6 +65,8 @@ mod mc_space_weather;
 mod optimize;
 #[path = "optimize_bound.rs"]
 mod optimize_bound;
+#[path = "optimize_linearity.rs"]
+mod optimize_linearity;
 #[path = "optimize_table.rs"]
 mod optimize_table;
 #[path = "orbit_measure.rs"]
@@ -73,6 +77,8 @@ mod prop_convergence;
 mod prop_problem_parser;
 #[path = "prop_propulsion.rs"]
 mod prop_propulsion;
+#[path = "schedule.rs"]
+mod schedule;
 #[path = "scp.rs"]
 mod scp;
 #[path = "spaceweather_cssi.rs"]

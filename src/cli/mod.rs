@@ -340,6 +340,16 @@ pub fn output_dir(common: &Common, problem: &crate::io::problem::Problem) -> Pat
     })
 }
 
+/// [`output_dir`], checked writable before any work ([`crate::io::atomic::check_writable`]).
+fn writable_output_dir(
+    common: &Common,
+    problem: &crate::io::problem::Problem,
+) -> crate::Result<PathBuf> {
+    let out = output_dir(common, problem);
+    crate::io::atomic::check_writable(&out)?;
+    Ok(out)
+}
+
 /// Parse `--shard K/N` while the command line is read, so a bad value is refused
 /// before any work (clap reports it with exit code 2).
 fn parse_shard(text: &str) -> std::result::Result<crate::mc::Shard, String> {
@@ -394,7 +404,7 @@ fn load(
     file: &std::path::Path,
 ) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
     let problem = crate::io::problem::Problem::from_file(file)?;
-    let out = output_dir(common, &problem);
+    let out = writable_output_dir(common, &problem)?;
     identity::claim(&out, &problem.source_path, common.force)?;
     Ok((problem, out))
 }
@@ -537,7 +547,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             ..
         } => {
             let problem = crate::io::problem::Problem::from_file(file)?;
-            let out = output_dir(common, &problem);
+            let out = writable_output_dir(common, &problem)?;
             let overrides = crate::mc::flow::McOverrides {
                 trials: *trials,
                 seed: *seed,
@@ -671,6 +681,16 @@ fn run_data(common: &Common, action: &DataAction) -> crate::Result<Outcome> {
                         .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
                 ),
                 _ => print!("{}", store::status_text(&files)),
+            }
+            // A file a run would fail to read is bad input: say so in the exit code
+            // too (issue 28 item 7; it exited 0).
+            if let Some(f) = files.iter().find(|f| f.error.is_some()) {
+                return Err(crate::ApsisError::invalid(
+                    "apsis data status",
+                    &f.what,
+                    &f.path,
+                    f.error.clone().unwrap_or_default(),
+                ));
             }
         }
         DataAction::Update { dir, from, mirror } => {

@@ -212,14 +212,14 @@ pub fn evaluate_plan(
     }
     for k in 1..plan.len() {
         let gap = seconds_between(plan.cutoff(k - 1), plan.ignition(k));
-        if gap < model.checkout_s - 1e-3 {
+        let wait_s = plan.slots[k - 1].wait_after_s;
+        if gap < wait_s - 1e-3 {
             violations.push(ConstraintViolation {
                 burn: Some(k + 1),
                 burn_name: plan.slots[k].name.clone(),
                 constraint: "checkout interval".into(),
                 message: format!(
-                    "ignites {gap:.3} s after the previous cut-off, less than {} s",
-                    model.checkout_s
+                    "ignites {gap:.3} s after the previous cut-off, less than {wait_s} s"
                 ),
             });
         }
@@ -528,9 +528,32 @@ pub fn markdown(r: &OptimizeReport) -> String {
             s,
             "| | Hand design | Optimized | Difference |\n|---|---|---|---|"
         );
+        // Like for like first: the two plans at the same final orbit (issue 23 item
+        // 4), then each side's miss of the target, then each at its own orbit.
+        if let (Some(f), Some(d)) = (
+            b.optimized_fuel_at_equal_orbit_kg,
+            c.fuel_difference_equal_orbit_kg,
+        ) {
+            let _ = writeln!(
+                s,
+                "| Fuel at an equal final orbit, the hand design's (kg) | {:.4} | {f:.4} | {d:+.4} |",
+                b.total_fuel_kg
+            );
+        }
+        let t = &r.target;
         let _ = writeln!(
             s,
-            "| Fuel (kg) | {:.4} | {:.4} | {:+.4} |",
+            "| Miss of the target {:.3} x {:.3} km, perigee / apogee (km) | {:+.3} / {:+.3} | {:+.3} / {:+.3} | |",
+            t.perigee_alt_km,
+            t.apogee_alt_km,
+            b.final_perigee_alt_km - t.perigee_alt_km,
+            b.final_apogee_alt_km - t.apogee_alt_km,
+            e.final_orbit.perigee_alt_km - t.perigee_alt_km,
+            e.final_orbit.apogee_alt_km - t.apogee_alt_km
+        );
+        let _ = writeln!(
+            s,
+            "| Fuel, each at its own final orbit (kg) | {:.4} | {:.4} | {:+.4} |",
             b.total_fuel_kg, e.total_fuel_kg, c.fuel_difference_kg
         );
         let _ = writeln!(
@@ -620,6 +643,9 @@ pub fn markdown(r: &OptimizeReport) -> String {
                 p.name, p.goal, p.duration_before_s, p.duration_after_s, p.status
             );
         }
+    }
+    if let Some(sched) = &r.schedule {
+        let _ = writeln!(s, "\n{}", super::schedule::summary_markdown(sched));
     }
     let t = &r.timing;
     let _ = writeln!(
@@ -779,10 +805,11 @@ fn check_run(
     }
     for k in 1..plan.len() {
         let gap = seconds_between(plan.cutoff(k - 1), plan.ignition(k));
-        if gap < model.checkout_s - 1e-3 {
+        let wait_s = plan.slots[k - 1].wait_after_s;
+        if gap < wait_s - 1e-3 {
             violations.push((
                 format!("{} spacing", plan.slots[k].name),
-                model.checkout_s - gap,
+                wait_s - gap,
                 "s".into(),
             ));
         }

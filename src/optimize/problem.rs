@@ -299,7 +299,8 @@ pub struct CampaignModel {
     pub band: Band,
     /// Reserve.
     pub reserve: ReserveSpec,
-    /// Least time from a cut-off to the next ignition, s.
+    /// Least time from a cut-off to the next ignition, s, for a burn that gives no
+    /// `wait_after_s` of its own (each slot carries its own, [`BurnSlot::wait_after_s`]).
     pub checkout_s: f64,
     /// Coast after the last cut-off before the final orbit is measured, s (the
     /// campaign's `final_coast_s`, default the checkout interval, as `apsis evaluate`).
@@ -310,6 +311,8 @@ pub struct CampaignModel {
     pub window_end: Epoch,
     /// Units of the residuals and the objective.
     pub scaling: Scaling,
+    /// Operational windows ([`super::windows`]).
+    pub windows: Arc<super::windows::Rules>,
 }
 
 /// One simulated burn.
@@ -584,11 +587,11 @@ impl CampaignModel {
         let mut out = Vec::new();
         for k in 0..slots.len().saturating_sub(1) {
             let (a, b) = (&slots[k], &slots[k + 1]);
-            // cut-off_k + checkout <= ignition_{k+1}
+            // cut-off_k + wait_k <= ignition_{k+1}
             out.push(LinearConstraint {
                 name: format!(
                     "spacing: {} ignites >= {} s after {} cuts off",
-                    b.name, self.checkout_s, a.name
+                    b.name, a.wait_after_s, a.name
                 ),
                 coefficients: vec![
                     (2 * k, a.period_s / TIME_UNIT_S),
@@ -596,30 +599,45 @@ impl CampaignModel {
                     (2 * k + 2, -b.period_s / TIME_UNIT_S),
                     (2 * k + 3, half),
                 ],
-                upper: (seconds_between(a.reference_apsis, b.reference_apsis) - self.checkout_s)
+                upper: (seconds_between(a.reference_apsis, b.reference_apsis) - a.wait_after_s)
                     / TIME_UNIT_S,
             });
         }
+        // ignition_k >= t and cut-off_k <= t, the rows of the windows below.
+        let ignites_after = |k: usize, s: &BurnSlot, t: Epoch, what: &str| LinearConstraint {
+            name: format!(
+                "{what}: {} ignites at or after {}",
+                s.name,
+                crate::time::format_iso_utc(t)
+            ),
+            coefficients: vec![(2 * k, -s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
+            upper: seconds_between(t, s.reference_apsis) / TIME_UNIT_S,
+        };
+        let cuts_off_before = |k: usize, s: &BurnSlot, t: Epoch, what: &str| LinearConstraint {
+            name: format!(
+                "{what}: {} cuts off at or before {}",
+                s.name,
+                crate::time::format_iso_utc(t)
+            ),
+            coefficients: vec![(2 * k, s.period_s / TIME_UNIT_S), (2 * k + 1, half)],
+            upper: seconds_between(s.reference_apsis, t) / TIME_UNIT_S,
+        };
+        // Operational windows: each burn inside its span.
+        for (k, s) in slots.iter().enumerate() {
+            if let Some(w) = s.window {
+                out.push(ignites_after(k, s, w.start, "operational window"));
+                out.push(cuts_off_before(k, s, w.end, "operational window"));
+            }
+        }
+        // The campaign window.
         if let (Some(first), Some(last)) = (slots.first(), slots.last()) {
-            let n = slots.len() - 1;
-            out.push(LinearConstraint {
-                name: format!(
-                    "window: {} ignites at or after {}",
-                    first.name,
-                    crate::time::format_iso_utc(self.window_start)
-                ),
-                coefficients: vec![(0, -first.period_s / TIME_UNIT_S), (1, half)],
-                upper: seconds_between(self.window_start, first.reference_apsis) / TIME_UNIT_S,
-            });
-            out.push(LinearConstraint {
-                name: format!(
-                    "window: {} cuts off at or before {}",
-                    last.name,
-                    crate::time::format_iso_utc(self.window_end)
-                ),
-                coefficients: vec![(2 * n, last.period_s / TIME_UNIT_S), (2 * n + 1, half)],
-                upper: seconds_between(last.reference_apsis, self.window_end) / TIME_UNIT_S,
-            });
+            out.push(ignites_after(0, first, self.window_start, "window"));
+            out.push(cuts_off_before(
+                slots.len() - 1,
+                last,
+                self.window_end,
+                "window",
+            ));
         }
         out
     }
@@ -658,6 +676,8 @@ pub fn fd_step_duration_min(model: &CampaignModel) -> Result<f64> {
     Ok(FD_STEP_APSIS_KM * v / (4.0 * a * accel_kms2) / DURATION_UNIT_S)
 }
 
+pub use super::config::JacobianMethod;
+
 /// A cached segment result.
 type Cache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;
 
@@ -680,6 +700,8 @@ pub struct CampaignProblem {
     /// How candidates are verified before the engine accepts them ([`super::verify`]);
     /// `None`: not verified.
     pub verification: Option<super::verify::VerifySettings>,
+    /// How the loop's Jacobians are computed ([`super::jacobian`]).
+    pub jacobian: JacobianMethod,
     cache: Cache,
     /// Segment propagations done (cache misses).
     pub segments_propagated: std::sync::atomic::AtomicUsize,
@@ -706,6 +728,7 @@ impl CampaignProblem {
             max_offset_orbits: 0.25,
             fd_step_duration_min: fd_step,
             verification: None,
+            jacobian: JacobianMethod::default(),
             cache: Mutex::new(HashMap::new()),
             segments_propagated: Default::default(),
             segments_reused: Default::default(),
@@ -765,6 +788,18 @@ impl ScpProblem for CampaignProblem {
     fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
         let run = self.run(p)?;
         Ok(self.model.evaluation(&run))
+    }
+    fn jacobian(&self, p: &[f64], _value: &Evaluation) -> Option<Result<crate::scp::Jacobian>> {
+        match self.jacobian {
+            JacobianMethod::FiniteDifferences => None,
+            JacobianMethod::Variational => Some(self.run(p).and_then(|run| {
+                super::jacobian::variational_jacobian(
+                    &self.model,
+                    &self.plan.with_vector(p),
+                    &run,
+                )
+            })),
+        }
     }
     fn verify(&self, p: &[f64], _value: &Evaluation) -> Option<Result<crate::scp::Verdict>> {
         let settings = self.verification.as_ref()?;

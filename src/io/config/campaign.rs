@@ -102,6 +102,10 @@ pub struct BurnSpec {
     /// Earliest ignition, UTC (GMAT or ISO form; default none).
     #[serde(default)]
     pub not_before: Option<String>,
+    /// Least wait from this burn's cut-off to the next ignition (its checkout period), s.
+    /// Default: `campaign.checkout_interval_s`.
+    #[serde(default)]
+    pub wait_after_s: Option<f64>,
     /// Ignition epoch of a burn taken from an operations plan (GMAT or ISO form, UTC unless
     /// suffixed): the burn starts exactly then and lasts `duration_s` (required with it);
     /// no apsis is sought and no goal is targeted. Default none (the burn is centred on the
@@ -252,6 +256,30 @@ fn yes() -> bool {
 }
 
 impl CampaignConfig {
+    /// A bound on when a run of these burns from `start` ends, for the models' span:
+    /// every burn waiting its checkout plus two orbits, from its `not_before` or its
+    /// `ignition_epoch` when later (so a plan past the data's end is refused when the
+    /// models load, before any coast: issue 28 item 3), then the final coast and
+    /// `tail_s` (the end of life's span).
+    pub fn end_bound(&self, ctx: &str, start: hifitime::Epoch, tail_s: f64) -> Result<hifitime::Epoch> {
+        use hifitime::Duration;
+        let mut t = start;
+        for (i, b) in self.burns.iter().enumerate() {
+            for (key, text) in [("not_before", &b.not_before), ("ignition_epoch", &b.ignition_epoch)] {
+                if let Some(text) = text {
+                    let e = crate::time::parse_epoch(text).map_err(|e| {
+                        ApsisError::invalid(ctx, format!("campaign.burns[{i}].{key}"), text, e.to_string())
+                    })?;
+                    t = t.max(e);
+                }
+            }
+            t += Duration::from_seconds(
+                self.wait_after_s(i) + 12000.0 + b.duration_s.unwrap_or(3000.0),
+            );
+        }
+        Ok(t + Duration::from_seconds(self.final_coast_s.unwrap_or(self.checkout_interval_s) + tail_s))
+    }
+
     /// Range and consistency checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
         if self.burns.is_empty() {
@@ -302,8 +330,21 @@ impl CampaignConfig {
         }
         for (i, b) in self.burns.iter().enumerate() {
             validate_burn(ctx, i, b)?;
+            COAST_S.check_opt(
+                ctx,
+                &format!("campaign.burns[{i}].wait_after_s"),
+                b.wait_after_s,
+            )?;
         }
         Ok(())
+    }
+
+    /// Least wait after burn `i`'s cut-off, s: its `wait_after_s`, else the checkout interval.
+    pub fn wait_after_s(&self, i: usize) -> f64 {
+        self.burns
+            .get(i)
+            .and_then(|b| b.wait_after_s)
+            .unwrap_or(self.checkout_interval_s)
     }
 }
 
