@@ -7,10 +7,15 @@
 //!   converge, reserve breached, infeasible request); the report says which.
 //! - `2`: bad input: the command line, a problem file or a data file was rejected.
 //! - `3`: a numerical or internal failure (integration failed, solver failure).
+//! - `4`: a download failed (`apsis data update` offline or the server down): not bad
+//!   input, and nothing was changed.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+
+mod identity;
+mod summary;
 
 /// Output format of the document printed on stdout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -26,31 +31,56 @@ pub enum Format {
     Csv,
 }
 
-/// Options shared by all subcommands.
-#[derive(Debug, Clone, Args)]
+/// Options of the commands that run a problem and write results (not `init` and
+/// `data`, which have their own: an output folder or a format they cannot honour is
+/// not offered).
+#[derive(Debug, Clone, Args, Default)]
 pub struct Common {
     /// Output folder (default `results/<problem name>/`).
-    #[arg(long, short = 'o', global = true)]
+    #[arg(long, short = 'o')]
     pub output: Option<PathBuf>,
     /// Format of what is printed on stdout.
-    #[arg(long, value_enum, default_value_t = Format::Text, global = true)]
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
     /// Print nothing but errors (and the requested document).
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+    /// Print more detail (the optimizer's iteration log and its table).
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
+    /// Write into an output folder that holds the results of another problem file
+    /// (recorded in its `problem-identity.json`); without it such a run is refused.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Options of `apsis data`.
+#[derive(Debug, Clone, Args)]
+pub struct DataOptions {
+    /// Format of what is printed on stdout.
+    #[arg(long, value_enum, default_value_t = DataFormat::Text, global = true)]
+    pub format: DataFormat,
+    /// Print nothing but errors (and the JSON document).
     #[arg(long, short = 'q', global = true)]
     pub quiet: bool,
-    /// Print more detail (iteration logs, data files used).
-    #[arg(long, short = 'v', global = true)]
-    pub verbose: bool,
+}
+
+/// What `apsis data` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum DataFormat {
+    /// Human-readable lines (default).
+    #[default]
+    Text,
+    /// One JSON document.
+    Json,
 }
 
 /// apsis: design fuel-optimal orbit-raise campaigns and prove them with
 /// high-fidelity simulation.
 #[derive(Debug, Parser)]
 #[command(name = "apsis", version, about, long_about = None,
-    after_help = "Exit codes: 0 success; 1 goal or constraint not met; 2 bad input; 3 numerical failure.")]
+    after_help = "Exit codes: 0 success; 1 goal or constraint not met; 2 bad input; 3 numerical failure; 4 a download failed (network).")]
 pub struct Cli {
-    #[command(flatten)]
-    pub common: Common,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -68,6 +98,8 @@ pub enum Command {
         /// Frame of `ephemeris.oem`: EME2000, GCRF or ITRF (also TEME); the CSV stays EME2000.
         #[arg(long, default_value = "EME2000", value_parser = parse_frame)]
         frame: crate::frames::convert::StateFrame,
+        #[command(flatten)]
+        common: Common,
     },
     /// Validate a problem file without running it: every error at once (file, line,
     /// key, value, allowed range), and the commands the file can run.
@@ -75,6 +107,8 @@ pub enum Command {
     Check {
         /// Problem file (TOML).
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// Design one finite burn with the differential corrector (paper section 2.4) and
     /// write the thrust history file, predicted ephemeris and burn summary.
@@ -84,6 +118,8 @@ pub enum Command {
     Target {
         /// Problem file (TOML) with `[propulsion]` and `[target]` tables.
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// Run a whole multi-burn campaign in high fidelity (each burn designed by the
     /// targeter as the tank empties), check the altitude band and the end-of-life reserve.
@@ -93,12 +129,16 @@ pub enum Command {
     Evaluate {
         /// Campaign problem file (TOML).
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// End-of-life controlled-reentry budget from the problem's orbit and fuel.
     #[command(after_help = "Example:\n  apsis eol problems/fermi-2022-table2.toml --format json")]
     Eol {
         /// Problem file (TOML) with `[propulsion]` and optionally `[eol]`.
         file: PathBuf,
+        #[command(flatten)]
+        common: Common,
     },
     /// Optimize the whole campaign for minimum fuel (sequential convex programming with
     /// Clarabel), under the target orbit, the altitude band and the end-of-life reserve;
@@ -119,12 +159,14 @@ pub enum Command {
         /// P(reserve) and fuel (`calibration-trade.{json,md,svg}`).
         #[arg(long)]
         calibration_trade: bool,
+        #[command(flatten)]
+        common: Common,
     },
     /// Monte Carlo of the single burn (paper section 3): perturb the state and Cd/Cr at
     /// the data cut-off, retarget, apply execution errors, propagate with stochastic
     /// accelerations. `--campaign` runs the whole campaign under execution errors instead.
     #[command(
-        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50\n  apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --plan results/fermi-2022-optimized/plan.json\n  apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --compare --plan results/fermi-2022-optimized/plan.json"
+        after_help = "Examples:\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --trials 200 --seed 7\n  apsis montecarlo problems/fermi-2022-appendix-a-mc.toml --shard 1/4 -o results/shard1\n  apsis montecarlo problems/fermi-2022-table2.toml --campaign --trials 50\n  apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --plan results/fermi-2022-optimized/plan.json\n  apsis montecarlo problems/fermi-2022-table2-mc.toml --campaign --compare --plan results/fermi-2022-optimized/plan.json"
     )]
     Montecarlo {
         /// Problem file (TOML) with a `[montecarlo]` table.
@@ -153,15 +195,23 @@ pub enum Command {
         /// table (`comparison.md`).
         #[arg(long)]
         compare: bool,
+        #[command(flatten)]
+        common: Common,
     },
     /// Merge the per-trial CSV files of `montecarlo --shard` runs into one study.
     #[command(
         name = "montecarlo-merge",
-        after_help = "Example:\n  apsis montecarlo-merge shard1/trials-shard-1-of-2.csv shard2/trials-shard-2-of-2.csv -o merged"
+        after_help = "Example:\n  apsis montecarlo-merge results/shard1/trials-shard-1-of-2.csv results/shard2/trials-shard-2-of-2.csv -o results/merged"
     )]
     MontecarloMerge {
         /// Shard CSV files.
         files: Vec<PathBuf>,
+        /// The study's problem file, for its name, the nominal burn and the variance
+        /// shares (default: the one recorded in the shards' folders).
+        #[arg(long)]
+        problem: Option<PathBuf>,
+        #[command(flatten)]
+        common: Common,
     },
     /// Write a commented template problem file to start from.
     #[command(
@@ -176,6 +226,9 @@ pub enum Command {
         /// Overwrite an existing file.
         #[arg(long)]
         force: bool,
+        /// Print nothing but errors.
+        #[arg(long, short = 'q')]
+        quiet: bool,
     },
     /// Earth orientation and space-weather files: what is used, and updating them.
     #[command(
@@ -184,6 +237,8 @@ pub enum Command {
     Data {
         #[command(subcommand)]
         action: DataAction,
+        #[command(flatten)]
+        options: DataOptions,
     },
 }
 
@@ -288,13 +343,15 @@ pub enum Outcome {
     GoalNotMet,
 }
 
-/// Exit code for an error: 2 for bad input, 3 for numerical failures.
+/// Exit code for an error: 2 for bad input, 3 for numerical failures, 4 for a
+/// download that failed (offline, server down: the input was fine).
 pub fn exit_code_for(e: &crate::ApsisError) -> i32 {
     use crate::ApsisError as E;
     match e {
         E::Io { .. } | E::Parse { .. } | E::InvalidInput { .. } | E::OutOfCoverage { .. } => 2,
         E::Reentry { .. } => 1,
         E::Integration { .. } | E::Model { .. } | E::Numerical(_) => 3,
+        E::Network { .. } => 4,
     }
 }
 
@@ -348,13 +405,52 @@ fn parse_frame(name: &str) -> std::result::Result<crate::frames::convert::StateF
         .ok_or_else(|| format!("`{name}`: supported frames are {}", crate::frames::convert::FRAME_NAMES))
 }
 
+impl Command {
+    /// The run options of the command (`init` and `data` have none of their own
+    /// beyond `--quiet` and the data format, which are carried over).
+    pub fn common(&self) -> Common {
+        match self {
+            Command::Propagate { common, .. }
+            | Command::Check { common, .. }
+            | Command::Target { common, .. }
+            | Command::Evaluate { common, .. }
+            | Command::Eol { common, .. }
+            | Command::Optimize { common, .. }
+            | Command::Montecarlo { common, .. }
+            | Command::MontecarloMerge { common, .. } => common.clone(),
+            Command::Init { quiet, .. } => Common {
+                quiet: *quiet,
+                ..Common::default()
+            },
+            Command::Data { options, .. } => Common {
+                quiet: options.quiet,
+                format: match options.format {
+                    DataFormat::Text => Format::Text,
+                    DataFormat::Json => Format::Json,
+                },
+                ..Common::default()
+            },
+        }
+    }
+}
+
+/// Load the problem file and claim its output folder (see [`identity`]).
+fn load(
+    common: &Common,
+    file: &std::path::Path,
+) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
+    let problem = crate::io::problem::Problem::from_file(file)?;
+    let out = writable_output_dir(common, &problem)?;
+    identity::claim(&out, &problem.source_path, common.force)?;
+    Ok((problem, out))
+}
+
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> crate::Result<Outcome> {
-    use crate::io::problem::Problem;
-    let common = &cli.common;
+    let common = &cli.command.common();
     let clock = RunClock::start();
     match &cli.command {
-        Command::Check { file } => {
+        Command::Check { file, .. } => {
             let report = crate::commands::check::check_file(file)?;
             match common.format {
                 Format::Json => print_out(&format!(
@@ -375,9 +471,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 ))
             }
         }
-        Command::Propagate { file, frame } => {
-            let problem = Problem::from_file(file)?;
-            let out = writable_output_dir(common, &problem)?;
+        Command::Propagate { file, frame, .. } => {
+            let (problem, out) = load(common, file)?;
             let spinner = Spinner::start(common, "propagating");
             let report = crate::commands::propagate::run_propagate_in(&problem, &out, *frame)?;
             spinner.finish();
@@ -401,15 +496,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             log_run(&out, "propagate", &problem, clock);
             Ok(Outcome::Success)
         }
-        Command::Target { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = writable_output_dir(common, &problem)?;
+        Command::Target { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the burn");
             let report = crate::target::run_target(&problem, &out)?;
             spinner.finish();
             let md = crate::target::products::render_markdown(&report);
-            write_run_report(&problem, "target", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "target", &summary::target(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "target", &problem, clock);
@@ -419,16 +514,16 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Evaluate { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = writable_output_dir(common, &problem)?;
+        Command::Evaluate { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "running the campaign");
             let report = crate::campaign::run_evaluate(&problem, &out)?;
             spinner.finish();
             let md = crate::campaign::report::markdown(&report);
             write_campaign_opm(&problem, &report, &out)?;
-            write_run_report(&problem, "evaluate", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "evaluate", &summary::evaluate(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::campaign::report::burns_csv(&report);
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "evaluate", &problem, clock);
@@ -438,15 +533,15 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Eol { file } => {
-            let problem = Problem::from_file(file)?;
-            let out = writable_output_dir(common, &problem)?;
+        Command::Eol { file, .. } => {
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the reentry burns");
             let report = crate::commands::eol::run_eol(&problem, &out)?;
             spinner.finish();
             let md = crate::eol::markdown(&report);
-            write_run_report(&problem, "eol", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "eol", &summary::eol(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "eol", &problem, clock);
@@ -460,9 +555,9 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             file,
             trade,
             calibration_trade,
+            ..
         } => {
-            let problem = Problem::from_file(file)?;
-            let out = writable_output_dir(common, &problem)?;
+            let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let progress = OptimizeProgress::new(common);
             if *calibration_trade {
@@ -473,7 +568,12 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 )?;
                 progress.finish();
                 let md = crate::optimize::calibration::markdown(&report);
-                write_run_report(&problem, "optimize --calibration-trade", &md, &out, &before)?;
+                RunReport::of(
+                    &problem,
+                    "optimize --calibration-trade",
+                    &summary::calibration_trade(&report),
+                )
+                .write(&md, &out, &before)?;
                 let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
                 emit(common, &report, &md, &csv, &out)?;
                 log_run(&out, "optimize --calibration-trade", &problem, clock);
@@ -487,7 +587,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 )?;
                 progress.finish();
                 let md = crate::optimize::trade::markdown(&report);
-                write_run_report(&problem, "optimize --trade", &md, &out, &before)?;
+                let review = RunReport::of(&problem, "optimize --trade", &summary::trade(&report));
+                review.write(&md, &out, &before)?;
                 let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
                 emit(common, &report, &md, &csv, &out)?;
                 log_run(&out, "optimize --trade", &problem, clock);
@@ -500,9 +601,17 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             crate::commands::robust::verify(&problem, &mut report, &out, common.quiet)?;
             let md = crate::optimize::output::markdown(&report);
             write_campaign_opm(&problem, &report.evaluation, &out)?;
-            write_run_report(&problem, "optimize", &md, &out, &before)?;
+            let review = RunReport::of(&problem, "optimize", &summary::optimize(&report));
+            review.write(&md, &out, &before)?;
             let csv = crate::campaign::report::burns_csv(&report.evaluation);
-            emit(common, &report, &md, &csv, &out)?;
+            // The iteration table is for `--verbose` (it is in the report and
+            // `iterations.md` in any case).
+            let printed = if common.verbose {
+                md
+            } else {
+                crate::optimize::output::without_iterations(&md)
+            };
+            emit(common, &report, &printed, &csv, &out)?;
             log_run(&out, "optimize", &problem, clock);
             // The report's own exit code: its status already accounts for every
             // constraint violation of the re-simulated plan.
@@ -520,6 +629,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             campaign,
             plan,
             compare,
+            ..
         } => {
             if !*campaign && (!plan.is_empty() || *compare) {
                 return Err(crate::ApsisError::invalid(
@@ -529,7 +639,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                     "only with --campaign (the single-burn study flies its [target] burn)",
                 ));
             }
-            let problem = Problem::from_file(file)?;
+            let problem = crate::io::problem::Problem::from_file(file)?;
             let out = writable_output_dir(common, &problem)?;
             let overrides = crate::mc::flow::McOverrides {
                 trials: *trials,
@@ -543,36 +653,33 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 } else {
                     out.join("campaign-mc")
                 };
+                identity::claim(&out, &problem.source_path, common.force)?;
                 let before = PlotSnapshot::of(&out);
                 let outcome =
                     crate::commands::campaign_mc::run(&problem, plan, *compare, &out, &overrides)?;
-                let (md, csv) = match &outcome {
+                let (md, csv, boxed) = match &outcome {
                     crate::commands::campaign_mc::CampaignMcOutcome::One(r) => (
                         std::fs::read_to_string(&r.summary_markdown).unwrap_or_default(),
                         read_csv(&out.join("campaign_trials.csv"))?,
+                        summary::campaign_montecarlo(r),
                     ),
                     crate::commands::campaign_mc::CampaignMcOutcome::Compared(c) => (
                         std::fs::read_to_string(&c.summary_markdown).unwrap_or_default(),
                         crate::commands::campaign_mc::comparison_csv(c),
+                        summary::campaign_comparison(c),
                     ),
                 };
-                write_run_report(&problem, "montecarlo --campaign", &md, &out, &before)?;
+                RunReport::of(&problem, "montecarlo --campaign", &boxed).write(&md, &out, &before)?;
                 emit(common, &outcome, &md, &csv, &out)?;
                 log_run(&out, "montecarlo --campaign", &problem, clock);
                 return Ok(Outcome::Success);
             }
+            identity::claim(&out, &problem.source_path, common.force)?;
             let before = PlotSnapshot::of(&out);
             let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
             let md = crate::mc::report::markdown(&report, &[]);
-            let failed = report.nominal.as_ref().is_some_and(|n| !n.converged);
-            write_run_report_with_status(
-                &problem,
-                "montecarlo",
-                &md,
-                &out,
-                &before,
-                failed.then_some(report.status.as_str()),
-            )?;
+            let review = RunReport::of(&problem, "montecarlo", &summary::montecarlo(&report));
+            review.write(&md, &out, &before)?;
             let trials_csv = match shard {
                 Some(s) if *s != crate::mc::Shard::WHOLE => {
                     format!("trials-shard-{}-of-{}.csv", s.index, s.count)
@@ -589,41 +696,56 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             }
             Ok(Outcome::Success)
         }
-        Command::MontecarloMerge { files } => {
+        Command::MontecarloMerge { files, problem, .. } => {
             let out = common
                 .output
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("results/montecarlo-merged"));
-            let report = crate::mc::flow::run_montecarlo_merge(files, &out)?;
+            // The study's problem: given, or the one the shards' folders recorded.
+            let problem_file = match problem {
+                Some(p) => Some(p.clone()),
+                None => identity::recorded_problem(files),
+            };
+            let problem = problem_file
+                .as_deref()
+                .map(crate::io::problem::Problem::from_file)
+                .transpose()?;
+            if let Some(p) = &problem {
+                identity::claim(&out, &p.source_path, common.force)?;
+            }
+            let before = PlotSnapshot::of(&out);
+            let report = crate::mc::flow::run_montecarlo_merge(files, &out, problem.as_ref())?;
             let md = crate::mc::report::markdown(&report, &[]);
+            let review = match &problem {
+                Some(p) => RunReport::of(p, "montecarlo-merge", &summary::montecarlo(&report)),
+                None => RunReport {
+                    command: "montecarlo-merge",
+                    title: format!(
+                        "apsis montecarlo-merge: {}",
+                        report.problem.as_deref().unwrap_or("merged shards")
+                    ),
+                    intro: "The shards' problem file was not found (give it with `--problem`): \
+                            no nominal burn and no variance shares."
+                        .into(),
+                    summary: summary::montecarlo(&report),
+                    problem: None,
+                },
+            };
+            review.write(&md, &out, &before)?;
             let csv = read_csv(&out.join("trials.csv"))?;
             emit(common, &report, &md, &csv, &out)?;
+            if let Some(p) = &problem {
+                record_identity(&out, p);
+            }
             Ok(Outcome::Success)
         }
-        Command::Data { action } => run_data(common, action),
+        Command::Data { action, .. } => run_data(common, action),
         Command::Init {
             file,
             template,
             force,
+            ..
         } => {
-            // `init` writes one file and prints one line: an output folder or another
-            // format would be silently ignored, so they are refused.
-            if let Some(dir) = &common.output {
-                return Err(crate::ApsisError::invalid(
-                    "command line",
-                    "--output",
-                    dir.display(),
-                    "`apsis init` writes only the file it is given; give the path there, e.g. `apsis init my-runs/my-problem.toml`",
-                ));
-            }
-            if common.format != Format::Text {
-                return Err(crate::ApsisError::invalid(
-                    "command line",
-                    "--format",
-                    format!("{:?}", common.format).to_lowercase(),
-                    "`apsis init` writes a TOML problem file and has no other format",
-                ));
-            }
             if file.exists() && !force {
                 return Err(crate::ApsisError::invalid(
                     "apsis init",
@@ -759,6 +881,15 @@ fn log_run(
     {
         let _ = f.write_all(line.as_bytes());
     }
+    record_identity(out, problem);
+}
+
+/// Record, once a run's results are written, which problem file they are of
+/// ([`identity`]); like the log, a record that cannot be written does not fail the run.
+fn record_identity(out: &std::path::Path, problem: &crate::io::problem::Problem) {
+    if let Ok(id) = identity::Identity::of(&problem.source_path) {
+        let _ = id.record(out);
+    }
 }
 
 /// A progress bar (`len` steps) or spinner (`None`) on stderr drawn with `template`;
@@ -798,10 +929,14 @@ impl Spinner {
 struct OptimizeProgress {
     bar: indicatif::ProgressBar,
     verbose: bool,
+    /// stderr is not a terminal (a batch job, a log file): the bar draws nothing
+    /// there, so each start, trade point and phase is one plain line instead.
+    plain: bool,
 }
 
 impl OptimizeProgress {
     fn new(common: &Common) -> Self {
+        use std::io::IsTerminal as _;
         Self {
             bar: stderr_bar(
                 common,
@@ -809,6 +944,7 @@ impl OptimizeProgress {
                 "{prefix} [{bar:25}] {pos}/{len} {msg} ({elapsed})",
             ),
             verbose: common.verbose && !common.quiet,
+            plain: !common.quiet && !std::io::stderr().is_terminal(),
         }
     }
 
@@ -817,47 +953,71 @@ impl OptimizeProgress {
         use crate::optimize::progress::Event;
         let bar = self.bar.clone();
         let verbose = self.verbose;
-        crate::optimize::progress::Observer::new(move |event: &Event| match event {
-            Event::Starts { count } => {
-                bar.set_prefix("optimizing, start");
-                bar.set_length(*count as u64);
-            }
-            Event::Start {
-                index,
-                offset_orbits,
-            } => {
-                bar.set_position(*index as u64);
-                bar.set_message(format!("(burns moved {offset_orbits:+.3} orbit)"));
-            }
-            Event::TradePoints { count } => {
-                bar.set_prefix("trade, altitude");
-                bar.set_length(*count as u64);
-            }
-            Event::TradePoint {
-                index,
-                target_alt_km,
-            } => {
-                if *index as u64 >= bar.length().unwrap_or(0) {
-                    bar.set_length(*index as u64 + 1);
+        let plain = self.plain;
+        let clock = std::time::Instant::now();
+        // Off a terminal, iterations are summarised at most every PLAIN_EVERY_S.
+        let last_iteration_line = std::sync::Mutex::new(None::<std::time::Instant>);
+        crate::optimize::progress::Observer::new(move |event: &Event| {
+            if plain {
+                let throttled = matches!(event, Event::Iteration { .. }) && {
+                    let mut last = last_iteration_line
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner());
+                    let due = last.is_none_or(|t| t.elapsed().as_secs_f64() >= PLAIN_EVERY_S);
+                    if due {
+                        *last = Some(std::time::Instant::now());
+                    }
+                    !due
+                };
+                if let Some(text) = plain_progress_line(event, bar.length().unwrap_or(0)) {
+                    if !throttled && !(verbose && matches!(event, Event::Iteration { .. } | Event::Phase(_))) {
+                        eprintln!("[{:>6.1} s] {text}", clock.elapsed().as_secs_f64());
+                    }
                 }
-                bar.set_position(*index as u64);
-                bar.set_message(format!("{target_alt_km:.2} km"));
             }
-            Event::Iteration {
-                pass,
-                record,
-                fuel_unit_kg,
-            } => {
-                let line = crate::optimize::progress::iteration_line(*pass, record, *fuel_unit_kg);
-                if verbose {
-                    bar.suspend(|| eprintln!("{line}"));
+            match event {
+                Event::Starts { count } => {
+                    bar.set_prefix("optimizing, start");
+                    bar.set_length(*count as u64);
                 }
-                bar.set_message(line);
-            }
-            Event::Phase(what) => {
-                bar.set_message(what.to_string());
-                if verbose {
-                    bar.suspend(|| eprintln!("{what}"));
+                Event::Start {
+                    index,
+                    offset_orbits,
+                } => {
+                    bar.set_position(*index as u64);
+                    bar.set_message(format!("(burns moved {offset_orbits:+.3} orbit)"));
+                }
+                Event::TradePoints { count } => {
+                    bar.set_prefix("trade, altitude");
+                    bar.set_length(*count as u64);
+                }
+                Event::TradePoint {
+                    index,
+                    target_alt_km,
+                } => {
+                    if *index as u64 >= bar.length().unwrap_or(0) {
+                        bar.set_length(*index as u64 + 1);
+                    }
+                    bar.set_position(*index as u64);
+                    bar.set_message(format!("{target_alt_km:.2} km"));
+                }
+                Event::Iteration {
+                    pass,
+                    record,
+                    fuel_unit_kg,
+                } => {
+                    let line =
+                        crate::optimize::progress::iteration_line(*pass, record, *fuel_unit_kg);
+                    if verbose {
+                        bar.suspend(|| eprintln!("{line}"));
+                    }
+                    bar.set_message(line);
+                }
+                Event::Phase(what) => {
+                    bar.set_message(what.to_string());
+                    if verbose {
+                        bar.suspend(|| eprintln!("{what}"));
+                    }
                 }
             }
         })
@@ -868,70 +1028,129 @@ impl OptimizeProgress {
     }
 }
 
+/// Off a terminal, the optimizer's iterations are summarised at most this often, s.
+const PLAIN_EVERY_S: f64 = 10.0;
+
+/// The plain stderr line of an optimizer event when stderr is not a terminal (a batch
+/// job's log): every start, trade point and phase, and the iteration line (which the
+/// caller throttles). `count` is the number of starts or trade points known so far.
+fn plain_progress_line(event: &crate::optimize::progress::Event, count: u64) -> Option<String> {
+    use crate::optimize::progress::Event;
+    match event {
+        Event::Starts { .. } => None,
+        Event::Start {
+            index,
+            offset_orbits,
+        } => Some(format!(
+            "optimizing: start {} of {count} (burns moved {offset_orbits:+.3} orbit)",
+            index + 1
+        )),
+        Event::TradePoints { count } => Some(format!(
+            "trade: {count} target altitudes (more if the reserve is crossed)"
+        )),
+        Event::TradePoint {
+            index,
+            target_alt_km,
+        } => Some(format!(
+            "trade: altitude {} of {}, {target_alt_km:.2} km",
+            index + 1,
+            count.max(*index as u64 + 1)
+        )),
+        Event::Iteration {
+            pass,
+            record,
+            fuel_unit_kg,
+        } => Some(crate::optimize::progress::iteration_line(
+            *pass,
+            record,
+            *fuel_unit_kg,
+        )),
+        Event::Phase(what) => Some(what.to_string()),
+    }
+}
+
 pub use crate::commands::report_stem;
 
 /// The self-contained review report of a run (`<command>-report.md` and
 /// `<command>-report.html` in `out`, so that commands sharing a folder keep their own):
-/// the models in use, the command's Markdown summary, the SVG plots this run wrote
-/// (embedded in the HTML), the data files used with their SHA-256, and the problem
-/// file echoed.
-fn write_run_report(
-    problem: &crate::io::problem::Problem,
-    command: &str,
-    markdown: &str,
-    out: &std::path::Path,
-    before: &PlotSnapshot,
-) -> crate::Result<()> {
-    write_run_report_with_status(problem, command, markdown, out, before, None)
+/// the summary box, the models in use, the command's Markdown summary, the SVG plots
+/// this run wrote (embedded in the HTML), the data files used with their SHA-256, and
+/// the problem file echoed.
+struct RunReport<'a> {
+    command: &'static str,
+    title: String,
+    intro: String,
+    summary: summary::Summary,
+    problem: Option<&'a crate::io::problem::Problem>,
 }
 
-/// [`write_run_report`] with a failure stated first, under the title.
-fn write_run_report_with_status(
-    problem: &crate::io::problem::Problem,
-    command: &str,
-    markdown: &str,
-    out: &std::path::Path,
-    before: &PlotSnapshot,
-    failure: Option<&str>,
-) -> crate::Result<()> {
-    use crate::io::report::{describe_data_file, Report};
-    let name = problem.name.clone().unwrap_or_else(|| "problem".into());
-    let mut r = Report::new(&format!("apsis {command}: {name}"));
-    if let Some(f) = failure {
-        r.paragraph(&format!("**{f}**"));
-    }
-    r.paragraph(&format!(
-        "apsis {} {command} on `{}`; files in `{}`.",
-        env!("CARGO_PKG_VERSION"),
-        problem.source_path.display(),
-        out.display()
-    ));
-    r.heading(2, "Models");
-    r.list(&crate::scenario::models_in_use(problem));
-    r.markdown_section(markdown);
-    let plots = before.written_since(out);
-    if !plots.is_empty() {
-        r.heading(2, "Plots");
-    }
-    for p in &plots {
-        if let Ok(svg) = std::fs::read_to_string(p) {
-            let file = p
-                .file_name()
-                .map(|f| f.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            r.image(&file, &file, &svg);
+impl<'a> RunReport<'a> {
+    fn of(
+        problem: &'a crate::io::problem::Problem,
+        command: &'static str,
+        summary: &summary::Summary,
+    ) -> Self {
+        let name = problem.name.clone().unwrap_or_else(|| "problem".into());
+        Self {
+            command,
+            title: format!("apsis {command}: {name}"),
+            intro: format!(
+                "apsis {} {command} on {}.",
+                env!("CARGO_PKG_VERSION"),
+                code_span(&problem.source_path.display().to_string()),
+            ),
+            summary: summary.clone(),
+            problem: Some(problem),
         }
     }
-    r.markdown_section(&crate::data::usage::section_markdown());
-    let files: Vec<_> = crate::scenario::data_files_in_use(problem)
-        .iter()
-        .filter_map(|p| describe_data_file(p).ok())
-        .collect();
-    r.data_files(&files);
-    let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
-    r.inputs_echoed(&problem.source_path.display().to_string(), &text);
-    r.write(out, &report_stem(command))
+
+    fn write(
+        &self,
+        markdown: &str,
+        out: &std::path::Path,
+        before: &PlotSnapshot,
+    ) -> crate::Result<()> {
+        use crate::io::report::{describe_data_file, Report};
+        let mut r = Report::new(&self.title);
+        r.summary(&self.summary);
+        r.paragraph(&format!(
+            "{} Files in {}.",
+            self.intro,
+            code_span(&out.display().to_string())
+        ));
+        if let Some(problem) = self.problem {
+            r.heading(2, "Models");
+            r.list(&crate::scenario::models_in_use(problem));
+        }
+        r.markdown_section(markdown);
+        let plots = before.written_since(out);
+        if !plots.is_empty() {
+            r.heading(2, "Plots");
+        }
+        for p in &plots {
+            if let Ok(svg) = std::fs::read_to_string(p) {
+                let file = p
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                r.image(&file, &file, &svg);
+            }
+        }
+        if let Some(problem) = self.problem {
+            r.markdown_section(&crate::data::usage::section_markdown());
+            let files: Vec<_> = crate::scenario::data_files_in_use(problem)
+                .iter()
+                .filter_map(|p| describe_data_file(p).ok())
+                .collect();
+            r.data_files(&files);
+            let text = std::fs::read_to_string(&problem.source_path).unwrap_or_default();
+            r.inputs_echoed(&problem.source_path.display().to_string(), &text);
+        }
+        r.write(out, &report_stem(self.command))
+    }
 }
+
+use crate::io::report::code_span;
 
 /// The SVG plots in a folder before a run, so that the run's report embeds the plots
 /// this run wrote and not those of another command sharing the folder. Atomic writes
@@ -1052,4 +1271,50 @@ fn print_out(text: &str) {
     use std::io::Write as _;
     let mut out = std::io::stdout().lock();
     let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::progress::Event;
+
+    /// Issue 28 item 12: off a terminal (a batch job), the trade's progress is plain
+    /// lines: which altitude of how many, and the phases; `Starts` alone says nothing.
+    #[test]
+    fn plain_progress_lines_name_the_point_and_the_count() {
+        assert_eq!(
+            plain_progress_line(&Event::TradePoints { count: 8 }, 0).as_deref(),
+            Some("trade: 8 target altitudes (more if the reserve is crossed)")
+        );
+        let point = Event::TradePoint {
+            index: 2,
+            target_alt_km: 550.0,
+        };
+        assert_eq!(
+            plain_progress_line(&point, 8).as_deref(),
+            Some("trade: altitude 3 of 8, 550.00 km")
+        );
+        // A point past the announced count (the bisection near the reserve) counts itself.
+        let extra = Event::TradePoint {
+            index: 9,
+            target_alt_km: 564.2,
+        };
+        assert_eq!(
+            plain_progress_line(&extra, 8).as_deref(),
+            Some("trade: altitude 10 of 10, 564.20 km")
+        );
+        let start = Event::Start {
+            index: 0,
+            offset_orbits: 0.25,
+        };
+        assert_eq!(
+            plain_progress_line(&start, 3).as_deref(),
+            Some("optimizing: start 1 of 3 (burns moved +0.250 orbit)")
+        );
+        assert_eq!(plain_progress_line(&Event::Starts { count: 3 }, 0), None);
+        assert_eq!(
+            plain_progress_line(&Event::Phase("verifying".into()), 0).as_deref(),
+            Some("verifying")
+        );
+    }
 }

@@ -374,13 +374,14 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {:.4} | {:.2e} | {:.4} | {} | {} | {} | {} | {vf} | {vv} | {vd} | {miss} | {ok} | {} |",
-            r.pass,
+            // Passes numbered from 1, as on stderr ([`super::progress::iteration_line`]).
+            r.pass + 1,
             r.iteration,
             r.fuel_kg,
             r.max_violation,
             r.trust_radius,
             if r.accepted { "yes" } else { "no" },
-            r.rho.map_or("--".into(), |x| format!("{x:.3}")),
+            rho_cell(r),
             r.solver_status,
             r.n_evaluations,
             r.event.as_deref().unwrap_or("")
@@ -424,6 +425,41 @@ pub fn verification_markdown(plans: &[(&str, &super::Verification)]) -> String {
         );
     }
     s
+}
+
+/// The ratio of the step that decided the iteration: when the plain step was
+/// rejected and its second-order correction tried, the correction's (the candidate
+/// accepted or rejected last), marked, with the plain step's beside it.
+fn rho_cell(r: &IterationLog) -> String {
+    match (r.rho, r.rho_corrected) {
+        (plain, Some(corrected)) => format!(
+            "{corrected:.3} (corrected; plain {})",
+            plain.map_or("--".into(), |x| format!("{x:.3}"))
+        ),
+        (Some(plain), None) => format!("{plain:.3}"),
+        (None, None) => "--".into(),
+    }
+}
+
+/// The optimization's Markdown report without its `## Iterations` section (what
+/// stdout prints without `--verbose`; the table stays in the report files).
+pub fn without_iterations(markdown: &str) -> String {
+    const HEADING: &str = "\n## Iterations\n";
+    let Some(start) = markdown.find(HEADING) else {
+        return markdown.to_string();
+    };
+    let body = start + HEADING.len();
+    // The section ends at the next heading or at the figures after the table.
+    let end = [markdown[body..].find("\n## "), markdown[body..].find("\n![")]
+        .into_iter()
+        .flatten()
+        .min()
+        .map_or(markdown.len(), |i| body + i + 1);
+    format!(
+        "{}The iteration log: `--verbose`, or `iterations.md`.\n\n{}",
+        &markdown[..start + 1],
+        &markdown[end..]
+    )
 }
 
 /// The Markdown report of an optimization.
@@ -897,4 +933,85 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
         eol_margin_kg: eol.margin_kg,
         reserve_kg: model.reserve.reserve_kg,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(pass: usize, rho: Option<f64>, rho_corrected: Option<f64>, accepted: bool) -> IterationLog {
+        IterationLog {
+            pass,
+            iteration: 1,
+            fuel_kg: 51.45,
+            max_violation: 1e-4,
+            trust_radius: 0.5,
+            accepted,
+            solver_status: "Solved".into(),
+            solve_time_s: 0.0,
+            rho,
+            rho_corrected,
+            predicted_decrease: Some(1e-3),
+            candidate_fuel_kg: Some(51.45),
+            penalty_weight: 10.0,
+            n_evaluations: 2,
+            event: rho_corrected.map(|_| "second-order correction accepted".to_string()),
+            verification: None,
+        }
+    }
+
+    /// Issue 28 item 10: a step accepted through its second-order correction shows
+    /// the correction's rho (the one that decided), not the plain step's negative one;
+    /// passes are numbered from 1 as on stderr.
+    #[test]
+    fn the_table_shows_the_deciding_rho_and_passes_from_one() {
+        let log = [
+            record(0, Some(0.82), None, true),
+            record(0, Some(-0.31), Some(0.64), true),
+            record(1, None, None, false),
+        ];
+        let table = iterations_markdown(&log);
+        let rows: Vec<&str> = table.lines().skip(2).collect();
+        assert!(rows[0].starts_with("| 1 | 1 |") && rows[0].contains("| yes | 0.820 |"), "{}", rows[0]);
+        assert!(rows[1].contains("| yes | 0.640 (corrected; plain -0.310) |"), "{}", rows[1]);
+        assert!(rows[2].starts_with("| 2 | 1 |") && rows[2].contains("| no | -- |"), "{}", rows[2]);
+        // The stderr line of the same iteration says the same pass.
+        let rec = crate::scp::IterationRecord {
+            iteration: 1,
+            objective: 1.0,
+            max_violation: 0.0,
+            merit: 1.0,
+            penalty_weight: 10.0,
+            trust_radius: 0.5,
+            accepted: true,
+            decision: None,
+            rho: None,
+            rho_corrected: None,
+            predicted_decrease: None,
+            actual_decrease: None,
+            step_norm_scaled: None,
+            candidate_objective: None,
+            candidate_max_violation: None,
+            solver_status: "Solved".into(),
+            solver_iterations: 1,
+            solve_time_s: 0.0,
+            n_evaluations: 1,
+            event: None,
+            candidate_verification: None,
+            verification: None,
+        };
+        assert!(crate::optimize::progress::iteration_line(1, &rec, 1.0).starts_with("pass 2 "));
+    }
+
+    /// Without `--verbose` stdout gets the report without its iteration table; the
+    /// sections after it stay.
+    #[test]
+    fn the_iteration_table_is_cut_from_the_printed_report() {
+        let md = "# Optimized\n\n## Work\n\n3 evaluations.\n\n## Iterations\n\n| pass | it |\n|---|---|\n| 1 | 1 |\n\n![convergence](convergence.svg)\n";
+        let cut = without_iterations(md);
+        assert!(!cut.contains("| pass | it |") && !cut.contains("## Iterations"), "{cut}");
+        assert!(cut.contains("## Work\n\n3 evaluations.") && cut.contains("![convergence]"), "{cut}");
+        assert!(cut.contains("`--verbose`"), "{cut}");
+        assert_eq!(without_iterations("# No table\n"), "# No table\n");
+    }
 }
