@@ -288,6 +288,7 @@ pub fn run_montecarlo_merge(
             &table,
             &paths,
             None,
+            None,
             &rule,
             200,
             None,
@@ -323,7 +324,7 @@ pub fn run_montecarlo_merge(
     table.write(&paths.csv())?;
     let regression = regression_share_report(&model, &study, &table)?;
     let nominal = nominal_report(&study)?;
-    let paper = is_paper_case(&problem).then_some(PAPER);
+    let paper = is_paper_case(problem).then_some(PAPER);
     let notes = study_notes(&settings, &study, &table, paper.is_some())?;
     finish(
         &table,
