@@ -25,6 +25,10 @@ use crate::io::limits;
 use crate::scp::{Curvature, ScpSettings};
 use crate::{ApsisError, Result};
 
+/// Smallest and largest `reserve_probability` (issue 22: (0.5, 0.99999]; the
+/// chance constraint of [`super::robust`]).
+pub const PROBABILITY_RANGE: (f64, f64) = (0.5, 0.99999);
+
 /// The `[optimizer]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -397,7 +401,7 @@ impl OptimizerConfig {
             }
         }
         if let Some(p) = self.reserve_probability {
-            let (lo, hi) = super::robust::PROBABILITY_RANGE;
+            let (lo, hi) = PROBABILITY_RANGE;
             if !(p.is_finite() && p > lo && p <= hi) {
                 return Err(ApsisError::invalid(
                     ctx,

@@ -91,8 +91,7 @@ use crate::{ApsisError, Result};
 use super::plan::{burn_apsis, DURATION_UNIT_S};
 use super::problem::{CampaignRun, DeorbitModel};
 
-/// Smallest and largest `reserve_probability` (the (0.5, 0.99999]).
-pub const PROBABILITY_RANGE: (f64, f64) = (0.5, 0.99999);
+pub use super::config::PROBABILITY_RANGE;
 
 /// The standard normal CDF `Phi(x)`: the series `1/2 + phi(x) sum x^(2n+1) / (2n+1)!!`
 /// (Abramowitz & Stegun 26.2.11, all terms positive, so no cancellation in the sum) for
