@@ -959,10 +959,12 @@ fn inconsistent_masses_and_orbits() {
             &["bad.toml", "2 state forms"],
         ),
         case(
-            "frame other than EME2000",
+            // EME2000, GCRF, ITRF and TEME are read since issue 25; an ecliptic
+            // frame is not, and the refusal names the ones that are.
+            "frame apsis does not read",
             "propagate",
-            edit(&p, "position_km =", "frame = \"ITRF\"\nposition_km ="),
-            &["bad.toml", "initial_state.frame", "ITRF"],
+            edit(&p, "position_km =", "frame = \"MJ2000Ec\"\nposition_km ="),
+            &["bad.toml", "initial_state.frame", "MJ2000Ec", "GCRF"],
         ),
         case(
             "third body listed twice",
