@@ -25,9 +25,9 @@
 use std::path::Path;
 
 use apsis::io::problem::Problem;
+use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
 use apsis::mc::flow::{montecarlo_settings, run_montecarlo, McOverrides};
 use apsis::mc::single_burn::SingleBurnStudy;
-use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
 use apsis::mc::{McModel, McSettings, Shard};
 use criterion::{criterion_group, criterion_main, Criterion};
 

@@ -220,7 +220,11 @@ pub fn wrong_way(
         Apsis::Apogee => apogee_km,
     };
     let raise = matches!(burn_type, T::PeriapsisRaise | T::ApoapsisRaise);
-    let against_km = if raise { now_km - goal_km } else { goal_km - now_km };
+    let against_km = if raise {
+        now_km - goal_km
+    } else {
+        goal_km - now_km
+    };
     (against_km > margin_km).then(|| {
         let (verb, other) = if raise {
             ("lower", if controlled == Apsis::Perigee { "PL" } else { "AL" })
@@ -295,7 +299,8 @@ pub fn check_burn_directions(
             (Some(duration_s), None) => {
                 let perf = system.performance((mass_kg - dry_mass_kg).max(0.0))?;
                 let fuel_kg = (perf.mass_flow_kg_s * duration_s).min(mass_kg - dry_mass_kg);
-                let dv_kms = 1e-3 * perf.exhaust_velocity_m_s() * (mass_kg / (mass_kg - fuel_kg)).ln();
+                let dv_kms =
+                    1e-3 * perf.exhaust_velocity_m_s() * (mass_kg / (mass_kg - fuel_kg)).ln();
                 mass_kg -= fuel_kg;
                 let r_b = R_EARTH_KM + burn_point_km;
                 let a = R_EARTH_KM + 0.5 * (perigee_km + apogee_km);

@@ -215,7 +215,7 @@ pub fn deorbit_warm(
                 / anomalistic_mean_motion_rad_s(mean.sma_km, mean.ecc, mean.inc_rad)
         };
         let earliest = s.epoch + Duration::from_seconds(wait_s);
-        let s_early = coast(&ctx.propagator, &s, earliest)?; 
+        let s_early = coast(&ctx.propagator, &s, earliest)?;
         let after = earliest + Duration::from_seconds(0.75 * est.duration_s + 30.0);
         let fix = next_apsis(
             &ctx.propagator,
@@ -321,7 +321,7 @@ pub fn deorbit_warm(
                 estimated = Some((lowered_perigee(&post, goal), left_kg - rest.fuel_kg));
             }
         }
-        s = res.final_state; 
+        s = res.final_state;
     }
     let deorbit_fuel_kg: f64 = burns.iter().map(|b| b.fuel_kg).sum();
     let largest = burns.iter().map(|b| b.fuel_kg).fold(0.0, f64::max);

@@ -199,7 +199,11 @@ fn assert_readable(seen: &[serde_json::Value]) {
                 .map(move |f| format!("{}: {f}", s["report"]))
         })
         .collect();
-    assert!(faults.is_empty(), "unreadable reports:\n{}", faults.join("\n"));
+    assert!(
+        faults.is_empty(),
+        "unreadable reports:\n{}",
+        faults.join("\n")
+    );
 }
 
 /// Run headless Chromium on `page` with a fresh profile; returns (DOM, stderr).

@@ -113,7 +113,12 @@ pub fn stated_goals_are_honest(r: &CampaignReport, tolerance_km: f64) {
         if !met {
             for (got, g) in &goals {
                 let miss = format!("miss {:+.3}", got - g);
-                assert!(b.status.contains(&miss), "burn {}: `{miss}` not in `{}`", b.index, b.status);
+                assert!(
+                    b.status.contains(&miss),
+                    "burn {}: `{miss}` not in `{}`",
+                    b.index,
+                    b.status
+                );
             }
         }
     }

@@ -61,47 +61,119 @@ fn ten_broken_files_every_error_at_once() {
         &[
             ("cd = 2.1", "cd = -2.1", "spacecraft.cd"),
             ("cr = 0.75", "cr = 75.0", "spacecraft.cr"),
-            ("duration_s = 3600.0", "duration_s = -1.0", "propagate.duration_s"),
+            (
+                "duration_s = 3600.0",
+                "duration_s = -1.0",
+                "propagate.duration_s",
+            ),
         ],
         &[
-            ("srp_area_m2 = 14.18", "srp_area_m2 = 14.18\nwings = 2", "spacecraft.wings"),
+            (
+                "srp_area_m2 = 14.18",
+                "srp_area_m2 = 14.18\nwings = 2",
+                "spacecraft.wings",
+            ),
             ("kp = 3.0 }", "kp = 12.0 }", "force_model.drag.kp"),
         ],
         &[
-            ("degree = 70, order = 70", "degree = 700, order = 70", "force_model.gravity.degree"),
-            ("[\"Sun\", \"Moon\"]", "[\"Sun\", \"Pluto\"]", "force_model.third_bodies"),
+            (
+                "degree = 70, order = 70",
+                "degree = 700, order = 70",
+                "force_model.gravity.degree",
+            ),
+            (
+                "[\"Sun\", \"Moon\"]",
+                "[\"Sun\", \"Pluto\"]",
+                "force_model.third_bodies",
+            ),
             ("rel_tol = 1e-10", "rel_tol = 2.0", "integrator.rel_tol"),
         ],
         &[
-            ("frame = \"EME2000\"", "frame = \"MOD\"", "initial_state.frame"),
-            ("max_step_s = 60.0", "max_step_s = -60.0", "integrator.max_step_s"),
+            (
+                "frame = \"EME2000\"",
+                "frame = \"MOD\"",
+                "initial_state.frame",
+            ),
+            (
+                "max_step_s = 60.0",
+                "max_step_s = -60.0",
+                "integrator.max_step_s",
+            ),
         ],
         &[
-            ("total_mass_kg = 4356.0", "total_mass_kg = 0.0", "spacecraft.total_mass_kg"),
-            ("drag_area_m2 = 14.18", "drag_area_m2 = -1.0", "spacecraft.drag_area_m2"),
-            ("output_step_s = 60.0", "output_step_s = 0.0", "propagate.output_step_s"),
+            (
+                "total_mass_kg = 4356.0",
+                "total_mass_kg = 0.0",
+                "spacecraft.total_mass_kg",
+            ),
+            (
+                "drag_area_m2 = 14.18",
+                "drag_area_m2 = -1.0",
+                "spacecraft.drag_area_m2",
+            ),
+            (
+                "output_step_s = 60.0",
+                "output_step_s = 0.0",
+                "propagate.output_step_s",
+            ),
         ],
         &[
-            ("flux_w_m2 = 1370.052", "flux_w_m2 = -5.0", "force_model.srp.flux_w_m2"),
+            (
+                "flux_w_m2 = 1370.052",
+                "flux_w_m2 = -5.0",
+                "force_model.srp.flux_w_m2",
+            ),
             ("f107 = 150.0,", "f107 = 1e6,", "force_model.drag.f107"),
-            ("[integrator]", "[integrator]\nrel_tolerance = 1e-9", "integrator.rel_tolerance"),
+            (
+                "[integrator]",
+                "[integrator]\nrel_tolerance = 1e-9",
+                "integrator.rel_tolerance",
+            ),
         ],
         &[
-            ("epoch = \"07 Aug 2022 04:36:09.000\"", "epoch = \"31 Feb 2022 04:36:09.000\"", "initial_state.epoch"),
+            (
+                "epoch = \"07 Aug 2022 04:36:09.000\"",
+                "epoch = \"31 Feb 2022 04:36:09.000\"",
+                "initial_state.epoch",
+            ),
             ("cr = 0.75", "cr = -0.75", "spacecraft.cr"),
         ],
         &[
-            ("degree = 70, order = 70", "degree = 10, order = 20", "force_model.gravity.order"),
+            (
+                "degree = 70, order = 70",
+                "degree = 10, order = 20",
+                "force_model.gravity.order",
+            ),
             ("cd = 2.1", "cd = 210.0", "spacecraft.cd"),
-            ("duration_s = 3600.0", "duration_s = 3600.0\nstep_s = 1.0", "propagate.step_s"),
+            (
+                "duration_s = 3600.0",
+                "duration_s = 3600.0\nstep_s = 1.0",
+                "propagate.step_s",
+            ),
         ],
         &[
-            ("name = \"check-base\"", "name = \"check-base\"\ncolour = \"red\"", "colour"),
-            ("srp_area_m2 = 14.18", "srp_area_m2 = -14.18", "spacecraft.srp_area_m2"),
-            ("f107a = 150.0,", "f107a = -150.0,", "force_model.drag.f107a"),
+            (
+                "name = \"check-base\"",
+                "name = \"check-base\"\ncolour = \"red\"",
+                "colour",
+            ),
+            (
+                "srp_area_m2 = 14.18",
+                "srp_area_m2 = -14.18",
+                "spacecraft.srp_area_m2",
+            ),
+            (
+                "f107a = 150.0,",
+                "f107a = -150.0,",
+                "force_model.drag.f107a",
+            ),
         ],
         &[
-            ("position_km = [-1368.95, -6097.89, 2910.01]", "position_km = [-1368950.0, -6097890.0, 2910010.0]", "initial_state.position_km"),
+            (
+                "position_km = [-1368.95, -6097.89, 2910.01]",
+                "position_km = [-1368950.0, -6097890.0, 2910010.0]",
+                "initial_state.position_km",
+            ),
             ("kp = 3.0 }", "kp = -3.0 }", "force_model.drag.kp"),
         ],
     ];
@@ -130,5 +202,8 @@ fn good_file_lists_what_it_can_run() {
     let report = check_text(BASE, Path::new("good.toml"));
     assert!(report.errors.is_empty(), "{:?}", report.errors);
     assert_eq!(report.runs, vec!["propagate".to_string()]);
-    assert!(report.cannot_run.iter().any(|(c, why)| c == "target" && why.contains("[propulsion]")));
+    assert!(report
+        .cannot_run
+        .iter()
+        .any(|(c, why)| c == "target" && why.contains("[propulsion]")));
 }

@@ -50,7 +50,11 @@ fn a_folder_holding_another_problem_files_results_is_refused() {
     let forced = apsis(dir.path(), &["propagate", "copy.toml", "-q", "--force"]);
     assert!(forced.status.success(), "{}", stderr(&forced));
     assert!(stderr(&forced).contains("warning"), "{}", stderr(&forced));
-    assert_ne!(read(&out.join("ephemeris.oem")), oem, "cd 2.2 changes the ephemeris");
+    assert_ne!(
+        read(&out.join("ephemeris.oem")),
+        oem,
+        "cd 2.2 changes the ephemeris"
+    );
     let identity = std::fs::read_to_string(out.join("problem-identity.json")).unwrap();
     assert!(identity.contains("copy.toml"), "{identity}");
 
@@ -73,7 +77,17 @@ fn montecarlo_merge_keeps_the_study_and_writes_its_report() {
         let shard = format!("{k}/2");
         let run = apsis(
             dir.path(),
-            &["montecarlo", p, "--trials", "40", "--shard", &shard, "-o", sub, "-q"],
+            &[
+                "montecarlo",
+                p,
+                "--trials",
+                "40",
+                "--shard",
+                &shard,
+                "-o",
+                sub,
+                "-q",
+            ],
         );
         assert!(run.status.success(), "{}", stderr(&run));
     }
@@ -93,13 +107,19 @@ fn montecarlo_merge_keeps_the_study_and_writes_its_report() {
     let json: serde_json::Value = serde_json::from_str(&stdout(&merge)).unwrap();
     assert_eq!(json["problem"], "fermi-2022-appendix-a-mc");
     assert_eq!(json["trials"], 40);
-    assert!(json["nominal"]["duration_s"].as_f64().unwrap() > 0.0, "{json}");
+    assert!(
+        json["nominal"]["duration_s"].as_f64().unwrap() > 0.0,
+        "{json}"
+    );
     let sources = json["regression_shares"]["sources"].as_array().unwrap();
     let total: f64 = sources.iter().filter_map(|s| s["share_sma"].as_f64()).sum();
     // The shares are fractions of the summed parts: they add up to one.
     assert!((total - 1.0).abs() < 1e-9, "shares sum to {total}");
-    let html = std::fs::read_to_string(dir.path().join("results/merged/montecarlo-merge-report.html"))
-        .expect("the merge writes its HTML report");
+    let html = std::fs::read_to_string(
+        dir.path()
+            .join("results/merged/montecarlo-merge-report.html"),
+    )
+    .expect("the merge writes its HTML report");
     assert!(html.contains("fermi-2022-appendix-a-mc") && html.contains("Nominal burn"));
     // Nothing went to the working folder's root.
     assert!(!dir.path().join("shard1").exists() && !dir.path().join("merged").exists());
@@ -117,7 +137,10 @@ fn offline_data_update_is_a_network_failure() {
     );
     assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
     let msg = stderr(&out);
-    assert!(msg.contains("cannot download") && msg.contains("--from DIR"), "{msg}");
+    assert!(
+        msg.contains("cannot download") && msg.contains("--from DIR"),
+        "{msg}"
+    );
     assert!(!msg.contains("field `"), "not worded as bad input: {msg}");
     let help = stdout(&apsis(dir.path(), &["--help"]));
     assert!(help.contains("4 a download failed"), "{help}");
@@ -129,10 +152,19 @@ fn offline_data_update_is_a_network_failure() {
 fn init_and_data_offer_only_options_they_use() {
     let dir = tempfile::tempdir().unwrap();
     for (args, absent) in [
-        (&["init", "--help"][..], &["--output", "--format", "--verbose"][..]),
+        (
+            &["init", "--help"][..],
+            &["--output", "--format", "--verbose"][..],
+        ),
         (&["data", "--help"][..], &["--output", "--verbose"][..]),
-        (&["data", "status", "--help"][..], &["--output", "--verbose"][..]),
-        (&["data", "update", "--help"][..], &["--output", "--verbose"][..]),
+        (
+            &["data", "status", "--help"][..],
+            &["--output", "--verbose"][..],
+        ),
+        (
+            &["data", "update", "--help"][..],
+            &["--output", "--verbose"][..],
+        ),
     ] {
         let out = apsis(dir.path(), args);
         assert!(out.status.success(), "{args:?}");

@@ -174,8 +174,14 @@ fn evaluate_and_eol_keep_their_own_reports_and_rerun_byte_for_byte() {
     // evaluate its altitude history and the deorbit that sets its margin.
     assert!(eol_html.contains("apsis eol"));
     assert_eq!(eol_html.matches("<svg").count(), 1, "eol embeds one plot");
-    assert!(eol_html.contains("Deorbit:") && !eol_html.contains("Mean perigee and apogee altitude"));
-    assert_eq!(eval_html.matches("<svg").count(), 2, "evaluate embeds two plots");
+    assert!(
+        eol_html.contains("Deorbit:") && !eol_html.contains("Mean perigee and apogee altitude")
+    );
+    assert_eq!(
+        eval_html.matches("<svg").count(),
+        2,
+        "evaluate embeds two plots"
+    );
     // The models are named in every report.
     for html in [&eval_html, &eol_html] {
         assert!(html.contains("Jacchia-Roberts") && html.contains("CSSI space weather"));

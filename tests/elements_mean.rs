@@ -414,7 +414,11 @@ fn val_retrograde_equatorial_mean_elements_hold_to_180_deg() {
             let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap();
             let mean = mean_elements(&r, &v)
                 .unwrap_or_else(|e| panic!("{inc_deg} deg: mean elements refused: {e}"));
-            assert!(mean.inc_rad.to_degrees() > 170.0, "{inc_deg} deg: mean inc {}", mean.inc_rad.to_degrees());
+            assert!(
+                mean.inc_rad.to_degrees() > 170.0,
+                "{inc_deg} deg: mean inc {}",
+                mean.inc_rad.to_degrees()
+            );
             osc_min = osc_min.min(osc.sma_km);
             osc_max = osc_max.max(osc.sma_km);
             mean_min = mean_min.min(mean.sma_km);
@@ -425,7 +429,10 @@ fn val_retrograde_equatorial_mean_elements_hold_to_180_deg() {
             .iter()
             .map(|(t, x)| {
                 let (r, v) = split(x);
-                (*t, KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap())
+                (
+                    *t,
+                    KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2).unwrap(),
+                )
             })
             .collect();
         let avg = average_osculating_elements(&elems).unwrap();
@@ -441,9 +448,19 @@ fn val_retrograde_equatorial_mean_elements_hold_to_180_deg() {
             d_sma * 1e3,
             d_inc
         );
-        assert!(osc_max - osc_min > 0.5, "{inc_deg} deg: the test orbit must swing");
-        assert!(mean_max - mean_min < MEAN_SMA_SWING_TOL_KM, "{inc_deg} deg: mean swing {} km", mean_max - mean_min);
-        assert!(d_sma.abs() < AVERAGE_VS_BROUWER_TOL_KM, "{inc_deg} deg: average - mean SMA {d_sma} km");
+        assert!(
+            osc_max - osc_min > 0.5,
+            "{inc_deg} deg: the test orbit must swing"
+        );
+        assert!(
+            mean_max - mean_min < MEAN_SMA_SWING_TOL_KM,
+            "{inc_deg} deg: mean swing {} km",
+            mean_max - mean_min
+        );
+        assert!(
+            d_sma.abs() < AVERAGE_VS_BROUWER_TOL_KM,
+            "{inc_deg} deg: average - mean SMA {d_sma} km"
+        );
     }
 }
 
@@ -460,13 +477,34 @@ fn retrograde_mean_elements_mirror_the_prograde_ones() {
         let rm = Vector3::new(-r.x, r.y, r.z);
         let vm = Vector3::new(-v.x, v.y, v.z);
         let mm = mean_elements(&rm, &vm).unwrap();
-        assert!((m.sma_km - mm.sma_km).abs() < ROUND_TRIP_SMA_TOL_KM, "{inc_deg}: a {} vs {}", m.sma_km, mm.sma_km);
+        assert!(
+            (m.sma_km - mm.sma_km).abs() < ROUND_TRIP_SMA_TOL_KM,
+            "{inc_deg}: a {} vs {}",
+            m.sma_km,
+            mm.sma_km
+        );
         assert!((m.ecc - mm.ecc).abs() < ROUND_TRIP_TOL, "{inc_deg}: e");
-        assert!((m.inc_rad + mm.inc_rad - std::f64::consts::PI).abs() < ROUND_TRIP_TOL, "{inc_deg}: i {} + {}", m.inc_rad, mm.inc_rad);
-        assert!(wrap_pi(m.mean_anomaly_rad - mm.mean_anomaly_rad).abs() < 1e-8, "{inc_deg}: M");
+        assert!(
+            (m.inc_rad + mm.inc_rad - std::f64::consts::PI).abs() < ROUND_TRIP_TOL,
+            "{inc_deg}: i {} + {}",
+            m.inc_rad,
+            mm.inc_rad
+        );
+        assert!(
+            wrap_pi(m.mean_anomaly_rad - mm.mean_anomaly_rad).abs() < 1e-8,
+            "{inc_deg}: M"
+        );
         let back = mean_to_osculating(&BrouwerModel::earth(), &m).unwrap();
         let (rb, vb) = back.to_cartesian(MU_EARTH_KM3S2).unwrap();
-        assert!((rb - r).norm() < 1e-6, "{inc_deg}: round trip {} km", (rb - r).norm());
-        assert!((vb - v).norm() < 1e-9, "{inc_deg}: round trip {} km/s", (vb - v).norm());
+        assert!(
+            (rb - r).norm() < 1e-6,
+            "{inc_deg}: round trip {} km",
+            (rb - r).norm()
+        );
+        assert!(
+            (vb - v).norm() < 1e-9,
+            "{inc_deg}: round trip {} km/s",
+            (vb - v).norm()
+        );
     }
 }

@@ -16,8 +16,8 @@ use apsis::mc::campaign_mc::{
     fly_plan, run_campaign_montecarlo, CampaignMcSettings, CampaignStudy, Quantiles,
 };
 use apsis::mc::campaign_plan::BurnLength;
-use apsis::optimize::flight_plan::{flight_plan, read_plan};
 use apsis::mc::flow::McOverrides;
+use apsis::optimize::flight_plan::{flight_plan, read_plan};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -276,12 +276,21 @@ fn common_random_numbers_across_plans() {
     let plan = read_plan(&plan_file(), &p).unwrap();
     let hand = CampaignStudy::new(&p, s.clone()).unwrap();
     let a = hand.trial(5).unwrap();
-    let fly = || fly_plan(&p, flight_plan(&plan, "optimum", "test"), &s, 2, s.seed, true);
+    let fly = || {
+        fly_plan(
+            &p,
+            flight_plan(&plan, "optimum", "test"),
+            &s,
+            2,
+            s.seed,
+            true,
+        )
+    };
     let (opt, again) = (fly().unwrap(), fly().unwrap());
     assert_eq!(opt.trials, again.trials, "the same plan twice");
     // Trial 5 of the optimized plan, from a 6-trial run's stream: the study's own call.
-    let study = CampaignStudy::with_plan(&p, s.clone(), flight_plan(&plan, "optimum", "test"))
-        .unwrap();
+    let study =
+        CampaignStudy::with_plan(&p, s.clone(), flight_plan(&plan, "optimum", "test")).unwrap();
     let b = study.trial(5).unwrap();
     assert_eq!(a.thrust_scale.to_bits(), b.thrust_scale.to_bits());
     assert_ne!(a.thrust_scale, 1.0);
@@ -369,7 +378,10 @@ fn mismatched_plans_are_refused_by_name() {
             "offsets_orbits[4]",
             Box::new(|v| v["slots"][4]["reference_apsis"] = "2022-08-20T03:00:00.000".into()),
         ),
-        ("durations_s[2]", Box::new(|v| v["durations_s"][2] = (-5.0).into())),
+        (
+            "durations_s[2]",
+            Box::new(|v| v["durations_s"][2] = (-5.0).into()),
+        ),
         (
             "durations_s",
             Box::new(|v| {
@@ -402,7 +414,10 @@ fn mismatched_plans_are_refused_by_name() {
     );
     assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
     let err = common::stderr(&o);
-    assert!(err.contains("slots[3].burn_type") && err.contains("plan.json"), "{err}");
+    assert!(
+        err.contains("slots[3].burn_type") && err.contains("plan.json"),
+        "{err}"
+    );
     assert!(!out.join("campaign_trials.csv").exists());
 }
 

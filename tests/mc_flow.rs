@@ -131,13 +131,19 @@ fn two_shards_merged_equal_one_unsharded_run() {
     let full = run_montecarlo_merge(&shards, &dir.path().join("merged-full"), Some(&p)).unwrap();
     assert_eq!(full.problem, whole.problem);
     assert!(full.problem.is_some());
-    let (a, b) = (full.nominal.as_ref().unwrap(), whole.nominal.as_ref().unwrap());
+    let (a, b) = (
+        full.nominal.as_ref().unwrap(),
+        whole.nominal.as_ref().unwrap(),
+    );
     assert_eq!(a.duration_s.to_bits(), b.duration_s.to_bits());
     assert_eq!(a.fuel_kg.to_bits(), b.fuel_kg.to_bits());
     let shares = |r: &apsis::mc::report::McReport| {
-        r.regression_shares
-            .as_ref()
-            .map(|s| s.sources.iter().map(|x| (x.source.clone(), x.share_sma)).collect::<Vec<_>>())
+        r.regression_shares.as_ref().map(|s| {
+            s.sources
+                .iter()
+                .map(|x| (x.source.clone(), x.share_sma))
+                .collect::<Vec<_>>()
+        })
     };
     assert_eq!(shares(&full), shares(&whole));
     let md = std::fs::read_to_string(&full.summary_markdown).unwrap();

@@ -82,7 +82,11 @@ fn orekit_gcrf_opm_propagated_a_day() {
         let apsis = last_oem_state(&out.join("ephemeris.oem"));
         let dr = (apsis.fixed_rows::<3>(0) - orekit.fixed_rows::<3>(0)).norm();
         let dv = (apsis.fixed_rows::<3>(3) - orekit.fixed_rows::<3>(3)).norm();
-        eprintln!("{model}: |dr| = {:.3} mm, |dv| = {:.4} mm/s", dr * 1e6, dv * 1e6);
+        eprintln!(
+            "{model}: |dr| = {:.3} mm, |dv| = {:.4} mm/s",
+            dr * 1e6,
+            dv * 1e6
+        );
         assert!(dr < tol_km, "{model}: {dr} km");
         assert!(dv < tol_km * 2e-3, "{model}: {dv} km/s");
         if degree == 0 {
@@ -113,7 +117,10 @@ fn orekit_opm_xml_equals_kvn_and_covariance_returns_to_eme2000() {
     let kvn = opm_problem(dir.path(), &fixture("fermi_gcrf.opm"), 0);
     let xml = opm_problem(dir.path(), &fixture("fermi_gcrf.opm.xml"), 0);
     assert_eq!(kvn.initial_state.position_km, xml.initial_state.position_km);
-    assert_eq!(kvn.initial_state.velocity_kms, xml.initial_state.velocity_kms);
+    assert_eq!(
+        kvn.initial_state.velocity_kms,
+        xml.initial_state.velocity_kms
+    );
     assert_eq!(kvn.initial_state.epoch, xml.initial_state.epoch);
     let p = kvn.initial_state.resolved_covariance.unwrap();
     assert_eq!(Some(p), xml.initial_state.resolved_covariance);
@@ -124,7 +131,12 @@ fn orekit_opm_xml_equals_kvn_and_covariance_returns_to_eme2000() {
     for i in 0..6 {
         for j in 0..6 {
             let scale = (a[(i, i)] * a[(j, j)]).sqrt();
-            assert!((p[i][j] - a[(i, j)]).abs() < 1e-12 * scale, "{i}{j}: {} vs {}", p[i][j], a[(i, j)]);
+            assert!(
+                (p[i][j] - a[(i, j)]).abs() < 1e-12 * scale,
+                "{i}{j}: {} vs {}",
+                p[i][j],
+                a[(i, j)]
+            );
         }
     }
     // And the state returns to Appendix A's EME2000 numbers (to Orekit's 17 digits).
@@ -157,7 +169,8 @@ fn itrf_ephemeris_against_orekit() {
         for (k, cols) in [(0, 7..13), (2, 13..19)] {
             let orekit = Vector6::from_iterator(row[cols].iter().map(|s| num(s)));
             worst[k] = worst[k].max((ours.fixed_rows::<3>(0) - orekit.fixed_rows::<3>(0)).norm());
-            worst[k + 1] = worst[k + 1].max((ours.fixed_rows::<3>(3) - orekit.fixed_rows::<3>(3)).norm());
+            worst[k + 1] =
+                worst[k + 1].max((ours.fixed_rows::<3>(3) - orekit.fixed_rows::<3>(3)).norm());
         }
     }
     eprintln!(
@@ -201,7 +214,8 @@ fn itrf_ephemeris_against_orekit() {
 /// to give one (it used to draw from Fermi's Appendix A covariance silently).
 #[test]
 fn montecarlo_without_covariance_is_refused() {
-    let text = std::fs::read_to_string(root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
     let start = text.find("[initial_state.covariance]").unwrap();
     let end = start + text[start..].find("],\n]\n").unwrap() + 5;
     let without = format!("{}{}", &text[..start], &text[end..]);
@@ -209,10 +223,21 @@ fn montecarlo_without_covariance_is_refused() {
     let path = dir.path().join("mc.toml");
     std::fs::write(&path, without).unwrap();
     let p = Problem::from_file(&path).unwrap();
-    let e = apsis::mc::flow::montecarlo_settings(&p).unwrap_err().to_string();
-    assert!(e.contains("montecarlo.initial_state.covariance_km_kms"), "{e}");
-    assert!(e.contains("initial_state.opm") && e.contains("[initial_state.covariance]"), "{e}");
-    assert_eq!(apsis::cli::exit_code_for(&apsis::mc::flow::montecarlo_settings(&p).unwrap_err()), 2);
+    let e = apsis::mc::flow::montecarlo_settings(&p)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("montecarlo.initial_state.covariance_km_kms"),
+        "{e}"
+    );
+    assert!(
+        e.contains("initial_state.opm") && e.contains("[initial_state.covariance]"),
+        "{e}"
+    );
+    assert_eq!(
+        apsis::cli::exit_code_for(&apsis::mc::flow::montecarlo_settings(&p).unwrap_err()),
+        2
+    );
 }
 
 /// Must-show 2: the paper's Monte Carlo started from the OPM form of Appendix A
@@ -225,8 +250,10 @@ fn montecarlo_without_covariance_is_refused() {
 #[test]
 fn montecarlo_from_the_opm_matches_the_inline_run_trial_for_trial() {
     use apsis::mc::{McModel, McSettings, Shard};
-    let inline = Problem::from_file(&root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
-    let text = std::fs::read_to_string(root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
+    let inline =
+        Problem::from_file(&root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
     let start = text.find("[initial_state]").unwrap();
     let end = start + text[start..].find("],\n]\n").unwrap() + 5;
     let opm_text = format!(
@@ -239,8 +266,14 @@ fn montecarlo_from_the_opm_matches_the_inline_run_trial_for_trial() {
     let path = dir.path().join("mc-opm.toml");
     std::fs::write(&path, opm_text).unwrap();
     let from_opm = Problem::from_file(&path).unwrap();
-    assert_eq!(inline.initial_state.position_km, from_opm.initial_state.position_km);
-    assert_eq!(inline.initial_state.velocity_kms, from_opm.initial_state.velocity_kms);
+    assert_eq!(
+        inline.initial_state.position_km,
+        from_opm.initial_state.position_km
+    );
+    assert_eq!(
+        inline.initial_state.velocity_kms,
+        from_opm.initial_state.velocity_kms
+    );
     assert_eq!(
         apsis::time::parse_epoch(&inline.initial_state.epoch).unwrap(),
         apsis::time::parse_epoch(&from_opm.initial_state.epoch).unwrap()
@@ -249,14 +282,27 @@ fn montecarlo_from_the_opm_matches_the_inline_run_trial_for_trial() {
     let (s_opm, _) = apsis::mc::flow::montecarlo_settings(&from_opm).unwrap();
     let study = apsis::mc::single_burn::SingleBurnStudy::new(&inline, flow).unwrap();
     let run = |s: &McSettings| {
-        let model = McModel::new(McSettings { trials: 4, ..s.clone() }).unwrap();
-        study.run(&model, Shard::WHOLE, true).unwrap().to_csv_string().unwrap()
+        let model = McModel::new(McSettings {
+            trials: 4,
+            ..s.clone()
+        })
+        .unwrap();
+        study
+            .run(&model, Shard::WHOLE, true)
+            .unwrap()
+            .to_csv_string()
+            .unwrap()
     };
     let (a, b) = (run(&s_inline), run(&s_opm));
     let mut worst = 0.0f64;
     let mut compared = 0;
     // The header's configuration hash covers the covariance: it differs, as it must.
-    let body = |t: &str| t.lines().filter(|l| !l.starts_with('#')).map(str::to_string).collect::<Vec<_>>();
+    let body = |t: &str| {
+        t.lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
     let (a, b) = (body(&a), body(&b));
     assert_eq!(a.len(), b.len());
     for (la, lb) in a.iter().zip(&b) {
@@ -288,7 +334,10 @@ fn installed_binary_runs_from_another_folder() {
     let empty = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(root().join("problems/fermi-2022-appendix-a.toml"))
         .unwrap()
-        .replace("end_epoch = \"2022-08-08T10:36:09.000\"", "duration_s = 3600.0");
+        .replace(
+            "end_epoch = \"2022-08-08T10:36:09.000\"",
+            "duration_s = 3600.0",
+        );
     std::fs::write(work.path().join("fermi.toml"), text).unwrap();
     let out = std::process::Command::new(&bin)
         .current_dir(work.path())
@@ -296,14 +345,21 @@ fn installed_binary_runs_from_another_folder() {
         .args(["propagate", "fermi.toml", "--output", "out", "--quiet"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report = std::fs::read_to_string(work.path().join("out/propagate-report.md")).unwrap();
     let sha = |rel: &str| {
         apsis::io::report::describe_data_file(&root().join("data").join(rel))
             .unwrap()
             .sha256
     };
-    for rel in ["gravity/EGM96_70.gfc", "eop/eopc04_20.2019-12-01_to_end.txt"] {
+    for rel in [
+        "gravity/EGM96_70.gfc",
+        "eop/eopc04_20.2019-12-01_to_end.txt",
+    ] {
         assert!(report.contains(&sha(rel)), "{rel} not in the report");
     }
     assert!(work.path().join("out/ephemeris.oem").is_file());
@@ -326,14 +382,30 @@ fn montecarlo_on_a_failed_nominal_is_a_failed_study() {
     std::fs::write(dir.path().join("mc.toml"), text).unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_apsis"))
         .current_dir(dir.path())
-        .args(["montecarlo", "mc.toml", "--trials", "2", "--output", "out", "--quiet"])
+        .args([
+            "montecarlo",
+            "mc.toml",
+            "--trials",
+            "2",
+            "--output",
+            "out",
+            "--quiet",
+        ])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for report in ["summary.md", "montecarlo-report.md"] {
         let md = std::fs::read_to_string(dir.path().join("out").join(report)).unwrap();
         let first = md.lines().filter(|l| !l.trim().is_empty()).nth(1).unwrap();
-        assert!(first.contains("FAILED: the nominal burn did not converge"), "{report}: {first}");
+        assert!(
+            first.contains("FAILED: the nominal burn did not converge"),
+            "{report}: {first}"
+        );
         assert!(!md.contains("Beside the paper"), "{report}");
     }
     let json = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();

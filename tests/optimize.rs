@@ -132,7 +132,10 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         let v1 = v * (1.0 + first / v.norm());
         let t = KeplerianElements::from_cartesian(&x, &v1, MU).unwrap();
         assert!((t.apoapsis_radius_km() - r2).abs() < 1e-3, "{t:?}");
-        let at_apogee = KeplerianElements { ta_rad: std::f64::consts::PI, ..t };
+        let at_apogee = KeplerianElements {
+            ta_rad: std::f64::consts::PI,
+            ..t
+        };
         let (x2, v2) = at_apogee.to_cartesian(MU).unwrap();
         let v2 = v2 * (1.0 + second / v2.norm());
         let fin = KeplerianElements::from_cartesian(&x2, &v2, MU).unwrap();

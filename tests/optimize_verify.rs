@@ -44,20 +44,37 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
     // Check 1: Störmer-Cowell 15 s coasts and DOP853 1e-10 / 60 s burns against DOP853
     // 1e-12 / 30 s throughout agree to centimetres (the integrator budget: 2 cm over 3-day
     // arcs for the coasts); 5.7 cm is seen over the five-hour campaign with its burns.
-    assert!(v.max_state_difference_m < 0.5, "{} m", v.max_state_difference_m);
-    assert!(v.implied_sma_difference_km < 0.1 * v.state_tolerance_km, "{v:?}");
+    assert!(
+        v.max_state_difference_m < 0.5,
+        "{} m",
+        v.max_state_difference_m
+    );
+    assert!(
+        v.implied_sma_difference_km < 0.1 * v.state_tolerance_km,
+        "{v:?}"
+    );
     // Check 3: the least measured perigee is the start orbit's, the problem's stated
     // 506 km (105 m lower as measured; the initial state is set from Brouwer point elements),
     // before burn 1; the greatest measured apogee is the target's 563 km.
     let lo = v.min_alt_km.unwrap();
     let hi = v.max_alt_km.unwrap();
     assert!((lo - 506.0).abs() < 0.3, "least perigee {lo} km");
-    assert!(v.min_alt_utc.as_deref().unwrap() < "2022-08-07T05:08:57", "{:?}", v.min_alt_utc);
+    assert!(
+        v.min_alt_utc.as_deref().unwrap() < "2022-08-07T05:08:57",
+        "{:?}",
+        v.min_alt_utc
+    );
     assert!((hi - 563.0).abs() < 0.01, "greatest apogee {hi} km");
     // The osculating apsides swing by the J2 short-period terms, about 7 km at 500 km
     // (3 J2 Re^2 / (2 a) with the sin^2 i factor, Kozai 1959), around the mean ones.
-    assert!(v.osculating_min_alt_km < lo && lo - v.osculating_min_alt_km < 15.0, "{v:?}");
-    assert!(v.osculating_max_alt_km > hi && v.osculating_max_alt_km - hi < 15.0, "{v:?}");
+    assert!(
+        v.osculating_min_alt_km < lo && lo - v.osculating_min_alt_km < 15.0,
+        "{v:?}"
+    );
+    assert!(
+        v.osculating_max_alt_km > hi && v.osculating_max_alt_km - hi < 15.0,
+        "{v:?}"
+    );
     // Check 4: the final orbit on the target within its 10 m tolerance (0.1 m seen).
     assert!(v.final_miss_km < 0.001, "{} km", v.final_miss_km);
     // Check 5: one re-design per burn; the corrector's durations agree with the plan's to
@@ -92,7 +109,10 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
     let v_late = verify::verify_plan_against(&model, &settings, &plan, &wrong).unwrap();
     assert!(!v_late.passed);
     let why = v_late.failure.clone().unwrap();
-    assert!(why.contains("chain and the independent re-flight differ"), "{why}");
+    assert!(
+        why.contains("chain and the independent re-flight differ"),
+        "{why}"
+    );
     // The same shift in the plan itself: the final orbit misses the target.
     let v_shift = verify::verify_plan(&model, &settings, &late).unwrap();
     assert!(!v_shift.passed, "{v_shift:?}");
@@ -109,5 +129,8 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
     let v_band = verify::verify_plan(&banded, &settings, &plan).unwrap();
     assert!(!v_band.passed);
     let why = v_band.failure.unwrap();
-    assert!(why.contains("measured perigee along the re-flight"), "{why}");
+    assert!(
+        why.contains("measured perigee along the re-flight"),
+        "{why}"
+    );
 }

@@ -5,8 +5,8 @@
 mod common;
 
 use apsis::optimize::robust::{normal_cdf, normal_quantile};
-use common::{apsis, problem, stderr, write_problem};
 use apsis::scp::{self, ConeTerm, Evaluation, ScpProblem, ScpSettings, ScpStatus};
+use common::{apsis, problem, stderr, write_problem};
 use nalgebra::DMatrix;
 
 /// A scalar Gaussian chance constraint: the margin is `N(x, a^2 x^2 + b^2)` (a mean the
@@ -79,7 +79,12 @@ impl ScpProblem for ScalarChance {
 fn the_cone_meets_the_closed_form_of_a_scalar_gaussian() {
     for (p, a) in [(0.99, 0.05), (0.999, 0.1), (0.9, 0.0)] {
         let z = normal_quantile(p);
-        let problem = ScalarChance { a, b: 1.0, r: 9.0, z };
+        let problem = ScalarChance {
+            a,
+            b: 1.0,
+            r: 9.0,
+            z,
+        };
         let settings = ScpSettings {
             tol_feasibility: 1e-8,
             max_iterations: 100,
@@ -103,7 +108,12 @@ fn the_cone_meets_the_closed_form_of_a_scalar_gaussian() {
 #[test]
 fn one_subproblem_solves_an_exact_cone_model() {
     let z = normal_quantile(0.99);
-    let problem = ScalarChance { a: 0.05, b: 1.0, r: 9.0, z };
+    let problem = ScalarChance {
+        a: 0.05,
+        b: 1.0,
+        r: 9.0,
+        z,
+    };
     let settings = ScpSettings {
         tol_feasibility: 1e-8,
         trust_radius_initial: 50.0,
@@ -117,7 +127,11 @@ fn one_subproblem_solves_an_exact_cone_model() {
     // A linearised constraint would need several steps from 40 (the sd's slope changes
     // along the way); the cone's first accepted step already lands on the optimum, to the
     // solver's tolerance (Clarabel's 1e-8 gap, scaled by x ~ 12: 1e-6 with margin).
-    let first = out.iterations.iter().find(|r| r.accepted).expect("a step is accepted");
+    let first = out
+        .iterations
+        .iter()
+        .find(|r| r.accepted)
+        .expect("a step is accepted");
     assert!(
         (first.objective - problem.closed_form()).abs() < 1e-6,
         "first accepted step at {} against {}",
@@ -125,7 +139,6 @@ fn one_subproblem_solves_an_exact_cone_model() {
         problem.closed_form()
     );
 }
-
 
 /// The bundled robust problem with `[optimizer] reserve_probability` replaced by `value`
 /// (`None`: the key removed), and optionally without its `[montecarlo]` table.
@@ -159,10 +172,20 @@ fn a_bad_reserve_probability_is_refused_naming_the_key() {
         let out_dir = dir.path().join(format!("out-{value}-{keep}"));
         let out = apsis(
             dir.path(),
-            &["optimize", file.to_str().unwrap(), "--output", out_dir.to_str().unwrap(), "--quiet"],
+            &[
+                "optimize",
+                file.to_str().unwrap(),
+                "--output",
+                out_dir.to_str().unwrap(),
+                "--quiet",
+            ],
         );
         let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "p = {value}, montecarlo {keep}: {err}");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "p = {value}, montecarlo {keep}: {err}"
+        );
         assert!(err.contains("optimizer.reserve_probability"), "{err}");
         assert!(err.contains(value.trim_end_matches(".0")), "{err}");
         if !keep {
@@ -185,7 +208,8 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
     let settings: CampaignMcSettings = p.montecarlo.clone().unwrap().try_into().unwrap();
     let study = CampaignStudy::new(&p, settings.clone()).unwrap();
     let campaign = p.campaign.clone().unwrap();
-    let system = Arc::new(PropulsionSystem::new(&apsis::campaign::propulsion_config(&p).unwrap()).unwrap());
+    let system =
+        Arc::new(PropulsionSystem::new(&apsis::campaign::propulsion_config(&p).unwrap()).unwrap());
     let dry = p.dry_mass_kg().unwrap();
     let initial = apsis::scenario::initial_state(&p).unwrap();
     let beta = mass_flow_exponent(&system, initial.mass_kg - dry).unwrap();
@@ -204,7 +228,12 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
         cfg.reserve_probability = Some(0.99);
         q.optimizer = Some(cfg);
         let s = apsis::optimize::setup(&q).unwrap();
-        s.model.reserve.chance.as_ref().unwrap().deorbit_per_thrust_scale_kg
+        s.model
+            .reserve
+            .chance
+            .as_ref()
+            .unwrap()
+            .deorbit_per_thrust_scale_kg
     };
     let mut before = MeanApsides::point(&initial).unwrap();
     let lines: Vec<BurnLine> = nominal
@@ -242,7 +271,10 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
     .unwrap();
     let n = lines.len();
     if std::env::var("APSIS_DEBUG_LINCOV").is_ok() {
-        eprintln!("{name}: c = {:?} sd {} lines {lines:?}", model.contributions_kg, model.margin_sigma_kg);
+        eprintln!(
+            "{name}: c = {:?} sd {} lines {lines:?}",
+            model.contributions_kg, model.margin_sigma_kg
+        );
     }
     let runs = study.run(trials, true).unwrap();
     let (mut res2, mut dev2) = (0.0, 0.0);
@@ -251,10 +283,18 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
         let mut w = vec![(d.thrust_scale - 1.0) / errors.sigma_thrust_scale];
         w.extend(d.burns.iter().map(|b| b.magnitude_z));
         w.extend(errors.calibration_burns.iter().map(|&j| d.measurement_z[j]));
-        let predicted: f64 = model.contributions_kg.iter().zip(&w).map(|(c, w)| c * w).sum();
+        let predicted: f64 = model
+            .contributions_kg
+            .iter()
+            .zip(&w)
+            .map(|(c, w)| c * w)
+            .sum();
         let actual = t.margin_kg - nominal.margin_kg;
         if std::env::var("APSIS_DEBUG_LINCOV").is_ok() {
-            eprintln!("{name} trial {}: actual {actual:+.4} predicted {predicted:+.4} w {w:?}", t.trial);
+            eprintln!(
+                "{name} trial {}: actual {actual:+.4} predicted {predicted:+.4} w {w:?}",
+                t.trial
+            );
         }
         res2 += (actual - predicted).powi(2);
         dev2 += actual * actual;
@@ -276,9 +316,15 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
 fn lincov_predicts_the_campaign_trials_of_the_hand_design() {
     const N: u64 = 16;
     let (res, dev, sd) = lincov_against_trials("fermi-2022-table2-mc.toml", N);
-    assert!(res < 0.25 * dev, "residual {res:.4} kg against deviations {dev:.4} kg");
+    assert!(
+        res < 0.25 * dev,
+        "residual {res:.4} kg against deviations {dev:.4} kg"
+    );
     let se = 1.0 / (2.0 * N as f64).sqrt();
-    assert!((sd / dev - 1.0).abs() < 3.0 * se, "model sd {sd:.4} kg, sample {dev:.4} kg");
+    assert!(
+        (sd / dev - 1.0).abs() < 3.0 * se,
+        "model sd {sd:.4} kg, sample {dev:.4} kg"
+    );
 }
 
 /// The same check on the problem nobody tuned the model on (another mass, thruster,
@@ -287,7 +333,13 @@ fn lincov_predicts_the_campaign_trials_of_the_hand_design() {
 fn lincov_predicts_the_trials_of_an_untuned_problem() {
     const N: u64 = 16;
     let (res, dev, sd) = lincov_against_trials("smallsat-2027-robust.toml", N);
-    assert!(res < 0.25 * dev, "residual {res:.4} kg against deviations {dev:.4} kg");
+    assert!(
+        res < 0.25 * dev,
+        "residual {res:.4} kg against deviations {dev:.4} kg"
+    );
     let se = 1.0 / (2.0 * N as f64).sqrt();
-    assert!((sd / dev - 1.0).abs() < 3.0 * se, "model sd {sd:.4} kg, sample {dev:.4} kg");
+    assert!(
+        (sd / dev - 1.0).abs() < 3.0 * se,
+        "model sd {sd:.4} kg, sample {dev:.4} kg"
+    );
 }

@@ -618,12 +618,25 @@ fn failed_verification_rejects_the_step() {
 /// region the verification accepts, and the start's own verdict stays a failure.
 #[test]
 fn verified_is_the_verdict_on_the_returned_point() {
-    let outcome = scp::solve(&VerifiedHyperbola, &[1.2, 1.0 / 1.2], &ScpSettings::default())
-        .unwrap();
+    let outcome = scp::solve(
+        &VerifiedHyperbola,
+        &[1.2, 1.0 / 1.2],
+        &ScpSettings::default(),
+    )
+    .unwrap();
     assert!(!outcome.start_verification.as_ref().unwrap().passed);
-    assert_eq!(outcome.verified, Some(outcome.p[0] >= P0_MIN), "{}", log(&outcome));
+    assert_eq!(
+        outcome.verified,
+        Some(outcome.p[0] >= P0_MIN),
+        "{}",
+        log(&outcome)
+    );
     // A problem with no verification: no check ran, so nothing is claimed.
-    let plain = scp::solve(&Hyperbola { hole: None }, &[3.0, 0.5], &ScpSettings::default())
-        .unwrap();
+    let plain = scp::solve(
+        &Hyperbola { hole: None },
+        &[3.0, 0.5],
+        &ScpSettings::default(),
+    )
+    .unwrap();
     assert_eq!(plain.verified, None);
 }

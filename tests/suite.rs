@@ -63,6 +63,8 @@ mod mc_campaign;
 mod mc_flow;
 #[path = "mc_space_weather.rs"]
 mod mc_space_weather;
+#[path = "od_input.rs"]
+mod od_input;
 #[path = "optimize.rs"]
 mod optimize;
 #[path = "optimize_bound.rs"]
@@ -73,8 +75,6 @@ mod optimize_linearity;
 mod optimize_table;
 #[path = "optimize_verify.rs"]
 mod optimize_verify;
-#[path = "od_input.rs"]
-mod od_input;
 #[path = "orbit_measure.rs"]
 mod orbit_measure;
 #[path = "prop_convergence.rs"]
@@ -83,10 +83,10 @@ mod prop_convergence;
 mod prop_problem_parser;
 #[path = "prop_propulsion.rs"]
 mod prop_propulsion;
-#[path = "schedule.rs"]
-mod schedule;
 #[path = "robust.rs"]
 mod robust;
+#[path = "schedule.rs"]
+mod schedule;
 #[path = "scp.rs"]
 mod scp;
 #[path = "spaceweather_cssi.rs"]

@@ -339,10 +339,7 @@ fn fly_burn(
                 if r.duration_s <= 0.0 {
                     // Even no burn overshoots the goal on the targeter's own measure:
                     // the goal lies the other way. Nothing is flown backwards.
-                    let why = format!(
-                        "even no burn leaves the goal behind ({})",
-                        r.message()
-                    );
+                    let why = format!("even no burn leaves the goal behind ({})", r.message());
                     return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
                 }
                 let status = if goals_met(&r) {

@@ -103,7 +103,10 @@ pub fn claim(out: &Path, problem: &Path, force: bool) -> Result<()> {
 /// and whose recorded file still exists.
 pub fn recorded_problem(files: &[PathBuf]) -> Option<PathBuf> {
     files.iter().find_map(|f| {
-        let dir = f.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let dir = f
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         Identity::recorded(dir)
             .map(|id| PathBuf::from(id.problem_file))
             .filter(|p| p.is_file())

@@ -401,8 +401,12 @@ impl RunClock {
 
 /// `--frame NAME` (see [`crate::frames::convert::StateFrame::parse`]).
 fn parse_frame(name: &str) -> std::result::Result<crate::frames::convert::StateFrame, String> {
-    crate::frames::convert::StateFrame::parse(name)
-        .ok_or_else(|| format!("`{name}`: supported frames are {}", crate::frames::convert::FRAME_NAMES))
+    crate::frames::convert::StateFrame::parse(name).ok_or_else(|| {
+        format!(
+            "`{name}`: supported frames are {}",
+            crate::frames::convert::FRAME_NAMES
+        )
+    })
 }
 
 impl Command {
@@ -669,7 +673,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                         summary::campaign_comparison(c),
                     ),
                 };
-                RunReport::of(&problem, "montecarlo --campaign", &boxed).write(&md, &out, &before)?;
+                RunReport::of(&problem, "montecarlo --campaign", &boxed)
+                    .write(&md, &out, &before)?;
                 emit(common, &outcome, &md, &csv, &out)?;
                 log_run(&out, "montecarlo --campaign", &problem, clock);
                 return Ok(Outcome::Success);
@@ -970,7 +975,9 @@ impl OptimizeProgress {
                     !due
                 };
                 if let Some(text) = plain_progress_line(event, bar.length().unwrap_or(0)) {
-                    if !throttled && !(verbose && matches!(event, Event::Iteration { .. } | Event::Phase(_))) {
+                    if !throttled
+                        && !(verbose && matches!(event, Event::Iteration { .. } | Event::Phase(_)))
+                    {
                         eprintln!("[{:>6.1} s] {text}", clock.elapsed().as_secs_f64());
                     }
                 }

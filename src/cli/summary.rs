@@ -89,7 +89,10 @@ fn campaign_items(s: &mut Summary, r: &CampaignReport) {
     ));
     match &r.eol {
         Some(eol) => eol_items(s, eol),
-        None => s.push(("End-of-life margin", "not computed (no `[eol]` table)".into())),
+        None => s.push((
+            "End-of-life margin",
+            "not computed (no `[eol]` table)".into(),
+        )),
     }
 }
 
@@ -240,9 +243,11 @@ pub fn montecarlo(r: &crate::mc::report::McReport) -> Summary {
     ));
     let shares = r.regression_shares.as_ref().map(|x| &x.sources);
     if let Some(top) = shares.and_then(|v| {
-        v.iter()
-            .filter(|x| x.share_sma.is_some())
-            .max_by(|a, b| a.share_sma.partial_cmp(&b.share_sma).unwrap_or(std::cmp::Ordering::Equal))
+        v.iter().filter(|x| x.share_sma.is_some()).max_by(|a, b| {
+            a.share_sma
+                .partial_cmp(&b.share_sma)
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
     }) {
         s.push((
             "Largest share of the SMA variance",
@@ -292,7 +297,12 @@ fn escape(text: &str) -> String {
 pub fn campaign_comparison(c: &crate::commands::campaign_mc::Comparison) -> Summary {
     let mut s = vec![(
         "Plans compared",
-        format!("{} plans, {} trials each, the same draws (seed {})", c.plans.len(), c.trials, c.seed),
+        format!(
+            "{} plans, {} trials each, the same draws (seed {})",
+            c.plans.len(),
+            c.trials,
+            c.seed
+        ),
     )];
     for p in &c.plans {
         let q = &p.reserve_probability;
@@ -300,7 +310,12 @@ pub fn campaign_comparison(c: &crate::commands::campaign_mc::Comparison) -> Summ
             "Reserve holds",
             format!(
                 "{}: **{} of {}**, P = {:.3} (95 % Wilson {:.4}-{:.4}), nominal fuel {:.3} kg",
-                p.label, q.successes, q.trials, q.estimate, q.wilson95_low, q.wilson95_high,
+                p.label,
+                q.successes,
+                q.trials,
+                q.estimate,
+                q.wilson95_low,
+                q.wilson95_high,
                 p.nominal_campaign_fuel_kg
             ),
         ));

@@ -19,12 +19,11 @@ use serde::Serialize;
 
 use crate::io::atomic::write_atomic_str;
 use crate::io::plot::{xy_plot_svg, Series, SeriesStyle};
-use crate::mc::campaign_mc::CampaignTrial;
 use crate::io::problem::Problem;
+use crate::mc::campaign_mc::CampaignTrial;
 use crate::mc::campaign_mc::{
     campaign_of, campaign_settings, run_plan_montecarlo, run_plan_montecarlo_trials,
-    CampaignMcReport,
-    CampaignMcSettings, PlanSummary,
+    CampaignMcReport, CampaignMcSettings, PlanSummary,
 };
 use crate::mc::campaign_plan::FlightPlan;
 use crate::mc::flow::McOverrides;
@@ -122,7 +121,13 @@ pub fn run(
     overrides: &McOverrides,
 ) -> Result<CampaignMcOutcome> {
     let settings = campaign_settings(problem, overrides)?;
-    settings.validate(problem.campaign.as_ref().map_or(0, |c| c.burns.len()).max(1))?;
+    settings.validate(
+        problem
+            .campaign
+            .as_ref()
+            .map_or(0, |c| c.burns.len())
+            .max(1),
+    )?;
     // Every written plan is read and checked before any trial runs.
     let mut written = Vec::new();
     for p in plan_files {

@@ -108,7 +108,9 @@ pub fn check_text(text: &str, path: &Path) -> CheckReport {
     let mut set_aside_keys: Vec<String> = Vec::new();
     for _ in 0..MAX_ERRORS {
         let attempt = toml::to_string(&value)
-            .map_err(|e| ApsisError::invalid(path.display().to_string(), "(file)", "", e.to_string()))
+            .map_err(|e| {
+                ApsisError::invalid(path.display().to_string(), "(file)", "", e.to_string())
+            })
             .and_then(|t| Problem::from_str_with_path(&t, path));
         match attempt {
             Ok(p) => {
@@ -125,7 +127,11 @@ pub fn check_text(text: &str, path: &Path) -> CheckReport {
                 if times >= 2 {
                     break;
                 }
-                if !report.errors.iter().any(|x| x.key == err.key && x.reason == err.reason) {
+                if !report
+                    .errors
+                    .iter()
+                    .any(|x| x.key == err.key && x.reason == err.reason)
+                {
                     report.errors.push(err);
                 }
                 let changed = if times == 0 {
@@ -156,7 +162,10 @@ fn commands_of(p: &Problem, report: &mut CheckReport) {
         None => report.runs.push(name.into()),
         Some(w) => report.cannot_run.push((name.into(), w.into())),
     };
-    can("propagate", p.propagate.is_none().then_some("no [propagate] table"));
+    can(
+        "propagate",
+        p.propagate.is_none().then_some("no [propagate] table"),
+    );
     let burn = match (&p.propulsion, &p.target) {
         (None, _) => Some("no [propulsion] table"),
         (_, None) => Some("no [target] table"),
@@ -169,7 +178,10 @@ fn commands_of(p: &Problem, report: &mut CheckReport) {
         _ => None,
     };
     can("evaluate", campaign);
-    can("eol", p.propulsion.is_none().then_some("no [propulsion] table"));
+    can(
+        "eol",
+        p.propulsion.is_none().then_some("no [propulsion] table"),
+    );
     can("optimize", campaign);
     match (&p.montecarlo, burn, campaign) {
         (None, _, _) => can("montecarlo", Some("no [montecarlo] table")),
@@ -247,12 +259,20 @@ fn key_lines(text: &str) -> Vec<(usize, String)> {
     for (i, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
         if let Some(h) = line.strip_prefix('[') {
-            table = h.trim_start_matches('[').trim_end_matches(']').trim().to_string();
+            table = h
+                .trim_start_matches('[')
+                .trim_end_matches(']')
+                .trim()
+                .to_string();
             out.push((i + 1, table.clone()));
         } else if let Some((k, _)) = line.split_once('=') {
             let k = k.trim().trim_matches('"');
             if !k.is_empty() && !k.contains(' ') {
-                let key = if table.is_empty() { k.to_string() } else { format!("{table}.{k}") };
+                let key = if table.is_empty() {
+                    k.to_string()
+                } else {
+                    format!("{table}.{k}")
+                };
                 out.push((i + 1, key));
             }
         }

@@ -199,7 +199,11 @@ impl PropagateReport {
 
 /// Run `apsis propagate` on a problem, writing an OEM and a CSV ephemeris to `out_dir`.
 pub fn run_propagate(problem: &Problem, out_dir: &Path) -> Result<PropagateReport> {
-    run_propagate_in(problem, out_dir, crate::frames::convert::StateFrame::Eme2000)
+    run_propagate_in(
+        problem,
+        out_dir,
+        crate::frames::convert::StateFrame::Eme2000,
+    )
 }
 
 /// [`run_propagate`] with the OEM in `frame` (`apsis propagate --frame`; the CSV stays
@@ -291,7 +295,10 @@ fn write_review_report(
     let mut perigee = Vec::with_capacity(samples.len());
     let mut apogee = Vec::with_capacity(samples.len());
     // Only the samples the plot draws need their mean elements.
-    for s in crate::io::plot::plot_indices(samples.len()).into_iter().map(|i| &samples[i]) {
+    for s in crate::io::plot::plot_indices(samples.len())
+        .into_iter()
+        .map(|i| &samples[i])
+    {
         let m = mean_elements(&s.position_km, &s.velocity_kms)?;
         days.push((s.epoch.to_tai_duration() - t0.to_tai_duration()).to_seconds() / 86_400.0);
         perigee.push(m.perigee_altitude_km());
@@ -309,7 +316,10 @@ fn write_review_report(
     let (i, f) = (&report.initial.mean, &report.final_.mean);
     let span_d = days.last().copied().unwrap_or(0.0);
     r.summary(&[
-        ("Status", format!("**propagated** {span_d:.3} days, {} samples", samples.len())),
+        (
+            "Status",
+            format!("**propagated** {span_d:.3} days, {} samples", samples.len()),
+        ),
         (
             "Final mean orbit",
             format!(

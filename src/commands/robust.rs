@@ -60,7 +60,11 @@ pub fn verify(
     out_dir: &Path,
     quiet: bool,
 ) -> Result<Option<RobustVerification>> {
-    let Some(p) = problem.optimizer.as_ref().and_then(|o| o.reserve_probability) else {
+    let Some(p) = problem
+        .optimizer
+        .as_ref()
+        .and_then(|o| o.reserve_probability)
+    else {
         return Ok(None);
     };
     let plan = read_plan(&out_dir.join("plan.json"), problem)?;
@@ -85,12 +89,9 @@ pub fn verify(
     // The linear model of the same plan, as the loop saw it.
     let setup = crate::optimize::setup(problem)?;
     let run = setup.model.simulate(&plan)?;
-    let chance = setup
-        .model
-        .reserve
-        .chance
-        .as_ref()
-        .ok_or_else(|| ApsisError::Numerical("reserve_probability without a chance constraint".into()))?;
+    let chance = setup.model.reserve.chance.as_ref().ok_or_else(|| {
+        ApsisError::Numerical("reserve_probability without a chance constraint".into())
+    })?;
     let lc = chance.of_run(&run, &setup.model.reserve)?;
     let reserve = setup.model.reserve.reserve_kg;
     let s = &flown.summary;

@@ -39,7 +39,11 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
 /// gone: on Linux `/proc/{pid}` is absent; elsewhere, when it is over an hour old
 /// (no write of a result takes that long). A temporary of a live run is left alone.
 fn remove_stale_temporaries(dir: &Path, file_name: &str) {
-    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
@@ -163,7 +167,10 @@ mod tests {
         write_atomic_str(&dir.path().join("campaign.json"), "{}").unwrap();
         assert!(!stale.exists(), "the stale temporary is still there");
         assert!(live.exists(), "a live run's temporary was removed");
-        assert_eq!(std::fs::read_to_string(dir.path().join("campaign.json")).unwrap(), "{}");
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("campaign.json")).unwrap(),
+            "{}"
+        );
     }
 
     #[test]

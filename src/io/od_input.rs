@@ -79,14 +79,24 @@ pub struct ResolvedState {
     pub description: String,
 }
 
-fn invalid(ctx: &str, key: &str, value: impl std::fmt::Display, why: impl Into<String>) -> ApsisError {
+fn invalid(
+    ctx: &str,
+    key: &str,
+    value: impl std::fmt::Display,
+    why: impl Into<String>,
+) -> ApsisError {
     ApsisError::invalid(ctx, key, value.to_string(), why.into())
 }
 
 /// The state frame named by `initial_state.frame`.
 pub fn state_frame(ctx: &str, name: &str) -> Result<StateFrame> {
     StateFrame::parse(name).ok_or_else(|| {
-        invalid(ctx, "initial_state.frame", name, format!("supported frames are {FRAME_NAMES}"))
+        invalid(
+            ctx,
+            "initial_state.frame",
+            name,
+            format!("supported frames are {FRAME_NAMES}"),
+        )
     })
 }
 
@@ -130,7 +140,8 @@ pub fn resolve(
             ));
         }
         let path = resolve_path(f);
-        let opm = Opm::read(&path).map_err(|e| invalid(&ctx, "initial_state.opm", f, e.to_string()))?;
+        let opm =
+            Opm::read(&path).map_err(|e| invalid(&ctx, "initial_state.opm", f, e.to_string()))?;
         if let Some(m) = opm.maneuvers.first() {
             return Err(invalid(
                 &ctx,
@@ -256,7 +267,9 @@ pub fn resolve(
     } else {
         None
     };
-    let earth_ref = earth.as_ref().map(|e| e as &dyn crate::frames::fk5::EarthAttitudeProvider);
+    let earth_ref = earth
+        .as_ref()
+        .map(|e| e as &dyn crate::frames::fk5::EarthAttitudeProvider);
     // EME2000 stays as written (a product with the identity would spread one NaN over
     // all six components and move the range checks' message off the key written).
     let (r, v) = if frame == StateFrame::Eme2000 {
@@ -265,7 +278,9 @@ pub fn resolve(
         split(&(jacobian_to_eme2000(frame, epoch, earth_ref)? * stack(&r, &v)))
     };
     let covariance = match covariance {
-        Some((cf, c)) => Some(to_array(&covariance_to_eme2000(cf, epoch, &r, &v, &c, earth_ref)?)),
+        Some((cf, c)) => Some(to_array(&covariance_to_eme2000(
+            cf, epoch, &r, &v, &c, earth_ref,
+        )?)),
         None => None,
     };
     Ok(ResolvedState {
@@ -309,29 +324,34 @@ fn inline_covariance(
             )
         })?,
     };
-    crate::mc::covariance::InitialStateSampler::new(&c.matrix_km_kms, 1.0).map_err(|e| match e {
-        ApsisError::InvalidInput {
-            field,
-            value,
-            reason,
-            ..
-        } => invalid(
-            ctx,
-            &format!(
-                "initial_state.covariance.{}",
-                field.replace("covariance_km_kms", "matrix_km_kms")
+    crate::mc::covariance::InitialStateSampler::new(&c.matrix_km_kms, 1.0).map_err(
+        |e| match e {
+            ApsisError::InvalidInput {
+                field,
+                value,
+                reason,
+                ..
+            } => invalid(
+                ctx,
+                &format!(
+                    "initial_state.covariance.{}",
+                    field.replace("covariance_km_kms", "matrix_km_kms")
+                ),
+                value,
+                reason,
             ),
-            value,
-            reason,
-        ),
-        other => other,
-    })?;
+            other => other,
+        },
+    )?;
     let m = Matrix6::from_fn(|i, j| 0.5 * (c.matrix_km_kms[i][j] + c.matrix_km_kms[j][i]));
     Ok((frame, m))
 }
 
 /// The EOP table the problem's runs use (`force_model.eop_file`, else the default).
-fn eop_table(src: &StateSource<'_>, resolve_path: &dyn Fn(&str) -> PathBuf) -> Result<Option<EopTable>> {
+fn eop_table(
+    src: &StateSource<'_>,
+    resolve_path: &dyn Fn(&str) -> PathBuf,
+) -> Result<Option<EopTable>> {
     let ctx = src.problem_file.display().to_string();
     match src.eop_file {
         Some("none") => Ok(None),
@@ -343,7 +363,10 @@ fn eop_table(src: &StateSource<'_>, resolve_path: &dyn Fn(&str) -> PathBuf) -> R
 }
 
 /// The state of an OEM at `epoch` (module docs), in the OEM's frame.
-pub fn interpolate_oem(path: &Path, epoch: Epoch) -> Result<(StateFrame, Vector3<f64>, Vector3<f64>)> {
+pub fn interpolate_oem(
+    path: &Path,
+    epoch: Epoch,
+) -> Result<(StateFrame, Vector3<f64>, Vector3<f64>)> {
     let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
     let (frame, records) = crate::io::oem::parse_oem_segment(&text, path)?;
     let (first, last) = match (records.first(), records.last()) {
@@ -451,7 +474,9 @@ mod tests {
             let n = (mu / k.sma_km.powi(3)).sqrt();
             let m = n * dt_s;
             let ta = crate::elements::kepler::true_from_mean_anomaly(m, k.ecc).unwrap();
-            KeplerianElements { ta_rad: ta, ..k }.to_cartesian(mu).unwrap()
+            KeplerianElements { ta_rad: ta, ..k }
+                .to_cartesian(mu)
+                .unwrap()
         };
         let mut text = String::from(
             "CCSDS_OEM_VERS = 2.0\nMETA_START\nOBJECT_NAME = X\nOBJECT_ID = X\nCENTER_NAME = EARTH\nREF_FRAME = GCRF\nTIME_SYSTEM = UTC\nMETA_STOP\n",

@@ -112,7 +112,9 @@ pub fn render_oem_with_covariance(
             let _ = writeln!(s, "EPOCH = {}", format_iso_utc(st.epoch));
             let _ = writeln!(s, "COV_REF_FRAME = {}", meta.frame.ccsds_name());
             for row in 0..6 {
-                let line: Vec<String> = (0..=row).map(|col| format!("{:.7e}", c[(row, col)])).collect();
+                let line: Vec<String> = (0..=row)
+                    .map(|col| format!("{:.7e}", c[(row, col)]))
+                    .collect();
                 let _ = writeln!(s, "{}", line.join(" "));
             }
         }

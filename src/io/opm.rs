@@ -484,7 +484,11 @@ impl Parser {
             }
             "REF_FRAME" => {
                 let frame = StateFrame::parse(value).ok_or_else(|| {
-                    self.error(n, keyword, format!("`{value}`: supported frames are {FRAME_NAMES}"))
+                    self.error(
+                        n,
+                        keyword,
+                        format!("`{value}`: supported frames are {FRAME_NAMES}"),
+                    )
                 })?;
                 self.ref_frame = Some(frame);
             }

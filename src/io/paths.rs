@@ -76,7 +76,10 @@ pub fn resolve_data_path(problem_file: &Path, p: &str) -> PathBuf {
     if path.is_absolute() {
         return path;
     }
-    let candidates = [problem_file.parent().map(|d| d.join(&path)), Some(path.clone())];
+    let candidates = [
+        problem_file.parent().map(|d| d.join(&path)),
+        Some(path.clone()),
+    ];
     candidates
         .into_iter()
         .flatten()

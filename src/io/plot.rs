@@ -222,7 +222,11 @@ pub fn altitude_history_svg(
     check("perigee_km", perigee_km, time_days.len())?;
     check("apogee_km", apogee_km, time_days.len())?;
     check("burn_days", burn_days, burn_days.len())?;
-    let (time_days, perigee_km, apogee_km) = (&thin(time_days)[..], &thin(perigee_km)[..], &thin(apogee_km)[..]);
+    let (time_days, perigee_km, apogee_km) = (
+        &thin(time_days)[..],
+        &thin(perigee_km)[..],
+        &thin(apogee_km)[..],
+    );
     if let Some(b) = band {
         if !(b.low_km.is_finite() && b.high_km.is_finite() && b.low_km < b.high_km) {
             return Err(ApsisError::invalid(
@@ -366,7 +370,10 @@ pub fn campaign_altitude_svg(
 /// The band's maximum and minimum as dashed lines across `t`, each in the legend;
 /// an edge outside the altitude range `h` is left out.
 fn draw_band_edges(
-    chart: &mut ChartContext<SVGBackend, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    chart: &mut ChartContext<
+        SVGBackend,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
     b: AltitudeBand,
     t: (f64, f64),
     h: (f64, f64),
@@ -454,8 +461,10 @@ impl AltitudePanel<'_> {
         if let Some(b) = band {
             draw_band_edges(&mut chart, b, (t0, t1), (h0, h1), &mut legend)?;
         }
-        for (label, column, color) in [("mean apogee", 2, APOGEE_COLOR), ("mean perigee", 1, PERIGEE_COLOR)]
-        {
+        for (label, column, color) in [
+            ("mean apogee", 2, APOGEE_COLOR),
+            ("mean perigee", 1, PERIGEE_COLOR),
+        ] {
             let points = samples
                 .iter()
                 .map(|s| (s.0, if column == 1 { s.1 } else { s.2 }));
@@ -479,7 +488,11 @@ impl AltitudePanel<'_> {
                 // Labels alternate between two heights so neighbours do not collide.
                 let y = h1 - (h1 - h0) * if i % 2 == 0 { 0.04 } else { 0.10 };
                 chart
-                    .draw_series(std::iter::once(Text::new(b.label.clone(), (t, y), font.clone())))
+                    .draw_series(std::iter::once(Text::new(
+                        b.label.clone(),
+                        (t, y),
+                        font.clone(),
+                    )))
                     .map_err(plot_error)?;
             }
         }
@@ -898,7 +911,14 @@ mod tests {
         };
         let svg = campaign_altitude_svg("Campaign", &t, &p, &a, Some(band), &burns).unwrap();
         assert_well_formed(&svg);
-        for label in ["The burns (hours from the start)", "time (hours)", "time (days)", "1 PR", "2 PR", "3 PR"] {
+        for label in [
+            "The burns (hours from the start)",
+            "time (hours)",
+            "time (days)",
+            "1 PR",
+            "2 PR",
+            "3 PR",
+        ] {
             assert!(svg.contains(label), "{label}");
         }
         // Tick labels: the decimals of the axis step, zero as "0".
@@ -914,16 +934,21 @@ mod tests {
 
     #[test]
     fn deorbit_plot_marks_each_goal() {
-        let steps: Vec<DeorbitStep> = [(1.0, 350.0, 551.8), (7.3, 250.0, 550.3), (13.4, 150.0, 548.4), (19.5, 50.0, 540.1)]
-            .iter()
-            .map(|&(t, p, a)| DeorbitStep {
-                ignition_h: t - 0.3,
-                cutoff_h: t,
-                perigee_km: p,
-                apogee_km: a,
-                goal_perigee_km: p,
-            })
-            .collect();
+        let steps: Vec<DeorbitStep> = [
+            (1.0, 350.0, 551.8),
+            (7.3, 250.0, 550.3),
+            (13.4, 150.0, 548.4),
+            (19.5, 50.0, 540.1),
+        ]
+        .iter()
+        .map(|&(t, p, a)| DeorbitStep {
+            ignition_h: t - 0.3,
+            cutoff_h: t,
+            perigee_km: p,
+            apogee_km: a,
+            goal_perigee_km: p,
+        })
+        .collect();
         let svg = deorbit_svg("Deorbit", (562.2, 563.6), &steps).unwrap();
         assert_well_formed(&svg);
         assert!(svg.contains("goal perigee of each burn") && svg.contains("mean apogee"));

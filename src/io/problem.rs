@@ -1116,7 +1116,9 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
     let key_note = key
         .as_deref()
         .map(|k| {
-            let range = key_range(k).map(|r| format!(", allowed {r}")).unwrap_or_default();
+            let range = key_range(k)
+                .map(|r| format!(", allowed {r}"))
+                .unwrap_or_default();
             format!("`{k}`{range}: ")
         })
         .unwrap_or_default();

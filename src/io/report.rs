@@ -815,7 +815,10 @@ fn inline_svg(svg: &str) -> &str {
 fn md_inline(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.replace(['\n', '\r'], " ").chars() {
-        if matches!(c, '\\' | '*' | '_' | '`' | '[' | ']' | '<' | '>' | '#' | '|') {
+        if matches!(
+            c,
+            '\\' | '*' | '_' | '`' | '[' | ']' | '<' | '>' | '#' | '|'
+        ) {
             out.push('\\');
         }
         out.push(c);
@@ -1079,7 +1082,11 @@ fn table_html(s: &mut String, header: &[String], rows: &[Vec<String>]) {
         let _ = write!(
             s,
             "<th{}>{}</th>",
-            if numeric_column[j] { " class=\"num\"" } else { "" },
+            if numeric_column[j] {
+                " class=\"num\""
+            } else {
+                ""
+            },
             inline_html(h)
         );
     }
@@ -1107,8 +1114,7 @@ fn is_numeric_cell(cell: &str) -> bool {
             continue;
         }
         let unsigned = t.trim_start_matches(['+', '-', '\u{2212}']);
-        if !unsigned.starts_with(|c: char| c.is_ascii_digit()) || unsigned.parse::<f64>().is_err()
-        {
+        if !unsigned.starts_with(|c: char| c.is_ascii_digit()) || unsigned.parse::<f64>().is_err() {
             return false;
         }
         any_number = true;
@@ -1297,7 +1303,10 @@ mod tests {
             "*not* _x_ [1] 2005 -&gt; 1999"
         );
         assert_eq!(inline_html("2 * 3 * 4"), "2 * 3 * 4");
-        assert_eq!(inline_html("**MET** and *a **b** c*"), "<strong>MET</strong> and <em>a <strong>b</strong> c</em>");
+        assert_eq!(
+            inline_html("**MET** and *a **b** c*"),
+            "<strong>MET</strong> and <em>a <strong>b</strong> c</em>"
+        );
         assert_eq!(
             inline_html("see [docs](docs/problem-file.md#montecarlo)"),
             "see <a href=\"docs/problem-file.md#montecarlo\">docs</a>"
@@ -1305,17 +1314,41 @@ mod tests {
         assert_eq!(inline_html("[1] and `x"), "[1] and `x");
         assert_eq!(inline_html("<b> & \"q\""), "&lt;b&gt; &amp; &quot;q&quot;");
         // Raw text escaped for Markdown reads back as itself.
-        for raw in ["EGM96_70.gfc", "a*b*c", "x | y", "[350.0, 250.0]", "`tick`", "\\"] {
+        for raw in [
+            "EGM96_70.gfc",
+            "a*b*c",
+            "x | y",
+            "[350.0, 250.0]",
+            "`tick`",
+            "\\",
+        ] {
             assert_eq!(inline_html(&escape_inline(raw)), html_escape(raw), "{raw}");
         }
     }
 
     #[test]
     fn numeric_cells_and_dates() {
-        for n in ["1.149", "-0.5", "+0.0055", "508.08 [508.1]", "2005 -> 1999", "350.0 x 551.8", "7.4 %", "1.2e-3", "--"] {
+        for n in [
+            "1.149",
+            "-0.5",
+            "+0.0055",
+            "508.08 [508.1]",
+            "2005 -> 1999",
+            "350.0 x 551.8",
+            "7.4 %",
+            "1.2e-3",
+            "--",
+        ] {
             assert!(is_numeric_cell(n), "{n}");
         }
-        for t in ["PR", "converged", "2022-08-07T05:20:37.897", "burn 1", "3 orbits", "x"] {
+        for t in [
+            "PR",
+            "converged",
+            "2022-08-07T05:20:37.897",
+            "burn 1",
+            "3 orbits",
+            "x",
+        ] {
             assert!(!is_numeric_cell(t), "{t}");
         }
         assert!(contains_iso_date("from 2022-08-07T05:20:37.897 on"));
@@ -1323,7 +1356,12 @@ mod tests {
         let mut r = Report::new("t");
         r.table(
             &["burn", "start (UTC)", "fuel (kg)", "note"],
-            &[vec!["1".into(), "2022-08-07T05:20:37.897".into(), "1.1 [1.2]".into(), "a long note".into()]],
+            &[vec![
+                "1".into(),
+                "2022-08-07T05:20:37.897".into(),
+                "1.1 [1.2]".into(),
+                "a long note".into(),
+            ]],
         )
         .unwrap();
         let html = r.to_html();
@@ -1334,10 +1372,19 @@ mod tests {
     #[test]
     fn the_summary_box_comes_first() {
         let mut r = sample();
-        r.summary(&[("Status", "**converged**".to_string()), ("Margin", "11.84 kg: MET".into())]);
+        r.summary(&[
+            ("Status", "**converged**".to_string()),
+            ("Margin", "11.84 kg: MET".into()),
+        ]);
         r.summary(&[("Status", "**met**".to_string())]);
         assert!(matches!(&r.blocks[0], Block::Summary(items) if items.len() == 1));
-        assert_eq!(r.blocks.iter().filter(|b| matches!(b, Block::Summary(_))).count(), 1);
+        assert_eq!(
+            r.blocks
+                .iter()
+                .filter(|b| matches!(b, Block::Summary(_)))
+                .count(),
+            1
+        );
         let html = r.to_html();
         let summary = html.find("<section class=\"summary\"").unwrap();
         assert!(summary < html.find("<h2>").unwrap());

@@ -74,17 +74,16 @@ use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::mean::mean_elements;
 use crate::eol::{deorbit_warm, eol_propagator, EolConfig, EolContext};
 use crate::io::atomic::write_atomic_str;
+use crate::io::config::target::Goal;
 use crate::io::problem::Problem;
+use crate::orbit_measure::Apsis;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
-use crate::io::config::target::Goal;
-use crate::orbit_measure::Apsis;
 use crate::target::evaluate::GoalElements;
 use crate::target::{design_burn_warm, GoalEpoch, GoalSpec, Placement, TargetRequest, WarmStart};
 use crate::{ApsisError, Result, SpacecraftState};
-
 
 /// The campaign study's `[montecarlo]` table lives with the problem-file schema
 /// (see [`crate::layers`]).
@@ -490,7 +489,9 @@ impl CampaignStudy {
     pub fn nominal(&self) -> Result<CampaignTrial> {
         match &self.nominal {
             Some(t) => Ok(t.clone()),
-            None => Ok(self.fly(u64::MAX, &self.nominal_draws(), false, None)?.trial),
+            None => Ok(self
+                .fly(u64::MAX, &self.nominal_draws(), false, None)?
+                .trial),
         }
     }
 
@@ -617,7 +618,7 @@ impl CampaignStudy {
                 earliest =
                     earliest.max(e + Duration::from_seconds(self.config.wait_after_s(j - 1)));
             }
-            let s_early = coast(prop, &state, earliest)?; 
+            let s_early = coast(prop, &state, earliest)?;
             let planner = self.system_with_scale(k_hat)?;
             let placed = self.place(prop, spec, &s_early, earliest, &planner)?;
             let direction = spec.direction;
@@ -754,8 +755,7 @@ impl CampaignStudy {
                 post_apogee_alt_km: post.apogee_altitude_km(),
                 thrust_estimate: k_hat,
             });
-            if s.calibration.enabled && sigma_k > 0.0 && self.calibration_burns.contains(&(j + 1))
-            {
+            if s.calibration.enabled && sigma_k > 0.0 && self.calibration_burns.contains(&(j + 1)) {
                 let y = ex.delta_v_ms + s.calibration.delta_v_noise_ms * draws.measurement_z[j];
                 let sigma_exec_ms =
                     super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
@@ -777,7 +777,7 @@ impl CampaignStudy {
                     .final_coast_s
                     .unwrap_or(self.config.checkout_interval_s),
             );
-        let fin = coast(prop, &state, final_epoch)?; 
+        let fin = coast(prop, &state, final_epoch)?;
         let m = mean_elements(&fin.position_km, &fin.velocity_kms)?;
         let fuel_remaining_kg = fin.mass_kg - self.dry_mass_kg;
         let (deorbit_fuel_kg, margin_kg, reserve_met) = if s.eol {
@@ -1224,7 +1224,11 @@ pub fn fly_plan(
 
 impl CampaignStudy {
     /// The summary of `trials` of this study.
-    pub fn summary(&self, nominal: &CampaignTrial, trials: &[CampaignTrial]) -> Result<PlanSummary> {
+    pub fn summary(
+        &self,
+        nominal: &CampaignTrial,
+        trials: &[CampaignTrial],
+    ) -> Result<PlanSummary> {
         let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
         let margin = col(&|t| t.margin_kg);
         let held = trials.iter().filter(|t| t.reserve_met).count() as u64;

@@ -436,12 +436,20 @@ mod tests {
             let (lx, ly, lw, lh) = legend[0];
             for (bx, by, bw, bh) in &bars {
                 let overlaps = bx < &(lx + lw) && lx < bx + bw && by < &(ly + lh) && ly < by + bh;
-                assert!(!overlaps, "{name}: the legend {:?} covers a bar {:?}", legend[0], (bx, by, bw, bh));
+                assert!(
+                    !overlaps,
+                    "{name}: the legend {:?} covers a bar {:?}",
+                    legend[0],
+                    (bx, by, bw, bh)
+                );
             }
             // Every tick label of the count axis is a whole number ("100", not "100.0").
             let labels = texts(&svg);
             assert!(labels.iter().any(|t| t == "0"), "{name}: {labels:?}");
-            assert!(!labels.iter().any(|t| t.ends_with(".0")), "{name}: {labels:?}");
+            assert!(
+                !labels.iter().any(|t| t.ends_with(".0")),
+                "{name}: {labels:?}"
+            );
         }
     }
 
@@ -468,8 +476,16 @@ mod tests {
         let labels = texts(&svg);
         assert!(labels.iter().any(|t| t.contains("(m/s)")), "{labels:?}");
         assert!(!labels.iter().any(|t| t.contains("km/s")), "{labels:?}");
-        assert!(!labels.iter().any(|t| t == "-0.0" || t == "-0" || t == "-0.00"), "{labels:?}");
-        assert!(labels.iter().any(|t| t == "0"), "zero is labelled: {labels:?}");
+        assert!(
+            !labels
+                .iter()
+                .any(|t| t == "-0.0" || t == "-0" || t == "-0.00"),
+            "{labels:?}"
+        );
+        assert!(
+            labels.iter().any(|t| t == "0"),
+            "zero is labelled: {labels:?}"
+        );
         // The smallest font in the figure.
         let smallest = svg
             .split("font-size=\"")

@@ -103,8 +103,14 @@ pub fn calibration_point(base: &Setup, factor: f64) -> Result<CalibrationRow> {
         .collect();
     Ok(CalibrationRow {
         factor,
-        checkout_durations_s: checkout.iter().map(|&j| o.run.burns[j].duration_s).collect(),
-        checkout_delta_v_ms: checkout.iter().map(|&j| o.run.burns[j].delta_v_ms).collect(),
+        checkout_durations_s: checkout
+            .iter()
+            .map(|&j| o.run.burns[j].duration_s)
+            .collect(),
+        checkout_delta_v_ms: checkout
+            .iter()
+            .map(|&j| o.run.burns[j].delta_v_ms)
+            .collect(),
         status: super::status::status_name(&o.status).into(),
         fuel_kg: o.run.total_fuel_kg,
         margin_kg: o.eol.margin_kg,
@@ -131,7 +137,12 @@ pub fn calibration_trade(base: &Setup) -> Result<CalibrationTrade> {
         )));
         rows.push(calibration_point(base, f)?);
     }
-    let chance = base.model.reserve.chance.as_ref().expect("checked by calibration_point");
+    let chance = base
+        .model
+        .reserve
+        .chance
+        .as_ref()
+        .expect("checked by calibration_point");
     let p = chance.probability;
     let prior = chance.errors.sigma_thrust_scale;
     let reserve = base.model.reserve.reserve_kg;
@@ -186,7 +197,8 @@ pub fn calibration_trade(base: &Setup) -> Result<CalibrationTrade> {
 /// The trade as Markdown.
 pub fn markdown(t: &CalibrationTrade) -> String {
     use std::fmt::Write as _;
-    let mut s = String::from("# Calibration trade: checkout-burn length against what it calibrates\n\n");
+    let mut s =
+        String::from("# Calibration trade: checkout-burn length against what it calibrates\n\n");
     let _ = writeln!(s, "{}.\n", t.statement);
     let _ = writeln!(
         s,
@@ -240,7 +252,10 @@ pub fn svg(t: &CalibrationTrade) -> Result<String> {
     let series = vec![
         line(
             "posterior sd of the thrust scale (%)".into(),
-            t.rows.iter().map(|r| 100.0 * r.posterior_sigma_thrust_scale).collect(),
+            t.rows
+                .iter()
+                .map(|r| 100.0 * r.posterior_sigma_thrust_scale)
+                .collect(),
         ),
         line(
             "final apogee sd (km)".into(),
@@ -252,7 +267,10 @@ pub fn svg(t: &CalibrationTrade) -> Result<String> {
         ),
         line(
             format!("P(reserve) x 10 (required {} x 10)", t.probability),
-            t.rows.iter().map(|r| 10.0 * r.reserve_probability).collect(),
+            t.rows
+                .iter()
+                .map(|r| 10.0 * r.reserve_probability)
+                .collect(),
         ),
         line(
             format!("required P x 10"),

@@ -105,11 +105,7 @@ pub fn read_plan(path: &Path, problem: &Problem) -> Result<Plan> {
                 &ctx,
                 format!("slots[{k}].burn_type"),
                 code(slot.burn_type),
-                format!(
-                    "the problem's burn {} is {}",
-                    k + 1,
-                    code(spec.burn_type)
-                ),
+                format!("the problem's burn {} is {}", k + 1, code(spec.burn_type)),
             ));
         }
         if !(slot.period_s.is_finite() && slot.period_s > 0.0) {
@@ -142,7 +138,11 @@ pub fn read_plan(path: &Path, problem: &Problem) -> Result<Plan> {
     let iso = crate::time::format_iso_utc;
     for k in 0..n {
         let (ignition, before, what) = if k == 0 {
-            (plan.ignition(0), t0, "the problem's initial epoch".to_string())
+            (
+                plan.ignition(0),
+                t0,
+                "the problem's initial epoch".to_string(),
+            )
         } else {
             (
                 plan.ignition(k),

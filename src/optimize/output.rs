@@ -450,11 +450,14 @@ pub fn without_iterations(markdown: &str) -> String {
     };
     let body = start + HEADING.len();
     // The section ends at the next heading or at the figures after the table.
-    let end = [markdown[body..].find("\n## "), markdown[body..].find("\n![")]
-        .into_iter()
-        .flatten()
-        .min()
-        .map_or(markdown.len(), |i| body + i + 1);
+    let end = [
+        markdown[body..].find("\n## "),
+        markdown[body..].find("\n!["),
+    ]
+    .into_iter()
+    .flatten()
+    .min()
+    .map_or(markdown.len(), |i| body + i + 1);
     format!(
         "{}The iteration log: `--verbose`, or `iterations.md`.\n\n{}",
         &markdown[..start + 1],
@@ -939,7 +942,12 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
 mod tests {
     use super::*;
 
-    fn record(pass: usize, rho: Option<f64>, rho_corrected: Option<f64>, accepted: bool) -> IterationLog {
+    fn record(
+        pass: usize,
+        rho: Option<f64>,
+        rho_corrected: Option<f64>,
+        accepted: bool,
+    ) -> IterationLog {
         IterationLog {
             pass,
             iteration: 1,
@@ -972,9 +980,21 @@ mod tests {
         ];
         let table = iterations_markdown(&log);
         let rows: Vec<&str> = table.lines().skip(2).collect();
-        assert!(rows[0].starts_with("| 1 | 1 |") && rows[0].contains("| yes | 0.820 |"), "{}", rows[0]);
-        assert!(rows[1].contains("| yes | 0.640 (corrected; plain -0.310) |"), "{}", rows[1]);
-        assert!(rows[2].starts_with("| 2 | 1 |") && rows[2].contains("| no | -- |"), "{}", rows[2]);
+        assert!(
+            rows[0].starts_with("| 1 | 1 |") && rows[0].contains("| yes | 0.820 |"),
+            "{}",
+            rows[0]
+        );
+        assert!(
+            rows[1].contains("| yes | 0.640 (corrected; plain -0.310) |"),
+            "{}",
+            rows[1]
+        );
+        assert!(
+            rows[2].starts_with("| 2 | 1 |") && rows[2].contains("| no | -- |"),
+            "{}",
+            rows[2]
+        );
         // The stderr line of the same iteration says the same pass.
         let rec = crate::scp::IterationRecord {
             iteration: 1,
@@ -1009,8 +1029,14 @@ mod tests {
     fn the_iteration_table_is_cut_from_the_printed_report() {
         let md = "# Optimized\n\n## Work\n\n3 evaluations.\n\n## Iterations\n\n| pass | it |\n|---|---|\n| 1 | 1 |\n\n![convergence](convergence.svg)\n";
         let cut = without_iterations(md);
-        assert!(!cut.contains("| pass | it |") && !cut.contains("## Iterations"), "{cut}");
-        assert!(cut.contains("## Work\n\n3 evaluations.") && cut.contains("![convergence]"), "{cut}");
+        assert!(
+            !cut.contains("| pass | it |") && !cut.contains("## Iterations"),
+            "{cut}"
+        );
+        assert!(
+            cut.contains("## Work\n\n3 evaluations.") && cut.contains("![convergence]"),
+            "{cut}"
+        );
         assert!(cut.contains("`--verbose`"), "{cut}");
         assert_eq!(without_iterations("# No table\n"), "# No table\n");
     }

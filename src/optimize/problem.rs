@@ -572,9 +572,8 @@ impl CampaignModel {
         // A run the linear model cannot take has no finite standard deviation: the
         // residual is then non-finite and the engine rejects the point.
         let back_off = self.reserve.back_off_kg(run).unwrap_or(f64::NAN);
-        inequalities.push(
-            (self.reserve.reserve_kg + back_off - run.fuel_after_deorbit_kg) / fuel_unit_kg,
-        );
+        inequalities
+            .push((self.reserve.reserve_kg + back_off - run.fuel_after_deorbit_kg) / fuel_unit_kg);
         Evaluation {
             objective: run.total_fuel_kg / fuel_unit_kg,
             equalities: t.residuals(&run.final_mean, alt_unit_km),
@@ -824,11 +823,7 @@ impl ScpProblem for CampaignProblem {
         match self.jacobian {
             JacobianMethod::FiniteDifferences => None,
             JacobianMethod::Variational => Some(self.run(p).and_then(|run| {
-                super::jacobian::variational_jacobian(
-                    &self.model,
-                    &self.plan.with_vector(p),
-                    &run,
-                )
+                super::jacobian::variational_jacobian(&self.model, &self.plan.with_vector(p), &run)
             })),
         }
     }

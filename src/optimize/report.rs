@@ -291,7 +291,11 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                             "converged" if !verified => "unverified".to_string(),
                             other => other.to_string(),
                         };
-                        let fuel = if verified { o.run.total_fuel_kg } else { f64::NAN };
+                        let fuel = if verified {
+                            o.run.total_fuel_kg
+                        } else {
+                            f64::NAN
+                        };
                         Some((fuel, status, o.verification))
                     }
                     Err(e) => Some((f64::NAN, format!("failed: {e}"), None)),

@@ -245,7 +245,8 @@ impl ErrorModel {
             + dvs_m_s
                 .iter()
                 .map(|&v| {
-                    let r = self.sigma_measurement_m_s.powi(2) + self.magnitude_sigma_m_s(v).powi(2);
+                    let r =
+                        self.sigma_measurement_m_s.powi(2) + self.magnitude_sigma_m_s(v).powi(2);
                     if r > 0.0 {
                         v * v / r
                     } else {
@@ -592,7 +593,11 @@ impl ChanceConstraint {
     }
 
     /// The linear model of a simulated plan (`deorbit`: the loop's model).
-    pub fn of_run(&self, run: &CampaignRun, reserve: &super::problem::ReserveSpec) -> Result<LinCov> {
+    pub fn of_run(
+        &self,
+        run: &CampaignRun,
+        reserve: &super::problem::ReserveSpec,
+    ) -> Result<LinCov> {
         let lines = self.lines(run);
         lincov(
             &self.errors,
@@ -679,7 +684,10 @@ pub fn mass_flow_exponent(
 ) -> Result<f64> {
     const K: f64 = 1.01;
     let a = system.performance(fuel_kg)?.mass_flow_kg_s;
-    let b = system.with_thrust_scale(K)?.performance(fuel_kg)?.mass_flow_kg_s;
+    let b = system
+        .with_thrust_scale(K)?
+        .performance(fuel_kg)?
+        .mass_flow_kg_s;
     Ok((b / a).ln() / K.ln())
 }
 

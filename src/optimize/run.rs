@@ -11,7 +11,7 @@ use super::plan::Plan;
 use super::polish::{corrector_settings, polish_plan, PolishRecord};
 use super::problem::{CampaignModel, CampaignProblem, CampaignRun, ImpulsiveDeorbit};
 use super::status::statement;
-use super::{progress, screen, seed, verify, Verification, Setup};
+use super::{progress, screen, seed, verify, Setup, Verification};
 use crate::eol::EolReport;
 use crate::scp::{self, ScpOutcome, ScpStatus};
 use crate::Result;

@@ -361,9 +361,7 @@ fn chance_constraint(
     model: &CampaignModel,
 ) -> Result<super::robust::ChanceConstraint> {
     use crate::io::config::montecarlo_campaign::CampaignMcSettings;
-    let refuse = |why: String| {
-        ApsisError::invalid(ctx, "optimizer.reserve_probability", p, why)
-    };
+    let refuse = |why: String| ApsisError::invalid(ctx, "optimizer.reserve_probability", p, why);
     let table = problem.montecarlo.as_ref().ok_or_else(|| {
         refuse(
             "needs the campaign error model of a [montecarlo] table (thrust_scale, \
@@ -371,9 +369,11 @@ fn chance_constraint(
                 .into(),
         )
     })?;
-    let is_campaign = table
-        .as_table()
-        .is_some_and(|t| ["thrust_scale", "calibration"].iter().any(|k| t.contains_key(*k)));
+    let is_campaign = table.as_table().is_some_and(|t| {
+        ["thrust_scale", "calibration"]
+            .iter()
+            .any(|k| t.contains_key(*k))
+    });
     if !is_campaign {
         return Err(refuse(
             "the [montecarlo] table is a single-burn study's; the chance constraint needs the \
@@ -401,7 +401,9 @@ fn chance_constraint(
     let start = crate::orbit_measure::measure(&model.propagator, &model.initial)?
         .orbit
         .apsides();
-    Ok(super::robust::ChanceConstraint::new(p, errors, fixed, start))
+    Ok(super::robust::ChanceConstraint::new(
+        p, errors, fixed, start,
+    ))
 }
 
 impl Setup {

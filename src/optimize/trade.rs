@@ -102,7 +102,10 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
         Some(c) => {
             let mut lc = c.of_run(&o.run, &s.model.reserve)?;
             lc.margin_mean_kg = o.eol.margin_kg;
-            (reserve + c.z * lc.margin_sigma_kg, Some(lc.probability(reserve)))
+            (
+                reserve + c.z * lc.margin_sigma_kg,
+                Some(lc.probability(reserve)),
+            )
         }
         None => (reserve, None),
     };

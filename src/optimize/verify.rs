@@ -270,7 +270,14 @@ fn reflight(model: &CampaignModel, plan: &Plan, sampled: bool) -> Result<Refligh
         let run = prop.propagate(&state, cutoff, &burns, step)?;
         samples.extend(run.samples);
         let delta_v_ms = run.burns.first().map_or(0.0, |b| b.delta_v_ms);
-        flown.push((state, run.final_state, ignition, cutoff, duration_s, delta_v_ms));
+        flown.push((
+            state,
+            run.final_state,
+            ignition,
+            cutoff,
+            duration_s,
+            delta_v_ms,
+        ));
         state = run.final_state;
     }
     let end = state;
@@ -377,7 +384,11 @@ type Extreme = (f64, Epoch);
 fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extreme)> {
     let prop = independent_propagator(&model.propagator);
     let s = &f.samples;
-    let burning = |t: Epoch| f.burns.iter().any(|b| b.duration_s > 0.0 && t > b.ignition && t < b.cutoff);
+    let burning = |t: Epoch| {
+        f.burns
+            .iter()
+            .any(|b| b.duration_s > 0.0 && t > b.ignition && t < b.cutoff)
+    };
     let period_s = orbit_measure::anomalistic_period_s(&model.initial)?;
     let every = ((MEASURE_GRID_ORBITS * period_s / SAMPLE_STEP_S).round() as usize).max(1);
     let last_epoch = s.last().map_or(model.initial.epoch, |x| x.epoch);
@@ -403,7 +414,10 @@ fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extrem
         })
         .collect::<Result<_>>()?;
     points.extend(f.burns.iter().map(|b| (b.after, b.cutoff)));
-    points.push((f.final_mean, f.end.epoch + Duration::from_seconds(model.final_coast_s)));
+    points.push((
+        f.final_mean,
+        f.end.epoch + Duration::from_seconds(model.final_coast_s),
+    ));
     points.push((f.start, model.initial.epoch));
     let first = (f64::INFINITY, model.initial.epoch);
     let (mut lo, mut hi) = (first, (f64::NEG_INFINITY, model.initial.epoch));
@@ -425,11 +439,20 @@ fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extrem
 fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (Goal, f64, f64) {
     let t = &model.target;
     let b = &f.burns[k];
-    let before = if k == 0 { f.start } else { f.burns[k - 1].after }.apsides();
+    let before = if k == 0 {
+        f.start
+    } else {
+        f.burns[k - 1].after
+    }
+    .apsides();
     let after = b.after.apsides();
     let fin = f.final_mean.apsides();
     let apsis = controlled_apsis(plan.slots[k].burn_type);
-    let before_orbit = if k == 0 { f.start } else { f.burns[k - 1].after };
+    let before_orbit = if k == 0 {
+        f.start
+    } else {
+        f.burns[k - 1].after
+    };
     let (q_before, q_after, h_burn, q_final, q_target) = match apsis {
         Apsis::Perigee => (
             before.perigee_alt_km,
@@ -552,7 +575,10 @@ fn against_chain(
         .chain(f.burns.iter().map(|b| &b.end))
         .chain(std::iter::once(&model.initial))
         .fold(
-            ((f64::INFINITY, model.initial.epoch), (f64::NEG_INFINITY, model.initial.epoch)),
+            (
+                (f64::INFINITY, model.initial.epoch),
+                (f64::NEG_INFINITY, model.initial.epoch),
+            ),
             |(lo, hi), x| {
                 let (p, a) = osculating_apsides_km(x);
                 (

@@ -60,17 +60,19 @@ pub fn linearize(
 /// The cone terms must match [`ScpProblem::cone_dimensions`] and be finite.
 fn check_cones(problem: &dyn ScpProblem, cones: &[ConeTerm]) -> Result<()> {
     let dims = problem.cone_dimensions();
-    let shape: Vec<(usize, usize)> = cones.iter().map(|c| (c.inequality, c.vector.len())).collect();
+    let shape: Vec<(usize, usize)> = cones
+        .iter()
+        .map(|c| (c.inequality, c.vector.len()))
+        .collect();
     if shape != dims {
         return Err(ApsisError::Numerical(format!(
             "scp: cone terms {shape:?} do not match the declared cones {dims:?}"
         )));
     }
     for c in cones {
-        let finite = c.vector.iter().all(|v| v.is_finite()) && c.jacobian.iter().all(|v| v.is_finite());
-        if !finite
-            || c.jacobian.nrows() != c.vector.len()
-            || c.jacobian.ncols() != problem.n_vars()
+        let finite =
+            c.vector.iter().all(|v| v.is_finite()) && c.jacobian.iter().all(|v| v.is_finite());
+        if !finite || c.jacobian.nrows() != c.vector.len() || c.jacobian.ncols() != problem.n_vars()
         {
             return Err(ApsisError::Numerical(format!(
                 "scp: cone term of inequality {} is not finite or has a {}x{} Jacobian",

@@ -251,7 +251,12 @@ impl Subproblem {
 
     /// Number of rows of `A` (see the module table).
     fn n_rows(&self) -> usize {
-        self.m_e + self.m_i + 2 * self.n + self.linear.len() + 2 * self.m_e + self.m_i
+        self.m_e
+            + self.m_i
+            + 2 * self.n
+            + self.linear.len()
+            + 2 * self.m_e
+            + self.m_i
             + self.cone_dims.iter().map(|(_, q)| 1 + q).sum::<usize>()
     }
 
@@ -478,7 +483,9 @@ impl Subproblem {
                         let norm = (0..sigma.vector.len())
                             .map(|i| {
                                 let v = sigma.vector[i]
-                                    + (0..self.n).map(|j| sigma.jacobian[(i, j)] * dp[j]).sum::<f64>();
+                                    + (0..self.n)
+                                        .map(|j| sigma.jacobian[(i, j)] * dp[j])
+                                        .sum::<f64>();
                                 v * v
                             })
                             .sum::<f64>()

@@ -298,7 +298,9 @@ pub fn design_burn_warm(
         w.duration_s.is_finite()
             && w.duration_s > 0.0
             && w.jacobian.len() == request.goals.len()
-            && w.jacobian.iter().all(|row| row.len() == 1 && row[0].is_finite())
+            && w.jacobian
+                .iter()
+                .all(|row| row.len() == 1 && row[0].is_finite())
             && !request.vary_start
     };
     let Some(w) = warm.filter(|w| usable(w)) else {
@@ -321,7 +323,12 @@ pub fn design_burn_warm(
         longest_s,
     ) {
         let reserve_kg = fuel_kg - b.fuel_used_kg;
-        if reserve_kg > bounded.settings.fuel_reserve_kg.max(evaluate::MIN_FUEL_LEFT_KG) {
+        if reserve_kg
+            > bounded
+                .settings
+                .fuel_reserve_kg
+                .max(evaluate::MIN_FUEL_LEFT_KG)
+        {
             bounded.settings.fuel_reserve_kg = reserve_kg;
         }
     }

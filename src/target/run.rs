@@ -251,9 +251,7 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
     if result.duration_s > 0.0 {
         products::write_thrust_history(&paths.thrust_history, &result.execution)?;
     }
-    let meta = crate::io::oem::OemMeta::eme2000(
-        problem.spacecraft.object(problem.name.as_deref()),
-    );
+    let meta = crate::io::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()));
     products::write_ephemeris(&paths.ephemeris, &meta, &ev.propagation.samples)?;
 
     let final_state = &result.final_state;

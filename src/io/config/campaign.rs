@@ -261,14 +261,27 @@ impl CampaignConfig {
     /// `ignition_epoch` when later (so a plan past the data's end is refused when the
     /// models load, before any coast: issue 28 item 3), then the final coast and
     /// `tail_s` (the end of life's span).
-    pub fn end_bound(&self, ctx: &str, start: hifitime::Epoch, tail_s: f64) -> Result<hifitime::Epoch> {
+    pub fn end_bound(
+        &self,
+        ctx: &str,
+        start: hifitime::Epoch,
+        tail_s: f64,
+    ) -> Result<hifitime::Epoch> {
         use hifitime::Duration;
         let mut t = start;
         for (i, b) in self.burns.iter().enumerate() {
-            for (key, text) in [("not_before", &b.not_before), ("ignition_epoch", &b.ignition_epoch)] {
+            for (key, text) in [
+                ("not_before", &b.not_before),
+                ("ignition_epoch", &b.ignition_epoch),
+            ] {
                 if let Some(text) = text {
                     let e = crate::time::parse_epoch(text).map_err(|e| {
-                        ApsisError::invalid(ctx, format!("campaign.burns[{i}].{key}"), text, e.to_string())
+                        ApsisError::invalid(
+                            ctx,
+                            format!("campaign.burns[{i}].{key}"),
+                            text,
+                            e.to_string(),
+                        )
                     })?;
                     t = t.max(e);
                 }
@@ -277,7 +290,9 @@ impl CampaignConfig {
                 self.wait_after_s(i) + 12000.0 + b.duration_s.unwrap_or(3000.0),
             );
         }
-        Ok(t + Duration::from_seconds(self.final_coast_s.unwrap_or(self.checkout_interval_s) + tail_s))
+        Ok(t + Duration::from_seconds(
+            self.final_coast_s.unwrap_or(self.checkout_interval_s) + tail_s,
+        ))
     }
 
     /// Range and consistency checks; `ctx` names the file.
