@@ -383,10 +383,26 @@ pub fn measure_samples(samples: &[SpacecraftState], window_s: f64) -> Result<Mea
         ApsisError::Numerical("orbit measure: no samples in the averaging window".into())
     })?;
     let t0 = first.epoch.to_time_scale(TimeScale::TAI);
-    let (mut wsum, mut a, mut ex, mut ey) = (0.0, 0.0, 0.0, 0.0);
-    let mut used = 0usize;
+    let mut points = Vec::new();
     for s in samples {
         let t_s = (s.epoch.to_time_scale(TimeScale::TAI) - t0).to_seconds();
+        if t_s > window_s * (1.0 + 1e-9) {
+            break;
+        }
+        points.push((t_s, MeanOrbit::point(s)?));
+    }
+    measure_points(&points, window_s)
+}
+
+/// [`measure_samples`] from the samples' point values already computed: `(t_s, point)`
+/// with `t_s` the time after the first sample, s (a caller that measures at many epochs
+/// of one coast converts each sample once).
+pub fn measure_points(points: &[(f64, MeanOrbit)], window_s: f64) -> Result<MeanOrbit> {
+    let (mut wsum, mut a, mut ex, mut ey) = (0.0, 0.0, 0.0, 0.0);
+    let mut used = 0usize;
+    let t0 = points.first().map_or(0.0, |p| p.0);
+    for (t, m) in points {
+        let t_s = t - t0;
         if t_s > window_s * (1.0 + 1e-9) {
             break;
         }
@@ -394,7 +410,6 @@ pub fn measure_samples(samples: &[SpacecraftState], window_s: f64) -> Result<Mea
         if w <= 0.0 {
             continue;
         }
-        let m = MeanOrbit::point(s)?;
         wsum += w;
         a += w * m.sma_km;
         ex += w * m.ex;

@@ -204,7 +204,7 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         // 30 s): 6 cm at the optimum, 0.87 m at the largest iterate (iteration 3; why an
         // iterate shows more than the integrator budget's centimetres is not known yet).
         // The gate itself is the semi-major-axis effect against 0.6 of the tolerance.
-        assert!(v.implied_sma_difference_km <= v.state_tolerance_km, "{v:?}");
+        assert!(v.orbit_difference_km <= v.orbit_tolerance_km, "{v:?}");
         assert!(
             v.max_state_difference_m < 2.0,
             "iteration {}: {} m",

@@ -49,10 +49,10 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
         "{} m",
         v.max_state_difference_m
     );
-    assert!(
-        v.implied_sma_difference_km < 0.1 * v.state_tolerance_km,
-        "{v:?}"
-    );
+    // The orbits flown (|da| + a |de| at the cut-offs, blind to the phase) agree closer
+    // still: 3.7 cm seen, against the 6 m the gate allows.
+    assert!(v.orbit_difference_km < 3e-4, "{v:?}");
+    assert!(v.orbit_difference_km < 0.05 * v.orbit_tolerance_km, "{v:?}");
     // Check 3: the least measured perigee is the start orbit's, the problem's stated
     // 506 km (105 m lower as measured; the initial state is set from Brouwer point elements),
     // before burn 1; the greatest measured apogee is the target's 563 km.
@@ -110,7 +110,7 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
     assert!(!v_late.passed);
     let why = v_late.failure.clone().unwrap();
     assert!(
-        why.contains("chain and the independent re-flight differ"),
+        why.contains("chain and the independent re-flight fly orbits"),
         "{why}"
     );
     // The same shift in the plan itself: the final orbit misses the target.

@@ -95,7 +95,7 @@ pub const REL_TOL: f64 = 1e-12;
 /// Absolute tolerance of the re-flight's DOP853 (km, km/s).
 pub const ABS_TOL: f64 = 1e-12;
 /// Longest step of the re-flight, s.
-pub const MAX_STEP_S: f64 = 30.0;
+pub const MAX_STEP_S: f64 = 60.0;
 /// Spacing of the re-flight's samples (the band check), s.
 pub const SAMPLE_STEP_S: f64 = 30.0;
 /// Spacing of the measured band check along the trajectory, orbits.
@@ -160,10 +160,14 @@ pub struct Verification {
     pub max_state_difference_m: f64,
     /// Largest velocity difference there, m/s.
     pub max_velocity_difference_m_s: f64,
-    /// Largest semi-major-axis effect of the two, km (check 1).
-    pub implied_sma_difference_km: f64,
+    /// Largest along-track part of the position difference, m: the phase, which no goal
+    /// depends on (module docs, check 1; reported, not gated).
+    pub max_along_track_difference_m: f64,
+    /// Largest difference of the orbits flown, `|da| + a |de|` of the osculating elements at a
+    /// cut-off, km (check 1).
+    pub orbit_difference_km: f64,
     /// Its tolerance, km: `(1 - 0.4)` of the target tolerance.
-    pub state_tolerance_km: f64,
+    pub orbit_tolerance_km: f64,
     /// Largest difference between a re-flown and a chained residual or objective
     /// (scaled units; check 2).
     pub largest_residual_difference: f64,
@@ -220,9 +224,6 @@ struct Flown {
     before: SpacecraftState,
     /// State at cut-off.
     end: SpacecraftState,
-    /// Ignition and cut-off.
-    ignition: Epoch,
-    cutoff: Epoch,
     duration_s: f64,
     /// Finite-burn delta-V, m/s.
     delta_v_ms: f64,
@@ -233,109 +234,215 @@ struct Flown {
 /// The whole re-flight.
 struct Reflight {
     burns: Vec<Flown>,
-    /// Measured orbit of the initial state.
-    start: MeanOrbit,
+    /// Measured orbit of the initial state (plans only: the iterate checks do not read it).
+    start: Option<MeanOrbit>,
     /// Measured final orbit (after the final coast).
     final_mean: MeanOrbit,
     /// State at the last cut-off.
     end: SpacecraftState,
-    /// Samples from the initial state to the start of the final window.
+    /// Samples from the initial state to the epoch of the final orbit (plans only).
     samples: Vec<SpacecraftState>,
+    /// The measured orbit along the trajectory (plans only, module docs, check 3): at every
+    /// sample of every burn-free coast, the start, every cut-off and the final orbit.
+    band: Vec<(MeanOrbit, Epoch)>,
 }
 
-fn measured(prop: &Propagator, s: &SpacecraftState) -> Result<MeanOrbit> {
-    Ok(orbit_measure::measure(prop, s)?.orbit)
+/// How much of the re-flight a check needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Level {
+    /// Checks 1 and 2: the cut-off states and the orbits measured after them.
+    Iterate,
+    /// All five: also the samples and the measured orbit along every coast.
+    Plan,
 }
 
-/// Re-flies `plan` (module docs). `sampled`: keep the samples (the band check).
-fn reflight(model: &CampaignModel, plan: &Plan, sampled: bool) -> Result<Reflight> {
+/// The measured orbit of `from` and, for `until` after its epoch, at every sample of the
+/// burn-free coast from `from` before `until` (module docs, check 3): one coast of the
+/// independent propagator, sampled at the measure's own step
+/// ([`orbit_measure::SAMPLES_PER_ORBIT`]) and flown one window past `until`, each sample
+/// converted to its point value once. At `from` this is [`orbit_measure::measure`]: the
+/// same coast, the same samples.
+fn measurement_coast(
+    prop: &Propagator,
+    from: &SpacecraftState,
+    until: Epoch,
+) -> Result<Vec<(MeanOrbit, Epoch)>> {
+    let w_s = orbit_measure::window_s(from)?;
+    let step_s = w_s / (orbit_measure::WINDOW_ORBITS * orbit_measure::SAMPLES_PER_ORBIT as f64);
+    let gap_s = (until - from.epoch).to_seconds().max(0.0);
+    // A point's own window (its osculating period) may exceed the first one by the J2
+    // swing of the period, a few parts in a thousand: one per cent of margin.
+    let margin_s = if gap_s > 0.0 { 0.01 * w_s } else { 0.0 };
+    let run = prop.propagate(
+        from,
+        from.epoch + Duration::from_seconds(gap_s + w_s + margin_s),
+        &[],
+        Some(step_s),
+    )?;
+    let t0 = from.epoch.to_time_scale(hifitime::TimeScale::TAI);
+    let points = run
+        .samples
+        .iter()
+        .map(|x| {
+            Ok((
+                (x.epoch.to_time_scale(hifitime::TimeScale::TAI) - t0).to_seconds(),
+                MeanOrbit::point(x)?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let first = orbit_measure::measure_points(&points, w_s)?;
+    let mut out = vec![(first, from.epoch)];
+    for (j, x) in run.samples.iter().enumerate().skip(1) {
+        if x.epoch >= until {
+            break;
+        }
+        let w = orbit_measure::window_s(x)?;
+        out.push((orbit_measure::measure_points(&points[j..], w)?, x.epoch));
+    }
+    Ok(out)
+}
+
+/// Re-flies `plan` (module docs). The flight from burn to burn is sequential; each
+/// measurement coast starts as soon as its state is flown, beside the flight.
+fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight> {
     let prop = independent_propagator(&model.propagator);
+    let sampled = level == Level::Plan;
     let step = sampled.then_some(SAMPLE_STEP_S);
-    let mut state = model.initial;
-    let mut samples = Vec::new();
-    let mut flown = Vec::with_capacity(plan.len());
-    for k in 0..plan.len() {
-        let ignition = plan.ignition(k).max(state.epoch);
-        let cutoff = ignition + Duration::from_seconds(plan.durations_s[k]);
-        let duration_s = (cutoff - ignition).to_seconds();
-        let burns: Vec<ScheduledBurn> = if duration_s > 0.0 {
-            vec![ScheduledBurn {
-                start: ignition,
-                duration_s,
-                source: model.source(&plan.slots[k]),
-            }]
-        } else {
-            Vec::new()
+    let n = plan.len();
+    // Slots 0..n: after burn k; n: the final orbit; n + 1: the start.
+    let coasts: Vec<std::sync::Mutex<Option<Result<Vec<(MeanOrbit, Epoch)>>>>> =
+        (0..n + 2).map(|_| std::sync::Mutex::new(None)).collect();
+    let flight = rayon::scope(|scope| -> Result<_> {
+        let measure = |slot: usize, from: SpacecraftState, until: Epoch| {
+            let (prop, cell) = (&prop, &coasts[slot]);
+            scope.spawn(move |_| {
+                let r = measurement_coast(prop, &from, until);
+                if let Ok(mut c) = cell.lock() {
+                    *c = Some(r);
+                }
+            });
         };
-        let run = prop.propagate(&state, cutoff, &burns, step)?;
-        samples.extend(run.samples);
-        let delta_v_ms = run.burns.first().map_or(0.0, |b| b.delta_v_ms);
-        flown.push((
-            state,
-            run.final_state,
-            ignition,
-            cutoff,
+        if sampled {
+            measure(n + 1, model.initial, plan.ignition(0));
+        }
+        let mut state = model.initial;
+        let mut samples = Vec::new();
+        let mut flown = Vec::with_capacity(n);
+        for k in 0..n {
+            let ignition = plan.ignition(k).max(state.epoch);
+            let cutoff = ignition + Duration::from_seconds(plan.durations_s[k]);
+            let duration_s = (cutoff - ignition).to_seconds();
+            let burns: Vec<ScheduledBurn> = if duration_s > 0.0 {
+                vec![ScheduledBurn {
+                    start: ignition,
+                    duration_s,
+                    source: model.source(&plan.slots[k]),
+                }]
+            } else {
+                Vec::new()
+            };
+            let run = prop.propagate(&state, cutoff, &burns, step)?;
+            samples.extend(run.samples);
+            let delta_v_ms = run.burns.first().map_or(0.0, |b| b.delta_v_ms);
+            let end = run.final_state;
+            let until = if !sampled {
+                end.epoch
+            } else if k + 1 < n {
+                plan.ignition(k + 1).max(end.epoch)
+            } else {
+                end.epoch + Duration::from_seconds(model.final_coast_s)
+            };
+            measure(k, end, until);
+            flown.push((state, end, duration_s, delta_v_ms));
+            state = end;
+        }
+        // The final orbit: the final coast, then its window.
+        let at = prop.propagate(
+            &state,
+            state.epoch + Duration::from_seconds(model.final_coast_s),
+            &[],
+            step,
+        )?;
+        samples.extend(at.samples);
+        measure(n, at.final_state, at.final_state.epoch);
+        Ok((flown, state, samples))
+    });
+    let (flown, end, samples) = flight?;
+    let mut measured = coasts
+        .into_iter()
+        .map(|c| {
+            c.into_inner()
+                .ok()
+                .flatten()
+                .unwrap_or_else(|| Ok(Vec::new()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let first = |m: &[(MeanOrbit, Epoch)]| {
+        m.first().map(|p| p.0).ok_or_else(|| {
+            ApsisError::Numerical("verification: an orbit was not measured".into())
+        })
+    };
+    let start = if sampled {
+        Some(first(&measured[n + 1])?)
+    } else {
+        None
+    };
+    let final_mean = first(&measured[n])?;
+    let mut burns = Vec::with_capacity(n);
+    for (k, (before, end, duration_s, delta_v_ms)) in flown.into_iter().enumerate() {
+        burns.push(Flown {
+            before,
+            end,
             duration_s,
             delta_v_ms,
-        ));
-        state = run.final_state;
+            after: first(&measured[k])?,
+        });
     }
-    let end = state;
-    // The final orbit: the final coast, then the window (sampled for the band).
-    let at = prop.propagate(
-        &end,
-        end.epoch + Duration::from_seconds(model.final_coast_s),
-        &[],
-        step,
-    )?;
-    samples.extend(at.samples);
-    // Every post-burn orbit, the start and the final orbit, measured in parallel.
-    let mut to_measure: Vec<SpacecraftState> = flown.iter().map(|f| f.1).collect();
-    to_measure.push(at.final_state);
-    to_measure.push(model.initial);
-    let orbits = to_measure
-        .par_iter()
-        .map(|s| measured(&prop, s))
-        .collect::<Result<Vec<_>>>()?;
-    let burns = flown
-        .into_iter()
-        .zip(&orbits)
-        .map(
-            |((before, end, ignition, cutoff, duration_s, delta_v_ms), after)| Flown {
-                before,
-                end,
-                ignition,
-                cutoff,
-                duration_s,
-                delta_v_ms,
-                after: *after,
-            },
-        )
-        .collect();
+    let band = if sampled {
+        measured.drain(..).flatten().collect()
+    } else {
+        Vec::new()
+    };
     Ok(Reflight {
         burns,
-        start: orbits[orbits.len() - 1],
-        final_mean: orbits[orbits.len() - 2],
+        start,
+        final_mean,
         end,
         samples,
+        band,
     })
 }
 
-/// Semi-major-axis effect of a state difference (vis-viva differential, module docs), km.
-fn sma_effect_km(s: &SpacecraftState, dr_km: f64, dv_kms: f64) -> f64 {
-    let r = s.position_km.norm();
-    let v = s.velocity_kms.norm();
-    let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
-    2.0 * (a / r).powi(2) * dr_km + 2.0 * a * a * v * dv_kms / MU_EARTH_KM3S2
+/// Two-body osculating semi-major axis, km, and eccentricity vector of a state.
+fn osculating_orbit(s: &SpacecraftState) -> (f64, Vector3<f64>) {
+    let (r, v) = (s.position_km, s.velocity_kms);
+    let rn = r.norm();
+    let a = 1.0 / (2.0 / rn - v.norm_squared() / MU_EARTH_KM3S2);
+    let e = ((v.norm_squared() - MU_EARTH_KM3S2 / rn) * r - r.dot(&v) * v) / MU_EARTH_KM3S2;
+    (a, e)
+}
+
+/// How far apart the orbits of two states are (module docs, check 1), km:
+/// `|a_1 - a_2| + a |e_1 - e_2|` of their osculating elements, a bound on the difference of
+/// either apsis radius `a (1 -+ e)` that also counts a turn of the line of apsides. A
+/// state moved along its own orbit (a phase difference) keeps `a` and `e`.
+fn orbit_difference_km(x: &SpacecraftState, y: &SpacecraftState) -> f64 {
+    let (a1, e1) = osculating_orbit(x);
+    let (a2, e2) = osculating_orbit(y);
+    (a1 - a2).abs() + 0.5 * (a1 + a2) * (e1 - e2).norm()
+}
+
+/// The component of `y - x` along the track of `x` (`h x r` direction), km.
+fn along_track_km(x: &SpacecraftState, y: &SpacecraftState) -> f64 {
+    let r = x.position_km;
+    let h = r.cross(&x.velocity_kms);
+    let t = h.cross(&r).normalize();
+    (y.position_km - x.position_km).dot(&t)
 }
 
 /// Osculating perigee and apogee altitudes `a (1 -+ e) - R_e` of a state, km.
 fn osculating_apsides_km(s: &SpacecraftState) -> (f64, f64) {
-    let (r, v) = (s.position_km, s.velocity_kms);
-    let rn = r.norm();
-    let a = 1.0 / (2.0 / rn - v.norm_squared() / MU_EARTH_KM3S2);
-    let e: Vector3<f64> =
-        ((v.norm_squared() - MU_EARTH_KM3S2 / rn) * r - r.dot(&v) * v) / MU_EARTH_KM3S2;
+    let (a, e) = osculating_orbit(s);
     let e = e.norm();
     (a * (1.0 - e) - R_EARTH_KM, a * (1.0 + e) - R_EARTH_KM)
 }
@@ -380,48 +487,11 @@ fn largest_difference(a: &Evaluation, b: &Evaluation) -> f64 {
 type Extreme = (f64, Epoch);
 
 /// The band along the trajectory (module docs, check 3): the least measured perigee and
-/// the greatest measured apogee, with their epochs.
-fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extreme)> {
-    let prop = independent_propagator(&model.propagator);
-    let s = &f.samples;
-    let burning = |t: Epoch| {
-        f.burns
-            .iter()
-            .any(|b| b.duration_s > 0.0 && t > b.ignition && t < b.cutoff)
-    };
-    let period_s = orbit_measure::anomalistic_period_s(&model.initial)?;
-    let every = ((MEASURE_GRID_ORBITS * period_s / SAMPLE_STEP_S).round() as usize).max(1);
-    let last_epoch = s.last().map_or(model.initial.epoch, |x| x.epoch);
-    let grid: Vec<usize> = (0..s.len())
-        .step_by(every)
-        .filter(|&i| !burning(s[i].epoch))
-        .collect();
-    let mut points: Vec<(MeanOrbit, Epoch)> = grid
-        .par_iter()
-        .map(|&i| {
-            let w = orbit_measure::window_s(&s[i])?;
-            let end = s[i].epoch + Duration::from_seconds(w);
-            let burn_free = !f
-                .burns
-                .iter()
-                .any(|b| b.duration_s > 0.0 && b.cutoff > s[i].epoch && b.ignition < end);
-            let orbit = if burn_free && end <= last_epoch {
-                orbit_measure::measure_samples(&s[i..], w)?
-            } else {
-                measured(&prop, &s[i])?
-            };
-            Ok((orbit, s[i].epoch))
-        })
-        .collect::<Result<_>>()?;
-    points.extend(f.burns.iter().map(|b| (b.after, b.cutoff)));
-    points.push((
-        f.final_mean,
-        f.end.epoch + Duration::from_seconds(model.final_coast_s),
-    ));
-    points.push((f.start, model.initial.epoch));
+/// the greatest measured apogee of the re-flight's measured points, with their epochs.
+fn band_extremes(model: &CampaignModel, f: &Reflight) -> (Extreme, Extreme) {
     let first = (f64::INFINITY, model.initial.epoch);
     let (mut lo, mut hi) = (first, (f64::NEG_INFINITY, model.initial.epoch));
-    for (o, t) in &points {
+    for (o, t) in &f.band {
         let a = o.apsides();
         if a.perigee_alt_km < lo.0 {
             lo = (a.perigee_alt_km, *t);
@@ -430,29 +500,31 @@ fn band_extremes(model: &CampaignModel, f: &Reflight) -> Result<(Extreme, Extrem
             hi = (a.apogee_alt_km, *t);
         }
     }
-    Ok((lo, hi))
+    (lo, hi)
 }
 
 /// Burn `k`'s goal: the stated target carried back through the re-flight (module docs,
 /// check 5), the factor on `da/dt` of its rate (1 for the semi-major axis, 2 for an
 /// apsis altitude) and the re-flight's change of the goal quantity across the burn, km.
-fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (Goal, f64, f64) {
+fn stated_goal(
+    model: &CampaignModel,
+    plan: &Plan,
+    f: &Reflight,
+    k: usize,
+) -> Result<(Goal, f64, f64)> {
     let t = &model.target;
     let b = &f.burns[k];
-    let before = if k == 0 {
-        f.start
-    } else {
-        f.burns[k - 1].after
-    }
-    .apsides();
-    let after = b.after.apsides();
-    let fin = f.final_mean.apsides();
-    let apsis = controlled_apsis(plan.slots[k].burn_type);
     let before_orbit = if k == 0 {
-        f.start
+        f.start.ok_or_else(|| {
+            ApsisError::Numerical("verification: the start orbit was not measured".into())
+        })?
     } else {
         f.burns[k - 1].after
     };
+    let before = before_orbit.apsides();
+    let after = b.after.apsides();
+    let fin = f.final_mean.apsides();
+    let apsis = controlled_apsis(plan.slots[k].burn_type);
     let (q_before, q_after, h_burn, q_final, q_target) = match apsis {
         Apsis::Perigee => (
             before.perigee_alt_km,
@@ -473,14 +545,14 @@ fn stated_goal(model: &CampaignModel, plan: &Plan, f: &Reflight, k: usize) -> (G
     let near_kink = (q_after - h_burn).abs() < crate::campaign::CIRCULARISATION_BAND_KM;
     if near_kink || (last && t.is_circular()) {
         let goal = b.after.sma_km + (t.sma_km() - f.final_mean.sma_km);
-        (Goal::SmaKm(goal), 1.0, b.after.sma_km - before_orbit.sma_km)
+        Ok((Goal::SmaKm(goal), 1.0, b.after.sma_km - before_orbit.sma_km))
     } else {
         let goal = q_after + (q_target - q_final);
         let g = match apsis {
             Apsis::Perigee => Goal::PerigeeAltKm(goal),
             Apsis::Apogee => Goal::ApogeeAltKm(goal),
         };
-        (g, 2.0, q_after - q_before)
+        Ok((g, 2.0, q_after - q_before))
     }
 }
 
@@ -494,7 +566,7 @@ fn redesign(
 ) -> Result<BurnCheck> {
     let b = &f.burns[k];
     let tol_km = model.target.tolerance_km;
-    let (goal, factor, measured_change_km) = stated_goal(model, plan, f, k);
+    let (goal, factor, measured_change_km) = stated_goal(model, plan, f, k)?;
     // Gauss: da/dt = 2 a^2 v (F/m) / mu at the mean thrust acceleration of the burn.
     let s = &b.before;
     let r = s.position_km.norm();
@@ -550,16 +622,15 @@ fn against_chain(
     chained: &CampaignRun,
     f: &Reflight,
 ) -> Result<(Verification, CampaignRun)> {
-    let (mut dr_km, mut dv_kms, mut da_km) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut dr_km, mut dv_kms, mut dt_km, mut da_km) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for (c, r) in chained.burns.iter().zip(&f.burns) {
         let c = c.end_state.ok_or_else(|| {
             ApsisError::Numerical("verification: a chained burn has no end state".into())
         })?;
-        let dr = (c.position_km - r.end.position_km).norm();
-        let dv = (c.velocity_kms - r.end.velocity_kms).norm();
-        dr_km = dr_km.max(dr);
-        dv_kms = dv_kms.max(dv);
-        da_km = da_km.max(sma_effect_km(&r.end, dr, dv));
+        dr_km = dr_km.max((c.position_km - r.end.position_km).norm());
+        dv_kms = dv_kms.max((c.velocity_kms - r.end.velocity_kms).norm());
+        dt_km = dt_km.max(along_track_km(&r.end, &c).abs());
+        da_km = da_km.max(orbit_difference_km(&c, &r.end));
     }
     let reflown = as_run(model, chained, f)?;
     let diff = largest_difference(&model.evaluation(chained), &model.evaluation(&reflown));
@@ -568,7 +639,7 @@ fn against_chain(
     let final_miss_km = (fin.perigee_alt_km - t.perigee_alt_km)
         .abs()
         .max((fin.apogee_alt_km - t.apogee_alt_km).abs());
-    let state_tolerance_km = (1.0 - FEASIBILITY_FRACTION_OF_TOLERANCE) * t.tolerance_km;
+    let orbit_tolerance_km = (1.0 - FEASIBILITY_FRACTION_OF_TOLERANCE) * t.tolerance_km;
     let (olo, ohi) = f
         .samples
         .iter()
@@ -588,14 +659,15 @@ fn against_chain(
             },
         );
     let mut failure = None;
-    if da_km > state_tolerance_km {
+    if da_km > orbit_tolerance_km {
         failure = Some(format!(
-            "the loop's chain and the independent re-flight differ by {:.3} m / {:.3e} m/s at a \
-             cut-off, {:.4} km of semi-major axis, more than the {:.4} km tolerance",
+            "the loop's chain and the independent re-flight fly orbits {:.4} km apart at a \
+             cut-off (|da| + a |de|; states {:.3} m / {:.3e} m/s apart), more than the {:.4} \
+             km tolerance",
+            da_km,
             1e3 * dr_km,
             1e3 * dv_kms,
-            da_km,
-            state_tolerance_km
+            orbit_tolerance_km
         ));
     } else if diff > settings.tol_feasibility {
         failure = Some(format!(
@@ -608,8 +680,9 @@ fn against_chain(
         level: "iterate".into(),
         max_state_difference_m: 1e3 * dr_km,
         max_velocity_difference_m_s: 1e3 * dv_kms,
-        implied_sma_difference_km: da_km,
-        state_tolerance_km,
+        max_along_track_difference_m: 1e3 * dt_km,
+        orbit_difference_km: da_km,
+        orbit_tolerance_km,
         largest_residual_difference: diff,
         min_alt_km: None,
         min_alt_utc: None,
@@ -639,7 +712,7 @@ pub fn verify_iterate(
     p: &[f64],
 ) -> Result<Verification> {
     let plan = problem.plan.with_vector(p);
-    let (chained, f) = rayon::join(|| problem.run(p), || reflight(&problem.model, &plan, false));
+    let (chained, f) = rayon::join(|| problem.run(p), || reflight(&problem.model, &plan, Level::Iterate));
     Ok(against_chain(&problem.model, settings, &chained?, &f?)?.0)
 }
 
@@ -650,7 +723,7 @@ pub fn verify_plan(
     settings: &VerifySettings,
     plan: &Plan,
 ) -> Result<Verification> {
-    let (chained, f) = rayon::join(|| model.simulate(plan), || reflight(model, plan, true));
+    let (chained, f) = rayon::join(|| model.simulate(plan), || reflight(model, plan, Level::Plan));
     verified_against(model, settings, plan, &chained?, f?)
 }
 
@@ -663,7 +736,7 @@ pub fn verify_plan_against(
     plan: &Plan,
     chained: &CampaignRun,
 ) -> Result<Verification> {
-    verified_against(model, settings, plan, chained, reflight(model, plan, true)?)
+    verified_against(model, settings, plan, chained, reflight(model, plan, Level::Plan)?)
 }
 
 fn verified_against(
@@ -678,17 +751,11 @@ fn verified_against(
     let firing: Vec<usize> = (0..plan.len())
         .filter(|&k| f.burns[k].duration_s > 0.0)
         .collect();
-    let (band, burns) = rayon::join(
-        || band_extremes(model, &f),
-        || {
-            firing
-                .par_iter()
-                .map(|&k| redesign(model, settings, plan, &f, k))
-                .collect::<Result<Vec<_>>>()
-        },
-    );
-    let (lo, hi) = band?;
-    let burns = burns?;
+    let (lo, hi) = band_extremes(model, &f);
+    let burns = firing
+        .par_iter()
+        .map(|&k| redesign(model, settings, plan, &f, k))
+        .collect::<Result<Vec<_>>>()?;
     v.min_alt_km = Some(lo.0);
     v.min_alt_utc = Some(crate::time::format_iso_utc(lo.1));
     v.max_alt_km = Some(hi.0);
