@@ -142,12 +142,7 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         assert!(fin.ecc < 1e-7 && (fin.sma_km - r2).abs() < 1e-3, "{fin:?}");
     }
     // The bound (issue 10, item 3): the Jacobi bound in the full model. The plan's
-    // finite-burn delta-V and fuel must not beat it. Its gap is what the derivation leaves
-    // out (bound.rs module docs): the eccentricity change an energy argument does not see
-    // (two-body: 25.79 m/s Hohmann against 25.72 m/s from energy alone, 0.3 %), the spread
-    // of C over the states the burn-end measure admits (1.2e-3 of the 0.18 km^2/s^2 rise,
-    // 0.7 %) and the perturbation budget (2e-4, 0.1 %): at most 1.1 %.
-    const BOUND_FRACTION: f64 = 0.011;
+    // finite-burn delta-V and fuel must not beat it.
     let lb = &r.lower_bound;
     assert!(
         r.evaluation.total_delta_v_ms >= lb.bound_delta_v_total_m_s,
@@ -160,10 +155,42 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
         "{fuel} < bound {}",
         r.lower_bound_fuel_kg
     );
+    // How far above it a near-optimal plan may lie is what the derivation leaves out
+    // (bound.rs module docs), each term computed here from the run, none fitted to it:
+    // (a) the eccentricity change an energy argument does not see: the two-body
+    //     two-impulse minimum between the measured orbits less the two-body energy bound
+    //     `dE / v_p0` (dE = mu/2 (1/a_0 - 1/a_1), v_p0 the start perigee speed, the largest
+    //     speed a raise burns at);
+    // (b) the spread of C over the states the measured final orbit admits, and
+    // (c) the Sun, Moon and solar-pressure budget, both at the bound's rate V.
+    // The plan's own excess over the two-body minimum (J2, the finite arcs: about 0.1 %) is
+    // not in the sum, so a plan more than 0.1 % worse, or a bound looser than derived, fails.
+    // (The issue's 0.005 was never this derivation's figure: (b) alone is 0.7 %; going
+    // below it needs a tighter target set, which the window argument does not give.)
+    let (re, mu) = (apsis::constants::R_EARTH_KM, apsis::constants::MU_EARTH_KM3S2);
+    let (rp0, ra0) = (re + lb.start.perigee_alt_km, re + lb.start.apogee_alt_km);
+    let (rp1, ra1) = (re + lb.target.perigee_alt_km, re + lb.target.apogee_alt_km);
+    let energy_kms2 = 0.5 * mu * (2.0 / (rp0 + ra0) - 2.0 / (rp1 + ra1));
+    let v_p0 = (mu * (2.0 / rp0 - 2.0 / (rp0 + ra0))).sqrt();
+    let eccentricity_gap_m_s = lb.impulsive_delta_v_m_s - 1e3 * energy_kms2 / v_p0;
+    let j = &lb.jacobi;
+    let set_and_budget_m_s = 1e3
+        * (j.target_jacobi_max_km2s2 - j.target_jacobi_min_km2s2 + j.perturbation_budget_km2s2)
+        / j.max_relative_speed_kms;
+    let allowed_m_s = lb.bound_delta_v_total_m_s + eccentricity_gap_m_s + set_and_budget_m_s;
+    println!(
+        "bound {:.4} m/s + eccentricity {eccentricity_gap_m_s:.4} + set and budget \
+         {set_and_budget_m_s:.4} = {allowed_m_s:.4} m/s ({:.3} %); plan {:.4} m/s ({:.3} %)",
+        lb.bound_delta_v_total_m_s,
+        100.0 * (allowed_m_s / lb.bound_delta_v_total_m_s - 1.0),
+        r.evaluation.total_delta_v_ms,
+        100.0 * (r.evaluation.total_delta_v_ms / lb.bound_delta_v_total_m_s - 1.0)
+    );
+    assert!(eccentricity_gap_m_s > 0.0, "{eccentricity_gap_m_s}");
     assert!(
-        fuel <= (1.0 + BOUND_FRACTION) * r.lower_bound_fuel_kg,
-        "{fuel} vs bound {}",
-        r.lower_bound_fuel_kg
+        r.evaluation.total_delta_v_ms <= allowed_m_s,
+        "{} m/s above the bound plus what its derivation leaves out, {allowed_m_s} m/s",
+        r.evaluation.total_delta_v_ms
     );
     // With both orbits measured (no cut-off can time itself against the short-period
     // swing), the plan does not beat the two-body two-impulse figure between them: under

@@ -10,9 +10,11 @@
 //! cargo test --release --test suite -- --ignored optimize_table:: --nocapture
 //! ```
 //!
-//! Its checks: no exit 3 (a valid problem never ends in a numerical failure), no plan below
-//! its bound, the unaffordable target ends in exit 1 naming the reserve, and the poor seed
-//! lands within 0.01 kg of the bundled problem's optimum. The near-circular cases need burns
+//! Its checks: each case ends with the exit its header implies (1 naming the reserve for the
+//! unaffordable target and the short fuel load, 0 for every other, with status `converged`);
+//! every converged plan passes the independent verification on its target, lies above its
+//! Jacobi bound and within 1 % plus the cosine loss of the two-body two-impulse minimum; and
+//! the poor seed lands within 0.01 kg of the bundled problem's optimum. The near-circular cases need burns
 //! at any eccentricity and the new mean-orbit measure (issue 10, items 1-2).
 
 use std::path::{Path, PathBuf};
@@ -128,16 +130,61 @@ fn must_show_table() {
     println!("{}", markdown(&rows));
     let mut failures = Vec::new();
     for r in &rows {
-        match &r.outcome {
-            Err((3, msg)) => failures.push(format!("{}: exit 3: {msg}", r.label)),
-            Err(_) => {}
-            // The bound is on plans that reach the target; a refused one may stop short.
-            Ok(o) if o.exit_code == 0 => {
-                if o.evaluation.total_delta_v_ms < o.lower_bound.bound_delta_v_total_m_s {
-                    failures.push(format!("{}: below its bound", r.label));
-                }
+        // Every case's outcome is known from its header: two cannot keep the reserve (exit 1
+        // naming it), every other one is a feasible campaign that must converge (exit 0).
+        let expected_exit = match r.label {
+            "unaffordable target" | "short of fuel" => 1,
+            _ => 0,
+        };
+        let o = match &r.outcome {
+            Ok(o) => o,
+            Err((code, msg)) => {
+                failures.push(format!("{}: error exit {code}: {msg}", r.label));
+                continue;
             }
-            Ok(_) => {}
+        };
+        if o.exit_code != expected_exit {
+            failures.push(format!(
+                "{}: exit {} ({}), expected {expected_exit}",
+                r.label, o.exit_code, o.statement
+            ));
+            continue;
+        }
+        if expected_exit == 1 {
+            continue;
+        }
+        let e = &o.evaluation;
+        let lb = &o.lower_bound;
+        let tol = o.target.tolerance_km;
+        let v = o.verification.as_ref();
+        let checks = [
+            (o.status == "converged", format!("status {}", o.status)),
+            // The independent re-flight passed and lands on the target.
+            (
+                v.is_some_and(|v| v.passed && v.final_miss_km <= tol),
+                format!("verification {:?}", v.map(|v| (&v.failure, v.final_miss_km))),
+            ),
+            // No plan beats its Jacobi bound.
+            (
+                e.total_delta_v_ms >= lb.bound_delta_v_total_m_s,
+                format!("{} m/s below its bound {}", e.total_delta_v_ms, lb.bound_delta_v_total_m_s),
+            ),
+            // Nor is it far above the two-body two-impulse minimum: the finite arcs cost at
+            // most the naive cosine loss, J2 and the field about 0.1 % (bundled: +0.10 %);
+            // 1 % of the impulsive figure covers the field for any of these raises.
+            (
+                e.total_delta_v_ms
+                    <= 1.01 * lb.impulsive_delta_v_m_s + lb.cosine_loss_upper_estimate_m_s,
+                format!(
+                    "{} m/s against two-body {} + cosine loss {}",
+                    e.total_delta_v_ms, lb.impulsive_delta_v_m_s, lb.cosine_loss_upper_estimate_m_s
+                ),
+            ),
+        ];
+        for (ok, why) in checks {
+            if !ok {
+                failures.push(format!("{}: {why}", r.label));
+            }
         }
     }
     let fuel = |label: &str| {
@@ -185,7 +232,12 @@ fn short_of_fuel_is_exit_1_naming_the_reserve() {
     assert!(o.statement.contains("missed by"), "{}", o.statement);
     // The statement, the exit code and the report's violations agree.
     assert!(!o.evaluation.feasible());
-    assert!(o.baseline.is_some() || o.baseline_error.is_some());
+    // The hand design (the template) is evaluated beside it and cannot keep the reserve
+    // either: the fuel load is 33.5 kg short of it whatever the plan (fixture header), so its
+    // margin lies well below the 9 kg.
+    let hand = o.baseline.as_ref().unwrap_or_else(|| panic!("{:?}", o.baseline_error));
+    let margin = hand.margin_kg.expect("the hand design's margin");
+    assert!(margin < 9.0 - 20.0, "hand design margin {margin} kg");
 }
 
 /// Every fixture parses and validates (fast): a typo in a fixture fails here, not after

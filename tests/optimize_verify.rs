@@ -134,3 +134,90 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
         "{why}"
     );
 }
+
+/// The issue 24 must-show table: the bundled problem and two nobody tuned the optimizer on
+/// (`problems/fermi-2027-optimized.toml`, Fermi five years on with its own hand design;
+/// `tests/fixtures/optimize/raise-e-0.003.toml`, a generated template from e = 0.003), each
+/// optimized, with its equal-orbit plan where the template is a hand design and one trade
+/// point (the circular target 5 km higher), every plan's independent verification printed.
+/// Heavy (seven optimizations): run with
+/// `cargo test --release --test suite -- --ignored optimize_verify::verification_table --nocapture`.
+///
+/// What can fail, against references outside the optimizer: every plan passes the
+/// re-flight (orbits within `(1 - 0.4) tol` at every cut-off, residuals within the loop's
+/// feasibility tolerance, final orbit on the target within `tol`, band along the
+/// trajectory, every burn re-designed within `tol / (dq/dt)`); a raise's least measured
+/// perigee along the trajectory is the start orbit's (raising burns never lower it) within
+/// the drag decay before the first burn, and its greatest apogee is the target's within
+/// `tol` (a near-optimal raise does not overshoot); the largest state difference stays
+/// within the integrator budget (`docs/problem-file.md#integrator`: centimetres over a
+/// day) for these campaigns of under a day.
+#[test]
+#[ignore = "seven full-model optimizations (minutes); run with --ignored --nocapture"]
+fn verification_table() {
+    use apsis::optimize::{output, trade};
+    let cases = [
+        ("bundled", "problems/fermi-2022-optimized.toml"),
+        ("fermi 2027", "problems/fermi-2027-optimized.toml"),
+        ("raise e = 0.003", "tests/fixtures/optimize/raise-e-0.003.toml"),
+    ];
+    let mut table = String::new();
+    let mut failures = Vec::new();
+    for (label, path) in cases {
+        let problem = Problem::from_file(&root().join(path)).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let o = optimize::run_optimize(&problem, dir.path()).unwrap();
+        let s = optimize::setup(&problem).unwrap();
+        let tol = s.model.target.tolerance_km;
+        let up = o.target.perigee_alt_km.max(o.target.apogee_alt_km) + 5.0;
+        let point = trade::trade_point(&s, up, false).unwrap();
+        let mut plans: Vec<(String, verify::Verification, f64, f64)> = Vec::new();
+        let (p0, a1) = (o.evaluation.initial_orbit.perigee_alt_km, o.target.apogee_alt_km);
+        plans.push((format!("{label}: optimum"), o.verification.clone().unwrap(), p0, a1));
+        if let Some(v) = o.baseline.as_ref().and_then(|b| b.equal_orbit_verification.clone()) {
+            let a_hand = o.baseline.as_ref().unwrap().final_apogee_alt_km;
+            plans.push((format!("{label}: equal-orbit"), v, p0, a_hand));
+        }
+        plans.push((
+            format!("{label}: trade {up:.0} km"),
+            point.verification.clone().unwrap(),
+            p0,
+            up,
+        ));
+        let named: Vec<(&str, &verify::Verification)> =
+            plans.iter().map(|(n, v, _, _)| (n.as_str(), v)).collect();
+        table.push_str(&output::verification_markdown(&named));
+        for (name, v, start_perigee, target_apogee) in &plans {
+            let lo = v.min_alt_km.unwrap();
+            let hi = v.max_alt_km.unwrap();
+            let checks = [
+                (v.passed, format!("failed: {:?}", v.failure)),
+                (
+                    v.final_miss_km <= tol,
+                    format!("final miss {} km", v.final_miss_km),
+                ),
+                // Drag over the hour before the first burn: metres; the measure's own
+                // spread at one orbit: tens of metres.
+                (
+                    (lo - start_perigee).abs() < 0.2,
+                    format!("least perigee {lo} km against the start's {start_perigee} km"),
+                ),
+                (
+                    (hi - target_apogee).abs() <= tol,
+                    format!("greatest apogee {hi} km against the target's {target_apogee} km"),
+                ),
+                (
+                    v.max_state_difference_m < 1.0,
+                    format!("state difference {} m", v.max_state_difference_m),
+                ),
+            ];
+            for (ok, why) in checks {
+                if !ok {
+                    failures.push(format!("{name}: {why}"));
+                }
+            }
+        }
+    }
+    println!("{table}");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

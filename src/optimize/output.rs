@@ -393,7 +393,7 @@ pub fn iterations_markdown(log: &[IterationLog]) -> String {
 /// The verification figures of named plans as a Markdown table ([`super::verify`]).
 pub fn verification_markdown(plans: &[(&str, &super::Verification)]) -> String {
     let mut s = String::from(
-        "| Plan | Passed | Largest state difference (m) | Least measured perigee (km, UTC) | Greatest measured apogee (km, UTC) | Osculating range (km) | Final orbit (km) | Re-designed duration differences (s) |\n|---|---|---|---|---|---|---|---|\n",
+        "| Plan | Passed | Largest state difference (m) | Orbits apart, gated (m) | Least measured perigee (km, UTC) | Greatest measured apogee (km, UTC) | Osculating range (km) | Final orbit (km) | Re-designed duration differences (s) |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let opt = |x: Option<f64>, t: &Option<String>| {
         x.map_or("--".to_string(), |x| {
@@ -408,13 +408,14 @@ pub fn verification_markdown(plans: &[(&str, &super::Verification)]) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "| {name} | {} | {:.4} | {} | {} | {:.3} to {:.3} | {:.4} x {:.4} | {} |",
+            "| {name} | {} | {:.4} | {:.4} | {} | {} | {:.3} to {:.3} | {:.4} x {:.4} | {} |",
             if v.passed {
                 "yes".to_string()
             } else {
                 format!("NO: {}", v.failure.as_deref().unwrap_or(""))
             },
             v.max_state_difference_m,
+            1e3 * v.orbit_difference_km,
             opt(v.min_alt_km, &v.min_alt_utc),
             opt(v.max_alt_km, &v.max_alt_utc),
             v.osculating_min_alt_km,
@@ -628,7 +629,7 @@ pub fn markdown(r: &OptimizeReport) -> String {
     if !checked.is_empty() {
         let _ = writeln!(
             s,
-            "## Independent verification\n\nEach plan re-flown from the initial state by DOP853 at 1e-12 with 30 s steps (no segment cache), the band measured along the whole trajectory, every burn re-designed by the single-burn corrector to the stated target (module docs of `optimize::verify`).\n\n{}",
+            "## Independent verification\n\nEach plan re-flown from the initial state by DOP853 at 1e-12 with steps of at most 60 s (no segment cache; the loop coasts by Störmer-Cowell at 15 s), the band measured along the whole trajectory, every burn re-designed by the single-burn corrector to the stated target (module docs of `optimize::verify`).\n\n{}",
             verification_markdown(&checked)
         );
     }

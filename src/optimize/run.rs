@@ -219,9 +219,12 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let scp_plan = problem.plan.with_vector(&outcome.p);
     let scp_run = problem.run(&outcome.p)?;
     // Every plan this returns is verified in full ([`verify::verify_plan`]), with the model
-    // of the last pass (the calibrated surrogate).
-    let check = |plan: &Plan| verify::verify_plan(&model, &verify_settings(setup), plan);
-    let scp_check = check(&scp_plan)?;
+    // of the last pass (the calibrated surrogate), against the chain already simulated for
+    // it (the re-flight is the independent part; the chain is not simulated twice).
+    let check = |plan: &Plan, chain: &CampaignRun| {
+        verify::verify_plan_against(&model, &verify_settings(setup), plan, chain)
+    };
+    let scp_check = check(&scp_plan, &scp_run)?;
     // Polish with the targeter and keep it if it still meets every constraint and passes
     // the verification (or if the plan before it does not either).
     let (polish, polished) = if setup.config.polish {
@@ -241,7 +244,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         let ok = eval.max_violation() <= setup.scp.tol_feasibility
             || eval.max_violation() <= outcome.max_violation;
         if ok && prun.total_fuel_kg <= run.total_fuel_kg + 0.01 {
-            let pcheck = check(&pp)?;
+            let pcheck = check(&pp, &prun)?;
             if pcheck.passed || !verification.passed {
                 let end = prun
                     .burns

@@ -10,37 +10,60 @@
 //! (an ignition that overlaps the previous cut-off by solver round-off starts at that
 //! cut-off, as the plan's chain defines it), by a different integrator: DOP853 for coasts
 //! and burns alike at [`REL_TOL`] / [`ABS_TOL`] with steps of at most [`MAX_STEP_S`]
-//! (the loop: Störmer-Cowell coasts at 15 s, DOP853 burns at 1e-10 and 60 s; the step limit,
-//! not the tolerance, sets DOP853's accuracy in the 70x70 field,
-//! [`crate::propagate::PropagatorSettings`]), no segment cache, sampled every
-//! [`SAMPLE_STEP_S`]. The propagator starts a new integration at every ignition and
-//! cut-off whether it is given one span or several, so the re-flight is flown burn to
-//! burn from its own states. Every orbit it reports is measured again, on coasts of the
-//! same independent propagator ([`crate::orbit_measure::measure`]).
+//! (the loop: Störmer-Cowell coasts at 15 s, DOP853 burns at 1e-10 and 60 s), no segment
+//! cache, sampled every [`SAMPLE_STEP_S`]. The propagator starts a new integration at every
+//! ignition and cut-off whether it is given one span or several, so the re-flight is flown
+//! burn to burn from its own states. Every orbit it reports is measured again, on coasts of
+//! the same independent propagator ([`crate::orbit_measure::measure`]): one burn-free coast
+//! from each cut-off (and, for plans, from the initial state), flown beside the re-flight
+//! as soon as its state is known.
+//!
+//! **Its own error.** The step limit, not the tolerance, sets DOP853's accuracy in the 70x70
+//! field (`docs/problem-file.md#integrator`: past 60 s its error estimate misjudges the
+//! field's short wavelengths). Against DOP853 at 1e-13 / 15 s, the plan of the bundled problem
+//! (5.3 h) flown at 1e-12 / 60 s ends 1.1 mm away (0.1 mm of semi-major axis), at 1e-12 /
+//! 30 s 3.8 mm; the checkout-days plan (148 h, multi-day coasts) 3.8 cm and 25 cm, nearly
+//! all of it along the track (less than 0.1 mm of semi-major axis). 60 s is both the
+//! cheaper and the more accurate: half the steps, each at the same tolerance. The loop's
+//! chain, against the same reference: 5.4 cm and 1.8 m, again along the track (26 mm and
+//! 3.2 mm of semi-major axis). The re-flight's error is thus below a thousandth of the
+//! tolerance below; what check 1 sees is the loop's.
 //!
 //! ## What is checked, and the tolerances (`tol` = the target tolerance, 10 m bundled)
-//! 1. **The loop's chain is the campaign it stands for.** At every cut-off the chain's state
-//!    and the re-flight's differ by `dr` (position) and `dv` (velocity). Their largest
-//!    effect on the semi-major axis, from the vis-viva differential
-//!    `da = 2 (a/r)^2 dr + 2 a^2 v dv / mu`, must stay below
-//!    `(1 - 0.4) tol`: the loop calls a point feasible at 0.4 `tol`
+//! 1. **The loop's chain flies the orbits the re-flight flies.** At every cut-off, the
+//!    two-body osculating semi-major axis and eccentricity vector of the chain's state and
+//!    of the re-flight's give `d = |a_c - a_r| + a |e_c - e_r|`, a bound on the difference
+//!    of either apsis radius `a (1 -+ e)` that also counts a turn of the line of apsides;
+//!    `d` must stay below `(1 - 0.4) tol`: the loop calls a point feasible at 0.4 `tol`
 //!    ([`super::problem::FEASIBILITY_FRACTION_OF_TOLERANCE`]), so a chain that far from the
-//!    re-flight still meets `tol` in the re-flight.
+//!    re-flight still meets `tol` in the re-flight. *Why the orbits and not the states:*
+//!    every promise of a plan (the target, the band, the reserve) is a property of the orbit,
+//!    and none of the spacecraft's phase along it. Two integrators that differ by a
+//!    semi-major axis `da` drift apart along the track by `3/2 n da t`, so after days of
+//!    coast a harmless 3 mm of `da` is metres of position; the vis-viva differential of
+//!    the state difference's magnitudes (`2 (a/r)^2 |dr| + 2 a^2 v |dv| / mu`, this check
+//!    before issue 24's second round) treats that phase as a change of the orbit and failed
+//!    the checkout-days plan at 9.6 m where the orbits agree to millimetres. A phase error
+//!    that did matter would move a later burn on its orbit, and so the orbit after it,
+//!    which this check and check 2 compare at every later cut-off. The state difference and
+//!    its along-track part are reported (`max_state_difference_m`,
+//!    `max_along_track_difference_m`), not gated.
 //! 2. **The residuals.** The objective and every constraint row recomputed from the
 //!    re-flight (its fuel, its measured post-burn and final orbits, the reserve from its
 //!    final mass) agree with the chain's to the loop's feasibility tolerance
 //!    `tol_feasibility` (scaled units): a smaller disagreement cannot change whether the
 //!    point counts as feasible.
 //! 3. **The band, continuously** (plans only). Along the whole re-flight, from the initial
-//!    state to the epoch of the final orbit (after the final coast): the measured mean perigee and
-//!    apogee every [`MEASURE_GRID_ORBITS`] orbit (from the re-flight's own samples where
-//!    the two orbits that follow are burn-free, else on a burn-free coast of the
-//!    independent propagator from the re-flown state: the orbit the spacecraft is on at
-//!    that instant), at every cut-off and at the end; the least perigee and the greatest
-//!    apogee, with their epochs, must lie in the band within `tol` (the band's altitudes are
-//!    stated with the target's tolerance). The osculating extremes `a (1 -+ e) - R_e` over
-//!    every sample and cut-off are reported beside them (the band is a mean-orbit constraint, so they
-//!    do not gate).
+//!    state to the epoch of the final orbit (after the final coast): the measured mean
+//!    perigee and apogee at every sample of each burn-free coast (the measure's own
+//!    [`orbit_measure::SAMPLES_PER_ORBIT`] per orbit: about every 160 s at 563 km), each measured over
+//!    the two orbits that follow on the burn-free coast of the independent propagator from the
+//!    cut-off before it (the orbit the spacecraft is on at that instant; the same state the
+//!    re-flight reaches there, flown on without the next burn), at every cut-off and at the
+//!    end; the least perigee and the greatest apogee, with their epochs, must lie in the band
+//!    within `tol` (the band's altitudes are stated with the target's tolerance). The
+//!    osculating extremes `a (1 -+ e) - R_e` over every sample and cut-off are reported
+//!    beside them (the band is a mean-orbit constraint, so they do not gate).
 //! 4. **The stated goals** (plans only). The re-flight's measured final orbit meets the
 //!    target within `tol` on each apsis, and its reserve (the problem's deorbit model on the
 //!    re-flight's final orbit and mass) within `tol_feasibility` fuel units.
@@ -63,14 +86,18 @@
 //!
 //! ## Iterates and plans
 //! [`verify_iterate`] (checks 1 and 2) gates every candidate the SCvx engine would accept
-//! ([`crate::scp::ScpProblem::verify`]): an iterate is not yet feasible, so its band rows,
-//! target miss and reserve are the penalty's business, and a re-design to the stated goal
-//! would fail by the miss. [`verify_plan`] (all five) checks every plan returned: the
-//! optimum (before and after polish), the equal-orbit plan and every trade point. Measured on
-//! the bundled problem: the plan check takes 6.5-11 s wall on the shared 2-core machine
-//! (`tests/optimize_verify.rs` prints it); the iterate gate (no band grid, no re-design) was
-//! not timed on its own: the whole bundled test ran in about 2 minutes with it on a loaded
-//! machine.
+//! ([`crate::scp::ScpProblem::verify`]; the engine asks only after the candidate passed its
+//! ratio test, so no rejected candidate is re-flown): an iterate is not yet feasible, so its
+//! band rows, target miss and reserve are the penalty's business, and a re-design to the
+//! stated goal would fail by the miss. It flies the campaign and the final coast, and one
+//! measurement window after every cut-off and after the final coast. [`verify_plan`] (all
+//! five) checks every plan returned: the optimum (before and after polish), the equal-orbit
+//! plan and every trade point (and the robust plans); its measurement coasts run on to the
+//! next ignition, and the re-designs run in parallel. CPU time on the bundled problem
+//! (`/proc` user + system, the machine loaded): 0.15 s for the iterate gate and 0.73 s for
+//! the plan check, against 0.32 and 1.77 s with 30 s steps, a state-difference check and a
+//! fresh two-orbit coast for every grid point of the band; one loop evaluation (the chain,
+//! Störmer-Cowell) 0.05 s.
 
 use hifitime::{Duration, Epoch};
 use nalgebra::Vector3;
@@ -98,8 +125,6 @@ pub const ABS_TOL: f64 = 1e-12;
 pub const MAX_STEP_S: f64 = 60.0;
 /// Spacing of the re-flight's samples (the band check), s.
 pub const SAMPLE_STEP_S: f64 = 30.0;
-/// Spacing of the measured band check along the trajectory, orbits.
-pub const MEASURE_GRID_ORBITS: f64 = 0.125;
 
 /// What the verification needs besides the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -451,8 +476,12 @@ fn osculating_apsides_km(s: &SpacecraftState) -> (f64, f64) {
 /// replaced by the re-flight's.
 fn as_run(model: &CampaignModel, chained: &CampaignRun, f: &Reflight) -> Result<CampaignRun> {
     let mut run = chained.clone();
-    for (b, r) in run.burns.iter_mut().zip(&f.burns) {
-        let a = r.after.apsides();
+    let last = f.burns.len().saturating_sub(1);
+    for (k, (b, r)) in run.burns.iter_mut().zip(&f.burns).enumerate() {
+        // The chain's rows read the last burn's orbit as the final one, after the final
+        // coast (`CampaignModel::finish`); the re-flight's are read the same way (its orbit at
+        // the last cut-off is in the band, check 3).
+        let a = if k == last { f.final_mean } else { r.after }.apsides();
         b.perigee_alt_km = a.perigee_alt_km;
         b.apogee_alt_km = a.apogee_alt_km;
         b.end_state = Some(r.end);
@@ -729,7 +758,7 @@ pub fn verify_plan(
 
 /// [`verify_plan`] of `plan` against a run someone reported for it (`chained`, e.g. read
 /// back from a product file, or a run with a fault injected): check 1 then compares that
-/// run's states with the re-flight of `plan`.
+/// run's cut-off orbits with the re-flight of `plan`.
 pub fn verify_plan_against(
     model: &CampaignModel,
     settings: &VerifySettings,
