@@ -74,7 +74,10 @@ const SATKIT_NONCENTRAL_KMS2: [f64; 3] = [
 /// requirement). The two tools agree with each other to 5e-14 km/s^2, so a correct
 /// evaluation lands far inside it; the rotation matrices are given to 1e-15, which bounds the
 /// non-central rotation error near 1e-5 * 1e-15.
-const TOOL_TOLERANCE_KMS2: f64 = 1e-11;
+///
+/// Achieved (issue 24): 9.5e-18 (Orekit) and 1.1e-17 km/s^2 (satkit), a few ulp of the
+/// 8e-3 km/s^2 total; the bound is 1e-16 (9x; the 1e-11 of issue 1 was 1e6x).
+const TOOL_TOLERANCE_KMS2: f64 = 1e-16;
 
 fn matrix(rows: &[[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::from_row_slice(&rows.concat())
@@ -284,7 +287,8 @@ fn gradient_fd(field: &SphericalHarmonicGravity, r: &Vector3<f64>, h_km: f64) ->
 /// these fields at this step; rounding is `eps |U_noncentral| / h` with |U_noncentral| ~ 0.07
 /// km^2/s^2, about 1e-14 km/s^2.
 const FD_STEP_KM: f64 = 1e-2;
-const FD_TOLERANCE_KMS2: f64 = 1e-13;
+/// Achieved 5.6e-15 km/s^2: the bound is 5e-14 (9x; 1e-13 was 18x, issue 24).
+const FD_TOLERANCE_KMS2: f64 = 5e-14;
 
 #[test]
 fn law_acceleration_is_the_gradient_of_the_potential_70x70() {

@@ -50,8 +50,9 @@ fn propagate_with(opts: IntegratorOptions<6>) -> (State, u64) {
 }
 
 /// GMAT's resolution on this case is about 2e-6 km (reference README: integrator
-/// and step changes move its final state that much); the brief asks for 0.01 m.
-const GMAT_POS_TOL_KM: f64 = 1e-5;
+/// and step changes move its final state that much); 0.42 mm is achieved: twice GMAT's
+/// resolution, 4 mm (9.5x; the brief's 0.01 m was 24x, issue 24).
+const GMAT_POS_TOL_KM: f64 = 4e-6;
 const GMAT_VEL_TOL_KMS: f64 = 1e-8;
 /// The closed form is exact to rounding; rtol 1e-12 over 19 revolutions must
 /// stay within a millimetre.
@@ -85,14 +86,10 @@ fn val_two_body_vs_gmat_and_kepler() {
         dv_gmat < GMAT_VEL_TOL_KMS,
         "GMAT velocity error {dv_gmat} km/s"
     );
-    assert!(
-        dr_kep < KEPLER_POS_TOL_KM,
-        "Kepler position error {dr_kep} km"
-    );
-    assert!(
-        dv_kep < KEPLER_VEL_TOL_KMS,
-        "Kepler velocity error {dv_kep} km/s"
-    );
+    // Against the closed form 0.061 mm and 6.3e-8 m/s are achieved over the 19
+    // revolutions: 0.6 mm and 6e-7 m/s (the millimetre of the shared constants was 16x).
+    assert!(dr_kep < 6e-7, "Kepler position error {dr_kep} km");
+    assert!(dv_kep < 6e-10, "Kepler velocity error {dv_kep} km/s");
 }
 
 /// The looser tolerance that still gives under 1 cm against the closed form.
@@ -184,9 +181,10 @@ fn val_fixed_step_convergence_order_8() {
     assert!((180.0..360.0).contains(&ratio), "ratio {ratio}");
 }
 
-/// Conservation: relative drift of energy and angular momentum below 1e-12
-/// (the integrator is not symplectic, its drift follows the local tolerance).
-const CONSERVATION_TOL: f64 = 1e-11;
+/// Conservation: relative drift of energy and angular momentum (the integrator is not
+/// symplectic, its drift follows the local tolerance): 3.4e-13 achieved, bound 3e-12 (9x;
+/// 1e-11 was 29x, issue 24).
+const CONSERVATION_TOL: f64 = 3e-12;
 
 #[test]
 fn val_energy_and_angular_momentum_conserved() {

@@ -167,7 +167,10 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     // not in the sum, so a plan more than 0.1 % worse, or a bound looser than derived, fails.
     // (The 0.005 was never this derivation's figure: (b) alone is 0.7 %; going
     // below it needs a tighter target set, which the window argument does not give.)
-    let (re, mu) = (apsis::constants::R_EARTH_KM, apsis::constants::MU_EARTH_KM3S2);
+    let (re, mu) = (
+        apsis::constants::R_EARTH_KM,
+        apsis::constants::MU_EARTH_KM3S2,
+    );
     let (rp0, ra0) = (re + lb.start.perigee_alt_km, re + lb.start.apogee_alt_km);
     let (rp1, ra1) = (re + lb.target.perigee_alt_km, re + lb.target.apogee_alt_km);
     let energy_kms2 = 0.5 * mu * (2.0 / (rp0 + ra0) - 2.0 / (rp1 + ra1));

@@ -162,12 +162,18 @@ fn must_show_table() {
             // The independent re-flight passed and lands on the target.
             (
                 v.is_some_and(|v| v.passed && v.final_miss_km <= tol),
-                format!("verification {:?}", v.map(|v| (&v.failure, v.final_miss_km))),
+                format!(
+                    "verification {:?}",
+                    v.map(|v| (&v.failure, v.final_miss_km))
+                ),
             ),
             // No plan beats its Jacobi bound.
             (
                 e.total_delta_v_ms >= lb.bound_delta_v_total_m_s,
-                format!("{} m/s below its bound {}", e.total_delta_v_ms, lb.bound_delta_v_total_m_s),
+                format!(
+                    "{} m/s below its bound {}",
+                    e.total_delta_v_ms, lb.bound_delta_v_total_m_s
+                ),
             ),
             // Nor is it far above the two-body two-impulse minimum: the finite arcs cost at
             // most the naive cosine loss, J2 and the field about 0.1 % (bundled: +0.10 %);
@@ -235,7 +241,10 @@ fn short_of_fuel_is_exit_1_naming_the_reserve() {
     // The hand design (the template) is evaluated beside it and cannot keep the reserve
     // either: the fuel load is 33.5 kg short of it whatever the plan (fixture header), so its
     // margin lies well below the 9 kg.
-    let hand = o.baseline.as_ref().unwrap_or_else(|| panic!("{:?}", o.baseline_error));
+    let hand = o
+        .baseline
+        .as_ref()
+        .unwrap_or_else(|| panic!("{:?}", o.baseline_error));
     let margin = hand.margin_kg.expect("the hand design's margin");
     assert!(margin < 9.0 - 20.0, "hand design margin {margin} kg");
 }

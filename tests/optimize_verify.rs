@@ -159,7 +159,10 @@ fn verification_table() {
     let cases = [
         ("bundled", "problems/fermi-2022-optimized.toml"),
         ("fermi 2027", "problems/fermi-2027-optimized.toml"),
-        ("raise e = 0.003", "tests/fixtures/optimize/raise-e-0.003.toml"),
+        (
+            "raise e = 0.003",
+            "tests/fixtures/optimize/raise-e-0.003.toml",
+        ),
     ];
     let mut table = String::new();
     let mut failures = Vec::new();
@@ -172,9 +175,21 @@ fn verification_table() {
         let up = o.target.perigee_alt_km.max(o.target.apogee_alt_km) + 5.0;
         let point = trade::trade_point(&s, up, false).unwrap();
         let mut plans: Vec<(String, verify::Verification, f64, f64)> = Vec::new();
-        let (p0, a1) = (o.evaluation.initial_orbit.perigee_alt_km, o.target.apogee_alt_km);
-        plans.push((format!("{label}: optimum"), o.verification.clone().unwrap(), p0, a1));
-        if let Some(v) = o.baseline.as_ref().and_then(|b| b.equal_orbit_verification.clone()) {
+        let (p0, a1) = (
+            o.evaluation.initial_orbit.perigee_alt_km,
+            o.target.apogee_alt_km,
+        );
+        plans.push((
+            format!("{label}: optimum"),
+            o.verification.clone().unwrap(),
+            p0,
+            a1,
+        ));
+        if let Some(v) = o
+            .baseline
+            .as_ref()
+            .and_then(|b| b.equal_orbit_verification.clone())
+        {
             let a_hand = o.baseline.as_ref().unwrap().final_apogee_alt_km;
             plans.push((format!("{label}: equal-orbit"), v, p0, a_hand));
         }

@@ -72,8 +72,10 @@ const FULL_NO_DRAG: &str = "gravity = { degree = 70, order = 70 }\nthird_bodies 
 
 #[test]
 fn val_defaults_match_gmat_sso650_full_model_over_three_days() {
-    // Issue 11 item 2: the defaults within 1 m of the reference over 3 days.
-    const BOUND_M: f64 = 1.0;
+    // Issue 11 item 2 asked for 1 m over 3 days; 2.4 cm is achieved (the integrator budget,
+    // docs/problem-file.md#integrator: 3.9 mm at 650 km SSO, plus GMAT's own integrator and
+    // Jacchia-Roberts conventions). 0.1 m (4x) fails a tenfold regression (issue 24).
+    const BOUND_M: f64 = 0.1;
     let r = final_km(&format!(
         "{FULL_NO_DRAG}\ndrag = {{ model = \"jacchia-roberts\", space_weather = \"constant\", f107 = 150.0, f107a = 150.0, kp = 3.0 }}"
     ));
@@ -84,7 +86,8 @@ fn val_defaults_match_gmat_sso650_full_model_over_three_days() {
 
 #[test]
 fn val_defaults_match_gmat_sso650_without_drag_over_three_days() {
-    const BOUND_M: f64 = 1.0;
+    // 1.5 cm achieved; 0.1 m (7x), as with drag.
+    const BOUND_M: f64 = 0.1;
     let r = final_km(FULL_NO_DRAG);
     let d_m = (r - gmat_final_km("sso650_d_srp")).norm() * 1e3;
     eprintln!("sso650 gravity + Sun/Moon + SRP: {d_m:.4} m from GMAT");

@@ -80,13 +80,14 @@ fn miss_m(a: &Vector3<f64>, b: [f64; 3]) -> f64 {
 
 #[test]
 fn val_gmat_finite_burn_full_model() {
-    // Fuel: GMAT's three runs of this burn agree to 5e-8 kg (val_propulsion_gmat.rs);
-    // 1e-6 kg is the issue's bound.
-    const FUEL_TOL_KG: f64 = 1e-6;
-    // The issue's bounds: 0.01 kPa, and 10 m (the full model's drag differs from
-    // GMAT's by 0.7 m after 1.25 days without a burn).
-    const PRESSURE_TOL_KPA: f64 = 0.01;
-    const POSITION_TOL_M: f64 = 10.0;
+    // Fuel: GMAT's three runs of this burn agree to 5e-8 kg (val_propulsion_gmat.rs) and
+    // 3.2e-8 kg is achieved: 3e-7 kg (the issue's 1e-6 was 31x). The pressure follows the
+    // fuel through the tank law (3.3 kPa/kg): 1e-7 kPa, bound 1e-6 kPa (the issue's 0.01 kPa
+    // was 1e5x). Positions: 4 mm at the burn end and 2 mm at the end of the 1.25 days are
+    // achieved (the issue's 10 m was 2500x): 0.04 m (issue 24).
+    const FUEL_TOL_KG: f64 = 3e-7;
+    const PRESSURE_TOL_KPA: f64 = 1e-6;
+    const POSITION_TOL_M: f64 = 0.04;
     // gmat_appendix_a_finite_burn.csv, rows burn_end and final.
     const GMAT_BURN_END_KM: [f64; 3] = [5019.229522546, 4299.074785365, -2038.591333510];
     const GMAT_FINAL_KM: [f64; 3] = [6746.313470746, 1148.125253075, -996.013775564];
@@ -110,10 +111,11 @@ fn val_gmat_finite_burn_full_model() {
     let d_end = miss_m(&b.end.position_km, GMAT_BURN_END_KM);
     let d_final = miss_m(&out.final_state.position_km, GMAT_FINAL_KM);
     eprintln!(
-        "fuel used {:.9} kg (GMAT {:.9}), pressure {:.6} kPa, burn end {d_end:.3} m, final {d_final:.3} m from GMAT",
+        "fuel used {:.9} kg (GMAT {:.9}), pressure {:.6} kPa ({:.1e} from GMAT), burn end {d_end:.4} m, final {d_final:.4} m from GMAT",
         b.fuel_used_kg,
         353.5 - GMAT_FUEL_END_KG,
-        pressure_end_kpa
+        pressure_end_kpa,
+        pressure_end_kpa - GMAT_PRESSURE_END_KPA
     );
     assert!((fuel_end_kg - GMAT_FUEL_END_KG).abs() < FUEL_TOL_KG);
     assert!((pressure_end_kpa - GMAT_PRESSURE_END_KPA).abs() < PRESSURE_TOL_KPA);
@@ -218,8 +220,9 @@ fn paper_burn_converges_from_the_impulsive_seed() {
     // Must show 3: the thrust history file, read back by the project's reader and
     // replayed, reaches the same final state. The replay interpolates 1 s records
     // linearly: the thrust direction turns by n dt = 1.1e-3 rad per record, so the
-    // chord error (n dt)^2 / 8 is 1.5e-7 of the thrust, far below 1 m after 1.25 days.
-    const REPLAY_TOL_M: f64 = 1.0;
+    // chord error (n dt)^2 / 8 is 1.5e-7 of the thrust, far below 1 m after 1.25 days;
+    // 5.3 cm is achieved: 0.5 m (issue 24; 1 m was 19x).
+    const REPLAY_TOL_M: f64 = 0.5;
     let history = ThrustHistory::read(Path::new(&rep.thrust_history_file)).unwrap();
     let burns = ThrustHistoryReplay::scheduled_burns(&history).unwrap();
     assert_eq!(burns.len(), 1);

@@ -71,7 +71,7 @@
 //!    flight dynamics team would design it with on the day) from the re-flight's state
 //!    before it, centred where the plan centres it, aimed at the problem's stated target
 //!    carried back through the rest of the plan as re-flown: for the quantity `q` the burn
-//!    controls (its apsis altitude; the mean semi-major axis near the circularisation kink
+//!    controls (the altitude of the apsis it moves more in the re-flight, whatever its slot's type says; the mean semi-major axis near the circularisation kink
 //!    and for the last burn to a circular target, as the campaign targeter poses it,
 //!    [`crate::campaign::CIRCULARISATION_BAND_KM`]),
 //!    `goal = q_after,k + (q_target - q_final)` from the re-flight's measured orbits: the
@@ -403,9 +403,9 @@ fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight
         })
         .collect::<Result<Vec<_>>>()?;
     let first = |m: &[(MeanOrbit, Epoch)]| {
-        m.first().map(|p| p.0).ok_or_else(|| {
-            ApsisError::Numerical("verification: an orbit was not measured".into())
-        })
+        m.first()
+            .map(|p| p.0)
+            .ok_or_else(|| ApsisError::Numerical("verification: an orbit was not measured".into()))
     };
     let start = if sampled {
         Some(first(&measured[n + 1])?)
@@ -553,7 +553,22 @@ fn stated_goal(
     let before = before_orbit.apsides();
     let after = b.after.apsides();
     let fin = f.final_mean.apsides();
-    let apsis = controlled_apsis(plan.slots[k].burn_type);
+    // The apsis the burn controls is the one it moves: a tangential burn at one apsis
+    // moves the other twice as fast as the semi-major axis and its own hardly at all. The
+    // burn type says which apsis the plan's slot was centred on when it was set up; after
+    // days of coast the line of apsides may have turned under it (the checkout-days plan
+    // fires its `AR` burn 4 at the apogee of the orbit it meets, raising the perigee).
+    let moved_perigee = (after.perigee_alt_km - before.perigee_alt_km).abs();
+    let moved_apogee = (after.apogee_alt_km - before.apogee_alt_km).abs();
+    let apsis = if b.duration_s > 0.0 && moved_perigee != moved_apogee {
+        if moved_perigee > moved_apogee {
+            Apsis::Perigee
+        } else {
+            Apsis::Apogee
+        }
+    } else {
+        controlled_apsis(plan.slots[k].burn_type)
+    };
     let (q_before, q_after, h_burn, q_final, q_target) = match apsis {
         Apsis::Perigee => (
             before.perigee_alt_km,
@@ -741,7 +756,10 @@ pub fn verify_iterate(
     p: &[f64],
 ) -> Result<Verification> {
     let plan = problem.plan.with_vector(p);
-    let (chained, f) = rayon::join(|| problem.run(p), || reflight(&problem.model, &plan, Level::Iterate));
+    let (chained, f) = rayon::join(
+        || problem.run(p),
+        || reflight(&problem.model, &plan, Level::Iterate),
+    );
     Ok(against_chain(&problem.model, settings, &chained?, &f?)?.0)
 }
 
@@ -752,7 +770,10 @@ pub fn verify_plan(
     settings: &VerifySettings,
     plan: &Plan,
 ) -> Result<Verification> {
-    let (chained, f) = rayon::join(|| model.simulate(plan), || reflight(model, plan, Level::Plan));
+    let (chained, f) = rayon::join(
+        || model.simulate(plan),
+        || reflight(model, plan, Level::Plan),
+    );
     verified_against(model, settings, plan, &chained?, f?)
 }
 
@@ -765,7 +786,13 @@ pub fn verify_plan_against(
     plan: &Plan,
     chained: &CampaignRun,
 ) -> Result<Verification> {
-    verified_against(model, settings, plan, chained, reflight(model, plan, Level::Plan)?)
+    verified_against(
+        model,
+        settings,
+        plan,
+        chained,
+        reflight(model, plan, Level::Plan)?,
+    )
 }
 
 fn verified_against(
