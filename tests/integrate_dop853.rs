@@ -57,7 +57,6 @@ const GMAT_VEL_TOL_KMS: f64 = 1e-8;
 /// The closed form is exact to rounding; rtol 1e-12 over 19 revolutions must
 /// stay within a millimetre.
 const KEPLER_POS_TOL_KM: f64 = 1e-6;
-const KEPLER_VEL_TOL_KMS: f64 = 1e-9;
 
 #[test]
 fn val_two_body_vs_gmat_and_kepler() {
