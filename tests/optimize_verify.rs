@@ -49,6 +49,14 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
         "{} m",
         v.max_state_difference_m
     );
+    // The loop's error is phase: the along-track part is nearly all of the position
+    // difference (two integrators that differ by da drift apart along the track by
+    // 3/2 n da t; 95 % of it seen).
+    assert!(
+        v.max_along_track_difference_m <= v.max_state_difference_m * (1.0 + 1e-9)
+            && v.max_along_track_difference_m > 0.8 * v.max_state_difference_m,
+        "{v:?}"
+    );
     // The orbits flown (|da| + a |de| at the cut-offs, blind to the phase) agree closer
     // still: 3.7 cm seen, against the 6 m the gate allows.
     assert!(v.orbit_difference_km < 3e-4, "{v:?}");
