@@ -43,6 +43,8 @@ mod data_update;
 mod drag_force;
 #[path = "elements_mean.rs"]
 mod elements_mean;
+#[path = "export_command.rs"]
+mod export_command;
 #[path = "first_week.rs"]
 mod first_week;
 #[path = "fuzz_problems.rs"]

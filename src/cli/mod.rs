@@ -54,6 +54,27 @@ pub struct Common {
     pub force: bool,
 }
 
+/// A format `--export` writes a flown campaign in ([`crate::commands::export`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Export {
+    /// CCSDS Orbit Comprehensive Message, `maneuvers.ocm`.
+    Ocm,
+    /// GMAT R2026a script, `gmat/campaign.script` and `gmat/apsis_expected.csv`.
+    Gmat,
+}
+
+/// The library's export formats of `--export`.
+fn formats(export: &[Export]) -> Vec<crate::commands::export::ExportFormat> {
+    use crate::commands::export::ExportFormat;
+    export
+        .iter()
+        .map(|e| match e {
+            Export::Ocm => ExportFormat::Ocm,
+            Export::Gmat => ExportFormat::Gmat,
+        })
+        .collect()
+}
+
 /// Options of `apsis data`.
 #[derive(Debug, Clone, Args)]
 pub struct DataOptions {
@@ -129,6 +150,11 @@ pub enum Command {
     Evaluate {
         /// Campaign problem file (TOML).
         file: PathBuf,
+        /// Also write the plan for another tool: `ocm` (CCSDS OCM, `maneuvers.ocm`) or
+        /// `gmat` (a GMAT script re-flying it, `gmat/campaign.script`); repeatable. The
+        /// CCSDS OPM `maneuvers.opm` is always written.
+        #[arg(long, value_enum, value_name = "FORMAT")]
+        export: Vec<Export>,
         #[command(flatten)]
         common: Common,
     },
@@ -159,6 +185,11 @@ pub enum Command {
         /// P(reserve) and fuel (`calibration-trade.{json,md,svg}`).
         #[arg(long)]
         calibration_trade: bool,
+        /// Also write the optimized plan for another tool: `ocm` (CCSDS OCM,
+        /// `maneuvers.ocm`) or `gmat` (a GMAT script re-flying it, `gmat/campaign.script`);
+        /// repeatable. The CCSDS OPM `maneuvers.opm` is always written.
+        #[arg(long, value_enum, value_name = "FORMAT", conflicts_with_all = ["trade", "calibration_trade"])]
+        export: Vec<Export>,
         #[command(flatten)]
         common: Common,
     },
@@ -518,14 +549,14 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 Outcome::GoalNotMet
             })
         }
-        Command::Evaluate { file, .. } => {
+        Command::Evaluate { file, export, .. } => {
             let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "running the campaign");
             let report = crate::campaign::run_evaluate(&problem, &out)?;
             spinner.finish();
             let md = crate::campaign::report::markdown(&report);
-            write_campaign_opm(&problem, &report, &out)?;
+            crate::commands::export::write_exports(&problem, &report, &out, &formats(export))?;
             let review = RunReport::of(&problem, "evaluate", &summary::evaluate(&report));
             review.write(&md, &out, &before)?;
             let csv = crate::campaign::report::burns_csv(&report);
@@ -559,6 +590,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             file,
             trade,
             calibration_trade,
+            export,
             ..
         } => {
             let (problem, out) = load(common, file)?;
@@ -604,7 +636,12 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             // A chance-constrained reserve is verified by the campaign Monte Carlo.
             crate::commands::robust::verify(&problem, &mut report, &out, common.quiet)?;
             let md = crate::optimize::output::markdown(&report);
-            write_campaign_opm(&problem, &report.evaluation, &out)?;
+            crate::commands::export::write_exports(
+                &problem,
+                &report.evaluation,
+                &out,
+                &formats(export),
+            )?;
             let review = RunReport::of(&problem, "optimize", &summary::optimize(&report));
             review.write(&md, &out, &before)?;
             let csv = crate::campaign::report::burns_csv(&report.evaluation);
@@ -1199,41 +1236,6 @@ fn svg_stamps(
             Some((p, (m.modified().ok(), ino)))
         })
         .collect()
-}
-
-/// The planned burns of a campaign as a CCSDS OPM (initial state plus one maneuver
-/// block per burn), `maneuvers.opm` in `out`.
-pub fn write_campaign_opm(
-    problem: &crate::io::problem::Problem,
-    report: &crate::campaign::report::CampaignReport,
-    out: &std::path::Path,
-) -> crate::Result<std::path::PathBuf> {
-    use crate::io::opm::{Opm, OpmManeuver};
-    use crate::propulsion::burn::{BurnType, FiniteBurn};
-    let initial = crate::scenario::initial_state(problem)?;
-    let (object_name, object_id) = problem.spacecraft.object(problem.name.as_deref());
-    let mut opm = Opm::from_state(&object_name, &object_id, &initial);
-    for b in &report.burns {
-        let kind: BurnType = serde_json::from_value(serde_json::Value::String(b.burn_type.clone()))
-            .map_err(|e| {
-                crate::ApsisError::invalid(
-                    "campaign report",
-                    "burn type",
-                    &b.burn_type,
-                    e.to_string(),
-                )
-            })?;
-        let start = crate::time::parse_epoch(&b.start_utc)?;
-        let burn = FiniteBurn::new(start, b.duration_s, kind.direction())?;
-        opm.maneuvers.push(OpmManeuver::from_finite_burn(
-            &burn,
-            b.delta_v_ms,
-            b.fuel_kg,
-        )?);
-    }
-    let path = out.join("maneuvers.opm");
-    opm.write(&path)?;
-    Ok(path)
 }
 
 /// Print a report in the chosen format: JSON, the Markdown summary, the command's

@@ -5,6 +5,7 @@
 pub mod campaign_mc;
 pub mod check;
 pub mod eol;
+pub mod export;
 pub mod propagate;
 pub mod robust;
 
