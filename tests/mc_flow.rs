@@ -148,6 +148,96 @@ fn two_shards_merged_equal_one_unsharded_run() {
     assert_eq!(shares(&full), shares(&whole));
     let md = std::fs::read_to_string(&full.summary_markdown).unwrap();
     assert!(md.contains("Nominal burn"), "{md}");
+
+    // The dispersion OEM (issue 25 item 2): the sample covariance of the trials at the
+    // cut-off and the goal epoch, against a second computation from `trials.csv`; the
+    // merge with the problem writes the same file.
+    let oem = std::fs::read_to_string(whole_dir.join("dispersion.oem")).unwrap();
+    let merged_oem =
+        std::fs::read_to_string(dir.path().join("merged-full/dispersion.oem")).unwrap();
+    let body = |t: &str| -> String {
+        t.lines()
+            .filter(|l| !l.starts_with("CREATION_DATE"))
+            .collect()
+    };
+    assert_eq!(body(&oem), body(&merged_oem));
+    let blocks = oem_covariances(&oem);
+    assert_eq!(blocks.len(), 2, "one covariance per epoch");
+    let csv = std::fs::read_to_string(whole_dir.join("trials.csv")).unwrap();
+    for (k, (first_col, block)) in [("init_dx_km", &blocks[0]), ("final_x_km", &blocks[1])]
+        .into_iter()
+        .enumerate()
+    {
+        let expected = csv_covariance(&csv, first_col);
+        for i in 0..6 {
+            for j in 0..=i {
+                let (a, b) = (block[i][j], expected[i][j]);
+                // The file prints 8 significant digits.
+                let scale = (expected[i][i] * expected[j][j]).sqrt();
+                assert!(
+                    (a - b).abs() <= 1e-7 * b.abs() + 1e-12 * scale,
+                    "epoch {k}, element ({i},{j}): file {a:e}, trials.csv {b:e}"
+                );
+            }
+        }
+    }
+}
+
+/// The lower triangles of an OEM's covariance blocks.
+fn oem_covariances(text: &str) -> Vec<[[f64; 6]; 6]> {
+    let mut out = Vec::new();
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut inside = false;
+    for l in text.lines().map(str::trim) {
+        match l {
+            "COVARIANCE_START" => inside = true,
+            "COVARIANCE_STOP" => inside = false,
+            _ if !inside || l.contains('=') || l.is_empty() => {}
+            _ => {
+                rows.push(l.split_whitespace().map(|x| x.parse().unwrap()).collect());
+                if rows.len() == 6 {
+                    let mut m = [[0.0; 6]; 6];
+                    for (i, r) in rows.drain(..).enumerate() {
+                        assert_eq!(r.len(), i + 1, "lower triangle");
+                        for (j, x) in r.into_iter().enumerate() {
+                            m[i][j] = x;
+                            m[j][i] = x;
+                        }
+                    }
+                    out.push(m);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Sample covariance (n - 1) of six consecutive CSV columns starting at `first`,
+/// by the one-pass textbook sums in f64 about the first row (shifted data).
+fn csv_covariance(csv: &str, first: &str) -> [[f64; 6]; 6] {
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let c0 = header.iter().position(|h| *h == first).unwrap();
+    let data: Vec<[f64; 6]> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            std::array::from_fn(|i| f[c0 + i].parse().unwrap())
+        })
+        .collect();
+    let n = data.len() as f64;
+    let shift = data[0];
+    let mut sum = [0.0; 6];
+    let mut sum2 = [[0.0; 6]; 6];
+    for row in &data {
+        for i in 0..6 {
+            let di = row[i] - shift[i];
+            sum[i] += di;
+            for j in 0..6 {
+                sum2[i][j] += di * (row[j] - shift[j]);
+            }
+        }
+    }
+    std::array::from_fn(|i| std::array::from_fn(|j| (sum2[i][j] - sum[i] * sum[j] / n) / (n - 1.0)))
 }
 
 /// Relative tolerance on the slope of the mean SMA against the executed delta-V.
@@ -374,6 +464,21 @@ fn full_study_1200_trials() {
     let dir = tempfile::tempdir().unwrap();
     let r = run_montecarlo(&problem(), dir.path(), &McOverrides::default()).unwrap();
     assert_eq!(r.trials, 1200);
+    // The cut-off covariance of the dispersion OEM estimates the input covariance: a
+    // sample variance of n normal draws has relative sd sqrt(2 / (n - 1)), 4.1 % at
+    // n = 1200, so each diagonal element is within 4 sd (16 %).
+    let oem = std::fs::read_to_string(dir.path().join("dispersion.oem")).unwrap();
+    let input = montecarlo_settings(&problem()).unwrap().0.initial_state;
+    let scale2 = input.sigma_scale * input.sigma_scale;
+    let c0 = oem_covariances(&oem)[0];
+    for i in 0..6 {
+        let want = scale2 * input.covariance_km_kms[i][i];
+        let rel = c0[i][i] / want - 1.0;
+        assert!(
+            rel.abs() < 4.0 * (2.0f64 / 1199.0).sqrt(),
+            "element {i}: {rel:+.3}"
+        );
+    }
     let execution = sma_share(&r, "maneuver_magnitude") + sma_share(&r, "maneuver_direction");
     eprintln!(
         "prose reading: SMA sigma {:.3} km, execution share {execution:.3}",

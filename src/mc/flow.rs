@@ -15,6 +15,9 @@
 //!    under `out_dir`, and the phases' wall times with their propagation and
 //!    force-evaluation counts to `out_dir/run.log` (the one file with timings).
 //!
+//! 5. writes `dispersion.oem`: the nominal state at the data cut-off and at the goal
+//!    epoch, each with the trials' sample covariance there ([`write_dispersion_oem`]).
+//!
 //! A shard run writes `trials-shard-K-of-N.csv` (and its own summary);
 //! [`run_montecarlo_merge`] combines shard files into `trials.csv` and the summary of
 //! the whole study. The merged CSV is byte-identical to an unsharded run's.
@@ -150,6 +153,9 @@ pub fn run_montecarlo(
             evaluations as f64 / n_rows
         ),
     );
+    if shard == Shard::WHOLE {
+        write_dispersion_oem(problem, &study, &table, out_dir)?;
+    }
     let t_rest = Instant::now();
     let regression = if shard == Shard::WHOLE {
         regression_share_report(&model, &study, &table)?
@@ -197,6 +203,74 @@ pub fn run_montecarlo(
         ),
     );
     Ok(r)
+}
+
+/// The file [`write_dispersion_oem`] writes.
+pub const DISPERSION_OEM: &str = "dispersion.oem";
+
+/// Write [`DISPERSION_OEM`] in `out_dir`: a CCSDS OEM (EME2000, UTC) of the nominal
+/// state at the study's two epochs, the data cut-off and the goal epoch, each with the
+/// unbiased sample covariance of the trials' states there (km, km/s). At the cut-off
+/// the samples are the drawn state errors (their covariance estimates the input
+/// covariance), at the goal epoch the trials' final states (about their own mean, which
+/// sits off the nominal by the mean execution error). A team's conjunction screening
+/// reads this as it reads an OD product's covariance. Two states hours apart are not an
+/// ephemeris to interpolate, and the file says so.
+pub fn write_dispersion_oem(
+    problem: &Problem,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+    out_dir: &Path,
+) -> Result<PathBuf> {
+    use nalgebra::Vector6;
+    let six = |r: &nalgebra::Vector3<f64>, v: &nalgebra::Vector3<f64>| {
+        Vector6::new(r.x, r.y, r.z, v.x, v.y, v.z)
+    };
+    let initial: Vec<_> = table
+        .rows
+        .iter()
+        .map(|t| {
+            six(
+                &t.inputs.initial_delta_position_km,
+                &t.inputs.initial_delta_velocity_kms,
+            )
+        })
+        .collect();
+    let last: Vec<_> = table
+        .rows
+        .iter()
+        .map(|t| six(&t.outcome.final_position_km, &t.outcome.final_velocity_kms))
+        .collect();
+    let too_few = || {
+        ApsisError::invalid(
+            problem.source_path.display().to_string(),
+            "montecarlo.trials",
+            table.rows.len(),
+            "a sample covariance needs at least 2 trials",
+        )
+    };
+    let c0 = super::stats::sample_covariance6(&initial).ok_or_else(too_few)?;
+    let c1 = super::stats::sample_covariance6(&last).ok_or_else(too_few)?;
+    let start = study.nominal().dco_state;
+    let f = study.nominal().final_state6();
+    let end = crate::SpacecraftState {
+        epoch: study.nominal().goal_epoch,
+        position_km: nalgebra::Vector3::new(f[0], f[1], f[2]),
+        velocity_kms: nalgebra::Vector3::new(f[3], f[4], f[5]),
+        mass_kg: start.mass_kg,
+    };
+    let meta = crate::io::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()));
+    let text = crate::io::oem::render_oem_with_covariance(&meta, &[start, end], &[c0, c1])?;
+    // The comment opens the data section (CCSDS 502.0-B-3, 5.2.4).
+    let comment = format!(
+        "COMMENT apsis Monte Carlo of {} trials: nominal states at the data cut-off and the goal \
+         epoch with the trials' sample covariance; not an ephemeris to interpolate\n",
+        table.rows.len()
+    );
+    let text = text.replacen("META_STOP\n\n", &format!("META_STOP\n\n{comment}"), 1);
+    let path = out_dir.join(DISPERSION_OEM);
+    crate::io::atomic::write_atomic_str(&path, &text)?;
+    Ok(path)
 }
 
 /// Whether the problem is the paper's case: Appendix A's state at its epoch (to 1 m
@@ -322,6 +396,7 @@ pub fn run_montecarlo_merge(
     }
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     table.write(&paths.csv())?;
+    write_dispersion_oem(problem, &study, &table, out_dir)?;
     let regression = regression_share_report(&model, &study, &table)?;
     let nominal = nominal_report(&study)?;
     let paper = is_paper_case(problem).then_some(PAPER);

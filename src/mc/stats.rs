@@ -44,7 +44,7 @@
 //!
 //! The same pair is given for velocity.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use crate::{ApsisError, Result};
 
@@ -95,6 +95,23 @@ pub fn std_dev(values: &[f64]) -> Option<f64> {
 
 /// Percentile `p` (0 to 100) of sorted values, by linear interpolation between
 /// closest ranks (Hyndman and Fan 1996 definition 7, NumPy's default):
+/// Unbiased sample covariance `sum (x_i - m)(x_i - m)^T / (n - 1)` of six-vectors
+/// about their sample mean `m`; `None` for fewer than two samples. Two passes (mean,
+/// then deviations), so a dispersion of metres about a state of 7000 km keeps its
+/// digits.
+pub fn sample_covariance6(samples: &[Vector6<f64>]) -> Option<Matrix6<f64>> {
+    if samples.len() < 2 {
+        return None;
+    }
+    let n = samples.len() as f64;
+    let mean = samples.iter().sum::<Vector6<f64>>() / n;
+    let sum = samples.iter().fold(Matrix6::zeros(), |acc, x| {
+        let d = x - mean;
+        acc + d * d.transpose()
+    });
+    Some(sum / (n - 1.0))
+}
+
 /// rank `h = (n - 1) p / 100`, value `x[floor h] + (h - floor h) (x[floor h + 1] - x[floor h])`.
 pub fn percentile_sorted(sorted: &[f64], p: f64) -> Option<f64> {
     if sorted.is_empty() || !(0.0..=100.0).contains(&p) {
@@ -407,5 +424,22 @@ mod tests {
         assert!(d.magnitude_sigma_position_km.abs() < 1e-15);
         assert_eq!(d.sigma_position_km[2], 0.0);
         assert_eq!(d.rss_sigma_velocity_kms, 0.0);
+    }
+
+    /// Four samples at the corners of a square in (x0, x1), about a large offset: the
+    /// closed form is variance 4/3 (sum of squares 4, over n - 1 = 3) and no covariance.
+    #[test]
+    fn sample_covariance_of_a_square_about_a_large_offset() {
+        let base = Vector6::new(7000.0, -3000.0, 100.0, 7.5, -1.0, 0.5);
+        let corners = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
+        let samples: Vec<Vector6<f64>> = corners
+            .iter()
+            .map(|&(a, b)| base + Vector6::new(a, b, 0.0, 0.0, 0.0, 0.0))
+            .collect();
+        let c = sample_covariance6(&samples).unwrap();
+        assert!((c[(0, 0)] - 4.0 / 3.0).abs() < 1e-9);
+        assert!((c[(1, 1)] - 4.0 / 3.0).abs() < 1e-9);
+        assert!(c[(0, 1)].abs() < 1e-9 && c[(2, 2)].abs() < 1e-12);
+        assert!(sample_covariance6(&samples[..1]).is_none());
     }
 }
