@@ -67,6 +67,8 @@ mod mc_flow;
 mod mc_space_weather;
 #[path = "od_input.rs"]
 mod od_input;
+#[path = "opm_maneuvers.rs"]
+mod opm_maneuvers;
 #[path = "optimize.rs"]
 mod optimize;
 #[path = "optimize_bound.rs"]

@@ -475,6 +475,15 @@ fn load(
     file: &std::path::Path,
 ) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
     let problem = crate::io::problem::Problem::from_file(file)?;
+    problem.refuse_opm_maneuvers()?;
+    load_output(common, problem)
+}
+
+/// The output folder of a loaded problem, claimed for it.
+fn load_output(
+    common: &Common,
+    problem: crate::io::problem::Problem,
+) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
     let out = writable_output_dir(common, &problem)?;
     identity::claim(&out, &problem.source_path, common.force)?;
     Ok((problem, out))
@@ -507,7 +516,9 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             }
         }
         Command::Propagate { file, frame, .. } => {
-            let (problem, out) = load(common, file)?;
+            // The one command that flies an OPM's own maneuvers.
+            let (problem, out) =
+                load_output(common, crate::io::problem::Problem::from_file(file)?)?;
             let spinner = Spinner::start(common, "propagating");
             let report = crate::commands::propagate::run_propagate_in(&problem, &out, *frame)?;
             spinner.finish();
@@ -681,6 +692,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 ));
             }
             let problem = crate::io::problem::Problem::from_file(file)?;
+            problem.refuse_opm_maneuvers()?;
             let out = writable_output_dir(common, &problem)?;
             let overrides = crate::mc::flow::McOverrides {
                 trials: *trials,

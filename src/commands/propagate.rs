@@ -9,10 +9,15 @@ use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
 use crate::io::atomic::write_atomic_str;
 use crate::io::oem::{render_oem, OemMeta};
+use crate::io::opm::{ManeuverFrame, OpmManeuver};
 use crate::io::problem::Problem;
+use crate::propagate::{ScheduledBurn, ThrustSample, ThrustSource};
+use crate::propulsion::burn::{LocalFrame, ThrustDirection};
 use crate::scenario::Scenario;
 use crate::time::{format_iso_utc, parse_epoch};
 use crate::{ApsisError, Result, SpacecraftState};
+use nalgebra::Vector3;
+use std::sync::Arc;
 
 /// Semi-major axis and eccentricity, with perigee and apogee altitudes.
 #[derive(Debug, Clone, Serialize)]
@@ -101,6 +106,25 @@ pub struct PropagateReport {
     pub files: Vec<PathBuf>,
     /// Data files read.
     pub data_files: Vec<PathBuf>,
+    /// The OPM maneuvers flown (`initial_state.opm_maneuvers = "execute"`).
+    pub maneuvers: Vec<ManeuverReport>,
+}
+
+/// One OPM maneuver as flown.
+#[derive(Debug, Clone, Serialize)]
+pub struct ManeuverReport {
+    /// Ignition, UTC.
+    pub ignition_utc: String,
+    /// Duration, s (0: impulsive).
+    pub duration_s: f64,
+    /// The OPM's delta-V magnitude, m/s.
+    pub delta_v_ms: f64,
+    /// Delta-V the propagator integrated (`int |F/m| dt`; the OPM's for an impulse), m/s.
+    pub executed_delta_v_ms: f64,
+    /// Mass at ignition and after, kg.
+    pub mass_before_kg: f64,
+    /// Mass after, kg.
+    pub mass_after_kg: f64,
 }
 
 impl Serialize for FinalKey<'_> {
@@ -116,6 +140,9 @@ impl Serialize for FinalKey<'_> {
         m.serialize_entry("steps", &r.steps)?;
         m.serialize_entry("files", &r.files)?;
         m.serialize_entry("data_files", &r.data_files)?;
+        if !r.maneuvers.is_empty() {
+            m.serialize_entry("maneuvers", &r.maneuvers)?;
+        }
         m.end()
     }
 }
@@ -185,6 +212,20 @@ impl PropagateReport {
             format!("{:.3} x {:.3}", i.mean.perigee_alt_km, i.mean.apogee_alt_km),
             format!("{:.3} x {:.3}", f.mean.perigee_alt_km, f.mean.apogee_alt_km),
         ));
+        if !self.maneuvers.is_empty() {
+            s.push_str("\nOPM maneuvers flown:\n\n| ignition (UTC) | duration (s) | OPM delta-V (m/s) | integrated (m/s) | mass before / after (kg) |\n|---|---|---|---|---|\n");
+            for m in &self.maneuvers {
+                s.push_str(&format!(
+                    "| {} | {:.3} | {:.6} | {:.6} | {:.3} / {:.3} |\n",
+                    m.ignition_utc,
+                    m.duration_s,
+                    m.delta_v_ms,
+                    m.executed_delta_v_ms,
+                    m.mass_before_kg,
+                    m.mass_after_kg
+                ));
+            }
+        }
         s.push_str("\nModels:\n\n");
         for m in &self.models {
             s.push_str(&format!("- {m}\n"));
@@ -239,7 +280,14 @@ pub fn run_propagate_in(
     let scenario = Scenario::new(problem.clone(), end)?;
     let prop = scenario.propagator()?;
     let clock = std::time::Instant::now();
-    let out = prop.propagate(&scenario.initial, end, &[], Some(cfg.output_step_s))?;
+    let (out, maneuvers) = propagate_with_opm_maneuvers(
+        &ctx,
+        &prop,
+        &scenario.initial,
+        end,
+        &problem.initial_state.resolved_maneuvers,
+        cfg.output_step_s,
+    )?;
     let run_time_s = clock.elapsed().as_secs_f64();
     let oem_path = out_dir.join("ephemeris.oem");
     let csv_path = out_dir.join("ephemeris.csv");
@@ -268,6 +316,7 @@ pub fn run_propagate_in(
         models: crate::scenario::models_in_use(problem),
         files: vec![oem_path, csv_path, json_path.clone(), md_path.clone()],
         data_files: scenario.library.data_files.clone(),
+        maneuvers,
     };
     write_atomic_str(&json_path, &report.to_json())?;
     write_atomic_str(&md_path, &report.to_markdown())?;
@@ -277,6 +326,230 @@ pub fn run_propagate_in(
         .files
         .push(out_dir.join(format!("{}.html", super::report_stem("propagate"))));
     Ok(report)
+}
+
+/// An OPM maneuver of finite duration flown as a burn (CCSDS 502.0-B-3, 3.2.4):
+/// a fixed direction of its frame (`RSW` and `TNW` rotate with the orbit along the
+/// burn, as GMAT flies a VNB burn), constant mass flow `|dm| / T`, and constant
+/// thrust `F = c |dm| / T` with the exhaust speed `c = |dv| / ln(m0 / m1)` from the
+/// rocket equation, so the burn delivers exactly the OPM's `|dv|` of acceleration
+/// integral and spends its `MAN_DELTA_MASS`. With no mass given (`MAN_DELTA_MASS =
+/// 0`) the acceleration is the constant `|dv| / T`.
+#[derive(Debug)]
+struct OpmManeuverThrust {
+    direction: ThrustDirection,
+    /// Constant thrust, N (a mass is spent), else none.
+    force_n: Option<f64>,
+    /// Constant acceleration, km/s^2 (no mass spent).
+    acceleration_kms2: f64,
+    mass_flow_kg_s: f64,
+}
+
+impl ThrustSource for OpmManeuverThrust {
+    fn thrust(&self, _epoch: hifitime::Epoch, state: &SpacecraftState) -> Result<ThrustSample> {
+        let u = self
+            .direction
+            .to_eme2000(&state.position_km, &state.velocity_kms)?;
+        // N / kg is m/s^2; km/s^2 is 1e-3 of it.
+        let a_kms2 = match self.force_n {
+            Some(f) => f / state.mass_kg * 1e-3,
+            None => self.acceleration_kms2,
+        };
+        Ok(ThrustSample {
+            acceleration_kms2: u * a_kms2,
+            mass_flow_kg_s: self.mass_flow_kg_s,
+            thrust_per_jet_n: 0.0,
+        })
+    }
+}
+
+/// The OPM maneuver's delta-V as a direction of apsis' local frames: `TNW`
+/// `(T, N, W)` is VNB `(T, W, -N)`, `RSW` is RIC, `EME2000` inertial.
+fn maneuver_direction(m: &OpmManeuver) -> Result<ThrustDirection> {
+    let d = m.dv_kms;
+    match m.ref_frame {
+        ManeuverFrame::Tnw => ThrustDirection::new(LocalFrame::Vnb, Vector3::new(d.x, d.z, -d.y)),
+        ManeuverFrame::Rsw => ThrustDirection::new(LocalFrame::Ric, d),
+        ManeuverFrame::Eme2000 => ThrustDirection::new(LocalFrame::Inertial, d),
+    }
+}
+
+/// Propagate from `initial` to `end` flying the OPM's maneuvers: finite ones as
+/// [`OpmManeuverThrust`] burns, impulsive ones (`MAN_DURATION = 0`) as a jump of the
+/// velocity and mass at their epoch, between which the propagation restarts (the
+/// ephemeris then holds the post-maneuver state at that epoch, and its grid restarts
+/// there). Maneuvers must lie inside the span and must not overlap.
+fn propagate_with_opm_maneuvers(
+    ctx: &str,
+    prop: &crate::propagate::Propagator,
+    initial: &SpacecraftState,
+    end: hifitime::Epoch,
+    maneuvers: &[OpmManeuver],
+    output_step_s: f64,
+) -> Result<(crate::propagate::Propagation, Vec<ManeuverReport>)> {
+    if maneuvers.is_empty() {
+        return Ok((
+            prop.propagate(initial, end, &[], Some(output_step_s))?,
+            Vec::new(),
+        ));
+    }
+    let key = |k: usize| format!("initial_state.opm: maneuver {} MAN_EPOCH_IGNITION", k + 1);
+    // Check the span and order, and fix each maneuver's ignition mass.
+    let mut mass_kg = initial.mass_kg;
+    let mut previous_end = initial.epoch;
+    let mut plan = Vec::with_capacity(maneuvers.len());
+    for (k, m) in maneuvers.iter().enumerate() {
+        let stop = m.epoch_ignition + hifitime::Duration::from_seconds(m.duration_s);
+        if m.epoch_ignition < previous_end || stop > end {
+            return Err(ApsisError::invalid(
+                ctx,
+                key(k),
+                format_iso_utc(m.epoch_ignition),
+                format!(
+                    "the maneuver ({} s) must lie between {} (the state epoch or the previous \
+                     maneuver's end) and the propagation end {}",
+                    m.duration_s,
+                    format_iso_utc(previous_end),
+                    format_iso_utc(end)
+                ),
+            ));
+        }
+        let after_kg = mass_kg + m.delta_mass_kg;
+        if !(after_kg > 0.0) {
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("initial_state.opm: maneuver {} MAN_DELTA_MASS", k + 1),
+                m.delta_mass_kg,
+                format!("spends more than the {mass_kg} kg left"),
+            ));
+        }
+        plan.push((m, mass_kg, after_kg));
+        mass_kg = after_kg;
+        previous_end = stop;
+    }
+    // Legs between impulsive maneuvers, each with its finite burns.
+    let mut state = *initial;
+    let mut legs = Legs {
+        samples: Vec::new(),
+        stats: Default::default(),
+        reports: Vec::new(),
+    };
+    let mut reports = Vec::with_capacity(plan.len());
+    let mut pending: Vec<ScheduledBurn> = Vec::new();
+    let mut finite_reports: Vec<(usize, &OpmManeuver, f64, f64)> = Vec::new();
+    for (k, (m, before, after)) in plan.into_iter().enumerate() {
+        let direction = maneuver_direction(m)?;
+        if m.duration_s > 0.0 {
+            let spent_kg = -m.delta_mass_kg;
+            let (force_n, acceleration_kms2, mass_flow_kg_s) = if spent_kg > 0.0 {
+                let c_m_s = m.dv_kms.norm() * 1e3 / (before / after).ln();
+                let flow = spent_kg / m.duration_s;
+                (Some(c_m_s * flow), 0.0, flow)
+            } else {
+                (None, m.dv_kms.norm() / m.duration_s, 0.0)
+            };
+            pending.push(ScheduledBurn {
+                start: m.epoch_ignition,
+                duration_s: m.duration_s,
+                source: Arc::new(OpmManeuverThrust {
+                    direction,
+                    force_n,
+                    acceleration_kms2,
+                    mass_flow_kg_s,
+                }),
+            });
+            finite_reports.push((k, m, before, after));
+        } else {
+            legs.fly(
+                prop,
+                m.epoch_ignition,
+                output_step_s,
+                &mut state,
+                &mut pending,
+                &mut finite_reports,
+            )?;
+            let u = direction.to_eme2000(&state.position_km, &state.velocity_kms)?;
+            state.velocity_kms += u * m.dv_kms.norm();
+            state.mass_kg = after;
+            // The post-maneuver state replaces the pre-maneuver sample at this epoch.
+            if let Some(last) = legs.samples.last_mut() {
+                *last = state;
+            }
+            legs.reports.push((
+                k,
+                ManeuverReport {
+                    ignition_utc: format_iso_utc(m.epoch_ignition),
+                    duration_s: 0.0,
+                    delta_v_ms: m.dv_kms.norm() * 1e3,
+                    executed_delta_v_ms: m.dv_kms.norm() * 1e3,
+                    mass_before_kg: before,
+                    mass_after_kg: after,
+                },
+            ));
+        }
+    }
+    legs.fly(
+        prop,
+        end,
+        output_step_s,
+        &mut state,
+        &mut pending,
+        &mut finite_reports,
+    )?;
+    legs.reports.sort_by_key(|(k, _)| *k);
+    reports.extend(legs.reports.into_iter().map(|(_, r)| r));
+    Ok((
+        crate::propagate::Propagation {
+            final_state: state,
+            samples: legs.samples,
+            burns: Vec::new(),
+            stats: legs.stats,
+        },
+        reports,
+    ))
+}
+
+/// What the legs of [`propagate_with_opm_maneuvers`] have flown so far.
+struct Legs {
+    samples: Vec<SpacecraftState>,
+    stats: crate::integrate::dop853::IntegratorStats,
+    /// Maneuver reports with their index in the OPM's order.
+    reports: Vec<(usize, ManeuverReport)>,
+}
+
+impl Legs {
+    /// Fly from `state` to `to` with the pending finite burns.
+    fn fly(
+        &mut self,
+        prop: &crate::propagate::Propagator,
+        to: hifitime::Epoch,
+        output_step_s: f64,
+        state: &mut SpacecraftState,
+        pending: &mut Vec<ScheduledBurn>,
+        finite: &mut Vec<(usize, &OpmManeuver, f64, f64)>,
+    ) -> Result<()> {
+        let leg = prop.propagate(state, to, pending, Some(output_step_s))?;
+        self.stats.add(&leg.stats);
+        // The leg's first sample is the state it started from, already held.
+        let skip = usize::from(!self.samples.is_empty());
+        self.samples.extend(leg.samples.iter().skip(skip));
+        for ((k, m, before, after), b) in finite.drain(..).zip(&leg.burns) {
+            self.reports.push((
+                k,
+                ManeuverReport {
+                    ignition_utc: format_iso_utc(m.epoch_ignition),
+                    duration_s: m.duration_s,
+                    delta_v_ms: m.dv_kms.norm() * 1e3,
+                    executed_delta_v_ms: b.delta_v_ms,
+                    mass_before_kg: before,
+                    mass_after_kg: after,
+                },
+            ));
+        }
+        pending.clear();
+        *state = leg.final_state;
+        Ok(())
+    }
 }
 
 /// The self-contained review report (Markdown + single-file HTML with the plot inline).

@@ -62,6 +62,9 @@ pub struct StateSource<'a> {
     pub covariance: Option<&'a StateCovarianceConfig>,
     /// `force_model.eop_file` (the ITRF conversion uses the run's EOP).
     pub eop_file: Option<&'a str>,
+    /// `initial_state.opm_maneuvers`: `"execute"` or `"ignore"` (required when the OPM
+    /// holds maneuvers).
+    pub opm_maneuvers: Option<&'a str>,
 }
 
 /// The state in EME2000, from whatever source.
@@ -75,6 +78,8 @@ pub struct ResolvedState {
     pub covariance: Option<[[f64; 6]; 6]>,
     /// The OPM's spacecraft parameters, if the state came from an OPM.
     pub opm_spacecraft: Option<OpmSpacecraft>,
+    /// The OPM's maneuvers to execute (`opm_maneuvers = "execute"`), in time order.
+    pub maneuvers: Vec<crate::io::opm::OpmManeuver>,
     /// Where the state came from, in words (for reports).
     pub description: String,
 }
@@ -130,6 +135,15 @@ pub fn resolve(
         }
         Ok(Some(EarthOrientation::new(eop_table(src, resolve_path)?)))
     };
+    if src.opm_maneuvers.is_some() && src.opm.is_none() {
+        return Err(invalid(
+            &ctx,
+            "initial_state.opm_maneuvers",
+            src.opm_maneuvers.unwrap_or_default(),
+            "applies to an OPM initial state (initial_state.opm) only",
+        ));
+    }
+    let mut maneuvers = Vec::new();
     let (epoch, frame, r, v, covariance, opm_spacecraft, description) = if let Some(f) = src.opm {
         if !src.epoch.is_empty() {
             return Err(invalid(
@@ -142,20 +156,37 @@ pub fn resolve(
         let path = resolve_path(f);
         let opm =
             Opm::read(&path).map_err(|e| invalid(&ctx, "initial_state.opm", f, e.to_string()))?;
-        if let Some(m) = opm.maneuvers.first() {
-            return Err(invalid(
-                &ctx,
-                "initial_state.opm",
-                f,
-                format!(
-                    "the OPM holds {} maneuver(s) (first at {}): apsis designs and flies its own \
-                     burns ([target], [campaign]) and does not execute OPM maneuvers; give an OPM \
-                     without them",
-                    opm.maneuvers.len(),
-                    crate::time::format_iso_utc(m.epoch_ignition)
-                ),
-            ));
-        }
+        maneuvers = match (src.opm_maneuvers, opm.maneuvers.first()) {
+            (Some("execute"), _) => {
+                let mut m = opm.maneuvers.clone();
+                m.sort_by(|a, b| a.epoch_ignition.cmp(&b.epoch_ignition));
+                m
+            }
+            (Some("ignore"), _) => Vec::new(),
+            (Some(other), _) => {
+                return Err(invalid(
+                    &ctx,
+                    "initial_state.opm_maneuvers",
+                    other,
+                    "must be \"execute\" (propagate flies the OPM's maneuvers) or \"ignore\"",
+                ))
+            }
+            (None, Some(m)) => {
+                return Err(invalid(
+                    &ctx,
+                    "initial_state.opm",
+                    f,
+                    format!(
+                        "the OPM holds {} maneuver(s) (first at {}): say what to do with them, \
+                         initial_state.opm_maneuvers = \"execute\" (`apsis propagate` flies them) \
+                         or \"ignore\" (the state only; apsis designs its own burns)",
+                        opm.maneuvers.len(),
+                        crate::time::format_iso_utc(m.epoch_ignition)
+                    ),
+                ));
+            }
+            (None, None) => Vec::new(),
+        };
         let cov = opm.covariance.map(|c| (opm.cov_ref_frame, c));
         let description = format!(
             "CCSDS OPM `{}` ({} {}, REF_FRAME {}{})",
@@ -243,6 +274,7 @@ pub fn resolve(
                 cartesian: None,
                 covariance: covariance.map(|(_, c)| to_array(&c)),
                 opm_spacecraft: None,
+                maneuvers: Vec::new(),
                 description: "inline elements, EME2000".into(),
             });
         };
@@ -288,6 +320,7 @@ pub fn resolve(
         cartesian: Some((r.into(), v.into())),
         covariance,
         opm_spacecraft,
+        maneuvers,
         description: if frame == StateFrame::Eme2000 {
             description
         } else {

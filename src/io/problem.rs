@@ -138,6 +138,14 @@ pub struct InitialStateConfig {
     /// Default: none.
     #[serde(default)]
     pub opm: Option<String>,
+    /// What to do with the OPM's maneuvers: `"execute"` (`apsis propagate` flies them,
+    /// [`crate::commands::propagate::opm_burns`]; the design commands refuse them) or
+    /// `"ignore"` (the state only). Required when the OPM holds maneuvers.
+    #[serde(default)]
+    pub opm_maneuvers: Option<String>,
+    /// The OPM maneuvers to execute (not part of the schema: set on loading).
+    #[serde(skip)]
+    pub resolved_maneuvers: Vec<crate::io::opm::OpmManeuver>,
     /// CCSDS OEM file: the state is interpolated at `epoch` (Lagrange, degree 7), in
     /// the OEM's frame. Default: none.
     #[serde(default)]
@@ -451,6 +459,7 @@ impl Problem {
             oem: st.oem.as_deref(),
             covariance: st.covariance.as_ref(),
             eop_file: self.force_model.eop_file.as_deref(),
+            opm_maneuvers: st.opm_maneuvers.as_deref(),
         };
         if st.position_km.is_some() != st.velocity_kms.is_some() {
             // Left to validate(), which names the missing half.
@@ -481,8 +490,29 @@ impl Problem {
             st.frame = "EME2000".into();
         }
         st.resolved_covariance = resolved.covariance;
+        st.resolved_maneuvers = resolved.maneuvers;
         st.source = Some(resolved.description);
         Ok(())
+    }
+
+    /// Refuse a problem whose OPM maneuvers are to be executed, for the commands that
+    /// design and fly their own burns (all but `propagate`): flying both would be
+    /// neither the team's plan nor apsis's.
+    pub fn refuse_opm_maneuvers(&self) -> Result<()> {
+        match self.initial_state.resolved_maneuvers.first() {
+            None => Ok(()),
+            Some(m) => Err(ApsisError::invalid(
+                self.source_path.display().to_string(),
+                "initial_state.opm_maneuvers",
+                "execute",
+                format!(
+                    "the OPM's {} maneuver(s) (first at {}) are flown by `apsis propagate` only; \
+                     this command designs its own burns: set opm_maneuvers = \"ignore\"",
+                    self.initial_state.resolved_maneuvers.len(),
+                    crate::time::format_iso_utc(m.epoch_ignition)
+                ),
+            )),
+        }
     }
 
     /// Range checks that serde cannot express.
