@@ -411,3 +411,51 @@ fn montecarlo_on_a_failed_nominal_is_a_failed_study() {
     let json = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();
     assert!(json.contains("\"status\": \"FAILED"), "{json}");
 }
+
+/// Must-show 3, the README's main command: the installed copy of the binary runs
+/// `apsis optimize` on the bundled Fermi problem from another folder, with the problem
+/// file copied there and `APSIS_DATA_DIR` naming an empty folder, and the optimization
+/// converges on the embedded data (ignored: the whole optimization, about 1.5 min):
+/// `cargo test --release --test suite -- --ignored od_input::installed_binary_runs_the_main_job`.
+#[test]
+#[ignore = "the whole bundled optimization, about 1.5 min"]
+fn installed_binary_runs_the_main_job_from_another_folder() {
+    let install = tempfile::tempdir().unwrap();
+    let bin = install.path().join("apsis");
+    std::fs::copy(env!("CARGO_BIN_EXE_apsis"), &bin).unwrap();
+    let work = tempfile::tempdir().unwrap();
+    let empty = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("problems/fermi-2022-optimized.toml"),
+        work.path().join("fermi.toml"),
+    )
+    .unwrap();
+    let out = std::process::Command::new(&bin)
+        .current_dir(work.path())
+        .env("APSIS_DATA_DIR", empty.path())
+        .args(["optimize", "fermi.toml", "--output", "out", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(work.path().join("out/optimize.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(json["status"], "converged", "{}", json["status"]);
+    let report = std::fs::read_to_string(work.path().join("out/optimize-report.md")).unwrap();
+    let sha = |rel: &str| {
+        apsis::io::report::describe_data_file(&root().join("data").join(rel))
+            .unwrap()
+            .sha256
+    };
+    for rel in [
+        "gravity/EGM96_70.gfc",
+        "eop/eopc04_20.2019-12-01_to_end.txt",
+    ] {
+        assert!(report.contains(&sha(rel)), "{rel} not in the report");
+    }
+}
