@@ -459,3 +459,45 @@ fn installed_binary_runs_the_main_job_from_another_folder() {
         assert!(report.contains(&sha(rel)), "{rel} not in the report");
     }
 }
+
+/// Item 2: `apsis target --frame GCRF` writes the predicted ephemeris in GCRF. Against
+/// the EME2000 run, every state has the same length (a rotation) and is turned by the
+/// IERS 2010 frame bias, `sqrt(xi0^2 + eta0^2)` about the pole plus `d alpha0` about it
+/// (xi0 = -16.617 mas, eta0 = -6.819 mas, d alpha0 = -14.6 mas): at most 26.7 mas for any
+/// direction, at least the 0 of a vector along the rotation axis. Measured: 13-25 mas.
+#[test]
+fn target_writes_its_ephemeris_in_the_frame_asked() {
+    let run = |frame: &str| {
+        let out = tempfile::tempdir().unwrap();
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_apsis"))
+            .args(["target", "-q", "--frame", frame, "-o"])
+            .arg(out.path())
+            .arg(root().join("problems/fermi-2022-appendix-a-burn.toml"))
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let text = std::fs::read_to_string(out.path().join("ephemeris.oem")).unwrap();
+        assert!(text.contains(&format!("REF_FRAME = {frame}")), "{frame}");
+        let (_, records) =
+            apsis::io::oem::parse_oem_segment(&text, &out.path().join("ephemeris.oem")).unwrap();
+        records
+    };
+    let (eme, gcrf) = (run("EME2000"), run("GCRF"));
+    assert_eq!(eme.len(), gcrf.len());
+    let mas = |a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>| {
+        a.cross(b).norm().atan2(a.dot(b)).to_degrees() * 3.6e6
+    };
+    for (a, b) in eme.iter().zip(&gcrf) {
+        assert_eq!(a.epoch, b.epoch);
+        // Both printed to 1 mm of 7000 km: 1.4e-10.
+        assert!((a.position_km.norm() / b.position_km.norm() - 1.0).abs() < 5e-10);
+        let turned = mas(&a.position_km, &b.position_km);
+        assert!(turned < 26.7 + 0.1, "{turned} mas");
+    }
+    let largest = eme
+        .iter()
+        .zip(&gcrf)
+        .map(|(a, b)| mas(&a.position_km, &b.position_km))
+        .fold(0.0, f64::max);
+    assert!(largest > 10.0, "the bias is applied: {largest} mas");
+}

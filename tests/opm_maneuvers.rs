@@ -187,6 +187,9 @@ fn opm_maneuvers_need_a_decision_and_design_commands_refuse_them() {
     let p = problem(dir.path(), &[raise(0.0)], Some("execute"));
     let err = p.refuse_opm_maneuvers().unwrap_err().to_string();
     assert!(err.contains("ignore"), "{err}");
+    // `apsis check` says so: the file runs propagate only.
+    let checked = apsis::commands::check::check_file(&p.source_path).unwrap();
+    assert_eq!(checked.runs, vec!["propagate".to_string()]);
     let p = problem(dir.path(), &[raise(0.0)], Some("ignore"));
     assert!(p.refuse_opm_maneuvers().is_ok());
     // A maneuver after the propagation end is refused, naming the maneuver.

@@ -139,6 +139,9 @@ pub enum Command {
     Target {
         /// Problem file (TOML) with `[propulsion]` and `[target]` tables.
         file: PathBuf,
+        /// Frame of `ephemeris.oem`: EME2000, GCRF or ITRF (also TEME); the design stays EME2000.
+        #[arg(long, default_value = "EME2000", value_parser = parse_frame)]
+        frame: crate::frames::convert::StateFrame,
         #[command(flatten)]
         common: Common,
     },
@@ -542,11 +545,11 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             log_run(&out, "propagate", &problem, clock);
             Ok(Outcome::Success)
         }
-        Command::Target { file, .. } => {
+        Command::Target { file, frame, .. } => {
             let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the burn");
-            let report = crate::target::run_target(&problem, &out)?;
+            let report = crate::target::run_target_in(&problem, &out, *frame)?;
             spinner.finish();
             let md = crate::target::products::render_markdown(&report);
             let review = RunReport::of(&problem, "target", &summary::target(&report));

@@ -206,6 +206,18 @@ fn commands_of(p: &Problem, report: &mut CheckReport) {
         (Some(_), Some(_), None) => can("montecarlo --campaign", None),
         (Some(_), Some(w), Some(_)) => can("montecarlo", Some(w)),
     }
+    // OPM maneuvers to execute: only `propagate` flies them; the others refuse them.
+    if p.refuse_opm_maneuvers().is_err() {
+        let (keep, refused): (Vec<String>, Vec<String>) =
+            report.runs.drain(..).partition(|c| c == "propagate");
+        report.runs = keep;
+        report.cannot_run.extend(refused.into_iter().map(|c| {
+            (
+                c,
+                "initial_state.opm_maneuvers = \"execute\" (only propagate flies them)".into(),
+            )
+        }));
+    }
 }
 
 /// An error as a [`CheckError`], its line found from its key when it has none.

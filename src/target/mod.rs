@@ -69,7 +69,7 @@ use crate::{ApsisError, Result, SpacecraftState};
 /// [`crate::layers`]); re-exported here, where the targeter uses it.
 pub use crate::io::config::target::{ElementKind, Goal, GoalEpoch, GoalSpec, Placement};
 pub use corrector::{CorrectorMethod, CorrectorSettings};
-pub use run::{run_target, TargetReport};
+pub use run::{run_target, run_target_in, TargetReport};
 
 #[derive(Debug, Clone)]
 pub struct TargetRequest {

@@ -85,7 +85,7 @@ pub fn write_thrust_history(path: &Path, execution: &BurnExecution) -> Result<()
     write_atomic_str(path, &thrust_history(execution)?.to_gmat_string()?)
 }
 
-/// Write the predicted ephemeris (EME2000, UTC) of the object `meta` names.
+/// Write the predicted ephemeris (in `meta.frame`, UTC) of the object `meta` names.
 pub fn write_ephemeris(path: &Path, meta: &OemMeta, states: &[SpacecraftState]) -> Result<()> {
     write_atomic_str(path, &render_oem(meta, states)?)
 }

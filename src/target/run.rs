@@ -185,6 +185,20 @@ pub struct TargetReport {
 /// Design the burn of `problem`'s `[target]` table and write the products under
 /// `out_dir` (thrust history, OEM, JSON and Markdown summaries).
 pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
+    run_target_in(
+        problem,
+        out_dir,
+        crate::frames::convert::StateFrame::Eme2000,
+    )
+}
+
+/// [`run_target`] with the predicted ephemeris `ephemeris.oem` in `frame` (`apsis target
+/// --frame`; the design and every other product stay EME2000).
+pub fn run_target_in(
+    problem: &Problem,
+    out_dir: &Path,
+    frame: crate::frames::convert::StateFrame,
+) -> Result<TargetReport> {
     let ctx = problem.source_path.display().to_string();
     let cfg = problem.target.as_ref().ok_or_else(|| {
         ApsisError::invalid(
@@ -251,8 +265,17 @@ pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
     if result.duration_s > 0.0 {
         products::write_thrust_history(&paths.thrust_history, &result.execution)?;
     }
-    let meta = crate::io::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()));
-    products::write_ephemeris(&paths.ephemeris, &meta, &ev.propagation.samples)?;
+    let meta = crate::io::oem::OemMeta {
+        frame,
+        ..crate::io::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()))
+    };
+    let (oem_states, _) = crate::frames::convert::states_in_frame(
+        &ev.propagation.samples,
+        &[],
+        frame,
+        Some(scenario.library.earth()),
+    )?;
+    products::write_ephemeris(&paths.ephemeris, &meta, &oem_states)?;
 
     let final_state = &result.final_state;
     let osc = GoalElements::of(final_state, ElementKind::Osculating)?;
