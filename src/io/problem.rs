@@ -140,8 +140,10 @@ pub struct InitialStateConfig {
     pub opm: Option<String>,
     /// What to do with the OPM's maneuvers: `"execute"` (`apsis propagate` flies them,
     /// [`crate::commands::propagate::opm_burns`]; the design commands refuse them) or
-    /// `"ignore"` (the state only). Required when the OPM holds maneuvers.
-    #[serde(default)]
+    /// `"ignore"` (the state only). Required when the OPM holds maneuvers. (Not
+    /// serialised when absent: the Monte Carlo's configuration hash of every problem
+    /// without it stays what it was.)
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub opm_maneuvers: Option<String>,
     /// The OPM maneuvers to execute (not part of the schema: set on loading).
     #[serde(skip)]

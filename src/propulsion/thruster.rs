@@ -516,7 +516,7 @@ impl PropulsionSystem {
     /// Applied thrust over the model thrust of one jet: jets x duty cycle x thrust
     /// scale factor (the same in both conventions; they differ in the mass flow only).
     pub fn applied_thrust_per_jet_factor(&self) -> f64 {
-        self.thrust_scale_factor * self.jets_firing * self.duty_cycle
+        self.thrust_scale_factor * (self.jets_firing * self.duty_cycle)
     }
 
     /// Thrust, mass flow, per-jet thrust, Isp and tank pressure when `fuel_kg` of
@@ -548,7 +548,7 @@ impl PropulsionSystem {
             ScaleConvention::ScaleBoth => self.thrust_scale_factor,
         };
         Ok(Performance {
-            thrust_n: self.applied_thrust_per_jet_factor() * thrust_per_jet_n,
+            thrust_n: self.thrust_scale_factor * duty_thrust_n,
             mass_flow_kg_s: flow_scale * duty_thrust_n / (self.g0_m_s2 * isp_s),
             thrust_per_jet_n,
             isp_s,
