@@ -484,17 +484,11 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let csv = std::fs::read_to_string(&csv_path)
                 .map_err(|e| crate::ApsisError::io(&csv_path, e))?;
             match common.format {
-                Format::Json => {
-                    let value = serde_json::from_str(&report.to_json())
-                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?;
-                    print_out(&format!(
-                        "{}\n",
-                        serde_json::to_string_pretty(&crate::data::usage::with_json(value))
-                            .map_err(|e| crate::ApsisError::Numerical(format!(
-                                "JSON output: {e}"
-                            )))?
-                    ))
-                }
+                Format::Json => print_out(&format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&propagate_json(&report)?)
+                        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+                )),
                 _ => emit(common, &report, &report.to_markdown(), &csv, &out)?,
             }
             log_run(&out, "propagate", &problem, clock);
@@ -598,11 +592,8 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 log_run(&out, "optimize --trade", &problem, clock);
                 return Ok(Outcome::Success);
             }
-            let mut report =
-                crate::optimize::run_optimize_observed(&problem, &out, progress.observer())?;
+            let report = optimize_verified(&problem, &out, progress.observer(), common.quiet)?;
             progress.finish();
-            // A chance-constrained reserve is verified by the campaign Monte Carlo.
-            crate::commands::robust::verify(&problem, &mut report, &out, common.quiet)?;
             let md = crate::optimize::output::markdown(&report);
             write_campaign_opm(&problem, &report.evaluation, &out)?;
             let review = RunReport::of(&problem, "optimize", &summary::optimize(&report));
@@ -1236,6 +1227,35 @@ pub fn write_campaign_opm(
     Ok(path)
 }
 
+/// The document `--format json` prints for a command's report: the report with the
+/// run's data-usage section. The Python package returns the same document.
+pub fn report_json<T: serde::Serialize>(report: &T) -> crate::Result<serde_json::Value> {
+    serde_json::to_value(report)
+        .map(crate::data::usage::with_json)
+        .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))
+}
+
+/// [`report_json`] of `apsis propagate` (whose report spells its final state `final`).
+pub fn propagate_json(
+    report: &crate::commands::propagate::PropagateReport,
+) -> crate::Result<serde_json::Value> {
+    report_json(&crate::commands::propagate::FinalKey(report))
+}
+
+/// `apsis optimize` without `--trade`: the optimization, then, for a chance-constrained
+/// reserve, its campaign Monte Carlo verification (`commands::robust`), as the command
+/// line and the Python package run it.
+pub fn optimize_verified(
+    problem: &crate::io::problem::Problem,
+    out: &std::path::Path,
+    observer: crate::optimize::progress::Observer,
+    quiet: bool,
+) -> crate::Result<crate::optimize::OptimizeReport> {
+    let mut report = crate::optimize::run_optimize_observed(problem, out, observer)?;
+    crate::commands::robust::verify(problem, &mut report, out, quiet)?;
+    Ok(report)
+}
+
 /// Print a report in the chosen format: JSON, the Markdown summary, the command's
 /// main table as CSV, or (text) the summary laid out for a terminal.
 fn emit<T: serde::Serialize>(
@@ -1248,8 +1268,7 @@ fn emit<T: serde::Serialize>(
     match common.format {
         Format::Json => print_out(&format!(
             "{}\n",
-            serde_json::to_value(report)
-                .and_then(|v| serde_json::to_string_pretty(&crate::data::usage::with_json(v)))
+            serde_json::to_string_pretty(&report_json(report)?)
                 .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
         )),
         Format::Markdown => print_out(&format!(

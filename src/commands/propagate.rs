@@ -213,6 +213,17 @@ pub fn run_propagate_in(
     out_dir: &Path,
     frame: crate::frames::convert::StateFrame,
 ) -> Result<PropagateReport> {
+    propagate_with_samples(problem, out_dir, frame).map(|(report, _)| report)
+}
+
+/// [`run_propagate_in`], also returning the ephemeris samples (EME2000, every
+/// `output_step_s`) at full precision, for callers that want them as numbers rather
+/// than as the CSV (the Python package's `propagate`).
+pub fn propagate_with_samples(
+    problem: &Problem,
+    out_dir: &Path,
+    frame: crate::frames::convert::StateFrame,
+) -> Result<(PropagateReport, Vec<SpacecraftState>)> {
     let ctx = problem.source_path.display().to_string();
     let cfg = problem.propagate.as_ref().ok_or_else(|| {
         ApsisError::invalid(
@@ -276,7 +287,7 @@ pub fn run_propagate_in(
     report
         .files
         .push(out_dir.join(format!("{}.html", super::report_stem("propagate"))));
-    Ok(report)
+    Ok((report, out.samples))
 }
 
 /// The self-contained review report (Markdown + single-file HTML with the plot inline).

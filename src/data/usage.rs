@@ -60,6 +60,12 @@ pub fn note(usage: &DataUsage) {
     });
 }
 
+/// Forget the usage recorded so far: a program that runs several commands in one
+/// process (the Python package) starts each one as the command line's fresh process.
+pub fn reset() {
+    *CURRENT.lock().unwrap_or_else(|p| p.into_inner()) = None;
+}
+
 /// The usage recorded so far in this process, if any model was loaded.
 pub fn current() -> Option<DataUsage> {
     CURRENT.lock().unwrap_or_else(|p| p.into_inner()).clone()

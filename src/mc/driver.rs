@@ -105,20 +105,72 @@ pub fn study_hash(model: &McModel, options: &RunOptions) -> u64 {
     fnv1a_64(&bytes)
 }
 
+/// A receiver of trial progress for a program that embeds the library (the Python
+/// package's progress callback): called with the batch's label, the trials done and
+/// the batch size after every trial, from the thread that ran it.
+pub type TrialObserver = std::sync::Arc<dyn Fn(&str, u64, u64) + Send + Sync>;
+
+/// The observer every [`progress_bar`] reports to (none by default; process-wide,
+/// since the trial loops run deep inside the studies).
+static TRIAL_OBSERVER: std::sync::RwLock<Option<TrialObserver>> = std::sync::RwLock::new(None);
+
+/// Set (or with `None` clear) the process-wide [`TrialObserver`].
+pub fn set_trial_observer(observer: Option<TrialObserver>) {
+    *TRIAL_OBSERVER.write().unwrap_or_else(|p| p.into_inner()) = observer;
+}
+
+/// The progress of a batch of trials: a bar on stderr (hidden when `quiet`) and the
+/// [`TrialObserver`], if one is set.
+pub struct TrialBar {
+    bar: ProgressBar,
+    label: String,
+    len: u64,
+    done: std::sync::atomic::AtomicU64,
+    observer: Option<TrialObserver>,
+}
+
+impl TrialBar {
+    /// `n` more trials finished.
+    pub fn inc(&self, n: u64) {
+        self.bar.inc(n);
+        let done = self.done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+        if let Some(o) = &self.observer {
+            o(&self.label, done, self.len);
+        }
+    }
+
+    /// Remove the bar from the terminal.
+    pub fn finish_and_clear(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 /// A progress bar on stderr for `len` items called `label` (hidden when `quiet`).
-pub fn progress_bar(len: u64, label: &str, quiet: bool) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
+pub fn progress_bar(len: u64, label: &str, quiet: bool) -> TrialBar {
+    let observer = TRIAL_OBSERVER
+        .read()
+        .unwrap_or_else(|p| p.into_inner())
+        .clone();
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+        // The template is a constant; if indicatif ever refused it, keep its default style.
+        if let Ok(style) =
+            ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed_precise} < {eta}]")
+        {
+            bar.set_style(style);
+        }
+        bar.set_message(label.to_string());
+        bar
+    };
+    TrialBar {
+        bar,
+        label: label.to_string(),
+        len,
+        done: std::sync::atomic::AtomicU64::new(0),
+        observer,
     }
-    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
-    // The template is a constant; if indicatif ever refused it, keep its default style.
-    if let Ok(style) =
-        ProgressStyle::with_template("{bar:40} {pos}/{len} {msg} [{elapsed_precise} < {eta}]")
-    {
-        bar.set_style(style);
-    }
-    bar.set_message(label.to_string());
-    bar
 }
 
 /// A spinner on stderr for a phase without a count (hidden when `quiet`); finish

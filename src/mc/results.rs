@@ -516,6 +516,44 @@ fn parse_row(l: &str) -> std::result::Result<TrialRecord, String> {
     })
 }
 
+/// The files of a merge must be shards `1..=count` of one split, each once: a shard
+/// given twice names both files, a missing one is named `K/N` (before the trial-level
+/// check, which would only name its first trial).
+fn check_shard_set(tables: &[(PathBuf, ResultsTable)], count: u64) -> Result<()> {
+    let mut seen: std::collections::BTreeMap<u64, &Path> = std::collections::BTreeMap::new();
+    for (path, t) in tables {
+        let k = t.header.shard.index;
+        if let Some(earlier) = seen.insert(k, path) {
+            return Err(ApsisError::invalid(
+                format!("merge {}", path.display()),
+                "shard",
+                format!("{k}/{count}"),
+                format!("is also given as {}", earlier.display()),
+            ));
+        }
+    }
+    // Shard numbers are 1..=count (`Shard::new`), so with no duplicate the set is
+    // complete exactly when it has `count` members; list at most ten missing ones.
+    if seen.len() as u64 != count {
+        let missing: Vec<String> = (1..=count)
+            .filter(|k| !seen.contains_key(k))
+            .take(10)
+            .map(|k| format!("{k}/{count}"))
+            .collect();
+        return Err(ApsisError::invalid(
+            "merge",
+            "shard",
+            missing.join(", "),
+            format!(
+                "is missing: the {} files given hold {} of the {count} shards",
+                tables.len(),
+                seen.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Merge shard tables into the table of the whole study (see the module docs).
 pub fn merge_shards(tables: Vec<(PathBuf, ResultsTable)>) -> Result<ResultsTable> {
     let Some((first_path, first)) = tables.first() else {
@@ -566,6 +604,7 @@ pub fn merge_shards(tables: Vec<(PathBuf, ResultsTable)>) -> Result<ResultsTable
             );
         }
     }
+    check_shard_set(&tables, h0.shard.count)?;
     let mut rows: Vec<TrialRecord> = tables.into_iter().flat_map(|(_, t)| t.rows).collect();
     rows.sort_by_key(|r| r.trial);
     for (expected, r) in (0u64..).zip(&rows) {
@@ -710,5 +749,38 @@ mod tests {
         };
         let e = t.to_csv_string().unwrap_err().to_string();
         assert!(e.contains("osc_ecc") && e.contains("trial 0"), "{e}");
+    }
+
+    /// Issue 27: a shard set with a gap is refused naming the missing shard, one with
+    /// a shard given twice naming both files; the complete set merges to the whole.
+    #[test]
+    fn merge_names_missing_and_duplicate_shards() {
+        let total = 7;
+        let shard = |k: u64| {
+            let s = Shard::new(k, 3).unwrap();
+            let t = ResultsTable {
+                header: StudyHeader {
+                    seed: 5,
+                    config_hash: 1,
+                    trials_total: total,
+                    shard: s,
+                    nominal_final: None,
+                },
+                rows: s.trials(total).map(sample_row).collect(),
+            };
+            (PathBuf::from(format!("s{k}.csv")), t)
+        };
+        let e = merge_shards(vec![shard(1), shard(3)]).unwrap_err().to_string();
+        assert!(e.contains("2/3") && e.contains("missing"), "{e}");
+        let e = merge_shards(vec![shard(1), shard(2), shard(2), shard(3)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("2/3") && e.contains("s2.csv"), "{e}");
+        let whole = merge_shards(vec![shard(3), shard(1), shard(2)]).unwrap();
+        assert_eq!(whole.header.shard, Shard::WHOLE);
+        assert_eq!(
+            whole.rows.iter().map(|r| r.trial).collect::<Vec<_>>(),
+            (0..total).collect::<Vec<_>>()
+        );
     }
 }
