@@ -8,7 +8,7 @@ same name of the ``apsis`` binary on a problem and returns what that command's
 >>> p = apsis.load("problems/fermi-2022-appendix-a.toml")     # or a dict, same schema
 >>> eph = apsis.propagate(p)["ephemeris"]                        # epoch: datetime64[ns] UTC
 >>> mc = apsis.montecarlo("problems/fermi-2022-appendix-a-mc.toml", trials=50)
->>> mc["trials"]["mean_sma_km"].std()
+>>> mc["trial_table"]["mean_sma_km"].std()
 
 Every function takes ``output=`` (a folder for the command's files; default a
 temporary folder removed after the call) and ``progress=`` (a callable given a dict

@@ -27,12 +27,10 @@ use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use numpy::datetime::{units, Datetime};
-use numpy::{PyArray1, PyArray2};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyModule, PyString, PyTuple};
 use pyo3::IntoPyObjectExt;
 
 use apsis::io::problem::Problem as RsProblem;
@@ -544,51 +542,67 @@ fn unix_ns_utc(e: hifitime::Epoch) -> i64 {
     secs * 1_000_000_000 + i64::from(ns)
 }
 
+/// A NumPy array of `values` (little-endian machine numbers), through
+/// `numpy.frombuffer`: the bindings need no Rust NumPy crate, whose dependencies
+/// would build the library a second time with other features (`python/Cargo.toml`).
+fn np_array<'py>(
+    np: &Bound<'py, PyModule>,
+    bytes: Vec<u8>,
+    dtype: &str,
+    rows_of: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let b = PyBytes::new(np.py(), &bytes);
+    let a = np.call_method1("frombuffer", (b, dtype))?.call_method0("copy")?;
+    match rows_of {
+        Some(m) => a.call_method1("reshape", ((-1i64, m as i64),)),
+        None => Ok(a),
+    }
+}
+
+fn f64_bytes(v: impl IntoIterator<Item = f64>) -> Vec<u8> {
+    v.into_iter().flat_map(f64::to_le_bytes).collect()
+}
+
 fn outcome_to_py(py: Python<'_>, outcome: Outcome) -> PyResult<Py<PyAny>> {
     let obj = json_to_py(py, &outcome.json)?;
     let d = obj.bind(py).cast::<PyDict>()?.clone();
     match outcome.arrays {
         Arrays::None => {}
         Arrays::Ephemeris(samples) => {
+            let np = py.import("numpy")?;
             let e = PyDict::new(py);
             let t0 = samples.first().map(|s| s.epoch);
-            let epochs: Vec<Datetime<units::Nanoseconds>> = samples
+            let epochs: Vec<u8> = samples
                 .iter()
-                .map(|s| Datetime::from(unix_ns_utc(s.epoch)))
+                .flat_map(|s| unix_ns_utc(s.epoch).to_le_bytes())
                 .collect();
-            let elapsed: Vec<f64> = samples
+            let elapsed = samples
                 .iter()
-                .map(|s| t0.map(|t| (s.epoch - t).to_seconds()).unwrap_or(0.0))
-                .collect();
-            let rows = |f: &dyn Fn(&apsis::SpacecraftState) -> [f64; 3]| -> PyResult<_> {
-                let v: Vec<Vec<f64>> = samples.iter().map(|s| f(s).to_vec()).collect();
-                PyArray2::from_vec2(py, &v).map_err(|e| PyRuntimeError::new_err(e.to_string()))
-            };
-            e.set_item("epoch", PyArray1::from_vec(py, epochs))?;
-            e.set_item("elapsed_s", PyArray1::from_vec(py, elapsed))?;
+                .map(|s| t0.map(|t| (s.epoch - t).to_seconds()).unwrap_or(0.0));
+            e.set_item(
+                "epoch",
+                np_array(&np, epochs, "<i8", None)?.call_method1("view", ("datetime64[ns]",))?,
+            )?;
+            e.set_item("elapsed_s", np_array(&np, f64_bytes(elapsed), "<f8", None)?)?;
             e.set_item("time_scale_of_elapsed", "TAI seconds since the first epoch")?;
             e.set_item("frame", "EME2000")?;
-            e.set_item(
-                "position_km",
-                rows(&|s| [s.position_km.x, s.position_km.y, s.position_km.z])?,
-            )?;
-            e.set_item(
-                "velocity_kms",
-                rows(&|s| [s.velocity_kms.x, s.velocity_kms.y, s.velocity_kms.z])?,
-            )?;
+            let pos = samples.iter().flat_map(|s| s.position_km.iter().copied().collect::<Vec<_>>());
+            let vel = samples.iter().flat_map(|s| s.velocity_kms.iter().copied().collect::<Vec<_>>());
+            e.set_item("position_km", np_array(&np, f64_bytes(pos), "<f8", Some(3))?)?;
+            e.set_item("velocity_kms", np_array(&np, f64_bytes(vel), "<f8", Some(3))?)?;
             e.set_item(
                 "mass_kg",
-                PyArray1::from_vec(py, samples.iter().map(|s| s.mass_kg).collect()),
+                np_array(&np, f64_bytes(samples.iter().map(|s| s.mass_kg)), "<f8", None)?,
             )?;
             d.set_item("ephemeris", e)?;
         }
         Arrays::Trials { columns, values } => {
+            let np = py.import("numpy")?;
             let t = PyDict::new(py);
             for (name, col) in columns.into_iter().zip(values) {
-                let a = PyArray1::from_vec(py, col);
-                t.set_item(name, a)?;
+                t.set_item(name, np_array(&np, f64_bytes(col), "<f8", None)?)?;
             }
-            d.set_item("trials", t)?;
+            d.set_item("trial_table", t)?;
         }
     }
     Ok(d.into_any().unbind())
@@ -756,8 +770,8 @@ fn optimize(
 /// The Monte Carlo study (`apsis montecarlo`): the single-burn study of `[target]`
 /// and `[montecarlo]`, or with `campaign=True` the campaign study (`plans`, `compare`
 /// as `--plan`, `--compare`). `trials`, `seed` and `shard` ("K/N") override the file
-/// as the flags do. Returns the command's JSON as a dict with `trials`, the trials
-/// table as NumPy arrays by column (empty cells NaN).
+/// as the flags do. Returns the command's JSON as a dict (its `trials` is the count)
+/// with `trial_table`, the trials CSV as NumPy arrays by column (empty cells NaN).
 #[pyfunction]
 #[pyo3(signature = (problem, *, trials = None, seed = None, shard = None, campaign = false, plans = Vec::new(), compare = false, output = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
@@ -818,7 +832,7 @@ fn montecarlo(
 
 /// Merge shard CSV files of one study (`apsis montecarlo-merge`); with the study's
 /// `problem` the summary is an unsharded run's. A set with a missing or repeated shard
-/// is refused, naming it. Returns the JSON as a dict with the merged `trials`.
+/// is refused, naming it. Returns the JSON as a dict with the merged `trial_table`.
 #[pyfunction]
 #[pyo3(signature = (files, *, problem = None, output = None))]
 fn montecarlo_merge(

@@ -829,6 +829,7 @@ impl CampaignStudy {
         let bar = super::driver::progress_bar(n, "campaign trials", quiet);
         let out: Vec<Result<CampaignTrial>> = (0..n)
             .into_par_iter()
+            .panic_fuse() // a cancelled batch starts no more trials (`driver::TrialBar`)
             .map(|t| {
                 let r = self.trial(t).map_err(|e| ApsisError::Model {
                     model: format!("campaign Monte Carlo trial {t}"),

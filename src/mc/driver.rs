@@ -51,8 +51,11 @@ where
         options.label,
         options.quiet,
     );
+    // `panic_fuse`: a batch cancelled by its observer (which unwinds) stops starting
+    // trials on every thread, instead of running one more per pending rayon split.
     let out = trials
         .into_par_iter()
+        .panic_fuse()
         .map(|trial| {
             let plan = model.plan(trial, options.post_burn_arc)?;
             let outcome = trial_fn(&plan).map_err(|e| ApsisError::Model {
