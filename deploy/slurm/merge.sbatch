@@ -7,7 +7,7 @@
 #SBATCH --cpus-per-task=2
 #SBATCH --output=apsis-mc-merge-%j.out
 set -euo pipefail
-: "${PROBLEM:?set PROBLEM to the study's problem file}"
+: "${PROBLEM:?set PROBLEM to the problem file of the study}"
 : "${OUT:?set OUT to the folder the shards wrote}"
 : "${SHARDS:?set SHARDS to N, the number of shards}"
 APSIS="${APSIS:-apsis}"

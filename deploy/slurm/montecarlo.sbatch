@@ -10,7 +10,7 @@
 #SBATCH --cpus-per-task=2
 #SBATCH --output=apsis-mc-%A_%a.out
 set -euo pipefail
-: "${PROBLEM:?set PROBLEM to the study's problem file}"
+: "${PROBLEM:?set PROBLEM to the problem file of the study}"
 : "${OUT:?set OUT to a folder every node can write}"
 APSIS="${APSIS:-apsis}"
 K="${SLURM_ARRAY_TASK_ID:?run as an array job (--array=1-N)}"

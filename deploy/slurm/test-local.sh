@@ -27,7 +27,7 @@ if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq slurm-wlm munge >/dev/null
 fi
-echo "slurm $(sinfo --version | awk '{print $2}'), munge $(munged --version 2>&1 | awk '{print $1}' | head -1)"
+echo "slurm-wlm $(dpkg-query -W -f '${Version}' slurm-wlm), munge $(dpkg-query -W -f '${Version}' munge)"
 
 # --- munge: a key, and the daemon as its own user ---------------------------------
 if [[ ! -s /etc/munge/munge.key ]]; then

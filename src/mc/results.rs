@@ -23,8 +23,10 @@
 //! `--shard K/N` (1-based `K`) runs the contiguous block of trials
 //! `[floor((K-1) T / N), floor(K T / N))`; the blocks of `K = 1..=N` are disjoint and
 //! cover `0..T`. A shard file records `shard = K/N`; the merge checks that all files
-//! come from the same study (seed, config hash, trial count, nominal), that no trial
-//! appears twice and none is missing, and writes `shard = 1/1` with the rows sorted.
+//! come from the same study (seed, config hash, trial count, nominal), that each shard
+//! `1..=N` is given once (a missing one is named `K/N`, a repeated one with both
+//! files), that no trial appears twice and none is missing, and writes `shard = 1/1`
+//! with the rows sorted.
 
 use std::fmt::Write as _;
 use std::ops::Range;
