@@ -90,7 +90,11 @@ fn to_py_err(e: &apsis::ApsisError) -> PyErr {
                 field,
                 value,
                 ..
-            } => (Some(context.clone()), Some(field.clone()), Some(value.clone())),
+            } => (
+                Some(context.clone()),
+                Some(field.clone()),
+                Some(value.clone()),
+            ),
             E::Parse { path, message, .. } => (
                 Some(path.display().to_string()),
                 first_quoted(message),
@@ -187,7 +191,11 @@ fn to_toml_table(d: &Bound<'_, PyDict>, at: &str) -> PyResult<toml::Table> {
         let key: String = k.extract().map_err(|_| {
             PyTypeError::new_err(format!(
                 "problem dict{}: key {} is not a string",
-                if at.is_empty() { String::new() } else { format!(" at `{at}`") },
+                if at.is_empty() {
+                    String::new()
+                } else {
+                    format!(" at `{at}`")
+                },
                 k.repr().map(|r| r.to_string()).unwrap_or_default()
             ))
         })?;
@@ -245,7 +253,11 @@ fn to_toml_value(v: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
 /// What the worker tells the waiting thread.
 enum Progress {
     /// `done` of `total` trials of the batch `label`.
-    Trials { label: String, done: u64, total: u64 },
+    Trials {
+        label: String,
+        done: u64,
+        total: u64,
+    },
     /// An optimizer event, as key/value pairs.
     Optimizer(serde_json::Value),
 }
@@ -278,14 +290,18 @@ impl Job {
                 Event::Start {
                     index,
                     offset_orbits,
-                } => serde_json::json!({"event": "start", "index": index, "offset_orbits": offset_orbits}),
+                } => {
+                    serde_json::json!({"event": "start", "index": index, "offset_orbits": offset_orbits})
+                }
                 Event::TradePoints { count } => {
                     serde_json::json!({"event": "trade_points", "count": count})
                 }
                 Event::TradePoint {
                     index,
                     target_alt_km,
-                } => serde_json::json!({"event": "trade_point", "index": index, "target_alt_km": target_alt_km}),
+                } => {
+                    serde_json::json!({"event": "trade_point", "index": index, "target_alt_km": target_alt_km})
+                }
                 Event::Iteration {
                     pass,
                     record,
@@ -357,7 +373,10 @@ enum Arrays {
     /// The ephemeris of `propagate`.
     Ephemeris(Vec<apsis::SpacecraftState>),
     /// A trials CSV (header, then columns of numbers; empty cells NaN).
-    Trials { columns: Vec<String>, values: Vec<Vec<f64>> },
+    Trials {
+        columns: Vec<String>,
+        values: Vec<Vec<f64>>,
+    },
 }
 
 /// Run `work` on a worker thread (module docs): the GIL released, progress to
@@ -374,7 +393,10 @@ fn run_command(
     let out = OutDir::new(output.clone()).map_err(|e| {
         InputError::new_err(format!(
             "output folder {}: {e}",
-            output.as_deref().unwrap_or(Path::new("(temporary)")).display()
+            output
+                .as_deref()
+                .unwrap_or(Path::new("(temporary)"))
+                .display()
         ))
     })?;
     let (ptx, prx) = mpsc::channel::<Progress>();
@@ -552,7 +574,9 @@ fn np_array<'py>(
     rows_of: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let b = PyBytes::new(np.py(), &bytes);
-    let a = np.call_method1("frombuffer", (b, dtype))?.call_method0("copy")?;
+    let a = np
+        .call_method1("frombuffer", (b, dtype))?
+        .call_method0("copy")?;
     match rows_of {
         Some(m) => a.call_method1("reshape", ((-1i64, m as i64),)),
         None => Ok(a),
@@ -586,13 +610,28 @@ fn outcome_to_py(py: Python<'_>, outcome: Outcome) -> PyResult<Py<PyAny>> {
             e.set_item("elapsed_s", np_array(&np, f64_bytes(elapsed), "<f8", None)?)?;
             e.set_item("time_scale_of_elapsed", "TAI seconds since the first epoch")?;
             e.set_item("frame", "EME2000")?;
-            let pos = samples.iter().flat_map(|s| s.position_km.iter().copied().collect::<Vec<_>>());
-            let vel = samples.iter().flat_map(|s| s.velocity_kms.iter().copied().collect::<Vec<_>>());
-            e.set_item("position_km", np_array(&np, f64_bytes(pos), "<f8", Some(3))?)?;
-            e.set_item("velocity_kms", np_array(&np, f64_bytes(vel), "<f8", Some(3))?)?;
+            let pos = samples
+                .iter()
+                .flat_map(|s| s.position_km.iter().copied().collect::<Vec<_>>());
+            let vel = samples
+                .iter()
+                .flat_map(|s| s.velocity_kms.iter().copied().collect::<Vec<_>>());
+            e.set_item(
+                "position_km",
+                np_array(&np, f64_bytes(pos), "<f8", Some(3))?,
+            )?;
+            e.set_item(
+                "velocity_kms",
+                np_array(&np, f64_bytes(vel), "<f8", Some(3))?,
+            )?;
             e.set_item(
                 "mass_kg",
-                np_array(&np, f64_bytes(samples.iter().map(|s| s.mass_kg)), "<f8", None)?,
+                np_array(
+                    &np,
+                    f64_bytes(samples.iter().map(|s| s.mass_kg)),
+                    "<f8",
+                    None,
+                )?,
             )?;
             d.set_item("ephemeris", e)?;
         }
@@ -632,7 +671,11 @@ fn read_trials(path: &Path) -> apsis::Result<Arrays> {
                 cell.parse::<f64>().map_err(|_| apsis::ApsisError::Parse {
                     path: path.to_path_buf(),
                     line: 0,
-                    message: format!("row {}, column `{}`: `{cell}` is not a number", i + 1, columns[j]),
+                    message: format!(
+                        "row {}, column `{}`: `{cell}` is not a number",
+                        i + 1,
+                        columns[j]
+                    ),
                 })?
             };
             values[j].push(x);
@@ -668,6 +711,24 @@ fn propagate(
     })
 }
 
+/// A command of one library call that writes into its folder and returns its report
+/// (`target`, `evaluate`, `eol`): the report's JSON document.
+fn run_report<R: serde::Serialize + 'static>(
+    py: Python<'_>,
+    problem: &Bound<'_, PyAny>,
+    output: Option<PathBuf>,
+    progress: Option<Py<PyAny>>,
+    runner: fn(&RsProblem, &Path) -> apsis::Result<R>,
+) -> PyResult<Py<PyAny>> {
+    let p = load_rs(problem, None)?;
+    run_command(py, output, progress, false, move |job| {
+        Ok(Outcome {
+            json: apsis::cli::report_json(&runner(&p, &job.out)?)?,
+            arrays: Arrays::None,
+        })
+    })
+}
+
 /// Design the problem's `[target]` burn (`apsis target`); the command's JSON as a dict.
 #[pyfunction]
 #[pyo3(signature = (problem, *, output = None, progress = None))]
@@ -677,14 +738,7 @@ fn target(
     output: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    let p = load_rs(problem, None)?;
-    run_command(py, output, progress, false, move |job| {
-        let report = apsis::target::run_target(&p, &job.out)?;
-        Ok(Outcome {
-            json: apsis::cli::report_json(&report)?,
-            arrays: Arrays::None,
-        })
-    })
+    run_report(py, problem, output, progress, apsis::target::run_target)
 }
 
 /// Fly the problem's `[campaign]` with its end of life (`apsis evaluate`); the
@@ -697,14 +751,7 @@ fn evaluate(
     output: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    let p = load_rs(problem, None)?;
-    run_command(py, output, progress, false, move |job| {
-        let report = apsis::campaign::run_evaluate(&p, &job.out)?;
-        Ok(Outcome {
-            json: apsis::cli::report_json(&report)?,
-            arrays: Arrays::None,
-        })
-    })
+    run_report(py, problem, output, progress, apsis::campaign::run_evaluate)
 }
 
 /// The end-of-life reentry budget and the 9 kg reserve (`apsis eol`); the command's
@@ -717,14 +764,7 @@ fn eol(
     output: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    let p = load_rs(problem, None)?;
-    run_command(py, output, progress, false, move |job| {
-        let report = apsis::commands::eol::run_eol(&p, &job.out)?;
-        Ok(Outcome {
-            json: apsis::cli::report_json(&report)?,
-            arrays: Arrays::None,
-        })
-    })
+    run_report(py, problem, output, progress, apsis::commands::eol::run_eol)
 }
 
 /// Optimize the campaign (`apsis optimize`, `--trade`, `--calibration-trade`); the
@@ -750,15 +790,19 @@ fn optimize(
     run_command(py, output, progress, true, move |job| {
         let observer = job.optimizer_observer();
         let json = if calibration_trade {
-            apsis::cli::report_json(&apsis::optimize::calibration::run_calibration_trade_observed(
-                &p, &job.out, observer,
-            )?)?
+            apsis::cli::report_json(
+                &apsis::optimize::calibration::run_calibration_trade_observed(
+                    &p, &job.out, observer,
+                )?,
+            )?
         } else if trade {
             apsis::cli::report_json(&apsis::optimize::trade::run_trade_observed(
                 &p, &job.out, observer,
             )?)?
         } else {
-            apsis::cli::report_json(&apsis::cli::optimize_verified(&p, &job.out, observer, true)?)?
+            apsis::cli::report_json(&apsis::cli::optimize_verified(
+                &p, &job.out, observer, true,
+            )?)?
         };
         Ok(Outcome {
             json,
@@ -805,7 +849,8 @@ fn montecarlo(
             quiet: true,
         };
         if campaign {
-            let outcome = apsis::commands::campaign_mc::run(&p, &plans, compare, &job.out, &overrides)?;
+            let outcome =
+                apsis::commands::campaign_mc::run(&p, &plans, compare, &job.out, &overrides)?;
             let csv = job.out.join("campaign_trials.csv");
             return Ok(Outcome {
                 json: apsis::cli::report_json(&outcome)?,

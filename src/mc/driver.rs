@@ -313,7 +313,11 @@ mod tests {
             read(&paths[1]),
         ])
         .unwrap_err();
-        assert!(e.to_string().contains("more than one"), "{e}");
+        // Named as the shard given twice (issue 27), before any trial-level check.
+        assert!(
+            e.to_string().contains("1/3") && e.to_string().contains("also given as"),
+            "{e}"
+        );
         let other = McModel::new(McSettings {
             seed: 1,
             ..settings()

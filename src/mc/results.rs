@@ -772,7 +772,9 @@ mod tests {
             };
             (PathBuf::from(format!("s{k}.csv")), t)
         };
-        let e = merge_shards(vec![shard(1), shard(3)]).unwrap_err().to_string();
+        let e = merge_shards(vec![shard(1), shard(3)])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("2/3") && e.contains("missing"), "{e}");
         let e = merge_shards(vec![shard(1), shard(2), shard(2), shard(3)])
             .unwrap_err()
