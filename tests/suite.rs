@@ -43,6 +43,8 @@ mod data_update;
 mod drag_force;
 #[path = "elements_mean.rs"]
 mod elements_mean;
+#[path = "export_command.rs"]
+mod export_command;
 #[path = "first_week.rs"]
 mod first_week;
 #[path = "fuzz_problems.rs"]
@@ -65,6 +67,8 @@ mod mc_flow;
 mod mc_space_weather;
 #[path = "od_input.rs"]
 mod od_input;
+#[path = "opm_maneuvers.rs"]
+mod opm_maneuvers;
 #[path = "optimize.rs"]
 mod optimize;
 #[path = "optimize_bound.rs"]
