@@ -39,7 +39,7 @@ use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::elements::mean::{mean_elements, MeanElements};
 use crate::io::config::campaign::ApsisDefinition;
 pub use crate::orbit_measure::coast;
-use crate::orbit_measure::{anomalistic_mean_motion_rad_s, next_measured_apsis, MeanOrbit};
+use crate::orbit_measure::{anomalistic_mean_motion_rad_s, next_measured_apsis_sampled, MeanOrbit};
 pub use crate::orbit_measure::{Apsis, ApsisFix, UNDEFINED_ECC};
 use crate::propagate::Propagator;
 use crate::propulsion::thruster::PropulsionSystem;
@@ -85,10 +85,25 @@ pub fn next_apsis(
     after: Epoch,
     definition: ApsisDefinition,
 ) -> Result<ApsisFix> {
+    Ok(next_apsis_sampled(prop, state, apsis, after, definition)?.0)
+}
+
+/// [`next_apsis`], also returning states on the coast from `after` towards the apsis, in
+/// time order (the first at `after`): the measurement window's samples for the mean
+/// apsis, the state at `after` alone for the osculating one. A burn centred on the apsis
+/// can start its design from the latest of them before its ignition
+/// ([`crate::orbit_measure::latest_at_or_before`]) instead of coasting `state` again.
+pub fn next_apsis_sampled(
+    prop: &Propagator,
+    state: &SpacecraftState,
+    apsis: Apsis,
+    after: Epoch,
+    definition: ApsisDefinition,
+) -> Result<(ApsisFix, Vec<SpacecraftState>)> {
     let base = coast(prop, state, after)?;
     match definition {
-        ApsisDefinition::Mean => next_measured_apsis(prop, &base, apsis),
-        ApsisDefinition::Osculating => next_osculating_apsis(prop, &base, apsis),
+        ApsisDefinition::Mean => next_measured_apsis_sampled(prop, &base, apsis),
+        ApsisDefinition::Osculating => Ok((next_osculating_apsis(prop, &base, apsis)?, vec![base])),
     }
 }
 

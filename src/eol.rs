@@ -37,12 +37,12 @@ use std::sync::Arc;
 use hifitime::{Duration, Epoch};
 use serde::{Deserialize, Serialize};
 
-use crate::apsides::{coast, impulsive_estimate, next_apsis, orbit_summary, OrbitSummary};
+use crate::apsides::{coast, impulsive_estimate, next_apsis_sampled, orbit_summary, OrbitSummary};
 use crate::io::atomic::write_atomic_str;
 use crate::io::config::campaign::{Apsis, ApsisDefinition};
 use crate::io::problem::propulsion_config;
 use crate::io::problem::Problem;
-use crate::orbit_measure::anomalistic_mean_motion_rad_s;
+use crate::orbit_measure::{anomalistic_mean_motion_rad_s, latest_at_or_before};
 use crate::propagate::Propagator;
 use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
@@ -215,36 +215,77 @@ pub fn deorbit_warm(
                 / anomalistic_mean_motion_rad_s(mean.sma_km, mean.ecc, mean.inc_rad)
         };
         let earliest = s.epoch + Duration::from_seconds(wait_s);
-        let s_early = coast(&ctx.propagator, &s, earliest)?;
         let after = earliest + Duration::from_seconds(0.75 * est.duration_s + 30.0);
-        let fix = next_apsis(
-            &ctx.propagator,
-            &s_early,
-            Apsis::Apogee,
-            after,
-            config.apsis,
-        )?;
-        let request = TargetRequest {
-            initial: s_early,
-            placement: Placement::CentredOn(fix.epoch),
-            direction: ThrustDirection::retrograde(),
-            goals: vec![GoalSpec {
-                goal: Goal::PerigeeAltKm(goal),
-                tolerance: config.altitude_tolerance_km,
-            }],
-            elements: ElementKind::Mean,
-            goal_epoch: GoalEpoch::BurnEnd,
-            vary_start: false,
-            settings,
+        // The nominal's design, moved by the difference of the impulsive estimates.
+        let warm_k = warm
+            .get(k)
+            .and_then(Option::as_ref)
+            .map(|w| w.shifted(est.duration_s));
+        let design = |initial: SpacecraftState, at: Epoch| {
+            let request = TargetRequest {
+                initial,
+                placement: Placement::CentredOn(at),
+                direction: ThrustDirection::retrograde(),
+                goals: vec![GoalSpec {
+                    goal: Goal::PerigeeAltKm(goal),
+                    tolerance: config.altitude_tolerance_km,
+                }],
+                elements: ElementKind::Mean,
+                goal_epoch: GoalEpoch::BurnEnd,
+                vary_start: false,
+                settings,
+            };
+            design_burn_warm(
+                &ctx.propagator,
+                ctx.system.clone(),
+                ctx.dry_mass_kg,
+                &request,
+                warm_k.as_ref(),
+            )
         };
-        let res = match design_burn_warm(
-            &ctx.propagator,
-            ctx.system.clone(),
-            ctx.dry_mass_kg,
-            &request,
-            warm.get(k).and_then(Option::as_ref),
-        ) {
-            Ok((r, end)) => {
+        let designed = if warm.is_empty() {
+            // A stand-alone deorbit: coast to the end of the wait, search the apsis from
+            // there and design from there.
+            let s_early = coast(&ctx.propagator, &s, earliest)?;
+            let fix = next_apsis_sampled(
+                &ctx.propagator,
+                &s_early,
+                Apsis::Apogee,
+                after,
+                config.apsis,
+            )?
+            .0;
+            design(s_early, fix.epoch)
+        } else {
+            // A Monte Carlo trial's (warm) deorbit: one coast from the last cut-off through
+            // the wait to the apsis search, whose window passes the burn; the design starts
+            // from the window's latest state with room before the ignition for a burn half
+            // as long again as the longer of the estimate and the warm start, instead of
+            // coasting the wait's end once more. It agrees with the stand-alone path to the
+            // integrator's and the targeter's tolerances (tests/mc_campaign.rs).
+            let (fix, states) =
+                next_apsis_sampled(&ctx.propagator, &s, Apsis::Apogee, after, config.apsis)?;
+            let longest_s = est
+                .duration_s
+                .max(warm_k.as_ref().map_or(0.0, |w| w.duration_s));
+            let from = latest_at_or_before(
+                &states,
+                fix.epoch - Duration::from_seconds(0.75 * longest_s + 60.0),
+            )
+            .filter(|x| x.epoch >= earliest);
+            // A design that cannot start there (a burn much longer than foreseen), or that
+            // would ignite before the wait is over, is redone from the earliest ignition.
+            match from
+                .and_then(|x| design(x, fix.epoch).ok())
+                .filter(|(r, _)| r.start >= earliest)
+            {
+                Some(d) => Ok(d),
+                None => design(coast(&ctx.propagator, &s, earliest)?, fix.epoch),
+            }
+        };
+        let res = match designed {
+            Ok((r, mut end)) => {
+                end.estimate_s = Some(est.duration_s);
                 ends[k] = Some(end);
                 r
             }

@@ -321,6 +321,17 @@ pub fn next_measured_apsis(
     base: &SpacecraftState,
     apsis: Apsis,
 ) -> Result<ApsisFix> {
+    Ok(next_measured_apsis_sampled(prop, base, apsis)?.0)
+}
+
+/// [`next_measured_apsis`], also returning the states the search integrated: the
+/// window's samples from `base` on, in time order. A caller that flies on from a point
+/// before the apsis starts from the latest of them instead of coasting `base` again.
+pub fn next_measured_apsis_sampled(
+    prop: &Propagator,
+    base: &SpacecraftState,
+    apsis: Apsis,
+) -> Result<(ApsisFix, Vec<SpacecraftState>)> {
     let (meas, samples) = measure_with_samples(prop, base)?;
     let orbit = meas.orbit;
     let m0 = mean_elements(&base.position_km, &base.velocity_kms)?;
@@ -352,7 +363,7 @@ pub fn next_measured_apsis(
         let m = mean_elements(&s.position_km, &s.velocity_kms)?;
         let step_s = wrap_pi(target_rad(dt_s) - lambda(&m)) / rate(&m);
         if step_s.abs() < APSIS_EPOCH_TOL_S {
-            return Ok(ApsisFix {
+            let fix = ApsisFix {
                 epoch,
                 state: s,
                 mean: m,
@@ -360,7 +371,8 @@ pub fn next_measured_apsis(
                 defined: orbit.ecc() >= UNDEFINED_ECC,
                 period_s: TAU / rate(&m),
                 iterations: iteration,
-            });
+            };
+            return Ok((fix, samples));
         }
         dt_s += step_s;
         // An apsis just before `base` is not allowed: take the next one.
@@ -374,6 +386,11 @@ pub fn next_measured_apsis(
         crate::time::format_iso_utc(base.epoch),
         orbit.ecc()
     )))
+}
+
+/// The latest of `states` (in time order) at or before `epoch`.
+pub fn latest_at_or_before(states: &[SpacecraftState], epoch: Epoch) -> Option<SpacecraftState> {
+    states.iter().rev().find(|s| s.epoch <= epoch).copied()
 }
 
 /// The mean orbit of the first `window_s` seconds of a sampled coast (samples in time

@@ -67,7 +67,7 @@ use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
 use super::report::Stat;
 use super::shares::{regression_shares, SourceRegressors};
 use super::stats::summarize;
-use crate::campaign::apsis::{coast, next_apsis};
+use crate::campaign::apsis::{coast, next_apsis_sampled};
 use crate::campaign::config::{burn_apsis, CampaignConfig};
 use crate::campaign::{impulsive_estimate, targeter_goal};
 use crate::dynamics::spaceweather::FluxScale;
@@ -76,6 +76,7 @@ use crate::eol::{deorbit_warm, eol_propagator, EolConfig, EolContext};
 use crate::io::atomic::write_atomic_str;
 use crate::io::config::target::Goal;
 use crate::io::problem::Problem;
+use crate::orbit_measure::latest_at_or_before;
 use crate::orbit_measure::Apsis;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
@@ -321,6 +322,11 @@ struct Flight {
 struct Placed {
     placement: Placement,
     pre: crate::elements::mean::MeanElements,
+    /// States the apsis search integrated from the earliest ignition on (time order;
+    /// empty for a burn at a fixed epoch).
+    states: Vec<SpacecraftState>,
+    /// The impulsive estimate of a goal burn's duration at the apsis, s.
+    estimate_s: Option<f64>,
 }
 
 impl CampaignStudy {
@@ -523,32 +529,45 @@ impl CampaignStudy {
     ) -> Result<Placed> {
         match burn.timing {
             BurnTiming::NextApsis => {
-                let est_s = match burn.length {
-                    BurnLength::Fixed(d) | BurnLength::PlanGoal(d) => d,
-                    BurnLength::Goal(g) => {
-                        let m0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
+                let estimate = |m: &crate::elements::mean::MeanElements, g: f64| {
+                    Ok::<_, ApsisError>(
                         impulsive_estimate(
                             planner,
                             self.dry_mass_kg,
-                            &m0,
+                            m,
                             burn.controlled(),
                             g,
                             s_early.mass_kg,
                         )?
-                        .duration_s
-                    }
+                        .duration_s,
+                    )
+                };
+                let est_s = match burn.length {
+                    BurnLength::Fixed(d) | BurnLength::PlanGoal(d) => d,
+                    BurnLength::Goal(g) => estimate(
+                        &mean_elements(&s_early.position_km, &s_early.velocity_kms)?,
+                        g,
+                    )?,
                 };
                 let after = earliest + Duration::from_seconds(0.75 * est_s + 30.0);
-                let fix = next_apsis(
+                let (fix, states) = next_apsis_sampled(
                     prop,
                     s_early,
                     burn_apsis(burn.burn_type),
                     after,
                     self.config.apsis,
                 )?;
+                // The estimate at the apsis, from the orbit the burn starts on: what
+                // moves a trial's burn from its nominal's (`WarmStart::shifted`).
+                let estimate_s = match burn.length {
+                    BurnLength::Goal(g) => Some(estimate(&fix.mean, g)?),
+                    _ => None,
+                };
                 Ok(Placed {
                     placement: Placement::CentredOn(fix.epoch),
                     pre: fix.mean,
+                    states,
+                    estimate_s,
                 })
             }
             BurnTiming::CentredAt(e) | BurnTiming::StartAt(e) => Ok(Placed {
@@ -557,6 +576,8 @@ impl CampaignStudy {
                     _ => Placement::CentredOn(e),
                 },
                 pre: mean_elements(&s_early.position_km, &s_early.velocity_kms)?,
+                states: Vec::new(),
+                estimate_s: None,
             }),
         }
     }
@@ -637,33 +658,69 @@ impl CampaignStudy {
                     })?)
                 }
             };
+            // The state the burn flies from: the designed ignition state, or the latest
+            // state of the apsis search before the ignition, else the earliest ignition.
+            let mut flight_from: Option<SpacecraftState> = None;
             let (start, duration_s) = match target {
-                Err(d) => (placed.placement.start_for(d), d),
+                Err(d) => {
+                    let start = placed.placement.start_for(d);
+                    flight_from = latest_at_or_before(&placed.states, start);
+                    (start, d)
+                }
                 Ok((goal, tolerance)) => {
-                    let request = TargetRequest {
-                        initial: s_early,
-                        placement: placed.placement,
-                        direction,
-                        goals: vec![GoalSpec { goal, tolerance }],
-                        elements: self.config.goal_elements,
-                        goal_epoch: GoalEpoch::BurnEnd,
-                        vary_start: false,
-                        settings: self.config.targeter.unwrap_or_default(),
-                    };
                     let kind = std::mem::discriminant(&goal);
                     let from = warm
                         .and_then(|w| w.burns.get(j))
                         .and_then(Option::as_ref)
                         .filter(|(k, _)| *k == kind)
-                        .map(|(_, w)| w);
-                    let (r, end) = design_burn_warm(
-                        design,
-                        planner.clone(),
-                        self.dry_mass_kg,
-                        &request,
-                        from,
-                    )?;
+                        .map(|(_, w)| match placed.estimate_s {
+                            Some(e) => w.shifted(e),
+                            _ => w.clone(),
+                        });
+                    let design_from = |initial: SpacecraftState| {
+                        let request = TargetRequest {
+                            initial,
+                            placement: placed.placement,
+                            direction,
+                            goals: vec![GoalSpec { goal, tolerance }],
+                            elements: self.config.goal_elements,
+                            goal_epoch: GoalEpoch::BurnEnd,
+                            vary_start: false,
+                            settings: self.config.targeter.unwrap_or_default(),
+                        };
+                        design_burn_warm(
+                            design,
+                            planner.clone(),
+                            self.dry_mass_kg,
+                            &request,
+                            from.as_ref(),
+                        )
+                    };
+                    // The design starts from the search's latest state with room before
+                    // the ignition for half as long a burn again; one that cannot is
+                    // redone from the earliest ignition.
+                    let longest_s = placed
+                        .estimate_s
+                        .unwrap_or(0.0)
+                        .max(from.as_ref().map_or(0.0, |w| w.duration_s));
+                    let near = latest_at_or_before(
+                        &placed.states,
+                        placed.placement.epoch() - Duration::from_seconds(0.75 * longest_s + 60.0),
+                    );
+                    let (r, mut end) = match near.and_then(|x| design_from(x).ok()) {
+                        Some(d) => d,
+                        None => design_from(s_early)?,
+                    };
+                    end.estimate_s = placed.estimate_s;
                     ends.burns[j] = Some((kind, end));
+                    // The truth coasts as the design did when it flies the same weather.
+                    if std::ptr::eq(prop, design) {
+                        let mut at = r.execution.start;
+                        if (at.epoch - r.start).to_seconds().abs() < 1e-6 {
+                            at.epoch = r.start;
+                            flight_from = Some(at);
+                        }
+                    }
                     (r.start, r.duration_s)
                 }
             };
@@ -723,7 +780,8 @@ impl CampaignStudy {
                 }),
             };
             let end = burn.end();
-            let p = prop.propagate(&s_early, end, &[burn], None)?;
+            let from = flight_from.filter(|x| x.epoch <= start).unwrap_or(s_early);
+            let p = prop.propagate(&from, end, &[burn], None)?;
             let ex = p.burns.first().ok_or_else(|| ApsisError::Model {
                 model: "campaign Monte Carlo".into(),
                 reason: format!("trial {trial}: {} was not executed", spec.name),

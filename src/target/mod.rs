@@ -278,6 +278,29 @@ pub struct WarmStart {
     pub duration_s: f64,
     /// Its raw Jacobian, residuals x controls.
     pub jacobian: Vec<Vec<f64>>,
+    /// The caller's impulsive estimate of the neighbour's burn, s, when it recorded one
+    /// ([`Self::shifted`]).
+    pub estimate_s: Option<f64>,
+}
+
+impl WarmStart {
+    /// This warm start for a burn whose impulsive estimate is `estimate_s`: the
+    /// neighbour's duration moved by the difference of the two estimates. The estimate
+    /// carries the first-order effect of the new state and mass (a trial's deorbit
+    /// burn differs from its nominal's by tens of seconds, nearly all of it in the
+    /// estimate), so the corrector starts within a fraction of a second of the answer
+    /// and needs one or two propagations fewer. Unchanged without a recorded estimate.
+    pub fn shifted(&self, estimate_s: f64) -> WarmStart {
+        let mut w = self.clone();
+        if let Some(e0) = self.estimate_s {
+            let d = self.duration_s + (estimate_s - e0);
+            if d.is_finite() && d > 0.0 {
+                w.duration_s = d;
+            }
+        }
+        w.estimate_s = Some(estimate_s);
+        w
+    }
 }
 
 /// [`design_burn`], started from `warm` when given (then Broyden from the warm
@@ -374,6 +397,7 @@ fn solve_keeping(
     let next = WarmStart {
         duration_s: out.x[0],
         jacobian: out.jacobian.clone(),
+        estimate_s: None,
     };
     Ok((result, next))
 }
