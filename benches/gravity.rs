@@ -44,5 +44,12 @@ fn bench_gravity(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_gravity);
+criterion_group! {
+    name = benches;
+    // Microseconds an evaluation: two seconds of samples resolve it.
+    config = Criterion::default()
+        .warm_up_time(std::time::Duration::from_secs(1))
+        .measurement_time(std::time::Duration::from_secs(2));
+    targets = bench_gravity
+}
 criterion_main!(benches);

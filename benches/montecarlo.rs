@@ -19,8 +19,7 @@
 //! four-burn deorbit warm-started from the nominal's, 30 s coasts), and
 //! `campaign_trial_table2_cold_15s` the same trial the old way (every design from its
 //! impulsive seed, the `[integrator]` default 15 s coasts). The whole 1000-trial command
-//! is timed from outside with `/usr/bin/time -v apsis montecarlo
-//! problems/fermi-2022-table2-mc.toml --campaign --trials 1000 --quiet`.
+//! is timed by `benches/commands.rs` (`cargo bench --features bench --bench commands`).
 
 use std::path::Path;
 
@@ -44,7 +43,11 @@ fn bench_montecarlo(c: &mut Criterion) {
     .expect("model");
     let one = study.zero_plan();
     let mut group = c.benchmark_group("montecarlo");
+    // Ten samples of a few seconds each at most: the whole set runs in minutes.
     group.sample_size(10);
+    group.sampling_mode(criterion::SamplingMode::Flat);
+    group.warm_up_time(std::time::Duration::from_secs(1));
+    group.measurement_time(std::time::Duration::from_secs(5));
     group.bench_function("single_burn_trial_full_model", |b| {
         b.iter(|| study.trial(&settings, &one).expect("trial"))
     });

@@ -1,17 +1,12 @@
-//! Criterion benchmark: the whole optimization of the paper's Table 2 campaign
-//! (`problems/fermi-2022-optimized.toml`, full Table 1 force model): setup (models, seed),
-//! the SCvx run from each start (one by default) with every iterate verified, the targeter
-//! polish and the full end-of-life check; not the equal-orbit re-run of the hand design or
-//! the report that `apsis optimize` adds. Target (issue 10): the whole command under 30 s
-//! on 2 cores.
+//! Criterion benchmark: one SCvx iteration's linearisation of the paper's Table 2
+//! campaign (`problems/fermi-2022-optimized.toml`, full Table 1 force model): one
+//! linearisation by parallel central differences through the segment cache, and one
+//! subproblem.
 //!
-//! The robust optimization of `problems/fermi-2022-robust.toml` (the same campaign with the
-//! chance-constrained reserve, issue 22: the second-order cone in every subproblem and the
-//! linear covariance at every evaluation; target: at most twice the deterministic one) is
-//! benchmarked beside it, without its Monte Carlo verification.
-//!
-//! One SCvx iteration alone is benchmarked too (one linearisation of the campaign by
-//! parallel central differences through the segment cache, and one subproblem).
+//! The whole optimizations (the bundled one, goal 10 s for the whole command, and the
+//! robust one of `problems/fermi-2022-robust.toml`, goal at most twice the deterministic)
+//! are timed once each in `benches/commands.rs`: criterion's ten samples of them would
+//! take several minutes alone.
 
 use std::path::Path;
 
@@ -21,42 +16,16 @@ use apsis::scp::{self, ScpProblem};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn problem() -> Problem {
-    bundled("fermi-2022-optimized.toml")
-}
-
-fn bundled(name: &str) -> Problem {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    Problem::from_file(&root.join("problems").join(name)).expect("bundled problem parses")
+    Problem::from_file(&root.join("problems/fermi-2022-optimized.toml"))
+        .expect("bundled problem parses")
 }
 
 fn bench_optimize(c: &mut Criterion) {
     let p = problem();
     let mut g = c.benchmark_group("optimize");
     g.sample_size(10);
-    g.bench_function(
-        "table2 whole optimization (setup, seed, starts, polish, EOL)",
-        |b| {
-            b.iter(|| {
-                let setup = optimize::setup(&p).unwrap();
-                let seed = setup.seed().unwrap();
-                let (o, _) = optimize::optimize_multistart(&setup, &seed).unwrap();
-                assert!(matches!(o.status, scp::ScpStatus::Converged));
-                o.run.total_fuel_kg
-            })
-        },
-    );
-    let robust = bundled("fermi-2022-robust.toml");
-    g.bench_function(
-        "table2 robust optimization, reserve_probability 0.99 (setup, seed, starts, polish, EOL)",
-        |b| {
-            b.iter(|| {
-                let setup = optimize::setup(&robust).unwrap();
-                let seed = setup.seed().unwrap();
-                let (o, _) = optimize::optimize_multistart(&setup, &seed).unwrap();
-                o.run.total_fuel_kg
-            })
-        },
-    );
+    g.measurement_time(std::time::Duration::from_secs(5));
     let setup = optimize::setup(&p).unwrap();
     let seed = setup.seed().unwrap();
     g.bench_function(

@@ -54,7 +54,9 @@ fn bench_propagate(c: &mut Criterion) {
         );
     }
     let mut group = c.benchmark_group("propagate");
-    group.sample_size(20);
+    group.sample_size(10);
+    group.warm_up_time(std::time::Duration::from_secs(1));
+    group.measurement_time(std::time::Duration::from_secs(5));
     group.bench_function("appendix_a_full_model_1.25d", |bch| {
         bch.iter(|| {
             p_default

@@ -159,6 +159,12 @@ pub enum Command {
         /// P(reserve) and fuel (`calibration-trade.{json,md,svg}`).
         #[arg(long)]
         calibration_trade: bool,
+        /// Trials of the Monte Carlo verification of a chance-constrained optimum
+        /// (`[optimizer] reserve_probability = p`). Default: twice the fewest with which a
+        /// run without a failure verifies p, at least 1000 (1000 at p = 0.99, 7400 at
+        /// p = 0.999); a count too small ever to verify p is refused.
+        #[arg(long, value_name = "N")]
+        verification_trials: Option<u64>,
         #[command(flatten)]
         common: Common,
     },
@@ -559,9 +565,12 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             file,
             trade,
             calibration_trade,
+            verification_trials,
             ..
         } => {
             let (problem, out) = load(common, file)?;
+            // The verification's trial count is checked before any optimization runs.
+            crate::commands::robust::check_trials_flag(&problem, *verification_trials)?;
             let before = PlotSnapshot::of(&out);
             let progress = OptimizeProgress::new(common);
             if *calibration_trade {
@@ -602,7 +611,13 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 crate::optimize::run_optimize_observed(&problem, &out, progress.observer())?;
             progress.finish();
             // A chance-constrained reserve is verified by the campaign Monte Carlo.
-            crate::commands::robust::verify(&problem, &mut report, &out, common.quiet)?;
+            crate::commands::robust::verify(
+                &problem,
+                &mut report,
+                &out,
+                common.quiet,
+                *verification_trials,
+            )?;
             let md = crate::optimize::output::markdown(&report);
             write_campaign_opm(&problem, &report.evaluation, &out)?;
             let review = RunReport::of(&problem, "optimize", &summary::optimize(&report));
