@@ -411,3 +411,93 @@ fn montecarlo_on_a_failed_nominal_is_a_failed_study() {
     let json = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();
     assert!(json.contains("\"status\": \"FAILED"), "{json}");
 }
+
+/// Must-show 3, the README's main command: the installed copy of the binary runs
+/// `apsis optimize` on the bundled Fermi problem from another folder, with the problem
+/// file copied there and `APSIS_DATA_DIR` naming an empty folder, and the optimization
+/// converges on the embedded data (ignored: the whole optimization, about 1.5 min):
+/// `cargo test --release --test suite -- --ignored od_input::installed_binary_runs_the_main_job`.
+#[test]
+#[ignore = "the whole bundled optimization, about 1.5 min"]
+fn installed_binary_runs_the_main_job_from_another_folder() {
+    let install = tempfile::tempdir().unwrap();
+    let bin = install.path().join("apsis");
+    std::fs::copy(env!("CARGO_BIN_EXE_apsis"), &bin).unwrap();
+    let work = tempfile::tempdir().unwrap();
+    let empty = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("problems/fermi-2022-optimized.toml"),
+        work.path().join("fermi.toml"),
+    )
+    .unwrap();
+    let out = std::process::Command::new(&bin)
+        .current_dir(work.path())
+        .env("APSIS_DATA_DIR", empty.path())
+        .args(["optimize", "fermi.toml", "--output", "out", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(work.path().join("out/optimize.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(json["status"], "converged", "{}", json["status"]);
+    let report = std::fs::read_to_string(work.path().join("out/optimize-report.md")).unwrap();
+    let sha = |rel: &str| {
+        apsis::io::report::describe_data_file(&root().join("data").join(rel))
+            .unwrap()
+            .sha256
+    };
+    for rel in [
+        "gravity/EGM96_70.gfc",
+        "eop/eopc04_20.2019-12-01_to_end.txt",
+    ] {
+        assert!(report.contains(&sha(rel)), "{rel} not in the report");
+    }
+}
+
+/// Item 2: `apsis target --frame GCRF` writes the predicted ephemeris in GCRF. Against
+/// the EME2000 run, every state has the same length (a rotation) and is turned by the
+/// IERS 2010 frame bias, `sqrt(xi0^2 + eta0^2)` about the pole plus `d alpha0` about it
+/// (xi0 = -16.617 mas, eta0 = -6.819 mas, d alpha0 = -14.6 mas): at most 26.7 mas for any
+/// direction, at least the 0 of a vector along the rotation axis. Measured: 13-25 mas.
+#[test]
+fn target_writes_its_ephemeris_in_the_frame_asked() {
+    let run = |frame: &str| {
+        let out = tempfile::tempdir().unwrap();
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_apsis"))
+            .args(["target", "-q", "--frame", frame, "-o"])
+            .arg(out.path())
+            .arg(root().join("problems/fermi-2022-appendix-a-burn.toml"))
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let text = std::fs::read_to_string(out.path().join("ephemeris.oem")).unwrap();
+        assert!(text.contains(&format!("REF_FRAME = {frame}")), "{frame}");
+        let (_, records) =
+            apsis::io::oem::parse_oem_segment(&text, &out.path().join("ephemeris.oem")).unwrap();
+        records
+    };
+    let (eme, gcrf) = (run("EME2000"), run("GCRF"));
+    assert_eq!(eme.len(), gcrf.len());
+    let mas = |a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>| {
+        a.cross(b).norm().atan2(a.dot(b)).to_degrees() * 3.6e6
+    };
+    for (a, b) in eme.iter().zip(&gcrf) {
+        assert_eq!(a.epoch, b.epoch);
+        // Both printed to 1 mm of 7000 km: 1.4e-10.
+        assert!((a.position_km.norm() / b.position_km.norm() - 1.0).abs() < 5e-10);
+        let turned = mas(&a.position_km, &b.position_km);
+        assert!(turned < 26.7 + 0.1, "{turned} mas");
+    }
+    let largest = eme
+        .iter()
+        .zip(&gcrf)
+        .map(|(a, b)| mas(&a.position_km, &b.position_km))
+        .fold(0.0, f64::max);
+    assert!(largest > 10.0, "the bias is applied: {largest} mas");
+}
