@@ -801,7 +801,7 @@ fn optimize(
             )?)?
         } else {
             apsis::cli::report_json(&apsis::cli::optimize_verified(
-                &p, &job.out, observer, true,
+                &p, &job.out, observer, true, None,
             )?)?
         };
         Ok(Outcome {

@@ -188,6 +188,12 @@ pub enum Command {
         /// P(reserve) and fuel (`calibration-trade.{json,md,svg}`).
         #[arg(long)]
         calibration_trade: bool,
+        /// Trials of the Monte Carlo verification of a chance-constrained optimum
+        /// (`[optimizer] reserve_probability = p`). Default: twice the fewest with which a
+        /// run without a failure verifies p, at least 1000 (1000 at p = 0.99, 7400 at
+        /// p = 0.999); a count too small ever to verify p is refused.
+        #[arg(long, value_name = "N")]
+        verification_trials: Option<u64>,
         /// Also write the optimized plan for another tool: `ocm` (CCSDS OCM,
         /// `maneuvers.ocm`) or `gmat` (a GMAT script re-flying it, `gmat/campaign.script`);
         /// repeatable. The CCSDS OPM `maneuvers.opm` is always written.
@@ -598,10 +604,13 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             file,
             trade,
             calibration_trade,
+            verification_trials,
             export,
             ..
         } => {
             let (problem, out) = load(common, file)?;
+            // The verification's trial count is checked before any optimization runs.
+            crate::commands::robust::check_trials_flag(&problem, *verification_trials)?;
             let before = PlotSnapshot::of(&out);
             let progress = OptimizeProgress::new(common);
             if *calibration_trade {
@@ -638,7 +647,13 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 log_run(&out, "optimize --trade", &problem, clock);
                 return Ok(Outcome::Success);
             }
-            let report = optimize_verified(&problem, &out, progress.observer(), common.quiet)?;
+            let report = optimize_verified(
+                &problem,
+                &out,
+                progress.observer(),
+                common.quiet,
+                *verification_trials,
+            )?;
             progress.finish();
             let md = crate::optimize::output::markdown(&report);
             crate::commands::export::write_exports(
@@ -1267,9 +1282,10 @@ pub fn optimize_verified(
     out: &std::path::Path,
     observer: crate::optimize::progress::Observer,
     quiet: bool,
+    verification_trials: Option<u64>,
 ) -> crate::Result<crate::optimize::OptimizeReport> {
     let mut report = crate::optimize::run_optimize_observed(problem, out, observer)?;
-    crate::commands::robust::verify(problem, &mut report, out, quiet)?;
+    crate::commands::robust::verify(problem, &mut report, out, quiet, verification_trials)?;
     Ok(report)
 }
 
