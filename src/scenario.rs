@@ -438,6 +438,20 @@ impl ModelLibrary {
         Ok(out)
     }
 
+    /// The atmosphere of the drag model, when the force model has drag.
+    pub fn atmosphere(&self) -> Option<Box<dyn AtmosphereModel>> {
+        let (flux, choice) = (self.flux.as_ref()?, self.atmosphere?);
+        Some(match choice {
+            AtmosphereChoice::JacchiaRoberts => Box::new(JacchiaRoberts::new(flux.clone())),
+            AtmosphereChoice::Exponential => Box::new(ExponentialAtmosphere),
+        })
+    }
+
+    /// The drag reference area, m^2.
+    pub fn drag_area_m2(&self) -> f64 {
+        self.drag_area_m2
+    }
+
     /// The dynamics with the given spacecraft coefficients.
     pub fn dynamics(&self, coeffs: SpacecraftCoefficients) -> Result<Dynamics> {
         let mut forces: Vec<Arc<dyn ForceModel>> = vec![self.gravity.clone()];
@@ -460,11 +474,7 @@ impl ModelLibrary {
             };
             forces.push(Arc::new(SolarRadiationPressure::new(settings)?));
         }
-        if let (Some(flux), Some(choice)) = (&self.flux, self.atmosphere) {
-            let atmosphere: Box<dyn AtmosphereModel> = match choice {
-                AtmosphereChoice::JacchiaRoberts => Box::new(JacchiaRoberts::new(flux.clone())),
-                AtmosphereChoice::Exponential => Box::new(ExponentialAtmosphere),
-            };
+        if let Some(atmosphere) = self.atmosphere() {
             forces.push(Arc::new(CannonballDrag::new(
                 coeffs.cd,
                 self.drag_area_m2,

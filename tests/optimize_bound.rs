@@ -37,7 +37,7 @@ fn jacobi_constant_is_conserved_on_a_full_model_coast() {
         )
         .unwrap();
     let (c0, _) = field.jacobi(&x0).unwrap();
-    let jb = bound::jacobi_bound(&s.model, &field, s.srp(), 2169.0).unwrap();
+    let jb = bound::jacobi_bound(&s.model, &field, &s.surface_forces(), 2169.0).unwrap();
     let mut kinetic_swing: f64 = 0.0;
     for x in &run.samples {
         let (c, _) = field.jacobi(x).unwrap();
@@ -69,7 +69,7 @@ fn impulses_at_36_positions_respect_the_bound() {
     let field = s.jacobi_field();
     let prop = &s.model.propagator;
     let x0 = s.model.initial;
-    let jb = bound::jacobi_bound(&s.model, &field, s.srp(), 2169.0).unwrap();
+    let jb = bound::jacobi_bound(&s.model, &field, &s.surface_forces(), 2169.0).unwrap();
     let period_s = 5690.0;
     let dv_kms = 1e-3; // 1 m/s
     let mut x = x0;
@@ -181,4 +181,65 @@ fn point_mean_inclination_stays_within_the_target_sets_range() {
         );
         assert!(worst < bound::INC_SWING_RAD, "{label}: {worst:.3e} rad");
     }
+}
+
+/// Issue 23 item 6: the Jacobi bound of a lowering (`problems/fermi-2022-lowering.toml`,
+/// 563 x 563 -> 540 x 540 km) is positive, lies at or below the optimized plan and the
+/// two-impulse transfer flown in the full model (both feasible plans: the law a bound
+/// obeys), and agrees with the closed form of the module docs ("Lowerings").
+#[test]
+fn lowering_bound_is_positive_below_feasible_plans_and_near_the_closed_form() {
+    use apsis::constants::{EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, R_EARTH_KM};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/fermi-2022-lowering.toml");
+    let problem = Problem::from_file(&path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let o = optimize::run_optimize(&problem, dir.path()).unwrap();
+    assert_eq!(o.exit_code, 0, "{}", o.status);
+    let lb = &o.lower_bound;
+    let jb = &lb.jacobi;
+    let drag = jb.drag.as_ref().expect("the problem has drag");
+    assert!(lb.bound_delta_v_total_m_s > 0.0 && lb.bound_fuel_kg > 0.0);
+    assert!(lb.bound_delta_v_total_m_s <= o.evaluation.total_delta_v_ms);
+    assert!(lb.bound_fuel_kg <= o.evaluation.total_fuel_kg);
+    assert!(lb.bound_delta_v_total_m_s <= lb.full_model_impulsive_delta_v_m_s);
+
+    // Closed form: circular two-body orbits at the target's semi-major axis plus its
+    // tolerance and the start's, Fermi's inclination; the same drag and perturbation terms.
+    let s = optimize::setup(&problem).unwrap();
+    let t = &s.model.target;
+    let (a0, a1) = (R_EARTH_KM + 563.0, t.sma_km() + t.tolerance_km);
+    let (mu, w, cos_i) = (
+        MU_EARTH_KM3S2,
+        EARTH_ROTATION_RAD_S,
+        25.58_f64.to_radians().cos(),
+    );
+    let c = |a: f64| -mu / (2.0 * a) - w * (mu * a).sqrt() * cos_i;
+    let v1 = (mu / a1).sqrt();
+    let v_rel = (v1 * v1 - 2.0 * w * v1 * a1 * cos_i + w * w * a1 * a1).sqrt();
+    let closed_m_s = 1e3 * (c(a0) - c(a1) - drag.work_km2s2 - jb.perturbation_budget_km2s2) / v_rel;
+    // The full-model bound differs from it by the spread of C over each end's set of
+    // states (the J2 and tesseral terms the two-body C leaves out: 1.2e-3 km^2/s^2 at
+    // 563 km, module docs), twice over V = 7.15 km/s: 0.34 m/s.
+    const SET_SPREAD_M_S: f64 = 2.0 * 1.2e-3 / 7.15 * 1e3;
+    println!(
+        "bound {:.4} m/s ({:.4} kg), closed form {closed_m_s:.4} m/s, drag work {:.3e} km^2/s^2 (envelope {:.3e} kg/m^3 at {} km), optimized {:.4} m/s ({:.4} kg), full-model two-impulse {:.4} m/s, two-body {:.4} m/s",
+        lb.bound_delta_v_total_m_s,
+        lb.bound_fuel_kg,
+        drag.work_km2s2,
+        drag.density_envelope_kg_m3,
+        drag.min_height_km,
+        o.evaluation.total_delta_v_ms,
+        o.evaluation.total_fuel_kg,
+        lb.full_model_impulsive_delta_v_m_s,
+        lb.impulsive_delta_v_m_s,
+    );
+    assert!(
+        (lb.bound_delta_v_total_m_s - closed_m_s).abs() < SET_SPREAD_M_S,
+        "bound {} vs closed form {closed_m_s}",
+        lb.bound_delta_v_total_m_s
+    );
+    // Without drag the closed form is the Hohmann figure to first order (module docs):
+    // the energy argument loses only what drag could do.
+    let no_drag_m_s = 1e3 * (c(a0) - c(a1)) / v_rel;
+    assert!((no_drag_m_s - lb.impulsive_delta_v_m_s).abs() < 0.01 * lb.impulsive_delta_v_m_s);
 }

@@ -500,6 +500,25 @@ impl CssiSpaceWeather {
         &self.days
     }
 
+    /// The largest Jacchia-Roberts inputs of the whole file: the largest observed daily
+    /// F10.7, the largest centred 81-day average and the largest 3-hourly Kp, each over
+    /// every record (observed and predicted). Every lookup of
+    /// [`Self::jacchia_roberts_indices`] returns values at or below these (it reads the
+    /// same three columns of some records), so they are an upper envelope of the file.
+    pub fn max_indices(&self) -> FluxIndices {
+        let mut out = FluxIndices {
+            f107_sfu: 0.0,
+            f107a_sfu: 0.0,
+            kp: 0.0,
+        };
+        for d in &self.days {
+            out.f107_sfu = out.f107_sfu.max(d.f107_observed_sfu);
+            out.f107a_sfu = out.f107a_sfu.max(d.f107_observed_ctr81_sfu);
+            out.kp = d.kp.iter().fold(out.kp, |m, &k| m.max(k));
+        }
+        out
+    }
+
     /// First record (the parser guarantees at least one).
     pub fn first_day(&self) -> &SpaceWeatherDay {
         &self.days[0]
@@ -1063,6 +1082,18 @@ impl FluxSource {
             Self::Scaled(inner, scale) => {
                 Ok(scale.apply(inner.jacchia_roberts_indices_at_mjd_utc(t_mjd_utc, epoch)?))
             }
+        }
+    }
+
+    /// Indices at or above every value this source gives at any epoch (each index at its
+    /// own maximum): the constants themselves, a CSSI file's
+    /// [`CssiSpaceWeather::max_indices`], a scaled source's scaled maxima ([`FluxScale::apply`]
+    /// is non-decreasing in each index).
+    pub fn upper_envelope_indices(&self) -> FluxIndices {
+        match self {
+            Self::Constant(indices) => *indices,
+            Self::Cssi(file) => file.max_indices(),
+            Self::Scaled(inner, scale) => scale.apply(inner.upper_envelope_indices()),
         }
     }
 

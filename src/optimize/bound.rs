@@ -92,13 +92,53 @@
 //! (7e-3 instead of 1.2e-3 km^2/s^2 at 563 km, `tests/optimize_bound.rs`). The eccentricity
 //! enters C only through `w . h ~ w sqrt(mu a (1 - e^2)) cos i`, below 2e-6 km^2/s^2 for
 //! `e < 1e-3`, and is taken at the target's. `V` is the largest `|v_rel|` of the initial
-//! state and of the grids of the start and target mean orbits. For a lowering, drag can
-//! supply the loss of C and the bound is 0. The fuel follows from the rocket equation
-//! (above). The derivation assumes what [`JacobiBound::assumptions`] lists. On Fermi's
+//! state and of the grids of the start and target mean orbits. The fuel follows from the
+//! rocket equation (above). The derivation assumes what [`JacobiBound::assumptions`] lists. On Fermi's
 //! 506 x 526 to 563 x 563 km raise the bound lies about 0.25 m/s below the two-body
 //! 25.79 m/s: an energy argument does not see the eccentricity change, and the target set
 //! spreads C by 1.2e-3 km^2/s^2 (the ~290 m swing of the point Brouwer mean semi-major axis
 //! in the 70 x 70 field, which any instant of the window may show).
+//!
+//! ## Lowerings
+//! A lowering must take C down, and drag helps, so the bound needs a ceiling on what drag
+//! can do. By the argument above with the inequalities reversed: the measured semi-major
+//! axis is at most the target's plus its tolerance, so some instant `t*` of the measuring
+//! window has a point mean semi-major axis at or below that, and `C(t*)` is at most the
+//! largest C of the target set taken there (`C` rises with `a`: `dC/da = n a (n - w cos
+//! i) / 2 > 0`), plus [`GRID_MARGIN`] of its spread. Then
+//!
+//! ```text
+//! C_0 - C(t*) = -int v_rel . a_thrust dt + int k |v_rel|^3 dt - int v_rel . a_perturbation dt
+//!            <= V dV + D + budget,
+//! D = 0.5 rho_max Cd A / m_dry  V_d^3  T.
+//! ```
+//!
+//! `rho_max` is the density model's upper envelope
+//! ([`crate::dynamics::drag::AtmosphereModel::upper_envelope_kg_m3`]: for Jacchia-Roberts
+//! every input at its largest, the fluxes at the space-weather file's maxima, the diurnal
+//! and semiannual factors at theirs) at the lowest height a plan may reach: the band
+//! minimum (every post-burn mean perigee is held above it) less [`OSCULATING_DIP_KM`].
+//! `V_d` is the largest `|v_rel|` of a bound orbit in the band: in Earth-fixed axes
+//! `|v_rel|^2 = v^2 - 2 w h cos i + w^2 (x^2 + y^2)`, with `v^2 = mu (2/r - 1/a)` at the
+//! lowest radius and the largest semi-major axis, `h = sqrt(mu p) >= sqrt(mu r_min)` and
+//! `i` the start's inclination plus [`INC_DRIFT_RAD`] (tangential burns keep the plane);
+//! the least mass is the dry mass and `T` the window of the perturbation budget. So
+//! `dV >= (C_0 - C_max(a_t + tol) - D - budget) / V`.
+//!
+//! **Closed form.** Between circular orbits of radii `a_0 > a_1` at inclination `i` in the
+//! two-body field, `C = -mu / (2a) - w sqrt(mu a) cos i` and the largest relative speed on
+//! the lower orbit is `V = sqrt(v_1^2 - 2 w v_1 a_1 cos i + w^2 a_1^2)`, so
+//!
+//! ```text
+//! dV >= [ mu/2 (1/a_1 - 1/a_0) - w cos i sqrt(mu) (sqrt(a_0) - sqrt(a_1)) - D - budget ] / V.
+//! ```
+//!
+//! To first order in `da = a_0 - a_1` the bracket is `(da / 2a) v (v - w a cos i)` and
+//! `V ~ v - w a cos i`, so without drag the bound is the Hohmann figure `v da / 2a`: the
+//! energy argument loses nothing on a circular-to-circular change. For 563 -> 540 km the
+//! full-model bound lies within the target sets' spread of this closed form
+//! (`tests/optimize_bound.rs`). The drag term is small at these heights: D is a few
+//! 1e-3 km^2/s^2 over a few days, against 0.09 km^2/s^2 of C to lose.
 //!
 //! Checked against the full model in `tests/optimize_bound.rs`: C is conserved on a coast
 //! to 2e-5 km^2/s^2 while its terms swing by 1e-2, and 1 m/s tangential impulses at 36
@@ -114,6 +154,7 @@ use crate::constants::{
     AU_KM, C_LIGHT_MS, EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, MU_MOON_KM3S2, MU_SUN_KM3S2,
     R_EARTH_KM,
 };
+use crate::dynamics::drag::AtmosphereModel;
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::{Result, SpacecraftState};
@@ -293,7 +334,7 @@ pub fn lower_bound(
     template_steps: Option<&[MeanApsides]>,
     full_model_transfers: Vec<FullModelTransfer>,
     field: &JacobiField,
-    srp: Option<(f64, f64)>,
+    surface: &SurfaceForces,
 ) -> Result<LowerBound> {
     let system = &model.system;
     let initial_mass_kg = model.initial.mass_kg;
@@ -320,15 +361,34 @@ pub fn lower_bound(
         .first()
         .map_or(impulsive, |t| t.total_m_s);
     let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
-    let jacobi = jacobi_bound(model, field, srp, c)?;
+    let jacobi = jacobi_bound(model, field, surface, c)?;
+    let lowering = jacobi.lowering_target_jacobi_max_km2s2 < jacobi.start_jacobi_km2s2;
+    let change = if lowering {
+        format!(
+            "C falls from {:.6} km^2/s^2 at the start to at most {:.6} on the target mean orbit (largest over the states the measure admits); drag can take at most {:.2e} over the window (density envelope {:.3e} kg/m^3 at {:.0} km, relative speed at most {:.4} km/s), Sun, Moon and solar pressure at most {:.2e} over the {:.0} s window; thrust lowers C at most at the largest speed relative to the rotating Earth, {:.5} km/s",
+            jacobi.start_jacobi_km2s2,
+            jacobi.lowering_target_jacobi_max_km2s2,
+            jacobi.drag.as_ref().map_or(0.0, |d| d.work_km2s2),
+            jacobi.drag.as_ref().map_or(0.0, |d| d.density_envelope_kg_m3),
+            jacobi.drag.as_ref().map_or(0.0, |d| d.min_height_km),
+            jacobi.drag.as_ref().map_or(0.0, |d| d.max_relative_speed_kms),
+            jacobi.perturbation_budget_km2s2,
+            jacobi.window_s,
+            jacobi.max_relative_speed_kms,
+        )
+    } else {
+        format!(
+            "C rises from {:.6} km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed relative to the rotating Earth, {:.5} km/s",
+            jacobi.start_jacobi_km2s2,
+            jacobi.target_jacobi_min_km2s2,
+            jacobi.target_jacobi_max_km2s2 - jacobi.target_jacobi_min_km2s2,
+            jacobi.perturbation_budget_km2s2,
+            jacobi.window_s,
+            jacobi.max_relative_speed_kms,
+        )
+    };
     let explanation = format!(
-        "Jacobi bound (rotating-frame energy, module docs of optimize::bound): C rises from {:.6} km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed relative to the rotating Earth, {:.5} km/s: total finite-burn delta-V >= {:.4} m/s, fuel >= {:.4} kg (rocket equation at the largest exhaust velocity {:.2} m/s from {:.1} kg). For reference, not bounds: the two-body two-impulse minimum from {:.3} x {:.3} km to {:.3} x {:.3} km is {:.4} m/s ({:.4} kg; first impulse at the {}, second at the {}), and the same transfer flown in the full model between mean apsides {:.4} m/s ({:.4} kg).",
-        jacobi.start_jacobi_km2s2,
-        jacobi.target_jacobi_min_km2s2,
-        jacobi.target_jacobi_max_km2s2 - jacobi.target_jacobi_min_km2s2,
-        jacobi.perturbation_budget_km2s2,
-        jacobi.window_s,
-        jacobi.max_relative_speed_kms,
+        "Jacobi bound (rotating-frame energy, module docs of optimize::bound): {change}: total finite-burn delta-V >= {:.4} m/s, fuel >= {:.4} kg (rocket equation at the largest exhaust velocity {:.2} m/s from {:.1} kg). For reference, not bounds: the two-body two-impulse minimum from {:.3} x {:.3} km to {:.3} x {:.3} km is {:.4} m/s ({:.4} kg; first impulse at the {}, second at the {}), and the same transfer flown in the full model between mean apsides {:.4} m/s ({:.4} kg).",
         jacobi.delta_v_m_s,
         jacobi.fuel_kg,
         c,
@@ -654,6 +714,88 @@ pub fn jacobi_over_mean_orbit(
     Ok(out)
 }
 
+/// How far the osculating radius can dip below the mean perigee radius, km: three times
+/// the J2 short-period amplitude `J2 R^2 / a` (6.4 km at 400 km, less higher up).
+pub const OSCULATING_DIP_KM: f64 = 20.0;
+/// How far the inclination may drift from the start's over a campaign, rad, for the drag
+/// speed bound: 0.01 rad, a hundred times the point mean swing of [`INC_SWING_RAD`] (the
+/// luni-solar drift over weeks is below 1e-4 rad).
+pub const INC_DRIFT_RAD: f64 = 0.01;
+
+/// The forces other than gravity that the bound accounts for, from the problem's force model.
+#[derive(Debug, Default)]
+pub struct SurfaceForces {
+    /// `(Cr, area m^2)` when the force model has solar radiation pressure.
+    pub srp: Option<(f64, f64)>,
+    /// The drag model, when the force model has drag.
+    pub drag: Option<DragModel>,
+}
+
+/// Cannonball drag as the bound sees it.
+#[derive(Debug)]
+pub struct DragModel {
+    /// Drag coefficient.
+    pub cd: f64,
+    /// Reference area, m^2.
+    pub area_m2: f64,
+    /// The atmosphere (its [`AtmosphereModel::upper_envelope_kg_m3`] is used).
+    pub atmosphere: Box<dyn AtmosphereModel>,
+}
+
+/// The bound on the drag work over the window (module docs, "Lowerings").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DragWork {
+    /// Lowest geodetic height any admissible plan reaches, km.
+    pub min_height_km: f64,
+    /// The density model's upper envelope there, kg/m^3.
+    pub density_envelope_kg_m3: f64,
+    /// Largest drag deceleration per unit `|v_rel|^2`, 1/km (`0.5 rho Cd A / m_dry`).
+    pub coefficient_per_km: f64,
+    /// Largest speed relative to the rotating atmosphere, km/s.
+    pub max_relative_speed_kms: f64,
+    /// The window, s.
+    pub window_s: f64,
+    /// The most C drag can take over the window, km^2/s^2.
+    pub work_km2s2: f64,
+}
+
+impl DragModel {
+    /// The bound on what drag takes from C over `window_s`: `0.5 rho_max Cd A / m_dry
+    /// V^3 T`, with `V` the largest `|v_rel|` of a bound orbit through the band at an
+    /// inclination near `start_inc_rad` (the start's, to the true equator; below).
+    pub fn work_bound(
+        &self,
+        model: &super::problem::CampaignModel,
+        start_inc_rad: f64,
+        window_s: f64,
+    ) -> Result<DragWork> {
+        let min_height_km = model.band.min_alt_km - OSCULATING_DIP_KM;
+        let rho = self.atmosphere.upper_envelope_kg_m3(min_height_km)?;
+        // rho [kg/m^3] A [m^2] / m [kg] is 1/m; 1e3 m per km.
+        let k = 1e3 * 0.5 * rho * self.cd * self.area_m2 / model.dry_mass_kg;
+        // |v_rel|^2 = v^2 - 2 w h cos i + w^2 (x^2 + y^2) (Earth-fixed axes). The speed of
+        // a bound orbit at radius r is below sqrt(mu (2/r - 1/a)), r at least the lowest
+        // radius, a at most the band maximum (with the dip allowance both ways); the
+        // angular momentum h = sqrt(mu p) with p >= r_p >= r_min; the inclination stays
+        // within INC_DRIFT_RAD of the start's (tangential thrust keeps the plane).
+        let r_min = R_EARTH_KM + min_height_km;
+        let r_max = R_EARTH_KM + model.band.max_alt_km + OSCULATING_DIP_KM;
+        let v2 = MU_EARTH_KM3S2 * (2.0 / r_min - 1.0 / r_max);
+        let h_min = (MU_EARTH_KM3S2 * r_min).sqrt();
+        let cos_i = (start_inc_rad.abs() + INC_DRIFT_RAD).cos().max(0.0);
+        let w = EARTH_ROTATION_RAD_S;
+        let v = (v2 - 2.0 * w * h_min * cos_i + w * w * r_max * r_max).sqrt();
+        Ok(DragWork {
+            min_height_km,
+            density_envelope_kg_m3: rho,
+            coefficient_per_km: k,
+            max_relative_speed_kms: v,
+            window_s,
+            work_km2s2: k * v.powi(3) * window_s,
+        })
+    }
+}
+
 /// The Jacobi bound and its parts (module docs, "Jacobi bound").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JacobiBound {
@@ -664,6 +806,12 @@ pub struct JacobiBound {
     pub target_jacobi_min_km2s2: f64,
     /// Largest one, km^2/s^2 (the spread is what the mean-orbit measure leaves free).
     pub target_jacobi_max_km2s2: f64,
+    /// For a lowering: the largest Jacobi constant of a state on the target mean orbit
+    /// (its semi-major axis plus the tolerance), plus the grid margin, km^2/s^2.
+    pub lowering_target_jacobi_max_km2s2: f64,
+    /// What drag can take from C over the window (module docs, "Lowerings"), when the
+    /// force model has drag.
+    pub drag: Option<DragWork>,
     /// Largest gain of C the Sun, Moon and solar pressure can give over the campaign
     /// window, km^2/s^2.
     pub perturbation_budget_km2s2: f64,
@@ -684,7 +832,7 @@ pub struct JacobiBound {
 pub fn jacobi_bound(
     model: &super::problem::CampaignModel,
     field: &JacobiField,
-    srp: Option<(f64, f64)>,
+    surface: &SurfaceForces,
     exhaust_velocity_m_s: f64,
 ) -> Result<JacobiBound> {
     let initial = &model.initial;
@@ -698,12 +846,19 @@ pub fn jacobi_bound(
     // has a point mean semi-major axis at or above the measured one, and its inclination
     // within the point-mean swing of the start's (module docs): the set is taken at the
     // lowest such semi-major axis and at both ends of the inclination range.
-    let a_t = t.sma_km() - t.tolerance_km;
+    // A lowering is bounded the other way (module docs, "Lowerings"): some instant has a
+    // point mean semi-major axis at or below the measured one, so the set is taken at the
+    // highest semi-major axis the tolerance admits, and its largest C is what counts.
     let e_t = t.ae_km() / t.sma_km();
     let (mut ct_min, mut ct_max, mut vt) = (f64::INFINITY, f64::NEG_INFINITY, 0.0_f64);
+    let (mut cl_min, mut cl_max) = (f64::INFINITY, f64::NEG_INFINITY);
     for inc in [m0.inc_rad - INC_SWING_RAD, m0.inc_rad + INC_SWING_RAD] {
+        let a_t = t.sma_km() - t.tolerance_km;
         let (lo, hi, v) = jacobi_over_mean_orbit(field, model.window_start, a_t, e_t, inc)?;
         (ct_min, ct_max, vt) = (ct_min.min(lo), ct_max.max(hi), vt.max(v));
+        let a_t = t.sma_km() + t.tolerance_km;
+        let (lo, hi, v) = jacobi_over_mean_orbit(field, model.window_start, a_t, e_t, inc)?;
+        (cl_min, cl_max, vt) = (cl_min.min(lo), cl_max.max(hi), vt.max(v));
     }
     let (_, _, vs) =
         jacobi_over_mean_orbit(field, model.window_start, m0.sma_km, m0.ecc, m0.inc_rad)?;
@@ -714,7 +869,14 @@ pub fn jacobi_bound(
     // From the first ignition to the end of the final orbit's measuring window: the
     // campaign window, the final coast and the two orbits the measure averages over.
     let target_period_s = std::f64::consts::TAU * (t.sma_km().powi(3) / MU_EARTH_KM3S2).sqrt();
-    let window_s = seconds_between(model.window_start, model.window_end).max(0.0)
+    // The window runs from the initial state (drag and the third bodies act from there,
+    // also before a campaign window that opens later).
+    let first = if model.initial.epoch < model.window_start {
+        model.initial.epoch
+    } else {
+        model.window_start
+    };
+    let window_s = seconds_between(first, model.window_end).max(0.0)
         + model.final_coast_s
         + 2.5 * target_period_s;
     let r_max = R_EARTH_KM + model.band.max_alt_km.max(t.apogee_alt_km) + 50.0;
@@ -729,7 +891,7 @@ pub fn jacobi_bound(
             + 5.0 * rate * potential * window_s
             + EARTH_ROTATION_RAD_S * r_max * accel * window_s;
     }
-    if let Some((cr, area_m2)) = srp {
+    if let Some((cr, area_m2)) = surface.srp {
         // a = Cr A Phi / (c m) with the dry mass as the least mass; N/kg to km/s^2: 1e-3.
         let a_srp = 1e-3 * cr * area_m2 * SOLAR_FLUX_MAX_W_M2 / (C_LIGHT_MS * model.dry_mass_kg);
         budget += v_max * a_srp * window_s;
@@ -738,13 +900,24 @@ pub fn jacobi_bound(
     // 1 - cos(pi m / N) for a harmonic m of the grid's N points; GRID_MARGIN covers the
     // twice-per-revolution and m <= 2 tesseral terms that dominate the spread.
     let ct_min = ct_min - GRID_MARGIN * (ct_max - ct_min);
-    let needed = ct_min - c0 - budget;
+    let cl_max = cl_max + GRID_MARGIN * (cl_max - cl_min);
+    // The most C that drag can take over the window (module docs, "Lowerings").
+    let drag = match &surface.drag {
+        Some(d) => Some(d.work_bound(model, m0.inc_rad, window_s)?),
+        None => None,
+    };
+    let drag_work = drag.as_ref().map_or(0.0, |d| d.work_km2s2);
+    let raise_needed = ct_min - c0 - budget;
+    let lower_needed = c0 - cl_max - budget - drag_work;
+    let needed = raise_needed.max(lower_needed);
     let delta_v_m_s = 1e3 * (needed / v_max).max(0.0);
     let fuel_kg = fuel_for_delta_v_kg(initial.mass_kg, delta_v_m_s, exhaust_velocity_m_s)?;
     Ok(JacobiBound {
         start_jacobi_km2s2: c0,
         target_jacobi_min_km2s2: ct_min,
         target_jacobi_max_km2s2: ct_max,
+        lowering_target_jacobi_max_km2s2: cl_max,
+        drag,
         perturbation_budget_km2s2: budget,
         max_relative_speed_kms: v_max,
         window_s,
@@ -757,7 +930,10 @@ pub fn jacobi_bound(
             format!(
                 "the final orbit is the measured one (orbit_measure): some instant of its measuring window has a point Brouwer mean semi-major axis at or above the target's less its tolerance, and a point mean inclination within {INC_SWING_RAD:.0e} rad of the start's (the swing over a day at 563 km is 7.9e-5 rad peak to peak, tests/optimize_bound.rs); the target set is sampled on {GRID_ANOMALIES} x {GRID_NODES} mean anomalies x nodes at both ends of that inclination range"
             ),
-            "a lowering gets no bound beyond 0: drag can supply the loss of C".into(),
+            format!(
+                "a lowering: drag takes C at most at 0.5 rho_max Cd A / m_dry |v_rel|^3, with rho_max the density model's upper envelope at {:.0} km (the band minimum less {OSCULATING_DIP_KM} km for the osculating dip below the mean perigee) and |v_rel| at most that of a bound orbit in the band at the start's inclination (within {INC_DRIFT_RAD} rad), the density model's inputs at their file-wide maxima; without drag in the force model it takes none",
+                model.band.min_alt_km - OSCULATING_DIP_KM
+            ),
         ],
     })
 }

@@ -261,7 +261,7 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         (!steps.is_empty()).then_some(steps.as_slice()),
         bound::full_model_impulsive(model, &model.target)?,
         &setup.jacobi_field(),
-        setup.srp(),
+        &setup.surface_forces(),
     )?;
     let (baseline, comparison) = match &hand {
         None => (None, None),

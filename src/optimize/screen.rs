@@ -127,7 +127,7 @@ pub fn screen(setup: &Setup, max_durations_s: &[f64]) -> Result<Screen> {
     }
     // The exhaust velocity over the whole tank: a larger one only lowers the fuel bound.
     let jacobi: JacobiBound =
-        super::bound::jacobi_bound(model, &setup.jacobi_field(), setup.srp(), c_max)?;
+        super::bound::jacobi_bound(model, &setup.jacobi_field(), &setup.surface_forces(), c_max)?;
     let burn_time_limit_s: f64 = max_durations_s.iter().sum();
     let m_empty = model.dry_mass_kg + model.reserve.unusable_fuel_kg;
     let capacity = delta_v_capacity_m_s(c_max, flow_max, m0, m_empty, burn_time_limit_s);

@@ -415,14 +415,24 @@ impl Setup {
         }
     }
 
-    /// `(Cr, area m^2)` when the force model has solar radiation pressure.
-    pub fn srp(&self) -> Option<(f64, f64)> {
+    /// The non-gravitational forces the bound accounts for ([`bound::SurfaceForces`]):
+    /// `(Cr, area m^2)` with solar radiation pressure, the drag model with drag.
+    pub fn surface_forces(&self) -> bound::SurfaceForces {
         let sc = &self.problem.spacecraft;
-        self.problem
-            .force_model
-            .srp
-            .as_ref()
-            .map(|_| (sc.cr, sc.srp_area_m2))
+        let library = &self.scenario.library;
+        bound::SurfaceForces {
+            srp: self
+                .problem
+                .force_model
+                .srp
+                .as_ref()
+                .map(|_| (sc.cr, sc.srp_area_m2)),
+            drag: library.atmosphere().map(|atmosphere| bound::DragModel {
+                cd: sc.cd,
+                area_m2: library.drag_area_m2(),
+                atmosphere,
+            }),
+        }
     }
 
     /// The seed: the impulsive seed of the template, with the durations and offsets of

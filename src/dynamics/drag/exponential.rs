@@ -109,6 +109,16 @@ impl AtmosphereModel for ExponentialAtmosphere {
     fn density_kg_m3(&self, input: &AtmosphereInput) -> Result<f64> {
         self.density_at_height_kg_m3(input.geodetic.height_km)
     }
+
+    /// The density falls within each band, so its supremum above `min_height_km` is the
+    /// larger of the value there and the base densities of the bands above.
+    fn upper_envelope_kg_m3(&self, min_height_km: f64) -> Result<f64> {
+        let at = self.density_at_height_kg_m3(min_height_km)?;
+        Ok(VALLADO_TABLE_8_4
+            .iter()
+            .filter(|b| b.base_height_km > min_height_km)
+            .fold(at, |m, b| m.max(b.base_density_kg_m3)))
+    }
 }
 
 #[cfg(test)]

@@ -449,13 +449,29 @@ fn rho_125(height_km: f64, profile: &Profile, rp: f64) -> Result<f64> {
     Ok(rho_sum * rho_prime * t_100 / profile.local_k)
 }
 
-/// Density between 125 and 2500 km, g/cm^3 (GMAT `rho_high`, Roberts eqs. 20-23).
+/// The seasonal-latitudinal factor of the helium number density (Jacchia 1970), `10^(4.9914
+/// |delta| (sin^3(pi/4 - phi sign(delta)/2) - 0.35355) / pi)` with the Sun declination
+/// `delta` and the geodetic latitude `phi`.
+fn helium_bulge(sun_dec_rad: f64, lat_rad: f64) -> f64 {
+    let sign_dec = if sun_dec_rad == 0.0 {
+        0.0
+    } else {
+        sun_dec_rad.signum()
+    };
+    let bulge = 4.9914
+        * sun_dec_rad.abs()
+        * ((0.25 * PI - 0.5 * lat_rad * sign_dec).sin().powi(3) - 0.35355)
+        / PI;
+    10f64.powf(bulge)
+}
+
+/// Density between 125 and 2500 km, g/cm^3 (GMAT `rho_high`, Roberts eqs. 20-23), with
+/// the helium term multiplied by `helium_factor` ([`helium_bulge`]).
 fn rho_high(
     height_km: f64,
     profile: &Profile,
     profile_500: &Profile,
-    sun_dec_rad: f64,
-    lat_rad: f64,
+    helium_factor: f64,
     rp: f64,
 ) -> f64 {
     let (t_inf, tx, t) = (profile.t_inf_k, profile.tx_k, profile.local_k);
@@ -473,16 +489,7 @@ fn rho_high(
         if i == HELIUM {
             // Thermal diffusion of helium and its seasonal-latitudinal bulge (Jacchia 1970).
             exponent -= 0.38;
-            let sign_dec = if sun_dec_rad == 0.0 {
-                0.0
-            } else {
-                sun_dec_rad.signum()
-            };
-            let bulge = 4.9914
-                * sun_dec_rad.abs()
-                * ((0.25 * PI - 0.5 * lat_rad * sign_dec).sin().powi(3) - 0.35355)
-                / PI;
-            f = 10f64.powf(bulge);
+            f = helium_factor;
         }
         rho += f * MOL_MASS[i] * d_i * (tx / t).powf(exponent) * profile.excess_ratio.powf(gamma);
     }
@@ -508,7 +515,7 @@ fn correction_factor(height_km: f64, utc_mjd_gmat_days: f64, lat_rad: f64, kp: f
         0.0
     };
     // Semiannual variation.
-    let f = (5.876e-7 * h.powf(2.331) + 0.06328) * (-0.002868 * h).exp();
+    let f = semiannual_amplitude(h);
     let day_58 = (utc_mjd_gmat_days - 6204.5) / 365.2422;
     let tau_sa =
         day_58 + 0.09544 * ((0.5 * (1.0 + (2.0 * PI * day_58 + 6.035).sin())).powf(1.65) - 0.5);
@@ -518,9 +525,33 @@ fn correction_factor(height_km: f64, utc_mjd_gmat_days: f64, lat_rad: f64, kp: f
     // Seasonal-latitudinal variation of the lower thermosphere.
     let sin_lat = lat_rad.sin();
     let eta_lat = (2.0 * PI * day_58 + 1.72).sin() * sin_lat * sin_lat.abs();
-    let seasonal = 0.014 * (h - 90.0) * eta_lat * (-0.0013 * (h - 90.0) * (h - 90.0)).exp();
+    let seasonal = seasonal_amplitude(h) * eta_lat;
     10f64.powf(geomagnetic + semiannual + seasonal)
 }
+
+/// Height factor `F(h) = (5.876e-7 h^2.331 + 0.06328) exp(-0.002868 h)` of the semiannual
+/// variation `log10 rho += F(h) G(t)` (positive).
+fn semiannual_amplitude(height_km: f64) -> f64 {
+    (5.876e-7 * height_km.powf(2.331) + 0.06328) * (-0.002868 * height_km).exp()
+}
+
+/// Height factor `0.014 (h - 90) exp(-0.0013 (h - 90)^2)` of the seasonal-latitudinal
+/// variation, which multiplies `sin(2 pi d + 1.72) sin(phi) |sin(phi)|` (in [-1, 1]).
+fn seasonal_amplitude(height_km: f64) -> f64 {
+    let dh = height_km - 90.0;
+    0.014 * dh * (-0.0013 * dh * dh).exp()
+}
+
+/// Largest semiannual `G(t) = 0.02835 + (0.3817 + 0.17829 sin(2 pi tau + 4.137)) sin(4 pi
+/// tau + 4.259)`: each sine at most 1 in magnitude.
+const SEMIANNUAL_G_MAX: f64 = 0.02835 + 0.3817 + 0.17829;
+/// Least exospheric temperature of the model, K (`Tc` at vanishing fluxes, diurnal bracket 0,
+/// Kp 0), where the envelope's temperature range starts.
+const ENVELOPE_T_MIN_K: f64 = 379.0;
+/// Temperature step of the envelope's grid, K.
+const ENVELOPE_T_STEP_K: f64 = 2.0;
+/// Largest absolute Sun declination, rad (the obliquity, 23.44 deg, rounded up).
+const SUN_DECLINATION_MAX_RAD: f64 = 23.5 * PI / 180.0;
 
 /// The Jacchia-Roberts atmosphere with its flux source.
 #[derive(Debug, Clone)]
@@ -538,6 +569,88 @@ impl JacchiaRoberts {
             flux,
             polar_radius_km: GMAT_EARTH.polar_radius_km(),
         }
+    }
+
+    /// An upper envelope of the density, kg/m^3: at least the density at any point of
+    /// geodetic height `height_km` (at least 200 km) at any epoch, Sun position and
+    /// latitude, with the flux source's indices anywhere at or below
+    /// [`FluxSource::upper_envelope_indices`]. Each step of the model (module docs) is
+    /// taken at its largest:
+    /// 1. `Tc = 379 + 1.94 F10.7A + 1.3 F10.7` rises with both fluxes: each at its maximum;
+    /// 2. the diurnal bracket `sin^2.2 theta + c (cos^2.2 eta - sin^2.2 theta)` with
+    ///    `c = cos^3(tau/2)` in [0, 1] (`|tau| <= pi`) is a convex combination of two
+    ///    numbers at most 1: `T1 <= 1.3 Tc`;
+    /// 3. the geomagnetic heating rises with Kp: at the largest Kp;
+    /// 4. `T_inf` lies between 379 K (`Tc` with fluxes near 0 and a bracket of 0) and that
+    ///    largest value; the density at a fixed height is not monotone in `T_inf` (the
+    ///    hottest profiles cross near 300 km, hydrogen thins as the exosphere warms), so
+    ///    its maximum over that range is taken on a grid of [`ENVELOPE_T_STEP_K`] and
+    ///    raised by the largest ratio of neighbouring grid values (how far a smooth
+    ///    function can climb within one step);
+    /// 5. the helium bulge is at most `10^(4.9914 delta_max (1 - 0.35355) / pi)` (the
+    ///    sine cubed at most 1, `|delta| <= 23.5 deg`), applied to helium only;
+    /// 6. the corrections: semiannual at most `F(h) G_max`, seasonal-latitudinal at most
+    ///    its height factor.
+    ///
+    /// The envelope falls with height on each side of 500 km, where the model adds its
+    /// hydrogen term (tests), so its larger value at `height_km` and just above 500 km
+    /// (when `height_km` is below) bounds the density at every height above `height_km`.
+    pub fn upper_envelope_kg_m3(&self, height_km: f64) -> Result<f64> {
+        let at = self.envelope_at_height_kg_m3(height_km)?;
+        if height_km <= 500.0 {
+            Ok(at.max(self.envelope_at_height_kg_m3(500.0 + 1e-9)?))
+        } else {
+            Ok(at)
+        }
+    }
+
+    /// The envelope at one height (steps 1-6 of [`Self::upper_envelope_kg_m3`]), kg/m^3.
+    fn envelope_at_height_kg_m3(&self, height_km: f64) -> Result<f64> {
+        let flux = self.flux.upper_envelope_indices();
+        flux.validate(MODEL)?;
+        let h = height_km;
+        if !(h.is_finite() && h >= 200.0) {
+            return Err(ApsisError::Model {
+                model: MODEL.into(),
+                reason: format!(
+                    "the density envelope is derived for heights of 200 km and more, not {h} km"
+                ),
+            });
+        }
+        if h > MAX_HEIGHT_KM {
+            return Ok(0.0);
+        }
+        // Tc = 379 + 3.24 F107A + 1.3 (F107 - F107A), non-decreasing in each flux.
+        let tc_k = 379.0 + (3.24 - 1.3) * flux.f107a_sfu + 1.3 * flux.f107_sfu;
+        let exp_kp = flux.kp.exp();
+        let t_inf_max_k = 1.3 * tc_k + 28.0 * flux.kp + 0.03 * exp_kp;
+        let rp = self.polar_radius_km;
+        let helium_max = 10f64.powf(4.9914 * SUN_DECLINATION_MAX_RAD * (1.0 - 0.35355) / PI);
+        // The density at T_inf: a Diurnal of T1 = T_inf and Kp = 0 has exactly that T_inf.
+        let rho_at = |t_inf_k: f64| {
+            let d = Diurnal {
+                t1_k: t_inf_k - 0.03,
+                kp: 0.0,
+            };
+            rho_high(h, &d.profile(h, rp), &d.profile(500.0, rp), helium_max, rp)
+        };
+        let steps = ((t_inf_max_k - ENVELOPE_T_MIN_K) / ENVELOPE_T_STEP_K)
+            .ceil()
+            .max(1.0) as usize;
+        let (mut best, mut climb, mut previous) = (0.0_f64, 1.0_f64, f64::NAN);
+        for k in 0..=steps {
+            let t = ENVELOPE_T_MIN_K + (t_inf_max_k - ENVELOPE_T_MIN_K) * k as f64 / steps as f64;
+            let rho = rho_at(t);
+            best = best.max(rho);
+            if previous > 0.0 {
+                climb = climb.max(rho / previous).max(previous / rho);
+            }
+            previous = rho;
+        }
+        let rho_g_cm3 = best * climb;
+        let corrections =
+            10f64.powf(semiannual_amplitude(h) * SEMIANNUAL_G_MAX + seasonal_amplitude(h));
+        Ok(1.0e3 * rho_g_cm3 * corrections)
     }
 
     /// Density at a fully specified point with given flux indices, kg/m^3.
@@ -581,8 +694,7 @@ impl JacchiaRoberts {
                 h,
                 &profile,
                 &profile_500,
-                sun_dec_rad,
-                point.latitude_rad,
+                helium_bulge(sun_dec_rad, point.latitude_rad),
                 rp,
             )
         };
@@ -606,6 +718,10 @@ impl JacchiaRoberts {
 impl AtmosphereModel for JacchiaRoberts {
     fn name(&self) -> &str {
         MODEL
+    }
+
+    fn upper_envelope_kg_m3(&self, min_height_km: f64) -> Result<f64> {
+        JacchiaRoberts::upper_envelope_kg_m3(self, min_height_km)
     }
 
     fn switching_function_count(&self) -> usize {
@@ -702,6 +818,91 @@ mod tests {
             (lag_s - expected_s).abs() < 3.0e-11 * SECONDS_PER_DAY,
             "{lag_s}"
         );
+    }
+
+    /// The upper envelope against the model itself: with the source's indices (each below
+    /// its maximum), 20,000 points drawn over latitude, Sun declination (within the
+    /// obliquity), hour angle, a 4-year span of the day count and heights of 200-1200 km
+    /// never exceed the envelope at their height, and the envelope is at most 2.5x the
+    /// largest point value at 400 km (it is not a loose figure: the point draw reaches
+    /// the hot bulge, the semiannual maximum and the helium peak only separately).
+    #[test]
+    fn upper_envelope_holds_and_is_close() {
+        use rand::{Rng, SeedableRng};
+        let maxima = FluxIndices {
+            f107_sfu: 350.0,
+            f107a_sfu: 250.0,
+            kp: 9.0,
+        };
+        let model = JacchiaRoberts::new(FluxSource::Constant(maxima));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let mut largest_400 = 0.0_f64;
+        // The envelope above each whole kilometre (it bounds every height above it).
+        let envelopes: Vec<f64> = (0..=1200)
+            .map(|h| model.upper_envelope_kg_m3(f64::from(h).max(200.0)).unwrap())
+            .collect();
+        for i in 0..20_000 {
+            let height_km = if i % 4 == 0 {
+                400.0
+            } else {
+                rng.random_range(200.0..1200.0)
+            };
+            let lat = rng.random_range(-0.5 * PI..0.5 * PI);
+            let h = rng.random_range(-PI..PI);
+            let dec = rng.random_range(-1.0..1.0) * 23.44_f64.to_radians();
+            let point = JacchiaRobertsPoint {
+                height_km,
+                latitude_rad: lat,
+                position_eme2000_km: Vector3::new(h.cos(), h.sin(), 0.0) * 7000.0,
+                sun_eme2000_km: Vector3::new(dec.cos(), 0.0, dec.sin()) * 1.5e8,
+                utc_mjd_gmat_days: 29_000.0 + rng.random_range(0.0..1461.0),
+            };
+            let flux = FluxIndices {
+                f107_sfu: maxima.f107_sfu * rng.random_range(0.2..1.0_f64).sqrt(),
+                f107a_sfu: maxima.f107a_sfu * rng.random_range(0.2..1.0_f64).sqrt(),
+                kp: maxima.kp * rng.random_range(0.0..1.0_f64).sqrt(),
+            };
+            let rho = model.density_at(&point, &flux).unwrap();
+            let envelope = envelopes[height_km.floor() as usize];
+            assert!(rho <= envelope, "{height_km} km: {rho} > {envelope}");
+            if height_km == 400.0 {
+                largest_400 = largest_400.max(rho);
+            }
+        }
+        let envelope_400 = model.upper_envelope_kg_m3(400.0).unwrap();
+        assert!(
+            envelope_400 < 2.5 * largest_400,
+            "{envelope_400} vs {largest_400}"
+        );
+    }
+
+    /// The envelope at one height falls with height from 200 to 500 km and from just
+    /// above 500 km (the hydrogen term starts there) to 2500 km, at the
+    /// documented flux extremes and the bundled file's order of magnitude (5 km steps): what
+    /// `upper_envelope_kg_m3` rests on.
+    #[test]
+    fn upper_envelope_falls_with_height() {
+        for (f, fa, kp) in [
+            (500.0, 500.0, 9.0),
+            (350.0, 250.0, 9.0),
+            (70.0, 70.0, 0.0),
+            (1e-3, 1e-3, 0.0),
+        ] {
+            let model = JacchiaRoberts::new(FluxSource::constant(f, fa, kp).unwrap());
+            for heights in [
+                (40..=100).map(|k| f64::from(5 * k)).collect::<Vec<_>>(),
+                std::iter::once(500.0 + 1e-9)
+                    .chain((101..=500).map(|k| f64::from(5 * k)))
+                    .collect(),
+            ] {
+                let mut previous = f64::INFINITY;
+                for h in heights {
+                    let rho = model.envelope_at_height_kg_m3(h).unwrap();
+                    assert!(rho < previous, "F10.7 {f}: {h} km {rho} >= {previous}");
+                    previous = rho;
+                }
+            }
+        }
     }
 
     /// Density over the documented F10.7 (0, 500] sfu and Kp [0, 9] ranges of the problem

@@ -63,6 +63,11 @@ pub trait AtmosphereModel: Send + Sync + std::fmt::Debug {
     /// model's validity (for example below 100 km for Jacchia-Roberts).
     fn density_kg_m3(&self, input: &AtmosphereInput) -> Result<f64>;
 
+    /// An upper envelope of the density at every geodetic height of `min_height_km` or
+    /// more, at any epoch, position and Sun direction, kg/m^3 (the Jacobi bound's drag
+    /// work for a lowering, `optimize::bound`). Errors where the model has none.
+    fn upper_envelope_kg_m3(&self, min_height_km: f64) -> Result<f64>;
+
     /// Number of switching functions (steps of the model's inputs in time). Default 0.
     fn switching_function_count(&self) -> usize {
         0
