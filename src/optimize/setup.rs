@@ -259,6 +259,19 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let mut propagator = scenario.propagator()?;
     // The loop needs no thrust history: only the two end samples are taken.
     propagator.thrust_sample_step_s = f64::MAX;
+    // Its DOP853 phases (the burns, the Störmer-Cowell start-up and coasts too short for
+    // it) no looser than LOOP_DOP853_*: at the [integrator] defaults (1e-10, 60 s) the
+    // burns alone put the chain 0.05-0.87 m from the independent re-flight at the
+    // bundled problem's cut-offs, and the multi-day coasts of a checkout schedule carry
+    // that to 2.4 m (9.6 m of semi-major axis, above the gate's 0.6 tol = 6 m); with the
+    // burns at 1e-12 the difference falls to 0.3-4.8 mm with the coasts unchanged
+    // (Störmer-Cowell 15 s: 2.9 cm from DOP853 1e-12 / 30 s over a 4-day coast), and the
+    // bundled optimum moves by 0.02 g. The burns are a few hundred seconds of a campaign
+    // of days, so the cost is small.
+    let s = &mut propagator.settings;
+    s.rel_tol = s.rel_tol.min(LOOP_DOP853_REL_TOL);
+    s.abs_tol = s.abs_tol.min(LOOP_DOP853_ABS_TOL);
+    s.max_step_s = s.max_step_s.min(LOOP_DOP853_MAX_STEP_S);
     let mut output_propagator = scenario.propagator()?;
     output_propagator.thrust_sample_step_s =
         campaign.as_ref().map_or(1.0, |c| c.thrust_sample_step_s);
@@ -405,6 +418,14 @@ fn chance_constraint(
         p, errors, fixed, start,
     ))
 }
+
+/// Relative tolerance of the loop's DOP853 phases at most (see [`setup`]).
+pub const LOOP_DOP853_REL_TOL: f64 = 1e-12;
+/// Absolute tolerance of the loop's DOP853 phases at most, km and km/s.
+pub const LOOP_DOP853_ABS_TOL: f64 = 1e-12;
+/// Largest DOP853 step of the loop, s: below the verification's 30 s, so the two
+/// computations do not share a step sequence.
+pub const LOOP_DOP853_MAX_STEP_S: f64 = 20.0;
 
 impl Setup {
     /// The gravity field and Earth orientation of the Jacobi bound ([`bound`]).
