@@ -20,6 +20,21 @@
 //!   about 2 merit units against a predicted decrease of 0.38: rho = -5.4 at the first
 //!   iteration. The durations are nearly linear (misses of 1e-3 at 30 s).
 //!
+//! Near the optimum the same holds at every radius, and the reason is the merit function:
+//! in the bundled run (`results/fermi-2022-optimized/iterations.md`) the plain step at
+//! radius 0.0156 (iteration 16) has rho = -15.2 and its second-order correction, over the
+//! same predicted decrease, rho = 0.87. The merit is evaluated accurately (the corrected
+//! candidate's actual decrease matches the model), so the plain candidate's loss is its
+//! second-order constraint violation times the penalty weight, which no radius removes:
+//! as the point nears the constraint manifold the predicted decrease (the reduced gradient
+//! times the step) falls faster than the curvature term `lambda kappa |d|^2`. That is the
+//! Maratos effect of the nonsmooth l1 exact penalty (Nocedal & Wright, *Numerical
+//! Optimization*, 2nd ed., section 15.5), which the second-order correction is the textbook
+//! remedy for. On the untuned lowering (`results/fermi-2022-lowering/iterations.md`)
+//! plain steps are accepted away from the manifold (5 of 15 steps) and the corrections
+//! near it (5 of 15). A merit without the effect (an augmented Lagrangian, a filter) is
+//! what would let plain steps pass there; the engine does not have one.
+//!
 //! So exact derivatives alone do not make the plain steps acceptable: the linear model is
 //! exact to first order and the offsets' trust steps are long for the curvature. What
 //! exact derivatives do change is the cost: one integration of the variational equations

@@ -506,12 +506,21 @@ impl CampaignModel {
             .unwrap_or(self.initial);
         let final_mean = self.final_orbit_after(&end)?;
         let final_orbit = final_mean.apsides();
-        // Each burn's post-burn orbit as the next segment (or the final window) measured it.
+        // Each burn's post-burn orbit as the next segment measured it, from its cut-off;
+        // the last burn's from its cut-off too (as the independent re-flight measures it,
+        // `verify`): after a final coast of days the final orbit has drifted from it (J3,
+        // drag: 0.6 km of apsis after the checkout schedule's day), so it only stands in
+        // when there is no final coast.
+        let last_after = if self.final_coast_s > 0.0 && !burns.is_empty() {
+            crate::orbit_measure::measure(&self.propagator, &end)?.orbit
+        } else {
+            final_mean
+        };
         let measured: Vec<MeanOrbit> = burns
             .iter()
             .skip(1)
             .map(|b| b.previous_orbit.unwrap_or(final_mean))
-            .chain(std::iter::once(final_mean))
+            .chain(std::iter::once(last_after))
             .collect();
         for (b, m) in burns.iter_mut().zip(measured) {
             let a = m.apsides();
