@@ -259,6 +259,19 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let mut propagator = scenario.propagator()?;
     // The loop needs no thrust history: only the two end samples are taken.
     propagator.thrust_sample_step_s = f64::MAX;
+    // Its DOP853 phases (the burns, the Störmer-Cowell start-up and coasts too short for
+    // it) no looser than LOOP_DOP853_*: at the [integrator] defaults (1e-10, 60 s) the
+    // burns alone put the chain 0.05-0.87 m from the independent re-flight at the
+    // bundled problem's cut-offs, and the multi-day coasts of a checkout schedule carry
+    // that to 2.4 m (9.6 m of semi-major axis, above the gate's 0.6 tol = 6 m); with the
+    // burns at 1e-12 the difference falls to 0.3-4.8 mm with the coasts unchanged
+    // (Störmer-Cowell 15 s: 2.9 cm from DOP853 1e-12 / 30 s over a 4-day coast), and the
+    // bundled optimum moves by 0.02 g. The burns are a few hundred seconds of a campaign
+    // of days, so the cost is small.
+    let s = &mut propagator.settings;
+    s.rel_tol = s.rel_tol.min(LOOP_DOP853_REL_TOL);
+    s.abs_tol = s.abs_tol.min(LOOP_DOP853_ABS_TOL);
+    s.max_step_s = s.max_step_s.min(LOOP_DOP853_MAX_STEP_S);
     let mut output_propagator = scenario.propagator()?;
     output_propagator.thrust_sample_step_s =
         campaign.as_ref().map_or(1.0, |c| c.thrust_sample_step_s);
@@ -406,6 +419,14 @@ fn chance_constraint(
     ))
 }
 
+/// Relative tolerance of the loop's DOP853 phases at most (see [`setup`]).
+pub const LOOP_DOP853_REL_TOL: f64 = 1e-12;
+/// Absolute tolerance of the loop's DOP853 phases at most, km and km/s.
+pub const LOOP_DOP853_ABS_TOL: f64 = 1e-12;
+/// Largest DOP853 step of the loop, s: below the verification's 30 s, so the two
+/// computations do not share a step sequence.
+pub const LOOP_DOP853_MAX_STEP_S: f64 = 20.0;
+
 impl Setup {
     /// The gravity field and Earth orientation of the Jacobi bound ([`bound`]).
     pub fn jacobi_field(&self) -> bound::JacobiField {
@@ -415,14 +436,24 @@ impl Setup {
         }
     }
 
-    /// `(Cr, area m^2)` when the force model has solar radiation pressure.
-    pub fn srp(&self) -> Option<(f64, f64)> {
+    /// The non-gravitational forces the bound accounts for ([`bound::SurfaceForces`]):
+    /// `(Cr, area m^2)` with solar radiation pressure, the drag model with drag.
+    pub fn surface_forces(&self) -> bound::SurfaceForces {
         let sc = &self.problem.spacecraft;
-        self.problem
-            .force_model
-            .srp
-            .as_ref()
-            .map(|_| (sc.cr, sc.srp_area_m2))
+        let library = &self.scenario.library;
+        bound::SurfaceForces {
+            srp: self
+                .problem
+                .force_model
+                .srp
+                .as_ref()
+                .map(|_| (sc.cr, sc.srp_area_m2)),
+            drag: library.atmosphere().map(|atmosphere| bound::DragModel {
+                cd: sc.cd,
+                area_m2: library.drag_area_m2(),
+                atmosphere,
+            }),
+        }
     }
 
     /// The seed: the impulsive seed of the template, with the durations and offsets of
