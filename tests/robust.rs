@@ -247,6 +247,9 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
                 fuel_kg: b.fuel_kg,
                 fixed_duration: spec.duration_s.is_some(),
                 before,
+                // The hand design's goals are altitudes: at the circularisation kink
+                // the semi-major axis goal follows the trial's burn point.
+                goal_follows_burn_point: spec.duration_s.is_none(),
             };
             before = MeanApsides {
                 perigee_alt_km: b.post_perigee_alt_km,
@@ -341,5 +344,150 @@ fn lincov_predicts_the_trials_of_an_untuned_problem() {
     assert!(
         (sd / dev - 1.0).abs() < 3.0 * se,
         "model sd {sd:.4} kg, sample {dev:.4} kg"
+    );
+}
+
+/// What the linear model and the campaign Monte Carlo say about one written plan.
+struct PlanCheck {
+    /// The optimizer's full-EOL margin of the plan and the Monte Carlo's nominal, kg.
+    optimizer_margin_kg: f64,
+    mc_nominal_margin_kg: f64,
+    /// The trials' mean margin, kg, and its standard error.
+    mc_mean_kg: f64,
+    mc_mean_se_kg: f64,
+    /// Standard deviation (about their means) of the trials' margins less the nominal
+    /// and `c . w`, of the trials' margins, and the model's sd, kg.
+    residual_kg: f64,
+    deviation_kg: f64,
+    sd_kg: f64,
+}
+
+/// The plan `plan` (a `plan.json` under results/) on the bundled problem `name`: the
+/// linear model as the optimizer computes it (`ChanceConstraint::of_run` of the loop's
+/// simulation of the plan) against `trials` campaign Monte Carlo trials of the same plan,
+/// each with its own draws.
+fn lincov_against_plan_trials(name: &str, plan: &str, trials: u64) -> PlanCheck {
+    use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
+    use apsis::optimize::flight_plan::{flight_plan, read_plan};
+    let p = apsis::io::problem::Problem::from_file(&problem(name)).unwrap();
+    let settings: CampaignMcSettings = p.montecarlo.clone().unwrap().try_into().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let plan = read_plan(&root.join(plan), &p).unwrap();
+    let setup = apsis::optimize::setup(&p).unwrap();
+    let run = setup.model.simulate(&plan).unwrap();
+    let end = run.burns.last().and_then(|b| b.end_state).unwrap();
+    let eol = setup.full_eol(&end).unwrap();
+    let chance = setup.model.reserve.chance.as_ref().unwrap();
+    let model = chance.of_run(&run, &setup.model.reserve).unwrap();
+    let study =
+        CampaignStudy::with_plan(&p, settings.clone(), flight_plan(&plan, "plan", "test")).unwrap();
+    let nominal = study.nominal().unwrap();
+    let runs = study.run(trials, true).unwrap();
+    let n = plan.slots.len();
+    let sigma_k = settings.thrust_scale.sigma_fraction;
+    let mut residuals = Vec::new();
+    let margins: Vec<f64> = runs.iter().map(|t| t.margin_kg).collect();
+    for t in &runs {
+        let d = settings.draws(t.trial, n);
+        let mut w = vec![(d.thrust_scale - 1.0) / sigma_k];
+        w.extend(d.burns.iter().map(|b| b.magnitude_z));
+        w.extend(
+            chance
+                .errors
+                .calibration_burns
+                .iter()
+                .map(|&j| d.measurement_z[j]),
+        );
+        let predicted: f64 = model
+            .contributions_kg
+            .iter()
+            .zip(&w)
+            .map(|(c, w)| c * w)
+            .sum();
+        residuals.push(t.margin_kg - nominal.margin_kg - predicted);
+    }
+    let k = runs.len() as f64;
+    let sd_about_mean = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / k;
+        (
+            m,
+            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0)).sqrt(),
+        )
+    };
+    let (mean, sd) = sd_about_mean(&margins);
+    let (_, residual_sd) = sd_about_mean(&residuals);
+    if std::env::var("APSIS_DEBUG_LINCOV").is_ok() {
+        eprintln!(
+            "{plan:?}: c = {:?} sd {}",
+            model.contributions_kg, model.margin_sigma_kg
+        );
+    }
+    PlanCheck {
+        optimizer_margin_kg: eol.margin_kg,
+        mc_nominal_margin_kg: nominal.margin_kg,
+        mc_mean_kg: mean,
+        mc_mean_se_kg: sd / k.sqrt(),
+        residual_kg: residual_sd,
+        deviation_kg: sd,
+        sd_kg: model.margin_sigma_kg,
+    }
+}
+
+/// The deterministic optimum of Fermi (results/fermi-2022-optimized/plan.json) flown on
+/// the robust problem (the same loop and error model). Its last burn circularises: the
+/// far side ends 39 m above the burn point, where the model used to swap the apsides'
+/// names and hold the opposite apsis, and put the margin sd 42 % above the Monte Carlo's
+/// (module docs of `optimize::robust`, eq. 4). Against the campaign Monte Carlo of the
+/// same plan (a second code path: every burn re-designed by the targeter, the deorbit
+/// by the full EOL model):
+/// - one end-of-life margin: the optimizer's full-EOL margin of the plan is the Monte
+///   Carlo's nominal to 0.02 kg (the two fly the same plan through different
+///   propagations; 0.002 kg apart when written);
+/// - the model's sd is the trials' sd within three standard errors of a sample sd
+///   (`1 / sqrt(2 n)`);
+/// - its prediction with each trial's own draws leaves a residual (about its mean) below
+///   75 % of the trials' sd: the full-EOL deorbit's scatter with its start phase on a
+///   circular orbit is beyond any linear model (the best linear fit of 200 trials on
+///   their draws leaves 0.29 kg of 0.77 kg, 37 %; the model 41 % on those 200, 64 % on
+///   these 24);
+/// - the mean: the nominal is not above the trials' mean by more than three standard
+///   errors (the constraint's mean is not optimistic), and the trials' mean is not above
+///   it by more than half a model sd (the second-order gain the linear model leaves out:
+///   +0.28 +- 0.05 kg, 0.37 sd, in 200 trials).
+#[test]
+fn lincov_predicts_the_trials_of_the_deterministic_optimum() {
+    const N: u64 = 24;
+    let c = lincov_against_plan_trials(
+        "fermi-2022-robust.toml",
+        "results/fermi-2022-optimized/plan.json",
+        N,
+    );
+    assert!(
+        (c.optimizer_margin_kg - c.mc_nominal_margin_kg).abs() < 0.02,
+        "optimizer {:.4} kg, Monte Carlo nominal {:.4} kg",
+        c.optimizer_margin_kg,
+        c.mc_nominal_margin_kg
+    );
+    let se = 1.0 / (2.0 * N as f64).sqrt();
+    assert!(
+        (c.sd_kg / c.deviation_kg - 1.0).abs() < 3.0 * se,
+        "model sd {:.4} kg, sample {:.4} kg",
+        c.sd_kg,
+        c.deviation_kg
+    );
+    assert!(
+        c.residual_kg < 0.75 * c.deviation_kg,
+        "residual {:.4} kg against deviations {:.4} kg",
+        c.residual_kg,
+        c.deviation_kg
+    );
+    let gap = c.mc_mean_kg - c.optimizer_margin_kg;
+    assert!(
+        gap > -3.0 * c.mc_mean_se_kg && gap < 0.5 * c.sd_kg,
+        "Monte Carlo mean {:.4} +- {:.4} kg against the model's {:.4} kg (sd {:.4} kg)",
+        c.mc_mean_kg,
+        c.mc_mean_se_kg,
+        c.optimizer_margin_kg,
+        c.sd_kg
     );
 }

@@ -91,6 +91,18 @@ pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
 /// 10-15 deg), so the campaign re-aims `a*` from the burn point's altitude after
 /// the burn ([`reaim_circularisation`]). The tolerance on `a` is half the altitude
 /// tolerance because `a` moves half as fast.
+/// Whether a burn fired at altitude `h_burn_km` (the apsis opposite the `controlled`
+/// one) toward the `controlled` altitude `goal_km` is at the circularisation kink of
+/// [`targeter_goal`], where the goal is held as a semi-major axis.
+pub fn circularising(controlled: Apsis, goal_km: f64, h_burn_km: f64) -> bool {
+    match controlled {
+        // The perigee cannot exceed the burn point (apogee) altitude.
+        Apsis::Perigee => goal_km > h_burn_km - CIRCULARISATION_BAND_KM,
+        // The apogee cannot drop below the burn point (perigee) altitude.
+        Apsis::Apogee => goal_km < h_burn_km + CIRCULARISATION_BAND_KM,
+    }
+}
+
 pub fn targeter_goal(
     controlled: Apsis,
     goal_km: f64,
@@ -101,13 +113,7 @@ pub fn targeter_goal(
         Apsis::Perigee => pre.apogee_altitude_km(),
         Apsis::Apogee => pre.perigee_altitude_km(),
     };
-    let kink = match controlled {
-        // The perigee cannot exceed the burn point (apogee) altitude.
-        Apsis::Perigee => goal_km > h_burn - CIRCULARISATION_BAND_KM,
-        // The apogee cannot drop below the burn point (perigee) altitude.
-        Apsis::Apogee => goal_km < h_burn + CIRCULARISATION_BAND_KM,
-    };
-    if kink {
+    if circularising(controlled, goal_km, h_burn) {
         (
             Goal::SmaKm(R_EARTH_KM + 0.5 * (goal_km + h_burn)),
             0.5 * tolerance_km,

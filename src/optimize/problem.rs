@@ -487,14 +487,23 @@ impl CampaignModel {
         })
     }
 
-    /// Final measured orbit after the last cut-off state `end`: the two orbits that follow
-    /// the final coast (`final_coast_s`), as `apsis evaluate` takes it.
-    pub fn final_orbit_after(&self, end: &SpacecraftState) -> Result<MeanOrbit> {
-        let at = crate::orbit_measure::coast(
+    /// The end of the campaign after the last cut-off state `end`: `end` coasted over the
+    /// final coast (`final_coast_s`). The final orbit is measured from here and the end of
+    /// life starts here, in the loop as in `apsis evaluate` and the campaign Monte Carlo
+    /// (both coast `last cut-off + final_coast_s` before the deorbit): one end-of-life
+    /// margin per plan.
+    pub fn campaign_end(&self, end: &SpacecraftState) -> Result<SpacecraftState> {
+        crate::orbit_measure::coast(
             &self.propagator,
             end,
             end.epoch + Duration::from_seconds(self.final_coast_s),
-        )?;
+        )
+    }
+
+    /// Final measured orbit after the last cut-off state `end`: the two orbits that follow
+    /// the final coast ([`Self::campaign_end`]), as `apsis evaluate` takes it.
+    pub fn final_orbit_after(&self, end: &SpacecraftState) -> Result<MeanOrbit> {
+        let at = self.campaign_end(end)?;
         Ok(crate::orbit_measure::measure(&self.propagator, &at)?.orbit)
     }
 

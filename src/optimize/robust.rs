@@ -64,6 +64,33 @@
 //! ```
 //!
 //! linear in the standard normals `w = (dk / s_k, w_1..w_N, nu_c...)`, and `sd = ||c||`.
+//!
+//! **A plan's circularising burn.** Near the circularisation kink (the goal within
+//! [`crate::campaign::CIRCULARISATION_BAND_KM`] of the burn point's altitude: Fermi's
+//! final burn) the perigee of a raise is `min(r_burn, r_far) - R`, flat in the duration
+//! past circular, so the campaign gives the goal as a semi-major axis
+//! ([`crate::campaign::targeter_goal`]). A hand design's goal `R + (h* + h_burn) / 2`
+//! follows the trial's burn point and puts the far side at `h*`: the opposite-apsis loop
+//! above. A plan's re-targeted burn holds the semi-major axis its nominal reached (the
+//! Monte Carlo resolves it so), a different loop: with `g = da/dv = 2 a^2 v_b / mu` at the
+//! burn point (vis-viva, a tangential burn) and the pre-burn `da = (dr_X + dr_Y) / 2`,
+//!
+//! ```text
+//! dv_plan = -da / (s g),   da' = s g (-e v + eps),
+//! dr_X' = dr_X,   dr_Y' = 2 da' - dr_X                                             (4)
+//! ```
+//!
+//! so the burn absorbs the previous burns' energy errors (an over-delivering burn 4 leaves
+//! burn 5 less to do). The two sides keep their physical names (the burn point its
+//! apsis'), since a plan's next burn and the deorbit fire at fixed points, even where the
+//! far side ends a few metres above the burn point. On Fermi's deterministic optimum
+//! (burn 5 leaves 563.000 km over a 562.961 km burn point) the opposite-apsis loop with a
+//! name swap there charged burn 4's apogee error to the deorbit's steep perigee slope
+//! `D_hp` and let burn 5 absorb none of it: a margin sd of 1.10 kg against the Monte
+//! Carlo's 0.78 kg. With (4) it is 0.79 kg, and the per-source terms agree with a
+//! 200-trial regression of the Monte Carlo's margin on its draws to 0.08 kg
+//! (`tests/robust.rs`).
+//!
 //! The mean is the nominal margin (the plan flown without errors). Left out, and stated:
 //! the direction error (first-order zero: a 1 deg cone loses `1 - cos` of the delta-V, a
 //! few mm/s that the re-targeting absorbs); the shift of each burn's own apsis by its
@@ -272,6 +299,13 @@ pub struct BurnLine {
     pub fixed_duration: bool,
     /// Mean apsides before the burn, km.
     pub before: MeanApsides,
+    /// A hand-designed burn's goal (a `[campaign]` altitude `h*`): at the
+    /// circularisation kink its semi-major axis goal `R + (h* + h_burn) / 2` follows the
+    /// burn point's altitude in each trial and puts the far side at `h*`
+    /// (`campaign::targeter_goal`): the opposite-apsis loop. False for a plan's
+    /// re-targeted burn, which holds the semi-major axis its nominal reaches (eq. 4).
+    #[serde(default)]
+    pub goal_follows_burn_point: bool,
 }
 
 /// What the linear model says about one plan.
@@ -354,6 +388,25 @@ fn partials(r_x: f64, r_y: f64, dv_kms: f64) -> (f64, f64, f64) {
     )
 }
 
+/// The altitude of apsis `a` of `o`, km.
+fn post_apsis_km(o: MeanApsides, a: Apsis) -> f64 {
+    match a {
+        Apsis::Perigee => o.perigee_alt_km,
+        Apsis::Apogee => o.apogee_alt_km,
+    }
+}
+
+/// Whether re-targeted burn `b`, fired at its apsis `x` and reaching `post`, is at the
+/// circularisation kink where the campaign holds its goal as a semi-major axis
+/// ([`crate::campaign::circularising`]).
+fn circularising(b: &BurnLine, post: MeanApsides, x: Apsis) -> bool {
+    crate::campaign::circularising(
+        x.opposite(),
+        post_apsis_km(post, x.opposite()),
+        post_apsis_km(b.before, x),
+    )
+}
+
 /// A linear functional of the sources.
 type Row = Vec<f64>;
 
@@ -406,6 +459,25 @@ pub fn lincov(
     let mut dr_a = zero();
     let mut dfuel = zero();
     let beta = errors.mass_flow_exponent;
+    // The calibration filter's update after burn `j` (eq. 2): the measurement of k,
+    // `(eps + s_y nu) / v` with weight `v^2 / R`.
+    let measure = |j: usize, eps: &Row, info: &mut f64, weighted: &mut Row, e: &mut Row| {
+        let Some(c) = cal.iter().position(|&c| c == j) else {
+            return;
+        };
+        let v = burns[j].delta_v_m_s;
+        let r = errors.sigma_measurement_m_s.powi(2) + errors.magnitude_sigma_m_s(v).powi(2);
+        if r > 0.0 {
+            let w = v * v / r;
+            *info += w;
+            let mut meas = eps.clone();
+            meas[1 + n + c] = errors.sigma_measurement_m_s;
+            axpy(weighted, w / v, &meas);
+            *e = weighted.iter().map(|x| x / *info).collect();
+        }
+    };
+    // The nominal orbit after burn `j`: the next burn's `before`, or the final orbit.
+    let post_of = |j: usize| -> MeanApsides { burns.get(j + 1).map_or(*final_orbit, |n| n.before) };
     for (j, b) in burns.iter().enumerate() {
         let v = b.delta_v_m_s;
         let mut eps = zero();
@@ -437,6 +509,46 @@ pub fn lincov(
             axpy(&mut dy_after, s * f_v * v, &dk);
             axpy(&mut dy_after, s * f_v, &eps);
             axpy(&mut dfuel, beta * b.fuel_kg, &dk);
+        } else if !b.goal_follows_burn_point && circularising(b, post_of(j), x_apsis) {
+            // Re-targeted at the circularisation kink, the goal is the semi-major axis
+            // (`campaign::targeter_goal`, as the Monte Carlo re-targets it): the burn
+            // moves `a` from its pre-burn error (energy is kept along the coast) to the
+            // goal's, `dv_plan = (da* - da) / (s g)` with `g = da/dv = 2 a^2 v_b / mu` at
+            // the burn point, and leaves `da' = da* + s g (-e v + eps)` (eq. 6).
+            let r_post_y = R_EARTH_KM + post_apsis_km(post_of(j), x_apsis.opposite());
+            let a_post = 0.5 * (r_x0 + r_post_y);
+            let v_b = (MU_EARTH_KM3S2 * (2.0 / r_x0 - 1.0 / a_post)).sqrt();
+            let g = 1e-3 * 2.0 * a_post * a_post * v_b / MU_EARTH_KM3S2;
+            let mut da = zero();
+            axpy(&mut da, 0.5, &dx);
+            axpy(&mut da, 0.5, &dy);
+            let mut dv_plan = zero();
+            axpy(&mut dv_plan, -1.0 / (s * g), &da);
+            let mut da_after = zero();
+            axpy(&mut da_after, -s * g * v, &e);
+            axpy(&mut da_after, s * g, &eps);
+            axpy(&mut dfuel, b.fuel_kg / v, &dv_plan);
+            axpy(&mut dfuel, -b.fuel_kg, &e);
+            axpy(&mut dfuel, -(1.0 - beta) * b.fuel_kg, &dk);
+            // The burn point keeps its altitude error `dr_X`; the far side takes
+            // `2 da' - dr_X`. A plan's next burn and the deorbit fire at fixed points of
+            // the orbit, so the sides keep their physical names, the burn point its
+            // apsis' (eq. 4).
+            let mut far = zero();
+            axpy(&mut far, 2.0, &da_after);
+            axpy(&mut far, -1.0, &dx);
+            match x_apsis {
+                Apsis::Apogee => {
+                    dr_a = dx;
+                    dr_p = far;
+                }
+                Apsis::Perigee => {
+                    dr_p = dx;
+                    dr_a = far;
+                }
+            }
+            measure(j, &eps, &mut info, &mut weighted, &mut e);
+            continue;
         } else {
             // dv_plan = -(f_X dr_X + f_Y dr_Y) / (s f_v); dr_Y' = s f_v (-e v + eps)
             let mut dv_plan = zero();
@@ -467,18 +579,7 @@ pub fn lincov(
                 dr_p = dy_after;
             }
         }
-        if let Some(c) = cal.iter().position(|&c| c == j) {
-            // The measurement of k: (eps + s_y nu) / v, weight v^2 / R (eq. 2).
-            let r = errors.sigma_measurement_m_s.powi(2) + errors.magnitude_sigma_m_s(v).powi(2);
-            if r > 0.0 {
-                let w = v * v / r;
-                info += w;
-                let mut meas = eps.clone();
-                meas[1 + n + c] = errors.sigma_measurement_m_s;
-                axpy(&mut weighted, w / v, &meas);
-                e = weighted.iter().map(|x| x / info).collect();
-            }
-        }
+        measure(j, &eps, &mut info, &mut weighted, &mut e);
     }
     // The deorbit's partials, by central differences of the loop model.
     const H_KM: f64 = 0.05;
@@ -582,6 +683,7 @@ impl ChanceConstraint {
                     fuel_kg: b.fuel_used_kg,
                     fixed_duration: self.fixed_duration.get(j).copied().unwrap_or(false),
                     before,
+                    goal_follows_burn_point: false,
                 };
                 before = MeanApsides {
                     perigee_alt_km: b.perigee_alt_km,
@@ -764,6 +866,7 @@ mod tests {
             fuel_kg: 2.0 * v,
             fixed_duration: fixed,
             before,
+            goal_follows_burn_point: false,
         };
         let out = lincov(
             &errors,

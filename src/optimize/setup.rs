@@ -327,8 +327,9 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
             .last()
             .and_then(|b| b.end_state)
             .unwrap_or(model.initial);
+        let start = model.campaign_end(&end)?;
         chance.deorbit_per_thrust_scale_kg =
-            super::robust::deorbit_thrust_sensitivity_kg(&eol_context, &end, &eol)?;
+            super::robust::deorbit_thrust_sensitivity_kg(&eol_context, &start, &eol)?;
         model.reserve.chance = Some(Arc::new(chance));
     }
     Ok(Setup {
@@ -480,10 +481,14 @@ impl Setup {
         s
     }
 
-    /// The full EOL model ([`crate::eol::deorbit`]) from the state after the campaign (its
-    /// apogee search converges at any eccentricity, [`crate::orbit_measure`]).
-    pub fn full_eol(&self, final_state: &SpacecraftState) -> Result<EolReport> {
-        crate::eol::deorbit(&self.eol_context, final_state, &self.eol)
+    /// The full EOL model ([`crate::eol::deorbit`]) after the campaign whose last cut-off
+    /// state is `last_cutoff`: the deorbit starts at the end of the final coast
+    /// ([`CampaignModel::campaign_end`]), where `apsis evaluate` and the campaign Monte
+    /// Carlo start it (its apogee search converges at any eccentricity,
+    /// [`crate::orbit_measure`]).
+    pub fn full_eol(&self, last_cutoff: &SpacecraftState) -> Result<EolReport> {
+        let start = self.model.campaign_end(last_cutoff)?;
+        crate::eol::deorbit(&self.eol_context, &start, &self.eol)
     }
 }
 

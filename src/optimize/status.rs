@@ -164,7 +164,23 @@ fn chance_sentence(
             lc_full.margin_mean_kg = eol.margin_kg;
             let reached = lc_full.probability(need);
             let required = need + chance.z * sd;
-            let verdict = if eol.margin_kg >= required - 1e-6 {
+            // The probability belongs to the orbit the plan reaches: on a plan that misses
+            // the target it is not the chance constraint of the problem met.
+            let t = &setup.model.target;
+            let o = &run.final_orbit;
+            let missed = (o.perigee_alt_km - t.perigee_alt_km).abs() > t.tolerance_km
+                || (o.apogee_alt_km - t.apogee_alt_km).abs() > t.tolerance_km;
+            let verdict = if missed {
+                format!(
+                    "NOT met: this holds at the plan's final orbit {:.3} x {:.3} km, which misses \
+                     the {:.3} x {:.3} km target; no plan found reaches the target with P >= {}",
+                    o.perigee_alt_km,
+                    o.apogee_alt_km,
+                    t.perigee_alt_km,
+                    t.apogee_alt_km,
+                    chance.probability
+                )
+            } else if eol.margin_kg >= required - 1e-6 {
                 "met".to_string()
             } else {
                 format!("NOT met: the margin would need to be {required:.3} kg")

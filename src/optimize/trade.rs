@@ -221,9 +221,20 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
                 ),
                 None => format!("{reserve} kg after reentry"),
             };
+            // The answer stands only if the optimization at it, with the reserve (or the
+            // chance constraint) active, converged, passed the independent verification
+            // and keeps the margin it needs.
+            let holds = check.status == "converged" && check.reserve_met;
             let st = format!(
-                "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg with the reserve constraint active, status {})",
-                check.margin_kg, check.status
+                "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg against {:.3} kg needed with the reserve constraint active, status {}){}",
+                check.margin_kg,
+                check.required_margin_kg,
+                check.status,
+                if holds {
+                    String::new()
+                } else {
+                    "; NOT confirmed: the check at that altitude did not converge to a verified plan keeping the margin".to_string()
+                }
             );
             (Some(h), Some(check), st)
         }
