@@ -92,7 +92,15 @@ pub fn verify(
     let chance = setup.model.reserve.chance.as_ref().ok_or_else(|| {
         ApsisError::Numerical("reserve_probability without a chance constraint".into())
     })?;
-    let lc = chance.of_run(&run, &setup.model.reserve)?;
+    // The mean is the full EOL model's margin of the plan (the loop's surrogate is
+    // calibrated only inside the run), as the optimizer's statement takes it.
+    let mut lc = chance.of_run(&run, &setup.model.reserve)?;
+    let end = run
+        .burns
+        .last()
+        .and_then(|b| b.end_state)
+        .unwrap_or(setup.model.initial);
+    lc.margin_mean_kg = setup.full_eol(&end)?.margin_kg;
     let reserve = setup.model.reserve.reserve_kg;
     let s = &flown.summary;
     let mc = s.reserve_probability.clone();
