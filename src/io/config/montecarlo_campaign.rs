@@ -172,19 +172,30 @@ impl CampaignMcSettings {
             );
         }
         let m = &self.maneuver_magnitude;
-        for (f, v) in [
-            ("maneuver_magnitude.sigma_flat_kms", m.sigma_flat_kms),
+        // The single-burn study's ranges (docs/problem-file.md); a measurement noise of
+        // 100 m/s is already twenty times the campaign's largest burn.
+        for (f, v, max, range) in [
+            (
+                "maneuver_magnitude.sigma_flat_kms",
+                m.sigma_flat_kms,
+                1.0,
+                "[0, 1] km/s",
+            ),
             (
                 "maneuver_magnitude.sigma_fraction_of_planned",
                 m.sigma_fraction_of_planned,
+                1.0,
+                "[0, 1]",
             ),
             (
                 "calibration.delta_v_noise_ms",
                 self.calibration.delta_v_noise_ms,
+                100.0,
+                "[0, 100] m/s",
             ),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(f, v.to_string(), "must be finite and >= 0");
+            if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                return bad(f, v.to_string(), &format!("must be in {range}"));
             }
         }
         let t = self.orbit_tolerance_km;
