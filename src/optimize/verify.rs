@@ -476,12 +476,11 @@ fn osculating_apsides_km(s: &SpacecraftState) -> (f64, f64) {
 /// replaced by the re-flight's.
 fn as_run(model: &CampaignModel, chained: &CampaignRun, f: &Reflight) -> Result<CampaignRun> {
     let mut run = chained.clone();
-    let last = f.burns.len().saturating_sub(1);
-    for (k, (b, r)) in run.burns.iter_mut().zip(&f.burns).enumerate() {
-        // The chain's rows read the last burn's orbit as the final one, after the final
-        // coast (`CampaignModel::finish`); the re-flight's are read the same way (its orbit at
-        // the last cut-off is in the band, check 3).
-        let a = if k == last { f.final_mean } else { r.after }.apsides();
+    for (b, r) in run.burns.iter_mut().zip(&f.burns) {
+        // The chain's rows read every burn's orbit, the last one's too, measured from its
+        // cut-off (`CampaignModel::finish`; the target row reads the final orbit after the
+        // final coast, `run.final_mean` below): the re-flight's are read the same way.
+        let a = r.after.apsides();
         b.perigee_alt_km = a.perigee_alt_km;
         b.apogee_alt_km = a.apogee_alt_km;
         b.end_state = Some(r.end);
