@@ -127,6 +127,20 @@ pub struct ManeuverReport {
     pub mass_after_kg: f64,
 }
 
+impl ManeuverReport {
+    /// The report of `m`, flown with `executed_delta_v_ms` from `before_kg` to `after_kg`.
+    fn of(m: &OpmManeuver, executed_delta_v_ms: f64, before_kg: f64, after_kg: f64) -> Self {
+        Self {
+            ignition_utc: format_iso_utc(m.epoch_ignition),
+            duration_s: m.duration_s,
+            delta_v_ms: m.dv_kms.norm() * 1e3,
+            executed_delta_v_ms,
+            mass_before_kg: before_kg,
+            mass_after_kg: after_kg,
+        }
+    }
+}
+
 impl Serialize for FinalKey<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
@@ -488,14 +502,7 @@ fn propagate_with_opm_maneuvers(
             }
             legs.reports.push((
                 k,
-                ManeuverReport {
-                    ignition_utc: format_iso_utc(m.epoch_ignition),
-                    duration_s: 0.0,
-                    delta_v_ms: m.dv_kms.norm() * 1e3,
-                    executed_delta_v_ms: m.dv_kms.norm() * 1e3,
-                    mass_before_kg: before,
-                    mass_after_kg: after,
-                },
+                ManeuverReport::of(m, m.dv_kms.norm() * 1e3, before, after),
             ));
         }
     }
@@ -545,17 +552,8 @@ impl Legs {
         let skip = usize::from(!self.samples.is_empty());
         self.samples.extend(leg.samples.iter().skip(skip));
         for ((k, m, before, after), b) in finite.drain(..).zip(&leg.burns) {
-            self.reports.push((
-                k,
-                ManeuverReport {
-                    ignition_utc: format_iso_utc(m.epoch_ignition),
-                    duration_s: m.duration_s,
-                    delta_v_ms: m.dv_kms.norm() * 1e3,
-                    executed_delta_v_ms: b.delta_v_ms,
-                    mass_before_kg: before,
-                    mass_after_kg: after,
-                },
-            ));
+            self.reports
+                .push((k, ManeuverReport::of(m, b.delta_v_ms, before, after)));
         }
         pending.clear();
         *state = leg.final_state;
