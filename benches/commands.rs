@@ -25,8 +25,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use apsis::io::problem::Problem;
 use apsis::optimize;
+use apsis::schema::problem::Problem;
 
 /// User + system CPU time of this process and of its waited-for children, s (Linux).
 fn cpu_times_s() -> Option<(f64, f64)> {

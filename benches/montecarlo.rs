@@ -23,11 +23,13 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
-use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
+use apsis::mc::campaign_mc::CampaignStudy;
 use apsis::mc::flow::{montecarlo_settings, run_montecarlo, McOverrides};
 use apsis::mc::single_burn::SingleBurnStudy;
-use apsis::mc::{McModel, McSettings, Shard};
+use apsis::mc::{McModel, Shard};
+use apsis::schema::montecarlo::McSettings;
+use apsis::schema::montecarlo_campaign::CampaignMcSettings;
+use apsis::schema::problem::Problem;
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn bench_montecarlo(c: &mut Criterion) {

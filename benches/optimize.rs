@@ -10,8 +10,8 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::optimize::{self, problem::CampaignProblem};
+use apsis::schema::problem::Problem;
 use apsis::scp::{self, ScpProblem};
 use criterion::{criterion_group, criterion_main, Criterion};
 

@@ -11,8 +11,8 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::scenario::Scenario;
+use apsis::schema::problem::Problem;
 use apsis::time::parse_epoch;
 use criterion::{criterion_group, criterion_main, Criterion};
 

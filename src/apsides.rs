@@ -27,7 +27,7 @@
 //! [`OrbitSummary`] (the mean perigee and apogee altitudes of a state, for reports) and
 //! [`impulsive_estimate`] (the vis-viva cost of moving one apsis by a tangential burn
 //! at the other). The campaign, the end of life, the optimizer and the Monte Carlo
-//! all use them, so they sit below all four ([`crate::layers`]); `campaign::apsis`
+//! all use them, so they sit below all four ([`crate::layers`]); `apsides`
 //! and the `campaign::` paths of these items re-export them.
 
 use std::f64::consts::TAU;
@@ -37,12 +37,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::elements::mean::{mean_elements, MeanElements};
-use crate::io::config::campaign::ApsisDefinition;
-pub use crate::orbit_measure::coast;
+use crate::orbit_measure::coast;
 use crate::orbit_measure::{anomalistic_mean_motion_rad_s, next_measured_apsis_sampled, MeanOrbit};
-pub use crate::orbit_measure::{Apsis, ApsisFix, UNDEFINED_ECC};
+use crate::orbit_measure::{Apsis, ApsisFix};
 use crate::propagate::Propagator;
 use crate::propulsion::thruster::PropulsionSystem;
+use crate::schema::campaign::ApsisDefinition;
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// Serialisable summary of how the apsis was found.
@@ -227,8 +227,8 @@ pub fn wrong_way(
     margin_km: f64,
     whence: &str,
 ) -> Option<String> {
-    use crate::io::config::campaign::{burn_type_code, controlled_apsis};
     use crate::propulsion::burn::BurnType as T;
+    use crate::schema::campaign::{burn_type_code, controlled_apsis};
     let controlled = controlled_apsis(burn_type);
     let now_km = match controlled {
         Apsis::Perigee => perigee_km,
@@ -266,13 +266,13 @@ pub fn wrong_way(
 /// (`ignition_epoch`) ends the check: its effect depends on where it fires.
 pub fn check_burn_directions(
     ctx: &str,
-    burns: &[crate::io::config::campaign::BurnSpec],
+    burns: &[crate::schema::campaign::BurnSpec],
     start: &MeanElements,
     system: &PropulsionSystem,
     dry_mass_kg: f64,
     mass_kg: f64,
 ) -> Result<()> {
-    use crate::io::config::campaign::{burn_apsis, controlled_apsis};
+    use crate::schema::campaign::{burn_apsis, controlled_apsis};
     let (mut perigee_km, mut apogee_km) = (start.perigee_altitude_km(), start.apogee_altitude_km());
     let mut mass_kg = mass_kg;
     for (i, b) in burns.iter().enumerate() {

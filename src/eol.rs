@@ -16,7 +16,7 @@
 //! "10 percent of the largest deorbit burn"; this is the reading of the paper this
 //! default represents. From a raised orbit the first step is larger.
 //!
-//! Each burn is designed by the single-burn targeter ([`crate::target`]) on the
+//! Each burn is designed by the single-burn targeter ([`crate::targeter`]) on the
 //! mean perigee altitude at cut-off, with the thrust and mass flow of the
 //! blow-down tank as it empties (the low-pressure end of the thrust curve). The
 //! margin is
@@ -37,23 +37,28 @@ use std::sync::Arc;
 use hifitime::{Duration, Epoch};
 use serde::{Deserialize, Serialize};
 
-use crate::apsides::{coast, impulsive_estimate, next_apsis_sampled, orbit_summary, OrbitSummary};
-use crate::io::atomic::write_atomic_str;
-use crate::io::config::campaign::{Apsis, ApsisDefinition};
-use crate::io::problem::propulsion_config;
-use crate::io::problem::Problem;
+use crate::apsides::{impulsive_estimate, next_apsis_sampled, orbit_summary, OrbitSummary};
+use crate::files::atomic::write_atomic_str;
+use crate::orbit_measure::coast;
+use crate::orbit_measure::Apsis;
 use crate::orbit_measure::{anomalistic_mean_motion_rad_s, latest_at_or_before};
 use crate::propagate::Propagator;
 use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
-use crate::target::{
-    design_burn_warm, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest, WarmStart,
-};
+use crate::schema::campaign::ApsisDefinition;
+use crate::schema::problem::propulsion_config;
+use crate::schema::problem::Problem;
+use crate::schema::target::ElementKind;
+use crate::schema::target::Goal;
+use crate::schema::target::GoalEpoch;
+use crate::schema::target::GoalSpec;
+use crate::schema::target::Placement;
+use crate::targeter::{design_burn_warm, TargetRequest, WarmStart};
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// The `[eol]` table lives with the problem-file schema (see [`crate::layers`]).
-pub use crate::io::config::eol::EolConfig;
+use crate::schema::eol::EolConfig;
 
 /// One deorbit burn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -152,7 +157,7 @@ pub fn deorbit(ctx: &EolContext, state: &SpacecraftState, config: &EolConfig) ->
 }
 
 /// [`deorbit`], each step's burn designed from `warm[k]` when given
-/// ([`crate::target::design_burn_warm`]: a Monte Carlo trial starts from its nominal's
+/// ([`crate::targeter::design_burn_warm`]: a Monte Carlo trial starts from its nominal's
 /// deorbit), also returning where each designed step ended (`None` for an estimated step).
 pub fn deorbit_warm(
     ctx: &EolContext,
@@ -310,7 +315,7 @@ pub fn deorbit_warm(
             &res.final_state.velocity_kms,
         )?;
         let ex = &res.execution;
-        let status = if crate::target::goals_met(&res) {
+        let status = if crate::targeter::goals_met(&res) {
             "converged".to_string()
         } else {
             res.message()
@@ -332,7 +337,7 @@ pub fn deorbit_warm(
             status,
             estimated: false,
         });
-        if !crate::target::goals_met(&res) {
+        if !crate::targeter::goals_met(&res) {
             let why = format!("step {} did not reach its goal: {}", k + 1, res.message());
             infeasible = Some(why.clone());
             // What the flown part left undone (typically the tank ran dry mid-burn) is
@@ -544,7 +549,7 @@ pub fn deorbit_svg(r: &EolReport) -> Result<String> {
         .map(|b| {
             let start = crate::time::parse_epoch(&b.start_utc)?;
             let ignition_h = (start.to_tai_duration() - t0.to_tai_duration()).to_seconds() / 3600.0;
-            Ok(crate::io::plot::DeorbitStep {
+            Ok(crate::report::plot::DeorbitStep {
                 ignition_h,
                 cutoff_h: ignition_h + b.duration_s / 3600.0,
                 perigee_km: b.post_perigee_alt_km,
@@ -553,7 +558,7 @@ pub fn deorbit_svg(r: &EolReport) -> Result<String> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    crate::io::plot::deorbit_svg(
+    crate::report::plot::deorbit_svg(
         &format!(
             "Deorbit: {:.2} kg, margin {:.2} kg against {} kg",
             r.deorbit_fuel_kg, r.margin_kg, r.required_reserve_kg

@@ -79,7 +79,7 @@ impl ApsisError {
         reason: impl Into<String>,
     ) -> Self {
         // Numbers at a readable precision: 1e308 is not spelt out in 309 digits.
-        let readable = crate::io::check::readable;
+        let readable = crate::check::readable;
         Self::InvalidInput {
             context: context.into(),
             field: field.into(),

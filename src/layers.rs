@@ -3,23 +3,25 @@
 //! A module may use (`crate::...` or `super::...` paths) the modules on its own floor
 //! and on the floors below it, never one above. Between modules (rows of [`FLOORS`])
 //! the uses must also form no circle, except on the foundation floor, whose few
-//! modules are one unit (`error` formats numbers with `io::check::readable`, which
+//! modules are one unit (`error` formats numbers with `check::readable`, which
 //! returns `ApsisError`). The unit test of this module reads every file under `src/`
 //! and fails naming `file:line` of each use that breaks either rule, so a new import
 //! that goes up a floor, or a new module missing from the table, fails `cargo test`.
 //!
 //! | floor | modules |
 //! |---|---|
-//! | 0 foundation | `constants`, `error`, `state`, `time`, `scp` (a generic engine), `layers`, `io::check` (range checks, `finite`/`positive`), `io::limits` (documented ranges), `io::atomic`, `io::paths` |
-//! | 1 physics and file formats | `frames`, `bodies`, `elements`, `integrate`, `dynamics`, `data`, `propulsion`, `propagate`, `orbit_measure`, `mc::covariance` (6x6 Cholesky, also used by the OPM reader), `io` (OEM, OPM, OCM, CCSDS, thrust history, GMAT script, report, plot) |
-//! | 2 config (problem-file schema) | `io::config` (`[campaign]`, `[target]` with the goal vocabulary, `[eol]`, `[montecarlo]`), `optimize::config` (`[optimizer]`, left under `optimize/` while that module is being split), `io::problem` (`Problem`, the core tables), `io::od_input` (the initial state from an OPM, OEM or any frame) |
-//! | 3 models | `scenario` (problem to models), `apsides` (where to burn, orbit summaries, impulsive estimates) |
-//! | 4 burn design | `target` |
-//! | 5 end of life | `eol` |
-//! | 6 campaign | `campaign` |
-//! | 7 studies | `mc`, `optimize` |
-//! | 8 commands | `commands` (the runners, `report_stem`) |
-//! | 9 command line | `cli` |
+//! | 0 foundation | `constants`, `error`, `state`, `time`, `scp` (a generic engine), `layers`, `check` (range checks, `finite`/`positive`, the documented `limits`), `files` (atomic writes, data paths) |
+//! | 1 physics | `frames`, `bodies`, `elements`, `integrate`, `dynamics`, `data`, `propulsion`, `propagate`, `orbit_measure`, `variational`, `covariance` (6x6 Cholesky and sampling) |
+//! | 2 file formats | `formats` (CCSDS OPM, OEM, OCM; thrust history; GMAT script) |
+//! | 3 schema | `schema` (the problem file: `Problem`, the core tables, the initial state from an OPM or OEM, and every command's table) |
+//! | 4 models | `scenario` (problem to models), `apsides` (where to burn, orbit summaries, impulsive estimates) |
+//! | 5 burn design | `targeter` |
+//! | 6 end of life | `eol` |
+//! | 7 campaign | `campaign` |
+//! | 8 studies | `mc`, `optimize` |
+//! | 9 reports | `report` (the document model, Markdown and HTML, SVG plots, each command's report) |
+//! | 10 commands | `commands` (one thin runner per subcommand, `report_stem`) |
+//! | 11 command line | `cli` |
 //!
 //! What the check reads: paths in code, not in comments (so doc links may point
 //! anywhere), and not in a file's `#[cfg(test)] mod` blocks (a unit test may build
@@ -27,7 +29,7 @@
 //! `SpacecraftState`) are foundation.
 
 /// Every module of the crate with its floor (see the module docs). A path is placed
-/// by the longest row that is a prefix of it, so `io::check` is foundation while the
+/// by the longest row that is a prefix of it, so `check` is foundation while the
 /// rest of `io` is physics.
 pub const FLOORS: &[(&str, u8)] = &[
     ("constants", 0),
@@ -36,10 +38,8 @@ pub const FLOORS: &[(&str, u8)] = &[
     ("time", 0),
     ("scp", 0),
     ("layers", 0),
-    ("io::check", 0),
-    ("io::limits", 0),
-    ("io::atomic", 0),
-    ("io::paths", 0),
+    ("check", 0),
+    ("files", 0),
     ("frames", 1),
     ("bodies", 1),
     ("elements", 1),
@@ -50,21 +50,19 @@ pub const FLOORS: &[(&str, u8)] = &[
     ("propagate", 1),
     ("orbit_measure", 1),
     ("variational", 1),
-    ("mc::covariance", 1),
-    ("io", 1),
-    ("io::config", 2),
-    ("optimize::config", 2),
-    ("io::problem", 2),
-    ("io::od_input", 2),
-    ("scenario", 3),
-    ("apsides", 3),
-    ("target", 4),
-    ("eol", 5),
-    ("campaign", 6),
-    ("mc", 7),
-    ("optimize", 7),
-    ("commands", 8),
-    ("cli", 9),
+    ("covariance", 1),
+    ("formats", 2),
+    ("schema", 3),
+    ("scenario", 4),
+    ("apsides", 4),
+    ("targeter", 5),
+    ("eol", 6),
+    ("campaign", 7),
+    ("mc", 8),
+    ("optimize", 8),
+    ("report", 9),
+    ("commands", 10),
+    ("cli", 11),
 ];
 
 /// The row of [`FLOORS`] that places `path` (module segments), if any.
@@ -103,7 +101,7 @@ mod tests {
         }
     }
 
-    /// Module segments of a file under `src/` (`io/config/eol.rs` is `io::config::eol`,
+    /// Module segments of a file under `src/` (`schema/eol.rs` is `schema::eol`,
     /// `target/mod.rs` is `target`); `None` for the crate roots.
     fn module_of(rel: &Path) -> Option<Vec<String>> {
         let mut segs: Vec<String> = rel
@@ -394,7 +392,7 @@ mod tests {
     /// higher floor, a circle and a module without a row are each reported.
     #[test]
     fn the_check_finds_an_upward_use_and_a_circle() {
-        let line = "use crate::campaign::evaluate; let x = super::apsis::next_apsis; use crate::{eol::deorbit, io::check::Limits};";
+        let line = "use crate::campaign::evaluate; let x = super::apsis::next_apsis; use crate::{eol::deorbit, check::Limits};";
         let module: Vec<String> = ["eol"].iter().map(|s| s.to_string()).collect();
         let got = paths_in(line, &module);
         let got: Vec<String> = got.iter().map(|p| p.join("::")).collect();
@@ -404,28 +402,26 @@ mod tests {
                 "campaign::evaluate",
                 "apsis::next_apsis",
                 "eol::deorbit",
-                "io::check"
+                "check"
             ]
         );
-        let nested: Vec<String> = ["io", "config", "eol"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let nested: Vec<String> = ["schema", "eol"].iter().map(|s| s.to_string()).collect();
         let got = paths_in("use super::campaign::ApsisDefinition;", &nested);
-        assert_eq!(got[0].join("::"), "io::config::campaign");
-        let corrector: Vec<String> = vec!["target".into(), "corrector".into()];
+        assert_eq!(got[0].join("::"), "schema::campaign");
+        let corrector: Vec<String> = vec!["targeter".into(), "corrector".into()];
         let got = paths_in(
             "use super::super::eol::X; use super::TargetIteration;",
             &corrector,
         );
         assert_eq!(got[0].join("::"), "eol");
-        assert_eq!(got[1].join("::"), "target");
+        assert_eq!(got[1].join("::"), "targeter");
         let place_str = |p: &str| row_of(&p.split("::").collect::<Vec<_>>());
-        assert_eq!(place_str("campaign").unwrap().1, 6);
+        assert_eq!(place_str("campaign").unwrap().1, 7);
         assert!(place_str("eol").unwrap().1 < place_str("campaign").unwrap().1);
-        assert_eq!(place_str("io::check::Limits").unwrap().1, 0);
-        assert_eq!(place_str("io::oem").unwrap().1, 1);
-        assert_eq!(place_str("optimize::config").unwrap().1, 2);
+        assert_eq!(place_str("check::Limits").unwrap().1, 0);
+        assert_eq!(place_str("formats::oem").unwrap().1, 2);
+        assert_eq!(place_str("schema::optimizer").unwrap().1, 3);
+        assert!(place_str("report::plot").unwrap().1 > place_str("optimize").unwrap().1);
         assert!(place_str("nowhere").is_none());
         let code = code_lines("use crate::a; // crate::b\n/// [`crate::c`]\n#[cfg(test)]\nmod tests {\n use crate::d;\n}\nuse crate::e;\n");
         let all: Vec<String> = code
@@ -450,19 +446,19 @@ mod tests {
         let found = violations(&[
             u("eol", "campaign", 43),
             u("campaign", "eol", 42),
-            u("campaign", "target", 53),
+            u("campaign", "targeter", 53),
             u("nowhere", "time", 1),
         ]);
         assert_eq!(found.len(), 3, "{found:?}");
         assert_eq!(
             found[0],
-            "src/eol.rs:43: eol (floor 5) uses campaign (floor 6)"
+            "src/eol.rs:43: eol (floor 6) uses campaign (floor 7)"
         );
         assert!(found[1].contains("no row"), "{found:?}");
         assert_eq!(
             found[2],
             "import circle: campaign -> eol (src/campaign.rs:42), eol -> campaign (src/eol.rs:43)"
         );
-        assert!(violations(&[u("campaign", "eol", 42), u("eol", "target", 1)]).is_empty());
+        assert!(violations(&[u("campaign", "eol", 42), u("eol", "targeter", 1)]).is_empty());
     }
 }

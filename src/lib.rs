@@ -26,32 +26,37 @@
 //! - [`elements`]: Keplerian and mean elements.
 //! - [`propagate`]: the propagator that joins dynamics, integrator and events.
 //! - [`propulsion`]: tank, thrusters, finite burns.
-//! - [`io`]: problem files, ephemeris and report formats.
+//! - [`schema`]: the problem file; [`formats`]: CCSDS, thrust history, GMAT script; [`report`]: Markdown, HTML, plots.
 
 pub mod apsides;
 pub mod bodies;
 pub mod campaign;
+pub mod check;
 pub mod cli;
 pub mod commands;
 pub mod constants;
+pub mod covariance;
 pub mod data;
 pub mod dynamics;
 pub mod elements;
 pub mod eol;
 pub mod error;
+pub mod files;
+pub mod formats;
 pub mod frames;
 pub mod integrate;
-pub mod io;
 pub mod layers;
 pub mod mc;
 pub mod optimize;
 pub mod orbit_measure;
 pub mod propagate;
 pub mod propulsion;
+pub mod report;
 pub mod scenario;
+pub mod schema;
 pub mod scp;
 pub mod state;
-pub mod target;
+pub mod targeter;
 pub mod time;
 pub mod variational;
 

@@ -27,8 +27,8 @@ use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
 use crate::frames::eop::{EopProvenance, EopTable};
 use crate::frames::fk5::EarthOrientation;
-use crate::io::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
 use crate::propagate::{Dynamics, Propagator, PropagatorSettings};
+use crate::schema::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// The bundled EGM96 field (degree and order 70).
@@ -71,7 +71,7 @@ pub struct ModelLibrary {
 /// `eop_file = "none"`) and, with CSSI space weather, the space-weather file.
 pub fn data_files_in_use(problem: &Problem) -> Vec<PathBuf> {
     let fm = &problem.force_model;
-    let bundled = crate::io::problem::bundled_data;
+    let bundled = crate::files::paths::bundled_data;
     let mut files = vec![match &fm.gravity.file {
         Some(f) => problem.resolve_path(f),
         None => bundled(BUNDLED_GRAVITY),
@@ -189,7 +189,7 @@ impl ModelLibrary {
         let mut data_files = Vec::new();
         let gpath = match &fm.gravity.file {
             Some(f) => problem.resolve_path(f),
-            None => crate::io::problem::bundled_data(BUNDLED_GRAVITY),
+            None => crate::files::paths::bundled_data(BUNDLED_GRAVITY),
         };
         data_files.push(gpath.clone());
         let ctx = problem.source_path.display().to_string();

@@ -7,17 +7,18 @@
 
 use std::path::Path;
 
-use apsis::campaign::apsis::next_apsis;
-use apsis::campaign::config::{Apsis, ApsisDefinition, BurnSpec};
+use apsis::apsides::next_apsis;
 use apsis::campaign::evaluate;
 use apsis::constants::MU_EARTH_KM3S2;
 use apsis::elements::mean::mean_elements;
 use apsis::eol::run_eol;
-use apsis::io::problem::Problem;
+use apsis::orbit_measure::Apsis;
 use apsis::propulsion::burn::BurnType;
 use apsis::propulsion::thruster::{PropulsionSystem, ScaleConvention};
 use apsis::scenario::Scenario;
-use apsis::target::scheduled_burn;
+use apsis::schema::campaign::{ApsisDefinition, BurnSpec};
+use apsis::schema::problem::Problem;
+use apsis::targeter::scheduled_burn;
 use hifitime::Duration;
 
 fn table2_problem() -> Problem {
@@ -245,7 +246,7 @@ fn mean_apsis_is_where_a_tangential_burn_moves_only_the_far_apsis() {
                     fix.epoch - Duration::from_seconds(d / 2.0),
                     d,
                 );
-                let pre = apsis::campaign::apsis::coast(&prop, &sc.initial, sb.start).unwrap();
+                let pre = apsis::orbit_measure::coast(&prop, &sc.initial, sb.start).unwrap();
                 let out = prop.propagate(&pre, sb.end(), &[sb], None).unwrap();
                 let m0 = mean_elements(&pre.position_km, &pre.velocity_kms).unwrap();
                 let m1 = mean_elements(&out.final_state.position_km, &out.final_state.velocity_kms)

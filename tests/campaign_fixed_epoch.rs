@@ -12,8 +12,8 @@ mod common;
 use std::path::Path;
 
 use apsis::campaign::evaluate;
-use apsis::io::problem::Problem;
 use apsis::scenario::Scenario;
+use apsis::schema::problem::Problem;
 use apsis::time::parse_epoch;
 use nalgebra::Vector3;
 

@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 
 use apsis::campaign::gmat_export::{gmat_campaign, gmat_export, GmatExportOptions};
 use apsis::campaign::{evaluate, report::CampaignReport};
-use apsis::io::problem::Problem;
-use apsis::io::thrust_history::ThrustHistory;
+use apsis::formats::thrust_history::ThrustHistory;
+use apsis::schema::problem::Problem;
 
 fn problem_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/fermi-2022-table2.toml")

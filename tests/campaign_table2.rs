@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use apsis::campaign::report::CampaignReport;
 use apsis::campaign::{evaluate, run_evaluate};
-use apsis::io::problem::Problem;
 use apsis::propulsion::thruster::ScaleConvention;
+use apsis::schema::problem::Problem;
 
 /// Paper Table 2, one row per burn: (duration s, fuel kg, finite-burn delta-V m/s,
 /// mean thrust per jet N, post-burn perigee km, post-burn apogee km). Durations of

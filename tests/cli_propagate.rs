@@ -60,7 +60,8 @@ fn propagate_bundled_problem_writes_oem_csv_and_json() {
     let oem = std::fs::read_to_string(dir.path().join("out/ephemeris.oem")).unwrap();
     assert!(oem.starts_with("CCSDS_OEM_VERS = 2.0"));
     assert!(oem.contains("REF_FRAME = EME2000"));
-    let records = apsis::io::oem::parse_oem(&oem, std::path::Path::new("ephemeris.oem")).unwrap();
+    let records =
+        apsis::formats::oem::parse_oem(&oem, std::path::Path::new("ephemeris.oem")).unwrap();
     // 1.25 days at 60 s: 1801 samples, first and last at the span ends.
     assert_eq!(records.len(), 1801);
     let csv = std::fs::read_to_string(dir.path().join("out/ephemeris.csv")).unwrap();

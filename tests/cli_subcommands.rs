@@ -58,7 +58,7 @@ fn target_writes_thrust_history_ephemeris_and_summary() {
         dir.path().join(thf)
     };
     let history =
-        apsis::io::thrust_history::ThrustHistory::read(&thf).expect("thrust history parses");
+        apsis::formats::thrust_history::ThrustHistory::read(&thf).expect("thrust history parses");
     assert!(!history.segments.is_empty());
     let files: Vec<_> = std::fs::read_dir(dir.path().join("out"))
         .unwrap()
@@ -125,7 +125,7 @@ fn evaluate_writes_table2_products() {
     let out = dir.path().join("out");
     for n in 1..=5 {
         let thf = out.join(format!("burn{n}.thf"));
-        apsis::io::thrust_history::ThrustHistory::read(&thf)
+        apsis::formats::thrust_history::ThrustHistory::read(&thf)
             .unwrap_or_else(|e| panic!("{}: {e}", thf.display()));
     }
     let svg = std::fs::read_to_string(out.join("altitude.svg")).unwrap();
@@ -136,7 +136,8 @@ fn evaluate_writes_table2_products() {
     assert!(html.contains("Inputs echoed") && html.contains("Data files used"));
     assert!(out.join("evaluate-report.md").exists());
     // The planned burns as CCSDS OPM maneuver blocks, read back by apsis's own OPM reader.
-    let opm = apsis::io::opm::Opm::read(&out.join("maneuvers.opm")).expect("maneuvers.opm parses");
+    let opm =
+        apsis::formats::opm::Opm::read(&out.join("maneuvers.opm")).expect("maneuvers.opm parses");
     assert_eq!(opm.maneuvers.len(), 5);
     let fuel: f64 = burns.iter().map(|b| b["fuel_kg"].as_f64().unwrap()).sum();
     let opm_fuel: f64 = opm.maneuvers.iter().map(|m| -m.delta_mass_kg).sum();
@@ -182,7 +183,7 @@ fn init_writes_a_template_that_propagates() {
     assert_eq!(again.status.code(), Some(2), "init refuses to overwrite");
     let text = std::fs::read_to_string(dir.path().join("mine.toml")).unwrap();
     assert!(text.contains("[force_model]"));
-    apsis::io::problem::Problem::from_file(&dir.path().join("mine.toml"))
+    apsis::schema::problem::Problem::from_file(&dir.path().join("mine.toml"))
         .expect("the template is a valid problem");
 }
 

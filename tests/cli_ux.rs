@@ -49,7 +49,7 @@ fn every_template_is_a_valid_problem_named_after_its_file() {
             header.iter().any(|l| l.contains("Edit")),
             "{template}: says what to edit"
         );
-        let p = apsis::io::problem::Problem::from_file(&dir.path().join(&file))
+        let p = apsis::schema::problem::Problem::from_file(&dir.path().join(&file))
             .unwrap_or_else(|e| panic!("{template}: {e}"));
         assert_eq!(p.name.as_deref(), Some(format!("my-{template}").as_str()));
     }

@@ -5,8 +5,8 @@
 //! to 2026-11-05 and predicted to 2027-11-12; SW-All.csv observed to 2026-02-23,
 //! daily-predicted to 2026-04-09, monthly-predicted to 2041-10-01.
 
-use apsis::io::problem::Problem;
 use apsis::scenario::ModelLibrary;
+use apsis::schema::problem::Problem;
 use apsis::ApsisError;
 use hifitime::Duration;
 

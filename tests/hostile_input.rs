@@ -241,7 +241,7 @@ fn bundled_problems_pass_validation() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            apsis::io::problem::Problem::from_file(&path)
+            apsis::schema::problem::Problem::from_file(&path)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             n += 1;
         }
@@ -1464,7 +1464,7 @@ fn space_weather_outside_coverage_with_fallback_warns_and_uses_the_constants() {
 
 #[test]
 fn opm_covariance_must_be_positive_definite() {
-    use apsis::io::opm::Opm;
+    use apsis::formats::opm::Opm;
     let path = root().join("problems/fermi-2022-appendix-a.opm");
     let good = std::fs::read_to_string(&path).unwrap();
     Opm::parse(&good, &path).expect("the bundled Appendix A OPM is valid");

@@ -11,13 +11,12 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use apsis::io::problem::Problem;
-use apsis::mc::campaign_mc::{
-    fly_plan, run_campaign_montecarlo, CampaignMcSettings, CampaignStudy, Quantiles,
-};
+use apsis::mc::campaign_mc::{fly_plan, run_campaign_montecarlo, CampaignStudy, Quantiles};
 use apsis::mc::campaign_plan::BurnLength;
 use apsis::mc::flow::McOverrides;
 use apsis::optimize::flight_plan::{flight_plan, read_plan};
+use apsis::schema::montecarlo_campaign::CampaignMcSettings;
+use apsis::schema::problem::Problem;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

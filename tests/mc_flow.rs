@@ -11,14 +11,17 @@ use std::sync::OnceLock;
 
 use apsis::constants::MU_EARTH_KM3S2;
 use apsis::elements::kepler::KeplerianElements;
-use apsis::io::problem::Problem;
 use apsis::mc::flow::{
     montecarlo_settings, only_source, run_montecarlo, run_montecarlo_merge, McOverrides,
 };
 use apsis::mc::results::ResultsTable;
-use apsis::mc::single_burn::{FlowSettings, RetargetMethod, SingleBurnStudy};
-use apsis::mc::{McModel, McSettings, Shard};
+use apsis::mc::single_burn::SingleBurnStudy;
+use apsis::mc::{McModel, Shard};
 use apsis::propulsion::thruster::PropulsionSystem;
+use apsis::schema::montecarlo::McSettings;
+use apsis::schema::montecarlo_flow::FlowSettings;
+use apsis::schema::montecarlo_flow::RetargetMethod;
+use apsis::schema::problem::Problem;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -274,7 +277,7 @@ fn magnitude_error_alone_follows_the_linear_sma_law() {
     let p = problem();
     let system =
         std::sync::Arc::new(PropulsionSystem::new(p.propulsion.as_ref().unwrap()).unwrap());
-    let burn = apsis::target::scheduled_burn(
+    let burn = apsis::targeter::scheduled_burn(
         system,
         p.dry_mass_kg().unwrap(),
         n.direction,

@@ -13,13 +13,13 @@ use std::path::PathBuf;
 
 use apsis::dynamics::spaceweather::FluxScale;
 use apsis::elements::mean::mean_elements;
-use apsis::io::problem::Problem;
 use apsis::mc::flow::{montecarlo_settings, only_source, source_regressors};
 use apsis::mc::shares::regression_shares;
 use apsis::mc::single_burn::SingleBurnStudy;
 use apsis::mc::{McModel, Shard};
 use apsis::propagate::Propagator;
 use apsis::scenario::Scenario;
+use apsis::schema::problem::Problem;
 use hifitime::Duration;
 
 fn problem() -> Problem {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use apsis::frames::convert::{jacobian_from_eme2000, stack, StateFrame};
 use apsis::frames::fk5::EarthOrientation;
-use apsis::io::problem::Problem;
+use apsis::schema::problem::Problem;
 use nalgebra::Vector6;
 
 fn root() -> PathBuf {
@@ -52,7 +52,7 @@ fn opm_problem(dir: &Path, opm: &Path, degree: usize) -> Problem {
 /// Last state of an OEM written by `apsis propagate`.
 fn last_oem_state(path: &Path) -> Vector6<f64> {
     let text = std::fs::read_to_string(path).unwrap();
-    let (_, records) = apsis::io::oem::parse_oem_segment(&text, path).unwrap();
+    let (_, records) = apsis::formats::oem::parse_oem_segment(&text, path).unwrap();
     let r = records.last().unwrap();
     stack(&r.position_km, &r.velocity_kms)
 }
@@ -124,7 +124,7 @@ fn orekit_opm_xml_equals_kvn_and_covariance_returns_to_eme2000() {
     assert_eq!(kvn.initial_state.epoch, xml.initial_state.epoch);
     let p = kvn.initial_state.resolved_covariance.unwrap();
     assert_eq!(Some(p), xml.initial_state.resolved_covariance);
-    let a = apsis::io::opm::Opm::read(&root().join("problems/fermi-2022-appendix-a.opm"))
+    let a = apsis::formats::opm::Opm::read(&root().join("problems/fermi-2022-appendix-a.opm"))
         .unwrap()
         .covariance
         .unwrap();
@@ -197,7 +197,7 @@ fn itrf_ephemeris_against_orekit() {
     apsis::commands::propagate::run_propagate_in(&short, &b, StateFrame::Itrf).unwrap();
     let read = |p: &Path| {
         let text = std::fs::read_to_string(p).unwrap();
-        apsis::io::oem::parse_oem_segment(&text, p).unwrap()
+        apsis::formats::oem::parse_oem_segment(&text, p).unwrap()
     };
     let (fa, ra) = read(&a.join("ephemeris.oem"));
     let (fb, rb) = read(&b.join("ephemeris.oem"));
@@ -249,7 +249,8 @@ fn montecarlo_without_covariance_is_refused() {
 /// 4 trials; tolerance 5e-8).
 #[test]
 fn montecarlo_from_the_opm_matches_the_inline_run_trial_for_trial() {
-    use apsis::mc::{McModel, McSettings, Shard};
+    use apsis::mc::{McModel, Shard};
+    use apsis::schema::montecarlo::McSettings;
     let inline =
         Problem::from_file(&root().join("problems/fermi-2022-appendix-a-mc.toml")).unwrap();
     let text =
@@ -352,7 +353,7 @@ fn installed_binary_runs_from_another_folder() {
     );
     let report = std::fs::read_to_string(work.path().join("out/propagate-report.md")).unwrap();
     let sha = |rel: &str| {
-        apsis::io::report::describe_data_file(&root().join("data").join(rel))
+        apsis::report::document::describe_data_file(&root().join("data").join(rel))
             .unwrap()
             .sha256
     };
@@ -448,7 +449,7 @@ fn installed_binary_runs_the_main_job_from_another_folder() {
     assert_eq!(json["status"], "converged", "{}", json["status"]);
     let report = std::fs::read_to_string(work.path().join("out/optimize-report.md")).unwrap();
     let sha = |rel: &str| {
-        apsis::io::report::describe_data_file(&root().join("data").join(rel))
+        apsis::report::document::describe_data_file(&root().join("data").join(rel))
             .unwrap()
             .sha256
     };
@@ -479,7 +480,8 @@ fn target_writes_its_ephemeris_in_the_frame_asked() {
         let text = std::fs::read_to_string(out.path().join("ephemeris.oem")).unwrap();
         assert!(text.contains(&format!("REF_FRAME = {frame}")), "{frame}");
         let (_, records) =
-            apsis::io::oem::parse_oem_segment(&text, &out.path().join("ephemeris.oem")).unwrap();
+            apsis::formats::oem::parse_oem_segment(&text, &out.path().join("ephemeris.oem"))
+                .unwrap();
         records
     };
     let (eme, gcrf) = (run("EME2000"), run("GCRF"));

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use apsis::commands::propagate::run_propagate;
 use apsis::constants::MU_EARTH_KM3S2;
-use apsis::io::opm::{ManeuverFrame, Opm, OpmManeuver};
-use apsis::io::problem::Problem;
+use apsis::formats::opm::{ManeuverFrame, Opm, OpmManeuver};
+use apsis::schema::problem::Problem;
 use apsis::SpacecraftState;
 use hifitime::{Duration, Epoch};
 use nalgebra::Vector3;

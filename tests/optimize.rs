@@ -16,8 +16,8 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use apsis::io::problem::Problem;
 use apsis::optimize::{self, output, seed};
+use apsis::schema::problem::Problem;
 use apsis::scp::ScpStatus;
 
 fn problem_path(name: &str) -> PathBuf {
@@ -353,7 +353,7 @@ fn poor_seeds_converge_to_the_same_optimum() {
     }
 }
 
-fn with_optimizer(edit: impl FnOnce(&mut apsis::optimize::config::OptimizerConfig)) -> Problem {
+fn with_optimizer(edit: impl FnOnce(&mut apsis::schema::optimizer::OptimizerConfig)) -> Problem {
     let mut problem = table2_optimized();
     let mut cfg = problem.optimizer.clone().unwrap_or_default();
     cfg.polish = false;
@@ -370,7 +370,7 @@ fn with_optimizer(edit: impl FnOnce(&mut apsis::optimize::config::OptimizerConfi
 #[test]
 fn band_excluding_the_target_is_reported_infeasible() {
     let problem = with_optimizer(|c| {
-        c.band = Some(apsis::campaign::config::BandConfig {
+        c.band = Some(apsis::schema::campaign::BandConfig {
             min_alt_km: 450.0,
             max_alt_km: 560.0,
         })

@@ -11,8 +11,8 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::optimize::{self, bound};
+use apsis::schema::problem::Problem;
 use apsis::SpacecraftState;
 use hifitime::Duration;
 

@@ -20,8 +20,8 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::optimize::{self, problem::CampaignProblem, seed};
+use apsis::schema::problem::Problem;
 use apsis::scp::ScpProblem;
 use rayon::prelude::*;
 
@@ -162,9 +162,9 @@ fn compare_with_differences(mutate: impl FnOnce(&mut Problem)) -> (Vec<f64>, Vec
     );
     let p0 = start.to_vector();
     let value = cp.evaluate(&p0).unwrap();
-    cp.jacobian = apsis::optimize::problem::JacobianMethod::FiniteDifferences;
+    cp.jacobian = apsis::schema::optimizer::JacobianMethod::FiniteDifferences;
     let fd = apsis::scp::linearize::finite_differences(&cp, &p0, value.clone(), true).unwrap();
-    cp.jacobian = apsis::optimize::problem::JacobianMethod::Variational;
+    cp.jacobian = apsis::schema::optimizer::JacobianMethod::Variational;
     let stm = cp.jacobian(&p0, &value).unwrap().unwrap();
     let scales = cp.scales();
     let eq = row_relative_difference(&stm.equalities, &fd.jac_equalities, &scales, 1e-6);

@@ -20,8 +20,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use apsis::io::problem::Problem;
 use apsis::optimize::{self, OptimizeReport};
+use apsis::schema::problem::Problem;
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(name)

@@ -11,8 +11,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use apsis::io::problem::Problem;
 use apsis::optimize::{self, plan::Plan, verify};
+use apsis::schema::problem::Problem;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

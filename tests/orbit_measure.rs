@@ -12,9 +12,9 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::orbit_measure::{measure, MeanOrbit};
 use apsis::scenario::{initial_state, Scenario};
+use apsis::schema::problem::Problem;
 use hifitime::Duration;
 
 /// Bound on the measure's detrended peak to peak, m (issue 10: "within 10 m").

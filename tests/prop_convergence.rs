@@ -25,9 +25,9 @@ mod common;
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::propagate::PropagatorSettings;
 use apsis::scenario::Scenario;
+use apsis::schema::problem::Problem;
 use apsis::time::parse_epoch;
 use hifitime::Duration;
 use nalgebra::Vector3;

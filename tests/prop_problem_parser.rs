@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
+use apsis::schema::problem::Problem;
 use proptest::prelude::*;
 
 const GOOD: &str = include_str!("../problems/fermi-2022-appendix-a.toml");

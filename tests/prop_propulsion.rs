@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use apsis::io::thrust_history::ThrustHistory;
+use apsis::formats::thrust_history::ThrustHistory;
 use apsis::propulsion::{simulate_burn, PropulsionConfig, PropulsionSystem, ThrusterConfig};
 use proptest::prelude::*;
 

@@ -199,17 +199,20 @@ fn a_bad_reserve_probability_is_refused_naming_the_key() {
 /// trials: for each trial, the margin's deviation from the nominal against the model's
 /// `c . w` with the trial's own draws `w`. Returns (residual RMS, deviation RMS, model sd).
 fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
-    use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
-    use apsis::optimize::problem::{DeorbitModel, ImpulsiveDeorbit, MeanApsides};
+    use apsis::mc::campaign_mc::CampaignStudy;
+    use apsis::optimize::problem::{DeorbitModel, ImpulsiveDeorbit};
     use apsis::optimize::robust::{lincov, mass_flow_exponent, BurnLine, ErrorModel};
+    use apsis::orbit_measure::MeanApsides;
     use apsis::propulsion::thruster::PropulsionSystem;
+    use apsis::schema::montecarlo_campaign::CampaignMcSettings;
     use std::sync::Arc;
-    let p = apsis::io::problem::Problem::from_file(&problem(name)).unwrap();
+    let p = apsis::schema::problem::Problem::from_file(&problem(name)).unwrap();
     let settings: CampaignMcSettings = p.montecarlo.clone().unwrap().try_into().unwrap();
     let study = CampaignStudy::new(&p, settings.clone()).unwrap();
     let campaign = p.campaign.clone().unwrap();
-    let system =
-        Arc::new(PropulsionSystem::new(&apsis::campaign::propulsion_config(&p).unwrap()).unwrap());
+    let system = Arc::new(
+        PropulsionSystem::new(&apsis::schema::problem::propulsion_config(&p).unwrap()).unwrap(),
+    );
     let dry = p.dry_mass_kg().unwrap();
     let initial = apsis::scenario::initial_state(&p).unwrap();
     let beta = mass_flow_exponent(&system, initial.mass_kg - dry).unwrap();
@@ -367,9 +370,10 @@ struct PlanCheck {
 /// simulation of the plan) against `trials` campaign Monte Carlo trials of the same plan,
 /// each with its own draws.
 fn lincov_against_plan_trials(name: &str, plan: &str, trials: u64) -> PlanCheck {
-    use apsis::mc::campaign_mc::{CampaignMcSettings, CampaignStudy};
+    use apsis::mc::campaign_mc::CampaignStudy;
     use apsis::optimize::flight_plan::{flight_plan, read_plan};
-    let p = apsis::io::problem::Problem::from_file(&problem(name)).unwrap();
+    use apsis::schema::montecarlo_campaign::CampaignMcSettings;
+    let p = apsis::schema::problem::Problem::from_file(&problem(name)).unwrap();
     let settings: CampaignMcSettings = p.montecarlo.clone().unwrap().try_into().unwrap();
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let plan = read_plan(&root.join(plan), &p).unwrap();

@@ -11,10 +11,10 @@ mod common;
 
 use apsis::constants::{R_EARTH_KM, R_SUN_KM};
 use apsis::dynamics::srp::conical_shadow_fraction;
-use apsis::io::problem::Problem;
-use apsis::optimize::config::Lighting;
 use apsis::optimize::plan::seconds_between;
 use apsis::optimize::windows::{self, Rules};
+use apsis::schema::optimizer::Lighting;
+use apsis::schema::problem::Problem;
 use apsis::time::parse_epoch;
 use hifitime::{Duration, Epoch};
 
@@ -114,7 +114,7 @@ fn lighting_edges_match_the_shadow_model() {
         .unwrap()
         .samples;
     let nu_at = |t: Epoch| {
-        let s = apsis::optimize::plan::coast(prop, &x0, t).unwrap();
+        let s = apsis::orbit_measure::coast(prop, &x0, t).unwrap();
         let sun = apsis::bodies::sun_eme2000_km(t).unwrap();
         conical_shadow_fraction(&s.position_km, &sun, R_SUN_KM, R_EARTH_KM)
     };

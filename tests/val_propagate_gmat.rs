@@ -8,8 +8,8 @@
 
 use std::path::Path;
 
-use apsis::io::problem::Problem;
 use apsis::scenario::Scenario;
+use apsis::schema::problem::Problem;
 use apsis::time::parse_epoch;
 use nalgebra::Vector3;
 

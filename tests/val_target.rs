@@ -13,12 +13,13 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use apsis::io::problem::Problem;
-use apsis::io::thrust_history::ThrustHistory;
+use apsis::formats::thrust_history::ThrustHistory;
 use apsis::propulsion::{PropulsionConfig, PropulsionSystem, ThrustDirection};
 use apsis::scenario::Scenario;
-use apsis::target::replay::ThrustHistoryReplay;
-use apsis::target::*;
+use apsis::schema::problem::Problem;
+use apsis::schema::target::*;
+use apsis::targeter::replay::ThrustHistoryReplay;
+use apsis::targeter::*;
 use apsis::time::parse_epoch;
 use apsis::SpacecraftState;
 use nalgebra::Vector3;

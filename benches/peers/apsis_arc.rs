@@ -13,9 +13,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use apsis::io::problem::Problem;
 use apsis::propagate::PropagatorSettings;
 use apsis::scenario::Scenario;
+use apsis::schema::problem::Problem;
 use apsis::time::parse_epoch;
 
 const PROBLEM: &str = r#"

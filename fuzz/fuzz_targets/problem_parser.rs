@@ -10,7 +10,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let path = std::path::Path::new("fuzz.toml");
-    if let Ok(p) = apsis::io::problem::Problem::from_str_with_path(text, path) {
+    if let Ok(p) = apsis::schema::problem::Problem::from_str_with_path(text, path) {
         let sc = &p.spacecraft;
         for x in [sc.total_mass_kg, sc.cd, sc.cr, sc.drag_area_m2, sc.srp_area_m2] {
             assert!(x.is_finite(), "accepted a non-finite spacecraft value {x}");

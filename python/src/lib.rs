@@ -33,7 +33,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyModule, PyString, PyTuple};
 use pyo3::IntoPyObjectExt;
 
-use apsis::io::problem::Problem as RsProblem;
+use apsis::schema::problem::Problem as RsProblem;
 
 create_exception!(
     _apsis,
@@ -738,7 +738,7 @@ fn target(
     output: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    run_report(py, problem, output, progress, apsis::target::run_target)
+    run_report(py, problem, output, progress, apsis::targeter::run_target)
 }
 
 /// Fly the problem's `[campaign]` with its end of life (`apsis evaluate`); the

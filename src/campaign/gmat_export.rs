@@ -42,16 +42,16 @@ use super::report::CampaignReport;
 use crate::constants::MU_EARTH_KM3S2;
 use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
-use crate::io::atomic::write_atomic_str;
-use crate::io::gmat_script::{
+use crate::files::atomic::write_atomic_str;
+use crate::formats::gmat_script::{
     BurnSign, GmatAtmosphere, GmatBurn, GmatDrag, GmatForceModel, GmatPropagator, GmatScenario,
     GmatSpacecraft,
 };
-use crate::io::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
-use crate::io::thrust_history::{format_gmat_utc, ThrustHistory};
+use crate::formats::thrust_history::{format_gmat_utc, ThrustHistory};
 use crate::propulsion::thruster::{PropulsionSystem, ThrusterConfig};
 use crate::scenario::{Scenario, BUNDLED_SPACE_WEATHER};
-use crate::target::scheduled_burn;
+use crate::schema::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
+use crate::targeter::scheduled_burn;
 use crate::{ApsisError, Result, SpacecraftState};
 
 const CONTEXT: &str = "campaign GMAT export";
@@ -189,7 +189,7 @@ pub fn gmat_campaign(
     let starts = burn_starts(report, histories)?;
     let mut burns = Vec::with_capacity(starts.len());
     for ((start, b), spec) in starts.iter().zip(&report.burns).zip(&config.burns) {
-        if b.burn_type != super::config::burn_type_code(spec.burn_type) {
+        if b.burn_type != crate::schema::campaign::burn_type_code(spec.burn_type) {
             return Err(ApsisError::invalid(
                 CONTEXT,
                 format!("burns[{}].type", b.index - 1),
@@ -293,7 +293,7 @@ fn gmat_force_model(problem: &Problem, options: &GmatExportOptions) -> Result<Gm
                     Some(f) => f.clone(),
                     None => match &d.space_weather_file {
                         Some(f) => problem.resolve_path(f),
-                        None => crate::io::problem::bundled_data(BUNDLED_SPACE_WEATHER),
+                        None => crate::files::paths::bundled_data(BUNDLED_SPACE_WEATHER),
                     }
                     .display()
                     .to_string(),

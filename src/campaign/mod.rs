@@ -15,7 +15,7 @@
 //!    point, which J2's short-period terms displace on a near-circular orbit
 //!    ([`apsis`] explains and chooses).
 //! 3. A fixed-duration burn is flown as given; a goal burn is designed by
-//!    [`crate::target::design_burn`] on the single altitude its type controls
+//!    [`crate::targeter::design_burn`] on the single altitude its type controls
 //!    (PR/PL: mean perigee altitude at cut-off, AR/AL: mean apogee altitude), with
 //!    the duration as the only control and the burn kept centred on the apsis. The
 //!    other altitude is reported, and compared with the value the file expects.
@@ -26,8 +26,6 @@
 //! perigee/apogee history (sampled every `history_step_s`) and the band check, and
 //! its final state is compared with the burn-by-burn one.
 
-pub mod apsis;
-pub mod config;
 pub mod gmat_export;
 pub mod gmat_fit;
 pub mod report;
@@ -40,9 +38,8 @@ use hifitime::{Duration, Epoch};
 
 use crate::constants::R_EARTH_KM;
 use crate::elements::mean::{mean_elements, MeanElements};
-use crate::eol::{deorbit, eol_propagator, EolConfig, EolContext};
-use crate::io::problem::Problem;
-use crate::io::thrust_history::{
+use crate::eol::{deorbit, eol_propagator, EolContext};
+use crate::formats::thrust_history::{
     Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
 };
 use crate::propagate::{BurnExecution, Propagator, ScheduledBurn};
@@ -51,22 +48,31 @@ use crate::propulsion::thruster::{
     PropulsionConfig, PropulsionSystem, ScaleConvention, ThrusterConfig,
 };
 use crate::scenario::Scenario;
-use crate::target::{
-    design_burn, scheduled_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
-};
+use crate::schema::eol::EolConfig;
+use crate::schema::problem::Problem;
+use crate::schema::target::ElementKind;
+use crate::schema::target::Goal;
+use crate::schema::target::GoalEpoch;
+use crate::schema::target::GoalSpec;
+use crate::schema::target::Placement;
+use crate::targeter::{design_burn, scheduled_burn, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
 
-use self::apsis::{coast, next_apsis};
-use self::config::{burn_apsis, burn_type_code, controlled_apsis, Apsis, BurnSpec, CampaignConfig};
 use self::report::{BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint};
+use crate::apsides::next_apsis;
+use crate::orbit_measure::coast;
+use crate::orbit_measure::Apsis;
+use crate::schema::campaign::{
+    burn_apsis, burn_type_code, controlled_apsis, BurnSpec, CampaignConfig,
+};
 
-pub use self::config::{ApsisDefinition, BandConfig};
+use crate::schema::campaign::{ApsisDefinition, BandConfig};
 
 /// These helpers are shared with the end of life and the Monte Carlo, so they live
 /// on lower floors ([`crate::layers`]); re-exported at their old paths.
-pub use crate::apsides::{impulsive_estimate, orbit_summary, ImpulsiveEstimate};
-pub use crate::io::problem::propulsion_config;
-pub use crate::target::goals_met;
+use crate::apsides::{impulsive_estimate, orbit_summary};
+use crate::schema::problem::propulsion_config;
+use crate::targeter::goals_met;
 
 /// A controlled altitude further than this from its goal after the burn is a
 /// violation, km (the 0.5 km).
@@ -377,7 +383,7 @@ fn fly_burn(
         pressures_kpa: (p_start, p_end),
         centre: fix.epoch,
         pre: fix.mean,
-        apsis: Some(self::apsis::summary(&fix, s.config.apsis, apsis)),
+        apsis: Some(crate::apsides::summary(&fix, s.config.apsis, apsis)),
         targeted,
         direction,
         circularising,
@@ -399,11 +405,11 @@ const MAX_REAIMS: usize = 4;
 fn reaim_circularisation(
     s: &Setup,
     request: &mut TargetRequest,
-    mut r: crate::target::TargetResult,
+    mut r: crate::targeter::TargetResult,
     goal_km: f64,
     tolerance: f64,
     centre_arg_latitude_rad: f64,
-) -> Result<crate::target::TargetResult> {
+) -> Result<crate::targeter::TargetResult> {
     for _ in 0..MAX_REAIMS {
         if !goals_met(&r) || r.duration_s <= 0.0 {
             break;
@@ -439,7 +445,7 @@ struct Flight {
     pressures_kpa: (f64, f64),
     centre: Epoch,
     pre: MeanElements,
-    apsis: Option<self::apsis::ApsisSummary>,
+    apsis: Option<crate::apsides::ApsisSummary>,
     targeted: String,
     direction: ThrustDirection,
     /// A goal burn aimed at a semi-major axis ([`targeter_goal`]): both stated

@@ -7,13 +7,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::apsis::ApsisSummary;
-use super::config::{BandConfig, BurnReference};
+use crate::apsides::ApsisSummary;
 use crate::eol::EolReport;
-use crate::io::atomic::write_atomic_str;
+use crate::files::atomic::write_atomic_str;
+use crate::schema::campaign::{BandConfig, BurnReference};
 use crate::{ApsisError, Result};
 
-pub use crate::apsides::OrbitSummary;
+use crate::apsides::OrbitSummary;
 
 /// One burn, with the columns of the paper's Table 2 and more.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -466,16 +466,16 @@ pub fn altitude_svg(r: &CampaignReport) -> Result<String> {
     let days: Vec<f64> = r.history.iter().map(|h| h.elapsed_days).collect();
     let perigee: Vec<f64> = r.history.iter().map(|h| h.perigee_alt_km).collect();
     let apogee: Vec<f64> = r.history.iter().map(|h| h.apogee_alt_km).collect();
-    let burns: Vec<crate::io::plot::BurnMark> = r
+    let burns: Vec<crate::report::plot::BurnMark> = r
         .burns
         .iter()
         .enumerate()
-        .map(|(i, b)| crate::io::plot::BurnMark {
+        .map(|(i, b)| crate::report::plot::BurnMark {
             day: b.centre_elapsed_days,
             label: format!("{} {}", i + 1, b.burn_type),
         })
         .collect();
-    crate::io::plot::campaign_altitude_svg(
+    crate::report::plot::campaign_altitude_svg(
         &format!(
             "Mean perigee and apogee altitude: {}",
             r.name.as_deref().unwrap_or("campaign")
@@ -483,7 +483,7 @@ pub fn altitude_svg(r: &CampaignReport) -> Result<String> {
         &days,
         &perigee,
         &apogee,
-        Some(crate::io::plot::AltitudeBand {
+        Some(crate::report::plot::AltitudeBand {
             low_km: r.band.min_alt_km,
             high_km: r.band.max_alt_km,
         }),

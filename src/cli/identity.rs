@@ -33,7 +33,7 @@ impl Identity {
         let bytes = std::fs::read(path).map_err(|e| ApsisError::io(path, e))?;
         Ok(Self {
             problem_file: path.display().to_string(),
-            sha256: crate::io::report::sha256_hex(&bytes),
+            sha256: crate::report::document::sha256_hex(&bytes),
         })
     }
 
@@ -62,7 +62,7 @@ impl Identity {
     pub fn record(&self, dir: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| ApsisError::Numerical(format!("problem identity: {e}")))?;
-        crate::io::atomic::write_atomic_str(&dir.join(FILE_NAME), &format!("{text}\n"))
+        crate::files::atomic::write_atomic_str(&dir.join(FILE_NAME), &format!("{text}\n"))
     }
 }
 

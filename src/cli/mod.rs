@@ -396,7 +396,7 @@ pub fn exit_code_for(e: &crate::ApsisError) -> i32 {
 }
 
 /// The output folder of a run: `--output`, else `results/<problem name>/`.
-pub fn output_dir(common: &Common, problem: &crate::io::problem::Problem) -> PathBuf {
+pub fn output_dir(common: &Common, problem: &crate::schema::problem::Problem) -> PathBuf {
     common.output.clone().unwrap_or_else(|| {
         let name = problem.name.clone().unwrap_or_else(|| {
             problem
@@ -409,13 +409,13 @@ pub fn output_dir(common: &Common, problem: &crate::io::problem::Problem) -> Pat
     })
 }
 
-/// [`output_dir`], checked writable before any work ([`crate::io::atomic::check_writable`]).
+/// [`output_dir`], checked writable before any work ([`crate::files::atomic::check_writable`]).
 fn writable_output_dir(
     common: &Common,
-    problem: &crate::io::problem::Problem,
+    problem: &crate::schema::problem::Problem,
 ) -> crate::Result<PathBuf> {
     let out = output_dir(common, problem);
-    crate::io::atomic::check_writable(&out)?;
+    crate::files::atomic::check_writable(&out)?;
     Ok(out)
 }
 
@@ -482,8 +482,8 @@ impl Command {
 fn load(
     common: &Common,
     file: &std::path::Path,
-) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
-    let problem = crate::io::problem::Problem::from_file(file)?;
+) -> crate::Result<(crate::schema::problem::Problem, PathBuf)> {
+    let problem = crate::schema::problem::Problem::from_file(file)?;
     problem.refuse_opm_maneuvers()?;
     load_output(common, problem)
 }
@@ -491,8 +491,8 @@ fn load(
 /// The output folder of a loaded problem, claimed for it.
 fn load_output(
     common: &Common,
-    problem: crate::io::problem::Problem,
-) -> crate::Result<(crate::io::problem::Problem, PathBuf)> {
+    problem: crate::schema::problem::Problem,
+) -> crate::Result<(crate::schema::problem::Problem, PathBuf)> {
     let out = writable_output_dir(common, &problem)?;
     identity::claim(&out, &problem.source_path, common.force)?;
     Ok((problem, out))
@@ -527,7 +527,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
         Command::Propagate { file, frame, .. } => {
             // The one command that flies an OPM's own maneuvers.
             let (problem, out) =
-                load_output(common, crate::io::problem::Problem::from_file(file)?)?;
+                load_output(common, crate::schema::problem::Problem::from_file(file)?)?;
             let spinner = Spinner::start(common, "propagating");
             let report = crate::commands::propagate::run_propagate_in(&problem, &out, *frame)?;
             spinner.finish();
@@ -549,12 +549,12 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let (problem, out) = load(common, file)?;
             let before = PlotSnapshot::of(&out);
             let spinner = Spinner::start(common, "designing the burn");
-            let report = crate::target::run_target_in(&problem, &out, *frame)?;
+            let report = crate::targeter::run_target_in(&problem, &out, *frame)?;
             spinner.finish();
-            let md = crate::target::products::render_markdown(&report);
+            let md = crate::targeter::products::render_markdown(&report);
             let review = RunReport::of(&problem, "target", &summary::target(&report));
             review.write(&md, &out, &before)?;
-            let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+            let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "target", &problem, clock);
             Ok(if report.converged {
@@ -591,7 +591,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             let md = crate::eol::markdown(&report);
             let review = RunReport::of(&problem, "eol", &summary::eol(&report));
             review.write(&md, &out, &before)?;
-            let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+            let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
             emit(common, &report, &md, &csv, &out)?;
             log_run(&out, "eol", &problem, clock);
             Ok(if report.reserve_met {
@@ -627,7 +627,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                     &summary::calibration_trade(&report),
                 )
                 .write(&md, &out, &before)?;
-                let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+                let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
                 emit(common, &report, &md, &csv, &out)?;
                 log_run(&out, "optimize --calibration-trade", &problem, clock);
                 return Ok(Outcome::Success);
@@ -642,7 +642,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                 let md = crate::optimize::trade::markdown(&report);
                 let review = RunReport::of(&problem, "optimize --trade", &summary::trade(&report));
                 review.write(&md, &out, &before)?;
-                let csv = crate::io::report::first_table_csv(&md).unwrap_or_default();
+                let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
                 emit(common, &report, &md, &csv, &out)?;
                 log_run(&out, "optimize --trade", &problem, clock);
                 return Ok(Outcome::Success);
@@ -700,7 +700,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                     "only with --campaign (the single-burn study flies its [target] burn)",
                 ));
             }
-            let problem = crate::io::problem::Problem::from_file(file)?;
+            let problem = crate::schema::problem::Problem::from_file(file)?;
             problem.refuse_opm_maneuvers()?;
             let out = writable_output_dir(common, &problem)?;
             let overrides = crate::mc::flow::McOverrides {
@@ -771,7 +771,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
             };
             let problem = problem_file
                 .as_deref()
-                .map(crate::io::problem::Problem::from_file)
+                .map(crate::schema::problem::Problem::from_file)
                 .transpose()?;
             if let Some(p) = &problem {
                 identity::claim(&out, &p.source_path, common.force)?;
@@ -817,7 +817,7 @@ pub fn run(cli: Cli) -> crate::Result<Outcome> {
                     "already exists, and apsis init does not overwrite a file: choose another name, or add --force",
                 ));
             }
-            crate::io::atomic::write_atomic_str(file, &template.text_for(file))?;
+            crate::files::atomic::write_atomic_str(file, &template.text_for(file))?;
             if !common.quiet {
                 println!(
                     "Wrote {file} (template `{t}`). Edit it, then run: apsis {t} {file}",
@@ -867,7 +867,7 @@ fn run_data(common: &Common, action: &DataAction) -> crate::Result<Outcome> {
                     "missing",
                     format!(
                         "give --dir DIR or set {} (the folder runs read updated files from)",
-                        store::ENV_DATA_DIR
+                        crate::files::paths::ENV_DATA_DIR
                     ),
                 )
             })?;
@@ -900,7 +900,7 @@ fn run_data(common: &Common, action: &DataAction) -> crate::Result<Outcome> {
                     if store::user_data_dir().as_deref() != Some(dir.as_path()) {
                         println!(
                             "Runs read these files when {}={} is set.",
-                            store::ENV_DATA_DIR,
+                            crate::files::paths::ENV_DATA_DIR,
                             dir.display()
                         );
                     }
@@ -924,7 +924,7 @@ fn read_csv(path: &std::path::Path) -> crate::Result<String> {
 fn log_run(
     out: &std::path::Path,
     command: &str,
-    problem: &crate::io::problem::Problem,
+    problem: &crate::schema::problem::Problem,
     clock: RunClock,
 ) {
     use std::io::Write as _;
@@ -949,7 +949,7 @@ fn log_run(
 
 /// Record, once a run's results are written, which problem file they are of
 /// ([`identity`]); like the log, a record that cannot be written does not fail the run.
-fn record_identity(out: &std::path::Path, problem: &crate::io::problem::Problem) {
+fn record_identity(out: &std::path::Path, problem: &crate::schema::problem::Problem) {
     if let Ok(id) = identity::Identity::of(&problem.source_path) {
         let _ = id.record(out);
     }
@@ -1134,7 +1134,7 @@ fn plain_progress_line(event: &crate::optimize::progress::Event, count: u64) -> 
     }
 }
 
-pub use crate::commands::report_stem;
+use crate::commands::report_stem;
 
 /// The self-contained review report of a run (`<command>-report.md` and
 /// `<command>-report.html` in `out`, so that commands sharing a folder keep their own):
@@ -1146,12 +1146,12 @@ struct RunReport<'a> {
     title: String,
     intro: String,
     summary: summary::Summary,
-    problem: Option<&'a crate::io::problem::Problem>,
+    problem: Option<&'a crate::schema::problem::Problem>,
 }
 
 impl<'a> RunReport<'a> {
     fn of(
-        problem: &'a crate::io::problem::Problem,
+        problem: &'a crate::schema::problem::Problem,
         command: &'static str,
         summary: &summary::Summary,
     ) -> Self {
@@ -1175,7 +1175,7 @@ impl<'a> RunReport<'a> {
         out: &std::path::Path,
         before: &PlotSnapshot,
     ) -> crate::Result<()> {
-        use crate::io::report::{describe_data_file, Report};
+        use crate::report::document::{describe_data_file, Report};
         let mut r = Report::new(&self.title);
         r.summary(&self.summary);
         r.paragraph(&format!(
@@ -1215,7 +1215,7 @@ impl<'a> RunReport<'a> {
     }
 }
 
-use crate::io::report::code_span;
+use crate::report::document::code_span;
 
 /// The SVG plots in a folder before a run, so that the run's report embeds the plots
 /// this run wrote and not those of another command sharing the folder. Atomic writes
@@ -1278,7 +1278,7 @@ pub fn propagate_json(
 /// reserve, its campaign Monte Carlo verification (`commands::robust`), as the command
 /// line and the Python package run it.
 pub fn optimize_verified(
-    problem: &crate::io::problem::Problem,
+    problem: &crate::schema::problem::Problem,
     out: &std::path::Path,
     observer: crate::optimize::progress::Observer,
     quiet: bool,
@@ -1313,9 +1313,9 @@ fn emit<T: serde::Serialize>(
             if !common.quiet {
                 print_out(&format!(
                     "{}\nWrote {}\n",
-                    crate::io::report::text_from_markdown(&crate::data::usage::with_markdown(
-                        markdown
-                    )),
+                    crate::report::document::text_from_markdown(
+                        &crate::data::usage::with_markdown(markdown)
+                    ),
                     out.display()
                 ));
             }

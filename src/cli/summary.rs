@@ -1,7 +1,7 @@
 //! The summary box at the top of each command's review report (issue 28): the status,
 //! the fuel, the margin and the answer to the question the command was run for, so
 //! that a reviewer reads the result before the detail. Values are inline Markdown
-//! (see [`crate::io::report`]); every number is one the report's own tables carry.
+//! (see [`crate::report::document`]); every number is one the report's own tables carry.
 
 use crate::campaign::report::CampaignReport;
 use crate::eol::EolReport;
@@ -128,7 +128,7 @@ pub fn eol(r: &EolReport) -> Summary {
 }
 
 /// `apsis target`: did the burn reach its goals, and what does it cost?
-pub fn target(r: &crate::target::TargetReport) -> Summary {
+pub fn target(r: &crate::targeter::TargetReport) -> Summary {
     let b = &r.burn;
     vec![
         ("Status", {
@@ -290,7 +290,7 @@ pub fn campaign_montecarlo(r: &crate::mc::campaign_mc::CampaignMcReport) -> Summ
 }
 
 fn escape(text: &str) -> String {
-    crate::io::report::escape_inline(text)
+    crate::report::document::escape_inline(text)
 }
 
 /// `apsis montecarlo --campaign --compare`: P(reserve) of each plan, same draws.

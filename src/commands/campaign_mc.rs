@@ -17,17 +17,18 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::io::atomic::write_atomic_str;
-use crate::io::plot::{xy_plot_svg, Series, SeriesStyle};
-use crate::io::problem::Problem;
+use crate::files::atomic::write_atomic_str;
 use crate::mc::campaign_mc::CampaignTrial;
 use crate::mc::campaign_mc::{
     campaign_of, campaign_settings, run_plan_montecarlo, run_plan_montecarlo_trials,
-    CampaignMcReport, CampaignMcSettings, PlanSummary,
+    CampaignMcReport, PlanSummary,
 };
 use crate::mc::campaign_plan::FlightPlan;
 use crate::mc::flow::McOverrides;
 use crate::optimize::flight_plan::{flight_plan, read_plan};
+use crate::report::plot::{xy_plot_svg, Series, SeriesStyle};
+use crate::schema::montecarlo_campaign::CampaignMcSettings;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// What `montecarlo --campaign` ran: one plan's report, or several side by side.

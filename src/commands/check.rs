@@ -12,7 +12,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::io::problem::Problem;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// The bundled problem templates: where a set-aside key takes a valid value from.
@@ -95,7 +95,7 @@ pub fn check_text(text: &str, path: &Path) -> CheckReport {
         Ok(v) => v,
         Err(e) => {
             // A syntax error leaves nothing to read further.
-            let err = crate::io::problem::toml_error(path, text, &e);
+            let err = crate::schema::problem::toml_error(path, text, &e);
             report.errors.push(to_check_error(&err, &lines));
             return report;
         }

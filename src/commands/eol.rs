@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use crate::eol::{run_eol_from_initial_orbit, write_products, EolReport};
-use crate::io::problem::Problem;
+use crate::schema::problem::Problem;
 use crate::Result;
 
 /// `apsis eol FILE`: writes `eol.json` and `eol.md` into `out_dir`.
@@ -33,7 +33,7 @@ pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
 
 #[cfg(test)]
 mod tests {
-    use crate::io::problem::Problem;
+    use crate::schema::problem::Problem;
     use crate::ApsisError;
 
     /// `eol::run_eol` no longer runs the campaign (it sits below it): on a problem

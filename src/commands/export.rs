@@ -13,12 +13,12 @@ use std::path::{Path, PathBuf};
 
 use crate::campaign::gmat_export::{gmat_export, GmatExportOptions};
 use crate::campaign::report::{BurnReport, CampaignReport};
-use crate::io::ocm::{OcmComposition, OcmManeuver, OcmPhysical, OcmPlan};
-use crate::io::opm::{Opm, OpmManeuver};
-use crate::io::problem::{propulsion_config, Problem};
-use crate::io::thrust_history::ThrustHistory;
+use crate::formats::ocm::{OcmComposition, OcmManeuver, OcmPhysical, OcmPlan};
+use crate::formats::opm::{Opm, OpmManeuver};
+use crate::formats::thrust_history::ThrustHistory;
 use crate::propulsion::burn::{BurnSummary, BurnType, FiniteBurn};
 use crate::propulsion::PropulsionSystem;
+use crate::schema::problem::{propulsion_config, Problem};
 use crate::{ApsisError, Result};
 
 /// The OCM of a campaign, `maneuvers.ocm`.

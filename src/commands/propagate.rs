@@ -7,13 +7,13 @@ use serde::Serialize;
 use crate::constants::MU_EARTH_KM3S2;
 use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
-use crate::io::atomic::write_atomic_str;
-use crate::io::oem::{render_oem, OemMeta};
-use crate::io::opm::{ManeuverFrame, OpmManeuver};
-use crate::io::problem::Problem;
+use crate::files::atomic::write_atomic_str;
+use crate::formats::oem::{render_oem, OemMeta};
+use crate::formats::opm::{ManeuverFrame, OpmManeuver};
 use crate::propagate::{ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{LocalFrame, ThrustDirection};
 use crate::scenario::Scenario;
+use crate::schema::problem::Problem;
 use crate::time::{format_iso_utc, parse_epoch};
 use crate::{ApsisError, Result, SpacecraftState};
 use nalgebra::Vector3;
@@ -568,7 +568,7 @@ fn write_review_report(
     samples: &[SpacecraftState],
     out_dir: &Path,
 ) -> Result<()> {
-    use crate::io::report::{describe_data_file, Report};
+    use crate::report::document::{describe_data_file, Report};
     let t0 = samples
         .first()
         .map(|s| s.epoch)
@@ -577,7 +577,7 @@ fn write_review_report(
     let mut perigee = Vec::with_capacity(samples.len());
     let mut apogee = Vec::with_capacity(samples.len());
     // Only the samples the plot draws need their mean elements.
-    for s in crate::io::plot::plot_indices(samples.len())
+    for s in crate::report::plot::plot_indices(samples.len())
         .into_iter()
         .map(|i| &samples[i])
     {
@@ -586,7 +586,7 @@ fn write_review_report(
         perigee.push(m.perigee_altitude_km());
         apogee.push(m.apogee_altitude_km());
     }
-    let svg = crate::io::plot::altitude_history_svg(
+    let svg = crate::report::plot::altitude_history_svg(
         &format!("{}: mean perigee and apogee altitude", report.problem),
         &days,
         &perigee,

@@ -30,12 +30,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::io::atomic::write_atomic_str;
-use crate::io::problem::Problem;
+use crate::files::atomic::write_atomic_str;
 use crate::mc::campaign_mc::{campaign_settings, clopper_pearson_interval, fly_plan, Probability};
 use crate::mc::flow::McOverrides;
 use crate::optimize::flight_plan::{flight_plan, read_plan};
 use crate::optimize::OptimizeReport;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// Fewest trials of the default verification (the 1000: a 95 % interval of

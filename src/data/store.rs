@@ -18,12 +18,12 @@
 use std::path::{Path, PathBuf};
 
 use crate::dynamics::spaceweather::{CssiSection, CssiSpaceWeather};
+use crate::files::paths::bundled_data;
 use crate::frames::eop::{EopProvenance, EopTable};
-use crate::io::paths::bundled_data;
 use crate::Result;
 
 /// Environment variable naming the folder of updated data files.
-pub use crate::io::paths::ENV_DATA_DIR;
+use crate::files::paths::ENV_DATA_DIR;
 
 /// The bundled IERS 20 C04 extract (observed EOP).
 pub const BUNDLED_EOP_C04: &str = "eop/eopc04_20.2019-12-01_to_end.txt";

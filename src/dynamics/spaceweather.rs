@@ -189,7 +189,7 @@ impl CssiSpaceWeather {
     /// by its `DATE,` header) or the v1.2 text layout (`SW-All.txt`).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::files::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         if text.trim_start().starts_with("DATE,") {
             Self::parse_csv(&text, path)
         } else {

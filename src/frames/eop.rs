@@ -150,7 +150,7 @@ impl EopTable {
     /// Reads an IERS C04 file (either layout).
     pub fn from_c04_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::files::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         Self::from_c04_str(&text, path)
     }
 
@@ -158,7 +158,7 @@ impl EopTable {
     /// (dPsi/dEps), told apart by the file name ([`FinalsNutation::from_file_name`]).
     pub fn from_finals_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::files::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         Self::from_finals_str_with(&text, path, FinalsNutation::from_file_name(path))
     }
 

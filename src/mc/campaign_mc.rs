@@ -67,30 +67,34 @@ use super::maneuver::{elevation_from_normals, tilt, ManeuverErrorDraw};
 use super::report::Stat;
 use super::shares::{regression_shares, SourceRegressors};
 use super::stats::summarize;
-use crate::campaign::apsis::{coast, next_apsis_sampled};
-use crate::campaign::config::{burn_apsis, CampaignConfig};
-use crate::campaign::{impulsive_estimate, targeter_goal};
+use crate::apsides::impulsive_estimate;
+use crate::apsides::next_apsis_sampled;
+use crate::campaign::targeter_goal;
 use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::mean::mean_elements;
-use crate::eol::{deorbit_warm, eol_propagator, EolConfig, EolContext};
-use crate::io::atomic::write_atomic_str;
-use crate::io::config::target::Goal;
-use crate::io::problem::Problem;
+use crate::eol::{deorbit_warm, eol_propagator, EolContext};
+use crate::files::atomic::write_atomic_str;
+use crate::orbit_measure::coast;
 use crate::orbit_measure::latest_at_or_before;
 use crate::orbit_measure::Apsis;
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
-use crate::target::evaluate::GoalElements;
-use crate::target::{design_burn_warm, GoalEpoch, GoalSpec, Placement, TargetRequest, WarmStart};
+use crate::schema::campaign::{burn_apsis, CampaignConfig};
+use crate::schema::eol::EolConfig;
+use crate::schema::problem::Problem;
+use crate::schema::target::Goal;
+use crate::schema::target::GoalEpoch;
+use crate::schema::target::GoalSpec;
+use crate::schema::target::Placement;
+use crate::targeter::evaluate::GoalElements;
+use crate::targeter::{design_burn_warm, TargetRequest, WarmStart};
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// The campaign study's `[montecarlo]` table lives with the problem-file schema
 /// (see [`crate::layers`]).
-pub use crate::io::config::montecarlo_campaign::{
-    CalibrationSettings, CampaignMcSettings, ThrustScaleErrorSettings,
-};
+use crate::schema::montecarlo_campaign::{CalibrationSettings, CampaignMcSettings};
 
 /// Key tags of this module's random streams (distinct from the single-burn sources
 /// 1-7 of [`super::rng::RandomSource`]).
@@ -299,7 +303,7 @@ pub struct CampaignStudy {
     warm: WarmStarts,
 }
 
-/// Where the nominal trial's burn designs ended ([`crate::target::WarmStart`]), per
+/// Where the nominal trial's burn designs ended ([`crate::targeter::WarmStart`]), per
 /// campaign burn (with the goal's kind: a warm start is used only for the same kind of
 /// goal) and per deorbit step.
 #[derive(Debug, Clone, Default)]
@@ -362,7 +366,7 @@ impl CampaignStudy {
         check.validate(plan.len())?;
         let eol = problem.eol.clone().unwrap_or_default();
         eol.validate(&ctx)?;
-        let propulsion = crate::campaign::propulsion_config(problem)?;
+        let propulsion = crate::schema::problem::propulsion_config(problem)?;
         let nominal_system = Arc::new(PropulsionSystem::new(&propulsion)?);
         let dry_mass_kg = problem.dry_mass_kg()?;
         let initial = crate::scenario::initial_state(problem)?;
@@ -503,7 +507,7 @@ impl CampaignStudy {
 
     /// Trial `trial`: the draws of (seed, trial) whatever the plan (common random
     /// numbers: burn `j` of every plan gets the same errors). Each burn and deorbit
-    /// design starts from where the nominal's ended ([`crate::target::design_burn_warm`]).
+    /// design starts from where the nominal's ended ([`crate::targeter::design_burn_warm`]).
     pub fn trial(&self, trial: u64) -> Result<CampaignTrial> {
         let draws = self.settings.draws(trial, self.plan.len());
         Ok(self.fly(trial, &draws, false, Some(&self.warm))?.trial)

@@ -19,9 +19,9 @@
 use hifitime::Epoch;
 use serde::Serialize;
 
-use crate::io::config::campaign::{controlled_apsis, CampaignConfig};
 use crate::orbit_measure::Apsis;
 use crate::propulsion::burn::{BurnType, ThrustDirection};
+use crate::schema::campaign::{controlled_apsis, CampaignConfig};
 use crate::{ApsisError, Result};
 
 /// Where a burn sits on the orbit.

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use super::plan::{McModel, TrialPlan};
 use super::results::{ResultsTable, Shard, StudyHeader, TrialInputs, TrialOutcome, TrialRecord};
-use super::settings::fnv1a_64;
+use crate::schema::montecarlo::fnv1a_64;
 use crate::{ApsisError, Result};
 
 /// How to run a batch of trials.
@@ -204,7 +204,7 @@ pub fn finish_phase(bar: &ProgressBar, message: &str) {
 mod tests {
     use super::*;
     use crate::mc::results::merge_shards;
-    use crate::mc::settings::McSettings;
+    use crate::schema::montecarlo::McSettings;
     use nalgebra::Vector3;
     use std::path::PathBuf;
 

@@ -32,10 +32,11 @@ use super::report::{
     TimingReport, PAPER,
 };
 use super::results::{ResultsTable, Shard};
-use super::settings::{KickForm, McSettings, SampleSizeSettings};
 use super::shares::{regression_shares, regression_shares_vector, SourceRegressors};
-use super::single_burn::{FlowSettings, SingleBurnStudy};
-use crate::io::problem::Problem;
+use super::single_burn::SingleBurnStudy;
+use crate::schema::montecarlo::{KickForm, McSettings, SampleSizeSettings};
+use crate::schema::montecarlo_flow::FlowSettings;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// Command-line overrides of the `[montecarlo]` table.
@@ -101,7 +102,7 @@ pub fn montecarlo_settings(problem: &Problem) -> Result<(McSettings, FlowSetting
 
 /// The one reading of the `[montecarlo]` table lives with the problem-file schema (see
 /// [`crate::layers`]).
-pub use crate::io::config::montecarlo::{parse_montecarlo_table, rename_settings_error};
+use crate::schema::montecarlo::parse_montecarlo_table;
 
 /// Run the single-burn Monte Carlo of `problem` and write its products under
 /// `out_dir` (module docs).
@@ -259,8 +260,9 @@ pub fn write_dispersion_oem(
         velocity_kms: nalgebra::Vector3::new(f[3], f[4], f[5]),
         mass_kg: start.mass_kg,
     };
-    let meta = crate::io::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()));
-    let text = crate::io::oem::render_oem_with_covariance(&meta, &[start, end], &[c0, c1])?;
+    let meta =
+        crate::formats::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()));
+    let text = crate::formats::oem::render_oem_with_covariance(&meta, &[start, end], &[c0, c1])?;
     // The comment opens the data section (CCSDS 502.0-B-3, 5.2.4).
     let comment = format!(
         "COMMENT apsis Monte Carlo of {} trials: nominal states at the data cut-off and the goal \
@@ -269,7 +271,7 @@ pub fn write_dispersion_oem(
     );
     let text = text.replacen("META_STOP\n\n", &format!("META_STOP\n\n{comment}"), 1);
     let path = out_dir.join(DISPERSION_OEM);
-    crate::io::atomic::write_atomic_str(&path, &text)?;
+    crate::files::atomic::write_atomic_str(&path, &text)?;
     Ok(path)
 }
 
@@ -311,7 +313,7 @@ fn study_notes(
 
 /// The burn's SMA and eccentricity goals, for the histograms.
 fn plot_targets(study: &SingleBurnStudy) -> report::PlotTargets {
-    use crate::target::Goal;
+    use crate::schema::target::Goal;
     let n = study.nominal();
     let kind = n.elements.name().to_string();
     let mut t = report::PlotTargets::default();

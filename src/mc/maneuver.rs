@@ -29,7 +29,7 @@
 
 use nalgebra::Vector3;
 
-use super::settings::{ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings};
+use crate::schema::montecarlo::{ConeAngleModel, DirectionErrorSettings, MagnitudeErrorSettings};
 
 /// The random part of one maneuver's execution error, drawn before targeting.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -143,7 +143,7 @@ impl ManeuverErrorDraw {
 mod tests {
     use super::*;
     use crate::mc::plan::draw_maneuver_error;
-    use crate::mc::settings::McSettings;
+    use crate::schema::montecarlo::McSettings;
     use std::f64::consts::{FRAC_2_PI, PI};
 
     /// Number of draws for the statistics.

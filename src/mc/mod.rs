@@ -50,7 +50,6 @@
 
 pub mod campaign_mc;
 pub mod campaign_plan;
-pub mod covariance;
 pub mod driver;
 pub mod flow;
 pub mod maneuver;
@@ -59,7 +58,6 @@ pub mod plot;
 pub mod report;
 pub mod results;
 pub mod rng;
-pub mod settings;
 pub mod shares;
 pub mod single_burn;
 pub mod stats;
@@ -68,4 +66,3 @@ pub mod stochastic;
 pub use driver::{run_shard, run_trials, RunOptions};
 pub use plan::{McModel, TrialPlan};
 pub use results::{ResultsTable, Shard, TrialOutcome, TrialRecord};
-pub use settings::McSettings;

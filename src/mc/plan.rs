@@ -15,12 +15,12 @@ use nalgebra::{Vector3, Vector6};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use super::covariance::InitialStateSampler;
 use super::maneuver::{elevation_from_normals, ManeuverErrorDraw};
 use super::rng::{trial_rng, RandomSource};
-use super::settings::{CoefficientErrorSettings, McSettings, SpaceWeatherErrorSettings};
 use super::stochastic::{kick_schedule, sample_kick, spectral_density_km2_s3, StochasticKick};
+use crate::covariance::InitialStateSampler;
 use crate::dynamics::spaceweather::FluxScale;
+use crate::schema::montecarlo::{CoefficientErrorSettings, McSettings, SpaceWeatherErrorSettings};
 use crate::{ApsisError, Result};
 
 /// Redraws allowed for a truncated coefficient. With the mean inside the interval

@@ -7,7 +7,7 @@
 //! counts on integer ticks, a histogram's legend in head room above the tallest bar
 //! and on the side away from it, fonts sized for the scaled-down RIC figure, RIC
 //! velocities in m/s, and tick labels with the decimals their axis needs (never
-//! `-0.0`, [`crate::io::plot::tick_label`]).
+//! `-0.0`, [`crate::report::plot::tick_label`]).
 
 use std::ops::Range;
 use std::path::Path;
@@ -16,8 +16,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::stats::{summarize, RicOffset};
-use crate::io::atomic::write_atomic_str;
-use crate::io::plot::tick_label;
+use crate::files::atomic::write_atomic_str;
+use crate::report::plot::tick_label;
 use crate::{ApsisError, Result};
 
 /// Size of a single plot, pixels.

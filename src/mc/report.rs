@@ -8,9 +8,9 @@ use serde::Serialize;
 
 use super::plot;
 use super::results::ResultsTable;
-use super::settings::SampleSizeSettings;
 use super::stats::{required_trials, ric_dispersion, summarize, Summary};
-use crate::io::atomic::write_atomic_str;
+use crate::files::atomic::write_atomic_str;
+use crate::schema::montecarlo::SampleSizeSettings;
 use crate::{ApsisError, Result};
 
 /// The paper's results (section 3.2-3.3), for the side-by-side tables.

@@ -37,7 +37,7 @@ use nalgebra::Vector3;
 
 use super::plan::TrialPlan;
 use super::stats::{ric_offset, RicOffset};
-use crate::io::atomic::write_atomic_str;
+use crate::files::atomic::write_atomic_str;
 use crate::{ApsisError, Result};
 
 /// First line of every results file.
@@ -171,7 +171,7 @@ impl std::fmt::Display for Shard {
 pub struct StudyHeader {
     /// Study seed.
     pub seed: u64,
-    /// Hash of the study configuration (see [`super::settings::McSettings::config_hash`]).
+    /// Hash of the study configuration (see [`crate::schema::montecarlo::McSettings::config_hash`]).
     pub config_hash: u64,
     /// Number of trials in the whole study.
     pub trials_total: u64,

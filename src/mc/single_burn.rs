@@ -10,7 +10,7 @@
 //!    `e = 0` at 08 Aug 2022 11:21:30.809 UTC, the element convention of the problem's
 //!    `[target]` table). One control, the duration `d`, and the residuals
 //!    `r = (a - a*, e_x, e_y, e_z)` (eccentricity vector: smooth at `e = 0`, see
-//!    [`crate::target`]) with weights `w_i = 1 / tol_i`. The Gauss-Newton step from
+//!    [`crate::targeter`]) with weights `w_i = 1 / tol_i`. The Gauss-Newton step from
 //!    the nominal duration `d0` is
 //!
 //!    ```text
@@ -62,27 +62,29 @@ use rayon::prelude::*;
 
 use super::plan::{McModel, TrialPlan};
 use super::results::{ResultsTable, Shard, TrialOutcome};
-use super::settings::McSettings;
 use super::{driver, maneuver::ManeuverErrorDraw};
 use crate::constants::MU_EARTH_KM3S2;
 use crate::dynamics::spaceweather::FluxScale;
 use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
-use crate::io::problem::Problem;
 use crate::propagate::{
     Propagation, Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, ThrustSource,
 };
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::{Scenario, SpacecraftCoefficients};
-use crate::target::evaluate::{residuals, GoalElements};
-use crate::target::{design_burn, ElementKind, GoalEpoch, GoalSpec, Placement, TargetRequest};
+use crate::schema::montecarlo::McSettings;
+use crate::schema::problem::Problem;
+use crate::schema::target::ElementKind;
+use crate::schema::target::GoalEpoch;
+use crate::schema::target::GoalSpec;
+use crate::schema::target::Placement;
+use crate::targeter::evaluate::{residuals, GoalElements};
+use crate::targeter::{design_burn, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// The `[montecarlo.flow]` table lives with the problem-file schema (see [`crate::layers`]).
-pub use crate::io::config::montecarlo_flow::{
-    FlowSettings, PlannerCoefficients, RetargetMethod, SensitivitySteps, TrialIntegrator,
-};
+use crate::schema::montecarlo_flow::{FlowSettings, PlannerCoefficients, RetargetMethod};
 
 /// Number of controls and parameters in the sensitivity matrix: duration, six
 /// state components, Cd, Cr.
@@ -293,7 +295,7 @@ impl SingleBurnStudy {
             .propagate(&scenario.initial, burn_epoch, &[], None)?
             .final_state;
         let mut study = Self {
-            duration_upper_s: crate::target::evaluate::time_to_burn(
+            duration_upper_s: crate::targeter::evaluate::time_to_burn(
                 &system,
                 cfg.corrector.fuel_reserve_kg.max(1e-6),
                 scenario.initial.mass_kg - dry_mass_kg,
@@ -405,7 +407,7 @@ impl SingleBurnStudy {
 
     fn planned_burn(&self, duration_s: f64) -> Vec<ScheduledBurn> {
         if duration_s > 0.0 {
-            vec![crate::target::scheduled_burn(
+            vec![crate::targeter::scheduled_burn(
                 self.system.clone(),
                 self.dry_mass_kg,
                 self.nominal.direction,
@@ -703,7 +705,7 @@ impl SingleBurnStudy {
     pub fn config_hash(&self) -> u64 {
         let mut text = serde_json::to_string(&self.scenario.problem).unwrap_or_default();
         text.push_str(&serde_json::to_string(&self.flow).unwrap_or_default());
-        super::settings::fnv1a_64(text.as_bytes())
+        crate::schema::montecarlo::fnv1a_64(text.as_bytes())
     }
 }
 

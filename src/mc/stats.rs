@@ -296,8 +296,8 @@ pub fn ric_dispersion(offsets: &[RicOffset]) -> Result<RicDispersion> {
 }
 
 /// The sample-size rule of the `[montecarlo.sample_size]` table (the table itself is
-/// schema, [`crate::io::config::montecarlo`]; the rule is this module's).
-impl crate::io::config::montecarlo::SampleSizeSettings {
+/// schema, [`crate::schema::montecarlo`]; the rule is this module's).
+impl crate::schema::montecarlo::SampleSizeSettings {
     /// Trials needed by the rule when a pilot sigma is given (`None` otherwise).
     pub fn required_trials(&self) -> Result<Option<u64>> {
         self.pilot_sigma_km

@@ -48,7 +48,7 @@ use nalgebra::{Matrix6, Vector3, Vector6};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
-use super::settings::StochasticAccelerationSettings;
+use crate::schema::montecarlo::StochasticAccelerationSettings;
 
 /// One instantaneous change of the state, EME2000.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -147,14 +147,16 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::plan::burn_apsis;
 use super::plan::seconds_between;
-use super::plan::{burn_apsis, Apsis};
-use super::problem::{BurnRecord, MeanApsides};
+use super::problem::BurnRecord;
 use crate::constants::{
     AU_KM, C_LIGHT_MS, EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, MU_MOON_KM3S2, MU_SUN_KM3S2,
     R_EARTH_KM,
 };
 use crate::dynamics::drag::AtmosphereModel;
+use crate::orbit_measure::Apsis;
+use crate::orbit_measure::MeanApsides;
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::{Result, SpacecraftState};
@@ -523,8 +525,8 @@ pub fn full_model_impulsive(
     model: &super::problem::CampaignModel,
     target: &super::problem::TargetOrbit,
 ) -> Result<Vec<FullModelTransfer>> {
-    use super::problem::MeanOrbit;
     use crate::orbit_measure::next_measured_apsis;
+    use crate::orbit_measure::MeanOrbit;
     let prop = &model.propagator;
     let c = model
         .system

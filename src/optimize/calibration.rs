@@ -27,8 +27,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{optimize, setup, Setup};
-use crate::io::atomic::write_atomic_str;
-use crate::io::problem::Problem;
+use crate::files::atomic::write_atomic_str;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// One checkout-burn length.
@@ -237,7 +237,7 @@ pub fn markdown(t: &CalibrationTrade) -> String {
 
 /// Posterior sd of the thrust scale, margin sd and P against the total checkout duration.
 pub fn svg(t: &CalibrationTrade) -> Result<String> {
-    use crate::io::plot::{xy_plot_svg, Series, SeriesStyle};
+    use crate::report::plot::{xy_plot_svg, Series, SeriesStyle};
     let x: Vec<f64> = t
         .rows
         .iter()

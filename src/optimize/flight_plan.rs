@@ -10,9 +10,9 @@
 use std::path::Path;
 
 use super::plan::{seconds_between, Plan};
-use crate::io::config::campaign::BURN_DURATION_S;
-use crate::io::problem::Problem;
 use crate::mc::campaign_plan::{BurnLength, BurnTiming, FlightPlan, PlannedBurn};
+use crate::schema::campaign::BURN_DURATION_S;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// The flight plan of `plan`, labelled `label`, from `source` (for reports).

@@ -96,8 +96,10 @@
 use nalgebra::{DMatrix, SMatrix, Vector3};
 
 use super::plan::DURATION_UNIT_S;
-use super::problem::{CampaignModel, CampaignRun, MeanApsides, MeanOrbit};
+use super::problem::{CampaignModel, CampaignRun};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::orbit_measure::MeanApsides;
+use crate::orbit_measure::MeanOrbit;
 use crate::orbit_measure::{SAMPLES_PER_ORBIT, WINDOW_ORBITS};
 use crate::scp::Jacobian;
 use crate::variational::{Segment, State7, ThrustLaw, ZonalGravity};

@@ -33,7 +33,7 @@
 //!    from the initial state, the band measured along the whole trajectory, the final orbit
 //!    and reserve against the stated goals, every burn re-designed by the single-burn
 //!    corrector to the stated target). Polish each goal burn with the single-burn targeter
-//!    ([`crate::target::design_burn`]) on its post-burn mean apsis altitude (the target's for
+//!    ([`crate::targeter::design_burn`]) on its post-burn mean apsis altitude (the target's for
 //!    the last burn controlling each apsis) and verify the polished plan the same way; it is
 //!    kept if it meets every constraint and passes, else the verified plan before polish is
 //!    returned and the report says why. `verified` in the report is that verification's
@@ -46,7 +46,6 @@
 
 pub mod bound;
 pub mod calibration;
-pub mod config;
 pub mod flight_plan;
 pub mod jacobian;
 pub mod multistart;
@@ -80,7 +79,7 @@ pub use verify::{verify_plan, Verification};
 use std::path::Path;
 use std::time::Instant;
 
-use crate::io::problem::Problem;
+use crate::schema::problem::Problem;
 use crate::Result;
 
 /// `apsis optimize FILE`: optimize the campaign of `problem` and write the products into
@@ -115,7 +114,7 @@ pub fn run_optimize_observed(
     // checkout interval.
     let has_rules = !alternatives.is_empty()
         || !setup.model.windows.is_empty()
-        || setup.config.schedule != config::ScheduleConfig::default()
+        || setup.config.schedule != crate::schema::optimizer::ScheduleConfig::default()
         || setup
             .template
             .burns

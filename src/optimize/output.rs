@@ -25,21 +25,21 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::plan::{burn_apsis, burn_type_code, controlled_apsis, seconds_between, Plan};
-use super::problem::MeanApsides;
 use super::{IterationLog, OptimizeReport, Optimized, Setup};
-use crate::campaign::apsis::ApsisSummary;
-use crate::campaign::config::ApsisDefinition;
+use crate::apsides::ApsisSummary;
 use crate::campaign::report::{
     BandViolation, BurnReport, CampaignReport, ConstraintViolation, HistoryPoint,
 };
 use crate::elements::mean::mean_elements;
 use crate::eol::EolReport;
-use crate::io::atomic::write_atomic_str;
-use crate::io::problem::Problem;
-use crate::io::thrust_history::{
+use crate::files::atomic::write_atomic_str;
+use crate::formats::thrust_history::{
     Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
 };
+use crate::orbit_measure::MeanApsides;
 use crate::propagate::{ScheduledBurn, ThrustSample as SourceSample, ThrustSource};
+use crate::schema::campaign::ApsisDefinition;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// End of the final coast after the last cut-off (the campaign's rule).
@@ -73,7 +73,7 @@ pub fn evaluate_plan(
     for k in 0..plan.len() {
         let slot = &plan.slots[k];
         let centre = plan.centre(k);
-        let at_centre = super::plan::coast(prop, &state, centre.max(state.epoch))?;
+        let at_centre = crate::orbit_measure::coast(prop, &state, centre.max(state.epoch))?;
         let pre = mean_elements(&at_centre.position_km, &at_centre.velocity_kms)?;
         let after = model.simulate_from(plan, k, &state)?;
         let post = crate::orbit_measure::measured_mean_elements(prop, &after)?;
@@ -168,7 +168,7 @@ pub fn evaluate_plan(
         });
         state = after;
     }
-    let final_state = super::plan::coast(prop, &state, end)?;
+    let final_state = crate::orbit_measure::coast(prop, &state, end)?;
     let replay_difference_m =
         1e3 * (replay.final_state.position_km - final_state.position_km).norm();
     let cutoffs: Vec<Epoch> = (0..plan.len()).map(|k| plan.cutoff(k)).collect();
@@ -248,13 +248,13 @@ pub fn evaluate_plan(
     let total_delta_v_ms = burns.iter().map(|b| b.delta_v_ms).sum();
     let total_burn_duration_s = burns.iter().map(|b| b.duration_s).sum();
     let summary = |s: &SpacecraftState, m: &crate::elements::mean::MeanElements| {
-        crate::campaign::orbit_summary(s, m)
+        crate::apsides::orbit_summary(s, m)
     };
     let report = CampaignReport {
         name: setup.problem.name.clone(),
         problem_file: setup.problem.source_path.display().to_string(),
         force_models: prop.dynamics.names(),
-        propulsion: format!("{:?}", crate::campaign::propulsion_config(&setup.problem)?.convention),
+        propulsion: format!("{:?}", crate::schema::problem::propulsion_config(&setup.problem)?.convention),
         assumptions: vec![
             "Plan optimized by sequential convex programming (apsis::optimize); burns at fixed epochs and durations, no targeting in the replay.".into(),
             format!("Final orbit: Brouwer-Lyddane mean at {} (the last cut-off plus the campaign's final coast).", crate::time::format_iso_utc(end)),
@@ -283,7 +283,7 @@ pub fn evaluate_plan(
 
 /// Post-burn and coast orbits against the band.
 fn band_check(
-    band: &crate::campaign::config::BandConfig,
+    band: &crate::schema::campaign::BandConfig,
     burns: &[BurnReport],
     t0: Epoch,
     m_init: &crate::elements::mean::MeanElements,
@@ -477,7 +477,7 @@ pub fn markdown(r: &OptimizeReport) -> String {
     let _ = writeln!(
         s,
         "{}\n",
-        crate::io::report::status_line(&r.status, &r.statement)
+        crate::report::document::status_line(&r.status, &r.statement)
     );
     if let Some(e) = &r.baseline_error {
         let _ = writeln!(
@@ -733,7 +733,7 @@ pub fn write_products(
     let fuel: Vec<f64> = report.iterations.iter().map(|r| r.fuel_kg).collect();
     let viol: Vec<f64> = report.iterations.iter().map(|r| r.max_violation).collect();
     if !fuel.is_empty() {
-        let svg = crate::io::plot::convergence_svg(
+        let svg = crate::report::plot::convergence_svg(
             "SCvx convergence: fuel (kg) and largest violation",
             &fuel,
             &viol,
@@ -899,7 +899,7 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
     let mut post = Vec::new();
     for k in 0..plan.len() {
         if plan.durations_s[k] <= 0.0 {
-            state = super::plan::coast(&model.propagator, &state, plan.cutoff(k))?;
+            state = crate::orbit_measure::coast(&model.propagator, &state, plan.cutoff(k))?;
             post.push(MeanApsides::point(&state)?);
             continue;
         }

@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::propulsion::burn::BurnType;
 
-pub use crate::orbit_measure::Apsis;
+use crate::orbit_measure::Apsis;
 
 /// The apsis a burn type is centred on: PR/PL at apogee, AR/AL at perigee (paper,
 /// Section 2.3: a posigrade or retrograde burn moves the opposite apsis).
@@ -199,8 +199,6 @@ pub mod epoch_iso {
     }
 }
 
-pub use crate::orbit_measure::{anomalistic_mean_motion_rad_s, coast};
-
 /// Seconds from `from` to `to`, counted in TAI (exact across leap seconds).
 pub fn seconds_between(from: Epoch, to: Epoch) -> f64 {
     (to.to_time_scale(TimeScale::TAI) - from.to_time_scale(TimeScale::TAI)).to_seconds()
@@ -263,7 +261,7 @@ mod tests {
             * (1.0 - e * e).sqrt()
             * (2.0 - 3.0 * i.sin().powi(2))
             / (4.0 * p * p);
-        let ours = anomalistic_mean_motion_rad_s(a, e, i);
+        let ours = crate::orbit_measure::anomalistic_mean_motion_rad_s(a, e, i);
         // Same formula rearranged: agreement to rounding.
         assert!((ours - vallado).abs() < 1e-15, "{ours} vs {vallado}");
     }

@@ -3,14 +3,15 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::plan::{controlled_apsis, Apsis, Plan};
+use super::plan::{controlled_apsis, Plan};
 use super::problem::{CampaignModel, CampaignRun};
 use super::*;
+use crate::orbit_measure::Apsis;
 use crate::{Result, SpacecraftState};
 
 /// The single-burn corrector settings of the problem (`[campaign.targeter]`, else the
 /// defaults): the polish and the verification of iterates use the same.
-pub(crate) fn corrector_settings(setup: &Setup) -> crate::target::CorrectorSettings {
+pub(crate) fn corrector_settings(setup: &Setup) -> crate::schema::target::CorrectorSettings {
     setup
         .campaign
         .as_ref()
@@ -41,9 +42,12 @@ pub(crate) fn polish_plan(
     plan: &Plan,
     run: &CampaignRun,
 ) -> Result<(Vec<PolishRecord>, Option<Plan>)> {
-    use crate::target::{
-        design_burn, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
-    };
+    use crate::schema::target::ElementKind;
+    use crate::schema::target::Goal;
+    use crate::schema::target::GoalEpoch;
+    use crate::schema::target::GoalSpec;
+    use crate::schema::target::Placement;
+    use crate::targeter::{design_burn, TargetRequest};
     let mut out = plan.clone();
     let mut records = Vec::new();
     let mut state = model.initial;
@@ -83,7 +87,7 @@ pub(crate) fn polish_plan(
         // `crate::campaign::targeter_goal`) the post-burn mean semi-major axis instead,
         // taken from the optimized run rather than from the on-apsis formula, because an
         // optimized burn may sit off its apsis.
-        let pre_state = self::plan::coast(&model.propagator, &state, centre)?;
+        let pre_state = crate::orbit_measure::coast(&model.propagator, &state, centre)?;
         let pre =
             crate::elements::mean::mean_elements(&pre_state.position_km, &pre_state.velocity_kms)?;
         let b = &run.burns[k];

@@ -145,7 +145,7 @@ pub struct Band {
     pub max_alt_km: f64,
 }
 
-pub use crate::orbit_measure::{MeanApsides, MeanOrbit};
+use crate::orbit_measure::{MeanApsides, MeanOrbit};
 
 impl TargetOrbit {
     /// Target semi-major axis, km.
@@ -724,7 +724,7 @@ pub fn fd_step_duration_min(model: &CampaignModel) -> Result<f64> {
     Ok(FD_STEP_APSIS_KM * v / (4.0 * a * accel_kms2) / DURATION_UNIT_S)
 }
 
-pub use super::config::JacobianMethod;
+use crate::schema::optimizer::JacobianMethod;
 
 /// A cached segment result.
 type Cache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;

@@ -8,10 +8,11 @@ use serde::{Deserialize, Serialize};
 
 use super::bound::LowerBound;
 use super::plan::{seconds_between, Plan};
-use super::problem::{CampaignRun, DeorbitModel, ImpulsiveDeorbit, MeanApsides, TargetOrbit};
+use super::problem::{CampaignRun, DeorbitModel, ImpulsiveDeorbit, TargetOrbit};
 use super::status::{final_status, status_name};
 use super::*;
 use crate::campaign::report::CampaignReport;
+use crate::orbit_measure::MeanApsides;
 use crate::scp::ScpStatus;
 use crate::Result;
 

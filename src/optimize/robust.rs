@@ -110,15 +110,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
-use crate::io::config::montecarlo_campaign::CampaignMcSettings;
 use crate::orbit_measure::{Apsis, MeanApsides};
 use crate::propulsion::burn::BurnType;
+use crate::schema::montecarlo_campaign::CampaignMcSettings;
 use crate::{ApsisError, Result};
 
 use super::plan::{burn_apsis, DURATION_UNIT_S};
 use super::problem::{CampaignRun, DeorbitModel};
-
-pub use super::config::PROBABILITY_RANGE;
 
 /// The standard normal CDF `Phi(x)`: the series `1/2 + phi(x) sum x^(2n+1) / (2n+1)!!`
 /// (Abramowitz & Stegun 26.2.11, all terms positive, so no cancellation in the sum) for
@@ -764,7 +762,7 @@ impl ChanceConstraint {
 pub fn deorbit_thrust_sensitivity_kg(
     context: &crate::eol::EolContext,
     final_state: &crate::SpacecraftState,
-    eol: &crate::eol::EolConfig,
+    eol: &crate::schema::eol::EolConfig,
 ) -> Result<f64> {
     const H: f64 = 0.02;
     let at = |k: f64| -> Result<f64> {

@@ -31,12 +31,13 @@
 use serde::{Deserialize, Serialize};
 
 use super::multistart::{optimize_multistart, StartSummary};
-use super::plan::{burn_type_code, controlled_apsis, Apsis};
-use super::problem::MeanApsides;
+use super::plan::{burn_type_code, controlled_apsis};
 use super::run::Optimized;
 use super::seed::{Template, TemplateBurn};
 use super::status::status_name;
 use super::Setup;
+use crate::orbit_measure::Apsis;
+use crate::orbit_measure::MeanApsides;
 use crate::propulsion::burn::BurnType;
 use crate::scp::ScpStatus;
 use crate::{ApsisError, Result};
@@ -116,11 +117,11 @@ pub fn rule_lines(setup: &Setup) -> Vec<String> {
     ));
     let w = &m.windows;
     match w.lighting {
-        super::config::Lighting::Any => {}
-        super::config::Lighting::Sunlit => out.push(
+        crate::schema::optimizer::Lighting::Any => {}
+        crate::schema::optimizer::Lighting::Sunlit => out.push(
             "lighting: every instant of every burn in full sunlight (shadow function 1)".into(),
         ),
-        super::config::Lighting::Eclipse => out
+        crate::schema::optimizer::Lighting::Eclipse => out
             .push("lighting: every instant of every burn in the umbra (shadow function 0)".into()),
     }
     for f in &w.forbidden {

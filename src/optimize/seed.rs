@@ -24,9 +24,11 @@ use hifitime::Duration;
 use serde::{Deserialize, Serialize};
 
 use super::plan::seconds_between;
-use super::plan::{burn_apsis, burn_type_code, controlled_apsis, Apsis, BurnSlot, Plan};
-use super::problem::{CampaignModel, MeanApsides};
+use super::plan::{burn_apsis, burn_type_code, controlled_apsis, BurnSlot, Plan};
+use super::problem::CampaignModel;
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::orbit_measure::Apsis;
+use crate::orbit_measure::MeanApsides;
 use crate::propulsion::burn::{burn_for_delta_v, BurnType};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::{ApsisError, Result};
@@ -257,9 +259,9 @@ pub fn impulsive_seed(
         };
         // Coast to the earliest ignition, then look for an apsis far enough ahead whose
         // operational windows can hold the burn, passing over `extra_revolutions` of them.
-        let mut before = super::plan::coast(prop, &state, earliest)?;
+        let mut before = crate::orbit_measure::coast(prop, &state, earliest)?;
         let guess_s = duration_of(&MeanApsides::point(&before)?, before.mass_kg)?;
-        let mut search_from = super::plan::coast(
+        let mut search_from = crate::orbit_measure::coast(
             prop,
             &before,
             earliest + Duration::from_seconds(0.5 * guess_s),
@@ -294,7 +296,7 @@ pub fn impulsive_seed(
                 } else {
                     let from = earliest.max(at.epoch - Duration::from_seconds(0.5 * period_s));
                     let to = at.epoch + Duration::from_seconds(0.5 * period_s);
-                    let start = super::plan::coast(prop, &track_from, from)?;
+                    let start = crate::orbit_measure::coast(prop, &track_from, from)?;
                     let samples = prop
                         .propagate(&start, to, &[], Some(super::windows::SEED_SAMPLE_STEP_S))?
                         .samples;
@@ -325,7 +327,7 @@ pub fn impulsive_seed(
                 }
             }
             track_from = at;
-            search_from = super::plan::coast(
+            search_from = crate::orbit_measure::coast(
                 prop,
                 &at,
                 at.epoch + Duration::from_seconds(0.25 * period_s),

@@ -5,19 +5,20 @@ use std::sync::Arc;
 
 use hifitime::Duration;
 
-use super::config::OptimizerConfig;
-use super::plan::{controlled_apsis, seconds_between, Apsis, Plan};
-use super::problem::{
-    Band, CampaignModel, ImpulsiveDeorbit, MeanApsides, ReserveSpec, Scaling, TargetOrbit,
-};
+use super::plan::{controlled_apsis, seconds_between, Plan};
+use super::problem::{Band, CampaignModel, ImpulsiveDeorbit, ReserveSpec, Scaling, TargetOrbit};
 use super::seed::{DurationLimits, Template, TemplateBurn};
 use super::*;
-use crate::campaign::config::CampaignConfig;
-use crate::eol::{EolConfig, EolContext, EolReport};
-use crate::io::problem::Problem;
+use crate::eol::{EolContext, EolReport};
+use crate::orbit_measure::Apsis;
+use crate::orbit_measure::MeanApsides;
 use crate::propagate::Propagator;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
+use crate::schema::campaign::CampaignConfig;
+use crate::schema::eol::EolConfig;
+use crate::schema::optimizer::OptimizerConfig;
+use crate::schema::problem::Problem;
 use crate::scp::ScpSettings;
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -159,7 +160,7 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let scp = config.scp_settings(&ctx)?;
     let campaign = problem.campaign.clone();
     let eol = problem.eol.clone().unwrap_or_default();
-    let propulsion = crate::campaign::propulsion_config(problem)?;
+    let propulsion = crate::schema::problem::propulsion_config(problem)?;
     let system = Arc::new(PropulsionSystem::new(&propulsion)?);
     let dry_mass_kg = problem.dry_mass_kg()?;
     let initial = crate::scenario::initial_state(problem)?;
@@ -229,12 +230,14 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let not_before = sched
         .not_before
         .as_deref()
-        .map(|t| super::config::epoch_key(&ctx, "optimizer.schedule.not_before", t))
+        .map(|t| crate::schema::optimizer::epoch_key(&ctx, "optimizer.schedule.not_before", t))
         .transpose()?
         .unwrap_or(initial.epoch)
         .max(initial.epoch);
     let window_end = match sched.last_cutoff_by.as_deref() {
-        Some(t) => super::config::epoch_key(&ctx, "optimizer.schedule.last_cutoff_by", t)?,
+        Some(t) => {
+            crate::schema::optimizer::epoch_key(&ctx, "optimizer.schedule.last_cutoff_by", t)?
+        }
         None => {
             let window_days = config.window_days.unwrap_or_else(|| {
                 1.0 + seconds_between(initial.epoch, not_before) / 86400.0
@@ -374,7 +377,7 @@ fn chance_constraint(
     template: &Template,
     model: &CampaignModel,
 ) -> Result<super::robust::ChanceConstraint> {
-    use crate::io::config::montecarlo_campaign::CampaignMcSettings;
+    use crate::schema::montecarlo_campaign::CampaignMcSettings;
     let refuse = |why: String| ApsisError::invalid(ctx, "optimizer.reserve_probability", p, why);
     let table = problem.montecarlo.as_ref().ok_or_else(|| {
         refuse(
@@ -400,7 +403,7 @@ fn chance_constraint(
     })?;
     settings
         .validate(template.burns.len())
-        .map_err(|e| crate::io::config::montecarlo::rename_settings_error(ctx, e))?;
+        .map_err(|e| crate::schema::montecarlo::rename_settings_error(ctx, e))?;
     let beta = super::robust::mass_flow_exponent(
         &model.system,
         model.initial.mass_kg - model.dry_mass_kg,

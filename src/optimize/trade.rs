@@ -18,8 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use super::problem::TargetOrbit;
 use super::{optimize, setup, Setup};
-use crate::io::atomic::write_atomic_str;
-use crate::io::problem::Problem;
+use crate::files::atomic::write_atomic_str;
+use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
 /// One row of the trade.
@@ -252,7 +252,7 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
 /// Fuel, deorbit fuel and margin against the circular target altitude, with the
 /// required reserve as a line (`trade.svg`).
 pub fn trade_svg(r: &TradeReport) -> Result<String> {
-    use crate::io::plot::{xy_plot_svg, Series, SeriesStyle};
+    use crate::report::plot::{xy_plot_svg, Series, SeriesStyle};
     let rows: Vec<&TradeRow> = r.rows.iter().collect();
     let x: Vec<f64> = rows.iter().map(|row| row.target_alt_km).collect();
     let line = |label: &str, y: Vec<f64>| Series {

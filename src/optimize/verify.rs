@@ -67,7 +67,7 @@
 //! 4. **The stated goals** (plans only). The re-flight's measured final orbit meets the
 //!    target within `tol` on each apsis, and its reserve (the problem's deorbit model on the
 //!    re-flight's final orbit and mass) within `tol_feasibility` fuel units.
-//! 5. **Every burn re-designed by the single-burn corrector** ([`crate::target`], the tool a
+//! 5. **Every burn re-designed by the single-burn corrector** ([`crate::targeter`], the tool a
 //!    flight dynamics team would design it with on the day) from the re-flight's state
 //!    before it, centred where the plan centres it, aimed at the problem's stated target
 //!    carried back through the rest of the plan as re-flown: for the quantity `q` the burn
@@ -104,17 +104,22 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::plan::{controlled_apsis, Apsis, Plan};
+use super::plan::{controlled_apsis, Plan};
 use super::problem::{
     CampaignModel, CampaignProblem, CampaignRun, FEASIBILITY_FRACTION_OF_TOLERANCE,
 };
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use crate::orbit_measure::Apsis;
 use crate::orbit_measure::{self, MeanOrbit};
 use crate::propagate::{Propagator, PropagatorSettings, ScheduledBurn};
+use crate::schema::target::CorrectorSettings;
+use crate::schema::target::ElementKind;
+use crate::schema::target::Goal;
+use crate::schema::target::GoalEpoch;
+use crate::schema::target::GoalSpec;
+use crate::schema::target::Placement;
 use crate::scp::{Evaluation, Verdict};
-use crate::target::{
-    CorrectorSettings, ElementKind, Goal, GoalEpoch, GoalSpec, Placement, TargetRequest,
-};
+use crate::targeter::TargetRequest;
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// Relative tolerance of the re-flight's DOP853.
@@ -633,7 +638,7 @@ fn redesign(
     };
     // The corrector's own design from its impulsive seed, knowing nothing of the plan's
     // duration.
-    let r = crate::target::design_burn(
+    let r = crate::targeter::design_burn(
         &model.propagator,
         model.system.clone(),
         model.dry_mass_kg,

@@ -1,7 +1,7 @@
 //! Operational windows (issue 23, item 3): when a burn may fire.
 //!
 //! ## Rules
-//! The `[optimizer.windows]` table ([`crate::optimize::config::WindowsConfig`]) gives
+//! The `[optimizer.windows]` table ([`crate::schema::optimizer::WindowsConfig`]) gives
 //!
 //! - a lighting rule: every instant of a burn in full sunlight (shadow function `nu = 1`,
 //!   outside the penumbra) or every instant in the umbra (`nu = 0`), with `nu` the conical
@@ -40,11 +40,11 @@
 use hifitime::{Duration, Epoch};
 use serde::{Deserialize, Serialize};
 
-use super::config::{Forbidden, Lighting, WindowsConfig};
 use super::plan::{seconds_between, Span};
 use crate::constants::{R_EARTH_KM, R_SUN_KM};
 use crate::dynamics::srp::{conical_shadow_fraction, conical_shadow_switches_rad};
 use crate::propagate::{Propagator, ScheduledBurn};
+use crate::schema::optimizer::{Forbidden, Lighting, WindowsConfig};
 use crate::{Result, SpacecraftState};
 
 /// Sampling step of the trajectory around an apsis when the seed looks for its window, s.

@@ -23,7 +23,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::check::{Limits, Slip};
+use crate::check::{Limits, Slip};
 use crate::{ApsisError, Result};
 
 /// Context used in error messages about the tank.

@@ -40,8 +40,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::tank::{Tank, TankConfig};
+use crate::check::Limits;
 use crate::constants::G0_GMAT_MS2;
-use crate::io::check::Limits;
 use crate::{ApsisError, Result};
 
 /// Number of coefficients in each GMAT polynomial (C1..C16, K1..K16).
@@ -315,7 +315,7 @@ fn check_table_abscissae(xs: &[f64]) -> Result<()> {
             return Err(ApsisError::invalid(
                 CONTEXT,
                 format!("fuel_used_kg[{i}]"),
-                crate::io::check::readable_f64(x),
+                crate::check::readable_f64(x),
                 "must be within [-4e6, 4e6] kg (the range of a spacecraft's mass)",
             ));
         }

@@ -29,7 +29,7 @@
 //! is solved with Clarabel ([`subproblem`]). `P` is a damped BFGS model of the Lagrangian's
 //! curvature (the engine's default, [`ScpSettings::curvature`]; [`curvature`]; Fletcher's
 //! Sl1QP step), the problem's objective Hessian, or zero (the plain linear SCvx subproblem,
-//! which the campaign optimizer ships: `optimize::config::default_scp_settings` says why). The slacks make it feasible whenever `p_k`
+//! which the campaign optimizer ships: `schema::optimizer::default_scp_settings` says why). The slacks make it feasible whenever `p_k`
 //! satisfies the exact constraints, so an infeasible subproblem is a modelling error.
 //! The step is judged on the exact penalty (merit) function
 //! `J(p) = f(p) + lambda (sum |h_i(p)| + sum max(0, g_j(p)))` against its convex model `L`:

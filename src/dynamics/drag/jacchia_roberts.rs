@@ -914,8 +914,8 @@ mod tests {
     /// the exosphere warms, dominates at 1000 km.
     #[test]
     fn density_is_finite_over_the_documented_flux_range() {
-        let f107 = crate::io::problem::limits::F107_SFU;
-        let kp = crate::io::problem::limits::KP;
+        let f107 = crate::check::limits::F107_SFU;
+        let kp = crate::check::limits::KP;
         let model = JacchiaRoberts::new(FluxSource::Constant(FluxIndices::GMAT_DEFAULTS));
         let mjd = utc_mjd_gmat_days(Epoch::from_gregorian_utc_hms(2022, 8, 7, 4, 36, 9));
         let fluxes = [1e-6, 1.0, 60.0, 150.0, 300.0, 460.0, f107.max];

@@ -122,14 +122,14 @@ impl GravityCoefficients {
     /// Read an ICGEM `.gfc` file and keep the coefficients up to `degree` and `order`.
     pub fn read_gfc(path: impl AsRef<Path>, degree: usize, order: usize) -> Result<Self> {
         let path = path.as_ref();
-        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::files::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         parse_gfc(path, &text, degree, order)
     }
 
     /// Read a GMAT `.cof` file and keep the coefficients up to `degree` and `order`.
     pub fn read_cof(path: impl AsRef<Path>, degree: usize, order: usize) -> Result<Self> {
         let path = path.as_ref();
-        let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
+        let text = crate::files::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
         parse_cof(path, &text, degree, order)
     }
 

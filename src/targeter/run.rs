@@ -16,17 +16,18 @@ use std::sync::Arc;
 use hifitime::Duration;
 use serde::Serialize;
 
-use super::corrector::{CorrectorMethod, CorrectorOutcome, Termination};
+use super::corrector::{CorrectorOutcome, Termination};
 use super::evaluate::{residuals, time_to_burn, BurnProblem, GoalElements};
 use super::products::{self, ProductPaths};
 use super::{
     ElementKind, GoalEpoch, GoalOutcome, GoalSpec, ImpulsiveSeed, TargetIteration, TargetRequest,
     TargetStatus,
 };
-use crate::io::problem::Problem;
 use crate::propulsion::burn::simulate_burn;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
+use crate::schema::problem::Problem;
+use crate::schema::target::CorrectorMethod;
 use crate::time::format_iso_utc;
 use crate::{ApsisError, Result};
 
@@ -265,9 +266,9 @@ pub fn run_target_in(
     if result.duration_s > 0.0 {
         products::write_thrust_history(&paths.thrust_history, &result.execution)?;
     }
-    let meta = crate::io::oem::OemMeta {
+    let meta = crate::formats::oem::OemMeta {
         frame,
-        ..crate::io::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()))
+        ..crate::formats::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()))
     };
     let (oem_states, _) = crate::frames::convert::states_in_frame(
         &ev.propagation.samples,

@@ -141,7 +141,7 @@ pub fn cholesky_lower(sym: &Matrix6<f64>) -> Result<Matrix6<f64>> {
 mod tests {
     use super::*;
     use crate::mc::rng::{trial_rng, RandomSource};
-    use crate::mc::settings::APPENDIX_A_COVARIANCE_KM_KMS;
+    use crate::schema::montecarlo::APPENDIX_A_COVARIANCE_KM_KMS;
 
     /// Draws used for the sampling statistics.
     const N_DRAWS: usize = 20_000;

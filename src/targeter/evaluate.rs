@@ -395,7 +395,7 @@ impl<'a> BurnProblem<'a> {
         &self,
         duration_s: f64,
         shift_s: f64,
-        method: corrector::CorrectorMethod,
+        method: crate::schema::target::CorrectorMethod,
         initial_jacobian: Option<Vec<Vec<f64>>>,
     ) -> Result<CorrectorOutcome> {
         Ok(self
@@ -410,7 +410,7 @@ impl<'a> BurnProblem<'a> {
         &self,
         duration_s: f64,
         shift_s: f64,
-        method: corrector::CorrectorMethod,
+        method: crate::schema::target::CorrectorMethod,
         initial_jacobian: Option<Vec<Vec<f64>>>,
     ) -> Result<(CorrectorOutcome, Option<(Vec<f64>, Evaluation)>)> {
         let controls = self.controls(duration_s, shift_s);

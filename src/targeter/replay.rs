@@ -13,7 +13,7 @@ use std::sync::Arc;
 use hifitime::Epoch;
 use nalgebra::Vector3;
 
-use crate::io::thrust_history::{ThrustHistory, ThrustSegment, EARTH_MJ2000_EQ};
+use crate::formats::thrust_history::{ThrustHistory, ThrustSegment, EARTH_MJ2000_EQ};
 use crate::propagate::{ScheduledBurn, ThrustSample, ThrustSource};
 use crate::{ApsisError, Result, SpacecraftState};
 

@@ -196,9 +196,9 @@ impl OcmPlan {
         render(self)
     }
 
-    /// Write atomically (see [`crate::io::atomic`]).
+    /// Write atomically (see [`crate::files::atomic`]).
     pub fn write(&self, path: &Path) -> Result<()> {
-        super::atomic::write_atomic_str(path, &self.render()?)
+        crate::files::atomic::write_atomic_str(path, &self.render()?)
     }
 }
 
@@ -444,7 +444,7 @@ fn data_line(composition: OcmComposition, line: &OcmManeuverLine) -> Result<Stri
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::ccsds::{parse_ccsds_utc, parse_number, split_kvn, KvnLine};
+    use crate::formats::ccsds::{parse_ccsds_utc, parse_number, split_kvn, KvnLine};
     use crate::propulsion::{simulate_burn, PropulsionConfig, PropulsionSystem, ThrustDirection};
 
     /// GMAT R2026a finite burn (/work/shared/reference/gmat_appendix_a_finite_burn.csv,

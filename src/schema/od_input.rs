@@ -6,7 +6,7 @@
 //!
 //! Whatever the source, [`resolve`] returns the state and its covariance in EME2000
 //! (apsis' working frame), so every command and the Monte Carlo read the same numbers
-//! ([`crate::io::problem::Problem::from_str_with_path`] writes them back into the
+//! ([`crate::schema::problem::Problem::from_str_with_path`] writes them back into the
 //! problem's inline EME2000 form before the range checks). Frames and their
 //! conventions: [`crate::frames::convert`]. OEM interpolation: Lagrange polynomials of
 //! degree 7 on the 8 records nearest the epoch, position and velocity each
@@ -19,13 +19,13 @@ use hifitime::Epoch;
 use nalgebra::{Matrix6, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::formats::opm::{Opm, OpmSpacecraft};
 use crate::frames::convert::{
     covariance_to_eme2000, jacobian_to_eme2000, split, stack, CovarianceFrame, StateFrame,
     FRAME_NAMES,
 };
 use crate::frames::eop::EopTable;
 use crate::frames::fk5::EarthOrientation;
-use crate::io::opm::{Opm, OpmSpacecraft};
 use crate::{ApsisError, Result};
 
 /// `[initial_state.covariance]`: the covariance of the initial state.
@@ -79,7 +79,7 @@ pub struct ResolvedState {
     /// The OPM's spacecraft parameters, if the state came from an OPM.
     pub opm_spacecraft: Option<OpmSpacecraft>,
     /// The OPM's maneuvers to execute (`opm_maneuvers = "execute"`), in time order.
-    pub maneuvers: Vec<crate::io::opm::OpmManeuver>,
+    pub maneuvers: Vec<crate::formats::opm::OpmManeuver>,
     /// Where the state came from, in words (for reports).
     pub description: String,
 }
@@ -357,25 +357,23 @@ fn inline_covariance(
             )
         })?,
     };
-    crate::mc::covariance::InitialStateSampler::new(&c.matrix_km_kms, 1.0).map_err(
-        |e| match e {
-            ApsisError::InvalidInput {
-                field,
-                value,
-                reason,
-                ..
-            } => invalid(
-                ctx,
-                &format!(
-                    "initial_state.covariance.{}",
-                    field.replace("covariance_km_kms", "matrix_km_kms")
-                ),
-                value,
-                reason,
+    crate::covariance::InitialStateSampler::new(&c.matrix_km_kms, 1.0).map_err(|e| match e {
+        ApsisError::InvalidInput {
+            field,
+            value,
+            reason,
+            ..
+        } => invalid(
+            ctx,
+            &format!(
+                "initial_state.covariance.{}",
+                field.replace("covariance_km_kms", "matrix_km_kms")
             ),
-            other => other,
-        },
-    )?;
+            value,
+            reason,
+        ),
+        other => other,
+    })?;
     let m = Matrix6::from_fn(|i, j| 0.5 * (c.matrix_km_kms[i][j] + c.matrix_km_kms[j][i]));
     Ok((frame, m))
 }
@@ -400,8 +398,8 @@ pub fn interpolate_oem(
     path: &Path,
     epoch: Epoch,
 ) -> Result<(StateFrame, Vector3<f64>, Vector3<f64>)> {
-    let text = crate::io::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
-    let (frame, records) = crate::io::oem::parse_oem_segment(&text, path)?;
+    let text = crate::files::paths::read_text(path).map_err(|e| ApsisError::io(path, e))?;
+    let (frame, records) = crate::formats::oem::parse_oem_segment(&text, path)?;
     let (first, last) = match (records.first(), records.last()) {
         (Some(f), Some(l)) => (f.epoch, l.epoch),
         _ => return Err(ApsisError::parse(path, 1, "no ephemeris lines")),

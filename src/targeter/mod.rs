@@ -47,7 +47,6 @@
 //! (no burn, or an empty tank) holding the solution, a compromise between goals a
 //! single control cannot meet together, or an iteration limit.
 
-pub mod config;
 pub mod corrector;
 pub mod evaluate;
 pub mod products;
@@ -65,10 +64,11 @@ use crate::propulsion::burn::ThrustDirection;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::{ApsisError, Result, SpacecraftState};
 
+use crate::schema::target::CorrectorMethod;
+use crate::schema::target::CorrectorSettings;
 /// The goal vocabulary is part of the problem-file schema (config floor, see
 /// [`crate::layers`]); re-exported here, where the targeter uses it.
-pub use crate::io::config::target::{ElementKind, Goal, GoalEpoch, GoalSpec, Placement};
-pub use corrector::{CorrectorMethod, CorrectorSettings};
+use crate::schema::target::{ElementKind, Goal, GoalEpoch, GoalSpec, Placement};
 pub use run::{run_target, run_target_in, TargetReport};
 
 #[derive(Debug, Clone)]

@@ -131,14 +131,14 @@ impl TrialIntegrator {
 
     /// Range checks (keys named `integrator.*` in `ctx`).
     pub fn validate(&self, ctx: &str) -> Result<()> {
-        use crate::io::limits;
+        use crate::check::limits;
         limits::REL_TOL.check_opt(ctx, "integrator.rel_tol", self.rel_tol)?;
         limits::ABS_TOL.check_opt(ctx, "integrator.abs_tol", self.abs_tol)?;
         limits::MAX_STEP_S.check_opt(ctx, "integrator.max_step_s", self.max_step_s)?;
         // The range of `[integrator] coast_step_s` without its "usual" warning above 20 s:
         // a trials' integrator exists to trade the millimetres of the defaults for speed,
         // and its agreement with the defaults is shown where a problem sets it.
-        let trial_coast_step_s = crate::io::check::Limits {
+        let trial_coast_step_s = crate::check::Limits {
             usual: None,
             ..limits::COAST_STEP_S
         };

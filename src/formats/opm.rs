@@ -11,7 +11,7 @@
 //! any frame of [`crate::frames::convert::StateFrame`] (`REF_FRAME` EME2000, GCRF/ICRF,
 //! ITRF/EarthFixed, TEME) with a covariance in one of those or in RTN
 //! (`COV_REF_FRAME`, default the state's frame); the values stay in their frames here
-//! and [`crate::io::od_input`] converts them to EME2000. Anything else is refused with
+//! and [`crate::schema::od_input`] converts them to EME2000. Anything else is refused with
 //! the file, the line and the keyword: a state in an unknown frame or time scale read
 //! as if it were EME2000/UTC would be wrong by kilometres without any visible symptom.
 //! XML OPMs (CCSDS 505.0-B, the NDM/XML schema) are read by [`Opm::parse`] too: their
@@ -311,9 +311,9 @@ impl Opm {
         render(self)
     }
 
-    /// Write atomically (see [`crate::io::atomic`]).
+    /// Write atomically (see [`crate::files::atomic`]).
     pub fn write(&self, path: &Path) -> Result<()> {
-        super::atomic::write_atomic_str(path, &self.render()?)
+        crate::files::atomic::write_atomic_str(path, &self.render()?)
     }
 }
 
@@ -892,7 +892,7 @@ impl Parser {
         // With every variance > 0 (checked per keyword), the matrix is positive
         // definite when every leading principal minor is > 0 (Sylvester's
         // criterion), which is when the Cholesky factorisation succeeds.
-        if let Err(e) = crate::mc::covariance::cholesky_lower(&c) {
+        if let Err(e) = crate::covariance::cholesky_lower(&c) {
             let detail = match e {
                 ApsisError::InvalidInput { value, .. } => value,
                 other => other.to_string(),
@@ -1068,7 +1068,7 @@ mod tests {
     const PAPER_VELOCITY_KMS: [f64; 3] = [7.46047, -1.35143, 0.685633];
     /// The paper's printed matrix, kept once in the Monte Carlo settings (its
     /// defaults are Appendix A's covariance, copied there from the paper).
-    const PAPER_COVARIANCE: [[f64; 6]; 6] = crate::mc::settings::APPENDIX_A_COVARIANCE_KM_KMS;
+    const PAPER_COVARIANCE: [[f64; 6]; 6] = crate::schema::montecarlo::APPENDIX_A_COVARIANCE_KM_KMS;
     /// The paper prints the matrix with one asymmetric pair (row 1 col 5
     /// 7.65902e-12, row 5 col 1 7.65901e-12): the OPM keeps the lower triangle,
     /// so the upper triangle read back may differ from the print by this much.

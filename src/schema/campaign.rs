@@ -24,10 +24,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::check::Limits;
-use crate::io::config::target::CorrectorSettings;
-use crate::io::limits;
+use crate::check::limits;
+use crate::check::Limits;
 use crate::propulsion::burn::BurnType;
+use crate::schema::target::CorrectorSettings;
 use crate::{ApsisError, Result};
 
 /// Which altitude a burn type controls, and at which apsis it is centred.
@@ -35,7 +35,7 @@ use crate::{ApsisError, Result};
 /// A posigrade or retrograde burn changes the orbit's energy most efficiently
 /// opposite the apsis it moves: a periapsis change is made at apoapsis and an
 /// apoapsis change at periapsis (paper, Section 2.3).
-pub use crate::orbit_measure::Apsis;
+use crate::orbit_measure::Apsis;
 
 /// The altitude a burn type controls (the other is left to follow).
 pub fn controlled_apsis(burn_type: BurnType) -> Apsis {
@@ -71,8 +71,8 @@ pub enum ApsisDefinition {
     Osculating,
 }
 
-fn default_goal_elements() -> crate::io::config::target::ElementKind {
-    crate::io::config::target::ElementKind::Measured
+fn default_goal_elements() -> crate::schema::target::ElementKind {
+    crate::schema::target::ElementKind::Measured
 }
 
 /// One burn of the campaign; a `[[campaign.burns]]` entry.
@@ -220,7 +220,7 @@ pub struct CampaignConfig {
     /// elements at cut-off, GMAT's `BrouwerMeanShort`: the paper's own convention, for
     /// reproducing its Table 2).
     #[serde(default = "default_goal_elements")]
-    pub goal_elements: crate::io::config::target::ElementKind,
+    pub goal_elements: crate::schema::target::ElementKind,
     /// Tolerance on the controlled altitude goal, km, > 0 (default 0.01).
     #[serde(default = "default_alt_tol")]
     pub altitude_tolerance_km: f64,
@@ -311,7 +311,7 @@ impl CampaignConfig {
             self.checkout_interval_s,
         )?;
         COAST_S.check_opt(ctx, "campaign.final_coast_s", self.final_coast_s)?;
-        if self.goal_elements == crate::io::config::target::ElementKind::Osculating {
+        if self.goal_elements == crate::schema::target::ElementKind::Osculating {
             return Err(ApsisError::invalid(
                 ctx,
                 "campaign.goal_elements",

@@ -165,9 +165,9 @@ pub struct DataFile {
 
 /// Size, SHA-256 and first line of a file (streamed: large files are fine).
 pub fn describe_data_file(path: &Path) -> Result<DataFile> {
-    // Embedded default files are described as they are read (`io::paths::read_bytes`).
+    // Embedded default files are described as they are read (`files::paths::read_bytes`).
     let mut file = std::io::Cursor::new(
-        crate::io::paths::read_bytes(path).map_err(|e| ApsisError::io(path, e))?,
+        crate::files::paths::read_bytes(path).map_err(|e| ApsisError::io(path, e))?,
     );
     let mut hasher = Sha256::default();
     let mut buffer = vec![0u8; 1 << 16];
@@ -333,7 +333,7 @@ impl Report {
         self
     }
 
-    /// Add a figure (an SVG document, e.g. from [`crate::io::plot`]).
+    /// Add a figure (an SVG document, e.g. from [`crate::report::plot`]).
     pub fn image(&mut self, alt: &str, file_name: &str, svg: &str) -> &mut Self {
         self.blocks.push(Block::Image {
             alt: alt.into(),
@@ -673,7 +673,7 @@ impl Report {
     }
 
     /// Write `<stem>.md`, `<stem>.html` and every figure's SVG file into `dir`,
-    /// each atomically (see [`crate::io::atomic`]).
+    /// each atomically (see [`crate::files::atomic`]).
     pub fn write(&self, dir: &Path, stem: &str) -> Result<()> {
         for block in &self.blocks {
             if let Block::Image { file_name, svg, .. } = block {
@@ -686,11 +686,14 @@ impl Report {
                         "must be a plain file name (written next to the report)",
                     ));
                 }
-                super::atomic::write_atomic_str(&dir.join(name), svg)?;
+                crate::files::atomic::write_atomic_str(&dir.join(name), svg)?;
             }
         }
-        super::atomic::write_atomic_str(&dir.join(format!("{stem}.md")), &self.to_markdown())?;
-        super::atomic::write_atomic_str(&dir.join(format!("{stem}.html")), &self.to_html())
+        crate::files::atomic::write_atomic_str(
+            &dir.join(format!("{stem}.md")),
+            &self.to_markdown(),
+        )?;
+        crate::files::atomic::write_atomic_str(&dir.join(format!("{stem}.html")), &self.to_html())
     }
 }
 
@@ -1279,7 +1282,8 @@ mod tests {
     #[test]
     fn html_with_a_real_plot_stays_balanced() {
         let svg =
-            crate::io::plot::convergence_svg("SCP", &[3.0, 2.0, 1.5], &[1e-1, 1e-4, 1e-9]).unwrap();
+            crate::report::plot::convergence_svg("SCP", &[3.0, 2.0, 1.5], &[1e-1, 1e-4, 1e-9])
+                .unwrap();
         let mut r = Report::new("Optimizer");
         r.image("Convergence", "convergence.svg", &svg);
         let html = r.to_html();

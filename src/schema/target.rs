@@ -15,8 +15,8 @@
 use hifitime::Epoch;
 use serde::{Deserialize, Serialize};
 
-use crate::io::check::Limits;
-use crate::io::limits;
+use crate::check::limits;
+use crate::check::Limits;
 use crate::propulsion::burn::{BurnType, ThrustDirection};
 use crate::{ApsisError, Result};
 

@@ -19,9 +19,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::check::{finite, positive, Limits};
-use crate::io::config::campaign::BandConfig;
-use crate::io::limits;
+use crate::check::limits;
+use crate::check::{finite, positive, Limits};
+use crate::schema::campaign::BandConfig;
 use crate::scp::{Curvature, ScpSettings};
 use crate::{ApsisError, Result};
 
@@ -412,7 +412,7 @@ impl OptimizerConfig {
             }
         }
         // A day of firing is far beyond any tank a LEO spacecraft carries.
-        crate::io::check::Limits::above(0.0, 86_400.0, "s").check(
+        crate::check::Limits::above(0.0, 86_400.0, "s").check(
             ctx,
             "optimizer.max_burn_s",
             self.max_burn_s,

@@ -17,8 +17,8 @@ const CONTEXT: &str = "[montecarlo]";
 ///
 /// The printed matrix is not exactly symmetric: element (5,1) (1-based) is
 /// 7.65901e-12 while (1,5) is 7.65902e-12, a rounding of the last printed digit.
-/// [`crate::mc::covariance::InitialStateSampler::new`] accepts asymmetries that small
-/// (see [`crate::mc::covariance::SYMMETRY_TOLERANCE`]) and uses the symmetric part
+/// [`crate::covariance::InitialStateSampler::new`] accepts asymmetries that small
+/// (see [`crate::covariance::SYMMETRY_TOLERANCE`]) and uses the symmetric part
 /// `(P + P^T) / 2`.
 pub const APPENDIX_A_COVARIANCE_KM_KMS: [[f64; 6]; 6] = [
     [
@@ -180,7 +180,7 @@ impl SpaceWeatherErrorSettings {
             ("space_weather.f107_scale_sigma", self.f107_scale_sigma),
             ("space_weather.ap_scale_sigma", self.ap_scale_sigma),
         ] {
-            crate::io::check::Limits::closed(0.0, 1.0, "").check(CONTEXT, field, v)?;
+            crate::check::Limits::closed(0.0, 1.0, "").check(CONTEXT, field, v)?;
         }
         Ok(())
     }
@@ -514,7 +514,7 @@ impl McSettings {
     /// sampler is built.
     pub fn validate(&self) -> Result<()> {
         check(self.trials >= 1, "trials", self.trials, "must be >= 1")?;
-        use crate::io::check::Limits;
+        use crate::check::Limits;
         Limits::closed(0.0, 100.0, "").check(
             CONTEXT,
             "initial_state.sigma_scale",
@@ -530,8 +530,8 @@ impl McSettings {
                 )?;
             }
         }
-        self.cd.validate("cd", crate::io::limits::CD)?;
-        self.cr.validate("cr", crate::io::limits::CR)?;
+        self.cd.validate("cd", crate::check::limits::CD)?;
+        self.cr.validate("cr", crate::check::limits::CR)?;
         let m = &self.maneuver_magnitude;
         // Execution errors: up to 1 km/s flat and 100 % of the planned burn.
         Limits::closed(0.0, 1.0, "km/s").check(
@@ -589,7 +589,7 @@ impl McSettings {
 impl CoefficientErrorSettings {
     /// `physical`: the coefficient's range in `[spacecraft]`; the nominal value, the
     /// biased mean and the spread must stay inside it.
-    fn validate(&self, name: &str, physical: crate::io::check::Limits) -> Result<()> {
+    fn validate(&self, name: &str, physical: crate::check::Limits) -> Result<()> {
         let f = |field: &str| format!("{name}.{field}");
         physical.check(CONTEXT, &f("nominal"), self.nominal)?;
         physical.check(
@@ -597,7 +597,7 @@ impl CoefficientErrorSettings {
             &f("nominal + mean_bias"),
             self.nominal + self.mean_bias,
         )?;
-        crate::io::check::Limits::closed(0.0, physical.max - physical.min, "").check(
+        crate::check::Limits::closed(0.0, physical.max - physical.min, "").check(
             CONTEXT,
             &f("sigma"),
             self.sigma,
@@ -670,7 +670,7 @@ pub fn parse_montecarlo_table(
         McSettings::from_toml_value(&models).map_err(|e| rename_settings_error(ctx, e))?;
     let s = &settings.initial_state;
     if s.enabled {
-        crate::mc::covariance::InitialStateSampler::new(&s.covariance_km_kms, s.sigma_scale)
+        crate::covariance::InitialStateSampler::new(&s.covariance_km_kms, s.sigma_scale)
             .map_err(|e| rename_settings_error(ctx, e))?;
     }
     Ok((settings, flow))

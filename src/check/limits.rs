@@ -3,9 +3,9 @@
 //! key, the value and the range; one outside the `usual` sub-range gets a warning.
 //!
 //! Foundation floor of [`crate::layers`]: every schema module checks against it;
-//! re-exported as `io::problem::limits`.
+//! re-exported as `schema::problem::limits`.
 
-use crate::io::check::{Limits, Slip, METRES_FOR_KM, M_S_FOR_KM_S};
+use crate::check::{Limits, Slip, METRES_FOR_KM, M_S_FOR_KM_S};
 
 /// kg written in grams.
 const GRAMS_FOR_KG: Slip = Slip {

@@ -3,9 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::io::check::Limits;
-use crate::io::config::campaign::ApsisDefinition;
-use crate::io::config::target::CorrectorSettings;
+use crate::check::Limits;
+use crate::schema::campaign::ApsisDefinition;
+use crate::schema::target::CorrectorSettings;
 use crate::{ApsisError, Result};
 
 /// The `[eol]` table.
@@ -80,7 +80,7 @@ impl EolConfig {
         // A deorbit lowers a LEO perigee: steps above 2000 km are not one (a step
         // list written in metres would ask for a perigee raise to 350000 km).
         const PERIGEE_STEP_KM: Limits =
-            Limits::closed(0.0, 2000.0, "km").slip(crate::io::check::METRES_FOR_KM);
+            Limits::closed(0.0, 2000.0, "km").slip(crate::check::METRES_FOR_KM);
         const ORBITS_BETWEEN_BURNS: Limits = Limits::closed(0.0, 1000.0, "orbits");
         if self.perigee_steps_km.is_empty() {
             return Err(ApsisError::invalid(

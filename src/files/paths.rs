@@ -70,7 +70,7 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
 /// Where a data path written in a problem file is found: an absolute path as it is,
 /// a relative one beside the problem file, then in the working folder (the first that
 /// exists); else a bundled path `data/...` as it is (served embedded), else the path
-/// as written. See [`crate::io::problem::Problem::resolve_path`].
+/// as written. See [`crate::schema::problem::Problem::resolve_path`].
 pub fn resolve_data_path(problem_file: &Path, p: &str) -> PathBuf {
     let path = PathBuf::from(p);
     if path.is_absolute() {

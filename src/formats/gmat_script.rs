@@ -39,7 +39,7 @@ use std::path::Path;
 use hifitime::Epoch;
 use nalgebra::Vector3;
 
-use crate::io::thrust_history::format_gmat_utc;
+use crate::formats::thrust_history::format_gmat_utc;
 use crate::propulsion::thruster::COEFFICIENT_COUNT;
 use crate::propulsion::{
     BurnType, PressureModel, PropulsionConfig, ScaleConvention, ThrusterConfig,
@@ -270,9 +270,9 @@ impl GmatScenario {
         Ok(s)
     }
 
-    /// Write the script atomically (see [`crate::io::atomic`]).
+    /// Write the script atomically (see [`crate::files::atomic`]).
     pub fn write(&self, path: &Path) -> Result<()> {
-        super::atomic::write_atomic_str(path, &self.render()?)
+        crate::files::atomic::write_atomic_str(path, &self.render()?)
     }
 
     fn signs_used(&self) -> Vec<BurnSign> {

@@ -10,6 +10,8 @@
 //! [`readable`] prints numbers in messages at a readable precision, so that a value of
 //! 1e308 is not spelt out in 309 digits.
 
+pub mod limits;
+
 use crate::{ApsisError, Result};
 
 /// A likely unit slip: a refused value times `factor` inside the limits gets `hint`.

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use hifitime::Epoch;
 use serde::{Deserialize, Serialize};
 
-pub use crate::io::check::{finite, non_negative, positive};
-pub use crate::io::limits;
-pub use crate::io::paths::{bundled_data, resolve_data_path};
+use crate::check::finite;
+use crate::check::limits;
+use crate::files::paths::resolve_data_path;
 use crate::{ApsisError, Result};
 
 /// A whole problem file. Which tables are required depends on the subcommand.
@@ -45,23 +45,23 @@ pub struct Problem {
     #[serde(default)]
     pub propulsion: Option<crate::propulsion::thruster::PropulsionConfig>,
     /// Single burn design (for `apsis target`). Default: none. See
-    /// [`crate::io::config::target::TargetConfig`].
+    /// [`crate::schema::target::TargetConfig`].
     #[serde(default)]
-    pub target: Option<crate::io::config::target::TargetConfig>,
+    pub target: Option<crate::schema::target::TargetConfig>,
     /// Campaign (for `apsis evaluate`, `apsis optimize`). Default: none. See
-    /// [`crate::io::config::campaign::CampaignConfig`].
+    /// [`crate::schema::campaign::CampaignConfig`].
     #[serde(default)]
-    pub campaign: Option<crate::io::config::campaign::CampaignConfig>,
+    pub campaign: Option<crate::schema::campaign::CampaignConfig>,
     /// End-of-life deorbit model (for `apsis eol`, and `evaluate`). Default: none
-    /// (the model's defaults). See [`crate::io::config::eol::EolConfig`].
+    /// (the model's defaults). See [`crate::schema::eol::EolConfig`].
     #[serde(default)]
-    pub eol: Option<crate::io::config::eol::EolConfig>,
+    pub eol: Option<crate::schema::eol::EolConfig>,
     /// Optimizer settings (for `apsis optimize`). Default: none. See
-    /// [`crate::optimize::config::OptimizerConfig`].
+    /// [`crate::schema::optimizer::OptimizerConfig`].
     #[serde(default)]
-    pub optimizer: Option<crate::optimize::config::OptimizerConfig>,
+    pub optimizer: Option<crate::schema::optimizer::OptimizerConfig>,
     /// Monte Carlo settings (for `apsis montecarlo`). Default: none. Kept untyped,
-    /// but checked against [`crate::io::config::montecarlo::McSettings`] by [`Problem::validate`].
+    /// but checked against [`crate::schema::montecarlo::McSettings`] by [`Problem::validate`].
     #[serde(default)]
     pub montecarlo: Option<toml::Value>,
     /// Where the file came from (not part of the schema).
@@ -111,7 +111,7 @@ impl SpacecraftConfig {
 }
 
 /// Initial state: Cartesian, Keplerian, apsis altitudes, a CCSDS OPM or a state
-/// interpolated from a CCSDS OEM ([`crate::io::od_input`]). After loading, the state is
+/// interpolated from a CCSDS OEM ([`crate::schema::od_input`]). After loading, the state is
 /// held here in EME2000 (`position_km`, `velocity_kms`, `frame = "EME2000"`) whatever
 /// its source, with its covariance in [`Self::resolved_covariance`].
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -147,7 +147,7 @@ pub struct InitialStateConfig {
     pub opm_maneuvers: Option<String>,
     /// The OPM maneuvers to execute (not part of the schema: set on loading).
     #[serde(skip)]
-    pub resolved_maneuvers: Vec<crate::io::opm::OpmManeuver>,
+    pub resolved_maneuvers: Vec<crate::formats::opm::OpmManeuver>,
     /// CCSDS OEM file: the state is interpolated at `epoch` (Lagrange, degree 7), in
     /// the OEM's frame. Default: none.
     #[serde(default)]
@@ -155,7 +155,7 @@ pub struct InitialStateConfig {
     /// Covariance of the state (`frame`, `matrix_km_kms`); also the Monte Carlo's
     /// initial-state covariance. Default: none (an OPM's own covariance is used).
     #[serde(default)]
-    pub covariance: Option<crate::io::od_input::StateCovarianceConfig>,
+    pub covariance: Option<crate::schema::od_input::StateCovarianceConfig>,
     /// The covariance in EME2000, km and km/s, from `covariance` or the OPM (not part
     /// of the schema: set on loading).
     #[serde(skip)]
@@ -362,7 +362,7 @@ pub struct IntegratorConfig {
 }
 
 /// The integrator of coasts (`integrator.coast_method`), defined with the propagator.
-pub use crate::propagate::CoastMethod;
+use crate::propagate::CoastMethod;
 
 impl Default for IntegratorConfig {
     fn default() -> Self {
@@ -448,10 +448,10 @@ impl Problem {
 
     /// Read the initial state from its source (OPM, OEM, a frame other than EME2000)
     /// and hold it in the inline EME2000 form, with its covariance
-    /// ([`crate::io::od_input::resolve`]).
+    /// ([`crate::schema::od_input::resolve`]).
     pub fn resolve_initial_state(&mut self) -> Result<()> {
         let st = &self.initial_state;
-        let src = crate::io::od_input::StateSource {
+        let src = crate::schema::od_input::StateSource {
             problem_file: &self.source_path,
             frame: &st.frame,
             epoch: &st.epoch,
@@ -468,10 +468,10 @@ impl Problem {
             return Ok(());
         }
         let source = &self.source_path;
-        let resolved = crate::io::od_input::resolve(&src, &|p| resolve_data_path(source, p))?;
+        let resolved = crate::schema::od_input::resolve(&src, &|p| resolve_data_path(source, p))?;
         if let (Some(sc), Some(f)) = (&resolved.opm_spacecraft, &st.opm) {
             let s = &self.spacecraft;
-            crate::io::od_input::check_opm_spacecraft(
+            crate::schema::od_input::check_opm_spacecraft(
                 &self.source_path.display().to_string(),
                 f,
                 sc,
@@ -485,7 +485,7 @@ impl Problem {
             )?;
         }
         let st = &mut self.initial_state;
-        st.epoch = crate::io::od_input::format_epoch(resolved.epoch);
+        st.epoch = crate::schema::od_input::format_epoch(resolved.epoch);
         if let Some((r, v)) = resolved.cartesian {
             st.position_km = Some(r);
             st.velocity_kms = Some(v);
@@ -909,10 +909,11 @@ impl Problem {
         &self,
         ctx: &str,
         system: &crate::propulsion::thruster::PropulsionSystem,
-        c: &crate::io::config::campaign::CampaignConfig,
+        c: &crate::schema::campaign::CampaignConfig,
     ) -> Result<()> {
         use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
-        use crate::io::config::campaign::{controlled_apsis, Apsis};
+        use crate::orbit_measure::Apsis;
+        use crate::schema::campaign::controlled_apsis;
         let Some((mut rp_km, mut ra_km)) = self.initial_apsides_km() else {
             return Ok(());
         };
@@ -1062,7 +1063,7 @@ pub const MAX_DESCRIPTION_CHARS: usize = 10_000;
 pub const MAX_CAMPAIGN_BURNS: usize = 1000;
 
 /// Keys only the campaign study's `[montecarlo]` table has
-/// ([`crate::io::config::montecarlo_campaign::CampaignMcSettings`], `apsis montecarlo --campaign`).
+/// ([`crate::schema::montecarlo_campaign::CampaignMcSettings`], `apsis montecarlo --campaign`).
 const CAMPAIGN_MC_KEYS: [&str; 5] = [
     "thrust_scale",
     "calibration",
@@ -1074,8 +1075,8 @@ const CAMPAIGN_MC_KEYS: [&str; 5] = [
 /// Check the `[montecarlo]` table (kept untyped in [`Problem`] because two studies
 /// read it): unknown keys and ranges, and, for the single-burn study, a symmetric
 /// positive-definite covariance. A table with a campaign-only key is checked as
-/// the campaign study's ([`crate::io::config::montecarlo_campaign::CampaignMcSettings`]), any other
-/// as the single-burn study's ([`crate::io::config::montecarlo::McSettings`] plus its
+/// the campaign study's ([`crate::schema::montecarlo_campaign::CampaignMcSettings`]), any other
+/// as the single-burn study's ([`crate::schema::montecarlo::McSettings`] plus its
 /// `[montecarlo.flow]`); a table with only the keys both share may be either.
 fn validate_montecarlo(
     ctx: &str,
@@ -1096,7 +1097,7 @@ fn validate_montecarlo(
 }
 
 fn validate_single_burn_montecarlo(ctx: &str, value: &toml::Value) -> Result<()> {
-    crate::io::config::montecarlo::parse_montecarlo_table(ctx, value).map(|_| ())
+    crate::schema::montecarlo::parse_montecarlo_table(ctx, value).map(|_| ())
 }
 
 fn validate_campaign_montecarlo(
@@ -1104,7 +1105,7 @@ fn validate_campaign_montecarlo(
     value: &toml::Value,
     campaign_burns: Option<usize>,
 ) -> Result<()> {
-    let settings: crate::io::config::montecarlo_campaign::CampaignMcSettings =
+    let settings: crate::schema::montecarlo_campaign::CampaignMcSettings =
         value.clone().try_into().map_err(|e: toml::de::Error| {
             ApsisError::invalid(ctx, "montecarlo", "(table)", e.to_string())
         })?;
@@ -1112,7 +1113,7 @@ fn validate_campaign_montecarlo(
     // the other ranges can be checked (the campaign study refuses such a file).
     settings
         .validate(campaign_burns.unwrap_or(usize::MAX))
-        .map_err(|e| crate::io::config::montecarlo::rename_settings_error(ctx, e))?;
+        .map_err(|e| crate::schema::montecarlo::rename_settings_error(ctx, e))?;
     Ok(())
 }
 
@@ -1167,7 +1168,7 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
     ApsisError::parse(
         path,
         line,
-        crate::io::check::readable(&format!("{key_note}{}{quoted}", e.message())),
+        crate::check::readable(&format!("{key_note}{}{quoted}", e.message())),
     )
 }
 

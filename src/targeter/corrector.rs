@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use super::TargetIteration;
 /// The `[target.corrector]` settings live with the problem-file schema.
-pub use crate::io::config::target::{CorrectorMethod, CorrectorSettings};
+use crate::schema::target::CorrectorMethod;
 use crate::{ApsisError, Result};
 
 /// One control of the corrector.

@@ -2,7 +2,7 @@
 //! the finite burn is achieved, a thrust history file is generated for the
 //! operations team"): the GMAT thrust history file, the predicted ephemeris as a
 //! CCSDS OEM, and a burn summary in JSON and Markdown. Every file is written
-//! atomically ([`crate::io::atomic`]).
+//! atomically ([`crate::files::atomic`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use hifitime::Duration;
 
 use super::run::TargetReport;
-use crate::io::atomic::write_atomic_str;
-use crate::io::oem::{render_oem, OemMeta};
-use crate::io::thrust_history::{
+use crate::files::atomic::write_atomic_str;
+use crate::formats::oem::{render_oem, OemMeta};
+use crate::formats::thrust_history::{
     Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
 };
 use crate::propagate::BurnExecution;
@@ -112,7 +112,7 @@ pub fn render_markdown(report: &TargetReport) -> String {
     let _ = writeln!(
         s,
         "{}\n",
-        crate::io::report::status_line(status, &report.message)
+        crate::report::document::status_line(status, &report.message)
     );
     let _ = writeln!(s, "| Quantity | Value |\n|---|---|");
     for (k, v) in [

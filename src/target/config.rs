@@ -1,4 +1,0 @@
-//! The `[target]` table of a problem file. The schema lives in the config floor,
-//! [`crate::io::config::target`] (see [`crate::layers`]); this path re-exports it.
-
-pub use crate::io::config::target::*;
