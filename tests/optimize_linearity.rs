@@ -20,7 +20,7 @@
 
 use std::path::Path;
 
-use apsis::optimize::{self, problem::CampaignProblem, seed};
+use apsis::optimize::{self, program::CampaignProblem, seed};
 use apsis::schema::problem::Problem;
 use apsis::scp::ScpProblem;
 use rayon::prelude::*;

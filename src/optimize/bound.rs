@@ -329,7 +329,7 @@ pub fn max_exhaust_velocity_m_s(
 /// The bound for a campaign of `model` from `start` to `target`; `burns` (if any) give the durations for the finite-burn term and
 /// `template_steps` the template's intermediate orbits.
 pub fn lower_bound(
-    model: &super::problem::CampaignModel,
+    model: &super::model::CampaignModel,
     start: &MeanApsides,
     target: &MeanApsides,
     burns: &[BurnRecord],
@@ -522,7 +522,7 @@ fn kick(s: &SpacecraftState, dv_m_s: f64, c_m_s: f64) -> SpacecraftState {
 /// hundredths of a m/s. It is one feasible impulsive plan (impulses at the mean apsides),
 /// not the impulsive optimum, and so not a bound (module docs); it is reported for reference.
 pub fn full_model_impulsive(
-    model: &super::problem::CampaignModel,
+    model: &super::model::CampaignModel,
     target: &super::problem::TargetOrbit,
 ) -> Result<Vec<FullModelTransfer>> {
     use crate::orbit_measure::next_measured_apsis;
@@ -767,7 +767,7 @@ impl DragModel {
     /// inclination near `start_inc_rad` (the start's, to the true equator; below).
     pub fn work_bound(
         &self,
-        model: &super::problem::CampaignModel,
+        model: &super::model::CampaignModel,
         start_inc_rad: f64,
         window_s: f64,
     ) -> Result<DragWork> {
@@ -832,7 +832,7 @@ pub struct JacobiBound {
 /// The Jacobi bound of a campaign of `model` (module docs, "Jacobi bound"), with
 /// `exhaust_velocity_m_s` the largest exhaust velocity over the campaign's fuel range.
 pub fn jacobi_bound(
-    model: &super::problem::CampaignModel,
+    model: &super::model::CampaignModel,
     field: &JacobiField,
     surface: &SurfaceForces,
     exhaust_velocity_m_s: f64,

@@ -96,7 +96,8 @@
 use nalgebra::{DMatrix, SMatrix, Vector3};
 
 use super::plan::DURATION_UNIT_S;
-use super::problem::{CampaignModel, CampaignRun};
+use super::model::CampaignModel;
+use super::problem::CampaignRun;
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::MeanApsides;
 use crate::orbit_measure::MeanOrbit;

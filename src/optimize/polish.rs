@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::plan::{controlled_apsis, Plan};
-use super::problem::{CampaignModel, CampaignRun};
+use super::model::CampaignModel;
+use super::problem::CampaignRun;
 use super::*;
 use crate::orbit_measure::Apsis;
 use crate::{Result, SpacecraftState};

@@ -117,6 +117,7 @@ use crate::{ApsisError, Result};
 
 use super::plan::{burn_apsis, DURATION_UNIT_S};
 use super::problem::{CampaignRun, DeorbitModel};
+use std::sync::Arc;
 
 /// The standard normal CDF `Phi(x)`: the series `1/2 + phi(x) sum x^(2n+1) / (2n+1)!!`
 /// (Abramowitz & Stegun 26.2.11, all terms positive, so no cancellation in the sum) for
@@ -618,6 +619,37 @@ pub fn lincov(
     })
 }
 
+
+/// The end-of-life reserve requirement.
+#[derive(Debug, Clone)]
+pub struct ReserveSpec {
+    /// Usable fuel that must remain after the deorbit, kg (paper: 9).
+    pub reserve_kg: f64,
+    /// Fuel that can never be used (residuals), kg.
+    pub unusable_fuel_kg: f64,
+    /// The deorbit fuel model used in the loop.
+    pub deorbit: Arc<dyn DeorbitModel>,
+    /// The reserve must hold with a probability (`[optimizer] reserve_probability`,
+    /// [`ChanceConstraint`]); `None`: deterministic.
+    pub chance: Option<Arc<ChanceConstraint>>,
+}
+
+impl ReserveSpec {
+    /// The margin a run needs: the reserve, plus `z_p sd` of its linear-covariance
+    /// margin under a chance constraint (module docs).
+    pub fn required_margin_kg(&self, run: &CampaignRun) -> Result<f64> {
+        Ok(self.reserve_kg + self.back_off_kg(run)?)
+    }
+
+    /// `z_p sd` of the run's margin (0 without a chance constraint), kg.
+    pub fn back_off_kg(&self, run: &CampaignRun) -> Result<f64> {
+        match &self.chance {
+            Some(c) => Ok(c.z * c.of_run(run, self)?.margin_sigma_kg),
+            None => Ok(0.0),
+        }
+    }
+}
+
 /// The chance constraint of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ChanceConstraint {
@@ -696,7 +728,7 @@ impl ChanceConstraint {
     pub fn of_run(
         &self,
         run: &CampaignRun,
-        reserve: &super::problem::ReserveSpec,
+        reserve: &ReserveSpec,
     ) -> Result<LinCov> {
         let lines = self.lines(run);
         lincov(
@@ -717,7 +749,7 @@ impl ChanceConstraint {
     pub fn jacobian(
         &self,
         run: &CampaignRun,
-        reserve: &super::problem::ReserveSpec,
+        reserve: &ReserveSpec,
     ) -> Result<nalgebra::DMatrix<f64>> {
         let lines = self.lines(run);
         let n = lines.len();

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use super::plan::Plan;
 use super::polish::{corrector_settings, polish_plan, PolishRecord};
-use super::problem::{CampaignModel, CampaignProblem, CampaignRun, ImpulsiveDeorbit};
+use super::model::CampaignModel;
+use super::problem::{CampaignRun, ImpulsiveDeorbit};
+use super::program::CampaignProblem;
 use super::status::statement;
 use super::{progress, screen, seed, verify, Setup, Verification};
 use crate::eol::EolReport;

@@ -32,7 +32,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::bound::JacobiBound;
-use super::problem::CampaignModel;
+use super::model::CampaignModel;
 use super::Setup;
 use crate::constants::MU_EARTH_KM3S2;
 use crate::elements::mean::{mean_elements, mean_to_osculating, BrouwerModel, MeanElements};

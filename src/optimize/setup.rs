@@ -6,7 +6,9 @@ use std::sync::Arc;
 use hifitime::Duration;
 
 use super::plan::{controlled_apsis, seconds_between, Plan};
-use super::problem::{Band, CampaignModel, ImpulsiveDeorbit, ReserveSpec, Scaling, TargetOrbit};
+use super::model::CampaignModel;
+use super::problem::{Band, ImpulsiveDeorbit, Scaling, TargetOrbit};
+use super::robust::ReserveSpec;
 use super::seed::{DurationLimits, Template, TemplateBurn};
 use super::*;
 use crate::eol::{EolContext, EolReport};

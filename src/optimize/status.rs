@@ -4,7 +4,8 @@
 //! status with the re-simulated final plan so that the statement, the exit code and the
 //! report's `constraint_violations` never disagree.
 
-use super::problem::{CampaignProblem, CampaignRun, Scaling};
+use super::problem::{CampaignRun, Scaling};
+use super::program::CampaignProblem;
 use super::{Optimized, Setup};
 use crate::campaign::report::CampaignReport;
 use crate::eol::EolReport;

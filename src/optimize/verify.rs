@@ -105,9 +105,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::plan::{controlled_apsis, Plan};
-use super::problem::{
-    CampaignModel, CampaignProblem, CampaignRun, FEASIBILITY_FRACTION_OF_TOLERANCE,
-};
+use super::model::CampaignModel;
+use super::problem::{CampaignRun, FEASIBILITY_FRACTION_OF_TOLERANCE};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::Apsis;
 use crate::orbit_measure::{self, MeanOrbit};
@@ -754,17 +753,18 @@ fn against_chain(
 }
 
 /// The gate on a candidate iterate `p` of `problem`: checks 1 and 2 (module docs).
+///
+/// `plan` is the candidate's plan and `chain` the loop's simulation of it (the engine's
+/// [`super::program::CampaignProblem::run`], with its segment cache); the re-flight runs
+/// beside it.
 pub fn verify_iterate(
-    problem: &CampaignProblem,
+    model: &CampaignModel,
     settings: &VerifySettings,
-    p: &[f64],
+    plan: &Plan,
+    chain: impl FnOnce() -> Result<CampaignRun> + Send,
 ) -> Result<Verification> {
-    let plan = problem.plan.with_vector(p);
-    let (chained, f) = rayon::join(
-        || problem.run(p),
-        || reflight(&problem.model, &plan, Level::Iterate),
-    );
-    Ok(against_chain(&problem.model, settings, &chained?, &f?)?.0)
+    let (chained, f) = rayon::join(chain, || reflight(model, plan, Level::Iterate));
+    Ok(against_chain(model, settings, &chained?, &f?)?.0)
 }
 
 /// The whole verification of a plan that claims the stated goals: checks 1 to 5 (module
