@@ -5,8 +5,8 @@ use clap::Parser;
 fn main() {
     let cli = apsis::cli::Cli::parse();
     let code = match apsis::cli::run(cli) {
-        Ok(apsis::cli::Outcome::Success) => 0,
-        Ok(apsis::cli::Outcome::GoalNotMet) => 1,
+        Ok(apsis::commands::Outcome::Success) => 0,
+        Ok(apsis::commands::Outcome::GoalNotMet) => 1,
         Err(e) => {
             eprintln!("error: {e}");
             apsis::cli::exit_code_for(&e)

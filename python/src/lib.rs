@@ -3,8 +3,8 @@
 //! PyO3 bindings of the apsis library (issue 27): every command of the `apsis` binary
 //! as a function that returns what the command's `--format json` prints, as Python
 //! dicts, with the bulk data (ephemeris, Monte Carlo trials) as NumPy arrays. The
-//! functions call the same library entry points as `src/cli` (`cli::report_json`,
-//! `cli::propagate_json`, `cli::optimize_verified`, the runners in `commands/`,
+//! functions call the same library entry points as `src/cli` (`commands::report_json`,
+//! `commands::propagate::propagate_json`, `commands::optimize::optimize_verified`, the runners in `commands/`,
 //! `target`, `campaign`, `mc`), so a result is the command line's, not a second
 //! implementation of it.
 //!
@@ -705,7 +705,7 @@ fn propagate(
             apsis::frames::convert::StateFrame::Eme2000,
         )?;
         Ok(Outcome {
-            json: apsis::cli::propagate_json(&report)?,
+            json: apsis::commands::propagate::propagate_json(&report)?,
             arrays: Arrays::Ephemeris(samples),
         })
     })
@@ -723,7 +723,7 @@ fn run_report<R: serde::Serialize + 'static>(
     let p = load_rs(problem, None)?;
     run_command(py, output, progress, false, move |job| {
         Ok(Outcome {
-            json: apsis::cli::report_json(&runner(&p, &job.out)?)?,
+            json: apsis::commands::report_json(&runner(&p, &job.out)?)?,
             arrays: Arrays::None,
         })
     })
@@ -790,17 +790,17 @@ fn optimize(
     run_command(py, output, progress, true, move |job| {
         let observer = job.optimizer_observer();
         let json = if calibration_trade {
-            apsis::cli::report_json(
+            apsis::commands::report_json(
                 &apsis::optimize::calibration::run_calibration_trade_observed(
                     &p, &job.out, observer,
                 )?,
             )?
         } else if trade {
-            apsis::cli::report_json(&apsis::optimize::trade::run_trade_observed(
+            apsis::commands::report_json(&apsis::optimize::trade::run_trade_observed(
                 &p, &job.out, observer,
             )?)?
         } else {
-            apsis::cli::report_json(&apsis::cli::optimize_verified(
+            apsis::commands::report_json(&apsis::commands::optimize::optimize_verified(
                 &p, &job.out, observer, true, None,
             )?)?
         };
@@ -853,7 +853,7 @@ fn montecarlo(
                 apsis::commands::campaign_mc::run(&p, &plans, compare, &job.out, &overrides)?;
             let csv = job.out.join("campaign_trials.csv");
             return Ok(Outcome {
-                json: apsis::cli::report_json(&outcome)?,
+                json: apsis::commands::report_json(&outcome)?,
                 arrays: if csv.is_file() {
                     read_trials(&csv)?
                 } else {
@@ -869,7 +869,7 @@ fn montecarlo(
             _ => "trials.csv".to_string(),
         };
         Ok(Outcome {
-            json: apsis::cli::report_json(&report)?,
+            json: apsis::commands::report_json(&report)?,
             arrays: read_trials(&job.out.join(csv))?,
         })
     })
@@ -890,7 +890,7 @@ fn montecarlo_merge(
     run_command(py, output, None, false, move |job| {
         let report = apsis::mc::flow::run_montecarlo_merge(&files, &job.out, p.as_ref())?;
         Ok(Outcome {
-            json: apsis::cli::report_json(&report)?,
+            json: apsis::commands::report_json(&report)?,
             arrays: read_trials(&job.out.join("trials.csv"))?,
         })
     })

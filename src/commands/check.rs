@@ -12,6 +12,8 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use super::output::print_out;
+use super::{Common, Format, Outcome};
 use crate::schema::problem::Problem;
 use crate::{ApsisError, Result};
 
@@ -80,6 +82,30 @@ impl CheckReport {
 pub fn check_file(path: &Path) -> Result<CheckReport> {
     let text = std::fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
     Ok(check_text(&text, path))
+}
+
+/// `apsis check FILE`: print the report (`--format json`, else text); a file with
+/// errors is bad input (exit 2).
+pub fn run(common: &Common, file: &Path) -> Result<Outcome> {
+    let report = check_file(file)?;
+    match common.format {
+        Format::Json => print_out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&report)
+                .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+        )),
+        _ => print_out(&report.to_text()),
+    }
+    if report.errors.is_empty() {
+        Ok(Outcome::Success)
+    } else {
+        Err(crate::ApsisError::invalid(
+            file.display().to_string(),
+            "(problem file)",
+            format!("{} error(s)", report.errors.len()),
+            "listed above",
+        ))
+    }
 }
 
 /// Check problem text; `path` names it and anchors relative paths.

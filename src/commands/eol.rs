@@ -8,9 +8,34 @@
 
 use std::path::Path;
 
+use super::output::{emit, load, log_run, PlotSnapshot, RunClock, RunReport};
+use super::progress::Spinner;
+use super::{summary, Common, Outcome};
 use crate::eol::{run_eol_from_initial_orbit, write_products, EolReport};
 use crate::schema::problem::Problem;
 use crate::Result;
+
+/// `apsis eol FILE`: the budget, its products and review report; exit 1 when the
+/// reserve is not met.
+pub fn run(common: &Common, file: &Path) -> Result<Outcome> {
+    let clock = RunClock::start();
+    let (problem, out) = load(common, file)?;
+    let before = PlotSnapshot::of(&out);
+    let spinner = Spinner::start(common, "designing the reentry burns");
+    let report = run_eol(&problem, &out)?;
+    spinner.finish();
+    let md = crate::eol::markdown(&report);
+    let review = RunReport::of(&problem, "eol", &summary::eol(&report));
+    review.write(&md, &out, &before)?;
+    let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
+    emit(common, &report, &md, &csv, &out)?;
+    log_run(&out, "eol", &problem, clock);
+    Ok(if report.reserve_met {
+        Outcome::Success
+    } else {
+        Outcome::GoalNotMet
+    })
+}
 
 /// `apsis eol FILE`: writes `eol.json` and `eol.md` into `out_dir`.
 pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {

@@ -4,6 +4,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::output::{emit, load_output, log_run, print_out, RunClock};
+use super::progress::Spinner;
+use super::{Common, Format, Outcome};
 use crate::constants::MU_EARTH_KM3S2;
 use crate::elements::kepler::KeplerianElements;
 use crate::elements::mean::mean_elements;
@@ -250,6 +253,40 @@ impl PropagateReport {
         ));
         s
     }
+}
+
+/// `apsis propagate FILE [--frame F]`: the ephemeris, the summaries and the review
+/// report into the output folder; prints the summary (`--format json`: the report with
+/// its final state spelled `final`).
+pub fn run(
+    common: &Common,
+    file: &Path,
+    frame: crate::frames::convert::StateFrame,
+) -> Result<Outcome> {
+    let clock = RunClock::start();
+    // The one command that flies an OPM's own maneuvers.
+    let (problem, out) = load_output(common, crate::schema::problem::Problem::from_file(file)?)?;
+    let spinner = Spinner::start(common, "propagating");
+    let report = run_propagate_in(&problem, &out, frame)?;
+    spinner.finish();
+    let csv_path = out.join("ephemeris.csv");
+    let csv =
+        std::fs::read_to_string(&csv_path).map_err(|e| crate::ApsisError::io(&csv_path, e))?;
+    match common.format {
+        Format::Json => print_out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&propagate_json(&report)?)
+                .map_err(|e| crate::ApsisError::Numerical(format!("JSON output: {e}")))?
+        )),
+        _ => emit(common, &report, &report.to_markdown(), &csv, &out)?,
+    }
+    log_run(&out, "propagate", &problem, clock);
+    Ok(Outcome::Success)
+}
+
+/// [`super::report_json`] of `apsis propagate` (whose report spells its final state `final`).
+pub fn propagate_json(report: &PropagateReport) -> Result<serde_json::Value> {
+    super::report_json(&FinalKey(report))
 }
 
 /// Run `apsis propagate` on a problem, writing an OEM and a CSV ephemeris to `out_dir`.
