@@ -105,12 +105,56 @@ pub fn state_frame(ctx: &str, name: &str) -> Result<StateFrame> {
     })
 }
 
+/// A state located in its own frame, before the conversion to EME2000.
+struct FramedState {
+    epoch: Epoch,
+    frame: StateFrame,
+    r: Vector3<f64>,
+    v: Vector3<f64>,
+    covariance: Option<(CovarianceFrame, Matrix6<f64>)>,
+    opm_spacecraft: Option<OpmSpacecraft>,
+    description: String,
+}
+
 /// Resolve the initial state (module docs). `resolve_path` finds a file the problem names.
 pub fn resolve(
     src: &StateSource<'_>,
     resolve_path: &dyn Fn(&str) -> PathBuf,
 ) -> Result<ResolvedState> {
     let ctx = src.problem_file.display().to_string();
+    check_one_form(src, &ctx)?;
+    if src.opm_maneuvers.is_some() && src.opm.is_none() {
+        return Err(invalid(
+            &ctx,
+            "initial_state.opm_maneuvers",
+            src.opm_maneuvers.unwrap_or_default(),
+            "applies to an OPM initial state (initial_state.opm) only",
+        ));
+    }
+    let mut maneuvers = Vec::new();
+    let state = if let Some(f) = src.opm {
+        let (state, m) = from_opm(src, &ctx, f, resolve_path)?;
+        maneuvers = m;
+        state
+    } else {
+        match from_inline(src, &ctx, resolve_path)? {
+            Ok(state) => state,
+            Err(elements) => return Ok(elements),
+        }
+    };
+    if src.opm.is_some() && src.covariance.is_some() {
+        return Err(invalid(
+            &ctx,
+            "initial_state.covariance",
+            "(table)",
+            "the OPM's own covariance is used: give one or the other",
+        ));
+    }
+    to_eme2000(src, resolve_path, state, maneuvers)
+}
+
+/// Exactly one state form is given.
+fn check_one_form(src: &StateSource<'_>, ctx: &str) -> Result<()> {
     let given = [
         src.cartesian.is_some(),
         src.elements,
@@ -122,180 +166,223 @@ pub fn resolve(
     .count();
     if given != 1 {
         return Err(invalid(
-            &ctx,
+            ctx,
             "initial_state",
             format!("{given} state forms"),
             "give exactly one of position_km + velocity_kms, [initial_state.keplerian], \
              [initial_state.apsides], opm = \"FILE\" or oem = \"FILE\" (with epoch)",
         ));
     }
-    let earth = |frame: StateFrame| -> Result<Option<EarthOrientation>> {
-        if !frame.is_earth_fixed() {
-            return Ok(None);
-        }
-        Ok(Some(EarthOrientation::new(eop_table(src, resolve_path)?)))
-    };
-    if src.opm_maneuvers.is_some() && src.opm.is_none() {
+    Ok(())
+}
+
+/// The state, covariance and spacecraft of the OPM `f`, and the maneuvers to execute.
+fn from_opm(
+    src: &StateSource<'_>,
+    ctx: &str,
+    f: &str,
+    resolve_path: &dyn Fn(&str) -> PathBuf,
+) -> Result<(FramedState, Vec<crate::formats::opm::OpmManeuver>)> {
+    if !src.epoch.is_empty() {
         return Err(invalid(
-            &ctx,
-            "initial_state.opm_maneuvers",
-            src.opm_maneuvers.unwrap_or_default(),
-            "applies to an OPM initial state (initial_state.opm) only",
+            ctx,
+            "initial_state.epoch",
+            src.epoch,
+            "the OPM gives the epoch: leave initial_state.epoch out",
         ));
     }
-    let mut maneuvers = Vec::new();
-    let (epoch, frame, r, v, covariance, opm_spacecraft, description) = if let Some(f) = src.opm {
-        if !src.epoch.is_empty() {
+    let path = resolve_path(f);
+    let opm = Opm::read(&path).map_err(|e| invalid(ctx, "initial_state.opm", f, e.to_string()))?;
+    let maneuvers = opm_maneuvers(src, ctx, f, &opm)?;
+    let cov = opm.covariance.map(|c| (opm.cov_ref_frame, c));
+    let description = format!(
+        "CCSDS OPM `{}` ({} {}, REF_FRAME {}{})",
+        path.display(),
+        opm.object_name,
+        opm.object_id,
+        opm.ref_frame,
+        match &cov {
+            Some((fr, _)) => format!(", covariance in {}", fr.ccsds_name()),
+            None => ", no covariance".into(),
+        }
+    );
+    let state = FramedState {
+        epoch: opm.epoch,
+        frame: opm.ref_frame,
+        r: opm.position_km,
+        v: opm.velocity_kms,
+        covariance: cov,
+        opm_spacecraft: Some(opm.spacecraft),
+        description,
+    };
+    Ok((state, maneuvers))
+}
+
+/// What `initial_state.opm_maneuvers` makes of the OPM's maneuvers: all of them in time
+/// order (`"execute"`), none (`"ignore"`), or an error when the OPM holds some and the
+/// key is not given.
+fn opm_maneuvers(
+    src: &StateSource<'_>,
+    ctx: &str,
+    f: &str,
+    opm: &Opm,
+) -> Result<Vec<crate::formats::opm::OpmManeuver>> {
+    Ok(match (src.opm_maneuvers, opm.maneuvers.first()) {
+        (Some("execute"), _) => {
+            let mut m = opm.maneuvers.clone();
+            m.sort_by(|a, b| a.epoch_ignition.cmp(&b.epoch_ignition));
+            m
+        }
+        (Some("ignore"), _) => Vec::new(),
+        (Some(other), _) => {
             return Err(invalid(
-                &ctx,
-                "initial_state.epoch",
-                src.epoch,
-                "the OPM gives the epoch: leave initial_state.epoch out",
+                ctx,
+                "initial_state.opm_maneuvers",
+                other,
+                "must be \"execute\" (propagate flies the OPM's maneuvers) or \"ignore\"",
+            ))
+        }
+        (None, Some(m)) => {
+            return Err(invalid(
+                ctx,
+                "initial_state.opm",
+                f,
+                format!(
+                    "the OPM holds {} maneuver(s) (first at {}): say what to do with them, \
+                     initial_state.opm_maneuvers = \"execute\" (`apsis propagate` flies them) \
+                     or \"ignore\" (the state only; apsis designs its own burns)",
+                    opm.maneuvers.len(),
+                    crate::time::format_iso_utc(m.epoch_ignition)
+                ),
             ));
         }
+        (None, None) => Vec::new(),
+    })
+}
+
+/// The inline forms and the OEM: `Ok(Ok(state))` for a Cartesian state (inline or
+/// interpolated from the OEM), `Ok(Err(resolved))` for the element forms, which are
+/// EME2000 and converted to Cartesian later.
+fn from_inline(
+    src: &StateSource<'_>,
+    ctx: &str,
+    resolve_path: &dyn Fn(&str) -> PathBuf,
+) -> Result<std::result::Result<FramedState, ResolvedState>> {
+    if src.epoch.is_empty() {
+        return Err(invalid(
+            ctx,
+            "initial_state.epoch",
+            "missing",
+            "missing field `epoch`: give the epoch of the state (an OPM gives its own)",
+        ));
+    }
+    let epoch = crate::time::parse_epoch(src.epoch)
+        .map_err(|e| invalid(ctx, "initial_state.epoch", src.epoch, e.reason()))?;
+    let frame = state_frame(ctx, src.frame)?;
+    let (r, v, frame, description) = if let Some(f) = src.oem {
         let path = resolve_path(f);
-        let opm =
-            Opm::read(&path).map_err(|e| invalid(&ctx, "initial_state.opm", f, e.to_string()))?;
-        maneuvers = match (src.opm_maneuvers, opm.maneuvers.first()) {
-            (Some("execute"), _) => {
-                let mut m = opm.maneuvers.clone();
-                m.sort_by(|a, b| a.epoch_ignition.cmp(&b.epoch_ignition));
-                m
-            }
-            (Some("ignore"), _) => Vec::new(),
-            (Some(other), _) => {
-                return Err(invalid(
-                    &ctx,
-                    "initial_state.opm_maneuvers",
-                    other,
-                    "must be \"execute\" (propagate flies the OPM's maneuvers) or \"ignore\"",
-                ))
-            }
-            (None, Some(m)) => {
-                return Err(invalid(
-                    &ctx,
-                    "initial_state.opm",
-                    f,
-                    format!(
-                        "the OPM holds {} maneuver(s) (first at {}): say what to do with them, \
-                         initial_state.opm_maneuvers = \"execute\" (`apsis propagate` flies them) \
-                         or \"ignore\" (the state only; apsis designs its own burns)",
-                        opm.maneuvers.len(),
-                        crate::time::format_iso_utc(m.epoch_ignition)
-                    ),
-                ));
-            }
-            (None, None) => Vec::new(),
-        };
-        let cov = opm.covariance.map(|c| (opm.cov_ref_frame, c));
-        let description = format!(
-            "CCSDS OPM `{}` ({} {}, REF_FRAME {}{})",
+        let (oem_frame, r, v) = interpolate_oem(&path, epoch)
+            .map_err(|e| invalid(ctx, "initial_state.oem", f, e.to_string()))?;
+        if oem_frame != frame && src.frame != "EME2000" {
+            return Err(invalid(
+                ctx,
+                "initial_state.frame",
+                src.frame,
+                format!("the OEM's REF_FRAME is {oem_frame}: leave initial_state.frame out"),
+            ));
+        }
+        let d = format!(
+            "CCSDS OEM `{}` (REF_FRAME {oem_frame}) interpolated at {} UTC",
             path.display(),
-            opm.object_name,
-            opm.object_id,
-            opm.ref_frame,
-            match &cov {
-                Some((fr, _)) => format!(", covariance in {}", fr.ccsds_name()),
-                None => ", no covariance".into(),
-            }
+            crate::time::format_iso_utc(epoch)
         );
+        (r, v, oem_frame, d)
+    } else if let Some((r, v)) = src.cartesian {
         (
-            opm.epoch,
-            opm.ref_frame,
-            opm.position_km,
-            opm.velocity_kms,
-            cov,
-            Some(opm.spacecraft),
-            description,
+            Vector3::from(r),
+            Vector3::from(v),
+            frame,
+            format!("inline Cartesian state, {frame}"),
         )
     } else {
-        if src.epoch.is_empty() {
-            return Err(invalid(
-                &ctx,
-                "initial_state.epoch",
-                "missing",
-                "missing field `epoch`: give the epoch of the state (an OPM gives its own)",
-            ));
-        }
-        let epoch = crate::time::parse_epoch(src.epoch)
-            .map_err(|e| invalid(&ctx, "initial_state.epoch", src.epoch, e.reason()))?;
-        let frame = state_frame(&ctx, src.frame)?;
-        let (r, v, frame, description) = if let Some(f) = src.oem {
-            let path = resolve_path(f);
-            let (oem_frame, r, v) = interpolate_oem(&path, epoch)
-                .map_err(|e| invalid(&ctx, "initial_state.oem", f, e.to_string()))?;
-            if oem_frame != frame && src.frame != "EME2000" {
-                return Err(invalid(
-                    &ctx,
-                    "initial_state.frame",
-                    src.frame,
-                    format!("the OEM's REF_FRAME is {oem_frame}: leave initial_state.frame out"),
-                ));
-            }
-            let d = format!(
-                "CCSDS OEM `{}` (REF_FRAME {oem_frame}) interpolated at {} UTC",
-                path.display(),
-                crate::time::format_iso_utc(epoch)
-            );
-            (r, v, oem_frame, d)
-        } else if let Some((r, v)) = src.cartesian {
-            (
-                Vector3::from(r),
-                Vector3::from(v),
-                frame,
-                format!("inline Cartesian state, {frame}"),
-            )
-        } else {
-            if frame != StateFrame::Eme2000 {
-                return Err(invalid(
-                    &ctx,
-                    "initial_state.frame",
-                    src.frame,
-                    "the element forms (keplerian, apsides) are EME2000: give a Cartesian state \
-                     in another frame",
-                ));
-            }
-            let covariance = src
-                .covariance
-                .map(|c| inline_covariance(&ctx, c, frame))
-                .transpose()?;
-            if matches!(covariance, Some((CovarianceFrame::Rtn, _))) {
-                // The RTN axes of an element state are known only after conversion:
-                // resolved in the caller's Cartesian step is not worth a second path.
-                return Err(invalid(
-                    &ctx,
-                    "initial_state.covariance.frame",
-                    "RTN",
-                    "an RTN covariance needs a Cartesian state (position_km, velocity_kms, opm or oem)",
-                ));
-            }
-            return Ok(ResolvedState {
-                epoch,
-                cartesian: None,
-                covariance: covariance.map(|(_, c)| to_array(&c)),
-                opm_spacecraft: None,
-                maneuvers: Vec::new(),
-                description: "inline elements, EME2000".into(),
-            });
-        };
-        let cov = src
-            .covariance
-            .map(|c| inline_covariance(&ctx, c, frame))
-            .transpose()?;
-        (epoch, frame, r, v, cov, None, description)
+        return from_elements(src, ctx, epoch, frame).map(Err);
     };
-    if src.opm.is_some() && src.covariance.is_some() {
+    let cov = src
+        .covariance
+        .map(|c| inline_covariance(ctx, c, frame))
+        .transpose()?;
+    Ok(Ok(FramedState {
+        epoch,
+        frame,
+        r,
+        v,
+        covariance: cov,
+        opm_spacecraft: None,
+        description,
+    }))
+}
+
+/// The element forms (keplerian, apsides): EME2000 only, covariance not in RTN.
+fn from_elements(
+    src: &StateSource<'_>,
+    ctx: &str,
+    epoch: Epoch,
+    frame: StateFrame,
+) -> Result<ResolvedState> {
+    if frame != StateFrame::Eme2000 {
         return Err(invalid(
-            &ctx,
-            "initial_state.covariance",
-            "(table)",
-            "the OPM's own covariance is used: give one or the other",
+            ctx,
+            "initial_state.frame",
+            src.frame,
+            "the element forms (keplerian, apsides) are EME2000: give a Cartesian state \
+             in another frame",
         ));
     }
+    let covariance = src
+        .covariance
+        .map(|c| inline_covariance(ctx, c, frame))
+        .transpose()?;
+    if matches!(covariance, Some((CovarianceFrame::Rtn, _))) {
+        // The RTN axes of an element state are known only after conversion:
+        // resolved in the caller's Cartesian step is not worth a second path.
+        return Err(invalid(
+            ctx,
+            "initial_state.covariance.frame",
+            "RTN",
+            "an RTN covariance needs a Cartesian state (position_km, velocity_kms, opm or oem)",
+        ));
+    }
+    Ok(ResolvedState {
+        epoch,
+        cartesian: None,
+        covariance: covariance.map(|(_, c)| to_array(&c)),
+        opm_spacecraft: None,
+        maneuvers: Vec::new(),
+        description: "inline elements, EME2000".into(),
+    })
+}
+
+/// The located state and its covariance converted to EME2000 (the Earth's orientation
+/// read from the run's EOP when the state or covariance frame is Earth-fixed).
+fn to_eme2000(
+    src: &StateSource<'_>,
+    resolve_path: &dyn Fn(&str) -> PathBuf,
+    state: FramedState,
+    maneuvers: Vec<crate::formats::opm::OpmManeuver>,
+) -> Result<ResolvedState> {
+    let FramedState {
+        epoch,
+        frame,
+        r,
+        v,
+        covariance,
+        opm_spacecraft,
+        description,
+    } = state;
     let needs_earth = frame.is_earth_fixed()
         || matches!(covariance, Some((CovarianceFrame::Cartesian(f), _)) if f.is_earth_fixed());
     let earth = if needs_earth {
-        earth(StateFrame::Itrf)?
+        Some(EarthOrientation::new(eop_table(src, resolve_path)?))
     } else {
         None
     };
