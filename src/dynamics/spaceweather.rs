@@ -212,25 +212,7 @@ impl CssiSpaceWeather {
             Some((_, h)) => h.trim().split(',').map(str::trim).collect(),
             None => return Err(err(0, "empty space-weather CSV file".into())),
         };
-        let column = |name: &str| -> Result<usize> {
-            header
-                .iter()
-                .position(|h| *h == name)
-                .ok_or_else(|| err(1, format!("CSV header has no `{name}` column")))
-        };
-        let date_c = column("DATE")?;
-        let kp_c: Vec<usize> = (1..=8)
-            .map(|i| column(&format!("KP{i}")))
-            .collect::<Result<_>>()?;
-        let ap_c: Vec<usize> = (1..=8)
-            .map(|i| column(&format!("AP{i}")))
-            .collect::<Result<_>>()?;
-        let ap_avg_c = column("AP_AVG")?;
-        let obs_c = column("F10.7_OBS")?;
-        let adj_c = column("F10.7_ADJ")?;
-        let type_c = column("F10.7_DATA_TYPE")?;
-        let ctr_c = column("F10.7_OBS_CENTER81")?;
-        let lst_c = column("F10.7_OBS_LAST81")?;
+        let columns = CsvColumns::find(&header, &path)?;
 
         let mut days: Vec<SpaceWeatherDay> = Vec::with_capacity(8192);
         // Monthly anchors: (mjd, [adjusted, observed, centred 81, last 81]).
@@ -252,109 +234,24 @@ impl CssiSpaceWeather {
                     ),
                 ));
             }
-            let number = |c: usize| -> Result<f64> {
-                match fields[c].parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
-                    _ => Err(err(
-                        line_no,
-                        format!(
-                            "field `{}` = `{}` is not a finite number",
-                            header[c], fields[c]
-                        ),
-                    )),
-                }
+            let row = CsvRow {
+                path: &path,
+                header: &header,
+                fields: &fields,
+                line_no,
             };
-            let flux = |c: usize| -> Result<f64> {
-                let v = number(c)?;
-                if v > 0.0 {
-                    Ok(v)
-                } else {
-                    Err(err(
-                        line_no,
-                        format!("field `{}` = {v}: must be > 0 sfu", header[c]),
-                    ))
-                }
-            };
-            let (year, month, day) = parse_iso_date(fields[date_c]).ok_or_else(|| {
-                err(
-                    line_no,
-                    format!(
-                        "field `DATE` = `{}` is not a valid YYYY-MM-DD date",
-                        fields[date_c]
-                    ),
-                )
-            })?;
-            let mjd_utc = mjd_from_civil(year, month, day);
-            let fluxes = [flux(adj_c)?, flux(obs_c)?, flux(ctr_c)?, flux(lst_c)?];
-            let section = match fields[type_c] {
-                "OBS" | "INT" => CssiSection::Observed,
-                "PRD" => CssiSection::DailyPredicted,
-                "PRM" => {
-                    if let Some(&(prev, _)) = months.last() {
-                        if mjd_utc <= prev {
-                            return Err(err(
-                                line_no,
-                                format!(
-                                    "monthly row {} is not after the previous one",
-                                    fields[date_c]
-                                ),
-                            ));
-                        }
-                    }
-                    months.push((mjd_utc, fluxes));
+            let record = match row.parse(&columns, &months)? {
+                CsvRecord::Month(mjd, fluxes) => {
+                    months.push((mjd, fluxes));
                     continue;
                 }
-                other => {
-                    return Err(err(
-                        line_no,
-                        format!("field `F10.7_DATA_TYPE` = `{other}` is not OBS, INT, PRD or PRM"),
-                    ))
-                }
-            };
-            if !months.is_empty() {
-                return Err(err(
-                    line_no,
-                    "daily row after the monthly-predicted rows".into(),
-                ));
-            }
-            let mut kp = [0.0; 8];
-            let mut ap = [0.0; 8];
-            for i in 0..8 {
-                let kp10 = number(kp_c[i])?;
-                if !(0.0..=90.0).contains(&kp10) {
-                    return Err(err(
-                        line_no,
-                        format!("field `KP{}` = {kp10}: 10 Kp must be in [0, 90]", i + 1),
-                    ));
-                }
-                kp[i] = kp10 / 10.0;
-                ap[i] = number(ap_c[i])?;
-                if !(0.0..=400.0).contains(&ap[i]) {
-                    return Err(err(
-                        line_no,
-                        format!("field `AP{}` = {}: must be in [0, 400]", i + 1, ap[i]),
-                    ));
-                }
-            }
-            let record = SpaceWeatherDay {
-                mjd_utc,
-                year,
-                month,
-                day,
-                kp,
-                ap,
-                ap_daily: number(ap_avg_c)?,
-                f107_adjusted_sfu: fluxes[0],
-                f107_observed_sfu: fluxes[1],
-                f107_observed_ctr81_sfu: fluxes[2],
-                f107_observed_lst81_sfu: fluxes[3],
-                section,
+                CsvRecord::Day(record) => record,
             };
             if let Some(last) = days.last() {
                 if record.mjd_utc != last.mjd_utc + 1 {
                     return Err(err(line_no, format!(
                         "date {} does not follow {:04}-{:02}-{:02}: daily records must be consecutive",
-                        fields[date_c], last.year, last.month, last.day
+                        fields[columns.date], last.year, last.month, last.day
                     )));
                 }
             }
@@ -370,40 +267,7 @@ impl CssiSpaceWeather {
             let sum: f64 = window.iter().flat_map(|d| d.kp.iter()).sum();
             Some(sum / (8 * window.len()) as f64)
         };
-        // Expand the months to days: hold the first month back to the last daily row,
-        // then interpolate linearly between consecutive months.
-        let last_daily = days[days.len() - 1].mjd_utc;
-        let kp_level = monthly_kp.unwrap_or(0.0);
-        for (k, &(mjd, values)) in months.iter().enumerate() {
-            if mjd <= last_daily {
-                continue;
-            }
-            let (start_mjd, start_values) = match k.checked_sub(1).map(|j| months[j]) {
-                Some((m, v)) if m > last_daily => (m, v),
-                _ => (last_daily, values),
-            };
-            for d in start_mjd + 1..=mjd {
-                let t = (d - start_mjd) as f64 / (mjd - start_mjd) as f64;
-                let v: Vec<f64> = (0..4)
-                    .map(|i| start_values[i] + t * (values[i] - start_values[i]))
-                    .collect();
-                let (year, month, day) = civil_from_mjd(d);
-                days.push(SpaceWeatherDay {
-                    mjd_utc: d,
-                    year,
-                    month,
-                    day,
-                    kp: [kp_level; 8],
-                    ap: [ap_from_kp(kp_level); 8],
-                    ap_daily: ap_from_kp(kp_level),
-                    f107_adjusted_sfu: v[0],
-                    f107_observed_sfu: v[1],
-                    f107_observed_ctr81_sfu: v[2],
-                    f107_observed_lst81_sfu: v[3],
-                    section: CssiSection::MonthlyPredicted,
-                });
-            }
-        }
+        expand_months(&mut days, &months, monthly_kp.unwrap_or(0.0));
         Ok(Self {
             path,
             days,
@@ -833,56 +697,11 @@ impl Parser<'_> {
                 ),
             ));
         }
-        let field = |name: &str, first_col: usize, last_col: usize| -> Result<f64> {
-            let text = line[first_col - 1..last_col].trim();
-            let value: f64 = text.parse().map_err(|_| {
-                self.err(line_no, format!("field `{name}` (columns {first_col}-{last_col}) = `{text}` is not a number"))
-            })?;
-            if !value.is_finite() {
-                return Err(self.err(line_no, format!("field `{name}` = `{text}` is not finite")));
-            }
-            Ok(value)
-        };
-        let integer = |name: &str, first_col: usize, last_col: usize| -> Result<i64> {
-            let text = line[first_col - 1..last_col].trim();
-            text.parse().map_err(|_| {
-                self.err(line_no, format!("field `{name}` (columns {first_col}-{last_col}) = `{text}` is not an integer"))
-            })
-        };
-        let year = integer("year", 1, 4)?;
-        let month = integer("month", 5, 7)?;
-        let day = integer("day", 8, 10)?;
-        if !(1..=12).contains(&month) || day < 1 || day > days_in_month(year, month) {
-            return Err(self.err(
-                line_no,
-                format!("invalid date {year:04}-{month:02}-{day:02}"),
-            ));
-        }
-        let (year, month, day) = (year as i32, month as u32, day as u32);
-
-        let mut kp = [0.0; 8];
-        let mut ap = [0.0; 8];
-        for i in 0..8 {
-            let kp10 = integer("Kp", 19 + 3 * i, 21 + 3 * i)?;
-            if !(0..=90).contains(&kp10) {
-                return Err(self.err(
-                    line_no,
-                    format!("field `Kp` #{} = {kp10}: 10 Kp must be in [0, 90]", i + 1),
-                ));
-            }
-            kp[i] = kp10 as f64 / 10.0;
-            let ap_i = integer("Ap", 47 + 4 * i, 50 + 4 * i)?;
-            if !(0..=400).contains(&ap_i) {
-                return Err(self.err(
-                    line_no,
-                    format!("field `Ap` #{} = {ap_i}: must be in [0, 400]", i + 1),
-                ));
-            }
-            ap[i] = ap_i as f64;
-        }
-        let ap_daily = integer("Avg", 79, 82)? as f64;
+        let (year, month, day) = self.line_date(line_no, line)?;
+        let (kp, ap) = self.line_kp_ap(line_no, line)?;
+        let ap_daily = self.column_integer(line_no, line, "Avg", 79, 82)? as f64;
         let positive_flux = |name: &str, first: usize, last: usize| -> Result<f64> {
-            let v = field(name, first, last)?;
+            let v = self.column_number(line_no, line, name, first, last)?;
             if v <= 0.0 {
                 return Err(self.err(
                     line_no,
@@ -905,6 +724,277 @@ impl Parser<'_> {
             f107_observed_lst81_sfu: positive_flux("Obs Lst81", 125, 130)?,
             section,
         })
+    }
+
+    /// The finite number in columns `first_col..=last_col` (1-based) of a data line.
+    fn column_number(
+        &self,
+        line_no: usize,
+        line: &str,
+        name: &str,
+        first_col: usize,
+        last_col: usize,
+    ) -> Result<f64> {
+        let text = line[first_col - 1..last_col].trim();
+        let value: f64 = text.parse().map_err(|_| {
+            self.err(line_no, format!("field `{name}` (columns {first_col}-{last_col}) = `{text}` is not a number"))
+        })?;
+        if !value.is_finite() {
+            return Err(self.err(line_no, format!("field `{name}` = `{text}` is not finite")));
+        }
+        Ok(value)
+    }
+
+    /// The integer in columns `first_col..=last_col` (1-based) of a data line.
+    fn column_integer(
+        &self,
+        line_no: usize,
+        line: &str,
+        name: &str,
+        first_col: usize,
+        last_col: usize,
+    ) -> Result<i64> {
+        let text = line[first_col - 1..last_col].trim();
+        text.parse().map_err(|_| {
+            self.err(line_no, format!("field `{name}` (columns {first_col}-{last_col}) = `{text}` is not an integer"))
+        })
+    }
+
+    /// The date of a data line (columns 1-10), checked to be a calendar date.
+    fn line_date(&self, line_no: usize, line: &str) -> Result<(i32, u32, u32)> {
+        let year = self.column_integer(line_no, line, "year", 1, 4)?;
+        let month = self.column_integer(line_no, line, "month", 5, 7)?;
+        let day = self.column_integer(line_no, line, "day", 8, 10)?;
+        if !(1..=12).contains(&month) || day < 1 || day > days_in_month(year, month) {
+            return Err(self.err(
+                line_no,
+                format!("invalid date {year:04}-{month:02}-{day:02}"),
+            ));
+        }
+        Ok((year as i32, month as u32, day as u32))
+    }
+
+    /// The eight 3-hourly Kp (columns 19-42, 10 Kp) and ap (columns 47-78) of a data line.
+    fn line_kp_ap(&self, line_no: usize, line: &str) -> Result<([f64; 8], [f64; 8])> {
+        let mut kp = [0.0; 8];
+        let mut ap = [0.0; 8];
+        for i in 0..8 {
+            let kp10 = self.column_integer(line_no, line, "Kp", 19 + 3 * i, 21 + 3 * i)?;
+            if !(0..=90).contains(&kp10) {
+                return Err(self.err(
+                    line_no,
+                    format!("field `Kp` #{} = {kp10}: 10 Kp must be in [0, 90]", i + 1),
+                ));
+            }
+            kp[i] = kp10 as f64 / 10.0;
+            let ap_i = self.column_integer(line_no, line, "Ap", 47 + 4 * i, 50 + 4 * i)?;
+            if !(0..=400).contains(&ap_i) {
+                return Err(self.err(
+                    line_no,
+                    format!("field `Ap` #{} = {ap_i}: must be in [0, 400]", i + 1),
+                ));
+            }
+            ap[i] = ap_i as f64;
+        }
+        Ok((kp, ap))
+    }
+}
+
+
+/// The columns of a CelesTrak space-weather CSV file, found by name in its header.
+struct CsvColumns {
+    date: usize,
+    kp: Vec<usize>,
+    ap: Vec<usize>,
+    ap_avg: usize,
+    obs: usize,
+    adj: usize,
+    data_type: usize,
+    ctr81: usize,
+    lst81: usize,
+}
+
+impl CsvColumns {
+    fn find(header: &[&str], path: &Path) -> Result<Self> {
+        let column = |name: &str| -> Result<usize> {
+            header.iter().position(|h| *h == name).ok_or_else(|| {
+                ApsisError::parse(path, 1, format!("CSV header has no `{name}` column"))
+            })
+        };
+        Ok(Self {
+            date: column("DATE")?,
+            kp: (1..=8)
+                .map(|i| column(&format!("KP{i}")))
+                .collect::<Result<_>>()?,
+            ap: (1..=8)
+                .map(|i| column(&format!("AP{i}")))
+                .collect::<Result<_>>()?,
+            ap_avg: column("AP_AVG")?,
+            obs: column("F10.7_OBS")?,
+            adj: column("F10.7_ADJ")?,
+            data_type: column("F10.7_DATA_TYPE")?,
+            ctr81: column("F10.7_OBS_CENTER81")?,
+            lst81: column("F10.7_OBS_LAST81")?,
+        })
+    }
+}
+
+/// One row of a space-weather CSV file: a day, or a monthly anchor
+/// `(mjd, [adjusted, observed, centred 81, last 81])`.
+enum CsvRecord {
+    Day(SpaceWeatherDay),
+    Month(i64, [f64; 4]),
+}
+
+/// One data row of a space-weather CSV file, split into its fields.
+struct CsvRow<'a> {
+    path: &'a Path,
+    header: &'a [&'a str],
+    fields: &'a [&'a str],
+    line_no: usize,
+}
+
+impl CsvRow<'_> {
+    fn err(&self, msg: String) -> ApsisError {
+        ApsisError::parse(self.path, self.line_no, msg)
+    }
+
+    fn number(&self, c: usize) -> Result<f64> {
+        match self.fields[c].parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(self.err(format!(
+                "field `{}` = `{}` is not a finite number",
+                self.header[c], self.fields[c]
+            ))),
+        }
+    }
+
+    fn flux(&self, c: usize) -> Result<f64> {
+        let v = self.number(c)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(format!("field `{}` = {v}: must be > 0 sfu", self.header[c])))
+        }
+    }
+
+    /// The row's day or monthly anchor; `months` are the anchors read so far (a
+    /// monthly row must follow the last one, and no daily row may follow them).
+    fn parse(&self, c: &CsvColumns, months: &[(i64, [f64; 4])]) -> Result<CsvRecord> {
+        let fields = self.fields;
+        let (year, month, day) = parse_iso_date(fields[c.date]).ok_or_else(|| {
+            self.err(format!(
+                "field `DATE` = `{}` is not a valid YYYY-MM-DD date",
+                fields[c.date]
+            ))
+        })?;
+        let mjd_utc = mjd_from_civil(year, month, day);
+        let fluxes = [
+            self.flux(c.adj)?,
+            self.flux(c.obs)?,
+            self.flux(c.ctr81)?,
+            self.flux(c.lst81)?,
+        ];
+        let section = match fields[c.data_type] {
+            "OBS" | "INT" => CssiSection::Observed,
+            "PRD" => CssiSection::DailyPredicted,
+            "PRM" => {
+                if let Some(&(prev, _)) = months.last() {
+                    if mjd_utc <= prev {
+                        return Err(self.err(format!(
+                            "monthly row {} is not after the previous one",
+                            fields[c.date]
+                        )));
+                    }
+                }
+                return Ok(CsvRecord::Month(mjd_utc, fluxes));
+            }
+            other => {
+                return Err(self.err(format!(
+                    "field `F10.7_DATA_TYPE` = `{other}` is not OBS, INT, PRD or PRM"
+                )))
+            }
+        };
+        if !months.is_empty() {
+            return Err(self.err("daily row after the monthly-predicted rows".into()));
+        }
+        let (kp, ap) = self.kp_ap(c)?;
+        Ok(CsvRecord::Day(SpaceWeatherDay {
+            mjd_utc,
+            year,
+            month,
+            day,
+            kp,
+            ap,
+            ap_daily: self.number(c.ap_avg)?,
+            f107_adjusted_sfu: fluxes[0],
+            f107_observed_sfu: fluxes[1],
+            f107_observed_ctr81_sfu: fluxes[2],
+            f107_observed_lst81_sfu: fluxes[3],
+            section,
+        }))
+    }
+
+    /// The eight 3-hourly Kp (the file gives 10 Kp) and ap of a daily row, range-checked.
+    fn kp_ap(&self, c: &CsvColumns) -> Result<([f64; 8], [f64; 8])> {
+        let mut kp = [0.0; 8];
+        let mut ap = [0.0; 8];
+        for i in 0..8 {
+            let kp10 = self.number(c.kp[i])?;
+            if !(0.0..=90.0).contains(&kp10) {
+                return Err(self.err(format!(
+                    "field `KP{}` = {kp10}: 10 Kp must be in [0, 90]",
+                    i + 1
+                )));
+            }
+            kp[i] = kp10 / 10.0;
+            ap[i] = self.number(c.ap[i])?;
+            if !(0.0..=400.0).contains(&ap[i]) {
+                return Err(self.err(format!(
+                    "field `AP{}` = {}: must be in [0, 400]",
+                    i + 1,
+                    ap[i]
+                )));
+            }
+        }
+        Ok((kp, ap))
+    }
+}
+
+/// Expands the monthly anchors to days after the last daily row: the first month held
+/// back to the last daily row, then linear interpolation between consecutive months;
+/// Kp (and ap from it) at `kp_level` on every such day.
+fn expand_months(days: &mut Vec<SpaceWeatherDay>, months: &[(i64, [f64; 4])], kp_level: f64) {
+    let last_daily = days[days.len() - 1].mjd_utc;
+    for (k, &(mjd, values)) in months.iter().enumerate() {
+        if mjd <= last_daily {
+            continue;
+        }
+        let (start_mjd, start_values) = match k.checked_sub(1).map(|j| months[j]) {
+            Some((m, v)) if m > last_daily => (m, v),
+            _ => (last_daily, values),
+        };
+        for d in start_mjd + 1..=mjd {
+            let t = (d - start_mjd) as f64 / (mjd - start_mjd) as f64;
+            let v: Vec<f64> = (0..4)
+                .map(|i| start_values[i] + t * (values[i] - start_values[i]))
+                .collect();
+            let (year, month, day) = civil_from_mjd(d);
+            days.push(SpaceWeatherDay {
+                mjd_utc: d,
+                year,
+                month,
+                day,
+                kp: [kp_level; 8],
+                ap: [ap_from_kp(kp_level); 8],
+                ap_daily: ap_from_kp(kp_level),
+                f107_adjusted_sfu: v[0],
+                f107_observed_sfu: v[1],
+                f107_observed_ctr81_sfu: v[2],
+                f107_observed_lst81_sfu: v[3],
+                section: CssiSection::MonthlyPredicted,
+            });
+        }
     }
 }
 
