@@ -343,9 +343,48 @@ fn parse_gfc(path: &Path, text: &str, degree: usize, order: usize) -> Result<Gra
     check_request(&path.display().to_string(), degree, order)?;
     let perr = |line: usize, msg: String| ApsisError::parse(path, line, msg);
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
+    let (header, end_of_head) = gfc_header(path, &mut lines)?;
+    let head_line = end_of_head.ok_or_else(|| {
+        perr(
+            text.lines().count(),
+            "no `end_of_head` line: not an ICGEM .gfc file, or truncated header".into(),
+        )
+    })?;
+    let missing = |what: &str| perr(head_line, format!("header has no `{what}`"));
+    let (mu_m3_s2, _) = header
+        .mu_m3_s2
+        .ok_or_else(|| missing("earth_gravity_constant"))?;
+    let (radius_m, _) = header.radius_m.ok_or_else(|| missing("radius"))?;
+    let (file_degree, degree_line) = header.max_degree.ok_or_else(|| missing("max_degree"))?;
+    check_against_file(path, degree_line, degree, order, file_degree, file_degree)?;
+
+    let name = header.model_name.unwrap_or_else(|| file_stem(path));
+    // ICGEM gives SI units; apsis works in km: GM m^3/s^2 -> km^3/s^2, R m -> km.
+    let mut kept = GravityCoefficients::new(name, mu_m3_s2 * 1e-9, radius_m * 1e-3, degree, order)
+        .map_err(|e| perr(head_line, e.to_string()))?;
+    kept.tide_system = header.tide_system;
+    let mut table = RowTable::new(path, file_degree, file_degree, kept);
+
+    let mut last_line = head_line;
+    for (no, line) in lines {
+        last_line = no;
+        if let Some((n, m, c, s)) = gfc_record(path, no, line)? {
+            table.insert(no, n, m, c, s)?;
+        }
+    }
+    table.finish(last_line)
+}
+
+/// Reads a `.gfc` header up to and including its `end_of_head` line (the line number
+/// returned; `None` when the text ends first).
+fn gfc_header<'a>(
+    path: &Path,
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+) -> Result<(GfcHeader, Option<usize>)> {
+    let perr = |line: usize, msg: String| ApsisError::parse(path, line, msg);
     let mut header = GfcHeader::default();
     let mut end_of_head = None;
-    for (no, line) in lines.by_ref() {
+    for (no, line) in lines {
         let mut tokens = line.split_whitespace();
         let Some(key) = tokens.next() else { continue };
         let value = tokens.next();
@@ -387,73 +426,56 @@ fn parse_gfc(path: &Path, text: &str, degree: usize, order: usize) -> Result<Gra
             _ => {} // Free-form header text (references, comments, other keywords).
         }
     }
-    let head_line = end_of_head.ok_or_else(|| {
-        perr(
-            text.lines().count(),
-            "no `end_of_head` line: not an ICGEM .gfc file, or truncated header".into(),
-        )
-    })?;
-    let missing = |what: &str| perr(head_line, format!("header has no `{what}`"));
-    let (mu_m3_s2, _) = header
-        .mu_m3_s2
-        .ok_or_else(|| missing("earth_gravity_constant"))?;
-    let (radius_m, _) = header.radius_m.ok_or_else(|| missing("radius"))?;
-    let (file_degree, degree_line) = header.max_degree.ok_or_else(|| missing("max_degree"))?;
-    check_against_file(path, degree_line, degree, order, file_degree, file_degree)?;
+    Ok((header, end_of_head))
+}
 
-    let name = header.model_name.unwrap_or_else(|| file_stem(path));
-    // ICGEM gives SI units; apsis works in km: GM m^3/s^2 -> km^3/s^2, R m -> km.
-    let mut kept = GravityCoefficients::new(name, mu_m3_s2 * 1e-9, radius_m * 1e-3, degree, order)
-        .map_err(|e| perr(head_line, e.to_string()))?;
-    kept.tide_system = header.tide_system;
-    let mut table = RowTable::new(path, file_degree, file_degree, kept);
-
-    let mut last_line = head_line;
-    for (no, line) in lines {
-        last_line = no;
-        let tokens: Vec<&str> = line.split_whitespace().collect();
-        let Some(&key) = tokens.first() else { continue };
-        match key {
-            "gfc" => {}
-            "gfct" | "trnd" | "dot" | "acos" | "asin" => {
-                return Err(perr(
-                    no,
-                    format!("`{key}`: time-variable coefficients are not supported"),
-                ))
-            }
-            _ => return Err(perr(no, format!("unknown record `{key}` (expected `gfc`)"))),
-        }
-        if tokens.len() < 5 {
+/// One `.gfc` data line: `gfc L M C S [sigma_C sigma_S]` as `(L, M, C, S)`, `None`
+/// for a blank line.
+fn gfc_record(path: &Path, no: usize, line: &str) -> Result<Option<(usize, usize, f64, f64)>> {
+    let perr = |line: usize, msg: String| ApsisError::parse(path, line, msg);
+    let tokens: Vec<&str> = line.split_whitespace().collect();
+    let Some(&key) = tokens.first() else {
+        return Ok(None);
+    };
+    match key {
+        "gfc" => {}
+        "gfct" | "trnd" | "dot" | "acos" | "asin" => {
             return Err(perr(
                 no,
-                format!(
-                    "`gfc` line has {} fields, expected at least `gfc L M C S`",
-                    tokens.len()
-                ),
-            ));
+                format!("`{key}`: time-variable coefficients are not supported"),
+            ))
         }
-        let int = |i: usize, what: &str| {
-            tokens[i]
-                .parse::<usize>()
-                .map_err(|_| perr(no, format!("{what} = `{}` is not an integer", tokens[i])))
-        };
-        let n = int(1, "degree L")?;
-        let m = int(2, "order M")?;
-        let mut values = [0.0; 2];
-        for (i, token) in tokens.iter().enumerate().skip(3) {
-            let x = parse_real(token).ok_or_else(|| {
-                perr(
-                    no,
-                    format!("field {} = `{token}` is not a finite number", i + 1),
-                )
-            })?;
-            if i < 5 {
-                values[i - 3] = x;
-            }
-        }
-        table.insert(no, n, m, values[0], values[1])?;
+        _ => return Err(perr(no, format!("unknown record `{key}` (expected `gfc`)"))),
     }
-    table.finish(last_line)
+    if tokens.len() < 5 {
+        return Err(perr(
+            no,
+            format!(
+                "`gfc` line has {} fields, expected at least `gfc L M C S`",
+                tokens.len()
+            ),
+        ));
+    }
+    let int = |i: usize, what: &str| {
+        tokens[i]
+            .parse::<usize>()
+            .map_err(|_| perr(no, format!("{what} = `{}` is not an integer", tokens[i])))
+    };
+    let n = int(1, "degree L")?;
+    let m = int(2, "order M")?;
+    let mut values = [0.0; 2];
+    for (i, token) in tokens.iter().enumerate().skip(3) {
+        let x = parse_real(token).ok_or_else(|| {
+            perr(
+                no,
+                format!("field {} = `{token}` is not a finite number", i + 1),
+            )
+        })?;
+        if i < 5 {
+            values[i - 3] = x;
+        }
+    }
+    Ok(Some((n, m, values[0], values[1])))
 }
 
 /// Fixed columns of GMAT's `.cof` records (0-based byte ranges).
@@ -474,19 +496,6 @@ fn column(line: &str, range: std::ops::Range<usize>) -> Option<&str> {
 fn parse_cof(path: &Path, text: &str, degree: usize, order: usize) -> Result<GravityCoefficients> {
     check_request(&path.display().to_string(), degree, order)?;
     let perr = |line: usize, msg: String| ApsisError::parse(path, line, msg);
-    let int_col = |no: usize, line: &str, range: std::ops::Range<usize>, what: &str| {
-        let field = column(line, range.clone()).unwrap_or("");
-        field.parse::<usize>().map_err(|_| {
-            perr(
-                no,
-                format!(
-                    "{what} (columns {}-{}) = `{field}` is not an integer",
-                    range.start + 1,
-                    range.end
-                ),
-            )
-        })
-    };
     let mut table: Option<RowTable> = None;
     let mut last_line = 0;
     for (i, line) in text.lines().enumerate() {
@@ -504,80 +513,13 @@ fn parse_cof(path: &Path, text: &str, degree: usize, order: usize) -> Result<Gra
                 if table.is_some() {
                     return Err(perr(no, "second `POTFIELD` record".into()));
                 }
-                let file_degree = int_col(no, line, COF_N, "degree")?;
-                let file_order = int_col(no, line, COF_M, "order")?;
-                let rest: Vec<&str> = line.get(14..).unwrap_or("").split_whitespace().collect();
-                if rest.len() < 3 {
-                    return Err(perr(
-                        no,
-                        "`POTFIELD` needs body flag, GM (m^3/s^2) and radius (m) after the \
-                         degree and order"
-                            .into(),
-                    ));
-                }
-                let positive = |token: &str, what: &str| {
-                    parse_real(token).filter(|x| *x > 0.0).ok_or_else(|| {
-                        perr(no, format!("{what} = `{token}` is not a positive number"))
-                    })
-                };
-                let mu_m3_s2 = positive(rest[1], "GM")?;
-                let radius_m = positive(rest[2], "radius")?;
-                if let Some(flag) = rest.get(3) {
-                    let f = parse_real(flag).ok_or_else(|| {
-                        perr(no, format!("normalisation flag = `{flag}` is not a number"))
-                    })?;
-                    if f < 0.5 {
-                        return Err(perr(
-                            no,
-                            format!(
-                                "normalisation flag = `{flag}` marks unnormalized coefficients; \
-                                 apsis reads fully normalized ones only"
-                            ),
-                        ));
-                    }
-                }
-                if file_order > file_degree {
-                    return Err(perr(
-                        no,
-                        format!("order {file_order} exceeds degree {file_degree}"),
-                    ));
-                }
-                check_against_file(path, no, degree, order, file_degree, file_order)?;
-                // GMAT files give SI units; apsis works in km.
-                let kept = GravityCoefficients::new(
-                    file_stem(path),
-                    mu_m3_s2 * 1e-9,
-                    radius_m * 1e-3,
-                    degree,
-                    order,
-                )
-                .map_err(|e| perr(no, e.to_string()))?;
-                table = Some(RowTable::new(path, file_degree, file_order, kept));
+                table = Some(cof_potfield(path, no, line, degree, order)?);
             }
             "RECOEF" => {
                 let Some(rows) = table.as_mut() else {
                     return Err(perr(no, "`RECOEF` before the `POTFIELD` header".into()));
                 };
-                let n = int_col(no, line, COF_N, "degree")?;
-                let m = int_col(no, line, COF_M, "order")?;
-                let real = |range: std::ops::Range<usize>, what: &str, optional: bool| {
-                    let field = column(line, range.clone()).unwrap_or("");
-                    if optional && field.is_empty() {
-                        return Ok(0.0);
-                    }
-                    parse_real(field).ok_or_else(|| {
-                        perr(
-                            no,
-                            format!(
-                                "{what} (columns {}-{}) = `{field}` is not a finite number",
-                                range.start + 1,
-                                range.end
-                            ),
-                        )
-                    })
-                };
-                let c = real(COF_C, "C", false)?;
-                let s = real(COF_S, "S", true)?;
+                let (n, m, c, s) = cof_recoef(path, no, line)?;
                 rows.insert(no, n, m, c, s)?;
             }
             other => return Err(perr(no, format!("unknown record `{other}`"))),
@@ -585,6 +527,114 @@ fn parse_cof(path: &Path, text: &str, degree: usize, order: usize) -> Result<Gra
     }
     let table = table.ok_or_else(|| perr(last_line, "no `POTFIELD` header record".into()))?;
     table.finish(last_line)
+}
+
+/// The integer in a fixed `.cof` column.
+fn cof_int(
+    path: &Path,
+    no: usize,
+    line: &str,
+    range: std::ops::Range<usize>,
+    what: &str,
+) -> Result<usize> {
+    let field = column(line, range.clone()).unwrap_or("");
+    field.parse::<usize>().map_err(|_| {
+        ApsisError::parse(
+            path,
+            no,
+            format!(
+                "{what} (columns {}-{}) = `{field}` is not an integer",
+                range.start + 1,
+                range.end
+            ),
+        )
+    })
+}
+
+/// The `.cof` `POTFIELD` header record: degree, order, GM and radius of the file,
+/// checked against the request; the table that will hold the requested coefficients.
+fn cof_potfield(
+    path: &Path,
+    no: usize,
+    line: &str,
+    degree: usize,
+    order: usize,
+) -> Result<RowTable> {
+    let perr = |line: usize, msg: String| ApsisError::parse(path, line, msg);
+    let file_degree = cof_int(path, no, line, COF_N, "degree")?;
+    let file_order = cof_int(path, no, line, COF_M, "order")?;
+    let rest: Vec<&str> = line.get(14..).unwrap_or("").split_whitespace().collect();
+    if rest.len() < 3 {
+        return Err(perr(
+            no,
+            "`POTFIELD` needs body flag, GM (m^3/s^2) and radius (m) after the \
+             degree and order"
+                .into(),
+        ));
+    }
+    let positive = |token: &str, what: &str| {
+        parse_real(token)
+            .filter(|x| *x > 0.0)
+            .ok_or_else(|| perr(no, format!("{what} = `{token}` is not a positive number")))
+    };
+    let mu_m3_s2 = positive(rest[1], "GM")?;
+    let radius_m = positive(rest[2], "radius")?;
+    if let Some(flag) = rest.get(3) {
+        let f = parse_real(flag)
+            .ok_or_else(|| perr(no, format!("normalisation flag = `{flag}` is not a number")))?;
+        if f < 0.5 {
+            return Err(perr(
+                no,
+                format!(
+                    "normalisation flag = `{flag}` marks unnormalized coefficients; \
+                     apsis reads fully normalized ones only"
+                ),
+            ));
+        }
+    }
+    if file_order > file_degree {
+        return Err(perr(
+            no,
+            format!("order {file_order} exceeds degree {file_degree}"),
+        ));
+    }
+    check_against_file(path, no, degree, order, file_degree, file_order)?;
+    // GMAT files give SI units; apsis works in km.
+    let kept = GravityCoefficients::new(
+        file_stem(path),
+        mu_m3_s2 * 1e-9,
+        radius_m * 1e-3,
+        degree,
+        order,
+    )
+    .map_err(|e| perr(no, e.to_string()))?;
+    Ok(RowTable::new(path, file_degree, file_order, kept))
+}
+
+/// One `.cof` `RECOEF` record as `(n, m, C, S)` (S blank reads as 0, as GMAT's do).
+fn cof_recoef(path: &Path, no: usize, line: &str) -> Result<(usize, usize, f64, f64)> {
+    let n = cof_int(path, no, line, COF_N, "degree")?;
+    let m = cof_int(path, no, line, COF_M, "order")?;
+    let real = |range: std::ops::Range<usize>, what: &str, optional: bool| {
+        let field = column(line, range.clone()).unwrap_or("");
+        if optional && field.is_empty() {
+            return Ok(0.0);
+        }
+        parse_real(field).ok_or_else(|| {
+            ApsisError::parse(
+                path,
+                no,
+                format!(
+                    "{what} (columns {}-{}) = `{field}` is not a finite number",
+                    range.start + 1,
+                    range.end
+                ),
+            )
+        })
+    };
+    let c = real(COF_C, "C", false)?;
+    let s = real(COF_S, "S", true)?;
+    Ok((n, m, c, s))
 }
 
 #[cfg(test)]
