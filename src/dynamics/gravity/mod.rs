@@ -180,6 +180,88 @@ pub struct SphericalHarmonicGravity {
     s: Vec<f64>,
 }
 
+/// The column-recursion coefficients `a_nm`, `b_nm` of rows n = 1..=degree + 1 (zero on
+/// the diagonal, whose sectoral step is separate, and `b` zero where `n < m + 2`).
+fn recursion_coefficients(degree: usize, step_layout: &RowLayout) -> (Vec<f64>, Vec<f64>) {
+    let mut step_a = vec![0.0; step_layout.len()];
+    let mut step_b = vec![0.0; step_layout.len()];
+    for n in 1..=degree + 1 {
+        let row = step_layout.row(n);
+        for m in 0..row.len() {
+            if m == n {
+                continue; // Sectoral, its own recursion.
+            }
+            let (nf, mf) = (n as f64, m as f64);
+            step_a[row.start + m] =
+                ((2.0 * nf + 1.0) * (2.0 * nf - 1.0) / ((nf - mf) * (nf + mf))).sqrt();
+            if n >= m + 2 {
+                step_b[row.start + m] = ((2.0 * nf + 1.0) * (nf + mf - 1.0) * (nf - mf - 1.0)
+                    / ((2.0 * nf - 3.0) * (nf + mf) * (nf - mf)))
+                    .sqrt();
+            }
+        }
+    }
+    (step_a, step_b)
+}
+
+/// The plain `Cbar`, `Sbar` in `term_layout`, and the six weights of each degree-n term
+/// stored on row n + 1 of `step_layout` (the row the pass computes beside them).
+fn term_tables(
+    coefficients: &GravityCoefficients,
+    term_layout: &RowLayout,
+    step_layout: &RowLayout,
+) -> (Vec<f64>, Vec<f64>, Vec<[f64; 6]>) {
+    let degree = coefficients.degree();
+    let mut c = vec![0.0; term_layout.len()];
+    let mut s = vec![0.0; term_layout.len()];
+    let mut interleaved = vec![[0.0; 6]; step_layout.len()];
+    for n in 0..=degree {
+        let terms = term_layout.row(n);
+        let out = &mut interleaved[step_layout.row(n + 1)];
+        for m in 0..terms.len() {
+            let (c_nm, s_nm) = (coefficients.c(n, m), coefficients.s(n, m));
+            c[terms.start + m] = c_nm;
+            s[terms.start + m] = s_nm;
+            add_term_weights(out, n, m, c_nm, s_nm);
+        }
+    }
+    (c, s, interleaved)
+}
+
+/// The passes of [`SphericalHarmonicGravity`] (its `pass` field's layout): for each
+/// degree, blocks of [`LANES`] orders of `a`, `b` and the six weights; with each pass's
+/// start and length.
+fn pack_passes(
+    degree: usize,
+    step_layout: &RowLayout,
+    step_a: &[f64],
+    step_b: &[f64],
+    interleaved: &[[f64; 6]],
+) -> (Vec<f64>, Vec<usize>, Vec<usize>) {
+    let mut pass = Vec::with_capacity(PASS_WIDTH * step_layout.len());
+    let mut pass_start = Vec::with_capacity(degree + 1);
+    let mut pass_len = Vec::with_capacity(degree + 1);
+    for n in 0..=degree {
+        let row = step_layout.row(n + 1);
+        pass_start.push(pass.len());
+        pass_len.push(row.len());
+        // Blocks of LANES orders: the LANES values of `a`, then of `b`, then of each
+        // weight; orders past the row's end are zero.
+        let value = |k: usize, m: usize| match (k, m < row.len()) {
+            (_, false) => 0.0,
+            (0, true) => step_a[row.start + m],
+            (1, true) => step_b[row.start + m],
+            (k, true) => interleaved[row.start + m][k - 2],
+        };
+        for block in 0..row.len().div_ceil(LANES) {
+            for k in 0..PASS_WIDTH {
+                pass.extend((0..LANES).map(|i| value(k, block * LANES + i)));
+            }
+        }
+    }
+    (pass, pass_start, pass_len)
+}
+
 impl SphericalHarmonicGravity {
     /// Prepare a field from its coefficients (all of their degree and order).
     pub fn new(coefficients: &GravityCoefficients, central: CentralTerm) -> Self {
@@ -197,60 +279,11 @@ impl SphericalHarmonicGravity {
             .collect();
 
         let step_layout = RowLayout::new(degree + 1, order + 1);
-        let mut step_a = vec![0.0; step_layout.len()];
-        let mut step_b = vec![0.0; step_layout.len()];
-        for n in 1..=degree + 1 {
-            let row = step_layout.row(n);
-            for m in 0..row.len() {
-                if m == n {
-                    continue; // Sectoral, its own recursion.
-                }
-                let (nf, mf) = (n as f64, m as f64);
-                step_a[row.start + m] =
-                    ((2.0 * nf + 1.0) * (2.0 * nf - 1.0) / ((nf - mf) * (nf + mf))).sqrt();
-                if n >= m + 2 {
-                    step_b[row.start + m] = ((2.0 * nf + 1.0) * (nf + mf - 1.0) * (nf - mf - 1.0)
-                        / ((2.0 * nf - 3.0) * (nf + mf) * (nf - mf)))
-                        .sqrt();
-                }
-            }
-        }
-
+        let (step_a, step_b) = recursion_coefficients(degree, &step_layout);
         let term_layout = RowLayout::new(degree, order);
-        let mut c = vec![0.0; term_layout.len()];
-        let mut s = vec![0.0; term_layout.len()];
-        let mut interleaved = vec![[0.0; 6]; step_layout.len()];
-        for n in 0..=degree {
-            let terms = term_layout.row(n);
-            let out = &mut interleaved[step_layout.row(n + 1)];
-            for m in 0..terms.len() {
-                let (c_nm, s_nm) = (coefficients.c(n, m), coefficients.s(n, m));
-                c[terms.start + m] = c_nm;
-                s[terms.start + m] = s_nm;
-                add_term_weights(out, n, m, c_nm, s_nm);
-            }
-        }
-        let mut pass = Vec::with_capacity(PASS_WIDTH * step_layout.len());
-        let mut pass_start = Vec::with_capacity(degree + 1);
-        let mut pass_len = Vec::with_capacity(degree + 1);
-        for n in 0..=degree {
-            let row = step_layout.row(n + 1);
-            pass_start.push(pass.len());
-            pass_len.push(row.len());
-            // Blocks of LANES orders: the LANES values of `a`, then of `b`, then of each
-            // weight; orders past the row's end are zero.
-            let value = |k: usize, m: usize| match (k, m < row.len()) {
-                (_, false) => 0.0,
-                (0, true) => step_a[row.start + m],
-                (1, true) => step_b[row.start + m],
-                (k, true) => interleaved[row.start + m][k - 2],
-            };
-            for block in 0..row.len().div_ceil(LANES) {
-                for k in 0..PASS_WIDTH {
-                    pass.extend((0..LANES).map(|i| value(k, block * LANES + i)));
-                }
-            }
-        }
+        let (c, s, interleaved) = term_tables(coefficients, &term_layout, &step_layout);
+        let (pass, pass_start, pass_len) =
+            pack_passes(degree, &step_layout, &step_a, &step_b, &interleaved);
         Self {
             name,
             mu_km3_s2: coefficients.mu_km3_s2(),
