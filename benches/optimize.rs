@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use apsis::optimize::{self, problem::CampaignProblem};
+use apsis::optimize::{self, program::CampaignProblem};
 use apsis::schema::problem::Problem;
 use apsis::scp::{self, ScpProblem};
 use criterion::{criterion_group, criterion_main, Criterion};

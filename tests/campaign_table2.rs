@@ -135,6 +135,7 @@ fn table2_reproduced_with_scale_both_convention() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("fermi-2022-table2");
     let r = run_evaluate(&problem, &out).expect("campaign runs");
+    apsis::report::campaign::write_products(&r, &out).expect("products written");
     print_side_by_side("scale_both (Table 2 convention)", &r);
     assert_eq!(r.burns.len(), 5);
     for (b, p) in r.burns.iter().zip(TABLE2.iter()) {

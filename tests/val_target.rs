@@ -138,6 +138,7 @@ fn paper_burn_converges_from_the_impulsive_seed() {
         Problem::from_file(Path::new("problems/fermi-2022-appendix-a-burn.toml")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let rep = run_target(&problem, dir.path()).unwrap();
+    apsis::report::target::write_summaries(&rep, dir.path()).unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&rep.burn).unwrap());
     eprintln!("{}", serde_json::to_string_pretty(&rep.achieved).unwrap());
     eprintln!("{}", rep.message);

@@ -738,7 +738,11 @@ fn target(
     output: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    run_report(py, problem, output, progress, apsis::targeter::run_target)
+    run_report(py, problem, output, progress, |p, out| {
+        let report = apsis::targeter::run_target(p, out)?;
+        apsis::report::target::write_summaries(&report, out)?;
+        Ok(report)
+    })
 }
 
 /// Fly the problem's `[campaign]` with its end of life (`apsis evaluate`); the
@@ -751,7 +755,11 @@ fn evaluate(
     output: Option<PathBuf>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
-    run_report(py, problem, output, progress, apsis::campaign::run_evaluate)
+    run_report(py, problem, output, progress, |p, out| {
+        let report = apsis::campaign::run_evaluate(p, out)?;
+        apsis::report::campaign::write_products(&report, out)?;
+        Ok(report)
+    })
 }
 
 /// The end-of-life reentry budget and the 9 kg reserve (`apsis eol`); the command's

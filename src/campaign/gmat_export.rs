@@ -187,22 +187,7 @@ pub fn gmat_campaign(
 
     // Burns: exact epochs, apsis's durations, the sign of each type.
     let starts = burn_starts(report, histories)?;
-    let mut burns = Vec::with_capacity(starts.len());
-    for ((start, b), spec) in starts.iter().zip(&report.burns).zip(&config.burns) {
-        if b.burn_type != crate::schema::campaign::burn_type_code(spec.burn_type) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("burns[{}].type", b.index - 1),
-                &b.burn_type,
-                "does not match the problem's burn type",
-            ));
-        }
-        burns.push(GmatBurn {
-            start: *start,
-            duration_s: b.duration_s,
-            sign: BurnSign::from(spec.burn_type),
-        });
-    }
+    let burns = gmat_burns(report, &config.burns, &starts)?;
     let last_end = burns.last().map_or(initial.epoch, |b| {
         b.start + Duration::from_seconds(b.duration_s)
     });
@@ -210,19 +195,7 @@ pub fn gmat_campaign(
         + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s));
 
     // Propulsion in GMAT form.
-    let fit = match &propulsion.thruster {
-        ThrusterConfig::Tabulated { .. } => {
-            let mut u = 0.0;
-            let mut intervals = Vec::with_capacity(report.burns.len());
-            for b in &report.burns {
-                intervals.push((u, u + b.fuel_kg));
-                u += b.fuel_kg;
-            }
-            let u_max = (u * (1.0 + FIT_MARGIN)).min(propulsion.tank.fuel_mass_kg);
-            Some(fit_thrust_polynomial(&propulsion, u_max, &intervals)?)
-        }
-        ThrusterConfig::GmatPolynomial { .. } => None,
-    };
+    let fit = thrust_fit(&propulsion, report)?;
     let gmat_prop = gmat_propulsion(&propulsion, fit.as_ref())?;
 
     let force_model = gmat_force_model(problem, options)?;
@@ -261,6 +234,54 @@ pub fn gmat_campaign(
     campaign.scenario.validate()?;
     campaign.expected = expected_rows(problem, &campaign.scenario, &propulsion, dry_mass_kg)?;
     Ok(campaign)
+}
+
+/// The script's burns: the exact ignition epochs `starts`, the report's durations and
+/// the sign of each burn type (the report's type must be the problem's).
+fn gmat_burns(
+    report: &CampaignReport,
+    specs: &[crate::schema::campaign::BurnSpec],
+    starts: &[Epoch],
+) -> Result<Vec<GmatBurn>> {
+    let mut burns = Vec::with_capacity(starts.len());
+    for ((start, b), spec) in starts.iter().zip(&report.burns).zip(specs) {
+        if b.burn_type != crate::schema::campaign::burn_type_code(spec.burn_type) {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("burns[{}].type", b.index - 1),
+                &b.burn_type,
+                "does not match the problem's burn type",
+            ));
+        }
+        burns.push(GmatBurn {
+            start: *start,
+            duration_s: b.duration_s,
+            sign: BurnSign::from(spec.burn_type),
+        });
+    }
+    Ok(burns)
+}
+
+/// The GMAT polynomial fitted to a tabulated thrust over the fuel the campaign uses
+/// (plus [`FIT_MARGIN`]), each burn's fuel-used interval kept; None for a GMAT
+/// polynomial thruster.
+fn thrust_fit(
+    propulsion: &crate::propulsion::thruster::PropulsionConfig,
+    report: &CampaignReport,
+) -> Result<Option<ThrustFit>> {
+    Ok(match &propulsion.thruster {
+        ThrusterConfig::Tabulated { .. } => {
+            let mut u = 0.0;
+            let mut intervals = Vec::with_capacity(report.burns.len());
+            for b in &report.burns {
+                intervals.push((u, u + b.fuel_kg));
+                u += b.fuel_kg;
+            }
+            let u_max = (u * (1.0 + FIT_MARGIN)).min(propulsion.tank.fuel_mass_kg);
+            Some(fit_thrust_polynomial(propulsion, u_max, &intervals)?)
+        }
+        ThrusterConfig::GmatPolynomial { .. } => None,
+    })
 }
 
 fn gmat_force_model(problem: &Problem, options: &GmatExportOptions) -> Result<GmatForceModel> {

@@ -158,40 +158,12 @@ pub fn fit_thrust_polynomial(
     burns_fuel_used_kg: &[(f64, f64)],
 ) -> Result<ThrustFit> {
     constant_isp(p)?;
-    if p.tank.pressure_model != PressureModel::BlowDown {
-        return Err(ApsisError::invalid(
-            CONTEXT,
-            "propulsion.tank.pressure_model",
-            "pressure_regulated",
-            "GMAT's thrust depends on the tank pressure only: a tabulated curve needs a blow-down tank",
-        ));
-    }
-    let system = PropulsionSystem::new(p)?;
+    let system = fit_system(p)?;
     let fuel0 = system.initial_fuel_kg();
-    if !(fuel_used_max_kg.is_finite() && fuel_used_max_kg > 0.0 && fuel_used_max_kg <= fuel0) {
-        return Err(ApsisError::invalid(
-            CONTEXT,
-            "fuel_used_max_kg",
-            fuel_used_max_kg,
-            format!("must be in (0, {fuel0}] kg"),
-        ));
-    }
-    for (i, &(a, b)) in burns_fuel_used_kg.iter().enumerate() {
-        if !(a >= 0.0 && b > a && b <= fuel_used_max_kg) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("burns_fuel_used_kg[{i}]"),
-                format!("({a}, {b})"),
-                "must be increasing and inside the fit range",
-            ));
-        }
-    }
+    check_fit_range(fuel0, fuel_used_max_kg, burns_fuel_used_kg)?;
     let tank = system.tank();
     let p0 = tank.pressure_kpa(fuel0)?;
-    let table = |u: f64| -> Result<(f64, f64)> {
-        let perf = system.performance(fuel0 - u)?;
-        Ok((perf.pressure_kpa, perf.thrust_per_jet_n))
-    };
+    let table = |u: f64| table_point(&system, fuel0, u);
     // Thrust rows.
     let mut grid = Vec::with_capacity(FIT_POINTS);
     for i in 0..FIT_POINTS {
@@ -207,21 +179,100 @@ pub fn fit_thrust_polynomial(
         let mut nodes = Vec::with_capacity(BURN_POINTS);
         let mut target = 0.0;
         for j in 0..BURN_POINTS {
-            let w = h / 3.0
-                * if j == 0 || j == BURN_POINTS - 1 {
-                    1.0
-                } else if j % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
+            let w = simpson_weight(h, j);
             let (pk, f) = table(a + h * j as f64)?;
             nodes.push((pk / p0, w));
             target += w / f;
         }
         burns.push((nodes, target));
     }
+    let (basis, c) = best_basis(&grid, &burns)?;
+    let thrust_coefficients = basis.gmat_coefficients(&c, p0);
 
+    // Check with apsis's own GMAT polynomial (the code GMAT's is validated against).
+    let mut fitted = p.clone();
+    fitted.thruster = ThrusterConfig::GmatPolynomial {
+        thrust_coefficients: thrust_coefficients.clone(),
+        isp_coefficients: vec![constant_isp(p)?],
+    };
+    let fitted = PropulsionSystem::new(&fitted)?;
+    let check_points = 4 * FIT_POINTS;
+    let (max_err, max_at, sum_sq) =
+        thrust_errors(&fitted, fuel0, fuel_used_max_kg, check_points, &table)?;
+    let burn_time_rel_error = burn_time_errors(&fitted, fuel0, burns_fuel_used_kg, &burns)?;
+    Ok(ThrustFit {
+        thrust_coefficients,
+        fuel_used_max_kg,
+        pressure_range_kpa: (p0, tank.pressure_kpa(fuel0 - fuel_used_max_kg)?),
+        max_error_n: max_err,
+        max_error_at_fuel_used_kg: max_at,
+        rms_error_n: (sum_sq / check_points as f64).sqrt(),
+        burn_time_rel_error,
+    })
+}
+
+/// The propulsion system of a fit: GMAT's thrust depends on the tank pressure only,
+/// so the tank must blow down.
+fn fit_system(p: &PropulsionConfig) -> Result<PropulsionSystem> {
+    if p.tank.pressure_model != PressureModel::BlowDown {
+        return Err(ApsisError::invalid(
+            CONTEXT,
+            "propulsion.tank.pressure_model",
+            "pressure_regulated",
+            "GMAT's thrust depends on the tank pressure only: a tabulated curve needs a blow-down tank",
+        ));
+    }
+    PropulsionSystem::new(p)
+}
+
+/// The fit range lies inside the tank's fuel `fuel0_kg`, and each burn inside it.
+fn check_fit_range(
+    fuel0_kg: f64,
+    fuel_used_max_kg: f64,
+    burns_fuel_used_kg: &[(f64, f64)],
+) -> Result<()> {
+    if !(fuel_used_max_kg.is_finite() && fuel_used_max_kg > 0.0 && fuel_used_max_kg <= fuel0_kg) {
+        return Err(ApsisError::invalid(
+            CONTEXT,
+            "fuel_used_max_kg",
+            fuel_used_max_kg,
+            format!("must be in (0, {fuel0_kg}] kg"),
+        ));
+    }
+    for (i, &(a, b)) in burns_fuel_used_kg.iter().enumerate() {
+        if !(a >= 0.0 && b > a && b <= fuel_used_max_kg) {
+            return Err(ApsisError::invalid(
+                CONTEXT,
+                format!("burns_fuel_used_kg[{i}]"),
+                format!("({a}, {b})"),
+                "must be increasing and inside the fit range",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The table at fuel used `u_kg`: tank pressure (kPa) and thrust of one jet (N).
+fn table_point(system: &PropulsionSystem, fuel0_kg: f64, u_kg: f64) -> Result<(f64, f64)> {
+    let perf = system.performance(fuel0_kg - u_kg)?;
+    Ok((perf.pressure_kpa, perf.thrust_per_jet_n))
+}
+
+/// Composite Simpson weight of node `j` of [`BURN_POINTS`] nodes `h` apart:
+/// `h/3 (1, 4, 2, 4, ..., 2, 4, 1)`.
+fn simpson_weight(h: f64, j: usize) -> f64 {
+    h / 3.0
+        * if j == 0 || j == BURN_POINTS - 1 {
+            1.0
+        } else if j % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        }
+}
+
+/// The candidate basis with the least thrust residual, and its coefficients.
+fn best_basis(grid: &[(f64, f64)], burns: &[BurnQuadrature]) -> Result<(Basis, DVector<f64>)> {
     let mut best: Option<(f64, Basis, DVector<f64>)> = None;
     for (i, &e1) in POWER_EXPONENTS.iter().enumerate() {
         for (j, &e2) in POWER_EXPONENTS.iter().enumerate().skip(i + 1) {
@@ -231,7 +282,7 @@ pub fn fit_thrust_polynomial(
                         powers: [e1, e2, e3],
                         exp_rate: k,
                     };
-                    if let Some((cost, c)) = fit_basis(&basis, &grid, &burns) {
+                    if let Some((cost, c)) = fit_basis(&basis, grid, burns) {
                         if best.as_ref().is_none_or(|b| cost < b.0) {
                             best = Some((cost, basis, c));
                         }
@@ -244,20 +295,22 @@ pub fn fit_thrust_polynomial(
         model: CONTEXT.into(),
         reason: "no candidate basis gave a finite fit".into(),
     })?;
-    let thrust_coefficients = basis.gmat_coefficients(&c, p0);
+    Ok((basis, c))
+}
 
-    // Check with apsis's own GMAT polynomial (the code GMAT's is validated against).
-    let mut fitted = p.clone();
-    fitted.thruster = ThrusterConfig::GmatPolynomial {
-        thrust_coefficients: thrust_coefficients.clone(),
-        isp_coefficients: vec![constant_isp(p)?],
-    };
-    let fitted = PropulsionSystem::new(&fitted)?;
-    let check_points = 4 * FIT_POINTS;
+/// The fitted thrust against the table on `check_points` points over the range:
+/// the largest error (N), the fuel used where it occurs (kg), the sum of squares.
+fn thrust_errors(
+    fitted: &PropulsionSystem,
+    fuel0_kg: f64,
+    fuel_used_max_kg: f64,
+    check_points: usize,
+    table: &dyn Fn(f64) -> Result<(f64, f64)>,
+) -> Result<(f64, f64, f64)> {
     let (mut max_err, mut max_at, mut sum_sq) = (0.0_f64, 0.0, 0.0);
     for i in 0..check_points {
         let u = fuel_used_max_kg * i as f64 / (check_points - 1) as f64;
-        let err = fitted.performance(fuel0 - u)?.thrust_per_jet_n - table(u)?.1;
+        let err = fitted.performance(fuel0_kg - u)?.thrust_per_jet_n - table(u)?.1;
         if !err.is_finite() {
             return Err(ApsisError::Model {
                 model: CONTEXT.into(),
@@ -270,34 +323,29 @@ pub fn fit_thrust_polynomial(
             max_at = u;
         }
     }
+    Ok((max_err, max_at, sum_sq))
+}
+
+/// Each burn's `int du / F` with the fitted thrust, relative to the table's.
+fn burn_time_errors(
+    fitted: &PropulsionSystem,
+    fuel0_kg: f64,
+    burns_fuel_used_kg: &[(f64, f64)],
+    burns: &[BurnQuadrature],
+) -> Result<Vec<f64>> {
     let mut burn_time_rel_error = Vec::with_capacity(burns.len());
-    for (&(a, b), (_, target)) in burns_fuel_used_kg.iter().zip(&burns) {
+    for (&(a, b), (_, target)) in burns_fuel_used_kg.iter().zip(burns) {
         let h = (b - a) / (BURN_POINTS - 1) as f64;
         let mut got = 0.0;
         for j in 0..BURN_POINTS {
-            let w = h / 3.0
-                * if j == 0 || j == BURN_POINTS - 1 {
-                    1.0
-                } else if j % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
+            let w = simpson_weight(h, j);
             got += w / fitted
-                .performance(fuel0 - a - h * j as f64)?
+                .performance(fuel0_kg - a - h * j as f64)?
                 .thrust_per_jet_n;
         }
         burn_time_rel_error.push(got / target - 1.0);
     }
-    Ok(ThrustFit {
-        thrust_coefficients,
-        fuel_used_max_kg,
-        pressure_range_kpa: (p0, tank.pressure_kpa(fuel0 - fuel_used_max_kg)?),
-        max_error_n: max_err,
-        max_error_at_fuel_used_kg: max_at,
-        rms_error_n: (sum_sq / check_points as f64).sqrt(),
-        burn_time_rel_error,
-    })
+    Ok(burn_time_rel_error)
 }
 
 /// Basis functions of `x = P / P0`: `1, x, x^2, x^a, x^b, x^c` and, when
@@ -460,6 +508,16 @@ mod tests {
     /// `u = rho V0 (P0 / P - 1)`, `F = a + b u` is `C1 + C6 P^-1`. The fit must
     /// find it to rounding (1e-9 N on 26 N).
     const EXACT_FIT_TOL_N: f64 = 1e-9;
+
+    #[test]
+    fn simpson_weights_integrate_a_cubic_exactly() {
+        // Composite Simpson is exact for cubics: int_0^2 x^3 dx = 4.
+        let h = 2.0 / (BURN_POINTS - 1) as f64;
+        let got: f64 = (0..BURN_POINTS)
+            .map(|j| simpson_weight(h, j) * (h * j as f64).powi(3))
+            .sum();
+        assert!((got - 4.0).abs() < 1e-12, "{got}");
+    }
 
     #[test]
     fn thrust_linear_in_fuel_used_is_fitted_exactly() {

@@ -1081,12 +1081,13 @@ fn assumptions(s: &Setup) -> Vec<String> {
     ]
 }
 
-/// `apsis evaluate FILE`: run the campaign (and its end of life) and write
-/// `campaign.json`, `campaign.md`, `burns.csv`, `history.csv`, `altitude.svg` and
-/// one GMAT thrust-history file per burn into `out_dir`.
+/// `apsis evaluate FILE`: run the campaign (and its end of life) and write one GMAT
+/// thrust-history file per burn into `out_dir`. The report's products
+/// (`campaign.json`, `campaign.md`, `burns.csv`, `history.csv`, `altitude.svg`) are
+/// [`crate::report::campaign::write_products`]'s.
 pub fn run_evaluate(problem: &Problem, out_dir: &Path) -> Result<CampaignReport> {
     let (report, histories) = evaluate(problem)?;
-    report::write_products(&report, out_dir)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     for (h, b) in histories.iter().zip(
         report
             .burns

@@ -20,12 +20,13 @@ pub fn run(
     let before = PlotSnapshot::of(&out);
     let spinner = Spinner::start(common, "running the campaign");
     let report = crate::campaign::run_evaluate(&problem, &out)?;
+    crate::report::campaign::write_products(&report, &out)?;
     spinner.finish();
-    let md = crate::campaign::report::markdown(&report);
+    let md = crate::report::campaign::markdown(&report);
     crate::commands::export::write_exports(&problem, &report, &out, export)?;
     let review = RunReport::of(&problem, "evaluate", &summary::evaluate(&report));
     review.write(&md, &out, &before)?;
-    let csv = crate::campaign::report::burns_csv(&report);
+    let csv = crate::report::campaign::burns_csv(&report);
     emit(common, &report, &md, &csv, &out)?;
     log_run(&out, "evaluate", &problem, clock);
     Ok(if report.feasible() {

@@ -120,7 +120,7 @@ fn optimum(
     crate::commands::export::write_exports(problem, &report.evaluation, out, export)?;
     let review = RunReport::of(problem, "optimize", &summary::optimize(&report));
     review.write(&md, out, before)?;
-    let csv = crate::campaign::report::burns_csv(&report.evaluation);
+    let csv = crate::report::campaign::burns_csv(&report.evaluation);
     // The iteration table is for `--verbose` (it is in the report and
     // `iterations.md` in any case).
     let printed = if common.verbose {

@@ -20,8 +20,9 @@ pub fn run(
     let before = PlotSnapshot::of(&out);
     let spinner = Spinner::start(common, "designing the burn");
     let report = crate::targeter::run_target_in(&problem, &out, frame)?;
+    crate::report::target::write_summaries(&report, &out)?;
     spinner.finish();
-    let md = crate::targeter::products::render_markdown(&report);
+    let md = crate::report::target::render_markdown(&report);
     let review = RunReport::of(&problem, "target", &summary::target(&report));
     review.write(&md, &out, &before)?;
     let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();

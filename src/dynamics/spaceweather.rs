@@ -737,7 +737,12 @@ impl Parser<'_> {
     ) -> Result<f64> {
         let text = line[first_col - 1..last_col].trim();
         let value: f64 = text.parse().map_err(|_| {
-            self.err(line_no, format!("field `{name}` (columns {first_col}-{last_col}) = `{text}` is not a number"))
+            self.err(
+                line_no,
+                format!(
+                    "field `{name}` (columns {first_col}-{last_col}) = `{text}` is not a number"
+                ),
+            )
         })?;
         if !value.is_finite() {
             return Err(self.err(line_no, format!("field `{name}` = `{text}` is not finite")));
@@ -756,7 +761,12 @@ impl Parser<'_> {
     ) -> Result<i64> {
         let text = line[first_col - 1..last_col].trim();
         text.parse().map_err(|_| {
-            self.err(line_no, format!("field `{name}` (columns {first_col}-{last_col}) = `{text}` is not an integer"))
+            self.err(
+                line_no,
+                format!(
+                    "field `{name}` (columns {first_col}-{last_col}) = `{text}` is not an integer"
+                ),
+            )
         })
     }
 
@@ -799,7 +809,6 @@ impl Parser<'_> {
         Ok((kp, ap))
     }
 }
-
 
 /// The columns of a CelesTrak space-weather CSV file, found by name in its header.
 struct CsvColumns {

@@ -95,8 +95,8 @@
 
 use nalgebra::{DMatrix, SMatrix, Vector3};
 
-use super::plan::DURATION_UNIT_S;
 use super::model::CampaignModel;
+use super::plan::DURATION_UNIT_S;
 use super::problem::CampaignRun;
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::MeanApsides;

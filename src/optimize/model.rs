@@ -19,7 +19,6 @@ use crate::{ApsisError, Result, SpacecraftState};
 /// Time unit of the linear constraint rows, s.
 const TIME_UNIT_S: f64 = 3600.0;
 
-
 /// Everything fixed about a campaign except the plan's variables.
 #[derive(Debug, Clone)]
 pub struct CampaignModel {
@@ -76,7 +75,12 @@ impl CampaignModel {
     }
 
     /// Segment `k`: from `from` (the state after burn `k - 1`) through burn `k`.
-    pub(super) fn segment(&self, plan: &Plan, k: usize, from: &SpacecraftState) -> Result<BurnRecord> {
+    pub(super) fn segment(
+        &self,
+        plan: &Plan,
+        k: usize,
+        from: &SpacecraftState,
+    ) -> Result<BurnRecord> {
         let slot = &plan.slots[k];
         // A candidate that violates the spacing by solver round-off (or a finite-difference
         // point next to an active spacing) would otherwise start the burn before the

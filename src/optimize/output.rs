@@ -704,7 +704,7 @@ pub fn write_products(
 ) -> Result<()> {
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let (_, histories) = evaluate_plan(setup, &opt.plan, &opt.eol)?;
-    crate::campaign::report::write_products(&report.evaluation, out_dir)?;
+    crate::report::campaign::write_products(&report.evaluation, out_dir)?;
     for (h, b) in histories.iter().zip(
         report
             .evaluation

@@ -3,8 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::plan::{controlled_apsis, Plan};
 use super::model::CampaignModel;
+use super::plan::{controlled_apsis, Plan};
 use super::problem::CampaignRun;
 use super::*;
 use crate::orbit_measure::Apsis;

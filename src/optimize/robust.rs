@@ -619,7 +619,6 @@ pub fn lincov(
     })
 }
 
-
 /// The end-of-life reserve requirement.
 #[derive(Debug, Clone)]
 pub struct ReserveSpec {
@@ -725,11 +724,7 @@ impl ChanceConstraint {
     }
 
     /// The linear model of a simulated plan (`deorbit`: the loop's model).
-    pub fn of_run(
-        &self,
-        run: &CampaignRun,
-        reserve: &ReserveSpec,
-    ) -> Result<LinCov> {
+    pub fn of_run(&self, run: &CampaignRun, reserve: &ReserveSpec) -> Result<LinCov> {
         let lines = self.lines(run);
         lincov(
             &self.errors,

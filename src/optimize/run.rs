@@ -7,9 +7,9 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::model::CampaignModel;
 use super::plan::Plan;
 use super::polish::{corrector_settings, polish_plan, PolishRecord};
-use super::model::CampaignModel;
 use super::problem::{CampaignRun, ImpulsiveDeorbit};
 use super::program::CampaignProblem;
 use super::status::statement;

@@ -23,9 +23,9 @@
 use hifitime::Duration;
 use serde::{Deserialize, Serialize};
 
+use super::model::CampaignModel;
 use super::plan::seconds_between;
 use super::plan::{burn_apsis, burn_type_code, controlled_apsis, BurnSlot, Plan};
-use super::model::CampaignModel;
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::Apsis;
 use crate::orbit_measure::MeanApsides;

@@ -5,8 +5,8 @@ use std::sync::Arc;
 
 use hifitime::Duration;
 
-use super::plan::{controlled_apsis, seconds_between, Plan};
 use super::model::CampaignModel;
+use super::plan::{controlled_apsis, seconds_between, Plan};
 use super::problem::{Band, ImpulsiveDeorbit, Scaling, TargetOrbit};
 use super::robust::ReserveSpec;
 use super::seed::{DurationLimits, Template, TemplateBurn};

@@ -104,8 +104,8 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::plan::{controlled_apsis, Plan};
 use super::model::CampaignModel;
+use super::plan::{controlled_apsis, Plan};
 use super::problem::{CampaignRun, FEASIBILITY_FRACTION_OF_TOLERANCE};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::Apsis;

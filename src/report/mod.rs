@@ -1,5 +1,9 @@
 //! Reports people read: one document model rendered as Markdown and as a
-//! single-file HTML page ([`document`]), and the SVG plots they embed ([`plot`]).
+//! single-file HTML page ([`document`]), the SVG plots they embed ([`plot`]), and
+//! each pipeline's own products rendered from the data it returns ([`campaign`]
+//! for `apsis evaluate`, [`target`] for `apsis target`).
 
+pub mod campaign;
 pub mod document;
 pub mod plot;
+pub mod target;

@@ -110,27 +110,13 @@ where
     F: Fn(&[f64]) -> Result<Vec<f64>> + Sync,
 {
     let n = controls.len();
-    let mut x: Vec<f64> = controls
-        .iter()
-        .map(|c| c.value.clamp(c.lower, c.upper))
-        .collect();
-    let mut r = f(&x)?;
-    let m = r.len();
-    if weights.len() != m {
-        return Err(ApsisError::Numerical(format!(
-            "corrector: {} weights for {m} residuals",
-            weights.len()
-        )));
-    }
-    let mut evaluations = 1;
-    let mut cost = weighted_cost(&r, weights);
-    let mut jac = match initial_jacobian {
-        Some(j) if j.len() == m && j.iter().all(|row| row.len() == n) => j,
-        _ => {
-            evaluations += n;
-            fd_jacobian(f, controls, &x, &r)?
-        }
-    };
+    let Start {
+        mut x,
+        mut r,
+        mut cost,
+        mut jac,
+        mut evaluations,
+    } = start(f, controls, weights, initial_jacobian)?;
     let mut iterations = Vec::new();
     let mut termination = Termination::MaxIterations;
     let mut active = vec![None; n];
@@ -141,40 +127,26 @@ where
         }
         let (step, held) = gauss_newton_step(&jac, &r, weights, controls, &x)?;
         active = held;
-        let below_tolerance = |scale: f64| {
-            step.iter()
-                .zip(controls)
-                .all(|(s, c)| (s * scale).abs() < c.tolerance)
-        };
-        if below_tolerance(1.0) || cost == 0.0 {
+        if below_tolerance(&step, controls, 1.0) || cost == 0.0 {
             // The Gauss-Newton step is already below the tolerance: at the optimum
             // (taking it would only probe the cost's rounding noise).
             termination = Termination::Converged;
             break;
         }
         // Line search on the projected step.
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        for _ in 0..=halvings {
-            let trial: Vec<f64> = x
-                .iter()
-                .zip(&step)
-                .zip(controls)
-                .map(|((xi, si), c)| (xi + alpha * si).clamp(c.lower, c.upper))
-                .collect();
-            let r_trial = f(&trial)?;
-            evaluations += 1;
-            let c_trial = weighted_cost(&r_trial, weights);
-            if c_trial.is_finite() && c_trial <= cost {
-                accepted = Some((trial, r_trial, c_trial));
-                break;
-            }
-            alpha *= 0.5;
-        }
+        let (accepted, alpha) = line_search(
+            f,
+            &x,
+            &step,
+            controls,
+            (weights, cost),
+            halvings,
+            &mut evaluations,
+        )?;
         let Some((x_new, r_new, c_new)) = accepted else {
             // No decrease: converged if the steps tried went below the tolerance
             // (the cost's noise floor), stalled otherwise.
-            termination = if below_tolerance(2.0 * alpha) {
+            termination = if below_tolerance(&step, controls, 2.0 * alpha) {
                 Termination::Converged
             } else {
                 Termination::Stalled
@@ -194,8 +166,7 @@ where
         x = x_new;
         r = r_new;
         cost = c_new;
-        let small = dx.iter().zip(controls).all(|(d, c)| d.abs() < c.tolerance);
-        if small {
+        if below_tolerance(&dx, controls, 1.0) {
             termination = Termination::Converged;
             break;
         }
@@ -214,6 +185,102 @@ where
         iterations,
         evaluations,
     })
+}
+
+/// The corrector's first point: the controls clamped to their box, the residuals
+/// there, the weighted cost, the Jacobian (`initial_jacobian` when its shape fits,
+/// else finite differences) and the residual evaluations used.
+struct Start {
+    x: Vec<f64>,
+    r: Vec<f64>,
+    cost: f64,
+    jac: Vec<Vec<f64>>,
+    evaluations: usize,
+}
+
+fn start<F>(
+    f: &F,
+    controls: &[Control],
+    weights: &[f64],
+    initial_jacobian: Option<Vec<Vec<f64>>>,
+) -> Result<Start>
+where
+    F: Fn(&[f64]) -> Result<Vec<f64>> + Sync,
+{
+    let n = controls.len();
+    let x: Vec<f64> = controls
+        .iter()
+        .map(|c| c.value.clamp(c.lower, c.upper))
+        .collect();
+    let r = f(&x)?;
+    let m = r.len();
+    if weights.len() != m {
+        return Err(ApsisError::Numerical(format!(
+            "corrector: {} weights for {m} residuals",
+            weights.len()
+        )));
+    }
+    let mut evaluations = 1;
+    let cost = weighted_cost(&r, weights);
+    let jac = match initial_jacobian {
+        Some(j) if j.len() == m && j.iter().all(|row| row.len() == n) => j,
+        _ => {
+            evaluations += n;
+            fd_jacobian(f, controls, &x, &r)?
+        }
+    };
+    Ok(Start {
+        x,
+        r,
+        cost,
+        jac,
+        evaluations,
+    })
+}
+
+/// Whether every control's step `scale * step` is below its tolerance.
+fn below_tolerance(step: &[f64], controls: &[Control], scale: f64) -> bool {
+    step.iter()
+        .zip(controls)
+        .all(|(s, c)| (s * scale).abs() < c.tolerance)
+}
+
+/// A point the line search accepted: controls, raw residuals, weighted cost.
+type Accepted = (Vec<f64>, Vec<f64>, f64);
+
+/// Backtracking line search on the projected step: the first of the step lengths
+/// `1, 1/2, 1/4, ...` (at most `halvings` halvings) whose cost is finite and no more
+/// than `cost`, projected on the box; with the step length reached (halved once more
+/// after the last one tried when none is accepted).
+fn line_search<F>(
+    f: &F,
+    x: &[f64],
+    step: &[f64],
+    controls: &[Control],
+    (weights, cost): (&[f64], f64),
+    halvings: usize,
+    evaluations: &mut usize,
+) -> Result<(Option<Accepted>, f64)>
+where
+    F: Fn(&[f64]) -> Result<Vec<f64>> + Sync,
+{
+    let mut alpha = 1.0;
+    for _ in 0..=halvings {
+        let trial: Vec<f64> = x
+            .iter()
+            .zip(step)
+            .zip(controls)
+            .map(|((xi, si), c)| (xi + alpha * si).clamp(c.lower, c.upper))
+            .collect();
+        let r_trial = f(&trial)?;
+        *evaluations += 1;
+        let c_trial = weighted_cost(&r_trial, weights);
+        if c_trial.is_finite() && c_trial <= cost {
+            return Ok((Some((trial, r_trial, c_trial)), alpha));
+        }
+        alpha *= 0.5;
+    }
+    Ok((None, alpha))
 }
 
 /// Forward differences (backward at the upper bound), in parallel.

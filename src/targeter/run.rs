@@ -183,8 +183,9 @@ pub struct TargetReport {
     pub summary_markdown_file: String,
 }
 
-/// Design the burn of `problem`'s `[target]` table and write the products under
-/// `out_dir` (thrust history, OEM, JSON and Markdown summaries).
+/// Design the burn of `problem`'s `[target]` table and write the operations products
+/// under `out_dir` (thrust history, OEM). The JSON and Markdown summaries of the
+/// returned report, at the paths it names, are [`crate::report::target::write_summaries`]'s.
 pub fn run_target(problem: &Problem, out_dir: &Path) -> Result<TargetReport> {
     run_target_in(
         problem,
@@ -331,7 +332,6 @@ pub fn run_target_in(
         summary_json_file: paths.summary_json.display().to_string(),
         summary_markdown_file: paths.summary_markdown.display().to_string(),
     };
-    products::write_summaries(&paths, &report)?;
     Ok(report)
 }
 
