@@ -308,6 +308,20 @@ impl OptimizerConfig {
 
     /// Range checks; `ctx` names the file.
     pub fn validate(&self, ctx: &str) -> Result<()> {
+        self.validate_targets(ctx)?;
+        self.validate_calibration(ctx)?;
+        self.validate_burn_limits(ctx)?;
+        self.validate_seeds(ctx)?;
+        self.validate_trade(ctx)?;
+        self.scp_settings(ctx)?;
+        self.schedule.validate(ctx)?;
+        self.windows.validate(ctx)?;
+        Ok(())
+    }
+
+    /// The target orbit, the reserve, the checkout interval, the window and the
+    /// altitude band: each a plausible range, the apogee not below the perigee.
+    fn validate_targets(&self, ctx: &str) -> Result<()> {
         let alt = limits::ALTITUDE_KM;
         alt.check_opt(
             ctx,
@@ -362,6 +376,12 @@ impl OptimizerConfig {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The calibration burns' duration fractions and trade factors, and the reserve's
+    /// probability.
+    fn validate_calibration(&self, ctx: &str) -> Result<()> {
         if !(self.calibration_min_fraction.is_finite()
             && (0.0..=1.0).contains(&self.calibration_min_fraction))
         {
@@ -411,6 +431,12 @@ impl OptimizerConfig {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The longest burn and the ignition-offset search: its step, its reach (half an
+    /// orbit at most, the revolution being fixed) and the multi-start offsets within it.
+    fn validate_burn_limits(&self, ctx: &str) -> Result<()> {
         // A day of firing is far beyond any tank a LEO spacecraft carries.
         crate::check::Limits::above(0.0, 86_400.0, "s").check(
             ctx,
@@ -460,6 +486,12 @@ impl OptimizerConfig {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The user's seed durations (finite, not negative) and offsets (within half an
+    /// orbit of the burn's apsis).
+    fn validate_seeds(&self, ctx: &str) -> Result<()> {
         for (i, &d) in self.seed_durations_s.iter().flatten().enumerate() {
             if !(d.is_finite() && d >= 0.0) {
                 return Err(ApsisError::invalid(
@@ -480,6 +512,13 @@ impl OptimizerConfig {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The `[optimizer.trade]` altitude sweep: both ends plausible altitudes, a positive
+    /// step, the top not below the bottom.
+    fn validate_trade(&self, ctx: &str) -> Result<()> {
+        let alt = limits::ALTITUDE_KM;
         let t = &self.trade;
         alt.check(ctx, "optimizer.trade.min_alt_km", t.min_alt_km)?;
         alt.check(ctx, "optimizer.trade.max_alt_km", t.max_alt_km)?;
@@ -492,9 +531,6 @@ impl OptimizerConfig {
                 format!("below min_alt_km {}", t.min_alt_km),
             ));
         }
-        self.scp_settings(ctx)?;
-        self.schedule.validate(ctx)?;
-        self.windows.validate(ctx)?;
         Ok(())
     }
 }
