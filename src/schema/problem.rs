@@ -521,134 +521,11 @@ impl Problem {
     pub fn validate(&self) -> Result<()> {
         let ctx = self.source_path.display().to_string();
         self.check_sizes(&ctx)?;
-        let sc = &self.spacecraft;
-        limits::MASS_KG.check(&ctx, "spacecraft.total_mass_kg", sc.total_mass_kg)?;
-        limits::CD.check(&ctx, "spacecraft.cd", sc.cd)?;
-        limits::AREA_M2.check(&ctx, "spacecraft.drag_area_m2", sc.drag_area_m2)?;
-        limits::CR.check(&ctx, "spacecraft.cr", sc.cr)?;
-        limits::AREA_M2.check(&ctx, "spacecraft.srp_area_m2", sc.srp_area_m2)?;
-        let st = &self.initial_state;
-        if crate::frames::convert::StateFrame::parse(&st.frame)
-            != Some(crate::frames::convert::StateFrame::Eme2000)
-        {
-            // Problem::resolve_initial_state converts every other frame on loading.
-            return Err(ApsisError::invalid(
-                &ctx,
-                "initial_state.frame",
-                &st.frame,
-                "the state must be converted to EME2000 (Problem::resolve_initial_state) first",
-            ));
-        }
-        crate::time::parse_epoch(&st.epoch)
-            .map_err(|e| ApsisError::invalid(&ctx, "initial_state.epoch", &st.epoch, e.reason()))?;
-        let forms = st.position_km.is_some() as u8
-            + st.keplerian.is_some() as u8
-            + st.apsides.is_some() as u8;
-        if forms != 1 {
-            return Err(ApsisError::invalid(
-                &ctx,
-                "initial_state",
-                format!("{forms} state forms"),
-                "give exactly one of position_km + velocity_kms, [initial_state.keplerian] or [initial_state.apsides]",
-            ));
-        }
-        if st.position_km.is_some() != st.velocity_kms.is_some() {
-            return Err(ApsisError::invalid(
-                &ctx,
-                "initial_state.velocity_kms",
-                "missing",
-                "position_km and velocity_kms go together",
-            ));
-        }
-        for (name, v, length) in [
-            (
-                "initial_state.position_km",
-                st.position_km,
-                limits::RADIUS_KM,
-            ),
-            (
-                "initial_state.velocity_kms",
-                st.velocity_kms,
-                limits::SPEED_KMS,
-            ),
-        ] {
-            if let Some(v) = v {
-                for (i, x) in v.iter().enumerate() {
-                    finite(&ctx, &format!("{name}[{i}]"), *x)?;
-                }
-                // The vector's length carries the unit: a position in metres is a
-                // thousand Earth radii.
-                let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                length.check(&ctx, &format!("{name} (its length)"), norm)?;
-            }
-        }
-        if let Some(k) = &st.keplerian {
-            let key = |n: &str| format!("initial_state.keplerian.{n}");
-            limits::RADIUS_KM.check(&ctx, &key("sma_km"), k.sma_km)?;
-            limits::ECC.check(&ctx, &key("ecc"), k.ecc)?;
-            check_angles(
-                &ctx,
-                "initial_state.keplerian",
-                k.inc_deg,
-                [k.raan_deg, k.argp_deg, k.ta_deg],
-            )?;
-        }
-        if let Some(a) = &st.apsides {
-            let key = |n: &str| format!("initial_state.apsides.{n}");
-            limits::ALTITUDE_KM.check(&ctx, &key("perigee_alt_km"), a.perigee_alt_km)?;
-            limits::ALTITUDE_KM.check(&ctx, &key("apogee_alt_km"), a.apogee_alt_km)?;
-            check_angles(
-                &ctx,
-                "initial_state.apsides",
-                a.inc_deg,
-                [a.raan_deg, a.argp_deg, a.ta_deg],
-            )?;
-            if a.apogee_alt_km < a.perigee_alt_km {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "initial_state.apsides.apogee_alt_km",
-                    a.apogee_alt_km,
-                    format!("below the perigee altitude {}", a.perigee_alt_km),
-                ));
-            }
-        }
-        let g = &self.force_model.gravity;
-        limits::GRAVITY_DEGREE.check(&ctx, "force_model.gravity.degree", g.degree as f64)?;
-        if g.order > g.degree {
-            return Err(ApsisError::invalid(
-                &ctx,
-                "force_model.gravity.order",
-                g.order,
-                format!("must not exceed force_model.gravity.degree = {}", g.degree),
-            ));
-        }
-        for (i, b) in self.force_model.third_bodies.iter().enumerate() {
-            // A body listed twice would have its attraction added twice.
-            if self.force_model.third_bodies[..i].contains(b) {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "force_model.third_bodies",
-                    b,
-                    "listed twice",
-                ));
-            }
-            if b != "Sun" && b != "Moon" {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "force_model.third_bodies",
-                    b,
-                    "known bodies are \"Sun\" and \"Moon\"",
-                ));
-            }
-        }
-        if let Some(s) = &self.force_model.srp {
-            limits::SOLAR_FLUX_W_M2.check(&ctx, "force_model.srp.flux_w_m2", s.flux_w_m2)?;
-        }
-        if let Some(d) = &self.force_model.drag {
-            limits::F107_SFU.check(&ctx, "force_model.drag.f107", d.f107)?;
-            limits::F107_SFU.check(&ctx, "force_model.drag.f107a", d.f107a)?;
-            limits::KP.check(&ctx, "force_model.drag.kp", d.kp)?;
-        }
+        self.validate_spacecraft(&ctx)?;
+        self.validate_state_form(&ctx)?;
+        self.validate_state_vectors(&ctx)?;
+        self.validate_state_elements(&ctx)?;
+        self.validate_force_model(&ctx)?;
         self.validate_propulsion(&ctx)?;
         if let Some(t) = &self.target {
             t.plan(&ctx)?;
@@ -662,11 +539,8 @@ impl Problem {
         if let Some(o) = &self.optimizer {
             o.validate(&ctx)?;
         }
-        let i = &self.integrator;
-        limits::REL_TOL.check(&ctx, "integrator.rel_tol", i.rel_tol)?;
-        limits::ABS_TOL.check(&ctx, "integrator.abs_tol", i.abs_tol)?;
-        limits::MAX_STEP_S.check(&ctx, "integrator.max_step_s", i.max_step_s)?;
-        limits::COAST_STEP_S.check(&ctx, "integrator.coast_step_s", i.coast_step_s)?;
+        self.validate_integrator(&ctx)?;
+        let st = &self.initial_state;
         let t0 = crate::time::parse_epoch(&st.epoch)?;
         if let Some(p) = &self.propagate {
             self.validate_propagate(&ctx, p, t0)?;
@@ -687,6 +561,176 @@ impl Problem {
             let burns = self.campaign.as_ref().map(|c| c.burns.len());
             validate_montecarlo(&ctx, m, burns)?;
         }
+        Ok(())
+    }
+
+    /// The `[spacecraft]` table: mass, drag and SRP coefficients and areas in their
+    /// plausible ranges.
+    fn validate_spacecraft(&self, ctx: &str) -> Result<()> {
+        let sc = &self.spacecraft;
+        limits::MASS_KG.check(ctx, "spacecraft.total_mass_kg", sc.total_mass_kg)?;
+        limits::CD.check(ctx, "spacecraft.cd", sc.cd)?;
+        limits::AREA_M2.check(ctx, "spacecraft.drag_area_m2", sc.drag_area_m2)?;
+        limits::CR.check(ctx, "spacecraft.cr", sc.cr)?;
+        limits::AREA_M2.check(ctx, "spacecraft.srp_area_m2", sc.srp_area_m2)?;
+        Ok(())
+    }
+
+    /// The `[initial_state]` table's frame (EME2000 once loaded), its epoch, and exactly
+    /// one state form, a position going with a velocity.
+    fn validate_state_form(&self, ctx: &str) -> Result<()> {
+        let st = &self.initial_state;
+        if crate::frames::convert::StateFrame::parse(&st.frame)
+            != Some(crate::frames::convert::StateFrame::Eme2000)
+        {
+            // Problem::resolve_initial_state converts every other frame on loading.
+            return Err(ApsisError::invalid(
+                ctx,
+                "initial_state.frame",
+                &st.frame,
+                "the state must be converted to EME2000 (Problem::resolve_initial_state) first",
+            ));
+        }
+        crate::time::parse_epoch(&st.epoch)
+            .map_err(|e| ApsisError::invalid(ctx, "initial_state.epoch", &st.epoch, e.reason()))?;
+        let forms = st.position_km.is_some() as u8
+            + st.keplerian.is_some() as u8
+            + st.apsides.is_some() as u8;
+        if forms != 1 {
+            return Err(ApsisError::invalid(
+                ctx,
+                "initial_state",
+                format!("{forms} state forms"),
+                "give exactly one of position_km + velocity_kms, [initial_state.keplerian] or [initial_state.apsides]",
+            ));
+        }
+        if st.position_km.is_some() != st.velocity_kms.is_some() {
+            return Err(ApsisError::invalid(
+                ctx,
+                "initial_state.velocity_kms",
+                "missing",
+                "position_km and velocity_kms go together",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The Cartesian state's components finite and its vectors' lengths plausible (the
+    /// length carries the unit).
+    fn validate_state_vectors(&self, ctx: &str) -> Result<()> {
+        let st = &self.initial_state;
+        for (name, v, length) in [
+            (
+                "initial_state.position_km",
+                st.position_km,
+                limits::RADIUS_KM,
+            ),
+            (
+                "initial_state.velocity_kms",
+                st.velocity_kms,
+                limits::SPEED_KMS,
+            ),
+        ] {
+            if let Some(v) = v {
+                for (i, x) in v.iter().enumerate() {
+                    finite(ctx, &format!("{name}[{i}]"), *x)?;
+                }
+                // The vector's length carries the unit: a position in metres is a
+                // thousand Earth radii.
+                let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                length.check(ctx, &format!("{name} (its length)"), norm)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The Keplerian or apsides state form: sizes, eccentricity and angles in range, the
+    /// apogee not below the perigee.
+    fn validate_state_elements(&self, ctx: &str) -> Result<()> {
+        let st = &self.initial_state;
+        if let Some(k) = &st.keplerian {
+            let key = |n: &str| format!("initial_state.keplerian.{n}");
+            limits::RADIUS_KM.check(ctx, &key("sma_km"), k.sma_km)?;
+            limits::ECC.check(ctx, &key("ecc"), k.ecc)?;
+            check_angles(
+                ctx,
+                "initial_state.keplerian",
+                k.inc_deg,
+                [k.raan_deg, k.argp_deg, k.ta_deg],
+            )?;
+        }
+        if let Some(a) = &st.apsides {
+            let key = |n: &str| format!("initial_state.apsides.{n}");
+            limits::ALTITUDE_KM.check(ctx, &key("perigee_alt_km"), a.perigee_alt_km)?;
+            limits::ALTITUDE_KM.check(ctx, &key("apogee_alt_km"), a.apogee_alt_km)?;
+            check_angles(
+                ctx,
+                "initial_state.apsides",
+                a.inc_deg,
+                [a.raan_deg, a.argp_deg, a.ta_deg],
+            )?;
+            if a.apogee_alt_km < a.perigee_alt_km {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "initial_state.apsides.apogee_alt_km",
+                    a.apogee_alt_km,
+                    format!("below the perigee altitude {}", a.perigee_alt_km),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The `[force_model]` table: the gravity field's degree and order, each third body
+    /// known and listed once, the SRP flux and the drag's space weather in range.
+    fn validate_force_model(&self, ctx: &str) -> Result<()> {
+        let g = &self.force_model.gravity;
+        limits::GRAVITY_DEGREE.check(ctx, "force_model.gravity.degree", g.degree as f64)?;
+        if g.order > g.degree {
+            return Err(ApsisError::invalid(
+                ctx,
+                "force_model.gravity.order",
+                g.order,
+                format!("must not exceed force_model.gravity.degree = {}", g.degree),
+            ));
+        }
+        for (i, b) in self.force_model.third_bodies.iter().enumerate() {
+            // A body listed twice would have its attraction added twice.
+            if self.force_model.third_bodies[..i].contains(b) {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "force_model.third_bodies",
+                    b,
+                    "listed twice",
+                ));
+            }
+            if b != "Sun" && b != "Moon" {
+                return Err(ApsisError::invalid(
+                    ctx,
+                    "force_model.third_bodies",
+                    b,
+                    "known bodies are \"Sun\" and \"Moon\"",
+                ));
+            }
+        }
+        if let Some(s) = &self.force_model.srp {
+            limits::SOLAR_FLUX_W_M2.check(ctx, "force_model.srp.flux_w_m2", s.flux_w_m2)?;
+        }
+        if let Some(d) = &self.force_model.drag {
+            limits::F107_SFU.check(ctx, "force_model.drag.f107", d.f107)?;
+            limits::F107_SFU.check(ctx, "force_model.drag.f107a", d.f107a)?;
+            limits::KP.check(ctx, "force_model.drag.kp", d.kp)?;
+        }
+        Ok(())
+    }
+
+    /// The `[integrator]` table's tolerances and step limits.
+    fn validate_integrator(&self, ctx: &str) -> Result<()> {
+        let i = &self.integrator;
+        limits::REL_TOL.check(ctx, "integrator.rel_tol", i.rel_tol)?;
+        limits::ABS_TOL.check(ctx, "integrator.abs_tol", i.abs_tol)?;
+        limits::MAX_STEP_S.check(ctx, "integrator.max_step_s", i.max_step_s)?;
+        limits::COAST_STEP_S.check(ctx, "integrator.coast_step_s", i.coast_step_s)?;
         Ok(())
     }
 
