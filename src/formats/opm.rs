@@ -451,7 +451,22 @@ impl Parser {
         self.keyword(n, keyword, value, units)
     }
 
+    /// One keyword that is not a maneuver's or user-defined: metadata and frame
+    /// keywords take no units; the spacecraft, state vector, Keplerian and covariance
+    /// keywords check theirs.
     fn keyword(&mut self, n: usize, keyword: &str, value: &str, units: Option<&str>) -> Result<()> {
+        if !self.metadata_keyword(n, keyword, value)? && !self.frame_keyword(n, keyword, value)? {
+            return self.spacecraft_keyword(n, keyword, value, units);
+        }
+        if units.is_some() {
+            return Err(self.error(n, keyword, "takes no units"));
+        }
+        Ok(())
+    }
+
+    /// The header and object keywords (version, creation date, originator, message,
+    /// object, centre); false when `keyword` is none of them.
+    fn metadata_keyword(&mut self, n: usize, keyword: &str, value: &str) -> Result<bool> {
         match keyword {
             "CCSDS_OPM_VERS" => {
                 if value != "2.0" && value != "3.0" {
@@ -482,6 +497,15 @@ impl Parser {
                 }
                 self.center_ok = true;
             }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// The frame and time keywords (reference frame, time system, epoch, covariance
+    /// frame); false when `keyword` is none of them.
+    fn frame_keyword(&mut self, n: usize, keyword: &str, value: &str) -> Result<bool> {
+        match keyword {
             "REF_FRAME" => {
                 let frame = StateFrame::parse(value).ok_or_else(|| {
                     self.error(
@@ -524,6 +548,21 @@ impl Parser {
                 })?;
                 self.cov_frame = Some(frame);
             }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// The spacecraft parameters, each with its unit; any other keyword goes on to
+    /// [`Self::indexed_keyword`].
+    fn spacecraft_keyword(
+        &mut self,
+        n: usize,
+        keyword: &str,
+        value: &str,
+        units: Option<&str>,
+    ) -> Result<()> {
+        match keyword {
             "MASS" => {
                 self.spacecraft.mass_kg = Some(self.positive(n, keyword, value, units, "kg")?)
             }
@@ -543,14 +582,6 @@ impl Parser {
                 self.spacecraft.drag_coeff = Some(self.non_negative(n, keyword, value, units, "")?)
             }
             _ => return self.indexed_keyword(n, keyword, value, units),
-        }
-        if units.is_some()
-            && !matches!(
-                keyword,
-                "MASS" | "SOLAR_RAD_AREA" | "SOLAR_RAD_COEFF" | "DRAG_AREA" | "DRAG_COEFF"
-            )
-        {
-            return Err(self.error(n, keyword, "takes no units"));
         }
         Ok(())
     }
@@ -911,27 +942,60 @@ impl Parser {
 // Writer
 // ---------------------------------------------------------------------------
 
+/// An OPM: the header, the state vector, then each optional section in the order the
+/// standard gives (Keplerian elements, spacecraft parameters, covariance, maneuvers,
+/// user-defined parameters).
 fn render(opm: &Opm) -> Result<String> {
     let mut s = String::new();
-    let finite = |what: &str, v: f64| -> Result<()> {
-        if v.is_finite() {
-            Ok(())
-        } else {
-            Err(ApsisError::invalid("OPM writer", what, v, "must be finite"))
-        }
-    };
-    let one_line = |what: &str, v: &str| -> Result<()> {
-        if v.is_empty() || v.contains('\n') || v.contains('\r') {
-            Err(ApsisError::invalid(
-                "OPM writer",
-                what,
-                format!("{v:?}"),
-                "must be one non-empty line",
-            ))
-        } else {
-            Ok(())
-        }
-    };
+    render_header(&mut s, opm)?;
+    render_state(&mut s, opm)?;
+    if let Some(k) = &opm.keplerian {
+        render_keplerian(&mut s, k)?;
+    }
+    render_spacecraft(&mut s, &opm.spacecraft)?;
+    if let Some(c) = &opm.covariance {
+        render_covariance(&mut s, opm, c)?;
+    }
+    for m in &opm.maneuvers {
+        render_maneuver(&mut s, m)?;
+    }
+    if !opm.user_defined.is_empty() {
+        let _ = writeln!(s);
+    }
+    for (k, v) in &opm.user_defined {
+        one_line("USER_DEFINED", v)?;
+        let _ = writeln!(s, "USER_DEFINED_{k} = {v}");
+    }
+    Ok(s)
+}
+
+/// Refuse a value the OPM cannot carry: a number must be finite.
+fn finite(what: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ApsisError::invalid("OPM writer", what, v, "must be finite"))
+    }
+}
+
+/// Refuse a text value that is not one non-empty line (a keyword's value ends at the
+/// line's end).
+fn one_line(what: &str, v: &str) -> Result<()> {
+    if v.is_empty() || v.contains('\n') || v.contains('\r') {
+        Err(ApsisError::invalid(
+            "OPM writer",
+            what,
+            format!("{v:?}"),
+            "must be one non-empty line",
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// The header and the metadata: version, comments, creation, originator, message id,
+/// then the object, its centre, frame and time system.
+fn render_header(s: &mut String, opm: &Opm) -> Result<()> {
     one_line("ORIGINATOR", &opm.originator)?;
     one_line("OBJECT_NAME", &opm.object_name)?;
     one_line("OBJECT_ID", &opm.object_id)?;
@@ -953,34 +1017,46 @@ fn render(opm: &Opm) -> Result<String> {
     let _ = writeln!(s, "REF_FRAME = {}", opm.ref_frame.ccsds_name());
     let _ = writeln!(s, "TIME_SYSTEM = UTC");
     let _ = writeln!(s);
+    Ok(())
+}
+
+/// The state vector: its epoch, the position (km) and the velocity (km/s).
+fn render_state(s: &mut String, opm: &Opm) -> Result<()> {
     let _ = writeln!(s, "EPOCH = {}", format_ccsds_utc(opm.epoch));
     let values = opm.position_km.iter().chain(opm.velocity_kms.iter());
     for ((keyword, unit), v) in STATE_KEYWORDS.iter().zip(values) {
         finite(keyword, *v)?;
         let _ = writeln!(s, "{keyword} = {} [{unit}]", format_number(*v));
     }
-    if let Some(k) = &opm.keplerian {
-        let _ = writeln!(s);
-        let anomaly = if k.anomaly_is_mean {
-            "MEAN_ANOMALY"
-        } else {
-            "TRUE_ANOMALY"
-        };
-        let rows = [
-            ("SEMI_MAJOR_AXIS", k.semi_major_axis_km, " [km]"),
-            ("ECCENTRICITY", k.eccentricity, ""),
-            ("INCLINATION", k.inclination_deg, " [deg]"),
-            ("RA_OF_ASC_NODE", k.raan_deg, " [deg]"),
-            ("ARG_OF_PERICENTER", k.arg_of_pericenter_deg, " [deg]"),
-            (anomaly, k.anomaly_deg, " [deg]"),
-            ("GM", k.gm_km3_s2, " [km**3/s**2]"),
-        ];
-        for (keyword, v, unit) in rows {
-            finite(keyword, v)?;
-            let _ = writeln!(s, "{keyword} = {}{unit}", format_number(v));
-        }
+    Ok(())
+}
+
+/// The osculating Keplerian elements, with the mean or the true anomaly as given.
+fn render_keplerian(s: &mut String, k: &OpmKeplerian) -> Result<()> {
+    let _ = writeln!(s);
+    let anomaly = if k.anomaly_is_mean {
+        "MEAN_ANOMALY"
+    } else {
+        "TRUE_ANOMALY"
+    };
+    let rows = [
+        ("SEMI_MAJOR_AXIS", k.semi_major_axis_km, " [km]"),
+        ("ECCENTRICITY", k.eccentricity, ""),
+        ("INCLINATION", k.inclination_deg, " [deg]"),
+        ("RA_OF_ASC_NODE", k.raan_deg, " [deg]"),
+        ("ARG_OF_PERICENTER", k.arg_of_pericenter_deg, " [deg]"),
+        (anomaly, k.anomaly_deg, " [deg]"),
+        ("GM", k.gm_km3_s2, " [km**3/s**2]"),
+    ];
+    for (keyword, v, unit) in rows {
+        finite(keyword, v)?;
+        let _ = writeln!(s, "{keyword} = {}{unit}", format_number(v));
     }
-    let sc = &opm.spacecraft;
+    Ok(())
+}
+
+/// The spacecraft parameters that are given (the section is left out when none is).
+fn render_spacecraft(s: &mut String, sc: &OpmSpacecraft) -> Result<()> {
     let sc_rows = [
         ("MASS", sc.mass_kg, " [kg]"),
         ("SOLAR_RAD_AREA", sc.solar_rad_area_m2, " [m**2]"),
@@ -997,60 +1073,60 @@ fn render(opm: &Opm) -> Result<String> {
             let _ = writeln!(s, "{keyword} = {}{unit}", format_number(v));
         }
     }
-    if let Some(c) = &opm.covariance {
-        let _ = writeln!(s);
-        let _ = writeln!(s, "COV_REF_FRAME = {}", opm.cov_ref_frame.ccsds_name());
-        let mut index = 0;
-        for row in 0..6 {
-            for col in 0..=row {
-                let keyword = COVARIANCE_KEYWORDS[index];
-                finite(keyword, c[(row, col)])?;
-                let unit = ["km**2", "km**2/s", "km**2/s**2"][keyword.matches("DOT").count()];
-                let _ = writeln!(s, "{keyword} = {} [{unit}]", format_number(c[(row, col)]));
-                index += 1;
-            }
+    Ok(())
+}
+
+/// The covariance's frame and its lower triangle, row by row, each entry in the unit
+/// its keyword's `DOT` count gives.
+fn render_covariance(s: &mut String, opm: &Opm, c: &Matrix6<f64>) -> Result<()> {
+    let _ = writeln!(s);
+    let _ = writeln!(s, "COV_REF_FRAME = {}", opm.cov_ref_frame.ccsds_name());
+    let mut index = 0;
+    for row in 0..6 {
+        for col in 0..=row {
+            let keyword = COVARIANCE_KEYWORDS[index];
+            finite(keyword, c[(row, col)])?;
+            let unit = ["km**2", "km**2/s", "km**2/s**2"][keyword.matches("DOT").count()];
+            let _ = writeln!(s, "{keyword} = {} [{unit}]", format_number(c[(row, col)]));
+            index += 1;
         }
     }
-    for m in &opm.maneuvers {
-        finite("MAN_DURATION", m.duration_s)?;
-        finite("MAN_DELTA_MASS", m.delta_mass_kg)?;
-        if m.duration_s < 0.0 || m.delta_mass_kg > 0.0 {
-            return Err(ApsisError::invalid(
-                "OPM writer",
-                "maneuver",
-                format!(
-                    "duration {} s, delta mass {} kg",
-                    m.duration_s, m.delta_mass_kg
-                ),
-                "duration must be >= 0 and delta mass <= 0",
-            ));
-        }
-        let _ = writeln!(s);
-        let _ = writeln!(
-            s,
-            "MAN_EPOCH_IGNITION = {}",
-            format_ccsds_utc(m.epoch_ignition)
-        );
-        let _ = writeln!(s, "MAN_DURATION = {} [s]", format_number(m.duration_s));
-        let _ = writeln!(
-            s,
-            "MAN_DELTA_MASS = {} [kg]",
-            format_number(m.delta_mass_kg)
-        );
-        let _ = writeln!(s, "MAN_REF_FRAME = {}", m.ref_frame.keyword());
-        for (i, v) in m.dv_kms.iter().enumerate() {
-            finite("MAN_DV", *v)?;
-            let _ = writeln!(s, "MAN_DV_{} = {} [km/s]", i + 1, format_number(*v));
-        }
+    Ok(())
+}
+
+/// One maneuver: ignition, duration, mass change (never a gain), frame and delta-V.
+fn render_maneuver(s: &mut String, m: &OpmManeuver) -> Result<()> {
+    finite("MAN_DURATION", m.duration_s)?;
+    finite("MAN_DELTA_MASS", m.delta_mass_kg)?;
+    if m.duration_s < 0.0 || m.delta_mass_kg > 0.0 {
+        return Err(ApsisError::invalid(
+            "OPM writer",
+            "maneuver",
+            format!(
+                "duration {} s, delta mass {} kg",
+                m.duration_s, m.delta_mass_kg
+            ),
+            "duration must be >= 0 and delta mass <= 0",
+        ));
     }
-    if !opm.user_defined.is_empty() {
-        let _ = writeln!(s);
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "MAN_EPOCH_IGNITION = {}",
+        format_ccsds_utc(m.epoch_ignition)
+    );
+    let _ = writeln!(s, "MAN_DURATION = {} [s]", format_number(m.duration_s));
+    let _ = writeln!(
+        s,
+        "MAN_DELTA_MASS = {} [kg]",
+        format_number(m.delta_mass_kg)
+    );
+    let _ = writeln!(s, "MAN_REF_FRAME = {}", m.ref_frame.keyword());
+    for (i, v) in m.dv_kms.iter().enumerate() {
+        finite("MAN_DV", *v)?;
+        let _ = writeln!(s, "MAN_DV_{} = {} [km/s]", i + 1, format_number(*v));
     }
-    for (k, v) in &opm.user_defined {
-        one_line("USER_DEFINED", v)?;
-        let _ = writeln!(s, "USER_DEFINED_{k} = {v}");
-    }
-    Ok(s)
+    Ok(())
 }
 
 #[cfg(test)]
