@@ -198,62 +198,13 @@ pub fn parse_oem_segment(text: &str, path: &Path) -> Result<(StateFrame, Vec<Oem
             continue;
         }
         if in_meta {
-            if let Some((k, v)) = line.split_once('=') {
-                let (k, v) = (k.trim(), v.trim());
-                if k == "REF_FRAME" {
-                    frame = Some(StateFrame::parse(v).ok_or_else(|| {
-                        ApsisError::parse(
-                            path,
-                            n,
-                            format!("REF_FRAME = {v}: supported frames are {FRAME_NAMES}"),
-                        )
-                    })?);
-                }
-                if k == "TIME_SYSTEM" && v != "UTC" {
-                    return Err(ApsisError::parse(
-                        path,
-                        n,
-                        format!("TIME_SYSTEM = {v}: only UTC is supported"),
-                    ));
-                }
-            }
+            meta_line(line, path, n, &mut frame)?;
             continue;
         }
         if line.contains('=') {
             continue; // header keywords such as CREATION_DATE
         }
-        let fields: Vec<&str> = line.split_whitespace().collect();
-        if fields.len() != 7 && fields.len() != 10 {
-            return Err(ApsisError::parse(
-                path,
-                n,
-                format!(
-                    "ephemeris line has {} fields, expected 7 (epoch x y z vx vy vz)",
-                    fields.len()
-                ),
-            ));
-        }
-        let epoch = parse_epoch(fields[0])
-            .map_err(|e| ApsisError::parse(path, n, format!("epoch `{}`: {e}", fields[0])))?;
-        let mut x = [0.0; 6];
-        for (k, f) in fields[1..7].iter().enumerate() {
-            x[k] = f
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    ApsisError::parse(
-                        path,
-                        n,
-                        format!("field {} `{f}` is not a finite number", k + 2),
-                    )
-                })?;
-        }
-        out.push(OemRecord {
-            epoch,
-            position_km: Vector3::new(x[0], x[1], x[2]),
-            velocity_kms: Vector3::new(x[3], x[4], x[5]),
-        });
+        out.push(ephemeris_line(line, path, n)?);
     }
     if !seen_version {
         return Err(ApsisError::parse(
@@ -264,4 +215,66 @@ pub fn parse_oem_segment(text: &str, path: &Path) -> Result<(StateFrame, Vec<Oem
     }
     let frame = frame.ok_or_else(|| ApsisError::parse(path, 1, "no REF_FRAME in the metadata"))?;
     Ok((frame, out))
+}
+
+/// One metadata line (line `n`): the segment's frame from REF_FRAME, and a refusal of
+/// any time system but UTC; other keywords are not needed.
+fn meta_line(line: &str, path: &Path, n: usize, frame: &mut Option<StateFrame>) -> Result<()> {
+    if let Some((k, v)) = line.split_once('=') {
+        let (k, v) = (k.trim(), v.trim());
+        if k == "REF_FRAME" {
+            *frame = Some(StateFrame::parse(v).ok_or_else(|| {
+                ApsisError::parse(
+                    path,
+                    n,
+                    format!("REF_FRAME = {v}: supported frames are {FRAME_NAMES}"),
+                )
+            })?);
+        }
+        if k == "TIME_SYSTEM" && v != "UTC" {
+            return Err(ApsisError::parse(
+                path,
+                n,
+                format!("TIME_SYSTEM = {v}: only UTC is supported"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// One ephemeris line (line `n`): the epoch, the position (km) and the velocity (km/s);
+/// the three acceleration fields a 10-field line may carry are not read.
+fn ephemeris_line(line: &str, path: &Path, n: usize) -> Result<OemRecord> {
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    if fields.len() != 7 && fields.len() != 10 {
+        return Err(ApsisError::parse(
+            path,
+            n,
+            format!(
+                "ephemeris line has {} fields, expected 7 (epoch x y z vx vy vz)",
+                fields.len()
+            ),
+        ));
+    }
+    let epoch = parse_epoch(fields[0])
+        .map_err(|e| ApsisError::parse(path, n, format!("epoch `{}`: {e}", fields[0])))?;
+    let mut x = [0.0; 6];
+    for (k, f) in fields[1..7].iter().enumerate() {
+        x[k] = f
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| {
+                ApsisError::parse(
+                    path,
+                    n,
+                    format!("field {} `{f}` is not a finite number", k + 2),
+                )
+            })?;
+    }
+    Ok(OemRecord {
+        epoch,
+        position_km: Vector3::new(x[0], x[1], x[2]),
+        velocity_kms: Vector3::new(x[3], x[4], x[5]),
+    })
 }
