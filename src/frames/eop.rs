@@ -416,54 +416,14 @@ impl EopTable {
             ));
         }
         let window = &self.records[n - n.min(EXTRAPOLATION_FIT_DAYS)..];
-        let basis = |t: f64| -> Vec<f64> {
-            let mut b = vec![1.0, t / 365.25];
-            for p in EXTRAPOLATION_PERIODS_DAY {
-                let w = std::f64::consts::TAU * t / p;
-                b.push(w.cos());
-                b.push(w.sin());
-            }
-            b
+        let [cx, cy, cu, cl] = extrapolation_fit(window, last)?;
+        let eval = |c: &[f64], t: f64| -> f64 {
+            extrapolation_basis(t)
+                .iter()
+                .zip(c)
+                .map(|(x, y)| x * y)
+                .sum()
         };
-        // UT1 - UTC without the leap-second jumps, ending at the last row's value.
-        let mut ut1 = vec![0.0; window.len()];
-        let mut jumps_s = 0.0;
-        for i in (0..window.len()).rev() {
-            if i + 1 < window.len() {
-                jumps_s += (window[i + 1].ut1_minus_utc_s - window[i].ut1_minus_utc_s).round();
-            }
-            ut1[i] = window[i].ut1_minus_utc_s + jumps_s;
-        }
-        // Weight e^((t - t_last) / tau): recent days count most, as Orekit's fitter.
-        let tau = EXTRAPOLATION_WEIGHT_TIME_CONSTANT_DAY;
-        let weights: Vec<f64> = window
-            .iter()
-            .map(|r| ((r.mjd_utc - last) / tau).exp().sqrt())
-            .collect();
-        let rows: Vec<Vec<f64>> = window.iter().map(|r| basis(r.mjd_utc - last)).collect();
-        let a =
-            nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j] * weights[i]);
-        let svd = a.svd(true, true);
-        let fit = |values: &[f64]| -> Result<Vec<f64>> {
-            let b = nalgebra::DVector::from_iterator(
-                values.len(),
-                values.iter().zip(&weights).map(|(v, w)| v * w),
-            );
-            let c = svd
-                .solve(&b, 1e-12)
-                .map_err(|e| ApsisError::Numerical(format!("EOP extrapolation fit: {e}")))?;
-            let model0: f64 = basis(0.0).iter().zip(c.iter()).map(|(x, y)| x * y).sum();
-            let shift = values[values.len() - 1] - model0;
-            let mut c: Vec<f64> = c.iter().copied().collect();
-            c[0] += shift;
-            Ok(c)
-        };
-        let col = |f: fn(&EopRecord) -> f64| -> Vec<f64> { window.iter().map(f).collect() };
-        let cx = fit(&col(|r| r.x_pole_arcsec))?;
-        let cy = fit(&col(|r| r.y_pole_arcsec))?;
-        let cu = fit(&ut1)?;
-        let cl = fit(&col(|r| r.lod_s))?;
-        let eval = |c: &[f64], t: f64| -> f64 { basis(t).iter().zip(c).map(|(x, y)| x * y).sum() };
         let mut records = self.records.clone();
         let mut day = last + 1.0;
         while day < until_mjd_utc + 1.0 {
@@ -559,6 +519,75 @@ impl EopTable {
             deps_arcsec: both(a.deps_arcsec, b.deps_arcsec),
         })
     }
+}
+
+/// The extrapolation fit's basis at `t` days from the table's last row: 1, t in years,
+/// then the cosine and sine of each of [`EXTRAPOLATION_PERIODS_DAY`].
+fn extrapolation_basis(t: f64) -> Vec<f64> {
+    let mut b = vec![1.0, t / 365.25];
+    for p in EXTRAPOLATION_PERIODS_DAY {
+        let w = std::f64::consts::TAU * t / p;
+        b.push(w.cos());
+        b.push(w.sin());
+    }
+    b
+}
+
+/// UT1 - UTC over `window` without the leap-second jumps (each day-to-day step rounded
+/// to whole seconds is taken out), ending at the last row's value.
+fn continuous_ut1_s(window: &[EopRecord]) -> Vec<f64> {
+    let mut ut1 = vec![0.0; window.len()];
+    let mut jumps_s = 0.0;
+    for i in (0..window.len()).rev() {
+        if i + 1 < window.len() {
+            jumps_s += (window[i + 1].ut1_minus_utc_s - window[i].ut1_minus_utc_s).round();
+        }
+        ut1[i] = window[i].ut1_minus_utc_s + jumps_s;
+    }
+    ut1
+}
+
+/// The coefficients of x, y, UT1 - UTC (leap seconds removed) and LOD fitted over
+/// `window` ending at UTC MJD `last` ([`EopTable::extrapolated`]), each shifted so the
+/// model at `last` is the last row's value.
+fn extrapolation_fit(window: &[EopRecord], last: f64) -> Result<[Vec<f64>; 4]> {
+    let ut1 = continuous_ut1_s(window);
+    // Weight e^((t - t_last) / tau): recent days count most, as Orekit's fitter.
+    let tau = EXTRAPOLATION_WEIGHT_TIME_CONSTANT_DAY;
+    let weights: Vec<f64> = window
+        .iter()
+        .map(|r| ((r.mjd_utc - last) / tau).exp().sqrt())
+        .collect();
+    let rows: Vec<Vec<f64>> = window
+        .iter()
+        .map(|r| extrapolation_basis(r.mjd_utc - last))
+        .collect();
+    let a = nalgebra::DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j] * weights[i]);
+    let svd = a.svd(true, true);
+    let fit = |values: &[f64]| -> Result<Vec<f64>> {
+        let b = nalgebra::DVector::from_iterator(
+            values.len(),
+            values.iter().zip(&weights).map(|(v, w)| v * w),
+        );
+        let c = svd
+            .solve(&b, 1e-12)
+            .map_err(|e| ApsisError::Numerical(format!("EOP extrapolation fit: {e}")))?;
+        let model0: f64 = extrapolation_basis(0.0)
+            .iter()
+            .zip(c.iter())
+            .map(|(x, y)| x * y)
+            .sum();
+        let shift = values[values.len() - 1] - model0;
+        let mut c: Vec<f64> = c.iter().copied().collect();
+        c[0] += shift;
+        Ok(c)
+    };
+    let col = |f: fn(&EopRecord) -> f64| -> Vec<f64> { window.iter().map(f).collect() };
+    let cx = fit(&col(|r| r.x_pole_arcsec))?;
+    let cy = fit(&col(|r| r.y_pole_arcsec))?;
+    let cu = fit(&ut1)?;
+    let cl = fit(&col(|r| r.lod_s))?;
+    Ok([cx, cy, cu, cl])
 }
 
 fn parse_number(s: &str, name: &str, source: &Path, line_no: usize) -> Result<f64> {
@@ -854,5 +883,56 @@ mod tests {
             let _ = EopTable::from_c04_str(&s, "fuzz");
             let _ = EopTable::from_finals_str(&s, "fuzz");
         }
+    }
+
+    /// A row with only the day and UT1 - UTC set (what [`continuous_ut1_s`] reads).
+    fn ut1_row(mjd_utc: f64, ut1_minus_utc_s: f64) -> EopRecord {
+        EopRecord {
+            mjd_utc,
+            x_pole_arcsec: 0.0,
+            y_pole_arcsec: 0.0,
+            ut1_minus_utc_s,
+            lod_s: 0.0,
+            dpsi_arcsec: None,
+            deps_arcsec: None,
+            dx_arcsec: None,
+            dy_arcsec: None,
+            provenance: EopProvenance::Observed,
+        }
+    }
+
+    #[test]
+    fn continuous_ut1_takes_out_a_leap_second_and_ends_at_the_last_row() {
+        // A leap second between the first two days: UT1 - UTC jumps from -0.4 s to
+        // +0.6 s. Before it the series is lifted by the whole second; the last two
+        // days (a 0.01 s step, rounded to no jump) are kept as printed.
+        let window = [
+            ut1_row(59_000.0, -0.4),
+            ut1_row(59_001.0, 0.6),
+            ut1_row(59_002.0, 0.59),
+        ];
+        let ut1 = continuous_ut1_s(&window);
+        assert_eq!(ut1.len(), 3);
+        assert!((ut1[0] - 0.6).abs() < 1e-15);
+        assert_eq!(ut1[1], 0.6);
+        assert_eq!(ut1[2], 0.59);
+    }
+
+    #[test]
+    fn extrapolation_basis_is_a_line_and_one_cosine_sine_pair_per_period() {
+        // At the last row every cosine is 1 and every sine 0.
+        assert_eq!(
+            extrapolation_basis(0.0),
+            vec![1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0]
+        );
+        // A quarter of the annual period: the annual cosine about 0, its sine 1; the
+        // semi-annual term half a turn on (cosine -1); t in years is 1/4.
+        let b = extrapolation_basis(365.25 / 4.0);
+        assert_eq!(b.len(), 2 + 2 * EXTRAPOLATION_PERIODS_DAY.len());
+        assert_eq!(b[1], 0.25);
+        assert!(b[2].abs() < 1e-15 && (b[3] - 1.0).abs() < 1e-15);
+        assert!((b[4] + 1.0).abs() < 1e-15 && b[5].abs() < 1e-15);
+        let w = std::f64::consts::TAU * (365.25 / 4.0) / 433.0;
+        assert_eq!((b[6], b[7]), (w.cos(), w.sin()));
     }
 }
