@@ -228,14 +228,7 @@ pub fn altitude_history_svg(
         &thin(apogee_km)[..],
     );
     if let Some(b) = band {
-        if !(b.low_km.is_finite() && b.high_km.is_finite() && b.low_km < b.high_km) {
-            return Err(ApsisError::invalid(
-                "plot",
-                "band",
-                format!("{} to {} km", b.low_km, b.high_km),
-                "needs finite edges, low < high",
-            ));
-        }
+        check_band(b)?;
     }
     let (t0, t1) = padded_range(time_days.iter().chain(burn_days).copied())?;
     let band_edges = band.map(|b| [b.low_km, b.high_km]).unwrap_or_default();
@@ -287,21 +280,50 @@ pub fn altitude_history_svg(
                 .map_err(plot_error)?;
             legend.push((label.to_string(), Mark::Line(color)));
         }
-        for t in burn_days {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(*t, h0), (*t, h1)],
-                    4,
-                    4,
-                    BURN_COLOR.stroke_width(1),
-                ))
-                .map_err(plot_error)?;
-        }
-        if !burn_days.is_empty() {
-            legend.push(("burn".to_string(), Mark::Dashed(BURN_COLOR)));
-        }
+        draw_burn_lines(&mut chart, burn_days, (h0, h1), &mut legend)?;
         draw_legend(&legend_area, &legend)
     })
+}
+
+/// Refuse a band [`altitude_history_svg`] cannot draw: its edges finite, low < high.
+fn check_band(b: AltitudeBand) -> Result<()> {
+    if !(b.low_km.is_finite() && b.high_km.is_finite() && b.low_km < b.high_km) {
+        return Err(ApsisError::invalid(
+            "plot",
+            "band",
+            format!("{} to {} km", b.low_km, b.high_km),
+            "needs finite edges, low < high",
+        ));
+    }
+    Ok(())
+}
+
+/// Each burn of [`altitude_history_svg`] a dashed vertical line across the altitude
+/// range `h`, one legend entry for them all.
+fn draw_burn_lines(
+    chart: &mut ChartContext<
+        SVGBackend,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    burn_days: &[f64],
+    h: (f64, f64),
+    legend: &mut Vec<(String, Mark)>,
+) -> Result<()> {
+    let (h0, h1) = h;
+    for t in burn_days {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(*t, h0), (*t, h1)],
+                4,
+                4,
+                BURN_COLOR.stroke_width(1),
+            ))
+            .map_err(plot_error)?;
+    }
+    if !burn_days.is_empty() {
+        legend.push(("burn".to_string(), Mark::Dashed(BURN_COLOR)));
+    }
+    Ok(())
 }
 
 /// A burn marked on [`campaign_altitude_svg`]: its centre (days from the start of the
@@ -410,7 +432,49 @@ struct AltitudePanel<'t> {
     labels: bool,
 }
 
+/// The samples of one [`AltitudePanel`] (time in the panel's units, perigee, apogee)
+/// and its time and altitude ranges.
+struct PanelFrame {
+    samples: Vec<(f64, f64, f64)>,
+    t: (f64, f64),
+    h: (f64, f64),
+}
+
 impl AltitudePanel<'_> {
+    /// Whether day `d` is inside the panel's window (always, for the whole run).
+    fn inside(&self, d: f64) -> bool {
+        self.window_days.is_none_or(|(a, b)| d >= a && d <= b)
+    }
+
+    /// The samples inside the window in axis units; the time range the window's (or
+    /// the run's and the burns', padded), the altitude range the samples' (padded).
+    fn frame(
+        &self,
+        time_days: &[f64],
+        perigee_km: &[f64],
+        apogee_km: &[f64],
+        burns: &[BurnMark],
+    ) -> Result<PanelFrame> {
+        let k = self.x_per_day;
+        let samples: Vec<(f64, f64, f64)> = time_days
+            .iter()
+            .zip(perigee_km.iter().zip(apogee_km))
+            .filter(|(t, _)| self.inside(**t))
+            .map(|(t, (p, a))| (t * k, *p, *a))
+            .collect();
+        let t = match self.window_days {
+            Some((a, b)) => (a * k, b * k),
+            None => padded_range(
+                time_days
+                    .iter()
+                    .chain(burns.iter().map(|b| &b.day))
+                    .map(|t| t * k),
+            )?,
+        };
+        let h = padded_range(samples.iter().flat_map(|s| [s.1, s.2]))?;
+        Ok(PanelFrame { samples, t, h })
+    }
+
     fn draw(
         &self,
         area: &DrawingArea<SVGBackend, Shift>,
@@ -420,24 +484,11 @@ impl AltitudePanel<'_> {
         band: Option<AltitudeBand>,
         burns: &[BurnMark],
     ) -> Result<()> {
-        let inside = |d: f64| self.window_days.is_none_or(|(a, b)| d >= a && d <= b);
-        let k = self.x_per_day;
-        let samples: Vec<(f64, f64, f64)> = time_days
-            .iter()
-            .zip(perigee_km.iter().zip(apogee_km))
-            .filter(|(t, _)| inside(**t))
-            .map(|(t, (p, a))| (t * k, *p, *a))
-            .collect();
-        let (t0, t1) = match self.window_days {
-            Some((a, b)) => (a * k, b * k),
-            None => padded_range(
-                time_days
-                    .iter()
-                    .chain(burns.iter().map(|b| &b.day))
-                    .map(|t| t * k),
-            )?,
-        };
-        let (h0, h1) = padded_range(samples.iter().flat_map(|s| [s.1, s.2]))?;
+        let PanelFrame {
+            samples,
+            t: (t0, t1),
+            h: (h0, h1),
+        } = self.frame(time_days, perigee_km, apogee_km, burns)?;
         let (plot_area, legend_area) = area.split_horizontally(SIZE_PX.0 - LEGEND_PX);
         let mut chart = ChartBuilder::on(&plot_area)
             .caption(self.title, ("sans-serif", 22))
@@ -473,8 +524,31 @@ impl AltitudePanel<'_> {
                 .map_err(plot_error)?;
             legend.push((label.to_string(), Mark::Line(color)));
         }
+        self.draw_burns(&mut chart, burns, (h0, h1))?;
+        if !burns.is_empty() {
+            legend.push(("burn (centre)".to_string(), Mark::Dashed(BURN_COLOR)));
+        }
+        draw_legend(&legend_area, &legend)
+    }
+
+    /// Each burn inside the window dashed across the altitude range `h`, labelled at
+    /// one of two alternating heights when the panel carries labels.
+    fn draw_burns(
+        &self,
+        chart: &mut ChartContext<
+            SVGBackend,
+            Cartesian2d<
+                plotters::coord::types::RangedCoordf64,
+                plotters::coord::types::RangedCoordf64,
+            >,
+        >,
+        burns: &[BurnMark],
+        h: (f64, f64),
+    ) -> Result<()> {
+        let (h0, h1) = h;
+        let k = self.x_per_day;
         let font = ("sans-serif", 15).into_font().color(&BLACK);
-        for (i, b) in burns.iter().filter(|b| inside(b.day)).enumerate() {
+        for (i, b) in burns.iter().filter(|b| self.inside(b.day)).enumerate() {
             let t = b.day * k;
             chart
                 .draw_series(DashedLineSeries::new(
@@ -496,10 +570,7 @@ impl AltitudePanel<'_> {
                     .map_err(plot_error)?;
             }
         }
-        if !burns.is_empty() {
-            legend.push(("burn (centre)".to_string(), Mark::Dashed(BURN_COLOR)));
-        }
-        draw_legend(&legend_area, &legend)
+        Ok(())
     }
 }
 
@@ -608,64 +679,90 @@ pub fn convergence_svg(title: &str, objective: &[f64], max_violation: &[f64]) ->
     render_svg(|root| {
         let root = root.titled(title, ("sans-serif", 22)).map_err(plot_error)?;
         let (upper, lower) = root.split_vertically(SIZE_PX.1 / 2 - 20);
-        let mut top = ChartBuilder::on(&upper)
-            .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(75)
-            .build_cartesian_2d(i0..i1, f0..f1)
-            .map_err(plot_error)?;
-        top.configure_mesh()
-            .y_desc("objective")
-            .x_label_formatter(&integer_label)
-            .light_line_style(WHITE.mix(0.0))
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .draw()
-            .map_err(plot_error)?;
-        let points = || (1..=n).map(|i| i as f64);
-        top.draw_series(LineSeries::new(
-            points().zip(objective.iter().copied()),
-            PERIGEE_COLOR.stroke_width(2),
+        draw_objective_panel(&upper, (i0, i1), (f0, f1), objective)?;
+        draw_violation_panel(&lower, (i0, i1), (v0, v1), &violation)
+    })
+}
+
+/// The upper panel of [`convergence_svg`]: the objective per iteration, a line with
+/// a dot at each iteration, on the iteration range `i` and the objective range `f`.
+fn draw_objective_panel(
+    upper: &DrawingArea<SVGBackend, Shift>,
+    i: (f64, f64),
+    f: (f64, f64),
+    objective: &[f64],
+) -> Result<()> {
+    let ((i0, i1), (f0, f1), n) = (i, f, objective.len());
+    let mut top = ChartBuilder::on(upper)
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(75)
+        .build_cartesian_2d(i0..i1, f0..f1)
+        .map_err(plot_error)?;
+    top.configure_mesh()
+        .y_desc("objective")
+        .x_label_formatter(&integer_label)
+        .light_line_style(WHITE.mix(0.0))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()
+        .map_err(plot_error)?;
+    let points = || (1..=n).map(|i| i as f64);
+    top.draw_series(LineSeries::new(
+        points().zip(objective.iter().copied()),
+        PERIGEE_COLOR.stroke_width(2),
+    ))
+    .map_err(plot_error)?;
+    top.draw_series(
+        points()
+            .zip(objective.iter().copied())
+            .map(|p| Circle::new(p, 3, PERIGEE_COLOR.filled())),
+    )
+    .map_err(plot_error)?;
+    Ok(())
+}
+
+/// The lower panel of [`convergence_svg`]: the maximum violation per iteration (already
+/// floored at [`VIOLATION_FLOOR`]) on a log axis over `v`, a line with a dot each.
+fn draw_violation_panel(
+    lower: &DrawingArea<SVGBackend, Shift>,
+    i: (f64, f64),
+    v: (f64, f64),
+    violation: &[f64],
+) -> Result<()> {
+    let ((i0, i1), (v0, v1), n) = (i, v, violation.len());
+    let points = || (1..=n).map(|i| i as f64);
+    let mut bottom = ChartBuilder::on(lower)
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(i0..i1, (v0..v1).log_scale())
+        .map_err(plot_error)?;
+    bottom
+        .configure_mesh()
+        .x_desc("iteration")
+        .x_label_formatter(&integer_label)
+        .y_desc("max violation")
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .light_line_style(WHITE.mix(0.0))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()
+        .map_err(plot_error)?;
+    bottom
+        .draw_series(LineSeries::new(
+            points().zip(violation.iter().copied()),
+            APOGEE_COLOR.stroke_width(2),
         ))
         .map_err(plot_error)?;
-        top.draw_series(
+    bottom
+        .draw_series(
             points()
-                .zip(objective.iter().copied())
-                .map(|p| Circle::new(p, 3, PERIGEE_COLOR.filled())),
+                .zip(violation.iter().copied())
+                .map(|p| Circle::new(p, 3, APOGEE_COLOR.filled())),
         )
         .map_err(plot_error)?;
-        let mut bottom = ChartBuilder::on(&lower)
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(75)
-            .build_cartesian_2d(i0..i1, (v0..v1).log_scale())
-            .map_err(plot_error)?;
-        bottom
-            .configure_mesh()
-            .x_desc("iteration")
-            .x_label_formatter(&integer_label)
-            .y_desc("max violation")
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .light_line_style(WHITE.mix(0.0))
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .draw()
-            .map_err(plot_error)?;
-        bottom
-            .draw_series(LineSeries::new(
-                points().zip(violation.iter().copied()),
-                APOGEE_COLOR.stroke_width(2),
-            ))
-            .map_err(plot_error)?;
-        bottom
-            .draw_series(
-                points()
-                    .zip(violation.iter().copied())
-                    .map(|p| Circle::new(p, 3, APOGEE_COLOR.filled())),
-            )
-            .map_err(plot_error)?;
-        Ok(())
-    })
+    Ok(())
 }
 
 /// Iteration numbers only at whole values.
