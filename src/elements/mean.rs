@@ -306,20 +306,54 @@ fn mean_to_osculating_ma(model: &BrouwerModel, mean: &MeanElements) -> Result<Os
         (o.inc_rad, o.raan_rad) = mirror_angles(o.inc_rad, o.raan_rad);
         return Ok(o);
     }
-    let a = mean.sma_km / model.re_km;
-    let e = mean.ecc;
-    let inc = mean.inc_rad;
-    let raan = mean.raan_rad;
-    let w = mean.argp_rad;
-    let m = wrap_two_pi(mean.mean_anomaly_rad);
+    let mean_re = MeanRe {
+        a: mean.sma_km / model.re_km,
+        e: mean.ecc,
+        inc: mean.inc_rad,
+        raan: mean.raan_rad,
+        w: mean.argp_rad,
+        m: wrap_two_pi(mean.mean_anomaly_rad),
+    };
+    let sp = short_period(model.j2, &mean_re)?;
+    Ok(recombine(&mean_re, &sp, model.re_km))
+}
 
+/// The mean elements in the map's units: semi-major axis in `Re`, angles in rad, the
+/// mean anomaly wrapped to [0, 2 pi).
+#[derive(Debug, Clone, Copy)]
+struct MeanRe {
+    a: f64,
+    e: f64,
+    inc: f64,
+    raan: f64,
+    w: f64,
+    m: f64,
+}
+
+/// Brouwer's first-order short-period terms at one mean state: the osculating
+/// semi-major axis (`Re`), the corrections of e, i and the node, the osculating mean
+/// longitude l + g + h, and e times the mean-anomaly correction (Lyddane's form).
+#[derive(Debug, Clone, Copy)]
+struct ShortPeriod {
+    a_osc: f64,
+    de: f64,
+    di: f64,
+    draan: f64,
+    lgh: f64,
+    e_dl: f64,
+}
+
+/// The short-period terms of J2 (`j2` unnormalised) at the mean state `mean`.
+fn short_period(j2: f64, mean: &MeanRe) -> Result<ShortPeriod> {
+    let (a, e, inc) = (mean.a, mean.e, mean.inc);
+    let (raan, w, m) = (mean.raan, mean.w, mean.m);
     let eta = (1.0 - e * e).sqrt();
     let eta2 = eta * eta;
     let eta6 = eta2 * eta2 * eta2;
     let theta = inc.cos();
     let th2 = theta * theta;
     // Brouwer's gamma2 = k2 / a^2 with k2 = J2 Re^2 / 2, and gamma2' = gamma2 / eta^4.
-    let g2 = 0.5 * model.j2 / (a * a);
+    let g2 = 0.5 * j2 / (a * a);
     let g2p = g2 / (eta2 * eta2);
 
     let f = true_from_mean_anomaly(m, e)?;
@@ -378,7 +412,31 @@ fn mean_to_osculating_ma(model: &BrouwerModel, mean: &MeanElements) -> Result<Os
         * g2p
         * (2.0 * (3.0 * th2 - 1.0) * (q + 1.0) * sf
             + 3.0 * (1.0 - th2) * ((1.0 - q) * s2wf + (q + 1.0 / 3.0) * s2w3f));
+    Ok(ShortPeriod {
+        a_osc,
+        de,
+        di,
+        draan,
+        lgh,
+        e_dl,
+    })
+}
 
+/// The osculating elements from the mean state and its short-period terms, through
+/// the non-singular variables (e cos l, e sin l) and (sin(i/2) sin h, sin(i/2) cos h)
+/// so that small e and i stay finite; `re_km` scales the semi-major axis back to km.
+fn recombine(mean: &MeanRe, sp: &ShortPeriod, re_km: f64) -> OscMa {
+    let MeanRe {
+        e, inc, raan, m, ..
+    } = *mean;
+    let ShortPeriod {
+        a_osc,
+        de,
+        di,
+        draan,
+        lgh,
+        e_dl,
+    } = *sp;
     // Recombine the non-singular variables.
     let (sm, cm) = m.sin_cos();
     let ecosl = (e + de) * cm - e_dl * sm;
@@ -404,14 +462,14 @@ fn mean_to_osculating_ma(model: &BrouwerModel, mean: &MeanElements) -> Result<Os
     };
     let argp_osc = wrap_two_pi(lgh - m_osc - raan_osc);
 
-    Ok(OscMa {
-        sma_km: a_osc * model.re_km,
+    OscMa {
+        sma_km: a_osc * re_km,
         ecc: ecc_osc,
         inc_rad: inc_osc,
         raan_rad: raan_osc,
         argp_rad: argp_osc,
         mean_anomaly_rad: m_osc,
-    })
+    }
 }
 
 /// Equinoctial elements `(a, h, k, p, q, lambda)` with `h = e sin(w+W)`,
@@ -590,4 +648,48 @@ fn average_vector(el: &KeplerianElements) -> [f64; 5] {
         s * el.raan_rad.cos(),
         s * el.raan_rad.sin(),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mean state of a LEO-like orbit in `Re` (a = 1.1 Re, e = 0.01).
+    const MEAN: MeanRe = MeanRe {
+        a: 1.1,
+        e: 0.01,
+        inc: 0.9,
+        raan: 0.3,
+        w: 1.2,
+        m: 2.0,
+    };
+
+    #[test]
+    fn without_j2_there_are_no_short_period_terms() {
+        // Every term carries gamma2 = J2 / (2 a^2): at J2 = 0 the osculating
+        // semi-major axis is the mean one and the mean longitude is raan + w + M.
+        let sp = short_period(0.0, &MEAN).unwrap();
+        assert_eq!(sp.a_osc, MEAN.a);
+        assert_eq!((sp.de, sp.di, sp.draan, sp.e_dl), (0.0, 0.0, 0.0, 0.0));
+        assert_eq!(sp.lgh, MEAN.raan + MEAN.w + MEAN.m);
+    }
+
+    #[test]
+    fn recombining_no_corrections_gives_back_the_mean_elements() {
+        let none = ShortPeriod {
+            a_osc: MEAN.a,
+            de: 0.0,
+            di: 0.0,
+            draan: 0.0,
+            lgh: MEAN.raan + MEAN.w + MEAN.m,
+            e_dl: 0.0,
+        };
+        let o = recombine(&MEAN, &none, 6378.0);
+        assert!((o.sma_km - 1.1 * 6378.0).abs() < 1e-9);
+        assert!((o.ecc - MEAN.e).abs() < 1e-15);
+        assert!((o.inc_rad - MEAN.inc).abs() < 1e-14);
+        assert!((o.raan_rad - MEAN.raan).abs() < 1e-14);
+        assert!((o.argp_rad - MEAN.w).abs() < 1e-13);
+        assert!((o.mean_anomaly_rad - MEAN.m).abs() < 1e-14);
+    }
 }
