@@ -278,3 +278,42 @@ fn ephemeris_line(line: &str, path: &Path, n: usize) -> Result<OemRecord> {
         velocity_kms: Vector3::new(x[3], x[4], x[5]),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_ephemeris_line_is_epoch_position_velocity() {
+        let path = Path::new("test.oem");
+        let r = ephemeris_line(
+            "2022-08-07T00:00:00.000 -1368.95 -6097.89 2910.01 7.46047 -1.35143 0.685633",
+            path,
+            12,
+        )
+        .unwrap();
+        assert_eq!(r.epoch, Epoch::from_gregorian_utc_hms(2022, 8, 7, 0, 0, 0));
+        assert_eq!(r.position_km, Vector3::new(-1368.95, -6097.89, 2910.01));
+        assert_eq!(r.velocity_kms, Vector3::new(7.46047, -1.35143, 0.685633));
+        // Ten fields (with accelerations) are read, the accelerations left out.
+        let ten = "2022-08-07T00:00:00.000 1 2 3 4 5 6 7 8 9";
+        let r = ephemeris_line(ten, path, 12).unwrap();
+        assert_eq!(r.velocity_kms, Vector3::new(4.0, 5.0, 6.0));
+        // Eight fields, or a number that is not finite, name the line.
+        let e = ephemeris_line("2022-08-07T00:00:00 1 2 3 4 5 6 7", path, 12).unwrap_err();
+        assert!(e.to_string().contains("12"), "{e}");
+        assert!(ephemeris_line("2022-08-07T00:00:00 1 2 NaN 4 5 6", path, 12).is_err());
+    }
+
+    #[test]
+    fn metadata_gives_the_frame_and_refuses_other_time_systems() {
+        let path = Path::new("test.oem");
+        let mut frame = None;
+        meta_line("OBJECT_NAME = SAT", path, 3, &mut frame).unwrap();
+        assert_eq!(frame, None);
+        meta_line("REF_FRAME = EME2000", path, 4, &mut frame).unwrap();
+        assert_eq!(frame, Some(StateFrame::Eme2000));
+        assert!(meta_line("TIME_SYSTEM = TAI", path, 5, &mut frame).is_err());
+        assert!(meta_line("REF_FRAME = NOPE", path, 6, &mut frame).is_err());
+    }
+}

@@ -849,6 +849,51 @@ pub fn xy_plot_svg(title: &str, x_label: &str, y_label: &str, series: &[Series])
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_panel_frame_keeps_the_window_in_axis_units() {
+        // The burns' window (days 1 to 2) in hours: the time range is the window
+        // times 24, only the sample inside it is kept, and the altitude range is its
+        // perigee to apogee padded by 5 % of the spread (5 km) each side.
+        let panel = AltitudePanel {
+            title: "",
+            x_desc: "",
+            x_per_day: 24.0,
+            window_days: Some((1.0, 2.0)),
+            labels: true,
+        };
+        let burns = [BurnMark {
+            day: 1.5,
+            label: "1 PR".into(),
+        }];
+        let f = panel
+            .frame(
+                &[0.5, 1.5, 2.5],
+                &[400.0, 410.0, 420.0],
+                &[500.0, 510.0, 520.0],
+                &burns,
+            )
+            .unwrap();
+        assert_eq!(f.samples, vec![(36.0, 410.0, 510.0)]);
+        assert_eq!(f.t, (24.0, 48.0));
+        assert_eq!(f.h, (405.0, 515.0));
+        // The whole run (days): the time range spans the samples and the burns,
+        // padded by 5 % of 0 to 3 days.
+        let whole = AltitudePanel {
+            window_days: None,
+            x_per_day: 1.0,
+            ..panel
+        };
+        let burns = [BurnMark {
+            day: 3.0,
+            label: String::new(),
+        }];
+        let f = whole
+            .frame(&[0.0, 1.0, 2.0], &[400.0; 3], &[500.0; 3], &burns)
+            .unwrap();
+        assert_eq!(f.samples.len(), 3);
+        assert!((f.t.0 + 0.15).abs() < 1e-12 && (f.t.1 - 3.15).abs() < 1e-12);
+    }
+
     /// Check that an SVG document is well formed as XML: every tag is closed in
     /// order, quotes are balanced, and there is one root `<svg>`.
     fn assert_well_formed(svg: &str) {
