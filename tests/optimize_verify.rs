@@ -163,7 +163,8 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
 #[test]
 #[ignore = "seven full-model optimizations (minutes); run with --ignored --nocapture"]
 fn verification_table() {
-    use apsis::optimize::{output, trade};
+    use apsis::optimize::trade;
+    use apsis::report::optimize::verification_markdown;
     let cases = [
         ("bundled", "problems/fermi-2022-optimized.toml"),
         ("fermi 2027", "problems/fermi-2027-optimized.toml"),
@@ -209,7 +210,7 @@ fn verification_table() {
         ));
         let named: Vec<(&str, &verify::Verification)> =
             plans.iter().map(|(n, v, _, _)| (n.as_str(), v)).collect();
-        table.push_str(&output::verification_markdown(&named));
+        table.push_str(&verification_markdown(&named));
         for (name, v, start_perigee, target_apogee) in &plans {
             let lo = v.min_alt_km.unwrap();
             let hi = v.max_alt_km.unwrap();

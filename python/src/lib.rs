@@ -798,15 +798,15 @@ fn optimize(
     run_command(py, output, progress, true, move |job| {
         let observer = job.optimizer_observer();
         let json = if calibration_trade {
-            apsis::commands::report_json(
-                &apsis::optimize::calibration::run_calibration_trade_observed(
-                    &p, &job.out, observer,
-                )?,
-            )?
-        } else if trade {
-            apsis::commands::report_json(&apsis::optimize::trade::run_trade_observed(
+            let t = apsis::optimize::calibration::run_calibration_trade_observed(
                 &p, &job.out, observer,
-            )?)?
+            )?;
+            apsis::report::optimize::write_calibration_trade(&t, &job.out)?;
+            apsis::commands::report_json(&t)?
+        } else if trade {
+            let t = apsis::optimize::trade::run_trade_observed(&p, &job.out, observer)?;
+            apsis::report::optimize::write_trade(&t, &job.out)?;
+            apsis::commands::report_json(&t)?
         } else {
             apsis::commands::report_json(&apsis::commands::optimize::optimize_verified(
                 &p, &job.out, observer, true, None,

@@ -71,7 +71,8 @@ fn calibration_trade(run: &Run, progress: OptimizeProgress) -> Result<Outcome> {
         progress.observer(),
     )?;
     progress.finish();
-    let md = crate::optimize::calibration::markdown(&report);
+    crate::report::optimize::write_calibration_trade(&report, out)?;
+    let md = crate::report::optimize::calibration_markdown(&report);
     RunReport::of(
         problem,
         "optimize --calibration-trade",
@@ -90,7 +91,8 @@ fn trade(run: &Run, progress: OptimizeProgress) -> Result<Outcome> {
         (run.common, run.problem, run.out, run.before, run.clock);
     let report = crate::optimize::trade::run_trade_observed(problem, out, progress.observer())?;
     progress.finish();
-    let md = crate::optimize::trade::markdown(&report);
+    crate::report::optimize::write_trade(&report, out)?;
+    let md = crate::report::optimize::trade_markdown(&report);
     let review = RunReport::of(problem, "optimize --trade", &summary::trade(&report));
     review.write(&md, out, before)?;
     let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
@@ -116,7 +118,7 @@ fn optimum(
         verification_trials,
     )?;
     progress.finish();
-    let md = crate::optimize::output::markdown(&report);
+    let md = crate::report::optimize::markdown(&report);
     crate::commands::export::write_exports(problem, &report.evaluation, out, export)?;
     let review = RunReport::of(problem, "optimize", &summary::optimize(&report));
     review.write(&md, out, before)?;
@@ -126,7 +128,7 @@ fn optimum(
     let printed = if common.verbose {
         md
     } else {
-        crate::optimize::output::without_iterations(&md)
+        crate::report::optimize::without_iterations(&md)
     };
     emit(common, &report, &printed, &csv, out)?;
     log_run(out, "optimize", problem, clock);
@@ -150,6 +152,9 @@ pub fn optimize_verified(
     verification_trials: Option<u64>,
 ) -> Result<crate::optimize::OptimizeReport> {
     let mut report = crate::optimize::run_optimize_observed(problem, out, observer)?;
+    // The rendered products show the optimum before its Monte Carlo verification (which
+    // re-writes `optimize.json` only).
+    crate::report::optimize::write_products(&report, out)?;
     crate::commands::robust::verify(problem, &mut report, out, quiet, verification_trials)?;
     Ok(report)
 }

@@ -194,98 +194,8 @@ pub fn calibration_trade(base: &Setup) -> Result<CalibrationTrade> {
     })
 }
 
-/// The trade as Markdown.
-pub fn markdown(t: &CalibrationTrade) -> String {
-    use std::fmt::Write as _;
-    let mut s =
-        String::from("# Calibration trade: checkout-burn length against what it calibrates\n\n");
-    let _ = writeln!(s, "{}.\n", t.statement);
-    let _ = writeln!(
-        s,
-        "| Factor | Checkout burns (s) | Checkout dV (m/s) | Status | Fuel (kg) | Margin (kg) | Posterior sd of k (prior {}) | Final perigee sd (km) | Final apogee sd (km) | Margin sd (kg) | P(reserve {} kg) |\n|---|---|---|---|---|---|---|---|---|---|---|",
-        t.prior_sigma_thrust_scale, t.reserve_kg
-    );
-    let list = |v: &[f64], d: usize| {
-        v.iter()
-            .map(|x| format!("{x:.d$}"))
-            .collect::<Vec<_>>()
-            .join(" + ")
-    };
-    for r in &t.rows {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} | {:.3} | {:.5} |",
-            r.factor,
-            list(&r.checkout_durations_s, 1),
-            list(&r.checkout_delta_v_ms, 3),
-            r.status,
-            r.fuel_kg,
-            r.margin_kg,
-            r.posterior_sigma_thrust_scale,
-            r.final_perigee_sigma_km,
-            r.final_apogee_sigma_km,
-            r.margin_sigma_kg,
-            r.reserve_probability
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\nEach row is the fuel optimum with the checkout burns pinned at the factor times their template durations (reserve relaxed); the spreads and P are the linear-covariance model's (`src/optimize/robust.rs`) with the full EOL model's margin as the mean.\n\n![checkout-burn length against calibration](calibration-trade.svg)"
-    );
-    s
-}
-
-/// Posterior sd of the thrust scale, margin sd and P against the total checkout duration.
-pub fn svg(t: &CalibrationTrade) -> Result<String> {
-    use crate::report::plot::{xy_plot_svg, Series, SeriesStyle};
-    let x: Vec<f64> = t
-        .rows
-        .iter()
-        .map(|r| r.checkout_durations_s.iter().sum::<f64>())
-        .collect();
-    let line = |label: String, y: Vec<f64>| Series {
-        label,
-        x: x.clone(),
-        y,
-        style: SeriesStyle::Line,
-    };
-    let series = vec![
-        line(
-            "posterior sd of the thrust scale (%)".into(),
-            t.rows
-                .iter()
-                .map(|r| 100.0 * r.posterior_sigma_thrust_scale)
-                .collect(),
-        ),
-        line(
-            "final apogee sd (km)".into(),
-            t.rows.iter().map(|r| r.final_apogee_sigma_km).collect(),
-        ),
-        line(
-            "margin sd (kg)".into(),
-            t.rows.iter().map(|r| r.margin_sigma_kg).collect(),
-        ),
-        line(
-            format!("P(reserve) x 10 (required {} x 10)", t.probability),
-            t.rows
-                .iter()
-                .map(|r| 10.0 * r.reserve_probability)
-                .collect(),
-        ),
-        line(
-            format!("required P x 10"),
-            vec![10.0 * t.probability; x.len()],
-        ),
-    ];
-    xy_plot_svg(
-        "Calibration trade: checkout-burn length against the thrust calibration",
-        "total checkout burn time (s)",
-        "value (units in the legend)",
-        &series,
-    )
-}
-
-/// `apsis optimize --calibration-trade FILE`: writes `calibration-trade.{json,md,svg}`.
+/// `apsis optimize --calibration-trade FILE`: writes `calibration-trade.json` (the `.md` and
+/// `.svg`: [`crate::report::optimize::write_calibration_trade`]).
 pub fn run_calibration_trade_observed(
     problem: &Problem,
     out_dir: &Path,
@@ -300,7 +210,5 @@ pub fn run_calibration_trade_observed(
         reason: e.to_string(),
     })?;
     write_atomic_str(&out_dir.join("calibration-trade.json"), &json)?;
-    write_atomic_str(&out_dir.join("calibration-trade.md"), &markdown(&t))?;
-    write_atomic_str(&out_dir.join("calibration-trade.svg"), &svg(&t)?)?;
     Ok(t)
 }

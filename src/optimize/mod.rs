@@ -84,8 +84,9 @@ use std::time::Instant;
 use crate::schema::problem::Problem;
 use crate::Result;
 
-/// `apsis optimize FILE`: optimize the campaign of `problem` and write the products into
-/// `out_dir` (see [`output::write_products`]).
+/// `apsis optimize FILE`: optimize the campaign of `problem` and write the data products
+/// into `out_dir` (see [`output::write_data`]; the rendered ones are
+/// [`crate::report::optimize::write_products`]'s).
 pub fn run_optimize(problem: &Problem, out_dir: &Path) -> Result<OptimizeReport> {
     run_optimize_observed(problem, out_dir, progress::Observer::default())
 }
@@ -143,6 +144,6 @@ pub fn run_optimize_observed(
     setup
         .observer
         .emit(&progress::Event::Phase("writing the products".into()));
-    output::write_products(&setup, &opt, &report, out_dir)?;
+    output::write_data(&setup, &opt, &report, out_dir)?;
     Ok(report)
 }

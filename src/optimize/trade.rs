@@ -249,103 +249,9 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
     })
 }
 
-/// Fuel, deorbit fuel and margin against the circular target altitude, with the
-/// required reserve as a line (`trade.svg`).
-pub fn trade_svg(r: &TradeReport) -> Result<String> {
-    use crate::report::plot::{xy_plot_svg, Series, SeriesStyle};
-    let rows: Vec<&TradeRow> = r.rows.iter().collect();
-    let x: Vec<f64> = rows.iter().map(|row| row.target_alt_km).collect();
-    let line = |label: &str, y: Vec<f64>| Series {
-        label: label.into(),
-        x: x.clone(),
-        y,
-        style: SeriesStyle::Line,
-    };
-    let mut series = vec![
-        line(
-            "orbit-raise fuel (kg)",
-            rows.iter().map(|row| row.fuel_kg).collect(),
-        ),
-        line(
-            "margin after reentry (kg)",
-            rows.iter().map(|row| row.margin_kg).collect(),
-        ),
-        line(
-            &format!("required reserve {} kg", r.reserve_kg),
-            vec![r.reserve_kg; x.len()],
-        ),
-    ];
-    if let (Some(h), Some(at)) = (r.max_altitude_km, &r.at_max) {
-        series.push(Series {
-            label: format!("highest altitude {h:.2} km"),
-            x: vec![h],
-            y: vec![at.margin_kg],
-            style: SeriesStyle::Scatter,
-        });
-    }
-    xy_plot_svg(
-        "Reserve trade: fuel and margin against circular target altitude",
-        "circular target altitude (km, mean)",
-        "fuel (kg)",
-        &series,
-    )
-}
-
-/// The trade as a Markdown table.
-pub fn markdown(r: &TradeReport) -> String {
-    use std::fmt::Write as _;
-    let mut s =
-        String::from("# Reserve trade: fuel and margin against circular target altitude\n\n");
-    let _ = writeln!(s, "{}.\n", r.statement);
-    let chance = r.rows.iter().any(|row| row.reserve_probability.is_some());
-    if chance {
-        let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Margin needed (kg) | P(reserve), linear covariance | Reserve {} kg |\n|---|---|---|---|---|---|---|---|---|", r.reserve_kg);
-    } else {
-        let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Reserve {} kg |\n|---|---|---|---|---|---|---|", r.reserve_kg);
-    }
-    for row in r.rows.iter().chain(r.at_max.iter()) {
-        let extra = match row.reserve_probability {
-            Some(p) => format!(" {:.3} | {p:.5} |", row.required_margin_kg),
-            None => String::new(),
-        };
-        let _ = writeln!(
-            s,
-            "| {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} |{extra} {} |",
-            row.target_alt_km,
-            row.status,
-            row.fuel_kg,
-            row.delta_v_ms,
-            row.deorbit_fuel_kg,
-            row.margin_kg,
-            if row.reserve_met { "met" } else { "NOT met" }
-        );
-    }
-    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active. A status `unverified` marks a plan that failed the independent verification.\n\n![fuel and margin against target altitude](trade.svg)");
-    let names: Vec<String> = r
-        .rows
-        .iter()
-        .chain(r.at_max.iter())
-        .map(|row| format!("{:.2} km", row.target_alt_km))
-        .collect();
-    let checked: Vec<(&str, &super::Verification)> = r
-        .rows
-        .iter()
-        .chain(r.at_max.iter())
-        .zip(&names)
-        .filter_map(|(row, n)| row.verification.as_ref().map(|v| (n.as_str(), v)))
-        .collect();
-    if !checked.is_empty() {
-        let _ = writeln!(
-            s,
-            "\n## Independent verification of each point\n\n{}",
-            super::output::verification_markdown(&checked)
-        );
-    }
-    s
-}
-
 /// `apsis optimize --trade FILE` (for the lead to wire): the trade study of the problem,
-/// written as `trade.json` and `trade.md` into `out_dir`.
+/// written as `trade.json` into `out_dir` (`trade.md` and `trade.svg`:
+/// [`crate::report::optimize::write_trade`]).
 pub fn run_trade(problem: &Problem, out_dir: &Path) -> Result<TradeReport> {
     run_trade_observed(problem, out_dir, super::progress::Observer::default())
 }
@@ -365,7 +271,5 @@ pub fn run_trade_observed(
         reason: e.to_string(),
     })?;
     write_atomic_str(&out_dir.join("trade.json"), &json)?;
-    write_atomic_str(&out_dir.join("trade.md"), &markdown(&r))?;
-    write_atomic_str(&out_dir.join("trade.svg"), &trade_svg(&r)?)?;
     Ok(r)
 }
