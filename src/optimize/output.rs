@@ -25,6 +25,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::plan::{burn_apsis, burn_type_code, controlled_apsis, seconds_between, Plan};
+use super::problem::TargetOrbit;
 use super::{OptimizeReport, Optimized, Setup};
 use crate::apsides::ApsisSummary;
 use crate::campaign::report::{
@@ -37,7 +38,7 @@ use crate::formats::thrust_history::{
     Interpolation, ThrustDataModel, ThrustHistory, ThrustSample, ThrustSegment,
 };
 use crate::orbit_measure::MeanApsides;
-use crate::propagate::{ScheduledBurn, ThrustSample as SourceSample, ThrustSource};
+use crate::propagate::{BurnExecution, ScheduledBurn, ThrustSample as SourceSample, ThrustSource};
 use crate::schema::campaign::ApsisDefinition;
 use crate::schema::problem::Problem;
 use crate::{ApsisError, Result, SpacecraftState};
@@ -65,123 +66,12 @@ pub fn evaluate_plan(
     let last_cutoff = (0..plan.len()).map(|k| plan.cutoff(k)).max().unwrap_or(t0);
     let end = final_epoch(setup, last_cutoff);
     let replay = prop.propagate(&initial, end, &schedules, Some(history_step))?;
-    // Burn by burn (as the loop flies them) for the pre/post orbits and the chain check.
-    let mut state = initial;
-    let mut burns = Vec::new();
-    let mut histories = Vec::new();
-    let mut executions = replay.burns.iter();
-    for k in 0..plan.len() {
-        let slot = &plan.slots[k];
-        let centre = plan.centre(k);
-        let at_centre = crate::orbit_measure::coast(prop, &state, centre.max(state.epoch))?;
-        let pre = mean_elements(&at_centre.position_km, &at_centre.velocity_kms)?;
-        let after = model.simulate_from(plan, k, &state)?;
-        let post = crate::orbit_measure::measured_mean_elements(prop, &after)?;
-        let d = plan.durations_s[k];
-        let ex = if d > 0.0 { executions.next() } else { None };
-        let (fuel, dv, thrust) = ex.map_or((0.0, 0.0, 0.0), |e| {
-            (e.fuel_used_kg, e.delta_v_ms, e.mean_thrust_per_jet_n)
-        });
-        let pressure = |m: f64| {
-            model
-                .system
-                .performance((m - model.dry_mass_kg).max(0.0))
-                .map(|p| p.pressure_kpa)
-        };
-        let spec = setup.campaign.as_ref().and_then(|c| c.burns.get(k));
-        let thf = if let Some(e) = ex {
-            let samples: Vec<ThrustSample> = e
-                .thrust_samples
-                .iter()
-                .map(|(t, v, mdot)| ThrustSample {
-                    epoch: plan.ignition(k) + Duration::from_seconds(*t),
-                    vector: *v,
-                    mass_flow_kg_s: *mdot,
-                })
-                .collect();
-            if samples.len() >= 2 {
-                let seg = ThrustSegment::from_samples(
-                    &format!("Burn{}", k + 1),
-                    ThrustDataModel::ThrustAndMassRate,
-                    Interpolation::Linear,
-                    &samples,
-                )?;
-                histories.push(ThrustHistory {
-                    segments: vec![seg],
-                });
-                Some(format!("burn{}.thf", k + 1))
-            } else {
-                None
-            }
-        } else {
-            None
-        };
-        let apsis = burn_apsis(slot.burn_type);
-        burns.push(BurnReport {
-            index: k + 1,
-            name: slot.name.clone(),
-            burn_type: burn_type_code(slot.burn_type).into(),
-            start_utc: crate::time::format_iso_utc(plan.ignition(k)),
-            centre_utc: crate::time::format_iso_utc(centre),
-            centre_elapsed_days: seconds_between(t0, centre) / 86400.0,
-            end_utc: crate::time::format_iso_utc(plan.cutoff(k)),
-            duration_s: d,
-            fuel_kg: fuel,
-            delta_v_ms: dv,
-            mean_thrust_per_jet_n: thrust,
-            post_perigee_alt_km: post.perigee_altitude_km(),
-            post_apogee_alt_km: post.apogee_altitude_km(),
-            pre_perigee_alt_km: pre.perigee_altitude_km(),
-            pre_apogee_alt_km: pre.apogee_altitude_km(),
-            controlled: if slot.calibration {
-                "duration".into()
-            } else {
-                controlled_apsis(slot.burn_type).name().into()
-            },
-            goal_alt_km: None,
-            targeted: format!(
-                "optimized: centre {:+.4} orbit ({:+.1} s) from the seed's mean {}, revolution {}",
-                plan.offsets_orbits[k],
-                plan.offsets_orbits[k] * slot.period_s,
-                apsis.name(),
-                slot.revolution
-            ),
-            expected_other_alt_km: None,
-            tank_pressure_start_kpa: pressure(state.mass_kg)?,
-            tank_pressure_end_kpa: pressure(after.mass_kg)?,
-            fuel_remaining_kg: after.mass_kg - model.dry_mass_kg,
-            mass_after_kg: after.mass_kg,
-            impulsive_delta_v_ms: None,
-            status: "optimized".into(),
-            iterations: 0,
-            apsis: Some(ApsisSummary {
-                definition: ApsisDefinition::Mean,
-                apsis,
-                defined: true,
-                mean_ecc: pre.ecc,
-                mean_argp_deg: pre.argp_rad.to_degrees(),
-                iterations: 0,
-            }),
-            post_burn: Some(crate::campaign::report::PostBurnOrbit::new(&after, &post)?),
-            reference: spec.and_then(|s| s.reference),
-            thrust_history_file: thf,
-        });
-        state = after;
-    }
+    let (burns, histories, state) = fly_burns(setup, plan, &replay.burns)?;
     let final_state = crate::orbit_measure::coast(prop, &state, end)?;
     let replay_difference_m =
         1e3 * (replay.final_state.position_km - final_state.position_km).norm();
     let cutoffs: Vec<Epoch> = (0..plan.len()).map(|k| plan.cutoff(k)).collect();
-    let mut history = Vec::with_capacity(replay.samples.len());
-    for s in &replay.samples {
-        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
-        history.push(HistoryPoint {
-            elapsed_days: seconds_between(t0, s.epoch) / 86400.0,
-            perigee_alt_km: m.perigee_altitude_km(),
-            apogee_alt_km: m.apogee_altitude_km(),
-            burns_done: cutoffs.iter().filter(|c| **c <= s.epoch).count(),
-        });
-    }
+    let history = history_points(&replay.samples, t0, &cutoffs)?;
     let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
     let m_final = crate::orbit_measure::measured_mean_elements(prop, &final_state)?;
     let band = setup
@@ -190,12 +80,241 @@ pub fn evaluate_plan(
         .or(setup.campaign.as_ref().map(|c| c.band))
         .unwrap_or_default();
     let band_violations = band_check(&band, &burns, t0, &m_init);
-    let mut violations = Vec::new();
     let fin = MeanApsides {
         perigee_alt_km: m_final.perigee_altitude_km(),
         apogee_alt_km: m_final.apogee_altitude_km(),
     };
-    let t = &model.target;
+    let mut violations = target_violations(&model.target, &fin);
+    violations.extend(checkout_violations(plan));
+    violations.extend(reserve_violation(eol));
+    let fuel_remaining_kg = final_state.mass_kg - model.dry_mass_kg;
+    let total_fuel_kg = burns.iter().map(|b| b.fuel_kg).sum();
+    let total_delta_v_ms = burns.iter().map(|b| b.delta_v_ms).sum();
+    let total_burn_duration_s = burns.iter().map(|b| b.duration_s).sum();
+    let summary = |s: &SpacecraftState, m: &crate::elements::mean::MeanElements| {
+        crate::apsides::orbit_summary(s, m)
+    };
+    let report = CampaignReport {
+        name: setup.problem.name.clone(),
+        problem_file: setup.problem.source_path.display().to_string(),
+        force_models: prop.dynamics.names(),
+        propulsion: format!(
+            "{:?}",
+            crate::schema::problem::propulsion_config(&setup.problem)?.convention
+        ),
+        assumptions: assumptions(model.dry_mass_kg, end),
+        initial_orbit: summary(&initial, &m_init),
+        burns,
+        total_fuel_kg,
+        total_delta_v_ms,
+        total_burn_duration_s,
+        fuel_remaining_kg,
+        tank_pressure_final_kpa: model
+            .system
+            .performance(fuel_remaining_kg.max(0.0))?
+            .pressure_kpa,
+        final_orbit: summary(&final_state, &m_final),
+        replay_difference_m,
+        band,
+        band_violations,
+        constraint_violations: violations,
+        warnings: Vec::new(),
+        eol: Some(eol.clone()),
+        history,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+    };
+    Ok((report, histories))
+}
+
+/// The burns flown one by one from the initial state (as the loop flies them) for the
+/// pre/post orbits and the chain check, with the thrust histories of the continuous
+/// replay's `executions` (one per burn of positive duration); also the state after the
+/// last burn.
+fn fly_burns(
+    setup: &Setup,
+    plan: &Plan,
+    executions: &[BurnExecution],
+) -> Result<(Vec<BurnReport>, Vec<ThrustHistory>, SpacecraftState)> {
+    // Burn by burn (as the loop flies them) for the pre/post orbits and the chain check.
+    let mut state = setup.model.initial;
+    let mut burns = Vec::new();
+    let mut histories = Vec::new();
+    let mut executions = executions.iter();
+    for k in 0..plan.len() {
+        let flown = fly_burn(setup, plan, k, &state)?;
+        let ex = if plan.durations_s[k] > 0.0 {
+            executions.next()
+        } else {
+            None
+        };
+        let thf = thrust_history_file(plan, k, ex, &mut histories)?;
+        burns.push(burn_report(setup, plan, k, &state, &flown, ex, thf)?);
+        state = flown.after;
+    }
+    Ok((burns, histories, state))
+}
+
+/// One burn flown from the state before it: its centre, the mean orbit there before the
+/// burn, the state at cut-off and the measured mean orbit after it.
+struct FlownBurn {
+    centre: Epoch,
+    pre: crate::elements::mean::MeanElements,
+    after: SpacecraftState,
+    post: crate::elements::mean::MeanElements,
+}
+
+/// Flies burn `k` of `plan` from `state` (the state before it).
+fn fly_burn(setup: &Setup, plan: &Plan, k: usize, state: &SpacecraftState) -> Result<FlownBurn> {
+    let prop = &setup.output_propagator;
+    let centre = plan.centre(k);
+    let at_centre = crate::orbit_measure::coast(prop, state, centre.max(state.epoch))?;
+    let pre = mean_elements(&at_centre.position_km, &at_centre.velocity_kms)?;
+    let after = setup.model.simulate_from(plan, k, state)?;
+    let post = crate::orbit_measure::measured_mean_elements(prop, &after)?;
+    Ok(FlownBurn {
+        centre,
+        pre,
+        after,
+        post,
+    })
+}
+
+/// The GMAT thrust history of burn `k` from its execution's samples (at least two),
+/// pushed onto `histories`; its file name, `burnN.thf`.
+fn thrust_history_file(
+    plan: &Plan,
+    k: usize,
+    ex: Option<&BurnExecution>,
+    histories: &mut Vec<ThrustHistory>,
+) -> Result<Option<String>> {
+    let Some(e) = ex else {
+        return Ok(None);
+    };
+    let samples: Vec<ThrustSample> = e
+        .thrust_samples
+        .iter()
+        .map(|(t, v, mdot)| ThrustSample {
+            epoch: plan.ignition(k) + Duration::from_seconds(*t),
+            vector: *v,
+            mass_flow_kg_s: *mdot,
+        })
+        .collect();
+    if samples.len() < 2 {
+        return Ok(None);
+    }
+    let seg = ThrustSegment::from_samples(
+        &format!("Burn{}", k + 1),
+        ThrustDataModel::ThrustAndMassRate,
+        Interpolation::Linear,
+        &samples,
+    )?;
+    histories.push(ThrustHistory {
+        segments: vec![seg],
+    });
+    Ok(Some(format!("burn{}.thf", k + 1)))
+}
+
+/// Burn `k`'s row of the evaluate document (Table 2 columns), from the state before it,
+/// its flight and its execution in the continuous replay.
+fn burn_report(
+    setup: &Setup,
+    plan: &Plan,
+    k: usize,
+    state: &SpacecraftState,
+    flown: &FlownBurn,
+    ex: Option<&BurnExecution>,
+    thf: Option<String>,
+) -> Result<BurnReport> {
+    let model = &setup.model;
+    let t0 = model.initial.epoch;
+    let slot = &plan.slots[k];
+    let (centre, pre, after, post) = (flown.centre, &flown.pre, &flown.after, &flown.post);
+    let d = plan.durations_s[k];
+    let (fuel, dv, thrust) = ex.map_or((0.0, 0.0, 0.0), |e| {
+        (e.fuel_used_kg, e.delta_v_ms, e.mean_thrust_per_jet_n)
+    });
+    let pressure = |m: f64| {
+        model
+            .system
+            .performance((m - model.dry_mass_kg).max(0.0))
+            .map(|p| p.pressure_kpa)
+    };
+    let spec = setup.campaign.as_ref().and_then(|c| c.burns.get(k));
+    let apsis = burn_apsis(slot.burn_type);
+    Ok(BurnReport {
+        index: k + 1,
+        name: slot.name.clone(),
+        burn_type: burn_type_code(slot.burn_type).into(),
+        start_utc: crate::time::format_iso_utc(plan.ignition(k)),
+        centre_utc: crate::time::format_iso_utc(centre),
+        centre_elapsed_days: seconds_between(t0, centre) / 86400.0,
+        end_utc: crate::time::format_iso_utc(plan.cutoff(k)),
+        duration_s: d,
+        fuel_kg: fuel,
+        delta_v_ms: dv,
+        mean_thrust_per_jet_n: thrust,
+        post_perigee_alt_km: post.perigee_altitude_km(),
+        post_apogee_alt_km: post.apogee_altitude_km(),
+        pre_perigee_alt_km: pre.perigee_altitude_km(),
+        pre_apogee_alt_km: pre.apogee_altitude_km(),
+        controlled: if slot.calibration {
+            "duration".into()
+        } else {
+            controlled_apsis(slot.burn_type).name().into()
+        },
+        goal_alt_km: None,
+        targeted: format!(
+            "optimized: centre {:+.4} orbit ({:+.1} s) from the seed's mean {}, revolution {}",
+            plan.offsets_orbits[k],
+            plan.offsets_orbits[k] * slot.period_s,
+            apsis.name(),
+            slot.revolution
+        ),
+        expected_other_alt_km: None,
+        tank_pressure_start_kpa: pressure(state.mass_kg)?,
+        tank_pressure_end_kpa: pressure(after.mass_kg)?,
+        fuel_remaining_kg: after.mass_kg - model.dry_mass_kg,
+        mass_after_kg: after.mass_kg,
+        impulsive_delta_v_ms: None,
+        status: "optimized".into(),
+        iterations: 0,
+        apsis: Some(ApsisSummary {
+            definition: ApsisDefinition::Mean,
+            apsis,
+            defined: true,
+            mean_ecc: pre.ecc,
+            mean_argp_deg: pre.argp_rad.to_degrees(),
+            iterations: 0,
+        }),
+        post_burn: Some(crate::campaign::report::PostBurnOrbit::new(after, post)?),
+        reference: spec.and_then(|s| s.reference),
+        thrust_history_file: thf,
+    })
+}
+
+/// The mean perigee/apogee history of the continuous replay's `samples`, with the number
+/// of burns cut off by each sample.
+fn history_points(
+    samples: &[SpacecraftState],
+    t0: Epoch,
+    cutoffs: &[Epoch],
+) -> Result<Vec<HistoryPoint>> {
+    let mut history = Vec::with_capacity(samples.len());
+    for s in samples {
+        let m = mean_elements(&s.position_km, &s.velocity_kms)?;
+        history.push(HistoryPoint {
+            elapsed_days: seconds_between(t0, s.epoch) / 86400.0,
+            perigee_alt_km: m.perigee_altitude_km(),
+            apogee_alt_km: m.apogee_altitude_km(),
+            burns_done: cutoffs.iter().filter(|c| **c <= s.epoch).count(),
+        });
+    }
+    Ok(history)
+}
+
+/// The final mean orbit `fin` against the target, each apsis beyond its tolerance.
+fn target_violations(t: &TargetOrbit, fin: &MeanApsides) -> Vec<ConstraintViolation> {
+    let mut violations = Vec::new();
     for (name, got, want) in [
         ("final mean perigee", fin.perigee_alt_km, t.perigee_alt_km),
         ("final mean apogee", fin.apogee_alt_km, t.apogee_alt_km),
@@ -210,6 +329,12 @@ pub fn evaluate_plan(
             });
         }
     }
+    violations
+}
+
+/// Burns igniting sooner after the previous cut-off than its wait.
+fn checkout_violations(plan: &Plan) -> Vec<ConstraintViolation> {
+    let mut violations = Vec::new();
     for k in 1..plan.len() {
         let gap = seconds_between(plan.cutoff(k - 1), plan.ignition(k));
         let wait_s = plan.slots[k - 1].wait_after_s;
@@ -224,61 +349,43 @@ pub fn evaluate_plan(
             });
         }
     }
-    if !eol.reserve_met {
-        violations.push(ConstraintViolation {
-            burn: None,
-            burn_name: "campaign".into(),
-            constraint: "end-of-life reserve".into(),
-            message: if eol.margin_kg >= eol.required_reserve_kg {
-                format!(
-                    "the deorbit sequence could not be flown as designed ({}); its estimated margin is {:.3} kg",
-                    eol.assumptions.last().cloned().unwrap_or_default(),
-                    eol.margin_kg
-                )
-            } else {
-                format!(
-                    "margin {:.3} kg after a {:.3} kg deorbit is below the required {:.3} kg",
-                    eol.margin_kg, eol.deorbit_fuel_kg, eol.required_reserve_kg
-                )
-            },
-        });
+    violations
+}
+
+/// The end-of-life reserve, when not met: the deorbit not flown as designed, or the
+/// margin below the required reserve.
+fn reserve_violation(eol: &EolReport) -> Option<ConstraintViolation> {
+    if eol.reserve_met {
+        return None;
     }
-    let fuel_remaining_kg = final_state.mass_kg - model.dry_mass_kg;
-    let total_fuel_kg = burns.iter().map(|b| b.fuel_kg).sum();
-    let total_delta_v_ms = burns.iter().map(|b| b.delta_v_ms).sum();
-    let total_burn_duration_s = burns.iter().map(|b| b.duration_s).sum();
-    let summary = |s: &SpacecraftState, m: &crate::elements::mean::MeanElements| {
-        crate::apsides::orbit_summary(s, m)
-    };
-    let report = CampaignReport {
-        name: setup.problem.name.clone(),
-        problem_file: setup.problem.source_path.display().to_string(),
-        force_models: prop.dynamics.names(),
-        propulsion: format!("{:?}", crate::schema::problem::propulsion_config(&setup.problem)?.convention),
-        assumptions: vec![
-            "Plan optimized by sequential convex programming (apsis::optimize); burns at fixed epochs and durations, no targeting in the replay.".into(),
-            format!("Final orbit: Brouwer-Lyddane mean at {} (the last cut-off plus the campaign's final coast).", crate::time::format_iso_utc(end)),
-            format!("Altitudes are Brouwer-Lyddane mean, above the equatorial radius {} km.", crate::constants::R_EARTH_KM),
-            format!("Dry mass {:.2} kg.", model.dry_mass_kg),
-        ],
-        initial_orbit: summary(&initial, &m_init),
-        burns,
-        total_fuel_kg,
-        total_delta_v_ms,
-        total_burn_duration_s,
-        fuel_remaining_kg,
-        tank_pressure_final_kpa: model.system.performance(fuel_remaining_kg.max(0.0))?.pressure_kpa,
-        final_orbit: summary(&final_state, &m_final),
-        replay_difference_m,
-        band,
-        band_violations,
-        constraint_violations: violations,
-        warnings: Vec::new(),
-        eol: Some(eol.clone()),
-        history,
-        wall_time_s: clock.elapsed().as_secs_f64(),
-    };
-    Ok((report, histories))
+    Some(ConstraintViolation {
+        burn: None,
+        burn_name: "campaign".into(),
+        constraint: "end-of-life reserve".into(),
+        message: if eol.margin_kg >= eol.required_reserve_kg {
+            format!(
+                "the deorbit sequence could not be flown as designed ({}); its estimated margin is {:.3} kg",
+                eol.assumptions.last().cloned().unwrap_or_default(),
+                eol.margin_kg
+            )
+        } else {
+            format!(
+                "margin {:.3} kg after a {:.3} kg deorbit is below the required {:.3} kg",
+                eol.margin_kg, eol.deorbit_fuel_kg, eol.required_reserve_kg
+            )
+        },
+    })
+}
+
+/// The document's assumptions: how the plan was made and replayed, the final epoch `end`
+/// of the mean orbit, the altitude convention and the dry mass.
+fn assumptions(dry_mass_kg: f64, end: Epoch) -> Vec<String> {
+    vec![
+        "Plan optimized by sequential convex programming (apsis::optimize); burns at fixed epochs and durations, no targeting in the replay.".into(),
+        format!("Final orbit: Brouwer-Lyddane mean at {} (the last cut-off plus the campaign's final coast).", crate::time::format_iso_utc(end)),
+        format!("Altitudes are Brouwer-Lyddane mean, above the equatorial radius {} km.", crate::constants::R_EARTH_KM),
+        format!("Dry mass {:.2} kg.", dry_mass_kg),
+    ]
 }
 
 /// Post-burn and coast orbits against the band.
@@ -568,4 +675,42 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
         eol_margin_kg: eol.margin_kg,
         reserve_kg: model.reserve.reserve_kg,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 500 x 500 km target with 0.1 km tolerance: a perigee 0.05 km high is within it, an
+    /// apogee 0.2 km low is not (miss -0.2 km by hand); a miss of exactly the tolerance
+    /// passes.
+    #[test]
+    fn the_target_check_flags_only_the_apsis_beyond_its_tolerance() {
+        let t = TargetOrbit {
+            perigee_alt_km: 500.0,
+            apogee_alt_km: 500.0,
+            tolerance_km: 0.1,
+        };
+        let v = target_violations(
+            &t,
+            &MeanApsides {
+                perigee_alt_km: 500.05,
+                apogee_alt_km: 499.8,
+            },
+        );
+        assert_eq!(v.len(), 1);
+        assert_eq!(v[0].constraint, "target");
+        assert!(
+            v[0].message.starts_with(
+                "final mean apogee altitude 499.8000 km misses the 500.000 km target by -0.2000 km"
+            ),
+            "{}",
+            v[0].message
+        );
+        let at_tolerance = MeanApsides {
+            perigee_alt_km: 500.1,
+            apogee_alt_km: 499.9,
+        };
+        assert!(target_violations(&t, &at_tolerance).is_empty());
+    }
 }
