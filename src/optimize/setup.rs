@@ -167,25 +167,195 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let dry_mass_kg = problem.dry_mass_kg()?;
     let initial = crate::scenario::initial_state(problem)?;
     let start = apsides_of(&initial)?;
-    if let Some(c) = &campaign {
+    check_directions(&ctx, campaign.as_ref(), &initial, &system, dry_mass_kg)?;
+    let (target, template) = goals(&config, campaign.as_ref(), &start, &ctx)?;
+    let checkout_s = campaign
+        .as_ref()
+        .map(|c| c.checkout_interval_s)
+        .or(config.checkout_interval_s)
+        .unwrap_or(86400.0);
+    let (not_before, window_end) =
+        schedule_window(&ctx, &config, &template, &initial, &start, checkout_s)?;
+    let end = window_end + Duration::from_seconds(eol.span_bound_s() + 86400.0);
+    let scenario = Scenario::new(problem.clone(), end)?;
+    let (propagator, output_propagator) = propagators(&scenario, campaign.as_ref())?;
+    let eol_context = EolContext {
+        propagator: crate::eol::eol_propagator(&scenario, &eol, end)?,
+        system: system.clone(),
+        dry_mass_kg,
+    };
+    let mut model = campaign_model(ModelInputs {
+        ctx: &ctx,
+        config: &config,
+        campaign: campaign.as_ref(),
+        eol: &eol,
+        scp: &scp,
+        propagator,
+        system,
+        dry_mass_kg,
+        initial,
+        target,
+        checkout_s,
+        not_before,
+        window_end,
+    })?;
+    if let Some(p) = config.reserve_probability {
+        let chance = chance_of_seed(
+            problem,
+            &ctx,
+            p,
+            &config,
+            &template,
+            &model,
+            &eol_context,
+            &eol,
+        )?;
+        model.reserve.chance = Some(Arc::new(chance));
+    }
+    Ok(Setup {
+        limits: limits_of(&config),
+        problem: problem.clone(),
+        config,
+        scp,
+        scenario,
+        model,
+        template,
+        eol,
+        eol_context,
+        output_propagator,
+        campaign,
+        observer: progress::Observer::default(),
+    })
+}
+
+/// The template's goals must lie the way its burns thrust, as in `evaluate`
+/// ([`crate::apsides::check_burn_directions`] from the initial mean orbit).
+fn check_directions(
+    ctx: &str,
+    campaign: Option<&CampaignConfig>,
+    initial: &SpacecraftState,
+    system: &PropulsionSystem,
+    dry_mass_kg: f64,
+) -> Result<()> {
+    if let Some(c) = campaign {
         // The template's goals must lie the way its burns thrust, as in `evaluate`.
         crate::apsides::check_burn_directions(
-            &ctx,
+            ctx,
             &c.burns,
             &crate::elements::mean::mean_elements(&initial.position_km, &initial.velocity_kms)?,
-            &system,
+            system,
             dry_mass_kg,
             initial.mass_kg,
         )?;
     }
+    Ok(())
+}
+
+/// What [`campaign_model`] builds the loop's model from.
+struct ModelInputs<'a> {
+    ctx: &'a str,
+    config: &'a OptimizerConfig,
+    campaign: Option<&'a CampaignConfig>,
+    eol: &'a EolConfig,
+    scp: &'a ScpSettings,
+    propagator: Propagator,
+    system: Arc<PropulsionSystem>,
+    dry_mass_kg: f64,
+    initial: SpacecraftState,
+    target: TargetOrbit,
+    checkout_s: f64,
+    not_before: hifitime::Epoch,
+    window_end: hifitime::Epoch,
+}
+
+/// The campaign model of the loop: the band (`[optimizer]`, else `[campaign]`), the
+/// reserve with the impulsive deorbit surrogate (no chance constraint yet), the scaling
+/// and the window rules.
+fn campaign_model(m: ModelInputs) -> Result<CampaignModel> {
+    let ModelInputs {
+        ctx,
+        config,
+        campaign,
+        eol,
+        scp,
+        propagator,
+        system,
+        dry_mass_kg,
+        initial,
+        target,
+        checkout_s,
+        not_before,
+        window_end,
+    } = m;
+    let band = config.band.or(campaign.map(|c| c.band)).unwrap_or_default();
+    let deorbit = Arc::new(ImpulsiveDeorbit {
+        system: system.clone(),
+        dry_mass_kg,
+        perigee_steps_km: eol.perigee_steps_km.clone(),
+        bias_kg: 0.0,
+    });
+    let scaling = Scaling::derive(
+        target.tolerance_km,
+        scp.tol_feasibility,
+        &initial,
+        system
+            .performance(initial.mass_kg - dry_mass_kg)?
+            .exhaust_velocity_m_s(),
+    )?;
+    Ok(CampaignModel {
+        propagator,
+        system,
+        dry_mass_kg,
+        initial,
+        target,
+        band: Band {
+            min_alt_km: band.min_alt_km,
+            max_alt_km: band.max_alt_km,
+        },
+        reserve: ReserveSpec {
+            reserve_kg: config.reserve_kg.unwrap_or(eol.required_reserve_kg),
+            unusable_fuel_kg: eol.unusable_residual_kg,
+            deorbit,
+            chance: None,
+        },
+        checkout_s,
+        final_coast_s: campaign.and_then(|c| c.final_coast_s).unwrap_or(checkout_s),
+        window_start: not_before,
+        window_end,
+        scaling,
+        windows: Arc::new(super::windows::Rules::from_config(
+            &config.windows,
+            config.max_offset_orbits,
+            ctx,
+        )?),
+    })
+}
+
+/// The duration limits of the `[optimizer]` table.
+fn limits_of(config: &OptimizerConfig) -> DurationLimits {
+    DurationLimits {
+        calibration_min_fraction: config.calibration_min_fraction,
+        calibration_max_fraction: config.calibration_max_fraction,
+        max_burn_s: config.max_burn_s,
+    }
+}
+
+/// The target (its tolerance from `[optimizer]`, else `[campaign]`, else 10 m) and the
+/// template picked for it from the start orbit `start`.
+fn goals(
+    config: &OptimizerConfig,
+    campaign: Option<&CampaignConfig>,
+    start: &MeanApsides,
+    ctx: &str,
+) -> Result<(TargetOrbit, Template)> {
     let tolerance_km = config
         .target_tolerance_km
-        .or(campaign.as_ref().map(|c| c.altitude_tolerance_km))
+        .or(campaign.map(|c| c.altitude_tolerance_km))
         .unwrap_or(0.01);
-    let target = target_of(&config, campaign.as_ref(), tolerance_km, &ctx);
+    let target = target_of(config, campaign, tolerance_km, ctx);
     let template = template_of(
-        campaign.as_ref(),
-        &start,
+        campaign,
+        start,
         target
             .as_ref()
             .ok()
@@ -194,27 +364,38 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
                 apogee_alt_km: t.apogee_alt_km,
             })
             .as_ref(),
-        &ctx,
+        ctx,
     )?;
     let target = target?;
-    let checkout_s = campaign
-        .as_ref()
-        .map(|c| c.checkout_interval_s)
-        .or(config.checkout_interval_s)
-        .unwrap_or(86400.0);
-    let band = config
-        .band
-        .or(campaign.as_ref().map(|c| c.band))
-        .unwrap_or_default();
+    Ok((target, template))
+}
+
+/// Period of the orbit whose mean altitude is the average of `start`'s perigee and
+/// apogee altitudes (two-body), s.
+fn start_period_s(start: &MeanApsides) -> f64 {
+    std::f64::consts::TAU
+        * ((crate::constants::R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km))
+            .powi(3)
+            / crate::constants::MU_EARTH_KM3S2)
+            .sqrt()
+}
+
+/// The campaign window: its start (`optimizer.schedule.not_before`, at the earliest the
+/// initial epoch) and its end (`last_cutoff_by`, else the default length below); refused
+/// when the end is not after the start.
+fn schedule_window(
+    ctx: &str,
+    config: &OptimizerConfig,
+    template: &Template,
+    initial: &SpacecraftState,
+    start: &MeanApsides,
+    checkout_s: f64,
+) -> Result<(hifitime::Epoch, hifitime::Epoch)> {
     // Default window: a day, plus per burn its least wait and two orbits of the start orbit
     // (the seed waits at most one orbit for its apsis, and the burn itself is short), plus
     // the revolutions the schedule search may pass over and the burns an alternative may
     // add (each with the longest wait).
-    let start_period_s = std::f64::consts::TAU
-        * ((crate::constants::R_EARTH_KM + 0.5 * (start.perigee_alt_km + start.apogee_alt_km))
-            .powi(3)
-            / crate::constants::MU_EARTH_KM3S2)
-            .sqrt();
+    let start_period_s = start_period_s(start);
     let sched = &config.schedule;
     let waits: Vec<f64> = template
         .burns
@@ -232,13 +413,13 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     let not_before = sched
         .not_before
         .as_deref()
-        .map(|t| crate::schema::optimizer::epoch_key(&ctx, "optimizer.schedule.not_before", t))
+        .map(|t| crate::schema::optimizer::epoch_key(ctx, "optimizer.schedule.not_before", t))
         .transpose()?
         .unwrap_or(initial.epoch)
         .max(initial.epoch);
     let window_end = match sched.last_cutoff_by.as_deref() {
         Some(t) => {
-            crate::schema::optimizer::epoch_key(&ctx, "optimizer.schedule.last_cutoff_by", t)?
+            crate::schema::optimizer::epoch_key(ctx, "optimizer.schedule.last_cutoff_by", t)?
         }
         None => {
             let window_days = config.window_days.unwrap_or_else(|| {
@@ -253,14 +434,22 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     };
     if window_end <= not_before {
         return Err(ApsisError::invalid(
-            &ctx,
+            ctx,
             "optimizer.schedule.last_cutoff_by",
             crate::time::format_iso_utc(window_end),
             "must be after the initial epoch and optimizer.schedule.not_before",
         ));
     }
-    let end = window_end + Duration::from_seconds(eol.span_bound_s() + 86400.0);
-    let scenario = Scenario::new(problem.clone(), end)?;
+    Ok((not_before, window_end))
+}
+
+/// The loop's propagator (no thrust history, DOP853 phases no looser than
+/// `LOOP_DOP853_*`) and the products' (thrust sampled at the campaign's step, 1 s by
+/// default).
+fn propagators(
+    scenario: &Scenario,
+    campaign: Option<&CampaignConfig>,
+) -> Result<(Propagator, Propagator)> {
     let mut propagator = scenario.propagator()?;
     // The loop needs no thrust history: only the two end samples are taken.
     propagator.thrust_sample_step_s = f64::MAX;
@@ -278,96 +467,37 @@ pub fn setup(problem: &Problem) -> Result<Setup> {
     s.abs_tol = s.abs_tol.min(LOOP_DOP853_ABS_TOL);
     s.max_step_s = s.max_step_s.min(LOOP_DOP853_MAX_STEP_S);
     let mut output_propagator = scenario.propagator()?;
-    output_propagator.thrust_sample_step_s =
-        campaign.as_ref().map_or(1.0, |c| c.thrust_sample_step_s);
-    let eol_context = EolContext {
-        propagator: crate::eol::eol_propagator(&scenario, &eol, end)?,
-        system: system.clone(),
-        dry_mass_kg,
-    };
-    let deorbit = Arc::new(ImpulsiveDeorbit {
-        system: system.clone(),
-        dry_mass_kg,
-        perigee_steps_km: eol.perigee_steps_km.clone(),
-        bias_kg: 0.0,
-    });
-    let scaling = Scaling::derive(
-        target.tolerance_km,
-        scp.tol_feasibility,
-        &initial,
-        system
-            .performance(initial.mass_kg - dry_mass_kg)?
-            .exhaust_velocity_m_s(),
-    )?;
-    let model = CampaignModel {
-        propagator,
-        system,
-        dry_mass_kg,
-        initial,
-        target,
-        band: Band {
-            min_alt_km: band.min_alt_km,
-            max_alt_km: band.max_alt_km,
-        },
-        reserve: ReserveSpec {
-            reserve_kg: config.reserve_kg.unwrap_or(eol.required_reserve_kg),
-            unusable_fuel_kg: eol.unusable_residual_kg,
-            deorbit,
-            chance: None,
-        },
-        checkout_s,
-        final_coast_s: campaign
-            .as_ref()
-            .and_then(|c| c.final_coast_s)
-            .unwrap_or(checkout_s),
-        window_start: not_before,
-        window_end,
-        scaling,
-        windows: Arc::new(super::windows::Rules::from_config(
-            &config.windows,
-            config.max_offset_orbits,
-            &ctx,
-        )?),
-    };
-    let mut model = model;
-    if let Some(p) = config.reserve_probability {
-        let mut chance = chance_constraint(problem, &ctx, p, &template, &model)?;
-        // The deorbit's dependence on the true thrust, from the seed's final state.
-        let limits = DurationLimits {
-            calibration_min_fraction: config.calibration_min_fraction,
-            calibration_max_fraction: config.calibration_max_fraction,
-            max_burn_s: config.max_burn_s,
-        };
-        let seed_plan = seed::impulsive_seed(&model, &template, limits)?;
-        let seed_run = model.simulate(&seed_plan)?;
-        let end = seed_run
-            .burns
-            .last()
-            .and_then(|b| b.end_state)
-            .unwrap_or(model.initial);
-        let start = model.campaign_end(&end)?;
-        chance.deorbit_per_thrust_scale_kg =
-            super::robust::deorbit_thrust_sensitivity_kg(&eol_context, &start, &eol)?;
-        model.reserve.chance = Some(Arc::new(chance));
-    }
-    Ok(Setup {
-        limits: DurationLimits {
-            calibration_min_fraction: config.calibration_min_fraction,
-            calibration_max_fraction: config.calibration_max_fraction,
-            max_burn_s: config.max_burn_s,
-        },
-        problem: problem.clone(),
-        config,
-        scp,
-        scenario,
-        model,
-        template,
-        eol,
-        eol_context,
-        output_propagator,
-        campaign,
-        observer: progress::Observer::default(),
-    })
+    output_propagator.thrust_sample_step_s = campaign.map_or(1.0, |c| c.thrust_sample_step_s);
+    Ok((propagator, output_propagator))
+}
+
+/// The chance constraint of `reserve_probability = p` ([`chance_constraint`]) with the
+/// deorbit's dependence on the true thrust taken at the final state of the impulsive seed.
+#[allow(clippy::too_many_arguments)]
+fn chance_of_seed(
+    problem: &Problem,
+    ctx: &str,
+    p: f64,
+    config: &OptimizerConfig,
+    template: &Template,
+    model: &CampaignModel,
+    eol_context: &EolContext,
+    eol: &EolConfig,
+) -> Result<super::robust::ChanceConstraint> {
+    let mut chance = chance_constraint(problem, ctx, p, template, model)?;
+    // The deorbit's dependence on the true thrust, from the seed's final state.
+    let limits = limits_of(config);
+    let seed_plan = seed::impulsive_seed(model, template, limits)?;
+    let seed_run = model.simulate(&seed_plan)?;
+    let end = seed_run
+        .burns
+        .last()
+        .and_then(|b| b.end_state)
+        .unwrap_or(model.initial);
+    let start = model.campaign_end(&end)?;
+    chance.deorbit_per_thrust_scale_kg =
+        super::robust::deorbit_thrust_sensitivity_kg(eol_context, &start, eol)?;
+    Ok(chance)
 }
 
 /// The chance constraint of `reserve_probability = p`: the problem's `[montecarlo]`
@@ -531,6 +661,21 @@ impl Setup {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The two-body period at the mean of the apsis altitudes: a = 6378.1363 + 400 km
+    /// gives 2 pi sqrt(a^3 / mu) = 5553.623 s (by hand, mu = 398600.4415), and a
+    /// 300 x 700 km orbit the period of a = R + 500 km, 5676.977 s.
+    #[test]
+    fn the_start_period_is_the_mean_altitude_kepler_period() {
+        let p = |perigee_alt_km, apogee_alt_km| {
+            start_period_s(&MeanApsides {
+                perigee_alt_km,
+                apogee_alt_km,
+            })
+        };
+        assert!((p(400.0, 400.0) - 5553.6234).abs() < 1e-3);
+        assert!((p(300.0, 700.0) - 5676.9772).abs() < 1e-3);
+    }
 
     fn table2_campaign() -> CampaignConfig {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
