@@ -103,28 +103,11 @@ pub struct Optimized {
 pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
     let clock = Instant::now();
     let mut model = setup.model.clone();
-    let fuel_unit = model.scaling.fuel_unit_kg;
     let start = seed::repair_spacing(&model, start, setup.config.max_offset_orbits)?;
     // Calibrate the surrogate at the start point.
     let steps = setup.eol.perigee_steps_km.clone();
-    let surrogate = |bias_kg: f64| ImpulsiveDeorbit {
-        system: model.system.clone(),
-        dry_mass_kg: model.dry_mass_kg,
-        perigee_steps_km: steps.clone(),
-        bias_kg,
-    };
-    let calibrate = |model: &CampaignModel, run: &CampaignRun| -> Result<(f64, EolReport)> {
-        let end = run
-            .burns
-            .last()
-            .and_then(|b| b.end_state)
-            .unwrap_or(model.initial);
-        let full = setup.full_eol(&end)?;
-        let raw = surrogate(0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
-        Ok((full.deorbit_fuel_kg - raw, full))
-    };
     let first = model.simulate(&start)?;
-    let (mut bias, seed_eol) = calibrate(&model, &first)?;
+    let (bias, seed_eol) = calibrate(setup, &model, &steps, &first)?;
     // Necessary conditions first: a problem no plan can meet is refused before the loop.
     let max_durations_s: Vec<f64> = start.slots.iter().map(|s| s.max_duration_s).collect();
     let screen = screen::screen(setup, &max_durations_s)?;
@@ -133,56 +116,135 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             setup, &start, first, seed_eol, bias, constraint, sentence, clock,
         );
     }
+    let Passes {
+        outcome,
+        problem,
+        eol,
+        log,
+        n_evaluations,
+        segments,
+        pass,
+        bias,
+    } = run_passes(setup, &mut model, &start, &steps, bias)?;
+    let scp_plan = problem.plan.with_vector(&outcome.p);
+    let scp_run = problem.run(&outcome.p)?;
+    // Every plan this returns is verified in full ([`verify::verify_plan`]), with the model
+    // of the last pass (the calibrated surrogate), against the chain already simulated for
+    // it (the re-flight is the independent part; the chain is not simulated twice).
+    let scp_check =
+        verify::verify_plan_against(&model, &verify_settings(setup), &scp_plan, &scp_run)?;
+    // Polish with the targeter and keep it if it still meets every constraint and passes
+    // the verification (or if the plan before it does not either).
+    let (polish, polished) = if setup.config.polish {
+        polish_plan(setup, &model, &scp_plan, &scp_run)?
+    } else {
+        (Vec::new(), None)
+    };
+    let returned = Returned {
+        plan: scp_plan.clone(),
+        run: scp_run,
+        eol,
+        verification: scp_check,
+        polish_kept: false,
+        polish_note: None,
+    };
+    let Returned {
+        plan,
+        run,
+        eol,
+        verification,
+        polish_kept,
+        polish_note,
+    } = keep_polished(setup, &model, polished, outcome.max_violation, returned)?;
+    let statement = statement(&problem, &outcome, &run, &eol, setup);
+    Ok(Optimized {
+        status: outcome.status.clone(),
+        scp_plan,
+        plan,
+        run,
+        iterations: log,
+        surrogate_bias_kg: bias,
+        passes: pass,
+        eol,
+        polish,
+        polish_kept,
+        polish_note,
+        verification: Some(verification),
+        n_evaluations,
+        segments,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        statement,
+        outcome,
+    })
+}
+
+/// The deorbit surrogate of the loop with the calibration bias `bias_kg`.
+fn surrogate(model: &CampaignModel, steps: &[f64], bias_kg: f64) -> ImpulsiveDeorbit {
+    ImpulsiveDeorbit {
+        system: model.system.clone(),
+        dry_mass_kg: model.dry_mass_kg,
+        perigee_steps_km: steps.to_vec(),
+        bias_kg,
+    }
+}
+
+/// The surrogate's calibration at `run`: the full EOL model's deorbit fuel at the run's
+/// end minus the raw surrogate's, and the full model's report.
+fn calibrate(
+    setup: &Setup,
+    model: &CampaignModel,
+    steps: &[f64],
+    run: &CampaignRun,
+) -> Result<(f64, EolReport)> {
+    let end = run
+        .burns
+        .last()
+        .and_then(|b| b.end_state)
+        .unwrap_or(model.initial);
+    let full = setup.full_eol(&end)?;
+    let raw = surrogate(model, steps, 0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
+    Ok((full.deorbit_fuel_kg - raw, full))
+}
+
+/// What the SCvx passes ended with: the last pass's outcome and problem, the full EOL
+/// model there, the log of all passes, their evaluations and segment counts, the number
+/// of passes and the surrogate bias of the last.
+struct Passes {
+    outcome: ScpOutcome,
+    problem: CampaignProblem,
+    eol: EolReport,
+    log: Vec<IterationLog>,
+    n_evaluations: usize,
+    segments: (usize, usize),
+    pass: usize,
+    bias: f64,
+}
+
+/// The SCvx passes from `start` with the surrogate bias `bias`, re-calibrated against the
+/// full EOL model after each pass until the reserve settles (module docs of [`super`],
+/// step 3); leaves the last pass's surrogate in `model`.
+fn run_passes(
+    setup: &Setup,
+    model: &mut CampaignModel,
+    start: &Plan,
+    steps: &[f64],
+    mut bias: f64,
+) -> Result<Passes> {
+    let fuel_unit = model.scaling.fuel_unit_kg;
     let mut p = start.to_vector();
     let mut log = Vec::new();
     let mut n_evaluations = 0;
     let mut segments = (0, 0);
     let mut pass = 0;
     let (outcome, problem, eol) = loop {
-        model.reserve.deorbit = Arc::new(surrogate(bias));
-        let mut problem = CampaignProblem::new(
-            model.clone(),
-            start.clone(),
-            setup.scp.trust_radius_max,
-            setup.config.max_offset_step_orbits,
+        model.reserve.deorbit = Arc::new(surrogate(model, steps, bias));
+        let (outcome, problem) = solve_pass(setup, model, start, &p, pass)?;
+        log.extend(
+            outcome
+                .iterations
+                .iter()
+                .map(|r| iteration_log(pass, r, fuel_unit)),
         );
-        problem.max_offset_orbits = setup.config.max_offset_orbits;
-        problem.jacobian = setup.config.jacobian;
-        if setup.config.verify_iterates {
-            problem.verification = Some(verify_settings(setup));
-        }
-        let mut hook = |view: &scp::IterateView| {
-            setup.observer.emit(&progress::Event::Iteration {
-                pass,
-                record: view.record.clone(),
-                fuel_unit_kg: fuel_unit,
-            });
-            None
-        };
-        let outcome = scp::solve_with_hook(&problem, &p, &setup.scp, &mut hook)?;
-        for r in &outcome.iterations {
-            log.push(IterationLog {
-                pass,
-                iteration: r.iteration,
-                fuel_kg: r.objective * fuel_unit,
-                max_violation: r.max_violation,
-                trust_radius: r.trust_radius,
-                accepted: r.accepted,
-                solver_status: r.solver_status.clone(),
-                solve_time_s: r.solve_time_s,
-                rho: r.rho,
-                rho_corrected: r.rho_corrected,
-                predicted_decrease: r.predicted_decrease,
-                candidate_fuel_kg: r.candidate_objective.map(|f| f * fuel_unit),
-                penalty_weight: r.penalty_weight,
-                n_evaluations: r.n_evaluations,
-                event: r.event.clone(),
-                verification: r
-                    .candidate_verification
-                    .as_ref()
-                    .and_then(|v| serde_json::from_str(&v.record).ok()),
-            });
-        }
         n_evaluations += outcome.n_evaluations;
         segments.0 += problem
             .segments_propagated
@@ -192,7 +254,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             .load(std::sync::atomic::Ordering::Relaxed);
         p = outcome.p.clone();
         let run = problem.run(&p)?;
-        let (new_bias, full) = calibrate(&model, &run)?;
+        let (new_bias, full) = calibrate(setup, model, steps, &run)?;
         // The margin the reserve needs: the reserve itself, plus z_p sd under a chance
         // constraint (the loop's linear covariance of this run).
         let required_kg = model.reserve.required_margin_kg(&run)?;
@@ -218,48 +280,120 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         }
         bias = new_bias;
     };
-    let scp_plan = problem.plan.with_vector(&outcome.p);
-    let scp_run = problem.run(&outcome.p)?;
-    // Every plan this returns is verified in full ([`verify::verify_plan`]), with the model
-    // of the last pass (the calibrated surrogate), against the chain already simulated for
-    // it (the re-flight is the independent part; the chain is not simulated twice).
-    let check = |plan: &Plan, chain: &CampaignRun| {
-        verify::verify_plan_against(&model, &verify_settings(setup), plan, chain)
+    Ok(Passes {
+        outcome,
+        problem,
+        eol,
+        log,
+        n_evaluations,
+        segments,
+        pass,
+        bias,
+    })
+}
+
+/// One SCvx pass of `model` from the vector `p` (the plan `start`'s slots), telling the
+/// observer of each iteration.
+fn solve_pass(
+    setup: &Setup,
+    model: &CampaignModel,
+    start: &Plan,
+    p: &[f64],
+    pass: usize,
+) -> Result<(ScpOutcome, CampaignProblem)> {
+    let fuel_unit = model.scaling.fuel_unit_kg;
+    let mut problem = CampaignProblem::new(
+        model.clone(),
+        start.clone(),
+        setup.scp.trust_radius_max,
+        setup.config.max_offset_step_orbits,
+    );
+    problem.max_offset_orbits = setup.config.max_offset_orbits;
+    problem.jacobian = setup.config.jacobian;
+    if setup.config.verify_iterates {
+        problem.verification = Some(verify_settings(setup));
+    }
+    let mut hook = |view: &scp::IterateView| {
+        setup.observer.emit(&progress::Event::Iteration {
+            pass,
+            record: view.record.clone(),
+            fuel_unit_kg: fuel_unit,
+        });
+        None
     };
-    let scp_check = check(&scp_plan, &scp_run)?;
-    // Polish with the targeter and keep it if it still meets every constraint and passes
-    // the verification (or if the plan before it does not either).
-    let (polish, polished) = if setup.config.polish {
-        polish_plan(setup, &model, &scp_plan, &scp_run)?
-    } else {
-        (Vec::new(), None)
-    };
-    let mut plan = scp_plan.clone();
-    let mut run = scp_run;
-    let mut polish_kept = false;
-    let mut polish_note = None;
-    let mut verification = scp_check;
-    let mut eol = eol;
+    let outcome = scp::solve_with_hook(&problem, p, &setup.scp, &mut hook)?;
+    Ok((outcome, problem))
+}
+
+/// The log line of the engine's record `r` in pass `pass`: the scaled objectives in kg
+/// (`fuel_unit` kg per unit), the candidate's verification read back from its record.
+fn iteration_log(pass: usize, r: &scp::IterationRecord, fuel_unit: f64) -> IterationLog {
+    IterationLog {
+        pass,
+        iteration: r.iteration,
+        fuel_kg: r.objective * fuel_unit,
+        max_violation: r.max_violation,
+        trust_radius: r.trust_radius,
+        accepted: r.accepted,
+        solver_status: r.solver_status.clone(),
+        solve_time_s: r.solve_time_s,
+        rho: r.rho,
+        rho_corrected: r.rho_corrected,
+        predicted_decrease: r.predicted_decrease,
+        candidate_fuel_kg: r.candidate_objective.map(|f| f * fuel_unit),
+        penalty_weight: r.penalty_weight,
+        n_evaluations: r.n_evaluations,
+        event: r.event.clone(),
+        verification: r
+            .candidate_verification
+            .as_ref()
+            .and_then(|v| serde_json::from_str(&v.record).ok()),
+    }
+}
+
+/// The plan an optimization returns, with its run, full EOL model, verification and
+/// what became of the polish.
+struct Returned {
+    plan: Plan,
+    run: CampaignRun,
+    eol: EolReport,
+    verification: Verification,
+    polish_kept: bool,
+    polish_note: Option<String>,
+}
+
+/// The polished plan `polished` replaces the SCvx plan of `scp` when it meets every
+/// constraint (or violates no more than the loop's end, `scp_max_violation`), needs no
+/// more than 10 g more fuel, and passes the verification (or the plan before it does not
+/// either); a polished plan refused by the verification leaves a note.
+fn keep_polished(
+    setup: &Setup,
+    model: &CampaignModel,
+    polished: Option<Plan>,
+    scp_max_violation: f64,
+    scp: Returned,
+) -> Result<Returned> {
+    let mut r = scp;
     if let Some(pp) = polished {
         let prun = model.simulate(&pp)?;
         let eval = model.evaluation(&prun);
         let ok = eval.max_violation() <= setup.scp.tol_feasibility
-            || eval.max_violation() <= outcome.max_violation;
-        if ok && prun.total_fuel_kg <= run.total_fuel_kg + 0.01 {
-            let pcheck = check(&pp, &prun)?;
-            if pcheck.passed || !verification.passed {
+            || eval.max_violation() <= scp_max_violation;
+        if ok && prun.total_fuel_kg <= r.run.total_fuel_kg + 0.01 {
+            let pcheck = verify::verify_plan_against(model, &verify_settings(setup), &pp, &prun)?;
+            if pcheck.passed || !r.verification.passed {
                 let end = prun
                     .burns
                     .last()
                     .and_then(|b| b.end_state)
                     .unwrap_or(model.initial);
-                eol = setup.full_eol(&end)?;
-                plan = pp;
-                run = prun;
-                polish_kept = true;
-                verification = pcheck;
+                r.eol = setup.full_eol(&end)?;
+                r.plan = pp;
+                r.run = prun;
+                r.polish_kept = true;
+                r.verification = pcheck;
             } else {
-                polish_note = Some(format!(
+                r.polish_note = Some(format!(
                     "the polished plan failed the verification ({}); the verified plan \
                      before polish is returned",
                     pcheck.failure.as_deref().unwrap_or("")
@@ -267,26 +401,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
             }
         }
     }
-    let statement = statement(&problem, &outcome, &run, &eol, setup);
-    Ok(Optimized {
-        status: outcome.status.clone(),
-        scp_plan,
-        plan,
-        run,
-        iterations: log,
-        surrogate_bias_kg: bias,
-        passes: pass,
-        eol,
-        polish,
-        polish_kept,
-        polish_note,
-        verification: Some(verification),
-        n_evaluations,
-        segments,
-        wall_time_s: clock.elapsed().as_secs_f64(),
-        statement,
-        outcome,
-    })
+    Ok(r)
 }
 
 /// The verification settings of `setup`: the loop's feasibility tolerance and the
@@ -399,7 +514,43 @@ fn refused(
 
 #[cfg(test)]
 mod tests {
-    use super::recalibration_cannot_help;
+    use super::{iteration_log, recalibration_cannot_help};
+
+    /// The log line scales the engine's objectives by the fuel unit: 25 and 24.5 units of
+    /// 2 kg are 50 and 49 kg; the other fields are the record's, the pass the one given.
+    #[test]
+    fn the_log_line_is_the_record_in_kilograms() {
+        let rec = crate::scp::IterationRecord {
+            iteration: 3,
+            objective: 25.0,
+            max_violation: 1e-5,
+            merit: 25.0,
+            penalty_weight: 10.0,
+            trust_radius: 0.25,
+            accepted: true,
+            decision: None,
+            rho: Some(0.9),
+            rho_corrected: None,
+            predicted_decrease: Some(0.5),
+            actual_decrease: None,
+            step_norm_scaled: None,
+            candidate_objective: Some(24.5),
+            candidate_max_violation: None,
+            solver_status: "Solved".into(),
+            solver_iterations: 7,
+            solve_time_s: 0.0,
+            n_evaluations: 4,
+            event: None,
+            candidate_verification: None,
+            verification: None,
+        };
+        let l = iteration_log(1, &rec, 2.0);
+        assert_eq!((l.pass, l.iteration), (1, 3));
+        assert_eq!(l.fuel_kg, 50.0);
+        assert_eq!(l.candidate_fuel_kg, Some(49.0));
+        assert_eq!((l.rho, l.n_evaluations, l.accepted), (Some(0.9), 4, true));
+        assert!(l.verification.is_none());
+    }
 
     #[test]
     fn a_pass_is_skipped_only_when_the_shift_cannot_close_the_shortfall() {
