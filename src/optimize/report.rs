@@ -228,105 +228,11 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         Err(e) => (None, Some(e.to_string())),
     };
     let model = &setup.model;
-    // The start orbit as every other orbit is read: measured over the two orbits after it.
-    let start = crate::orbit_measure::measure(&model.propagator, &model.initial)?
-        .orbit
-        .apsides();
-    let target = MeanApsides {
-        perigee_alt_km: model.target.perigee_alt_km,
-        apogee_alt_km: model.target.apogee_alt_km,
-    };
-    let steps: Vec<MeanApsides> = setup
-        .campaign
-        .as_ref()
-        .map(|c| {
-            c.burns
-                .iter()
-                .filter(|b| {
-                    b.perigee_alt_km.is_some()
-                        && b.apogee_alt_km.is_some()
-                        && b.duration_s.is_none()
-                })
-                .map(|b| MeanApsides {
-                    perigee_alt_km: b.perigee_alt_km.unwrap_or_default(),
-                    apogee_alt_km: b.apogee_alt_km.unwrap_or_default(),
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let lower = bound::lower_bound(
-        model,
-        &start,
-        &target,
-        &opt.run.burns,
-        (!steps.is_empty()).then_some(steps.as_slice()),
-        bound::full_model_impulsive(model, &model.target)?,
-        &setup.jacobi_field(),
-        &setup.surface_forces(),
-    )?;
+    let lower = lower_bound_of(setup, opt)?;
     let (baseline, comparison) = match &hand {
         None => (None, None),
         Some(h) => {
-            let length = report_length_s(h)?;
-            let equal = if setup.config.compare_at_equal_orbit
-                && matches!(opt.status, ScpStatus::Converged)
-            {
-                let t = TargetOrbit {
-                    perigee_alt_km: h.final_orbit.perigee_alt_km,
-                    apogee_alt_km: h.final_orbit.apogee_alt_km,
-                    tolerance_km: model.target.tolerance_km,
-                };
-                let mut s = setup.with_target(t);
-                // A warm start: the target moves by metres, so the re-optimization begins
-                // with the trust region the converged run ended with.
-                if let Some(last) = opt.outcome.iterations.last() {
-                    s.scp.trust_radius_initial = last.trust_radius.min(s.scp.trust_radius_initial);
-                }
-                // The same run as the main one (polish, verified iterates, the full
-                // verification of the plan), so that the comparison is like for like.
-                s.config.compare_at_equal_orbit = false;
-                match optimize(&s, &opt.scp_plan) {
-                    Ok(o) => {
-                        let verified = o.verification.as_ref().is_some_and(|v| v.passed);
-                        let status = match status_name(&o.status) {
-                            "converged" if !verified => "unverified".to_string(),
-                            other => other.to_string(),
-                        };
-                        let fuel = if verified {
-                            o.run.total_fuel_kg
-                        } else {
-                            f64::NAN
-                        };
-                        Some((fuel, status, o.verification))
-                    }
-                    Err(e) => Some((f64::NAN, format!("failed: {e}"), None)),
-                }
-            } else {
-                None
-            };
-            let b = Baseline {
-                total_fuel_kg: h.total_fuel_kg,
-                total_delta_v_ms: h.total_delta_v_ms,
-                margin_kg: h.eol.as_ref().map(|e| e.margin_kg),
-                campaign_length_s: length,
-                final_perigee_alt_km: h.final_orbit.perigee_alt_km,
-                final_apogee_alt_km: h.final_orbit.apogee_alt_km,
-                optimized_fuel_at_equal_orbit_kg: equal
-                    .as_ref()
-                    .map(|e| e.0)
-                    .filter(|f| f.is_finite()),
-                equal_orbit_status: equal.as_ref().map(|e| e.1.clone()),
-                equal_orbit_verification: equal.and_then(|e| e.2),
-            };
-            let c = Comparison {
-                fuel_difference_kg: opt.run.total_fuel_kg - h.total_fuel_kg,
-                fuel_difference_equal_orbit_kg: b
-                    .optimized_fuel_at_equal_orbit_kg
-                    .map(|f| f - h.total_fuel_kg),
-                delta_v_difference_ms: opt.run.total_delta_v_ms - h.total_delta_v_ms,
-                margin_difference_kg: b.margin_kg.map(|m| opt.eol.margin_kg - m),
-                campaign_length_difference_s: opt.run.campaign_length_s - length,
-            };
+            let (b, c) = against_hand_design(setup, opt, h)?;
             (Some(b), Some(c))
         }
     };
@@ -372,4 +278,124 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         schedule: None,
         evaluation,
     })
+}
+
+/// The independent lower bound of the optimum ([`bound::lower_bound`]) from the start
+/// orbit as every other orbit is read, with the hand design's apsidal goal steps when
+/// the template has any.
+fn lower_bound_of(setup: &Setup, opt: &Optimized) -> Result<LowerBound> {
+    let model = &setup.model;
+    // The start orbit as every other orbit is read: measured over the two orbits after it.
+    let start = crate::orbit_measure::measure(&model.propagator, &model.initial)?
+        .orbit
+        .apsides();
+    let target = MeanApsides {
+        perigee_alt_km: model.target.perigee_alt_km,
+        apogee_alt_km: model.target.apogee_alt_km,
+    };
+    let steps: Vec<MeanApsides> = setup
+        .campaign
+        .as_ref()
+        .map(|c| {
+            c.burns
+                .iter()
+                .filter(|b| {
+                    b.perigee_alt_km.is_some()
+                        && b.apogee_alt_km.is_some()
+                        && b.duration_s.is_none()
+                })
+                .map(|b| MeanApsides {
+                    perigee_alt_km: b.perigee_alt_km.unwrap_or_default(),
+                    apogee_alt_km: b.apogee_alt_km.unwrap_or_default(),
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    bound::lower_bound(
+        model,
+        &start,
+        &target,
+        &opt.run.burns,
+        (!steps.is_empty()).then_some(steps.as_slice()),
+        bound::full_model_impulsive(model, &model.target)?,
+        &setup.jacobi_field(),
+        &setup.surface_forces(),
+    )
+}
+
+/// The hand design `h` beside the optimum: its figures, with the plan optimized to its
+/// own final orbit ([`equal_orbit_run`]), and the differences.
+fn against_hand_design(
+    setup: &Setup,
+    opt: &Optimized,
+    h: &CampaignReport,
+) -> Result<(Baseline, Comparison)> {
+    let length = report_length_s(h)?;
+    let equal = if setup.config.compare_at_equal_orbit && matches!(opt.status, ScpStatus::Converged)
+    {
+        Some(equal_orbit_run(setup, opt, h))
+    } else {
+        None
+    };
+    let b = Baseline {
+        total_fuel_kg: h.total_fuel_kg,
+        total_delta_v_ms: h.total_delta_v_ms,
+        margin_kg: h.eol.as_ref().map(|e| e.margin_kg),
+        campaign_length_s: length,
+        final_perigee_alt_km: h.final_orbit.perigee_alt_km,
+        final_apogee_alt_km: h.final_orbit.apogee_alt_km,
+        optimized_fuel_at_equal_orbit_kg: equal.as_ref().map(|e| e.0).filter(|f| f.is_finite()),
+        equal_orbit_status: equal.as_ref().map(|e| e.1.clone()),
+        equal_orbit_verification: equal.and_then(|e| e.2),
+    };
+    let c = Comparison {
+        fuel_difference_kg: opt.run.total_fuel_kg - h.total_fuel_kg,
+        fuel_difference_equal_orbit_kg: b
+            .optimized_fuel_at_equal_orbit_kg
+            .map(|f| f - h.total_fuel_kg),
+        delta_v_difference_ms: opt.run.total_delta_v_ms - h.total_delta_v_ms,
+        margin_difference_kg: b.margin_kg.map(|m| opt.eol.margin_kg - m),
+        campaign_length_difference_s: opt.run.campaign_length_s - length,
+    };
+    Ok((b, c))
+}
+
+/// The optimum re-optimized to the hand design's final orbit (like for like): its fuel
+/// (NaN unless verified), status (`unverified` for a converged plan that failed the
+/// verification, `failed: ...` for an error) and verification.
+fn equal_orbit_run(
+    setup: &Setup,
+    opt: &Optimized,
+    h: &CampaignReport,
+) -> (f64, String, Option<Verification>) {
+    let t = TargetOrbit {
+        perigee_alt_km: h.final_orbit.perigee_alt_km,
+        apogee_alt_km: h.final_orbit.apogee_alt_km,
+        tolerance_km: setup.model.target.tolerance_km,
+    };
+    let mut s = setup.with_target(t);
+    // A warm start: the target moves by metres, so the re-optimization begins
+    // with the trust region the converged run ended with.
+    if let Some(last) = opt.outcome.iterations.last() {
+        s.scp.trust_radius_initial = last.trust_radius.min(s.scp.trust_radius_initial);
+    }
+    // The same run as the main one (polish, verified iterates, the full
+    // verification of the plan), so that the comparison is like for like.
+    s.config.compare_at_equal_orbit = false;
+    match optimize(&s, &opt.scp_plan) {
+        Ok(o) => {
+            let verified = o.verification.as_ref().is_some_and(|v| v.passed);
+            let status = match status_name(&o.status) {
+                "converged" if !verified => "unverified".to_string(),
+                other => other.to_string(),
+            };
+            let fuel = if verified {
+                o.run.total_fuel_kg
+            } else {
+                f64::NAN
+            };
+            (fuel, status, o.verification)
+        }
+        Err(e) => (f64::NAN, format!("failed: {e}"), None),
+    }
 }
