@@ -35,7 +35,7 @@ pub fn run(
     let clock = RunClock::start();
     let (problem, out) = load(common, file)?;
     // The verification's trial count is checked before any optimization runs.
-    crate::commands::robust::check_trials_flag(&problem, verification_trials)?;
+    crate::optimize::robust_verify::check_trials_flag(&problem, verification_trials)?;
     let before = PlotSnapshot::of(&out);
     let progress = OptimizeProgress::new(common);
     let run = Run {

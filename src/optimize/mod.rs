@@ -58,6 +58,7 @@ pub mod program;
 pub mod progress;
 pub mod report;
 pub mod robust;
+pub mod robust_verify;
 pub mod run;
 pub mod schedule;
 pub mod screen;

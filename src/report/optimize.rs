@@ -20,6 +20,7 @@ use std::path::Path;
 
 use crate::files::atomic::write_atomic_str;
 use crate::optimize::calibration::CalibrationTrade;
+use crate::optimize::robust_verify::RobustVerification;
 use crate::optimize::trade::{TradeReport, TradeRow};
 use crate::optimize::{Baseline, Comparison, IterationLog, OptimizeReport, Verification};
 use crate::Result;
@@ -657,6 +658,35 @@ pub fn write_calibration_trade(t: &CalibrationTrade, out_dir: &Path) -> Result<(
     )?;
     write_atomic_str(&out_dir.join("calibration-trade.svg"), &calibration_svg(t)?)?;
     Ok(())
+}
+
+/// The Monte Carlo verification of a chance-constrained optimum as Markdown
+/// (`robust-verification.md`, [`crate::optimize::robust_verify`]).
+pub fn robust_markdown(v: &RobustVerification) -> String {
+    let p = v.probability;
+    let mut md = String::from("# Chance-constrained reserve: Monte Carlo verification\n\n");
+    let _ = writeln!(md, "{}.\n", v.statement);
+    let _ = writeln!(
+        md,
+        "| status | trials | successes | P | Clopper-Pearson 95 % | Wilson 95 % | required p | fewest trials to verify p |\n|---|---|---|---|---|---|---|---|\n| {} | {} | {} | {:.5} | {:.5}-{:.5} | {:.5}-{:.5} | {} | {} |\n",
+        v.status.word(),
+        v.trials,
+        v.successes,
+        v.monte_carlo.estimate,
+        v.monte_carlo.clopper_pearson95_low,
+        v.monte_carlo.clopper_pearson95_high,
+        v.monte_carlo.wilson95_low,
+        v.monte_carlo.wilson95_high,
+        p,
+        v.fewest_trials_to_verify
+    );
+    let _ = writeln!(
+        md,
+        "Decision (module docs of `apsis::commands::robust`): verified when the 95 % \
+         Clopper-Pearson lower end is at least p, failed when its upper end is below p, \
+         inconclusive otherwise."
+    );
+    md
 }
 
 #[cfg(test)]
