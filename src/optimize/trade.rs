@@ -177,66 +177,9 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
                 t.min_alt_km
             ),
         ),
-        Some((mut lo, mut hi)) => {
-            // Regula falsi with the Illinois modification (Dowell & Jarratt 1971): when the
-            // same end is kept twice its function value is halved, so the bracket shrinks
-            // from both sides instead of stagnating at one.
-            let f = |r: &TradeRow| r.margin_kg - r.required_margin_kg;
-            let (mut f_lo, mut f_hi) = (f(&lo), f(&hi));
-            let mut last_side = 0i8;
-            for _ in 0..MAX_SECANT_STEPS {
-                let h =
-                    lo.target_alt_km - f_lo * (hi.target_alt_km - lo.target_alt_km) / (f_hi - f_lo);
-                let r = trade_point(base, h, false)?;
-                let fr = f(&r);
-                let done = fr.abs() < MARGIN_TOL_KG;
-                if fr >= 0.0 {
-                    lo = r;
-                    f_lo = fr;
-                    if last_side == 1 {
-                        f_hi *= 0.5;
-                    }
-                    last_side = 1;
-                } else {
-                    hi = r;
-                    f_hi = fr;
-                    if last_side == -1 {
-                        f_lo *= 0.5;
-                    }
-                    last_side = -1;
-                }
-                if done {
-                    break;
-                }
-            }
-            // The answer is the highest altitude known to keep the reserve.
-            let h = lo.target_alt_km;
-            let check = trade_point(base, h, true)?;
-            let kept = match &base.model.reserve.chance {
-                Some(c) => format!(
-                    "{reserve} kg after reentry with probability {} (linear covariance, margin needed {:.3} kg, P = {:.5})",
-                    c.probability,
-                    check.required_margin_kg,
-                    check.reserve_probability.unwrap_or(f64::NAN)
-                ),
-                None => format!("{reserve} kg after reentry"),
-            };
-            // The answer stands only if the optimization at it, with the reserve (or the
-            // chance constraint) active, converged, passed the independent verification
-            // and keeps the margin it needs.
-            let holds = check.status == "converged" && check.reserve_met;
-            let st = format!(
-                "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg against {:.3} kg needed with the reserve constraint active, status {}){}",
-                check.margin_kg,
-                check.required_margin_kg,
-                check.status,
-                if holds {
-                    String::new()
-                } else {
-                    "; NOT confirmed: the check at that altitude did not converge to a verified plan keeping the margin".to_string()
-                }
-            );
-            (Some(h), Some(check), st)
+        Some((lo, hi)) => {
+            let lo = illinois_search(lo, hi, |h| trade_point(base, h, false))?;
+            confirmed(base, lo.target_alt_km, |h| trade_point(base, h, true))?
         }
     };
     Ok(TradeReport {
@@ -247,6 +190,85 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
         statement,
         wall_time_s: clock.elapsed().as_secs_f64(),
     })
+}
+
+/// The highest altitude known to keep the reserve, by regula falsi with the Illinois
+/// modification on the margin less the margin needed, from the bracket `lo` (keeps it)
+/// and `hi` (does not); `point` optimizes at an altitude. At most [`MAX_SECANT_STEPS`]
+/// steps, stopping within [`MARGIN_TOL_KG`].
+fn illinois_search(
+    mut lo: TradeRow,
+    mut hi: TradeRow,
+    point: impl Fn(f64) -> Result<TradeRow>,
+) -> Result<TradeRow> {
+    // Regula falsi with the Illinois modification (Dowell & Jarratt 1971): when the
+    // same end is kept twice its function value is halved, so the bracket shrinks
+    // from both sides instead of stagnating at one.
+    let f = |r: &TradeRow| r.margin_kg - r.required_margin_kg;
+    let (mut f_lo, mut f_hi) = (f(&lo), f(&hi));
+    let mut last_side = 0i8;
+    for _ in 0..MAX_SECANT_STEPS {
+        let h = lo.target_alt_km - f_lo * (hi.target_alt_km - lo.target_alt_km) / (f_hi - f_lo);
+        let r = point(h)?;
+        let fr = f(&r);
+        let done = fr.abs() < MARGIN_TOL_KG;
+        if fr >= 0.0 {
+            lo = r;
+            f_lo = fr;
+            if last_side == 1 {
+                f_hi *= 0.5;
+            }
+            last_side = 1;
+        } else {
+            hi = r;
+            f_hi = fr;
+            if last_side == -1 {
+                f_lo *= 0.5;
+            }
+            last_side = -1;
+        }
+        if done {
+            break;
+        }
+    }
+    Ok(lo)
+}
+
+/// The answer `h` checked by `check` (the optimization at it with the reserve constraint
+/// active): the altitude, that row and the statement, saying whether it holds.
+fn confirmed(
+    base: &Setup,
+    h: f64,
+    check: impl Fn(f64) -> Result<TradeRow>,
+) -> Result<(Option<f64>, Option<TradeRow>, String)> {
+    let reserve = base.model.reserve.reserve_kg;
+    // The answer is the highest altitude known to keep the reserve.
+    let check = check(h)?;
+    let kept = match &base.model.reserve.chance {
+        Some(c) => format!(
+            "{reserve} kg after reentry with probability {} (linear covariance, margin needed {:.3} kg, P = {:.5})",
+            c.probability,
+            check.required_margin_kg,
+            check.reserve_probability.unwrap_or(f64::NAN)
+        ),
+        None => format!("{reserve} kg after reentry"),
+    };
+    // The answer stands only if the optimization at it, with the reserve (or the
+    // chance constraint) active, converged, passed the independent verification
+    // and keeps the margin it needs.
+    let holds = check.status == "converged" && check.reserve_met;
+    let st = format!(
+        "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg against {:.3} kg needed with the reserve constraint active, status {}){}",
+        check.margin_kg,
+        check.required_margin_kg,
+        check.status,
+        if holds {
+            String::new()
+        } else {
+            "; NOT confirmed: the check at that altitude did not converge to a verified plan keeping the margin".to_string()
+        }
+    );
+    Ok((Some(h), Some(check), st))
 }
 
 /// `apsis optimize --trade FILE` (for the lead to wire): the trade study of the problem,
@@ -272,4 +294,53 @@ pub fn run_trade_observed(
     })?;
     write_atomic_str(&out_dir.join("trade.json"), &json)?;
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(h: f64, margin_kg: f64) -> TradeRow {
+        TradeRow {
+            target_alt_km: h,
+            status: "converged".into(),
+            fuel_kg: 0.0,
+            delta_v_ms: 0.0,
+            deorbit_fuel_kg: 0.0,
+            margin_kg,
+            reserve_met: margin_kg >= 9.0,
+            required_margin_kg: 9.0,
+            reserve_probability: None,
+            verification: None,
+        }
+    }
+
+    /// A margin linear in the altitude, 9 kg needed and 9 kg kept at 500 km: the first
+    /// secant step from the bracket 450-550 km lands on 500 km.
+    #[test]
+    fn a_linear_margin_is_solved_in_one_step() {
+        let margin = |h: f64| 9.0 + 0.5 * (500.0 - h);
+        let calls = std::cell::Cell::new(0);
+        let lo = illinois_search(row(450.0, margin(450.0)), row(550.0, margin(550.0)), |h| {
+            calls.set(calls.get() + 1);
+            Ok(row(h, margin(h)))
+        })
+        .unwrap();
+        assert!((lo.target_alt_km - 500.0).abs() < 1e-9);
+        assert_eq!(calls.get(), 1);
+    }
+
+    /// A margin excess `100 - (h - 450)^2 / 25` kg, zero at 500 km (by hand): the search
+    /// ends on the side that keeps the reserve, within the tolerance of the root.
+    #[test]
+    fn a_curved_margin_ends_keeping_the_reserve_near_the_root() {
+        let margin = |h: f64| 9.0 + 100.0 - (h - 450.0).powi(2) / 25.0;
+        let lo = illinois_search(row(450.0, margin(450.0)), row(550.0, margin(550.0)), |h| {
+            Ok(row(h, margin(h)))
+        })
+        .unwrap();
+        let excess = lo.margin_kg - lo.required_margin_kg;
+        assert!((0.0..MARGIN_TOL_KG).contains(&excess), "{excess}");
+        assert!(lo.target_alt_km <= 500.0 && lo.target_alt_km > 499.99);
+    }
 }
