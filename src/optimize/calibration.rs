@@ -205,10 +205,7 @@ pub fn run_calibration_trade_observed(
     s.observer = observer;
     let t = calibration_trade(&s)?;
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
-    let json = serde_json::to_string_pretty(&t).map_err(|e| ApsisError::Model {
-        model: "calibration trade".into(),
-        reason: e.to_string(),
-    })?;
+    let json = super::output::to_json("calibration trade", &t)?;
     write_atomic_str(&out_dir.join("calibration-trade.json"), &json)?;
     Ok(t)
 }

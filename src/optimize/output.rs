@@ -440,7 +440,8 @@ fn band_check(
     out
 }
 
-fn to_json<T: Serialize>(what: &str, v: &T) -> Result<String> {
+/// `v` as pretty JSON; a failure names `what`.
+pub(crate) fn to_json<T: Serialize>(what: &str, v: &T) -> Result<String> {
     serde_json::to_string_pretty(v).map_err(|e| ApsisError::Model {
         model: what.into(),
         reason: e.to_string(),
@@ -610,11 +611,7 @@ pub fn verify_products(problem: &Problem, out_dir: &Path) -> Result<ProductCheck
         .map_err(|e| ApsisError::parse(&path, e.line(), e.to_string()))?;
     // From the plan.
     let run = model.simulate(&plan)?;
-    let end = run
-        .burns
-        .last()
-        .and_then(|b| b.end_state)
-        .unwrap_or(model.initial);
+    let end = super::run::end_state(model, &run);
     let post: Vec<MeanApsides> = run
         .burns
         .iter()

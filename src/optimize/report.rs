@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::bound::LowerBound;
 use super::plan::{seconds_between, Plan};
-use super::problem::{CampaignRun, DeorbitModel, ImpulsiveDeorbit, TargetOrbit};
+use super::problem::{CampaignRun, DeorbitModel, TargetOrbit};
 use super::status::{final_status, status_name};
 use super::*;
 use crate::campaign::report::CampaignReport;
@@ -257,13 +257,7 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         polish_kept: opt.polish_kept,
         reserve_model: format!(
             "{}; verified with the full EOL model (targeted finite burns)",
-            ImpulsiveDeorbit {
-                system: model.system.clone(),
-                dry_mass_kg: model.dry_mass_kg,
-                perigee_steps_km: setup.eol.perigee_steps_km.clone(),
-                bias_kg: opt.surrogate_bias_kg,
-            }
-            .name()
+            super::run::surrogate(model, &setup.eol.perigee_steps_km, opt.surrogate_bias_kg).name()
         ),
         surrogate_passes: opt.passes,
         starts: Vec::new(),

@@ -231,11 +231,7 @@ fn linear_model(problem: &Problem, plan: &crate::optimize::plan::Plan) -> Result
     // The mean is the full EOL model's margin of the plan (the loop's surrogate is
     // calibrated only inside the run), as the optimizer's statement takes it.
     let mut lc = chance.of_run(&run, &setup.model.reserve)?;
-    let end = run
-        .burns
-        .last()
-        .and_then(|b| b.end_state)
-        .unwrap_or(setup.model.initial);
+    let end = crate::optimize::run::end_state(&setup.model, &run);
     lc.margin_mean_kg = setup.full_eol(&end)?.margin_kg;
     Ok((lc, setup.model.reserve.reserve_kg))
 }

@@ -179,7 +179,7 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
 }
 
 /// The deorbit surrogate of the loop with the calibration bias `bias_kg`.
-fn surrogate(model: &CampaignModel, steps: &[f64], bias_kg: f64) -> ImpulsiveDeorbit {
+pub(crate) fn surrogate(model: &CampaignModel, steps: &[f64], bias_kg: f64) -> ImpulsiveDeorbit {
     ImpulsiveDeorbit {
         system: model.system.clone(),
         dry_mass_kg: model.dry_mass_kg,
@@ -196,11 +196,7 @@ fn calibrate(
     steps: &[f64],
     run: &CampaignRun,
 ) -> Result<(f64, EolReport)> {
-    let end = run
-        .burns
-        .last()
-        .and_then(|b| b.end_state)
-        .unwrap_or(model.initial);
+    let end = end_state(model, run);
     let full = setup.full_eol(&end)?;
     let raw = surrogate(model, steps, 0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
     Ok((full.deorbit_fuel_kg - raw, full))
@@ -382,11 +378,7 @@ fn keep_polished(
         if ok && prun.total_fuel_kg <= r.run.total_fuel_kg + 0.01 {
             let pcheck = verify::verify_plan_against(model, &verify_settings(setup), &pp, &prun)?;
             if pcheck.passed || !r.verification.passed {
-                let end = prun
-                    .burns
-                    .last()
-                    .and_then(|b| b.end_state)
-                    .unwrap_or(model.initial);
+                let end = end_state(model, &prun);
                 r.eol = setup.full_eol(&end)?;
                 r.plan = pp;
                 r.run = prun;
@@ -417,23 +409,20 @@ pub fn verify_settings(setup: &Setup) -> verify::VerifySettings {
 /// model at `plan` (what the loop's last pass would use there), and that full EOL report.
 pub fn calibrated_model(setup: &Setup, plan: &Plan) -> Result<(CampaignModel, EolReport)> {
     let mut model = setup.model.clone();
-    let surrogate = |bias_kg: f64| ImpulsiveDeorbit {
-        system: model.system.clone(),
-        dry_mass_kg: model.dry_mass_kg,
-        perigee_steps_km: setup.eol.perigee_steps_km.clone(),
-        bias_kg,
-    };
+    let steps = &setup.eol.perigee_steps_km;
     let run = model.simulate(plan)?;
-    let end = run
-        .burns
+    let (bias, full) = calibrate(setup, &model, steps, &run)?;
+    model.reserve.deorbit = Arc::new(surrogate(&model, steps, bias));
+    Ok((model, full))
+}
+
+/// The state after the last burn of `run` that has one, else `model`'s initial state:
+/// where the campaign of `run` leaves the spacecraft.
+pub(crate) fn end_state(model: &CampaignModel, run: &CampaignRun) -> crate::SpacecraftState {
+    run.burns
         .last()
         .and_then(|b| b.end_state)
-        .unwrap_or(model.initial);
-    let full = setup.full_eol(&end)?;
-    let raw = surrogate(0.0).raw_fuel_kg(&run.final_orbit, end.mass_kg)?;
-    let deorbit = Arc::new(surrogate(full.deorbit_fuel_kg - raw));
-    model.reserve.deorbit = deorbit;
-    Ok((model, full))
+        .unwrap_or(model.initial)
 }
 
 /// Whether another surrogate pass is pointless: the loop ended infeasible with the full

@@ -489,11 +489,7 @@ fn chance_of_seed(
     let limits = limits_of(config);
     let seed_plan = seed::impulsive_seed(model, template, limits)?;
     let seed_run = model.simulate(&seed_plan)?;
-    let end = seed_run
-        .burns
-        .last()
-        .and_then(|b| b.end_state)
-        .unwrap_or(model.initial);
+    let end = super::run::end_state(model, &seed_run);
     let start = model.campaign_end(&end)?;
     chance.deorbit_per_thrust_scale_kg =
         super::robust::deorbit_thrust_sensitivity_kg(eol_context, &start, eol)?;

@@ -288,10 +288,7 @@ pub fn run_trade_observed(
     s.observer = observer;
     let r = trade(&s)?;
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
-    let json = serde_json::to_string_pretty(&r).map_err(|e| ApsisError::Model {
-        model: "trade report".into(),
-        reason: e.to_string(),
-    })?;
+    let json = super::output::to_json("trade report", &r)?;
     write_atomic_str(&out_dir.join("trade.json"), &json)?;
     Ok(r)
 }
