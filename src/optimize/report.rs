@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::bound::LowerBound;
 use super::plan::{seconds_between, Plan};
-use super::problem::{CampaignRun, DeorbitModel, ImpulsiveDeorbit, TargetOrbit};
+use super::problem::{CampaignRun, DeorbitModel, TargetOrbit};
 use super::status::{final_status, status_name};
 use super::*;
 use crate::campaign::report::CampaignReport;
@@ -228,6 +228,57 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         Err(e) => (None, Some(e.to_string())),
     };
     let model = &setup.model;
+    let lower = lower_bound_of(setup, opt)?;
+    let (baseline, comparison) = match &hand {
+        None => (None, None),
+        Some(h) => {
+            let (b, c) = against_hand_design(setup, opt, h)?;
+            (Some(b), Some(c))
+        }
+    };
+    let (status, statement) = final_status(opt, &evaluation);
+    Ok(OptimizeReport {
+        exit_code: if status == "converged" { 0 } else { 1 },
+        status,
+        statement,
+        baseline_error,
+        verified: opt.verification.as_ref().map(|v| v.passed),
+        verification: opt.verification.clone(),
+        template: setup.template.source.clone(),
+        target: model.target,
+        plan: plan_rows(&opt.plan, &opt.run),
+        iterations: opt.iterations.clone(),
+        baseline,
+        comparison,
+        excess_over_bound: opt.run.total_fuel_kg / lower.bound_fuel_kg - 1.0,
+        lower_bound_fuel_kg: lower.bound_fuel_kg,
+        lower_bound: lower,
+        polish: opt.polish.clone(),
+        polish_kept: opt.polish_kept,
+        reserve_model: format!(
+            "{}; verified with the full EOL model (targeted finite burns)",
+            super::run::surrogate(model, &setup.eol.perigee_steps_km, opt.surrogate_bias_kg).name()
+        ),
+        surrogate_passes: opt.passes,
+        starts: Vec::new(),
+        timing: Timing {
+            wall_time_s: clock.elapsed().as_secs_f64(),
+            optimize_time_s: opt.wall_time_s,
+            solver_time_s: opt.outcome.solve_time_s,
+            evaluations: opt.n_evaluations,
+            segments_propagated: opt.segments.0,
+            segments_reused: opt.segments.1,
+        },
+        schedule: None,
+        evaluation,
+    })
+}
+
+/// The independent lower bound of the optimum ([`bound::lower_bound`]) from the start
+/// orbit as every other orbit is read, with the hand design's apsidal goal steps when
+/// the template has any.
+fn lower_bound_of(setup: &Setup, opt: &Optimized) -> Result<LowerBound> {
+    let model = &setup.model;
     // The start orbit as every other orbit is read: measured over the two orbits after it.
     let start = crate::orbit_measure::measure(&model.propagator, &model.initial)?
         .orbit
@@ -254,7 +305,7 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
                 .collect()
         })
         .unwrap_or_default();
-    let lower = bound::lower_bound(
+    bound::lower_bound(
         model,
         &start,
         &target,
@@ -263,113 +314,82 @@ pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<Optimize
         bound::full_model_impulsive(model, &model.target)?,
         &setup.jacobi_field(),
         &setup.surface_forces(),
-    )?;
-    let (baseline, comparison) = match &hand {
-        None => (None, None),
-        Some(h) => {
-            let length = report_length_s(h)?;
-            let equal = if setup.config.compare_at_equal_orbit
-                && matches!(opt.status, ScpStatus::Converged)
-            {
-                let t = TargetOrbit {
-                    perigee_alt_km: h.final_orbit.perigee_alt_km,
-                    apogee_alt_km: h.final_orbit.apogee_alt_km,
-                    tolerance_km: model.target.tolerance_km,
-                };
-                let mut s = setup.with_target(t);
-                // A warm start: the target moves by metres, so the re-optimization begins
-                // with the trust region the converged run ended with.
-                if let Some(last) = opt.outcome.iterations.last() {
-                    s.scp.trust_radius_initial = last.trust_radius.min(s.scp.trust_radius_initial);
-                }
-                // The same run as the main one (polish, verified iterates, the full
-                // verification of the plan), so that the comparison is like for like.
-                s.config.compare_at_equal_orbit = false;
-                match optimize(&s, &opt.scp_plan) {
-                    Ok(o) => {
-                        let verified = o.verification.as_ref().is_some_and(|v| v.passed);
-                        let status = match status_name(&o.status) {
-                            "converged" if !verified => "unverified".to_string(),
-                            other => other.to_string(),
-                        };
-                        let fuel = if verified {
-                            o.run.total_fuel_kg
-                        } else {
-                            f64::NAN
-                        };
-                        Some((fuel, status, o.verification))
-                    }
-                    Err(e) => Some((f64::NAN, format!("failed: {e}"), None)),
-                }
-            } else {
-                None
-            };
-            let b = Baseline {
-                total_fuel_kg: h.total_fuel_kg,
-                total_delta_v_ms: h.total_delta_v_ms,
-                margin_kg: h.eol.as_ref().map(|e| e.margin_kg),
-                campaign_length_s: length,
-                final_perigee_alt_km: h.final_orbit.perigee_alt_km,
-                final_apogee_alt_km: h.final_orbit.apogee_alt_km,
-                optimized_fuel_at_equal_orbit_kg: equal
-                    .as_ref()
-                    .map(|e| e.0)
-                    .filter(|f| f.is_finite()),
-                equal_orbit_status: equal.as_ref().map(|e| e.1.clone()),
-                equal_orbit_verification: equal.and_then(|e| e.2),
-            };
-            let c = Comparison {
-                fuel_difference_kg: opt.run.total_fuel_kg - h.total_fuel_kg,
-                fuel_difference_equal_orbit_kg: b
-                    .optimized_fuel_at_equal_orbit_kg
-                    .map(|f| f - h.total_fuel_kg),
-                delta_v_difference_ms: opt.run.total_delta_v_ms - h.total_delta_v_ms,
-                margin_difference_kg: b.margin_kg.map(|m| opt.eol.margin_kg - m),
-                campaign_length_difference_s: opt.run.campaign_length_s - length,
-            };
-            (Some(b), Some(c))
-        }
+    )
+}
+
+/// The hand design `h` beside the optimum: its figures, with the plan optimized to its
+/// own final orbit ([`equal_orbit_run`]), and the differences.
+fn against_hand_design(
+    setup: &Setup,
+    opt: &Optimized,
+    h: &CampaignReport,
+) -> Result<(Baseline, Comparison)> {
+    let length = report_length_s(h)?;
+    let equal = if setup.config.compare_at_equal_orbit && matches!(opt.status, ScpStatus::Converged)
+    {
+        Some(equal_orbit_run(setup, opt, h))
+    } else {
+        None
     };
-    let (status, statement) = final_status(opt, &evaluation);
-    Ok(OptimizeReport {
-        exit_code: if status == "converged" { 0 } else { 1 },
-        status,
-        statement,
-        baseline_error,
-        verified: opt.verification.as_ref().map(|v| v.passed),
-        verification: opt.verification.clone(),
-        template: setup.template.source.clone(),
-        target: model.target,
-        plan: plan_rows(&opt.plan, &opt.run),
-        iterations: opt.iterations.clone(),
-        baseline,
-        comparison,
-        excess_over_bound: opt.run.total_fuel_kg / lower.bound_fuel_kg - 1.0,
-        lower_bound_fuel_kg: lower.bound_fuel_kg,
-        lower_bound: lower,
-        polish: opt.polish.clone(),
-        polish_kept: opt.polish_kept,
-        reserve_model: format!(
-            "{}; verified with the full EOL model (targeted finite burns)",
-            ImpulsiveDeorbit {
-                system: model.system.clone(),
-                dry_mass_kg: model.dry_mass_kg,
-                perigee_steps_km: setup.eol.perigee_steps_km.clone(),
-                bias_kg: opt.surrogate_bias_kg,
-            }
-            .name()
-        ),
-        surrogate_passes: opt.passes,
-        starts: Vec::new(),
-        timing: Timing {
-            wall_time_s: clock.elapsed().as_secs_f64(),
-            optimize_time_s: opt.wall_time_s,
-            solver_time_s: opt.outcome.solve_time_s,
-            evaluations: opt.n_evaluations,
-            segments_propagated: opt.segments.0,
-            segments_reused: opt.segments.1,
-        },
-        schedule: None,
-        evaluation,
-    })
+    let b = Baseline {
+        total_fuel_kg: h.total_fuel_kg,
+        total_delta_v_ms: h.total_delta_v_ms,
+        margin_kg: h.eol.as_ref().map(|e| e.margin_kg),
+        campaign_length_s: length,
+        final_perigee_alt_km: h.final_orbit.perigee_alt_km,
+        final_apogee_alt_km: h.final_orbit.apogee_alt_km,
+        optimized_fuel_at_equal_orbit_kg: equal.as_ref().map(|e| e.0).filter(|f| f.is_finite()),
+        equal_orbit_status: equal.as_ref().map(|e| e.1.clone()),
+        equal_orbit_verification: equal.and_then(|e| e.2),
+    };
+    let c = Comparison {
+        fuel_difference_kg: opt.run.total_fuel_kg - h.total_fuel_kg,
+        fuel_difference_equal_orbit_kg: b
+            .optimized_fuel_at_equal_orbit_kg
+            .map(|f| f - h.total_fuel_kg),
+        delta_v_difference_ms: opt.run.total_delta_v_ms - h.total_delta_v_ms,
+        margin_difference_kg: b.margin_kg.map(|m| opt.eol.margin_kg - m),
+        campaign_length_difference_s: opt.run.campaign_length_s - length,
+    };
+    Ok((b, c))
+}
+
+/// The optimum re-optimized to the hand design's final orbit (like for like): its fuel
+/// (NaN unless verified), status (`unverified` for a converged plan that failed the
+/// verification, `failed: ...` for an error) and verification.
+fn equal_orbit_run(
+    setup: &Setup,
+    opt: &Optimized,
+    h: &CampaignReport,
+) -> (f64, String, Option<Verification>) {
+    let t = TargetOrbit {
+        perigee_alt_km: h.final_orbit.perigee_alt_km,
+        apogee_alt_km: h.final_orbit.apogee_alt_km,
+        tolerance_km: setup.model.target.tolerance_km,
+    };
+    let mut s = setup.with_target(t);
+    // A warm start: the target moves by metres, so the re-optimization begins
+    // with the trust region the converged run ended with.
+    if let Some(last) = opt.outcome.iterations.last() {
+        s.scp.trust_radius_initial = last.trust_radius.min(s.scp.trust_radius_initial);
+    }
+    // The same run as the main one (polish, verified iterates, the full
+    // verification of the plan), so that the comparison is like for like.
+    s.config.compare_at_equal_orbit = false;
+    match optimize(&s, &opt.scp_plan) {
+        Ok(o) => {
+            let verified = o.verification.as_ref().is_some_and(|v| v.passed);
+            let status = match status_name(&o.status) {
+                "converged" if !verified => "unverified".to_string(),
+                other => other.to_string(),
+            };
+            let fuel = if verified {
+                o.run.total_fuel_kg
+            } else {
+                f64::NAN
+            };
+            (fuel, status, o.verification)
+        }
+        Err(e) => (f64::NAN, format!("failed: {e}"), None),
+    }
 }

@@ -177,66 +177,9 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
                 t.min_alt_km
             ),
         ),
-        Some((mut lo, mut hi)) => {
-            // Regula falsi with the Illinois modification (Dowell & Jarratt 1971): when the
-            // same end is kept twice its function value is halved, so the bracket shrinks
-            // from both sides instead of stagnating at one.
-            let f = |r: &TradeRow| r.margin_kg - r.required_margin_kg;
-            let (mut f_lo, mut f_hi) = (f(&lo), f(&hi));
-            let mut last_side = 0i8;
-            for _ in 0..MAX_SECANT_STEPS {
-                let h =
-                    lo.target_alt_km - f_lo * (hi.target_alt_km - lo.target_alt_km) / (f_hi - f_lo);
-                let r = trade_point(base, h, false)?;
-                let fr = f(&r);
-                let done = fr.abs() < MARGIN_TOL_KG;
-                if fr >= 0.0 {
-                    lo = r;
-                    f_lo = fr;
-                    if last_side == 1 {
-                        f_hi *= 0.5;
-                    }
-                    last_side = 1;
-                } else {
-                    hi = r;
-                    f_hi = fr;
-                    if last_side == -1 {
-                        f_lo *= 0.5;
-                    }
-                    last_side = -1;
-                }
-                if done {
-                    break;
-                }
-            }
-            // The answer is the highest altitude known to keep the reserve.
-            let h = lo.target_alt_km;
-            let check = trade_point(base, h, true)?;
-            let kept = match &base.model.reserve.chance {
-                Some(c) => format!(
-                    "{reserve} kg after reentry with probability {} (linear covariance, margin needed {:.3} kg, P = {:.5})",
-                    c.probability,
-                    check.required_margin_kg,
-                    check.reserve_probability.unwrap_or(f64::NAN)
-                ),
-                None => format!("{reserve} kg after reentry"),
-            };
-            // The answer stands only if the optimization at it, with the reserve (or the
-            // chance constraint) active, converged, passed the independent verification
-            // and keeps the margin it needs.
-            let holds = check.status == "converged" && check.reserve_met;
-            let st = format!(
-                "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg against {:.3} kg needed with the reserve constraint active, status {}){}",
-                check.margin_kg,
-                check.required_margin_kg,
-                check.status,
-                if holds {
-                    String::new()
-                } else {
-                    "; NOT confirmed: the check at that altitude did not converge to a verified plan keeping the margin".to_string()
-                }
-            );
-            (Some(h), Some(check), st)
+        Some((lo, hi)) => {
+            let lo = illinois_search(lo, hi, |h| trade_point(base, h, false))?;
+            confirmed(base, lo.target_alt_km, |h| trade_point(base, h, true))?
         }
     };
     Ok(TradeReport {
@@ -249,103 +192,88 @@ pub fn trade(base: &Setup) -> Result<TradeReport> {
     })
 }
 
-/// Fuel, deorbit fuel and margin against the circular target altitude, with the
-/// required reserve as a line (`trade.svg`).
-pub fn trade_svg(r: &TradeReport) -> Result<String> {
-    use crate::report::plot::{xy_plot_svg, Series, SeriesStyle};
-    let rows: Vec<&TradeRow> = r.rows.iter().collect();
-    let x: Vec<f64> = rows.iter().map(|row| row.target_alt_km).collect();
-    let line = |label: &str, y: Vec<f64>| Series {
-        label: label.into(),
-        x: x.clone(),
-        y,
-        style: SeriesStyle::Line,
-    };
-    let mut series = vec![
-        line(
-            "orbit-raise fuel (kg)",
-            rows.iter().map(|row| row.fuel_kg).collect(),
-        ),
-        line(
-            "margin after reentry (kg)",
-            rows.iter().map(|row| row.margin_kg).collect(),
-        ),
-        line(
-            &format!("required reserve {} kg", r.reserve_kg),
-            vec![r.reserve_kg; x.len()],
-        ),
-    ];
-    if let (Some(h), Some(at)) = (r.max_altitude_km, &r.at_max) {
-        series.push(Series {
-            label: format!("highest altitude {h:.2} km"),
-            x: vec![h],
-            y: vec![at.margin_kg],
-            style: SeriesStyle::Scatter,
-        });
+/// The highest altitude known to keep the reserve, by regula falsi with the Illinois
+/// modification on the margin less the margin needed, from the bracket `lo` (keeps it)
+/// and `hi` (does not); `point` optimizes at an altitude. At most [`MAX_SECANT_STEPS`]
+/// steps, stopping within [`MARGIN_TOL_KG`].
+fn illinois_search(
+    mut lo: TradeRow,
+    mut hi: TradeRow,
+    point: impl Fn(f64) -> Result<TradeRow>,
+) -> Result<TradeRow> {
+    // Regula falsi with the Illinois modification (Dowell & Jarratt 1971): when the
+    // same end is kept twice its function value is halved, so the bracket shrinks
+    // from both sides instead of stagnating at one.
+    let f = |r: &TradeRow| r.margin_kg - r.required_margin_kg;
+    let (mut f_lo, mut f_hi) = (f(&lo), f(&hi));
+    let mut last_side = 0i8;
+    for _ in 0..MAX_SECANT_STEPS {
+        let h = lo.target_alt_km - f_lo * (hi.target_alt_km - lo.target_alt_km) / (f_hi - f_lo);
+        let r = point(h)?;
+        let fr = f(&r);
+        let done = fr.abs() < MARGIN_TOL_KG;
+        if fr >= 0.0 {
+            lo = r;
+            f_lo = fr;
+            if last_side == 1 {
+                f_hi *= 0.5;
+            }
+            last_side = 1;
+        } else {
+            hi = r;
+            f_hi = fr;
+            if last_side == -1 {
+                f_lo *= 0.5;
+            }
+            last_side = -1;
+        }
+        if done {
+            break;
+        }
     }
-    xy_plot_svg(
-        "Reserve trade: fuel and margin against circular target altitude",
-        "circular target altitude (km, mean)",
-        "fuel (kg)",
-        &series,
-    )
+    Ok(lo)
 }
 
-/// The trade as a Markdown table.
-pub fn markdown(r: &TradeReport) -> String {
-    use std::fmt::Write as _;
-    let mut s =
-        String::from("# Reserve trade: fuel and margin against circular target altitude\n\n");
-    let _ = writeln!(s, "{}.\n", r.statement);
-    let chance = r.rows.iter().any(|row| row.reserve_probability.is_some());
-    if chance {
-        let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Margin needed (kg) | P(reserve), linear covariance | Reserve {} kg |\n|---|---|---|---|---|---|---|---|---|", r.reserve_kg);
-    } else {
-        let _ = writeln!(s, "| Target (km) | Status | Fuel (kg) | Finite dV (m/s) | Deorbit fuel (kg) | Margin (kg) | Reserve {} kg |\n|---|---|---|---|---|---|---|", r.reserve_kg);
-    }
-    for row in r.rows.iter().chain(r.at_max.iter()) {
-        let extra = match row.reserve_probability {
-            Some(p) => format!(" {:.3} | {p:.5} |", row.required_margin_kg),
-            None => String::new(),
-        };
-        let _ = writeln!(
-            s,
-            "| {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} |{extra} {} |",
-            row.target_alt_km,
-            row.status,
-            row.fuel_kg,
-            row.delta_v_ms,
-            row.deorbit_fuel_kg,
-            row.margin_kg,
-            if row.reserve_met { "met" } else { "NOT met" }
-        );
-    }
-    let _ = writeln!(s, "\nThe last row is the optimization at the highest altitude with the reserve constraint active. A status `unverified` marks a plan that failed the independent verification.\n\n![fuel and margin against target altitude](trade.svg)");
-    let names: Vec<String> = r
-        .rows
-        .iter()
-        .chain(r.at_max.iter())
-        .map(|row| format!("{:.2} km", row.target_alt_km))
-        .collect();
-    let checked: Vec<(&str, &super::Verification)> = r
-        .rows
-        .iter()
-        .chain(r.at_max.iter())
-        .zip(&names)
-        .filter_map(|(row, n)| row.verification.as_ref().map(|v| (n.as_str(), v)))
-        .collect();
-    if !checked.is_empty() {
-        let _ = writeln!(
-            s,
-            "\n## Independent verification of each point\n\n{}",
-            super::output::verification_markdown(&checked)
-        );
-    }
-    s
+/// The answer `h` checked by `check` (the optimization at it with the reserve constraint
+/// active): the altitude, that row and the statement, saying whether it holds.
+fn confirmed(
+    base: &Setup,
+    h: f64,
+    check: impl Fn(f64) -> Result<TradeRow>,
+) -> Result<(Option<f64>, Option<TradeRow>, String)> {
+    let reserve = base.model.reserve.reserve_kg;
+    // The answer is the highest altitude known to keep the reserve.
+    let check = check(h)?;
+    let kept = match &base.model.reserve.chance {
+        Some(c) => format!(
+            "{reserve} kg after reentry with probability {} (linear covariance, margin needed {:.3} kg, P = {:.5})",
+            c.probability,
+            check.required_margin_kg,
+            check.reserve_probability.unwrap_or(f64::NAN)
+        ),
+        None => format!("{reserve} kg after reentry"),
+    };
+    // The answer stands only if the optimization at it, with the reserve (or the
+    // chance constraint) active, converged, passed the independent verification
+    // and keeps the margin it needs.
+    let holds = check.status == "converged" && check.reserve_met;
+    let st = format!(
+        "highest circular altitude keeping {kept}: {h:.2} km (margin {:.3} kg against {:.3} kg needed with the reserve constraint active, status {}){}",
+        check.margin_kg,
+        check.required_margin_kg,
+        check.status,
+        if holds {
+            String::new()
+        } else {
+            "; NOT confirmed: the check at that altitude did not converge to a verified plan keeping the margin".to_string()
+        }
+    );
+    Ok((Some(h), Some(check), st))
 }
 
 /// `apsis optimize --trade FILE` (for the lead to wire): the trade study of the problem,
-/// written as `trade.json` and `trade.md` into `out_dir`.
+/// written as `trade.json` into `out_dir` (`trade.md` and `trade.svg`:
+/// [`crate::report::optimize::write_trade`]).
 pub fn run_trade(problem: &Problem, out_dir: &Path) -> Result<TradeReport> {
     run_trade_observed(problem, out_dir, super::progress::Observer::default())
 }
@@ -360,12 +288,56 @@ pub fn run_trade_observed(
     s.observer = observer;
     let r = trade(&s)?;
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
-    let json = serde_json::to_string_pretty(&r).map_err(|e| ApsisError::Model {
-        model: "trade report".into(),
-        reason: e.to_string(),
-    })?;
+    let json = super::output::to_json("trade report", &r)?;
     write_atomic_str(&out_dir.join("trade.json"), &json)?;
-    write_atomic_str(&out_dir.join("trade.md"), &markdown(&r))?;
-    write_atomic_str(&out_dir.join("trade.svg"), &trade_svg(&r)?)?;
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(h: f64, margin_kg: f64) -> TradeRow {
+        TradeRow {
+            target_alt_km: h,
+            status: "converged".into(),
+            fuel_kg: 0.0,
+            delta_v_ms: 0.0,
+            deorbit_fuel_kg: 0.0,
+            margin_kg,
+            reserve_met: margin_kg >= 9.0,
+            required_margin_kg: 9.0,
+            reserve_probability: None,
+            verification: None,
+        }
+    }
+
+    /// A margin linear in the altitude, 9 kg needed and 9 kg kept at 500 km: the first
+    /// secant step from the bracket 450-550 km lands on 500 km.
+    #[test]
+    fn a_linear_margin_is_solved_in_one_step() {
+        let margin = |h: f64| 9.0 + 0.5 * (500.0 - h);
+        let calls = std::cell::Cell::new(0);
+        let lo = illinois_search(row(450.0, margin(450.0)), row(550.0, margin(550.0)), |h| {
+            calls.set(calls.get() + 1);
+            Ok(row(h, margin(h)))
+        })
+        .unwrap();
+        assert!((lo.target_alt_km - 500.0).abs() < 1e-9);
+        assert_eq!(calls.get(), 1);
+    }
+
+    /// A margin excess `100 - (h - 450)^2 / 25` kg, zero at 500 km (by hand): the search
+    /// ends on the side that keeps the reserve, within the tolerance of the root.
+    #[test]
+    fn a_curved_margin_ends_keeping_the_reserve_near_the_root() {
+        let margin = |h: f64| 9.0 + 100.0 - (h - 450.0).powi(2) / 25.0;
+        let lo = illinois_search(row(450.0, margin(450.0)), row(550.0, margin(550.0)), |h| {
+            Ok(row(h, margin(h)))
+        })
+        .unwrap();
+        let excess = lo.margin_kg - lo.required_margin_kg;
+        assert!((0.0..MARGIN_TOL_KG).contains(&excess), "{excess}");
+        assert!(lo.target_alt_km <= 500.0 && lo.target_alt_km > 499.99);
+    }
 }
