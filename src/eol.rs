@@ -30,15 +30,12 @@
 //! after it) estimated by the rocket equation, so that the margin is negative by
 //! the shortfall.
 
-use std::fmt::Write as _;
-use std::path::Path;
 use std::sync::Arc;
 
 use hifitime::{Duration, Epoch};
 use serde::{Deserialize, Serialize};
 
 use crate::apsides::{impulsive_estimate, next_apsis_sampled, orbit_summary, OrbitSummary};
-use crate::files::atomic::write_atomic_str;
 use crate::orbit_measure::coast;
 use crate::orbit_measure::Apsis;
 use crate::orbit_measure::{anomalistic_mean_motion_rad_s, latest_at_or_before};
@@ -457,13 +454,14 @@ fn estimated_burn(
 }
 
 /// The deorbit budget from the problem's initial orbit with `eol.fuel_kg` (default
-/// the full tank). Writes `eol.json` and `eol.md` into `out_dir`.
+/// the full tank). Writes nothing: `apsis eol` writes `eol.json`, `eol.md` and
+/// `deorbit.svg` ([`crate::report::eol::write_products`]).
 ///
 /// One end-of-life margin per problem: a problem with a `[campaign]` has its margin
 /// after that campaign, which needs the campaign (a floor above this one,
 /// [`crate::layers`]). `apsis eol` runs it ([`crate::commands::eol::run_eol`]); here,
 /// such a problem without `eol.fuel_kg` is refused rather than given a second margin.
-pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
+pub fn run_eol(problem: &Problem) -> Result<EolReport> {
     let ctx_name = problem.source_path.display().to_string();
     let config = problem.eol.clone().unwrap_or_default();
     config.validate(&ctx_name)?;
@@ -477,16 +475,12 @@ pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
              eol.fuel_kg for the budget from the initial orbit",
         ));
     }
-    run_eol_from_initial_orbit(problem, &config, out_dir)
+    run_eol_from_initial_orbit(problem, &config)
 }
 
 /// [`run_eol`] once the start is known to be the initial orbit: `config` is the
 /// problem's validated `[eol]` table.
-pub fn run_eol_from_initial_orbit(
-    problem: &Problem,
-    config: &EolConfig,
-    out_dir: &Path,
-) -> Result<EolReport> {
+pub fn run_eol_from_initial_orbit(problem: &Problem, config: &EolConfig) -> Result<EolReport> {
     let ctx_name = problem.source_path.display().to_string();
     let pc = propulsion_config(problem)?;
     let system = Arc::new(PropulsionSystem::new(&pc)?);
@@ -521,102 +515,7 @@ pub fn run_eol_from_initial_orbit(
         0,
         format!("Starts from the problem's initial orbit with {fuel:.3} kg of fuel (`eol.fuel_kg`, default the full tank)."),
     );
-    write_products(&report, out_dir)?;
     Ok(report)
-}
-
-/// Write `eol.json` and `eol.md`.
-pub fn write_products(r: &EolReport, out_dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
-    let json = serde_json::to_string_pretty(r).map_err(|e| ApsisError::Model {
-        model: "eol report".into(),
-        reason: e.to_string(),
-    })?;
-    write_atomic_str(&out_dir.join("eol.json"), &json)?;
-    write_atomic_str(&out_dir.join("deorbit.svg"), &deorbit_svg(r)?)?;
-    write_atomic_str(&out_dir.join("eol.md"), &markdown(r))
-}
-
-/// The deorbit plot (`deorbit.svg`): mean perigee and apogee from the start orbit
-/// and across each designed burn, against hours from the start orbit's epoch, with
-/// each burn's goal perigee.
-pub fn deorbit_svg(r: &EolReport) -> Result<String> {
-    let t0 = crate::time::parse_epoch(&r.start_orbit.epoch_utc)?;
-    let steps = r
-        .deorbit_burns
-        .iter()
-        .filter(|b| !b.start_utc.is_empty())
-        .map(|b| {
-            let start = crate::time::parse_epoch(&b.start_utc)?;
-            let ignition_h = (start.to_tai_duration() - t0.to_tai_duration()).to_seconds() / 3600.0;
-            Ok(crate::report::plot::DeorbitStep {
-                ignition_h,
-                cutoff_h: ignition_h + b.duration_s / 3600.0,
-                perigee_km: b.post_perigee_alt_km,
-                apogee_km: b.post_apogee_alt_km,
-                goal_perigee_km: b.goal_perigee_alt_km,
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    crate::report::plot::deorbit_svg(
-        &format!(
-            "Deorbit: {:.2} kg, margin {:.2} kg against {} kg",
-            r.deorbit_fuel_kg, r.margin_kg, r.required_reserve_kg
-        ),
-        (r.start_orbit.perigee_alt_km, r.start_orbit.apogee_alt_km),
-        &steps,
-    )
-}
-
-/// The Markdown section.
-pub fn markdown(r: &EolReport) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "## End of life (controlled reentry)\n");
-    let _ = writeln!(
-        s,
-        "From {:.1} x {:.1} km at {} with {:.2} kg of fuel at {:.0} kPa.\n",
-        r.start_orbit.perigee_alt_km,
-        r.start_orbit.apogee_alt_km,
-        r.start_orbit.epoch_utc,
-        r.fuel_available_kg,
-        r.tank_pressure_start_kpa
-    );
-    let _ = writeln!(s, "| Step | Goal perigee (km) | Start (UTC) | Duration (s) | Fuel (kg) | dV (m/s) | Mean thrust/jet (N) | Tank (kPa) | Post perigee x apogee (km) | Status |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
-    for b in &r.deorbit_burns {
-        let _ = writeln!(
-            s,
-            "| {} | {:.0} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.0} -> {:.0} | {:.1} x {:.1} | {} |",
-            b.step,
-            b.goal_perigee_alt_km,
-            b.start_utc,
-            b.duration_s,
-            b.fuel_kg,
-            b.delta_v_ms,
-            b.mean_thrust_per_jet_n,
-            b.tank_pressure_start_kpa,
-            b.tank_pressure_end_kpa,
-            b.post_perigee_alt_km,
-            b.post_apogee_alt_km,
-            b.status
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\nDeorbit fuel {:.2} kg (largest burn {:.2} kg; the {:.1} kg reserve is {:.1} % of it), residual {:.2} kg: margin {:.2} kg against {:.1} kg required: {}.\n",
-        r.deorbit_fuel_kg,
-        r.largest_deorbit_burn_kg,
-        r.required_reserve_kg,
-        100.0 * r.reserve_fraction_of_largest,
-        r.unusable_residual_kg,
-        r.margin_kg,
-        r.required_reserve_kg,
-        if r.reserve_met { "MET" } else { "NOT MET" }
-    );
-    for a in &r.assumptions {
-        let _ = writeln!(s, "- {a}");
-    }
-    s
 }
 
 #[cfg(test)]

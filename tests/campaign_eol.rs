@@ -9,9 +9,9 @@ use std::path::Path;
 
 use apsis::apsides::next_apsis;
 use apsis::campaign::evaluate;
+use apsis::commands::eol::run_eol;
 use apsis::constants::MU_EARTH_KM3S2;
 use apsis::elements::mean::mean_elements;
-use apsis::eol::run_eol;
 use apsis::orbit_measure::Apsis;
 use apsis::propulsion::burn::BurnType;
 use apsis::propulsion::thruster::{PropulsionSystem, ScaleConvention};
@@ -82,7 +82,7 @@ fn eol_margin_from_unraised_orbit() {
                 "scale_both"
             }
         );
-        std::fs::write(results.join(name), apsis::eol::markdown(&e)).unwrap();
+        std::fs::write(results.join(name), apsis::report::eol::markdown(&e)).unwrap();
         out.push(e);
     }
     let both = &out[0];

@@ -11,7 +11,8 @@ use std::path::Path;
 use super::output::{emit, load, log_run, PlotSnapshot, RunClock, RunReport};
 use super::progress::Spinner;
 use super::{summary, Common, Outcome};
-use crate::eol::{run_eol_from_initial_orbit, write_products, EolReport};
+use crate::eol::{run_eol_from_initial_orbit, EolReport};
+use crate::report::eol::write_products;
 use crate::schema::problem::Problem;
 use crate::Result;
 
@@ -24,7 +25,7 @@ pub fn run(common: &Common, file: &Path) -> Result<Outcome> {
     let spinner = Spinner::start(common, "designing the reentry burns");
     let report = run_eol(&problem, &out)?;
     spinner.finish();
-    let md = crate::eol::markdown(&report);
+    let md = crate::report::eol::markdown(&report);
     let review = RunReport::of(&problem, "eol", &summary::eol(&report));
     review.write(&md, &out, &before)?;
     let csv = crate::report::document::first_table_csv(&md).unwrap_or_default();
@@ -37,7 +38,7 @@ pub fn run(common: &Common, file: &Path) -> Result<Outcome> {
     })
 }
 
-/// `apsis eol FILE`: writes `eol.json` and `eol.md` into `out_dir`.
+/// `apsis eol FILE`: writes `eol.json`, `eol.md` and `deorbit.svg` into `out_dir`.
 pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
     let ctx_name = problem.source_path.display().to_string();
     let config = problem.eol.clone().unwrap_or_default();
@@ -53,7 +54,9 @@ pub fn run_eol(problem: &Problem, out_dir: &Path) -> Result<EolReport> {
             return Ok(report);
         }
     }
-    run_eol_from_initial_orbit(problem, &config, out_dir)
+    let report = run_eol_from_initial_orbit(problem, &config)?;
+    write_products(&report, out_dir)?;
+    Ok(report)
 }
 
 #[cfg(test)]
@@ -63,19 +66,18 @@ mod tests {
 
     /// `eol::run_eol` no longer runs the campaign (it sits below it): on a problem
     /// with a `[campaign]` and no `eol.fuel_kg` it refuses, naming the key, instead of
-    /// giving a second end-of-life margin; it writes nothing.
+    /// giving a second end-of-life margin (it writes nothing: the products are the
+    /// command's, [`crate::report::eol::write_products`]).
     #[test]
     fn the_eol_floor_refuses_a_campaign_problem_without_fuel_kg() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("problems/fermi-2022-table2.toml");
         let problem = Problem::from_file(&path).unwrap();
         assert!(problem.campaign.is_some());
-        let tmp = tempfile::tempdir().unwrap();
-        let err = crate::eol::run_eol(&problem, tmp.path()).unwrap_err();
+        let err = crate::eol::run_eol(&problem).unwrap_err();
         match err {
             ApsisError::InvalidInput { field, .. } => assert_eq!(field, "eol.fuel_kg"),
             other => panic!("expected an eol.fuel_kg error, got {other}"),
         }
-        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0);
     }
 }

@@ -24,7 +24,7 @@ pub fn markdown(r: &CampaignReport) -> String {
     totals(&mut s, r);
     constraints(&mut s, r);
     if let Some(e) = &r.eol {
-        let _ = writeln!(s, "\n{}", crate::eol::markdown(e));
+        let _ = writeln!(s, "\n{}", crate::report::eol::markdown(e));
     }
     let _ = writeln!(s, "\n## Assumptions\n");
     for a in &r.assumptions {
@@ -255,7 +255,7 @@ pub fn write_products(r: &CampaignReport, out_dir: &Path) -> Result<Vec<PathBuf>
     let deorbit = r
         .eol
         .as_ref()
-        .map(crate::eol::deorbit_svg)
+        .map(crate::report::eol::deorbit_svg)
         .transpose()?
         .map(|svg| ("deorbit.svg", svg));
     let files = files.into_iter().chain(deorbit);

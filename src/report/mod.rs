@@ -5,5 +5,6 @@
 
 pub mod campaign;
 pub mod document;
+pub mod eol;
 pub mod plot;
 pub mod target;
