@@ -7,4 +7,5 @@ pub mod campaign;
 pub mod document;
 pub mod eol;
 pub mod plot;
+pub mod propagate;
 pub mod target;

@@ -5,6 +5,9 @@
 //! table are built over the scenario span, and everything is shared behind `Arc`s
 //! so Monte Carlo trials and finite differences can clone a propagator cheaply and
 //! change only the spacecraft coefficients.
+//!
+//! [`propagation`] flies the problem's initial state over its `[propagate]` span with
+//! the OPM's own maneuvers (`apsis propagate`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -30,6 +33,8 @@ use crate::frames::fk5::EarthOrientation;
 use crate::propagate::{Dynamics, Propagator, PropagatorSettings};
 use crate::schema::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
 use crate::{ApsisError, Result, SpacecraftState};
+
+pub mod propagation;
 
 /// The bundled EGM96 field (degree and order 70).
 pub const BUNDLED_GRAVITY: &str = "gravity/EGM96_70.gfc";
