@@ -14,12 +14,11 @@ use crate::files::atomic::write_atomic_str;
 use crate::formats::oem::{render_oem, OemMeta};
 use crate::report::propagate::{ephemeris_csv, summary_markdown, write_review_report};
 use crate::scenario::propagation::{
-    propagate_with_opm_maneuvers, FinalKey, PropagateReport, StateReport,
+    propagate_span, propagate_with_opm_maneuvers, FinalKey, PropagateReport, StateReport,
 };
 use crate::scenario::Scenario;
 use crate::schema::problem::Problem;
-use crate::time::{format_iso_utc, parse_epoch};
-use crate::{ApsisError, Result, SpacecraftState};
+use crate::{Result, SpacecraftState};
 
 /// `apsis propagate FILE [--frame F]`: the ephemeris, the summaries and the review
 /// report into the output folder; prints the summary (`--format json`: the report with
@@ -83,28 +82,7 @@ pub fn propagate_with_samples(
     frame: crate::frames::convert::StateFrame,
 ) -> Result<(PropagateReport, Vec<SpacecraftState>)> {
     let ctx = problem.source_path.display().to_string();
-    let cfg = problem.propagate.as_ref().ok_or_else(|| {
-        ApsisError::invalid(
-            &ctx,
-            "propagate",
-            "missing",
-            "`apsis propagate` needs a [propagate] table with end_epoch or duration_s",
-        )
-    })?;
-    let t0 = crate::time::parse_epoch(&problem.initial_state.epoch)?;
-    let end = match (&cfg.end_epoch, cfg.duration_s) {
-        (Some(e), _) => parse_epoch(e)?,
-        (None, Some(d)) => t0 + hifitime::Duration::from_seconds(d),
-        (None, None) => unreachable_config(&ctx)?,
-    };
-    if end < t0 {
-        return Err(ApsisError::invalid(
-            &ctx,
-            "propagate.end_epoch",
-            format_iso_utc(end),
-            "precedes the initial epoch",
-        ));
-    }
+    let (cfg, end) = propagate_span(problem)?;
     let scenario = Scenario::new(problem.clone(), end)?;
     let prop = scenario.propagator()?;
     let clock = std::time::Instant::now();
@@ -160,13 +138,4 @@ pub fn propagate_with_samples(
         .files
         .push(out_dir.join(format!("{}.html", super::report_stem("propagate"))));
     Ok((report, out.samples))
-}
-
-fn unreachable_config<T>(ctx: &str) -> Result<T> {
-    Err(ApsisError::invalid(
-        ctx,
-        "propagate",
-        "end",
-        "give end_epoch or duration_s",
-    ))
 }

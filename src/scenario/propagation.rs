@@ -16,7 +16,8 @@ use crate::elements::mean::mean_elements;
 use crate::formats::opm::{ManeuverFrame, OpmManeuver};
 use crate::propagate::{Propagation, Propagator, ScheduledBurn, ThrustSample, ThrustSource};
 use crate::propulsion::burn::{LocalFrame, ThrustDirection};
-use crate::time::format_iso_utc;
+use crate::schema::problem::{Problem, PropagateConfig};
+use crate::time::{format_iso_utc, parse_epoch};
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// Semi-major axis and eccentricity, with perigee and apogee altitudes.
@@ -221,6 +222,45 @@ fn maneuver_direction(m: &OpmManeuver) -> Result<ThrustDirection> {
         ManeuverFrame::Rsw => ThrustDirection::new(LocalFrame::Ric, d),
         ManeuverFrame::Eme2000 => ThrustDirection::new(LocalFrame::Inertial, d),
     }
+}
+
+/// The end of the problem's `[propagate]` span (`end_epoch`, or `duration_s` after the
+/// initial epoch), with the table; refused when the table is missing or the end
+/// precedes the initial epoch.
+pub fn propagate_span(problem: &Problem) -> Result<(&PropagateConfig, Epoch)> {
+    let ctx = problem.source_path.display().to_string();
+    let cfg = problem.propagate.as_ref().ok_or_else(|| {
+        ApsisError::invalid(
+            &ctx,
+            "propagate",
+            "missing",
+            "`apsis propagate` needs a [propagate] table with end_epoch or duration_s",
+        )
+    })?;
+    let t0 = parse_epoch(&problem.initial_state.epoch)?;
+    let end = match (&cfg.end_epoch, cfg.duration_s) {
+        (Some(e), _) => parse_epoch(e)?,
+        (None, Some(d)) => t0 + Duration::from_seconds(d),
+        (None, None) => unreachable_config(&ctx)?,
+    };
+    if end < t0 {
+        return Err(ApsisError::invalid(
+            &ctx,
+            "propagate.end_epoch",
+            format_iso_utc(end),
+            "precedes the initial epoch",
+        ));
+    }
+    Ok((cfg, end))
+}
+
+fn unreachable_config<T>(ctx: &str) -> Result<T> {
+    Err(ApsisError::invalid(
+        ctx,
+        "propagate",
+        "end",
+        "give end_epoch or duration_s",
+    ))
 }
 
 /// Propagate from `initial` to `end` flying the OPM's maneuvers: finite ones as
