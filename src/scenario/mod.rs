@@ -9,7 +9,7 @@
 //! [`propagation`] flies the problem's initial state over its `[propagate]` span with
 //! the OPM's own maneuvers (`apsis propagate`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use hifitime::{Duration, Epoch};
@@ -31,7 +31,7 @@ use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
 use crate::frames::eop::{EopProvenance, EopTable};
 use crate::frames::fk5::EarthOrientation;
 use crate::propagate::{Dynamics, Propagator, PropagatorSettings};
-use crate::schema::problem::{AtmosphereChoice, Problem, SpaceWeatherChoice};
+use crate::schema::problem::{AtmosphereChoice, DragConfig, Problem, SpaceWeatherChoice};
 use crate::{ApsisError, Result, SpacecraftState};
 
 pub mod propagation;
@@ -192,225 +192,42 @@ impl ModelLibrary {
     pub fn load(problem: &Problem, start: Epoch, end: Epoch) -> Result<Self> {
         let fm = &problem.force_model;
         let mut data_files = Vec::new();
-        let gpath = match &fm.gravity.file {
-            Some(f) => problem.resolve_path(f),
-            None => crate::files::paths::bundled_data(BUNDLED_GRAVITY),
+        let run = RunSpan {
+            problem,
+            ctx: problem.source_path.display().to_string(),
+            start,
+            end,
         };
-        data_files.push(gpath.clone());
-        let ctx = problem.source_path.display().to_string();
-        // A data-file error caused by a key of the problem names the problem file and
-        // the key too, not only the data file.
-        let gravity = SphericalHarmonicGravity::from_file(
-            &gpath,
-            fm.gravity.degree,
-            fm.gravity.order,
-            CentralTerm::Included,
-        )
-        .map_err(|e| match (&e, &fm.gravity.file) {
-            (ApsisError::Io { .. }, Some(f)) => {
-                ApsisError::invalid(&ctx, "force_model.gravity.file", f, e.to_string())
-            }
-            // The default file missing is not the degree's fault: name the file and the
-            // key that chose it (left out: the default).
-            (ApsisError::Io { .. }, None) => ApsisError::invalid(
-                &ctx,
-                "force_model.gravity.file",
-                format!("(not given: the default {})", gpath.display()),
-                e.to_string(),
-            ),
-            _ => ApsisError::invalid(
-                &ctx,
-                "force_model.gravity.degree",
-                format!("{} (order {})", fm.gravity.degree, fm.gravity.order),
-                e.to_string(),
-            ),
-        })?;
+        let gravity = run.gravity(&mut data_files)?;
         let iso = crate::time::format_iso_utc;
         let mut usage = DataUsage {
             run_start_utc: iso(start),
             run_end_utc: iso(end),
             ..DataUsage::default()
         };
-        let (start_mjd, end_mjd) = (crate::time::utc_mjd(start), crate::time::utc_mjd(end));
-        let mut eop = match fm.eop_file.as_deref() {
-            Some("none") => None,
-            Some(f) => {
-                let p = problem.resolve_path(f);
-                data_files.push(p.clone());
-                Some(EopTable::from_file(&p).map_err(|e| {
-                    ApsisError::invalid(&ctx, "force_model.eop_file", f, e.to_string())
-                })?)
-            }
-            None => {
-                let (table, files) = crate::data::store::default_eop()?;
-                data_files.extend(files);
-                Some(table)
-            }
-        };
+        let eop = run.read_eop(&mut data_files)?;
         let pad = Duration::from_days(1.0);
         let (mut s, mut e) = (start - pad, end + pad);
-        if let Some(table) = eop.take() {
-            let (_, table_last) = table.coverage_utc_mjd();
-            let table = if fm.allow_eop_extrapolation && end_mjd + 1.0 > table_last {
-                let extended = table.extrapolated(end_mjd + 1.0)?;
-                let warning = format!(
-                    "the run ends {} UTC, after the end of the EOP table {} ({}): EOP \
-                     extrapolated by a secular + annual + semi-annual + Chandler fit to its \
-                     last three years (force_model.allow_eop_extrapolation = true)",
-                    iso(end),
-                    table.source().display(),
-                    crate::data::store::iso_date(table_last)
-                );
-                eprintln!("warning: {warning}");
-                usage.warnings.push(warning);
-                extended
-            } else {
-                table
-            };
-            let (first, last) = table.coverage_utc_mjd();
-            let (first, last) = (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last));
-            check_coverage(
-                &ctx,
-                problem,
-                (start, end),
-                (first, last),
-                &format!("EOP table {}", table.source().display()),
-                "run `apsis data update`, give another force_model.eop_file, set \
-                 force_model.allow_eop_extrapolation = true, or \"none\" to run without EOP",
-            )?;
-            // The day of margin either side of the run stays inside the table.
-            s = s.max(first);
-            e = e.min(last);
-            let used = table.provenance_between(start_mjd, end_mjd);
-            usage.predicted_eop = used.contains(&EopProvenance::Predicted);
-            usage.extrapolated_eop = used.contains(&EopProvenance::Extrapolated);
-            usage.eop = Some(SourceUsage {
-                source: table.source().display().to_string(),
-                spans: labelled(crate::data::store::eop_spans(&table), |k| k.label()),
-                used: used.iter().map(|k| k.label().to_string()).collect(),
-                note: None,
-            });
-            eop = Some(table);
-        } else {
-            usage.eop = Some(SourceUsage {
-                source: "none".into(),
-                spans: Vec::new(),
-                used: vec!["UT1-UTC and polar motion set to zero".into()],
-                note: None,
-            });
-        }
+        let eop = match eop {
+            Some(table) => Some(run.fit_eop(table, &mut usage, &mut s, &mut e)?),
+            None => {
+                usage.eop = Some(SourceUsage {
+                    source: "none".into(),
+                    spans: Vec::new(),
+                    used: vec!["UT1-UTC and polar motion set to zero".into()],
+                    note: None,
+                });
+                None
+            }
+        };
         let earth = EarthOrientation::new(eop).interpolated(s, e, Duration::from_hours(1.0))?;
         let ephemeris = SunMoonEphemeris::new(s, e)?;
         let (flux, atmosphere) = match &fm.drag {
             None => (None, None),
-            Some(d) => {
-                let constant_usage = |note: Option<String>| SourceUsage {
-                    source: format!(
-                        "constant F10.7 {} / F10.7A {} / Kp {}",
-                        d.f107, d.f107a, d.kp
-                    ),
-                    spans: Vec::new(),
-                    used: vec!["constant".into()],
-                    note,
-                };
-                let flux = match d.space_weather {
-                    SpaceWeatherChoice::Constant => {
-                        usage.space_weather = Some(constant_usage(None));
-                        FluxSource::constant(d.f107, d.f107a, d.kp)?
-                    }
-                    SpaceWeatherChoice::Cssi => {
-                        let p = match &d.space_weather_file {
-                            Some(f) => problem.resolve_path(f),
-                            None => crate::data::store::DataKind::SpaceWeather.default_path(),
-                        };
-                        data_files.push(p.clone());
-                        // A reader's error names the data file; say also which
-                        // problem file and key chose it (issue 28 item 6).
-                        let mut sw = CssiSpaceWeather::from_file(&p).map_err(|e| {
-                            ApsisError::invalid(
-                                problem.source_path.display().to_string(),
-                                if d.space_weather_file.is_some() {
-                                    "force_model.drag.space_weather_file"
-                                } else {
-                                    "force_model.drag.space_weather (the default file)"
-                                },
-                                p.display(),
-                                e.to_string(),
-                            )
-                        })?;
-                        if let Some(kp) = d.monthly_kp {
-                            sw = sw.with_monthly_kp(kp)?;
-                        }
-                        // Check coverage now rather than fail mid-run.
-                        let covered = sw.jacchia_roberts_indices(start).is_ok()
-                            && sw.jacchia_roberts_indices(end).is_ok();
-                        if covered {
-                            let used = sw.provenance_between(start_mjd, end_mjd);
-                            usage.daily_predicted_space_weather =
-                                used.contains(&CssiSection::DailyPredicted);
-                            usage.monthly_predicted_space_weather =
-                                used.contains(&CssiSection::MonthlyPredicted);
-                            let note = sw
-                                .monthly_kp()
-                                .filter(|_| usage.monthly_predicted_space_weather)
-                                .map(|kp| {
-                                    let how = if d.monthly_kp.is_some() {
-                                        "force_model.drag.monthly_kp"
-                                    } else {
-                                        "mean of the last 365 daily rows"
-                                    };
-                                    format!("Kp {kp:.2} on monthly-predicted days, {how}")
-                                });
-                            usage.space_weather = Some(SourceUsage {
-                                source: p.display().to_string(),
-                                spans: labelled(
-                                    crate::data::store::space_weather_spans(&sw),
-                                    |k| k.label(),
-                                ),
-                                used: used.iter().map(|k| k.label().to_string()).collect(),
-                                note,
-                            });
-                            FluxSource::Cssi(Arc::new(sw))
-                        } else if d.allow_constant_fallback {
-                            let warning = format!(
-                                "{} does not cover {} to {}; using constant F10.7 {} / F10.7A {} / Kp {} \
-                                 (force_model.drag.allow_constant_fallback = true)",
-                                p.display(),
-                                iso(start),
-                                iso(end),
-                                d.f107,
-                                d.f107a,
-                                d.kp
-                            );
-                            eprintln!("warning: {warning}");
-                            usage.warnings.push(warning.clone());
-                            usage.space_weather = Some(constant_usage(Some("fallback".into())));
-                            FluxSource::constant(d.f107, d.f107a, d.kp)?
-                        } else {
-                            let (first, last) = sw.jacchia_roberts_coverage_mjd_utc();
-                            check_coverage(
-                                &ctx,
-                                problem,
-                                (start, end),
-                                (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last)),
-                                &format!("space-weather file {}", p.display()),
-                                "run `apsis data update`, or set \
-                                 force_model.drag.allow_constant_fallback = true to use \
-                                 the constant f107, f107a and kp",
-                            )?;
-                            // Covered by the day records but not by a lookup: report it
-                            // as the lookup does.
-                            sw.jacchia_roberts_indices(start)?;
-                            sw.jacchia_roberts_indices(end)?;
-                            return Err(ApsisError::Numerical(format!(
-                                "space-weather file {}: coverage check failed",
-                                p.display()
-                            )));
-                        }
-                    }
-                };
-                (Some(flux), Some(d.model))
-            }
+            Some(d) => (
+                Some(run.flux(d, &mut usage, &mut data_files)?),
+                Some(d.model),
+            ),
         };
         crate::data::usage::note(&usage);
         Ok(Self {
@@ -492,6 +309,288 @@ impl ModelLibrary {
             ephemeris: self.ephemeris.clone(),
         })
     }
+}
+
+/// What the models are loaded for: the problem (its file names the keys in errors)
+/// and the run's span.
+struct RunSpan<'a> {
+    problem: &'a Problem,
+    ctx: String,
+    start: Epoch,
+    end: Epoch,
+}
+
+impl RunSpan<'_> {
+    /// The gravity field of `force_model.gravity` (the bundled EGM96 by default),
+    /// its file added to `data_files`. A data-file error caused by a key of the problem
+    /// names the problem file and the key too, not only the data file.
+    fn gravity(&self, data_files: &mut Vec<PathBuf>) -> Result<SphericalHarmonicGravity> {
+        let (problem, ctx) = (self.problem, self.ctx.as_str());
+        let fm = &problem.force_model;
+        let gpath = match &fm.gravity.file {
+            Some(f) => problem.resolve_path(f),
+            None => crate::files::paths::bundled_data(BUNDLED_GRAVITY),
+        };
+        data_files.push(gpath.clone());
+        // A data-file error caused by a key of the problem names the problem file and
+        // the key too, not only the data file.
+        SphericalHarmonicGravity::from_file(
+            &gpath,
+            fm.gravity.degree,
+            fm.gravity.order,
+            CentralTerm::Included,
+        )
+        .map_err(|e| match (&e, &fm.gravity.file) {
+            (ApsisError::Io { .. }, Some(f)) => {
+                ApsisError::invalid(ctx, "force_model.gravity.file", f, e.to_string())
+            }
+            // The default file missing is not the degree's fault: name the file and the
+            // key that chose it (left out: the default).
+            (ApsisError::Io { .. }, None) => ApsisError::invalid(
+                ctx,
+                "force_model.gravity.file",
+                format!("(not given: the default {})", gpath.display()),
+                e.to_string(),
+            ),
+            _ => ApsisError::invalid(
+                ctx,
+                "force_model.gravity.degree",
+                format!("{} (order {})", fm.gravity.degree, fm.gravity.order),
+                e.to_string(),
+            ),
+        })
+    }
+
+    /// The EOP table of `force_model.eop_file` (none for `"none"`, the bundled C04 +
+    /// finals by default), its files added to `data_files`.
+    fn read_eop(&self, data_files: &mut Vec<PathBuf>) -> Result<Option<EopTable>> {
+        let (problem, ctx) = (self.problem, self.ctx.as_str());
+        let fm = &problem.force_model;
+        Ok(match fm.eop_file.as_deref() {
+            Some("none") => None,
+            Some(f) => {
+                let p = problem.resolve_path(f);
+                data_files.push(p.clone());
+                Some(EopTable::from_file(&p).map_err(|e| {
+                    ApsisError::invalid(ctx, "force_model.eop_file", f, e.to_string())
+                })?)
+            }
+            None => {
+                let (table, files) = crate::data::store::default_eop()?;
+                data_files.extend(files);
+                Some(table)
+            }
+        })
+    }
+
+    /// The EOP `table` checked against the run (extrapolated when allowed and needed),
+    /// with its use noted in `usage`; the padded span `[s, e]` is cut to the table.
+    fn fit_eop(
+        &self,
+        table: EopTable,
+        usage: &mut DataUsage,
+        s: &mut Epoch,
+        e: &mut Epoch,
+    ) -> Result<EopTable> {
+        let (problem, ctx) = (self.problem, self.ctx.as_str());
+        let fm = &problem.force_model;
+        let (start, end) = (self.start, self.end);
+        let iso = crate::time::format_iso_utc;
+        let (start_mjd, end_mjd) = (crate::time::utc_mjd(start), crate::time::utc_mjd(end));
+        let (_, table_last) = table.coverage_utc_mjd();
+        let table = if fm.allow_eop_extrapolation && end_mjd + 1.0 > table_last {
+            let extended = table.extrapolated(end_mjd + 1.0)?;
+            let warning = format!(
+                "the run ends {} UTC, after the end of the EOP table {} ({}): EOP \
+                 extrapolated by a secular + annual + semi-annual + Chandler fit to its \
+                 last three years (force_model.allow_eop_extrapolation = true)",
+                iso(end),
+                table.source().display(),
+                crate::data::store::iso_date(table_last)
+            );
+            eprintln!("warning: {warning}");
+            usage.warnings.push(warning);
+            extended
+        } else {
+            table
+        };
+        let (first, last) = table.coverage_utc_mjd();
+        let (first, last) = (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last));
+        check_coverage(
+            ctx,
+            problem,
+            (start, end),
+            (first, last),
+            &format!("EOP table {}", table.source().display()),
+            "run `apsis data update`, give another force_model.eop_file, set \
+             force_model.allow_eop_extrapolation = true, or \"none\" to run without EOP",
+        )?;
+        // The day of margin either side of the run stays inside the table.
+        *s = (*s).max(first);
+        *e = (*e).min(last);
+        let used = table.provenance_between(start_mjd, end_mjd);
+        usage.predicted_eop = used.contains(&EopProvenance::Predicted);
+        usage.extrapolated_eop = used.contains(&EopProvenance::Extrapolated);
+        usage.eop = Some(SourceUsage {
+            source: table.source().display().to_string(),
+            spans: labelled(crate::data::store::eop_spans(&table), |k| k.label()),
+            used: used.iter().map(|k| k.label().to_string()).collect(),
+            note: None,
+        });
+        Ok(table)
+    }
+
+    /// The drag model's solar flux and geomagnetic index: constant, or the CSSI file
+    /// checked against the run (with the constant fallback when allowed), its use noted
+    /// in `usage` and its file added to `data_files`.
+    fn flux(
+        &self,
+        d: &DragConfig,
+        usage: &mut DataUsage,
+        data_files: &mut Vec<PathBuf>,
+    ) -> Result<FluxSource> {
+        let (start, end) = (self.start, self.end);
+        let iso = crate::time::format_iso_utc;
+        let (start_mjd, end_mjd) = (crate::time::utc_mjd(start), crate::time::utc_mjd(end));
+        let constant_usage = |note: Option<String>| SourceUsage {
+            source: format!(
+                "constant F10.7 {} / F10.7A {} / Kp {}",
+                d.f107, d.f107a, d.kp
+            ),
+            spans: Vec::new(),
+            used: vec!["constant".into()],
+            note,
+        };
+        Ok(match d.space_weather {
+            SpaceWeatherChoice::Constant => {
+                usage.space_weather = Some(constant_usage(None));
+                FluxSource::constant(d.f107, d.f107a, d.kp)?
+            }
+            SpaceWeatherChoice::Cssi => {
+                let (p, sw) = self.read_cssi(d, data_files)?;
+                // Check coverage now rather than fail mid-run.
+                let covered = sw.jacchia_roberts_indices(start).is_ok()
+                    && sw.jacchia_roberts_indices(end).is_ok();
+                if covered {
+                    note_cssi_usage(d, &p, &sw, (start_mjd, end_mjd), usage);
+                    FluxSource::Cssi(Arc::new(sw))
+                } else if d.allow_constant_fallback {
+                    let warning = format!(
+                        "{} does not cover {} to {}; using constant F10.7 {} / F10.7A {} / Kp {} \
+                         (force_model.drag.allow_constant_fallback = true)",
+                        p.display(),
+                        iso(start),
+                        iso(end),
+                        d.f107,
+                        d.f107a,
+                        d.kp
+                    );
+                    eprintln!("warning: {warning}");
+                    usage.warnings.push(warning.clone());
+                    usage.space_weather = Some(constant_usage(Some("fallback".into())));
+                    FluxSource::constant(d.f107, d.f107a, d.kp)?
+                } else {
+                    return Err(self.uncovered(&p, &sw));
+                }
+            }
+        })
+    }
+
+    /// The CSSI space-weather file of `force_model.drag` (the data store's by default),
+    /// added to `data_files`, with `monthly_kp` applied when given.
+    fn read_cssi(
+        &self,
+        d: &DragConfig,
+        data_files: &mut Vec<PathBuf>,
+    ) -> Result<(PathBuf, CssiSpaceWeather)> {
+        let problem = self.problem;
+        let p = match &d.space_weather_file {
+            Some(f) => problem.resolve_path(f),
+            None => crate::data::store::DataKind::SpaceWeather.default_path(),
+        };
+        data_files.push(p.clone());
+        // A reader's error names the data file; say also which
+        // problem file and key chose it (issue 28 item 6).
+        let mut sw = CssiSpaceWeather::from_file(&p).map_err(|e| {
+            ApsisError::invalid(
+                problem.source_path.display().to_string(),
+                if d.space_weather_file.is_some() {
+                    "force_model.drag.space_weather_file"
+                } else {
+                    "force_model.drag.space_weather (the default file)"
+                },
+                p.display(),
+                e.to_string(),
+            )
+        })?;
+        if let Some(kp) = d.monthly_kp {
+            sw = sw.with_monthly_kp(kp)?;
+        }
+        Ok((p, sw))
+    }
+
+    /// Why a CSSI file `p` that does not cover the run (and no fallback allowed) is
+    /// refused: the coverage check's error, else the lookup's, else a numerical error.
+    fn uncovered(&self, p: &Path, sw: &CssiSpaceWeather) -> ApsisError {
+        let (problem, ctx) = (self.problem, self.ctx.as_str());
+        let (start, end) = (self.start, self.end);
+        let (first, last) = sw.jacchia_roberts_coverage_mjd_utc();
+        if let Err(e) = check_coverage(
+            ctx,
+            problem,
+            (start, end),
+            (Epoch::from_mjd_utc(first), Epoch::from_mjd_utc(last)),
+            &format!("space-weather file {}", p.display()),
+            "run `apsis data update`, or set \
+             force_model.drag.allow_constant_fallback = true to use \
+             the constant f107, f107a and kp",
+        ) {
+            return e;
+        }
+        // Covered by the day records but not by a lookup: report it
+        // as the lookup does.
+        if let Err(e) = sw.jacchia_roberts_indices(start) {
+            return e;
+        }
+        if let Err(e) = sw.jacchia_roberts_indices(end) {
+            return e;
+        }
+        ApsisError::Numerical(format!(
+            "space-weather file {}: coverage check failed",
+            p.display()
+        ))
+    }
+}
+
+/// Note in `usage` the CSSI file `p`'s use over the run's UTC MJDs `(start, end)`: which
+/// sections (daily or monthly predicted) it reads, and the Kp of its monthly rows.
+fn note_cssi_usage(
+    d: &DragConfig,
+    p: &Path,
+    sw: &CssiSpaceWeather,
+    (start_mjd, end_mjd): (f64, f64),
+    usage: &mut DataUsage,
+) {
+    let used = sw.provenance_between(start_mjd, end_mjd);
+    usage.daily_predicted_space_weather = used.contains(&CssiSection::DailyPredicted);
+    usage.monthly_predicted_space_weather = used.contains(&CssiSection::MonthlyPredicted);
+    let note = sw
+        .monthly_kp()
+        .filter(|_| usage.monthly_predicted_space_weather)
+        .map(|kp| {
+            let how = if d.monthly_kp.is_some() {
+                "force_model.drag.monthly_kp"
+            } else {
+                "mean of the last 365 daily rows"
+            };
+            format!("Kp {kp:.2} on monthly-predicted days, {how}")
+        });
+    usage.space_weather = Some(SourceUsage {
+        source: p.display().to_string(),
+        spans: labelled(crate::data::store::space_weather_spans(sw), |k| k.label()),
+        used: used.iter().map(|k| k.label().to_string()).collect(),
+        note,
+    });
 }
 
 /// Refuse a run `[start, end]` outside a data file's coverage `[first, last]`,
