@@ -31,7 +31,9 @@ use crate::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
 use crate::frames::eop::{EopProvenance, EopTable};
 use crate::frames::fk5::EarthOrientation;
 use crate::propagate::{Dynamics, Propagator, PropagatorSettings};
-use crate::schema::problem::{AtmosphereChoice, DragConfig, Problem, SpaceWeatherChoice};
+use crate::schema::problem::{
+    ApsidesConfig, AtmosphereChoice, DragConfig, InitialStateConfig, Problem, SpaceWeatherChoice,
+};
 use crate::{ApsisError, Result, SpacecraftState};
 
 pub mod propagation;
@@ -750,33 +752,7 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
         }
         .to_cartesian(MU_EARTH_KM3S2)?
     } else if let Some(a) = &st.apsides {
-        let rp = R_EARTH_KM + a.perigee_alt_km;
-        let ra = R_EARTH_KM + a.apogee_alt_km;
-        let sma_km = 0.5 * (rp + ra);
-        let ecc = (ra - rp) / (ra + rp);
-        let ta = a.ta_deg.to_radians();
-        if a.mean {
-            let m = crate::elements::kepler::mean_from_true_anomaly(ta, ecc);
-            let mean = MeanElements::new(
-                sma_km,
-                ecc,
-                a.inc_deg.to_radians(),
-                a.raan_deg.to_radians(),
-                a.argp_deg.to_radians(),
-                m,
-            );
-            mean_to_osculating(&BrouwerModel::earth(), &mean)?.to_cartesian(MU_EARTH_KM3S2)?
-        } else {
-            KeplerianElements {
-                sma_km,
-                ecc,
-                inc_rad: a.inc_deg.to_radians(),
-                raan_rad: a.raan_deg.to_radians(),
-                argp_rad: a.argp_deg.to_radians(),
-                ta_rad: ta,
-            }
-            .to_cartesian(MU_EARTH_KM3S2)?
-        }
+        apsides_state(a)?
     } else {
         return Err(ApsisError::invalid(
             &ctx,
@@ -785,6 +761,56 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
             "no state given",
         ));
     };
+    check_bound(&ctx, st, &r, &v)?;
+    Ok(SpacecraftState {
+        epoch,
+        position_km: r,
+        velocity_kms: v,
+        mass_kg: problem.spacecraft.total_mass_kg,
+    })
+}
+
+/// The EME2000 position and velocity of an orbit given by its apsis altitudes
+/// (`[initial_state.apsides]`): `a = (rp + ra) / 2`, `e = (ra - rp) / (ra + rp)`, the
+/// elements Brouwer-Lyddane mean (converted to osculating) or osculating.
+fn apsides_state(a: &ApsidesConfig) -> Result<(Vector3<f64>, Vector3<f64>)> {
+    let rp = R_EARTH_KM + a.perigee_alt_km;
+    let ra = R_EARTH_KM + a.apogee_alt_km;
+    let sma_km = 0.5 * (rp + ra);
+    let ecc = (ra - rp) / (ra + rp);
+    let ta = a.ta_deg.to_radians();
+    Ok(if a.mean {
+        let m = crate::elements::kepler::mean_from_true_anomaly(ta, ecc);
+        let mean = MeanElements::new(
+            sma_km,
+            ecc,
+            a.inc_deg.to_radians(),
+            a.raan_deg.to_radians(),
+            a.argp_deg.to_radians(),
+            m,
+        );
+        mean_to_osculating(&BrouwerModel::earth(), &mean)?.to_cartesian(MU_EARTH_KM3S2)?
+    } else {
+        KeplerianElements {
+            sma_km,
+            ecc,
+            inc_rad: a.inc_deg.to_radians(),
+            raan_rad: a.raan_deg.to_radians(),
+            argp_rad: a.argp_deg.to_radians(),
+            ta_rad: ta,
+        }
+        .to_cartesian(MU_EARTH_KM3S2)?
+    })
+}
+
+/// Refuse a state `(r, v)` that is not a bound orbit with its perigee above the
+/// surface, naming the keys it came from.
+fn check_bound(
+    ctx: &str,
+    st: &InitialStateConfig,
+    r: &Vector3<f64>,
+    v: &Vector3<f64>,
+) -> Result<()> {
     // The keys the state came from, for the messages below (issue 28 item 6).
     let input = if st.position_km.is_some() {
         "initial_state.velocity_kms (with position_km)"
@@ -793,10 +819,10 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
     } else {
         "initial_state.apsides"
     };
-    let osc = KeplerianElements::from_cartesian(&r, &v, MU_EARTH_KM3S2)?;
+    let osc = KeplerianElements::from_cartesian(r, v, MU_EARTH_KM3S2)?;
     if osc.ecc.is_nan() || osc.ecc >= 1.0 {
         return Err(ApsisError::invalid(
-            &ctx,
+            ctx,
             input,
             format!("e = {:.6}", osc.ecc),
             "not a bound orbit",
@@ -805,7 +831,7 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
     let rp = osc.sma_km * (1.0 - osc.ecc);
     if rp < R_EARTH_KM {
         return Err(ApsisError::invalid(
-            &ctx,
+            ctx,
             input,
             match (st.position_km, st.velocity_kms) {
                 (Some(p), Some(v)) => format!("{v:?} km/s at {p:?} km"),
@@ -818,10 +844,35 @@ pub fn initial_state(problem: &Problem) -> Result<SpacecraftState> {
             ),
         ));
     }
-    Ok(SpacecraftState {
-        epoch,
-        position_km: r,
-        velocity_kms: v,
-        mass_kg: problem.spacecraft.total_mass_kg,
-    })
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Osculating apsides at perigee (`ta = 0`): the state is at `rp = Re + hp` with the
+    /// vis-viva speed `sqrt(mu (2 / rp - 1 / a))`, `a = Re + (hp + ha) / 2`, and
+    /// `r x v` at the inclination.
+    #[test]
+    fn osculating_apsides_give_the_vis_viva_perigee_state() {
+        let a = ApsidesConfig {
+            perigee_alt_km: 500.0,
+            apogee_alt_km: 600.0,
+            inc_deg: 28.5,
+            raan_deg: 10.0,
+            argp_deg: 20.0,
+            ta_deg: 0.0,
+            mean: false,
+        };
+        let (r, v) = apsides_state(&a).unwrap();
+        let rp = R_EARTH_KM + 500.0;
+        let sma = R_EARTH_KM + 550.0;
+        assert!((r.norm() - rp).abs() < 1e-6, "{}", r.norm());
+        let speed = (MU_EARTH_KM3S2 * (2.0 / rp - 1.0 / sma)).sqrt();
+        assert!((v.norm() - speed).abs() < 1e-9, "{} {speed}", v.norm());
+        let h = r.cross(&v);
+        assert!((h.z / h.norm() - 28.5f64.to_radians().cos()).abs() < 1e-12);
+        assert!(r.dot(&v).abs() < 1e-6);
+    }
 }
