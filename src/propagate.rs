@@ -31,6 +31,9 @@ use crate::frames::fk5::EarthAttitudeProvider;
 use crate::integrate::dop853::{Dop853, IntegratorStats};
 use crate::integrate::events::{Crossing, Event};
 use crate::integrate::options::IntegratorOptions;
+use crate::integrate::stormer::{
+    hermite, GridPoint, JumpCorrection, StepCorrection, StormerCowell, StormerWeights,
+};
 use crate::{ApsisError, Result, SpacecraftState};
 
 /// Dimension of the integrated vector: r (3), v (3), m, dV, int F_jet dt.
@@ -490,6 +493,234 @@ struct Segment<'a> {
     burn: Option<&'a ScheduledBurn>,
 }
 
+/// A coast's Störmer-Cowell grid ([`Propagator::coast_multistep`]): the propagator, the
+/// epoch of `t = 0`, the step, the state the coast starts from (its mass and burn
+/// integrals carried along), and which switches are jumps to watch for.
+struct CoastGrid<'p> {
+    prop: &'p Propagator,
+    t0: Epoch,
+    h_s: f64,
+    x0: PropVector,
+    jumps: Vec<bool>,
+    watch: bool,
+}
+
+/// Where a coast's samples go: every `output_step_s` from `next_sample` up to the
+/// coast's end `t_end_s` and before the span's `span_s`.
+struct CoastSamples<'s> {
+    output_step_s: Option<f64>,
+    next_sample: &'s mut f64,
+    span_s: f64,
+    t_end_s: f64,
+    samples: &'s mut Vec<SpacecraftState>,
+}
+
+impl CoastSamples<'_> {
+    /// The samples between the grid points `p0` and `p1`, by Hermite interpolation.
+    fn emit(&mut self, grid: &CoastGrid, p0: &GridPoint, p1: &GridPoint) {
+        let next_sample = &mut *self.next_sample;
+        if let Some(hs) = self.output_step_s {
+            while *next_sample <= p1.t_s.min(self.t_end_s) && *next_sample < self.span_s {
+                let (r, v) = hermite(p0, p1, *next_sample);
+                self.samples.push(to_state(
+                    grid.t0 + Duration::from_seconds(*next_sample),
+                    &grid.with(&r, &v),
+                ));
+                *next_sample += hs;
+            }
+        }
+    }
+}
+
+/// The grid point at `t_s` of the state `x` with derivative `f`.
+fn grid_point(t_s: f64, x: &PropVector, f: &PropVector) -> GridPoint {
+    GridPoint {
+        t_s,
+        r: Vector3::new(x[0], x[1], x[2]),
+        v: Vector3::new(x[3], x[4], x[5]),
+        a: Vector3::new(f[3], f[4], f[5]),
+    }
+}
+
+impl CoastGrid<'_> {
+    /// The coast's state vector with position `r` and velocity `v`.
+    fn with(&self, r: &Vector3<f64>, v: &Vector3<f64>) -> PropVector {
+        let mut xs = self.x0;
+        xs.fixed_rows_mut::<3>(0).copy_from(r);
+        xs.fixed_rows_mut::<3>(3).copy_from(v);
+        xs
+    }
+
+    /// The acceleration at `(t_s, r, v)` with the inputs (space weather) read at
+    /// `inputs_t_s`.
+    fn accel_inputs_at(
+        &self,
+        t_s: f64,
+        r: &Vector3<f64>,
+        v: &Vector3<f64>,
+        inputs_t_s: f64,
+    ) -> Result<Vector3<f64>> {
+        let f = self
+            .prop
+            .rhs_with_inputs_at(self.t0, None, t_s, &self.with(r, v), inputs_t_s)?;
+        Ok::<_, ApsisError>(Vector3::new(f[3], f[4], f[5]))
+    }
+
+    /// The jump switches at time `t_s` on the path extrapolated from `p`: the inputs that
+    /// step are read by time, so the state only has to be near the orbit.
+    fn jump_values(&self, p: &GridPoint, t_s: f64, out: &mut Vec<f64>) -> Result<()> {
+        let dt = t_s - p.t_s;
+        let r = p.r + p.v * dt + p.a * (0.5 * dt * dt);
+        let v = p.v + p.a * dt;
+        let st = to_state(self.t0 + Duration::from_seconds(t_s), &self.with(&r, &v));
+        self.prop.dynamics.switching_functions(&st, out)?;
+        for (g, j) in out.iter_mut().zip(&self.jumps) {
+            if !*j {
+                *g = 1.0;
+            }
+        }
+        Ok(())
+    }
+
+    /// The first zero of a jump switch in `(p.t, p.t + h]`, if any.
+    fn find_jump(&self, p: &GridPoint, g0: &[f64], g1: &[f64]) -> Result<Option<f64>> {
+        let mut first: Option<f64> = None;
+        for i in 0..g0.len() {
+            if g0[i] == 0.0 || (g0[i] < 0.0) == (g1[i] < 0.0) {
+                continue;
+            }
+            let mut buf = Vec::new();
+            let t_root = crate::integrate::events::locate_root(
+                |ts| {
+                    self.jump_values(p, ts, &mut buf)?;
+                    Ok(buf[i])
+                },
+                p.t_s,
+                g0[i],
+                p.t_s + self.h_s,
+                g1[i],
+                SWITCH_TOLERANCE_S,
+            )?;
+            first = Some(first.map_or(t_root, |f: f64| f.min(t_root)));
+        }
+        Ok(first)
+    }
+
+    /// The accelerations of the grid points under the inputs read at `t_after`, in place.
+    fn reread(&self, points: &mut [GridPoint], t_after: f64) -> Result<u64> {
+        for p in points.iter_mut() {
+            p.a = self.accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
+        }
+        Ok(points.len() as u64)
+    }
+
+    /// The start of the grid from `t_start_s`: `k` steps of DOP853 at a tight tolerance,
+    /// ending on every switch. Returns the window of its `k + 1` points, the correction
+    /// the first multistep step owes a jump in the start's last interval, and the jump
+    /// switches at the window's end.
+    fn start(
+        &self,
+        t_start_s: f64,
+        stats: &mut IntegratorStats,
+    ) -> Result<(Vec<GridPoint>, StepCorrection, Vec<f64>)> {
+        let (t0, h_s, x0) = (self.t0, self.h_s, self.x0);
+        let k = COAST_DIFFERENCES;
+        // The start: k steps of DOP853, tight, ending on every switch.
+        let mut opts = self.prop.settings.options();
+        opts.rtol = 1e-13;
+        opts.atol.fixed_rows_mut::<6>(0).fill(1e-13);
+        opts.max_step_s = h_s;
+        let mut rhs = |ts: f64, xs: &PropVector| self.prop.rhs(t0, None, ts, xs);
+        let mut integ = Dop853::new(&mut rhs, t_start_s, x0, opts)?;
+        let mut switches = Switches::new(self.prop, t0, t_start_s, &x0)?;
+        let mut window: Vec<GridPoint> = vec![grid_point(t_start_s, &x0, integ.derivative())];
+        // The correction the next multistep step owes a jump behind it.
+        let mut pending = StepCorrection::default();
+        let (mut g_prev, mut g_new) = (Vec::new(), Vec::new());
+        if self.watch {
+            self.jump_values(&window[0], t_start_s, &mut g_prev)?;
+        }
+        for j in 1..=k {
+            let tj = t_start_s + j as f64 * h_s;
+            while integ.t_s() < tj {
+                switches.step(&mut integ, &mut rhs, tj)?;
+            }
+            let pj = grid_point(tj, integ.state(), integ.derivative());
+            if self.watch {
+                self.jump_values(&pj, tj, &mut g_new)?;
+                let before = window[j - 1];
+                if let Some(t_jump) = self.find_jump(&before, &g_prev, &g_new)? {
+                    // Every point before the jump under the new inputs.
+                    stats.rhs_evaluations += self.reread(&mut window, t_jump + SWITCH_SIDE_S)?;
+                    // In the last interval of the start, the first multistep step's
+                    // second difference reaches back before the jump.
+                    if j == k {
+                        pending = JumpCorrection::new(
+                            window[j - 1].a - before.a,
+                            t_jump - before.t_s,
+                            h_s,
+                        )
+                        .second;
+                    }
+                }
+                std::mem::swap(&mut g_prev, &mut g_new);
+            }
+            window.push(pj);
+        }
+        stats.add(&integ.stats());
+        Ok((window, pending, g_prev))
+    }
+
+    /// The multistep steps from the start's `window` (its `pending` correction and jump
+    /// switches `g_prev`) to the coast's end, where the state is interpolated.
+    fn multistep(
+        &self,
+        mut window: Vec<GridPoint>,
+        mut pending: StepCorrection,
+        mut g_prev: Vec<f64>,
+        t_start_s: f64,
+        out: &mut CoastSamples,
+        stats: &mut IntegratorStats,
+    ) -> Result<PropVector> {
+        let (h_s, k) = (self.h_s, COAST_DIFFERENCES);
+        let mut accel =
+            |t_s: f64, r: &Vector3<f64>, v: &Vector3<f64>| self.accel_inputs_at(t_s, r, v, t_s);
+        let mut g_new = Vec::new();
+        let mut sc = StormerCowell::new(StormerWeights::new(k), h_s, &window, false);
+        // The last k + 1 grid points, newest last.
+        let mut j = k;
+        loop {
+            let last = window[k];
+            let t_next = t_start_s + (j + 1) as f64 * h_s;
+            let mut correction = std::mem::take(&mut pending);
+            if self.watch {
+                self.jump_values(&last, t_next, &mut g_new)?;
+                if let Some(t_jump) = self.find_jump(&last, &g_prev, &g_new)? {
+                    stats.rhs_evaluations += self.reread(&mut window, t_jump + SWITCH_SIDE_S)?;
+                    let history: Vec<Vector3<f64>> = window.iter().rev().map(|p| p.a).collect();
+                    sc.replace_history(&history);
+                    let jc = JumpCorrection::new(window[k].a - last.a, t_jump - last.t_s, h_s);
+                    correction.d_km += jc.first.d_km;
+                    correction.v_kms += jc.first.v_kms;
+                    pending = jc.second;
+                }
+                std::mem::swap(&mut g_prev, &mut g_new);
+            }
+            let p = sc.step_corrected(&mut accel, t_next, &correction)?;
+            stats.rhs_evaluations += 1;
+            stats.accepted_steps += 1;
+            out.emit(self, &window[k], &p);
+            window.rotate_left(1);
+            window[k] = p;
+            j += 1;
+            if p.t_s >= out.t_end_s {
+                let (r, v) = hermite(&window[k - 1], &window[k], out.t_end_s);
+                return Ok(self.with(&r, &v));
+            }
+        }
+    }
+}
+
 impl Propagator {
     /// A propagator over `dynamics` with the given integrator settings, sampling
     /// thrust histories every 1 s.
@@ -578,7 +809,6 @@ impl Propagator {
             ));
         }
         let segments = self.segments(t0, span_s, burns)?;
-        let opts = self.settings.options();
         let mut x = to_prop(initial);
         let mut t = 0.0;
         let mut samples = Vec::new();
@@ -594,7 +824,6 @@ impl Propagator {
             if seg.end_s <= t {
                 continue;
             }
-            let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
             if let (None, Some(h)) = (seg.burn, self.settings.coast_step_s) {
                 if let Some(x_end) = self.coast_multistep(
                     t0,
@@ -613,70 +842,18 @@ impl Propagator {
                     continue;
                 }
             }
-            let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
-            let start_state = to_state(t0 + Duration::from_seconds(t), &x);
-            let mut thrust_samples = Vec::new();
-            let mut next_thrust = t;
-            if seg.burn.is_some() {
-                x[7] = 0.0;
-                x[8] = 0.0;
-                integ.restart(&mut rhs, t, x)?;
-            }
-            let mut switches = Switches::new(self, t0, t, &x)?;
-            while integ.t_s() < seg.end_s {
-                let report = switches.step(&mut integ, &mut rhs, seg.end_s)?;
-                let need_sample = step.is_some() && next_sample <= report.t_end_s;
-                let need_thrust = seg.burn.is_some() && next_thrust <= report.t_end_s;
-                if need_sample || need_thrust {
-                    let dense = *integ.dense_output(&mut rhs)?;
-                    if let Some(h) = step {
-                        while next_sample <= report.t_end_s && next_sample < span_s {
-                            let xs = dense.eval(next_sample);
-                            samples.push(to_state(t0 + Duration::from_seconds(next_sample), &xs));
-                            next_sample += h;
-                        }
-                    }
-                    if let Some(b) = seg.burn {
-                        while next_thrust <= report.t_end_s && next_thrust <= seg.end_s {
-                            let xs = dense.eval(next_thrust);
-                            let ep = t0 + Duration::from_seconds(next_thrust);
-                            let th = b.source.thrust(ep, &to_state(ep, &xs))?;
-                            let f_n = th.acceleration_kms2 * (xs[6] * 1e3);
-                            thrust_samples.push((next_thrust - t, f_n, th.mass_flow_kg_s));
-                            next_thrust += self.thrust_sample_step_s;
-                        }
-                    }
-                }
-            }
-            stats.add(&integ.stats());
-            let t_end = integ.t_s();
-            x = *integ.state();
-            if let Some(b) = seg.burn {
-                let end_state = to_state(t0 + Duration::from_seconds(t_end), &x);
-                // The last thrust sample sits exactly at cut-off so a replay covers the burn.
-                let last = thrust_samples.last().map(|s| s.0).unwrap_or(-1.0);
-                if (b.duration_s - last).abs() > 1e-9 {
-                    let th = b.source.thrust(end_state.epoch, &end_state)?;
-                    thrust_samples.push((
-                        b.duration_s,
-                        th.acceleration_kms2 * (x[6] * 1e3),
-                        th.mass_flow_kg_s,
-                    ));
-                }
-                burns_out.push(BurnExecution {
-                    start: start_state,
-                    end: end_state,
-                    duration_s: b.duration_s,
-                    fuel_used_kg: start_state.mass_kg - end_state.mass_kg,
-                    delta_v_ms: x[7] * 1e3,
-                    mean_thrust_per_jet_n: if b.duration_s > 0.0 {
-                        x[8] / b.duration_s
-                    } else {
-                        0.0
-                    },
-                    thrust_samples,
-                });
-            }
+            let (t_end, x_end, burn) = self.dop853_segment(
+                t0,
+                seg,
+                (t, x),
+                step,
+                &mut next_sample,
+                span_s,
+                &mut samples,
+                &mut stats,
+            )?;
+            x = x_end;
+            burns_out.extend(burn);
             t = t_end;
         }
         let final_state = to_state(end.to_time_scale(initial.epoch.time_scale), &x);
@@ -689,6 +866,92 @@ impl Propagator {
             burns: burns_out,
             stats,
         })
+    }
+
+    /// One segment by DOP853 from `(t, x)` to its end, sampling every `step` (from
+    /// `next_sample`, before `span_s`) and, in a burn, the thrust every
+    /// `thrust_sample_step_s`. Returns the end time and state, and the burn's execution
+    /// when the segment is a burn.
+    #[allow(clippy::too_many_arguments)]
+    fn dop853_segment(
+        &self,
+        t0: Epoch,
+        seg: &Segment,
+        (t, mut x): (f64, PropVector),
+        step: Option<f64>,
+        next_sample: &mut f64,
+        span_s: f64,
+        samples: &mut Vec<SpacecraftState>,
+        stats: &mut IntegratorStats,
+    ) -> Result<(f64, PropVector, Option<BurnExecution>)> {
+        let opts = self.settings.options();
+        let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
+        let mut burn = None;
+        let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
+        let start_state = to_state(t0 + Duration::from_seconds(t), &x);
+        let mut thrust_samples = Vec::new();
+        let mut next_thrust = t;
+        if seg.burn.is_some() {
+            x[7] = 0.0;
+            x[8] = 0.0;
+            integ.restart(&mut rhs, t, x)?;
+        }
+        let mut switches = Switches::new(self, t0, t, &x)?;
+        while integ.t_s() < seg.end_s {
+            let report = switches.step(&mut integ, &mut rhs, seg.end_s)?;
+            let need_sample = step.is_some() && *next_sample <= report.t_end_s;
+            let need_thrust = seg.burn.is_some() && next_thrust <= report.t_end_s;
+            if need_sample || need_thrust {
+                let dense = *integ.dense_output(&mut rhs)?;
+                if let Some(h) = step {
+                    while *next_sample <= report.t_end_s && *next_sample < span_s {
+                        let xs = dense.eval(*next_sample);
+                        samples.push(to_state(t0 + Duration::from_seconds(*next_sample), &xs));
+                        *next_sample += h;
+                    }
+                }
+                if let Some(b) = seg.burn {
+                    while next_thrust <= report.t_end_s && next_thrust <= seg.end_s {
+                        let xs = dense.eval(next_thrust);
+                        let ep = t0 + Duration::from_seconds(next_thrust);
+                        let th = b.source.thrust(ep, &to_state(ep, &xs))?;
+                        let f_n = th.acceleration_kms2 * (xs[6] * 1e3);
+                        thrust_samples.push((next_thrust - t, f_n, th.mass_flow_kg_s));
+                        next_thrust += self.thrust_sample_step_s;
+                    }
+                }
+            }
+        }
+        stats.add(&integ.stats());
+        let t_end = integ.t_s();
+        x = *integ.state();
+        if let Some(b) = seg.burn {
+            let end_state = to_state(t0 + Duration::from_seconds(t_end), &x);
+            // The last thrust sample sits exactly at cut-off so a replay covers the burn.
+            let last = thrust_samples.last().map(|s| s.0).unwrap_or(-1.0);
+            if (b.duration_s - last).abs() > 1e-9 {
+                let th = b.source.thrust(end_state.epoch, &end_state)?;
+                thrust_samples.push((
+                    b.duration_s,
+                    th.acceleration_kms2 * (x[6] * 1e3),
+                    th.mass_flow_kg_s,
+                ));
+            }
+            burn = Some(BurnExecution {
+                start: start_state,
+                end: end_state,
+                duration_s: b.duration_s,
+                fuel_used_kg: start_state.mass_kg - end_state.mass_kg,
+                delta_v_ms: x[7] * 1e3,
+                mean_thrust_per_jet_n: if b.duration_s > 0.0 {
+                    x[8] / b.duration_s
+                } else {
+                    0.0
+                },
+                thrust_samples,
+            });
+        }
+        Ok((t_end, x, burn))
     }
 
     /// A coast on a fixed Störmer-Cowell grid from `t_start_s` to `t_end_s`
@@ -716,170 +979,33 @@ impl Propagator {
         samples: &mut Vec<SpacecraftState>,
         stats: &mut IntegratorStats,
     ) -> Result<Option<PropVector>> {
-        use crate::integrate::stormer::{
-            hermite, GridPoint, JumpCorrection, StepCorrection, StormerCowell, StormerWeights,
-        };
         let k = COAST_DIFFERENCES;
         if ((t_end_s - t_start_s) / h_s).ceil() < (3 * k) as f64 {
             return Ok(None);
         }
-        let with = |r: &Vector3<f64>, v: &Vector3<f64>| {
-            let mut xs = x0;
-            xs.fixed_rows_mut::<3>(0).copy_from(r);
-            xs.fixed_rows_mut::<3>(3).copy_from(v);
-            xs
-        };
-        let accel_inputs_at = |t_s: f64, r: &Vector3<f64>, v: &Vector3<f64>, inputs_t_s: f64| {
-            let f = self.rhs_with_inputs_at(t0, None, t_s, &with(r, v), inputs_t_s)?;
-            Ok::<_, ApsisError>(Vector3::new(f[3], f[4], f[5]))
-        };
-        let mut accel =
-            |t_s: f64, r: &Vector3<f64>, v: &Vector3<f64>| accel_inputs_at(t_s, r, v, t_s);
         let jumps = self.dynamics.switch_jumps();
         let watch = self.settings.stop_at_switches && jumps.iter().any(|j| *j);
-        // The jump switches at time `t_s` on the path extrapolated from `p`: the inputs that
-        // step are read by time, so the state only has to be near the orbit.
-        let jump_values = |p: &GridPoint, t_s: f64, out: &mut Vec<f64>| -> Result<()> {
-            let dt = t_s - p.t_s;
-            let r = p.r + p.v * dt + p.a * (0.5 * dt * dt);
-            let v = p.v + p.a * dt;
-            let st = to_state(t0 + Duration::from_seconds(t_s), &with(&r, &v));
-            self.dynamics.switching_functions(&st, out)?;
-            for (g, j) in out.iter_mut().zip(&jumps) {
-                if !*j {
-                    *g = 1.0;
-                }
-            }
-            Ok(())
+        let grid = CoastGrid {
+            prop: self,
+            t0,
+            h_s,
+            x0,
+            jumps,
+            watch,
         };
-        // The first zero of a jump switch in `(p.t, p.t + h]`, if any.
-        let find_jump = |p: &GridPoint, g0: &[f64], g1: &[f64]| -> Result<Option<f64>> {
-            let mut first: Option<f64> = None;
-            for i in 0..g0.len() {
-                if g0[i] == 0.0 || (g0[i] < 0.0) == (g1[i] < 0.0) {
-                    continue;
-                }
-                let mut buf = Vec::new();
-                let t_root = crate::integrate::events::locate_root(
-                    |ts| {
-                        jump_values(p, ts, &mut buf)?;
-                        Ok(buf[i])
-                    },
-                    p.t_s,
-                    g0[i],
-                    p.t_s + h_s,
-                    g1[i],
-                    SWITCH_TOLERANCE_S,
-                )?;
-                first = Some(first.map_or(t_root, |f: f64| f.min(t_root)));
-            }
-            Ok(first)
+        let mut out = CoastSamples {
+            output_step_s,
+            next_sample,
+            span_s,
+            t_end_s,
+            samples,
         };
-        // The accelerations of the grid points under the inputs read at `t_after`, in place.
-        let reread = |points: &mut [GridPoint], t_after: f64| -> Result<u64> {
-            for p in points.iter_mut() {
-                p.a = accel_inputs_at(p.t_s, &p.r, &p.v, t_after)?;
-            }
-            Ok(points.len() as u64)
-        };
-        let point = |t_s: f64, x: &PropVector, f: &PropVector| GridPoint {
-            t_s,
-            r: Vector3::new(x[0], x[1], x[2]),
-            v: Vector3::new(x[3], x[4], x[5]),
-            a: Vector3::new(f[3], f[4], f[5]),
-        };
-        let mut emit = |p0: &GridPoint, p1: &GridPoint| {
-            if let Some(hs) = output_step_s {
-                while *next_sample <= p1.t_s.min(t_end_s) && *next_sample < span_s {
-                    let (r, v) = hermite(p0, p1, *next_sample);
-                    samples.push(to_state(
-                        t0 + Duration::from_seconds(*next_sample),
-                        &with(&r, &v),
-                    ));
-                    *next_sample += hs;
-                }
-            }
-        };
-
-        // The start: k steps of DOP853, tight, ending on every switch.
-        let mut opts = self.settings.options();
-        opts.rtol = 1e-13;
-        opts.atol.fixed_rows_mut::<6>(0).fill(1e-13);
-        opts.max_step_s = h_s;
-        let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, None, ts, xs);
-        let mut integ = Dop853::new(&mut rhs, t_start_s, x0, opts)?;
-        let mut switches = Switches::new(self, t0, t_start_s, &x0)?;
-        let mut window: Vec<GridPoint> = vec![point(t_start_s, &x0, integ.derivative())];
-        // The correction the next multistep step owes a jump behind it.
-        let mut pending = StepCorrection::default();
-        let (mut g_prev, mut g_new) = (Vec::new(), Vec::new());
-        if watch {
-            jump_values(&window[0], t_start_s, &mut g_prev)?;
-        }
-        for j in 1..=k {
-            let tj = t_start_s + j as f64 * h_s;
-            while integ.t_s() < tj {
-                switches.step(&mut integ, &mut rhs, tj)?;
-            }
-            let pj = point(tj, integ.state(), integ.derivative());
-            if watch {
-                jump_values(&pj, tj, &mut g_new)?;
-                let before = window[j - 1];
-                if let Some(t_jump) = find_jump(&before, &g_prev, &g_new)? {
-                    // Every point before the jump under the new inputs.
-                    stats.rhs_evaluations += reread(&mut window, t_jump + SWITCH_SIDE_S)?;
-                    // In the last interval of the start, the first multistep step's
-                    // second difference reaches back before the jump.
-                    if j == k {
-                        pending = JumpCorrection::new(
-                            window[j - 1].a - before.a,
-                            t_jump - before.t_s,
-                            h_s,
-                        )
-                        .second;
-                    }
-                }
-                std::mem::swap(&mut g_prev, &mut g_new);
-            }
-            window.push(pj);
-        }
-        stats.add(&integ.stats());
+        let (window, pending, g_prev) = grid.start(t_start_s, stats)?;
         for w in window.windows(2) {
-            emit(&w[0], &w[1]);
+            out.emit(&grid, &w[0], &w[1]);
         }
-
-        let mut sc = StormerCowell::new(StormerWeights::new(k), h_s, &window, false);
-        // The last k + 1 grid points, newest last.
-        let mut j = k;
-        loop {
-            let last = window[k];
-            let t_next = t_start_s + (j + 1) as f64 * h_s;
-            let mut correction = std::mem::take(&mut pending);
-            if watch {
-                jump_values(&last, t_next, &mut g_new)?;
-                if let Some(t_jump) = find_jump(&last, &g_prev, &g_new)? {
-                    stats.rhs_evaluations += reread(&mut window, t_jump + SWITCH_SIDE_S)?;
-                    let history: Vec<Vector3<f64>> = window.iter().rev().map(|p| p.a).collect();
-                    sc.replace_history(&history);
-                    let jc = JumpCorrection::new(window[k].a - last.a, t_jump - last.t_s, h_s);
-                    correction.d_km += jc.first.d_km;
-                    correction.v_kms += jc.first.v_kms;
-                    pending = jc.second;
-                }
-                std::mem::swap(&mut g_prev, &mut g_new);
-            }
-            let p = sc.step_corrected(&mut accel, t_next, &correction)?;
-            stats.rhs_evaluations += 1;
-            stats.accepted_steps += 1;
-            emit(&window[k], &p);
-            window.rotate_left(1);
-            window[k] = p;
-            j += 1;
-            if p.t_s >= t_end_s {
-                let (r, v) = hermite(&window[k - 1], &window[k], t_end_s);
-                return Ok(Some(with(&r, &v)));
-            }
-        }
+        grid.multistep(window, pending, g_prev, t_start_s, &mut out, stats)
+            .map(Some)
     }
 
     fn segments<'a>(
