@@ -241,6 +241,9 @@ fn wrong_way_error(
     )
 }
 
+/// Fly burn `i` from `state`, not before `earliest` (module docs, Execution steps
+/// 2-4): an operations-plan burn at its own epoch, else centred on the apsis its
+/// type requires, flown as given or designed by the targeter; `t0` is the start.
 fn fly_burn(
     s: &Setup,
     i: usize,
@@ -254,9 +257,58 @@ fn fly_burn(
         return fly_fixed_epoch_burn(s, i, spec, state, ignition, t0);
     }
     let s_early = coast(prop, state, earliest)?;
-    let mean0 = mean_elements(&s_early.position_km, &s_early.velocity_kms)?;
+    let est_duration_s = estimated_duration_s(s, spec, &s_early)?;
+    // Leave room for the designed burn to grow beyond the estimate and still start
+    // after the earliest epoch.
+    let after = earliest + Duration::from_seconds(0.75 * est_duration_s + 30.0);
+    let apsis = burn_apsis(spec.burn_type);
+    let fix = next_apsis(prop, &s_early, apsis, after, s.config.apsis)?;
+    let direction = spec.burn_type.direction();
+    let designed = match spec.duration_s {
+        Some(d) => {
+            let start = fix.epoch - Duration::from_seconds(0.5 * d);
+            let (ex, end, p0, p1) = fly_fixed(s, i, &s_early, direction, start, d)?;
+            Designed {
+                execution: ex,
+                end_state: end,
+                start,
+                duration_s: d,
+                status: "fixed-duration".to_string(),
+                iterations: 0,
+                impulsive: None,
+                pressures_kpa: (p0, p1),
+                targeted: "duration".to_string(),
+                circularising: false,
+            }
+        }
+        None => design_goal_burn(s, i, spec, s_early, &fix, direction)?,
+    };
+    let flight = Flight {
+        execution: designed.execution,
+        end_state: designed.end_state,
+        start: designed.start,
+        duration_s: designed.duration_s,
+        status: designed.status,
+        iterations: designed.iterations,
+        impulsive: designed.impulsive,
+        pressures_kpa: designed.pressures_kpa,
+        centre: fix.epoch,
+        pre: fix.mean,
+        apsis: Some(crate::apsides::summary(&fix, s.config.apsis, apsis)),
+        targeted: designed.targeted,
+        direction,
+        circularising: designed.circularising,
+    };
+    burn_flown(s, i, spec, flight, t0)
+}
+
+/// The duration a burn is expected to last from `state` (the earliest ignition), s,
+/// for placing the apsis search: its fixed duration, else the impulsive estimate of
+/// its controlled goal on the mean orbit there.
+fn estimated_duration_s(s: &Setup, spec: &BurnSpec, state: &SpacecraftState) -> Result<f64> {
+    let mean0 = mean_elements(&state.position_km, &state.velocity_kms)?;
     let controlled = controlled_apsis(spec.burn_type);
-    let est_duration_s = match (spec.duration_s, spec.controlled_goal_km()) {
+    Ok(match (spec.duration_s, spec.controlled_goal_km()) {
         (Some(d), _) => d,
         (None, Some(g)) => {
             impulsive_estimate(
@@ -265,130 +317,128 @@ fn fly_burn(
                 &mean0,
                 controlled,
                 g,
-                s_early.mass_kg,
+                state.mass_kg,
             )?
             .duration_s
         }
         (None, None) => unreachable!("validated: a burn has a duration or a goal"),
-    };
-    // Leave room for the designed burn to grow beyond the estimate and still start
-    // after the earliest epoch.
-    let after = earliest + Duration::from_seconds(0.75 * est_duration_s + 30.0);
-    let apsis = burn_apsis(spec.burn_type);
-    let fix = next_apsis(prop, &s_early, apsis, after, s.config.apsis)?;
-    let direction = spec.burn_type.direction();
-    let mut targeted = "duration".to_string();
-    let mut circularising = false;
-    let (execution, end_state, start, duration_s, status, iterations, impulsive, p_start, p_end) =
-        match spec.duration_s {
-            Some(d) => {
-                let start = fix.epoch - Duration::from_seconds(0.5 * d);
-                let (ex, end, p0, p1) = fly_fixed(s, i, &s_early, direction, start, d)?;
-                (
-                    ex,
-                    end,
-                    start,
-                    d,
-                    "fixed-duration".to_string(),
-                    0,
-                    None,
-                    p0,
-                    p1,
-                )
-            }
-            None => {
-                let goal_km = spec.controlled_goal_km().unwrap_or_default();
-                // The goal must lie the way the burn thrusts, on the orbit it really
-                // starts from (the planned chain was checked in `setup`).
-                if let Some(why) = crate::apsides::wrong_way(
-                    spec.burn_type,
-                    goal_km,
-                    fix.mean.perigee_altitude_km(),
-                    fix.mean.apogee_altitude_km(),
-                    GOAL_CHECK_KM,
-                    &format!(
-                        "at its {} apsis {}",
-                        burn_apsis(spec.burn_type).name(),
-                        crate::time::format_iso_utc(fix.epoch)
-                    ),
-                ) {
-                    return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
-                }
-                let (goal, tolerance) = targeter_goal(
-                    controlled,
-                    goal_km,
-                    &fix.mean,
-                    s.config.altitude_tolerance_km,
-                );
-                targeted = format!("{} {:.3}", goal.label(), goal.target());
-                circularising = matches!(goal, Goal::SmaKm(_));
-                let mut request = TargetRequest {
-                    initial: s_early,
-                    placement: Placement::CentredOn(fix.epoch),
-                    direction,
-                    goals: vec![GoalSpec { goal, tolerance }],
-                    elements: s.config.goal_elements,
-                    goal_epoch: GoalEpoch::BurnEnd,
-                    vary_start: false,
-                    settings: s.config.targeter.unwrap_or_default(),
-                };
-                let mut r = design_burn(prop, s.system.clone(), s.dry_mass_kg, &request)?;
-                if circularising {
-                    r = reaim_circularisation(
-                        s,
-                        &mut request,
-                        r,
-                        goal_km,
-                        tolerance,
-                        fix.mean.arg_latitude_rad()?,
-                    )?;
-                    targeted = format!(
-                        "{} {:.3}",
-                        request.goals[0].goal.label(),
-                        request.goals[0].goal.target()
-                    );
-                }
-                if r.duration_s <= 0.0 {
-                    // Even no burn overshoots the goal on the targeter's own measure:
-                    // the goal lies the other way. Nothing is flown backwards.
-                    let why = format!("even no burn leaves the goal behind ({})", r.message());
-                    return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
-                }
-                let status = if goals_met(&r) {
-                    "converged".to_string()
-                } else {
-                    r.message()
-                };
-                (
-                    r.execution.clone(),
-                    r.final_state,
-                    r.start,
-                    r.duration_s,
-                    status,
-                    r.iterations.len(),
-                    Some(r.impulsive_seed.delta_v_ms),
-                    r.tank_pressure_start_kpa,
-                    r.tank_pressure_end_kpa,
-                )
-            }
-        };
-    let flight = Flight {
-        execution,
-        end_state,
-        start,
-        duration_s,
-        status,
-        iterations,
-        impulsive,
-        pressures_kpa: (p_start, p_end),
-        centre: fix.epoch,
-        pre: fix.mean,
-        apsis: Some(crate::apsides::summary(&fix, s.config.apsis, apsis)),
-        targeted,
+    })
+}
+
+/// A burn centred on its apsis, as flown, before it is written up: the part of a
+/// [`Flight`] that differs between a fixed-duration burn and a designed one.
+struct Designed {
+    execution: BurnExecution,
+    end_state: SpacecraftState,
+    start: Epoch,
+    duration_s: f64,
+    status: String,
+    iterations: usize,
+    impulsive: Option<f64>,
+    pressures_kpa: (f64, f64),
+    targeted: String,
+    circularising: bool,
+}
+
+/// Refuse a goal burn whose goal `goal_km` lies the other way of the mean orbit at
+/// its apsis `fix` ([`wrong_way_error`]).
+fn refuse_wrong_way(
+    s: &Setup,
+    i: usize,
+    spec: &BurnSpec,
+    goal_km: f64,
+    fix: &crate::orbit_measure::ApsisFix,
+) -> Result<()> {
+    // The goal must lie the way the burn thrusts, on the orbit it really
+    // starts from (the planned chain was checked in `setup`).
+    if let Some(why) = crate::apsides::wrong_way(
+        spec.burn_type,
+        goal_km,
+        fix.mean.perigee_altitude_km(),
+        fix.mean.apogee_altitude_km(),
+        GOAL_CHECK_KM,
+        &format!(
+            "at its {} apsis {}",
+            burn_apsis(spec.burn_type).name(),
+            crate::time::format_iso_utc(fix.epoch)
+        ),
+    ) {
+        return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
+    }
+    Ok(())
+}
+
+/// A goal burn designed by the targeter from `s_early`, centred on the apsis `fix`
+/// (module docs, Execution step 3): refused when its goal lies the other way, and
+/// re-aimed when it circularises ([`reaim_circularisation`]).
+fn design_goal_burn(
+    s: &Setup,
+    i: usize,
+    spec: &BurnSpec,
+    s_early: SpacecraftState,
+    fix: &crate::orbit_measure::ApsisFix,
+    direction: ThrustDirection,
+) -> Result<Designed> {
+    let controlled = controlled_apsis(spec.burn_type);
+    let goal_km = spec.controlled_goal_km().unwrap_or_default();
+    refuse_wrong_way(s, i, spec, goal_km, fix)?;
+    let (goal, tolerance) = targeter_goal(
+        controlled,
+        goal_km,
+        &fix.mean,
+        s.config.altitude_tolerance_km,
+    );
+    let mut targeted = format!("{} {:.3}", goal.label(), goal.target());
+    let circularising = matches!(goal, Goal::SmaKm(_));
+    let mut request = TargetRequest {
+        initial: s_early,
+        placement: Placement::CentredOn(fix.epoch),
         direction,
-        circularising,
+        goals: vec![GoalSpec { goal, tolerance }],
+        elements: s.config.goal_elements,
+        goal_epoch: GoalEpoch::BurnEnd,
+        vary_start: false,
+        settings: s.config.targeter.unwrap_or_default(),
     };
-    burn_flown(s, i, spec, flight, t0)
+    let mut r = design_burn(&s.propagator, s.system.clone(), s.dry_mass_kg, &request)?;
+    if circularising {
+        r = reaim_circularisation(
+            s,
+            &mut request,
+            r,
+            goal_km,
+            tolerance,
+            fix.mean.arg_latitude_rad()?,
+        )?;
+        targeted = format!(
+            "{} {:.3}",
+            request.goals[0].goal.label(),
+            request.goals[0].goal.target()
+        );
+    }
+    if r.duration_s <= 0.0 {
+        // Even no burn overshoots the goal on the targeter's own measure:
+        // the goal lies the other way. Nothing is flown backwards.
+        let why = format!("even no burn leaves the goal behind ({})", r.message());
+        return Err(wrong_way_error(s, i, spec, goal_km, &why, fix.epoch));
+    }
+    let status = if goals_met(&r) {
+        "converged".to_string()
+    } else {
+        r.message()
+    };
+    Ok(Designed {
+        execution: r.execution.clone(),
+        end_state: r.final_state,
+        start: r.start,
+        duration_s: r.duration_s,
+        status,
+        iterations: r.iterations.len(),
+        impulsive: Some(r.impulsive_seed.delta_v_ms),
+        pressures_kpa: (r.tank_pressure_start_kpa, r.tank_pressure_end_kpa),
+        targeted,
+        circularising,
+    })
 }
 
 /// Most re-aims of a circularising burn; one or two suffice (the burn point's
@@ -685,96 +735,192 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
     let s = setup(problem)?;
     let initial = s.scenario.initial;
     let t0 = initial.epoch;
-    let mut state = initial;
+    let mut findings = Findings::default();
+    let (mut flown, state, prev_end) = fly_burns(&s, &mut findings)?;
+    let last_end = prev_end.unwrap_or(t0);
+    let final_epoch = final_orbit_epoch(&s.config, last_end);
+    let final_state = coast(&s.propagator, &state, final_epoch)?;
+    let (replay_difference_m, history) = prove(&s, &flown, final_epoch, last_end, &final_state)?;
+
+    let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
+    let m_final = read_orbit(&s, &final_state)?;
+    let band_violations = band_check(&s.config.band, &m_init, &flown, &history, t0);
+    let fuel_remaining_kg = final_state.mass_kg - s.dry_mass_kg;
+    let tank_pressure_final_kpa = s
+        .system
+        .performance(fuel_remaining_kg.max(0.0))?
+        .pressure_kpa;
+    let eol = end_of_life(&s, &final_state, &flown, &mut findings.violations)?;
+    let segments = thrust_histories(&mut flown)?;
+    let burns: Vec<BurnReport> = flown.into_iter().map(|f| f.report).collect();
+    let report = CampaignReport {
+        name: problem.name.clone(),
+        problem_file: problem.source_path.display().to_string(),
+        force_models: s.propagator.dynamics.names(),
+        propulsion: propulsion_summary(&s.propulsion),
+        assumptions: assumptions(&s),
+        initial_orbit: orbit_summary(&initial, &m_init),
+        total_fuel_kg: burns.iter().map(|b| b.fuel_kg).sum(),
+        total_delta_v_ms: burns.iter().map(|b| b.delta_v_ms).sum(),
+        total_burn_duration_s: burns.iter().map(|b| b.duration_s).sum(),
+        burns,
+        fuel_remaining_kg,
+        tank_pressure_final_kpa,
+        final_orbit: orbit_summary(&final_state, &m_final),
+        replay_difference_m,
+        band: s.config.band,
+        band_violations,
+        constraint_violations: findings.violations,
+        warnings: findings.warnings,
+        eol,
+        history,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+    };
+    Ok((report, segments))
+}
+
+/// The warnings and constraint violations found while the campaign runs, each list
+/// in the order found.
+#[derive(Default)]
+struct Findings {
+    warnings: Vec<String>,
+    violations: Vec<ConstraintViolation>,
+}
+
+/// Every burn flown in turn from the initial state (module docs, Execution), each
+/// checked as it is flown: the burns, the state at the last cut-off, and that
+/// cut-off (None with no burn flown).
+fn fly_burns(
+    s: &Setup,
+    findings: &mut Findings,
+) -> Result<(Vec<Flown>, SpacecraftState, Option<Epoch>)> {
+    let t0 = s.scenario.initial.epoch;
+    let mut state = s.scenario.initial;
     let mut prev_end: Option<Epoch> = None;
     let mut flown: Vec<Flown> = Vec::new();
-    let mut warnings = Vec::new();
-    let mut violations = Vec::new();
     for (i, spec) in s.config.burns.iter().enumerate() {
-        let mut earliest = state.epoch;
-        if let Some(nb) = &spec.not_before {
-            earliest = earliest.max(crate::time::parse_epoch(nb)?);
-        }
-        if let Some(e) = prev_end {
-            // The previous burn's checkout period (its wait_after_s, else the interval).
-            earliest = earliest.max(e + Duration::from_seconds(s.config.wait_after_s(i - 1)));
-        }
-        let f = fly_burn(&s, i, spec, &state, earliest, t0)?;
-        let name = f.report.name.clone();
-        // An operations-plan burn keeps its own epoch: no checkout rule (docs), only
-        // "not before the previous cut-off", checked where it is flown.
-        if spec.ignition_epoch.is_none() && f.schedule.start < earliest {
-            violations.push(ConstraintViolation {
-                burn: Some(i + 1),
-                burn_name: name.clone(),
-                constraint: "checkout interval / not before".into(),
-                message: format!(
-                    "ignition {} precedes the earliest allowed {}",
-                    f.report.start_utc,
-                    crate::time::format_iso_utc(earliest)
-                ),
-            });
-        }
-        // A burn with nothing to meet (a fixed duration, or an operations plan's
-        // ignition epoch and duration) has no goal to miss.
-        if f.report.status.starts_with(GOALS_MISSED) {
-            // Said in the status with each miss; a violation only beyond
-            // GOAL_CHECK_KM (below, on each stated goal of the burn).
-            warnings.push(format!("{name}: {}", f.report.status));
-        } else if !matches!(
-            f.report.status.as_str(),
-            "converged" | "fixed-duration" | "fixed-epoch"
-        ) {
-            violations.push(ConstraintViolation {
-                burn: Some(i + 1),
-                burn_name: name.clone(),
-                constraint: "goal".into(),
-                message: f.report.status.clone(),
-            });
-        }
-        if let Some(goal) = f.report.goal_alt_km {
-            let got = match controlled_apsis(spec.burn_type) {
-                Apsis::Perigee => f.report.post_perigee_alt_km,
-                Apsis::Apogee => f.report.post_apogee_alt_km,
-            };
-            if (got - goal).abs() > GOAL_CHECK_KM {
-                violations.push(ConstraintViolation {
-                    burn: Some(i + 1),
-                    burn_name: name.clone(),
-                    constraint: "goal".into(),
-                    message: format!(
-                        "post-burn {} altitude {got:.3} km misses the {goal:.3} km goal by more than {GOAL_CHECK_KM} km",
-                        controlled_apsis(spec.burn_type).name()
-                    ),
-                });
-            }
-        }
-        if let Some(expected) = f.report.expected_other_alt_km {
-            let got = match controlled_apsis(spec.burn_type) {
-                Apsis::Perigee => f.report.post_apogee_alt_km,
-                Apsis::Apogee => f.report.post_perigee_alt_km,
-            };
-            if (got - expected).abs() > 1.0 {
-                warnings.push(format!(
-                    "{name}: the uncontrolled {} altitude is {got:.2} km, {:.2} km from the {expected:.1} km the file expects",
-                    controlled_apsis(spec.burn_type).opposite().name(),
-                    got - expected
-                ));
-            }
-        }
+        let earliest = earliest_ignition(&s.config, i, spec, state.epoch, prev_end)?;
+        let f = fly_burn(s, i, spec, &state, earliest, t0)?;
+        check_burn(i, spec, &f, earliest, findings);
         prev_end = Some(f.schedule.end());
         state = f.end_state;
         flown.push(f);
     }
-    let last_end = prev_end.unwrap_or(t0);
-    let final_epoch = last_end
-        + Duration::from_seconds(
-            s.config
-                .final_coast_s
-                .unwrap_or(s.config.checkout_interval_s),
-        );
-    let final_state = coast(&s.propagator, &state, final_epoch)?;
+    Ok((flown, state, prev_end))
+}
 
+/// The earliest ignition of burn `i` (module docs, Execution step 1): the latest of
+/// `from` (the previous cut-off, or the campaign start), its `not_before`, and the
+/// previous cut-off `prev_end` plus that burn's checkout period.
+fn earliest_ignition(
+    config: &CampaignConfig,
+    i: usize,
+    spec: &BurnSpec,
+    from: Epoch,
+    prev_end: Option<Epoch>,
+) -> Result<Epoch> {
+    let mut earliest = from;
+    if let Some(nb) = &spec.not_before {
+        earliest = earliest.max(crate::time::parse_epoch(nb)?);
+    }
+    if let Some(e) = prev_end {
+        // The previous burn's checkout period (its wait_after_s, else the interval).
+        earliest = earliest.max(e + Duration::from_seconds(config.wait_after_s(i - 1)));
+    }
+    Ok(earliest)
+}
+
+/// The checks on one flown burn `f`, in this order: its ignition against `earliest`,
+/// its status, its controlled altitude against the goal (a violation beyond
+/// [`GOAL_CHECK_KM`]) and its other altitude against the file's expectation (a
+/// warning beyond 1 km).
+fn check_burn(i: usize, spec: &BurnSpec, f: &Flown, earliest: Epoch, findings: &mut Findings) {
+    let Findings {
+        warnings,
+        violations,
+    } = findings;
+    let name = f.report.name.clone();
+    // An operations-plan burn keeps its own epoch: no checkout rule (docs), only
+    // "not before the previous cut-off", checked where it is flown.
+    if spec.ignition_epoch.is_none() && f.schedule.start < earliest {
+        violations.push(ConstraintViolation {
+            burn: Some(i + 1),
+            burn_name: name.clone(),
+            constraint: "checkout interval / not before".into(),
+            message: format!(
+                "ignition {} precedes the earliest allowed {}",
+                f.report.start_utc,
+                crate::time::format_iso_utc(earliest)
+            ),
+        });
+    }
+    // A burn with nothing to meet (a fixed duration, or an operations plan's
+    // ignition epoch and duration) has no goal to miss.
+    if f.report.status.starts_with(GOALS_MISSED) {
+        // Said in the status with each miss; a violation only beyond
+        // GOAL_CHECK_KM (below, on each stated goal of the burn).
+        warnings.push(format!("{name}: {}", f.report.status));
+    } else if !matches!(
+        f.report.status.as_str(),
+        "converged" | "fixed-duration" | "fixed-epoch"
+    ) {
+        violations.push(ConstraintViolation {
+            burn: Some(i + 1),
+            burn_name: name.clone(),
+            constraint: "goal".into(),
+            message: f.report.status.clone(),
+        });
+    }
+    if let Some(goal) = f.report.goal_alt_km {
+        let got = match controlled_apsis(spec.burn_type) {
+            Apsis::Perigee => f.report.post_perigee_alt_km,
+            Apsis::Apogee => f.report.post_apogee_alt_km,
+        };
+        if (got - goal).abs() > GOAL_CHECK_KM {
+            violations.push(ConstraintViolation {
+                burn: Some(i + 1),
+                burn_name: name.clone(),
+                constraint: "goal".into(),
+                message: format!(
+                    "post-burn {} altitude {got:.3} km misses the {goal:.3} km goal by more than {GOAL_CHECK_KM} km",
+                    controlled_apsis(spec.burn_type).name()
+                ),
+            });
+        }
+    }
+    if let Some(expected) = f.report.expected_other_alt_km {
+        let got = match controlled_apsis(spec.burn_type) {
+            Apsis::Perigee => f.report.post_apogee_alt_km,
+            Apsis::Apogee => f.report.post_perigee_alt_km,
+        };
+        if (got - expected).abs() > 1.0 {
+            warnings.push(format!(
+                "{name}: the uncontrolled {} altitude is {got:.2} km, {:.2} km from the {expected:.1} km the file expects",
+                controlled_apsis(spec.burn_type).opposite().name(),
+                got - expected
+            ));
+        }
+    }
+}
+
+/// When the final orbit is taken: the final coast after the last cut-off
+/// `last_end` (`final_coast_s`, else the checkout interval).
+fn final_orbit_epoch(config: &CampaignConfig, last_end: Epoch) -> Epoch {
+    last_end + Duration::from_seconds(config.final_coast_s.unwrap_or(config.checkout_interval_s))
+}
+
+/// The proof (module docs): the designed burns replayed in one continuous
+/// propagation from the initial state to `final_epoch`; its final position's
+/// distance from the burn-by-burn `final_state`, m, and the mean apsides history.
+fn prove(
+    s: &Setup,
+    flown: &[Flown],
+    final_epoch: Epoch,
+    last_end: Epoch,
+    final_state: &SpacecraftState,
+) -> Result<(f64, Vec<HistoryPoint>)> {
+    let initial = s.scenario.initial;
+    let t0 = initial.epoch;
     // Proof: one continuous propagation of the whole campaign.
     let schedules: Vec<ScheduledBurn> = flown.iter().map(|f| f.schedule.clone()).collect();
     let replay = s.propagator.propagate(
@@ -786,6 +932,24 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
     let replay_difference_m =
         (replay.final_state.position_km - final_state.position_km).norm() * 1e3;
     let ends: Vec<Epoch> = flown.iter().map(|f| f.schedule.end()).collect();
+    let samples = history_samples(s, flown, &replay, final_epoch, last_end)?;
+    let mut history = Vec::with_capacity(samples.len());
+    for smp in &samples {
+        let m = mean_elements(&smp.position_km, &smp.velocity_kms)?;
+        history.push(history_point(&m, smp.epoch, t0, &ends));
+    }
+    Ok((replay_difference_m, history))
+}
+
+/// The states the history is drawn from, in time order without repeats: the
+/// replay's samples, a tail to a day past the last cut-off, and each burn's cut-off.
+fn history_samples(
+    s: &Setup,
+    flown: &[Flown],
+    replay: &crate::propagate::Propagation,
+    final_epoch: Epoch,
+    last_end: Epoch,
+) -> Result<Vec<SpacecraftState>> {
     // The history shows the orbit at least a day past the last cut-off, even when the
     // final orbit is taken earlier (checkout 0, no final coast): that coast is
     // propagated for the history only.
@@ -809,54 +973,52 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
     samples.extend(flown.iter().map(|f| f.end_state));
     samples.sort_by(|a, b| a.epoch.cmp(&b.epoch));
     samples.dedup_by(|a, b| a.epoch == b.epoch);
-    let mut history = Vec::with_capacity(samples.len());
-    for smp in &samples {
-        let m = mean_elements(&smp.position_km, &smp.velocity_kms)?;
-        history.push(HistoryPoint {
-            elapsed_days: (smp.epoch - t0).to_seconds() / 86400.0,
-            perigee_alt_km: m.perigee_altitude_km(),
-            apogee_alt_km: m.apogee_altitude_km(),
-            burns_done: ends.iter().filter(|e| **e <= smp.epoch).count(),
-        });
+    Ok(samples)
+}
+
+/// One history point: the mean apsides `m` at `epoch`, days after the start `t0`,
+/// and how many burns have cut off (of the cut-offs `ends`) by then.
+fn history_point(m: &MeanElements, epoch: Epoch, t0: Epoch, ends: &[Epoch]) -> HistoryPoint {
+    HistoryPoint {
+        elapsed_days: (epoch - t0).to_seconds() / 86400.0,
+        perigee_alt_km: m.perigee_altitude_km(),
+        apogee_alt_km: m.apogee_altitude_km(),
+        burns_done: ends.iter().filter(|e| **e <= epoch).count(),
     }
+}
 
-    let m_init = mean_elements(&initial.position_km, &initial.velocity_kms)?;
-    let m_final = read_orbit(&s, &final_state)?;
-    let band_violations = band_check(&s.config.band, &m_init, &flown, &history, t0);
-    let fuel_remaining_kg = final_state.mass_kg - s.dry_mass_kg;
-    let tank_pressure_final_kpa = s
-        .system
-        .performance(fuel_remaining_kg.max(0.0))?
-        .pressure_kpa;
-
+/// The end of life from the final orbit when the campaign includes it (None when it
+/// does not); a broken reserve is pushed to `violations` ([`reserve_violation`]).
+fn end_of_life(
+    s: &Setup,
+    final_state: &SpacecraftState,
+    flown: &[Flown],
+    violations: &mut Vec<ConstraintViolation>,
+) -> Result<Option<crate::eol::EolReport>> {
     let eol = if s.config.include_eol {
         let ctx = EolContext {
             propagator: eol_propagator(&s.scenario, &s.eol, s.end_bound)?,
             system: s.system.clone(),
             dry_mass_kg: s.dry_mass_kg,
         };
-        let e = deorbit(&ctx, &final_state, &s.eol)?;
+        let e = deorbit(&ctx, final_state, &s.eol)?;
         if !e.reserve_met {
-            violations.push(reserve_violation(&e, &flown, s.dry_mass_kg));
+            violations.push(reserve_violation(&e, flown, s.dry_mass_kg));
         }
         Some(e)
     } else {
         None
     };
+    Ok(eol)
+}
 
+/// One GMAT thrust history per burn that has at least two thrust samples, in burn
+/// order; each such burn's report names its file, `burn<k>.thf`.
+fn thrust_histories(flown: &mut [Flown]) -> Result<Vec<ThrustHistory>> {
     let mut segments = Vec::new();
     for f in flown.iter_mut() {
         let name = format!("Burn{}", f.report.index);
-        let samples: Vec<ThrustSample> = f
-            .execution
-            .thrust_samples
-            .iter()
-            .map(|(t, v, mdot)| ThrustSample {
-                epoch: f.schedule.start + Duration::from_seconds(*t),
-                vector: *v,
-                mass_flow_kg_s: *mdot,
-            })
-            .collect();
+        let samples = thrust_samples(f.schedule.start, &f.execution.thrust_samples);
         if samples.len() >= 2 {
             let seg = ThrustSegment::from_samples(
                 &name,
@@ -870,31 +1032,23 @@ pub fn evaluate(problem: &Problem) -> Result<(CampaignReport, Vec<ThrustHistory>
             });
         }
     }
-    let burns: Vec<BurnReport> = flown.into_iter().map(|f| f.report).collect();
-    let report = CampaignReport {
-        name: problem.name.clone(),
-        problem_file: problem.source_path.display().to_string(),
-        force_models: s.propagator.dynamics.names(),
-        propulsion: propulsion_summary(&s.propulsion),
-        assumptions: assumptions(&s),
-        initial_orbit: orbit_summary(&initial, &m_init),
-        total_fuel_kg: burns.iter().map(|b| b.fuel_kg).sum(),
-        total_delta_v_ms: burns.iter().map(|b| b.delta_v_ms).sum(),
-        total_burn_duration_s: burns.iter().map(|b| b.duration_s).sum(),
-        burns,
-        fuel_remaining_kg,
-        tank_pressure_final_kpa,
-        final_orbit: orbit_summary(&final_state, &m_final),
-        replay_difference_m,
-        band: s.config.band,
-        band_violations,
-        constraint_violations: violations,
-        warnings,
-        eol,
-        history,
-        wall_time_s: clock.elapsed().as_secs_f64(),
-    };
-    Ok((report, segments))
+    Ok(segments)
+}
+
+/// A burn's thrust samples `(t, thrust vector, mass flow)`, `t` seconds after its
+/// ignition `start`, as thrust-history samples at their epochs.
+fn thrust_samples(
+    start: Epoch,
+    samples: &[(f64, nalgebra::Vector3<f64>, f64)],
+) -> Vec<ThrustSample> {
+    samples
+        .iter()
+        .map(|(t, v, mdot)| ThrustSample {
+            epoch: start + Duration::from_seconds(*t),
+            vector: *v,
+            mass_flow_kg_s: *mdot,
+        })
+        .collect()
 }
 
 /// The reserve is broken: name the first burn after which the fuel left no longer
@@ -920,6 +1074,8 @@ fn reserve_violation(
     }
 }
 
+/// The band check: the initial orbit, every post-burn orbit and every history point
+/// against the science `band`, one entry per burn, phase and constraint.
 fn band_check(
     band: &BandConfig,
     m_init: &MeanElements,
@@ -942,44 +1098,15 @@ fn band_check(
                  apogee: f64,
                  out: &mut Vec<BandViolation>| {
         let (burn, burn_name) = label(k);
-        for (bad, constraint, alt, limit) in [
-            (
-                perigee < band.min_alt_km,
-                "band minimum",
-                perigee,
-                band.min_alt_km,
-            ),
-            (
-                apogee > band.max_alt_km,
-                "band maximum",
-                apogee,
-                band.max_alt_km,
-            ),
-        ] {
-            if !bad {
-                continue;
-            }
-            // One entry per burn, phase and constraint, holding the worst altitude.
-            if let Some(v) = out.iter_mut().find(|v: &&mut BandViolation| {
-                v.burn == burn && v.phase == phase && v.constraint == constraint
-            }) {
-                v.altitude_km = if constraint == "band minimum" {
-                    v.altitude_km.min(alt)
-                } else {
-                    v.altitude_km.max(alt)
-                };
-                continue;
-            }
-            out.push(BandViolation {
-                burn,
-                burn_name: burn_name.clone(),
-                constraint: constraint.into(),
-                phase: phase.into(),
-                epoch_utc: epoch.clone(),
-                altitude_km: alt,
-                limit_km: limit,
-            });
-        }
+        let at = BandSample {
+            burn,
+            burn_name,
+            phase,
+            epoch,
+            perigee_km: perigee,
+            apogee_km: apogee,
+        };
+        record_band(band, &at, out);
     };
     check(
         0,
@@ -1012,6 +1139,62 @@ fn band_check(
         );
     }
     out
+}
+
+/// One orbit the band is checked on: the burn it follows (None and "initial orbit"
+/// before the first), the phase, when, and its perigee and apogee altitudes, km.
+struct BandSample<'a> {
+    burn: Option<usize>,
+    burn_name: String,
+    phase: &'a str,
+    epoch: String,
+    perigee_km: f64,
+    apogee_km: f64,
+}
+
+/// Record the band violations of `at` in `out`: a perigee below the band's minimum,
+/// an apogee above its maximum. A violation already recorded for the same burn,
+/// phase and constraint keeps its first epoch and takes the worse altitude.
+fn record_band(band: &BandConfig, at: &BandSample, out: &mut Vec<BandViolation>) {
+    let (burn, perigee, apogee) = (at.burn, at.perigee_km, at.apogee_km);
+    for (bad, constraint, alt, limit) in [
+        (
+            perigee < band.min_alt_km,
+            "band minimum",
+            perigee,
+            band.min_alt_km,
+        ),
+        (
+            apogee > band.max_alt_km,
+            "band maximum",
+            apogee,
+            band.max_alt_km,
+        ),
+    ] {
+        if !bad {
+            continue;
+        }
+        // One entry per burn, phase and constraint, holding the worst altitude.
+        if let Some(v) = out.iter_mut().find(|v: &&mut BandViolation| {
+            v.burn == burn && v.phase == at.phase && v.constraint == constraint
+        }) {
+            v.altitude_km = if constraint == "band minimum" {
+                v.altitude_km.min(alt)
+            } else {
+                v.altitude_km.max(alt)
+            };
+            continue;
+        }
+        out.push(BandViolation {
+            burn,
+            burn_name: at.burn_name.clone(),
+            constraint: constraint.into(),
+            phase: at.phase.into(),
+            epoch_utc: at.epoch.clone(),
+            altitude_km: alt,
+            limit_km: limit,
+        });
+    }
 }
 
 fn propulsion_summary(p: &PropulsionConfig) -> String {
@@ -1099,4 +1282,137 @@ pub fn run_evaluate(problem: &Problem, out_dir: &Path) -> Result<CampaignReport>
         }
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(text: &str) -> CampaignConfig {
+        toml::from_str(text).unwrap()
+    }
+
+    fn epoch(text: &str) -> Epoch {
+        crate::time::parse_epoch(text).unwrap()
+    }
+
+    #[test]
+    fn earliest_ignition_is_the_latest_of_start_not_before_and_checkout() {
+        let c = config(
+            r#"
+            checkout_interval_s = 3600.0
+            [[burns]]
+            type = "PR"
+            duration_s = 10.0
+            wait_after_s = 100.0
+            [[burns]]
+            type = "AR"
+            duration_s = 10.0
+            [[burns]]
+            type = "AR"
+            duration_s = 10.0
+            not_before = "2026-01-02T00:00:00"
+            "#,
+        );
+        let t = epoch("2026-01-01T00:00:00");
+        // The first burn: only the start.
+        assert_eq!(earliest_ignition(&c, 0, &c.burns[0], t, None).unwrap(), t);
+        // After the first burn: its own wait_after_s, 100 s, not the 3600 s interval.
+        let cut = t + Duration::from_seconds(50.0);
+        assert_eq!(
+            earliest_ignition(&c, 1, &c.burns[1], cut, Some(cut)).unwrap(),
+            t + Duration::from_seconds(150.0)
+        );
+        // After the second: the interval, unless the burn's not_before is later.
+        assert_eq!(
+            earliest_ignition(&c, 2, &c.burns[1], cut, Some(cut)).unwrap(),
+            t + Duration::from_seconds(3650.0)
+        );
+        assert_eq!(
+            earliest_ignition(&c, 2, &c.burns[2], cut, Some(cut)).unwrap(),
+            epoch("2026-01-02T00:00:00")
+        );
+    }
+
+    #[test]
+    fn final_orbit_is_taken_after_the_final_coast_else_the_checkout() {
+        let t = epoch("2026-01-01T00:00:00");
+        let burns = "[[burns]]\ntype = \"PR\"\nduration_s = 10.0\n";
+        let c = config(&format!("checkout_interval_s = 600.0\n{burns}"));
+        assert_eq!(final_orbit_epoch(&c, t), t + Duration::from_seconds(600.0));
+        let c = config(&format!(
+            "checkout_interval_s = 600.0\nfinal_coast_s = 0.0\n{burns}"
+        ));
+        assert_eq!(final_orbit_epoch(&c, t), t);
+    }
+
+    #[test]
+    fn band_violations_keep_one_entry_with_the_worst_altitude() {
+        let band = BandConfig {
+            min_alt_km: 450.0,
+            max_alt_km: 575.0,
+        };
+        let mut out = Vec::new();
+        let sample = |epoch: &str, perigee_km: f64, apogee_km: f64| BandSample {
+            burn: Some(1),
+            burn_name: "raise".into(),
+            phase: "coast",
+            epoch: epoch.into(),
+            perigee_km,
+            apogee_km,
+        };
+        // Inside the band: nothing.
+        record_band(&band, &sample("e0", 500.0, 560.0), &mut out);
+        assert!(out.is_empty());
+        // Below the minimum twice: one entry, the first epoch, the lower perigee.
+        record_band(&band, &sample("e1", 449.0, 560.0), &mut out);
+        record_band(&band, &sample("e2", 447.5, 560.0), &mut out);
+        record_band(&band, &sample("e3", 448.0, 560.0), &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].epoch_utc, "e1");
+        assert_eq!(out[0].altitude_km, 447.5);
+        assert_eq!(out[0].limit_km, 450.0);
+        // Both limits broken at once: a second entry for the maximum.
+        record_band(&band, &sample("e4", 449.5, 580.0), &mut out);
+        assert_eq!(out.len(), 2);
+        assert_eq!(out[0].altitude_km, 447.5);
+        assert_eq!(out[1].constraint, "band maximum");
+        assert_eq!(out[1].altitude_km, 580.0);
+        assert_eq!(out[1].phase, "coast");
+        assert_eq!(out[1].burn, Some(1));
+    }
+
+    #[test]
+    fn history_point_counts_the_burns_cut_off_by_its_epoch() {
+        let t0 = epoch("2026-01-01T00:00:00");
+        // A circular orbit 7000 km from the centre, speed sqrt(mu / r).
+        let r = 7000.0;
+        let v = (crate::constants::MU_EARTH_KM3S2 / r).sqrt();
+        let m = mean_elements(
+            &nalgebra::Vector3::new(r, 0.0, 0.0),
+            &nalgebra::Vector3::new(0.0, v, 0.0),
+        )
+        .unwrap();
+        let ends = [t0 + Duration::from_days(1.0), t0 + Duration::from_days(2.0)];
+        let p = history_point(&m, t0 + Duration::from_days(1.5), t0, &ends);
+        assert!((p.elapsed_days - 1.5).abs() < 1e-12);
+        assert_eq!(p.burns_done, 1);
+        // A cut-off at the sample's own epoch counts as done.
+        assert_eq!(history_point(&m, ends[1], t0, &ends).burns_done, 2);
+        assert_eq!(history_point(&m, t0, t0, &ends).burns_done, 0);
+        assert_eq!(p.perigee_alt_km, m.perigee_altitude_km());
+        assert_eq!(p.apogee_alt_km, m.apogee_altitude_km());
+    }
+
+    #[test]
+    fn thrust_samples_sit_at_their_offsets_from_ignition() {
+        let start = epoch("2026-01-01T00:00:00");
+        let v = nalgebra::Vector3::new(0.1, 0.0, 0.0);
+        let out = thrust_samples(start, &[(0.0, v, 1e-4), (2.5, 2.0 * v, 2e-4)]);
+        assert_eq!(out.len(), 2);
+        assert_eq!(out[0].epoch, start);
+        assert_eq!(out[1].epoch, start + Duration::from_seconds(2.5));
+        assert_eq!(out[1].vector, 2.0 * v);
+        assert_eq!(out[1].mass_flow_kg_s, 2e-4);
+    }
 }
