@@ -221,17 +221,8 @@ pub fn run_target_in(
     let plan = cfg.plan(&ctx)?;
     let system = Arc::new(PropulsionSystem::new(prop_cfg)?);
     let dry_mass_kg = problem.dry_mass_kg()?;
-    let end = match plan.goal_epoch {
-        GoalEpoch::At(e) => e,
-        GoalEpoch::BurnEnd => {
-            let fuel = problem.spacecraft.total_mass_kg - dry_mass_kg;
-            let longest_s = time_to_burn(&system, 1e-6, fuel)?;
-            plan.placement.epoch()
-                + Duration::from_seconds(
-                    longest_s + cfg.corrector.max_start_shift_s + COVERAGE_MARGIN_S,
-                )
-        }
-    };
+    let fuel_kg = problem.spacecraft.total_mass_kg - dry_mass_kg;
+    let end = models_end(&plan, cfg, &system, fuel_kg)?;
     let scenario = Scenario::new(problem.clone(), end)?;
     let propagator = scenario.propagator()?;
     let request = TargetRequest {
@@ -249,68 +240,16 @@ pub fn run_target_in(
     let seed = super::seed::impulsive_seed(&bp)?;
     let main = bp.correct(seed.duration_s, 0.0, cfg.corrector.method, None)?;
     let (result, ev) = bp.result(&main, seed, Some(cfg.ephemeris_step_s))?;
-
-    let n_controls = main.x.len();
-    let analyse = request.goals.len() > n_controls;
-    let single = if analyse && cfg.single_goal_solutions {
-        single_goal_solutions(&bp, &main)?
-    } else {
-        Vec::new()
-    };
-    let sensitivity = if analyse {
-        compromise_table(&bp, &main, &cfg.sensitivity_weight_ratios)?
-    } else {
-        Vec::new()
-    };
+    let (single, sensitivity) = compromise(&bp, &main, &request, cfg)?;
 
     let paths = ProductPaths::new(out_dir);
-    if result.duration_s > 0.0 {
-        products::write_thrust_history(&paths.thrust_history, &result.execution)?;
-    }
-    let meta = crate::formats::oem::OemMeta {
-        frame,
-        ..crate::formats::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()))
-    };
-    let (oem_states, _) = crate::frames::convert::states_in_frame(
-        &ev.propagation.samples,
-        &[],
-        frame,
-        Some(scenario.library.earth()),
-    )?;
-    products::write_ephemeris(&paths.ephemeris, &meta, &oem_states)?;
-
-    let final_state = &result.final_state;
-    let osc = GoalElements::of(final_state, ElementKind::Osculating)?;
-    let mean = GoalElements::of(final_state, ElementKind::Mean)?;
-    let measured = GoalElements::measure(bp.propagator, final_state, ElementKind::Measured)?;
-    let chosen = match request.elements {
-        ElementKind::Osculating => &osc,
-        ElementKind::Mean => &mean,
-        ElementKind::Measured => &measured,
-    };
-    let exec = &result.execution;
-    let report = TargetReport {
-        burn: BurnReport {
-            start_utc: format_iso_utc(result.start),
-            end_utc: format_iso_utc(result.start + Duration::from_seconds(result.duration_s)),
-            duration_s: result.duration_s,
-            fuel_kg: exec.fuel_used_kg,
-            delta_v_ms: exec.delta_v_ms,
-            mean_thrust_per_jet_n: exec.mean_thrust_per_jet_n,
-            tank_pressure_start_kpa: result.tank_pressure_start_kpa,
-            tank_pressure_end_kpa: result.tank_pressure_end_kpa,
-        },
-        achieved: AchievedReport {
-            sma_km: chosen.sma_km,
-            ecc: chosen.ecc,
-            elements: request.elements.name(),
-            epoch_utc: format_iso_utc(final_state.epoch),
-            osculating: ElementSet::of(&osc),
-            mean: ElementSet::of(&mean),
-        },
-        final_position_km: final_state.position_km.into(),
-        final_velocity_kms: final_state.velocity_kms.into(),
-        final_mass_kg: final_state.mass_kg,
+    write_operations_products(problem, &scenario, frame, &paths, &result, &ev)?;
+    Ok(TargetReport {
+        burn: burn_report(&result),
+        achieved: achieved_report(&bp, &request, &result.final_state)?,
+        final_position_km: result.final_state.position_km.into(),
+        final_velocity_kms: result.final_state.velocity_kms.into(),
+        final_mass_kg: result.final_state.mass_kg,
         converged: result.converged(),
         status: result.status.clone(),
         message: result.message(),
@@ -331,8 +270,120 @@ pub fn run_target_in(
         ephemeris_file: paths.ephemeris.display().to_string(),
         summary_json_file: paths.summary_json.display().to_string(),
         summary_markdown_file: paths.summary_markdown.display().to_string(),
+    })
+}
+
+/// The epoch the models must cover to: the goal epoch when it is given, else the
+/// placement epoch plus the longest burn the fuel `fuel_kg` allows, the corrector's
+/// largest start shift and [`COVERAGE_MARGIN_S`].
+fn models_end(
+    plan: &crate::schema::target::TargetPlan,
+    cfg: &crate::schema::target::TargetConfig,
+    system: &PropulsionSystem,
+    fuel_kg: f64,
+) -> Result<hifitime::Epoch> {
+    Ok(match plan.goal_epoch {
+        GoalEpoch::At(e) => e,
+        GoalEpoch::BurnEnd => {
+            let longest_s = time_to_burn(system, 1e-6, fuel_kg)?;
+            plan.placement.epoch()
+                + Duration::from_seconds(
+                    longest_s + cfg.corrector.max_start_shift_s + COVERAGE_MARGIN_S,
+                )
+        }
+    })
+}
+
+/// The compromise (module docs) when `request` has more goals than controls: each goal
+/// solved alone (when `single_goal_solutions` asks) and the weight-ratio table; both
+/// empty otherwise.
+fn compromise(
+    bp: &BurnProblem<'_>,
+    main: &CorrectorOutcome,
+    request: &TargetRequest,
+    cfg: &crate::schema::target::TargetConfig,
+) -> Result<(Vec<SingleGoalSolution>, Vec<SensitivityRow>)> {
+    let n_controls = main.x.len();
+    let analyse = request.goals.len() > n_controls;
+    let single = if analyse && cfg.single_goal_solutions {
+        single_goal_solutions(bp, main)?
+    } else {
+        Vec::new()
     };
-    Ok(report)
+    let sensitivity = if analyse {
+        compromise_table(bp, main, &cfg.sensitivity_weight_ratios)?
+    } else {
+        Vec::new()
+    };
+    Ok((single, sensitivity))
+}
+
+/// Write the operations products at `paths`: the thrust history (when the burn has a
+/// duration) and the predicted ephemeris of the evaluation `ev` in `frame`.
+fn write_operations_products(
+    problem: &Problem,
+    scenario: &Scenario,
+    frame: crate::frames::convert::StateFrame,
+    paths: &ProductPaths,
+    result: &super::TargetResult,
+    ev: &super::evaluate::Evaluation,
+) -> Result<()> {
+    if result.duration_s > 0.0 {
+        products::write_thrust_history(&paths.thrust_history, &result.execution)?;
+    }
+    let meta = crate::formats::oem::OemMeta {
+        frame,
+        ..crate::formats::oem::OemMeta::eme2000(problem.spacecraft.object(problem.name.as_deref()))
+    };
+    let (oem_states, _) = crate::frames::convert::states_in_frame(
+        &ev.propagation.samples,
+        &[],
+        frame,
+        Some(scenario.library.earth()),
+    )?;
+    products::write_ephemeris(&paths.ephemeris, &meta, &oem_states)
+}
+
+/// The designed burn as the report gives it: its times, fuel, delta-V, mean thrust
+/// and tank pressures.
+fn burn_report(result: &super::TargetResult) -> BurnReport {
+    let exec = &result.execution;
+    BurnReport {
+        start_utc: format_iso_utc(result.start),
+        end_utc: format_iso_utc(result.start + Duration::from_seconds(result.duration_s)),
+        duration_s: result.duration_s,
+        fuel_kg: exec.fuel_used_kg,
+        delta_v_ms: exec.delta_v_ms,
+        mean_thrust_per_jet_n: exec.mean_thrust_per_jet_n,
+        tank_pressure_start_kpa: result.tank_pressure_start_kpa,
+        tank_pressure_end_kpa: result.tank_pressure_end_kpa,
+    }
+}
+
+/// The orbit reached at `final_state`: the semi-major axis and eccentricity of the
+/// kind `request` targets (a measured orbit with `bp`'s propagator), and the
+/// osculating and mean element sets.
+fn achieved_report(
+    bp: &BurnProblem<'_>,
+    request: &TargetRequest,
+    final_state: &crate::SpacecraftState,
+) -> Result<AchievedReport> {
+    let osc = GoalElements::of(final_state, ElementKind::Osculating)?;
+    let mean = GoalElements::of(final_state, ElementKind::Mean)?;
+    let measured = GoalElements::measure(bp.propagator, final_state, ElementKind::Measured)?;
+    let chosen = match request.elements {
+        ElementKind::Osculating => &osc,
+        ElementKind::Mean => &mean,
+        ElementKind::Measured => &measured,
+    };
+    Ok(AchievedReport {
+        sma_km: chosen.sma_km,
+        ecc: chosen.ecc,
+        elements: request.elements.name(),
+        epoch_utc: format_iso_utc(final_state.epoch),
+        osculating: ElementSet::of(&osc),
+        mean: ElementSet::of(&mean),
+    })
 }
 
 /// Rows of the residual vector that belong to each goal.
