@@ -28,15 +28,7 @@ const MIN_SEED_DELTA_V_MS: f64 = 1e-9;
 /// Solve the impulsive problem and convert it into a finite-burn duration.
 pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
     let req = &problem.request;
-    let epoch = req.placement.epoch();
-    let at_burn = if epoch > problem.coast.epoch {
-        problem
-            .propagator
-            .propagate(&problem.coast, epoch, &[], None)?
-            .final_state
-    } else {
-        problem.coast
-    };
+    let at_burn = state_at_burn(problem)?;
     let fuel_kg = at_burn.mass_kg - problem.dry_mass_kg;
     let reserve = req.settings.fuel_reserve_kg;
     let c_ms = problem.system.performance(fuel_kg)?.exhaust_velocity_m_s();
@@ -48,14 +40,7 @@ pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
         let u = req
             .direction
             .to_eme2000(&at_burn.position_km, &at_burn.velocity_kms)?;
-        // The corrector's finite differences probe just outside [0, dv_tank]; a
-        // small negative impulse is a retrograde kick and costs fuel like its size.
-        let fuel = fuel_for_delta_v_kg(at_burn.mass_kg, dv_ms.abs(), c_ms)?;
-        let kicked = SpacecraftState {
-            velocity_kms: at_burn.velocity_kms + u * (dv_ms * 1e-3),
-            mass_kg: at_burn.mass_kg - fuel,
-            ..at_burn
-        };
+        let kicked = kick(&at_burn, &u, dv_ms, c_ms)?;
         let end = match req.goal_epoch {
             GoalEpoch::BurnEnd => kicked,
             GoalEpoch::At(e) => {
@@ -88,32 +73,81 @@ pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
         s.line_search_halvings,
         None,
     )?;
-    let delta_v_ms = out.x[0];
     let converged = out.termination == corrector::Termination::Converged;
+    Ok(finite_seed(
+        problem,
+        at_burn.mass_kg,
+        out.x[0],
+        converged,
+        d_upper_s,
+        fuel_kg - reserve,
+    ))
+}
+
+/// The state at the burn epoch: the coast state propagated there when the epoch is
+/// later, else the coast state itself.
+fn state_at_burn(problem: &BurnProblem<'_>) -> Result<SpacecraftState> {
+    let epoch = problem.request.placement.epoch();
+    Ok(if epoch > problem.coast.epoch {
+        problem
+            .propagator
+            .propagate(&problem.coast, epoch, &[], None)?
+            .final_state
+    } else {
+        problem.coast
+    })
+}
+
+/// `state` after an impulse of `dv_ms` along the unit vector `u`: the velocity
+/// changes by `dV u` and the mass by the rocket equation at exhaust velocity `c_ms`.
+fn kick(
+    state: &SpacecraftState,
+    u: &nalgebra::Vector3<f64>,
+    dv_ms: f64,
+    c_ms: f64,
+) -> Result<SpacecraftState> {
+    // The corrector's finite differences probe just outside [0, dv_tank]; a
+    // small negative impulse is a retrograde kick and costs fuel like its size.
+    let fuel = fuel_for_delta_v_kg(state.mass_kg, dv_ms.abs(), c_ms)?;
+    Ok(SpacecraftState {
+        velocity_kms: state.velocity_kms + u * (dv_ms * 1e-3),
+        mass_kg: state.mass_kg - fuel,
+        ..*state
+    })
+}
+
+/// The seed from the solved impulse `delta_v_ms` at mass `mass_kg`: the blow-down
+/// burn with that delta-V, at most `d_upper_s` long; the longest burn (with
+/// `usable_fuel_kg`) when the tank cannot give it; no burn below
+/// [`MIN_SEED_DELTA_V_MS`].
+fn finite_seed(
+    problem: &BurnProblem<'_>,
+    mass_kg: f64,
+    delta_v_ms: f64,
+    converged: bool,
+    d_upper_s: f64,
+    usable_fuel_kg: f64,
+) -> ImpulsiveSeed {
     if delta_v_ms < MIN_SEED_DELTA_V_MS {
-        return Ok(ImpulsiveSeed {
+        return ImpulsiveSeed {
             delta_v_ms,
             duration_s: 0.0,
             fuel_kg: 0.0,
             converged,
-        });
+        };
     }
-    let (duration_s, fuel) = match burn_for_delta_v(
-        &problem.system,
-        at_burn.mass_kg,
-        problem.dry_mass_kg,
-        delta_v_ms,
-    ) {
-        Ok(b) => (b.duration_s.min(d_upper_s), b.fuel_used_kg),
-        // More delta-V than the blow-down tank gives: start from the longest burn.
-        Err(_) => (d_upper_s, fuel_kg - reserve),
-    };
-    Ok(ImpulsiveSeed {
+    let (duration_s, fuel) =
+        match burn_for_delta_v(&problem.system, mass_kg, problem.dry_mass_kg, delta_v_ms) {
+            Ok(b) => (b.duration_s.min(d_upper_s), b.fuel_used_kg),
+            // More delta-V than the blow-down tank gives: start from the longest burn.
+            Err(_) => (d_upper_s, usable_fuel_kg),
+        };
+    ImpulsiveSeed {
         delta_v_ms,
         duration_s,
         fuel_kg: fuel,
         converged,
-    })
+    }
 }
 
 /// First guess of the size of a tangential impulse, m/s (module docs). Its sign is
@@ -134,4 +168,32 @@ fn gauss_guess_ms(state: &SpacecraftState, goal: &Goal) -> f64 {
         Goal::ApogeeAltKm(t) => (t - k.apogee_altitude_km()) * v / (4.0 * a),
     };
     (dv_kms * 1e3).abs()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn a_kick_moves_the_velocity_along_u_and_spends_fuel_by_the_rocket_equation() {
+        let state = SpacecraftState {
+            epoch: hifitime::Epoch::from_gregorian_utc_at_midnight(2026, 1, 1),
+            position_km: Vector3::new(7000.0, 0.0, 0.0),
+            velocity_kms: Vector3::new(0.0, 7.5, 0.0),
+            mass_kg: 100.0,
+        };
+        let u = Vector3::new(0.0, 1.0, 0.0);
+        let c = 2000.0;
+        let k = kick(&state, &u, 10.0, c).unwrap();
+        assert!((k.velocity_kms.y - 7.51).abs() < 1e-12);
+        assert_eq!(k.position_km, state.position_km);
+        assert_eq!(k.epoch, state.epoch);
+        // m1 = m0 exp(-dV / c).
+        assert!((k.mass_kg - 100.0 * (-10.0f64 / c).exp()).abs() < 1e-12);
+        // A retrograde kick costs fuel like its size.
+        let back = kick(&state, &u, -10.0, c).unwrap();
+        assert!((back.velocity_kms.y - 7.49).abs() < 1e-12);
+        assert!((back.mass_kg - k.mass_kg).abs() < 1e-12);
+    }
 }
