@@ -157,12 +157,7 @@ where
         if method == CorrectorMethod::Broyden {
             broyden_update(&mut jac, &dx, &r, &r_new);
         }
-        iterations.push(TargetIteration {
-            controls: x_new.clone(),
-            residuals: r_new.iter().zip(weights).map(|(ri, wi)| ri * wi).collect(),
-            cost: c_new,
-            step: dx.clone(),
-        });
+        iterations.push(history_entry(&x_new, &r_new, c_new, &dx, weights));
         x = x_new;
         r = r_new;
         cost = c_new;
@@ -171,6 +166,51 @@ where
             break;
         }
     }
+    let at = Start {
+        x,
+        r,
+        cost,
+        jac,
+        evaluations,
+    };
+    finish(at, termination, active, iterations, weights, controls)
+}
+
+/// One iteration's history entry: the accepted controls `x_new`, their weighted
+/// residuals (raw `r_new` times `weights`), the cost `c_new` and the step `dx` taken.
+fn history_entry(
+    x_new: &[f64],
+    r_new: &[f64],
+    c_new: f64,
+    dx: &[f64],
+    weights: &[f64],
+) -> TargetIteration {
+    TargetIteration {
+        controls: x_new.to_vec(),
+        residuals: r_new.iter().zip(weights).map(|(ri, wi)| ri * wi).collect(),
+        cost: c_new,
+        step: dx.to_vec(),
+    }
+}
+
+/// The outcome at the final point `at`: the bounds that hold it are recomputed at
+/// the final Jacobian estimate when the corrector converged, else `active` as the
+/// last step left them.
+fn finish(
+    at: Start,
+    termination: Termination,
+    mut active: Vec<Option<ActiveBound>>,
+    iterations: Vec<TargetIteration>,
+    weights: &[f64],
+    controls: &[Control],
+) -> Result<CorrectorOutcome> {
+    let Start {
+        x,
+        r,
+        cost,
+        jac,
+        evaluations,
+    } = at;
     // Bounds that hold the final point (recomputed at the final Jacobian estimate).
     if termination == Termination::Converged {
         active = gauss_newton_step(&jac, &r, weights, controls, &x)?.1;
@@ -436,6 +476,15 @@ mod tests {
             fd_step: 1e-6,
             tolerance: 1e-10,
         }
+    }
+
+    #[test]
+    fn history_entry_weights_the_residuals() {
+        let e = history_entry(&[2.0, 3.0], &[0.5, -4.0], 7.0, &[0.25, -1.0], &[10.0, 0.5]);
+        assert_eq!(e.controls, vec![2.0, 3.0]);
+        assert_eq!(e.residuals, vec![5.0, -2.0]);
+        assert_eq!(e.cost, 7.0);
+        assert_eq!(e.step, vec![0.25, -1.0]);
     }
 
     #[test]
