@@ -68,8 +68,8 @@ use crate::schema::campaign::{
 
 use crate::schema::campaign::{ApsisDefinition, BandConfig};
 
-/// These helpers are shared with the end of life and the Monte Carlo, so they live
-/// on lower floors ([`crate::layers`]); re-exported at their old paths.
+// These helpers are shared with the end of life and the Monte Carlo, so they live
+// on lower floors ([`crate::layers`]); used here from their homes.
 use crate::apsides::{impulsive_estimate, orbit_summary};
 use crate::schema::problem::propulsion_config;
 use crate::targeter::goals_met;
@@ -81,6 +81,18 @@ pub const GOAL_CHECK_KM: f64 = 0.5;
 /// How close (km) a goal may come to the altitude of the apsis the burn is fired
 /// at before the goal is given to the targeter as a semi-major axis.
 pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
+
+/// Whether a burn fired at altitude `h_burn_km` (the apsis opposite the `controlled`
+/// one) toward the `controlled` altitude `goal_km` is at the circularisation kink of
+/// [`targeter_goal`], where the goal is held as a semi-major axis.
+pub fn circularising(controlled: Apsis, goal_km: f64, h_burn_km: f64) -> bool {
+    match controlled {
+        // The perigee cannot exceed the burn point (apogee) altitude.
+        Apsis::Perigee => goal_km > h_burn_km - CIRCULARISATION_BAND_KM,
+        // The apogee cannot drop below the burn point (perigee) altitude.
+        Apsis::Apogee => goal_km < h_burn_km + CIRCULARISATION_BAND_KM,
+    }
+}
 
 /// The goal handed to the targeter for a burn that controls `controlled` to
 /// `goal_km`, fired at the opposite apsis of the pre-burn mean orbit `pre`.
@@ -97,18 +109,6 @@ pub const CIRCULARISATION_BAND_KM: f64 = 2.0;
 /// 10-15 deg), so the campaign re-aims `a*` from the burn point's altitude after
 /// the burn ([`reaim_circularisation`]). The tolerance on `a` is half the altitude
 /// tolerance because `a` moves half as fast.
-/// Whether a burn fired at altitude `h_burn_km` (the apsis opposite the `controlled`
-/// one) toward the `controlled` altitude `goal_km` is at the circularisation kink of
-/// [`targeter_goal`], where the goal is held as a semi-major axis.
-pub fn circularising(controlled: Apsis, goal_km: f64, h_burn_km: f64) -> bool {
-    match controlled {
-        // The perigee cannot exceed the burn point (apogee) altitude.
-        Apsis::Perigee => goal_km > h_burn_km - CIRCULARISATION_BAND_KM,
-        // The apogee cannot drop below the burn point (perigee) altitude.
-        Apsis::Apogee => goal_km < h_burn_km + CIRCULARISATION_BAND_KM,
-    }
-}
-
 pub fn targeter_goal(
     controlled: Apsis,
     goal_km: f64,
