@@ -5,7 +5,7 @@
 //! outside the timing, as a study does.
 //!
 //! `montecarlo_whole_flow_24_trials` times the whole `apsis montecarlo` flow as the
-//! command runs it (`run_montecarlo`): nominal design and its 18 sensitivity
+//! command runs it (`run_montecarlo`, then `write_products`): nominal design and its 18 sensitivity
 //! propagations, the nominal trial, 24 trials (the fewest the regression shares
 //! accept), regression shares, summaries and plots, into a temporary folder. The
 //! 1200-trial command itself is timed from outside, start-up included, with
@@ -27,6 +27,7 @@ use apsis::mc::campaign_mc::CampaignStudy;
 use apsis::mc::flow::{montecarlo_settings, run_montecarlo, McOverrides};
 use apsis::mc::single_burn::SingleBurnStudy;
 use apsis::mc::{McModel, Shard};
+use apsis::report::montecarlo::write_products;
 use apsis::schema::montecarlo::McSettings;
 use apsis::schema::montecarlo_campaign::CampaignMcSettings;
 use apsis::schema::problem::Problem;
@@ -64,7 +65,8 @@ fn bench_montecarlo(c: &mut Criterion) {
                 quiet: true,
                 ..McOverrides::default()
             };
-            run_montecarlo(&problem, dir.path(), &overrides).expect("whole flow")
+            write_products(run_montecarlo(&problem, dir.path(), &overrides).expect("whole flow"))
+                .expect("products written")
         })
     });
     let table2 = Problem::from_file(&root.join("problems/fermi-2022-table2-mc.toml"))

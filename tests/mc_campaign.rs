@@ -15,6 +15,7 @@ use apsis::mc::campaign_mc::{fly_plan, run_campaign_montecarlo, CampaignStudy, Q
 use apsis::mc::campaign_plan::BurnLength;
 use apsis::mc::flow::McOverrides;
 use apsis::optimize::flight_plan::{flight_plan, read_plan};
+use apsis::report::montecarlo_campaign::write_products;
 use apsis::schema::montecarlo_campaign::CampaignMcSettings;
 use apsis::schema::problem::Problem;
 
@@ -173,8 +174,9 @@ fn campaign_study_1000_trials() {
         trials: Some(1000),
         ..McOverrides::default()
     };
-    let r =
-        run_campaign_montecarlo(&problem(), &dir.path().join("campaign-mc"), &thousand).unwrap();
+    let out = dir.path().join("campaign-mc");
+    let (mut r, trials) = run_campaign_montecarlo(&problem(), &out, &thousand).unwrap();
+    write_products(&mut r, &trials, &out).unwrap();
     eprintln!(
         "reserve holds in {:.3} ({}/{}), margin {:.3} +- {:.3} kg, {:.2} s CPU per trial",
         r.reserve_probability.estimate,
@@ -208,7 +210,9 @@ fn campaign_study_1000_trials() {
             trials: Some(100),
             ..McOverrides::default()
         };
-        let r = run_campaign_montecarlo(&p, &dir.path().join(name), &variant).unwrap();
+        let out = dir.path().join(name);
+        let (mut r, trials) = run_campaign_montecarlo(&p, &out, &variant).unwrap();
+        write_products(&mut r, &trials, &out).unwrap();
         eprintln!(
             "{name}: reserve {:.3}, final apogee sigma {:.3} km, k_hat error sigma {:.4}",
             r.reserve_probability.estimate, r.final_apogee_alt_km.std, r.thrust_estimate_error.std

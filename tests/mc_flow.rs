@@ -18,6 +18,7 @@ use apsis::mc::results::ResultsTable;
 use apsis::mc::single_burn::SingleBurnStudy;
 use apsis::mc::{McModel, Shard};
 use apsis::propulsion::thruster::PropulsionSystem;
+use apsis::report::montecarlo::write_products;
 use apsis::schema::montecarlo::McSettings;
 use apsis::schema::montecarlo_flow::FlowSettings;
 use apsis::schema::montecarlo_flow::RetargetMethod;
@@ -92,7 +93,10 @@ fn two_shards_merged_equal_one_unsharded_run() {
             shard,
             quiet: true,
         };
-        (run_montecarlo(&p, &out, &o).unwrap(), out)
+        (
+            write_products(run_montecarlo(&p, &out, &o).unwrap()).unwrap(),
+            out,
+        )
     };
     let (whole, whole_dir) = run(None, "whole");
     let (_, d1) = run(Some(Shard::new(1, 2).unwrap()), "s1");
@@ -101,7 +105,9 @@ fn two_shards_merged_equal_one_unsharded_run() {
         d2.join("trials-shard-2-of-2.csv"),
         d1.join("trials-shard-1-of-2.csv"),
     ];
-    let merged = run_montecarlo_merge(&shards, &dir.path().join("merged"), None).unwrap();
+    let merged =
+        write_products(run_montecarlo_merge(&shards, &dir.path().join("merged"), None).unwrap())
+            .unwrap();
     let a = std::fs::read(whole_dir.join("trials.csv")).unwrap();
     let b = std::fs::read(&merged.per_trial_csv).unwrap();
     assert_eq!(a, b);
@@ -131,7 +137,10 @@ fn two_shards_merged_equal_one_unsharded_run() {
     // item 11): the problem's name, the nominal burn and the variance shares, from a
     // second code path (a fresh nominal design, the regression on the merged table).
     assert!(merged.problem.is_none() && merged.nominal.is_none());
-    let full = run_montecarlo_merge(&shards, &dir.path().join("merged-full"), Some(&p)).unwrap();
+    let full = write_products(
+        run_montecarlo_merge(&shards, &dir.path().join("merged-full"), Some(&p)).unwrap(),
+    )
+    .unwrap();
     assert_eq!(full.problem, whole.problem);
     assert!(full.problem.is_some());
     let (a, b) = (
@@ -465,7 +474,9 @@ fn sma_share(r: &apsis::mc::report::McReport, source: &str) -> f64 {
 #[ignore = "about 2 x 1 min of CPU on two cores"]
 fn full_study_1200_trials() {
     let dir = tempfile::tempdir().unwrap();
-    let r = run_montecarlo(&problem(), dir.path(), &McOverrides::default()).unwrap();
+    let r =
+        write_products(run_montecarlo(&problem(), dir.path(), &McOverrides::default()).unwrap())
+            .unwrap();
     assert_eq!(r.trials, 1200);
     // The cut-off covariance of the dispersion OEM estimates the input covariance: a
     // sample variance of n normal draws has relative sd sqrt(2 / (n - 1)), 4.1 % at
@@ -498,7 +509,10 @@ fn full_study_1200_trials() {
         .and_then(|t| t.as_table_mut())
         .unwrap()
         .insert("kicks".into(), toml::Value::String("equation-4".into()));
-    let v = run_montecarlo(&p, &dir.path().join("equation-4"), &McOverrides::default()).unwrap();
+    let v = write_products(
+        run_montecarlo(&p, &dir.path().join("equation-4"), &McOverrides::default()).unwrap(),
+    )
+    .unwrap();
     let stochastic = sma_share(&v, "stochastic_acceleration");
     eprintln!(
         "equation 4 literal: SMA sigma {:.3} km, ecc sigma {:.6}, stochastic share {stochastic:.3}",

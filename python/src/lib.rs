@@ -869,7 +869,9 @@ fn montecarlo(
                 },
             });
         }
-        let report = apsis::mc::flow::run_montecarlo(&p, &job.out, &overrides)?;
+        let report = apsis::report::montecarlo::write_products(apsis::mc::flow::run_montecarlo(
+            &p, &job.out, &overrides,
+        )?)?;
         let csv = match shard {
             Some(s) if s != apsis::mc::Shard::WHOLE => {
                 format!("trials-shard-{}-of-{}.csv", s.index, s.count)
@@ -896,7 +898,9 @@ fn montecarlo_merge(
 ) -> PyResult<Py<PyAny>> {
     let p = problem.map(|p| load_rs(p, None)).transpose()?;
     run_command(py, output, None, false, move |job| {
-        let report = apsis::mc::flow::run_montecarlo_merge(&files, &job.out, p.as_ref())?;
+        let report = apsis::report::montecarlo::write_products(
+            apsis::mc::flow::run_montecarlo_merge(&files, &job.out, p.as_ref())?,
+        )?;
         Ok(Outcome {
             json: apsis::commands::report_json(&report)?,
             arrays: read_trials(&job.out.join("trials.csv"))?,

@@ -20,8 +20,7 @@ use serde::Serialize;
 use crate::files::atomic::write_atomic_str;
 use crate::mc::campaign_mc::CampaignTrial;
 use crate::mc::campaign_mc::{
-    campaign_of, campaign_settings, run_plan_montecarlo, run_plan_montecarlo_trials,
-    CampaignMcReport, PlanSummary,
+    campaign_of, campaign_settings, run_plan_montecarlo, CampaignMcReport, PlanSummary,
 };
 use crate::mc::campaign_plan::FlightPlan;
 use crate::mc::flow::McOverrides;
@@ -147,7 +146,8 @@ pub fn run(
     plans.extend(written);
     if plans.len() == 1 {
         let plan = plans.remove(0);
-        let r = run_plan_montecarlo(problem, plan, &settings, out, overrides.quiet)?;
+        let (mut r, trials) = run_plan_montecarlo(problem, plan, &settings, out, overrides.quiet)?;
+        crate::report::montecarlo_campaign::write_products(&mut r, &trials, out)?;
         return Ok(CampaignMcOutcome::One(Box::new(r)));
     }
     let mut rows = Vec::new();
@@ -160,8 +160,8 @@ pub fn run(
             .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
             .collect();
         let dir = out.join(format!("{}-{}", k + 1, slug.trim_matches('-')));
-        let (r, trials) =
-            run_plan_montecarlo_trials(problem, plan, &settings, &dir, overrides.quiet)?;
+        let (mut r, trials) = run_plan_montecarlo(problem, plan, &settings, &dir, overrides.quiet)?;
+        crate::report::montecarlo_campaign::write_products(&mut r, &trials, &dir)?;
         curves.push(margin_cdf(&r.plan.label, &trials));
         rows.push(r.plan);
         folders.push(dir.display().to_string());

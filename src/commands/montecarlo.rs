@@ -1,5 +1,6 @@
 //! `apsis montecarlo`: the single-burn Monte Carlo of paper section 3
-//! ([`crate::mc::flow::run_montecarlo`], optionally one shard of it), or with
+//! ([`crate::mc::flow::run_montecarlo`], optionally one shard of it, its products
+//! written by [`crate::report::montecarlo::write_products`]), or with
 //! `--campaign` the campaign Monte Carlo of one or several plans
 //! ([`super::campaign_mc`]).
 
@@ -62,8 +63,9 @@ pub fn run(common: &Common, file: &Path, options: &Options) -> Result<Outcome> {
     }
     identity::claim(&out, &problem.source_path, common.force)?;
     let before = PlotSnapshot::of(&out);
-    let report = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
-    let md = crate::mc::report::markdown(&report, &[]);
+    let run = crate::mc::flow::run_montecarlo(&problem, &out, &overrides)?;
+    let report = crate::report::montecarlo::write_products(run)?;
+    let md = crate::report::montecarlo::markdown(&report, &[]);
     let review = RunReport::of(&problem, "montecarlo", &summary::montecarlo(&report));
     review.write(&md, &out, &before)?;
     let trials_csv = match shard {

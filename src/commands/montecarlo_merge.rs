@@ -27,8 +27,9 @@ pub fn run(common: &Common, files: &[PathBuf], problem: Option<&Path>) -> Result
         identity::claim(&out, &p.source_path, common.force)?;
     }
     let before = PlotSnapshot::of(&out);
-    let report = crate::mc::flow::run_montecarlo_merge(files, &out, problem.as_ref())?;
-    let md = crate::mc::report::markdown(&report, &[]);
+    let run = crate::mc::flow::run_montecarlo_merge(files, &out, problem.as_ref())?;
+    let report = crate::report::montecarlo::write_products(run)?;
+    let md = crate::report::montecarlo::markdown(&report, &[]);
     let review = match &problem {
         Some(p) => RunReport::of(p, "montecarlo-merge", &summary::montecarlo(&report)),
         None => RunReport {

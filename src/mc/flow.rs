@@ -11,9 +11,11 @@
 //!    drawn inputs ([`super::shares`]), and, only with `source_shares = true`, also
 //!    runs one study per error source with only that source on (common random
 //!    numbers, so each source's draws are those of the full study);
-//! 4. writes the per-trial CSV, the summary JSON and Markdown and the SVG plots
-//!    under `out_dir`, and the phases' wall times with their propagation and
-//!    force-evaluation counts to `out_dir/run.log` (the one file with timings).
+//! 4. writes the per-trial CSV under `out_dir`, and the phases' wall times with their
+//!    propagation and force-evaluation counts to `out_dir/run.log` (the one file with
+//!    timings), and returns the summary with what its products are rendered from
+//!    ([`McRun`]): the commands write the summary JSON and Markdown and the SVG plots
+//!    ([`crate::report::montecarlo::write_products`]).
 //!
 //! 5. writes `dispersion.oem`: the nominal state at the data cut-off and at the goal
 //!    epoch, each with the trials' sample covariance there ([`write_dispersion_oem`]).
@@ -28,8 +30,8 @@ use std::time::Instant;
 use super::plan::McModel;
 use super::plan::TrialPlan;
 use super::report::{
-    self, McReport, NominalReport, RegressionShareReport, ReportPaths, SourceShare, TableStats,
-    TimingReport, PAPER,
+    self, McReport, McRun, NominalReport, RegressionShareReport, ReportPaths, SourceShare,
+    TableStats, TimingReport, PAPER,
 };
 use super::results::{ResultsTable, Shard};
 use super::shares::{regression_shares, regression_shares_vector, SourceRegressors};
@@ -104,13 +106,11 @@ pub fn montecarlo_settings(problem: &Problem) -> Result<(McSettings, FlowSetting
 /// [`crate::layers`]).
 use crate::schema::montecarlo::parse_montecarlo_table;
 
-/// Run the single-burn Monte Carlo of `problem` and write its products under
-/// `out_dir` (module docs).
-pub fn run_montecarlo(
-    problem: &Problem,
-    out_dir: &Path,
-    overrides: &McOverrides,
-) -> Result<McReport> {
+/// Run the single-burn Monte Carlo of `problem`, writing its trials (and
+/// `dispersion.oem`, `run.log`) under `out_dir`; the summaries and plots are written
+/// from the returned [`McRun`] by [`crate::report::montecarlo::write_products`]
+/// (module docs).
+pub fn run_montecarlo(problem: &Problem, out_dir: &Path, overrides: &McOverrides) -> Result<McRun> {
     let (mut settings, flow) = montecarlo_settings(problem)?;
     if let Some(n) = overrides.trials {
         settings.trials = n;
@@ -178,8 +178,8 @@ pub fn run_montecarlo(
     let paper = is_paper_case(problem).then_some(PAPER);
     let notes = study_notes(&settings, &study, &table, paper.is_some())?;
     let r = finish(
-        &table,
-        &paths,
+        table,
+        paths,
         problem.name.clone(),
         paper,
         &settings.sample_size,
@@ -188,8 +188,8 @@ pub fn run_montecarlo(
         Some(timing),
         regression,
         shares,
-        &plot_targets(&study),
-        &notes,
+        plot_targets(&study),
+        notes,
     )?;
     report::append_run_log(
         out_dir,
@@ -327,7 +327,9 @@ fn plot_targets(study: &SingleBurnStudy) -> report::PlotTargets {
     t
 }
 
-/// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study.
+/// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study
+/// (its summaries and plots written from the returned [`McRun`] by
+/// [`crate::report::montecarlo::write_products`]).
 /// With the study's `problem` the summary is that of an unsharded run: its name, the
 /// nominal burn (designed again: deterministic) and the variance shares by regression
 /// on the merged trials' drawn inputs; the problem is first checked to be the
@@ -338,7 +340,7 @@ pub fn run_montecarlo_merge(
     inputs: &[PathBuf],
     out_dir: &Path,
     problem: Option<&Problem>,
-) -> Result<McReport> {
+) -> Result<McRun> {
     if inputs.is_empty() {
         return Err(ApsisError::invalid(
             "montecarlo-merge",
@@ -361,8 +363,8 @@ pub fn run_montecarlo_merge(
             ..SampleSizeSettings::default()
         };
         return finish(
-            &table,
-            &paths,
+            table,
+            paths,
             None,
             None,
             &rule,
@@ -371,8 +373,8 @@ pub fn run_montecarlo_merge(
             None,
             None,
             None,
-            &report::PlotTargets::default(),
-            &[],
+            report::PlotTargets::default(),
+            Vec::new(),
         );
     };
     let (mut settings, flow) = montecarlo_settings(problem)?;
@@ -404,8 +406,8 @@ pub fn run_montecarlo_merge(
     let paper = is_paper_case(problem).then_some(PAPER);
     let notes = study_notes(&settings, &study, &table, paper.is_some())?;
     finish(
-        &table,
-        &paths,
+        table,
+        paths,
         problem.name.clone(),
         paper,
         &settings.sample_size,
@@ -414,15 +416,15 @@ pub fn run_montecarlo_merge(
         None,
         regression,
         None,
-        &plot_targets(&study),
-        &notes,
+        plot_targets(&study),
+        notes,
     )
 }
 
 #[allow(clippy::too_many_arguments)]
 fn finish(
-    table: &ResultsTable,
-    paths: &ReportPaths,
+    table: ResultsTable,
+    paths: ReportPaths,
     problem: Option<String>,
     paper: Option<report::PaperFigures>,
     rule: &SampleSizeSettings,
@@ -431,12 +433,11 @@ fn finish(
     timing: Option<TimingReport>,
     regression_shares: Option<RegressionShareReport>,
     shares: Option<Vec<SourceShare>>,
-    targets: &report::PlotTargets,
-    notes: &[String],
-) -> Result<McReport> {
-    let stats = report::table_stats(table)?;
-    let sample_size = report::sample_size(table, &stats, rule, pilot_trials)?;
-    let plots = report::write_plots(table, paths, targets)?;
+    targets: report::PlotTargets,
+    notes: Vec<String>,
+) -> Result<McRun> {
+    let stats = report::table_stats(&table)?;
+    let sample_size = report::sample_size(&table, &stats, rule, pilot_trials)?;
     let h = &table.header;
     let ric = &stats.ric;
     let status = match &nominal {
@@ -477,10 +478,15 @@ fn finish(
         per_trial_csv: paths.csv().display().to_string(),
         summary_json: paths.json.display().to_string(),
         summary_markdown: paths.markdown.display().to_string(),
-        plots: plots.iter().map(|p| p.display().to_string()).collect(),
+        plots: Vec::new(),
     };
-    report::write_summaries(&r, notes)?;
-    Ok(r)
+    Ok(McRun {
+        report: r,
+        table,
+        paths,
+        targets,
+        notes,
+    })
 }
 
 fn nominal_report(study: &SingleBurnStudy) -> Result<NominalReport> {

@@ -12,8 +12,8 @@
 //!    1 deg 1-sigma with uniform azimuth ([`maneuver`]);
 //! 4. the post-burn arc receives random-walk kicks every 12 h (equations 3-4,
 //!    [`stochastic`]);
-//! 5. the final states are summarised ([`stats`]), written per trial ([`results`])
-//!    and plotted ([`plot`]).
+//! 5. the final states are summarised ([`stats`]) and written per trial ([`results`]);
+//!    the report layer plots them ([`crate::report::montecarlo_plot`]).
 //!
 //! Every random input of a trial is drawn up front into a [`plan::TrialPlan`] from
 //! ChaCha20 streams keyed by (study seed, error source) and selected by the trial
@@ -54,7 +54,6 @@ pub mod driver;
 pub mod flow;
 pub mod maneuver;
 pub mod plan;
-pub mod plot;
 pub mod report;
 pub mod results;
 pub mod rng;

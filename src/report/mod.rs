@@ -5,5 +5,8 @@
 
 pub mod campaign;
 pub mod document;
+pub mod montecarlo;
+pub mod montecarlo_campaign;
+pub mod montecarlo_plot;
 pub mod plot;
 pub mod target;

@@ -7,7 +7,7 @@
 //! counts on integer ticks, a histogram's legend in head room above the tallest bar
 //! and on the side away from it, fonts sized for the scaled-down RIC figure, RIC
 //! velocities in m/s, and tick labels with the decimals their axis needs (never
-//! `-0.0`, [`crate::report::plot::tick_label`]).
+//! `-0.0`, [`super::plot::tick_label`]).
 
 use std::ops::Range;
 use std::path::Path;
@@ -15,9 +15,9 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::stats::{summarize, RicOffset};
+use super::plot::tick_label;
 use crate::files::atomic::write_atomic_str;
-use crate::report::plot::tick_label;
+use crate::mc::stats::{summarize, RicOffset};
 use crate::{ApsisError, Result};
 
 /// Size of a single plot, pixels.
@@ -140,7 +140,7 @@ pub fn histogram_svg(
                 )
             }))
             .map_err(|e| plot_err(path, e))?;
-        let std = super::stats::std_dev(values).unwrap_or(0.0);
+        let std = crate::mc::stats::std_dev(values).unwrap_or(0.0);
         chart
             .draw_series(DashedLineSeries::new(
                 [(mean, 0.0), (mean, y_max)],
