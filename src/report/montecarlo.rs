@@ -221,7 +221,19 @@ fn beside_the_paper(s: &mut String, r: &McReport, p: &PaperFigures) {
     );
 }
 
+/// The sections after the comparison with the paper: percentiles, RIC offsets,
+/// sample size, variance shares, notes and files.
 fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
+    percentiles(&mut s, r);
+    ric_offsets(&mut s, r);
+    sample_size(&mut s, r);
+    variance_shares(&mut s, r);
+    notes_and_files(&mut s, r, notes);
+    s
+}
+
+/// The outcomes' mean, spread and percentiles (the burn's when there is one).
+fn percentiles(s: &mut String, r: &McReport) {
     let _ = writeln!(s, "## Percentiles\n");
     let _ = writeln!(s, "| outcome | mean | std | min | p05 | p50 | p95 | max |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
@@ -239,18 +251,22 @@ fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
             p = prec
         );
     };
-    row(&mut s, "osculating SMA (km)", &r.sma_km, 3);
-    row(&mut s, "osculating ecc", &r.ecc, 6);
-    row(&mut s, "mean SMA (km)", &r.mean_elements.sma_km, 3);
-    row(&mut s, "mean ecc", &r.mean_elements.ecc, 6);
-    row(&mut s, "radius (km)", &r.radius_km, 3);
+    row(s, "osculating SMA (km)", &r.sma_km, 3);
+    row(s, "osculating ecc", &r.ecc, 6);
+    row(s, "mean SMA (km)", &r.mean_elements.sma_km, 3);
+    row(s, "mean ecc", &r.mean_elements.ecc, 6);
+    row(s, "radius (km)", &r.radius_km, 3);
     if let Some(b) = &r.burn {
-        row(&mut s, "planned delta-V (m/s)", &b.planned_dv_ms, 4);
-        row(&mut s, "executed delta-V (m/s)", &b.executed_dv_ms, 4);
-        row(&mut s, "duration (s)", &b.duration_s, 3);
-        row(&mut s, "fuel (kg)", &b.fuel_kg, 4);
+        row(s, "planned delta-V (m/s)", &b.planned_dv_ms, 4);
+        row(s, "executed delta-V (m/s)", &b.executed_dv_ms, 4);
+        row(s, "duration (s)", &b.duration_s, 3);
+        row(s, "fuel (kg)", &b.fuel_kg, 4);
     }
     let _ = writeln!(s);
+}
+
+/// The RIC offsets from the nominal trial: 1-sigma and mean, position and velocity.
+fn ric_offsets(s: &mut String, r: &McReport) {
     let _ = writeln!(
         s,
         "## RIC offsets from the nominal trial at the target epoch\n"
@@ -279,6 +295,10 @@ fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
         "| velocity mean (km/s) | {} |\n",
         v3(&r.ric_velocity_kms_mean, 7)
     );
+}
+
+/// The trials the sample-size rule asks for, from the pilot and the whole study.
+fn sample_size(s: &mut String, r: &McReport) {
     let n = &r.sample_size;
     let _ = writeln!(s, "## Sample size, n = (z sigma / E)^2\n");
     let _ = writeln!(
@@ -301,6 +321,10 @@ fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
         n.sma_sigma_km,
         n.sma_required_trials
     );
+}
+
+/// The variance shares by regression and, when run, one source at a time.
+fn variance_shares(s: &mut String, r: &McReport) {
     if let Some(g) = &r.regression_shares {
         let _ = writeln!(
             s,
@@ -320,7 +344,7 @@ fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
             g.r_squared_position,
             g.r_squared_velocity
         );
-        share_table(&mut s, &g.sources);
+        share_table(s, &g.sources);
     }
     if let Some(shares) = &r.shares {
         let _ = writeln!(s, "## One source at a time\n");
@@ -330,8 +354,12 @@ fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
              source's draws are those of the full study). Shares are fractions of the summed \
              one-source variances; rows without a share are diagnostics outside the sum.\n"
         );
-        share_table(&mut s, shares);
+        share_table(s, shares);
     }
+}
+
+/// The study's notes and the files it wrote.
+fn notes_and_files(s: &mut String, r: &McReport, notes: &[String]) {
     if !notes.is_empty() {
         let _ = writeln!(s, "## Notes\n");
         for n in notes {
@@ -344,7 +372,6 @@ fn rest_of_markdown(mut s: String, r: &McReport, notes: &[String]) -> String {
     for p in &r.plots {
         let _ = writeln!(s, "- plot: `{p}`");
     }
-    s
 }
 
 fn share_table(s: &mut String, rows: &[SourceShare]) {

@@ -115,9 +115,22 @@ fn share_table(s: &mut String, sh: &CampaignShares) {
     );
 }
 
-/// The Markdown summary.
+/// The Markdown summary, section by section.
 pub fn markdown(r: &CampaignMcReport) -> String {
     let mut s = String::new();
+    header(&mut s, r);
+    probabilities(&mut s, r);
+    outcome_table(&mut s, r);
+    if let Some(sh) = &r.regression_shares {
+        share_table(&mut s, sh);
+    }
+    burn_table(&mut s, r);
+    files(&mut s, r);
+    s
+}
+
+/// The title, the plan flown and the error models of the study.
+fn header(s: &mut String, r: &CampaignMcReport) {
     let st = &r.settings;
     let _ = writeln!(
         s,
@@ -150,6 +163,12 @@ pub fn markdown(r: &CampaignMcReport) -> String {
         st.calibration.burns,
         st.calibration.delta_v_noise_ms
     );
+}
+
+/// The reserve and final-orbit probabilities with their intervals, the margin
+/// quantiles and the thrust estimate's error.
+fn probabilities(s: &mut String, r: &CampaignMcReport) {
+    let st = &r.settings;
     let p = &r.reserve_probability;
     let _ = writeln!(
         s,
@@ -202,6 +221,10 @@ pub fn markdown(r: &CampaignMcReport) -> String {
         r.thrust_estimate_error.mean,
         r.thrust_estimate_error.std
     );
+}
+
+/// The final outcomes against the nominal trial: mean, spread and quantiles.
+fn outcome_table(s: &mut String, r: &CampaignMcReport) {
     let _ = writeln!(
         s,
         "| outcome | nominal | mean | std | p01 | p05 | p50 | p95 | min | max |"
@@ -217,64 +240,47 @@ pub fn markdown(r: &CampaignMcReport) -> String {
         );
     };
     row(
-        &mut s,
+        s,
         "final mean perigee altitude (km)",
         n.final_perigee_alt_km,
         &r.final_perigee_alt_km,
         3,
     );
     row(
-        &mut s,
+        s,
         "final mean apogee altitude (km)",
         n.final_apogee_alt_km,
         &r.final_apogee_alt_km,
         3,
     );
+    row(s, "final mean SMA (km)", n.final_sma_km, &r.final_sma_km, 3);
+    row(s, "final mean eccentricity", n.final_ecc, &r.final_ecc, 6);
     row(
-        &mut s,
-        "final mean SMA (km)",
-        n.final_sma_km,
-        &r.final_sma_km,
-        3,
-    );
-    row(
-        &mut s,
-        "final mean eccentricity",
-        n.final_ecc,
-        &r.final_ecc,
-        6,
-    );
-    row(
-        &mut s,
+        s,
         "campaign fuel (kg)",
         n.campaign_fuel_kg,
         &r.campaign_fuel_kg,
         3,
     );
     row(
-        &mut s,
+        s,
         "fuel left (kg)",
         n.fuel_remaining_kg,
         &r.fuel_remaining_kg,
         3,
     );
     row(
-        &mut s,
+        s,
         "deorbit fuel (kg)",
         n.deorbit_fuel_kg,
         &r.deorbit_fuel_kg,
         3,
     );
-    row(
-        &mut s,
-        "end-of-life margin (kg)",
-        n.margin_kg,
-        &r.margin_kg,
-        3,
-    );
-    if let Some(sh) = &r.regression_shares {
-        share_table(&mut s, sh);
-    }
+    row(s, "end-of-life margin (kg)", n.margin_kg, &r.margin_kg, 3);
+}
+
+/// Each burn's dispersion: mean and standard deviation of what it did.
+fn burn_table(s: &mut String, r: &CampaignMcReport) {
     let _ = writeln!(s, "\n## Burns\n");
     let _ = writeln!(
         s,
@@ -300,10 +306,13 @@ pub fn markdown(r: &CampaignMcReport) -> String {
             b.thrust_estimate.std
         );
     }
+}
+
+/// The files the study wrote.
+fn files(s: &mut String, r: &CampaignMcReport) {
     s.push('\n');
     let _ = writeln!(s, "## Files\n\n- per-trial results: `{}`", r.per_trial_csv);
     for p in &r.plots {
         let _ = writeln!(s, "- plot: `{p}`");
     }
-    s
 }
