@@ -124,6 +124,15 @@ pub struct CampaignDraws {
 }
 
 impl CampaignMcSettings {
+    /// The 1-sigma of the true thrust scale (0 when that error is off).
+    fn thrust_scale_sigma(&self) -> f64 {
+        if self.thrust_scale.enabled {
+            self.thrust_scale.sigma_fraction
+        } else {
+            0.0
+        }
+    }
+
     /// The draws of trial `trial` for `n_burns` burns.
     pub fn draws(&self, trial: u64, n_burns: usize) -> CampaignDraws {
         let thrust_scale = if self.thrust_scale.enabled {
@@ -331,6 +340,207 @@ struct Placed {
     states: Vec<SpacecraftState>,
     /// The impulsive estimate of a goal burn's duration at the apsis, s.
     estimate_s: Option<f64>,
+}
+
+/// Burn `j` of the plan in one trial: where it sits and what the planner flies it with.
+struct Leg<'a> {
+    j: usize,
+    spec: &'a PlannedBurn,
+    placed: &'a Placed,
+    /// The state at the earliest ignition.
+    s_early: SpacecraftState,
+    /// The truth's propagator (the design's own when it flies the nominal weather).
+    prop: &'a Propagator,
+    planner: &'a Arc<PropulsionSystem>,
+}
+
+/// A goal burn to design ([`CampaignStudy::design_goal_burn`]): the leg, its resolved
+/// goal and the nominal's warm starts.
+struct GoalBurn<'a> {
+    leg: &'a Leg<'a>,
+    goal: Goal,
+    tolerance: f64,
+    warm: Option<&'a WarmStarts>,
+}
+
+/// A designed goal burn: its ignition and duration, the state the truth flies it from
+/// (the design's ignition state when the truth flies the same weather), and where the
+/// design ended (with the goal's kind).
+struct DesignedBurn {
+    start: Epoch,
+    duration_s: f64,
+    flight_from: Option<SpacecraftState>,
+    end: (std::mem::Discriminant<Goal>, WarmStart),
+}
+
+/// One burn as the truth flies it ([`CampaignStudy::execute_burn`]).
+struct Execution<'a> {
+    trial: u64,
+    spec: &'a PlannedBurn,
+    /// The trial's magnitude and direction errors of this burn.
+    draw: &'a ManeuverErrorDraw,
+    planner: &'a Arc<PropulsionSystem>,
+    truth: &'a Arc<PropulsionSystem>,
+    prop: &'a Propagator,
+    start: Epoch,
+    duration_s: f64,
+    /// The state the flight starts from (at or before `start`).
+    from: SpacecraftState,
+    /// Mass at ignition, kg.
+    mass_kg: f64,
+}
+
+/// What an executed burn did: the planned and executed delta-V (m/s), its fuel, and
+/// the state at its end.
+struct Executed {
+    planned_ms: f64,
+    executed_dv_ms: f64,
+    fuel_kg: f64,
+    state: SpacecraftState,
+    end: Epoch,
+}
+
+impl Executed {
+    /// The trial's record of this burn of `duration_s`, flown with the thrust estimate
+    /// `k_hat`: what it did and the mean apsides after it.
+    fn record(&self, duration_s: f64, k_hat: f64) -> Result<TrialBurn> {
+        let post = mean_elements(&self.state.position_km, &self.state.velocity_kms)?;
+        Ok(TrialBurn {
+            duration_s,
+            planned_dv_ms: self.planned_ms,
+            executed_dv_ms: self.executed_dv_ms,
+            fuel_kg: self.fuel_kg,
+            post_perigee_alt_km: post.perigee_altitude_km(),
+            post_apogee_alt_km: post.apogee_altitude_km(),
+            thrust_estimate: k_hat,
+        })
+    }
+}
+
+/// The end of a trial's flight ([`CampaignStudy::end_of_life`]).
+struct EndOfLife {
+    /// Final mean elements.
+    mean: crate::elements::mean::MeanElements,
+    fuel_remaining_kg: f64,
+    deorbit_fuel_kg: f64,
+    margin_kg: f64,
+    reserve_met: bool,
+    /// Where the deorbit designs ended.
+    deorbit_ends: Vec<Option<WarmStart>>,
+}
+
+/// The scalar Kalman filter of the thrust scale in information form (module docs):
+/// information, information-weighted sum, and the estimate `k_hat` the planner uses.
+struct ThrustFilter {
+    info: f64,
+    weighted: f64,
+    k_hat: f64,
+}
+
+impl ThrustFilter {
+    /// The prior of a thrust-scale 1-sigma `sigma_k` about 1 (infinite information,
+    /// no update, when it is 0).
+    fn new(sigma_k: f64) -> Self {
+        let (info, weighted) = if sigma_k > 0.0 {
+            (1.0 / (sigma_k * sigma_k), 1.0 / (sigma_k * sigma_k))
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
+        Self {
+            info,
+            weighted,
+            k_hat: 1.0,
+        }
+    }
+
+    /// Fold in a measurement `k_meas` of k with weight (inverse variance) `w`.
+    fn update(&mut self, w: f64, k_meas: f64) {
+        self.info += w;
+        self.weighted += w * k_meas;
+        self.k_hat = self.weighted / self.info;
+    }
+
+    /// The estimate's posterior 1-sigma (0 when there is no prior).
+    fn sigma(&self) -> f64 {
+        if self.info.is_finite() {
+            self.info.sqrt().recip()
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Refuse a burn of trial `trial` that would ignite before `s_early` (the previous
+/// burn's cut-off or the initial epoch).
+fn ignites_in_order(
+    trial: u64,
+    spec: &PlannedBurn,
+    start: Epoch,
+    s_early: &SpacecraftState,
+) -> Result<()> {
+    if start < s_early.epoch {
+        return Err(ApsisError::Model {
+            model: "campaign Monte Carlo".into(),
+            reason: format!(
+                "trial {trial}: {} would ignite at {}, before the previous cut-off or the \
+                 initial epoch ({})",
+                spec.name,
+                crate::time::format_iso_utc(start),
+                crate::time::format_iso_utc(s_early.epoch)
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// A burn of no length: the coast to its ignition `start` and the mean apsides there,
+/// with the thrust estimate `k_hat` it would have used.
+fn coasted_burn(
+    prop: &Propagator,
+    s_early: &SpacecraftState,
+    start: Epoch,
+    k_hat: f64,
+) -> Result<(TrialBurn, SpacecraftState)> {
+    let at = coast(prop, s_early, start)?;
+    let m = mean_elements(&at.position_km, &at.velocity_kms)?;
+    let burn = TrialBurn {
+        duration_s: 0.0,
+        planned_dv_ms: 0.0,
+        executed_dv_ms: 0.0,
+        fuel_kg: 0.0,
+        post_perigee_alt_km: m.perigee_altitude_km(),
+        post_apogee_alt_km: m.apogee_altitude_km(),
+        thrust_estimate: k_hat,
+    };
+    Ok((burn, at))
+}
+
+/// One trial's record: its draws' thrust scale, the filter's final estimate, its
+/// burns (whose fuel sums to the campaign's) and its end of life.
+fn campaign_trial(
+    trial: u64,
+    draws: &CampaignDraws,
+    filter: &ThrustFilter,
+    burns: Vec<TrialBurn>,
+    end: &EndOfLife,
+) -> CampaignTrial {
+    let m = &end.mean;
+    CampaignTrial {
+        trial,
+        thrust_scale: draws.thrust_scale,
+        thrust_estimate: filter.k_hat,
+        thrust_estimate_sigma: filter.sigma(),
+        campaign_fuel_kg: burns.iter().map(|b| b.fuel_kg).sum(),
+        burns,
+        final_perigee_alt_km: m.perigee_altitude_km(),
+        final_apogee_alt_km: m.apogee_altitude_km(),
+        final_sma_km: m.sma_km,
+        final_ecc: m.ecc,
+        fuel_remaining_kg: end.fuel_remaining_kg,
+        deorbit_fuel_kg: end.deorbit_fuel_kg,
+        margin_kg: end.margin_kg,
+        reserve_met: end.reserve_met,
+    }
 }
 
 impl CampaignStudy {
@@ -599,32 +809,12 @@ impl CampaignStudy {
         // The truth flies with the trial's space weather; the planner's designs use
         // the nominal forecast (`design`).
         let design = &self.propagator;
-        let scaled;
-        let prop = if draws.flux_scale == FluxScale::NOMINAL {
-            design
-        } else {
-            let library = self.scenario.library.with_flux_scale(draws.flux_scale)?;
-            let mut p = Propagator::new(
-                Arc::new(library.dynamics(self.scenario.coefficients)?),
-                self.propagator.settings,
-            );
-            p.thrust_sample_step_s = self.propagator.thrust_sample_step_s;
-            scaled = p;
-            &scaled
-        };
+        let scaled = self.weather_propagator(draws.flux_scale)?;
+        let prop = scaled.as_ref().unwrap_or(design);
         let truth = self.system_with_scale(draws.thrust_scale)?;
-        let sigma_k = if s.thrust_scale.enabled {
-            s.thrust_scale.sigma_fraction
-        } else {
-            0.0
-        };
+        let sigma_k = s.thrust_scale_sigma();
         // Information form of the scalar Kalman filter (module docs).
-        let (mut info, mut weighted) = if sigma_k > 0.0 {
-            (1.0 / (sigma_k * sigma_k), 1.0 / (sigma_k * sigma_k))
-        } else {
-            (f64::INFINITY, f64::INFINITY)
-        };
-        let mut k_hat = 1.0;
+        let mut filter = ThrustFilter::new(sigma_k);
         let mut state = self.scenario.initial;
         let mut prev_end: Option<Epoch> = None;
         let mut burns = Vec::with_capacity(self.plan.len());
@@ -634,214 +824,337 @@ impl CampaignStudy {
             deorbit: Vec::new(),
         };
         for (j, spec) in self.plan.burns.iter().enumerate() {
-            let mut earliest = state.epoch;
-            if let Some(nb) = spec.not_before {
-                earliest = earliest.max(nb);
-            }
-            // The checkout rule places the hand design's burns; a plan's epochs are its own.
-            if let (Some(e), BurnTiming::NextApsis) = (prev_end, spec.timing) {
-                earliest =
-                    earliest.max(e + Duration::from_seconds(self.config.wait_after_s(j - 1)));
-            }
+            let earliest = self.earliest_ignition(j, spec, &state, prev_end);
             let s_early = coast(prop, &state, earliest)?;
-            let planner = self.system_with_scale(k_hat)?;
+            let planner = self.system_with_scale(filter.k_hat)?;
             let placed = self.place(prop, spec, &s_early, earliest, &planner)?;
-            let direction = spec.direction;
-            let target = match (spec.length, resolving) {
-                (BurnLength::Fixed(d), _) | (BurnLength::PlanGoal(d), true) => Err(d),
-                (BurnLength::Goal(g), _) => Ok(targeter_goal(
-                    spec.controlled(),
-                    g,
-                    &placed.pre,
-                    self.config.altitude_tolerance_km,
-                )),
-                (BurnLength::PlanGoal(_), false) => {
-                    Ok(self.plan_goals[j].ok_or_else(|| ApsisError::Model {
-                        model: "campaign Monte Carlo".into(),
-                        reason: format!("{}: the plan's goal was not resolved", spec.name),
-                    })?)
-                }
+            let leg = Leg {
+                j,
+                spec,
+                placed: &placed,
+                s_early,
+                prop,
+                planner: &planner,
             };
-            // The state the burn flies from: the designed ignition state, or the latest
-            // state of the apsis search before the ignition, else the earliest ignition.
-            let mut flight_from: Option<SpacecraftState> = None;
-            let (start, duration_s) = match target {
-                Err(d) => {
-                    let start = placed.placement.start_for(d);
-                    flight_from = latest_at_or_before(&placed.states, start);
-                    (start, d)
-                }
-                Ok((goal, tolerance)) => {
-                    let kind = std::mem::discriminant(&goal);
-                    let from = warm
-                        .and_then(|w| w.burns.get(j))
-                        .and_then(Option::as_ref)
-                        .filter(|(k, _)| *k == kind)
-                        .map(|(_, w)| match placed.estimate_s {
-                            Some(e) => w.shifted(e),
-                            _ => w.clone(),
-                        });
-                    let design_from = |initial: SpacecraftState| {
-                        let request = TargetRequest {
-                            initial,
-                            placement: placed.placement,
-                            direction,
-                            goals: vec![GoalSpec { goal, tolerance }],
-                            elements: self.config.goal_elements,
-                            goal_epoch: GoalEpoch::BurnEnd,
-                            vary_start: false,
-                            settings: self.config.targeter.unwrap_or_default(),
-                        };
-                        design_burn_warm(
-                            design,
-                            planner.clone(),
-                            self.dry_mass_kg,
-                            &request,
-                            from.as_ref(),
-                        )
-                    };
-                    // The design starts from the search's latest state with room before
-                    // the ignition for half as long a burn again; one that cannot is
-                    // redone from the earliest ignition.
-                    let longest_s = placed
-                        .estimate_s
-                        .unwrap_or(0.0)
-                        .max(from.as_ref().map_or(0.0, |w| w.duration_s));
-                    let near = latest_at_or_before(
-                        &placed.states,
-                        placed.placement.epoch() - Duration::from_seconds(0.75 * longest_s + 60.0),
-                    );
-                    let (r, mut end) = match near.and_then(|x| design_from(x).ok()) {
-                        Some(d) => d,
-                        None => design_from(s_early)?,
-                    };
-                    end.estimate_s = placed.estimate_s;
-                    ends.burns[j] = Some((kind, end));
-                    // The truth coasts as the design did when it flies the same weather.
-                    if std::ptr::eq(prop, design) {
-                        let mut at = r.execution.start;
-                        if (at.epoch - r.start).to_seconds().abs() < 1e-6 {
-                            at.epoch = r.start;
-                            flight_from = Some(at);
-                        }
-                    }
-                    (r.start, r.duration_s)
-                }
-            };
-            if start < s_early.epoch {
-                return Err(ApsisError::Model {
-                    model: "campaign Monte Carlo".into(),
-                    reason: format!(
-                        "trial {trial}: {} would ignite at {}, before the previous cut-off or the \
-                         initial epoch ({})",
-                        spec.name,
-                        crate::time::format_iso_utc(start),
-                        crate::time::format_iso_utc(s_early.epoch)
-                    ),
-                });
-            }
+            let (start, duration_s, flight_from) =
+                self.time_burn(&leg, resolving, warm, &mut ends)?;
+            ignites_in_order(trial, spec, start, &s_early)?;
             if duration_s <= 0.0 {
-                let at = coast(prop, &s_early, start)?;
-                let m = mean_elements(&at.position_km, &at.velocity_kms)?;
-                burns.push(TrialBurn {
-                    duration_s: 0.0,
-                    planned_dv_ms: 0.0,
-                    executed_dv_ms: 0.0,
-                    fuel_kg: 0.0,
-                    post_perigee_alt_km: m.perigee_altitude_km(),
-                    post_apogee_alt_km: m.apogee_altitude_km(),
-                    thrust_estimate: k_hat,
-                });
+                let (burn, at) = coasted_burn(prop, &s_early, start, filter.k_hat)?;
+                burns.push(burn);
                 state = at;
                 prev_end = Some(start);
                 continue;
             }
             // Mass at ignition: the coast does not change it.
             let m0 = s_early.mass_kg;
-            let planned_ms = simulate_burn(&planner, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
-            let truth_ms = simulate_burn(&truth, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
-            let d = &draws.burns[j];
-            // The random part is the error model's deviation from the planned delta-V,
-            // added to what the true thrust gives.
-            let eps_ms = (d.executed_magnitude_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
-                - planned_ms * 1e-3)
-                * 1e3;
-            let scale = ((truth_ms + eps_ms) / truth_ms).max(0.0);
-            let tilted = ThrustDirection::new(
-                direction.frame(),
-                tilt(&direction.unit(), d.elevation_rad, d.azimuth_rad),
-            )?;
-            let burn = ScheduledBurn {
+            let x = self.execute_burn(&Execution {
+                trial,
+                spec,
+                draw: &draws.burns[j],
+                planner: &planner,
+                truth: &truth,
+                prop,
                 start,
                 duration_s,
-                source: Arc::new(ScaledThrust {
-                    burn: PropulsiveBurn {
-                        system: truth.clone(),
-                        direction: tilted,
-                        dry_mass_kg: self.dry_mass_kg,
-                    },
-                    magnitude_scale: scale,
-                }),
-            };
-            let end = burn.end();
-            let from = flight_from.filter(|x| x.epoch <= start).unwrap_or(s_early);
-            let p = prop.propagate(&from, end, &[burn], None)?;
-            let ex = p.burns.first().ok_or_else(|| ApsisError::Model {
-                model: "campaign Monte Carlo".into(),
-                reason: format!("trial {trial}: {} was not executed", spec.name),
+                from: flight_from.filter(|x| x.epoch <= start).unwrap_or(s_early),
+                mass_kg: m0,
             })?;
-            state = p.final_state;
-            prev_end = Some(end);
-            let post = mean_elements(&state.position_km, &state.velocity_kms)?;
+            state = x.state;
+            prev_end = Some(x.end);
+            let record = x.record(duration_s, filter.k_hat)?;
             if resolving && matches!(spec.length, BurnLength::PlanGoal(_)) {
-                // The goal this burn reaches, in the targeter's own measure and form.
-                let el = GoalElements::measure(design, &state, self.config.goal_elements)?;
-                let h_km = el.value(&match spec.controlled() {
-                    Apsis::Perigee => Goal::PerigeeAltKm(0.0),
-                    Apsis::Apogee => Goal::ApogeeAltKm(0.0),
-                });
-                let (goal, tolerance) = targeter_goal(
-                    spec.controlled(),
-                    h_km,
-                    &placed.pre,
-                    self.config.altitude_tolerance_km,
-                );
-                resolved[j] = Some((goal.with_target(el.value(&goal)), tolerance));
+                resolved[j] = Some(self.reached_goal(spec, &state, &placed)?);
             }
-            burns.push(TrialBurn {
-                duration_s,
-                planned_dv_ms: planned_ms,
-                executed_dv_ms: ex.delta_v_ms,
-                fuel_kg: ex.fuel_used_kg,
-                post_perigee_alt_km: post.perigee_altitude_km(),
-                post_apogee_alt_km: post.apogee_altitude_km(),
-                thrust_estimate: k_hat,
-            });
+            burns.push(record);
             if s.calibration.enabled && sigma_k > 0.0 && self.calibration_burns.contains(&(j + 1)) {
-                let y = ex.delta_v_ms + s.calibration.delta_v_noise_ms * draws.measurement_z[j];
-                let sigma_exec_ms =
-                    super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
-                        * 1e3;
-                let r = s.calibration.delta_v_noise_ms.powi(2) + sigma_exec_ms.powi(2);
-                if r > 0.0 {
-                    let (k_meas, slope) = self.invert_delta_v(y, m0, duration_s, k_hat)?;
-                    // The measurement of k has variance R / (d dv / dk)^2.
-                    let w = slope * slope / r;
-                    info += w;
-                    weighted += w * k_meas;
-                    k_hat = weighted / info;
-                }
+                let y = x.executed_dv_ms + s.calibration.delta_v_noise_ms * draws.measurement_z[j];
+                self.calibrate(&mut filter, y, x.planned_ms, m0, duration_s)?;
             }
         }
+        let mut end = self.end_of_life(prop, &truth, &state, prev_end, warm)?;
+        ends.deorbit = std::mem::take(&mut end.deorbit_ends);
+        Ok(Flight {
+            trial: campaign_trial(trial, draws, &filter, burns, &end),
+            goals: resolved,
+            warm: ends,
+        })
+    }
+
+    /// When burn `leg.j` ignites and how long it fires: a fixed length at its placement,
+    /// or the targeter's design of its goal (recording where the design ended in
+    /// `ends`); and the state the burn flies from: the designed ignition state, or the
+    /// latest state of the apsis search before the ignition, else (none) the earliest
+    /// ignition.
+    fn time_burn(
+        &self,
+        leg: &Leg<'_>,
+        resolving: bool,
+        warm: Option<&WarmStarts>,
+        ends: &mut WarmStarts,
+    ) -> Result<(Epoch, f64, Option<SpacecraftState>)> {
+        let placed = leg.placed;
+        Ok(
+            match self.burn_target(leg.j, leg.spec, resolving, placed)? {
+                Err(d) => {
+                    let start = placed.placement.start_for(d);
+                    (start, d, latest_at_or_before(&placed.states, start))
+                }
+                Ok((goal, tolerance)) => {
+                    let d = self.design_goal_burn(&GoalBurn {
+                        leg,
+                        goal,
+                        tolerance,
+                        warm,
+                    })?;
+                    ends.burns[leg.j] = Some(d.end);
+                    (d.start, d.duration_s, d.flight_from)
+                }
+            },
+        )
+    }
+
+    /// The propagator the truth flies with the trial's space weather `flux` (none
+    /// when it is the nominal forecast: the truth then flies the design's own).
+    fn weather_propagator(&self, flux: FluxScale) -> Result<Option<Propagator>> {
+        if flux == FluxScale::NOMINAL {
+            return Ok(None);
+        }
+        let library = self.scenario.library.with_flux_scale(flux)?;
+        let mut p = Propagator::new(
+            Arc::new(library.dynamics(self.scenario.coefficients)?),
+            self.propagator.settings,
+        );
+        p.thrust_sample_step_s = self.propagator.thrust_sample_step_s;
+        Ok(Some(p))
+    }
+
+    /// The earliest ignition of burn `j`: after the current `state` and the burn's
+    /// `not_before`, and for the hand design's next-apsis burns the checkout wait after
+    /// the previous burn's end.
+    fn earliest_ignition(
+        &self,
+        j: usize,
+        spec: &PlannedBurn,
+        state: &SpacecraftState,
+        prev_end: Option<Epoch>,
+    ) -> Epoch {
+        let mut earliest = state.epoch;
+        if let Some(nb) = spec.not_before {
+            earliest = earliest.max(nb);
+        }
+        // The checkout rule places the hand design's burns; a plan's epochs are its own.
+        if let (Some(e), BurnTiming::NextApsis) = (prev_end, spec.timing) {
+            earliest = earliest.max(e + Duration::from_seconds(self.config.wait_after_s(j - 1)));
+        }
+        earliest
+    }
+
+    /// What burn `j` fires: `Err(duration)` for a fixed length (or a plan goal while
+    /// resolving), else `Ok((goal, tolerance))` for the targeter.
+    fn burn_target(
+        &self,
+        j: usize,
+        spec: &PlannedBurn,
+        resolving: bool,
+        placed: &Placed,
+    ) -> Result<std::result::Result<(Goal, f64), f64>> {
+        Ok(match (spec.length, resolving) {
+            (BurnLength::Fixed(d), _) | (BurnLength::PlanGoal(d), true) => Err(d),
+            (BurnLength::Goal(g), _) => Ok(targeter_goal(
+                spec.controlled(),
+                g,
+                &placed.pre,
+                self.config.altitude_tolerance_km,
+            )),
+            (BurnLength::PlanGoal(_), false) => {
+                Ok(self.plan_goals[j].ok_or_else(|| ApsisError::Model {
+                    model: "campaign Monte Carlo".into(),
+                    reason: format!("{}: the plan's goal was not resolved", spec.name),
+                })?)
+            }
+        })
+    }
+
+    /// Design goal burn `g.leg.j` with the planner's thrust on the design propagator,
+    /// warm-started where the nominal's design of the same kind of goal ended.
+    fn design_goal_burn(&self, g: &GoalBurn<'_>) -> Result<DesignedBurn> {
+        let (goal, tolerance, placed) = (g.goal, g.tolerance, g.leg.placed);
+        let design = &self.propagator;
+        let direction = g.leg.spec.direction;
+        let kind = std::mem::discriminant(&goal);
+        let from = g
+            .warm
+            .and_then(|w| w.burns.get(g.leg.j))
+            .and_then(Option::as_ref)
+            .filter(|(k, _)| *k == kind)
+            .map(|(_, w)| match placed.estimate_s {
+                Some(e) => w.shifted(e),
+                _ => w.clone(),
+            });
+        let design_from = |initial: SpacecraftState| {
+            let request = TargetRequest {
+                initial,
+                placement: placed.placement,
+                direction,
+                goals: vec![GoalSpec { goal, tolerance }],
+                elements: self.config.goal_elements,
+                goal_epoch: GoalEpoch::BurnEnd,
+                vary_start: false,
+                settings: self.config.targeter.unwrap_or_default(),
+            };
+            design_burn_warm(
+                design,
+                g.leg.planner.clone(),
+                self.dry_mass_kg,
+                &request,
+                from.as_ref(),
+            )
+        };
+        // The design starts from the search's latest state with room before
+        // the ignition for half as long a burn again; one that cannot is
+        // redone from the earliest ignition.
+        let longest_s = placed
+            .estimate_s
+            .unwrap_or(0.0)
+            .max(from.as_ref().map_or(0.0, |w| w.duration_s));
+        let near = latest_at_or_before(
+            &placed.states,
+            placed.placement.epoch() - Duration::from_seconds(0.75 * longest_s + 60.0),
+        );
+        let (r, mut end) = match near.and_then(|x| design_from(x).ok()) {
+            Some(d) => d,
+            None => design_from(g.leg.s_early)?,
+        };
+        end.estimate_s = placed.estimate_s;
+        // The truth coasts as the design did when it flies the same weather.
+        let mut flight_from = None;
+        if std::ptr::eq(g.leg.prop, design) {
+            let mut at = r.execution.start;
+            if (at.epoch - r.start).to_seconds().abs() < 1e-6 {
+                at.epoch = r.start;
+                flight_from = Some(at);
+            }
+        }
+        Ok(DesignedBurn {
+            start: r.start,
+            duration_s: r.duration_s,
+            flight_from,
+            end: (kind, end),
+        })
+    }
+
+    /// Fly one burn as the truth does: the true thrust, the trial's magnitude error
+    /// (its deviation from the planned delta-V) and pointing tilt.
+    fn execute_burn(&self, x: &Execution<'_>) -> Result<Executed> {
+        let s = &self.settings;
+        let (m0, duration_s, start) = (x.mass_kg, x.duration_s, x.start);
+        let planned_ms = simulate_burn(x.planner, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
+        let truth_ms = simulate_burn(x.truth, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
+        let d = x.draw;
+        // The random part is the error model's deviation from the planned delta-V,
+        // added to what the true thrust gives.
+        let eps_ms = (d.executed_magnitude_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
+            - planned_ms * 1e-3)
+            * 1e3;
+        let scale = ((truth_ms + eps_ms) / truth_ms).max(0.0);
+        let direction = x.spec.direction;
+        let tilted = ThrustDirection::new(
+            direction.frame(),
+            tilt(&direction.unit(), d.elevation_rad, d.azimuth_rad),
+        )?;
+        let burn = ScheduledBurn {
+            start,
+            duration_s,
+            source: Arc::new(ScaledThrust {
+                burn: PropulsiveBurn {
+                    system: x.truth.clone(),
+                    direction: tilted,
+                    dry_mass_kg: self.dry_mass_kg,
+                },
+                magnitude_scale: scale,
+            }),
+        };
+        let end = burn.end();
+        let p = x.prop.propagate(&x.from, end, &[burn], None)?;
+        let ex = p.burns.first().ok_or_else(|| ApsisError::Model {
+            model: "campaign Monte Carlo".into(),
+            reason: format!("trial {}: {} was not executed", x.trial, x.spec.name),
+        })?;
+        Ok(Executed {
+            planned_ms,
+            executed_dv_ms: ex.delta_v_ms,
+            fuel_kg: ex.fuel_used_kg,
+            state: p.final_state,
+            end,
+        })
+    }
+
+    /// The goal a plan-goal burn reached, in the targeter's own measure and form.
+    fn reached_goal(
+        &self,
+        spec: &PlannedBurn,
+        state: &SpacecraftState,
+        placed: &Placed,
+    ) -> Result<(Goal, f64)> {
+        let el = GoalElements::measure(&self.propagator, state, self.config.goal_elements)?;
+        let h_km = el.value(&match spec.controlled() {
+            Apsis::Perigee => Goal::PerigeeAltKm(0.0),
+            Apsis::Apogee => Goal::ApogeeAltKm(0.0),
+        });
+        let (goal, tolerance) = targeter_goal(
+            spec.controlled(),
+            h_km,
+            &placed.pre,
+            self.config.altitude_tolerance_km,
+        );
+        Ok((goal.with_target(el.value(&goal)), tolerance))
+    }
+
+    /// Fold a calibration burn's measured delta-V `y_ms` into the thrust filter: the
+    /// measurement of k it inverts to, weighted by its variance.
+    fn calibrate(
+        &self,
+        filter: &mut ThrustFilter,
+        y_ms: f64,
+        planned_ms: f64,
+        m0: f64,
+        duration_s: f64,
+    ) -> Result<()> {
+        let s = &self.settings;
+        let sigma_exec_ms =
+            super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_ms * 1e-3) * 1e3;
+        let r = s.calibration.delta_v_noise_ms.powi(2) + sigma_exec_ms.powi(2);
+        if r > 0.0 {
+            let (k_meas, slope) = self.invert_delta_v(y_ms, m0, duration_s, filter.k_hat)?;
+            // The measurement of k has variance R / (d dv / dk)^2.
+            let w = slope * slope / r;
+            filter.update(w, k_meas);
+        }
+        Ok(())
+    }
+
+    /// After the last burn: the final coast, the final mean elements, the fuel left
+    /// and (with `eol`) the deorbit and the margin over the required reserve.
+    fn end_of_life(
+        &self,
+        prop: &Propagator,
+        truth: &Arc<PropulsionSystem>,
+        state: &SpacecraftState,
+        prev_end: Option<Epoch>,
+        warm: Option<&WarmStarts>,
+    ) -> Result<EndOfLife> {
+        let s = &self.settings;
         let final_epoch = prev_end.unwrap_or(state.epoch)
             + Duration::from_seconds(
                 self.config
                     .final_coast_s
                     .unwrap_or(self.config.checkout_interval_s),
             );
-        let fin = coast(prop, &state, final_epoch)?;
+        let fin = coast(prop, state, final_epoch)?;
         let m = mean_elements(&fin.position_km, &fin.velocity_kms)?;
         let fuel_remaining_kg = fin.mass_kg - self.dry_mass_kg;
+        let mut deorbit_ends = Vec::new();
         let (deorbit_fuel_kg, margin_kg, reserve_met) = if s.eol {
             let ctx = EolContext {
                 propagator: self.eol_propagator.clone(),
@@ -849,8 +1162,8 @@ impl CampaignStudy {
                 dry_mass_kg: self.dry_mass_kg,
             };
             let from = warm.map_or(&[][..], |w| &w.deorbit[..]);
-            let (e, deorbit_ends) = deorbit_warm(&ctx, &fin, &self.eol, from)?;
-            ends.deorbit = deorbit_ends;
+            let (e, ends) = deorbit_warm(&ctx, &fin, &self.eol, from)?;
+            deorbit_ends = ends;
             (e.deorbit_fuel_kg, e.margin_kg, e.reserve_met)
         } else {
             (
@@ -859,30 +1172,13 @@ impl CampaignStudy {
                 false,
             )
         };
-        let trial = CampaignTrial {
-            trial,
-            thrust_scale: draws.thrust_scale,
-            thrust_estimate: k_hat,
-            thrust_estimate_sigma: if info.is_finite() {
-                info.sqrt().recip()
-            } else {
-                0.0
-            },
-            campaign_fuel_kg: burns.iter().map(|b| b.fuel_kg).sum(),
-            burns,
-            final_perigee_alt_km: m.perigee_altitude_km(),
-            final_apogee_alt_km: m.apogee_altitude_km(),
-            final_sma_km: m.sma_km,
-            final_ecc: m.ecc,
+        Ok(EndOfLife {
+            mean: m,
             fuel_remaining_kg,
             deorbit_fuel_kg,
             margin_kg,
             reserve_met,
-        };
-        Ok(Flight {
-            trial,
-            goals: resolved,
-            warm: ends,
+            deorbit_ends,
         })
     }
 
@@ -1622,6 +1918,23 @@ mod tests {
 
     /// Newcombe's table prints four decimals.
     const TABLE_TOL: f64 = 1e-4;
+
+    /// The information-form filter is the conjugate normal update: prior k ~ N(1, 0.1^2)
+    /// (information 100) and one measurement 1.2 of variance 0.01 (weight 100) give the
+    /// precision-weighted mean (100 * 1 + 100 * 1.2) / 200 = 1.1 with sigma 1/sqrt(200).
+    #[test]
+    fn thrust_filter_is_the_conjugate_normal_update() {
+        let mut f = ThrustFilter::new(0.1);
+        assert!((f.info - 100.0).abs() < 1e-9);
+        assert_eq!(f.k_hat, 1.0);
+        assert!((f.sigma() - 0.1).abs() < 1e-12);
+        f.update(100.0, 1.2);
+        assert!((f.k_hat - 1.1).abs() < 1e-12);
+        assert!((f.sigma() - 200f64.sqrt().recip()).abs() < 1e-12);
+        let none = ThrustFilter::new(0.0);
+        assert!(none.info.is_infinite());
+        assert_eq!(none.sigma(), 0.0);
+    }
 
     #[test]
     fn wilson_interval_matches_newcombe_1998() {
