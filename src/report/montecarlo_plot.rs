@@ -85,22 +85,12 @@ pub fn histogram_svg(
         return Err(ApsisError::invalid(title, "bins", 0, "must be >= 1"));
     }
     let x_range = padded_range(values.iter().copied());
-    let width = (x_range.end - x_range.start) / bins as f64;
-    let mut counts = vec![0u32; bins];
-    for v in values {
-        let k = (((v - x_range.start) / width) as usize).min(bins - 1);
-        counts[k] += 1;
-    }
+    let (width, counts) = bin_counts(values, &x_range, bins);
     let peak = counts.iter().copied().max().unwrap_or(1).max(1);
     // Head room for the legend: the bars use the lower 70 % of the height, the legend
     // (two or three lines at the top) the rest, on the side away from the peak bar.
     let y_max = f64::from(peak) / 0.7;
-    let peak_bin = counts.iter().position(|c| *c == peak).unwrap_or(0);
-    let legend_at = if 2 * peak_bin < bins {
-        SeriesLabelPosition::UpperRight
-    } else {
-        SeriesLabelPosition::UpperLeft
-    };
+    let legend_at = legend_side(&counts, peak);
     let mean = values.iter().sum::<f64>() / values.len() as f64;
     let mut svg = String::new();
     {
@@ -121,14 +111,7 @@ pub fn histogram_svg(
             .label_style(("sans-serif", 20))
             .axis_desc_style(("sans-serif", 22))
             .x_label_formatter(&|v| tick_label(*v, span))
-            // Counts are whole numbers: a tick between two is left unlabelled.
-            .y_label_formatter(&|v| {
-                if (v - v.round()).abs() < 1e-9 {
-                    format!("{:.0}", v.round())
-                } else {
-                    String::new()
-                }
-            })
+            .y_label_formatter(&|v| count_tick(*v))
             .draw()
             .map_err(|e| plot_err(path, e))?;
         chart
@@ -156,18 +139,7 @@ pub fn histogram_svg(
             ))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
         if let Some(m) = marker {
-            let on_scale = x_range.contains(&m.value);
-            let at = if on_scale { m.value } else { x_range.start };
-            let label = if on_scale {
-                m.label.to_string()
-            } else {
-                let side = if m.value < x_range.start {
-                    "left"
-                } else {
-                    "right"
-                };
-                format!("{} (off scale, {side})", m.label)
-            };
+            let (on_scale, at, label) = marker_line(&m, &x_range);
             let style = if on_scale {
                 BLACK.stroke_width(2)
             } else {
@@ -192,6 +164,57 @@ pub fn histogram_svg(
         root.present().map_err(|e| plot_err(path, e))?;
     }
     write_atomic_str(path, &svg)
+}
+
+/// The bin width of `bins` equal bins over `x_range`, and each bin's count of
+/// `values` (a value on the upper edge counts in the last bin).
+fn bin_counts(values: &[f64], x_range: &Range<f64>, bins: usize) -> (f64, Vec<u32>) {
+    let width = (x_range.end - x_range.start) / bins as f64;
+    let mut counts = vec![0u32; bins];
+    for v in values {
+        let k = (((v - x_range.start) / width) as usize).min(bins - 1);
+        counts[k] += 1;
+    }
+    (width, counts)
+}
+
+/// The legend's corner: the side away from the first bin holding the `peak` count.
+fn legend_side(counts: &[u32], peak: u32) -> SeriesLabelPosition {
+    let peak_bin = counts.iter().position(|c| *c == peak).unwrap_or(0);
+    if 2 * peak_bin < counts.len() {
+        SeriesLabelPosition::UpperRight
+    } else {
+        SeriesLabelPosition::UpperLeft
+    }
+}
+
+/// A count axis tick's label: counts are whole numbers, so a tick between two is left
+/// unlabelled.
+fn count_tick(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{:.0}", v.round())
+    } else {
+        String::new()
+    }
+}
+
+/// Where a marker's line goes and its legend text: `(on scale, x, label)`; a marker
+/// outside `x_range` is drawn invisibly at its start and named as off scale, with
+/// its side.
+fn marker_line(m: &Marker<'_>, x_range: &Range<f64>) -> (bool, f64, String) {
+    let on_scale = x_range.contains(&m.value);
+    let at = if on_scale { m.value } else { x_range.start };
+    let label = if on_scale {
+        m.label.to_string()
+    } else {
+        let side = if m.value < x_range.start {
+            "left"
+        } else {
+            "right"
+        };
+        format!("{} (off scale, {side})", m.label)
+    };
+    (on_scale, at, label)
 }
 
 fn scatter_on(
@@ -328,6 +351,48 @@ pub fn ric_scatter_svg(path: &Path, title: &str, offsets: &[RicOffset]) -> Resul
 mod tests {
     use super::*;
     use nalgebra::Vector3;
+
+    /// Ten values 0.5, 1.5, ..., 9.5 over [0, 10) in 5 bins of width 2 fall two per
+    /// bin; a value on the upper edge (10) goes into the last bin.
+    #[test]
+    fn bins_count_by_hand() {
+        let mut v: Vec<f64> = (0..10).map(|k| k as f64 + 0.5).collect();
+        let (w, c) = bin_counts(&v, &(0.0..10.0), 5);
+        assert_eq!(w, 2.0);
+        assert_eq!(c, vec![2, 2, 2, 2, 2]);
+        v.push(10.0);
+        assert_eq!(bin_counts(&v, &(0.0..10.0), 5).1, vec![2, 2, 2, 2, 3]);
+        assert!(matches!(
+            legend_side(&[1, 5, 1, 1], 5),
+            SeriesLabelPosition::UpperRight
+        ));
+        assert!(matches!(
+            legend_side(&[1, 1, 5, 1], 5),
+            SeriesLabelPosition::UpperLeft
+        ));
+    }
+
+    #[test]
+    fn count_ticks_and_off_scale_markers() {
+        assert_eq!(count_tick(3.0), "3");
+        assert_eq!(count_tick(2.5), "");
+        let m = Marker {
+            value: 12.0,
+            label: "goal",
+        };
+        assert_eq!(
+            marker_line(&m, &(0.0..10.0)),
+            (false, 0.0, "goal (off scale, right)".to_string())
+        );
+        let m = Marker {
+            value: 4.0,
+            label: "goal",
+        };
+        assert_eq!(
+            marker_line(&m, &(0.0..10.0)),
+            (true, 4.0, "goal".to_string())
+        );
+    }
 
     #[test]
     fn plots_are_written_as_svg() {
