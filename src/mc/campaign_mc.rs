@@ -1663,42 +1663,13 @@ pub fn run_plan_montecarlo(
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     let nominal = study.nominal()?;
     super::driver::finish_phase(&phase, "Nominal campaign flown");
-    let clock = Instant::now();
-    let trials = study.run(settings.trials, quiet)?;
-    let wall_s = clock.elapsed().as_secs_f64();
-    let threads = rayon::current_num_threads();
-    super::report::append_run_log(
-        out_dir,
-        &format!(
-            "montecarlo --campaign phases ({}): {} trials {wall_s:.1} s wall on {threads} threads \
-             ({:.2} s CPU per trial)",
-            study.plan.label,
-            trials.len(),
-            wall_s * threads as f64 / trials.len().max(1) as f64
-        ),
-    );
+    let (trials, wall_s, threads) = timed_trials(&study, settings.trials, quiet, out_dir)?;
     let summary = study.summary(&nominal, &trials)?;
 
     let csv_path = out_dir.join("campaign_trials.csv");
     write_atomic_str(&csv_path, &trials_csv(&trials))?;
     let col = |f: &dyn Fn(&CampaignTrial) -> f64| trials.iter().map(f).collect::<Vec<f64>>();
-    let n_burns = study.plan.len();
-    let burns = (0..n_burns)
-        .map(|j| {
-            let b = |f: &dyn Fn(&TrialBurn) -> f64| {
-                trials.iter().map(|t| f(&t.burns[j])).collect::<Vec<f64>>()
-            };
-            Ok(BurnDispersion {
-                burn: j + 1,
-                duration_s: stat("duration", &b(&|x| x.duration_s))?,
-                executed_dv_ms: stat("dv", &b(&|x| x.executed_dv_ms))?,
-                fuel_kg: stat("fuel", &b(&|x| x.fuel_kg))?,
-                post_perigee_alt_km: stat("perigee", &b(&|x| x.post_perigee_alt_km))?,
-                post_apogee_alt_km: stat("apogee", &b(&|x| x.post_apogee_alt_km))?,
-                thrust_estimate: stat("k_hat", &b(&|x| x.thrust_estimate))?,
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let burns = burn_dispersions(&trials, study.plan.len())?;
     let held = trials.iter().filter(|t| t.reserve_met).count() as u64;
     let margin = col(&|t| t.margin_kg);
     let perigee = col(&|t| t.final_perigee_alt_km);
@@ -1722,17 +1693,7 @@ pub fn run_plan_montecarlo(
         margin_kg: stat("margin", &margin)?,
         required_reserve_kg: study.eol.required_reserve_kg,
         reserve_probability: wilson_interval(held, trials.len() as u64),
-        regression_shares: campaign_shares(
-            &CampaignMcSettings {
-                calibration: CalibrationSettings {
-                    burns: study.calibration_burns.clone(),
-                    ..settings.calibration.clone()
-                },
-                ..settings.clone()
-            },
-            &trials,
-            study.plan.len(),
-        )?,
+        regression_shares: campaign_shares(&study.flown_settings(), &trials, study.plan.len())?,
         plan: summary,
         flight_plan: study.plan.clone(),
         calibration_burns: study.calibration_burns.clone(),
@@ -1746,6 +1707,66 @@ pub fn run_plan_montecarlo(
         plots: Vec::new(),
     };
     Ok((report, trials))
+}
+
+/// Run the study's `n` trials, logging their wall time to `out_dir/run.log`; returns
+/// the trials, the wall time (s) and the thread count.
+fn timed_trials(
+    study: &CampaignStudy,
+    n: u64,
+    quiet: bool,
+    out_dir: &Path,
+) -> Result<(Vec<CampaignTrial>, f64, usize)> {
+    let clock = Instant::now();
+    let trials = study.run(n, quiet)?;
+    let wall_s = clock.elapsed().as_secs_f64();
+    let threads = rayon::current_num_threads();
+    super::report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo --campaign phases ({}): {} trials {wall_s:.1} s wall on {threads} threads \
+             ({:.2} s CPU per trial)",
+            study.plan.label,
+            trials.len(),
+            wall_s * threads as f64 / trials.len().max(1) as f64
+        ),
+    );
+    Ok((trials, wall_s, threads))
+}
+
+/// Each of the `n_burns` burns' dispersion over the trials.
+fn burn_dispersions(trials: &[CampaignTrial], n_burns: usize) -> Result<Vec<BurnDispersion>> {
+    (0..n_burns)
+        .map(|j| {
+            let b = |f: &dyn Fn(&TrialBurn) -> f64| {
+                trials.iter().map(|t| f(&t.burns[j])).collect::<Vec<f64>>()
+            };
+            Ok(BurnDispersion {
+                burn: j + 1,
+                duration_s: stat("duration", &b(&|x| x.duration_s))?,
+                executed_dv_ms: stat("dv", &b(&|x| x.executed_dv_ms))?,
+                fuel_kg: stat("fuel", &b(&|x| x.fuel_kg))?,
+                post_perigee_alt_km: stat("perigee", &b(&|x| x.post_perigee_alt_km))?,
+                post_apogee_alt_km: stat("apogee", &b(&|x| x.post_apogee_alt_km))?,
+                thrust_estimate: stat("k_hat", &b(&|x| x.thrust_estimate))?,
+            })
+        })
+        .collect()
+}
+
+impl CampaignStudy {
+    /// The settings as flown: the calibration on the study's own calibration burns
+    /// (what the regression shares draw their inputs from).
+    fn flown_settings(&self) -> CampaignMcSettings {
+        let settings = &self.settings;
+        CampaignMcSettings {
+            calibration: CalibrationSettings {
+                burns: self.calibration_burns.clone(),
+                ..settings.calibration.clone()
+            },
+            ..settings.clone()
+        }
+    }
 }
 
 /// One error source's share of three campaign outcomes.
