@@ -79,6 +79,7 @@ use crate::schema::target::ElementKind;
 use crate::schema::target::GoalEpoch;
 use crate::schema::target::GoalSpec;
 use crate::schema::target::Placement;
+use crate::schema::target::TargetPlan;
 use crate::targeter::evaluate::{residuals, GoalElements};
 use crate::targeter::{design_burn, TargetRequest};
 use crate::{ApsisError, Result, SpacecraftState};
@@ -224,6 +225,42 @@ pub struct SingleBurnStudy {
     tally: Arc<PropagationTally>,
 }
 
+/// The burn's ignition and the target epoch of a `[target]` plan, both fixed: the
+/// Monte Carlo retargets the duration only, from a fixed ignition, to a fixed epoch.
+fn fixed_epochs(ctx: &str, plan: &TargetPlan, vary_start: bool) -> Result<(Epoch, Epoch)> {
+    let burn_epoch = match plan.placement {
+        Placement::StartAt(e) => e,
+        Placement::CentredOn(_) => {
+            return Err(ApsisError::invalid(
+                ctx,
+                "target.placement",
+                "centred",
+                "the Monte Carlo retargets the duration with a fixed ignition: use `start`",
+            ))
+        }
+    };
+    let goal_epoch = match plan.goal_epoch {
+        GoalEpoch::At(e) => e,
+        GoalEpoch::BurnEnd => {
+            return Err(ApsisError::invalid(
+                ctx,
+                "target.goal_epoch",
+                "burn-end",
+                "the Monte Carlo needs a fixed target epoch (Appendix A item 7)",
+            ))
+        }
+    };
+    if vary_start {
+        return Err(ApsisError::invalid(
+            ctx,
+            "target.vary_start",
+            true,
+            "the Monte Carlo retargets the duration only (the paper's one control)",
+        ));
+    }
+    Ok((burn_epoch, goal_epoch))
+}
+
 impl SingleBurnStudy {
     /// Build the study of `problem`: design the nominal burn with the targeter and
     /// linearise it.
@@ -244,36 +281,7 @@ impl SingleBurnStudy {
             .as_ref()
             .ok_or_else(|| need("propulsion"))?;
         let plan = cfg.plan(&ctx)?;
-        let burn_epoch = match plan.placement {
-            Placement::StartAt(e) => e,
-            Placement::CentredOn(_) => {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "target.placement",
-                    "centred",
-                    "the Monte Carlo retargets the duration with a fixed ignition: use `start`",
-                ))
-            }
-        };
-        let goal_epoch = match plan.goal_epoch {
-            GoalEpoch::At(e) => e,
-            GoalEpoch::BurnEnd => {
-                return Err(ApsisError::invalid(
-                    &ctx,
-                    "target.goal_epoch",
-                    "burn-end",
-                    "the Monte Carlo needs a fixed target epoch (Appendix A item 7)",
-                ))
-            }
-        };
-        if cfg.vary_start {
-            return Err(ApsisError::invalid(
-                &ctx,
-                "target.vary_start",
-                true,
-                "the Monte Carlo retargets the duration only (the paper's one control)",
-            ));
-        }
+        let (burn_epoch, goal_epoch) = fixed_epochs(&ctx, &plan, cfg.vary_start)?;
         let system = Arc::new(PropulsionSystem::new(prop_cfg)?);
         let dry_mass_kg = problem.dry_mass_kg()?;
         let scenario = Scenario::new(problem.clone(), goal_epoch)?;
@@ -334,15 +342,21 @@ impl SingleBurnStudy {
         study.linearise()?;
         study.setup.sensitivities_wall_s = t_sens.elapsed().as_secs_f64();
         study.setup.sensitivity_counts = study.tally.counts();
-        // The nominal trial: every error off, through the same code as the trials.
-        let t_nominal = Instant::now();
-        let zero = study.zero_plan();
-        let (outcome, duration_s) = study.trial_with_duration(&McSettings::default(), &zero)?;
-        study.nominal.outcome = outcome;
-        study.nominal.duration_s = duration_s;
-        study.setup.nominal_trial_wall_s = t_nominal.elapsed().as_secs_f64();
-        study.tally = Arc::default();
+        study.fly_nominal_trial()?;
         Ok(study)
+    }
+
+    /// The nominal trial: every error off, through the same code as the trials (its
+    /// propagations are not counted with the trials').
+    fn fly_nominal_trial(&mut self) -> Result<()> {
+        let t_nominal = Instant::now();
+        let zero = self.zero_plan();
+        let (outcome, duration_s) = self.trial_with_duration(&McSettings::default(), &zero)?;
+        self.nominal.outcome = outcome;
+        self.nominal.duration_s = duration_s;
+        self.setup.nominal_trial_wall_s = t_nominal.elapsed().as_secs_f64();
+        self.tally = Arc::default();
+        Ok(())
     }
 
     /// The nominal design and linearisation.
