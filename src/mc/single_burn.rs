@@ -555,6 +555,44 @@ impl SingleBurnStudy {
         self.trial_with_duration(settings, plan).map(|(o, _)| o)
     }
 
+    /// The burn duration the planner retargets for the trial: from the trial's own
+    /// coefficients at the true burn state (with the nominal space weather), or from the
+    /// nominal coefficients at the state it believes (the DCO state coasted nominally).
+    fn planned_duration(
+        &self,
+        plan: &TrialPlan,
+        truth: &Propagator,
+        truth_c: SpacecraftCoefficients,
+        dco: &SpacecraftState,
+        at_burn: &SpacecraftState,
+    ) -> Result<f64> {
+        let n = &self.nominal;
+        Ok(match self.flow.planner_coefficients {
+            PlannerCoefficients::Trial => {
+                // The planner knows the trial's Cd and Cr but predicts the nominal
+                // space weather: the F10.7 / ap factors are an error of the forecast.
+                let planner = if plan.flux_scale == FluxScale::NOMINAL {
+                    truth.clone()
+                } else {
+                    self.truth_propagator(truth_c, FluxScale::NOMINAL)?
+                };
+                self.retarget(
+                    &planner,
+                    at_burn,
+                    [plan.cd - n.coefficients.cd, plan.cr - n.coefficients.cr],
+                )?
+            }
+            PlannerCoefficients::Nominal => {
+                let believed = self
+                    .nominal_propagator
+                    .propagate(dco, n.burn_epoch, &[], None)?;
+                self.tally.add(&believed);
+                let believed = believed.final_state;
+                self.retarget(&self.nominal_propagator, &believed, [0.0, 0.0])?
+            }
+        })
+    }
+
     fn trial_with_duration(
         &self,
         settings: &McSettings,
@@ -575,30 +613,7 @@ impl SingleBurnStudy {
         self.tally.add(&coast);
         let at_burn = coast.final_state;
 
-        let duration_s = match self.flow.planner_coefficients {
-            PlannerCoefficients::Trial => {
-                // The planner knows the trial's Cd and Cr but predicts the nominal
-                // space weather: the F10.7 / ap factors are an error of the forecast.
-                let planner = if plan.flux_scale == FluxScale::NOMINAL {
-                    truth.clone()
-                } else {
-                    self.truth_propagator(truth_c, FluxScale::NOMINAL)?
-                };
-                self.retarget(
-                    &planner,
-                    &at_burn,
-                    [plan.cd - n.coefficients.cd, plan.cr - n.coefficients.cr],
-                )?
-            }
-            PlannerCoefficients::Nominal => {
-                let believed = self
-                    .nominal_propagator
-                    .propagate(&dco, n.burn_epoch, &[], None)?;
-                self.tally.add(&believed);
-                let believed = believed.final_state;
-                self.retarget(&self.nominal_propagator, &believed, [0.0, 0.0])?
-            }
-        };
+        let duration_s = self.planned_duration(plan, &truth, truth_c, &dco, &at_burn)?;
 
         let (burns, planned_dv_kms) =
             self.executed_burn(settings, plan, at_burn.mass_kg, duration_s)?;
