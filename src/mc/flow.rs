@@ -134,26 +134,7 @@ pub fn run_montecarlo(problem: &Problem, out_dir: &Path, overrides: &McOverrides
     let trials_wall_s = t_trials.elapsed().as_secs_f64();
     let paths = ReportPaths::new(out_dir, shard);
     table.write(&paths.csv())?;
-    let threads = rayon::current_num_threads();
-    let n_rows = table.rows.len().max(1) as f64;
-    let timing = TimingReport {
-        trials_wall_s,
-        setup_wall_s,
-        threads,
-        per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
-        per_trial_wall_s: trials_wall_s / n_rows,
-    };
-    report::append_run_log(out_dir, &timing.log_line(table.rows.len()));
-    report::append_run_log(out_dir, &study.setup_profile().log_line());
-    let (propagations, evaluations) = study.trial_counts();
-    report::append_run_log(
-        out_dir,
-        &format!(
-            "montecarlo trials: {propagations} propagations, {evaluations} force evaluations \
-             ({:.0} per trial)",
-            evaluations as f64 / n_rows
-        ),
-    );
+    let timing = log_phases(out_dir, &study, &table, setup_wall_s, trials_wall_s);
     if shard == Shard::WHOLE {
         write_dispersion_oem(problem, &study, &table, out_dir)?;
     }
@@ -382,22 +363,7 @@ pub fn run_montecarlo_merge(
     settings.trials = table.header.trials_total;
     let study = SingleBurnStudy::new(problem, flow.clone())?;
     let model = McModel::new(settings.clone())?;
-    let arc = study.post_burn_arc();
-    for row in &table.rows {
-        let drawn = super::results::TrialInputs::from(&model.plan(row.trial, arc)?);
-        if drawn != row.inputs {
-            return Err(ApsisError::invalid(
-                problem.source_path.display().to_string(),
-                "montecarlo",
-                format!("trial {}", row.trial),
-                format!(
-                    "the shards' drawn inputs differ from those this problem file draws with seed \
-                     {}: they are not a study of it; give the study's own file with --problem",
-                    table.header.seed
-                ),
-            ));
-        }
-    }
+    shards_draw_as(problem, &model, &study, &table)?;
     std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
     table.write(&paths.csv())?;
     write_dispersion_oem(problem, &study, &table, out_dir)?;
@@ -419,6 +385,65 @@ pub fn run_montecarlo_merge(
         plot_targets(&study),
         notes,
     )
+}
+
+/// The timing of a run's setup and trials, also written to `out_dir/run.log` with the
+/// setup's profile and the trials' propagation and force-evaluation counts.
+fn log_phases(
+    out_dir: &Path,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+    setup_wall_s: f64,
+    trials_wall_s: f64,
+) -> TimingReport {
+    let threads = rayon::current_num_threads();
+    let n_rows = table.rows.len().max(1) as f64;
+    let timing = TimingReport {
+        trials_wall_s,
+        setup_wall_s,
+        threads,
+        per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
+        per_trial_wall_s: trials_wall_s / n_rows,
+    };
+    report::append_run_log(out_dir, &timing.log_line(table.rows.len()));
+    report::append_run_log(out_dir, &study.setup_profile().log_line());
+    let (propagations, evaluations) = study.trial_counts();
+    report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo trials: {propagations} propagations, {evaluations} force evaluations \
+             ({:.0} per trial)",
+            evaluations as f64 / n_rows
+        ),
+    );
+    timing
+}
+
+/// Refuse merged shards that are not a study of `problem`: every trial's drawn inputs
+/// are drawn again from it (the shards' seed) and compared.
+fn shards_draw_as(
+    problem: &Problem,
+    model: &McModel,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+) -> Result<()> {
+    let arc = study.post_burn_arc();
+    for row in &table.rows {
+        let drawn = super::results::TrialInputs::from(&model.plan(row.trial, arc)?);
+        if drawn != row.inputs {
+            return Err(ApsisError::invalid(
+                problem.source_path.display().to_string(),
+                "montecarlo",
+                format!("trial {}", row.trial),
+                format!(
+                    "the shards' drawn inputs differ from those this problem file draws with seed \
+                     {}: they are not a study of it; give the study's own file with --problem",
+                    table.header.seed
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
