@@ -576,18 +576,7 @@ fn source_shares(
         .max(2);
     let dir = out_dir.join("shares");
     std::fs::create_dir_all(&dir).map_err(|e| ApsisError::io(&dir, e))?;
-    let mut runs: Vec<(&'static str, McSettings, bool)> = SOURCES
-        .iter()
-        .filter(|s| **s != "space_weather" || settings.space_weather.is_on())
-        .map(|s| (*s, only_source(settings, s), true))
-        .collect();
-    if settings.stochastic_acceleration.enabled
-        && settings.stochastic_acceleration.kicks == KickForm::Equation4
-    {
-        let mut s = only_source(settings, "stochastic_acceleration");
-        s.stochastic_acceleration.kicks = KickForm::Velocity;
-        runs.push(("stochastic_acceleration (velocity kicks only)", s, false));
-    }
+    let runs = one_source_runs(settings);
     let mut rows = Vec::new();
     let mut vars = Vec::new();
     for (name, mut s, in_sum) in runs {
@@ -636,10 +625,35 @@ fn source_shares(
             },
         ));
     }
+    Ok(with_fractions(rows, &vars))
+}
+
+/// The one-source studies: each source of [`SOURCES`] alone (`space_weather` only when
+/// its factors are drawn), in the sum; with equation-4 kicks also a diagnostic study of
+/// velocity kicks only, outside it.
+fn one_source_runs(settings: &McSettings) -> Vec<(&'static str, McSettings, bool)> {
+    let mut runs: Vec<(&'static str, McSettings, bool)> = SOURCES
+        .iter()
+        .filter(|s| **s != "space_weather" || settings.space_weather.is_on())
+        .map(|s| (*s, only_source(settings, s), true))
+        .collect();
+    if settings.stochastic_acceleration.enabled
+        && settings.stochastic_acceleration.kicks == KickForm::Equation4
+    {
+        let mut s = only_source(settings, "stochastic_acceleration");
+        s.stochastic_acceleration.kicks = KickForm::Velocity;
+        runs.push(("stochastic_acceleration (velocity kicks only)", s, false));
+    }
+    runs
+}
+
+/// Each row's shares: its five variances (SMA, ecc, mean SMA, RIC position, RIC
+/// velocity) over their sums across the studies in the sum, `vars` (none when a sum
+/// is 0; none for a diagnostic row outside the sum).
+fn with_fractions(rows: Vec<(bool, [f64; 5], SourceShare)>, vars: &[[f64; 5]]) -> Vec<SourceShare> {
     let total: Vec<f64> = (0..5).map(|k| vars.iter().map(|v| v[k]).sum()).collect();
     let frac = |v: f64, t: f64| if t > 0.0 { Some(v / t) } else { None };
-    Ok(rows
-        .into_iter()
+    rows.into_iter()
         .map(|(in_sum, v, mut share)| {
             if in_sum {
                 share.share_sma = frac(v[0], total[0]);
@@ -650,7 +664,7 @@ fn source_shares(
             }
             share
         })
-        .collect())
+        .collect()
 }
 
 /// The drawn inputs of `plans`, grouped by source in the order of [`SOURCES`]: the
@@ -866,4 +880,59 @@ fn drift_note(study: &SingleBurnStudy, stats: &TableStats, kick_interval_s: f64)
         k_min * PAPER.sma_std_km,
         k * PAPER.sma_std_km
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(source: &str) -> SourceShare {
+        SourceShare {
+            source: source.into(),
+            trials: 2,
+            sma_km_std: 0.0,
+            ecc_std: 0.0,
+            mean_sma_km_std: 0.0,
+            mean_ecc_std: 0.0,
+            position_km_1sigma: 0.0,
+            velocity_kms_1sigma: 0.0,
+            share_sma: None,
+            share_ecc: None,
+            share_mean_sma: None,
+            share_position: None,
+            share_velocity: None,
+            per_trial_csv: None,
+        }
+    }
+
+    /// Variances (1, 2, 3, 0, 4) and (3, 2, 1, 0, 0) in the sum: shares 1/4, 2/4, 3/4,
+    /// none (a zero sum), 4/4 and 3/4, 2/4, 1/4, none, 0; a diagnostic row gets none.
+    #[test]
+    fn shares_are_variances_over_the_summed_variances() {
+        let (a, b) = ([1.0, 2.0, 3.0, 0.0, 4.0], [3.0, 2.0, 1.0, 0.0, 0.0]);
+        let rows = vec![
+            (true, a, row("a")),
+            (true, b, row("b")),
+            (false, [9.0; 5], row("diagnostic")),
+        ];
+        let out = with_fractions(rows, &[a, b]);
+        let got = |r: &SourceShare| {
+            [
+                r.share_sma,
+                r.share_ecc,
+                r.share_mean_sma,
+                r.share_position,
+                r.share_velocity,
+            ]
+        };
+        assert_eq!(
+            got(&out[0]),
+            [Some(0.25), Some(0.5), Some(0.75), None, Some(1.0)]
+        );
+        assert_eq!(
+            got(&out[1]),
+            [Some(0.75), Some(0.5), Some(0.25), None, Some(0.0)]
+        );
+        assert_eq!(got(&out[2]), [None; 5]);
+    }
 }
