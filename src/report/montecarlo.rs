@@ -42,16 +42,8 @@ pub fn write_plots(
     let ecc = column(table, "osc_ecc", |o| Some(o.osc_ecc))?;
     let msma = column(table, "mean_sma_km", |o| o.mean_sma_km)?;
     let mecc = column(table, "mean_ecc", |o| o.mean_ecc)?;
-    let n = table.rows.len();
-    let bins = ((n as f64).sqrt().round() as usize).clamp(5, 50);
-    let sma_label = targets
-        .sma_km
-        .as_ref()
-        .map(|(v, kind)| (*v, format!("target a = {v} km ({kind} elements)")));
-    let ecc_label = targets
-        .ecc
-        .as_ref()
-        .map(|(v, kind)| (*v, format!("target e = {v} ({kind} elements)")));
+    let bins = histogram_bins(table.rows.len());
+    let (sma_label, ecc_label) = goal_markers(targets);
     fn marker(t: &Option<(f64, String)>) -> Option<plot::Marker<'_>> {
         t.as_ref().map(|(value, label)| plot::Marker {
             value: *value,
@@ -113,6 +105,25 @@ pub fn write_plots(
     )?;
     written.push(s);
     Ok(written)
+}
+
+/// The histograms' bin count for `n` trials: about the square root, 5 to 50.
+fn histogram_bins(n: usize) -> usize {
+    ((n as f64).sqrt().round() as usize).clamp(5, 50)
+}
+
+/// The histograms' goal markers: the SMA goal (km) and the eccentricity goal, each with
+/// its legend text naming the elements' kind.
+fn goal_markers(targets: &PlotTargets) -> (Option<(f64, String)>, Option<(f64, String)>) {
+    let sma_label = targets
+        .sma_km
+        .as_ref()
+        .map(|(v, kind)| (*v, format!("target a = {v} km ({kind} elements)")));
+    let ecc_label = targets
+        .ecc
+        .as_ref()
+        .map(|(v, kind)| (*v, format!("target e = {v} ({kind} elements)")));
+    (sma_label, ecc_label)
 }
 
 fn pct(x: f64) -> String {
@@ -410,4 +421,33 @@ pub fn write_summaries(r: &McReport, notes: &[String]) -> Result<()> {
     })?;
     write_atomic_str(Path::new(&r.summary_json), &(json + "\n"))?;
     write_atomic_str(Path::new(&r.summary_markdown), &markdown(r, notes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// sqrt(1200) = 34.6 rounds to 35; sqrt(4) = 2 is raised to 5; sqrt(10^4) = 100 is
+    /// capped at 50.
+    #[test]
+    fn histogram_bins_by_hand() {
+        assert_eq!(histogram_bins(1200), 35);
+        assert_eq!(histogram_bins(4), 5);
+        assert_eq!(histogram_bins(10_000), 50);
+    }
+
+    #[test]
+    fn goal_markers_name_the_elements() {
+        let t = PlotTargets {
+            sma_km: Some((6917.0, "mean".into())),
+            ecc: None,
+        };
+        assert_eq!(
+            goal_markers(&t),
+            (
+                Some((6917.0, "target a = 6917 km (mean elements)".to_string())),
+                None
+            )
+        );
+    }
 }
