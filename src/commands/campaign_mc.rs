@@ -128,22 +128,7 @@ pub fn run(
             .map_or(0, |c| c.burns.len())
             .max(1),
     )?;
-    // Every written plan is read and checked before any trial runs.
-    let mut written = Vec::new();
-    for p in plan_files {
-        let plan = read_plan(p, problem)?;
-        written.push(flight_plan(
-            &plan,
-            &file_label(p),
-            &format!("the written plan {}", p.display()),
-        ));
-    }
-    let mut plans = if plan_files.is_empty() || compare {
-        own_plans(problem, &settings, !compare)?
-    } else {
-        Vec::new()
-    };
-    plans.extend(written);
+    let mut plans = plans_to_fly(problem, plan_files, compare, &settings)?;
     if plans.len() == 1 {
         let plan = plans.remove(0);
         let (mut r, trials) = run_plan_montecarlo(problem, plan, &settings, out, overrides.quiet)?;
@@ -154,12 +139,7 @@ pub fn run(
     let mut folders = Vec::new();
     let mut curves = Vec::new();
     for (k, plan) in plans.into_iter().enumerate() {
-        let slug: String = plan
-            .label
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
-            .collect();
-        let dir = out.join(format!("{}-{}", k + 1, slug.trim_matches('-')));
+        let dir = out.join(plan_folder(k, &plan.label));
         let (mut r, trials) = run_plan_montecarlo(problem, plan, &settings, &dir, overrides.quiet)?;
         crate::report::montecarlo_campaign::write_products(&mut r, &trials, &dir)?;
         curves.push(margin_cdf(&r.plan.label, &trials));
@@ -180,23 +160,66 @@ pub fn run(
         .map_err(|e| ApsisError::Numerical(format!("comparison JSON: {e}")))?;
     write_atomic_str(&out.join("comparison.json"), &(json + "\n"))?;
     if let Some(first) = cmp.plans.first() {
-        let reserve = first.required_reserve_kg;
-        curves.push(Series {
-            label: format!("required reserve {reserve} kg"),
-            x: vec![reserve, reserve],
-            y: vec![0.0, 1.0],
-            style: SeriesStyle::Line,
-        });
-        let svg = xy_plot_svg(
-            "End-of-life margin, empirical distribution per plan (same draws)",
-            "margin (kg)",
-            "fraction of trials with a smaller margin",
-            &curves,
-        )?;
-        write_atomic_str(&out.join("comparison_margin_cdf.svg"), &svg)?;
+        write_margin_cdfs(out, first.required_reserve_kg, curves)?;
     }
     write_atomic_str(&md_path, &comparison_markdown(&cmp))?;
     Ok(CampaignMcOutcome::Compared(cmp))
+}
+
+/// The plans to fly: the problem's own (when no plan file is given, or with
+/// `--compare`; [`own_plans`]), then the written plans, every one read and checked
+/// before any trial runs.
+fn plans_to_fly(
+    problem: &Problem,
+    plan_files: &[PathBuf],
+    compare: bool,
+    settings: &CampaignMcSettings,
+) -> Result<Vec<FlightPlan>> {
+    // Every written plan is read and checked before any trial runs.
+    let mut written = Vec::new();
+    for p in plan_files {
+        let plan = read_plan(p, problem)?;
+        written.push(flight_plan(
+            &plan,
+            &file_label(p),
+            &format!("the written plan {}", p.display()),
+        ));
+    }
+    let mut plans = if plan_files.is_empty() || compare {
+        own_plans(problem, settings, !compare)?
+    } else {
+        Vec::new()
+    };
+    plans.extend(written);
+    Ok(plans)
+}
+
+/// The folder of the `k`-th plan (from 0) of a comparison: its number from 1 and its
+/// label with every character but ASCII letters and digits made `-`.
+fn plan_folder(k: usize, label: &str) -> String {
+    let slug: String = label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect();
+    format!("{}-{}", k + 1, slug.trim_matches('-'))
+}
+
+/// The plans' margin distributions on one plot, with the required reserve
+/// (`comparison_margin_cdf.svg`).
+fn write_margin_cdfs(out: &Path, reserve: f64, mut curves: Vec<Series>) -> Result<()> {
+    curves.push(Series {
+        label: format!("required reserve {reserve} kg"),
+        x: vec![reserve, reserve],
+        y: vec![0.0, 1.0],
+        style: SeriesStyle::Line,
+    });
+    let svg = xy_plot_svg(
+        "End-of-life margin, empirical distribution per plan (same draws)",
+        "margin (kg)",
+        "fraction of trials with a smaller margin",
+        &curves,
+    )?;
+    write_atomic_str(&out.join("comparison_margin_cdf.svg"), &svg)
 }
 
 /// The side-by-side table.
@@ -289,4 +312,17 @@ fn cells(p: &PlanSummary) -> [f64; 15] {
         o.wilson95_low,
         o.wilson95_high,
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// "Hand design (v2)" keeps its letters and digits; the space and parentheses
+    /// become `-` and the trailing one is trimmed.
+    #[test]
+    fn plan_folders_are_numbered_slugs() {
+        assert_eq!(plan_folder(0, "Hand design (v2)"), "1-Hand-design--v2");
+        assert_eq!(plan_folder(2, "optimum"), "3-optimum");
+    }
 }
