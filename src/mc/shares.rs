@@ -62,19 +62,19 @@ impl RegressionShares {
     }
 }
 
+/// The context named in the shares' errors.
+const CTX: &str = "regression variance shares";
+
 fn sample_variance(v: &[f64]) -> f64 {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
     v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
 }
 
-/// Fit `y` on the sources' regressors (module docs). Constant columns (a source
-/// switched off) are dropped and give that source `V_k = 0`. Fails if the columns
-/// are not all of `y`'s length, a value is not finite, or there are fewer trials
-/// than regressors plus two.
-pub fn regression_shares(y: &[f64], sources: &[SourceRegressors]) -> Result<RegressionShares> {
-    const CTX: &str = "regression variance shares";
-    let n = y.len();
+/// The sources' varying columns, each standardised to mean 0 and sample standard
+/// deviation 1, with the index of its source; every column must hold `n` finite
+/// values.
+fn standardised_columns(sources: &[SourceRegressors], n: usize) -> Result<Vec<(usize, Vec<f64>)>> {
     // Keep the varying columns, standardised (the inputs range from 1e-7 km/s to
     // 1e-3 km: scaling keeps the least-squares problem well conditioned).
     let mut kept: Vec<(usize, Vec<f64>)> = Vec::new();
@@ -103,6 +103,16 @@ pub fn regression_shares(y: &[f64], sources: &[SourceRegressors]) -> Result<Regr
             }
         }
     }
+    Ok(kept)
+}
+
+/// Fit `y` on the sources' regressors (module docs). Constant columns (a source
+/// switched off) are dropped and give that source `V_k = 0`. Fails if the columns
+/// are not all of `y`'s length, a value is not finite, or there are fewer trials
+/// than regressors plus two.
+pub fn regression_shares(y: &[f64], sources: &[SourceRegressors]) -> Result<RegressionShares> {
+    let n = y.len();
+    let kept = standardised_columns(sources, n)?;
     if let Some(v) = y.iter().find(|v| !v.is_finite()) {
         return Err(ApsisError::invalid(CTX, "outcome", v, "must be finite"));
     }
@@ -187,6 +197,23 @@ pub fn regression_shares_vector(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The column (1, 2, 3) has mean 2 and sample sd 1, so it standardises to
+    /// (-1, 0, 1); a constant column carries no information and is dropped.
+    #[test]
+    fn columns_standardise_by_hand() {
+        let sources = vec![SourceRegressors {
+            source: "a".into(),
+            columns: vec![vec![1.0, 2.0, 3.0], vec![5.0, 5.0, 5.0]],
+        }];
+        let kept = standardised_columns(&sources, 3).unwrap();
+        assert_eq!(kept.len(), 1);
+        assert_eq!(kept[0].0, 0);
+        for (got, want) in kept[0].1.iter().zip([-1.0, 0.0, 1.0]) {
+            assert!((got - want).abs() < 1e-15, "{got} against {want}");
+        }
+        assert!(standardised_columns(&sources, 4).is_err());
+    }
     use rand::SeedableRng;
     use rand_chacha::ChaCha20Rng;
     use rand_distr::{Distribution, StandardNormal};
