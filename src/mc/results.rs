@@ -556,18 +556,15 @@ fn check_shard_set(tables: &[(PathBuf, ResultsTable)], count: u64) -> Result<()>
     Ok(())
 }
 
-/// Merge shard tables into the table of the whole study (see the module docs).
-pub fn merge_shards(tables: Vec<(PathBuf, ResultsTable)>) -> Result<ResultsTable> {
-    let Some((first_path, first)) = tables.first() else {
-        return Err(ApsisError::invalid(
-            "merge",
-            "files",
-            "[]",
-            "no shard files given",
-        ));
-    };
-    let h0 = first.header;
-    for (path, t) in &tables {
+/// Refuse shards that are not of one study: every header's seed, configuration hash,
+/// trial count, shard count and nominal final state must be those of the first file's,
+/// `h0` (read from `first_path`).
+fn headers_agree(
+    tables: &[(PathBuf, ResultsTable)],
+    first_path: &Path,
+    h0: &StudyHeader,
+) -> Result<()> {
+    for (path, t) in tables {
         let h = &t.header;
         let mismatch = |field: &str, a: String, b: String| {
             Err(ApsisError::invalid(
@@ -606,6 +603,21 @@ pub fn merge_shards(tables: Vec<(PathBuf, ResultsTable)>) -> Result<ResultsTable
             );
         }
     }
+    Ok(())
+}
+
+/// Merge shard tables into the table of the whole study (see the module docs).
+pub fn merge_shards(tables: Vec<(PathBuf, ResultsTable)>) -> Result<ResultsTable> {
+    let Some((first_path, first)) = tables.first() else {
+        return Err(ApsisError::invalid(
+            "merge",
+            "files",
+            "[]",
+            "no shard files given",
+        ));
+    };
+    let h0 = first.header;
+    headers_agree(&tables, first_path, &h0)?;
     check_shard_set(&tables, h0.shard.count)?;
     let mut rows: Vec<TrialRecord> = tables.into_iter().flat_map(|(_, t)| t.rows).collect();
     rows.sort_by_key(|r| r.trial);
