@@ -12,6 +12,7 @@
 use std::ops::Range;
 use std::path::Path;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -139,19 +140,7 @@ pub fn histogram_svg(
             ))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
         if let Some(m) = marker {
-            let (on_scale, at, label) = marker_line(&m, &x_range);
-            let style = if on_scale {
-                BLACK.stroke_width(2)
-            } else {
-                BLACK.mix(0.0).stroke_width(0)
-            };
-            chart
-                .draw_series(LineSeries::new([(at, 0.0), (at, y_max)], style))
-                .map_err(|e| plot_err(path, e))?
-                .label(label)
-                .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
-                });
+            draw_marker(&mut chart, path, &m, &x_range, y_max)?;
         }
         chart
             .configure_series_labels()
@@ -164,6 +153,29 @@ pub fn histogram_svg(
         root.present().map_err(|e| plot_err(path, e))?;
     }
     write_atomic_str(path, &svg)
+}
+
+/// Draw a histogram's marker: a solid black line at its value, named in the legend
+/// (drawn invisibly, and named as off scale, outside `x_range`: [`marker_line`]).
+fn draw_marker(
+    chart: &mut ChartContext<'_, SVGBackend<'_>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    path: &Path,
+    m: &Marker<'_>,
+    x_range: &Range<f64>,
+    y_max: f64,
+) -> Result<()> {
+    let (on_scale, at, label) = marker_line(m, x_range);
+    let style = if on_scale {
+        BLACK.stroke_width(2)
+    } else {
+        BLACK.mix(0.0).stroke_width(0)
+    };
+    chart
+        .draw_series(LineSeries::new([(at, 0.0), (at, y_max)], style))
+        .map_err(|e| plot_err(path, e))?
+        .label(label)
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    Ok(())
 }
 
 /// The bin width of `bins` equal bins over `x_range`, and each bin's count of
