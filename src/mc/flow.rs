@@ -11,9 +11,11 @@
 //!    drawn inputs ([`super::shares`]), and, only with `source_shares = true`, also
 //!    runs one study per error source with only that source on (common random
 //!    numbers, so each source's draws are those of the full study);
-//! 4. writes the per-trial CSV, the summary JSON and Markdown and the SVG plots
-//!    under `out_dir`, and the phases' wall times with their propagation and
-//!    force-evaluation counts to `out_dir/run.log` (the one file with timings).
+//! 4. writes the per-trial CSV under `out_dir`, and the phases' wall times with their
+//!    propagation and force-evaluation counts to `out_dir/run.log` (the one file with
+//!    timings), and returns the summary with what its products are rendered from
+//!    ([`McRun`]): the commands write the summary JSON and Markdown and the SVG plots
+//!    ([`crate::report::montecarlo::write_products`]).
 //!
 //! 5. writes `dispersion.oem`: the nominal state at the data cut-off and at the goal
 //!    epoch, each with the trials' sample covariance there ([`write_dispersion_oem`]).
@@ -28,8 +30,8 @@ use std::time::Instant;
 use super::plan::McModel;
 use super::plan::TrialPlan;
 use super::report::{
-    self, McReport, NominalReport, RegressionShareReport, ReportPaths, SourceShare, TableStats,
-    TimingReport, PAPER,
+    self, McReport, McRun, NominalReport, RegressionShareReport, ReportPaths, SourceShare,
+    TableStats, TimingReport, PAPER,
 };
 use super::results::{ResultsTable, Shard};
 use super::shares::{regression_shares, regression_shares_vector, SourceRegressors};
@@ -104,13 +106,11 @@ pub fn montecarlo_settings(problem: &Problem) -> Result<(McSettings, FlowSetting
 /// [`crate::layers`]).
 use crate::schema::montecarlo::parse_montecarlo_table;
 
-/// Run the single-burn Monte Carlo of `problem` and write its products under
-/// `out_dir` (module docs).
-pub fn run_montecarlo(
-    problem: &Problem,
-    out_dir: &Path,
-    overrides: &McOverrides,
-) -> Result<McReport> {
+/// Run the single-burn Monte Carlo of `problem`, writing its trials (and
+/// `dispersion.oem`, `run.log`) under `out_dir`; the summaries and plots are written
+/// from the returned [`McRun`] by [`crate::report::montecarlo::write_products`]
+/// (module docs).
+pub fn run_montecarlo(problem: &Problem, out_dir: &Path, overrides: &McOverrides) -> Result<McRun> {
     let (mut settings, flow) = montecarlo_settings(problem)?;
     if let Some(n) = overrides.trials {
         settings.trials = n;
@@ -134,26 +134,7 @@ pub fn run_montecarlo(
     let trials_wall_s = t_trials.elapsed().as_secs_f64();
     let paths = ReportPaths::new(out_dir, shard);
     table.write(&paths.csv())?;
-    let threads = rayon::current_num_threads();
-    let n_rows = table.rows.len().max(1) as f64;
-    let timing = TimingReport {
-        trials_wall_s,
-        setup_wall_s,
-        threads,
-        per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
-        per_trial_wall_s: trials_wall_s / n_rows,
-    };
-    report::append_run_log(out_dir, &timing.log_line(table.rows.len()));
-    report::append_run_log(out_dir, &study.setup_profile().log_line());
-    let (propagations, evaluations) = study.trial_counts();
-    report::append_run_log(
-        out_dir,
-        &format!(
-            "montecarlo trials: {propagations} propagations, {evaluations} force evaluations \
-             ({:.0} per trial)",
-            evaluations as f64 / n_rows
-        ),
-    );
+    let timing = log_phases(out_dir, &study, &table, setup_wall_s, trials_wall_s);
     if shard == Shard::WHOLE {
         write_dispersion_oem(problem, &study, &table, out_dir)?;
     }
@@ -178,8 +159,8 @@ pub fn run_montecarlo(
     let paper = is_paper_case(problem).then_some(PAPER);
     let notes = study_notes(&settings, &study, &table, paper.is_some())?;
     let r = finish(
-        &table,
-        &paths,
+        table,
+        paths,
         problem.name.clone(),
         paper,
         &settings.sample_size,
@@ -188,8 +169,8 @@ pub fn run_montecarlo(
         Some(timing),
         regression,
         shares,
-        &plot_targets(&study),
-        &notes,
+        plot_targets(&study),
+        notes,
     )?;
     report::append_run_log(
         out_dir,
@@ -327,7 +308,9 @@ fn plot_targets(study: &SingleBurnStudy) -> report::PlotTargets {
     t
 }
 
-/// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study.
+/// Merge shard CSV files into `out_dir/trials.csv` and summarise the whole study
+/// (its summaries and plots written from the returned [`McRun`] by
+/// [`crate::report::montecarlo::write_products`]).
 /// With the study's `problem` the summary is that of an unsharded run: its name, the
 /// nominal burn (designed again: deterministic) and the variance shares by regression
 /// on the merged trials' drawn inputs; the problem is first checked to be the
@@ -338,7 +321,7 @@ pub fn run_montecarlo_merge(
     inputs: &[PathBuf],
     out_dir: &Path,
     problem: Option<&Problem>,
-) -> Result<McReport> {
+) -> Result<McRun> {
     if inputs.is_empty() {
         return Err(ApsisError::invalid(
             "montecarlo-merge",
@@ -361,8 +344,8 @@ pub fn run_montecarlo_merge(
             ..SampleSizeSettings::default()
         };
         return finish(
-            &table,
-            &paths,
+            table,
+            paths,
             None,
             None,
             &rule,
@@ -371,8 +354,8 @@ pub fn run_montecarlo_merge(
             None,
             None,
             None,
-            &report::PlotTargets::default(),
-            &[],
+            report::PlotTargets::default(),
+            Vec::new(),
         );
     };
     let (mut settings, flow) = montecarlo_settings(problem)?;
@@ -380,6 +363,70 @@ pub fn run_montecarlo_merge(
     settings.trials = table.header.trials_total;
     let study = SingleBurnStudy::new(problem, flow.clone())?;
     let model = McModel::new(settings.clone())?;
+    shards_draw_as(problem, &model, &study, &table)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
+    table.write(&paths.csv())?;
+    write_dispersion_oem(problem, &study, &table, out_dir)?;
+    let regression = regression_share_report(&model, &study, &table)?;
+    let nominal = nominal_report(&study)?;
+    let paper = is_paper_case(problem).then_some(PAPER);
+    let notes = study_notes(&settings, &study, &table, paper.is_some())?;
+    finish(
+        table,
+        paths,
+        problem.name.clone(),
+        paper,
+        &settings.sample_size,
+        flow.pilot_trials,
+        Some(nominal),
+        None,
+        regression,
+        None,
+        plot_targets(&study),
+        notes,
+    )
+}
+
+/// The timing of a run's setup and trials, also written to `out_dir/run.log` with the
+/// setup's profile and the trials' propagation and force-evaluation counts.
+fn log_phases(
+    out_dir: &Path,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+    setup_wall_s: f64,
+    trials_wall_s: f64,
+) -> TimingReport {
+    let threads = rayon::current_num_threads();
+    let n_rows = table.rows.len().max(1) as f64;
+    let timing = TimingReport {
+        trials_wall_s,
+        setup_wall_s,
+        threads,
+        per_trial_cpu_s: trials_wall_s * threads as f64 / n_rows,
+        per_trial_wall_s: trials_wall_s / n_rows,
+    };
+    report::append_run_log(out_dir, &timing.log_line(table.rows.len()));
+    report::append_run_log(out_dir, &study.setup_profile().log_line());
+    let (propagations, evaluations) = study.trial_counts();
+    report::append_run_log(
+        out_dir,
+        &format!(
+            "montecarlo trials: {propagations} propagations, {evaluations} force evaluations \
+             ({:.0} per trial)",
+            evaluations as f64 / n_rows
+        ),
+    );
+    timing
+}
+
+/// Refuse merged shards that are not a study of `problem`: every trial's drawn inputs
+/// are drawn again from it (the shards' seed) and compared.
+fn shards_draw_as(
+    problem: &Problem,
+    model: &McModel,
+    study: &SingleBurnStudy,
+    table: &ResultsTable,
+) -> Result<()> {
     let arc = study.post_burn_arc();
     for row in &table.rows {
         let drawn = super::results::TrialInputs::from(&model.plan(row.trial, arc)?);
@@ -396,33 +443,13 @@ pub fn run_montecarlo_merge(
             ));
         }
     }
-    std::fs::create_dir_all(out_dir).map_err(|e| ApsisError::io(out_dir, e))?;
-    table.write(&paths.csv())?;
-    write_dispersion_oem(problem, &study, &table, out_dir)?;
-    let regression = regression_share_report(&model, &study, &table)?;
-    let nominal = nominal_report(&study)?;
-    let paper = is_paper_case(problem).then_some(PAPER);
-    let notes = study_notes(&settings, &study, &table, paper.is_some())?;
-    finish(
-        &table,
-        &paths,
-        problem.name.clone(),
-        paper,
-        &settings.sample_size,
-        flow.pilot_trials,
-        Some(nominal),
-        None,
-        regression,
-        None,
-        &plot_targets(&study),
-        &notes,
-    )
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
 fn finish(
-    table: &ResultsTable,
-    paths: &ReportPaths,
+    table: ResultsTable,
+    paths: ReportPaths,
     problem: Option<String>,
     paper: Option<report::PaperFigures>,
     rule: &SampleSizeSettings,
@@ -431,12 +458,11 @@ fn finish(
     timing: Option<TimingReport>,
     regression_shares: Option<RegressionShareReport>,
     shares: Option<Vec<SourceShare>>,
-    targets: &report::PlotTargets,
-    notes: &[String],
-) -> Result<McReport> {
-    let stats = report::table_stats(table)?;
-    let sample_size = report::sample_size(table, &stats, rule, pilot_trials)?;
-    let plots = report::write_plots(table, paths, targets)?;
+    targets: report::PlotTargets,
+    notes: Vec<String>,
+) -> Result<McRun> {
+    let stats = report::table_stats(&table)?;
+    let sample_size = report::sample_size(&table, &stats, rule, pilot_trials)?;
     let h = &table.header;
     let ric = &stats.ric;
     let status = match &nominal {
@@ -477,10 +503,15 @@ fn finish(
         per_trial_csv: paths.csv().display().to_string(),
         summary_json: paths.json.display().to_string(),
         summary_markdown: paths.markdown.display().to_string(),
-        plots: plots.iter().map(|p| p.display().to_string()).collect(),
+        plots: Vec::new(),
     };
-    report::write_summaries(&r, notes)?;
-    Ok(r)
+    Ok(McRun {
+        report: r,
+        table,
+        paths,
+        targets,
+        notes,
+    })
 }
 
 fn nominal_report(study: &SingleBurnStudy) -> Result<NominalReport> {
@@ -545,18 +576,7 @@ fn source_shares(
         .max(2);
     let dir = out_dir.join("shares");
     std::fs::create_dir_all(&dir).map_err(|e| ApsisError::io(&dir, e))?;
-    let mut runs: Vec<(&'static str, McSettings, bool)> = SOURCES
-        .iter()
-        .filter(|s| **s != "space_weather" || settings.space_weather.is_on())
-        .map(|s| (*s, only_source(settings, s), true))
-        .collect();
-    if settings.stochastic_acceleration.enabled
-        && settings.stochastic_acceleration.kicks == KickForm::Equation4
-    {
-        let mut s = only_source(settings, "stochastic_acceleration");
-        s.stochastic_acceleration.kicks = KickForm::Velocity;
-        runs.push(("stochastic_acceleration (velocity kicks only)", s, false));
-    }
+    let runs = one_source_runs(settings);
     let mut rows = Vec::new();
     let mut vars = Vec::new();
     for (name, mut s, in_sum) in runs {
@@ -605,10 +625,35 @@ fn source_shares(
             },
         ));
     }
+    Ok(with_fractions(rows, &vars))
+}
+
+/// The one-source studies: each source of [`SOURCES`] alone (`space_weather` only when
+/// its factors are drawn), in the sum; with equation-4 kicks also a diagnostic study of
+/// velocity kicks only, outside it.
+fn one_source_runs(settings: &McSettings) -> Vec<(&'static str, McSettings, bool)> {
+    let mut runs: Vec<(&'static str, McSettings, bool)> = SOURCES
+        .iter()
+        .filter(|s| **s != "space_weather" || settings.space_weather.is_on())
+        .map(|s| (*s, only_source(settings, s), true))
+        .collect();
+    if settings.stochastic_acceleration.enabled
+        && settings.stochastic_acceleration.kicks == KickForm::Equation4
+    {
+        let mut s = only_source(settings, "stochastic_acceleration");
+        s.stochastic_acceleration.kicks = KickForm::Velocity;
+        runs.push(("stochastic_acceleration (velocity kicks only)", s, false));
+    }
+    runs
+}
+
+/// Each row's shares: its five variances (SMA, ecc, mean SMA, RIC position, RIC
+/// velocity) over their sums across the studies in the sum, `vars` (none when a sum
+/// is 0; none for a diagnostic row outside the sum).
+fn with_fractions(rows: Vec<(bool, [f64; 5], SourceShare)>, vars: &[[f64; 5]]) -> Vec<SourceShare> {
     let total: Vec<f64> = (0..5).map(|k| vars.iter().map(|v| v[k]).sum()).collect();
     let frac = |v: f64, t: f64| if t > 0.0 { Some(v / t) } else { None };
-    Ok(rows
-        .into_iter()
+    rows.into_iter()
         .map(|(in_sum, v, mut share)| {
             if in_sum {
                 share.share_sma = frac(v[0], total[0]);
@@ -619,7 +664,7 @@ fn source_shares(
             }
             share
         })
-        .collect())
+        .collect()
 }
 
 /// The drawn inputs of `plans`, grouped by source in the order of [`SOURCES`]: the
@@ -835,4 +880,59 @@ fn drift_note(study: &SingleBurnStudy, stats: &TableStats, kick_interval_s: f64)
         k_min * PAPER.sma_std_km,
         k * PAPER.sma_std_km
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(source: &str) -> SourceShare {
+        SourceShare {
+            source: source.into(),
+            trials: 2,
+            sma_km_std: 0.0,
+            ecc_std: 0.0,
+            mean_sma_km_std: 0.0,
+            mean_ecc_std: 0.0,
+            position_km_1sigma: 0.0,
+            velocity_kms_1sigma: 0.0,
+            share_sma: None,
+            share_ecc: None,
+            share_mean_sma: None,
+            share_position: None,
+            share_velocity: None,
+            per_trial_csv: None,
+        }
+    }
+
+    /// Variances (1, 2, 3, 0, 4) and (3, 2, 1, 0, 0) in the sum: shares 1/4, 2/4, 3/4,
+    /// none (a zero sum), 4/4 and 3/4, 2/4, 1/4, none, 0; a diagnostic row gets none.
+    #[test]
+    fn shares_are_variances_over_the_summed_variances() {
+        let (a, b) = ([1.0, 2.0, 3.0, 0.0, 4.0], [3.0, 2.0, 1.0, 0.0, 0.0]);
+        let rows = vec![
+            (true, a, row("a")),
+            (true, b, row("b")),
+            (false, [9.0; 5], row("diagnostic")),
+        ];
+        let out = with_fractions(rows, &[a, b]);
+        let got = |r: &SourceShare| {
+            [
+                r.share_sma,
+                r.share_ecc,
+                r.share_mean_sma,
+                r.share_position,
+                r.share_velocity,
+            ]
+        };
+        assert_eq!(
+            got(&out[0]),
+            [Some(0.25), Some(0.5), Some(0.75), None, Some(1.0)]
+        );
+        assert_eq!(
+            got(&out[1]),
+            [Some(0.75), Some(0.5), Some(0.25), None, Some(0.0)]
+        );
+        assert_eq!(got(&out[2]), [None; 5]);
+    }
 }
