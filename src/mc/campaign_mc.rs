@@ -81,7 +81,7 @@ use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn, ThrustSample, 
 use crate::propulsion::burn::{simulate_burn, ThrustDirection};
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
-use crate::schema::campaign::{burn_apsis, CampaignConfig};
+use crate::schema::campaign::{burn_apsis, placed_burn_span_s, CampaignConfig, ASSUMED_BURN_S};
 use crate::schema::eol::EolConfig;
 use crate::schema::problem::Problem;
 use crate::schema::target::Goal;
@@ -264,22 +264,26 @@ pub fn campaign_of(problem: &Problem) -> Result<CampaignConfig> {
     Ok(config)
 }
 
-/// A bound on the last cut-off of any trial of `plan`: as the campaign's own bound, each
-/// apsis-placed burn waiting its checkout plus two orbits; a burn at a fixed epoch ends
-/// by that epoch plus twice its duration and ten minutes (a re-targeted burn may grow).
+/// A bound on the last cut-off of any trial of `plan`: as the campaign's own bound
+/// ([`placed_burn_span_s`]), each apsis-placed burn waiting the campaign's checkout
+/// interval plus the apsis search window; a burn at a fixed epoch ends by that epoch
+/// plus twice its duration and ten minutes (a re-targeted burn may grow). A
+/// [`FlightPlan`]'s burns carry no per-burn `wait_after_s`, so this bound uses the
+/// checkout interval where [`CampaignConfig::end_bound`] uses each burn's own wait; the
+/// models' span is the later of the two.
 pub(crate) fn plan_span_end(plan: &FlightPlan, config: &CampaignConfig, t0: Epoch) -> Epoch {
     let mut t = t0;
     for b in &plan.burns {
         let d = match b.length {
             BurnLength::Fixed(d) | BurnLength::PlanGoal(d) => d,
-            BurnLength::Goal(_) => 3000.0,
+            BurnLength::Goal(_) => ASSUMED_BURN_S,
         };
         match b.timing {
             BurnTiming::NextApsis => {
                 if let Some(nb) = b.not_before {
                     t = t.max(nb);
                 }
-                t += Duration::from_seconds(config.checkout_interval_s + 12000.0 + d);
+                t += Duration::from_seconds(placed_burn_span_s(config.checkout_interval_s, d));
             }
             BurnTiming::CentredAt(e) | BurnTiming::StartAt(e) => {
                 t = t.max(e) + Duration::from_seconds(2.0 * d + 600.0);

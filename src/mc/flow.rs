@@ -175,7 +175,8 @@ pub fn run_montecarlo(problem: &Problem, out_dir: &Path, overrides: &McOverrides
     report::append_run_log(
         out_dir,
         &format!(
-            "montecarlo phases: shares{}, summaries and plots {:.2} s wall",
+            "montecarlo phases: shares{} and summary statistics {:.2} s wall (the plots and summaries \
+             are written after this line)",
             if flow.source_shares {
                 " (regression and one-source studies)"
             } else {

@@ -255,6 +255,23 @@ fn yes() -> bool {
     true
 }
 
+/// The apsis search's window for a burn placed at the next apsis: two orbits of a low
+/// Earth orbit (about 95 min each, rounded up), so the burn's apsis lies inside it.
+pub const APSIS_SEARCH_BOUND_S: f64 = 12000.0;
+
+/// The duration assumed, for a span bound, of a burn sized by its goal (its length is
+/// known only once it is designed): 50 min, a generous figure for one burn of a
+/// hydrazine blow-down system.
+pub const ASSUMED_BURN_S: f64 = 3000.0;
+
+/// The most time one burn placed at the next apsis can take from the previous cut-off
+/// to its own: its least wait, the apsis search window ([`APSIS_SEARCH_BOUND_S`]) and
+/// its duration. The one bound of the campaign's run length, used by
+/// [`CampaignConfig::end_bound`] and the campaign Monte Carlo's plan bound.
+pub fn placed_burn_span_s(wait_s: f64, duration_s: f64) -> f64 {
+    wait_s + APSIS_SEARCH_BOUND_S + duration_s
+}
+
 impl CampaignConfig {
     /// A bound on when a run of these burns from `start` ends, for the models' span:
     /// every burn waiting its checkout plus two orbits, from its `not_before` or its
@@ -286,9 +303,10 @@ impl CampaignConfig {
                     t = t.max(e);
                 }
             }
-            t += Duration::from_seconds(
-                self.wait_after_s(i) + 12000.0 + b.duration_s.unwrap_or(3000.0),
-            );
+            t += Duration::from_seconds(placed_burn_span_s(
+                self.wait_after_s(i),
+                b.duration_s.unwrap_or(ASSUMED_BURN_S),
+            ));
         }
         Ok(t + Duration::from_seconds(
             self.final_coast_s.unwrap_or(self.checkout_interval_s) + tail_s,
