@@ -331,10 +331,27 @@ mod tests {
                     .or_insert_with(|| format!("{}:{}", u.file, u.line));
             }
         }
-        // Circles: depth-first search over the rows, reporting each back edge's cycle.
+        let edges: BTreeMap<String, BTreeMap<String, String>> = edges
+            .into_iter()
+            .map(|(from, out)| {
+                let out = out
+                    .into_iter()
+                    .map(|(to, at)| (to.to_string(), at))
+                    .collect();
+                (from.to_string(), out)
+            })
+            .collect();
+        errors.extend(circles(&edges));
+        errors
+    }
+
+    /// The circles of a directed graph (node -> node -> `file:line` of the first use
+    /// drawing that edge): a depth-first search reporting the cycle of each back edge
+    /// it meets, as `import circle: a -> b (file:line), b -> a (file:line)`.
+    fn circles(edges: &BTreeMap<String, BTreeMap<String, String>>) -> Vec<String> {
         fn visit<'a>(
             n: &'a str,
-            edges: &BTreeMap<&'a str, BTreeMap<&'a str, String>>,
+            edges: &'a BTreeMap<String, BTreeMap<String, String>>,
             stack: &mut Vec<&'a str>,
             done: &mut BTreeSet<&'a str>,
             errors: &mut Vec<String>,
@@ -361,11 +378,70 @@ mod tests {
             stack.pop();
             done.insert(n);
         }
+        let mut errors = Vec::new();
         let mut done = BTreeSet::new();
         for n in edges.keys() {
-            visit(n, &edges, &mut Vec::new(), &mut done, &mut errors);
+            visit(n, edges, &mut Vec::new(), &mut done, &mut errors);
         }
         errors
+    }
+
+    /// The file-level import graph inside every module folder: for a folder `f`
+    /// (a module with files under it), its nodes are `f` itself (its `mod.rs`) and
+    /// its direct children `f::x` (a file `x.rs`, or a folder `x/` taken whole). A use
+    /// from a file under child `f::a` of a path `f::b::...` draws `f::a -> f::b`; of
+    /// a path `f::item` that names no child, `f::a -> f` (an item of `mod.rs`). From
+    /// `mod.rs`, a use of `f::b::...` draws `f -> f::b`. `modules` is every file's
+    /// module, so a child that uses nothing is still known as a file.
+    fn file_edges(
+        uses: &[(Vec<String>, Use)],
+        modules: &BTreeSet<Vec<String>>,
+    ) -> BTreeMap<String, BTreeMap<String, String>> {
+        let folders: BTreeSet<&[String]> = modules
+            .iter()
+            .filter(|m| m.len() > 1)
+            .map(|m| &m[..m.len() - 1])
+            .collect();
+        let mut edges: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
+        for (module, u) in uses {
+            for f in &folders {
+                let n = f.len();
+                if module.len() < n
+                    || module[..n] != f[..]
+                    || u.path.len() < n
+                    || u.path[..n] != f[..]
+                {
+                    continue;
+                }
+                let child = |p: &[String]| -> String {
+                    match p.get(n) {
+                        Some(c) if modules.iter().any(|m| m.len() > n && m[..=n] == p[..=n]) => {
+                            format!("{}::{c}", f.join("::"))
+                        }
+                        _ => f.join("::"),
+                    }
+                };
+                let (from, to) = (child(module), child(&u.path));
+                if from != to {
+                    edges
+                        .entry(from)
+                        .or_default()
+                        .entry(to)
+                        .or_insert_with(|| format!("{}:{}", u.file, u.line));
+                }
+            }
+        }
+        edges
+    }
+
+    /// Every module of a file under `src/` (the crate roots left out).
+    fn modules_under(src: &Path) -> BTreeSet<Vec<String>> {
+        let mut files = Vec::new();
+        rust_files(src, &mut files);
+        files
+            .iter()
+            .filter_map(|f| module_of(f.strip_prefix(src).unwrap()))
+            .collect()
     }
 
     /// Every use goes to the same floor or down, every module has a row, and the
@@ -379,7 +455,8 @@ mod tests {
             "the scan found only {} uses: is it reading src/?",
             uses.len()
         );
-        let errors = violations(&uses);
+        let mut errors = violations(&uses);
+        errors.extend(circles(&file_edges(&uses, &modules_under(&src))));
         assert!(
             errors.is_empty(),
             "layering broken ({}):\n{}",
@@ -433,16 +510,7 @@ mod tests {
         assert_eq!(all, ["a", "e"]);
         assert_eq!(code.len(), 7);
         // The old circle: eol used campaign, which uses eol; and a module with no row.
-        let u = |m: &str, p: &str, line: usize| {
-            (
-                m.split("::").map(str::to_string).collect::<Vec<_>>(),
-                Use {
-                    file: format!("src/{}.rs", m.replace("::", "/")),
-                    line,
-                    path: p.split("::").map(str::to_string).collect(),
-                },
-            )
-        };
+        let u = synthetic_use;
         let found = violations(&[
             u("eol", "campaign", 43),
             u("campaign", "eol", 42),
@@ -460,5 +528,66 @@ mod tests {
             "import circle: campaign -> eol (src/campaign.rs:42), eol -> campaign (src/eol.rs:43)"
         );
         assert!(violations(&[u("campaign", "eol", 42), u("eol", "targeter", 1)]).is_empty());
+    }
+
+    /// A use by module `m` (in `src/m.rs`) at `line` of the path `p`, for the self-tests.
+    fn synthetic_use(m: &str, p: &str, line: usize) -> (Vec<String>, Use) {
+        (
+            m.split("::").map(str::to_string).collect(),
+            Use {
+                file: format!("src/{}.rs", m.replace("::", "/")),
+                line,
+                path: p.split("::").map(str::to_string).collect(),
+            },
+        )
+    }
+
+    /// The file-level check can fail: a circle between two files of one folder, and
+    /// one through the folder's `mod.rs`, are each reported with `file:line`.
+    #[test]
+    fn the_check_finds_a_circle_between_files() {
+        let u = synthetic_use;
+        // A circle between two files of one folder, which the rows do not see: the
+        // optimizer's problem records used the re-flight, which uses the records.
+        let modules: BTreeSet<Vec<String>> = [
+            "optimize",
+            "optimize::problem",
+            "optimize::verify",
+            "optimize::plan",
+        ]
+        .iter()
+        .map(|m| m.split("::").map(str::to_string).collect())
+        .collect();
+        let two = [
+            u("optimize::problem", "optimize::verify", 12),
+            u("optimize::verify", "optimize::problem", 109),
+            u("optimize::verify", "optimize::plan", 108),
+            u("optimize::verify", "schema", 3),
+        ];
+        assert!(
+            violations(&two).is_empty(),
+            "one row: no circle between modules"
+        );
+        let found = circles(&file_edges(&two, &modules));
+        assert_eq!(
+            found,
+            ["import circle: optimize::problem -> optimize::verify (src/optimize/problem.rs:12), optimize::verify -> optimize::problem (src/optimize/verify.rs:109)"]
+        );
+        // A use of an item of `mod.rs` is an edge to the folder's own file.
+        let through_mod = [
+            u("optimize", "optimize::plan", 5),
+            u("optimize::plan", "optimize::Outcome", 7),
+        ];
+        let found = circles(&file_edges(&through_mod, &modules));
+        assert_eq!(
+            found,
+            ["import circle: optimize -> optimize::plan (src/optimize.rs:5), optimize::plan -> optimize (src/optimize/plan.rs:7)"]
+        );
+        // A chain of files is no circle.
+        let chain = [
+            u("optimize::verify", "optimize::problem", 109),
+            u("optimize::problem", "optimize::plan", 1),
+        ];
+        assert!(circles(&file_edges(&chain, &modules)).is_empty());
     }
 }
