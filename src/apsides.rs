@@ -25,10 +25,11 @@
 //!
 //! ## Also here: what the mean apsides say
 //! [`OrbitSummary`] (the mean perigee and apogee altitudes of a state, for reports) and
-//! [`impulsive_estimate`] (the vis-viva cost of moving one apsis by a tangential burn
-//! at the other). The campaign, the end of life, the optimizer and the Monte Carlo
-//! all use them, so they sit below all four ([`crate::layers`]); `apsides`
-//! and the `campaign::` paths of these items re-export them.
+//! the vis-viva cost of moving one apsis by a tangential burn at the other: the speeds
+//! ([`vis_viva_speed_kms`], [`apsis_speed_kms`]), [`impulsive_estimate`] from mean
+//! elements with the rocket equation (the campaign, the end of life and the Monte
+//! Carlo) and [`apsidal_delta_v_m_s`] from mean apsis altitudes (the optimizer's seed;
+//! its bounds use [`apsis_speed_kms`]). They sit below all four users ([`crate::layers`]).
 
 use std::f64::consts::TAU;
 
@@ -39,7 +40,7 @@ use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::elements::mean::{mean_elements, MeanElements};
 use crate::orbit_measure::coast;
 use crate::orbit_measure::{anomalistic_mean_motion_rad_s, next_measured_apsis_sampled, MeanOrbit};
-use crate::orbit_measure::{Apsis, ApsisFix};
+use crate::orbit_measure::{Apsis, ApsisFix, MeanApsides};
 use crate::propagate::Propagator;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::schema::campaign::ApsisDefinition;
@@ -177,6 +178,44 @@ pub struct ImpulsiveEstimate {
     pub duration_s: f64,
 }
 
+/// Vis-viva speed at radius `r_km` on an orbit of semi-major axis `sma_km`, km/s:
+/// `sqrt(mu (2/r - 1/a))`, 0 where the radius lies beyond the orbit's reach (and for a
+/// NaN radicand: `f64::max` drops it).
+pub fn vis_viva_speed_kms(r_km: f64, sma_km: f64) -> f64 {
+    (MU_EARTH_KM3S2 * (2.0 / r_km - 1.0 / sma_km))
+        .max(0.0)
+        .sqrt()
+}
+
+/// Speed at apsis radius `r_km` of the orbit whose other apsis is `r_other_km`, km/s:
+/// vis-viva with `a = (r + r_other)/2` written as `sqrt(mu (2/r - 2/(r + r_other)))`,
+/// unclamped (the optimizer's seed and bounds; equal bit for bit to
+/// [`vis_viva_speed_kms`] at `a = 0.5 (r + r_other)` wherever the radicand is positive,
+/// NaN where that one is 0).
+pub fn apsis_speed_kms(r_km: f64, r_other_km: f64) -> f64 {
+    (MU_EARTH_KM3S2 * (2.0 / r_km - 2.0 / (r_km + r_other_km))).sqrt()
+}
+
+/// Impulsive delta-V of a burn of `burn_type` at its apsis (the opposite of the one it
+/// controls) that takes the controlled apsis of the point mean orbit `orbit` to
+/// `goal_alt_km`, m/s: `dV = |v(r; R + h*) - v(r; r_other)|` ([`apsis_speed_kms`]). The
+/// optimizer's impulsive seed uses it; [`impulsive_estimate`] is the same vis-viva step
+/// taken from mean elements (`a`, `e`) rather than mean apsis altitudes, so the two are
+/// not interchangeable bit for bit.
+pub fn apsidal_delta_v_m_s(
+    burn_type: crate::propulsion::burn::BurnType,
+    orbit: &MeanApsides,
+    goal_alt_km: f64,
+) -> f64 {
+    let (here, other) = match crate::schema::campaign::burn_apsis(burn_type) {
+        Apsis::Apogee => (orbit.apogee_alt_km, orbit.perigee_alt_km),
+        Apsis::Perigee => (orbit.perigee_alt_km, orbit.apogee_alt_km),
+    };
+    let r = R_EARTH_KM + here;
+    1e3 * (apsis_speed_kms(r, R_EARTH_KM + goal_alt_km) - apsis_speed_kms(r, R_EARTH_KM + other))
+        .abs()
+}
+
 /// Vis-viva estimate of the burn that sets the mean `changed` apsis to altitude
 /// `goal_alt_km` by firing at the opposite apsis: `dV = |v(a') - v(a)|` at that
 /// apsis radius `r_b`, `v(a) = sqrt(mu (2/r_b - 1/a))`, `a' = (r_b + R + h*)/2`.
@@ -193,7 +232,7 @@ pub fn impulsive_estimate(
         Apsis::Apogee => mean.sma_km * (1.0 - mean.ecc),
     };
     let a_new = 0.5 * (r_burn + R_EARTH_KM + goal_alt_km);
-    let v = |a: f64| (MU_EARTH_KM3S2 * (2.0 / r_burn - 1.0 / a)).max(0.0).sqrt();
+    let v = |a: f64| vis_viva_speed_kms(r_burn, a);
     let dv_ms = (v(a_new) - v(mean.sma_km)).abs() * 1e3;
     let perf = system.performance((mass_kg - dry_mass_kg).max(0.0))?;
     let c_ms = perf.thrust_n / perf.mass_flow_kg_s;
@@ -319,7 +358,7 @@ pub fn check_burn_directions(
                 mass_kg -= fuel_kg;
                 let r_b = R_EARTH_KM + burn_point_km;
                 let a = R_EARTH_KM + 0.5 * (perigee_km + apogee_km);
-                let v = (MU_EARTH_KM3S2 * (2.0 / r_b - 1.0 / a)).max(0.0).sqrt();
+                let v = vis_viva_speed_kms(r_b, a);
                 let signed = if matches!(
                     b.burn_type,
                     crate::propulsion::burn::BurnType::PeriapsisRaise
@@ -342,4 +381,46 @@ pub fn check_burn_directions(
         apogee_km = burn_point_km.max(far_km);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::propulsion::burn::BurnType;
+
+    /// Vis-viva against the hand computation of Table 2's burn 5 (PR at the 563 km apogee
+    /// of a 526 x 563 km orbit, raising the perigee to 563 km): sqrt(mu/r) - v_a.
+    #[test]
+    fn apsidal_delta_v_is_vis_viva() {
+        let orbit = MeanApsides {
+            perigee_alt_km: 526.0,
+            apogee_alt_km: 563.0,
+        };
+        let dv = apsidal_delta_v_m_s(BurnType::PeriapsisRaise, &orbit, 563.0);
+        let (rp, ra) = (R_EARTH_KM + 526.0, R_EARTH_KM + 563.0);
+        let hand = 1e3
+            * ((MU_EARTH_KM3S2 / ra).sqrt()
+                - (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp))).sqrt());
+        assert!((dv - hand).abs() < 1e-9, "{dv} vs {hand}");
+        // Table 2 lists 10.142 m/s finite for this burn; the impulse is within 0.02 m/s.
+        assert!((dv - 10.142).abs() < 0.02, "{dv}");
+    }
+
+    /// On a circular orbit both forms give the circular speed `sqrt(mu/r)`, and at the
+    /// apsis of an ellipse the apsis form is vis-viva at `a = (r + r_other)/2`, bit for bit.
+    #[test]
+    fn apsis_speed_is_vis_viva_at_the_mean_radius() {
+        let r = R_EARTH_KM + 500.0;
+        let circular = (MU_EARTH_KM3S2 / r).sqrt();
+        assert!((apsis_speed_kms(r, r) - circular).abs() < 1e-12);
+        assert!((vis_viva_speed_kms(r, r) - circular).abs() < 1e-12);
+        for (r, r_other) in [(6884.0, 6904.0), (6904.0, 6884.0), (6700.0, 42164.0)] {
+            assert_eq!(
+                apsis_speed_kms(r, r_other).to_bits(),
+                vis_viva_speed_kms(r, 0.5 * (r + r_other)).to_bits()
+            );
+        }
+        // Beyond the orbit's reach (r > 2a) the clamped form is 0.
+        assert_eq!(vis_viva_speed_kms(3.0 * r, r), 0.0);
+    }
 }

@@ -7,7 +7,8 @@
 //! Trajectories*, ch. 6, and Lawden's primer-vector conditions): no number of burns and no
 //! placement can beat it, which is what makes it a bound. With mean apsis radii
 //! `(r_p0, r_a0)` at the start and `(r_p1, r_a1)` at the target, and
-//! `v(r; r') = sqrt(mu (2/r - 2/(r + r')))` the speed at apsis `r` of the `r x r'` orbit,
+//! `v(r; r') = sqrt(mu (2/r - 2/(r + r')))` the speed at apsis `r` of the `r x r'` orbit
+//! ([`crate::apsides::apsis_speed_kms`]),
 //! the candidates are the four apsidal sequences: from the start perigee or apogee to a
 //! transfer orbit whose far apsis is the target perigee or apogee, then a second impulse
 //! there. [`impulsive_minimum_m_s`] evaluates all four and takes the least. For 506 x 526 km to
@@ -147,9 +148,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::plan::burn_apsis;
 use super::plan::seconds_between;
 use super::problem::BurnRecord;
+use crate::apsides::apsis_speed_kms;
 use crate::constants::{
     AU_KM, C_LIGHT_MS, EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, MU_MOON_KM3S2, MU_SUN_KM3S2,
     R_EARTH_KM,
@@ -159,12 +160,8 @@ use crate::orbit_measure::Apsis;
 use crate::orbit_measure::MeanApsides;
 use crate::propulsion::burn::fuel_for_delta_v_kg;
 use crate::propulsion::thruster::PropulsionSystem;
+use crate::schema::campaign::burn_apsis;
 use crate::{Result, SpacecraftState};
-
-/// Speed at apsis radius `r_km` of the orbit whose other apsis is `r_other_km`, km/s.
-fn apsis_speed_kms(r_km: f64, r_other_km: f64) -> f64 {
-    (MU_EARTH_KM3S2 * (2.0 / r_km - 2.0 / (r_km + r_other_km))).sqrt()
-}
 
 /// One candidate two-impulse apsidal transfer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -99,7 +99,7 @@ pub fn read_plan(path: &Path, problem: &Problem) -> Result<Plan> {
         ));
     }
     for (k, (slot, spec)) in plan.slots.iter().zip(&config.burns).enumerate() {
-        let code = super::plan::burn_type_code;
+        let code = crate::schema::campaign::burn_type_code;
         if slot.burn_type != spec.burn_type {
             return Err(ApsisError::invalid(
                 &ctx,

@@ -24,7 +24,7 @@ use hifitime::{Duration, Epoch};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::plan::{burn_apsis, burn_type_code, controlled_apsis, seconds_between, Plan};
+use super::plan::{seconds_between, Plan};
 use super::{IterationLog, OptimizeReport, Optimized, Setup};
 use crate::apsides::ApsisSummary;
 use crate::campaign::report::{
@@ -39,6 +39,7 @@ use crate::formats::thrust_history::{
 use crate::orbit_measure::MeanApsides;
 use crate::propagate::{ScheduledBurn, ThrustSample as SourceSample, ThrustSource};
 use crate::schema::campaign::ApsisDefinition;
+use crate::schema::campaign::{burn_apsis, burn_type_code, controlled_apsis};
 use crate::schema::problem::Problem;
 use crate::{ApsisError, Result, SpacecraftState};
 

@@ -35,35 +35,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::propulsion::burn::BurnType;
 
-use crate::orbit_measure::Apsis;
-
-/// The apsis a burn type is centred on: PR/PL at apogee, AR/AL at perigee (paper,
-/// Section 2.3: a posigrade or retrograde burn moves the opposite apsis).
-pub fn burn_apsis(burn_type: BurnType) -> Apsis {
-    match burn_type {
-        BurnType::PeriapsisRaise | BurnType::PeriapsisLower => Apsis::Apogee,
-        BurnType::ApoapsisRaise | BurnType::ApoapsisLower => Apsis::Perigee,
-    }
-}
-
-/// The apsis a burn type moves (the opposite of where it is centred).
-pub fn controlled_apsis(burn_type: BurnType) -> Apsis {
-    match burn_apsis(burn_type) {
-        Apsis::Perigee => Apsis::Apogee,
-        Apsis::Apogee => Apsis::Perigee,
-    }
-}
-
-/// Table 2's code (`"PR"`, ...) of a burn type.
-pub fn burn_type_code(burn_type: BurnType) -> &'static str {
-    match burn_type {
-        BurnType::ApoapsisRaise => "AR",
-        BurnType::ApoapsisLower => "AL",
-        BurnType::PeriapsisRaise => "PR",
-        BurnType::PeriapsisLower => "PL",
-    }
-}
-
 /// The fixed part of one burn of a plan (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BurnSlot {
@@ -209,6 +180,8 @@ mod tests {
     use super::*;
     use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
     use crate::elements::mean::J2_EARTH_GMAT;
+    use crate::orbit_measure::Apsis;
+    use crate::schema::campaign::{burn_apsis, controlled_apsis};
 
     #[test]
     fn burn_types_sit_opposite_the_apsis_they_move() {

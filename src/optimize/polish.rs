@@ -4,10 +4,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::model::CampaignModel;
-use super::plan::{controlled_apsis, Plan};
+use super::plan::Plan;
 use super::problem::CampaignRun;
 use super::*;
 use crate::orbit_measure::Apsis;
+use crate::schema::campaign::controlled_apsis;
 use crate::{Result, SpacecraftState};
 
 /// The single-burn corrector settings of the problem (`[campaign.targeter]`, else the

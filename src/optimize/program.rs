@@ -183,7 +183,7 @@ impl ScpProblem for CampaignProblem {
                     format!(
                         "{} offset from the {} (orbits)",
                         s.name,
-                        super::plan::burn_apsis(s.burn_type).name()
+                        crate::schema::campaign::burn_apsis(s.burn_type).name()
                     ),
                     format!("{} duration (min)", s.name),
                 ]

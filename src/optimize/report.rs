@@ -181,7 +181,7 @@ pub fn plan_rows(plan: &Plan, run: &CampaignRun) -> Vec<PlanRow> {
             let s = &plan.slots[k];
             PlanRow {
                 name: s.name.clone(),
-                burn_type: self::plan::burn_type_code(s.burn_type).into(),
+                burn_type: crate::schema::campaign::burn_type_code(s.burn_type).into(),
                 post_perigee_alt_km: b.perigee_alt_km,
                 post_apogee_alt_km: b.apogee_alt_km,
                 duration_s: b.duration_s,

@@ -115,8 +115,9 @@ use crate::propulsion::burn::BurnType;
 use crate::schema::montecarlo_campaign::CampaignMcSettings;
 use crate::{ApsisError, Result};
 
-use super::plan::{burn_apsis, DURATION_UNIT_S};
+use super::plan::DURATION_UNIT_S;
 use super::problem::{CampaignRun, DeorbitModel};
+use crate::schema::campaign::burn_apsis;
 use std::sync::Arc;
 
 /// The standard normal CDF `Phi(x)`: the series `1/2 + phi(x) sum x^(2n+1) / (2n+1)!!`

@@ -31,7 +31,6 @@
 use serde::{Deserialize, Serialize};
 
 use super::multistart::{optimize_multistart, StartSummary};
-use super::plan::{burn_type_code, controlled_apsis};
 use super::run::Optimized;
 use super::seed::{Template, TemplateBurn};
 use super::status::status_name;
@@ -39,6 +38,7 @@ use super::Setup;
 use crate::orbit_measure::Apsis;
 use crate::orbit_measure::MeanApsides;
 use crate::propulsion::burn::BurnType;
+use crate::schema::campaign::{burn_type_code, controlled_apsis};
 use crate::scp::ScpStatus;
 use crate::{ApsisError, Result};
 

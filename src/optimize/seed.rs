@@ -16,6 +16,8 @@
 //! dV = | v(r; r_goal) - v(r; r_other) |
 //! ```
 //!
+//! ([`crate::apsides::apsidal_delta_v_m_s`], beside the campaign's [`crate::apsides::impulsive_estimate`],
+//! which takes the same step from mean elements and the rocket equation instead)
 //! and its duration from [`crate::propulsion::burn_for_delta_v`] (the blow-down thrust
 //! integrated until `int F/m dt = dV`). Each burn is then flown with the full propagator, so
 //! the next burn starts from the real orbit.
@@ -25,12 +27,13 @@ use serde::{Deserialize, Serialize};
 
 use super::model::CampaignModel;
 use super::plan::seconds_between;
-use super::plan::{burn_apsis, burn_type_code, controlled_apsis, BurnSlot, Plan};
-use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
+use super::plan::{BurnSlot, Plan};
+use crate::apsides::apsidal_delta_v_m_s;
 use crate::orbit_measure::Apsis;
 use crate::orbit_measure::MeanApsides;
 use crate::propulsion::burn::{burn_for_delta_v, BurnType};
 use crate::propulsion::thruster::PropulsionSystem;
+use crate::schema::campaign::{burn_apsis, burn_type_code, controlled_apsis};
 use crate::{ApsisError, Result};
 
 /// One burn of a template.
@@ -161,23 +164,6 @@ pub struct DurationLimits {
     pub calibration_max_fraction: f64,
     /// Largest duration of any other burn, s.
     pub max_burn_s: f64,
-}
-
-/// Speed at apsis radius `r_km` of the orbit whose other apsis is `r_other_km`, km/s.
-pub fn apsis_speed_kms(r_km: f64, r_other_km: f64) -> f64 {
-    (MU_EARTH_KM3S2 * (2.0 / r_km - 2.0 / (r_km + r_other_km))).sqrt()
-}
-
-/// Impulsive delta-V of a burn at its apsis that takes the controlled apsis of `orbit` to
-/// `goal_alt_km`, m/s (vis-viva, module docs).
-pub fn apsidal_delta_v_m_s(burn_type: BurnType, orbit: &MeanApsides, goal_alt_km: f64) -> f64 {
-    let (here, other) = match burn_apsis(burn_type) {
-        Apsis::Apogee => (orbit.apogee_alt_km, orbit.perigee_alt_km),
-        Apsis::Perigee => (orbit.perigee_alt_km, orbit.apogee_alt_km),
-    };
-    let r = R_EARTH_KM + here;
-    1e3 * (apsis_speed_kms(r, R_EARTH_KM + goal_alt_km) - apsis_speed_kms(r, R_EARTH_KM + other))
-        .abs()
 }
 
 /// Duration of the finite burn that gives `delta_v_m_s` from `mass_kg`, s (0 for no dV).
@@ -481,23 +467,5 @@ mod tests {
         assert_eq!(t.burns[2].goal_alt_km, Some(526.0));
         assert_eq!(t.burns[3].goal_alt_km, Some(563.0));
         assert!(t.source.starts_with("generated"));
-    }
-
-    /// Vis-viva against the hand computation of Table 2's burn 5 (PR at the 563 km apogee
-    /// of a 526 x 563 km orbit, raising the perigee to 563 km): sqrt(mu/r) - v_a.
-    #[test]
-    fn apsidal_delta_v_is_vis_viva() {
-        let orbit = MeanApsides {
-            perigee_alt_km: 526.0,
-            apogee_alt_km: 563.0,
-        };
-        let dv = apsidal_delta_v_m_s(BurnType::PeriapsisRaise, &orbit, 563.0);
-        let (rp, ra) = (R_EARTH_KM + 526.0, R_EARTH_KM + 563.0);
-        let hand = 1e3
-            * ((MU_EARTH_KM3S2 / ra).sqrt()
-                - (MU_EARTH_KM3S2 * (2.0 / ra - 2.0 / (ra + rp))).sqrt());
-        assert!((dv - hand).abs() < 1e-9, "{dv} vs {hand}");
-        // Table 2 lists 10.142 m/s finite for this burn; the impulse is within 0.02 m/s.
-        assert!((dv - 10.142).abs() < 0.02, "{dv}");
     }
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use hifitime::Duration;
 
 use super::model::CampaignModel;
-use super::plan::{controlled_apsis, seconds_between, Plan};
+use super::plan::{seconds_between, Plan};
 use super::problem::{Band, ImpulsiveDeorbit, Scaling, TargetOrbit};
 use super::robust::ReserveSpec;
 use super::seed::{DurationLimits, Template, TemplateBurn};
@@ -17,6 +17,7 @@ use crate::orbit_measure::MeanApsides;
 use crate::propagate::Propagator;
 use crate::propulsion::thruster::PropulsionSystem;
 use crate::scenario::Scenario;
+use crate::schema::campaign::controlled_apsis;
 use crate::schema::campaign::CampaignConfig;
 use crate::schema::eol::EolConfig;
 use crate::schema::optimizer::OptimizerConfig;

@@ -105,12 +105,13 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::model::CampaignModel;
-use super::plan::{controlled_apsis, Plan};
+use super::plan::Plan;
 use super::problem::{CampaignRun, FEASIBILITY_FRACTION_OF_TOLERANCE};
 use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::Apsis;
 use crate::orbit_measure::{self, MeanOrbit};
 use crate::propagate::{Propagator, PropagatorSettings, ScheduledBurn};
+use crate::schema::campaign::controlled_apsis;
 use crate::schema::target::CorrectorSettings;
 use crate::schema::target::ElementKind;
 use crate::schema::target::Goal;
