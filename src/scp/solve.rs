@@ -362,239 +362,380 @@ struct Finish {
     penalty_weight: f64,
 }
 
+/// The loop's moving parts: the iterate `p` and its linearisation, the trust radius, the
+/// penalty weight `lambda` and the curvature model.
+struct LoopState {
+    p: Vec<f64>,
+    lin: Linearization,
+    radius: f64,
+    lambda: f64,
+    model: CurvatureModel,
+}
+
+/// What one iteration tells the loop: go on, stop with a status, or return at once.
+enum Next {
+    Continue,
+    Stop(ScpStatus),
+    Return(Finish),
+}
+
+/// The subproblem's answer, as the loop uses it.
+enum SubproblemStep {
+    /// A usable scaled step and its multipliers.
+    Step(Vec<f64>, Multipliers),
+    /// The solver gave up or its reduced-accuracy answer failed the residual check
+    /// (the residual).
+    Unsolved(f64),
+}
+
+/// The iteration's record before anything is decided: the current iterate's values and
+/// the subproblem's radius and weight, every outcome field empty.
+fn blank_record(
+    iteration: usize,
+    lin: &Linearization,
+    merit: f64,
+    lambda: f64,
+    radius: f64,
+) -> IterationRecord {
+    IterationRecord {
+        iteration,
+        objective: lin.value.objective,
+        max_violation: lin.value.max_violation(),
+        merit,
+        penalty_weight: lambda,
+        trust_radius: radius,
+        accepted: false,
+        decision: None,
+        rho: None,
+        rho_corrected: None,
+        predicted_decrease: None,
+        actual_decrease: None,
+        step_norm_scaled: None,
+        candidate_objective: None,
+        candidate_max_violation: None,
+        solver_status: String::new(),
+        solver_iterations: 0,
+        solve_time_s: 0.0,
+        n_evaluations: 0,
+        event: None,
+        candidate_verification: None,
+        verification: None,
+    }
+}
+
 impl Run<'_> {
     /// The SCvx iterations from the linearised start `(p, lin)`.
     fn iterate(
         &mut self,
-        mut p: Vec<f64>,
-        mut lin: Linearization,
+        p: Vec<f64>,
+        lin: Linearization,
         hook: &mut dyn FnMut(&IterateView) -> Option<String>,
     ) -> Finish {
         let s = self.settings;
-        let mut radius = s.trust_radius_initial;
-        let mut lambda = s.penalty_weight;
         let mut model = CurvatureModel::new(s.curvature);
         model.refresh(self.problem, &p, &self.scales);
+        let mut st = LoopState {
+            p,
+            lin,
+            radius: s.trust_radius_initial,
+            lambda: s.penalty_weight,
+            model,
+        };
         let mut status = ScpStatus::MaxIterations;
         for k in 1..=s.max_iterations {
-            let j_old = lin.value.merit(lambda);
-            let data = SubproblemData {
-                lin: &lin,
-                p: &p,
-                radius,
-                penalty_weight: lambda,
-                curvature: model.matrix(),
-            };
-            let mut rec = IterationRecord {
-                iteration: k,
-                objective: lin.value.objective,
-                max_violation: lin.value.max_violation(),
-                merit: j_old,
-                penalty_weight: lambda,
-                trust_radius: radius,
-                accepted: false,
-                decision: None,
-                rho: None,
-                rho_corrected: None,
-                predicted_decrease: None,
-                actual_decrease: None,
-                step_norm_scaled: None,
-                candidate_objective: None,
-                candidate_max_violation: None,
-                solver_status: String::new(),
-                solver_iterations: 0,
-                solve_time_s: 0.0,
-                n_evaluations: 0,
-                event: None,
-                candidate_verification: None,
-                verification: None,
-            };
-            let sol = match self.subproblem.solve(&data, s.almost_solved_max_residual) {
-                Ok(sol) => sol,
-                Err(e) => {
-                    rec.solver_status = "SetupFailed".into();
-                    status = ScpStatus::SolverFailure {
-                        solver_status: rec.solver_status.clone(),
-                        message: e.to_string(),
-                    };
-                    self.record(rec, &p, &lin.value, hook);
+            match self.iteration(k, &mut st, hook) {
+                Next::Continue => {}
+                Next::Stop(why) => {
+                    status = why;
                     break;
                 }
-            };
-            self.solve_time_s += sol.solve_time_s;
-            rec.solver_status = format!("{:?}", sol.status);
-            rec.solver_iterations = sol.iterations;
-            rec.solve_time_s = sol.solve_time_s;
-
-            let step = match sol.class {
-                StatusClass::ModellingError => {
-                    status = ScpStatus::SolverFailure {
-                        solver_status: rec.solver_status.clone(),
-                        message: "the subproblem with slacks cannot be infeasible or unbounded: \
-                                  check the problem's bounds, linear constraints and Hessian"
-                            .into(),
-                    };
-                    self.record(rec, &p, &lin.value, hook);
-                    break;
-                }
-                StatusClass::Retry => None,
-                StatusClass::Solved | StatusClass::AlmostSolved => Some(sol.step_scaled.clone()),
-            };
-            let Some(x) = step else {
-                // The solver gave up (or its reduced-accuracy answer failed the residual
-                // check): same linearisation, smaller trust region.
-                rec.decision = Some(TrustDecision::RejectShrink);
-                rec.event = Some(format!(
-                    "subproblem not solved (residual {:.3e})",
-                    sol.residual
-                ));
-                radius = TrustDecision::RejectShrink.next_radius(radius, s);
-                self.record(rec, &p, &lin.value, hook);
-                if radius < s.trust_radius_min {
-                    status = ScpStatus::TrustRegionCollapsed;
-                    break;
-                }
-                continue;
-            };
-
-            let predicted = j_old - self.subproblem.model_merit(&data, &x);
-            let step_norm = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-            rec.predicted_decrease = Some(predicted);
-            rec.step_norm_scaled = Some(step_norm);
-            // Stationary: the model sees no decrease, or the best step is tiny and strictly
-            // inside the trust region (so not merely cut short by it).
-            let stationary = predicted <= s.tol_predicted_decrease * j_old.abs().max(1.0)
-                || (step_norm <= s.tol_step && step_norm < 0.5 * radius);
-            if stationary {
-                let violation = lin.value.max_violation();
-                if violation <= s.tol_feasibility {
-                    status = ScpStatus::Converged;
-                    rec.event = Some("converged".into());
-                    self.record(rec, &p, &lin.value, hook);
-                    break;
-                }
-                if lambda < s.penalty_max {
-                    // An exact penalty needs lambda above the multipliers; raise it and go on.
-                    lambda = (lambda * s.penalty_growth).min(s.penalty_max);
-                    rec.penalty_weight = lambda;
-                    rec.merit = lin.value.merit(lambda);
-                    rec.event = Some(format!(
-                        "stationary with violation {violation:.3e}: penalty weight raised to {lambda:.3e}"
-                    ));
-                    self.record(rec, &p, &lin.value, hook);
-                    continue;
-                }
-                let (which, violation) = lin.value.worst_violation().expect("violation > 0");
-                status = ScpStatus::Infeasible {
-                    constraint: constraint_name(self.problem, which),
-                    violation,
-                };
-                rec.event = Some("stationary and infeasible at the largest penalty weight".into());
-                self.record(rec, &p, &lin.value, hook);
-                break;
-            }
-
-            let mut z = (sol.z_equalities.clone(), sol.z_inequalities.clone());
-            let mut trial = self.try_step(&p, &x);
-            rec.n_evaluations += 1;
-            rec.rho = trial.rho(j_old, predicted, lambda);
-            let mut decision = trial.decision(j_old, predicted, lambda, s);
-            // Second-order correction (Fletcher's Sl1QP; Nocedal & Wright Algorithm 18.4): a
-            // step spoiled by the curvature of the constraints (the Maratos effect, strong
-            // when lambda is large) is corrected once with the residuals at the candidate.
-            if s.second_order_correction && !decision.accepted() {
-                if let Some(value) = &trial.value {
-                    if let Some((x_c, z_c)) = self.correction(&data, &x, value) {
-                        let corrected = self.try_step(&p, &x_c);
-                        rec.n_evaluations += 1;
-                        rec.rho_corrected = corrected.rho(j_old, predicted, lambda);
-                        let d = corrected.decision(j_old, predicted, lambda, s);
-                        rec.event = Some(format!(
-                            "second-order correction {}",
-                            if d.accepted() { "accepted" } else { "rejected" }
-                        ));
-                        if d.accepted() {
-                            (trial, decision, z) = (corrected, d, z_c);
-                        }
-                    }
-                }
-            }
-            if let Err(e) = &trial.failure {
-                rec.event = Some(format!("candidate evaluation failed: {e}"));
-            }
-            if let Some(value) = &trial.value {
-                rec.actual_decrease = Some(j_old - value.merit(lambda));
-                rec.candidate_objective = Some(value.objective);
-                rec.candidate_max_violation = Some(value.max_violation());
-            }
-            // The ratio test passed: the problem's independent verification has the last word.
-            if decision.accepted() {
-                if let Some(v) = trial
-                    .value
-                    .as_ref()
-                    .and_then(|value| self.problem.verify(&trial.candidate, value))
-                {
-                    let v = verdict_of(v);
-                    if !v.passed {
-                        decision = TrustDecision::RejectShrink;
-                        rec.event = Some(format!(
-                            "candidate failed verification: {}",
-                            v.failure.as_deref().unwrap_or("no reason given")
-                        ));
-                    }
-                    rec.candidate_verification = Some(v);
-                }
-            }
-            if decision.accepted() {
-                let (candidate, value) = (trial.candidate, trial.value.expect("accepted"));
-                match linearize(self.problem, &candidate, value.clone(), s.parallel) {
-                    Ok(new_lin) => {
-                        rec.n_evaluations += new_lin.n_evaluations;
-                        self.n_evaluations += new_lin.n_evaluations;
-                        model.learn(
-                            (&p, &lin),
-                            (&candidate, &new_lin),
-                            (&z.0, &z.1),
-                            &self.scales,
-                        );
-                        p = candidate;
-                        lin = new_lin;
-                        model.refresh(self.problem, &p, &self.scales);
-                    }
-                    Err(e) => {
-                        // The candidate is a valid, better point; keep it.
-                        rec.accepted = true;
-                        rec.decision = Some(decision);
-                        status = ScpStatus::EvaluationFailure {
-                            message: e.to_string(),
-                        };
-                        self.fill_iterate(&mut rec, &value, lambda);
-                        self.record(rec, &candidate, &value, hook);
-                        return Finish {
-                            status,
-                            p: candidate,
-                            value,
-                            penalty_weight: lambda,
-                        };
-                    }
-                }
-            }
-            rec.accepted = decision.accepted();
-            rec.decision = Some(decision);
-            radius = decision.next_radius(radius, s);
-            let current = lin.value.clone();
-            self.fill_iterate(&mut rec, &current, lambda);
-            self.record(rec, &p, &current, hook);
-            if radius < s.trust_radius_min {
-                status = ScpStatus::TrustRegionCollapsed;
-                break;
+                Next::Return(finish) => return finish,
             }
         }
         Finish {
             status,
-            p,
-            value: lin.value,
-            penalty_weight: lambda,
+            p: st.p,
+            value: st.lin.value,
+            penalty_weight: st.lambda,
+        }
+    }
+
+    /// One SCvx iteration: solve the subproblem, stop if stationary, judge the candidate
+    /// (ratio test, second-order correction, verification), move or stay, resize the
+    /// trust region.
+    fn iteration(
+        &mut self,
+        k: usize,
+        st: &mut LoopState,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) -> Next {
+        let s = self.settings;
+        let j_old = st.lin.value.merit(st.lambda);
+        let data = SubproblemData {
+            lin: &st.lin,
+            p: &st.p,
+            radius: st.radius,
+            penalty_weight: st.lambda,
+            curvature: st.model.matrix(),
+        };
+        let mut rec = blank_record(k, &st.lin, j_old, st.lambda, st.radius);
+        let (x, z) = match self.solve_subproblem(&data, &mut rec) {
+            Err(status) => {
+                self.record(rec, &st.p, &st.lin.value, hook);
+                return Next::Stop(status);
+            }
+            Ok(SubproblemStep::Unsolved(residual)) => {
+                // The solver gave up (or its reduced-accuracy answer failed the residual
+                // check): same linearisation, smaller trust region.
+                rec.decision = Some(TrustDecision::RejectShrink);
+                rec.event = Some(format!("subproblem not solved (residual {residual:.3e})"));
+                st.radius = TrustDecision::RejectShrink.next_radius(st.radius, s);
+                self.record(rec, &st.p, &st.lin.value, hook);
+                if st.radius < s.trust_radius_min {
+                    return Next::Stop(ScpStatus::TrustRegionCollapsed);
+                }
+                return Next::Continue;
+            }
+            Ok(SubproblemStep::Step(x, z)) => (x, z),
+        };
+
+        let predicted = j_old - self.subproblem.model_merit(&data, &x);
+        let step_norm = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        rec.predicted_decrease = Some(predicted);
+        rec.step_norm_scaled = Some(step_norm);
+        // Stationary: the model sees no decrease, or the best step is tiny and strictly
+        // inside the trust region (so not merely cut short by it).
+        let stationary = predicted <= s.tol_predicted_decrease * j_old.abs().max(1.0)
+            || (step_norm <= s.tol_step && step_norm < 0.5 * st.radius);
+        if stationary {
+            return self.at_stationary(rec, &st.p, &st.lin, &mut st.lambda, hook);
+        }
+
+        let (trial, decision, z) = self.judge_step(&data, &x, z, j_old, predicted, &mut rec);
+        if decision.accepted() {
+            rec = match self.accept(st, trial, decision, z, rec, hook) {
+                Ok(rec) => rec,
+                Err(finish) => return Next::Return(finish),
+            };
+        }
+        rec.accepted = decision.accepted();
+        rec.decision = Some(decision);
+        st.radius = decision.next_radius(st.radius, s);
+        let current = st.lin.value.clone();
+        self.fill_iterate(&mut rec, &current, st.lambda);
+        self.record(rec, &st.p, &current, hook);
+        if st.radius < s.trust_radius_min {
+            return Next::Stop(ScpStatus::TrustRegionCollapsed);
+        }
+        Next::Continue
+    }
+
+    /// Solves the subproblem and logs the solver's status, iterations and time; a solver
+    /// that cannot be set up, or a subproblem with slacks found infeasible or unbounded
+    /// (a modelling error), ends the run with that status.
+    fn solve_subproblem(
+        &mut self,
+        data: &SubproblemData,
+        rec: &mut IterationRecord,
+    ) -> std::result::Result<SubproblemStep, ScpStatus> {
+        let sol = match self
+            .subproblem
+            .solve(data, self.settings.almost_solved_max_residual)
+        {
+            Ok(sol) => sol,
+            Err(e) => {
+                rec.solver_status = "SetupFailed".into();
+                return Err(ScpStatus::SolverFailure {
+                    solver_status: rec.solver_status.clone(),
+                    message: e.to_string(),
+                });
+            }
+        };
+        self.solve_time_s += sol.solve_time_s;
+        rec.solver_status = format!("{:?}", sol.status);
+        rec.solver_iterations = sol.iterations;
+        rec.solve_time_s = sol.solve_time_s;
+        match sol.class {
+            StatusClass::ModellingError => Err(ScpStatus::SolverFailure {
+                solver_status: rec.solver_status.clone(),
+                message: "the subproblem with slacks cannot be infeasible or unbounded: \
+                          check the problem's bounds, linear constraints and Hessian"
+                    .into(),
+            }),
+            StatusClass::Retry => Ok(SubproblemStep::Unsolved(sol.residual)),
+            StatusClass::Solved | StatusClass::AlmostSolved => Ok(SubproblemStep::Step(
+                sol.step_scaled,
+                (sol.z_equalities, sol.z_inequalities),
+            )),
+        }
+    }
+
+    /// At a stationary point of the model: converged if feasible; else the penalty weight
+    /// raised (an exact penalty needs `lambda` above the multipliers) while it may grow,
+    /// and infeasible at the largest weight.
+    fn at_stationary(
+        &mut self,
+        mut rec: IterationRecord,
+        p: &[f64],
+        lin: &Linearization,
+        lambda: &mut f64,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) -> Next {
+        let s = self.settings;
+        let violation = lin.value.max_violation();
+        if violation <= s.tol_feasibility {
+            rec.event = Some("converged".into());
+            self.record(rec, p, &lin.value, hook);
+            return Next::Stop(ScpStatus::Converged);
+        }
+        if *lambda < s.penalty_max {
+            // An exact penalty needs lambda above the multipliers; raise it and go on.
+            *lambda = (*lambda * s.penalty_growth).min(s.penalty_max);
+            rec.penalty_weight = *lambda;
+            rec.merit = lin.value.merit(*lambda);
+            rec.event = Some(format!(
+                "stationary with violation {violation:.3e}: penalty weight raised to {:.3e}",
+                *lambda
+            ));
+            self.record(rec, p, &lin.value, hook);
+            return Next::Continue;
+        }
+        let (which, violation) = lin.value.worst_violation().expect("violation > 0");
+        let status = ScpStatus::Infeasible {
+            constraint: constraint_name(self.problem, which),
+            violation,
+        };
+        rec.event = Some("stationary and infeasible at the largest penalty weight".into());
+        self.record(rec, p, &lin.value, hook);
+        Next::Stop(status)
+    }
+
+    /// The candidate `p + S x` evaluated and judged: the ratio test, once more with the
+    /// second-order correction if it failed, then the problem's verification of a
+    /// candidate that passed. Returns the trial kept, its decision and its multipliers.
+    fn judge_step(
+        &mut self,
+        data: &SubproblemData,
+        x: &[f64],
+        z: Multipliers,
+        j_old: f64,
+        predicted: f64,
+        rec: &mut IterationRecord,
+    ) -> (Trial, TrustDecision, Multipliers) {
+        let (s, lambda) = (self.settings, data.penalty_weight);
+        let mut z = z;
+        let mut trial = self.try_step(data.p, x);
+        rec.n_evaluations += 1;
+        rec.rho = trial.rho(j_old, predicted, lambda);
+        let mut decision = trial.decision(j_old, predicted, lambda, s);
+        // Second-order correction (Fletcher's Sl1QP; Nocedal & Wright Algorithm 18.4): a
+        // step spoiled by the curvature of the constraints (the Maratos effect, strong
+        // when lambda is large) is corrected once with the residuals at the candidate.
+        if s.second_order_correction && !decision.accepted() {
+            if let Some(value) = &trial.value {
+                if let Some((x_c, z_c)) = self.correction(data, x, value) {
+                    let corrected = self.try_step(data.p, &x_c);
+                    rec.n_evaluations += 1;
+                    rec.rho_corrected = corrected.rho(j_old, predicted, lambda);
+                    let d = corrected.decision(j_old, predicted, lambda, s);
+                    rec.event = Some(format!(
+                        "second-order correction {}",
+                        if d.accepted() { "accepted" } else { "rejected" }
+                    ));
+                    if d.accepted() {
+                        (trial, decision, z) = (corrected, d, z_c);
+                    }
+                }
+            }
+        }
+        if let Err(e) = &trial.failure {
+            rec.event = Some(format!("candidate evaluation failed: {e}"));
+        }
+        if let Some(value) = &trial.value {
+            rec.actual_decrease = Some(j_old - value.merit(lambda));
+            rec.candidate_objective = Some(value.objective);
+            rec.candidate_max_violation = Some(value.max_violation());
+        }
+        // The ratio test passed: the problem's independent verification has the last word.
+        if decision.accepted() {
+            decision = self.verify_candidate(&trial, decision, rec);
+        }
+        (trial, decision, z)
+    }
+
+    /// The problem's verification of a candidate that passed the ratio test: a failed
+    /// verdict turns the decision into a rejection (shrink); the verdict is logged.
+    fn verify_candidate(
+        &self,
+        trial: &Trial,
+        decision: TrustDecision,
+        rec: &mut IterationRecord,
+    ) -> TrustDecision {
+        let mut decision = decision;
+        if let Some(v) = trial
+            .value
+            .as_ref()
+            .and_then(|value| self.problem.verify(&trial.candidate, value))
+        {
+            let v = verdict_of(v);
+            if !v.passed {
+                decision = TrustDecision::RejectShrink;
+                rec.event = Some(format!(
+                    "candidate failed verification: {}",
+                    v.failure.as_deref().unwrap_or("no reason given")
+                ));
+            }
+            rec.candidate_verification = Some(v);
+        }
+        decision
+    }
+
+    /// Moves to an accepted candidate: linearises there, teaches the curvature model the
+    /// step and refreshes it. If the derivatives there cannot be evaluated, the run ends
+    /// at the candidate (a valid, better point) with that failure: the record is logged
+    /// and the run's end returned as the error.
+    fn accept(
+        &mut self,
+        st: &mut LoopState,
+        trial: Trial,
+        decision: TrustDecision,
+        z: Multipliers,
+        mut rec: IterationRecord,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) -> std::result::Result<IterationRecord, Finish> {
+        let s = self.settings;
+        let (candidate, value) = (trial.candidate, trial.value.expect("accepted"));
+        match linearize(self.problem, &candidate, value.clone(), s.parallel) {
+            Ok(new_lin) => {
+                rec.n_evaluations += new_lin.n_evaluations;
+                self.n_evaluations += new_lin.n_evaluations;
+                st.model.learn(
+                    (&st.p, &st.lin),
+                    (&candidate, &new_lin),
+                    (&z.0, &z.1),
+                    &self.scales,
+                );
+                st.p = candidate;
+                st.lin = new_lin;
+                st.model.refresh(self.problem, &st.p, &self.scales);
+                Ok(rec)
+            }
+            Err(e) => {
+                // The candidate is a valid, better point; keep it.
+                rec.accepted = true;
+                rec.decision = Some(decision);
+                let status = ScpStatus::EvaluationFailure {
+                    message: e.to_string(),
+                };
+                self.fill_iterate(&mut rec, &value, st.lambda);
+                self.record(rec, &candidate, &value, hook);
+                Err(Finish {
+                    status,
+                    p: candidate,
+                    value,
+                    penalty_weight: st.lambda,
+                })
+            }
         }
     }
 
