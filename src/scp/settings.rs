@@ -100,9 +100,15 @@ impl Default for ScpSettings {
 impl ScpSettings {
     /// Checks every field; the error names the field and its value.
     pub fn validate(&self) -> Result<()> {
-        let bad = |field: &str, value: f64, reason: &str| {
-            Err(ApsisError::invalid("scp settings", field, value, reason))
-        };
+        self.check_ranges()?;
+        self.check_order()?;
+        self.check_counts()
+    }
+
+    /// Each real field alone: tolerances, radii and weights finite and positive, the
+    /// trust-region factors above 1, the penalty growth at least 1, the proximal weight
+    /// at least 0.
+    fn check_ranges(&self) -> Result<()> {
         let positive = [
             ("trust_radius_initial", self.trust_radius_initial),
             ("trust_radius_min", self.trust_radius_min),
@@ -146,6 +152,13 @@ impl ScpSettings {
                 "must be finite and >= 0",
             );
         }
+        Ok(())
+    }
+
+    /// The fields that bound each other: `trust_radius_min <= trust_radius_initial <=
+    /// trust_radius_max`, `penalty_weight <= penalty_max`, and the acceptance thresholds
+    /// `0 <= rho_reject < rho_shrink < rho_grow < 1`.
+    fn check_order(&self) -> Result<()> {
         if self.trust_radius_min > self.trust_radius_initial {
             return bad(
                 "trust_radius_min",
@@ -185,6 +198,11 @@ impl ScpSettings {
         if self.rho_grow >= 1.0 {
             return bad("rho_grow", self.rho_grow, "must be < 1");
         }
+        Ok(())
+    }
+
+    /// The iteration limits of the loop and of the solver, at least 1 each.
+    fn check_counts(&self) -> Result<()> {
         if self.max_iterations == 0 {
             return Err(ApsisError::invalid(
                 "scp settings",
@@ -203,6 +221,11 @@ impl ScpSettings {
         }
         Ok(())
     }
+}
+
+/// The error for a settings field `field` of value `value` that breaks `reason`.
+fn bad(field: &str, value: f64, reason: &str) -> Result<()> {
+    Err(ApsisError::invalid("scp settings", field, value, reason))
 }
 
 #[cfg(test)]
