@@ -237,17 +237,25 @@ struct Checked {
     linear: Vec<LinearConstraint>,
 }
 
+/// The context of every error of [`check_problem`].
+const PROBLEM_CONTEXT: &str = "scp problem";
+
+/// The problem's dimensions and data checked (the error names what is wrong), the start
+/// projected onto the box.
 fn check_problem(problem: &dyn ScpProblem, p0: &[f64], settings: &ScpSettings) -> Result<Checked> {
-    const CONTEXT: &str = "scp problem";
     let n = problem.n_vars();
     let names = problem.variable_names();
-    let name = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("p[{i}]"));
     if n == 0 {
-        return Err(ApsisError::invalid(CONTEXT, "n_vars", 0, "must be >= 1"));
+        return Err(ApsisError::invalid(
+            PROBLEM_CONTEXT,
+            "n_vars",
+            0,
+            "must be >= 1",
+        ));
     }
     if p0.len() != n {
         return Err(ApsisError::invalid(
-            CONTEXT,
+            PROBLEM_CONTEXT,
             "start point length",
             p0.len(),
             format!("the problem has {n} variables"),
@@ -264,74 +272,18 @@ fn check_problem(problem: &dyn ScpProblem, p0: &[f64], settings: &ScpSettings) -
     ] {
         if v.len() != n {
             return Err(ApsisError::invalid(
-                CONTEXT,
+                PROBLEM_CONTEXT,
                 format!("{field} length"),
                 v.len(),
                 format!("the problem has {n} variables"),
             ));
         }
     }
-    for i in 0..n {
-        if !(scales[i].is_finite() && scales[i] > 0.0) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("scale of {}", name(i)),
-                scales[i],
-                "must be finite and > 0",
-            ));
-        }
-        if !(steps[i].is_finite() && steps[i] > 0.0) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("finite-difference step of {}", name(i)),
-                steps[i],
-                "must be finite and > 0",
-            ));
-        }
-        if lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i] {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("bounds of {}", name(i)),
-                format!("[{}, {}]", lower[i], upper[i]),
-                "need lower <= upper",
-            ));
-        }
-        if !p0[i].is_finite() {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                format!("start value of {}", name(i)),
-                p0[i],
-                "must be finite",
-            ));
-        }
-    }
+    check_variables(&names, p0, (&scales, &steps), (&lower, &upper))?;
     // The start is projected onto the box; the step then keeps it there exactly.
     let start: Vec<f64> = (0..n).map(|i| p0[i].clamp(lower[i], upper[i])).collect();
     let linear = problem.linear_constraints();
-    for c in &linear {
-        let field = format!("linear constraint `{}`", c.name);
-        let ok = c.coefficients.iter().all(|&(i, a)| i < n && a.is_finite())
-            && c.upper.is_finite()
-            && c.coefficients.iter().any(|&(_, a)| a != 0.0);
-        if !ok {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                field,
-                format!("{:?} <= {}", c.coefficients, c.upper),
-                "needs indices < n_vars, finite coefficients (not all zero) and a finite bound",
-            ));
-        }
-        // Every subproblem keeps x = 0 feasible only if the start meets the linear constraints.
-        let excess = c.value(&start) - c.upper;
-        if excess > settings.tol_linear_start * c.upper.abs().max(1.0) {
-            return Err(ApsisError::invalid(
-                CONTEXT,
-                field,
-                format!("a^T p = {} > {}", c.value(&start), c.upper),
-                "the start point must satisfy the exact linear constraints",
-            ));
-        }
-    }
+    check_linear(&linear, &start, n, settings)?;
     Ok(Checked {
         start,
         scales,
@@ -339,6 +291,88 @@ fn check_problem(problem: &dyn ScpProblem, p0: &[f64], settings: &ScpSettings) -
         upper,
         linear,
     })
+}
+
+/// Each variable's data: scale and finite-difference step finite and positive, bounds
+/// ordered (not NaN), start value finite; the error names the variable.
+fn check_variables(
+    names: &[String],
+    p0: &[f64],
+    (scales, steps): (&[f64], &[f64]),
+    (lower, upper): (&[f64], &[f64]),
+) -> Result<()> {
+    let name = |i: usize| names.get(i).cloned().unwrap_or_else(|| format!("p[{i}]"));
+    for i in 0..p0.len() {
+        if !(scales[i].is_finite() && scales[i] > 0.0) {
+            return Err(ApsisError::invalid(
+                PROBLEM_CONTEXT,
+                format!("scale of {}", name(i)),
+                scales[i],
+                "must be finite and > 0",
+            ));
+        }
+        if !(steps[i].is_finite() && steps[i] > 0.0) {
+            return Err(ApsisError::invalid(
+                PROBLEM_CONTEXT,
+                format!("finite-difference step of {}", name(i)),
+                steps[i],
+                "must be finite and > 0",
+            ));
+        }
+        if lower[i].is_nan() || upper[i].is_nan() || lower[i] > upper[i] {
+            return Err(ApsisError::invalid(
+                PROBLEM_CONTEXT,
+                format!("bounds of {}", name(i)),
+                format!("[{}, {}]", lower[i], upper[i]),
+                "need lower <= upper",
+            ));
+        }
+        if !p0[i].is_finite() {
+            return Err(ApsisError::invalid(
+                PROBLEM_CONTEXT,
+                format!("start value of {}", name(i)),
+                p0[i],
+                "must be finite",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The exact linear constraints: indices below `n`, finite coefficients not all zero
+/// and a finite bound, and met by the (projected) `start` to within
+/// `tol_linear_start`, since every subproblem keeps `x = 0` feasible only then.
+fn check_linear(
+    linear: &[LinearConstraint],
+    start: &[f64],
+    n: usize,
+    settings: &ScpSettings,
+) -> Result<()> {
+    for c in linear {
+        let field = format!("linear constraint `{}`", c.name);
+        let ok = c.coefficients.iter().all(|&(i, a)| i < n && a.is_finite())
+            && c.upper.is_finite()
+            && c.coefficients.iter().any(|&(_, a)| a != 0.0);
+        if !ok {
+            return Err(ApsisError::invalid(
+                PROBLEM_CONTEXT,
+                field,
+                format!("{:?} <= {}", c.coefficients, c.upper),
+                "needs indices < n_vars, finite coefficients (not all zero) and a finite bound",
+            ));
+        }
+        // Every subproblem keeps x = 0 feasible only if the start meets the linear constraints.
+        let excess = c.value(start) - c.upper;
+        if excess > settings.tol_linear_start * c.upper.abs().max(1.0) {
+            return Err(ApsisError::invalid(
+                PROBLEM_CONTEXT,
+                field,
+                format!("a^T p = {} > {}", c.value(start), c.upper),
+                "the start point must satisfy the exact linear constraints",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// State shared by the iterations of one run.
