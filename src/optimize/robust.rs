@@ -420,67 +420,93 @@ fn norm(x: &Row) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-/// The linear-covariance margin of a campaign (module docs, eqs. 2-3): `burns` in order,
-/// `final_orbit` and `end_mass_kg` after the campaign, `margin_kg` its nominal margin,
-/// `deorbit` the loop's deorbit model (its partials in the final apsides and mass) and
-/// `deorbit_per_thrust_scale_kg` the full EOL model's `dD/dk` (the deorbit is flown with
-/// the true thrust; [`deorbit_thrust_sensitivity_kg`]).
-pub fn lincov(
-    errors: &ErrorModel,
-    burns: &[BurnLine],
-    final_orbit: &MeanApsides,
-    end_mass_kg: f64,
-    margin_kg: f64,
-    deorbit: &dyn DeorbitModel,
-    deorbit_per_thrust_scale_kg: f64,
-) -> Result<LinCov> {
-    let n = burns.len();
-    let cal: Vec<usize> = errors
-        .calibration_burns
-        .iter()
-        .copied()
-        .filter(|&j| j < n && errors.sigma_thrust_scale > 0.0)
-        .collect();
-    // Sources: thrust scale, one magnitude error per burn, one measurement per calibration.
-    let n_src = 1 + n + cal.len();
-    let mut sources = vec!["thrust scale".to_string()];
-    sources.extend((0..n).map(|j| format!("burn {} magnitude", j + 1)));
-    sources.extend(cal.iter().map(|j| format!("burn {} measurement", j + 1)));
-    let zero = || vec![0.0; n_src];
-    let sk = errors.sigma_thrust_scale;
-    let mut dk = zero();
-    dk[0] = sk;
-    // Estimate error e = k_hat - k, and the information of the filter.
-    let mut e: Row = dk.iter().map(|v| -v).collect();
-    let mut info = if sk > 0.0 { 1.0 / (sk * sk) } else { 0.0 };
-    // The sum in eq. 2 without the P factor.
-    let mut weighted: Row = dk.iter().map(|v| -v * info).collect();
-    let mut dr_p = zero();
-    let mut dr_a = zero();
-    let mut dfuel = zero();
-    let beta = errors.mass_flow_exponent;
-    // The calibration filter's update after burn `j` (eq. 2): the measurement of k,
-    // `(eps + s_y nu) / v` with weight `v^2 / R`.
-    let measure = |j: usize, eps: &Row, info: &mut f64, weighted: &mut Row, e: &mut Row| {
-        let Some(c) = cal.iter().position(|&c| c == j) else {
+/// The linear-covariance state as the burns go by (module docs, eqs. 2-6): each a row
+/// over the sources (thrust scale, one magnitude error per burn, one measurement per
+/// calibration).
+struct LinState {
+    /// Burns in the campaign.
+    n: usize,
+    /// The calibration burns that measure the thrust scale.
+    cal: Vec<usize>,
+    /// Thrust scale error `dk`.
+    dk: Row,
+    /// Estimate error `e = k_hat - k`.
+    e: Row,
+    /// Information of the calibration filter.
+    info: f64,
+    /// The sum in eq. 2 without the P factor.
+    weighted: Row,
+    /// Mean perigee and apogee radius errors, km.
+    dr_p: Row,
+    dr_a: Row,
+    /// Campaign fuel error, kg.
+    dfuel: Row,
+}
+
+impl LinState {
+    /// The state before the first burn, and the names of the sources.
+    fn new(errors: &ErrorModel, n: usize) -> (Self, Vec<String>) {
+        let cal: Vec<usize> = errors
+            .calibration_burns
+            .iter()
+            .copied()
+            .filter(|&j| j < n && errors.sigma_thrust_scale > 0.0)
+            .collect();
+        // Sources: thrust scale, one magnitude error per burn, one measurement per calibration.
+        let n_src = 1 + n + cal.len();
+        let mut sources = vec!["thrust scale".to_string()];
+        sources.extend((0..n).map(|j| format!("burn {} magnitude", j + 1)));
+        sources.extend(cal.iter().map(|j| format!("burn {} measurement", j + 1)));
+        let sk = errors.sigma_thrust_scale;
+        let mut dk = vec![0.0; n_src];
+        dk[0] = sk;
+        // Estimate error e = k_hat - k, and the information of the filter.
+        let e: Row = dk.iter().map(|v| -v).collect();
+        let info = if sk > 0.0 { 1.0 / (sk * sk) } else { 0.0 };
+        // The sum in eq. 2 without the P factor.
+        let weighted: Row = dk.iter().map(|v| -v * info).collect();
+        let state = Self {
+            n,
+            cal,
+            dk,
+            e,
+            info,
+            weighted,
+            dr_p: vec![0.0; n_src],
+            dr_a: vec![0.0; n_src],
+            dfuel: vec![0.0; n_src],
+        };
+        (state, sources)
+    }
+
+    fn zero(&self) -> Row {
+        vec![0.0; self.dk.len()]
+    }
+
+    /// The calibration filter's update after burn `j` (eq. 2): the measurement of k,
+    /// `(eps + s_y nu) / v` with weight `v^2 / R`.
+    fn measure(&mut self, errors: &ErrorModel, burns: &[BurnLine], j: usize, eps: &Row) {
+        let Some(c) = self.cal.iter().position(|&c| c == j) else {
             return;
         };
         let v = burns[j].delta_v_m_s;
         let r = errors.sigma_measurement_m_s.powi(2) + errors.magnitude_sigma_m_s(v).powi(2);
         if r > 0.0 {
             let w = v * v / r;
-            *info += w;
+            self.info += w;
             let mut meas = eps.clone();
-            meas[1 + n + c] = errors.sigma_measurement_m_s;
-            axpy(weighted, w / v, &meas);
-            *e = weighted.iter().map(|x| x / *info).collect();
+            meas[1 + self.n + c] = errors.sigma_measurement_m_s;
+            axpy(&mut self.weighted, w / v, &meas);
+            self.e = self.weighted.iter().map(|x| x / self.info).collect();
         }
-    };
-    // The nominal orbit after burn `j`: the next burn's `before`, or the final orbit.
-    let post_of = |j: usize| -> MeanApsides { burns.get(j + 1).map_or(*final_orbit, |n| n.before) };
-    for (j, b) in burns.iter().enumerate() {
+    }
+
+    /// Burn `j` (`b`, nominally reaching `post`): its errors carried to the apsides and
+    /// the fuel, then the filter's update if it is a calibration burn.
+    fn burn(&mut self, errors: &ErrorModel, burns: &[BurnLine], j: usize, post: MeanApsides) {
+        let b = &burns[j];
         let v = b.delta_v_m_s;
-        let mut eps = zero();
+        let mut eps = self.zero();
         eps[1 + j] = errors.magnitude_sigma_m_s(v);
         let x_apsis = burn_apsis(b.burn_type);
         let (r_x0, r_y0) = match x_apsis {
@@ -494,71 +520,37 @@ pub fn lincov(
         };
         let (f_x, f_y, f_v) = partials(r_x0, r_y0, s * 1e-3 * v);
         let (dx, dy) = match x_apsis {
-            Apsis::Apogee => (dr_a.clone(), dr_p.clone()),
-            Apsis::Perigee => (dr_p.clone(), dr_a.clone()),
+            Apsis::Apogee => (self.dr_a.clone(), self.dr_p.clone()),
+            Apsis::Perigee => (self.dr_p.clone(), self.dr_a.clone()),
         };
-        let mut dy_after = zero();
+        let mut dy_after = self.zero();
         if v <= 0.0 {
             // A burn of zero duration does nothing.
-            continue;
+            return;
         }
+        let beta = errors.mass_flow_exponent;
         if b.fixed_duration {
             // dr_Y' = f_X dr_X + f_Y dr_Y + s f_v (v dk + eps)
             axpy(&mut dy_after, f_x, &dx);
             axpy(&mut dy_after, f_y, &dy);
-            axpy(&mut dy_after, s * f_v * v, &dk);
+            axpy(&mut dy_after, s * f_v * v, &self.dk);
             axpy(&mut dy_after, s * f_v, &eps);
-            axpy(&mut dfuel, beta * b.fuel_kg, &dk);
-        } else if !b.goal_follows_burn_point && circularising(b, post_of(j), x_apsis) {
-            // Re-targeted at the circularisation kink, the goal is the semi-major axis
-            // (`campaign::targeter_goal`, as the Monte Carlo re-targets it): the burn
-            // moves `a` from its pre-burn error (energy is kept along the coast) to the
-            // goal's, `dv_plan = (da* - da) / (s g)` with `g = da/dv = 2 a^2 v_b / mu` at
-            // the burn point, and leaves `da' = da* + s g (-e v + eps)` (eq. 6).
-            let r_post_y = R_EARTH_KM + post_apsis_km(post_of(j), x_apsis.opposite());
-            let a_post = 0.5 * (r_x0 + r_post_y);
-            let v_b = (MU_EARTH_KM3S2 * (2.0 / r_x0 - 1.0 / a_post)).sqrt();
-            let g = 1e-3 * 2.0 * a_post * a_post * v_b / MU_EARTH_KM3S2;
-            let mut da = zero();
-            axpy(&mut da, 0.5, &dx);
-            axpy(&mut da, 0.5, &dy);
-            let mut dv_plan = zero();
-            axpy(&mut dv_plan, -1.0 / (s * g), &da);
-            let mut da_after = zero();
-            axpy(&mut da_after, -s * g * v, &e);
-            axpy(&mut da_after, s * g, &eps);
-            axpy(&mut dfuel, b.fuel_kg / v, &dv_plan);
-            axpy(&mut dfuel, -b.fuel_kg, &e);
-            axpy(&mut dfuel, -(1.0 - beta) * b.fuel_kg, &dk);
-            // The burn point keeps its altitude error `dr_X`; the far side takes
-            // `2 da' - dr_X`. A plan's next burn and the deorbit fire at fixed points of
-            // the orbit, so the sides keep their physical names, the burn point its
-            // apsis' (eq. 4).
-            let mut far = zero();
-            axpy(&mut far, 2.0, &da_after);
-            axpy(&mut far, -1.0, &dx);
-            match x_apsis {
-                Apsis::Apogee => {
-                    dr_a = dx;
-                    dr_p = far;
-                }
-                Apsis::Perigee => {
-                    dr_p = dx;
-                    dr_a = far;
-                }
-            }
-            measure(j, &eps, &mut info, &mut weighted, &mut e);
-            continue;
+            axpy(&mut self.dfuel, beta * b.fuel_kg, &self.dk);
+        } else if !b.goal_follows_burn_point && circularising(b, post, x_apsis) {
+            let geometry = BurnGeometry { x_apsis, r_x0, s };
+            self.circularising_burn(b, post, geometry, (dx, dy), &eps, beta);
+            self.measure(errors, burns, j, &eps);
+            return;
         } else {
             // dv_plan = -(f_X dr_X + f_Y dr_Y) / (s f_v); dr_Y' = s f_v (-e v + eps)
-            let mut dv_plan = zero();
+            let mut dv_plan = self.zero();
             axpy(&mut dv_plan, -f_x / (s * f_v), &dx);
             axpy(&mut dv_plan, -f_y / (s * f_v), &dy);
-            axpy(&mut dy_after, -s * f_v * v, &e);
+            axpy(&mut dy_after, -s * f_v * v, &self.e);
             axpy(&mut dy_after, s * f_v, &eps);
-            axpy(&mut dfuel, b.fuel_kg / v, &dv_plan);
-            axpy(&mut dfuel, -b.fuel_kg, &e);
-            axpy(&mut dfuel, -(1.0 - beta) * b.fuel_kg, &dk);
+            axpy(&mut self.dfuel, b.fuel_kg / v, &dv_plan);
+            axpy(&mut self.dfuel, -b.fuel_kg, &self.e);
+            axpy(&mut self.dfuel, -(1.0 - beta) * b.fuel_kg, &self.dk);
         }
         // The burn leaves its own apsis where it was and the other at r_Y'; when r_Y'
         // passes r_X (a perigee raised above the old apogee), the two swap names.
@@ -568,20 +560,88 @@ pub fn lincov(
             Apsis::Perigee => r_y_after < r_x0,
         };
         match (x_apsis, swapped) {
-            (Apsis::Apogee, false) => dr_p = dy_after,
-            (Apsis::Perigee, false) => dr_a = dy_after,
+            (Apsis::Apogee, false) => self.dr_p = dy_after,
+            (Apsis::Perigee, false) => self.dr_a = dy_after,
             (Apsis::Apogee, true) => {
-                dr_p = dx;
-                dr_a = dy_after;
+                self.dr_p = dx;
+                self.dr_a = dy_after;
             }
             (Apsis::Perigee, true) => {
-                dr_a = dx;
-                dr_p = dy_after;
+                self.dr_a = dx;
+                self.dr_p = dy_after;
             }
         }
-        measure(j, &eps, &mut info, &mut weighted, &mut e);
+        self.measure(errors, burns, j, &eps);
     }
-    // The deorbit's partials, by central differences of the loop model.
+
+    /// A burn re-targeted at the circularisation kink, where the goal is the semi-major
+    /// axis (`campaign::targeter_goal`, as the Monte Carlo re-targets it): the burn
+    /// moves `a` from its pre-burn error (energy is kept along the coast) to the goal's,
+    /// `dv_plan = (da* - da) / (s g)` with `g = da/dv = 2 a^2 v_b / mu` at the burn
+    /// point, and leaves `da' = da* + s g (-e v + eps)` (eq. 6). `(dx, dy)` are the
+    /// pre-burn errors of the burn point and the far side.
+    fn circularising_burn(
+        &mut self,
+        b: &BurnLine,
+        post: MeanApsides,
+        geometry: BurnGeometry,
+        (dx, dy): (Row, Row),
+        eps: &Row,
+        beta: f64,
+    ) {
+        let BurnGeometry { x_apsis, r_x0, s } = geometry;
+        let v = b.delta_v_m_s;
+        let r_post_y = R_EARTH_KM + post_apsis_km(post, x_apsis.opposite());
+        let a_post = 0.5 * (r_x0 + r_post_y);
+        let v_b = (MU_EARTH_KM3S2 * (2.0 / r_x0 - 1.0 / a_post)).sqrt();
+        let g = 1e-3 * 2.0 * a_post * a_post * v_b / MU_EARTH_KM3S2;
+        let mut da = self.zero();
+        axpy(&mut da, 0.5, &dx);
+        axpy(&mut da, 0.5, &dy);
+        let mut dv_plan = self.zero();
+        axpy(&mut dv_plan, -1.0 / (s * g), &da);
+        let mut da_after = self.zero();
+        axpy(&mut da_after, -s * g * v, &self.e);
+        axpy(&mut da_after, s * g, eps);
+        axpy(&mut self.dfuel, b.fuel_kg / v, &dv_plan);
+        axpy(&mut self.dfuel, -b.fuel_kg, &self.e);
+        axpy(&mut self.dfuel, -(1.0 - beta) * b.fuel_kg, &self.dk);
+        // The burn point keeps its altitude error `dr_X`; the far side takes
+        // `2 da' - dr_X`. A plan's next burn and the deorbit fire at fixed points of
+        // the orbit, so the sides keep their physical names, the burn point its
+        // apsis' (eq. 4).
+        let mut far = self.zero();
+        axpy(&mut far, 2.0, &da_after);
+        axpy(&mut far, -1.0, &dx);
+        match x_apsis {
+            Apsis::Apogee => {
+                self.dr_a = dx;
+                self.dr_p = far;
+            }
+            Apsis::Perigee => {
+                self.dr_p = dx;
+                self.dr_a = far;
+            }
+        }
+    }
+}
+
+/// Where a burn fires: its apsis, that apsis' pre-burn radius (km), and the sign of
+/// its impulse (+1 raise, -1 lower).
+#[derive(Debug, Clone, Copy)]
+struct BurnGeometry {
+    x_apsis: Apsis,
+    r_x0: f64,
+    s: f64,
+}
+
+/// The deorbit's partials `(dD/dh_p, dD/dh_a, dD/dm)` at the final orbit and mass, by
+/// central differences of the loop model (steps 0.05 km and 0.5 kg).
+fn deorbit_partials(
+    deorbit: &dyn DeorbitModel,
+    final_orbit: &MeanApsides,
+    end_mass_kg: f64,
+) -> Result<(f64, f64, f64)> {
     const H_KM: f64 = 0.05;
     const H_KG: f64 = 0.5;
     let d = |hp: f64, ha: f64, m: f64| -> Result<f64> {
@@ -597,26 +657,56 @@ pub fn lincov(
     let d_hp = (d(hp + H_KM, ha, end_mass_kg)? - d(hp - H_KM, ha, end_mass_kg)?) / (2.0 * H_KM);
     let d_ha = (d(hp, ha + H_KM, end_mass_kg)? - d(hp, ha - H_KM, end_mass_kg)?) / (2.0 * H_KM);
     let d_m = (d(hp, ha, end_mass_kg + H_KG)? - d(hp, ha, end_mass_kg - H_KG)?) / (2.0 * H_KG);
-    let mut c = zero();
-    axpy(&mut c, -(1.0 - d_m), &dfuel);
-    axpy(&mut c, -d_hp, &dr_p);
-    axpy(&mut c, -d_ha, &dr_a);
+    Ok((d_hp, d_ha, d_m))
+}
+
+/// The linear-covariance margin of a campaign (module docs, eqs. 2-3): `burns` in order,
+/// `final_orbit` and `end_mass_kg` after the campaign, `margin_kg` its nominal margin,
+/// `deorbit` the loop's deorbit model (its partials in the final apsides and mass) and
+/// `deorbit_per_thrust_scale_kg` the full EOL model's `dD/dk` (the deorbit is flown with
+/// the true thrust; [`deorbit_thrust_sensitivity_kg`]).
+pub fn lincov(
+    errors: &ErrorModel,
+    burns: &[BurnLine],
+    final_orbit: &MeanApsides,
+    end_mass_kg: f64,
+    margin_kg: f64,
+    deorbit: &dyn DeorbitModel,
+    deorbit_per_thrust_scale_kg: f64,
+) -> Result<LinCov> {
+    let (mut st, sources) = LinState::new(errors, burns.len());
+    // The nominal orbit after burn `j`: the next burn's `before`, or the final orbit.
+    let post_of = |j: usize| -> MeanApsides { burns.get(j + 1).map_or(*final_orbit, |n| n.before) };
+    for j in 0..burns.len() {
+        st.burn(errors, burns, j, post_of(j));
+    }
+    // The deorbit's partials, by central differences of the loop model.
+    let (d_hp, d_ha, d_m) = deorbit_partials(deorbit, final_orbit, end_mass_kg)?;
+    let mut c = st.zero();
+    axpy(&mut c, -(1.0 - d_m), &st.dfuel);
+    axpy(&mut c, -d_hp, &st.dr_p);
+    axpy(&mut c, -d_ha, &st.dr_a);
     // The deorbit flies with the true thrust: its finite-burn loss falls as k rises.
-    axpy(&mut c, -deorbit_per_thrust_scale_kg, &dk);
+    axpy(&mut c, -deorbit_per_thrust_scale_kg, &st.dk);
     if c.iter().any(|v| !v.is_finite()) {
         return Err(ApsisError::Numerical(
             "linear covariance of the margin: a non-finite sensitivity".into(),
         ));
     }
+    let sk = errors.sigma_thrust_scale;
     Ok(LinCov {
         margin_mean_kg: margin_kg,
         margin_sigma_kg: norm(&c),
         contributions_kg: c,
         sources,
-        posterior_sigma_thrust_scale: if sk > 0.0 { info.sqrt().recip() } else { 0.0 },
-        final_perigee_sigma_km: norm(&dr_p),
-        final_apogee_sigma_km: norm(&dr_a),
-        campaign_fuel_sigma_kg: norm(&dfuel),
+        posterior_sigma_thrust_scale: if sk > 0.0 {
+            st.info.sqrt().recip()
+        } else {
+            0.0
+        },
+        final_perigee_sigma_km: norm(&st.dr_p),
+        final_apogee_sigma_km: norm(&st.dr_a),
+        campaign_fuel_sigma_kg: norm(&st.dfuel),
     })
 }
 
