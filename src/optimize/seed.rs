@@ -197,6 +197,190 @@ type Placement = (
     f64,
 );
 
+/// The seed's duration of template burn `burn` fired at the point mean orbit `orbit` from
+/// `mass_kg`, s: a calibration burn's template duration, 0 for a goal already passed in
+/// the burn's direction, else the finite burn of the vis-viva delta-V (module docs),
+/// at most `limits.max_burn_s`.
+fn seed_duration(
+    model: &CampaignModel,
+    burn: &TemplateBurn,
+    limits: DurationLimits,
+    orbit: &MeanApsides,
+    mass_kg: f64,
+) -> Result<f64> {
+    if let Some(d) = burn.calibration_duration_s {
+        return Ok(d);
+    }
+    let goal = burn.goal_alt_km.ok_or_else(|| {
+        ApsisError::invalid(
+            "optimizer template",
+            format!("{} goal", burn.name),
+            "missing",
+            format!(
+                "a {} burn needs a {} altitude goal or a fixed duration",
+                burn_type_code(burn.burn_type),
+                controlled_apsis(burn.burn_type).name()
+            ),
+        )
+    })?;
+    let current = match controlled_apsis(burn.burn_type) {
+        Apsis::Perigee => orbit.perigee_alt_km,
+        Apsis::Apogee => orbit.apogee_alt_km,
+    };
+    // A goal already passed in the burn's direction needs no burn.
+    let wanted = if raises(burn.burn_type) {
+        goal > current
+    } else {
+        goal < current
+    };
+    if !wanted {
+        return Ok(0.0);
+    }
+    let dv = apsidal_delta_v_m_s(burn.burn_type, orbit, goal);
+    Ok(duration_for(&model.system, mass_kg, model.dry_mass_kg, dv)?.min(limits.max_burn_s))
+}
+
+/// Where template burn `burn` goes, searched from `before` (the state coasted to the
+/// `earliest` ignition): the first apsis of its type far enough ahead whose operational
+/// windows can hold the burn, passing over `extra_revolutions` of them. With windows:
+/// the first revolution that holds the burn within `near_apsis_orbits` of its apsis,
+/// else, after `look_ahead_revolutions` that hold it at all, the one nearest its apsis
+/// (an offset costs the cosine of its angle; a revolution of waiting costs one orbit of
+/// drag).
+fn place_burn(
+    model: &CampaignModel,
+    burn: &TemplateBurn,
+    limits: DurationLimits,
+    before: &crate::SpacecraftState,
+    earliest: hifitime::Epoch,
+) -> Result<Placement> {
+    let prop = &model.propagator;
+    let apsis = burn_apsis(burn.burn_type);
+    let duration_of =
+        |orbit: &MeanApsides, mass_kg: f64| seed_duration(model, burn, limits, orbit, mass_kg);
+    let guess_s = duration_of(&MeanApsides::point(before)?, before.mass_kg)?;
+    let mut search_from = crate::orbit_measure::coast(
+        prop,
+        before,
+        earliest + Duration::from_seconds(0.5 * guess_s),
+    )?;
+    // A state at or before the half orbit ahead of the next apsis (window sampling).
+    let mut track_from = *before;
+    let mut to_pass = burn.extra_revolutions;
+    let mut best_seen: Option<Placement> = None;
+    let mut looked = 0;
+    loop {
+        let fix = crate::orbit_measure::next_measured_apsis(prop, &search_from, apsis)?;
+        let (at, period_s) = (fix.state, fix.period_s);
+        if at.epoch > model.window_end {
+            if let Some(b) = best_seen {
+                return Ok(b);
+            }
+            return Err(ApsisError::invalid(
+                "optimizer schedule",
+                format!("{} revolution", burn.name),
+                crate::time::format_iso_utc(at.epoch),
+                "no revolution before the campaign window closes lets the burn fire after its least wait and inside [optimizer.windows]",
+            ));
+        }
+        let d = duration_of(&MeanApsides::point(&at)?, at.mass_kg)?;
+        if seconds_between(earliest, at.epoch) >= 0.5 * d {
+            let placed = window_fit(model, &track_from, earliest, &at, period_s, d)?;
+            if let Some((window, phi)) = placed {
+                if to_pass > 0 {
+                    to_pass -= 1;
+                } else {
+                    let here = (at, period_s, d, window, phi);
+                    if phi.abs() <= model.windows.near_apsis_orbits {
+                        return Ok(here);
+                    }
+                    if best_seen.as_ref().is_none_or(|b| phi.abs() < b.4.abs()) {
+                        best_seen = Some(here);
+                    }
+                    looked += 1;
+                    if looked >= model.windows.look_ahead_revolutions {
+                        if let Some(b) = best_seen {
+                            return Ok(b);
+                        }
+                    }
+                }
+            }
+        }
+        track_from = at;
+        search_from = crate::orbit_measure::coast(
+            prop,
+            &at,
+            at.epoch + Duration::from_seconds(0.25 * period_s),
+        )?;
+    }
+}
+
+/// Whether the operational windows hold a burn of `d` s centred near the apsis `at`
+/// (period `period_s`), sampled from `track_from` over the half orbits either side
+/// (from `earliest` at the soonest): the window span and the centre's offset from the
+/// apsis (orbits), `Some((None, 0.0))` without windows, `None` if no window holds it.
+fn window_fit(
+    model: &CampaignModel,
+    track_from: &crate::SpacecraftState,
+    earliest: hifitime::Epoch,
+    at: &crate::SpacecraftState,
+    period_s: f64,
+    d: f64,
+) -> Result<Option<(Option<super::plan::Span>, f64)>> {
+    if model.windows.is_empty() {
+        return Ok(Some((None, 0.0)));
+    }
+    let prop = &model.propagator;
+    let from = earliest.max(at.epoch - Duration::from_seconds(0.5 * period_s));
+    let to = at.epoch + Duration::from_seconds(0.5 * period_s);
+    let start = crate::orbit_measure::coast(prop, track_from, from)?;
+    let samples = prop
+        .propagate(&start, to, &[], Some(super::windows::SEED_SAMPLE_STEP_S))?
+        .samples;
+    let intervals = model.windows.allowed_intervals(&samples, from, to)?;
+    Ok(model
+        .windows
+        .burn_span(&intervals, at.epoch, period_s, d)
+        .map(|(span, phi)| (Some(span), phi)))
+}
+
+/// The slot of template burn `burn` placed at `at_apsis` (anomalistic period
+/// `period_s`, window `window`): its revolution counted from the campaign start, and its
+/// duration bounds (a calibration burn's fractions of its template duration, else 0 to
+/// `max_burn_s`).
+fn seed_slot(
+    model: &CampaignModel,
+    burn: &TemplateBurn,
+    limits: DurationLimits,
+    at_apsis: &crate::SpacecraftState,
+    period_s: f64,
+    window: Option<super::plan::Span>,
+) -> BurnSlot {
+    let revolution = (seconds_between(model.initial.epoch, at_apsis.epoch) / period_s)
+        .floor()
+        .max(0.0) as u32;
+    let (min_d, max_d) = match burn.calibration_duration_s {
+        Some(d) => (
+            limits.calibration_min_fraction * d,
+            limits.calibration_max_fraction * d,
+        ),
+        None => (0.0, limits.max_burn_s),
+    };
+    BurnSlot {
+        name: burn.name.clone(),
+        burn_type: burn.burn_type,
+        calibration: burn.calibration_duration_s.is_some(),
+        revolution,
+        reference_apsis: at_apsis.epoch,
+        period_s,
+        min_duration_s: min_d,
+        max_duration_s: max_d,
+        goal_alt_km: burn.goal_alt_km,
+        wait_after_s: burn.wait_after_s.unwrap_or(model.checkout_s),
+        window,
+    }
+}
+
 /// The impulsive apsidal seed (module docs): slots and variables.
 pub fn impulsive_seed(
     model: &CampaignModel,
@@ -210,139 +394,13 @@ pub fn impulsive_seed(
     let mut durations = Vec::new();
     let mut offsets = Vec::new();
     for burn in &template.burns {
-        let apsis = burn_apsis(burn.burn_type);
-        let duration_of = |orbit: &MeanApsides, mass_kg: f64| -> Result<f64> {
-            if let Some(d) = burn.calibration_duration_s {
-                return Ok(d);
-            }
-            let goal = burn.goal_alt_km.ok_or_else(|| {
-                ApsisError::invalid(
-                    "optimizer template",
-                    format!("{} goal", burn.name),
-                    "missing",
-                    format!(
-                        "a {} burn needs a {} altitude goal or a fixed duration",
-                        burn_type_code(burn.burn_type),
-                        controlled_apsis(burn.burn_type).name()
-                    ),
-                )
-            })?;
-            let current = match controlled_apsis(burn.burn_type) {
-                Apsis::Perigee => orbit.perigee_alt_km,
-                Apsis::Apogee => orbit.apogee_alt_km,
-            };
-            // A goal already passed in the burn's direction needs no burn.
-            let wanted = if raises(burn.burn_type) {
-                goal > current
-            } else {
-                goal < current
-            };
-            if !wanted {
-                return Ok(0.0);
-            }
-            let dv = apsidal_delta_v_m_s(burn.burn_type, orbit, goal);
-            Ok(duration_for(&model.system, mass_kg, model.dry_mass_kg, dv)?.min(limits.max_burn_s))
-        };
         // Coast to the earliest ignition, then look for an apsis far enough ahead whose
-        // operational windows can hold the burn, passing over `extra_revolutions` of them.
+        // operational windows can hold the burn.
         let mut before = crate::orbit_measure::coast(prop, &state, earliest)?;
-        let guess_s = duration_of(&MeanApsides::point(&before)?, before.mass_kg)?;
-        let mut search_from = crate::orbit_measure::coast(
-            prop,
-            &before,
-            earliest + Duration::from_seconds(0.5 * guess_s),
-        )?;
-        // A state at or before the half orbit ahead of the next apsis (window sampling).
-        let mut track_from = before;
-        let mut to_pass = burn.extra_revolutions;
-        // With windows: the first revolution that holds the burn within
-        // `near_apsis_orbits` of its apsis, else, after `look_ahead_revolutions` that hold
-        // it at all, the one nearest its apsis (an offset costs the cosine of its angle;
-        // a revolution of waiting costs one orbit of drag).
-        let mut best_seen: Option<Placement> = None;
-        let mut looked = 0;
-        let (at_apsis, period_s, duration_s, window, phi0) = loop {
-            let fix = crate::orbit_measure::next_measured_apsis(prop, &search_from, apsis)?;
-            let (at, period_s) = (fix.state, fix.period_s);
-            if at.epoch > model.window_end {
-                if let Some(b) = best_seen {
-                    break b;
-                }
-                return Err(ApsisError::invalid(
-                    "optimizer schedule",
-                    format!("{} revolution", burn.name),
-                    crate::time::format_iso_utc(at.epoch),
-                    "no revolution before the campaign window closes lets the burn fire after its least wait and inside [optimizer.windows]",
-                ));
-            }
-            let d = duration_of(&MeanApsides::point(&at)?, at.mass_kg)?;
-            if seconds_between(earliest, at.epoch) >= 0.5 * d {
-                let placed = if model.windows.is_empty() {
-                    Some((None, 0.0))
-                } else {
-                    let from = earliest.max(at.epoch - Duration::from_seconds(0.5 * period_s));
-                    let to = at.epoch + Duration::from_seconds(0.5 * period_s);
-                    let start = crate::orbit_measure::coast(prop, &track_from, from)?;
-                    let samples = prop
-                        .propagate(&start, to, &[], Some(super::windows::SEED_SAMPLE_STEP_S))?
-                        .samples;
-                    let intervals = model.windows.allowed_intervals(&samples, from, to)?;
-                    model
-                        .windows
-                        .burn_span(&intervals, at.epoch, period_s, d)
-                        .map(|(span, phi)| (Some(span), phi))
-                };
-                if let Some((window, phi)) = placed {
-                    if to_pass > 0 {
-                        to_pass -= 1;
-                    } else {
-                        let here = (at, period_s, d, window, phi);
-                        if phi.abs() <= model.windows.near_apsis_orbits {
-                            break here;
-                        }
-                        if best_seen.as_ref().is_none_or(|b| phi.abs() < b.4.abs()) {
-                            best_seen = Some(here);
-                        }
-                        looked += 1;
-                        if looked >= model.windows.look_ahead_revolutions {
-                            if let Some(b) = best_seen {
-                                break b;
-                            }
-                        }
-                    }
-                }
-            }
-            track_from = at;
-            search_from = crate::orbit_measure::coast(
-                prop,
-                &at,
-                at.epoch + Duration::from_seconds(0.25 * period_s),
-            )?;
-        };
-        let revolution = (seconds_between(model.initial.epoch, at_apsis.epoch) / period_s)
-            .floor()
-            .max(0.0) as u32;
-        let (min_d, max_d) = match burn.calibration_duration_s {
-            Some(d) => (
-                limits.calibration_min_fraction * d,
-                limits.calibration_max_fraction * d,
-            ),
-            None => (0.0, limits.max_burn_s),
-        };
-        let slot = BurnSlot {
-            name: burn.name.clone(),
-            burn_type: burn.burn_type,
-            calibration: burn.calibration_duration_s.is_some(),
-            revolution,
-            reference_apsis: at_apsis.epoch,
-            period_s,
-            min_duration_s: min_d,
-            max_duration_s: max_d,
-            goal_alt_km: burn.goal_alt_km,
-            wait_after_s: burn.wait_after_s.unwrap_or(model.checkout_s),
-            window,
-        };
-        let duration_s = duration_s.clamp(min_d, max_d);
+        let (at_apsis, period_s, duration_s, window, phi0) =
+            place_burn(model, burn, limits, &before, earliest)?;
+        let slot = seed_slot(model, burn, limits, &at_apsis, period_s, window);
+        let duration_s = duration_s.clamp(slot.min_duration_s, slot.max_duration_s);
         // Fly the burn with the full model from a state before its ignition.
         let one = Plan {
             slots: vec![slot.clone()],
