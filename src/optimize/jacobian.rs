@@ -218,6 +218,161 @@ fn apsides_partials(o: &MeanOrbit) -> SMatrix<f64, 2, 3> {
     SMatrix::<f64, 2, 3>::new(1.0 - e, -a * ux, -a * uy, 1.0 + e, a * ux, a * uy)
 }
 
+/// The state sensitivities along the chain: `D = dx/dp` (7 x n) at the final cut-off,
+/// `E = dt_cut/dp` (1 x n) of that cut-off, and the measured orbit's `dq/dp` (3 x n)
+/// after each burn (the last one after the final coast).
+struct ChainSensitivities {
+    d: DMatrix<f64>,
+    post_burn: Vec<DMatrix<f64>>,
+    final_q: DMatrix<f64>,
+}
+
+/// Burn `k` of the chain flown in the variational model from `from` (the previous
+/// cut-off state of the run): `D` carried through the coast to ignition and the burn,
+/// plus the columns of burn `k`'s own offset and duration (`t_ign = c - d/2`,
+/// `t_cut = c + d/2`, `dc/dphi = T`, `d` in minutes). Returns the new `D`, its `E`
+/// and the run's cut-off state.
+fn burn_sensitivity(
+    model: &CampaignModel,
+    plan: &super::plan::Plan,
+    run: &CampaignRun,
+    (gravity, k): (ZonalGravity, usize),
+    from: &SpacecraftState,
+    d: &DMatrix<f64>,
+) -> Result<(DMatrix<f64>, DMatrix<f64>, SpacecraftState)> {
+    let n = d.ncols();
+    let half = 0.5 * DURATION_UNIT_S;
+    let b = &run.burns[k];
+    let coast_s = seconds(from.epoch, b.ignition).max(0.0);
+    let coast = Segment::coast(gravity);
+    let at_ign = *coast
+        .propagate(&state7(from), coast_s, &[])?
+        .last()
+        .expect("end");
+    let slot = &plan.slots[k];
+    let burn = Segment {
+        gravity,
+        thrust: Some(ThrustLaw::new(
+            model.system.clone(),
+            &slot.burn_type.direction(),
+            model.dry_mass_kg,
+        )?),
+    };
+    let at_cut = *burn
+        .propagate(&at_ign.state, b.duration_s.max(0.0), &[])?
+        .last()
+        .expect("end");
+    let end = b
+        .end_state
+        .ok_or_else(|| ApsisError::Numerical(format!("{}: no cut-off state in the run", b.name)))?;
+    let j_cut = burn.thrust_rate(&at_cut.state)?;
+    // Phi_burn j_ign through the flow's own identity Phi_burn f_burn(t_ign) =
+    // f_burn(t_cut): Phi_burn j_ign = f_burn(t_cut) - Phi_burn f_coast(t_ign). The
+    // mass column of Phi_burn, which the kinks of a tabulated thrust curve spoil
+    // (the thrust slope jumps 80-fold at a knot), then does not enter.
+    let phi_burn_j =
+        burn.derivative(&at_cut.state)? - at_cut.stm * coast.derivative(&at_ign.state)?;
+    let phi = at_cut.stm * at_ign.stm;
+    let mut d_new = DMatrix::<f64>::zeros(7, n);
+    let phi_d = to_dmatrix(&phi) * d;
+    d_new.copy_from(&phi_d);
+    // t_ign = c - d/2, t_cut = c + d/2; dc/dphi = T, d in minutes.
+    let (c_phi, c_dur) = (2 * k, 2 * k + 1);
+    let t = slot.period_s;
+    for r in 0..7 {
+        d_new[(r, c_phi)] += -phi_burn_j[r] * t + j_cut[r] * t;
+        d_new[(r, c_dur)] += phi_burn_j[r] * half + j_cut[r] * half;
+    }
+    let mut e_cut = DMatrix::zeros(1, n);
+    e_cut[(0, c_phi)] = t;
+    e_cut[(0, c_dur)] = half;
+    Ok((d_new, e_cut, end))
+}
+
+/// The sensitivities of the whole chain (module docs): burn after burn from the
+/// initial state, the measured orbit before each later burn and after the final coast.
+fn chain_sensitivities(
+    model: &CampaignModel,
+    plan: &super::plan::Plan,
+    run: &CampaignRun,
+    gravity: ZonalGravity,
+) -> Result<ChainSensitivities> {
+    let nb = plan.len();
+    let n = 2 * nb;
+    let mut d = DMatrix::<f64>::zeros(7, n);
+    // d t_cut / dp of the last cut-off (the epoch the next window follows).
+    let mut e_cut = DMatrix::<f64>::zeros(1, n);
+    let mut post_burn: Vec<DMatrix<f64>> = Vec::with_capacity(nb);
+    let mut from = model.initial;
+    for k in 0..nb {
+        if k > 0 {
+            let rows = measure_rows(gravity, &from, 0.0)?;
+            post_burn.push(measured(&rows, &d, &e_cut));
+        }
+        (d, e_cut, from) = burn_sensitivity(model, plan, run, (gravity, k), &from, &d)?;
+    }
+    let final_rows = measure_rows(gravity, &from, model.final_coast_s)?;
+    let final_q = measured(&final_rows, &d, &e_cut);
+    post_burn.push(final_q.clone());
+    Ok(ChainSensitivities {
+        d,
+        post_burn,
+        final_q,
+    })
+}
+
+/// The terminal equality rows (`problem::TargetOrbit::residuals`) in the measured
+/// final orbit `o`, carried to the plan by `final_q`: the semi-major axis, and the
+/// eccentricity vector for a circular target or its magnitude otherwise, per `l` km.
+fn terminal_rows(model: &CampaignModel, o: &MeanOrbit, final_q: &DMatrix<f64>) -> DMatrix<f64> {
+    let l = model.scaling.alt_unit_km;
+    let mut eq_rows: Vec<[f64; 3]> = vec![[1.0 / l, 0.0, 0.0]];
+    if model.target.is_circular() {
+        eq_rows.push([o.ex / l, o.sma_km / l, 0.0]);
+        eq_rows.push([o.ey / l, 0.0, o.sma_km / l]);
+    } else {
+        let e = o.ecc().max(1e-300);
+        eq_rows.push([e / l, o.sma_km * o.ex / e / l, o.sma_km * o.ey / e / l]);
+    }
+    DMatrix::from_fn(eq_rows.len(), final_q.ncols(), |r, c| {
+        (0..3).map(|i| eq_rows[r][i] * final_q[(i, c)]).sum()
+    })
+}
+
+/// The reserve row `g = (reserve - (m_N - dry - unusable - deorbit(apsides, m_N))) / F`:
+/// the deorbit model's partials in the final apsides and mass by central differences
+/// (steps 1 m and 1 g), with the final orbit's and mass' sensitivities `final_q`, `dm`.
+fn reserve_row(
+    model: &CampaignModel,
+    run: &CampaignRun,
+    final_q: &DMatrix<f64>,
+    dm: &[f64],
+) -> Result<Vec<f64>> {
+    let fu = model.scaling.fuel_unit_kg;
+    let deorbit = &model.reserve.deorbit;
+    let fa = run.final_orbit;
+    let dd = |dp_km: f64, da_km: f64, dmass: f64| -> Result<f64> {
+        let orbit = MeanApsides {
+            perigee_alt_km: fa.perigee_alt_km + dp_km,
+            apogee_alt_km: fa.apogee_alt_km + da_km,
+        };
+        deorbit.deorbit_fuel_kg(&orbit, run.final_mass_kg + dmass)
+    };
+    let (hk, hm) = (1e-3, 1e-3);
+    let dd_dp = (dd(hk, 0.0, 0.0)? - dd(-hk, 0.0, 0.0)?) / (2.0 * hk);
+    let dd_da = (dd(0.0, hk, 0.0)? - dd(0.0, -hk, 0.0)?) / (2.0 * hk);
+    let dd_dm = (dd(0.0, 0.0, hm)? - dd(0.0, 0.0, -hm)?) / (2.0 * hm);
+    let apf = apsides_partials(&run.final_mean);
+    Ok((0..dm.len())
+        .map(|c| {
+            let dper: f64 = (0..3).map(|i| apf[(0, i)] * final_q[(i, c)]).sum();
+            let dapo: f64 = (0..3).map(|i| apf[(1, i)] * final_q[(i, c)]).sum();
+            let ddeorbit = dd_dp * dper + dd_da * dapo + dd_dm * dm[c];
+            (-dm[c] + ddeorbit) / fu
+        })
+        .collect())
+}
+
 /// The Jacobian of the campaign's residuals ([`super::problem`], module table) at the run
 /// `run` of the plan `plan` (module docs).
 pub fn variational_jacobian(
@@ -235,67 +390,11 @@ pub fn variational_jacobian(
         j2: crate::elements::mean::J2_EARTH_GMAT,
         pole,
     };
-    let half = 0.5 * DURATION_UNIT_S;
-    let mut d = DMatrix::<f64>::zeros(7, n);
-    // d t_cut / dp of the last cut-off (the epoch the next window follows).
-    let mut e_cut = DMatrix::<f64>::zeros(1, n);
-    let mut post_burn: Vec<DMatrix<f64>> = Vec::with_capacity(nb);
-    let mut from = model.initial;
-    for k in 0..nb {
-        let b = &run.burns[k];
-        if k > 0 {
-            let rows = measure_rows(gravity, &from, 0.0)?;
-            post_burn.push(measured(&rows, &d, &e_cut));
-        }
-        let coast_s = seconds(from.epoch, b.ignition).max(0.0);
-        let coast = Segment::coast(gravity);
-        let at_ign = *coast
-            .propagate(&state7(&from), coast_s, &[])?
-            .last()
-            .expect("end");
-        let slot = &plan.slots[k];
-        let burn = Segment {
-            gravity,
-            thrust: Some(ThrustLaw::new(
-                model.system.clone(),
-                &slot.burn_type.direction(),
-                model.dry_mass_kg,
-            )?),
-        };
-        let at_cut = *burn
-            .propagate(&at_ign.state, b.duration_s.max(0.0), &[])?
-            .last()
-            .expect("end");
-        let end = b.end_state.ok_or_else(|| {
-            ApsisError::Numerical(format!("{}: no cut-off state in the run", b.name))
-        })?;
-        let j_cut = burn.thrust_rate(&at_cut.state)?;
-        // Phi_burn j_ign through the flow's own identity Phi_burn f_burn(t_ign) =
-        // f_burn(t_cut): Phi_burn j_ign = f_burn(t_cut) - Phi_burn f_coast(t_ign). The
-        // mass column of Phi_burn, which the kinks of a tabulated thrust curve spoil
-        // (the thrust slope jumps 80-fold at a knot), then does not enter.
-        let phi_burn_j =
-            burn.derivative(&at_cut.state)? - at_cut.stm * coast.derivative(&at_ign.state)?;
-        let phi = at_cut.stm * at_ign.stm;
-        let mut d_new = DMatrix::<f64>::zeros(7, n);
-        let phi_d = to_dmatrix(&phi) * &d;
-        d_new.copy_from(&phi_d);
-        // t_ign = c - d/2, t_cut = c + d/2; dc/dphi = T, d in minutes.
-        let (c_phi, c_dur) = (2 * k, 2 * k + 1);
-        let t = slot.period_s;
-        for r in 0..7 {
-            d_new[(r, c_phi)] += -phi_burn_j[r] * t + j_cut[r] * t;
-            d_new[(r, c_dur)] += phi_burn_j[r] * half + j_cut[r] * half;
-        }
-        d = d_new;
-        e_cut = DMatrix::zeros(1, n);
-        e_cut[(0, c_phi)] = t;
-        e_cut[(0, c_dur)] = half;
-        from = end;
-    }
-    let final_rows = measure_rows(gravity, &from, model.final_coast_s)?;
-    let final_q = measured(&final_rows, &d, &e_cut);
-    post_burn.push(final_q.clone());
+    let ChainSensitivities {
+        d,
+        post_burn,
+        final_q,
+    } = chain_sensitivities(model, plan, run, gravity)?;
 
     let s = model.scaling;
     let (l, fu) = (s.alt_unit_km, s.fuel_unit_kg);
@@ -304,18 +403,7 @@ pub fn variational_jacobian(
     let objective: Vec<f64> = dm.iter().map(|v| -v / fu).collect();
     // Terminal residuals (problem::TargetOrbit::residuals).
     let o = run.final_mean;
-    let t = &model.target;
-    let mut eq_rows: Vec<[f64; 3]> = vec![[1.0 / l, 0.0, 0.0]];
-    if t.is_circular() {
-        eq_rows.push([o.ex / l, o.sma_km / l, 0.0]);
-        eq_rows.push([o.ey / l, 0.0, o.sma_km / l]);
-    } else {
-        let e = o.ecc().max(1e-300);
-        eq_rows.push([e / l, o.sma_km * o.ex / e / l, o.sma_km * o.ey / e / l]);
-    }
-    let equalities = DMatrix::from_fn(eq_rows.len(), n, |r, c| {
-        (0..3).map(|i| eq_rows[r][i] * final_q[(i, c)]).sum()
-    });
+    let equalities = terminal_rows(model, &o, &final_q);
     // Band rows per burn, then the reserve.
     let mut inequalities = DMatrix::<f64>::zeros(2 * nb + 1, n);
     for k in 0..nb {
@@ -333,25 +421,12 @@ pub fn variational_jacobian(
         }
     }
     // Reserve: g = (reserve - (m_N - dry - unusable - deorbit(apsides, m_N))) / F.
-    let deorbit = &model.reserve.deorbit;
-    let fa = run.final_orbit;
-    let dd = |dp_km: f64, da_km: f64, dmass: f64| -> Result<f64> {
-        let orbit = MeanApsides {
-            perigee_alt_km: fa.perigee_alt_km + dp_km,
-            apogee_alt_km: fa.apogee_alt_km + da_km,
-        };
-        deorbit.deorbit_fuel_kg(&orbit, run.final_mass_kg + dmass)
-    };
-    let (hk, hm) = (1e-3, 1e-3);
-    let dd_dp = (dd(hk, 0.0, 0.0)? - dd(-hk, 0.0, 0.0)?) / (2.0 * hk);
-    let dd_da = (dd(0.0, hk, 0.0)? - dd(0.0, -hk, 0.0)?) / (2.0 * hk);
-    let dd_dm = (dd(0.0, 0.0, hm)? - dd(0.0, 0.0, -hm)?) / (2.0 * hm);
-    let apf = apsides_partials(&o);
-    for c in 0..n {
-        let dper: f64 = (0..3).map(|i| apf[(0, i)] * final_q[(i, c)]).sum();
-        let dapo: f64 = (0..3).map(|i| apf[(1, i)] * final_q[(i, c)]).sum();
-        let ddeorbit = dd_dp * dper + dd_da * dapo + dd_dm * dm[c];
-        inequalities[(2 * nb, c)] = (-dm[c] + ddeorbit) / fu;
+    let dm: Vec<f64> = dm.iter().copied().collect();
+    for (c, g) in reserve_row(model, run, &final_q, &dm)?
+        .into_iter()
+        .enumerate()
+    {
+        inequalities[(2 * nb, c)] = g;
     }
     Ok(Jacobian {
         objective,
