@@ -259,6 +259,92 @@ pub fn sequence_goals(
     reached.then_some(goals)
 }
 
+/// The burn types the search combines: `[optimizer.schedule] burn_types`, else the
+/// template's goal burns' types, each once in the order first met.
+fn candidate_types(burn_types: Option<&[BurnType]>, goal_burns: &[&TemplateBurn]) -> Vec<BurnType> {
+    let mut types: Vec<BurnType> = match burn_types {
+        Some(t) => t.to_vec(),
+        None => goal_burns.iter().map(|b| b.burn_type).collect(),
+    };
+    types.dedup();
+    let mut unique = Vec::new();
+    for t in types {
+        if !unique.contains(&t) {
+            unique.push(t);
+        }
+    }
+    unique
+}
+
+/// What makes two templates the same search candidate: each burn's type code and goal
+/// (to 0.01 km).
+fn template_key(t: &Template) -> Vec<(String, Option<i64>)> {
+    t.burns
+        .iter()
+        .map(|b| {
+            (
+                burn_type_code(b.burn_type).to_string(),
+                b.goal_alt_km.map(|g| (g * 100.0).round() as i64),
+            )
+        })
+        .collect()
+}
+
+/// Sequence number `code` of the `n_goal` burn types drawn from `unique`: the digits of
+/// `code` in base `|unique|`, least significant first.
+fn nth_sequence(code: usize, n_goal: usize, unique: &[BurnType]) -> Vec<BurnType> {
+    let mut c = code;
+    (0..n_goal)
+        .map(|_| {
+            let t = unique[c % unique.len()];
+            c /= unique.len();
+            t
+        })
+        .collect()
+}
+
+/// The alternative template of the goal-burn sequence `seq` with goals `goals` after
+/// the template's calibration burns: burns named `burn 1...` in order, the first goal
+/// burn of several waiting `intermediate_wait_s`.
+fn alternative_template(
+    calibration: &[&TemplateBurn],
+    seq: &[BurnType],
+    goals: &[f64],
+    intermediate_wait_s: Option<f64>,
+) -> Template {
+    let n_goal = seq.len();
+    let mut burns: Vec<TemplateBurn> = calibration.iter().map(|b| (*b).clone()).collect();
+    for (i, (&t, &g)) in seq.iter().zip(goals).enumerate() {
+        burns.push(TemplateBurn {
+            name: String::new(),
+            burn_type: t,
+            calibration_duration_s: None,
+            goal_alt_km: Some(g),
+            wait_after_s: if i == 0 && n_goal > 1 {
+                intermediate_wait_s
+            } else {
+                None
+            },
+            extra_revolutions: 0,
+        });
+    }
+    for (i, b) in burns.iter_mut().enumerate() {
+        b.name = format!("burn {}", i + 1);
+    }
+    Template {
+        source: format!(
+            "alternative: {} calibration + {}",
+            calibration.len(),
+            seq.iter()
+                .zip(goals)
+                .map(|(t, g)| format!("{} to {g:.1} km", burn_type_code(*t)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        burns,
+    }
+}
+
 /// The templates of step 1 of the module docs: the problem's template first, then every
 /// other valid sequence. `checkout_s` is the default wait; `ctx` names the file.
 pub fn alternatives(setup: &Setup, start: &MeanApsides, ctx: &str) -> Result<Vec<Template>> {
@@ -278,17 +364,7 @@ pub fn alternatives(setup: &Setup, start: &MeanApsides, ctx: &str) -> Result<Vec
         .iter()
         .filter(|b| b.calibration_duration_s.is_none())
         .collect();
-    let mut types: Vec<BurnType> = match &sched.burn_types {
-        Some(t) => t.clone(),
-        None => goal_burns.iter().map(|b| b.burn_type).collect(),
-    };
-    types.dedup();
-    let mut unique = Vec::new();
-    for t in types {
-        if !unique.contains(&t) {
-            unique.push(t);
-        }
-    }
+    let unique = candidate_types(sched.burn_types.as_deref(), &goal_burns);
     let n_template = template.burns.len();
     let lo = sched.min_burns.unwrap_or(n_template);
     let hi = sched.max_burns.unwrap_or(n_template);
@@ -302,17 +378,7 @@ pub fn alternatives(setup: &Setup, start: &MeanApsides, ctx: &str) -> Result<Vec
             .filter(|_| goal_burns.len() > 1)
             .and_then(|b| b.wait_after_s)
     });
-    let key = |t: &Template| -> Vec<(String, Option<i64>)> {
-        t.burns
-            .iter()
-            .map(|b| {
-                (
-                    burn_type_code(b.burn_type).to_string(),
-                    b.goal_alt_km.map(|g| (g * 100.0).round() as i64),
-                )
-            })
-            .collect()
-    };
+    let key = template_key;
     let mut seen = vec![key(template)];
     for n in lo.max(calibration.len() + 1)..=hi {
         let n_goal = n - calibration.len();
@@ -330,47 +396,11 @@ pub fn alternatives(setup: &Setup, start: &MeanApsides, ctx: &str) -> Result<Vec
             ));
         }
         for code in 0..combos {
-            let mut c = code;
-            let seq: Vec<BurnType> = (0..n_goal)
-                .map(|_| {
-                    let t = unique[c % unique.len()];
-                    c /= unique.len();
-                    t
-                })
-                .collect();
+            let seq = nth_sequence(code, n_goal, &unique);
             let Some(goals) = sequence_goals(&seq, start, &target) else {
                 continue;
             };
-            let mut burns: Vec<TemplateBurn> = calibration.iter().map(|b| (*b).clone()).collect();
-            for (i, (&t, &g)) in seq.iter().zip(&goals).enumerate() {
-                burns.push(TemplateBurn {
-                    name: String::new(),
-                    burn_type: t,
-                    calibration_duration_s: None,
-                    goal_alt_km: Some(g),
-                    wait_after_s: if i == 0 && n_goal > 1 {
-                        intermediate_wait_s
-                    } else {
-                        None
-                    },
-                    extra_revolutions: 0,
-                });
-            }
-            for (i, b) in burns.iter_mut().enumerate() {
-                b.name = format!("burn {}", i + 1);
-            }
-            let t = Template {
-                source: format!(
-                    "alternative: {} calibration + {}",
-                    calibration.len(),
-                    seq.iter()
-                        .zip(&goals)
-                        .map(|(t, g)| format!("{} to {g:.1} km", burn_type_code(*t)))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-                burns,
-            };
+            let t = alternative_template(&calibration, &seq, &goals, intermediate_wait_s);
             let k = key(&t);
             if !seen.contains(&k) {
                 seen.push(k);
@@ -547,6 +577,25 @@ mod tests {
             perigee_alt_km: p,
             apogee_alt_km: a,
         }
+    }
+
+    /// Every sequence once: with 2 types and 3 burns the 8 codes are the binary digits of
+    /// 0..8, least significant first; the types are deduplicated in order.
+    #[test]
+    fn sequences_enumerate_the_digits_of_their_code() {
+        use BurnType::{ApoapsisRaise as AR, PeriapsisLower as PL, PeriapsisRaise as PR};
+        assert_eq!(nth_sequence(0, 3, &[PR, AR]), [PR, PR, PR]);
+        assert_eq!(nth_sequence(1, 3, &[PR, AR]), [AR, PR, PR]);
+        assert_eq!(nth_sequence(6, 3, &[PR, AR]), [PR, AR, AR]);
+        assert_eq!(nth_sequence(5, 2, &[PR, AR, PL]), [PL, AR]);
+        let all: std::collections::BTreeSet<String> = (0..8)
+            .map(|c| format!("{:?}", nth_sequence(c, 3, &[PR, AR])))
+            .collect();
+        assert_eq!(all.len(), 8);
+        assert_eq!(
+            candidate_types(Some(&[PR, PR, AR, PR, PL]), &[]),
+            [PR, AR, PL]
+        );
     }
 
     /// Goals worked by hand for Table 2's start and target (506 x 526 to 563 x 563 km):
