@@ -61,23 +61,8 @@ pub fn read_plan(path: &Path, problem: &Problem) -> Result<Plan> {
     let text = std::fs::read_to_string(path).map_err(|e| ApsisError::io(path, e))?;
     let plan: Plan = serde_json::from_str(&text)
         .map_err(|e| ApsisError::parse(path, e.line(), e.to_string()))?;
+    check_lengths(&plan, &ctx)?;
     let n = plan.slots.len();
-    if n == 0 {
-        return Err(ApsisError::invalid(&ctx, "slots", 0, "a plan needs a burn"));
-    }
-    for (field, len) in [
-        ("offsets_orbits", plan.offsets_orbits.len()),
-        ("durations_s", plan.durations_s.len()),
-    ] {
-        if len != n {
-            return Err(ApsisError::invalid(
-                &ctx,
-                field,
-                format!("{len} values"),
-                format!("one per slot: {n}"),
-            ));
-        }
-    }
     let config = problem.campaign.as_ref().ok_or_else(|| {
         ApsisError::invalid(
             problem.source_path.display().to_string(),
@@ -98,72 +83,10 @@ pub fn read_plan(path: &Path, problem: &Problem) -> Result<Plan> {
             ),
         ));
     }
-    for (k, (slot, spec)) in plan.slots.iter().zip(&config.burns).enumerate() {
-        let code = crate::schema::campaign::burn_type_code;
-        if slot.burn_type != spec.burn_type {
-            return Err(ApsisError::invalid(
-                &ctx,
-                format!("slots[{k}].burn_type"),
-                code(slot.burn_type),
-                format!("the problem's burn {} is {}", k + 1, code(spec.burn_type)),
-            ));
-        }
-        if !(slot.period_s.is_finite() && slot.period_s > 0.0) {
-            return Err(ApsisError::invalid(
-                &ctx,
-                format!("slots[{k}].period_s"),
-                slot.period_s,
-                "must be finite and > 0",
-            ));
-        }
-        if !plan.offsets_orbits[k].is_finite() {
-            return Err(ApsisError::invalid(
-                &ctx,
-                format!("offsets_orbits[{k}]"),
-                plan.offsets_orbits[k],
-                "must be finite",
-            ));
-        }
-        let d = plan.durations_s[k];
-        if !(d.is_finite() && d >= 0.0 && d <= BURN_DURATION_S.max) {
-            return Err(ApsisError::invalid(
-                &ctx,
-                format!("durations_s[{k}]"),
-                d,
-                format!("must be in [0, {}] s", BURN_DURATION_S.max),
-            ));
-        }
-    }
+    check_slots(&plan, &config.burns, &ctx)?;
     let t0 = crate::scenario::initial_state(problem)?.epoch;
+    check_ignition_order(&plan, t0, &ctx)?;
     let iso = crate::time::format_iso_utc;
-    for k in 0..n {
-        let (ignition, before, what) = if k == 0 {
-            (
-                plan.ignition(0),
-                t0,
-                "the problem's initial epoch".to_string(),
-            )
-        } else {
-            (
-                plan.ignition(k),
-                plan.cutoff(k - 1),
-                format!("the cut-off of {}", plan.slots[k - 1].name),
-            )
-        };
-        if seconds_between(before, ignition) < -1e-3 {
-            return Err(ApsisError::invalid(
-                &ctx,
-                format!("offsets_orbits[{k}]"),
-                plan.offsets_orbits[k],
-                format!(
-                    "{} would ignite at {}, before {what} ({})",
-                    plan.slots[k].name,
-                    iso(ignition),
-                    iso(before)
-                ),
-            ));
-        }
-    }
     let hand = FlightPlan::from_campaign(config, &[], &ctx)?;
     let span_end = crate::mc::campaign_mc::plan_span_end(&hand, config, t0);
     let last = plan.cutoff(n - 1);
@@ -181,4 +104,104 @@ pub fn read_plan(path: &Path, problem: &Problem) -> Result<Plan> {
         ));
     }
     Ok(plan)
+}
+
+/// A plan's shape: at least one slot, and one offset and one duration per slot.
+fn check_lengths(plan: &Plan, ctx: &str) -> Result<()> {
+    let n = plan.slots.len();
+    if n == 0 {
+        return Err(ApsisError::invalid(ctx, "slots", 0, "a plan needs a burn"));
+    }
+    for (field, len) in [
+        ("offsets_orbits", plan.offsets_orbits.len()),
+        ("durations_s", plan.durations_s.len()),
+    ] {
+        if len != n {
+            return Err(ApsisError::invalid(
+                ctx,
+                field,
+                format!("{len} values"),
+                format!("one per slot: {n}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Each slot against the problem's burn of the same index: the same type, a finite
+/// positive period, a finite offset and a duration in `[0, BURN_DURATION_S.max]`.
+fn check_slots(plan: &Plan, specs: &[crate::schema::campaign::BurnSpec], ctx: &str) -> Result<()> {
+    for (k, (slot, spec)) in plan.slots.iter().zip(specs).enumerate() {
+        let code = crate::schema::campaign::burn_type_code;
+        if slot.burn_type != spec.burn_type {
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("slots[{k}].burn_type"),
+                code(slot.burn_type),
+                format!("the problem's burn {} is {}", k + 1, code(spec.burn_type)),
+            ));
+        }
+        if !(slot.period_s.is_finite() && slot.period_s > 0.0) {
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("slots[{k}].period_s"),
+                slot.period_s,
+                "must be finite and > 0",
+            ));
+        }
+        if !plan.offsets_orbits[k].is_finite() {
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("offsets_orbits[{k}]"),
+                plan.offsets_orbits[k],
+                "must be finite",
+            ));
+        }
+        let d = plan.durations_s[k];
+        if !(d.is_finite() && d >= 0.0 && d <= BURN_DURATION_S.max) {
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("durations_s[{k}]"),
+                d,
+                format!("must be in [0, {}] s", BURN_DURATION_S.max),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Every burn ignites after the previous cut-off, the first after the problem's
+/// initial epoch `t0` (to 1 ms).
+fn check_ignition_order(plan: &Plan, t0: hifitime::Epoch, ctx: &str) -> Result<()> {
+    let n = plan.slots.len();
+    let iso = crate::time::format_iso_utc;
+    for k in 0..n {
+        let (ignition, before, what) = if k == 0 {
+            (
+                plan.ignition(0),
+                t0,
+                "the problem's initial epoch".to_string(),
+            )
+        } else {
+            (
+                plan.ignition(k),
+                plan.cutoff(k - 1),
+                format!("the cut-off of {}", plan.slots[k - 1].name),
+            )
+        };
+        if seconds_between(before, ignition) < -1e-3 {
+            return Err(ApsisError::invalid(
+                ctx,
+                format!("offsets_orbits[{k}]"),
+                plan.offsets_orbits[k],
+                format!(
+                    "{} would ignite at {}, before {what} ({})",
+                    plan.slots[k].name,
+                    iso(ignition),
+                    iso(before)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
