@@ -359,19 +359,7 @@ fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight
         let mut samples = Vec::new();
         let mut flown = Vec::with_capacity(n);
         for k in 0..n {
-            let ignition = plan.ignition(k).max(state.epoch);
-            let cutoff = ignition + Duration::from_seconds(plan.durations_s[k]);
-            let duration_s = (cutoff - ignition).to_seconds();
-            let burns: Vec<ScheduledBurn> = if duration_s > 0.0 {
-                vec![ScheduledBurn {
-                    start: ignition,
-                    duration_s,
-                    source: model.source(&plan.slots[k]),
-                }]
-            } else {
-                Vec::new()
-            };
-            let run = prop.propagate(&state, cutoff, &burns, step)?;
+            let (run, duration_s) = fly_burn(model, &prop, plan, k, &state, step)?;
             samples.extend(run.samples);
             let delta_v_ms = run.burns.first().map_or(0.0, |b| b.delta_v_ms);
             let end = run.final_state;
@@ -398,7 +386,7 @@ fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight
         Ok((flown, state, samples))
     });
     let (flown, end, samples) = flight?;
-    let mut measured = coasts
+    let measured = coasts
         .into_iter()
         .map(|c| {
             c.into_inner()
@@ -407,6 +395,46 @@ fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight
                 .unwrap_or_else(|| Ok(Vec::new()))
         })
         .collect::<Result<Vec<_>>>()?;
+    assemble_reflight(measured, flown, (end, samples), sampled)
+}
+
+/// Burn `k` of `plan` flown from `state` (ignition no earlier than the state's epoch) to
+/// its cut-off on `prop`, sampled every `step` s if given: the run, and the duration
+/// flown, s (the cut-off minus the ignition as epochs; no burn if it is not positive).
+fn fly_burn(
+    model: &CampaignModel,
+    prop: &Propagator,
+    plan: &Plan,
+    k: usize,
+    state: &SpacecraftState,
+    step: Option<f64>,
+) -> Result<(crate::propagate::Propagation, f64)> {
+    let ignition = plan.ignition(k).max(state.epoch);
+    let cutoff = ignition + Duration::from_seconds(plan.durations_s[k]);
+    let duration_s = (cutoff - ignition).to_seconds();
+    let burns: Vec<ScheduledBurn> = if duration_s > 0.0 {
+        vec![ScheduledBurn {
+            start: ignition,
+            duration_s,
+            source: model.source(&plan.slots[k]),
+        }]
+    } else {
+        Vec::new()
+    };
+    Ok((prop.propagate(state, cutoff, &burns, step)?, duration_s))
+}
+
+/// The re-flight from its flown burns `(before, end, duration, dV)`, the last cut-off
+/// state and the samples, and the measurement coasts `measured` (slots 0..n after each
+/// burn, n the final orbit, n + 1 the start): each orbit the first measurement of its
+/// coast, and with `sampled` the band of every measurement.
+fn assemble_reflight(
+    mut measured: Vec<Vec<(MeanOrbit, Epoch)>>,
+    flown: Vec<(SpacecraftState, SpacecraftState, f64, f64)>,
+    (end, samples): (SpacecraftState, Vec<SpacecraftState>),
+    sampled: bool,
+) -> Result<Reflight> {
+    let n = flown.len();
     let first = |m: &[(MeanOrbit, Epoch)]| {
         m.first()
             .map(|p| p.0)
@@ -663,13 +691,9 @@ fn redesign(
     })
 }
 
-/// Checks 1 and 2 (module docs) of the re-flight `f` against the loop's chain.
-fn against_chain(
-    model: &CampaignModel,
-    settings: &VerifySettings,
-    chained: &CampaignRun,
-    f: &Reflight,
-) -> Result<(Verification, CampaignRun)> {
+/// The largest differences at a cut-off between the loop's chain and the re-flight `f`:
+/// position (km), velocity (km/s), along-track (km) and orbit (`|da| + a |de|`, km).
+fn cutoff_differences(chained: &CampaignRun, f: &Reflight) -> Result<(f64, f64, f64, f64)> {
     let (mut dr_km, mut dv_kms, mut dt_km, mut da_km) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for (c, r) in chained.burns.iter().zip(&f.burns) {
         let c = c.end_state.ok_or_else(|| {
@@ -680,16 +704,14 @@ fn against_chain(
         dt_km = dt_km.max(along_track_km(&r.end, &c).abs());
         da_km = da_km.max(orbit_difference_km(&c, &r.end));
     }
-    let reflown = as_run(model, chained, f)?;
-    let diff = largest_difference(&model.evaluation(chained), &model.evaluation(&reflown));
-    let t = &model.target;
-    let fin = reflown.final_orbit;
-    let final_miss_km = (fin.perigee_alt_km - t.perigee_alt_km)
-        .abs()
-        .max((fin.apogee_alt_km - t.apogee_alt_km).abs());
-    let orbit_tolerance_km = (1.0 - FEASIBILITY_FRACTION_OF_TOLERANCE) * t.tolerance_km;
-    let (olo, ohi) = f
-        .samples
+    Ok((dr_km, dv_kms, dt_km, da_km))
+}
+
+/// The lowest osculating perigee and highest osculating apogee altitudes (km) of the
+/// re-flight (its samples, its cut-offs and the initial state), with their epochs (the
+/// first where equal).
+fn osculating_extremes(model: &CampaignModel, f: &Reflight) -> ((f64, Epoch), (f64, Epoch)) {
+    f.samples
         .iter()
         .chain(f.burns.iter().map(|b| &b.end))
         .chain(std::iter::once(&model.initial))
@@ -705,7 +727,26 @@ fn against_chain(
                     if a > hi.0 { (a, x.epoch) } else { hi },
                 )
             },
-        );
+        )
+}
+
+/// Checks 1 and 2 (module docs) of the re-flight `f` against the loop's chain.
+fn against_chain(
+    model: &CampaignModel,
+    settings: &VerifySettings,
+    chained: &CampaignRun,
+    f: &Reflight,
+) -> Result<(Verification, CampaignRun)> {
+    let (dr_km, dv_kms, dt_km, da_km) = cutoff_differences(chained, f)?;
+    let reflown = as_run(model, chained, f)?;
+    let diff = largest_difference(&model.evaluation(chained), &model.evaluation(&reflown));
+    let t = &model.target;
+    let fin = reflown.final_orbit;
+    let final_miss_km = (fin.perigee_alt_km - t.perigee_alt_km)
+        .abs()
+        .max((fin.apogee_alt_km - t.apogee_alt_km).abs());
+    let orbit_tolerance_km = (1.0 - FEASIBILITY_FRACTION_OF_TOLERANCE) * t.tolerance_km;
+    let (olo, ohi) = osculating_extremes(model, f);
     let mut failure = None;
     if da_km > orbit_tolerance_km {
         failure = Some(format!(
