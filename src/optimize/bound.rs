@@ -323,6 +323,37 @@ pub fn max_exhaust_velocity_m_s(
     Ok(best)
 }
 
+/// The explanation's account of the Jacobi constant `C`: from its start value to the
+/// target's (falling or rising), with the drag, third-body and pressure budgets and the
+/// largest relative speed that bound what thrust can do to it.
+fn jacobi_change_words(jacobi: &JacobiBound) -> String {
+    let lowering = jacobi.lowering_target_jacobi_max_km2s2 < jacobi.start_jacobi_km2s2;
+    if lowering {
+        format!(
+            "C falls from {:.6} km^2/s^2 at the start to at most {:.6} on the target mean orbit (largest over the states the measure admits); drag can take at most {:.2e} over the window (density envelope {:.3e} kg/m^3 at {:.0} km, relative speed at most {:.4} km/s), Sun, Moon and solar pressure at most {:.2e} over the {:.0} s window; thrust lowers C at most at the largest speed relative to the rotating Earth, {:.5} km/s",
+            jacobi.start_jacobi_km2s2,
+            jacobi.lowering_target_jacobi_max_km2s2,
+            jacobi.drag.as_ref().map_or(0.0, |d| d.work_km2s2),
+            jacobi.drag.as_ref().map_or(0.0, |d| d.density_envelope_kg_m3),
+            jacobi.drag.as_ref().map_or(0.0, |d| d.min_height_km),
+            jacobi.drag.as_ref().map_or(0.0, |d| d.max_relative_speed_kms),
+            jacobi.perturbation_budget_km2s2,
+            jacobi.window_s,
+            jacobi.max_relative_speed_kms,
+        )
+    } else {
+        format!(
+            "C rises from {:.6} km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed relative to the rotating Earth, {:.5} km/s",
+            jacobi.start_jacobi_km2s2,
+            jacobi.target_jacobi_min_km2s2,
+            jacobi.target_jacobi_max_km2s2 - jacobi.target_jacobi_min_km2s2,
+            jacobi.perturbation_budget_km2s2,
+            jacobi.window_s,
+            jacobi.max_relative_speed_kms,
+        )
+    }
+}
+
 /// The bound for a campaign of `model` from `start` to `target`; `burns` (if any) give the durations for the finite-burn term and
 /// `template_steps` the template's intermediate orbits.
 pub fn lower_bound(
@@ -361,31 +392,7 @@ pub fn lower_bound(
         .map_or(impulsive, |t| t.total_m_s);
     let full_fuel = fuel_for_delta_v_kg(initial_mass_kg, full_dv, c)?;
     let jacobi = jacobi_bound(model, field, surface, c)?;
-    let lowering = jacobi.lowering_target_jacobi_max_km2s2 < jacobi.start_jacobi_km2s2;
-    let change = if lowering {
-        format!(
-            "C falls from {:.6} km^2/s^2 at the start to at most {:.6} on the target mean orbit (largest over the states the measure admits); drag can take at most {:.2e} over the window (density envelope {:.3e} kg/m^3 at {:.0} km, relative speed at most {:.4} km/s), Sun, Moon and solar pressure at most {:.2e} over the {:.0} s window; thrust lowers C at most at the largest speed relative to the rotating Earth, {:.5} km/s",
-            jacobi.start_jacobi_km2s2,
-            jacobi.lowering_target_jacobi_max_km2s2,
-            jacobi.drag.as_ref().map_or(0.0, |d| d.work_km2s2),
-            jacobi.drag.as_ref().map_or(0.0, |d| d.density_envelope_kg_m3),
-            jacobi.drag.as_ref().map_or(0.0, |d| d.min_height_km),
-            jacobi.drag.as_ref().map_or(0.0, |d| d.max_relative_speed_kms),
-            jacobi.perturbation_budget_km2s2,
-            jacobi.window_s,
-            jacobi.max_relative_speed_kms,
-        )
-    } else {
-        format!(
-            "C rises from {:.6} km^2/s^2 at the start to at least {:.6} on the target mean orbit (least over the states the measure admits; their spread is {:.2e}); Sun, Moon and solar pressure can supply at most {:.2e} over the {:.0} s window; thrust raises C at most at the largest speed relative to the rotating Earth, {:.5} km/s",
-            jacobi.start_jacobi_km2s2,
-            jacobi.target_jacobi_min_km2s2,
-            jacobi.target_jacobi_max_km2s2 - jacobi.target_jacobi_min_km2s2,
-            jacobi.perturbation_budget_km2s2,
-            jacobi.window_s,
-            jacobi.max_relative_speed_kms,
-        )
-    };
+    let change = jacobi_change_words(&jacobi);
     let explanation = format!(
         "Jacobi bound (rotating-frame energy, module docs of optimize::bound): {change}: total finite-burn delta-V >= {:.4} m/s, fuel >= {:.4} kg (rocket equation at the largest exhaust velocity {:.2} m/s from {:.1} kg). For reference, not bounds: the two-body two-impulse minimum from {:.3} x {:.3} km to {:.3} x {:.3} km is {:.4} m/s ({:.4} kg; first impulse at the {}, second at the {}), and the same transfer flown in the full model between mean apsides {:.4} m/s ({:.4} kg).",
         jacobi.delta_v_m_s,
@@ -428,6 +435,20 @@ pub fn lower_bound(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A linear residual `r = J (x - x*)` is solved in one Gauss-Newton step: with
+    /// `J = [1 0; 0 2; 1 1]` and `x - x* = (1, -0.5)`, the step is `(-1, 0.5)` (by hand:
+    /// `J^T J = [2 1; 1 5]`, `J^T r = (1.5, -1.5)`); with two residuals only the first two
+    /// rows count, and a zero Jacobian is singular.
+    #[test]
+    fn gauss_newton_step_solves_a_linear_residual() {
+        let jac = [[1.0, 0.0], [0.0, 2.0], [1.0, 1.0]];
+        let dx = gauss_newton_step(&jac, &[1.0, -1.0, 0.5]).unwrap();
+        assert!((dx[0] + 1.0).abs() < 1e-15 && (dx[1] - 0.5).abs() < 1e-15, "{dx:?}");
+        let dx = gauss_newton_step(&jac, &[1.0, -1.0]).unwrap();
+        assert!((dx[0] + 1.0).abs() < 1e-15 && (dx[1] - 0.5).abs() < 1e-15, "{dx:?}");
+        assert!(gauss_newton_step(&[[0.0; 2]; 3], &[1.0, 1.0, 1.0]).is_none());
+    }
 
     fn orbit(p: f64, a: f64) -> MeanApsides {
         MeanApsides {
@@ -542,7 +563,7 @@ pub fn full_model_impulsive(
             Apsis::Apogee => (r(start.apogee_alt_km), r(start.perigee_alt_km)),
         };
         let r_far = r(0.5 * (target.perigee_alt_km + target.apogee_alt_km));
-        let mut x = [
+        let x = [
             1e3 * (apsis_speed_kms(r_here, r_far) - apsis_speed_kms(r_here, r_other)),
             1e3 * (apsis_speed_kms(r_far, r_far) - apsis_speed_kms(r_far, r_here)),
         ];
@@ -563,39 +584,7 @@ pub fn full_model_impulsive(
             let m = MeanOrbit::point(&b)?;
             Ok((target.residuals(&m, 1.0), m.apsides()))
         };
-        let mut iterations = 0;
-        let (mut res, mut fin) = residuals(&x)?;
-        for it in 1..=IMPULSIVE_MAX_ITERATIONS {
-            iterations = it;
-            // Jacobian by forward differences, then the 2 x 2 normal equations.
-            let mut jac = [[0.0; 2]; 3];
-            for j in 0..2 {
-                let mut xp = x;
-                xp[j] += IMPULSIVE_FD_M_S;
-                let (rp, _) = residuals(&xp)?;
-                for i in 0..res.len() {
-                    jac[i][j] = (rp[i] - res[i]) / IMPULSIVE_FD_M_S;
-                }
-            }
-            let (mut n00, mut n01, mut n11, mut g0, mut g1) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for i in 0..res.len() {
-                n00 += jac[i][0] * jac[i][0];
-                n01 += jac[i][0] * jac[i][1];
-                n11 += jac[i][1] * jac[i][1];
-                g0 += jac[i][0] * res[i];
-                g1 += jac[i][1] * res[i];
-            }
-            let det = n00 * n11 - n01 * n01;
-            if det == 0.0 || !det.is_finite() {
-                break;
-            }
-            let dx = [-(n11 * g0 - n01 * g1) / det, -(n00 * g1 - n01 * g0) / det];
-            x = [x[0] + dx[0], x[1] + dx[1]];
-            (res, fin) = residuals(&x)?;
-            if dx[0].abs().max(dx[1].abs()) < IMPULSIVE_TOL_M_S {
-                break;
-            }
-        }
+        let (x, fin, iterations) = two_impulse_newton(residuals, x)?;
         out.push(FullModelTransfer {
             first_at: format!("start {}", first.name()),
             first_m_s: x[0],
@@ -607,6 +596,61 @@ pub fn full_model_impulsive(
     }
     out.sort_by(|a, b| a.total_m_s.total_cmp(&b.total_m_s));
     Ok(out)
+}
+
+/// Gauss-Newton on the two impulses `x` (m/s) from the seed `x`: the Jacobian of
+/// `residuals` by forward differences of `IMPULSIVE_FD_M_S`, at most
+/// `IMPULSIVE_MAX_ITERATIONS` steps, stopping when a step is below `IMPULSIVE_TOL_M_S`
+/// or the normal equations are singular. Returns the impulses, the final orbit of the
+/// last evaluation and the steps taken.
+fn two_impulse_newton(
+    residuals: impl Fn(&[f64; 2]) -> Result<(Vec<f64>, MeanApsides)>,
+    x: [f64; 2],
+) -> Result<([f64; 2], MeanApsides, usize)> {
+    let mut x = x;
+    let mut iterations = 0;
+    let (mut res, mut fin) = residuals(&x)?;
+    for it in 1..=IMPULSIVE_MAX_ITERATIONS {
+        iterations = it;
+        // Jacobian by forward differences, then the 2 x 2 normal equations.
+        let mut jac = [[0.0; 2]; 3];
+        for j in 0..2 {
+            let mut xp = x;
+            xp[j] += IMPULSIVE_FD_M_S;
+            let (rp, _) = residuals(&xp)?;
+            for i in 0..res.len() {
+                jac[i][j] = (rp[i] - res[i]) / IMPULSIVE_FD_M_S;
+            }
+        }
+        let Some(dx) = gauss_newton_step(&jac, &res) else {
+            break;
+        };
+        x = [x[0] + dx[0], x[1] + dx[1]];
+        (res, fin) = residuals(&x)?;
+        if dx[0].abs().max(dx[1].abs()) < IMPULSIVE_TOL_M_S {
+            break;
+        }
+    }
+    Ok((x, fin, iterations))
+}
+
+/// The Gauss-Newton step `dx = -(J^T J)^-1 J^T r` of two unknowns from the first
+/// `res.len()` rows of `jac`, by Cramer's rule on the 2 x 2 normal equations; `None`
+/// when they are singular (or not finite).
+fn gauss_newton_step(jac: &[[f64; 2]; 3], res: &[f64]) -> Option<[f64; 2]> {
+    let (mut n00, mut n01, mut n11, mut g0, mut g1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 0..res.len() {
+        n00 += jac[i][0] * jac[i][0];
+        n01 += jac[i][0] * jac[i][1];
+        n11 += jac[i][1] * jac[i][1];
+        g0 += jac[i][0] * res[i];
+        g1 += jac[i][1] * res[i];
+    }
+    let det = n00 * n11 - n01 * n01;
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    Some([-(n11 * g0 - n01 * g1) / det, -(n00 * g1 - n01 * g0) / det])
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -826,17 +870,15 @@ pub struct JacobiBound {
     pub assumptions: Vec<String>,
 }
 
-/// The Jacobi bound of a campaign of `model` (module docs, "Jacobi bound"), with
-/// `exhaust_velocity_m_s` the largest exhaust velocity over the campaign's fuel range.
-pub fn jacobi_bound(
+/// The Jacobi constant over the target set (module docs): `(min, max)` at the lowest
+/// semi-major axis the tolerance admits (a raise), `(min, max)` at the highest (a
+/// lowering), each at both ends of the inclination range about the start's mean
+/// inclination `m0`, and the largest relative speed met, km/s.
+fn target_jacobi_range(
     model: &super::model::CampaignModel,
     field: &JacobiField,
-    surface: &SurfaceForces,
-    exhaust_velocity_m_s: f64,
-) -> Result<JacobiBound> {
-    let initial = &model.initial;
-    let (c0, v0) = field.jacobi(initial)?;
-    let m0 = field.mean_in_pole_axes(initial)?;
+    m0: &crate::elements::mean::MeanElements,
+) -> Result<(f64, f64, f64, f64, f64)> {
     let t = &model.target;
     // The target set: the mean semi-major axis anywhere within the tolerance, the target
     // eccentricity, the start's mean inclination (tangential burns keep the plane).
@@ -859,14 +901,14 @@ pub fn jacobi_bound(
         let (lo, hi, v) = jacobi_over_mean_orbit(field, model.window_start, a_t, e_t, inc)?;
         (cl_min, cl_max, vt) = (cl_min.min(lo), cl_max.max(hi), vt.max(v));
     }
-    let (_, _, vs) =
-        jacobi_over_mean_orbit(field, model.window_start, m0.sma_km, m0.ecc, m0.inc_rad)?;
-    let v_max = v0.max(vt).max(vs);
-    // The perturbation budget over the window (module docs): for each body, twice the
-    // largest perturbing potential, its time variation, and the rotating-frame term; plus
-    // solar pressure as a non-conservative force.
-    // From the first ignition to the end of the final orbit's measuring window: the
-    // campaign window, the final coast and the two orbits the measure averages over.
+    Ok((ct_min, ct_max, cl_min, cl_max, vt))
+}
+
+/// The window the perturbation budget covers, s: from the initial state or the campaign
+/// window's start (the earlier) to the window's end, plus the final coast and the two
+/// orbits (and a half) the measure averages over.
+fn jacobi_window_s(model: &super::model::CampaignModel) -> f64 {
+    let t = &model.target;
     let target_period_s = std::f64::consts::TAU * (t.sma_km().powi(3) / MU_EARTH_KM3S2).sqrt();
     // The window runs from the initial state (drag and the third bodies act from there,
     // also before a campaign window that opens later).
@@ -878,6 +920,19 @@ pub fn jacobi_bound(
     let window_s = seconds_between(first, model.window_end).max(0.0)
         + model.final_coast_s
         + 2.5 * target_period_s;
+    window_s
+}
+
+/// The perturbation budget over `window_s` (module docs): for the Moon and the Sun,
+/// twice the largest perturbing potential, its time variation and the rotating-frame
+/// term; plus solar pressure at the largest relative speed `v_max`.
+fn perturbation_budget(
+    model: &super::model::CampaignModel,
+    surface: &SurfaceForces,
+    window_s: f64,
+    v_max: f64,
+) -> f64 {
+    let t = &model.target;
     let r_max = R_EARTH_KM + model.band.max_alt_km.max(t.apogee_alt_km) + 50.0;
     let mut budget = 0.0;
     for (mu, d, rate) in [
@@ -895,6 +950,47 @@ pub fn jacobi_bound(
         let a_srp = 1e-3 * cr * area_m2 * SOLAR_FLUX_MAX_W_M2 / (C_LIGHT_MS * model.dry_mass_kg);
         budget += v_max * a_srp * window_s;
     }
+    budget
+}
+
+/// What the Jacobi bound assumes, in words.
+fn jacobi_assumptions(model: &super::model::CampaignModel) -> Vec<String> {
+    vec![
+            "the atmosphere co-rotates with the Earth (as the drag model has it), so drag only lowers C".into(),
+            "the Earth-fixed frame rotates uniformly: precession, nutation and polar motion change C by less than 1e-9 of it over a campaign".into(),
+            "during a burn the speed relative to the rotating Earth does not exceed the largest it has on the start or the target orbit (true when every orbit of the campaign lies between them, as in a raise or a lowering)".into(),
+            format!(
+                "the final orbit is the measured one (orbit_measure): some instant of its measuring window has a point Brouwer mean semi-major axis at or above the target's less its tolerance, and a point mean inclination within {INC_SWING_RAD:.0e} rad of the start's (the swing over a day at 563 km is 7.9e-5 rad peak to peak, tests/optimize_bound.rs); the target set is sampled on {GRID_ANOMALIES} x {GRID_NODES} mean anomalies x nodes at both ends of that inclination range"
+            ),
+            format!(
+                "a lowering: drag takes C at most at 0.5 rho_max Cd A / m_dry |v_rel|^3, with rho_max the density model's upper envelope at {:.0} km (the band minimum less {OSCULATING_DIP_KM} km for the osculating dip below the mean perigee) and |v_rel| at most that of a bound orbit in the band at the start's inclination (within {INC_DRIFT_RAD} rad), the density model's inputs at their file-wide maxima; without drag in the force model it takes none",
+                model.band.min_alt_km - OSCULATING_DIP_KM
+            ),
+    ]
+}
+
+/// The Jacobi bound of a campaign of `model` (module docs, "Jacobi bound"), with
+/// `exhaust_velocity_m_s` the largest exhaust velocity over the campaign's fuel range.
+pub fn jacobi_bound(
+    model: &super::model::CampaignModel,
+    field: &JacobiField,
+    surface: &SurfaceForces,
+    exhaust_velocity_m_s: f64,
+) -> Result<JacobiBound> {
+    let initial = &model.initial;
+    let (c0, v0) = field.jacobi(initial)?;
+    let m0 = field.mean_in_pole_axes(initial)?;
+    let (ct_min, ct_max, cl_min, cl_max, vt) = target_jacobi_range(model, field, &m0)?;
+    let (_, _, vs) =
+        jacobi_over_mean_orbit(field, model.window_start, m0.sma_km, m0.ecc, m0.inc_rad)?;
+    let v_max = v0.max(vt).max(vs);
+    // The perturbation budget over the window (module docs): for each body, twice the
+    // largest perturbing potential, its time variation, and the rotating-frame term; plus
+    // solar pressure as a non-conservative force.
+    // From the first ignition to the end of the final orbit's measuring window: the
+    // campaign window, the final coast and the two orbits the measure averages over.
+    let window_s = jacobi_window_s(model);
+    let budget = perturbation_budget(model, surface, window_s, v_max);
     // The grid's least value lies above the set's infimum by at most the spread times
     // 1 - cos(pi m / N) for a harmonic m of the grid's N points; GRID_MARGIN covers the
     // twice-per-revolution and m <= 2 tesseral terms that dominate the spread.
@@ -922,17 +1018,6 @@ pub fn jacobi_bound(
         window_s,
         delta_v_m_s,
         fuel_kg,
-        assumptions: vec![
-            "the atmosphere co-rotates with the Earth (as the drag model has it), so drag only lowers C".into(),
-            "the Earth-fixed frame rotates uniformly: precession, nutation and polar motion change C by less than 1e-9 of it over a campaign".into(),
-            "during a burn the speed relative to the rotating Earth does not exceed the largest it has on the start or the target orbit (true when every orbit of the campaign lies between them, as in a raise or a lowering)".into(),
-            format!(
-                "the final orbit is the measured one (orbit_measure): some instant of its measuring window has a point Brouwer mean semi-major axis at or above the target's less its tolerance, and a point mean inclination within {INC_SWING_RAD:.0e} rad of the start's (the swing over a day at 563 km is 7.9e-5 rad peak to peak, tests/optimize_bound.rs); the target set is sampled on {GRID_ANOMALIES} x {GRID_NODES} mean anomalies x nodes at both ends of that inclination range"
-            ),
-            format!(
-                "a lowering: drag takes C at most at 0.5 rho_max Cd A / m_dry |v_rel|^3, with rho_max the density model's upper envelope at {:.0} km (the band minimum less {OSCULATING_DIP_KM} km for the osculating dip below the mean perigee) and |v_rel| at most that of a bound orbit in the band at the start's inclination (within {INC_DRIFT_RAD} rad), the density model's inputs at their file-wide maxima; without drag in the force model it takes none",
-                model.band.min_alt_km - OSCULATING_DIP_KM
-            ),
-        ],
+        assumptions: jacobi_assumptions(model),
     })
 }
