@@ -4,9 +4,12 @@
 //! and on the floors below it, never one above. Between modules (rows of [`FLOORS`])
 //! the uses must also form no circle, except on the foundation floor, whose few
 //! modules are one unit (`error` formats numbers with `check::readable`, which
-//! returns `ApsisError`). The unit test of this module reads every file under `src/`
-//! and fails naming `file:line` of each use that breaks either rule, so a new import
-//! that goes up a floor, or a new module missing from the table, fails `cargo test`.
+//! returns `ApsisError`). Inside each module folder the files must not use each other
+//! in a circle either (`super::x` or `crate::<module>::x` between files of one folder; the
+//! folder's `mod.rs` is one of its files, a sub-folder counts as one). The unit test of
+//! this module reads every file under `src/` and fails naming `file:line` of each use
+//! that breaks a rule, so a new import that goes up a floor or closes a circle, or a new
+//! module missing from the table, fails `cargo test`.
 //!
 //! | floor | modules |
 //! |---|---|

@@ -444,9 +444,15 @@ mod tests {
     fn gauss_newton_step_solves_a_linear_residual() {
         let jac = [[1.0, 0.0], [0.0, 2.0], [1.0, 1.0]];
         let dx = gauss_newton_step(&jac, &[1.0, -1.0, 0.5]).unwrap();
-        assert!((dx[0] + 1.0).abs() < 1e-15 && (dx[1] - 0.5).abs() < 1e-15, "{dx:?}");
+        assert!(
+            (dx[0] + 1.0).abs() < 1e-15 && (dx[1] - 0.5).abs() < 1e-15,
+            "{dx:?}"
+        );
         let dx = gauss_newton_step(&jac, &[1.0, -1.0]).unwrap();
-        assert!((dx[0] + 1.0).abs() < 1e-15 && (dx[1] - 0.5).abs() < 1e-15, "{dx:?}");
+        assert!(
+            (dx[0] + 1.0).abs() < 1e-15 && (dx[1] - 0.5).abs() < 1e-15,
+            "{dx:?}"
+        );
         assert!(gauss_newton_step(&[[0.0; 2]; 3], &[1.0, 1.0, 1.0]).is_none());
     }
 
