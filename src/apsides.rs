@@ -171,7 +171,7 @@ pub fn orbit_summary(state: &SpacecraftState, m: &MeanElements) -> OrbitSummary 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImpulsiveEstimate {
     /// Delta-V, m/s.
-    pub delta_v_ms: f64,
+    pub delta_v_m_s: f64,
     /// Fuel by the rocket equation with the current exhaust velocity, kg.
     pub fuel_kg: f64,
     /// Duration at the current mass flow, s.
@@ -233,12 +233,12 @@ pub fn impulsive_estimate(
     };
     let a_new = 0.5 * (r_burn + R_EARTH_KM + goal_alt_km);
     let v = |a: f64| vis_viva_speed_kms(r_burn, a);
-    let dv_ms = (v(a_new) - v(mean.sma_km)).abs() * 1e3;
+    let dv_m_s = (v(a_new) - v(mean.sma_km)).abs() * 1e3;
     let perf = system.performance((mass_kg - dry_mass_kg).max(0.0))?;
-    let c_ms = perf.thrust_n / perf.mass_flow_kg_s;
-    let fuel_kg = mass_kg * (1.0 - (-dv_ms / c_ms).exp());
+    let c_m_s = perf.thrust_n / perf.mass_flow_kg_s;
+    let fuel_kg = mass_kg * (1.0 - (-dv_m_s / c_m_s).exp());
     Ok(ImpulsiveEstimate {
-        delta_v_ms: dv_ms,
+        delta_v_m_s: dv_m_s,
         fuel_kg,
         duration_s: fuel_kg / perf.mass_flow_kg_s,
     })

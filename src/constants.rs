@@ -17,7 +17,7 @@ pub const AU_KM: f64 = 149_597_870.7;
 /// Sun radius, km (GMAT's `Sun.EquatorialRadius`).
 pub const R_SUN_KM: f64 = 695_990.0;
 /// Speed of light, m/s.
-pub const C_LIGHT_MS: f64 = 299_792_458.0;
+pub const C_LIGHT_M_S: f64 = 299_792_458.0;
 /// Standard gravity used by GMAT's thruster model (`GravitationalAccel`), m/s^2.
 pub const G0_GMAT_MS2: f64 = 9.81;
 /// Standard gravity (CGPM 1901), m/s^2.

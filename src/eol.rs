@@ -73,7 +73,8 @@ pub struct DeorbitBurn {
     /// Fuel, kg.
     pub fuel_kg: f64,
     /// Finite-burn delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Mean raw thrust per jet, N.
     pub mean_thrust_per_jet_n: f64,
     /// Tank pressure at ignition and cut-off, kPa.
@@ -190,7 +191,7 @@ pub fn deorbit_warm(
             let why = steps.infeasible.clone().unwrap_or_else(|| {
                 format!("needs about {:.2} kg, {:.2} kg left", est.fuel_kg, fuel)
             });
-            steps.estimate(k, goal, &mean, mass_kg, est.delta_v_ms, est.fuel_kg, why);
+            steps.estimate(k, goal, &mean, mass_kg, est.delta_v_m_s, est.fuel_kg, why);
             continue;
         }
         // The nominal's design, moved by the difference of the impulsive estimates.
@@ -212,7 +213,7 @@ pub fn deorbit_warm(
             }
             Err(e) => {
                 let why = format!("step {} could not be designed: {e}", k + 1);
-                steps.estimate(k, goal, &mean, mass_kg, est.delta_v_ms, est.fuel_kg, why);
+                steps.estimate(k, goal, &mean, mass_kg, est.delta_v_m_s, est.fuel_kg, why);
                 continue;
             }
         };
@@ -311,12 +312,12 @@ impl Steps {
             goal,
             left_kg.max(ctx.dry_mass_kg + 1e-3),
         )?;
-        if rest.delta_v_ms > 0.0 {
+        if rest.delta_v_m_s > 0.0 {
             self.burns.push(estimated_burn(
                 k,
                 goal,
                 post,
-                rest.delta_v_ms,
+                rest.delta_v_m_s,
                 rest.fuel_kg,
                 &format!(
                     "the rest of step {}, which the flown burn did not reach (rocket-equation estimate)",
@@ -451,7 +452,7 @@ fn flown_burn(
         start_utc: crate::time::format_iso_utc(res.start),
         duration_s: res.duration_s,
         fuel_kg: ex.fuel_used_kg,
-        delta_v_ms: ex.delta_v_ms,
+        delta_v_m_s: ex.delta_v_m_s,
         mean_thrust_per_jet_n: ex.mean_thrust_per_jet_n,
         tank_pressure_start_kpa: res.tank_pressure_start_kpa,
         tank_pressure_end_kpa: res.tank_pressure_end_kpa,
@@ -556,7 +557,7 @@ fn estimated_burn(
         start_utc: String::new(),
         duration_s: 0.0,
         fuel_kg: fuel,
-        delta_v_ms: dv,
+        delta_v_m_s: dv,
         mean_thrust_per_jet_n: 0.0,
         tank_pressure_start_kpa: 0.0,
         tank_pressure_end_kpa: 0.0,

@@ -280,7 +280,7 @@ pub struct BurnExecution {
     /// Fuel used, kg.
     pub fuel_used_kg: f64,
     /// Finite-burn delta-V, `int |F/m| dt`, m/s.
-    pub delta_v_ms: f64,
+    pub delta_v_m_s: f64,
     /// Time average of the raw thrust of one jet, N.
     pub mean_thrust_per_jet_n: f64,
     /// Thrust samples for a thrust-history file: (seconds from ignition, thrust vector
@@ -942,7 +942,7 @@ impl Propagator {
                 end: end_state,
                 duration_s: b.duration_s,
                 fuel_used_kg: start_state.mass_kg - end_state.mass_kg,
-                delta_v_ms: x[7] * 1e3,
+                delta_v_m_s: x[7] * 1e3,
                 mean_thrust_per_jet_n: if b.duration_s > 0.0 {
                     x[8] / b.duration_s
                 } else {

@@ -112,7 +112,7 @@ fn deorbit_burns_obey_vis_viva_and_rocket_equation() {
     let e = run_eol(&p, tmp.path()).expect("eol runs");
     let system = PropulsionSystem::new(p.propulsion.as_ref().unwrap()).unwrap();
     let perf = system.performance(300.0).unwrap();
-    let c_ms = perf.thrust_n / perf.mass_flow_kg_s;
+    let c_m_s = perf.thrust_n / perf.mass_flow_kg_s;
     let mut mass = p.spacecraft.total_mass_kg;
     let mut pre_perigee = e.start_orbit.perigee_alt_km;
     for b in &e.deorbit_burns {
@@ -120,11 +120,11 @@ fn deorbit_burns_obey_vis_viva_and_rocket_equation() {
         let ra = r(b.post_apogee_alt_km);
         let v = |rp: f64| (MU_EARTH_KM3S2 * 2.0 * rp / (ra * (ra + rp))).sqrt();
         let dv_imp = (v(r(pre_perigee)) - v(r(b.post_perigee_alt_km))) * 1e3;
-        let loss = b.delta_v_ms / dv_imp - 1.0;
-        let rocket = mass * (1.0 - (-b.delta_v_ms / c_ms).exp());
+        let loss = b.delta_v_m_s / dv_imp - 1.0;
+        let rocket = mass * (1.0 - (-b.delta_v_m_s / c_m_s).exp());
         eprintln!(
             "step {}: dV {:.3} m/s, impulsive {:.3} m/s (loss {:.2} %), fuel {:.3} kg, rocket eq {:.3} kg, {:.0} s at {:.2} N/jet",
-            b.step, b.delta_v_ms, dv_imp, 100.0 * loss, b.fuel_kg, rocket, b.duration_s, b.mean_thrust_per_jet_n
+            b.step, b.delta_v_m_s, dv_imp, 100.0 * loss, b.fuel_kg, rocket, b.duration_s, b.mean_thrust_per_jet_n
         );
         assert!(
             loss > -0.005 && loss < LOSS_MAX,

@@ -50,12 +50,12 @@ fn table2_problem() -> Problem {
 
 fn print_side_by_side(label: &str, r: &CampaignReport) {
     eprintln!("== {label}: total fuel {:.3} kg (paper {TABLE2_TOTAL_FUEL_KG}), total dV {:.3} m/s, fuel left {:.2} kg, wall {:.1} s",
-        r.total_fuel_kg, r.total_delta_v_ms, r.fuel_remaining_kg, r.wall_time_s);
+        r.total_fuel_kg, r.total_delta_v_m_s, r.fuel_remaining_kg, r.wall_time_s);
     eprintln!(" #  type  dur(s) [paper]   fuel(kg) [paper]   dV(m/s) [paper]   F/jet(N) [paper]   hp x ha (km) [paper]   P (kPa)  status");
     for (b, p) in r.burns.iter().zip(TABLE2.iter()) {
         eprintln!(
             " {}  {}  {:7.2} [{:6.1}]  {:7.3} [{:6.3}]  {:7.3} [{:6.3}]  {:6.2} [{:4.1}]  {:6.2} x {:6.2} [{:5.1} x {:5.1}]  {:5.0}->{:5.0}  {}",
-            b.index, b.burn_type, b.duration_s, p.0, b.fuel_kg, p.1, b.delta_v_ms, p.2, b.mean_thrust_per_jet_n, p.3,
+            b.index, b.burn_type, b.duration_s, p.0, b.fuel_kg, p.1, b.delta_v_m_s, p.2, b.mean_thrust_per_jet_n, p.3,
             b.post_perigee_alt_km, b.post_apogee_alt_km, p.4, p.5, b.tank_pressure_start_kpa, b.tank_pressure_end_kpa, b.status
         );
     }
@@ -141,9 +141,9 @@ fn table2_reproduced_with_scale_both_convention() {
     for (b, p) in r.burns.iter().zip(TABLE2.iter()) {
         let i = b.index;
         assert!(
-            rel(b.delta_v_ms, p.2) < PER_BURN_REL,
+            rel(b.delta_v_m_s, p.2) < PER_BURN_REL,
             "burn {i} delta-V {} vs {}",
-            b.delta_v_ms,
+            b.delta_v_m_s,
             p.2
         );
         assert!(
@@ -215,11 +215,11 @@ fn scale_factor_conventions_side_by_side() {
     print_side_by_side("gmat (TSF on thrust only)", &gmat);
     for (b, g) in both.burns.iter().zip(&gmat.burns) {
         assert!(
-            rel(g.delta_v_ms, b.delta_v_ms) < DV_REL,
+            rel(g.delta_v_m_s, b.delta_v_m_s) < DV_REL,
             "burn {} dV {} vs {}",
             b.index,
-            g.delta_v_ms,
-            b.delta_v_ms
+            g.delta_v_m_s,
+            b.delta_v_m_s
         );
         let ratio = g.fuel_kg / b.fuel_kg;
         assert!(
@@ -240,7 +240,7 @@ fn scale_factor_conventions_side_by_side() {
          | EOL margin (kg, need 9) | {:.2} ({}) | {:.2} ({}) | >= 9 |\n",
         both.burns.iter().zip(&gmat.burns).zip(TABLE2.iter()).map(|((b, g), p)| format!(
             "| burn {} fuel (kg) / dV (m/s) | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} |\n",
-            b.index, b.fuel_kg, b.delta_v_ms, g.fuel_kg, g.delta_v_ms, p.1, p.2)).collect::<String>(),
+            b.index, b.fuel_kg, b.delta_v_m_s, g.fuel_kg, g.delta_v_m_s, p.1, p.2)).collect::<String>(),
         both.total_fuel_kg, gmat.total_fuel_kg, both.fuel_remaining_kg, gmat.fuel_remaining_kg,
         eb.deorbit_fuel_kg, eg.deorbit_fuel_kg, eb.largest_deorbit_burn_kg, eg.largest_deorbit_burn_kg,
         eb.margin_kg, if eb.reserve_met { "met" } else { "NOT met" }, eg.margin_kg, if eg.reserve_met { "met" } else { "NOT met" },

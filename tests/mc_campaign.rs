@@ -68,7 +68,7 @@ fn campaign_trials_identical_with_one_and_two_threads() {
             .flat_map(|t| {
                 t.burns
                     .iter()
-                    .flat_map(|b| [b.duration_s, b.executed_dv_ms, b.fuel_kg])
+                    .flat_map(|b| [b.duration_s, b.executed_dv_m_s, b.fuel_kg])
                     .chain([t.final_sma_km, t.final_ecc, t.thrust_estimate])
                     .map(f64::to_bits)
                     .collect::<Vec<_>>()
@@ -100,7 +100,7 @@ fn calibration_recovers_the_true_thrust_factor() {
     s.eol = false;
     s.maneuver_magnitude.enabled = false;
     s.maneuver_direction.enabled = false;
-    s.calibration.delta_v_noise_ms = 1e-6;
+    s.calibration.delta_v_noise_m_s = 1e-6;
     let study = CampaignStudy::new(&problem(), s).unwrap();
     let nom = nominal();
     for t in 0..2 {
@@ -117,7 +117,7 @@ fn calibration_recovers_the_true_thrust_factor() {
             r.thrust_scale
         );
         // Burn 1 is a fixed 10 s burn from the same mass.
-        let ratio = r.burns[0].executed_dv_ms / nom.burns[0].executed_dv_ms;
+        let ratio = r.burns[0].executed_dv_m_s / nom.burns[0].executed_dv_m_s;
         assert!(
             (ratio / r.thrust_scale - 1.0).abs() < RATIO_TOL,
             "dv ratio {ratio} against k {}",
@@ -298,10 +298,10 @@ fn common_random_numbers_across_plans() {
     assert_eq!(a.thrust_scale.to_bits(), b.thrust_scale.to_bits());
     assert_ne!(a.thrust_scale, 1.0);
     assert!(
-        (a.burns[0].executed_dv_ms - b.burns[0].executed_dv_ms).abs() < 1e-4,
+        (a.burns[0].executed_dv_m_s - b.burns[0].executed_dv_m_s).abs() < 1e-4,
         "{} against {}",
-        a.burns[0].executed_dv_ms,
-        b.burns[0].executed_dv_ms
+        a.burns[0].executed_dv_m_s,
+        b.burns[0].executed_dv_m_s
     );
     // Trials 0 and 1 are the same whether a run has 2 trials or is asked for one.
     assert_eq!(opt.trials[1], study.trial(1).unwrap());

@@ -132,9 +132,9 @@ fn a_finite_opm_maneuver_delivers_its_delta_v_and_mass() {
     let r = run_propagate(&p, &dir.path().join("run")).unwrap();
     let m = &r.maneuvers[0];
     assert!(
-        (m.executed_delta_v_ms - 10.0).abs() < 1e-6,
+        (m.executed_delta_v_m_s - 10.0).abs() < 1e-6,
         "{} m/s",
-        m.executed_delta_v_ms
+        m.executed_delta_v_m_s
     );
     assert!((m.mass_after_kg - (MASS_KG - 5.0)).abs() < 1e-9);
     let f = &r.final_;

@@ -145,9 +145,9 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     // finite-burn delta-V and fuel must not beat it.
     let lb = &r.lower_bound;
     assert!(
-        r.evaluation.total_delta_v_ms >= lb.bound_delta_v_total_m_s,
+        r.evaluation.total_delta_v_m_s >= lb.bound_delta_v_total_m_s,
         "{} m/s < bound {} m/s",
-        r.evaluation.total_delta_v_ms,
+        r.evaluation.total_delta_v_m_s,
         lb.bound_delta_v_total_m_s
     );
     assert!(
@@ -186,14 +186,14 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
          {set_and_budget_m_s:.4} = {allowed_m_s:.4} m/s ({:.3} %); plan {:.4} m/s ({:.3} %)",
         lb.bound_delta_v_total_m_s,
         100.0 * (allowed_m_s / lb.bound_delta_v_total_m_s - 1.0),
-        r.evaluation.total_delta_v_ms,
-        100.0 * (r.evaluation.total_delta_v_ms / lb.bound_delta_v_total_m_s - 1.0)
+        r.evaluation.total_delta_v_m_s,
+        100.0 * (r.evaluation.total_delta_v_m_s / lb.bound_delta_v_total_m_s - 1.0)
     );
     assert!(eccentricity_gap_m_s > 0.0, "{eccentricity_gap_m_s}");
     assert!(
-        r.evaluation.total_delta_v_ms <= allowed_m_s,
+        r.evaluation.total_delta_v_m_s <= allowed_m_s,
         "{} m/s above the bound plus what its derivation leaves out, {allowed_m_s} m/s",
-        r.evaluation.total_delta_v_ms
+        r.evaluation.total_delta_v_m_s
     );
     // With both orbits measured (no cut-off can time itself against the short-period
     // swing), the plan does not beat the two-body two-impulse figure between them: under
@@ -201,18 +201,18 @@ fn table2_optimum_beats_hand_design_meets_bound_and_reverifies_from_files() {
     // independent check, about +0.1 %). The burn-end point measure gave 25.733 m/s here,
     // 0.2 % below it.
     assert!(
-        r.evaluation.total_delta_v_ms >= r.lower_bound.impulsive_delta_v_m_s,
+        r.evaluation.total_delta_v_m_s >= r.lower_bound.impulsive_delta_v_m_s,
         "{} m/s beats the two-body {} m/s between the measured orbits",
-        r.evaluation.total_delta_v_ms,
+        r.evaluation.total_delta_v_m_s,
         r.lower_bound.impulsive_delta_v_m_s
     );
     // The paper's Table 2 total finite-burn delta-V, 25.81 m/s, is the same physics: the
     // optimized plan is within 0.1 m/s of it (the paper's plan used a different tank model).
     const PAPER_TOTAL_DV_M_S: f64 = 0.580 + 1.131 + 3.800 + 10.155 + 10.142;
     assert!(
-        (r.evaluation.total_delta_v_ms - PAPER_TOTAL_DV_M_S).abs() < 0.1,
+        (r.evaluation.total_delta_v_m_s - PAPER_TOTAL_DV_M_S).abs() < 0.1,
         "{}",
-        r.evaluation.total_delta_v_ms
+        r.evaluation.total_delta_v_m_s
     );
 
     // 2. The returned plan passed the independent verification (issue 24: a re-flight by

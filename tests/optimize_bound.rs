@@ -199,7 +199,7 @@ fn lowering_bound_is_positive_below_feasible_plans_and_near_the_closed_form() {
     let jb = &lb.jacobi;
     let drag = jb.drag.as_ref().expect("the problem has drag");
     assert!(lb.bound_delta_v_total_m_s > 0.0 && lb.bound_fuel_kg > 0.0);
-    assert!(lb.bound_delta_v_total_m_s <= o.evaluation.total_delta_v_ms);
+    assert!(lb.bound_delta_v_total_m_s <= o.evaluation.total_delta_v_m_s);
     assert!(lb.bound_fuel_kg <= o.evaluation.total_fuel_kg);
     assert!(lb.bound_delta_v_total_m_s <= lb.full_model_impulsive_delta_v_m_s);
 
@@ -228,7 +228,7 @@ fn lowering_bound_is_positive_below_feasible_plans_and_near_the_closed_form() {
         drag.work_km2s2,
         drag.density_envelope_kg_m3,
         drag.min_height_km,
-        o.evaluation.total_delta_v_ms,
+        o.evaluation.total_delta_v_m_s,
         o.evaluation.total_fuel_kg,
         lb.full_model_impulsive_delta_v_m_s,
         lb.impulsive_delta_v_m_s,

@@ -99,7 +99,7 @@ fn markdown(rows: &[Row]) -> String {
                     r.label,
                     o.status,
                     o.exit_code,
-                    e.total_delta_v_ms,
+                    e.total_delta_v_m_s,
                     o.lower_bound.impulsive_delta_v_m_s,
                     o.lower_bound.bound_delta_v_total_m_s,
                     e.total_fuel_kg,
@@ -169,21 +169,23 @@ fn must_show_table() {
             ),
             // No plan beats its Jacobi bound.
             (
-                e.total_delta_v_ms >= lb.bound_delta_v_total_m_s,
+                e.total_delta_v_m_s >= lb.bound_delta_v_total_m_s,
                 format!(
                     "{} m/s below its bound {}",
-                    e.total_delta_v_ms, lb.bound_delta_v_total_m_s
+                    e.total_delta_v_m_s, lb.bound_delta_v_total_m_s
                 ),
             ),
             // Nor is it far above the two-body two-impulse minimum: the finite arcs cost at
             // most the naive cosine loss, J2 and the field about 0.1 % (bundled: +0.10 %);
             // 1 % of the impulsive figure covers the field for any of these raises.
             (
-                e.total_delta_v_ms
+                e.total_delta_v_m_s
                     <= 1.01 * lb.impulsive_delta_v_m_s + lb.cosine_loss_upper_estimate_m_s,
                 format!(
                     "{} m/s against two-body {} + cosine loss {}",
-                    e.total_delta_v_ms, lb.impulsive_delta_v_m_s, lb.cosine_loss_upper_estimate_m_s
+                    e.total_delta_v_m_s,
+                    lb.impulsive_delta_v_m_s,
+                    lb.cosine_loss_upper_estimate_m_s
                 ),
             ),
         ];

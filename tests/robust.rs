@@ -246,7 +246,7 @@ fn lincov_against_trials(name: &str, trials: u64) -> (f64, f64, f64) {
         .map(|(b, spec)| {
             let line = BurnLine {
                 burn_type: spec.burn_type,
-                delta_v_m_s: b.executed_dv_ms,
+                delta_v_m_s: b.executed_dv_m_s,
                 fuel_kg: b.fuel_kg,
                 fixed_duration: spec.duration_s.is_some(),
                 before,

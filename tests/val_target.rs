@@ -132,7 +132,7 @@ fn paper_burn_converges_from_the_impulsive_seed() {
     // Paper, Section 3.1: "The nominal maneuver itself is around 6.4 m/s and performs
     // an orbit circularization". The targeter's circularising end (mean e alone) is
     // compared with it; 10 % covers the difference documented in the problem file.
-    const PAPER_DELTA_V_MS: f64 = 6.4;
+    const PAPER_DELTA_V_M_S: f64 = 6.4;
     const PAPER_DV_REL_TOL: f64 = 0.10;
     let problem =
         Problem::from_file(Path::new("problems/fermi-2022-appendix-a-burn.toml")).unwrap();
@@ -148,7 +148,7 @@ fn paper_burn_converges_from_the_impulsive_seed() {
     for r in &rep.sensitivity {
         eprintln!(
             "ratio {}: {:.3} s {:.4} m/s misses {:?}",
-            r.weight_ratio, r.duration_s, r.delta_v_ms, r.misses
+            r.weight_ratio, r.duration_s, r.delta_v_m_s, r.misses
         );
     }
     assert!(rep.converged, "{}", rep.message);
@@ -169,11 +169,11 @@ fn paper_burn_converges_from_the_impulsive_seed() {
     // least-squares minimum (the burn is not at an apsis, so e cannot reach 0).
     assert!(a_alone.misses[0].abs() < 1e-3, "{:?}", a_alone.misses);
     assert!(e_alone.misses[1] < rep.goals[1].achieved);
-    let rel = (e_alone.delta_v_ms - PAPER_DELTA_V_MS).abs() / PAPER_DELTA_V_MS;
+    let rel = (e_alone.delta_v_m_s - PAPER_DELTA_V_M_S).abs() / PAPER_DELTA_V_M_S;
     assert!(
         rel < PAPER_DV_REL_TOL,
         "e-alone delta-V {} m/s",
-        e_alone.delta_v_ms
+        e_alone.delta_v_m_s
     );
     // The compromise moves monotonically from the e end to the a end as the SMA
     // weight grows.
@@ -189,12 +189,12 @@ fn paper_burn_converges_from_the_impulsive_seed() {
     }
     // Rocket equation check of the report: dV = c ln(m0 / m1), c = TSF g0 Isp for
     // constant thrust and Isp (GMAT convention), to the integrator's accuracy.
-    let c_ms = 0.928 * 9.81 * 221.11;
-    let dv = c_ms * (4356.0_f64 / (4356.0 - rep.burn.fuel_kg)).ln();
+    let c_m_s = 0.928 * 9.81 * 221.11;
+    let dv = c_m_s * (4356.0_f64 / (4356.0 - rep.burn.fuel_kg)).ln();
     assert!(
-        (dv - rep.burn.delta_v_ms).abs() < 1e-6,
+        (dv - rep.burn.delta_v_m_s).abs() < 1e-6,
         "{dv} vs {}",
-        rep.burn.delta_v_ms
+        rep.burn.delta_v_m_s
     );
     // Products exist and the JSON has the issue's keys.
     let json: serde_json::Value =

@@ -34,7 +34,8 @@ pub struct BurnReport {
     /// Fuel used, kg.
     pub fuel_kg: f64,
     /// Finite-burn delta-V `int |F/m| dt`, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Time average of the raw thrust of one jet (before scale factor), N.
     pub mean_thrust_per_jet_n: f64,
     /// Post-burn mean perigee altitude, km.
@@ -64,7 +65,8 @@ pub struct BurnReport {
     /// Total mass after the burn, kg.
     pub mass_after_kg: f64,
     /// Impulsive delta-V that seeded the design, m/s (None for fixed burns).
-    pub impulsive_delta_v_ms: Option<f64>,
+    #[serde(rename = "impulsive_delta_v_ms")]
+    pub impulsive_delta_v_m_s: Option<f64>,
     /// `"fixed-duration"`, `"converged"`, or the targeter's status message.
     pub status: String,
     /// Targeter iterations (0 for fixed burns).
@@ -245,7 +247,8 @@ pub struct CampaignReport {
     /// Sum of the burns' fuel, kg.
     pub total_fuel_kg: f64,
     /// Sum of the burns' finite-burn delta-V, m/s.
-    pub total_delta_v_ms: f64,
+    #[serde(rename = "total_delta_v_ms")]
+    pub total_delta_v_m_s: f64,
     /// Sum of burn durations, s.
     pub total_burn_duration_s: f64,
     /// Fuel left after the campaign, kg.

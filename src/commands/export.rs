@@ -79,7 +79,7 @@ pub fn write_campaign_opm(
     for (b, burn) in fired(report)? {
         opm.maneuvers.push(OpmManeuver::from_finite_burn(
             &burn,
-            b.delta_v_ms,
+            b.delta_v_m_s,
             b.fuel_kg,
         )?);
     }
@@ -104,7 +104,7 @@ pub fn campaign_ocm(problem: &Problem, report: &CampaignReport) -> Result<OcmPla
             mass_initial_kg: b.mass_after_kg + b.fuel_kg,
             mass_final_kg: b.mass_after_kg,
             fuel_used_kg: b.fuel_kg,
-            delta_v_m_s: b.delta_v_ms,
+            delta_v_m_s: b.delta_v_m_s,
             mean_thrust_per_jet_n: b.mean_thrust_per_jet_n,
             mean_thrust_n: factor * b.mean_thrust_per_jet_n,
             pressure_initial_kpa: b.tank_pressure_start_kpa,

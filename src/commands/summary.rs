@@ -53,7 +53,7 @@ fn campaign_items(s: &mut Summary, r: &CampaignReport) {
             "{:.3} kg in {} burns (finite-burn delta-V {:.3} m/s, {:.1} s of burning); {:.2} kg left",
             r.total_fuel_kg,
             r.burns.len(),
-            r.total_delta_v_ms,
+            r.total_delta_v_m_s,
             r.total_burn_duration_s,
             r.fuel_remaining_kg
         ),
@@ -146,7 +146,7 @@ pub fn target(r: &crate::targeter::TargetReport) -> Summary {
             "Burn",
             format!(
                 "{:.3} s from {} UTC, {:.4} kg, finite-burn delta-V {:.4} m/s",
-                b.duration_s, b.start_utc, b.fuel_kg, b.delta_v_ms
+                b.duration_s, b.start_utc, b.fuel_kg, b.delta_v_m_s
             ),
         ),
         (
@@ -230,7 +230,7 @@ pub fn montecarlo(r: &crate::mc::report::McReport) -> Summary {
             "Nominal burn",
             format!(
                 "{:.3} s, {:.4} m/s, {:.3} kg",
-                n.duration_s, n.delta_v_ms, n.fuel_kg
+                n.duration_s, n.delta_v_m_s, n.fuel_kg
             ),
         ));
     }

@@ -42,7 +42,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::constants::{C_LIGHT_MS, R_EARTH_KM, R_SUN_KM};
+use crate::constants::{C_LIGHT_M_S, R_EARTH_KM, R_SUN_KM};
 use crate::dynamics::{Environment, ForceModel};
 use crate::{ApsisError, Result, SpacecraftState};
 
@@ -141,7 +141,7 @@ impl SolarRadiationPressure {
     /// Build from validated settings.
     pub fn new(settings: SrpSettings) -> Result<Self> {
         settings.validate()?;
-        let pressure_n_m2 = settings.flux_w_m2 / C_LIGHT_MS;
+        let pressure_n_m2 = settings.flux_w_m2 / C_LIGHT_M_S;
         let strength_kg_km3_s2 = pressure_n_m2
             * settings.cr
             * settings.area_m2

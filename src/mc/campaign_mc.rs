@@ -202,9 +202,11 @@ pub struct TrialBurn {
     /// Commanded duration, s.
     pub duration_s: f64,
     /// Delta-V the planner expected, m/s.
-    pub planned_dv_ms: f64,
+    #[serde(rename = "planned_dv_ms")]
+    pub planned_dv_m_s: f64,
     /// Executed finite-burn delta-V, m/s.
-    pub executed_dv_ms: f64,
+    #[serde(rename = "executed_dv_ms")]
+    pub executed_dv_m_s: f64,
     /// Fuel used, kg.
     pub fuel_kg: f64,
     /// Mean perigee altitude at cut-off, km.
@@ -397,8 +399,8 @@ struct Execution<'a> {
 /// What an executed burn did: the planned and executed delta-V (m/s), its fuel, and
 /// the state at its end.
 struct Executed {
-    planned_ms: f64,
-    executed_dv_ms: f64,
+    planned_m_s: f64,
+    executed_dv_m_s: f64,
     fuel_kg: f64,
     state: SpacecraftState,
     end: Epoch,
@@ -411,8 +413,8 @@ impl Executed {
         let post = mean_elements(&self.state.position_km, &self.state.velocity_kms)?;
         Ok(TrialBurn {
             duration_s,
-            planned_dv_ms: self.planned_ms,
-            executed_dv_ms: self.executed_dv_ms,
+            planned_dv_m_s: self.planned_m_s,
+            executed_dv_m_s: self.executed_dv_m_s,
             fuel_kg: self.fuel_kg,
             post_perigee_alt_km: post.perigee_altitude_km(),
             post_apogee_alt_km: post.apogee_altitude_km(),
@@ -509,8 +511,8 @@ fn coasted_burn(
     let m = mean_elements(&at.position_km, &at.velocity_kms)?;
     let burn = TrialBurn {
         duration_s: 0.0,
-        planned_dv_ms: 0.0,
-        executed_dv_ms: 0.0,
+        planned_dv_m_s: 0.0,
+        executed_dv_m_s: 0.0,
         fuel_kg: 0.0,
         post_perigee_alt_km: m.perigee_altitude_km(),
         post_apogee_alt_km: m.apogee_altitude_km(),
@@ -665,13 +667,13 @@ impl CampaignStudy {
     }
 
     /// The thrust factor `k` whose burn of `duration_s` from `mass_kg` gives the
-    /// finite-burn delta-V `y_ms` (Newton's method from `k0` on the burn summary,
+    /// finite-burn delta-V `y_m_s` (Newton's method from `k0` on the burn summary,
     /// which carries the blow-down thrust curve: the delta-V is not exactly
     /// proportional to `k`, since a stronger burn also runs further down the curve),
     /// and `d dv / dk` there, m/s.
     fn invert_delta_v(
         &self,
-        y_ms: f64,
+        y_m_s: f64,
         mass_kg: f64,
         duration_s: f64,
         k0: f64,
@@ -684,7 +686,7 @@ impl CampaignStudy {
         let mut k = k0;
         let mut slope = 0.0;
         for _ in 0..8 {
-            let f = dv(k)? - y_ms;
+            let f = dv(k)? - y_m_s;
             slope = (dv(k + DK)? - dv(k - DK)?) / (2.0 * DK);
             // A flat or NaN slope: keep the last point.
             if slope.is_nan() || slope <= 0.0 {
@@ -872,8 +874,9 @@ impl CampaignStudy {
             }
             burns.push(record);
             if s.calibration.enabled && sigma_k > 0.0 && self.calibration_burns.contains(&(j + 1)) {
-                let y = x.executed_dv_ms + s.calibration.delta_v_noise_ms * draws.measurement_z[j];
-                self.calibrate(&mut filter, y, x.planned_ms, m0, duration_s)?;
+                let y =
+                    x.executed_dv_m_s + s.calibration.delta_v_noise_m_s * draws.measurement_z[j];
+                self.calibrate(&mut filter, y, x.planned_m_s, m0, duration_s)?;
             }
         }
         let mut end = self.end_of_life(prop, &truth, &state, prev_end, warm)?;
@@ -1053,15 +1056,15 @@ impl CampaignStudy {
     fn execute_burn(&self, x: &Execution<'_>) -> Result<Executed> {
         let s = &self.settings;
         let (m0, duration_s, start) = (x.mass_kg, x.duration_s, x.start);
-        let planned_ms = simulate_burn(x.planner, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
-        let truth_ms = simulate_burn(x.truth, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
+        let planned_m_s = simulate_burn(x.planner, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
+        let truth_m_s = simulate_burn(x.truth, m0, self.dry_mass_kg, duration_s)?.delta_v_m_s;
         let d = x.draw;
         // The random part is the error model's deviation from the planned delta-V,
         // added to what the true thrust gives.
-        let eps_ms = (d.executed_magnitude_kms(&s.maneuver_magnitude, planned_ms * 1e-3)
-            - planned_ms * 1e-3)
+        let eps_m_s = (d.executed_magnitude_kms(&s.maneuver_magnitude, planned_m_s * 1e-3)
+            - planned_m_s * 1e-3)
             * 1e3;
-        let scale = ((truth_ms + eps_ms) / truth_ms).max(0.0);
+        let scale = ((truth_m_s + eps_m_s) / truth_m_s).max(0.0);
         let direction = x.spec.direction;
         let tilted = ThrustDirection::new(
             direction.frame(),
@@ -1086,8 +1089,8 @@ impl CampaignStudy {
             reason: format!("trial {}: {} was not executed", x.trial, x.spec.name),
         })?;
         Ok(Executed {
-            planned_ms,
-            executed_dv_ms: ex.delta_v_ms,
+            planned_m_s,
+            executed_dv_m_s: ex.delta_v_m_s,
             fuel_kg: ex.fuel_used_kg,
             state: p.final_state,
             end,
@@ -1115,22 +1118,22 @@ impl CampaignStudy {
         Ok((goal.with_target(el.value(&goal)), tolerance))
     }
 
-    /// Fold a calibration burn's measured delta-V `y_ms` into the thrust filter: the
+    /// Fold a calibration burn's measured delta-V `y_m_s` into the thrust filter: the
     /// measurement of k it inverts to, weighted by its variance.
     fn calibrate(
         &self,
         filter: &mut ThrustFilter,
-        y_ms: f64,
-        planned_ms: f64,
+        y_m_s: f64,
+        planned_m_s: f64,
         m0: f64,
         duration_s: f64,
     ) -> Result<()> {
         let s = &self.settings;
-        let sigma_exec_ms =
-            super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_ms * 1e-3) * 1e3;
-        let r = s.calibration.delta_v_noise_ms.powi(2) + sigma_exec_ms.powi(2);
+        let sigma_exec_m_s =
+            super::maneuver::magnitude_sigma_kms(&s.maneuver_magnitude, planned_m_s * 1e-3) * 1e3;
+        let r = s.calibration.delta_v_noise_m_s.powi(2) + sigma_exec_m_s.powi(2);
         if r > 0.0 {
-            let (k_meas, slope) = self.invert_delta_v(y_ms, m0, duration_s, filter.k_hat)?;
+            let (k_meas, slope) = self.invert_delta_v(y_m_s, m0, duration_s, filter.k_hat)?;
             // The measurement of k has variance R / (d dv / dk)^2.
             let w = slope * slope / r;
             filter.update(w, k_meas);
@@ -1321,7 +1324,8 @@ pub struct BurnDispersion {
     /// Duration, s.
     pub duration_s: Stat,
     /// Executed delta-V, m/s.
-    pub executed_dv_ms: Stat,
+    #[serde(rename = "executed_dv_ms")]
+    pub executed_dv_m_s: Stat,
     /// Fuel, kg.
     pub fuel_kg: Stat,
     /// Post-burn mean perigee altitude, km.
@@ -1748,7 +1752,7 @@ fn burn_dispersions(trials: &[CampaignTrial], n_burns: usize) -> Result<Vec<Burn
             Ok(BurnDispersion {
                 burn: j + 1,
                 duration_s: stat("duration", &b(&|x| x.duration_s))?,
-                executed_dv_ms: stat("dv", &b(&|x| x.executed_dv_ms))?,
+                executed_dv_m_s: stat("dv", &b(&|x| x.executed_dv_m_s))?,
                 fuel_kg: stat("fuel", &b(&|x| x.fuel_kg))?,
                 post_perigee_alt_km: stat("perigee", &b(&|x| x.post_perigee_alt_km))?,
                 post_apogee_alt_km: stat("apogee", &b(&|x| x.post_apogee_alt_km))?,
@@ -1912,8 +1916,8 @@ fn trials_csv(trials: &[CampaignTrial]) -> String {
                 s,
                 ",{},{},{},{},{},{},{}",
                 b.duration_s,
-                b.planned_dv_ms,
-                b.executed_dv_ms,
+                b.planned_dv_m_s,
+                b.executed_dv_m_s,
                 b.fuel_kg,
                 b.post_perigee_alt_km,
                 b.post_apogee_alt_km,

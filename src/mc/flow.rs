@@ -522,7 +522,7 @@ fn nominal_report(study: &SingleBurnStudy) -> Result<NominalReport> {
         design: n.design_status.clone(),
         converged: n.design_converged,
         duration_s: n.duration_s,
-        delta_v_ms: o.planned_dv_kms.unwrap_or(0.0) * 1e3,
+        delta_v_m_s: o.planned_dv_kms.unwrap_or(0.0) * 1e3,
         fuel_kg: o.fuel_used_kg.unwrap_or(0.0),
         elements: n.elements.name().to_string(),
         osc_sma_km: o.osc_sma_km,

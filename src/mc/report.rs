@@ -100,9 +100,11 @@ pub struct MeanElementStats {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct BurnStats {
     /// Planned (retargeted) finite-burn delta-V, m/s.
-    pub planned_dv_ms: Stat,
+    #[serde(rename = "planned_dv_ms")]
+    pub planned_dv_m_s: Stat,
     /// Executed finite-burn delta-V, m/s.
-    pub executed_dv_ms: Stat,
+    #[serde(rename = "executed_dv_ms")]
+    pub executed_dv_m_s: Stat,
     /// Retargeted duration, s.
     pub duration_s: Stat,
     /// Fuel used, kg.
@@ -244,7 +246,8 @@ pub struct NominalReport {
     /// Designed duration, s.
     pub duration_s: f64,
     /// Planned delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Fuel, kg.
     pub fuel_kg: f64,
     /// Element kind of the goals.
@@ -397,8 +400,8 @@ pub fn table_stats(table: &ResultsTable) -> Result<TableStats> {
         column(table, "fuel_used_kg", |o| o.fuel_used_kg),
     ) {
         (Ok(p), Ok(e), Ok(d), Ok(f)) => Some(BurnStats {
-            planned_dv_ms: sum("planned_dv_ms", &p)?,
-            executed_dv_ms: sum("executed_dv_ms", &e)?,
+            planned_dv_m_s: sum("planned_dv_ms", &p)?,
+            executed_dv_m_s: sum("executed_dv_ms", &e)?,
             duration_s: sum("burn_duration_s", &d)?,
             fuel_kg: sum("fuel_used_kg", &f)?,
         }),

@@ -648,7 +648,7 @@ impl SingleBurnStudy {
             mean_sma_km: Some(mean.sma_km),
             mean_ecc: Some(mean.ecc),
             planned_dv_kms: Some(planned_dv_kms),
-            executed_dv_kms: Some(execution.as_ref().map_or(0.0, |e| e.delta_v_ms * 1e-3)),
+            executed_dv_kms: Some(execution.as_ref().map_or(0.0, |e| e.delta_v_m_s * 1e-3)),
             burn_duration_s: Some(duration_s),
             fuel_used_kg: Some(execution.as_ref().map_or(0.0, |e| e.fuel_used_kg)),
         };

@@ -152,7 +152,7 @@ use super::plan::seconds_between;
 use super::problem::BurnRecord;
 use crate::apsides::apsis_speed_kms;
 use crate::constants::{
-    AU_KM, C_LIGHT_MS, EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, MU_MOON_KM3S2, MU_SUN_KM3S2,
+    AU_KM, C_LIGHT_M_S, EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, MU_MOON_KM3S2, MU_SUN_KM3S2,
     R_EARTH_KM,
 };
 use crate::dynamics::drag::AtmosphereModel;
@@ -257,8 +257,8 @@ pub fn finite_burn_loss_m_s(burns: &[BurnRecord]) -> (f64, f64) {
             Apsis::Perigee => 1.0,
             Apsis::Apogee => -1.0,
         };
-        second += sign * b.delta_v_ms * e * (1.0 - sinc);
-        naive += b.delta_v_ms * (1.0 / sinc - 1.0);
+        second += sign * b.delta_v_m_s * e * (1.0 - sinc);
+        naive += b.delta_v_m_s * (1.0 / sinc - 1.0);
     }
     (second, naive)
 }
@@ -953,7 +953,7 @@ fn perturbation_budget(
     }
     if let Some((cr, area_m2)) = surface.srp {
         // a = Cr A Phi / (c m) with the dry mass as the least mass; N/kg to km/s^2: 1e-3.
-        let a_srp = 1e-3 * cr * area_m2 * SOLAR_FLUX_MAX_W_M2 / (C_LIGHT_MS * model.dry_mass_kg);
+        let a_srp = 1e-3 * cr * area_m2 * SOLAR_FLUX_MAX_W_M2 / (C_LIGHT_M_S * model.dry_mass_kg);
         budget += v_max * a_srp * window_s;
     }
     budget

@@ -39,7 +39,8 @@ pub struct CalibrationRow {
     /// The checkout burns' durations, s.
     pub checkout_durations_s: Vec<f64>,
     /// Their finite-burn delta-Vs, m/s.
-    pub checkout_delta_v_ms: Vec<f64>,
+    #[serde(rename = "checkout_delta_v_ms")]
+    pub checkout_delta_v_m_s: Vec<f64>,
     /// Optimizer status.
     pub status: String,
     /// Campaign fuel, kg.
@@ -107,9 +108,9 @@ pub fn calibration_point(base: &Setup, factor: f64) -> Result<CalibrationRow> {
             .iter()
             .map(|&j| o.run.burns[j].duration_s)
             .collect(),
-        checkout_delta_v_ms: checkout
+        checkout_delta_v_m_s: checkout
             .iter()
-            .map(|&j| o.run.burns[j].delta_v_ms)
+            .map(|&j| o.run.burns[j].delta_v_m_s)
             .collect(),
         status: super::status::status_name(&o.status).into(),
         fuel_kg: o.run.total_fuel_kg,
@@ -153,7 +154,7 @@ pub fn calibration_trade(base: &Setup) -> Result<CalibrationTrade> {
     let describe = |r: &CalibrationRow| {
         r.checkout_durations_s
             .iter()
-            .zip(&r.checkout_delta_v_ms)
+            .zip(&r.checkout_delta_v_m_s)
             .map(|(d, v)| format!("{d:.0} s ({v:.2} m/s)"))
             .collect::<Vec<_>>()
             .join(" + ")

@@ -117,7 +117,7 @@ impl CampaignModel {
             (
                 run.final_state,
                 b.fuel_used_kg,
-                b.delta_v_ms,
+                b.delta_v_m_s,
                 b.mean_thrust_per_jet_n,
             )
         } else {
@@ -138,7 +138,7 @@ impl CampaignModel {
             mass_start_kg: from.mass_kg,
             mass_end_kg: end.mass_kg,
             fuel_used_kg: fuel,
-            delta_v_ms: dv,
+            delta_v_m_s: dv,
             mean_thrust_per_jet_n: thrust,
             perigee_alt_km: mean.perigee_alt_km,
             apogee_alt_km: mean.apogee_alt_km,
@@ -209,7 +209,7 @@ impl CampaignModel {
             seconds_between(burns[0].ignition, burns[burns.len() - 1].cutoff)
         };
         Ok(CampaignRun {
-            total_delta_v_ms: burns.iter().map(|b| b.delta_v_ms).sum(),
+            total_delta_v_m_s: burns.iter().map(|b| b.delta_v_m_s).sum(),
             burns,
             final_orbit,
             final_mean,

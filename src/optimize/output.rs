@@ -90,7 +90,7 @@ pub fn evaluate_plan(
     violations.extend(reserve_violation(eol));
     let fuel_remaining_kg = final_state.mass_kg - model.dry_mass_kg;
     let total_fuel_kg = burns.iter().map(|b| b.fuel_kg).sum();
-    let total_delta_v_ms = burns.iter().map(|b| b.delta_v_ms).sum();
+    let total_delta_v_m_s = burns.iter().map(|b| b.delta_v_m_s).sum();
     let total_burn_duration_s = burns.iter().map(|b| b.duration_s).sum();
     let summary = |s: &SpacecraftState, m: &crate::elements::mean::MeanElements| {
         crate::apsides::orbit_summary(s, m)
@@ -107,7 +107,7 @@ pub fn evaluate_plan(
         initial_orbit: summary(&initial, &m_init),
         burns,
         total_fuel_kg,
-        total_delta_v_ms,
+        total_delta_v_m_s,
         total_burn_duration_s,
         fuel_remaining_kg,
         tank_pressure_final_kpa: model
@@ -232,7 +232,7 @@ fn burn_report(
     let (centre, pre, after, post) = (flown.centre, &flown.pre, &flown.after, &flown.post);
     let d = plan.durations_s[k];
     let (fuel, dv, thrust) = ex.map_or((0.0, 0.0, 0.0), |e| {
-        (e.fuel_used_kg, e.delta_v_ms, e.mean_thrust_per_jet_n)
+        (e.fuel_used_kg, e.delta_v_m_s, e.mean_thrust_per_jet_n)
     });
     let pressure = |m: f64| {
         model
@@ -252,7 +252,7 @@ fn burn_report(
         end_utc: crate::time::format_iso_utc(plan.cutoff(k)),
         duration_s: d,
         fuel_kg: fuel,
-        delta_v_ms: dv,
+        delta_v_m_s: dv,
         mean_thrust_per_jet_n: thrust,
         post_perigee_alt_km: post.perigee_altitude_km(),
         post_apogee_alt_km: post.apogee_altitude_km(),
@@ -276,7 +276,7 @@ fn burn_report(
         tank_pressure_end_kpa: pressure(after.mass_kg)?,
         fuel_remaining_kg: after.mass_kg - model.dry_mass_kg,
         mass_after_kg: after.mass_kg,
-        impulsive_delta_v_ms: None,
+        impulsive_delta_v_m_s: None,
         status: "optimized".into(),
         iterations: 0,
         apsis: Some(ApsisSummary {

@@ -294,7 +294,8 @@ pub struct BurnRecord {
     /// Fuel used, kg.
     pub fuel_used_kg: f64,
     /// Finite-burn delta-V `int |F/m| dt`, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Time-mean thrust of one jet, N.
     pub mean_thrust_per_jet_n: f64,
     /// Post-burn measured mean perigee altitude, km.
@@ -322,7 +323,8 @@ pub struct CampaignRun {
     /// Total fuel used, kg.
     pub total_fuel_kg: f64,
     /// Sum of the finite-burn delta-Vs, m/s.
-    pub total_delta_v_ms: f64,
+    #[serde(rename = "total_delta_v_ms")]
+    pub total_delta_v_m_s: f64,
     /// Mass after the last burn, kg.
     pub final_mass_kg: f64,
     /// Usable fuel after the campaign, kg.

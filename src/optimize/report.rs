@@ -22,7 +22,8 @@ pub struct Baseline {
     /// Total fuel, kg.
     pub total_fuel_kg: f64,
     /// Total finite-burn delta-V, m/s.
-    pub total_delta_v_ms: f64,
+    #[serde(rename = "total_delta_v_ms")]
+    pub total_delta_v_m_s: f64,
     /// Usable fuel after the deorbit, kg.
     pub margin_kg: Option<f64>,
     /// First ignition to last cut-off, s.
@@ -49,7 +50,8 @@ pub struct Comparison {
     /// Optimized (to the hand design's final orbit) minus hand fuel, kg.
     pub fuel_difference_equal_orbit_kg: Option<f64>,
     /// Optimized minus hand delta-V, m/s.
-    pub delta_v_difference_ms: f64,
+    #[serde(rename = "delta_v_difference_ms")]
+    pub delta_v_difference_m_s: f64,
     /// Optimized minus hand reserve margin, kg.
     pub margin_difference_kg: Option<f64>,
     /// Optimized minus hand campaign length, s.
@@ -95,7 +97,8 @@ pub struct PlanRow {
     /// Fuel, kg.
     pub fuel_kg: f64,
     /// Finite-burn delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Mean thrust per jet, N.
     pub mean_thrust_per_jet_n: f64,
     /// Ignition, UTC.
@@ -186,7 +189,7 @@ pub fn plan_rows(plan: &Plan, run: &CampaignRun) -> Vec<PlanRow> {
                 post_apogee_alt_km: b.apogee_alt_km,
                 duration_s: b.duration_s,
                 fuel_kg: b.fuel_used_kg,
-                delta_v_ms: b.delta_v_ms,
+                delta_v_m_s: b.delta_v_m_s,
                 mean_thrust_per_jet_n: b.mean_thrust_per_jet_n,
                 ignition_utc: crate::time::format_iso_utc(b.ignition),
                 centre_utc: crate::time::format_iso_utc(plan.centre(k)),
@@ -333,7 +336,7 @@ fn against_hand_design(
     };
     let b = Baseline {
         total_fuel_kg: h.total_fuel_kg,
-        total_delta_v_ms: h.total_delta_v_ms,
+        total_delta_v_m_s: h.total_delta_v_m_s,
         margin_kg: h.eol.as_ref().map(|e| e.margin_kg),
         campaign_length_s: length,
         final_perigee_alt_km: h.final_orbit.perigee_alt_km,
@@ -347,7 +350,7 @@ fn against_hand_design(
         fuel_difference_equal_orbit_kg: b
             .optimized_fuel_at_equal_orbit_kg
             .map(|f| f - h.total_fuel_kg),
-        delta_v_difference_ms: opt.run.total_delta_v_ms - h.total_delta_v_ms,
+        delta_v_difference_m_s: opt.run.total_delta_v_m_s - h.total_delta_v_m_s,
         margin_difference_kg: b.margin_kg.map(|m| opt.eol.margin_kg - m),
         campaign_length_difference_s: opt.run.campaign_length_s - length,
     };

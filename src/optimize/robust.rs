@@ -247,7 +247,7 @@ impl ErrorModel {
             } else {
                 0.0
             },
-            sigma_measurement_m_s: s.calibration.delta_v_noise_ms,
+            sigma_measurement_m_s: s.calibration.delta_v_noise_m_s,
             calibration_burns: if s.calibration.enabled {
                 s.calibration.burns.iter().map(|b| b - 1).collect()
             } else {
@@ -799,7 +799,7 @@ impl ChanceConstraint {
             .map(|(j, b)| {
                 let line = BurnLine {
                     burn_type: b.burn_type,
-                    delta_v_m_s: b.delta_v_ms,
+                    delta_v_m_s: b.delta_v_m_s,
                     fuel_kg: b.fuel_used_kg,
                     fixed_duration: self.fixed_duration.get(j).copied().unwrap_or(false),
                     before,

@@ -32,7 +32,8 @@ pub struct TradeRow {
     /// Campaign fuel, kg.
     pub fuel_kg: f64,
     /// Finite-burn delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Deorbit fuel (full EOL model), kg.
     pub deorbit_fuel_kg: f64,
     /// Usable fuel after the deorbit (full model), kg.
@@ -118,7 +119,7 @@ pub fn trade_point(base: &Setup, alt_km: f64, reserve_active: bool) -> Result<Tr
         target_alt_km: alt_km,
         status: status.into(),
         fuel_kg: o.run.total_fuel_kg,
-        delta_v_ms: o.run.total_delta_v_ms,
+        delta_v_m_s: o.run.total_delta_v_m_s,
         deorbit_fuel_kg: o.eol.deorbit_fuel_kg,
         margin_kg: o.eol.margin_kg,
         reserve_met: o.eol.margin_kg >= required,
@@ -302,7 +303,7 @@ mod tests {
             target_alt_km: h,
             status: "converged".into(),
             fuel_kg: 0.0,
-            delta_v_ms: 0.0,
+            delta_v_m_s: 0.0,
             deorbit_fuel_kg: 0.0,
             margin_kg,
             reserve_met: margin_kg >= 9.0,

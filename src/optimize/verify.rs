@@ -256,7 +256,7 @@ struct Flown {
     end: SpacecraftState,
     duration_s: f64,
     /// Finite-burn delta-V, m/s.
-    delta_v_ms: f64,
+    delta_v_m_s: f64,
     /// Its post-burn orbit, measured on the independent propagator.
     after: MeanOrbit,
 }
@@ -361,7 +361,7 @@ fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight
         for k in 0..n {
             let (run, duration_s) = fly_burn(model, &prop, plan, k, &state, step)?;
             samples.extend(run.samples);
-            let delta_v_ms = run.burns.first().map_or(0.0, |b| b.delta_v_ms);
+            let delta_v_m_s = run.burns.first().map_or(0.0, |b| b.delta_v_m_s);
             let end = run.final_state;
             let until = if !sampled {
                 end.epoch
@@ -371,7 +371,7 @@ fn reflight(model: &CampaignModel, plan: &Plan, level: Level) -> Result<Reflight
                 end.epoch + Duration::from_seconds(model.final_coast_s)
             };
             measure(k, end, until);
-            flown.push((state, end, duration_s, delta_v_ms));
+            flown.push((state, end, duration_s, delta_v_m_s));
             state = end;
         }
         // The final orbit: the final coast, then its window.
@@ -447,12 +447,12 @@ fn assemble_reflight(
     };
     let final_mean = first(&measured[n])?;
     let mut burns = Vec::with_capacity(n);
-    for (k, (before, end, duration_s, delta_v_ms)) in flown.into_iter().enumerate() {
+    for (k, (before, end, duration_s, delta_v_m_s)) in flown.into_iter().enumerate() {
         burns.push(Flown {
             before,
             end,
             duration_s,
-            delta_v_ms,
+            delta_v_m_s,
             after: first(&measured[k])?,
         });
     }
@@ -648,7 +648,7 @@ fn redesign(
     let r = s.position_km.norm();
     let v = s.velocity_kms.norm();
     let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
-    let accel_kms2 = 1e-3 * b.delta_v_ms / b.duration_s;
+    let accel_kms2 = 1e-3 * b.delta_v_m_s / b.duration_s;
     let rate_km_s = factor * 2.0 * a * a * v * accel_kms2 / MU_EARTH_KM3S2;
     let tolerance_s = tol_km / rate_km_s;
     let request = TargetRequest {

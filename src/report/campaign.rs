@@ -66,7 +66,7 @@ fn burns_table(s: &mut String, r: &CampaignReport) {
         let rf = b.reference.unwrap_or(BurnReference {
             duration_s: None,
             fuel_kg: None,
-            delta_v_ms: None,
+            delta_v_m_s: None,
             mean_thrust_per_jet_n: None,
             post_perigee_alt_km: None,
             post_apogee_alt_km: None,
@@ -86,8 +86,8 @@ fn burns_table(s: &mut String, r: &CampaignReport) {
             br(rf.duration_s, 1),
             b.fuel_kg,
             br(rf.fuel_kg, 3),
-            b.delta_v_ms,
-            br(rf.delta_v_ms, 3),
+            b.delta_v_m_s,
+            br(rf.delta_v_m_s, 3),
             b.mean_thrust_per_jet_n,
             br(rf.mean_thrust_per_jet_n, 1),
             b.tank_pressure_start_kpa,
@@ -103,7 +103,7 @@ fn totals(s: &mut String, r: &CampaignReport) {
     let _ = writeln!(
         s,
         "\nTotals: fuel {:.3} kg, finite-burn delta-V {:.3} m/s, burn time {:.1} s; fuel left {:.2} kg at {:.0} kPa.\n",
-        r.total_fuel_kg, r.total_delta_v_ms, r.total_burn_duration_s, r.fuel_remaining_kg, r.tank_pressure_final_kpa
+        r.total_fuel_kg, r.total_delta_v_m_s, r.total_burn_duration_s, r.fuel_remaining_kg, r.tank_pressure_final_kpa
     );
     let _ = writeln!(
         s,
@@ -172,7 +172,7 @@ pub fn burns_csv(r: &CampaignReport) -> String {
             b.end_utc,
             b.duration_s,
             b.fuel_kg,
-            b.delta_v_ms,
+            b.delta_v_m_s,
             b.mean_thrust_per_jet_n,
             b.post_perigee_alt_km,
             b.post_apogee_alt_km,
@@ -182,7 +182,7 @@ pub fn burns_csv(r: &CampaignReport) -> String {
             b.status.replace(',', ";"),
             opt(rf.and_then(|x| x.duration_s), 1),
             opt(rf.and_then(|x| x.fuel_kg), 3),
-            opt(rf.and_then(|x| x.delta_v_ms), 3),
+            opt(rf.and_then(|x| x.delta_v_m_s), 3),
             opt(rf.and_then(|x| x.mean_thrust_per_jet_n), 1),
             b.post_burn
                 .as_ref()

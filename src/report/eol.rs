@@ -76,7 +76,7 @@ pub fn markdown(r: &EolReport) -> String {
             b.start_utc,
             b.duration_s,
             b.fuel_kg,
-            b.delta_v_ms,
+            b.delta_v_m_s,
             b.mean_thrust_per_jet_n,
             b.tank_pressure_start_kpa,
             b.tank_pressure_end_kpa,

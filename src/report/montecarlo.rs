@@ -153,7 +153,7 @@ pub fn markdown(r: &McReport, notes: &[String]) -> String {
              a = {:.3} km, e = {:.6}; mean a = {:.3} km, e = {:.6} (goals on {} elements). \
              Retargeting: {}, planner coefficients: {}.\n",
             n.duration_s,
-            n.delta_v_ms,
+            n.delta_v_m_s,
             n.fuel_kg,
             n.osc_sma_km,
             n.osc_ecc,
@@ -268,8 +268,8 @@ fn percentiles(s: &mut String, r: &McReport) {
     row(s, "mean ecc", &r.mean_elements.ecc, 6);
     row(s, "radius (km)", &r.radius_km, 3);
     if let Some(b) = &r.burn {
-        row(s, "planned delta-V (m/s)", &b.planned_dv_ms, 4);
-        row(s, "executed delta-V (m/s)", &b.executed_dv_ms, 4);
+        row(s, "planned delta-V (m/s)", &b.planned_dv_m_s, 4);
+        row(s, "executed delta-V (m/s)", &b.executed_dv_m_s, 4);
         row(s, "duration (s)", &b.duration_s, 3);
         row(s, "fuel (kg)", &b.fuel_kg, 4);
     }

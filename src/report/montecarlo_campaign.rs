@@ -161,7 +161,7 @@ fn header(s: &mut String, r: &CampaignMcReport) {
         st.maneuver_direction.sigma_elevation_deg,
         if st.calibration.enabled { "on" } else { "off" },
         st.calibration.burns,
-        st.calibration.delta_v_noise_ms
+        st.calibration.delta_v_noise_m_s
     );
 }
 
@@ -294,8 +294,8 @@ fn burn_table(s: &mut String, r: &CampaignMcReport) {
             b.burn,
             b.duration_s.mean,
             b.duration_s.std,
-            b.executed_dv_ms.mean,
-            b.executed_dv_ms.std,
+            b.executed_dv_m_s.mean,
+            b.executed_dv_m_s.std,
             b.fuel_kg.mean,
             b.fuel_kg.std,
             b.post_perigee_alt_km.mean,

@@ -205,7 +205,7 @@ fn plan_table(s: &mut String, r: &OptimizeReport) {
             p.post_apogee_alt_km,
             p.duration_s,
             p.fuel_kg,
-            p.delta_v_ms,
+            p.delta_v_m_s,
             p.mean_thrust_per_jet_n,
             p.ignition_utc,
             p.centre_utc,
@@ -221,7 +221,7 @@ fn totals(s: &mut String, r: &OptimizeReport) {
     let _ = writeln!(
         s,
         "\nTotals: fuel {:.4} kg, finite-burn delta-V {:.4} m/s, burn time {:.1} s. Final mean orbit {:.3} x {:.3} km.\n",
-        e.total_fuel_kg, e.total_delta_v_ms, e.total_burn_duration_s, e.final_orbit.perigee_alt_km, e.final_orbit.apogee_alt_km
+        e.total_fuel_kg, e.total_delta_v_m_s, e.total_burn_duration_s, e.final_orbit.perigee_alt_km, e.final_orbit.apogee_alt_km
     );
     if let Some(eol) = &e.eol {
         let _ = writeln!(
@@ -293,7 +293,7 @@ fn comparison_table(s: &mut String, r: &OptimizeReport, b: &Baseline, c: &Compar
     let _ = writeln!(
         s,
         "| Finite-burn delta-V (m/s) | {:.4} | {:.4} | {:+.4} |",
-        b.total_delta_v_ms, e.total_delta_v_ms, c.delta_v_difference_ms
+        b.total_delta_v_m_s, e.total_delta_v_m_s, c.delta_v_difference_m_s
     );
     let _ = writeln!(
         s,
@@ -384,7 +384,7 @@ fn lower_bound(s: &mut String, r: &OptimizeReport) {
         lb.full_model_impulsive_delta_v_m_s,
         lb.bound_delta_v_total_m_s,
         r.lower_bound_fuel_kg,
-        e.total_delta_v_ms,
+        e.total_delta_v_m_s,
         e.total_fuel_kg,
         100.0 * r.excess_over_bound,
         lb.cosine_loss_upper_estimate_m_s,
@@ -522,7 +522,7 @@ pub fn trade_markdown(r: &TradeReport) -> String {
             row.target_alt_km,
             row.status,
             row.fuel_kg,
-            row.delta_v_ms,
+            row.delta_v_m_s,
             row.deorbit_fuel_kg,
             row.margin_kg,
             if row.reserve_met { "met" } else { "NOT met" }
@@ -581,7 +581,7 @@ pub fn calibration_markdown(t: &CalibrationTrade) -> String {
             "| {} | {} | {} | {} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} | {:.3} | {:.5} |",
             r.factor,
             list(&r.checkout_durations_s, 1),
-            list(&r.checkout_delta_v_ms, 3),
+            list(&r.checkout_delta_v_m_s, 3),
             r.status,
             r.fuel_kg,
             r.margin_kg,

@@ -86,8 +86,8 @@ fn maneuvers_table(s: &mut String, r: &PropagateReport) {
                 "| {} | {:.3} | {:.6} | {:.6} | {:.3} / {:.3} |\n",
                 m.ignition_utc,
                 m.duration_s,
-                m.delta_v_ms,
-                m.executed_delta_v_ms,
+                m.delta_v_m_s,
+                m.executed_delta_v_m_s,
                 m.mass_before_kg,
                 m.mass_after_kg
             ));

@@ -50,7 +50,7 @@ fn burn_table(s: &mut String, report: &TargetReport) {
         ("Cut-off (UTC)", b.end_utc.clone()),
         ("Duration (s)", format!("{:.3}", b.duration_s)),
         ("Fuel used (kg)", format!("{:.6}", b.fuel_kg)),
-        ("Delta-V (m/s)", format!("{:.4}", b.delta_v_ms)),
+        ("Delta-V (m/s)", format!("{:.4}", b.delta_v_m_s)),
         (
             "Mean thrust per jet (N)",
             format!("{:.4}", b.mean_thrust_per_jet_n),
@@ -65,7 +65,7 @@ fn burn_table(s: &mut String, report: &TargetReport) {
         ),
         (
             "Impulsive seed delta-V (m/s)",
-            format!("{:.4}", report.impulsive_seed.delta_v_ms),
+            format!("{:.4}", report.impulsive_seed.delta_v_m_s),
         ),
         (
             "Impulsive seed duration (s)",
@@ -115,7 +115,7 @@ fn single_goal_table(s: &mut String, report: &TargetReport) {
         let _ = writeln!(
             s,
             "| {} | {:.3} | {:.4} | {:.4} | {:.4} | {:.6} | {} |",
-            g.goal, g.duration_s, g.delta_v_ms, g.fuel_kg, g.sma_km, g.ecc, g.status
+            g.goal, g.duration_s, g.delta_v_m_s, g.fuel_kg, g.sma_km, g.ecc, g.status
         );
     }
 }
@@ -136,7 +136,7 @@ fn sensitivity_table(s: &mut String, report: &TargetReport) {
         let _ = writeln!(
             s,
             "| {} | {:.3} | {:.4} | {misses} | {} |",
-            row.weight_ratio, row.duration_s, row.delta_v_ms, row.binding_goal
+            row.weight_ratio, row.duration_s, row.delta_v_m_s, row.binding_goal
         );
     }
 }

@@ -119,9 +119,11 @@ pub struct ManeuverReport {
     /// Duration, s (0: impulsive).
     pub duration_s: f64,
     /// The OPM's delta-V magnitude, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Delta-V the propagator integrated (`int |F/m| dt`; the OPM's for an impulse), m/s.
-    pub executed_delta_v_ms: f64,
+    #[serde(rename = "executed_delta_v_ms")]
+    pub executed_delta_v_m_s: f64,
     /// Mass at ignition and after, kg.
     pub mass_before_kg: f64,
     /// Mass after, kg.
@@ -129,18 +131,18 @@ pub struct ManeuverReport {
 }
 
 impl ManeuverReport {
-    /// The report of `m`, flown with `executed_delta_v_ms` from `before_kg` to `after_kg`.
+    /// The report of `m`, flown with `executed_delta_v_m_s` from `before_kg` to `after_kg`.
     pub(crate) fn of(
         m: &OpmManeuver,
-        executed_delta_v_ms: f64,
+        executed_delta_v_m_s: f64,
         before_kg: f64,
         after_kg: f64,
     ) -> Self {
         Self {
             ignition_utc: format_iso_utc(m.epoch_ignition),
             duration_s: m.duration_s,
-            delta_v_ms: m.dv_kms.norm() * 1e3,
-            executed_delta_v_ms,
+            delta_v_m_s: m.dv_kms.norm() * 1e3,
+            executed_delta_v_m_s,
             mass_before_kg: before_kg,
             mass_after_kg: after_kg,
         }
@@ -432,7 +434,7 @@ impl Legs {
         self.samples.extend(leg.samples.iter().skip(skip));
         for ((k, m, before, after), b) in finite.drain(..).zip(&leg.burns) {
             self.reports
-                .push((k, ManeuverReport::of(m, b.delta_v_ms, before, after)));
+                .push((k, ManeuverReport::of(m, b.delta_v_m_s, before, after)));
         }
         pending.clear();
         *state = leg.final_state;
@@ -535,8 +537,8 @@ mod tests {
         let end = s.epoch + Duration::from_seconds(3600.0);
         let mut second = maneuver(10.0, -2.0, 1.0);
         second.epoch_ignition = s.epoch + Duration::from_seconds(200.0);
-        let ms = [maneuver(100.0, -5.0, 3.0), second];
-        let plan = maneuver_plan("t", &s, end, &ms).unwrap();
+        let millis = [maneuver(100.0, -5.0, 3.0), second];
+        let plan = maneuver_plan("t", &s, end, &millis).unwrap();
         assert_eq!((plan[0].1, plan[0].2), (1000.0, 995.0));
         assert_eq!((plan[1].1, plan[1].2), (995.0, 993.0));
         let overlap = [maneuver(100.0, -5.0, 3.0), maneuver(10.0, -2.0, 1.0)];

@@ -134,7 +134,8 @@ pub struct BurnReference {
     pub fuel_kg: Option<f64>,
     /// Finite-burn delta-V, m/s.
     #[serde(default)]
-    pub delta_v_ms: Option<f64>,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: Option<f64>,
     /// Mean thrust per jet, N.
     #[serde(default)]
     pub mean_thrust_per_jet_n: Option<f64>,
@@ -404,7 +405,7 @@ fn validate_burn(ctx: &str, i: usize, b: &BurnSpec) -> Result<()> {
         for (name, v) in [
             ("duration_s", r.duration_s),
             ("fuel_kg", r.fuel_kg),
-            ("delta_v_ms", r.delta_v_ms),
+            ("delta_v_ms", r.delta_v_m_s),
             ("mean_thrust_per_jet_n", r.mean_thrust_per_jet_n),
             ("post_perigee_alt_km", r.post_perigee_alt_km),
             ("post_apogee_alt_km", r.post_apogee_alt_km),

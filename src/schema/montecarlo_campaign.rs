@@ -45,7 +45,8 @@ pub struct CalibrationSettings {
     pub burns: Vec<usize>,
     /// 1-sigma of the measured achieved delta-V, m/s (default 0.005).
     #[serde(default = "default_dv_noise")]
-    pub delta_v_noise_ms: f64,
+    #[serde(rename = "delta_v_noise_ms")]
+    pub delta_v_noise_m_s: f64,
 }
 
 impl Default for CalibrationSettings {
@@ -53,7 +54,7 @@ impl Default for CalibrationSettings {
         Self {
             enabled: true,
             burns: default_calibration_burns(),
-            delta_v_noise_ms: default_dv_noise(),
+            delta_v_noise_m_s: default_dv_noise(),
         }
     }
 }
@@ -189,7 +190,7 @@ impl CampaignMcSettings {
             ),
             (
                 "calibration.delta_v_noise_ms",
-                self.calibration.delta_v_noise_ms,
+                self.calibration.delta_v_noise_m_s,
                 100.0,
                 "[0, 100] m/s",
             ),

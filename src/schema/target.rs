@@ -192,13 +192,16 @@ pub struct CorrectorSettings {
     pub fuel_reserve_kg: f64,
     /// Finite-difference step of the impulsive seed, m/s. Default 0.01.
     #[serde(default = "default_impulsive_fd_step")]
-    pub impulsive_fd_step_ms: f64,
+    #[serde(rename = "impulsive_fd_step_ms")]
+    pub impulsive_fd_step_m_s: f64,
     /// Largest change of the impulsive delta-V in one iteration, m/s. Default 5.
     #[serde(default = "default_impulsive_max_step")]
-    pub impulsive_max_step_ms: f64,
+    #[serde(rename = "impulsive_max_step_ms")]
+    pub impulsive_max_step_m_s: f64,
     /// Converged when the impulsive delta-V moves less than this, m/s. Default 1e-5.
     #[serde(default = "default_impulsive_step_tolerance")]
-    pub impulsive_step_tolerance_ms: f64,
+    #[serde(rename = "impulsive_step_tolerance_ms")]
+    pub impulsive_step_tolerance_m_s: f64,
     /// Largest number of step halvings in the line search. Default 8.
     #[serde(default = "default_halvings")]
     pub line_search_halvings: usize,
@@ -254,9 +257,9 @@ impl Default for CorrectorSettings {
             start_scale_s: default_start_scale(),
             max_start_shift_s: default_max_start_shift(),
             fuel_reserve_kg: 0.0,
-            impulsive_fd_step_ms: default_impulsive_fd_step(),
-            impulsive_max_step_ms: default_impulsive_max_step(),
-            impulsive_step_tolerance_ms: default_impulsive_step_tolerance(),
+            impulsive_fd_step_m_s: default_impulsive_fd_step(),
+            impulsive_max_step_m_s: default_impulsive_max_step(),
+            impulsive_step_tolerance_m_s: default_impulsive_step_tolerance(),
             line_search_halvings: default_halvings(),
         }
     }
@@ -301,17 +304,17 @@ impl CorrectorSettings {
             ("max_start_shift_s", self.max_start_shift_s, SECONDS),
             (
                 "impulsive_fd_step_ms",
-                self.impulsive_fd_step_ms,
+                self.impulsive_fd_step_m_s,
                 METRES_PER_SECOND,
             ),
             (
                 "impulsive_max_step_ms",
-                self.impulsive_max_step_ms,
+                self.impulsive_max_step_m_s,
                 METRES_PER_SECOND,
             ),
             (
                 "impulsive_step_tolerance_ms",
-                self.impulsive_step_tolerance_ms,
+                self.impulsive_step_tolerance_m_s,
                 METRES_PER_SECOND,
             ),
         ] {

@@ -324,7 +324,7 @@ impl<'a> BurnProblem<'a> {
                     end: at,
                     duration_s: 0.0,
                     fuel_used_kg: 0.0,
-                    delta_v_ms: 0.0,
+                    delta_v_m_s: 0.0,
                     mean_thrust_per_jet_n: 0.0,
                     thrust_samples: Vec::new(),
                 }

@@ -134,7 +134,8 @@ pub struct GoalOutcome {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ImpulsiveSeed {
     /// Impulsive delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Rocket-equation duration of the finite burn with the same delta-V, s.
     pub duration_s: f64,
     /// Fuel of that finite burn, kg.
@@ -197,7 +198,7 @@ impl TargetResult {
             "best point: burn of {:.3} s from {} ({:.3} m/s, {:.3} kg), {}",
             self.duration_s,
             crate::time::format_iso_utc(self.start),
-            self.execution.delta_v_ms,
+            self.execution.delta_v_m_s,
             self.execution.fuel_used_kg,
             self.achieved
                 .iter()
@@ -357,7 +358,7 @@ pub fn design_burn_warm(
     }
     let problem = evaluate::BurnProblem::new(propagator, system.clone(), dry_mass_kg, &bounded)?;
     let seed = ImpulsiveSeed {
-        delta_v_ms: 0.0,
+        delta_v_m_s: 0.0,
         duration_s: w.duration_s,
         fuel_kg: 0.0,
         converged: false,

@@ -47,7 +47,8 @@ pub struct BurnReport {
     /// Fuel used, kg.
     pub fuel_kg: f64,
     /// Finite-burn delta-V `int |F/m| dt`, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Time-mean model thrust of one jet, N.
     pub mean_thrust_per_jet_n: f64,
     /// Tank pressure at ignition, kPa.
@@ -106,7 +107,8 @@ pub struct SingleGoalSolution {
     /// Duration, s.
     pub duration_s: f64,
     /// Delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Fuel, kg.
     pub fuel_kg: f64,
     /// Achieved SMA of the goals' kind, km.
@@ -129,7 +131,8 @@ pub struct SensitivityRow {
     /// Duration, s.
     pub duration_s: f64,
     /// Delta-V, m/s.
-    pub delta_v_ms: f64,
+    #[serde(rename = "delta_v_ms")]
+    pub delta_v_m_s: f64,
     /// Fuel, kg.
     pub fuel_kg: f64,
     /// Misses, goals' units.
@@ -353,7 +356,7 @@ fn burn_report(result: &super::TargetResult) -> BurnReport {
         end_utc: format_iso_utc(result.start + Duration::from_seconds(result.duration_s)),
         duration_s: result.duration_s,
         fuel_kg: exec.fuel_used_kg,
-        delta_v_ms: exec.delta_v_ms,
+        delta_v_m_s: exec.delta_v_m_s,
         mean_thrust_per_jet_n: exec.mean_thrust_per_jet_n,
         tank_pressure_start_kpa: result.tank_pressure_start_kpa,
         tank_pressure_end_kpa: result.tank_pressure_end_kpa,
@@ -485,7 +488,7 @@ fn single_goal_solutions(
         out.push(SingleGoalSolution {
             goal: g.goal.to_string(),
             duration_s: sol.x[0],
-            delta_v_ms: dv,
+            delta_v_m_s: dv,
             fuel_kg: fuel,
             sma_km: el.sma_km,
             ecc: el.ecc,
@@ -530,7 +533,7 @@ fn compromise_table(
             weight_ratio: ratio,
             tolerances: scaled.iter().map(|g| g.tolerance).collect(),
             duration_s: sol.x[0],
-            delta_v_ms: dv,
+            delta_v_m_s: dv,
             fuel_kg: fuel,
             misses,
             scaled_misses,

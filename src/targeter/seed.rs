@@ -23,7 +23,7 @@ use crate::{Result, SpacecraftState};
 
 /// Smallest seed delta-V converted into a finite burn, m/s; below it the seed burn
 /// has zero length.
-const MIN_SEED_DELTA_V_MS: f64 = 1e-9;
+const MIN_SEED_DELTA_V_M_S: f64 = 1e-9;
 
 /// Solve the impulsive problem and convert it into a finite-burn duration.
 pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
@@ -31,16 +31,16 @@ pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
     let at_burn = state_at_burn(problem)?;
     let fuel_kg = at_burn.mass_kg - problem.dry_mass_kg;
     let reserve = req.settings.fuel_reserve_kg;
-    let c_ms = problem.system.performance(fuel_kg)?.exhaust_velocity_m_s();
+    let c_m_s = problem.system.performance(fuel_kg)?.exhaust_velocity_m_s();
     let (d_upper_s, _) = problem.duration_upper_s();
     // The largest impulse: all usable fuel at the initial exhaust velocity, but
     // no more than the duration bound allows.
-    let dv_tank = delta_v_for_fuel_m_s(at_burn.mass_kg, (fuel_kg - reserve).max(0.0), c_ms)?;
-    let apply = |dv_ms: f64| -> Result<GoalElements> {
+    let dv_tank = delta_v_for_fuel_m_s(at_burn.mass_kg, (fuel_kg - reserve).max(0.0), c_m_s)?;
+    let apply = |dv_m_s: f64| -> Result<GoalElements> {
         let u = req
             .direction
             .to_eme2000(&at_burn.position_km, &at_burn.velocity_kms)?;
-        let kicked = kick(&at_burn, &u, dv_ms, c_ms)?;
+        let kicked = kick(&at_burn, &u, dv_m_s, c_m_s)?;
         let end = match req.goal_epoch {
             GoalEpoch::BurnEnd => kicked,
             GoalEpoch::At(e) => {
@@ -53,15 +53,15 @@ pub fn impulsive_seed(problem: &BurnProblem<'_>) -> Result<ImpulsiveSeed> {
         GoalElements::measure(problem.propagator, &end, req.elements)
     };
     let s = &req.settings;
-    let guess = gauss_guess_ms(&at_burn, &req.goals[0].goal).clamp(0.0, dv_tank);
+    let guess = gauss_guess_m_s(&at_burn, &req.goals[0].goal).clamp(0.0, dv_tank);
     let control = Control {
         value: guess,
         lower: 0.0,
         upper: dv_tank,
         scale: 1.0,
-        max_step: s.impulsive_max_step_ms,
-        fd_step: s.impulsive_fd_step_ms,
-        tolerance: s.impulsive_step_tolerance_ms,
+        max_step: s.impulsive_max_step_m_s,
+        fd_step: s.impulsive_fd_step_m_s,
+        tolerance: s.impulsive_step_tolerance_m_s,
     };
     let f = |x: &[f64]| Ok(residuals(&req.goals, &apply(x[0])?).0);
     let out = corrector::solve(
@@ -98,52 +98,52 @@ fn state_at_burn(problem: &BurnProblem<'_>) -> Result<SpacecraftState> {
     })
 }
 
-/// `state` after an impulse of `dv_ms` along the unit vector `u`: the velocity
-/// changes by `dV u` and the mass by the rocket equation at exhaust velocity `c_ms`.
+/// `state` after an impulse of `dv_m_s` along the unit vector `u`: the velocity
+/// changes by `dV u` and the mass by the rocket equation at exhaust velocity `c_m_s`.
 fn kick(
     state: &SpacecraftState,
     u: &nalgebra::Vector3<f64>,
-    dv_ms: f64,
-    c_ms: f64,
+    dv_m_s: f64,
+    c_m_s: f64,
 ) -> Result<SpacecraftState> {
     // The corrector's finite differences probe just outside [0, dv_tank]; a
     // small negative impulse is a retrograde kick and costs fuel like its size.
-    let fuel = fuel_for_delta_v_kg(state.mass_kg, dv_ms.abs(), c_ms)?;
+    let fuel = fuel_for_delta_v_kg(state.mass_kg, dv_m_s.abs(), c_m_s)?;
     Ok(SpacecraftState {
-        velocity_kms: state.velocity_kms + u * (dv_ms * 1e-3),
+        velocity_kms: state.velocity_kms + u * (dv_m_s * 1e-3),
         mass_kg: state.mass_kg - fuel,
         ..*state
     })
 }
 
-/// The seed from the solved impulse `delta_v_ms` at mass `mass_kg`: the blow-down
+/// The seed from the solved impulse `delta_v_m_s` at mass `mass_kg`: the blow-down
 /// burn with that delta-V, at most `d_upper_s` long; the longest burn (with
 /// `usable_fuel_kg`) when the tank cannot give it; no burn below
-/// [`MIN_SEED_DELTA_V_MS`].
+/// [`MIN_SEED_DELTA_V_M_S`].
 fn finite_seed(
     problem: &BurnProblem<'_>,
     mass_kg: f64,
-    delta_v_ms: f64,
+    delta_v_m_s: f64,
     converged: bool,
     d_upper_s: f64,
     usable_fuel_kg: f64,
 ) -> ImpulsiveSeed {
-    if delta_v_ms < MIN_SEED_DELTA_V_MS {
+    if delta_v_m_s < MIN_SEED_DELTA_V_M_S {
         return ImpulsiveSeed {
-            delta_v_ms,
+            delta_v_m_s,
             duration_s: 0.0,
             fuel_kg: 0.0,
             converged,
         };
     }
     let (duration_s, fuel) =
-        match burn_for_delta_v(&problem.system, mass_kg, problem.dry_mass_kg, delta_v_ms) {
+        match burn_for_delta_v(&problem.system, mass_kg, problem.dry_mass_kg, delta_v_m_s) {
             Ok(b) => (b.duration_s.min(d_upper_s), b.fuel_used_kg),
             // More delta-V than the blow-down tank gives: start from the longest burn.
             Err(_) => (d_upper_s, usable_fuel_kg),
         };
     ImpulsiveSeed {
-        delta_v_ms,
+        delta_v_m_s,
         duration_s,
         fuel_kg: fuel,
         converged,
@@ -153,7 +153,7 @@ fn finite_seed(
 /// First guess of the size of a tangential impulse, m/s (module docs). Its sign is
 /// dropped: the direction is fixed, and a goal the burn moves away from ends on the
 /// lower bound anyway.
-fn gauss_guess_ms(state: &SpacecraftState, goal: &Goal) -> f64 {
+fn gauss_guess_m_s(state: &SpacecraftState, goal: &Goal) -> f64 {
     let Ok(k) =
         KeplerianElements::from_cartesian(&state.position_km, &state.velocity_kms, MU_EARTH_KM3S2)
     else {

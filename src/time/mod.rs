@@ -260,14 +260,14 @@ fn scale_from_name(name: &str) -> std::result::Result<TimeScale, String> {
 }
 
 /// UTC calendar fields rounded to the nearest millisecond (half away from zero).
-fn utc_fields_ms(e: Epoch) -> (i32, u8, u8, u8, u8, u8, u32) {
+fn utc_fields_millis(e: Epoch) -> (i32, u8, u8, u8, u8, u8, u32) {
     let rounded = e.to_time_scale(TimeScale::UTC).round(Unit::Millisecond * 1);
     rounded.to_gregorian_utc()
 }
 
 /// ISO 8601 in UTC with millisecond precision: `2022-08-08T10:36:09.000`.
 pub fn format_iso_utc(e: Epoch) -> String {
-    let (y, mo, d, h, mi, s, ns) = utc_fields_ms(e);
+    let (y, mo, d, h, mi, s, ns) = utc_fields_millis(e);
     format!(
         "{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{:03}",
         ns / 1_000_000
@@ -286,7 +286,7 @@ pub fn format_iso_utc_us(e: Epoch) -> String {
 
 /// GMAT UTCGregorian with millisecond precision: `08 Aug 2022 10:36:09.000`.
 pub fn format_gmat_utc(e: Epoch) -> String {
-    let (y, mo, d, h, mi, s, ns) = utc_fields_ms(e);
+    let (y, mo, d, h, mi, s, ns) = utc_fields_millis(e);
     format!(
         "{d:02} {} {y:04} {h:02}:{mi:02}:{s:02}.{:03}",
         MONTHS[usize::from(mo) - 1],
@@ -536,9 +536,9 @@ mod tests {
         #[test]
         fn iso_round_trips_at_the_millisecond(
             y in 1972i32..2100, mo in 1u8..=12, d in 1u8..=28,
-            h in 0u8..24, mi in 0u8..60, sec in 0u8..60, ms in 0u32..1000,
+            h in 0u8..24, mi in 0u8..60, sec in 0u8..60, millis in 0u32..1000,
         ) {
-            let text = format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{sec:02}.{ms:03}");
+            let text = format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{sec:02}.{millis:03}");
             let e = parse_epoch(&text).unwrap();
             proptest::prop_assert_eq!(format_iso_utc(e), text);
             proptest::prop_assert_eq!(parse_epoch(&format_gmat_utc(e)).unwrap(), e);
