@@ -2,9 +2,9 @@
 //!
 //! A module may use (`crate::...` or `super::...` paths) the modules on its own floor
 //! and on the floors below it, never one above. Between modules (rows of [`FLOORS`])
-//! the uses must also form no circle, except on the foundation floor, whose few
-//! modules are one unit (`error` formats numbers with `check::readable`, which
-//! returns `ApsisError`). Inside each module folder the files must not use each other
+//! the uses must also form no circle, on every floor (`error` prints the numbers of its
+//! messages itself, so the range checks of `check` use `error` and not the other way
+//! round). Inside each module folder the files must not use each other
 //! in a circle either (`super::x` or `crate::<module>::x` between files of one folder; the
 //! folder's `mod.rs` is one of its files, a sub-folder counts as one). The unit test of
 //! this module reads every file under `src/` and fails naming `file:line` of each use
@@ -32,8 +32,7 @@
 //! `SpacecraftState`) are foundation.
 
 /// Every module of the crate with its floor (see the module docs). A path is placed
-/// by the longest row that is a prefix of it, so `check` is foundation while the
-/// rest of `io` is physics.
+/// by the longest row that is a prefix of it (a row may name a sub-module).
 pub const FLOORS: &[(&str, u8)] = &[
     ("constants", 0),
     ("error", 0),
@@ -326,7 +325,7 @@ mod tests {
                     u.path.join("::")
                 ));
             }
-            if from != to && from_floor > 0 {
+            if from != to {
                 edges
                     .entry(from)
                     .or_default()
@@ -448,7 +447,7 @@ mod tests {
     }
 
     /// Every use goes to the same floor or down, every module has a row, and the
-    /// rows above the foundation use each other in no circle.
+    /// rows use each other in no circle, on any floor.
     #[test]
     fn no_module_uses_a_higher_floor_and_no_circle() {
         let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");

@@ -315,7 +315,7 @@ fn check_table_abscissae(xs: &[f64]) -> Result<()> {
             return Err(ApsisError::invalid(
                 CONTEXT,
                 format!("fuel_used_kg[{i}]"),
-                crate::check::readable_f64(x),
+                crate::error::readable_f64(x),
                 "must be within [-4e6, 4e6] kg (the range of a spacecraft's mass)",
             ));
         }

@@ -1212,7 +1212,7 @@ pub fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> ApsisError {
     ApsisError::parse(
         path,
         line,
-        crate::check::readable(&format!("{key_note}{}{quoted}", e.message())),
+        crate::error::readable(&format!("{key_note}{}{quoted}", e.message())),
     )
 }
 
