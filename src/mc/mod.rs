@@ -22,7 +22,8 @@
 //! parallel with rayon.
 //!
 //! ```
-//! use apsis::mc::{driver, plan::McModel, results::Shard, settings::McSettings};
+//! use apsis::mc::{driver, plan::McModel, results::Shard};
+//! use apsis::schema::montecarlo::McSettings;
 //! use hifitime::Duration;
 //! # fn main() -> apsis::Result<()> {
 //! let model = McModel::new(McSettings { trials: 8, ..McSettings::default() })?;
