@@ -109,50 +109,160 @@ fn impulses_at_36_positions_respect_the_bound() {
     );
 }
 
-/// Diagnostic (prints only): where the spread of C over the target set comes from, with the
-/// elements in J2000 axes (the node then tilts the orbit against the true equator) and in
-/// the bound's pole-aligned axes.
+/// The spread of C over the target set against independent references (issue 24 item 4;
+/// module docs of `optimize::bound`, "Jacobi bound"). Runs in under a second.
+///
+/// - **A second code path, the dynamics.** Write `C = C_K(a, e, i) + f`, with
+///   `C_K = -mu / 2a - w sqrt(mu a (1 - e^2)) cos i` the two-body Jacobi constant of the
+///   point Brouwer mean elements (pole-aligned axes) and `f` what the 70 x 70 field and the
+///   terms Brouwer's first-order theory leaves out add. On the target set the mean elements
+///   are fixed, so its spread of C is the spread of `f` over the phases (anomaly, node
+///   against the Earth). A day of full-model coast from a state on the target orbit runs
+///   over those phases through the integrator and the forward (osculating-to-mean) Brouwer
+///   map, where the grid uses the inverse map and no integration: `f` along it must spread
+///   as much. Achieved: 1.2020e-3 against the grid's 1.2029e-3 km^2/s^2 (8.0e-4 relative;
+///   bound 8e-3). The docs' reading, the point mean semi-major axis swinging (306 m) at
+///   constant C, gives 1.190e-3 at `dC/da = n a (n - w cos i) / 2` (1.1 % low: the point
+///   mean inclination swings too; bound 10 %).
+/// - **A closed form, the pole's tilt.** In J2000 axes a node grid tilts the orbit against
+///   the true equator by the pole's offset `delta` (precession and nutation since 2000, from
+///   the frame's rotation: 2.17e-3 rad), so the true inclination runs over `i +- delta` and
+///   C over `2 w sqrt(mu a (1 - e^2)) sin i delta` (7.19e-3 km^2/s^2) besides `f`: the J2000
+///   spread lies within the pole-aligned spread of that (triangle inequality). Achieved:
+///   8.16e-3, 0.97e-3 from the closed form against the bound 1.20e-3 (the docs' "six times
+///   wider").
+/// - **A closed form, the eccentricity.** With the mean `a`, `i` fixed, C depends on the
+///   mean eccentricity through `-w h` (`h = sqrt(mu a (1 - e^2)) cos i`, the Delaunay
+///   momentum the J2 transformation leaves unchanged) and the secular J2 energy
+///   `-(mu / a) J2 (R / a)^2 (1/2 - 3/4 sin^2 i) (1 - e^2)^(-3/2)` (the orbit average of the
+///   J2 potential): the grid's mean C at `e` lies
+///   `[w sqrt(mu a) cos i / 2 - 3/2 (mu / a) J2 (R / a)^2 (1/2 - 3/4 sin^2 i)] (e^2 - e_0^2)`
+///   above its mean at `e_0 = 1e-4` (the docs' "below 2e-6 km^2/s^2 for e < 1e-3").
+///   Achieved: 1.9e-4 relative at e = 1e-3 and 3e-3 (the J2 term is 1.6 % of it); bound 2e-3.
 #[test]
-#[ignore = "diagnostic print; run with --ignored --nocapture"]
 fn spread_of_the_target_set() {
+    use apsis::constants::{EARTH_ROTATION_RAD_S, MU_EARTH_KM3S2, R_EARTH_KM};
     use apsis::elements::mean::{mean_to_osculating, BrouwerModel, MeanElements};
     let s = setup();
     let field = s.jacobi_field();
     let epoch = s.model.initial.epoch;
-    let (lo, hi, _) =
-        bound::jacobi_over_mean_orbit(&field, epoch, 6941.1363, 1e-4, 25.58_f64.to_radians())
-            .unwrap();
-    println!(
-        "pole-aligned axes, 72 x 36 grid: spread of C {:.3e} km^2/s^2",
-        hi - lo
-    );
-    for ecc in [1e-4, 1e-3, 3e-3] {
-        for (label, vary_node) in [("anomaly", false), ("node", true)] {
-            let mut lo = f64::INFINITY;
-            let mut hi = f64::NEG_INFINITY;
+    let (mu, w) = (MU_EARTH_KM3S2, EARTH_ROTATION_RAD_S);
+    let (a, inc) = (6941.1363, 25.58_f64.to_radians());
+    let c_k = |m: &MeanElements| {
+        -mu / (2.0 * m.sma_km)
+            - w * (mu * m.sma_km * (1.0 - m.ecc * m.ecc)).sqrt() * m.inc_rad.cos()
+    };
+    // The grid of `jacobi_over_mean_orbit` (72 anomalies x 36 nodes), in the pole-aligned
+    // axes or the J2000 ones: (min, max, mean) of C.
+    let att = field.earth.attitude(epoch).unwrap();
+    let grid = |ecc: f64, pole_axes: bool| {
+        let to_eme2000 = if pole_axes {
+            att.eme2000_to_ecef.transpose()
+        } else {
+            nalgebra::Matrix3::identity()
+        };
+        let (mut lo, mut hi, mut sum, mut n) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0);
+        for j in 0..36 {
             for k in 0..72 {
-                let x = std::f64::consts::TAU * k as f64 / 72.0;
-                let (raan, m) = if vary_node { (x, 0.0) } else { (0.0, x) };
-                let mean = MeanElements::new(6941.1363, ecc, 25.58_f64.to_radians(), raan, 0.0, m);
+                let raan = std::f64::consts::TAU * j as f64 / 36.0;
+                let m = std::f64::consts::TAU * k as f64 / 72.0;
+                let mean = MeanElements::new(a, ecc, inc, raan, 0.0, m);
                 let (r, v) = mean_to_osculating(&BrouwerModel::earth(), &mean)
                     .unwrap()
-                    .to_cartesian(apsis::constants::MU_EARTH_KM3S2)
+                    .to_cartesian(mu)
                     .unwrap();
                 let st = SpacecraftState {
                     epoch,
-                    position_km: r,
-                    velocity_kms: v,
+                    position_km: to_eme2000 * r,
+                    velocity_kms: to_eme2000 * v,
                     mass_kg: 1.0,
                 };
                 let (c, _) = field.jacobi(&st).unwrap();
-                lo = lo.min(c);
-                hi = hi.max(c);
+                (lo, hi, sum, n) = (lo.min(c), hi.max(c), sum + c, n + 1.0);
             }
-            println!(
-                "e = {ecc:e}, varying the {label}: spread of C {:.3e} km^2/s^2",
-                hi - lo
-            );
         }
+        (lo, hi, sum / n)
+    };
+    let (lo, hi, mean_c) = grid(1e-4, true);
+    let spread = hi - lo;
+    // The library's grid is this one.
+    let (lib_lo, lib_hi, _) = bound::jacobi_over_mean_orbit(&field, epoch, a, 1e-4, inc).unwrap();
+    assert!(
+        (lib_lo - lo).abs() < 1e-12 && (lib_hi - hi).abs() < 1e-12,
+        "library grid ({lib_lo}, {lib_hi}) against ({lo}, {hi})"
+    );
+
+    // 1. The dynamics: f along a day of full-model coast from the target orbit.
+    let x0 = optimize::screen::target_state(&s.model, s.model.initial.mass_kg).unwrap();
+    let run = s
+        .model
+        .propagator
+        .propagate(&x0, x0.epoch + Duration::from_days(1.0), &[], Some(30.0))
+        .unwrap();
+    let (mut f_lo, mut f_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut a_lo, mut a_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in &run.samples {
+        let m = field.mean_in_pole_axes(x).unwrap();
+        let f = field.jacobi(x).unwrap().0 - c_k(&m);
+        (f_lo, f_hi) = (f_lo.min(f), f_hi.max(f));
+        (a_lo, a_hi) = (a_lo.min(m.sma_km), a_hi.max(m.sma_km));
+    }
+    let n = (mu / a.powi(3)).sqrt();
+    let dc_da = 0.5 * n * a * (n - w * inc.cos());
+    let coast = f_hi - f_lo;
+    let swing = dc_da * (a_hi - a_lo);
+    eprintln!(
+        "pole-aligned grid: spread of C {spread:.4e} km^2/s^2; a day of coast: f spreads {coast:.4e} ({:.1e} relative), the point mean a swings {:.1} m ({swing:.4e} km^2/s^2 at dC/da, {:.1e} relative)",
+        coast / spread - 1.0,
+        1e3 * (a_hi - a_lo),
+        swing / spread - 1.0
+    );
+    assert!(
+        (coast / spread - 1.0).abs() < 8e-3,
+        "coast {coast:e} against grid {spread:e}"
+    );
+    assert!(
+        (swing / spread - 1.0).abs() < 0.1,
+        "swing {swing:e} against grid {spread:e}"
+    );
+
+    // 2. The pole's tilt: J2000 axes against pole-aligned ones.
+    let pole = att.eme2000_to_ecef.transpose() * nalgebra::Vector3::z();
+    let delta = pole.z.clamp(-1.0, 1.0).acos();
+    let (jlo, jhi, _) = grid(1e-4, false);
+    let tilt = 2.0 * w * (mu * a).sqrt() * inc.sin() * delta;
+    eprintln!(
+        "J2000 axes: spread of C {:.4e} km^2/s^2; pole offset {delta:.4e} rad, closed form 2 w h sin i delta {tilt:.4e}, difference {:.3e} against the pole-aligned spread {spread:.3e}",
+        jhi - jlo,
+        (jhi - jlo - tilt).abs()
+    );
+    // The pole has moved by 0.1-0.2 deg since 2000 (precession 20"/yr in declination).
+    assert!((1e-3..4e-3).contains(&delta), "pole offset {delta} rad");
+    assert!(
+        (jhi - jlo - tilt).abs() <= spread,
+        "J2000 spread {} against {tilt} +- {spread}",
+        jhi - jlo
+    );
+
+    // 3. The eccentricity.
+    let j2_energy = mu / a
+        * BrouwerModel::earth().j2
+        * (R_EARTH_KM / a).powi(2)
+        * (0.5 - 0.75 * inc.sin().powi(2));
+    let per_e2 = 0.5 * w * (mu * a).sqrt() * inc.cos() - 1.5 * j2_energy;
+    for ecc in [1e-3, 3e-3] {
+        let (_, _, mean_e) = grid(ecc, true);
+        let closed = per_e2 * (ecc * ecc - 1e-8);
+        let rel = (mean_e - mean_c) / closed - 1.0;
+        eprintln!(
+            "e = {ecc:e}: grid mean C moves by {:.4e} km^2/s^2, closed form {closed:.4e} ({rel:.1e} relative)",
+            mean_e - mean_c
+        );
+        assert!(
+            rel.abs() < 2e-3,
+            "e = {ecc}: {} against {closed}",
+            mean_e - mean_c
+        );
     }
 }
 
