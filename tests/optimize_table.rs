@@ -123,99 +123,116 @@ fn markdown(rows: &[Row]) -> String {
     s
 }
 
+/// What is wrong with one row, against the exit its case's header implies: two cannot
+/// keep the reserve (exit 1 naming it), every other one is a feasible campaign that must
+/// converge (exit 0), pass the independent verification on its target, lie above its Jacobi
+/// bound and within 1 % plus the cosine loss of the two-body two-impulse minimum.
+fn row_failures(r: &Row) -> Vec<String> {
+    let mut failures = Vec::new();
+    let expected_exit = match r.label {
+        "unaffordable target" | "short of fuel" => 1,
+        _ => 0,
+    };
+    let o = match &r.outcome {
+        Ok(o) => o,
+        Err((code, msg)) => {
+            failures.push(format!("{}: error exit {code}: {msg}", r.label));
+            return failures;
+        }
+    };
+    if o.exit_code != expected_exit {
+        failures.push(format!(
+            "{}: exit {} ({}), expected {expected_exit}",
+            r.label, o.exit_code, o.statement
+        ));
+        return failures;
+    }
+    if r.label == "unaffordable target" && !o.statement.contains("reserve") {
+        failures.push(format!(
+            "unaffordable: exit 1 without the reserve: {}",
+            o.statement
+        ));
+    }
+    if expected_exit == 1 {
+        return failures;
+    }
+    let e = &o.evaluation;
+    let lb = &o.lower_bound;
+    let tol = o.target.tolerance_km;
+    let v = o.verification.as_ref();
+    let checks = [
+        (o.status == "converged", format!("status {}", o.status)),
+        // The independent re-flight passed and lands on the target.
+        (
+            v.is_some_and(|v| v.passed && v.final_miss_km <= tol),
+            format!(
+                "verification {:?}",
+                v.map(|v| (&v.failure, v.final_miss_km))
+            ),
+        ),
+        // No plan beats its Jacobi bound.
+        (
+            e.total_delta_v_m_s >= lb.bound_delta_v_total_m_s,
+            format!(
+                "{} m/s below its bound {}",
+                e.total_delta_v_m_s, lb.bound_delta_v_total_m_s
+            ),
+        ),
+        // Nor is it far above the two-body two-impulse minimum: the finite arcs cost at
+        // most the naive cosine loss, J2 and the field about 0.1 % (bundled: +0.10 %;
+        // every converged row of the table +0.09 to +0.11 %, issue 24); 1 % of the
+        // impulsive figure covers the field for any of these raises.
+        (
+            e.total_delta_v_m_s
+                <= 1.01 * lb.impulsive_delta_v_m_s + lb.cosine_loss_upper_estimate_m_s,
+            format!(
+                "{} m/s against two-body {} + cosine loss {}",
+                e.total_delta_v_m_s, lb.impulsive_delta_v_m_s, lb.cosine_loss_upper_estimate_m_s
+            ),
+        ),
+    ];
+    for (ok, why) in checks {
+        if !ok {
+            failures.push(format!("{}: {why}", r.label));
+        }
+    }
+    failures
+}
+
 #[test]
 #[ignore = "eight full-model optimizations (minutes); run with --ignored --nocapture"]
 fn must_show_table() {
     let rows: Vec<Row> = CASES.iter().map(|(l, p)| run(l, p)).collect();
     println!("{}", markdown(&rows));
-    let mut failures = Vec::new();
-    for r in &rows {
-        // Every case's outcome is known from its header: two cannot keep the reserve (exit 1
-        // naming it), every other one is a feasible campaign that must converge (exit 0).
-        let expected_exit = match r.label {
-            "unaffordable target" | "short of fuel" => 1,
-            _ => 0,
-        };
-        let o = match &r.outcome {
-            Ok(o) => o,
-            Err((code, msg)) => {
-                failures.push(format!("{}: error exit {code}: {msg}", r.label));
-                continue;
-            }
-        };
-        if o.exit_code != expected_exit {
-            failures.push(format!(
-                "{}: exit {} ({}), expected {expected_exit}",
-                r.label, o.exit_code, o.statement
-            ));
-            continue;
-        }
-        if expected_exit == 1 {
-            continue;
-        }
-        let e = &o.evaluation;
-        let lb = &o.lower_bound;
-        let tol = o.target.tolerance_km;
-        let v = o.verification.as_ref();
-        let checks = [
-            (o.status == "converged", format!("status {}", o.status)),
-            // The independent re-flight passed and lands on the target.
-            (
-                v.is_some_and(|v| v.passed && v.final_miss_km <= tol),
-                format!(
-                    "verification {:?}",
-                    v.map(|v| (&v.failure, v.final_miss_km))
-                ),
-            ),
-            // No plan beats its Jacobi bound.
-            (
-                e.total_delta_v_m_s >= lb.bound_delta_v_total_m_s,
-                format!(
-                    "{} m/s below its bound {}",
-                    e.total_delta_v_m_s, lb.bound_delta_v_total_m_s
-                ),
-            ),
-            // Nor is it far above the two-body two-impulse minimum: the finite arcs cost at
-            // most the naive cosine loss, J2 and the field about 0.1 % (bundled: +0.10 %);
-            // 1 % of the impulsive figure covers the field for any of these raises.
-            (
-                e.total_delta_v_m_s
-                    <= 1.01 * lb.impulsive_delta_v_m_s + lb.cosine_loss_upper_estimate_m_s,
-                format!(
-                    "{} m/s against two-body {} + cosine loss {}",
-                    e.total_delta_v_m_s,
-                    lb.impulsive_delta_v_m_s,
-                    lb.cosine_loss_upper_estimate_m_s
-                ),
-            ),
-        ];
-        for (ok, why) in checks {
-            if !ok {
-                failures.push(format!("{}: {why}", r.label));
-            }
-        }
-    }
+    let mut failures: Vec<String> = rows.iter().flat_map(row_failures).collect();
     let fuel = |label: &str| {
         rows.iter()
             .find(|r| r.label == label)
             .and_then(|r| r.outcome.as_ref().ok())
             .map(|o| o.evaluation.total_fuel_kg)
     };
-    if let (Some(a), Some(b)) = (fuel("bundled"), fuel("poor seed")) {
-        if (a - b).abs() > 0.01 {
-            failures.push(format!("poor seed {b:.4} kg vs bundled {a:.4} kg"));
-        }
+    // The poor seed lands on the bundled optimum within the optimizer's own fuel
+    // tolerance (a polished plan is kept at up to 0.01 kg more); 5e-4 kg is achieved.
+    match (fuel("bundled"), fuel("poor seed")) {
+        (Some(a), Some(b)) if (a - b).abs() <= 0.01 => {}
+        (a, b) => failures.push(format!("poor seed {b:?} kg vs bundled {a:?} kg")),
     }
-    if let Some(r) = rows.iter().find(|r| r.label == "unaffordable target") {
-        match &r.outcome {
-            Ok(o) if o.exit_code == 1 && o.statement.contains("reserve") => {}
-            Ok(o) => failures.push(format!(
-                "unaffordable: exit {}: {}",
-                o.exit_code, o.statement
-            )),
-            Err((c, m)) => failures.push(format!("unaffordable: exit {c}: {m}")),
-        }
-    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The table's two cheap rows (seconds each, so they run in the suite): the unaffordable
+/// target (refused by the feasibility screen, exit 1 naming the reserve) and the lowering
+/// from a circular orbit (converged, verified, above its bound, within 1 % of two-body).
+#[test]
+fn cheap_rows_of_the_table_meet_their_headers() {
+    let rows: Vec<Row> = CASES
+        .iter()
+        .filter(|(l, _)| matches!(*l, "unaffordable target" | "lowering from circular"))
+        .map(|(l, p)| run(l, p))
+        .collect();
+    assert_eq!(rows.len(), 2);
+    println!("{}", markdown(&rows));
+    let failures: Vec<String> = rows.iter().flat_map(row_failures).collect();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
