@@ -53,6 +53,12 @@ fn val_cannonball_closed_form_on_the_equator() {
     let r_km = R_EARTH_KM + 400.0;
     let v_rel_kms = (MU_EARTH_KM3S2 / r_km).sqrt() - OMEGA_EARTH_RAD_S * r_km;
     let expected = 0.5 * 3.725e-12 * cd * area_m2 / mass_kg * v_rel_kms * v_rel_kms * 1.0e3;
+    eprintln!(
+        "cannonball on the equator: |a_x|, |a_z| {:.1e}, {:.1e} km/s^2; a_y against the closed form {:.2e} relative",
+        a.x.abs(),
+        a.z.abs(),
+        (-a.y) / expected - 1.0
+    );
     assert!(a.x.abs() < 1e-25 && a.z.abs() < 1e-25);
     assert!(a.y < 0.0, "drag opposes the relative velocity");
     assert!(
@@ -72,9 +78,14 @@ fn drag_scales_with_ballistic_coefficient_and_opposes_v_rel() {
     let two = CannonballDrag::new(2.0, 10.0, Box::new(ExponentialAtmosphere)).unwrap();
     let a1 = one.acceleration_kms2(&env, &state).unwrap();
     let a2 = two.acceleration_kms2(&env, &state).unwrap();
-    assert!((a2 - 2.0 * a1).norm() < RELATIVE_TOLERANCE * a2.norm());
     let v_rel = state.velocity_kms - env.earth_omega_eme2000_rad_s.cross(&state.position_km);
     let cos = a1.dot(&v_rel) / (a1.norm() * v_rel.norm());
+    eprintln!(
+        "twice the area: {:.2e} relative; cos(a, v_rel) + 1 = {:.2e}",
+        (a2 - 2.0 * a1).norm() / a2.norm(),
+        cos + 1.0
+    );
+    assert!((a2 - 2.0 * a1).norm() < RELATIVE_TOLERANCE * a2.norm());
     assert!((cos + 1.0).abs() < 1e-14);
     // Zero area or Cd: no drag.
     let none = CannonballDrag::new(0.0, 5.0, Box::new(ExponentialAtmosphere)).unwrap();

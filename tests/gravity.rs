@@ -78,6 +78,12 @@ const SATKIT_NONCENTRAL_KMS2: [f64; 3] = [
 /// Achieved (issue 24): 9.5e-18 (Orekit) and 1.1e-17 km/s^2 (satkit), a few ulp of the
 /// 8e-3 km/s^2 total; the bound is 1e-16 (9x; the 1e-11 of issue 1 was 1e6x).
 const TOOL_TOLERANCE_KMS2: f64 = 1e-16;
+/// The non-central part, per tool. Orekit's is its own evaluation of the harmonics:
+/// 4.5e-21 km/s^2 is achieved, a few ulp of the 1e-5 km/s^2 part (ulp 1.7e-21), so 4e-20
+/// (9x). satkit's is its total less `mu r / r^3` (`acc_noncentral_kms2`), so it carries
+/// the rounding of the 8e-3 km/s^2 total (ulp 1.7e-18): 8.0e-18 is achieved and the
+/// total's bound holds (12x, set by the reference's own subtraction).
+const OREKIT_NONCENTRAL_TOLERANCE_KMS2: f64 = 4e-20;
 
 fn matrix(rows: &[[f64; 3]; 3]) -> Matrix3<f64> {
     Matrix3::from_row_slice(&rows.concat())
@@ -137,8 +143,13 @@ fn val_egm96_70x70_against_orekit_and_satkit() {
         );
         println!("  total {a_total:?}\n  non-central {a_noncentral:?}");
         assert!(d_total < TOOL_TOLERANCE_KMS2, "{tool} total: {d_total:e}");
+        let noncentral_tolerance = if tool == "Orekit" {
+            OREKIT_NONCENTRAL_TOLERANCE_KMS2
+        } else {
+            TOOL_TOLERANCE_KMS2
+        };
         assert!(
-            d_noncentral < TOOL_TOLERANCE_KMS2,
+            d_noncentral < noncentral_tolerance,
             "{tool} non-central: {d_noncentral:e}"
         );
     }
@@ -181,8 +192,11 @@ fn spherical_km(lat_deg: f64, lon_deg: f64, r_km: f64) -> Vector3<f64> {
 }
 
 /// Closed-form comparisons are limited by rounding only: a few ulps of |a| <= 1e-2 km/s^2
-/// (ulp 1.7e-18) for the total, and of the 1e-5 J2 part for the non-central.
-const CLOSED_FORM_TOLERANCE_KMS2: f64 = 1e-16;
+/// (ulp 1.7e-18) for the point mass and the total, and of the 1e-5 J2 part (ulp 1.7e-21)
+/// for the non-central. Achieved (issue 24): 1.7e-18 (point mass), 2.6e-18 (J2 total) and
+/// 8.5e-21 km/s^2 (J2 alone); bounds 2e-17, 2e-17 and 8e-20 (12x, 8x and 9x; the common
+/// 1e-16 before was 58x, 38x and 1.2e4x).
+const CLOSED_FORM_TOLERANCE_KMS2: [f64; 3] = [2e-17, 2e-17, 8e-20];
 
 #[test]
 fn law_point_mass_and_j2_closed_form() {
@@ -214,8 +228,11 @@ fn law_point_mass_and_j2_closed_form() {
         worst[0], worst[1], worst[2]
     );
     assert!(
-        worst.iter().all(|&d| d < CLOSED_FORM_TOLERANCE_KMS2),
-        "{worst:?}"
+        worst
+            .iter()
+            .zip(CLOSED_FORM_TOLERANCE_KMS2)
+            .all(|(&d, tol)| d < tol),
+        "{worst:?} against {CLOSED_FORM_TOLERANCE_KMS2:?}"
     );
 }
 
@@ -376,7 +393,11 @@ fn law_rotation_round_trip_and_frame_handling() {
         .acceleration_ecef_kms2(&(m * state.position_km))
         .unwrap();
     // The reference matrix is orthogonal to ~1e-15 only, so M M^T = I to 1e-15: 1e-17 km/s^2.
-    assert!((m * a_eme - a_ecef).amax() < 1e-16);
+    let d = (m * a_eme - a_ecef).amax();
+    eprintln!(
+        "EME2000 force rotated to Earth-fixed against the Earth-fixed gradient: {d:.2e} km/s^2"
+    );
+    assert!(d < 1e-16, "{d:e}");
 }
 
 #[test]

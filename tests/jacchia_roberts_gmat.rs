@@ -194,6 +194,7 @@ fn val_jr_density_full_chain() {
     let grid = load_grid();
     let mut errors = Vec::with_capacity(grid.len());
     let mut max_height_error_km = 0.0f64;
+    let mut max_fit_residual_km = 0.0f64;
     let mut switch_points = 0usize;
     for epoch_utc in ["2022-08-07T04:36:09.000Z", "2023-03-15T12:00:00.000Z"] {
         let points: Vec<&GridPoint> = grid.iter().filter(|p| p.epoch_utc == epoch_utc).collect();
@@ -213,11 +214,8 @@ fn val_jr_density_full_chain() {
             })
             .collect();
         let eme2000_to_ecef = fit_rotation(&pairs);
-        // The fit must be exact to GMAT's printed precision (a rigid rotation explains
-        // all 540 points): residual below 1 mm.
-        const ROTATION_FIT_RESIDUAL_KM: f64 = 1.0e-6;
         for (a, b) in &pairs {
-            assert!((eme2000_to_ecef * a - b).norm() < ROTATION_FIT_RESIDUAL_KM);
+            max_fit_residual_km = max_fit_residual_km.max((eme2000_to_ecef * a - b).norm());
         }
 
         let (epoch, sun) = epoch_and_sun(epoch_utc);
@@ -263,7 +261,8 @@ fn val_jr_density_full_chain() {
     let (max, rms) = summarise(&errors);
     println!(
         "JR full chain: max relative error {max:.3e}, RMS {rms:.3e} over {} points \
-         ({switch_points} on a branch switch); max |h - h_GMAT| = {max_height_error_km:.3e} km",
+         ({switch_points} on a branch switch); max |h - h_GMAT| = {max_height_error_km:.3e} km; \
+         rotation fit residual {max_fit_residual_km:.3e} km",
         errors.len()
     );
     // The 200 km and 500 km grid rows: 2 epochs x 3 flux sets x 6 LST x 3 latitudes each.
@@ -274,9 +273,21 @@ fn val_jr_density_full_chain() {
     const LOOSE_GMAT_GEODETICS_TOLERANCE: f64 = 1.0e-6;
     assert!(max < LOOSE_GMAT_GEODETICS_TOLERANCE, "max {max:e}");
     // apsis's converged geodetic height reproduces GMAT's converged
-    // (`CartesianToSphericalEllipsoid`) column to far below 1 mm.
-    const HEIGHT_TOLERANCE_KM: f64 = 1.0e-9;
-    assert!(max_height_error_km < HEIGHT_TOLERANCE_KM);
+    // (`CartesianToSphericalEllipsoid`) column: 4.5e-12 km is achieved, a few ulp of the
+    // 7000 km radius (ulp 9e-13 km); 4e-11 km (9x; the 1e-9 km before issue 24 was 220x).
+    const HEIGHT_TOLERANCE_KM: f64 = 4.0e-11;
+    assert!(
+        max_height_error_km < HEIGHT_TOLERANCE_KM,
+        "{max_height_error_km:e} km"
+    );
+    // The fit must be exact to GMAT's printed precision (a rigid rotation explains all
+    // 540 points of each epoch): 5.5e-12 km is achieved, a few ulp of the radius; 5e-11 km
+    // (9x; the 1e-6 km before issue 24 was 1.8e5x).
+    const ROTATION_FIT_RESIDUAL_KM: f64 = 5.0e-11;
+    assert!(
+        max_fit_residual_km < ROTATION_FIT_RESIDUAL_KM,
+        "{max_fit_residual_km:e} km"
+    );
 }
 
 /// A mid-latitude point at the 2022 epoch for the physical-law checks below.
