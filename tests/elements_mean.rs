@@ -98,6 +98,10 @@ fn val_mean_sma_is_steady_under_j2() {
     let a = mean_min;
     let i = 25.58f64.to_radians();
     let expected = 6.0 * a * 0.5 * J2_EARTH_GMAT * (R_EARTH_KM / a).powi(2) * i.sin().powi(2);
+    println!(
+        "osculating swing {osc_swing:.4} km against the closed form {expected:.4} km ({:+.1} m)",
+        1e3 * (osc_swing - expected)
+    );
     const OSC_SWING_TOL_KM: f64 = 0.1;
     assert!(
         (osc_swing - expected).abs() < OSC_SWING_TOL_KM,
@@ -156,11 +160,15 @@ fn val_brouwer_mean_sma_matches_numerical_average() {
     assert!((avg.inc_rad - 0.5 * (mean0.inc_rad + mean1.inc_rad)).abs() < 1e-5);
 }
 
-/// The inversion converges to 1e-14 in the equinoctial variables; the round
-/// trip then holds to ~1e-10 km in SMA and ~1e-12 rad in angles, limited by the
-/// conversion through the true anomaly.
-const ROUND_TRIP_SMA_TOL_KM: f64 = 1e-8;
-const ROUND_TRIP_TOL: f64 = 1e-10;
+/// The inversion stops at 1e-14 in the equinoctial variables, so the round trip may
+/// lie up to about that from its start: the bounds are twice the stop, `2e-14 a` in SMA
+/// and 2e-14 in e and the angles (issue 24; they were 1e-8 km and 1e-10). Achieved on the
+/// six orbits: at most 3.6e-12 km (1 ulp at 24365 km) and 6e-12 rad in argp at e = 1e-7
+/// (not checked: argp is undefined there), everything else within 2.2e-16 (Newton's
+/// quadratic convergence takes it past its stop): the bounds are set by the stop, which
+/// is what the inversion promises, not by that luck.
+const ROUND_TRIP_SMA_REL_TOL: f64 = 2e-14;
+const ROUND_TRIP_TOL: f64 = 2e-14;
 
 #[test]
 fn val_mean_osculating_round_trip() {
@@ -188,7 +196,7 @@ fn val_mean_osculating_round_trip() {
         let back = osculating_to_mean(&model, &osc).unwrap();
         let lon = |x: &MeanElements| x.raan_rad + x.argp_rad + x.mean_anomaly_rad;
         assert!(
-            (back.sma_km - a).abs() < ROUND_TRIP_SMA_TOL_KM,
+            (back.sma_km - a).abs() < ROUND_TRIP_SMA_REL_TOL * a,
             "{a} {e} {i}: sma {}",
             back.sma_km
         );
@@ -203,12 +211,19 @@ fn val_mean_osculating_round_trip() {
             assert!(wrap_pi(back.raan_rad - mean.raan_rad).abs() < ROUND_TRIP_TOL);
         }
         if e > 1e-3 {
-            assert!(wrap_pi(back.argp_rad - mean.argp_rad).abs() < 1e-8);
+            // The argument of perigee is (e sin w, e cos w) over e: the stop over e.
+            assert!(wrap_pi(back.argp_rad - mean.argp_rad).abs() < ROUND_TRIP_TOL / e);
         }
         println!(
-            "a {a} e {e} i {i}: osc - mean SMA {:+.3} km, {} iterations",
+            "a {a} e {e} i {i}: osc - mean SMA {:+.3} km, {} iterations; round trip: SMA {:.1e} km, e {:.1e}, i {:.1e}, lon {:.1e}, node {:.1e}, argp {:.1e} rad",
             osc.sma_km - a,
-            back.iterations
+            back.iterations,
+            (back.sma_km - a).abs(),
+            (back.ecc - e).abs(),
+            (back.inc_rad - mean.inc_rad).abs(),
+            wrap_pi(lon(&back) - lon(&mean)).abs(),
+            wrap_pi(back.raan_rad - mean.raan_rad).abs(),
+            wrap_pi(back.argp_rad - mean.argp_rad).abs()
         );
     }
 }
@@ -267,10 +282,15 @@ fn bad_inputs_are_errors() {
 /// improving; ours stops at 1e-14 in the elements. Measured agreement: 1e-8 km in
 /// SMA, 1e-11 in ECC, 2e-10 deg in INC and RAAN, 5e-8 deg in AOP and MA
 /// separately (their split is conditioned by 1/e, e = 0.0016). The tolerances
-/// keep a factor of about 10.
+/// keep a factor of about 10 over the worst of the four cases (issue 24): SMA 1.09e-8 km,
+/// ECC 7.9e-12, INC 8.2e-11 deg, RAAN and AOP + MA 2.2e-10 deg, AOP and MA 5.3e-8 deg.
 const GMAT_BROUWER_SMA_TOL_KM: f64 = 1e-7;
-const GMAT_BROUWER_ECC_TOL: f64 = 1e-10;
+const GMAT_BROUWER_ECC_TOL: f64 = 8e-11;
+const GMAT_BROUWER_INC_TOL_DEG: f64 = 8e-10;
 const GMAT_BROUWER_ANGLE_TOL_DEG: f64 = 2e-9;
+/// AOP and MA each (their split conditioned by 1/e); the bound was `2 tol / e`, 2.5e-6
+/// deg at e = 0.0016 (47x).
+const GMAT_BROUWER_SPLIT_TOL_DEG: f64 = 5e-7;
 
 // GMAT's report prints 17 significant digits; they are kept as printed.
 #[allow(clippy::excessive_precision)]
@@ -348,26 +368,25 @@ fn val_gmat_brouwer_mean_short() {
             wrap_pi(ours_rad - gmat_deg.to_radians()).abs().to_degrees()
         };
         println!(
-            "GMAT vs apsis Brouwer short: dSMA {:.2e} km, dECC {:.2e}, dINC {:.2e}, dRAAN {:.2e}, dAOP {:.2e}, dMA {:.2e} deg",
+            "GMAT vs apsis Brouwer short: dSMA {:.2e} km, dECC {:.2e}, dINC {:.2e}, dRAAN {:.2e}, dAOP {:.2e}, dMA {:.2e}, d(AOP + MA) {:.2e} deg",
             m.sma_km - gmat[0],
             m.ecc - gmat[1],
             ang(m.inc_rad, gmat[2]),
             ang(m.raan_rad, gmat[3]),
             ang(m.argp_rad, gmat[4]),
-            ang(m.mean_anomaly_rad, gmat[5])
+            ang(m.mean_anomaly_rad, gmat[5]),
+            ang(m.argp_rad + m.mean_anomaly_rad, gmat[4] + gmat[5])
         );
         assert!((m.sma_km - gmat[0]).abs() < GMAT_BROUWER_SMA_TOL_KM);
         assert!((m.ecc - gmat[1]).abs() < GMAT_BROUWER_ECC_TOL);
-        assert!(ang(m.inc_rad, gmat[2]) < GMAT_BROUWER_ANGLE_TOL_DEG);
+        assert!(ang(m.inc_rad, gmat[2]) < GMAT_BROUWER_INC_TOL_DEG);
         assert!(ang(m.raan_rad, gmat[3]) < GMAT_BROUWER_ANGLE_TOL_DEG);
-        // With e ~ 1e-3 the split of argp and M is conditioned by 1/e: compare
-        // each to 2 tol / e, and their sum to 2 tol.
-        let tol_split = 2.0 * GMAT_BROUWER_ANGLE_TOL_DEG / m.ecc;
-        assert!(ang(m.argp_rad, gmat[4]) < tol_split);
-        assert!(ang(m.mean_anomaly_rad, gmat[5]) < tol_split);
+        // With e ~ 1e-3 the split of argp and M is conditioned by 1/e: each to its own
+        // bound, their sum to the angle bound.
+        assert!(ang(m.argp_rad, gmat[4]) < GMAT_BROUWER_SPLIT_TOL_DEG);
+        assert!(ang(m.mean_anomaly_rad, gmat[5]) < GMAT_BROUWER_SPLIT_TOL_DEG);
         assert!(
-            ang(m.argp_rad + m.mean_anomaly_rad, gmat[4] + gmat[5])
-                < 2.0 * GMAT_BROUWER_ANGLE_TOL_DEG
+            ang(m.argp_rad + m.mean_anomaly_rad, gmat[4] + gmat[5]) < GMAT_BROUWER_ANGLE_TOL_DEG
         );
     }
 }
@@ -477,8 +496,19 @@ fn retrograde_mean_elements_mirror_the_prograde_ones() {
         let rm = Vector3::new(-r.x, r.y, r.z);
         let vm = Vector3::new(-v.x, v.y, v.z);
         let mm = mean_elements(&rm, &vm).unwrap();
+        let back = mean_to_osculating(&BrouwerModel::earth(), &m).unwrap();
+        let (rb, vb) = back.to_cartesian(MU_EARTH_KM3S2).unwrap();
+        println!(
+            "{inc_deg} deg mirrored: a {:.1e} km, e {:.1e}, i {:.1e}, M {:.1e} rad; round trip {:.1e} km, {:.1e} km/s",
+            (m.sma_km - mm.sma_km).abs(),
+            (m.ecc - mm.ecc).abs(),
+            (m.inc_rad + mm.inc_rad - std::f64::consts::PI).abs(),
+            wrap_pi(m.mean_anomaly_rad - mm.mean_anomaly_rad).abs(),
+            (rb - r).norm(),
+            (vb - v).norm()
+        );
         assert!(
-            (m.sma_km - mm.sma_km).abs() < ROUND_TRIP_SMA_TOL_KM,
+            (m.sma_km - mm.sma_km).abs() < ROUND_TRIP_SMA_REL_TOL * m.sma_km,
             "{inc_deg}: a {} vs {}",
             m.sma_km,
             mm.sma_km
@@ -490,19 +520,20 @@ fn retrograde_mean_elements_mirror_the_prograde_ones() {
             m.inc_rad,
             mm.inc_rad
         );
+        // The anomaly is measured from the perigee, so its stop is the stop over e.
         assert!(
-            wrap_pi(m.mean_anomaly_rad - mm.mean_anomaly_rad).abs() < 1e-8,
+            wrap_pi(m.mean_anomaly_rad - mm.mean_anomaly_rad).abs() < ROUND_TRIP_TOL / m.ecc,
             "{inc_deg}: M"
         );
-        let back = mean_to_osculating(&BrouwerModel::earth(), &m).unwrap();
-        let (rb, vb) = back.to_cartesian(MU_EARTH_KM3S2).unwrap();
+        // The round trip to the state: the stop times |r| and |v| (achieved 4.3e-12 km
+        // and 3.2e-15 km/s; the 1e-6 km and 1e-9 km/s before issue 24 were 2e5x).
         assert!(
-            (rb - r).norm() < 1e-6,
+            (rb - r).norm() < ROUND_TRIP_TOL * r.norm(),
             "{inc_deg}: round trip {} km",
             (rb - r).norm()
         );
         assert!(
-            (vb - v).norm() < 1e-9,
+            (vb - v).norm() < ROUND_TRIP_TOL * v.norm(),
             "{inc_deg}: round trip {} km/s",
             (vb - v).norm()
         );

@@ -51,9 +51,11 @@ fn propagate_with(opts: IntegratorOptions<6>) -> (State, u64) {
 
 /// GMAT's resolution on this case is about 2e-6 km (reference README: integrator
 /// and step changes move its final state that much); 0.42 mm is achieved: twice GMAT's
-/// resolution, 4 mm (9.5x; the brief's 0.01 m was 24x, issue 24).
+/// resolution, 4 mm (9.5x; the brief's 0.01 m was 24x, issue 24). In velocity GMAT's
+/// resolution is n times that, 2e-9 km/s; 4.6e-10 km/s is achieved: 4e-9 km/s (8.7x; the
+/// 1e-8 km/s before was 22x).
 const GMAT_POS_TOL_KM: f64 = 4e-6;
-const GMAT_VEL_TOL_KMS: f64 = 1e-8;
+const GMAT_VEL_TOL_KMS: f64 = 4e-9;
 /// The closed form is exact to rounding; rtol 1e-12 over 19 revolutions must
 /// stay within a millimetre.
 const KEPLER_POS_TOL_KM: f64 = 1e-6;
@@ -72,9 +74,10 @@ fn val_two_body_vs_gmat_and_kepler() {
     let dr_kep = (r - r_kep).norm();
     let dv_kep = (v - v_kep).norm();
     println!(
-        "rtol 1e-12: {evals} RHS evaluations; |dr| GMAT {:.3e} m, Kepler {:.3e} m; |dv| Kepler {:.3e} m/s",
+        "rtol 1e-12: {evals} RHS evaluations; |dr| GMAT {:.3e} m, Kepler {:.3e} m; |dv| GMAT {:.3e} m/s, Kepler {:.3e} m/s",
         dr_gmat * 1e3,
         dr_kep * 1e3,
+        dv_gmat * 1e3,
         dv_kep * 1e3
     );
     assert!(

@@ -85,10 +85,11 @@ fn val_gmat_finite_burn_full_model() {
     // 3.2e-8 kg is achieved: 3e-7 kg (the issue's 1e-6 was 31x). The pressure follows the
     // fuel through the tank law (3.3 kPa/kg): 1e-7 kPa, bound 1e-6 kPa (the issue's 0.01 kPa
     // was 1e5x). Positions: 4 mm at the burn end and 2 mm at the end of the 1.25 days are
-    // achieved (the issue's 10 m was 2500x): 0.04 m (issue 24).
+    // achieved (the issue's 10 m was 2500x): 0.04 m and 0.02 m (issue 24).
     const FUEL_TOL_KG: f64 = 3e-7;
     const PRESSURE_TOL_KPA: f64 = 1e-6;
     const POSITION_TOL_M: f64 = 0.04;
+    const FINAL_POSITION_TOL_M: f64 = 0.02;
     // gmat_appendix_a_finite_burn.csv, rows burn_end and final.
     const GMAT_BURN_END_KM: [f64; 3] = [5019.229522546, 4299.074785365, -2038.591333510];
     const GMAT_FINAL_KM: [f64; 3] = [6746.313470746, 1148.125253075, -996.013775564];
@@ -122,7 +123,7 @@ fn val_gmat_finite_burn_full_model() {
     assert!((pressure_end_kpa - GMAT_PRESSURE_END_KPA).abs() < PRESSURE_TOL_KPA);
     assert!(d_end < POSITION_TOL_M, "burn end {d_end} m from GMAT");
     assert!(
-        d_final < POSITION_TOL_M,
+        d_final < FINAL_POSITION_TOL_M,
         "final state {d_final} m from GMAT"
     );
 }
@@ -240,7 +241,9 @@ fn paper_burn_converges_from_the_impulsive_seed() {
     let dm = (replay.final_state.mass_kg - rep.final_mass_kg).abs();
     eprintln!("replay: {d:.4} m, {dm:.2e} kg from the designed burn");
     assert!(d < REPLAY_TOL_M, "replay {d} m away");
-    assert!(dm < 1e-3, "replay mass differs by {dm} kg");
+    // The mass follows the tabulated flow exactly: 3.4e-11 kg is achieved, 3e-10 kg
+    // (9x; the 1e-3 kg before issue 24 was 3e7x).
+    assert!(dm < 3e-10, "replay mass differs by {dm} kg");
 }
 
 /// A request with goals at burn end (cheap: no long coast after the burn).
