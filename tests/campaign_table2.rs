@@ -28,12 +28,18 @@ const TABLE2: [(f64, f64, f64, f64, f64, f64); 5] = [
 /// Table 2's total fuel, kg (sum of the column).
 const TABLE2_TOTAL_FUEL_KG: f64 = 50.86;
 
-/// The issue's tolerances: per-burn delta-V and fuel 3 %, total fuel 2 %, mean
-/// thrust per jet 3 %, controlled post-burn altitudes 0.5 km of the goals.
+/// The issue's tolerances: per-burn delta-V and fuel 3 %, total fuel 2 %, controlled
+/// post-burn altitudes 0.5 km of the goals. Achieved (issue 24): 2.2 % (burn 1 delta-V)
+/// and 2.6 % (burn 3 fuel), 0.98 % total, 0.30 km (burn 3 apogee): within 2x, and not
+/// tighter, because the reference disagrees with itself by as much: Table 2's burn 1
+/// delta-V and thrust differ by 2.3 % (below), and its rows give 526.0 x 526.0 km after
+/// burn 3, where one burn at an apsis leaves the far side where it was.
 const PER_BURN_REL: f64 = 0.03;
 const TOTAL_FUEL_REL: f64 = 0.02;
-const THRUST_REL: f64 = 0.03;
 const GOAL_KM: f64 = 0.5;
+/// The mean thrust per jet: the table gives it to 0.1 N, half a unit of which is 0.22 %
+/// of the smallest (22.6 N); 0.09 % is achieved (burn 5). 0.3 % (the issue's 3 % was 33x).
+const THRUST_REL: f64 = 0.003;
 /// The fixed 10 s and 20 s burns' altitudes are outputs; the table rounds them to
 /// 0.1 km and its own burn-1 delta-V and thrust disagree by 2.3 % (0.580 m/s x
 /// 4355 kg / 10 s = 252.6 N applied, against 0.928 x 10 x 26.6 = 246.8 N), which is
@@ -270,6 +276,9 @@ fn daily_checkout_variant() {
         "total {}",
         r.total_fuel_kg
     );
+    // The controlled altitude is the targeter's goal, within the campaign's stated
+    // tolerance (0.01 km; 0.009 km is achieved, burn 3), not the paper's 0.5 km.
+    let tolerance_km = problem.campaign.as_ref().unwrap().altitude_tolerance_km;
     for b in &r.burns[2..] {
         let goal = b.goal_alt_km.unwrap();
         let got = if b.controlled == "perigee" {
@@ -278,7 +287,7 @@ fn daily_checkout_variant() {
             b.post_apogee_alt_km
         };
         assert!(
-            (got - goal).abs() < GOAL_KM,
+            (got - goal).abs() <= tolerance_km,
             "burn {} {got} vs {goal}",
             b.index
         );

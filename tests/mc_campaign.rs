@@ -82,13 +82,15 @@ fn campaign_trials_identical_with_one_and_two_threads() {
 /// inverts its burn model for the factor; what remains is the propagator's delta-V
 /// (DOP853 on the full dynamics) against the burn-summary integrator (RK4 at 1 s),
 /// 1e-6 relative at k = 1 (the nominal trial's estimate is 1 + 1e-7), and the prior
-/// (2.5 %) against a 1e-6 m/s measurement, 1e-12. 1e-5 is ten times the first.
-const CALIBRATION_TOL: f64 = 1e-5;
+/// (2.5 %) against a 1e-6 m/s measurement, 1e-12. Achieved 4.0e-7 and 4.7e-7 (trials 0
+/// and 1): 5e-6, five times the first and 11x the achieved (issue 24; 1e-5 was 21x).
+const CALIBRATION_TOL: f64 = 5e-6;
 /// Tolerance on burn 1's delta-V ratio against k: the rocket equation at constant
 /// exhaust velocity gives `k (1 + (k - 1) dm / (2 m0))`, 4e-6 for `k - 1 = 3 %`,
 /// `dm = 1.14 kg`, `m0 = 4356 kg`; the thrust curve is flat (26.60 to 26.59 N) over
-/// the first 2.27 kg. 1e-4 is twenty times that.
-const RATIO_TOL: f64 = 1e-4;
+/// the first 2.27 kg. Achieved 1.5e-6 (k - 1 = 3.3 %) and 3.7e-7 (k - 1 = -0.8 %):
+/// 1.5e-5, four times the closed form's term and 10x the achieved (issue 24; 1e-4 was 65x).
+const RATIO_TOL: f64 = 1.5e-5;
 
 /// With only the thrust-factor error on and an exact delta-V measurement, the
 /// calibration recovers the true factor, and the checkout burn's delta-V is the
@@ -118,6 +120,12 @@ fn calibration_recovers_the_true_thrust_factor() {
         );
         // Burn 1 is a fixed 10 s burn from the same mass.
         let ratio = r.burns[0].executed_dv_m_s / nom.burns[0].executed_dv_m_s;
+        eprintln!(
+            "trial {t}: k {:.6}, k_hat / k - 1 = {:.2e}, dv ratio / k - 1 = {:.2e}",
+            r.thrust_scale,
+            r.thrust_estimate / r.thrust_scale - 1.0,
+            ratio / r.thrust_scale - 1.0
+        );
         assert!(
             (ratio / r.thrust_scale - 1.0).abs() < RATIO_TOL,
             "dv ratio {ratio} against k {}",
@@ -233,8 +241,9 @@ fn plan_file() -> PathBuf {
 /// nominal flight first fires the plan's durations to read the goals, then re-designs
 /// every non-calibration burn to them from its impulsive seed: the corrector stops when a
 /// step is below its 1e-3 s tolerance, so the design lands within about that of the
-/// plan (achieved: 2e-4 s). 1e-2 s is ten times the tolerance.
-const PLAN_DURATION_TOL_S: f64 = 1e-2;
+/// plan (achieved: 1.2e-4 s, burn 3). The bound is the corrector's tolerance, 1e-3 s (8.5x;
+/// the 1e-2 s before issue 24 was 85x).
+const PLAN_DURATION_TOL_S: f64 = 1e-3;
 
 /// The error-free trial of an optimizer plan flies the plan: each burn centred on the
 /// plan's epoch, the calibration burns for their planned durations, the others
@@ -254,6 +263,11 @@ fn nominal_trial_of_an_optimizer_plan_flies_the_plan() {
     let study = CampaignStudy::with_plan(&p, s, fp).unwrap();
     let nominal = study.nominal().unwrap();
     for (k, b) in nominal.burns.iter().enumerate() {
+        eprintln!(
+            "burn {}: flown - planned {:.2e} s",
+            k + 1,
+            b.duration_s - plan.durations_s[k]
+        );
         assert!(
             (b.duration_s - plan.durations_s[k]).abs() < PLAN_DURATION_TOL_S,
             "burn {}: {} s flown against {} s planned",
@@ -310,9 +324,12 @@ fn common_random_numbers_across_plans() {
 /// Tolerances of the warm-started 30 s trials against cold-started designs on the
 /// `[integrator]` default 15 s coasts: achieved over trials 0-2, 7e-5 kg on the margin
 /// and 6e-5 km on the final mean perigee and apogee (the designs' 1e-3 s step
-/// tolerance; the 30 s coasts' metres are below it). Ten times those.
+/// tolerance; the 30 s coasts' metres are below it). Ten times those. (Issue 24, trials
+/// 0-1 as the test runs them: 9.9e-5 kg, 8.2e-5 km on the perigee and 1.1e-5 km on the
+/// apogee: 7x, 7x and, the apogee on its own bound, 1e-4 km, 9x.)
 const WARM_MARGIN_TOL_KG: f64 = 7e-4;
 const WARM_ORBIT_TOL_KM: f64 = 6e-4;
+const WARM_APOGEE_TOL_KM: f64 = 1e-4;
 
 /// The speed settings change no result beyond the stated tolerances: trials with every
 /// design warm-started from the nominal and 30 s coasts (the bundled problem) against
@@ -333,12 +350,17 @@ fn warm_trials_at_30_s_agree_with_the_default() {
         let a = fast.trial(t).unwrap();
         let b = reference.trial_cold(t).unwrap();
         eprintln!(
-            "trial {t}: margin {:.6} / {:.6} kg, perigee {:.6} / {:.6} km",
-            a.margin_kg, b.margin_kg, a.final_perigee_alt_km, b.final_perigee_alt_km
+            "trial {t}: margin {:.6} / {:.6} kg, perigee {:.6} / {:.6} km, apogee {:.6} / {:.6} km",
+            a.margin_kg,
+            b.margin_kg,
+            a.final_perigee_alt_km,
+            b.final_perigee_alt_km,
+            a.final_apogee_alt_km,
+            b.final_apogee_alt_km
         );
         assert!((a.margin_kg - b.margin_kg).abs() < WARM_MARGIN_TOL_KG);
         assert!((a.final_perigee_alt_km - b.final_perigee_alt_km).abs() < WARM_ORBIT_TOL_KM);
-        assert!((a.final_apogee_alt_km - b.final_apogee_alt_km).abs() < WARM_ORBIT_TOL_KM);
+        assert!((a.final_apogee_alt_km - b.final_apogee_alt_km).abs() < WARM_APOGEE_TOL_KM);
         assert_eq!(a.reserve_met, b.reserve_met);
     }
 }

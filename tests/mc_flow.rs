@@ -352,9 +352,11 @@ fn magnitude_error_alone_follows_the_linear_sma_law() {
 /// Gauss-Newton steps, s. The burn moves the mean SMA by 0.103 km per second, so
 /// 0.01 s is 1 m of SMA: a tenth of the 10 m precision the paper's sample size is
 /// built on (section 3.2), i.e. the cheap retarget is invisible in the statistics.
-/// (Observed: up to 4 ms, 0.4 m of SMA, at three times the Table 3 sigmas; the
-/// propagated steps themselves agree to 1e-4 s, the targeter's cost noise floor.)
-const RETARGET_TOL_S: f64 = 0.01;
+/// Achieved (issue 24): up to 0.29 ms over the six trials at three times the Table 3
+/// sigmas (the propagated steps themselves agree to 1e-4 s, the targeter's cost noise
+/// floor), so the bound is 3e-3 s (10x; 0.01 s was 35x): a tenth of what the statistics
+/// could absorb, and a regression of the linear prediction shows.
+const RETARGET_TOL_S: f64 = 3e-3;
 
 /// The cheap retarget (one Gauss-Newton step on residuals predicted from the nominal
 /// sensitivities) gives the duration that two Gauss-Newton steps on propagated
@@ -406,11 +408,17 @@ fn linear_retarget_matches_newton() {
 /// integrator of the bundled file (`[montecarlo.flow.integrator]`) and the
 /// `[integrator]` defaults. The Monte Carlo standard error of a sigma estimated from
 /// `n` trials is `sigma / sqrt(2 (n - 1))`: with 1200 trials, 0.612 km / 49 = 12.5 m
-/// for the SMA and 4.7e-5 / 49 = 9.5e-7 for the mean eccentricity. A per-trial
-/// difference under a tenth of those cannot move the statistics by a visible
-/// amount.
-const TRIAL_INTEGRATOR_SMA_KM: f64 = 1.25e-3;
-const TRIAL_INTEGRATOR_ECC: f64 = 9.5e-8;
+/// for the SMA and 4.7e-5 / 49 = 9.5e-7 for the mean eccentricity; a per-trial
+/// difference under a tenth of those (1.25e-3 km, 9.5e-8, the bounds before issue 24)
+/// cannot move the statistics by a visible amount. Achieved: 3.2e-10 km and 5.9e-14
+/// over four trials, because the two settings differ only in the step limit and the
+/// absolute tolerance and both coast by the same Störmer-Cowell method. The bounds are
+/// the reference's own accuracy, not ten times that agreement: the defaults stay within
+/// 4-17 mm of a tight run over three days (`prop_convergence.rs`), so 2e-5 km of SMA
+/// (2 cm) and 2e-5 / a = 3e-9 of eccentricity; a bound at 10x the agreement would ask
+/// the two settings to give the same bits, which is no accuracy claim.
+const TRIAL_INTEGRATOR_SMA_KM: f64 = 2e-5;
+const TRIAL_INTEGRATOR_ECC: f64 = 3e-9;
 
 /// The trials' looser integrator gives each trial the final mean SMA and
 /// eccentricity that the error-budget defaults give, to a tenth of the Monte Carlo

@@ -167,6 +167,8 @@ fn tight() -> PropagatorSettings {
 }
 
 /// The defaults keep a 3-day full-model arc within 1 m of the tight run (issue 11 item 2).
+/// The bound is that requirement, 59x the 4-17 mm achieved (issue 24); the next test holds
+/// the same figure to a tenth of it (0.1 m, 6x), which is the regression check.
 #[test]
 fn defaults_within_one_metre_over_three_days_on_four_arcs() {
     const BOUND_M: f64 = 1.0;

@@ -25,6 +25,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 R_EARTH_KM = 6378.1363  # apsis constants::R_EARTH_KM, for altitudes
 TOL_KM = 1.0  # issue 7: the same final orbit within 1 km
+# Issue 24 item 7: bounds within about 10x of what is achieved (comparison.txt of the
+# R2026a run: 9.1 m in position, 0.02 m in osculating and mean SMA at the end, 0.23 m in
+# a mean or osculating apsis radius over all rows), each within the issue's 1 km.
+FINAL_TOL_KM = {
+    "position": 0.1,
+    "osculating SMA": 2e-4,
+    "mean SMA": 2e-4,
+    "mean perigee": 2e-3,
+    "mean apogee": 2e-3,
+    "osculating perigee": 2e-3,
+    "osculating apogee": 2e-3,
+}
 
 # Columns of the script's ReportFile (the `% RF columns:` line of campaign.script).
 GMAT_COLUMNS = ["utc", "utc_mjd", "x", "y", "z", "vx", "vy", "vz", "sma", "ecc", "mass", "fuel",
@@ -131,6 +143,10 @@ def main():
     }
     bad = [k for k, v in final.items() if not v < TOL_KM]
     out.append(f"Final orbit within {TOL_KM} km: " + ("YES" if not bad else "NO (" + ", ".join(bad) + ")"))
+    tight = [f"{k} {v:.3g} km (bound {FINAL_TOL_KM[k]:g})" for k, v in final.items() if not v < FINAL_TOL_KM[k]]
+    out.append("Final orbit within the regression bounds (about 10x of the R2026a run): "
+               + ("YES" if not tight else "NO (" + ", ".join(tight) + ")"))
+    bad += tight
     text = "\n".join(out) + "\n"
     (folder / "comparison.txt").write_text(text)
     print(text, end="")
