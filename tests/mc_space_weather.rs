@@ -85,7 +85,8 @@ fn higher_flux_decays_the_orbit_more() {
 
 /// With only the space-weather factors drawn, every trial's final mean SMA falls
 /// as its F10.7 factor rises (ap held nominal): the correlation is close to -1. With
-/// every source on, the factors' regression share of the SMA variance is positive.
+/// every source on, the factors' regression share of the SMA variance is positive and
+/// their first-order variance is that of the same draws with the space weather alone.
 #[test]
 fn space_weather_factors_disperse_the_sma_with_the_physical_sign() {
     let p = problem();
@@ -136,12 +137,43 @@ fn space_weather_factors_disperse_the_sma_with_the_physical_sign() {
         .collect();
     let shares = regression_shares(&y, &sources).unwrap();
     let share = shares.shares()[k];
+    // A second path to the same figure: the same 30 trials with the space weather alone
+    // (each source draws from its own stream, so the factors are the same draws) give
+    // the variance the factors cause by themselves, which the regression's first-order
+    // variance of the group must match. Not closely: the response is not linear in the
+    // factors (a linear fit of the alone run explains 88 % of its variance) and a 1e-4
+    // share is estimated beside sources that carry the rest; 3.5e-5 against 4.7e-5 km^2
+    // is achieved (-25 %), and a factor 2 either way is the bound (issue 24: the check was
+    // only `share > 0`).
+    let mut sw_only = only_source(&with, "space_weather");
+    sw_only.trials = 30;
+    let model = McModel::new(sw_only).unwrap();
+    let alone: Vec<f64> = study
+        .run(&model, Shard::WHOLE, true)
+        .unwrap()
+        .rows
+        .iter()
+        .map(|r| r.outcome.mean_sma_km.unwrap())
+        .collect();
+    let n = alone.len() as f64;
+    let m = alone.iter().sum::<f64>() / n;
+    let v_alone = alone.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (n - 1.0);
     eprintln!(
         "every source on, 30 trials: space-weather share of the mean-SMA variance {:.2e} \
-         (R^2 {:.4})",
-        share, shares.r_squared
+         (R^2 {:.4}); its first-order variance {:.3e} km^2 against {v_alone:.3e} km^2 with the \
+         space weather alone ({:+.1e} relative)",
+        share,
+        shares.r_squared,
+        shares.variances[k],
+        shares.variances[k] / v_alone - 1.0
     );
     assert!(share > 0.0, "share {share}");
+    let ratio = shares.variances[k] / v_alone;
+    assert!(
+        (0.5..2.0).contains(&ratio),
+        "space-weather variance {} km^2 against {v_alone} km^2 alone",
+        shares.variances[k]
+    );
 }
 
 fn correlation(x: &[f64], y: &[f64]) -> f64 {
