@@ -8,8 +8,10 @@ use apsis::{ApsisError, SpacecraftState};
 use hifitime::Epoch;
 use nalgebra::{Matrix3, Vector3};
 
-/// Closed-form checks: only rounding separates the two computations.
-const RELATIVE_TOLERANCE: f64 = 1.0e-12;
+/// Closed-form checks: only rounding separates the two computations. Achieved 2.2e-16
+/// (the equator) and 0 (twice the area): 2e-15, a few ulp (9x; 1e-12 before issue 24
+/// was 4500x).
+const RELATIVE_TOLERANCE: f64 = 2.0e-15;
 /// Nominal Earth rotation rate (GMAT AtmosphereModel default angVel[2]), rad/s.
 const OMEGA_EARTH_RAD_S: f64 = 7.292_115_855_30e-5;
 
@@ -86,7 +88,8 @@ fn drag_scales_with_ballistic_coefficient_and_opposes_v_rel() {
         cos + 1.0
     );
     assert!((a2 - 2.0 * a1).norm() < RELATIVE_TOLERANCE * a2.norm());
-    assert!((cos + 1.0).abs() < 1e-14);
+    // 1.1e-16 is achieved (one ulp of 1): 1e-15 (9x; 1e-14 was 90x).
+    assert!((cos + 1.0).abs() < 1e-15, "{cos}");
     // Zero area or Cd: no drag.
     let none = CannonballDrag::new(0.0, 5.0, Box::new(ExponentialAtmosphere)).unwrap();
     assert_eq!(

@@ -266,6 +266,14 @@ fn val_dense_output_matches_closed_form() {
 /// Event time accuracy asked of the root finder (1e-6 s by default), plus the
 /// integrator's own error in the along-track timing (~1e-7 s at rtol 1e-12).
 const EVENT_TIME_TOL_S: f64 = 2e-6;
+/// `r . v` at an apsis event, km^2/s: 2.2e-8 is achieved (it moves at
+/// `d(r . v)/dt = v^2 - mu / r`, under 0.3 km^2/s^2 here, so even an event at the time
+/// tolerance stays under 6e-7 x 0.3); 2e-7 (9x; 1e-6 before issue 24 was 46x).
+const APSIS_RV_TOL_KM2_S: f64 = 2e-7;
+/// Position at a terminal event and after a restart against Kepler, km: 1.4e-8 and
+/// 3.4e-8 km are achieved; 3e-7 km (9x of the worst; the 1e-6 km of the 1.25-day run was
+/// 72x and 30x).
+const SHORT_ARC_KEPLER_TOL_KM: f64 = 3e-7;
 
 #[test]
 fn val_apsis_events_at_analytic_times() {
@@ -287,6 +295,7 @@ fn val_apsis_events_at_analytic_times() {
         .unwrap();
     assert_eq!(sol.stop, StopReason::ReachedEnd);
     let mut worst = 0.0f64;
+    let mut worst_rv = 0.0f64;
     let (mut n_peri, mut n_apo) = (0, 0);
     for occ in &sol.events {
         let (t_first, k) = if occ.rising {
@@ -300,9 +309,10 @@ fn val_apsis_events_at_analytic_times() {
         worst = worst.max((occ.t_s - t_expected).abs());
         // At an apsis r . v vanishes (to the interpolant's accuracy).
         let (r, v) = split(&occ.state);
-        assert!(r.dot(&v).abs() < 1e-6, "r.v = {}", r.dot(&v));
+        worst_rv = worst_rv.max(r.dot(&v).abs());
+        assert!(r.dot(&v).abs() < APSIS_RV_TOL_KM2_S, "r.v = {}", r.dot(&v));
     }
-    println!("{n_peri} perigees, {n_apo} apogees; worst time error {worst:.2e} s");
+    println!("{n_peri} perigees, {n_apo} apogees; worst time error {worst:.2e} s, worst |r.v| {worst_rv:.2e} km^2/s");
     assert_eq!(n_peri + n_apo, sol.events.len());
     assert!(
         n_peri >= 18 && n_apo >= 18,
@@ -330,7 +340,12 @@ fn val_terminal_periapsis_stop_and_resume() {
     assert!((first.t_s - t_peri0).abs() < EVENT_TIME_TOL_S);
     // The terminal state is a full step landing on the event: compare with Kepler.
     let (r, _) = propagate_two_body(&r0, &v0, first.t_s, MU_EARTH_KM3S2).unwrap();
-    assert!((split(&first.state).0 - r).norm() < KEPLER_POS_TOL_KM);
+    let d = (split(&first.state).0 - r).norm();
+    println!(
+        "terminal periapsis: {:.2e} s from Kepler's time, {d:.2e} km from Kepler's state",
+        first.t_s - t_peri0
+    );
+    assert!(d < SHORT_ARC_KEPLER_TOL_KM);
     // Resuming must find the next periapsis, not the same one again.
     let second = integ
         .integrate_with_events(&mut rhs, SPAN_S, &mut events)
@@ -354,14 +369,31 @@ fn val_altitude_and_epoch_events() {
         .integrate_with_events(&mut rhs, SPAN_S, &mut events)
         .unwrap();
     assert_eq!(sol.stop, StopReason::Terminal { event_index: 1 });
-    // Epochs are found by root finding on g = t - t0 (linear), hence exactly.
-    assert!((sol.t_s - 12_345.678).abs() < 1e-6);
+    // Epochs are found by root finding on g = t - t0 (linear), hence exactly (0 is
+    // achieved; the ulp of 12345 s is 1.8e-12 s; the bound was 1e-6 s before issue 24).
+    assert!((sol.t_s - 12_345.678).abs() < 1e-9);
     let crossings: Vec<_> = sol.events.iter().filter(|o| o.event_index == 0).collect();
     assert!(crossings.len() >= 2, "{} crossings", crossings.len());
+    let worst_alt = crossings
+        .iter()
+        .map(|o| (split(&o.state).0.norm() - apsis::constants::R_EARTH_KM - 530.0).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "epoch event {:.2e} s off; {} altitude crossings, worst {worst_alt:.2e} km off",
+        sol.t_s - 12_345.678,
+        crossings.len()
+    );
     for occ in crossings {
         let (r, v) = split(&occ.state);
         let alt = r.norm() - apsis::constants::R_EARTH_KM;
-        assert!((alt - 530.0).abs() < 1e-6, "altitude {alt}");
+        // The root finder promises the event time to EVENT_TIME_TOL_S, so the altitude
+        // to that times the radial speed (4e-8 km here); 3.7e-11 km is achieved because
+        // it converges past its stop, which is not a promise (the bound was 1e-6 km).
+        let radial_kms = r.dot(&v) / r.norm();
+        assert!(
+            (alt - 530.0).abs() < EVENT_TIME_TOL_S * radial_kms.abs(),
+            "altitude {alt}"
+        );
         assert!(r.dot(&v) > 0.0, "rising means climbing");
     }
 }
@@ -376,7 +408,9 @@ fn val_backward_integration_returns_to_start() {
     integ.integrate_to(&mut rhs, SPAN_S).unwrap();
     let back = integ.integrate_to(&mut rhs, 0.0).unwrap();
     assert_eq!(integ.t_s(), 0.0);
-    assert!((split(&back).0 - split(&x0).0).norm() < 2.0 * KEPLER_POS_TOL_KM);
+    let d = (split(&back).0 - split(&x0).0).norm();
+    println!("forward and back: {d:.2e} km from the start");
+    assert!(d < 2.0 * KEPLER_POS_TOL_KM);
 }
 
 #[test]
@@ -435,5 +469,7 @@ fn restart_after_discontinuity() {
     let xf = integ.integrate_to(&mut rhs, 20_000.0).unwrap();
     let (r1, v1) = split(&x);
     let (r_kep, _) = propagate_two_body(&r1, &v1, 17_000.0, MU_EARTH_KM3S2).unwrap();
-    assert!((split(&xf).0 - r_kep).norm() < KEPLER_POS_TOL_KM);
+    let d = (split(&xf).0 - r_kep).norm();
+    println!("after the restart: {d:.2e} km from Kepler");
+    assert!(d < SHORT_ARC_KEPLER_TOL_KM);
 }
