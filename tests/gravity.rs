@@ -393,11 +393,12 @@ fn law_rotation_round_trip_and_frame_handling() {
         .acceleration_ecef_kms2(&(m * state.position_km))
         .unwrap();
     // The reference matrix is orthogonal to ~1e-15 only, so M M^T = I to 1e-15: 1e-17 km/s^2.
+    // 3.9e-18 km/s^2 is achieved: 4e-17 (10x; 1e-16 before issue 24 was 26x).
     let d = (m * a_eme - a_ecef).amax();
     eprintln!(
         "EME2000 force rotated to Earth-fixed against the Earth-fixed gradient: {d:.2e} km/s^2"
     );
-    assert!(d < 1e-16, "{d:e}");
+    assert!(d < 4e-17, "{d:e}");
 }
 
 #[test]
