@@ -189,11 +189,16 @@ fn paper_burn_converges_from_the_impulsive_seed() {
         assert!(w[1].misses[0].abs() <= w[0].misses[0].abs() + 1e-6);
     }
     // Rocket equation check of the report: dV = c ln(m0 / m1), c = TSF g0 Isp for
-    // constant thrust and Isp (GMAT convention), to the integrator's accuracy.
+    // constant thrust and Isp (GMAT convention), to the integrator's accuracy: 2.9e-13
+    // m/s is achieved, so 3e-12 m/s (10x; 1e-6 m/s before issue 24 was 3.5e6x).
     let c_m_s = 0.928 * 9.81 * 221.11;
     let dv = c_m_s * (4356.0_f64 / (4356.0 - rep.burn.fuel_kg)).ln();
+    eprintln!(
+        "rocket equation against the report: {:.2e} m/s",
+        dv - rep.burn.delta_v_m_s
+    );
     assert!(
-        (dv - rep.burn.delta_v_m_s).abs() < 1e-6,
+        (dv - rep.burn.delta_v_m_s).abs() < 3e-12,
         "{dv} vs {}",
         rep.burn.delta_v_m_s
     );
