@@ -8,8 +8,10 @@ use apsis::{ApsisError, SpacecraftState};
 use hifitime::Epoch;
 use nalgebra::{Matrix3, Vector3};
 
-/// Closed-form checks: only rounding separates the two computations.
-const RELATIVE_TOLERANCE: f64 = 1.0e-12;
+/// Closed-form checks: only rounding separates the two computations. Achieved 2.2e-16
+/// (the equator) and 0 (twice the area): 2e-15, a few ulp (9x; 1e-12 before issue 24
+/// was 4500x).
+const RELATIVE_TOLERANCE: f64 = 2.0e-15;
 /// Nominal Earth rotation rate (GMAT AtmosphereModel default angVel[2]), rad/s.
 const OMEGA_EARTH_RAD_S: f64 = 7.292_115_855_30e-5;
 
@@ -53,6 +55,12 @@ fn val_cannonball_closed_form_on_the_equator() {
     let r_km = R_EARTH_KM + 400.0;
     let v_rel_kms = (MU_EARTH_KM3S2 / r_km).sqrt() - OMEGA_EARTH_RAD_S * r_km;
     let expected = 0.5 * 3.725e-12 * cd * area_m2 / mass_kg * v_rel_kms * v_rel_kms * 1.0e3;
+    eprintln!(
+        "cannonball on the equator: |a_x|, |a_z| {:.1e}, {:.1e} km/s^2; a_y against the closed form {:.2e} relative",
+        a.x.abs(),
+        a.z.abs(),
+        (-a.y) / expected - 1.0
+    );
     assert!(a.x.abs() < 1e-25 && a.z.abs() < 1e-25);
     assert!(a.y < 0.0, "drag opposes the relative velocity");
     assert!(
@@ -72,10 +80,16 @@ fn drag_scales_with_ballistic_coefficient_and_opposes_v_rel() {
     let two = CannonballDrag::new(2.0, 10.0, Box::new(ExponentialAtmosphere)).unwrap();
     let a1 = one.acceleration_kms2(&env, &state).unwrap();
     let a2 = two.acceleration_kms2(&env, &state).unwrap();
-    assert!((a2 - 2.0 * a1).norm() < RELATIVE_TOLERANCE * a2.norm());
     let v_rel = state.velocity_kms - env.earth_omega_eme2000_rad_s.cross(&state.position_km);
     let cos = a1.dot(&v_rel) / (a1.norm() * v_rel.norm());
-    assert!((cos + 1.0).abs() < 1e-14);
+    eprintln!(
+        "twice the area: {:.2e} relative; cos(a, v_rel) + 1 = {:.2e}",
+        (a2 - 2.0 * a1).norm() / a2.norm(),
+        cos + 1.0
+    );
+    assert!((a2 - 2.0 * a1).norm() < RELATIVE_TOLERANCE * a2.norm());
+    // 1.1e-16 is achieved (one ulp of 1): 1e-15 (9x; 1e-14 was 90x).
+    assert!((cos + 1.0).abs() < 1e-15, "{cos}");
     // Zero area or Cd: no drag.
     let none = CannonballDrag::new(0.0, 5.0, Box::new(ExponentialAtmosphere)).unwrap();
     assert_eq!(
