@@ -26,7 +26,7 @@ use hifitime::{Duration, Epoch, TimeScale};
 use nalgebra::{SVector, Vector3};
 
 use crate::bodies::SunMoonEphemeris;
-use crate::dynamics::{Environment, ForceModel};
+use crate::dynamics::{Environment, ForceModel, SwitchInputs};
 use crate::frames::fk5::EarthAttitudeProvider;
 use crate::integrate::dop853::{Dop853, IntegratorStats};
 use crate::integrate::events::{Crossing, Event};
@@ -165,13 +165,68 @@ impl Dynamics {
     }
 
     /// The switching functions of all force models at `state`, in model order.
+    ///
+    /// The environment holds only what the models read ([`ForceModel::switch_inputs`]):
+    /// with Jacchia-Roberts and a conical shadow, the Sun and Moon and not the Earth's
+    /// rotation. The values are those of the full environment, bit for bit.
     pub fn switching_functions(&self, state: &SpacecraftState, out: &mut Vec<f64>) -> Result<()> {
         out.clear();
-        let env = self.environment(state.epoch)?;
+        let need = self.switch_need(|_| true);
+        let env = self.switch_environment(state.epoch, need)?;
         for f in &self.forces {
             f.switching_functions(&env, state, out);
         }
         Ok(())
+    }
+
+    /// [`Self::switching_functions`] with every switch at which the acceleration does not
+    /// jump ([`ForceModel::switches_are_jumps`] false) replaced by 1 (never a zero): what a
+    /// multistep coast watches. Only the jump models' inputs are computed: for
+    /// Jacchia-Roberts' space-weather steps, the epochs alone, where the full environment
+    /// (Earth rotation, Sun and Moon) cost as much again as the switches.
+    pub fn jump_switching_functions(
+        &self,
+        state: &SpacecraftState,
+        out: &mut Vec<f64>,
+    ) -> Result<()> {
+        out.clear();
+        let need = self.switch_need(|f| f.switches_are_jumps());
+        let env = self.switch_environment(state.epoch, need)?;
+        for f in &self.forces {
+            if f.switches_are_jumps() {
+                f.switching_functions(&env, state, out);
+            } else {
+                out.extend(std::iter::repeat_n(1.0, f.switching_function_count()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The most any model with switches that `watched` selects reads of the environment.
+    fn switch_need(&self, watched: impl Fn(&dyn ForceModel) -> bool) -> SwitchInputs {
+        self.forces
+            .iter()
+            .filter(|f| f.switching_function_count() > 0 && watched(f.as_ref()))
+            .map(|f| f.switch_inputs())
+            .max()
+            .unwrap_or(SwitchInputs::Epochs)
+    }
+
+    /// The environment at `epoch` with what `need` asks for (the rest NaN,
+    /// [`Environment::epochs_only`]).
+    fn switch_environment(&self, epoch: Epoch, need: SwitchInputs) -> Result<Environment> {
+        Ok(match need {
+            SwitchInputs::Epochs => Environment::epochs_only(epoch),
+            SwitchInputs::SunMoon => {
+                let sm = self.ephemeris.at(epoch)?;
+                Environment {
+                    sun_eme2000_km: sm.sun_eme2000_km,
+                    moon_eme2000_km: sm.moon_eme2000_km,
+                    ..Environment::epochs_only(epoch)
+                }
+            }
+            SwitchInputs::All => self.environment(epoch)?,
+        })
     }
 
     /// For each switching function (in the order of [`Self::switching_functions`]), whether
@@ -495,13 +550,13 @@ struct Segment<'a> {
 
 /// A coast's Störmer-Cowell grid ([`Propagator::coast_multistep`]): the propagator, the
 /// epoch of `t = 0`, the step, the state the coast starts from (its mass and burn
-/// integrals carried along), and which switches are jumps to watch for.
+/// integrals carried along), and whether it watches for jumps
+/// ([`Dynamics::jump_switching_functions`]).
 struct CoastGrid<'p> {
     prop: &'p Propagator,
     t0: Epoch,
     h_s: f64,
     x0: PropVector,
-    jumps: Vec<bool>,
     watch: bool,
 }
 
@@ -573,13 +628,7 @@ impl CoastGrid<'_> {
         let r = p.r + p.v * dt + p.a * (0.5 * dt * dt);
         let v = p.v + p.a * dt;
         let st = to_state(self.t0 + Duration::from_seconds(t_s), &self.with(&r, &v));
-        self.prop.dynamics.switching_functions(&st, out)?;
-        for (g, j) in out.iter_mut().zip(&self.jumps) {
-            if !*j {
-                *g = 1.0;
-            }
-        }
-        Ok(())
+        self.prop.dynamics.jump_switching_functions(&st, out)
     }
 
     /// The first zero of a jump switch in `(p.t, p.t + h]`, if any.
@@ -983,14 +1032,12 @@ impl Propagator {
         if ((t_end_s - t_start_s) / h_s).ceil() < (3 * k) as f64 {
             return Ok(None);
         }
-        let jumps = self.dynamics.switch_jumps();
-        let watch = self.settings.stop_at_switches && jumps.iter().any(|j| *j);
+        let watch = self.settings.stop_at_switches && self.dynamics.switch_jumps().contains(&true);
         let grid = CoastGrid {
             prop: self,
             t0,
             h_s,
             x0,
-            jumps,
             watch,
         };
         let mut out = CoastSamples {
@@ -1080,5 +1127,89 @@ impl Propagator {
             .events
             .first()
             .map(|e| to_state(t0 + Duration::from_seconds(e.t_s), &e.state)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The switching functions computed from the reduced environments
+    /// ([`Dynamics::switching_functions`], [`Dynamics::jump_switching_functions`]) equal,
+    /// bit for bit, the ones every model gives from the full environment (the direct
+    /// computation), on the paper's full force model (70x70, Jacchia-Roberts with CSSI
+    /// weather, conical shadow, Sun and Moon) at states over a day that cross the shadow
+    /// and several space-weather steps.
+    #[test]
+    fn reduced_switch_environments_give_the_full_ones() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/fermi-2022-table2-mc.toml"
+        );
+        let problem = crate::schema::problem::Problem::from_file(std::path::Path::new(path))
+            .expect("problem");
+        let initial = crate::scenario::initial_state(&problem).expect("initial state");
+        let end = initial.epoch + Duration::from_days(1.0);
+        let scenario = crate::scenario::Scenario::new(problem, end).expect("scenario");
+        let prop = scenario.propagator().expect("propagator");
+        let dynamics = &prop.dynamics;
+        let samples = prop
+            .propagate(&scenario.initial, end, &[], Some(97.0))
+            .expect("propagation")
+            .samples;
+        let jumps = dynamics.switch_jumps();
+        // Drag's space-weather steps (jumps) and the two shadow edges (not jumps).
+        assert!(jumps.contains(&true) && jumps.contains(&false), "{jumps:?}");
+        let (mut got, mut got_jumps) = (Vec::new(), Vec::new());
+        let (mut shadow_signs, mut weather_values) = (Vec::new(), Vec::new());
+        for s in &samples {
+            let env = dynamics.environment(s.epoch).expect("environment");
+            let mut direct = Vec::new();
+            for f in &dynamics.forces {
+                f.switching_functions(&env, s, &mut direct);
+            }
+            dynamics.switching_functions(s, &mut got).expect("switches");
+            dynamics
+                .jump_switching_functions(s, &mut got_jumps)
+                .expect("jump switches");
+            let bits = |v: &[f64]| v.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&direct), "at {}", s.epoch);
+            let direct_jumps: Vec<f64> = direct
+                .iter()
+                .zip(&jumps)
+                .map(|(g, j)| if *j { *g } else { 1.0 })
+                .collect();
+            assert_eq!(bits(&got_jumps), bits(&direct_jumps), "at {}", s.epoch);
+            for (g, j) in direct.iter().zip(&jumps) {
+                if *j {
+                    weather_values.push(*g);
+                } else {
+                    shadow_signs.push(*g < 0.0);
+                }
+            }
+        }
+        // The samples do see both sides of a shadow edge and more than one weather value.
+        assert!(shadow_signs.contains(&true) && shadow_signs.contains(&false));
+        weather_values.dedup();
+        assert!(weather_values.len() > 2, "{weather_values:?}");
+    }
+
+    /// A model that read what its [`ForceModel::switch_inputs`] leaves out would get NaN:
+    /// the shadow switches from an epochs-only environment are not finite.
+    #[test]
+    fn epochs_only_environment_poisons_the_geometry() {
+        let epoch = crate::time::parse_epoch("07 Aug 2022 04:36:09.000").expect("epoch");
+        let env = Environment::epochs_only(epoch);
+        assert!(env.sun_eme2000_km.iter().all(|c| c.is_nan()));
+        assert!(env.eme2000_to_ecef.iter().all(|c| c.is_nan()));
+        assert!(env.earth_omega_eme2000_rad_s.iter().all(|c| c.is_nan()));
+        assert_eq!(env.inputs_epoch, epoch);
+        let g = crate::dynamics::srp::conical_shadow_switches_rad(
+            &Vector3::new(7000.0, 0.0, 0.0),
+            &env.sun_eme2000_km,
+            crate::constants::R_SUN_KM,
+            crate::constants::R_EARTH_KM,
+        );
+        assert!(g.iter().all(|x| x.is_nan()), "{g:?}");
     }
 }

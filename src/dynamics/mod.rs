@@ -36,6 +36,37 @@ pub struct Environment {
     pub moon_eme2000_km: Vector3<f64>,
 }
 
+impl Environment {
+    /// An environment that holds only the epochs (`inputs_epoch = epoch`): the rotation,
+    /// the Earth rate and the Sun and Moon are NaN, so that a model reading them by mistake
+    /// gives NaN, not a plausible number. For switching functions that read nothing else
+    /// ([`SwitchInputs::Epochs`]).
+    pub fn epochs_only(epoch: Epoch) -> Self {
+        let nan3 = Vector3::repeat(f64::NAN);
+        Self {
+            epoch,
+            inputs_epoch: epoch,
+            eme2000_to_ecef: Matrix3::repeat(f64::NAN),
+            earth_omega_eme2000_rad_s: nan3,
+            sun_eme2000_km: nan3,
+            moon_eme2000_km: nan3,
+        }
+    }
+}
+
+/// What a model's [`ForceModel::switching_functions`] read of the [`Environment`]: the
+/// propagator computes no more of it than the models whose switches it needs ask for (the
+/// Earth rotation and the ephemeris are most of an environment's cost).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum SwitchInputs {
+    /// Only `epoch` and `inputs_epoch` (an input that steps in time).
+    Epochs,
+    /// The epochs and the Sun and Moon positions (a shadow edge).
+    SunMoon,
+    /// Anything (the safe default).
+    All,
+}
+
 /// A conservative or non-conservative acceleration acting on the spacecraft.
 pub trait ForceModel: Send + Sync + std::fmt::Debug {
     /// Short name for logs and reports.
@@ -71,6 +102,13 @@ pub trait ForceModel: Send + Sync + std::fmt::Debug {
     /// a jump; a kink costs it far less than its error. Default `true`, the safe answer.
     fn switches_are_jumps(&self) -> bool {
         true
+    }
+
+    /// What [`Self::switching_functions`] reads of the environment. Default
+    /// [`SwitchInputs::All`], the safe answer; a model that answers less is given NaN for
+    /// the rest.
+    fn switch_inputs(&self) -> SwitchInputs {
+        SwitchInputs::All
     }
 }
 

@@ -227,6 +227,11 @@ impl ForceModel for SolarRadiationPressure {
         false
     }
 
+    /// The shadow edges need the Sun (and the state), not the Earth's rotation.
+    fn switch_inputs(&self) -> crate::dynamics::SwitchInputs {
+        crate::dynamics::SwitchInputs::SunMoon
+    }
+
     fn switching_functions(&self, env: &Environment, state: &SpacecraftState, out: &mut Vec<f64>) {
         if self.settings.shadow == ShadowModel::Conical {
             out.extend(conical_shadow_switches_rad(

@@ -176,6 +176,11 @@ impl ForceModel for CannonballDrag {
         self.atmosphere.switching_functions(env.inputs_epoch, out);
     }
 
+    /// The atmosphere's switches are steps of its inputs in time: `inputs_epoch` only.
+    fn switch_inputs(&self) -> crate::dynamics::SwitchInputs {
+        crate::dynamics::SwitchInputs::Epochs
+    }
+
     fn acceleration_kms2(
         &self,
         env: &Environment,
