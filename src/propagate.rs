@@ -674,11 +674,18 @@ impl CoastGrid<'_> {
     ) -> Result<(Vec<GridPoint>, StepCorrection, Vec<f64>)> {
         let (t0, h_s, x0) = (self.t0, self.h_s, self.x0);
         let k = COAST_DIFFERENCES;
-        // The start: k steps of DOP853, tight, ending on every switch.
+        // The start: k steps of DOP853, tight, ending on every switch. The first step
+        // tried is the grid step itself, not Hairer's HINIT estimate: at 1e-13 DOP853
+        // accepts a 15-30 s step of a LEO coast at once (none of the starts of 30
+        // campaign Monte Carlo trials rejected one), where HINIT's few-second first
+        // guess took about 13 steps instead of 9 to reach the k grid points (162
+        // evaluations a start instead of 108). Every step still meets the 1e-13
+        // tolerance, so the start's error stays far below the multistep's own.
         let mut opts = self.prop.settings.options();
         opts.rtol = 1e-13;
         opts.atol.fixed_rows_mut::<6>(0).fill(1e-13);
         opts.max_step_s = h_s;
+        opts.initial_step_s = Some(h_s);
         let mut rhs = |ts: f64, xs: &PropVector| self.prop.rhs(t0, None, ts, xs);
         let mut integ = Dop853::new(&mut rhs, t_start_s, x0, opts)?;
         let mut switches = Switches::new(self.prop, t0, t_start_s, &x0)?;
