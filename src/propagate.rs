@@ -940,7 +940,23 @@ impl Propagator {
         samples: &mut Vec<SpacecraftState>,
         stats: &mut IntegratorStats,
     ) -> Result<(f64, PropVector, Option<BurnExecution>)> {
-        let opts = self.settings.options();
+        let mut opts = self.settings.options();
+        // A coast (too short for a grid, or the stretch of one after a switch) tries the
+        // step limit first, not Hairer's HINIT: at these tolerances HINIT's
+        // `(0.01 / |f / sk|)^(1/8)` is about 0.08 s for a LEO state (|f| / sk near 1e7),
+        // and growing by at most 6x a step took five steps to reach the limit (a 37 s
+        // coast cost 4.9 steps, 61 evaluations). A coast's right-hand side is smooth
+        // between the switches every step ends on, and a first step too long for the
+        // tolerance is rejected and shortened like any other. Burns keep HINIT: their
+        // thrust has kinks (a tabulated thrust curve's knots, a replayed history's
+        // records) that a first step over the whole burn would straddle unseen (tried:
+        // the 10 s and 20 s calibration burns' delta-V then moved by 6e-5 of itself, six
+        // times the calibration test's tolerance). Campaign Monte Carlo, 100 trials:
+        // 11.95 -> 9.78 s of CPU; each trial's margin moves by at most 5.4e-5 kg (rms
+        // 5.7e-6 kg, against a spread of 1.15 kg), its final mean apsides by at most 5 cm.
+        if seg.burn.is_none() {
+            opts.initial_step_s = Some(opts.max_step_s);
+        }
         let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
         let mut burn = None;
         let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
