@@ -924,6 +924,29 @@ impl Propagator {
         })
     }
 
+    /// The DOP853 options of a segment (a burn when `burn`).
+    ///
+    /// A coast (too short for a grid, or the stretch of one after a switch) tries the
+    /// step limit first, not Hairer's HINIT: at these tolerances HINIT's
+    /// `(0.01 / |f / sk|)^(1/8)` is about 0.08 s for a LEO state (|f| / sk near 1e7),
+    /// and growing by at most 6x a step took five steps to reach the limit (a 37 s
+    /// coast cost 4.9 steps, 61 evaluations). A coast's right-hand side is smooth
+    /// between the switches every step ends on, and a first step too long for the
+    /// tolerance is rejected and shortened like any other. Burns keep HINIT: their
+    /// thrust has kinks (a tabulated thrust curve's knots, a replayed history's
+    /// records) that a first step over the whole burn would straddle unseen (tried:
+    /// the 10 s and 20 s calibration burns' delta-V then moved by 6e-5 of itself, six
+    /// times the calibration test's tolerance). Campaign Monte Carlo, 100 trials:
+    /// 11.95 -> 9.78 s of CPU; each trial's margin moves by at most 5.4e-5 kg (rms
+    /// 5.7e-6 kg, against a spread of 1.15 kg), its final mean apsides by at most 5 cm.
+    fn segment_options(&self, burn: bool) -> IntegratorOptions<N_PROP> {
+        let mut opts = self.settings.options();
+        if !burn {
+            opts.initial_step_s = Some(opts.max_step_s);
+        }
+        opts
+    }
+
     /// One segment by DOP853 from `(t, x)` to its end, sampling every `step` (from
     /// `next_sample`, before `span_s`) and, in a burn, the thrust every
     /// `thrust_sample_step_s`. Returns the end time and state, and the burn's execution
@@ -940,23 +963,7 @@ impl Propagator {
         samples: &mut Vec<SpacecraftState>,
         stats: &mut IntegratorStats,
     ) -> Result<(f64, PropVector, Option<BurnExecution>)> {
-        let mut opts = self.settings.options();
-        // A coast (too short for a grid, or the stretch of one after a switch) tries the
-        // step limit first, not Hairer's HINIT: at these tolerances HINIT's
-        // `(0.01 / |f / sk|)^(1/8)` is about 0.08 s for a LEO state (|f| / sk near 1e7),
-        // and growing by at most 6x a step took five steps to reach the limit (a 37 s
-        // coast cost 4.9 steps, 61 evaluations). A coast's right-hand side is smooth
-        // between the switches every step ends on, and a first step too long for the
-        // tolerance is rejected and shortened like any other. Burns keep HINIT: their
-        // thrust has kinks (a tabulated thrust curve's knots, a replayed history's
-        // records) that a first step over the whole burn would straddle unseen (tried:
-        // the 10 s and 20 s calibration burns' delta-V then moved by 6e-5 of itself, six
-        // times the calibration test's tolerance). Campaign Monte Carlo, 100 trials:
-        // 11.95 -> 9.78 s of CPU; each trial's margin moves by at most 5.4e-5 kg (rms
-        // 5.7e-6 kg, against a spread of 1.15 kg), its final mean apsides by at most 5 cm.
-        if seg.burn.is_none() {
-            opts.initial_step_s = Some(opts.max_step_s);
-        }
+        let opts = self.segment_options(seg.burn.is_some());
         let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
         let mut burn = None;
         let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
@@ -1215,6 +1222,46 @@ mod tests {
         assert!(shadow_signs.contains(&true) && shadow_signs.contains(&false));
         weather_values.dedup();
         assert!(weather_values.len() > 2, "{weather_values:?}");
+    }
+
+    /// A DOP853 coast too short for a grid starts at its step limit
+    /// ([`Propagator::dop853_segment`]): a 110 s coast at the defaults (rel 1e-10, 60 s)
+    /// from the Table 2 initial state, which crosses the two shadow edges at 57.2 s and
+    /// 67.4 s, takes three steps (0-57.2-67.4-110 s; five accepted, two of them undone
+    /// to land on the edges) and 69 evaluations, and ends 3.3e-11 km from a run at rel
+    /// 1e-13 with 5 s steps. (From HINIT's 0.08 s first guess, growing at most 6x a step,
+    /// the campaign Monte Carlo's 37 s coasts took 4.9 steps.)
+    #[test]
+    fn short_coast_starts_at_the_step_limit_and_keeps_its_accuracy() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/fermi-2022-table2-mc.toml"
+        );
+        let problem = crate::schema::problem::Problem::from_file(std::path::Path::new(path))
+            .expect("problem");
+        let initial = crate::scenario::initial_state(&problem).expect("initial state");
+        let end = initial.epoch + Duration::from_seconds(110.0);
+        let scenario = crate::scenario::Scenario::new(problem, end).expect("scenario");
+        let mut prop = scenario.propagator().expect("propagator");
+        prop.settings = PropagatorSettings::default();
+        let run = prop
+            .propagate(&scenario.initial, end, &[], None)
+            .expect("coast");
+        let mut tight = prop.clone();
+        tight.settings.rel_tol = 1e-13;
+        tight.settings.abs_tol = 1e-13;
+        tight.settings.max_step_s = 5.0;
+        let reference = tight
+            .propagate(&scenario.initial, end, &[], None)
+            .expect("reference");
+        let miss_km = (run.final_state.position_km - reference.final_state.position_km).norm();
+        eprintln!(
+            "110 s coast: {} steps, {} rejected, {} evaluations; {miss_km:e} km from the tight run",
+            run.stats.accepted_steps, run.stats.rejected_steps, run.stats.rhs_evaluations
+        );
+        assert!(run.stats.accepted_steps <= 5, "{:?}", run.stats);
+        // 3.3e-11 km achieved.
+        assert!(miss_km < 3e-10, "{miss_km} km");
     }
 
     /// A model that read what its [`ForceModel::switch_inputs`] leaves out would get NaN:
