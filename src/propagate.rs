@@ -26,7 +26,7 @@ use hifitime::{Duration, Epoch, TimeScale};
 use nalgebra::{SVector, Vector3};
 
 use crate::bodies::SunMoonEphemeris;
-use crate::dynamics::{Environment, ForceModel};
+use crate::dynamics::{Environment, ForceModel, SwitchInputs};
 use crate::frames::fk5::EarthAttitudeProvider;
 use crate::integrate::dop853::{Dop853, IntegratorStats};
 use crate::integrate::events::{Crossing, Event};
@@ -165,13 +165,68 @@ impl Dynamics {
     }
 
     /// The switching functions of all force models at `state`, in model order.
+    ///
+    /// The environment holds only what the models read ([`ForceModel::switch_inputs`]):
+    /// with Jacchia-Roberts and a conical shadow, the Sun and Moon and not the Earth's
+    /// rotation. The values are those of the full environment, bit for bit.
     pub fn switching_functions(&self, state: &SpacecraftState, out: &mut Vec<f64>) -> Result<()> {
         out.clear();
-        let env = self.environment(state.epoch)?;
+        let need = self.switch_need(|_| true);
+        let env = self.switch_environment(state.epoch, need)?;
         for f in &self.forces {
             f.switching_functions(&env, state, out);
         }
         Ok(())
+    }
+
+    /// [`Self::switching_functions`] with every switch at which the acceleration does not
+    /// jump ([`ForceModel::switches_are_jumps`] false) replaced by 1 (never a zero): what a
+    /// multistep coast watches. Only the jump models' inputs are computed: for
+    /// Jacchia-Roberts' space-weather steps, the epochs alone, where the full environment
+    /// (Earth rotation, Sun and Moon) cost as much again as the switches.
+    pub fn jump_switching_functions(
+        &self,
+        state: &SpacecraftState,
+        out: &mut Vec<f64>,
+    ) -> Result<()> {
+        out.clear();
+        let need = self.switch_need(|f| f.switches_are_jumps());
+        let env = self.switch_environment(state.epoch, need)?;
+        for f in &self.forces {
+            if f.switches_are_jumps() {
+                f.switching_functions(&env, state, out);
+            } else {
+                out.extend(std::iter::repeat_n(1.0, f.switching_function_count()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The most any model with switches that `watched` selects reads of the environment.
+    fn switch_need(&self, watched: impl Fn(&dyn ForceModel) -> bool) -> SwitchInputs {
+        self.forces
+            .iter()
+            .filter(|f| f.switching_function_count() > 0 && watched(f.as_ref()))
+            .map(|f| f.switch_inputs())
+            .max()
+            .unwrap_or(SwitchInputs::Epochs)
+    }
+
+    /// The environment at `epoch` with what `need` asks for (the rest NaN,
+    /// [`Environment::epochs_only`]).
+    fn switch_environment(&self, epoch: Epoch, need: SwitchInputs) -> Result<Environment> {
+        Ok(match need {
+            SwitchInputs::Epochs => Environment::epochs_only(epoch),
+            SwitchInputs::SunMoon => {
+                let sm = self.ephemeris.at(epoch)?;
+                Environment {
+                    sun_eme2000_km: sm.sun_eme2000_km,
+                    moon_eme2000_km: sm.moon_eme2000_km,
+                    ..Environment::epochs_only(epoch)
+                }
+            }
+            SwitchInputs::All => self.environment(epoch)?,
+        })
     }
 
     /// For each switching function (in the order of [`Self::switching_functions`]), whether
@@ -495,13 +550,13 @@ struct Segment<'a> {
 
 /// A coast's Störmer-Cowell grid ([`Propagator::coast_multistep`]): the propagator, the
 /// epoch of `t = 0`, the step, the state the coast starts from (its mass and burn
-/// integrals carried along), and which switches are jumps to watch for.
+/// integrals carried along), and whether it watches for jumps
+/// ([`Dynamics::jump_switching_functions`]).
 struct CoastGrid<'p> {
     prop: &'p Propagator,
     t0: Epoch,
     h_s: f64,
     x0: PropVector,
-    jumps: Vec<bool>,
     watch: bool,
 }
 
@@ -573,13 +628,7 @@ impl CoastGrid<'_> {
         let r = p.r + p.v * dt + p.a * (0.5 * dt * dt);
         let v = p.v + p.a * dt;
         let st = to_state(self.t0 + Duration::from_seconds(t_s), &self.with(&r, &v));
-        self.prop.dynamics.switching_functions(&st, out)?;
-        for (g, j) in out.iter_mut().zip(&self.jumps) {
-            if !*j {
-                *g = 1.0;
-            }
-        }
-        Ok(())
+        self.prop.dynamics.jump_switching_functions(&st, out)
     }
 
     /// The first zero of a jump switch in `(p.t, p.t + h]`, if any.
@@ -625,11 +674,18 @@ impl CoastGrid<'_> {
     ) -> Result<(Vec<GridPoint>, StepCorrection, Vec<f64>)> {
         let (t0, h_s, x0) = (self.t0, self.h_s, self.x0);
         let k = COAST_DIFFERENCES;
-        // The start: k steps of DOP853, tight, ending on every switch.
+        // The start: k steps of DOP853, tight, ending on every switch. The first step
+        // tried is the grid step itself, not Hairer's HINIT estimate: at 1e-13 DOP853
+        // accepts a 15-30 s step of a LEO coast at once (none of the starts of 30
+        // campaign Monte Carlo trials rejected one), where HINIT's few-second first
+        // guess took about 13 steps instead of 9 to reach the k grid points (162
+        // evaluations a start instead of 108). Every step still meets the 1e-13
+        // tolerance, so the start's error stays far below the multistep's own.
         let mut opts = self.prop.settings.options();
         opts.rtol = 1e-13;
         opts.atol.fixed_rows_mut::<6>(0).fill(1e-13);
         opts.max_step_s = h_s;
+        opts.initial_step_s = Some(h_s);
         let mut rhs = |ts: f64, xs: &PropVector| self.prop.rhs(t0, None, ts, xs);
         let mut integ = Dop853::new(&mut rhs, t_start_s, x0, opts)?;
         let mut switches = Switches::new(self.prop, t0, t_start_s, &x0)?;
@@ -868,6 +924,29 @@ impl Propagator {
         })
     }
 
+    /// The DOP853 options of a segment (a burn when `burn`).
+    ///
+    /// A coast (too short for a grid, or the stretch of one after a switch) tries the
+    /// step limit first, not Hairer's HINIT: at these tolerances HINIT's
+    /// `(0.01 / |f / sk|)^(1/8)` is about 0.08 s for a LEO state (|f| / sk near 1e7),
+    /// and growing by at most 6x a step took five steps to reach the limit (a 37 s
+    /// coast cost 4.9 steps, 61 evaluations). A coast's right-hand side is smooth
+    /// between the switches every step ends on, and a first step too long for the
+    /// tolerance is rejected and shortened like any other. Burns keep HINIT: their
+    /// thrust has kinks (a tabulated thrust curve's knots, a replayed history's
+    /// records) that a first step over the whole burn would straddle unseen (tried:
+    /// the 10 s and 20 s calibration burns' delta-V then moved by 6e-5 of itself, six
+    /// times the calibration test's tolerance). Campaign Monte Carlo, 100 trials:
+    /// 11.95 -> 9.78 s of CPU; each trial's margin moves by at most 5.4e-5 kg (rms
+    /// 5.7e-6 kg, against a spread of 1.15 kg), its final mean apsides by at most 5 cm.
+    fn segment_options(&self, burn: bool) -> IntegratorOptions<N_PROP> {
+        let mut opts = self.settings.options();
+        if !burn {
+            opts.initial_step_s = Some(opts.max_step_s);
+        }
+        opts
+    }
+
     /// One segment by DOP853 from `(t, x)` to its end, sampling every `step` (from
     /// `next_sample`, before `span_s`) and, in a burn, the thrust every
     /// `thrust_sample_step_s`. Returns the end time and state, and the burn's execution
@@ -884,7 +963,7 @@ impl Propagator {
         samples: &mut Vec<SpacecraftState>,
         stats: &mut IntegratorStats,
     ) -> Result<(f64, PropVector, Option<BurnExecution>)> {
-        let opts = self.settings.options();
+        let opts = self.segment_options(seg.burn.is_some());
         let mut rhs = |ts: f64, xs: &PropVector| self.rhs(t0, seg.burn, ts, xs);
         let mut burn = None;
         let mut integ = Dop853::new(&mut rhs, t, x, opts)?;
@@ -983,14 +1062,12 @@ impl Propagator {
         if ((t_end_s - t_start_s) / h_s).ceil() < (3 * k) as f64 {
             return Ok(None);
         }
-        let jumps = self.dynamics.switch_jumps();
-        let watch = self.settings.stop_at_switches && jumps.iter().any(|j| *j);
+        let watch = self.settings.stop_at_switches && self.dynamics.switch_jumps().contains(&true);
         let grid = CoastGrid {
             prop: self,
             t0,
             h_s,
             x0,
-            jumps,
             watch,
         };
         let mut out = CoastSamples {
@@ -1080,5 +1157,129 @@ impl Propagator {
             .events
             .first()
             .map(|e| to_state(t0 + Duration::from_seconds(e.t_s), &e.state)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The switching functions computed from the reduced environments
+    /// ([`Dynamics::switching_functions`], [`Dynamics::jump_switching_functions`]) equal,
+    /// bit for bit, the ones every model gives from the full environment (the direct
+    /// computation), on the paper's full force model (70x70, Jacchia-Roberts with CSSI
+    /// weather, conical shadow, Sun and Moon) at states over a day that cross the shadow
+    /// and several space-weather steps.
+    #[test]
+    fn reduced_switch_environments_give_the_full_ones() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/fermi-2022-table2-mc.toml"
+        );
+        let problem = crate::schema::problem::Problem::from_file(std::path::Path::new(path))
+            .expect("problem");
+        let initial = crate::scenario::initial_state(&problem).expect("initial state");
+        let end = initial.epoch + Duration::from_days(1.0);
+        let scenario = crate::scenario::Scenario::new(problem, end).expect("scenario");
+        let prop = scenario.propagator().expect("propagator");
+        let dynamics = &prop.dynamics;
+        let samples = prop
+            .propagate(&scenario.initial, end, &[], Some(97.0))
+            .expect("propagation")
+            .samples;
+        let jumps = dynamics.switch_jumps();
+        // Drag's space-weather steps (jumps) and the two shadow edges (not jumps).
+        assert!(jumps.contains(&true) && jumps.contains(&false), "{jumps:?}");
+        let (mut got, mut got_jumps) = (Vec::new(), Vec::new());
+        let (mut shadow_signs, mut weather_values) = (Vec::new(), Vec::new());
+        for s in &samples {
+            let env = dynamics.environment(s.epoch).expect("environment");
+            let mut direct = Vec::new();
+            for f in &dynamics.forces {
+                f.switching_functions(&env, s, &mut direct);
+            }
+            dynamics.switching_functions(s, &mut got).expect("switches");
+            dynamics
+                .jump_switching_functions(s, &mut got_jumps)
+                .expect("jump switches");
+            let bits = |v: &[f64]| v.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&direct), "at {}", s.epoch);
+            let direct_jumps: Vec<f64> = direct
+                .iter()
+                .zip(&jumps)
+                .map(|(g, j)| if *j { *g } else { 1.0 })
+                .collect();
+            assert_eq!(bits(&got_jumps), bits(&direct_jumps), "at {}", s.epoch);
+            for (g, j) in direct.iter().zip(&jumps) {
+                if *j {
+                    weather_values.push(*g);
+                } else {
+                    shadow_signs.push(*g < 0.0);
+                }
+            }
+        }
+        // The samples do see both sides of a shadow edge and more than one weather value.
+        assert!(shadow_signs.contains(&true) && shadow_signs.contains(&false));
+        weather_values.dedup();
+        assert!(weather_values.len() > 2, "{weather_values:?}");
+    }
+
+    /// A DOP853 coast too short for a grid starts at its step limit
+    /// ([`Propagator::dop853_segment`]): a 110 s coast at the defaults (rel 1e-10, 60 s)
+    /// from the Table 2 initial state, which crosses the two shadow edges at 57.2 s and
+    /// 67.4 s, takes three steps (0-57.2-67.4-110 s; five accepted, two of them undone
+    /// to land on the edges) and 69 evaluations, and ends 3.3e-11 km from a run at rel
+    /// 1e-13 with 5 s steps. (From HINIT's 0.08 s first guess, growing at most 6x a step,
+    /// the campaign Monte Carlo's 37 s coasts took 4.9 steps.)
+    #[test]
+    fn short_coast_starts_at_the_step_limit_and_keeps_its_accuracy() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/fermi-2022-table2-mc.toml"
+        );
+        let problem = crate::schema::problem::Problem::from_file(std::path::Path::new(path))
+            .expect("problem");
+        let initial = crate::scenario::initial_state(&problem).expect("initial state");
+        let end = initial.epoch + Duration::from_seconds(110.0);
+        let scenario = crate::scenario::Scenario::new(problem, end).expect("scenario");
+        let mut prop = scenario.propagator().expect("propagator");
+        prop.settings = PropagatorSettings::default();
+        let run = prop
+            .propagate(&scenario.initial, end, &[], None)
+            .expect("coast");
+        let mut tight = prop.clone();
+        tight.settings.rel_tol = 1e-13;
+        tight.settings.abs_tol = 1e-13;
+        tight.settings.max_step_s = 5.0;
+        let reference = tight
+            .propagate(&scenario.initial, end, &[], None)
+            .expect("reference");
+        let miss_km = (run.final_state.position_km - reference.final_state.position_km).norm();
+        eprintln!(
+            "110 s coast: {} steps, {} rejected, {} evaluations; {miss_km:e} km from the tight run",
+            run.stats.accepted_steps, run.stats.rejected_steps, run.stats.rhs_evaluations
+        );
+        assert!(run.stats.accepted_steps <= 5, "{:?}", run.stats);
+        // 3.3e-11 km achieved.
+        assert!(miss_km < 3e-10, "{miss_km} km");
+    }
+
+    /// A model that read what its [`ForceModel::switch_inputs`] leaves out would get NaN:
+    /// the shadow switches from an epochs-only environment are not finite.
+    #[test]
+    fn epochs_only_environment_poisons_the_geometry() {
+        let epoch = crate::time::parse_epoch("07 Aug 2022 04:36:09.000").expect("epoch");
+        let env = Environment::epochs_only(epoch);
+        assert!(env.sun_eme2000_km.iter().all(|c| c.is_nan()));
+        assert!(env.eme2000_to_ecef.iter().all(|c| c.is_nan()));
+        assert!(env.earth_omega_eme2000_rad_s.iter().all(|c| c.is_nan()));
+        assert_eq!(env.inputs_epoch, epoch);
+        let g = crate::dynamics::srp::conical_shadow_switches_rad(
+            &Vector3::new(7000.0, 0.0, 0.0),
+            &env.sun_eme2000_km,
+            crate::constants::R_SUN_KM,
+            crate::constants::R_EARTH_KM,
+        );
+        assert!(g.iter().all(|x| x.is_nan()), "{g:?}");
     }
 }
