@@ -350,7 +350,7 @@ fn reserve_row(
 ) -> Result<Vec<f64>> {
     let fu = model.scaling.fuel_unit_kg;
     let deorbit = &model.reserve.deorbit;
-    let fa = run.final_orbit;
+    let fa = model.deorbit_orbit(&run.final_mean);
     let dd = |dp_km: f64, da_km: f64, dmass: f64| -> Result<f64> {
         let orbit = MeanApsides {
             perigee_alt_km: fa.perigee_alt_km + dp_km,
@@ -362,7 +362,13 @@ fn reserve_row(
     let dd_dp = (dd(hk, 0.0, 0.0)? - dd(-hk, 0.0, 0.0)?) / (2.0 * hk);
     let dd_da = (dd(0.0, hk, 0.0)? - dd(0.0, -hk, 0.0)?) / (2.0 * hk);
     let dd_dm = (dd(0.0, 0.0, hm)? - dd(0.0, 0.0, -hm)?) / (2.0 * hm);
-    let apf = apsides_partials(&run.final_mean);
+    // The deorbit's orbit: a circular target's depends on `a` alone
+    // (`CampaignModel::deorbit_orbit`).
+    let apf = if model.target.is_circular() {
+        SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+    } else {
+        apsides_partials(&run.final_mean)
+    };
     Ok((0..dm.len())
         .map(|c| {
             let dper: f64 = (0..3).map(|i| apf[(0, i)] * final_q[(i, c)]).sum();

@@ -9,7 +9,7 @@ use hifitime::{Duration, Epoch};
 use super::plan::{seconds_between, BurnSlot, Plan, DURATION_UNIT_S};
 use super::problem::{Band, BurnRecord, CampaignRun, Scaling, TargetOrbit};
 use super::robust::ReserveSpec;
-use crate::constants::MU_EARTH_KM3S2;
+use crate::constants::{MU_EARTH_KM3S2, R_EARTH_KM};
 use crate::orbit_measure::{MeanApsides, MeanOrbit};
 use crate::propagate::{Propagator, PropulsiveBurn, ScheduledBurn};
 use crate::propulsion::thruster::PropulsionSystem;
@@ -167,6 +167,42 @@ impl CampaignModel {
         Ok(crate::orbit_measure::measure(&self.propagator, &at)?.orbit)
     }
 
+    /// The orbit the reserve row costs the deorbit on, from the final measured orbit:
+    /// for a circular target its semi-major axis alone (perigee = apogee = `a - R_e`),
+    /// else its apsides.
+    ///
+    /// Why: the deorbit fires at the apogee, so its fuel depends on the two apsides
+    /// separately (on Fermi `dD/dh_p - dD/dh_a = 0.52 kg/km` at 563 km), and the apsides
+    /// `a (1 -+ |e|)` have a cone-shaped kink at `e = 0`: the margin is
+    /// `smooth(p) + 0.52 kg/km x a |e(p)|`. A circular target's equality rows put every
+    /// iterate within millimetres of `e = 0`, on the kink. Central differences there
+    /// average its two sides (the `|e|` term drops out), but a one-sided difference (a
+    /// variable next to its bound, e.g. a checkout burn near its least duration) picks
+    /// up one side and promises a reserve gain of `0.52 kg/km x a |de|` that a step
+    /// keeping `e = 0` never collects: measured on `problems/fermi-2022-robust.toml`
+    /// (burn 2 at 10.12 s over its 10 s bound, the chance-constrained reserve active),
+    /// the reserve column of burn 2's duration 0.452 against the 0.731 of a central
+    /// difference, and every plain step's ratio `rho` -0.44 at any radius down to 1/64
+    /// of 1e-3 (`tests/robust.rs`). At `e = 0` the two agree; elsewhere the
+    /// circularised orbit costs at most `0.52 kg/km x a |e|` more (the apogee of an
+    /// eccentric orbit is the cheaper burn point), 3 g at the loop's feasibility
+    /// tolerance on `a e` (4 m per component): conservative. The surrogate's bias is
+    /// still calibrated on the actual apsides ([`super::run`]): the surrogate and the
+    /// full end-of-life model both fire at the apogee, so their difference (the
+    /// finite-burn loss) is smooth, and at `e = 0` the row is the full model's. An
+    /// elliptical target keeps `e` far from 0, where the apsides are smooth.
+    pub fn deorbit_orbit(&self, final_mean: &MeanOrbit) -> MeanApsides {
+        if self.target.is_circular() {
+            let h = final_mean.sma_km - R_EARTH_KM;
+            MeanApsides {
+                perigee_alt_km: h,
+                apogee_alt_km: h,
+            }
+        } else {
+            final_mean.apsides()
+        }
+    }
+
     /// Assembles a run from its burn records.
     pub(super) fn finish(&self, plan: &Plan, mut burns: Vec<BurnRecord>) -> Result<CampaignRun> {
         let end = burns
@@ -202,7 +238,7 @@ impl CampaignModel {
         let deorbit = self
             .reserve
             .deorbit
-            .deorbit_fuel_kg(&final_orbit, end.mass_kg)?;
+            .deorbit_fuel_kg(&self.deorbit_orbit(&final_mean), end.mass_kg)?;
         let campaign_length_s = if plan.is_empty() {
             0.0
         } else {

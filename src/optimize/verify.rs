@@ -527,7 +527,7 @@ fn as_run(model: &CampaignModel, chained: &CampaignRun, f: &Reflight) -> Result<
     run.deorbit_fuel_kg = model
         .reserve
         .deorbit
-        .deorbit_fuel_kg(&run.final_orbit, f.end.mass_kg)?;
+        .deorbit_fuel_kg(&model.deorbit_orbit(&f.final_mean), f.end.mass_kg)?;
     run.fuel_after_deorbit_kg = usable - run.deorbit_fuel_kg;
     Ok(run)
 }
