@@ -495,3 +495,149 @@ fn lincov_predicts_the_trials_of_the_deterministic_optimum() {
         c.sd_kg
     );
 }
+
+/// A plan of `problems/fermi-2022-robust.toml` on the circular target (`a e` within 2 mm
+/// of 0, the semi-major axis 5 m short) with burn 2 at 10.117 s, 0.117 s above its 10 s
+/// least duration: nearer than the loop's 0.195 s difference step, so the loop's
+/// Jacobian takes burn 2's duration column one-sided (forward). The twentieth iterate
+/// of the run that ended `max-iterations` before the fix (offsets in orbits, durations
+/// in minutes).
+const CIRCULAR_ITERATE: [f64; 10] = [
+    -0.09448799413479651,
+    0.46394712403422983,
+    -0.1003392584996634,
+    0.16861979209274447,
+    0.07953401144540583,
+    1.0106696065318546,
+    -0.10231529511573657,
+    3.148159167045252,
+    -0.09526888263152819,
+    3.6572132704918974,
+];
+
+/// Issue 22: the robust loop's plain steps had `rho` -0.31..-0.44 at every radius down to
+/// 2e-4 (a linear model wrong to first order). The cause: the reserve row's deorbit fuel
+/// depends on the final apsides `a (1 -+ |e|)`, a cone kink at `e = 0` where a circular
+/// target keeps every iterate, so burn 2's one-sided duration column took one side of it
+/// (0.452 against the central 0.731 per minute: a reserve gain no step keeping `e = 0`
+/// collects). `CampaignModel::deorbit_orbit` costs a circular target's deorbit on `a`.
+///
+/// Two properties a differentiable model has, at that plan:
+/// 1. the loop's one-sided column of the reserve row equals a central difference inside
+///    the box (at a quarter of the step) to the truncation and noise level;
+/// 2. the Taylor test: along the subproblem's step at radius 1e-3 (lambda 10), the
+///    reserve row's true change over its linear prediction, and the ratio `rho` of the
+///    merit's actual to predicted decrease, tend to 1 as the step shrinks (t = 1, 1/8).
+///
+/// About 30 full-model campaign evaluations (about 10 s of CPU, release).
+#[test]
+fn the_reserve_row_is_first_order_accurate_on_a_circular_final_orbit() {
+    use apsis::optimize::{self, program::CampaignProblem, seed};
+    use apsis::scp::subproblem::{SolverLimits, Subproblem, SubproblemData};
+    let parsed =
+        apsis::schema::problem::Problem::from_file(&problem("fermi-2022-robust.toml")).unwrap();
+    let setup = optimize::setup(&parsed).unwrap();
+    let start = seed::repair_spacing(
+        &setup.model,
+        &setup.seed().unwrap(),
+        setup.config.max_offset_orbits,
+    )
+    .unwrap();
+    let (model, _) = optimize::run::calibrated_model(&setup, &start).unwrap();
+    let mut cp = CampaignProblem::new(
+        model,
+        start,
+        setup.scp.trust_radius_max,
+        setup.config.max_offset_step_orbits,
+    );
+    cp.max_offset_orbits = setup.config.max_offset_orbits;
+    let p = CIRCULAR_ITERATE.to_vec();
+    let value = cp.evaluate(&p).unwrap();
+    // On the kink: the eccentricity rows within 2 mm (2e-7 of 10 km) of 0.
+    assert!(
+        value.equalities[1].abs() < 1e-6 && value.equalities[2].abs() < 1e-6,
+        "{:?}",
+        value.equalities
+    );
+    let (lower, upper) = cp.bounds();
+    let h = cp.fd_steps();
+    let col = 3; // burn 2's duration
+    assert!(p[col] - h[col] < lower[col], "the column must be one-sided");
+    let lin = scp::linearize::linearize(&cp, &p, value.clone(), true).unwrap();
+    let reserve = cp.n_inequalities() - 1;
+    let g_at = |d: f64| {
+        let mut q = p.clone();
+        q[col] += d;
+        cp.evaluate(&q).unwrap().inequalities[reserve]
+    };
+    let hc = 0.25 * h[col];
+    let central = (g_at(hc) - g_at(-hc)) / (2.0 * hc);
+    let one_sided = lin.jac_inequalities[(reserve, col)];
+    let rel = (one_sided - central).abs() / central.abs();
+    println!("reserve row, burn 2 duration: one-sided {one_sided:.6}, central {central:.6}, rel {rel:.2e}");
+    // Measured 2.2e-4 (0.38 before the fix).
+    assert!(
+        rel < 1e-3,
+        "one-sided {one_sided} against central {central}"
+    );
+
+    // The Taylor test along the subproblem's step.
+    let (radius, lambda) = (1e-3, 10.0);
+    let scales = cp.scales();
+    let mut sub = Subproblem::new(
+        cp.n_vars(),
+        cp.n_equalities(),
+        cp.n_inequalities(),
+        &scales,
+        (&lower, &upper),
+        &cp.linear_constraints(),
+        SolverLimits {
+            max_iterations: setup.scp.solver_max_iterations,
+            time_limit_s: setup.scp.solver_time_limit_s,
+            proximal_weight: setup.scp.proximal_weight,
+        },
+    )
+    .unwrap()
+    .with_cones(&cp.cone_dimensions())
+    .unwrap();
+    let data = SubproblemData {
+        lin: &lin,
+        p: &p,
+        radius,
+        penalty_weight: lambda,
+        curvature: None,
+    };
+    let x = sub
+        .solve(&data, setup.scp.almost_solved_max_residual)
+        .unwrap()
+        .step_scaled;
+    let dp: Vec<f64> = x.iter().zip(&scales).map(|(a, s)| a * s).collect();
+    let gd: f64 = (0..dp.len())
+        .map(|c| lin.jac_inequalities[(reserve, c)] * dp[c])
+        .sum();
+    // The size of the row's first-order terms along the step: what its error is taken
+    // against (the step slides along the active reserve, so `G d` itself is near 0).
+    let g_size: f64 = (0..dp.len())
+        .map(|c| (lin.jac_inequalities[(reserve, c)] * dp[c]).abs())
+        .sum();
+    let j_old = value.merit(lambda);
+    for t in [1.0, 0.125] {
+        let q: Vec<f64> = (0..p.len())
+            .map(|i| (p[i] + t * dp[i]).clamp(lower[i], upper[i]))
+            .collect();
+        let e = cp.evaluate(&q).unwrap();
+        let xt: Vec<f64> = x.iter().map(|v| v * t).collect();
+        let rho = (j_old - e.merit(lambda)) / (j_old - sub.model_merit(&data, &xt));
+        let miss = (e.inequalities[reserve] - value.inequalities[reserve] - t * gd) / (t * g_size);
+        println!(
+            "t = {t}: rho {rho:.5}, reserve row: g {:.3e}, miss of G d {miss:.2e} of its terms {:.3e}",
+            value.inequalities[reserve],
+            t * g_size
+        );
+        // Measured (the reserve active, g = -1.1e-8): rho 0.9836 and 0.9980, the reserve
+        // row's miss 5.8e-5 and 1.8e-5 of its terms; before the fix rho -0.44 at every t
+        // (a wrong first derivative).
+        assert!((rho - 1.0).abs() < 0.05, "t = {t}: rho {rho}");
+        assert!(miss.abs() < 5e-4, "t = {t}: reserve miss {miss}");
+    }
+}
