@@ -236,3 +236,188 @@ fn variational_jacobian_against_differences_in_the_full_field() {
     assert!(worst < 5e-2, "{worst:e}");
     let _ = ineq;
 }
+
+fn env_or(name: &str, default: f64) -> f64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The diagnosis of issue 22 (the robust run's plain steps at `rho` -0.31..-0.44 at every
+/// radius), kept to be re-run on any problem and iterate: the SCvx loop of
+/// `APSIS_TAYLOR_FILE` (default `problems/fermi-2022-robust.toml`) run for
+/// `APSIS_TAYLOR_ITER` iterations (default 20) with the command's model and gate, then at
+/// its last iterate
+///
+/// 1. the Taylor test: the subproblem's step at radius `APSIS_TAYLOR_RADIUS` (default
+///    1e-3) and the loop's penalty weight, taken at t = 1, 1/2, ..., 1/64 of its length:
+///    the merit's actual against predicted decrease (`rho`, which must tend to 1) and each
+///    residual's true change against `J d`;
+/// 2. with `APSIS_TAYLOR_COLUMNS` set, each Jacobian column against central differences
+///    at 1/4, 1, 4 and 16 times the loop's step, the reserve row split into the margin
+///    and the chance constraint's back-off.
+///
+/// Before the fix this printed, at iteration 21 (radius 1e-3): `rho` -0.439 .. -0.408 for
+/// t = 1 .. 1/64, every row's change within 0.1 % of `J d` except the reserve's (4790
+/// times it), and burn 2's duration column of the reserve row 0.452 (forward, the burn
+/// 0.117 s above its bound) against 0.731 centrally. Prints only; the property is
+/// asserted by `robust::the_reserve_row_is_first_order_accurate_on_a_circular_final_orbit`.
+/// Heavy (the loop's iterations, 20-60 s release):
+/// `cargo test --release --test suite -- --ignored --nocapture optimize_linearity::taylor`.
+#[test]
+#[ignore]
+fn taylor_test_of_the_subproblem_step() {
+    use apsis::scp::linearize::linearize;
+    use apsis::scp::subproblem::{SolverLimits, Subproblem, SubproblemData};
+    let file = std::env::var("APSIS_TAYLOR_FILE")
+        .unwrap_or_else(|_| "problems/fermi-2022-robust.toml".into());
+    let problem = Problem::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).unwrap();
+    let setup = optimize::setup(&problem).unwrap();
+    let start = seed::repair_spacing(
+        &setup.model,
+        &setup.seed().unwrap(),
+        setup.config.max_offset_orbits,
+    )
+    .unwrap();
+    let (model, _) = optimize::run::calibrated_model(&setup, &start).unwrap();
+    let mut cp = CampaignProblem::new(
+        model,
+        start.clone(),
+        setup.scp.trust_radius_max,
+        setup.config.max_offset_step_orbits,
+    );
+    cp.max_offset_orbits = setup.config.max_offset_orbits;
+    cp.jacobian = setup.config.jacobian;
+    cp.verification = Some(optimize::run::verify_settings(&setup));
+    let mut settings = setup.scp.clone();
+    settings.max_iterations = env_or("APSIS_TAYLOR_ITER", 20.0) as usize;
+    let mut hook = |v: &apsis::scp::IterateView| {
+        let r = v.record;
+        println!(
+            "it {} accepted {} rho {:?} corrected {:?} radius {} violation {:.3e}",
+            r.iteration, r.accepted, r.rho, r.rho_corrected, r.trust_radius, r.max_violation
+        );
+        None
+    };
+    let out = apsis::scp::solve_with_hook(&cp, &start.to_vector(), &settings, &mut hook).unwrap();
+    cp.verification = None;
+    let (p, lambda) = (out.p.clone(), out.penalty_weight);
+    let radius = env_or("APSIS_TAYLOR_RADIUS", 1e-3);
+    let value = cp.evaluate(&p).unwrap();
+    let lin = linearize(&cp, &p, value.clone(), true).unwrap();
+    let (scales, (lo, up), n) = (cp.scales(), cp.bounds(), cp.n_vars());
+    println!("p = {p:?}\nvalue = {value:?}\nlambda {lambda}, radius {radius}");
+    let mut sub = Subproblem::new(
+        n,
+        cp.n_equalities(),
+        cp.n_inequalities(),
+        &scales,
+        (&lo, &up),
+        &cp.linear_constraints(),
+        SolverLimits {
+            max_iterations: setup.scp.solver_max_iterations,
+            time_limit_s: setup.scp.solver_time_limit_s,
+            proximal_weight: setup.scp.proximal_weight,
+        },
+    )
+    .unwrap()
+    .with_cones(&cp.cone_dimensions())
+    .unwrap();
+    let data = SubproblemData {
+        lin: &lin,
+        p: &p,
+        radius,
+        penalty_weight: lambda,
+        curvature: None,
+    };
+    let x = sub
+        .solve(&data, setup.scp.almost_solved_max_residual)
+        .unwrap()
+        .step_scaled;
+    println!("x (scaled) = {x:?}");
+    let dp: Vec<f64> = x.iter().zip(&scales).map(|(a, s)| a * s).collect();
+    let dot = |row: &[f64]| -> f64 { row.iter().zip(&dp).map(|(a, b)| a * b).sum() };
+    let row =
+        |m: &nalgebra::DMatrix<f64>, r: usize| -> Vec<f64> { m.row(r).iter().copied().collect() };
+    let j_old = value.merit(lambda);
+    let names = (cp.equality_names(), cp.inequality_names());
+    for k in 0..=6 {
+        let t = 0.5f64.powi(k);
+        let q: Vec<f64> = (0..n)
+            .map(|i| (p[i] + t * dp[i]).clamp(lo[i], up[i]))
+            .collect();
+        let e = cp.evaluate(&q).unwrap();
+        let xt: Vec<f64> = x.iter().map(|v| v * t).collect();
+        let (act, pred) = (j_old - e.merit(lambda), j_old - sub.model_merit(&data, &xt));
+        println!(
+            "t = 1/{}: merit actual {act:+.4e} predicted {pred:+.4e} rho {:.4}",
+            1 << k,
+            act / pred
+        );
+        let jd = t * dot(&lin.grad_objective);
+        let d = e.objective - value.objective;
+        println!("  objective: true {d:+.4e} J d {jd:+.4e}");
+        for r in 0..cp.n_equalities() {
+            let (d, jd) = (
+                e.equalities[r] - value.equalities[r],
+                t * dot(&row(&lin.jac_equalities, r)),
+            );
+            println!(
+                "  {}: h {:+.4e} true {d:+.4e} J d {jd:+.4e}",
+                names.0[r], value.equalities[r]
+            );
+        }
+        for r in 0..cp.n_inequalities() {
+            let (d, jd) = (
+                e.inequalities[r] - value.inequalities[r],
+                t * dot(&row(&lin.jac_inequalities, r)),
+            );
+            println!(
+                "  {}: g {:+.4e} true {d:+.4e} J d {jd:+.4e}",
+                names.1[r], value.inequalities[r]
+            );
+        }
+    }
+    if std::env::var("APSIS_TAYLOR_COLUMNS").is_err() {
+        return;
+    }
+    let h = cp.fd_steps();
+    let reserve = cp.n_inequalities() - 1;
+    for (i, name) in cp.variable_names().iter().enumerate() {
+        println!("column {i} ({name}), step {:e}", h[i]);
+        for m in [0.25, 1.0, 4.0, 16.0] {
+            let (mut a, mut b) = (p.clone(), p.clone());
+            a[i] += m * h[i];
+            b[i] -= m * h[i];
+            if a[i] > up[i] || b[i] < lo[i] {
+                println!("  x{m}: outside the box");
+                continue;
+            }
+            let (ea, eb) = (cp.evaluate(&a).unwrap(), cp.evaluate(&b).unwrap());
+            let (ra, rb) = (cp.run(&a).unwrap(), cp.run(&b).unwrap());
+            let c = |x: f64, y: f64| (x - y) / (2.0 * m * h[i]);
+            let back_off = |r: &apsis::optimize::problem::CampaignRun| {
+                cp.model.reserve.back_off_kg(r).unwrap()
+            };
+            println!(
+                "  x{m}: f {:+.5e} h {:?} reserve {:+.5e} (margin {:+.5e} kg, back-off {:+.5e} kg)",
+                c(ea.objective, eb.objective),
+                (0..cp.n_equalities())
+                    .map(|r| format!("{:+.5e}", c(ea.equalities[r], eb.equalities[r])))
+                    .collect::<Vec<_>>(),
+                c(ea.inequalities[reserve], eb.inequalities[reserve]),
+                c(ra.fuel_after_deorbit_kg, rb.fuel_after_deorbit_kg),
+                c(back_off(&ra), back_off(&rb)),
+            );
+        }
+        println!(
+            "  loop: f {:+.5e} h {:?} reserve {:+.5e}",
+            lin.grad_objective[i],
+            (0..cp.n_equalities())
+                .map(|r| format!("{:+.5e}", lin.jac_equalities[(r, i)]))
+                .collect::<Vec<_>>(),
+            lin.jac_inequalities[(reserve, i)]
+        );
+    }
+}

@@ -339,7 +339,8 @@ fn terminal_rows(model: &CampaignModel, o: &MeanOrbit, final_q: &DMatrix<f64>) -
     })
 }
 
-/// The reserve row `g = (reserve - (m_N - dry - unusable - deorbit(apsides, m_N))) / F`:
+/// The reserve row `g = (reserve - (m_N - dry - unusable - deorbit(orbit, m_N))) / F`, the
+/// orbit [`CampaignModel::deorbit_orbit`]'s:
 /// the deorbit model's partials in the final apsides and mass by central differences
 /// (steps 1 m and 1 g), with the final orbit's and mass' sensitivities `final_q`, `dm`.
 fn reserve_row(
