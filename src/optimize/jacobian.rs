@@ -339,7 +339,8 @@ fn terminal_rows(model: &CampaignModel, o: &MeanOrbit, final_q: &DMatrix<f64>) -
     })
 }
 
-/// The reserve row `g = (reserve - (m_N - dry - unusable - deorbit(apsides, m_N))) / F`:
+/// The reserve row `g = (reserve - (m_N - dry - unusable - deorbit(orbit, m_N))) / F`, the
+/// orbit [`CampaignModel::deorbit_orbit`]'s:
 /// the deorbit model's partials in the final apsides and mass by central differences
 /// (steps 1 m and 1 g), with the final orbit's and mass' sensitivities `final_q`, `dm`.
 fn reserve_row(
@@ -350,7 +351,7 @@ fn reserve_row(
 ) -> Result<Vec<f64>> {
     let fu = model.scaling.fuel_unit_kg;
     let deorbit = &model.reserve.deorbit;
-    let fa = run.final_orbit;
+    let fa = model.deorbit_orbit(&run.final_mean);
     let dd = |dp_km: f64, da_km: f64, dmass: f64| -> Result<f64> {
         let orbit = MeanApsides {
             perigee_alt_km: fa.perigee_alt_km + dp_km,
@@ -362,7 +363,13 @@ fn reserve_row(
     let dd_dp = (dd(hk, 0.0, 0.0)? - dd(-hk, 0.0, 0.0)?) / (2.0 * hk);
     let dd_da = (dd(0.0, hk, 0.0)? - dd(0.0, -hk, 0.0)?) / (2.0 * hk);
     let dd_dm = (dd(0.0, 0.0, hm)? - dd(0.0, 0.0, -hm)?) / (2.0 * hm);
-    let apf = apsides_partials(&run.final_mean);
+    // The deorbit's orbit: a circular target's depends on `a` alone
+    // (`CampaignModel::deorbit_orbit`).
+    let apf = if model.target.is_circular() {
+        SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+    } else {
+        apsides_partials(&run.final_mean)
+    };
     Ok((0..dm.len())
         .map(|c| {
             let dper: f64 = (0..3).map(|i| apf[(0, i)] * final_q[(i, c)]).sum();
