@@ -470,4 +470,169 @@ mod tests {
         assert!((avg.ex - one.ex).abs() < 1e-12 && (avg.ey - one.ey).abs() < 1e-12);
         assert!(measure_samples(&samples[..3], 7200.0).is_err());
     }
+
+    /// `apsides` from a 3-4-5 eccentricity vector, by hand: `e = 5e-3`, `a (1 -+ e)` is
+    /// 6965 and 7035 km, less the equatorial radius 6378.1363 km.
+    #[test]
+    fn apsides_of_a_three_four_five_eccentricity_vector() {
+        /// Rounding of the arithmetic on km-sized numbers.
+        const ROUNDING_KM: f64 = 1e-9;
+        let o = MeanOrbit {
+            sma_km: 7000.0,
+            ex: 3e-3,
+            ey: 4e-3,
+        };
+        assert!((o.ecc() - 5e-3).abs() < 1e-15, "{}", o.ecc());
+        assert!((o.lon_perigee_rad() - 4.0_f64.atan2(3.0)).abs() < 1e-15);
+        let ap = o.apsides();
+        assert!((ap.perigee_alt_km - 586.8637).abs() < ROUNDING_KM, "{ap:?}");
+        assert!((ap.apogee_alt_km - 656.8637).abs() < ROUNDING_KM, "{ap:?}");
+    }
+
+    /// The inclination where `1 - 3/2 sin^2 i` vanishes (sin^2 i = 2/3, 54.7356 deg): the
+    /// J2 term of the anomalistic mean motion is zero there at any `a` and `e`.
+    fn magic_inclination_rad() -> f64 {
+        (2.0_f64 / 3.0).sqrt().asin()
+    }
+
+    /// Brouwer's secular mean-anomaly rate against laws it must obey: at the magic
+    /// inclination it is Kepler's (a geostationary radius 42164.17 km has the sidereal
+    /// day, 86164.09 s); the J2 term relative to Kepler's rate is `3/2 J2 (Re/a)^2` on an
+    /// equatorial circle (1.34822e-3 at 7000 km, by hand with J2 = 1.0826269e-3), falls
+    /// as `a^-2`, grows as `(1 - e^2)^(-3/2)` (1.953125 at e = 0.6) and is `-1/2` as large
+    /// on a polar orbit as on an equatorial one.
+    #[test]
+    fn anomalistic_mean_motion_obeys_keplers_law_and_the_j2_scalings() {
+        let magic = magic_inclination_rad();
+        // The sidereal day is 86164.0905 s; 42164.17 km is rounded to 5 m (0.015 s);
+        // achieved 0.0012 s.
+        let period_s = TAU / anomalistic_mean_motion_rad_s(42164.17, 0.0, magic);
+        assert!((period_s - 86164.0905).abs() < 0.01, "{period_s}");
+        let kepler = anomalistic_mean_motion_rad_s(7000.0, 0.3, magic);
+        let n = (MU_EARTH_KM3S2 / 7000.0_f64.powi(3)).sqrt();
+        assert!((kepler - n).abs() < 1e-15 * n, "{kepler} vs {n}");
+        let corr = |a: f64, e: f64, i: f64| {
+            anomalistic_mean_motion_rad_s(a, e, i) / anomalistic_mean_motion_rad_s(a, e, magic)
+                - 1.0
+        };
+        let c0 = corr(7000.0, 0.0, 0.0);
+        assert!((c0 - 1.348_222_574_8e-3).abs() < 1e-12, "{c0}");
+        let ratio_a = corr(14000.0, 0.0, 0.0) / c0;
+        assert!((ratio_a - 0.25).abs() < 1e-9, "{ratio_a}");
+        let ratio_e = corr(7000.0, 0.6, 0.0) / c0;
+        assert!((ratio_e - 1.953125).abs() < 1e-9, "{ratio_e}");
+        let ratio_i = corr(7000.0, 0.0, std::f64::consts::FRAC_PI_2) / c0;
+        assert!((ratio_i + 0.5).abs() < 1e-9, "{ratio_i}");
+    }
+
+    /// The secular rate of `w + W` against two published facts: its nodal part
+    /// `(f(i) - f(pi - i)) / 2` is the sun-synchronous rate 2 pi / 365.2422 d at 98.19 deg
+    /// for a 700 km circle (Wertz, *Space Mission Analysis and Design*, sun-synchronous
+    /// inclinations; 0.005 deg of rounding is 6e-4 of the rate, achieved 2.5e-4), and its
+    /// apsidal part `(f(i) + f(pi - i)) / 2` vanishes at the critical inclination
+    /// 63.4349 deg; and the J2 law `(1 - e^2)^-2` in eccentricity (2.44140625 at e = 0.6).
+    #[test]
+    fn perigee_longitude_rate_has_the_sun_synchronous_node_and_the_critical_inclination() {
+        use std::f64::consts::PI;
+        let a = R_EARTH_KM + 700.0;
+        let f = |i_deg: f64| perigee_longitude_rate_rad_s(a, 0.0, i_deg.to_radians());
+        let f_retro = |i_deg: f64| perigee_longitude_rate_rad_s(a, 0.0, PI - i_deg.to_radians());
+        let node = 0.5 * (f(98.19) - f_retro(98.19));
+        let sso = TAU / (365.2422 * 86400.0);
+        assert!((node / sso - 1.0).abs() < 6e-4, "{node} vs {sso}");
+        // The critical inclination, sin^2 i = 4/5 (63.4349 deg).
+        let critical_deg = (0.8_f64).sqrt().asin().to_degrees();
+        let apsidal = 0.5 * (f(critical_deg) + f_retro(critical_deg));
+        assert!(
+            apsidal.abs() < 1e-12 * f(0.0).abs(),
+            "{apsidal} vs {}",
+            f(0.0)
+        );
+        let ratio_e = perigee_longitude_rate_rad_s(7000.0, 0.6, 0.3)
+            / perigee_longitude_rate_rad_s(7000.0, 0.0, 0.3);
+        assert!((ratio_e - 2.441_406_25).abs() < 1e-9, "{ratio_e}");
+    }
+
+    /// `n + 1` points over one window, `sma = 7000 + 10 cos(2 pi t / W)`,
+    /// `ex = 1e-3 t / W`, `ey = 2e-3 + 1e-3 cos(2 pi t / W)`, the first at `t0_s`.
+    fn cosine_points(n: usize, window_s: f64, t0_s: f64) -> Vec<(f64, MeanOrbit)> {
+        (0..=n)
+            .map(|k| {
+                let x = k as f64 / n as f64;
+                let c = (TAU * x).cos();
+                let orbit = MeanOrbit {
+                    sma_km: 7000.0 + 10.0 * c,
+                    ex: 1e-3 * x,
+                    ey: 2e-3 + 1e-3 * c,
+                };
+                (t0_s + x * window_s, orbit)
+            })
+            .collect()
+    }
+
+    /// The Hann mean in closed form: with `w = sin^2(pi t / W) = (1 - cos(2 pi t / W)) / 2`
+    /// on `n` even samples, `sum w = n / 2` and `sum w cos = -n / 4`, so a cosine of
+    /// amplitude `A` averages to `-A / 2` and a line to its value at `W / 2` (the window
+    /// is symmetric): 6995 km, 0.5e-3 and 1.5e-3. The same when the first sample is not at
+    /// `t = 0`, and samples past the window (here 0.5 s and 100 s past, far off) count
+    /// for nothing.
+    #[test]
+    fn hann_mean_of_a_cosine_and_a_line_in_closed_form() {
+        let window_s = 7200.0;
+        for t0_s in [0.0, 1000.0] {
+            let mut points = cosine_points(36, window_s, t0_s);
+            let far = MeanOrbit {
+                sma_km: 1e6,
+                ex: 1.0,
+                ey: 1.0,
+            };
+            points.push((t0_s + window_s + 0.5, far));
+            points.push((t0_s + window_s + 100.0, far));
+            let m = measure_points(&points, window_s).unwrap();
+            assert!((m.sma_km - 6995.0).abs() < 1e-9, "{m:?}");
+            assert!((m.ex - 0.5e-3).abs() < 1e-15, "{m:?}");
+            assert!((m.ey - 1.5e-3).abs() < 1e-15, "{m:?}");
+        }
+    }
+
+    /// The sample count: points `k = 0..=m` at `t = k W / m` weigh `sin^2(pi k / m)`,
+    /// zero at `k = 0` only (at `k = m`, `sin(pi)` is 1.2e-16 in floating point), so `m`
+    /// of them count. Eight are accepted, seven refused; with one of the eight past the
+    /// window by a tenth of its length only seven count.
+    #[test]
+    fn measure_needs_eight_weighted_samples_in_the_window() {
+        let orbit = MeanOrbit {
+            sma_km: 7000.0,
+            ex: 1e-3,
+            ey: 0.0,
+        };
+        let points = |m: usize| -> Vec<(f64, MeanOrbit)> {
+            (0..=m).map(|k| (k as f64 * 100.0, orbit)).collect()
+        };
+        let eight = measure_points(&points(8), 800.0).unwrap();
+        assert!((eight.sma_km - 7000.0).abs() < 1e-9 && (eight.ex - 1e-3).abs() < 1e-15);
+        assert!(measure_points(&points(7), 700.0).is_err());
+        assert!(measure_points(&points(8), 727.0).is_err());
+        assert!(measure_points(&[], 800.0).is_err());
+    }
+
+    /// `latest_at_or_before` picks the last state not after the epoch: of states at
+    /// 0, 100 and 200 s, 150 s gives the one at 100 s, 100 s that one too, -1 s none.
+    #[test]
+    fn latest_state_at_or_before_an_epoch() {
+        let t0 = Epoch::from_gregorian_utc_hms(2022, 8, 7, 0, 0, 0);
+        let states: Vec<SpacecraftState> = (0..3)
+            .map(|i| SpacecraftState {
+                epoch: t0 + Duration::from_seconds(100.0 * i as f64),
+                position_km: nalgebra::Vector3::new(7000.0 + i as f64, 0.0, 0.0),
+                velocity_kms: nalgebra::Vector3::new(0.0, 7.5, 0.0),
+                mass_kg: 1000.0,
+            })
+            .collect();
+        let at = |s: f64| latest_at_or_before(&states, t0 + Duration::from_seconds(s));
+        assert_eq!(at(150.0).map(|s| s.position_km.x), Some(7001.0));
+        assert_eq!(at(100.0).map(|s| s.position_km.x), Some(7001.0));
+        assert_eq!(at(250.0).map(|s| s.position_km.x), Some(7002.0));
+        assert!(at(-1.0).is_none());
+    }
 }

@@ -499,6 +499,78 @@ mod tests {
         assert!(path >= min - 1e-12, "{path} < {min}");
         assert!(path - min < 1e-3, "{path} vs {min}");
     }
+
+    /// A burn record with what [`finite_burn_loss_m_s`] reads.
+    fn burn(
+        burn_type: crate::propulsion::burn::BurnType,
+        duration_s: f64,
+        delta_v_m_s: f64,
+    ) -> BurnRecord {
+        let t0 = hifitime::Epoch::from_gregorian_utc_hms(2022, 8, 7, 0, 0, 0);
+        // a = 7000 km, e = 10 / 7000: the apsides 7000 -+ 10 km less 6378.1363 km.
+        BurnRecord {
+            name: "test".into(),
+            burn_type,
+            ignition: t0,
+            cutoff: t0 + hifitime::Duration::from_seconds(duration_s.max(0.0)),
+            duration_s,
+            mass_start_kg: 1000.0,
+            mass_end_kg: 999.0,
+            fuel_used_kg: 1.0,
+            delta_v_m_s,
+            mean_thrust_per_jet_n: 1.0,
+            perigee_alt_km: 611.8637,
+            apogee_alt_km: 631.8637,
+            end_state: None,
+            previous_orbit: None,
+        }
+    }
+
+    /// The finite-burn terms against the Taylor series of the arc's sinc: a burn of
+    /// duration `d` on a 7000 km orbit (Kepler period 5828.516639879 s, by hand) spans
+    /// `phi = pi d / T`; with `d = 0.2 T / pi`, `phi = 0.2` and
+    /// `1 - sin(phi)/phi = phi^2/6 - phi^4/120 + phi^6/5040 - phi^8/362880 + ...`,
+    /// `phi/sin(phi) - 1 = phi^2/6 + 7 phi^4/360 + 31 phi^6/15120 + 127 phi^8/604800 + ...`
+    /// (both cut after the phi^10 term, below 1e-13 relative). The second-order term is
+    /// `+dV e (1 - sinc)` for an apoapsis raise (centred on perigee) and `-dV e (1 - sinc)`
+    /// for a periapsis raise (on apogee), with `e = 10 / 7000`; the naive loss does not
+    /// depend on the apsis; burns of zero or negative duration add nothing.
+    #[test]
+    fn finite_burn_loss_matches_the_sinc_series() {
+        use crate::propulsion::burn::BurnType;
+        let period_s = 5828.516_639_879_384;
+        let d_s = 0.2 * period_s / std::f64::consts::PI;
+        let phi: f64 = 0.2;
+        let p2 = phi * phi;
+        let one_minus_sinc = p2 / 6.0 - p2.powi(2) / 120.0 + p2.powi(3) / 5040.0
+            - p2.powi(4) / 362_880.0
+            + p2.powi(5) / 39_916_800.0;
+        let inv_sinc_minus_one = p2 / 6.0
+            + 7.0 * p2.powi(2) / 360.0
+            + 31.0 * p2.powi(3) / 15_120.0
+            + 127.0 * p2.powi(4) / 604_800.0
+            + 73.0 * p2.powi(5) / 3_421_440.0;
+        let e = 10.0 / 7000.0;
+        let burns = [
+            burn(BurnType::ApoapsisRaise, d_s, 5.0),
+            burn(BurnType::PeriapsisRaise, d_s, 3.0),
+            burn(BurnType::ApoapsisRaise, 0.0, 7.0),
+            burn(BurnType::PeriapsisRaise, -d_s, 7.0),
+        ];
+        let (second, naive) = finite_burn_loss_m_s(&burns);
+        let second_ref = (5.0 - 3.0) * e * one_minus_sinc;
+        let naive_ref = (5.0 + 3.0) * inv_sinc_minus_one;
+        assert!(
+            (second / second_ref - 1.0).abs() < 1e-9,
+            "{second} vs {second_ref}"
+        );
+        assert!(
+            (naive / naive_ref - 1.0).abs() < 1e-9,
+            "{naive} vs {naive_ref}"
+        );
+        let (second_pr, _) = finite_burn_loss_m_s(&burns[1..2]);
+        assert!((second_pr / (-3.0 * e * one_minus_sinc) - 1.0).abs() < 1e-9);
+    }
 }
 
 /// A two-impulse transfer flown with the full force model (see [`full_model_impulsive`]).
