@@ -1197,7 +1197,9 @@ fn record_band(band: &BandConfig, at: &BandSample, out: &mut Vec<BandViolation>)
     }
 }
 
-fn propulsion_summary(p: &PropulsionConfig) -> String {
+/// One line describing the propulsion system, for a campaign report's header (the hand
+/// design's and the optimizer's alike).
+pub(crate) fn propulsion_summary(p: &PropulsionConfig) -> String {
     let thruster = match &p.thruster {
         ThrusterConfig::GmatPolynomial { thrust_coefficients, isp_coefficients } => format!(
             "GMAT polynomial thrust C = {thrust_coefficients:?} N, Isp K = {isp_coefficients:?} s"

@@ -99,9 +99,8 @@ pub fn evaluate_plan(
         name: setup.problem.name.clone(),
         problem_file: setup.problem.source_path.display().to_string(),
         force_models: prop.dynamics.names(),
-        propulsion: format!(
-            "{:?}",
-            crate::schema::problem::propulsion_config(&setup.problem)?.convention
+        propulsion: crate::campaign::propulsion_summary(
+            &crate::schema::problem::propulsion_config(&setup.problem)?,
         ),
         assumptions: assumptions(model.dry_mass_kg, end),
         initial_orbit: summary(&initial, &m_init),
