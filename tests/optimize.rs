@@ -425,6 +425,39 @@ fn target_beyond_the_reserve_is_reported_infeasible() {
     println!("{}", o.statement);
 }
 
+/// A reserve that binds converges (issue 22): at 564.2153 km, the root of the Fermi trade,
+/// the loop's deorbit surrogate, calibrated at the seed, held the reserve at +0.000 kg
+/// while the full end-of-life model kept 9.201 kg, and the pass ran out of iterations
+/// 0.119 km short of the target. A pass that ends short of convergence now re-calibrates
+/// the surrogate and runs again. The full model's margin must then sit on the reserve (the
+/// constraint binds: within 0.02 kg above 9 kg, where 1 km of altitude is 1.6 kg) and the
+/// target be met.
+#[test]
+fn a_binding_reserve_converges_after_recalibration() {
+    let target_km = 564.2153106396925;
+    let problem = with_optimizer(|c| {
+        c.target_perigee_alt_km = Some(target_km);
+        c.target_apogee_alt_km = Some(target_km);
+    });
+    let setup = optimize::setup(&problem).unwrap();
+    let o = optimize::optimize(&setup, &setup.seed().unwrap()).unwrap();
+    assert!(
+        matches!(o.status, ScpStatus::Converged),
+        "{:?}: {}",
+        o.status,
+        o.statement
+    );
+    let margin_kg = o.eol.margin_kg;
+    eprintln!(
+        "{} passes, margin {margin_kg:.4} kg, fuel {:.4} kg",
+        o.passes, o.run.total_fuel_kg
+    );
+    assert!(
+        (9.0 - 1e-3..9.02).contains(&margin_kg),
+        "margin {margin_kg} kg: the reserve should bind"
+    );
+}
+
 /// The headline run and the trade study, into a temporary folder (the README's
 /// `apsis optimize problems/fermi-2022-optimized.toml [--trade]` writes
 /// `results/fermi-2022-optimized/`;

@@ -256,10 +256,13 @@ fn run_passes(
         let required_kg = model.reserve.required_margin_kg(&run)?;
         let margin_ok = full.margin_kg >= required_kg - setup.scp.tol_feasibility * fuel_unit;
         pass += 1;
-        // Done when the full model agrees that the reserve is met and the loop did not end
-        // on the reserve (an infeasible end may be the surrogate's calibration error at a
-        // binding reserve), or when re-calibrating would change nothing.
-        let settled = margin_ok && !matches!(outcome.status, ScpStatus::Infeasible { .. });
+        // Done when the full model agrees that the reserve is met and the loop converged, or
+        // when re-calibrating would change nothing. A loop that ended short of convergence
+        // (infeasible, out of iterations, trust region collapsed) may have been held back
+        // by the surrogate's calibration error at a binding reserve: the 564.22 km check of
+        // the Fermi trade ran out of iterations 0.119 km short of its target with the loop
+        // holding the reserve at +0.000 kg while the full model kept 9.201 kg.
+        let settled = margin_ok && matches!(outcome.status, ScpStatus::Converged);
         // A reserve the loop could not meet, missed by more than twice what re-calibrating
         // moves the surrogate, cannot be met after re-calibrating either.
         let hopeless = recalibration_cannot_help(
