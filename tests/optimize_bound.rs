@@ -7,7 +7,10 @@
 //!   potential term by ~0.1 km^2/s^2, so a 1e-5 agreement is a strong check);
 //! - at 36 positions around the start orbit a small tangential impulse raises C by at most
 //!   `V dv` (the bound's rate), and the post-impulse state's C is at or above the bound's
-//!   minimum over the states sharing its Brouwer mean orbit (the bound's target set).
+//!   minimum over the states sharing its Brouwer mean orbit (the bound's target set);
+//! - the spread of C over that target set agrees with a second code path (C less its
+//!   Keplerian part along a one-day full-model coast) and with the closed forms of its
+//!   semi-major-axis, pole-tilt and eccentricity terms (`spread_of_the_target_set`).
 
 use std::path::Path;
 

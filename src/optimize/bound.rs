@@ -89,8 +89,9 @@
 //! the sampled spread for what falls between grid points. The elements are taken in axes
 //! aligned with the Earth-fixed frame, so that the inclination is the one to the true
 //! equator that the field conserves: in J2000 axes a node grid would tilt the orbit
-//! against the true equator by the pole's motion since 2000 and spread C six times wider
-//! (7e-3 instead of 1.2e-3 km^2/s^2 at 563 km, `tests/optimize_bound.rs`). The eccentricity
+//! against the true equator by the pole's motion since 2000 and spread C about seven times
+//! wider (8.2e-3 instead of 1.2e-3 km^2/s^2 at 563 km, of which the pole's tilt alone,
+//! `2 w h sin i delta`, is 7.2e-3; `tests/optimize_bound.rs`, `spread_of_the_target_set`). The eccentricity
 //! enters C only through `w . h ~ w sqrt(mu a (1 - e^2)) cos i`, below 2e-6 km^2/s^2 for
 //! `e < 1e-3`, and is taken at the target's. `V` is the largest `|v_rel|` of the initial
 //! state and of the grids of the start and target mean orbits. The fuel follows from the
