@@ -365,7 +365,7 @@ fn reserve_row(
     let dd_dm = (dd(0.0, 0.0, hm)? - dd(0.0, 0.0, -hm)?) / (2.0 * hm);
     // The deorbit's orbit: a circular target's depends on `a` alone
     // (`CampaignModel::deorbit_orbit`).
-    let apf = if model.target.is_circular() {
+    let apf = if model.deorbit_on_sma_alone() {
         SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
     } else {
         apsides_partials(&run.final_mean)

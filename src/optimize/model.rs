@@ -192,7 +192,7 @@ impl CampaignModel {
     /// finite-burn loss) is smooth, and at `e = 0` the row is the full model's. An
     /// elliptical target keeps `e` far from 0, where the apsides are smooth.
     pub fn deorbit_orbit(&self, final_mean: &MeanOrbit) -> MeanApsides {
-        if self.target.is_circular() {
+        if self.deorbit_on_sma_alone() {
             let h = final_mean.sma_km - R_EARTH_KM;
             MeanApsides {
                 perigee_alt_km: h,
@@ -201,6 +201,12 @@ impl CampaignModel {
         } else {
             final_mean.apsides()
         }
+    }
+
+    /// Whether [`Self::deorbit_orbit`] takes the semi-major axis alone (a circular
+    /// target), so that its derivatives do too (`optimize::jacobian`'s reserve row).
+    pub fn deorbit_on_sma_alone(&self) -> bool {
+        self.target.is_circular()
     }
 
     /// Assembles a run from its burn records.
