@@ -88,7 +88,11 @@ def test_ctrl_c_interrupts_and_the_next_call_works(repo):
         reports.append(report)
         if len(reports) == 1:
             # As Ctrl-C does: SIGINT to this process, handled by Python's handler.
-            threading.Thread(target=signal.raise_signal, args=(signal.SIGINT,)).start()
+            # Joined, so that the signal is sent before the call goes on: a thread left to
+            # run on its own could wait for the GIL until the whole study had finished.
+            t = threading.Thread(target=signal.raise_signal, args=(signal.SIGINT,))
+            t.start()
+            t.join()
 
     with pytest.raises(KeyboardInterrupt):
         apsis.montecarlo(repo / "problems/fermi-2022-appendix-a-mc.toml", trials=1200, progress=first_report_then_sigint)
