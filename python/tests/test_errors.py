@@ -82,24 +82,29 @@ def test_progress_callback_error_stops_the_study(repo):
 
 
 def test_ctrl_c_interrupts_and_the_next_call_works(repo):
+    # Python's own Ctrl-C handler, as an interactive session has it. A process started in
+    # the background by a non-interactive shell inherits SIGINT ignored, and Python then
+    # installs no handler: the signal below would be dropped by the kernel and the study
+    # would run to its end (every earlier "lost signal" of this test was that).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     reports = []
 
     def first_report_then_sigint(report):
         reports.append(report)
-        # Every report until the call stops, as a user presses Ctrl-C again: a signal
-        # that lands between the library's checks must not make the test pass or fail
-        # by luck (one clean-clone run lost a single one and ran the study to its end).
-        # As Ctrl-C does: SIGINT to this process, handled by Python's handler.
-        # Joined, so that the signal is sent before the call goes on: a thread left to
-        # run on its own could wait for the GIL until the whole study had finished.
-        t = threading.Thread(target=signal.raise_signal, args=(signal.SIGINT,))
-        t.start()
-        t.join()
+        if len(reports) == 1:
+            # As Ctrl-C does: one SIGINT to this process, handled by Python's handler.
+            # Joined, so that the signal is pending before the call goes on.
+            t = threading.Thread(target=signal.raise_signal, args=(signal.SIGINT,))
+            t.start()
+            t.join()
 
-    with pytest.raises(KeyboardInterrupt):
-        apsis.montecarlo(repo / "problems/fermi-2022-appendix-a-mc.toml", trials=1200, progress=first_report_then_sigint)
-    # Stopped at a trial report: far from all 1200 trials reported.
-    assert max(r["done"] for r in reports) < 1200
-    # The library is free again (its lock released, its observer cleared).
-    r = apsis.montecarlo(repo / "problems/fermi-2022-appendix-a-mc.toml", trials=4)
-    assert len(r["trial_table"]["trial"]) == 4
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            apsis.montecarlo(repo / "problems/fermi-2022-appendix-a-mc.toml", trials=1200, progress=first_report_then_sigint)
+        # Stopped at a trial report: far from all 1200 trials reported.
+        assert max(r["done"] for r in reports) < 1200
+        # The library is free again (its lock released, its observer cleared).
+        r = apsis.montecarlo(repo / "problems/fermi-2022-appendix-a-mc.toml", trials=4)
+        assert len(r["trial_table"]["trial"]) == 4
+    finally:
+        signal.signal(signal.SIGINT, previous)
