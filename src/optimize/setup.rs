@@ -155,12 +155,25 @@ fn target_of(
     }
 }
 
+/// The optimizer's default for [`ScpSettings::jacobian_updates`] (`[optimizer.scp]
+/// jacobian_updates` overrides it): up to this many consecutive accepted iterates take a
+/// secant update of the central-difference Jacobian instead of 20 new campaign
+/// simulations (5 burns), and any stationary point is re-checked on a computed one.
+pub const JACOBIAN_UPDATES: usize = 3;
+
 /// Builds the [`Setup`] of a problem (see the module docs).
 pub fn setup(problem: &Problem) -> Result<Setup> {
     let ctx = problem.source_path.display().to_string();
     let config = problem.optimizer.clone().unwrap_or_default();
     config.validate(&ctx)?;
-    let scp = config.scp_settings(&ctx)?;
+    let mut scp = config.scp_settings(&ctx)?;
+    let set_by_file = config
+        .scp
+        .as_ref()
+        .is_some_and(|t| t.contains_key("jacobian_updates"));
+    if !set_by_file {
+        scp.jacobian_updates = JACOBIAN_UPDATES;
+    }
     let campaign = problem.campaign.clone();
     let eol = problem.eol.clone().unwrap_or_default();
     let propulsion = crate::schema::problem::propulsion_config(problem)?;

@@ -219,6 +219,91 @@ fn check_jacobian(problem: &dyn ScpProblem, jac: &Jacobian) -> Result<()> {
     Ok(())
 }
 
+/// A step `s`, its weighted form `W s` and `s^T W s`, for [`secant_update`].
+struct Secant<'a> {
+    s: &'a [f64],
+    ws: &'a [f64],
+    sws: f64,
+}
+
+impl Secant<'_> {
+    /// One row's gradient `row` updated so that `row . s = dy`.
+    fn row(&self, row: &mut [f64], dy: f64) {
+        let js: f64 = row.iter().zip(self.s).map(|(a, b)| a * b).sum();
+        let c = (dy - js) / self.sws;
+        for (v, w) in row.iter_mut().zip(self.ws) {
+            *v += c * w;
+        }
+    }
+}
+
+/// The linearisation at `p_new` (where the problem's values are `value`) from the one at
+/// `p_old`, `old`, by Broyden's (1965) "good" rank-one secant update, no evaluation spent:
+/// every row `r` of the Jacobian (and the objective gradient) becomes
+/// `J_r + (y_r - J_r s) (W s)^T / (s^T W s)` with `s = p_new - p_old`, `y` the change of
+/// the values and `W = S^-2` the inverse squared trust scales (so that each variable's
+/// share of the step is measured in trust steps). The updated Jacobian meets the secant
+/// condition `J s = y` exactly: it carries the curvature seen along the step, and is left
+/// unchanged in every direction `W`-orthogonal to it (Dennis & Schnabel 1996, section 8.1).
+/// The cone terms are the problem's own at `p_new`. `None` for a zero step.
+pub fn secant_update(
+    problem: &dyn ScpProblem,
+    old: &Linearization,
+    (p_old, p_new): (&[f64], &[f64]),
+    value: Evaluation,
+    scales: &[f64],
+) -> Option<Result<Linearization>> {
+    let n = p_old.len();
+    let s: Vec<f64> = (0..n).map(|j| p_new[j] - p_old[j]).collect();
+    let ws: Vec<f64> = (0..n).map(|j| s[j] / (scales[j] * scales[j])).collect();
+    let sws: f64 = s.iter().zip(&ws).map(|(a, b)| a * b).sum();
+    if !(sws.is_finite() && sws > 0.0) {
+        return None;
+    }
+    let step = Secant {
+        s: &s,
+        ws: &ws,
+        sws,
+    };
+    let mut lin = Linearization {
+        value,
+        n_evaluations: 0,
+        cones: Vec::new(),
+        ..old.clone()
+    };
+    step.row(
+        &mut lin.grad_objective,
+        lin.value.objective - old.value.objective,
+    );
+    for (jac, new, was) in [
+        (
+            &mut lin.jac_equalities,
+            &lin.value.equalities,
+            &old.value.equalities,
+        ),
+        (
+            &mut lin.jac_inequalities,
+            &lin.value.inequalities,
+            &old.value.inequalities,
+        ),
+    ] {
+        for r in 0..jac.nrows() {
+            let mut row: Vec<f64> = jac.row(r).iter().copied().collect();
+            step.row(&mut row, new[r] - was[r]);
+            for (j, v) in row.into_iter().enumerate() {
+                jac[(r, j)] = v;
+            }
+        }
+    }
+    Some((|| {
+        if let Some(cones) = problem.cone_terms(p_new, &lin.value) {
+            lin.cones = cones?;
+            check_cones(problem, &lin.cones)?;
+        }
+        Ok(lin)
+    })())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

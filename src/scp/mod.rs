@@ -15,7 +15,11 @@
 //!
 //! ## Algorithm (Mao, Szmuk & Acikmese 2018, arXiv 1804.06539, Algorithm 1)
 //! At the current iterate `p_k` the functions are linearised (central finite differences of
-//! [`ScpProblem::evaluate`], run in parallel, or a Jacobian the problem supplies). In the
+//! [`ScpProblem::evaluate`], run in parallel, or a Jacobian the problem supplies; with
+//! [`ScpSettings::jacobian_updates`] > 0, up to that many consecutive accepted iterates take
+//! a secant update of the last one instead, [`linearize::secant_update`], and a model that
+//! is stationary on an updated Jacobian is re-linearised before convergence is declared,
+//! so the stopping rule is always met on a computed one). In the
 //! scaled step `x = S^-1 dp` (`S = diag(scales)`), the convex subproblem
 //!
 //! ```text
@@ -39,7 +43,9 @@
 //! effect of a large penalty weight. A candidate that passes the ratio test is then
 //! verified by the problem ([`ScpProblem::verify`], e.g. an independent re-simulation); a
 //! failed verification rejects it and shrinks the trust region like a failed ratio test, so
-//! every accepted iterate, and the point returned, is a verified one. The iteration stops when the predicted decrease `J - L` (or the step) vanishes:
+//! every accepted iterate, and the point returned, is a verified one. The verification
+//! runs beside the linearisation at the candidate (one core each; a failed verdict
+//! discards the linearisation). The iteration stops when the predicted decrease `J - L` (or the step) vanishes:
 //! the point is then a stationary point of the exact penalty; it is a KKT point of the
 //! original problem if the violations are within tolerance. Otherwise the penalty weight is
 //! raised (up to a limit) and, if the violation persists, the outcome names the constraint

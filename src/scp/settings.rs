@@ -65,6 +65,13 @@ pub struct ScpSettings {
     pub almost_solved_max_residual: f64,
     /// Largest violation of a linear constraint tolerated at the start point. Default 1e-9.
     pub tol_linear_start: f64,
+    /// Largest number of consecutive accepted iterates linearised by a secant (Broyden
+    /// 1965 "good") update of the last computed Jacobian instead of a new one
+    /// ([`crate::scp::linearize::secant_update`]); 0: a new Jacobian at every accepted
+    /// iterate. A stationary model, a rejected step or a collapsing trust region with an
+    /// updated Jacobian recomputes it first, so convergence is only ever declared on a
+    /// computed Jacobian. Default 0.
+    pub jacobian_updates: usize,
 }
 
 impl Default for ScpSettings {
@@ -93,6 +100,7 @@ impl Default for ScpSettings {
             solver_time_limit_s: 5.0,
             almost_solved_max_residual: 1e-6,
             tol_linear_start: 1e-9,
+            jacobian_updates: 0,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The SCvx loop (Mao, Szmuk & Acikmese 2018, Algorithm 1), its log and its outcome.
 
 use super::curvature::{lagrangian_gradient_scaled, Curvature, DampedBfgs};
-use super::linearize::{linearize, Linearization};
+use super::linearize::{linearize, secant_update, Linearization};
 use super::subproblem::{SolverLimits, StatusClass, Subproblem, SubproblemData};
 use super::{
     constraint_name, Evaluation, LinearConstraint, ScpProblem, ScpSettings, TrustDecision, Verdict,
@@ -404,6 +404,10 @@ struct LoopState {
     radius: f64,
     lambda: f64,
     model: CurvatureModel,
+    /// Secant updates since `lin`'s Jacobian was last computed (0: computed at `p`).
+    updates: usize,
+    /// Steps rejected in a row on the updated Jacobian.
+    rejected_on_update: usize,
 }
 
 /// What one iteration tells the loop: go on, stop with a status, or return at once.
@@ -474,6 +478,8 @@ impl Run<'_> {
             radius: s.trust_radius_initial,
             lambda: s.penalty_weight,
             model,
+            updates: 0,
+            rejected_on_update: 0,
         };
         let mut status = ScpStatus::MaxIterations;
         for k in 1..=s.max_iterations {
@@ -541,27 +547,109 @@ impl Run<'_> {
         // inside the trust region (so not merely cut short by it).
         let stationary = predicted <= s.tol_predicted_decrease * j_old.abs().max(1.0)
             || (step_norm <= s.tol_step && step_norm < 0.5 * st.radius);
+        if stationary && st.updates > 0 {
+            // Only a computed Jacobian may declare the point stationary.
+            rec.event = Some("stationary on an updated Jacobian: Jacobian recomputed".into());
+            return self.recompute(st, rec, hook);
+        }
         if stationary {
             return self.at_stationary(rec, &st.p, &st.lin, &mut st.lambda, hook);
         }
 
         let (trial, decision, z) = self.judge_step(&data, &x, z, j_old, predicted, &mut rec);
+        self.conclude(st, (trial, decision, z), rec, hook)
+    }
+
+    /// The end of an iteration whose candidate was judged (`trial`, its ratio-test
+    /// `decision` and multipliers `z`): verified and linearised if it passed, moved to if
+    /// the verification agrees, the trust radius resized, the record logged.
+    fn conclude(
+        &mut self,
+        st: &mut LoopState,
+        (trial, decision, z): (Trial, TrustDecision, Multipliers),
+        mut rec: IterationRecord,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) -> Next {
+        let s = self.settings;
+        let mut decision = decision;
         if decision.accepted() {
-            rec = match self.accept(st, trial, decision, z, rec, hook) {
-                Ok(rec) => rec,
-                Err(finish) => return Next::Return(finish),
-            };
+            let (verdict, new_lin) = self.verify_and_linearize(st, &trial, decision, &mut rec);
+            decision = verdict;
+            if decision.accepted() {
+                rec = match self.accept(st, trial, decision, z, new_lin, rec, hook) {
+                    Ok(rec) => rec,
+                    Err(finish) => return Next::Return(finish),
+                };
+            }
         }
         rec.accepted = decision.accepted();
         rec.decision = Some(decision);
         st.radius = decision.next_radius(st.radius, s);
         let current = st.lin.value.clone();
         self.fill_iterate(&mut rec, &current, st.lambda);
+        st.rejected_on_update = if decision.accepted() || st.updates == 0 {
+            0
+        } else {
+            st.rejected_on_update + 1
+        };
+        // A secant slope is the mean of the derivative over the step it came from, not the
+        // derivative at its end: where the next, shorter steps fail on it twice in a row
+        // (or the trust region would collapse on it), the Jacobian is computed anew.
+        if st.rejected_on_update >= 2 || (st.radius < s.trust_radius_min && st.updates > 0) {
+            st.radius = st.radius.max(s.trust_radius_min);
+            let what = rec.event.take().map_or(String::new(), |e| format!("{e}; "));
+            rec.event = Some(format!(
+                "{what}steps failing on an updated Jacobian: recomputed"
+            ));
+            return self.recompute(st, rec, hook);
+        }
         self.record(rec, &st.p, &current, hook);
         if st.radius < s.trust_radius_min {
             return Next::Stop(ScpStatus::TrustRegionCollapsed);
         }
         Next::Continue
+    }
+
+    /// The Jacobian at the current iterate computed anew (it was a secant update), the
+    /// record logged with the evaluations spent; a failure ends the run at the iterate.
+    fn recompute(
+        &mut self,
+        st: &mut LoopState,
+        mut rec: IterationRecord,
+        hook: &mut dyn FnMut(&IterateView) -> Option<String>,
+    ) -> Next {
+        match linearize(
+            self.problem,
+            &st.p,
+            st.lin.value.clone(),
+            self.settings.parallel,
+        ) {
+            Ok(lin) => {
+                rec.n_evaluations += lin.n_evaluations;
+                self.n_evaluations += lin.n_evaluations;
+                st.lin = lin;
+                st.updates = 0;
+                st.rejected_on_update = 0;
+                let current = st.lin.value.clone();
+                self.record(rec, &st.p, &current, hook);
+                if st.radius < self.settings.trust_radius_min {
+                    return Next::Stop(ScpStatus::TrustRegionCollapsed);
+                }
+                Next::Continue
+            }
+            Err(e) => {
+                let value = st.lin.value.clone();
+                self.record(rec, &st.p, &value, hook);
+                Next::Return(Finish {
+                    status: ScpStatus::EvaluationFailure {
+                        message: e.to_string(),
+                    },
+                    p: st.p.clone(),
+                    value,
+                    penalty_weight: st.lambda,
+                })
+            }
+        }
     }
 
     /// Solves the subproblem and logs the solver's status, iterations and time; a solver
@@ -690,27 +778,39 @@ impl Run<'_> {
             rec.candidate_objective = Some(value.objective);
             rec.candidate_max_violation = Some(value.max_violation());
         }
-        // The ratio test passed: the problem's independent verification has the last word.
-        if decision.accepted() {
-            decision = self.verify_candidate(&trial, decision, rec);
-        }
         (trial, decision, z)
     }
 
-    /// The problem's verification of a candidate that passed the ratio test: a failed
-    /// verdict turns the decision into a rejection (shrink); the verdict is logged.
-    fn verify_candidate(
-        &self,
+    /// A candidate that passed the ratio test: the problem's independent verification
+    /// (which has the last word) and, beside it on the other core, the linearisation at
+    /// the candidate (a secant update while [`ScpSettings::jacobian_updates`] allows,
+    /// else computed), which a failed verdict discards (its evaluations are counted). A
+    /// failed verdict turns the decision into a rejection (shrink); the verdict is logged.
+    fn verify_and_linearize(
+        &mut self,
+        st: &LoopState,
         trial: &Trial,
         decision: TrustDecision,
         rec: &mut IterationRecord,
-    ) -> TrustDecision {
+    ) -> (TrustDecision, Result<(Linearization, bool)>) {
+        let (problem, s, scales) = (self.problem, self.settings, &self.scales);
+        let value = trial.value.as_ref().expect("accepted");
+        let candidate = &trial.candidate;
+        let linearize_there = || {
+            let secant = (st.updates < s.jacobian_updates)
+                .then(|| secant_update(problem, &st.lin, (&st.p, candidate), value.clone(), scales))
+                .flatten();
+            let updated = secant.is_some();
+            let lin =
+                secant.unwrap_or_else(|| linearize(problem, candidate, value.clone(), s.parallel));
+            lin.map(|l| (l, updated))
+        };
+        let (verdict, new_lin) = rayon::join(|| problem.verify(candidate, value), linearize_there);
+        let spent = new_lin.as_ref().map_or(0, |l| l.0.n_evaluations);
+        rec.n_evaluations += spent;
+        self.n_evaluations += spent;
         let mut decision = decision;
-        if let Some(v) = trial
-            .value
-            .as_ref()
-            .and_then(|value| self.problem.verify(&trial.candidate, value))
-        {
+        if let Some(v) = verdict {
             let v = verdict_of(v);
             if !v.passed {
                 decision = TrustDecision::RejectShrink;
@@ -721,10 +821,11 @@ impl Run<'_> {
             }
             rec.candidate_verification = Some(v);
         }
-        decision
+        (decision, new_lin)
     }
 
-    /// Moves to an accepted candidate: linearises there, teaches the curvature model the
+    /// Moves to an accepted candidate linearised there (`new_lin`, and whether by a secant
+    /// update), teaches the curvature model the
     /// step and refreshes it. If the derivatives there cannot be evaluated, the run ends
     /// at the candidate (a valid, better point) with that failure: the record is logged
     /// and the run's end returned as the error.
@@ -734,15 +835,14 @@ impl Run<'_> {
         trial: Trial,
         decision: TrustDecision,
         z: Multipliers,
+        new_lin: Result<(Linearization, bool)>,
         mut rec: IterationRecord,
         hook: &mut dyn FnMut(&IterateView) -> Option<String>,
     ) -> std::result::Result<IterationRecord, Finish> {
-        let s = self.settings;
         let (candidate, value) = (trial.candidate, trial.value.expect("accepted"));
-        match linearize(self.problem, &candidate, value.clone(), s.parallel) {
-            Ok(new_lin) => {
-                rec.n_evaluations += new_lin.n_evaluations;
-                self.n_evaluations += new_lin.n_evaluations;
+        match new_lin {
+            Ok((new_lin, updated)) => {
+                st.updates = if updated { st.updates + 1 } else { 0 };
                 st.model.learn(
                     (&st.p, &st.lin),
                     (&candidate, &new_lin),
