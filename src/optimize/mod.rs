@@ -17,6 +17,8 @@
 //! where every function value is a full-fidelity simulation of the whole campaign with fixed
 //! burns ([`problem`]). The SCvx engine ([`crate::scp`]) linearises by parallel central
 //! differences (re-propagating only from the perturbed burn on, through the segment cache),
+//! with secant updates of them at up to [`setup::JACOBIAN_UPDATES`] accepted iterates in a
+//! row (convergence is declared on computed differences only),
 //! solves the trust-region subproblem with Clarabel and accepts or rejects on the exact
 //! penalty. Every candidate the engine would accept is first re-flown by an independent
 //! integrator ([`verify::verify_iterate`], the engine's hook); one that disagrees with the
@@ -101,18 +103,23 @@ pub fn run_optimize_observed(
     let clock = Instant::now();
     let mut setup = setup(problem)?;
     setup.observer = observer;
-    let (setup, opt, starts, alternatives) = if schedule::searches(&setup) {
+    let (setup, opt, starts, alternatives, hand) = if schedule::searches(&setup) {
         let s = schedule::search(&setup)?;
-        (s.setup, s.opt, s.starts, s.alternatives)
+        (s.setup, s.opt, s.starts, s.alternatives, None)
     } else {
         let seed = setup.seed()?;
-        let (opt, starts) = optimize_multistart(&setup, &seed)?;
-        (setup, opt, starts, Vec::new())
+        // The hand design (`apsis evaluate`, one core) beside the optimization.
+        let (found, hand) = rayon::join(
+            || optimize_multistart(&setup, &seed),
+            || report::hand_design(&setup),
+        );
+        let (opt, starts) = found?;
+        (setup, opt, starts, Vec::new(), Some(hand))
     };
     setup.observer.emit(&progress::Event::Phase(
         "checking the plan with the full model and the hand design".into(),
     ));
-    let mut report = report(&setup, &opt, clock)?;
+    let mut report = report::report_with(&setup, &opt, clock, hand)?;
     report.starts = starts;
     // The schedule rules, checked on the flown burns, when the problem sets any beyond the
     // checkout interval.

@@ -18,8 +18,11 @@ const CACHE_CAPACITY: usize = 4096;
 
 use crate::schema::optimizer::JacobianMethod;
 
-/// A cached segment result.
-type Cache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;
+/// Segment results by key: the fingerprint of the plan's slots and initial state, then
+/// the bits of the variables up to the segment's burn. Problems over the same
+/// [`CampaignModel`] propagation (any target, reserve or surrogate: those enter
+/// [`CampaignModel::finish`] only) may share one ([`CampaignProblem::share_cache`]).
+pub type SegmentCache = Mutex<HashMap<Vec<u64>, Arc<BurnRecord>>>;
 
 /// The campaign as an [`ScpProblem`]: the variables of a [`Plan`] with fixed slots.
 #[derive(Debug)]
@@ -42,7 +45,9 @@ pub struct CampaignProblem {
     pub verification: Option<super::verify::VerifySettings>,
     /// How the loop's Jacobians are computed ([`super::jacobian`]).
     pub jacobian: JacobianMethod,
-    cache: Cache,
+    cache: Arc<SegmentCache>,
+    /// First word of every cache key ([`SegmentCache`]).
+    fingerprint: u64,
     /// Segment propagations done (cache misses).
     pub segments_propagated: std::sync::atomic::AtomicUsize,
     /// Segment results reused.
@@ -60,6 +65,12 @@ impl CampaignProblem {
         // The problem's own thrust-to-mass; 0.2 s of burn if it cannot be computed (the
         // evaluation will then report why).
         let fd_step = fd_step_duration_min(&model).unwrap_or(0.2 / DURATION_UNIT_S);
+        let fingerprint = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            format!("{:?}{:?}", plan.slots, model.initial).hash(&mut h);
+            h.finish()
+        };
         Self {
             model,
             plan,
@@ -69,20 +80,36 @@ impl CampaignProblem {
             fd_step_duration_min: fd_step,
             verification: None,
             jacobian: JacobianMethod::default(),
-            cache: Mutex::new(HashMap::new()),
+            cache: Arc::new(Mutex::new(HashMap::new())),
+            fingerprint,
             segments_propagated: Default::default(),
             segments_reused: Default::default(),
         }
+    }
+
+    /// The segment cache, to share with a problem over the same propagation.
+    pub fn segment_cache(&self) -> Arc<SegmentCache> {
+        self.cache.clone()
+    }
+
+    /// Uses `cache` (another problem's, [`Self::segment_cache`]) from now on. Only for a
+    /// problem whose model propagates alike (the same setup, any target or reserve: e.g.
+    /// a later surrogate pass, or the re-optimization to the hand design's orbit); the
+    /// keys tell plans of different slots or initial states apart.
+    pub fn share_cache(&mut self, cache: Arc<SegmentCache>) {
+        self.cache = cache;
     }
 
     /// Simulates `p`, reusing cached segments.
     pub fn run(&self, p: &[f64]) -> Result<CampaignRun> {
         use std::sync::atomic::Ordering::Relaxed;
         let plan = self.plan.with_vector(p);
-        let key_bits: Vec<u64> = p.iter().map(|v| v.to_bits()).collect();
+        let key_bits: Vec<u64> = std::iter::once(self.fingerprint)
+            .chain(p.iter().map(|v| v.to_bits()))
+            .collect();
         let mut burns: Vec<BurnRecord> = Vec::with_capacity(plan.len());
         for k in 0..plan.len() {
-            let key = &key_bits[..2 * k + 2];
+            let key = &key_bits[..2 * k + 3];
             let hit = self.cache.lock().ok().and_then(|c| c.get(key).cloned());
             let record = match hit {
                 Some(r) => {

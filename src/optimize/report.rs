@@ -223,21 +223,40 @@ fn report_length_s(r: &CampaignReport) -> Result<f64> {
 
 /// Builds the report of an optimization (evaluate document, baseline, bound).
 pub fn report(setup: &Setup, opt: &Optimized, clock: Instant) -> Result<OptimizeReport> {
-    let (evaluation, _) = output::evaluate_plan(setup, &opt.plan, &opt.eol)?;
+    report_with(setup, opt, clock, None)
+}
+
+/// [`report`] with the hand design already evaluated (`hand`, [`hand_design`]'s answer;
+/// `None`: evaluated here). The re-simulated plan and the lower bound are computed beside
+/// the plan optimized to the hand design's orbit, one a core.
+pub fn report_with(
+    setup: &Setup,
+    opt: &Optimized,
+    clock: Instant,
+    hand: Option<Result<Option<CampaignReport>>>,
+) -> Result<OptimizeReport> {
     // A hand design that cannot be evaluated is reported beside the optimum, never in
     // place of it.
-    let (hand, baseline_error) = match hand_design(setup) {
+    let (hand, baseline_error) = match hand.unwrap_or_else(|| hand_design(setup)) {
         Ok(h) => (h, None),
         Err(e) => (None, Some(e.to_string())),
     };
     let model = &setup.model;
-    let lower = lower_bound_of(setup, opt)?;
-    let (baseline, comparison) = match &hand {
+    let (ours, theirs) = rayon::join(
+        || -> Result<_> {
+            let (evaluation, _) = output::evaluate_plan(setup, &opt.plan, &opt.eol)?;
+            Ok((evaluation, lower_bound_of(setup, opt)?))
+        },
+        || {
+            hand.as_ref()
+                .map(|h| against_hand_design(setup, opt, h))
+                .transpose()
+        },
+    );
+    let ((evaluation, lower), compared) = (ours?, theirs?);
+    let (baseline, comparison) = match compared {
         None => (None, None),
-        Some(h) => {
-            let (b, c) = against_hand_design(setup, opt, h)?;
-            (Some(b), Some(c))
-        }
+        Some((b, c)) => (Some(b), Some(c)),
     };
     let (status, statement) = final_status(opt, &evaluation);
     Ok(OptimizeReport {
@@ -379,7 +398,9 @@ fn equal_orbit_run(
     // The same run as the main one (polish, verified iterates, the full
     // verification of the plan), so that the comparison is like for like.
     s.config.compare_at_equal_orbit = false;
-    match optimize(&s, &opt.scp_plan) {
+    // Its propagation is the main run's (only the target differs): it starts on the main
+    // run's cached segments, its first values and Jacobian already computed.
+    match super::run::optimize_sharing(&s, &opt.scp_plan, opt.segment_cache.clone()) {
         Ok(o) => {
             let verified = o.verification.as_ref().is_some_and(|v| v.passed);
             let status = match status_name(&o.status) {

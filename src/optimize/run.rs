@@ -11,7 +11,7 @@ use super::model::CampaignModel;
 use super::plan::Plan;
 use super::polish::{corrector_settings, polish_plan, PolishRecord};
 use super::problem::{CampaignRun, ImpulsiveDeorbit};
-use super::program::CampaignProblem;
+use super::program::{CampaignProblem, SegmentCache};
 use super::status::statement;
 use super::{progress, screen, seed, verify, Setup, Verification};
 use crate::eol::EolReport;
@@ -96,11 +96,25 @@ pub struct Optimized {
     pub wall_time_s: f64,
     /// A sentence saying how it ended.
     pub statement: String,
+    /// The segment cache of the loop ([`CampaignProblem::share_cache`]): a re-optimization
+    /// from this one's plan (e.g. to the hand design's orbit) starts with its values and
+    /// Jacobian already propagated.
+    pub segment_cache: Arc<SegmentCache>,
 }
 
 /// Runs the SCvx loop (with the surrogate calibration passes), the polish and the full
 /// EOL check from `start` (see the module docs).
 pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
+    optimize_sharing(setup, start, Arc::default())
+}
+
+/// [`optimize`] with the segment cache `cache` (that of an earlier optimization of the
+/// same setup or of one [`Setup::with_target`] made from it, [`Optimized::segment_cache`]).
+pub fn optimize_sharing(
+    setup: &Setup,
+    start: &Plan,
+    cache: Arc<SegmentCache>,
+) -> Result<Optimized> {
     let clock = Instant::now();
     let mut model = setup.model.clone();
     let start = seed::repair_spacing(&model, start, setup.config.max_offset_orbits)?;
@@ -125,21 +139,10 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         segments,
         pass,
         bias,
-    } = run_passes(setup, &mut model, &start, &steps, bias)?;
+    } = run_passes(setup, &mut model, (&start, &cache), &steps, bias)?;
     let scp_plan = problem.plan.with_vector(&outcome.p);
     let scp_run = problem.run(&outcome.p)?;
-    // Every plan this returns is verified in full ([`verify::verify_plan`]), with the model
-    // of the last pass (the calibrated surrogate), against the chain already simulated for
-    // it (the re-flight is the independent part; the chain is not simulated twice).
-    let scp_check =
-        verify::verify_plan_against(&model, &verify_settings(setup), &scp_plan, &scp_run)?;
-    // Polish with the targeter and keep it if it still meets every constraint and passes
-    // the verification (or if the plan before it does not either).
-    let (polish, polished) = if setup.config.polish {
-        polish_plan(setup, &model, &scp_plan, &scp_run)?
-    } else {
-        (Vec::new(), None)
-    };
+    let (scp_check, polish, polished) = check_and_polish(setup, &model, &scp_plan, &scp_run)?;
     let returned = Returned {
         plan: scp_plan.clone(),
         run: scp_run,
@@ -175,7 +178,33 @@ pub fn optimize(setup: &Setup, start: &Plan) -> Result<Optimized> {
         wall_time_s: clock.elapsed().as_secs_f64(),
         statement,
         outcome,
+        segment_cache: cache,
     })
+}
+
+/// The full verification of the loop's plan `plan` ([`verify::verify_plan`]) with the model
+/// of the last pass (the calibrated surrogate), against the chain already simulated for it
+/// (`run`: the re-flight is the independent part; the chain is not simulated twice), and,
+/// beside it on the other core, the targeter polish of the same plan when the problem asks
+/// for it (its records and polished plan).
+fn check_and_polish(
+    setup: &Setup,
+    model: &CampaignModel,
+    plan: &Plan,
+    run: &CampaignRun,
+) -> Result<(Verification, Vec<PolishRecord>, Option<Plan>)> {
+    let (check, polished) = rayon::join(
+        || verify::verify_plan_against(model, &verify_settings(setup), plan, run),
+        || {
+            if setup.config.polish {
+                polish_plan(setup, model, plan, run)
+            } else {
+                Ok((Vec::new(), None))
+            }
+        },
+    );
+    let (polish, polished) = polished?;
+    Ok((check?, polish, polished))
 }
 
 /// The deorbit surrogate of the loop with the calibration bias `bias_kg`.
@@ -222,7 +251,7 @@ struct Passes {
 fn run_passes(
     setup: &Setup,
     model: &mut CampaignModel,
-    start: &Plan,
+    (start, cache): (&Plan, &Arc<SegmentCache>),
     steps: &[f64],
     mut bias: f64,
 ) -> Result<Passes> {
@@ -234,7 +263,7 @@ fn run_passes(
     let mut pass = 0;
     let (outcome, problem, eol) = loop {
         model.reserve.deorbit = Arc::new(surrogate(model, steps, bias));
-        let (outcome, problem) = solve_pass(setup, model, start, &p, pass)?;
+        let (outcome, problem) = solve_pass(setup, model, (start, cache), &p, pass)?;
         log.extend(
             outcome
                 .iterations
@@ -296,7 +325,7 @@ fn run_passes(
 fn solve_pass(
     setup: &Setup,
     model: &CampaignModel,
-    start: &Plan,
+    (start, cache): (&Plan, &Arc<SegmentCache>),
     p: &[f64],
     pass: usize,
 ) -> Result<(ScpOutcome, CampaignProblem)> {
@@ -309,6 +338,8 @@ fn solve_pass(
     );
     problem.max_offset_orbits = setup.config.max_offset_orbits;
     problem.jacobian = setup.config.jacobian;
+    // Every pass of one optimization propagates alike (only the surrogate changes).
+    problem.share_cache(cache.clone());
     if setup.config.verify_iterates {
         problem.verification = Some(verify_settings(setup));
     }
@@ -379,10 +410,16 @@ fn keep_polished(
         let ok = eval.max_violation() <= setup.scp.tol_feasibility
             || eval.max_violation() <= scp_max_violation;
         if ok && prun.total_fuel_kg <= r.run.total_fuel_kg + 0.01 {
-            let pcheck = verify::verify_plan_against(model, &verify_settings(setup), &pp, &prun)?;
+            // The full EOL model of the polished plan beside its verification (one a
+            // core); it is used only if the polished plan is kept.
+            let end = end_state(model, &prun);
+            let (pcheck, eol) = rayon::join(
+                || verify::verify_plan_against(model, &verify_settings(setup), &pp, &prun),
+                || setup.full_eol(&end),
+            );
+            let pcheck = pcheck?;
             if pcheck.passed || !r.verification.passed {
-                let end = end_state(model, &prun);
-                r.eol = setup.full_eol(&end)?;
+                r.eol = eol?;
                 r.plan = pp;
                 r.run = prun;
                 r.polish_kept = true;
@@ -501,6 +538,7 @@ fn refused(
         segments: (0, 0),
         wall_time_s: clock.elapsed().as_secs_f64(),
         statement: format!("infeasible: {sentence}; the plan reported is the unoptimized seed"),
+        segment_cache: Arc::default(),
     })
 }
 
