@@ -421,3 +421,127 @@ fn taylor_test_of_the_subproblem_step() {
         );
     }
 }
+
+/// min p0 + p1 subject to p0 p1 = 1 in the box [0.1, 10]^2: the optimum is (1, 1), where
+/// the constraint curves like the campaign's eccentricity rows do in the burn phases.
+struct Hyperbola;
+
+impl ScpProblem for Hyperbola {
+    fn n_vars(&self) -> usize {
+        2
+    }
+    fn n_equalities(&self) -> usize {
+        1
+    }
+    fn n_inequalities(&self) -> usize {
+        0
+    }
+    fn evaluate(&self, p: &[f64]) -> apsis::Result<apsis::scp::Evaluation> {
+        Ok(apsis::scp::Evaluation {
+            objective: p[0] + p[1],
+            equalities: vec![p[0] * p[1] - 1.0],
+            inequalities: vec![],
+        })
+    }
+    fn scales(&self) -> Vec<f64> {
+        vec![1.0, 0.5]
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.1, 0.1], vec![10.0, 10.0])
+    }
+}
+
+/// The secant update (`scp::linearize::secant_update`, Broyden's "good" update in the
+/// trust-scaled metric) against its two defining properties, on the hyperbola's exact
+/// values: the updated Jacobian maps the step onto the change of the values exactly (the
+/// secant condition), and it is unchanged along a direction W-orthogonal to the step
+/// (W = S^-2). Both hold to rounding (measured 0 and 2e-16); bound 1e-12.
+#[test]
+fn the_secant_update_meets_the_secant_condition_and_nothing_else() {
+    use apsis::scp::linearize::{finite_differences, secant_update};
+    let problem = Hyperbola;
+    let (p, q) = ([3.0, 0.5], [2.2, 0.9]);
+    let old = finite_differences(&problem, &p, problem.evaluate(&p).unwrap(), false).unwrap();
+    let value = problem.evaluate(&q).unwrap();
+    let scales = problem.scales();
+    let new = secant_update(&problem, &old, (&p, &q), value.clone(), &scales)
+        .expect("a non-zero step")
+        .unwrap();
+    assert_eq!(new.n_evaluations, 0);
+    let s = [q[0] - p[0], q[1] - p[1]];
+    let row = |m: &nalgebra::DMatrix<f64>| [m[(0, 0)], m[(0, 1)]];
+    let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
+    let y_h = value.equalities[0] - old.value.equalities[0];
+    let y_f = value.objective - old.value.objective;
+    let secant_miss = (dot(row(&new.jac_equalities), s) - y_h)
+        .abs()
+        .max((dot([new.grad_objective[0], new.grad_objective[1]], s) - y_f).abs());
+    // v with s^T W v = 0: v = (s1 / w1, -s0 / w0) scaled back, W = diag(1/scale^2).
+    let w = [1.0 / (scales[0] * scales[0]), 1.0 / (scales[1] * scales[1])];
+    let v = [s[1] / w[0], -s[0] / w[1]];
+    let unchanged_miss =
+        (dot(row(&new.jac_equalities), v) - dot(row(&old.jac_equalities), v)).abs();
+    println!(
+        "secant miss {secant_miss:e}, change along a W-orthogonal direction {unchanged_miss:e}"
+    );
+    assert!(secant_miss < 1e-12, "{secant_miss:e}");
+    assert!(unchanged_miss < 1e-12, "{unchanged_miss:e}");
+    // The constraint's true gradient at q is (q1, q0) = (0.9, 2.2); the update moves the
+    // row from p's (0.5, 3.0) towards it along the step: closer than before.
+    let err = |r: [f64; 2]| (r[0] - 0.9).hypot(r[1] - 2.2);
+    assert!(err(row(&new.jac_equalities)) < err(row(&old.jac_equalities)));
+}
+
+/// With secant updates (`jacobian_updates = 3`) the engine reaches the same optimum as with
+/// a computed Jacobian at every iterate (the closed form (1, 1)), under the engine's
+/// defaults (damped BFGS curvature) and the optimizer's (the plain linear subproblem), and
+/// declares convergence only on a computed Jacobian: between the last computed Jacobian
+/// (an iteration that spent at least 2n = 4 evaluations on derivatives, or the start) and
+/// the `converged` record, no step is accepted. The evaluation counts are printed, not
+/// asserted: on two variables a computed Jacobian costs 4 evaluations and the updates
+/// need not pay (measured 92 against 133 under the engine's defaults).
+#[test]
+fn secant_updates_converge_to_the_same_optimum_on_a_computed_jacobian() {
+    use apsis::scp::{ScpSettings, ScpStatus};
+    let optimizer = apsis::schema::optimizer::default_scp_settings();
+    for (name, base) in [("engine", ScpSettings::default()), ("optimizer", optimizer)] {
+        let with = |updates: usize| {
+            let settings = ScpSettings {
+                jacobian_updates: updates,
+                ..base.clone()
+            };
+            apsis::scp::solve(&Hyperbola, &[3.0, 0.5], &settings).unwrap()
+        };
+        let (without, with) = (with(0), with(3));
+        for (o, updates) in [(&without, 0), (&with, 3)] {
+            println!(
+                "{name} settings, jacobian_updates {updates}: {:?} at {:?} after {} iterations, {} evaluations",
+                o.status,
+                o.p,
+                o.iterations.len(),
+                o.n_evaluations
+            );
+            assert_eq!(o.status, ScpStatus::Converged, "{name}, {updates}");
+            // The stopping rule's distance to the optimum: tests/scp.rs TOL_OPTIMUM, 1e-4
+            // (the optimizer's looser stopping rule, 2e-5 of the merit: 1e-2).
+            let tol = if name == "engine" { 1e-4 } else { 1e-2 };
+            let miss = (o.p[0] - 1.0).abs().max((o.p[1] - 1.0).abs());
+            assert!(miss < tol, "{name}, {updates}: {:?}", o.p);
+        }
+        let last = with.iterations.len() - 1;
+        assert_eq!(with.iterations[last].event.as_deref(), Some("converged"));
+        let computed = with.iterations[..last]
+            .iter()
+            .rposition(|r| r.n_evaluations >= 4)
+            .map_or(0, |k| k + 1);
+        assert!(
+            with.iterations[computed..last].iter().all(|r| !r.accepted),
+            "{name}: a step accepted after the last computed Jacobian"
+        );
+        // The updates were used: some accepted iteration spent no derivative evaluation.
+        assert!(with
+            .iterations
+            .iter()
+            .any(|r| r.accepted && r.n_evaluations < 4));
+    }
+}
