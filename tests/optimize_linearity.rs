@@ -261,7 +261,20 @@ fn env_or(name: &str, default: f64) -> f64 {
 /// Before the fix this printed, at iteration 21 (radius 1e-3): `rho` -0.439 .. -0.408 for
 /// t = 1 .. 1/64, every row's change within 0.1 % of `J d` except the reserve's (4790
 /// times it), and burn 2's duration column of the reserve row 0.452 (forward, the burn
-/// 0.117 s above its bound) against 0.731 centrally. Prints only; the property is
+/// 0.117 s above its bound) against 0.731 centrally.
+///
+/// On the bundled deterministic problem (`APSIS_TAYLOR_FILE=problems/fermi-2022-optimized.toml`,
+/// issue 23 item 5) it prints, at an early iterate (`APSIS_TAYLOR_ITER=2`, radius 0.25, the
+/// loop's), `rho` -0.99, 0.18, 0.59, 0.79, 0.90, 0.95, 0.97 for t = 1 .. 1/64: it tends to 1,
+/// and the `a e sin` row's misprediction (true change -1.66e-2 against `J d` +7.6e-3 at
+/// t = 1) falls by 4 at each halving. At a late one (`APSIS_TAYLOR_ITER=13`, radius 0.0625,
+/// violation 1.6e-5) `rho` is -148, -72, -31, -5.7, 5.9, 5.6, 3.1: the predicted decrease
+/// (2.8e-4 at t = 1) is small against the `a e cos` row's growth, 3.36e-3 at t = 1 and exactly
+/// a quarter of it at each halving (9.3e-7 at 1/64, where `J d` is 1.5e-7), so `rho` reaches
+/// 1 only below t ~ 1/500. Both are the curvature of the final eccentricity vector in the
+/// burn phases (a burn's change of `a e`, about 18 km for burns 4 and 5, turns with its
+/// phase: half of it times the phase step squared, 2e-3 units for 1/128 orbit), the Maratos
+/// effect the second-order correction is for, not a wrong derivative. Prints only; the property is
 /// asserted by `robust::the_reserve_row_is_first_order_accurate_on_a_circular_final_orbit`.
 /// Heavy (the loop's iterations, 20-60 s release):
 /// `cargo test --release --test suite -- --ignored --nocapture optimize_linearity::taylor`.
