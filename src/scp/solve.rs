@@ -944,3 +944,938 @@ impl CurvatureModel {
         self.bfgs.update(&step, &y);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The loop on toy programs whose optima, traces and counts follow in closed form from
+    //! the rules of the module documentation and of [`super::super::trust`] (radius halved
+    //! on rejection, doubled on `rho >= 0.7` up to `trust_radius_max`; `rho` = actual /
+    //! predicted decrease; an evaluation costs one, a finite-difference Jacobian `2n`).
+    use super::*;
+    use crate::scp::{Curvature, Jacobian};
+
+    type EvalFn = fn(&[f64]) -> Result<Evaluation>;
+    type VerifyFn = fn(&[f64]) -> Option<Result<Verdict>>;
+
+    /// A problem assembled from plain functions.
+    struct Toy {
+        n: usize,
+        m_e: usize,
+        m_i: usize,
+        eval: EvalFn,
+        scales: Vec<f64>,
+        steps: Option<Vec<f64>>,
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+        linear: Vec<LinearConstraint>,
+        verify: Option<VerifyFn>,
+        hessian: Option<fn(&[f64]) -> DMatrix<f64>>,
+        jacobian: Option<fn(&[f64]) -> Jacobian>,
+        equality_names: Option<Vec<String>>,
+    }
+
+    impl Toy {
+        fn new(n: usize, m_e: usize, m_i: usize, eval: EvalFn) -> Self {
+            Self {
+                n,
+                m_e,
+                m_i,
+                eval,
+                scales: vec![1.0; n],
+                steps: None,
+                lower: vec![-10.0; n],
+                upper: vec![10.0; n],
+                linear: Vec::new(),
+                verify: None,
+                hessian: None,
+                jacobian: None,
+                equality_names: None,
+            }
+        }
+    }
+
+    impl ScpProblem for Toy {
+        fn n_vars(&self) -> usize {
+            self.n
+        }
+        fn n_equalities(&self) -> usize {
+            self.m_e
+        }
+        fn n_inequalities(&self) -> usize {
+            self.m_i
+        }
+        fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
+            (self.eval)(p)
+        }
+        fn scales(&self) -> Vec<f64> {
+            self.scales.clone()
+        }
+        fn fd_steps(&self) -> Vec<f64> {
+            self.steps
+                .clone()
+                .unwrap_or_else(|| self.scales.iter().map(|s| 1e-5 * s).collect())
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (self.lower.clone(), self.upper.clone())
+        }
+        fn linear_constraints(&self) -> Vec<LinearConstraint> {
+            self.linear.clone()
+        }
+        fn equality_names(&self) -> Vec<String> {
+            self.equality_names
+                .clone()
+                .unwrap_or_else(|| (0..self.m_e).map(|i| format!("h[{i}]")).collect())
+        }
+        fn verify(&self, p: &[f64], _value: &Evaluation) -> Option<Result<Verdict>> {
+            self.verify.and_then(|v| v(p))
+        }
+        fn objective_hessian(&self, p: &[f64]) -> Option<DMatrix<f64>> {
+            self.hessian.map(|h| h(p))
+        }
+        fn jacobian(&self, p: &[f64], _evaluation: &Evaluation) -> Option<Result<Jacobian>> {
+            self.jacobian.map(|j| Ok(j(p)))
+        }
+    }
+
+    fn ev(objective: f64, equalities: Vec<f64>, inequalities: Vec<f64>) -> Result<Evaluation> {
+        Ok(Evaluation {
+            objective,
+            equalities,
+            inequalities,
+        })
+    }
+
+    fn serial() -> ScpSettings {
+        ScpSettings {
+            parallel: false,
+            ..ScpSettings::default()
+        }
+    }
+
+    fn verdict(passed: bool) -> Option<Result<Verdict>> {
+        Some(Ok(Verdict {
+            passed,
+            failure: (!passed).then(|| "refused".to_string()),
+            record: String::new(),
+        }))
+    }
+
+    /// The iteration log, for failure messages.
+    fn trace(o: &ScpOutcome) -> String {
+        o.iterations
+            .iter()
+            .map(|r| {
+                format!(
+                    "{} r {:e} acc {} {:?} rho {:?}/{:?} pred {:?} act {:?} step {:?} f {} n {} {} {:?}",
+                    r.iteration,
+                    r.trust_radius,
+                    r.accepted,
+                    r.decision,
+                    r.rho,
+                    r.rho_corrected,
+                    r.predicted_decrease,
+                    r.actual_decrease,
+                    r.step_norm_scaled,
+                    r.objective,
+                    r.n_evaluations,
+                    r.solver_status,
+                    r.event
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    /// Clarabel's default tolerances (1e-8 feasibility and gap) bound the error of a step.
+    const TOL_STEP: f64 = 1e-6;
+
+    /// `min x` over `[-20, 20]` with scale 2 from 0: the linear model is exact, so every
+    /// step has `rho = 1`, goes to the trust boundary (`dp = 2 r`) and doubles the radius,
+    /// capped at 4: x = -2, -6, -14, then the bound -20, then a stationary iteration.
+    #[test]
+    fn linear_objective_doubles_the_radius_to_the_cap_and_stops_on_the_bound() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.scales = vec![2.0];
+        problem.lower = vec![-20.0];
+        problem.upper = vec![20.0];
+        let mut seen = Vec::new();
+        let o = solve_with_hook(&problem, &[0.0], &serial(), &mut |view| {
+            seen.push((view.record.iteration, view.p[0], view.evaluation.objective));
+            Some(format!("hook {}", view.record.iteration))
+        })
+        .unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert_eq!(o.iterations.len(), 5, "{}", trace(&o));
+        let radii: Vec<f64> = o.iterations.iter().map(|r| r.trust_radius).collect();
+        assert_eq!(radii, [1.0, 2.0, 4.0, 4.0, 4.0]);
+        let x = [-2.0, -6.0, -14.0, -20.0, -20.0];
+        let predicted = [2.0, 4.0, 8.0, 6.0];
+        for (k, r) in o.iterations.iter().enumerate() {
+            assert_eq!(r.iteration, k + 1);
+            assert!((r.objective - x[k]).abs() < TOL_STEP, "{}", trace(&o));
+            assert_eq!(r.merit, r.objective, "no constraint: J = f");
+            assert_eq!(r.max_violation, 0.0);
+            assert_eq!(r.penalty_weight, 100.0);
+            assert_eq!(r.verification.as_deref(), Some(&*format!("hook {}", k + 1)));
+            assert_eq!(seen[k].0, k + 1);
+            assert!((seen[k].1 - x[k]).abs() < TOL_STEP && seen[k].2 == r.objective);
+            assert!(r.solver_status == "Solved", "{}", r.solver_status);
+            assert!(r.solver_iterations > 0);
+            if k < 4 {
+                assert!(r.accepted);
+                assert_eq!(r.decision, Some(TrustDecision::AcceptGrow));
+                let pred = r.predicted_decrease.unwrap();
+                assert!((pred - predicted[k]).abs() < TOL_STEP, "{}", trace(&o));
+                assert!((r.actual_decrease.unwrap() - pred).abs() < TOL_STEP);
+                assert!((r.rho.unwrap() - 1.0).abs() < 1e-6);
+                assert!((r.step_norm_scaled.unwrap() - predicted[k] / 2.0).abs() < TOL_STEP);
+                assert!((r.candidate_objective.unwrap() - x[k]).abs() < TOL_STEP);
+                assert_eq!(r.candidate_max_violation, Some(0.0));
+                // One candidate and a two-point difference at the new iterate.
+                assert_eq!(r.n_evaluations, 3);
+                assert_eq!(r.event, None);
+            } else {
+                assert!(!r.accepted);
+                assert_eq!(r.decision, None);
+                assert_eq!(r.rho, None);
+                assert_eq!(r.n_evaluations, 0);
+                assert_eq!(r.event.as_deref(), Some("converged"));
+            }
+        }
+        assert!((o.p[0] + 20.0).abs() < TOL_STEP);
+        assert_eq!(o.evaluation.objective, o.p[0]);
+        assert_eq!(o.max_violation, 0.0);
+        assert_eq!(o.penalty_weight, 100.0);
+        // The start, its derivatives (2) and four accepted steps of 3.
+        assert_eq!(o.n_evaluations, 15);
+        assert_eq!(o.variable_names, ["p[0]"]);
+        assert_eq!(o.verified, None, "the problem has no verification");
+        assert_eq!(o.start_verification, None);
+        assert!(o.solve_time_s > 0.0 && o.wall_time_s >= o.solve_time_s);
+        let summed: f64 = o.iterations.iter().map(|r| r.solve_time_s).sum();
+        assert!((o.solve_time_s - summed).abs() < 1e-12);
+    }
+
+    /// Projection of (1, 2) onto x + y = 1 is (0, 1), f* = 2 (multiplier 2 < lambda). With
+    /// the exact objective Hessian (scaled S H S) and an exact Jacobian the subproblem is
+    /// the problem itself: one accepted step with rho = 1, then a stationary iteration, and
+    /// no evaluation beyond the start and the candidate.
+    #[test]
+    fn quadratic_with_linear_equality_takes_one_newton_step() {
+        let mut problem = Toy::new(2, 1, 0, |p| {
+            ev(
+                (p[0] - 1.0).powi(2) + (p[1] - 2.0).powi(2),
+                vec![p[0] + p[1] - 1.0],
+                vec![],
+            )
+        });
+        problem.scales = vec![2.0, 1.0];
+        problem.hessian = Some(|_| DMatrix::from_diagonal_element(2, 2, 2.0));
+        problem.jacobian = Some(|p| Jacobian {
+            objective: vec![2.0 * (p[0] - 1.0), 2.0 * (p[1] - 2.0)],
+            equalities: DMatrix::from_row_slice(1, 2, &[1.0, 1.0]),
+            inequalities: DMatrix::zeros(0, 2),
+        });
+        let settings = ScpSettings {
+            curvature: Curvature::ObjectiveHessian,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.5, 0.5], &settings).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert_eq!(o.iterations.len(), 2, "{}", trace(&o));
+        let r = &o.iterations[0];
+        assert!(
+            r.accepted && (r.rho.unwrap() - 1.0).abs() < 1e-6,
+            "{}",
+            trace(&o)
+        );
+        // f(0.5, 0.5) - f* = 2.5 - 2.
+        assert!((r.predicted_decrease.unwrap() - 0.5).abs() < TOL_STEP);
+        // dp = (-0.5, 0.5) is (-0.25, 0.5) in scaled units.
+        assert!((r.step_norm_scaled.unwrap() - 0.5).abs() < TOL_STEP);
+        assert!(
+            (o.p[0]).abs() < TOL_STEP && (o.p[1] - 1.0).abs() < TOL_STEP,
+            "{:?}",
+            o.p
+        );
+        assert!((o.evaluation.objective - 2.0).abs() < TOL_STEP);
+        assert_eq!(o.n_evaluations, 2, "exact Jacobian: start + candidate");
+        assert_eq!((r.n_evaluations, o.iterations[1].n_evaluations), (1, 0));
+    }
+
+    /// The same quadratic by finite differences and the damped BFGS model on a 1-D
+    /// `min (x - 2.5)^2` with scale 2 from 0: the first (linear) step goes to x = 2 (rho =
+    /// (6.25 - 0.25) / 10 = 0.6, radius kept); the first BFGS matrix `y^T y / s^T y` is
+    /// then the exact curvature (N&W eq. 6.20), so the second step is Newton's, to 2.5.
+    #[test]
+    fn damped_bfgs_learns_the_exact_curvature_of_a_1d_quadratic() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev((p[0] - 2.5).powi(2), vec![], vec![]));
+        problem.scales = vec![2.0];
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert_eq!(o.iterations.len(), 3, "{}", trace(&o));
+        let r = &o.iterations;
+        assert!((r[0].rho.unwrap() - 0.6).abs() < 1e-6, "{}", trace(&o));
+        assert_eq!(r[0].decision, Some(TrustDecision::Accept));
+        assert_eq!(r[1].trust_radius, 1.0);
+        // Newton's step: predicted = actual = f(2) - f(2.5) = 0.25, dp = 0.5 (0.25 scaled).
+        assert!(
+            (r[1].predicted_decrease.unwrap() - 0.25).abs() < 1e-5,
+            "{}",
+            trace(&o)
+        );
+        assert!((r[1].step_norm_scaled.unwrap() - 0.25).abs() < 1e-5);
+        assert!((r[1].rho.unwrap() - 1.0).abs() < 1e-4);
+        assert!((o.p[0] - 2.5).abs() < 1e-5, "{:?}", o.p);
+        // Finite differences: 1 + 2 at the start, 1 + 2 per accepted step.
+        assert_eq!(o.n_evaluations, 9);
+    }
+
+    /// `min x + y` on the circle `x^2 + y^2 = 1`: `(-1, -1) / sqrt 2`, f* = -sqrt 2.
+    #[test]
+    fn circle_constraint_reaches_minus_sqrt_two() {
+        let problem = Toy::new(2, 1, 0, |p| {
+            ev(p[0] + p[1], vec![p[0] * p[0] + p[1] * p[1] - 1.0], vec![])
+        });
+        let o = solve(&problem, &[1.0, 0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        assert!(
+            (o.p[0] + s).abs() < 1e-4 && (o.p[1] + s).abs() < 1e-4,
+            "{:?}",
+            o.p
+        );
+        assert!((o.evaluation.objective + 2f64.sqrt()).abs() < 1e-4);
+        assert!(o.max_violation <= 1e-6);
+        // The parallel differences give the same bits.
+        let par = solve(&problem, &[1.0, 0.0], &ScpSettings::default()).unwrap();
+        assert_eq!(par.p, o.p);
+        assert_eq!(par.iterations.len(), o.iterations.len());
+        check_trace_rules(&o, &serial());
+    }
+
+    /// Rosenbrock `(1 - x)^2 + 100 (y - x^2)^2` with the bound `x <= 0.5`: along `y = x^2`
+    /// the objective falls with x (`df/dx = -2 (1 - x) = -1` at 0.5), so the optimum is the
+    /// bound, `(0.5, 0.25)`, f* = 0.25.
+    #[test]
+    fn rosenbrock_with_an_active_bound() {
+        let mut problem = Toy::new(2, 0, 0, |p| {
+            ev(
+                (1.0 - p[0]).powi(2) + 100.0 * (p[1] - p[0] * p[0]).powi(2),
+                vec![],
+                vec![],
+            )
+        });
+        problem.lower = vec![-2.0, -2.0];
+        problem.upper = vec![0.5, 2.0];
+        let o = solve(&problem, &[-1.2, 1.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert!(
+            (o.p[0] - 0.5).abs() < 1e-6 && (o.p[1] - 0.25).abs() < 1e-4,
+            "{:?}",
+            o.p
+        );
+        assert!((o.evaluation.objective - 0.25).abs() < 1e-6);
+        check_trace_rules(&o, &serial());
+    }
+
+    /// The rules every record obeys, from the module and trust-region documentation.
+    fn check_trace_rules(o: &ScpOutcome, s: &ScpSettings) {
+        for (k, r) in o.iterations.iter().enumerate() {
+            if let (Some(rho), Some(pred), Some(act)) =
+                (r.rho, r.predicted_decrease, r.actual_decrease)
+            {
+                // The kept trial's ratio is actual / predicted.
+                let kept = if r.rho_corrected.is_some() && r.accepted {
+                    r.rho_corrected.unwrap()
+                } else {
+                    rho
+                };
+                assert!(
+                    (kept - act / pred).abs() < 1e-9 * kept.abs().max(1.0),
+                    "{r:?}"
+                );
+            }
+            if r.rho_corrected.is_some() {
+                assert!(
+                    r.rho.unwrap() < s.rho_reject,
+                    "correction only after rejection"
+                );
+            }
+            if let Some(d) = r.decision {
+                assert_eq!(r.accepted, d.accepted());
+                if let Some(next) = o.iterations.get(k + 1) {
+                    assert_eq!(next.trust_radius, d.next_radius(r.trust_radius, s), "{r:?}");
+                }
+            }
+        }
+    }
+
+    /// With a linear model and a large penalty weight the tangent step off the circle is
+    /// rejected (Maratos) and the second-order correction is tried: two candidates in
+    /// that iteration, and when the correction is accepted its ratio is the kept one.
+    #[test]
+    fn second_order_correction_after_a_rejected_step() {
+        let problem = Toy::new(2, 1, 0, |p| {
+            ev(p[0] + p[1], vec![p[0] * p[0] + p[1] * p[1] - 1.0], vec![])
+        });
+        let s = ScpSettings {
+            curvature: Curvature::Linear,
+            ..serial()
+        };
+        let o = solve(&problem, &[1.0, 0.0], &s).unwrap();
+        check_trace_rules(&o, &s);
+        let corrected: Vec<_> = o
+            .iterations
+            .iter()
+            .filter(|r| r.rho_corrected.is_some())
+            .collect();
+        assert!(!corrected.is_empty(), "{}", trace(&o));
+        for r in &corrected {
+            let accepted = TrustDecision::from_rho(r.rho_corrected.unwrap(), &s).accepted();
+            let word = if accepted { "accepted" } else { "rejected" };
+            assert_eq!(
+                r.event.as_deref(),
+                Some(&*format!("second-order correction {word}"))
+            );
+            assert_eq!(r.accepted, accepted);
+            assert_eq!(r.n_evaluations, 2 + 4 * usize::from(accepted));
+        }
+        // Without the correction no record has a second ratio.
+        let plain = ScpSettings {
+            second_order_correction: false,
+            ..s
+        };
+        let o = solve(&problem, &[1.0, 0.0], &plain).unwrap();
+        assert!(o.iterations.iter().all(|r| r.rho_corrected.is_none()));
+        check_trace_rules(&o, &plain);
+    }
+
+    /// Two equalities `x = 1` and `x = -1` cannot both hold; `|x - 1| + |x + 1| = 2` is flat
+    /// on [-1, 1], so from 0 every iteration is stationary with violation 1: the weight is
+    /// raised 100 -> 1e3 -> ... -> 1e6 (four times), then the first of the two equal
+    /// violations is named.
+    #[test]
+    fn inconsistent_pair_is_infeasible_at_the_largest_weight() {
+        let mut problem = Toy::new(1, 2, 0, |p| ev(0.0, vec![p[0] - 1.0, p[0] + 1.0], vec![]));
+        problem.equality_names = Some(vec!["x = 1".into(), "x = -1".into()]);
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(
+            o.status,
+            ScpStatus::Infeasible {
+                constraint: "x = 1".into(),
+                violation: 1.0
+            },
+            "{}",
+            trace(&o)
+        );
+        assert_eq!(o.iterations.len(), 5, "{}", trace(&o));
+        let weights = [1e3, 1e4, 1e5, 1e6, 1e6];
+        for (r, w) in o.iterations.iter().zip(weights) {
+            assert!((r.penalty_weight - w).abs() < 1e-9 * w, "{}", trace(&o));
+            assert!((r.merit - 2.0 * w).abs() < 1e-9 * w, "J = lambda (1 + 1)");
+            assert_eq!(r.trust_radius, 1.0, "stationary iterations keep the radius");
+            assert!(!r.accepted);
+        }
+        assert_eq!(
+            o.iterations[0].event.as_deref(),
+            Some("stationary with violation 1.000e0: penalty weight raised to 1.000e3")
+        );
+        assert_eq!(
+            o.iterations[4].event.as_deref(),
+            Some("stationary and infeasible at the largest penalty weight")
+        );
+        assert_eq!(o.penalty_weight, 1e6);
+        assert_eq!(o.p, [0.0]);
+    }
+
+    /// `min -500 x` with `x = 0` and `|x| <= 1`: the multiplier is 500, so with lambda = 100
+    /// the exact penalty is minimised at the bound x = 1 (stationary, violation 1); raised
+    /// to 1000 it is minimised at x = 0, f* = 0.
+    #[test]
+    fn penalty_weight_is_raised_past_the_multiplier() {
+        let mut problem = Toy::new(1, 1, 0, |p| ev(-500.0 * p[0], vec![p[0]], vec![]));
+        problem.lower = vec![-1.0];
+        problem.upper = vec![1.0];
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert!(o.p[0].abs() < TOL_STEP, "{:?}", o.p);
+        assert_eq!(o.penalty_weight, 1000.0);
+        let r = &o.iterations;
+        assert!(
+            r[0].accepted && (r[0].objective + 500.0).abs() < 1e-4,
+            "{}",
+            trace(&o)
+        );
+        assert_eq!(
+            r[1].event.as_deref(),
+            Some("stationary with violation 1.000e0: penalty weight raised to 1.000e3")
+        );
+        // J at x = 1 with the new weight: -500 + 1000 * 1.
+        assert!((r[1].merit - 500.0).abs() < 1e-3, "{}", trace(&o));
+        assert_eq!(r.last().unwrap().event.as_deref(), Some("converged"));
+        check_trace_rules(&o, &serial());
+    }
+
+    /// `max_iterations` subproblems without convergence: the status says so.
+    #[test]
+    fn iteration_limit() {
+        let problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        let s = ScpSettings {
+            max_iterations: 2,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.0], &s).unwrap();
+        assert_eq!(o.status, ScpStatus::MaxIterations);
+        assert_eq!(o.iterations.len(), 2);
+        assert!((o.p[0] + 3.0).abs() < TOL_STEP, "x = -1 then -3");
+    }
+
+    /// A verification that refuses every point: each candidate passes the ratio test (rho
+    /// = 1) and is rejected, the radius halves 1, 1/2, ..., 2^-23 and falls below 1e-7 after
+    /// the 24th iteration; the start is returned, and so is its (failed) verdict.
+    #[test]
+    fn refused_verification_halves_the_radius_until_collapse() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.verify = Some(|_| verdict(false));
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::TrustRegionCollapsed, "{}", trace(&o));
+        assert_eq!(o.iterations.len(), 24, "{}", trace(&o));
+        for (k, r) in o.iterations.iter().enumerate() {
+            assert_eq!(r.trust_radius, 0.5_f64.powi(k as i32));
+            assert!(!r.accepted);
+            assert_eq!(r.decision, Some(TrustDecision::RejectShrink));
+            assert!((r.rho.unwrap() - 1.0).abs() < 1e-3, "{}", trace(&o));
+            assert_eq!(r.rho_corrected, None, "the ratio test passed");
+            assert_eq!(
+                r.event.as_deref(),
+                Some("candidate failed verification: refused")
+            );
+            assert!(!r.candidate_verification.as_ref().unwrap().passed);
+            assert_eq!(r.n_evaluations, 1);
+            assert_eq!(r.objective, 0.0, "the iterate stays at the start");
+        }
+        assert_eq!(o.p, [0.0]);
+        assert_eq!(o.verified, Some(false));
+        assert!(!o.start_verification.as_ref().unwrap().passed);
+        assert_eq!(o.n_evaluations, 3 + 24);
+    }
+
+    /// The same with a verification that accepts only the start: the run stays there and
+    /// `verified` is the start's verdict, a pass.
+    #[test]
+    fn staying_at_a_verified_start_is_verified() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.verify = Some(|p| verdict(p[0] == 0.0));
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::TrustRegionCollapsed);
+        assert_eq!(o.p, [0.0]);
+        assert_eq!(o.verified, Some(true));
+    }
+
+    /// A verification that accepts `x >= -0.3`: the candidates -1 and -0.5 are refused
+    /// (radius 1 -> 1/2 -> 1/4), -0.25 is accepted with rho = 1 (radius doubled to 1/2),
+    /// and the run ends at the edge of the verified region, verified.
+    #[test]
+    fn verification_bounds_the_accepted_region() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.verify = Some(|p| verdict(p[0] >= -0.3));
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        let r = &o.iterations;
+        let radii: Vec<f64> = r.iter().take(4).map(|r| r.trust_radius).collect();
+        assert_eq!(radii, [1.0, 0.5, 0.25, 0.5], "{}", trace(&o));
+        assert_eq!(
+            r.iter().take(3).map(|r| r.accepted).collect::<Vec<_>>(),
+            [false, false, true]
+        );
+        assert!(r[2].candidate_verification.as_ref().unwrap().passed);
+        assert_eq!(r[2].decision, Some(TrustDecision::AcceptGrow));
+        assert_eq!(r[2].event, None);
+        assert_eq!(o.status, ScpStatus::TrustRegionCollapsed);
+        assert!(o.p[0] >= -0.3 && o.p[0] < -0.3 + 1e-6, "{:?}", o.p);
+        assert_eq!(o.verified, Some(true));
+        assert!(o.start_verification.as_ref().unwrap().passed);
+        for r in r {
+            let v = r.candidate_verification.as_ref().unwrap();
+            assert_eq!(r.accepted, v.passed, "{r:?}");
+        }
+    }
+
+    /// A verification that cannot be run is a failed one, and says why.
+    #[test]
+    fn verification_error_is_a_failure() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.verify = Some(|_| Some(Err(ApsisError::Numerical("no re-run".into()))));
+        let s = ScpSettings {
+            max_iterations: 1,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.0], &s).unwrap();
+        let start = o.start_verification.unwrap();
+        assert!(!start.passed);
+        let why = start.failure.as_deref().unwrap();
+        assert!(
+            why.starts_with("verification could not be run: ") && why.contains("no re-run"),
+            "{why}"
+        );
+        let r = &o.iterations[0];
+        assert!(!r.accepted);
+        let event = r.event.as_deref().unwrap();
+        assert!(
+            event.starts_with("candidate failed verification: verification could not be run:")
+                && event.contains("no re-run"),
+            "{event}"
+        );
+        assert_eq!(o.verified, Some(false));
+    }
+
+    /// A failed verdict with no reason still names the failure.
+    #[test]
+    fn verification_failure_without_reason() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.verify = Some(|p| {
+            Some(Ok(Verdict {
+                passed: p[0] == 0.0,
+                failure: None,
+                record: "r".into(),
+            }))
+        });
+        let s = ScpSettings {
+            max_iterations: 1,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.0], &s).unwrap();
+        assert_eq!(
+            o.iterations[0].event.as_deref(),
+            Some("candidate failed verification: no reason given")
+        );
+        assert_eq!(
+            o.iterations[0]
+                .candidate_verification
+                .as_ref()
+                .unwrap()
+                .record,
+            "r"
+        );
+    }
+
+    fn record(accepted: bool, passed: Option<bool>) -> IterationRecord {
+        let lin = Linearization {
+            value: Evaluation {
+                objective: 0.0,
+                equalities: vec![],
+                inequalities: vec![],
+            },
+            grad_objective: vec![0.0],
+            jac_equalities: DMatrix::zeros(0, 1),
+            jac_inequalities: DMatrix::zeros(0, 1),
+            n_evaluations: 0,
+            cones: Vec::new(),
+        };
+        let mut r = blank_record(1, &lin, 0.0, 1.0, 1.0);
+        r.accepted = accepted;
+        r.candidate_verification = passed.map(|passed| Verdict {
+            passed,
+            failure: None,
+            record: String::new(),
+        });
+        r
+    }
+
+    /// `verified` is the verdict of the last accepted candidate (the returned point), or
+    /// the start's when the run returns the start; never a later rejected candidate's.
+    #[test]
+    fn returned_verdict_is_that_of_the_returned_point() {
+        let pass = Verdict {
+            passed: true,
+            failure: None,
+            record: String::new(),
+        };
+        let log = [
+            record(true, Some(true)),
+            record(true, Some(false)),
+            record(false, Some(true)),
+        ];
+        assert_eq!(
+            returned_verdict(&log, &[1.0], &[0.0], Some(&pass)),
+            Some(false)
+        );
+        let log = [record(true, Some(false)), record(true, Some(true))];
+        assert_eq!(returned_verdict(&log, &[1.0], &[0.0], None), Some(true));
+        // Accepted with no check on it: nothing claimed.
+        let log = [record(true, Some(true)), record(true, None)];
+        assert_eq!(returned_verdict(&log, &[1.0], &[0.0], Some(&pass)), None);
+        // The returned point is the start: the start's verdict, whatever the log says.
+        let log = [record(false, Some(false))];
+        assert_eq!(
+            returned_verdict(&log, &[0.0], &[0.0], Some(&pass)),
+            Some(true)
+        );
+        assert_eq!(returned_verdict(&log, &[0.0], &[0.0], None), None);
+    }
+
+    /// The derivatives at an accepted candidate (x = -1, rho = 1) fail: the run ends there,
+    /// the record says accepted with its decision.
+    #[test]
+    fn failed_derivatives_at_an_accepted_candidate_end_the_run_there() {
+        let problem = Toy::new(1, 0, 0, |p| {
+            if p[0] < -1.000_001 && p[0] > -1.000_1 {
+                return Err(ApsisError::Numerical("hole".into()));
+            }
+            ev(p[0], vec![], vec![])
+        });
+        let o = solve_with_hook(&problem, &[0.0], &serial(), &mut |v| {
+            Some(format!("{}", v.p[0]))
+        })
+        .unwrap();
+        assert!(
+            matches!(&o.status, ScpStatus::EvaluationFailure { message } if message.contains("hole")),
+            "{:?}",
+            o.status
+        );
+        assert_eq!(o.iterations.len(), 1);
+        let r = &o.iterations[0];
+        assert!(r.accepted);
+        assert_eq!(r.decision, Some(TrustDecision::AcceptGrow));
+        assert!((o.p[0] + 1.0).abs() < TOL_STEP);
+        assert_eq!(r.objective, o.p[0]);
+        assert_eq!(r.merit, o.p[0]);
+        assert_eq!(r.verification.as_deref(), Some(&*format!("{}", o.p[0])));
+        assert_eq!(o.penalty_weight, 100.0);
+        // Start 1 + 2, candidate 1 (the failed differences are not counted).
+        assert_eq!(o.n_evaluations, 4);
+    }
+
+    /// The derivatives at the start fail: no iteration, the start returned.
+    #[test]
+    fn failed_derivatives_at_the_start() {
+        let problem = Toy::new(1, 0, 0, |p| {
+            if p[0] != 0.0 {
+                return Err(ApsisError::Numerical("hole".into()));
+            }
+            ev(p[0], vec![], vec![])
+        });
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert!(matches!(o.status, ScpStatus::EvaluationFailure { .. }));
+        assert!(o.iterations.is_empty());
+        assert_eq!(o.p, [0.0]);
+        assert_eq!(o.penalty_weight, 100.0);
+        assert_eq!(o.n_evaluations, 1);
+    }
+
+    /// A candidate that cannot be evaluated, or whose values are not finite, is rejected
+    /// and the radius halved.
+    #[test]
+    fn failed_or_non_finite_candidate_is_rejected() {
+        for eval in [
+            (|p| {
+                if p[0] < -0.75 {
+                    return Err(ApsisError::Numerical("hole".into()));
+                }
+                ev(p[0], vec![], vec![])
+            }) as EvalFn,
+            |p| ev(if p[0] < -0.75 { f64::NAN } else { p[0] }, vec![], vec![]),
+        ] {
+            let problem = Toy::new(1, 0, 0, eval);
+            let s = ScpSettings {
+                max_iterations: 2,
+                ..serial()
+            };
+            let o = solve(&problem, &[0.0], &s).unwrap();
+            let r = &o.iterations[0];
+            assert!(!r.accepted && r.rho.is_none() && r.actual_decrease.is_none());
+            assert_eq!(r.decision, Some(TrustDecision::RejectShrink));
+            assert!(r
+                .event
+                .as_deref()
+                .unwrap()
+                .starts_with("candidate evaluation failed: "));
+            assert_eq!(r.n_evaluations, 1);
+            assert_eq!(o.iterations[1].trust_radius, 0.5);
+            assert!(o.iterations[1].accepted, "x = -0.5 is fine");
+        }
+    }
+
+    /// From a start outside the box the run starts at its projection: `min -x` on
+    /// [-10, 10] from 50 is stationary at 10 at once.
+    #[test]
+    fn start_is_projected_onto_the_box() {
+        let problem = Toy::new(1, 0, 0, |p| ev(-p[0], vec![], vec![]));
+        let o = solve(&problem, &[50.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert_eq!(o.p, [10.0]);
+        assert_eq!(o.iterations.len(), 1);
+    }
+
+    /// A stationary start (at the optimum) converges in one iteration without a step; so
+    /// does a start whose best step (1e-9) is below tol_step and inside the region, though
+    /// its predicted decrease (100 * 1e-9) is above the tolerance.
+    #[test]
+    fn stationary_starts() {
+        let problem = Toy::new(1, 0, 0, |p| ev(p[0] * p[0], vec![], vec![]));
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged);
+        assert_eq!((o.iterations.len(), o.p[0]), (1, 0.0));
+        let problem = Toy::new(1, 1, 0, |p| ev(0.0, vec![p[0] - 1e-9], vec![]));
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert_eq!((o.iterations.len(), o.p[0]), (1, 0.0), "{}", trace(&o));
+        assert!(o.iterations[0].predicted_decrease.unwrap() > 1e-8);
+    }
+
+    /// The subproblem solver stopped after one interior-point iteration every time: each
+    /// iteration is a rejection that halves the radius, until it collapses.
+    #[test]
+    fn unsolved_subproblems_shrink_the_region() {
+        let problem = Toy::new(2, 1, 0, |p| {
+            ev(p[0] + p[1], vec![p[0] * p[0] + p[1] * p[1] - 1.0], vec![])
+        });
+        let s = ScpSettings {
+            solver_max_iterations: 1,
+            ..serial()
+        };
+        let o = solve(&problem, &[1.0, 0.0], &s).unwrap();
+        assert_eq!(o.status, ScpStatus::TrustRegionCollapsed, "{}", trace(&o));
+        assert_eq!(o.iterations.len(), 24, "{}", trace(&o));
+        for (k, r) in o.iterations.iter().enumerate() {
+            assert_eq!(r.trust_radius, 0.5_f64.powi(k as i32));
+            assert_eq!(r.decision, Some(TrustDecision::RejectShrink));
+            assert_eq!(r.solver_status, "MaxIterations");
+            assert!(r
+                .event
+                .as_deref()
+                .unwrap()
+                .starts_with("subproblem not solved (residual "));
+        }
+        assert_eq!(o.p, [1.0, 0.0]);
+    }
+
+    /// Linear constraints: `min -x - y` with `x + y <= 1` on [0, 10]^2 reaches f* = -1.
+    #[test]
+    fn linear_constraint_is_kept_exactly() {
+        let mut problem = Toy::new(2, 0, 0, |p| ev(-p[0] - p[1], vec![], vec![]));
+        problem.lower = vec![0.0, 0.0];
+        problem.linear = vec![LinearConstraint {
+            name: "sum".into(),
+            coefficients: vec![(0, 1.0), (1, 1.0)],
+            upper: 1.0,
+        }];
+        let o = solve(&problem, &[0.0, 0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert!((o.evaluation.objective + 1.0).abs() < TOL_STEP);
+        // Kept to Clarabel's feasibility tolerance (1e-8); 1.8e-9 over is seen.
+        assert!(o.p[0] + o.p[1] <= 1.0 + 1e-8, "{:?}", o.p);
+    }
+
+    fn field_of(e: ApsisError) -> String {
+        match e {
+            ApsisError::InvalidInput { field, .. } => field,
+            other => panic!("not an input error: {other}"),
+        }
+    }
+
+    /// Each bad datum is an input error naming the datum.
+    #[test]
+    fn bad_problem_data_is_named() {
+        let base = || Toy::new(2, 0, 0, |p| ev(p[0], vec![], vec![]));
+        let s = serial();
+        let err = |t: &Toy, p0: &[f64]| field_of(solve(t, p0, &s).unwrap_err());
+        let mut t = base();
+        t.n = 0;
+        assert_eq!(err(&t, &[]), "n_vars");
+        assert_eq!(err(&base(), &[0.0]), "start point length");
+        let mut t = base();
+        t.scales = vec![1.0];
+        assert_eq!(err(&t, &[0.0, 0.0]), "scales length");
+        let mut t = base();
+        t.steps = Some(vec![1.0]);
+        assert_eq!(err(&t, &[0.0, 0.0]), "fd_steps length");
+        let mut t = base();
+        t.lower = vec![0.0];
+        assert_eq!(err(&t, &[0.0, 0.0]), "lower bounds length");
+        let mut t = base();
+        t.upper = vec![0.0; 3];
+        assert_eq!(err(&t, &[0.0, 0.0]), "upper bounds length");
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let mut t = base();
+            t.scales = vec![1.0, bad];
+            assert_eq!(err(&t, &[0.0, 0.0]), "scale of p[1]", "{bad}");
+            let mut t = base();
+            t.steps = Some(vec![1.0, bad]);
+            assert_eq!(err(&t, &[0.0, 0.0]), "finite-difference step of p[1]");
+        }
+        for (lo, hi) in [(1.0, 0.0), (f64::NAN, 1.0), (0.0, f64::NAN)] {
+            let mut t = base();
+            t.lower = vec![-1.0, lo];
+            t.upper = vec![1.0, hi];
+            assert_eq!(err(&t, &[0.0, 0.5]), "bounds of p[1]");
+        }
+        // Equal bounds are a fixed variable, not an error.
+        let mut t = base();
+        t.lower = vec![-1.0, 0.5];
+        t.upper = vec![1.0, 0.5];
+        assert!(solve(&t, &[0.0, 0.5], &s).is_ok());
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert_eq!(err(&base(), &[0.0, bad]), "start value of p[1]");
+        }
+        // The start cannot be evaluated, or returns the wrong sizes.
+        let t = Toy::new(1, 0, 0, |_| Err(ApsisError::Numerical("down".into())));
+        let msg = solve(&t, &[0.0], &s).unwrap_err().to_string();
+        assert!(msg.contains("start point cannot be evaluated") && msg.contains("down"));
+        let t = Toy::new(1, 1, 0, |p| ev(p[0], vec![], vec![]));
+        let msg = solve(&t, &[0.0], &s).unwrap_err().to_string();
+        assert!(msg.contains("the problem declares 1 and 0"), "{msg}");
+        // Bad settings.
+        let bad = ScpSettings {
+            max_iterations: 0,
+            ..serial()
+        };
+        assert_eq!(
+            field_of(solve(&base(), &[0.0, 0.0], &bad).unwrap_err()),
+            "max_iterations"
+        );
+    }
+
+    /// Linear constraints: indices, coefficients and bound checked; the start must meet
+    /// them within `tol_linear_start * max(1, |b|)`.
+    #[test]
+    fn bad_linear_constraints_are_named() {
+        let s = serial();
+        let with = |coefficients: Vec<(usize, f64)>, upper: f64, p0: [f64; 2]| {
+            let mut t = Toy::new(2, 0, 0, |p| ev(p[0], vec![], vec![]));
+            t.lower = vec![-1e4; 2];
+            t.upper = vec![1e4; 2];
+            t.linear = vec![LinearConstraint {
+                name: "spacing".into(),
+                coefficients,
+                upper,
+            }];
+            solve(&t, &p0, &s).map_err(field_of)
+        };
+        let field = Err("linear constraint `spacing`".to_string());
+        assert_eq!(with(vec![(2, 1.0)], 1.0, [0.0; 2]).map(|_| ()), field);
+        assert_eq!(with(vec![(0, f64::NAN)], 1.0, [0.0; 2]).map(|_| ()), field);
+        assert_eq!(
+            with(vec![(0, 1.0)], f64::INFINITY, [0.0; 2]).map(|_| ()),
+            field
+        );
+        assert_eq!(
+            with(vec![(0, 0.0), (1, 0.0)], 1.0, [0.0; 2]).map(|_| ()),
+            field
+        );
+        assert!(with(vec![(1, 1.0)], 1.0, [0.0; 2]).is_ok());
+        assert!(with(vec![(0, 0.0), (1, 1.0)], 1.0, [0.0; 2]).is_ok());
+        // 1e-9 relative to |b| = 1000: 5e-7 over is tolerated, 2e-6 over is not.
+        assert!(with(vec![(0, 1.0)], 1000.0, [1000.0 + 5e-7, 0.0]).is_ok());
+        assert_eq!(
+            with(vec![(0, 1.0)], 1000.0, [1000.0 + 2e-6, 0.0]).map(|_| ()),
+            field
+        );
+        // Below |b| = 1 the tolerance is 1e-9 absolute.
+        assert!(with(vec![(0, 1.0)], 0.001, [0.001 + 5e-10, 0.0]).is_ok());
+        assert_eq!(
+            with(vec![(0, 1.0)], 0.001, [0.001 + 2e-9, 0.0]).map(|_| ()),
+            field
+        );
+    }
+}
