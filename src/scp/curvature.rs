@@ -160,4 +160,93 @@ mod tests {
         // theta gives s^T r = 0.2 s^T B s: the new curvature along s is 0.2 of the old (2).
         assert!((b[(0, 0)] - 0.4).abs() < 1e-12, "{b}");
     }
+
+    fn v(x: &[f64]) -> DVector<f64> {
+        DVector::from_row_slice(x)
+    }
+
+    /// First update from `B0 = (y^T y / s^T y) I` (s and y within 84 degrees): s = (1, 0),
+    /// y = (2, 0.5) give gamma = 4.25 / 2, theta = 1 (s^T y = 2 >= 0.2 gamma), and
+    /// `B+ = gamma I - diag(gamma, 0) + y y^T / 2 = [[2, 0.5], [0.5, gamma + 0.125]]`.
+    #[test]
+    fn first_update_scales_by_y_y_over_s_y() {
+        let mut bfgs = DampedBfgs::default();
+        assert!(bfgs.matrix().is_none());
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[2.0, 0.5]));
+        let b = bfgs.matrix().unwrap();
+        let gamma = 4.25 / 2.0;
+        let want = [2.0, 0.5, 0.5, gamma + 0.125];
+        for (k, w) in want.iter().enumerate() {
+            assert!((b[(k / 2, k % 2)] - w).abs() < 1e-14, "{b}");
+        }
+    }
+
+    /// s and y nearly orthogonal (s^T y = 0.05 < 0.1 |s| |y|): `B0 = (|y| / |s|) I`, and the
+    /// damping `theta = 0.8 gamma / (gamma - 0.05)` gives `r = (0.2 gamma, theta)`, so
+    /// `B+ = gamma I - diag(gamma, 0) + r r^T / r_1 = [[0.2 gamma, theta], [theta, gamma +
+    /// theta^2 / (0.2 gamma)]]`.
+    #[test]
+    fn nearly_orthogonal_first_pair_is_damped_from_the_norm_ratio() {
+        let mut bfgs = DampedBfgs::default();
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[0.05, 1.0]));
+        let b = bfgs.matrix().unwrap();
+        let gamma = 1.0025_f64.sqrt();
+        let theta = 0.8 * gamma / (gamma - 0.05);
+        let want = [
+            0.2 * gamma,
+            theta,
+            theta,
+            gamma + theta * theta / (0.2 * gamma),
+        ];
+        for (k, w) in want.iter().enumerate() {
+            assert!((b[(k / 2, k % 2)] - w).abs() < 1e-13, "{b} vs {want:?}");
+        }
+    }
+
+    /// Nothing to learn: a zero step, a non-finite or (relatively) zero gradient change.
+    #[test]
+    fn uninformative_pairs_leave_b_unchanged() {
+        let mut bfgs = DampedBfgs::default();
+        bfgs.update(&v(&[0.0, 0.0]), &v(&[1.0, 1.0]));
+        assert!(bfgs.matrix().is_none(), "zero step");
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[0.0, 0.0]));
+        assert!(bfgs.matrix().is_none(), "linear functions");
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[1e-13, 0.0]));
+        assert!(bfgs.matrix().is_none(), "gamma below 1e-12");
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[f64::NAN, 0.0]));
+        assert!(bfgs.matrix().is_none(), "non-finite");
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[1e-11, 0.0]));
+        let b = bfgs.matrix().unwrap();
+        assert!((b[(0, 0)] - 1e-11).abs() < 1e-24 && (b[(1, 1)] - 1e-11).abs() < 1e-24);
+        // With a matrix: the same pairs change nothing.
+        let mut bfgs = DampedBfgs::default();
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[2.0, 0.0]));
+        let before = bfgs.matrix().unwrap().clone();
+        bfgs.update(&v(&[0.0, 0.0]), &v(&[1.0, 1.0]));
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[f64::INFINITY, 0.0]));
+        assert_eq!(bfgs.matrix().unwrap(), &before);
+        // Overflowing entries are not kept.
+        bfgs.update(&v(&[1e-300, 0.0]), &v(&[1e300, 1e300]));
+        assert_eq!(bfgs.matrix().unwrap(), &before);
+    }
+
+    /// `S (grad f + H^T z_e + G^T z_i)` against the hand-computed sum.
+    #[test]
+    fn lagrangian_gradient_in_scaled_variables() {
+        let lin = Linearization {
+            value: crate::scp::Evaluation {
+                objective: 0.0,
+                equalities: vec![0.0],
+                inequalities: vec![0.0, 0.0],
+            },
+            grad_objective: vec![1.0, 2.0],
+            jac_equalities: DMatrix::from_row_slice(1, 2, &[3.0, 4.0]),
+            jac_inequalities: DMatrix::from_row_slice(2, 2, &[5.0, 6.0, 7.0, 8.0]),
+            n_evaluations: 0,
+            cones: Vec::new(),
+        };
+        let g = lagrangian_gradient_scaled(&lin, &[0.5], &[1.0, -1.0], &[2.0, 3.0]);
+        // (1 + 1.5 + 5 - 7) 2 and (2 + 2 + 6 - 8) 3.
+        assert_eq!(g.as_slice(), [1.0, 6.0]);
+    }
 }

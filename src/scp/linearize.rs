@@ -247,4 +247,294 @@ mod tests {
             Stencil::Central
         );
     }
+
+    /// The exact boundaries of the stencil choice: a point exactly one step (two steps)
+    /// inside a bound may use it.
+    #[test]
+    fn stencil_at_the_exact_boundaries() {
+        // p - h = lb exactly: central.
+        assert_eq!(stencil(0.5, 0.5, 0.0, 10.0), Stencil::Central);
+        assert_eq!(stencil(9.5, 0.5, 0.0, 10.0), Stencil::Central);
+        // p + 2h = ub exactly (and p - h < lb): forward; the mirror image: backward.
+        assert_eq!(stencil(0.0, 0.5, 0.0, 1.0), Stencil::Forward);
+        assert_eq!(stencil(1.0, 0.5, 0.0, 1.0), Stencil::Backward);
+        // A box narrower than two steps: central regardless.
+        assert_eq!(stencil(0.0, 0.6, 0.0, 1.0), Stencil::Central);
+        assert_eq!(stencil(1.0, 0.6, 0.0, 1.0), Stencil::Central);
+    }
+
+    /// `f = sin x0 + x0 x1^2`, `h = exp x1`, `g = x0^3 - x1`, optionally with a cone term
+    /// and a supplied Jacobian; the points evaluated are recorded.
+    struct Smooth {
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+        seen: std::sync::Mutex<Vec<Vec<f64>>>,
+        fail_above: Option<f64>,
+        jacobian: Option<Jacobian>,
+        cones: Option<(
+            Vec<(usize, usize)>,
+            std::result::Result<Vec<ConeTerm>, String>,
+        )>,
+        short: bool,
+    }
+
+    impl Smooth {
+        fn new() -> Self {
+            Self {
+                lower: vec![f64::NEG_INFINITY; 2],
+                upper: vec![f64::INFINITY; 2],
+                seen: std::sync::Mutex::new(Vec::new()),
+                fail_above: None,
+                jacobian: None,
+                cones: None,
+                short: false,
+            }
+        }
+    }
+
+    impl ScpProblem for Smooth {
+        fn n_vars(&self) -> usize {
+            2
+        }
+        fn n_equalities(&self) -> usize {
+            1
+        }
+        fn n_inequalities(&self) -> usize {
+            1
+        }
+        fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
+            self.seen.lock().unwrap().push(p.to_vec());
+            if self.fail_above.is_some_and(|x| p[1] > x) {
+                return Err(ApsisError::Numerical("no propagation".into()));
+            }
+            Ok(Evaluation {
+                objective: p[0].sin() + p[0] * p[1] * p[1],
+                equalities: vec![p[1].exp()],
+                inequalities: if self.short && p[1] > 0.7 {
+                    vec![]
+                } else {
+                    vec![p[0].powi(3) - p[1]]
+                },
+            })
+        }
+        fn scales(&self) -> Vec<f64> {
+            vec![1.0, 1.0]
+        }
+        fn fd_steps(&self) -> Vec<f64> {
+            vec![1e-5, 2e-5]
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (self.lower.clone(), self.upper.clone())
+        }
+        fn jacobian(&self, _p: &[f64], _e: &Evaluation) -> Option<Result<Jacobian>> {
+            self.jacobian.clone().map(Ok)
+        }
+        fn cone_dimensions(&self) -> Vec<(usize, usize)> {
+            self.cones.as_ref().map_or(Vec::new(), |c| c.0.clone())
+        }
+        fn cone_terms(&self, _p: &[f64], _e: &Evaluation) -> Option<Result<Vec<ConeTerm>>> {
+            self.cones
+                .as_ref()
+                .map(|c| c.1.clone().map_err(ApsisError::Numerical))
+        }
+    }
+
+    /// Analytic derivatives of [`Smooth`] at `p`: rows objective, equality, inequality.
+    fn exact(p: &[f64]) -> [[f64; 2]; 3] {
+        [
+            [p[0].cos() + p[1] * p[1], 2.0 * p[0] * p[1]],
+            [0.0, p[1].exp()],
+            [3.0 * p[0] * p[0], -1.0],
+        ]
+    }
+
+    fn assert_matches_exact(lin: &Linearization, p: &[f64], tol: f64) {
+        let want = exact(p);
+        let got = [
+            [lin.grad_objective[0], lin.grad_objective[1]],
+            [lin.jac_equalities[(0, 0)], lin.jac_equalities[(0, 1)]],
+            [lin.jac_inequalities[(0, 0)], lin.jac_inequalities[(0, 1)]],
+        ];
+        for r in 0..3 {
+            for c in 0..2 {
+                assert!(
+                    (got[r][c] - want[r][c]).abs() < tol,
+                    "row {r} col {c}: {} vs {}",
+                    got[r][c],
+                    want[r][c]
+                );
+            }
+        }
+    }
+
+    /// Central differences against the analytic derivatives: truncation h^2 f''' / 6 ~ 1e-10
+    /// and rounding eps / h ~ 1e-11 at h = 1e-5, 2e-5; 1e-9 allowed. Two evaluations per
+    /// variable at p -+ h_i, and the parallel run gives the same bits.
+    #[test]
+    fn central_differences_match_the_analytic_jacobian() {
+        let problem = Smooth::new();
+        let p = [0.3, 0.7];
+        let value = problem.evaluate(&p).unwrap();
+        problem.seen.lock().unwrap().clear();
+        let lin = linearize(&problem, &p, value.clone(), false).unwrap();
+        assert_eq!(lin.value, value);
+        assert_eq!(lin.n_evaluations, 4);
+        assert!(lin.cones.is_empty());
+        assert_matches_exact(&lin, &p, 1e-9);
+        let seen = problem.seen.lock().unwrap().clone();
+        assert_eq!(
+            seen,
+            [
+                vec![0.3 - 1e-5, 0.7],
+                vec![0.3 + 1e-5, 0.7],
+                vec![0.3, 0.7 - 2e-5],
+                vec![0.3, 0.7 + 2e-5]
+            ]
+        );
+        let par = linearize(&problem, &p, value, true).unwrap();
+        assert_eq!(par, lin);
+    }
+
+    /// At the bounds the one-sided formulas are used and no point leaves the box;
+    /// truncation h^2 f''' / 3 ~ 1e-10: 1e-8 allowed.
+    #[test]
+    fn one_sided_differences_at_the_bounds() {
+        let mut problem = Smooth::new();
+        problem.lower = vec![0.3, 0.0];
+        problem.upper = vec![1.0, 0.7];
+        let p = [0.3, 0.7];
+        let value = problem.evaluate(&p).unwrap();
+        problem.seen.lock().unwrap().clear();
+        let lin = linearize(&problem, &p, value, false).unwrap();
+        assert_matches_exact(&lin, &p, 1e-8);
+        for q in problem.seen.lock().unwrap().iter() {
+            assert!(q[0] >= 0.3 && q[1] <= 0.7, "{q:?}");
+        }
+    }
+
+    /// A failed evaluation names the variable and the point; a wrong size is an error.
+    #[test]
+    fn failed_difference_is_an_error() {
+        let mut problem = Smooth::new();
+        problem.fail_above = Some(0.7);
+        let p = [0.3, 0.7];
+        let value = problem.evaluate(&p).unwrap();
+        let msg = linearize(&problem, &p, value.clone(), false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("finite difference of `p[1]` at 0.70002")
+                && msg.contains("no propagation"),
+            "{msg}"
+        );
+        let mut problem = Smooth::new();
+        problem.short = true;
+        let msg = linearize(&problem, &p, value, true)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("the problem declares"), "{msg}");
+    }
+
+    /// A supplied Jacobian is used as given, at no evaluation; a wrong shape or a
+    /// non-finite entry is an error.
+    #[test]
+    fn supplied_jacobian() {
+        let p = [0.3, 0.7];
+        let e = exact(&p);
+        let good = Jacobian {
+            objective: e[0].to_vec(),
+            equalities: DMatrix::from_row_slice(1, 2, &e[1]),
+            inequalities: DMatrix::from_row_slice(1, 2, &e[2]),
+        };
+        let mut problem = Smooth::new();
+        problem.jacobian = Some(good.clone());
+        let value = problem.evaluate(&p).unwrap();
+        problem.seen.lock().unwrap().clear();
+        let lin = linearize(&problem, &p, value.clone(), false).unwrap();
+        assert_eq!(lin.n_evaluations, 0);
+        assert!(problem.seen.lock().unwrap().is_empty());
+        assert_eq!(lin.grad_objective, good.objective);
+        assert_eq!(lin.jac_equalities, good.equalities);
+        assert_eq!(lin.jac_inequalities, good.inequalities);
+        let bad = [
+            Jacobian {
+                objective: vec![1.0],
+                ..good.clone()
+            },
+            Jacobian {
+                equalities: DMatrix::zeros(2, 2),
+                ..good.clone()
+            },
+            Jacobian {
+                inequalities: DMatrix::zeros(1, 3),
+                ..good.clone()
+            },
+        ];
+        for j in bad {
+            problem.jacobian = Some(j);
+            let msg = linearize(&problem, &p, value.clone(), false)
+                .unwrap_err()
+                .to_string();
+            assert!(msg.contains("wrong dimensions"), "{msg}");
+        }
+        let mut nan = [good.clone(), good.clone(), good];
+        nan[0].objective[1] = f64::NAN;
+        nan[1].equalities[(0, 0)] = f64::INFINITY;
+        nan[2].inequalities[(0, 1)] = f64::NAN;
+        for j in nan {
+            problem.jacobian = Some(j);
+            let msg = linearize(&problem, &p, value.clone(), false)
+                .unwrap_err()
+                .to_string();
+            assert!(msg.contains("non-finite"), "{msg}");
+        }
+    }
+
+    /// Cone terms are attached when they match the declared cones, else an error.
+    #[test]
+    fn cone_terms_are_checked() {
+        let p = [0.3, 0.7];
+        let term = ConeTerm {
+            inequality: 0,
+            vector: vec![1.0, 2.0],
+            jacobian: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]),
+        };
+        let run = |dims: Vec<(usize, usize)>, terms: std::result::Result<Vec<ConeTerm>, String>| {
+            let mut problem = Smooth::new();
+            problem.cones = Some((dims, terms));
+            let value = problem.evaluate(&p).unwrap();
+            linearize(&problem, &p, value, false)
+        };
+        let lin = run(vec![(0, 2)], Ok(vec![term.clone()])).unwrap();
+        assert_eq!(lin.cones, [term.clone()]);
+        assert_matches_exact(&lin, &p, 1e-9);
+        let msg = run(vec![(0, 3)], Ok(vec![term.clone()]))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("do not match the declared cones"), "{msg}");
+        let msg = run(vec![(0, 2)], Err("sd".into())).unwrap_err().to_string();
+        assert!(msg.contains("sd"), "{msg}");
+        let bad = [
+            ConeTerm {
+                vector: vec![1.0, f64::NAN],
+                ..term.clone()
+            },
+            ConeTerm {
+                jacobian: DMatrix::from_row_slice(2, 2, &[1.0, f64::INFINITY, 0.0, 1.0]),
+                ..term.clone()
+            },
+            ConeTerm {
+                jacobian: DMatrix::zeros(3, 2),
+                ..term.clone()
+            },
+            ConeTerm {
+                jacobian: DMatrix::zeros(2, 3),
+                ..term.clone()
+            },
+        ];
+        for t in bad {
+            let msg = run(vec![(0, 2)], Ok(vec![t])).unwrap_err().to_string();
+            assert!(msg.contains("cone term of inequality 0"), "{msg}");
+        }
+    }
 }

@@ -366,3 +366,183 @@ pub(crate) fn constraint_name(problem: &dyn ScpProblem, c: ConstraintRef) -> Str
         .cloned()
         .unwrap_or_else(|| format!("{kind}[{i}]"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(objective: f64, equalities: Vec<f64>, inequalities: Vec<f64>) -> Evaluation {
+        Evaluation {
+            objective,
+            equalities,
+            inequalities,
+        }
+    }
+
+    /// A problem that keeps every default of the trait.
+    struct Defaults;
+    impl ScpProblem for Defaults {
+        fn n_vars(&self) -> usize {
+            2
+        }
+        fn n_equalities(&self) -> usize {
+            1
+        }
+        fn n_inequalities(&self) -> usize {
+            2
+        }
+        fn evaluate(&self, _p: &[f64]) -> Result<Evaluation> {
+            Ok(ev(0.0, vec![0.0], vec![0.0, 0.0]))
+        }
+        fn scales(&self) -> Vec<f64> {
+            vec![2.0, 0.5]
+        }
+    }
+
+    /// Violations: `|h|` for equalities, the positive part of `g`; the first of equal
+    /// violations wins; none is 0.
+    #[test]
+    fn worst_violation_and_merit() {
+        let e = ev(3.0, vec![-0.5, 0.25], vec![0.7, -2.0]);
+        assert_eq!(
+            e.worst_violation(),
+            Some((ConstraintRef::Inequality(0), 0.7))
+        );
+        assert_eq!(e.max_violation(), 0.7);
+        // J = 3 + 10 (0.5 + 0.25 + 0.7 + 0).
+        assert!((e.merit(10.0) - 17.5).abs() < 1e-12);
+        let e = ev(0.0, vec![-0.5, 0.5], vec![0.5]);
+        assert_eq!(e.worst_violation(), Some((ConstraintRef::Equality(0), 0.5)));
+        let e = ev(0.0, vec![0.1], vec![0.4, 0.4]);
+        assert_eq!(
+            e.worst_violation(),
+            Some((ConstraintRef::Inequality(0), 0.4))
+        );
+        let e = ev(0.0, vec![-0.9], vec![-1.0]);
+        assert_eq!(e.worst_violation(), Some((ConstraintRef::Equality(0), 0.9)));
+        // Satisfied inequalities count 0; nothing to violate: None and 0.
+        let e = ev(1.0, vec![], vec![-1.0]);
+        assert_eq!(
+            e.worst_violation(),
+            Some((ConstraintRef::Inequality(0), 0.0))
+        );
+        assert_eq!(e.max_violation(), 0.0);
+        assert_eq!(e.merit(100.0), 1.0);
+        let e = ev(1.0, vec![], vec![]);
+        assert_eq!(e.worst_violation(), None);
+        assert_eq!(e.max_violation(), 0.0);
+    }
+
+    /// The sizes and finiteness check names the mismatch.
+    #[test]
+    fn evaluation_check() {
+        assert!(ev(0.0, vec![0.0], vec![0.0, 0.0]).check(&Defaults).is_ok());
+        for bad in [
+            ev(0.0, vec![], vec![0.0, 0.0]),
+            ev(0.0, vec![0.0], vec![0.0]),
+        ] {
+            let msg = bad.check(&Defaults).unwrap_err().to_string();
+            assert!(msg.contains("the problem declares 1 and 2"), "{msg}");
+        }
+        for bad in [
+            ev(f64::NAN, vec![0.0], vec![0.0, 0.0]),
+            ev(0.0, vec![f64::INFINITY], vec![0.0, 0.0]),
+            ev(0.0, vec![0.0], vec![0.0, f64::NEG_INFINITY]),
+        ] {
+            let msg = bad.check(&Defaults).unwrap_err().to_string();
+            assert!(msg.contains("non-finite"), "{msg}");
+        }
+    }
+
+    /// The trait's defaults as documented.
+    #[test]
+    fn trait_defaults() {
+        let p = Defaults;
+        assert_eq!(p.fd_steps(), [2e-5, 5e-6]);
+        let (lb, ub) = p.bounds();
+        assert_eq!(lb, [f64::NEG_INFINITY; 2]);
+        assert_eq!(ub, [f64::INFINITY; 2]);
+        assert!(p.linear_constraints().is_empty());
+        assert_eq!(p.variable_names(), ["p[0]", "p[1]"]);
+        assert_eq!(p.equality_names(), ["h[0]"]);
+        assert_eq!(p.inequality_names(), ["g[0]", "g[1]"]);
+        let e = p.evaluate(&[0.0, 0.0]).unwrap();
+        assert!(p.jacobian(&[0.0, 0.0], &e).is_none());
+        assert!(p.verify(&[0.0, 0.0], &e).is_none());
+        assert!(p.cone_dimensions().is_empty());
+        assert!(p.cone_terms(&[0.0, 0.0], &e).is_none());
+        assert!(p.objective_hessian(&[0.0, 0.0]).is_none());
+        assert_eq!(constraint_name(&p, ConstraintRef::Equality(0)), "h[0]");
+        assert_eq!(constraint_name(&p, ConstraintRef::Inequality(1)), "g[1]");
+        // Beyond the names given: the generic name.
+        assert_eq!(constraint_name(&p, ConstraintRef::Inequality(5)), "g[5]");
+        assert_eq!(constraint_name(&p, ConstraintRef::Equality(3)), "h[3]");
+    }
+
+    /// A problem's own names are used.
+    #[test]
+    fn constraint_names_of_the_problem() {
+        struct Named;
+        impl ScpProblem for Named {
+            fn n_vars(&self) -> usize {
+                1
+            }
+            fn n_equalities(&self) -> usize {
+                1
+            }
+            fn n_inequalities(&self) -> usize {
+                1
+            }
+            fn evaluate(&self, _p: &[f64]) -> Result<Evaluation> {
+                Ok(ev(0.0, vec![0.0], vec![0.0]))
+            }
+            fn scales(&self) -> Vec<f64> {
+                vec![1.0]
+            }
+            fn equality_names(&self) -> Vec<String> {
+                vec!["apogee".into()]
+            }
+            fn inequality_names(&self) -> Vec<String> {
+                vec!["band".into()]
+            }
+        }
+        assert_eq!(
+            constraint_name(&Named, ConstraintRef::Equality(0)),
+            "apogee"
+        );
+        assert_eq!(
+            constraint_name(&Named, ConstraintRef::Inequality(0)),
+            "band"
+        );
+    }
+
+    /// `a^T p` with repeated indices summed; the cone norm and its gradient
+    /// `sigma^T Sigma / |sigma|` against the hand-computed values.
+    #[test]
+    fn linear_value_and_cone_norm() {
+        let c = LinearConstraint {
+            name: "c".into(),
+            coefficients: vec![(0, 2.0), (2, -1.0), (0, 0.5)],
+            upper: 0.0,
+        };
+        assert_eq!(c.value(&[1.0, 7.0, 3.0]), 2.0 - 3.0 + 0.5);
+        let t = ConeTerm {
+            inequality: 0,
+            vector: vec![3.0, 4.0],
+            jacobian: DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 2.0, 0.0, 1.0, -1.0]),
+        };
+        assert_eq!(t.norm(), 5.0);
+        // (3 * [1, 0, 2] + 4 * [0, 1, -1]) / 5.
+        let g = t.norm_gradient();
+        let want = [0.6, 0.8, 0.4];
+        for (g, w) in g.iter().zip(want) {
+            assert!((g - w).abs() < 1e-15, "{g} vs {w}");
+        }
+        let zero = ConeTerm {
+            vector: vec![0.0, 0.0],
+            ..t
+        };
+        assert_eq!(zero.norm(), 0.0);
+        assert_eq!(zero.norm_gradient(), [0.0; 3]);
+    }
+}
