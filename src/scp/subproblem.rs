@@ -659,4 +659,293 @@ mod tests {
         // Model at the solution: 0 + (-0.1) + 10 * |0.3 - 0.1| = 1.9.
         assert!((sp.model_merit(&data, &sol.step_scaled) - 1.9).abs() < 1e-5);
     }
+
+    const LIMITS: SolverLimits = SolverLimits {
+        max_iterations: 100,
+        time_limit_s: 5.0,
+        proximal_weight: 0.0,
+    };
+
+    /// A linearisation with the given values and derivatives, no cones.
+    fn lin_of(grad: &[f64], (h, jh): (&[f64], &[f64]), (g, jg): (&[f64], &[f64])) -> Linearization {
+        let n = grad.len();
+        Linearization {
+            value: Evaluation {
+                objective: 0.5,
+                equalities: h.to_vec(),
+                inequalities: g.to_vec(),
+            },
+            grad_objective: grad.to_vec(),
+            jac_equalities: DMatrix::from_row_slice(h.len(), n, jh),
+            jac_inequalities: DMatrix::from_row_slice(g.len(), n, jg),
+            n_evaluations: 0,
+            cones: Vec::new(),
+        }
+    }
+
+    fn data<'a>(lin: &'a Linearization, p: &'a [f64], radius: f64) -> SubproblemData<'a> {
+        SubproblemData {
+            lin,
+            p,
+            radius,
+            penalty_weight: 10.0,
+            curvature: None,
+        }
+    }
+
+    /// Clarabel's default tolerances (1e-8) bound the error of the step and multipliers.
+    const TOL: f64 = 1e-6;
+
+    /// `min -dp` with `g + G dp <= 0`, g = -0.5, G = 1, scale 2: `dp = 0.5`, x = 0.25, and
+    /// the multiplier of the inequality is 1 (the objective's slope, scale-free); the model
+    /// merit is `0.5 - 0.5`.
+    #[test]
+    fn inequality_step_multiplier_and_model() {
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 0, 1, &[2.0], (&[-inf], &[inf]), &[], LIMITS).unwrap();
+        let lin = lin_of(&[-1.0], (&[], &[]), (&[-0.5], &[1.0]));
+        let d = data(&lin, &[0.0], 1.0);
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        assert_eq!(sol.class, StatusClass::Solved);
+        assert!(
+            (sol.step_scaled[0] - 0.25).abs() < TOL,
+            "{:?}",
+            sol.step_scaled
+        );
+        assert!(
+            (sol.z_inequalities[0] - 1.0).abs() < TOL,
+            "{:?}",
+            sol.z_inequalities
+        );
+        assert!(sol.z_equalities.is_empty());
+        assert!(sol.residual < 1e-7, "{}", sol.residual);
+        assert!(sol.iterations > 0);
+        assert!((sp.model_merit(&d, &sol.step_scaled)).abs() < TOL);
+        // Violated inequality model: g + G dp = 0.5 + 2 x, weighted by lambda.
+        let m = sp.model_merit(&d, &[0.5]);
+        assert!((m - (0.5 - 1.0 + 10.0 * 0.5)).abs() < 1e-12, "{m}");
+    }
+
+    /// `min dp + lambda |h + dp|`, h = 0.3: `dp = -0.3`, equality multiplier -1.
+    #[test]
+    fn equality_multiplier_sign() {
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 1, 0, &[1.0], (&[-inf], &[inf]), &[], LIMITS).unwrap();
+        let lin = lin_of(&[1.0], (&[0.3], &[1.0]), (&[], &[]));
+        let sol = sp.solve(&data(&lin, &[0.0], 1.0), 1e-6).unwrap();
+        assert!((sol.step_scaled[0] + 0.3).abs() < TOL);
+        assert!(
+            (sol.z_equalities[0] + 1.0).abs() < TOL,
+            "{:?}",
+            sol.z_equalities
+        );
+    }
+
+    /// The box bounds in scaled units: from p = 1 with scale 2, lower 0.5 gives x >= -0.25
+    /// and upper 1.5 gives x <= 0.25; without bounds the radius (0.75) limits.
+    #[test]
+    fn box_bounds_in_scaled_units() {
+        let lin_down = lin_of(&[1.0], (&[], &[]), (&[], &[]));
+        let lin_up = lin_of(&[-1.0], (&[], &[]), (&[], &[]));
+        let mut sp = Subproblem::new(1, 0, 0, &[2.0], (&[0.5], &[1.5]), &[], LIMITS).unwrap();
+        let x = sp
+            .solve(&data(&lin_down, &[1.0], 0.75), 1e-6)
+            .unwrap()
+            .step_scaled[0];
+        assert!((x + 0.25).abs() < TOL, "{x}");
+        let x = sp
+            .solve(&data(&lin_up, &[1.0], 0.75), 1e-6)
+            .unwrap()
+            .step_scaled[0];
+        assert!((x - 0.25).abs() < TOL, "{x}");
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 0, 0, &[2.0], (&[-inf], &[inf]), &[], LIMITS).unwrap();
+        let x = sp
+            .solve(&data(&lin_down, &[1.0], 0.75), 1e-6)
+            .unwrap()
+            .step_scaled[0];
+        assert!((x + 0.75).abs() < TOL, "{x}");
+        let x = sp
+            .solve(&data(&lin_up, &[1.0], 0.75), 1e-6)
+            .unwrap()
+            .step_scaled[0];
+        assert!((x - 0.75).abs() < TOL, "{x}");
+    }
+
+    /// A linear constraint `3 p0 + 4 p1 <= 10` (the 3 given as 1 + 2) at p = (1, 1), p1
+    /// fixed by its bounds, scales (1, 2): `3 dp0 <= 3`, so `min -dp0` gives dp0 = 1.
+    #[test]
+    fn linear_constraint_rows() {
+        let c = LinearConstraint {
+            name: "c".into(),
+            coefficients: vec![(0, 1.0), (1, 4.0), (0, 2.0)],
+            upper: 10.0,
+        };
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(
+            2,
+            0,
+            0,
+            &[1.0, 2.0],
+            (&[-inf, 1.0], &[inf, 1.0]),
+            &[c],
+            LIMITS,
+        )
+        .unwrap();
+        let lin = lin_of(&[-1.0, 0.0], (&[], &[]), (&[], &[]));
+        let sol = sp.solve(&data(&lin, &[1.0, 1.0], 10.0), 1e-6).unwrap();
+        assert!(
+            (sol.step_scaled[0] - 1.0).abs() < TOL,
+            "{:?}",
+            sol.step_scaled
+        );
+        assert!(sol.step_scaled[1].abs() < TOL);
+        // From p0 = 0 the room is 3 + 3: dp0 = 2 (and p1 = 1 still).
+        let sol = sp.solve(&data(&lin, &[0.0, 1.0], 10.0), 1e-6).unwrap();
+        assert!(
+            (sol.step_scaled[0] - 2.0).abs() < TOL,
+            "{:?}",
+            sol.step_scaled
+        );
+    }
+
+    /// The proximal term `w/2 x^2`: `min x + 2 x^2` gives x = -1/4; with the curvature
+    /// `B = [[2, 1], [0, 1]]` (used as its symmetric part [[2, .5], [.5, 1]]) and q =
+    /// (-1, -1), x = B^-1 (1, 1) = (0.5, 1.5) / 1.75, model `f - (x0 + x1) / 2`.
+    #[test]
+    fn proximal_and_curvature_terms() {
+        let inf = f64::INFINITY;
+        let limits = SolverLimits {
+            proximal_weight: 4.0,
+            ..LIMITS
+        };
+        let mut sp = Subproblem::new(1, 0, 0, &[1.0], (&[-inf], &[inf]), &[], limits).unwrap();
+        let lin = lin_of(&[1.0], (&[], &[]), (&[], &[]));
+        let d = data(&lin, &[0.0], 1.0);
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        assert!(
+            (sol.step_scaled[0] + 0.25).abs() < TOL,
+            "{:?}",
+            sol.step_scaled
+        );
+        assert!((sp.model_merit(&d, &sol.step_scaled) - (0.5 - 0.125)).abs() < TOL);
+
+        let mut sp =
+            Subproblem::new(2, 0, 0, &[1.0, 1.0], (&[-inf; 2], &[inf; 2]), &[], LIMITS).unwrap();
+        let b = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 0.0, 1.0]);
+        let lin = lin_of(&[-1.0, -1.0], (&[], &[]), (&[], &[]));
+        let d = SubproblemData {
+            curvature: Some(&b),
+            ..data(&lin, &[0.0, 0.0], 1.0)
+        };
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        let want = [0.5 / 1.75, 1.5 / 1.75];
+        for (x, w) in sol.step_scaled.iter().zip(want) {
+            assert!((x - w).abs() < TOL, "{:?}", sol.step_scaled);
+        }
+        let m = sp.model_merit(&d, &want);
+        assert!((m - (0.5 - 0.5 * (want[0] + want[1]))).abs() < 1e-12, "{m}");
+    }
+
+    /// A second-order cone keeps the norm: `g = -2 + ||(p, 1)||` at p = 0 has value -1 and
+    /// zero gradient, so its linearisation allows any step, the cone only `p <= sqrt 3`.
+    #[test]
+    fn cone_keeps_the_norm() {
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 0, 1, &[1.0], (&[-inf], &[inf]), &[], LIMITS)
+            .unwrap()
+            .with_cones(&[(0, 2)])
+            .unwrap();
+        let mut lin = lin_of(&[-1.0], (&[], &[]), (&[-1.0], &[0.0]));
+        lin.cones = vec![crate::scp::ConeTerm {
+            inequality: 0,
+            vector: vec![0.0, 1.0],
+            jacobian: DMatrix::from_row_slice(2, 1, &[1.0, 0.0]),
+        }];
+        let d = data(&lin, &[0.0], 5.0);
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        assert_eq!(sol.class, StatusClass::Solved);
+        assert!(
+            (sol.step_scaled[0] - 3f64.sqrt()).abs() < TOL,
+            "{:?}",
+            sol.step_scaled
+        );
+        assert!(sol.residual < 1e-7);
+        // Model: 0.5 - x + lambda max(0, -2 + sqrt(x^2 + 1)).
+        let m = sp.model_merit(&d, &[2.0]);
+        assert!(
+            (m - (0.5 - 2.0 + 10.0 * (5f64.sqrt() - 2.0))).abs() < 1e-12,
+            "{m}"
+        );
+        assert!((sp.model_merit(&d, &[1.0]) - (0.5 - 1.0)).abs() < 1e-12);
+        // A linearisation without the declared cone is refused.
+        let plain = lin_of(&[-1.0], (&[], &[]), (&[-1.0], &[0.0]));
+        let msg = sp
+            .solve(&data(&plain, &[0.0], 5.0), 1e-6)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("the linearisation has cones"), "{msg}");
+    }
+
+    /// Cones on an inequality that does not exist, or of no length, are refused.
+    #[test]
+    fn bad_cones_are_refused() {
+        let inf = f64::INFINITY;
+        let sp = || Subproblem::new(1, 0, 1, &[1.0], (&[-inf], &[inf]), &[], LIMITS).unwrap();
+        assert!(sp().with_cones(&[(1, 2)]).is_err());
+        assert!(sp().with_cones(&[(0, 0)]).is_err());
+        assert!(sp().with_cones(&[(0, 1)]).is_ok());
+    }
+
+    /// An answer whose residual exceeds the limit is not used: class Retry, zero step and
+    /// multipliers.
+    #[test]
+    fn large_residual_is_a_retry() {
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 1, 1, &[1.0], (&[-inf], &[inf]), &[], LIMITS).unwrap();
+        let lin = lin_of(&[1.0], (&[0.3], &[1.0]), (&[-0.5], &[1.0]));
+        let sol = sp.solve(&data(&lin, &[0.0], 1.0), 0.0).unwrap();
+        assert_eq!(sol.status, SolverStatus::Solved);
+        assert!(
+            sol.residual > 0.0 && sol.residual < 1e-7,
+            "{}",
+            sol.residual
+        );
+        assert_eq!(sol.class, StatusClass::Retry);
+        assert_eq!(sol.step_scaled, [0.0]);
+        assert_eq!(
+            (sol.z_equalities, sol.z_inequalities),
+            (vec![0.0], vec![0.0])
+        );
+        // A solver stopped after one iteration: Retry with an infinite residual.
+        let limits = SolverLimits {
+            max_iterations: 1,
+            ..LIMITS
+        };
+        let mut sp = Subproblem::new(1, 1, 1, &[1.0], (&[-inf], &[inf]), &[], limits).unwrap();
+        let sol = sp.solve(&data(&lin, &[0.0], 1.0), 1e-6).unwrap();
+        assert_eq!(sol.class, StatusClass::Retry);
+        assert_eq!(sol.residual, f64::INFINITY);
+    }
+
+    /// `residual`: |excess| on the zero-cone rows, the positive part on the nonnegative
+    /// rows, `||s_1..|| - s_0` on a second-order cone.
+    #[test]
+    fn residual_by_cone() {
+        // A = I (4x4), z given, so A z = z and s = b - z.
+        let a = CscMatrix::new(4, 4, vec![0, 1, 2, 3, 4], vec![0, 1, 2, 3], vec![1.0; 4]);
+        let b = [0.0, 0.0, 0.0, 0.0];
+        // Row 0 equality: |-0.3 - 0|; row 1 nonnegative: max(0, 0.2).
+        assert!((residual(&a, &b, &[-0.3, 0.2, 0.0, 0.0], 1, 4, &[]) - 0.3).abs() < 1e-15);
+        assert!((residual(&a, &b, &[-0.1, 0.2, 0.0, 0.0], 1, 4, &[]) - 0.2).abs() < 1e-15);
+        assert_eq!(residual(&a, &b, &[0.0, -0.5, 0.0, 0.0], 1, 4, &[]), 0.0);
+        // Rows 1..4 a cone of 3: s = -z = (-1, 0, -2): ||(0, 2)|| - (-1) = 3.
+        let r = residual(&a, &b, &[0.0, 1.0, 0.0, 2.0], 1, 1, &[(0, 2)]);
+        assert!((r - 3.0).abs() < 1e-15, "{r}");
+        // Inside the cone: s = (2, 1, 0) gives 1 - 2 < 0, so the linear rows decide (0).
+        assert_eq!(
+            residual(&a, &b, &[0.0, -2.0, -1.0, 0.0], 1, 1, &[(0, 2)]),
+            0.0
+        );
+    }
 }
