@@ -269,4 +269,176 @@ mod tests {
         };
         assert!(s.validate().unwrap_err().to_string().contains("tol_step"));
     }
+
+    fn field_of(s: &ScpSettings) -> Option<String> {
+        match s.validate() {
+            Ok(()) => None,
+            Err(ApsisError::InvalidInput { field, .. }) => Some(field),
+            Err(e) => panic!("not an input error: {e}"),
+        }
+    }
+
+    /// Every real field that must be finite and > 0 is named when it is not.
+    #[test]
+    fn each_positive_field_is_checked() {
+        type Set = fn(&mut ScpSettings, f64);
+        let fields: [(&str, Set); 11] = [
+            ("trust_radius_initial", |s, v| s.trust_radius_initial = v),
+            ("trust_radius_min", |s, v| s.trust_radius_min = v),
+            ("trust_radius_max", |s, v| s.trust_radius_max = v),
+            ("penalty_weight", |s, v| s.penalty_weight = v),
+            ("penalty_max", |s, v| s.penalty_max = v),
+            ("tol_predicted_decrease", |s, v| {
+                s.tol_predicted_decrease = v
+            }),
+            ("tol_step", |s, v| s.tol_step = v),
+            ("tol_feasibility", |s, v| s.tol_feasibility = v),
+            ("solver_time_limit_s", |s, v| s.solver_time_limit_s = v),
+            ("almost_solved_max_residual", |s, v| {
+                s.almost_solved_max_residual = v
+            }),
+            ("tol_linear_start", |s, v| s.tol_linear_start = v),
+        ];
+        for (name, set) in fields {
+            for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+                let mut s = ScpSettings::default();
+                set(&mut s, bad);
+                assert_eq!(field_of(&s).as_deref(), Some(name), "{name} = {bad}");
+            }
+        }
+    }
+
+    /// Factors: shrink and growth > 1, penalty growth >= 1, proximal weight >= 0.
+    #[test]
+    fn factors_and_weights() {
+        let with = |f: fn(&mut ScpSettings)| {
+            let mut s = ScpSettings::default();
+            f(&mut s);
+            field_of(&s)
+        };
+        assert_eq!(
+            with(|s| s.shrink_factor = 1.0).as_deref(),
+            Some("shrink_factor")
+        );
+        assert_eq!(
+            with(|s| s.shrink_factor = f64::INFINITY).as_deref(),
+            Some("shrink_factor")
+        );
+        assert_eq!(with(|s| s.shrink_factor = 1.5), None);
+        assert_eq!(
+            with(|s| s.growth_factor = 0.5).as_deref(),
+            Some("growth_factor")
+        );
+        assert_eq!(
+            with(|s| s.growth_factor = f64::NAN).as_deref(),
+            Some("growth_factor")
+        );
+        assert_eq!(with(|s| s.penalty_growth = 1.0), None);
+        assert_eq!(
+            with(|s| s.penalty_growth = 0.99).as_deref(),
+            Some("penalty_growth")
+        );
+        assert_eq!(
+            with(|s| s.penalty_growth = f64::INFINITY).as_deref(),
+            Some("penalty_growth")
+        );
+        assert_eq!(with(|s| s.proximal_weight = 0.5), None);
+        assert_eq!(
+            with(|s| s.proximal_weight = -1e-9).as_deref(),
+            Some("proximal_weight")
+        );
+        assert_eq!(
+            with(|s| s.proximal_weight = f64::INFINITY).as_deref(),
+            Some("proximal_weight")
+        );
+    }
+
+    /// The ordered fields, at and beyond their limits.
+    #[test]
+    fn ordered_fields() {
+        let with = |f: fn(&mut ScpSettings)| {
+            let mut s = ScpSettings::default();
+            f(&mut s);
+            field_of(&s)
+        };
+        assert_eq!(with(|s| s.trust_radius_min = 1.0), None, "min = initial");
+        assert_eq!(
+            with(|s| s.trust_radius_min = 1.5).as_deref(),
+            Some("trust_radius_min")
+        );
+        assert_eq!(
+            with(|s| s.trust_radius_initial = 4.0),
+            None,
+            "initial = max"
+        );
+        assert_eq!(
+            with(|s| s.trust_radius_initial = 4.5).as_deref(),
+            Some("trust_radius_initial")
+        );
+        assert_eq!(with(|s| s.penalty_weight = 1e6), None);
+        assert_eq!(
+            with(|s| s.penalty_weight = 2e6).as_deref(),
+            Some("penalty_weight")
+        );
+        assert_eq!(
+            with(|s| s.rho_reject = -0.01).as_deref(),
+            Some("rho_reject")
+        );
+        assert_eq!(with(|s| s.rho_reject = 0.1).as_deref(), Some("rho_reject"));
+        assert_eq!(
+            with(|s| s.rho_reject = f64::NAN).as_deref(),
+            Some("rho_reject")
+        );
+        assert_eq!(with(|s| s.rho_reject = 0.05), None);
+        assert_eq!(with(|s| s.rho_shrink = 0.7).as_deref(), Some("rho_shrink"));
+        assert_eq!(
+            with(|s| s.rho_grow = f64::NAN).as_deref(),
+            Some("rho_shrink")
+        );
+        assert_eq!(with(|s| s.rho_grow = 1.0).as_deref(), Some("rho_grow"));
+        assert_eq!(with(|s| s.rho_grow = 0.99), None);
+        assert_eq!(
+            with(|s| s.max_iterations = 0).as_deref(),
+            Some("max_iterations")
+        );
+        assert_eq!(
+            with(|s| s.solver_max_iterations = 0).as_deref(),
+            Some("solver_max_iterations")
+        );
+        assert_eq!(with(|s| s.max_iterations = 1), None);
+        assert_eq!(with(|s| s.solver_max_iterations = 1), None);
+    }
+
+    /// The documented defaults.
+    #[test]
+    fn documented_defaults() {
+        let s = ScpSettings::default();
+        assert_eq!(
+            (
+                s.max_iterations,
+                s.trust_radius_initial,
+                s.trust_radius_min,
+                s.trust_radius_max
+            ),
+            (100, 1.0, 1e-7, 4.0)
+        );
+        assert_eq!((s.rho_reject, s.rho_shrink, s.rho_grow), (0.0, 0.1, 0.7));
+        assert_eq!((s.shrink_factor, s.growth_factor), (2.0, 2.0));
+        assert_eq!(
+            (s.penalty_weight, s.penalty_growth, s.penalty_max),
+            (100.0, 10.0, 1e6)
+        );
+        assert_eq!(
+            (s.tol_predicted_decrease, s.tol_step, s.tol_feasibility),
+            (1e-9, 1e-8, 1e-6)
+        );
+        assert_eq!(s.curvature, Curvature::DampedBfgs);
+        assert!(s.second_order_correction && s.parallel);
+        assert_eq!(s.proximal_weight, 0.0);
+        assert_eq!((s.solver_max_iterations, s.solver_time_limit_s), (200, 5.0));
+        assert_eq!(
+            (s.almost_solved_max_residual, s.tol_linear_start),
+            (1e-6, 1e-9)
+        );
+    }
 }
