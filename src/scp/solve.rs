@@ -1316,21 +1316,29 @@ mod tests {
     /// that iteration, and when the correction is accepted its ratio is the kept one.
     #[test]
     fn second_order_correction_after_a_rejected_step() {
-        let problem = Toy::new(2, 1, 0, |p| {
+        let mut problem = Toy::new(2, 1, 0, |p| {
             ev(p[0] + p[1], vec![p[0] * p[0] + p[1] * p[1] - 1.0], vec![])
         });
+        problem.scales = vec![0.5, 0.5];
         let s = ScpSettings {
             curvature: Curvature::Linear,
             ..serial()
         };
         let o = solve(&problem, &[1.0, 0.0], &s).unwrap();
         check_trace_rules(&o, &s);
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert!((o.evaluation.objective + 2f64.sqrt()).abs() < 1e-6);
+        // The corrections' solves count in the run's solver time, not in a record's.
+        let summed: f64 = o.iterations.iter().map(|r| r.solve_time_s).sum();
+        assert!(o.solve_time_s > summed, "{} vs {summed}", o.solve_time_s);
         let corrected: Vec<_> = o
             .iterations
             .iter()
             .filter(|r| r.rho_corrected.is_some())
             .collect();
         assert!(!corrected.is_empty(), "{}", trace(&o));
+        // The correction exists to rescue such steps: here it does, at least once.
+        assert!(corrected.iter().any(|r| r.accepted), "{}", trace(&o));
         for r in &corrected {
             let accepted = TrustDecision::from_rho(r.rho_corrected.unwrap(), &s).accepted();
             let word = if accepted { "accepted" } else { "rejected" };
@@ -1877,5 +1885,113 @@ mod tests {
             with(vec![(0, 1.0)], 0.001, [0.001 + 2e-9, 0.0]).map(|_| ()),
             field
         );
+    }
+
+    /// The collapse rule is `radius < trust_radius_min`: with the minimum 0.25, the radius
+    /// 1 -> 0.5 -> 0.25 goes on and 0.125 stops, after three iterations, for refused
+    /// verifications and for unsolved subproblems alike.
+    #[test]
+    fn collapse_is_strictly_below_the_minimum_radius() {
+        let mut problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        problem.verify = Some(|_| verdict(false));
+        let s = ScpSettings {
+            trust_radius_min: 0.25,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.0], &s).unwrap();
+        assert_eq!(o.status, ScpStatus::TrustRegionCollapsed);
+        assert_eq!(o.iterations.len(), 3, "{}", trace(&o));
+        let problem = Toy::new(2, 1, 0, |p| {
+            ev(p[0] + p[1], vec![p[0] * p[0] + p[1] * p[1] - 1.0], vec![])
+        });
+        let s = ScpSettings {
+            solver_max_iterations: 1,
+            ..s
+        };
+        let o = solve(&problem, &[1.0, 0.0], &s).unwrap();
+        assert_eq!(o.status, ScpStatus::TrustRegionCollapsed);
+        assert_eq!(o.iterations.len(), 3, "{}", trace(&o));
+    }
+
+    /// The predicted-decrease test is relative to `max(1, |J|)`: `f = 1e6 + 1e-4 x`
+    /// predicts 1e-4 per unit step, below 1e-9 * 1e6, so it is stationary at once; `f =
+    /// 1e-4 x` (|J| < 1) is not.
+    #[test]
+    fn predicted_decrease_tolerance_is_relative() {
+        let problem = Toy::new(1, 0, 0, |p| ev(1e6 + 1e-4 * p[0], vec![], vec![]));
+        let o = solve(&problem, &[0.0], &serial()).unwrap();
+        assert_eq!(o.status, ScpStatus::Converged);
+        assert_eq!((o.iterations.len(), o.p[0]), (1, 0.0), "{}", trace(&o));
+        let problem = Toy::new(1, 0, 0, |p| ev(1e-4 * p[0], vec![], vec![]));
+        let s = ScpSettings {
+            max_iterations: 1,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.0], &s).unwrap();
+        assert!(o.iterations[0].accepted, "{}", trace(&o));
+    }
+
+    /// A step below `tol_step` that is cut short by the trust region (radius 1e-7, step on
+    /// its boundary, tol_step 1e-6) is not a stationary point: it is taken.
+    #[test]
+    fn small_step_on_the_trust_boundary_is_taken() {
+        let problem = Toy::new(1, 0, 0, |p| ev(p[0], vec![], vec![]));
+        let s = ScpSettings {
+            trust_radius_initial: 1e-7,
+            trust_radius_min: 1e-9,
+            tol_step: 1e-6,
+            max_iterations: 1,
+            ..serial()
+        };
+        let o = solve(&problem, &[0.0], &s).unwrap();
+        let r = &o.iterations[0];
+        assert!(r.accepted, "{}", trace(&o));
+        assert!((o.p[0] + 1e-7).abs() < 1e-9, "{:?}", o.p);
+    }
+
+    /// An objective Hessian of the wrong shape or with a non-finite entry is ignored: the
+    /// run is then bit for bit the linear-model run.
+    #[test]
+    fn bad_objective_hessian_is_ignored() {
+        let mut problem = Toy::new(2, 1, 0, |p| {
+            ev(
+                (p[0] - 1.0).powi(2) + (p[1] - 2.0).powi(2),
+                vec![p[0] + p[1] - 1.0],
+                vec![],
+            )
+        });
+        let linear = ScpSettings {
+            curvature: Curvature::Linear,
+            max_iterations: 6,
+            ..serial()
+        };
+        let reference = solve(&problem, &[0.5, 0.5], &linear).unwrap();
+        let hessian = ScpSettings {
+            curvature: Curvature::ObjectiveHessian,
+            ..linear
+        };
+        for bad in [
+            (|_| DMatrix::from_diagonal_element(3, 3, 2.0)) as fn(&[f64]) -> DMatrix<f64>,
+            |_| DMatrix::from_diagonal_element(2, 2, f64::NAN),
+            |_| DMatrix::from_row_slice(2, 2, &[2.0, f64::INFINITY, 0.0, 2.0]),
+        ] {
+            problem.hessian = Some(bad);
+            let o = solve(&problem, &[0.5, 0.5], &hessian).unwrap();
+            assert_eq!(o.p, reference.p);
+            assert_eq!(o.iterations.len(), reference.iterations.len());
+        }
+    }
+
+    /// A start exactly `tol_linear_start` over a linear constraint (b = 0, so the
+    /// tolerance is 1e-9 absolute) is accepted: the test is `excess > tol`.
+    #[test]
+    fn linear_start_exactly_at_the_tolerance() {
+        let mut t = Toy::new(1, 0, 0, |p| ev(-p[0], vec![], vec![]));
+        t.linear = vec![LinearConstraint {
+            name: "cap".into(),
+            coefficients: vec![(0, 1.0)],
+            upper: 0.0,
+        }];
+        assert!(solve(&t, &[1e-9], &serial()).is_ok());
     }
 }
