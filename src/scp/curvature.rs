@@ -249,4 +249,71 @@ mod tests {
         // (1 + 1.5 + 5 - 7) 2 and (2 + 2 + 6 - 8) 3.
         assert_eq!(g.as_slice(), [1.0, 6.0]);
     }
+
+    /// The documented update for a step along e1 (`s = (a, 0)`), written out in scalars:
+    /// `B+ = gamma I - diag(gamma, 0) + r r^T / (a r_1)` from `B0 = gamma I`.
+    fn first_update_along_e1(a: f64, y: [f64; 2], gamma: f64) -> [f64; 4] {
+        let (sy, sbs) = (a * y[0], gamma * a * a);
+        let theta = if sy >= 0.2 * sbs {
+            1.0
+        } else {
+            0.8 * sbs / (sbs - sy)
+        };
+        let r = [theta * y[0] + (1.0 - theta) * gamma * a, theta * y[1]];
+        let sr = a * r[0];
+        [
+            r[0] * r[0] / sr,
+            r[0] * r[1] / sr,
+            r[0] * r[1] / sr,
+            gamma + r[1] * r[1] / sr,
+        ]
+    }
+
+    /// The choice of B0 at the 84-degree boundary `s^T y = 0.1 |s| |y|`, with |s| = 2 and
+    /// |y| = 3 (boundary s^T y = 0.6): just inside (0.62) gamma = y^T y / s^T y, just
+    /// outside (0.58) gamma = |y| / |s|.
+    #[test]
+    fn initial_scaling_either_side_of_84_degrees() {
+        for (y0, gamma) in [(0.31_f64, 9.0 / 0.62), (0.29, 1.5)] {
+            let y = [y0, (9.0 - y0 * y0).sqrt()];
+            let mut bfgs = DampedBfgs::default();
+            bfgs.update(&v(&[2.0, 0.0]), &v(&y));
+            let b = bfgs.matrix().unwrap();
+            let want = first_update_along_e1(2.0, y, gamma);
+            for (k, w) in want.iter().enumerate() {
+                assert!(
+                    (b[(k / 2, k % 2)] - w).abs() < 1e-12 * w.abs().max(1.0),
+                    "y0 {y0}: {b} vs {want:?}"
+                );
+            }
+        }
+    }
+
+    /// BFGS is invariant under a common scaling of s and y: the pair (1, 0), (0.4, 0.2)
+    /// (gamma = 0.5, undamped: B+ = [[0.4, 0.2], [0.2, 0.6]]) gives the same B scaled by
+    /// 1e-7, where s^T B s = 5e-15 is far above the guard 1e-12 s^T s.
+    #[test]
+    fn update_is_invariant_to_the_step_length() {
+        for k in [1.0, 1e-7] {
+            let mut bfgs = DampedBfgs::default();
+            bfgs.update(&v(&[k, 0.0]), &v(&[0.4 * k, 0.2 * k]));
+            let b = bfgs.matrix().unwrap();
+            let want = [0.4, 0.2, 0.2, 0.6];
+            for (i, w) in want.iter().enumerate() {
+                assert!((b[(i / 2, i % 2)] - w).abs() < 1e-12, "k {k}: {b}");
+            }
+        }
+    }
+
+    /// An update whose result overflows is not kept: no non-finite B is ever handed to
+    /// the subproblem (the model then restarts from B0 at the next informative pair).
+    #[test]
+    fn overflowing_update_is_dropped() {
+        let mut bfgs = DampedBfgs::default();
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[2.0, 0.0]));
+        assert!(bfgs.matrix().is_some());
+        // r r^T / s^T r = 1e400 / 1e200: infinite entries.
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[1e200, 1e200]));
+        assert!(bfgs.matrix().is_none(), "{:?}", bfgs.matrix());
+    }
 }
