@@ -948,4 +948,96 @@ mod tests {
             0.0
         );
     }
+
+    /// Every block at once, with indices that differ (n = 3, two of each constraint kind):
+    /// `min -dp0` subject to `-1 + dp0 - dp1 = 0`, `0.5 + dp2 = 0`, `-2 + dp0 <= 0`,
+    /// `-1 + dp1 + dp2 <= 0`, the exact `p0 <= 5` and `2 p1 <= 1.8`, `p2` in [-1, 1], from
+    /// p = 0 with scales (1, 2, 0.5). The equalities give dp1 = dp0 - 1, dp2 = -0.5; the
+    /// linear `dp1 <= 0.9` is the binding one, so dp = (1.9, 0.9, -0.5), x = dp / s, and
+    /// the first equality's multiplier is 1 (the x0 column: -1 + z_e0 = 0), the rest 0.
+    #[test]
+    fn all_blocks_with_distinct_indices() {
+        let linear = [
+            LinearConstraint {
+                name: "l0".into(),
+                coefficients: vec![(0, 1.0)],
+                upper: 5.0,
+            },
+            LinearConstraint {
+                name: "l1".into(),
+                coefficients: vec![(1, 2.0)],
+                upper: 1.8,
+            },
+        ];
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(
+            3,
+            2,
+            2,
+            &[1.0, 2.0, 0.5],
+            (&[-inf, -inf, -1.0], &[inf, inf, 1.0]),
+            &linear,
+            LIMITS,
+        )
+        .unwrap();
+        let lin = lin_of(
+            &[-1.0, 0.0, 0.0],
+            (&[-1.0, 0.5], &[1.0, -1.0, 0.0, 0.0, 0.0, 1.0]),
+            (&[-2.0, -1.0], &[1.0, 0.0, 0.0, 0.0, 1.0, 1.0]),
+        );
+        let d = data(&lin, &[0.0; 3], 10.0);
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        assert_eq!(sol.class, StatusClass::Solved);
+        let want = [1.9, 0.45, -1.0];
+        for (x, w) in sol.step_scaled.iter().zip(want) {
+            assert!((x - w).abs() < TOL, "{:?}", sol.step_scaled);
+        }
+        for (z, w) in sol.z_equalities.iter().zip([1.0, 0.0]) {
+            assert!((z - w).abs() < TOL, "{:?}", sol.z_equalities);
+        }
+        assert!(sol.z_inequalities.iter().all(|z| z.abs() < TOL));
+        assert!(sol.residual < 1e-7, "{}", sol.residual);
+        // The model at the solution: 0.5 - 1.9, every constraint met.
+        assert!((sp.model_merit(&d, &want) - (0.5 - 1.9)).abs() < 1e-12);
+        // At x = (3, 0, 0), dp = (3, 0, 0): |h| = (2, 0.5), g = (1, 0): 0.5 - 3 + 10 * 3.5.
+        let m = sp.model_merit(&d, &[3.0, 0.0, 0.0]);
+        assert!((m - (0.5 - 3.0 + 35.0)).abs() < 1e-12, "{m}");
+        // Re-solved from another point (the structure reused): p = (1, 0, 0) has 4 of room
+        // on l0 and the same on l1, the same step.
+        let sol = sp.solve(&data(&lin, &[1.0, 0.0, 0.0], 10.0), 1e-6).unwrap();
+        for (x, w) in sol.step_scaled.iter().zip(want) {
+            assert!((x - w).abs() < TOL, "{:?}", sol.step_scaled);
+        }
+    }
+
+    /// A cone on the second of two inequalities: `g0 = -5 + dp` (slack) and `g1 = -2 +
+    /// ||(dp, 1)||` give dp = sqrt 3, as with the cone alone; scale 2: x = sqrt 3 / 2.
+    #[test]
+    fn cone_on_the_second_inequality() {
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 0, 2, &[2.0], (&[-inf], &[inf]), &[], LIMITS)
+            .unwrap()
+            .with_cones(&[(1, 2)])
+            .unwrap();
+        let mut lin = lin_of(&[-1.0], (&[], &[]), (&[-5.0, -1.0], &[1.0, 0.0]));
+        lin.cones = vec![crate::scp::ConeTerm {
+            inequality: 1,
+            vector: vec![0.0, 1.0],
+            jacobian: DMatrix::from_row_slice(2, 1, &[1.0, 0.0]),
+        }];
+        let d = data(&lin, &[0.0], 5.0);
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        assert_eq!(sol.class, StatusClass::Solved);
+        assert!(
+            (sol.step_scaled[0] - 0.5 * 3f64.sqrt()).abs() < TOL,
+            "{:?}",
+            sol.step_scaled
+        );
+        // Model at x = 1 (dp = 2): g0 = -3 (met), g1 = -2 + sqrt 5.
+        let m = sp.model_merit(&d, &[1.0]);
+        assert!(
+            (m - (0.5 - 2.0 + 10.0 * (5f64.sqrt() - 2.0))).abs() < 1e-12,
+            "{m}"
+        );
+    }
 }
