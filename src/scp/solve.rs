@@ -1994,4 +1994,25 @@ mod tests {
         }];
         assert!(solve(&t, &[1e-9], &serial()).is_ok());
     }
+
+    /// The second-order correction of an inequality: `min x + y` with `x^2 + y^2 <= 1`
+    /// (optimum `-(1, 1) / sqrt 2`, f* = -sqrt 2) from the boundary point (1, 0), linear
+    /// model, scales 0.5: tangent steps leave the disc and are corrected.
+    #[test]
+    fn second_order_correction_of_an_inequality() {
+        let mut problem = Toy::new(2, 0, 1, |p| {
+            ev(p[0] + p[1], vec![], vec![p[0] * p[0] + p[1] * p[1] - 1.0])
+        });
+        problem.scales = vec![0.5, 0.5];
+        let s = ScpSettings {
+            curvature: Curvature::Linear,
+            ..serial()
+        };
+        let o = solve(&problem, &[1.0, 0.0], &s).unwrap();
+        check_trace_rules(&o, &s);
+        assert_eq!(o.status, ScpStatus::Converged, "{}", trace(&o));
+        assert!((o.evaluation.objective + 2f64.sqrt()).abs() < 1e-6);
+        let corrected = o.iterations.iter().filter(|r| r.rho_corrected.is_some());
+        assert!(corrected.clone().any(|r| r.accepted), "{}", trace(&o));
+    }
 }
