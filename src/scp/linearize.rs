@@ -537,4 +537,42 @@ mod tests {
             assert!(msg.contains("cone term of inequality 0"), "{msg}");
         }
     }
+
+    /// Three variables, in parallel and serially: 2n = 6 evaluations, the same bits, and
+    /// each derivative of `f = x0 + 2 x1 + 3 x2` (exact for central differences up to
+    /// rounding, 1e-10 allowed).
+    #[test]
+    fn three_variables_in_parallel() {
+        struct Linear3;
+        impl ScpProblem for Linear3 {
+            fn n_vars(&self) -> usize {
+                3
+            }
+            fn n_equalities(&self) -> usize {
+                0
+            }
+            fn n_inequalities(&self) -> usize {
+                0
+            }
+            fn evaluate(&self, p: &[f64]) -> Result<Evaluation> {
+                Ok(Evaluation {
+                    objective: p[0] + 2.0 * p[1] + 3.0 * p[2],
+                    equalities: vec![],
+                    inequalities: vec![],
+                })
+            }
+            fn scales(&self) -> Vec<f64> {
+                vec![1.0; 3]
+            }
+        }
+        let p = [0.1, 0.2, 0.3];
+        let value = Linear3.evaluate(&p).unwrap();
+        let serial = linearize(&Linear3, &p, value.clone(), false).unwrap();
+        let parallel = linearize(&Linear3, &p, value, true).unwrap();
+        assert_eq!(serial, parallel);
+        assert_eq!(serial.n_evaluations, 6);
+        for (g, w) in serial.grad_objective.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((g - w).abs() < 1e-10, "{:?}", serial.grad_objective);
+        }
+    }
 }
