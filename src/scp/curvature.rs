@@ -316,4 +316,22 @@ mod tests {
         bfgs.update(&v(&[1.0, 0.0]), &v(&[1e200, 1e200]));
         assert!(bfgs.matrix().is_none(), "{:?}", bfgs.matrix());
     }
+
+    /// A step along a direction where B is (numerically) singular, `s^T B s <= 1e-12 s^T
+    /// s`, carries no curvature information for the update: B is kept as it is.
+    #[test]
+    fn step_along_a_singular_direction_keeps_b() {
+        let mut bfgs = DampedBfgs::default();
+        // Nearly orthogonal pair: B0 = |y| / |s| I = 1e-11 I, damped (r_1 = 0.2 gamma) to
+        // `[[r_1, r_2], [r_2, gamma + r_2^2 / r_1]]`, whose smallest eigenvalue is about
+        // 0.05 gamma = 5e-13.
+        bfgs.update(&v(&[1.0, 0.0]), &v(&[1e-16, 1e-11]));
+        let before = bfgs.matrix().unwrap().clone();
+        let eig = before.clone().symmetric_eigen();
+        let k = eig.eigenvalues.imin();
+        assert!(eig.eigenvalues[k] < 1e-12, "{}", eig.eigenvalues);
+        let s = eig.eigenvectors.column(k).into_owned();
+        bfgs.update(&s, &s.clone());
+        assert_eq!(bfgs.matrix().unwrap(), &before);
+    }
 }
