@@ -1040,4 +1040,37 @@ mod tests {
             "{m}"
         );
     }
+
+    /// A cone whose inequality also has a linear part: `g = -2 + 0.5 dp + ||(1 + dp, 1)||`
+    /// (so `M = G - sigma^T Sigma / ||sigma|| = 0.5`). `min -dp` ends where `(1 + d)^2 + 1
+    /// = (2 - d / 2)^2`, i.e. `0.75 d^2 + 4 d - 2 = 0`, d = (sqrt 22 - 4) / 1.5.
+    #[test]
+    fn cone_with_a_linear_part() {
+        let inf = f64::INFINITY;
+        let mut sp = Subproblem::new(1, 0, 1, &[1.0], (&[-inf], &[inf]), &[], LIMITS)
+            .unwrap()
+            .with_cones(&[(0, 2)])
+            .unwrap();
+        let root2 = 2f64.sqrt();
+        let mut lin = lin_of(&[-1.0], (&[], &[]), (&[-2.0 + root2], &[0.5 + 1.0 / root2]));
+        lin.cones = vec![crate::scp::ConeTerm {
+            inequality: 0,
+            vector: vec![1.0, 1.0],
+            jacobian: DMatrix::from_row_slice(2, 1, &[1.0, 0.0]),
+        }];
+        let d = data(&lin, &[0.0], 5.0);
+        let sol = sp.solve(&d, 1e-6).unwrap();
+        let want = (22f64.sqrt() - 4.0) / 1.5;
+        assert!(
+            (sol.step_scaled[0] - want).abs() < TOL,
+            "{:?} vs {want}",
+            sol.step_scaled
+        );
+        // Model at dp = 1: g = -1.5 + sqrt 5.
+        let m = sp.model_merit(&d, &[1.0]);
+        assert!(
+            (m - (0.5 - 1.0 + 10.0 * (5f64.sqrt() - 1.5))).abs() < 1e-12,
+            "{m}"
+        );
+    }
 }
