@@ -334,4 +334,21 @@ mod tests {
         bfgs.update(&s, &s.clone());
         assert_eq!(bfgs.matrix().unwrap(), &before);
     }
+
+    /// Exactly on the boundary (`s^T y = 0.1 |s| |y|` in floating point: s = (1, 0), y =
+    /// (0.10050378152592121, 1), a fixed point of `y0 = 0.1 sqrt(y0^2 + 1)`) the rule is
+    /// strict: gamma = |y| / |s|.
+    #[test]
+    fn initial_scaling_exactly_at_84_degrees() {
+        let y = [0.100_503_781_525_921_21_f64, 1.0];
+        let y_norm = (y[0] * y[0] + y[1] * y[1]).sqrt();
+        assert_eq!(y[0], 0.1 * 1.0 * y_norm, "on the boundary");
+        let mut bfgs = DampedBfgs::default();
+        bfgs.update(&v(&[1.0, 0.0]), &v(&y));
+        let b = bfgs.matrix().unwrap();
+        let want = first_update_along_e1(1.0, y, y_norm);
+        for (k, w) in want.iter().enumerate() {
+            assert!((b[(k / 2, k % 2)] - w).abs() < 1e-12, "{b} vs {want:?}");
+        }
+    }
 }
