@@ -245,9 +245,9 @@ mod tests {
             n_evaluations: 0,
             cones: Vec::new(),
         };
-        let g = lagrangian_gradient_scaled(&lin, &[0.5], &[1.0, -1.0], &[2.0, 3.0]);
-        // (1 + 1.5 + 5 - 7) 2 and (2 + 2 + 6 - 8) 3.
-        assert_eq!(g.as_slice(), [1.0, 6.0]);
+        let g = lagrangian_gradient_scaled(&lin, &[0.5], &[2.0, -0.5], &[2.0, 3.0]);
+        // (1 + 1.5 + 10 - 3.5) 2 and (2 + 2 + 12 - 4) 3.
+        assert_eq!(g.as_slice(), [18.0, 36.0]);
     }
 
     /// The documented update for a step along e1 (`s = (a, 0)`), written out in scalars:
