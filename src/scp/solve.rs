@@ -1560,13 +1560,15 @@ mod tests {
                 Some("candidate failed verification: refused")
             );
             assert!(!r.candidate_verification.as_ref().unwrap().passed);
-            assert_eq!(r.n_evaluations, 1);
+            // The candidate, and its linearisation run beside the verification (two
+            // central differences for n = 1), which the refusal discards but counts.
+            assert_eq!(r.n_evaluations, 1 + 2);
             assert_eq!(r.objective, 0.0, "the iterate stays at the start");
         }
         assert_eq!(o.p, [0.0]);
         assert_eq!(o.verified, Some(false));
         assert!(!o.start_verification.as_ref().unwrap().passed);
-        assert_eq!(o.n_evaluations, 3 + 24);
+        assert_eq!(o.n_evaluations, 3 + 24 * (1 + 2));
     }
 
     /// The same with a verification that accepts only the start: the run stays there and
