@@ -914,3 +914,534 @@ fn verified_against(
     v.passed = v.failure.is_none();
     Ok(v)
 }
+
+#[cfg(test)]
+mod tests {
+    //! Closed forms and hand computations for the helpers (the two-body orbit of a state
+    //! built from its elements, Vallado 2013 eq. 2-84 / algorithm 10), and the checks on
+    //! the bundled problem's model and plan (`results/fermi-2022-optimized/plan.json`, an
+    //! input: a plan to check, not an expected output).
+    use super::*;
+    use crate::optimize::plan::BurnSlot;
+    use crate::propulsion::burn::BurnType;
+    use nalgebra::Rotation3;
+    use std::sync::OnceLock;
+
+    fn t0() -> Epoch {
+        Epoch::from_gregorian_utc_hms(2022, 8, 7, 5, 0, 0)
+    }
+
+    /// A rotation that mixes every axis, so no component of the formulas is spared.
+    fn tilt() -> Rotation3<f64> {
+        Rotation3::from_euler_angles(0.3, 0.5, 1.1)
+    }
+
+    /// The state at true anomaly `nu` (rad) of the two-body orbit `(a, e)` whose perigee
+    /// lies `argp` (rad) from the tilted frame's first axis (perifocal position
+    /// `p / (1 + e cos nu) (cos u, sin u)`, velocity `sqrt(mu / p) (-sin u - e sin w,
+    /// cos u + e cos w)`, `u = w + nu`), and the eccentricity vector `e (cos w, sin w, 0)`.
+    fn kepler(a: f64, e: f64, argp: f64, nu: f64, epoch: Epoch) -> (SpacecraftState, Vector3<f64>) {
+        let p = a * (1.0 - e * e);
+        let r = p / (1.0 + e * nu.cos());
+        let u = argp + nu;
+        let k = (MU_EARTH_KM3S2 / p).sqrt();
+        let q = tilt();
+        let s = SpacecraftState {
+            epoch,
+            position_km: q * Vector3::new(r * u.cos(), r * u.sin(), 0.0),
+            velocity_kms: q * Vector3::new(
+                -k * (u.sin() + e * argp.sin()),
+                k * (u.cos() + e * argp.cos()),
+                0.0,
+            ),
+            mass_kg: 4000.0,
+        };
+        (s, q * Vector3::new(e * argp.cos(), e * argp.sin(), 0.0))
+    }
+
+    #[test]
+    fn osculating_elements_are_those_the_state_was_built_from() {
+        for (a, e, w, nu) in [
+            (7000.0, 0.02, 0.4, 1.0),
+            (6900.0, 0.001, 2.0, 2.5),
+            (8000.0, 0.3, -1.0, 4.0),
+        ] {
+            let (s, e_vec) = kepler(a, e, w, nu, t0());
+            let (a_got, e_got) = osculating_orbit(&s);
+            // Rounding of the elements-to-state conversion: 1e-9 km seen at most.
+            assert!((a_got - a).abs() < 1e-8, "{a_got} against {a}");
+            assert!((e_got - e_vec).norm() < 1e-12, "{e_got} against {e_vec}");
+            let (hp, ha) = osculating_apsides_km(&s);
+            assert!((hp - (a * (1.0 - e) - R_EARTH_KM)).abs() < 1e-8, "{hp}");
+            assert!((ha - (a * (1.0 + e) - R_EARTH_KM)).abs() < 1e-8, "{ha}");
+        }
+    }
+
+    /// `|a_1 - a_2| + (a_1 + a_2) / 2 |e_1 - e_2|` by hand, and blind to the phase.
+    #[test]
+    fn orbit_difference_counts_the_orbit_and_not_the_phase() {
+        let (x, _) = kepler(7000.0, 0.02, 0.0, 1.0, t0());
+        let (y, _) = kepler(7000.5, 0.021, 0.01, 2.0, t0());
+        let de = (Vector3::new(0.021 * 0.01_f64.cos(), 0.021 * 0.01_f64.sin(), 0.0)
+            - Vector3::new(0.02, 0.0, 0.0))
+        .norm();
+        let expected = 0.5 + 0.5 * (7000.0 + 7000.5) * de;
+        let got = orbit_difference_km(&x, &y);
+        assert!((got - expected).abs() < 1e-8, "{got} against {expected}");
+        assert!((orbit_difference_km(&y, &x) - expected).abs() < 1e-8);
+        // The same orbit a third of a turn on: no difference but rounding (1e-11 km seen).
+        let (z, _) = kepler(7000.0, 0.02, 0.0, 3.0, t0());
+        assert!(
+            orbit_difference_km(&x, &z) < 1e-9,
+            "{}",
+            orbit_difference_km(&x, &z)
+        );
+    }
+
+    #[test]
+    fn along_track_is_the_component_along_the_motion() {
+        let (x, _) = kepler(7000.0, 0.0, 0.0, 0.7, t0());
+        let q = tilt();
+        // Perifocal radial, along-track (motion) and normal unit vectors at u = 0.7.
+        let radial = q * Vector3::new(0.7_f64.cos(), 0.7_f64.sin(), 0.0);
+        let along = q * Vector3::new(-0.7_f64.sin(), 0.7_f64.cos(), 0.0);
+        let normal = q * Vector3::new(0.0, 0.0, 1.0);
+        let mut y = x;
+        y.position_km += 0.3 * along + 0.7 * radial - 0.2 * normal;
+        let got = along_track_km(&x, &y);
+        assert!((got - 0.3).abs() < 1e-9, "{got}");
+        y.position_km = x.position_km - 2.5 * along;
+        assert!((along_track_km(&x, &y) + 2.5).abs() < 1e-9);
+    }
+
+    fn evaluation(objective: f64, eq: &[f64], ineq: &[f64]) -> Evaluation {
+        Evaluation {
+            objective,
+            equalities: eq.to_vec(),
+            inequalities: ineq.to_vec(),
+        }
+    }
+
+    /// Each of the objective, an equality and an inequality in turn the largest.
+    #[test]
+    fn largest_difference_is_the_largest_of_every_row() {
+        let a = evaluation(2.0, &[0.5, -0.2], &[0.1, 0.3, -4.0]);
+        let cases = [
+            (evaluation(2.7, &[0.4, -0.2], &[0.1, 0.3, -4.1]), 0.7),
+            (evaluation(2.1, &[0.5, 0.4], &[0.1, 0.3, -4.0]), 0.6),
+            (evaluation(2.0, &[0.5, -0.2], &[0.1, 0.3, -3.5]), 0.5),
+            (evaluation(2.0, &[0.5, -0.2], &[-0.2, 0.3, -4.0]), 0.3),
+        ];
+        for (b, expected) in cases {
+            let got = largest_difference(&a, &b);
+            assert!((got - expected).abs() < 1e-12, "{got} against {expected}");
+            assert!((largest_difference(&b, &a) - expected).abs() < 1e-12);
+        }
+        assert_eq!(largest_difference(&a, &a), 0.0);
+    }
+
+    /// The bundled problem's set-up, its plan and the loop's chain of it, built once (set-up
+    /// and one chain: about 0.1 s).
+    struct Bundled {
+        setup: crate::optimize::Setup,
+        plan: Plan,
+        run: CampaignRun,
+    }
+
+    fn bundled() -> &'static Bundled {
+        static B: OnceLock<Bundled> = OnceLock::new();
+        B.get_or_init(|| {
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+            let problem = crate::schema::problem::Problem::from_file(
+                &root.join("problems/fermi-2022-optimized.toml"),
+            )
+            .unwrap();
+            let setup = crate::optimize::setup(&problem).unwrap();
+            let text = std::fs::read_to_string(root.join("results/fermi-2022-optimized/plan.json"))
+                .unwrap();
+            let plan: Plan = serde_json::from_str(&text).unwrap();
+            let run = setup.model.simulate(&plan).unwrap();
+            Bundled { setup, plan, run }
+        })
+    }
+
+    /// A mean orbit of apsis altitudes `hp` x `ha` km, its perigee along the first axis.
+    fn mean(hp: f64, ha: f64) -> MeanOrbit {
+        let a = R_EARTH_KM + 0.5 * (hp + ha);
+        MeanOrbit {
+            sma_km: a,
+            ex: 0.5 * (ha - hp) / a,
+            ey: 0.0,
+        }
+    }
+
+    fn at(s: f64) -> Epoch {
+        t0() + Duration::from_seconds(s)
+    }
+
+    /// A re-flight of the given burns `(after, duration)` with every state the model's
+    /// initial one.
+    fn reflight_of(model: &CampaignModel, burns: &[(MeanOrbit, f64)], fin: MeanOrbit) -> Reflight {
+        Reflight {
+            burns: burns
+                .iter()
+                .map(|&(after, duration_s)| Flown {
+                    before: model.initial,
+                    end: model.initial,
+                    duration_s,
+                    delta_v_m_s: 1.0,
+                    after,
+                })
+                .collect(),
+            start: Some(mean(500.0, 520.0)),
+            final_mean: fin,
+            end: model.initial,
+            samples: Vec::new(),
+            band: Vec::new(),
+        }
+    }
+
+    /// The least perigee and greatest apogee of the measured points, the first where equal.
+    #[test]
+    fn band_extremes_are_the_first_least_perigee_and_greatest_apogee() {
+        let model = &bundled().setup.model;
+        let mut f = reflight_of(model, &[], mean(560.0, 566.0));
+        f.band = vec![
+            (mean(510.0, 530.0), at(10.0)),
+            (mean(505.0, 540.0), at(20.0)),
+            (mean(507.0, 545.0), at(30.0)),
+            (mean(505.0, 540.0), at(40.0)),
+            (mean(507.0, 545.0), at(50.0)),
+        ];
+        let (lo, hi) = band_extremes(model, &f);
+        assert!((lo.0 - 505.0).abs() < 1e-9 && lo.1 == at(20.0), "{lo:?}");
+        assert!((hi.0 - 545.0).abs() < 1e-9 && hi.1 == at(30.0), "{hi:?}");
+    }
+
+    /// Over the samples, the cut-offs and the initial state, the first where equal.
+    #[test]
+    fn osculating_extremes_cover_samples_cutoffs_and_the_start() {
+        let model = &bundled().setup.model;
+        let (h0p, h0a) = osculating_apsides_km(&model.initial);
+        let orbit = |hp: f64, ha: f64, nu: f64, s: f64| {
+            let a = R_EARTH_KM + 0.5 * (hp + ha);
+            kepler(a, 0.5 * (ha - hp) / a, 0.3, nu, at(s)).0
+        };
+        let low = orbit(h0p - 12.0, h0a, 1.0, 60.0);
+        let mut low_again = low;
+        low_again.epoch = at(120.0);
+        let high = orbit(h0p + 1.0, h0a + 30.0, 2.0, 200.0);
+        let mut high_again = high;
+        high_again.epoch = at(300.0);
+        let mut f = reflight_of(
+            model,
+            &[(mean(0.0, 0.0), 1.0), (mean(0.0, 0.0), 1.0)],
+            mean(0.0, 0.0),
+        );
+        f.samples = vec![orbit(h0p + 2.0, h0a - 2.0, 0.5, 30.0), low, low_again];
+        f.burns[0].end = high;
+        f.burns[1].end = high_again;
+        let (lo, hi) = osculating_extremes(model, &f);
+        assert!(
+            (lo.0 - (h0p - 12.0)).abs() < 1e-8 && lo.1 == at(60.0),
+            "{lo:?}"
+        );
+        assert!(
+            (hi.0 - (h0a + 30.0)).abs() < 1e-8 && hi.1 == at(200.0),
+            "{hi:?}"
+        );
+        // Nothing below or above the initial state: its apsides, at its epoch.
+        f.samples.clear();
+        f.burns[0].end = orbit(h0p + 1.0, h0a - 1.0, 2.0, 200.0);
+        f.burns[1].end = f.burns[0].end;
+        let (lo, hi) = osculating_extremes(model, &f);
+        assert!(lo == (h0p, model.initial.epoch) && hi == (h0a, model.initial.epoch));
+    }
+
+    fn plan_of(types: &[BurnType]) -> Plan {
+        let slot = |k: usize, burn_type| BurnSlot {
+            name: format!("burn {}", k + 1),
+            burn_type,
+            calibration: false,
+            revolution: k as u32,
+            reference_apsis: at(5700.0 * k as f64),
+            period_s: 5700.0,
+            min_duration_s: 0.0,
+            max_duration_s: 600.0,
+            goal_alt_km: None,
+            wait_after_s: 0.0,
+            window: None,
+        };
+        Plan {
+            slots: types.iter().enumerate().map(|(k, &t)| slot(k, t)).collect(),
+            offsets_orbits: vec![0.0; types.len()],
+            durations_s: vec![100.0; types.len()],
+        }
+    }
+
+    fn assert_goal(got: (Goal, f64, f64), goal: Goal, factor: f64, change_km: f64) {
+        let (g, f, c) = got;
+        assert_eq!(
+            std::mem::discriminant(&g),
+            std::mem::discriminant(&goal),
+            "{g:?}"
+        );
+        assert!(
+            (g.target() - goal.target()).abs() < 1e-9,
+            "{g:?} against {goal:?}"
+        );
+        assert_eq!(f, factor);
+        assert!((c - change_km).abs() < 1e-9, "{c} against {change_km}");
+    }
+
+    /// Check 5's goal, by hand: `q_after + (q_target - q_final)` of the apsis the burn
+    /// moves (the slot's when it does not fire or moves both alike), the semi-major axis
+    /// `a_after + (a_target - a_final)` near the circularisation kink (2 km) and for the last
+    /// burn to a circular target.
+    #[test]
+    fn the_stated_goal_is_the_target_carried_back_through_the_reflight() {
+        use BurnType::{ApoapsisRaise as Ar, PeriapsisRaise as Pr};
+        let circular = &bundled().setup.model;
+        let mut elliptical = circular.clone();
+        elliptical.target = super::super::problem::TargetOrbit {
+            perigee_alt_km: 540.0,
+            apogee_alt_km: 563.0,
+            tolerance_km: 0.01,
+        };
+        let fin = mean(539.9, 562.7);
+        let start = mean(500.0, 520.0);
+        // Burn 1 raises the apogee (its slot says perigee): 540 + (563 - 562.7).
+        let f = reflight_of(
+            &elliptical,
+            &[(mean(500.5, 540.0), 100.0), (mean(530.0, 541.0), 100.0)],
+            fin,
+        );
+        let plan = plan_of(&[Pr, Pr]);
+        assert_goal(
+            stated_goal(&elliptical, &plan, &f, 0).unwrap(),
+            Goal::ApogeeAltKm(540.3),
+            2.0,
+            20.0,
+        );
+        // Burn 2, the last, raises the perigee 10 km short of the apogee: 530 + (540 - 539.9).
+        let plan_ar = plan_of(&[Ar, Ar]);
+        assert_goal(
+            stated_goal(&elliptical, &plan_ar, &f, 1).unwrap(),
+            Goal::PerigeeAltKm(530.1),
+            2.0,
+            29.5,
+        );
+        // To the circular target the last burn aims at the semi-major axis; burn 1 does not.
+        let a_goal = f.burns[1].after.sma_km + (circular.target.sma_km() - fin.sma_km);
+        let da = f.burns[1].after.sma_km - f.burns[0].after.sma_km;
+        assert_goal(
+            stated_goal(circular, &plan, &f, 1).unwrap(),
+            Goal::SmaKm(a_goal),
+            1.0,
+            da,
+        );
+        assert_goal(
+            stated_goal(circular, &plan, &f, 0).unwrap(),
+            Goal::ApogeeAltKm(540.0 + 563.0 - 562.7),
+            2.0,
+            20.0,
+        );
+        // Within 2 km of the apogee it burns at (540 km): the semi-major axis.
+        let f = reflight_of(
+            &elliptical,
+            &[(mean(500.5, 540.0), 100.0), (mean(538.5, 541.0), 100.0)],
+            fin,
+        );
+        let a_goal = f.burns[1].after.sma_km + (elliptical.target.sma_km() - fin.sma_km);
+        let da = f.burns[1].after.sma_km - f.burns[0].after.sma_km;
+        assert_goal(
+            stated_goal(&elliptical, &plan, &f, 1).unwrap(),
+            Goal::SmaKm(a_goal),
+            1.0,
+            da,
+        );
+        // A burn that does not fire, or moves neither apsis, is its slot's.
+        let f = reflight_of(
+            &elliptical,
+            &[(mean(505.0, 521.0), 0.0), (start, 100.0), (fin, 100.0)],
+            fin,
+        );
+        assert_goal(
+            stated_goal(&elliptical, &plan_ar, &f, 0).unwrap(),
+            Goal::ApogeeAltKm(521.3),
+            2.0,
+            1.0,
+        );
+        let f = reflight_of(&elliptical, &[(start, 100.0), (fin, 100.0)], fin);
+        assert_goal(
+            stated_goal(&elliptical, &plan, &f, 0).unwrap(),
+            Goal::PerigeeAltKm(500.1),
+            2.0,
+            0.0,
+        );
+        // Without the measured start orbit there is no goal for burn 1.
+        let mut f = f;
+        f.start = None;
+        assert!(stated_goal(&elliptical, &plan, &f, 0).is_err());
+    }
+
+    /// Position, velocity, along-track and orbit differences, each the largest over the
+    /// cut-offs: a 0.3 km higher circular orbit at one, the same orbit 1e-4 rad on at the other.
+    #[test]
+    fn cutoff_differences_are_the_largest_of_each_kind() {
+        let b = bundled();
+        let mut chained = b.run.clone();
+        chained.burns.truncate(2);
+        let mut f = reflight_of(&b.setup.model, &[(mean(0.0, 0.0), 1.0); 2], mean(0.0, 0.0));
+        f.burns[0].end = kepler(7000.0, 0.0, 0.0, 0.2, t0()).0;
+        chained.burns[0].end_state = Some(kepler(7000.3, 0.0, 0.0, 0.2, t0()).0);
+        f.burns[1].end = kepler(7000.0, 0.0, 0.0, 1.0, t0()).0;
+        chained.burns[1].end_state = Some(kepler(7000.0, 0.0, 0.0, 1.0 + 1e-4, t0()).0);
+        let (dr, dv, dt, da) = cutoff_differences(&chained, &f).unwrap();
+        let v = (MU_EARTH_KM3S2 / 7000.0).sqrt();
+        let chord = 2.0 * 5e-5_f64.sin();
+        assert!((dr - 7000.0 * chord).abs() < 1e-9, "{dr}");
+        assert!((dv - v * chord).abs() < 1e-12, "{dv}");
+        assert!((dt - 7000.0 * 1e-4_f64.sin()).abs() < 1e-9, "{dt}");
+        assert!((da - 0.3).abs() < 1e-9, "{da}");
+        chained.burns[1].end_state = None;
+        assert!(cutoff_differences(&chained, &f).is_err());
+    }
+
+    /// The re-flight that flies the chain's own states and orbits: the chain's run again,
+    /// and a check that passes with nothing between them.
+    fn mirror(b: &Bundled) -> Reflight {
+        let r = &b.run;
+        let burns = r
+            .burns
+            .iter()
+            .map(|c| (mean(c.perigee_alt_km, c.apogee_alt_km), c.duration_s))
+            .collect::<Vec<_>>();
+        let mut f = reflight_of(&b.setup.model, &burns, r.final_mean);
+        for (x, c) in f.burns.iter_mut().zip(&r.burns) {
+            x.end = c.end_state.unwrap();
+        }
+        f.end = r.burns.last().unwrap().end_state.unwrap();
+        f
+    }
+
+    #[test]
+    fn the_reflown_run_carries_the_reflights_figures() {
+        let b = bundled();
+        let model = &b.setup.model;
+        let mut f = mirror(b);
+        f.end.mass_kg -= 0.25;
+        let run = as_run(model, &b.run, &f).unwrap();
+        for (x, c) in run.burns.iter().zip(&b.run.burns) {
+            assert!((x.perigee_alt_km - c.perigee_alt_km).abs() < 1e-9);
+            assert!((x.apogee_alt_km - c.apogee_alt_km).abs() < 1e-9);
+        }
+        // A quarter kilogram more fuel: every mass figure moves by it, the deorbit by the
+        // model's own rule at the new mass.
+        assert!((run.total_fuel_kg - (b.run.total_fuel_kg + 0.25)).abs() < 1e-9);
+        assert!((run.final_mass_kg - (b.run.final_mass_kg - 0.25)).abs() < 1e-9);
+        assert!((run.usable_fuel_after_kg - (b.run.usable_fuel_after_kg - 0.25)).abs() < 1e-9);
+        let deorbit = model
+            .reserve
+            .deorbit
+            .deorbit_fuel_kg(&model.deorbit_orbit(&b.run.final_mean), f.end.mass_kg)
+            .unwrap();
+        assert!((run.deorbit_fuel_kg - deorbit).abs() < 1e-12);
+        assert!((run.fuel_after_deorbit_kg - (run.usable_fuel_after_kg - deorbit)).abs() < 1e-12);
+    }
+
+    /// Checks 1 and 2 on the mirror, then with an orbit 10 m off at a cut-off (the gate
+    /// allows `(1 - 0.4) tol` = 6 m) and with a final semi-major axis 5 m off (the
+    /// feasibility tolerance is `0.4 tol` = 4 m of it).
+    #[test]
+    fn the_chain_check_gates_at_the_derived_tolerances() {
+        let b = bundled();
+        let model = &b.setup.model;
+        let settings = crate::optimize::run::verify_settings(&b.setup);
+        let tol = model.target.tolerance_km;
+        let (v, _) = against_chain(model, &settings, &b.run, &mirror(b)).unwrap();
+        assert!(v.passed && v.failure.is_none(), "{v:?}");
+        assert_eq!(v.level, "iterate");
+        assert_eq!(v.orbit_tolerance_km, 0.6 * tol);
+        assert_eq!(
+            (v.orbit_difference_km, v.max_state_difference_m),
+            (0.0, 0.0)
+        );
+        assert!(v.largest_residual_difference < 1e-9, "{v:?}");
+        let fin = b.run.final_orbit;
+        let t = &model.target;
+        let miss = (fin.perigee_alt_km - t.perigee_alt_km)
+            .abs()
+            .max((fin.apogee_alt_km - t.apogee_alt_km).abs());
+        assert!((v.final_miss_km - miss).abs() < 1e-12, "{v:?}");
+        assert!((v.fuel_kg - b.run.total_fuel_kg).abs() < 1e-12);
+        let excess = b.run.fuel_after_deorbit_kg - model.reserve.reserve_kg;
+        assert!((v.reserve_excess_kg - excess).abs() < 1e-9, "{v:?}");
+        let verdict = v.verdict();
+        assert!(verdict.passed && verdict.failure.is_none());
+        let back: Verification = serde_json::from_str(&verdict.record).unwrap();
+        assert_eq!(back, v);
+
+        // Cut-off 3's state faster along its velocity by dv: the semi-major axis grows by
+        // da = 2 a^2 v dv / mu and the eccentricity vector by about 2 dv / v, so
+        // `|da| + a |de|` lies between da and 3 da (2.0 da seen): 7.3 m at 2 mm/s fails the
+        // 6 m gate, 3.6 m at 1 mm/s passes it.
+        for (dv_kms, passes) in [(2e-6, false), (1e-6, true)] {
+            let mut f = mirror(b);
+            let s = &mut f.burns[2].end;
+            s.velocity_kms += dv_kms * s.velocity_kms.normalize();
+            let s = f.burns[2].end;
+            let (v1, _) = against_chain(model, &settings, &b.run, &f).unwrap();
+            let r = s.position_km.norm();
+            let a = 1.0 / (2.0 / r - s.velocity_kms.norm_squared() / MU_EARTH_KM3S2);
+            let da = 2.0 * a * a * s.velocity_kms.norm() * dv_kms / MU_EARTH_KM3S2;
+            let d = v1.orbit_difference_km;
+            assert!(d > da && d < 3.0 * da, "{d} km against da = {da} km");
+            assert!(
+                (v1.max_velocity_difference_m_s - 1e3 * dv_kms).abs() < 1e-9,
+                "{v1:?}"
+            );
+            assert_eq!((v1.passed, v1.verdict().passed), (passes, passes), "{v1:?}");
+            if !passes {
+                let why = v1.failure.clone().unwrap();
+                assert!(why.contains("fly orbits"), "{why}");
+                assert_eq!(v1.verdict().failure, Some(why));
+            }
+        }
+
+        // The final semi-major axis: its residual row moves by da / alt_unit.
+        let unit = model.scaling.alt_unit_km;
+        for (da_km, passes) in [(0.005, false), (0.003, true)] {
+            let mut f = mirror(b);
+            f.final_mean.sma_km += da_km;
+            let (v, _) = against_chain(model, &settings, &b.run, &f).unwrap();
+            let d = v.largest_residual_difference;
+            assert!(
+                (d / (da_km / unit) - 1.0).abs() < 0.02,
+                "{d} against {}",
+                da_km / unit
+            );
+            assert_eq!(v.passed, passes, "{v:?}");
+            assert_eq!(d > settings.tol_feasibility, !passes);
+            if !passes {
+                assert!(v.failure.unwrap().contains("residuals differ"));
+            }
+        }
+    }
+
+    /// The bundled plan re-flown on the bundled model (not calibrated: its reserve is not
+    /// the loop's; every other check is), against the problem's statements: the start orbit
+    /// 506 x 526 km (the least measured perigee, 105 m lower as measured, before burn 1) and
+    /// the 563 km target (the greatest apogee); every burn re-designed within 2 ms of the
+    /// plan (0.8 ms seen).
+    #[test]
+    fn the_bundled_plan_passes_every_check_and_the_iterate_gate() {
+        let b = bundled();
+        let model = &b.setup.model;
+        let settings = crate::optimize::run::verify_settings(&b.setup);
+        let v = verify_plan(model, &settings, &b.plan).unwrap();
+        println!("{}", serde_json::to_string_pretty(&v).unwrap());
+        assert!(v.passed, "{:?}", v.failure);
+        assert_eq!(v.level, "plan");
+    }
+}
