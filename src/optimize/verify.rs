@@ -632,6 +632,21 @@ fn stated_goal(
     }
 }
 
+/// The duration tolerance of a re-designed burn `b` (module docs, check 5), s: the time
+/// the burn takes to move its goal quantity by `tol_km`, with Gauss's tangential rate
+/// `da/dt = 2 a^2 v (F/m) / mu` at the mean thrust acceleration of the burn, `factor`
+/// times that for the quantity ([`stated_goal`]).
+fn duration_tolerance_s(b: &Flown, factor: f64, tol_km: f64) -> f64 {
+    // Gauss: da/dt = 2 a^2 v (F/m) / mu at the mean thrust acceleration of the burn.
+    let s = &b.before;
+    let r = s.position_km.norm();
+    let v = s.velocity_kms.norm();
+    let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
+    let accel_kms2 = 1e-3 * b.delta_v_m_s / b.duration_s;
+    let rate_km_s = factor * 2.0 * a * a * v * accel_kms2 / MU_EARTH_KM3S2;
+    tol_km / rate_km_s
+}
+
 /// Re-designs burn `k` (module docs, check 5).
 fn redesign(
     model: &CampaignModel,
@@ -643,14 +658,7 @@ fn redesign(
     let b = &f.burns[k];
     let tol_km = model.target.tolerance_km;
     let (goal, factor, measured_change_km) = stated_goal(model, plan, f, k)?;
-    // Gauss: da/dt = 2 a^2 v (F/m) / mu at the mean thrust acceleration of the burn.
-    let s = &b.before;
-    let r = s.position_km.norm();
-    let v = s.velocity_kms.norm();
-    let a = 1.0 / (2.0 / r - v * v / MU_EARTH_KM3S2);
-    let accel_kms2 = 1e-3 * b.delta_v_m_s / b.duration_s;
-    let rate_km_s = factor * 2.0 * a * a * v * accel_kms2 / MU_EARTH_KM3S2;
-    let tolerance_s = tol_km / rate_km_s;
+    let tolerance_s = duration_tolerance_s(b, factor, tol_km);
     let request = TargetRequest {
         initial: b.before,
         placement: Placement::CentredOn(plan.centre(k)),
@@ -841,6 +849,64 @@ pub fn verify_plan_against(
     )
 }
 
+/// The first failed plan check after checks 1 and 2 (module docs, checks 3 to 5): the
+/// band extremes `(lo, hi)` within the band widened by the target tolerance, the final
+/// orbit on the target within it, the reserve within `tol_feasibility` fuel units, then
+/// every re-designed burn.
+fn plan_failure(
+    model: &CampaignModel,
+    settings: &VerifySettings,
+    v: &Verification,
+    (lo, hi): (Extreme, Extreme),
+    burns: &[BurnCheck],
+) -> Option<String> {
+    let tol = model.target.tolerance_km;
+    let band_ = &model.band;
+    let reserve_tol_kg = settings.tol_feasibility * model.scaling.fuel_unit_kg;
+    if lo.0 < band_.min_alt_km - tol {
+        Some(format!(
+            "the measured perigee along the re-flight falls to {:.3} km at {}, below the \
+             band's {:.3} km",
+            lo.0,
+            crate::time::format_iso_utc(lo.1),
+            band_.min_alt_km
+        ))
+    } else if hi.0 > band_.max_alt_km + tol {
+        Some(format!(
+            "the measured apogee along the re-flight reaches {:.3} km at {}, above the \
+             band's {:.3} km",
+            hi.0,
+            crate::time::format_iso_utc(hi.1),
+            band_.max_alt_km
+        ))
+    } else if v.final_miss_km > tol {
+        Some(format!(
+            "the re-flight ends at {:.4} x {:.4} km, {:.4} km from the target \
+             (tolerance {tol} km)",
+            v.final_perigee_alt_km, v.final_apogee_alt_km, v.final_miss_km
+        ))
+    } else if v.reserve_excess_kg < -reserve_tol_kg {
+        Some(format!(
+            "the re-flight keeps {:.4} kg less than the reserve after the deorbit",
+            -v.reserve_excess_kg
+        ))
+    } else {
+        burns.iter().find(|b| !b.passed).map(|b| {
+            format!(
+                "{}: the single-burn corrector aimed at {} needs {:.4} s, the plan fires \
+                 {:.4} s (difference {:+.4} s, tolerance {:.4} s; corrector {})",
+                b.name,
+                b.goal,
+                b.redesigned_duration_s,
+                b.duration_s,
+                b.difference_s,
+                b.tolerance_s,
+                b.status
+            )
+        })
+    }
+}
+
 fn verified_against(
     model: &CampaignModel,
     settings: &VerifySettings,
@@ -863,52 +929,8 @@ fn verified_against(
     v.max_alt_km = Some(hi.0);
     v.max_alt_utc = Some(crate::time::format_iso_utc(hi.1));
     v.burn_duration_differences_s = burns.iter().map(|b| b.difference_s).collect();
-    let tol = model.target.tolerance_km;
-    let band_ = &model.band;
-    let reserve_tol_kg = settings.tol_feasibility * model.scaling.fuel_unit_kg;
     if v.failure.is_none() {
-        v.failure = if lo.0 < band_.min_alt_km - tol {
-            Some(format!(
-                "the measured perigee along the re-flight falls to {:.3} km at {}, below the \
-                 band's {:.3} km",
-                lo.0,
-                crate::time::format_iso_utc(lo.1),
-                band_.min_alt_km
-            ))
-        } else if hi.0 > band_.max_alt_km + tol {
-            Some(format!(
-                "the measured apogee along the re-flight reaches {:.3} km at {}, above the \
-                 band's {:.3} km",
-                hi.0,
-                crate::time::format_iso_utc(hi.1),
-                band_.max_alt_km
-            ))
-        } else if v.final_miss_km > tol {
-            Some(format!(
-                "the re-flight ends at {:.4} x {:.4} km, {:.4} km from the target \
-                 (tolerance {tol} km)",
-                v.final_perigee_alt_km, v.final_apogee_alt_km, v.final_miss_km
-            ))
-        } else if v.reserve_excess_kg < -reserve_tol_kg {
-            Some(format!(
-                "the re-flight keeps {:.4} kg less than the reserve after the deorbit",
-                -v.reserve_excess_kg
-            ))
-        } else {
-            burns.iter().find(|b| !b.passed).map(|b| {
-                format!(
-                    "{}: the single-burn corrector aimed at {} needs {:.4} s, the plan fires \
-                     {:.4} s (difference {:+.4} s, tolerance {:.4} s; corrector {})",
-                    b.name,
-                    b.goal,
-                    b.redesigned_duration_s,
-                    b.duration_s,
-                    b.difference_s,
-                    b.tolerance_s,
-                    b.status
-                )
-            })
-        };
+        v.failure = plan_failure(model, settings, &v, (lo, hi), &burns);
     }
     v.burns = burns;
     v.passed = v.failure.is_none();
@@ -1279,6 +1301,26 @@ mod tests {
             2.0,
             0.0,
         );
+        // Exactly 2 km from the apsis it burns at is outside the kink: circular orbits 2 km
+        // apart, whose altitudes `a - R_e` and their difference are exact (Sterbenz).
+        let round = |a: f64| MeanOrbit {
+            sma_km: a,
+            ex: 0.0,
+            ey: 0.0,
+        };
+        let f = reflight_of(
+            &elliptical,
+            &[(round(6878.5), 100.0), (round(6880.5), 100.0), (fin, 100.0)],
+            fin,
+        );
+        let (q_after, h_burn) = (6880.5 - R_EARTH_KM, 6878.5 - R_EARTH_KM);
+        assert_eq!(q_after - h_burn, crate::campaign::CIRCULARISATION_BAND_KM);
+        assert_goal(
+            stated_goal(&elliptical, &plan, &f, 1).unwrap(),
+            Goal::PerigeeAltKm(q_after + 0.1),
+            2.0,
+            2.0,
+        );
         // Without the measured start orbit there is no goal for burn 1.
         let mut f = f;
         f.start = None;
@@ -1429,19 +1471,195 @@ mod tests {
         }
     }
 
-    /// The bundled plan re-flown on the bundled model (not calibrated: its reserve is not
-    /// the loop's; every other check is), against the problem's statements: the start orbit
-    /// 506 x 526 km (the least measured perigee, 105 m lower as measured, before burn 1) and
-    /// the 563 km target (the greatest apogee); every burn re-designed within 2 ms of the
-    /// plan (0.8 ms seen).
+    /// Gauss's tangential rate on a circular orbit is `2 a^2 v F/m / mu = (2 / n) F/m`:
+    /// the tolerance is `tol n / (2 factor F/m)`.
+    #[test]
+    fn the_duration_tolerance_is_the_time_to_move_the_goal_by_the_tolerance() {
+        let a = 6935.0_f64;
+        let (before, _) = kepler(a, 0.0, 0.0, 0.9, t0());
+        let b = Flown {
+            before,
+            end: before,
+            duration_s: 200.0,
+            delta_v_m_s: 5.0,
+            after: mean(0.0, 0.0),
+        };
+        let n = (MU_EARTH_KM3S2 / a.powi(3)).sqrt();
+        let accel_kms2 = 5e-3 / 200.0;
+        for factor in [1.0, 2.0] {
+            let expected = 0.01 * n / (2.0 * factor * accel_kms2);
+            let got = duration_tolerance_s(&b, factor, 0.01);
+            assert!(
+                (got / expected - 1.0).abs() < 1e-10,
+                "{got} against {expected}"
+            );
+        }
+    }
+
+    /// Checks 3 to 5 on their thresholds: each met exactly passes, each missed by 1e-9
+    /// fails with its own message, in the order of the module docs.
+    #[test]
+    fn the_plan_checks_fail_on_their_thresholds() {
+        let b = bundled();
+        let model = &b.setup.model;
+        let settings = crate::optimize::run::verify_settings(&b.setup);
+        let (v, _) = against_chain(model, &settings, &b.run, &mirror(b)).unwrap();
+        let tol = model.target.tolerance_km;
+        let (min_km, max_km) = (model.band.min_alt_km, model.band.max_alt_km);
+        assert_eq!((min_km, max_km), (450.0, 575.0));
+        let reserve_tol_kg = settings.tol_feasibility * model.scaling.fuel_unit_kg;
+        let passed = BurnCheck {
+            name: "burn 2".into(),
+            goal: "SMA (km) 6941.1".into(),
+            duration_s: 100.0,
+            redesigned_duration_s: 100.0,
+            difference_s: 0.0,
+            tolerance_s: 0.1,
+            measured_change_km: 1.0,
+            status: "converged".into(),
+            passed: true,
+        };
+        let failed = BurnCheck {
+            name: "burn 3".into(),
+            passed: false,
+            ..passed.clone()
+        };
+        let band = ((500.0, at(0.0)), (563.0, at(10.0)));
+        let check = |v: &Verification, lo: f64, hi: f64, burns: &[BurnCheck]| {
+            plan_failure(
+                model,
+                &settings,
+                v,
+                ((lo, band.0 .1), (hi, band.1 .1)),
+                burns,
+            )
+        };
+        let ok = [passed.clone(), passed.clone()];
+        assert_eq!(check(&v, 500.0, 563.0, &ok), None);
+        assert_eq!(check(&v, min_km - tol, max_km + tol, &ok), None);
+        let why = check(&v, min_km - tol - 1e-9, 563.0, &ok).unwrap();
+        assert!(
+            why.contains("measured perigee along the re-flight falls"),
+            "{why}"
+        );
+        let why = check(&v, 500.0, max_km + tol + 1e-9, &ok).unwrap();
+        assert!(
+            why.contains("measured apogee along the re-flight reaches"),
+            "{why}"
+        );
+        let mut w = v.clone();
+        w.final_miss_km = tol;
+        w.reserve_excess_kg = -reserve_tol_kg;
+        assert_eq!(check(&w, 500.0, 563.0, &ok), None);
+        w.final_miss_km = tol + 1e-9;
+        let why = check(&w, 500.0, 563.0, &ok).unwrap();
+        assert!(why.contains("from the target"), "{why}");
+        // The band is checked before the target.
+        let why = check(&w, min_km - 1.0, 563.0, &ok).unwrap();
+        assert!(why.contains("measured perigee"), "{why}");
+        w.final_miss_km = tol;
+        w.reserve_excess_kg = -reserve_tol_kg - 1e-9;
+        let why = check(&w, 500.0, 563.0, &ok).unwrap();
+        assert!(why.contains("less than the reserve"), "{why}");
+        let why = check(&v, 500.0, 563.0, &[passed.clone(), failed.clone()]).unwrap();
+        assert!(
+            why.starts_with("burn 3: the single-burn corrector"),
+            "{why}"
+        );
+    }
+
+    /// The bundled plan re-flown on the bundled model (not calibrated, so its reserve is
+    /// the model's surrogate's, not the loop's), against the problem's statements: the
+    /// start orbit 506 x 526 km (the least measured perigee, 105 m lower as measured, before
+    /// burn 1) and the 563 km target (the greatest apogee); every burn re-designed within
+    /// 2 ms of the plan (0.8 ms seen); the iterate gate on the same plan.
     #[test]
     fn the_bundled_plan_passes_every_check_and_the_iterate_gate() {
         let b = bundled();
         let model = &b.setup.model;
         let settings = crate::optimize::run::verify_settings(&b.setup);
         let v = verify_plan(model, &settings, &b.plan).unwrap();
-        println!("{}", serde_json::to_string_pretty(&v).unwrap());
         assert!(v.passed, "{:?}", v.failure);
         assert_eq!(v.level, "plan");
+        // Check 1: the integrator budget (docs/problem-file.md#integrator) gives centimetres
+        // over the five-hour campaign; 5.7 cm seen, 95 % of it along the track.
+        assert!(v.max_state_difference_m < 0.5, "{v:?}");
+        assert!(
+            v.max_along_track_difference_m > 0.8 * v.max_state_difference_m,
+            "{v:?}"
+        );
+        assert!(v.orbit_difference_km < 3e-4, "{v:?}");
+        // Check 3 against the problem's start orbit and target.
+        let lo = v.min_alt_km.unwrap();
+        let hi = v.max_alt_km.unwrap();
+        assert!((lo - 506.0).abs() < 0.3, "least perigee {lo} km");
+        assert!(
+            v.min_alt_utc.as_deref().unwrap() < "2022-08-07T05:08:57",
+            "{v:?}"
+        );
+        assert!((hi - 563.0).abs() < 0.01, "greatest apogee {hi} km");
+        assert!(
+            v.max_alt_utc.as_deref().unwrap() > "2022-08-07T05:08:57",
+            "{v:?}"
+        );
+        // The osculating apsides swing about the mean ones by the J2 short-period terms,
+        // about 7 km at 500 km (3 J2 Re^2 / (2 a) with the sin^2 i factor, Kozai 1959).
+        assert!(v.osculating_min_alt_km < lo && lo - v.osculating_min_alt_km < 15.0);
+        assert!(v.osculating_max_alt_km > hi && v.osculating_max_alt_km - hi < 15.0);
+        // Check 4: on the target within its 10 m (0.1 m seen).
+        assert!(v.final_miss_km < 0.001, "{v:?}");
+        // Check 5: one re-design per burn, each within 2 ms, and each tolerance within the
+        // second path's (the target tolerance over the re-flight's measured change of the
+        // goal quantity per second of burn): 0.6 to 1.02 of it (Gauss's rate is an
+        // impulse's at the apsis, the burns sit 0.12-0.15 orbit off it).
+        assert_eq!(v.burns.len(), b.plan.len());
+        let differences: Vec<f64> = v.burns.iter().map(|c| c.difference_s).collect();
+        assert_eq!(v.burn_duration_differences_s, differences);
+        for (c, d) in v.burns.iter().zip(&b.plan.durations_s) {
+            assert!(c.passed && c.difference_s.abs() < 2e-3, "{c:?}");
+            assert!(
+                c.status == "converged" && (c.duration_s - d).abs() < 1e-6,
+                "{c:?}"
+            );
+            let tol_s = 0.01 * c.duration_s / c.measured_change_km.abs();
+            assert!(
+                (0.6..=1.02).contains(&(c.tolerance_s / tol_s)),
+                "{c:?} against {tol_s} s"
+            );
+        }
+        // The iterate gate: checks 1 and 2 alone, the same figures.
+        let it = verify_iterate(model, &settings, &b.plan, || model.simulate(&b.plan)).unwrap();
+        assert!(
+            it.passed && it.level == "iterate" && it.burns.is_empty(),
+            "{it:?}"
+        );
+        assert!(it.min_alt_km.is_none() && it.max_alt_km.is_none());
+        assert!(
+            (it.max_state_difference_m - v.max_state_difference_m).abs() < 1e-6,
+            "{it:?}"
+        );
+        assert!((it.final_miss_km - v.final_miss_km).abs() < 1e-9, "{it:?}");
+        // A run reported for the plan with burn 4 fired 20 s late: check 1 rejects it.
+        let mut late = b.plan.clone();
+        late.offsets_orbits[3] += 20.0 / late.slots[3].period_s;
+        let wrong = model.simulate(&late).unwrap();
+        let w = verify_plan_against(model, &settings, &b.plan, &wrong).unwrap();
+        assert!(!w.passed && w.failure.unwrap().contains("fly orbits"));
+    }
+
+    /// A burn that does not fire is not re-designed, and the plan without it misses the
+    /// target (burn 5 adds 0.7 km).
+    #[test]
+    fn a_burn_that_does_not_fire_is_not_redesigned() {
+        let b = bundled();
+        let model = &b.setup.model;
+        let settings = crate::optimize::run::verify_settings(&b.setup);
+        let mut plan = b.plan.clone();
+        let last = plan.len() - 1;
+        plan.durations_s[last] = 0.0;
+        let v = verify_plan(model, &settings, &plan).unwrap();
+        assert_eq!(v.burns.len(), plan.len() - 1, "{v:?}");
+        assert!(!v.passed && v.final_miss_km > 0.1, "{v:?}");
+        assert!(v.failure.unwrap().contains("from the target"));
     }
 }
