@@ -1390,6 +1390,17 @@ mod tests {
             .unwrap();
         assert!((run.deorbit_fuel_kg - deorbit).abs() < 1e-12);
         assert!((run.fuel_after_deorbit_kg - (run.usable_fuel_after_kg - deorbit)).abs() < 1e-12);
+        // The bundled problem has no unusable residual; with 2.5 kg of it, the usable fuel
+        // is the mass less the dry mass and the residual.
+        let mut residual = model.clone();
+        residual.reserve.unusable_fuel_kg = 2.5;
+        let run = as_run(&residual, &b.run, &f).unwrap();
+        let usable_kg = f.end.mass_kg - model.dry_mass_kg - 2.5;
+        assert!(
+            (run.usable_fuel_after_kg - usable_kg).abs() < 1e-9,
+            "{}",
+            run.usable_fuel_after_kg
+        );
     }
 
     /// Checks 1 and 2 on the mirror, then with an orbit 10 m off at a cut-off (the gate
