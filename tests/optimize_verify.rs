@@ -43,7 +43,10 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
     assert_eq!(v.level, "plan");
     // Check 1: Störmer-Cowell 15 s coasts and DOP853 1e-10 / 60 s burns against DOP853
     // 1e-12 / 30 s throughout agree to centimetres (the integrator budget: 2 cm over 3-day
-    // arcs for the coasts); 5.7 cm is seen over the five-hour campaign with its burns.
+    // arcs for the coasts); over the five-hour campaign with its burns 2.2 mm is seen on the
+    // plan of the secant-update build, 5.7 cm on the plan before it (0.6 g cheaper): the
+    // figure depends on where the burns fall against the coasts' steps, so the bound is
+    // the budget, not one plan's figure.
     assert!(
         v.max_state_difference_m < 0.5,
         "{} m",
@@ -58,7 +61,7 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
         "{v:?}"
     );
     // The orbits flown (|da| + a |de| at the cut-offs, blind to the phase) agree closer
-    // still: 3.7 cm seen, against the 6 m the gate allows.
+    // still: 1.0 mm seen (3.7 cm on the earlier plan), against the 6 m the gate allows.
     assert!(v.orbit_difference_km < 3e-4, "{v:?}");
     assert!(v.orbit_difference_km < 0.05 * v.orbit_tolerance_km, "{v:?}");
     // Check 3: the least measured perigee is the start orbit's, the problem's stated
@@ -67,10 +70,13 @@ fn a_sound_plan_passes_and_two_broken_ones_are_rejected() {
     let lo = v.min_alt_km.unwrap();
     let hi = v.max_alt_km.unwrap();
     assert!((lo - 506.0).abs() < 0.3, "least perigee {lo} km");
+    let least_at: hifitime::Epoch = format!("{} UTC", v.min_alt_utc.as_deref().unwrap())
+        .parse()
+        .unwrap();
     assert!(
-        v.min_alt_utc.as_deref().unwrap() < "2022-08-07T05:08:57",
-        "{:?}",
-        v.min_alt_utc
+        least_at < plan.ignition(0),
+        "least perigee at {least_at}, after burn 1's ignition {}",
+        plan.ignition(0)
     );
     assert!((hi - 563.0).abs() < 0.01, "greatest apogee {hi} km");
     // The osculating apsides swing by the J2 short-period terms, about 7 km at 500 km

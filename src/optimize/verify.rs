@@ -1593,7 +1593,8 @@ mod tests {
         assert!(v.passed, "{:?}", v.failure);
         assert_eq!(v.level, "plan");
         // Check 1: the integrator budget (docs/problem-file.md#integrator) gives centimetres
-        // over the five-hour campaign; 5.7 cm seen, 95 % of it along the track.
+        // over the five-hour campaign; 2.2 mm seen on this build's plan (5.7 cm on the
+        // earlier one), most of it along the track.
         assert!(v.max_state_difference_m < 0.5, "{v:?}");
         assert!(
             v.max_along_track_difference_m > 0.8 * v.max_state_difference_m,
@@ -1604,10 +1605,11 @@ mod tests {
         let lo = v.min_alt_km.unwrap();
         let hi = v.max_alt_km.unwrap();
         assert!((lo - 506.0).abs() < 0.3, "least perigee {lo} km");
-        assert!(
-            v.min_alt_utc.as_deref().unwrap() < "2022-08-07T05:08:57",
-            "{v:?}"
-        );
+        // Before burn 1 fires.
+        let least_at: Epoch = format!("{} UTC", v.min_alt_utc.as_deref().unwrap())
+            .parse()
+            .unwrap();
+        assert!(least_at < b.plan.ignition(0), "{v:?}");
         assert!((hi - 563.0).abs() < 0.01, "greatest apogee {hi} km");
         assert!(
             v.max_alt_utc.as_deref().unwrap() > "2022-08-07T05:08:57",
