@@ -68,8 +68,8 @@ pub struct ScpSettings {
     /// Largest number of consecutive accepted iterates linearised by a secant (Broyden
     /// 1965 "good") update of the last computed Jacobian instead of a new one
     /// ([`crate::scp::linearize::secant_update`]); 0: a new Jacobian at every accepted
-    /// iterate. A stationary model, a rejected step or a collapsing trust region with an
-    /// updated Jacobian recomputes it first, so convergence is only ever declared on a
+    /// iterate. A stationary model, two steps rejected in a row or a collapsing trust
+    /// region with an updated Jacobian recompute it first, so convergence is only ever declared on a
     /// computed Jacobian. Default 0.
     pub jacobian_updates: usize,
 }
